@@ -1,0 +1,681 @@
+"""Reading point sets (CSV, TSPLIB, Excellon) and writing files atomically.
+
+Every reader returns a :class:`PointSet` with coordinates in mm.  Every kind of
+bad input -- a missing or unreadable file, binary garbage, an empty file, a
+field that is not a number, NaN or infinity, a single column, a coordinate
+beyond :data:`coverplan.machine.MAX_COORD`, a wrong TSPLIB header, an Excellon
+file that cannot be parsed or whose size is implausible -- raises
+:class:`coverplan.machine.InputError` with one line naming the file, the line
+where there is one, and the problem.  No other exception escapes
+:func:`read_points` for bad *content*.
+
+The CSV happy path is parsed by :func:`numpy.loadtxt` (fast for millions of
+rows); only when that fails is the text scanned line by line to find and name
+the offending line.
+
+Writers go through :func:`atomic_write`: the data is written to a temporary
+file in the target directory and moved into place with :func:`os.replace`, so
+a reader never sees a half-written file and a failure never damages an
+existing one.
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+import os
+import re
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from coverplan.machine import MAX_COORD, InputError
+
+__all__ = [
+    "PointSet",
+    "read_points",
+    "write_points_csv",
+    "atomic_write",
+    "FORMATS",
+    "TSPLIB_2D_TYPES",
+]
+
+FORMATS = ("csv", "tsplib", "excellon")
+
+#: EDGE_WEIGHT_TYPEs of TSPLIB whose instances carry 2-D node coordinates.
+TSPLIB_2D_TYPES = ("EUC_2D", "CEIL_2D", "ATT", "GEO", "MAX_2D", "MAN_2D")
+
+
+@dataclass
+class PointSet:
+    """Points to process, in mm, with their tools.
+
+    Attributes
+    ----------
+    xy : numpy.ndarray
+        ``(N, 2)`` float64 coordinates in mm.
+    tool : numpy.ndarray
+        ``(N,)`` int64 index into :attr:`tools` per point (0 when the format
+        has no tools).
+    tools : list of dict
+        One dict per tool: ``{"index": i, "name": "T01", "diameter": mm or
+        None, "plated": True / False / None}``; ``tools[i]["index"] == i``.
+    dwell : numpy.ndarray or None
+        ``(N,)`` float64 dwell per point (CSV column ``dwell``) or None.
+    source : str
+        The path read.
+    fmt : str
+        ``"csv"``, ``"tsplib"`` or ``"excellon"``.
+    meta : dict
+        Format details, e.g. ``{"slots": 3, "units": "inch"}`` for Excellon,
+        ``{"name": ..., "edge_weight_type": ...}`` for TSPLIB, the applied
+        ``scale`` / ``fit``.
+    """
+
+    xy: np.ndarray
+    tool: np.ndarray
+    tools: list
+    dwell: np.ndarray | None = None
+    source: str = ""
+    fmt: str = "csv"
+    meta: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.xy.shape[0])
+
+    @property
+    def n(self) -> int:
+        """Number of points."""
+        return len(self)
+
+
+def _default_tools() -> list:
+    return [{"index": 0, "name": "T01", "diameter": None, "plated": None}]
+
+
+# ---------------------------------------------------------------------------
+# raw file access
+# ---------------------------------------------------------------------------
+
+
+def _read_bytes(path: Path) -> bytes:
+    """Read a whole file, turning every OS error into an :class:`InputError`."""
+    try:
+        if path.is_dir():
+            raise InputError(f"{path}: is a directory, not a file")
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except InputError:
+        raise
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except PermissionError:
+        raise InputError(f"{path}: permission denied (cannot read the file)") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not a file") from None
+    except OSError as e:
+        raise InputError(f"{path}: cannot read the file: {e.strerror or e}") from None
+    if data[:2] == b"\x1f\x8b":
+        try:
+            data = gzip.decompress(data)
+        except (OSError, EOFError, ValueError) as e:
+            raise InputError(f"{path}: broken gzip file: {e}") from None
+    return data
+
+
+def _decode(path: Path, data: bytes, *, strict: bool = True) -> str:
+    """Decode file contents as text; refuse binary data with a clear message."""
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        line = data.count(b"\n", 0, nul) + 1
+        raise InputError(f"{path}:{line}: binary data (NUL byte), not a text file")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        if not strict:
+            return data.decode("latin-1")
+        line = data.count(b"\n", 0, e.start) + 1
+        raise InputError(
+            f"{path}:{line}: undecodable byte 0x{data[e.start]:02x}, not a UTF-8 text file"
+        ) from None
+
+
+# ---------------------------------------------------------------------------
+# format detection
+# ---------------------------------------------------------------------------
+
+_TSP_KEY = re.compile(
+    r"^\s*(NAME|TYPE|COMMENT|DIMENSION|EDGE_WEIGHT_TYPE|NODE_COORD_SECTION|NODE_COORD_TYPE)\b",
+    re.MULTILINE,
+)
+_EXC_LINE = re.compile(r"^\s*(M48|M72|M71|INCH|METRIC|T\d+(C[\d.]+)?|[XY][-+]?[\d.]+.*)\s*$")
+_EXC_EXT = (".drl", ".xln", ".xnc", ".ncd", ".cnc", ".drd", ".exc", ".nc", ".tap")
+
+
+def detect_format(path: str | os.PathLike, text: str) -> str:
+    """Guess the format of a file from its content (and, weakly, its name).
+
+    Parameters
+    ----------
+    path
+        File name; the extension ``.tsp`` or ``.csv`` decides when the content
+        does not.
+    text
+        The file's text.
+
+    Returns
+    -------
+    str
+        ``"tsplib"``, ``"excellon"`` or ``"csv"``.
+    """
+    head = text[:20000]
+    if _TSP_KEY.search(head) and ("NODE_COORD_SECTION" in text or "DIMENSION" in head):
+        return "tsplib"
+    lines = [ln.strip() for ln in head.splitlines()[:400] if ln.strip()]
+    if lines:
+        if any(ln in ("M48", "M72", "M71") or ln.startswith(("INCH", "METRIC")) for ln in lines[:50]):
+            return "excellon"
+        exc = sum(1 for ln in lines if _EXC_LINE.match(ln) or ln in ("%", "G90", "G05", "M30"))
+        has_xy = any(re.match(r"^[XY][-+]?[\d.]", ln) for ln in lines)
+        if has_xy and exc >= 0.5 * len(lines):
+            return "excellon"
+    ext = Path(path).suffix.lower()
+    if ext == ".tsp" or (ext == ".gz" and Path(path).stem.lower().endswith(".tsp")):
+        return "tsplib"
+    return "csv"
+
+
+# ---------------------------------------------------------------------------
+# CSV
+# ---------------------------------------------------------------------------
+
+_X_NAME = re.compile(r"^x(?:[_ \-\[(].*)?$")
+_Y_NAME = re.compile(r"^y(?:[_ \-\[(].*)?$")
+
+
+def _split(line: str, delim: str | None) -> list[str]:
+    if delim is None:
+        return line.split()
+    return [f.strip() for f in line.split(delim)]
+
+
+def _is_number(s: str) -> bool:
+    try:
+        float(s)
+    except ValueError:
+        return False
+    return True
+
+
+def _check_value(path, lineno, s: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        if s == "":
+            raise InputError(f"{path}:{lineno}: empty field, expected a number") from None
+        shown = s if len(s) <= 40 else s[:37] + "..."
+        raise InputError(f"{path}:{lineno}: {shown!r} is not a number") from None
+    if not math.isfinite(v):
+        raise InputError(f"{path}:{lineno}: {s!r} is not a finite number")
+    return v
+
+
+def _csv_scan(path, lines, start, delim, cols, names):
+    """Slow path: find the first bad line and raise an InputError naming it."""
+    need = max(cols) + 1
+    for i in range(start, len(lines)):
+        raw = lines[i].strip()
+        if not raw or raw.startswith("#"):
+            continue
+        fields = _split(raw, delim)
+        if len(fields) < need:
+            if len(fields) == 1 and need == 2:
+                raise InputError(
+                    f"{path}:{i + 1}: only one column, expected x,y (delimiter {_delim_name(delim)})"
+                )
+            raise InputError(
+                f"{path}:{i + 1}: {len(fields)} column(s), expected at least {need}"
+                f" (for {', '.join(names)})"
+            )
+        for c, nm in zip(cols, names):
+            v = _check_value(path, i + 1, fields[c])
+            if nm in ("x", "y") and abs(v) > MAX_COORD:
+                raise InputError(
+                    f"{path}:{i + 1}: coordinate {fields[c]} is beyond +-{MAX_COORD:g} mm"
+                )
+    return None
+
+
+def _delim_name(delim):
+    return {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}[delim]
+
+
+def _read_csv(path: Path, text: str) -> PointSet:
+    lines = text.splitlines()
+    first = None
+    for i, ln in enumerate(lines):
+        s = ln.strip()
+        if s and not s.startswith("#"):
+            first = i
+            break
+    if first is None:
+        raise InputError(f"{path}: empty file, no points")
+    fl = lines[first].strip()
+    if "," in fl:
+        delim = ","
+    elif ";" in fl:
+        delim = ";"
+    elif "\t" in fl:
+        delim = "\t"
+    else:
+        delim = None
+    fields = _split(fl, delim)
+    # a header has no numeric field among the first two; "1,abc" is bad data
+    header = not any(_is_number(f) for f in fields[:2])
+    cols = [0, 1]
+    names = ["x", "y"]
+    dwell_col = None
+    start = first
+    if header:
+        hdr = [f.strip().strip("\"'").strip().lower() for f in fields]
+        if len(hdr) == 1:
+            raise InputError(
+                f"{path}:{first + 1}: only one column ({fields[0]!r}), expected x,y"
+            )
+        xi = next((k for k, h in enumerate(hdr) if _X_NAME.match(h)), None)
+        yi = next((k for k, h in enumerate(hdr) if _Y_NAME.match(h)), None)
+        if xi is None or yi is None or xi == yi:
+            xi, yi = 0, 1
+        cols = [xi, yi]
+        dwell_col = next((k for k, h in enumerate(hdr) if h == "dwell" or h.startswith("dwell")), None)
+        if dwell_col is not None:
+            cols.append(dwell_col)
+            names.append("dwell")
+        start = first + 1
+    elif len(fields) == 1:
+        raise InputError(f"{path}:{first + 1}: only one column, expected x,y")
+
+    body = lines[start:]
+    if not any(ln.strip() and not ln.strip().startswith("#") for ln in body):
+        raise InputError(f"{path}: no points (only a header line)")
+
+    arr = None
+    try:
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            arr = np.loadtxt(
+                body,
+                delimiter=delim,
+                usecols=cols,
+                ndmin=2,
+                dtype=np.float64,
+                comments="#",
+            )
+    except (ValueError, IndexError, TypeError):
+        arr = None
+    if arr is not None and arr.shape[0] == 0:
+        raise InputError(f"{path}: no points")
+    if arr is None or not np.isfinite(arr).all() or (np.abs(arr[:, :2]) > MAX_COORD).any():
+        _csv_scan(path, lines, start, delim, cols, names)
+        raise InputError(f"{path}: cannot parse as CSV of x,y numbers")
+    xy = np.ascontiguousarray(arr[:, :2], dtype=np.float64)
+    dwell = np.ascontiguousarray(arr[:, 2], dtype=np.float64) if dwell_col is not None else None
+    meta = {"header": bool(header), "delimiter": delim or "whitespace", "columns": cols[:2]}
+    return PointSet(
+        xy=xy,
+        tool=np.zeros(len(xy), dtype=np.int64),
+        tools=_default_tools(),
+        dwell=dwell,
+        source=str(path),
+        fmt="csv",
+        meta=meta,
+    )
+
+
+# ---------------------------------------------------------------------------
+# TSPLIB
+# ---------------------------------------------------------------------------
+
+_TSP_HEADER_KEYS = {
+    "NAME",
+    "TYPE",
+    "COMMENT",
+    "DIMENSION",
+    "CAPACITY",
+    "EDGE_WEIGHT_TYPE",
+    "EDGE_WEIGHT_FORMAT",
+    "EDGE_DATA_FORMAT",
+    "NODE_COORD_TYPE",
+    "DISPLAY_DATA_TYPE",
+}
+
+
+def _read_tsplib(path: Path, text: str) -> PointSet:
+    lines = text.splitlines()
+    header: dict[str, tuple[str, int]] = {}
+    section_at = None
+    for i, ln in enumerate(lines):
+        s = ln.strip()
+        if not s:
+            continue
+        key = re.split(r"[\s:]", s, maxsplit=1)[0].upper()
+        if key == "NODE_COORD_SECTION":
+            section_at = i
+            break
+        if key == "EOF":
+            break
+        if key.endswith("_SECTION"):
+            if key in ("EDGE_WEIGHT_SECTION",) and "NODE_COORD_SECTION" not in text:
+                break
+            continue
+        if ":" in s:
+            k, _, v = s.partition(":")
+            k = k.strip().upper()
+        else:
+            parts = s.split(None, 1)
+            k, v = parts[0].upper(), (parts[1] if len(parts) > 1 else "")
+        if k in _TSP_HEADER_KEYS:
+            if k != "COMMENT":
+                header[k] = (v.strip(), i + 1)
+        elif re.match(r"^[-+]?[\d.]", s):
+            raise InputError(
+                f"{path}:{i + 1}: wrong TSPLIB header: coordinates before NODE_COORD_SECTION"
+            )
+        else:
+            raise InputError(f"{path}:{i + 1}: wrong TSPLIB header: unknown keyword {k!r}")
+
+    typ = header.get("TYPE")
+    if typ is not None and typ[0].upper() != "TSP":
+        raise InputError(f"{path}:{typ[1]}: wrong TSPLIB header: TYPE is {typ[0]!r}, expected TSP")
+    ewt = header.get("EDGE_WEIGHT_TYPE")
+    if ewt is None:
+        raise InputError(f"{path}: wrong TSPLIB header: no EDGE_WEIGHT_TYPE")
+    if ewt[0].upper() not in TSPLIB_2D_TYPES:
+        raise InputError(
+            f"{path}:{ewt[1]}: wrong TSPLIB header: EDGE_WEIGHT_TYPE {ewt[0]!r} has no 2-D"
+            f" coordinates (expected one of {', '.join(TSPLIB_2D_TYPES)})"
+        )
+    nct = header.get("NODE_COORD_TYPE")
+    if nct is not None and nct[0].upper() not in ("TWOD_COORDS",):
+        raise InputError(
+            f"{path}:{nct[1]}: wrong TSPLIB header: NODE_COORD_TYPE {nct[0]!r}, expected TWOD_COORDS"
+        )
+    dim = header.get("DIMENSION")
+    if dim is None:
+        raise InputError(f"{path}: wrong TSPLIB header: no DIMENSION")
+    try:
+        n = int(dim[0])
+        if n < 1:
+            raise ValueError
+    except ValueError:
+        raise InputError(
+            f"{path}:{dim[1]}: wrong TSPLIB header: DIMENSION {dim[0]!r} is not a positive integer"
+        ) from None
+    if section_at is None:
+        raise InputError(f"{path}: wrong TSPLIB file: no NODE_COORD_SECTION")
+
+    # node lines: from section_at+1 up to EOF / next keyword / end
+    start = section_at + 1
+    end = len(lines)
+    for i in range(start, len(lines)):
+        s = lines[i].strip()
+        if s and (s[0].isalpha() and not s[:3].lower() in ("nan", "inf")):
+            end = i
+            break
+    body = lines[start:end]
+    arr = None
+    try:
+        arr = np.loadtxt(body, ndmin=2, dtype=np.float64, usecols=(0, 1, 2))
+        if arr.shape[1] != 3:
+            arr = None
+    except (ValueError, IndexError, TypeError):
+        arr = None
+    if arr is None or not np.isfinite(arr).all() or (np.abs(arr[:, 1:]) > MAX_COORD).any():
+        for i in range(start, end):
+            s = lines[i].strip()
+            if not s:
+                continue
+            f = s.split()
+            if len(f) != 3:
+                raise InputError(
+                    f"{path}:{i + 1}: expected 'id x y' in NODE_COORD_SECTION, found {len(f)} field(s)"
+                )
+            for tok in f:
+                v = _check_value(path, i + 1, tok)
+            for tok in f[1:]:
+                if abs(float(tok)) > MAX_COORD:
+                    raise InputError(f"{path}:{i + 1}: coordinate {tok} is beyond +-{MAX_COORD:g}")
+            del v
+        if arr is None:
+            raise InputError(f"{path}: cannot parse NODE_COORD_SECTION")
+    if arr.shape[0] == 0:
+        raise InputError(f"{path}:{section_at + 1}: NODE_COORD_SECTION is empty")
+    if arr.shape[0] != n:
+        raise InputError(
+            f"{path}:{dim[1]}: wrong TSPLIB header: DIMENSION is {n} but NODE_COORD_SECTION"
+            f" has {arr.shape[0]} nodes"
+        )
+    xy = np.ascontiguousarray(arr[:, 1:3])
+    meta = {
+        "name": header.get("NAME", ("", 0))[0],
+        "edge_weight_type": ewt[0].upper(),
+        "dimension": n,
+    }
+    return PointSet(
+        xy=xy,
+        tool=np.zeros(n, dtype=np.int64),
+        tools=_default_tools(),
+        dwell=None,
+        source=str(path),
+        fmt="tsplib",
+        meta=meta,
+    )
+
+
+# ---------------------------------------------------------------------------
+# entry point
+# ---------------------------------------------------------------------------
+
+
+def _finite_positive(name: str, v) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {v!r}") from None
+    if not math.isfinite(f) or f <= 0:
+        raise InputError(f"{name} must be a finite number > 0, got {v!r}")
+    return f
+
+
+def read_points(
+    path,
+    *,
+    fmt=None,
+    scale=None,
+    fit=None,
+    units=None,
+    number_format=None,
+    zeros=None,
+) -> PointSet:
+    """Read a point set from a CSV, TSPLIB or Excellon file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (gzip-compressed files are accepted too).
+    fmt : {None, "csv", "tsplib", "excellon"}
+        Format; None detects it from the content (and the extension).
+    scale : float, optional
+        Multiply every coordinate by this factor (e.g. TSPLIB units to mm).
+    fit : float, optional
+        Width in mm: shift the minimum corner to (0, 0) and scale so that the
+        larger side of the bounding box spans ``fit`` mm.  Not with ``scale``.
+    units : {None, "mm", "inch"}
+        Excellon only: units for files that do not state them.
+    number_format : tuple of int or str, optional
+        Excellon only: ``(integer_digits, decimal_digits)`` or ``"2.5"``.
+    zeros : {None, "leading", "trailing"}
+        Excellon only: which zeros the file suppresses.
+
+    Returns
+    -------
+    PointSet
+        Coordinates in mm.
+
+    Raises
+    ------
+    InputError
+        For every kind of bad input, with one line naming the file, the line
+        number where relevant, and the problem.
+    """
+    p = Path(os.fspath(path))
+    if fmt is not None and fmt not in FORMATS:
+        raise InputError(f"unknown input format {fmt!r} (expected one of {', '.join(FORMATS)})")
+    if scale is not None and fit is not None:
+        raise InputError("give either a scale factor or a fit width, not both")
+    if scale is not None:
+        scale = _finite_positive("scale", scale)
+    if fit is not None:
+        fit = _finite_positive("fit width", fit)
+    data = _read_bytes(p)
+    if fmt is None:
+        if not data.strip():
+            raise InputError(f"{p}: empty file, no points")
+        probe = _decode(p, data[:65536], strict=False) if b"\x00" not in data[:65536] else None
+        if probe is None:
+            _decode(p, data)  # raises on the NUL byte
+        fmt = detect_format(p, probe)
+    if fmt == "excellon":
+        from coverplan.io.excellon import read_excellon_text
+
+        text = _decode(p, data, strict=False)
+        ps = read_excellon_text(p, text, units=units, number_format=number_format, zeros=zeros)
+    else:
+        if units is not None or number_format is not None or zeros is not None:
+            raise InputError(f"{p}: units, number format and zeros apply to Excellon files only")
+        text = _decode(p, data)
+        ps = _read_tsplib(p, text) if fmt == "tsplib" else _read_csv(p, text)
+    if len(ps) == 0:
+        raise InputError(f"{p}: no points")
+    if scale is not None:
+        ps.xy = ps.xy * scale
+        ps.meta["scale"] = scale
+    elif fit is not None:
+        lo = ps.xy.min(axis=0)
+        side = float((ps.xy.max(axis=0) - lo).max())
+        factor = fit / side if side > 0 else 1.0
+        ps.xy = (ps.xy - lo) * factor
+        ps.meta["fit"] = fit
+        ps.meta["scale"] = factor
+        ps.meta["offset"] = [float(-lo[0]), float(-lo[1])]
+    if scale is not None or fit is not None:
+        if not np.isfinite(ps.xy).all() or (np.abs(ps.xy) > MAX_COORD).any():
+            raise InputError(f"{p}: scaled coordinates exceed +-{MAX_COORD:g} mm")
+    ps.xy = np.ascontiguousarray(ps.xy, dtype=np.float64)
+    return ps
+
+
+# ---------------------------------------------------------------------------
+# writing
+# ---------------------------------------------------------------------------
+
+
+def atomic_write(path, data, *, force: bool = True) -> None:
+    """Write ``data`` to ``path`` atomically.
+
+    The data goes to a temporary file in the same directory, which is flushed,
+    synced and renamed over ``path`` with :func:`os.replace`.  On any failure
+    the temporary file is removed and an existing ``path`` is left intact.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Target file.
+    data : str or bytes
+        Content (str is written as UTF-8).
+    force : bool
+        Overwrite an existing file (default).  If False and ``path`` exists,
+        raise :class:`InputError`.
+
+    Raises
+    ------
+    InputError
+        If the file exists and ``force`` is False, or the directory is missing
+        or not writable, or ``path`` is a directory.
+    """
+    p = Path(os.fspath(path))
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    elif not isinstance(data, (bytes, bytearray, memoryview)):
+        raise TypeError("data must be str or bytes")
+    if p.is_dir():
+        raise InputError(f"cannot write {p}: it is a directory")
+    if not force and (p.exists() or p.is_symlink()):
+        raise InputError(f"{p} already exists; refusing to overwrite it")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        raise InputError(f"cannot write {p}: directory {parent} does not exist")
+    if not parent.is_dir():
+        raise InputError(f"cannot write {p}: {parent} is not a directory")
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{p.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except BaseException:
+            raise
+        try:
+            mode = os.stat(p).st_mode & 0o7777 if p.exists() else (0o666 & ~_umask())
+            os.chmod(tmp, mode)
+        except OSError:
+            pass
+        os.replace(tmp, p)
+        tmp = None
+    except InputError:
+        raise
+    except PermissionError:
+        raise InputError(f"cannot write {p}: permission denied") from None
+    except OSError as e:
+        raise InputError(f"cannot write {p}: {e.strerror or e}") from None
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+
+
+def _umask() -> int:
+    m = os.umask(0o022)
+    os.umask(m)
+    return m
+
+
+def write_points_csv(path, xy) -> None:
+    """Write points as CSV: a ``x,y`` header and one ``x,y`` line per point.
+
+    Floats are written with :func:`repr`, so reading the file back gives the
+    exact same values.  The file is written atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Target file.
+    xy : array_like
+        ``(N, 2)`` coordinates.
+    """
+    a = np.asarray(xy, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != 2:
+        raise ValueError(f"xy must have shape (N, 2), got {a.shape}")
+    rows = a.tolist()
+    body = "\n".join(f"{x!r},{y!r}" for x, y in rows)
+    atomic_write(path, "x,y\n" + body + ("\n" if rows else ""))
