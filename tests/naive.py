@@ -1,0 +1,151 @@
+"""Slow, direct transcriptions used as test oracles (plain Python, O(n^2)).
+
+These follow the paper's pseudocode line by line, with the conventions of
+:mod:`coverplan.split.greedy` where the pseudocode is open (half-open bands,
+left = x < u_div, ties by (x, y, index)).  They share nothing with the fast
+code except :func:`coverplan.machine.quantise`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from coverplan.machine import SCALE, quantise
+
+
+def algorithm1(points, delta: float, s_min: float, offset: float = 0.0):
+    """Algorithm 1 of the paper.  Returns (pairs, left singles, right singles)
+    as sets: pairs of (left index, right index) and sets of indices."""
+    q = quantise(np.asarray(points, dtype=float).reshape(-1, 2))
+    n = len(q)
+    pts = [(int(q[i, 0]), int(q[i, 1]), i) for i in range(n)]
+    pairs, lefts, rights = set(), set(), set()
+    if n == 0:
+        return pairs, lefts, rights
+    W = max(int(round(2 * delta * SCALE)), 1)
+    gap = int(round((s_min - 2 * delta) * SCALE))
+    smin = int(round(s_min * SCALE))
+    o = int(round(offset * SCALE))
+    pts.sort(key=lambda p: p[1])  # ysort
+    y_min = min(p[1] for p in pts) - o
+    y_max = max(p[1] for p in pts)
+    numbands = (y_max - y_min) // W + 1  # half-open bands cover [y_min, y_max]
+    for i in range(numbands):
+        band = [p for p in pts if y_min + i * W <= p[1] < y_min + (i + 1) * W]
+        if not band:
+            continue
+        band.sort(key=lambda p: (p[0], p[1], p[2]))  # xsort
+        xs = [p[0] for p in band]
+        m = len(xs)
+        if m % 2:
+            u_div2 = 2 * xs[m // 2]
+        else:
+            u_div2 = xs[m // 2 - 1] + xs[m // 2]  # twice the median
+        u_min, u_max = xs[0], xs[-1]
+        if u_div2 - 2 * u_min < 2 * smin:
+            u_div2 = 2 * (u_min + smin)
+        left = [p for p in band if 2 * p[0] < u_div2 and p[0] >= u_min]
+        right = [p for p in band if 2 * p[0] >= u_div2 and p[0] <= u_max]
+        taken = set()
+        for pl in left:
+            best = None
+            for pr in right:
+                if pr[2] in taken:
+                    continue
+                if abs(pr[0] - pl[0]) >= gap and abs(pr[1] - pl[1]) <= W:
+                    key = (pr[0], pr[1], pr[2])
+                    if best is None or key < best:
+                        best = key
+            if best is not None:
+                taken.add(best[2])
+                pairs.add((pl[2], best[2]))
+            else:
+                lefts.add(pl[2])
+        for pr in right:
+            if pr[2] not in taken:
+                rights.add(pr[2])
+    return pairs, lefts, rights
+
+
+def point_greedy(points, delta: float, s_min: float):
+    """Per-point greedy: set of (left, right) pairs."""
+    q = quantise(np.asarray(points, dtype=float).reshape(-1, 2))
+    n = len(q)
+    W = int(round(2 * delta * SCALE))
+    gap = int(round((s_min - 2 * delta) * SCALE))
+    key = sorted(range(n), key=lambda i: (q[i, 0], q[i, 1], i))
+    rank = {p: r for r, p in enumerate(key)}
+    done = set()
+    pairs = set()
+    for p in key:
+        if p in done:
+            continue
+        best = None
+        for c in key:
+            if c in done or rank[c] <= rank[p]:
+                continue
+            if q[c, 0] - q[p, 0] >= gap and abs(int(q[c, 1]) - int(q[p, 1])) <= W:
+                best = c
+                break  # key order = least (x, y, index)
+        if best is not None:
+            done.update((p, best))
+            pairs.add((p, best))
+        else:
+            done.add(p)
+    return pairs
+
+
+def compatibility_graph(points, delta: float, s_min: float):
+    """networkx graph of all compatible pairs (quantised, as the machine)."""
+    import networkx as nx
+
+    q = quantise(np.asarray(points, dtype=float).reshape(-1, 2))
+    n = len(q)
+    W = int(round(2 * delta * SCALE))
+    gap = int(round((s_min - 2 * delta) * SCALE))
+    G = nx.Graph()
+    G.add_nodes_from(range(n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            if abs(int(q[i, 0]) - int(q[j, 0])) >= gap and abs(int(q[i, 1]) - int(q[j, 1])) <= W:
+                G.add_edge(i, j)
+    return G
+
+
+def valid_split(tuples, points, robots: int, delta: float, s_min: float,
+                y_rule: str = "range", tol: float = 1e-6) -> str | None:
+    """Independent validity check on the float coordinates.
+
+    Returns None when valid, else a message.  Checks: shape, every point
+    exactly once, no empty tuple, and per tuple: busy heads at slots a < b have
+    ``x_b - x_a >= (b - a) * (s_min - 2*delta)`` (room for idle heads between),
+    y range <= 2*delta (or Eq. 6 with ``y_rule="mean"``).
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    t = np.asarray(tuples)
+    n = len(pts)
+    if t.ndim != 2 or t.shape[1] != robots:
+        return f"tuples shape {t.shape}, expected (T, {robots})"
+    if t.dtype != np.int64:
+        return f"tuples dtype {t.dtype}"
+    flat = t[t >= 0]
+    if np.any(t < -1):
+        return "entries below -1"
+    if flat.size != n or (n and not np.array_equal(np.sort(flat), np.arange(n))):
+        return "points not used exactly once"
+    gap = s_min - 2 * delta
+    for row in t:
+        slots = [r for r in range(robots) if row[r] >= 0]
+        if not slots:
+            return "empty tuple"
+        for a, b in zip(slots, slots[1:]):
+            if pts[row[b], 0] - pts[row[a], 0] < (b - a) * gap - tol:
+                return f"x rule broken in {row.tolist()}"
+        ys = [pts[row[r], 1] for r in slots]
+        if max(ys) - min(ys) > 2 * delta + tol:
+            return f"y range broken in {row.tolist()}"
+        if y_rule == "mean":
+            m = sum(ys) / len(ys)
+            if max(abs(v - m) for v in ys) > delta + tol:
+                return f"Eq. 6 broken in {row.tolist()}"
+    return None
