@@ -1,0 +1,126 @@
+"""Splitting: group the points into tuples that the K heads process together.
+
+:func:`split` is the façade; the strategies are also callable directly:
+
+* K = 1: every point is its own 1-tuple (``method="single"``).
+* K = 2: ``"greedy"`` — Algorithm 1 (:func:`coverplan.split.greedy.band_greedy`);
+  ``"exact"`` — maximum matching (:mod:`coverplan.split.matching`);
+  ``"best"`` (default) — the best greedy variant, then the exact matching
+  started from it within the time limit, never fewer pairs than the greedy.
+* K > 2: ``"greedy"`` — :func:`coverplan.split.ktuple.ktuple_greedy`;
+  ``"best"`` (default) — :func:`coverplan.split.ktuple.ktuple_best`.
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+
+import numpy as np
+
+from coverplan.machine import InputError, Machine
+from coverplan.split._types import Split
+from coverplan.split.greedy import as_points, band_greedy, best_greedy, point_greedy
+from coverplan.split.ktuple import ktuple_best, ktuple_greedy
+
+__all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy",
+           "ktuple_greedy", "ktuple_best"]
+
+METHODS = ("greedy", "exact", "best")
+
+
+def _exact():
+    try:
+        from coverplan.split.matching import exact_split
+    except ImportError as e:  # the module is written separately
+        raise NotImplementedError(
+            f"exact splitting needs coverplan.split.matching.exact_split, which is not available ({e})"
+        ) from None
+    return exact_split
+
+
+def _call_exact(exact_split, pts, machine, **kw):
+    """Call ``exact_split`` with the keyword arguments it accepts."""
+    try:
+        params = inspect.signature(exact_split).parameters
+        if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+            kw = {k: v for k, v in kw.items() if k in params}
+    except (TypeError, ValueError):
+        pass
+    return exact_split(pts, machine, **kw)
+
+
+def split(points, machine: Machine, method: str = "best", *, seed: int = 0,
+          time_limit: float | None = None, progress=None) -> Split:
+    """Split points into tuples of at most K points, one per head.
+
+    Parameters
+    ----------
+    points
+        (N, 2) coordinates in mm, finite.
+    machine
+        The machine (K = ``machine.robots``).
+    method
+        ``"greedy"``, ``"exact"`` (K = 2 only) or ``"best"``.
+    seed
+        Passed to randomised strategies (the greedy ones are deterministic).
+    time_limit
+        Seconds for the whole split (``"best"``: the exact stage gets what is
+        left after the greedy); None for no limit.
+    progress
+        Optional callback passed on to the exact stage.
+
+    Returns
+    -------
+    Split
+        (T, K) int64 tuples, -1 for an idle head, heads left to right, every
+        point exactly once.
+
+    Raises
+    ------
+    InputError
+        Bad points, unknown method, or ``"exact"`` with K != 2.
+    NotImplementedError
+        ``"exact"`` when the matching module is not available.
+    """
+    t0 = time.perf_counter()
+    if method not in METHODS:
+        raise InputError(f"split method must be one of {METHODS}, got {method!r}")
+    pts = as_points(points)
+    K = machine.robots
+    n = pts.shape[0]
+    if K != 2 and method == "exact":
+        raise InputError(f"exact splitting is for K = 2 only (machine has K = {K})")
+    if n == 0:
+        return Split(np.zeros((0, K), np.int64), "single" if K == 1 else method)
+    if K == 1:
+        return Split(np.arange(n, dtype=np.int64).reshape(n, 1), "single")
+    if K > 2:
+        s = ktuple_greedy(pts, machine) if method == "greedy" else ktuple_best(pts, machine)
+        s.info = dict(s.info, seconds=time.perf_counter() - t0)
+        return s
+    # K == 2
+    if method == "greedy":
+        s = band_greedy(pts, machine)
+        s.info = dict(s.info, seconds=time.perf_counter() - t0)
+        return s
+    if method == "exact":
+        exact_split = _exact()
+        return _call_exact(exact_split, pts, machine, seed=seed, time_limit=time_limit, progress=progress)
+    # best
+    g = best_greedy(pts, machine)
+    try:
+        exact_split = _exact()
+    except NotImplementedError:
+        g.info = dict(g.info, seconds=time.perf_counter() - t0, exact="unavailable")
+        return g
+    left = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
+    if left is not None and left <= 0:
+        g.info = dict(g.info, exact="no time left")
+        return g
+    e = _call_exact(exact_split, pts, machine, initial=g, seed=seed, time_limit=left, progress=progress)
+    if e.pairs >= g.pairs:
+        e.info = dict(e.info, greedy_pairs=g.pairs)
+        return e
+    g.info = dict(g.info, exact_pairs=e.pairs)
+    return g
