@@ -1,0 +1,271 @@
+"""The ``coverplan`` command: plan, verify, demo, tsp.
+
+A thin layer over :func:`coverplan.plan` and :mod:`coverplan.io`; progress
+bars and printing live here only.  Bad input prints one line
+``coverplan: error: ...`` on stderr and exits with code 2; nothing is
+written unless the whole run succeeded, and every file is written atomically.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from contextlib import contextmanager
+from importlib import resources
+from pathlib import Path
+
+import click
+
+from .machine import InputError, Machine
+
+EXIT_BAD_INPUT = 2
+DEMO_WIDTH_MM = 450.0
+
+
+def _err_console():
+    from rich.console import Console
+
+    return Console(stderr=True, highlight=False)
+
+
+@contextmanager
+def _progress(quiet: bool):
+    """Yield a ``progress(stage, fraction)`` callback that drives a rich display on stderr."""
+    if quiet:
+        yield None
+        return
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    prog = Progress(SpinnerColumn(), TextColumn("{task.description:<10}"), BarColumn(),
+                    TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(),
+                    console=_err_console(), transient=False)
+    tasks: dict[str, int] = {}
+
+    def cb(stage: str, fraction: float) -> None:
+        if stage not in tasks:
+            tasks[stage] = prog.add_task(stage, total=1.0)
+        prog.update(tasks[stage], completed=max(0.0, min(1.0, float(fraction))))
+
+    with prog:
+        yield cb
+
+
+def _fail(msg: str, code: int = EXIT_BAD_INPUT):
+    click.echo(f"coverplan: error: {msg}", err=True)
+    sys.exit(code)
+
+
+class _Group(click.Group):
+    """Turns InputError into one line and exit 2, anything unexpected into one line and exit 1."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except InputError as e:
+            _fail(str(e))
+        except KeyboardInterrupt:
+            click.echo("coverplan: interrupted", err=True)
+            sys.exit(130)
+        except (click.exceptions.Exit, click.ClickException, click.exceptions.Abort, SystemExit):
+            raise
+        except Exception as e:  # noqa: BLE001 - never a traceback for the user
+            click.echo(f"coverplan: internal error: {type(e).__name__}: {e}", err=True)
+            sys.exit(1)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="coverplan")
+def main():
+    """Plan multi-head drilling: split points among K heads, order them, verify."""
+
+
+def _read_options(f):
+    f = click.option("--scale", type=float, default=None, help="Multiply input coordinates by this (e.g. TSPLIB units to mm).")(f)
+    f = click.option("--fit", "fit", type=float, default=None, metavar="WIDTH_MM",
+                     help="Shift to the origin and scale so the larger side spans WIDTH_MM.")(f)
+    f = click.option("--format", "fmt", type=click.Choice(["csv", "tsplib", "excellon"]), default=None,
+                     help="Input format (default: detected from the content).")(f)
+    return f
+
+
+def _machine_options(f):
+    f = click.option("--robots", "-k", type=int, default=2, show_default=True, help="Number of heads K (>= 1).")(f)
+    f = click.option("--delta", type=float, default=8.0, show_default=True, help="Half the footprint side Δ, mm (> 0).")(f)
+    f = click.option("--s-min", "s_min", type=float, default=96.0, show_default=True, help="Least head spacing s_min, mm (>= 0).")(f)
+    f = click.option("--y-rule", type=click.Choice(["range", "mean"]), default="range", show_default=True,
+                     help="Tuple y rule: the contract's range <= 2Δ, or the paper's Eq. 6 mean rule (stricter).")(f)
+    return f
+
+
+def _check_target(path: Path | None, force: bool, what: str) -> None:
+    if path is None:
+        return
+    if path.exists() and not force:
+        raise InputError(f"{path}: the {what} exists already; use --force to overwrite it")
+    if path.exists() and path.is_dir():
+        raise InputError(f"{path}: is a directory, expected a file name for the {what}")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{path}: the folder {parent} does not exist")
+
+
+def _summary(plan, title: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    m = plan.metrics
+    t = Table(title=title, show_header=False, title_justify="left")
+    t.add_column("", style="bold")
+    t.add_column("", justify="right")
+    t.add_row("points", f"{plan.n_points}")
+    t.add_row("heads K", f"{plan.machine.robots}  (Δ = {plan.machine.delta:g} mm, s_min = {plan.machine.s_min:g} mm)")
+    t.add_row("steps", f"{plan.n_steps}")
+    if plan.split:
+        sp = plan.split
+        full_name = "pairs" if plan.machine.robots == 2 else "full tuples"
+        t.add_row("split", f"{sp.get('method')}: {sp.get('pairs', sp.get('full'))} {full_name}, "
+                  f"{sp.get('singletons')} singletons"
+                  + (f", bound {sp['upper_bound']}" if sp.get("upper_bound") is not None else "")
+                  + (" (certified optimal)" if sp.get("certified") else ""))
+    t.add_row("travel", f"{m['travel']:.3f} mm")
+    if m.get("single_robot_travel") is not None:
+        t.add_row("single-head travel", f"{m['single_robot_travel']:.3f} mm")
+        t.add_row("travel ratio K/1", f"{m['travel'] / m['single_robot_travel']:.3f}" if m["single_robot_travel"] else "-")
+        t.add_row(f"gain (Eq. 5, w = {m.get('weight', 0.5):g})", "∞" if m.get("gain") is None else f"{m['gain']:.3f}")
+    t.add_row("seconds", ", ".join(f"{k} {v:.2f}" for k, v in plan.timings.items()))
+    Console().print(t)
+
+
+def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight, quiet, input_meta):
+    from .pipeline import plan as make_plan
+
+    with _progress(quiet) as cb:
+        return make_plan(points_set.xy, machine, split=split, seed=seed, time_limit=time_limit,
+                         baseline=baseline, weight=weight, progress=cb, input_meta=input_meta)
+
+
+@main.command("plan")
+@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.option("-o", "--output", type=click.Path(path_type=Path), required=True, help="Plan JSON to write.")
+@_machine_options
+@_read_options
+@click.option("--split", "split", type=click.Choice(["best", "greedy", "exact"]), default="best", show_default=True,
+              help="Splitting strategy (exact: K = 2 only).")
+@click.option("--baseline/--no-baseline", default=False, help="Also plan a single head and report the gain (Eq. 5).")
+@click.option("--weight", "-w", type=float, default=0.5, show_default=True, help="w of Eq. 5, in [0, 1].")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--time-limit", type=float, default=None, help="Seconds for the whole run (default: no limit).")
+@click.option("--plot", type=click.Path(path_type=Path), default=None, help="Also draw the plan (.png, .svg, .pdf).")
+@click.option("--force", is_flag=True, help="Overwrite existing output files.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
+def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, split, baseline, weight, seed,
+             time_limit, plot, force, quiet):
+    """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
+    from .io import read_points
+
+    machine = Machine(robots, delta, s_min, y_rule)
+    if time_limit is not None and not time_limit > 0:
+        raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
+    if not 0 <= weight <= 1:
+        raise InputError(f"--weight must be in [0, 1], got {weight}")
+    _check_target(output, force, "plan file")
+    _check_target(plot, force, "plot file")
+    t0 = time.perf_counter()
+    ps = read_points(input_path, fmt=fmt, scale=scale, fit=fit)
+    meta = {"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit}
+    meta.update({k: v for k, v in (ps.meta or {}).items() if isinstance(v, (int, float, str, bool))})
+    read_s = time.perf_counter() - t0
+    p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline, weight=weight,
+                  quiet=quiet, input_meta=meta)
+    p.timings = {"read": read_s, **p.timings}
+    p.to_json(output, force=force)
+    if plot is not None:
+        from .plotting import plot_plan, save_figure
+
+        save_figure(plot_plan(ps.xy, p), plot)
+    if not quiet:
+        _summary(p, f"coverplan plan {input_path}")
+        click.echo(f"wrote {output}" + (f", {plot}" if plot else ""), err=True)
+
+
+@main.command("verify")
+@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.argument("plan_path", metavar="PLAN.json", type=click.Path(path_type=Path))
+@_read_options
+def verify_cmd(input_path, plan_path, scale, fit, fmt):
+    """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
+
+    The input is read as the plan says it was read (its recorded --scale /
+    --fit) unless given here.
+    """
+    import json
+
+    from .io import read_points
+    from .plan import Plan, check_plan
+
+    p = Plan.from_json(plan_path)
+    inp = p.input or {}
+    if scale is None and fit is None:
+        scale, fit = inp.get("scale"), inp.get("fit")
+    ps = read_points(input_path, fmt=fmt or inp.get("format"), scale=scale, fit=fit)
+    problems = check_plan(ps.xy, json.loads(Path(plan_path).read_text()))
+    if problems:
+        for msg in problems[:20]:
+            click.echo(f"FAIL: {msg}")
+        sys.exit(1)
+    click.echo(f"ok robots={p.machine.robots} points={p.n_points} steps={p.n_steps} travel={p.travel:.6f}")
+
+
+@main.command("demo")
+@click.option("--out", type=click.Path(path_type=Path), default=Path("coverplan-demo"), show_default=True,
+              help="Folder for points.csv, plan.json and plan.png.")
+@click.option("--robots", "-k", type=int, default=2, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--time-limit", type=float, default=None, help="Seconds for the whole run.")
+@click.option("--quiet", "-q", is_flag=True)
+def demo_cmd(out, robots, seed, time_limit, quiet):
+    """Plan TSPLIB pcb3038 (a real drilled board, shipped in the package) on a 450 mm panel."""
+    from .io import read_points, write_points_csv
+    from .plotting import plot_plan, save_figure
+
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    src = resources.files("coverplan") / "data" / "pcb3038.tsp"
+    with resources.as_file(src) as path:
+        t0 = time.perf_counter()
+        ps = read_points(path, fit=DEMO_WIDTH_MM)
+        read_s = time.perf_counter() - t0
+    machine = Machine(robots=robots)
+    p = _run_plan(ps, machine, split="best", seed=seed, time_limit=time_limit, baseline=True, weight=0.5,
+                  quiet=quiet, input_meta={"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038",
+                                           "fit": None, "scale": None})
+    p.timings = {"read": read_s, **p.timings}
+    write_points_csv(out / "points.csv", ps.xy)
+    p.to_json(out / "plan.json")
+    save_figure(plot_plan(ps.xy, p, title=None), out / "plan.png")
+    if not quiet:
+        _summary(p, f"coverplan demo: TSPLIB pcb3038 on a {DEMO_WIDTH_MM:g} mm panel")
+    click.echo(f"wrote {out / 'points.csv'}, {out / 'plan.json'}, {out / 'plan.png'}")
+
+
+@main.command("tsp")
+@click.argument("instance", type=click.Path(path_type=Path))
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None, help="TSPLIB tour file to write.")
+@click.option("--time-limit", type=float, default=None, help="Seconds (wall).")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--force", is_flag=True, help="Overwrite an existing tour file.")
+@click.option("--quiet", "-q", is_flag=True)
+def tsp_cmd(instance, output, time_limit, seed, force, quiet):
+    """Solve a TSPLIB instance (MAX_2D, MAX_kD, EUC_2D, ...) in the Chebyshev metric."""
+    from .tsp.tsplib import run_tsp_command
+
+    if time_limit is not None and not time_limit > 0:
+        raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
+    _check_target(output, force, "tour file")
+    r = run_tsp_command(instance, output=output, time_limit=time_limit, seed=seed, quiet=quiet)
+    click.echo(f"{r['name']}: nodes={r['nodes']} length={r['length']:.6g} seconds={r['seconds']:.2f}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,117 @@
+"""Ordering: a tour through the tuples, then the partial tuples inserted.
+
+``order_tuples`` is the paper's Section V (and VI-B for K heads):
+
+1. a TSP over the full tuples in the 2K-dimensional Chebyshev metric
+   (Eq. 4 / Eq. 7), solved by :func:`coverplan.tsp.solve`;
+2. cheapest insertion of the partial tuples (singletons for K = 2), with
+   their idle heads at the nearest feasible position (:mod:`.insert`);
+3. the idle heads re-placed given both neighbours (:func:`.idle._smooth_idle`)
+   and, with ``polish``, the TSP engine's local search over the whole
+   sequence (every tuple's positions are feasible on their own, so any order
+   of them is a valid plan).
+
+When partial tuples outnumber full ones (narrow boards where most points
+have no partner) inserting them one by one into a short tour is the wrong
+tool: then all tuples go into the TSP at once, idle heads packed beside
+their busy ones, and step 3 places them.  ``strategy`` forces either.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..plan import closed_travel
+from ..tsp import solve
+from .idle import _smooth_idle, tuple_positions
+from .insert import cheapest_insertion
+
+STRATEGIES = ("auto", "insert", "tsp")
+
+
+def order_tuples(points: np.ndarray, tuples: np.ndarray, gap: float, window: float, *,
+                 seed: int = 0, time_limit: float | None = None, strategy: str = "auto",
+                 polish: bool = True, progress=None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Order the tuples of a split into a closed tour.
+
+    Parameters
+    ----------
+    points
+        (N, 2) float64 mm.
+    tuples
+        (T, K) int64 from a split, -1 for an idle head.
+    gap, window
+        The machine's ``s_min - 2*delta`` and ``2*delta``.
+    seed, time_limit
+        Passed to the TSP engine; ``time_limit`` (s) bounds this whole stage.
+    strategy
+        ``"auto"``, ``"insert"`` (TSP over full tuples + cheapest insertion)
+        or ``"tsp"`` (all tuples in one TSP).
+    polish
+        Run the TSP engine's local search over the final sequence.
+
+    Returns
+    -------
+    steps (T, K) int64, positions (T, 2K) float64, info dict with the tour
+    length after each stage and the seconds each took.
+    """
+    if strategy not in STRATEGIES:
+        raise ValueError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
+    t0 = time.perf_counter()
+    deadline = None if time_limit is None else t0 + time_limit
+    tuples = np.asarray(tuples, dtype=np.int64)
+    t, k = tuples.shape
+    info: dict = {}
+    if t == 0:
+        return tuples.copy(), np.zeros((0, 2 * k)), info
+    busy = tuples >= 0
+    pos = tuple_positions(points, tuples, gap, window)
+    full = np.flatnonzero(busy.all(axis=1))
+    partial = np.flatnonzero(~busy.all(axis=1))
+    if strategy == "auto":
+        strategy = "insert" if full.size >= max(1, partial.size) else "tsp"
+    info["strategy"] = strategy
+
+    def remaining(share: float) -> float | None:
+        if deadline is None:
+            return None
+        return max(0.0, (deadline - time.perf_counter()) * share)
+
+    if strategy == "insert" and full.size:
+        tour = solve(pos[full], time_limit=remaining(0.8 if polish else 1.0), seed=seed,
+                     progress=progress)
+        seq = full[tour.order]
+        info["tour_full"] = float(tour.length)
+        info["seconds_tsp"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        if partial.size:
+            # spatial order of insertion: by y, then x of the first busy head
+            first = np.argmax(busy[partial], axis=1)
+            px = pos[partial, 2 * first]
+            py = pos[partial, 2 * first + 1]
+            partial = partial[np.lexsort((px, py))]
+            seq = cheapest_insertion(pos, busy, seq, partial, gap, window)
+        info["seconds_insert"] = time.perf_counter() - t1
+    else:
+        tour = solve(pos, time_limit=remaining(0.8 if polish else 1.0), seed=seed, progress=progress)
+        seq = tour.order.astype(np.int64)
+        info["seconds_tsp"] = time.perf_counter() - t0
+    _smooth_idle(seq, pos, busy, float(gap), float(window), 2)
+    info["tour_inserted"] = closed_travel(pos[seq])
+    if polish and seq.size > 3:
+        t2 = time.perf_counter()
+        tl = remaining(1.0)
+        if tl is None or tl > 0.05:
+            polished = solve(pos, time_limit=tl, seed=seed, start=seq, progress=progress)
+            if polished.length < info["tour_inserted"]:
+                seq = polished.order.astype(np.int64)
+                _smooth_idle(seq, pos, busy, float(gap), float(window), 2)
+        info["seconds_polish"] = time.perf_counter() - t2
+    # start the closed tour at the step nearest the plate's lower-left corner
+    first_busy = np.argmax(busy[seq], axis=1)
+    key = pos[seq, 2 * first_busy] + pos[seq, 2 * first_busy + 1]
+    seq = np.roll(seq, -int(np.argmin(key)))
+    info["tour_final"] = closed_travel(pos[seq])
+    return tuples[seq], pos[seq], info

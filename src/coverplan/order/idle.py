@@ -1,0 +1,184 @@
+"""Placing idle heads: the nearest position that keeps every constraint.
+
+A partial tuple fixes the busy heads at their points; each idle head may sit
+anywhere that keeps ``x[r+1] - x[r] >= gap`` for all neighbours and the y
+range of all heads within ``window``.  :func:`_place_idle` moves the idle
+heads from *desired* positions (typically where they were at the previous
+step) to a feasible position close to them, in O(K):
+
+* y: all heads must lie in one window ``[L, L + window]`` that holds the busy
+  heads, so ``L`` lies in ``[max busy y - window, min busy y]``; ``L`` is the
+  best of five candidates for the largest move of an idle head, and each idle
+  y is clamped into the window;
+* x: each idle head is clamped between the bounds its nearest busy
+  neighbours leave (``x_a + (r - a) * gap`` and ``x_b - (b - r) * gap``), then a
+  left-to-right pass restores the spacing between neighbouring idle heads.
+
+Positions are real-valued (mm); busy heads stay exactly at their points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _cheb(a, b):
+    """Chebyshev distance between two rows."""
+    d = 0.0
+    for i in range(a.shape[0]):
+        v = abs(a[i] - b[i])
+        if v > d:
+            d = v
+    return d
+
+
+@njit(cache=True)
+def _ycost(L, w, desired, busy):
+    c = 0.0
+    for r in range(busy.shape[0]):
+        if not busy[r]:
+            d = desired[2 * r + 1]
+            if d < L:
+                v = L - d
+            elif d > L + w:
+                v = d - L - w
+            else:
+                v = 0.0
+            if v > c:
+                c = v
+    return c
+
+
+@njit(cache=True)
+def _place_idle(out, busy, desired, gap, window):
+    """Write feasible idle-head positions into ``out`` (2K,), busy entries kept."""
+    k = busy.shape[0]
+    bmin = np.inf
+    bmax = -np.inf
+    dmin = np.inf
+    dmax = -np.inf
+    n_idle = 0
+    for r in range(k):
+        if busy[r]:
+            y = out[2 * r + 1]
+            bmin = min(bmin, y)
+            bmax = max(bmax, y)
+        else:
+            n_idle += 1
+            y = desired[2 * r + 1]
+            dmin = min(dmin, y)
+            dmax = max(dmax, y)
+    if n_idle == 0:
+        return
+    lo_l = bmax - window
+    hi_l = bmin
+    if lo_l > hi_l:  # busy heads already at the limit (quantisation): pin the window
+        lo_l = hi_l
+    best_l = lo_l
+    best_c = _ycost(lo_l, window, desired, busy)
+    for c in (hi_l, dmin, dmax - window, 0.5 * (dmin + dmax - window)):
+        cl = min(max(c, lo_l), hi_l)
+        cc = _ycost(cl, window, desired, busy)
+        if cc < best_c:
+            best_c = cc
+            best_l = cl
+    for r in range(k):
+        if not busy[r]:
+            out[2 * r + 1] = min(max(desired[2 * r + 1], best_l), best_l + window)
+    for r in range(k):
+        if busy[r]:
+            continue
+        lo = -np.inf
+        hi = np.inf
+        for a in range(r - 1, -1, -1):
+            if busy[a]:
+                lo = out[2 * a] + (r - a) * gap
+                break
+        for b in range(r + 1, k):
+            if busy[b]:
+                hi = out[2 * b] - (b - r) * gap
+                break
+        out[2 * r] = min(max(desired[2 * r], lo), hi)
+    for r in range(1, k):
+        if not busy[r] and out[2 * r] < out[2 * r - 2] + gap:
+            out[2 * r] = out[2 * r - 2] + gap
+
+
+@njit(cache=True)
+def _nominal_positions(pos, busy, gap, window):
+    """Idle heads packed next to their nearest busy head (for tuples with no neighbours yet)."""
+    k = busy.shape[1]
+    desired = np.empty(2 * k)
+    for t in range(pos.shape[0]):
+        for r in range(k):
+            if busy[t, r]:
+                desired[2 * r] = pos[t, 2 * r]
+                desired[2 * r + 1] = pos[t, 2 * r + 1]
+                continue
+            best = -1
+            for s in range(k):
+                if busy[t, s] and (best < 0 or abs(s - r) < abs(best - r)):
+                    best = s
+            desired[2 * r] = pos[t, 2 * best] + (r - best) * gap
+            desired[2 * r + 1] = pos[t, 2 * best + 1]
+        _place_idle(pos[t], busy[t], desired, gap, window)
+
+
+@njit(cache=True)
+def _smooth_idle(seq, pos, busy, gap, window, passes):
+    """Re-place the idle heads of partial tuples given their neighbours in ``seq``.
+
+    For each partial tuple the idle heads are placed from three desired
+    positions (the previous step's, the next step's, their midpoint) and the
+    one with the least ``d(prev, t) + d(t, next)`` is kept.  Never lengthens
+    the tour: the current placement is one of the candidates.
+    """
+    n = seq.shape[0]
+    k2 = pos.shape[1]
+    if n < 2:
+        return
+    cand = np.empty(k2)
+    desired = np.empty(k2)
+    for _ in range(passes):
+        for i in range(n):
+            t = seq[i]
+            full = True
+            for r in range(busy.shape[1]):
+                if not busy[t, r]:
+                    full = False
+            if full:
+                continue
+            p = seq[i - 1]
+            q = seq[(i + 1) % n]
+            best = _cheb(pos[p], pos[t]) + _cheb(pos[t], pos[q])
+            for mode in range(3):
+                for c in range(k2):
+                    if mode == 0:
+                        desired[c] = pos[p, c]
+                    elif mode == 1:
+                        desired[c] = pos[q, c]
+                    else:
+                        desired[c] = 0.5 * (pos[p, c] + pos[q, c])
+                    cand[c] = pos[t, c]
+                _place_idle(cand, busy[t], desired, gap, window)
+                cost = _cheb(pos[p], cand) + _cheb(cand, pos[q])
+                if cost < best - 1e-12:
+                    best = cost
+                    for c in range(k2):
+                        pos[t, c] = cand[c]
+
+
+def tuple_positions(points: np.ndarray, tuples: np.ndarray, gap: float, window: float) -> np.ndarray:
+    """(T, 2K) positions: busy heads at their points, idle heads packed beside them."""
+    t, k = tuples.shape
+    busy = tuples >= 0
+    pos = np.zeros((t, 2 * k), dtype=np.float64)
+    idx = np.where(busy, tuples, 0)
+    if points.shape[0]:
+        pos[:, 0::2] = np.where(busy, points[idx, 0], 0.0)
+        pos[:, 1::2] = np.where(busy, points[idx, 1], 0.0)
+    if t and not busy.all():
+        _nominal_positions(pos, busy, float(gap), float(window))
+    return pos

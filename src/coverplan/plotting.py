@@ -1,0 +1,76 @@
+"""Pictures of a plan (like the paper's Figs. 3-5): points coloured by head, the heads' tours.
+
+Functions return a matplotlib ``Figure`` and never call ``show()``; the CLI
+saves it.  The Agg backend is used, so no display is needed.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from .plan import Plan  # noqa: E402
+
+HEAD_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
+
+
+def plot_plan(points: np.ndarray, plan: Plan, *, title: str | None = None, tours: bool = True,
+              max_tour_points: int = 60000) -> Figure:
+    """Draw the points coloured by the head that processes them and each head's tour.
+
+    Points processed in a step where some head is idle are drawn as crosses
+    (singletons for K = 2).  Tours are drawn when the plan has at most
+    ``max_tour_points`` steps (beyond that lines only hide the points).
+    """
+    points = np.asarray(points, dtype=float)
+    k = plan.machine.robots
+    fig = Figure(figsize=(10, 7.5), dpi=110)
+    ax = fig.add_subplot(111)
+    steps = plan.steps
+    full = (steps >= 0).all(axis=1)
+    for r in range(k):
+        col = HEAD_COLOURS[r % len(HEAD_COLOURS)]
+        sel = steps[:, r] >= 0
+        idx_full = steps[sel & full, r]
+        idx_part = steps[sel & ~full, r]
+        ax.scatter(points[idx_full, 0], points[idx_full, 1], s=4, color=col, label=f"head {r}", zorder=3)
+        if idx_part.size:
+            ax.scatter(points[idx_part, 0], points[idx_part, 1], s=22, color=col, marker="x", linewidths=1.0, zorder=4,
+                       label=f"head {r}, partner idle ({idx_part.size})")
+        if tours and plan.n_steps <= max_tour_points and plan.n_steps > 1:
+            xy = plan.positions[:, 2 * r: 2 * r + 2]
+            xy = np.vstack([xy, xy[:1]])
+            ax.plot(xy[:, 0], xy[:, 1], color=col, lw=0.5, alpha=0.55, zorder=2)
+    m = plan.metrics
+    if title is None:
+        bits = [f"N = {plan.n_points}", f"K = {k}", f"steps = {plan.n_steps}", f"travel = {m['travel']:.1f} mm"]
+        if m.get("single_robot_travel") is not None:
+            bits.append(f"1-head travel = {m['single_robot_travel']:.1f} mm")
+        if m.get("gain") is not None:
+            bits.append(f"gain = {m['gain']:.3f}")
+        title = ", ".join(bits)
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="upper right", fontsize=8, markerscale=2, framealpha=0.85)
+    ax.grid(True, lw=0.3, alpha=0.5)
+    fig.tight_layout()
+    return fig
+
+
+def save_figure(fig: Figure, path) -> None:
+    """Save atomically (temp file + rename), format from the suffix (png, svg, pdf)."""
+    import io as _io
+    from pathlib import Path
+
+    from .io import atomic_write
+
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    buf = _io.BytesIO()
+    fig.savefig(buf, format=fmt)
+    atomic_write(path, buf.getvalue())

@@ -1,0 +1,145 @@
+"""The command line: plan / verify / demo, exit codes, no half-written files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import VERIFY_SCRIPT
+
+from coverplan.io import write_points_csv
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+def contract_verify(points_csv, plan_json):
+    return subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(points_csv), str(plan_json)],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.fixture
+def csv_points(tmp_path):
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(0, 300, 400), rng.uniform(0, 200, 400)])
+    path = tmp_path / "pts.csv"
+    write_points_csv(path, pts)
+    return path
+
+
+@pytest.mark.parametrize("k", [1, 2, 4])
+def test_plan_then_both_verifiers(tmp_path, csv_points, k):
+    out = tmp_path / f"plan{k}.json"
+    png = tmp_path / f"plan{k}.png"
+    r = run("plan", csv_points, "-o", out, "--robots", k, "--baseline", "--plot", png, "--quiet")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    assert d["machine"]["robots"] == k and d["n_points"] == 400
+    assert d["metrics"]["single_robot_travel"] > 0 and d["metrics"]["gain"] > 0
+    assert set(d["timings"]) >= {"read", "split", "order", "insert", "baseline"}
+    if k == 2:
+        assert {"method", "pairs", "singletons"} <= set(d["split"])
+    assert png.stat().st_size > 10_000
+    v = contract_verify(csv_points, out)
+    assert v.returncode == 0, v.stdout
+    r = run("verify", csv_points, out)
+    assert r.returncode == 0 and r.stdout.startswith("ok"), r.stdout + r.stderr
+
+
+def test_verify_catches_a_tampered_plan(tmp_path, csv_points):
+    out = tmp_path / "plan.json"
+    assert run("plan", csv_points, "-o", out, "-q").returncode == 0
+    d = json.loads(out.read_text())
+    d["steps"][0], d["steps"][1] = d["steps"][1], d["steps"][0]  # positions no longer match
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(d))
+    r = run("verify", csv_points, bad)
+    assert r.returncode == 1 and "FAIL" in r.stdout
+    assert contract_verify(csv_points, bad).returncode == 1
+
+
+def test_tsplib_input_with_fit(tmp_path, data_dir):
+    out = tmp_path / "p.json"
+    r = run("plan", data_dir / "tsplib" / "pcb442.tsp", "-o", out, "--fit", "450", "-q")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    assert d["n_points"] == 442 and d["input"]["fit"] == 450
+    assert run("verify", data_dir / "tsplib" / "pcb442.tsp", out).returncode == 0
+
+
+def test_summary_and_progress_are_printed(tmp_path, csv_points):
+    r = run("plan", csv_points, "-o", tmp_path / "p.json", "--baseline")
+    assert r.returncode == 0
+    assert "gain" in r.stdout and "steps" in r.stdout
+
+
+BAD_INPUTS = {
+    "empty.csv": (b"", "no points"),
+    "header_only.csv": (b"x,y\n", "no points"),
+    "text.csv": (b"x,y\n1,2\n3,abc\n", "line 3"),
+    "nan.csv": (b"1,2\nnan,3\n", "line 2"),
+    "inf.csv": (b"1,2\n4,inf\n", "line 2"),
+    "one_column.csv": (b"1\n2\n3\n", "column"),
+    "bad_header.tsp": (b"NAME : x\nTYPE : TSP\nDIMENSION : 2\nEDGE_WEIGHT_TYPE : EXPLICIT\nEOF\n", "EDGE_WEIGHT_TYPE"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_INPUTS))
+def test_bad_input_exit_2_one_line_no_file(tmp_path, name):
+    data, needle = BAD_INPUTS[name]
+    src = tmp_path / name
+    src.write_bytes(data)
+    out = tmp_path / "plan.json"
+    r = run("plan", src, "-o", out, "-q")
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("coverplan: error:"), r.stderr
+    assert name in lines[0] and needle.lower() in lines[0].lower(), lines[0]
+    assert "Traceback" not in r.stderr
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == [name]  # no temp files either
+
+
+def test_unreadable_path_and_bad_options(tmp_path, csv_points):
+    out = tmp_path / "plan.json"
+    for args in (["plan", tmp_path / "missing.csv", "-o", out],
+                 ["plan", tmp_path, "-o", out],
+                 ["plan", csv_points, "-o", out, "--delta", "0"],
+                 ["plan", csv_points, "-o", out, "--s-min", "-1"],
+                 ["plan", csv_points, "-o", out, "--robots", "0"],
+                 ["plan", csv_points, "-o", out, "--time-limit", "0"],
+                 ["plan", csv_points, "-o", out, "--robots", "3", "--split", "exact"],
+                 ["plan", csv_points, "-o", tmp_path / "nodir" / "p.json"]):
+        r = run(*args, "-q")
+        assert r.returncode == 2, (args, r.stderr)
+        assert r.stderr.startswith("coverplan: error:") and "Traceback" not in r.stderr
+        assert not out.exists()
+
+
+def test_existing_output_needs_force(tmp_path, csv_points):
+    out = tmp_path / "plan.json"
+    out.write_text("keep me")
+    r = run("plan", csv_points, "-o", out, "-q")
+    assert r.returncode == 2 and "--force" in r.stderr
+    assert out.read_text() == "keep me"
+    assert run("plan", csv_points, "-o", out, "-q", "--force").returncode == 0
+    assert json.loads(out.read_text())["format"] == "coverplan-plan/1"
+
+
+def test_demo(tmp_path):
+    r = run("demo", "--out", tmp_path / "demo")
+    assert r.returncode == 0, r.stderr
+    d = tmp_path / "demo"
+    assert (d / "plan.png").stat().st_size > 10_000
+    v = contract_verify(d / "points.csv", d / "plan.json")
+    assert v.returncode == 0, v.stdout
+    plan = json.loads((d / "plan.json").read_text())
+    assert plan["n_points"] == 3038 and plan["metrics"]["gain"] > 1.2
+    assert "gain" in r.stdout
+    assert Path(d / "points.csv").read_text().splitlines()[0] == "x,y"
