@@ -52,6 +52,8 @@ _ALLEGRO_TOOLDEF = re.compile(
     r"^;\s*T(?P<i1>\d+)\s+Holesize\s+(?P<i2>\d+)\.\s*=\s*(?P<dia>[\d/.]+).*?"
     r"(?P<plated>NON_PLATED|PLATED|OPTIONAL)\s+(?P<unit>MILS|MM)\b"
 )
+# tool definition with feed/speed parameters in implied-decimal form (PADS: T1C.015F095S3)
+_TOOLDEF_FS = re.compile(r"^(T\d+C[\d.]+)((?:[FSBHZ]\d+)+)\s*$")
 _KICAD_FUNCTION = re.compile(r"TF\.FileFunction,(NonPlated|Plated)", re.IGNORECASE)
 _SIDE_NAMES = ("nc_param.txt", "ncdrill.log")
 
@@ -167,32 +169,49 @@ def _forced_settings(base, forced: dict):
 def _preprocess(text: str):
     """Remove G85 slot lines and mismatching Allegro tool comments.
 
+    Also strips feed/speed parameters from tool definitions (gerbonara cannot
+    parse them without a number format and they do not affect the holes) and,
+    in files without an ``M48`` header (PADS), makes an in-body tool
+    definition also select that tool, as those files intend.
+
     Returns
     -------
     text : str
-        The cleaned text (line numbers preserved: removed lines become empty).
+        The cleaned text.
+    lines : list of int
+        Original (1-based) line number of every line of the cleaned text.
     n_g85 : int
         Number of G85 slots removed.
     allegro_plated : dict
         Tool number -> plated flag from removed Allegro comments.
     """
     out = []
+    where = []
     n_g85 = 0
     plated = {}
-    for ln in text.splitlines():
+    src = text.splitlines()
+    headerless = not any(ln.strip() in ("M48", "%M48") for ln in src[:200])
+    for no, ln in enumerate(src, start=1):
         s = ln.strip()
         if "G85" in s and _G85.match(s):
             n_g85 += 1
-            out.append("")
             continue
         if s.startswith(";") and "Holesize" in s:
             m = _ALLEGRO_TOOLDEF.match(s)
             if m and int(m["i1"]) != int(m["i2"]):
                 plated[int(m["i1"])] = m["plated"] in ("PLATED", "OPTIONAL")
-                out.append("")
                 continue
+        m = _TOOLDEF_FS.match(s)
+        if m:
+            out.append(m[1])
+            where.append(no)
+            if headerless:
+                out.append(re.match(r"T\d+", m[1])[0])
+                where.append(no)
+            continue
         out.append(ln)
-    return "\n".join(out), n_g85, plated
+        where.append(no)
+    return "\n".join(out), where, n_g85, plated
 
 
 def _count_routs(objects) -> int:
@@ -212,7 +231,7 @@ def _count_routs(objects) -> int:
     return n
 
 
-def _parse(path, text, settings, external_tools):
+def _parse(path, text, where, settings, external_tools):
     from gerbonara.excellon import ExcellonParser
 
     parser = ExcellonParser(settings, external_tools=external_tools)
@@ -221,12 +240,12 @@ def _parse(path, text, settings, external_tools):
         try:
             parser.do_parse(text, filename=str(path))
         except Exception as e:  # gerbonara raises many kinds; never let one escape
-            raise _parse_error(path, parser, e) from None
+            raise _parse_error(path, parser, e, where) from None
     msgs = [str(w.message) for w in caught]
     return parser, msgs
 
 
-def _parse_error(path, parser, e) -> InputError:
+def _parse_error(path, parser, e, where_map=()) -> InputError:
     cause = e.__cause__ if e.__cause__ is not None else e
     if isinstance(cause, ValueError) and cause.args and cause.args[0] == "Unknown excellon statement:":
         detail = "unknown Excellon statement"
@@ -234,6 +253,8 @@ def _parse_error(path, parser, e) -> InputError:
         detail = " ".join(str(cause).split()) or type(cause).__name__
     line = getattr(parser, "line", None)
     lineno = getattr(parser, "lineno", None)
+    if lineno and 0 < lineno <= len(where_map):
+        lineno = where_map[lineno - 1]
     where = f"{path}:{lineno}" if lineno else f"{path}"
     shown = ""
     if line:
@@ -293,7 +314,7 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
     z = _norm_zeros(zeros)
     nf = parse_number_format(number_format) if number_format is not None else None
 
-    cleaned, n_g85, allegro_plated = _preprocess(text)
+    cleaned, where, n_g85, allegro_plated = _preprocess(text)
 
     base = None
     external_tools = None
@@ -341,7 +362,7 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
             return deepcopy(base)
         return _forced_settings(base, f)
 
-    parser, msgs = _parse(path, cleaned, settings_for(), external_tools)
+    parser, msgs = _parse(path, cleaned, where, settings_for(), external_tools)
     implicit = any("implicit number format" in m for m in msgs) and nf is None and base is None
     if (
         implicit
@@ -349,7 +370,7 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
         and parser.settings.unit == Inch
         and parser.settings._file_has_fixed_width_coordinates
     ):
-        parser, msgs = _parse(path, cleaned, settings_for({"number_format": (2, 5)}), external_tools)
+        parser, msgs = _parse(path, cleaned, where, settings_for({"number_format": (2, 5)}), external_tools)
         nf_source = "Allegro default 2.5 (no format in the file)"
         notes.append("no number format in the file: read as Allegro's default 2.5")
     elif implicit:
@@ -365,6 +386,12 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
     if not flashes:
         extra = f" (only {slots} routed slot(s), which are not drilled)" if slots else ""
         raise InputError(f"{path}: no drill holes in the Excellon file{extra}")
+
+    if any(o.unit is None for o in flashes):
+        raise InputError(
+            f"{path}: the Excellon file does not state its units (no INCH / METRIC / M71 / M72);"
+            " give them with --units mm|inch"
+        )
 
     # coordinates in mm
     n = len(flashes)
