@@ -149,3 +149,70 @@ def valid_split(tuples, points, robots: int, delta: float, s_min: float,
             if max(abs(v - m) for v in ys) > delta + tol:
                 return f"Eq. 6 broken in {row.tolist()}"
     return None
+
+
+def ktuple(points, robots: int, delta: float, s_min: float, y_rule: str = "range",
+           offset: float = 0.0, zones: str = "quantile", correction: str = "s_min"):
+    """Section VI-A greedy, transcribed directly: list of K-lists (-1 = idle)."""
+    q = quantise(np.asarray(points, dtype=float).reshape(-1, 2))
+    n = len(q)
+    K = robots
+    W = int(round(2 * delta * SCALE))
+    Wb = max(W, 1)
+    gap = int(round((s_min - 2 * delta) * SCALE))
+    c = {"s_min": int(round(s_min * SCALE)), "gap": gap, "none": 0}[correction]
+    o = int(round(offset * SCALE))
+    if n == 0:
+        return []
+    b0 = int(q[:, 1].min()) - o
+    bands = {}
+    for i in range(n):
+        bands.setdefault((int(q[i, 1]) - b0) // Wb, []).append(i)
+    out = []
+
+    def key(i):
+        return (int(q[i, 0]), int(q[i, 1]), i)
+
+    def ok(tup, i, k):
+        busy = [(r, tup[r]) for r in range(K) if tup[r] >= 0] + [(k, i)]
+        busy.sort()
+        for (a, pa), (b, pb) in zip(busy, busy[1:]):
+            if int(q[pb, 0]) - int(q[pa, 0]) < (b - a) * gap:
+                return False
+        ys = [int(q[p, 1]) for _, p in busy]
+        if max(ys) - min(ys) > W:
+            return False
+        if y_rule == "mean":
+            L = len(ys)
+            return all(abs(2 * L * v - 2 * sum(ys)) <= L * W for v in ys)
+        return True
+
+    for b in sorted(bands):
+        pts = sorted(bands[b], key=key)
+        m = len(pts)
+        xs = [int(q[i, 0]) for i in pts]
+        bnd = [xs[0]]
+        for j in range(1, K):
+            if zones == "width":
+                span = xs[-1] - xs[0] + 1
+                v = xs[0] + -((-(j * span)) // K)
+            else:
+                v = xs[(j * m) // K]
+            bnd.append(max(v, bnd[-1] + c, bnd[-1]))
+        bnd.append(None)
+        zone = {i: max(j for j in range(K) if int(q[i, 0]) >= bnd[j]) for i in pts}
+        avail = set(pts)
+        while avail:
+            k0 = min(zone[i] for i in avail)
+            p = min((i for i in avail if zone[i] == k0), key=key)
+            tup = [-1] * K
+            tup[k0] = p
+            avail.discard(p)
+            for k in range(k0 + 1, K):
+                cand = [i for i in avail if zone[i] == k and ok(tup, i, k)]
+                if cand:
+                    i = min(cand, key=key)
+                    tup[k] = i
+                    avail.discard(i)
+            out.append(tup)
+    return out

@@ -151,3 +151,106 @@ def test_greedy_rejects_bad_input():
             band_greedy(bad, m)
     with pytest.raises(InputError):
         band_greedy([[0.0, 0.0]], Machine(3, 8.0, 96.0))
+
+
+# --- K-tuple greedy --------------------------------------------------------
+from coverplan.split import split  # noqa: E402
+from coverplan.split.ktuple import ktuple_best, ktuple_greedy  # noqa: E402
+
+machinesK = st.builds(Machine, st.sampled_from([2, 3, 4, 5]), st.sampled_from([8.0, 2.5]),
+                      st.sampled_from([96.0, 30.0, 10.0]), st.sampled_from(["range", "mean"]))
+
+
+@SETTINGS
+@given(point_sets(), machinesK, st.sampled_from([0.0, 5.0]),
+       st.sampled_from([("quantile", "s_min"), ("quantile", "gap"), ("width", "none")]))
+def test_ktuple_valid_and_equals_transcription(ps, m, offset, variant):
+    pts, scale = ps
+    m = scaled(m, scale)
+    offset *= scale
+    zones, corr = variant
+    s = ktuple_greedy(pts, m, offset=offset, zones=zones, correction=corr)
+    check(s, pts, m)
+    want = naive.ktuple(pts, m.robots, m.delta, m.s_min, m.y_rule, offset, zones, corr)
+    assert sorted(map(tuple, s.tuples.tolist())) == sorted(map(tuple, want))
+    if m.robots == 2 and zones == "quantile" and corr == "s_min":
+        # for K = 2 the K-tuple greedy is Algorithm 1
+        assert as_sets(s.tuples) == as_sets(band_greedy(pts, m, offset=offset).tuples)
+
+
+@SETTINGS
+@given(point_sets(max_n=30), machinesK)
+def test_ktuple_best_and_facade(ps, m):
+    pts, scale = ps
+    m = scaled(m, scale)
+    b = ktuple_best(pts, m, offsets=2)
+    check(b, pts, m)
+    g = ktuple_greedy(pts, m)
+    assert (b.tuples.shape[0], -b.full) <= (g.tuples.shape[0], -g.full)
+    for method in ("greedy", "best"):
+        s = split(pts, m, method)
+        check(s, pts, m)
+    if m.y_rule == "mean":  # Eq. 6 literally on the floats
+        for row in b.tuples:
+            ys = pts[row[row >= 0], 1]
+            assert np.all(np.abs(ys - ys.mean()) <= m.delta + 1e-6)
+
+
+def test_mean_rule_is_stricter_than_range():
+    # y = 0, 0, 15: range 15 <= 16 but the mean is 5 and 15 - 5 > 8
+    pts = np.array([[0, 0], [100, 0], [200, 15.0]])
+    r = ktuple_greedy(pts, Machine(3, 8.0, 96.0, "range"))
+    mm = ktuple_greedy(pts, Machine(3, 8.0, 96.0, "mean"))
+    assert r.full == 1 and mm.full == 0
+    check(mm, pts, Machine(3, 8.0, 96.0, "mean"))
+
+
+def test_ktuple_leaves_room_for_idle_heads():
+    # slots 0 and 2 busy need x distance >= 2 * 80; 100 is not enough for slot 2
+    m = Machine(3, 8.0, 96.0)
+    pts = np.array([[0, 0], [100, 1], [150, 2], [1000, 3.0], [1001, 4.0]])
+    s = ktuple_greedy(pts, m)
+    check(s, pts, m)
+    bad = np.array([[0, -1, 1]])
+    assert naive.valid_split(bad, pts[:2], 3, 8.0, 96.0) is not None  # the checker sees it
+
+
+# --- façade ------------------------------------------------------------------
+def test_split_facade_edge_cases():
+    pts = np.array([[0, 0], [100, 0], [200, 1.0]])
+    s = split(pts, Machine(1, 8.0, 96.0))
+    assert s.method == "single" and s.tuples.shape == (3, 1)
+    for K in (1, 2, 3, 4):
+        for method in ("greedy", "best"):
+            e = split(np.zeros((0, 2)), Machine(K, 8.0, 96.0), method)
+            assert e.tuples.shape == (0, K) and e.tuples.dtype == np.int64
+    s = split(pts, Machine(2, 8.0, 96.0), "greedy")
+    assert s.pairs == 1 and s.info["variant"] == "band"
+    with pytest.raises(InputError, match="K = 2 only"):
+        split(pts, Machine(3, 8.0, 96.0), "exact")
+    with pytest.raises(InputError):
+        split(pts, Machine(2, 8.0, 96.0), "fastest")
+    for bad in ([[np.nan, 0.0]], np.zeros((3, 3)), [[1e300, 0.0]]):
+        with pytest.raises(InputError):
+            split(bad, Machine(2, 8.0, 96.0))
+
+
+def test_split_best_k2_never_below_greedy():
+    rng = np.random.default_rng(3)
+    m = Machine(2, 8.0, 96.0)
+    for _ in range(5):
+        pts = np.column_stack([rng.uniform(0, 200, 300), rng.uniform(0, 60, 300)])
+        s = split(pts, m, "best", time_limit=20)
+        check(s, pts, m)
+        assert s.pairs >= best_greedy(pts, m).pairs >= band_greedy(pts, m).pairs
+
+
+def test_huge_and_tiny_coordinates_large_random():
+    rng = np.random.default_rng(5)
+    for scale, shift in ((1.0, 1e8), (1e-4, 0.0), (1.0, -9.9e8)):
+        m = Machine(4, 8.0 * scale, 96.0 * scale)
+        pts = np.column_stack([rng.uniform(0, 450, 3000), rng.uniform(0, 300, 3000)]) * scale + shift
+        for s in (ktuple_greedy(pts, m), band_greedy(pts, Machine(2, m.delta, m.s_min)),
+                  point_greedy(pts, Machine(2, m.delta, m.s_min))):
+            check(s, pts, Machine(s.robots, m.delta, m.s_min))
+            assert s.full > 0
