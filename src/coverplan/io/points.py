@@ -431,7 +431,11 @@ def _read_tsplib(path: Path, text: str) -> PointSet:
     body = lines[start:end]
     arr = None
     try:
-        arr = np.loadtxt(body, ndmin=2, dtype=np.float64, usecols=(0, 1, 2))
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            arr = np.loadtxt(body, ndmin=2, dtype=np.float64, usecols=(0, 1, 2))
         if arr.shape[1] != 3:
             arr = None
     except (ValueError, IndexError, TypeError):

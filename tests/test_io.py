@@ -1,0 +1,416 @@
+"""Tests of coverplan.io: CSV and TSPLIB readers, scale/fit, atomic writes."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from coverplan.io import PointSet, atomic_write, read_points, write_points_csv
+from coverplan.machine import MAX_COORD, InputError
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+if not DATA.is_dir():
+    DATA = Path("/work/shared/data")
+TSPLIB = DATA / "tsplib"
+VLSI = DATA / "vlsi"
+needs_data = pytest.mark.skipif(not TSPLIB.is_dir(), reason="shared data not present")
+
+
+def write(tmp_path, name, text):
+    p = tmp_path / name
+    if isinstance(text, bytes):
+        p.write_bytes(text)
+    else:
+        p.write_text(text)
+    return p
+
+
+def expect_error(path, *fragments, **kw):
+    with pytest.raises(InputError) as ei:
+        read_points(path, **kw)
+    msg = str(ei.value)
+    assert "\n" not in msg, msg
+    assert Path(path).name in msg, msg
+    for f in fragments:
+        assert f in msg, msg
+    return msg
+
+
+# ---------------------------------------------------------------- CSV happy
+
+
+def test_csv_with_header(tmp_path):
+    p = write(tmp_path, "a.csv", "x,y\n1,2\n3.5,-4e1\n")
+    ps = read_points(p)
+    assert isinstance(ps, PointSet)
+    assert ps.fmt == "csv"
+    assert ps.xy.dtype == np.float64 and ps.xy.shape == (2, 2)
+    np.testing.assert_array_equal(ps.xy, [[1, 2], [3.5, -40]])
+    assert ps.tool.dtype == np.int64 and (ps.tool == 0).all()
+    assert ps.tools[0]["index"] == 0
+    assert ps.dwell is None
+    assert ps.source == str(p)
+
+
+def test_csv_without_header(tmp_path):
+    p = write(tmp_path, "a.txt", "1,2\n3,4\n\n5,6\n")
+    np.testing.assert_array_equal(read_points(p).xy, [[1, 2], [3, 4], [5, 6]])
+
+
+def test_csv_extra_columns_chosen_by_name(tmp_path):
+    p = write(tmp_path, "a.csv", "id,y_mm,x_mm,diameter,dwell\n1,2,3,0.3,0.5\n2,20,30,0.3,0.25\n")
+    ps = read_points(p)
+    np.testing.assert_array_equal(ps.xy, [[3, 2], [30, 20]])
+    np.testing.assert_array_equal(ps.dwell, [0.5, 0.25])
+
+
+def test_csv_extra_columns_unnamed_take_first_two(tmp_path):
+    p = write(tmp_path, "a.csv", "1,2,abc\n3,4,\n")
+    np.testing.assert_array_equal(read_points(p).xy, [[1, 2], [3, 4]])
+
+
+@pytest.mark.parametrize("text", ["x;y\n1;2\n3;4\n", "1 2\n3   4\n", "x\ty\n1\t2\n3\t4\n", "x, y\n1, 2\n3, 4\n"])
+def test_csv_other_delimiters(tmp_path, text):
+    np.testing.assert_array_equal(read_points(write(tmp_path, "d.csv", text)).xy, [[1, 2], [3, 4]])
+
+
+def test_derived_excellon_csv():
+    p = DATA / "excellon" / "csv" / "limesdr-pcie_1v3-RoundHoles.TXT.csv"
+    if not p.exists():
+        pytest.skip("no data")
+    ps = read_points(p)
+    assert len(ps) == 1839
+
+
+def test_csv_roundtrip_repr_exact(tmp_path):
+    rng = np.random.default_rng(1)
+    xy = rng.normal(size=(1000, 2)) * 1e3
+    xy[0] = [0.1 + 0.2, 1 / 3]
+    p = tmp_path / "pts.csv"
+    write_points_csv(p, xy)
+    text = p.read_text()
+    assert text.startswith("x,y\n")
+    assert text.splitlines()[1] == f"{float(xy[0, 0])!r},{float(xy[0, 1])!r}"
+    np.testing.assert_array_equal(read_points(p).xy, xy)
+
+
+def test_csv_large_is_fast(tmp_path):
+    import time
+
+    rng = np.random.default_rng(2)
+    xy = rng.uniform(0, 500, size=(200_000, 2))
+    p = tmp_path / "big.csv"
+    write_points_csv(p, xy)
+    t = time.perf_counter()
+    ps = read_points(p)
+    dt = time.perf_counter() - t
+    np.testing.assert_array_equal(ps.xy, xy)
+    assert dt < 2.0, dt
+
+
+# ---------------------------------------------------------------- CSV errors
+
+
+@pytest.mark.parametrize(
+    "text, fragments",
+    [
+        ("", ["empty"]),
+        ("\n\n  \n", ["empty"]),
+        ("x,y\n", ["no points"]),
+        ("x,y\n1,2\n3,abc\n", [":3:", "'abc' is not a number"]),
+        ("1,abc\n", [":1:", "'abc' is not a number"]),
+        ("x,y\n1,2\nnan,3\n", [":3:", "'nan'", "finite"]),
+        ("1,2\n3,inf\n", [":2:", "'inf'", "finite"]),
+        ("1,2\n3,-Infinity\n", [":2:", "finite"]),
+        ("1\n2\n", [":1:", "one column"]),
+        ("x,y\n1,2\n3\n", [":3:", "one column"]),
+        ("x\n1\n2\n", [":1:", "one column"]),
+        ("1,2\n1e10,3\n", [":2:", "1e10", "beyond"]),
+        ("x,y\n1,2\n3,,\n", [":3:", "empty field"]),
+    ],
+)
+def test_csv_bad_input(tmp_path, text, fragments):
+    expect_error(write(tmp_path, "bad.csv", text), *fragments)
+
+
+def test_csv_binary_garbage(tmp_path):
+    expect_error(write(tmp_path, "bin.csv", bytes(range(256)) * 4), "binary")
+
+
+def test_csv_undecodable(tmp_path):
+    expect_error(write(tmp_path, "u.csv", b"1,2\n\xff\xfe,3\n"), ":2:", "UTF-8")
+
+
+def test_unreadable_paths(tmp_path):
+    expect_error(tmp_path / "missing.csv", "no such file")
+    d = tmp_path / "dir.csv"
+    d.mkdir()
+    expect_error(d, "directory")
+    f = write(tmp_path, "file", "1,2\n")
+    expect_error(f / "below.csv", "below.csv")
+
+
+def test_permission_denied(tmp_path, monkeypatch):
+    p = write(tmp_path, "p.csv", "1,2\n")
+    import builtins
+
+    real_open = builtins.open
+
+    def fake_open(file, *a, **k):
+        if str(file) == str(p):
+            raise PermissionError(13, "Permission denied", str(p))
+        return real_open(file, *a, **k)
+
+    monkeypatch.setattr(builtins, "open", fake_open)
+    expect_error(p, "permission denied")
+
+
+def test_bad_options(tmp_path):
+    p = write(tmp_path, "a.csv", "1,2\n")
+    with pytest.raises(InputError, match="not both"):
+        read_points(p, scale=2, fit=10)
+    with pytest.raises(InputError):
+        read_points(p, scale=0)
+    with pytest.raises(InputError):
+        read_points(p, fit=float("nan"))
+    with pytest.raises(InputError):
+        read_points(p, fmt="json")
+    with pytest.raises(InputError, match="Excellon"):
+        read_points(p, units="mm")
+
+
+# ---------------------------------------------------------------- scale / fit
+
+
+def test_scale_and_fit(tmp_path):
+    p = write(tmp_path, "a.csv", "10,20\n30,60\n20,40\n")
+    np.testing.assert_allclose(read_points(p, scale=0.5).xy, [[5, 10], [15, 30], [10, 20]])
+    ps = read_points(p, fit=100)
+    np.testing.assert_allclose(ps.xy.min(axis=0), [0, 0])
+    ext = ps.xy.max(axis=0) - ps.xy.min(axis=0)
+    assert max(ext) == pytest.approx(100)
+    np.testing.assert_allclose(ps.xy, [[0, 0], [50, 100], [25, 50]])
+
+
+def test_fit_single_point(tmp_path):
+    ps = read_points(write(tmp_path, "a.csv", "10,20\n"), fit=100)
+    np.testing.assert_array_equal(ps.xy, [[0, 0]])
+
+
+def test_scale_overflow(tmp_path):
+    expect_error(write(tmp_path, "a.csv", "1e8,1\n"), "exceed", scale=100)
+
+
+# ---------------------------------------------------------------- TSPLIB
+
+
+@needs_data
+@pytest.mark.parametrize(
+    "name, n", [("pcb3038", 3038), ("pcb442", 442), ("pla7397", 7397), ("rl11849", 11849), ("d1291", 1291)]
+)
+def test_tsplib_real(name, n):
+    ps = read_points(TSPLIB / f"{name}.tsp")
+    assert ps.fmt == "tsplib"
+    assert len(ps) == n
+    assert ps.meta["dimension"] == n
+    assert np.isfinite(ps.xy).all()
+
+
+@needs_data
+def test_tsplib_pcb3038_values_and_fit():
+    ps = read_points(TSPLIB / "pcb3038.tsp")
+    np.testing.assert_array_equal(ps.xy[0], [2830.0, 40.0])
+    np.testing.assert_array_equal(ps.xy[-1], [38.0, 3941.0])
+    f = read_points(TSPLIB / "pcb3038.tsp", fit=450)
+    assert f.xy.min() == 0.0
+    assert (f.xy.max(axis=0) - f.xy.min(axis=0)).max() == pytest.approx(450)
+
+
+@needs_data
+def test_vlsi_real():
+    ps = read_points(VLSI / "xqf131.tsp")
+    assert len(ps) == 131
+
+
+def test_tsplib_packaged_copy():
+    p = Path(__file__).resolve().parents[1] / "src" / "coverplan" / "data" / "pcb3038.tsp"
+    if p.exists():
+        assert len(read_points(p)) == 3038
+
+
+def test_tsplib_gzip(tmp_path):
+    import gzip
+
+    text = "NAME : t\nTYPE : TSP\nDIMENSION : 2\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n2 3 4\nEOF\n"
+    p = tmp_path / "t.tsp.gz"
+    p.write_bytes(gzip.compress(text.encode()))
+    np.testing.assert_array_equal(read_points(p).xy, [[0, 0], [3, 4]])
+
+
+HDR = "NAME : t\nTYPE : TSP\nDIMENSION : {n}\nEDGE_WEIGHT_TYPE : {ewt}\n"
+
+
+@pytest.mark.parametrize("ewt", ["EUC_2D", "CEIL_2D", "ATT", "GEO", "MAX_2D", "MAN_2D"])
+def test_tsplib_types_ok(tmp_path, ewt):
+    p = write(tmp_path, "t.tsp", HDR.format(n=2, ewt=ewt) + "NODE_COORD_SECTION\n1 1 2\n2 3 4\nEOF\n")
+    assert len(read_points(p)) == 2
+
+
+def test_tsplib_no_colon_and_no_eof(tmp_path):
+    p = write(tmp_path, "t.tsp", "NAME: t\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n1 1 2\n2 3 4\n")
+    assert len(read_points(p)) == 2
+
+
+@pytest.mark.parametrize(
+    "text, fragments",
+    [
+        (HDR.format(n=3, ewt="EUC_2D") + "NODE_COORD_SECTION\n1 0 0\n2 1 1\nEOF\n", [":3:", "DIMENSION is 3", "2 nodes"]),
+        (
+            HDR.format(n=3, ewt="EXPLICIT") + "EDGE_WEIGHT_FORMAT: FULL_MATRIX\nEDGE_WEIGHT_SECTION\n0 1 2\n1 0 1\n2 1 0\nEOF\n",
+            [":4:", "wrong TSPLIB header", "EXPLICIT"],
+        ),
+        ("NAME : t\nTYPE : ATSP\nDIMENSION : 1\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n", [":2:", "wrong TSPLIB header", "ATSP"]),
+        ("NAME : t\nTYPE : TSP\nDIMENSION : 1\nNODE_COORD_SECTION\n1 0 0\n", ["wrong TSPLIB header", "EDGE_WEIGHT_TYPE"]),
+        ("NAME : t\nTYPE : TSP\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n", ["wrong TSPLIB header", "DIMENSION"]),
+        (HDR.format(n="two", ewt="EUC_2D") + "NODE_COORD_SECTION\n1 0 0\n", [":3:", "DIMENSION"]),
+        (HDR.format(n=2, ewt="EUC_2D"), ["no NODE_COORD_SECTION"]),
+        (HDR.format(n=2, ewt="EUC_2D") + "NODE_COORD_SECTION\n1 0 0\n2 1 x\nEOF\n", [":7:", "'x' is not a number"]),
+        (HDR.format(n=2, ewt="EUC_2D") + "NODE_COORD_SECTION\n1 0 0\n2 1\nEOF\n", [":7:", "id x y"]),
+        (HDR.format(n=2, ewt="EUC_2D") + "NODE_COORD_SECTION\n1 0 0\n2 1 nan\nEOF\n", [":7:", "finite"]),
+        (HDR.format(n=1, ewt="EUC_2D") + "NODE_COORD_SECTION\nEOF\n", ["empty"]),
+        ("NAME : t\nFOO : bar\n", [":2:", "wrong TSPLIB header"]),
+    ],
+)
+def test_tsplib_bad(tmp_path, text, fragments):
+    expect_error(write(tmp_path, "bad.tsp", text), *fragments)
+
+
+def test_tsplib_detected_by_content(tmp_path):
+    text = HDR.format(n=2, ewt="EUC_2D") + "NODE_COORD_SECTION\n1 1 2\n2 3 4\nEOF\n"
+    ps = read_points(write(tmp_path, "noext", text))
+    assert ps.fmt == "tsplib"
+
+
+# ---------------------------------------------------------------- atomic_write
+
+
+def _leftovers(d):
+    return [p.name for p in Path(d).iterdir() if p.name.endswith(".tmp")]
+
+
+def test_atomic_write_basic(tmp_path):
+    p = tmp_path / "out.json"
+    atomic_write(p, "hello")
+    assert p.read_text() == "hello"
+    atomic_write(p, b"bytes")
+    assert p.read_bytes() == b"bytes"
+    assert _leftovers(tmp_path) == []
+
+
+def test_atomic_write_no_force(tmp_path):
+    p = tmp_path / "out.json"
+    p.write_text("old")
+    with pytest.raises(InputError, match="exists"):
+        atomic_write(p, "new", force=False)
+    assert p.read_text() == "old"
+    atomic_write(tmp_path / "fresh", "x", force=False)
+    assert (tmp_path / "fresh").read_text() == "x"
+
+
+def test_atomic_write_parent_is_file(tmp_path):
+    f = tmp_path / "regular"
+    f.write_text("keep")
+    with pytest.raises(InputError) as ei:
+        atomic_write(f / "out.json", "x")
+    assert "out.json" in str(ei.value) and "not a directory" in str(ei.value)
+    assert f.read_text() == "keep"
+
+
+def test_atomic_write_missing_dir(tmp_path):
+    with pytest.raises(InputError, match="does not exist"):
+        atomic_write(tmp_path / "nope" / "out.json", "x")
+
+
+def test_atomic_write_target_is_dir(tmp_path):
+    with pytest.raises(InputError, match="directory"):
+        atomic_write(tmp_path, "x")
+
+
+def test_atomic_write_failure_keeps_old_file(tmp_path, monkeypatch):
+    p = tmp_path / "plan.json"
+    p.write_text("old content")
+
+    def boom(src, dst):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(os, "replace", boom)
+    with pytest.raises(InputError, match="permission denied"):
+        atomic_write(p, "new content")
+    assert p.read_text() == "old content"
+    assert _leftovers(tmp_path) == []
+
+
+def test_atomic_write_failure_during_write(tmp_path, monkeypatch):
+    p = tmp_path / "plan.json"
+    p.write_text("old content")
+
+    def boom(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", boom)
+    with pytest.raises(InputError, match="No space left"):
+        atomic_write(p, "new content")
+    assert p.read_text() == "old content"
+    assert _leftovers(tmp_path) == []
+
+
+def test_write_points_csv_bad_shape(tmp_path):
+    with pytest.raises(ValueError):
+        write_points_csv(tmp_path / "a.csv", np.zeros((3, 3)))
+
+
+# ---------------------------------------------------------------- fuzz
+
+SEED_TEXTS = [
+    "x,y\n1,2\n3,4\n",
+    "1.5;2.5\n-3;4e2\n",
+    "x_mm,y_mm,diameter_mm,plated\n3.8,18.05,0.2,1\n3.8,18.575,0.2,\n",
+    "1 2\n3 4\n",
+]
+
+
+@st.composite
+def mutated(draw):
+    base = draw(st.sampled_from(SEED_TEXTS))
+    chars = list(base)
+    for _ in range(draw(st.integers(0, 6))):
+        op = draw(st.sampled_from(["ins", "del", "rep"]))
+        pos = draw(st.integers(0, len(chars)))
+        ch = draw(st.sampled_from(list("0123456789.,;-+eE \t\nxyabnaif#\"\x00\xff") + ["nan", "inf", "1e400", "\r\n"]))
+        if op == "ins" or not chars:
+            chars.insert(pos, ch)
+        elif op == "del":
+            del chars[min(pos, len(chars) - 1)]
+        else:
+            chars[min(pos, len(chars) - 1)] = ch
+    return "".join(chars)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=mutated())
+def test_fuzz_csv_pointset_or_inputerror(tmp_path, text):
+    p = tmp_path / "fuzz.csv"
+    p.write_bytes(text.encode("utf-8", "surrogatepass"))
+    try:
+        ps = read_points(p)
+    except InputError as e:
+        assert "\n" not in str(e)
+        return
+    assert ps.xy.ndim == 2 and ps.xy.shape[1] == 2 and len(ps) >= 1
+    assert np.isfinite(ps.xy).all() and (np.abs(ps.xy) <= MAX_COORD).all()
+    assert ps.tool.shape == (len(ps),)
