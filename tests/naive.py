@@ -193,14 +193,18 @@ def ktuple(points, robots: int, delta: float, s_min: float, y_rule: str = "range
         xs = [int(q[i, 0]) for i in pts]
         bnd = [xs[0]]
         for j in range(1, K):
-            if zones == "width":
+            if zones == "chain":
+                v = xs[0]
+            elif zones == "width":
                 span = xs[-1] - xs[0] + 1
                 v = xs[0] + -((-(j * span)) // K)
             else:
                 v = xs[(j * m) // K]
-            bnd.append(max(v, bnd[-1] + c, bnd[-1]))
+            bnd.append(v if zones == "chain" else max(v, bnd[-1] + c, bnd[-1]))
         bnd.append(None)
         zone = {i: max(j for j in range(K) if int(q[i, 0]) >= bnd[j]) for i in pts}
+        if zones == "chain":
+            zone = {i: 0 for i in pts}
         avail = set(pts)
         while avail:
             k0 = min(zone[i] for i in avail)
@@ -209,7 +213,7 @@ def ktuple(points, robots: int, delta: float, s_min: float, y_rule: str = "range
             tup[k0] = p
             avail.discard(p)
             for k in range(k0 + 1, K):
-                cand = [i for i in avail if zone[i] == k and ok(tup, i, k)]
+                cand = [i for i in avail if (zone[i] == k or zones == "chain") and ok(tup, i, k)]
                 if cand:
                     i = min(cand, key=key)
                     tup[k] = i

@@ -163,17 +163,21 @@ machinesK = st.builds(Machine, st.sampled_from([2, 3, 4, 5]), st.sampled_from([8
 
 @SETTINGS
 @given(point_sets(), machinesK, st.sampled_from([0.0, 5.0]),
-       st.sampled_from([("quantile", "s_min"), ("quantile", "gap"), ("width", "none")]))
-def test_ktuple_valid_and_equals_transcription(ps, m, offset, variant):
+       st.sampled_from([("quantile", "s_min"), ("quantile", "gap"), ("width", "none"),
+                        ("chain", "none")]), st.booleans())
+def test_ktuple_valid_and_equals_transcription(ps, m, offset, variant, mirror):
     pts, scale = ps
     m = scaled(m, scale)
     offset *= scale
     zones, corr = variant
-    s = ktuple_greedy(pts, m, offset=offset, zones=zones, correction=corr)
+    s = ktuple_greedy(pts, m, offset=offset, zones=zones, correction=corr, mirror=mirror)
     check(s, pts, m)
-    want = naive.ktuple(pts, m.robots, m.delta, m.s_min, m.y_rule, offset, zones, corr)
+    src = pts * [-1.0, 1.0] if mirror else pts
+    want = naive.ktuple(src, m.robots, m.delta, m.s_min, m.y_rule, offset, zones, corr)
+    if mirror:
+        want = [w[::-1] for w in want]
     assert sorted(map(tuple, s.tuples.tolist())) == sorted(map(tuple, want))
-    if m.robots == 2 and zones == "quantile" and corr == "s_min":
+    if m.robots == 2 and zones == "quantile" and corr == "s_min" and not mirror:
         # for K = 2 the K-tuple greedy is Algorithm 1
         assert as_sets(s.tuples) == as_sets(band_greedy(pts, m, offset=offset).tuples)
 

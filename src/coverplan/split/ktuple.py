@@ -7,7 +7,8 @@ Algorithm (:func:`ktuple_greedy`)
 2. In each band, sorted by (x, y, index), cut K zones by x: zone ``j`` starts
    at the x of the point at position ``floor(j*n/K)`` (the band's K-quantiles,
    ``zones="quantile"``, the paper's "K medians"), or at
-   ``u_min + ceil(j*(u_max - u_min + 1)/K)`` (``zones="width"``, equal widths).
+   ``u_min + ceil(j*(u_max - u_min + 1)/K)`` (``zones="width"``, equal widths);
+   ``zones="chain"`` uses no zones at all (every slot draws from the band).
    Then the analogue of Algorithm 1's ``u_min + s_min`` correction: each
    boundary is moved right to at least ``previous boundary + c`` where ``c``
    is ``s_min`` (``correction="s_min"``, the default; for K = 2 exactly the
@@ -50,7 +51,7 @@ from coverplan.split.greedy import _band_of, as_points
 
 __all__ = ["ktuple_greedy", "ktuple_best"]
 
-_ZONES = ("quantile", "width")
+_ZONES = ("quantile", "width", "chain")
 _CORRECTIONS = ("s_min", "gap", "none")
 
 
@@ -77,7 +78,7 @@ def _lower_bound(xs, v, lo, hi):  # pragma: no cover - numba
 
 @njit(cache=True)
 def _ktuple_kernel(xs, ys, order, starts, K, gap_q, corr_q, window_q, mean_rule,
-                   width_zones, out):  # pragma: no cover - numba
+                   width_zones, chain, out):  # pragma: no cover - numba
     n_all = xs.size
     nxt = np.arange(n_all + 1)
     z = np.empty(K + 1, dtype=np.int64)
@@ -110,10 +111,16 @@ def _ktuple_kernel(xs, ys, order, starts, K, gap_q, corr_q, window_q, mean_rule,
         for j in range(1, K):
             z[j] = _lower_bound(xs, bnd[j], z[j - 1], e)
         z[K] = e
+        if chain:  # no zones: every slot draws from the whole band
+            for j in range(1, K):
+                z[j] = s
         k0 = 0
         while k0 < K:
             p = _find(nxt, z[k0])
-            if p >= z[k0 + 1]:
+            if chain:
+                if p >= e:
+                    break
+            elif p >= z[k0 + 1]:
                 k0 += 1
                 continue
             for r in range(K):
@@ -129,10 +136,11 @@ def _ktuple_kernel(xs, ys, order, starts, K, gap_q, corr_q, window_q, mean_rule,
             ymax = yr
             for k in range(k0 + 1, K):
                 thr = last_x + (k - last_slot) * gap_q
-                pos = _lower_bound(xs, thr, z[k], z[k + 1])
+                zhi = e if chain else z[k + 1]
+                pos = _lower_bound(xs, thr, z[k], zhi)
                 c = _find(nxt, pos)
                 if mean_rule:
-                    while c < z[k + 1]:
+                    while c < zhi:
                         yc = ys[c] - y0
                         c2 = cnt + 1
                         s2 = ysum + yc
@@ -141,7 +149,7 @@ def _ktuple_kernel(xs, ys, order, starts, K, gap_q, corr_q, window_q, mean_rule,
                         if 2 * c2 * hi - 2 * s2 <= c2 * window_q and 2 * s2 - 2 * c2 * lo <= c2 * window_q:
                             break
                         c = _find(nxt, c + 1)
-                if c < z[k + 1]:
+                if c < zhi:
                     out[n_rows, k] = order[c]
                     nxt[c] = c + 1
                     last_slot = k
@@ -158,7 +166,8 @@ def _ktuple_kernel(xs, ys, order, starts, K, gap_q, corr_q, window_q, mean_rule,
 
 
 def ktuple_greedy(points, machine: Machine, *, offset: float = 0.0,
-                  zones: str = "quantile", correction: str = "s_min") -> Split:
+                  zones: str = "quantile", correction: str = "s_min",
+                  mirror: bool = False) -> Split:
     """Greedy K-tuple split of the paper's Section VI-A (any K >= 1).
 
     Parameters
@@ -171,10 +180,15 @@ def ktuple_greedy(points, machine: Machine, *, offset: float = 0.0,
         Bands start at ``y_min - offset`` (mm, >= 0; 0 is the paper).
     zones
         ``"quantile"`` (K-quantiles of the band's x, the paper) or
-        ``"width"`` (equal-width zones).
+        ``"width"`` (equal-width zones) or ``"chain"`` (no zones: slot k takes
+        the least feasible available point of the whole band, each tuple
+        starts at slot 0 with the band's leftmost available point).
     correction
         Least distance between zone boundaries: ``"s_min"`` (default),
         ``"gap"`` (``s_min - 2*delta``) or ``"none"``.
+    mirror
+        Run on the mirrored set (x -> -x) and mirror the tuples back (head r
+        becomes head K-1-r): the greedy then sweeps from the right.
 
     Returns
     -------
@@ -192,13 +206,16 @@ def ktuple_greedy(points, machine: Machine, *, offset: float = 0.0,
     pts = as_points(points)
     K = machine.robots
     n = pts.shape[0]
-    info = {"variant": "ktuple", "offset": float(offset), "zones": zones, "correction": correction}
+    info = {"variant": "ktuple", "offset": float(offset), "zones": zones, "correction": correction,
+            "mirror": bool(mirror)}
     if n == 0:
         return Split(np.zeros((0, K), np.int64), "greedy", info=dict(info, bands=0))
     if K == 1:
         return Split(np.arange(n, dtype=np.int64).reshape(n, 1), "single", info=dict(info, bands=0))
     q = quantise(pts)
     x, y = q[:, 0], q[:, 1]
+    if mirror:
+        x = -x
     band, _ = _band_of(y, machine.window_q, offset)
     order = np.lexsort((np.arange(n), y, x, band)).astype(np.int64)
     bs = band[order]
@@ -207,16 +224,22 @@ def ktuple_greedy(points, machine: Machine, *, offset: float = 0.0,
     out = np.empty((n, K), dtype=np.int64)
     rows = _ktuple_kernel(np.ascontiguousarray(x[order]), np.ascontiguousarray(y[order]), order, starts,
                           K, machine.gap_q, corr_q, machine.window_q, machine.y_rule == "mean",
-                          zones == "width", out)
-    return Split(out[:rows].copy(), "greedy", info=dict(info, bands=int(starts.size - 1)))
+                          zones == "width", zones == "chain", out)
+    t = out[:rows]
+    t = t[:, ::-1].copy() if mirror else t.copy()
+    return Split(t, "greedy", info=dict(info, bands=int(starts.size - 1)))
 
 
 def _key(s: Split) -> tuple[int, int]:
     return (int(s.tuples.shape[0]), -s.full)
 
 
-def ktuple_best(points, machine: Machine, *, offsets: int = 4,
-                variants=(("quantile", "s_min"), ("quantile", "gap"), ("width", "s_min"))) -> Split:
+DEFAULT_VARIANTS = (("quantile", "s_min", False), ("quantile", "gap", False),
+                    ("quantile", "gap", True), ("quantile", "none", False),
+                    ("width", "s_min", False), ("chain", "none", False))
+
+
+def ktuple_best(points, machine: Machine, *, offsets: int = 4, variants=DEFAULT_VARIANTS) -> Split:
     """The best :func:`ktuple_greedy` over band offsets and zone variants.
 
     Parameters
@@ -228,23 +251,23 @@ def ktuple_best(points, machine: Machine, *, offsets: int = 4,
     offsets
         Number of band offsets evenly spaced in ``[0, 2*delta)``.
     variants
-        (zones, correction) pairs to try at each offset.
+        (zones, correction, mirror) triples to try at each offset.
 
     Returns
     -------
     Split
         The split with the fewest tuples, ties broken by the most full tuples,
         then by the order tried (the paper's setting first).  ``info["tried"]``
-        lists (offset, zones, correction, tuples, full) of every run.
+        lists (offset, zones, correction, mirror, tuples, full) of every run.
     """
     pts = as_points(points)
     best: Split | None = None
     tried = []
     for k in range(max(int(offsets), 1)):
         o = k * machine.window / max(int(offsets), 1)
-        for zones, corr in variants:
-            s = ktuple_greedy(pts, machine, offset=o, zones=zones, correction=corr)
-            tried.append((o, zones, corr, int(s.tuples.shape[0]), s.full))
+        for zones, corr, mirror in variants:
+            s = ktuple_greedy(pts, machine, offset=o, zones=zones, correction=corr, mirror=mirror)
+            tried.append((o, zones, corr, bool(mirror), int(s.tuples.shape[0]), s.full))
             if best is None or _key(s) < _key(best):
                 best = s
             if machine.robots == 1:
