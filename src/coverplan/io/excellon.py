@@ -484,7 +484,7 @@ def _size_message(path, ext, side, st, unit_name, nf_source, overridden):
     what = (
         f"larger than {MAX_BOARD_MM / 1000:g} m" if big else f"smaller than {MIN_BOARD_MM:g} mm"
     )
-    size = f"{ext[0]:.4g} x {ext[1]:.4g} mm"
+    size = f"{ext[0]:.4g} x {ext[1]:.4g} mm" if side > 0 else "a single point (all holes at one point)"
     fixed = st._file_has_fixed_width_coordinates
     fmt = st.number_format
     if fixed and fmt and None not in fmt:
