@@ -103,7 +103,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     t = time.perf_counter()
     order_share = 0.7 if baseline else 1.0
     steps, positions, oinfo = order_tuples(
-        pts, sp.tuples, machine.gap, machine.window, seed=seed, time_limit=share(order_share),
+        pts, sp.tuples, machine, seed=seed, time_limit=share(order_share),
         strategy=strategy, polish=polish,
         progress=None if progress is None else (lambda s, f: progress("order", f)))
     timings["order"] = time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)

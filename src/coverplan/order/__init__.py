@@ -23,17 +23,20 @@ import time
 
 import numpy as np
 
+from ..machine import Machine
 from ..plan import closed_travel
 from ..tsp import solve
 from .idle import _smooth_idle, tuple_positions
 from .insert import cheapest_insertion
+from .repair import partner_exchange
 
 STRATEGIES = ("auto", "insert", "tsp")
 
 
-def order_tuples(points: np.ndarray, tuples: np.ndarray, gap: float, window: float, *,
+def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
                  seed: int = 0, time_limit: float | None = None, strategy: str = "auto",
-                 polish: bool = True, progress=None) -> tuple[np.ndarray, np.ndarray, dict]:
+                 polish: bool = True, exchange: bool = True, kc: int = 5000, rounds: int = 3,
+                 progress=None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Order the tuples of a split into a closed tour.
 
     Parameters
@@ -42,8 +45,8 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, gap: float, window: flo
         (N, 2) float64 mm.
     tuples
         (T, K) int64 from a split, -1 for an idle head.
-    gap, window
-        The machine's ``s_min - 2*delta`` and ``2*delta``.
+    machine
+        The machine (its constraints bound idle heads and partner exchange).
     seed, time_limit
         Passed to the TSP engine; ``time_limit`` (s) bounds this whole stage.
     strategy
@@ -51,6 +54,9 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, gap: float, window: flo
         or ``"tsp"`` (all tuples in one TSP).
     polish
         Run the TSP engine's local search over the final sequence.
+    exchange, kc, rounds
+        Partner exchange (:mod:`.repair`) within ``kc`` tour positions,
+        alternated with the polish for up to ``rounds`` rounds.
 
     Returns
     -------
@@ -61,8 +67,9 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, gap: float, window: flo
         raise ValueError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + time_limit
-    tuples = np.asarray(tuples, dtype=np.int64)
+    tuples = np.array(tuples, dtype=np.int64)  # a copy: partner exchange rewrites it
     t, k = tuples.shape
+    gap, window = float(machine.gap), float(machine.window)
     info: dict = {}
     if t == 0:
         return tuples.copy(), np.zeros((0, 2 * k)), info
@@ -98,17 +105,31 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, gap: float, window: flo
         tour = solve(pos, time_limit=remaining(0.8 if polish else 1.0), seed=seed, progress=progress)
         seq = tour.order.astype(np.int64)
         info["seconds_tsp"] = time.perf_counter() - t0
-    _smooth_idle(seq, pos, busy, float(gap), float(window), 2)
+    _smooth_idle(seq, pos, busy, gap, window, 2)
     info["tour_inserted"] = closed_travel(pos[seq])
-    if polish and seq.size > 3:
-        t2 = time.perf_counter()
-        tl = remaining(1.0)
-        if tl is None or tl > 0.05:
-            polished = solve(pos, time_limit=tl, seed=seed, start=seq, progress=progress)
-            if polished.length < info["tour_inserted"]:
-                seq = polished.order.astype(np.int64)
-                _smooth_idle(seq, pos, busy, float(gap), float(window), 2)
-        info["seconds_polish"] = time.perf_counter() - t2
+    info["exchange_moves"] = 0
+    for _ in range(max(1, rounds)):
+        if polish and seq.size > 3:
+            t2 = time.perf_counter()
+            tl = remaining(0.5)
+            if tl is None or tl > 0.05:
+                before = closed_travel(pos[seq])
+                polished = solve(pos, time_limit=tl, seed=seed, start=seq, progress=progress)
+                if polished.length < before:
+                    seq = polished.order.astype(np.int64)
+                    _smooth_idle(seq, pos, busy, gap, window, 2)
+            info["seconds_polish"] = info.get("seconds_polish", 0.0) + time.perf_counter() - t2
+        if not exchange or k < 2 or (deadline is not None and time.perf_counter() > deadline):
+            break
+        t3 = time.perf_counter()
+        s_new, p_new, ex = partner_exchange(points, tuples[seq], pos[seq], machine, kc=kc)
+        tuples[seq], pos[seq] = s_new, p_new
+        info["exchange_moves"] += ex["moves"]
+        info["seconds_exchange"] = info.get("seconds_exchange", 0.0) + time.perf_counter() - t3
+        if ex["moves"] == 0:
+            break
+        _smooth_idle(seq, pos, busy, gap, window, 2)
+        info.setdefault("tour_exchanged", closed_travel(pos[seq]))
     # start the closed tour at the step nearest the plate's lower-left corner
     first_busy = np.argmax(busy[seq], axis=1)
     key = pos[seq, 2 * first_busy] + pos[seq, 2 * first_busy + 1]

@@ -1,0 +1,187 @@
+"""Partner exchange: change which points are processed together (paper Section V-B).
+
+Even an optimal tour over fixed tuples is optimal only for that pairing.  The
+paper removes self-crossings of one head's induced tour by swapping that
+head's points between two tuples at most ``k_c`` positions apart.  Here the
+swap is a local-search move in tuple space for any K:
+
+    swap the points of head r between the tuples at positions i and j
+
+when both tuples stay feasible (decided on quantised coordinates, like the
+split) and the closed tour gets shorter — the exact change of the (up to)
+four edges around i and j is the judge.  Candidate j for (i, r): tuples whose
+head-r point is among the nearest points (Chebyshev) of head r's point at
+step i - 1 or i + 1, so that the swap can shorten head r's edge there; this
+contains the paper's self-crossing case, in which the swapped point is the
+crossing segment's end.  Don't-look bits over positions; O(T K m) per sweep.
+Only steps in which every head is busy take part (idle heads stay put).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from scipy.spatial import cKDTree
+
+from ..machine import Machine, quantise
+from .idle import _cheb
+
+
+@njit(cache=True)
+def _row_ok(ids, q, gap_q, window_q, mean_rule):
+    k = ids.shape[0]
+    ymin = q[ids[0], 1]
+    ymax = ymin
+    ysum = 0
+    for r in range(k):
+        y = q[ids[r], 1]
+        ysum += y
+        if y < ymin:
+            ymin = y
+        if y > ymax:
+            ymax = y
+        if r > 0 and q[ids[r], 0] - q[ids[r - 1], 0] < gap_q:
+            return False
+    if mean_rule:
+        for r in range(k):
+            if abs(k * 2 * q[ids[r], 1] - 2 * ysum) > k * window_q:
+                return False
+        return True
+    return ymax - ymin <= window_q
+
+
+@njit(cache=True)
+def _local_cost(P, i, j, n):
+    """Sum of the distinct edges touching positions i and j of the closed tour."""
+    c = 0.0
+    a0 = (i - 1) % n
+    b0 = (j - 1) % n
+    # edges (a0,i), (i,i+1), (b0,j), (j,j+1) without counting one twice
+    e0 = (a0, i)
+    e1 = (i, (i + 1) % n)
+    e2 = (b0, j)
+    e3 = (j, (j + 1) % n)
+    c += _cheb(P[e0[0]], P[e0[1]])
+    c += _cheb(P[e1[0]], P[e1[1]])
+    if e2[0] != e1[0] or e2[1] != e1[1]:
+        if e2[0] != e0[0] or e2[1] != e0[1]:
+            c += _cheb(P[e2[0]], P[e2[1]])
+    if (e3[0] != e0[0] or e3[1] != e0[1]) and (e3[0] != e1[0] or e3[1] != e1[1]):
+        c += _cheb(P[e3[0]], P[e3[1]])
+    return c
+
+
+@njit(cache=True)
+def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, max_sweeps):
+    """Apply improving head-wise swaps until none is left; returns (moves, gain)."""
+    n, k = S.shape
+    active = np.ones(n, dtype=np.bool_)
+    moves = 0
+    gain = 0.0
+    row = np.empty(k, dtype=np.int64)
+    for _ in range(max_sweeps):
+        improved = False
+        for i in range(n):
+            if not active[i] or not full[i]:
+                continue
+            active[i] = False
+            for r in range(k):
+                done = False
+                for side in range(2):
+                    ref = S[(i - 1) % n, r] if side == 0 else S[(i + 1) % n, r]
+                    if ref < 0:
+                        continue
+                    for c in range(nbr.shape[1]):
+                        cand = nbr[ref, c]
+                        if cand < 0:
+                            continue
+                        j = where[cand]
+                        if j == i or not full[j] or S[j, r] != cand:
+                            continue
+                        dist = abs(j - i)
+                        if min(dist, n - dist) > kc:
+                            continue
+                        p = S[i, r]
+                        for z in range(k):
+                            row[z] = S[i, z]
+                        row[r] = cand
+                        if not _row_ok(row, q, gap_q, window_q, mean_rule):
+                            continue
+                        for z in range(k):
+                            row[z] = S[j, z]
+                        row[r] = p
+                        if not _row_ok(row, q, gap_q, window_q, mean_rule):
+                            continue
+                        before = _local_cost(P, i, j, n)
+                        S[i, r] = cand
+                        S[j, r] = p
+                        P[i, 2 * r] = pts[cand, 0]
+                        P[i, 2 * r + 1] = pts[cand, 1]
+                        P[j, 2 * r] = pts[p, 0]
+                        P[j, 2 * r + 1] = pts[p, 1]
+                        after = _local_cost(P, i, j, n)
+                        if after < before - 1e-9:
+                            where[cand] = i
+                            where[p] = j
+                            moves += 1
+                            gain += before - after
+                            improved = True
+                            for d in (-1, 0, 1):
+                                active[(i + d) % n] = True
+                                active[(j + d) % n] = True
+                            done = True
+                            break
+                        S[i, r] = p
+                        S[j, r] = cand
+                        P[i, 2 * r] = pts[p, 0]
+                        P[i, 2 * r + 1] = pts[p, 1]
+                        P[j, 2 * r] = pts[cand, 0]
+                        P[j, 2 * r + 1] = pts[cand, 1]
+                    if done:
+                        break
+        if not improved:
+            break
+    return moves, gain
+
+
+def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarray, machine: Machine, *,
+                     kc: int = 5000, neighbours: int = 10, max_sweeps: int = 50) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Improve a plan's travel by swapping one head's points between its steps.
+
+    Parameters
+    ----------
+    points
+        (N, 2) mm.
+    steps, positions
+        The ordered plan (T, K) and (T, 2K); not modified.
+    machine
+        Constraints the swapped tuples must keep.
+    kc
+        Largest distance in tour positions between the two tuples (the paper's
+        window; it used 5000).
+    neighbours
+        Candidate points per reference point.
+
+    Returns
+    -------
+    New steps, positions, and ``{"moves", "gain"}``.  The number of steps is
+    unchanged; the travel never increases.
+    """
+    S = np.ascontiguousarray(steps, dtype=np.int64).copy()
+    P = np.ascontiguousarray(positions, dtype=np.float64).copy()
+    n, k = S.shape
+    if k < 2 or n < 3:
+        return S, P, {"moves": 0, "gain": 0.0}
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    q = quantise(pts)
+    where = np.full(pts.shape[0], -1, dtype=np.int64)
+    for r in range(k):
+        sel = S[:, r] >= 0
+        where[S[sel, r]] = np.flatnonzero(sel)
+    m = min(neighbours + 1, pts.shape[0])
+    _, nbr = cKDTree(pts).query(pts, k=m, p=np.inf)
+    nbr = np.ascontiguousarray(np.asarray(nbr, dtype=np.int64).reshape(pts.shape[0], m))
+    full = (S >= 0).all(axis=1)
+    moves, gain = _exchange(S, P, pts, q, where, nbr, full, machine.gap_q, machine.window_q,
+                            machine.y_rule == "mean", int(kc), int(max_sweeps))
+    return S, P, {"moves": int(moves), "gain": float(gain)}
