@@ -118,7 +118,7 @@ def split(points, machine: Machine, method: str = "best", *, seed: int = 0,
     if left is not None and left <= 0:
         g.info = dict(g.info, exact="no time left")
         return g
-    e = _call_exact(exact_split, pts, machine, initial=g, seed=seed, time_limit=left, progress=progress)
+    e = _call_exact(exact_split, pts, machine, initial=g.tuples, seed=seed, time_limit=left, progress=progress)
     if e.pairs >= g.pairs:
         e.info = dict(e.info, greedy_pairs=g.pairs)
         return e
