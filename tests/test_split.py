@@ -258,3 +258,17 @@ def test_huge_and_tiny_coordinates_large_random():
                   point_greedy(pts, Machine(2, m.delta, m.s_min))):
             check(s, pts, Machine(s.robots, m.delta, m.s_min))
             assert s.full > 0
+
+
+def test_split_exact_k2_if_available():
+    pytest.importorskip("coverplan.split.matching")
+    rng = np.random.default_rng(11)
+    m = Machine(2, 8.0, 96.0)
+    pts = np.column_stack([rng.uniform(0, 150, 200), rng.uniform(0, 40, 200)])
+    e = split(pts, m, "exact")
+    check(e, pts, m)
+    b = split(pts, m, "best")
+    check(b, pts, m)
+    assert b.pairs >= best_greedy(pts, m).pairs
+    if e.certified:
+        assert b.pairs == e.pairs
