@@ -266,3 +266,43 @@ def test_override_validation(tmp_path):
             read_points(p, **kw)
     assert parse_number_format("2.5") == (2, 5)
     assert parse_number_format((3, 3)) == (3, 3)
+
+
+# ------------------------------------------------------------ fuzz
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+SEED = (
+    "M48\nINCH,TZ\nT01C.0100\nT02C0.0315\n%\nG90\nT01\nX5500Y561900\nX15500\nY11900\n"
+    "T02\nX10.0Y5.0G85X11.0Y5.0\nG00X1.0Y1.0\nM15\nG01X2.0Y1.0\nM16\nM30\n"
+)
+
+
+@st.composite
+def mutated_drill(draw):
+    chars = list(SEED)
+    for _ in range(draw(st.integers(1, 8))):
+        pos = draw(st.integers(0, len(chars) - 1))
+        ch = draw(st.sampled_from(list("0123456789.-+XYTCGMR%;,\n ") + ["G85", "M48", "METRIC", "T99", "FMAT,3", "ICI,ON"]))
+        op = draw(st.sampled_from(["ins", "del", "rep"]))
+        if op == "ins":
+            chars.insert(pos, ch)
+        elif op == "del":
+            del chars[pos]
+        else:
+            chars[pos] = ch
+    return "".join(chars)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=mutated_drill())
+def test_fuzz_excellon_pointset_or_inputerror(tmp_path, text):
+    p = tmp_path / "fuzz.drl"
+    p.write_text(text)
+    try:
+        ps = read_points(p, fmt="excellon", number_format="2.5")
+    except InputError as e:
+        assert "\n" not in str(e)
+        return
+    assert len(ps) >= 1 and np.isfinite(ps.xy).all()
