@@ -138,7 +138,7 @@ def valid_split(tuples, points, robots: int, delta: float, s_min: float,
         slots = [r for r in range(robots) if row[r] >= 0]
         if not slots:
             return "empty tuple"
-        for a, b in zip(slots, slots[1:]):
+        for a, b in zip(slots, slots[1:], strict=False):
             if pts[row[b], 0] - pts[row[a], 0] < (b - a) * gap - tol:
                 return f"x rule broken in {row.tolist()}"
         ys = [pts[row[r], 1] for r in slots]
@@ -176,7 +176,7 @@ def ktuple(points, robots: int, delta: float, s_min: float, y_rule: str = "range
     def ok(tup, i, k):
         busy = [(r, tup[r]) for r in range(K) if tup[r] >= 0] + [(k, i)]
         busy.sort()
-        for (a, pa), (b, pb) in zip(busy, busy[1:]):
+        for (a, pa), (b, pb) in zip(busy, busy[1:], strict=False):
             if int(q[pb, 0]) - int(q[pa, 0]) < (b - a) * gap:
                 return False
         ys = [int(q[p, 1]) for _, p in busy]

@@ -125,7 +125,11 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         metrics["weight"] = weight
         metrics["gain"] = gain(n, p.n_steps, p.travel, single, weight)
         stage("baseline", 1.0)
-    p.split = sp.to_dict()
+    # seconds go to timings, so that everything but `timings` is the same for the same seed
+    p.split = {k: v for k, v in sp.to_dict().items() if not k.startswith("seconds")}
+    for k, v in sp.to_dict().items():
+        if k.startswith("seconds") and k != "seconds":
+            timings["split_" + k[len("seconds_"):]] = v
     p.timings = timings
     p.input = dict(input_meta or {})
     p.input.setdefault("points", n)

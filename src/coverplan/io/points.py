@@ -241,7 +241,7 @@ def _csv_scan(path, lines, start, delim, cols, names):
                 f"{path}:{i + 1}: {len(fields)} column(s), expected at least {need}"
                 f" (for {', '.join(names)})"
             )
-        for c, nm in zip(cols, names):
+        for c, nm in zip(cols, names, strict=True):
             v = _check_value(path, i + 1, fields[c])
             if nm in ("x", "y") and abs(v) > MAX_COORD:
                 raise InputError(
@@ -425,7 +425,7 @@ def _read_tsplib(path: Path, text: str) -> PointSet:
     end = len(lines)
     for i in range(start, len(lines)):
         s = lines[i].strip()
-        if s and (s[0].isalpha() and not s[:3].lower() in ("nan", "inf")):
+        if s and (s[0].isalpha() and s[:3].lower() not in ("nan", "inf")):
             end = i
             break
     body = lines[start:end]
