@@ -82,9 +82,9 @@ def test_summary_and_progress_are_printed(tmp_path, csv_points):
 BAD_INPUTS = {
     "empty.csv": (b"", "no points"),
     "header_only.csv": (b"x,y\n", "no points"),
-    "text.csv": (b"x,y\n1,2\n3,abc\n", "line 3"),
-    "nan.csv": (b"1,2\nnan,3\n", "line 2"),
-    "inf.csv": (b"1,2\n4,inf\n", "line 2"),
+    "text.csv": (b"x,y\n1,2\n3,abc\n", "text.csv:3:"),
+    "nan.csv": (b"1,2\nnan,3\n", "nan.csv:2:"),
+    "inf.csv": (b"1,2\n4,inf\n", "inf.csv:2:"),
     "one_column.csv": (b"1\n2\n3\n", "column"),
     "bad_header.tsp": (b"NAME : x\nTYPE : TSP\nDIMENSION : 2\nEDGE_WEIGHT_TYPE : EXPLICIT\nEOF\n", "EDGE_WEIGHT_TYPE"),
 }

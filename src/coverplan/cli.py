@@ -136,6 +136,16 @@ def _summary(plan, title: str) -> None:
     Console().print(t)
 
 
+def _report_input(ps, quiet: bool) -> None:
+    """Say on stderr what the reader skipped or guessed (routed slots, assumed formats)."""
+    meta = ps.meta or {}
+    if meta.get("slots"):
+        click.echo(f"coverplan: {ps.source}: {meta['slots']} routed slots are not drill hits and are left out", err=True)
+    if not quiet:
+        for w in meta.get("warnings") or []:
+            click.echo(f"coverplan: {ps.source}: {w}", err=True)
+
+
 def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight, quiet, input_meta):
     from .pipeline import plan as make_plan
 
@@ -172,8 +182,10 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
     _check_target(plot, force, "plot file")
     t0 = time.perf_counter()
     ps = read_points(input_path, fmt=fmt, scale=scale, fit=fit)
-    meta = {"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit}
-    meta.update({k: v for k, v in (ps.meta or {}).items() if isinstance(v, (int, float, str, bool))})
+    meta = {f"read_{k}" if k in ("scale", "fit", "offset") else k: v for k, v in (ps.meta or {}).items()
+            if isinstance(v, (int, float, str, bool))}
+    meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit})
+    _report_input(ps, quiet)
     read_s = time.perf_counter() - t0
     p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline, weight=weight,
                   quiet=quiet, input_meta=meta)
