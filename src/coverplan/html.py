@@ -1,0 +1,161 @@
+"""A self-contained HTML page that shows a plan and plays it step by step.
+
+:func:`write_html` writes one file: the page template
+(``coverplan/data/viewer.html``, vanilla JavaScript, no external resources --
+a Content-Security-Policy forbids any network access) with the plan embedded
+as JSON.  The page shows the points coloured by the head that processes them
+(singletons -- points processed while another head is idle -- as crosses),
+each head's closed path, the heads' footprints at the current step, and the
+summary figures (points, K, steps, travel, single-head travel and gain when
+known).  It plays the plan: play/pause, speed, a scrub slider, single steps,
+wheel zoom, drag pan.
+
+Large plans (10^5 steps and more) stay responsive: the paths and points are
+drawn once per view into an offscreen canvas, processed points are added
+incrementally to a second one, and an animation frame only blits these and
+draws the heads.  While zooming or panning the layers are stretched and
+redrawn once the view settles.
+"""
+
+from __future__ import annotations
+
+import html as _html
+import json
+import os
+from importlib import resources
+
+import numpy as np
+
+from coverplan.io.points import PointSet, atomic_write
+from coverplan.machine import InputError
+from coverplan.plan import Plan, _plain
+
+__all__ = ["write_html", "html_text", "HEAD_COLOURS"]
+
+#: Head colours, the same as :data:`coverplan.plotting.HEAD_COLOURS`.
+HEAD_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
+
+
+def _template() -> str:
+    return resources.files("coverplan").joinpath("data/viewer.html").read_text(encoding="utf-8")
+
+
+def _round_list(a: np.ndarray, decimals: int = 4) -> list:
+    """Flat list of rounded floats; integral values as ints to keep the JSON short."""
+    r = np.round(np.asarray(a, dtype=np.float64).ravel(), decimals)
+    r[r == 0] = 0.0  # no "-0.0"
+    return [int(v) if v.is_integer() and abs(v) < 2**53 else v for v in r.tolist()]
+
+
+def _default_title(plan: Plan, source: str) -> str:
+    name = os.path.basename(source) if source else "plan"
+    return f"{name}: {plan.n_points} points, K = {plan.machine.robots}, {plan.n_steps} steps"
+
+
+def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None, tools=None) -> dict:
+    """The data the page embeds.
+
+    Parameters
+    ----------
+    plan : Plan
+        The plan.
+    points : PointSet or array_like
+        The planned points.
+    title : str, optional
+        Page title; by default the input name with N, K and T.
+    passes : array_like of int, optional
+        ``(T,)`` pass index per step, shown with the current step.
+    tools : list of str, optional
+        Tool name per pass.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``k, n, T, delta, s_min, metrics, pts, pos, steps, head,
+        single, per_head, colours, title, source`` and optionally ``passes``,
+        ``tools``.
+    """
+    source = points.source if isinstance(points, PointSet) else ""
+    xy = np.asarray(points.xy if isinstance(points, PointSet) else points, dtype=np.float64).reshape(-1, 2)
+    if xy.shape[0] != plan.n_points:
+        raise InputError(f"the plan is for {plan.n_points} points, the input has {xy.shape[0]}")
+    k, n, t_n = plan.machine.robots, plan.n_points, plan.n_steps
+    steps = plan.steps
+    busy = steps >= 0
+    head = np.full(n, -1, dtype=np.int64)
+    single = np.zeros(n, dtype=bool)
+    partial = ~busy.all(axis=1) if k > 1 else np.zeros(t_n, dtype=bool)
+    for r in range(k):
+        sel = busy[:, r]
+        head[steps[sel, r]] = r
+        single[steps[sel & partial, r]] = True
+    d = {
+        "title": title if title is not None else _default_title(plan, source),
+        "source": os.path.basename(source) if source else "",
+        "k": k,
+        "n": n,
+        "T": t_n,
+        "delta": plan.machine.delta,
+        "s_min": plan.machine.s_min,
+        "metrics": {key: _plain(v) for key, v in plan.metrics.items()},
+        "pts": _round_list(xy),
+        "pos": _round_list(plan.positions),
+        "steps": steps.ravel().tolist(),
+        "head": head.tolist(),
+        "single": np.flatnonzero(single).tolist(),
+        "per_head": busy.sum(axis=0).tolist(),
+        "colours": HEAD_COLOURS,
+    }
+    if passes is not None:
+        pa = np.asarray(passes)
+        if pa.shape != (t_n,):
+            raise InputError(f"passes must hold one pass index per step ({t_n}), got shape {pa.shape}")
+        d["passes"] = pa.astype(np.int64).tolist()
+    if tools is not None:
+        d["tools"] = [str(x) for x in tools]
+    return d
+
+
+def html_text(plan: Plan, points, *, title: str | None = None, passes=None, tools=None) -> str:
+    """The page as a string (see :func:`write_html` for the parameters)."""
+    data = plan_view_data(plan, points, title=title, passes=passes, tools=tools)
+    js = json.dumps(data, separators=(",", ":"), allow_nan=False)
+    # safe inside <script>: no "</script>", no "<!--"
+    js = js.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+    js = js.replace("\u2028", "\\u2028").replace("\u2029", "\\u2029")
+    head, sep, tail = _template().partition("__DATA__")
+    if not sep:
+        raise RuntimeError("viewer template has no data placeholder")
+    return head.replace("__TITLE__", _html.escape(data["title"]), 1) + js + tail
+
+
+def write_html(path, plan: Plan, points, *, title: str | None = None, passes=None, tools=None) -> None:
+    """Write a self-contained HTML page that shows and plays the plan.
+
+    The page needs no network access: script, style and data are all inside
+    the file (the plan as JSON).  It shows the points coloured by head,
+    singletons marked, each head's path, and the summary figures, and plays
+    the plan step by step (play/pause, speed, scrub slider, wheel zoom, drag
+    pan).  The step counter is the element with id ``step-counter``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Target file (written atomically).
+    plan : Plan
+        The plan.
+    points : PointSet or array_like
+        The planned points (N, 2).
+    title : str, optional
+        Page title; default the input name with N, K and T.
+    passes : array_like of int, optional
+        ``(T,)`` pass index per step, shown with the current step.
+    tools : list of str, optional
+        Tool name per pass.
+
+    Raises
+    ------
+    InputError
+        If the plan does not fit the points or the file cannot be written.
+    """
+    atomic_write(path, html_text(plan, points, title=title, passes=passes, tools=tools))
