@@ -1,0 +1,20 @@
+"""Chebyshev (max-coordinate metric) TSP engine in any dimension.
+
+>>> import numpy as np
+>>> from coverplan.tsp import solve, tour_length
+>>> pts = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5]])
+>>> t = solve(pts)
+>>> sorted(t.order.tolist()), round(t.length, 6)
+([0, 1, 2, 3, 4], 4.0)
+
+Algorithm: kNN + quadrant candidate lists (cKDTree, p = inf), greedy-edge or
+Hilbert construction, Lin-Kernighan (sequential 2-opt flips, depth <= 10) and
+Or-opt local search with a don't-look queue on an array tour with shorter-side
+reversal, then chained local search with segment-local double-bridge kicks,
+local re-optimisation and undo, until the time limit.  Memory is O(n (d + k)).
+See :mod:`coverplan.tsp.solver` and :mod:`coverplan.tsp._kernels`.
+"""
+
+from .solver import Tour, solve, tour_length
+
+__all__ = ["Tour", "solve", "tour_length"]

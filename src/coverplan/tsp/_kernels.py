@@ -1,0 +1,655 @@
+"""Numba kernels of the Chebyshev TSP engine (private).
+
+Tour representation
+-------------------
+``tour[p]`` is the node at array position ``p`` and ``pos[v]`` the position of
+node ``v``.  ``st[0]`` is an orientation bit: when it is 0 the successor of a
+node is the next array element, when it is 1 the previous one.  Every change
+of the tour is a *path reversal* (``_reverse_path``): the shorter of the path
+and its complement is reversed physically (cost ``O(min(L, n - L))``), and if
+the complement was reversed the orientation bit is toggled.  Each physical
+reversal is appended to an operation log ``lg`` (``i, j, toggled``); replaying
+the log backwards restores the array exactly, which is how rejected kicks are
+undone.
+
+State array ``st`` (int64): ``[0]`` orientation, ``[1]`` log length,
+``[2]`` queue head, ``[3]`` queue count.
+
+Local search
+------------
+Nodes wait in a FIFO queue (the "don't-look bits" are the complement of the
+queue membership flags ``inq``).  For a node ``t1`` and both tour orientations
+the engine tries
+
+* a Lin-Kernighan move built from sequential 2-opt flips: ``t2 = succ(t1)``;
+  at each level a neighbour ``t3`` of the current ``t2`` with positive partial
+  gain is chosen, ``t4 = pred(t3)``, and the path ``t2 .. t4`` is reversed, so
+  that ``succ(t1)`` becomes ``t4``.  Breadth 5 / 3 at the first two levels
+  (with backtracking), greedy after, depth at most ``maxdepth``; edges added
+  are never removed again; the best closing prefix is kept.  Depth 1 is plain
+  2-opt, depth 2-3 are the sequential 3-opt moves.
+* an Or-opt move: segments of 1 to 3 nodes starting at ``t1`` are moved
+  between two neighbouring tour nodes, in either orientation (the
+  "or-2opt / or-3opt" segment insertion).
+
+Improved nodes' endpoints are queued again.  A full run is ``O(n)`` queue
+pops times ``O(m)`` candidates, each move costing one to three reversals.
+
+Kicks
+-----
+``_kick_run`` performs segment-local double bridges (``A B C D -> A C B D``
+with ``|B|, |C| <= W`` positions next to a random node), queues only the six
+endpoints, re-optimises locally with logging on, and undoes the whole log if
+the tour got longer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# ---------------------------------------------------------------- basics
+
+
+@njit(cache=True, inline="always")
+def _dist(c, i, j):
+    m = 0.0
+    for k in range(c.shape[1]):
+        v = abs(c[i, k] - c[j, k])
+        if v > m:
+            m = v
+    return m
+
+
+@njit(cache=True)
+def _tour_length(c, order):
+    n = order.shape[0]
+    if n < 2:
+        return 0.0
+    s = 0.0
+    for i in range(n - 1):
+        s += _dist(c, order[i], order[i + 1])
+    s += _dist(c, order[n - 1], order[0])
+    return s
+
+
+@njit(cache=True, inline="always")
+def _succ(tour, pos, st, a):
+    n = tour.shape[0]
+    p = pos[a]
+    if st[0] == 0:
+        p += 1
+        if p == n:
+            p = 0
+    else:
+        p -= 1
+        if p < 0:
+            p = n - 1
+    return tour[p]
+
+
+@njit(cache=True, inline="always")
+def _pred(tour, pos, st, a):
+    n = tour.shape[0]
+    p = pos[a]
+    if st[0] == 0:
+        p -= 1
+        if p < 0:
+            p = n - 1
+    else:
+        p += 1
+        if p == n:
+            p = 0
+    return tour[p]
+
+
+@njit(cache=True, inline="always")
+def _between(tour, pos, st, a, b, c):
+    """True if ``b`` lies on the path ``a -> c`` (following succ), ends included."""
+    n = tour.shape[0]
+    pa = pos[a]
+    pb = pos[b]
+    pc = pos[c]
+    if st[0] == 0:
+        x = pb - pa
+        y = pc - pa
+    else:
+        x = pa - pb
+        y = pa - pc
+    if x < 0:
+        x += n
+    if y < 0:
+        y += n
+    return x <= y
+
+
+@njit(cache=True)
+def _reverse_phys(tour, pos, i, j):
+    """Reverse array positions ``i, i+1, ..., j`` (cyclically)."""
+    n = tour.shape[0]
+    ln = j - i
+    if ln < 0:
+        ln += n
+    ln += 1
+    for _ in range(ln // 2):
+        a = tour[i]
+        b = tour[j]
+        tour[i] = b
+        pos[b] = i
+        tour[j] = a
+        pos[a] = j
+        i += 1
+        if i == n:
+            i = 0
+        j -= 1
+        if j < 0:
+            j = n - 1
+
+
+@njit(cache=True)
+def _reverse_path(tour, pos, st, lg, a, b):
+    """Reverse the path ``a -> b`` (following succ) and log the physical operation."""
+    n = tour.shape[0]
+    pa = pos[a]
+    pb = pos[b]
+    if st[0] == 0:
+        i = pa
+        j = pb
+    else:
+        i = pb
+        j = pa
+    ln = j - i
+    if ln < 0:
+        ln += n
+    ln += 1
+    tog = 0
+    if 2 * ln > n:
+        # reverse the complement (positions j+1 .. i-1) and flip the orientation
+        tog = 1
+        i2 = j + 1
+        if i2 == n:
+            i2 = 0
+        j2 = i - 1
+        if j2 < 0:
+            j2 = n - 1
+        i = i2
+        j = j2
+        ln = n - ln
+        st[0] ^= 1
+    if ln > 1:
+        _reverse_phys(tour, pos, i, j)
+    k = st[1]
+    if k < lg.shape[0]:
+        lg[k, 0] = i
+        lg[k, 1] = j
+        lg[k, 2] = ln * 2 + tog
+        st[1] = k + 1
+
+
+@njit(cache=True)
+def _undo_to(tour, pos, st, lg, mark):
+    """Undo logged operations until the log has length ``mark``."""
+    k = st[1]
+    while k > mark:
+        k -= 1
+        ln = lg[k, 2] >> 1
+        if ln > 1:
+            _reverse_phys(tour, pos, lg[k, 0], lg[k, 1])
+        if lg[k, 2] & 1:
+            st[0] ^= 1
+    st[1] = k
+
+
+@njit(cache=True, inline="always")
+def _push(q, inq, st, x):
+    if inq[x] == 0:
+        n = q.shape[0]
+        p = st[2] + st[3]
+        if p >= n:
+            p -= n
+        q[p] = x
+        st[3] += 1
+        inq[x] = 1
+
+
+@njit(cache=True, inline="always")
+def _pop(q, inq, st):
+    n = q.shape[0]
+    x = q[st[2]]
+    st[2] += 1
+    if st[2] == n:
+        st[2] = 0
+    st[3] -= 1
+    inq[x] = 0
+    return x
+
+
+@njit(cache=True, inline="always")
+def _rand(rng):
+    """xorshift64*; returns a uint64."""
+    x = rng[0]
+    x ^= x >> np.uint64(12)
+    x ^= x << np.uint64(25)
+    x ^= x >> np.uint64(27)
+    rng[0] = x
+    return x * np.uint64(2685821657736338717)
+
+
+@njit(cache=True, inline="always")
+def _randint(rng, m):
+    return np.int64((_rand(rng) >> np.uint64(11)) % np.uint64(m))
+
+
+# ---------------------------------------------------------------- moves
+
+
+@njit(cache=True)
+def _is_added(tt, k, u, v):
+    """Is {u, v} one of the edges added at levels < k: (tt[2i+1], tt[2i+2])."""
+    for i in range(k):
+        a = tt[2 * i + 1]
+        b = tt[2 * i + 2]
+        if (a == u and b == v) or (a == v and b == u):
+            return True
+    return False
+
+
+@njit(cache=True)
+def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, ci, nt):
+    """Lin-Kernighan move from ``t1`` with ``t2 = succ(t1)``.
+
+    Returns the gain (> eps) if an improving move was applied, else 0.0 with
+    the tour unchanged.  On success ``tt[0 : 2 * depth + 2]`` holds the
+    touched nodes and the number of levels is returned in ``nt[maxdepth]``.
+    """
+    m = cand.shape[1]
+    t2 = _succ(tour, pos, st, t1)
+    tt[0] = t1
+    tt[1] = t2
+    gk[0] = _dist(c, t1, t2)
+    ci[0] = 0
+    nt[0] = 0
+    mark0 = st[1]
+    k = 0
+    best_gain = eps
+    best_k = -1
+    while True:
+        t2k = tt[2 * k + 1]
+        s2k = _succ(tour, pos, st, t2k)
+        breadth = 5 if k == 0 else (3 if k == 1 else 1)
+        if best_k >= 0:
+            breadth = 1
+        sel3 = -1
+        sel4 = -1
+        selg = 0.0
+        if breadth == 1:
+            # greedy: the candidate maximising d(t3, t4) - d(t2k, t3)
+            if nt[k] == 0:
+                bestv = -1e300
+                for ii in range(m):
+                    t3 = cand[t2k, ii]
+                    if t3 < 0:
+                        break
+                    g1 = gk[k] - _dist(c, t2k, t3)
+                    if g1 <= eps:
+                        break
+                    if t3 == t1 or t3 == s2k:
+                        continue
+                    t4 = _pred(tour, pos, st, t3)
+                    if _is_added(tt, k, t3, t4):
+                        continue
+                    v = g1 + _dist(c, t3, t4)
+                    if v > bestv:
+                        bestv = v
+                        sel3 = t3
+                        sel4 = t4
+                        selg = v
+                nt[k] = 1
+        else:
+            while ci[k] < m and nt[k] < breadth:
+                t3 = cand[t2k, ci[k]]
+                ci[k] += 1
+                if t3 < 0:
+                    ci[k] = m
+                    break
+                g1 = gk[k] - _dist(c, t2k, t3)
+                if g1 <= eps:
+                    ci[k] = m
+                    break
+                if t3 == t1 or t3 == s2k:
+                    continue
+                t4 = _pred(tour, pos, st, t3)
+                if _is_added(tt, k, t3, t4):
+                    continue
+                nt[k] += 1
+                sel3 = t3
+                sel4 = t4
+                selg = g1 + _dist(c, t3, t4)
+                break
+        if sel3 >= 0:
+            t3 = sel3
+            t4 = sel4
+            close = selg - _dist(c, t4, t1)
+            _reverse_path(tour, pos, st, lg, t2k, t4)
+            tt[2 * k + 2] = t3
+            tt[2 * k + 3] = t4
+            gk[k + 1] = selg
+            k += 1
+            if close > best_gain:
+                best_gain = close
+                best_k = k
+            if k < maxdepth:
+                ci[k] = 0
+                nt[k] = 0
+                continue
+        # path terminated at level k (or depth limit reached)
+        if best_k >= 0:
+            _undo_to(tour, pos, st, lg, mark0 + best_k)
+            nt[maxdepth] = best_k
+            return best_gain
+        if k == 0:
+            return 0.0
+        _undo_to(tour, pos, st, lg, st[1] - 1)
+        k -= 1
+
+
+@njit(cache=True)
+def _or_node(c, cand, tour, pos, st, lg, a, eps, tt):
+    """Or-opt from ``a``: move segment ``a .. e`` (1-3 nodes, following succ).
+
+    Returns the gain if a move was applied (touched nodes in ``tt[0:6]``),
+    else 0.0.
+    """
+    n = tour.shape[0]
+    m = cand.shape[1]
+    e = a
+    for ln in range(1, 4):
+        if ln > 1:
+            e = _succ(tour, pos, st, e)
+        p = _pred(tour, pos, st, a)
+        nx = _succ(tour, pos, st, e)
+        if ln + 3 > n or nx == p or e == p:
+            break
+        grem = _dist(c, p, a) + _dist(c, e, nx) - _dist(c, p, nx)
+        if grem <= eps:
+            continue
+        for side in range(2):
+            end = a if side == 0 else e
+            other = e if side == 0 else a
+            for ii in range(m):
+                u = cand[end, ii]
+                if u < 0:
+                    break
+                du = _dist(c, end, u)
+                if du >= grem - eps:
+                    break
+                if _between(tour, pos, st, a, u, e):
+                    continue
+                for w in range(2):
+                    if w == 0:
+                        v = _succ(tour, pos, st, u)
+                    else:
+                        v = _pred(tour, pos, st, u)
+                    if _between(tour, pos, st, a, v, e):
+                        continue
+                    g = grem + _dist(c, u, v) - du - _dist(c, other, v)
+                    if g > eps:
+                        # oriented edge U -> V, and which segment end goes next to U
+                        if w == 0:
+                            uu = u
+                            vv = v
+                            at_u = end
+                        else:
+                            uu = v
+                            vv = u
+                            at_u = other
+                        tt[0] = p
+                        tt[1] = nx
+                        tt[2] = a
+                        tt[3] = e
+                        tt[4] = uu
+                        tt[5] = vv
+                        _reverse_path(tour, pos, st, lg, a, uu)
+                        _reverse_path(tour, pos, st, lg, uu, nx)
+                        # now uu -> e .. a -> vv
+                        if at_u == a and a != e:
+                            _reverse_path(tour, pos, st, lg, e, a)
+                        return g
+    return 0.0
+
+
+@njit(cache=True)
+def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps, tt, gk, ci, nt):
+    """Process up to ``budget`` queued nodes.  Returns the total gain."""
+    total = 0.0
+    limit = lg.shape[0] - 4 * (maxdepth + 8)
+    while st[3] > 0 and budget > 0:
+        if keep_log and st[1] > limit:
+            break
+        a = _pop(q, inq, st)
+        budget -= 1
+        improved = True
+        while improved:
+            improved = False
+            for o in range(2):
+                g = _lk_node(c, cand, tour, pos, st, lg, a, maxdepth, eps, tt, gk, ci, nt)
+                if g > 0.0:
+                    total += g
+                    for i in range(2 * nt[maxdepth] + 2):
+                        _push(q, inq, st, tt[i])
+                    improved = True
+                    break
+                g = _or_node(c, cand, tour, pos, st, lg, a, eps, tt)
+                if g > 0.0:
+                    total += g
+                    for i in range(6):
+                        _push(q, inq, st, tt[i])
+                    improved = True
+                    break
+                st[0] ^= 1  # try the other orientation
+            if not keep_log:
+                st[1] = 0
+    return total
+
+
+@njit(cache=True)
+def _clear_queue(q, inq, st):
+    while st[3] > 0:
+        _pop(q, inq, st)
+
+
+@njit(cache=True)
+def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, maxdepth, eps, tt, gk, ci, nt, rng, out):
+    """Perform ``nkicks`` segment-local double-bridge kicks.
+
+    ``out[0]`` accumulates the tour length change (<= 0), ``out[1]`` the
+    number of strictly improving kicks, ``out[2]`` the number of kicks since
+    the last strict improvement.
+    """
+    n = tour.shape[0]
+    w = window
+    if 2 * w + 3 > n:
+        w = (n - 3) // 2
+    if w < 1:
+        return
+    for _ in range(nkicks):
+        st[1] = 0
+        a2 = tour[_randint(rng, n)]
+        l1 = 1 + _randint(rng, w)
+        l2 = 1 + _randint(rng, w)
+        b1 = _succ(tour, pos, st, a2)
+        b2 = b1
+        for _i in range(l1 - 1):
+            b2 = _succ(tour, pos, st, b2)
+        c1 = _succ(tour, pos, st, b2)
+        c2 = c1
+        for _i in range(l2 - 1):
+            c2 = _succ(tour, pos, st, c2)
+        d1 = _succ(tour, pos, st, c2)
+        delta = (
+            _dist(c, a2, c1)
+            + _dist(c, c2, b1)
+            + _dist(c, b2, d1)
+            - _dist(c, a2, b1)
+            - _dist(c, b2, c1)
+            - _dist(c, c2, d1)
+        )
+        _reverse_path(tour, pos, st, lg, b1, c2)
+        _reverse_path(tour, pos, st, lg, c2, c1)
+        _reverse_path(tour, pos, st, lg, b2, b1)
+        _push(q, inq, st, a2)
+        _push(q, inq, st, b1)
+        _push(q, inq, st, b2)
+        _push(q, inq, st, c1)
+        _push(q, inq, st, c2)
+        _push(q, inq, st, d1)
+        g = _ls_run(c, cand, tour, pos, st, lg, q, inq, 1 << 40, True, maxdepth, eps, tt, gk, ci, nt)
+        _clear_queue(q, inq, st)
+        tot = delta - g
+        if tot > eps:
+            _undo_to(tour, pos, st, lg, 0)
+            out[2] += 1.0
+        else:
+            out[0] += tot
+            if tot < -eps:
+                out[1] += 1.0
+                out[2] = 0.0
+            else:
+                out[2] += 1.0
+    st[1] = 0
+
+
+# ---------------------------------------------------------------- construction
+
+
+@njit(cache=True)
+def _find(parent, x):
+    r = x
+    while parent[r] != r:
+        r = parent[r]
+    while parent[x] != r:
+        nx = parent[x]
+        parent[x] = r
+        x = nx
+    return r
+
+
+@njit(cache=True)
+def _greedy_add(ei, ej, order, deg, adj, parent):
+    """Greedy matching step: add edges ``(ei[k], ej[k])`` for ``k`` in ``order``
+    when both ends have degree < 2 and lie in different fragments.
+    Returns the number of edges added."""
+    added = 0
+    for t in range(order.shape[0]):
+        k = order[t]
+        i = ei[k]
+        j = ej[k]
+        if i == j or deg[i] >= 2 or deg[j] >= 2:
+            continue
+        ri = _find(parent, i)
+        rj = _find(parent, j)
+        if ri == rj:
+            continue
+        parent[ri] = rj
+        adj[i, deg[i]] = j
+        deg[i] += 1
+        adj[j, deg[j]] = i
+        deg[j] += 1
+        added += 1
+    return added
+
+
+@njit(cache=True)
+def _adj_to_tour(adj, deg):
+    """Walk a Hamiltonian cycle given as adjacency (every degree 2)."""
+    n = adj.shape[0]
+    order = np.empty(n, np.int64)
+    prev = -1
+    cur = 0
+    for i in range(n):
+        order[i] = cur
+        a = adj[cur, 0]
+        b = adj[cur, 1]
+        nxt = a if a != prev else b
+        if a == b:  # n == 2 style double edge
+            nxt = a
+        prev = cur
+        cur = nxt
+    return order
+
+
+@njit(cache=True)
+def _held_karp(c):
+    """Exact closed tour for tiny n (<= 15) by dynamic programming over subsets."""
+    n = c.shape[0]
+    m = n - 1
+    full = 1 << m
+    dp = np.full((full, m), np.inf)
+    par = np.full((full, m), -1, np.int64)
+    for j in range(m):
+        dp[1 << j, j] = _dist(c, n - 1, j)
+    for s in range(1, full):
+        for j in range(m):
+            if not (s >> j) & 1:
+                continue
+            v = dp[s, j]
+            if v == np.inf:
+                continue
+            for k in range(m):
+                if (s >> k) & 1:
+                    continue
+                t = s | (1 << k)
+                w = v + _dist(c, j, k)
+                if w < dp[t, k]:
+                    dp[t, k] = w
+                    par[t, k] = j
+    best = np.inf
+    bj = 0
+    for j in range(m):
+        w = dp[full - 1, j] + _dist(c, j, n - 1)
+        if w < best:
+            best = w
+            bj = j
+    order = np.empty(n, np.int64)
+    order[0] = n - 1
+    s = full - 1
+    j = bj
+    for i in range(n - 1, 0, -1):
+        order[i] = j
+        pj = par[s, j]
+        s ^= 1 << j
+        j = pj
+    return order
+
+
+@njit(cache=True)
+def _quadrant_pick(c, idx, dd, pairs, nq_out):
+    """For every point, the nearest pool member in each quadrant of each
+    coordinate pair.  ``idx``/``dd``: kNN pool (self removed, -1 padded).
+    ``nq_out[i, p*4+q]`` receives the neighbour id or -1."""
+    n = idx.shape[0]
+    kp = idx.shape[1]
+    npairs = pairs.shape[0]
+    for i in range(n):
+        for s in range(nq_out.shape[1]):
+            nq_out[i, s] = -1
+        for t in range(kp):
+            j = idx[i, t]
+            if j < 0:
+                break
+            for p in range(npairs):
+                dx = c[j, pairs[p, 0]] - c[i, pairs[p, 0]]
+                dy = c[j, pairs[p, 1]] - c[i, pairs[p, 1]]
+                if dx >= 0 and dy > 0:
+                    qd = 0
+                elif dx < 0 and dy >= 0:
+                    qd = 1
+                elif dx <= 0 and dy < 0:
+                    qd = 2
+                elif dx > 0 and dy <= 0:
+                    qd = 3
+                else:
+                    qd = 0  # duplicate point
+                s = p * 4 + qd
+                if nq_out[i, s] < 0:
+                    nq_out[i, s] = j

@@ -1,0 +1,290 @@
+"""The typed entry point of the TSP engine: :func:`solve`.
+
+Pipeline (see the kernels for details)::
+
+    candidates (kNN + quadrant rule)   O(n k log n)
+    construct (greedy edge | Hilbert)  O(n k log n)
+    local search (LK flips + Or-opt, don't-look queue) until local optimum
+    chained local search: segment-local double-bridge kicks, local re-optimisation,
+        undo when worse, until the time limit or the kick budget.
+
+All kernel calls are chunked from Python so that the wall-clock limit is
+checked a few dozen times per second.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._construct import candidates, construct
+from ._kernels import _held_karp, _kick_run, _ls_run, _tour_length
+
+EXACT_MAX_N = 9
+"""Instances with at most this many nodes are solved exactly (Held-Karp)."""
+
+MAX_DEPTH = 10
+"""Depth limit of the Lin-Kernighan move (levels of 2-opt flips)."""
+
+KICK_WINDOW = 30
+"""Maximum length in tour positions of each of the two swapped segments."""
+
+LOG_CAPACITY = 1 << 16
+
+
+@dataclass(frozen=True)
+class Tour:
+    """A closed tour.
+
+    Attributes
+    ----------
+    order : (n,) int64 ndarray
+        A permutation of ``range(n)``; the tour returns from ``order[-1]`` to
+        ``order[0]``.
+    length : float
+        Closed length in the Chebyshev metric.
+    """
+
+    order: np.ndarray
+    length: float
+
+    def __len__(self) -> int:
+        return int(self.order.shape[0])
+
+
+def _validate_coords(coords) -> np.ndarray:
+    try:
+        c = np.asarray(coords, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"coords must be a numeric (n, d) array: {exc}") from None
+    if c.ndim != 2:
+        raise ValueError(f"coords must be a 2-D array of shape (n, d), got shape {c.shape}")
+    if c.shape[0] > 0 and c.shape[1] < 1:
+        raise ValueError("coords must have at least one column (d >= 1)")
+    if not np.all(np.isfinite(c)):
+        bad = int(np.argwhere(~np.isfinite(c))[0, 0])
+        raise ValueError(f"coords must be finite; row {bad} is not")
+    return np.ascontiguousarray(c)
+
+
+def _validate_order(order, n) -> np.ndarray:
+    try:
+        o = np.asarray(order)
+    except (TypeError, ValueError) as exc:  # pragma: no cover
+        raise ValueError(f"start must be an integer array: {exc}") from None
+    if o.ndim != 1 or o.shape[0] != n:
+        raise ValueError(f"start must have shape ({n},), got {o.shape}")
+    if n and not np.issubdtype(o.dtype, np.integer):
+        if not np.all(np.equal(np.mod(o, 1), 0)):
+            raise ValueError("start must contain integers")
+    o = o.astype(np.int64)
+    if n and (o.min() < 0 or o.max() >= n or np.unique(o).size != n):
+        raise ValueError(f"start must be a permutation of range({n})")
+    return o
+
+
+def tour_length(coords, order) -> float:
+    """Closed Chebyshev length of ``order`` over ``coords``.
+
+    Parameters
+    ----------
+    coords : (n, d) array_like of float
+    order : (n,) array_like of int
+        A sequence of node ids (usually a permutation).
+
+    Returns
+    -------
+    float
+        ``sum_i max_k |c[o[i], k] - c[o[i+1 mod n], k]|``.
+    """
+    c = _validate_coords(coords)
+    o = np.ascontiguousarray(np.asarray(order, dtype=np.int64))
+    if o.ndim != 1:
+        raise ValueError("order must be one-dimensional")
+    if o.size and (o.min() < 0 or o.max() >= c.shape[0]):
+        raise ValueError("order contains ids outside range(n)")
+    return float(_tour_length(c, o))
+
+
+class _Engine:
+    """Mutable state of one local-search run (arrays shared with the kernels)."""
+
+    def __init__(self, coords, cand, order, seed):
+        n = coords.shape[0]
+        self.c = coords
+        self.cand = cand
+        self.tour = np.ascontiguousarray(order, dtype=np.int64).copy()
+        self.pos = np.empty(n, np.int64)
+        self.pos[self.tour] = np.arange(n, dtype=np.int64)
+        self.st = np.zeros(8, np.int64)
+        self.lg = np.zeros((LOG_CAPACITY, 3), np.int64)
+        self.q = np.zeros(n, np.int64)
+        self.inq = np.zeros(n, np.uint8)
+        self.tt = np.zeros(2 * MAX_DEPTH + 8, np.int64)
+        self.gk = np.zeros(MAX_DEPTH + 2, np.float64)
+        self.ci = np.zeros(MAX_DEPTH + 2, np.int64)
+        self.nt = np.zeros(MAX_DEPTH + 2, np.int64)
+        s = np.uint64((int(seed) * 0x9E3779B97F4A7C15 + 0x2545F4914F6CDD1D) % (1 << 64))
+        self.rng = np.array([s if s != 0 else np.uint64(88172645463325252)], np.uint64)
+        self.out = np.zeros(3, np.float64)
+        span = float(np.max(coords.max(axis=0) - coords.min(axis=0))) if n else 0.0
+        self.eps = 1e-9 * span if span > 0 else 1e-12
+
+    def queue_all(self):
+        # queue in tour order (deterministic)
+        self.st[2] = 0
+        self.st[3] = 0
+        self.q[:] = self.tour
+        self.inq[:] = 1
+        self.st[3] = self.tour.shape[0]
+
+    def ls(self, budget):
+        return _ls_run(
+            self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
+            int(budget), False, MAX_DEPTH, self.eps, self.tt, self.gk, self.ci, self.nt,
+        )
+
+    def kicks(self, nkicks, window):
+        _kick_run(
+            self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
+            int(nkicks), int(window), MAX_DEPTH, self.eps, self.tt, self.gk, self.ci,
+            self.nt, self.rng, self.out,
+        )
+
+    def order(self):
+        """Current tour as an int64 permutation, in the current orientation,
+        starting from node 0's position."""
+        t = self.tour
+        if self.st[0]:
+            t = t[::-1]
+        k = int(np.argmax(t == 0)) if t.size else 0
+        return np.ascontiguousarray(np.roll(t, -k), dtype=np.int64)
+
+
+def default_kicks(n: int) -> int:
+    """Kick budget used when no time limit is given (deterministic)."""
+    return int(min(max(1000, 2 * n), 400_000))
+
+
+def solve(coords, *, time_limit=None, seed=0, start=None, progress=None) -> Tour:
+    """Solve a Chebyshev TSP heuristically.
+
+    Parameters
+    ----------
+    coords : (n, d) array_like of float
+        Node coordinates (any dimension ``d >= 1``); must be finite.
+    time_limit : float, optional
+        Wall-clock seconds for the whole call.  ``None``: local search to a
+        local optimum, then :func:`default_kicks` kicks (deterministic).
+    seed : int
+        Seed of the kick generator.  Same seed, same tour when the time limit
+        does not bite.
+    start : (n,) array_like of int, optional
+        Initial tour (a permutation) to improve instead of constructing one.
+    progress : callable, optional
+        ``progress(stage, fraction)`` with stage in ``"construct"``,
+        ``"local search"``, ``"kicks"`` and fraction in [0, 1].
+
+    Returns
+    -------
+    Tour
+
+    Raises
+    ------
+    ValueError
+        On malformed ``coords``, ``start`` or ``time_limit``.
+    """
+    t0 = time.perf_counter()
+    c = _validate_coords(coords)
+    n = c.shape[0]
+    if time_limit is not None:
+        try:
+            time_limit = float(time_limit)
+        except (TypeError, ValueError):
+            raise ValueError(f"time_limit must be a number, got {time_limit!r}") from None
+        if not (time_limit >= 0.0) or math.isinf(time_limit) and time_limit < 0:
+            raise ValueError(f"time_limit must be >= 0, got {time_limit}")
+    try:
+        seed = int(seed)
+    except (TypeError, ValueError):
+        raise ValueError(f"seed must be an integer, got {seed!r}") from None
+    order0 = _validate_order(start, n) if start is not None else None
+    deadline = math.inf if time_limit is None else t0 + time_limit
+
+    def report(stage, frac):
+        if progress is not None:
+            progress(stage, float(min(1.0, max(0.0, frac))))
+
+    if n == 0:
+        return Tour(np.zeros(0, np.int64), 0.0)
+    if n <= 3:
+        o = order0 if order0 is not None else np.arange(n, dtype=np.int64)
+        return Tour(o, float(_tour_length(c, o)))
+    if n <= EXACT_MAX_N:
+        o = _held_karp(c)
+        k = int(np.argmax(o == 0))
+        o = np.roll(o, -k)
+        return Tour(o, float(_tour_length(c, o)))
+
+    report("construct", 0.0)
+    cand = candidates(c)
+    if order0 is None:
+        order0, _, _ = construct(c, cand)
+    report("construct", 1.0)
+
+    eng = _Engine(c, cand, order0, seed)
+    eng.queue_all()
+    chunk = 2000
+    report("local search", 0.0)
+    while eng.st[3] > 0:
+        if time.perf_counter() >= deadline:
+            break
+        ts = time.perf_counter()
+        eng.ls(chunk)
+        dt = time.perf_counter() - ts
+        chunk = _adapt(chunk, dt, deadline)
+        report("local search", 1.0 - eng.st[3] / n)
+    report("local search", 1.0)
+
+    if eng.st[3] == 0 and n >= 5:
+        total = default_kicks(n) if time_limit is None else None
+        stall_stop = max(20_000, 30 * n)
+        done = 0
+        chunk = 200
+        report("kicks", 0.0)
+        while True:
+            now = time.perf_counter()
+            if now >= deadline:
+                break
+            if total is not None and done >= total:
+                break
+            if eng.out[2] >= stall_stop:
+                break
+            k = chunk if total is None else min(chunk, total - done)
+            eng.kicks(k, KICK_WINDOW)
+            done += k
+            dt = time.perf_counter() - now
+            chunk = _adapt(chunk, dt, deadline)
+            if total is not None:
+                report("kicks", done / total)
+            elif time_limit:
+                report("kicks", (time.perf_counter() - t0) / time_limit)
+        report("kicks", 1.0)
+
+    o = eng.order()
+    return Tour(o, float(_tour_length(c, o)))
+
+
+def _adapt(chunk, dt, deadline, target=0.04):
+    """Next chunk size aiming at ``target`` seconds per kernel call."""
+    if dt <= 0:
+        new = chunk * 2
+    else:
+        new = int(chunk * min(4.0, max(0.25, target / dt)))
+    rem = deadline - time.perf_counter()
+    if rem < math.inf and dt > 0 and rem < 2 * target:
+        new = max(1, int(new * max(rem, 0.0) / max(target, 1e-9)))
+    return max(1, min(new, 1_000_000))

@@ -1,0 +1,221 @@
+"""Tests of coverplan.tsp: exactness on tiny instances, validity, determinism,
+degenerate inputs, time limit, TSPLIB I/O."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coverplan.machine import InputError
+from coverplan.tsp import Tour, solve, tour_length
+from coverplan.tsp import solver as tsp_solver
+from coverplan.tsp.tsplib import read_tsplib, run_tsp_command, write_tour
+
+from naive_tsp import brute_force_tsp, cheb_length
+
+DATA = Path("/work/shared/data/tsp")
+
+
+def _is_perm(order, n):
+    return order.dtype == np.int64 and order.shape == (n,) and np.array_equal(np.sort(order), np.arange(n))
+
+
+@pytest.mark.parametrize("d", [2, 4, 8])
+@pytest.mark.parametrize("exact", [True, False])
+def test_tiny_optimum(d, exact, monkeypatch):
+    if not exact:  # force the heuristic path (LK + Or-opt + kicks)
+        monkeypatch.setattr(tsp_solver, "EXACT_MAX_N", 0)
+    rng = np.random.default_rng(100 + d)
+    for n in (4, 5, 6, 7, 8, 9):
+        for rep in range(3):
+            c = rng.integers(0, 20, size=(n, d)).astype(float) if rep == 2 else rng.random((n, d))
+            opt, _ = brute_force_tsp(c)
+            t = solve(c, seed=rep)
+            assert _is_perm(t.order, n)
+            assert abs(t.length - cheb_length(c, t.order)) <= 1e-9
+            assert t.length <= opt + 1e-9, (n, d, rep, t.length, opt)
+
+
+@pytest.mark.parametrize("d", [2, 4, 8])
+def test_valid_and_length(d):
+    rng = np.random.default_rng(d)
+    c = rng.random((1500, d)) * 1000.0
+    t = solve(c, time_limit=0.5, seed=3)
+    assert isinstance(t, Tour)
+    assert _is_perm(t.order, len(c))
+    assert t.length == pytest.approx(cheb_length(c, t.order), rel=1e-12)
+    assert tour_length(c, t.order) == pytest.approx(t.length, rel=1e-12)
+    # much better than a random tour and than the identity order
+    assert t.length < 0.5 * cheb_length(c, rng.permutation(len(c)))
+
+
+def test_grid_optimal():
+    # 12 x 10 unit grid: a Hamiltonian cycle of unit steps exists, optimum = n
+    xs, ys = np.meshgrid(np.arange(12.0), np.arange(10.0))
+    c = np.c_[xs.ravel(), ys.ravel()]
+    t = solve(c, seed=1)
+    assert _is_perm(t.order, len(c))
+    assert t.length == pytest.approx(len(c))
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3])
+def test_small_n(n):
+    c = np.arange(2 * n, dtype=float).reshape(n, 2)
+    t = solve(c)
+    assert _is_perm(t.order, n)
+    assert t.length == pytest.approx(cheb_length(c, t.order))
+    if n == 0:
+        assert t.length == 0.0
+
+
+def test_empty_any_width():
+    t = solve(np.zeros((0, 3)))
+    assert t.order.shape == (0,) and t.length == 0.0
+
+
+def test_degenerate_inputs():
+    rng = np.random.default_rng(7)
+    # all points identical
+    c = np.zeros((40, 3))
+    t = solve(c)
+    assert _is_perm(t.order, 40) and t.length == 0.0
+    # heavy duplicates: 30 distinct points, each 6 times
+    base = rng.random((30, 2))
+    c = np.repeat(base, 6, axis=0)
+    t = solve(c, seed=2)
+    assert _is_perm(t.order, len(c))
+    assert t.length == pytest.approx(solve(base, seed=2).length, rel=1e-9) or t.length <= solve(base).length + 1e-9
+    # all collinear: optimum is twice the Chebyshev extent
+    x = rng.random(300)
+    c = np.c_[x, 2 * x, -x]
+    t = solve(c)
+    assert t.length == pytest.approx(2 * 2 * (x.max() - x.min()))
+    # one dimension
+    c = rng.random((100, 1))
+    t = solve(c)
+    assert t.length == pytest.approx(2 * (c.max() - c.min()))
+
+
+def test_deterministic_same_seed():
+    c = np.random.default_rng(11).random((600, 4))
+    a = solve(c, seed=5)
+    b = solve(c, seed=5)
+    assert np.array_equal(a.order, b.order)
+    assert a.length == b.length
+
+
+def test_start_is_improved():
+    rng = np.random.default_rng(4)
+    c = rng.random((400, 2))
+    start = rng.permutation(400)
+    t = solve(c, start=start, time_limit=0.3)
+    assert _is_perm(t.order, 400)
+    assert t.length < cheb_length(c, start)
+    with pytest.raises(ValueError, match="permutation"):
+        solve(c, start=np.zeros(400, int))
+    with pytest.raises(ValueError, match="shape"):
+        solve(c, start=np.arange(10))
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="2-D"):
+        solve(np.zeros(5))
+    with pytest.raises(ValueError, match="finite"):
+        solve(np.array([[0.0, 1.0], [np.nan, 2.0]]))
+    with pytest.raises(ValueError, match="time_limit"):
+        solve(np.zeros((5, 2)), time_limit=-1)
+    with pytest.raises(ValueError):
+        solve([["a", "b"]])
+
+
+def test_time_limit_and_progress():
+    c = np.random.default_rng(9).random((20000, 2))
+    solve(c[:2000], time_limit=0.2)  # compile / warm caches
+    calls = []
+    t0 = time.perf_counter()
+    t = solve(c, time_limit=0.5, progress=lambda s, f: calls.append((s, f)))
+    dt = time.perf_counter() - t0
+    assert dt < 3.0
+    assert _is_perm(t.order, len(c))
+    assert calls and calls[0][0] == "construct"
+    assert all(0.0 <= f <= 1.0 for _, f in calls)
+
+
+# ------------------------------------------------------------------ TSPLIB
+
+
+@pytest.mark.skipif(not DATA.exists(), reason="shared TSP data not available")
+@pytest.mark.parametrize("stem,d", [("pla_r1k_2d", 2), ("pla_r1k_4d", 4)])
+def test_read_real_files(stem, d, tmp_path):
+    name, c = read_tsplib(DATA / f"{stem}.tsp")
+    assert name == stem
+    assert c.shape[1] == d and c.shape[0] > 400
+    assert np.all(c == np.round(c))
+    res = run_tsp_command(DATA / f"{stem}.tsp", tmp_path / "t.tour", time_limit=0.5, quiet=True)
+    assert res["nodes"] == len(c) and res["name"] == stem
+    lines = (tmp_path / "t.tour").read_text().split("\n")
+    i = lines.index("TOUR_SECTION")
+    ids = [int(s) for s in lines[i + 1 : i + 1 + len(c)]]
+    assert lines[i + 1 + len(c)] == "-1" and lines[i + 2 + len(c)] == "EOF"
+    assert sorted(ids) == list(range(1, len(c) + 1))
+    assert cheb_length(c, np.array(ids) - 1) == pytest.approx(res["length"])
+
+
+def _write(tmp_path, text, name="bad.tsp"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+HEAD = "NAME : t\nTYPE : TSP\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : {ewt}\nNODE_COORD_SECTION\n"
+
+
+def test_read_formats(tmp_path):
+    p = _write(tmp_path, HEAD.format(ewt="MAX_3D") + "1 0 0 0\n2 1 2 3\n3 4 5 6\nEOF\n", "a.tsp")
+    name, c = read_tsplib(p)
+    assert name == "t" and c.shape == (3, 3) and c[2, 1] == 5
+    p = _write(tmp_path, HEAD.format(ewt="MAX_6D") + "3 1 1 1 1 1 1\n1 0 0 0 0 0 0\n2 1 2 3 4 5 6\nEOF\n", "b.tsp")
+    _, c = read_tsplib(p)
+    assert c.shape == (3, 6) and c[1, 5] == 6 and c[2, 0] == 1
+    for ewt in ("EUC_2D", "CEIL_2D", "ATT"):
+        p = _write(tmp_path, HEAD.format(ewt=ewt) + "1 0 0\n2 1.5e2 2\n3 4 5\n", f"{ewt}.tsp")
+        _, c = read_tsplib(p)
+        assert c.shape == (3, 2) and c[1, 0] == 150.0
+
+
+@pytest.mark.parametrize(
+    "text,line,frag",
+    [
+        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 1 1\nEOF\n", 8, "DIMENSION is 3"),
+        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 1 x\n3 1 1\n", 7, "numbers"),
+        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 1 1 1\n3 1 1\n", 7, "2 coordinates"),
+        (HEAD.format(ewt="MAX_2D") + "1 0 0\n1 1 1\n3 1 1\n", 7, "duplicate"),
+        (HEAD.format(ewt="MAX_2D") + "1 0 0\n5 1 1\n3 1 1\n", 7, "outside"),
+        (HEAD.format(ewt="GEO") + "1 0 0\n", 4, "not supported"),
+        ("NAME : t\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : MAX_2D\n", 3, "no NODE_COORD_SECTION"),
+        ("NAME : t\nDIMENSION : three\n", 2, "integer"),
+        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 inf 1\n3 1 1\n", 7, "finite"),
+    ],
+)
+def test_read_bad_files(tmp_path, text, line, frag):
+    p = _write(tmp_path, text)
+    with pytest.raises(InputError) as ei:
+        read_tsplib(p)
+    msg = str(ei.value)
+    assert str(p) in msg and f":{line}:" in msg and frag in msg
+
+
+def test_read_missing_file(tmp_path):
+    with pytest.raises(InputError, match="cannot read"):
+        read_tsplib(tmp_path / "nope.tsp")
+
+
+def test_write_tour_atomic(tmp_path):
+    p = tmp_path / "x.tour"
+    write_tour(p, np.array([2, 0, 1]), "x", 12.5)
+    txt = p.read_text()
+    assert "TOUR_SECTION\n3\n1\n2\n-1\nEOF\n" in txt and "DIMENSION : 3" in txt
+    assert [f.name for f in tmp_path.iterdir()] == ["x.tour"]
