@@ -713,9 +713,10 @@ def _centres(xs: np.ndarray, busy: np.ndarray, delta: float, s_min: float) -> np
             a, b = np.unravel_index(int(np.argmax(infeasible)), infeasible.shape)
             raise InputError(
                 f"step {t}: heads {a} and {b} cannot keep s_min = {s_min:g} mm between all centres "
-                f"(short by {infeasible.max():.6g} mm): busy heads with {b - a - 1} idle head(s) between them "
+                f"(short by {infeasible.max():.6g} mm): with {b - a - 1} head(s) between them their points "
                 f"need x_b - x_a >= {b - a}*s_min - 2*delta = {(b - a) * s_min - 2 * delta:g} mm, "
-                f"which the contract's (b-a)*(s_min - 2*delta) rule does not ensure")
+                f"which the contract's pairwise s_min - 2*delta rule does not ensure for K >= 3 "
+                f"(geometry='contract' times it anyway)")
         lo = np.maximum(prev - lam, lt)
         hi = np.minimum(prev + lam, ut)
         left = lo.copy()
@@ -789,7 +790,12 @@ class TimeReport:
                 "utilisation": [float(u) for u in (self.utilisation if self.utilisation is not None else [])]}
 
 
-def _plan_arrays(plan, spec: MachineSpec):
+GEOMETRIES = ("strict", "contract")
+
+
+def _plan_arrays(plan, spec: MachineSpec, geometry: str = "strict"):
+    if geometry not in GEOMETRIES:
+        raise InputError(f"geometry must be one of {', '.join(GEOMETRIES)}, got {geometry!r}")
     k = plan.machine.robots
     delta = plan.machine.delta if spec.delta is None else spec.delta
     s_min = plan.machine.s_min if spec.s_min is None else spec.s_min
@@ -799,11 +805,13 @@ def _plan_arrays(plan, spec: MachineSpec):
         raise InputError("the plan has no steps")
     if spec.robots is not None and spec.robots != k:
         raise InputError(f"the machine has {spec.robots} heads, the plan {k}")
+    if geometry == "contract":
+        s_min = s_min - 2.0 * delta
     return steps, pos, k, delta, s_min
 
 
 def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=None, points=None,
-              tool=None, tools=None, closed: bool = False) -> TimeReport:
+              tool=None, tools=None, closed: bool = False, geometry: str = "strict") -> TimeReport:
     """Time every step of ``plan`` on the machine ``spec``.
 
     Parameters
@@ -826,6 +834,14 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
         Tool index per point and the tool list (tool changes, per-tool dwell).
     closed
         Add the return move from the last step to the first.
+    geometry
+        ``"strict"`` (default): centres within ``delta`` of their points and
+        ``s_min`` apart.  ``"contract"``: every head's centre *at* its plan
+        position and ``s_min - 2*delta`` between centres -- the contract's
+        rule taken literally.  For K >= 3 the contract's pairwise rule does
+        not ensure the strict geometry (a middle head cannot use its slack
+        towards both neighbours: strict needs ``x_b - x_a >= (b-a)*s_min -
+        2*delta``); ``"contract"`` lets such plans be timed, for comparison.
 
     Returns
     -------
@@ -839,7 +855,7 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
     """
     if policy not in POLICIES:
         raise InputError(f"policy must be one of {', '.join(POLICIES[:2])}, got {policy!r}")
-    steps, pos, k, delta, s_min = _plan_arrays(plan, spec)
+    steps, pos, k, delta, s_min = _plan_arrays(plan, spec, geometry)
     n_pts = int(plan.n_points)
     if points is not None:
         dwell = points.dwell if dwell is None else dwell
@@ -851,7 +867,7 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
     busy = steps >= 0
     xs, ys = pos[:, 0::2], pos[:, 1::2]
     ty = _table_offsets(ys, busy, delta)
-    cx = _centres(xs, busy, delta, s_min)
+    cx = xs.copy() if geometry == "contract" else _centres(xs, busy, delta, s_min)
     d_step = np.where(busy, dw[np.where(busy, steps, 0)], 0.0)
     # tool changes: a head's tool differs from the last one it used
     change = np.zeros((T, k), dtype=bool)
@@ -961,7 +977,6 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
         end[t] = de[t][busy[t]].max()
 
     makespan = float(free.max()) if policy != "synchronous" else float(free[0])
-    t_end = makespan
     if closed and T > 1:
         t0 = makespan
         dy = float(ty[0] - ty[-1])
@@ -988,7 +1003,6 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
     tot["head_travel"] = float(np.abs(np.diff(cx, axis=0)).sum())
     util = d_step.sum(axis=0) / makespan if makespan > 0 else np.zeros(k)
     motion = Motion([h.done() for h in heads], table.done())
-    del t_end
     return TimeReport(policy, start, end, ms, arr, ds, de, cx, ty, makespan, tot, util, motion)
 
 
@@ -1033,7 +1047,7 @@ def time_summary(plan, spec: MachineSpec, *, single_plan=None, **kwargs) -> dict
 
 
 def check_motion(plan, spec: MachineSpec, *, policy: str = "synchronous", report: TimeReport | None = None,
-                 points=None, samples: int = 8, **kwargs) -> list[str]:
+                 points=None, samples: int = 8, geometry: str = "strict", **kwargs) -> list[str]:
     """Prove in continuous time that a plan's motion is safe on ``spec``.
 
     Parameters
@@ -1051,6 +1065,8 @@ def check_motion(plan, spec: MachineSpec, *, policy: str = "synchronous", report
     samples
         Dense samples per interval between breakpoints, besides the exact
         analysis (0 = exact only).
+    geometry
+        As in :func:`time_plan`; ``"contract"`` checks ``s_min - 2*delta``.
     **kwargs
         Passed to :func:`time_plan` (dwell, tool, ...).
 
@@ -1061,10 +1077,10 @@ def check_motion(plan, spec: MachineSpec, *, policy: str = "synchronous", report
         apart at every moment and every processing head has its point inside
         its footprint for its whole dwell.
     """
-    steps, pos, k, delta, s_min = _plan_arrays(plan, spec)
+    steps, pos, k, delta, s_min = _plan_arrays(plan, spec, geometry)
     if report is None:
         try:
-            report = time_plan(plan, spec, policy=policy, **kwargs)
+            report = time_plan(plan, spec, policy=policy, geometry=geometry, **kwargs)
         except InputError as e:
             return [str(e)]
     mo = report.motion
