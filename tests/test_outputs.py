@@ -176,7 +176,7 @@ def check_heads(files, plan, ps):
         np.testing.assert_allclose(xy, ps.xy[want], atol=1e-3)
         want_dia = np.array([ps.tools[ps.tool[p]]["diameter"] for p in want], dtype=float)
         np.testing.assert_allclose(dia, want_dia, atol=1e-3)
-        for p, pl in zip(want, plated):
+        for p, pl in zip(want, plated, strict=True):
             known = ps.tools[ps.tool[p]]["plated"]
             if known is not None:
                 assert pl == known

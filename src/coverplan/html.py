@@ -47,8 +47,12 @@ def _round_list(a: np.ndarray, decimals: int = 4) -> list:
     return [int(v) if v.is_integer() and abs(v) < 2**53 else v for v in r.tolist()]
 
 
-def _default_title(plan: Plan, source: str) -> str:
+def _default_title(plan: Plan, points) -> str:
+    source = points.source if isinstance(points, PointSet) else ""
     name = os.path.basename(source) if source else "plan"
+    panel = points.meta.get("panel") if isinstance(points, PointSet) else None
+    if isinstance(panel, dict) and panel.get("nx") and panel.get("ny"):
+        name += f" (panel {panel['nx']}x{panel['ny']})"
     return f"{name}: {plan.n_points} points, K = {plan.machine.robots}, {plan.n_steps} steps"
 
 
@@ -90,7 +94,7 @@ def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None,
         head[steps[sel, r]] = r
         single[steps[sel & partial, r]] = True
     d = {
-        "title": title if title is not None else _default_title(plan, source),
+        "title": title if title is not None else _default_title(plan, points),
         "source": os.path.basename(source) if source else "",
         "k": k,
         "n": n,

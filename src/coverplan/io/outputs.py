@@ -237,7 +237,7 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
     lines += ["%", "G90", "G05"]
     cur_tool = None
     cur_pass = None
-    for s, p in zip(sel.tolist(), pts.tolist()):
+    for s, p in zip(sel.tolist(), pts.tolist(), strict=True):
         if pa is not None and pa[s] != cur_pass:
             cur_pass = int(pa[s])
             lines.append(f"; pass {cur_pass}")
