@@ -64,8 +64,8 @@ def test_page_is_self_contained_and_embeds_the_plan(tmp_path, board):
     assert d["title"] == "A </script><b>&"
     assert d["k"] == 2 and d["n"] == len(board) and d["T"] == plan.n_steps
     assert d["steps"] == plan.steps.ravel().tolist()
-    np.testing.assert_allclose(d["pos"], plan.positions.ravel(), atol=1e-4)
-    np.testing.assert_allclose(np.reshape(d["pts"], (-1, 2)), board.xy, atol=1e-4)
+    np.testing.assert_allclose(d["pos"], plan.positions.ravel(), atol=1e-3)
+    np.testing.assert_allclose(np.reshape(d["pts"], (-1, 2)), board.xy, atol=1e-3)
     assert d["metrics"]["gain"] == 1.5 and d["metrics"]["single_robot_travel"] == 1234.5
     # every step has an idle head: every point is a singleton; heads per point
     assert len(d["single"]) == len(board)

@@ -40,8 +40,8 @@ def _template() -> str:
     return resources.files("coverplan").joinpath("data/viewer.html").read_text(encoding="utf-8")
 
 
-def _round_list(a: np.ndarray, decimals: int = 4) -> list:
-    """Flat list of rounded floats; integral values as ints to keep the JSON short."""
+def _round_list(a: np.ndarray, decimals: int = 3) -> list:
+    """Flat list of floats rounded to 1 µm; integral values as ints to keep the JSON short."""
     r = np.round(np.asarray(a, dtype=np.float64).ravel(), decimals)
     r[r == 0] = 0.0  # no "-0.0"
     return [int(v) if v.is_integer() and abs(v) < 2**53 else v for v in r.tolist()]
