@@ -90,8 +90,12 @@ def test_page_rejects_mismatched_points(board):
 def browser():
     if not CHROMIUM.exists():
         pytest.skip("/usr/bin/chromium is absent (install Debian's chromium: apt-get install -y chromium)")
-    sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
-    with sync_api.sync_playwright() as p:
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        pytest.fail("/usr/bin/chromium is there but the playwright Python package is not: pip install playwright"
+                    " (the test extra); never run 'playwright install', the Debian chromium is used")
+    with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         yield b
         b.close()
