@@ -281,6 +281,16 @@ def test_checker_catches_mid_move_collision():
     assert km.check_motion(plan, s, policy="synchronous", dwell=dwell) == []
 
 
+def test_overlapped_idle_head_waits_for_the_table():
+    # head 1 is idle while the table moves 300 mm, then works at once at the same table offset
+    plan = make_plan(2, [[0, 1], [2, -1], [3, 4]], [[0, 0, 100, 0], [0, 300, 100, 300], [0, 300, 100, 300]])
+    s = spec()
+    over = km.time_plan(plan, s, policy="overlapped")
+    assert over.dwell_start[2, 1] >= over.dwell_start[1, 0] - 1e-12
+    assert km.check_motion(plan, s, report=over) == []
+    assert over.makespan <= km.time_plan(plan, s).makespan + 1e-12
+
+
 def test_checker_catches_dwell_outside_footprint():
     s = spec()
     plan = make_plan(1, [[0], [1]], [[0, 0], [300, 0]])

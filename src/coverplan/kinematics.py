@@ -63,7 +63,8 @@ two feasible gaps and never drops below ``s_min``.  A step lasts
 
 ``overlapped``: when the table moves (and at step 0) the step starts at the
 barrier ``max_r free_r`` exactly as above, except that each head only waits
-for its own tool change and dwell.  When the table does not move, a head
+for its own tool change and dwell (and no head starts a later dwell before
+the table has arrived and settled).  When the table does not move, a head
 that has finished may start its x move at once, subject to two rules that
 keep the gantry safe: (1) neighbours whose swept x intervals for this move
 are closer than ``s_min`` are *coupled* and move together (one group, one
@@ -892,6 +893,7 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
     start, end = np.zeros(T), np.zeros(T)
     free = np.zeros(k)  # when each head has finished its last activity
     arrived = np.zeros(k)  # when each head reached its latest centre
+    table_ready = 0.0  # when the table has arrived and settled (no dwell before)
     tot = {"move": 0.0, "settle": 0.0, "tool_change": 0.0, "dwell": 0.0}
 
     def group_move(members, t0):
@@ -944,6 +946,7 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
                 ms[t], arr[t] = t0, t0 + t_x
                 ds[t] = t0 + m + tc[t] + settle
                 arrived[:] = t0 + t_x
+                table_ready = t0 + m + settle
             else:
                 moved = cx[t] != cx[t - 1]
                 lo = np.minimum(cx[t], cx[t - 1])
@@ -968,7 +971,7 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
                         ms[t, r] = t0
                         arr[t, r] = t0 + dur
                         new_arrived[r] = t0 + dur
-                        ds[t, r] = t0 + dur + tc[t, r] + (spec.settle if moved[r] else 0.0)
+                        ds[t, r] = max(t0 + dur + tc[t, r] + (spec.settle if moved[r] else 0.0), table_ready)
                 arrived = new_arrived
             de[t] = ds[t] + d_step[t]
             free = np.where(busy[t], de[t], arr[t])
