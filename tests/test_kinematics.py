@@ -229,7 +229,7 @@ def k2_plans(draw):
     for _ in range(t):
         kind = draw(st.sampled_from(["pair", "left", "right"]))
         x0 = draw(st.floats(0, 300))
-        y0 = draw(st.floats(0, 300))
+        y0 = draw(st.one_of(st.sampled_from([0.0, 4.0, 150.0]), st.floats(0, 300)))  # table often stays
         dx = draw(st.floats(80.0, 200.0))
         dy = draw(st.floats(-16.0, 16.0))
         if kind == "pair":
