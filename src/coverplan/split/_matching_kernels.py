@@ -1,0 +1,605 @@
+"""Numba kernels of :mod:`coverplan.split.matching` (private).
+
+All coordinates are int64 quanta (see :func:`coverplan.machine.quantise`);
+``g = max(gap_q, 0)`` and ``W = window_q``.  Two distinct points ``u, v`` are
+adjacent in the compatibility graph iff ``|x_u - x_v| >= g`` and
+``|y_u - y_v| <= W`` (for ``gap_q <= 0`` the x rule always holds).
+
+Graphs are in CSR form (``indptr`` int64, ``indices`` int32), symmetric, no
+loops, no repeated neighbours.  ``mate[v]`` is the partner of ``v`` or -1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+I64_MIN = np.iinfo(np.int64).min
+I64_MAX = np.iinfo(np.int64).max
+
+
+# ----------------------------------------------------------------------------
+# candidate graph
+# ----------------------------------------------------------------------------
+@njit(cache=True)
+def candidate_edges(X, Y, cell, cs, ce, order, ucells, g, W, m, k, far, scan):  # pragma: no cover
+    """Directed candidate edges ``(i, j)`` from every point ``i``.
+
+    ``order`` lists the points sorted by (cell, x); ``ucells[c]`` is the c-th
+    distinct cell id, its points are ``order[cs[c]:ce[c]]``.  For every cell
+    within ``m`` cells of ``i``'s cell, take the ``k`` compatible points of
+    least x at or beyond ``x_i + g``, the ``k`` of largest x at or below
+    ``x_i - g``, and (``far``) the extreme one on each side; at most ``scan``
+    points are looked at per cell and side.
+    """
+    n = X.size
+    nc = ucells.size
+    cap = n * (2 * m + 1) * (2 * k + 2 * far)
+    eu = np.empty(cap, np.int32)
+    ev = np.empty(cap, np.int32)
+    ne = 0
+    for i in range(n):
+        xi = X[i]
+        yi = Y[i]
+        ci = cell[i]
+        # first distinct cell >= ci - m
+        lo = 0
+        hi = nc
+        t = ci - m
+        while lo < hi:
+            mid = (lo + hi) >> 1
+            if ucells[mid] < t:
+                lo = mid + 1
+            else:
+                hi = mid
+        c = lo
+        while c < nc and ucells[c] <= ci + m:
+            s = cs[c]
+            e = ce[c]
+            # right side: least x >= xi + g
+            t = xi + g
+            a = s
+            b = e
+            while a < b:
+                mid = (a + b) >> 1
+                if X[order[mid]] < t:
+                    a = mid + 1
+                else:
+                    b = mid
+            first_right = a
+            got = 0
+            looked = 0
+            p = a
+            while p < e and got < k and looked < scan:
+                j = order[p]
+                looked += 1
+                if j != i and abs(Y[j] - yi) <= W:
+                    eu[ne] = i
+                    ev[ne] = j
+                    ne += 1
+                    got += 1
+                p += 1
+            if far and e > first_right:
+                p = e - 1
+                looked = 0
+                while p >= first_right and looked < scan:
+                    j = order[p]
+                    looked += 1
+                    if j != i and abs(Y[j] - yi) <= W:
+                        eu[ne] = i
+                        ev[ne] = j
+                        ne += 1
+                        break
+                    p -= 1
+            # left side: largest x <= xi - g
+            t = xi - g
+            a = s
+            b = e
+            while a < b:
+                mid = (a + b) >> 1
+                if X[order[mid]] <= t:
+                    a = mid + 1
+                else:
+                    b = mid
+            last_left = a - 1
+            got = 0
+            looked = 0
+            p = last_left
+            while p >= s and got < k and looked < scan:
+                j = order[p]
+                looked += 1
+                if j != i and abs(Y[j] - yi) <= W:
+                    eu[ne] = i
+                    ev[ne] = j
+                    ne += 1
+                    got += 1
+                p -= 1
+            if far and last_left >= s:
+                p = s
+                looked = 0
+                while p <= last_left and looked < scan:
+                    j = order[p]
+                    looked += 1
+                    if j != i and abs(Y[j] - yi) <= W:
+                        eu[ne] = i
+                        ev[ne] = j
+                        ne += 1
+                        break
+                    p += 1
+            c += 1
+    return eu[:ne].copy(), ev[:ne].copy()
+
+
+@njit(cache=True)
+def build_csr(n, eu, ev):  # pragma: no cover
+    """Symmetric CSR of the undirected edges ``{eu[t], ev[t]}``, deduplicated."""
+    deg = np.zeros(n + 1, np.int64)
+    for t in range(eu.size):
+        deg[eu[t] + 1] += 1
+        deg[ev[t] + 1] += 1
+    for v in range(n):
+        deg[v + 1] += deg[v]
+    raw = np.empty(deg[n], np.int32)
+    fill = deg[:n].copy()
+    for t in range(eu.size):
+        a = eu[t]
+        b = ev[t]
+        raw[fill[a]] = b
+        fill[a] += 1
+        raw[fill[b]] = a
+        fill[b] += 1
+    indptr = np.zeros(n + 1, np.int64)
+    out = 0
+    for v in range(n):
+        seg = np.sort(raw[deg[v]:deg[v + 1]])
+        last = -1
+        for q in range(seg.size):
+            w = seg[q]
+            if w != last and w != v:
+                raw[out] = w
+                out += 1
+                last = w
+        indptr[v + 1] = out
+    return indptr, raw[:out].copy()
+
+
+# ----------------------------------------------------------------------------
+# greedy start
+# ----------------------------------------------------------------------------
+@njit(cache=True)
+def greedy_extend(indptr, indices, mate):  # pragma: no cover
+    """Extend ``mate`` (in place) to a maximal matching, degree-1 rule first.
+
+    Vertices whose free degree drops to one are matched at once with their
+    last free neighbour (always safe); otherwise the free vertex of least
+    initial free degree is matched with its free neighbour of least current
+    free degree.  O(|E| + N log N).
+    """
+    n = mate.size
+    deg = np.zeros(n, np.int64)
+    for v in range(n):
+        if mate[v] == -1:
+            d = 0
+            for e in range(indptr[v], indptr[v + 1]):
+                if mate[indices[e]] == -1:
+                    d += 1
+            deg[v] = d
+    stack = np.empty(2 * n + 1, np.int64)
+    sp = 0
+    for v in range(n):
+        if mate[v] == -1 and deg[v] == 1:
+            stack[sp] = v
+            sp += 1
+    order = np.argsort(deg, kind="mergesort")
+    ptr = 0
+    added = 0
+    while True:
+        v = -1
+        while sp > 0:
+            sp -= 1
+            w = stack[sp]
+            if mate[w] == -1 and deg[w] >= 1:
+                v = w
+                break
+        if v == -1:
+            while ptr < n:
+                w = order[ptr]
+                if mate[w] == -1 and deg[w] >= 1:
+                    v = w
+                    break
+                ptr += 1
+            if v == -1:
+                break
+        best = -1
+        bd = I64_MAX
+        for e in range(indptr[v], indptr[v + 1]):
+            u = indices[e]
+            if mate[u] == -1 and deg[u] < bd:
+                bd = deg[u]
+                best = u
+        if best == -1:
+            deg[v] = 0
+            continue
+        mate[v] = best
+        mate[best] = v
+        added += 1
+        for z in (v, best):
+            for e in range(indptr[z], indptr[z + 1]):
+                u = indices[e]
+                if mate[u] == -1:
+                    deg[u] -= 1
+                    if deg[u] == 1 and sp < stack.size:
+                        stack[sp] = u
+                        sp += 1
+    return added
+
+
+# ----------------------------------------------------------------------------
+# Edmonds' blossom algorithm (union-find over blossom bases)
+# ----------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _find(fa, x):  # pragma: no cover
+    r = x
+    while fa[r] != r:
+        r = fa[r]
+    while fa[x] != r:
+        nx = fa[x]
+        fa[x] = r
+        x = nx
+    return r
+
+
+@njit(cache=True)
+def _lca(x, y, mate, pre, fa, vis, stamp):  # pragma: no cover
+    """Base of the blossom closed by even-even edge (x, y) of one tree."""
+    while x != -1 or y != -1:
+        if x != -1:
+            x = _find(fa, x)
+            if vis[x] == stamp:
+                return x
+            vis[x] = stamp
+            mx = mate[x]
+            if mx == -1:
+                x = -1
+            else:
+                x = pre[mx]
+        t = x
+        x = y
+        y = t
+    return -1
+
+
+@njit(cache=True)
+def _blossom(x, y, l, mate, pre, fa, typ, queue, qt):  # pragma: no cover
+    """Contract the path from x up to base l into the blossom of l.
+
+    Odd vertices on the path become even and are queued; ``pre`` is re-aimed
+    across the bridge so that augmenting paths can be read off by
+    alternating ``pre`` and ``mate``.
+    """
+    while _find(fa, x) != l:
+        pre[x] = y
+        y = mate[x]
+        if typ[y] == 2:
+            typ[y] = 1
+            queue[qt] = y
+            qt += 1
+        if fa[x] == x:
+            fa[x] = l
+        if fa[y] == y:
+            fa[y] = l
+        x = pre[y]
+    return qt
+
+
+@njit(cache=True)
+def _flip(u, mate, pre):  # pragma: no cover
+    """Augment along u (odd, exposed), pre[u], mate[pre[u]], ... to the root."""
+    while u != -1:
+        v = pre[u]
+        w = mate[v]
+        mate[u] = v
+        mate[v] = u
+        u = w
+
+
+@njit(cache=True)
+def augment_roots(indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp,
+                  queue, touched):  # pragma: no cover
+    """One search for an augmenting path from every root still exposed.
+
+    A search is a BFS of the alternating tree from one exposed root with
+    blossoms shrunk (bases kept in a union-find ``fa``).  It stops at the first
+    exposed vertex reached and augments.  A failed search leaves a Hungarian
+    tree: none of its vertices can lie on an augmenting path later, so they are
+    marked ``dead`` and skipped from then on (each vertex dies once, so failed
+    searches cost O(|E| alpha) in total).  Only touched vertices are reset.
+
+    Returns the number of augmentations.
+    """
+    n_aug = 0
+    for ri in range(roots.size):
+        r = roots[ri]
+        if mate[r] != -1 or dead[r]:
+            continue
+        if indptr[r] == indptr[r + 1]:
+            dead[r] = 1
+            continue
+        nt = 0
+        qh = 0
+        qt = 0
+        typ[r] = 1
+        pre[r] = -1
+        touched[nt] = r
+        nt += 1
+        queue[qt] = r
+        qt += 1
+        found = False
+        while qh < qt and not found:
+            x = queue[qh]
+            qh += 1
+            for e in range(indptr[x], indptr[x + 1]):
+                y = indices[e]
+                if dead[y] or typ[y] == 2:
+                    continue
+                if _find(fa, x) == _find(fa, y):
+                    continue
+                if typ[y] == 0:
+                    typ[y] = 2
+                    pre[y] = x
+                    touched[nt] = y
+                    nt += 1
+                    if mate[y] == -1:
+                        _flip(y, mate, pre)
+                        found = True
+                        break
+                    z = mate[y]
+                    typ[z] = 1
+                    touched[nt] = z
+                    nt += 1
+                    queue[qt] = z
+                    qt += 1
+                else:
+                    stamp[0] += 1
+                    l = _lca(x, y, mate, pre, fa, vis, stamp[0])
+                    qt = _blossom(x, y, l, mate, pre, fa, typ, queue, qt)
+                    qt = _blossom(y, x, l, mate, pre, fa, typ, queue, qt)
+        for t in range(nt):
+            v = touched[t]
+            typ[v] = 0
+            pre[v] = -1
+            fa[v] = v
+            if not found:
+                dead[v] = 1
+        if found:
+            n_aug += 1
+    return n_aug
+
+
+@njit(cache=True)
+def forest(indptr, indices, mate, typ, pre, fa, vis, stamp, queue, root):  # pragma: no cover
+    """Alternating forest grown from *all* exposed vertices at once.
+
+    ``typ`` must be all zero and ``fa[v] == v`` on entry.  Returns True (after
+    augmenting ``mate``) if it met an augmenting path; otherwise False and
+    ``typ`` holds the Gallai-Edmonds labels of the (then maximum) matching:
+    1 = even (D), 2 = odd (A), 0 = unreached (C).
+    """
+    n = mate.size
+    qt = 0
+    for v in range(n):
+        if mate[v] == -1:
+            typ[v] = 1
+            pre[v] = -1
+            root[v] = v
+            queue[qt] = v
+            qt += 1
+    qh = 0
+    while qh < qt:
+        x = queue[qh]
+        qh += 1
+        for e in range(indptr[x], indptr[x + 1]):
+            y = indices[e]
+            if typ[y] == 2:
+                continue
+            fx = _find(fa, x)
+            fy = _find(fa, y)
+            if fx == fy:
+                continue
+            if typ[y] == 0:
+                typ[y] = 2
+                pre[y] = x
+                root[y] = root[x]
+                z = mate[y]
+                typ[z] = 1
+                root[z] = root[x]
+                queue[qt] = z
+                qt += 1
+            elif root[x] != root[y]:
+                # two trees meet: augment along root(x)..x - y..root(y)
+                wx = mate[x]
+                wy = mate[y]
+                mate[x] = y
+                mate[y] = x
+                if wx != -1:
+                    _flip(wx, mate, pre)
+                if wy != -1:
+                    _flip(wy, mate, pre)
+                return True
+            else:
+                stamp[0] += 1
+                l = _lca(x, y, mate, pre, fa, vis, stamp[0])
+                qt = _blossom(x, y, l, mate, pre, fa, typ, queue, qt)
+                qt = _blossom(y, x, l, mate, pre, fa, typ, queue, qt)
+    return False
+
+
+# ----------------------------------------------------------------------------
+# components
+# ----------------------------------------------------------------------------
+@njit(cache=True)
+def sparse_components(indptr, indices, excluded):  # pragma: no cover
+    """Component label (a representative vertex) of every vertex of G_c - U.
+
+    ``excluded[v]`` marks U; their label is -1.
+    """
+    n = excluded.size
+    fa = np.arange(n)
+    for v in range(n):
+        if excluded[v]:
+            continue
+        for e in range(indptr[v], indptr[v + 1]):
+            u = indices[e]
+            if u > v and not excluded[u]:
+                a = _find(fa, v)
+                b = _find(fa, u)
+                if a != b:
+                    fa[a] = b
+    lab = np.empty(n, np.int64)
+    for v in range(n):
+        lab[v] = -1 if excluded[v] else _find(fa, v)
+    return lab
+
+
+@njit(cache=True, inline="always")
+def _seg_remove(mx, mn, size, p):  # pragma: no cover
+    i = p + size
+    mx[i] = I64_MIN
+    mn[i] = I64_MAX
+    i >>= 1
+    while i >= 1:
+        a = mx[2 * i]
+        b = mx[2 * i + 1]
+        mx[i] = a if a > b else b
+        a = mn[2 * i]
+        b = mn[2 * i + 1]
+        mn[i] = a if a < b else b
+        i >>= 1
+
+
+@njit(cache=True)
+def _seg_find_ge(mx, size, l, r, t):  # pragma: no cover
+    """A leaf in [l, r) whose value is >= t, or -1."""
+    l += size
+    r += size
+    node = -1
+    while l < r:
+        if l & 1:
+            if mx[l] >= t:
+                node = l
+                break
+            l += 1
+        if r & 1:
+            r -= 1
+            if mx[r] >= t:
+                node = r
+                break
+        l >>= 1
+        r >>= 1
+    if node == -1:
+        return -1
+    while node < size:
+        node = 2 * node if mx[2 * node] >= t else 2 * node + 1
+    return node - size
+
+
+@njit(cache=True)
+def _seg_find_le(mn, size, l, r, t):  # pragma: no cover
+    """A leaf in [l, r) whose value is <= t, or -1."""
+    l += size
+    r += size
+    node = -1
+    while l < r:
+        if l & 1:
+            if mn[l] <= t:
+                node = l
+                break
+            l += 1
+        if r & 1:
+            r -= 1
+            if mn[r] <= t:
+                node = r
+                break
+        l >>= 1
+        r >>= 1
+    if node == -1:
+        return -1
+    while node < size:
+        node = 2 * node if mn[2 * node] <= t else 2 * node + 1
+    return node - size
+
+
+@njit(cache=True)
+def full_components(Xs, lo, hi, order, excluded_s, g, slab):  # pragma: no cover
+    """Components of G - U on the full implicit compatibility graph.
+
+    Points are given in y order: ``Xs[p]`` is the x of the p-th lowest point,
+    ``order[p]`` its index, ``[lo[p], hi[p])`` the positions within the y
+    window of it, ``excluded_s[p]`` marks U.  A segment tree over positions
+    keeps max and min x of the points not yet reached; a BFS asks it for any
+    unreached point in the window with ``x >= x_u + g`` or ``x <= x_u - g``
+    and removes it at once, so every point is found once: O(N log N).
+
+    ``slab`` (by point index, may be empty) gives a component label of a
+    sparse graph; BFS tree edges whose ends have different labels are
+    returned (as point indices) with the component of each.
+
+    Returns (comp by position, component sizes, edges u, edges v).
+    """
+    n = Xs.size
+    size = 1
+    while size < max(n, 1):
+        size <<= 1
+    mx = np.full(2 * size, I64_MIN, np.int64)
+    mn = np.full(2 * size, I64_MAX, np.int64)
+    for p in range(n):
+        if not excluded_s[p]:
+            mx[size + p] = Xs[p]
+            mn[size + p] = Xs[p]
+    for i in range(size - 1, 0, -1):
+        a = mx[2 * i]
+        b = mx[2 * i + 1]
+        mx[i] = a if a > b else b
+        a = mn[2 * i]
+        b = mn[2 * i + 1]
+        mn[i] = a if a < b else b
+    comp = np.full(n, -1, np.int64)
+    csize = np.zeros(n, np.int64)
+    queue = np.empty(n, np.int64)
+    track = slab.size > 0
+    eu = np.empty(n if track else 0, np.int64)
+    ev = np.empty(n if track else 0, np.int64)
+    ne = 0
+    nc = 0
+    for s in range(n):
+        if excluded_s[s] or comp[s] != -1:
+            continue
+        c = nc
+        nc += 1
+        comp[s] = c
+        _seg_remove(mx, mn, size, s)
+        qh = 0
+        qt = 1
+        queue[0] = s
+        while qh < qt:
+            u = queue[qh]
+            qh += 1
+            xu = Xs[u]
+            for side in range(2):
+                while True:
+                    if side == 0:
+                        v = _seg_find_ge(mx, size, lo[u], hi[u], xu + g)
+                    else:
+                        v = _seg_find_le(mn, size, lo[u], hi[u], xu - g)
+                    if v < 0:
+                        break
+                    comp[v] = c
+                    _seg_remove(mx, mn, size, v)
+                    queue[qt] = v
+                    qt += 1
+                    if track and slab[order[u]] != slab[order[v]]:
+                        eu[ne] = order[u]
+                        ev[ne] = order[v]
+                        ne += 1
+        csize[c] = qt
+    return comp, csize[:nc].copy(), eu[:ne].copy(), ev[:ne].copy()

@@ -1,0 +1,404 @@
+"""Exact two-head splitting: maximum matching with a Tutte-Berge certificate.
+
+For K = 2 the splitting problem is maximum-cardinality matching on the
+compatibility graph G (paper, Section IV-A): points ``u, v`` are adjacent iff
+``|x_u - x_v| >= s_min - 2*delta`` and ``|y_u - y_v| <= 2*delta``.  G can have
+~N^2/ (a few hundred) edges (over 10^9 at 200k points on a full-width panel),
+so it is never built.  Instead:
+
+Algorithm
+---------
+1. **Quantise** once (:func:`coverplan.machine.quantise`, 1e-7 mm).  Every
+   comparison below is on int64, with ``g = max(gap_q, 0)``, ``W = window_q``,
+   so this module, the greedy and the plan checker agree on the boundary
+   cases ``|dx| == s_min - 2*delta`` and ``|dy| == 2*delta``.  (For
+   ``s_min <= 2*delta`` the x rule always holds: every pair inside the y
+   window is compatible.)
+2. **Candidate graph** G_c, a subgraph of G built in O(N log N): the points
+   are put in y cells of height ``W / sub``; each cell is sorted by x.  For
+   every point and every cell meeting its y window, binary search gives the
+   ``k`` compatible points of least x at or beyond ``x + g``, the ``k`` of
+   largest x at or below ``x - g`` and the extreme point on each side.
+   That is O(N * sub * k) edges.
+3. **Start**: the pairs of ``initial`` (a greedy split) that are compatible,
+   extended to a maximal matching of G_c by a min-degree greedy that matches
+   degree-1 vertices first.
+4. **Edmonds' blossom algorithm** on G_c (numba): one BFS of the alternating
+   tree from each exposed vertex, blossoms shrunk through a union-find of
+   bases.  A failed search leaves a Hungarian tree whose vertices can never
+   be on an augmenting path again; they are deleted for the rest of the
+   round, so failed searches cost O(|E_c| alpha) in all.  A successful
+   search costs what it touched, which after a good start is little.
+   Worst case O(N |E_c| alpha), in practice near linear.
+5. **Certificate** (Tutte-Berge: nu(G) <= (|V| + |U| - odd(G - U)) / 2 for
+   every U).  One alternating forest grown from *all* exposed vertices at
+   once gives the Gallai-Edmonds set U = A (odd-labelled vertices); on G_c
+   the bound with this U equals the matching.  The odd components of G - U
+   are then counted on the **full** implicit graph: a BFS over the y-sorted
+   points with a segment tree holding max and min x of the points not yet
+   reached finds every unreached compatible neighbour in O(log N) and
+   removes it, so each point is found once: O(N log N).
+6. **Refinement**: if the full-graph bound exceeds the matching, some full
+   components join several odd (D) components of G_c - U.  The BFS tree edges
+   that join different components of G_c - U inside such components are
+   added to G_c and steps 4-5 repeat from the current matching, until bound
+   and matching agree (``certified``) or ``time_limit`` runs out.
+
+Every round the bound is valid; the smallest one seen is reported.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from coverplan.machine import MAX_COORD, InputError, Machine, quantise
+from coverplan.split import _matching_kernels as _k
+from coverplan.split._types import Split
+
+__all__ = ["exact_split", "tutte_berge_bound"]
+
+#: candidate graph parameters: sub-bands per window, nearest per side, extremes
+SUB_BANDS = 2
+NEAREST = 2
+FAR = 1
+SCAN = 32
+#: exposed roots per numba call between time checks
+_CHUNK = 4096
+
+
+# ----------------------------------------------------------------------------
+# inputs and geometry
+# ----------------------------------------------------------------------------
+def _as_points(points) -> np.ndarray:
+    p = np.asarray(points, dtype=np.float64)
+    if p.size == 0:
+        return p.reshape(0, 2)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise InputError(f"points must be an (N, 2) array, got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise InputError("points must be finite")
+    if np.any(np.abs(p) > MAX_COORD):
+        raise InputError(f"coordinates must be within +-{MAX_COORD:g} mm")
+    return p
+
+
+def _check_machine(machine: Machine) -> None:
+    if not isinstance(machine, Machine):
+        raise InputError("machine must be a coverplan.machine.Machine")
+    if machine.robots != 2:
+        raise InputError(f"exact splitting is for 2 heads, machine has {machine.robots}")
+
+
+class _Geometry:
+    """Quantised points, their y order and y windows (for the full-graph BFS)."""
+
+    def __init__(self, p: np.ndarray, machine: Machine):
+        q = quantise(p) if len(p) else np.zeros((0, 2), np.int64)
+        self.n = len(q)
+        self.X = np.ascontiguousarray(q[:, 0])
+        self.Y = np.ascontiguousarray(q[:, 1])
+        self.g = max(int(machine.gap_q), 0)
+        self.W = int(machine.window_q)
+        self.order = np.argsort(self.Y, kind="stable")
+        ys = self.Y[self.order]
+        self.Xs = np.ascontiguousarray(self.X[self.order])
+        self.lo = np.searchsorted(ys, ys - self.W, side="left").astype(np.int64)
+        self.hi = np.searchsorted(ys, ys + self.W, side="right").astype(np.int64)
+
+    def components(self, excluded: np.ndarray, slab: np.ndarray | None = None):
+        """Components of G - U on the full graph; see :func:`_k.full_components`."""
+        ex_s = np.ascontiguousarray(excluded[self.order])
+        lab = np.zeros(0, np.int64) if slab is None else np.ascontiguousarray(slab, np.int64)
+        return _k.full_components(self.Xs, self.lo, self.hi, self.order, ex_s,
+                                  np.int64(self.g), lab)
+
+    def bound(self, excluded: np.ndarray) -> int:
+        """Tutte-Berge bound (|V| + |U| - odd(G - U)) / 2 for U = ``excluded``."""
+        _, csize, _, _ = self.components(excluded)
+        odd = int(np.count_nonzero(csize & 1))
+        return (self.n + int(excluded.sum()) - odd) // 2
+
+    def compatible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return (np.abs(self.X[a] - self.X[b]) >= self.g) & (np.abs(self.Y[a] - self.Y[b]) <= self.W) & (a != b)
+
+    def candidates(self, sub: int = SUB_BANDS, k: int = NEAREST, far: int = FAR,
+                   scan: int = SCAN) -> tuple[np.ndarray, np.ndarray]:
+        """Directed candidate edges of step 2 (see the module docstring)."""
+        if self.n < 2:
+            return np.zeros(0, np.int32), np.zeros(0, np.int32)
+        h = max(self.W // sub, 1)
+        m = -(-self.W // h)  # cells within reach of a window
+        cell = (self.Y - self.Y.min()) // h
+        order = np.lexsort((self.X, cell))
+        cs_sorted = cell[order]
+        ucells, cs = np.unique(cs_sorted, return_index=True)
+        ce = np.append(cs[1:], self.n)
+        return _k.candidate_edges(self.X, self.Y, cell, cs.astype(np.int64), ce.astype(np.int64),
+                                  order.astype(np.int64), ucells.astype(np.int64),
+                                  np.int64(self.g), np.int64(self.W), np.int64(m),
+                                  int(k), int(far), int(scan))
+
+
+def tutte_berge_bound(points, machine: Machine, U) -> int:
+    """Upper bound on the number of pairs from a set U, on the full graph.
+
+    Parameters
+    ----------
+    points
+        (N, 2) coordinates in mm.
+    machine
+        A two-head :class:`~coverplan.machine.Machine`.
+    U
+        Indices of the removed set (repeats are ignored).
+
+    Returns
+    -------
+    int
+        ``(N + |U| - odd(G - U)) // 2`` where ``odd`` counts the components of
+        odd size of the compatibility graph without U, found on the implicit
+        graph in O(N log N).  By the Tutte-Berge formula no split has more
+        pairs; for the right U it equals the optimum.
+    """
+    _check_machine(machine)
+    p = _as_points(points)
+    geo = _Geometry(p, machine)
+    ex = np.zeros(geo.n, np.bool_)
+    U = np.asarray(U, dtype=np.int64).reshape(-1)
+    if U.size and (U.min() < 0 or U.max() >= geo.n):
+        raise InputError("U holds indices out of range")
+    ex[U] = True
+    return geo.bound(ex)
+
+
+# ----------------------------------------------------------------------------
+# solver
+# ----------------------------------------------------------------------------
+def _initial_mate(geo: _Geometry, initial) -> tuple[np.ndarray, int, int]:
+    """Matching from the pairs of a warm-start split; invalid pairs are dropped."""
+    mate = np.full(geo.n, -1, np.int64)
+    if initial is None:
+        return mate, 0, 0
+    t = np.asarray(initial, dtype=np.int64)
+    if t.size == 0:
+        return mate, 0, 0
+    if t.ndim != 2 or t.shape[1] != 2:
+        raise InputError(f"initial must be a (T, 2) array of indices, got shape {t.shape}")
+    if t.max() >= geo.n or t.min() < -1:
+        raise InputError("initial holds indices out of range")
+    pairs = t[(t[:, 0] >= 0) & (t[:, 1] >= 0)]
+    ok = geo.compatible(pairs[:, 0], pairs[:, 1])
+    rejected = int((~ok).sum())
+    taken = 0
+    for a, b in pairs[ok]:
+        if mate[a] == -1 and mate[b] == -1:
+            mate[a] = b
+            mate[b] = a
+            taken += 1
+        else:
+            rejected += 1
+    return mate, taken, rejected
+
+
+class _Blossom:
+    """Work arrays of the blossom searches, allocated once."""
+
+    def __init__(self, n: int):
+        self.typ = np.zeros(n, np.int8)
+        self.pre = np.full(n, -1, np.int64)
+        self.fa = np.arange(n, dtype=np.int64)
+        self.vis = np.zeros(n, np.int64)
+        self.stamp = np.zeros(1, np.int64)
+        self.queue = np.empty(max(n, 1), np.int64)
+        self.touched = np.empty(max(n, 1), np.int64)
+        self.root = np.empty(n, np.int64)
+        self.forest_augmentations = 0
+
+    def maximise(self, indptr, indices, mate, deadline) -> tuple[int, bool]:
+        """Augment ``mate`` to a maximum matching of the CSR graph.
+
+        Returns (augmentations, finished); not finished when the deadline hit.
+        """
+        n = mate.size
+        total = 0
+        self.reset()
+        while True:
+            dead = np.zeros(n, np.uint8)
+            roots = np.flatnonzero(mate == -1).astype(np.int64)
+            for s in range(0, roots.size, _CHUNK):
+                if deadline is not None and time.perf_counter() > deadline:
+                    return total, False
+                total += _k.augment_roots(indptr, indices, mate, dead, roots[s:s + _CHUNK],
+                                          self.typ, self.pre, self.fa, self.vis, self.stamp,
+                                          self.queue, self.touched)
+            # the forest search is the proof of maximality on G_c; it
+            # augments only if the searches above missed a path (never
+            # expected) and then we simply go round again
+            if not self.forest(indptr, indices, mate):
+                return total, True
+            total += 1
+            self.forest_augmentations += 1
+
+    def reset(self) -> None:
+        self.typ[:] = 0
+        self.pre[:] = -1
+        self.fa[:] = np.arange(self.fa.size)
+
+    def forest(self, indptr, indices, mate) -> bool:
+        """Gallai-Edmonds labels in ``typ`` (or True after an augmentation)."""
+        self.reset()
+        aug = _k.forest(indptr, indices, mate, self.typ, self.pre, self.fa, self.vis,
+                        self.stamp, self.queue, self.root)
+        if aug:
+            self.reset()
+        return bool(aug)
+
+
+def _tuples(geo: _Geometry, mate: np.ndarray) -> np.ndarray:
+    """Pairs as [left, right] (left has the smaller x), then singletons by the median rule."""
+    idx = np.arange(geo.n)
+    a = idx[(mate > idx)]
+    b = mate[a]
+    swap = geo.X[a] > geo.X[b]
+    left = np.where(swap, b, a)
+    right = np.where(swap, a, b)
+    pairs = np.stack([left, right], axis=1)
+    single = idx[mate == -1]
+    out = np.full((pairs.shape[0] + single.size, 2), -1, np.int64)
+    out[: pairs.shape[0]] = pairs
+    if single.size:
+        med = np.median(geo.X)
+        head = np.where(geo.X[single] < med, 0, 1)
+        out[pairs.shape[0] + np.arange(single.size), head] = single
+    return out
+
+
+def exact_split(points, machine: Machine, *, initial=None, time_limit: float | None = None,
+                progress=None) -> Split:
+    """Maximum number of pairs for two heads, with a proof of optimality.
+
+    Parameters
+    ----------
+    points
+        (N, 2) float coordinates in mm.
+    machine
+        A :class:`~coverplan.machine.Machine` with ``robots == 2``.
+    initial
+        Optional (T, 2) tuples of a split (e.g. a greedy one) to start from;
+        its compatible pairs form the starting matching (incompatible or
+        repeated ones are dropped and counted in ``info["initial_rejected"]``).
+    time_limit
+        Seconds; when exceeded the best matching so far is returned with the
+        best bound so far and ``certified=False``.  None: no limit.
+    progress
+        Optional callable receiving a dict (``stage``, ``round``, ``pairs``,
+        ``upper_bound``, ``seconds``) after each stage.
+
+    Returns
+    -------
+    Split
+        ``tuples`` (T, 2) int64: pairs ``[left, right]`` with
+        ``x_left <= x_right``, then singletons ``[i, -1]`` (x below the median
+        x of all points) or ``[-1, i]``.  ``method="exact"``, ``upper_bound``
+        (Tutte-Berge, on the full graph), ``certified`` (pairs ==
+        upper_bound) and ``info`` with ``rounds``, ``candidate_edges``,
+        ``start_pairs``, ``augmentations``, ``seconds`` and more.
+
+    Notes
+    -----
+    See the module docstring for the algorithm.  Typical cost is
+    O(N log N); the blossom phase is O(N |E_c|) in the worst case.
+    """
+    t0 = time.perf_counter()
+    deadline = None if time_limit is None else t0 + float(time_limit)
+    _check_machine(machine)
+    p = _as_points(points)
+    geo = _Geometry(p, machine)
+    n = geo.n
+
+    def report(stage, **kw):
+        if progress is not None:
+            progress({"stage": stage, "seconds": time.perf_counter() - t0, **kw})
+
+    mate, taken, rejected = _initial_mate(geo, initial)
+    info = {"initial_pairs": taken, "initial_rejected": rejected}
+    if n < 2:
+        return Split(_tuples(geo, mate), "exact", upper_bound=0, certified=True,
+                     info={**info, "rounds": 0, "candidate_edges": 0, "start_pairs": 0,
+                           "augmentations": 0, "seconds": time.perf_counter() - t0})
+
+    eu, ev = geo.candidates()
+    ia = np.flatnonzero(mate > np.arange(n))
+    if ia.size:  # the warm start's pairs must be edges of G_c
+        eu = np.concatenate([eu, ia.astype(np.int32)])
+        ev = np.concatenate([ev, mate[ia].astype(np.int32)])
+    indptr, indices = _k.build_csr(n, eu, ev)
+    del eu, ev
+    _k.greedy_extend(indptr, indices, mate)
+    start = int(np.count_nonzero(mate >= 0) // 2)
+    report("start", round=0, pairs=start, candidate_edges=int(indices.size // 2))
+    t_build = time.perf_counter() - t0
+
+    bl = _Blossom(n)
+    best_bound = n // 2
+    rounds = 0
+    augmentations = 0
+    added_edges = 0
+    certified = False
+    t_blossom = t_cert = 0.0
+    while True:
+        rounds += 1
+        ta = time.perf_counter()
+        aug, finished = bl.maximise(indptr, indices, mate, deadline)
+        augmentations += aug
+        t_blossom += time.perf_counter() - ta
+        pairs = int(np.count_nonzero(mate >= 0) // 2)
+        if not finished:
+            report("timeout", round=rounds, pairs=pairs, upper_bound=best_bound)
+            break
+        tc = time.perf_counter()
+        odd_set = bl.typ == 2  # Gallai-Edmonds A of the candidate graph
+        slab = _k.sparse_components(indptr, indices, odd_set)
+        comp, csize, ju, jv = geo.components(odd_set, slab)
+        odd = int(np.count_nonzero(csize & 1))
+        bound = (n + int(odd_set.sum()) - odd) // 2
+        best_bound = min(best_bound, bound)
+        t_cert += time.perf_counter() - tc
+        report("certificate", round=rounds, pairs=pairs, upper_bound=best_bound)
+        if best_bound <= pairs:
+            certified = best_bound == pairs
+            break
+        # full components holding two or more odd components of G_c - A
+        reps = np.flatnonzero(slab == np.arange(n))
+        reps_odd = reps[np.bincount(slab[slab >= 0], minlength=n)[reps] & 1 == 1]
+        pos = np.empty(n, np.int64)
+        pos[geo.order] = np.arange(n)
+        k_odd = np.bincount(comp[pos[reps_odd]], minlength=csize.size)
+        keep = k_odd[comp[pos[ju]]] >= 2
+        ju, jv = ju[keep], jv[keep]
+        if ju.size == 0 or (deadline is not None and time.perf_counter() > deadline):
+            break  # cannot happen for a correct bound; stay honest and stop
+        added_edges += int(ju.size)
+        src = np.repeat(np.arange(n, dtype=np.int32), np.diff(indptr))
+        keep_half = src < indices
+        eu = np.concatenate([src[keep_half], ju.astype(np.int32)])
+        ev = np.concatenate([indices[keep_half], jv.astype(np.int32)])
+        del src, keep_half
+        indptr, indices = _k.build_csr(n, eu, ev)
+        del eu, ev
+    pairs = int(np.count_nonzero(mate >= 0) // 2)
+    info.update({
+        "rounds": rounds,
+        "candidate_edges": int(indices.size // 2),
+        "added_edges": added_edges,
+        "start_pairs": start,
+        "augmentations": augmentations,
+        "forest_augmentations": bl.forest_augmentations,
+        "seconds": time.perf_counter() - t0,
+        "seconds_build": t_build,
+        "seconds_blossom": t_blossom,
+        "seconds_certificate": t_cert,
+    })
+    return Split(_tuples(geo, mate), "exact", upper_bound=int(best_bound),
+                 certified=bool(certified), info=info)
