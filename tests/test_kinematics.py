@@ -233,11 +233,14 @@ def k2_plans(draw):
         dx = draw(st.floats(80.0, 200.0))
         dy = draw(st.floats(-16.0, 16.0))
         if kind == "pair":
-            steps.append([n, n + 1]); n += 2
+            steps.append([n, n + 1])
+            n += 2
         elif kind == "left":
-            steps.append([n, -1]); n += 1
+            steps.append([n, -1])
+            n += 1
         else:
-            steps.append([-1, n]); n += 1
+            steps.append([-1, n])
+            n += 1
         pos.append([x0, y0, x0 + dx, y0 + dy if kind == "pair" else y0])
     dwell = draw(st.lists(st.floats(0.0, 0.3), min_size=n, max_size=n))
     return make_plan(2, steps, pos, n), np.array(dwell)

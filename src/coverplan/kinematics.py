@@ -99,13 +99,12 @@ footprint of the point processed.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
 import numpy as np
+import tomllib
 
 from .machine import InputError, Machine
 
@@ -905,7 +904,7 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
             return 0.0
         ph = phases("x", dmax)
         dur = sum(p[0] for p in ph)
-        for r, dx in zip(members, dxs):
+        for r, dx in zip(members, dxs, strict=True):
             if dx != 0:
                 heads[r].move(t0, ph, float(cx[t - 1][r]), float(dx) / dmax)
         return dur
