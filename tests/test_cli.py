@@ -143,3 +143,29 @@ def test_demo(tmp_path):
     assert plan["n_points"] == 3038 and plan["metrics"]["gain"] > 1.2
     assert "gain" in r.stdout
     assert Path(d / "points.csv").read_text().splitlines()[0] == "x,y"
+
+
+def test_excellon_panel_tools_and_outputs(tmp_path, data_dir):
+    board = data_dir / "excellon" / "boards" / "olimex_a64-olinuxino_revG-PTH.drl"
+    out = tmp_path / "plan.json"
+    r = run("plan", board, "-o", out, "--panel", "2x2", "--gap", "5", "--steps-csv", tmp_path / "steps.csv",
+            "--excellon-out", tmp_path / "heads", "--html", tmp_path / "view.html", "-q", "--split", "greedy")
+    assert r.returncode == 0, r.stderr
+    assert "routed slots" in r.stderr  # 13 slots per board are reported, not drilled
+    d = json.loads(out.read_text())
+    assert d["n_points"] == 4 * 1248
+    sp = d["step_pass"]
+    assert len(sp) == len(d["steps"]) and sp == sorted(sp) and len(d["pass_tools"]) == len(set(sp)) > 1
+    rows = (tmp_path / "steps.csv").read_text().splitlines()
+    assert len(rows) == len(d["steps"]) + 1 and rows[0].startswith("step,pass,tool,x0,y0,point0")
+    assert sorted(p.name for p in (tmp_path / "heads").iterdir()) == ["head0.drl", "head1.drl"]
+    assert (tmp_path / "view.html").stat().st_size > 10_000
+    assert run("verify", board, out).returncode == 0  # verify re-reads the panel the plan records
+    merged = tmp_path / "merged.json"
+    assert run("plan", board, "-o", merged, "--tools", "merge", "-q", "--split", "greedy").returncode == 0
+    assert "step_pass" not in json.loads(merged.read_text())
+
+
+def test_pitch_without_panel_is_an_error(tmp_path, csv_points):
+    r = run("plan", csv_points, "-o", tmp_path / "p.json", "--pitch", "10,10", "-q")
+    assert r.returncode == 2 and "--panel" in r.stderr

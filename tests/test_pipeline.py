@@ -155,3 +155,18 @@ def test_a_broken_plan_is_caught_by_both_checkers():
     for b in bad:
         assert check_plan(pts, b)
         assert contract_problems(pts, b)
+
+
+def test_passes_are_planned_one_after_another():
+    rng = np.random.default_rng(8)
+    pts = np.column_stack([rng.uniform(0, 400, 600), rng.uniform(0, 200, 600)])
+    passes = rng.integers(0, 3, 600)
+    p = _check(pts, Machine(2), passes=passes, baseline=True)
+    sp = np.asarray(p.extra["step_pass"])
+    assert sp.shape[0] == p.n_steps and np.all(np.diff(sp) >= 0)  # pass by pass
+    for t, row in enumerate(p.steps):
+        assert all(passes[i] == sp[t] for i in row if i >= 0)  # a step never mixes passes
+    assert sum(x["points"] for x in p.extra["passes"]) == 600
+    assert p.split["passes"] == 3
+    merged = _check(pts, Machine(2))
+    assert merged.n_steps <= p.n_steps  # one set can only pair more

@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 
 import click
+import numpy as np
 
 from .machine import InputError, Machine
 
@@ -83,6 +84,12 @@ def _read_options(f):
     f = click.option("--scale", type=float, default=None, help="Multiply input coordinates by this (e.g. TSPLIB units to mm).")(f)
     f = click.option("--fit", "fit", type=float, default=None, metavar="WIDTH_MM",
                      help="Shift to the origin and scale so the larger side spans WIDTH_MM.")(f)
+    f = click.option("--units", type=click.Choice(["mm", "inch"]), default=None,
+                     help="Excellon: units for files that don't say.")(f)
+    f = click.option("--number-format", default=None, metavar="I.D",
+                     help="Excellon: integer and decimal digits, e.g. 2.5, for files that don't say.")(f)
+    f = click.option("--zeros", type=click.Choice(["leading", "trailing"]), default=None,
+                     help="Excellon: which zeros the file suppresses.")(f)
     f = click.option("--format", "fmt", type=click.Choice(["csv", "tsplib", "excellon"]), default=None,
                      help="Input format (default: detected from the content).")(f)
     return f
@@ -146,12 +153,33 @@ def _report_input(ps, quiet: bool) -> None:
             click.echo(f"coverplan: {ps.source}: {w}", err=True)
 
 
-def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight, quiet, input_meta):
+def _tool_passes(ps, mode: str):
+    """Pass of each point: one pass per drill tool, smallest diameter first (unknown last)."""
+    tools = ps.tools or []
+    if mode == "merge" or len(tools) <= 1:
+        return None, None
+    used = np.unique(ps.tool)
+    if used.size <= 1:
+        return None, None
+    by_index = {int(t["index"]): t for t in tools}
+
+    def key(i):
+        d = by_index.get(int(i), {}).get("diameter")
+        return (d is None, d if d is not None else 0.0, int(i))
+
+    order = sorted(used.tolist(), key=key)
+    rank = {t: r for r, t in enumerate(order)}
+    passes = np.array([rank[int(t)] for t in ps.tool], dtype=np.int64)
+    names = [str(by_index.get(int(t), {}).get("name", f"T{int(t)}")) for t in order]
+    return passes, names
+
+
+def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight, quiet, input_meta, passes=None):
     from .pipeline import plan as make_plan
 
     with _progress(quiet) as cb:
         return make_plan(points_set.xy, machine, split=split, seed=seed, time_limit=time_limit,
-                         baseline=baseline, weight=weight, progress=cb, input_meta=input_meta)
+                         baseline=baseline, weight=weight, progress=cb, input_meta=input_meta, passes=passes)
 
 
 @main.command("plan")
@@ -166,10 +194,22 @@ def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight,
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--time-limit", type=float, default=None, help="Seconds for the whole run (default: no limit).")
 @click.option("--plot", type=click.Path(path_type=Path), default=None, help="Also draw the plan (.png, .svg, .pdf).")
+@click.option("--html", "html_out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write a self-contained page that plays the plan step by step.")
+@click.option("--steps-csv", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write one CSV row a step: step, pass, tool, and x, y, point of each head.")
+@click.option("--excellon-out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Also write one Excellon program per head (head0.drl, ...) into this folder.")
+@click.option("--tools", "tools_mode", type=click.Choice(["passes", "merge"]), default="passes", show_default=True,
+              help="passes: each drill tool its own pass, smallest diameter first; merge: all holes as one set.")
+@click.option("--panel", default=None, metavar="NXxNY", help="Step and repeat the board into an NX x NY panel.")
+@click.option("--pitch", default=None, metavar="PX,PY", help="Panel: offset between board copies, mm.")
+@click.option("--gap", default=None, metavar="G|GX,GY", help="Panel: gap between the copies' extents, mm.")
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
-def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, split, baseline, weight, seed,
-             time_limit, plot, force, quiet):
+def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, units, number_format, zeros, split,
+             baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, tools_mode, panel, pitch,
+             gap, force, quiet):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
 
@@ -180,31 +220,66 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
         raise InputError(f"--weight must be in [0, 1], got {weight}")
     _check_target(output, force, "plan file")
     _check_target(plot, force, "plot file")
+    _check_target(html_out, force, "HTML page")
+    _check_target(steps_csv, force, "steps CSV")
+    if excellon_out is not None and excellon_out.exists() and not excellon_out.is_dir():
+        raise InputError(f"{excellon_out}: exists and is not a folder")
+    if (pitch or gap) and not panel:
+        raise InputError("--pitch and --gap need --panel NXxNY")
     t0 = time.perf_counter()
-    ps = read_points(input_path, fmt=fmt, scale=scale, fit=fit)
+    ps = read_points(input_path, fmt=fmt, scale=scale, fit=fit, units=units, number_format=number_format,
+                     zeros=zeros)
+    if panel:
+        from .io.panel import panelise, parse_pair, parse_panel
+
+        nx, ny = parse_panel(panel)
+        ps = panelise(ps, nx, ny, pitch=parse_pair(pitch, name="pitch") if pitch else None,
+                      gap=parse_pair(gap, name="gap", allow_single=True) if gap else None)
+    passes, pass_tools = _tool_passes(ps, tools_mode)
     meta = {f"read_{k}" if k in ("scale", "fit", "offset") else k: v for k, v in (ps.meta or {}).items()
             if isinstance(v, (int, float, str, bool))}
-    meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit})
+    meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit, "units": units,
+                 "number_format": number_format, "zeros": zeros, "panel": panel, "pitch": pitch, "gap": gap,
+                 "tools": tools_mode})
     _report_input(ps, quiet)
     read_s = time.perf_counter() - t0
     p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline, weight=weight,
-                  quiet=quiet, input_meta=meta)
+                  quiet=quiet, input_meta=meta, passes=passes)
     p.timings = {"read": read_s, **p.timings}
+    step_pass = np.asarray(p.extra["step_pass"]) if "step_pass" in p.extra else None
+    if step_pass is not None:
+        p.extra["pass_tools"] = pass_tools
     p.to_json(output, force=force)
+    written = [output]
     if plot is not None:
         from .plotting import plot_plan, save_figure
 
         save_figure(plot_plan(ps.xy, p), plot)
+        written.append(plot)
+    if html_out is not None:
+        from .html import write_html
+
+        write_html(html_out, p, ps, passes=step_pass, tools=pass_tools if step_pass is not None else None)
+        written.append(html_out)
+    if steps_csv is not None:
+        from .io.outputs import write_steps_csv
+
+        write_steps_csv(steps_csv, p, ps, passes=step_pass, tools=pass_tools if step_pass is not None else None)
+        written.append(steps_csv)
+    if excellon_out is not None:
+        from .io.outputs import write_excellon_heads
+
+        written += write_excellon_heads(excellon_out, p, ps, passes=step_pass)
     if not quiet:
         _summary(p, f"coverplan plan {input_path}")
-        click.echo(f"wrote {output}" + (f", {plot}" if plot else ""), err=True)
+        click.echo("wrote " + ", ".join(map(str, written)), err=True)
 
 
 @main.command("verify")
 @click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
 @click.argument("plan_path", metavar="PLAN.json", type=click.Path(path_type=Path))
 @_read_options
-def verify_cmd(input_path, plan_path, scale, fit, fmt):
+def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
 
     The input is read as the plan says it was read (its recorded --scale /
@@ -219,7 +294,15 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt):
     inp = p.input or {}
     if scale is None and fit is None:
         scale, fit = inp.get("scale"), inp.get("fit")
-    ps = read_points(input_path, fmt=fmt or inp.get("format"), scale=scale, fit=fit)
+    ps = read_points(input_path, fmt=fmt or inp.get("format"), scale=scale, fit=fit,
+                     units=units or inp.get("units"), number_format=number_format or inp.get("number_format"),
+                     zeros=zeros or inp.get("zeros"))
+    if inp.get("panel"):  # the plan was made for a stepped panel of this board
+        from .io.panel import panelise, parse_pair, parse_panel
+
+        nx, ny = parse_panel(inp["panel"])
+        ps = panelise(ps, nx, ny, pitch=parse_pair(inp["pitch"], name="pitch") if inp.get("pitch") else None,
+                      gap=parse_pair(inp["gap"], name="gap", allow_single=True) if inp.get("gap") else None)
     problems = check_plan(ps.xy, json.loads(Path(plan_path).read_text()))
     if problems:
         for msg in problems[:20]:

@@ -17,13 +17,20 @@ import numpy as np
 from .tsp import solve
 
 
+def single_robot_order(points: np.ndarray, *, seed: int = 0, time_limit: float | None = None,
+                       progress=None) -> np.ndarray:
+    """The order of one head's tour over all points (the baseline), by the same TSP engine."""
+    if points.shape[0] <= 1:
+        return np.arange(points.shape[0], dtype=np.int64)
+    return solve(np.asarray(points, dtype=np.float64), time_limit=time_limit, seed=seed,
+                 progress=progress).order.astype(np.int64)
+
+
 def single_robot_travel(points: np.ndarray, *, seed: int = 0, time_limit: float | None = None,
                         progress=None) -> float:
-    """Closed tour length of one head over all points (the baseline)."""
-    if points.shape[0] <= 1:
-        return 0.0
-    return float(solve(np.asarray(points, dtype=np.float64), time_limit=time_limit, seed=seed,
-                       progress=progress).length)
+    """Closed tour length of one head over all points."""
+    order = single_robot_order(points, seed=seed, time_limit=time_limit, progress=progress)
+    return float(np.abs(points[order] - np.roll(points[order], -1, axis=0)).max(axis=1).sum()) if order.size > 1 else 0.0
 
 
 def _ratio(a: float, b: float) -> float:

@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from .evaluate import gain, single_robot_travel
+from .evaluate import gain, single_robot_order
 from .machine import MAX_COORD, InputError, Machine
 from .order import STRATEGIES, order_tuples
-from .plan import Plan, check_plan
+from .plan import Plan, check_plan, closed_travel
 from .split import split as split_points
 
 
@@ -40,8 +40,8 @@ def as_points(points) -> np.ndarray:
 
 def plan(points, machine: Machine | None = None, *, split: str = "best", seed: int = 0,
          time_limit: float | None = None, baseline: bool = False, weight: float = 0.5,
-         strategy: str = "auto", polish: bool = True, progress=None, input_meta: dict | None = None,
-         check: bool = True) -> Plan:
+         strategy: str = "auto", polish: bool = True, passes=None, progress=None,
+         input_meta: dict | None = None, check: bool = True) -> Plan:
     """Plan the processing of ``points`` by the heads of ``machine``.
 
     Parameters
@@ -61,6 +61,12 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         and the gain of Eq. 5 with ``weight``.
     strategy, polish
         Ordering options, see :func:`coverplan.order.order_tuples`.
+    passes
+        Optional (N,) int, the pass of each point (e.g. its drill tool): the
+        passes are planned one after another in increasing order, each as its
+        own split and tour, and chained into one plan.  The single-head
+        baseline runs the same passes.  ``plan.extra["step_pass"]`` then holds
+        the pass of each step.
     progress
         Optional ``progress(stage, fraction)`` callback.
     check
@@ -81,10 +87,18 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     n = pts.shape[0]
     if n == 0:
         raise InputError("there are no points to plan")
+    if passes is None:
+        passes = np.zeros(n, dtype=np.int64)
+    passes = np.asarray(passes, dtype=np.int64).reshape(-1)
+    if passes.shape[0] != n:
+        raise InputError(f"passes must give one pass per point ({n}), got {passes.shape[0]}")
+    pass_ids = np.unique(passes)
     start = time.perf_counter()
-    timings: dict[str, float] = {}
+    timings: dict[str, float] = {"split": 0.0, "order": 0.0, "insert": 0.0}
+    if baseline:
+        timings["baseline"] = 0.0
 
-    def share(f: float) -> float | None:
+    def budget(f: float) -> float | None:
         if time_limit is None:
             return None
         return max(0.01, (time_limit - (time.perf_counter() - start)) * f)
@@ -93,43 +107,60 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         if progress is not None:
             progress(name, fraction)
 
-    stage("split", 0.0)
-    t = time.perf_counter()
-    sp = split_points(pts, machine, method=split, seed=seed, time_limit=share(0.15))
-    timings["split"] = time.perf_counter() - t
-    stage("split", 1.0)
+    all_steps, all_pos, step_pass, splits, oinfos, single_orders = [], [], [], [], [], []
+    done = 0
+    for i, pid in enumerate(pass_ids):
+        idx = np.flatnonzero(passes == pid)
+        # this pass's share of what is left, by its number of points
+        frac = idx.size / max(1, n - done)
+        done += idx.size
 
-    stage("order", 0.0)
-    t = time.perf_counter()
-    order_share = 0.7 if baseline else 1.0
-    steps, positions, oinfo = order_tuples(
-        pts, sp.tuples, machine, seed=seed, time_limit=share(order_share),
-        strategy=strategy, polish=polish,
-        progress=None if progress is None else (lambda s, f: progress("order", f)))
-    timings["order"] = time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
-    timings["insert"] = oinfo.get("seconds_insert", 0.0)
-    stage("order", 1.0)
+        lo, span = i / len(pass_ids), 1 / len(pass_ids)
 
-    metrics: dict = {}
-    p = Plan(machine=machine, n_points=n, steps=steps, positions=positions, metrics=metrics)
-    metrics["tour_stages"] = {k: v for k, v in oinfo.items() if k.startswith("tour_")}
-    metrics["order_strategy"] = oinfo.get("strategy")
-    if baseline:
-        stage("baseline", 0.0)
+        def sub(name, lo=lo, span=span):
+            return None if progress is None else (lambda s, f: progress(name, lo + span * f))
+
+        sub_pts = pts[idx]
         t = time.perf_counter()
-        single = single_robot_travel(
-            pts, seed=seed, time_limit=share(1.0),
-            progress=None if progress is None else (lambda s, f: progress("baseline", f)))
-        timings["baseline"] = time.perf_counter() - t
+        stage("split", i / len(pass_ids))
+        sp = split_points(sub_pts, machine, method=split, seed=seed, time_limit=budget(0.15 * frac))
+        timings["split"] += time.perf_counter() - t
+        t = time.perf_counter()
+        steps, positions, oinfo = order_tuples(
+            sub_pts, sp.tuples, machine, seed=seed, time_limit=budget((0.7 if baseline else 1.0) * frac),
+            strategy=strategy, polish=polish, progress=sub("order"))
+        timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
+        timings["insert"] += oinfo.get("seconds_insert", 0.0)
+        all_steps.append(np.where(steps >= 0, idx[np.maximum(steps, 0)], -1))
+        all_pos.append(positions)
+        step_pass.append(np.full(steps.shape[0], pid, dtype=np.int64))
+        splits.append(sp)
+        oinfos.append(oinfo)
+        if baseline:
+            t = time.perf_counter()
+            single_orders.append(idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac),
+                                                         progress=sub("baseline"))])
+            timings["baseline"] += time.perf_counter() - t
+    stage("split", 1.0)
+    stage("order", 1.0)
+    metrics: dict = {}
+    p = Plan(machine=machine, n_points=n, steps=np.vstack(all_steps), positions=np.vstack(all_pos),
+             metrics=metrics)
+    metrics["tour_stages"] = _sum_stages([{k: v for k, v in o.items() if k.startswith("tour_")} for o in oinfos])
+    metrics["order_strategy"] = oinfos[0].get("strategy") if len(oinfos) == 1 else [o.get("strategy") for o in oinfos]
+    metrics["exchange_moves"] = int(sum(o.get("exchange_moves", 0) for o in oinfos))
+    if baseline:
+        single = closed_travel(pts[np.concatenate(single_orders)])
         metrics["single_robot_travel"] = single
         metrics["weight"] = weight
         metrics["gain"] = gain(n, p.n_steps, p.travel, single, weight)
         stage("baseline", 1.0)
-    # seconds go to timings, so that everything but `timings` is the same for the same seed
-    p.split = {k: v for k, v in sp.to_dict().items() if not k.startswith("seconds")}
-    for k, v in sp.to_dict().items():
-        if k.startswith("seconds") and k != "seconds":
-            timings["split_" + k[len("seconds_"):]] = v
+    p.split = _merge_splits(splits, timings)
+    if len(pass_ids) > 1:
+        p.extra["step_pass"] = np.concatenate(step_pass)
+        p.extra["passes"] = [{"pass": int(pid), "points": int((passes == pid).sum()), "steps": int(sp.tuples.shape[0]),
+                              "pairs" if machine.robots == 2 else "full": sp.full}
+                             for pid, sp in zip(pass_ids, splits, strict=True)]
     p.timings = timings
     p.input = dict(input_meta or {})
     p.input.setdefault("points", n)
@@ -138,3 +169,36 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         if problems:  # a bug, never bad input: fail loudly rather than write it
             raise RuntimeError("the planner produced an invalid plan: " + "; ".join(problems))
     return p
+
+
+def _sum_stages(stages: list[dict]) -> dict:
+    """Per-stage tour lengths, summed over passes (the stages every pass has)."""
+    keys = set.intersection(*(set(s) for s in stages)) if stages else set()
+    return {k: float(sum(s[k] for s in stages)) for k in sorted(keys)}
+
+
+def _merge_splits(splits, timings: dict) -> dict:
+    """One split record for the plan; seconds go to ``timings`` so plans are the same for one seed."""
+    dicts = [sp.to_dict() for sp in splits]
+    for d in dicts:
+        for k, v in d.items():
+            if k.startswith("seconds_"):
+                key = "split_" + k[len("seconds_"):]
+                timings[key] = timings.get(key, 0.0) + float(v)
+    if len(dicts) == 1:
+        return {k: v for k, v in dicts[0].items() if not k.startswith("seconds")}
+    out = {"method": dicts[0]["method"] if len({d["method"] for d in dicts}) == 1 else "mixed"}
+    for key in ("pairs", "full", "singletons", "tuples"):
+        if key in dicts[0]:
+            out[key] = int(sum(d[key] for d in dicts))
+    if all("upper_bound" in d for d in dicts):
+        out["upper_bound"] = int(sum(d["upper_bound"] for d in dicts))
+    if all("certified" in d for d in dicts):
+        out["certified"] = all(d["certified"] for d in dicts)
+    by = {}
+    for d in dicts:
+        for k, v in d.get("by_size", {}).items():
+            by[k] = by.get(k, 0) + v
+    out["by_size"] = by
+    out["passes"] = len(dicts)
+    return out
