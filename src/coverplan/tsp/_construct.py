@@ -31,36 +31,16 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._kernels import _adj_to_tour, _greedy_add, _quadrant_pick, _tour_length
+from ._kernels import _adj_to_tour, _cand_merge, _cand_pick, _greedy_add, _tour_length
 
 
 def _knn(tree, pts, k):
-    """kNN (Chebyshev) of ``pts`` in ``tree`` with ``k`` neighbours, as (dist, idx)."""
+    """kNN (Chebyshev) of ``pts`` in ``tree``: int64 ids ``(len(pts), k)``."""
     k = min(k, tree.n)
-    dd, ii = tree.query(pts, k=k, p=np.inf)
+    _, ii = tree.query(pts, k=k, p=np.inf, workers=2)
     if k == 1:
-        dd = dd[:, None]
         ii = ii[:, None]
-    return dd, ii
-
-
-def _drop_self(ii, dd, n):
-    """Remove each row's own index (not necessarily first with duplicates)."""
-    rows = np.arange(ii.shape[0])[:, None]
-    keep = ii != rows
-    keep &= ii < n
-    # rows keep k or k-1 entries; compact to k-1 columns
-    k = ii.shape[1]
-    out_i = np.full((ii.shape[0], k - 1), -1, np.int64)
-    out_d = np.full((ii.shape[0], k - 1), np.inf)
-    # stable compaction
-    order = np.argsort(~keep, axis=1, kind="stable")
-    si = np.take_along_axis(ii, order, axis=1)[:, : k - 1]
-    sd = np.take_along_axis(dd, order, axis=1)[:, : k - 1]
-    sk = np.take_along_axis(keep, order, axis=1)[:, : k - 1]
-    out_i[sk] = si[sk]
-    out_d[sk] = sd[sk]
-    return out_i, out_d
+    return np.ascontiguousarray(ii, dtype=np.int64)
 
 
 def coordinate_pairs(d):
@@ -73,7 +53,7 @@ def coordinate_pairs(d):
     return np.array(pairs, np.int64)
 
 
-def candidates(coords, k=8, pool=24, max_quadrant_pairs=4):
+def candidates(coords, k=8, pool=24, max_quadrant_pairs=4, big_pool=96, chunk=20000):
     """Candidate neighbour lists.
 
     Parameters
@@ -86,6 +66,11 @@ def candidates(coords, k=8, pool=24, max_quadrant_pairs=4):
     max_quadrant_pairs : int
         At most this many coordinate pairs get the quadrant rule (cost control
         for large d).
+    big_pool : int
+        Pool size of the second search, for nodes with an empty quadrant slot.
+        Slots still empty after it stay empty (no neighbour close enough).
+    chunk : int
+        kd-tree queries are made this many points at a time (memory bound).
 
     Returns
     -------
@@ -93,84 +78,26 @@ def candidates(coords, k=8, pool=24, max_quadrant_pairs=4):
     """
     n, d = coords.shape
     tree = cKDTree(coords)
-    kp = min(n, max(pool, k) + 1)
-    dd, ii = _knn(tree, coords, kp)
-    ii, dd = _drop_self(ii, dd, n)
     pairs = coordinate_pairs(d)[:max_quadrant_pairs]
     nq = 4 * pairs.shape[0]
+    k = min(k, n - 1)
+    near = np.full((n, k), -1, np.int64)
     quad = np.full((n, max(nq, 1)), -1, np.int64)
+    pairs_used = pairs if nq else np.zeros((0, 2), np.int64)
+    kp = min(n, max(pool, k) + 1)
+    for s in range(0, n, chunk):
+        rows = np.arange(s, min(n, s + chunk), dtype=np.int64)
+        _cand_pick(coords, rows, _knn(tree, coords[rows], kp), k, pairs_used, near, quad)
     if nq:
-        _quadrant_pick(coords, ii, dd, pairs, quad)
-        # points with an empty quadrant: search a larger pool (bounded)
-        missing = np.nonzero((quad[:, :nq] < 0).any(axis=1))[0]
-        kbig = min(n, 8 * kp)
-        if missing.size and kbig > kp:
-            d2, i2 = _knn(tree, coords[missing], kbig)
-            i2 = np.where(i2 >= n, missing[:, None], i2)
-            i2 = np.where(i2 == missing[:, None], -1, i2)
-            # push -1 entries to the end keeping order
-            order = np.argsort(i2 < 0, axis=1, kind="stable")
-            i2 = np.take_along_axis(i2, order, axis=1)
-            d2 = np.take_along_axis(d2, order, axis=1)
-            q2 = _quadrant_rows(coords, missing, i2, pairs)
-            quad[missing] = np.where(quad[missing] >= 0, quad[missing], q2)
-    near = ii[:, : min(k, ii.shape[1])]
-    allc = np.concatenate([near, quad[:, :nq]], axis=1) if nq else near.copy()
-    return _sort_unique_rows(coords, allc)
-
-
-def _quadrant_rows(coords, rows, idx, pairs):
-    """Quadrant neighbours for selected ``rows`` from pool ``idx``."""
-    nq = 4 * pairs.shape[0]
-    out = np.full((rows.size, nq), -1, np.int64)
-    for p in range(pairs.shape[0]):
-        a, b = pairs[p]
-        safe = np.where(idx >= 0, idx, 0)
-        dx = coords[safe, a] - coords[rows, a][:, None]
-        dy = coords[safe, b] - coords[rows, b][:, None]
-        qd = np.full(idx.shape, -1, np.int64)
-        qd[(dx < 0) & (dy >= 0)] = 1
-        qd[(dx <= 0) & (dy < 0)] = 2
-        qd[(dx > 0) & (dy <= 0)] = 3
-        qd[(dx >= 0) & (dy > 0)] = 0
-        qd[(dx == 0) & (dy == 0)] = 0
-        qd[idx < 0] = -1
-        for q in range(4):
-            hit = qd == q
-            first = np.argmax(hit, axis=1)
-            ok = hit[np.arange(rows.size), first]
-            out[ok, 4 * p + q] = idx[np.arange(rows.size), first][ok]
-    return out
-
-
-def _sort_unique_rows(coords, allc):
-    """Deduplicate each row, sort by (distance, id), pad with -1."""
-    n, w = allc.shape
-    rows = np.arange(n)[:, None]
-    valid = allc >= 0
-    safe = np.where(valid, allc, 0)
-    dist = np.abs(coords[safe] - coords[rows[:, 0]][:, None, :]).max(axis=2)
-    dist = np.where(valid, dist, np.inf)
-    key_id = np.where(valid, allc, np.iinfo(np.int64).max)
-    # sort by id first then stable by distance -> (distance, id) order
-    o = np.argsort(key_id, axis=1, kind="stable")
-    key_id = np.take_along_axis(key_id, o, axis=1)
-    dist = np.take_along_axis(dist, o, axis=1)
-    o = np.argsort(dist, axis=1, kind="stable")
-    key_id = np.take_along_axis(key_id, o, axis=1)
-    dist = np.take_along_axis(dist, o, axis=1)
-    # drop duplicates (equal ids are adjacent within equal distances)
-    dup = np.zeros_like(valid)
-    dup[:, 1:] = key_id[:, 1:] == key_id[:, :-1]
-    key_id = np.where(dup, np.iinfo(np.int64).max, key_id)
-    dist = np.where(dup, np.inf, dist)
-    o = np.argsort(dist, axis=1, kind="stable")
-    key_id = np.take_along_axis(key_id, o, axis=1)
-    cnt = (key_id != np.iinfo(np.int64).max).sum(axis=1)
-    m = max(int(cnt.max()) if n else 1, 1)
-    out = key_id[:, :m]
-    out = np.where(out == np.iinfo(np.int64).max, -1, out).astype(np.int32)
-    return np.ascontiguousarray(out)
+        missing = np.nonzero((quad[:, :nq] < 0).any(axis=1))[0].astype(np.int64)
+        kb = min(n, big_pool + 1)
+        if missing.size and kb > kp:
+            for s in range(0, missing.size, chunk // 4):
+                rows = missing[s : s + chunk // 4]
+                _cand_pick(coords, rows, _knn(tree, coords[rows], kb), 0, pairs_used, near, quad)
+    out = np.full((n, k + nq), -1, np.int64)
+    mx = _cand_merge(coords, near, quad[:, :nq] if nq else quad[:, :0], out)
+    return np.ascontiguousarray(out[:, : max(mx, 1)], dtype=np.int32)
 
 
 # ---------------------------------------------------------------- construction

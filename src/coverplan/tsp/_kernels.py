@@ -13,7 +13,9 @@ the log backwards restores the array exactly, which is how rejected kicks are
 undone.
 
 State array ``st`` (int64): ``[0]`` orientation, ``[1]`` log length,
-``[2]`` queue head, ``[3]`` queue count.
+``[2]`` queue head, ``[3]`` queue count, ``[4]`` elements reversed and
+``[5]`` reversals so far (statistics), ``[6]``, ``[7]`` LK breadth at
+levels 1 and 2.
 
 Local search
 ------------
@@ -24,7 +26,7 @@ the engine tries
 * a Lin-Kernighan move built from sequential 2-opt flips: ``t2 = succ(t1)``;
   at each level a neighbour ``t3`` of the current ``t2`` with positive partial
   gain is chosen, ``t4 = pred(t3)``, and the path ``t2 .. t4`` is reversed, so
-  that ``succ(t1)`` becomes ``t4``.  Breadth 5 / 3 at the first two levels
+  that ``succ(t1)`` becomes ``t4``.  Breadth ``st[6]`` / ``st[7]`` (default 5 / 3) at the first two levels
   (with backtracking), greedy after, depth at most ``maxdepth``; edges added
   are never removed again; the best closing prefix is kept.  Depth 1 is plain
   2-opt, depth 2-3 are the sequential 3-opt moves.
@@ -178,6 +180,8 @@ def _reverse_path(tour, pos, st, lg, a, b):
         st[0] ^= 1
     if ln > 1:
         _reverse_phys(tour, pos, i, j)
+    st[4] += ln
+    st[5] += 1
     k = st[1]
     if k < lg.shape[0]:
         lg[k, 0] = i
@@ -254,29 +258,85 @@ def _is_added(tt, k, u, v):
     return False
 
 
+@njit(cache=True, inline="always")
+def _vmap(q, fi, fl, k, n):
+    """Map a position through the virtual reversals ``0 .. k-1`` (forward)."""
+    for t in range(k):
+        o = q - fi[t]
+        if o < 0:
+            o += n
+        if o < fl[t]:
+            q = fi[t] + fl[t] - 1 - o
+            if q >= n:
+                q -= n
+    return q
+
+
+@njit(cache=True, inline="always")
+def _vunmap(q, fi, fl, k, n):
+    """Inverse of :func:`_vmap` (each reversal is an involution)."""
+    for t in range(k - 1, -1, -1):
+        o = q - fi[t]
+        if o < 0:
+            o += n
+        if o < fl[t]:
+            q = fi[t] + fl[t] - 1 - o
+            if q >= n:
+                q -= n
+    return q
+
+
+@njit(cache=True, inline="always")
+def _vpos(tour, pos, st, fi, fl, k, x):
+    n = tour.shape[0]
+    q = pos[x] if st[0] == 0 else n - 1 - pos[x]
+    return _vmap(q, fi, fl, k, n)
+
+
+@njit(cache=True, inline="always")
+def _vnode(tour, pos, st, fi, fl, k, q):
+    n = tour.shape[0]
+    if q >= n:
+        q -= n
+    elif q < 0:
+        q += n
+    q0 = _vunmap(q, fi, fl, k, n)
+    return tour[q0] if st[0] == 0 else tour[n - 1 - q0]
+
+
 @njit(cache=True)
-def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, ci, nt):
+def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, wk):
     """Lin-Kernighan move from ``t1`` with ``t2 = succ(t1)``.
+
+    The search runs on a *virtual* tour: the reversals of the levels explored
+    are kept as position intervals (``wk[2]`` starts, ``wk[3]`` lengths) and
+    successor queries are mapped through them in ``O(depth)``, so nothing is
+    moved in memory until an improving prefix is committed.
 
     Returns the gain (> eps) if an improving move was applied, else 0.0 with
     the tour unchanged.  On success ``tt[0 : 2 * depth + 2]`` holds the
-    touched nodes and the number of levels is returned in ``nt[maxdepth]``.
+    touched nodes and the number of levels is returned in ``wk[1, maxdepth]``.
     """
+    n = tour.shape[0]
     m = cand.shape[1]
+    ci = wk[0]
+    nt = wk[1]
+    fi = wk[2]
+    fl = wk[3]
     t2 = _succ(tour, pos, st, t1)
     tt[0] = t1
     tt[1] = t2
     gk[0] = _dist(c, t1, t2)
     ci[0] = 0
     nt[0] = 0
-    mark0 = st[1]
     k = 0
     best_gain = eps
     best_k = -1
     while True:
         t2k = tt[2 * k + 1]
-        s2k = _succ(tour, pos, st, t2k)
-        breadth = 5 if k == 0 else (3 if k == 1 else 1)
+        q2k = _vpos(tour, pos, st, fi, fl, k, t2k)
+        s2k = _vnode(tour, pos, st, fi, fl, k, q2k + 1)
+        breadth = st[6] if k == 0 else (st[7] if k == 1 else 1)
         if best_k >= 0:
             breadth = 1
         sel3 = -1
@@ -295,7 +355,7 @@ def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, ci, nt):
                         break
                     if t3 == t1 or t3 == s2k:
                         continue
-                    t4 = _pred(tour, pos, st, t3)
+                    t4 = _vnode(tour, pos, st, fi, fl, k, _vpos(tour, pos, st, fi, fl, k, t3) - 1)
                     if _is_added(tt, k, t3, t4):
                         continue
                     v = g1 + _dist(c, t3, t4)
@@ -318,7 +378,7 @@ def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, ci, nt):
                     break
                 if t3 == t1 or t3 == s2k:
                     continue
-                t4 = _pred(tour, pos, st, t3)
+                t4 = _vnode(tour, pos, st, fi, fl, k, _vpos(tour, pos, st, fi, fl, k, t3) - 1)
                 if _is_added(tt, k, t3, t4):
                     continue
                 nt[k] += 1
@@ -330,7 +390,13 @@ def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, ci, nt):
             t3 = sel3
             t4 = sel4
             close = selg - _dist(c, t4, t1)
-            _reverse_path(tour, pos, st, lg, t2k, t4)
+            # virtual reversal of the path t2k .. t4
+            q4 = _vpos(tour, pos, st, fi, fl, k, t4)
+            ln = q4 - q2k
+            if ln < 0:
+                ln += n
+            fi[k] = q2k
+            fl[k] = ln + 1
             tt[2 * k + 2] = t3
             tt[2 * k + 3] = t4
             gk[k + 1] = selg
@@ -344,12 +410,12 @@ def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, ci, nt):
                 continue
         # path terminated at level k (or depth limit reached)
         if best_k >= 0:
-            _undo_to(tour, pos, st, lg, mark0 + best_k)
+            for lv in range(best_k):
+                _reverse_path(tour, pos, st, lg, tt[2 * lv + 1], tt[2 * lv + 3])
             nt[maxdepth] = best_k
             return best_gain
         if k == 0:
             return 0.0
-        _undo_to(tour, pos, st, lg, st[1] - 1)
         k -= 1
 
 
@@ -419,7 +485,7 @@ def _or_node(c, cand, tour, pos, st, lg, a, eps, tt):
 
 
 @njit(cache=True)
-def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps, tt, gk, ci, nt):
+def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps, tt, gk, wk):
     """Process up to ``budget`` queued nodes.  Returns the total gain."""
     total = 0.0
     limit = lg.shape[0] - 4 * (maxdepth + 8)
@@ -432,10 +498,10 @@ def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps,
         while improved:
             improved = False
             for o in range(2):
-                g = _lk_node(c, cand, tour, pos, st, lg, a, maxdepth, eps, tt, gk, ci, nt)
+                g = _lk_node(c, cand, tour, pos, st, lg, a, maxdepth, eps, tt, gk, wk)
                 if g > 0.0:
                     total += g
-                    for i in range(2 * nt[maxdepth] + 2):
+                    for i in range(2 * wk[1, maxdepth] + 2):
                         _push(q, inq, st, tt[i])
                     improved = True
                     break
@@ -459,7 +525,7 @@ def _clear_queue(q, inq, st):
 
 
 @njit(cache=True)
-def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, maxdepth, eps, tt, gk, ci, nt, rng, out):
+def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, maxdepth, eps, tt, gk, wk, rng, out):
     """Perform ``nkicks`` segment-local double-bridge kicks.
 
     ``out[0]`` accumulates the tour length change (<= 0), ``out[1]`` the
@@ -503,7 +569,7 @@ def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, maxdepth, eps,
         _push(q, inq, st, c1)
         _push(q, inq, st, c2)
         _push(q, inq, st, d1)
-        g = _ls_run(c, cand, tour, pos, st, lg, q, inq, 1 << 40, True, maxdepth, eps, tt, gk, ci, nt)
+        g = _ls_run(c, cand, tour, pos, st, lg, q, inq, 1 << 40, True, maxdepth, eps, tt, gk, wk)
         _clear_queue(q, inq, st)
         tot = delta - g
         if tot > eps:
@@ -623,20 +689,26 @@ def _held_karp(c):
 
 
 @njit(cache=True)
-def _quadrant_pick(c, idx, dd, pairs, nq_out):
-    """For every point, the nearest pool member in each quadrant of each
-    coordinate pair.  ``idx``/``dd``: kNN pool (self removed, -1 padded).
-    ``nq_out[i, p*4+q]`` receives the neighbour id or -1."""
-    n = idx.shape[0]
+def _cand_pick(c, rows, idx, k, pairs, near, quad):
+    """Scan kNN pools ``idx[r]`` (sorted by distance; may contain the row's
+    own id and the out-of-range id ``n``) of nodes ``rows[r]``: the first ``k``
+    others go to ``near``, and each empty quadrant slot ``quad[i, 4*p + q]``
+    (quadrant ``q`` of coordinate pair ``p``) takes the first pool member in
+    it.  Slots already filled are kept, so a second pass with a larger pool
+    only completes them."""
+    n = c.shape[0]
     kp = idx.shape[1]
     npairs = pairs.shape[0]
-    for i in range(n):
-        for s in range(nq_out.shape[1]):
-            nq_out[i, s] = -1
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        cnt = 0
         for t in range(kp):
-            j = idx[i, t]
-            if j < 0:
-                break
+            j = idx[r, t]
+            if j == i or j >= n or j < 0:
+                continue
+            if cnt < k:
+                near[i, cnt] = j
+                cnt += 1
             for p in range(npairs):
                 dx = c[j, pairs[p, 0]] - c[i, pairs[p, 0]]
                 dy = c[j, pairs[p, 1]] - c[i, pairs[p, 1]]
@@ -649,7 +721,46 @@ def _quadrant_pick(c, idx, dd, pairs, nq_out):
                 elif dx > 0 and dy <= 0:
                     qd = 3
                 else:
-                    qd = 0  # duplicate point
-                s = p * 4 + qd
-                if nq_out[i, s] < 0:
-                    nq_out[i, s] = j
+                    qd = 0  # equal in this plane
+                sl = p * 4 + qd
+                if quad[i, sl] < 0:
+                    quad[i, sl] = j
+
+
+@njit(cache=True)
+def _cand_merge(c, near, quad, out):
+    """Union of ``near`` and ``quad`` rows, deduplicated, sorted by (distance,
+    id), written to ``out`` (padded with -1).  Returns the largest row size."""
+    n = near.shape[0]
+    w = near.shape[1] + quad.shape[1]
+    buf = np.empty(w, np.int64)
+    bd = np.empty(w, np.float64)
+    mx = 0
+    for i in range(n):
+        cnt = 0
+        for s in range(w):
+            j = near[i, s] if s < near.shape[1] else quad[i, s - near.shape[1]]
+            if j < 0:
+                continue
+            dup = False
+            for t in range(cnt):
+                if buf[t] == j:
+                    dup = True
+                    break
+            if dup:
+                continue
+            dj = _dist(c, i, j)
+            # insertion into sorted position
+            t = cnt
+            while t > 0 and (bd[t - 1] > dj or (bd[t - 1] == dj and buf[t - 1] > j)):
+                buf[t] = buf[t - 1]
+                bd[t] = bd[t - 1]
+                t -= 1
+            buf[t] = j
+            bd[t] = dj
+            cnt += 1
+        for t in range(out.shape[1]):
+            out[i, t] = buf[t] if t < cnt else -1
+        if cnt > mx:
+            mx = cnt
+    return mx

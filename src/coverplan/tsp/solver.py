@@ -29,8 +29,11 @@ EXACT_MAX_N = 9
 MAX_DEPTH = 10
 """Depth limit of the Lin-Kernighan move (levels of 2-opt flips)."""
 
-KICK_WINDOW = 30
+KICK_WINDOW = 50
 """Maximum length in tour positions of each of the two swapped segments."""
+
+BREADTH = (5, 3)
+"""Lin-Kernighan breadth (alternatives tried) at levels 1 and 2; 1 below."""
 
 LOG_CAPACITY = 1 << 16
 
@@ -120,13 +123,14 @@ class _Engine:
         self.pos = np.empty(n, np.int64)
         self.pos[self.tour] = np.arange(n, dtype=np.int64)
         self.st = np.zeros(8, np.int64)
+        self.st[6] = BREADTH[0]
+        self.st[7] = BREADTH[1]
         self.lg = np.zeros((LOG_CAPACITY, 3), np.int64)
         self.q = np.zeros(n, np.int64)
         self.inq = np.zeros(n, np.uint8)
         self.tt = np.zeros(2 * MAX_DEPTH + 8, np.int64)
         self.gk = np.zeros(MAX_DEPTH + 2, np.float64)
-        self.ci = np.zeros(MAX_DEPTH + 2, np.int64)
-        self.nt = np.zeros(MAX_DEPTH + 2, np.int64)
+        self.wk = np.zeros((4, MAX_DEPTH + 2), np.int64)
         s = np.uint64((int(seed) * 0x9E3779B97F4A7C15 + 0x2545F4914F6CDD1D) % (1 << 64))
         self.rng = np.array([s if s != 0 else np.uint64(88172645463325252)], np.uint64)
         self.out = np.zeros(3, np.float64)
@@ -144,14 +148,14 @@ class _Engine:
     def ls(self, budget):
         return _ls_run(
             self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
-            int(budget), False, MAX_DEPTH, self.eps, self.tt, self.gk, self.ci, self.nt,
+            int(budget), False, MAX_DEPTH, self.eps, self.tt, self.gk, self.wk,
         )
 
     def kicks(self, nkicks, window):
         _kick_run(
             self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
-            int(nkicks), int(window), MAX_DEPTH, self.eps, self.tt, self.gk, self.ci,
-            self.nt, self.rng, self.out,
+            int(nkicks), int(window), MAX_DEPTH, self.eps, self.tt, self.gk, self.wk,
+            self.rng, self.out,
         )
 
     def order(self):
