@@ -87,7 +87,12 @@ def test_degenerate_inputs():
     c = np.repeat(base, 6, axis=0)
     t = solve(c, seed=2)
     assert _is_perm(t.order, len(c))
-    assert t.length == pytest.approx(solve(base, seed=2).length, rel=1e-9) or t.length <= solve(base).length + 1e-9
+    assert t.length == pytest.approx(solve(np.unique(c, axis=0), seed=2).length, rel=1e-12)
+    pos = np.empty(len(c), int)
+    pos[t.order] = np.arange(len(c))
+    for g in range(30):  # each group of duplicates is visited consecutively
+        p = np.sort(pos[6 * g : 6 * g + 6])
+        assert p[-1] - p[0] == 5 or (p[0] == 0 and p[-1] == len(c) - 1)
     # all collinear: optimum is twice the Chebyshev extent
     x = rng.random(300)
     c = np.c_[x, 2 * x, -x]

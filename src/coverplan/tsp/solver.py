@@ -233,6 +233,26 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None) -> Tour
         o = np.roll(o, -k)
         return Tour(o, float(_tour_length(c, o)))
 
+    # duplicate points: solve on the distinct points and expand each group in
+    # place (zero-length edges; optimal for any metric, and it keeps the
+    # candidate lists free of zero-distance clutter)
+    uniq, inv = np.unique(c, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    if uniq.shape[0] < n:
+        sub_start = None
+        if order0 is not None:
+            g = inv[order0]
+            _, first = np.unique(g, return_index=True)
+            sub_start = g[np.sort(first)]
+        rem = None if time_limit is None else max(0.0, deadline - time.perf_counter())
+        sub = solve(uniq, time_limit=rem, seed=seed, start=sub_start, progress=progress)
+        rank = np.empty(uniq.shape[0], np.int64)
+        rank[sub.order] = np.arange(uniq.shape[0])
+        o = np.lexsort((np.arange(n), rank[inv])).astype(np.int64)
+        k = int(np.argmax(o == 0))
+        o = np.roll(o, -k)
+        return Tour(o, float(_tour_length(c, o)))
+
     report("construct", 0.0)
     cand = candidates(c)
     if order0 is None:
