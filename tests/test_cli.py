@@ -169,3 +169,14 @@ def test_excellon_panel_tools_and_outputs(tmp_path, data_dir):
 def test_pitch_without_panel_is_an_error(tmp_path, csv_points):
     r = run("plan", csv_points, "-o", tmp_path / "p.json", "--pitch", "10,10", "-q")
     assert r.returncode == 2 and "--panel" in r.stderr
+
+
+def test_tsp_command_writes_a_tour(tmp_path, data_dir):
+    tour = tmp_path / "t.tour"
+    r = run("tsp", data_dir / "tsp" / "pla_r1k_4d.tsp", "-o", tour, "--time-limit", "1")
+    assert r.returncode == 0, r.stderr
+    assert "nodes 492" in r.stdout
+    lines = tour.read_text().split("TOUR_SECTION")[1].split()
+    ids = [int(x) for x in lines if x.lstrip("-").isdigit()]
+    assert ids[-1] == -1 and sorted(ids[:-1]) == list(range(1, 493))
+    assert run("tsp", data_dir / "tsp" / "pla_r1k_4d.tsp", "-o", tour).returncode == 2  # exists: needs --force

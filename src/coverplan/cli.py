@@ -358,8 +358,9 @@ def tsp_cmd(instance, output, time_limit, seed, force, quiet):
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
     _check_target(output, force, "tour file")
-    r = run_tsp_command(instance, output=output, time_limit=time_limit, seed=seed, quiet=quiet)
-    click.echo(f"{r['name']}: nodes={r['nodes']} length={r['length']:.6g} seconds={r['seconds']:.2f}")
+    r = run_tsp_command(instance, output=output, time_limit=time_limit, seed=seed, quiet=True)
+    click.echo(f"{r['name']}: nodes {r['nodes']}  length {r['length']:.6f}  time {r['seconds']:.2f} s"
+               + (f"  tour {output}" if output else ""))
 
 
 if __name__ == "__main__":  # pragma: no cover
