@@ -86,7 +86,6 @@ def check_exact(pts, m: Machine, **kw):
     want = nu(pts, m)
     assert s.pairs == want
     assert s.upper_bound == want and s.certified
-    assert s.info.get("forest_augmentations", 0) == 0
     return s
 
 
@@ -324,3 +323,51 @@ def test_medium_sets_certified(shape):
     # the bound is a true bound: any U gives at least as much
     U = rng.choice(len(pts), 500, replace=False)
     assert tutte_berge_bound(pts, m, U) >= s.pairs
+
+
+# --- the blossom kernels on general graphs ------------------------------------
+def _solve_graph(n, edges, start_greedy):
+    from coverplan.split import _matching_kernels as K
+    from coverplan.split.matching import _Blossom
+
+    e = np.asarray(edges, dtype=np.int32).reshape(-1, 2)
+    indptr, indices = K.build_csr(n, e[:, 0].copy(), e[:, 1].copy())
+    mate = np.full(n, -1, np.int64)
+    if start_greedy:
+        K.greedy_extend(indptr, indices, mate)
+    bl = _Blossom(n)
+    _, finished = bl.maximise(indptr, indices, mate, None)
+    assert finished
+    return mate, bl.typ.copy()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_blossom_kernels_on_random_graphs(seed):
+    """Maximum on G_c itself (the geometric tests alone would hide a weak blossom
+    search behind the refinement loop), and Gallai-Edmonds labels that make
+    the Tutte-Berge bound tight."""
+    rng = np.random.default_rng(seed)
+    for t in range(120):
+        n = int(rng.integers(1, 36))
+        G = nx.gnp_random_graph(n, float(rng.random()) * 0.35, seed=int(rng.integers(1 << 30)))
+        mate, typ = _solve_graph(n, list(G.edges()), start_greedy=bool(t % 2))
+        m = [(a, b) for a, b in enumerate(mate) if b > a]
+        assert all(G.has_edge(a, b) for a, b in m)
+        assert all(mate[b] == a for a, b in enumerate(mate) if b >= 0)
+        want = len(nx.max_weight_matching(G, maxcardinality=True))
+        assert len(m) == want
+        A = [v for v in range(n) if typ[v] == 2]
+        H = G.copy()
+        H.remove_nodes_from(A)
+        odd = sum(len(c) % 2 for c in nx.connected_components(H))
+        assert (n + len(A) - odd) // 2 == want
+        assert all(typ[v] == 1 for v in range(n) if mate[v] == -1)  # exposed vertices are even
+
+
+def test_blossom_nested_blossoms():
+    # a flower: odd cycles sharing stems, and a cycle of triangles
+    edges = [(0, 1), (1, 2), (2, 0), (2, 3), (3, 4), (4, 5), (5, 3), (5, 6), (6, 7), (7, 8),
+             (8, 6), (8, 9), (9, 0), (1, 10), (4, 11), (7, 12)]
+    G = nx.Graph(edges)
+    mate, _ = _solve_graph(13, edges, start_greedy=False)
+    assert (mate >= 0).sum() // 2 == len(nx.max_weight_matching(G, maxcardinality=True))

@@ -21,28 +21,46 @@ I64_MAX = np.iinfo(np.int64).max
 # ----------------------------------------------------------------------------
 # candidate graph
 # ----------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _take(order, Yc, i, yi, W, p, stop, step, scan, eu, ev, ne):  # pragma: no cover
+    """First point from position p towards stop (exclusive) within the y window."""
+    looked = 0
+    while p != stop and looked < scan:
+        j = order[p]
+        if j != i and abs(Yc[p] - yi) <= W:
+            eu[ne] = i
+            ev[ne] = j
+            return ne + 1, p
+        looked += 1
+        p += step
+    return ne, -1
+
+
 @njit(cache=True)
-def candidate_edges(X, Y, cell, cs, ce, order, ucells, g, W, m, k, far, scan):  # pragma: no cover
+def candidate_edges(X, Y, cell, cs, ce, order, ucells, g, W, m, k, quant, scan):  # pragma: no cover
     """Directed candidate edges ``(i, j)`` from every point ``i``.
 
     ``order`` lists the points sorted by (cell, x); ``ucells[c]`` is the c-th
     distinct cell id, its points are ``order[cs[c]:ce[c]]``.  For every cell
-    within ``m`` cells of ``i``'s cell, take the ``k`` compatible points of
-    least x at or beyond ``x_i + g``, the ``k`` of largest x at or below
-    ``x_i - g``, and (``far``) the extreme one on each side; at most ``scan``
-    points are looked at per cell and side.
+    within ``m`` cells of ``i``'s cell and each side, the points at or beyond
+    ``x_i + g`` (at or below ``x_i - g``) form a run of the cell; take its
+    ``k`` nearest points, ``quant`` points spread evenly over the run and its
+    far end, each the first point within the y window scanning at most
+    ``scan`` points from there.
     """
     n = X.size
     nc = ucells.size
-    cap = n * (2 * m + 1) * (2 * k + 2 * far)
+    Xc = X[order]
+    Yc = Y[order]
+    cap = n * (2 * m + 1) * 2 * (k + quant + 1)
     eu = np.empty(cap, np.int32)
     ev = np.empty(cap, np.int32)
     ne = 0
-    for i in range(n):
+    for ii in range(n):
+        i = order[ii]  # cell by cell, left to right: searches stay in cache
         xi = X[i]
         yi = Y[i]
         ci = cell[i]
-        # first distinct cell >= ci - m
         lo = 0
         hi = nc
         t = ci - m
@@ -56,76 +74,58 @@ def candidate_edges(X, Y, cell, cs, ce, order, ucells, g, W, m, k, far, scan):  
         while c < nc and ucells[c] <= ci + m:
             s = cs[c]
             e = ce[c]
-            # right side: least x >= xi + g
+            # run [a, e) with x >= xi + g
             t = xi + g
             a = s
             b = e
             while a < b:
                 mid = (a + b) >> 1
-                if X[order[mid]] < t:
+                if Xc[mid] < t:
                     a = mid + 1
                 else:
                     b = mid
-            first_right = a
-            got = 0
-            looked = 0
-            p = a
-            while p < e and got < k and looked < scan:
-                j = order[p]
-                looked += 1
-                if j != i and abs(Y[j] - yi) <= W:
-                    eu[ne] = i
-                    ev[ne] = j
-                    ne += 1
-                    got += 1
-                p += 1
-            if far and e > first_right:
-                p = e - 1
-                looked = 0
-                while p >= first_right and looked < scan:
-                    j = order[p]
-                    looked += 1
-                    if j != i and abs(Y[j] - yi) <= W:
-                        eu[ne] = i
-                        ev[ne] = j
-                        ne += 1
+            run0 = a
+            if run0 < e:
+                p = run0
+                for _ in range(k):
+                    ne, got = _take(order, Yc, i, yi, W, p, e, 1, scan, eu, ev, ne)
+                    if got < 0:
                         break
-                    p -= 1
-            # left side: largest x <= xi - g
+                    p = got + 1
+                    if p >= e:
+                        break
+                ln = e - run0
+                for q in range(1, quant + 1):
+                    p = run0 + (ln * q) // (quant + 1)
+                    if p > run0 + k:
+                        ne, got = _take(order, Yc, i, yi, W, p, e, 1, scan, eu, ev, ne)
+                ne, got = _take(order, Yc, i, yi, W, e - 1, run0 - 1, -1, scan, eu, ev, ne)
+            # run [s, a) with x <= xi - g
             t = xi - g
             a = s
             b = e
             while a < b:
                 mid = (a + b) >> 1
-                if X[order[mid]] <= t:
+                if Xc[mid] <= t:
                     a = mid + 1
                 else:
                     b = mid
-            last_left = a - 1
-            got = 0
-            looked = 0
-            p = last_left
-            while p >= s and got < k and looked < scan:
-                j = order[p]
-                looked += 1
-                if j != i and abs(Y[j] - yi) <= W:
-                    eu[ne] = i
-                    ev[ne] = j
-                    ne += 1
-                    got += 1
-                p -= 1
-            if far and last_left >= s:
-                p = s
-                looked = 0
-                while p <= last_left and looked < scan:
-                    j = order[p]
-                    looked += 1
-                    if j != i and abs(Y[j] - yi) <= W:
-                        eu[ne] = i
-                        ev[ne] = j
-                        ne += 1
+            run1 = a - 1
+            if run1 >= s:
+                p = run1
+                for _ in range(k):
+                    ne, got = _take(order, Yc, i, yi, W, p, s - 1, -1, scan, eu, ev, ne)
+                    if got < 0:
                         break
-                    p += 1
+                    p = got - 1
+                    if p < s:
+                        break
+                ln = run1 - s + 1
+                for q in range(1, quant + 1):
+                    p = run1 - (ln * q) // (quant + 1)
+                    if p < run1 - k:
+                        ne, got = _take(order, Yc, i, yi, W, p, s - 1, -1, scan, eu, ev, ne)
+                ne, got = _take(order, Yc, i, yi, W, s, run1 + 1, 1, scan, eu, ev, ne)
             c += 1
     return eu[:ne].copy(), ev[:ne].copy()
 
@@ -149,16 +149,16 @@ def build_csr(n, eu, ev):  # pragma: no cover
         raw[fill[b]] = a
         fill[b] += 1
     indptr = np.zeros(n + 1, np.int64)
+    mark = np.full(n, -1, np.int64)
     out = 0
     for v in range(n):
-        seg = np.sort(raw[deg[v]:deg[v + 1]])
-        last = -1
-        for q in range(seg.size):
-            w = seg[q]
-            if w != last and w != v:
+        mark[v] = v
+        for q in range(deg[v], deg[v + 1]):
+            w = raw[q]
+            if mark[w] != v:
+                mark[w] = v
                 raw[out] = w
                 out += 1
-                last = w
         indptr[v + 1] = out
     return indptr, raw[:out].copy()
 
@@ -305,7 +305,7 @@ def _flip(u, mate, pre):  # pragma: no cover
 
 @njit(cache=True)
 def augment_roots(indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp,
-                  queue, touched):  # pragma: no cover
+                  queue, touched, budget):  # pragma: no cover
     """One search for an augmenting path from every root still exposed.
 
     A search is a BFS of the alternating tree from one exposed root with
@@ -314,6 +314,8 @@ def augment_roots(indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp,
     tree: none of its vertices can lie on an augmenting path later, so they are
     marked ``dead`` and skipped from then on (each vertex dies once, so failed
     searches cost O(|E| alpha) in total).  Only touched vertices are reset.
+    A search that labels more than ``budget`` vertices is abandoned (neither
+    augmented nor dead); the forest phases take such roots.
 
     Returns the number of augmentations.
     """
@@ -335,7 +337,11 @@ def augment_roots(indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp,
         queue[qt] = r
         qt += 1
         found = False
+        gave_up = False
         while qh < qt and not found:
+            if nt > budget:
+                gave_up = True
+                break
             x = queue[qh]
             qh += 1
             for e in range(indptr[x], indptr[x + 1]):
@@ -369,7 +375,7 @@ def augment_roots(indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp,
             typ[v] = 0
             pre[v] = -1
             fa[v] = v
-            if not found:
+            if not found and not gave_up:
                 dead[v] = 1
         if found:
             n_aug += 1
@@ -377,13 +383,18 @@ def augment_roots(indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp,
 
 
 @njit(cache=True)
-def forest(indptr, indices, mate, typ, pre, fa, vis, stamp, queue, root):  # pragma: no cover
+def forest_phase(indptr, indices, mate, typ, pre, fa, vis, stamp, queue, root, frozen):  # pragma: no cover
     """Alternating forest grown from *all* exposed vertices at once.
 
-    ``typ`` must be all zero and ``fa[v] == v`` on entry.  Returns True (after
-    augmenting ``mate``) if it met an augmenting path; otherwise False and
-    ``typ`` holds the Gallai-Edmonds labels of the (then maximum) matching:
-    1 = even (D), 2 = odd (A), 0 = unreached (C).
+    BFS over all trees together, blossoms shrunk.  When an edge joins even
+    vertices of two different trees the path root - ... - root is augmented
+    and both trees are frozen (ignored) for the rest of the phase, so one
+    phase finds many vertex-disjoint augmenting paths in O(|E| alpha).
+
+    ``typ`` must be all zero, ``fa[v] == v`` and ``frozen`` all zero on entry.
+    Returns the number of augmentations.  When it is 0 the matching is
+    maximum and ``typ`` holds its Gallai-Edmonds labels: 1 = even (D),
+    2 = odd (A), 0 = unreached (C).
     """
     n = mate.size
     qt = 0
@@ -395,27 +406,32 @@ def forest(indptr, indices, mate, typ, pre, fa, vis, stamp, queue, root):  # pra
             queue[qt] = v
             qt += 1
     qh = 0
+    n_aug = 0
     while qh < qt:
         x = queue[qh]
         qh += 1
+        rx = root[x]
+        if frozen[rx]:
+            continue
         for e in range(indptr[x], indptr[x + 1]):
             y = indices[e]
-            if typ[y] == 2:
+            ty = typ[y]
+            if ty == 2:
                 continue
-            fx = _find(fa, x)
-            fy = _find(fa, y)
-            if fx == fy:
-                continue
-            if typ[y] == 0:
+            if ty == 0:
                 typ[y] = 2
                 pre[y] = x
-                root[y] = root[x]
+                root[y] = rx
                 z = mate[y]
                 typ[z] = 1
-                root[z] = root[x]
+                root[z] = rx
                 queue[qt] = z
                 qt += 1
-            elif root[x] != root[y]:
+                continue
+            ry = root[y]
+            if frozen[ry]:
+                continue
+            if ry != rx:
                 # two trees meet: augment along root(x)..x - y..root(y)
                 wx = mate[x]
                 wy = mate[y]
@@ -425,13 +441,17 @@ def forest(indptr, indices, mate, typ, pre, fa, vis, stamp, queue, root):  # pra
                     _flip(wx, mate, pre)
                 if wy != -1:
                     _flip(wy, mate, pre)
-                return True
-            else:
-                stamp[0] += 1
-                l = _lca(x, y, mate, pre, fa, vis, stamp[0])
-                qt = _blossom(x, y, l, mate, pre, fa, typ, queue, qt)
-                qt = _blossom(y, x, l, mate, pre, fa, typ, queue, qt)
-    return False
+                frozen[rx] = 1
+                frozen[ry] = 1
+                n_aug += 1
+                break
+            if _find(fa, x) == _find(fa, y):
+                continue
+            stamp[0] += 1
+            l = _lca(x, y, mate, pre, fa, vis, stamp[0])
+            qt = _blossom(x, y, l, mate, pre, fa, typ, queue, qt)
+            qt = _blossom(y, x, l, mate, pre, fa, typ, queue, qt)
+    return n_aug
 
 
 # ----------------------------------------------------------------------------

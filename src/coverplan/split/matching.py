@@ -59,11 +59,16 @@ from coverplan.split._types import Split
 
 __all__ = ["exact_split", "tutte_berge_bound"]
 
-#: candidate graph parameters: sub-bands per window, nearest per side, extremes
+#: candidate graph: y cells per window height, nearest points per cell and
+#: side, points spread over the rest of the run (the far end is always taken),
+#: points looked at to find one inside the y window
 SUB_BANDS = 2
 NEAREST = 2
-FAR = 1
-SCAN = 32
+SPREAD = 3
+SCAN = 16
+#: a single-root search labelling more vertices than this is left to the
+#: forest phases
+SEARCH_BUDGET = 2000
 #: exposed roots per numba call between time checks
 _CHUNK = 4096
 
@@ -92,15 +97,27 @@ def _check_machine(machine: Machine) -> None:
 
 
 class _Geometry:
-    """Quantised points, their y order and y windows (for the full-graph BFS)."""
+    """Quantised points in working order, their y order and y windows.
 
-    def __init__(self, p: np.ndarray, machine: Machine):
+    The points are renumbered by (y cell, x) so that neighbours in the plane
+    are near in memory; ``perm[i]`` is the caller's index of working point
+    ``i`` and ``inv`` the reverse map.
+    """
+
+    def __init__(self, p: np.ndarray, machine: Machine, sub: int = SUB_BANDS):
         q = quantise(p) if len(p) else np.zeros((0, 2), np.int64)
-        self.n = len(q)
-        self.X = np.ascontiguousarray(q[:, 0])
-        self.Y = np.ascontiguousarray(q[:, 1])
+        self.n = n = len(q)
         self.g = max(int(machine.gap_q), 0)
         self.W = int(machine.window_q)
+        self.h = max(self.W // sub, 1)  # y cell height
+        x0, y0 = q[:, 0], q[:, 1]
+        cell0 = (y0 - y0.min()) // self.h if n else np.zeros(0, np.int64)
+        self.perm = np.lexsort((x0, cell0)).astype(np.int64)
+        self.inv = np.empty(n, np.int64)
+        self.inv[self.perm] = np.arange(n)
+        self.X = np.ascontiguousarray(x0[self.perm])
+        self.Y = np.ascontiguousarray(y0[self.perm])
+        self.cell = np.ascontiguousarray(cell0[self.perm])
         self.order = np.argsort(self.Y, kind="stable")
         ys = self.Y[self.order]
         self.Xs = np.ascontiguousarray(self.X[self.order])
@@ -123,22 +140,18 @@ class _Geometry:
     def compatible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return (np.abs(self.X[a] - self.X[b]) >= self.g) & (np.abs(self.Y[a] - self.Y[b]) <= self.W) & (a != b)
 
-    def candidates(self, sub: int = SUB_BANDS, k: int = NEAREST, far: int = FAR,
+    def candidates(self, k: int = NEAREST, quant: int = SPREAD,
                    scan: int = SCAN) -> tuple[np.ndarray, np.ndarray]:
         """Directed candidate edges of step 2 (see the module docstring)."""
         if self.n < 2:
             return np.zeros(0, np.int32), np.zeros(0, np.int32)
-        h = max(self.W // sub, 1)
-        m = -(-self.W // h)  # cells within reach of a window
-        cell = (self.Y - self.Y.min()) // h
-        order = np.lexsort((self.X, cell))
-        cs_sorted = cell[order]
-        ucells, cs = np.unique(cs_sorted, return_index=True)
+        m = -(-self.W // self.h)  # cells within reach of a window
+        ucells, cs = np.unique(self.cell, return_index=True)
         ce = np.append(cs[1:], self.n)
-        return _k.candidate_edges(self.X, self.Y, cell, cs.astype(np.int64), ce.astype(np.int64),
-                                  order.astype(np.int64), ucells.astype(np.int64),
-                                  np.int64(self.g), np.int64(self.W), np.int64(m),
-                                  int(k), int(far), int(scan))
+        return _k.candidate_edges(self.X, self.Y, self.cell, cs.astype(np.int64),
+                                  ce.astype(np.int64), np.arange(self.n, dtype=np.int64),
+                                  ucells.astype(np.int64), np.int64(self.g), np.int64(self.W),
+                                  np.int64(m), int(k), int(quant), int(scan))
 
 
 def tutte_berge_bound(points, machine: Machine, U) -> int:
@@ -168,7 +181,7 @@ def tutte_berge_bound(points, machine: Machine, U) -> int:
     U = np.asarray(U, dtype=np.int64).reshape(-1)
     if U.size and (U.min() < 0 or U.max() >= geo.n):
         raise InputError("U holds indices out of range")
-    ex[U] = True
+    ex[geo.inv[U]] = True
     return geo.bound(ex)
 
 
@@ -187,7 +200,7 @@ def _initial_mate(geo: _Geometry, initial) -> tuple[np.ndarray, int, int]:
         raise InputError(f"initial must be a (T, 2) array of indices, got shape {t.shape}")
     if t.max() >= geo.n or t.min() < -1:
         raise InputError("initial holds indices out of range")
-    pairs = t[(t[:, 0] >= 0) & (t[:, 1] >= 0)]
+    pairs = geo.inv[t[(t[:, 0] >= 0) & (t[:, 1] >= 0)]]
     ok = geo.compatible(pairs[:, 0], pairs[:, 1])
     rejected = int((~ok).sum())
     taken = 0
@@ -213,64 +226,69 @@ class _Blossom:
         self.queue = np.empty(max(n, 1), np.int64)
         self.touched = np.empty(max(n, 1), np.int64)
         self.root = np.empty(n, np.int64)
-        self.forest_augmentations = 0
+        self.phases = 0
+        self.single_augmentations = 0
 
     def maximise(self, indptr, indices, mate, deadline) -> tuple[int, bool]:
         """Augment ``mate`` to a maximum matching of the CSR graph.
 
-        Returns (augmentations, finished); not finished when the deadline hit.
+        First one cheap single-root search per exposed vertex (abandoned past
+        ``SEARCH_BUDGET`` labelled vertices), then forest phases until one
+        finds nothing; that last forest leaves the Gallai-Edmonds labels in
+        ``typ``.  Returns (augmentations, finished); not finished when the
+        deadline hit.
         """
         n = mate.size
         total = 0
         self.reset()
+        dead = np.zeros(n, np.uint8)
+        roots = np.flatnonzero(mate == -1).astype(np.int64)
+        for s in range(0, roots.size, _CHUNK):
+            if deadline is not None and time.perf_counter() > deadline:
+                return total, False
+            total += _k.augment_roots(indptr, indices, mate, dead, roots[s:s + _CHUNK],
+                                      self.typ, self.pre, self.fa, self.vis, self.stamp,
+                                      self.queue, self.touched, SEARCH_BUDGET)
+        self.single_augmentations = total
+        frozen = np.zeros(n, np.uint8)
         while True:
-            dead = np.zeros(n, np.uint8)
-            roots = np.flatnonzero(mate == -1).astype(np.int64)
-            for s in range(0, roots.size, _CHUNK):
-                if deadline is not None and time.perf_counter() > deadline:
-                    return total, False
-                total += _k.augment_roots(indptr, indices, mate, dead, roots[s:s + _CHUNK],
-                                          self.typ, self.pre, self.fa, self.vis, self.stamp,
-                                          self.queue, self.touched)
-            # the forest search is the proof of maximality on G_c; it
-            # augments only if the searches above missed a path (never
-            # expected) and then we simply go round again
-            if not self.forest(indptr, indices, mate):
+            if deadline is not None and time.perf_counter() > deadline:
+                self.reset()
+                return total, False
+            self.reset()
+            frozen[:] = 0
+            a = _k.forest_phase(indptr, indices, mate, self.typ, self.pre, self.fa, self.vis,
+                                self.stamp, self.queue, self.root, frozen)
+            self.phases += 1
+            if a == 0:
                 return total, True
-            total += 1
-            self.forest_augmentations += 1
+            total += a
 
     def reset(self) -> None:
         self.typ[:] = 0
         self.pre[:] = -1
         self.fa[:] = np.arange(self.fa.size)
 
-    def forest(self, indptr, indices, mate) -> bool:
-        """Gallai-Edmonds labels in ``typ`` (or True after an augmentation)."""
-        self.reset()
-        aug = _k.forest(indptr, indices, mate, self.typ, self.pre, self.fa, self.vis,
-                        self.stamp, self.queue, self.root)
-        if aug:
-            self.reset()
-        return bool(aug)
-
 
 def _tuples(geo: _Geometry, mate: np.ndarray) -> np.ndarray:
-    """Pairs as [left, right] (left has the smaller x), then singletons by the median rule."""
+    """Pairs as [left, right] (left has the smaller x), then singletons by the median rule.
+
+    ``mate`` is in working numbering; the rows hold the caller's indices.
+    """
     idx = np.arange(geo.n)
     a = idx[(mate > idx)]
     b = mate[a]
     swap = geo.X[a] > geo.X[b]
     left = np.where(swap, b, a)
     right = np.where(swap, a, b)
-    pairs = np.stack([left, right], axis=1)
+    pairs = np.stack([geo.perm[left], geo.perm[right]], axis=1)
     single = idx[mate == -1]
     out = np.full((pairs.shape[0] + single.size, 2), -1, np.int64)
     out[: pairs.shape[0]] = pairs
     if single.size:
         med = np.median(geo.X)
         head = np.where(geo.X[single] < med, 0, 1)
-        out[pairs.shape[0] + np.arange(single.size), head] = single
+        out[pairs.shape[0] + np.arange(single.size), head] = geo.perm[single]
     return out
 
 
@@ -345,7 +363,6 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
     rounds = 0
     augmentations = 0
     added_edges = 0
-    certified = False
     t_blossom = t_cert = 0.0
     while True:
         rounds += 1
@@ -355,6 +372,8 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
         t_blossom += time.perf_counter() - ta
         pairs = int(np.count_nonzero(mate >= 0) // 2)
         if not finished:
+            # out of time: the cheap bound U = {} (odd components of G) still holds
+            best_bound = min(best_bound, geo.bound(np.zeros(n, np.bool_)))
             report("timeout", round=rounds, pairs=pairs, upper_bound=best_bound)
             break
         tc = time.perf_counter()
@@ -367,7 +386,6 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
         t_cert += time.perf_counter() - tc
         report("certificate", round=rounds, pairs=pairs, upper_bound=best_bound)
         if best_bound <= pairs:
-            certified = best_bound == pairs
             break
         # full components holding two or more odd components of G_c - A
         reps = np.flatnonzero(slab == np.arange(n))
@@ -388,13 +406,15 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
         indptr, indices = _k.build_csr(n, eu, ev)
         del eu, ev
     pairs = int(np.count_nonzero(mate >= 0) // 2)
+    certified = best_bound == pairs
     info.update({
         "rounds": rounds,
         "candidate_edges": int(indices.size // 2),
         "added_edges": added_edges,
         "start_pairs": start,
         "augmentations": augmentations,
-        "forest_augmentations": bl.forest_augmentations,
+        "single_augmentations": bl.single_augmentations,
+        "forest_phases": bl.phases,
         "seconds": time.perf_counter() - t0,
         "seconds_build": t_build,
         "seconds_blossom": t_blossom,
