@@ -1,0 +1,195 @@
+"""Tests of :mod:`coverplan.sweep`: grids, the task store and resume, failures, serial vs distributed."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coverplan import sweep
+from coverplan.machine import InputError
+from coverplan.sweep import COLUMNS, TIMING_COLUMNS, parse_values, read_table, run_sweep
+
+PCB442 = Path("/work/shared/data/tsplib/pcb442.tsp")
+GRID = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
+
+
+@pytest.fixture
+def boards(tmp_path) -> list[Path]:
+    """Two small good inputs and one bad one (the bad one in the middle)."""
+    rng = np.random.default_rng(7)
+    a = tmp_path / "rand200.csv"
+    a.write_text("x,y\n" + "\n".join(f"{x:.3f},{y:.3f}" for x, y in rng.uniform(0, 300, (200, 2))) + "\n")
+    bad = tmp_path / "broken.csv"
+    bad.write_text("x,y\n1,2\n3,banana\n")
+    b = tmp_path / "rand120.csv"
+    b.write_text("x,y\n" + "\n".join(f"{x:.3f},{y:.3f}" for x, y in rng.uniform(0, 200, (120, 2))) + "\n")
+    return [a, bad, b]
+
+
+def _without_timings(rows):
+    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
+
+
+# -- grids --------------------------------------------------------------------
+
+
+def test_parse_values_ranges_and_lists():
+    assert parse_values("60:120:12") == [60, 72, 84, 96, 108, 120]
+    assert parse_values("1,2,3,4", kind=int) == [1, 2, 3, 4]
+    assert parse_values("1:4", kind=int) == [1, 2, 3, 4]
+    assert parse_values("4, 8") == [4.0, 8.0]
+    assert parse_values("0.1:0.3:0.1") == [0.1, 0.2, 0.3]
+    assert parse_values("60:100:12") == [60, 72, 84, 96]  # stop off the grid: not included
+    assert parse_values("2,2,1", kind=int) == [2, 1]
+
+
+@pytest.mark.parametrize("text", ["", "1,,2", "a,b", "60:120:0", "120:60:12", "1:2:3:4", "1.5", "nan"])
+def test_parse_values_refuses_bad_text(text):
+    with pytest.raises(InputError):
+        parse_values(text, kind=int, name="robots")
+
+
+def test_bad_grid_and_options_raise_before_running(tmp_path, boards):
+    with pytest.raises(InputError, match="robots"):
+        run_sweep(boards[:1], robots=[0], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
+    with pytest.raises(InputError, match="time"):
+        run_sweep(boards[:1], robots=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True,
+                  objective="time")
+    with pytest.raises(InputError, match="no inputs"):
+        run_sweep([], robots=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
+    assert not (tmp_path / "o").exists()
+
+
+# -- serial: outputs, failures, resume ----------------------------------------------
+
+
+def test_bad_input_fails_only_its_own_tasks(tmp_path, boards):
+    out = tmp_path / "out"
+    res = run_sweep(boards[:2], robots=[1, 2], s_min=[96.0], delta=[8.0], out=out, split="greedy", serial=True)
+    assert len(res) == 2 * 2 and res.complete and res.ran == 4 and res.skipped == 0
+    for r in res:
+        if r["name"] == "broken":
+            assert r["error"] and "banana" in r["error"] and r["steps"] is None
+        else:
+            assert r["error"] is None, r["error"]
+            assert r["steps"] >= r["points"] / r["robots"] and r["travel"] > 0 and r["gain"] > 0
+            if r["robots"] == 1:
+                assert r["steps"] == r["points"] and r["gain"] == pytest.approx(1.0)
+    assert res.failed == 2
+    # the table on disk holds the same rows, in grid order
+    table = read_table(out / "results.csv")
+    assert list(table[0]) == list(COLUMNS)
+    assert table == [dict(r) for r in res]
+    assert [(r["name"], r["robots"]) for r in table] == [("rand200", 1), ("rand200", 2), ("broken", 1), ("broken", 2)]
+    for name in ("rand200", "broken", "corpus"):
+        png = out / "plots" / f"{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(list((out / "tasks").glob("*.json"))) == 4
+
+
+def test_resume_runs_only_missing_tasks(tmp_path, boards):
+    out = tmp_path / "out"
+    good = [boards[2]]
+    first = run_sweep(good, **GRID, out=out, split="greedy", serial=True, max_tasks=2, plots=False)
+    assert first.ran == 2 and len(first) == 2 and not first.complete
+    stored = {p.name: p.read_text() for p in (out / "tasks").glob("*.json")}
+    assert len(stored) == 2
+    seen = []
+    second = run_sweep(good, **GRID, out=out, split="greedy", serial=True, progress=seen.append, plots=False)
+    assert second.ran == 2 and second.skipped == 2 and len(second) == 4 and second.complete
+    assert seen[0].skipped == 2 and seen[0].done == 2 and seen[-1].done == 4 and seen[-1].eta == 0.0
+    for name, text in stored.items():  # the finished tasks were not run again
+        assert (out / "tasks" / name).read_text() == text
+    # a lost task file: only that task runs
+    victim = sorted((out / "tasks").glob("*.json"))[1]
+    lost = json.loads(victim.read_text())
+    victim.unlink()
+    third = run_sweep(good, **GRID, out=out, split="greedy", serial=True, plots=False)
+    assert third.ran == 1 and third.skipped == 3
+    assert _without_timings([r for r in third if r["task"] == lost["task"]]) == _without_timings([lost])
+    assert _without_timings(third) == _without_timings(second)
+    # other settings are other tasks
+    fourth = run_sweep(good, **GRID, out=out, split="greedy", serial=True, seed=1, max_tasks=1, plots=False)
+    assert fourth.ran == 1 and fourth.skipped == 0
+
+
+def test_failed_tasks_are_retried_when_the_input_is_fixed(tmp_path, boards):
+    out = tmp_path / "out"
+    grid = {"robots": [2], "s_min": [96.0], "delta": [8.0]}
+    res = run_sweep([boards[1]], **grid, out=out, split="greedy", serial=True, plots=False)
+    assert res.failed == 1
+    boards[1].write_text("x,y\n0,0\n100,1\n5,30\n110,31\n")
+    again = run_sweep([boards[1]], **grid, out=out, split="greedy", serial=True, plots=False)
+    assert again.ran == 1 and again.failed == 0 and again[0]["steps"] == 2
+
+
+def test_time_columns_with_a_machine(tmp_path, boards):
+    res = run_sweep([boards[2]], robots=[1, 2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", split="greedy",
+                    serial=True, machine_spec="laser", objective="time", plots=False)
+    assert res.failed == 0
+    one, two = res
+    assert one["time_gain"] == pytest.approx(1.0, rel=0.05)  # K = 1 plan vs the baseline tour: same points
+    assert two["makespan"] > 0 and two["makespan_overlapped"] <= two["makespan"] + 1e-9
+    assert two["single_makespan"] == pytest.approx(one["single_makespan"])  # one baseline per input
+    assert one["makespan"] == pytest.approx(one["single_makespan"], rel=0.05)
+    assert two["time_gain"] == pytest.approx(two["single_makespan"] / two["makespan"])
+
+
+def test_without_distributed_runs_serially_and_says_so(tmp_path, boards, monkeypatch):
+    monkeypatch.setattr(sweep, "distributed_available", lambda: False)
+    seen = []
+    res = run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", split="greedy",
+                    progress=seen.append, plots=False)
+    assert res.mode == "serial" and "not installed" in res.message
+    assert any(s.message and "serially" in s.message for s in seen)
+    with pytest.raises(InputError, match="cluster"):
+        run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", serial=False)
+    with pytest.raises(InputError, match="cluster"):
+        run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o",
+                  scheduler="tcp://127.0.0.1:1")
+
+
+# -- distributed --------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    c = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                 dashboard_address=None)
+    yield c
+    c.close()
+
+
+def test_cluster_gives_the_serial_table(tmp_path, boards, cluster):
+    inputs = [boards[0], boards[1], PCB442] if PCB442.exists() else boards
+    grid = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
+    serial = run_sweep(inputs, **grid, out=tmp_path / "serial", split="greedy", serial=True, plots=False)
+    seen = []
+    dist = run_sweep(inputs, **grid, out=tmp_path / "dist", split="greedy", scheduler=cluster.scheduler_address,
+                     progress=seen.append)
+    assert dist.mode == "distributed" and dist.ran == len(serial) == 12
+    assert _without_timings(dist) == _without_timings(serial)
+    assert read_table(tmp_path / "dist") == [dict(r) for r in dist]
+    assert dist.failed == serial.failed == 4
+    # the work was shared, and each worker read each input at most once
+    workers = {r["worker"] for r in dist if not r["error"]}
+    assert len(workers) == 2
+    for w in workers:
+        for name in {r["name"] for r in dist if not r["error"]}:
+            mine = [r for r in dist if r["worker"] == w and r["name"] == name]
+            assert sum(1 for r in mine if not r["read_cached"]) <= 1
+    assert seen[-1].done == 12 and seen[-1].failed == 4 and max(s.running for s in seen) == 2
+    assert (tmp_path / "dist" / "plots" / "corpus.png").exists()
+
+
+def test_cluster_resumes_a_serial_sweep(tmp_path, boards, cluster):
+    out = tmp_path / "out"
+    first = run_sweep([boards[2]], **GRID, out=out, split="greedy", serial=True, max_tasks=2, plots=False)
+    rest = run_sweep([boards[2]], **GRID, out=out, split="greedy", scheduler=cluster.scheduler_address,
+                     plots=False)
+    assert rest.ran == 2 and rest.skipped == 2
+    assert _without_timings(rest[:2]) == _without_timings(first)
