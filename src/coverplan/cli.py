@@ -174,12 +174,35 @@ def _tool_passes(ps, mode: str):
     return passes, names
 
 
-def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight, quiet, input_meta, passes=None):
+@contextmanager
+def _graceful_stop():
+    """SIGINT / SIGTERM ask the planner to stop and keep its best plan; a second one aborts."""
+    import signal
+    import threading
+
+    event = threading.Event()
+
+    def handler(signum, frame):
+        if event.is_set():
+            raise KeyboardInterrupt
+        event.set()
+
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield event.is_set
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight, quiet, input_meta, passes=None,
+              stop=None):
     from .pipeline import plan as make_plan
 
     with _progress(quiet) as cb:
         return make_plan(points_set.xy, machine, split=split, seed=seed, time_limit=time_limit,
-                         baseline=baseline, weight=weight, progress=cb, input_meta=input_meta, passes=passes)
+                         baseline=baseline, weight=weight, progress=cb, input_meta=input_meta, passes=passes,
+                         stop=stop)
 
 
 @main.command("plan")
@@ -205,11 +228,13 @@ def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight,
 @click.option("--panel", default=None, metavar="NXxNY", help="Step and repeat the board into an NX x NY panel.")
 @click.option("--pitch", default=None, metavar="PX,PY", help="Panel: offset between board copies, mm.")
 @click.option("--gap", default=None, metavar="G|GX,GY", help="Panel: gap between the copies' extents, mm.")
+@click.option("--timings/--no-timings", default=True, show_default=True,
+              help="Record seconds per stage in the plan (without them, the same seed gives a byte-identical file).")
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, units, number_format, zeros, split,
              baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, tools_mode, panel, pitch,
-             gap, force, quiet):
+             gap, timings, force, quiet):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
 
@@ -243,12 +268,23 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
                  "tools": tools_mode})
     _report_input(ps, quiet)
     read_s = time.perf_counter() - t0
-    p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline, weight=weight,
-                  quiet=quiet, input_meta=meta, passes=passes)
-    p.timings = {"read": read_s, **p.timings}
+    with _graceful_stop() as stop:
+        p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline, weight=weight,
+                      quiet=quiet, input_meta=meta, passes=passes, stop=stop)
+        p.timings = {"read": read_s, **p.timings} if timings else {}
+        if "step_pass" in p.extra:
+            p.extra["pass_tools"] = pass_tools
+        _write_outputs(p, ps, output=output, plot=plot, html_out=html_out, steps_csv=steps_csv,
+                       excellon_out=excellon_out, force=force, quiet=quiet, title=f"coverplan plan {input_path}")
+    if p.extra.get("interrupted"):
+        click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
+        sys.exit(130)
+
+
+def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title):
+    """Write the plan and every asked-for output, each atomically."""
     step_pass = np.asarray(p.extra["step_pass"]) if "step_pass" in p.extra else None
-    if step_pass is not None:
-        p.extra["pass_tools"] = pass_tools
+    pass_tools = p.extra.get("pass_tools")
     p.to_json(output, force=force)
     written = [output]
     if plot is not None:
@@ -271,7 +307,7 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
 
         written += write_excellon_heads(excellon_out, p, ps, passes=step_pass)
     if not quiet:
-        _summary(p, f"coverplan plan {input_path}")
+        _summary(p, title)
         click.echo("wrote " + ", ".join(map(str, written)), err=True)
 
 

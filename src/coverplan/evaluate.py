@@ -18,12 +18,12 @@ from .tsp import solve
 
 
 def single_robot_order(points: np.ndarray, *, seed: int = 0, time_limit: float | None = None,
-                       progress=None) -> np.ndarray:
+                       progress=None, stop=None) -> np.ndarray:
     """The order of one head's tour over all points (the baseline), by the same TSP engine."""
     if points.shape[0] <= 1:
         return np.arange(points.shape[0], dtype=np.int64)
     return solve(np.asarray(points, dtype=np.float64), time_limit=time_limit, seed=seed,
-                 progress=progress).order.astype(np.int64)
+                 progress=progress, should_stop=stop).order.astype(np.int64)
 
 
 def single_robot_travel(points: np.ndarray, *, seed: int = 0, time_limit: float | None = None,

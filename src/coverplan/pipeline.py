@@ -41,7 +41,7 @@ def as_points(points) -> np.ndarray:
 def plan(points, machine: Machine | None = None, *, split: str = "best", seed: int = 0,
          time_limit: float | None = None, baseline: bool = False, weight: float = 0.5,
          strategy: str = "auto", polish: bool = True, passes=None, progress=None,
-         input_meta: dict | None = None, check: bool = True) -> Plan:
+         input_meta: dict | None = None, check: bool = True, stop=None) -> Plan:
     """Plan the processing of ``points`` by the heads of ``machine``.
 
     Parameters
@@ -69,6 +69,13 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         the pass of each step.
     progress
         Optional ``progress(stage, fraction)`` callback.
+    stop
+        Optional ``stop() -> bool`` polled during optimisation (the CLI sets
+        it on SIGINT/SIGTERM).  Once true, every running stage returns its
+        best result so far, the baseline is skipped, and the plan -- still
+        complete and valid -- has ``extra["interrupted"] = True``.  A stop
+        before the split of every pass is done raises KeyboardInterrupt: no
+        valid plan exists yet.
     check
         Re-check the finished plan against the contract (raises on failure).
 
@@ -108,38 +115,43 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
             progress(name, fraction)
 
     all_steps, all_pos, step_pass, splits, oinfos, single_orders = [], [], [], [], [], []
-    done = 0
+    left = n
+    for i, pid in enumerate(pass_ids):  # split every pass first: then a valid plan exists
+        idx = np.flatnonzero(passes == pid)
+        t = time.perf_counter()
+        stage("split", i / len(pass_ids))
+        # 15 % of what is left, shared by the passes still to split by their sizes
+        splits.append(split_points(pts[idx], machine, method=split, seed=seed,
+                                   time_limit=budget(0.15 * idx.size / left)))
+        left -= idx.size
+        timings["split"] += time.perf_counter() - t
+    if stop is not None and stop():
+        raise KeyboardInterrupt("stopped before a plan existed")
+    left = n
     for i, pid in enumerate(pass_ids):
         idx = np.flatnonzero(passes == pid)
-        # this pass's share of what is left, by its number of points
-        frac = idx.size / max(1, n - done)
-        done += idx.size
-
+        frac = idx.size / left  # this pass's share of the time that is left
+        left -= idx.size
         lo, span = i / len(pass_ids), 1 / len(pass_ids)
 
         def sub(name, lo=lo, span=span):
             return None if progress is None else (lambda s, f: progress(name, lo + span * f))
 
-        sub_pts = pts[idx]
-        t = time.perf_counter()
-        stage("split", i / len(pass_ids))
-        sp = split_points(sub_pts, machine, method=split, seed=seed, time_limit=budget(0.15 * frac))
-        timings["split"] += time.perf_counter() - t
+        sub_pts, sp = pts[idx], splits[i]
         t = time.perf_counter()
         steps, positions, oinfo = order_tuples(
             sub_pts, sp.tuples, machine, seed=seed, time_limit=budget((0.7 if baseline else 1.0) * frac),
-            strategy=strategy, polish=polish, progress=sub("order"))
+            strategy=strategy, polish=polish, progress=sub("order"), stop=stop)
         timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
         timings["insert"] += oinfo.get("seconds_insert", 0.0)
         all_steps.append(np.where(steps >= 0, idx[np.maximum(steps, 0)], -1))
         all_pos.append(positions)
         step_pass.append(np.full(steps.shape[0], pid, dtype=np.int64))
-        splits.append(sp)
         oinfos.append(oinfo)
-        if baseline:
+        if baseline and not (stop is not None and stop()):
             t = time.perf_counter()
             single_orders.append(idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac),
-                                                         progress=sub("baseline"))])
+                                                         progress=sub("baseline"), stop=stop)])
             timings["baseline"] += time.perf_counter() - t
     stage("split", 1.0)
     stage("order", 1.0)
@@ -149,7 +161,10 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     metrics["tour_stages"] = _sum_stages([{k: v for k, v in o.items() if k.startswith("tour_")} for o in oinfos])
     metrics["order_strategy"] = oinfos[0].get("strategy") if len(oinfos) == 1 else [o.get("strategy") for o in oinfos]
     metrics["exchange_moves"] = int(sum(o.get("exchange_moves", 0) for o in oinfos))
-    if baseline:
+    interrupted = stop is not None and stop()
+    if interrupted:
+        p.extra["interrupted"] = True
+    if baseline and len(single_orders) == len(pass_ids) and not interrupted:
         single = closed_travel(pts[np.concatenate(single_orders)])
         metrics["single_robot_travel"] = single
         metrics["weight"] = weight

@@ -36,7 +36,7 @@ STRATEGIES = ("auto", "insert", "tsp")
 def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
                  seed: int = 0, time_limit: float | None = None, strategy: str = "auto",
                  polish: bool = True, exchange: bool = True, kc: int = 5000, rounds: int = 3,
-                 progress=None) -> tuple[np.ndarray, np.ndarray, dict]:
+                 progress=None, stop=None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Order the tuples of a split into a closed tour.
 
     Parameters
@@ -88,7 +88,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
 
     if strategy == "insert" and full.size:
         tour = solve(pos[full], time_limit=remaining(0.8 if polish else 1.0), seed=seed,
-                     progress=progress)
+                     progress=progress, should_stop=stop)
         seq = full[tour.order]
         info["tour_full"] = float(tour.length)
         info["seconds_tsp"] = time.perf_counter() - t0
@@ -102,7 +102,8 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
             seq = cheapest_insertion(pos, busy, seq, partial, gap, window)
         info["seconds_insert"] = time.perf_counter() - t1
     else:
-        tour = solve(pos, time_limit=remaining(0.8 if polish else 1.0), seed=seed, progress=progress)
+        tour = solve(pos, time_limit=remaining(0.8 if polish else 1.0), seed=seed, progress=progress,
+                     should_stop=stop)
         seq = tour.order.astype(np.int64)
         info["seconds_tsp"] = time.perf_counter() - t0
     _smooth_idle(seq, pos, busy, gap, window, 2)
@@ -114,12 +115,14 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
             tl = remaining(0.5)
             if tl is None or tl > 0.05:
                 before = closed_travel(pos[seq])
-                polished = solve(pos, time_limit=tl, seed=seed, start=seq, progress=progress)
+                polished = solve(pos, time_limit=tl, seed=seed, start=seq, progress=progress,
+                                 should_stop=stop)
                 if polished.length < before:
                     seq = polished.order.astype(np.int64)
                     _smooth_idle(seq, pos, busy, gap, window, 2)
             info["seconds_polish"] = info.get("seconds_polish", 0.0) + time.perf_counter() - t2
-        if not exchange or k < 2 or (deadline is not None and time.perf_counter() > deadline):
+        stopped = stop is not None and stop()
+        if stopped or not exchange or k < 2 or (deadline is not None and time.perf_counter() > deadline):
             break
         t3 = time.perf_counter()
         s_new, p_new, ex = partner_exchange(points, tuples[seq], pos[seq], machine, kc=kc)

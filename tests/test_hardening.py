@@ -1,0 +1,80 @@
+"""Interruptions, determinism and bad input through the CLI (issue 8)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from conftest import VERIFY_SCRIPT
+
+from coverplan.io import write_points_csv
+
+
+def _start(args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "coverplan.cli", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+@pytest.fixture(scope="module")
+def big_csv(tmp_path_factory):
+    rng = np.random.default_rng(11)
+    pts = np.column_stack([rng.uniform(0, 450, 40000), rng.uniform(0, 300, 40000)])
+    path = tmp_path_factory.mktemp("big") / "big.csv"
+    write_points_csv(path, pts)
+    return path
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_mid_run_writes_the_best_valid_plan(tmp_path, big_csv, sig):
+    out = tmp_path / "plan.json"
+    proc = _start(["plan", big_csv, "-o", out, "--baseline", "--split", "greedy"])
+    time.sleep(6)  # reading and splitting 40k points take well under this; the ordering takes longer
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=240)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    if out.exists():  # interrupted after the split: the best plan so far, valid
+        v = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(big_csv), str(out)], capture_output=True,
+                           text=True, timeout=120)
+        assert v.returncode == 0, v.stdout
+        assert json.loads(out.read_text())["interrupted"] is True
+    assert not [p for p in tmp_path.iterdir() if p.name != "plan.json"]  # no temp files left
+
+
+def test_signal_before_any_plan_writes_nothing(tmp_path):
+    # a huge CSV keeps the reader busy: interrupted there, nothing may be written
+    rng = np.random.default_rng(12)
+    path = tmp_path / "huge.csv"
+    write_points_csv(path, rng.uniform(0, 450, (1_500_000, 2)))
+    out = tmp_path / "plan.json"
+    proc = _start(["plan", path, "-o", out, "-q"])
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=240)
+    assert proc.returncode == 130
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.csv"]
+
+
+def test_same_seed_byte_identical_plans_across_thread_settings(tmp_path):
+    rng = np.random.default_rng(13)
+    src = tmp_path / "p.csv"
+    write_points_csv(src, rng.uniform(0, 300, (1500, 2)))
+    outs = []
+    for i, threads in enumerate(["1", "2", "1"]):
+        out = tmp_path / f"plan{i}.json"
+        env = dict(os.environ, NUMBA_NUM_THREADS=threads)
+        r = subprocess.run([sys.executable, "-m", "coverplan.cli", "plan", str(src), "-o", str(out), "-q",
+                            "--baseline", "--seed", "5", "--no-timings"], capture_output=True, text=True, env=env,
+                           timeout=600)
+        assert r.returncode == 0, r.stderr
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1] == outs[2]
+    assert b'"timings"' not in outs[0]
