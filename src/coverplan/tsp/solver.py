@@ -173,7 +173,7 @@ def default_kicks(n: int) -> int:
     return int(min(max(1000, 2 * n), 400_000))
 
 
-def solve(coords, *, time_limit=None, seed=0, start=None, progress=None) -> Tour:
+def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_stop=None) -> Tour:
     """Solve a Chebyshev TSP heuristically.
 
     Parameters
@@ -191,6 +191,9 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None) -> Tour
     progress : callable, optional
         ``progress(stage, fraction)`` with stage in ``"construct"``,
         ``"local search"``, ``"kicks"`` and fraction in [0, 1].
+    should_stop : callable, optional
+        ``should_stop() -> bool``, polled between chunks of work; when true
+        the best tour so far is returned (e.g. on Ctrl-C).
 
     Returns
     -------
@@ -245,7 +248,8 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None) -> Tour
             _, first = np.unique(g, return_index=True)
             sub_start = g[np.sort(first)]
         rem = None if time_limit is None else max(0.0, deadline - time.perf_counter())
-        sub = solve(uniq, time_limit=rem, seed=seed, start=sub_start, progress=progress)
+        sub = solve(uniq, time_limit=rem, seed=seed, start=sub_start, progress=progress,
+                    should_stop=should_stop)
         rank = np.empty(uniq.shape[0], np.int64)
         rank[sub.order] = np.arange(uniq.shape[0])
         o = np.lexsort((np.arange(n), rank[inv])).astype(np.int64)
@@ -264,7 +268,7 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None) -> Tour
     chunk = 2000
     report("local search", 0.0)
     while eng.st[3] > 0:
-        if time.perf_counter() >= deadline:
+        if time.perf_counter() >= deadline or (should_stop is not None and should_stop()):
             break
         ts = time.perf_counter()
         eng.ls(chunk)
@@ -281,7 +285,7 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None) -> Tour
         report("kicks", 0.0)
         while True:
             now = time.perf_counter()
-            if now >= deadline:
+            if now >= deadline or (should_stop is not None and should_stop()):
                 break
             if total is not None and done >= total:
                 break
