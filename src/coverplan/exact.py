@@ -364,13 +364,11 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
             parts.append((0.0, part))
             continue
         cand = [by_mask[m] for m in part]
-        allp = np.concatenate(cand)
         bound = 0.0
         for j, c in enumerate(cand):
             others = np.concatenate([cand[i] for i in range(len(cand)) if i != j])
             bound += float(lb[np.ix_(others, c)].min())
         parts.append((bound, part))
-        del allp
     parts.sort(key=lambda x: x[0])
 
     best = [np.inf, None, None]  # travel, rows, positions
@@ -392,64 +390,61 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
         if res is not None and res[0] < best[0] - _EPS:
             best[:] = [res[0], seq_rows, res[1]]
 
+    def search_partition(cand: list[np.ndarray]) -> None:
+        """Branch and bound over the sequences of placed tuples of one partition."""
+        t = len(cand)
+        if t == 1:
+            for p in cand[0]:
+                evaluate([int(p)], 0.0)
+            return
+        # least bound of entering each tuple, for the completion bound
+        min_in = np.array([
+            float(lb[np.ix_(np.concatenate([cand[i] for i in range(t) if i != j]), cand[j])].min())
+            for j in range(t)])
+        seq: list[int] = []
+        seq_tuple: list[int] = []
+        visited = [False] * t
+
+        def dfs(cost: float, rest_in: float) -> None:
+            depth = len(seq)
+            if depth == t:
+                if t > 2 and seq_tuple[1] > seq_tuple[-1]:
+                    return  # the reversed tour is visited too
+                total = cost + float(lb[seq[-1], seq[0]])
+                if total < best[0] - _EPS:
+                    evaluate(list(seq), total)
+                return
+            last = seq[-1]
+            options = sorted((float(lb[last, p]), j, int(p))
+                             for j in range(t) if not visited[j] for p in cand[j])
+            for c, j, p in options:
+                # still to enter: the other unvisited tuples and the start
+                if cost + c + (rest_in - min_in[j]) >= best[0] - _EPS:
+                    continue
+                visited[j] = True
+                seq.append(p)
+                seq_tuple.append(j)
+                dfs(cost + c, rest_in - min_in[j])
+                seq.pop()
+                seq_tuple.pop()
+                visited[j] = False
+            if depth % 2 == 0:
+                check_time()
+
+        visited[0] = True
+        for p in cand[0]:
+            seq.append(int(p))
+            seq_tuple.append(0)
+            dfs(0.0, float(min_in.sum()))
+            seq.pop()
+            seq_tuple.pop()
+
     try:
         for pbound, part in parts:
             if pbound >= best[0] - _EPS:
                 break
             check_time()
-            cand = [by_mask[m] for m in part]
-            t = len(cand)
-            if t == 1:
-                for p in cand[0]:
-                    evaluate([int(p)], 0.0)
-                continue
-            # min entering bound per tuple, for the completion bound
-            min_in = np.array([
-                float(lb[np.ix_(np.concatenate([cand[i] for i in range(t) if i != j]), cand[j])].min())
-                for j in range(t)])
-
-            seq: list[int] = []
-            seq_tuple: list[int] = []
-            visited = [False] * t
-
-            def dfs(cost: float, rest_in: float) -> None:
-                depth = len(seq)
-                if depth == t:
-                    if t > 2 and seq_tuple[1] > seq_tuple[-1]:
-                        return  # the reversed tour is visited too
-                    total = cost + float(lb[seq[-1], seq[0]])
-                    if total < best[0] - _EPS:
-                        evaluate(list(seq), total)
-                    return
-                last = seq[-1]
-                options = []
-                for j in range(t):
-                    if visited[j]:
-                        continue
-                    for p in cand[j]:
-                        options.append((float(lb[last, p]), j, int(p)))
-                options.sort()
-                for c, j, p in options:
-                    # still to enter: the other unvisited tuples and the start
-                    if cost + c + (rest_in - min_in[j]) >= best[0] - _EPS:
-                        continue
-                    visited[j] = True
-                    seq.append(p)
-                    seq_tuple.append(j)
-                    dfs(cost + c, rest_in - min_in[j])
-                    seq.pop()
-                    seq_tuple.pop()
-                    visited[j] = False
-                if depth % 2 == 0:
-                    check_time()
-
-            visited[0] = True
-            for p in cand[0]:
-                seq.append(int(p))
-                seq_tuple.append(0)
-                dfs(0.0, float(min_in.sum()))
-                seq.pop()
-                seq_tuple.pop()
+            search_partition([by_mask[m] for m in part])
     except _Timeout:
         stats["optimal"] = False
 
