@@ -144,6 +144,9 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
             strategy=strategy, polish=polish, progress=sub("order"), stop=stop)
         timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
         timings["insert"] += oinfo.get("seconds_insert", 0.0)
+        if all_pos:  # chain the passes: start this pass's closed tour at the step nearest the last one
+            first = int(np.argmin(np.abs(positions - all_pos[-1][-1]).max(axis=1)))
+            steps, positions = np.roll(steps, -first, axis=0), np.roll(positions, -first, axis=0)
         all_steps.append(np.where(steps >= 0, idx[np.maximum(steps, 0)], -1))
         all_pos.append(positions)
         step_pass.append(np.full(steps.shape[0], pid, dtype=np.int64))

@@ -26,7 +26,7 @@ import numpy as np
 from ..machine import Machine
 from ..plan import closed_travel
 from ..tsp import solve
-from .idle import _smooth_idle, tuple_positions
+from .idle import _smooth_idle, sync_tuples, tuple_positions
 from .insert import cheapest_insertion
 from .repair import partner_exchange
 
@@ -81,6 +81,11 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
         strategy = "insert" if full.size >= max(1, partial.size) else "tsp"
     info["strategy"] = strategy
 
+    def smooth(seq):
+        """Idle heads re-placed between their neighbours; singletons may change head."""
+        _smooth_idle(seq, pos, busy, gap, window, 2)
+        sync_tuples(tuples, busy)
+
     def remaining(share: float) -> float | None:
         if deadline is None:
             return None
@@ -106,7 +111,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
                      should_stop=stop)
         seq = tour.order.astype(np.int64)
         info["seconds_tsp"] = time.perf_counter() - t0
-    _smooth_idle(seq, pos, busy, gap, window, 2)
+    smooth(seq)
     info["tour_inserted"] = closed_travel(pos[seq])
     info["exchange_moves"] = 0
     for _ in range(max(1, rounds)):
@@ -119,7 +124,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
                                  should_stop=stop)
                 if polished.length < before:
                     seq = polished.order.astype(np.int64)
-                    _smooth_idle(seq, pos, busy, gap, window, 2)
+                    smooth(seq)
             info["seconds_polish"] = info.get("seconds_polish", 0.0) + time.perf_counter() - t2
         stopped = stop is not None and stop()
         if stopped or not exchange or k < 2 or (deadline is not None and time.perf_counter() > deadline):
@@ -131,7 +136,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
         info["seconds_exchange"] = info.get("seconds_exchange", 0.0) + time.perf_counter() - t3
         if ex["moves"] == 0:
             break
-        _smooth_idle(seq, pos, busy, gap, window, 2)
+        smooth(seq)
         info.setdefault("tour_exchanged", closed_travel(pos[seq]))
     # start the closed tour at the step nearest the plate's lower-left corner
     first_busy = np.argmax(busy[seq], axis=1)

@@ -132,42 +132,72 @@ def _smooth_idle(seq, pos, busy, gap, window, passes):
 
     For each partial tuple the idle heads are placed from three desired
     positions (the previous step's, the next step's, their midpoint) and the
-    one with the least ``d(prev, t) + d(t, next)`` is kept.  Never lengthens
-    the tour: the current placement is one of the candidates.
+    one with the least ``d(prev, t) + d(t, next)`` is kept.  A singleton may
+    also change head (a lone point can be processed by any head; ``busy`` is
+    updated).  Never lengthens the tour: the current placement is one of the
+    candidates.
     """
     n = seq.shape[0]
     k2 = pos.shape[1]
+    k = busy.shape[1]
     if n < 2:
         return
     cand = np.empty(k2)
     desired = np.empty(k2)
+    bk = np.empty(k, dtype=np.bool_)
     for _ in range(passes):
         for i in range(n):
             t = seq[i]
-            full = True
-            for r in range(busy.shape[1]):
-                if not busy[t, r]:
-                    full = False
-            if full:
+            n_busy = 0
+            px = 0.0
+            py = 0.0
+            for r in range(k):
+                if busy[t, r]:
+                    n_busy += 1
+                    px = pos[t, 2 * r]
+                    py = pos[t, 2 * r + 1]
+            if n_busy == k:
                 continue
             p = seq[i - 1]
             q = seq[(i + 1) % n]
             best = _cheb(pos[p], pos[t]) + _cheb(pos[t], pos[q])
-            for mode in range(3):
-                for c in range(k2):
-                    if mode == 0:
-                        desired[c] = pos[p, c]
-                    elif mode == 1:
-                        desired[c] = pos[q, c]
-                    else:
-                        desired[c] = 0.5 * (pos[p, c] + pos[q, c])
-                    cand[c] = pos[t, c]
-                _place_idle(cand, busy[t], desired, gap, window)
-                cost = _cheb(pos[p], cand) + _cheb(cand, pos[q])
-                if cost < best - 1e-12:
-                    best = cost
+            slots = k if n_busy == 1 else 1
+            for si in range(slots):
+                for mode in range(3):
                     for c in range(k2):
-                        pos[t, c] = cand[c]
+                        if mode == 0:
+                            desired[c] = pos[p, c]
+                        elif mode == 1:
+                            desired[c] = pos[q, c]
+                        else:
+                            desired[c] = 0.5 * (pos[p, c] + pos[q, c])
+                        cand[c] = pos[t, c]
+                    if n_busy == 1:
+                        for r in range(k):
+                            bk[r] = r == si
+                        cand[2 * si] = px
+                        cand[2 * si + 1] = py
+                    else:
+                        for r in range(k):
+                            bk[r] = busy[t, r]
+                    _place_idle(cand, bk, desired, gap, window)
+                    cost = _cheb(pos[p], cand) + _cheb(cand, pos[q])
+                    if cost < best - 1e-12:
+                        best = cost
+                        for c in range(k2):
+                            pos[t, c] = cand[c]
+                        if n_busy == 1:
+                            for r in range(k):
+                                busy[t, r] = r == si
+
+
+def sync_tuples(tuples: np.ndarray, busy: np.ndarray) -> None:
+    """Move each singleton's point to the head ``busy`` says processes it (in place)."""
+    moved = np.flatnonzero((busy != (tuples >= 0)).any(axis=1))
+    if moved.size:
+        pid = tuples[moved].max(axis=1)
+        tuples[moved] = -1
+        tuples[moved, np.argmax(busy[moved], axis=1)] = pid
 
 
 def tuple_positions(points: np.ndarray, tuples: np.ndarray, gap: float, window: float) -> np.ndarray:
