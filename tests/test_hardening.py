@@ -78,3 +78,21 @@ def test_same_seed_byte_identical_plans_across_thread_settings(tmp_path):
         outs.append(out.read_bytes())
     assert outs[0] == outs[1] == outs[2]
     assert b'"timings"' not in outs[0]
+
+
+def test_max_memory_refuses_before_starting(tmp_path):
+    rng = np.random.default_rng(14)
+    src = tmp_path / "p.csv"
+    write_points_csv(src, rng.uniform(0, 300, (5000, 2)))
+    out = tmp_path / "plan.json"
+    r = subprocess.run([sys.executable, "-m", "coverplan.cli", "plan", str(src), "-o", str(out), "-q",
+                        "--max-memory", "50"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "--max-memory" in r.stderr and "MB" in r.stderr
+    assert not out.exists()
+
+
+def test_memory_estimate_grows_with_points_and_heads():
+    from coverplan.pipeline import estimate_memory_mb
+
+    assert estimate_memory_mb(10**6, 2) > estimate_memory_mb(10**5, 2) > estimate_memory_mb(10**3, 2)
+    assert estimate_memory_mb(10**5, 4) > estimate_memory_mb(10**5, 2)

@@ -228,13 +228,15 @@ def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight,
 @click.option("--panel", default=None, metavar="NXxNY", help="Step and repeat the board into an NX x NY panel.")
 @click.option("--pitch", default=None, metavar="PX,PY", help="Panel: offset between board copies, mm.")
 @click.option("--gap", default=None, metavar="G|GX,GY", help="Panel: gap between the copies' extents, mm.")
+@click.option("--max-memory", type=float, default=None, metavar="MB",
+              help="Refuse inputs whose estimated peak memory exceeds this (default: the memory available).")
 @click.option("--timings/--no-timings", default=True, show_default=True,
               help="Record seconds per stage in the plan (without them, the same seed gives a byte-identical file).")
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, units, number_format, zeros, split,
              baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, tools_mode, panel, pitch,
-             gap, timings, force, quiet):
+             gap, max_memory, timings, force, quiet):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
 
@@ -261,6 +263,11 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
         ps = panelise(ps, nx, ny, pitch=parse_pair(pitch, name="pitch") if pitch else None,
                       gap=parse_pair(gap, name="gap", allow_single=True) if gap else None)
     passes, pass_tools = _tool_passes(ps, tools_mode)
+    from .pipeline import check_memory
+
+    if max_memory is not None and not max_memory > 0:
+        raise InputError(f"--max-memory must be > 0 MB, got {max_memory}")
+    check_memory(ps.xy.shape[0], machine.robots, max_memory)
     meta = {f"read_{k}" if k in ("scale", "fit", "offset") else k: v for k, v in (ps.meta or {}).items()
             if isinstance(v, (int, float, str, bool))}
     meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit, "units": units,
