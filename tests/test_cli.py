@@ -180,3 +180,29 @@ def test_tsp_command_writes_a_tour(tmp_path, data_dir):
     ids = [int(x) for x in lines if x.lstrip("-").isdigit()]
     assert ids[-1] == -1 and sorted(ids[:-1]) == list(range(1, 493))
     assert run("tsp", data_dir / "tsp" / "pla_r1k_4d.tsp", "-o", tour).returncode == 2  # exists: needs --force
+
+
+def test_machine_time_metrics_objective_and_motion_check(tmp_path, data_dir):
+    src = data_dir / "tsplib" / "pcb442.tsp"
+    out = tmp_path / "p.json"
+    r = run("plan", src, "--fit", "450", "-o", out, "--baseline", "--machine", "laser", "--objective", "time", "-q")
+    assert r.returncode == 0, r.stderr
+    t = json.loads(out.read_text())["metrics"]["time"]
+    assert 0 < t["overlapped"] <= t["synchronous"] and t["single_head"] > t["synchronous"]
+    r = run("verify", src, out, "--machine", "mechanical")
+    assert r.returncode == 0 and "motion=ok" in r.stdout, r.stdout + r.stderr
+    r = run("plan", src, "--fit", "450", "-o", tmp_path / "q.json", "--objective", "time", "-q")
+    assert r.returncode == 2 and "--machine" in r.stderr
+
+
+def test_sweep_serial(tmp_path, data_dir):
+    out = tmp_path / "sweep"
+    r = run("sweep", data_dir / "tsplib" / "pcb442.tsp", "--fit", "450", "--robots", "1,2", "--s-min", "80,96",
+            "--out", out, "--split", "greedy", "--serial", "-q")
+    assert r.returncode == 0, r.stderr
+    rows = (out / "results.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4
+    r = run("sweep", data_dir / "tsplib" / "pcb442.tsp", "--fit", "450", "--robots", "1,2", "--s-min", "80,96",
+            "--out", out, "--split", "greedy", "--serial", "-q")
+    assert "0 run now, 4 stored before" in r.stdout
+    assert run("sweep", tmp_path / "missing.csv", "--out", out, "--robots", "x", "-q").returncode == 2

@@ -139,6 +139,12 @@ def _summary(plan, title: str) -> None:
         t.add_row("single-head travel", f"{m['single_robot_travel']:.3f} mm")
         t.add_row("travel ratio K/1", f"{m['travel'] / m['single_robot_travel']:.3f}" if m["single_robot_travel"] else "-")
         t.add_row(f"gain (Eq. 5, w = {m.get('weight', 0.5):g})", "∞" if m.get("gain") is None else f"{m['gain']:.3f}")
+    if m.get("time"):
+        tm = m["time"]
+        t.add_row(f"makespan on {tm.get('machine') or 'machine'}",
+                  f"{tm['synchronous']:.2f} s synchronous, {tm['overlapped']:.2f} s overlapped")
+        if tm.get("single_head") is not None:
+            t.add_row("single-head makespan", f"{tm['single_head']:.2f} s (time gain {tm['gain_overlapped']:.3f})")
     t.add_row("seconds", ", ".join(f"{k} {v:.2f}" for k, v in plan.timings.items()))
     Console().print(t)
 
@@ -196,13 +202,33 @@ def _graceful_stop():
 
 
 def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight, quiet, input_meta, passes=None,
-              stop=None):
+              stop=None, axis_weights=None):
     from .pipeline import plan as make_plan
 
     with _progress(quiet) as cb:
         return make_plan(points_set.xy, machine, split=split, seed=seed, time_limit=time_limit,
                          baseline=baseline, weight=weight, progress=cb, input_meta=input_meta, passes=passes,
-                         stop=stop)
+                         stop=stop, axis_weights=axis_weights)
+
+
+def _geometry_for(plan) -> str:
+    """The footprint model places K <= 2 plans exactly; K >= 3 plans are timed on the contract's terms."""
+    return "strict" if plan.machine.robots <= 2 else "contract"
+
+
+def _time_metrics(plan, ps, spec) -> dict:
+    """Makespans (synchronous, overlapped), single-head makespan and time gain on ``spec``."""
+    from .kinematics import time_summary
+    from .plan import Plan
+
+    single = None
+    order = getattr(plan, "single_order", None)
+    if order is not None:
+        single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=plan.n_points,
+                      steps=order[:, None], positions=ps.xy[order])
+    d = time_summary(plan, spec, single_plan=single, geometry=_geometry_for(plan), points=ps)
+    d["geometry"] = _geometry_for(plan)
+    return d
 
 
 @main.command("plan")
@@ -228,6 +254,10 @@ def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight,
 @click.option("--panel", default=None, metavar="NXxNY", help="Step and repeat the board into an NX x NY panel.")
 @click.option("--pitch", default=None, metavar="PX,PY", help="Panel: offset between board copies, mm.")
 @click.option("--gap", default=None, metavar="G|GX,GY", help="Panel: gap between the copies' extents, mm.")
+@click.option("--machine", "machine_arg", default=None, metavar="M.toml|laser|mechanical",
+              help="Kinematics (axis speeds, accelerations, dwell): report makespans; needed by --objective time.")
+@click.option("--objective", type=click.Choice(["travel", "time"]), default="travel", show_default=True,
+              help="Order for travel (mm) or for time (axis-scaled metric of --machine).")
 @click.option("--max-memory", type=float, default=None, metavar="MB",
               help="Refuse inputs whose estimated peak memory exceeds this (default: the memory available).")
 @click.option("--timings/--no-timings", default=True, show_default=True,
@@ -236,11 +266,19 @@ def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight,
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, units, number_format, zeros, split,
              baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, tools_mode, panel, pitch,
-             gap, max_memory, timings, force, quiet):
+             gap, machine_arg, objective, max_memory, timings, force, quiet):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
 
     machine = Machine(robots, delta, s_min, y_rule)
+    spec = None
+    if machine_arg is not None:
+        from .kinematics import resolve_machine_spec
+
+        spec = resolve_machine_spec(machine_arg)
+        machine = spec.machine(robots=robots, base=machine)
+    if objective == "time" and spec is None:
+        raise InputError("--objective time needs --machine (a TOML file, or the preset laser or mechanical)")
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
     if not 0 <= weight <= 1:
@@ -275,9 +313,13 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
                  "tools": tools_mode})
     _report_input(ps, quiet)
     read_s = time.perf_counter() - t0
+    weights = None if objective == "travel" else (1.0 / spec.x.vmax, 1.0 / spec.y.vmax)
     with _graceful_stop() as stop:
         p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline, weight=weight,
-                      quiet=quiet, input_meta=meta, passes=passes, stop=stop)
+                      quiet=quiet, input_meta=meta, passes=passes, stop=stop, axis_weights=weights)
+        if spec is not None:
+            p.metrics["time"] = _time_metrics(p, ps, spec)
+            p.metrics["objective"] = objective
         p.timings = {"read": read_s, **p.timings} if timings else {}
         if "step_pass" in p.extra:
             p.extra["pass_tools"] = pass_tools
@@ -322,7 +364,9 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
 @click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
 @click.argument("plan_path", metavar="PLAN.json", type=click.Path(path_type=Path))
 @_read_options
-def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros):
+@click.option("--machine", "machine_arg", default=None, metavar="M.toml|laser|mechanical",
+              help="Also simulate the motion in continuous time on this machine (both policies).")
+def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
 
     The input is read as the plan says it was read (its recorded --scale /
@@ -347,11 +391,21 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
         ps = panelise(ps, nx, ny, pitch=parse_pair(inp["pitch"], name="pitch") if inp.get("pitch") else None,
                       gap=parse_pair(inp["gap"], name="gap", allow_single=True) if inp.get("gap") else None)
     problems = check_plan(ps.xy, json.loads(Path(plan_path).read_text()))
+    motion = ""
+    if machine_arg is not None and not problems:
+        from .kinematics import check_motion, resolve_machine_spec
+
+        spec = resolve_machine_spec(machine_arg)
+        for policy in ("synchronous", "overlapped"):
+            problems += [f"{policy}: {m}" for m in check_motion(
+                p, spec, policy=policy, points=ps.xy, dwell=ps.dwell, tool=ps.tool, tools=ps.tools,
+                geometry=_geometry_for(p))]  # check_motion takes the coordinates, time_plan's keywords
+        motion = f" motion=ok({spec.name or machine_arg}, {_geometry_for(p)})"
     if problems:
         for msg in problems[:20]:
             click.echo(f"FAIL: {msg}")
         sys.exit(1)
-    click.echo(f"ok robots={p.machine.robots} points={p.n_points} steps={p.n_steps} travel={p.travel:.6f}")
+    click.echo(f"ok robots={p.machine.robots} points={p.n_points} steps={p.n_steps} travel={p.travel:.6f}{motion}")
 
 
 @main.command("demo")
@@ -385,6 +439,75 @@ def demo_cmd(out, robots, seed, time_limit, quiet):
     if not quiet:
         _summary(p, f"coverplan demo: TSPLIB pcb3038 on a {DEMO_WIDTH_MM:g} mm panel")
     click.echo(f"wrote {out / 'points.csv'}, {out / 'plan.json'}, {out / 'plan.png'}")
+
+
+@main.command("sweep")
+@click.argument("inputs", metavar="INPUT...", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--robots", "-k", default="1,2,3,4", show_default=True, help="K values: 1,2,4 or 1:4.")
+@click.option("--s-min", "s_min", default="96", show_default=True, help="s_min values, mm: 60,96 or 60:120:12.")
+@click.option("--delta", default="8", show_default=True, help="Δ values, mm.")
+@click.option("--objective", type=click.Choice(["travel", "time"]), default="travel", show_default=True)
+@click.option("--machine", "machine_spec", default=None, metavar="M.toml|laser|mechanical",
+              help="Kinematics: adds makespans and time gains to the table.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Folder for results.csv, tasks/ and plots/ (a rerun resumes).")
+@click.option("--scheduler", default=None, metavar="ADDRESS", help="A running dask scheduler (default: a local cluster).")
+@click.option("--workers", type=int, default=None, help="Workers of the local cluster (default: one per core).")
+@click.option("--serial", is_flag=True, default=None, help="Run in this process, without dask.")
+@click.option("--split", type=click.Choice(["best", "greedy", "exact"]), default="best", show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--time-limit", type=float, default=None, help="Seconds per plan.")
+@click.option("--fit", type=float, default=None, metavar="WIDTH_MM", help="Fit every input to this width (TSPLIB).")
+@click.option("--weight", "-w", type=float, default=0.5, show_default=True)
+@click.option("--tools", "tools_mode", type=click.Choice(["passes", "merge"]), default="passes", show_default=True)
+@click.option("--retry-failed/--keep-failed", default=True, show_default=True)
+@click.option("--quiet", "-q", is_flag=True)
+def sweep_cmd(inputs, robots, s_min, delta, objective, machine_spec, out, scheduler, workers, serial, split, seed,
+              time_limit, fit, weight, tools_mode, retry_failed, quiet):
+    """Plan every (input, K, s_min, Δ) combination, on dask.distributed when it is installed."""
+    from .sweep import parse_values, run_sweep
+
+    ks = parse_values(robots, kind=int, name="--robots")
+    ss = parse_values(s_min, name="--s-min")
+    ds = parse_values(delta, name="--delta")
+    if time_limit is not None and not time_limit > 0:
+        raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
+    with _sweep_progress(quiet) as cb:
+        res = run_sweep(list(inputs), robots=ks, s_min=ss, delta=ds, out=out, scheduler=scheduler, workers=workers,
+                        split=split, seed=seed, time_limit=time_limit, fit=fit, objective=objective,
+                        machine_spec=machine_spec, serial=serial, progress=cb, weight=weight, tools=tools_mode,
+                        retry_failed=retry_failed)
+    click.echo(f"wrote {out / 'results.csv'}: {len(res)} plans ({res.ran} run now, {res.skipped} stored before), "
+               f"{res.failed} failed")
+    if res.failed:
+        sys.exit(1)
+
+
+@contextmanager
+def _sweep_progress(quiet: bool):
+    """A rich bar over the sweep's tasks; the sweep's messages (fallback, dashboard, failures) on stderr."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    prog = None if quiet else Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                       TimeElapsedColumn(), console=_err_console())
+    state = {"task": None}
+
+    def cb(st) -> None:
+        if st.message:
+            (prog.console.print if prog else (lambda m: click.echo(m, err=True)))(f"coverplan: {st.message}")
+        if prog is None:
+            return
+        eta = f", about {st.eta:.0f} s left" if st.eta is not None else ""
+        desc = f"sweep ({st.mode}): {st.running} running, {st.failed} failed{eta}"
+        if state["task"] is None:
+            state["task"] = prog.add_task(desc, total=st.total)
+        prog.update(state["task"], completed=st.done, total=st.total, description=desc)
+
+    if prog is None:
+        yield cb
+        return
+    with prog:
+        yield cb
 
 
 @main.command("tsp")

@@ -79,7 +79,7 @@ def check_memory(n_points: int, robots: int, limit_mb: float | None = None) -> f
 def plan(points, machine: Machine | None = None, *, split: str = "best", seed: int = 0,
          time_limit: float | None = None, baseline: bool = False, weight: float = 0.5,
          strategy: str = "auto", polish: bool = True, passes=None, progress=None,
-         input_meta: dict | None = None, check: bool = True, stop=None) -> Plan:
+         input_meta: dict | None = None, check: bool = True, stop=None, axis_weights=None) -> Plan:
     """Plan the processing of ``points`` by the heads of ``machine``.
 
     Parameters
@@ -114,6 +114,8 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         complete and valid -- has ``extra["interrupted"] = True``.  A stop
         before the split of every pass is done raises KeyboardInterrupt: no
         valid plan exists yet.
+    axis_weights
+        ``(wx, wy)`` for ``--objective time``, see :func:`coverplan.order.order_tuples`.
     check
         Re-check the finished plan against the contract (raises on failure).
 
@@ -179,7 +181,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         t = time.perf_counter()
         steps, positions, oinfo = order_tuples(
             sub_pts, sp.tuples, machine, seed=seed, time_limit=budget((0.7 if baseline else 1.0) * frac),
-            strategy=strategy, polish=polish, progress=sub("order"), stop=stop)
+            strategy=strategy, polish=polish, progress=sub("order"), stop=stop, axis_weights=axis_weights)
         timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
         timings["insert"] += oinfo.get("seconds_insert", 0.0)
         if all_pos:  # chain the passes: start this pass's closed tour at the step nearest the last one
@@ -206,7 +208,8 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     if interrupted:
         p.extra["interrupted"] = True
     if baseline and len(single_orders) == len(pass_ids) and not interrupted:
-        single = closed_travel(pts[np.concatenate(single_orders)])
+        p.single_order = np.concatenate(single_orders)  # not serialised: for a K = 1 plan of the baseline
+        single = closed_travel(pts[p.single_order])
         metrics["single_robot_travel"] = single
         metrics["weight"] = weight
         metrics["gain"] = gain(n, p.n_steps, p.travel, single, weight)

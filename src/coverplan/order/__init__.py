@@ -36,7 +36,7 @@ STRATEGIES = ("auto", "insert", "tsp")
 def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
                  seed: int = 0, time_limit: float | None = None, strategy: str = "auto",
                  polish: bool = True, exchange: bool = True, kc: int = 5000, rounds: int = 3,
-                 progress=None, stop=None) -> tuple[np.ndarray, np.ndarray, dict]:
+                 progress=None, stop=None, axis_weights=None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Order the tuples of a split into a closed tour.
 
     Parameters
@@ -81,6 +81,11 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
         strategy = "insert" if full.size >= max(1, partial.size) else "tsp"
     info["strategy"] = strategy
 
+    w = None if axis_weights is None else np.tile(np.asarray(axis_weights, dtype=np.float64), k)
+
+    def metric(p):
+        return p if w is None else p * w
+
     def smooth(seq):
         """Idle heads re-placed between their neighbours; singletons may change head."""
         _smooth_idle(seq, pos, busy, gap, window, 2)
@@ -92,10 +97,10 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
         return max(0.0, (deadline - time.perf_counter()) * share)
 
     if strategy == "insert" and full.size:
-        tour = solve(pos[full], time_limit=remaining(0.8 if polish else 1.0), seed=seed,
+        tour = solve(metric(pos[full]), time_limit=remaining(0.8 if polish else 1.0), seed=seed,
                      progress=progress, should_stop=stop)
         seq = full[tour.order]
-        info["tour_full"] = float(tour.length)
+        info["tour_full"] = closed_travel(pos[seq])
         info["seconds_tsp"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         if partial.size:
@@ -107,7 +112,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
             seq = cheapest_insertion(pos, busy, seq, partial, gap, window)
         info["seconds_insert"] = time.perf_counter() - t1
     else:
-        tour = solve(pos, time_limit=remaining(0.8 if polish else 1.0), seed=seed, progress=progress,
+        tour = solve(metric(pos), time_limit=remaining(0.8 if polish else 1.0), seed=seed, progress=progress,
                      should_stop=stop)
         seq = tour.order.astype(np.int64)
         info["seconds_tsp"] = time.perf_counter() - t0
@@ -119,8 +124,8 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
             t2 = time.perf_counter()
             tl = remaining(0.5)
             if tl is None or tl > 0.05:
-                before = closed_travel(pos[seq])
-                polished = solve(pos, time_limit=tl, seed=seed, start=seq, progress=progress,
+                before = closed_travel(metric(pos[seq]))
+                polished = solve(metric(pos), time_limit=tl, seed=seed, start=seq, progress=progress,
                                  should_stop=stop)
                 if polished.length < before:
                     seq = polished.order.astype(np.int64)
