@@ -33,7 +33,7 @@ def brute_force_tsp(coords):
         if perm[0] > perm[-1]:  # each cycle once (orientation)
             continue
         s = dm[0, perm[0]] + dm[perm[-1], 0]
-        for a, b in zip(perm, perm[1:]):
+        for a, b in zip(perm, perm[1:], strict=False):
             s += dm[a, b]
         if s < best:
             best = s

@@ -8,13 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from naive_tsp import brute_force_tsp, cheb_length
 
 from coverplan.machine import InputError
 from coverplan.tsp import Tour, solve, tour_length
 from coverplan.tsp import solver as tsp_solver
 from coverplan.tsp.tsplib import read_tsplib, run_tsp_command, write_tour
-
-from naive_tsp import brute_force_tsp, cheb_length
 
 DATA = Path("/work/shared/data/tsp")
 
@@ -224,3 +223,29 @@ def test_write_tour_atomic(tmp_path):
     txt = p.read_text()
     assert "TOUR_SECTION\n3\n1\n2\n-1\nEOF\n" in txt and "DIMENSION : 3" in txt
     assert [f.name for f in tmp_path.iterdir()] == ["x.tour"]
+
+
+def test_time_limit_zero_still_valid():
+    c = np.random.default_rng(12).random((3000, 4))
+    t = solve(c, time_limit=0)
+    assert _is_perm(t.order, len(c))
+    assert t.length == pytest.approx(cheb_length(c, t.order))
+
+
+@pytest.mark.parametrize("n", [10, 17, 40, 123])
+def test_random_sizes_valid_and_locally_optimal(n):
+    rng = np.random.default_rng(n)
+    c = np.round(rng.random((n, 2)) * 50)  # many ties and duplicates
+    t = solve(c, seed=n)
+    assert _is_perm(t.order, n)
+    assert t.length == pytest.approx(cheb_length(c, t.order))
+    # 2-opt optimal (every pair of edges checked directly)
+    o = t.order
+    p = c[o]
+    q = np.roll(p, -1, axis=0)
+    dm = lambda a, b: np.abs(a - b).max(axis=-1)  # noqa: E731
+    e = dm(p, q)
+    for i in range(n):
+        gains = e[i] + e - dm(p[i], p) - dm(q[i], q)
+        gains[max(0, i - 1) : i + 2] = 0
+        assert gains.max() <= 1e-9, (i, gains.max())

@@ -39,10 +39,13 @@ pops times ``O(m)`` candidates, each move costing one to three reversals.
 
 Kicks
 -----
-``_kick_run`` performs segment-local double bridges (``A B C D -> A C B D``
-with ``|B|, |C| <= W`` positions next to a random node), queues only the six
-endpoints, re-optimises locally with logging on, and undoes the whole log if
-the tour got longer.
+``_kick_run`` performs double bridges ``A B C D -> A C B D`` that are local:
+either segment-local (``|B|, |C| <= W`` positions next to a random node) or
+neighbour-local (the three cut nodes are close in space: a random node and a
+short random walk on the candidate lists).  Only the six endpoints are
+queued, the tour is re-optimised around them with logging on, and the whole
+log is undone if the tour got longer (equal is accepted).  A kick costs the
+local search it triggers plus at most ``O(n / 2)`` for its reversals.
 """
 
 from __future__ import annotations
@@ -497,7 +500,7 @@ def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps,
         improved = True
         while improved:
             improved = False
-            for o in range(2):
+            for _o in range(2):
                 g = _lk_node(c, cand, tour, pos, st, lg, a, maxdepth, eps, tt, gk, wk)
                 if g > 0.0:
                     total += g
@@ -525,33 +528,69 @@ def _clear_queue(q, inq, st):
 
 
 @njit(cache=True)
-def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, maxdepth, eps, tt, gk, wk, rng, out):
-    """Perform ``nkicks`` segment-local double-bridge kicks.
+def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, mode, maxdepth, eps, tt, gk, wk, rng, out):
+    """Perform ``nkicks`` double-bridge kicks (``A B C D -> A C B D``).
+
+    ``mode`` 0: segment-local (``|B|, |C| <= window`` positions after a random
+    node); 1: neighbour kick (the three cut nodes are a random node and two
+    steps of a random walk on the candidate lists, so the new edges are short
+    while the segments may be long); 2: either, at random.  Each kick queues
+    its six endpoints, re-optimises locally with the log on and is undone if
+    the tour got longer.
 
     ``out[0]`` accumulates the tour length change (<= 0), ``out[1]`` the
     number of strictly improving kicks, ``out[2]`` the number of kicks since
     the last strict improvement.
     """
     n = tour.shape[0]
+    fl = wk[3]
     w = window
     if 2 * w + 3 > n:
         w = (n - 3) // 2
     if w < 1:
         return
+    m = cand.shape[1]
     for _ in range(nkicks):
         st[1] = 0
         a2 = tour[_randint(rng, n)]
-        l1 = 1 + _randint(rng, w)
-        l2 = 1 + _randint(rng, w)
-        b1 = _succ(tour, pos, st, a2)
-        b2 = b1
-        for _i in range(l1 - 1):
-            b2 = _succ(tour, pos, st, b2)
-        c1 = _succ(tour, pos, st, b2)
-        c2 = c1
-        for _i in range(l2 - 1):
-            c2 = _succ(tour, pos, st, c2)
-        d1 = _succ(tour, pos, st, c2)
+        if mode == 1 or (mode == 2 and _randint(rng, 2) == 1):
+            # neighbour kick: three cut nodes close in space (candidate walk)
+            x2 = cand[a2, _randint(rng, min(m, 5))]
+            x3 = cand[x2, _randint(rng, min(m, 5))]
+            if x2 < 0 or x3 < 0 or x3 == a2 or x2 == a2 or x2 == x3:
+                continue
+            o2 = _vpos(tour, pos, st, fl, fl, 0, x2) - _vpos(tour, pos, st, fl, fl, 0, a2)
+            o3 = _vpos(tour, pos, st, fl, fl, 0, x3) - _vpos(tour, pos, st, fl, fl, 0, a2)
+            if o2 < 0:
+                o2 += n
+            if o3 < 0:
+                o3 += n
+            if o2 > o3:
+                tmp = x2
+                x2 = x3
+                x3 = tmp
+                tmp = o2
+                o2 = o3
+                o3 = tmp
+            if o3 >= n - 1:
+                continue
+            b1 = _succ(tour, pos, st, a2)
+            b2 = x2
+            c1 = _succ(tour, pos, st, x2)
+            c2 = x3
+            d1 = _succ(tour, pos, st, x3)
+        else:
+            l1 = 1 + _randint(rng, w)
+            l2 = 1 + _randint(rng, w)
+            b1 = _succ(tour, pos, st, a2)
+            b2 = b1
+            for _i in range(l1 - 1):
+                b2 = _succ(tour, pos, st, b2)
+            c1 = _succ(tour, pos, st, b2)
+            c2 = c1
+            for _i in range(l2 - 1):
+                c2 = _succ(tour, pos, st, c2)
+            d1 = _succ(tour, pos, st, c2)
         delta = (
             _dist(c, a2, c1)
             + _dist(c, c2, b1)

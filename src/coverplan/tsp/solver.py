@@ -32,6 +32,15 @@ MAX_DEPTH = 10
 KICK_WINDOW = 50
 """Maximum length in tour positions of each of the two swapped segments."""
 
+CAND_K = (8, 10)
+"""Nearest neighbours per node in the candidate lists (plus quadrant ones),
+for d <= 2 and for d > 2."""
+
+KICK_MODE = 2
+"""0: segment-local double bridge (both segments within ``KICK_WINDOW``
+positions), 1: neighbour double bridge (three cut nodes from a walk on the
+candidate lists: close in space, anywhere in the tour), 2: alternate randomly."""
+
 BREADTH = (5, 3)
 """Lin-Kernighan breadth (alternatives tried) at levels 1 and 2; 1 below."""
 
@@ -151,10 +160,10 @@ class _Engine:
             int(budget), False, MAX_DEPTH, self.eps, self.tt, self.gk, self.wk,
         )
 
-    def kicks(self, nkicks, window):
+    def kicks(self, nkicks, window, mode=None):
         _kick_run(
             self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
-            int(nkicks), int(window), MAX_DEPTH, self.eps, self.tt, self.gk, self.wk,
+            int(nkicks), int(window), KICK_MODE if mode is None else int(mode), MAX_DEPTH, self.eps, self.tt, self.gk, self.wk,
             self.rng, self.out,
         )
 
@@ -170,7 +179,7 @@ class _Engine:
 
 def default_kicks(n: int) -> int:
     """Kick budget used when no time limit is given (deterministic)."""
-    return int(min(max(1000, 2 * n), 400_000))
+    return int(min(max(1000, n // 2), 50_000))
 
 
 def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_stop=None) -> Tour:
@@ -212,8 +221,8 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
             time_limit = float(time_limit)
         except (TypeError, ValueError):
             raise ValueError(f"time_limit must be a number, got {time_limit!r}") from None
-        if not (time_limit >= 0.0) or math.isinf(time_limit) and time_limit < 0:
-            raise ValueError(f"time_limit must be >= 0, got {time_limit}")
+        if not (0.0 <= time_limit < math.inf):
+            raise ValueError(f"time_limit must be a finite number >= 0 (or None), got {time_limit}")
     try:
         seed = int(seed)
     except (TypeError, ValueError):
@@ -258,7 +267,7 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
         return Tour(o, float(_tour_length(c, o)))
 
     report("construct", 0.0)
-    cand = candidates(c)
+    cand = candidates(c, k=CAND_K[0] if c.shape[1] <= 2 else CAND_K[1])
     if order0 is None:
         order0, _, _ = construct(c, cand)
     report("construct", 1.0)
