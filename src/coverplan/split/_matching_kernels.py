@@ -22,6 +22,16 @@ I64_MAX = np.iinfo(np.int64).max
 # candidate graph
 # ----------------------------------------------------------------------------
 @njit(cache=True, inline="always")
+def _mix(z):  # pragma: no cover
+    """A well-mixed non-negative int64 from an integer (splitmix64 finaliser)."""
+    z = np.uint64(z)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return np.int64(z >> np.uint64(1))
+
+
+@njit(cache=True, inline="always")
 def _take(order, Yc, i, yi, W, p, stop, step, scan, eu, ev, ne):  # pragma: no cover
     """First point from position p towards stop (exclusive) within the y window."""
     looked = 0
@@ -37,27 +47,29 @@ def _take(order, Yc, i, yi, W, p, stop, step, scan, eu, ev, ne):  # pragma: no c
 
 
 @njit(cache=True)
-def candidate_edges(X, Y, cell, cs, ce, order, ucells, g, W, m, k, quant, scan):  # pragma: no cover
-    """Directed candidate edges ``(i, j)`` from every point ``i``.
+def candidate_edges(X, Y, cell, cs, ce, order, ucells, sources, g, W, m, k, quant, scan):  # pragma: no cover
+    """Directed candidate edges ``(i, j)`` from every point ``i`` of ``sources``.
 
     ``order`` lists the points sorted by (cell, x); ``ucells[c]`` is the c-th
     distinct cell id, its points are ``order[cs[c]:ce[c]]``.  For every cell
     within ``m`` cells of ``i``'s cell and each side, the points at or beyond
     ``x_i + g`` (at or below ``x_i - g``) form a run of the cell; take its
-    ``k`` nearest points, ``quant`` points spread evenly over the run and its
-    far end, each the first point within the y window scanning at most
-    ``scan`` points from there.
+    ``k`` nearest points, ``quant`` points of the rest of the run picked by a
+    hash of (i, cell, q) (pseudo-random, reproducible: a random subgraph of
+    a dense graph keeps its matchings, and points with equal x do not all
+    pick the same partners) and its far end, each the first point within
+    the y window scanning at most ``scan`` points from there.
     """
     n = X.size
     nc = ucells.size
     Xc = X[order]
     Yc = Y[order]
-    cap = n * (2 * m + 1) * 2 * (k + quant + 1)
+    cap = sources.size * (2 * m + 1) * 2 * (k + quant + 1)
     eu = np.empty(cap, np.int32)
     ev = np.empty(cap, np.int32)
     ne = 0
-    for ii in range(n):
-        i = order[ii]  # cell by cell, left to right: searches stay in cache
+    for ii in range(sources.size):
+        i = sources[ii]  # best in (cell, x) order: the searches then stay in cache
         xi = X[i]
         yi = Y[i]
         ci = cell[i]
@@ -95,9 +107,10 @@ def candidate_edges(X, Y, cell, cs, ce, order, ucells, g, W, m, k, quant, scan):
                     if p >= e:
                         break
                 ln = e - run0
-                for q in range(1, quant + 1):
-                    p = run0 + (ln * q) // (quant + 1)
-                    if p > run0 + k:
+                if ln > k + 1:
+                    for q in range(quant):
+                        h = _mix(i * 1315423911 + c * 2654435761 + q * 40503 + 1)
+                        p = run0 + k + h % (ln - k)
                         ne, got = _take(order, Yc, i, yi, W, p, e, 1, scan, eu, ev, ne)
                 ne, got = _take(order, Yc, i, yi, W, e - 1, run0 - 1, -1, scan, eu, ev, ne)
             # run [s, a) with x <= xi - g
@@ -121,9 +134,10 @@ def candidate_edges(X, Y, cell, cs, ce, order, ucells, g, W, m, k, quant, scan):
                     if p < s:
                         break
                 ln = run1 - s + 1
-                for q in range(1, quant + 1):
-                    p = run1 - (ln * q) // (quant + 1)
-                    if p < run1 - k:
+                if ln > k + 1:
+                    for q in range(quant):
+                        h = _mix(i * 1315423911 + c * 2654435761 + q * 40503 + 7)
+                        p = run1 - k - h % (ln - k)
                         ne, got = _take(order, Yc, i, yi, W, p, s - 1, -1, scan, eu, ev, ne)
                 ne, got = _take(order, Yc, i, yi, W, s, run1 + 1, 1, scan, eu, ev, ne)
             c += 1
@@ -161,6 +175,48 @@ def build_csr(n, eu, ev):  # pragma: no cover
                 out += 1
         indptr[v + 1] = out
     return indptr, raw[:out].copy()
+
+
+@njit(cache=True)
+def add_edges(indptr, indices, eu, ev):  # pragma: no cover
+    """The CSR graph with the undirected edges ``{eu[t], ev[t]}`` added (deduplicated)."""
+    n = indptr.size - 1
+    extra = np.zeros(n + 1, np.int64)
+    for t in range(eu.size):
+        if eu[t] != ev[t]:
+            extra[eu[t] + 1] += 1
+            extra[ev[t] + 1] += 1
+    for v in range(n):
+        extra[v + 1] += extra[v]
+    new = np.empty(extra[n], np.int32)
+    fill = extra[:n].copy()
+    for t in range(eu.size):
+        a = eu[t]
+        b = ev[t]
+        if a != b:
+            new[fill[a]] = b
+            fill[a] += 1
+            new[fill[b]] = a
+            fill[b] += 1
+    out_ptr = np.zeros(n + 1, np.int64)
+    out = np.empty(indices.size + new.size, np.int32)
+    mark = np.full(n, -1, np.int64)
+    o = 0
+    for v in range(n):
+        mark[v] = v
+        for q in range(indptr[v], indptr[v + 1]):
+            w = indices[q]
+            mark[w] = v
+            out[o] = w
+            o += 1
+        for q in range(extra[v], extra[v + 1]):
+            w = new[q]
+            if mark[w] != v:
+                mark[w] = v
+                out[o] = w
+                o += 1
+        out_ptr[v + 1] = o
+    return out_ptr, out[:o].copy()
 
 
 # ----------------------------------------------------------------------------

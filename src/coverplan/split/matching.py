@@ -118,7 +118,10 @@ class _Geometry:
         self.X = np.ascontiguousarray(x0[self.perm])
         self.Y = np.ascontiguousarray(y0[self.perm])
         self.cell = np.ascontiguousarray(cell0[self.perm])
+        self._cells = None
         self.order = np.argsort(self.Y, kind="stable")
+        self.pos = np.empty(n, np.int64)  # position of each point in y order
+        self.pos[self.order] = np.arange(n)
         ys = self.Y[self.order]
         self.Xs = np.ascontiguousarray(self.X[self.order])
         self.lo = np.searchsorted(ys, ys - self.W, side="left").astype(np.int64)
@@ -143,15 +146,23 @@ class _Geometry:
     def candidates(self, k: int = NEAREST, quant: int = SPREAD,
                    scan: int = SCAN) -> tuple[np.ndarray, np.ndarray]:
         """Directed candidate edges of step 2 (see the module docstring)."""
-        if self.n < 2:
+        return self.candidates_from(np.arange(self.n, dtype=np.int64), k, quant, scan)
+
+    def candidates_from(self, sources, k: int, quant: int, scan: int):
+        """Candidate edges from the points ``sources`` to all points."""
+        sources = np.asarray(sources, dtype=np.int64)
+        if self.n < 2 or sources.size == 0:
             return np.zeros(0, np.int32), np.zeros(0, np.int32)
+        if self._cells is None:
+            ucells, cs = np.unique(self.cell, return_index=True)
+            ce = np.append(cs[1:], self.n)
+            self._cells = (ucells.astype(np.int64), cs.astype(np.int64), ce.astype(np.int64))
+        ucells, cs, ce = self._cells
         m = -(-self.W // self.h)  # cells within reach of a window
-        ucells, cs = np.unique(self.cell, return_index=True)
-        ce = np.append(cs[1:], self.n)
-        return _k.candidate_edges(self.X, self.Y, self.cell, cs.astype(np.int64),
-                                  ce.astype(np.int64), np.arange(self.n, dtype=np.int64),
-                                  ucells.astype(np.int64), np.int64(self.g), np.int64(self.W),
-                                  np.int64(m), int(k), int(quant), int(scan))
+        return _k.candidate_edges(self.X, self.Y, self.cell, cs, ce,
+                                  np.arange(self.n, dtype=np.int64), ucells, sources,
+                                  np.int64(self.g), np.int64(self.W), np.int64(m),
+                                  int(k), int(quant), int(scan))
 
 
 def tutte_berge_bound(points, machine: Machine, U) -> int:
@@ -268,6 +279,34 @@ class _Blossom:
         self.typ[:] = 0
         self.pre[:] = -1
         self.fa[:] = np.arange(self.fa.size)
+
+
+def _dense(level: int) -> tuple[int, int, int]:
+    """Candidate parameters (nearest, spread, scan) of refinement round ``level``."""
+    return (min(NEAREST * 4 * level, 64), min(SPREAD * 8 * 2 ** (level - 1), 1024),
+            SCAN * (1 + level))
+
+
+def _stragglers(slab: np.ndarray, comp_v: np.ndarray, k_odd: np.ndarray) -> np.ndarray:
+    """Points of the odd components of G_c - A that lie in a full component with
+    two or more of them, except those of the largest one there (increasing)."""
+    n = slab.size
+    ok = slab >= 0
+    size = np.bincount(slab[ok], minlength=n)
+    cv = np.where(ok, comp_v, -1)
+    cand = ok & (size[np.maximum(slab, 0)] & 1 == 1) & (k_odd[np.maximum(cv, 0)] >= 2) & (cv >= 0)
+    if not cand.any():
+        return np.zeros(0, np.int64)
+    v = np.flatnonzero(cand)
+    # largest odd sparse component of each excess full component
+    reps = np.unique(slab[v])
+    rc = comp_v[reps]
+    order = np.lexsort((-size[reps], rc))
+    first = np.ones(order.size, bool)
+    first[1:] = rc[order][1:] != rc[order][:-1]
+    biggest = np.zeros(n, bool)
+    biggest[reps[order][first]] = True
+    return v[~biggest[slab[v]]]
 
 
 def _tuples(geo: _Geometry, mate: np.ndarray) -> np.ndarray:
@@ -390,21 +429,18 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
         # full components holding two or more odd components of G_c - A
         reps = np.flatnonzero(slab == np.arange(n))
         reps_odd = reps[np.bincount(slab[slab >= 0], minlength=n)[reps] & 1 == 1]
-        pos = np.empty(n, np.int64)
-        pos[geo.order] = np.arange(n)
-        k_odd = np.bincount(comp[pos[reps_odd]], minlength=csize.size)
-        keep = k_odd[comp[pos[ju]]] >= 2
+        k_odd = np.bincount(comp[geo.pos[reps_odd]], minlength=csize.size)
+        keep = k_odd[comp[geo.pos[ju]]] >= 2
         ju, jv = ju[keep], jv[keep]
         if ju.size == 0 or (deadline is not None and time.perf_counter() > deadline):
             break  # cannot happen for a correct bound; stay honest and stop
+        # and dense candidate edges from the points of the smaller odd
+        # components of G_c - A inside those (all but the largest of each)
+        du, dv = geo.candidates_from(_stragglers(slab, comp[geo.pos], k_odd), *_dense(rounds))
+        ju = np.concatenate([ju, du])
+        jv = np.concatenate([jv, dv])
         added_edges += int(ju.size)
-        src = np.repeat(np.arange(n, dtype=np.int32), np.diff(indptr))
-        keep_half = src < indices
-        eu = np.concatenate([src[keep_half], ju.astype(np.int32)])
-        ev = np.concatenate([indices[keep_half], jv.astype(np.int32)])
-        del src, keep_half
-        indptr, indices = _k.build_csr(n, eu, ev)
-        del eu, ev
+        indptr, indices = _k.add_edges(indptr, indices, ju.astype(np.int32), jv.astype(np.int32))
     pairs = int(np.count_nonzero(mate >= 0) // 2)
     certified = best_bound == pairs
     info.update({
