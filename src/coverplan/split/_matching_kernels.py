@@ -224,15 +224,16 @@ def add_edges(indptr, indices, eu, ev):  # pragma: no cover
 # ----------------------------------------------------------------------------
 @njit(cache=True)
 def greedy_extend(indptr, indices, mate):  # pragma: no cover
-    """Extend ``mate`` (in place) to a maximal matching, degree-1 rule first.
+    """Extend ``mate`` (in place) to a maximal matching by min-degree greedy.
 
-    Vertices whose free degree drops to one are matched at once with their
-    last free neighbour (always safe); otherwise the free vertex of least
-    initial free degree is matched with its free neighbour of least current
-    free degree.  O(|E| + N log N).
+    Repeatedly takes a free vertex of least free degree (degree-1 vertices
+    first, which is always safe) and matches it with its free neighbour of
+    least free degree.  Free degrees live in bucket lists, so the whole run
+    is O(|E| + N).  Returns the number of pairs added.
     """
     n = mate.size
     deg = np.zeros(n, np.int64)
+    maxd = 0
     for v in range(n):
         if mate[v] == -1:
             d = 0
@@ -240,32 +241,26 @@ def greedy_extend(indptr, indices, mate):  # pragma: no cover
                 if mate[indices[e]] == -1:
                     d += 1
             deg[v] = d
-    stack = np.empty(2 * n + 1, np.int64)
-    sp = 0
-    for v in range(n):
-        if mate[v] == -1 and deg[v] == 1:
-            stack[sp] = v
-            sp += 1
-    order = np.argsort(deg, kind="mergesort")
-    ptr = 0
+            if d > maxd:
+                maxd = d
+    head = np.full(maxd + 1, -1, np.int64)
+    nxt = np.full(n, -1, np.int64)
+    prv = np.full(n, -1, np.int64)
+    for v in range(n - 1, -1, -1):
+        if mate[v] == -1 and deg[v] > 0:
+            d = deg[v]
+            nxt[v] = head[d]
+            if head[d] != -1:
+                prv[head[d]] = v
+            head[d] = v
+    cur = 1
     added = 0
     while True:
-        v = -1
-        while sp > 0:
-            sp -= 1
-            w = stack[sp]
-            if mate[w] == -1 and deg[w] >= 1:
-                v = w
-                break
-        if v == -1:
-            while ptr < n:
-                w = order[ptr]
-                if mate[w] == -1 and deg[w] >= 1:
-                    v = w
-                    break
-                ptr += 1
-            if v == -1:
-                break
+        while cur <= maxd and head[cur] == -1:
+            cur += 1
+        if cur > maxd:
+            break
+        v = head[cur]
         best = -1
         bd = I64_MAX
         for e in range(indptr[v], indptr[v + 1]):
@@ -273,20 +268,42 @@ def greedy_extend(indptr, indices, mate):  # pragma: no cover
             if mate[u] == -1 and deg[u] < bd:
                 bd = deg[u]
                 best = u
-        if best == -1:
-            deg[v] = 0
-            continue
+        for z in (v, best):  # unlink both
+            d = deg[z]
+            if prv[z] != -1:
+                nxt[prv[z]] = nxt[z]
+            else:
+                head[d] = nxt[z]
+            if nxt[z] != -1:
+                prv[nxt[z]] = prv[z]
+            nxt[z] = -1
+            prv[z] = -1
         mate[v] = best
         mate[best] = v
         added += 1
         for z in (v, best):
             for e in range(indptr[z], indptr[z + 1]):
                 u = indices[e]
-                if mate[u] == -1:
-                    deg[u] -= 1
-                    if deg[u] == 1 and sp < stack.size:
-                        stack[sp] = u
-                        sp += 1
+                if mate[u] != -1:
+                    continue
+                d = deg[u]
+                # move u from bucket d to d - 1 (bucket 0 is not kept)
+                if prv[u] != -1:
+                    nxt[prv[u]] = nxt[u]
+                else:
+                    head[d] = nxt[u]
+                if nxt[u] != -1:
+                    prv[nxt[u]] = prv[u]
+                nxt[u] = -1
+                prv[u] = -1
+                deg[u] = d - 1
+                if d - 1 > 0:
+                    nxt[u] = head[d - 1]
+                    if head[d - 1] != -1:
+                        prv[head[d - 1]] = u
+                    head[d - 1] = u
+                    if d - 1 < cur:
+                        cur = d - 1
     return added
 
 

@@ -2,9 +2,9 @@
 
 For K = 2 the splitting problem is maximum-cardinality matching on the
 compatibility graph G (paper, Section IV-A): points ``u, v`` are adjacent iff
-``|x_u - x_v| >= s_min - 2*delta`` and ``|y_u - y_v| <= 2*delta``.  G can have
-~N^2/ (a few hundred) edges (over 10^9 at 200k points on a full-width panel),
-so it is never built.  Instead:
+``|x_u - x_v| >= s_min - 2*delta`` and ``|y_u - y_v| <= 2*delta``.  G has
+Theta(N^2) edges on dense panels (over 10^9 at 200k points on a full-width
+panel), so it is never built.
 
 Algorithm
 ---------
@@ -13,38 +13,42 @@ Algorithm
    so this module, the greedy and the plan checker agree on the boundary
    cases ``|dx| == s_min - 2*delta`` and ``|dy| == 2*delta``.  (For
    ``s_min <= 2*delta`` the x rule always holds: every pair inside the y
-   window is compatible.)
+   window is compatible, whatever the order; pairs are then oriented so that
+   head 0 gets the smaller x.)  The points are renumbered by (y cell, x) so
+   that neighbours in the plane are near in memory.
 2. **Candidate graph** G_c, a subgraph of G built in O(N log N): the points
-   are put in y cells of height ``W / sub``; each cell is sorted by x.  For
-   every point and every cell meeting its y window, binary search gives the
-   ``k`` compatible points of least x at or beyond ``x + g``, the ``k`` of
-   largest x at or below ``x - g`` and the extreme point on each side.
-   That is O(N * sub * k) edges.
-3. **Start**: the pairs of ``initial`` (a greedy split) that are compatible,
-   extended to a maximal matching of G_c by a min-degree greedy that matches
-   degree-1 vertices first.
-4. **Edmonds' blossom algorithm** on G_c (numba): one BFS of the alternating
-   tree from each exposed vertex, blossoms shrunk through a union-find of
-   bases.  A failed search leaves a Hungarian tree whose vertices can never
-   be on an augmenting path again; they are deleted for the rest of the
-   round, so failed searches cost O(|E_c| alpha) in all.  A successful
-   search costs what it touched, which after a good start is little.
-   Worst case O(N |E_c| alpha), in practice near linear.
+   lie in y cells of height ``W / SUB_BANDS``, each sorted by x.  For every
+   point, every cell meeting its y window and each side, binary search
+   gives the run of points at or beyond ``x + g`` (at or below ``x - g``);
+   take the ``NEAREST`` nearest of the run, ``SPREAD`` hashed pseudo-random
+   points of the run and its far end.  O(N) edges (about 40 per point).
+3. **Start**: the compatible pairs of ``initial`` (a greedy split), extended
+   by a min-degree greedy on G_c (degree-1 vertices first; bucket lists,
+   O(|E_c|)).
+4. **Edmonds' blossom algorithm** on G_c (numba): phases that grow one
+   alternating forest from all exposed vertices at once (BFS, blossoms
+   shrunk through a union-find of bases).  Where two trees meet the path is
+   augmented and both trees are frozen for the rest of the phase, so a
+   phase finds many disjoint augmenting paths in O(|E_c| alpha).  A phase
+   that finds none proves the matching maximum on G_c; its odd-labelled
+   vertices are the Gallai-Edmonds set A.  Worst case O(N |E_c| alpha)
+   (one path a phase), in practice a few phases.
 5. **Certificate** (Tutte-Berge: nu(G) <= (|V| + |U| - odd(G - U)) / 2 for
-   every U).  One alternating forest grown from *all* exposed vertices at
-   once gives the Gallai-Edmonds set U = A (odd-labelled vertices); on G_c
-   the bound with this U equals the matching.  The odd components of G - U
-   are then counted on the **full** implicit graph: a BFS over the y-sorted
-   points with a segment tree holding max and min x of the points not yet
-   reached finds every unreached compatible neighbour in O(log N) and
-   removes it, so each point is found once: O(N log N).
+   every U).  On G_c the bound with U = A equals the matching.  The odd
+   components of G - A are counted on the **full** implicit graph: a BFS
+   over the y-sorted points with a segment tree holding max and min x of
+   the points not yet reached finds every unreached compatible neighbour in
+   O(log N) and removes it, so each point is found once: O(N log N).
 6. **Refinement**: if the full-graph bound exceeds the matching, some full
-   components join several odd (D) components of G_c - U.  The BFS tree edges
-   that join different components of G_c - U inside such components are
-   added to G_c and steps 4-5 repeat from the current matching, until bound
-   and matching agree (``certified``) or ``time_limit`` runs out.
+   components join several odd components of G_c - A.  The BFS tree edges
+   joining different components of G_c - A there, and dense candidate edges
+   (more nearest and hashed picks, growing each round) from the points of
+   all but the largest of those odd components, are added to G_c; steps 4-5
+   repeat from the current matching until bound and matching agree
+   (``certified``) or ``time_limit`` runs out.  Edges are only ever added,
+   so this ends (at worst with G_c = G); in practice after 1-8 rounds.
 
-Every round the bound is valid; the smallest one seen is reported.
+Every bound computed is valid for G; the smallest is reported.
 """
 
 from __future__ import annotations
@@ -68,7 +72,7 @@ SPREAD = 3
 SCAN = 16
 #: a single-root search labelling more vertices than this is left to the
 #: forest phases
-SEARCH_BUDGET = 2000
+SEARCH_BUDGET = 200
 #: exposed roots per numba call between time checks
 _CHUNK = 4096
 
@@ -254,6 +258,8 @@ class _Blossom:
         self.reset()
         dead = np.zeros(n, np.uint8)
         roots = np.flatnonzero(mate == -1).astype(np.int64)
+        if SEARCH_BUDGET <= 0:
+            roots = roots[:0]
         for s in range(0, roots.size, _CHUNK):
             if deadline is not None and time.perf_counter() > deadline:
                 return total, False
