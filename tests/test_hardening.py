@@ -40,7 +40,8 @@ def test_signal_mid_run_writes_the_best_valid_plan(tmp_path, big_csv, sig):
     _, err = proc.communicate(timeout=240)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
-    if out.exists():  # interrupted after the split: the best plan so far, valid
+    assert out.exists(), "interrupted while ordering: the best plan so far must be written"
+    if out.exists():
         v = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(big_csv), str(out)], capture_output=True,
                            text=True, timeout=120)
         assert v.returncode == 0, v.stdout
