@@ -123,6 +123,7 @@ class _Geometry:
         self.Y = np.ascontiguousarray(y0[self.perm])
         self.cell = np.ascontiguousarray(cell0[self.perm])
         self._cells = None
+        self.reach = 2 * (-(-self.W // self.h)) + 1  # cells a y window meets
         self.order = np.argsort(self.Y, kind="stable")
         self.pos = np.empty(n, np.int64)  # position of each point in y order
         self.pos[self.order] = np.arange(n)
@@ -162,7 +163,7 @@ class _Geometry:
             ce = np.append(cs[1:], self.n)
             self._cells = (ucells.astype(np.int64), cs.astype(np.int64), ce.astype(np.int64))
         ucells, cs, ce = self._cells
-        m = -(-self.W // self.h)  # cells within reach of a window
+        m = (self.reach - 1) // 2
         return _k.candidate_edges(self.X, self.Y, self.cell, cs, ce,
                                   np.arange(self.n, dtype=np.int64), ucells, sources,
                                   np.int64(self.g), np.int64(self.W), np.int64(m),
@@ -287,10 +288,23 @@ class _Blossom:
         self.fa[:] = np.arange(self.fa.size)
 
 
-def _dense(level: int) -> tuple[int, int, int]:
-    """Candidate parameters (nearest, spread, scan) of refinement round ``level``."""
-    return (min(NEAREST * 4 * level, 64), min(SPREAD * 8 * 2 ** (level - 1), 1024),
-            SCAN * (1 + level))
+#: most directed edges a refinement round may ask for (memory: 8 bytes each)
+_DENSE_EDGES = 20_000_000
+
+
+def _dense(level: int, sources: int, cells: int) -> tuple[int, int, int]:
+    """Candidate parameters (nearest, spread, scan) of refinement round ``level``.
+
+    Denser each round, but never more than ``_DENSE_EDGES`` edges in all for
+    ``sources`` points reaching ``cells`` cells each.
+    """
+    k = min(NEAREST * 4 * level, 64)
+    quant = min(SPREAD * 8 * 2 ** (level - 1), 1024)
+    per = max(_DENSE_EDGES // max(sources * cells * 2, 1), 3)
+    if k + quant + 1 > per:
+        k = max(min(k, per // 4), 1)
+        quant = max(per - k - 1, 1)
+    return k, quant, SCAN * (1 + level)
 
 
 def _stragglers(slab: np.ndarray, comp_v: np.ndarray, k_odd: np.ndarray) -> np.ndarray:
@@ -442,7 +456,8 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
             break  # cannot happen for a correct bound; stay honest and stop
         # and dense candidate edges from the points of the smaller odd
         # components of G_c - A inside those (all but the largest of each)
-        du, dv = geo.candidates_from(_stragglers(slab, comp[geo.pos], k_odd), *_dense(rounds))
+        strag = _stragglers(slab, comp[geo.pos], k_odd)
+        du, dv = geo.candidates_from(strag, *_dense(rounds, strag.size, geo.reach))
         ju = np.concatenate([ju, du])
         jv = np.concatenate([jv, dv])
         added_edges += int(ju.size)
