@@ -371,3 +371,34 @@ def test_blossom_nested_blossoms():
     G = nx.Graph(edges)
     mate, _ = _solve_graph(13, edges, start_greedy=False)
     assert (mate >= 0).sum() // 2 == len(nx.max_weight_matching(G, maxcardinality=True))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_refinement_rounds_with_a_poor_candidate_graph(seed, monkeypatch):
+    """With one nearest pick per cell and side (and the far end) the candidate
+    graph misses pairs, so the certificate loop has to find and add them."""
+    import coverplan.split.matching as mm
+
+    monkeypatch.setattr(mm, "NEAREST", 1)
+    monkeypatch.setattr(mm, "SPREAD", 0)
+    rng = np.random.default_rng(77 + seed)
+    m = MACHINES[seed % 4]
+    n = int(rng.integers(20, 120))
+    pts = random_set(rng, n, float(rng.choice([200.0, 450.0])), float(rng.choice([20.0, 40.0])))
+    if seed % 2:
+        pts = np.round(pts / 8.0) * 8.0  # repeated x and y: ties everywhere
+    check_exact(pts, m)
+
+
+def test_refinement_is_exercised(monkeypatch):
+    import coverplan.split.matching as mm
+
+    monkeypatch.setattr(mm, "NEAREST", 1)
+    monkeypatch.setattr(mm, "SPREAD", 0)
+    many = 0
+    for seed in range(40):
+        rng = np.random.default_rng(77 + seed)
+        pts = np.round(random_set(rng, 100, 200.0, 20.0) / 8.0) * 8.0
+        s = check_exact(pts, Machine())
+        many += s.info["rounds"] > 1
+    assert many >= 20, f"the poor candidate graph should need refinement often, got {many}"

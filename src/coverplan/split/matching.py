@@ -148,10 +148,13 @@ class _Geometry:
     def compatible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return (np.abs(self.X[a] - self.X[b]) >= self.g) & (np.abs(self.Y[a] - self.Y[b]) <= self.W) & (a != b)
 
-    def candidates(self, k: int = NEAREST, quant: int = SPREAD,
-                   scan: int = SCAN) -> tuple[np.ndarray, np.ndarray]:
-        """Directed candidate edges of step 2 (see the module docstring)."""
-        return self.candidates_from(np.arange(self.n, dtype=np.int64), k, quant, scan)
+    def candidates(self, k: int | None = None, quant: int | None = None,
+                   scan: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Directed candidate edges of step 2 (module settings unless given)."""
+        return self.candidates_from(np.arange(self.n, dtype=np.int64),
+                                    NEAREST if k is None else k,
+                                    SPREAD if quant is None else quant,
+                                    SCAN if scan is None else scan)
 
     def candidates_from(self, sources, k: int, quant: int, scan: int):
         """Candidate edges from the points ``sources`` to all points."""
