@@ -301,8 +301,8 @@ def _dense(level: int, sources: int, cells: int) -> tuple[int, int, int]:
     Denser each round, but never more than ``_DENSE_EDGES`` edges in all for
     ``sources`` points reaching ``cells`` cells each.
     """
-    k = min(NEAREST * 4 * level, 64)
-    quant = min(SPREAD * 8 * 2 ** (level - 1), 1024)
+    k = min(NEAREST * 8 * level, 64)
+    quant = min(SPREAD * 32 * 2 ** (level - 1), 1024)
     per = max(_DENSE_EDGES // max(sources * cells * 2, 1), 3)
     if k + quant + 1 > per:
         k = max(min(k, per // 4), 1)
@@ -330,6 +330,16 @@ def _stragglers(slab: np.ndarray, comp_v: np.ndarray, k_odd: np.ndarray) -> np.n
     biggest = np.zeros(n, bool)
     biggest[reps[order][first]] = True
     return v[~biggest[slab[v]]]
+
+
+def _odd_neighbours(indptr, indices, v: np.ndarray, odd_set: np.ndarray) -> np.ndarray:
+    """The vertices of ``odd_set`` adjacent in the CSR graph to some vertex of ``v``."""
+    if v.size == 0:
+        return v
+    lens = indptr[v + 1] - indptr[v]
+    starts = np.repeat(indptr[v] - np.cumsum(lens) + lens, lens) + np.arange(lens.sum())
+    nb = indices[starts].astype(np.int64)
+    return np.unique(nb[odd_set[nb]])
 
 
 def _tuples(geo: _Geometry, mate: np.ndarray) -> np.ndarray:
@@ -460,6 +470,7 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
         # and dense candidate edges from the points of the smaller odd
         # components of G_c - A inside those (all but the largest of each)
         strag = _stragglers(slab, comp[geo.pos], k_odd)
+        strag = np.union1d(strag, _odd_neighbours(indptr, indices, strag, odd_set))
         du, dv = geo.candidates_from(strag, *_dense(rounds, strag.size, geo.reach))
         ju = np.concatenate([ju, du])
         jv = np.concatenate([jv, dv])
