@@ -40,7 +40,7 @@ def full_graph(pts, m: Machine) -> nx.Graph:
     a = adjacency(pts, m)
     G = nx.Graph()
     G.add_nodes_from(range(len(a)))
-    G.add_edges_from(zip(*np.nonzero(np.triu(a))))
+    G.add_edges_from(zip(*np.nonzero(np.triu(a)), strict=True))
     return G
 
 
@@ -326,7 +326,7 @@ def test_medium_sets_certified(shape):
 
 
 # --- the blossom kernels on general graphs ------------------------------------
-def _solve_graph(n, edges, start_greedy):
+def _solve_graph(n, edges, start_greedy, single_only=False):
     from coverplan.split import _matching_kernels as K
     from coverplan.split.matching import _Blossom
 
@@ -338,19 +338,27 @@ def _solve_graph(n, edges, start_greedy):
     bl = _Blossom(n)
     _, finished = bl.maximise(indptr, indices, mate, None)
     assert finished
+    if single_only:  # single-root searches with Hungarian-tree pruning did it all
+        assert bl.phases == 1
     return mate, bl.typ.copy()
 
 
+@pytest.mark.parametrize("budget", [0, 10**9])
 @pytest.mark.parametrize("seed", range(6))
-def test_blossom_kernels_on_random_graphs(seed):
+def test_blossom_kernels_on_random_graphs(seed, budget, monkeypatch):
     """Maximum on G_c itself (the geometric tests alone would hide a weak blossom
     search behind the refinement loop), and Gallai-Edmonds labels that make
-    the Tutte-Berge bound tight."""
+    the Tutte-Berge bound tight; with forest phases only (budget 0) and with
+    unbounded single-root searches first."""
+    import coverplan.split.matching as mm
+
+    monkeypatch.setattr(mm, "SEARCH_BUDGET", budget)
     rng = np.random.default_rng(seed)
     for t in range(120):
         n = int(rng.integers(1, 36))
         G = nx.gnp_random_graph(n, float(rng.random()) * 0.35, seed=int(rng.integers(1 << 30)))
-        mate, typ = _solve_graph(n, list(G.edges()), start_greedy=bool(t % 2))
+        mate, typ = _solve_graph(n, list(G.edges()), start_greedy=bool(t % 2),
+                                 single_only=budget > 0)
         m = [(a, b) for a, b in enumerate(mate) if b > a]
         assert all(G.has_edge(a, b) for a, b in m)
         assert all(mate[b] == a for a, b in enumerate(mate) if b >= 0)

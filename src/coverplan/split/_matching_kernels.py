@@ -60,7 +60,6 @@ def candidate_edges(X, Y, cell, cs, ce, order, ucells, sources, g, W, m, k, quan
     pick the same partners) and its far end, each the first point within
     the y window scanning at most ``scan`` points from there.
     """
-    n = X.size
     nc = ucells.size
     Xc = X[order]
     Yc = Y[order]
@@ -343,14 +342,14 @@ def _lca(x, y, mate, pre, fa, vis, stamp):  # pragma: no cover
 
 
 @njit(cache=True)
-def _blossom(x, y, l, mate, pre, fa, typ, queue, qt):  # pragma: no cover
-    """Contract the path from x up to base l into the blossom of l.
+def _blossom(x, y, lb, mate, pre, fa, typ, queue, qt):  # pragma: no cover
+    """Contract the path from x up to base lb into the blossom of lb.
 
     Odd vertices on the path become even and are queued; ``pre`` is re-aimed
     across the bridge so that augmenting paths can be read off by
     alternating ``pre`` and ``mate``.
     """
-    while _find(fa, x) != l:
+    while _find(fa, x) != lb:
         pre[x] = y
         y = mate[x]
         if typ[y] == 2:
@@ -358,9 +357,9 @@ def _blossom(x, y, l, mate, pre, fa, typ, queue, qt):  # pragma: no cover
             queue[qt] = y
             qt += 1
         if fa[x] == x:
-            fa[x] = l
+            fa[x] = lb
         if fa[y] == y:
-            fa[y] = l
+            fa[y] = lb
         x = pre[y]
     return qt
 
@@ -440,9 +439,9 @@ def augment_roots(indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp,
                     qt += 1
                 else:
                     stamp[0] += 1
-                    l = _lca(x, y, mate, pre, fa, vis, stamp[0])
-                    qt = _blossom(x, y, l, mate, pre, fa, typ, queue, qt)
-                    qt = _blossom(y, x, l, mate, pre, fa, typ, queue, qt)
+                    lb = _lca(x, y, mate, pre, fa, vis, stamp[0])
+                    qt = _blossom(x, y, lb, mate, pre, fa, typ, queue, qt)
+                    qt = _blossom(y, x, lb, mate, pre, fa, typ, queue, qt)
         for t in range(nt):
             v = touched[t]
             typ[v] = 0
@@ -521,9 +520,9 @@ def forest_phase(indptr, indices, mate, typ, pre, fa, vis, stamp, queue, root, f
             if _find(fa, x) == _find(fa, y):
                 continue
             stamp[0] += 1
-            l = _lca(x, y, mate, pre, fa, vis, stamp[0])
-            qt = _blossom(x, y, l, mate, pre, fa, typ, queue, qt)
-            qt = _blossom(y, x, l, mate, pre, fa, typ, queue, qt)
+            lb = _lca(x, y, mate, pre, fa, vis, stamp[0])
+            qt = _blossom(x, y, lb, mate, pre, fa, typ, queue, qt)
+            qt = _blossom(y, x, lb, mate, pre, fa, typ, queue, qt)
     return n_aug
 
 
@@ -571,23 +570,23 @@ def _seg_remove(mx, mn, size, p):  # pragma: no cover
 
 
 @njit(cache=True)
-def _seg_find_ge(mx, size, l, r, t):  # pragma: no cover
-    """A leaf in [l, r) whose value is >= t, or -1."""
-    l += size
+def _seg_find_ge(mx, size, lb, r, t):  # pragma: no cover
+    """A leaf in [lb, r) whose value is >= t, or -1."""
+    lb += size
     r += size
     node = -1
-    while l < r:
-        if l & 1:
-            if mx[l] >= t:
-                node = l
+    while lb < r:
+        if lb & 1:
+            if mx[lb] >= t:
+                node = lb
                 break
-            l += 1
+            lb += 1
         if r & 1:
             r -= 1
             if mx[r] >= t:
                 node = r
                 break
-        l >>= 1
+        lb >>= 1
         r >>= 1
     if node == -1:
         return -1
@@ -597,23 +596,23 @@ def _seg_find_ge(mx, size, l, r, t):  # pragma: no cover
 
 
 @njit(cache=True)
-def _seg_find_le(mn, size, l, r, t):  # pragma: no cover
-    """A leaf in [l, r) whose value is <= t, or -1."""
-    l += size
+def _seg_find_le(mn, size, lb, r, t):  # pragma: no cover
+    """A leaf in [lb, r) whose value is <= t, or -1."""
+    lb += size
     r += size
     node = -1
-    while l < r:
-        if l & 1:
-            if mn[l] <= t:
-                node = l
+    while lb < r:
+        if lb & 1:
+            if mn[lb] <= t:
+                node = lb
                 break
-            l += 1
+            lb += 1
         if r & 1:
             r -= 1
             if mn[r] <= t:
                 node = r
                 break
-        l >>= 1
+        lb >>= 1
         r >>= 1
     if node == -1:
         return -1
