@@ -70,9 +70,11 @@ SUB_BANDS = 2
 NEAREST = 2
 SPREAD = 3
 SCAN = 16
-#: a single-root search labelling more vertices than this is left to the
-#: forest phases
-SEARCH_BUDGET = 200
+#: single-root searches (with Hungarian-tree pruning) before the forest
+#: phases, each abandoned past this many labelled vertices; 0 = none.  After
+#: the min-degree start they found nothing the phases would not (measured on
+#: the benchmark sets), so they are off by default.
+SEARCH_BUDGET = 0
 #: exposed roots per numba call between time checks
 _CHUNK = 4096
 
