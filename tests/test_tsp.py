@@ -249,3 +249,16 @@ def test_random_sizes_valid_and_locally_optimal(n):
         gains = e[i] + e - dm(p[i], p) - dm(q[i], q)
         gains[max(0, i - 1) : i + 2] = 0
         assert gains.max() <= 1e-9, (i, gains.max())
+
+
+def test_should_stop_returns_valid_tour():
+    c = np.random.default_rng(13).random((5000, 2))
+    calls = []
+
+    def stop():
+        calls.append(1)
+        return len(calls) > 2
+
+    t = solve(c, should_stop=stop)
+    assert _is_perm(t.order, len(c))
+    assert len(calls) >= 3

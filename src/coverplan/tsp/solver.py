@@ -204,6 +204,13 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
         ``should_stop() -> bool``, polled between chunks of work; when true
         the best tour so far is returned (e.g. on Ctrl-C).
 
+    Notes
+    -----
+    The numba kernels are compiled on the first call in a fresh environment
+    (tens of seconds, which a ``time_limit`` cannot account for) and loaded
+    from the on-disk cache afterwards.  ``n <= EXACT_MAX_N`` is solved exactly;
+    duplicate points are collapsed and their groups visited consecutively.
+
     Returns
     -------
     Tour
@@ -288,7 +295,7 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
 
     if eng.st[3] == 0 and n >= 5:
         total = default_kicks(n) if time_limit is None else None
-        stall_stop = max(20_000, 30 * n)
+        stall_stop = max(50_000, 200 * n)  # kicks without strict improvement
         done = 0
         chunk = 200
         report("kicks", 0.0)
