@@ -32,7 +32,9 @@ Algorithm
    phase finds many disjoint augmenting paths in O(|E_c| alpha).  A phase
    that finds none proves the matching maximum on G_c; its odd-labelled
    vertices are the Gallai-Edmonds set A.  Worst case O(N |E_c| alpha)
-   (one path a phase), in practice a few phases.
+   (one path a phase), in practice 2-60 phases.  (Single-root searches
+   with Hungarian-tree pruning can run first, ``SEARCH_BUDGET``; off by
+   default, they did not pay after the min-degree start.)
 5. **Certificate** (Tutte-Berge: nu(G) <= (|V| + |U| - odd(G - U)) / 2 for
    every U).  On G_c the bound with U = A equals the matching.  The odd
    components of G - A are counted on the **full** implicit graph: a BFS
@@ -381,8 +383,12 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
         its compatible pairs form the starting matching (incompatible or
         repeated ones are dropped and counted in ``info["initial_rejected"]``).
     time_limit
-        Seconds; when exceeded the best matching so far is returned with the
-        best bound so far and ``certified=False``.  None: no limit.
+        Seconds, checked between forest phases and rounds (building the
+        candidate graph, ~1 s at 200k points, is not interrupted).  When it
+        runs out the matching so far is returned with the best bound so far
+        (if no round finished: the bound of U = {}, i.e. from the odd
+        components of G) and ``certified`` True only if they happen to agree.
+        None: no limit.
     progress
         Optional callable receiving a dict (``stage``, ``round``, ``pairs``,
         ``upper_bound``, ``seconds``) after each stage.
