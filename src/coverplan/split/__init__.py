@@ -96,7 +96,12 @@ def split(points, machine: Machine, method: str = "best", *, seed: int = 0,
     if K == 1:
         return Split(np.arange(n, dtype=np.int64).reshape(n, 1), "single")
     if K > 2:
-        s = ktuple_greedy(pts, machine) if method == "greedy" else ktuple_best(pts, machine)
+        if method == "greedy":
+            s = ktuple_greedy(pts, machine)
+        else:  # best: the best greedy variant, then partial tuples that fit together merged
+            from .merge import merge_partials
+
+            s = merge_partials(pts, ktuple_best(pts, machine), machine)
         s.info = dict(s.info, seconds=time.perf_counter() - t0)
         return s
     # K == 2

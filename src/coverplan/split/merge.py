@@ -1,0 +1,99 @@
+"""Merging partial tuples: two tuples that fit together become one step.
+
+A greedy split leaves partial tuples (some heads idle).  Two of them whose
+points together are at most K and form a feasible chain — sorted by x,
+consecutive points at least ``s_min - 2*delta`` apart, the y rule on all of
+them — can be processed in one step, which saves a step.  (For K = 2 a
+maximum matching leaves no two compatible singletons, so this only matters
+for K > 2 and for the greedy splits.)
+
+:func:`merge_partials` tries, for each partial tuple (fullest first), its
+nearest partial tuples (a cKDTree on their mean points, Chebyshev metric) and
+merges it with the one that gives the fullest feasible union; repeated until
+a sweep merges nothing.  Merged points take heads 0, 1, ... from the left
+(idle heads to the right).  Decided on quantised coordinates like every
+split.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..machine import Machine, quantise
+from ._types import Split
+
+
+def _chain_ok(q: np.ndarray, ids: np.ndarray, machine: Machine) -> np.ndarray | None:
+    """The ids sorted into a feasible chain, or None."""
+    o = ids[np.lexsort((ids, q[ids, 1], q[ids, 0]))]
+    xs, ys = q[o, 0], q[o, 1]
+    if np.any(np.diff(xs) < machine.gap_q):
+        return None
+    if machine.y_rule == "mean":
+        n = o.size
+        if np.any(np.abs(n * 2 * ys - 2 * ys.sum()) > n * machine.window_q):
+            return None
+    elif ys.max() - ys.min() > machine.window_q:
+        return None
+    return o
+
+
+def merge_partials(points: np.ndarray, split: Split, machine: Machine, *, neighbours: int = 12,
+                   max_sweeps: int = 4) -> Split:
+    """Merge partial tuples of ``split`` that fit together; returns a new Split (fewer or equal tuples)."""
+    pts = np.asarray(points, dtype=np.float64)
+    k = machine.robots
+    tuples = split.tuples
+    size = (tuples >= 0).sum(axis=1)
+    partial = np.flatnonzero(size < k)
+    if k < 2 or partial.size < 2:
+        return split
+    q = quantise(pts)
+    groups = {int(t): tuples[t][tuples[t] >= 0].copy() for t in partial}
+    merged = 0
+    for _ in range(max_sweeps):
+        ids = np.array(sorted(groups, key=lambda t: (-groups[t].size, t)), dtype=np.int64)
+        if ids.size < 2:
+            break
+        centre = np.array([pts[groups[t]].mean(axis=0) for t in ids])
+        m = min(neighbours + 1, ids.size)
+        _, nn = cKDTree(centre).query(centre, k=m, p=np.inf)
+        nn = np.asarray(nn).reshape(ids.size, m)
+        alive = dict.fromkeys(groups, True)
+        changed = False
+        for a_i, a in enumerate(ids):
+            a = int(a)
+            if not alive.get(a) or groups[a].size >= k:
+                continue
+            best = None
+            for b_i in nn[a_i]:
+                b = int(ids[b_i])
+                if b == a or not alive.get(b) or groups[a].size + groups[b].size > k:
+                    continue
+                chain = _chain_ok(q, np.concatenate([groups[a], groups[b]]), machine)
+                if chain is not None and (best is None or chain.size > best[1].size):
+                    best = (b, chain)
+                    if chain.size == k:
+                        break
+            if best is not None:
+                b, chain = best
+                groups[a] = chain
+                alive[b] = False
+                del groups[b]
+                merged += 1
+                changed = True
+        if not changed:
+            break
+    keep = np.flatnonzero(size == k)
+    rows = [tuples[keep]]
+    extra = np.full((len(groups), k), -1, dtype=np.int64)
+    for i, t in enumerate(sorted(groups)):
+        g = groups[t]
+        if g.size > 1:
+            extra[i, :g.size] = g
+        else:
+            extra[i] = tuples[t]  # a singleton keeps its head
+    rows.append(extra)
+    info = dict(split.info, merged_partials=merged)
+    return Split(np.vstack(rows), split.method, split.upper_bound, split.certified, info)
