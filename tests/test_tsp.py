@@ -262,3 +262,28 @@ def test_should_stop_returns_valid_tour():
     t = solve(c, should_stop=stop)
     assert _is_perm(t.order, len(c))
     assert len(calls) >= 3
+
+
+@pytest.mark.parametrize("d,mode", [(2, 0), (2, 1), (4, 2)])
+def test_kick_accounting_and_undo(d, mode):
+    """The kernels' own bookkeeping: the length change reported by the kicks
+    equals the recomputed change (so undo restores rejected kicks exactly),
+    the tour never gets longer, and pos stays the inverse of tour."""
+    from coverplan.tsp._construct import candidates, construct
+
+    rng = np.random.default_rng(21 + d)
+    c = np.round(rng.random((3000, d)) * 1e4)
+    cand = candidates(c)
+    order, _, _ = construct(c, cand)
+    eng = tsp_solver._Engine(c, cand, order, seed=1)
+    eng.queue_all()
+    while eng.st[3] > 0:
+        eng.ls(10_000)
+    l0 = cheb_length(c, eng.tour)
+    assert l0 <= cheb_length(c, order) + 1e-6
+    for _ in range(3):
+        eng.kicks(500, 50, mode)
+        assert np.array_equal(eng.pos[eng.tour], np.arange(len(c)))
+        assert cheb_length(c, eng.tour) == pytest.approx(l0 + eng.out[0], abs=1e-6)
+    assert eng.out[0] < 0  # some kick helped
+    assert eng.out[1] >= 1
