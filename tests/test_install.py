@@ -41,8 +41,11 @@ def test_wheel_runs_read_only_and_concurrently():
     try:
         if not _can_mount_read_only(work):
             pytest.skip("bind mounts are not allowed here")
-        dist, target = work / "dist", work / "site"
-        r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT)],
+        dist, target, copy = work / "dist", work / "site", work / "source"
+        # build from a copy, so that the build leaves nothing in the checkout
+        shutil.copytree(ROOT, copy, ignore=shutil.ignore_patterns(".git", "build", "*.egg-info", "__pycache__",
+                                                                   ".pytest_cache", ".hypothesis", "benchmarks"))
+        r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(copy)],
                            capture_output=True, text=True, timeout=600)
         assert r.returncode == 0, r.stderr
         wheel = next(dist.glob("coverplan-*.whl"))
