@@ -277,7 +277,7 @@ def test_kick_accounting_and_undo(d, mode):
     order, _, _ = construct(c, cand)
     eng = tsp_solver._Engine(c, cand, order, seed=1)
     eng.queue_all()
-    while eng.st[3] > 0:
+    while eng.st[3] > 0 or eng.st[8] >= 0:
         eng.ls(10_000)
     l0 = cheb_length(c, eng.tour)
     assert l0 <= cheb_length(c, order) + 1e-6
@@ -287,3 +287,24 @@ def test_kick_accounting_and_undo(d, mode):
         assert cheb_length(c, eng.tour) == pytest.approx(l0 + eng.out[0], abs=1e-6)
     assert eng.out[0] < 0  # some kick helped
     assert eng.out[1] >= 1
+
+
+def test_local_search_independent_of_chunking():
+    """Work budgets only cut the run into kernel calls; the moves are the same."""
+    from coverplan.tsp._construct import candidates, hilbert_order
+
+    c = np.random.default_rng(5).random((2000, 4))
+    cand = candidates(c)
+    start = hilbert_order(c)
+    tours = []
+    for budget in (1, 7, 10**9):
+        eng = tsp_solver._Engine(c, cand, start, seed=0)
+        eng.queue_all()
+        calls = 0
+        while eng.st[3] > 0 or eng.st[8] >= 0:
+            eng.ls(budget)
+            calls += 1
+        tours.append(eng.order())
+        if budget == 1:
+            assert calls > 2000
+    assert np.array_equal(tours[0], tours[2]) and np.array_equal(tours[1], tours[2])

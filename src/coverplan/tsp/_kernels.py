@@ -15,7 +15,7 @@ undone.
 State array ``st`` (int64): ``[0]`` orientation, ``[1]`` log length,
 ``[2]`` queue head, ``[3]`` queue count, ``[4]`` elements reversed and
 ``[5]`` reversals so far (statistics), ``[6]``, ``[7]`` LK breadth at
-levels 1 and 2.
+levels 1 and 2, ``[8]`` node whose improvement was interrupted (-1: none).
 
 Local search
 ------------
@@ -489,17 +489,29 @@ def _or_node(c, cand, tour, pos, st, lg, a, eps, tt):
 
 @njit(cache=True)
 def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps, tt, gk, wk):
-    """Process up to ``budget`` queued nodes.  Returns the total gain."""
+    """Process queued nodes until the queue is empty or ``budget`` work units
+    are spent (one unit per queue pop, per improving move and per 1024
+    elements moved by reversals; a node interrupted while still improving is
+    kept in ``st[8]`` and resumed first by the next call, so the sequence of
+    moves does not depend on how the work is chunked).  Returns the total gain."""
     total = 0.0
     limit = lg.shape[0] - 4 * (maxdepth + 8)
-    while st[3] > 0 and budget > 0:
-        if keep_log and st[1] > limit:
-            break
-        a = _pop(q, inq, st)
-        budget -= 1
+    while budget > 0:
+        if st[8] >= 0:  # resume the node interrupted by the previous call
+            a = st[8]
+            st[8] = -1
+        else:
+            if st[3] == 0 or (keep_log and st[1] > limit):
+                break
+            a = _pop(q, inq, st)
+            budget -= 1
         improved = True
         while improved:
+            if budget <= 0:
+                st[8] = a  # resumed first next time: chunking does not change the result
+                break
             improved = False
+            w0 = st[4]
             for _o in range(2):
                 g = _lk_node(c, cand, tour, pos, st, lg, a, maxdepth, eps, tt, gk, wk)
                 if g > 0.0:
@@ -516,6 +528,8 @@ def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps,
                     improved = True
                     break
                 st[0] ^= 1  # try the other orientation
+            if improved:
+                budget -= 1 + (st[4] - w0) // 1024
             if not keep_log:
                 st[1] = 0
     return total

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._construct import candidates, construct
+from ._construct import candidates, construct, hilbert_order
 from ._kernels import _held_karp, _kick_run, _ls_run, _tour_length
 
 EXACT_MAX_N = 9
@@ -45,6 +45,10 @@ BREADTH = (5, 3)
 """Lin-Kernighan breadth (alternatives tried) at levels 1 and 2; 1 below."""
 
 LOG_CAPACITY = 1 << 16
+
+# rough costs (2-core Xeon, shared) used to degrade gracefully under tiny budgets
+_CAND_SECONDS_PER_NODE = 2.0e-5
+_GREEDY_SECONDS_PER_NODE = 1.0e-5
 
 
 @dataclass(frozen=True)
@@ -131,7 +135,8 @@ class _Engine:
         self.tour = np.ascontiguousarray(order, dtype=np.int64).copy()
         self.pos = np.empty(n, np.int64)
         self.pos[self.tour] = np.arange(n, dtype=np.int64)
-        self.st = np.zeros(8, np.int64)
+        self.st = np.zeros(10, np.int64)
+        self.st[8] = -1
         self.st[6] = BREADTH[0]
         self.st[7] = BREADTH[1]
         self.lg = np.zeros((LOG_CAPACITY, 3), np.int64)
@@ -274,16 +279,27 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
         return Tour(o, float(_tour_length(c, o)))
 
     report("construct", 0.0)
-    cand = candidates(c, k=CAND_K[0] if c.shape[1] <= 2 else CAND_K[1])
+    d = c.shape[1]
+    if time_limit is not None:
+        # budgets too short for the candidate lists: space-filling curve only
+        est = _CAND_SECONDS_PER_NODE * n * math.sqrt(max(1.0, d / 2.0))
+        if deadline - time.perf_counter() < 0.5 * est:
+            o = order0 if order0 is not None else hilbert_order(c)
+            report("construct", 1.0)
+            return Tour(o, float(_tour_length(c, o)))
+    cand = candidates(c, k=CAND_K[0] if d <= 2 else CAND_K[1])
     if order0 is None:
-        order0, _, _ = construct(c, cand)
+        if deadline - time.perf_counter() < _GREEDY_SECONDS_PER_NODE * n:
+            order0 = hilbert_order(c)
+        else:
+            order0, _, _ = construct(c, cand)
     report("construct", 1.0)
 
     eng = _Engine(c, cand, order0, seed)
     eng.queue_all()
     chunk = 2000
     report("local search", 0.0)
-    while eng.st[3] > 0:
+    while eng.st[3] > 0 or eng.st[8] >= 0:
         if time.perf_counter() >= deadline or (should_stop is not None and should_stop()):
             break
         ts = time.perf_counter()
@@ -293,7 +309,7 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
         report("local search", 1.0 - eng.st[3] / n)
     report("local search", 1.0)
 
-    if eng.st[3] == 0 and n >= 5:
+    if eng.st[3] == 0 and eng.st[8] < 0 and n >= 5:
         total = default_kicks(n) if time_limit is None else None
         stall_stop = max(50_000, 200 * n)  # kicks without strict improvement
         done = 0
