@@ -185,10 +185,16 @@ def test_tsp_command_writes_a_tour(tmp_path, data_dir):
 def test_machine_time_metrics_objective_and_motion_check(tmp_path, data_dir):
     src = data_dir / "tsplib" / "pcb442.tsp"
     out = tmp_path / "p.json"
-    r = run("plan", src, "--fit", "450", "-o", out, "--baseline", "--machine", "laser", "--objective", "time", "-q")
+    r = run("plan", src, "--fit", "450", "-o", out, "--baseline", "--machine", "laser", "--objective", "time", "-q",
+            "--steps-csv", tmp_path / "steps.csv", "--plot", tmp_path / "gantt.png")
     assert r.returncode == 0, r.stderr
     t = json.loads(out.read_text())["metrics"]["time"]
     assert 0 < t["overlapped"] <= t["synchronous"] and t["single_head"] > t["synchronous"]
+    rows = [ln.split(",") for ln in (tmp_path / "steps.csv").read_text().splitlines()]
+    assert rows[0][3:5] == ["start", "end"]
+    ends = [float(r[4]) for r in rows[1:]]
+    assert ends == sorted(ends) and abs(ends[-1] - t["overlapped"]) < 1e-3 * t["overlapped"] + 1e-6
+    assert (tmp_path / "gantt.png").stat().st_size > 10_000
     r = run("verify", src, out, "--machine", "mechanical")
     assert r.returncode == 0 and "motion=ok" in r.stdout, r.stdout + r.stderr
     r = run("plan", src, "--fit", "450", "-o", tmp_path / "q.json", "--objective", "time", "-q")

@@ -217,8 +217,11 @@ def _geometry_for(plan) -> str:
 
 
 def _time_metrics(plan, ps, spec) -> dict:
-    """Makespans (synchronous, overlapped), single-head makespan and time gain on ``spec``."""
-    from .kinematics import time_summary
+    """Makespans (synchronous, overlapped), single-head makespan and time gain on ``spec``.
+
+    Returns the metrics and the overlapped schedule (for the steps CSV and the Gantt strip).
+    """
+    from .kinematics import time_plan, time_summary
     from .plan import Plan
 
     single = None
@@ -228,7 +231,7 @@ def _time_metrics(plan, ps, spec) -> dict:
                       steps=order[:, None], positions=ps.xy[order])
     d = time_summary(plan, spec, single_plan=single, geometry=_geometry_for(plan), points=ps)
     d["geometry"] = _geometry_for(plan)
-    return d
+    return d, time_plan(plan, spec, policy="overlapped", geometry=_geometry_for(plan), points=ps)
 
 
 @main.command("plan")
@@ -317,20 +320,22 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
     with _graceful_stop() as stop:
         p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline, weight=weight,
                       quiet=quiet, input_meta=meta, passes=passes, stop=stop, axis_weights=weights)
+        report = None
         if spec is not None:
-            p.metrics["time"] = _time_metrics(p, ps, spec)
+            p.metrics["time"], report = _time_metrics(p, ps, spec)
             p.metrics["objective"] = objective
         p.timings = {"read": read_s, **p.timings} if timings else {}
         if "step_pass" in p.extra:
             p.extra["pass_tools"] = pass_tools
         _write_outputs(p, ps, output=output, plot=plot, html_out=html_out, steps_csv=steps_csv,
-                       excellon_out=excellon_out, force=force, quiet=quiet, title=f"coverplan plan {input_path}")
+                       excellon_out=excellon_out, force=force, quiet=quiet, title=f"coverplan plan {input_path}",
+                       report=report)
     if p.extra.get("interrupted"):
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
         sys.exit(130)
 
 
-def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title):
+def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, report=None):
     """Write the plan and every asked-for output, each atomically."""
     step_pass = np.asarray(p.extra["step_pass"]) if "step_pass" in p.extra else None
     pass_tools = p.extra.get("pass_tools")
@@ -339,7 +344,7 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
     if plot is not None:
         from .plotting import plot_plan, save_figure
 
-        save_figure(plot_plan(ps.xy, p), plot)
+        save_figure(plot_plan(ps.xy, p, report=report), plot)
         written.append(plot)
     if html_out is not None:
         from .html import write_html
@@ -349,7 +354,8 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
     if steps_csv is not None:
         from .io.outputs import write_steps_csv
 
-        write_steps_csv(steps_csv, p, ps, passes=step_pass, tools=pass_tools if step_pass is not None else None)
+        write_steps_csv(steps_csv, p, ps, passes=step_pass, tools=pass_tools if step_pass is not None else None,
+                        times=None if report is None else (report.start, report.end))
         written.append(steps_csv)
     if excellon_out is not None:
         from .io.outputs import write_excellon_heads

@@ -18,17 +18,24 @@ HEAD_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"
 
 
 def plot_plan(points: np.ndarray, plan: Plan, *, title: str | None = None, tours: bool = True,
-              max_tour_points: int = 60000) -> Figure:
+              max_tour_points: int = 60000, report=None) -> Figure:
     """Draw the points coloured by the head that processes them and each head's tour.
 
     Points processed in a step where some head is idle are drawn as crosses
     (singletons for K = 2).  Tours are drawn when the plan has at most
     ``max_tour_points`` steps (beyond that lines only hide the points).
+    With ``report`` (a :class:`coverplan.kinematics.TimeReport`) a Gantt strip
+    below shows when each head processes (its dwells) over the makespan.
     """
     points = np.asarray(points, dtype=float)
     k = plan.machine.robots
-    fig = Figure(figsize=(10, 7.5), dpi=110)
-    ax = fig.add_subplot(111)
+    fig = Figure(figsize=(10, 9.0 if report is not None else 7.5), dpi=110)
+    if report is not None:
+        grid = fig.add_gridspec(2, 1, height_ratios=[5, 1])
+        ax = fig.add_subplot(grid[0])
+        _gantt(fig.add_subplot(grid[1]), plan, report)
+    else:
+        ax = fig.add_subplot(111)
     steps = plan.steps
     full = (steps >= 0).all(axis=1)
     for r in range(k):
@@ -60,6 +67,20 @@ def plot_plan(points: np.ndarray, plan: Plan, *, title: str | None = None, tours
     ax.grid(True, lw=0.3, alpha=0.5)
     fig.tight_layout()
     return fig
+
+
+def _gantt(ax, plan: Plan, report) -> None:
+    """Head utilisation over time: one row per head, a bar per dwell."""
+    k = plan.machine.robots
+    ds, de = np.asarray(report.dwell_start), np.asarray(report.dwell_end)
+    for r in range(k):
+        busy = plan.steps[:, r] >= 0
+        bars = np.column_stack([ds[busy, r], de[busy, r] - ds[busy, r]])
+        ax.broken_barh(bars.tolist(), (r - 0.4, 0.8), color=HEAD_COLOURS[r % len(HEAD_COLOURS)], lw=0)
+    ax.set_yticks(range(k), [f"head {r}" for r in range(k)])
+    ax.set_xlim(0, max(float(report.makespan), 1e-9))
+    ax.set_xlabel(f"seconds (makespan {report.makespan:.1f} s; bars: processing)")
+    ax.invert_yaxis()
 
 
 def save_figure(fig: Figure, path) -> None:

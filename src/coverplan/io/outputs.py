@@ -63,7 +63,7 @@ def _fmt(v: float) -> str:
     return "0" if s in ("-0", "") else s
 
 
-def write_steps_csv(path, plan: Plan, points, *, passes=None, tools=None) -> None:
+def write_steps_csv(path, plan: Plan, points, *, passes=None, tools=None, times=None) -> None:
     """Write the plan as a CSV with one row per step.
 
     Columns are ``step,pass,tool`` and then ``x{r},y{r},point{r}`` for every
@@ -85,6 +85,9 @@ def write_steps_csv(path, plan: Plan, points, *, passes=None, tools=None) -> Non
         ``(T,)`` pass index per step; 0 for every step when omitted.
     tools : list of str, optional
         Tool name per pass (``tools[passes[t]]`` is the tool column).
+    times : (start, end), optional
+        Two (T,) arrays of seconds (a :class:`coverplan.kinematics.TimeReport`'s
+        ``start`` and ``end``): adds the columns ``start,end`` after ``tool``.
 
     Raises
     ------
@@ -115,6 +118,11 @@ def write_steps_csv(path, plan: Plan, points, *, passes=None, tools=None) -> Non
     else:
         tool_col = [""] * t_n
     header = ["step", "pass", "tool"]
+    if times is not None:
+        t_start, t_end = (np.asarray(a, dtype=np.float64).reshape(-1) for a in times)
+        if t_start.shape[0] != t_n or t_end.shape[0] != t_n:
+            raise InputError(f"times have {t_start.shape[0]} and {t_end.shape[0]} rows, the plan has {t_n} steps")
+        header += ["start", "end"]
     for r in range(k):
         header += [f"x{r}", f"y{r}", f"point{r}"]
     lines = [",".join(header)]
@@ -122,6 +130,8 @@ def write_steps_csv(path, plan: Plan, points, *, passes=None, tools=None) -> Non
     steps = plan.steps
     for t in range(t_n):
         cells = [str(t), str(int(pa[t]) if pa is not None else 0), _csv_cell(tool_col[t])]
+        if times is not None:
+            cells += [f"{t_start[t]:.6f}", f"{t_end[t]:.6f}"]
         prow = pos[t]
         srow = steps[t]
         for r in range(k):
