@@ -8,10 +8,13 @@
 ([0, 1, 2, 3, 4], 4.0)
 
 Algorithm: kNN + quadrant candidate lists (cKDTree, p = inf), greedy-edge or
-Hilbert construction, Lin-Kernighan (sequential 2-opt flips, depth <= 10) and
-Or-opt local search with a don't-look queue on an array tour with shorter-side
-reversal, then chained local search with segment-local double-bridge kicks,
-local re-optimisation and undo, until the time limit.  Memory is O(n (d + k)).
+Hilbert construction, Lin-Kernighan (sequential 2-opt flips, breadth 5/3/1,
+depth <= 10, searched on a virtual tour) and Or-opt local search with a
+don't-look queue on an array tour with shorter-side reversal, then chained
+local search with local double-bridge kicks (segment-local or between
+nodes close in space), local re-optimisation and undo, until the time limit.
+Construction is O(n k log n); memory is O(n (d + k)).  TSPLIB I/O and the
+``coverplan tsp`` command body are in :mod:`coverplan.tsp.tsplib`.
 See :mod:`coverplan.tsp.solver` and :mod:`coverplan.tsp._kernels`.
 """
 

@@ -2,14 +2,21 @@
 
 Pipeline (see the kernels for details)::
 
+    duplicates collapsed (np.unique), n <= EXACT_MAX_N solved exactly (Held-Karp)
     candidates (kNN + quadrant rule)   O(n k log n)
     construct (greedy edge | Hilbert)  O(n k log n)
-    local search (LK flips + Or-opt, don't-look queue) until local optimum
-    chained local search: segment-local double-bridge kicks, local re-optimisation,
-        undo when worse, until the time limit or the kick budget.
+    local search (LK + Or-opt, don't-look queue) until a local optimum
+    chained local search: local double-bridge kicks (segment-local or
+        candidate-walk), local re-optimisation, undo when worse, until the
+        time limit, the kick budget or a long stall.
 
-All kernel calls are chunked from Python so that the wall-clock limit is
-checked a few dozen times per second.
+Each kick costs the local search around its six endpoints plus its
+reversals (at most ``n / 2`` elements each), independent of ``n`` otherwise;
+memory is ``O(n (d + k))``.  All kernel calls are chunked from Python by
+work budgets so that the wall-clock limit (and ``should_stop``) is checked a
+few dozen times per second; chunking does not change the result.  Under
+budgets too short to build the candidate lists the Hilbert tour is returned
+(or ``start`` unchanged).
 """
 
 from __future__ import annotations
