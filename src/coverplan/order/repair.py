@@ -72,6 +72,17 @@ def _local_cost(P, i, j, n):
 
 
 @njit(cache=True)
+def _assign(S, P, pts, r, i, a, j, b):
+    """Head r processes point a at step i and point b at step j."""
+    S[i, r] = a
+    S[j, r] = b
+    P[i, 2 * r] = pts[a, 0]
+    P[i, 2 * r + 1] = pts[a, 1]
+    P[j, 2 * r] = pts[b, 0]
+    P[j, 2 * r + 1] = pts[b, 1]
+
+
+@njit(cache=True)
 def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, max_sweeps):
     """Apply improving head-wise swaps until none is left; returns (moves, gain)."""
     n, k = S.shape
@@ -113,12 +124,7 @@ def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, ma
                         if not _row_ok(row, q, gap_q, window_q, mean_rule):
                             continue
                         before = _local_cost(P, i, j, n)
-                        S[i, r] = cand
-                        S[j, r] = p
-                        P[i, 2 * r] = pts[cand, 0]
-                        P[i, 2 * r + 1] = pts[cand, 1]
-                        P[j, 2 * r] = pts[p, 0]
-                        P[j, 2 * r + 1] = pts[p, 1]
+                        _assign(S, P, pts, r, i, cand, j, p)
                         after = _local_cost(P, i, j, n)
                         if after < before - 1e-9:
                             where[cand] = i
@@ -131,12 +137,7 @@ def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, ma
                                 active[(j + d) % n] = True
                             done = True
                             break
-                        S[i, r] = p
-                        S[j, r] = cand
-                        P[i, 2 * r] = pts[p, 0]
-                        P[i, 2 * r + 1] = pts[p, 1]
-                        P[j, 2 * r] = pts[cand, 0]
-                        P[j, 2 * r + 1] = pts[cand, 1]
+                        _assign(S, P, pts, r, i, p, j, cand)  # undo
                     if done:
                         break
         if not improved:

@@ -1,0 +1,92 @@
+"""Partner exchange (paper Section V-B) and cheapest insertion (V-C)."""
+
+from __future__ import annotations
+
+import numpy as np
+from conftest import assert_valid_plan
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import coverplan
+from coverplan import Machine, Plan
+from coverplan.order.idle import tuple_positions
+from coverplan.order.insert import cheapest_insertion
+from coverplan.order.repair import partner_exchange
+from coverplan.plan import closed_travel
+
+
+def test_paper_fig5_crossing_is_repaired():
+    # head 0 visits 1, 2, 3, 4 upwards; head 1's pairing (1,a) (2,b) (3,c) (4,d) makes it cross
+    pts = np.array([[0, 0], [0, 10], [0, 20], [0, 30],           # 1 2 3 4
+                    [100, 0], [100, 20], [100, 10], [100, 30]],  # a b c d
+                   dtype=float)
+    m = Machine(2)
+    steps = np.array([[0, 4], [1, 5], [2, 6], [3, 7]])
+    pos = np.hstack([pts[steps[:, 0]], pts[steps[:, 1]]])
+    assert closed_travel(pos) == 80.0
+    s2, p2, info = partner_exchange(pts, steps, pos, m)
+    assert info["moves"] >= 1 and closed_travel(p2) == 60.0
+    assert s2[1].tolist() == [1, 6] and s2[2].tolist() == [2, 5]  # (2, c) and (3, b), as in Fig. 5
+    assert_valid_plan(pts, Plan(m, 8, s2, p2))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), k=st.sampled_from([2, 3, 4]), n=st.integers(8, 120))
+def test_exchange_never_breaks_a_constraint_nor_lengthens(seed, k, n):
+    rng = np.random.default_rng(seed)
+    pts = np.column_stack([rng.uniform(0, 120 * k, n), rng.uniform(0, 60, n)])
+    m = Machine(k)
+    sp = coverplan.split.split(pts, m, "greedy")
+    order = np.random.default_rng(seed + 1).permutation(sp.tuples.shape[0])  # a poor order: much to repair
+    steps = sp.tuples[order]
+    pos = tuple_positions(pts, steps, m.gap, m.window)
+    before = closed_travel(pos)
+    s2, p2, info = partner_exchange(pts, steps, pos, m)
+    assert closed_travel(p2) <= before + 1e-9
+    assert abs(before - closed_travel(p2) - info["gain"]) <= 1e-6 * max(1.0, before)
+    assert s2.shape == steps.shape and (s2 >= 0).sum() == n
+    assert_valid_plan(pts, Plan(m, n, s2, p2))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), k=st.sampled_from([2, 3, 4]))
+def test_insertion_keeps_every_tuple_once_and_valid(seed, k):
+    rng = np.random.default_rng(seed)
+    n = 150
+    pts = np.column_stack([rng.uniform(0, 100 * k, n), rng.uniform(0, 50, n)])
+    m = Machine(k)
+    sp = coverplan.split.split(pts, m, "greedy")
+    tuples = sp.tuples.copy()
+    busy = tuples >= 0
+    full = np.flatnonzero(busy.all(axis=1))
+    partial = np.flatnonzero(~busy.all(axis=1))
+    if full.size == 0:
+        return
+    pos = tuple_positions(pts, tuples, m.gap, m.window)
+    seq = cheapest_insertion(pos, busy, full, partial, m.gap, m.window)
+    assert sorted(seq.tolist()) == list(range(tuples.shape[0]))
+    from coverplan.order.idle import sync_tuples
+
+    sync_tuples(tuples, busy)
+    assert_valid_plan(pts, Plan(m, n, tuples[seq], pos[seq]))
+
+
+def test_a_lone_point_goes_to_the_head_that_costs_least():
+    # five pairs, and a lone point at the far left that no point can pair with (y too far):
+    # on head 1 it would push head 0 80 mm further left, so head 0 takes it
+    m = Machine(2)
+    left = np.column_stack([np.full(5, 100.0), np.arange(5) * 10.0])
+    pts = np.vstack([left, left + [100.0, 0.0], [[0.0, 200.0]]])
+    p = coverplan.plan(pts, m)
+    assert p.n_steps == 6
+    assert p.steps[(p.steps == 10).any(axis=1)][0].tolist() == [10, -1]
+    # handed to the insertion on head 1, it is moved to head 0
+    tuples = np.array([[i, i + 5] for i in range(5)] + [[-1, 10]])
+    busy = tuples >= 0
+    pos = tuple_positions(pts, tuples, m.gap, m.window)
+    seq = cheapest_insertion(pos, busy, np.arange(5), np.array([5]), m.gap, m.window)
+    from coverplan.order.idle import sync_tuples
+
+    sync_tuples(tuples, busy)
+    assert tuples[5].tolist() == [10, -1]
+    assert_valid_plan(pts, Plan(m, 11, tuples[seq], pos[seq]))
