@@ -203,3 +203,26 @@ def test_chromium_big_plan_stays_responsive(tmp_path, browser):
         assert problems == []
     finally:
         page.close()
+
+
+def test_chromium_shows_the_time_strip(tmp_path, browser, board):
+    from PIL import Image
+
+    from coverplan.kinematics import preset, time_plan
+
+    plan = plan_k2(board.xy, np.random.default_rng(2).permutation(len(board)))
+    report = time_plan(plan, preset("laser"), policy="overlapped", geometry="contract")
+    out = tmp_path / "timed.html"
+    write_html(out, plan, board, report=report)
+    assert embedded(out.read_text())["times"]["makespan"] == pytest.approx(report.makespan, rel=1e-6)
+    page, problems = open_page(browser, out)
+    try:
+        png = page.locator("#gantt").screenshot()
+        a = np.asarray(Image.open(io.BytesIO(png)).convert("L"), dtype=float)
+        assert a.std() > 5.0, "the Gantt strip is blank"
+        assert "makespan" in page.inner_text("#time-info")
+        page.click("#fwd")
+        assert current_step(page) == 1
+        assert problems == []
+    finally:
+        page.close()

@@ -349,7 +349,8 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
     if html_out is not None:
         from .html import write_html
 
-        write_html(html_out, p, ps, passes=step_pass, tools=pass_tools if step_pass is not None else None)
+        write_html(html_out, p, ps, passes=step_pass, tools=pass_tools if step_pass is not None else None,
+                   report=report)
         written.append(html_out)
     if steps_csv is not None:
         from .io.outputs import write_steps_csv

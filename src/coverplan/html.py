@@ -56,7 +56,7 @@ def _default_title(plan: Plan, points) -> str:
     return f"{name}: {plan.n_points} points, K = {plan.machine.robots}, {plan.n_steps} steps"
 
 
-def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None, tools=None) -> dict:
+def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None, tools=None, report=None) -> dict:
     """The data the page embeds.
 
     Parameters
@@ -71,6 +71,9 @@ def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None,
         ``(T,)`` pass index per step, shown with the current step.
     tools : list of str, optional
         Tool name per pass.
+    report : TimeReport, optional
+        A schedule from :func:`coverplan.kinematics.time_plan`: the page then
+        shows a Gantt strip of each head's processing and the current time.
 
     Returns
     -------
@@ -117,12 +120,20 @@ def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None,
         d["passes"] = pa.astype(np.int64).tolist()
     if tools is not None:
         d["tools"] = [str(x) for x in tools]
+    if report is not None:
+        ds, de = np.asarray(report.dwell_start), np.asarray(report.dwell_end)
+        if ds.shape != (t_n, k) or de.shape != (t_n, k):
+            raise InputError(f"the schedule has {ds.shape[0]} steps, the plan {t_n}")
+        d["times"] = {"makespan": float(report.makespan),
+                      "start": np.round(np.asarray(report.start, dtype=float), 4).tolist(),
+                      "ds": np.round(np.where(busy, ds, -1.0), 4).ravel().tolist(),
+                      "de": np.round(np.where(busy, de, -1.0), 4).ravel().tolist()}
     return d
 
 
-def html_text(plan: Plan, points, *, title: str | None = None, passes=None, tools=None) -> str:
+def html_text(plan: Plan, points, *, title: str | None = None, passes=None, tools=None, report=None) -> str:
     """The page as a string (see :func:`write_html` for the parameters)."""
-    data = plan_view_data(plan, points, title=title, passes=passes, tools=tools)
+    data = plan_view_data(plan, points, title=title, passes=passes, tools=tools, report=report)
     js = json.dumps(data, separators=(",", ":"), allow_nan=False)
     # safe inside <script>: no "</script>", no "<!--"
     js = js.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
@@ -133,7 +144,8 @@ def html_text(plan: Plan, points, *, title: str | None = None, passes=None, tool
     return head.replace("__TITLE__", _html.escape(data["title"]), 1) + js + tail
 
 
-def write_html(path, plan: Plan, points, *, title: str | None = None, passes=None, tools=None) -> None:
+def write_html(path, plan: Plan, points, *, title: str | None = None, passes=None, tools=None,
+               report=None) -> None:
     """Write a self-contained HTML page that shows and plays the plan.
 
     The page needs no network access: script, style and data are all inside
@@ -156,10 +168,13 @@ def write_html(path, plan: Plan, points, *, title: str | None = None, passes=Non
         ``(T,)`` pass index per step, shown with the current step.
     tools : list of str, optional
         Tool name per pass.
+    report : TimeReport, optional
+        A schedule (:func:`coverplan.kinematics.time_plan`): adds a Gantt strip
+        of the heads' processing with a cursor at the current step.
 
     Raises
     ------
     InputError
         If the plan does not fit the points or the file cannot be written.
     """
-    atomic_write(path, html_text(plan, points, title=title, passes=passes, tools=tools))
+    atomic_write(path, html_text(plan, points, title=title, passes=passes, tools=tools, report=report))
