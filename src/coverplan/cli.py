@@ -211,6 +211,36 @@ def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight,
                          stop=stop, axis_weights=axis_weights)
 
 
+def _time_local_search(plan, ps, spec) -> None:
+    """``--objective time``: 2-opt on true move times within each pass, kept only if the makespan drops."""
+    from .evaluate import gain
+    from .kinematics import time_plan
+    from .order.timed import time_two_opt
+    from .plan import closed_travel
+
+    steps, pos = plan.steps.copy(), plan.positions.copy()
+    sp = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else np.zeros(plan.n_steps, np.int64)
+    moves = 0
+    for pid in np.unique(sp):
+        idx = np.flatnonzero(sp == pid)
+        s2, p2, info = time_two_opt(steps[idx], pos[idx], spec)
+        steps[idx], pos[idx] = s2, p2
+        moves += info["moves"]
+    if moves == 0:
+        return
+    before = time_plan(plan, spec, policy="synchronous", geometry=_geometry_for(plan), points=ps).makespan
+    old = (plan.steps, plan.positions, plan.metrics["travel"])
+    plan.steps, plan.positions = steps, pos
+    plan.metrics["travel"] = closed_travel(pos)
+    if time_plan(plan, spec, policy="synchronous", geometry=_geometry_for(plan), points=ps).makespan >= before:
+        plan.steps, plan.positions, plan.metrics["travel"] = old
+        return
+    plan.metrics["time_search_moves"] = int(moves)
+    if plan.metrics.get("single_robot_travel") is not None:
+        plan.metrics["gain"] = gain(plan.n_points, plan.n_steps, plan.metrics["travel"],
+                                    plan.metrics["single_robot_travel"], plan.metrics.get("weight", 0.5))
+
+
 def _geometry_for(plan) -> str:
     """The footprint model places K <= 2 plans exactly; K >= 3 plans are timed on the contract's terms."""
     return "strict" if plan.machine.robots <= 2 else "contract"
@@ -321,6 +351,8 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
         p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline, weight=weight,
                       quiet=quiet, input_meta=meta, passes=passes, stop=stop, axis_weights=weights)
         report = None
+        if objective == "time":
+            _time_local_search(p, ps, spec)
         if spec is not None:
             p.metrics["time"], report = _time_metrics(p, ps, spec)
             p.metrics["objective"] = objective

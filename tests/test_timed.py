@@ -1,0 +1,46 @@
+"""--objective time: 2-opt on true move times (issue 7 item 4)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+from conftest import assert_valid_plan
+
+import coverplan
+from coverplan import Machine, Plan
+from coverplan.kinematics import pair_move_time, preset
+from coverplan.order.timed import time_two_opt
+
+
+def _closed_time(pos, spec):
+    return float(pair_move_time(pos, np.roll(pos, -1, axis=0), spec).sum())
+
+
+def test_two_opt_on_move_times_never_slower_and_keeps_the_plan_valid():
+    rng = np.random.default_rng(5)
+    pts = np.column_stack([rng.uniform(0, 400, 600), rng.uniform(0, 300, 600)])
+    spec = preset("laser")
+    p = coverplan.plan(pts, Machine(2), polish=False)
+    order = rng.permutation(p.n_steps)  # a poor order: much to gain
+    steps, pos = p.steps[order], p.positions[order]
+    s2, p2, info = time_two_opt(steps, pos, spec)
+    assert info["moves"] > 0
+    assert _closed_time(p2, spec) < _closed_time(pos, spec)
+    assert sorted(map(tuple, s2.tolist())) == sorted(map(tuple, steps.tolist()))
+    assert_valid_plan(pts, Plan(Machine(2), 600, s2, p2))
+
+
+def test_objective_time_is_not_slower_than_travel(tmp_path, data_dir):
+    src = data_dir / "tsplib" / "pcb1173.tsp"
+    span = {}
+    for objective in ("travel", "time"):
+        out = tmp_path / f"{objective}.json"
+        r = subprocess.run([sys.executable, "-m", "coverplan.cli", "plan", str(src), "--fit", "450", "-o", str(out),
+                            "--machine", "laser", "--objective", objective, "-q"], capture_output=True, text=True,
+                           timeout=600)
+        assert r.returncode == 0, r.stderr
+        span[objective] = json.loads(out.read_text())["metrics"]["time"]["synchronous"]
+    assert span["time"] <= span["travel"]
