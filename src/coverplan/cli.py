@@ -212,17 +212,26 @@ def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight,
 
 
 def _time_local_search(plan, ps, spec) -> None:
-    """``--objective time``: 2-opt on true move times within each pass, kept only if the makespan drops."""
+    """``--objective time``: partner exchange on time (with uneven dwell), then 2-opt on true move times,
+    within each pass; kept only if the synchronous makespan drops."""
     from .evaluate import gain
-    from .kinematics import time_plan
+    from .kinematics import point_dwell, time_plan
+    from .order.repair import partner_exchange
     from .order.timed import time_two_opt
     from .plan import closed_travel
 
     steps, pos = plan.steps.copy(), plan.positions.copy()
     sp = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else np.zeros(plan.n_steps, np.int64)
+    dwell = point_dwell(spec, plan.n_points, dwell=ps.dwell, tool=ps.tool, tools=ps.tools)
+    uneven = dwell.size > 0 and float(np.ptp(dwell)) > 0
     moves = 0
     for pid in np.unique(sp):
         idx = np.flatnonzero(sp == pid)
+        if uneven and plan.machine.robots > 1:  # partners of similar dwell: a step lasts its longest dwell
+            s2, p2, info = partner_exchange(ps.xy, steps[idx], pos[idx], plan.machine,
+                                            axis_scale=(1.0 / spec.x.vmax, 1.0 / spec.y.vmax), dwell=dwell)
+            steps[idx], pos[idx] = s2, p2
+            moves += info["moves"]
         s2, p2, info = time_two_opt(steps[idx], pos[idx], spec)
         steps[idx], pos[idx] = s2, p2
         moves += info["moves"]

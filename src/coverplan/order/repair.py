@@ -83,8 +83,23 @@ def _assign(S, P, pts, r, i, a, j, b):
 
 
 @njit(cache=True)
-def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, max_sweeps):
-    """Apply improving head-wise swaps until none is left; returns (moves, gain)."""
+def _row_dwell(S, i, dwell):
+    """A step lasts as long as its longest dwell."""
+    m = 0.0
+    for z in range(S.shape[1]):
+        if S[i, z] >= 0 and dwell[S[i, z]] > m:
+            m = dwell[S[i, z]]
+    return m
+
+
+@njit(cache=True)
+def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, max_sweeps, dwell):
+    """Apply improving head-wise swaps until none is left; returns (moves, gain).
+
+    The cost of a swap is the change of the touched edges of the closed tour
+    over ``P`` plus the change of the two steps' longest ``dwell`` (all zero
+    when only travel counts).
+    """
     n, k = S.shape
     active = np.ones(n, dtype=np.bool_)
     moves = 0
@@ -123,9 +138,9 @@ def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, ma
                         row[r] = p
                         if not _row_ok(row, q, gap_q, window_q, mean_rule):
                             continue
-                        before = _local_cost(P, i, j, n)
+                        before = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
                         _assign(S, P, pts, r, i, cand, j, p)
-                        after = _local_cost(P, i, j, n)
+                        after = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
                         if after < before - 1e-9:
                             where[cand] = i
                             where[p] = j
@@ -146,7 +161,8 @@ def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, ma
 
 
 def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarray, machine: Machine, *,
-                     kc: int = 5000, neighbours: int = 10, max_sweeps: int = 50) -> tuple[np.ndarray, np.ndarray, dict]:
+                     kc: int = 5000, neighbours: int = 10, max_sweeps: int = 50, axis_scale=None,
+                     dwell=None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve a plan's travel by swapping one head's points between its steps.
 
     Parameters
@@ -162,6 +178,11 @@ def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarra
         window; it used 5000).
     neighbours
         Candidate points per reference point.
+    axis_scale, dwell
+        For a time objective: ``(1 / vmax_x, 1 / vmax_y)`` turns travel into
+        cruise seconds, and ``dwell`` (N,) seconds per point adds each step's
+        longest dwell to the cost, so partners of similar dwell are preferred.
+        Feasibility is always decided on the real coordinates.
 
     Returns
     -------
@@ -173,8 +194,12 @@ def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarra
     n, k = S.shape
     if k < 2 or n < 3:
         return S, P, {"moves": 0, "gain": 0.0}
-    pts = np.ascontiguousarray(points, dtype=np.float64)
-    q = quantise(pts)
+    real = np.ascontiguousarray(points, dtype=np.float64)
+    q = quantise(real)
+    scale = np.ones(2) if axis_scale is None else np.asarray(axis_scale, dtype=np.float64)
+    pts = np.ascontiguousarray(real * scale)
+    P = np.ascontiguousarray(P * np.tile(scale, k))
+    dw = np.zeros(real.shape[0]) if dwell is None else np.ascontiguousarray(dwell, dtype=np.float64)
     where = np.full(pts.shape[0], -1, dtype=np.int64)
     for r in range(k):
         sel = S[:, r] >= 0
@@ -184,5 +209,11 @@ def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarra
     nbr = np.ascontiguousarray(np.asarray(nbr, dtype=np.int64).reshape(pts.shape[0], m))
     full = (S >= 0).all(axis=1)
     moves, gain = _exchange(S, P, pts, q, where, nbr, full, machine.gap_q, machine.window_q,
-                            machine.y_rule == "mean", int(kc), int(max_sweeps))
+                            machine.y_rule == "mean", int(kc), int(max_sweeps), dw)
+    if axis_scale is not None:
+        P = np.ascontiguousarray(positions, dtype=np.float64).copy()  # only full steps swap: all heads at points
+        sel = full[:, None] & (S >= 0)
+        for r in range(k):
+            rows = np.flatnonzero(sel[:, r])
+            P[rows, 2 * r:2 * r + 2] = real[S[rows, r]]
     return S, P, {"moves": int(moves), "gain": float(gain)}
