@@ -211,11 +211,17 @@ def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight,
                          stop=stop, axis_weights=axis_weights)
 
 
+def _makespan(plan, ps, spec) -> float:
+    from .kinematics import time_plan
+
+    return time_plan(plan, spec, policy="synchronous", geometry=_geometry_for(plan), points=ps).makespan
+
+
 def _time_local_search(plan, ps, spec) -> None:
     """``--objective time``: partner exchange on time (with uneven dwell), then 2-opt on true move times,
     within each pass; kept only if the synchronous makespan drops."""
     from .evaluate import gain
-    from .kinematics import point_dwell, time_plan
+    from .kinematics import point_dwell
     from .order.repair import partner_exchange
     from .order.timed import time_two_opt
     from .plan import closed_travel
@@ -237,11 +243,11 @@ def _time_local_search(plan, ps, spec) -> None:
         moves += info["moves"]
     if moves == 0:
         return
-    before = time_plan(plan, spec, policy="synchronous", geometry=_geometry_for(plan), points=ps).makespan
+    before = _makespan(plan, ps, spec)
     old = (plan.steps, plan.positions, plan.metrics["travel"])
     plan.steps, plan.positions = steps, pos
     plan.metrics["travel"] = closed_travel(pos)
-    if time_plan(plan, spec, policy="synchronous", geometry=_geometry_for(plan), points=ps).makespan >= before:
+    if _makespan(plan, ps, spec) >= before:
         plan.steps, plan.positions, plan.metrics["travel"] = old
         return
     plan.metrics["time_search_moves"] = int(moves)
@@ -299,7 +305,8 @@ def _time_metrics(plan, ps, spec) -> dict:
 @click.option("--machine", "machine_arg", default=None, metavar="M.toml|laser|mechanical",
               help="Kinematics (axis speeds, accelerations, dwell): report makespans; needed by --objective time.")
 @click.option("--objective", type=click.Choice(["travel", "time"]), default="travel", show_default=True,
-              help="Order for travel (mm) or for time (axis-scaled metric of --machine).")
+              help="Order for travel (mm) or for time: the travel order and an axis-scaled one, each improved on "
+                   "true move times (and partners of similar dwell), the faster kept.")
 @click.option("--max-memory", type=float, default=None, metavar="MB",
               help="Refuse inputs whose estimated peak memory exceeds this (default: the memory available).")
 @click.option("--timings/--no-timings", default=True, show_default=True,
@@ -355,13 +362,34 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
                  "tools": tools_mode})
     _report_input(ps, quiet)
     read_s = time.perf_counter() - t0
-    weights = None if objective == "travel" else (1.0 / spec.x.vmax, 1.0 / spec.y.vmax)
     with _graceful_stop() as stop:
-        p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline, weight=weight,
-                      quiet=quiet, input_meta=meta, passes=passes, stop=stop, axis_weights=weights)
-        report = None
         if objective == "time":
-            _time_local_search(p, ps, spec)
+            # two orders, each improved on true move times; the faster wins, so never slower than `travel`
+            half = None if time_limit is None else time_limit / 2
+            cands = []
+            for weights in (None, (1.0 / spec.x.vmax, 1.0 / spec.y.vmax)):
+                c = _run_plan(ps, machine, split=split, seed=seed, time_limit=half, baseline=baseline and not cands,
+                              weight=weight, quiet=quiet, input_meta=meta, passes=passes, stop=stop,
+                              axis_weights=weights)
+                _time_local_search(c, ps, spec)
+                cands.append((_makespan(c, ps, spec), len(cands), c))
+            p = min(cands)[2]
+            p.metrics["time_order"] = "axis-scaled" if p is cands[1][2] else "travel"
+            if p is cands[1][2] and baseline:  # the baseline was planned with the first candidate
+                first = cands[0][2]
+                p.single_order = getattr(first, "single_order", None)
+                for key in ("single_robot_travel", "weight"):
+                    if key in first.metrics:
+                        p.metrics[key] = first.metrics[key]
+                if p.metrics.get("single_robot_travel") is not None:
+                    from .evaluate import gain
+
+                    p.metrics["gain"] = gain(p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"], weight)
+                p.timings["baseline"] = first.timings.get("baseline", 0.0)
+        else:
+            p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline,
+                          weight=weight, quiet=quiet, input_meta=meta, passes=passes, stop=stop)
+        report = None
         if spec is not None:
             p.metrics["time"], report = _time_metrics(p, ps, spec)
             p.metrics["objective"] = objective
