@@ -1,8 +1,8 @@
 """Fuzzed input files through the CLI (issue 8): a valid plan, or one clear error and exit 2.
 
 Mutations of real files from ../shared/data (CSV, TSPLIB, Excellon): truncations,
-byte flips, numbers replaced by NaN / inf / huge / garbage, lines dropped or
-doubled. Run in-process with click's CliRunner so that many examples stay cheap;
+byte flips, numbers replaced by NaN / inf / huge / negative / garbage, wrong units,
+lines (tool definitions, coordinates) dropped or doubled. Run in-process with click's CliRunner so that many examples stay cheap;
 a longer run: ``COVERPLAN_FUZZ_EXAMPLES=500 pytest tests/test_fuzz_cli.py``.
 """
 
@@ -34,7 +34,7 @@ def mutated(draw):
     kind = draw(st.sampled_from(sorted(BASES)))
     data = bytearray(BASES[kind].read_bytes())
     for _ in range(draw(st.integers(1, 3))):
-        op = draw(st.sampled_from(["truncate", "flip", "number", "drop", "double"]))
+        op = draw(st.sampled_from(["truncate", "flip", "number", "drop", "double", "units"]))
         if op == "truncate" and data:
             del data[draw(st.integers(0, len(data) - 1)):]
         elif op == "flip" and data:
@@ -45,8 +45,13 @@ def mutated(draw):
             nums = list(NUM.finditer(bytes(data)))
             if nums:
                 m = nums[draw(st.integers(0, len(nums) - 1))]
-                rep = draw(st.sampled_from([b"nan", b"inf", b"-inf", b"1e300", b"abc", b"", b"-0", b"1e9"]))
+                rep = draw(st.sampled_from([b"nan", b"inf", b"-inf", b"1e300", b"abc", b"", b"-0", b"1e9",
+                                            b"-1000", b"-3.5"]))
                 data[m.start():m.end()] = rep
+        elif op == "units":  # wrong units: metric <-> inch, in the header or the M71/M72 codes
+            swaps = [(b"METRIC", b"INCH"), (b"INCH", b"METRIC"), (b"M71", b"M72"), (b"M72", b"M71")]
+            a, b = swaps[draw(st.integers(0, len(swaps) - 1))]
+            data = bytearray(bytes(data).replace(a, b, 1))
         else:
             lines = bytes(data).split(b"\n")
             if lines:
