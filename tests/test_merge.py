@@ -46,3 +46,15 @@ def test_best_k4_split_never_worse_and_valid():
         _feasible(pts, b.tuples, m)
     p = coverplan.plan(pts[:800], Machine(4), split="best")
     assert_valid_plan(pts[:800], p)
+
+
+def test_k_heads_never_split_worse_than_two():
+    # a narrow strip: a third head never fits, so K = 4 must fall back to the best two-head split
+    rng = np.random.default_rng(4)
+    pts = np.column_stack([rng.uniform(0, 170, 400), rng.uniform(0, 100, 400)])
+    two = split(pts, Machine(2), "best")
+    for k in (3, 4):
+        s = split(pts, Machine(k), "best")
+        assert s.tuples.shape[0] <= two.tuples.shape[0]
+        _feasible(pts, s.tuples, Machine(k))
+        assert sorted(s.tuples[s.tuples >= 0].tolist()) == list(range(400))

@@ -102,6 +102,15 @@ def split(points, machine: Machine, method: str = "best", *, seed: int = 0,
             from .merge import merge_partials
 
             s = merge_partials(pts, ktuple_best(pts, machine), machine)
+            # K heads can always work as two (the others parked to the right): never do worse than
+            # the best two-head split, embedded in slots 0 and 1
+            two = split(pts, Machine(2, machine.delta, machine.s_min, machine.y_rule), "best", seed=seed,
+                        time_limit=None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0)))
+            if two.tuples.shape[0] < s.tuples.shape[0]:
+                emb = np.full((two.tuples.shape[0], K), -1, dtype=np.int64)
+                emb[:, :2] = two.tuples
+                s = Split(emb, "two-head", None, None,
+                          {"from": two.method, "ktuple_tuples": int(s.tuples.shape[0])})
         s.info = dict(s.info, seconds=time.perf_counter() - t0)
         return s
     # K == 2
