@@ -170,3 +170,13 @@ def test_passes_are_planned_one_after_another():
     assert p.split["passes"] == 3
     merged = _check(pts, Machine(2))
     assert merged.n_steps <= p.n_steps  # one set can only pair more
+
+
+def test_no_pairs_travels_like_one_head():
+    # one column of points: no pair is possible, the idle head rides along at a fixed offset
+    rng = np.random.default_rng(10)
+    pts = np.column_stack([rng.uniform(0, 60, 300), rng.uniform(0, 300, 300)])
+    p = _check(pts, Machine(2), baseline=True)
+    assert p.n_steps == 300
+    assert p.travel <= 1.02 * p.metrics["single_robot_travel"]
+    assert p.metrics["gain"] >= 0.99

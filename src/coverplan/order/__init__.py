@@ -80,6 +80,17 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
     if strategy == "auto":
         strategy = "insert" if full.size >= max(1, partial.size) else "tsp"
     info["strategy"] = strategy
+    if strategy == "tsp" and k > 1:
+        # mostly lone points: put them all on one head, so the idle heads ride along at a fixed offset and a
+        # step-to-step move is just the busy head's (a singleton may still change head when re-placed below)
+        lone = np.flatnonzero(busy.sum(axis=1) == 1)
+        if lone.size:
+            slot = int(np.bincount(np.argmax(busy[lone], axis=1), minlength=k).argmax())
+            pid = tuples[lone].max(axis=1)
+            tuples[lone] = -1
+            tuples[lone, slot] = pid
+            busy = tuples >= 0
+            pos = tuple_positions(points, tuples, gap, window)
 
     w = None if axis_weights is None else np.tile(np.asarray(axis_weights, dtype=np.float64), k)
 
