@@ -180,3 +180,13 @@ def test_no_pairs_travels_like_one_head():
     assert p.n_steps == 300
     assert p.travel <= 1.02 * p.metrics["single_robot_travel"]
     assert p.metrics["gain"] >= 0.99
+
+
+def test_head_tours_follow_the_steps():
+    rng = np.random.default_rng(12)
+    pts = rng.uniform(0, 300, (200, 2))
+    p = coverplan.plan(pts, Machine(3), split="greedy")
+    tours = p.head_tours()
+    assert len(tours) == 3 and sorted(np.concatenate(tours).tolist()) == list(range(200))
+    for r, tour in enumerate(tours):
+        assert tour.tolist() == [s[r] for s in p.steps.tolist() if s[r] >= 0]

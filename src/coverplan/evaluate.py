@@ -26,13 +26,6 @@ def single_robot_order(points: np.ndarray, *, seed: int = 0, time_limit: float |
                  progress=progress, should_stop=stop).order.astype(np.int64)
 
 
-def single_robot_travel(points: np.ndarray, *, seed: int = 0, time_limit: float | None = None,
-                        progress=None) -> float:
-    """Closed tour length of one head over all points."""
-    order = single_robot_order(points, seed=seed, time_limit=time_limit, progress=progress)
-    return float(np.abs(points[order] - np.roll(points[order], -1, axis=0)).max(axis=1).sum()) if order.size > 1 else 0.0
-
-
 def _ratio(a: float, b: float) -> float:
     if b == 0:
         return 1.0 if a == 0 else math.inf
