@@ -193,8 +193,11 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         oinfos.append(oinfo)
         if baseline and not (stop is not None and stop()):
             t = time.perf_counter()
-            single_orders.append(idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac),
-                                                         progress=sub("baseline"), stop=stop)])
+            o = idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac), progress=sub("baseline"),
+                                       stop=stop)]
+            if single_orders:  # chained like the K-head passes: start nearest the last point
+                o = np.roll(o, -int(np.argmin(np.abs(pts[o] - pts[single_orders[-1][-1]]).max(axis=1))))
+            single_orders.append(o)
             timings["baseline"] += time.perf_counter() - t
     stage("split", 1.0)
     stage("order", 1.0)
