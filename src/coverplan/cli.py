@@ -159,6 +159,15 @@ def _report_input(ps, quiet: bool) -> None:
             click.echo(f"coverplan: {ps.source}: {w}", err=True)
 
 
+def _panelise(ps, panel: str, pitch: str | None, gap: str | None):
+    """Step and repeat ``ps`` into the panel ``NXxNY`` of the options (or of a plan's ``input``)."""
+    from .io.panel import panelise, parse_pair, parse_panel
+
+    nx, ny = parse_panel(panel)
+    return panelise(ps, nx, ny, pitch=parse_pair(pitch, name="pitch") if pitch else None,
+                    gap=parse_pair(gap, name="gap", allow_single=True) if gap else None)
+
+
 def _tool_passes(ps, mode: str):
     """Pass of each point: one pass per drill tool, smallest diameter first (unknown last)."""
     tools = ps.tools or []
@@ -344,11 +353,7 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
     ps = read_points(input_path, fmt=fmt, scale=scale, fit=fit, units=units, number_format=number_format,
                      zeros=zeros)
     if panel:
-        from .io.panel import panelise, parse_pair, parse_panel
-
-        nx, ny = parse_panel(panel)
-        ps = panelise(ps, nx, ny, pitch=parse_pair(pitch, name="pitch") if pitch else None,
-                      gap=parse_pair(gap, name="gap", allow_single=True) if gap else None)
+        ps = _panelise(ps, panel, pitch, gap)
     passes, pass_tools = _tool_passes(ps, tools_mode)
     from .pipeline import check_memory
 
@@ -448,12 +453,11 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
     The input is read as the plan says it was read (its recorded --scale /
     --fit) unless given here.
     """
-    import json
-
     from .io import read_points
-    from .plan import Plan, check_plan
+    from .plan import Plan, check_plan, read_plan_json
 
-    p = Plan.from_json(plan_path)
+    raw = read_plan_json(plan_path)  # checked as written, not as re-read into a Plan
+    p = Plan.from_dict(raw)
     inp = p.input or {}
     if scale is None and fit is None:
         scale, fit = inp.get("scale"), inp.get("fit")
@@ -461,12 +465,8 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
                      units=units or inp.get("units"), number_format=number_format or inp.get("number_format"),
                      zeros=zeros or inp.get("zeros"))
     if inp.get("panel"):  # the plan was made for a stepped panel of this board
-        from .io.panel import panelise, parse_pair, parse_panel
-
-        nx, ny = parse_panel(inp["panel"])
-        ps = panelise(ps, nx, ny, pitch=parse_pair(inp["pitch"], name="pitch") if inp.get("pitch") else None,
-                      gap=parse_pair(inp["gap"], name="gap", allow_single=True) if inp.get("gap") else None)
-    problems = check_plan(ps.xy, json.loads(Path(plan_path).read_text()))
+        ps = _panelise(ps, inp["panel"], inp.get("pitch"), inp.get("gap"))
+    problems = check_plan(ps.xy, raw)
     motion = ""
     if machine_arg is not None and not problems:
         from .kinematics import check_motion, resolve_machine_spec

@@ -332,7 +332,7 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
     ValueError
         More than ``MAX_POINTS`` points, or none.
     """
-    from .pipeline import as_points
+    from .machine import as_points
 
     machine = machine or Machine()
     pts = as_points(points)

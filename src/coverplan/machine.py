@@ -115,6 +115,28 @@ class Machine:
         return bool(_feasible_q(q, busy, self.gap_q, self.window_q, self.y_rule == "mean"))
 
 
+def as_points(points) -> np.ndarray:
+    """Validate loose input once: (N, 2) finite float64 within ``MAX_COORD`` (C-contiguous).
+
+    The one door every public function taking points goes through; raises
+    :class:`InputError` with a message for the user.
+    """
+    try:
+        pts = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"points must be numbers: {e}") from None
+    if pts.size == 0:
+        pts = pts.reshape(0, 2)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise InputError(f"points must be an (N, 2) array of x, y, got shape {pts.shape}")
+    if not np.isfinite(pts).all():
+        bad = int(np.argmax(~np.isfinite(pts).all(axis=1)))
+        raise InputError(f"point {bad} has a NaN or infinite coordinate")
+    if pts.size and np.abs(pts).max() > MAX_COORD:
+        raise InputError(f"coordinates beyond ±{MAX_COORD:g} mm are not supported")
+    return np.ascontiguousarray(pts)
+
+
 def quantise(points: np.ndarray) -> np.ndarray:
     """Coordinates in mm to int64 multiples of ``1/SCALE`` mm (round half to even)."""
     return np.rint(np.asarray(points, dtype=np.float64) * SCALE).astype(np.int64)

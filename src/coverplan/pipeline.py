@@ -14,29 +14,10 @@ import time
 import numpy as np
 
 from .evaluate import gain, single_robot_order
-from .machine import MAX_COORD, InputError, Machine
+from .machine import InputError, Machine, as_points
 from .order import STRATEGIES, order_tuples
 from .plan import Plan, check_plan, closed_travel
 from .split import split as split_points
-
-
-def as_points(points) -> np.ndarray:
-    """Validate loose input once: (N, 2) finite float64 within ``MAX_COORD``."""
-    try:
-        pts = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise InputError(f"points must be numbers: {e}") from None
-    if pts.size == 0:
-        pts = pts.reshape(0, 2)
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise InputError(f"points must be an (N, 2) array of x, y, got shape {pts.shape}")
-    if not np.isfinite(pts).all():
-        bad = int(np.argmax(~np.isfinite(pts).all(axis=1)))
-        raise InputError(f"point {bad} has a NaN or infinite coordinate")
-    if pts.size and np.abs(pts).max() > MAX_COORD:
-        raise InputError(f"coordinates beyond ±{MAX_COORD:g} mm are not supported")
-    return np.ascontiguousarray(pts)
-
 
 # Peak memory model, calibrated on benchmarks/bench_scale.py runs (see RESULTS.md): a fixed part
 # (interpreter, numpy, numba and the compiled kernels) and bytes per point, growing with K

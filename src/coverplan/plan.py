@@ -132,20 +132,25 @@ class Plan:
 
     @classmethod
     def from_json(cls, path) -> Plan:
-        path = Path(path)
-        try:
-            d = json.loads(path.read_text())
-        except OSError as e:
-            raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
-        except (UnicodeDecodeError, json.JSONDecodeError) as e:
-            raise InputError(f"{path}: not a JSON plan: {e}") from None
-        if not isinstance(d, dict):
-            raise InputError(f"{path}: not a JSON plan object")
-        return cls.from_dict(d)
+        return cls.from_dict(read_plan_json(path))
 
     def verify(self, points: np.ndarray) -> list[str]:
         """The problems of this plan against ``points`` (empty list = valid)."""
         return check_plan(points, self.to_dict())
+
+
+def read_plan_json(path) -> dict:
+    """The plan file as a dict, exactly as written (a clear InputError when it is not JSON)."""
+    path = Path(path)
+    try:
+        d = json.loads(path.read_text())
+    except OSError as e:
+        raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise InputError(f"{path}: not a JSON plan: {e}") from None
+    if not isinstance(d, dict):
+        raise InputError(f"{path}: not a JSON plan object")
+    return d
 
 
 def _plain(v):

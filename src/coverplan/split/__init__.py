@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
-from coverplan.machine import InputError, Machine
+from coverplan.machine import InputError, Machine, as_points
 from coverplan.split._types import Split
-from coverplan.split.greedy import as_points, band_greedy, best_greedy, point_greedy
+from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
 from coverplan.split.ktuple import ktuple_best, ktuple_greedy
 
 __all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy",

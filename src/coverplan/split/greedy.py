@@ -58,46 +58,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from coverplan.machine import MAX_COORD, SCALE, InputError, Machine, quantise
+from coverplan.machine import SCALE, InputError, Machine, as_points, quantise
 from coverplan.split._types import Split
 
-__all__ = ["band_greedy", "point_greedy", "best_greedy", "as_points"]
+__all__ = ["band_greedy", "point_greedy", "best_greedy"]
 
 _BIG = np.iinfo(np.int64).max
-
-
-def as_points(points) -> np.ndarray:
-    """Check and convert input points.
-
-    Parameters
-    ----------
-    points
-        Array-like of shape (N, 2), coordinates in mm.
-
-    Returns
-    -------
-    numpy.ndarray
-        (N, 2) float64 (a copy only when needed).
-
-    Raises
-    ------
-    InputError
-        When the shape is not (N, 2), a value is not finite or
-        ``|coordinate| > MAX_COORD``.
-    """
-    try:
-        a = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise InputError(f"points must be numbers: {e}") from None
-    if a.ndim == 1 and a.size == 0:
-        a = a.reshape(0, 2)
-    if a.ndim != 2 or a.shape[1] != 2:
-        raise InputError(f"points must have shape (N, 2), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError("points must be finite (no NaN or inf)")
-    if a.size and np.abs(a).max() > MAX_COORD:
-        raise InputError(f"coordinates must be within +-{MAX_COORD:g} mm")
-    return a
 
 
 def _check_k2(machine: Machine, name: str) -> None:

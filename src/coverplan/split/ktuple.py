@@ -45,9 +45,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from coverplan.machine import SCALE, InputError, Machine, quantise
+from coverplan.machine import SCALE, InputError, Machine, as_points, quantise
 from coverplan.split._types import Split
-from coverplan.split.greedy import _band_of, as_points
+from coverplan.split.greedy import _band_of
 
 __all__ = ["ktuple_greedy", "ktuple_best"]
 

@@ -59,7 +59,7 @@ import time
 
 import numpy as np
 
-from coverplan.machine import MAX_COORD, InputError, Machine, quantise
+from coverplan.machine import InputError, Machine, as_points, quantise
 from coverplan.split import _matching_kernels as _k
 from coverplan.split._types import Split
 
@@ -84,19 +84,6 @@ _CHUNK = 4096
 # ----------------------------------------------------------------------------
 # inputs and geometry
 # ----------------------------------------------------------------------------
-def _as_points(points) -> np.ndarray:
-    p = np.asarray(points, dtype=np.float64)
-    if p.size == 0:
-        return p.reshape(0, 2)
-    if p.ndim != 2 or p.shape[1] != 2:
-        raise InputError(f"points must be an (N, 2) array, got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise InputError("points must be finite")
-    if np.any(np.abs(p) > MAX_COORD):
-        raise InputError(f"coordinates must be within +-{MAX_COORD:g} mm")
-    return p
-
-
 def _check_machine(machine: Machine) -> None:
     if not isinstance(machine, Machine):
         raise InputError("machine must be a coverplan.machine.Machine")
@@ -198,7 +185,7 @@ def tutte_berge_bound(points, machine: Machine, U) -> int:
         pairs; for the right U it equals the optimum.
     """
     _check_machine(machine)
-    p = _as_points(points)
+    p = as_points(points)
     geo = _Geometry(p, machine)
     ex = np.zeros(geo.n, np.bool_)
     U = np.asarray(U, dtype=np.int64).reshape(-1)
@@ -411,7 +398,7 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + float(time_limit)
     _check_machine(machine)
-    p = _as_points(points)
+    p = as_points(points)
     geo = _Geometry(p, machine)
     n = geo.n
 
