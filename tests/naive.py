@@ -112,13 +112,21 @@ def compatibility_graph(points, delta: float, s_min: float):
     return G
 
 
+def separation(d: int, delta: float, s_min: float, spacing: str = "gantry") -> float:
+    """Least x distance of two heads d slots apart: the gantry rule, or the paper's Eq. 6 chained."""
+    if spacing == "gantry":
+        return d * s_min - 2 * delta
+    g = s_min - 2 * delta
+    return d * g if g >= 0 else g
+
+
 def valid_split(tuples, points, robots: int, delta: float, s_min: float,
-                y_rule: str = "range", tol: float = 1e-6) -> str | None:
+                y_rule: str = "range", tol: float = 1e-6, spacing: str = "gantry") -> str | None:
     """Independent validity check on the float coordinates.
 
     Returns None when valid, else a message.  Checks: shape, every point
     exactly once, no empty tuple, and per tuple: busy heads at slots a < b have
-    ``x_b - x_a >= (b - a) * (s_min - 2*delta)`` (room for idle heads between),
+    ``x_b - x_a >= separation(b - a)`` for every pair (room for idle heads between),
     y range <= 2*delta (or Eq. 6 with ``y_rule="mean"``).
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -133,14 +141,14 @@ def valid_split(tuples, points, robots: int, delta: float, s_min: float,
         return "entries below -1"
     if flat.size != n or (n and not np.array_equal(np.sort(flat), np.arange(n))):
         return "points not used exactly once"
-    gap = s_min - 2 * delta
     for row in t:
         slots = [r for r in range(robots) if row[r] >= 0]
         if not slots:
             return "empty tuple"
-        for a, b in zip(slots, slots[1:], strict=False):
-            if pts[row[b], 0] - pts[row[a], 0] < (b - a) * gap - tol:
-                return f"x rule broken in {row.tolist()}"
+        for i, a in enumerate(slots):
+            for b in slots[i + 1:]:
+                if pts[row[b], 0] - pts[row[a], 0] < separation(b - a, delta, s_min, spacing) - tol:
+                    return f"x rule broken in {row.tolist()}"
         ys = [pts[row[r], 1] for r in slots]
         if max(ys) - min(ys) > 2 * delta + tol:
             return f"y range broken in {row.tolist()}"
@@ -152,7 +160,7 @@ def valid_split(tuples, points, robots: int, delta: float, s_min: float,
 
 
 def ktuple(points, robots: int, delta: float, s_min: float, y_rule: str = "range",
-           offset: float = 0.0, zones: str = "quantile", correction: str = "s_min"):
+           offset: float = 0.0, zones: str = "quantile", correction: str = "s_min", spacing: str = "gantry"):
     """Section VI-A greedy, transcribed directly: list of K-lists (-1 = idle)."""
     q = quantise(np.asarray(points, dtype=float).reshape(-1, 2))
     n = len(q)
@@ -176,9 +184,10 @@ def ktuple(points, robots: int, delta: float, s_min: float, y_rule: str = "range
     def ok(tup, i, k):
         busy = [(r, tup[r]) for r in range(K) if tup[r] >= 0] + [(k, i)]
         busy.sort()
-        for (a, pa), (b, pb) in zip(busy, busy[1:], strict=False):
-            if int(q[pb, 0]) - int(q[pa, 0]) < (b - a) * gap:
-                return False
+        for ia, (a, pa) in enumerate(busy):
+            for b, pb in busy[ia + 1:]:
+                if int(q[pb, 0]) - int(q[pa, 0]) < int(round(separation(b - a, delta, s_min, spacing) * SCALE)):
+                    return False
         ys = [int(q[p, 1]) for _, p in busy]
         if max(ys) - min(ys) > W:
             return False

@@ -24,10 +24,10 @@ def spec(**kw) -> km.MachineSpec:
     return km.MachineSpec(**base)
 
 
-def make_plan(k: int, steps, positions, n=None, delta=8.0, s_min=96.0) -> Plan:
+def make_plan(k: int, steps, positions, n=None, delta=8.0, s_min=96.0, spacing="gantry") -> Plan:
     steps = np.asarray(steps, dtype=np.int64).reshape(-1, k)
     n = int(steps.max()) + 1 if n is None else n
-    return Plan(Machine(k, delta, s_min), n, steps, positions)
+    return Plan(Machine(k, delta, s_min, spacing=spacing), n, steps, positions)
 
 
 # ---------------------------------------------------------------------------
@@ -332,14 +332,37 @@ def test_overlapped_is_faster_on_unequal_dwell():
     assert summ["gain_overlapped"] >= summ["gain_synchronous"] > 1.0
 
 
-def test_k3_contract_valid_but_physically_infeasible():
-    # pairwise gaps 82.8 and 86.5 >= 80, but the middle head cannot use its slack both ways
-    plan = make_plan(3, [[0, 1, 2]], [[77.48, 0, 160.27, 0, 246.74, 0]])
-    assert plan.verify(np.array([[77.48, 0], [160.27, 0], [246.74, 0]])) == []
+def test_k3_paper_valid_but_no_gantry_can_carry_it():
+    # pairwise gaps 82.8 and 86.5 >= 80 (Eq. 6), but the middle head cannot use its slack both ways:
+    # the gantry rule needs x_2 - x_0 >= 2*96 - 16 = 176, and 169.26 is short
+    pts = np.array([[77.48, 0], [160.27, 0], [246.74, 0]])
+    pos = [[77.48, 0, 160.27, 0, 246.74, 0]]
+    paper = make_plan(3, [[0, 1, 2]], pos, spacing="paper")
+    assert paper.verify(pts) == []
+    gantry = make_plan(3, [[0, 1, 2]], pos)
+    problems = gantry.verify(pts)
+    assert len(problems) == 1 and "heads 0,2" in problems[0] and "gantry" in problems[0]
     with pytest.raises(InputError, match="heads 0 and 2 cannot keep s_min"):
-        km.time_plan(plan, spec())
-    assert "cannot keep s_min" in km.check_motion(plan, spec())[0]
-    assert km.time_plan(plan, spec(), geometry="contract").makespan == pytest.approx(0.002)
+        km.time_plan(gantry, spec())
+    assert "cannot keep s_min" in km.check_motion(gantry, spec())[0]
+    with pytest.raises(InputError, match="heads 0 and 2 cannot keep s_min"):
+        km.time_plan(paper, spec(), geometry="gantry")
+    # a paper plan is timed on the paper's terms: centres at the positions, s_min - 2*delta apart
+    assert km.time_plan(paper, spec()).makespan == pytest.approx(0.002)
+    assert km.check_motion(paper, spec()) == []
+
+
+@pytest.mark.parametrize("k", [3, 4, 6])
+def test_gantry_plans_are_proved_in_continuous_time(k):
+    import coverplan
+
+    rng = np.random.default_rng(k)
+    pts = rng.uniform(0, [k * 110.0, 40.0], (60, 2))
+    plan = coverplan.plan(pts, Machine(k, 8.0, 96.0))
+    assert plan.verify(pts) == []
+    assert (plan.steps >= 0).sum(axis=1).max() >= 3  # steps with three or more heads at work
+    for policy in ("synchronous", "overlapped"):
+        assert km.check_motion(plan, spec(), policy=policy, points=pts) == []
 
 
 def test_machine_geometry_mismatch_is_reported():

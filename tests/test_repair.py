@@ -39,7 +39,7 @@ def test_exchange_never_breaks_a_constraint_nor_lengthens(seed, k, n):
     sp = coverplan.split.split(pts, m, "greedy")
     order = np.random.default_rng(seed + 1).permutation(sp.tuples.shape[0])  # a poor order: much to repair
     steps = sp.tuples[order]
-    pos = tuple_positions(pts, steps, m.gap, m.window)
+    pos = tuple_positions(pts, steps, m.sep, m.window)
     before = closed_travel(pos)
     s2, p2, info = partner_exchange(pts, steps, pos, m)
     assert closed_travel(p2) <= before + 1e-9
@@ -62,8 +62,8 @@ def test_insertion_keeps_every_tuple_once_and_valid(seed, k):
     partial = np.flatnonzero(~busy.all(axis=1))
     if full.size == 0:
         return
-    pos = tuple_positions(pts, tuples, m.gap, m.window)
-    seq = cheapest_insertion(pos, busy, full, partial, m.gap, m.window)
+    pos = tuple_positions(pts, tuples, m.sep, m.window)
+    seq = cheapest_insertion(pos, busy, full, partial, m.sep, m.window)
     assert sorted(seq.tolist()) == list(range(tuples.shape[0]))
     from coverplan.order.idle import sync_tuples
 
@@ -83,8 +83,8 @@ def test_a_lone_point_goes_to_the_head_that_costs_least():
     # handed to the insertion on head 1, it is moved to head 0
     tuples = np.array([[i, i + 5] for i in range(5)] + [[-1, 10]])
     busy = tuples >= 0
-    pos = tuple_positions(pts, tuples, m.gap, m.window)
-    seq = cheapest_insertion(pos, busy, np.arange(5), np.array([5]), m.gap, m.window)
+    pos = tuple_positions(pts, tuples, m.sep, m.window)
+    seq = cheapest_insertion(pos, busy, np.arange(5), np.array([5]), m.sep, m.window)
     from coverplan.order.idle import sync_tuples
 
     sync_tuples(tuples, busy)

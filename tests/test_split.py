@@ -29,7 +29,7 @@ def as_sets(tuples):
 
 
 def check(split, pts, m: Machine):
-    msg = naive.valid_split(split.tuples, pts, m.robots, m.delta, m.s_min, m.y_rule)
+    msg = naive.valid_split(split.tuples, pts, m.robots, m.delta, m.s_min, m.y_rule, spacing=m.spacing)
     assert msg is None, msg
 
 
@@ -67,7 +67,7 @@ machines2 = st.sampled_from([Machine(2, 8.0, 96.0), Machine(2, 8.0, 10.0),
 
 
 def scaled(m: Machine, scale: float) -> Machine:
-    return Machine(m.robots, m.delta * scale, m.s_min * scale, m.y_rule)
+    return Machine(m.robots, m.delta * scale, m.s_min * scale, m.y_rule, m.spacing)
 
 
 # --- Algorithm 1 -----------------------------------------------------------
@@ -158,7 +158,8 @@ from coverplan.split import split  # noqa: E402
 from coverplan.split.ktuple import ktuple_best, ktuple_greedy  # noqa: E402
 
 machinesK = st.builds(Machine, st.sampled_from([2, 3, 4, 5]), st.sampled_from([8.0, 2.5]),
-                      st.sampled_from([96.0, 30.0, 10.0]), st.sampled_from(["range", "mean"]))
+                      st.sampled_from([96.0, 30.0, 10.0]), st.sampled_from(["range", "mean"]),
+                      st.sampled_from(["gantry", "gantry", "paper"]))
 
 
 @SETTINGS
@@ -173,7 +174,7 @@ def test_ktuple_valid_and_equals_transcription(ps, m, offset, variant, mirror):
     s = ktuple_greedy(pts, m, offset=offset, zones=zones, correction=corr, mirror=mirror)
     check(s, pts, m)
     src = pts * [-1.0, 1.0] if mirror else pts
-    want = naive.ktuple(src, m.robots, m.delta, m.s_min, m.y_rule, offset, zones, corr)
+    want = naive.ktuple(src, m.robots, m.delta, m.s_min, m.y_rule, offset, zones, corr, spacing=m.spacing)
     if mirror:
         want = [w[::-1] for w in want]
     assert sorted(map(tuple, s.tuples.tolist())) == sorted(map(tuple, want))

@@ -101,7 +101,28 @@ def _machine_options(f):
     f = click.option("--s-min", "s_min", type=float, default=96.0, show_default=True, help="Least head spacing s_min, mm (>= 0).")(f)
     f = click.option("--y-rule", type=click.Choice(["range", "mean"]), default="range", show_default=True,
                      help="Tuple y rule: the contract's range <= 2Δ, or the paper's Eq. 6 mean rule (stricter).")(f)
+    f = _spacing_option(f)
     return f
+
+
+def _spacing_option(f, default="gantry"):
+    return click.option("--spacing", type=click.Choice(["gantry", "paper"]), default=default,
+                        show_default=default is not None,
+                        help="x rule: gantry (heads a < b keep (b-a)*s_min - 2Δ, what a gantry can carry) or "
+                             "paper (Eq. 6: every pair keeps s_min - 2Δ; K >= 3 plans a gantry may not execute)."
+                             + ("" if default else " Default: the plan's own."))(f)
+
+
+def _report_crowding(machine, xy, quiet: bool) -> None:
+    """One stderr line when the board is too narrow for every head to work at once."""
+    if machine.robots < 2 or xy.shape[0] == 0:
+        return
+    width = float(np.ptp(xy[:, 0]))
+    fit = machine.max_busy(width)
+    if fit < machine.robots:
+        click.echo(f"coverplan: at most {fit} of the {machine.robots} heads can work at once on this "
+                   f"{width:.6g} mm wide input under the {machine.spacing} spacing rule; the others park "
+                   f"outside it", err=True)
 
 
 def _check_target(path: Path | None, force: bool, what: str) -> None:
@@ -223,7 +244,7 @@ def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight,
 def _makespan(plan, ps, spec) -> float:
     from .kinematics import time_plan
 
-    return time_plan(plan, spec, policy="synchronous", geometry=_geometry_for(plan), points=ps).makespan
+    return time_plan(plan, spec, policy="synchronous", points=ps).makespan
 
 
 def _time_local_search(plan, ps, spec) -> None:
@@ -265,11 +286,6 @@ def _time_local_search(plan, ps, spec) -> None:
                                     plan.metrics["single_robot_travel"], plan.metrics.get("weight", 0.5))
 
 
-def _geometry_for(plan) -> str:
-    """The footprint model places K <= 2 plans exactly; K >= 3 plans are timed on the contract's terms."""
-    return "strict" if plan.machine.robots <= 2 else "contract"
-
-
 def _time_metrics(plan, ps, spec) -> dict:
     """Makespans (synchronous, overlapped), single-head makespan and time gain on ``spec``.
 
@@ -283,9 +299,9 @@ def _time_metrics(plan, ps, spec) -> dict:
     if order is not None:
         single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=plan.n_points,
                       steps=order[:, None], positions=ps.xy[order])
-    d = time_summary(plan, spec, single_plan=single, geometry=_geometry_for(plan), points=ps)
-    d["geometry"] = _geometry_for(plan)
-    return d, time_plan(plan, spec, policy="overlapped", geometry=_geometry_for(plan), points=ps)
+    d = time_summary(plan, spec, single_plan=single, points=ps)
+    d["geometry"] = plan.machine.spacing
+    return d, time_plan(plan, spec, policy="overlapped", points=ps)
 
 
 @main.command("plan")
@@ -322,13 +338,13 @@ def _time_metrics(plan, ps, spec) -> dict:
               help="Record seconds per stage in the plan (without them, the same seed gives a byte-identical file).")
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
-def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, units, number_format, zeros, split,
+def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, fit, fmt, units, number_format, zeros, split,
              baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, tools_mode, panel, pitch,
              gap, machine_arg, objective, max_memory, timings, force, quiet):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
 
-    machine = Machine(robots, delta, s_min, y_rule)
+    machine = Machine(robots, delta, s_min, y_rule, spacing)
     spec = None
     if machine_arg is not None:
         from .kinematics import resolve_machine_spec
@@ -366,6 +382,7 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
                  "number_format": number_format, "zeros": zeros, "panel": panel, "pitch": pitch, "gap": gap,
                  "tools": tools_mode})
     _report_input(ps, quiet)
+    _report_crowding(machine, ps.xy, quiet)
     read_s = time.perf_counter() - t0
     with _graceful_stop() as stop:
         if objective == "time":
@@ -441,13 +458,18 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
         click.echo("wrote " + ", ".join(map(str, written)), err=True)
 
 
+def _spacing_option_verify(f):
+    return _spacing_option(f, default=None)
+
+
 @main.command("verify")
 @click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
 @click.argument("plan_path", metavar="PLAN.json", type=click.Path(path_type=Path))
 @_read_options
 @click.option("--machine", "machine_arg", default=None, metavar="M.toml|laser|mechanical",
               help="Also simulate the motion in continuous time on this machine (both policies).")
-def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg):
+@_spacing_option_verify
+def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg, spacing):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
 
     The input is read as the plan says it was read (its recorded --scale /
@@ -457,6 +479,8 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
     from .plan import Plan, check_plan, read_plan_json
 
     raw = read_plan_json(plan_path)  # checked as written, not as re-read into a Plan
+    if spacing is not None and isinstance(raw.get("machine"), dict):
+        raw = dict(raw, machine=dict(raw["machine"], spacing=spacing))
     p = Plan.from_dict(raw)
     inp = p.input or {}
     if scale is None and fit is None:
@@ -474,24 +498,25 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
         spec = resolve_machine_spec(machine_arg)
         for policy in ("synchronous", "overlapped"):
             problems += [f"{policy}: {m}" for m in check_motion(
-                p, spec, policy=policy, points=ps.xy, dwell=ps.dwell, tool=ps.tool, tools=ps.tools,
-                geometry=_geometry_for(p))]  # check_motion takes the coordinates, time_plan's keywords
-        motion = f" motion=ok({spec.name or machine_arg}, {_geometry_for(p)})"
+                p, spec, policy=policy, points=ps.xy, dwell=ps.dwell, tool=ps.tool, tools=ps.tools)]
+        motion = f" motion=ok({spec.name or machine_arg}, {p.machine.spacing})"
     if problems:
         for msg in problems[:20]:
             click.echo(f"FAIL: {msg}")
         sys.exit(1)
-    click.echo(f"ok robots={p.machine.robots} points={p.n_points} steps={p.n_steps} travel={p.travel:.6f}{motion}")
+    click.echo(f"ok robots={p.machine.robots} points={p.n_points} steps={p.n_steps} travel={p.travel:.6f} "
+               f"spacing={p.machine.spacing}{motion}")
 
 
 @main.command("demo")
 @click.option("--out", type=click.Path(path_type=Path), default=Path("coverplan-demo"), show_default=True,
               help="Folder for points.csv, plan.json and plan.png.")
 @click.option("--robots", "-k", type=int, default=2, show_default=True)
+@_spacing_option
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--time-limit", type=float, default=None, help="Seconds for the whole run.")
 @click.option("--quiet", "-q", is_flag=True)
-def demo_cmd(out, robots, seed, time_limit, quiet):
+def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
     """Plan TSPLIB pcb3038 (a real drilled board, shipped in the package) on a 450 mm panel."""
     from .io import read_points, write_points_csv
     from .plotting import plot_plan, save_figure
@@ -504,7 +529,8 @@ def demo_cmd(out, robots, seed, time_limit, quiet):
         t0 = time.perf_counter()
         ps = read_points(path, fit=DEMO_WIDTH_MM)
         read_s = time.perf_counter() - t0
-    machine = Machine(robots=robots)
+    machine = Machine(robots=robots, spacing=spacing)
+    _report_crowding(machine, ps.xy, quiet)
     p = _run_plan(ps, machine, split="best", seed=seed, time_limit=time_limit, baseline=True, weight=0.5,
                   quiet=quiet, input_meta={"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038",
                                            "fit": None, "scale": None})
@@ -522,6 +548,7 @@ def demo_cmd(out, robots, seed, time_limit, quiet):
 @click.option("--robots", "-k", default="1,2,3,4", show_default=True, help="K values: 1,2,4 or 1:4.")
 @click.option("--s-min", "s_min", default="96", show_default=True, help="s_min values, mm: 60,96 or 60:120:12.")
 @click.option("--delta", default="8", show_default=True, help="Δ values, mm.")
+@_spacing_option
 @click.option("--objective", type=click.Choice(["travel", "time"]), default="travel", show_default=True)
 @click.option("--machine", "machine_spec", default=None, metavar="M.toml|laser|mechanical",
               help="Kinematics: adds makespans and time gains to the table.")
@@ -538,7 +565,7 @@ def demo_cmd(out, robots, seed, time_limit, quiet):
 @click.option("--tools", "tools_mode", type=click.Choice(["passes", "merge"]), default="passes", show_default=True)
 @click.option("--retry-failed/--keep-failed", default=True, show_default=True)
 @click.option("--quiet", "-q", is_flag=True)
-def sweep_cmd(inputs, robots, s_min, delta, objective, machine_spec, out, scheduler, workers, serial, split, seed,
+def sweep_cmd(inputs, robots, s_min, delta, spacing, objective, machine_spec, out, scheduler, workers, serial, split, seed,
               time_limit, fit, weight, tools_mode, retry_failed, quiet):
     """Plan every (input, K, s_min, Δ) combination, on dask.distributed when it is installed."""
     from .sweep import parse_values, run_sweep
@@ -552,7 +579,7 @@ def sweep_cmd(inputs, robots, s_min, delta, objective, machine_spec, out, schedu
         res = run_sweep(list(inputs), robots=ks, s_min=ss, delta=ds, out=out, scheduler=scheduler, workers=workers,
                         split=split, seed=seed, time_limit=time_limit, fit=fit, objective=objective,
                         machine_spec=machine_spec, serial=serial, progress=cb, weight=weight, tools=tools_mode,
-                        retry_failed=retry_failed)
+                        retry_failed=retry_failed, spacing=spacing)
     click.echo(f"wrote {out / 'results.csv'}: {len(res)} plans ({res.ran} run now, {res.skipped} stored before), "
                f"{res.failed} failed")
     if res.failed:

@@ -8,7 +8,7 @@ What is exact
 -------------
 The search space is every valid plan of the contract: a sequence of steps,
 each a set of 1..K points placed on head slots (busy heads exactly at their
-points), idle heads anywhere that keeps ``x[r+1] - x[r] >= s_min - 2Δ`` and
+points), idle heads anywhere that keeps ``x[b] - x[a] >= sep[b - a]`` (the machine's spacing rule) and
 ``max y - min y <= 2Δ`` at that step.  The result is lexicographically
 optimal over that space:
 
@@ -16,8 +16,8 @@ optimal over that space:
    of points (bitmasks): ``f[S] = 1 + min f[S \\ t]`` over feasible point
    sets ``t`` holding the lowest point of ``S``.  Feasibility is decided on
    quantised coordinates exactly as the planner decides it
-   (:func:`coverplan.machine._feasible_q`, idle-head room included:
-   busy slots ``a < b`` need ``x_b - x_a >= (b - a)(s_min - 2Δ)``).
+   (:func:`coverplan.machine.row_feasible_q`, idle-head room included:
+   busy slots ``a < b`` need ``x_b - x_a >= sep[b - a]``, every pair).
 2. **Travel.**  Every partition into ``f[all]`` feasible sets is enumerated;
    for each, a depth-first branch and bound runs over the sequences of
    *placed* tuples (tuple + slot assignment of its points; for K = 2 a pair's
@@ -52,7 +52,7 @@ import numpy as np
 from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 
-from .machine import Machine, _feasible_q, quantise
+from .machine import Machine, quantise, row_feasible_q
 from .plan import Plan, closed_travel
 
 __all__ = ["joint_optimum", "min_steps", "placed_tuples", "sequence_travel"]
@@ -92,7 +92,8 @@ def placed_tuples(points: np.ndarray, machine: Machine) -> list[tuple[int, tuple
                 for perm in itertools.permutations(subset):
                     qq = np.zeros((k, 2), dtype=np.int64)
                     qq[list(slots)] = q[list(perm)]
-                    if _feasible_q(qq, busy, machine.gap_q, machine.window_q, mean):
+                    slot_row = np.where(busy, np.arange(k), -1).astype(np.int64)
+                    if row_feasible_q(slot_row, qq, machine.sep_q, machine.window_q, mean):
                         row = [-1] * k
                         for s, p in zip(slots, perm, strict=True):
                             row[s] = p
@@ -157,15 +158,15 @@ def _partitions(n: int, masks: set[int], f: np.ndarray):
 def _intervals(points: np.ndarray, rows: np.ndarray, machine: Machine) -> tuple[np.ndarray, np.ndarray]:
     """Per placed tuple and coordinate, the interval a head's coordinate can take.
 
-    Busy heads: the point.  Idle head r: x in ``[max_a x_a + (r-a) g, min_b x_b - (b-r) g]``
-    over busy ``a < r < b`` (unbounded on a side without busy heads), y in
+    Busy heads: the point.  Idle head r: x in ``[max_a x_a + sep[r-a], min_b x_b - sep[b-r]]``
+    over busy ``a < r < b`` (the machine's spacing table) (unbounded on a side without busy heads), y in
     ``[max y_busy - 2Δ, min y_busy + 2Δ]`` — the exact projections of the
     step's feasible set.
     """
     p, k = rows.shape
     lo = np.empty((p, 2 * k))
     hi = np.empty((p, 2 * k))
-    g, w = machine.gap, machine.window
+    sep, w = machine.sep, machine.window
     for i, row in enumerate(rows):
         busy = np.flatnonzero(row >= 0)
         bx, by = points[row[busy], 0], points[row[busy], 1]
@@ -175,8 +176,8 @@ def _intervals(points: np.ndarray, rows: np.ndarray, machine: Machine) -> tuple[
                 lo[i, 2 * r:2 * r + 2] = hi[i, 2 * r:2 * r + 2] = points[row[r]]
                 continue
             left, right = busy < r, busy > r
-            lo[i, 2 * r] = (bx[left] + (r - busy[left]) * g).max() if left.any() else -np.inf
-            hi[i, 2 * r] = (bx[right] - (busy[right] - r) * g).min() if right.any() else np.inf
+            lo[i, 2 * r] = (bx[left] + sep[r - busy[left]]).max() if left.any() else -np.inf
+            hi[i, 2 * r] = (bx[right] - sep[busy[right] - r]).min() if right.any() else np.inf
             lo[i, 2 * r + 1], hi[i, 2 * r + 1] = ylo, yhi
     return lo, hi
 
@@ -196,7 +197,7 @@ def sequence_travel(points: np.ndarray, rows: np.ndarray, machine: Machine) -> t
     A linear programme: variables the idle heads' coordinates and one
     ``t_e`` per edge of the closed tour; minimise ``sum t_e`` subject to
     ``t_e >= ±(u_c - v_c)`` for every coordinate ``c`` of the edge's two
-    steps, ``x[r+1] - x[r] >= s_min - 2Δ`` and ``y_r - y_s <= 2Δ`` at every
+    steps, ``x[b] - x[a] >= sep[b - a]`` for every pair and ``y_r - y_s <= 2Δ`` at every
     step.  Exact for the given sequence.
 
     Parameters
@@ -258,14 +259,14 @@ def sequence_travel(points: np.ndarray, rows: np.ndarray, machine: Machine) -> t
                 else:
                     bnd += s * const[b, c]
                 add(terms, bnd)
-    g, w = machine.gap, machine.window
+    sep, w = machine.sep, machine.window
     for i in range(t):
-        # x spacing: x_r - x_{r+1} <= -g
-        for r in range(k - 1):
-            c1, c2 = 2 * r, 2 * (r + 1)
+        # x spacing, every pair a < b: x_a - x_b <= -sep[b - a]
+        for r, r2 in itertools.combinations(range(k), 2):
+            c1, c2 = 2 * r, 2 * r2
             if var[i, c1] < 0 and var[i, c2] < 0:
                 continue
-            terms, bnd = [], -g
+            terms, bnd = [], -float(sep[r2 - r])
             if var[i, c1] >= 0:
                 terms.append((int(var[i, c1]), 1.0))
             else:

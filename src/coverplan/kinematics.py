@@ -1,4 +1,4 @@
-"""Seconds, not millimetres: a kinematic time model for plans (issue 7).
+"""Seconds, not millimetres: a kinematic time model for plans.
 
 The machine
 -----------
@@ -714,9 +714,8 @@ def _centres(xs: np.ndarray, busy: np.ndarray, delta: float, s_min: float) -> np
             raise InputError(
                 f"step {t}: heads {a} and {b} cannot keep s_min = {s_min:g} mm between all centres "
                 f"(short by {infeasible.max():.6g} mm): with {b - a - 1} head(s) between them their points "
-                f"need x_b - x_a >= {b - a}*s_min - 2*delta = {(b - a) * s_min - 2 * delta:g} mm, "
-                f"which the contract's pairwise s_min - 2*delta rule does not ensure for K >= 3 "
-                f"(geometry='contract' times it anyway)")
+                f"need x_b - x_a >= {b - a}*s_min - 2*delta = {(b - a) * s_min - 2 * delta:g} mm "
+                f"(the gantry spacing rule; a plan made under spacing='paper' is timed with geometry='paper')")
         lo = np.maximum(prev - lam, lt)
         hi = np.minimum(prev + lam, ut)
         left = lo.copy()
@@ -790,10 +789,13 @@ class TimeReport:
                 "utilisation": [float(u) for u in (self.utilisation if self.utilisation is not None else [])]}
 
 
-GEOMETRIES = ("strict", "contract")
+GEOMETRIES = ("gantry", "paper")
 
 
-def _plan_arrays(plan, spec: MachineSpec, geometry: str = "strict"):
+def _plan_arrays(plan, spec: MachineSpec, geometry: str | None = None):
+    """The plan's arrays and the geometry to time it in (default: the plan machine's spacing rule)."""
+    if geometry is None:
+        geometry = getattr(plan.machine, "spacing", "gantry")
     if geometry not in GEOMETRIES:
         raise InputError(f"geometry must be one of {', '.join(GEOMETRIES)}, got {geometry!r}")
     k = plan.machine.robots
@@ -805,13 +807,13 @@ def _plan_arrays(plan, spec: MachineSpec, geometry: str = "strict"):
         raise InputError("the plan has no steps")
     if spec.robots is not None and spec.robots != k:
         raise InputError(f"the machine has {spec.robots} heads, the plan {k}")
-    if geometry == "contract":
+    if geometry == "paper":
         s_min = s_min - 2.0 * delta
-    return steps, pos, k, delta, s_min
+    return steps, pos, k, delta, s_min, geometry
 
 
 def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=None, points=None,
-              tool=None, tools=None, closed: bool = False, geometry: str = "strict") -> TimeReport:
+              tool=None, tools=None, closed: bool = False, geometry: str | None = None) -> TimeReport:
     """Time every step of ``plan`` on the machine ``spec``.
 
     Parameters
@@ -835,13 +837,13 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
     closed
         Add the return move from the last step to the first.
     geometry
-        ``"strict"`` (default): centres within ``delta`` of their points and
-        ``s_min`` apart.  ``"contract"``: every head's centre *at* its plan
-        position and ``s_min - 2*delta`` between centres -- the contract's
-        rule taken literally.  For K >= 3 the contract's pairwise rule does
-        not ensure the strict geometry (a middle head cannot use its slack
-        towards both neighbours: strict needs ``x_b - x_a >= (b-a)*s_min -
-        2*delta``); ``"contract"`` lets such plans be timed, for comparison.
+        Default: the plan machine's spacing rule.  ``"gantry"``: centres
+        within ``delta`` of their points and ``s_min`` apart (every plan of
+        the gantry rule can be placed so, for any K).  ``"paper"``: every
+        head's centre *at* its plan position and ``s_min - 2*delta`` between
+        centres -- the paper's Eq. 6 taken literally, for plans made under
+        ``spacing="paper"`` (for K >= 3 a real gantry cannot always carry
+        those).
 
     Returns
     -------
@@ -855,7 +857,7 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
     """
     if policy not in POLICIES:
         raise InputError(f"policy must be one of {', '.join(POLICIES[:2])}, got {policy!r}")
-    steps, pos, k, delta, s_min = _plan_arrays(plan, spec, geometry)
+    steps, pos, k, delta, s_min, geometry = _plan_arrays(plan, spec, geometry)
     n_pts = int(plan.n_points)
     if points is not None:
         dwell = points.dwell if dwell is None else dwell
@@ -867,7 +869,7 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
     busy = steps >= 0
     xs, ys = pos[:, 0::2], pos[:, 1::2]
     ty = _table_offsets(ys, busy, delta)
-    cx = xs.copy() if geometry == "contract" else _centres(xs, busy, delta, s_min)
+    cx = xs.copy() if geometry == "paper" else _centres(xs, busy, delta, s_min)
     d_step = np.where(busy, dw[np.where(busy, steps, 0)], 0.0)
     # tool changes: a head's tool differs from the last one it used
     change = np.zeros((T, k), dtype=bool)
@@ -1049,7 +1051,7 @@ def time_summary(plan, spec: MachineSpec, *, single_plan=None, **kwargs) -> dict
 
 
 def check_motion(plan, spec: MachineSpec, *, policy: str = "synchronous", report: TimeReport | None = None,
-                 points=None, samples: int = 8, geometry: str = "strict", **kwargs) -> list[str]:
+                 points=None, samples: int = 8, geometry: str | None = None, **kwargs) -> list[str]:
     """Prove in continuous time that a plan's motion is safe on ``spec``.
 
     Parameters
@@ -1068,7 +1070,7 @@ def check_motion(plan, spec: MachineSpec, *, policy: str = "synchronous", report
         Dense samples per interval between breakpoints, besides the exact
         analysis (0 = exact only).
     geometry
-        As in :func:`time_plan`; ``"contract"`` checks ``s_min - 2*delta``.
+        As in :func:`time_plan`; ``"paper"`` checks ``s_min - 2*delta`` between centres.
     **kwargs
         Passed to :func:`time_plan` (dwell, tool, ...).
 
@@ -1079,7 +1081,7 @@ def check_motion(plan, spec: MachineSpec, *, policy: str = "synchronous", report
         apart at every moment and every processing head has its point inside
         its footprint for its whole dwell.
     """
-    steps, pos, k, delta, s_min = _plan_arrays(plan, spec, geometry)
+    steps, pos, k, delta, s_min, geometry = _plan_arrays(plan, spec, geometry)
     if report is None:
         try:
             report = time_plan(plan, spec, policy=policy, geometry=geometry, **kwargs)

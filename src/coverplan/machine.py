@@ -4,8 +4,33 @@ A head processes one point at a time inside its square footprint of side
 ``2 * delta``.  Heads are numbered left to right.  At every step the heads'
 positions (busy or idle) must satisfy
 
-* ``x[r+1] - x[r] >= s_min - 2*delta``  for neighbouring heads (``gap``), and
+* ``x[b] - x[a] >= sep[b - a]`` for every pair of heads ``a < b``, and
 * ``max(y) - min(y) <= 2*delta``          (all heads in one band, ``window``).
+
+The spacing table ``sep`` is the machine's spacing rule:
+
+* ``spacing="gantry"`` (the default): ``sep[d] = d*s_min - 2*delta``.  A head
+  works a point within ``delta`` of its centre and neighbouring centres stay
+  ``s_min`` apart; centres exist for a step exactly when every pair keeps
+  this (a system of difference constraints: the direct constraint between
+  two heads dominates every chain through the heads between them).
+* ``spacing="paper"``: the paper's Eq. 6, ``x[b] - x[a] >= s_min - 2*delta``
+  for every pair.  On full position vectors that is ``sep[d] = d*g`` for
+  ``g = s_min - 2*delta >= 0`` (consecutive heads each ``g`` apart) and
+  ``sep[d] = g`` for ``g < 0``.
+
+For K = 2 both rules are ``s_min - 2*delta`` (``gap``).
+
+One predicate, every stage
+--------------------------
+Both tables are superadditive (``sep[i] + sep[j] <= sep[i + j]``), so a step
+whose idle heads are free is feasible exactly when its *busy* heads keep
+``sep`` pairwise, and idle heads can then be placed by clamping each one,
+left to right, between ``x_a + sep[r - a]`` and ``x_b - sep[b - r]`` of the
+heads already fixed (:func:`place_idle_x`).  :func:`row_feasible_q` is that
+predicate on quantised coordinates, compiled once and called by every
+numba kernel (the K-tuple split, merging, partner exchange, the joint
+optimum) and by :meth:`Machine.feasible_tuple`.
 
 Exact comparisons
 -----------------
@@ -21,18 +46,19 @@ constraint can then be missed by at most one quantum (1e-7 mm), far inside the
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from numba import njit
+
+from .exceptions import InputError
 
 SCALE = 10_000_000  # quanta per mm (1 quantum = 1e-7 mm)
 MAX_COORD = 1.0e9  # mm; |coordinate| above this is refused at the door
 
 Y_RULES = ("range", "mean")
-
-
-class InputError(ValueError):
-    """Bad input or parameters: the message is meant for the user as it is."""
+SPACINGS = ("gantry", "paper")
 
 
 @dataclass(frozen=True)
@@ -51,12 +77,18 @@ class Machine:
         ``"range"`` (the contract: all heads' y within ``2*delta``) or
         ``"mean"`` (the paper's Eq. 6: each y within ``delta`` of the tuple's
         mean; stricter, only used when forming tuples).
+    spacing
+        ``"gantry"`` (default: heads ``a < b`` keep ``(b - a)*s_min - 2*delta``,
+        what a gantry can carry) or ``"paper"`` (the paper's Eq. 6: every
+        pair keeps ``s_min - 2*delta``; for K >= 3 a gantry cannot always
+        execute such a plan).  The same for K <= 2.
     """
 
     robots: int = 2
     delta: float = 8.0
     s_min: float = 96.0
     y_rule: str = "range"
+    spacing: str = "gantry"
 
     def __post_init__(self) -> None:
         if isinstance(self.robots, bool) or int(self.robots) != self.robots or self.robots < 1:
@@ -75,12 +107,39 @@ class Machine:
             raise InputError(f"delta and s_min must be <= {MAX_COORD:g} mm")
         if self.y_rule not in Y_RULES:
             raise InputError(f"y_rule must be one of {Y_RULES}, got {self.y_rule!r}")
+        if self.spacing not in SPACINGS:
+            raise InputError(f"spacing must be one of {', '.join(SPACINGS)}, got {self.spacing!r}")
 
     # -- derived limits -------------------------------------------------
     @property
     def gap(self) -> float:
-        """Least x distance between neighbouring heads' points, ``s_min - 2*delta``."""
+        """Least x distance between neighbouring heads' points, ``s_min - 2*delta`` (``sep[1]``)."""
         return self.s_min - 2.0 * self.delta
+
+    def separation(self, d: int) -> float:
+        """Least ``x[b] - x[a]`` of two heads ``d = b - a >= 1`` apart under the spacing rule."""
+        g = self.gap
+        if self.spacing == "gantry":
+            return d * self.s_min - 2.0 * self.delta
+        return d * g if g >= 0 else g
+
+    @cached_property
+    def sep(self) -> np.ndarray:
+        """(K,) float64: ``sep[d]`` the least x distance of heads ``d`` apart (``sep[0] = 0``)."""
+        out = np.zeros(self.robots, dtype=np.float64)
+        for d in range(1, self.robots):
+            out[d] = self.separation(d)
+        out.flags.writeable = False
+        return out
+
+    @cached_property
+    def sep_q(self) -> np.ndarray:
+        """(K,) int64: :attr:`sep` quantised (``sep_q[1] == gap_q``)."""
+        out = np.zeros(self.robots, dtype=np.int64)
+        for d in range(1, self.robots):
+            out[d] = int(round(self.separation(d) * SCALE))
+        out.flags.writeable = False
+        return out
 
     @property
     def window(self) -> float:
@@ -95,10 +154,30 @@ class Machine:
     def window_q(self) -> int:
         return int(round(self.window * SCALE))
 
+    def max_busy(self, width: float) -> int:
+        """The most heads that can work at once on points spanning ``width`` mm in x (1..K)."""
+        n = 1
+        while n < self.robots and self.separation(n) <= width + 1.0 / SCALE:
+            n += 1
+        return n
+
     def to_dict(self) -> dict:
-        d = asdict(self)
-        d.pop("y_rule")
-        return d
+        """The plan file's machine block (``y_rule`` is a planning choice, not written)."""
+        return {"robots": self.robots, "delta": self.delta, "s_min": self.s_min, "spacing": self.spacing}
+
+    @classmethod
+    def from_dict(cls, m: dict, *, y_rule: str = "range") -> Machine:
+        """The machine of a plan file's machine block (``spacing`` absent: gantry)."""
+        robots = m["robots"]
+        if isinstance(robots, bool) or not isinstance(robots, (int, float)) or int(robots) != robots:
+            raise InputError(f"machine.robots must be a whole number, got {robots!r}")
+        for name in ("delta", "s_min"):
+            if isinstance(m[name], bool) or not isinstance(m[name], (int, float)):
+                raise InputError(f"machine.{name} must be a number, got {m[name]!r}")
+        spacing = m.get("spacing", "gantry")
+        if not isinstance(spacing, str):
+            raise InputError(f"machine.spacing must be one of {', '.join(SPACINGS)}, got {spacing!r}")
+        return cls(int(robots), float(m["delta"]), float(m["s_min"]), y_rule, spacing)
 
     # -- predicates (real coordinates, decided on quantised ones) --------
     def compatible(self, p, q) -> bool:
@@ -109,10 +188,19 @@ class Machine:
     def feasible_tuple(self, pts) -> bool:
         """True when the rows of ``pts`` (K rows, NaN for an idle head) can form one step."""
         pts = np.asarray(pts, dtype=float)
+        if pts.shape != (self.robots, 2):
+            raise InputError(f"a step of this machine has {self.robots} rows of x, y, got shape {pts.shape}")
         busy = ~np.isnan(pts[:, 0])
         q = np.zeros(pts.shape, dtype=np.int64)
         q[busy] = quantise(pts[busy])
-        return bool(_feasible_q(q, busy, self.gap_q, self.window_q, self.y_rule == "mean"))
+        row = np.where(busy, np.arange(self.robots), -1).astype(np.int64)
+        return bool(row_feasible_q(row, q, self.sep_q, self.window_q, self.y_rule == "mean"))
+
+    def positions_ok(self, positions, tol: float = 0.0) -> np.ndarray:
+        """(T,) bool: each row of (T, 2K) head positions keeps the spacing and the y window (``tol`` mm slack)."""
+        pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2 * self.robots)
+        x_short, _, y_over = positions_short(pos, self.sep, self.window)
+        return (x_short <= tol) & (y_over <= tol)
 
 
 def as_points(points) -> np.ndarray:
@@ -142,21 +230,137 @@ def quantise(points: np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(points, dtype=np.float64) * SCALE).astype(np.int64)
 
 
-def _feasible_q(q: np.ndarray, busy: np.ndarray, gap_q: int, window_q: int, mean_rule: bool) -> bool:
-    """Feasibility of one tuple on quantised coordinates, idle heads included.
+@njit(cache=True)
+def row_feasible_q(row, q, sep_q, window_q, mean_rule):  # pragma: no cover - numba
+    """The feasibility predicate of one step, on quantised coordinates.
 
-    Busy heads at slots ``a < b`` need ``x_b - x_a >= (b - a) * gap`` so that
-    the idle heads between them fit; the y range of the busy heads must be
-    at most ``window`` (idle heads can then always be placed).
+    Parameters
+    ----------
+    row
+        (K,) int64: the point of each head (slot), ``-1`` for an idle head.
+    q
+        (N, 2) int64 quantised coordinates of the points.
+    sep_q
+        (K,) int64 :attr:`Machine.sep_q`.
+    window_q
+        :attr:`Machine.window_q`.
+    mean_rule
+        Also hold the paper's mean-based y rule (Eq. 6) instead of the range rule.
+
+    Returns
+    -------
+    bool
+        True when the busy heads keep ``x_b - x_a >= sep_q[b - a]`` for every
+        pair and the y rule; idle heads can then always be placed.  A row
+        with no busy head is not a step (False).  O(L^2) for L busy heads.
     """
-    slots = np.flatnonzero(busy)
-    if slots.size == 0:
-        return False
-    xs, ys = q[slots, 0], q[slots, 1]
-    if slots.size > 1 and np.any(np.diff(xs) < np.diff(slots) * gap_q):
+    k = row.shape[0]
+    n = 0
+    ymin = 0
+    ymax = 0
+    ysum = 0
+    for b in range(k):
+        pb = row[b]
+        if pb < 0:
+            continue
+        xb = q[pb, 0]
+        yb = q[pb, 1]
+        for a in range(b):
+            pa = row[a]
+            if pa >= 0 and xb - q[pa, 0] < sep_q[b - a]:
+                return False
+        if n == 0 or yb < ymin:
+            ymin = yb
+        if n == 0 or yb > ymax:
+            ymax = yb
+        ysum += yb
+        n += 1
+    if n == 0:
         return False
     if mean_rule:
         # Eq. 6 in integers: |L*y_k - sum(y)| <= L*delta, delta = window/2
-        n = slots.size
-        return bool(np.all(np.abs(n * 2 * ys - 2 * ys.sum()) <= n * window_q))
-    return bool(ys.max() - ys.min() <= window_q)
+        for b in range(k):
+            pb = row[b]
+            if pb >= 0 and abs(n * 2 * q[pb, 1] - 2 * ysum) > n * window_q:
+                return False
+        return True
+    return ymax - ymin <= window_q
+
+
+@njit(cache=True)
+def x_threshold_q(row, q, sep_q, slot):  # pragma: no cover - numba
+    """Least quantised x a point may have at ``slot`` given the busy heads of ``row`` left of it."""
+    thr = -(1 << 62)
+    for a in range(slot):
+        pa = row[a]
+        if pa >= 0:
+            v = q[pa, 0] + sep_q[slot - a]
+            if v > thr:
+                thr = v
+    return thr
+
+
+@njit(cache=True)
+def place_idle_x(out, busy, desired, sep):  # pragma: no cover - numba
+    """Idle heads' x near ``desired`` keeping ``sep`` with every head (in place on ``out`` (2K,)).
+
+    Each idle head ``r``, left to right, is clamped into
+    ``[max_a x_a + sep[r - a], min_b x_b - sep[b - r]]`` over the heads ``a``
+    already fixed on its left (busy, or idle and placed) and the busy heads
+    ``b`` on its right.  Superadditivity of ``sep`` makes the interval non-empty
+    whenever the busy heads are feasible, and keeps later heads placeable.
+    Busy entries are not changed.
+    """
+    k = busy.shape[0]
+    for r in range(k):
+        if busy[r]:
+            continue
+        lo = -np.inf
+        hi = np.inf
+        for a in range(r):
+            v = out[2 * a] + sep[r - a]
+            if v > lo:
+                lo = v
+        for b in range(r + 1, k):
+            if busy[b]:
+                v = out[2 * b] - sep[b - r]
+                if v < hi:
+                    hi = v
+        x = desired[2 * r]
+        if x > hi:
+            x = hi
+        if x < lo:
+            x = lo
+        out[2 * r] = x
+
+
+def positions_short(positions: np.ndarray, sep: np.ndarray, window: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per row of (T, 2K) positions, how far it falls short of the spacing and the y window.
+
+    Returns
+    -------
+    x_short
+        (T,) the largest ``sep[b - a] - (x_b - x_a)`` over pairs ``a < b``
+        (``-inf`` for K = 1); the row keeps the spacing where it is <= 0.
+    pair
+        (T, 2) the heads ``a, b`` of that worst pair (``-1`` for K = 1).
+    y_over
+        (T,) ``max y - min y - window``; the row keeps the window where <= 0.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    t, k = pos.shape[0], pos.shape[1] // 2
+    xs, ys = pos[:, 0::2], pos[:, 1::2]
+    y_over = (ys.max(axis=1) - ys.min(axis=1) - window) if t and k else np.zeros(t)
+    pair = np.full((t, 2), -1, dtype=np.int64)
+    x_short = np.full(t, -np.inf)
+    rows = np.arange(t)
+    for d in range(1, k):
+        short = sep[d] - (xs[:, d:] - xs[:, :-d])  # (T, K - d): pairs (a, a + d)
+        j = np.argmax(short, axis=1)
+        worst = short[rows, j]
+        better = worst > x_short
+        x_short = np.where(better, worst, x_short)
+        pair[better, 0] = j[better]
+        pair[better, 1] = j[better] + d
+    return x_short, pair, y_over

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .machine import InputError, Machine
+from .machine import InputError, Machine, positions_short
 
 FORMAT = "coverplan-plan/1"
 TOL = 1e-6
@@ -48,6 +48,14 @@ class Plan:
         with a baseline; ``weight`` the w of Eq. 5.
     split, timings, input
         What the split found, seconds per stage, and what was read.
+    extra
+        Other plan-file keys (``step_pass``, ``pass_tools``, ``interrupted``).
+    single_order
+        The single-head baseline's order of the points, or None (not written
+        to the plan file).
+    schedule
+        The overlapped :class:`~coverplan.kinematics.TimeReport` when the plan
+        was timed, or None (not written to the plan file).
     """
 
     machine: Machine
@@ -59,6 +67,8 @@ class Plan:
     timings: dict = field(default_factory=dict)
     input: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
+    single_order: np.ndarray | None = field(default=None, repr=False, compare=False)
+    schedule: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.steps = np.asarray(self.steps, dtype=np.int64).reshape(-1, self.machine.robots)
@@ -111,8 +121,7 @@ class Plan:
         try:
             if d.get("format") != FORMAT:
                 raise InputError(f"not a {FORMAT} plan (format is {d.get('format')!r})")
-            m = d["machine"]
-            machine = Machine(int(m["robots"]), float(m["delta"]), float(m["s_min"]))
+            machine = Machine.from_dict(d["machine"])
             known = {"format", "machine", "n_points", "steps", "positions", "metrics", "split", "timings", "input"}
             return cls(
                 machine=machine,
@@ -183,8 +192,7 @@ def check_plan(points: np.ndarray, plan: dict) -> list[str]:
     if plan.get("format") != FORMAT:
         problems.append(f"format is {plan.get('format')!r}, expected {FORMAT!r}")
     try:
-        m = plan["machine"]
-        machine = Machine(int(m["robots"]), float(m["delta"]), float(m["s_min"]))
+        machine = Machine.from_dict(plan["machine"])
     except Exception as e:  # noqa: BLE001 - any malformed machine block is one problem
         return problems + [f"bad machine block: {e}"]
     k, n = machine.robots, points.shape[0]
@@ -219,11 +227,14 @@ def check_plan(points: np.ndarray, plan: dict) -> list[str]:
     if (off > TOL).any():
         problems.append(f"{int((off > TOL).sum())} busy heads are not at their point (worst {off.max():.3g} mm)")
     if k > 1:
-        short = machine.gap - np.diff(xs, axis=1)
+        short, pair, over = positions_short(pos, machine.sep, machine.window)
         if (short > TOL).any():
-            s, r = np.argwhere(short > TOL)[0]
-            problems.append(f"{int((short > TOL).any(axis=1).sum())} steps break the x spacing, e.g. step {s}, heads {r},{r + 1} short by {short[s, r]:.4g} mm")
-        over = ys.max(axis=1) - ys.min(axis=1) - machine.window
+            s = int(np.argmax(short > TOL))
+            a, b = pair[s]
+            rule = (f"{b - a}*s_min - 2*delta = {machine.sep[b - a]:g} mm" if machine.spacing == "gantry"
+                    else f"s_min - 2*delta (paper spacing) = {machine.gap:g} mm per neighbour")
+            problems.append(f"{int((short > TOL).sum())} steps break the x spacing ({machine.spacing} rule), e.g. step {s}, "
+                            f"heads {a},{b} need x_{b} - x_{a} >= {rule}, short by {short[s]:.4g} mm")
         if (over > TOL).any():
             problems.append(f"{int((over > TOL).sum())} steps break the y window, e.g. step {int(np.argmax(over > TOL))} by {over.max():.4g} mm")
     met = plan.get("metrics") or {}

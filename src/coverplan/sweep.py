@@ -85,7 +85,7 @@ __all__ = [
 
 #: Columns of the results table, in order.
 COLUMNS = (
-    "task", "input", "name", "format", "fit", "robots", "s_min", "delta", "split", "seed", "objective",
+    "task", "input", "name", "format", "fit", "robots", "s_min", "delta", "spacing", "split", "seed", "objective",
     "points", "steps", "full", "singletons", "travel", "single_robot_travel", "gain",
     "makespan", "makespan_overlapped", "single_makespan", "time_gain", "time_gain_overlapped", "time_geometry",
     "seconds", "t_read", "t_split", "t_order", "t_insert", "t_baseline", "t_time", "worker", "read_cached",
@@ -330,27 +330,19 @@ def _worker_name() -> str:
 
 
 def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
-    """Makespans of the K-head plan and of the single-head tour (strict geometry, else the contract's)."""
+    """Makespans of the K-head plan and of the single-head tour, in the plan machine's spacing geometry."""
     from . import kinematics as km
     from .plan import Plan
 
     single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=xy.shape[0],
                   steps=order.reshape(-1, 1), positions=xy[order])
     kw = {"points": ps}
-    last = None
-    for geometry in ("strict", "contract"):
-        try:
-            sync = km.time_plan(plan, spec, policy="synchronous", geometry=geometry, **kw).makespan
-            over = km.time_plan(plan, spec, policy="overlapped", geometry=geometry, **kw).makespan
-        except InputError as e:
-            last = e
-            continue
-        one = km.time_plan(single, spec, policy="synchronous", **kw).makespan
-        row.update(makespan=sync, makespan_overlapped=over, single_makespan=one, time_geometry=geometry,
-                   time_gain=one / sync if sync > 0 else None,
-                   time_gain_overlapped=one / over if over > 0 else None)
-        return
-    raise InputError(f"the time model cannot place this plan: {last}")
+    sync = km.time_plan(plan, spec, policy="synchronous", **kw).makespan
+    over = km.time_plan(plan, spec, policy="overlapped", **kw).makespan
+    one = km.time_plan(single, spec, policy="synchronous", **kw).makespan
+    row.update(makespan=sync, makespan_overlapped=over, single_makespan=one, time_geometry=plan.machine.spacing,
+               time_gain=one / sync if sync > 0 else None,
+               time_gain_overlapped=one / over if over > 0 else None)
 
 
 def _run_task(task: dict) -> dict:
@@ -360,7 +352,7 @@ def _run_task(task: dict) -> dict:
 
     t_start = time.perf_counter()
     row = {c: None for c in COLUMNS}
-    row.update({k: task[k] for k in ("task", "input", "name", "fit", "robots", "s_min", "delta", "split", "seed",
+    row.update({k: task.get(k) for k in ("task", "input", "name", "fit", "robots", "s_min", "delta", "spacing", "split", "seed",
                                      "objective")})
     row["worker"] = _worker_name()
     try:
@@ -369,7 +361,7 @@ def _run_task(task: dict) -> dict:
         row["read_cached"] = _load.cache_info().hits > hits
         row["t_read"] = 0.0 if row["read_cached"] else read_s
         row.update(format=fmt, points=int(xy.shape[0]))
-        machine = Machine(task["robots"], task["delta"], task["s_min"])
+        machine = Machine(task["robots"], task["delta"], task["s_min"], spacing=task.get("spacing", "gantry"))
         kwargs = {}
         params = inspect.signature(make_plan).parameters
         if "objective" in params and task["objective"] != "travel":
@@ -423,8 +415,8 @@ def _labels(inputs: Sequence[Path]) -> list[str]:
 
 def _task_id(task: dict) -> str:
     keys = ("path", "fit", "tools", "robots", "s_min", "delta", "split", "seed", "time_limit", "objective",
-            "weight", "spec_dict")
-    blob = json.dumps({k: task[k] for k in keys}, sort_keys=True, default=str)
+            "weight", "spec_dict", "spacing")
+    blob = json.dumps({k: task.get(k) for k in keys}, sort_keys=True, default=str)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
@@ -590,7 +582,8 @@ def _write_plots(out: Path, rows: list[dict], metric: str, names: list[str], ks,
 # ---------------------------------------------------------------------------
 
 
-def _make_tasks(inputs, robots, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools):
+def _make_tasks(inputs, robots, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools,
+                spacing="gantry"):
     names = _labels(inputs)
     spec_dict = spec.to_dict() if spec is not None else None
     tasks = []
@@ -601,7 +594,7 @@ def _make_tasks(inputs, robots, s_min, delta, *, split, seed, time_limit, fit, o
                     t = {"path": str(Path(path).expanduser().resolve()), "input": str(path), "name": name,
                          "fit": fit, "tools": tools, "robots": int(k), "s_min": float(s), "delta": float(d),
                          "split": split, "seed": int(seed), "time_limit": time_limit, "objective": objective,
-                         "weight": float(weight), "spec": spec, "spec_dict": spec_dict}
+                         "weight": float(weight), "spec": spec, "spec_dict": spec_dict, "spacing": spacing}
                     t["task"] = _task_id(t)
                     tasks.append(t)
     return tasks, names
@@ -631,7 +624,7 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
               fit: float | None = None, objective: str = "travel", machine_spec=None, serial: bool | None = None,
               progress: Callable[[SweepStatus], None] | None = None, weight: float = 0.5,
               tools: str = "passes", retry_failed: bool = True, max_tasks: int | None = None,
-              plots: bool = True) -> SweepResult:
+              plots: bool = True, spacing: str = "gantry") -> SweepResult:
     """Plan every (input, K, s_min, Δ) combination and write the table and the plots to ``out``.
 
     Parameters
@@ -709,7 +702,7 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
     for k in robots:
         for s in s_min:
             for d in delta:
-                Machine(k, d, s)  # raises InputError on a bad grid point
+                Machine(k, d, s, spacing=spacing)  # raises InputError on a bad grid point
     if objective not in OBJECTIVES:
         raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     if split not in SPLITS:
@@ -752,7 +745,8 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
         raise InputError(f"{out}: cannot make the output folder: {e.strerror or e}") from None
 
     tasks, names = _make_tasks(inputs, robots, s_min, delta, split=split, seed=seed, time_limit=time_limit,
-                               fit=fit, objective=objective, spec=spec, weight=weight, tools=tools)
+                               fit=fit, objective=objective, spec=spec, weight=weight, tools=tools,
+                               spacing=spacing)
     stored: dict[str, dict] = {}
     todo = []
     for t in tasks:

@@ -69,12 +69,12 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
     deadline = None if time_limit is None else t0 + time_limit
     tuples = np.array(tuples, dtype=np.int64)  # a copy: partner exchange rewrites it
     t, k = tuples.shape
-    gap, window = float(machine.gap), float(machine.window)
+    sep, window = np.ascontiguousarray(machine.sep, dtype=np.float64), float(machine.window)
     info: dict = {}
     if t == 0:
         return tuples.copy(), np.zeros((0, 2 * k)), info
     busy = tuples >= 0
-    pos = tuple_positions(points, tuples, gap, window)
+    pos = tuple_positions(points, tuples, sep, window)
     full = np.flatnonzero(busy.all(axis=1))
     partial = np.flatnonzero(~busy.all(axis=1))
     if strategy == "auto":
@@ -90,7 +90,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
             tuples[lone] = -1
             tuples[lone, slot] = pid
             busy = tuples >= 0
-            pos = tuple_positions(points, tuples, gap, window)
+            pos = tuple_positions(points, tuples, sep, window)
 
     w = None if axis_weights is None else np.tile(np.asarray(axis_weights, dtype=np.float64), k)
 
@@ -99,7 +99,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
 
     def smooth(seq):
         """Idle heads re-placed between their neighbours; singletons may change head."""
-        _smooth_idle(seq, pos, busy, gap, window, 2)
+        _smooth_idle(seq, pos, busy, sep, window, 2)
         sync_tuples(tuples, busy)
 
     def remaining(share: float) -> float | None:
@@ -120,7 +120,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
             px = pos[partial, 2 * first]
             py = pos[partial, 2 * first + 1]
             partial = partial[np.lexsort((px, py))]
-            seq = cheapest_insertion(pos, busy, seq, partial, gap, window)
+            seq = cheapest_insertion(pos, busy, seq, partial, sep, window)
         info["seconds_insert"] = time.perf_counter() - t1
     else:
         tour = solve(metric(pos), time_limit=remaining(0.8 if polish else 1.0), seed=seed, progress=progress,

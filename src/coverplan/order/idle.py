@@ -1,8 +1,9 @@
 """Placing idle heads: the nearest position that keeps every constraint.
 
 A partial tuple fixes the busy heads at their points; each idle head may sit
-anywhere that keeps ``x[r+1] - x[r] >= gap`` for all neighbours and the y
-range of all heads within ``window``.  :func:`_place_idle` moves the idle
+anywhere that keeps ``x[b] - x[a] >= sep[b - a]`` for every pair of heads
+(the machine's spacing table, :attr:`coverplan.machine.Machine.sep`) and the
+y range of all heads within ``window``.  :func:`_place_idle` moves the idle
 heads from *desired* positions (typically where they were at the previous
 step) to a feasible position close to them, in O(K):
 
@@ -10,9 +11,9 @@ step) to a feasible position close to them, in O(K):
   heads, so ``L`` lies in ``[max busy y - window, min busy y]``; ``L`` is the
   best of five candidates for the largest move of an idle head, and each idle
   y is clamped into the window;
-* x: each idle head is clamped between the bounds its nearest busy
-  neighbours leave (``x_a + (r - a) * gap`` and ``x_b - (b - r) * gap``), then a
-  left-to-right pass restores the spacing between neighbouring idle heads.
+* x: :func:`coverplan.machine.place_idle_x`, the machine's one placement
+  routine: each idle head, left to right, is clamped between the bounds the
+  heads fixed before it and the busy heads after it leave.
 
 Positions are real-valued (mm); busy heads stay exactly at their points.
 """
@@ -21,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from ..machine import place_idle_x
 
 
 @njit(cache=True)
@@ -52,7 +55,7 @@ def _ycost(L, w, desired, busy):
 
 
 @njit(cache=True)
-def _place_idle(out, busy, desired, gap, window):
+def _place_idle(out, busy, desired, sep, window):
     """Write feasible idle-head positions into ``out`` (2K,), busy entries kept."""
     k = busy.shape[0]
     bmin = np.inf
@@ -87,27 +90,11 @@ def _place_idle(out, busy, desired, gap, window):
     for r in range(k):
         if not busy[r]:
             out[2 * r + 1] = min(max(desired[2 * r + 1], best_l), best_l + window)
-    for r in range(k):
-        if busy[r]:
-            continue
-        lo = -np.inf
-        hi = np.inf
-        for a in range(r - 1, -1, -1):
-            if busy[a]:
-                lo = out[2 * a] + (r - a) * gap
-                break
-        for b in range(r + 1, k):
-            if busy[b]:
-                hi = out[2 * b] - (b - r) * gap
-                break
-        out[2 * r] = min(max(desired[2 * r], lo), hi)
-    for r in range(1, k):
-        if not busy[r] and out[2 * r] < out[2 * r - 2] + gap:
-            out[2 * r] = out[2 * r - 2] + gap
+    place_idle_x(out, busy, desired, sep)
 
 
 @njit(cache=True)
-def _nominal_positions(pos, busy, gap, window):
+def _nominal_positions(pos, busy, sep, window):
     """Idle heads packed next to their nearest busy head (for tuples with no neighbours yet)."""
     k = busy.shape[1]
     desired = np.empty(2 * k)
@@ -121,13 +108,16 @@ def _nominal_positions(pos, busy, gap, window):
             for s in range(k):
                 if busy[t, s] and (best < 0 or abs(s - r) < abs(best - r)):
                     best = s
-            desired[2 * r] = pos[t, 2 * best] + (r - best) * gap
+            if r > best:
+                desired[2 * r] = pos[t, 2 * best] + sep[r - best]
+            else:
+                desired[2 * r] = pos[t, 2 * best] - sep[best - r]
             desired[2 * r + 1] = pos[t, 2 * best + 1]
-        _place_idle(pos[t], busy[t], desired, gap, window)
+        _place_idle(pos[t], busy[t], desired, sep, window)
 
 
 @njit(cache=True)
-def _smooth_idle(seq, pos, busy, gap, window, passes):
+def _smooth_idle(seq, pos, busy, sep, window, passes):
     """Re-place the idle heads of partial tuples given their neighbours in ``seq``.
 
     For each partial tuple the idle heads are placed from three desired
@@ -180,7 +170,7 @@ def _smooth_idle(seq, pos, busy, gap, window, passes):
                     else:
                         for r in range(k):
                             bk[r] = busy[t, r]
-                    _place_idle(cand, bk, desired, gap, window)
+                    _place_idle(cand, bk, desired, sep, window)
                     cost = _cheb(pos[p], cand) + _cheb(cand, pos[q])
                     if cost < best - 1e-12:
                         best = cost
@@ -200,8 +190,8 @@ def sync_tuples(tuples: np.ndarray, busy: np.ndarray) -> None:
         tuples[moved, np.argmax(busy[moved], axis=1)] = pid
 
 
-def tuple_positions(points: np.ndarray, tuples: np.ndarray, gap: float, window: float) -> np.ndarray:
-    """(T, 2K) positions: busy heads at their points, idle heads packed beside them."""
+def tuple_positions(points: np.ndarray, tuples: np.ndarray, sep: np.ndarray, window: float) -> np.ndarray:
+    """(T, 2K) positions: busy heads at their points, idle heads packed beside them (``sep`` the spacing table)."""
     t, k = tuples.shape
     busy = tuples >= 0
     pos = np.zeros((t, 2 * k), dtype=np.float64)
@@ -210,5 +200,5 @@ def tuple_positions(points: np.ndarray, tuples: np.ndarray, gap: float, window: 
         pos[:, 0::2] = np.where(busy, points[idx, 0], 0.0)
         pos[:, 1::2] = np.where(busy, points[idx, 1], 0.0)
     if t and not busy.all():
-        _nominal_positions(pos, busy, float(gap), float(window))
+        _nominal_positions(pos, busy, np.ascontiguousarray(sep, dtype=np.float64), float(window))
     return pos

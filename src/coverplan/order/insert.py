@@ -32,7 +32,7 @@ from .idle import _cheb, _place_idle
 
 
 @njit(cache=True)
-def _try_edge(u, v, row, busy_k, pos, gap, window, cand, best_pos):
+def _try_edge(u, v, row, busy_k, pos, sep, window, cand, best_pos):
     """Cost of inserting a tuple (busy heads ``busy_k`` at ``row``) between u and v.
 
     The idle heads are placed from u's and from v's positions; the better
@@ -44,7 +44,7 @@ def _try_edge(u, v, row, busy_k, pos, gap, window, cand, best_pos):
         src = u if mode == 0 else v
         for c in range(pos.shape[1]):
             cand[c] = row[c]
-        _place_idle(cand, busy_k, pos[src], gap, window)
+        _place_idle(cand, busy_k, pos[src], sep, window)
         cost = _cheb(pos[u], cand) + _cheb(cand, pos[v]) - base
         if cost < best:
             best = cost
@@ -54,7 +54,7 @@ def _try_edge(u, v, row, busy_k, pos, gap, window, cand, best_pos):
 
 
 @njit(cache=True)
-def _insert_all(nxt, prv, pos, busy, is_full, order, cands, cslot, gap, window, walk):
+def _insert_all(nxt, prv, pos, busy, is_full, order, cands, cslot, sep, window, walk):
     """Insert the tuples of ``order`` one by one at their cheapest candidate edge.
 
     ``cands[s]`` lists full tuples near ``order[s]`` (-1 padded); ``cslot[s, c]``
@@ -103,7 +103,7 @@ def _insert_all(nxt, prv, pos, busy, is_full, order, cands, cslot, gap, window, 
                         a, b = u, nxt[u]
                     else:
                         a, b = prv[u], u
-                    cost = _try_edge(a, b, row, bk, pos, gap, window, cand, tmp)
+                    cost = _try_edge(a, b, row, bk, pos, sep, window, cand, tmp)
                     if cost < best:
                         best = cost
                         best_u = a
@@ -129,7 +129,7 @@ def _insert_all(nxt, prv, pos, busy, is_full, order, cands, cslot, gap, window, 
 
 
 def cheapest_insertion(pos: np.ndarray, busy: np.ndarray, tour: np.ndarray, partial: np.ndarray,
-                       gap: float, window: float, *, m: int = 8, walk: int = 6) -> np.ndarray:
+                       sep: np.ndarray, window: float, *, m: int = 8, walk: int = 6) -> np.ndarray:
     """Insert the ``partial`` tuples into ``tour`` (both arrays of tuple ids).
 
     Parameters
@@ -144,6 +144,8 @@ def cheapest_insertion(pos: np.ndarray, busy: np.ndarray, tour: np.ndarray, part
         Order of the full tuples (at least one).
     partial
         Ids of the tuples to insert, in the order they are inserted.
+    sep, window
+        The machine's spacing table (:attr:`~coverplan.machine.Machine.sep`) and y window.
 
     Returns
     -------
@@ -199,7 +201,8 @@ def cheapest_insertion(pos: np.ndarray, busy: np.ndarray, tour: np.ndarray, part
             pattern[r] = True
             cands[srows, j * m:(j + 1) * m] = near(srows, pattern, xy)
             cslot[srows, j * m:(j + 1) * m] = r
-    _insert_all(nxt, prv, pos, busy, is_full, partial, cands, cslot, float(gap), float(window), walk)
+    _insert_all(nxt, prv, pos, busy, is_full, partial, cands, cslot,
+                np.ascontiguousarray(sep, dtype=np.float64), float(window), walk)
     out = np.empty(tour.size + partial.size, dtype=np.int64)
     u = tour[0]
     for i in range(out.size):

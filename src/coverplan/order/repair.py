@@ -23,31 +23,8 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from ..machine import Machine, quantise
+from ..machine import Machine, quantise, row_feasible_q
 from .idle import _cheb
-
-
-@njit(cache=True)
-def _row_ok(ids, q, gap_q, window_q, mean_rule):
-    k = ids.shape[0]
-    ymin = q[ids[0], 1]
-    ymax = ymin
-    ysum = 0
-    for r in range(k):
-        y = q[ids[r], 1]
-        ysum += y
-        if y < ymin:
-            ymin = y
-        if y > ymax:
-            ymax = y
-        if r > 0 and q[ids[r], 0] - q[ids[r - 1], 0] < gap_q:
-            return False
-    if mean_rule:
-        for r in range(k):
-            if abs(k * 2 * q[ids[r], 1] - 2 * ysum) > k * window_q:
-                return False
-        return True
-    return ymax - ymin <= window_q
 
 
 @njit(cache=True)
@@ -93,7 +70,7 @@ def _row_dwell(S, i, dwell):
 
 
 @njit(cache=True)
-def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, max_sweeps, dwell):
+def _exchange(S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, max_sweeps, dwell):
     """Apply improving head-wise swaps until none is left; returns (moves, gain).
 
     The cost of a swap is the change of the touched edges of the closed tour
@@ -131,12 +108,12 @@ def _exchange(S, P, pts, q, where, nbr, full, gap_q, window_q, mean_rule, kc, ma
                         for z in range(k):
                             row[z] = S[i, z]
                         row[r] = cand
-                        if not _row_ok(row, q, gap_q, window_q, mean_rule):
+                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
                             continue
                         for z in range(k):
                             row[z] = S[j, z]
                         row[r] = p
-                        if not _row_ok(row, q, gap_q, window_q, mean_rule):
+                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
                             continue
                         before = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
                         _assign(S, P, pts, r, i, cand, j, p)
@@ -208,7 +185,7 @@ def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarra
     _, nbr = cKDTree(pts).query(pts, k=m, p=np.inf)
     nbr = np.ascontiguousarray(np.asarray(nbr, dtype=np.int64).reshape(pts.shape[0], m))
     full = (S >= 0).all(axis=1)
-    moves, gain = _exchange(S, P, pts, q, where, nbr, full, machine.gap_q, machine.window_q,
+    moves, gain = _exchange(S, P, pts, q, where, nbr, full, np.ascontiguousarray(machine.sep_q), machine.window_q,
                             machine.y_rule == "mean", int(kc), int(max_sweeps), dw)
     if axis_scale is not None:
         P = np.ascontiguousarray(positions, dtype=np.float64).copy()  # only full steps swap: all heads at points

@@ -22,9 +22,12 @@ Algorithm (:func:`ktuple_greedy`)
    the tuple so far; if there is none the slot stays idle (``-1``, the
    paper's virtual point).  Repeat until the band is empty.
 
-Feasibility (the contract's rule, idle heads included): busy heads at slots
-``a < b`` need ``x_b - x_a >= (b - a) * (s_min - 2*delta)`` so the idle heads
-between them fit; checking consecutive busy slots suffices.  The y range of a
+Feasibility (the machine's spacing rule, idle heads included): busy heads at
+slots ``a < b`` need ``x_b - x_a >= sep[b - a]`` (:attr:`Machine.sep`; under
+the gantry rule ``(b - a)*s_min - 2*delta``), every pair, so a candidate for
+slot ``k`` must lie at or right of ``max_a x_a + sep[k - a]`` over the busy
+slots so far (:func:`coverplan.machine.x_threshold_q`, the same compiled
+rule every stage uses).  The y range of a
 band is below ``2*delta`` by construction, so the range rule always holds;
 with ``machine.y_rule == "mean"`` every addition is also checked against the
 paper's Eq. 6 (each busy y within ``delta`` of the busy heads' mean), in
@@ -77,12 +80,14 @@ def _lower_bound(xs, v, lo, hi):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _ktuple_kernel(xs, ys, order, starts, K, gap_q, corr_q, window_q, mean_rule,
+def _ktuple_kernel(xs, ys, order, starts, K, sep_q, corr_q, window_q, mean_rule,
                    width_zones, chain, out):  # pragma: no cover - numba
     n_all = xs.size
     nxt = np.arange(n_all + 1)
     z = np.empty(K + 1, dtype=np.int64)
     bnd = np.empty(K, dtype=np.int64)
+    slot_x = np.empty(K, dtype=np.int64)  # x of the busy slots of the tuple being built
+    slot_busy = np.zeros(K, dtype=np.bool_)
     n_rows = 0
     for b in range(starts.size - 1):
         s = starts[b]
@@ -127,15 +132,20 @@ def _ktuple_kernel(xs, ys, order, starts, K, gap_q, corr_q, window_q, mean_rule,
                 out[n_rows, r] = -1
             out[n_rows, k0] = order[p]
             nxt[p] = p + 1
-            last_slot = k0
-            last_x = xs[p]
+            for r in range(K):
+                slot_busy[r] = False
+            slot_busy[k0] = True
+            slot_x[k0] = xs[p]
             cnt = 1
             yr = ys[p] - y0
             ysum = yr
             ymin = yr
             ymax = yr
             for k in range(k0 + 1, K):
-                thr = last_x + (k - last_slot) * gap_q
+                thr = -(1 << 62)
+                for a in range(k):
+                    if slot_busy[a] and slot_x[a] + sep_q[k - a] > thr:
+                        thr = slot_x[a] + sep_q[k - a]
                 zhi = e if chain else z[k + 1]
                 pos = _lower_bound(xs, thr, z[k], zhi)
                 c = _find(nxt, pos)
@@ -152,8 +162,8 @@ def _ktuple_kernel(xs, ys, order, starts, K, gap_q, corr_q, window_q, mean_rule,
                 if c < zhi:
                     out[n_rows, k] = order[c]
                     nxt[c] = c + 1
-                    last_slot = k
-                    last_x = xs[c]
+                    slot_busy[k] = True
+                    slot_x[k] = xs[c]
                     yc = ys[c] - y0
                     cnt += 1
                     ysum += yc
@@ -223,7 +233,7 @@ def ktuple_greedy(points, machine: Machine, *, offset: float = 0.0,
     corr_q = {"s_min": int(round(machine.s_min * SCALE)), "gap": machine.gap_q, "none": 0}[correction]
     out = np.empty((n, K), dtype=np.int64)
     rows = _ktuple_kernel(np.ascontiguousarray(x[order]), np.ascontiguousarray(y[order]), order, starts,
-                          K, machine.gap_q, corr_q, machine.window_q, machine.y_rule == "mean",
+                          K, np.ascontiguousarray(machine.sep_q), corr_q, machine.window_q, machine.y_rule == "mean",
                           zones == "width", zones == "chain", out)
     t = out[:rows]
     t = t[:, ::-1].copy() if mirror else t.copy()

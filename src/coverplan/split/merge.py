@@ -1,9 +1,10 @@
 """Merging partial tuples: two tuples that fit together become one step.
 
 A greedy split leaves partial tuples (some heads idle).  Two of them whose
-points together are at most K and form a feasible chain — sorted by x,
-consecutive points at least ``s_min - 2*delta`` apart, the y rule on all of
-them — can be processed in one step, which saves a step.  (For K = 2 a
+points together are at most K and form a feasible chain — sorted by x and
+put on consecutive heads, every pair keeping the machine's spacing
+(:func:`coverplan.machine.row_feasible_q`), the y rule on all of them — can
+be processed in one step, which saves a step.  (For K = 2 a
 maximum matching leaves no two compatible singletons, so this only matters
 for K > 2 and for the greedy splits.)
 
@@ -20,21 +21,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..machine import Machine, quantise
+from ..machine import Machine, quantise, row_feasible_q
 from ._types import Split
 
 
 def _chain_ok(q: np.ndarray, ids: np.ndarray, machine: Machine) -> np.ndarray | None:
     """The ids sorted into a feasible chain, or None."""
-    o = ids[np.lexsort((ids, q[ids, 1], q[ids, 0]))]
-    xs, ys = q[o, 0], q[o, 1]
-    if np.any(np.diff(xs) < machine.gap_q):
-        return None
-    if machine.y_rule == "mean":
-        n = o.size
-        if np.any(np.abs(n * 2 * ys - 2 * ys.sum()) > n * machine.window_q):
-            return None
-    elif ys.max() - ys.min() > machine.window_q:
+    o = ids[np.lexsort((ids, q[ids, 1], q[ids, 0]))].astype(np.int64)
+    if not row_feasible_q(o, q, machine.sep_q, machine.window_q, machine.y_rule == "mean"):
         return None
     return o
 
