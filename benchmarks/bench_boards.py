@@ -20,7 +20,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "src"))
 
 import coverplan  # noqa: E402
-from coverplan.cli import _tool_passes  # noqa: E402
+from coverplan.solve import tool_passes  # noqa: E402
 from coverplan.io.panel import panelise  # noqa: E402
 
 DRILL = (".drl", ".txt", ".xnc", ".ncd", ".cnc", ".xln")
@@ -45,11 +45,11 @@ def main() -> None:
             continue
         for layout in ("board", "3x4 panel"):
             ps = ps0 if layout == "board" else panelise(ps0, 3, 4, gap=(5.0, 5.0))
-            passes, tools = _tool_passes(ps, "passes")
+            passes, tools = tool_passes(ps, "passes")
             n_pass = 1 if passes is None else len(np.unique(passes))
             for k in map(int, a.robots.split(",")):
                 t0 = time.perf_counter()
-                p = coverplan.plan(ps.xy, coverplan.Machine(k), baseline=True, time_limit=a.time_limit,
+                p = coverplan.solve(ps.xy, coverplan.Machine(k), baseline=True, time_limit=a.time_limit,
                                    passes=passes)
                 dt = time.perf_counter() - t0
                 m = p.metrics

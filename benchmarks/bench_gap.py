@@ -6,7 +6,7 @@
 Each set: N uniform in 6..10 points, uniform on a small board (default
 200 x 40 mm, so that pairs exist and the constraints bind), K = 2 for most
 sets and K = 3 for a share of them; Δ = 8 mm, s_min = 96 mm.  The planner is
-``coverplan.plan(points, Machine(K), split="best", seed=0)``; the reference is
+``coverplan.solve(points, Machine(K), split="best", seed=0)``; the reference is
 :func:`coverplan.exact.joint_optimum` (fewest steps, then least closed
 travel).  Reported per group: the steps gap (planner − optimum), and over the
 sets with equal steps the travel gap ``planner / optimum − 1`` in % — mean,
@@ -40,7 +40,7 @@ def run(sets: int, seed: int, board: tuple[float, float], k3_share: float, exact
         t = time.perf_counter()
         e = joint_optimum(pts, m, time_limit=exact_time)
         te = time.perf_counter() - t
-        p = coverplan.plan(pts, m, split="best", seed=0)
+        p = coverplan.solve(pts, m, split="best", seed=0)
         lp = sequence_travel(pts, p.steps, m)  # the planner's own sequence, idle heads placed optimally
         out.append({"i": i, "k": k, "n": n, "opt_steps": e.n_steps, "opt_travel": e.travel,
                     "steps": p.n_steps, "travel": p.travel, "travel_lp": lp[0] if lp else p.travel, "optimal": e.extra["exact"]["optimal"],
@@ -77,8 +77,8 @@ def main(argv=None) -> None:
     ap.add_argument("--exact-time", type=float, default=30.0, help="seconds per joint optimum")
     args = ap.parse_args(argv)
     w, h = (float(v) for v in args.board.lower().split("x"))
-    coverplan.plan(np.random.default_rng(1).uniform(0, 200, (50, 2)), coverplan.Machine(2))  # warm the kernels
-    coverplan.plan(np.random.default_rng(1).uniform(0, 200, (50, 2)), coverplan.Machine(3))
+    coverplan.solve(np.random.default_rng(1).uniform(0, 200, (50, 2)), coverplan.Machine(2))  # warm the kernels
+    coverplan.solve(np.random.default_rng(1).uniform(0, 200, (50, 2)), coverplan.Machine(3))
     t0 = time.perf_counter()
     rows = run(args.sets, args.seed, (w, h), args.k3_share, args.exact_time)
     wall = time.perf_counter() - t0

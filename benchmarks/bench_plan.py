@@ -42,9 +42,9 @@ else:
     ps = read_points(path, fit=450.0)
 read_s = time.perf_counter() - t0
 # compile the numba kernels outside the clock (a warm cache makes this instant)
-coverplan.plan(ps.xy[:200], coverplan.Machine(k), split=split, baseline=True)
+coverplan.solve(ps.xy[:200], coverplan.Machine(k), split=split, baseline=True)
 t0 = time.perf_counter()
-p = coverplan.plan(ps.xy, coverplan.Machine(k), split=split, baseline=True, time_limit=tl)
+p = coverplan.solve(ps.xy, coverplan.Machine(k), split=split, baseline=True, time_limit=tl)
 wall = time.perf_counter() - t0
 m, s = p.metrics, p.split
 print(json.dumps({"points": p.n_points, "steps": p.n_steps, "full": s.get("pairs", s.get("full")),

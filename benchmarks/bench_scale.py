@@ -29,9 +29,9 @@ n, k, split, tl = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], sys.argv[4]
 tl = None if tl == "none" else float(tl)
 rng = np.random.default_rng(n)
 pts = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
-coverplan.plan(pts[:200], coverplan.Machine(k), split=split, baseline=True)  # compile outside the clock
+coverplan.solve(pts[:200], coverplan.Machine(k), split=split, baseline=True)  # compile outside the clock
 t0 = time.perf_counter()
-p = coverplan.plan(pts, coverplan.Machine(k), split=split, baseline=True, time_limit=tl)
+p = coverplan.solve(pts, coverplan.Machine(k), split=split, baseline=True, time_limit=tl)
 wall = time.perf_counter() - t0
 print(json.dumps({"n": n, "k": k, "steps": p.n_steps, "travel": p.metrics["travel"],
   "gain": p.metrics.get("gain"), "t": p.timings, "wall": wall,

@@ -23,7 +23,7 @@ III  processing cost (steps), K-head travel, single-head travel (m), their
 IV   K = 4 tuple counts of the final plan (quads, triples, pairs, singles).
 V    as III for K = 4.
 
-Every plan is ``coverplan.plan(points, Machine(K), split="best", baseline=True,
+Every plan is ``coverplan.solve(points, Machine(K), split="best", baseline=True,
 time_limit=--time-limit, seed=0)``.
 """
 
@@ -123,7 +123,7 @@ def table1(pts: np.ndarray, split_time: float) -> dict:
 def run_plan(pts: np.ndarray, k: int, time_limit: float | None) -> dict:
     """One plan with baseline; the figures of Tables II–V."""
     t = time.perf_counter()
-    p = coverplan.plan(pts, coverplan.Machine(k), split="best", seed=0, time_limit=time_limit,
+    p = coverplan.solve(pts, coverplan.Machine(k), split="best", seed=0, time_limit=time_limit,
                        baseline=True, weight=0.5)
     wall = time.perf_counter() - t
     m = p.metrics
@@ -234,7 +234,7 @@ def main(argv=None) -> None:
     # compile the numba kernels outside the clock
     warm = np.random.default_rng(0).uniform(0, 300, (300, 2))
     for k in ks:
-        coverplan.plan(warm, coverplan.Machine(k), baseline=True)
+        coverplan.solve(warm, coverplan.Machine(k), baseline=True)
     rows = []
     for path in args.datasets:
         label, kind, pts = load(path, args.fit, args.panel or None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -33,7 +34,7 @@ def csv_points(tmp_path):
     return path
 
 
-@pytest.mark.parametrize("k", [1, 2, 4])
+@pytest.mark.parametrize("k", [1, 2, 3, 4, 6, 8])
 def test_plan_then_both_verifiers(tmp_path, csv_points, k):
     out = tmp_path / f"plan{k}.json"
     png = tmp_path / f"plan{k}.png"
@@ -212,3 +213,82 @@ def test_sweep_serial(tmp_path, data_dir):
             "--out", out, "--split", "greedy", "--serial", "-q")
     assert "0 run now, 4 stored before" in r.stdout
     assert run("sweep", tmp_path / "missing.csv", "--out", out, "--robots", "x", "-q").returncode == 2
+
+
+def _names(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+def test_outputs_are_checked_before_any_work(tmp_path, csv_points):
+    heads = tmp_path / "heads"
+    heads.mkdir()
+    (heads / "head0.drl").write_text("keep me\n")
+    r = run("plan", csv_points, "-o", tmp_path / "p.json", "--excellon-out", heads)
+    assert r.returncode == 2 and "head0.drl" in r.stderr and "--force" in r.stderr
+    assert (heads / "head0.drl").read_text() == "keep me\n" and not (tmp_path / "p.json").exists()
+    r = run("plan", csv_points, "-o", tmp_path / "k.json", "--html", tmp_path / "k.json")
+    assert r.returncode == 2 and "two outputs" in r.stderr and not (tmp_path / "k.json").exists()
+    before = csv_points.read_bytes()
+    r = run("plan", csv_points, "-o", csv_points, "--force")
+    assert r.returncode == 2 and "is the input" in r.stderr and csv_points.read_bytes() == before
+    r = run("plan", csv_points, "-o", tmp_path / "q.json", "--plot", tmp_path / "q.gif")
+    assert r.returncode == 2 and ".png" in r.stderr and not (tmp_path / "q.json").exists()
+    r = run("plan", csv_points, "-o", "")
+    assert r.returncode == 2 and "file name" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_unwritable_picture_folder_leaves_nothing(tmp_path, csv_points):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        r = run("plan", csv_points, "-o", tmp_path / "p.json", "--plot", ro / "p.png")
+        assert r.returncode == 2 and "not writable" in r.stderr
+        assert not (tmp_path / "p.json").exists()
+    finally:
+        ro.chmod(0o755)
+
+
+def test_a_failing_output_leaves_none_of_the_run(tmp_path, csv_points, monkeypatch):
+    # all outputs committed together: a failure while writing any of them leaves none, and old files intact
+    import numpy as np
+
+    import coverplan
+    from coverplan.io import files, read_points
+
+    ps = read_points(csv_points)
+    p = coverplan.solve(ps, coverplan.Machine(2))
+    (tmp_path / "old.json").write_text("old\n")
+    real_open = open
+    calls = {"n": 0}
+
+    def failing_open(path, mode="r", *a, **kw):
+        if "w" in mode and ".coverplan-" in str(path):
+            calls["n"] += 1
+            if calls["n"] == 3:
+                raise OSError(28, "No space left on device")
+        return real_open(path, mode, *a, **kw)
+
+    monkeypatch.setattr(files, "open", failing_open, raising=False)
+    with pytest.raises(coverplan.InputError, match="No space left"):
+        coverplan.write_outputs(p, ps, plan_json=tmp_path / "old.json", steps_csv=tmp_path / "s.csv",
+                                html=tmp_path / "v.html", force=True)
+    assert _names(tmp_path) == ["old.json", "pts.csv"]
+    assert (tmp_path / "old.json").read_text() == "old\n"
+    monkeypatch.undo()
+    written = coverplan.write_outputs(p, ps, plan_json=tmp_path / "old.json", steps_csv=tmp_path / "s.csv",
+                                      excellon_dir=tmp_path / "heads", force=True)
+    assert [w.name for w in written] == ["old.json", "s.csv", "head0.drl", "head1.drl"]
+    assert np.isclose(coverplan.read_plan(tmp_path / "old.json").travel, p.travel)
+
+
+def test_stale_temporaries_of_a_killed_run_are_removed(tmp_path, csv_points):
+    import subprocess as sp
+
+    dead = sp.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = tmp_path / f".p.json.coverplan-{int(dead.stdout)}.tmp"
+    stale.write_text("half")
+    r = run("plan", csv_points, "-o", tmp_path / "p.json", "-q")
+    assert r.returncode == 0 and not stale.exists() and (tmp_path / "p.json").exists()

@@ -10,7 +10,14 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 import coverplan
-from coverplan.machine import InputError, Machine, place_idle_x, positions_short, quantise, row_feasible_q
+from coverplan.machine import (
+    InputError,
+    Machine,
+    place_idle_x,
+    positions_short,
+    quantise,
+    row_feasible_q,
+)
 
 
 def centres_exist(xs, busy, delta, s_min) -> bool:
@@ -108,7 +115,7 @@ def test_plans_keep_their_rule(k, spacing):
     rng = np.random.default_rng(k)
     pts = np.vstack([rng.uniform(0, [600, 40], (150, 2)), rng.uniform(0, [120, 20], (30, 2))])
     m = Machine(k, 8, 96, spacing=spacing)
-    p = coverplan.plan(pts, m, seed=1)
+    p = coverplan.solve(pts, m, seed=1)
     assert_valid_plan(pts, p)
     d = p.to_dict()
     assert d["machine"]["spacing"] == spacing

@@ -67,7 +67,7 @@ def planner_plan(xy: np.ndarray, k: int) -> Plan:
 
     if not callable(getattr(tsp, "solve", None)):
         pytest.skip("coverplan.tsp.solve is not available yet: the planner cannot run")
-    return coverplan.plan(xy, Machine(robots=k))
+    return coverplan.solve(xy, Machine(robots=k))
 
 
 # ---------------------------------------------------------------------------

@@ -16,7 +16,7 @@ SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[Healt
 
 
 def _check(points, machine, **kw):
-    p = coverplan.plan(points, machine, **kw)
+    p = coverplan.solve(points, machine, **kw)
     assert_valid_plan(points, p)
     n = len(points)
     assert p.n_points == n
@@ -88,8 +88,8 @@ def test_k4_mean_rule_is_an_option():
 def test_same_seed_same_plan():
     rng = np.random.default_rng(3)
     pts = rng.uniform(0, 300, (500, 2))
-    a = coverplan.plan(pts, Machine(2), seed=7, baseline=True).to_dict()
-    b = coverplan.plan(pts, Machine(2), seed=7, baseline=True).to_dict()
+    a = coverplan.solve(pts, Machine(2), seed=7, baseline=True).to_dict()
+    b = coverplan.solve(pts, Machine(2), seed=7, baseline=True).to_dict()
     a.pop("timings"), b.pop("timings")
     assert a == b
 
@@ -97,7 +97,7 @@ def test_same_seed_same_plan():
 def test_metrics_agree_with_positions():
     rng = np.random.default_rng(4)
     pts = rng.uniform(0, 300, (300, 2))
-    p = coverplan.plan(pts, Machine(3), split="greedy")
+    p = coverplan.solve(pts, Machine(3), split="greedy")
     assert p.metrics["travel"] == pytest.approx(closed_travel(p.positions))
     assert p.metrics["steps"] == p.steps.shape[0]
 
@@ -107,9 +107,9 @@ def test_time_limit_is_honoured_roughly():
 
     rng = np.random.default_rng(5)
     pts = rng.uniform(0, 450, (20000, 2))
-    coverplan.plan(pts[:100], Machine(2), baseline=True)  # compile outside the clock
+    coverplan.solve(pts[:100], Machine(2), baseline=True)  # compile outside the clock
     t = time.perf_counter()
-    p = coverplan.plan(pts, Machine(2), baseline=True, time_limit=4.0)
+    p = coverplan.solve(pts, Machine(2), baseline=True, time_limit=4.0)
     assert time.perf_counter() - t < 4.0 * 1.5 + 1.0
     assert_valid_plan(pts, p)
 
@@ -118,7 +118,7 @@ def test_time_limit_is_honoured_roughly():
                                  np.array([[np.inf, 0.0]]), np.array([[2e9, 0.0]]), "abc"])
 def test_bad_points_raise_input_error(bad):
     with pytest.raises(InputError):
-        coverplan.plan(bad, Machine(2))
+        coverplan.solve(bad, Machine(2))
 
 
 @pytest.mark.parametrize("kw", [dict(robots=0), dict(delta=0.0), dict(delta=-1.0), dict(s_min=-1.0),
@@ -131,11 +131,11 @@ def test_bad_machine_raises_input_error(kw):
 def test_bad_parameters():
     pts = np.array([[0.0, 0.0], [100.0, 0.0]])
     with pytest.raises(InputError):
-        coverplan.plan(pts, Machine(2), time_limit=0)
+        coverplan.solve(pts, Machine(2), time_limit=0)
     with pytest.raises(InputError):
-        coverplan.plan(pts, Machine(2), weight=1.5)
+        coverplan.solve(pts, Machine(2), weight=1.5)
     with pytest.raises(InputError):
-        coverplan.plan(pts, Machine(3), split="exact")
+        coverplan.solve(pts, Machine(3), split="exact")
 
 
 def test_a_broken_plan_is_caught_by_both_checkers():
@@ -145,7 +145,7 @@ def test_a_broken_plan_is_caught_by_both_checkers():
 
     rng = np.random.default_rng(6)
     pts = rng.uniform(0, 300, (100, 2))
-    d = coverplan.plan(pts, Machine(2)).to_dict()
+    d = coverplan.solve(pts, Machine(2)).to_dict()
     bad = [dict(d, steps=d["steps"][1:], positions=d["positions"][1:]),  # a point lost
            dict(d, metrics=dict(d["metrics"], travel=d["metrics"]["travel"] + 1.0))]
     moved = [row[:] for row in d["positions"]]
@@ -185,7 +185,7 @@ def test_no_pairs_travels_like_one_head():
 def test_head_tours_follow_the_steps():
     rng = np.random.default_rng(12)
     pts = rng.uniform(0, 300, (200, 2))
-    p = coverplan.plan(pts, Machine(3), split="greedy")
+    p = coverplan.solve(pts, Machine(3), split="greedy")
     tours = p.head_tours()
     assert len(tours) == 3 and sorted(np.concatenate(tours).tolist()) == list(range(200))
     for r, tour in enumerate(tours):

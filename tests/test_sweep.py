@@ -138,6 +138,20 @@ def test_time_columns_with_a_machine(tmp_path, boards):
     assert two["time_gain"] == pytest.approx(two["single_makespan"] / two["makespan"])
 
 
+def test_time_objective_gives_the_makespans_of_solve(tmp_path, boards):
+    # the sweep and `coverplan plan --objective time` are one code path: coverplan.solve
+    import coverplan
+    from coverplan.io import read_points
+
+    res = run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", serial=True,
+                    machine_spec="laser", objective="time", plots=False)
+    ps = read_points(boards[2])
+    p = coverplan.solve(ps, coverplan.Machine(2), coverplan.SolveParams(objective="time", kinematics="laser"))
+    assert res[0]["makespan"] == pytest.approx(p.metrics["time"]["synchronous"], rel=1e-12)
+    assert res[0]["makespan_overlapped"] == pytest.approx(p.metrics["time"]["overlapped"], rel=1e-12)
+    assert res[0]["steps"] == p.n_steps
+
+
 def test_without_distributed_runs_serially_and_says_so(tmp_path, boards, monkeypatch):
     monkeypatch.setattr(sweep, "distributed_available", lambda: False)
     seen = []

@@ -8,6 +8,7 @@ written unless the whole run succeeded, and every file is written atomically.
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 from contextlib import contextmanager
@@ -189,27 +190,6 @@ def _panelise(ps, panel: str, pitch: str | None, gap: str | None):
                     gap=parse_pair(gap, name="gap", allow_single=True) if gap else None)
 
 
-def _tool_passes(ps, mode: str):
-    """Pass of each point: one pass per drill tool, smallest diameter first (unknown last)."""
-    tools = ps.tools or []
-    if mode == "merge" or len(tools) <= 1:
-        return None, None
-    used = np.unique(ps.tool)
-    if used.size <= 1:
-        return None, None
-    by_index = {int(t["index"]): t for t in tools}
-
-    def key(i):
-        d = by_index.get(int(i), {}).get("diameter")
-        return (d is None, d if d is not None else 0.0, int(i))
-
-    order = sorted(used.tolist(), key=key)
-    rank = {t: r for r, t in enumerate(order)}
-    passes = np.array([rank[int(t)] for t in ps.tool], dtype=np.int64)
-    names = [str(by_index.get(int(t), {}).get("name", f"T{int(t)}")) for t in order]
-    return passes, names
-
-
 @contextmanager
 def _graceful_stop():
     """SIGINT / SIGTERM ask the planner to stop and keep its best plan; a second one aborts."""
@@ -231,77 +211,11 @@ def _graceful_stop():
             signal.signal(sig, h)
 
 
-def _run_plan(points_set, machine, *, split, seed, time_limit, baseline, weight, quiet, input_meta, passes=None,
-              stop=None, axis_weights=None):
-    from .pipeline import plan as make_plan
+def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
+    from .solve import solve
 
     with _progress(quiet) as cb:
-        return make_plan(points_set.xy, machine, split=split, seed=seed, time_limit=time_limit,
-                         baseline=baseline, weight=weight, progress=cb, input_meta=input_meta, passes=passes,
-                         stop=stop, axis_weights=axis_weights)
-
-
-def _makespan(plan, ps, spec) -> float:
-    from .kinematics import time_plan
-
-    return time_plan(plan, spec, policy="synchronous", points=ps).makespan
-
-
-def _time_local_search(plan, ps, spec) -> None:
-    """``--objective time``: partner exchange on time (with uneven dwell), then 2-opt on true move times,
-    within each pass; kept only if the synchronous makespan drops."""
-    from .evaluate import gain
-    from .kinematics import point_dwell
-    from .order.repair import partner_exchange
-    from .order.timed import time_two_opt
-    from .plan import closed_travel
-
-    steps, pos = plan.steps.copy(), plan.positions.copy()
-    sp = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else np.zeros(plan.n_steps, np.int64)
-    dwell = point_dwell(spec, plan.n_points, dwell=ps.dwell, tool=ps.tool, tools=ps.tools)
-    uneven = dwell.size > 0 and float(np.ptp(dwell)) > 0
-    moves = 0
-    for pid in np.unique(sp):
-        idx = np.flatnonzero(sp == pid)
-        if uneven and plan.machine.robots > 1:  # partners of similar dwell: a step lasts its longest dwell
-            s2, p2, info = partner_exchange(ps.xy, steps[idx], pos[idx], plan.machine,
-                                            axis_scale=(1.0 / spec.x.vmax, 1.0 / spec.y.vmax), dwell=dwell)
-            steps[idx], pos[idx] = s2, p2
-            moves += info["moves"]
-        s2, p2, info = time_two_opt(steps[idx], pos[idx], spec)
-        steps[idx], pos[idx] = s2, p2
-        moves += info["moves"]
-    if moves == 0:
-        return
-    before = _makespan(plan, ps, spec)
-    old = (plan.steps, plan.positions, plan.metrics["travel"])
-    plan.steps, plan.positions = steps, pos
-    plan.metrics["travel"] = closed_travel(pos)
-    if _makespan(plan, ps, spec) >= before:
-        plan.steps, plan.positions, plan.metrics["travel"] = old
-        return
-    plan.metrics["time_search_moves"] = int(moves)
-    if plan.metrics.get("single_robot_travel") is not None:
-        plan.metrics["gain"] = gain(plan.n_points, plan.n_steps, plan.metrics["travel"],
-                                    plan.metrics["single_robot_travel"], plan.metrics.get("weight", 0.5))
-
-
-def _time_metrics(plan, ps, spec) -> dict:
-    """Makespans (synchronous, overlapped), single-head makespan and time gain on ``spec``.
-
-    Returns the metrics and the overlapped schedule (for the steps CSV and the Gantt strip).
-    """
-    from .kinematics import time_plan, time_summary
-    from .plan import Plan
-
-    single = None
-    order = getattr(plan, "single_order", None)
-    if order is not None:
-        single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=plan.n_points,
-                      steps=order[:, None], positions=ps.xy[order])
-    d = time_summary(plan, spec, single_plan=single, points=ps)
-    d["geometry"] = plan.machine.spacing
-    return d, time_plan(plan, spec, policy="overlapped", points=ps)
+        return solve(ps, machine, params, input_meta=input_meta, progress=cb, stop=stop)
 
 
 @main.command("plan")
@@ -343,26 +257,22 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
              gap, machine_arg, objective, max_memory, timings, force, quiet):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
+    from .io.outputs import output_targets
+    from .solve import SolveParams
 
     machine = Machine(robots, delta, s_min, y_rule, spacing)
-    spec = None
-    if machine_arg is not None:
-        from .kinematics import resolve_machine_spec
-
-        spec = resolve_machine_spec(machine_arg)
-        machine = spec.machine(robots=robots, base=machine)
-    if objective == "time" and spec is None:
+    if max_memory is not None and not max_memory > 0:
+        raise InputError(f"--max-memory must be > 0 MB, got {max_memory}")
+    if objective == "time" and machine_arg is None:
         raise InputError("--objective time needs --machine (a TOML file, or the preset laser or mechanical)")
-    if time_limit is not None and not time_limit > 0:
-        raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
-    if not 0 <= weight <= 1:
-        raise InputError(f"--weight must be in [0, 1], got {weight}")
-    _check_target(output, force, "plan file")
-    _check_target(plot, force, "plot file")
-    _check_target(html_out, force, "HTML page")
-    _check_target(steps_csv, force, "steps CSV")
-    if excellon_out is not None and excellon_out.exists() and not excellon_out.is_dir():
-        raise InputError(f"{excellon_out}: exists and is not a folder")
+    params = SolveParams(split=split, objective=objective, kinematics=machine_arg, tools=tools_mode,
+                         baseline=baseline, weight=weight, seed=seed, time_limit=time_limit,
+                         max_memory_mb=max_memory)
+    spec = params.spec()
+    if spec is not None:
+        machine = spec.machine(robots=robots, base=machine)
+    output_targets(plan_json=output, plot=plot, html=html_out, steps_csv=steps_csv, excellon_dir=excellon_out,
+                   robots=machine.robots, inputs=[input_path], force=force)
     if (pitch or gap) and not panel:
         raise InputError("--pitch and --gap need --panel NXxNY")
     t0 = time.perf_counter()
@@ -370,12 +280,6 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
                      zeros=zeros)
     if panel:
         ps = _panelise(ps, panel, pitch, gap)
-    passes, pass_tools = _tool_passes(ps, tools_mode)
-    from .pipeline import check_memory
-
-    if max_memory is not None and not max_memory > 0:
-        raise InputError(f"--max-memory must be > 0 MB, got {max_memory}")
-    check_memory(ps.xy.shape[0], machine.robots, max_memory)
     meta = {f"read_{k}" if k in ("scale", "fit", "offset") else k: v for k, v in (ps.meta or {}).items()
             if isinstance(v, (int, float, str, bool))}
     meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit, "units": units,
@@ -385,81 +289,25 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
     _report_crowding(machine, ps.xy, quiet)
     read_s = time.perf_counter() - t0
     with _graceful_stop() as stop:
-        if objective == "time":
-            # two orders, each improved on true move times; the faster wins, so never slower than `travel`
-            half = None if time_limit is None else time_limit / 2
-            cands = []
-            for weights in (None, (1.0 / spec.x.vmax, 1.0 / spec.y.vmax)):
-                c = _run_plan(ps, machine, split=split, seed=seed, time_limit=half, baseline=baseline and not cands,
-                              weight=weight, quiet=quiet, input_meta=meta, passes=passes, stop=stop,
-                              axis_weights=weights)
-                _time_local_search(c, ps, spec)
-                cands.append((_makespan(c, ps, spec), len(cands), c))
-            p = min(cands)[2]
-            p.metrics["time_order"] = "axis-scaled" if p is cands[1][2] else "travel"
-            if p is cands[1][2] and baseline:  # the baseline was planned with the first candidate
-                first = cands[0][2]
-                p.single_order = getattr(first, "single_order", None)
-                for key in ("single_robot_travel", "weight"):
-                    if key in first.metrics:
-                        p.metrics[key] = first.metrics[key]
-                if p.metrics.get("single_robot_travel") is not None:
-                    from .evaluate import gain
-
-                    p.metrics["gain"] = gain(p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"], weight)
-                p.timings["baseline"] = first.timings.get("baseline", 0.0)
-        else:
-            p = _run_plan(ps, machine, split=split, seed=seed, time_limit=time_limit, baseline=baseline,
-                          weight=weight, quiet=quiet, input_meta=meta, passes=passes, stop=stop)
-        report = None
-        if spec is not None:
-            p.metrics["time"], report = _time_metrics(p, ps, spec)
-            p.metrics["objective"] = objective
+        p = _solve(ps, machine, params, quiet=quiet, input_meta=meta, stop=stop)
         p.timings = {"read": read_s, **p.timings} if timings else {}
-        if "step_pass" in p.extra:
-            p.extra["pass_tools"] = pass_tools
         _write_outputs(p, ps, output=output, plot=plot, html_out=html_out, steps_csv=steps_csv,
                        excellon_out=excellon_out, force=force, quiet=quiet, title=f"coverplan plan {input_path}",
-                       report=report)
+                       inputs=[input_path])
     if p.extra.get("interrupted"):
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
         sys.exit(130)
 
 
-def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, report=None):
-    """Write the plan and every asked-for output, each atomically."""
-    step_pass = np.asarray(p.extra["step_pass"]) if "step_pass" in p.extra else None
-    pass_tools = p.extra.get("pass_tools")
-    p.to_json(output, force=force)
-    written = [output]
-    if plot is not None:
-        from .plotting import plot_plan, save_figure
+def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, inputs=()):
+    """Write the plan and every asked-for output, all committed together."""
+    from .io.outputs import write_outputs
 
-        save_figure(plot_plan(ps.xy, p, report=report), plot)
-        written.append(plot)
-    if html_out is not None:
-        from .html import write_html
-
-        write_html(html_out, p, ps, passes=step_pass, tools=pass_tools if step_pass is not None else None,
-                   report=report)
-        written.append(html_out)
-    if steps_csv is not None:
-        from .io.outputs import write_steps_csv
-
-        write_steps_csv(steps_csv, p, ps, passes=step_pass, tools=pass_tools if step_pass is not None else None,
-                        times=None if report is None else (report.start, report.end))
-        written.append(steps_csv)
-    if excellon_out is not None:
-        from .io.outputs import write_excellon_heads
-
-        written += write_excellon_heads(excellon_out, p, ps, passes=step_pass)
+    written = write_outputs(p, ps, plan_json=output, plot=plot, html=html_out, steps_csv=steps_csv,
+                            excellon_dir=excellon_out, force=force, inputs=inputs)
     if not quiet:
         _summary(p, title)
         click.echo("wrote " + ", ".join(map(str, written)), err=True)
-
-
-def _spacing_option_verify(f):
-    return _spacing_option(f, default=None)
 
 
 @main.command("verify")
@@ -468,7 +316,7 @@ def _spacing_option_verify(f):
 @_read_options
 @click.option("--machine", "machine_arg", default=None, metavar="M.toml|laser|mechanical",
               help="Also simulate the motion in continuous time on this machine (both policies).")
-@_spacing_option_verify
+@functools.partial(_spacing_option, default=None)
 def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg, spacing):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
 
@@ -529,11 +377,13 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
         t0 = time.perf_counter()
         ps = read_points(path, fit=DEMO_WIDTH_MM)
         read_s = time.perf_counter() - t0
+    from .solve import SolveParams
+
     machine = Machine(robots=robots, spacing=spacing)
     _report_crowding(machine, ps.xy, quiet)
-    p = _run_plan(ps, machine, split="best", seed=seed, time_limit=time_limit, baseline=True, weight=0.5,
-                  quiet=quiet, input_meta={"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038",
-                                           "fit": None, "scale": None})
+    p = _solve(ps, machine, SolveParams(seed=seed, time_limit=time_limit, baseline=True), quiet=quiet,
+               input_meta={"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038", "fit": None,
+                           "scale": None})
     p.timings = {"read": read_s, **p.timings}
     write_points_csv(out / "points.csv", ps.xy)
     p.to_json(out / "plan.json")

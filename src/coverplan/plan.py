@@ -148,6 +148,11 @@ class Plan:
         return check_plan(points, self.to_dict())
 
 
+def read_plan(path) -> Plan:
+    """A plan file read into a :class:`Plan` (raises :class:`InputError` when it is not one)."""
+    return Plan.from_dict(read_plan_json(path))
+
+
 def read_plan_json(path) -> dict:
     """The plan file as a dict, exactly as written (a clear InputError when it is not JSON)."""
     path = Path(path)

@@ -83,6 +83,15 @@ def _gantt(ax, plan: Plan, report) -> None:
     ax.invert_yaxis()
 
 
+def figure_bytes(fig: Figure, fmt: str = "png") -> bytes:
+    """The figure rendered as ``fmt`` (png, svg, pdf), in memory."""
+    import io as _io
+
+    buf = _io.BytesIO()
+    fig.savefig(buf, format=fmt)
+    return buf.getvalue()
+
+
 def save_figure(fig: Figure, path) -> None:
     """Save atomically (temp file + rename), format from the suffix (png, svg, pdf)."""
     import io as _io

@@ -55,7 +55,6 @@ import dataclasses
 import functools
 import hashlib
 import importlib.util
-import inspect
 import io
 import json
 import logging
@@ -287,19 +286,11 @@ def _bokeh_available() -> bool:
 def _load(path: str, fit: float | None, tools: str):
     """Read an input once per process: (xy, passes or None, format, PointSet, seconds)."""
     from .io import read_points
+    from .solve import tool_passes
 
     t0 = time.perf_counter()
     ps = read_points(path, fit=fit)
-    passes = None
-    if tools == "passes" and len(ps.tools or []) > 1 and np.unique(ps.tool).size > 1:
-        by_index = {int(t["index"]): t for t in ps.tools}
-
-        def key(i: int):
-            d = by_index.get(int(i), {}).get("diameter")
-            return (d is None, d if d is not None else 0.0, int(i))
-
-        rank = {t: r for r, t in enumerate(sorted(np.unique(ps.tool).tolist(), key=key))}
-        passes = np.array([rank[int(t)] for t in ps.tool], dtype=np.int64)
+    passes, _ = tool_passes(ps, tools)
     return ps.xy, passes, ps.fmt, ps, time.perf_counter() - t0
 
 
@@ -330,16 +321,14 @@ def _worker_name() -> str:
 
 
 def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
-    """Makespans of the K-head plan and of the single-head tour, in the plan machine's spacing geometry."""
+    """Makespans of the K-head plan (as :func:`coverplan.solve` timed it) and of the single-head tour."""
     from . import kinematics as km
     from .plan import Plan
 
     single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=xy.shape[0],
                   steps=order.reshape(-1, 1), positions=xy[order])
-    kw = {"points": ps}
-    sync = km.time_plan(plan, spec, policy="synchronous", **kw).makespan
-    over = km.time_plan(plan, spec, policy="overlapped", **kw).makespan
-    one = km.time_plan(single, spec, policy="synchronous", **kw).makespan
+    sync, over = plan.metrics["time"]["synchronous"], plan.metrics["time"]["overlapped"]
+    one = km.time_plan(single, spec, policy="synchronous", points=ps).makespan
     row.update(makespan=sync, makespan_overlapped=over, single_makespan=one, time_geometry=plan.machine.spacing,
                time_gain=one / sync if sync > 0 else None,
                time_gain_overlapped=one / over if over > 0 else None)
@@ -348,7 +337,7 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
 def _run_task(task: dict) -> dict:
     """Plan one (input, machine) combination; never raises (errors go to the row's ``error``)."""
     from .evaluate import gain
-    from .pipeline import plan as make_plan
+    from .solve import SolveParams, solve
 
     t_start = time.perf_counter()
     row = {c: None for c in COLUMNS}
@@ -362,14 +351,10 @@ def _run_task(task: dict) -> dict:
         row["t_read"] = 0.0 if row["read_cached"] else read_s
         row.update(format=fmt, points=int(xy.shape[0]))
         machine = Machine(task["robots"], task["delta"], task["s_min"], spacing=task.get("spacing", "gantry"))
-        kwargs = {}
-        params = inspect.signature(make_plan).parameters
-        if "objective" in params and task["objective"] != "travel":
-            kwargs["objective"] = task["objective"]
-            if "machine_spec" in params:
-                kwargs["machine_spec"] = task["spec"]
-        p = make_plan(xy, machine, split=task["split"], seed=task["seed"], time_limit=task["time_limit"],
-                      baseline=False, passes=passes, **kwargs)
+        params = SolveParams(split=task["split"], objective=task["objective"], kinematics=task["spec"],
+                             tools=task["tools"], seed=task["seed"], time_limit=task["time_limit"],
+                             weight=task["weight"])
+        p = solve(ps, machine, params, passes=passes)
         hits = _baseline.cache_info().hits
         order, single, base_s = _baseline(task["path"], task["fit"], task["tools"], task["seed"],
                                           task["time_limit"])

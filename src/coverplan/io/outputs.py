@@ -64,7 +64,12 @@ def _fmt(v: float) -> str:
 
 
 def write_steps_csv(path, plan: Plan, points, *, passes=None, tools=None, times=None) -> None:
-    """Write the plan as a CSV with one row per step.
+    """Write :func:`steps_csv_text` to ``path`` atomically."""
+    atomic_write(path, steps_csv_text(plan, points, passes=passes, tools=tools, times=times))
+
+
+def steps_csv_text(plan: Plan, points, *, passes=None, tools=None, times=None) -> str:
+    """The plan as a CSV with one row per step.
 
     Columns are ``step,pass,tool`` and then ``x{r},y{r},point{r}`` for every
     head ``r = 0 .. K-1``.  ``x{r}, y{r}`` is where head ``r`` is at that step
@@ -73,8 +78,6 @@ def write_steps_csv(path, plan: Plan, points, *, passes=None, tools=None, times=
 
     Parameters
     ----------
-    path : str or os.PathLike
-        Target file (written atomically).
     plan : Plan
         The plan.
     points : PointSet or array_like
@@ -138,7 +141,7 @@ def write_steps_csv(path, plan: Plan, points, *, passes=None, tools=None, times=
             p = int(srow[r])
             cells += [_fmt(prow[2 * r]), _fmt(prow[2 * r + 1]), str(p) if p >= 0 else ""]
         lines.append(",".join(cells))
-    atomic_write(path, "\n".join(lines) + "\n")
+    return "\n".join(lines) + "\n"
 
 
 def _csv_cell(s: str) -> str:
@@ -311,3 +314,129 @@ def write_excellon_heads(dirpath, plan: Plan, ps: PointSet, *, passes=None,
         atomic_write(p, text)
         out.append(p)
     return out
+
+
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, excellon_dir=None, robots: int = 1,
+                   inputs=(), force: bool = False) -> dict[str, object]:
+    """Check every output target before any work is done; return the files each output will write.
+
+    Every target must be writable (its folder exists and is a folder), distinct
+    from the others and from the ``inputs``, of a known kind (a plot ends in
+    .png, .svg or .pdf), and an existing file is only replaced with ``force``.
+
+    Returns
+    -------
+    dict
+        ``{"plan_json": Path, "plot": Path, "html": Path, "steps_csv": Path,
+        "excellon": [head0.drl, ...]}`` for the outputs asked for.
+
+    Raises
+    ------
+    InputError
+        One line naming the target and what is wrong with it.
+    """
+    from .files import check_target
+
+    out: dict[str, object] = {}
+    named = [("plan_json", plan_json, "plan file"), ("plot", plot, "plot file"), ("html", html, "HTML page"),
+             ("steps_csv", steps_csv, "steps CSV")]
+    for key, path, what in named:
+        if path is None:
+            continue
+        p = Path(os.fspath(path))
+        if key == "plot" and p.suffix.lower() not in PLOT_SUFFIXES:
+            raise InputError(f"{p}: a plot is written as {', '.join(PLOT_SUFFIXES)}; the name ends in "
+                             f"{p.suffix or 'nothing'}")
+        check_target(p, what, force=force)
+        out[key] = p
+    if excellon_dir is not None:
+        d = Path(os.fspath(excellon_dir))
+        if d.exists() and not d.is_dir():
+            raise InputError(f"{d}: exists and is not a folder (for the heads' Excellon programs)")
+        files = [d / f"head{r}.drl" for r in range(robots)]
+        for f in files:
+            check_target(f, "head program", force=force, folder_may_be_missing=True)
+        out["excellon"] = files
+    seen: dict[Path, str] = {}
+    for key, val in out.items():
+        for f in val if isinstance(val, list) else [val]:
+            r = f.resolve()
+            if r in seen:
+                raise InputError(f"{f}: named for two outputs ({seen[r]} and {key}); give each its own file")
+            seen[r] = key
+    for src in inputs:
+        r = Path(os.fspath(src)).resolve()
+        if r in seen:
+            raise InputError(f"{src}: is the input; the {seen[r]} output would replace it")
+    return out
+
+
+def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, steps_csv=None, excellon_dir=None,
+                  force: bool = False, inputs=(), title: str | None = None, machine_name: str = "coverplan"
+                  ) -> list[Path]:
+    """Write every asked-for output of ``plan``, all committed together.
+
+    Each output is rendered in memory first (the plan JSON, the picture, the
+    player page, the steps CSV, one Excellon program per head), then every
+    file is written to a temporary beside its target, and only when all are
+    complete are they renamed into place.  On any failure before that, none of
+    this call's files remain and existing files are intact.  (A SIGKILL during
+    the renames may leave some new files, each complete.)
+
+    Parameters
+    ----------
+    plan
+        The plan (with ``schedule`` when timed: the steps CSV then gains
+        start/end seconds and the picture a Gantt strip).
+    points
+        The planned :class:`~coverplan.io.PointSet` (or (N, 2) coordinates
+        where no output needs the tools).
+    plan_json, plot, html, steps_csv, excellon_dir
+        Targets (None: not written); see :func:`output_targets`.
+    force
+        Replace existing files.
+    inputs
+        Input paths no output may replace.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from .files import commit_files
+
+    targets = output_targets(plan_json=plan_json, plot=plot, html=html, steps_csv=steps_csv,
+                             excellon_dir=excellon_dir, robots=plan.machine.robots, inputs=inputs, force=force)
+    step_pass = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else None
+    pass_tools = plan.extra.get("pass_tools") if step_pass is not None else None
+    report = plan.schedule
+    files: list[tuple[Path, bytes]] = []
+    if "plan_json" in targets:
+        files.append((targets["plan_json"], plan.to_json_text().encode()))
+    if "plot" in targets:
+        from ..plotting import figure_bytes, plot_plan
+
+        xy = points.xy if isinstance(points, PointSet) else np.asarray(points, dtype=np.float64)
+        files.append((targets["plot"], figure_bytes(plot_plan(xy, plan, report=report, title=title),
+                                                    targets["plot"].suffix.lstrip(".").lower())))
+    if "html" in targets:
+        from ..html import html_text
+
+        files.append((targets["html"], html_text(plan, points, passes=step_pass, tools=pass_tools,
+                                                 report=report).encode()))
+    if "steps_csv" in targets:
+        times = None if report is None else (report.start, report.end)
+        files.append((targets["steps_csv"], steps_csv_text(plan, points, passes=step_pass, tools=pass_tools,
+                                                           times=times).encode()))
+    if "excellon" in targets:
+        if not isinstance(points, PointSet):
+            raise InputError("the heads' Excellon programs need the points with their tools (a PointSet)")
+        _check_match(plan, points)
+        for r, f in enumerate(targets["excellon"]):
+            files.append((f, excellon_head_text(plan, points, r, passes=step_pass,
+                                                machine_name=machine_name).encode()))
+    commit_files(files, force=force)
+    return [f for f, _ in files]

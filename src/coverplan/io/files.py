@@ -1,0 +1,125 @@
+"""Files that are never half-written: target checks and the all-or-nothing commit of several outputs.
+
+:func:`commit_files` writes every file of a run to a temporary beside its
+target (``.NAME.coverplan-PID.tmp``, flushed and synced), and only when all
+are complete renames them into place with :func:`os.replace`.  On any
+failure before the renames the temporaries are removed and existing files
+are intact.  A run killed outright (SIGKILL) may leave temporaries; their
+name carries the process id, and a later commit into the same folder removes
+those whose process is gone (:func:`remove_stale_temporaries`).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+from ..exceptions import InputError
+
+__all__ = ["check_target", "commit_files", "remove_stale_temporaries"]
+
+_TMP = re.compile(r"^\..+\.coverplan-(\d+)\.tmp$")
+
+
+def check_target(path: Path, what: str, *, force: bool = False, folder_may_be_missing: bool = False) -> None:
+    """Refuse, before any work, a target that cannot be written or would replace a file without ``force``."""
+    p = Path(os.fspath(path))
+    if str(p) in ("", "."):
+        raise InputError(f"the {what} needs a file name")
+    if p.is_dir():
+        raise InputError(f"{p}: is a directory, expected a file name for the {what}")
+    if (p.exists() or p.is_symlink()) and not force:
+        raise InputError(f"{p}: the {what} exists already; use --force to overwrite it")
+    parent = p.parent if str(p.parent) else Path(".")
+    if folder_may_be_missing and not parent.exists():
+        parent = next((a for a in parent.parents if a.exists()), Path("."))
+    if not parent.is_dir():
+        raise InputError(f"{p}: the folder {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{p}: the folder {parent} is not writable")
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_temporaries(folder: Path) -> int:
+    """Remove ``.NAME.coverplan-PID.tmp`` files in ``folder`` whose process is gone; returns how many."""
+    n = 0
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return 0
+    for e in entries:
+        m = _TMP.match(e.name)
+        if m and not _alive(int(m.group(1))):
+            try:
+                os.unlink(e.path)
+                n += 1
+            except OSError:
+                pass
+    return n
+
+
+def commit_files(files: list[tuple[Path, bytes]], *, force: bool = False) -> None:
+    """Write all ``(path, data)`` pairs or none of them (see the module notes).
+
+    Folders of the targets are created when missing (and removed again on
+    failure when this call created them).
+
+    Raises
+    ------
+    InputError
+        A target exists (without ``force``) or cannot be written; nothing of
+        this call is left behind.
+    """
+    made_dirs: list[Path] = []
+    temps: list[tuple[Path, Path]] = []
+    done = False
+    try:
+        for path, data in files:
+            path = Path(os.fspath(path))
+            parent = path.parent if str(path.parent) else Path(".")
+            if not parent.exists():
+                missing = [parent, *[a for a in parent.parents if not a.exists()]]
+                try:
+                    parent.mkdir(parents=True, exist_ok=True)
+                except OSError as e:
+                    raise InputError(f"cannot create the folder {parent}: {e.strerror or e}") from None
+                made_dirs.extend(reversed(missing))
+            remove_stale_temporaries(parent)
+            if not force and (path.exists() or path.is_symlink()):
+                raise InputError(f"{path} already exists; refusing to overwrite it")
+            tmp = parent / f".{path.name}.coverplan-{os.getpid()}.tmp"
+            temps.append((tmp, path))
+            try:
+                with open(tmp, "wb") as f:
+                    f.write(data)
+                    f.flush()
+                    os.fsync(f.fileno())
+            except OSError as e:
+                raise InputError(f"cannot write {path}: {e.strerror or e}") from None
+        for tmp, path in temps:
+            os.replace(tmp, path)
+        done = True
+    finally:
+        for tmp, _ in temps:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        if not done:
+            for d in reversed(made_dirs):
+                try:
+                    d.rmdir()
+                except OSError:
+                    pass

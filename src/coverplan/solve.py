@@ -1,0 +1,343 @@
+"""One call that plans: :func:`solve` with the choices of :class:`SolveParams`.
+
+Everything ``coverplan plan`` can do is one Python call::
+
+    >>> import numpy as np, coverplan
+    >>> pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])
+    >>> p = coverplan.solve(pts, coverplan.Machine(robots=2), coverplan.SolveParams(seed=0))
+    >>> p.n_steps
+    2
+
+``solve`` takes a :class:`~coverplan.io.PointSet` (its tools give the tool
+passes, its dwell the per-point dwell) or loose (N, 2) coordinates, the
+:class:`~coverplan.machine.Machine` and the parameters; it returns a
+:class:`~coverplan.plan.Plan` that holds the contract's fields and, as typed
+attributes that are not written to the plan file, the single-head order of
+the baseline and the overlapped schedule of the time model.  The CLI, the
+sweep and the tests all call it.
+
+Stages and budget: the tool passes are planned one after another
+(:func:`coverplan.pipeline.plan`: split, order, insert, evaluate); with
+``objective="time"`` two candidate orders (the travel order and the
+axis-scaled order) are each improved on true move times and the faster is
+kept, so the time objective is never slower than the travel one.  A
+``time_limit`` is shared by every stage (each candidate half of it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from .exceptions import InputError
+from .machine import Machine
+
+__all__ = ["OBJECTIVES", "TOOL_MODES", "SolveParams", "solve", "tool_passes"]
+
+OBJECTIVES = ("travel", "time")
+TOOL_MODES = ("passes", "merge")
+
+
+@dataclass(frozen=True)
+class SolveParams:
+    """Every planning choice of :func:`solve` (the CLI's options, by the same names).
+
+    Attributes
+    ----------
+    split
+        ``"best"`` (default), ``"greedy"`` or ``"exact"`` (K = 2 only).
+    objective
+        ``"travel"`` (fewest steps, then the least closed travel) or
+        ``"time"`` (the machine's makespan; needs ``kinematics``).
+    kinematics
+        A :class:`~coverplan.kinematics.MachineSpec`, a TOML path or a preset
+        name (``"laser"``, ``"mechanical"``): adds the makespans to the
+        metrics (``metrics["time"]``); its geometry (Δ, s_min, K) wins over
+        the machine's where it gives one.
+    tools
+        ``"passes"``: each drill tool its own pass, smallest diameter first
+        (the heads of one gantry carry the same tool); ``"merge"``: all
+        points as one set.
+    baseline
+        Also plan one head over all points (``metrics["single_robot_travel"]``,
+        ``metrics["gain"]``, Eq. 5 with ``weight``).
+    weight
+        w of Eq. 5, in [0, 1].
+    seed
+        Same seed, same plan.
+    time_limit
+        Seconds for the planning, or None to run every stage to its end.
+    max_memory_mb
+        Refuse, before any work, inputs whose estimated peak memory exceeds
+        this; None: the memory available now; 0 or negative is an error;
+        ``float("inf")`` never refuses.
+    check
+        Re-check the finished plan against the contract (raises on failure).
+    """
+
+    split: str = "best"
+    objective: str = "travel"
+    kinematics: object = None
+    tools: str = "passes"
+    baseline: bool = False
+    weight: float = 0.5
+    seed: int = 0
+    time_limit: float | None = None
+    max_memory_mb: float | None = None
+    check: bool = True
+
+    def __post_init__(self) -> None:
+        from .split import METHODS
+
+        if self.split not in METHODS:
+            raise InputError(f"split must be one of {', '.join(METHODS)}, got {self.split!r}")
+        if self.objective not in OBJECTIVES:
+            raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
+        if self.tools not in TOOL_MODES:
+            raise InputError(f"tools must be one of {', '.join(TOOL_MODES)}, got {self.tools!r}")
+        if self.objective == "time" and self.kinematics is None:
+            raise InputError("the time objective needs kinematics (a machine TOML file, or the preset laser or "
+                             "mechanical)")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
+            raise InputError(f"seed must be a whole number, got {self.seed!r}")
+        if not 0 <= int(self.seed) < 2**63:
+            raise InputError(f"seed must be in [0, 2**63), got {self.seed}")
+        try:
+            w = float(self.weight)
+        except (TypeError, ValueError):
+            raise InputError(f"weight must be a number in [0, 1], got {self.weight!r}") from None
+        if not 0.0 <= w <= 1.0:
+            raise InputError(f"weight must be in [0, 1], got {self.weight}")
+        if self.time_limit is not None:
+            try:
+                tl = float(self.time_limit)
+            except (TypeError, ValueError):
+                raise InputError(f"time limit must be a number of seconds, got {self.time_limit!r}") from None
+            if not (tl > 0 and np.isfinite(tl)):
+                raise InputError(f"time limit must be a finite number of seconds > 0, got {self.time_limit}")
+        if self.max_memory_mb is not None and not float(self.max_memory_mb) > 0:
+            raise InputError(f"max memory must be > 0 MB, got {self.max_memory_mb}")
+
+    def spec(self):
+        """The kinematics as a :class:`~coverplan.kinematics.MachineSpec`, or None."""
+        if self.kinematics is None:
+            return None
+        from .kinematics import MachineSpec, resolve_machine_spec
+
+        return self.kinematics if isinstance(self.kinematics, MachineSpec) else resolve_machine_spec(self.kinematics)
+
+
+def tool_passes(ps, mode: str = "passes") -> tuple[np.ndarray | None, list[str] | None]:
+    """Pass of each point: one pass per drill tool, smallest diameter first (unknown last).
+
+    Returns ``(passes, names)``: ``passes`` (N,) int64 and the tool name of
+    each pass, or ``(None, None)`` when there is one pass (``mode="merge"`` or
+    a single tool).
+    """
+    if mode not in TOOL_MODES:
+        raise InputError(f"tools must be one of {', '.join(TOOL_MODES)}, got {mode!r}")
+    tools = getattr(ps, "tools", None) or []
+    if mode == "merge" or len(tools) <= 1:
+        return None, None
+    used = np.unique(ps.tool)
+    if used.size <= 1:
+        return None, None
+    by_index = {int(t["index"]): t for t in tools}
+
+    def key(i):
+        d = by_index.get(int(i), {}).get("diameter")
+        return (d is None, d if d is not None else 0.0, int(i))
+
+    order = sorted(used.tolist(), key=key)
+    rank = {t: r for r, t in enumerate(order)}
+    passes = np.array([rank[int(t)] for t in ps.tool], dtype=np.int64)
+    names = [str(by_index.get(int(t), {}).get("name", f"T{int(t)}")) for t in order]
+    return passes, names
+
+
+def _as_point_set(points):
+    from .io import PointSet
+    from .machine import as_points
+
+    if isinstance(points, PointSet):
+        return points
+    xy = as_points(points)
+    return PointSet(xy=xy, tool=np.zeros(xy.shape[0], dtype=np.int64), tools=[])
+
+
+def solve(points, machine: Machine | None = None, params: SolveParams | None = None, *, passes=None,
+          input_meta: dict | None = None, progress=None, stop=None, **overrides):
+    """Plan the processing of ``points`` by the heads of ``machine``.
+
+    Parameters
+    ----------
+    points
+        A :class:`~coverplan.io.PointSet` (tools and dwell used) or (N, 2)
+        coordinates in mm.
+    machine
+        The machine; default ``Machine()`` (K = 2, Δ = 8, s_min = 96, gantry spacing).
+    params
+        :class:`SolveParams`; default ``SolveParams()``.
+    passes
+        Optional (N,) int pass of each point, instead of the tool passes.
+    input_meta
+        What was read (written to the plan's ``input`` block).
+    progress
+        Optional ``progress(stage, fraction)`` callback.
+    stop
+        Optional ``stop() -> bool``, polled during optimisation; once true the
+        best valid plan so far comes back marked ``extra["interrupted"]``.
+        Before a plan exists, KeyboardInterrupt.
+    **overrides
+        Fields of :class:`SolveParams` to change, e.g. ``baseline=True``.
+
+    Returns
+    -------
+    Plan
+        With ``single_order`` (the baseline's order, or None) and
+        ``schedule`` (the overlapped :class:`~coverplan.kinematics.TimeReport`
+        with kinematics, or None).
+    """
+    from .pipeline import check_memory
+
+    params = params or SolveParams()
+    if overrides:
+        names = {f.name for f in fields(SolveParams)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise TypeError(f"solve() got unknown parameters {', '.join(unknown)}")
+        params = replace(params, **overrides)
+    machine = machine or Machine()
+    ps = _as_point_set(points)
+    spec = params.spec()
+    if spec is not None:
+        machine = spec.machine(robots=machine.robots, base=machine)
+    n = ps.xy.shape[0]
+    if n == 0:
+        raise InputError("there are no points to plan")
+    if passes is None:
+        passes, pass_tools = tool_passes(ps, params.tools)
+    else:
+        pass_tools = None
+    check_memory(n, machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
+    if params.objective == "time":
+        p = _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, stop)
+    else:
+        p = _plan_once(ps, machine, params, passes, input_meta, progress, stop, params.time_limit, None,
+                       params.baseline)
+    if spec is not None:
+        p.metrics["time"], p.schedule = time_metrics(p, ps, spec)
+        p.metrics["objective"] = params.objective
+    if "step_pass" in p.extra and pass_tools is not None:
+        p.extra["pass_tools"] = pass_tools
+    return p
+
+
+def _plan_once(ps, machine, params, passes, input_meta, progress, stop, time_limit, axis_weights, baseline):
+    from .pipeline import plan
+
+    return plan(ps.xy, machine, split=params.split, seed=int(params.seed), time_limit=time_limit,
+                baseline=baseline, weight=float(params.weight), passes=passes, progress=progress,
+                input_meta=input_meta, check=params.check, stop=stop, axis_weights=axis_weights)
+
+
+def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, stop):
+    """Two orders, each improved on true move times; the faster wins, so never slower than ``travel``."""
+    from .evaluate import gain
+
+    half = None if params.time_limit is None else params.time_limit / 2
+    cands = []
+    for weights in (None, (1.0 / spec.x.vmax, 1.0 / spec.y.vmax)):
+        if cands and stop is not None and stop():
+            break  # stopped during the first candidate: it is the best plan so far
+        c = _plan_once(ps, machine, params, passes, input_meta, progress, stop, half, weights,
+                       params.baseline and not cands)
+        if not c.extra.get("interrupted"):
+            time_local_search(c, ps, spec, stop=stop)
+        cands.append((makespan(c, ps, spec), len(cands), c))
+    p = min(cands, key=lambda c: (c[0], c[1]))[2]
+    p.metrics["time_order"] = "axis-scaled" if p is not cands[0][2] else "travel"
+    if any(c[2].extra.get("interrupted") for c in cands) or (stop is not None and stop()):
+        p.extra["interrupted"] = True
+    first = cands[0][2]
+    if p is not first and params.baseline:  # the baseline was planned with the first candidate
+        p.single_order = first.single_order
+        for key in ("single_robot_travel", "weight"):
+            if key in first.metrics:
+                p.metrics[key] = first.metrics[key]
+        if p.metrics.get("single_robot_travel") is not None:
+            p.metrics["gain"] = gain(p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"],
+                                     float(params.weight))
+        p.timings["baseline"] = first.timings.get("baseline", 0.0)
+    return p
+
+
+def makespan(plan, ps, spec) -> float:
+    """The synchronous makespan of ``plan`` on ``spec`` (seconds)."""
+    from .kinematics import time_plan
+
+    return time_plan(plan, spec, policy="synchronous", points=ps).makespan
+
+
+def time_local_search(plan, ps, spec, *, stop=None) -> None:
+    """Partner exchange on time (with uneven dwell), then 2-opt on true move times, within each pass.
+
+    Changes ``plan`` in place, and only when its synchronous makespan drops.
+    """
+    from .evaluate import gain
+    from .kinematics import point_dwell
+    from .order.repair import partner_exchange
+    from .order.timed import time_two_opt
+    from .plan import closed_travel
+
+    steps, pos = plan.steps.copy(), plan.positions.copy()
+    sp = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else np.zeros(plan.n_steps, np.int64)
+    dwell = point_dwell(spec, plan.n_points, dwell=ps.dwell, tool=ps.tool, tools=ps.tools)
+    uneven = dwell.size > 0 and float(np.ptp(dwell)) > 0
+    moves = 0
+    for pid in np.unique(sp):
+        if stop is not None and stop():
+            break
+        idx = np.flatnonzero(sp == pid)
+        if uneven and plan.machine.robots > 1:  # partners of similar dwell: a step lasts its longest dwell
+            s2, p2, info = partner_exchange(ps.xy, steps[idx], pos[idx], plan.machine,
+                                            axis_scale=(1.0 / spec.x.vmax, 1.0 / spec.y.vmax), dwell=dwell)
+            steps[idx], pos[idx] = s2, p2
+            moves += info["moves"]
+        s2, p2, info = time_two_opt(steps[idx], pos[idx], spec)
+        steps[idx], pos[idx] = s2, p2
+        moves += info["moves"]
+    if moves == 0:
+        return
+    before = makespan(plan, ps, spec)
+    old = (plan.steps, plan.positions, plan.metrics["travel"])
+    plan.steps, plan.positions = steps, pos
+    plan.metrics["travel"] = closed_travel(pos)
+    if makespan(plan, ps, spec) >= before:
+        plan.steps, plan.positions, plan.metrics["travel"] = old
+        return
+    plan.metrics["time_search_moves"] = int(moves)
+    if plan.metrics.get("single_robot_travel") is not None:
+        plan.metrics["gain"] = gain(plan.n_points, plan.n_steps, plan.metrics["travel"],
+                                    plan.metrics["single_robot_travel"], plan.metrics.get("weight", 0.5))
+
+
+def time_metrics(plan, ps, spec):
+    """Makespans (synchronous, overlapped), the single-head makespan and the time gain on ``spec``.
+
+    Returns ``(metrics, schedule)``: the dict for ``metrics["time"]`` and the
+    overlapped :class:`~coverplan.kinematics.TimeReport` (for the steps CSV
+    and the Gantt strip).
+    """
+    from .kinematics import time_plan, time_summary
+    from .plan import Plan
+
+    single = None
+    if plan.single_order is not None:
+        order = plan.single_order
+        single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=plan.n_points,
+                      steps=order[:, None], positions=ps.xy[order])
+    d = time_summary(plan, spec, single_plan=single, points=ps)
+    d["geometry"] = plan.machine.spacing
+    return d, time_plan(plan, spec, policy="overlapped", points=ps)
