@@ -9,11 +9,10 @@ import sys
 import numpy as np
 from conftest import assert_valid_plan
 
-import coverplan
 from coverplan import Machine, Plan
-from coverplan.pipeline import plan as run_pipeline
 from coverplan.kinematics import pair_move_time, preset
 from coverplan.order.timed import time_two_opt
+from coverplan.pipeline import plan as run_pipeline
 
 
 def _closed_time(pos, spec):
