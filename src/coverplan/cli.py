@@ -1,9 +1,17 @@
-"""The ``coverplan`` command: plan, verify, demo, tsp.
+"""The ``coverplan`` command: plan, verify, demo, sweep, tsp.
 
-A thin layer over :func:`coverplan.plan` and :mod:`coverplan.io`; progress
-bars and printing live here only.  Bad input prints one line
-``coverplan: error: ...`` on stderr and exits with code 2; nothing is
-written unless the whole run succeeded, and every file is written atomically.
+A thin face over the public API: options become a
+:class:`~coverplan.solve.SolveParams`, :func:`coverplan.solve` plans and
+:func:`coverplan.write_outputs` writes; progress bars and printing live here
+only.  Every error, option parsing included, is one line
+``coverplan: error: ...`` on stderr with exit code 2; every output target is
+checked before any work and all outputs of a run are committed together.
+
+Signals: SIGINT and SIGTERM are caught from the first moment (before numpy
+and numba are imported).  Until a plan exists they end the run with exit 130
+and nothing written; while the planner optimises, the first one asks it to
+stop and keep its best valid plan (written, marked ``interrupted``, exit
+130) and a second one aborts at once, writing nothing.
 """
 
 from __future__ import annotations
@@ -16,11 +24,12 @@ from importlib import resources
 from pathlib import Path
 
 import click
-import numpy as np
 
-from .machine import InputError, Machine
+from .exceptions import InputError
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+MAX_MESSAGE = 400  # characters of an error message shown (the rest is cut: never a screenful of input)
 DEMO_WIDTH_MM = 450.0
 
 
@@ -52,27 +61,75 @@ def _progress(quiet: bool):
         yield cb
 
 
+def _short(msg: str) -> str:
+    """One line, at most MAX_MESSAGE characters."""
+    msg = " ".join(str(msg).split())
+    return msg if len(msg) <= MAX_MESSAGE else msg[:MAX_MESSAGE - 1] + "…"
+
+
 def _fail(msg: str, code: int = EXIT_BAD_INPUT):
-    click.echo(f"coverplan: error: {msg}", err=True)
+    click.echo(f"coverplan: error: {_short(msg)}", err=True)
     sys.exit(code)
 
 
-class _Group(click.Group):
-    """Turns InputError into one line and exit 2, anything unexpected into one line and exit 1."""
+def _interrupted(signum=None, frame=None):
+    raise KeyboardInterrupt
 
-    def invoke(self, ctx):
+
+def _early_signals() -> None:
+    """SIGINT / SIGTERM end the run cleanly (exit 130, nothing written) until the planner takes them over."""
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
         try:
-            return super().invoke(ctx)
+            signal.signal(sig, _interrupted)
+        except (ValueError, OSError):  # not the main thread: leave the handlers alone
+            return
+
+
+class _Group(click.Group):
+    """One line for every error: InputError and usage errors exit 2, anything unexpected exits 1."""
+
+    def main(self, args=None, prog_name=None, **kwargs):
+        _early_signals()
+        try:
+            return super().main(args=args, prog_name=prog_name, standalone_mode=False, **kwargs)
+        except click.exceptions.Exit as e:
+            sys.exit(e.exit_code)
+        except click.UsageError as e:
+            _fail(e.format_message() if not e.ctx else f"{e.ctx.command_path}: {e.format_message()}")
+        except click.ClickException as e:
+            _fail(e.format_message())
+        except (KeyboardInterrupt, click.exceptions.Abort):
+            click.echo("coverplan: interrupted", err=True)
+            sys.exit(EXIT_INTERRUPTED)
         except InputError as e:
             _fail(str(e))
-        except KeyboardInterrupt:
-            click.echo("coverplan: interrupted", err=True)
-            sys.exit(130)
-        except (click.exceptions.Exit, click.ClickException, click.exceptions.Abort, SystemExit):
+        except SystemExit:
             raise
-        except Exception as e:  # noqa: BLE001 - never a traceback for the user
-            click.echo(f"coverplan: internal error: {type(e).__name__}: {e}", err=True)
+        except RecursionError:
+            _fail("the input nests too deeply to be read")
+        except MemoryError:
+            click.echo("coverplan: error: out of memory (see --max-memory)", err=True)
             sys.exit(1)
+        except Exception as e:  # noqa: BLE001 - never a traceback for the user
+            click.echo(f"coverplan: internal error: {type(e).__name__}: {_short(e)}", err=True)
+            sys.exit(1)
+
+
+def _positive_seconds(ctx, param, value):
+    """A click callback: None, or a finite number of seconds > 0."""
+    import math
+
+    if value is not None and not (value > 0 and math.isfinite(value)):
+        raise click.BadParameter(f"must be a finite number of seconds > 0, got {value}")
+    return value
+
+
+def _seed(ctx, param, value):
+    if value is not None and not 0 <= value < 2**63:
+        raise click.BadParameter(f"must be a whole number in [0, 2**63), got {value}")
+    return value
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -118,7 +175,7 @@ def _report_crowding(machine, xy, quiet: bool) -> None:
     """One stderr line when the board is too narrow for every head to work at once."""
     if machine.robots < 2 or xy.shape[0] == 0:
         return
-    width = float(np.ptp(xy[:, 0]))
+    width = float(xy[:, 0].max() - xy[:, 0].min())
     fit = machine.max_busy(width)
     if fit < machine.robots:
         click.echo(f"coverplan: at most {fit} of the {machine.robots} heads can work at once on this "
@@ -227,8 +284,9 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
               help="Splitting strategy (exact: K = 2 only).")
 @click.option("--baseline/--no-baseline", default=False, help="Also plan a single head and report the gain (Eq. 5).")
 @click.option("--weight", "-w", type=float, default=0.5, show_default=True, help="w of Eq. 5, in [0, 1].")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--time-limit", type=float, default=None, help="Seconds for the whole run (default: no limit).")
+@click.option("--seed", type=int, default=0, show_default=True, callback=_seed)
+@click.option("--time-limit", type=float, default=None, callback=_positive_seconds,
+              help="Seconds for the planning (default: no limit).")
 @click.option("--plot", type=click.Path(path_type=Path), default=None, help="Also draw the plan (.png, .svg, .pdf).")
 @click.option("--html", "html_out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write a self-contained page that plays the plan step by step.")
@@ -258,6 +316,7 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
     from .io.outputs import output_targets
+    from .machine import Machine
     from .solve import SolveParams
 
     machine = Machine(robots, delta, s_min, y_rule, spacing)
@@ -290,13 +349,16 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
     read_s = time.perf_counter() - t0
     with _graceful_stop() as stop:
         p = _solve(ps, machine, params, quiet=quiet, input_meta=meta, stop=stop)
-        p.timings = {"read": read_s, **p.timings} if timings else {}
-        _write_outputs(p, ps, output=output, plot=plot, html_out=html_out, steps_csv=steps_csv,
-                       excellon_out=excellon_out, force=force, quiet=quiet, title=f"coverplan plan {input_path}",
-                       inputs=[input_path])
+        if stop():
+            p.extra["interrupted"] = True
+    # from here a signal aborts at once: the outputs are committed together or not at all
+    p.timings = {"read": read_s, **p.timings} if timings else {}
+    _write_outputs(p, ps, output=output, plot=plot, html_out=html_out, steps_csv=steps_csv,
+                   excellon_out=excellon_out, force=force, quiet=quiet, title=f"coverplan plan {input_path}",
+                   inputs=[input_path])
     if p.extra.get("interrupted"):
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
-        sys.exit(130)
+        sys.exit(EXIT_INTERRUPTED)
 
 
 def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, inputs=()):
@@ -361,33 +423,39 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
               help="Folder for points.csv, plan.json and plan.png.")
 @click.option("--robots", "-k", type=int, default=2, show_default=True)
 @_spacing_option
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--time-limit", type=float, default=None, help="Seconds for the whole run.")
+@click.option("--seed", type=int, default=0, show_default=True, callback=_seed)
+@click.option("--time-limit", type=float, default=None, callback=_positive_seconds, help="Seconds for the planning.")
 @click.option("--quiet", "-q", is_flag=True)
 def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
     """Plan TSPLIB pcb3038 (a real drilled board, shipped in the package) on a 450 mm panel."""
-    from .io import read_points, write_points_csv
-    from .plotting import plot_plan, save_figure
+    from .io import read_points
+    from .io.outputs import output_targets, write_outputs
+    from .machine import Machine
+    from .solve import SolveParams
 
+    machine = Machine(robots=robots, spacing=spacing)
+    params = SolveParams(seed=seed, time_limit=time_limit, baseline=True)
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    targets = {"points_csv": out / "points.csv", "plan_json": out / "plan.json", "plot": out / "plan.png"}
+    output_targets(**targets, force=True, create_folders=True)  # the demo replaces its own files
     src = resources.files("coverplan") / "data" / "pcb3038.tsp"
     with resources.as_file(src) as path:
         t0 = time.perf_counter()
         ps = read_points(path, fit=DEMO_WIDTH_MM)
         read_s = time.perf_counter() - t0
-    from .solve import SolveParams
-
-    machine = Machine(robots=robots, spacing=spacing)
     _report_crowding(machine, ps.xy, quiet)
-    p = _solve(ps, machine, SolveParams(seed=seed, time_limit=time_limit, baseline=True), quiet=quiet,
-               input_meta={"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038", "fit": None,
-                           "scale": None})
+    with _graceful_stop() as stop:
+        p = _solve(ps, machine, params, quiet=quiet, stop=stop,
+                   input_meta={"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038", "fit": None,
+                               "scale": None})
+        if stop():
+            p.extra["interrupted"] = True
     p.timings = {"read": read_s, **p.timings}
-    write_points_csv(out / "points.csv", ps.xy)
-    p.to_json(out / "plan.json")
-    save_figure(plot_plan(ps.xy, p, title=None), out / "plan.png")
+    write_outputs(p, ps, **targets, force=True)
+    if p.extra.get("interrupted"):
+        click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
+        sys.exit(EXIT_INTERRUPTED)
     if not quiet:
         _summary(p, f"coverplan demo: TSPLIB pcb3038 on a {DEMO_WIDTH_MM:g} mm panel")
     click.echo(f"wrote {out / 'points.csv'}, {out / 'plan.json'}, {out / 'plan.png'}")
@@ -408,8 +476,8 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
 @click.option("--workers", type=int, default=None, help="Workers of the local cluster (default: one per core).")
 @click.option("--serial", is_flag=True, default=None, help="Run in this process, without dask.")
 @click.option("--split", type=click.Choice(["best", "greedy", "exact"]), default="best", show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--time-limit", type=float, default=None, help="Seconds per plan.")
+@click.option("--seed", type=int, default=0, show_default=True, callback=_seed)
+@click.option("--time-limit", type=float, default=None, callback=_positive_seconds, help="Seconds per plan.")
 @click.option("--fit", type=float, default=None, metavar="WIDTH_MM", help="Fit every input to this width (TSPLIB).")
 @click.option("--weight", "-w", type=float, default=0.5, show_default=True)
 @click.option("--tools", "tools_mode", type=click.Choice(["passes", "merge"]), default="passes", show_default=True)
@@ -466,8 +534,8 @@ def _sweep_progress(quiet: bool):
 @main.command("tsp")
 @click.argument("instance", type=click.Path(path_type=Path))
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None, help="TSPLIB tour file to write.")
-@click.option("--time-limit", type=float, default=None, help="Seconds (wall).")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--time-limit", type=float, default=None, callback=_positive_seconds, help="Seconds (wall).")
+@click.option("--seed", type=int, default=0, show_default=True, callback=_seed)
 @click.option("--force", is_flag=True, help="Overwrite an existing tour file.")
 @click.option("--quiet", "-q", is_flag=True)
 def tsp_cmd(instance, output, time_limit, seed, force, quiet):

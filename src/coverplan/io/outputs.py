@@ -319,11 +319,13 @@ def write_excellon_heads(dirpath, plan: Plan, ps: PointSet, *, passes=None,
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
 
-def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, excellon_dir=None, robots: int = 1,
-                   inputs=(), force: bool = False) -> dict[str, object]:
+def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, excellon_dir=None, points_csv=None,
+                   robots: int = 1, inputs=(), force: bool = False, create_folders: bool = False
+                   ) -> dict[str, object]:
     """Check every output target before any work is done; return the files each output will write.
 
-    Every target must be writable (its folder exists and is a folder), distinct
+    Every target must be writable (its folder exists and is a folder, or with
+    ``create_folders`` can be made), distinct
     from the others and from the ``inputs``, of a known kind (a plot ends in
     .png, .svg or .pdf), and an existing file is only replaced with ``force``.
 
@@ -342,7 +344,7 @@ def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, exce
 
     out: dict[str, object] = {}
     named = [("plan_json", plan_json, "plan file"), ("plot", plot, "plot file"), ("html", html, "HTML page"),
-             ("steps_csv", steps_csv, "steps CSV")]
+             ("steps_csv", steps_csv, "steps CSV"), ("points_csv", points_csv, "points CSV")]
     for key, path, what in named:
         if path is None:
             continue
@@ -350,7 +352,7 @@ def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, exce
         if key == "plot" and p.suffix.lower() not in PLOT_SUFFIXES:
             raise InputError(f"{p}: a plot is written as {', '.join(PLOT_SUFFIXES)}; the name ends in "
                              f"{p.suffix or 'nothing'}")
-        check_target(p, what, force=force)
+        check_target(p, what, force=force, folder_may_be_missing=create_folders)
         out[key] = p
     if excellon_dir is not None:
         d = Path(os.fspath(excellon_dir))
@@ -375,8 +377,8 @@ def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, exce
 
 
 def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, steps_csv=None, excellon_dir=None,
-                  force: bool = False, inputs=(), title: str | None = None, machine_name: str = "coverplan"
-                  ) -> list[Path]:
+                  points_csv=None, force: bool = False, inputs=(), title: str | None = None,
+                  machine_name: str = "coverplan") -> list[Path]:
     """Write every asked-for output of ``plan``, all committed together.
 
     Each output is rendered in memory first (the plan JSON, the picture, the
@@ -394,8 +396,9 @@ def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, s
     points
         The planned :class:`~coverplan.io.PointSet` (or (N, 2) coordinates
         where no output needs the tools).
-    plan_json, plot, html, steps_csv, excellon_dir
-        Targets (None: not written); see :func:`output_targets`.
+    plan_json, plot, html, steps_csv, excellon_dir, points_csv
+        Targets (None: not written); see :func:`output_targets`.  ``points_csv``
+        writes the planned points as ``x,y`` (the input the plan refers to).
     force
         Replace existing files.
     inputs
@@ -409,11 +412,17 @@ def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, s
     from .files import commit_files
 
     targets = output_targets(plan_json=plan_json, plot=plot, html=html, steps_csv=steps_csv,
-                             excellon_dir=excellon_dir, robots=plan.machine.robots, inputs=inputs, force=force)
+                             excellon_dir=excellon_dir, points_csv=points_csv, robots=plan.machine.robots,
+                             inputs=inputs, force=force, create_folders=True)
     step_pass = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else None
     pass_tools = plan.extra.get("pass_tools") if step_pass is not None else None
     report = plan.schedule
     files: list[tuple[Path, bytes]] = []
+    if "points_csv" in targets:
+        from .points import points_csv_text
+
+        xy = points.xy if isinstance(points, PointSet) else np.asarray(points, dtype=np.float64)
+        files.append((targets["points_csv"], points_csv_text(xy).encode()))
     if "plan_json" in targets:
         files.append((targets["plan_json"], plan.to_json_text().encode()))
     if "plot" in targets:

@@ -677,9 +677,14 @@ def write_points_csv(path, xy) -> None:
     xy : array_like
         ``(N, 2)`` coordinates.
     """
+    atomic_write(path, points_csv_text(xy))
+
+
+def points_csv_text(xy) -> str:
+    """Points as CSV text: a ``x,y`` header and one ``x,y`` line per point (floats by :func:`repr`)."""
     a = np.asarray(xy, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != 2:
         raise ValueError(f"xy must have shape (N, 2), got {a.shape}")
     rows = a.tolist()
     body = "\n".join(f"{x!r},{y!r}" for x, y in rows)
-    atomic_write(path, "x,y\n" + body + ("\n" if rows else ""))
+    return "x,y\n" + body + ("\n" if rows else "")
