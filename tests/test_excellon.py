@@ -144,10 +144,15 @@ def test_detected_by_content_any_name(tmp_path):
 
 
 @needs_data
-def test_units_override():
+def test_units_override_is_applied_and_checked():
+    # an inch file forced to mm has 0.03 mm drills: refused, naming the units that read it
+    with pytest.raises(InputError) as ei:
+        read_points(DATA / "boards" / "ulx3s-PTH.drl", units="mm")
+    msg = str(ei.value)
+    assert "drills" in msg and "--units inch" in msg and "\n" not in msg
     a = read_points(DATA / "boards" / "ulx3s-PTH.drl")
-    b = read_points(DATA / "boards" / "ulx3s-PTH.drl", units="mm")
-    np.testing.assert_allclose(b.xy * 25.4, a.xy, rtol=1e-12)
+    b = read_points(DATA / "boards" / "ulx3s-PTH.drl", units="inch")
+    np.testing.assert_allclose(b.xy, a.xy, rtol=1e-12)
 
 
 @needs_data

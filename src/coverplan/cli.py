@@ -152,6 +152,9 @@ def _summary(plan, title: str) -> None:
 def _report_input(ps, quiet: bool) -> None:
     """Say on stderr what the reader skipped or guessed (routed slots, assumed formats)."""
     meta = ps.meta or {}
+    for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
+        if meta.get(key):
+            click.echo(f"coverplan: {ps.source}: {meta[key]}", err=True)
     if meta.get("slots"):
         click.echo(f"coverplan: {ps.source}: {meta['slots']} routed slots are not drill hits and are left out", err=True)
     if not quiet:
@@ -362,8 +365,10 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
     check_memory(ps.xy.shape[0], machine.robots, max_memory)
     meta = {f"read_{k}" if k in ("scale", "fit", "offset") else k: v for k, v in (ps.meta or {}).items()
             if isinstance(v, (int, float, str, bool))}
-    meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit, "units": units,
-                 "number_format": number_format, "zeros": zeros, "panel": panel, "pitch": pitch, "gap": gap,
+    read_as = ps.meta or {}  # what the reader used (detected or given), so that verify reads it the same
+    meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit,
+                 "units": read_as.get("units", units), "number_format": read_as.get("number_format", number_format),
+                 "zeros": read_as.get("zeros", zeros), "panel": panel, "pitch": pitch, "gap": gap,
                  "tools": tools_mode})
     _report_input(ps, quiet)
     read_s = time.perf_counter() - t0

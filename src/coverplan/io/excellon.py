@@ -3,7 +3,8 @@
 :func:`read_excellon_text` turns the text of an Excellon file into a
 :class:`~coverplan.io.points.PointSet` in mm, with one tool per drill
 diameter.  It wraps :class:`gerbonara.excellon.ExcellonParser` and adds what
-real files need:
+real files need, so that a file is either read with the right count and scale
+or refused with one line that names the overrides which read it right:
 
 * **Overrides** ``units``, ``number_format`` and ``zeros`` for files that do
   not state them.  They win over anything the file (or a side file) says.
@@ -17,35 +18,73 @@ real files need:
   comments) in inch with no number format anywhere is read as 2.5, Allegro's
   default, instead of gerbonara's implicit 2.4 (which makes boards 10x too
   large).
+* **Tool T0**: a ``T0`` (``T00``) defined in the header is a real drill; gerbonara
+  takes every ``T0`` for "unload the tool" and would drop the holes drilled
+  with it, so such a tool is renumbered before parsing and named ``T00`` again.
+* **Statements real files carry**: ``R,H`` / ``R,C`` / ``R,T`` (reset counters),
+  a lone ``/`` (block delete) or a ``/`` before a statement, blanks inside a
+  statement (``X-001000 Y030000``), ``;`` comments after a statement and
+  ``( ... )`` comments anywhere are read or skipped on purpose.
 * **Routed slots**: ``G85`` canned slots (which gerbonara rejects) are removed
   before parsing and counted; ``G00``/``G01`` routs parsed by gerbonara are
-  counted too.  Both go into ``meta["slots"]`` and are not drilled.
+  counted too.  Both go into ``meta["slots"]`` and are not drilled.  A file of
+  routs only (an Allegro ``.rou`` route file) is refused as such.
+* **Gerber files** given as drill files are refused as Gerber files.
 * **Allegro** ``;Tnn Holesize k.`` **comments** whose two tool numbers differ
   (which gerbonara rejects) are removed; their plated flag is kept for tool
   ``Tnn``.
-* **Sanity check**: a board larger than 1.5 m or smaller than 1 mm is refused
-  with a message naming the likely cause (the number format) and the override
-  to use, with the size it would give.
+* **Plausibility check**: a board larger than 1.5 m or smaller than 1 mm, more
+  than half of the holes overlapping their nearest neighbour (closer than the
+  sum of their radii; a correctly read board stays far below), holes outside
+  the board outline of a Gerber outline file beside the drill file, or digits
+  that contradict the zero suppression read (``X01095`` keeps leading zeros, so
+  trailing zeros are suppressed) mean a likely wrong reading.  Such a file is
+  refused with one line naming the overrides that read it plausibly: they are
+  found by re-reading the file with the other units, zero suppressions and
+  number formats, and only a tried reading is suggested.
+* **Guesses said**: ``meta["guessed"]`` tells, in one line, which of the units,
+  number format and zero suppression were not stated by the file, a side file
+  or an override (the CLI prints it even with ``--quiet``).
 * Any exception from gerbonara becomes a one-line
   :class:`~coverplan.machine.InputError` naming the file and line.
 """
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from coverplan.machine import MAX_COORD, InputError
 
-__all__ = ["read_excellon_text", "read_excellon", "parse_number_format", "MAX_BOARD_MM", "MIN_BOARD_MM"]
+__all__ = [
+    "read_excellon_text",
+    "read_excellon",
+    "parse_number_format",
+    "overlap_fraction",
+    "sniff_kind",
+    "MAX_BOARD_MM",
+    "MIN_BOARD_MM",
+    "MAX_OVERLAP",
+]
 
 #: Largest plausible board (or panel) side, mm.
 MAX_BOARD_MM = 1500.0
 #: Smallest plausible board side, mm (checked when there are at least 2 holes).
 MIN_BOARD_MM = 1.0
+#: Largest plausible fraction of holes closer to their nearest neighbour than
+#: the sum of both radii (checked with at least :data:`MIN_HOLES_OVERLAP` holes).
+MAX_OVERLAP = 0.5
+MIN_HOLES_OVERLAP = 10
+#: Plausible median drill diameter, mm.
+MIN_DRILL_MM = 0.05
+MAX_DRILL_MM = 10.0
+#: Largest plausible fraction of holes outside an outline file's extent.
+MAX_OUTSIDE = 0.05
 
 _G85 = re.compile(r"^[XY][-+]?[\d.]*.*G85.*$")
 _ALLEGRO_TOOLDEF = re.compile(
@@ -56,6 +95,46 @@ _ALLEGRO_TOOLDEF = re.compile(
 _TOOLDEF_FS = re.compile(r"^(T\d+C[\d.]+)((?:[FSBHZ]\d+)+)\s*$")
 _KICAD_FUNCTION = re.compile(r"TF\.FileFunction,(NonPlated|Plated)", re.IGNORECASE)
 _SIDE_NAMES = ("nc_param.txt", "ncdrill.log")
+_T0_DEF = re.compile(r"^T0+(?=C[\d.])")
+_T0_SEL = re.compile(r"^T0+(?=$|[XYM])")
+_RESET = re.compile(r"^R,[A-Z]+$")
+_PAREN = re.compile(r"\([^()]*\)")
+_SQUEEZE = re.compile(r"^[XYGTMR][-+\d.\sXYGTMRAIJCFSZ]*$")
+_NUM = re.compile(r"[XY][-+]?(\d+)(?![\d.])")
+_GERBER = re.compile(r"^%(?:FS[LT][AI]|MO(?:IN|MM)|ADD\d|TF\.|LP[DC]|IP(?:POS|NEG))|^G04\b.*\*$|^[XYD].*D0?[123]\*$",
+                     re.MULTILINE)
+_OUTLINE_PATTERNS = ("edge_cuts", "edge.cuts", ".gko", ".gm1", ".gml", "outline", ".oln", "-edge")
+
+
+def sniff_kind(path, text: str) -> str | None:
+    """Say whether a would-be drill file is something else.
+
+    Returns
+    -------
+    ``"gerber"`` for a Gerber (RS-274X) file, ``"route"`` for an Excellon
+    route file (Allegro ``.rou``: routs with ``M15``/``M16``, no drill hits),
+    or None.
+    """
+    head = text[:200000]
+    if len(_GERBER.findall(head[:50000])) >= 2:
+        return "gerber"
+    lines = [ln.strip() for ln in head.splitlines() if ln.strip() and not ln.strip().startswith(";")]
+    routs = sum(1 for ln in lines if re.match(r"^G0[0-3](?:X|Y|$)", ln))
+    plunge = any(ln in ("M15", "M14") for ln in lines)
+    drill = 0
+    routing = False
+    for ln in lines:
+        if re.match(r"^G0[0-3]", ln):
+            routing = True
+        elif ln == "G05":
+            routing = False
+        elif re.match(r"^[XY][-+]?[\d.]", ln) and not routing and "G85" not in ln:
+            drill += 1
+    if Path(path).suffix.lower() == ".rou" and drill == 0:
+        return "route"
+    if plunge and routs >= 2 and drill == 0:
+        return "route"
+    return None
 
 
 def parse_number_format(value, source: str = "number format") -> tuple[int, int]:
@@ -144,17 +223,30 @@ def _side_files(path: Path) -> list[Path]:
     return [best[n][1] for n in _SIDE_NAMES if n in best]
 
 
-def _forced_settings(base, forced: dict):
-    """A gerbonara FileSettings whose ``forced`` fields cannot be changed by the file."""
+
+def _tracked_settings(base, forced: dict):
+    """A gerbonara FileSettings that keeps the ``forced`` fields and logs what the file sets.
+
+    ``_log`` maps ``unit``, ``zeros`` and ``number_format`` to the values the
+    parser assigned while reading (after :attr:`_armed` is set);
+    ``_implicit`` is set by the parser's warning about gerbonara's implicit
+    2.4 format, so an assignment made right after it is known as a guess.
+    """
     from gerbonara.cam import FileSettings
 
-    class _Forced(FileSettings):
+    class _Tracked(FileSettings):
         def __setattr__(self, name, value):
             if name in forced:
                 value = forced[name]
+            if name in ("unit", "zeros", "number_format") and self.__dict__.get("_armed"):
+                implicit = name == "number_format" and self.__dict__.get("_implicit", False)
+                self.__dict__["_log"].setdefault(name, []).append((value, implicit))
+                self.__dict__["_implicit"] = False
             super().__setattr__(name, value)
 
-    s = _Forced()
+    s = _Tracked()
+    s.__dict__["_log"] = {}
+    s.__dict__["_armed"] = False
     if base is not None:
         for k in ("notation", "unit", "zeros", "number_format"):
             setattr(s, k, getattr(base, k))
@@ -163,36 +255,95 @@ def _forced_settings(base, forced: dict):
         s.zeros = "leading"
     for k, v in forced.items():
         setattr(s, k, v)
+    s.__dict__["_armed"] = True
     return s
 
 
-def _preprocess(text: str):
-    """Remove G85 slot lines and mismatching Allegro tool comments.
+@dataclass
+class _Pre:
+    """The text as handed to gerbonara, and what was taken out of it."""
 
-    Also strips feed/speed parameters from tool definitions (gerbonara cannot
-    parse them without a number format and they do not affect the holes) and,
-    in files without an ``M48`` header (PADS), makes an in-body tool
-    definition also select that tool, as those files intend.
+    text: str
+    where: list
+    n_g85: int
+    allegro_plated: dict
+    t0_index: int | None
+    skipped: int
+    lengths: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    lead0: float = 0.0
+    trail0: float = 0.0
 
-    Returns
-    -------
-    text : str
-        The cleaned text.
-    lines : list of int
-        Original (1-based) line number of every line of the cleaned text.
-    n_g85 : int
-        Number of G85 slots removed.
-    allegro_plated : dict
-        Tool number -> plated flag from removed Allegro comments.
+
+def _preprocess(text: str) -> _Pre:
+    """Prepare the text for gerbonara.
+
+    Removes ``G85`` slot lines and mismatching Allegro tool comments; strips
+    feed/speed parameters from tool definitions (gerbonara cannot parse them
+    without a number format and they do not affect the holes); in files
+    without an ``M48`` header (PADS) makes an in-body tool definition also
+    select that tool, as those files intend; renumbers a header-defined ``T0``;
+    skips ``R,H``-style resets and lone ``/``; removes ``( ... )`` comments,
+    moves a ``;`` comment after a statement onto a line of its own, and closes
+    up blanks inside statements.  Also collects the digit strings of the
+    coordinates without a decimal point, for the zero-suppression evidence.
     """
-    out = []
-    where = []
+    out: list[str] = []
+    where: list[int] = []
     n_g85 = 0
+    skipped = 0
     plated = {}
     src = text.splitlines()
     headerless = not any(ln.strip() in ("M48", "%M48") for ln in src[:200])
+    # a T0 defined in the header is a drill: give it a free number for gerbonara
+    defined = set()
+    t0 = False
+    for ln in src[:2000]:
+        s = ln.strip()
+        m = re.match(r"^T(\d+)C[\d.]", s)
+        if m:
+            defined.add(int(m[1]))
+            if int(m[1]) == 0:
+                t0 = True
+        if s in ("%", "M95") and defined:
+            break
+    t0_index = (max(defined) + 1 if defined else 1) if t0 else None
+    digits: list[str] = []
+
+    def emit(line, no):
+        out.append(line)
+        where.append(no)
+
     for no, ln in enumerate(src, start=1):
         s = ln.strip()
+        if not s:
+            continue
+        if not s.startswith(";"):
+            if "(" in s:
+                s = _PAREN.sub("", s).strip()
+                if not s:
+                    skipped += 1
+                    continue
+            if ";" in s:
+                s, _, comment = s.partition(";")
+                s = s.strip()
+                emit(";" + comment, no)
+                if not s:
+                    continue
+            if s.startswith("/"):
+                s = s[1:].strip()  # block delete: off, so the block is executed
+                if not s:
+                    skipped += 1
+                    continue
+            if _RESET.match(s):
+                skipped += 1
+                continue
+            if (" " in s or "\t" in s) and _SQUEEZE.match(s):
+                s = re.sub(r"\s+", "", s)
+            if t0_index is not None:
+                s = _T0_DEF.sub(f"T{t0_index}", s)
+                s = _T0_SEL.sub(f"T{t0_index}", s)
+            if s[0] in "XYGR":
+                digits.extend(_NUM.findall(s))
         if "G85" in s and _G85.match(s):
             n_g85 += 1
             continue
@@ -203,15 +354,40 @@ def _preprocess(text: str):
                 continue
         m = _TOOLDEF_FS.match(s)
         if m:
-            out.append(m[1])
-            where.append(no)
+            emit(m[1], no)
             if headerless:
-                out.append(re.match(r"T\d+", m[1])[0])
-                where.append(no)
+                emit(re.match(r"T\d+", m[1])[0], no)
             continue
-        out.append(ln)
-        where.append(no)
-    return "\n".join(out), where, n_g85, plated
+        emit(s, no)
+    long = [d for d in digits if len(d) >= 2 and d.strip("0")]
+    lead0 = sum(d[0] == "0" for d in long) / len(long) if long else 0.0
+    trail0 = sum(d[-1] == "0" for d in long) / len(long) if long else 0.0
+    lengths = np.fromiter((len(d) for d in digits), dtype=np.int64, count=len(digits))
+    return _Pre("\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0)
+
+
+def _zeros_evidence(pre: _Pre) -> str | None:
+    """The zero suppression the digits show, or None when they do not tell.
+
+    Numbers of differing lengths that never end in 0 but often start with 0
+    keep their leading zeros: trailing zeros are suppressed (``"trailing"``);
+    never starting with 0 but often ending with it: ``"leading"``.
+    """
+    if pre.lengths.size < 20 or np.unique(pre.lengths).size < 2:
+        return None
+    if pre.trail0 < 0.01 and pre.lead0 > 0.3:
+        return "trailing"
+    if pre.lead0 < 0.01 and pre.trail0 > 0.05:
+        return "leading"
+    return None
+
+
+class _NoFormat(InputError):
+    """Coordinates without a decimal point and no number format anywhere."""
+
+
+class _NoUnits(InputError):
+    """The file states no units."""
 
 
 def _count_routs(objects) -> int:
@@ -231,16 +407,24 @@ def _count_routs(objects) -> int:
     return n
 
 
-def _parse(path, text, where, settings, external_tools):
+def _parse(path, pre: _Pre, settings, external_tools):
     from gerbonara.excellon import ExcellonParser
 
     parser = ExcellonParser(settings, external_tools=external_tools)
+    original_warn = parser.warn
+
+    def warn(msg):
+        if "implicit number format" in msg:
+            settings.__dict__["_implicit"] = True
+        original_warn(msg)
+
+    parser.warn = warn
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            parser.do_parse(text, filename=str(path))
+            parser.do_parse(pre.text, filename=str(path))
         except Exception as e:  # gerbonara raises many kinds; never let one escape
-            raise _parse_error(path, parser, e, where) from None
+            raise _parse_error(path, parser, e, pre.where) from None
     msgs = [str(w.message) for w in caught]
     return parser, msgs
 
@@ -260,11 +444,9 @@ def _parse_error(path, parser, e, where_map=()) -> InputError:
     if line:
         shown = f" {line[:60]!r}:"
     if "No number format set" in detail:
-        return InputError(
+        return _NoFormat(
             f"{where}:{shown} the file gives no number format for coordinates without a decimal point"
-            " (and no nc_param.txt / ncdrill.log is beside it); give it with --number-format I.D"
-            " (e.g. 2.4 or 2.5 for inch, 3.3 for mm), and --units mm|inch and --zeros leading|trailing"
-            " if the file does not say"
+            " (and no nc_param.txt / ncdrill.log is beside it)"
         )
     if "unary -" in detail or "NoneType" in detail:
         detail = "unsupported statement or number syntax (gerbonara: " + detail[:80] + ")"
@@ -273,13 +455,439 @@ def _parse_error(path, parser, e, where_map=()) -> InputError:
     return InputError(f"{where}: cannot read Excellon file:{shown} {detail}")
 
 
+@dataclass
+class _Side:
+    base: object = None
+    external_tools: dict | None = None
+    used: str | None = None
+
+
+def _side_settings(path: Path) -> _Side:
+    from gerbonara.excellon import parse_allegro_logfile, parse_allegro_ncparam
+
+    side = _Side()
+    for sf in _side_files(path):
+        try:
+            side_text = sf.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            continue
+        try:
+            s = parse_allegro_ncparam(side_text)
+        except Exception as e:
+            raise InputError(f"{sf}: cannot read Allegro parameter file: {e}") from None
+        if side.base is None and s.number_format != (None, None) and None not in s.number_format:
+            side.base = s
+            side.used = str(sf)
+        if sf.name.lower().endswith("ncdrill.log") and side.external_tools is None:
+            try:
+                side.external_tools = parse_allegro_logfile(side_text) or None
+            except Exception:
+                side.external_tools = None
+    return side
+
+
+@dataclass
+class _Reading:
+    """One reading of the file under given settings."""
+
+    xy: np.ndarray
+    tool: np.ndarray
+    tools: list
+    units: str | None
+    number_format: tuple | None
+    zeros: str | None
+    fixed: bool
+    sources: dict
+    n_g85: int
+    n_routs: int
+    generator: str | None
+    msgs: list
+    notes: list
+
+    @property
+    def side(self) -> float:
+        return float((self.xy.max(axis=0) - self.xy.min(axis=0)).max()) if len(self.xy) else 0.0
+
+    def size_text(self) -> str:
+        ext = self.xy.max(axis=0) - self.xy.min(axis=0)
+        return f"{ext[0]:.4g} x {ext[1]:.4g} mm"
+
+    def diameters(self) -> np.ndarray:
+        d = np.array([t["diameter"] if t["diameter"] is not None else np.nan for t in self.tools], dtype=float)
+        return d[self.tool] if len(self.tools) else np.full(len(self.xy), np.nan)
+
+    def settings_text(self) -> str:
+        parts = [self.units or "no units"]
+        if self.fixed:
+            nf = self.number_format
+            parts.append(f"number format {nf[0]}.{nf[1]}" if nf else "no number format")
+            parts.append(f"{self.zeros} zeros suppressed")
+        return ", ".join(parts)
+
+
+def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_default=True) -> _Reading:
+    """Parse once with ``forced`` settings (gerbonara names) and build the holes in mm."""
+    from gerbonara.graphic_objects import Flash
+    from gerbonara.utils import MM, Inch
+
+    base = side.base
+    settings = _tracked_settings(base, forced)
+    parser, msgs = _parse(path, pre, settings, side.external_tools)
+    log = settings.__dict__["_log"]
+    notes: list[str] = []
+    sources = {}
+    # where each setting came from: an override, the side file, the file, or a guess
+    for key, name in (("unit", "units"), ("number_format", "number_format"), ("zeros", "zeros")):
+        if key in forced:
+            sources[name] = "override"
+        elif log.get(key) and not log[key][-1][1]:
+            sources[name] = "file"
+        elif base is not None and getattr(base, key, None) is not None:
+            sources[name] = f"side file {Path(side.used).name}" if side.used else "side file"
+        elif log.get(key):
+            sources[name] = "implicit 2.4 (bare INCH, no format in the file)"
+        else:
+            sources[name] = "default"
+    st = parser.settings
+    if (
+        allegro_default
+        and sources["number_format"].startswith("implicit")
+        and "allegro" in parser.generator_hints
+        and st.unit == Inch
+        and st._file_has_fixed_width_coordinates
+    ):
+        r = _read_once(path, pre, side, {**forced, "number_format": (2, 5)}, allegro_default=False)
+        r.sources["number_format"] = "Allegro default 2.5 (no format in the file)"
+        r.notes.append("no number format in the file: read as Allegro's default 2.5")
+        return r
+
+    objs = parser.objects
+    flashes = [o for o in objs if isinstance(o, Flash)]
+    n_routs = _count_routs(objs)
+    unit_name = "mm" if st.unit == MM else ("inch" if st.unit == Inch else None)
+    if not flashes:
+        slots = pre.n_g85 + n_routs
+        if n_routs and not pre.n_g85:
+            raise InputError(f"{path}: an Excellon route file ({n_routs} routed paths with M15/M16, no drill"
+                             " hits): it mills outlines and slots; give the drill file")
+        extra = f" (only {slots} routed slot(s), which are not drilled)" if slots else ""
+        raise InputError(f"{path}: no drill holes in the Excellon file{extra}")
+    if any(o.unit is None for o in flashes):
+        raise _NoUnits(
+            f"{path}: the Excellon file does not state its units (no INCH / METRIC / M71 / M72)"
+        )
+    n = len(flashes)
+    xy = np.empty((n, 2), dtype=np.float64)
+    for k, o in enumerate(flashes):
+        xy[k, 0] = MM(o.x, o.unit)
+        xy[k, 1] = MM(o.y, o.unit)
+    if not np.isfinite(xy).all():
+        raise InputError(f"{path}: Excellon coordinates are not finite numbers")
+    if (np.abs(xy) > MAX_COORD).any():
+        raise InputError(f"{path}: Excellon coordinates beyond +-{MAX_COORD:g} mm")
+
+    # tools
+    number_of = {}
+    for idx, t in list((side.external_tools or {}).items()) + list(parser.tools.items()):
+        number_of[id(t)] = idx
+    kicad_plated = None
+    m = _KICAD_FUNCTION.search(pre.text[:5000])
+    if m:
+        kicad_plated = m[1].lower() == "plated"
+    keys = []
+    seen = {}
+    for o in flashes:
+        t = o.tool
+        if id(t) not in seen:
+            seen[id(t)] = t
+            keys.append(id(t))
+    first = {k: j for j, k in enumerate(keys)}
+
+    def order(k):
+        num = number_of.get(k, 10**9)
+        return (0 if num == pre.t0_index else 1, num, first[k])
+
+    keys.sort(key=order)
+    tools = []
+    index_of = {}
+    for i, k in enumerate(keys):
+        t = seen[k]
+        num = number_of.get(k)
+        dia = getattr(t, "diameter", None)
+        if dia is not None:
+            dia = float(MM(dia, t.unit if t.unit is not None else st.unit))
+        plated = getattr(t, "plated", None)
+        if plated is None and num is not None and num in pre.allegro_plated:
+            plated = pre.allegro_plated[num]
+        if plated is None and kicad_plated is not None:
+            plated = kicad_plated
+        if num is not None and num == pre.t0_index:
+            name = "T00"
+        else:
+            name = f"T{num:02d}" if num is not None else f"T{i + 1:02d}"
+        tools.append({"index": i, "name": name, "diameter": dia, "plated": plated})
+        index_of[k] = i
+    tool = np.fromiter((index_of[id(o.tool)] for o in flashes), dtype=np.int64, count=n)
+    fmt_now = st.number_format
+    return _Reading(
+        xy=xy, tool=tool, tools=tools, units=unit_name,
+        number_format=tuple(fmt_now) if fmt_now and None not in fmt_now else None,
+        zeros=st.zeros, fixed=bool(st._file_has_fixed_width_coordinates), sources=sources,
+        n_g85=pre.n_g85, n_routs=n_routs,
+        generator=parser.generator_hints[0] if parser.generator_hints else None,
+        msgs=msgs, notes=notes,
+    )
+
+
+# ---------------------------------------------------------------------------
+# plausibility
+# ---------------------------------------------------------------------------
+
+
+def overlap_fraction(xy, diameters) -> float:
+    """Fraction of holes whose nearest neighbour is closer than the sum of both radii.
+
+    Holes of unknown diameter (NaN) count with diameter 0.  A correctly read
+    board of real drill files stays well below one half; read 10x too small,
+    nearly every hole overlaps its neighbour.
+    """
+    from scipy.spatial import cKDTree
+
+    xy = np.asarray(xy, dtype=np.float64)
+    if len(xy) < 2:
+        return 0.0
+    d = np.nan_to_num(np.asarray(diameters, dtype=np.float64), nan=0.0)
+    dist, idx = cKDTree(xy).query(xy, k=2)
+    j = idx[:, 1]
+    return float(np.mean(dist[:, 1] < 0.5 * (d + d[j])))
+
+
+def _outline_beside(path: Path):
+    """Extent (x0, y0, x1, y1) in mm of a Gerber board outline beside the drill file, and its name."""
+    d = path.parent
+    stem = path.name.lower()
+    try:
+        entries = sorted(d.iterdir())
+    except OSError:
+        return None
+    best = None
+    for f in entries:
+        low = f.name.lower()
+        if f == path or not f.is_file() or not any(p in low for p in _OUTLINE_PATTERNS):
+            continue
+        common = 0
+        for a, b in zip(low, stem, strict=False):
+            if a != b:
+                break
+            common += 1
+        if common < 3:
+            continue
+        if best is None or common > best[0]:
+            best = (common, f)
+    if best is None:
+        return None
+    f = best[1]
+    try:
+        from gerbonara import GerberFile
+        from gerbonara.utils import MM
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            g = GerberFile.open(f)
+            (x0, y0), (x1, y1) = g.bounding_box(unit=MM)
+    except Exception:
+        return None
+    if not all(math.isfinite(v) for v in (x0, y0, x1, y1)) or x1 <= x0 or y1 <= y0:
+        return None
+    return (float(x0), float(y0), float(x1), float(y1)), f.name
+
+
+def _problem(r: _Reading, pre: _Pre, outline) -> str | None:
+    """Why reading ``r`` is implausible, or None."""
+    n = len(r.xy)
+    side = r.side
+    if side > MAX_BOARD_MM:
+        return f"the board is {r.size_text()}, larger than {MAX_BOARD_MM / 1000:g} m"
+    if n >= 2 and side < MIN_BOARD_MM:
+        if side == 0:
+            return "all holes are at one point"
+        return f"the board is {r.size_text()}, smaller than {MIN_BOARD_MM:g} mm"
+    dia = r.diameters()
+    dia = dia[np.isfinite(dia) & (dia > 0)]
+    if dia.size:
+        med = float(np.median(dia))
+        if not MIN_DRILL_MM <= med <= MAX_DRILL_MM:
+            return f"the drills are {med:.3g} mm across (median), not {MIN_DRILL_MM:g} to {MAX_DRILL_MM:g} mm"
+    ev = _zeros_evidence(pre)
+    if r.fixed and ev is not None and r.zeros != ev:
+        kept = "leading" if ev == "trailing" else "trailing"
+        return (f"the numbers keep their {kept} zeros and drop the {ev} ones, but were read as"
+                f" {r.zeros} zeros suppressed")
+    if n >= MIN_HOLES_OVERLAP:
+        f = overlap_fraction(r.xy, r.diameters())
+        if f > MAX_OVERLAP:
+            return (f"{100 * f:.0f}% of the holes overlap their nearest neighbour on a {r.size_text()} board"
+                    f" (a correctly read board has far fewer)")
+    if outline is not None and n >= 2:
+        (x0, y0, x1, y1), name = outline
+        tol = max(0.5, 0.01 * max(x1 - x0, y1 - y0))
+        out = ((r.xy[:, 0] < x0 - tol) | (r.xy[:, 0] > x1 + tol) | (r.xy[:, 1] < y0 - tol)
+               | (r.xy[:, 1] > y1 + tol))
+        if out.mean() > MAX_OUTSIDE:
+            return f"{100 * out.mean():.0f}% of the holes lie outside the board outline of {name}"
+        ext = r.xy.max(axis=0) - r.xy.min(axis=0)
+        if n >= MIN_HOLES_OVERLAP and (ext < 0.2 * np.array([x1 - x0, y1 - y0])).all():
+            return (f"the holes span only {r.size_text()} of the {x1 - x0:.4g} x {y1 - y0:.4g} mm board"
+                    f" outline of {name}")
+    return None
+
+
+def _unit_obj(name):
+    from gerbonara.utils import MM, Inch
+
+    return MM if name == "mm" else Inch
+
+
+def _alternatives(pre: _Pre, cur: dict, given: dict, stated: dict, maxlen: int):
+    """Candidate settings (gerbonara names) with their cost, cheapest first.
+
+    ``cur`` holds the settings read now (``unit`` as "mm"/"inch"/None,
+    ``number_format`` (a, b) or None, ``zeros``); ``given`` the overrides;
+    ``stated`` which settings the file or a side file stated.
+    """
+    ev = _zeros_evidence(pre)
+    unit_opts = [cur["unit"]] if cur["unit"] else ["inch", "mm"]
+    unit_opts += [u for u in ("inch", "mm") if u not in unit_opts]
+    zero_opts = [ev] if ev else [cur["zeros"] or "leading"]
+    zero_opts += [z for z in ("leading", "trailing") if z not in zero_opts]
+    if ev and (cur["zeros"] or "leading") != ev:
+        zero_cost = {ev: 1, ("trailing" if ev == "leading" else "leading"): 2}
+    else:
+        zero_cost = {z: (0 if z == (cur["zeros"] or "leading") else (2 if stated.get("zeros") else 1)) for z in zero_opts}
+    out = []
+    for u in unit_opts:
+        ucost = 0 if u == cur["unit"] else (1 if cur["unit"] is None or not stated.get("units") else 2)
+        a_def, b_def = (2, 4) if u == "inch" else (3, 3)
+        for z in zero_opts:
+            nf = cur["number_format"]
+            fmts = []
+            if z == "leading":
+                bs = range(max(0, nf[1] - 3), min(7, nf[1] + 3) + 1) if nf else range(2, 7)
+                for b in bs:
+                    a = min(6, max(nf[0] if nf else a_def, maxlen - b))
+                    fmts.append((a, b))
+            else:
+                as_ = range(max(0, nf[0] - 3), min(6, nf[0] + 3) + 1) if nf else range(1, 7)
+                for a in as_:
+                    b = min(7, max(0, maxlen - a)) if not nf else (nf[1] if a + nf[1] >= maxlen else min(7, maxlen - a))
+                    if a + b >= 1:
+                        fmts.append((a, b))
+            for f in fmts:
+                same = nf is not None and (f[1] == nf[1] if z == "leading" else f[0] == nf[0])
+                fcost = 0 if same else (2 if stated.get("number_format") and nf else 1)
+                cost = ucost + zero_cost.get(z, 1) + fcost
+                if cost == 0:
+                    continue
+                over = dict(given)
+                if u != cur["unit"] or "unit" in given or cur["unit"] is None:
+                    over["unit"] = u
+                if z != (cur["zeros"] or "leading") or "zeros" in given:
+                    over["zeros"] = z
+                if not same:
+                    over["number_format"] = f
+                out.append((cost, over))
+    out.sort(key=lambda c: c[0])
+    return out
+
+
+def _stated_units(pre: _Pre, side: _Side) -> str | None:
+    """The units the file (or its side file) states, read from the text."""
+    from gerbonara.utils import MM, Inch
+
+    if side.base is not None and side.base.unit in (MM, Inch):
+        return "mm" if side.base.unit == MM else "inch"
+    m = re.search(r"^(METRIC|M71|INCH|M72)\b", pre.text, re.MULTILINE)
+    if m:
+        return "mm" if m[1] in ("METRIC", "M71") else "inch"
+    m = re.search(r"^;FORMAT=\{[^}]*/ (inch|metric|mm) /", pre.text, re.MULTILINE)
+    if m:
+        return "inch" if m[1] == "inch" else "mm"
+    return None
+
+
+def _forced(over: dict) -> dict:
+    """Overrides (``unit`` "mm"/"inch", ``number_format``, ``zeros``) in gerbonara's terms."""
+    f = {}
+    if over.get("unit") is not None:
+        f["unit"] = _unit_obj(over["unit"])
+    if over.get("number_format") is not None:
+        f["number_format"] = tuple(over["number_format"])
+    if over.get("zeros") is not None:
+        f["zeros"] = over["zeros"]
+    return f
+
+
+def _search(path, pre, side, cur, given, stated, maxlen, outline, ref_side):
+    """The cheapest plausible re-reading: (overrides, reading), or None.
+
+    Every candidate is really re-read; within the cheapest level that has a
+    plausible reading, the one whose size is nearest the current reading
+    (``ref_side``), or the smallest when there is none, wins.
+    """
+    cands = _alternatives(pre, cur, given, stated, maxlen)
+    seen = set()
+    level = None
+    found = []
+    for cost, over in cands:
+        if level is not None and cost > level:
+            break
+        key = tuple(sorted((k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in over.items()))
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            r = _read_once(path, pre, side, _forced(over), allegro_default=False)
+        except InputError:
+            continue
+        if _problem(r, pre, outline) is None:
+            level = cost
+            found.append((over, r))
+    if not found:
+        return None
+
+    def rank(item):
+        s = max(item[1].side, 1e-9)
+        return abs(math.log10(s / ref_side)) if ref_side else s
+
+    return min(found, key=rank)
+
+
+def _suggestion(path, found, what: str) -> str:
+    over, r = found
+    n = len(r.xy)
+    return f"give {_options(over)} (tried: {n} holes on a {r.size_text()} board{what})"
+
+
+def _options(over: dict) -> str:
+    parts = []
+    if over.get("number_format") is not None:
+        a, b = over["number_format"]
+        parts.append(f"--number-format {a}.{b}")
+    if over.get("zeros") is not None:
+        parts.append(f"--zeros {over['zeros']}")
+    if over.get("unit") is not None:
+        parts.append(f"--units {over['unit']}")
+    return " ".join(parts)
+
+
 def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros=None):
     """Read the text of an Excellon file into a PointSet in mm.
 
     Parameters
     ----------
     path : str or pathlib.Path
-        The file's path: used in messages and to find Allegro side files.
+        The file's path: used in messages and to find Allegro side files and
+        a board outline beside it.
     text : str
         The file's content.
     units : {None, "mm", "inch"}
@@ -293,179 +901,114 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
     -------
     coverplan.io.points.PointSet
         ``fmt="excellon"``; ``meta`` has ``slots`` (routed slots, not
-        drilled), ``units``, ``number_format``, ``zeros``,
-        ``number_format_source``, ``side_file``, ``generator`` and
-        ``warnings``.
+        drilled), ``units``, ``number_format``, ``zeros`` (as read),
+        ``number_format_source``, ``units_source``, ``zeros_source``,
+        ``side_file``, ``outline``, ``generator``, ``guessed`` (one line, or
+        None when nothing was guessed), ``doubt`` and ``warnings``.
 
     Raises
     ------
     InputError
-        If gerbonara cannot read the file, it has no holes, or the board size
-        is implausible.
+        If the file is a Gerber or route file, gerbonara cannot read it, it
+        has no holes, or its reading is implausible (with the overrides that
+        read it plausibly, when some do).
     """
-    from gerbonara.excellon import parse_allegro_logfile, parse_allegro_ncparam
-    from gerbonara.graphic_objects import Flash
-    from gerbonara.utils import MM, Inch
-
     from coverplan.io.points import PointSet
 
     path = Path(path)
     u = _norm_units(units)
     z = _norm_zeros(zeros)
     nf = parse_number_format(number_format) if number_format is not None else None
+    kind = sniff_kind(path, text)
+    if kind == "gerber":
+        raise InputError(f"{path}: a Gerber (RS-274X) file, not an Excellon drill file: give the drill file"
+                         " (.drl, .xln, .txt, ...) of the board")
+    pre = _preprocess(text)
+    if kind == "route":
+        raise InputError(f"{path}: an Excellon route file (routs with M15/M16, no drill hits): it mills outlines"
+                         " and slots; give the drill file")
+    side = _side_settings(path)
+    given = {k: v for k, v in (("unit", u), ("number_format", nf), ("zeros", z)) if v is not None}
+    outline = _outline_beside(path)
+    maxlen = int(pre.lengths.max()) if pre.lengths.size else 0
+    stated_side = {}
+    if side.base is not None:
+        stated_side = {"units": side.base.unit is not None, "number_format": True,
+                       "zeros": side.base.zeros is not None}
 
-    cleaned, where, n_g85, allegro_plated = _preprocess(text)
+    try:
+        r = _read_once(path, pre, side, _forced(given))
+    except (_NoFormat, _NoUnits) as e:
+        # no format or no units: find the readings that work, and name them
+        file_units = _stated_units(pre, side)
+        cur = {"unit": u or file_units, "number_format": nf, "zeros": z}
+        found = []
+        unit_opts = [cur["unit"]] if cur["unit"] else ["inch", "mm"]
+        for unit in unit_opts:
+            c = dict(cur, unit=unit)
+            g = dict(given, unit=unit)
+            hit = _search(path, pre, side, c, g, {"units": True}, maxlen, outline, None)
+            if hit is not None:
+                found.append(hit)
+        what = "number format" if isinstance(e, _NoFormat) else "units"
+        if not found:
+            raise InputError(f"{e}; give the {what} with " + (
+                "--number-format I.D (e.g. 2.4 or 2.5 for inch, 3.3 for mm), and --units mm|inch and"
+                " --zeros leading|trailing if the file does not say" if what == "number format"
+                else "--units mm|inch") + " (no reading tried is plausible)") from None
+        tips = " or ".join(dict.fromkeys(_suggestion(path, f, "") for f in found))
+        raise InputError(f"{e}; {tips}") from None
 
-    base = None
-    external_tools = None
-    side_used = None
-    nf_source = "file"
-    notes = []
-    for sf in _side_files(path):
-        try:
-            side_text = sf.read_text(encoding="utf-8", errors="replace")
-        except OSError:
-            continue
-        try:
-            s = parse_allegro_ncparam(side_text)
-        except Exception as e:
-            raise InputError(f"{sf}: cannot read Allegro parameter file: {e}") from None
-        if base is None and s.number_format != (None, None) and None not in s.number_format:
-            base = s
-            side_used = str(sf)
-            nf_source = f"side file {sf.name}"
-        if sf.name.lower().endswith("ncdrill.log") and external_tools is None:
-            try:
-                external_tools = parse_allegro_logfile(side_text) or None
-            except Exception:
-                external_tools = None
+    problem = _problem(r, pre, outline)
+    doubt = None
+    if problem is not None:
+        stated = {k: r.sources[k] == "file" or r.sources[k].startswith("side") or stated_side.get(k, False)
+                  for k in ("units", "number_format", "zeros")}
+        cur = {"unit": r.units, "number_format": r.number_format, "zeros": r.zeros}
+        hit = _search(path, pre, side, cur, given, stated, maxlen, outline, r.side)
+        head = f"{path}: read as {r.settings_text()}, {problem}: the reading is likely wrong"
+        if hit is not None:
+            raise InputError(f"{head}; {_suggestion(path, hit, '')}")
+        size_problem = "larger than" in problem or "smaller than" in problem or "one point" in problem
+        if size_problem or given:
+            raise InputError(f"{head}, and no other units, number format or zero suppression reads it"
+                             " plausibly; check --units / --number-format / --zeros")
+        doubt = f"{problem} (no other reading is plausible; read as the file says)"
 
-    forced = {}
-    if u is not None:
-        forced["unit"] = MM if u == "mm" else Inch
-    if nf is not None:
-        forced["number_format"] = nf
-        nf_source = "override"
-    if z is not None:
-        forced["zeros"] = z
-
-    def settings_for(extra=None):
-        f = dict(forced)
-        if extra:
-            for k, v in extra.items():
-                f.setdefault(k, v)
-        if not f:
-            if base is None:
-                return None
-            from copy import deepcopy
-
-            return deepcopy(base)
-        return _forced_settings(base, f)
-
-    parser, msgs = _parse(path, cleaned, where, settings_for(), external_tools)
-    implicit = any("implicit number format" in m for m in msgs) and nf is None and base is None
-    if (
-        implicit
-        and "allegro" in parser.generator_hints
-        and parser.settings.unit == Inch
-        and parser.settings._file_has_fixed_width_coordinates
-    ):
-        parser, msgs = _parse(path, cleaned, where, settings_for({"number_format": (2, 5)}), external_tools)
-        nf_source = "Allegro default 2.5 (no format in the file)"
-        notes.append("no number format in the file: read as Allegro's default 2.5")
-    elif implicit:
-        nf_source = "implicit 2.4 (bare INCH, no format in the file)"
-
-    objs = parser.objects
-    flashes = [o for o in objs if isinstance(o, Flash)]
-    n_routs = _count_routs(objs)
-    slots = n_g85 + n_routs
-    st = parser.settings
-    unit_name = "mm" if st.unit == MM else ("inch" if st.unit == Inch else None)
-
-    if not flashes:
-        extra = f" (only {slots} routed slot(s), which are not drilled)" if slots else ""
-        raise InputError(f"{path}: no drill holes in the Excellon file{extra}")
-
-    if any(o.unit is None for o in flashes):
-        raise InputError(
-            f"{path}: the Excellon file does not state its units (no INCH / METRIC / M71 / M72);"
-            " give them with --units mm|inch"
-        )
-
-    # coordinates in mm
-    n = len(flashes)
-    xy = np.empty((n, 2), dtype=np.float64)
-    for k, o in enumerate(flashes):
-        xy[k, 0] = MM(o.x, o.unit)
-        xy[k, 1] = MM(o.y, o.unit)
-    if not np.isfinite(xy).all():
-        raise InputError(f"{path}: Excellon coordinates are not finite numbers")
-    if (np.abs(xy) > MAX_COORD).any():
-        raise InputError(f"{path}: Excellon coordinates beyond +-{MAX_COORD:g} mm")
-
-    # tools
-    number_of = {}
-    for idx, t in list((external_tools or {}).items()) + list(parser.tools.items()):
-        number_of[id(t)] = idx
-    kicad_plated = None
-    m = _KICAD_FUNCTION.search(text[:5000])
-    if m:
-        kicad_plated = m[1].lower() == "plated"
-    keys = []
-    seen = {}
-    for o in flashes:
-        t = o.tool
-        if id(t) not in seen:
-            seen[id(t)] = t
-            keys.append(id(t))
-    first = {k: j for j, k in enumerate(keys)}
-    keys.sort(key=lambda k: (number_of.get(k, 10**9), first[k]))
-    tools = []
-    index_of = {}
-    for i, k in enumerate(keys):
-        t = seen[k]
-        num = number_of.get(k)
-        dia = getattr(t, "diameter", None)
-        if dia is not None:
-            dia = float(MM(dia, t.unit if t.unit is not None else st.unit))
-        plated = getattr(t, "plated", None)
-        if plated is None and num is not None and num in allegro_plated:
-            plated = allegro_plated[num]
-        if plated is None and kicad_plated is not None:
-            plated = kicad_plated
-        tools.append(
-            {
-                "index": i,
-                "name": f"T{num:02d}" if num is not None else f"T{i + 1:02d}",
-                "diameter": dia,
-                "plated": plated,
-            }
-        )
-        index_of[k] = i
-    tool = np.fromiter((index_of[id(o.tool)] for o in flashes), dtype=np.int64, count=n)
-
-    # sanity check of the board size
-    ext = xy.max(axis=0) - xy.min(axis=0)
-    side = float(ext.max())
-    if side > MAX_BOARD_MM or (n >= 2 and side < MIN_BOARD_MM):
-        raise InputError(_size_message(path, ext, side, st, unit_name, nf_source, nf is not None))
-
-    fmt_now = st.number_format
+    guesses = []
+    if r.fixed:
+        if r.sources["number_format"] not in ("override", "file") and not r.sources["number_format"].startswith("side"):
+            nfs = r.number_format
+            guesses.append(f"number format {nfs[0]}.{nfs[1]} ({r.sources['number_format']})")
+        if r.sources["zeros"] == "default":
+            ev = _zeros_evidence(pre)
+            why = "the digits agree" if ev == r.zeros else "the digits do not tell"
+            guesses.append(f"{r.zeros} zeros suppressed (the file does not say; {why})")
+    guessed = None
+    if guesses:
+        guessed = (f"read as {r.settings_text()}, {len(r.xy)} holes on a {r.size_text()} board; guessed: "
+                   + "; ".join(guesses) + " -- give --number-format / --zeros if that is wrong")
+    slots = r.n_g85 + r.n_routs
     meta = {
         "slots": int(slots),
-        "slots_g85": int(n_g85),
-        "slots_routed": int(n_routs),
-        "units": unit_name,
-        "number_format": list(fmt_now) if fmt_now and None not in fmt_now else None,
-        "zeros": st.zeros,
-        "number_format_source": nf_source if st._file_has_fixed_width_coordinates else "decimal point",
-        "side_file": side_used,
-        "generator": parser.generator_hints[0] if parser.generator_hints else None,
-        "warnings": notes + _dedup(msgs)[:20],
+        "slots_g85": int(r.n_g85),
+        "slots_routed": int(r.n_routs),
+        "units": r.units,
+        "number_format": list(r.number_format) if r.number_format else None,
+        "zeros": r.zeros if r.fixed else None,
+        "number_format_source": r.sources["number_format"] if r.fixed else "decimal point",
+        "units_source": r.sources["units"],
+        "zeros_source": r.sources["zeros"] if r.fixed else "decimal point",
+        "side_file": side.used,
+        "outline": outline[1] if outline else None,
+        "generator": r.generator,
+        "guessed": guessed,
+        "doubt": doubt,
+        "skipped_statements": int(pre.skipped),
+        "warnings": r.notes + _dedup([m for m in r.msgs if "implicit number format" not in m])[:20],
     }
     return PointSet(
-        xy=xy, tool=tool, tools=tools, dwell=None, source=str(path), fmt="excellon", meta=meta
+        xy=r.xy, tool=r.tool, tools=r.tools, dwell=None, source=str(path), fmt="excellon", meta=meta
     )
 
 
@@ -477,38 +1020,6 @@ def _dedup(msgs):
             seen.add(key)
             out.append(m)
     return out
-
-
-def _size_message(path, ext, side, st, unit_name, nf_source, overridden):
-    big = side > MAX_BOARD_MM
-    what = (
-        f"larger than {MAX_BOARD_MM / 1000:g} m" if big else f"smaller than {MIN_BOARD_MM:g} mm"
-    )
-    size = f"{ext[0]:.4g} x {ext[1]:.4g} mm" if side > 0 else "a single point (all holes at one point)"
-    fixed = st._file_has_fixed_width_coordinates
-    fmt = st.number_format
-    if fixed and fmt and None not in fmt:
-        a, b = fmt
-        # leading zeros suppressed: value = digits / 10**b; trailing: integer part = first a digits
-        if st.zeros == "leading":
-            sug = (a, b + 1) if big else (a, max(b - 1, 0))
-        else:
-            sug = (max(a - 1, 0), b) if big else (a + 1, b)
-        factor = 10.0 if big else 0.1
-        new = ext / factor
-        shown_fmt = f"{a}.{b}"
-        src = "given" if overridden else f"from {nf_source}" if nf_source != "file" else "from the file"
-        return (
-            f"{path}: board is {size}, {what}: the number format is probably wrong"
-            f" ({unit_name or 'unknown units'}, {shown_fmt} {src}, {st.zeros} zeros suppressed);"
-            f" give the right one with --number-format, e.g. --number-format {sug[0]}.{sug[1]}"
-            f" (gives {new[0]:.4g} x {new[1]:.4g} mm), or check --units / --zeros"
-        )
-    return (
-        f"{path}: board is {size}, {what}: the units are probably wrong"
-        f" (read as {unit_name or 'unknown'}); give them with --units mm|inch,"
-        f" or a number format with --number-format I.D"
-    )
 
 
 def read_excellon(path, *, units=None, number_format=None, zeros=None):

@@ -170,9 +170,14 @@ def detect_format(path: str | os.PathLike, text: str) -> str:
     Returns
     -------
     str
-        ``"tsplib"``, ``"excellon"`` or ``"csv"``.
+        ``"tsplib"``, ``"excellon"`` or ``"csv"`` (``"excellon"`` also for Gerber
+        and Excellon route files, which the Excellon reader refuses as such).
     """
     head = text[:20000]
+    from coverplan.io.excellon import sniff_kind
+
+    if sniff_kind(path, text) is not None:  # Gerber or route file: the Excellon reader says which
+        return "excellon"
     if _TSP_KEY.search(head) and ("NODE_COORD_SECTION" in text or "DIMENSION" in head):
         return "tsplib"
     lines = [ln.strip() for ln in head.splitlines()[:400] if ln.strip()]
