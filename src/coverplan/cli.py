@@ -309,6 +309,13 @@ def _time_metrics(plan, ps, spec) -> dict:
               help="Also write one CSV row a step: step, pass, tool, and x, y, point of each head.")
 @click.option("--excellon-out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Also write one Excellon program per head (head0.drl, ...) into this folder.")
+@click.option("--gcode-out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and "
+                   "heads, M100+r P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it.")
+@click.option("--gcode-units", type=click.Choice(["mm", "inch"]), default="mm", show_default=True,
+              help="Units of the G-code program.")
+@click.option("--gcode-axes", default=None, metavar="LETTERS",
+              help="Axis letter of each head, left to right (default XUVWZABC; the table is Y).")
 @click.option("--tools", "tools_mode", type=click.Choice(["passes", "merge"]), default="passes", show_default=True,
               help="passes: each drill tool its own pass, smallest diameter first; merge: all holes as one set.")
 @click.option("--panel", default=None, metavar="NXxNY", help="Step and repeat the board into an NX x NY panel.")
@@ -326,8 +333,8 @@ def _time_metrics(plan, ps, spec) -> dict:
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, units, number_format, zeros, split,
-             baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, tools_mode, panel, pitch,
-             gap, machine_arg, objective, max_memory, timings, force, quiet):
+             baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, gcode_out, gcode_units,
+             gcode_axes, tools_mode, panel, pitch, gap, machine_arg, objective, max_memory, timings, force, quiet):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
 
@@ -348,6 +355,11 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
     _check_target(plot, force, "plot file")
     _check_target(html_out, force, "HTML page")
     _check_target(steps_csv, force, "steps CSV")
+    _check_target(gcode_out, force, "G-code program")
+    if gcode_out is not None:
+        from .io.gcode import head_axes
+
+        head_axes(robots, gcode_axes, units=gcode_units)  # bad axes are bad input, before any planning
     if excellon_out is not None and excellon_out.exists() and not excellon_out.is_dir():
         raise InputError(f"{excellon_out}: exists and is not a folder")
     if (pitch or gap) and not panel:
@@ -408,16 +420,22 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, scale, fit, fmt, 
             p.extra["pass_tools"] = pass_tools
         _write_outputs(p, ps, output=output, plot=plot, html_out=html_out, steps_csv=steps_csv,
                        excellon_out=excellon_out, force=force, quiet=quiet, title=f"coverplan plan {input_path}",
-                       report=report)
+                       report=report, gcode=None if gcode_out is None else (gcode_out, gcode_units, gcode_axes))
     if p.extra.get("interrupted"):
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
         sys.exit(130)
 
 
-def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, report=None):
+def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, report=None,
+                   gcode=None):
     """Write the plan and every asked-for output, each atomically."""
     step_pass = np.asarray(p.extra["step_pass"]) if "step_pass" in p.extra else None
     pass_tools = p.extra.get("pass_tools")
+    gcode_text = None
+    if gcode is not None:  # made first: a plan the machine cannot take writes nothing
+        from .io.gcode import gcode_text as make_gcode
+
+        gcode_text = make_gcode(p, ps, units=gcode[1], axes=gcode[2], passes=step_pass, title=title)
     p.to_json(output, force=force)
     written = [output]
     if plot is not None:
@@ -441,6 +459,10 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
         from .io.outputs import write_excellon_heads
 
         written += write_excellon_heads(excellon_out, p, ps, passes=step_pass)
+    if gcode_text is not None:
+        from .io.gcode import write_gcode
+
+        written += write_gcode(gcode[0], p, ps, units=gcode[1], axes=gcode[2], passes=step_pass, title=title)
     if not quiet:
         _summary(p, title)
         click.echo("wrote " + ", ".join(map(str, written)), err=True)

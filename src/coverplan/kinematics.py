@@ -113,6 +113,7 @@ __all__ = [
     "MachineSpec",
     "PRESETS",
     "Motion",
+    "head_placement",
     "TimeReport",
     "load_machine_spec",
     "preset",
@@ -732,6 +733,33 @@ def _centres(xs: np.ndarray, busy: np.ndarray, delta: float, s_min: float) -> np
         c[t] = ct
         prev = ct
     return c
+
+
+def head_placement(plan) -> tuple[np.ndarray, np.ndarray]:
+    """Where the machine puts its heads and table at every step of ``plan``.
+
+    Returns
+    -------
+    centres : numpy.ndarray
+        (T, K) head centres along x, mm: at least ``s_min`` apart, each busy
+        centre within ``delta`` of its point (:func:`_centres`).
+    table_y : numpy.ndarray
+        (T,) table offsets, mm: every busy point's y within ``delta`` of it
+        (:func:`_table_offsets`).
+
+    Raises
+    ------
+    InputError
+        If a step cannot be placed on the machine (see :func:`time_plan`).
+    """
+    k = plan.machine.robots
+    steps = np.asarray(plan.steps, dtype=np.int64).reshape(-1, k)
+    pos = np.asarray(plan.positions, dtype=np.float64).reshape(-1, 2 * k)
+    if steps.shape[0] == 0:
+        raise InputError("the plan has no steps")
+    busy = steps >= 0
+    delta, s_min = float(plan.machine.delta), float(plan.machine.s_min)
+    return _centres(pos[:, 0::2], busy, delta, s_min), _table_offsets(pos[:, 1::2], busy, delta)
 
 
 # ---------------------------------------------------------------------------
