@@ -186,7 +186,7 @@ def _cli_plan(tmp_path, k, extra=()):
         pytest.skip("shared Excellon data not present")
     prog, plan_json = tmp_path / f"p{k}.ngc", tmp_path / f"p{k}.json"
     r = subprocess.run([sys.executable, "-m", "coverplan", "plan", str(BOARD), "--panel", "2x2", "--gap", "5",
-                        "-k", str(k), "--gcode-out", str(prog), "-o", str(plan_json), "-q", "--time-limit", "60",
+                        "-k", str(k), "--gcode-out", str(prog), "-o", str(plan_json), "-q", "--time-limit", "20",
                         *extra], capture_output=True, text=True)
     return r, prog, plan_json
 
