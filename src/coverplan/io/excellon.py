@@ -946,7 +946,7 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
         unit_opts = [cur["unit"]] if cur["unit"] else ["inch", "mm"]
         for unit in unit_opts:
             c = dict(cur, unit=unit)
-            g = dict(given, unit=unit)
+            g = dict(given) if file_units and not u else dict(given, unit=unit)  # stated units go unsaid
             hit = _search(path, pre, side, c, g, {"units": True}, maxlen, outline, None)
             if hit is not None:
                 found.append(hit)
