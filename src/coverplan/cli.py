@@ -231,6 +231,9 @@ def _summary(plan, title: str) -> None:
 def _report_input(ps, quiet: bool) -> None:
     """Say on stderr what the reader skipped or guessed (routed slots, assumed formats)."""
     meta = ps.meta or {}
+    for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
+        if meta.get(key):
+            click.echo(f"coverplan: {ps.source}: {meta[key]}", err=True)
     if meta.get("slots"):
         click.echo(f"coverplan: {ps.source}: {meta['slots']} routed slots are not drill hits and are left out", err=True)
     if not quiet:
@@ -294,6 +297,13 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
               help="Also write one CSV row a step: step, pass, tool, and x, y, point of each head.")
 @click.option("--excellon-out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Also write one Excellon program per head (head0.drl, ...) into this folder.")
+@click.option("--gcode-out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also write one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and "
+                   "heads, M100+r P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it.")
+@click.option("--gcode-units", type=click.Choice(["mm", "inch"]), default="mm", show_default=True,
+              help="Units of the G-code program.")
+@click.option("--gcode-axes", default=None, metavar="LETTERS",
+              help="Axis letter of each head, left to right (default XUVWZABC; the table is Y).")
 @click.option("--tools", "tools_mode", type=click.Choice(["passes", "merge"]), default="passes", show_default=True,
               help="passes: each drill tool its own pass, smallest diameter first; merge: all holes as one set.")
 @click.option("--panel", default=None, metavar="NXxNY", help="Step and repeat the board into an NX x NY panel.")
@@ -311,8 +321,8 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, fit, fmt, units, number_format, zeros, split,
-             baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, tools_mode, panel, pitch,
-             gap, machine_arg, objective, max_memory, timings, force, quiet):
+             baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, gcode_out, gcode_units,
+             gcode_axes, tools_mode, panel, pitch, gap, machine_arg, objective, max_memory, timings, force, quiet):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
     from .io.outputs import output_targets
@@ -330,8 +340,9 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
     spec = params.spec()
     if spec is not None:
         machine = spec.machine(robots=robots, base=machine)
+    gcode = {"gcode": gcode_out, "gcode_units": gcode_units, "gcode_axes": gcode_axes}
     output_targets(plan_json=output, plot=plot, html=html_out, steps_csv=steps_csv, excellon_dir=excellon_out,
-                   robots=machine.robots, inputs=[input_path], force=force)
+                   **gcode, robots=machine.robots, inputs=[input_path], force=force)
     if (pitch or gap) and not panel:
         raise InputError("--pitch and --gap need --panel NXxNY")
     t0 = time.perf_counter()
@@ -341,8 +352,10 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
         ps = _panelise(ps, panel, pitch, gap)
     meta = {f"read_{k}" if k in ("scale", "fit", "offset") else k: v for k, v in (ps.meta or {}).items()
             if isinstance(v, (int, float, str, bool))}
-    meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit, "units": units,
-                 "number_format": number_format, "zeros": zeros, "panel": panel, "pitch": pitch, "gap": gap,
+    read_as = ps.meta or {}  # what the reader used (detected or given), so that verify reads it the same
+    meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit,
+                 "units": read_as.get("units", units), "number_format": read_as.get("number_format", number_format),
+                 "zeros": read_as.get("zeros", zeros), "panel": panel, "pitch": pitch, "gap": gap,
                  "tools": tools_mode})
     _report_input(ps, quiet)
     _report_crowding(machine, ps.xy, quiet)
@@ -355,18 +368,19 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
     p.timings = {"read": read_s, **p.timings} if timings else {}
     _write_outputs(p, ps, output=output, plot=plot, html_out=html_out, steps_csv=steps_csv,
                    excellon_out=excellon_out, force=force, quiet=quiet, title=f"coverplan plan {input_path}",
-                   inputs=[input_path])
+                   inputs=[input_path], **gcode)
     if p.extra.get("interrupted"):
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
         sys.exit(EXIT_INTERRUPTED)
 
 
-def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, inputs=()):
+def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, inputs=(),
+                   **gcode):
     """Write the plan and every asked-for output, all committed together."""
     from .io.outputs import write_outputs
 
     written = write_outputs(p, ps, plan_json=output, plot=plot, html=html_out, steps_csv=steps_csv,
-                            excellon_dir=excellon_out, force=force, inputs=inputs)
+                            excellon_dir=excellon_out, force=force, inputs=inputs, title=title, **gcode)
     if not quiet:
         _summary(p, title)
         click.echo("wrote " + ", ".join(map(str, written)), err=True)

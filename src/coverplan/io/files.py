@@ -70,8 +70,10 @@ def remove_stale_temporaries(folder: Path) -> int:
     return n
 
 
-def commit_files(files: list[tuple[Path, bytes]], *, force: bool = False) -> None:
-    """Write all ``(path, data)`` pairs or none of them (see the module notes).
+def commit_files(files, *, force: bool = False) -> None:
+    """Write all ``(path, data)`` or ``(path, data, mode)`` entries, or none of them (see the module notes).
+
+    ``mode`` (e.g. 0o755 for a script) is applied to the file; None keeps the default.
 
     Folders of the targets are created when missing (and removed again on
     failure when this call created them).
@@ -86,8 +88,9 @@ def commit_files(files: list[tuple[Path, bytes]], *, force: bool = False) -> Non
     temps: list[tuple[Path, Path]] = []
     done = False
     try:
-        for path, data in files:
-            path = Path(os.fspath(path))
+        for entry in files:
+            path, data = Path(os.fspath(entry[0])), entry[1]
+            mode = entry[2] if len(entry) > 2 else None
             parent = path.parent if str(path.parent) else Path(".")
             if not parent.exists():
                 missing = [parent, *[a for a in parent.parents if not a.exists()]]
@@ -106,6 +109,8 @@ def commit_files(files: list[tuple[Path, bytes]], *, force: bool = False) -> Non
                     f.write(data)
                     f.flush()
                     os.fsync(f.fileno())
+                if mode is not None:
+                    os.chmod(tmp, mode)
             except OSError as e:
                 raise InputError(f"cannot write {path}: {e.strerror or e}") from None
         for tmp, path in temps:

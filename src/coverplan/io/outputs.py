@@ -320,7 +320,7 @@ PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
 
 def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, excellon_dir=None, points_csv=None,
-                   robots: int = 1, inputs=(), force: bool = False, create_folders: bool = False
+                   gcode=None, gcode_axes=None, gcode_units: str = "mm", robots: int = 1, inputs=(), force: bool = False, create_folders: bool = False
                    ) -> dict[str, object]:
     """Check every output target before any work is done; return the files each output will write.
 
@@ -333,7 +333,9 @@ def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, exce
     -------
     dict
         ``{"plan_json": Path, "plot": Path, "html": Path, "steps_csv": Path,
-        "excellon": [head0.drl, ...]}`` for the outputs asked for.
+        "points_csv": Path, "excellon": [head0.drl, ...], "gcode": Path}`` for
+        the outputs asked for (the G-code program's LinuxCNC configuration
+        folder is checked with it).
 
     Raises
     ------
@@ -344,7 +346,8 @@ def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, exce
 
     out: dict[str, object] = {}
     named = [("plan_json", plan_json, "plan file"), ("plot", plot, "plot file"), ("html", html, "HTML page"),
-             ("steps_csv", steps_csv, "steps CSV"), ("points_csv", points_csv, "points CSV")]
+             ("steps_csv", steps_csv, "steps CSV"), ("points_csv", points_csv, "points CSV"),
+             ("gcode", gcode, "G-code program")]
     for key, path, what in named:
         if path is None:
             continue
@@ -354,6 +357,13 @@ def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, exce
                              f"{p.suffix or 'nothing'}")
         check_target(p, what, force=force, folder_may_be_missing=create_folders)
         out[key] = p
+    if gcode is not None:
+        from .gcode import head_axes
+
+        head_axes(robots, gcode_axes, units=gcode_units)  # bad axes are bad input, before any planning
+        cfg = out["gcode"].parent / f"{out['gcode'].stem}-linuxcnc"
+        if cfg.exists() and not cfg.is_dir():
+            raise InputError(f"{cfg}: exists and is not a folder (for the LinuxCNC configuration)")
     if excellon_dir is not None:
         d = Path(os.fspath(excellon_dir))
         if d.exists() and not d.is_dir():
@@ -377,8 +387,8 @@ def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, exce
 
 
 def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, steps_csv=None, excellon_dir=None,
-                  points_csv=None, force: bool = False, inputs=(), title: str | None = None,
-                  machine_name: str = "coverplan") -> list[Path]:
+                  points_csv=None, gcode=None, gcode_units: str = "mm", gcode_axes=None, force: bool = False,
+                  inputs=(), title: str | None = None, machine_name: str = "coverplan") -> list[Path]:
     """Write every asked-for output of ``plan``, all committed together.
 
     Each output is rendered in memory first (the plan JSON, the picture, the
@@ -398,7 +408,10 @@ def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, s
         where no output needs the tools).
     plan_json, plot, html, steps_csv, excellon_dir, points_csv
         Targets (None: not written); see :func:`output_targets`.  ``points_csv``
-        writes the planned points as ``x,y`` (the input the plan refers to).
+        writes the planned points as ``x,y`` (the input the plan refers to);
+        ``gcode`` one synchronised LinuxCNC program (:mod:`coverplan.io.gcode`,
+        in ``gcode_units`` with the head axes ``gcode_axes``) and its sample
+        configuration beside it.
     force
         Replace existing files.
     inputs
@@ -412,12 +425,18 @@ def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, s
     from .files import commit_files
 
     targets = output_targets(plan_json=plan_json, plot=plot, html=html, steps_csv=steps_csv,
-                             excellon_dir=excellon_dir, points_csv=points_csv, robots=plan.machine.robots,
+                             excellon_dir=excellon_dir, points_csv=points_csv, gcode=gcode,
+                             gcode_axes=gcode_axes, gcode_units=gcode_units, robots=plan.machine.robots,
                              inputs=inputs, force=force, create_folders=True)
     step_pass = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else None
     pass_tools = plan.extra.get("pass_tools") if step_pass is not None else None
     report = plan.schedule
-    files: list[tuple[Path, bytes]] = []
+    files: list[tuple] = []
+    if "gcode" in targets:  # made first: a plan the machine cannot take writes nothing
+        from .gcode import gcode_files
+
+        files += gcode_files(targets["gcode"], plan, points, units=gcode_units, axes=gcode_axes, passes=step_pass,
+                             title=title)
     if "points_csv" in targets:
         from .points import points_csv_text
 
@@ -448,4 +467,4 @@ def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, s
             files.append((f, excellon_head_text(plan, points, r, passes=step_pass,
                                                 machine_name=machine_name).encode()))
     commit_files(files, force=force)
-    return [f for f, _ in files]
+    return [f[0] for f in files]
