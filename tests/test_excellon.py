@@ -3,18 +3,16 @@
 from __future__ import annotations
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import DATA as SHARED_DATA
 
 from coverplan.io import read_points
 from coverplan.io.excellon import parse_number_format
 from coverplan.machine import InputError
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "excellon"
-if not DATA.is_dir():
-    DATA = Path("/work/shared/data/excellon")
+DATA = SHARED_DATA / "excellon"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="shared Excellon data not present")
 
 # file -> (holes, routed slots) as listed in SOURCES.md

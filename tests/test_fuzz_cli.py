@@ -1,4 +1,4 @@
-"""Fuzzed input files through the CLI (issue 8): a valid plan, or one clear error and exit 2.
+"""Fuzzed input files through the CLI: a valid plan, or one clear error and exit 2.
 
 Mutations of real files from ../shared/data (CSV, TSPLIB, Excellon): truncations,
 byte flips, numbers replaced by NaN / inf / huge / negative / garbage, wrong units,

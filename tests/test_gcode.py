@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import DATA as SHARED_DATA
 from excellon_cases import board
 from scipy.spatial import cKDTree
 
@@ -23,9 +24,7 @@ from coverplan.plan import Plan
 HERE = Path(__file__).resolve().parent
 REPLAY = HERE / "linuxcnc_replay.py"
 DEBIAN_PYTHON = "/usr/bin/python3"
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "excellon"
-if not DATA.is_dir():
-    DATA = Path("/work/shared/data/excellon")
+DATA = SHARED_DATA / "excellon"
 BOARD = DATA / "boards" / "ulx3s-PTH.drl"
 AXES = "XYZABCUVW"
 
@@ -162,6 +161,7 @@ def check_replay(steps, plan, xy, tol=2e-3):
     assert (seen == 1).all(), "every point fired exactly once"
 
 
+@pytest.mark.slow
 @needs_linuxcnc
 @pytest.mark.parametrize("units", ["mm", "inch"])
 def test_linuxcnc_replays_a_four_head_plan(tmp_path, units):
@@ -173,6 +173,7 @@ def test_linuxcnc_replays_a_four_head_plan(tmp_path, units):
     check_replay(rebuild(out, head_axes(4), units), plan, ps.xy)
 
 
+@pytest.mark.slow
 @needs_linuxcnc
 def test_linuxcnc_replays_six_heads_on_angular_axes_in_mm(tmp_path):
     plan, ps, passes = copies_plan(6)
@@ -198,6 +199,7 @@ def _panel_points():
     return _panelise(read_points(BOARD), "2x2", None, "5")
 
 
+@pytest.mark.slow
 @needs_linuxcnc
 @pytest.mark.parametrize("units", ["mm", "inch"])
 def test_linuxcnc_replays_a_two_head_panel_plan(tmp_path, units):
@@ -207,6 +209,7 @@ def test_linuxcnc_replays_a_two_head_panel_plan(tmp_path, units):
     check_replay(rebuild(replay(prog, units), head_axes(2), units), plan, _panel_points().xy)
 
 
+@pytest.mark.slow
 @needs_linuxcnc
 def test_linuxcnc_replays_a_four_head_panel_plan_from_the_cli(tmp_path):
     r, prog, plan_json = _cli_plan(tmp_path, 4)

@@ -1,4 +1,4 @@
-"""Interruptions, determinism and bad input through the CLI (issue 8)."""
+"""Interruptions, determinism and bad input through the CLI."""
 
 from __future__ import annotations
 

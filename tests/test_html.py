@@ -15,6 +15,8 @@ from coverplan import InputError, Machine, Plan
 from coverplan.html import html_text, write_html
 from coverplan.io import read_points
 
+pytestmark = pytest.mark.slow
+
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic"]

@@ -1,4 +1,4 @@
-"""The wheel installs with its demo data and runs from a read-only folder (issue 8 item 6).
+"""The wheel installs with its demo data and runs from a read-only folder.
 
 Builds the wheel, installs it (no dependencies: those of this environment are
 used) into a fresh folder, mounts that folder read-only (a bind mount: root
@@ -18,6 +18,8 @@ import tempfile
 from pathlib import Path
 
 import pytest
+
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 

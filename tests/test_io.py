@@ -7,15 +7,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import DATA as SHARED_DATA
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from coverplan.io import PointSet, atomic_write, read_points, write_points_csv
 from coverplan.machine import MAX_COORD, InputError
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
-if not DATA.is_dir():
-    DATA = Path("/work/shared/data")
+DATA = SHARED_DATA
 TSPLIB = DATA / "tsplib"
 VLSI = DATA / "vlsi"
 needs_data = pytest.mark.skipif(not TSPLIB.is_dir(), reason="shared data not present")

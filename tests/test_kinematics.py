@@ -1,4 +1,4 @@
-"""Tests of the time model (issue 7): profiles, machine files, schedules, continuous-time check."""
+"""Tests of the time model: profiles, machine files, schedules, continuous-time check."""
 
 from __future__ import annotations
 

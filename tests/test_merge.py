@@ -1,4 +1,4 @@
-"""Merging partial tuples (issue 5 item 2): fewer steps, every tuple still feasible."""
+"""Merging partial tuples: fewer steps, every tuple still feasible."""
 
 from __future__ import annotations
 

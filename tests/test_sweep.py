@@ -7,12 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import DATA
 
 from coverplan import sweep
 from coverplan.machine import InputError
 from coverplan.sweep import COLUMNS, TIMING_COLUMNS, parse_values, read_table, run_sweep
 
-PCB442 = Path("/work/shared/data/tsplib/pcb442.tsp")
+PCB442 = DATA / "tsplib" / "pcb442.tsp"
 GRID = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
 
 
@@ -178,6 +179,7 @@ def cluster():
     c.close()
 
 
+@pytest.mark.slow
 def test_cluster_gives_the_serial_table(tmp_path, boards, cluster):
     inputs = [boards[0], boards[1], PCB442] if PCB442.exists() else boards
     grid = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
@@ -200,6 +202,7 @@ def test_cluster_gives_the_serial_table(tmp_path, boards, cluster):
     assert (tmp_path / "dist" / "plots" / "corpus.png").exists()
 
 
+@pytest.mark.slow
 def test_cluster_resumes_a_serial_sweep(tmp_path, boards, cluster):
     out = tmp_path / "out"
     first = run_sweep([boards[2]], **GRID, out=out, split="greedy", serial=True, max_tasks=2, plots=False)

@@ -1,4 +1,4 @@
-"""--objective time: 2-opt on true move times (issue 7 item 4)."""
+"""--objective time: 2-opt on true move times."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The joint optimum of tiny instances: fewest steps, then the shortest closed travel.
 
 :func:`joint_optimum` solves the paper's Appendix A problem in its
-path-planning form (issue 5, item 4) for instances of up to about 10–12
+path-planning form for instances of up to about 10–12
 points, so that split-then-order can be measured against it.
 
 What is exact

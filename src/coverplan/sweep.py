@@ -1,4 +1,4 @@
-"""Machine design sweeps: plan a corpus of boards over a grid of machines (issue 9).
+"""Machine design sweeps: plan a corpus of boards over a grid of machines.
 
 ``run_sweep(inputs, robots=[1, 2, 4], s_min=[60, 96], delta=[4, 8], out=DIR)``
 plans every (input, K, s_min, Δ) combination -- a *task* -- and answers "what
