@@ -1,7 +1,7 @@
 """The ``coverplan`` command: plan, verify, demo, sweep, tsp.
 
 A thin face over the public API: options become a
-:class:`~coverplan.solve.SolveParams`, :func:`coverplan.solve` plans and
+:class:`~coverplan.planner.SolveParams`, :func:`coverplan.solve` plans and
 :func:`coverplan.write_outputs` writes; progress bars and printing live here
 only.  Every error, option parsing included, is one line
 ``coverplan: error: ...`` on stderr with exit code 2; every output target is
@@ -272,7 +272,7 @@ def _graceful_stop():
 
 
 def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
-    from .solve import solve
+    from .planner import solve
 
     with _progress(quiet) as cb:
         return solve(ps, machine, params, input_meta=input_meta, progress=cb, stop=stop)
@@ -327,7 +327,7 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
     from .io import read_points
     from .io.outputs import output_targets
     from .machine import Machine
-    from .solve import SolveParams
+    from .planner import SolveParams
 
     machine = Machine(robots, delta, s_min, y_rule, spacing)
     if max_memory is not None and not max_memory > 0:
@@ -445,7 +445,7 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
     from .io import read_points
     from .io.outputs import output_targets, write_outputs
     from .machine import Machine
-    from .solve import SolveParams
+    from .planner import SolveParams
 
     machine = Machine(robots=robots, spacing=spacing)
     params = SolveParams(seed=seed, time_limit=time_limit, baseline=True)

@@ -286,7 +286,7 @@ def _bokeh_available() -> bool:
 def _load(path: str, fit: float | None, tools: str):
     """Read an input once per process: (xy, passes or None, format, PointSet, seconds)."""
     from .io import read_points
-    from .solve import tool_passes
+    from .planner import tool_passes
 
     t0 = time.perf_counter()
     ps = read_points(path, fit=fit)
@@ -337,7 +337,7 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
 def _run_task(task: dict) -> dict:
     """Plan one (input, machine) combination; never raises (errors go to the row's ``error``)."""
     from .evaluate import gain
-    from .solve import SolveParams, solve
+    from .planner import SolveParams, solve
 
     t_start = time.perf_counter()
     row = {c: None for c in COLUMNS}
