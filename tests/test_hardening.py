@@ -64,6 +64,31 @@ def test_signal_before_any_plan_writes_nothing(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.csv"]
 
 
+@pytest.mark.parametrize("delay", [0.15, 0.4, 0.8, 1.5])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_while_starting_up_is_exit_130_without_a_traceback(tmp_path, delay, sig):
+    # the signal may land while Python imports the command, numpy or numba: one line, exit 130, nothing written
+    # (the interpreter's own start-up, the first few tens of milliseconds before any of coverplan runs, is not
+    # the program's to handle)
+    rng = np.random.default_rng(14)
+    src = tmp_path / "p.csv"
+    write_points_csv(src, rng.uniform(0, 300, (3000, 2)))
+    out = tmp_path / "plan.json"
+    proc = subprocess.Popen([sys.executable, "-m", "coverplan", "plan", str(src), "-o", str(out), "-q"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=240)
+    if proc.returncode == 0:  # finished before the signal: a whole plan
+        assert out.exists()
+        return
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) <= 2, err
+    if out.exists():  # interrupted while optimising: the best valid plan, marked
+        assert json.loads(out.read_text())["interrupted"] is True
+    assert not [p for p in tmp_path.iterdir() if p.name not in ("p.csv", "plan.json")]
+
+
 def test_same_seed_byte_identical_plans_across_thread_settings(tmp_path):
     rng = np.random.default_rng(13)
     src = tmp_path / "p.csv"

@@ -1,5 +1,5 @@
 """``python -m coverplan``: the same command line as the ``coverplan`` script."""
 
-from .cli import main
+from ._entry import main
 
-main(prog_name="coverplan")
+main()
