@@ -472,27 +472,42 @@ def _spacing_option_verify(f):
 def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg, spacing):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
 
-    The input is read as the plan says it was read (its recorded --scale /
-    --fit) unless given here.
+    Exit 2 when PLAN.json is not a plan at all (unreadable, not JSON, not a
+    JSON object) or INPUT cannot be read as points.  The input is read as the
+    plan says it was read (its recorded --scale / --fit) unless given here.
+    With --spacing the plan must hold as written and under that rule too.
     """
-    from .io import read_points
+    from .io import FORMATS, read_points
     from .plan import Plan, check_plan, read_plan_json
 
     raw = read_plan_json(plan_path)  # checked as written, not as re-read into a Plan
-    if spacing is not None and isinstance(raw.get("machine"), dict):
-        raw = dict(raw, machine=dict(raw["machine"], spacing=spacing))
-    p = Plan.from_dict(raw)
-    inp = p.input or {}
+    inp = raw.get("input") if isinstance(raw.get("input"), dict) else {}
+
+    def rec(key, kinds):  # a recorded read option, ignored when it is not of its kind
+        v = inp.get(key)
+        return v if isinstance(v, kinds) and not isinstance(v, bool) else None
+
     if scale is None and fit is None:
-        scale, fit = inp.get("scale"), inp.get("fit")
-    ps = read_points(input_path, fmt=fmt or inp.get("format"), scale=scale, fit=fit,
-                     units=units or inp.get("units"), number_format=number_format or inp.get("number_format"),
-                     zeros=zeros or inp.get("zeros"))
-    if inp.get("panel"):  # the plan was made for a stepped panel of this board
-        ps = _panelise(ps, inp["panel"], inp.get("pitch"), inp.get("gap"))
+        scale, fit = rec("scale", (int, float)), rec("fit", (int, float))
+    rec_fmt = rec("format", str)
+    ps = read_points(input_path, fmt=fmt or (rec_fmt if rec_fmt in FORMATS else None), scale=scale, fit=fit,
+                     units=units or rec("units", str), number_format=number_format or rec("number_format", str),
+                     zeros=zeros or rec("zeros", str))
+    if rec("panel", str):  # the plan was made for a stepped panel of this board
+        ps = _panelise(ps, inp["panel"], rec("pitch", str), rec("gap", str))
     problems = check_plan(ps.xy, raw)
+    m = raw.get("machine")
+    if not problems and spacing is not None and m.get("spacing", "gantry") != spacing:
+        problems = [f"--spacing {spacing}: {msg}" for msg in check_plan(ps.xy, dict(raw, machine=dict(m, spacing=spacing)))]
+    if problems:
+        for msg in problems[:20]:
+            click.echo(f"FAIL: {msg}")
+        sys.exit(1)
+    p = Plan.from_dict(raw)
+    if spacing is not None:
+        p.machine = Machine(p.machine.robots, p.machine.delta, p.machine.s_min, spacing=spacing)
     motion = ""
-    if machine_arg is not None and not problems:
+    if machine_arg is not None:
         from .kinematics import check_motion, resolve_machine_spec
 
         spec = resolve_machine_spec(machine_arg)

@@ -10,12 +10,14 @@ metric.  :func:`check_plan` re-checks every rule of the contract on its own.
 from __future__ import annotations
 
 import json
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .machine import InputError, Machine, positions_short
+from .machine import SPACINGS, InputError, Machine
 
 FORMAT = "coverplan-plan/1"
 TOL = 1e-6
@@ -118,26 +120,58 @@ class Plan:
 
     @classmethod
     def from_dict(cls, d: dict) -> Plan:
+        """The plan of a plan-file dict; :class:`InputError` (one line) for anything malformed.
+
+        Only the structure is checked here (types, shapes, whole-number
+        indices); :func:`check_plan` checks the rules against the points.
+        """
         try:
+            if not isinstance(d, dict):
+                raise InputError(f"a plan is a JSON object, got {type(d).__name__}")
             if d.get("format") != FORMAT:
-                raise InputError(f"not a {FORMAT} plan (format is {d.get('format')!r})")
-            machine = Machine.from_dict(d["machine"])
+                raise InputError(f"not a {FORMAT} plan (format is {_short(d.get('format'))})")
+            m = d.get("machine")
+            if not isinstance(m, dict):
+                raise InputError("malformed plan: the machine block is not an object")
+            if not _whole(m.get("robots")):
+                raise InputError(f"malformed plan: machine.robots must be a whole number, got {_short(m.get('robots'))}")
+            spacing = m.get("spacing", "gantry")
+            if spacing not in SPACINGS:
+                raise InputError(f"malformed plan: machine.spacing is {_short(spacing)}, expected one of "
+                                 f"{', '.join(SPACINGS)}")
+            # delta and s_min read as the contract's checker reads them (float() of the value)
+            machine = Machine(int(m["robots"]), float(m.get("delta", -1)), float(m.get("s_min", -1)),
+                              spacing=spacing)
+            if not _whole(d.get("n_points")):
+                raise InputError(f"malformed plan: n_points must be a whole number, got {_short(d.get('n_points'))}")
+            if not _rows_of_whole(d.get("steps")):
+                raise InputError("malformed plan: steps must be rows of whole numbers (point indices or -1)")
+            steps = np.asarray(d["steps"], dtype=np.int64)
+            positions = np.asarray(d.get("positions"), dtype=np.float64)
+            k = machine.robots
+            if steps.ndim != 2 or steps.shape[1] != k or positions.shape != (steps.shape[0], 2 * k):
+                raise InputError(f"malformed plan: steps {steps.shape} and positions {positions.shape} "
+                                 f"are not T x {k} and T x {2 * k}")
             known = {"format", "machine", "n_points", "steps", "positions", "metrics", "split", "timings", "input"}
+            blocks = {key: d.get(key) or {} for key in ("metrics", "timings", "input")}
+            for key, v in blocks.items():
+                if not isinstance(v, dict):
+                    raise InputError(f"malformed plan: {key} must be an object, got {type(v).__name__}")
             return cls(
                 machine=machine,
                 n_points=int(d["n_points"]),
-                steps=np.asarray(d["steps"], dtype=np.int64).reshape(-1, machine.robots),
-                positions=np.asarray(d["positions"], dtype=np.float64).reshape(-1, 2 * machine.robots),
-                metrics=dict(d.get("metrics", {})),
+                steps=steps,
+                positions=positions,
+                metrics=dict(blocks["metrics"]),
                 split=d.get("split"),
-                timings=dict(d.get("timings", {})),
-                input=dict(d.get("input", {})),
+                timings=dict(blocks["timings"]),
+                input=dict(blocks["input"]),
                 extra={k: v for k, v in d.items() if k not in known},
             )
         except InputError:
             raise
-        except (KeyError, TypeError, ValueError) as e:
-            raise InputError(f"malformed plan: {e}") from None
+        except (KeyError, TypeError, ValueError, OverflowError, RecursionError, MemoryError) as e:
+            raise InputError(f"malformed plan: {type(e).__name__}: {str(e)[:200]}") from None
 
     @classmethod
     def from_json(cls, path) -> Plan:
@@ -148,18 +182,73 @@ class Plan:
         return check_plan(points, self.to_dict())
 
 
-def read_plan_json(path) -> dict:
-    """The plan file as a dict, exactly as written (a clear InputError when it is not JSON)."""
+#: The largest plan file read (bytes); a plan of 10^7 points with K = 8 is about 600 MB.
+MAX_PLAN_BYTES = 2 * 2**30
+
+
+def read_plan_json(path, *, max_bytes: int | None = None) -> dict:
+    """The plan file as a dict, exactly as written.
+
+    Raises :class:`InputError` (the file is not a plan at all) when it cannot
+    be read, is larger than ``max_bytes`` (default :data:`MAX_PLAN_BYTES`, or
+    a tenth of the memory available, whichever is smaller), holds binary
+    data, is not JSON (nesting too deep for the parser included) or is not a
+    JSON object.  The size is checked before reading, and the read stops at
+    the cap, so an endless stream (``/dev/zero``, a FIFO) ends too.
+    """
     path = Path(path)
+    cap = _plan_cap() if max_bytes is None else int(max_bytes)
     try:
-        d = json.loads(path.read_text())
+        if path.is_dir():
+            raise InputError(f"{path}: is a directory, not a plan file")
+        with open(path, "rb") as fh:
+            try:
+                size = os.fstat(fh.fileno()).st_size if stat.S_ISREG(os.fstat(fh.fileno()).st_mode) else None
+            except OSError:
+                size = None
+            if size is not None and size > cap:
+                raise InputError(f"{path}: {_mb(size)} is larger than the {_mb(cap)} a plan file may have")
+            chunks, total = [], 0
+            while True:
+                chunk = fh.read(1 << 20)
+                if not chunk:
+                    break
+                if b"\x00" in chunk:
+                    raise InputError(f"{path}: binary data (NUL byte), not a JSON plan")
+                total += len(chunk)
+                if total > cap:
+                    raise InputError(f"{path}: more than the {_mb(cap)} a plan file may have, not a plan")
+                chunks.append(chunk)
+    except InputError:
+        raise
     except OSError as e:
         raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
+    try:
+        d = json.loads(b"".join(chunks))
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise InputError(f"{path}: not a JSON plan: {e}") from None
+        raise InputError(f"{path}: not a JSON plan: {str(e)[:200]}") from None
+    except RecursionError:
+        raise InputError(f"{path}: not a JSON plan: nested too deeply") from None
+    except (MemoryError, ValueError) as e:  # ValueError: e.g. an integer of too many digits
+        raise InputError(f"{path}: not a JSON plan: {type(e).__name__}: {str(e)[:200]}") from None
     if not isinstance(d, dict):
-        raise InputError(f"{path}: not a JSON plan object")
+        raise InputError(f"{path}: not a JSON plan object (the document is a {type(d).__name__})")
     return d
+
+
+def _plan_cap() -> int:
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return min(MAX_PLAN_BYTES, int(line.split()[1]) * 1024 // 10)
+    except (OSError, ValueError, IndexError):
+        pass
+    return MAX_PLAN_BYTES
+
+
+def _mb(n: int) -> str:
+    return f"{n / 2**20:.1f} MB" if n >= 2**20 else f"{n} bytes"
 
 
 def _plain(v):
@@ -180,29 +269,80 @@ def _plain(v):
     return v
 
 
+def _whole(v) -> bool:
+    """A whole number: a Python or numpy integer, never a bool or a float."""
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+def _rows_of_whole(raw) -> bool:
+    """``steps`` as written: an integer array, or a list of rows (lists) of whole numbers."""
+    if isinstance(raw, np.ndarray):
+        return raw.dtype.kind in "iu"
+    return isinstance(raw, list) and all(
+        isinstance(row, (list, np.ndarray)) and all(_whole(v) for v in row) for row in raw)
+
+
+def _short(v, n: int = 60) -> str:
+    """``repr(v)`` cut to ``n`` characters (a problem line never echoes a huge value)."""
+    s = repr(v)
+    return s if len(s) <= n else s[:n] + "…"
+
+
 def check_plan(points: np.ndarray, plan: dict) -> list[str]:
     """Check a plan (as a dict) against every rule of the contract.
 
-    Returns the list of problems found; empty when the plan is valid.  This is
-    coverplan's own checker; ``shared/contract/verify_plan.py`` is the
-    independent one.
+    Returns the list of problems found; empty when the plan is valid.  Never
+    raises for a malformed plan: every defect (wrong types, NaN, huge or
+    fractional indices, ragged or nested arrays, an unknown spacing) is a
+    problem.  This is coverplan's own checker; ``shared/contract/verify_plan.py``
+    is the independent one, and the two give the same verdict on every plan.
     """
+    try:
+        return _check_plan(np.asarray(points, dtype=np.float64).reshape(-1, 2), plan)
+    except (TypeError, ValueError, OverflowError, RecursionError, MemoryError, IndexError, KeyError) as e:
+        return [f"malformed plan: {type(e).__name__}: {str(e)[:200]}"]
+
+
+def _check_plan(points: np.ndarray, plan) -> list[str]:
+    with np.errstate(invalid="ignore", over="ignore"):
+        return _check_rules(points, plan)
+
+
+def _check_rules(points: np.ndarray, plan) -> list[str]:
+    if not isinstance(plan, dict):
+        return [f"a plan is a JSON object, got {type(plan).__name__}"]
     problems: list[str] = []
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    m = plan.get("machine", {})
+    if not isinstance(m, dict):
+        return [f"machine must be an object, got {type(m).__name__}"]
+    r = m.get("robots", 0)
+    if not _whole(r):
+        return [f"machine.robots must be a whole number, got {_short(r)}"]
+    try:
+        k, delta, s_min = int(r), float(m.get("delta", -1)), float(m.get("s_min", -1))
+    except (TypeError, ValueError, OverflowError):
+        return [f"bad machine block: delta and s_min must be numbers, got {_short(m.get('delta'))}, "
+                f"{_short(m.get('s_min'))}"]
     if plan.get("format") != FORMAT:
-        problems.append(f"format is {plan.get('format')!r}, expected {FORMAT!r}")
+        problems.append(f"format is {_short(plan.get('format'))}, expected {FORMAT!r}")
+    if k < 1 or not (np.isfinite(delta) and delta > 0) or not (np.isfinite(s_min) and s_min >= 0):
+        return problems + [f"bad machine block: robots {k} (>= 1), delta {delta:g} (> 0), s_min {s_min:g} (>= 0)"]
+    n = points.shape[0]
+    n_pts = plan.get("n_points")
+    if not _whole(n_pts) or n_pts != n:
+        problems.append(f"n_points is {_short(n_pts)}, the input has {n} points")
+    raw_steps = plan.get("steps", [])
+    if not _rows_of_whole(raw_steps):
+        return problems + ["steps must be rows of whole numbers (point indices or -1)"]
     try:
-        machine = Machine.from_dict(plan["machine"])
-    except Exception as e:  # noqa: BLE001 - any malformed machine block is one problem
-        return problems + [f"bad machine block: {e}"]
-    k, n = machine.robots, points.shape[0]
-    if plan.get("n_points") != n:
-        problems.append(f"n_points is {plan.get('n_points')}, the input has {n} points")
-    try:
-        steps = np.asarray(plan.get("steps"), dtype=np.int64)
-        pos = np.asarray(plan.get("positions"), dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        return problems + [f"steps/positions are not numeric arrays: {e}"]
+        steps = np.asarray(raw_steps, dtype=np.int64)
+        pos = np.asarray(plan.get("positions", []), dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as e:
+        return problems + [f"steps/positions are not rectangular numeric arrays: {str(e)[:200]}"]
     if steps.ndim != 2 or steps.shape[1] != k or steps.shape[0] == 0:
         return problems + [f"steps must be a non-empty T x {k} array, got shape {steps.shape}"]
     t = steps.shape[0]
@@ -210,9 +350,9 @@ def check_plan(points: np.ndarray, plan: dict) -> list[str]:
         return problems + [f"positions must be {t} x {2 * k}, got shape {pos.shape}"]
     if not np.isfinite(pos).all():
         problems.append("positions hold NaN or infinity")
-    if (steps < -1).any() or (steps >= n).any():
-        return problems + ["steps hold a point index outside -1..N-1"]
     busy = steps >= 0
+    if (steps < -1).any() or (steps[busy] >= n).any():
+        return problems + ["steps hold a point index outside -1..N-1"]
     counts = np.bincount(steps[busy], minlength=n)
     if (counts == 0).any():
         problems.append(f"{int((counts == 0).sum())} points are never processed, e.g. {np.flatnonzero(counts == 0)[:5].tolist()}")
@@ -222,26 +362,45 @@ def check_plan(points: np.ndarray, plan: dict) -> list[str]:
     if empty.any():
         problems.append(f"{int(empty.sum())} steps process no point, e.g. step {int(np.argmax(empty))}")
     xs, ys = pos[:, 0::2], pos[:, 1::2]
-    idx = np.where(busy, steps, 0)
-    off = np.where(busy, np.maximum(np.abs(points[idx, 0] - xs), np.abs(points[idx, 1] - ys)), 0.0) if n else np.zeros_like(xs)
-    if (off > TOL).any():
-        problems.append(f"{int((off > TOL).sum())} busy heads are not at their point (worst {off.max():.3g} mm)")
+    if n:
+        idx = np.where(busy, steps, 0)
+        px, py = np.where(busy, points[idx, 0], xs), np.where(busy, points[idx, 1], ys)
+        off = np.maximum(np.abs(px - xs), np.abs(py - ys))
+        if (off > TOL).any():
+            problems.append(f"{int((off > TOL).sum())} busy heads are not at their point (worst {np.nanmax(off):.3g} mm)")
+    spacing = m.get("spacing", "gantry")
+    if spacing not in SPACINGS:
+        problems.append(f"machine.spacing is {_short(spacing)}, expected one of {', '.join(SPACINGS)} (default gantry)")
     if k > 1:
-        short, pair, over = positions_short(pos, machine.sep, machine.window)
-        if (short > TOL).any():
-            s = int(np.argmax(short > TOL))
-            a, b = pair[s]
-            rule = (f"{b - a}*s_min - 2*delta = {machine.sep[b - a]:g} mm" if machine.spacing == "gantry"
-                    else f"s_min - 2*delta (paper spacing) = {machine.gap:g} mm per neighbour")
-            problems.append(f"{int((short > TOL).sum())} steps break the x spacing ({machine.spacing} rule), e.g. step {s}, "
-                            f"heads {a},{b} need x_{b} - x_{a} >= {rule}, short by {short[s]:.4g} mm")
+        short_steps = np.zeros(t, dtype=bool)
+        worst = None
+        for d in range(1, k):  # pairs (a, a + d), the rule as the contract words it
+            need = (s_min if spacing == "paper" else d * s_min) - 2.0 * delta
+            gap = xs[:, d:] - xs[:, :-d] - need
+            bad = gap < -TOL
+            if bad.any():
+                rows = bad.any(axis=1)
+                short_steps |= rows
+                s = int(np.argmax(rows))
+                a = int(np.argmax(bad[s]))
+                if worst is None or -gap[s, a] > worst[3]:
+                    worst = (s, a, a + d, float(-gap[s, a]), need)
+        if worst is not None:
+            s, a, b, by, need = worst
+            rule = "paper" if spacing == "paper" else "gantry"
+            problems.append(f"{int(short_steps.sum())} steps break the x spacing ({rule} rule), e.g. step {s}, "
+                            f"heads {a},{b} need x_{b} - x_{a} >= {need:g} mm, short by {by:.4g} mm")
+        over = ys.max(axis=1) - ys.min(axis=1) - 2.0 * delta
         if (over > TOL).any():
-            problems.append(f"{int((over > TOL).sum())} steps break the y window, e.g. step {int(np.argmax(over > TOL))} by {over.max():.4g} mm")
-    met = plan.get("metrics") or {}
-    if met.get("steps") != t:
-        problems.append(f"metrics.steps is {met.get('steps')}, the plan has {t} steps")
+            problems.append(f"{int((over > TOL).sum())} steps break the y window, e.g. step {int(np.argmax(over > TOL))} by {np.nanmax(over):.4g} mm")
+    met = plan.get("metrics", {})
+    if not isinstance(met, dict):
+        return problems + [f"metrics must be an object, got {type(met).__name__}"]
+    if not _whole(met.get("steps")) or met.get("steps") != t:
+        problems.append(f"metrics.steps is {_short(met.get('steps'))}, the plan has {t} steps")
     travel = closed_travel(pos)
     rep = met.get("travel")
-    if not isinstance(rep, (int, float)) or abs(rep - travel) > TOL * max(1.0, travel):
-        problems.append(f"metrics.travel is {rep}, the positions give {travel:.6f}")
+    rep_f = float(rep) if _number(rep) else float("nan")
+    if not np.isfinite(rep_f) or not abs(rep_f - travel) <= TOL * max(1.0, travel):
+        problems.append(f"metrics.travel is {_short(rep)}, the positions give {travel:.6f}")
     return problems

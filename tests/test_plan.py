@@ -1,0 +1,176 @@
+"""The plan file: coverplan's checker gives the contract checker's verdict on every plan;
+reading a plan file never ends in anything but a plan or one clear error."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import tamper
+from conftest import _VERIFIER, VERIFY_SCRIPT
+
+from coverplan.io import write_points_csv
+from coverplan.machine import InputError
+from coverplan.plan import Plan, check_plan, read_plan_json
+
+
+@pytest.fixture(scope="module")
+def bases():
+    return tamper.base_plans(seed=0)
+
+
+def test_both_checkers_agree_on_tampered_plans(bases):
+    dis, valid, invalid = tamper.disagreements(_VERIFIER, bases, trials=800, seed=1)
+    assert dis == []
+    assert valid >= 50 and invalid >= 400  # the mutations reach both verdicts
+
+
+def test_base_plans_are_valid(bases):
+    for pts, d in bases:
+        assert check_plan(pts, d) == [] and tamper.contract_verdict(_VERIFIER, pts, d)
+
+
+def _case(d, path, value):
+    d = json.loads(json.dumps(d))
+    node = d
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return d
+
+
+@pytest.mark.parametrize("path,value", [
+    (("metrics", "travel"), float("nan")),
+    (("metrics", "travel"), float("inf")),
+    (("metrics", "travel"), "1.0"),
+    (("steps", 0, 0), 5.4),
+    (("steps", 0, 0), "5"),
+    (("steps", 0, 0), 2**70),
+    (("steps", 0, 0), True),
+    (("machine", "robots"), 2.7),
+    (("machine", "robots"), 2.0),
+    (("machine", "robots"), True),
+    (("machine", "spacing"), "sideways"),
+    (("n_points", ), 14.0),
+    (("metrics", "steps"), True),
+    (("positions", 0, 0), float("nan")),
+])
+def test_exact_cases_are_invalid_for_both(bases, path, value):
+    pts, base = bases[1]  # K = 2
+    d = _case(base, path, value)
+    problems = check_plan(pts, d)
+    assert problems, path
+    assert all(len(p) < 400 for p in problems)
+    assert not tamper.contract_verdict(_VERIFIER, pts, d)
+    with pytest.raises(InputError):  # never a bare exception out of the structure reader either
+        if path[0] in ("steps", "machine", "n_points"):
+            Plan.from_dict(d)
+        else:
+            raise InputError("only a rule, not the structure, is broken")
+
+
+def test_check_plan_never_raises_on_odd_objects():
+    pts = np.zeros((3, 2))
+    deep = cur = []
+    for _ in range(10**5):
+        nxt = []
+        cur.append(nxt)
+        cur = nxt
+    for odd in [None, [], "plan", 5, {"machine": None}, {"machine": {"robots": 10**30}},
+                {"machine": {"robots": 2, "delta": 8, "s_min": 96}, "steps": deep},
+                {"machine": {"robots": 2, "delta": 8, "s_min": 96}, "steps": [[0, 1]], "positions": deep}]:
+        assert check_plan(pts, odd)
+
+
+def test_read_plan_json_refuses_what_is_not_a_plan(tmp_path):
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 10**5 + "]" * 10**5)
+    nested = tmp_path / "nested.json"
+    nested.write_text('{"a":' * 10**5 + "1" + "}" * 10**5)
+    for path, what in [(deep, "nested"), (nested, "nested"), ("/dev/zero", "binary")]:
+        with pytest.raises(InputError, match=what):
+            read_plan_json(path)
+    arr = tmp_path / "list.json"
+    arr.write_text("[1, 2]")
+    with pytest.raises(InputError, match="object"):
+        read_plan_json(arr)
+    big = tmp_path / "big.json"
+    with open(big, "wb") as f:
+        f.truncate(3 * 2**30)  # sparse: refused from its size, never read
+    with pytest.raises(InputError, match="larger"):
+        read_plan_json(big)
+    small = tmp_path / "small.json"
+    small.write_text('{"format": "coverplan-plan/1"}' + " " * 5000)
+    with pytest.raises(InputError, match="larger"):
+        read_plan_json(small, max_bytes=1000)
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_verify_exit_codes_match_the_contract_checker(tmp_path, bases):
+    pts, base = bases[1]
+    csv = tmp_path / "pts.csv"
+    write_points_csv(csv, pts)
+    cases = {
+        "valid": base,
+        "nan_travel": _case(base, ("metrics", "travel"), float("nan")),
+        "fractional_index": _case(base, ("steps", 0, 0), 5.4),
+        "string_index": _case(base, ("steps", 0, 0), "5"),
+        "robots_2.7": _case(base, ("machine", "robots"), 2.7),
+        "spacing": _case(base, ("machine", "spacing"), "sideways"),
+        "huge_index": _case(base, ("steps", 0, 0), 2**70),
+        "no_steps": {k: v for k, v in base.items() if k != "steps"},
+        "machine_list": _case(base, ("machine",), [1, 2]),
+    }
+    files = {}
+    for name, d in cases.items():
+        files[name] = tmp_path / f"{name}.json"
+        files[name].write_text(json.dumps(d))
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 10**5 + "]" * 10**5)
+    files["deep"] = deep
+    files["zero"] = "/dev/zero"
+    notjson = tmp_path / "text.json"
+    notjson.write_text("hello")
+    files["not_json"] = notjson
+    lst = tmp_path / "list.json"
+    lst.write_text("[]")
+    files["list"] = lst
+    files["missing"] = tmp_path / "missing.json"
+    want = {"valid": 0, "deep": 2, "zero": 2, "not_json": 2, "list": 2, "missing": 2}
+    for name, f in files.items():
+        r = _cli("verify", csv, f)
+        assert r.returncode == want.get(name, 1), (name, r.stdout, r.stderr)
+        assert "internal error" not in r.stderr and "Traceback" not in r.stderr, name
+        assert len(r.stdout) + len(r.stderr) < 5000
+        if name == "zero":  # the contract checker reads a stream whole: not run on an endless one
+            continue
+        c = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(csv), str(f)], capture_output=True,
+                           text=True, timeout=120)
+        if name == "list":  # a JSON document, not an object: "not a plan" (2) here, a broken rule (1) there
+            assert c.returncode == 1
+            continue
+        assert c.returncode == r.returncode, (name, c.stdout, r.stdout)
+    r = _cli("verify", tmp_path / "nope.csv", files["valid"])
+    assert r.returncode == 2 and "error" in r.stderr
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs a FIFO")
+def test_plan_from_a_fifo_ends(tmp_path):
+    fifo = tmp_path / "plan.fifo"
+    os.mkfifo(fifo)
+    w = subprocess.Popen([sys.executable, "-c", f"import sys\nf = open({str(fifo)!r}, 'w')\n"
+                          "try:\n    while True: f.write(' ' * 65536)\nexcept BrokenPipeError: pass\n"])
+    try:
+        with pytest.raises(InputError, match="more than"):
+            read_plan_json(fifo, max_bytes=2**20)
+    finally:
+        w.kill()
+        w.wait()
