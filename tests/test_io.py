@@ -414,3 +414,120 @@ def test_fuzz_csv_pointset_or_inputerror(tmp_path, text):
     assert ps.xy.ndim == 2 and ps.xy.shape[1] == 2 and len(ps) >= 1
     assert np.isfinite(ps.xy).all() and (np.abs(ps.xy) <= MAX_COORD).all()
     assert ps.tool.shape == (len(ps),)
+
+
+# ---------------------------------------------------------------- limits: refuse before the memory is spent
+
+
+def test_dev_zero_is_refused_at_once():
+    msg = expect_error("/dev/zero", "binary data")
+    assert len(msg) < 200
+
+
+def test_gzip_bomb_stops_at_the_point_cap(tmp_path):
+    import gzip
+
+    p = tmp_path / "bomb.csv.gz"
+    with gzip.open(p, "wb") as f:
+        f.write(b"x,y\n")
+        for _ in range(64):
+            f.write(b"0,0\n" * 2**16)  # 4 M points, 16 MB of text
+    msg = expect_error(p, "more than 1000 points", max_points=1000)
+    assert "stopped at line" in msg
+
+
+def test_gzip_of_comments_stops_at_the_byte_cap(tmp_path):
+    import gzip
+
+    from coverplan.io import ReadLimits
+
+    p = tmp_path / "comments.gz"
+    with gzip.open(p, "wb") as f:
+        f.write(b"x,y\n1,2\n")
+        for _ in range(64):
+            f.write((b"#" * 1000 + b"\n") * 1024)
+    expect_error(p, "more than the 1.00 MB", limits=ReadLimits(10, 2**20, 4096, "a test limit"))
+
+
+def test_long_line_is_refused_with_a_short_excerpt(tmp_path):
+    p = write(tmp_path, "long.csv", "x,y\n" + "1" * 10**7 + ",2\n")
+    msg = expect_error(p, ":2:", "longer than")
+    assert len(msg) < 300 and "…" in msg
+    p = write(tmp_path, "wide.csv", "x,y\n" + "1" * 5000 + ",2\n")  # a field of 5000 digits: infinite
+    msg = expect_error(p, ":2:", "finite")
+    assert len(msg) < 300
+    p = write(tmp_path, "word.csv", "x,y\n" + "a" * 5000 + ",2\n")
+    assert len(expect_error(p, ":2:")) < 300
+
+
+def test_sparse_file_is_refused_from_its_size(tmp_path):
+    import time
+
+    p = tmp_path / "sparse.csv"
+    with open(p, "wb") as f:
+        f.truncate(3 * 2**30)
+    t = time.perf_counter()
+    expect_error(p, "GB is more than", max_points=10**6)
+    assert time.perf_counter() - t < 5
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs a FIFO")
+def test_endless_fifo_stops_at_the_cap(tmp_path):
+    import subprocess
+    import sys
+
+    fifo = tmp_path / "points.fifo"
+    os.mkfifo(fifo)
+    w = subprocess.Popen([sys.executable, "-c", f"f = open({str(fifo)!r}, 'w')\n"
+                          "try:\n    while True: f.write('1,2\\n' * 4096)\nexcept (BrokenPipeError, OSError): pass\n"],
+                         stderr=subprocess.DEVNULL)
+    try:
+        expect_error(fifo, "more than 5000 points", max_points=5000, fmt="csv")
+    finally:
+        w.kill()
+        w.wait()
+
+
+def test_tsplib_node_lines_have_three_fields(tmp_path):
+    head = "NAME: t\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n"
+    p = write(tmp_path, "four.tsp", head + "1 0 0 5\n2 1 1 5\nEOF\n")
+    expect_error(p, ":6:", "'id x y'", "4 field")
+    p = write(tmp_path, "mixed.tsp", head + "1 0 0\n2 1 1 7\nEOF\n")
+    expect_error(p, ":7:", "4 field")
+    p = write(tmp_path, "two.tsp", head + "1 0 0\n2 1\nEOF\n")
+    expect_error(p, ":7:", "2 field")
+
+
+def test_tsplib_dimension_beyond_the_cap(tmp_path):
+    p = write(tmp_path, "big.tsp", "NAME: t\nTYPE: TSP\nDIMENSION: 100000000\nEDGE_WEIGHT_TYPE: EUC_2D\n"
+              "NODE_COORD_SECTION\n1 0 0\nEOF\n")
+    expect_error(p, "DIMENSION 100000000 is more than 1000 points", max_points=1000)
+
+
+def test_read_limits_follow_the_memory_model():
+    from coverplan.io import read_limits
+    from coverplan.pipeline import estimate_memory_mb
+
+    lim = read_limits(1000, 2)
+    assert estimate_memory_mb(lim.max_points, 2) <= 1000 < estimate_memory_mb(lim.max_points + 2, 2)
+    assert "--max-memory 1000 MB" in lim.why and f"{lim.max_points} points" in lim.why
+    assert lim.max_bytes <= 1000 * 2**20 / 4
+    none = read_limits(50, 2)
+    assert none.max_points == 0 and "allows no points" in none.why
+    assert read_limits(None).max_points > 0
+
+
+def test_max_memory_refuses_while_reading(tmp_path):
+    from coverplan.io import read_limits
+
+    p = tmp_path / "pts.csv"
+    p.write_text("x,y\n" + "1,2\n" * 300_000)
+    lim = read_limits(300, 2)  # about 70 000 points
+    msg = expect_error(p, "more than", "--max-memory 300 MB allows about", limits=lim)
+    assert "stopped at line" in msg
+
+
+def test_exactly_max_points_is_read(tmp_path):
+    p = write(tmp_path, "pts.csv", "X,Y\n" + "1,2\n" * 100)
+    assert len(read_points(p, max_points=100)) == 100
+    expect_error(p, "more than 99", max_points=99)

@@ -174,3 +174,32 @@ def test_plan_from_a_fifo_ends(tmp_path):
     finally:
         w.kill()
         w.wait()
+
+
+@pytest.mark.parametrize("kw,match", [
+    ({"points": np.array([[1 + 2j, 3.0], [4.0, 5.0]])}, "complex"),
+    ({"points": [[1j, 2], [3, 4]]}, "complex"),
+    ({"points": [["1", "2"], ["3", "4"]]}, "numbers"),
+    ({"seed": 1.5}, "seed"),
+    ({"seed": 2**64}, "seed"),
+    ({"seed": 2**63}, "seed"),
+    ({"seed": -1}, "seed"),
+    ({"seed": True}, "seed"),
+    ({"passes": np.zeros((2, 2), dtype=int)}, "passes"),
+    ({"passes": np.zeros(4)}, "passes"),
+    ({"passes": np.zeros(3, dtype=int)}, "passes"),
+])
+def test_api_door_refuses(kw, match):
+    import coverplan
+
+    args = {"points": np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])} | kw
+    with pytest.raises(InputError, match=match):
+        coverplan.plan(args.pop("points"), **args)
+
+
+def test_api_door_takes_whole_numpy_seeds():
+    import coverplan
+
+    pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])
+    a = coverplan.plan(pts, seed=np.int64(2**63 - 1))
+    assert a.n_steps == 2

@@ -210,9 +210,16 @@ def as_points(points) -> np.ndarray:
     :class:`InputError` with a message for the user.
     """
     try:
-        pts = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise InputError(f"points must be numbers: {e}") from None
+        raw = np.asarray(points)
+        if raw.dtype.kind == "c":
+            raise InputError("points must be real numbers, got complex ones")
+        if raw.dtype.kind not in "iufO":
+            raise InputError(f"points must be numbers, got an array of {raw.dtype}")
+        pts = np.asarray(raw, dtype=np.float64)
+    except InputError:
+        raise
+    except (TypeError, ValueError, OverflowError) as e:
+        raise InputError(f"points must be real numbers: {str(e)[:200]}") from None
     if pts.size == 0:
         pts = pts.reshape(0, 2)
     if pts.ndim != 2 or pts.shape[1] != 2:

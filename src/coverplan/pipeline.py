@@ -115,11 +115,17 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     n = pts.shape[0]
     if n == 0:
         raise InputError("there are no points to plan")
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**63:
+        raise InputError(f"seed must be a whole number in [0, 2**63), got {str(seed)[:60]}")
+    seed = int(seed)
     if passes is None:
         passes = np.zeros(n, dtype=np.int64)
-    passes = np.asarray(passes, dtype=np.int64).reshape(-1)
-    if passes.shape[0] != n:
-        raise InputError(f"passes must give one pass per point ({n}), got {passes.shape[0]}")
+    passes = np.asarray(passes)
+    if passes.ndim != 1 or passes.shape[0] != n:
+        raise InputError(f"passes must be a 1-D array of one pass per point ({n}), got shape {passes.shape}")
+    if passes.dtype.kind not in "iu" or (passes.dtype.kind == "u" and passes.size and passes.max() > 2**62):
+        raise InputError(f"passes must be whole numbers, got an array of {passes.dtype}")
+    passes = passes.astype(np.int64)
     pass_ids = np.unique(passes)
     start = time.perf_counter()
     timings: dict[str, float] = {"split": 0.0, "order": 0.0, "insert": 0.0}

@@ -12,8 +12,10 @@ from coverplan.io.points import (
     FORMATS,
     TSPLIB_2D_TYPES,
     PointSet,
+    ReadLimits,
     atomic_write,
     detect_format,
+    read_limits,
     read_points,
     write_points_csv,
 )
@@ -22,8 +24,10 @@ __all__ = [
     "FORMATS",
     "TSPLIB_2D_TYPES",
     "PointSet",
+    "ReadLimits",
     "atomic_write",
     "detect_format",
+    "read_limits",
     "read_points",
     "write_points_csv",
 ]

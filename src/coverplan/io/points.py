@@ -25,7 +25,9 @@ import gzip
 import math
 import os
 import re
+import stat
 import tempfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,6 +42,8 @@ __all__ = [
     "atomic_write",
     "FORMATS",
     "TSPLIB_2D_TYPES",
+    "ReadLimits",
+    "read_limits",
 ]
 
 FORMATS = ("csv", "tsplib", "excellon")
@@ -100,13 +104,127 @@ def _default_tools() -> list:
 # ---------------------------------------------------------------------------
 
 
-def _read_bytes(path: Path) -> bytes:
-    """Read a whole file, turning every OS error into an :class:`InputError`."""
+#: Longest line a points file may have (characters); a longer one is refused.
+MAX_LINE = 65536
+#: Text bytes allowed per point on top of :data:`BYTES_SLACK` (comments, headers, wide CSV rows).
+BYTES_PER_POINT = 128
+BYTES_SLACK = 16 * 2**20
+CHUNK = 1 << 20
+
+# lines that may hold a point: CSV / TSPLIB rows start with a number, Excellon hits with X or Y
+_DATA_LINE = re.compile(rb"(?m)^[ \t]*[-+.0-9\"XY]")
+
+
+@dataclass(frozen=True)
+class ReadLimits:
+    """How much a reader may take in before it refuses the input.
+
+    Attributes
+    ----------
+    max_points
+        Most points (None: no limit); counted while reading, before parsing.
+    max_bytes
+        Most bytes of text (after gzip); a regular file larger than this is
+        refused from its size, before it is read.
+    max_line
+        Longest line, in characters.
+    why
+        What sets the limits, for the error line (e.g. ``"--max-memory 500
+        MB allows about 330000 points with K = 2"``).
+    """
+
+    max_points: int | None = None
+    max_bytes: int | None = None
+    max_line: int = MAX_LINE
+    why: str = ""
+
+    @classmethod
+    def for_points(cls, max_points: int, why: str = "", memory_bytes: float | None = None) -> ReadLimits:
+        """Limits for at most ``max_points`` points: text bytes in proportion, at most a quarter of
+        ``memory_bytes`` (the text, its lines and the parsed arrays live at once)."""
+        max_points = max(0, int(max_points))
+        nbytes = BYTES_SLACK + BYTES_PER_POINT * max_points
+        if memory_bytes is not None:
+            nbytes = min(nbytes, max(CHUNK, int(memory_bytes / 4)))
+        return cls(max_points, nbytes, MAX_LINE, why or f"the limit is {max_points} points")
+
+
+def read_limits(max_memory_mb: float | None = None, robots: int = 1) -> ReadLimits:
+    """Reading limits from the planner's memory model for K = ``robots`` heads.
+
+    ``max_memory_mb`` None: the memory available now (K = 1 by default, the
+    loosest estimate, so that only inputs no plan could be made of are
+    refused at reading).  The model is
+    :func:`coverplan.pipeline.estimate_memory_mb`.
+    """
+    from coverplan.pipeline import MEMORY_BASE_MB, MEMORY_PER_POINT_BYTES, available_memory_mb
+
+    robots = max(1, int(robots))
+    if max_memory_mb is None:
+        limit = available_memory_mb()
+        if limit is None:
+            return ReadLimits(why="no memory limit could be read")
+        what = f"the memory available now ({limit:.0f} MB)"
+    else:
+        limit = float(max_memory_mb)
+        what = f"--max-memory {limit:g} MB"
+    per = MEMORY_PER_POINT_BYTES * (1.0 + robots / 4.0) / 2**20
+    n = int(max(0.0, limit - MEMORY_BASE_MB) / per)
+    if n == 0:
+        why = f"{what} allows no points (the planner alone needs about {MEMORY_BASE_MB:.0f} MB)"
+    else:
+        why = f"{what} allows about {n} points with K = {robots}"
+    return ReadLimits.for_points(n, why, memory_bytes=limit * 2**20)
+
+
+def _excerpt(s, n: int = 60) -> str:
+    """At most ``n`` characters of ``s`` (text or bytes), with "…" when cut; an error never echoes more."""
+    if isinstance(s, (bytes, bytearray)):
+        s = bytes(s[: 4 * n]).decode("utf-8", "replace")
+    s = str(s)
+    return s if len(s) <= n else s[:n] + "…"
+
+
+def _size(n: int) -> str:
+    if n >= 2**30:
+        return f"{n / 2**30:.2f} GB"
+    if n >= 2**20:
+        return f"{n / 2**20:.2f} MB"
+    return f"{n} bytes"
+
+
+def _read_bytes(path: Path, limits: ReadLimits | None = None) -> bytes:
+    """Read a file (gzip too), counting as it reads; every OS error becomes an :class:`InputError`.
+
+    Refused before the memory is spent: a regular file larger than
+    ``limits.max_bytes`` (from its size, unread), more text than that (a
+    gzip bomb, an endless stream such as ``/dev/zero`` or a FIFO), more lines
+    that may hold a point than ``limits.max_points``, a line longer than
+    ``limits.max_line``, and binary data (a NUL byte, seen in the first chunk
+    that has one).
+    """
+    limits = limits or ReadLimits()
+    why = f"; {limits.why}" if limits.why else ""
     try:
         if path.is_dir():
             raise InputError(f"{path}: is a directory, not a file")
         with open(path, "rb") as fh:
-            data = fh.read()
+            head = fh.read(2)
+            zipped = head == b"\x1f\x8b"
+            try:
+                st = os.fstat(fh.fileno())
+                size = st.st_size if stat.S_ISREG(st.st_mode) else None
+            except OSError:
+                size = None
+            if size is not None and not zipped and limits.max_bytes is not None and size > limits.max_bytes:
+                raise InputError(f"{path}: {_size(size)} is more than the {_size(limits.max_bytes)} of text "
+                                 f"this run may read{why}")
+            if zipped:
+                if size is not None:
+                    fh.seek(0)
+                src = gzip.GzipFile(fileobj=fh if size is not None else _Prefixed(head, fh), mode="rb")
+                return _stream(path, src, b"", limits, why)
+            return _stream(path, fh, head, limits, why)
     except InputError:
         raise
     except FileNotFoundError:
@@ -115,14 +233,78 @@ def _read_bytes(path: Path) -> bytes:
         raise InputError(f"{path}: permission denied (cannot read the file)") from None
     except IsADirectoryError:
         raise InputError(f"{path}: is a directory, not a file") from None
+    except (EOFError, zlib.error, gzip.BadGzipFile) as e:
+        raise InputError(f"{path}: broken gzip file: {_excerpt(e, 120)}") from None
     except OSError as e:
-        raise InputError(f"{path}: cannot read the file: {e.strerror or e}") from None
-    if data[:2] == b"\x1f\x8b":
-        try:
-            data = gzip.decompress(data)
-        except (OSError, EOFError, ValueError) as e:
-            raise InputError(f"{path}: broken gzip file: {e}") from None
-    return data
+        raise InputError(f"{path}: cannot read the file: {e.strerror or _excerpt(e, 120)}") from None
+
+
+class _Prefixed:
+    """A non-seekable stream with its first bytes (already read) put back in front."""
+
+    def __init__(self, head: bytes, fh):
+        self.head, self.fh = head, fh
+
+    def read(self, n=-1):
+        if self.head:
+            out, self.head = self.head, b""
+            if n is None or n < 0:
+                return out + self.fh.read()
+            return out + self.fh.read(max(0, n - len(out)))
+        return self.fh.read(n)
+
+
+def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> bytes:
+    chunks: list[bytes] = []
+    total = 0
+    carry = b""  # the unfinished last line
+    lineno = 1  # the line number carry starts on
+    count = 0  # lines that may hold a point
+    max_line = limits.max_line
+    cap_points = None if limits.max_points is None else limits.max_points + 1  # + a header "X,Y"
+    chunk = first
+    while True:
+        if not chunk:
+            chunk = src.read(CHUNK)
+            if not chunk:
+                break
+        total += len(chunk)
+        if limits.max_bytes is not None and total > limits.max_bytes:
+            raise InputError(f"{path}: more than the {_size(limits.max_bytes)} of text this run may read "
+                             f"(stopped at line {lineno}){why}")
+        nul = chunk.find(b"\x00")
+        if nul >= 0:
+            line = lineno + carry.count(b"\n") + chunk.count(b"\n", 0, nul)
+            raise InputError(f"{path}:{line}: binary data (NUL byte), not a text file")
+        buf = carry + chunk
+        last = buf.rfind(b"\n")
+        if last >= 0:
+            done, carry = buf[: last + 1], buf[last + 1:]
+            if len(done) > max_line:
+                _check_lines(path, done, lineno, max_line)
+            count += len(_DATA_LINE.findall(done))
+            lineno += done.count(b"\n")
+        else:
+            carry = buf
+        if len(carry) > max_line:
+            raise InputError(f"{path}:{lineno}: a line longer than {max_line} characters "
+                             f"({_excerpt(carry)!r}), not a points file")
+        if cap_points is not None and count > cap_points:
+            raise InputError(f"{path}: more than {limits.max_points} points (stopped at line {lineno}){why}")
+        chunks.append(chunk)
+        chunk = b""
+    if carry and _DATA_LINE.match(carry):
+        count += 1
+    if cap_points is not None and count > cap_points:
+        raise InputError(f"{path}: more than {limits.max_points} points{why}")
+    return b"".join(chunks)
+
+
+def _check_lines(path, done: bytes, lineno: int, max_line: int) -> None:
+    for i, ln in enumerate(done.split(b"\n")):
+        if len(ln) > max_line:
+            raise InputError(f"{path}:{lineno + i}: a line longer than {max_line} characters "
+                             f"({_excerpt(ln)!r}), not a points file")
 
 
 def _decode(path: Path, data: bytes, *, strict: bool = True) -> str:
@@ -217,10 +399,9 @@ def _check_value(path, lineno, s: str) -> float:
     except ValueError:
         if s == "":
             raise InputError(f"{path}:{lineno}: empty field, expected a number") from None
-        shown = s if len(s) <= 40 else s[:37] + "..."
-        raise InputError(f"{path}:{lineno}: {shown!r} is not a number") from None
+        raise InputError(f"{path}:{lineno}: {_excerpt(s)!r} is not a number") from None
     if not math.isfinite(v):
-        raise InputError(f"{path}:{lineno}: {s!r} is not a finite number")
+        raise InputError(f"{path}:{lineno}: {_excerpt(s)!r} is not a finite number")
     return v
 
 
@@ -245,7 +426,7 @@ def _csv_scan(path, lines, start, delim, cols, names):
             v = _check_value(path, i + 1, fields[c])
             if nm in ("x", "y") and abs(v) > MAX_COORD:
                 raise InputError(
-                    f"{path}:{i + 1}: coordinate {fields[c]} is beyond +-{MAX_COORD:g} mm"
+                    f"{path}:{i + 1}: coordinate {_excerpt(fields[c])} is beyond +-{MAX_COORD:g} mm"
                 )
     return None
 
@@ -284,7 +465,7 @@ def _read_csv(path: Path, text: str) -> PointSet:
         hdr = [f.strip().strip("\"'").strip().lower() for f in fields]
         if len(hdr) == 1:
             raise InputError(
-                f"{path}:{first + 1}: only one column ({fields[0]!r}), expected x,y"
+                f"{path}:{first + 1}: only one column ({_excerpt(fields[0])!r}), expected x,y"
             )
         xi = next((k for k, h in enumerate(hdr) if _X_NAME.match(h)), None)
         yi = next((k for k, h in enumerate(hdr) if _Y_NAME.match(h)), None)
@@ -356,7 +537,7 @@ _TSP_HEADER_KEYS = {
 }
 
 
-def _read_tsplib(path: Path, text: str) -> PointSet:
+def _read_tsplib(path: Path, text: str, limits: ReadLimits | None = None) -> PointSet:
     lines = text.splitlines()
     header: dict[str, tuple[str, int]] = {}
     section_at = None
@@ -388,23 +569,23 @@ def _read_tsplib(path: Path, text: str) -> PointSet:
                 f"{path}:{i + 1}: wrong TSPLIB header: coordinates before NODE_COORD_SECTION"
             )
         else:
-            raise InputError(f"{path}:{i + 1}: wrong TSPLIB header: unknown keyword {k!r}")
+            raise InputError(f"{path}:{i + 1}: wrong TSPLIB header: unknown keyword {_excerpt(k)!r}")
 
     typ = header.get("TYPE")
     if typ is not None and typ[0].upper() != "TSP":
-        raise InputError(f"{path}:{typ[1]}: wrong TSPLIB header: TYPE is {typ[0]!r}, expected TSP")
+        raise InputError(f"{path}:{typ[1]}: wrong TSPLIB header: TYPE is {_excerpt(typ[0])!r}, expected TSP")
     ewt = header.get("EDGE_WEIGHT_TYPE")
     if ewt is None:
         raise InputError(f"{path}: wrong TSPLIB header: no EDGE_WEIGHT_TYPE")
     if ewt[0].upper() not in TSPLIB_2D_TYPES:
         raise InputError(
-            f"{path}:{ewt[1]}: wrong TSPLIB header: EDGE_WEIGHT_TYPE {ewt[0]!r} has no 2-D"
+            f"{path}:{ewt[1]}: wrong TSPLIB header: EDGE_WEIGHT_TYPE {_excerpt(ewt[0])!r} has no 2-D"
             f" coordinates (expected one of {', '.join(TSPLIB_2D_TYPES)})"
         )
     nct = header.get("NODE_COORD_TYPE")
     if nct is not None and nct[0].upper() not in ("TWOD_COORDS",):
         raise InputError(
-            f"{path}:{nct[1]}: wrong TSPLIB header: NODE_COORD_TYPE {nct[0]!r}, expected TWOD_COORDS"
+            f"{path}:{nct[1]}: wrong TSPLIB header: NODE_COORD_TYPE {_excerpt(nct[0])!r}, expected TWOD_COORDS"
         )
     dim = header.get("DIMENSION")
     if dim is None:
@@ -415,10 +596,13 @@ def _read_tsplib(path: Path, text: str) -> PointSet:
             raise ValueError
     except ValueError:
         raise InputError(
-            f"{path}:{dim[1]}: wrong TSPLIB header: DIMENSION {dim[0]!r} is not a positive integer"
+            f"{path}:{dim[1]}: wrong TSPLIB header: DIMENSION {_excerpt(dim[0])!r} is not a positive integer"
         ) from None
     if section_at is None:
         raise InputError(f"{path}: wrong TSPLIB file: no NODE_COORD_SECTION")
+    if limits is not None and limits.max_points is not None and n > limits.max_points:
+        raise InputError(f"{path}:{dim[1]}: DIMENSION {n} is more than {limits.max_points} points"
+                         + (f"; {limits.why}" if limits.why else ""))
 
     # node lines: from section_at+1 up to EOF / next keyword / end
     start = section_at + 1
@@ -429,13 +613,15 @@ def _read_tsplib(path: Path, text: str) -> PointSet:
             end = i
             break
     body = lines[start:end]
+    if not any(ln.strip() for ln in body):
+        raise InputError(f"{path}:{section_at + 1}: NODE_COORD_SECTION is empty")
     arr = None
     try:
         import warnings
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            arr = np.loadtxt(body, ndmin=2, dtype=np.float64, usecols=(0, 1, 2))
+            arr = np.loadtxt(body, ndmin=2, dtype=np.float64)  # every node line exactly id x y
         if arr.shape[1] != 3:
             arr = None
     except (ValueError, IndexError, TypeError):
@@ -454,7 +640,7 @@ def _read_tsplib(path: Path, text: str) -> PointSet:
                 v = _check_value(path, i + 1, tok)
             for tok in f[1:]:
                 if abs(float(tok)) > MAX_COORD:
-                    raise InputError(f"{path}:{i + 1}: coordinate {tok} is beyond +-{MAX_COORD:g}")
+                    raise InputError(f"{path}:{i + 1}: coordinate {_excerpt(tok)} is beyond +-{MAX_COORD:g}")
             del v
         if arr is None:
             raise InputError(f"{path}: cannot parse NODE_COORD_SECTION")
@@ -491,9 +677,9 @@ def _finite_positive(name: str, v) -> float:
     try:
         f = float(v)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {v!r}") from None
+        raise InputError(f"{name} must be a number, got {_excerpt(repr(v))}") from None
     if not math.isfinite(f) or f <= 0:
-        raise InputError(f"{name} must be a finite number > 0, got {v!r}")
+        raise InputError(f"{name} must be a finite number > 0, got {_excerpt(repr(v))}")
     return f
 
 
@@ -506,6 +692,8 @@ def read_points(
     units=None,
     number_format=None,
     zeros=None,
+    max_points=None,
+    limits: ReadLimits | None = None,
 ) -> PointSet:
     """Read a point set from a CSV, TSPLIB or Excellon file.
 
@@ -526,6 +714,14 @@ def read_points(
         Excellon only: ``(integer_digits, decimal_digits)`` or ``"2.5"``.
     zeros : {None, "leading", "trailing"}
         Excellon only: which zeros the file suppresses.
+    max_points : int, optional
+        Refuse more points than this (counted while reading, before parsing).
+    limits : ReadLimits, optional
+        All reading limits at once, e.g. ``read_limits(max_memory_mb, robots)``
+        from the planner's memory model.  Default: ``max_points`` when given,
+        else what the memory available now allows.  A file larger than the
+        limits is refused from its size, a stream (gzip, FIFO) as soon as it
+        exceeds them; a line longer than ``limits.max_line`` is refused too.
 
     Returns
     -------
@@ -540,14 +736,19 @@ def read_points(
     """
     p = Path(os.fspath(path))
     if fmt is not None and fmt not in FORMATS:
-        raise InputError(f"unknown input format {fmt!r} (expected one of {', '.join(FORMATS)})")
+        raise InputError(f"unknown input format {_excerpt(repr(fmt))} (expected one of {', '.join(FORMATS)})")
     if scale is not None and fit is not None:
         raise InputError("give either a scale factor or a fit width, not both")
     if scale is not None:
         scale = _finite_positive("scale", scale)
     if fit is not None:
         fit = _finite_positive("fit width", fit)
-    data = _read_bytes(p)
+    if limits is None:
+        limits = read_limits() if max_points is None else ReadLimits.for_points(max_points)
+    elif max_points is not None:
+        limits = ReadLimits(min(int(max_points), limits.max_points if limits.max_points is not None else
+                                int(max_points)), limits.max_bytes, limits.max_line, limits.why)
+    data = _read_bytes(p, limits)
     if fmt is None:
         if not data.strip():
             raise InputError(f"{p}: empty file, no points")
@@ -559,14 +760,20 @@ def read_points(
         from coverplan.io.excellon import read_excellon_text
 
         text = _decode(p, data, strict=False)
+        del data
         ps = read_excellon_text(p, text, units=units, number_format=number_format, zeros=zeros)
     else:
         if units is not None or number_format is not None or zeros is not None:
             raise InputError(f"{p}: units, number format and zeros apply to Excellon files only")
         text = _decode(p, data)
-        ps = _read_tsplib(p, text) if fmt == "tsplib" else _read_csv(p, text)
+        del data
+        ps = _read_tsplib(p, text, limits) if fmt == "tsplib" else _read_csv(p, text)
+    del text
     if len(ps) == 0:
         raise InputError(f"{p}: no points")
+    if limits.max_points is not None and len(ps) > limits.max_points:
+        raise InputError(f"{p}: {len(ps)} points, more than {limits.max_points}"
+                         + (f"; {limits.why}" if limits.why else ""))
     if scale is not None:
         ps.xy = ps.xy * scale
         ps.meta["scale"] = scale
