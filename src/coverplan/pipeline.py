@@ -16,7 +16,7 @@ import numpy as np
 from .evaluate import gain, single_robot_order
 from .machine import InputError, Machine, as_points
 from .order import STRATEGIES, order_tuples
-from .plan import Plan, check_plan, closed_travel
+from .plan import FORMAT, Plan, check_plan, closed_travel
 from .split import split as split_points
 
 # Peak memory model, calibrated on benchmarks/bench_scale.py runs (see RESULTS.md): a fixed part
@@ -24,6 +24,10 @@ from .split import split as split_points
 # (positions of 2K coordinates, candidate lists of the TSP engine, the plan itself).
 MEMORY_BASE_MB = 200.0
 MEMORY_PER_POINT_BYTES = 1200.0
+
+# Seconds per point of the stages a time limit cannot cut short (insertion, smoothing, the final
+# check), kept out of the shares of the others; see benchmarks/RESULTS.md, "Time limits".
+RESERVE_S_PER_POINT = 4.0e-6
 
 
 def estimate_memory_mb(n_points: int, robots: int) -> float:
@@ -132,10 +136,14 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     if baseline:
         timings["baseline"] = 0.0
 
-    def budget(f: float) -> float | None:
+    # what no stage can cut short, kept out of the shares: the ordering's insertion and smoothing of
+    # every pass and the final check, about RESERVE_S_PER_POINT per point (measured at 10^6 points)
+    reserve = 0.0 if time_limit is None else min(0.5 * time_limit, RESERVE_S_PER_POINT * n)
+
+    def budget(f: float, keep: float = 0.0) -> float | None:
         if time_limit is None:
             return None
-        return max(0.01, (time_limit - (time.perf_counter() - start)) * f)
+        return max(0.01, (time_limit - (time.perf_counter() - start) - keep) * f)
 
     def stage(name: str, fraction: float) -> None:
         if progress is not None:
@@ -149,7 +157,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         stage("split", i / len(pass_ids))
         # 15 % of what is left, shared by the passes still to split by their sizes
         splits.append(split_points(pts[idx], machine, method=split, seed=seed,
-                                   time_limit=budget(0.15 * idx.size / left)))
+                                   time_limit=budget(0.15 * idx.size / left, reserve)))
         left -= idx.size
         timings["split"] += time.perf_counter() - t
     if stop is not None and stop():
@@ -159,6 +167,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         idx = np.flatnonzero(passes == pid)
         frac = idx.size / left  # this pass's share of the time that is left
         left -= idx.size
+        keep = reserve * left / n  # the later passes' part of the reserve
         lo, span = i / len(pass_ids), 1 / len(pass_ids)
 
         def sub(name, lo=lo, span=span):
@@ -167,7 +176,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         sub_pts, sp = pts[idx], splits[i]
         t = time.perf_counter()
         steps, positions, oinfo = order_tuples(
-            sub_pts, sp.tuples, machine, seed=seed, time_limit=budget((0.7 if baseline else 1.0) * frac),
+            sub_pts, sp.tuples, machine, seed=seed, time_limit=budget((0.7 if baseline else 1.0) * frac, keep),
             strategy=strategy, polish=polish, progress=sub("order"), stop=stop, axis_weights=axis_weights)
         timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
         timings["insert"] += oinfo.get("seconds_insert", 0.0)
@@ -180,7 +189,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         oinfos.append(oinfo)
         if baseline and not (stop is not None and stop()):
             t = time.perf_counter()
-            o = idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac), progress=sub("baseline"),
+            o = idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac, keep), progress=sub("baseline"),
                                        stop=stop)]
             if single_orders:  # chained like the K-head passes: start nearest the last point
                 o = np.roll(o, -int(np.argmin(np.abs(pts[o] - pts[single_orders[-1][-1]]).max(axis=1))))
@@ -213,8 +222,10 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     p.timings = timings
     p.input = dict(input_meta or {})
     p.input.setdefault("points", n)
-    if check:
-        problems = check_plan(pts, p.to_dict())
+    if check:  # on the arrays themselves: as to_dict() would write them, without the lists
+        problems = check_plan(pts, {"format": FORMAT, "machine": machine.to_dict(), "n_points": n,
+                                    "steps": p.steps, "positions": p.positions,
+                                    "metrics": {"steps": p.n_steps, "travel": p.travel}})
         if problems:  # a bug, never bad input: fail loudly rather than write it
             raise RuntimeError("the planner produced an invalid plan: " + "; ".join(problems))
     return p

@@ -146,7 +146,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
         if stopped or not exchange or k < 2 or (deadline is not None and time.perf_counter() > deadline):
             break
         t3 = time.perf_counter()
-        s_new, p_new, ex = partner_exchange(points, tuples[seq], pos[seq], machine, kc=kc)
+        s_new, p_new, ex = partner_exchange(points, tuples[seq], pos[seq], machine, kc=kc, deadline=deadline)
         tuples[seq], pos[seq] = s_new, p_new
         info["exchange_moves"] += ex["moves"]
         info["seconds_exchange"] = info.get("seconds_exchange", 0.0) + time.perf_counter() - t3

@@ -19,11 +19,13 @@ Only steps in which every head is busy take part (idle heads stay put).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numba import njit
-from scipy.spatial import cKDTree
 
 from ..machine import Machine, quantise, row_feasible_q
+from ..neighbours import knn
 from .idle import _cheb
 
 
@@ -70,76 +72,72 @@ def _row_dwell(S, i, dwell):
 
 
 @njit(cache=True)
-def _exchange(S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, max_sweeps, dwell):
-    """Apply improving head-wise swaps until none is left; returns (moves, gain).
+def _exchange(S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, active, lo, hi, dwell):
+    """One stretch ``lo <= i < hi`` of a sweep of improving head-wise swaps; returns (moves, gain).
 
-    The cost of a swap is the change of the touched edges of the closed tour
-    over ``P`` plus the change of the two steps' longest ``dwell`` (all zero
-    when only travel counts).
+    The caller runs the sweeps in stretches and checks its deadline between
+    them; ``active`` (don't-look bits) carries over.  The cost of a swap is
+    the change of the touched edges of the closed tour over ``P`` plus the
+    change of the two steps' longest ``dwell`` (all zero when only travel
+    counts).
     """
     n, k = S.shape
-    active = np.ones(n, dtype=np.bool_)
     moves = 0
     gain = 0.0
     row = np.empty(k, dtype=np.int64)
-    for _ in range(max_sweeps):
-        improved = False
-        for i in range(n):
-            if not active[i] or not full[i]:
-                continue
-            active[i] = False
-            for r in range(k):
-                done = False
-                for side in range(2):
-                    ref = S[(i - 1) % n, r] if side == 0 else S[(i + 1) % n, r]
-                    if ref < 0:
+    for i in range(lo, hi):
+        if not active[i] or not full[i]:
+            continue
+        active[i] = False
+        for r in range(k):
+            done = False
+            for side in range(2):
+                ref = S[(i - 1) % n, r] if side == 0 else S[(i + 1) % n, r]
+                if ref < 0:
+                    continue
+                for c in range(nbr.shape[1]):
+                    cand = nbr[ref, c]
+                    if cand < 0:
                         continue
-                    for c in range(nbr.shape[1]):
-                        cand = nbr[ref, c]
-                        if cand < 0:
-                            continue
-                        j = where[cand]
-                        if j == i or not full[j] or S[j, r] != cand:
-                            continue
-                        dist = abs(j - i)
-                        if min(dist, n - dist) > kc:
-                            continue
-                        p = S[i, r]
-                        for z in range(k):
-                            row[z] = S[i, z]
-                        row[r] = cand
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        for z in range(k):
-                            row[z] = S[j, z]
-                        row[r] = p
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        before = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
-                        _assign(S, P, pts, r, i, cand, j, p)
-                        after = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
-                        if after < before - 1e-9:
-                            where[cand] = i
-                            where[p] = j
-                            moves += 1
-                            gain += before - after
-                            improved = True
-                            for d in (-1, 0, 1):
-                                active[(i + d) % n] = True
-                                active[(j + d) % n] = True
-                            done = True
-                            break
-                        _assign(S, P, pts, r, i, p, j, cand)  # undo
-                    if done:
+                    j = where[cand]
+                    if j < 0 or j == i or not full[j] or S[j, r] != cand:
+                        continue
+                    dist = abs(j - i)
+                    if min(dist, n - dist) > kc:
+                        continue
+                    p = S[i, r]
+                    for z in range(k):
+                        row[z] = S[i, z]
+                    row[r] = cand
+                    if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+                        continue
+                    for z in range(k):
+                        row[z] = S[j, z]
+                    row[r] = p
+                    if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+                        continue
+                    before = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
+                    _assign(S, P, pts, r, i, cand, j, p)
+                    after = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
+                    if after < before - 1e-9:
+                        where[cand] = i
+                        where[p] = j
+                        moves += 1
+                        gain += before - after
+                        for d in (-1, 0, 1):
+                            active[(i + d) % n] = True
+                            active[(j + d) % n] = True
+                        done = True
                         break
-        if not improved:
-            break
+                    _assign(S, P, pts, r, i, p, j, cand)  # undo
+                if done:
+                    break
     return moves, gain
 
 
 def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarray, machine: Machine, *,
                      kc: int = 5000, neighbours: int = 10, max_sweeps: int = 50, axis_scale=None,
-                     dwell=None) -> tuple[np.ndarray, np.ndarray, dict]:
+                     dwell=None, deadline: float | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve a plan's travel by swapping one head's points between its steps.
 
     Parameters
@@ -160,6 +158,9 @@ def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarra
         cruise seconds, and ``dwell`` (N,) seconds per point adds each step's
         longest dwell to the cost, so partners of similar dwell are preferred.
         Feasibility is always decided on the real coordinates.
+    deadline
+        ``time.perf_counter()`` value to stop at (None: run to the end); the
+        sweeps run in stretches of a few milliseconds, checked against it.
 
     Returns
     -------
@@ -177,16 +178,32 @@ def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarra
     pts = np.ascontiguousarray(real * scale)
     P = np.ascontiguousarray(P * np.tile(scale, k))
     dw = np.zeros(real.shape[0]) if dwell is None else np.ascontiguousarray(dwell, dtype=np.float64)
+    full = (S >= 0).all(axis=1)
+    if full.sum() < 2 or (deadline is not None and time.perf_counter() >= deadline):
+        return S, np.ascontiguousarray(positions, dtype=np.float64).copy(), {"moves": 0, "gain": 0.0}
     where = np.full(pts.shape[0], -1, dtype=np.int64)
     for r in range(k):
         sel = S[:, r] >= 0
         where[S[sel, r]] = np.flatnonzero(sel)
-    m = min(neighbours + 1, pts.shape[0])
-    _, nbr = cKDTree(pts).query(pts, k=m, p=np.inf)
-    nbr = np.ascontiguousarray(np.asarray(nbr, dtype=np.int64).reshape(pts.shape[0], m))
-    full = (S >= 0).all(axis=1)
-    moves, gain = _exchange(S, P, pts, q, where, nbr, full, np.ascontiguousarray(machine.sep_q), machine.window_q,
-                            machine.y_rule == "mean", int(kc), int(max_sweeps), dw)
+    among = np.unique(S[full].reshape(-1))  # only points of full steps can swap
+    nbr = knn(pts[among], min(neighbours + 1, pts.shape[0]), queries=pts, ids=among)
+    active = np.ones(n, dtype=np.bool_)
+    moves, gain = 0, 0.0
+    sep_q = np.ascontiguousarray(machine.sep_q)
+    stretch = max(256, 200_000 // max(1, k * nbr.shape[1]))  # positions per call: a few ms each
+    out_of_time = False
+    for _ in range(int(max_sweeps)):
+        before = moves
+        for lo in range(0, n, stretch):
+            if deadline is not None and time.perf_counter() >= deadline:
+                out_of_time = True
+                break
+            mv, g = _exchange(S, P, pts, q, where, nbr, full, sep_q, machine.window_q, machine.y_rule == "mean",
+                              int(kc), active, lo, min(n, lo + stretch), dw)
+            moves += mv
+            gain += g
+        if out_of_time or moves == before:
+            break
     if axis_scale is not None:
         P = np.ascontiguousarray(positions, dtype=np.float64).copy()  # only full steps swap: all heads at points
         sel = full[:, None] & (S >= 0)

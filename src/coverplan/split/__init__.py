@@ -28,6 +28,10 @@ __all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy",
 
 METHODS = ("greedy", "exact", "best")
 
+#: Seconds per point the exact split needs to build its candidate graph (measured at 10^6 points:
+#: 15.5 s, see benchmarks/RESULTS.md, "Time limits"), with some slack.
+EXACT_BUILD_S_PER_POINT = 2.0e-5
+
 
 def _exact():
     try:
@@ -95,17 +99,22 @@ def split(points, machine: Machine, method: str = "best", *, seed: int = 0,
         return Split(np.zeros((0, K), np.int64), "single" if K == 1 else method)
     if K == 1:
         return Split(np.arange(n, dtype=np.int64).reshape(n, 1), "single")
+    deadline = None if time_limit is None else t0 + float(time_limit)
+
+    def left() -> float | None:
+        return None if deadline is None else max(0.0, deadline - time.perf_counter())
+
     if K > 2:
         if method == "greedy":
             s = ktuple_greedy(pts, machine)
-        else:  # best: the best greedy variant, then partial tuples that fit together merged
+        else:  # best: the best greedy variants that fit, then partial tuples that fit together merged
             from .merge import merge_partials
 
-            s = merge_partials(pts, ktuple_best(pts, machine), machine)
+            s = merge_partials(pts, ktuple_best(pts, machine, deadline=deadline), machine, deadline=deadline)
             # K heads can always work as two (the others parked to the right): never do worse than
-            # the best two-head split, embedded in slots 0 and 1
+            # the best two-head split, embedded in slots 0 and 1 (its first greedy runs even out of time)
             two = split(pts, Machine(2, machine.delta, machine.s_min, machine.y_rule), "best", seed=seed,
-                        time_limit=None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0)))
+                        time_limit=left())
             if two.tuples.shape[0] < s.tuples.shape[0]:
                 emb = np.full((two.tuples.shape[0], K), -1, dtype=np.int64)
                 emb[:, :2] = two.tuples
@@ -122,17 +131,21 @@ def split(points, machine: Machine, method: str = "best", *, seed: int = 0,
         exact_split = _exact()
         return _call_exact(exact_split, pts, machine, seed=seed, time_limit=time_limit, progress=progress)
     # best
-    g = best_greedy(pts, machine)
+    tg = time.perf_counter()
+    g = best_greedy(pts, machine, deadline=deadline)
+    greedy_s = time.perf_counter() - tg
     try:
         exact_split = _exact()
     except NotImplementedError:
         g.info = dict(g.info, seconds=time.perf_counter() - t0, exact="unavailable")
         return g
-    left = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
-    if left is not None and left <= 0:
-        g.info = dict(g.info, exact="no time left")
+    rest = left()
+    # the exact stage builds its candidate graph before it can look at the clock: start it only when
+    # that fits (about EXACT_BUILD_S_PER_POINT per point, or a few times the greedy's duration)
+    if rest is not None and rest < max(EXACT_BUILD_S_PER_POINT * n, 3.0 * greedy_s):
+        g.info = dict(g.info, exact="no time left", seconds=time.perf_counter() - t0)
         return g
-    e = _call_exact(exact_split, pts, machine, initial=g.tuples, seed=seed, time_limit=left, progress=progress)
+    e = _call_exact(exact_split, pts, machine, initial=g.tuples, seed=seed, time_limit=rest, progress=progress)
     if e.pairs >= g.pairs:
         e.info = dict(e.info, greedy_pairs=g.pairs)
         return e

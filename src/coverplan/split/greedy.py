@@ -55,6 +55,8 @@ holds the x rank of each point still available.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numba import njit
 
@@ -321,7 +323,7 @@ def point_greedy(points, machine: Machine) -> Split:
 # ---------------------------------------------------------------------------
 # Best of several
 # ---------------------------------------------------------------------------
-def best_greedy(points, machine: Machine, *, offsets: int = 8) -> Split:
+def best_greedy(points, machine: Machine, *, offsets: int = 8, deadline: float | None = None) -> Split:
     """The best of band greedy at ``offsets`` band offsets and point greedy.
 
     Parameters
@@ -333,6 +335,9 @@ def best_greedy(points, machine: Machine, *, offsets: int = 8) -> Split:
     offsets
         Number of band offsets, evenly spaced in ``[0, 2*delta)``
         (``k * 2*delta / offsets``); offset 0 (the paper) is always included.
+    deadline
+        ``time.perf_counter()`` value: after the paper's variant, a variant is
+        only tried when the last one's duration still fits before it.
 
     Returns
     -------
@@ -347,15 +352,25 @@ def best_greedy(points, machine: Machine, *, offsets: int = 8) -> Split:
     offsets = max(int(offsets), 1)
     best: Split | None = None
     tried = []
+    last = 0.0
+
+    def fits() -> bool:
+        return deadline is None or time.perf_counter() + last <= deadline
+
     for k in range(offsets):
+        if best is not None and not fits():
+            break
         o = k * machine.window / offsets
+        t = time.perf_counter()
         s = band_greedy(pts, machine, offset=o)
+        last = time.perf_counter() - t
         tried.append(("band", o, s.pairs))
         if best is None or s.pairs > best.pairs:
             best = s
-    s = point_greedy(pts, machine)
-    tried.append(("point", None, s.pairs))
-    if s.pairs > best.pairs:
-        best = s
+    if fits():
+        s = point_greedy(pts, machine)
+        tried.append(("point", None, s.pairs))
+        if s.pairs > best.pairs:
+            best = s
     best.info = dict(best.info, tried=tried)
     return best

@@ -45,6 +45,8 @@ split with the fewest tuples (ties: the most full tuples).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numba import njit
 
@@ -249,7 +251,8 @@ DEFAULT_VARIANTS = (("quantile", "s_min", False), ("quantile", "gap", False),
                     ("width", "s_min", False), ("chain", "none", False))
 
 
-def ktuple_best(points, machine: Machine, *, offsets: int = 4, variants=DEFAULT_VARIANTS) -> Split:
+def ktuple_best(points, machine: Machine, *, offsets: int = 4, variants=DEFAULT_VARIANTS,
+                deadline: float | None = None) -> Split:
     """The best :func:`ktuple_greedy` over band offsets and zone variants.
 
     Parameters
@@ -262,6 +265,9 @@ def ktuple_best(points, machine: Machine, *, offsets: int = 4, variants=DEFAULT_
         Number of band offsets evenly spaced in ``[0, 2*delta)``.
     variants
         (zones, correction, mirror) triples to try at each offset.
+    deadline
+        ``time.perf_counter()`` value: after the first variant, a variant is
+        only tried when the last one's duration still fits before it.
 
     Returns
     -------
@@ -273,10 +279,15 @@ def ktuple_best(points, machine: Machine, *, offsets: int = 4, variants=DEFAULT_
     pts = as_points(points)
     best: Split | None = None
     tried = []
+    last = 0.0
     for k in range(max(int(offsets), 1)):
         o = k * machine.window / max(int(offsets), 1)
         for zones, corr, mirror in variants:
+            if best is not None and deadline is not None and time.perf_counter() + last > deadline:
+                break
+            t = time.perf_counter()
             s = ktuple_greedy(pts, machine, offset=o, zones=zones, correction=corr, mirror=mirror)
+            last = time.perf_counter() - t
             tried.append((o, zones, corr, bool(mirror), int(s.tuples.shape[0]), s.full))
             if best is None or _key(s) < _key(best):
                 best = s

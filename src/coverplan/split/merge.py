@@ -18,10 +18,12 @@ split.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..machine import Machine, quantise, row_feasible_q
+from ..neighbours import knn
 from ._types import Split
 
 
@@ -34,8 +36,11 @@ def _chain_ok(q: np.ndarray, ids: np.ndarray, machine: Machine) -> np.ndarray | 
 
 
 def merge_partials(points: np.ndarray, split: Split, machine: Machine, *, neighbours: int = 12,
-                   max_sweeps: int = 4) -> Split:
-    """Merge partial tuples of ``split`` that fit together; returns a new Split (fewer or equal tuples)."""
+                   max_sweeps: int = 4, deadline: float | None = None) -> Split:
+    """Merge partial tuples of ``split`` that fit together; returns a new Split (fewer or equal tuples).
+
+    ``deadline`` (a ``time.perf_counter()`` value): stop merging then, keeping the merges made.
+    """
     pts = np.asarray(points, dtype=np.float64)
     k = machine.robots
     tuples = split.tuples
@@ -47,21 +52,26 @@ def merge_partials(points: np.ndarray, split: Split, machine: Machine, *, neighb
     groups = {int(t): tuples[t][tuples[t] >= 0].copy() for t in partial}
     merged = 0
     for _ in range(max_sweeps):
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
         ids = np.array(sorted(groups, key=lambda t: (-groups[t].size, t)), dtype=np.int64)
         if ids.size < 2:
             break
         centre = np.array([pts[groups[t]].mean(axis=0) for t in ids])
         m = min(neighbours + 1, ids.size)
-        _, nn = cKDTree(centre).query(centre, k=m, p=np.inf)
-        nn = np.asarray(nn).reshape(ids.size, m)
+        nn = knn(centre, m)  # duplicate-safe: a k-d tree of equal centres is quadratic
         alive = dict.fromkeys(groups, True)
         changed = False
         for a_i, a in enumerate(ids):
+            if deadline is not None and a_i % 64 == 0 and time.perf_counter() >= deadline:
+                break
             a = int(a)
             if not alive.get(a) or groups[a].size >= k:
                 continue
             best = None
             for b_i in nn[a_i]:
+                if b_i < 0:
+                    continue
                 b = int(ids[b_i])
                 if b == a or not alive.get(b) or groups[a].size + groups[b].size > k:
                     continue

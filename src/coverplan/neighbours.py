@@ -1,0 +1,48 @@
+"""Nearest neighbours (Chebyshev) that stay fast on inputs full of equal points.
+
+A k-d tree over many copies of one point cannot split them, and every query
+then scans them all: 10^5 copies take minutes.  :func:`knn` builds the tree
+over the *distinct* coordinates and queries each distinct coordinate once;
+a coordinate held by several data points stands for one of them, chosen by
+the querying point, so that copies spread over the candidates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def knn(data: np.ndarray, m: int, queries: np.ndarray | None = None, ids: np.ndarray | None = None) -> np.ndarray:
+    """(Q, m) int64: for each query, up to ``m`` data points, nearest distinct coordinates first; -1 padded.
+
+    Parameters
+    ----------
+    data
+        (D, 2) coordinates.
+    m
+        Candidates per query (at most the number of distinct data coordinates are found).
+    queries
+        (Q, 2) coordinates; default ``data``.
+    ids
+        (D,) what to return for each data point (default ``arange(D)``).
+    """
+    data = np.asarray(data, dtype=np.float64).reshape(-1, 2)
+    queries = data if queries is None else np.asarray(queries, dtype=np.float64).reshape(-1, 2)
+    ids = np.arange(data.shape[0], dtype=np.int64) if ids is None else np.asarray(ids, dtype=np.int64)
+    nq = queries.shape[0]
+    out = np.full((nq, max(int(m), 0)), -1, dtype=np.int64)
+    if data.shape[0] == 0 or m <= 0 or nq == 0:
+        return out
+    coords, inv = np.unique(data, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    members = ids[np.argsort(inv, kind="stable")]
+    cnt = np.bincount(inv, minlength=coords.shape[0])
+    start = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+    mu = min(int(m), coords.shape[0])
+    uq, uinv = np.unique(queries, axis=0, return_inverse=True)
+    _, nb = cKDTree(coords).query(uq, k=mu, p=np.inf)
+    nb = np.asarray(nb, dtype=np.int64).reshape(uq.shape[0], mu)[uinv.reshape(-1)]
+    rot = (np.arange(nq, dtype=np.int64)[:, None] + np.arange(mu, dtype=np.int64)[None, :]) % cnt[nb]
+    out[:, :mu] = members[start[nb] + rot]
+    return out
