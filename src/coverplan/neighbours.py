@@ -9,11 +9,27 @@ the querying point, so that copies spread over the candidates.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from scipy.spatial import cKDTree
 
 
-def knn(data: np.ndarray, m: int, queries: np.ndarray | None = None, ids: np.ndarray | None = None) -> np.ndarray:
+def _distinct(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of (N, 2) ``xy`` and, for every row, the index of its distinct row."""
+    order = np.lexsort((xy[:, 1], xy[:, 0]))
+    s = xy[order]
+    new = np.ones(xy.shape[0], dtype=bool)
+    if xy.shape[0] > 1:
+        new[1:] = (s[1:] != s[:-1]).any(axis=1)
+    group = np.cumsum(new) - 1
+    inv = np.empty(xy.shape[0], dtype=np.int64)
+    inv[order] = group
+    return s[new], inv
+
+
+def knn(data: np.ndarray, m: int, queries: np.ndarray | None = None, ids: np.ndarray | None = None,
+        deadline: float | None = None, chunk: int = 1 << 16) -> np.ndarray | None:
     """(Q, m) int64: for each query, up to ``m`` data points, nearest distinct coordinates first; -1 padded.
 
     Parameters
@@ -26,6 +42,9 @@ def knn(data: np.ndarray, m: int, queries: np.ndarray | None = None, ids: np.nda
         (Q, 2) coordinates; default ``data``.
     ids
         (D,) what to return for each data point (default ``arange(D)``).
+    deadline
+        ``time.perf_counter()`` value: the queries run in chunks of ``chunk``
+        distinct points and None is returned when the deadline passes first.
     """
     data = np.asarray(data, dtype=np.float64).reshape(-1, 2)
     queries = data if queries is None else np.asarray(queries, dtype=np.float64).reshape(-1, 2)
@@ -34,15 +53,20 @@ def knn(data: np.ndarray, m: int, queries: np.ndarray | None = None, ids: np.nda
     out = np.full((nq, max(int(m), 0)), -1, dtype=np.int64)
     if data.shape[0] == 0 or m <= 0 or nq == 0:
         return out
-    coords, inv = np.unique(data, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    coords, inv = _distinct(data)
     members = ids[np.argsort(inv, kind="stable")]
     cnt = np.bincount(inv, minlength=coords.shape[0])
     start = np.concatenate([[0], np.cumsum(cnt)[:-1]])
     mu = min(int(m), coords.shape[0])
-    uq, uinv = np.unique(queries, axis=0, return_inverse=True)
-    _, nb = cKDTree(coords).query(uq, k=mu, p=np.inf)
-    nb = np.asarray(nb, dtype=np.int64).reshape(uq.shape[0], mu)[uinv.reshape(-1)]
+    uq, uinv = _distinct(queries)  # query each distinct point once
+    tree = cKDTree(coords)
+    nb = np.empty((uq.shape[0], mu), dtype=np.int64)
+    for lo in range(0, uq.shape[0], chunk):
+        if deadline is not None and time.perf_counter() >= deadline:
+            return None
+        _, got = tree.query(uq[lo:lo + chunk], k=mu, p=np.inf)
+        nb[lo:lo + chunk] = np.asarray(got, dtype=np.int64).reshape(-1, mu)
+    nb = nb[uinv]
     rot = (np.arange(nq, dtype=np.int64)[:, None] + np.arange(mu, dtype=np.int64)[None, :]) % cnt[nb]
     out[:, :mu] = members[start[nb] + rot]
     return out

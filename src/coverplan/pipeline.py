@@ -25,9 +25,9 @@ from .split import split as split_points
 MEMORY_BASE_MB = 200.0
 MEMORY_PER_POINT_BYTES = 1200.0
 
-# Seconds per point of the stages a time limit cannot cut short (insertion, smoothing, the final
-# check), kept out of the shares of the others; see benchmarks/RESULTS.md, "Time limits".
-RESERVE_S_PER_POINT = 4.0e-6
+# CPU seconds per point of the plan's assembly and final check (no limit can cut them short), kept
+# out of the stages' shares; see benchmarks/RESULTS.md, "Time limits".
+RESERVE_S_PER_POINT = 1.0e-6
 
 
 def estimate_memory_mb(n_points: int, robots: int) -> float:
@@ -136,9 +136,16 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     if baseline:
         timings["baseline"] = 0.0
 
-    # what no stage can cut short, kept out of the shares: the ordering's insertion and smoothing of
-    # every pass and the final check, about RESERVE_S_PER_POINT per point (measured at 10^6 points)
-    reserve = 0.0 if time_limit is None else min(0.5 * time_limit, RESERVE_S_PER_POINT * n)
+    cpu0 = time.process_time()
+
+    def pace() -> float:
+        """Wall / CPU seconds of this run so far (>= 1): how much slower than on an idle core it goes."""
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu0
+        return 1.0 if wall < 0.05 or cpu <= 0 else min(8.0, max(1.0, wall / cpu))
+
+    def reserve() -> float:
+        """The assembly and final check after the last stage, at this run's pace."""
+        return 0.0 if time_limit is None else min(0.25 * time_limit, RESERVE_S_PER_POINT * n * pace())
 
     def budget(f: float, keep: float = 0.0) -> float | None:
         if time_limit is None:
@@ -157,7 +164,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         stage("split", i / len(pass_ids))
         # 15 % of what is left, shared by the passes still to split by their sizes
         splits.append(split_points(pts[idx], machine, method=split, seed=seed,
-                                   time_limit=budget(0.15 * idx.size / left, reserve)))
+                                   time_limit=budget(0.15 * idx.size / left, reserve())))
         left -= idx.size
         timings["split"] += time.perf_counter() - t
     if stop is not None and stop():
@@ -167,7 +174,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         idx = np.flatnonzero(passes == pid)
         frac = idx.size / left  # this pass's share of the time that is left
         left -= idx.size
-        keep = reserve * left / n  # the later passes' part of the reserve
+        keep = reserve()
         lo, span = i / len(pass_ids), 1 / len(pass_ids)
 
         def sub(name, lo=lo, span=span):
@@ -177,7 +184,8 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         t = time.perf_counter()
         steps, positions, oinfo = order_tuples(
             sub_pts, sp.tuples, machine, seed=seed, time_limit=budget((0.7 if baseline else 1.0) * frac, keep),
-            strategy=strategy, polish=polish, progress=sub("order"), stop=stop, axis_weights=axis_weights)
+            strategy=strategy, polish=polish, progress=sub("order"), stop=stop, axis_weights=axis_weights,
+            pace=pace())
         timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
         timings["insert"] += oinfo.get("seconds_insert", 0.0)
         if all_pos:  # chain the passes: start this pass's closed tour at the step nearest the last one

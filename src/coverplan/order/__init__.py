@@ -32,11 +32,19 @@ from .repair import partner_exchange
 
 STRATEGIES = ("auto", "insert", "tsp")
 
+#: CPU seconds per step of what a time limit cannot cut short in this stage (positions, insertion,
+#: smoothing, tour sums), measured at 5 * 10^5 steps; see benchmarks/RESULTS.md, "Time limits".
+FIXED_S_PER_STEP = 2.0e-6
+#: CPU seconds per point (step) to set up a partner exchange (candidate lists) or a polish (the TSP
+#: engine's neighbour lists): started only when that fits in the time left.
+SETUP_S_PER_STEP = 2.5e-6
+
 
 def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
                  seed: int = 0, time_limit: float | None = None, strategy: str = "auto",
                  polish: bool = True, exchange: bool = True, kc: int = 5000, rounds: int = 3,
-                 progress=None, stop=None, axis_weights=None) -> tuple[np.ndarray, np.ndarray, dict]:
+                 progress=None, stop=None, axis_weights=None, pace: float = 1.0
+                 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Order the tuples of a split into a closed tour.
 
     Parameters
@@ -57,6 +65,10 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
     exchange, kc, rounds
         Partner exchange (:mod:`.repair`) within ``kc`` tour positions,
         alternated with the polish for up to ``rounds`` rounds.
+    pace
+        How much slower than on an idle core this run goes (wall / CPU
+        seconds so far, >= 1): the stages a limit cannot cut short (insertion,
+        smoothing) are kept out of the TSP's share at this pace.
 
     Returns
     -------
@@ -102,13 +114,16 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
         _smooth_idle(seq, pos, busy, sep, window, 2)
         sync_tuples(tuples, busy)
 
-    def remaining(share: float) -> float | None:
+    slow = max(1.0, float(pace))
+    fixed = slow * FIXED_S_PER_STEP * t  # insertion, smoothing, tour sums
+
+    def remaining(share: float, keep: float = 0.0) -> float | None:
         if deadline is None:
             return None
-        return max(0.0, (deadline - time.perf_counter()) * share)
+        return max(0.0, (deadline - time.perf_counter() - keep) * share)
 
     if strategy == "insert" and full.size:
-        tour = solve(metric(pos[full]), time_limit=remaining(0.8 if polish else 1.0), seed=seed,
+        tour = solve(metric(pos[full]), time_limit=remaining(0.8 if polish else 1.0, fixed), seed=seed,
                      progress=progress, should_stop=stop)
         seq = full[tour.order]
         info["tour_full"] = closed_travel(pos[seq])
@@ -123,7 +138,7 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
             seq = cheapest_insertion(pos, busy, seq, partial, sep, window)
         info["seconds_insert"] = time.perf_counter() - t1
     else:
-        tour = solve(metric(pos), time_limit=remaining(0.8 if polish else 1.0), seed=seed, progress=progress,
+        tour = solve(metric(pos), time_limit=remaining(0.8 if polish else 1.0, fixed), seed=seed, progress=progress,
                      should_stop=stop)
         seq = tour.order.astype(np.int64)
         info["seconds_tsp"] = time.perf_counter() - t0
@@ -133,8 +148,8 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
     for _ in range(max(1, rounds)):
         if polish and seq.size > 3:
             t2 = time.perf_counter()
-            tl = remaining(0.5)
-            if tl is None or tl > 0.05:
+            tl = remaining(0.5, 0.2 * fixed)  # a smoothing may follow
+            if tl is None or tl > max(0.05, slow * SETUP_S_PER_STEP * seq.size):  # the engine's set-up must fit
                 before = closed_travel(metric(pos[seq]))
                 polished = solve(metric(pos), time_limit=tl, seed=seed, start=seq, progress=progress,
                                  should_stop=stop)
@@ -143,8 +158,10 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
                     smooth(seq)
             info["seconds_polish"] = info.get("seconds_polish", 0.0) + time.perf_counter() - t2
         stopped = stop is not None and stop()
-        if stopped or not exchange or k < 2 or (deadline is not None and time.perf_counter() > deadline):
+        if stopped or not exchange or k < 2:
             break
+        if deadline is not None and remaining(1.0) < slow * SETUP_S_PER_STEP * points.shape[0]:
+            break  # the exchange's candidate lists would not be ready in time
         t3 = time.perf_counter()
         s_new, p_new, ex = partner_exchange(points, tuples[seq], pos[seq], machine, kc=kc, deadline=deadline)
         tuples[seq], pos[seq] = s_new, p_new

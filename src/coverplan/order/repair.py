@@ -186,7 +186,9 @@ def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarra
         sel = S[:, r] >= 0
         where[S[sel, r]] = np.flatnonzero(sel)
     among = np.unique(S[full].reshape(-1))  # only points of full steps can swap
-    nbr = knn(pts[among], min(neighbours + 1, pts.shape[0]), queries=pts, ids=among)
+    nbr = knn(pts[among], min(neighbours + 1, pts.shape[0]), queries=pts, ids=among, deadline=deadline)
+    if nbr is None:  # out of time before the candidates were found: nothing changed
+        return S, np.ascontiguousarray(positions, dtype=np.float64).copy(), {"moves": 0, "gain": 0.0}
     active = np.ones(n, dtype=np.bool_)
     moves, gain = 0, 0.0
     sep_q = np.ascontiguousarray(machine.sep_q)
