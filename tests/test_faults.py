@@ -1,0 +1,131 @@
+"""Seeded fault injection: tampered plans, duplicate-heavy inputs under short limits, signals.
+
+Fast by default (a few dozen trials in all); ``COVERPLAN_FAULT_TRIALS=200``
+runs the long version.  Every trial is seeded by its number, and a failure
+names it, so it can be re-run alone.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import tamper
+from conftest import _VERIFIER, VERIFY_SCRIPT, assert_valid_plan
+
+import coverplan
+from coverplan.io import write_points_csv
+from coverplan.machine import InputError
+
+TRIALS = int(os.environ.get("COVERPLAN_FAULT_TRIALS", "30"))
+
+
+# ---------------------------------------------------------------- tampered plans
+
+
+def test_tampered_plans_get_one_verdict():
+    bases = tamper.base_plans(seed=3)
+    dis, valid, invalid = tamper.disagreements(_VERIFIER, bases, trials=40 * TRIALS, seed=TRIALS)
+    assert dis == [], dis[:10]
+    assert valid > 0 and invalid > 0
+
+
+# ---------------------------------------------------------------- degenerate inputs under short limits
+
+
+def _degenerate(rng) -> tuple[str, np.ndarray]:
+    n = int(rng.integers(2, 4000))
+    kind = ["copies", "few", "column", "row", "band", "grid"][int(rng.integers(6))]
+    if kind == "copies":
+        xy = np.tile(rng.uniform(0, 300, 2), (n, 1))
+    elif kind == "few":  # a handful of distinct points, each many times
+        base = rng.uniform(0, 300, (int(rng.integers(1, 6)), 2))
+        xy = base[rng.integers(0, base.shape[0], n)]
+    elif kind == "column":
+        xy = np.column_stack([np.full(n, rng.uniform(0, 300)), rng.uniform(0, 300, n)])
+    elif kind == "row":
+        xy = np.column_stack([rng.uniform(0, 450, n), np.full(n, rng.uniform(0, 300))])
+    elif kind == "band":
+        xy = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 16, n)])
+    else:
+        g = np.arange(int(np.sqrt(n)) + 1) * float(rng.choice([0.0, 8.0, 16.0, 80.0, 96.0]))
+        xy = np.array([(a, b) for a in g for b in g])[:n]
+    return kind, xy
+
+
+@pytest.mark.parametrize("trial", range(max(3, TRIALS // 3)))
+def test_degenerate_input_under_a_short_limit(trial):
+    rng = np.random.default_rng(1000 + trial)
+    kind, xy = _degenerate(rng)
+    k = int(rng.integers(1, 9))
+    limit = float(rng.choice([0.05, 0.2, 0.5, 1.0]))
+    passes = rng.integers(0, 3, xy.shape[0]) if rng.random() < 0.3 else None
+    t = time.perf_counter()
+    try:
+        p = coverplan.plan(xy, coverplan.Machine(robots=k), time_limit=limit, seed=trial, passes=passes)
+    except InputError as e:  # one clear error is the other allowed outcome
+        assert "\n" not in str(e) and len(str(e)) < 300
+        return
+    wall = time.perf_counter() - t
+    assert wall <= 10 * limit + 5, f"trial {trial}: {kind} N={xy.shape[0]} K={k}: {wall:.1f} s at {limit} s"
+    assert_valid_plan(xy, p)
+
+
+# ---------------------------------------------------------------- signals at random moments
+
+
+def _traceback(stderr: str) -> bool:
+    return "Traceback" in stderr or "internal error" in stderr
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+@pytest.mark.parametrize("trial", range(max(4, TRIALS // 5)))
+def test_signal_at_a_random_moment(tmp_path, trial):
+    rng = np.random.default_rng(2000 + trial)
+    n = int(rng.integers(500, 6000))
+    xy = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
+    if rng.random() < 0.3:
+        xy[: n // 2] = xy[0]  # duplicate-heavy
+    pts = tmp_path / "pts.csv"
+    write_points_csv(pts, xy)
+    out = tmp_path / "plan.json"
+    sig = signal.SIGINT if rng.random() < 0.5 else signal.SIGTERM
+    k = int(rng.choice([1, 2, 4, 8]))
+    when = float(rng.choice([rng.uniform(0.0, 0.5), rng.uniform(0.5, 4.0)]))
+    proc = subprocess.Popen([sys.executable, "-m", "coverplan.cli", "plan", str(pts), "-o", str(out), "-k", str(k),
+                             "--time-limit", "4", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(when)
+    sent = proc.poll() is None
+    if sent:
+        proc.send_signal(sig)
+    try:
+        _, stderr = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail(f"trial {trial}: {sig.name} at {when:.2f} s: still running after 120 s")
+    what = f"trial {trial}: {sig.name} at {when:.2f} s, N={n}, K={k}: exit {proc.returncode}, stderr {stderr[-400:]!r}"
+    assert not _traceback(stderr), what
+    stray = [f.name for f in tmp_path.iterdir() if f.name not in ("pts.csv", "plan.json")]
+    assert stray == [], what
+    if proc.returncode == 0:  # finished before the signal could stop it
+        assert out.exists(), what
+        _contract_ok(pts, out, what)
+        return
+    assert proc.returncode == 130, what
+    if out.exists():
+        d = json.loads(out.read_text())
+        assert d.get("interrupted") is True, what
+        _contract_ok(pts, out, what)
+
+
+def _contract_ok(pts, out, what):
+    r = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(pts), str(out)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, (what, r.stdout)
