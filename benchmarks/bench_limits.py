@@ -1,4 +1,4 @@
-"""Is ``time_limit`` held?  Wall time of ``coverplan.plan(...)`` (planning only) on degenerate inputs.
+"""Is ``time_limit`` held?  Wall time of ``coverplan.solve(...)`` (planning only) on degenerate inputs.
 
 Inputs: 10^5 copies of one point, 10^6 random points on 450 x 300 mm, one
 column, one row, one band (all points within one footprint band), and the
@@ -58,7 +58,7 @@ def main() -> None:
           f"numpy {np.__version__}")
     for k in a.robots:  # load the compiled kernels of every stage
         for warm in (np.tile([[1.0, 1.0]], (300, 1)), rng.uniform(0, 300, (300, 2))):
-            coverplan.plan(warm, coverplan.Machine(robots=k), time_limit=0.5)
+            coverplan.solve(warm, coverplan.Machine(robots=k), time_limit=0.5)
     rows = []
     print("| input | K | limit s | wall s | overrun | held | steps | split |")
     print("| --- | ---: | ---: | ---: | ---: | :---: | ---: | --- |")
@@ -67,7 +67,7 @@ def main() -> None:
             lims = [limit] + ([a.long] if "random" in name and not a.quick and a.long else [])
             for lim in lims:
                 t = time.perf_counter()
-                p = coverplan.plan(xy, coverplan.Machine(robots=k), time_limit=lim)
+                p = coverplan.solve(xy, coverplan.Machine(robots=k), time_limit=lim)
                 wall = time.perf_counter() - t
                 held = wall <= 1.1 * lim + 2.0
                 rows.append(held)

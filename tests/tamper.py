@@ -32,7 +32,7 @@ def base_plans(seed: int = 0) -> list[tuple[np.ndarray, dict]]:
                           (3, "paper", 13), (4, "gantry", 20)]:
         pts = np.column_stack([rng.uniform(0, 320, n), rng.uniform(0, 40, n)])
         pts[: n // 3] = pts[n // 3: 2 * (n // 3)]  # some duplicates
-        p = coverplan.plan(pts, coverplan.Machine(robots=k, spacing=spacing), seed=seed)
+        p = coverplan.solve(pts, coverplan.Machine(robots=k, spacing=spacing), seed=seed)
         out.append((pts, json.loads(p.to_json_text())))
     return out
 

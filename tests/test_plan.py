@@ -194,12 +194,12 @@ def test_api_door_refuses(kw, match):
 
     args = {"points": np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])} | kw
     with pytest.raises(InputError, match=match):
-        coverplan.plan(args.pop("points"), **args)
+        coverplan.solve(args.pop("points"), **args)
 
 
 def test_api_door_takes_whole_numpy_seeds():
     import coverplan
 
     pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])
-    a = coverplan.plan(pts, seed=np.int64(2**63 - 1))
+    a = coverplan.solve(pts, seed=np.int64(2**63 - 1))
     assert a.n_steps == 2

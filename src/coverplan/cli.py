@@ -76,6 +76,22 @@ def _interrupted(signum=None, frame=None):
     raise KeyboardInterrupt
 
 
+def _exit_interrupted() -> None:
+    """Exit 130 with one line, at once: the outputs are committed together or not at all, so nothing is pending.
+
+    (``os._exit``: an interpreter that saw a KeyboardInterrupt inside an import may otherwise end by SIGINT.)
+    """
+    import os
+
+    click.echo("coverplan: interrupted", err=True)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(EXIT_INTERRUPTED)
+
+
 def _early_signals() -> None:
     """SIGINT / SIGTERM end the run cleanly (exit 130, nothing written) until the planner takes them over."""
     import signal
@@ -101,8 +117,7 @@ class _Group(click.Group):
         except click.ClickException as e:
             _fail(e.format_message())
         except (KeyboardInterrupt, click.exceptions.Abort):
-            click.echo("coverplan: interrupted", err=True)
-            sys.exit(EXIT_INTERRUPTED)
+            _exit_interrupted()
         except InputError as e:
             _fail(str(e))
         except SystemExit:
