@@ -308,3 +308,26 @@ def test_local_search_independent_of_chunking():
         if budget == 1:
             assert calls > 2000
     assert np.array_equal(tours[0], tours[2]) and np.array_equal(tours[1], tours[2])
+
+
+# sha256 (first 16 hex digits) of ``order.tobytes()`` and the length of
+# ``solve(c, seed=seed)`` with ``c = round(default_rng(1000 + g).random((n, d)) * 1e5)``,
+# recorded from the single-threaded engine; one thread must keep giving exactly these.
+SERIAL_TOURS = [
+    ((600, 2, 0, 0), "d26ccee0508799fb", 1603059.0),
+    ((600, 4, 1, 5), "7ce6c6b6cca7bd3c", 7176019.0),
+    ((2500, 2, 2, 1), "309dc2a12820520a", 3219986.0),
+    ((1800, 4, 3, 7), "1d1e2549c7550e85", 16062001.0),
+    ((3000, 6, 4, 2), "51f89a329859b19c", 46555921.0),
+]
+
+
+@pytest.mark.parametrize("case,digest,length", SERIAL_TOURS)
+def test_serial_tours_unchanged(case, digest, length):
+    import hashlib
+
+    n, d, g, seed = case
+    c = np.round(np.random.default_rng(1000 + g).random((n, d)) * 1e5)
+    t = solve(c, seed=seed)
+    assert t.length == length
+    assert hashlib.sha256(t.order.tobytes()).hexdigest()[:16] == digest
