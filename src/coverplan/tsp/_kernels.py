@@ -56,7 +56,7 @@ from numba import njit
 # ---------------------------------------------------------------- basics
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _dist(c, i, j):
     m = 0.0
     for k in range(c.shape[1]):
@@ -66,7 +66,7 @@ def _dist(c, i, j):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _tour_length(c, order):
     n = order.shape[0]
     if n < 2:
@@ -78,7 +78,7 @@ def _tour_length(c, order):
     return s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _succ(tour, pos, st, a):
     n = tour.shape[0]
     p = pos[a]
@@ -93,7 +93,7 @@ def _succ(tour, pos, st, a):
     return tour[p]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _pred(tour, pos, st, a):
     n = tour.shape[0]
     p = pos[a]
@@ -108,7 +108,7 @@ def _pred(tour, pos, st, a):
     return tour[p]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _between(tour, pos, st, a, b, c):
     """True if ``b`` lies on the path ``a -> c`` (following succ), ends included."""
     n = tour.shape[0]
@@ -128,7 +128,7 @@ def _between(tour, pos, st, a, b, c):
     return x <= y
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _reverse_phys(tour, pos, i, j):
     """Reverse array positions ``i, i+1, ..., j`` (cyclically)."""
     n = tour.shape[0]
@@ -151,7 +151,7 @@ def _reverse_phys(tour, pos, i, j):
             j = n - 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _reverse_path(tour, pos, st, lg, a, b):
     """Reverse the path ``a -> b`` (following succ) and log the physical operation."""
     n = tour.shape[0]
@@ -193,7 +193,7 @@ def _reverse_path(tour, pos, st, lg, a, b):
         st[1] = k + 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _undo_to(tour, pos, st, lg, mark):
     """Undo logged operations until the log has length ``mark``."""
     k = st[1]
@@ -207,7 +207,7 @@ def _undo_to(tour, pos, st, lg, mark):
     st[1] = k
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _push(q, inq, st, x):
     if inq[x] == 0:
         n = q.shape[0]
@@ -219,7 +219,7 @@ def _push(q, inq, st, x):
         inq[x] = 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _pop(q, inq, st):
     n = q.shape[0]
     x = q[st[2]]
@@ -231,7 +231,7 @@ def _pop(q, inq, st):
     return x
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _rand(rng):
     """xorshift64*; returns a uint64."""
     x = rng[0]
@@ -242,7 +242,7 @@ def _rand(rng):
     return x * np.uint64(2685821657736338717)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _randint(rng, m):
     return np.int64((_rand(rng) >> np.uint64(11)) % np.uint64(m))
 
@@ -250,7 +250,7 @@ def _randint(rng, m):
 # ---------------------------------------------------------------- moves
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _is_added(tt, k, u, v):
     """Is {u, v} one of the edges added at levels < k: (tt[2i+1], tt[2i+2])."""
     for i in range(k):
@@ -261,7 +261,13 @@ def _is_added(tt, k, u, v):
     return False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
+def _fixed(fx, u, v):
+    """Is {u, v} the edge ``fx[0], fx[1]`` that no move may remove (-1: none)."""
+    return (u == fx[0] and v == fx[1]) or (u == fx[1] and v == fx[0])
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _vmap(q, fi, fl, k, n):
     """Map a position through the virtual reversals ``0 .. k-1`` (forward)."""
     for t in range(k):
@@ -275,7 +281,7 @@ def _vmap(q, fi, fl, k, n):
     return q
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _vunmap(q, fi, fl, k, n):
     """Inverse of :func:`_vmap` (each reversal is an involution)."""
     for t in range(k - 1, -1, -1):
@@ -289,14 +295,14 @@ def _vunmap(q, fi, fl, k, n):
     return q
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _vpos(tour, pos, st, fi, fl, k, x):
     n = tour.shape[0]
     q = pos[x] if st[0] == 0 else n - 1 - pos[x]
     return _vmap(q, fi, fl, k, n)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _vnode(tour, pos, st, fi, fl, k, q):
     n = tour.shape[0]
     if q >= n:
@@ -307,8 +313,8 @@ def _vnode(tour, pos, st, fi, fl, k, q):
     return tour[q0] if st[0] == 0 else tour[n - 1 - q0]
 
 
-@njit(cache=True)
-def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, wk):
+@njit(cache=True, nogil=True)
+def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, wk, fx):
     """Lin-Kernighan move from ``t1`` with ``t2 = succ(t1)``.
 
     The search runs on a *virtual* tour: the reversals of the levels explored
@@ -327,6 +333,8 @@ def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, wk):
     fi = wk[2]
     fl = wk[3]
     t2 = _succ(tour, pos, st, t1)
+    if _fixed(fx, t1, t2):
+        return 0.0
     tt[0] = t1
     tt[1] = t2
     gk[0] = _dist(c, t1, t2)
@@ -359,7 +367,7 @@ def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, wk):
                     if t3 == t1 or t3 == s2k:
                         continue
                     t4 = _vnode(tour, pos, st, fi, fl, k, _vpos(tour, pos, st, fi, fl, k, t3) - 1)
-                    if _is_added(tt, k, t3, t4):
+                    if _is_added(tt, k, t3, t4) or _fixed(fx, t3, t4):
                         continue
                     v = g1 + _dist(c, t3, t4)
                     if v > bestv:
@@ -382,7 +390,7 @@ def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, wk):
                 if t3 == t1 or t3 == s2k:
                     continue
                 t4 = _vnode(tour, pos, st, fi, fl, k, _vpos(tour, pos, st, fi, fl, k, t3) - 1)
-                if _is_added(tt, k, t3, t4):
+                if _is_added(tt, k, t3, t4) or _fixed(fx, t3, t4):
                     continue
                 nt[k] += 1
                 sel3 = t3
@@ -422,8 +430,8 @@ def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, wk):
         k -= 1
 
 
-@njit(cache=True)
-def _or_node(c, cand, tour, pos, st, lg, a, eps, tt):
+@njit(cache=True, nogil=True)
+def _or_node(c, cand, tour, pos, st, lg, a, eps, tt, fx):
     """Or-opt from ``a``: move segment ``a .. e`` (1-3 nodes, following succ).
 
     Returns the gain if a move was applied (touched nodes in ``tt[0:6]``),
@@ -439,6 +447,8 @@ def _or_node(c, cand, tour, pos, st, lg, a, eps, tt):
         nx = _succ(tour, pos, st, e)
         if ln + 3 > n or nx == p or e == p:
             break
+        if _fixed(fx, p, a) or _fixed(fx, e, nx):
+            continue
         grem = _dist(c, p, a) + _dist(c, e, nx) - _dist(c, p, nx)
         if grem <= eps:
             continue
@@ -459,7 +469,7 @@ def _or_node(c, cand, tour, pos, st, lg, a, eps, tt):
                         v = _succ(tour, pos, st, u)
                     else:
                         v = _pred(tour, pos, st, u)
-                    if _between(tour, pos, st, a, v, e):
+                    if _between(tour, pos, st, a, v, e) or _fixed(fx, u, v):
                         continue
                     g = grem + _dist(c, u, v) - du - _dist(c, other, v)
                     if g > eps:
@@ -487,8 +497,8 @@ def _or_node(c, cand, tour, pos, st, lg, a, eps, tt):
     return 0.0
 
 
-@njit(cache=True)
-def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps, tt, gk, wk):
+@njit(cache=True, nogil=True)
+def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps, tt, gk, wk, fx):
     """Process queued nodes until the queue is empty or ``budget`` work units
     are spent (one unit per queue pop, per improving move and per 1024
     elements moved by reversals; a node interrupted while still improving is
@@ -513,14 +523,14 @@ def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps,
             improved = False
             w0 = st[4]
             for _o in range(2):
-                g = _lk_node(c, cand, tour, pos, st, lg, a, maxdepth, eps, tt, gk, wk)
+                g = _lk_node(c, cand, tour, pos, st, lg, a, maxdepth, eps, tt, gk, wk, fx)
                 if g > 0.0:
                     total += g
                     for i in range(2 * wk[1, maxdepth] + 2):
                         _push(q, inq, st, tt[i])
                     improved = True
                     break
-                g = _or_node(c, cand, tour, pos, st, lg, a, eps, tt)
+                g = _or_node(c, cand, tour, pos, st, lg, a, eps, tt, fx)
                 if g > 0.0:
                     total += g
                     for i in range(6):
@@ -535,14 +545,14 @@ def _ls_run(c, cand, tour, pos, st, lg, q, inq, budget, keep_log, maxdepth, eps,
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _clear_queue(q, inq, st):
     while st[3] > 0:
         _pop(q, inq, st)
 
 
-@njit(cache=True)
-def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, mode, maxdepth, eps, tt, gk, wk, rng, out):
+@njit(cache=True, nogil=True)
+def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, mode, maxdepth, eps, tt, gk, wk, rng, out, fx):
     """Perform ``nkicks`` double-bridge kicks (``A B C D -> A C B D``).
 
     ``mode`` 0: segment-local (``|B|, |C| <= window`` positions after a random
@@ -605,6 +615,8 @@ def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, mode, maxdepth
             for _i in range(l2 - 1):
                 c2 = _succ(tour, pos, st, c2)
             d1 = _succ(tour, pos, st, c2)
+        if _fixed(fx, a2, b1) or _fixed(fx, b2, c1) or _fixed(fx, c2, d1):
+            continue
         delta = (
             _dist(c, a2, c1)
             + _dist(c, c2, b1)
@@ -622,7 +634,7 @@ def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, mode, maxdepth
         _push(q, inq, st, c1)
         _push(q, inq, st, c2)
         _push(q, inq, st, d1)
-        g = _ls_run(c, cand, tour, pos, st, lg, q, inq, 1 << 40, True, maxdepth, eps, tt, gk, wk)
+        g = _ls_run(c, cand, tour, pos, st, lg, q, inq, 1 << 40, True, maxdepth, eps, tt, gk, wk, fx)
         _clear_queue(q, inq, st)
         tot = delta - g
         if tot > eps:
@@ -641,7 +653,7 @@ def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, mode, maxdepth
 # ---------------------------------------------------------------- construction
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _find(parent, x):
     r = x
     while parent[r] != r:
@@ -653,7 +665,7 @@ def _find(parent, x):
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _greedy_add(ei, ej, order, deg, adj, parent):
     """Greedy matching step: add edges ``(ei[k], ej[k])`` for ``k`` in ``order``
     when both ends have degree < 2 and lie in different fragments.
@@ -678,7 +690,7 @@ def _greedy_add(ei, ej, order, deg, adj, parent):
     return added
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _adj_to_tour(adj, deg):
     """Walk a Hamiltonian cycle given as adjacency (every degree 2)."""
     n = adj.shape[0]
@@ -697,7 +709,7 @@ def _adj_to_tour(adj, deg):
     return order
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _held_karp(c):
     """Exact closed tour for tiny n (<= 15) by dynamic programming over subsets."""
     n = c.shape[0]
@@ -741,7 +753,7 @@ def _held_karp(c):
     return order
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cand_pick(c, rows, idx, k, pairs, near, quad):
     """Scan kNN pools ``idx[r]`` (sorted by distance; may contain the row's
     own id and the out-of-range id ``n``) of nodes ``rows[r]``: the first ``k``
@@ -780,7 +792,7 @@ def _cand_pick(c, rows, idx, k, pairs, near, quad):
                     quad[i, sl] = j
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cand_merge(c, near, quad, out):
     """Union of ``near`` and ``quad`` rows, deduplicated, sorted by (distance,
     id), written to ``out`` (padded with -1).  Returns the largest row size."""
@@ -817,3 +829,30 @@ def _cand_merge(c, near, quad, out):
         if cnt > mx:
             mx = cnt
     return mx
+
+
+# ---------------------------------------------------------------- tour segments
+
+
+@njit(cache=True, nogil=True)
+def _sub_instance(c, cand, nodes, seg_id, k, local, sc, scand):
+    """The sub-instance of segment ``k`` with nodes ``nodes`` (global ids in
+    path order): coordinates ``sc[i] = c[nodes[i]]`` and candidate lists
+    ``scand`` in local ids, keeping of each list (in its order) the members of
+    the same segment (``seg_id[v] == k``, local id ``local[v]``); padded with -1."""
+    m = cand.shape[1]
+    d = c.shape[1]
+    for i in range(nodes.shape[0]):
+        g = nodes[i]
+        for t in range(d):
+            sc[i, t] = c[g, t]
+        cnt = 0
+        for t in range(m):
+            j = cand[g, t]
+            if j < 0:
+                break
+            if seg_id[j] == k:
+                scand[i, cnt] = local[j]
+                cnt += 1
+        for t in range(cnt, m):
+            scand[i, t] = -1

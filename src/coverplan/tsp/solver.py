@@ -28,30 +28,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._construct import candidates, construct, hilbert_order
-from ._kernels import _held_karp, _kick_run, _ls_run, _tour_length
+from ._engine import (  # noqa: F401  (re-exported: the engine's tuning constants)
+    BREADTH,
+    CAND_K,
+    KICK_MODE,
+    KICK_WINDOW,
+    LOG_CAPACITY,
+    MAX_DEPTH,
+    _adapt,
+    _Engine,
+)
+from ._kernels import _held_karp, _tour_length
 
 EXACT_MAX_N = 9
 """Instances with at most this many nodes are solved exactly (Held-Karp)."""
 
-MAX_DEPTH = 10
-"""Depth limit of the Lin-Kernighan move (levels of 2-opt flips)."""
-
-KICK_WINDOW = 50
-"""Maximum length in tour positions of each of the two swapped segments."""
-
-CAND_K = (8, 10)
-"""Nearest neighbours per node in the candidate lists (plus quadrant ones),
-for d <= 2 and for d > 2."""
-
-KICK_MODE = 2
-"""0: segment-local double bridge (both segments within ``KICK_WINDOW``
-positions), 1: neighbour double bridge (three cut nodes from a walk on the
-candidate lists: close in space, anywhere in the tour), 2: alternate randomly."""
-
-BREADTH = (5, 3)
-"""Lin-Kernighan breadth (alternatives tried) at levels 1 and 2; 1 below."""
-
-LOG_CAPACITY = 1 << 16
 
 # rough costs (2-core Xeon, shared) used to degrade gracefully under tiny budgets
 _CAND_SECONDS_PER_NODE = 2.0e-5
@@ -130,63 +121,6 @@ def tour_length(coords, order) -> float:
     if o.size and (o.min() < 0 or o.max() >= c.shape[0]):
         raise ValueError("order contains ids outside range(n)")
     return float(_tour_length(c, o))
-
-
-class _Engine:
-    """Mutable state of one local-search run (arrays shared with the kernels)."""
-
-    def __init__(self, coords, cand, order, seed):
-        n = coords.shape[0]
-        self.c = coords
-        self.cand = cand
-        self.tour = np.ascontiguousarray(order, dtype=np.int64).copy()
-        self.pos = np.empty(n, np.int64)
-        self.pos[self.tour] = np.arange(n, dtype=np.int64)
-        self.st = np.zeros(10, np.int64)
-        self.st[8] = -1
-        self.st[6] = BREADTH[0]
-        self.st[7] = BREADTH[1]
-        self.lg = np.zeros((LOG_CAPACITY, 3), np.int64)
-        self.q = np.zeros(n, np.int64)
-        self.inq = np.zeros(n, np.uint8)
-        self.tt = np.zeros(2 * MAX_DEPTH + 8, np.int64)
-        self.gk = np.zeros(MAX_DEPTH + 2, np.float64)
-        self.wk = np.zeros((4, MAX_DEPTH + 2), np.int64)
-        s = np.uint64((int(seed) * 0x9E3779B97F4A7C15 + 0x2545F4914F6CDD1D) % (1 << 64))
-        self.rng = np.array([s if s != 0 else np.uint64(88172645463325252)], np.uint64)
-        self.out = np.zeros(3, np.float64)
-        span = float(np.max(coords.max(axis=0) - coords.min(axis=0))) if n else 0.0
-        self.eps = 1e-9 * span if span > 0 else 1e-12
-
-    def queue_all(self):
-        # queue in tour order (deterministic)
-        self.st[2] = 0
-        self.st[3] = 0
-        self.q[:] = self.tour
-        self.inq[:] = 1
-        self.st[3] = self.tour.shape[0]
-
-    def ls(self, budget):
-        return _ls_run(
-            self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
-            int(budget), False, MAX_DEPTH, self.eps, self.tt, self.gk, self.wk,
-        )
-
-    def kicks(self, nkicks, window, mode=None):
-        _kick_run(
-            self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
-            int(nkicks), int(window), KICK_MODE if mode is None else int(mode), MAX_DEPTH, self.eps, self.tt, self.gk, self.wk,
-            self.rng, self.out,
-        )
-
-    def order(self):
-        """Current tour as an int64 permutation, in the current orientation,
-        starting from node 0's position."""
-        t = self.tour
-        if self.st[0]:
-            t = t[::-1]
-        k = int(np.argmax(t == 0)) if t.size else 0
-        return np.ascontiguousarray(np.roll(t, -k), dtype=np.int64)
 
 
 def default_kicks(n: int) -> int:
@@ -343,15 +277,3 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
 
     o = eng.order()
     return Tour(o, float(_tour_length(c, o)))
-
-
-def _adapt(chunk, dt, deadline, target=0.04):
-    """Next chunk size aiming at ``target`` seconds per kernel call."""
-    if dt <= 0:
-        new = chunk * 2
-    else:
-        new = int(chunk * min(4.0, max(0.25, target / dt)))
-    rem = deadline - time.perf_counter()
-    if rem < math.inf and dt > 0 and rem < 2 * target:
-        new = max(1, int(new * max(rem, 0.0) / max(target, 1e-9)))
-    return max(1, min(new, 1_000_000))
