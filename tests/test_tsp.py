@@ -328,6 +328,156 @@ def test_serial_tours_unchanged(case, digest, length):
 
     n, d, g, seed = case
     c = np.round(np.random.default_rng(1000 + g).random((n, d)) * 1e5)
-    t = solve(c, seed=seed)
+    t = solve(c, seed=seed, threads=1)
     assert t.length == length
     assert hashlib.sha256(t.order.tobytes()).hexdigest()[:16] == digest
+
+
+# ------------------------------------------------------------------ threads
+
+
+def _random(n, d, g):
+    return np.round(np.random.default_rng(g).random((n, d)) * 1e5)
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+@pytest.mark.parametrize("n,d", [(300, 2), (300, 4), (4500, 2), (3000, 4)])
+def test_threads_give_a_permutation(threads, n, d):
+    c = _random(n, d, 10 * n + d)
+    t = solve(c, seed=threads, threads=threads)
+    assert _is_perm(t.order, n)
+    assert t.length == pytest.approx(cheb_length(c, t.order), rel=1e-12)
+    assert t.order[0] == 0
+
+
+@pytest.mark.parametrize("threads", [2, 3])
+def test_many_small_segments(threads, monkeypatch):
+    """Segments of a few dozen nodes (many more than threads), with time slices."""
+    from coverplan.tsp import _segments
+
+    monkeypatch.setattr(_segments, "SEG_MIN", 40)
+    monkeypatch.setattr(_segments, "SEG_MAX", 60)
+    c = _random(700, 2, 3)
+    ref = solve(c, seed=1, threads=1).length
+    for tl in (None, 0.4):
+        t = solve(c, seed=1, threads=threads, time_limit=tl)
+        assert _is_perm(t.order, len(c))
+        assert t.length == pytest.approx(cheb_length(c, t.order), rel=1e-12)
+        assert t.length <= 1.03 * ref
+
+
+@pytest.mark.parametrize("n,d,seg_max", [(4200, 2, None), (2600, 4, None), (2000, 2, 250)])
+def test_deterministic_mode_same_tour_for_any_thread_count(n, d, seg_max, monkeypatch):
+    from coverplan.tsp import _segments
+
+    if seg_max is not None:  # 8 segments: more than threads, unevenly shared
+        monkeypatch.setattr(_segments, "SEG_MIN", 100)
+        monkeypatch.setattr(_segments, "SEG_MAX", seg_max)
+        assert _segments.n_segments(n, 1, deterministic=True) == 8
+    c = _random(n, d, 77)
+    tours = [solve(c, seed=4, threads=th, deterministic=True) for th in (1, 2, 3)]
+    for t in tours[1:]:
+        assert np.array_equal(t.order, tours[0].order)
+        assert t.length == tours[0].length
+    again = solve(c, seed=4, threads=2, deterministic=True)
+    assert np.array_equal(again.order, tours[0].order)
+    other = solve(c, seed=5, threads=2, deterministic=True)
+    assert not np.array_equal(other.order, tours[0].order)
+
+
+def test_threads_same_seed_same_tour():
+    c = _random(5000, 2, 8)
+    a = solve(c, seed=2, threads=2)
+    b = solve(c, seed=2, threads=2)
+    assert np.array_equal(a.order, b.order)
+
+
+def test_threads_time_limit_honoured():
+    c = np.random.default_rng(19).random((30000, 2))
+    solve(c[:3000], time_limit=0.2, threads=2)  # compile / warm caches
+    for tl in (0.0, 0.3, 1.5):
+        t0 = time.perf_counter()
+        t = solve(c, time_limit=tl, threads=2)
+        dt = time.perf_counter() - t0
+        assert _is_perm(t.order, len(c))
+        assert dt < tl + 1.0, (tl, dt)
+
+
+def test_threads_should_stop_honoured():
+    c = np.random.default_rng(23).random((30000, 4))
+    solve(c[:3000], time_limit=0.2, threads=2)
+    stamps = []
+
+    def stop():
+        stamps.append(time.perf_counter())
+        return stamps[-1] - stamps[0] > 1.0
+
+    t0 = time.perf_counter()
+    t = solve(c, time_limit=60, threads=2, should_stop=stop)
+    dt = time.perf_counter() - t0
+    assert _is_perm(t.order, len(c))
+    assert dt < 10.0
+    # polled several times per second while the workers run
+    assert len(stamps) >= 10
+
+
+def test_threads_no_quality_loss_at_equal_kick_budget():
+    """Without a time limit both engines make default_kicks(n) kicks; the
+    segment engine's tour is not worse than the serial one beyond 0.5 %."""
+    serial, par = [], []
+    for g in range(3):
+        c = _random(3500, 2 + 2 * (g % 2), 200 + g)
+        serial.append(solve(c, seed=g, threads=1).length)
+        par.append(solve(c, seed=g, threads=2).length)
+    ratio = np.array(par) / np.array(serial)
+    assert ratio.max() < 1.005, ratio
+    assert ratio.mean() < 1.002, ratio
+
+
+def test_threads_bad_values():
+    c = np.random.default_rng(1).random((50, 2))
+    for bad in (0, -1, 1.5, "2", True):
+        with pytest.raises(ValueError, match="threads"):
+            solve(c, threads=bad)
+    assert _is_perm(solve(c, threads=None).order, 50)
+    assert _is_perm(solve(c, threads=np.int64(2)).order, 50)
+
+
+def test_segment_counts():
+    from coverplan.tsp._segments import SEG_MIN, n_segments
+
+    assert n_segments(2 * SEG_MIN - 1, 2) == 1
+    assert n_segments(10**5, 1) >= 1
+    for n in (2500, 9000, 40_000, 85_900, 300_000):
+        det = {n_segments(n, th, deterministic=True) for th in (1, 2, 3, 8)}
+        assert len(det) == 1
+        for th in (2, 3, 4):
+            s = n_segments(n, th)
+            assert s >= 1 and (s == 1 or n // s >= SEG_MIN)
+
+
+def test_fixed_edge_is_kept():
+    """A path with fixed ends: the closing edge survives local search and kicks,
+    and the kicks' length accounting stays exact."""
+    from coverplan.tsp._construct import candidates, hilbert_order
+
+    c = np.round(np.random.default_rng(31).random((1500, 2)) * 1e4)
+    order = hilbert_order(c)
+    cand = candidates(c)
+    a, b = int(order[-1]), int(order[0])
+    eng = tsp_solver._Engine(c, cand, order, seed=3, fixed=(a, b))
+    eng.queue_all()
+    while eng.busy():
+        eng.ls(5000)
+
+    def adjacent():
+        p = eng.pos[a] - eng.pos[b]
+        return abs(p) == 1 or abs(p) == len(c) - 1
+
+    assert adjacent()
+    l0 = cheb_length(c, eng.tour)
+    eng.kicks(3000, 50)
+    assert adjacent()
+    assert np.array_equal(eng.pos[eng.tour], np.arange(len(c)))
+    assert cheb_length(c, eng.tour) == pytest.approx(l0 + eng.out[0], abs=1e-6)
+    assert eng.out[1] >= 1

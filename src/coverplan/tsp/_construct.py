@@ -34,10 +34,10 @@ from scipy.spatial import cKDTree
 from ._kernels import _adj_to_tour, _cand_merge, _cand_pick, _greedy_add, _tour_length
 
 
-def _knn(tree, pts, k):
+def _knn(tree, pts, k, workers=1):
     """kNN (Chebyshev) of ``pts`` in ``tree``: int64 ids ``(len(pts), k)``."""
     k = min(k, tree.n)
-    _, ii = tree.query(pts, k=k, p=np.inf, workers=2)
+    _, ii = tree.query(pts, k=k, p=np.inf, workers=workers)
     if k == 1:
         ii = ii[:, None]
     return np.ascontiguousarray(ii, dtype=np.int64)
@@ -53,7 +53,7 @@ def coordinate_pairs(d):
     return np.array(pairs, np.int64)
 
 
-def candidates(coords, k=8, pool=24, max_quadrant_pairs=4, big_pool=96, chunk=20000):
+def candidates(coords, k=8, pool=24, max_quadrant_pairs=4, big_pool=96, chunk=20000, workers=2):
     """Candidate neighbour lists.
 
     Parameters
@@ -71,6 +71,8 @@ def candidates(coords, k=8, pool=24, max_quadrant_pairs=4, big_pool=96, chunk=20
         Slots still empty after it stay empty (no neighbour close enough).
     chunk : int
         kd-tree queries are made this many points at a time (memory bound).
+    workers : int
+        Threads of the kd-tree queries (the result does not depend on it).
 
     Returns
     -------
@@ -87,14 +89,14 @@ def candidates(coords, k=8, pool=24, max_quadrant_pairs=4, big_pool=96, chunk=20
     kp = min(n, max(pool, k) + 1)
     for s in range(0, n, chunk):
         rows = np.arange(s, min(n, s + chunk), dtype=np.int64)
-        _cand_pick(coords, rows, _knn(tree, coords[rows], kp), k, pairs_used, near, quad)
+        _cand_pick(coords, rows, _knn(tree, coords[rows], kp, workers), k, pairs_used, near, quad)
     if nq:
         missing = np.nonzero((quad[:, :nq] < 0).any(axis=1))[0].astype(np.int64)
         kb = min(n, big_pool + 1)
         if missing.size and kb > kp:
             for s in range(0, missing.size, chunk // 4):
                 rows = missing[s : s + chunk // 4]
-                _cand_pick(coords, rows, _knn(tree, coords[rows], kb), 0, pairs_used, near, quad)
+                _cand_pick(coords, rows, _knn(tree, coords[rows], kb, workers), 0, pairs_used, near, quad)
     out = np.full((n, k + nq), -1, np.int64)
     mx = _cand_merge(coords, near, quad[:, :nq] if nq else quad[:, :0], out)
     return np.ascontiguousarray(out[:, : max(mx, 1)], dtype=np.int32)

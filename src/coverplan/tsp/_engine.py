@@ -31,6 +31,13 @@ BREADTH = (5, 3)
 LOG_CAPACITY = 1 << 16
 
 
+def gain_eps(coords):
+    """Smallest gain that counts: ``1e-9`` times the coordinate span."""
+    n = coords.shape[0]
+    span = float(np.max(coords.max(axis=0) - coords.min(axis=0))) if n else 0.0
+    return 1e-9 * span if span > 0 else 1e-12
+
+
 class _Engine:
     """Mutable state of one local-search run (arrays shared with the kernels).
 
@@ -60,10 +67,7 @@ class _Engine:
         self.rng = np.array([s if s != 0 else np.uint64(88172645463325252)], np.uint64)
         self.out = np.zeros(3, np.float64)
         self.fx = np.array(fixed, np.int64)
-        if eps is None:
-            span = float(np.max(coords.max(axis=0) - coords.min(axis=0))) if n else 0.0
-            eps = 1e-9 * span if span > 0 else 1e-12
-        self.eps = float(eps)
+        self.eps = gain_eps(coords) if eps is None else float(eps)
 
     def queue_all(self):
         # queue in tour order (deterministic)

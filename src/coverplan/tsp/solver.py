@@ -22,6 +22,7 @@ budgets too short to build the candidate lists the Hilbert tour is returned
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -39,6 +40,8 @@ from ._engine import (  # noqa: F401  (re-exported: the engine's tuning constant
     _Engine,
 )
 from ._kernels import _held_karp, _tour_length
+from ._segments import improve as _segments_improve
+from ._segments import n_segments
 
 EXACT_MAX_N = 9
 """Instances with at most this many nodes are solved exactly (Held-Karp)."""
@@ -128,7 +131,26 @@ def default_kicks(n: int) -> int:
     return int(min(max(1000, n // 2), 50_000))
 
 
-def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_stop=None) -> Tour:
+def available_threads() -> int:
+    """The number of CPUs this process may run on (its affinity mask)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - platforms without affinity
+        return max(1, os.cpu_count() or 1)
+
+
+def _validate_threads(threads) -> int:
+    if threads is None:
+        return available_threads()
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
+        raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
+    if threads < 1:
+        raise ValueError(f"threads must be >= 1, got {threads}")
+    return int(threads)
+
+
+def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_stop=None,
+          threads=None, deterministic=False) -> Tour:
     """Solve a Chebyshev TSP heuristically.
 
     Parameters
@@ -147,8 +169,20 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
         ``progress(stage, fraction)`` with stage in ``"construct"``,
         ``"local search"``, ``"kicks"`` and fraction in [0, 1].
     should_stop : callable, optional
-        ``should_stop() -> bool``, polled between chunks of work; when true
-        the best tour so far is returned (e.g. on Ctrl-C).
+        ``should_stop() -> bool``, polled between chunks of work (on the
+        calling thread); when true the best tour so far is returned (e.g. on
+        Ctrl-C).
+    threads : int, optional
+        Worker threads; ``None``: the CPUs this process may use
+        (:func:`available_threads`).  ``1`` (without ``deterministic``) is the
+        serial engine.  With more, the candidate lists are built in parallel
+        and tours of at least ``2 * SEG_MIN`` nodes are improved by rounds of
+        independent tour segments, one a thread (:mod:`coverplan.tsp._segments`).
+    deterministic : bool
+        Use the segment engine with a segmentation that depends on ``n`` only
+        (not on ``threads``): without a time limit the tour is then the same
+        for every thread count, which only changes the wall time.  Without it
+        and without a time limit the tour depends on ``seed`` and ``threads``.
 
     Notes
     -----
@@ -181,6 +215,8 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
     except (TypeError, ValueError):
         raise ValueError(f"seed must be an integer, got {seed!r}") from None
     order0 = _validate_order(start, n) if start is not None else None
+    threads = _validate_threads(threads)
+    deterministic = bool(deterministic)
     deadline = math.inf if time_limit is None else t0 + time_limit
 
     def report(stage, frac):
@@ -211,7 +247,7 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
             sub_start = g[np.sort(first)]
         rem = None if time_limit is None else max(0.0, deadline - time.perf_counter())
         sub = solve(uniq, time_limit=rem, seed=seed, start=sub_start, progress=progress,
-                    should_stop=should_stop)
+                    should_stop=should_stop, threads=threads, deterministic=deterministic)
         rank = np.empty(uniq.shape[0], np.int64)
         rank[sub.order] = np.arange(uniq.shape[0])
         o = np.lexsort((np.arange(n), rank[inv])).astype(np.int64)
@@ -228,7 +264,7 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
             o = order0 if order0 is not None else hilbert_order(c)
             report("construct", 1.0)
             return Tour(o, float(_tour_length(c, o)))
-    cand = candidates(c, k=CAND_K[0] if d <= 2 else CAND_K[1])
+    cand = candidates(c, k=CAND_K[0] if d <= 2 else CAND_K[1], workers=threads)
     if order0 is None:
         if deadline - time.perf_counter() < _GREEDY_SECONDS_PER_NODE * n:
             order0 = hilbert_order(c)
@@ -249,6 +285,19 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
         chunk = _adapt(chunk, dt, deadline)
         report("local search", 1.0 - eng.st[3] / n)
     report("local search", 1.0)
+
+    segs = n_segments(n, threads, deterministic) if (threads > 1 or deterministic) else 1
+    if segs > 1 and not eng.busy():
+        o = _segments_improve(
+            c, cand, eng.tour, seed=seed, eps=eng.eps, threads=threads, segments=segs,
+            deadline=deadline, should_stop=should_stop, report=report,
+            total_kicks=default_kicks(n) if time_limit is None else None,
+            stall_stop=None if time_limit is None else max(50_000, 200 * n),
+            time_sliced=time_limit is not None and not deterministic, t0=t0,
+        )
+        k = int(np.argmax(o == 0))
+        o = np.ascontiguousarray(np.roll(o, -k), dtype=np.int64)
+        return Tour(o, float(_tour_length(c, o)))
 
     if eng.st[3] == 0 and eng.st[8] < 0 and n >= 5:
         total = default_kicks(n) if time_limit is None else None

@@ -1,0 +1,261 @@
+"""Parallel improvement of a tour by disjoint tour segments (private).
+
+One round: the tour array is rotated by an offset and cut into ``S``
+contiguous position ranges.  The nodes of each range form a path whose two
+ends stay fixed; it becomes a sub-instance (those nodes' coordinates and their
+candidate lists restricted to the segment, in local ids) closed into a cycle by
+the edge between its ends, an edge no move may remove.  The segments are
+improved independently, each in a worker thread (the kernels release the GIL):
+chained double-bridge kicks, each followed by Lin-Kernighan + Or-opt local
+search around its endpoints and undone if the segment got longer,
+each segment with its own random stream seeded from ``(seed, round,
+segment)``.  The improved paths are written back into their position ranges,
+then the whole tour gets a local-search pass started from the seam nodes
+(segment ends and the nodes with a candidate in another segment), and the next
+round cuts the tour at a new offset drawn from ``(seed, round)``, so the seams
+of one round lie inside segments of the next (the tour-segment partitioning of
+LKH and POPMUSIC; a fixed shift by half a segment would, for ``S = 2``, repeat
+two cuttings in which the first and third quarters of the tour never share a
+segment).  A kick in a segment of ``L`` nodes reverses at most ``L / 2``
+elements, not ``n / 2``.
+
+Determinism: the rounds, the segments (offsets and ranges) and each segment's
+work (its kick count and seed) are functions of ``n``, ``S``, the seed and the
+round number only, and the seam pass runs on the main thread, so the thread
+count only decides how many segments run at the same time.  Without a time
+limit the tour is a function of the input, the seed and ``S``.  With a time
+limit the rounds are time slices (each segment kicks until the slice ends) and
+the result depends on timing, as with the serial engine.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor, wait
+
+import numpy as np
+
+from ._engine import KICK_WINDOW, _adapt, _Engine
+from ._kernels import _sub_instance
+
+SEG_MIN = 1000
+"""Fewest nodes in a segment; fewer than ``2 * SEG_MIN`` nodes: serial engine."""
+
+SEG_MAX = 25_000
+"""Most nodes in a segment (longer tours get more segments than threads)."""
+
+DETERMINISTIC_UNIT = 2
+"""In deterministic mode the segment count is a multiple of this (not of the
+thread count), so that it depends on ``n`` only."""
+
+ROUND_KICKS_PER_NODE = 0.05
+"""Kicks per segment node in one round when the rounds are kick budgets."""
+
+ROUND_SECONDS = (0.25, 1.0)
+"""Bounds of one time-sliced round (a twentieth of the remaining time)."""
+
+_POLL = 0.05
+_M64 = (1 << 64) - 1
+
+
+def n_segments(n, threads, deterministic=False):
+    """Number of segments for ``n`` nodes (1: use the serial engine)."""
+    unit = DETERMINISTIC_UNIT if deterministic else max(1, int(threads))
+    s = unit * math.ceil(n / (unit * SEG_MAX))
+    if n // s < SEG_MIN:
+        s = n // SEG_MIN
+        if s >= unit:
+            s -= s % unit
+    return max(1, s)
+
+
+def stream_seed(seed, rnd, seg):
+    """Seed of segment ``seg``'s random stream in round ``rnd`` (splitmix64)."""
+    x = (int(seed) * 0x9E3779B97F4A7C15 + (rnd + 1) * 0xBF58476D1CE4E5B9 + (seg + 1) * 0x94D049BB133111EB) & _M64
+    x ^= x >> 30
+    x = (x * 0xBF58476D1CE4E5B9) & _M64
+    x ^= x >> 27
+    x = (x * 0x94D049BB133111EB) & _M64
+    x ^= x >> 31
+    return x
+
+
+def _fixed_path(tour, pos, n):
+    """The cycle ``tour`` (local ids, containing the edge ``n-1 -- 0``) as the
+    path from ``0`` to ``n - 1``."""
+    p0 = pos[0]
+    steps = np.arange(n, dtype=np.int64)
+    if tour[(p0 + 1) % n] == n - 1:
+        return tour[(p0 - steps) % n]
+    return tour[(p0 + steps) % n]
+
+
+def _segment_job(c, cand, nodes, sid, k, local, eps, seed, kicks, seconds, deadline, halt_event):
+    """Improve one segment: returns (improved path in global ids, kicks done,
+    strictly improving kicks)."""
+    n = nodes.shape[0]
+    sc = np.empty((n, c.shape[1]), np.float64)
+    scand = np.empty((n, cand.shape[1]), np.int32)
+    _sub_instance(c, cand, nodes, sid, k, local, sc, scand)
+    eng = _Engine(sc, scand, np.arange(n, dtype=np.int64), seed, eps=eps, fixed=(n - 1, 0))
+    end = deadline if seconds is None else min(deadline, time.perf_counter() + seconds)
+
+    def halted():
+        return halt_event.is_set() or time.perf_counter() >= end
+
+    done = 0
+    chunk = 100
+    while (kicks is None or done < kicks) and not halted():
+        step = chunk if kicks is None else min(chunk, kicks - done)
+        ts = time.perf_counter()
+        eng.kicks(step, KICK_WINDOW)
+        done += step
+        chunk = _adapt(chunk, time.perf_counter() - ts, end)
+    path = _fixed_path(eng.tour, eng.pos, n)
+    return nodes[path], done, int(eng.out[1])
+
+
+def _seam_pass(c, cand, order, sid, ends, eps, poll):
+    """Local search on the whole tour from the seam nodes; returns the tour
+    array (the same cycle, possibly read backwards) and whether it improved."""
+    cs = sid[np.maximum(cand, 0)]
+    cross = ((cs != sid[:, None]) & (cand >= 0)).any(axis=1)
+    cross[ends] = True
+    seam = order[cross[order]]
+    eng = _Engine(c, cand, order, 0, eps=eps)
+    eng.queue_nodes(seam)
+    gain = 0.0
+    chunk = 2000
+    while eng.busy() and not poll():
+        ts = time.perf_counter()
+        gain += eng.ls(chunk)
+        chunk = _adapt(chunk, time.perf_counter() - ts, math.inf)
+    return eng.tour.copy(), gain > eps
+
+
+def improve(c, cand, order, *, seed, eps, threads, segments, deadline, should_stop=None,
+            report=None, total_kicks=None, stall_stop=None,
+            time_sliced=False, t0=None):
+    """Improve the tour ``order`` by rounds of parallel segment improvement.
+
+    Parameters
+    ----------
+    c, cand : coordinates and candidate lists of the whole instance.
+    order : (n,) int64 permutation, the start tour (a local optimum of the
+        whole tour's local search).
+    seed : int
+    eps : float
+        Smallest gain that counts (the same for every segment).
+    threads : int
+        Worker threads.
+    segments : int
+        Segments a round (``>= 2``; ``n / segments >= 3``).
+    deadline : float
+        ``time.perf_counter()`` value at which to stop (``math.inf``: none).
+    should_stop : callable, optional
+        Polled on the calling thread a few dozen times per second.
+    report : callable, optional
+        ``report(stage, fraction)``.
+    total_kicks : int, optional
+        Kicks in all (summed over segments); ``None``: until the deadline.
+    stall_stop : int, optional
+        Stop after this many kicks without a strictly improving round.
+    time_sliced : bool
+        Rounds are time slices (each segment kicks until its slice ends)
+        instead of kick budgets; needs a finite deadline.
+
+    Returns
+    -------
+    (n,) int64 array: the improved tour (array order, not rotated).
+    """
+    n = order.shape[0]
+    S = int(segments)
+    order = np.ascontiguousarray(order, dtype=np.int64).copy()
+    halt = threading.Event()
+    t0 = time.perf_counter() if t0 is None else t0
+
+    def poll():
+        if halt.is_set():
+            return True
+        if time.perf_counter() >= deadline or (should_stop is not None and should_stop()):
+            halt.set()
+            return True
+        return False
+
+    def say(stage, frac):
+        if report is not None:
+            report(stage, frac)
+
+    bounds = (np.arange(S + 1, dtype=np.int64) * n) // S
+    label = np.repeat(np.arange(S, dtype=np.int64), np.diff(bounds))
+    rank = np.arange(n, dtype=np.int64) - bounds[label]
+    ends = np.unique(np.concatenate([bounds[:-1], bounds[1:] - 1]))
+    sizes = np.diff(bounds)
+
+    def run_round(pool, rnd, kicks, seconds):
+        nonlocal order
+        off = stream_seed(seed, rnd, -1) % n
+        ro = np.roll(order, -off)
+        sid = np.empty(n, np.int64)
+        sid[ro] = label
+        local = np.empty(n, np.int64)
+        local[ro] = rank
+        futs = [
+            pool.submit(_segment_job, c, cand, ro[bounds[k]:bounds[k + 1]], sid, k, local, eps,
+                        stream_seed(seed, rnd, k), None if kicks is None else int(kicks[k]),
+                        seconds, deadline, halt)
+            for k in range(S)
+        ]
+        try:
+            pending = set(futs)
+            while pending:
+                _, pending = wait(pending, timeout=_POLL)
+                if pending:
+                    poll()
+            res = [f.result() for f in futs]
+        except BaseException:
+            halt.set()
+            raise
+        for k, (path, _, _) in enumerate(res):
+            ro[bounds[k]:bounds[k + 1]] = path
+        done = sum(r[1] for r in res)
+        better = sum(r[2] for r in res) > 0
+        order, seam_better = _seam_pass(c, cand, ro, sid, ro[ends], eps, poll)
+        # the seam pass may read the cycle backwards: positions stay meaningful
+        # (a range of the array is still a path of the tour)
+        return done, better or seam_better
+
+    rnd = 0
+    with ThreadPoolExecutor(max_workers=max(1, min(int(threads), S))) as pool:
+        say("kicks", 0.0)
+        done_total = 0
+        stall = 0
+        while not poll():
+            if total_kicks is not None and done_total >= total_kicks:
+                break
+            if stall_stop is not None and stall >= stall_stop:
+                break
+            if time_sliced:
+                rem = deadline - time.perf_counter()
+                sl = min(ROUND_SECONDS[1], max(ROUND_SECONDS[0], rem / 20.0))
+                per_thread = math.ceil(S / max(1, min(int(threads), S)))
+                kicks, seconds = None, sl / per_thread
+            else:
+                budget = max(S, int(ROUND_KICKS_PER_NODE * n))
+                if total_kicks is not None:
+                    budget = min(budget, total_kicks - done_total)
+                kicks = (budget * sizes) // n
+                kicks[: budget - int(kicks.sum())] += 1
+                seconds = None
+            done, better = run_round(pool, rnd, kicks, seconds)
+            rnd += 1
+            done_total += done
+            stall = 0 if better else stall + done
+            if total_kicks is not None:
+                say("kicks", done_total / max(1, total_kicks))
+            elif deadline < math.inf:
+                say("kicks", (time.perf_counter() - t0) / max(1e-9, deadline - t0))
+        say("kicks", 1.0)
+    return order
