@@ -481,3 +481,13 @@ def test_fixed_edge_is_kept():
     assert np.array_equal(eng.pos[eng.tour], np.arange(len(c)))
     assert cheb_length(c, eng.tour) == pytest.approx(l0 + eng.out[0], abs=1e-6)
     assert eng.out[1] >= 1
+
+
+@pytest.mark.parametrize("d", [2, 4])
+def test_candidates_independent_of_workers(d):
+    from coverplan.tsp._construct import candidates
+
+    c = np.round(np.random.default_rng(40 + d).random((9000, d)) * 1e4)
+    ref = candidates(c, k=8, workers=1)
+    for w in (2, 3):
+        assert np.array_equal(candidates(c, k=8, workers=w), ref)

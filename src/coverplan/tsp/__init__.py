@@ -13,11 +13,17 @@ depth <= 10, searched on a virtual tour) and Or-opt local search with a
 don't-look queue on an array tour with shorter-side reversal, then chained
 local search with local double-bridge kicks (segment-local or between
 nodes close in space), local re-optimisation and undo, until the time limit.
+With ``threads > 1`` the candidate lists are built on several threads and
+tours of a few thousand nodes or more are improved by rounds of disjoint tour
+segments, each a path with fixed ends kicked on its own thread, with seam
+passes on the whole tour between rounds (``deterministic=True``: the same
+tour for any thread count).
 Construction is O(n k log n); memory is O(n (d + k)).  TSPLIB I/O and the
 ``coverplan tsp`` command body are in :mod:`coverplan.tsp.tsplib`.
-See :mod:`coverplan.tsp.solver` and :mod:`coverplan.tsp._kernels`.
+See :mod:`coverplan.tsp.solver`, :mod:`coverplan.tsp._segments` and
+:mod:`coverplan.tsp._kernels`.
 """
 
-from .solver import Tour, solve, tour_length
+from .solver import Tour, available_threads, solve, tour_length
 
-__all__ = ["Tour", "solve", "tour_length"]
+__all__ = ["Tour", "available_threads", "solve", "tour_length"]

@@ -28,6 +28,8 @@ The shorter of the two is used.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -72,7 +74,8 @@ def candidates(coords, k=8, pool=24, max_quadrant_pairs=4, big_pool=96, chunk=20
     chunk : int
         kd-tree queries are made this many points at a time (memory bound).
     workers : int
-        Threads of the kd-tree queries (the result does not depend on it).
+        Threads (the result does not depend on it): chunks of rows are
+        queried and scanned in parallel.
 
     Returns
     -------
@@ -87,19 +90,35 @@ def candidates(coords, k=8, pool=24, max_quadrant_pairs=4, big_pool=96, chunk=20
     quad = np.full((n, max(nq, 1)), -1, np.int64)
     pairs_used = pairs if nq else np.zeros((0, 2), np.int64)
     kp = min(n, max(pool, k) + 1)
-    for s in range(0, n, chunk):
-        rows = np.arange(s, min(n, s + chunk), dtype=np.int64)
-        _cand_pick(coords, rows, _knn(tree, coords[rows], kp, workers), k, pairs_used, near, quad)
+    workers = max(1, int(workers))
+    if workers > 1:  # rows are independent: chunks of rows in parallel, each query on one thread
+        chunk = max(1000, min(chunk, -(-n // (2 * workers))))
+    qw = 1 if workers > 1 else workers
+
+    def pick(rows, kk, kn):
+        _cand_pick(coords, rows, _knn(tree, coords[rows], kk, qw), kn, pairs_used, near, quad)
+
+    starts = range(0, n, chunk)
+    _each(workers, pick, [(np.arange(s, min(n, s + chunk), dtype=np.int64), kp, k) for s in starts])
     if nq:
         missing = np.nonzero((quad[:, :nq] < 0).any(axis=1))[0].astype(np.int64)
         kb = min(n, big_pool + 1)
         if missing.size and kb > kp:
-            for s in range(0, missing.size, chunk // 4):
-                rows = missing[s : s + chunk // 4]
-                _cand_pick(coords, rows, _knn(tree, coords[rows], kb, workers), 0, pairs_used, near, quad)
+            step = max(1, chunk // 4)
+            _each(workers, pick, [(missing[s : s + step], kb, 0) for s in range(0, missing.size, step)])
     out = np.full((n, k + nq), -1, np.int64)
-    mx = _cand_merge(coords, near, quad[:, :nq] if nq else quad[:, :0], out)
+    qq = quad[:, :nq] if nq else quad[:, :0]
+    sizes = _each(workers, _cand_merge, [(coords, near, qq, out, s, min(n, s + chunk)) for s in starts])
+    mx = max(sizes) if sizes else 0
     return np.ascontiguousarray(out[:, : max(mx, 1)], dtype=np.int32)
+
+
+def _each(workers, fn, calls):
+    """``[fn(*a) for a in calls]``, on ``workers`` threads."""
+    if workers <= 1 or len(calls) <= 1:
+        return [fn(*a) for a in calls]
+    with ThreadPoolExecutor(max_workers=min(workers, len(calls))) as pool:
+        return [f.result() for f in [pool.submit(fn, *a) for a in calls]]
 
 
 # ---------------------------------------------------------------- construction

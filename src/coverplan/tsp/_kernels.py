@@ -793,15 +793,15 @@ def _cand_pick(c, rows, idx, k, pairs, near, quad):
 
 
 @njit(cache=True, nogil=True)
-def _cand_merge(c, near, quad, out):
-    """Union of ``near`` and ``quad`` rows, deduplicated, sorted by (distance,
-    id), written to ``out`` (padded with -1).  Returns the largest row size."""
-    n = near.shape[0]
+def _cand_merge(c, near, quad, out, r0, r1):
+    """Union of ``near`` and ``quad`` rows ``r0 .. r1 - 1``, deduplicated,
+    sorted by (distance, id), written to ``out`` (padded with -1).  Returns the
+    largest row size."""
     w = near.shape[1] + quad.shape[1]
     buf = np.empty(w, np.int64)
     bd = np.empty(w, np.float64)
     mx = 0
-    for i in range(n):
+    for i in range(r0, r1):
         cnt = 0
         for s in range(w):
             j = near[i, s] if s < near.shape[1] else quad[i, s - near.shape[1]]

@@ -8,7 +8,9 @@ Pipeline (see the kernels for details)::
     local search (LK + Or-opt, don't-look queue) until a local optimum
     chained local search: local double-bridge kicks (segment-local or
         candidate-walk), local re-optimisation, undo when worse, until the
-        time limit, the kick budget or a long stall.
+        time limit, the kick budget or a long stall; with several threads
+        and n >= 2 * SEG_MIN, the same kicks on disjoint tour segments in
+        parallel rounds (see :mod:`coverplan.tsp._segments`).
 
 Each kick costs the local search around its six endpoints plus its
 reversals (at most ``n / 2`` elements each), independent of ``n`` otherwise;
