@@ -141,6 +141,15 @@ def _positive_seconds(ctx, param, value):
     return value
 
 
+def _threads_option(f):
+    f = click.option("--deterministic", is_flag=True,
+                     help="With 4 or more threads: the same plan whatever the thread count (the TSP engine's "
+                          "segments depend on the input only).")(f)
+    return click.option("--threads", type=click.IntRange(min=1), default=1, show_default=True,
+                        help="Threads: 2 or more run independent stages side by side (the same plan as 1 thread "
+                             "when no time limit bites); 4 or more also split the TSP engine's work.")(f)
+
+
 def _seed(ctx, param, value):
     if value is not None and not 0 <= value < 2**63:
         raise click.BadParameter(f"must be a whole number in [0, 2**63), got {value}")
@@ -333,11 +342,13 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
               help="Refuse inputs whose estimated peak memory exceeds this (default: the memory available).")
 @click.option("--timings/--no-timings", default=True, show_default=True,
               help="Record seconds per stage in the plan (without them, the same seed gives a byte-identical file).")
+@_threads_option
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, fit, fmt, units, number_format, zeros, split,
              baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, gcode_out, gcode_units,
-             gcode_axes, tools_mode, panel, pitch, gap, machine_arg, objective, max_memory, timings, force, quiet):
+             gcode_axes, tools_mode, panel, pitch, gap, machine_arg, objective, max_memory, timings, threads,
+             deterministic, force, quiet):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
     from .io.outputs import output_targets
@@ -351,7 +362,7 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
         raise InputError("--objective time needs --machine (a TOML file, or the preset laser or mechanical)")
     params = SolveParams(split=split, objective=objective, kinematics=machine_arg, tools=tools_mode,
                          baseline=baseline, weight=weight, seed=seed, time_limit=time_limit,
-                         max_memory_mb=max_memory)
+                         max_memory_mb=max_memory, threads=threads, deterministic=deterministic)
     spec = params.spec()
     if spec is not None:
         machine = spec.machine(robots=robots, base=machine)
@@ -584,16 +595,18 @@ def _sweep_progress(quiet: bool):
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None, help="TSPLIB tour file to write.")
 @click.option("--time-limit", type=float, default=None, callback=_positive_seconds, help="Seconds (wall).")
 @click.option("--seed", type=int, default=0, show_default=True, callback=_seed)
+@_threads_option
 @click.option("--force", is_flag=True, help="Overwrite an existing tour file.")
 @click.option("--quiet", "-q", is_flag=True)
-def tsp_cmd(instance, output, time_limit, seed, force, quiet):
+def tsp_cmd(instance, output, time_limit, seed, threads, deterministic, force, quiet):
     """Solve a TSPLIB instance (MAX_2D, MAX_kD, EUC_2D, ...) in the Chebyshev metric."""
     from .tsp.tsplib import run_tsp_command
 
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
     _check_target(output, force, "tour file")
-    r = run_tsp_command(instance, output=output, time_limit=time_limit, seed=seed, quiet=True)
+    r = run_tsp_command(instance, output=output, time_limit=time_limit, seed=seed, quiet=True, threads=threads,
+                        deterministic=deterministic)
     click.echo(f"{r['name']}: nodes {r['nodes']}  length {r['length']:.6f}  time {r['seconds']:.2f} s"
                + (f"  tour {output}" if output else ""))
 

@@ -64,7 +64,8 @@ def check_memory(n_points: int, robots: int, limit_mb: float | None = None) -> f
 def plan(points, machine: Machine | None = None, *, split: str = "best", seed: int = 0,
          time_limit: float | None = None, baseline: bool = False, weight: float = 0.5,
          strategy: str = "auto", polish: bool = True, passes=None, progress=None,
-         input_meta: dict | None = None, check: bool = True, stop=None, axis_weights=None) -> Plan:
+         input_meta: dict | None = None, check: bool = True, stop=None, axis_weights=None, threads: int = 1,
+         deterministic: bool = False) -> Plan:
     """Plan the processing of ``points`` by the heads of ``machine``.
 
     Parameters
@@ -103,6 +104,13 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         ``(wx, wy)`` for ``--objective time``, see :func:`coverplan.order.order_tuples`.
     check
         Re-check the finished plan against the contract (raises on failure).
+    threads, deterministic
+        Threads for the planning: with 2 or more the single-head baseline
+        runs beside the K-head ordering (each its own TSP, single-threaded
+        with 2 threads, so that the plan is the one of ``threads=1`` when no
+        time limit bites), and with 4 or more each TSP also gets threads of
+        its own (the same plan for every thread count only with
+        ``deterministic``, see :func:`coverplan.tsp.solve`).
 
     Returns
     -------
@@ -169,6 +177,25 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         timings["split"] += time.perf_counter() - t
     if stop is not None and stop():
         raise KeyboardInterrupt("stopped before a plan existed")
+    tsp_threads, base_threads = _thread_shares(threads, baseline)
+    base_future = None
+    if base_threads:  # the single-head baseline on its own thread, beside the K-head ordering
+
+        def run_baseline():
+            orders, t_b, left_b = [], time.perf_counter(), n
+            for pid in pass_ids:
+                if stop is not None and stop():
+                    return None
+                idx = np.flatnonzero(passes == pid)
+                frac, left_b = idx.size / left_b, left_b - idx.size
+                orders.append(idx[single_robot_order(pts[idx], seed=seed, time_limit=budget(frac, reserve()),
+                                                     stop=stop, threads=base_threads, deterministic=deterministic)])
+            return orders, time.perf_counter() - t_b
+
+        from concurrent.futures import ThreadPoolExecutor
+
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-baseline")
+        base_future = pool.submit(run_baseline)
     left = n
     for i, pid in enumerate(pass_ids):
         idx = np.flatnonzero(passes == pid)
@@ -183,9 +210,10 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         sub_pts, sp = pts[idx], splits[i]
         t = time.perf_counter()
         steps, positions, oinfo = order_tuples(
-            sub_pts, sp.tuples, machine, seed=seed, time_limit=budget((0.7 if baseline else 1.0) * frac, keep),
+            sub_pts, sp.tuples, machine, seed=seed,
+            time_limit=budget((0.7 if baseline and not base_future else 1.0) * frac, keep),
             strategy=strategy, polish=polish, progress=sub("order"), stop=stop, axis_weights=axis_weights,
-            pace=pace())
+            pace=pace(), threads=tsp_threads, deterministic=deterministic)
         timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
         timings["insert"] += oinfo.get("seconds_insert", 0.0)
         if all_pos:  # chain the passes: start this pass's closed tour at the step nearest the last one
@@ -195,14 +223,20 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         all_pos.append(positions)
         step_pass.append(np.full(steps.shape[0], pid, dtype=np.int64))
         oinfos.append(oinfo)
-        if baseline and not (stop is not None and stop()):
+        if baseline and not base_future and not (stop is not None and stop()):
             t = time.perf_counter()
-            o = idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac, keep), progress=sub("baseline"),
-                                       stop=stop)]
-            if single_orders:  # chained like the K-head passes: start nearest the last point
-                o = np.roll(o, -int(np.argmin(np.abs(pts[o] - pts[single_orders[-1][-1]]).max(axis=1))))
-            single_orders.append(o)
+            single_orders.append(idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac, keep),
+                                                        progress=sub("baseline"), stop=stop, threads=tsp_threads,
+                                                        deterministic=deterministic)])
             timings["baseline"] += time.perf_counter() - t
+    if base_future is not None:
+        got = base_future.result()
+        pool.shutdown()
+        if got is not None:
+            single_orders, timings["baseline"] = got
+    for j in range(1, len(single_orders)):  # chained like the K-head passes: start nearest the last point
+        o = single_orders[j]
+        single_orders[j] = np.roll(o, -int(np.argmin(np.abs(pts[o] - pts[single_orders[j - 1][-1]]).max(axis=1))))
     stage("split", 1.0)
     stage("order", 1.0)
     metrics: dict = {}
@@ -237,6 +271,16 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         if problems:  # a bug, never bad input: fail loudly rather than write it
             raise RuntimeError("the planner produced an invalid plan: " + "; ".join(problems))
     return p
+
+
+def _thread_shares(threads: int, baseline: bool) -> tuple[int, int]:
+    """Threads of the K-head ordering's TSP and of the baseline thread (0: no baseline thread)."""
+    threads = max(1, int(threads))
+    if not baseline or threads < 2:
+        return threads, 0
+    if threads < 4:
+        return 1, 1
+    return threads - threads // 2, threads // 2
 
 
 def _sum_stages(stages: list[dict]) -> dict:

@@ -74,6 +74,16 @@ class SolveParams:
         ``float("inf")`` never refuses.
     check
         Re-check the finished plan against the contract (raises on failure).
+    threads
+        Threads for the planning (>= 1; None: the cores this process may
+        use).  With 2 or more, independent stages run side by side (the
+        single-head baseline beside the K-head ordering; the two candidate
+        orders of the time objective), each single-threaded, so that without
+        a time limit the plan is the one of ``threads=1``; with 4 or more the
+        TSP engine also works on several threads.  Default 1.
+    deterministic
+        With 4 or more threads, make the TSP engine's result independent of
+        the thread count (see :func:`coverplan.tsp.solve`).
     """
 
     split: str = "best"
@@ -86,6 +96,8 @@ class SolveParams:
     time_limit: float | None = None
     max_memory_mb: float | None = None
     check: bool = True
+    threads: int | None = 1
+    deterministic: bool = False
 
     def __post_init__(self) -> None:
         from .split import METHODS
@@ -118,6 +130,17 @@ class SolveParams:
                 raise InputError(f"time limit must be a finite number of seconds > 0, got {self.time_limit}")
         if self.max_memory_mb is not None and not float(self.max_memory_mb) > 0:
             raise InputError(f"max memory must be > 0 MB, got {self.max_memory_mb}")
+        if self.threads is not None and (isinstance(self.threads, bool) or not isinstance(self.threads, (int, np.integer))
+                                         or self.threads < 1):
+            raise InputError(f"threads must be a whole number >= 1 (or None: every core), got {self.threads!r}")
+
+    def thread_count(self) -> int:
+        """The threads to use: :attr:`threads`, or the cores this process may use."""
+        if self.threads is not None:
+            return int(self.threads)
+        from .tsp import available_threads
+
+        return available_threads()
 
     def spec(self):
         """The kinematics as a :class:`~coverplan.kinematics.MachineSpec`, or None."""
@@ -234,28 +257,44 @@ def solve(points, machine: Machine | None = None, params: SolveParams | None = N
     return p
 
 
-def _plan_once(ps, machine, params, passes, input_meta, progress, stop, time_limit, axis_weights, baseline):
+def _plan_once(ps, machine, params, passes, input_meta, progress, stop, time_limit, axis_weights, baseline,
+               threads=None):
     from .pipeline import plan
 
     return plan(ps.xy, machine, split=params.split, seed=int(params.seed), time_limit=time_limit,
                 baseline=baseline, weight=float(params.weight), passes=passes, progress=progress,
-                input_meta=input_meta, check=params.check, stop=stop, axis_weights=axis_weights)
+                input_meta=input_meta, check=params.check, stop=stop, axis_weights=axis_weights,
+                threads=params.thread_count() if threads is None else threads, deterministic=params.deterministic)
 
 
 def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, stop):
     """Two orders, each improved on true move times; the faster wins, so never slower than ``travel``."""
     from .evaluate import gain
 
-    half = None if params.time_limit is None else params.time_limit / 2
-    cands = []
-    for weights in (None, (1.0 / spec.x.vmax, 1.0 / spec.y.vmax)):
-        if cands and stop is not None and stop():
-            break  # stopped during the first candidate: it is the best plan so far
-        c = _plan_once(ps, machine, params, passes, input_meta, progress, stop, half, weights,
-                       params.baseline and not cands)
+    weightings = (None, (1.0 / spec.x.vmax, 1.0 / spec.y.vmax))
+    threads = params.thread_count()
+
+    def candidate(i, time_limit, inner_threads, prog):
+        c = _plan_once(ps, machine, params, passes, input_meta, prog, stop, time_limit, weightings[i],
+                       params.baseline and i == 0, threads=inner_threads)
         if not c.extra.get("interrupted"):
             time_local_search(c, ps, spec, stop=stop)
-        cands.append((makespan(c, ps, spec), len(cands), c))
+        return (makespan(c, ps, spec), i, c)
+
+    cands = []
+    if threads >= 2:  # the two candidates side by side, each with half the threads and the whole time
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=2, thread_name_prefix="coverplan-candidate") as pool:
+            futs = [pool.submit(candidate, i, params.time_limit, max(1, threads // 2), progress if i == 0 else None)
+                    for i in range(2)]
+            cands = [f.result() for f in futs]
+    else:
+        half = None if params.time_limit is None else params.time_limit / 2
+        for i in range(2):
+            if cands and stop is not None and stop():
+                break  # stopped during the first candidate: it is the best plan so far
+            cands.append(candidate(i, half, 1, progress))
     p = min(cands, key=lambda c: (c[0], c[1]))[2]
     p.metrics["time_order"] = "axis-scaled" if p is not cands[0][2] else "travel"
     if any(c[2].extra.get("interrupted") for c in cands) or (stop is not None and stop()):

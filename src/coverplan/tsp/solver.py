@@ -8,7 +8,9 @@ Pipeline (see the kernels for details)::
     local search (LK + Or-opt, don't-look queue) until a local optimum
     chained local search: local double-bridge kicks (segment-local or
         candidate-walk), local re-optimisation, undo when worse, until the
-        time limit, the kick budget or a long stall.
+        time limit, the kick budget or a long stall; with several threads
+        and n >= 2 * SEG_MIN, the same kicks on disjoint tour segments in
+        parallel rounds (see :mod:`coverplan.tsp._segments`).
 
 Each kick costs the local search around its six endpoints plus its
 reversals (at most ``n / 2`` elements each), independent of ``n`` otherwise;
@@ -22,36 +24,30 @@ budgets too short to build the candidate lists the Hilbert tour is returned
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ._construct import candidates, construct, hilbert_order
-from ._kernels import _held_karp, _kick_run, _ls_run, _tour_length
+from ._engine import (  # noqa: F401  (re-exported: the engine's tuning constants)
+    BREADTH,
+    CAND_K,
+    KICK_MODE,
+    KICK_WINDOW,
+    LOG_CAPACITY,
+    MAX_DEPTH,
+    _adapt,
+    _Engine,
+)
+from ._kernels import _held_karp, _tour_length
+from ._segments import improve as _segments_improve
+from ._segments import n_segments
 
 EXACT_MAX_N = 9
 """Instances with at most this many nodes are solved exactly (Held-Karp)."""
 
-MAX_DEPTH = 10
-"""Depth limit of the Lin-Kernighan move (levels of 2-opt flips)."""
-
-KICK_WINDOW = 50
-"""Maximum length in tour positions of each of the two swapped segments."""
-
-CAND_K = (8, 10)
-"""Nearest neighbours per node in the candidate lists (plus quadrant ones),
-for d <= 2 and for d > 2."""
-
-KICK_MODE = 2
-"""0: segment-local double bridge (both segments within ``KICK_WINDOW``
-positions), 1: neighbour double bridge (three cut nodes from a walk on the
-candidate lists: close in space, anywhere in the tour), 2: alternate randomly."""
-
-BREADTH = (5, 3)
-"""Lin-Kernighan breadth (alternatives tried) at levels 1 and 2; 1 below."""
-
-LOG_CAPACITY = 1 << 16
 
 # rough costs (2-core Xeon, shared) used to degrade gracefully under tiny budgets
 _CAND_SECONDS_PER_NODE = 2.0e-5
@@ -132,69 +128,31 @@ def tour_length(coords, order) -> float:
     return float(_tour_length(c, o))
 
 
-class _Engine:
-    """Mutable state of one local-search run (arrays shared with the kernels)."""
-
-    def __init__(self, coords, cand, order, seed):
-        n = coords.shape[0]
-        self.c = coords
-        self.cand = cand
-        self.tour = np.ascontiguousarray(order, dtype=np.int64).copy()
-        self.pos = np.empty(n, np.int64)
-        self.pos[self.tour] = np.arange(n, dtype=np.int64)
-        self.st = np.zeros(10, np.int64)
-        self.st[8] = -1
-        self.st[6] = BREADTH[0]
-        self.st[7] = BREADTH[1]
-        self.lg = np.zeros((LOG_CAPACITY, 3), np.int64)
-        self.q = np.zeros(n, np.int64)
-        self.inq = np.zeros(n, np.uint8)
-        self.tt = np.zeros(2 * MAX_DEPTH + 8, np.int64)
-        self.gk = np.zeros(MAX_DEPTH + 2, np.float64)
-        self.wk = np.zeros((4, MAX_DEPTH + 2), np.int64)
-        s = np.uint64((int(seed) * 0x9E3779B97F4A7C15 + 0x2545F4914F6CDD1D) % (1 << 64))
-        self.rng = np.array([s if s != 0 else np.uint64(88172645463325252)], np.uint64)
-        self.out = np.zeros(3, np.float64)
-        span = float(np.max(coords.max(axis=0) - coords.min(axis=0))) if n else 0.0
-        self.eps = 1e-9 * span if span > 0 else 1e-12
-
-    def queue_all(self):
-        # queue in tour order (deterministic)
-        self.st[2] = 0
-        self.st[3] = 0
-        self.q[:] = self.tour
-        self.inq[:] = 1
-        self.st[3] = self.tour.shape[0]
-
-    def ls(self, budget):
-        return _ls_run(
-            self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
-            int(budget), False, MAX_DEPTH, self.eps, self.tt, self.gk, self.wk,
-        )
-
-    def kicks(self, nkicks, window, mode=None):
-        _kick_run(
-            self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
-            int(nkicks), int(window), KICK_MODE if mode is None else int(mode), MAX_DEPTH, self.eps, self.tt, self.gk, self.wk,
-            self.rng, self.out,
-        )
-
-    def order(self):
-        """Current tour as an int64 permutation, in the current orientation,
-        starting from node 0's position."""
-        t = self.tour
-        if self.st[0]:
-            t = t[::-1]
-        k = int(np.argmax(t == 0)) if t.size else 0
-        return np.ascontiguousarray(np.roll(t, -k), dtype=np.int64)
-
-
 def default_kicks(n: int) -> int:
     """Kick budget used when no time limit is given (deterministic)."""
     return int(min(max(1000, n // 2), 50_000))
 
 
-def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_stop=None) -> Tour:
+def available_threads() -> int:
+    """The number of CPUs this process may run on (its affinity mask)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - platforms without affinity
+        return max(1, os.cpu_count() or 1)
+
+
+def _validate_threads(threads) -> int:
+    if threads is None:
+        return available_threads()
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
+        raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
+    if threads < 1:
+        raise ValueError(f"threads must be >= 1, got {threads}")
+    return int(threads)
+
+
+def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_stop=None,
+          threads=None, deterministic=False) -> Tour:
     """Solve a Chebyshev TSP heuristically.
 
     Parameters
@@ -213,8 +171,20 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
         ``progress(stage, fraction)`` with stage in ``"construct"``,
         ``"local search"``, ``"kicks"`` and fraction in [0, 1].
     should_stop : callable, optional
-        ``should_stop() -> bool``, polled between chunks of work; when true
-        the best tour so far is returned (e.g. on Ctrl-C).
+        ``should_stop() -> bool``, polled between chunks of work (on the
+        calling thread); when true the best tour so far is returned (e.g. on
+        Ctrl-C).
+    threads : int, optional
+        Worker threads; ``None``: the CPUs this process may use
+        (:func:`available_threads`).  ``1`` (without ``deterministic``) is the
+        serial engine.  With more, the candidate lists are built in parallel
+        and tours of at least ``2 * SEG_MIN`` nodes are improved by rounds of
+        independent tour segments, one a thread (:mod:`coverplan.tsp._segments`).
+    deterministic : bool
+        Use the segment engine with a segmentation that depends on ``n`` only
+        (not on ``threads``): without a time limit the tour is then the same
+        for every thread count, which only changes the wall time.  Without it
+        and without a time limit the tour depends on ``seed`` and ``threads``.
 
     Notes
     -----
@@ -247,6 +217,8 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
     except (TypeError, ValueError):
         raise ValueError(f"seed must be an integer, got {seed!r}") from None
     order0 = _validate_order(start, n) if start is not None else None
+    threads = _validate_threads(threads)
+    deterministic = bool(deterministic)
     deadline = math.inf if time_limit is None else t0 + time_limit
 
     def report(stage, frac):
@@ -277,7 +249,7 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
             sub_start = g[np.sort(first)]
         rem = None if time_limit is None else max(0.0, deadline - time.perf_counter())
         sub = solve(uniq, time_limit=rem, seed=seed, start=sub_start, progress=progress,
-                    should_stop=should_stop)
+                    should_stop=should_stop, threads=threads, deterministic=deterministic)
         rank = np.empty(uniq.shape[0], np.int64)
         rank[sub.order] = np.arange(uniq.shape[0])
         o = np.lexsort((np.arange(n), rank[inv])).astype(np.int64)
@@ -294,7 +266,7 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
             o = order0 if order0 is not None else hilbert_order(c)
             report("construct", 1.0)
             return Tour(o, float(_tour_length(c, o)))
-    cand = candidates(c, k=CAND_K[0] if d <= 2 else CAND_K[1])
+    cand = candidates(c, k=CAND_K[0] if d <= 2 else CAND_K[1], workers=threads)
     if order0 is None:
         if deadline - time.perf_counter() < _GREEDY_SECONDS_PER_NODE * n:
             order0 = hilbert_order(c)
@@ -315,6 +287,19 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
         chunk = _adapt(chunk, dt, deadline)
         report("local search", 1.0 - eng.st[3] / n)
     report("local search", 1.0)
+
+    segs = n_segments(n, threads, deterministic) if (threads > 1 or deterministic) else 1
+    if segs > 1 and not eng.busy():
+        o = _segments_improve(
+            c, cand, eng.tour, seed=seed, eps=eng.eps, threads=threads, segments=segs,
+            deadline=deadline, should_stop=should_stop, report=report,
+            total_kicks=default_kicks(n) if time_limit is None else None,
+            stall_stop=None if time_limit is None else max(50_000, 200 * n),
+            time_sliced=time_limit is not None and not deterministic, t0=t0,
+        )
+        k = int(np.argmax(o == 0))
+        o = np.ascontiguousarray(np.roll(o, -k), dtype=np.int64)
+        return Tour(o, float(_tour_length(c, o)))
 
     if eng.st[3] == 0 and eng.st[8] < 0 and n >= 5:
         total = default_kicks(n) if time_limit is None else None
@@ -343,15 +328,3 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
 
     o = eng.order()
     return Tour(o, float(_tour_length(c, o)))
-
-
-def _adapt(chunk, dt, deadline, target=0.04):
-    """Next chunk size aiming at ``target`` seconds per kernel call."""
-    if dt <= 0:
-        new = chunk * 2
-    else:
-        new = int(chunk * min(4.0, max(0.25, target / dt)))
-    rem = deadline - time.perf_counter()
-    if rem < math.inf and dt > 0 and rem < 2 * target:
-        new = max(1, int(new * max(rem, 0.0) / max(target, 1e-9)))
-    return max(1, min(new, 1_000_000))

@@ -197,7 +197,8 @@ def write_tour(path, order, name, length):
         raise
 
 
-def run_tsp_command(instance, output=None, time_limit=None, seed=0, quiet=False) -> dict:
+def run_tsp_command(instance, output=None, time_limit=None, seed=0, quiet=False, threads=1,
+                    deterministic=False) -> dict:
     """Body of ``coverplan tsp``: read, solve, optionally write, report.
 
     Parameters
@@ -218,7 +219,7 @@ def run_tsp_command(instance, output=None, time_limit=None, seed=0, quiet=False)
     if time_limit is not None and not time_limit >= 0:
         raise InputError(f"--time-limit must be >= 0, got {time_limit}")
     t0 = time.perf_counter()
-    tour = solve(coords, time_limit=time_limit, seed=seed)
+    tour = solve(coords, time_limit=time_limit, seed=seed, threads=threads, deterministic=deterministic)
     seconds = time.perf_counter() - t0
     if output is not None:
         try:

@@ -1,0 +1,36 @@
+"""coverplan.solve: parameters at the door, and threads that change the wall time, not the plan."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import assert_valid_plan
+
+import coverplan
+from coverplan import InputError, Machine, SolveParams
+
+
+@pytest.mark.parametrize("kw", [{"threads": 0}, {"threads": 1.5}, {"objective": "time"}, {"objective": "fast"},
+                                {"tools": "all"}, {"time_limit": float("inf")}, {"seed": -1}])
+def test_parameters_are_checked_at_the_door(kw):
+    with pytest.raises(InputError):
+        SolveParams(**kw)
+
+
+def test_unknown_override_is_a_type_error():
+    with pytest.raises(TypeError, match="unknown parameters"):
+        coverplan.solve(np.zeros((2, 2)), Machine(2), speed=3)
+
+
+@pytest.mark.parametrize("objective", ["travel", "time"])
+def test_two_threads_give_the_one_thread_plan(objective):
+    rng = np.random.default_rng(5)
+    pts = np.vstack([rng.uniform(0, [400, 60], (2600, 2)), rng.uniform(0, [90, 20], (40, 2))])
+    kw = {"baseline": True, "objective": objective, "kinematics": "laser" if objective == "time" else None}
+    one = coverplan.solve(pts, Machine(2), SolveParams(threads=1, **kw))
+    two = coverplan.solve(pts, Machine(2), SolveParams(threads=2, **kw))
+    assert_valid_plan(pts, two)
+    assert np.array_equal(one.steps, two.steps) and np.array_equal(one.positions, two.positions)
+    assert one.metrics["single_robot_travel"] == two.metrics["single_robot_travel"]
+    if objective == "time":
+        assert one.metrics["time"]["synchronous"] == two.metrics["time"]["synchronous"]
