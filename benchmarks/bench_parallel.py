@@ -1,0 +1,77 @@
+"""Whole plans on 1 and N threads, side by side: wall time, quality and peak memory.
+
+    python benchmarks/bench_parallel.py [--points 200000] [--robots 2] [--threads 1,2] [--repeats 3]
+                                        [--time-limit SEC] [--objective travel|time]
+
+Each run is a fresh process (``coverplan.solve`` with ``baseline=True`` on
+random points on a 450 x 300 mm plate, the given seed), the thread counts
+measured alternately, ``--repeats`` times each; the table gives medians of
+wall seconds, the K-head travel, the single-head travel and the peak RSS.
+Without a time limit the plans of 1 and 2 threads are the same plan (the
+stages run side by side, each single-threaded), so the travel columns agree
+and only the wall time may differ.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+CHILD = r"""
+import json, resource, sys, time
+import numpy as np
+import coverplan
+n, k, threads, limit, objective = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5]
+pts = np.random.default_rng(0).uniform(0, [450.0, 300.0], (n, 2))
+coverplan.solve(pts[:300], coverplan.Machine(k), baseline=True)  # compile outside the clock
+t = time.perf_counter()
+p = coverplan.solve(pts, coverplan.Machine(k), baseline=True, threads=threads,
+                    time_limit=None if limit == "none" else float(limit), objective=objective,
+                    kinematics="laser" if objective == "time" else None)
+wall = time.perf_counter() - t
+print(json.dumps({"wall": wall, "travel": p.travel, "single": p.metrics["single_robot_travel"],
+                  "steps": p.n_steps, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--points", type=int, default=200_000)
+    ap.add_argument("--robots", type=int, default=2)
+    ap.add_argument("--threads", default="1,2")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--time-limit", default="none")
+    ap.add_argument("--objective", default="travel", choices=["travel", "time"])
+    a = ap.parse_args()
+    counts = [int(t) for t in a.threads.split(",")]
+    env = dict(os.environ, PYTHONPATH=str(HERE.parent / "src"))
+    runs: dict[int, list[dict]] = {t: [] for t in counts}
+    for _ in range(a.repeats):
+        for t in counts:
+            out = subprocess.run([sys.executable, "-c", CHILD, str(a.points), str(a.robots), str(t), a.time_limit,
+                                  a.objective], capture_output=True, text=True, env=env, check=True)
+            runs[t].append(json.loads(out.stdout.strip().splitlines()[-1]))
+            print(f"  threads {t}: {runs[t][-1]}", file=sys.stderr)
+    print(f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; N = {a.points}, K = {a.robots}, "
+          f"limit {a.time_limit}, objective {a.objective}, {a.repeats} repeats (medians)")
+    print("| threads | wall s | travel mm | single-head mm | steps | peak RSS MB |")
+    print("|---:|---:|---:|---:|---:|---:|")
+    for t in counts:
+        r = runs[t]
+        med = {key: statistics.median(x[key] for x in r) for key in ("wall", "travel", "single", "steps", "rss_mb")}
+        print(f"| {t} | {med['wall']:.1f} | {med['travel']:.1f} | {med['single']:.1f} | {med['steps']:.0f} | "
+              f"{med['rss_mb']:.0f} |")
+
+
+if __name__ == "__main__":
+    main()
