@@ -8,7 +8,12 @@
   ``"best"`` (default) — the best greedy variant, then the exact matching
   started from it within the time limit, never fewer pairs than the greedy.
 * K > 2: ``"greedy"`` — :func:`coverplan.split.ktuple.ktuple_greedy`;
-  ``"best"`` (default) — :func:`coverplan.split.ktuple.ktuple_best`.
+  ``"best"`` (default) — the fewer steps of :func:`coverplan.split.ktuple.ktuple_best`
+  and :func:`coverplan.split.bands.band_rr_best` (band-exact round-robin),
+  each with :func:`coverplan.split.merge.merge_partials`, and never more
+  than the best two-head split embedded in heads 0-1.  ``info`` carries a
+  lower bound on the steps of any plan (:mod:`coverplan.split.bounds`):
+  ``lower_bound``, ``steps_over_bound`` and the parts in ``bound``.
 """
 
 from __future__ import annotations
@@ -48,6 +53,57 @@ def _call_exact(exact_split, pts, machine, **kw):
     except (TypeError, ValueError):
         pass
     return exact_split(pts, machine, **kw)
+
+
+def _key(s: Split) -> tuple[int, int]:
+    return (int(s.tuples.shape[0]), -s.full)
+
+
+def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, time_limit: float | None, t0: float) -> Split:
+    """K > 2 ``"best"``: greedy variants and band-exact round-robin, merged; the two-head split when it
+    can win; and the lower bound of :func:`coverplan.split.bounds.step_lower_bound`."""
+    from .bands import band_rr_best
+    from .bounds import pair_bound, step_lower_bound
+    from .merge import merge_partials
+
+    K = machine.robots
+    n = pts.shape[0]
+    s = merge_partials(pts, ktuple_best(pts, machine), machine)
+    greedy_steps = int(s.tuples.shape[0])
+    b = band_rr_best(pts, machine)
+    band_steps = None
+    if b is not None:
+        b = merge_partials(pts, b, machine)
+        band_steps = int(b.tuples.shape[0])
+        if _key(b) < _key(s):
+            s = b
+    bound = step_lower_bound(pts, machine)
+    steps = int(s.tuples.shape[0])
+    sizes = s.sizes
+    nu_lo = int((sizes // 2).sum())  # disjoint compatible pairs the split already has
+    kmax = machine.max_busy(float(np.ptp(pts[:, 0])))
+    # the exact two-head matching pays when it may win (K heads can always work as two, the others
+    # parked to the right; a two-head split has at least ceil(N/2) steps) or raise the bound
+    want_two = steps > -(-n // 2)
+    want_nu = steps > bound["lower_bound"] and pair_bound(n, nu_lo, kmax) > bound["lower_bound"]
+    two_steps = None
+    if want_two or want_nu:
+        left = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
+        two = split(pts, Machine(2, machine.delta, machine.s_min, machine.y_rule), "best", seed=seed,
+                    time_limit=left)
+        two_steps = int(two.tuples.shape[0])
+        if two.upper_bound is not None:
+            bound = step_lower_bound(pts, machine, matching=two)
+        if two_steps < steps:
+            emb = np.full((two_steps, K), -1, dtype=np.int64)
+            emb[:, :2] = two.tuples
+            s = Split(emb, "two-head", None, None, {"from": two.method, "ktuple_tuples": steps})
+    steps = int(s.tuples.shape[0])
+    lb = int(bound["lower_bound"])
+    s.info = dict(s.info, greedy_tuples=greedy_steps, bands_tuples=band_steps, two_head_tuples=two_steps,
+                  lower_bound=lb, steps_over_bound=(steps / lb) if lb else None,
+                  bound={k: v for k, v in bound.items() if k != "lower_bound"})
+    return s
 
 
 def split(points, machine: Machine, method: str = "best", *, seed: int = 0,
@@ -98,19 +154,8 @@ def split(points, machine: Machine, method: str = "best", *, seed: int = 0,
     if K > 2:
         if method == "greedy":
             s = ktuple_greedy(pts, machine)
-        else:  # best: the best greedy variant, then partial tuples that fit together merged
-            from .merge import merge_partials
-
-            s = merge_partials(pts, ktuple_best(pts, machine), machine)
-            # K heads can always work as two (the others parked to the right): never do worse than
-            # the best two-head split, embedded in slots 0 and 1
-            two = split(pts, Machine(2, machine.delta, machine.s_min, machine.y_rule), "best", seed=seed,
-                        time_limit=None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0)))
-            if two.tuples.shape[0] < s.tuples.shape[0]:
-                emb = np.full((two.tuples.shape[0], K), -1, dtype=np.int64)
-                emb[:, :2] = two.tuples
-                s = Split(emb, "two-head", None, None,
-                          {"from": two.method, "ktuple_tuples": int(s.tuples.shape[0])})
+        else:
+            s = _best_k(pts, machine, seed=seed, time_limit=time_limit, t0=t0)
         s.info = dict(s.info, seconds=time.perf_counter() - t0)
         return s
     # K == 2

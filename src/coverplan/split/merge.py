@@ -19,18 +19,69 @@ split.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from ..machine import Machine, quantise, row_feasible_q
 from ._types import Split
 
 
-def _chain_ok(q: np.ndarray, ids: np.ndarray, machine: Machine) -> np.ndarray | None:
-    """The ids sorted into a feasible chain, or None."""
-    o = ids[np.lexsort((ids, q[ids, 1], q[ids, 0]))].astype(np.int64)
-    if not row_feasible_q(o, q, machine.sep_q, machine.window_q, machine.y_rule == "mean"):
-        return None
-    return o
+@njit(cache=True)
+def _sorted_union(ga, na, gb, nb, q, buf):  # pragma: no cover - numba
+    """The points of two groups in ``buf``, sorted by (x, y, index) (insertion sort, <= K items)."""
+    m = 0
+    for i in range(na + nb):
+        v = ga[i] if i < na else gb[i - na]
+        j = m
+        while j > 0:
+            u = buf[j - 1]
+            if q[u, 0] < q[v, 0] or (q[u, 0] == q[v, 0] and (q[u, 1] < q[v, 1] or (q[u, 1] == q[v, 1] and u < v))):
+                break
+            buf[j] = u
+            j -= 1
+        buf[j] = v
+        m += 1
+    return m
+
+
+@njit(cache=True)
+def _merge_sweep(G, size, alive, ids, nn, q, sep_q, window_q, mean_rule, k):  # pragma: no cover - numba
+    """One sweep of :func:`merge_partials` over the groups in ``ids`` order; returns the merges made.
+
+    ``G`` (P, K) the groups' points (-1 padded), ``size`` their sizes, ``nn[i]`` the nearest groups
+    of ``ids[i]`` as positions in ``ids``.
+    """
+    buf = np.empty(k, np.int64)
+    best_row = np.empty(k, np.int64)
+    row = np.full(k, -1, np.int64)
+    merged = 0
+    for ai in range(ids.size):
+        a = ids[ai]
+        if not alive[a] or size[a] >= k:
+            continue
+        best_b = -1
+        best_n = 0
+        for bi in nn[ai]:
+            b = ids[bi]
+            if b == a or not alive[b] or size[a] + size[b] > k:
+                continue
+            m = _sorted_union(G[a], size[a], G[b], size[b], q, buf)
+            for r in range(k):
+                row[r] = buf[r] if r < m else -1
+            if row_feasible_q(row, q, sep_q, window_q, mean_rule) and (best_b < 0 or m > best_n):
+                best_b = b
+                best_n = m
+                for r in range(m):
+                    best_row[r] = buf[r]
+                if m == k:
+                    break
+        if best_b >= 0:
+            for r in range(k):
+                G[a, r] = best_row[r] if r < best_n else -1
+            size[a] = best_n
+            alive[best_b] = False
+            merged += 1
+    return merged
 
 
 def merge_partials(points: np.ndarray, split: Split, machine: Machine, *, neighbours: int = 12,
@@ -39,55 +90,47 @@ def merge_partials(points: np.ndarray, split: Split, machine: Machine, *, neighb
     pts = np.asarray(points, dtype=np.float64)
     k = machine.robots
     tuples = split.tuples
-    size = (tuples >= 0).sum(axis=1)
-    partial = np.flatnonzero(size < k)
+    size0 = (tuples >= 0).sum(axis=1)
+    partial = np.flatnonzero(size0 < k)
     if k < 2 or partial.size < 2:
         return split
     q = quantise(pts)
-    groups = {int(t): tuples[t][tuples[t] >= 0].copy() for t in partial}
+    P = partial.size
+    G = np.full((P, k), -1, dtype=np.int64)
+    rows = tuples[partial]
+    # each group's points in row order (heads left to right), as the dict version kept them
+    srt = np.argsort(rows < 0, axis=1, kind="stable")
+    G[:] = np.take_along_axis(rows, srt, axis=1)
+    size = size0[partial].astype(np.int64)
+    alive = np.ones(P, dtype=np.bool_)
     merged = 0
+    sep_q = np.ascontiguousarray(machine.sep_q)
     for _ in range(max_sweeps):
-        ids = np.array(sorted(groups, key=lambda t: (-groups[t].size, t)), dtype=np.int64)
+        live = np.flatnonzero(alive)
+        ids = live[np.lexsort((partial[live], -size[live]))].astype(np.int64)
         if ids.size < 2:
             break
-        centre = np.array([pts[groups[t]].mean(axis=0) for t in ids])
+        g = G[ids]
+        valid = g >= 0
+        gi = np.where(valid, g, 0)
+        centre = np.stack([(pts[gi, c] * valid).sum(axis=1) / size[ids] for c in (0, 1)], axis=1)
         m = min(neighbours + 1, ids.size)
         _, nn = cKDTree(centre).query(centre, k=m, p=np.inf)
-        nn = np.asarray(nn).reshape(ids.size, m)
-        alive = dict.fromkeys(groups, True)
-        changed = False
-        for a_i, a in enumerate(ids):
-            a = int(a)
-            if not alive.get(a) or groups[a].size >= k:
-                continue
-            best = None
-            for b_i in nn[a_i]:
-                b = int(ids[b_i])
-                if b == a or not alive.get(b) or groups[a].size + groups[b].size > k:
-                    continue
-                chain = _chain_ok(q, np.concatenate([groups[a], groups[b]]), machine)
-                if chain is not None and (best is None or chain.size > best[1].size):
-                    best = (b, chain)
-                    if chain.size == k:
-                        break
-            if best is not None:
-                b, chain = best
-                groups[a] = chain
-                alive[b] = False
-                del groups[b]
-                merged += 1
-                changed = True
-        if not changed:
+        nn = np.ascontiguousarray(np.asarray(nn, dtype=np.int64).reshape(ids.size, m))
+        done = _merge_sweep(G, size, alive, ids, nn, q, sep_q, int(machine.window_q),
+                            machine.y_rule == "mean", k)
+        merged += int(done)
+        if done == 0:
             break
-    keep = np.flatnonzero(size == k)
-    rows = [tuples[keep]]
-    extra = np.full((len(groups), k), -1, dtype=np.int64)
-    for i, t in enumerate(sorted(groups)):
-        g = groups[t]
-        if g.size > 1:
-            extra[i, :g.size] = g
+    keep = np.flatnonzero(size0 == k)
+    out = [tuples[keep]]
+    live = np.flatnonzero(alive)
+    extra = np.full((live.size, k), -1, dtype=np.int64)
+    for i, t in enumerate(live):
+        if size[t] > 1:
+            extra[i] = G[t]
         else:
-            extra[i] = tuples[t]  # a singleton keeps its head
-    rows.append(extra)
+            extra[i] = tuples[partial[t]]  # a singleton keeps its head
+    out.append(extra)
     info = dict(split.info, merged_partials=merged)
-    return Split(np.vstack(rows), split.method, split.upper_bound, split.certified, info)
+    return Split(np.vstack(out), split.method, split.upper_bound, split.certified, info)

@@ -1,0 +1,185 @@
+"""K-tuple split that is exact inside each band: round-robin on x ranks, bands chosen by a DP.
+
+One band (points whose y range is at most ``2*delta``)
+-------------------------------------------------------
+Inside a band the y rule (range) always holds, so a set of points is one step
+exactly when, sorted by x and put on consecutive heads, every pair keeps the
+spacing: ``x_(i+j) - x_i >= sep[j]`` for chain positions ``i < i + j``
+(consecutive heads are the best slots because ``sep`` is non-decreasing).
+Let ``x_0 <= ... <= x_(n-1)`` be the band's x and
+
+    T = max( ceil(n / K),  max_j max_i ceil(c_j(i) / j) ),  j = 1 .. K-1,
+
+where ``c_j(i)`` counts the points with ``x_i <= x < x_i + sep[j]``.
+
+*No split of the band has fewer than T steps*: those ``c_j(i)`` points have
+extent below ``sep[j]`` and so at most ``j`` of them share a step
+(:mod:`coverplan.split.bounds`, Fact A).
+
+*Round-robin reaches T*: step ``t`` takes the points of ranks
+``t, t + T, t + 2T, ...`` (at most K of them since ``n <= K T``), rank ``r``
+on head ``r // T``.  Two points of one step at chain positions ``j`` apart
+are ranks ``i`` and ``i + jT``; if ``x_(i+jT) - x_i < sep[j]`` the ``jT + 1``
+points of ranks ``i .. i+jT`` would lie in ``[x_i, x_i + sep[j])``, so
+``c_j(i) >= jT + 1`` and ``T >= ceil((jT + 1)/j) = T + 1``, a contradiction.
+So every step is feasible and the band's split is optimal.
+
+Choosing the bands
+------------------
+The plane is cut into slabs of height ``2*delta / SUB`` (half-open, from
+``y_min - offset``); a band is a run of at most ``SUB`` consecutive slabs (y
+range below ``2*delta``).  A dynamic programme over the slab boundaries picks
+the bands that minimise the sum of the band optima ``T`` (O(S * SUB)
+band evaluations of O(n log n) each, S slabs).  With ``SUB = 1`` and one
+offset this is the fixed bands of Algorithm 1.  Several offsets are tried
+and the best kept.  The split is optimal among splits whose steps each lie
+inside one of the chosen bands; steps across bands are left to
+:func:`coverplan.split.merge.merge_partials`.
+
+Under ``y_rule="mean"`` (the paper's Eq. 6) a band's steps may break the mean
+rule; every step is checked (:func:`coverplan.machine.row_feasible_q`) and
+the function returns None when one fails.
+
+Deterministic; O(N log N * SUB) per offset.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from coverplan.machine import SCALE, Machine, as_points, quantise, row_feasible_q
+from coverplan.split._types import Split
+
+__all__ = ["band_rr", "band_rr_best"]
+
+SUB = 4
+OFFSETS = 4
+
+
+@njit(cache=True)
+def _band_opt(xs, sep_q, K):  # pragma: no cover - numba
+    """The optimum number of steps of one band with sorted x ``xs`` (module docstring)."""
+    n = xs.size
+    if n == 0:
+        return 0
+    best = (n + K - 1) // K
+    for j in range(1, K):
+        w = sep_q[j]
+        if w <= 0:
+            continue
+        hi = 0
+        c = 0
+        for i in range(n):
+            if hi < i:
+                hi = i
+            while hi < n and xs[hi] < xs[i] + w:
+                hi += 1
+            if hi - i > c:
+                c = hi - i
+        v = (c + j - 1) // j
+        if v > best:
+            best = v
+    return best
+
+
+@njit(cache=True)
+def _band_dp(xs, starts, sub, sep_q, K):  # pragma: no cover - numba
+    """Bands (runs of <= ``sub`` slabs) minimising the sum of band optima.
+
+    ``xs`` sorted by (slab, x); slab ``s`` is ``xs[starts[s]:starts[s+1]]``.
+    Returns (total, length of the band ending at each slab boundary).
+    """
+    ns = starts.size - 1
+    f = np.full(ns + 1, np.int64(1) << 60)
+    f[0] = 0
+    take = np.zeros(ns + 1, np.int64)
+    for c in range(1, ns + 1):
+        if starts[c] == starts[c - 1]:  # empty slab: free
+            f[c] = f[c - 1]
+            take[c] = 1
+            continue
+        for length in range(1, sub + 1):
+            a = c - length
+            if a < 0:
+                break
+            seg = np.sort(xs[starts[a]:starts[c]])
+            v = f[a] + _band_opt(seg, sep_q, K)
+            if v < f[c]:
+                f[c] = v
+                take[c] = length
+    return f[ns], take
+
+
+@njit(cache=True)
+def _round_robin(xs, ys, idx, T, out, row0):  # pragma: no cover - numba
+    """Rank r of the band (sorted by x, y, index) to row ``row0 + r % T``, head ``r // T``."""
+    n = xs.size
+    for r in range(n):
+        out[row0 + r % T, r // T] = idx[r]
+
+
+def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB) -> Split | None:
+    """The band-exact round-robin split for one slab offset (see the module docstring).
+
+    Returns None when ``machine.y_rule == "mean"`` and a step breaks the mean rule.
+    """
+    pts = as_points(points)
+    K = machine.robots
+    n = pts.shape[0]
+    info = {"variant": "bands", "offset": float(offset), "sub": int(sub)}
+    if n == 0 or K == 1:
+        t = np.arange(n, dtype=np.int64).reshape(n, 1) if K == 1 else np.zeros((0, K), np.int64)
+        return Split(t, "bands", info=dict(info, bands=0))
+    q = quantise(pts)
+    x, y = q[:, 0], q[:, 1]
+    h = max(int(machine.window_q) // max(int(sub), 1), 1)
+    o = int(round(float(offset) * SCALE)) % h
+    slab = (y - (int(y.min()) - o)) // h
+    order = np.lexsort((x, slab))
+    ss = slab[order]
+    starts = np.searchsorted(ss, np.arange(int(ss[-1]) + 2)).astype(np.int64)
+    sep_q = np.ascontiguousarray(machine.sep_q)
+    total, take = _band_dp(np.ascontiguousarray(x[order]), starts, int(sub), sep_q, K)
+    # the chosen bands, from the top
+    cuts = []
+    c = starts.size - 1
+    while c > 0:
+        a = c - int(take[c])
+        cuts.append((a, c))
+        c = a
+    out = np.full((int(total), K), -1, dtype=np.int64)
+    row = 0
+    bands = 0
+    for a, c in reversed(cuts):
+        ids = order[starts[a]:starts[c]]
+        if ids.size == 0:
+            continue
+        o2 = ids[np.lexsort((ids, y[ids], x[ids]))]
+        xs = np.ascontiguousarray(x[o2])
+        T = int(_band_opt(xs, sep_q, K))
+        _round_robin(xs, y[o2], o2, T, out, row)
+        row += T
+        bands += 1
+    assert row == total
+    if machine.y_rule == "mean":
+        for r in out:
+            if not row_feasible_q(r, q, sep_q, machine.window_q, True):
+                return None
+    return Split(out, "bands", info=dict(info, bands=bands))
+
+
+def band_rr_best(points, machine: Machine, *, offsets: int = OFFSETS, sub: int = SUB) -> Split | None:
+    """The best :func:`band_rr` over ``offsets`` slab offsets in ``[0, 2*delta / sub)``."""
+    best = None
+    tried = []
+    h = machine.window / max(int(sub), 1)
+    for k in range(max(int(offsets), 1)):
+        s = band_rr(points, machine, offset=k * h / max(int(offsets), 1), sub=sub)
+        if s is None:
+            return None
+        tried.append((s.info["offset"], int(s.tuples.shape[0]), s.full))
+        if best is None or (s.tuples.shape[0], -s.full) < (best.tuples.shape[0], -best.full):
+            best = s
+    best.info = dict(best.info, tried=tried)
+    return best
