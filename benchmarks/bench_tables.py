@@ -1,7 +1,8 @@
 """The paper's Tables I–V for given inputs (issue 5, item 5), with the paper's figures and the issue's targets.
 
     python benchmarks/bench_tables.py [DATASET ...] [--fit 450] [--panel 3x4] [--time-limit S]
-                                      [--split-time S] [--robots 2,4] [--json OUT]
+                                      [--split-time S] [--robots 2,4] [--spacing gantry|paper|both]
+                                      [--json OUT]
 
 Δ = 8 mm, s_min = 96 mm, w = 0.5.  TSPLIB/CSV inputs are fitted so that the
 larger side spans ``--fit`` mm; Excellon boards are read in their own mm and
@@ -23,8 +24,10 @@ III  processing cost (steps), K-head travel, single-head travel (m), their
 IV   K = 4 tuple counts of the final plan (quads, triples, pairs, singles).
 V    as III for K = 4.
 
-Every plan is ``coverplan.plan(points, Machine(K), split="best", baseline=True,
-time_limit=--time-limit, seed=0)``.
+Every plan is ``coverplan.plan(points, Machine(K, spacing=--spacing), split="best", baseline=True,
+time_limit=--time-limit, seed=0)``.  With ``--spacing both`` every K > 2 is planned under the gantry
+rule and the paper's rule (Eq. 6; the same for K = 2), Tables I–V show the gantry plans and one more
+table puts the two rules side by side.
 """
 
 from __future__ import annotations
@@ -120,10 +123,10 @@ def table1(pts: np.ndarray, split_time: float) -> dict:
             "upper_bound": e.upper_bound, "certified": e.certified}
 
 
-def run_plan(pts: np.ndarray, k: int, time_limit: float | None) -> dict:
+def run_plan(pts: np.ndarray, k: int, time_limit: float | None, spacing: str = "gantry") -> dict:
     """One plan with baseline; the figures of Tables II–V."""
     t = time.perf_counter()
-    p = coverplan.plan(pts, coverplan.Machine(k), split="best", seed=0, time_limit=time_limit,
+    p = coverplan.plan(pts, coverplan.Machine(k, spacing=spacing), split="best", seed=0, time_limit=time_limit,
                        baseline=True, weight=0.5)
     wall = time.perf_counter() - t
     m = p.metrics
@@ -131,7 +134,7 @@ def run_plan(pts: np.ndarray, k: int, time_limit: float | None) -> dict:
     full = p.steps[sizes == k]
     coords = np.hstack([pts[full[:, r]] for r in range(k)]) if full.shape[0] > 2 else None
     construct = float(solve(coords, time_limit=0).length) if coords is not None else float("nan")
-    return {"k": k, "points": p.n_points, "steps": p.n_steps, "travel": m["travel"],
+    return {"k": k, "spacing": spacing, "points": p.n_points, "steps": p.n_steps, "travel": m["travel"],
             "single": m["single_robot_travel"], "gain": m["gain"], "stages": m.get("tour_stages", {}),
             "construct": construct, "exchange_moves": m.get("exchange_moves", 0),
             "by_size": {int(s): int((sizes == s).sum()) for s in range(1, k + 1)},
@@ -204,6 +207,21 @@ def print_tables(rows: list[dict], out=sys.stdout) -> None:
                 if p:
                     b = p["by_size"]
                     pr(f"| {r['label']} | {p['points']} | {b.get(4, 0)} | {b.get(3, 0)} | {b.get(2, 0)} | {b.get(1, 0)} | {p['steps']} |")
+    both = [r for r in rows if len(r.get("spacing", {})) > 1]
+    if both:
+        pr()
+        pr("### K-head plans under the gantry rule and the paper's rule (w = 0.5)")
+        pr()
+        pr("| set | N | K | steps gantry | steps paper | travel gantry (m) | travel paper (m) | "
+           "ratio gantry | ratio paper | gain gantry | gain paper |")
+        pr("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        for r in both:
+            g, pa = r["spacing"]["gantry"], r["spacing"]["paper"]
+            for k in sorted(set(g) & set(pa)):
+                a, b = g[k], pa[k]
+                pr(f"| {r['label']} | {a['points']} | {k} | {a['steps']} | {b['steps']} | {_m(a['travel'])} | "
+                   f"{_m(b['travel'])} | {a['travel'] / a['single']:.3f} | {b['travel'] / b['single']:.3f} | "
+                   f"{a['gain']:.3f} | {b['gain']:.3f} |")
     pr()
     pr("### The paper's figures (its industrial data sets)")
     pr()
@@ -226,15 +244,19 @@ def main(argv=None) -> None:
     ap.add_argument("--time-limit", type=float, default=None, help="seconds per plan")
     ap.add_argument("--split-time", type=float, default=60.0, help="seconds for Table I's exact split")
     ap.add_argument("--robots", default="2,4")
+    ap.add_argument("--spacing", default="gantry", choices=["gantry", "paper", "both"],
+                    help="spacing rule of the K-head machines (both: K > 2 planned under each)")
     ap.add_argument("--json", default=None, help="also write the measured rows as JSON here")
     args = ap.parse_args(argv)
     ks = [int(k) for k in args.robots.split(",")]
+    rules = ["gantry", "paper"] if args.spacing == "both" else [args.spacing]
     print(f"# bench_tables {time.strftime('%Y-%m-%d %H:%M')} on {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}, time limit {args.time_limit} s per plan", file=sys.stderr)
     # compile the numba kernels outside the clock
     warm = np.random.default_rng(0).uniform(0, 300, (300, 2))
     for k in ks:
-        coverplan.plan(warm, coverplan.Machine(k), baseline=True)
+        for r in rules:
+            coverplan.plan(warm, coverplan.Machine(k, spacing=r), baseline=True)
     rows = []
     for path in args.datasets:
         label, kind, pts = load(path, args.fit, args.panel or None)
@@ -243,11 +265,14 @@ def main(argv=None) -> None:
         if 2 in ks:
             row["t1"] = table1(pts, args.split_time)
             print(f"  table I {row['t1']}", file=sys.stderr, flush=True)
+        row["spacing"] = {r: {} for r in rules}
         for k in ks:
-            row[k] = run_plan(pts, k, args.time_limit)
-            p = row[k]
-            print(f"  K={k}: steps {p['steps']} travel {p['travel']:.0f} single {p['single']:.0f} gain {p['gain']:.3f} "
-                  f"({p['wall']:.0f} s)", file=sys.stderr, flush=True)
+            for r in rules if k > 2 else rules[:1]:
+                p = row["spacing"][r][k] = run_plan(pts, k, args.time_limit, r)
+                if r == rules[0]:
+                    row[k] = p
+                print(f"  K={k} {r}: steps {p['steps']} travel {p['travel']:.0f} single {p['single']:.0f} gain {p['gain']:.3f} "
+                      f"({p['wall']:.0f} s)", file=sys.stderr, flush=True)
         rows.append(row)
         if args.json:
             Path(args.json).write_text(json.dumps(rows, default=str, indent=1))

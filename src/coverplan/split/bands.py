@@ -55,6 +55,8 @@ __all__ = ["band_rr", "band_rr_best"]
 
 SUB = 4
 OFFSETS = 4
+#: rows re-ordered by y this many at a time (1: plain round-robin)
+CHUNK = 16
 
 
 @njit(cache=True)
@@ -112,14 +114,50 @@ def _band_dp(xs, starts, sub, sep_q, K):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _round_robin(xs, ys, idx, T, out, row0):  # pragma: no cover - numba
-    """Rank r of the band (sorted by x, y, index) to row ``row0 + r % T``, head ``r // T``."""
+def _round_robin(xs, ys, idx, q, T, K, chunk, sep_q, window_q, out, row0):  # pragma: no cover - numba
+    """Rank r of the band (sorted by x, y, index) to row ``row0 + r % T``, head ``r // T``.
+
+    With ``chunk > 1`` the rows are taken ``chunk`` at a time: rows ``c*chunk .. c*chunk + chunk - 1``
+    hold, at head ``j``, the points of ranks ``j*T + c*chunk ..`` re-ordered by y, so the points of one
+    step have about the same y rank in their narrow x ranges (heads move alike from step to step).
+    A chunk whose rows are not all feasible keeps the plain rank order (always feasible).
+    """
     n = xs.size
     for r in range(n):
         out[row0 + r % T, r // T] = idx[r]
+    if chunk <= 1:
+        return
+    seg = np.empty(chunk, np.int64)
+    key = np.empty(chunk, np.int64)
+    saved = np.empty((chunk, K), np.int64)
+    for c0 in range(0, T, chunk):
+        c1 = c0 + chunk if c0 + chunk < T else T
+        for t in range(c0, c1):
+            for j in range(K):
+                saved[t - c0, j] = out[row0 + t, j]
+        for j in range(K):
+            m = 0
+            for t in range(c0, c1):
+                r = j * T + t
+                if r < n:
+                    seg[m] = r
+                    key[m] = ys[r]
+                    m += 1
+            o = np.argsort(key[:m], kind="mergesort")
+            for k in range(m):
+                out[row0 + c0 + k, j] = idx[seg[o[k]]]
+        ok = True
+        for t in range(c0, c1):
+            if not row_feasible_q(out[row0 + t], q, sep_q, window_q, False):
+                ok = False
+                break
+        if not ok:
+            for t in range(c0, c1):
+                for j in range(K):
+                    out[row0 + t, j] = saved[t - c0, j]
 
 
-def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB) -> Split | None:
+def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB, chunk: int = CHUNK) -> Split | None:
     """The band-exact round-robin split for one slab offset (see the module docstring).
 
     Returns None when ``machine.y_rule == "mean"`` and a step breaks the mean rule.
@@ -127,7 +165,7 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB) ->
     pts = as_points(points)
     K = machine.robots
     n = pts.shape[0]
-    info = {"variant": "bands", "offset": float(offset), "sub": int(sub)}
+    info = {"variant": "bands", "offset": float(offset), "sub": int(sub), "chunk": int(chunk)}
     if n == 0 or K == 1:
         t = np.arange(n, dtype=np.int64).reshape(n, 1) if K == 1 else np.zeros((0, K), np.int64)
         return Split(t, "bands", info=dict(info, bands=0))
@@ -158,7 +196,7 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB) ->
         o2 = ids[np.lexsort((ids, y[ids], x[ids]))]
         xs = np.ascontiguousarray(x[o2])
         T = int(_band_opt(xs, sep_q, K))
-        _round_robin(xs, y[o2], o2, T, out, row)
+        _round_robin(xs, np.ascontiguousarray(y[o2]), o2, q, T, K, int(chunk), sep_q, int(machine.window_q), out, row)
         row += T
         bands += 1
     assert row == total
@@ -169,13 +207,14 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB) ->
     return Split(out, "bands", info=dict(info, bands=bands))
 
 
-def band_rr_best(points, machine: Machine, *, offsets: int = OFFSETS, sub: int = SUB) -> Split | None:
+def band_rr_best(points, machine: Machine, *, offsets: int = OFFSETS, sub: int = SUB,
+                 chunk: int = CHUNK) -> Split | None:
     """The best :func:`band_rr` over ``offsets`` slab offsets in ``[0, 2*delta / sub)``."""
     best = None
     tried = []
     h = machine.window / max(int(sub), 1)
     for k in range(max(int(offsets), 1)):
-        s = band_rr(points, machine, offset=k * h / max(int(offsets), 1), sub=sub)
+        s = band_rr(points, machine, offset=k * h / max(int(offsets), 1), sub=sub, chunk=chunk)
         if s is None:
             return None
         tried.append((s.info["offset"], int(s.tuples.shape[0]), s.full))
