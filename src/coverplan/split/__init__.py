@@ -75,7 +75,7 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, time_limit: float |
     if b is not None:
         b = merge_partials(pts, b, machine)
         band_steps = int(b.tuples.shape[0])
-        if _key(b) < _key(s):
+        if _key(b) <= _key(s):  # ties: the band split (its steps move the heads alike)
             s = b
     bound = step_lower_bound(pts, machine)
     steps = int(s.tuples.shape[0])
