@@ -86,30 +86,26 @@ def _band_opt(xs, sep_q, K):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _band_dp(xs, starts, sub, sep_q, K):  # pragma: no cover - numba
-    """Bands (runs of <= ``sub`` slabs) minimising the sum of band optima.
+def _band_dp(xs, starts, slab_id, sub, sep_q, K):  # pragma: no cover - numba
+    """Bands (runs of slabs spanning at most ``sub`` slab heights) minimising the sum of band optima.
 
-    ``xs`` sorted by (slab, x); slab ``s`` is ``xs[starts[s]:starts[s+1]]``.
-    Returns (total, length of the band ending at each slab boundary).
+    ``xs`` sorted by (slab, x); the ``s``-th non-empty slab is ``xs[starts[s]:starts[s+1]]`` with
+    slab number ``slab_id[s]`` (increasing).  Returns (total, number of slabs of the band ending at
+    each boundary).
     """
     ns = starts.size - 1
     f = np.full(ns + 1, np.int64(1) << 60)
     f[0] = 0
     take = np.zeros(ns + 1, np.int64)
     for c in range(1, ns + 1):
-        if starts[c] == starts[c - 1]:  # empty slab: free
-            f[c] = f[c - 1]
-            take[c] = 1
-            continue
-        for length in range(1, sub + 1):
-            a = c - length
-            if a < 0:
-                break
+        a = c - 1
+        while a >= 0 and slab_id[c - 1] - slab_id[a] < sub:
             seg = np.sort(xs[starts[a]:starts[c]])
             v = f[a] + _band_opt(seg, sep_q, K)
             if v < f[c]:
                 f[c] = v
-                take[c] = length
+                take[c] = c - a
+            a -= 1
     return f[ns], take
 
 
@@ -176,9 +172,11 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB, ch
     slab = (y - (int(y.min()) - o)) // h
     order = np.lexsort((x, slab))
     ss = slab[order]
-    starts = np.searchsorted(ss, np.arange(int(ss[-1]) + 2)).astype(np.int64)
+    first = np.concatenate(([0], np.flatnonzero(np.diff(ss)) + 1))
+    starts = np.concatenate((first, [n])).astype(np.int64)  # the non-empty slabs only
     sep_q = np.ascontiguousarray(machine.sep_q)
-    total, take = _band_dp(np.ascontiguousarray(x[order]), starts, int(sub), sep_q, K)
+    total, take = _band_dp(np.ascontiguousarray(x[order]), starts, np.ascontiguousarray(ss[first]),
+                           int(sub), sep_q, K)
     # the chosen bands, from the top
     cuts = []
     c = starts.size - 1
