@@ -114,8 +114,8 @@ def test_deterministic():
 
 
 def test_far_apart_bands_cost_no_memory():
-    # y spread over 2e9 mm: only non-empty slabs are looked at
-    p = np.array([[0, 0], [100, 1e9], [200, 5], [300, -1e9], [400, 1e9 + 3]], float)
+    # y spread over 2e9 mm (the limit): only non-empty slabs are looked at
+    p = np.array([[0, 0], [100, 1e9], [200, 5], [300, -1e9], [400, 1e9 - 3]], float)
     s = split(p, Machine(4))
     check(s, p, Machine(4))
     assert s.tuples.shape[0] == s.info["lower_bound"] == 3
