@@ -15,7 +15,9 @@ baseline=True, time_limit=--time-limit)``: steps, steps / ⌈N/4⌉, travel rati
 (K-head / single head), gain (Eq. 5, w = 0.5), against the targets:
 
 * ara238025 fitted to 450 mm: gain ≥ 2.0 and steps ≤ 1.25 ⌈N/4⌉;
-* the other large VLSI sets fitted to 500 mm: gain ≥ 2.3;
+* the other large VLSI sets fitted to 500 mm: gain ≥ 2.3 (the data holds no other
+  10^5-point VLSI set: the five largest, 33–59k points, stand in; the three taller than
+  wide are also run turned 90°, long side along x);
 * a step-and-repeat panel with a multiple of 4 board columns and pitch ≥ s_min:
   every step full, travel ≤ 0.26 × the single head.
 """
@@ -45,6 +47,9 @@ VLSI_LARGE = ["dan59296", "pba38478", "bby34656", "fry33203", "xib32892"]
 CASES = (
     [("ara238025@450", lambda: read_points(DATA / "vlsi/ara238025.tsp", fit=450).xy, "ara")]
     + [(f"{v}@500", (lambda v=v: read_points(DATA / f"vlsi/{v}.tsp", fit=500).xy), "vlsi") for v in VLSI_LARGE]
+    # the tall sets turned 90 degrees (the board's long side along the gantry, x)
+    + [(f"{v}@500 rotated", (lambda v=v: read_points(DATA / f"vlsi/{v}.tsp", fit=500).xy[:, ::-1]), "vlsi")
+       for v in ("dan59296", "fry33203", "xib32892")]
     + [(f"{t}@450", (lambda t=t: read_points(DATA / f"tsplib/{t}.tsp", fit=450).xy), "tsplib")
        for t in ("pla85900", "pla33810", "rl11849")]
     + [("limesdr-qpcie 8x6 panel", lambda: panelise(read_points(

@@ -10,7 +10,8 @@
 * K > 2: ``"greedy"`` — :func:`coverplan.split.ktuple.ktuple_greedy`;
   ``"best"`` (default) — the fewer steps of :func:`coverplan.split.ktuple.ktuple_best`
   and :func:`coverplan.split.bands.band_rr_best` (band-exact round-robin),
-  each with :func:`coverplan.split.merge.merge_partials`, and never more
+  each with :func:`coverplan.split.merge.merge_partials` (the greedy variants
+  are skipped when the band split meets the lower bound), and never more
   than the best two-head split embedded in heads 0-1.  ``info`` carries a
   lower bound on the steps of any plan (:mod:`coverplan.split.bounds`):
   ``lower_bound``, ``steps_over_bound`` and the parts in ``bound``.
@@ -68,16 +69,19 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, time_limit: float |
 
     K = machine.robots
     n = pts.shape[0]
-    s = merge_partials(pts, ktuple_best(pts, machine), machine)
-    greedy_steps = int(s.tuples.shape[0])
+    bound = step_lower_bound(pts, machine)
     b = band_rr_best(pts, machine)
-    band_steps = None
+    band_steps = greedy_steps = None
     if b is not None:
         b = merge_partials(pts, b, machine)
         band_steps = int(b.tuples.shape[0])
-        if _key(b) <= _key(s):  # ties: the band split (its steps move the heads alike)
+    if b is None or band_steps > bound["lower_bound"]:  # else the band split is optimal
+        s = merge_partials(pts, ktuple_best(pts, machine), machine)
+        greedy_steps = int(s.tuples.shape[0])
+        if b is not None and _key(b) <= _key(s):  # ties: the band split (its steps move the heads alike)
             s = b
-    bound = step_lower_bound(pts, machine)
+    else:
+        s = b
     steps = int(s.tuples.shape[0])
     sizes = s.sizes
     nu_lo = int((sizes // 2).sum())  # disjoint compatible pairs the split already has
