@@ -106,7 +106,7 @@ from pathlib import Path
 import numpy as np
 import tomllib
 
-from .machine import InputError, Machine
+from ..machine import InputError, Machine
 
 __all__ = [
     "AxisLimits",
