@@ -182,7 +182,7 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
     """
     if policy not in POLICIES:
         raise InputError(f"policy must be one of {', '.join(POLICIES[:2])}, got {policy!r}")
-    steps, pos, k, delta, s_min, geometry = _plan_arrays(plan, spec, geometry)
+    steps, pos, _, delta, s_min, geometry = _plan_arrays(plan, spec, geometry)
     n_pts = int(plan.n_points)
     if points is not None:
         dwell = points.dwell if dwell is None else dwell
@@ -190,149 +190,207 @@ def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=Non
         tools = points.tools if tools is None else tools
     dw = point_dwell(spec, n_pts, dwell=dwell, tool=tool, tools=tools)
     tl = np.zeros(n_pts, dtype=np.int64) if tool is None else np.asarray(tool, dtype=np.int64)
-    T = steps.shape[0]
     busy = steps >= 0
     xs, ys = pos[:, 0::2], pos[:, 1::2]
     ty = _table_offsets(ys, busy, delta)
     cx = xs.copy() if geometry == "paper" else _centres(xs, busy, delta, s_min)
     d_step = np.where(busy, dw[np.where(busy, steps, 0)], 0.0)
-    # tool changes: a head's tool differs from the last one it used
-    change = np.zeros((T, k), dtype=bool)
-    for r in range(k):
+    tc = np.where(_tool_changes(steps, busy, tl), spec.tool_change, 0.0)
+    schedule = _Schedule(spec, policy, s_min, busy, cx, ty, d_step, tc)
+    for t in range(steps.shape[0]):
+        if policy == "synchronous":
+            schedule.synchronous_step(t)
+        else:
+            schedule.overlapped_step(t)
+    return schedule.report(closed)
+
+
+def _tool_changes(steps: np.ndarray, busy: np.ndarray, tool: np.ndarray) -> np.ndarray:
+    """(T, K): True where a head's tool differs from the last one it used."""
+    change = np.zeros(steps.shape, dtype=bool)
+    for r in range(steps.shape[1]):
         rows = np.flatnonzero(busy[:, r])
         if rows.size > 1:
-            tt = tl[steps[rows, r]]
+            tt = tool[steps[rows, r]]
             change[rows[1:], r] = tt[1:] != tt[:-1]
-    tc = np.where(change, spec.tool_change, 0.0)
+    return change
 
-    heads = [_Track(0.0, float(cx[0, r])) for r in range(k)]
-    table = _Track(0.0, float(ty[0]))
-    phase_cache: dict[tuple[str, float], list] = {}
 
-    def phases(axis: str, d: float):
+def _duration(phases) -> float:
+    """Seconds of a move made of ``phases`` (see :func:`_profile_phases`)."""
+    return sum(p[0] for p in phases)
+
+
+class _Schedule:
+    """The simulation of one policy, step by step (see the module notes).
+
+    It holds the axes' tracks, the per-step arrays of the :class:`TimeReport`
+    and, per head, ``free`` (when it has finished its last activity) and
+    ``arrived`` (when it reached its latest centre); ``table_ready`` is when
+    the table has arrived and settled (no dwell starts before).
+    """
+
+    def __init__(self, spec: MachineSpec, policy: str, s_min: float, busy: np.ndarray, cx: np.ndarray,
+                 ty: np.ndarray, d_step: np.ndarray, tc: np.ndarray) -> None:
+        n, k = busy.shape
+        self.spec, self.policy, self.s_min, self.k = spec, policy, s_min, k
+        self.busy, self.cx, self.ty, self.d_step, self.tc = busy, cx, ty, d_step, tc
+        self.heads = [_Track(0.0, float(cx[0, r])) for r in range(k)]
+        self.table = _Track(0.0, float(ty[0]))
+        self._phase_cache: dict[tuple[str, float], list] = {}
+        self.ms, self.arr, self.ds, self.de = (np.zeros((n, k)) for _ in range(4))
+        self.start, self.end = np.zeros(n), np.zeros(n)
+        self.free = np.zeros(k)
+        self.arrived = np.zeros(k)
+        self.table_ready = 0.0
+        self.tot = {"move": 0.0, "settle": 0.0, "tool_change": 0.0, "dwell": 0.0}
+
+    # -- moves ---------------------------------------------------------------
+
+    def phases(self, axis: str, d: float) -> list:
+        """The profile of a move over ``d`` on ``axis`` ("x" or "y"), cached."""
         key = (axis, d)
-        if key not in phase_cache:
-            phase_cache[key] = _profile_phases(d, spec.x if axis == "x" else spec.y)
-        return phase_cache[key]
+        if key not in self._phase_cache:
+            self._phase_cache[key] = _profile_phases(d, self.spec.x if axis == "x" else self.spec.y)
+        return self._phase_cache[key]
 
-    ms, arr, ds, de = (np.zeros((T, k)) for _ in range(4))
-    start, end = np.zeros(T), np.zeros(T)
-    free = np.zeros(k)  # when each head has finished its last activity
-    arrived = np.zeros(k)  # when each head reached its latest centre
-    table_ready = 0.0  # when the table has arrived and settled (no dwell before)
-    tot = {"move": 0.0, "settle": 0.0, "tool_change": 0.0, "dwell": 0.0}
-
-    def group_move(members, t0):
-        """Move ``members`` proportionally from t0; returns the group's duration."""
-        dxs = cx[t][members] - cx[t - 1][members]
+    def move_heads(self, members: list[int], c_from: np.ndarray, c_to: np.ndarray, t0: float) -> float:
+        """Move ``members`` proportionally from ``c_from`` to ``c_to``, starting at t0; returns the duration."""
+        dxs = c_to[members] - c_from[members]
         big = int(np.argmax(np.abs(dxs)))
         dmax = float(abs(dxs[big]))
         if dmax <= 0:
             return 0.0
-        ph = phases("x", dmax)
-        dur = sum(p[0] for p in ph)
+        ph = self.phases("x", dmax)
+        dur = _duration(ph)
         for r, dx in zip(members, dxs, strict=True):
             if dx != 0:
-                heads[r].move(t0, ph, float(cx[t - 1][r]), float(dx) / dmax)
+                self.heads[r].move(t0, ph, float(c_from[r]), float(dx) / dmax)
         return dur
 
-    def barrier_step(t0, t):
-        """A step whose moves all start at t0 (the synchronous pattern)."""
-        dy = float(ty[t] - ty[t - 1]) if t > 0 else 0.0
-        t_y = 0.0
-        if dy != 0:
-            ph = phases("y", abs(dy))
-            t_y = sum(p[0] for p in ph)
-            table.move(t0, ph, float(ty[t - 1]), math.copysign(1.0, dy))
-        t_x = group_move(list(range(k)), t0) if t > 0 else 0.0
+    def move_table(self, y_from: float, y_to: float, t0: float) -> float:
+        """Move the table from ``y_from`` to ``y_to``, starting at t0; returns the duration."""
+        dy = float(y_to - y_from)
+        if dy == 0:
+            return 0.0
+        ph = self.phases("y", abs(dy))
+        self.table.move(t0, ph, float(y_from), math.copysign(1.0, dy))
+        return _duration(ph)
+
+    def barrier_moves(self, t: int, t0: float) -> tuple[float, float, float]:
+        """Start every move of step t at t0 (the synchronous pattern): (x time, move time, settle)."""
+        t_y = self.move_table(self.ty[t - 1], self.ty[t], t0) if t > 0 else 0.0
+        t_x = self.move_heads(list(range(self.k)), self.cx[t - 1], self.cx[t], t0) if t > 0 else 0.0
         m = max(t_x, t_y)
-        settle = spec.settle if m > 0 else 0.0
+        settle = self.spec.settle if m > 0 else 0.0
         return t_x, m, settle
 
-    for t in range(T):
-        if policy == "synchronous":
-            t0 = float(free.max())
-            t_x, m, settle = barrier_step(t0, t)
-            tchange = float(tc[t].max())
-            go = t0 + m + tchange + settle
-            ms[t], arr[t] = t0, t0 + t_x
-            ds[t] = go
-            de[t] = go + d_step[t]
-            free[:] = go + d_step[t].max()
-            arrived[:] = t0 + t_x
-            tot["move"] += m
-            tot["settle"] += settle
-            tot["tool_change"] += tchange
-            tot["dwell"] += float(d_step[t].max())
-        else:
-            table_moves = t == 0 or ty[t] != ty[t - 1]
-            if table_moves:
-                t0 = float(free.max())
-                t_x, m, settle = barrier_step(t0, t)
-                ms[t], arr[t] = t0, t0 + t_x
-                ds[t] = t0 + m + tc[t] + settle
-                arrived[:] = t0 + t_x
-                table_ready = t0 + m + settle
-            else:
-                moved = cx[t] != cx[t - 1]
-                lo = np.minimum(cx[t], cx[t - 1])
-                hi = np.maximum(cx[t], cx[t - 1])
-                groups: list[list[int]] = [[0]]
-                for r in range(1, k):
-                    coupled = (policy == "overlapped" and (moved[r] or moved[r - 1])
-                               and lo[r] - hi[r - 1] < s_min - 1e-9)
-                    if coupled:
-                        groups[-1].append(r)
-                    else:
-                        groups.append([r])
-                new_arrived = arrived.copy()
-                for g in groups:
-                    t0 = float(free[g].max())
-                    if policy == "overlapped":
-                        outer = [r for r in (g[0] - 1, g[-1] + 1) if 0 <= r < k]
-                        if outer:
-                            t0 = max(t0, float(arrived[outer].max()))
-                    dur = group_move(g, t0)
-                    for r in g:
-                        ms[t, r] = t0
-                        arr[t, r] = t0 + dur
-                        new_arrived[r] = t0 + dur
-                        ds[t, r] = max(t0 + dur + tc[t, r] + (spec.settle if moved[r] else 0.0), table_ready)
-                arrived = new_arrived
-            de[t] = ds[t] + d_step[t]
-            free = np.where(busy[t], de[t], arr[t])
-            de[t] = np.where(busy[t], de[t], ds[t])
-        start[t] = ms[t].min()
-        end[t] = de[t][busy[t]].max()
+    # -- steps ---------------------------------------------------------------
 
-    makespan = float(free.max()) if policy != "synchronous" else float(free[0])
-    if closed and T > 1:
-        t0 = makespan
-        dy = float(ty[0] - ty[-1])
-        t_y = 0.0
-        if dy != 0:
-            ph = phases("y", abs(dy))
-            t_y = sum(p[0] for p in ph)
-            table.move(t0, ph, float(ty[-1]), math.copysign(1.0, dy))
-        dxs = cx[0] - cx[-1]
-        dmax = float(np.abs(dxs).max())
-        t_x = 0.0
-        if dmax > 0:
-            ph = phases("x", dmax)
-            t_x = sum(p[0] for p in ph)
-            for r in range(k):
-                if dxs[r] != 0:
-                    heads[r].move(t0, ph, float(cx[-1][r]), float(dxs[r]) / dmax)
-        makespan = t0 + max(t_x, t_y)
-    if policy != "synchronous":
-        tot = {"move": float((arr - ms).sum()), "settle": 0.0, "tool_change": float(tc.sum()),
-               "dwell": float(d_step.sum())}
-        tot["settle"] = float((ds - arr).sum() - tot["tool_change"])
-    tot["table_travel"] = float(np.abs(np.diff(ty)).sum())
-    tot["head_travel"] = float(np.abs(np.diff(cx, axis=0)).sum())
-    util = d_step.sum(axis=0) / makespan if makespan > 0 else np.zeros(k)
-    motion = Motion([h.done() for h in heads], table.done())
-    return TimeReport(policy, start, end, ms, arr, ds, de, cx, ty, makespan, tot, util, motion)
+    def synchronous_step(self, t: int) -> None:
+        """Step t of ``synchronous``: everything starts when the last head is free."""
+        t0 = float(self.free.max())
+        t_x, m, settle = self.barrier_moves(t, t0)
+        tchange = float(self.tc[t].max())
+        go = t0 + m + tchange + settle
+        self.ms[t], self.arr[t] = t0, t0 + t_x
+        self.ds[t] = go
+        self.de[t] = go + self.d_step[t]
+        self.free[:] = go + self.d_step[t].max()
+        self.arrived[:] = t0 + t_x
+        self.tot["move"] += m
+        self.tot["settle"] += settle
+        self.tot["tool_change"] += tchange
+        self.tot["dwell"] += float(self.d_step[t].max())
+        self._close_step(t)
+
+    def overlapped_step(self, t: int) -> None:
+        """Step t of ``overlapped`` or ``eager``: a barrier when the table moves, else heads leave when free."""
+        if t == 0 or self.ty[t] != self.ty[t - 1]:
+            self._table_step(t)
+        else:
+            self._head_groups_step(t)
+        de, ds, busy = self.de, self.ds, self.busy
+        de[t] = ds[t] + self.d_step[t]
+        self.free = np.where(busy[t], de[t], self.arr[t])
+        de[t] = np.where(busy[t], de[t], ds[t])
+        self._close_step(t)
+
+    def _table_step(self, t: int) -> None:
+        """A step that moves the table: all moves start together, each head waits only for its own tool."""
+        t0 = float(self.free.max())
+        t_x, m, settle = self.barrier_moves(t, t0)
+        self.ms[t], self.arr[t] = t0, t0 + t_x
+        self.ds[t] = t0 + m + self.tc[t] + settle
+        self.arrived[:] = t0 + t_x
+        self.table_ready = t0 + m + settle
+
+    def _head_groups_step(self, t: int) -> None:
+        """A step with the table still: every group of heads moves as soon as its members are free."""
+        cx = self.cx
+        moved = cx[t] != cx[t - 1]
+        new_arrived = self.arrived.copy()
+        for g in self._groups(t, moved):
+            t0 = float(self.free[g].max())
+            if self.policy == "overlapped":
+                outer = [r for r in (g[0] - 1, g[-1] + 1) if 0 <= r < self.k]
+                if outer:
+                    t0 = max(t0, float(self.arrived[outer].max()))
+            dur = self.move_heads(g, cx[t - 1], cx[t], t0)
+            for r in g:
+                self.ms[t, r] = t0
+                self.arr[t, r] = t0 + dur
+                new_arrived[r] = t0 + dur
+                self.ds[t, r] = max(t0 + dur + self.tc[t, r] + (self.spec.settle if moved[r] else 0.0),
+                                    self.table_ready)
+        self.arrived = new_arrived
+
+    def _groups(self, t: int, moved: np.ndarray) -> list[list[int]]:
+        """Runs of neighbours coupled at step t: their swept x intervals come closer than ``s_min``.
+
+        Only ``overlapped`` couples heads; under ``eager`` every head is its own group.
+        """
+        lo = np.minimum(self.cx[t], self.cx[t - 1])
+        hi = np.maximum(self.cx[t], self.cx[t - 1])
+        groups: list[list[int]] = [[0]]
+        for r in range(1, self.k):
+            coupled = (self.policy == "overlapped" and (moved[r] or moved[r - 1])
+                       and lo[r] - hi[r - 1] < self.s_min - 1e-9)
+            if coupled:
+                groups[-1].append(r)
+            else:
+                groups.append([r])
+        return groups
+
+    def _close_step(self, t: int) -> None:
+        self.start[t] = self.ms[t].min()
+        self.end[t] = self.de[t][self.busy[t]].max()
+
+    # -- the result ----------------------------------------------------------
+
+    def report(self, closed: bool) -> TimeReport:
+        """The :class:`TimeReport` once every step is simulated (``closed``: add the return move)."""
+        makespan = float(self.free.max()) if self.policy != "synchronous" else float(self.free[0])
+        if closed and len(self.ty) > 1:
+            t0 = makespan
+            t_y = self.move_table(self.ty[-1], self.ty[0], t0)
+            t_x = self.move_heads(list(range(self.k)), self.cx[-1], self.cx[0], t0)
+            makespan = t0 + max(t_x, t_y)
+        util = self.d_step.sum(axis=0) / makespan if makespan > 0 else np.zeros(self.k)
+        motion = Motion([h.done() for h in self.heads], self.table.done())
+        return TimeReport(self.policy, self.start, self.end, self.ms, self.arr, self.ds, self.de, self.cx, self.ty,
+                          makespan, self._totals(), util, motion)
+
+    def _totals(self) -> dict:
+        """Seconds on the critical path (synchronous) or summed per head, and the travels in mm."""
+        tot = self.tot
+        if self.policy != "synchronous":
+            tot = {"move": float((self.arr - self.ms).sum()), "settle": 0.0, "tool_change": float(self.tc.sum()),
+                   "dwell": float(self.d_step.sum())}
+            tot["settle"] = float((self.ds - self.arr).sum() - tot["tool_change"])
+        tot["table_travel"] = float(np.abs(np.diff(self.ty)).sum())
+        tot["head_travel"] = float(np.abs(np.diff(self.cx, axis=0)).sum())
+        return tot
 
 
 def time_summary(plan, spec: MachineSpec, *, single_plan=None, **kwargs) -> dict:
