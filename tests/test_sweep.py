@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 from conftest import DATA
 
-from coverplan import sweep
 from coverplan.machine import InputError
-from coverplan.sweep import COLUMNS, TIMING_COLUMNS, parse_values, read_table, run_sweep
+from coverplan.sweep import COLUMNS, TIMING_COLUMNS, parse_values, read_table, run_sweep, runner
 
 PCB442 = DATA / "tsplib" / "pcb442.tsp"
 GRID = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
@@ -154,7 +153,7 @@ def test_time_objective_gives_the_makespans_of_solve(tmp_path, boards):
 
 
 def test_without_distributed_runs_serially_and_says_so(tmp_path, boards, monkeypatch):
-    monkeypatch.setattr(sweep, "distributed_available", lambda: False)
+    monkeypatch.setattr(runner, "distributed_available", lambda: False)  # where run_sweep looks it up
     seen = []
     res = run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", split="greedy",
                     progress=seen.append, plots=False)

@@ -68,8 +68,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .io.points import atomic_write
-from .machine import InputError, Machine
+from ..io.points import atomic_write
+from ..machine import InputError, Machine
 
 __all__ = [
     "COLUMNS",
@@ -285,8 +285,8 @@ def _bokeh_available() -> bool:
 @functools.lru_cache(maxsize=32)
 def _load(path: str, fit: float | None, tools: str):
     """Read an input once per process: (xy, passes or None, format, PointSet, seconds)."""
-    from .io import read_points
-    from .solve import tool_passes
+    from ..io import read_points
+    from ..solve import tool_passes
 
     t0 = time.perf_counter()
     ps = read_points(path, fit=fit)
@@ -297,8 +297,8 @@ def _load(path: str, fit: float | None, tools: str):
 @functools.lru_cache(maxsize=32)
 def _baseline(path: str, fit: float | None, tools: str, seed: int, time_limit: float | None):
     """The single-head tour of an input (pass by pass), once per process: (order, travel, seconds)."""
-    from .evaluate import single_robot_order
-    from .plan import closed_travel
+    from ..evaluate import single_robot_order
+    from ..plan import closed_travel
 
     xy, passes, _, _, _ = _load(path, fit, tools)
     t0 = time.perf_counter()
@@ -322,8 +322,8 @@ def _worker_name() -> str:
 
 def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
     """Makespans of the K-head plan (as :func:`coverplan.solve` timed it) and of the single-head tour."""
-    from . import kinematics as km
-    from .plan import Plan
+    from .. import kinematics as km
+    from ..plan import Plan
 
     single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=xy.shape[0],
                   steps=order.reshape(-1, 1), positions=xy[order])
@@ -336,8 +336,8 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
 
 def _run_task(task: dict) -> dict:
     """Plan one (input, machine) combination; never raises (errors go to the row's ``error``)."""
-    from .evaluate import gain
-    from .solve import SolveParams, solve
+    from ..evaluate import gain
+    from ..solve import SolveParams, solve
 
     t_start = time.perf_counter()
     row = {c: None for c in COLUMNS}
@@ -676,7 +676,7 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
         output folder that cannot be made.  Bad *inputs* do not raise: their
         tasks are stored with the error.
     """
-    from .split import METHODS as SPLITS
+    from ..split import METHODS as SPLITS
 
     inputs = [Path(p) for p in inputs]
     if not inputs:
@@ -704,7 +704,7 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
         raise InputError(f"fit must be > 0 mm, got {fit}")
     spec = None
     if machine_spec is not None:
-        from .kinematics import MachineSpec, resolve_machine_spec
+        from ..kinematics import MachineSpec, resolve_machine_spec
 
         spec = machine_spec if isinstance(machine_spec, MachineSpec) else resolve_machine_spec(machine_spec)
         spec = dataclasses.replace(spec, robots=None, delta=None, s_min=None)
