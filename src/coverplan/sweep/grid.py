@@ -1,0 +1,131 @@
+"""The grid of a sweep: parameter values, the tasks (input x K x s_min x delta) and their ids."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..machine import InputError
+
+OBJECTIVES = ("travel", "time")
+TOOL_MODES = ("passes", "merge")
+
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_RANGE = re.compile(rf"^\s*({_NUMBER})\s*:\s*({_NUMBER})\s*(?::\s*({_NUMBER})\s*)?$")
+
+
+def parse_values(text: str | Sequence, *, kind: type = float, name: str = "value") -> list:
+    """Parse a parameter grid: ``"1,2,3,4"`` or ``"start:stop[:step]"`` (both ends included).
+
+    Parameters
+    ----------
+    text
+        ``"60:120:12"`` gives ``[60, 72, 84, 96, 108, 120]``; ``"4,8"`` gives
+        ``[4, 8]``; ``"8"`` gives ``[8]``.  The step of a range defaults to 1
+        and must be > 0; ``stop`` is included when it lies on the grid (to
+        within 1e-9 of a step).  A list or tuple of numbers is accepted as is.
+    kind
+        ``float`` (default) or ``int``; with ``int`` every value must be whole.
+    name
+        Name of the option, for the error message.
+
+    Returns
+    -------
+    list
+        The values in the order given, duplicates removed.
+
+    Raises
+    ------
+    InputError
+        Empty text, a field that is not a number, a range with a step <= 0 or
+        ``stop < start``, a non-whole value for ``kind=int``, more than 10 000
+        values.
+    """
+    if kind not in (int, float):
+        raise TypeError("kind must be int or float")
+    if isinstance(text, (list, tuple)):
+        raw = [float(v) for v in text]
+    else:
+        s = str(text).strip()
+        if not s:
+            raise InputError(f"{name}: empty; give a list like 1,2,4 or a range like 60:120:12")
+        m = _RANGE.match(s)
+        if m:
+            start, stop = float(m.group(1)), float(m.group(2))
+            step = float(m.group(3)) if m.group(3) is not None else 1.0
+            if not all(math.isfinite(v) for v in (start, stop, step)):
+                raise InputError(f"{name}: {s!r}: the range must be finite")
+            if step <= 0:
+                raise InputError(f"{name}: {s!r}: the step of a range must be > 0")
+            if stop < start:
+                raise InputError(f"{name}: {s!r}: the range ends before it starts")
+            count = int(math.floor((stop - start) / step + 1e-9)) + 1
+            if count > 10_000:
+                raise InputError(f"{name}: {s!r}: {count} values, more than 10000")
+            raw = [start + i * step for i in range(count)]
+            raw = [round(v, 9) for v in raw]
+        else:
+            raw = []
+            for part in s.split(","):
+                p = part.strip()
+                if not p:
+                    raise InputError(f"{name}: {s!r}: an empty field; give a list like 1,2,4 or a range like 60:120:12")
+                if not re.fullmatch(_NUMBER, p):
+                    raise InputError(f"{name}: {s!r}: {p!r} is not a number")
+                raw.append(float(p))
+    out: list = []
+    for v in raw:
+        if not math.isfinite(v):
+            raise InputError(f"{name}: {v!r} is not a finite number")
+        if kind is int:
+            if v != int(v):
+                raise InputError(f"{name}: {v:g} is not a whole number")
+            v = int(v)
+        if v not in out:
+            out.append(v)
+    if not out:
+        raise InputError(f"{name}: no values")
+    return out
+
+
+def _labels(inputs: Sequence[Path]) -> list[str]:
+    """Short unique names of the inputs (file stems, with the parent folder or an index on a clash)."""
+    stems = [Path(p).stem for p in inputs]
+    out = []
+    for i, p in enumerate(inputs):
+        s = stems[i]
+        if stems.count(s) > 1:
+            s = f"{Path(p).parent.name}_{s}" if Path(p).parent.name else s
+            if [f"{Path(q).parent.name}_{stems[j]}" for j, q in enumerate(inputs)].count(s) > 1:
+                s = f"{s}_{i}"
+        out.append(re.sub(r"[^A-Za-z0-9._-]+", "_", s))
+    return out
+
+
+def _task_id(task: dict) -> str:
+    keys = ("path", "fit", "tools", "robots", "s_min", "delta", "split", "seed", "time_limit", "objective",
+            "weight", "spec_dict", "spacing")
+    blob = json.dumps({k: task.get(k) for k in keys}, sort_keys=True, default=str)
+    return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+
+def _make_tasks(inputs, robots, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools,
+                spacing="gantry"):
+    names = _labels(inputs)
+    spec_dict = spec.to_dict() if spec is not None else None
+    tasks = []
+    for path, name in zip(inputs, names, strict=True):
+        for k in robots:
+            for s in s_min:
+                for d in delta:
+                    t = {"path": str(Path(path).expanduser().resolve()), "input": str(path), "name": name,
+                         "fit": fit, "tools": tools, "robots": int(k), "s_min": float(s), "delta": float(d),
+                         "split": split, "seed": int(seed), "time_limit": time_limit, "objective": objective,
+                         "weight": float(weight), "spec": spec, "spec_dict": spec_dict, "spacing": spacing}
+                    t["task"] = _task_id(t)
+                    tasks.append(t)
+    return tasks, names

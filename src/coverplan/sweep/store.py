@@ -1,0 +1,123 @@
+"""What a sweep keeps on disk: the task store (``tasks/<id>.json``) and the results table."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import io
+import json
+import logging
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..io.points import atomic_write
+
+#: Columns of the results table, in order.
+COLUMNS = (
+    "task", "input", "name", "format", "fit", "robots", "s_min", "delta", "spacing", "split", "seed", "objective",
+    "points", "steps", "full", "singletons", "travel", "single_robot_travel", "gain",
+    "makespan", "makespan_overlapped", "single_makespan", "time_gain", "time_gain_overlapped", "time_geometry",
+    "seconds", "t_read", "t_split", "t_order", "t_insert", "t_baseline", "t_time", "worker", "read_cached",
+    "error",
+)
+
+#: Columns that vary from run to run (wall times, where a task ran); leave them out to compare tables.
+TIMING_COLUMNS = ("seconds", "t_read", "t_split", "t_order", "t_insert", "t_baseline", "t_time", "worker",
+                  "read_cached")
+
+_INT_COLUMNS = {"robots", "seed", "points", "steps", "full", "singletons"}
+_FLOAT_COLUMNS = {"fit", "s_min", "delta", "travel", "single_robot_travel", "gain", "makespan",
+                  "makespan_overlapped", "single_makespan", "time_gain", "time_gain_overlapped", "seconds",
+                  "t_read", "t_split", "t_order", "t_insert", "t_baseline", "t_time"}
+
+_log = logging.getLogger(__package__)  # "coverplan.sweep", as before the package
+
+
+def _clean(v):
+    """JSON-safe value (NaN and inf become None, numpy scalars plain)."""
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.floating, float)):
+        v = float(v)
+        return v if math.isfinite(v) else None
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def _store(tasks_dir: Path, row: dict) -> None:
+    atomic_write(tasks_dir / f"{row['task']}.json",
+                 json.dumps({c: _clean(row.get(c)) for c in COLUMNS}, indent=1) + "\n")
+
+
+def _stored(tasks_dir: Path, tid: str) -> dict | None:
+    f = tasks_dir / f"{tid}.json"
+    try:
+        d = json.loads(f.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return d if isinstance(d, dict) and d.get("task") == tid else None
+
+
+def _csv_text(rows: list[dict]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    for r in rows:
+        w.writerow(["" if r.get(c) is None else (repr(r[c]) if isinstance(r[c], float) else r[c]) for c in COLUMNS])
+    return buf.getvalue()
+
+
+def read_table(path: str | os.PathLike) -> list[dict]:
+    """Read a sweep's ``results.csv`` back as rows (numbers as numbers, empty fields as None).
+
+    Parameters
+    ----------
+    path
+        The ``results.csv`` (or the sweep's output folder).
+
+    Returns
+    -------
+    list of dict
+    """
+    p = Path(path)
+    if p.is_dir():
+        p = p / "results.csv"
+    rows = []
+    with open(p, newline="", encoding="utf-8") as fh:
+        for r in csv.DictReader(fh):
+            d: dict = {}
+            for k, v in r.items():
+                if v == "":
+                    d[k] = None
+                elif k in _INT_COLUMNS:
+                    d[k] = int(v)
+                elif k in _FLOAT_COLUMNS:
+                    d[k] = float(v)
+                elif k == "read_cached":
+                    d[k] = v == "True"
+                else:
+                    d[k] = v
+            rows.append(d)
+    return rows
+
+
+def _write_table(out: Path, rows: list[dict]) -> list[Path]:
+    files = [out / "results.csv"]
+    atomic_write(files[0], _csv_text(rows))
+    if importlib.util.find_spec("pyarrow") is not None:
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            table = pa.Table.from_pylist([{c: _clean(r.get(c)) for c in COLUMNS} for r in rows])
+            buf = pa.BufferOutputStream()
+            pq.write_table(table, buf)
+            atomic_write(out / "results.parquet", buf.getvalue().to_pybytes())
+            files.append(out / "results.parquet")
+        except Exception as e:  # noqa: BLE001 - Parquet is a bonus, CSV is the record
+            _log.warning("results.parquet not written: %s", e)
+    return files

@@ -1,0 +1,114 @@
+"""One task of a sweep, as a worker runs it: read the input once, plan it with :func:`coverplan.solve`.
+
+The inputs and their single-head baselines are cached per process, so a
+worker reads an input once however many machines it plans it for.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import socket
+import time
+
+import numpy as np
+
+from ..machine import InputError, Machine
+from .store import COLUMNS
+
+
+@functools.lru_cache(maxsize=32)
+def _load(path: str, fit: float | None, tools: str):
+    """Read an input once per process: (xy, passes or None, format, PointSet, seconds)."""
+    from ..io import read_points
+    from ..solve import tool_passes
+
+    t0 = time.perf_counter()
+    ps = read_points(path, fit=fit)
+    passes, _ = tool_passes(ps, tools)
+    return ps.xy, passes, ps.fmt, ps, time.perf_counter() - t0
+
+
+@functools.lru_cache(maxsize=32)
+def _baseline(path: str, fit: float | None, tools: str, seed: int, time_limit: float | None):
+    """The single-head tour of an input (pass by pass), once per process: (order, travel, seconds)."""
+    from ..evaluate import single_robot_order
+    from ..plan import closed_travel
+
+    xy, passes, _, _, _ = _load(path, fit, tools)
+    t0 = time.perf_counter()
+    groups = [np.arange(xy.shape[0])] if passes is None else [np.flatnonzero(passes == p) for p in np.unique(passes)]
+    parts = []
+    for idx in groups:
+        tl = None if time_limit is None else max(0.01, time_limit * idx.size / xy.shape[0])
+        parts.append(idx[single_robot_order(xy[idx], seed=seed, time_limit=tl)])
+    order = np.concatenate(parts)
+    return order, float(closed_travel(xy[order])), time.perf_counter() - t0
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().name)
+    except (ImportError, ValueError, AttributeError):
+        return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
+    """Makespans of the K-head plan (as :func:`coverplan.solve` timed it) and of the single-head tour."""
+    from .. import kinematics as km
+    from ..plan import Plan
+
+    single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=xy.shape[0],
+                  steps=order.reshape(-1, 1), positions=xy[order])
+    sync, over = plan.metrics["time"]["synchronous"], plan.metrics["time"]["overlapped"]
+    one = km.time_plan(single, spec, policy="synchronous", points=ps).makespan
+    row.update(makespan=sync, makespan_overlapped=over, single_makespan=one, time_geometry=plan.machine.spacing,
+               time_gain=one / sync if sync > 0 else None,
+               time_gain_overlapped=one / over if over > 0 else None)
+
+
+def _run_task(task: dict) -> dict:
+    """Plan one (input, machine) combination; never raises (errors go to the row's ``error``)."""
+    from ..evaluate import gain
+    from ..solve import SolveParams, solve
+
+    t_start = time.perf_counter()
+    row = {c: None for c in COLUMNS}
+    row.update({k: task.get(k) for k in ("task", "input", "name", "fit", "robots", "s_min", "delta", "spacing", "split", "seed",
+                                     "objective")})
+    row["worker"] = _worker_name()
+    try:
+        hits = _load.cache_info().hits
+        xy, passes, fmt, ps, read_s = _load(task["path"], task["fit"], task["tools"])
+        row["read_cached"] = _load.cache_info().hits > hits
+        row["t_read"] = 0.0 if row["read_cached"] else read_s
+        row.update(format=fmt, points=int(xy.shape[0]))
+        machine = Machine(task["robots"], task["delta"], task["s_min"], spacing=task.get("spacing", "gantry"))
+        params = SolveParams(split=task["split"], objective=task["objective"], kinematics=task["spec"],
+                             tools=task["tools"], seed=task["seed"], time_limit=task["time_limit"],
+                             weight=task["weight"])
+        p = solve(ps, machine, params, passes=passes)
+        hits = _baseline.cache_info().hits
+        order, single, base_s = _baseline(task["path"], task["fit"], task["tools"], task["seed"],
+                                          task["time_limit"])
+        row["t_baseline"] = 0.0 if _baseline.cache_info().hits > hits else base_s
+        sp = p.split or {}
+        row.update(steps=int(p.n_steps), full=sp.get("pairs", sp.get("full")), singletons=sp.get("singletons"),
+                   travel=float(p.travel), single_robot_travel=single,
+                   gain=gain(int(xy.shape[0]), int(p.n_steps), float(p.travel), single, task["weight"]))
+        for k in ("split", "order", "insert"):
+            row[f"t_{k}"] = float(p.timings.get(k, 0.0))
+        if task["spec"] is not None:
+            t0 = time.perf_counter()
+            _time_columns(p, xy, ps, order, task["spec"], row)
+            row["t_time"] = time.perf_counter() - t0
+    except InputError as e:
+        row["error"] = str(e)
+    except Exception as e:  # noqa: BLE001 - a failing task is recorded, never fatal
+        row["error"] = f"{type(e).__name__}: {e}"
+    if row["split"] is None:
+        row["split"] = task["split"]
+    row["seconds"] = time.perf_counter() - t_start
+    return row
