@@ -16,6 +16,10 @@ from .plots import _write_plots
 from .store import COLUMNS, _clean, _store, _stored, _write_table
 from .task import _run_task
 
+# ---------------------------------------------------------------------------
+# progress and result
+# ---------------------------------------------------------------------------
+
 
 @dataclasses.dataclass(frozen=True)
 class SweepStatus:
@@ -104,23 +108,9 @@ def _bokeh_available() -> bool:
 
 
 
-def _start_client(scheduler, workers):
-    """A dask Client: to ``scheduler``, or to a new LocalCluster of ``workers`` single-threaded processes."""
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        try:
-            return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as e:
-            raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
-    n = workers
-    if n is None:
-        n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    cluster = LocalCluster(n_workers=max(1, int(n)), threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=":0" if _bokeh_available() else None,
-                           silence_logs=logging.ERROR)
-    return Client(cluster), cluster
-
+# ---------------------------------------------------------------------------
+# the sweep
+# ---------------------------------------------------------------------------
 
 
 def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_min: Sequence[float],
@@ -196,14 +186,56 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
         output folder that cannot be made.  Bad *inputs* do not raise: their
         tasks are stored with the error.
     """
-    from ..split import METHODS as SPLITS
-
     inputs = [Path(p) for p in inputs]
     if not inputs:
         raise InputError("no inputs to sweep")
     robots = parse_values(list(robots), kind=int, name="robots")
     s_min = parse_values(list(s_min), name="s-min")
     delta = parse_values(list(delta), name="delta")
+    _check_options(robots, s_min, delta, spacing=spacing, objective=objective, split=split, tools=tools,
+                   time_limit=time_limit, weight=weight, fit=fit)
+    spec = _grid_spec(machine_spec)
+    if objective == "time" and spec is None:
+        raise InputError("objective 'time' needs a machine time model (--machine PRESET or M.toml)")
+    mode, message = _choose_mode(serial, scheduler)
+    out = Path(out)
+    tasks_dir = out / "tasks"
+    try:
+        tasks_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"{out}: cannot make the output folder: {e.strerror or e}") from None
+
+    tasks, names = _make_tasks(inputs, robots, s_min, delta, split=split, seed=seed, time_limit=time_limit,
+                               fit=fit, objective=objective, spec=spec, weight=weight, tools=tools,
+                               spacing=spacing)
+    run = _Run(tasks, tasks_dir, retry_failed=retry_failed, max_tasks=max_tasks, mode=mode, progress=progress)
+    try:
+        if message:
+            run.report(0, message)
+        if mode == "serial" or not run.todo:
+            _run_serially(run)
+        else:
+            _run_distributed(run, scheduler, workers)
+    finally:
+        rows = run.rows()
+        files = _write_table(out, rows)
+    if plots:
+        metric = "time_gain" if objective == "time" else "gain"
+        files += _write_plots(out, rows, metric, names, robots, s_min, delta)
+    run.report(0)
+    return SweepResult(rows, mode=mode, message=message, dashboard=run.dashboard, ran=run.ran,
+                       skipped=run.skipped, complete=len(rows) == run.total, files=files)
+
+
+# ---------------------------------------------------------------------------
+# checking the call
+# ---------------------------------------------------------------------------
+
+
+def _check_options(robots, s_min, delta, *, spacing, objective, split, tools, time_limit, weight, fit) -> None:
+    """Raise :class:`InputError` on a bad grid point or option, before any work."""
+    from ..split import METHODS as SPLITS
+
     for k in robots:
         for s in s_min:
             for d in delta:
@@ -222,14 +254,20 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
         raise InputError(f"weight must be in [0, 1], got {weight}")
     if fit is not None and not fit > 0:
         raise InputError(f"fit must be > 0 mm, got {fit}")
-    spec = None
-    if machine_spec is not None:
-        from ..kinematics import MachineSpec, resolve_machine_spec
 
-        spec = machine_spec if isinstance(machine_spec, MachineSpec) else resolve_machine_spec(machine_spec)
-        spec = dataclasses.replace(spec, robots=None, delta=None, s_min=None)
-    if objective == "time" and spec is None:
-        raise InputError("objective 'time' needs a machine time model (--machine PRESET or M.toml)")
+
+def _grid_spec(machine_spec):
+    """The machine time model without its geometry (the grid sets K, delta, s_min), or None."""
+    if machine_spec is None:
+        return None
+    from ..kinematics import MachineSpec, resolve_machine_spec
+
+    spec = machine_spec if isinstance(machine_spec, MachineSpec) else resolve_machine_spec(machine_spec)
+    return dataclasses.replace(spec, robots=None, delta=None, s_min=None)
+
+
+def _choose_mode(serial: bool | None, scheduler: str | None) -> tuple[str, str | None]:
+    """``("serial" | "distributed", note)``: the note says why a sweep runs serially unasked."""
     have = distributed_available()
     if serial and scheduler:
         raise InputError("a scheduler address and a serial run exclude each other")
@@ -241,101 +279,132 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
     message = None
     if mode == "serial" and serial is None:
         message = "dask.distributed is not installed: running serially (pip install 'coverplan[cluster]')"
+    return mode, message
 
-    out = Path(out)
-    tasks_dir = out / "tasks"
-    try:
-        tasks_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise InputError(f"{out}: cannot make the output folder: {e.strerror or e}") from None
 
-    tasks, names = _make_tasks(inputs, robots, s_min, delta, split=split, seed=seed, time_limit=time_limit,
-                               fit=fit, objective=objective, spec=spec, weight=weight, tools=tools,
-                               spacing=spacing)
-    stored: dict[str, dict] = {}
-    todo = []
-    for t in tasks:
-        r = _stored(tasks_dir, t["task"])
-        if r is not None and not (retry_failed and r.get("error")):
-            stored[t["task"]] = r
-        else:
-            todo.append(t)
-    skipped = len(stored)
-    if max_tasks is not None:
-        todo = todo[:max(0, int(max_tasks))]
-    total = len(tasks)
-    failed = sum(1 for r in stored.values() if r.get("error"))
-    t0 = time.perf_counter()
-    dashboard = None
-    ran = 0
+# ---------------------------------------------------------------------------
+# running the tasks
+# ---------------------------------------------------------------------------
 
-    def report(running: int, msg: str | None = None) -> None:
-        if progress is None:
+
+class _Run:
+    """One call's tasks: those found stored, those to run, the counts and the progress reports."""
+
+    def __init__(self, tasks: list[dict], tasks_dir: Path, *, retry_failed: bool, max_tasks: int | None,
+                 mode: str, progress: Callable[[SweepStatus], None] | None) -> None:
+        self.tasks, self.tasks_dir, self.mode, self.progress = tasks, tasks_dir, mode, progress
+        self.stored: dict[str, dict] = {}
+        todo = []
+        for t in tasks:
+            r = _stored(tasks_dir, t["task"])
+            if r is not None and not (retry_failed and r.get("error")):
+                self.stored[t["task"]] = r
+            else:
+                todo.append(t)
+        self.skipped = len(self.stored)
+        if max_tasks is not None:
+            todo = todo[:max(0, int(max_tasks))]
+        self.todo: list[dict] = todo
+        self.total = len(tasks)
+        self.failed = sum(1 for r in self.stored.values() if r.get("error"))
+        self.t0 = time.perf_counter()
+        self.dashboard: str | None = None
+        self.ran = 0
+
+    def report(self, running: int, msg: str | None = None) -> None:
+        """Call ``progress`` with the state now (``running`` tasks in flight)."""
+        if self.progress is None:
             return
-        el = time.perf_counter() - t0
-        left = len(todo) - ran
-        eta = el / ran * left if ran else None
-        progress(SweepStatus(total=total, done=len(stored), failed=failed, running=running, skipped=skipped,
-                             elapsed=el, eta=0.0 if left == 0 else eta, mode=mode, message=msg,
-                             dashboard=dashboard))
+        el = time.perf_counter() - self.t0
+        left = len(self.todo) - self.ran
+        eta = el / self.ran * left if self.ran else None
+        self.progress(SweepStatus(total=self.total, done=len(self.stored), failed=self.failed, running=running,
+                                  skipped=self.skipped, elapsed=el, eta=0.0 if left == 0 else eta, mode=self.mode,
+                                  message=msg, dashboard=self.dashboard))
 
-    def finish(row: dict) -> None:
-        nonlocal ran, failed
-        _store(tasks_dir, row)
-        stored[row["task"]] = {c: _clean(row.get(c)) for c in COLUMNS}
-        ran += 1
+    def finish(self, row: dict) -> None:
+        """Store a finished task's row (atomically, at once) and count it."""
+        _store(self.tasks_dir, row)
+        self.stored[row["task"]] = {c: _clean(row.get(c)) for c in COLUMNS}
+        self.ran += 1
         if row.get("error"):
-            failed += 1
+            self.failed += 1
 
+    def rows(self) -> list[dict]:
+        """The stored rows of this sweep's tasks, in grid order."""
+        return [self.stored[t["task"]] for t in self.tasks if t["task"] in self.stored]
+
+
+def _failure_note(row: dict) -> str | None:
+    """The progress message of a finished task: what failed, or None."""
+    if not row.get("error"):
+        return None
+    return f"failed: {row['name']} K={row['robots']} s_min={row['s_min']:g} Δ={row['delta']:g}: {row['error']}"
+
+
+def _run_serially(run: _Run) -> None:
+    """Run the tasks one after another in this process."""
+    run.report(0)
+    for t in run.todo:
+        run.report(1)
+        row = _run_task(t)
+        run.finish(row)
+        run.report(0, _failure_note(row))
+
+
+def _run_distributed(run: _Run, scheduler: str | None, workers: int | None) -> None:
+    """Run the tasks as futures on a Dask cluster, storing each row as it arrives."""
+    from distributed import as_completed
+
+    client, cluster = _start_client(scheduler, workers)
     try:
-        if message:
-            report(0, message)
-        if mode == "serial" or not todo:
-            report(0)
-            for t in todo:
-                report(1)
-                row = _run_task(t)
-                finish(row)
-                report(0, f"failed: {row['name']} K={row['robots']} s_min={row['s_min']:g} "
-                          f"Δ={row['delta']:g}: {row['error']}" if row.get("error") else None)
-        else:
-            from distributed import as_completed
-
-            client, cluster = _start_client(scheduler, workers)
+        run.dashboard = getattr(client, "dashboard_link", None) if (scheduler or _bokeh_available()) else None
+        slots = max(1, sum(client.nthreads().values()))
+        run.report(0, f"Dask dashboard: {run.dashboard}" if run.dashboard else None)
+        by_key = {}
+        futures = []
+        for t in run.todo:
+            f = client.submit(_run_task, t, key=f"coverplan-plan-{t['task']}", pure=False)
+            by_key[f.key] = t
+            futures.append(f)
+        run.report(min(slots, len(run.todo)))
+        for f in as_completed(futures):
+            t = by_key[f.key]
             try:
-                dashboard = getattr(client, "dashboard_link", None) if (scheduler or _bokeh_available()) else None
-                slots = max(1, sum(client.nthreads().values()))
-                report(0, f"Dask dashboard: {dashboard}" if dashboard else None)
-                by_key = {}
-                futures = []
-                for t in todo:
-                    f = client.submit(_run_task, t, key=f"coverplan-plan-{t['task']}", pure=False)
-                    by_key[f.key] = t
-                    futures.append(f)
-                report(min(slots, len(todo)))
-                for f in as_completed(futures):
-                    t = by_key[f.key]
-                    try:
-                        row = f.result()
-                    except Exception as e:  # noqa: BLE001 - a lost worker: record, go on
-                        row = {c: None for c in COLUMNS}
-                        row.update({k: t[k] for k in ("task", "input", "name", "fit", "robots", "s_min", "delta",
-                                                      "split", "seed", "objective")})
-                        row["error"] = f"{type(e).__name__}: {e}"
-                    finish(row)
-                    f.release()
-                    report(min(slots, len(todo) - ran), f"failed: {row['name']} K={row['robots']} "
-                           f"s_min={row['s_min']:g} Δ={row['delta']:g}: {row['error']}" if row.get("error") else None)
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
+                row = f.result()
+            except Exception as e:  # noqa: BLE001 - a lost worker: record, go on
+                row = _lost_task_row(t, e)
+            run.finish(row)
+            f.release()
+            run.report(min(slots, len(run.todo) - run.ran), _failure_note(row))
     finally:
-        rows = [stored[t["task"]] for t in tasks if t["task"] in stored]
-        files = _write_table(out, rows)
-    if plots:
-        metric = "time_gain" if objective == "time" else "gain"
-        files += _write_plots(out, rows, metric, names, robots, s_min, delta)
-    report(0)
-    return SweepResult(rows, mode=mode, message=message, dashboard=dashboard, ran=ran, skipped=skipped,
-                       complete=len(rows) == total, files=files)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _start_client(scheduler, workers):
+    """A dask Client: to ``scheduler``, or to a new LocalCluster of ``workers`` single-threaded processes."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError) as e:
+            raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
+    n = workers
+    if n is None:
+        n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    cluster = LocalCluster(n_workers=max(1, int(n)), threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=":0" if _bokeh_available() else None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _lost_task_row(task: dict, e: Exception) -> dict:
+    """The row of a task whose worker died: its parameters and the error."""
+    row = {c: None for c in COLUMNS}
+    row.update({k: task[k] for k in ("task", "input", "name", "fit", "robots", "s_min", "delta", "split", "seed",
+                                     "objective")})
+    row["error"] = f"{type(e).__name__}: {e}"
+    return row
