@@ -1,66 +1,21 @@
-"""Tests of :mod:`coverplan.sweep`: grids, the task store and resume, failures, serial vs distributed."""
+"""Tests of :mod:`coverplan.sweep.runner`: outputs, failures, the task store and resume, serial vs distributed."""
 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
-import numpy as np
 import pytest
 from conftest import DATA
 
 from coverplan.machine import InputError
-from coverplan.sweep import COLUMNS, TIMING_COLUMNS, parse_values, read_table, run_sweep, runner
+from coverplan.sweep import COLUMNS, TIMING_COLUMNS, read_table, run_sweep, runner
 
 PCB442 = DATA / "tsplib" / "pcb442.tsp"
 GRID = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
 
 
-@pytest.fixture
-def boards(tmp_path) -> list[Path]:
-    """Two small good inputs and one bad one (the bad one in the middle)."""
-    rng = np.random.default_rng(7)
-    a = tmp_path / "rand200.csv"
-    a.write_text("x,y\n" + "\n".join(f"{x:.3f},{y:.3f}" for x, y in rng.uniform(0, 300, (200, 2))) + "\n")
-    bad = tmp_path / "broken.csv"
-    bad.write_text("x,y\n1,2\n3,banana\n")
-    b = tmp_path / "rand120.csv"
-    b.write_text("x,y\n" + "\n".join(f"{x:.3f},{y:.3f}" for x, y in rng.uniform(0, 200, (120, 2))) + "\n")
-    return [a, bad, b]
-
-
 def _without_timings(rows):
     return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
-
-
-# -- grids --------------------------------------------------------------------
-
-
-def test_parse_values_ranges_and_lists():
-    assert parse_values("60:120:12") == [60, 72, 84, 96, 108, 120]
-    assert parse_values("1,2,3,4", kind=int) == [1, 2, 3, 4]
-    assert parse_values("1:4", kind=int) == [1, 2, 3, 4]
-    assert parse_values("4, 8") == [4.0, 8.0]
-    assert parse_values("0.1:0.3:0.1") == [0.1, 0.2, 0.3]
-    assert parse_values("60:100:12") == [60, 72, 84, 96]  # stop off the grid: not included
-    assert parse_values("2,2,1", kind=int) == [2, 1]
-
-
-@pytest.mark.parametrize("text", ["", "1,,2", "a,b", "60:120:0", "120:60:12", "1:2:3:4", "1.5", "nan"])
-def test_parse_values_refuses_bad_text(text):
-    with pytest.raises(InputError):
-        parse_values(text, kind=int, name="robots")
-
-
-def test_bad_grid_and_options_raise_before_running(tmp_path, boards):
-    with pytest.raises(InputError, match="robots"):
-        run_sweep(boards[:1], robots=[0], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
-    with pytest.raises(InputError, match="time"):
-        run_sweep(boards[:1], robots=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True,
-                  objective="time")
-    with pytest.raises(InputError, match="no inputs"):
-        run_sweep([], robots=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
-    assert not (tmp_path / "o").exists()
 
 
 # -- serial: outputs, failures, resume ----------------------------------------------
@@ -124,32 +79,6 @@ def test_failed_tasks_are_retried_when_the_input_is_fixed(tmp_path, boards):
     boards[1].write_text("x,y\n0,0\n100,1\n5,30\n110,31\n")
     again = run_sweep([boards[1]], **grid, out=out, split="greedy", serial=True, plots=False)
     assert again.ran == 1 and again.failed == 0 and again[0]["steps"] == 2
-
-
-def test_time_columns_with_a_machine(tmp_path, boards):
-    res = run_sweep([boards[2]], robots=[1, 2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", split="greedy",
-                    serial=True, machine_spec="laser", objective="time", plots=False)
-    assert res.failed == 0
-    one, two = res
-    assert one["time_gain"] == pytest.approx(1.0, rel=0.05)  # K = 1 plan vs the baseline tour: same points
-    assert two["makespan"] > 0 and two["makespan_overlapped"] <= two["makespan"] + 1e-9
-    assert two["single_makespan"] == pytest.approx(one["single_makespan"])  # one baseline per input
-    assert one["makespan"] == pytest.approx(one["single_makespan"], rel=0.05)
-    assert two["time_gain"] == pytest.approx(two["single_makespan"] / two["makespan"])
-
-
-def test_time_objective_gives_the_makespans_of_solve(tmp_path, boards):
-    # the sweep and `coverplan plan --objective time` are one code path: coverplan.solve
-    import coverplan
-    from coverplan.io import read_points
-
-    res = run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", serial=True,
-                    machine_spec="laser", objective="time", plots=False)
-    ps = read_points(boards[2])
-    p = coverplan.solve(ps, coverplan.Machine(2), coverplan.SolveParams(objective="time", kinematics="laser"))
-    assert res[0]["makespan"] == pytest.approx(p.metrics["time"]["synchronous"], rel=1e-12)
-    assert res[0]["makespan_overlapped"] == pytest.approx(p.metrics["time"]["overlapped"], rel=1e-12)
-    assert res[0]["steps"] == p.n_steps
 
 
 def test_without_distributed_runs_serially_and_says_so(tmp_path, boards, monkeypatch):
