@@ -15,6 +15,23 @@ def axis_scaled_coords(positions, spec: MachineSpec) -> np.ndarray:
     The Chebyshev (Eq. 4) distance between two rows is then the cruise time
     of the slowest axis -- the move time of long moves less ``vmax/amax`` --
     so the existing TSP machinery orders for time when fed these.
+
+    Parameters
+    ----------
+    positions
+        (..., 2K) plan positions, mm (x, y per head).
+    spec
+        The machine (its axes' ``vmax``).
+
+    Returns
+    -------
+    numpy.ndarray
+        A scaled copy, seconds.
+
+    Raises
+    ------
+    InputError
+        An odd number of columns.
     """
     p = np.array(positions, dtype=np.float64, copy=True)
     if p.ndim < 1 or p.shape[-1] % 2:
@@ -33,6 +50,20 @@ def pair_move_time(pos_a, pos_b, spec: MachineSpec, *, settle: bool = False):
     increasing, concave and ``f(0) = 0`` is a metric on each coordinate, and
     a max of metrics is a metric, so this obeys the triangle inequality
     (also with the constant ``settle`` added when asked).
+
+    Parameters
+    ----------
+    pos_a, pos_b
+        (..., 2K) positions of two steps, mm, broadcastable.
+    spec
+        The machine.
+    settle
+        Add ``spec.settle`` to every move that is not zero.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Seconds, over the leading axes.
     """
     a = np.asarray(pos_a, dtype=np.float64)
     b = np.asarray(pos_b, dtype=np.float64)
@@ -65,6 +96,11 @@ def dwell_compatibility_weight(dwell_i, dwell_j, *, relative: bool = False):
     relative
         Return the similarity ``min/max`` in [0, 1] instead (1 = equal dwell;
         1 when both are 0), e.g. as a tie-breaker for a greedy split.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Seconds saved (or the similarity), broadcast over the inputs.
     """
     di = np.asarray(dwell_i, dtype=np.float64)
     dj = np.asarray(dwell_j, dtype=np.float64)

@@ -114,6 +114,11 @@ def _centres(xs: np.ndarray, busy: np.ndarray, delta: float, s_min: float) -> np
 def head_placement(plan) -> tuple[np.ndarray, np.ndarray]:
     """Where the machine puts its heads and table at every step of ``plan``.
 
+    Parameters
+    ----------
+    plan
+        A :class:`coverplan.plan.Plan`; its machine gives ``delta`` and ``s_min``.
+
     Returns
     -------
     centres : numpy.ndarray

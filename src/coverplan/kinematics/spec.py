@@ -238,6 +238,20 @@ def preset(name: str) -> MachineSpec:
 
     Their numbers are *assumptions* for plausible machines, stated in the
     TOML files under ``coverplan/data/machines/``.
+
+    Parameters
+    ----------
+    name
+        ``"laser"`` or ``"mechanical"`` (:data:`PRESETS`).
+
+    Returns
+    -------
+    MachineSpec
+
+    Raises
+    ------
+    InputError
+        An unknown name.
     """
     if name not in PRESETS:
         raise InputError(f"unknown machine preset {name!r}; choose one of {', '.join(PRESETS)} or give a .toml file")
@@ -250,7 +264,18 @@ def preset(name: str) -> MachineSpec:
 
 
 def resolve_machine_spec(arg: str | Path) -> MachineSpec:
-    """What ``--machine`` means: a preset name, else a TOML file path."""
+    """What ``--machine`` means: a preset name, else a TOML file path.
+
+    Parameters
+    ----------
+    arg
+        A preset name (unless a file of that name exists) or the path of a
+        TOML file (see :func:`load_machine_spec`).
+
+    Returns
+    -------
+    MachineSpec
+    """
     if isinstance(arg, str) and arg in PRESETS and not Path(arg).exists():
         return preset(arg)
     return load_machine_spec(arg)
@@ -270,6 +295,17 @@ def point_dwell(spec: MachineSpec, n: int, *, dwell=None, tool=None, tools=None)
     tool, tools
         Tool index per point (N,) and the tool list (``PointSet.tools``), to
         resolve a per-tool dwell.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) seconds.
+
+    Raises
+    ------
+    InputError
+        A negative or non-finite dwell, a tool without an entry in a dwell
+        table that has no ``"default"``.
     """
     if dwell is not None:
         arr = np.broadcast_to(np.asarray(dwell, dtype=np.float64), (n,)).copy()

@@ -93,7 +93,12 @@ class SweepResult(list):
 
 
 def distributed_available() -> bool:
-    """True when ``dask.distributed`` can be imported (the ``cluster`` extra)."""
+    """Whether ``dask.distributed`` can be imported (the ``cluster`` extra).
+
+    Returns
+    -------
+    bool
+    """
     try:
         return importlib.util.find_spec("distributed") is not None
     except (ImportError, ValueError):  # pragma: no cover - broken installs
