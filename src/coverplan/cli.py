@@ -1,7 +1,7 @@
 """The ``coverplan`` command: plan, verify, demo, sweep, tsp.
 
 A thin face over the public API: options become a
-:class:`~coverplan.solve.SolveParams`, :func:`coverplan.solve` plans and
+:class:`~coverplan.planner.SolveParams`, :func:`coverplan.solve` plans and
 :func:`coverplan.write_outputs` writes; progress bars and printing live here
 only.  Every error, option parsing included, is one line
 ``coverplan: error: ...`` on stderr with exit code 2; every output target is
@@ -76,6 +76,22 @@ def _interrupted(signum=None, frame=None):
     raise KeyboardInterrupt
 
 
+def _exit_interrupted() -> None:
+    """Exit 130 with one line, at once: the outputs are committed together or not at all, so nothing is pending.
+
+    (``os._exit``: an interpreter that saw a KeyboardInterrupt inside an import may otherwise end by SIGINT.)
+    """
+    import os
+
+    click.echo("coverplan: interrupted", err=True)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(EXIT_INTERRUPTED)
+
+
 def _early_signals() -> None:
     """SIGINT / SIGTERM end the run cleanly (exit 130, nothing written) until the planner takes them over."""
     import signal
@@ -101,8 +117,7 @@ class _Group(click.Group):
         except click.ClickException as e:
             _fail(e.format_message())
         except (KeyboardInterrupt, click.exceptions.Abort):
-            click.echo("coverplan: interrupted", err=True)
-            sys.exit(EXIT_INTERRUPTED)
+            _exit_interrupted()
         except InputError as e:
             _fail(str(e))
         except SystemExit:
@@ -272,7 +287,7 @@ def _graceful_stop():
 
 
 def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
-    from .solve import solve
+    from .planner import solve
 
     with _progress(quiet) as cb:
         return solve(ps, machine, params, input_meta=input_meta, progress=cb, stop=stop)
@@ -327,7 +342,7 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
     from .io import read_points
     from .io.outputs import output_targets
     from .machine import Machine
-    from .solve import SolveParams
+    from .planner import SolveParams
 
     machine = Machine(robots, delta, s_min, y_rule, spacing)
     if max_memory is not None and not max_memory > 0:
@@ -346,8 +361,11 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
     if (pitch or gap) and not panel:
         raise InputError("--pitch and --gap need --panel NXxNY")
     t0 = time.perf_counter()
+    from .io.points import read_limits
+
+    limits = read_limits(max_memory, machine.robots if max_memory is not None else 1)
     ps = read_points(input_path, fmt=fmt, scale=scale, fit=fit, units=units, number_format=number_format,
-                     zeros=zeros)
+                     zeros=zeros, limits=limits)
     if panel:
         ps = _panelise(ps, panel, pitch, gap)
     meta = {f"read_{k}" if k in ("scale", "fit", "offset") else k: v for k, v in (ps.meta or {}).items()
@@ -396,27 +414,43 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
 def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg, spacing):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
 
-    The input is read as the plan says it was read (its recorded --scale /
-    --fit) unless given here.
+    Exit 2 when PLAN.json is not a plan at all (unreadable, not JSON, not a
+    JSON object) or INPUT cannot be read as points.  The input is read as the
+    plan says it was read (its recorded --scale / --fit) unless given here.
+    With --spacing the plan must hold as written and under that rule too.
     """
-    from .io import read_points
+    from .io import FORMATS, read_points
+    from .machine import Machine
     from .plan import Plan, check_plan, read_plan_json
 
     raw = read_plan_json(plan_path)  # checked as written, not as re-read into a Plan
-    if spacing is not None and isinstance(raw.get("machine"), dict):
-        raw = dict(raw, machine=dict(raw["machine"], spacing=spacing))
-    p = Plan.from_dict(raw)
-    inp = p.input or {}
+    inp = raw.get("input") if isinstance(raw.get("input"), dict) else {}
+
+    def rec(key, kinds):  # a recorded read option, ignored when it is not of its kind
+        v = inp.get(key)
+        return v if isinstance(v, kinds) and not isinstance(v, bool) else None
+
     if scale is None and fit is None:
-        scale, fit = inp.get("scale"), inp.get("fit")
-    ps = read_points(input_path, fmt=fmt or inp.get("format"), scale=scale, fit=fit,
-                     units=units or inp.get("units"), number_format=number_format or inp.get("number_format"),
-                     zeros=zeros or inp.get("zeros"))
-    if inp.get("panel"):  # the plan was made for a stepped panel of this board
-        ps = _panelise(ps, inp["panel"], inp.get("pitch"), inp.get("gap"))
+        scale, fit = rec("scale", (int, float)), rec("fit", (int, float))
+    rec_fmt = rec("format", str)
+    ps = read_points(input_path, fmt=fmt or (rec_fmt if rec_fmt in FORMATS else None), scale=scale, fit=fit,
+                     units=units or rec("units", str), number_format=number_format or rec("number_format", str),
+                     zeros=zeros or rec("zeros", str))
+    if rec("panel", str):  # the plan was made for a stepped panel of this board
+        ps = _panelise(ps, inp["panel"], rec("pitch", str), rec("gap", str))
     problems = check_plan(ps.xy, raw)
+    m = raw.get("machine")
+    if not problems and spacing is not None and m.get("spacing", "gantry") != spacing:
+        problems = [f"--spacing {spacing}: {msg}" for msg in check_plan(ps.xy, dict(raw, machine=dict(m, spacing=spacing)))]
+    if problems:
+        for msg in problems[:20]:
+            click.echo(f"FAIL: {msg}")
+        sys.exit(1)
+    p = Plan.from_dict(raw)
+    if spacing is not None:
+        p.machine = Machine(p.machine.robots, p.machine.delta, p.machine.s_min, spacing=spacing)
     motion = ""
-    if machine_arg is not None and not problems:
+    if machine_arg is not None:
         from .kinematics import check_motion, resolve_machine_spec
 
         spec = resolve_machine_spec(machine_arg)
@@ -445,7 +479,7 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
     from .io import read_points
     from .io.outputs import output_targets, write_outputs
     from .machine import Machine
-    from .solve import SolveParams
+    from .planner import SolveParams
 
     machine = Machine(robots=robots, spacing=spacing)
     params = SolveParams(seed=seed, time_limit=time_limit, baseline=True)

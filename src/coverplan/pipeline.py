@@ -16,7 +16,7 @@ import numpy as np
 from .evaluate import gain, single_robot_order
 from .machine import InputError, Machine, as_points
 from .order import STRATEGIES, order_tuples
-from .plan import Plan, check_plan, closed_travel
+from .plan import FORMAT, Plan, check_plan, closed_travel
 from .split import split as split_points
 
 # Peak memory model, calibrated on benchmarks/bench_scale.py runs (see RESULTS.md): a fixed part
@@ -24,6 +24,10 @@ from .split import split as split_points
 # (positions of 2K coordinates, candidate lists of the TSP engine, the plan itself).
 MEMORY_BASE_MB = 200.0
 MEMORY_PER_POINT_BYTES = 1200.0
+
+# CPU seconds per point of the plan's assembly and final check (no limit can cut them short), kept
+# out of the stages' shares; see benchmarks/RESULTS.md, "Time limits".
+RESERVE_S_PER_POINT = 1.0e-6
 
 
 def estimate_memory_mb(n_points: int, robots: int) -> float:
@@ -115,21 +119,38 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     n = pts.shape[0]
     if n == 0:
         raise InputError("there are no points to plan")
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**63:
+        raise InputError(f"seed must be a whole number in [0, 2**63), got {str(seed)[:60]}")
+    seed = int(seed)
     if passes is None:
         passes = np.zeros(n, dtype=np.int64)
-    passes = np.asarray(passes, dtype=np.int64).reshape(-1)
-    if passes.shape[0] != n:
-        raise InputError(f"passes must give one pass per point ({n}), got {passes.shape[0]}")
+    passes = np.asarray(passes)
+    if passes.ndim != 1 or passes.shape[0] != n:
+        raise InputError(f"passes must be a 1-D array of one pass per point ({n}), got shape {passes.shape}")
+    if passes.dtype.kind not in "iu" or (passes.dtype.kind == "u" and passes.size and passes.max() > 2**62):
+        raise InputError(f"passes must be whole numbers, got an array of {passes.dtype}")
+    passes = passes.astype(np.int64)
     pass_ids = np.unique(passes)
     start = time.perf_counter()
     timings: dict[str, float] = {"split": 0.0, "order": 0.0, "insert": 0.0}
     if baseline:
         timings["baseline"] = 0.0
 
-    def budget(f: float) -> float | None:
+    cpu0 = time.process_time()
+
+    def pace() -> float:
+        """Wall / CPU seconds of this run so far (>= 1): how much slower than on an idle core it goes."""
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu0
+        return 1.0 if wall < 0.05 or cpu <= 0 else min(8.0, max(1.0, wall / cpu))
+
+    def reserve() -> float:
+        """The assembly and final check after the last stage, at this run's pace."""
+        return 0.0 if time_limit is None else min(0.25 * time_limit, RESERVE_S_PER_POINT * n * pace())
+
+    def budget(f: float, keep: float = 0.0) -> float | None:
         if time_limit is None:
             return None
-        return max(0.01, (time_limit - (time.perf_counter() - start)) * f)
+        return max(0.01, (time_limit - (time.perf_counter() - start) - keep) * f)
 
     def stage(name: str, fraction: float) -> None:
         if progress is not None:
@@ -143,7 +164,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         stage("split", i / len(pass_ids))
         # 15 % of what is left, shared by the passes still to split by their sizes
         splits.append(split_points(pts[idx], machine, method=split, seed=seed,
-                                   time_limit=budget(0.15 * idx.size / left)))
+                                   time_limit=budget(0.15 * idx.size / left, reserve())))
         left -= idx.size
         timings["split"] += time.perf_counter() - t
     if stop is not None and stop():
@@ -153,6 +174,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         idx = np.flatnonzero(passes == pid)
         frac = idx.size / left  # this pass's share of the time that is left
         left -= idx.size
+        keep = reserve()
         lo, span = i / len(pass_ids), 1 / len(pass_ids)
 
         def sub(name, lo=lo, span=span):
@@ -161,8 +183,9 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         sub_pts, sp = pts[idx], splits[i]
         t = time.perf_counter()
         steps, positions, oinfo = order_tuples(
-            sub_pts, sp.tuples, machine, seed=seed, time_limit=budget((0.7 if baseline else 1.0) * frac),
-            strategy=strategy, polish=polish, progress=sub("order"), stop=stop, axis_weights=axis_weights)
+            sub_pts, sp.tuples, machine, seed=seed, time_limit=budget((0.7 if baseline else 1.0) * frac, keep),
+            strategy=strategy, polish=polish, progress=sub("order"), stop=stop, axis_weights=axis_weights,
+            pace=pace())
         timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
         timings["insert"] += oinfo.get("seconds_insert", 0.0)
         if all_pos:  # chain the passes: start this pass's closed tour at the step nearest the last one
@@ -174,7 +197,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         oinfos.append(oinfo)
         if baseline and not (stop is not None and stop()):
             t = time.perf_counter()
-            o = idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac), progress=sub("baseline"),
+            o = idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac, keep), progress=sub("baseline"),
                                        stop=stop)]
             if single_orders:  # chained like the K-head passes: start nearest the last point
                 o = np.roll(o, -int(np.argmin(np.abs(pts[o] - pts[single_orders[-1][-1]]).max(axis=1))))
@@ -207,8 +230,10 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     p.timings = timings
     p.input = dict(input_meta or {})
     p.input.setdefault("points", n)
-    if check:
-        problems = check_plan(pts, p.to_dict())
+    if check:  # on the arrays themselves: as to_dict() would write them, without the lists
+        problems = check_plan(pts, {"format": FORMAT, "machine": machine.to_dict(), "n_points": n,
+                                    "steps": p.steps, "positions": p.positions,
+                                    "metrics": {"steps": p.n_steps, "travel": p.travel}})
         if problems:  # a bug, never bad input: fail loudly rather than write it
             raise RuntimeError("the planner produced an invalid plan: " + "; ".join(problems))
     return p
