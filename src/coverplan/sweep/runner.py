@@ -1,0 +1,415 @@
+"""Running a sweep: serially or on a Dask cluster, with progress, resume and the outputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import logging
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from ..machine import InputError, Machine
+from .grid import OBJECTIVES, TOOL_MODES, _make_tasks, parse_values
+from .plots import _write_plots
+from .store import COLUMNS, _clean, _store, _stored, _write_table
+from .task import _run_task
+
+# ---------------------------------------------------------------------------
+# progress and result
+# ---------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepStatus:
+    """The state of a sweep, passed to the ``progress`` callback.
+
+    Attributes
+    ----------
+    total
+        Tasks of the sweep (stored before + to run now).
+    done
+        Tasks finished (stored before included), failed ones included.
+    failed
+        Finished tasks with an error.
+    running
+        Tasks in flight on the workers (at most one per worker thread).
+    skipped
+        Tasks found stored at the start and not run again.
+    elapsed
+        Seconds since the tasks were submitted.
+    eta
+        Estimated seconds left (None until a task of this run has finished).
+    mode
+        ``"distributed"`` or ``"serial"``.
+    message
+        A one-off note (serial fallback, dashboard link, a failed task), or None.
+    dashboard
+        The Dask dashboard URL, or None.
+    """
+
+    total: int
+    done: int
+    failed: int
+    running: int
+    skipped: int
+    elapsed: float
+    eta: float | None
+    mode: str
+    message: str | None = None
+    dashboard: str | None = None
+
+
+class SweepResult(list):
+    """The rows of a sweep (a list of dicts, one per task, keys :data:`COLUMNS`), with notes.
+
+    Attributes
+    ----------
+    mode : str
+        ``"distributed"`` or ``"serial"``.
+    message : str or None
+        Why the sweep ran serially when it did, else None.
+    dashboard : str or None
+        The Dask dashboard URL the sweep ran under, if any.
+    ran, skipped, failed : int
+        Tasks run by this call, found stored and skipped, and rows with an error.
+    complete : bool
+        False when the run stopped early (``max_tasks``) and tasks are missing.
+    files : list of pathlib.Path
+        Table and plot files written.
+    """
+
+    def __init__(self, rows=(), **notes) -> None:
+        super().__init__(rows)
+        self.mode: str = notes.get("mode", "serial")
+        self.message: str | None = notes.get("message")
+        self.dashboard: str | None = notes.get("dashboard")
+        self.ran: int = notes.get("ran", 0)
+        self.skipped: int = notes.get("skipped", 0)
+        self.failed: int = sum(1 for r in self if r.get("error"))
+        self.complete: bool = notes.get("complete", True)
+        self.files: list[Path] = list(notes.get("files", []))
+
+
+def distributed_available() -> bool:
+    """Whether ``dask.distributed`` can be imported (the ``cluster`` extra).
+
+    Returns
+    -------
+    bool
+    """
+    try:
+        return importlib.util.find_spec("distributed") is not None
+    except (ImportError, ValueError):  # pragma: no cover - broken installs
+        return False
+
+
+def _bokeh_available() -> bool:
+    try:
+        return importlib.util.find_spec("bokeh") is not None
+    except (ImportError, ValueError):  # pragma: no cover
+        return False
+
+
+
+# ---------------------------------------------------------------------------
+# the sweep
+# ---------------------------------------------------------------------------
+
+
+def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_min: Sequence[float],
+              delta: Sequence[float], out: str | os.PathLike, scheduler: str | None = None,
+              workers: int | None = None, split: str = "best", seed: int = 0, time_limit: float | None = None,
+              fit: float | None = None, objective: str = "travel", machine_spec=None, serial: bool | None = None,
+              progress: Callable[[SweepStatus], None] | None = None, weight: float = 0.5,
+              tools: str = "passes", retry_failed: bool = True, max_tasks: int | None = None,
+              plots: bool = True, spacing: str = "gantry") -> SweepResult:
+    """Plan every (input, K, s_min, Δ) combination and write the table and the plots to ``out``.
+
+    Parameters
+    ----------
+    inputs
+        Point files (CSV, TSPLIB, Excellon), read with :func:`coverplan.read_points`.
+    robots, s_min, delta
+        The grid: heads K, least spacings (mm), footprint half-sides Δ (mm);
+        see :func:`parse_values` for the command-line text.
+    out
+        Output folder (created).  Holds ``tasks/``, ``results.csv`` (and
+        ``results.parquet``), ``plots/``.
+    scheduler
+        Address of a running Dask scheduler (``tcp://host:8786``); None starts
+        a LocalCluster on this machine.
+    workers
+        Worker processes of the LocalCluster (default: the usable cores).
+    split, seed, time_limit
+        As for :func:`coverplan.plan`, per task.  ``time_limit`` bounds the
+        K-head plan; the single-head baseline (planned once per input and
+        worker) gets the same limit.
+    fit
+        Read every input fitted to this width (mm), like ``--fit``.
+    objective
+        ``"travel"`` or ``"time"``.  ``"time"`` needs ``machine_spec``; the
+        plots then show ``time_gain``.  (Passed on to the planner when it
+        takes an ``objective``.)
+    machine_spec
+        A :class:`coverplan.kinematics.MachineSpec`, a preset name or a TOML
+        path: adds the makespan columns.  Its geometry (robots, delta, s_min)
+        is ignored; the grid sets it.
+    serial
+        True: run in this process.  None (default): distributed when
+        ``dask.distributed`` is installed, else serial with a message.
+        False: require distributed.
+    progress
+        ``progress(SweepStatus)``, called at the start, after every task and
+        at the end.
+    weight
+        w of Eq. 5 for ``gain``.
+    tools
+        ``"passes"`` (default, as ``coverplan plan``): every drill tool its
+        own pass, smallest first; ``"merge"``: all holes as one set.
+    retry_failed
+        Run tasks stored with an error again (default).
+    max_tasks
+        Run at most this many new tasks, then stop (a rerun resumes); for
+        chunked runs and tests.
+    plots
+        Also draw the PNG plots (default).
+
+    Returns
+    -------
+    SweepResult
+        The rows of this sweep's tasks that are stored (all of them unless
+        the run stopped early), in grid order.
+
+    Raises
+    ------
+    InputError
+        Empty grid, invalid machine parameters, an unknown objective, split
+        or tools mode, ``objective="time"`` without a machine, a scheduler
+        that cannot be reached, ``serial=False`` without distributed, an
+        output folder that cannot be made.  Bad *inputs* do not raise: their
+        tasks are stored with the error.
+    """
+    inputs = [Path(p) for p in inputs]
+    if not inputs:
+        raise InputError("no inputs to sweep")
+    robots = parse_values(list(robots), kind=int, name="robots")
+    s_min = parse_values(list(s_min), name="s-min")
+    delta = parse_values(list(delta), name="delta")
+    _check_options(robots, s_min, delta, spacing=spacing, objective=objective, split=split, tools=tools,
+                   time_limit=time_limit, weight=weight, fit=fit)
+    spec = _grid_spec(machine_spec)
+    if objective == "time" and spec is None:
+        raise InputError("objective 'time' needs a machine time model (--machine PRESET or M.toml)")
+    mode, message = _choose_mode(serial, scheduler)
+    out = Path(out)
+    tasks_dir = out / "tasks"
+    try:
+        tasks_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"{out}: cannot make the output folder: {e.strerror or e}") from None
+
+    tasks, names = _make_tasks(inputs, robots, s_min, delta, split=split, seed=seed, time_limit=time_limit,
+                               fit=fit, objective=objective, spec=spec, weight=weight, tools=tools,
+                               spacing=spacing)
+    run = _Run(tasks, tasks_dir, retry_failed=retry_failed, max_tasks=max_tasks, mode=mode, progress=progress)
+    try:
+        if message:
+            run.report(0, message)
+        if mode == "serial" or not run.todo:
+            _run_serially(run)
+        else:
+            _run_distributed(run, scheduler, workers)
+    finally:
+        rows = run.rows()
+        files = _write_table(out, rows)
+    if plots:
+        metric = "time_gain" if objective == "time" else "gain"
+        files += _write_plots(out, rows, metric, names, robots, s_min, delta)
+    run.report(0)
+    return SweepResult(rows, mode=mode, message=message, dashboard=run.dashboard, ran=run.ran,
+                       skipped=run.skipped, complete=len(rows) == run.total, files=files)
+
+
+# ---------------------------------------------------------------------------
+# checking the call
+# ---------------------------------------------------------------------------
+
+
+def _check_options(robots, s_min, delta, *, spacing, objective, split, tools, time_limit, weight, fit) -> None:
+    """Raise :class:`InputError` on a bad grid point or option, before any work."""
+    from ..split import METHODS as SPLITS
+
+    for k in robots:
+        for s in s_min:
+            for d in delta:
+                Machine(k, d, s, spacing=spacing)  # raises InputError on a bad grid point
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    if split not in SPLITS:
+        raise InputError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+    if split == "exact" and any(k != 2 for k in robots):
+        raise InputError("split 'exact' is for K = 2 only")
+    if tools not in TOOL_MODES:
+        raise InputError(f"tools must be one of {', '.join(TOOL_MODES)}, got {tools!r}")
+    if time_limit is not None and not time_limit > 0:
+        raise InputError(f"time limit must be > 0 s, got {time_limit}")
+    if not 0 <= weight <= 1:
+        raise InputError(f"weight must be in [0, 1], got {weight}")
+    if fit is not None and not fit > 0:
+        raise InputError(f"fit must be > 0 mm, got {fit}")
+
+
+def _grid_spec(machine_spec):
+    """The machine time model without its geometry (the grid sets K, delta, s_min), or None."""
+    if machine_spec is None:
+        return None
+    from ..kinematics import MachineSpec, resolve_machine_spec
+
+    spec = machine_spec if isinstance(machine_spec, MachineSpec) else resolve_machine_spec(machine_spec)
+    return dataclasses.replace(spec, robots=None, delta=None, s_min=None)
+
+
+def _choose_mode(serial: bool | None, scheduler: str | None) -> tuple[str, str | None]:
+    """``("serial" | "distributed", note)``: the note says why a sweep runs serially unasked."""
+    have = distributed_available()
+    if serial and scheduler:
+        raise InputError("a scheduler address and a serial run exclude each other")
+    if serial is False and not have:
+        raise InputError("dask.distributed is not installed: pip install 'coverplan[cluster]'")
+    if scheduler and not have:
+        raise InputError(f"--scheduler {scheduler} needs dask.distributed: pip install 'coverplan[cluster]'")
+    mode = "serial" if serial or not have else "distributed"
+    message = None
+    if mode == "serial" and serial is None:
+        message = "dask.distributed is not installed: running serially (pip install 'coverplan[cluster]')"
+    return mode, message
+
+
+# ---------------------------------------------------------------------------
+# running the tasks
+# ---------------------------------------------------------------------------
+
+
+class _Run:
+    """One call's tasks: those found stored, those to run, the counts and the progress reports."""
+
+    def __init__(self, tasks: list[dict], tasks_dir: Path, *, retry_failed: bool, max_tasks: int | None,
+                 mode: str, progress: Callable[[SweepStatus], None] | None) -> None:
+        self.tasks, self.tasks_dir, self.mode, self.progress = tasks, tasks_dir, mode, progress
+        self.stored: dict[str, dict] = {}
+        todo = []
+        for t in tasks:
+            r = _stored(tasks_dir, t["task"])
+            if r is not None and not (retry_failed and r.get("error")):
+                self.stored[t["task"]] = r
+            else:
+                todo.append(t)
+        self.skipped = len(self.stored)
+        if max_tasks is not None:
+            todo = todo[:max(0, int(max_tasks))]
+        self.todo: list[dict] = todo
+        self.total = len(tasks)
+        self.failed = sum(1 for r in self.stored.values() if r.get("error"))
+        self.t0 = time.perf_counter()
+        self.dashboard: str | None = None
+        self.ran = 0
+
+    def report(self, running: int, msg: str | None = None) -> None:
+        """Call ``progress`` with the state now (``running`` tasks in flight)."""
+        if self.progress is None:
+            return
+        el = time.perf_counter() - self.t0
+        left = len(self.todo) - self.ran
+        eta = el / self.ran * left if self.ran else None
+        self.progress(SweepStatus(total=self.total, done=len(self.stored), failed=self.failed, running=running,
+                                  skipped=self.skipped, elapsed=el, eta=0.0 if left == 0 else eta, mode=self.mode,
+                                  message=msg, dashboard=self.dashboard))
+
+    def finish(self, row: dict) -> None:
+        """Store a finished task's row (atomically, at once) and count it."""
+        _store(self.tasks_dir, row)
+        self.stored[row["task"]] = {c: _clean(row.get(c)) for c in COLUMNS}
+        self.ran += 1
+        if row.get("error"):
+            self.failed += 1
+
+    def rows(self) -> list[dict]:
+        """The stored rows of this sweep's tasks, in grid order."""
+        return [self.stored[t["task"]] for t in self.tasks if t["task"] in self.stored]
+
+
+def _failure_note(row: dict) -> str | None:
+    """The progress message of a finished task: what failed, or None."""
+    if not row.get("error"):
+        return None
+    return f"failed: {row['name']} K={row['robots']} s_min={row['s_min']:g} Δ={row['delta']:g}: {row['error']}"
+
+
+def _run_serially(run: _Run) -> None:
+    """Run the tasks one after another in this process."""
+    run.report(0)
+    for t in run.todo:
+        run.report(1)
+        row = _run_task(t)
+        run.finish(row)
+        run.report(0, _failure_note(row))
+
+
+def _run_distributed(run: _Run, scheduler: str | None, workers: int | None) -> None:
+    """Run the tasks as futures on a Dask cluster, storing each row as it arrives."""
+    from distributed import as_completed
+
+    client, cluster = _start_client(scheduler, workers)
+    try:
+        run.dashboard = getattr(client, "dashboard_link", None) if (scheduler or _bokeh_available()) else None
+        slots = max(1, sum(client.nthreads().values()))
+        run.report(0, f"Dask dashboard: {run.dashboard}" if run.dashboard else None)
+        by_key = {}
+        futures = []
+        for t in run.todo:
+            f = client.submit(_run_task, t, key=f"coverplan-plan-{t['task']}", pure=False)
+            by_key[f.key] = t
+            futures.append(f)
+        run.report(min(slots, len(run.todo)))
+        for f in as_completed(futures):
+            t = by_key[f.key]
+            try:
+                row = f.result()
+            except Exception as e:  # noqa: BLE001 - a lost worker: record, go on
+                row = _lost_task_row(t, e)
+            run.finish(row)
+            f.release()
+            run.report(min(slots, len(run.todo) - run.ran), _failure_note(row))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _start_client(scheduler, workers):
+    """A dask Client: to ``scheduler``, or to a new LocalCluster of ``workers`` single-threaded processes."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError) as e:
+            raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
+    n = workers
+    if n is None:
+        n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    cluster = LocalCluster(n_workers=max(1, int(n)), threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=":0" if _bokeh_available() else None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _lost_task_row(task: dict, e: Exception) -> dict:
+    """The row of a task whose worker died: its parameters and the error."""
+    row = {c: None for c in COLUMNS}
+    row.update({k: task[k] for k in ("task", "input", "name", "fit", "robots", "s_min", "delta", "split", "seed",
+                                     "objective")})
+    row["error"] = f"{type(e).__name__}: {e}"
+    return row
