@@ -213,6 +213,9 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
     tasks, names = _make_tasks(inputs, robots, s_min, delta, split=split, seed=seed, time_limit=time_limit,
                                fit=fit, objective=objective, spec=spec, weight=weight, tools=tools,
                                spacing=spacing)
+    per_task = _threads_per_task(mode, scheduler, workers)
+    for t in tasks:
+        t["threads"] = per_task
     run = _Run(tasks, tasks_dir, retry_failed=retry_failed, max_tasks=max_tasks, mode=mode, progress=progress)
     try:
         if message:
@@ -388,6 +391,25 @@ def _run_distributed(run: _Run, scheduler: str | None, workers: int | None) -> N
             cluster.close()
 
 
+def _cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _threads_per_task(mode: str, scheduler: str | None, workers: int | None) -> int:
+    """Threads each plan may use: the cores shared by the tasks that run at once, so nothing is oversubscribed.
+
+    At most 3: up to 3 threads a plan is the same plan as on one thread (its stages run side by side), so
+    the table does not depend on how the sweep was run.
+    """
+    if mode == "serial":
+        n = _cores()
+    elif scheduler:  # a remote cluster: its workers' cores are not known here
+        n = 1
+    else:
+        n = _cores() // max(1, int(workers or _cores()))
+    return max(1, min(3, n))
+
+
 def _start_client(scheduler, workers):
     """A dask Client: to ``scheduler``, or to a new LocalCluster of ``workers`` single-threaded processes."""
     from distributed import Client, LocalCluster
@@ -399,7 +421,7 @@ def _start_client(scheduler, workers):
             raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
     n = workers
     if n is None:
-        n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        n = _cores()
     cluster = LocalCluster(n_workers=max(1, int(n)), threads_per_worker=1, processes=True, host="127.0.0.1",
                            dashboard_address=":0" if _bokeh_available() else None,
                            silence_logs=logging.ERROR)

@@ -88,7 +88,7 @@ def _run_task(task: dict) -> dict:
         machine = Machine(task["robots"], task["delta"], task["s_min"], spacing=task.get("spacing", "gantry"))
         params = SolveParams(split=task["split"], objective=task["objective"], kinematics=task["spec"],
                              tools=task["tools"], seed=task["seed"], time_limit=task["time_limit"],
-                             weight=task["weight"])
+                             weight=task["weight"], threads=task.get("threads", 1))
         p = solve(ps, machine, params, passes=passes)
         hits = _baseline.cache_info().hits
         order, single, base_s = _baseline(task["path"], task["fit"], task["tools"], task["seed"],
