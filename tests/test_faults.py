@@ -129,3 +129,57 @@ def _contract_ok(pts, out, what):
     r = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(pts), str(out)], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 0, (what, r.stdout)
+
+
+# ---------------------------------------------------------------- full and read-only filesystems
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    """A 256 KiB tmpfs (root only; skipped with the reason where it cannot be mounted)."""
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mnt)], capture_output=True,
+                       text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()[:200]}")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def _plan_cli(*args):
+    return subprocess.run([sys.executable, "-m", "coverplan.cli", "plan", *map(str, args)], capture_output=True,
+                          text=True, timeout=600)
+
+
+def test_full_filesystem_leaves_no_output_and_keeps_old_files(tmp_path, small_tmpfs):
+    rng = np.random.default_rng(21)
+    src = tmp_path / "p.csv"
+    write_points_csv(src, rng.uniform(0, 300, (3000, 2)))
+    old = small_tmpfs / "plan.json"
+    old.write_text("old plan\n")
+    # the page and the picture do not fit in 256 KiB: the run fails while writing, and leaves nothing of its own
+    r = _plan_cli(src, "-o", old, "--html", small_tmpfs / "v.html", "--plot", small_tmpfs / "p.png",
+                  "--steps-csv", small_tmpfs / "s.csv", "--force", "-q")
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert sorted(p.name for p in small_tmpfs.iterdir()) == ["plan.json"]
+    assert old.read_text() == "old plan\n"
+
+
+def test_read_only_filesystem_is_refused_before_any_work(tmp_path, small_tmpfs):
+    rng = np.random.default_rng(22)
+    src = tmp_path / "p.csv"
+    write_points_csv(src, rng.uniform(0, 300, (500, 2)))
+    r = subprocess.run(["mount", "-o", "remount,ro", str(small_tmpfs)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot remount read-only: {r.stderr.strip()[:200]}")
+    t = time.perf_counter()
+    r = _plan_cli(src, "-o", tmp_path / "plan.json", "--plot", small_tmpfs / "p.png", "-q")
+    assert r.returncode == 2 and "not writable" in r.stderr, r.stderr
+    assert not (tmp_path / "plan.json").exists() and list(small_tmpfs.iterdir()) == []
+    assert time.perf_counter() - t < 60  # refused at the door, not after planning
