@@ -34,8 +34,8 @@ from bench_tsp import DATA, lkh_reference  # noqa: E402
 def _child(path, threads, limit, seed, deterministic):
     import numpy as np
 
+    from coverplan.io.tsplib import read_tsplib
     from coverplan.tsp import solve
-    from coverplan.tsp.tsplib import read_tsplib
 
     name, coords = read_tsplib(path)
     warm = np.random.default_rng(0).random((3000, coords.shape[1]))

@@ -40,8 +40,8 @@ def lkh_reference(data=DATA):
 def _child(path, limit, seed):
     import numpy as np
 
+    from coverplan.io.tsplib import read_tsplib
     from coverplan.tsp import solve
-    from coverplan.tsp.tsplib import read_tsplib
 
     name, coords = read_tsplib(path)
     solve(np.random.default_rng(0).random((200, coords.shape[1])), time_limit=0.05)  # JIT warm-up

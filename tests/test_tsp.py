@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from naive_tsp import brute_force_tsp, cheb_length
 
+from coverplan.io.tsplib import read_tsplib, run_tsp_command, write_tour
 from coverplan.machine import InputError
 from coverplan.tsp import Tour, solve, tour_length
 from coverplan.tsp import solver as tsp_solver
-from coverplan.tsp.tsplib import read_tsplib, run_tsp_command, write_tour
 
 DATA = Path("/work/shared/data/tsp")
 
@@ -193,14 +193,15 @@ def test_read_formats(tmp_path):
 @pytest.mark.parametrize(
     "text,line,frag",
     [
-        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 1 1\nEOF\n", 8, "DIMENSION is 3"),
-        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 1 x\n3 1 1\n", 7, "numbers"),
-        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 1 1 1\n3 1 1\n", 7, "2 coordinates"),
+        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 1 1\nEOF\n", 3, "DIMENSION is 3"),
+        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 1 x\n3 1 1\n", 7, "not a number"),
+        (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 1 1 1\n3 1 1\n", 7, "found 4 field(s)"),
         (HEAD.format(ewt="MAX_2D") + "1 0 0\n1 1 1\n3 1 1\n", 7, "duplicate"),
         (HEAD.format(ewt="MAX_2D") + "1 0 0\n5 1 1\n3 1 1\n", 7, "outside"),
-        (HEAD.format(ewt="GEO") + "1 0 0\n", 4, "not supported"),
-        ("NAME : t\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : MAX_2D\n", 3, "no NODE_COORD_SECTION"),
-        ("NAME : t\nDIMENSION : three\n", 2, "integer"),
+        (HEAD.format(ewt="GEOM") + "1 0 0\n", 4, "has no coordinates"),
+        ("NAME : t\nDIMENSION : 3\nEDGE_WEIGHT_TYPE : MAX_2D\n", None, "no NODE_COORD_SECTION"),
+        ("NAME : t\nDIMENSION : three\n", None, "EDGE_WEIGHT_TYPE"),
+        ("NAME : t\nEDGE_WEIGHT_TYPE : MAX_2D\nDIMENSION : three\nNODE_COORD_SECTION\n1 0 0\n", 3, "integer"),
         (HEAD.format(ewt="MAX_2D") + "1 0 0\n2 inf 1\n3 1 1\n", 7, "finite"),
     ],
 )
@@ -209,11 +210,11 @@ def test_read_bad_files(tmp_path, text, line, frag):
     with pytest.raises(InputError) as ei:
         read_tsplib(p)
     msg = str(ei.value)
-    assert str(p) in msg and f":{line}:" in msg and frag in msg
+    assert str(p) in msg and frag in msg and (line is None or f":{line}:" in msg)
 
 
 def test_read_missing_file(tmp_path):
-    with pytest.raises(InputError, match="cannot read"):
+    with pytest.raises(InputError, match="no such file"):
         read_tsplib(tmp_path / "nope.tsp")
 
 

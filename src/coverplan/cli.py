@@ -600,7 +600,7 @@ def _sweep_progress(quiet: bool):
 @click.option("--quiet", "-q", is_flag=True)
 def tsp_cmd(instance, output, time_limit, seed, threads, deterministic, force, quiet):
     """Solve a TSPLIB instance (MAX_2D, MAX_kD, EUC_2D, ...) in the Chebyshev metric."""
-    from .tsp.tsplib import run_tsp_command
+    from .io.tsplib import run_tsp_command
 
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
