@@ -1,0 +1,919 @@
+"""Joint local search in plan space: partners and order changed together, judged by one objective.
+
+The pipeline fixes the partners (the split) and orders them afterwards.  This
+search takes an ordered plan and changes both at once.  Its moves, for a point
+``p`` at step ``i`` and a nearby point ``c`` (Chebyshev neighbours) at step ``j``
+of the same pass:
+
+* **relocate**: ``p`` into an idle slot of step ``j``; step ``i`` disappears when
+  ``p`` was alone there (two partial steps merged);
+* **swap**: ``p`` and ``c`` exchange their places (one head's points swapped
+  between steps -- the partner exchange of :mod:`.repair` -- and, between a full
+  and a partial step, re-pairing along an alternating path of length two: the
+  matching stays as large);
+* **split** (objectives that can trade steps): ``p`` leaves its step and becomes
+  a step of its own next to ``j``;
+* **lone point across heads**: a step of one point moves it to another head;
+* **merge**: two partial steps with disjoint busy heads become one;
+* **Or-opt**: step ``i`` moves next to step ``j`` (2-opt is left to the tour
+  engines, which the callers run afterwards).
+
+Feasibility is the machine's one predicate,
+:func:`coverplan.machine.row_feasible_q`; idle heads of a changed step are
+placed by :func:`coverplan.order.idle._place_idle` from the step before it.
+
+Objectives (``objective``): ``"steps-then-travel"`` (fewest steps, then the
+least closed travel in the 2K-dim Chebyshev metric), ``"gain"`` (Eq. 5 with its
+``w``, needs the single-head travel) and ``"time"`` (the synchronous makespan
+of the kinematic model).  A move is judged by the change of the objective over
+the touched stretch of the sequence.  For steps and travel that change is exact
+(the edges around the touched steps).  For time, a stretch of ``window`` steps
+on either side of each touched step is re-timed between the fixed states (head
+centres, table offset) of its outer neighbours -- the machine places the
+table over the whole sequence and the centres greedily, so this is an
+estimate; after every sweep the whole plan is re-timed (same model, compiled)
+and a sweep that made the plan slower is undone.  The caller confirms the
+result with :func:`coverplan.kinematics.time_plan`.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+from scipy.spatial import cKDTree
+
+from ..machine import Machine, quantise, row_feasible_q
+from .idle import _cheb, _place_idle
+
+OBJECTIVES = ("steps-then-travel", "gain", "time")
+_OBJ = {name: i for i, name in enumerate(OBJECTIVES)}
+
+# kinematic parameter vector: delta, s_min, vx, ax, jx, vy, ay, jy, settle, tool_change (jerk <= 0: none)
+_KIN = 10
+
+
+@njit(cache=True)
+def _mt(d, v, a, j):
+    """Rest-to-rest move time over ``d`` (trapezoid, or S-curve with jerk ``j > 0``)."""
+    if d <= 0.0:
+        return 0.0
+    if j <= 0.0:
+        if d * a < v * v:
+            return 2.0 * np.sqrt(d / a)
+        return d / v + v / a
+    ap = min(a, np.sqrt(v * j))
+    if d >= v * (v / ap + ap / j):
+        return d / v + v / ap + ap / j
+    b = a / j
+    vp = 0.5 * a * (-b + np.sqrt(b * b + 4.0 * d / a))
+    if vp >= a * a / j:
+        return 2.0 * (vp / a + a / j)
+    return 4.0 * np.cbrt(d / (2.0 * j))
+
+
+@njit(cache=True)
+def _centre_step(prev, row, pts, delta, s_min, out):
+    """Head centres of one step from the previous ones: least largest displacement, then stay put.
+
+    The compiled twin of :func:`coverplan.kinematics._centres` for one step.
+    """
+    k = row.shape[0]
+    lt = np.empty(k)
+    ut = np.empty(k)
+    for r in range(k):
+        if row[r] >= 0:
+            lt[r] = pts[row[r], 0] - delta
+            ut[r] = pts[row[r], 0] + delta
+        else:
+            lt[r] = -np.inf
+            ut[r] = np.inf
+    if k == 1:
+        out[0] = min(max(prev[0], lt[0]), ut[0])
+        return
+    lam = 0.0
+    for a in range(k):
+        for b in range(a, k):
+            g = (b - a) * s_min
+            v = (prev[a] - prev[b] + g) / 2.0
+            if v > lam:
+                lam = v
+            v = lt[a] + g - prev[b]
+            if v > lam:
+                lam = v
+            v = prev[a] + g - ut[b]
+            if v > lam:
+                lam = v
+    left = np.empty(k)
+    right = np.empty(k)
+    for r in range(k):
+        left[r] = max(prev[r] - lam, lt[r])
+        right[r] = min(prev[r] + lam, ut[r])
+    for r in range(1, k):
+        left[r] = max(left[r], left[r - 1] + s_min)
+    for r in range(k - 2, -1, -1):
+        right[r] = min(right[r], right[r + 1] - s_min)
+    for r in range(k):
+        if right[r] < left[r]:
+            right[r] = left[r]
+        out[r] = min(max(prev[r], left[r]), right[r])
+    for r in range(1, k):
+        out[r] = max(out[r], out[r - 1] + s_min)
+
+
+@njit(cache=True)
+def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, tool, kin, write, oc, oy):
+    """Synchronous seconds of the rows of a chain between fixed outer states.
+
+    ``CS[:m]``/``CP[:m]`` hold the chain; with ``has_l`` its first row is the
+    fixed left neighbour (centres ``cl``, table ``yl``), with ``has_r`` its last
+    row the fixed right one (``cr``, ``yr``).  Without a left neighbour the
+    first row is the plan's first step (no move before it).  ``last_tool`` (K,)
+    is each head's tool before the chain (-1: none yet).  Counts every window
+    row's move, settle, tool change and longest dwell, and the move into the
+    right neighbour.  With ``write`` the centres and table offsets of the window
+    rows go to ``oc`` / ``oy``.
+    """
+    k = CS.shape[1]
+    delta, s_min = kin[0], kin[1]
+    vx, ax, jx, vy, ay, jy, settle, tchange = kin[2], kin[3], kin[4], kin[5], kin[6], kin[7], kin[8], kin[9]
+    s0 = 1 if has_l else 0
+    s1 = m - 1 if has_r else m
+    n = s1 - s0
+    cost = 0.0
+    if n <= 0:
+        if has_l and has_r:
+            dx = 0.0
+            for r in range(k):
+                dx = max(dx, abs(cr[r] - cl[r]))
+            mv = max(_mt(dx, vx, ax, jx), _mt(abs(yr - yl), vy, ay, jy))
+            cost = mv + (settle if mv > 0 else 0.0)
+        return cost
+    ja = np.empty(n)
+    jb = np.empty(n)
+    a = 0.0
+    b = 0.0
+    for t in range(n):
+        lo = -np.inf
+        hi = np.inf
+        for r in range(k):
+            p = CS[s0 + t, r]
+            if p >= 0:
+                lo = max(lo, pts[p, 1] - delta)
+                hi = min(hi, pts[p, 1] + delta)
+        if hi < lo:
+            hi = lo
+        if t == 0:
+            if has_l:
+                a = yl
+                b = yl
+            else:
+                a = lo
+                b = hi
+        if lo <= b and a <= hi:
+            a = max(a, lo)
+            b = min(b, hi)
+        elif hi < a:
+            a = hi
+            b = hi
+        else:
+            a = lo
+            b = lo
+        ja[t] = a
+        jb[t] = b
+    ys = np.empty(n)
+    if has_r:
+        ys[n - 1] = min(max(yr, ja[n - 1]), jb[n - 1])
+    else:
+        ys[n - 1] = 0.5 * (ja[n - 1] + jb[n - 1])
+    for t in range(n - 2, -1, -1):
+        ys[t] = min(max(ys[t + 1], ja[t]), jb[t])
+    prev = np.empty(k)
+    ct = np.empty(k)
+    lt = last_tool.copy()
+    if has_l:
+        for r in range(k):
+            prev[r] = cl[r]
+    else:
+        for r in range(k):
+            prev[r] = CP[s0, 2 * r]
+    yp = yl if has_l else ys[0]
+    for t in range(n):
+        row = CS[s0 + t]
+        _centre_step(prev, row, pts, delta, s_min, ct)
+        mv = 0.0
+        if has_l or t > 0:
+            dx = 0.0
+            for r in range(k):
+                dx = max(dx, abs(ct[r] - prev[r]))
+            mv = max(_mt(dx, vx, ax, jx), _mt(abs(ys[t] - yp), vy, ay, jy))
+        dw = 0.0
+        change = False
+        for r in range(k):
+            p = row[r]
+            if p >= 0:
+                dw = max(dw, dwell[p])
+                if lt[r] >= 0 and tool[p] != lt[r]:
+                    change = True
+                lt[r] = tool[p]
+        cost += mv + (settle if mv > 0 else 0.0) + (tchange if change else 0.0) + dw
+        if write:
+            for r in range(k):
+                oc[t, r] = ct[r]
+            oy[t] = ys[t]
+        for r in range(k):
+            prev[r] = ct[r]
+        yp = ys[t]
+    if has_r:
+        dx = 0.0
+        for r in range(k):
+            dx = max(dx, abs(cr[r] - prev[r]))
+        mv = max(_mt(dx, vx, ax, jx), _mt(abs(yr - yp), vy, ay, jy))
+        cost += mv + (settle if mv > 0 else 0.0)
+    return cost
+
+
+@njit(cache=True)
+def _retime(S, P, T, pts, dwell, tool, kin, C, Y):
+    """Synchronous makespan of the plan's first ``T`` rows; centres to ``C``, table offsets to ``Y``."""
+    k = S.shape[1]
+    lt = np.full(k, -1, dtype=np.int64)
+    return _chain_time(S, P, T, False, False, C[0], 0.0, C[0], 0.0, lt, pts, dwell, tool, kin, True, C, Y)
+
+
+@njit(cache=True)
+def _chain_travel(CP, m):
+    c = 0.0
+    for t in range(m - 1):
+        c += _cheb(CP[t], CP[t + 1])
+    return c
+
+
+@njit(cache=True)
+def _place_row(S_row, P_out, prev, pts, sep, window):
+    """Busy heads at their points, idle heads placed from ``prev``."""
+    k = S_row.shape[0]
+    busy = np.empty(k, dtype=np.bool_)
+    full = True
+    for r in range(k):
+        busy[r] = S_row[r] >= 0
+        if busy[r]:
+            P_out[2 * r] = pts[S_row[r], 0]
+            P_out[2 * r + 1] = pts[S_row[r], 1]
+        else:
+            full = False
+    if not full:
+        _place_idle(P_out, busy, prev, sep, window)
+
+
+@njit(cache=True)
+def _between(CS, CP, t, pts, sep, window):
+    """Re-place the idle heads of chain row ``t`` for its two chain neighbours (best of three wishes)."""
+    k = CS.shape[1]
+    busy = np.empty(k, dtype=np.bool_)
+    full = True
+    for r in range(k):
+        busy[r] = CS[t, r] >= 0
+        if not busy[r]:
+            full = False
+    if full:
+        return
+    best = _cheb(CP[t - 1], CP[t]) + _cheb(CP[t], CP[t + 1])
+    cand = CP[t].copy()
+    desired = np.empty(2 * k)
+    for mode in range(3):
+        for c in range(2 * k):
+            if mode == 0:
+                desired[c] = CP[t - 1, c]
+            elif mode == 1:
+                desired[c] = CP[t + 1, c]
+            else:
+                desired[c] = 0.5 * (CP[t - 1, c] + CP[t + 1, c])
+        _place_idle(cand, busy, desired, sep, window)
+        cost = _cheb(CP[t - 1], cand) + _cheb(cand, CP[t + 1])
+        if cost < best - 1e-12:
+            best = cost
+            for c in range(2 * k):
+                CP[t, c] = cand[c]
+
+
+@njit(cache=True)
+def _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, CS, CP):
+    """Rows ``lo..hi`` of the plan with a move applied, framed by their outer neighbours.
+
+    ``rem`` (2,) rows removed, ``rep_idx`` (2,) rows replaced by ``rep_S``,
+    ``ins_b``: a new row ``ins_S`` goes before row ``ins_b`` (``T``: at the end;
+    -1: none).  Changed rows get their idle heads placed from the row emitted
+    before them.  Returns ``(m, has_l, has_r)``.
+    """
+    k = S.shape[1]
+    m = 0
+    nchg = 0
+    chg = np.empty(8, dtype=np.int64)
+    has_l = lo > 0
+    if has_l:
+        for c in range(k):
+            CS[m, c] = S[lo - 1, c]
+        for c in range(2 * k):
+            CP[m, c] = P[lo - 1, c]
+        m += 1
+    for t in range(lo, hi + 2):
+        if t == ins_b and (t <= hi or t == T):
+            for c in range(k):
+                CS[m, c] = ins_S[c]
+            ref = CP[m - 1] if m > 0 else P[min(t, T - 1)]
+            _place_row(CS[m], CP[m], ref, pts, sep, window)
+            chg[nchg] = m
+            nchg += 1
+            m += 1
+        if t > hi:
+            break
+        if t == rem[0] or t == rem[1]:
+            continue
+        z = -1
+        if t == rep_idx[0]:
+            z = 0
+        elif t == rep_idx[1]:
+            z = 1
+        if z >= 0:
+            for c in range(k):
+                CS[m, c] = rep_S[z, c]
+            ref = CP[m - 1] if m > 0 else P[t]
+            _place_row(CS[m], CP[m], ref, pts, sep, window)
+            chg[nchg] = m
+            nchg += 1
+        else:
+            for c in range(k):
+                CS[m, c] = S[t, c]
+            for c in range(2 * k):
+                CP[m, c] = P[t, c]
+        m += 1
+    has_r = hi < T - 1
+    if has_r:
+        for c in range(k):
+            CS[m, c] = S[hi + 1, c]
+        for c in range(2 * k):
+            CP[m, c] = P[hi + 1, c]
+        m += 1
+    for z in range(nchg):
+        if 0 < chg[z] < m - 1:
+            _between(CS, CP, chg[z], pts, sep, window)
+    return m, has_l, has_r
+
+
+@njit(cache=True)
+def _last_tools(S, lo, tool, scan):
+    k = S.shape[1]
+    out = np.full(k, -1, dtype=np.int64)
+    for r in range(k):
+        t = lo - 1
+        stop = max(-1, lo - 1 - scan)
+        while t > stop:
+            if S[t, r] >= 0:
+                out[r] = tool[S[t, r]]
+                break
+            t -= 1
+    return out
+
+
+@njit(cache=True)
+def _windows(touched, nt, W, T, wlo, whi):
+    """Group touched rows into disjoint windows ``[t - W, t + W]``; returns their number."""
+    ts = np.sort(touched[:nt])
+    nw = 0
+    for q in range(nt):
+        t = ts[q]
+        lo = max(0, t - W)
+        hi = min(T - 1, t + W)
+        if nw > 0 and lo < whi[nw - 1] + 2:  # would share an edge or a boundary row: one window
+            whi[nw - 1] = max(whi[nw - 1], hi)
+        else:
+            wlo[nw] = lo
+            whi[nw] = hi
+            nw += 1
+    return nw
+
+
+@njit(cache=True)
+def _objective(obj, steps, travel, seconds, alpha, w, n_pts, single):
+    if obj == 0:
+        return steps * alpha + travel
+    if obj == 1:
+        g = w * n_pts / steps
+        if travel > 0:
+            g += (1.0 - w) * single / travel
+        else:
+            g += 1e18
+        return -g
+    return seconds
+
+
+@njit(cache=True)
+def _evaluate(S, P, T, C, Y, touched, nt, rem, rep_idx, rep_S, ins_b, ins_S, pts, dwell, tool, sep, window,
+              obj, W, kin, CS, CP, wlo, whi, scan):
+    """Change of (travel, seconds) of a move over its windows (after - before)."""
+    nw = _windows(touched, nt, W, T, wlo, whi)
+    d_trav = 0.0
+    d_sec = 0.0
+    none2 = np.full(2, -1, dtype=np.int64)
+    k = S.shape[1]
+    first_after = np.empty(2 * k)
+    last_after = np.empty(2 * k)
+    for c in range(2 * k):
+        first_after[c] = P[0, c]
+        last_after[c] = P[T - 1, c]
+    dummy_c = np.zeros(k)
+    for q in range(nw):
+        lo, hi = wlo[q], whi[q]
+        for phase in range(2):
+            if phase == 0:
+                m, hl, hr = _emit(S, P, T, lo, hi, none2, none2, rep_S, -1, ins_S, pts, sep, window, CS, CP)
+            else:
+                m, hl, hr = _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, CS, CP)
+                if lo == 0 and m > 0:
+                    for c in range(2 * k):
+                        first_after[c] = CP[0, c]
+                if hi == T - 1 and m > 0:
+                    for c in range(2 * k):
+                        last_after[c] = CP[m - 1, c]
+            sign = -1.0 if phase == 0 else 1.0
+            if obj == 2:
+                lt = _last_tools(S, lo, tool, scan)
+                cl = C[lo - 1] if hl else dummy_c
+                yl = Y[lo - 1] if hl else 0.0
+                cr = C[hi + 1] if hr else dummy_c
+                yr = Y[hi + 1] if hr else 0.0
+                d_sec += sign * _chain_time(CS, CP, m, hl, hr, cl, yl, cr, yr, lt, pts, dwell, tool, kin, False,
+                                            C, Y)
+            else:
+                d_trav += sign * _chain_travel(CP, m)
+    if obj != 2:
+        d_trav += _cheb(last_after, first_after) - _cheb(P[T - 1], P[0])
+    return d_trav, d_sec
+
+
+@njit(cache=True)
+def _apply(S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, at, slot, CS, CP):
+    """Apply a move to the plan arrays (rows shift when a row goes or comes); returns the new T."""
+    k = S.shape[1]
+    lo = T
+    for z in range(2):
+        if rem[z] >= 0:
+            lo = min(lo, rem[z])
+        if rep_idx[z] >= 0:
+            lo = min(lo, rep_idx[z])
+    if ins_b >= 0:
+        lo = min(lo, max(ins_b - 1, 0))
+    shifts = ins_b >= 0 or rem[0] >= 0 or rem[1] >= 0
+    hi = T - 1
+    if not shifts:
+        hi = max(rep_idx[0], rep_idx[1])
+    m, hl, hr = _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, CS, CP)
+    s0 = 1 if hl else 0
+    s1 = m - 1 if hr else m
+    nT = lo + (s1 - s0) + (T - 1 - hi)
+    if shifts:
+        # the tail after hi is empty here (hi = T - 1): rows lo.. are the emitted ones
+        for t in range(s1 - s0):
+            for c in range(k):
+                S[lo + t, c] = CS[s0 + t, c]
+            for c in range(2 * k):
+                P[lo + t, c] = CP[s0 + t, c]
+        # centres and table offsets move with their rows (new rows: refreshed by the caller's re-timing)
+        Ct = C[lo:T].copy()
+        Yt = Y[lo:T].copy()
+        for t in range(lo, T):
+            if t == rem[0] or t == rem[1]:
+                continue
+            nt_ = t
+            for z in range(2):
+                if 0 <= rem[z] < t:
+                    nt_ -= 1
+            if 0 <= ins_b <= t:
+                nt_ += 1
+            for c in range(k):
+                C[nt_, c] = Ct[t - lo, c]
+            Y[nt_] = Yt[t - lo]
+        for t in range(lo, nT):
+            for c in range(k):
+                p = S[t, c]
+                if p >= 0:
+                    at[p] = t
+                    slot[p] = c
+    else:
+        for t in range(s1 - s0):
+            row = lo + t
+            for c in range(k):
+                S[row, c] = CS[s0 + t, c]
+            for c in range(2 * k):
+                P[row, c] = CP[s0 + t, c]
+            for c in range(k):
+                p = S[row, c]
+                if p >= 0:
+                    at[p] = row
+                    slot[p] = c
+    return nT
+
+
+@njit(cache=True)
+def _refresh(S, P, T, C, Y, rows, nr, W, pts, dwell, tool, kin, sep, window, CS, CP, wlo, whi, scan, OC, OY):
+    """Re-time the windows around ``rows`` in place (centres and table offsets of their rows)."""
+    none2 = np.full(2, -1, dtype=np.int64)
+    k = S.shape[1]
+    dummy = np.zeros((2, k), dtype=np.int64)
+    nw = _windows(rows, nr, W, T, wlo, whi)
+    dummy_c = np.zeros(k)
+    for q in range(nw):
+        lo, hi = wlo[q], whi[q]
+        m, hl, hr = _emit(S, P, T, lo, hi, none2, none2, dummy, -1, dummy[0], pts, sep, window, CS, CP)
+        lt = _last_tools(S, lo, tool, scan)
+        cl = C[lo - 1] if hl else dummy_c
+        yl = Y[lo - 1] if hl else 0.0
+        cr = C[hi + 1] if hr else dummy_c
+        yr = Y[hi + 1] if hr else 0.0
+        _chain_time(CS, CP, m, hl, hr, cl, yl, cr, yr, lt, pts, dwell, tool, kin, True, OC, OY)
+        for t in range(hi - lo + 1):
+            for c in range(k):
+                C[lo + t, c] = OC[t, c]
+            Y[lo + t] = OY[t]
+
+
+@njit(cache=True)
+def _sweep(S, P, C, Y, T, at, slot, pas, pts, q, nbr, active, order, start, max_evals, dwell, tool, sep_q,
+           window_q, mean_rule, sep, window, obj, W, kin, alpha, w, single, cur, allow_split, allow_oropt,
+           scan):
+    """One pass over the points (from ``order[start]``), applying every improving move found.
+
+    ``cur`` (3,) = (steps, travel, seconds) is updated in place.  Returns
+    ``(next start, T, evaluations, moves)``; next start == len(order) when the
+    sweep is done.
+    """
+    n_pts = pts.shape[0]
+    k = S.shape[1]
+    cap = S.shape[0]
+    CS = np.empty((8 * W + 16, k), dtype=np.int64)
+    CP = np.empty((8 * W + 16, 2 * k))
+    OC = np.empty((8 * W + 16, k))
+    OY = np.empty(8 * W + 16)
+    big_S = np.empty((cap + 2, k), dtype=np.int64)
+    big_P = np.empty((cap + 2, 2 * k))
+    wlo = np.empty(4, dtype=np.int64)
+    whi = np.empty(4, dtype=np.int64)
+    touched = np.empty(4, dtype=np.int64)
+    rem = np.full(2, -1, dtype=np.int64)
+    rep_idx = np.full(2, -1, dtype=np.int64)
+    rep_S = np.full((2, k), -1, dtype=np.int64)
+    ins_S = np.full(k, -1, dtype=np.int64)
+    row = np.empty(k, dtype=np.int64)
+    evals = 0
+    moves = 0
+    f0 = _objective(obj, cur[0], cur[1], cur[2], alpha, w, n_pts, single)
+    idx = start
+    while idx < order.shape[0]:
+        if evals >= max_evals:
+            return idx, T, evals, moves
+        p = order[idx]
+        idx += 1
+        if not active[p]:
+            continue
+        active[p] = False
+        done = False
+        for cand in range(nbr.shape[1] + 1):
+            if done:
+                break
+            i = at[p]
+            r = slot[p]
+            nb_i = 0
+            for z in range(k):
+                if S[i, z] >= 0:
+                    nb_i += 1
+            # move kinds: 0 relocate, 1 swap, 2 split-before, 3 split-after, 4 or-opt before, 5 or-opt after,
+            # 6 merge rows, 7 lone point across heads (cand == nbr width only)
+            if cand == nbr.shape[1]:
+                if nb_i != 1 or k < 2:
+                    continue
+                kinds_lo, kinds_hi = 7, 8
+                j = i
+                c = p
+            else:
+                c = nbr[p, cand]
+                if c < 0 or c == p:
+                    continue
+                j = at[c]
+                if j == i or pas[c] != pas[p]:
+                    continue
+                kinds_lo, kinds_hi = 0, 7
+            for kind in range(kinds_lo, kinds_hi):
+                if done:
+                    break
+                nsub = k if kind == 0 or kind == 7 else 1
+                for sub in range(nsub):
+                    rem[0] = -1
+                    rem[1] = -1
+                    rep_idx[0] = -1
+                    rep_idx[1] = -1
+                    ins_b = -1
+                    nt = 0
+                    dsteps = 0
+                    if kind == 0:  # p into idle slot `sub` of step j
+                        if S[j, sub] >= 0:
+                            continue
+                        for z in range(k):
+                            row[z] = S[j, z]
+                        row[sub] = p
+                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+                            continue
+                        rep_idx[0] = j
+                        for z in range(k):
+                            rep_S[0, z] = row[z]
+                        touched[nt] = j
+                        nt += 1
+                        if nb_i == 1:
+                            rem[0] = i
+                            dsteps = -1
+                        else:
+                            rep_idx[1] = i
+                            for z in range(k):
+                                rep_S[1, z] = S[i, z]
+                            rep_S[1, r] = -1
+                        touched[nt] = i
+                        nt += 1
+                    elif kind == 1:  # p and c exchange places
+                        sc = slot[c]
+                        for z in range(k):
+                            row[z] = S[j, z]
+                        row[sc] = p
+                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+                            continue
+                        for z in range(k):
+                            rep_S[0, z] = row[z]
+                        for z in range(k):
+                            row[z] = S[i, z]
+                        row[r] = c
+                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+                            continue
+                        for z in range(k):
+                            rep_S[1, z] = row[z]
+                        rep_idx[0] = j
+                        rep_idx[1] = i
+                        touched[0] = j
+                        touched[1] = i
+                        nt = 2
+                    elif kind == 2 or kind == 3:  # p alone, next to j
+                        if not allow_split or nb_i < 2 or T + 1 >= cap:
+                            continue
+                        rep_idx[0] = i
+                        for z in range(k):
+                            rep_S[0, z] = S[i, z]
+                            ins_S[z] = -1
+                        rep_S[0, r] = -1
+                        ins_S[r] = p
+                        ins_b = j if kind == 2 else j + 1
+                        if ins_b == i or ins_b == i + 1:
+                            continue
+                        touched[0] = i
+                        touched[1] = min(ins_b, T - 1)
+                        nt = 2
+                        if ins_b > 0 and ins_b < T:
+                            touched[2] = ins_b - 1
+                            nt = 3
+                        dsteps = 1
+                    elif kind == 4 or kind == 5:  # step i moved next to step j
+                        if not allow_oropt:
+                            continue
+                        ins_b = j if kind == 4 else j + 1
+                        if ins_b == i or ins_b == i + 1:
+                            continue
+                        for z in range(k):
+                            ins_S[z] = S[i, z]
+                        rem[0] = i
+                        touched[0] = i
+                        touched[1] = min(ins_b, T - 1)
+                        nt = 2
+                        if ins_b > 0 and ins_b < T:
+                            touched[2] = ins_b - 1
+                            nt = 3
+                    elif kind == 6:  # two partial steps with disjoint heads into one
+                        ok = True
+                        full_j = True
+                        for z in range(k):
+                            if S[i, z] >= 0 and S[j, z] >= 0:
+                                ok = False
+                            if S[j, z] < 0:
+                                full_j = False
+                            row[z] = S[j, z] if S[j, z] >= 0 else S[i, z]
+                        if not ok or full_j or nb_i < 2:  # one point: a relocation did it
+                            continue
+                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+                            continue
+                        rep_idx[0] = j
+                        for z in range(k):
+                            rep_S[0, z] = row[z]
+                        rem[0] = i
+                        touched[0] = j
+                        touched[1] = i
+                        nt = 2
+                        dsteps = -1
+                    else:  # kind 7: lone point to head `sub`
+                        if sub == r:
+                            continue
+                        rep_idx[0] = i
+                        for z in range(k):
+                            rep_S[0, z] = -1
+                        rep_S[0, sub] = p
+                        touched[0] = i
+                        nt = 1
+                    if obj == 0 and dsteps > 0:
+                        continue
+                    evals += 1
+                    d_trav, d_sec = _evaluate(S, P, T, C, Y, touched, nt, rem, rep_idx, rep_S, ins_b, ins_S,
+                                              pts, dwell, tool, sep, window, obj, W, kin, CS, CP, wlo, whi,
+                                              scan)
+                    f1 = _objective(obj, cur[0] + dsteps, cur[1] + d_trav, cur[2] + d_sec, alpha, w, n_pts,
+                                    single)
+                    if f1 < f0 - 1e-9 * max(1.0, abs(f0)):
+                        T = _apply(S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, at, slot,
+                                   big_S, big_P)
+                        cur[0] += dsteps
+                        cur[1] += d_trav
+                        cur[2] += d_sec
+                        f0 = f1
+                        moves += 1
+                        # wake the points of the touched steps and their neighbours in the sequence
+                        for z in range(nt):
+                            t0 = min(touched[z], T - 1)
+                            for dt in range(-1, 2):
+                                tt = t0 + dt
+                                if 0 <= tt < T:
+                                    for zz in range(k):
+                                        if S[tt, zz] >= 0:
+                                            active[S[tt, zz]] = True
+                        active[p] = True
+                        active[c] = True
+                        if obj == 2:
+                            touched[0] = at[p]
+                            touched[1] = at[c]
+                            touched[2] = min(i, T - 1)
+                            touched[3] = min(j, T - 1)
+                            _refresh(S, P, T, C, Y, touched, 4, W, pts, dwell, tool, kin, sep, window, CS, CP,
+                                     wlo, whi, scan, OC, OY)
+                        done = True
+                        break
+    return idx, T, evals, moves
+
+
+def _kin_vector(spec, machine: Machine) -> np.ndarray:
+    if spec is None:
+        return np.zeros(_KIN)
+    delta = machine.delta if spec.delta is None else spec.delta
+    s_min = machine.s_min if spec.s_min is None else spec.s_min
+    return np.array([delta, s_min, spec.x.vmax, spec.x.amax, spec.x.jerk or 0.0, spec.y.vmax, spec.y.amax,
+                     spec.y.jerk or 0.0, spec.settle, spec.tool_change], dtype=np.float64)
+
+
+def plan_seconds(points, steps, positions, machine: Machine, spec, dwell, tool) -> float:
+    """Synchronous makespan of an ordered plan by the compiled model the search uses (seconds)."""
+    S = np.ascontiguousarray(steps, dtype=np.int64)
+    P = np.ascontiguousarray(positions, dtype=np.float64)
+    C = np.zeros((S.shape[0], S.shape[1]))
+    Y = np.zeros(S.shape[0])
+    return float(_retime(S, P, S.shape[0], np.ascontiguousarray(points, dtype=np.float64),
+                         np.ascontiguousarray(dwell, dtype=np.float64), np.ascontiguousarray(tool, dtype=np.int64),
+                         _kin_vector(spec, machine), C, Y))
+
+
+def joint_search(points, steps, positions, machine: Machine, *, objective: str = "steps-then-travel",
+                 spec=None, dwell=None, tool=None, passes=None, weight: float = 0.5,
+                 single_travel: float | None = None, neighbours: int = 8, window: int = 3,
+                 max_sweeps: int = 30, time_limit: float | None = None, stop=None, seed: int = 0
+                 ) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Improve an ordered plan by changing partners and order together.
+
+    Parameters
+    ----------
+    points
+        (N, 2) mm.
+    steps, positions
+        The ordered plan (T, K) and (T, 2K) (a closed tour); not modified.
+    machine
+        The one feasibility predicate and spacing table.
+    objective
+        ``"steps-then-travel"``, ``"gain"`` (needs ``single_travel``) or
+        ``"time"`` (needs ``spec``).
+    spec, dwell, tool
+        For ``"time"``: the :class:`~coverplan.kinematics.MachineSpec`, the
+        seconds per point (N,) and each point's tool (N,) (tool changes).
+    passes
+        (N,) pass of each point; points only move between steps of one pass.
+    weight, single_travel
+        w and the single-head travel of Eq. 5 (``"gain"``).
+    neighbours, window
+        Candidate points per point; steps re-timed on either side of a touched step (``"time"``).
+    max_sweeps, time_limit, stop
+        Bounds: sweeps over all points, seconds, a ``stop() -> bool`` poll.
+        The best plan so far is returned when one bites.
+    seed
+        Order in which the points are visited.
+
+    Returns
+    -------
+    steps, positions, info
+        ``info``: ``moves``, ``sweeps``, ``evaluations``, ``objective_before`` /
+        ``objective_after`` (the search's own measure: steps * alpha + travel,
+        -gain or seconds), ``seconds``.  Never worse than the input on that measure.
+    """
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    t0 = time.perf_counter()
+    deadline = None if time_limit is None else t0 + float(time_limit)
+    obj = _OBJ[objective]
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    n = pts.shape[0]
+    S0 = np.ascontiguousarray(steps, dtype=np.int64)
+    P0 = np.ascontiguousarray(positions, dtype=np.float64)
+    T, k = S0.shape
+    info = {"moves": 0, "sweeps": 0, "evaluations": 0, "seconds": 0.0}
+    if T < 3 or n < 2:
+        return S0.copy(), P0.copy(), info
+    if obj == 2 and spec is None:
+        raise ValueError("the time objective needs the machine's kinematics (spec)")
+    if obj == 1 and single_travel is None:
+        raise ValueError("the gain objective needs the single-head travel")
+    cap = T + n + 2
+    S = np.full((cap, k), -1, dtype=np.int64)
+    P = np.zeros((cap, 2 * k))
+    S[:T], P[:T] = S0, P0
+    C = np.zeros((cap, k))
+    Y = np.zeros(cap)
+    at = np.full(n, -1, dtype=np.int64)
+    slot = np.full(n, -1, dtype=np.int64)
+    for r in range(k):
+        sel = np.flatnonzero(S0[:, r] >= 0)
+        at[S0[sel, r]] = sel
+        slot[S0[sel, r]] = r
+    pas = np.zeros(n, dtype=np.int64) if passes is None else np.ascontiguousarray(passes, dtype=np.int64)
+    dw = np.zeros(n) if dwell is None else np.ascontiguousarray(dwell, dtype=np.float64)
+    tl = np.zeros(n, dtype=np.int64) if tool is None else np.ascontiguousarray(tool, dtype=np.int64)
+    kin = _kin_vector(spec, machine)
+    q = quantise(pts)
+    m = min(neighbours + 1, n)
+    coords = pts if obj != 2 else pts / np.array([spec.x.vmax, spec.y.vmax])
+    _, nbr = cKDTree(coords).query(coords, k=m, p=np.inf)
+    nbr = np.ascontiguousarray(np.asarray(nbr, dtype=np.int64).reshape(n, m)[:, 1:] if m > 1
+                               else np.zeros((n, 0), np.int64))
+    span = float(np.ptp(pts, axis=0).max()) if n else 0.0
+    alpha = 8.0 * (span + 1.0) * max(1, k)  # one step outweighs any travel change of one move
+    single = float(single_travel or 0.0)
+    travel = float(np.abs(np.diff(np.vstack([P0, P0[:1]]), axis=0)).max(axis=1).sum())
+    seconds = float(_retime(S, P, T, pts, dw, tl, kin, C, Y)) if obj == 2 else 0.0
+    cur = np.array([float(T), travel, seconds])
+    f_start = float(_objective(obj, cur[0], cur[1], cur[2], alpha, weight, n, single))
+    active = np.ones(n, dtype=np.bool_)
+    order = np.random.default_rng(seed).permutation(n).astype(np.int64)
+    W = int(window) if obj == 2 else 0
+    allow_split = obj != 0
+    allow_oropt = True
+    scan = 4096
+    chunk = 20000
+    sweeps = 0
+    best = (S[:T].copy(), P[:T].copy(), cur.copy())
+    while sweeps < max_sweeps:
+        snap = (S[:T].copy(), P[:T].copy(), C[:T].copy(), Y[:T].copy(), at.copy(), slot.copy(), cur.copy(), T)
+        start, moves = 0, 0
+        interrupted = False
+        while start < n:
+            start, T, ev, mv = _sweep(S, P, C, Y, T, at, slot, pas, pts, q, nbr, active, order, start, chunk, dw,
+                                      tl, np.ascontiguousarray(machine.sep_q), machine.window_q,
+                                      machine.y_rule == "mean", np.ascontiguousarray(machine.sep, dtype=np.float64),
+                                      float(machine.window), obj, W, kin, alpha, float(weight), single, cur,
+                                      allow_split, allow_oropt, scan)
+            info["evaluations"] += int(ev)
+            moves += int(mv)
+            if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
+                interrupted = True
+                break
+        sweeps += 1
+        if obj == 2:  # confirm the estimate: the whole plan re-timed by the same model
+            true = float(_retime(S, P, T, pts, dw, tl, kin, C, Y))
+            if true > snap[6][2] + 1e-9:
+                S[:snap[7]], P[:snap[7]], C[:snap[7]], Y[:snap[7]] = snap[0], snap[1], snap[2], snap[3]
+                at[:], slot[:], cur[:] = snap[4], snap[5], snap[6]
+                T = snap[7]
+                info["undone_sweeps"] = info.get("undone_sweeps", 0) + 1
+                break
+            cur[2] = true
+        else:
+            cur[1] = float(np.abs(np.diff(np.vstack([P[:T], P[:1]]), axis=0)).max(axis=1).sum())
+        f_now = _objective(obj, cur[0], cur[1], cur[2], alpha, weight, n, single)
+        f_best = _objective(obj, best[2][0], best[2][1], best[2][2], alpha, weight, n, single)
+        if f_now < f_best:
+            best = (S[:T].copy(), P[:T].copy(), cur.copy())
+        info["moves"] += moves
+        if interrupted or moves == 0:
+            break
+    info["sweeps"] = sweeps
+    info["objective_before"] = f_start
+    info["objective_after"] = float(_objective(obj, best[2][0], best[2][1], best[2][2], alpha, weight, n, single))
+    info["seconds"] = time.perf_counter() - t0
+    return best[0], best[1], info
