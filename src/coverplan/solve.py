@@ -26,6 +26,7 @@ kept, so the time objective is never slower than the travel one.  A
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -35,8 +36,9 @@ from .machine import Machine
 
 __all__ = ["OBJECTIVES", "TOOL_MODES", "SolveParams", "solve", "tool_passes"]
 
-OBJECTIVES = ("travel", "time")
+OBJECTIVES = ("travel", "gain", "time")
 TOOL_MODES = ("passes", "merge")
+SEARCHES = ("joint", "none")
 
 
 @dataclass(frozen=True)
@@ -48,8 +50,21 @@ class SolveParams:
     split
         ``"best"`` (default), ``"greedy"`` or ``"exact"`` (K = 2 only).
     objective
-        ``"travel"`` (fewest steps, then the least closed travel) or
-        ``"time"`` (the machine's makespan; needs ``kinematics``).
+        ``"travel"`` (fewest steps, then the least closed travel),
+        ``"gain"`` (the largest gain of Eq. 5 with ``weight``: steps traded
+        for travel) or ``"time"`` (the machine's makespan; needs
+        ``kinematics``).  Whatever the objective, the plan is never worse on
+        it than the single-head plan of the same points (the K-head plan that
+        works like one head, the others parked); ``metrics["chosen"]`` says
+        which came back (``"K heads"`` or ``"one head"``).
+    search
+        ``"joint"`` (default): after the pipeline, the joint local search of
+        :mod:`coverplan.order.search` changes partners and order together on
+        the objective; ``"none"``: the pipeline's plan as it is.
+    exact
+        Plan exactly (:func:`coverplan.exact.joint_optimum`) when there are
+        at most this many points, one pass and ``objective="travel"``; the
+        better of the exact and the heuristic plan is kept (0: never).
     kinematics
         A :class:`~coverplan.kinematics.MachineSpec`, a TOML path or a preset
         name (``"laser"``, ``"mechanical"``): adds the makespans to the
@@ -78,6 +93,8 @@ class SolveParams:
 
     split: str = "best"
     objective: str = "travel"
+    search: str = "joint"
+    exact: int = 0
     kinematics: object = None
     tools: str = "passes"
     baseline: bool = False
@@ -94,6 +111,10 @@ class SolveParams:
             raise InputError(f"split must be one of {', '.join(METHODS)}, got {self.split!r}")
         if self.objective not in OBJECTIVES:
             raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
+        if self.search not in SEARCHES:
+            raise InputError(f"search must be one of {', '.join(SEARCHES)}, got {self.search!r}")
+        if isinstance(self.exact, bool) or not isinstance(self.exact, (int, np.integer)) or self.exact < 0:
+            raise InputError(f"exact must be a whole number of points >= 0, got {self.exact!r}")
         if self.tools not in TOOL_MODES:
             raise InputError(f"tools must be one of {', '.join(TOOL_MODES)}, got {self.tools!r}")
         if self.objective == "time" and self.kinematics is None:
@@ -221,17 +242,181 @@ def solve(points, machine: Machine | None = None, params: SolveParams | None = N
     else:
         pass_tools = None
     check_memory(n, machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
+    t_start = time.perf_counter()
     if params.objective == "time":
         p = _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, stop)
     else:
-        p = _plan_once(ps, machine, params, passes, input_meta, progress, stop, params.time_limit, None,
-                       params.baseline)
+        share = 1.0 if params.search == "none" else 0.8
+        p = _plan_once(ps, machine, params, passes, input_meta, progress, stop,
+                       None if params.time_limit is None else share * params.time_limit, None,
+                       params.baseline or params.objective == "gain")
+        if params.search == "joint" and not p.extra.get("interrupted"):
+            _joint(p, ps, params, passes, _left(params.time_limit, t_start), stop)
+        if params.exact and n <= params.exact and params.objective == "travel" and passes is None:
+            _exact(p, ps, params, _left(params.time_limit, t_start))
+        _guard(p, ps, params, passes, spec, t_start, stop)
     if spec is not None:
         p.metrics["time"], p.schedule = time_metrics(p, ps, spec)
         p.metrics["objective"] = params.objective
     if "step_pass" in p.extra and pass_tools is not None:
         p.extra["pass_tools"] = pass_tools
     return p
+
+
+def _left(time_limit, t_start):
+    """Seconds of ``time_limit`` left since ``t_start`` (None: no limit)."""
+    if time_limit is None:
+        return None
+    return max(0.0, float(time_limit) - (time.perf_counter() - t_start))
+
+
+def _search_objective(objective: str) -> str:
+    return {"travel": "steps-then-travel", "gain": "gain", "time": "time"}[objective]
+
+
+def _point_passes(n: int, passes) -> np.ndarray:
+    return np.zeros(n, dtype=np.int64) if passes is None else np.asarray(passes, dtype=np.int64).reshape(-1)
+
+
+def _set_sequence(p, steps, positions, passes) -> None:
+    """New steps and positions for ``p``: travel, steps, step passes and the gain follow."""
+    from .evaluate import gain
+    from .plan import closed_travel
+
+    p.steps = np.ascontiguousarray(steps, dtype=np.int64)
+    p.positions = np.ascontiguousarray(positions, dtype=np.float64)
+    p.metrics["steps"] = int(p.steps.shape[0])
+    p.metrics["travel"] = closed_travel(p.positions)
+    if "step_pass" in p.extra:
+        pas = _point_passes(p.n_points, passes)
+        sp = pas[p.steps.max(axis=1)]
+        p.extra["step_pass"] = sp
+        for rec in p.extra.get("passes", []):
+            rec["steps"] = int((sp == rec["pass"]).sum())
+    if p.metrics.get("single_robot_travel") is not None:
+        p.metrics["gain"] = gain(p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"],
+                                 p.metrics.get("weight", 0.5))
+
+
+def _dwell_tool(ps, spec, n):
+    from .kinematics import point_dwell
+
+    return point_dwell(spec, n, dwell=ps.dwell, tool=ps.tool, tools=ps.tools), np.asarray(ps.tool, dtype=np.int64)
+
+
+def _joint(p, ps, params, passes, time_limit, stop, spec=None, *, objective=None) -> dict:
+    """The joint local search on ``p`` in place, on the objective; never worse on it."""
+    from .order.idle import _smooth_idle, sync_tuples
+    from .order.search import joint_search
+
+    objective = _search_objective(objective or params.objective)
+    single = p.metrics.get("single_robot_travel")
+    if objective == "gain" and single is None:
+        objective = "steps-then-travel"
+    dw = tl = None
+    if objective == "time":
+        dw, tl = _dwell_tool(ps, spec, p.n_points)
+    t0 = time.perf_counter()
+    S, P, info = joint_search(ps.xy, p.steps, p.positions, p.machine, objective=objective, spec=spec, dwell=dw,
+                              tool=tl, passes=_point_passes(p.n_points, passes), weight=float(params.weight),
+                              single_travel=single, time_limit=time_limit, stop=stop, seed=int(params.seed))
+    if objective != "time" and S.shape[0] > 1:  # idle heads re-placed between both neighbours: never longer
+        busy = S >= 0
+        seq = np.arange(S.shape[0], dtype=np.int64)
+        _smooth_idle(seq, P, busy, np.ascontiguousarray(p.machine.sep, dtype=np.float64), float(p.machine.window),
+                     2)
+        sync_tuples(S, busy)
+    p.timings["search"] = p.timings.get("search", 0.0) + time.perf_counter() - t0
+    rec = {k: info[k] for k in ("moves", "sweeps", "evaluations")}
+    if info["moves"]:
+        if objective == "time":
+            from .plan import Plan
+
+            trial = Plan(machine=p.machine, n_points=p.n_points, steps=S, positions=P)
+            if makespan(trial, ps, spec) >= makespan(p, ps, spec):  # the estimate is confirmed, or nothing
+                rec["moves"] = 0
+                info["moves"] = 0
+        if info["moves"]:
+            _set_sequence(p, S, P, passes)
+    p.metrics["joint_search"] = rec
+    return info
+
+
+def _exact(p, ps, params, time_limit) -> None:
+    """Replace ``p`` by the joint optimum of a tiny set when it is better (fewest steps, then travel)."""
+    from .exact import MAX_POINTS, joint_optimum
+
+    if p.n_points > MAX_POINTS:
+        return
+    tl = 10.0 if time_limit is None else max(0.05, min(10.0, time_limit))
+    t0 = time.perf_counter()
+    e = joint_optimum(ps.xy, p.machine, time_limit=tl)
+    p.timings["exact"] = time.perf_counter() - t0
+    heuristic = {"steps": p.n_steps, "travel": p.travel}
+    if (e.n_steps, e.travel) < (p.n_steps, p.travel - 1e-9):
+        _set_sequence(p, e.steps, e.positions, None)
+        p.metrics["exact"] = {"used": True, "optimal": bool(e.extra["exact"]["optimal"]), "heuristic": heuristic}
+    else:
+        p.metrics["exact"] = {"used": False, "optimal": bool(e.extra["exact"]["optimal"]), "heuristic": heuristic}
+
+
+def one_head_plan(points, order, machine: Machine):
+    """The K-head plan that works like one head: head 0 takes the points in ``order``, the others parked beside it."""
+    from .order.idle import tuple_positions
+    from .plan import Plan
+
+    k = machine.robots
+    steps = np.full((len(order), k), -1, dtype=np.int64)
+    steps[:, 0] = order
+    pos = tuple_positions(np.ascontiguousarray(points, dtype=np.float64), steps, machine.sep, machine.window)
+    return Plan(machine=machine, n_points=int(np.asarray(points).shape[0]), steps=steps, positions=pos)
+
+
+def _objective_key(p, params, ps, spec):
+    """Smaller is better: the chosen objective of a plan."""
+    if params.objective == "time":
+        return (makespan(p, ps, spec),)
+    if params.objective == "gain":
+        g = p.metrics.get("gain")
+        return (-(g if g is not None else float("inf")),)
+    return (p.n_steps, p.travel)
+
+
+def _guard(p, ps, params, passes, spec, t_start, stop, one=None) -> None:
+    """Never worse than one head: swap in the one-head plan when it is better on the objective."""
+    from .evaluate import gain, single_robot_order
+
+    p.metrics["chosen"] = "K heads"
+    if p.machine.robots == 1 or p.extra.get("interrupted"):
+        return
+    if params.objective == "travel" and p.n_steps < p.n_points:
+        return  # fewer steps than one head: better whatever the travel
+    if p.single_order is None:
+        pas = _point_passes(p.n_points, passes)
+        orders = []
+        for pid in np.unique(pas):
+            idx = np.flatnonzero(pas == pid)
+            o = idx[single_robot_order(ps.xy[idx], seed=int(params.seed), time_limit=_left(params.time_limit,
+                                                                                          t_start), stop=stop)]
+            if orders:
+                o = np.roll(o, -int(np.argmin(np.abs(ps.xy[o] - ps.xy[orders[-1][-1]]).max(axis=1))))
+            orders.append(o)
+        p.single_order = np.concatenate(orders)
+    if one is None:
+        one = one_head_plan(ps.xy, p.single_order, p.machine)
+    if "step_pass" in p.extra:
+        one.extra["step_pass"] = _point_passes(p.n_points, passes)[one.steps[:, 0]]
+    from .plan import closed_travel
+
+    single = closed_travel(ps.xy[p.single_order])
+    one.metrics["gain"] = gain(p.n_points, one.n_steps, one.travel, single, float(params.weight))
+    if p.metrics.get("single_robot_travel") is not None:
+        p.metrics["gain"] = gain(p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"],
+                                 float(params.weight))
+    if _objective_key(one, params, ps, spec) < _objective_key(p, params, ps, spec):
+        _set_sequence(p, one.steps, one.positions, passes)
+        p.metrics["chosen"] = "one head"
+        p.metrics.pop("joint_search", None)
 
 
 def _plan_once(ps, machine, params, passes, input_meta, progress, stop, time_limit, axis_weights, baseline):
@@ -243,16 +428,22 @@ def _plan_once(ps, machine, params, passes, input_meta, progress, stop, time_lim
 
 
 def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, stop):
-    """Two orders, each improved on true move times; the faster wins, so never slower than ``travel``."""
+    """Two orders, each improved on true move times; the faster wins, so never slower than ``travel``.
+
+    Then (``search="joint"``) the joint search on time from the winner and from
+    the single-head plan, and the guarantee: never slower than one head.
+    """
     from .evaluate import gain
 
-    half = None if params.time_limit is None else params.time_limit / 2
+    t_start = time.perf_counter()
+    joint = params.search == "joint"
+    share = 0.25 if joint else 0.5
+    half = None if params.time_limit is None else params.time_limit * share
     cands = []
     for weights in (None, (1.0 / spec.x.vmax, 1.0 / spec.y.vmax)):
         if cands and stop is not None and stop():
             break  # stopped during the first candidate: it is the best plan so far
-        c = _plan_once(ps, machine, params, passes, input_meta, progress, stop, half, weights,
-                       params.baseline and not cands)
+        c = _plan_once(ps, machine, params, passes, input_meta, progress, stop, half, weights, not cands)
         if not c.extra.get("interrupted"):
             time_local_search(c, ps, spec, stop=stop)
         cands.append((makespan(c, ps, spec), len(cands), c))
@@ -261,7 +452,7 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
     if any(c[2].extra.get("interrupted") for c in cands) or (stop is not None and stop()):
         p.extra["interrupted"] = True
     first = cands[0][2]
-    if p is not first and params.baseline:  # the baseline was planned with the first candidate
+    if p is not first:  # the baseline was planned with the first candidate
         p.single_order = first.single_order
         for key in ("single_robot_travel", "weight"):
             if key in first.metrics:
@@ -270,6 +461,25 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
             p.metrics["gain"] = gain(p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"],
                                      float(params.weight))
         p.timings["baseline"] = first.timings.get("baseline", 0.0)
+    one = None
+    if p.single_order is not None and machine.robots > 1:
+        one = one_head_plan(ps.xy, p.single_order, p.machine)
+    if joint and not p.extra.get("interrupted"):
+        left = _left(params.time_limit, t_start)
+        _joint(p, ps, params, passes, None if left is None else 0.5 * left, stop, spec)
+        if one is not None and not (stop is not None and stop()):
+            from .plan import Plan
+
+            start = Plan(machine=one.machine, n_points=one.n_points, steps=one.steps.copy(),
+                         positions=one.positions.copy())
+            _joint(start, ps, params, passes, _left(params.time_limit, t_start), stop, spec)
+            if makespan(start, ps, spec) < makespan(p, ps, spec):
+                _set_sequence(p, start.steps, start.positions, passes)
+                p.metrics["joint_search"] = start.metrics.get("joint_search")
+                p.metrics["search_start"] = "one head"
+            else:
+                p.metrics["search_start"] = "pipeline"
+    _guard(p, ps, params, passes, spec, t_start, stop, one=one)
     return p
 
 

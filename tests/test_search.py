@@ -1,0 +1,130 @@
+"""The joint search over partners and order, its objectives and the never-worse-than-one-head guarantee."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import assert_valid_plan
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import coverplan
+from coverplan.evaluate import gain as eq5
+from coverplan.evaluate import single_robot_order
+from coverplan.io import PointSet
+from coverplan.split import split as split_points
+from coverplan import Machine, Plan
+from coverplan.exact import joint_optimum
+from coverplan.kinematics import point_dwell, preset, time_plan
+from coverplan.order.idle import tuple_positions
+from coverplan.order.search import joint_search, plan_seconds
+from coverplan.plan import closed_travel
+from coverplan.solve import makespan, one_head_plan, solve
+
+
+def _random_plan(seed, k, n):
+    rng = np.random.default_rng(seed)
+    pts = np.column_stack([rng.uniform(0, 110 * k, n), rng.uniform(0, 60, n)])
+    m = Machine(k)
+    sp = split_points(pts, m, "greedy")
+    order = rng.permutation(sp.tuples.shape[0])  # a poor order and pairing: much to change
+    steps = sp.tuples[order]
+    return pts, m, steps, tuple_positions(pts, steps, m.sep, m.window)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31), k=st.sampled_from([2, 3, 4]), n=st.integers(6, 90))
+def test_steps_then_travel_never_worse_and_valid(seed, k, n):
+    pts, m, steps, pos = _random_plan(seed, k, n)
+    S, P, info = joint_search(pts, steps, pos, m, objective="steps-then-travel", seed=seed)
+    assert S.shape[0] <= steps.shape[0]
+    if S.shape[0] == steps.shape[0]:
+        assert closed_travel(P) <= closed_travel(pos) + 1e-6
+    assert info["objective_after"] <= info["objective_before"] + 1e-9
+    assert sorted(S[S >= 0].tolist()) == list(range(n))
+    assert_valid_plan(pts, Plan(m, n, S, P))
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31), k=st.sampled_from([2, 3]), n=st.integers(6, 80), w=st.floats(0.0, 1.0))
+def test_gain_never_drops_and_valid(seed, k, n, w):
+    pts, m, steps, pos = _random_plan(seed, k, n)
+    single = closed_travel(pts[single_robot_order(pts)])
+    before = eq5(n, steps.shape[0], closed_travel(pos), single, w)
+    S, P, info = joint_search(pts, steps, pos, m, objective="gain", weight=w, single_travel=single, seed=seed)
+    after = eq5(n, S.shape[0], closed_travel(P), single, w)
+    assert after >= before - 1e-9
+    assert_valid_plan(pts, Plan(m, n, S, P))
+
+
+@pytest.mark.parametrize("machine", ["laser", "mechanical"])
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31), k=st.sampled_from([2, 3]), n=st.integers(6, 80))
+def test_time_never_slower_and_model_matches(machine, seed, k, n):
+    pts, m, steps, pos = _random_plan(seed, k, n)
+    spec = preset(machine)
+    tool = np.zeros(n, dtype=np.int64)  # two tools, each step's points one tool (as the passes plan them)
+    for t, row in enumerate(steps):
+        tool[row[row >= 0]] = (t * 7 // max(1, steps.shape[0])) % 2
+    ps = PointSet(xy=pts, tool=tool, tools=[])
+    dw = point_dwell(spec, n)
+    plan = Plan(m, n, steps, pos)
+    # the compiled model the search uses is the kinematic model's synchronous makespan
+    assert plan_seconds(pts, steps, pos, m, spec, dw, tool) == pytest.approx(makespan(plan, ps, spec), rel=1e-9)
+    passes = tool
+    S, P, info = joint_search(pts, steps, pos, m, objective="time", spec=spec, dwell=dw, tool=tool, seed=seed,
+                              passes=passes)
+    after = Plan(m, n, S, P)
+    assert info["objective_after"] <= info["objective_before"] + 1e-9
+    assert plan_seconds(pts, S, P, m, spec, dw, tool) == pytest.approx(info["objective_after"], rel=1e-9)
+    assert_valid_plan(pts, after)
+    for t in range(S.shape[0]):  # points of one step stay in one pass
+        busy = S[t][S[t] >= 0]
+        assert len(set(passes[busy].tolist())) == 1
+
+
+def test_guarantee_without_pairs():
+    # every point within 60 mm in x: no two can be partners (80 mm needed), so K heads can only work like one
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.uniform(0, 60, 40), rng.uniform(0, 200, 40)])
+    m = Machine(2)
+    for objective in ("travel", "gain", "time"):
+        kw = {"kinematics": "laser"} if objective == "time" else {}
+        p = solve(pts, m, objective=objective, baseline=True, seed=0, **kw)
+        assert_valid_plan(pts, p)
+        assert p.metrics["chosen"] in ("K heads", "one head")
+        single = Plan(Machine(1), 40, p.single_order[:, None], pts[p.single_order])
+        if objective == "time":
+            ps = PointSet(xy=pts, tool=np.zeros(40, np.int64), tools=[])
+            one = time_plan(single, preset("laser"), policy="synchronous", points=ps).makespan
+            assert p.metrics["time"]["synchronous"] <= one + 1e-9
+        elif objective == "gain":
+            assert p.metrics["gain"] >= 1.0 - 1e-9
+        else:
+            assert p.n_steps == 40 and p.travel <= closed_travel(pts[p.single_order]) + 1e-6
+
+
+def test_one_head_plan_times_like_one_head():
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(0, 150, (50, 2))
+    ps = PointSet(xy=pts, tool=np.zeros(50, np.int64), tools=[])
+    order = rng.permutation(50)
+    for k in (2, 3):
+        one = one_head_plan(pts, order, Machine(k))
+        assert_valid_plan(pts, one)
+        assert one.travel == pytest.approx(closed_travel(pts[order]))
+        single = Plan(Machine(1), 50, order[:, None], pts[order])
+        assert makespan(one, ps, preset("laser")) == pytest.approx(makespan(single, ps, preset("laser")))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_exact_on_tiny_sets_equals_joint_optimum(seed):
+    rng = np.random.default_rng(100 + seed)
+    k = 2 if seed % 3 else 3
+    pts = rng.uniform([0, 0], [200, 40], (int(rng.integers(6, 9)), 2))
+    m = Machine(k)
+    p = solve(pts, m, exact=10, seed=0)
+    e = joint_optimum(pts, m, time_limit=60)
+    assert e.extra["exact"]["optimal"]
+    assert p.n_steps == e.n_steps and p.travel == pytest.approx(e.travel, rel=1e-9, abs=1e-9)
+    assert_valid_plan(pts, p)
