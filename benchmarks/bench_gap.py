@@ -1,14 +1,16 @@
 """Gap of split-then-order to the joint optimum on random tiny sets (issue 5, item 4).
 
     python benchmarks/bench_gap.py [--sets 200] [--seed 0] [--board 200x40] [--k3-share 0.25]
-                                   [--exact-time 30]
+                                   [--exact-time 30] [--search joint|none] [--exact 0]
 
 Each set: N uniform in 6..10 points, uniform on a small board (default
 200 x 40 mm, so that pairs exist and the constraints bind), K = 2 for most
 sets and K = 3 for a share of them; Δ = 8 mm, s_min = 96 mm.  The planner is
 ``coverplan.solve(points, Machine(K), split="best", seed=0)``; the reference is
 :func:`coverplan.exact.joint_optimum` (fewest steps, then least closed
-travel).  Reported per group: the steps gap (planner − optimum), and over the
+travel).  ``--search`` and ``--exact`` are passed to ``solve`` (the joint
+search after the pipeline, and exact plans up to that many points; ``--exact 0``
+is the heuristic alone).  Reported per group: the steps gap (planner − optimum), and over the
 sets with equal steps the travel gap ``planner / optimum − 1`` in % — mean,
 median, p90, max and the share of sets where the planner is optimal (within
 1e-6 relative).  A further column re-places only the idle heads of the
@@ -28,7 +30,8 @@ import coverplan
 from coverplan.exact import joint_optimum, sequence_travel
 
 
-def run(sets: int, seed: int, board: tuple[float, float], k3_share: float, exact_time: float) -> list[dict]:
+def run(sets: int, seed: int, board: tuple[float, float], k3_share: float, exact_time: float,
+        options: dict | None = None) -> list[dict]:
     """Plan and solve every set; one record per set."""
     rng = np.random.default_rng(seed)
     out = []
@@ -40,7 +43,7 @@ def run(sets: int, seed: int, board: tuple[float, float], k3_share: float, exact
         t = time.perf_counter()
         e = joint_optimum(pts, m, time_limit=exact_time)
         te = time.perf_counter() - t
-        p = coverplan.solve(pts, m, split="best", seed=0)
+        p = coverplan.solve(pts, m, split="best", seed=0, **(options or {}))
         lp = sequence_travel(pts, p.steps, m)  # the planner's own sequence, idle heads placed optimally
         out.append({"i": i, "k": k, "n": n, "opt_steps": e.n_steps, "opt_travel": e.travel,
                     "steps": p.n_steps, "travel": p.travel, "travel_lp": lp[0] if lp else p.travel, "optimal": e.extra["exact"]["optimal"],
@@ -75,15 +78,19 @@ def main(argv=None) -> None:
     ap.add_argument("--board", default="200x40", help="board size WxH, mm")
     ap.add_argument("--k3-share", type=float, default=0.25)
     ap.add_argument("--exact-time", type=float, default=30.0, help="seconds per joint optimum")
+    ap.add_argument("--search", default=None, help="joint or none (default: solve's default)")
+    ap.add_argument("--exact", type=int, default=None, help="plan exactly up to this many points (solve's exact)")
     args = ap.parse_args(argv)
+    options = {k: v for k, v in (("search", args.search), ("exact", args.exact)) if v is not None}
     w, h = (float(v) for v in args.board.lower().split("x"))
     coverplan.solve(np.random.default_rng(1).uniform(0, 200, (50, 2)), coverplan.Machine(2))  # warm the kernels
     coverplan.solve(np.random.default_rng(1).uniform(0, 200, (50, 2)), coverplan.Machine(3))
     t0 = time.perf_counter()
-    rows = run(args.sets, args.seed, (w, h), args.k3_share, args.exact_time)
+    rows = run(args.sets, args.seed, (w, h), args.k3_share, args.exact_time, options)
     wall = time.perf_counter() - t0
     print(f"bench_gap: {args.sets} sets, N 6..10, board {w:g} x {h:g} mm, seed {args.seed}, "
-          f"{time.strftime('%Y-%m-%d')}, {platform.machine()}, Python {platform.python_version()}, {wall:.0f} s")
+          f"{time.strftime('%Y-%m-%d')}, {platform.machine()}, Python {platform.python_version()}, {wall:.0f} s, "
+          f"solve options {options or 'default'}")
     print()
     print("| group | sets | steps = optimum | max steps gap | travel gap % mean | median | p90 | max | "
           "share travel-optimal | gap % mean / median, planner's steps with idle heads re-placed by LP | optimum not proven | exact s mean / max |")

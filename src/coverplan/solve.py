@@ -251,7 +251,8 @@ def solve(points, machine: Machine | None = None, params: SolveParams | None = N
                        None if params.time_limit is None else share * params.time_limit, None,
                        params.baseline or params.objective == "gain")
         if params.search == "joint" and not p.extra.get("interrupted"):
-            _joint(p, ps, params, passes, _left(params.time_limit, t_start), stop)
+            _joint(p, ps, params, passes, _left(None if params.time_limit is None else 0.9 * params.time_limit,
+                                                 t_start), stop)
         if params.exact and n <= params.exact and params.objective == "travel" and passes is None:
             _exact(p, ps, params, _left(params.time_limit, t_start))
         _guard(p, ps, params, passes, spec, t_start, stop)
@@ -333,7 +334,7 @@ def _joint(p, ps, params, passes, time_limit, stop, spec=None, *, objective=None
             from .plan import Plan
 
             trial = Plan(machine=p.machine, n_points=p.n_points, steps=S, positions=P)
-            if makespan(trial, ps, spec) >= makespan(p, ps, spec):  # the estimate is confirmed, or nothing
+            if _seconds(trial, ps, spec) >= _seconds(p, ps, spec):  # the estimate is confirmed, or nothing
                 rec["moves"] = 0
                 info["moves"] = 0
         if info["moves"]:
@@ -375,7 +376,7 @@ def one_head_plan(points, order, machine: Machine):
 def _objective_key(p, params, ps, spec):
     """Smaller is better: the chosen objective of a plan."""
     if params.objective == "time":
-        return (makespan(p, ps, spec),)
+        return (_seconds(p, ps, spec),)
     if params.objective == "gain":
         g = p.metrics.get("gain")
         return (-(g if g is not None else float("inf")),)
@@ -437,8 +438,10 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
 
     t_start = time.perf_counter()
     joint = params.search == "joint"
-    share = 0.25 if joint else 0.5
+    share = 0.2 if joint else 0.5
     half = None if params.time_limit is None else params.time_limit * share
+    # the searches end early enough for the checks, timings and the guarantee after them
+    end = None if params.time_limit is None else 0.85 * params.time_limit
     cands = []
     for weights in (None, (1.0 / spec.x.vmax, 1.0 / spec.y.vmax)):
         if cands and stop is not None and stop():
@@ -446,7 +449,7 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
         c = _plan_once(ps, machine, params, passes, input_meta, progress, stop, half, weights, not cands)
         if not c.extra.get("interrupted"):
             time_local_search(c, ps, spec, stop=stop)
-        cands.append((makespan(c, ps, spec), len(cands), c))
+        cands.append((_seconds(c, ps, spec), len(cands), c))
     p = min(cands, key=lambda c: (c[0], c[1]))[2]
     p.metrics["time_order"] = "axis-scaled" if p is not cands[0][2] else "travel"
     if any(c[2].extra.get("interrupted") for c in cands) or (stop is not None and stop()):
@@ -465,15 +468,15 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
     if p.single_order is not None and machine.robots > 1:
         one = one_head_plan(ps.xy, p.single_order, p.machine)
     if joint and not p.extra.get("interrupted"):
-        left = _left(params.time_limit, t_start)
+        left = _left(end, t_start)
         _joint(p, ps, params, passes, None if left is None else 0.5 * left, stop, spec)
         if one is not None and not (stop is not None and stop()):
             from .plan import Plan
 
             start = Plan(machine=one.machine, n_points=one.n_points, steps=one.steps.copy(),
                          positions=one.positions.copy())
-            _joint(start, ps, params, passes, _left(params.time_limit, t_start), stop, spec)
-            if makespan(start, ps, spec) < makespan(p, ps, spec):
+            _joint(start, ps, params, passes, _left(end, t_start), stop, spec)
+            if _seconds(start, ps, spec) < _seconds(p, ps, spec):
                 _set_sequence(p, start.steps, start.positions, passes)
                 p.metrics["joint_search"] = start.metrics.get("joint_search")
                 p.metrics["search_start"] = "one head"
@@ -481,6 +484,16 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
                 p.metrics["search_start"] = "pipeline"
     _guard(p, ps, params, passes, spec, t_start, stop, one=one)
     return p
+
+
+def _seconds(plan, ps, spec) -> float:
+    """The synchronous makespan by the compiled model of the search (the same model as :func:`makespan`)."""
+    from .order.search import plan_seconds
+
+    if spec.x.jerk is not None or spec.y.jerk is not None or plan.machine.spacing != "gantry":
+        return makespan(plan, ps, spec)  # S-curves and the paper's geometry: the kinematic model itself
+    dw, tl = _dwell_tool(ps, spec, plan.n_points)
+    return plan_seconds(ps.xy, plan.steps, plan.positions, plan.machine, spec, dw, tl)
 
 
 def makespan(plan, ps, spec) -> float:
@@ -520,11 +533,11 @@ def time_local_search(plan, ps, spec, *, stop=None) -> None:
         moves += info["moves"]
     if moves == 0:
         return
-    before = makespan(plan, ps, spec)
+    before = _seconds(plan, ps, spec)
     old = (plan.steps, plan.positions, plan.metrics["travel"])
     plan.steps, plan.positions = steps, pos
     plan.metrics["travel"] = closed_travel(pos)
-    if makespan(plan, ps, spec) >= before:
+    if _seconds(plan, ps, spec) >= before:
         plan.steps, plan.positions, plan.metrics["travel"] = old
         return
     plan.metrics["time_search_moves"] = int(moves)
@@ -540,14 +553,23 @@ def time_metrics(plan, ps, spec):
     overlapped :class:`~coverplan.kinematics.TimeReport` (for the steps CSV
     and the Gantt strip).
     """
-    from .kinematics import time_plan, time_summary
+    import math
+
+    from .kinematics import time_plan
     from .plan import Plan
 
-    single = None
+    over = time_plan(plan, spec, policy="overlapped", points=ps)
+    sync = _seconds(plan, ps, spec)
+    d = {"machine": spec.name, "synchronous": sync, "overlapped": over.makespan,
+         "overlap_saving": 1.0 - over.makespan / sync if sync > 0 else 0.0,
+         "utilisation": over.utilisation.tolist()}  # the keys of kinematics.time_summary
     if plan.single_order is not None:
         order = plan.single_order
         single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=plan.n_points,
                       steps=order[:, None], positions=ps.xy[order])
-    d = time_summary(plan, spec, single_plan=single, points=ps)
+        one = _seconds(single, ps, spec)
+        d["single_head"] = one
+        d["gain_synchronous"] = one / sync if sync > 0 else math.inf
+        d["gain_overlapped"] = one / over.makespan if over.makespan > 0 else math.inf
     d["geometry"] = plan.machine.spacing
-    return d, time_plan(plan, spec, policy="overlapped", points=ps)
+    return d, over

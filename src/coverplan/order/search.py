@@ -74,14 +74,14 @@ def _mt(d, v, a, j):
 
 
 @njit(cache=True)
-def _centre_step(prev, row, pts, delta, s_min, out):
+def _centre_step(prev, row, pts, delta, s_min, out, work):
     """Head centres of one step from the previous ones: least largest displacement, then stay put.
 
     The compiled twin of :func:`coverplan.kinematics._centres` for one step.
     """
     k = row.shape[0]
-    lt = np.empty(k)
-    ut = np.empty(k)
+    lt = work[0]
+    ut = work[1]
     for r in range(k):
         if row[r] >= 0:
             lt[r] = pts[row[r], 0] - delta
@@ -105,8 +105,8 @@ def _centre_step(prev, row, pts, delta, s_min, out):
             v = prev[a] + g - ut[b]
             if v > lam:
                 lam = v
-    left = np.empty(k)
-    right = np.empty(k)
+    left = work[2]
+    right = work[3]
     for r in range(k):
         left[r] = max(prev[r] - lam, lt[r])
         right[r] = min(prev[r] + lam, ut[r])
@@ -191,6 +191,7 @@ def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, 
         ys[t] = min(max(ys[t + 1], ja[t]), jb[t])
     prev = np.empty(k)
     ct = np.empty(k)
+    work = np.empty((4, k))
     lt = last_tool.copy()
     if has_l:
         for r in range(k):
@@ -201,7 +202,7 @@ def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, 
     yp = yl if has_l else ys[0]
     for t in range(n):
         row = CS[s0 + t]
-        _centre_step(prev, row, pts, delta, s_min, ct)
+        _centre_step(prev, row, pts, delta, s_min, ct, work)
         mv = 0.0
         if has_l or t > 0:
             dx = 0.0
@@ -874,7 +875,7 @@ def joint_search(points, steps, positions, machine: Machine, *, objective: str =
     W = int(window) if obj == 2 else 0
     allow_split = obj != 0
     allow_oropt = True
-    scan = 4096
+    scan = 512 if kin[9] > 0 else 0  # tool changes: look this far back for a head's last tool
     chunk = 20000
     sweeps = 0
     best = (S[:T].copy(), P[:T].copy(), cur.copy())
