@@ -194,7 +194,8 @@ def test_machine_time_metrics_objective_and_motion_check(tmp_path, data_dir):
     rows = [ln.split(",") for ln in (tmp_path / "steps.csv").read_text().splitlines()]
     assert rows[0][3:5] == ["start", "end"]
     ends = [float(r[4]) for r in rows[1:]]
-    assert ends == sorted(ends) and abs(ends[-1] - t["overlapped"]) < 1e-3 * t["overlapped"] + 1e-6
+    # overlapped: a step of one head may end before the previous step of the other head does
+    assert abs(max(ends) - t["overlapped"]) < 1e-3 * t["overlapped"] + 1e-6
     assert (tmp_path / "gantt.png").stat().st_size > 10_000
     r = run("verify", src, out, "--machine", "mechanical")
     assert r.returncode == 0 and "motion=ok" in r.stdout, r.stdout + r.stderr

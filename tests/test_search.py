@@ -8,18 +8,17 @@ from conftest import assert_valid_plan
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import coverplan
+from coverplan import Machine, Plan, solve  # the function, before the module is imported below
 from coverplan.evaluate import gain as eq5
 from coverplan.evaluate import single_robot_order
-from coverplan.io import PointSet
-from coverplan.split import split as split_points
-from coverplan import Machine, Plan
 from coverplan.exact import joint_optimum
+from coverplan.io import PointSet
 from coverplan.kinematics import point_dwell, preset, time_plan
 from coverplan.order.idle import tuple_positions
 from coverplan.order.search import joint_search, plan_seconds
 from coverplan.plan import closed_travel
-from coverplan.solve import makespan, one_head_plan, solve
+from coverplan.solve import makespan, one_head_plan
+from coverplan.split import split as split_points
 
 
 def _random_plan(seed, k, n):

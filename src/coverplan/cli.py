@@ -311,9 +311,9 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
 @click.option("--gap", default=None, metavar="G|GX,GY", help="Panel: gap between the copies' extents, mm.")
 @click.option("--machine", "machine_arg", default=None, metavar="M.toml|laser|mechanical",
               help="Kinematics (axis speeds, accelerations, dwell): report makespans; needed by --objective time.")
-@click.option("--objective", type=click.Choice(["travel", "time"]), default="travel", show_default=True,
-              help="Order for travel (mm) or for time: the travel order and an axis-scaled one, each improved on "
-                   "true move times (and partners of similar dwell), the faster kept.")
+@click.option("--objective", type=click.Choice(["travel", "gain", "time"]), default="travel", show_default=True,
+              help="What the joint search of partners and order minimises: fewest steps then travel (mm), the "
+                   "gain of Eq. 5 (--weight), or the machine's time (needs --machine); never worse than one head.")
 @click.option("--max-memory", type=float, default=None, metavar="MB",
               help="Refuse inputs whose estimated peak memory exceeds this (default: the memory available).")
 @click.option("--timings/--no-timings", default=True, show_default=True,

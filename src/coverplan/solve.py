@@ -250,7 +250,7 @@ def solve(points, machine: Machine | None = None, params: SolveParams | None = N
         p = _plan_once(ps, machine, params, passes, input_meta, progress, stop,
                        None if params.time_limit is None else share * params.time_limit, None,
                        params.baseline or params.objective == "gain")
-        if params.search == "joint" and not p.extra.get("interrupted"):
+        if params.search == "joint" and machine.robots > 1 and not p.extra.get("interrupted"):
             _joint(p, ps, params, passes, _left(None if params.time_limit is None else 0.9 * params.time_limit,
                                                  t_start), stop)
         if params.exact and n <= params.exact and params.objective == "travel" and passes is None:
@@ -467,7 +467,7 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
     one = None
     if p.single_order is not None and machine.robots > 1:
         one = one_head_plan(ps.xy, p.single_order, p.machine)
-    if joint and not p.extra.get("interrupted"):
+    if joint and machine.robots > 1 and not p.extra.get("interrupted"):  # one head: the baseline's own plan
         left = _left(end, t_start)
         _joint(p, ps, params, passes, None if left is None else 0.5 * left, stop, spec)
         if one is not None and not (stop is not None and stop()):
