@@ -1,4 +1,4 @@
-"""Every real board of ../shared/data/excellon, alone and as a 3x4 panel, K = 2 and K = 4 (issue 6).
+"""Every real board of ../shared/data/excellon, alone and as a 3x4 panel, K = 2 and K = 4.
 
 Reads each drill file (with its side files), plans each drill tool as its own pass, and
 prints: holes, passes (tools), steps, travel, single-head travel, ratio, gain (w = 0.5),

@@ -1,4 +1,4 @@
-"""Gap of split-then-order to the joint optimum on random tiny sets (issue 5, item 4).
+"""Gap of split-then-order to the joint optimum on random tiny sets.
 
     python benchmarks/bench_gap.py [--sets 200] [--seed 0] [--board 200x40] [--k3-share 0.25]
                                    [--exact-time 30] [--search joint|none] [--exact 0]

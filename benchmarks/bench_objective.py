@@ -1,4 +1,4 @@
-"""--objective time against --objective travel through the CLI (issue 7): makespan, travel, K = 2.
+"""--objective time against --objective travel through the CLI: makespan, travel, K = 2.
 
     python benchmarks/bench_objective.py [--shared ../shared]
 """

@@ -1,4 +1,4 @@
-"""Whole-plan benchmark (issue 2): real data sets, K = 2 and K = 4, with the single-head baseline.
+"""Whole-plan benchmark: real data sets, K = 2 and K = 4, with the single-head baseline.
 
 Each case runs in its own subprocess so that its peak memory (ru_maxrss) is its own.
 Prints a Markdown table: points, steps, pairs/full tuples, singletons, travel, single-head

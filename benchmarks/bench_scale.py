@@ -1,4 +1,4 @@
-"""Time and peak memory against N (issue 8): split, order, whole plan, K = 2 and 4.
+"""Time and peak memory against N: split, order, whole plan, K = 2 and 4.
 
 Random points on a 450 x 300 mm panel (density grows with N, as on denser boards),
 each size in its own subprocess so ru_maxrss is its own. Prints a Markdown table, the

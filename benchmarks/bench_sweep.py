@@ -1,4 +1,4 @@
-"""Benchmark of ``coverplan.sweep.run_sweep`` (issue 9): serial vs a 2-worker LocalCluster.
+"""Benchmark of ``coverplan.sweep.run_sweep``: serial vs a 2-worker LocalCluster.
 
 A sweep over real Excellon boards of ``/work/shared/data/excellon/boards``
 (in their own mm, one pass per drill tool) and TSPLIB pcb3038 fitted to

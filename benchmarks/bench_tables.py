@@ -1,4 +1,4 @@
-"""The paper's Tables I–V for given inputs (issue 5, item 5), with the paper's figures and the issue's targets.
+"""The paper's Tables I–V for given inputs, with the paper's figures and the targets set for them.
 
     python benchmarks/bench_tables.py [DATASET ...] [--fit 450] [--panel 3x4] [--time-limit S]
                                       [--split-time S] [--robots 2,4] [--spacing gantry|paper|both]
@@ -76,7 +76,7 @@ PAPER_V = [(135300, 33858, 31.482, 93.535, 3.48), (167536, 41894, 136.691, 97.32
            (181758, 45497, 54.079, 86.828, 2.8), (198570, 49653, 159.197, 125.365, 2.39),
            (211856, 52975, 147.153, 98.219, 2.33)]
 
-# Issue 5 targets: (max travel ratio, min gain) by kind, K = 2; min gain at K = 4.
+# Targets: (max travel ratio, min gain) by kind, K = 2; min gain at K = 4.
 RATIO_TARGET = {"panel": 0.55, "pla": 0.80, "vlsi": 1.0}
 GAIN2_TARGET = {"panel": 1.9}
 GAIN2_ALL = 1.5
@@ -232,7 +232,7 @@ def print_tables(rows: list[dict], out=sys.stdout) -> None:
     pr("Table IV (N: quads/triples/pairs/singles/total): " + "; ".join(f"{a}: {b}/{c}/{d}/{e}/{f}" for a, b, c, d, e, f in PAPER_IV))
     pr("Table V (N: steps, 4-head m, 1-head m, gain): " + "; ".join(f"{a}: {b}, {c}, {d}, {e}" for a, b, c, d, e in PAPER_V))
     pr()
-    pr("Targets (issue 5): K = 2 travel ratio ≤ 0.55 panels, ≤ 0.80 PLA, ≤ 1.0 VLSI; gain ≥ 1.9 panels, ≥ 1.5 everywhere; "
+    pr("Targets: K = 2 travel ratio ≤ 0.55 panels, ≤ 0.80 PLA, ≤ 1.0 VLSI; gain ≥ 1.9 panels, ≥ 1.5 everywhere; "
        "K = 4 gain ≥ 3.5 panels, ≥ 2.8 everywhere.")
 
 

@@ -1,4 +1,4 @@
-"""Benchmark of the time model (issue 7): makespans on the two preset machines.
+"""Benchmark of the time model: makespans on the two preset machines.
 
 For a few real point sets, plans K = 1, 2, 4 heads with :func:`coverplan.plan`
 (Δ = 8 mm, s_min = 96 mm) and times each plan with
