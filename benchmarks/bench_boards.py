@@ -32,8 +32,7 @@ def main() -> None:
     ap.add_argument("--robots", default="2,4")
     ap.add_argument("--shared", default=str(HERE.parent.parent / "shared"))
     a = ap.parse_args()
-    boards = sorted(p for p in (Path(a.shared) / "data" / "excellon" / "boards").iterdir()
-                    if p.suffix.lower() in DRILL)
+    boards = sorted(p for p in (Path(a.shared) / "data" / "excellon" / "boards").iterdir() if p.suffix.lower() in DRILL)
     print(f"time limit {a.time_limit:g} s per plan, Δ = 8 mm, s_min = 96 mm ({time.strftime('%Y-%m-%d %H:%M')})\n")
     print("| board | layout | K | holes | passes | steps | travel mm | 1-head mm | ratio | gain | seconds |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
@@ -49,14 +48,16 @@ def main() -> None:
             n_pass = 1 if passes is None else len(np.unique(passes))
             for k in map(int, a.robots.split(",")):
                 t0 = time.perf_counter()
-                p = coverplan.solve(ps.xy, coverplan.Machine(k), baseline=True, time_limit=a.time_limit,
-                                   passes=passes)
+                p = coverplan.solve(ps.xy, coverplan.Machine(k), baseline=True, time_limit=a.time_limit, passes=passes)
                 dt = time.perf_counter() - t0
                 m = p.metrics
                 ratio = m["travel"] / m["single_robot_travel"] if m["single_robot_travel"] else float("nan")
                 gain = "-" if m["gain"] is None else f"{m['gain']:.3f}"
-                print(f"| {path.name} | {layout} | {k} | {p.n_points} | {n_pass} | {p.n_steps} | {m['travel']:.0f} | "
-                      f"{m['single_robot_travel']:.0f} | {ratio:.3f} | {gain} | {dt:.1f} |", flush=True)
+                print(
+                    f"| {path.name} | {layout} | {k} | {p.n_points} | {n_pass} | {p.n_steps} | {m['travel']:.0f} | "
+                    f"{m['single_robot_travel']:.0f} | {ratio:.3f} | {gain} | {dt:.1f} |",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,9 @@ import coverplan
 from coverplan.exact import joint_optimum, sequence_travel
 
 
-def run(sets: int, seed: int, board: tuple[float, float], k3_share: float, exact_time: float,
-        options: dict | None = None) -> list[dict]:
+def run(
+    sets: int, seed: int, board: tuple[float, float], k3_share: float, exact_time: float, options: dict | None = None
+) -> list[dict]:
     """Plan and solve every set; one record per set."""
     rng = np.random.default_rng(seed)
     out = []
@@ -45,9 +46,20 @@ def run(sets: int, seed: int, board: tuple[float, float], k3_share: float, exact
         te = time.perf_counter() - t
         p = coverplan.solve(pts, m, split="best", seed=0, **(options or {}))
         lp = sequence_travel(pts, p.steps, m)  # the planner's own sequence, idle heads placed optimally
-        out.append({"i": i, "k": k, "n": n, "opt_steps": e.n_steps, "opt_travel": e.travel,
-                    "steps": p.n_steps, "travel": p.travel, "travel_lp": lp[0] if lp else p.travel, "optimal": e.extra["exact"]["optimal"],
-                    "exact_s": te})
+        out.append(
+            {
+                "i": i,
+                "k": k,
+                "n": n,
+                "opt_steps": e.n_steps,
+                "opt_travel": e.travel,
+                "steps": p.n_steps,
+                "travel": p.travel,
+                "travel_lp": lp[0] if lp else p.travel,
+                "optimal": e.extra["exact"]["optimal"],
+                "exact_s": te,
+            }
+        )
     return out
 
 
@@ -58,17 +70,21 @@ def summary(rows: list[dict]) -> dict:
     tg = np.array([100.0 * (r["travel"] / r["opt_travel"] - 1.0) if r["opt_travel"] > 0 else 0.0 for r in eq])
     tl = np.array([100.0 * (r["travel_lp"] / r["opt_travel"] - 1.0) if r["opt_travel"] > 0 else 0.0 for r in eq])
     opt = np.array([r["travel"] <= r["opt_travel"] * (1 + 1e-6) + 1e-9 for r in eq])
-    return {"sets": len(rows), "steps_equal": int((sg == 0).sum()), "steps_gap_max": int(sg.max()) if sg.size else 0,
-            "mean": float(tg.mean()) if tg.size else float("nan"),
-            "median": float(np.median(tg)) if tg.size else float("nan"),
-            "p90": float(np.percentile(tg, 90)) if tg.size else float("nan"),
-            "max": float(tg.max()) if tg.size else float("nan"),
-            "lp_mean": float(tl.mean()) if tl.size else float("nan"),
-            "lp_median": float(np.median(tl)) if tl.size else float("nan"),
-            "share_optimal": float(opt.mean()) if opt.size else float("nan"),
-            "not_proven": int(sum(not r["optimal"] for r in rows)),
-            "exact_s_mean": float(np.mean([r["exact_s"] for r in rows])),
-            "exact_s_max": float(np.max([r["exact_s"] for r in rows]))}
+    return {
+        "sets": len(rows),
+        "steps_equal": int((sg == 0).sum()),
+        "steps_gap_max": int(sg.max()) if sg.size else 0,
+        "mean": float(tg.mean()) if tg.size else float("nan"),
+        "median": float(np.median(tg)) if tg.size else float("nan"),
+        "p90": float(np.percentile(tg, 90)) if tg.size else float("nan"),
+        "max": float(tg.max()) if tg.size else float("nan"),
+        "lp_mean": float(tl.mean()) if tl.size else float("nan"),
+        "lp_median": float(np.median(tl)) if tl.size else float("nan"),
+        "share_optimal": float(opt.mean()) if opt.size else float("nan"),
+        "not_proven": int(sum(not r["optimal"] for r in rows)),
+        "exact_s_mean": float(np.mean([r["exact_s"] for r in rows])),
+        "exact_s_max": float(np.max([r["exact_s"] for r in rows])),
+    }
 
 
 def main(argv=None) -> None:
@@ -88,12 +104,16 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     rows = run(args.sets, args.seed, (w, h), args.k3_share, args.exact_time, options)
     wall = time.perf_counter() - t0
-    print(f"bench_gap: {args.sets} sets, N 6..10, board {w:g} x {h:g} mm, seed {args.seed}, "
-          f"{time.strftime('%Y-%m-%d')}, {platform.machine()}, Python {platform.python_version()}, {wall:.0f} s, "
-          f"solve options {options or 'default'}")
+    print(
+        f"bench_gap: {args.sets} sets, N 6..10, board {w:g} x {h:g} mm, seed {args.seed}, "
+        f"{time.strftime('%Y-%m-%d')}, {platform.machine()}, Python {platform.python_version()}, {wall:.0f} s, "
+        f"solve options {options or 'default'}"
+    )
     print()
-    print("| group | sets | steps = optimum | max steps gap | travel gap % mean | median | p90 | max | "
-          "share travel-optimal | gap % mean / median, planner's steps with idle heads re-placed by LP | optimum not proven | exact s mean / max |")
+    print(
+        "| group | sets | steps = optimum | max steps gap | travel gap % mean | median | p90 | max | "
+        "share travel-optimal | gap % mean / median, planner's steps with idle heads re-placed by LP | optimum not proven | exact s mean / max |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     groups = [("all", rows)]
     for k in (2, 3):
@@ -106,9 +126,11 @@ def main(argv=None) -> None:
         if not g:
             continue
         s = summary(g)
-        print(f"| {name} | {s['sets']} | {s['steps_equal']} | {s['steps_gap_max']} | {s['mean']:.1f} | {s['median']:.1f} | "
-              f"{s['p90']:.1f} | {s['max']:.1f} | {100 * s['share_optimal']:.0f} % | {s['lp_mean']:.1f} / {s['lp_median']:.1f} | {s['not_proven']} | "
-              f"{s['exact_s_mean']:.2f} / {s['exact_s_max']:.1f} |")
+        print(
+            f"| {name} | {s['sets']} | {s['steps_equal']} | {s['steps_gap_max']} | {s['mean']:.1f} | {s['median']:.1f} | "
+            f"{s['p90']:.1f} | {s['max']:.1f} | {100 * s['share_optimal']:.0f} % | {s['lp_mean']:.1f} / {s['lp_median']:.1f} | {s['not_proven']} | "
+            f"{s['exact_s_mean']:.2f} / {s['exact_s_max']:.1f} |"
+        )
 
 
 if __name__ == "__main__":

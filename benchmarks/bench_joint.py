@@ -32,15 +32,21 @@ def main() -> None:
     ap.add_argument("--boards", default=None, help="comma-separated file names (default: all)")
     ap.add_argument("--shared", default=str(HERE.parent.parent / "shared"))
     a = ap.parse_args()
-    boards = sorted(p for p in (Path(a.shared) / "data" / "excellon" / "boards").iterdir()
-                    if p.suffix.lower() in DRILL)
+    boards = sorted(p for p in (Path(a.shared) / "data" / "excellon" / "boards").iterdir() if p.suffix.lower() in DRILL)
     if a.boards:
         keep = set(a.boards.split(","))
         boards = [b for b in boards if b.name in keep]
-    coverplan.solve(np.random.default_rng(1).uniform(0, 200, (60, 2)), coverplan.Machine(2), objective="time",
-                    kinematics="laser", baseline=True)  # compile outside the clock
-    print(f"K = 2, Δ = 8 mm, s_min = 96 mm, --objective time --baseline --time-limit {a.time_limit:g}, tool passes "
-          f"({time.strftime('%Y-%m-%d %H:%M')}, coverplan at {Path(coverplan.__file__).parent})\n")
+    coverplan.solve(
+        np.random.default_rng(1).uniform(0, 200, (60, 2)),
+        coverplan.Machine(2),
+        objective="time",
+        kinematics="laser",
+        baseline=True,
+    )  # compile outside the clock
+    print(
+        f"K = 2, Δ = 8 mm, s_min = 96 mm, --objective time --baseline --time-limit {a.time_limit:g}, tool passes "
+        f"({time.strftime('%Y-%m-%d %H:%M')}, coverplan at {Path(coverplan.__file__).parent})\n"
+    )
     print("| board | machine | holes | steps | 1-head s | K = 2 s | time gain | chosen | seconds |")
     print("|---|---|---:|---:|---:|---:|---:|---|---:|")
     gains: dict[str, list[float]] = {}
@@ -51,14 +57,18 @@ def main() -> None:
             except coverplan.InputError:
                 continue
             t0 = time.perf_counter()
-            p = coverplan.solve(ps, coverplan.Machine(2), objective="time", kinematics=mach, baseline=True,
-                                time_limit=a.time_limit)
+            p = coverplan.solve(
+                ps, coverplan.Machine(2), objective="time", kinematics=mach, baseline=True, time_limit=a.time_limit
+            )
             dt = time.perf_counter() - t0
             tm = p.metrics["time"]
             g = tm["gain_synchronous"]
             gains.setdefault(mach, []).append(g)
-            print(f"| {path.name} | {mach} | {p.n_points} | {p.n_steps} | {tm['single_head']:.2f} | "
-                  f"{tm['synchronous']:.2f} | {g:.3f} | {p.metrics.get('chosen', '-')} | {dt:.1f} |", flush=True)
+            print(
+                f"| {path.name} | {mach} | {p.n_points} | {p.n_steps} | {tm['single_head']:.2f} | "
+                f"{tm['synchronous']:.2f} | {g:.3f} | {p.metrics.get('chosen', '-')} | {dt:.1f} |",
+                flush=True,
+            )
     print()
     print("| machine | boards | mean time gain | min | slower than one head |")
     print("|---|---:|---:|---:|---:|")

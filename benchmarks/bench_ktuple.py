@@ -48,14 +48,26 @@ CASES = (
     [("ara238025@450", lambda: read_points(DATA / "vlsi/ara238025.tsp", fit=450).xy, "ara")]
     + [(f"{v}@500", (lambda v=v: read_points(DATA / f"vlsi/{v}.tsp", fit=500).xy), "vlsi") for v in VLSI_LARGE]
     # the tall sets turned 90 degrees (the board's long side along the gantry, x)
-    + [(f"{v}@500 rotated", (lambda v=v: read_points(DATA / f"vlsi/{v}.tsp", fit=500).xy[:, ::-1]), "vlsi")
-       for v in ("dan59296", "fry33203", "xib32892")]
-    + [(f"{t}@450", (lambda t=t: read_points(DATA / f"tsplib/{t}.tsp", fit=450).xy), "tsplib")
-       for t in ("pla85900", "pla33810", "rl11849")]
-    + [("limesdr-qpcie 8x6 panel", lambda: panelise(read_points(
-        DATA / "excellon/boards/limesdr-qpcie_1v2-RoundHoles.TXT"), 8, 6, gap=5.0).xy, "panel"),
-       ("ulx3s-PTH 4x6 panel pitch 96", lambda: panelise(read_points(
-           DATA / "excellon/boards/ulx3s-PTH.drl"), 4, 6, pitch=(96.0, 55.0)).xy, "panel")]
+    + [
+        (f"{v}@500 rotated", (lambda v=v: read_points(DATA / f"vlsi/{v}.tsp", fit=500).xy[:, ::-1]), "vlsi")
+        for v in ("dan59296", "fry33203", "xib32892")
+    ]
+    + [
+        (f"{t}@450", (lambda t=t: read_points(DATA / f"tsplib/{t}.tsp", fit=450).xy), "tsplib")
+        for t in ("pla85900", "pla33810", "rl11849")
+    ]
+    + [
+        (
+            "limesdr-qpcie 8x6 panel",
+            lambda: panelise(read_points(DATA / "excellon/boards/limesdr-qpcie_1v2-RoundHoles.TXT"), 8, 6, gap=5.0).xy,
+            "panel",
+        ),
+        (
+            "ulx3s-PTH 4x6 panel pitch 96",
+            lambda: panelise(read_points(DATA / "excellon/boards/ulx3s-PTH.drl"), 4, 6, pitch=(96.0, 55.0)).xy,
+            "panel",
+        ),
+    ]
 )
 
 
@@ -73,10 +85,22 @@ def split_row(name: str, pts: np.ndarray, k: int, spacing: str) -> dict:
     old = merge_partials(pts, ktuple_best(pts, m), m)
     n = pts.shape[0]
     lb = int(s.info["lower_bound"])
-    return {"set": name, "n": n, "k": k, "spacing": spacing, "steps": int(s.tuples.shape[0]), "bound": lb,
-            "bound_part": _part(s.info["bound"], lb), "steps_over_bound": s.tuples.shape[0] / lb,
-            "steps_over_nk": s.tuples.shape[0] / -(-n // k), "greedy_steps": int(old.tuples.shape[0]),
-            "method": s.method, "full": s.full, "seconds": sec, "bound_parts": s.info["bound"]}
+    return {
+        "set": name,
+        "n": n,
+        "k": k,
+        "spacing": spacing,
+        "steps": int(s.tuples.shape[0]),
+        "bound": lb,
+        "bound_part": _part(s.info["bound"], lb),
+        "steps_over_bound": s.tuples.shape[0] / lb,
+        "steps_over_nk": s.tuples.shape[0] / -(-n // k),
+        "greedy_steps": int(old.tuples.shape[0]),
+        "method": s.method,
+        "full": s.full,
+        "seconds": sec,
+        "bound_parts": s.info["bound"],
+    }
 
 
 def plan_row(name: str, kind: str, pts: np.ndarray, time_limit: float | None) -> dict:
@@ -98,10 +122,22 @@ def plan_row(name: str, kind: str, pts: np.ndarray, time_limit: float | None) ->
         full = int((sizes == 4).sum())
         checks.append("all full: " + ("ok" if full == p.n_steps else f"MISS ({p.n_steps - full} partial)"))
         checks.append(f"travel ≤ 0.26: {'ok' if ratio <= 0.26 else f'MISS by {ratio - 0.26:+.3f}'}")
-    return {"set": name, "kind": kind, "n": n, "steps": p.n_steps, "steps_over_nk": p.n_steps / nk,
-            "bound": p.split.get("lower_bound"), "travel": p.travel, "single": p.metrics["single_robot_travel"],
-            "ratio": ratio, "gain": g, "full": int((sizes == 4).sum()), "checks": "; ".join(checks),
-            "split_s": p.timings.get("split"), "wall": wall}
+    return {
+        "set": name,
+        "kind": kind,
+        "n": n,
+        "steps": p.n_steps,
+        "steps_over_nk": p.n_steps / nk,
+        "bound": p.split.get("lower_bound"),
+        "travel": p.travel,
+        "single": p.metrics["single_robot_travel"],
+        "ratio": ratio,
+        "gain": g,
+        "full": int((sizes == 4).sum()),
+        "checks": "; ".join(checks),
+        "split_s": p.timings.get("split"),
+        "wall": wall,
+    }
 
 
 def main(argv=None) -> None:
@@ -120,8 +156,11 @@ def main(argv=None) -> None:
     if args.cases:
         want = args.cases.split(",")
         cases = [c for c in CASES if any(c[0].startswith(w) for w in want)]
-    print(f"# bench_ktuple {time.strftime('%Y-%m-%d %H:%M')} on {platform.processor() or platform.machine()}, "
-          f"Python {platform.python_version()}", file=sys.stderr)
+    print(
+        f"# bench_ktuple {time.strftime('%Y-%m-%d %H:%M')} on {platform.processor() or platform.machine()}, "
+        f"Python {platform.python_version()}",
+        file=sys.stderr,
+    )
     warm = np.random.default_rng(0).uniform(0, 400, (400, 2))
     for k in ks:
         for r in rules:
@@ -143,19 +182,27 @@ def main(argv=None) -> None:
         if args.json:
             Path(args.json).write_text(json.dumps({"splits": rows, "plans": plans}, default=str, indent=1))
     if rows:
-        print("| set | N | K | rule | steps | bound | bound from | steps/bound | steps/⌈N/K⌉ | greedy steps | split s |")
+        print(
+            "| set | N | K | rule | steps | bound | bound from | steps/bound | steps/⌈N/K⌉ | greedy steps | split s |"
+        )
         print("|---|---:|---:|---|---:|---:|---|---:|---:|---:|---:|")
         for r in rows:
-            print(f"| {r['set']} | {r['n']} | {r['k']} | {r['spacing']} | {r['steps']} | {r['bound']} | {r['bound_part']} | "
-                  f"{r['steps_over_bound']:.3f} | {r['steps_over_nk']:.3f} | {r['greedy_steps']} | {r['seconds']:.2f} |")
+            print(
+                f"| {r['set']} | {r['n']} | {r['k']} | {r['spacing']} | {r['steps']} | {r['bound']} | {r['bound_part']} | "
+                f"{r['steps_over_bound']:.3f} | {r['steps_over_nk']:.3f} | {r['greedy_steps']} | {r['seconds']:.2f} |"
+            )
     if plans:
         print()
-        print("| set | N | steps | steps/⌈N/4⌉ | bound | full | K-head m | 1-head m | travel ratio | gain | targets | split s | wall s |")
+        print(
+            "| set | N | steps | steps/⌈N/4⌉ | bound | full | K-head m | 1-head m | travel ratio | gain | targets | split s | wall s |"
+        )
         print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|")
         for p in plans:
-            print(f"| {p['set']} | {p['n']} | {p['steps']} | {p['steps_over_nk']:.3f} | {p['bound']} | {p['full']} | "
-                  f"{p['travel'] / 1000:.3f} | {p['single'] / 1000:.3f} | {p['ratio']:.3f} | {p['gain']:.3f} | "
-                  f"{p['checks']} | {p['split_s']:.2f} | {p['wall']:.0f} |")
+            print(
+                f"| {p['set']} | {p['n']} | {p['steps']} | {p['steps_over_nk']:.3f} | {p['bound']} | {p['full']} | "
+                f"{p['travel'] / 1000:.3f} | {p['single'] / 1000:.3f} | {p['ratio']:.3f} | {p['gain']:.3f} | "
+                f"{p['checks']} | {p['split_s']:.2f} | {p['wall']:.0f} |"
+            )
 
 
 if __name__ == "__main__":

@@ -53,9 +53,11 @@ def main() -> None:
     scale = 10 if a.quick else 1
     limit = a.limit or (2.0 if a.quick else 10.0)
     rng = np.random.default_rng(0)
-    print(f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}, python {platform.python_version()}, "
-          f"numpy {np.__version__}")
+    print(
+        f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}, python {platform.python_version()}, "
+        f"numpy {np.__version__}"
+    )
     for k in a.robots:  # load the compiled kernels of every stage
         for warm in (np.tile([[1.0, 1.0]], (300, 1)), rng.uniform(0, 300, (300, 2))):
             coverplan.solve(warm, coverplan.Machine(robots=k), time_limit=0.5)
@@ -71,8 +73,11 @@ def main() -> None:
                 wall = time.perf_counter() - t
                 held = wall <= 1.1 * lim + 2.0
                 rows.append(held)
-                print(f"| {name} | {k} | {lim:g} | {wall:.1f} | {wall / lim:.2f} | {'yes' if held else 'NO'} | "
-                      f"{p.n_steps} | {p.split.get('method')} |", flush=True)
+                print(
+                    f"| {name} | {k} | {lim:g} | {wall:.1f} | {wall / lim:.2f} | {'yes' if held else 'NO'} | "
+                    f"{p.n_steps} | {p.split.get('method')} |",
+                    flush=True,
+                )
     print(f"\nheld in {sum(rows)} of {len(rows)} runs; load at the end {os.getloadavg()[0]:.2f}")
 
 

@@ -57,20 +57,29 @@ def main() -> None:
     runs: dict[int, list[dict]] = {t: [] for t in counts}
     for _ in range(a.repeats):
         for t in counts:
-            out = subprocess.run([sys.executable, "-c", CHILD, str(a.points), str(a.robots), str(t), a.time_limit,
-                                  a.objective], capture_output=True, text=True, env=env, check=True)
+            out = subprocess.run(
+                [sys.executable, "-c", CHILD, str(a.points), str(a.robots), str(t), a.time_limit, a.objective],
+                capture_output=True,
+                text=True,
+                env=env,
+                check=True,
+            )
             runs[t].append(json.loads(out.stdout.strip().splitlines()[-1]))
             print(f"  threads {t}: {runs[t][-1]}", file=sys.stderr)
-    print(f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; N = {a.points}, K = {a.robots}, "
-          f"limit {a.time_limit}, objective {a.objective}, {a.repeats} repeats (medians)")
+    print(
+        f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; N = {a.points}, K = {a.robots}, "
+        f"limit {a.time_limit}, objective {a.objective}, {a.repeats} repeats (medians)"
+    )
     print("| threads | wall s | travel mm | single-head mm | steps | peak RSS MB |")
     print("|---:|---:|---:|---:|---:|---:|")
     for t in counts:
         r = runs[t]
         med = {key: statistics.median(x[key] for x in r) for key in ("wall", "travel", "single", "steps", "rss_mb")}
-        print(f"| {t} | {med['wall']:.1f} | {med['travel']:.1f} | {med['single']:.1f} | {med['steps']:.0f} | "
-              f"{med['rss_mb']:.0f} |")
+        print(
+            f"| {t} | {med['wall']:.1f} | {med['travel']:.1f} | {med['single']:.1f} | {med['steps']:.0f} | "
+            f"{med['rss_mb']:.0f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -64,25 +64,34 @@ def main() -> None:
     a = ap.parse_args()
     data = Path(a.shared) / "data"
     print(f"split={a.split} time_limit={a.time_limit}  ({time.strftime('%Y-%m-%d %H:%M')})\n")
-    print("| set | K | points | steps | full | singletons | certified | travel mm | 1-head mm | ratio | gain "
-          "| split s | order s | insert s | baseline s | wall s | peak MB |")
+    print(
+        "| set | K | points | steps | full | singletons | certified | travel mm | 1-head mm | ratio | gain "
+        "| split s | order s | insert s | baseline s | wall s | peak MB |"
+    )
     print("|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in a.cases.split(","):
         rel, panel = CASES[name]
         for k in map(int, a.robots.split(",")):
             split = a.split if k == 2 or a.split != "exact" else "best"
-            r = subprocess.run([sys.executable, "-c", CHILD, str(data / rel), panel or "none", str(k), split,
-                                a.time_limit], capture_output=True, text=True)
+            r = subprocess.run(
+                [sys.executable, "-c", CHILD, str(data / rel), panel or "none", str(k), split, a.time_limit],
+                capture_output=True,
+                text=True,
+            )
             if r.returncode != 0:
-                print(f"| {name} | {k} | failed: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else r.returncode} |")
+                print(
+                    f"| {name} | {k} | failed: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else r.returncode} |"
+                )
                 continue
             d = json.loads(r.stdout.strip().splitlines()[-1])
             t = d["timings"]
-            print(f"| {name} | {k} | {d['points']} | {d['steps']} | {d['full']} | {d['singletons']} | "
-                  f"{d['certified'] if d['certified'] is not None else '-'} | {d['travel']:.1f} | {d['single']:.1f} | "
-                  f"{d['travel'] / d['single']:.3f} | {d['gain']:.3f} | {t.get('split', 0):.2f} | {t.get('order', 0):.1f} | "
-                  f"{t.get('insert', 0):.2f} | {t.get('baseline', 0):.1f} | {d['wall']:.1f} | {d['peak_mb']:.0f} |",
-                  flush=True)
+            print(
+                f"| {name} | {k} | {d['points']} | {d['steps']} | {d['full']} | {d['singletons']} | "
+                f"{d['certified'] if d['certified'] is not None else '-'} | {d['travel']:.1f} | {d['single']:.1f} | "
+                f"{d['travel'] / d['single']:.3f} | {d['gain']:.3f} | {t.get('split', 0):.2f} | {t.get('order', 0):.1f} | "
+                f"{t.get('insert', 0):.2f} | {t.get('baseline', 0):.1f} | {d['wall']:.1f} | {d['peak_mb']:.0f} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -52,24 +52,32 @@ def main() -> None:
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for k in map(int, a.robots.split(",")):
         for n in map(int, a.sizes.split(",")):
-            r = subprocess.run([sys.executable, "-c", CHILD, str(n), str(k), a.split, a.time_limit],
-                               capture_output=True, text=True)
+            r = subprocess.run(
+                [sys.executable, "-c", CHILD, str(n), str(k), a.split, a.time_limit], capture_output=True, text=True
+            )
             if r.returncode != 0:
                 print(f"| {n} | {k} | failed: {(r.stderr.strip().splitlines() or ['?'])[-1]} |", flush=True)
                 continue
             d = json.loads(r.stdout.strip().splitlines()[-1])
             rows.append(d)
             t = d["t"]
-            print(f"| {n} | {k} | {d['steps']} | {d['gain']:.3f} | {t['split']:.2f} | {t['order'] + t['insert']:.1f} | "
-                  f"{t['baseline']:.1f} | {d['wall']:.1f} | {d['peak_mb']:.0f} |", flush=True)
+            print(
+                f"| {n} | {k} | {d['steps']} | {d['gain']:.3f} | {t['split']:.2f} | {t['order'] + t['insert']:.1f} | "
+                f"{t['baseline']:.1f} | {d['wall']:.1f} | {d['peak_mb']:.0f} |",
+                flush=True,
+            )
     print()
     for k in sorted({d["k"] for d in rows}):
         sel = [d for d in rows if d["k"] == k]
         if len(sel) < 2:
             continue
         ln = np.log([d["n"] for d in sel])
-        for name, vals in (("split", [d["t"]["split"] for d in sel]), ("order", [d["t"]["order"] + d["t"]["insert"] for d in sel]),
-                           ("whole plan", [d["wall"] for d in sel]), ("peak memory", [d["peak_mb"] for d in sel])):
+        for name, vals in (
+            ("split", [d["t"]["split"] for d in sel]),
+            ("order", [d["t"]["order"] + d["t"]["insert"] for d in sel]),
+            ("whole plan", [d["wall"] for d in sel]),
+            ("peak memory", [d["peak_mb"] for d in sel]),
+        ):
             slope = np.polyfit(ln, np.log(np.maximum(vals, 1e-4)), 1)[0]
             print(f"K = {k}: {name} grows as N^{slope:.2f}")
     try:

@@ -175,10 +175,17 @@ def worker(name: str) -> dict:
     out["exact_s"] = time.perf_counter() - t
     out["peak_mb"] = _rss_mb()
     out["grow_mb"] = out["peak_mb"] - base
-    out.update(pairs=s.pairs, singletons=s.singletons, bound=s.upper_bound, certified=s.certified,
-               valid=_valid(pts, m, s.tuples), rounds=s.info["rounds"],
-               edges=s.info["candidate_edges"], start=s.info["start_pairs"],
-               phases=s.info.get("forest_phases"))
+    out.update(
+        pairs=s.pairs,
+        singletons=s.singletons,
+        bound=s.upper_bound,
+        certified=s.certified,
+        valid=_valid(pts, m, s.tuples),
+        rounds=s.info["rounds"],
+        edges=s.info["candidate_edges"],
+        start=s.info["start_pairs"],
+        phases=s.info.get("forest_phases"),
+    )
     return out
 
 
@@ -193,8 +200,8 @@ def nx_worker(name: str) -> dict:
     G = nx.Graph()
     G.add_nodes_from(range(n))
     for i in range(n):
-        dx = np.abs(q[i + 1:, 0] - q[i, 0])
-        dy = np.abs(q[i + 1:, 1] - q[i, 1])
+        dx = np.abs(q[i + 1 :, 0] - q[i, 0])
+        dy = np.abs(q[i + 1 :, 1] - q[i, 1])
         js = np.flatnonzero((dx >= max(m.gap_q, 0)) & (dy <= m.window_q)) + i + 1
         G.add_edges_from((i, int(j)) for j in js)
     t = time.perf_counter()
@@ -204,8 +211,7 @@ def nx_worker(name: str) -> dict:
 
 def run_sub(flag: str, name: str, timeout: float | None) -> dict | None:
     try:
-        r = subprocess.run([sys.executable, __file__, flag, name], capture_output=True, text=True,
-                           timeout=timeout)
+        r = subprocess.run([sys.executable, __file__, flag, name], capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return None
     if r.returncode != 0:
@@ -226,15 +232,19 @@ def row(r: dict, nx_cap: float) -> str:
         nx_cell = f"{r['nx_s']:.1f} s ({r['nx_pairs']})"
     elif r.get("nx_skipped"):
         nx_cell = r["nx_skipped"]
-    return (f"| {r['case']} | {r['n']} | {f(r.get('band_pairs'), '{}')} | {f(r.get('band_s'))} | "
-            f"{f(r.get('best_pairs'), '{}')} | {f(r.get('best_s'))} | {r['pairs']} | {r['singletons']} | "
-            f"{r['bound']} | {'yes' if r['certified'] else 'NO'} | {r['exact_s']:.2f} | "
-            f"{r['peak_mb']:.0f} (+{r['grow_mb']:.0f}) | {r['rounds']} | {r['edges']} | {nx_cell} |")
+    return (
+        f"| {r['case']} | {r['n']} | {f(r.get('band_pairs'), '{}')} | {f(r.get('band_s'))} | "
+        f"{f(r.get('best_pairs'), '{}')} | {f(r.get('best_s'))} | {r['pairs']} | {r['singletons']} | "
+        f"{r['bound']} | {'yes' if r['certified'] else 'NO'} | {r['exact_s']:.2f} | "
+        f"{r['peak_mb']:.0f} (+{r['grow_mb']:.0f}) | {r['rounds']} | {r['edges']} | {nx_cell} |"
+    )
 
 
-HEADER = ("| set | N | band greedy pairs | s | best greedy pairs | s | exact pairs | singletons | "
-          "upper bound | certified | exact s | peak MB (+solve) | rounds | candidate edges | networkx |\n"
-          "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|")
+HEADER = (
+    "| set | N | band greedy pairs | s | best greedy pairs | s | exact pairs | singletons | "
+    "upper bound | certified | exact s | peak MB (+solve) | rounds | candidate edges | networkx |\n"
+    "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|"
+)
 
 
 def main() -> None:

@@ -72,18 +72,27 @@ def main(argv=None) -> int:
         inputs.append(pcb)
 
     t = time.perf_counter()
-    serial = run_sweep(inputs, robots=robots, s_min=s_min, delta=delta, out=base / "serial", split=args.split,
-                       serial=True)
+    serial = run_sweep(
+        inputs, robots=robots, s_min=s_min, delta=delta, out=base / "serial", split=args.split, serial=True
+    )
     t_serial = time.perf_counter() - t
 
     t = time.perf_counter()
-    cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None)
+    cluster = LocalCluster(
+        n_workers=args.workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    )
     t_start = time.perf_counter() - t
     try:
         t = time.perf_counter()
-        dist = run_sweep(inputs, robots=robots, s_min=s_min, delta=delta, out=base / "cluster", split=args.split,
-                         scheduler=cluster.scheduler_address)
+        dist = run_sweep(
+            inputs,
+            robots=robots,
+            s_min=s_min,
+            delta=delta,
+            out=base / "cluster",
+            split=args.split,
+            scheduler=cluster.scheduler_address,
+        )
         t_dist = time.perf_counter() - t
     finally:
         cluster.close()
@@ -91,16 +100,22 @@ def main(argv=None) -> int:
     task_s = sum(r["seconds"] or 0.0 for r in serial)
     eff = t_serial / (args.workers * t_dist)
 
-    print(f"`python benchmarks/bench_sweep.py{' --quick' if args.quick else ''}` "
-          f"{datetime.date.today().isoformat()}, {_cpu()} ({os.cpu_count()} vCPU, shared with other "
-          f"benchmarks), Python {platform.python_version()}; split={args.split}, seed 0, no time limit.")
-    print(f"{len(inputs)} inputs x K {robots} x s_min {s_min} x Δ {delta} = {len(serial)} tasks; "
-          f"tables serial == cluster (timings aside): {'yes' if same else 'NO'}.\n")
+    print(
+        f"`python benchmarks/bench_sweep.py{' --quick' if args.quick else ''}` "
+        f"{datetime.date.today().isoformat()}, {_cpu()} ({os.cpu_count()} vCPU, shared with other "
+        f"benchmarks), Python {platform.python_version()}; split={args.split}, seed 0, no time limit."
+    )
+    print(
+        f"{len(inputs)} inputs x K {robots} x s_min {s_min} x Δ {delta} = {len(serial)} tasks; "
+        f"tables serial == cluster (timings aside): {'yes' if same else 'NO'}.\n"
+    )
     print("| run | wall s | task s (sum) | speed-up | scaling efficiency |")
     print("|---|---:|---:|---:|---:|")
     print(f"| serial (in process) | {t_serial:.1f} | {task_s:.1f} | 1.00 | - |")
-    print(f"| LocalCluster {args.workers} workers (+{t_start:.1f} s start) | {t_dist:.1f} | "
-          f"{sum(r['seconds'] or 0.0 for r in dist):.1f} | {t_serial / t_dist:.2f} | {eff:.0%} |")
+    print(
+        f"| LocalCluster {args.workers} workers (+{t_start:.1f} s start) | {t_dist:.1f} | "
+        f"{sum(r['seconds'] or 0.0 for r in dist):.1f} | {t_serial / t_dist:.2f} | {eff:.0%} |"
+    )
     print()
     for metric in ("gain", "steps"):
         cols = [(k, s, d) for k in robots for s in s_min for d in delta]
@@ -116,8 +131,9 @@ def main(argv=None) -> int:
             for c in cols:
                 r = rows.get(c)
                 v = None if r is None else r[metric]
-                cells.append("err" if r and r["error"] else ("-" if v is None else
-                             (f"{v:.3f}" if metric == "gain" else str(v))))
+                cells.append(
+                    "err" if r and r["error"] else ("-" if v is None else (f"{v:.3f}" if metric == "gain" else str(v)))
+                )
             print(f"| {name} | {n} | " + " | ".join(cells) + " |")
         print()
     errors = [r for r in serial if r["error"]]

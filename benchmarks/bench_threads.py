@@ -50,8 +50,11 @@ def _child(path, threads, limit, seed, deterministic):
     assert np.array_equal(np.sort(tour.order), np.arange(len(coords)))
     assert abs(length - tour.length) <= 1e-6 * max(1.0, length)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    print(json.dumps({"name": name, "nodes": len(coords), "length": length, "seconds": dt,
-                      "cpu": cpu, "peak_mb": peak_mb}))
+    print(
+        json.dumps(
+            {"name": name, "nodes": len(coords), "length": length, "seconds": dt, "cpu": cpu, "peak_mb": peak_mb}
+        )
+    )
 
 
 def _config(text):
@@ -65,8 +68,9 @@ def _config(text):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("-i", "--instances", nargs="*", default=["pla85900_2d", "pla85900_4d"])
-    ap.add_argument("-c", "--configs", nargs="*", type=_config,
-                    default=[(1, 60.0), (2, 40.0), (2, 60.0)], help="THREADS:LIMIT ...")
+    ap.add_argument(
+        "-c", "--configs", nargs="*", type=_config, default=[(1, 60.0), (2, 40.0), (2, 60.0)], help="THREADS:LIMIT ..."
+    )
     ap.add_argument("-r", "--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--deterministic", action="store_true")
@@ -78,30 +82,43 @@ def main(argv=None):
         _child(p, int(th), float(lim), int(seed), det == "1")
         return 0
     ref = lkh_reference(args.data)
-    print(f"load average before: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} "
-          f"{os.getloadavg()[2]:.2f}", flush=True)
+    print(
+        f"load average before: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}", flush=True
+    )
     runs = {}
     for rep in range(args.repeats):
         for name in args.instances:
             for th, lim in args.configs:
-                cmd = [sys.executable, __file__, "--child", str(args.data / f"{name}.tsp"), str(th),
-                       str(lim), str(args.seed), "1" if args.deterministic else "0"]
+                cmd = [
+                    sys.executable,
+                    __file__,
+                    "--child",
+                    str(args.data / f"{name}.tsp"),
+                    str(th),
+                    str(lim),
+                    str(args.seed),
+                    "1" if args.deterministic else "0",
+                ]
                 out = subprocess.run(cmd, capture_output=True, text=True, check=False)
                 if out.returncode != 0:
-                    print(f"{name} {th}:{lim:g} FAILED: {out.stderr.strip().splitlines()[-1:]}",
-                          flush=True)
+                    print(f"{name} {th}:{lim:g} FAILED: {out.stderr.strip().splitlines()[-1:]}", flush=True)
                     continue
                 r = json.loads(out.stdout.strip().splitlines()[-1])
                 r["load"] = os.getloadavg()[0]
                 runs.setdefault((name, th, lim), []).append(r)
-                print(f"# repeat {rep + 1}: {name} threads={th} limit={lim:g}: "
-                      f"{r['length'] / 1000:.1f} mm, {r['seconds']:.1f} s wall, {r['cpu']:.1f} s CPU, "
-                      f"load {r['load']:.2f}", file=sys.stderr, flush=True)
-    print(f"load average after: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} "
-          f"{os.getloadavg()[2]:.2f}")
+                print(
+                    f"# repeat {rep + 1}: {name} threads={th} limit={lim:g}: "
+                    f"{r['length'] / 1000:.1f} mm, {r['seconds']:.1f} s wall, {r['cpu']:.1f} s CPU, "
+                    f"load {r['load']:.2f}",
+                    file=sys.stderr,
+                    flush=True,
+                )
+    print(f"load average after: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f}")
     print()
-    print("| instance | nodes | threads | limit s | median cost mm | LKH-3 mm | gap % | median wall s "
-          "| median CPU s | peak RSS MB | costs of the runs mm |")
+    print(
+        "| instance | nodes | threads | limit s | median cost mm | LKH-3 mm | gap % | median wall s "
+        "| median CPU s | peak RSS MB | costs of the runs mm |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for name in args.instances:
         for th, lim in args.configs:
@@ -112,10 +129,12 @@ def main(argv=None):
             lkh = ref.get(name, (None, None))[1]
             gap = f"{100.0 * (cost - lkh) / lkh:+.2f}" if lkh else "–"
             each = ", ".join(f"{r['length'] / 1000:.1f}" for r in rs)
-            print(f"| {name} | {rs[0]['nodes']} | {th} | {lim:g} | {cost:.1f} | {lkh if lkh else '–'} "
-                  f"| {gap} | {statistics.median(r['seconds'] for r in rs):.1f} "
-                  f"| {statistics.median(r['cpu'] for r in rs):.1f} "
-                  f"| {max(r['peak_mb'] for r in rs):.0f} | {each} |")
+            print(
+                f"| {name} | {rs[0]['nodes']} | {th} | {lim:g} | {cost:.1f} | {lkh if lkh else '–'} "
+                f"| {gap} | {statistics.median(r['seconds'] for r in rs):.1f} "
+                f"| {statistics.median(r['cpu'] for r in rs):.1f} "
+                f"| {max(r['peak_mb'] for r in rs):.0f} | {each} |"
+            )
     return 0
 
 

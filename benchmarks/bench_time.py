@@ -57,8 +57,9 @@ def timed(plan, spec):
             o = km.time_plan(plan, spec, policy="overlapped", geometry=geometry)
         except InputError:
             continue
-        ok = not km.check_motion(plan, spec, report=s, geometry=geometry, samples=2) and \
-            not km.check_motion(plan, spec, report=o, geometry=geometry, samples=2)
+        ok = not km.check_motion(plan, spec, report=s, geometry=geometry, samples=2) and not km.check_motion(
+            plan, spec, report=o, geometry=geometry, samples=2
+        )
         return s, o, geometry, ok
     raise RuntimeError("plan cannot be timed")
 
@@ -87,28 +88,40 @@ def main(argv=None) -> int:
                 s, o, geometry, ok = timed(plans[k], spec)
                 util = float(np.mean(o.utilisation))
                 gain = f"{single / s.makespan:.3f} / {single / o.makespan:.3f}" if single else "-"
-                rows.append(f"| {name} | {len(pts)} | {mname} | {k} | {plans[k].n_steps} | {s.makespan:.2f} | "
-                            f"{o.makespan:.2f} | {100 * (1 - o.makespan / s.makespan):.1f} | {gain} | {100 * util:.1f} | "
-                            f"{geometry} | {'ok' if ok else 'FAIL'} |")
+                rows.append(
+                    f"| {name} | {len(pts)} | {mname} | {k} | {plans[k].n_steps} | {s.makespan:.2f} | "
+                    f"{o.makespan:.2f} | {100 * (1 - o.makespan / s.makespan):.1f} | {gain} | {100 * util:.1f} | "
+                    f"{geometry} | {'ok' if ok else 'FAIL'} |"
+                )
             if 2 in ks:
                 base = plans[2]
                 s_travel = km.time_plan(base, spec).makespan
                 tp = reorder_for_time(base, spec, args.limit)
                 s_time = km.time_plan(tp, spec).makespan
-                orows.append(f"| {name} | {mname} | {base.travel:.0f} | {tp.travel:.0f} | {s_travel:.2f} | {s_time:.2f} | "
-                             f"{100 * (1 - s_time / s_travel):.1f} |")
-    print(f"Run {datetime.date.today().isoformat()} on {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cores, Python {platform.python_version()}; planner limit {args.limit:g} s per plan; "
-          "Δ = 8 mm, s_min = 96 mm; TSPLIB sets fitted to 450 mm.\n")
-    print("| set | N | machine | K | steps | sync s | overlapped s | overlap saves % | gain vs K=1 (sync / overl.) | "
-          "mean head util. % | geometry | check_motion |")
+                orows.append(
+                    f"| {name} | {mname} | {base.travel:.0f} | {tp.travel:.0f} | {s_travel:.2f} | {s_time:.2f} | "
+                    f"{100 * (1 - s_time / s_travel):.1f} |"
+                )
+    print(
+        f"Run {datetime.date.today().isoformat()} on {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}; planner limit {args.limit:g} s per plan; "
+        "Δ = 8 mm, s_min = 96 mm; TSPLIB sets fitted to 450 mm.\n"
+    )
+    print(
+        "| set | N | machine | K | steps | sync s | overlapped s | overlap saves % | gain vs K=1 (sync / overl.) | "
+        "mean head util. % | geometry | check_motion |"
+    )
     print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---|---|")
     print("\n".join(rows))
     if orows:
-        print("\nK = 2, synchronous: the same steps ordered on mm (the planner's `travel` objective) vs on "
-              "axis-scaled seconds (`axis_scaled_coords`, a preview of `--objective time`).\n")
-        print("| set | machine | travel mm (travel order) | travel mm (time order) | makespan s (travel order) | "
-              "makespan s (time order) | time order saves % |")
+        print(
+            "\nK = 2, synchronous: the same steps ordered on mm (the planner's `travel` objective) vs on "
+            "axis-scaled seconds (`axis_scaled_coords`, a preview of `--objective time`).\n"
+        )
+        print(
+            "| set | machine | travel mm (travel order) | travel mm (time order) | makespan s (travel order) | "
+            "makespan s (time order) | time order saves % |"
+        )
         print("|---|---|---:|---:|---:|---:|---:|")
         print("\n".join(orows))
     return 0

@@ -54,8 +54,7 @@ def _child(path, limit, seed):
     assert np.array_equal(np.sort(tour.order), np.arange(len(coords)))
     assert abs(length - tour.length) <= 1e-6 * max(1.0, length)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    print(json.dumps({"name": name, "nodes": len(coords), "length": length, "seconds": dt,
-                      "peak_mb": peak_mb}))
+    print(json.dumps({"name": name, "nodes": len(coords), "length": length, "seconds": dt, "peak_mb": peak_mb}))
 
 
 def main(argv=None):
@@ -78,18 +77,22 @@ def main(argv=None):
             path = args.data / f"{name}.tsp"
             out = subprocess.run(
                 [sys.executable, __file__, "--child", str(path), str(limit), str(args.seed)],
-                capture_output=True, text=True, check=False,
+                capture_output=True,
+                text=True,
+                check=False,
             )
             if out.returncode != 0:
-                print(f"| {name} | – | {limit:g} | FAILED: {out.stderr.strip().splitlines()[-1:]} |",
-                      flush=True)
+                print(f"| {name} | – | {limit:g} | FAILED: {out.stderr.strip().splitlines()[-1:]} |", flush=True)
                 continue
             r = json.loads(out.stdout.strip().splitlines()[-1])
             cost = r["length"] / 1000.0
             lkh = ref.get(name, (None, None))[1]
             gap = f"{100.0 * (cost - lkh) / lkh:+.2f}" if lkh else "–"
-            print(f"| {name} | {r['nodes']} | {limit:g} | {cost:.1f} | {lkh if lkh else '–'} | {gap} "
-                  f"| {r['seconds']:.1f} | {r['peak_mb']:.0f} |", flush=True)
+            print(
+                f"| {name} | {r['nodes']} | {limit:g} | {cost:.1f} | {lkh if lkh else '–'} | {gap} "
+                f"| {r['seconds']:.1f} | {r['peak_mb']:.0f} |",
+                flush=True,
+            )
     return 0
 
 

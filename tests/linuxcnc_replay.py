@@ -57,19 +57,44 @@ class Canon:
     def change_tool(self, pocket):
         self.events.append(["tool", self.lineno, pocket])
 
-    def set_g5x_offset(self, *a): pass
-    def set_g92_offset(self, *a): pass
-    def set_xy_rotation(self, *a): pass
-    def set_plane(self, *a): pass
-    def set_feed_rate(self, *a): pass
-    def set_traverse_rate(self, *a): pass
-    def set_spindle_rate(self, *a): pass
-    def tool_offset(self, *a): pass
-    def get_axis_mask(self): return 0x1FF
-    def get_external_length_units(self): return 1.0 / 25.4
-    def get_external_angular_units(self): return 1.0
-    def get_block_delete(self): return 0
-    def check_abort(self): return False
+    def set_g5x_offset(self, *a):
+        pass
+
+    def set_g92_offset(self, *a):
+        pass
+
+    def set_xy_rotation(self, *a):
+        pass
+
+    def set_plane(self, *a):
+        pass
+
+    def set_feed_rate(self, *a):
+        pass
+
+    def set_traverse_rate(self, *a):
+        pass
+
+    def set_spindle_rate(self, *a):
+        pass
+
+    def tool_offset(self, *a):
+        pass
+
+    def get_axis_mask(self):
+        return 0x1FF
+
+    def get_external_length_units(self):
+        return 1.0 / 25.4
+
+    def get_external_angular_units(self):
+        return 1.0
+
+    def get_block_delete(self):
+        return 0
+
+    def check_abort(self):
+        return False
 
     def get_tool(self, pocket):
         return (pocket, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
@@ -102,8 +127,10 @@ def main():
     canon = Canon(parameter_file)
     result, seq = gcode.parse(program, canon, "", "")
     error = gcode.strerror(result) if result > gcode.MIN_ERROR else None
-    json.dump({"result": result, "last_line": seq, "error": error, "min_error": gcode.MIN_ERROR,
-               "events": canon.events}, sys.stdout)
+    json.dump(
+        {"result": result, "last_line": seq, "error": error, "min_error": gcode.MIN_ERROR, "events": canon.events},
+        sys.stdout,
+    )
 
 
 if __name__ == "__main__":

@@ -120,8 +120,16 @@ def separation(d: int, delta: float, s_min: float, spacing: str = "gantry") -> f
     return d * g if g >= 0 else g
 
 
-def valid_split(tuples, points, robots: int, delta: float, s_min: float,
-                y_rule: str = "range", tol: float = 1e-6, spacing: str = "gantry") -> str | None:
+def valid_split(
+    tuples,
+    points,
+    robots: int,
+    delta: float,
+    s_min: float,
+    y_rule: str = "range",
+    tol: float = 1e-6,
+    spacing: str = "gantry",
+) -> str | None:
     """Independent validity check on the float coordinates.
 
     Returns None when valid, else a message.  Checks: shape, every point
@@ -146,7 +154,7 @@ def valid_split(tuples, points, robots: int, delta: float, s_min: float,
         if not slots:
             return "empty tuple"
         for i, a in enumerate(slots):
-            for b in slots[i + 1:]:
+            for b in slots[i + 1 :]:
                 if pts[row[b], 0] - pts[row[a], 0] < separation(b - a, delta, s_min, spacing) - tol:
                     return f"x rule broken in {row.tolist()}"
         ys = [pts[row[r], 1] for r in slots]
@@ -159,8 +167,17 @@ def valid_split(tuples, points, robots: int, delta: float, s_min: float,
     return None
 
 
-def ktuple(points, robots: int, delta: float, s_min: float, y_rule: str = "range",
-           offset: float = 0.0, zones: str = "quantile", correction: str = "s_min", spacing: str = "gantry"):
+def ktuple(
+    points,
+    robots: int,
+    delta: float,
+    s_min: float,
+    y_rule: str = "range",
+    offset: float = 0.0,
+    zones: str = "quantile",
+    correction: str = "s_min",
+    spacing: str = "gantry",
+):
     """Section VI-A greedy, transcribed directly: list of K-lists (-1 = idle)."""
     q = quantise(np.asarray(points, dtype=float).reshape(-1, 2))
     n = len(q)
@@ -185,7 +202,7 @@ def ktuple(points, robots: int, delta: float, s_min: float, y_rule: str = "range
         busy = [(r, tup[r]) for r in range(K) if tup[r] >= 0] + [(k, i)]
         busy.sort()
         for ia, (a, pa) in enumerate(busy):
-            for b, pb in busy[ia + 1:]:
+            for b, pb in busy[ia + 1 :]:
                 if int(q[pb, 0]) - int(q[pa, 0]) < int(round(separation(b - a, delta, s_min, spacing) * SCALE)):
                     return False
         ys = [int(q[p, 1]) for _, p in busy]

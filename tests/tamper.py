@@ -14,9 +14,38 @@ import numpy as np
 from coverplan.plan import check_plan
 
 BAD_VALUES = [
-    float("nan"), float("inf"), float("-inf"), "5", "x", "", True, False, None, 5.4, 2.0, 0.5,
-    2**70, -2**70, 2**63, -1, -2, 0, 1, 3, [], {}, [1], [[1]], [[[0]]], 1e308, -1e308, 10**400, "NaN",
-    "gantry", "paper", "Gantry",
+    float("nan"),
+    float("inf"),
+    float("-inf"),
+    "5",
+    "x",
+    "",
+    True,
+    False,
+    None,
+    5.4,
+    2.0,
+    0.5,
+    2**70,
+    -(2**70),
+    2**63,
+    -1,
+    -2,
+    0,
+    1,
+    3,
+    [],
+    {},
+    [1],
+    [[1]],
+    [[[0]]],
+    1e308,
+    -1e308,
+    10**400,
+    "NaN",
+    "gantry",
+    "paper",
+    "Gantry",
 ]
 
 TOP_KEYS = ["format", "machine", "n_points", "steps", "positions", "metrics"]
@@ -28,10 +57,16 @@ def base_plans(seed: int = 0) -> list[tuple[np.ndarray, dict]]:
 
     rng = np.random.default_rng(seed)
     out = []
-    for k, spacing, n in [(1, "gantry", 9), (2, "gantry", 14), (2, "paper", 11), (3, "gantry", 16),
-                          (3, "paper", 13), (4, "gantry", 20)]:
+    for k, spacing, n in [
+        (1, "gantry", 9),
+        (2, "gantry", 14),
+        (2, "paper", 11),
+        (3, "gantry", 16),
+        (3, "paper", 13),
+        (4, "gantry", 20),
+    ]:
         pts = np.column_stack([rng.uniform(0, 320, n), rng.uniform(0, 40, n)])
-        pts[: n // 3] = pts[n // 3: 2 * (n // 3)]  # some duplicates
+        pts[: n // 3] = pts[n // 3 : 2 * (n // 3)]  # some duplicates
         p = coverplan.solve(pts, coverplan.Machine(robots=k, spacing=spacing), seed=seed)
         out.append((pts, json.loads(p.to_json_text())))
     return out
@@ -116,7 +151,7 @@ def mutate(plan: dict, rng: np.random.Generator) -> tuple[dict, str]:
         a, b = int(rng.integers(k)), int(rng.integers(k))
         s, p = d["steps"][i], d["positions"][i]
         s[a], s[b] = s[b], s[a]
-        p[2 * a:2 * a + 2], p[2 * b:2 * b + 2] = p[2 * b:2 * b + 2], p[2 * a:2 * a + 2]
+        p[2 * a : 2 * a + 2], p[2 * b : 2 * b + 2] = p[2 * b : 2 * b + 2], p[2 * a : 2 * a + 2]
         d["metrics"]["travel"] = _travel(d["positions"])
         return d, f"heads {a}, {b} swapped at step {i}"
     if op == 9:  # extra nesting
@@ -186,8 +221,10 @@ def disagreements(verifier, bases, trials: int, seed: int) -> tuple[list[str], i
         d = as_file(d)
         ours, theirs = own_verdict(pts, d), contract_verdict(verifier, pts, d)
         if ours != theirs:
-            out.append(f"K={base['machine']['robots']} {what}: coverplan {'valid' if ours else 'invalid'}, "
-                       f"contract {'valid' if theirs else 'invalid'}")
+            out.append(
+                f"K={base['machine']['robots']} {what}: coverplan {'valid' if ours else 'invalid'}, "
+                f"contract {'valid' if theirs else 'invalid'}"
+            )
         valid += theirs
         invalid += not theirs
     return out, valid, invalid

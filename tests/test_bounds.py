@@ -70,8 +70,10 @@ def test_pair_bound_formulas():
         for nu in range(0, n // 2 + 1):
             best = None
             for c in product(*(range(n // (L + 1) + 1) for L in range(5))):
-                if sum((L + 1) * v for L, v in enumerate(c)) == n and \
-                        sum(((L + 1) // 2) * v for L, v in enumerate(c)) <= nu:
+                if (
+                    sum((L + 1) * v for L, v in enumerate(c)) == n
+                    and sum(((L + 1) // 2) * v for L, v in enumerate(c)) <= nu
+                ):
                     best = sum(c) if best is None else min(best, sum(c))
             assert pair_bound(n, nu, 5) <= best
     assert pair_bound(10**9, 3 * 10**8, 4) == 4 * 10**8  # n - 2 nu

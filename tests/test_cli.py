@@ -16,13 +16,18 @@ from coverplan.io import write_points_csv
 
 
 def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=600
+    )
 
 
 def contract_verify(points_csv, plan_json):
-    return subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(points_csv), str(plan_json)],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, str(VERIFY_SCRIPT), str(points_csv), str(plan_json)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 @pytest.fixture
@@ -109,14 +114,16 @@ def test_bad_input_exit_2_one_line_no_file(tmp_path, name):
 
 def test_unreadable_path_and_bad_options(tmp_path, csv_points):
     out = tmp_path / "plan.json"
-    for args in (["plan", tmp_path / "missing.csv", "-o", out],
-                 ["plan", tmp_path, "-o", out],
-                 ["plan", csv_points, "-o", out, "--delta", "0"],
-                 ["plan", csv_points, "-o", out, "--s-min", "-1"],
-                 ["plan", csv_points, "-o", out, "--robots", "0"],
-                 ["plan", csv_points, "-o", out, "--time-limit", "0"],
-                 ["plan", csv_points, "-o", out, "--robots", "3", "--split", "exact"],
-                 ["plan", csv_points, "-o", tmp_path / "nodir" / "p.json"]):
+    for args in (
+        ["plan", tmp_path / "missing.csv", "-o", out],
+        ["plan", tmp_path, "-o", out],
+        ["plan", csv_points, "-o", out, "--delta", "0"],
+        ["plan", csv_points, "-o", out, "--s-min", "-1"],
+        ["plan", csv_points, "-o", out, "--robots", "0"],
+        ["plan", csv_points, "-o", out, "--time-limit", "0"],
+        ["plan", csv_points, "-o", out, "--robots", "3", "--split", "exact"],
+        ["plan", csv_points, "-o", tmp_path / "nodir" / "p.json"],
+    ):
         r = run(*args, "-q")
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.startswith("coverplan: error:") and "Traceback" not in r.stderr
@@ -149,8 +156,25 @@ def test_demo(tmp_path):
 def test_excellon_panel_tools_and_outputs(tmp_path, data_dir):
     board = data_dir / "excellon" / "boards" / "olimex_a64-olinuxino_revG-PTH.drl"
     out = tmp_path / "plan.json"
-    r = run("plan", board, "-o", out, "--panel", "2x2", "--gap", "5", "--steps-csv", tmp_path / "steps.csv",
-            "--excellon-out", tmp_path / "heads", "--html", tmp_path / "view.html", "-q", "--split", "greedy")
+    r = run(
+        "plan",
+        board,
+        "-o",
+        out,
+        "--panel",
+        "2x2",
+        "--gap",
+        "5",
+        "--steps-csv",
+        tmp_path / "steps.csv",
+        "--excellon-out",
+        tmp_path / "heads",
+        "--html",
+        tmp_path / "view.html",
+        "-q",
+        "--split",
+        "greedy",
+    )
     assert r.returncode == 0, r.stderr
     assert "routed slots" in r.stderr  # 13 slots per board are reported, not drilled
     d = json.loads(out.read_text())
@@ -186,8 +210,24 @@ def test_tsp_command_writes_a_tour(tmp_path, data_dir):
 def test_machine_time_metrics_objective_and_motion_check(tmp_path, data_dir):
     src = data_dir / "tsplib" / "pcb442.tsp"
     out = tmp_path / "p.json"
-    r = run("plan", src, "--fit", "450", "-o", out, "--baseline", "--machine", "laser", "--objective", "time", "-q",
-            "--steps-csv", tmp_path / "steps.csv", "--plot", tmp_path / "gantt.png")
+    r = run(
+        "plan",
+        src,
+        "--fit",
+        "450",
+        "-o",
+        out,
+        "--baseline",
+        "--machine",
+        "laser",
+        "--objective",
+        "time",
+        "-q",
+        "--steps-csv",
+        tmp_path / "steps.csv",
+        "--plot",
+        tmp_path / "gantt.png",
+    )
     assert r.returncode == 0, r.stderr
     t = json.loads(out.read_text())["metrics"]["time"]
     assert 0 < t["overlapped"] <= t["synchronous"] and t["single_head"] > t["synchronous"]
@@ -205,13 +245,41 @@ def test_machine_time_metrics_objective_and_motion_check(tmp_path, data_dir):
 
 def test_sweep_serial(tmp_path, data_dir):
     out = tmp_path / "sweep"
-    r = run("sweep", data_dir / "tsplib" / "pcb442.tsp", "--fit", "450", "--robots", "1,2", "--s-min", "80,96",
-            "--out", out, "--split", "greedy", "--serial", "-q")
+    r = run(
+        "sweep",
+        data_dir / "tsplib" / "pcb442.tsp",
+        "--fit",
+        "450",
+        "--robots",
+        "1,2",
+        "--s-min",
+        "80,96",
+        "--out",
+        out,
+        "--split",
+        "greedy",
+        "--serial",
+        "-q",
+    )
     assert r.returncode == 0, r.stderr
     rows = (out / "results.csv").read_text().splitlines()
     assert len(rows) == 1 + 4
-    r = run("sweep", data_dir / "tsplib" / "pcb442.tsp", "--fit", "450", "--robots", "1,2", "--s-min", "80,96",
-            "--out", out, "--split", "greedy", "--serial", "-q")
+    r = run(
+        "sweep",
+        data_dir / "tsplib" / "pcb442.tsp",
+        "--fit",
+        "450",
+        "--robots",
+        "1,2",
+        "--s-min",
+        "80,96",
+        "--out",
+        out,
+        "--split",
+        "greedy",
+        "--serial",
+        "-q",
+    )
     assert "0 run now, 4 stored before" in r.stdout
     assert run("sweep", tmp_path / "missing.csv", "--out", out, "--robots", "x", "-q").returncode == 2
 
@@ -274,13 +342,20 @@ def test_a_failing_output_leaves_none_of_the_run(tmp_path, csv_points, monkeypat
 
     monkeypatch.setattr(files, "open", failing_open, raising=False)
     with pytest.raises(coverplan.InputError, match="No space left"):
-        coverplan.write_outputs(p, ps, plan_json=tmp_path / "old.json", steps_csv=tmp_path / "s.csv",
-                                html=tmp_path / "v.html", force=True)
+        coverplan.write_outputs(
+            p, ps, plan_json=tmp_path / "old.json", steps_csv=tmp_path / "s.csv", html=tmp_path / "v.html", force=True
+        )
     assert _names(tmp_path) == ["old.json", "pts.csv"]
     assert (tmp_path / "old.json").read_text() == "old\n"
     monkeypatch.undo()
-    written = coverplan.write_outputs(p, ps, plan_json=tmp_path / "old.json", steps_csv=tmp_path / "s.csv",
-                                      excellon_dir=tmp_path / "heads", force=True)
+    written = coverplan.write_outputs(
+        p,
+        ps,
+        plan_json=tmp_path / "old.json",
+        steps_csv=tmp_path / "s.csv",
+        excellon_dir=tmp_path / "heads",
+        force=True,
+    )
     assert [w.name for w in written] == ["old.json", "s.csv", "head0.drl", "head1.drl"]
     assert np.isclose(coverplan.read_plan(tmp_path / "old.json").travel, p.travel)
 

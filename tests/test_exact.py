@@ -91,6 +91,7 @@ def test_planner_never_beats_the_optimum():
 
 # --- an independent brute force: every assignment of points to (step, head) cells ----------
 
+
 def _lp_travel(pts: np.ndarray, cells: dict[int, tuple[int, int]], t: int, m: coverplan.Machine) -> float | None:
     """Least closed travel with every coordinate a variable (busy ones fixed by bounds)."""
     k = m.robots
@@ -128,7 +129,7 @@ def _lp_travel(pts: np.ndarray, cells: dict[int, tuple[int, int]], t: int, m: co
                         rows.append(a)
                         rhs.append(0.0)
     cost = np.zeros(nv)
-    cost[t * 2 * k:] = 1
+    cost[t * 2 * k :] = 1
     res = linprog(cost, A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
     return float(res.fun) if res.status == 0 else None
 
@@ -147,8 +148,10 @@ def _brute(pts: np.ndarray, m: coverplan.Machine) -> tuple[int, float]:
             ok = True
             for i, j in itertools.combinations(range(n), 2):
                 (si, ri), (sj, rj) = perm[i], perm[j]
-                if si == sj and (abs(pts[i, 1] - pts[j, 1]) > m.window
-                                 or (pts[j, 0] - pts[i, 0]) * np.sign(rj - ri) < abs(rj - ri) * m.gap - 1e-9):
+                if si == sj and (
+                    abs(pts[i, 1] - pts[j, 1]) > m.window
+                    or (pts[j, 0] - pts[i, 0]) * np.sign(rj - ri) < abs(rj - ri) * m.gap - 1e-9
+                ):
                     ok = False
                     break
             if not ok:

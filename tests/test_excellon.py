@@ -287,7 +287,9 @@ def mutated_drill(draw):
     chars = list(SEED)
     for _ in range(draw(st.integers(1, 8))):
         pos = draw(st.integers(0, len(chars) - 1))
-        ch = draw(st.sampled_from(list("0123456789.-+XYTCGMR%;,\n ") + ["G85", "M48", "METRIC", "T99", "FMAT,3", "ICI,ON"]))
+        ch = draw(
+            st.sampled_from(list("0123456789.-+XYTCGMR%;,\n ") + ["G85", "M48", "METRIC", "T99", "FMAT,3", "ICI,ON"])
+        )
         op = draw(st.sampled_from(["ins", "del", "rep"]))
         if op == "ins":
             chars.insert(pos, ch)

@@ -147,8 +147,17 @@ def test_fixed_width_8_digits_wrong_format_given(tmp_path):
 
 
 def test_veribest_reset_lone_slash_spaces_and_comments(tmp_path):
-    lines = ["M48", ";VeriBest drill file", "INCH,TZ,00.0000", "R,H", *tool_table(np.unique(DIA) / INCH, NAMES),
-             "(tool table done)", "%", "/", "G90"]
+    lines = [
+        "M48",
+        ";VeriBest drill file",
+        "INCH,TZ,00.0000",
+        "R,H",
+        *tool_table(np.unique(DIA) / INCH, NAMES),
+        "(tool table done)",
+        "%",
+        "/",
+        "G90",
+    ]
     b = body(XY / INCH, DIA, NAMES, lambda v: number(v, 2, 4, "none"), sep=" ")
     b[3] = b[3] + " ; a comment after a statement"
     b.insert(6, "( a comment in the body )")
@@ -283,15 +292,17 @@ def test_cli_records_what_was_read_and_says_guesses_when_quiet(tmp_path):
     lines += body(XY / INCH, DIA, NAMES, lambda v: number(v, 2, 4, "leading")) + ["M30"]
     p.write_text("\n".join(lines) + "\n")
     out = tmp_path / "p.json"
-    r = subprocess.run([sys.executable, "-m", "coverplan", "plan", str(p), "-o", str(out), "-q", "--no-timings"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "coverplan", "plan", str(p), "-o", str(out), "-q", "--no-timings"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     guess = [ln for ln in r.stderr.splitlines() if "guessed" in ln]
     assert len(guess) == 1 and "2.4" in guess[0]
     inp = json.loads(out.read_text())["input"]
     assert inp["units"] == "inch" and inp["number_format"] == [2, 4] and inp["zeros"] == "leading"
-    r = subprocess.run([sys.executable, "-m", "coverplan", "verify", str(p), str(out)], capture_output=True,
-                       text=True)
+    r = subprocess.run([sys.executable, "-m", "coverplan", "verify", str(p), str(out)], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.startswith("ok"), r.stdout + r.stderr
 
 
@@ -299,8 +310,11 @@ def test_cli_records_what_was_read_and_says_guesses_when_quiet(tmp_path):
 def test_cli_one_line_exit_2(tmp_path, case):
     p = tmp_path / ("x.rou" if case == "route" else "x.gbr")
     p.write_text(ROUTE if case == "route" else GERBER)
-    r = subprocess.run([sys.executable, "-m", "coverplan", "plan", str(p), "-o", str(tmp_path / "o.json")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "coverplan", "plan", str(p), "-o", str(tmp_path / "o.json")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("coverplan: error:")

@@ -84,9 +84,20 @@ def _traceback(stderr: str) -> bool:
     return "Traceback" in stderr or "internal error" in stderr
 
 
+@pytest.fixture(scope="module")
+def interpreter_start() -> float:
+    """Seconds the bare interpreter takes to start here (median of 3): before that no program can catch a signal."""
+    times = []
+    for _ in range(3):
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        times.append(time.perf_counter() - t)
+    return sorted(times)[1]
+
+
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 @pytest.mark.parametrize("trial", range(max(4, TRIALS // 5)))
-def test_signal_at_a_random_moment(tmp_path, trial):
+def test_signal_at_a_random_moment(tmp_path, trial, interpreter_start):
     rng = np.random.default_rng(2000 + trial)
     n = int(rng.integers(500, 6000))
     xy = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
@@ -97,9 +108,27 @@ def test_signal_at_a_random_moment(tmp_path, trial):
     out = tmp_path / "plan.json"
     sig = signal.SIGINT if rng.random() < 0.5 else signal.SIGTERM
     k = int(rng.choice([1, 2, 4, 8]))
-    when = float(rng.choice([rng.uniform(0.0, 0.5), rng.uniform(0.5, 4.0)]))
-    proc = subprocess.Popen([sys.executable, "-m", "coverplan.cli", "plan", str(pts), "-o", str(out), "-k", str(k),
-                             "--time-limit", "4", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # any moment from the end of the interpreter's own start-up on (the command's imports included)
+    when = max(2 * interpreter_start, float(rng.choice([rng.uniform(0.0, 0.5), rng.uniform(0.5, 4.0)])))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "coverplan",
+            "plan",
+            str(pts),
+            "-o",
+            str(out),
+            "-k",
+            str(k),
+            "--time-limit",
+            "4",
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(when)
     sent = proc.poll() is None
     if sent:
@@ -126,8 +155,9 @@ def test_signal_at_a_random_moment(tmp_path, trial):
 
 
 def _contract_ok(pts, out, what):
-    r = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(pts), str(out)], capture_output=True, text=True,
-                       timeout=120)
+    r = subprocess.run(
+        [sys.executable, str(VERIFY_SCRIPT), str(pts), str(out)], capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 0, (what, r.stdout)
 
 
@@ -141,8 +171,7 @@ def small_tmpfs(tmp_path):
     mnt.mkdir()
     if os.geteuid() != 0:
         pytest.skip("mounting a small tmpfs needs root")
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mnt)], capture_output=True,
-                       text=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mnt)], capture_output=True, text=True)
     if r.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()[:200]}")
     try:
@@ -152,8 +181,9 @@ def small_tmpfs(tmp_path):
 
 
 def _plan_cli(*args):
-    return subprocess.run([sys.executable, "-m", "coverplan.cli", "plan", *map(str, args)], capture_output=True,
-                          text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "coverplan.cli", "plan", *map(str, args)], capture_output=True, text=True, timeout=600
+    )
 
 
 def test_full_filesystem_leaves_no_output_and_keeps_old_files(tmp_path, small_tmpfs):
@@ -163,8 +193,19 @@ def test_full_filesystem_leaves_no_output_and_keeps_old_files(tmp_path, small_tm
     old = small_tmpfs / "plan.json"
     old.write_text("old plan\n")
     # the page and the picture do not fit in 256 KiB: the run fails while writing, and leaves nothing of its own
-    r = _plan_cli(src, "-o", old, "--html", small_tmpfs / "v.html", "--plot", small_tmpfs / "p.png",
-                  "--steps-csv", small_tmpfs / "s.csv", "--force", "-q")
+    r = _plan_cli(
+        src,
+        "-o",
+        old,
+        "--html",
+        small_tmpfs / "v.html",
+        "--plot",
+        small_tmpfs / "p.png",
+        "--steps-csv",
+        small_tmpfs / "s.csv",
+        "--force",
+        "-q",
+    )
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert sorted(p.name for p in small_tmpfs.iterdir()) == ["plan.json"]

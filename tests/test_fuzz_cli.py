@@ -36,7 +36,7 @@ def mutated(draw):
     for _ in range(draw(st.integers(1, 3))):
         op = draw(st.sampled_from(["truncate", "flip", "number", "drop", "double", "units"]))
         if op == "truncate" and data:
-            del data[draw(st.integers(0, len(data) - 1)):]
+            del data[draw(st.integers(0, len(data) - 1)) :]
         elif op == "flip" and data:
             for _ in range(draw(st.integers(1, 8))):
                 i = draw(st.integers(0, len(data) - 1))
@@ -45,9 +45,10 @@ def mutated(draw):
             nums = list(NUM.finditer(bytes(data)))
             if nums:
                 m = nums[draw(st.integers(0, len(nums) - 1))]
-                rep = draw(st.sampled_from([b"nan", b"inf", b"-inf", b"1e300", b"abc", b"", b"-0", b"1e9",
-                                            b"-1000", b"-3.5"]))
-                data[m.start():m.end()] = rep
+                rep = draw(
+                    st.sampled_from([b"nan", b"inf", b"-inf", b"1e300", b"abc", b"", b"-0", b"1e9", b"-1000", b"-3.5"])
+                )
+                data[m.start() : m.end()] = rep
         elif op == "units":  # wrong units: metric <-> inch, in the header or the M71/M72 codes
             swaps = [(b"METRIC", b"INCH"), (b"INCH", b"METRIC"), (b"M71", b"M72"), (b"M72", b"M71")]
             a, b = swaps[draw(st.integers(0, len(swaps) - 1))]
@@ -65,8 +66,11 @@ def mutated(draw):
 
 
 @pytest.mark.skipif(not DATA.is_dir(), reason="needs ../shared/data")
-@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                       HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 @given(case=mutated())
 def test_mutated_files_give_a_valid_plan_or_one_clear_error(tmp_path_factory, case):
     kind, data = case
@@ -74,8 +78,11 @@ def test_mutated_files_give_a_valid_plan_or_one_clear_error(tmp_path_factory, ca
     src = d / f"input.{kind}"
     src.write_bytes(data)
     out = d / "plan.json"
-    r = CliRunner().invoke(main, ["plan", str(src), "-o", str(out), "-q", "--split", "greedy",
-                                  "--time-limit", "2"] + (["--fit", "300"] if kind == "tsp" else []))
+    r = CliRunner().invoke(
+        main,
+        ["plan", str(src), "-o", str(out), "-q", "--split", "greedy", "--time-limit", "2"]
+        + (["--fit", "300"] if kind == "tsp" else []),
+    )
     text = r.output or ""
     event(f"{kind} exit {r.exit_code}")
     assert "Traceback" not in text

@@ -34,8 +34,10 @@ def _linuxcnc_reason() -> str | None:
         return f"{DEBIAN_PYTHON} is missing"
     r = subprocess.run([DEBIAN_PYTHON, "-c", "import gcode"], capture_output=True, text=True)
     if r.returncode != 0:
-        return ("LinuxCNC's interpreter is not importable by Debian's python3 (apt-get install linuxcnc-uspace): "
-                + (r.stderr.strip().splitlines() or ["?"])[-1])
+        return (
+            "LinuxCNC's interpreter is not importable by Debian's python3 (apt-get install linuxcnc-uspace): "
+            + (r.stderr.strip().splitlines() or ["?"])[-1]
+        )
     return None
 
 
@@ -48,8 +50,10 @@ def copies_plan(k: int, pitch: float = 100.0, s_min: float = 96.0, delta: float 
     xy, dia = board()
     n = len(xy)
     pts = np.concatenate([xy + (r * pitch, 0.0) for r in range(k)])
-    tools = [{"index": i, "name": f"T{i + 1:02d}", "diameter": float(d), "plated": True}
-             for i, d in enumerate(np.unique(dia))]
+    tools = [
+        {"index": i, "name": f"T{i + 1:02d}", "diameter": float(d), "plated": True}
+        for i, d in enumerate(np.unique(dia))
+    ]
     tool = np.concatenate([np.searchsorted(np.unique(dia), dia)] * k).astype(np.int64)
     ps = PointSet(xy=pts, tool=tool, tools=tools, fmt="excellon")
     order = np.lexsort((xy[:, 0], tool[:n]))
@@ -111,8 +115,12 @@ def test_unplaceable_step_writes_nothing(tmp_path):
 def replay(program: Path, units: str = "mm"):
     """Run the program through LinuxCNC's interpreter; return the per-step firings it reports."""
     cfg = program.parent / f"{program.stem}-linuxcnc"
-    r = subprocess.run([DEBIAN_PYTHON, str(REPLAY), str(program), str(cfg / "tool.tbl"), str(cfg / "coverplan.ini")],
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [DEBIAN_PYTHON, str(REPLAY), str(program), str(cfg / "tool.tbl"), str(cfg / "coverplan.ini")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     out = json.loads(r.stdout)
     assert out["error"] is None and out["result"] <= out["min_error"], out["error"]
@@ -136,8 +144,12 @@ def rebuild(out, letters, units="mm"):
         elif ev[0] == "M":
             head = ev[2] - MCODE_BASE
             st = steps[-1]
-            st["fired"][head] = (st["centres"][head] + ev[3] * unit, st["table"] + ev[4] * unit, ev[3] * unit,
-                                 ev[4] * unit)
+            st["fired"][head] = (
+                st["centres"][head] + ev[3] * unit,
+                st["table"] + ev[4] * unit,
+                ev[3] * unit,
+                ev[4] * unit,
+            )
     return steps
 
 
@@ -186,9 +198,31 @@ def _cli_plan(tmp_path, k, extra=()):
     if not BOARD.is_file():
         pytest.skip("shared Excellon data not present")
     prog, plan_json = tmp_path / f"p{k}.ngc", tmp_path / f"p{k}.json"
-    r = subprocess.run([sys.executable, "-m", "coverplan", "plan", str(BOARD), "--panel", "2x2", "--gap", "5",
-                        "-k", str(k), "--gcode-out", str(prog), "-o", str(plan_json), "-q", "--time-limit", "20",
-                        *extra], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "coverplan",
+            "plan",
+            str(BOARD),
+            "--panel",
+            "2x2",
+            "--gap",
+            "5",
+            "-k",
+            str(k),
+            "--gcode-out",
+            str(prog),
+            "-o",
+            str(plan_json),
+            "-q",
+            "--time-limit",
+            "20",
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+    )
     return r, prog, plan_json
 
 

@@ -17,8 +17,13 @@ from coverplan.io import write_points_csv
 
 
 def _start(args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "coverplan.cli", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "coverplan.cli", *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -42,8 +47,9 @@ def test_signal_mid_run_writes_the_best_valid_plan(tmp_path, big_csv, sig):
     assert "Traceback" not in err
     assert out.exists(), "interrupted while ordering: the best plan so far must be written"
     if out.exists():
-        v = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(big_csv), str(out)], capture_output=True,
-                           text=True, timeout=120)
+        v = subprocess.run(
+            [sys.executable, str(VERIFY_SCRIPT), str(big_csv), str(out)], capture_output=True, text=True, timeout=120
+        )
         assert v.returncode == 0, v.stdout
         assert json.loads(out.read_text())["interrupted"] is True
     assert not [p for p in tmp_path.iterdir() if p.name != "plan.json"]  # no temp files left
@@ -74,8 +80,12 @@ def test_signal_while_starting_up_is_exit_130_without_a_traceback(tmp_path, dela
     src = tmp_path / "p.csv"
     write_points_csv(src, rng.uniform(0, 300, (3000, 2)))
     out = tmp_path / "plan.json"
-    proc = subprocess.Popen([sys.executable, "-m", "coverplan", "plan", str(src), "-o", str(out), "-q"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "coverplan", "plan", str(src), "-o", str(out), "-q"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(delay)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=240)
@@ -97,9 +107,26 @@ def test_same_seed_byte_identical_plans_across_thread_settings(tmp_path):
     for i, threads in enumerate(["1", "2", "1"]):
         out = tmp_path / f"plan{i}.json"
         env = dict(os.environ, NUMBA_NUM_THREADS=threads)
-        r = subprocess.run([sys.executable, "-m", "coverplan.cli", "plan", str(src), "-o", str(out), "-q",
-                            "--baseline", "--seed", "5", "--no-timings"], capture_output=True, text=True, env=env,
-                           timeout=600)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "coverplan.cli",
+                "plan",
+                str(src),
+                "-o",
+                str(out),
+                "-q",
+                "--baseline",
+                "--seed",
+                "5",
+                "--no-timings",
+            ],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=600,
+        )
         assert r.returncode == 0, r.stderr
         outs.append(out.read_bytes())
     assert outs[0] == outs[1] == outs[2]
@@ -111,8 +138,12 @@ def test_max_memory_refuses_before_starting(tmp_path):
     src = tmp_path / "p.csv"
     write_points_csv(src, rng.uniform(0, 300, (5000, 2)))
     out = tmp_path / "plan.json"
-    r = subprocess.run([sys.executable, "-m", "coverplan.cli", "plan", str(src), "-o", str(out), "-q",
-                        "--max-memory", "50"], capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "coverplan.cli", "plan", str(src), "-o", str(out), "-q", "--max-memory", "50"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 2 and "--max-memory" in r.stderr and "MB" in r.stderr
     assert not out.exists()
 

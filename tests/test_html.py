@@ -18,8 +18,16 @@ from coverplan.io import read_points
 pytestmark = pytest.mark.slow
 
 CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic"]
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
 
 
 def plan_k2(xy: np.ndarray, order=None, *, metrics=None) -> Plan:
@@ -95,8 +103,10 @@ def browser():
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
-        pytest.fail("/usr/bin/chromium is there but the playwright Python package is not: pip install playwright"
-                    " (the test extra); never run 'playwright install', the Debian chromium is used")
+        pytest.fail(
+            "/usr/bin/chromium is there but the playwright Python package is not: pip install playwright"
+            " (the test extra); never run 'playwright install', the Debian chromium is used"
+        )
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         yield b
@@ -145,8 +155,9 @@ def wait_step_above(page, t: int, timeout: float) -> int:
 
 
 def test_chromium_draws_and_plays(tmp_path, browser, board):
-    plan = plan_k2(board.xy, np.random.default_rng(1).permutation(len(board)),
-                   metrics={"single_robot_travel": 999.0, "gain": 1.25})
+    plan = plan_k2(
+        board.xy, np.random.default_rng(1).permutation(len(board)), metrics={"single_robot_travel": 999.0, "gain": 1.25}
+    )
     out = tmp_path / "plan.html"
     write_html(out, plan, board)
     page, problems = open_page(browser, out)
@@ -165,8 +176,9 @@ def test_chromium_draws_and_plays(tmp_path, browser, board):
         assert current_step(page) == t, "pause does not stop the playback"
         assert page.inner_text("#step-counter").startswith(f"step {t + 1} /")
         # scrub to the end, step back, zoom and pan: still no errors and a drawn canvas
-        page.eval_on_selector("#scrub", "(e, v) => { e.value = v; e.dispatchEvent(new Event('input')); }",
-                              str(plan.n_steps - 1))
+        page.eval_on_selector(
+            "#scrub", "(e, v) => { e.value = v; e.dispatchEvent(new Event('input')); }", str(plan.n_steps - 1)
+        )
         assert current_step(page) == plan.n_steps - 1
         page.click("#back")
         assert current_step(page) == plan.n_steps - 2

@@ -45,14 +45,27 @@ def test_wheel_runs_read_only_and_concurrently():
             pytest.skip("bind mounts are not allowed here")
         dist, target, copy = work / "dist", work / "site", work / "source"
         # build from a copy, so that the build leaves nothing in the checkout
-        shutil.copytree(ROOT, copy, ignore=shutil.ignore_patterns(".git", "build", "*.egg-info", "__pycache__",
-                                                                   ".pytest_cache", ".hypothesis", "benchmarks"))
-        r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(copy)],
-                           capture_output=True, text=True, timeout=600)
+        shutil.copytree(
+            ROOT,
+            copy,
+            ignore=shutil.ignore_patterns(
+                ".git", "build", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis", "benchmarks"
+            ),
+        )
+        r = subprocess.run(
+            [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(copy)],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert r.returncode == 0, r.stderr
         wheel = next(dist.glob("coverplan-*.whl"))
-        r = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target),
-                            str(wheel)], capture_output=True, text=True, timeout=600)
+        r = subprocess.run(
+            [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert r.returncode == 0, r.stderr
         assert (target / "coverplan" / "data" / "pcb3038.tsp").exists()
         assert (target / "coverplan" / "data" / "machines" / "laser.toml").exists()
@@ -67,11 +80,21 @@ def test_wheel_runs_read_only_and_concurrently():
         home.mkdir()
         env = dict(os.environ, HOME=str(home), PYTHONPATH=str(mnt), PYTHONDONTWRITEBYTECODE="1")
         env.pop("NUMBA_CACHE_DIR", None)
-        code = ("import coverplan, sys; assert coverplan.__file__.startswith(sys.argv[1]), coverplan.__file__; "
-                "from coverplan.cli import main; sys.argv = ['coverplan', 'demo', '--out', sys.argv[2], '-q']; main()")
-        procs = [subprocess.Popen([sys.executable, "-c", code, str(mnt), str(home / f"demo{i}")], env=env,
-                                  cwd=str(home), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-                 for i in range(2)]
+        code = (
+            "import coverplan, sys; assert coverplan.__file__.startswith(sys.argv[1]), coverplan.__file__; "
+            "from coverplan.cli import main; sys.argv = ['coverplan', 'demo', '--out', sys.argv[2], '-q']; main()"
+        )
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", code, str(mnt), str(home / f"demo{i}")],
+                env=env,
+                cwd=str(home),
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            for i in range(2)
+        ]
         for p in procs:
             out, err = p.communicate(timeout=900)
             assert p.returncode == 0, err[-2000:]

@@ -261,21 +261,38 @@ def test_tsplib_types_ok(tmp_path, ewt):
 
 
 def test_tsplib_no_colon_and_no_eof(tmp_path):
-    p = write(tmp_path, "t.tsp", "NAME: t\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n1 1 2\n2 3 4\n")
+    p = write(
+        tmp_path,
+        "t.tsp",
+        "NAME: t\nTYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n1 1 2\n2 3 4\n",
+    )
     assert len(read_points(p)) == 2
 
 
 @pytest.mark.parametrize(
     "text, fragments",
     [
-        (HDR.format(n=3, ewt="EUC_2D") + "NODE_COORD_SECTION\n1 0 0\n2 1 1\nEOF\n", [":3:", "DIMENSION is 3", "2 nodes"]),
         (
-            HDR.format(n=3, ewt="EXPLICIT") + "EDGE_WEIGHT_FORMAT: FULL_MATRIX\nEDGE_WEIGHT_SECTION\n0 1 2\n1 0 1\n2 1 0\nEOF\n",
+            HDR.format(n=3, ewt="EUC_2D") + "NODE_COORD_SECTION\n1 0 0\n2 1 1\nEOF\n",
+            [":3:", "DIMENSION is 3", "2 nodes"],
+        ),
+        (
+            HDR.format(n=3, ewt="EXPLICIT")
+            + "EDGE_WEIGHT_FORMAT: FULL_MATRIX\nEDGE_WEIGHT_SECTION\n0 1 2\n1 0 1\n2 1 0\nEOF\n",
             [":4:", "wrong TSPLIB header", "EXPLICIT"],
         ),
-        ("NAME : t\nTYPE : ATSP\nDIMENSION : 1\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n", [":2:", "wrong TSPLIB header", "ATSP"]),
-        ("NAME : t\nTYPE : TSP\nDIMENSION : 1\nNODE_COORD_SECTION\n1 0 0\n", ["wrong TSPLIB header", "EDGE_WEIGHT_TYPE"]),
-        ("NAME : t\nTYPE : TSP\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n", ["wrong TSPLIB header", "DIMENSION"]),
+        (
+            "NAME : t\nTYPE : ATSP\nDIMENSION : 1\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n",
+            [":2:", "wrong TSPLIB header", "ATSP"],
+        ),
+        (
+            "NAME : t\nTYPE : TSP\nDIMENSION : 1\nNODE_COORD_SECTION\n1 0 0\n",
+            ["wrong TSPLIB header", "EDGE_WEIGHT_TYPE"],
+        ),
+        (
+            "NAME : t\nTYPE : TSP\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n1 0 0\n",
+            ["wrong TSPLIB header", "DIMENSION"],
+        ),
         (HDR.format(n="two", ewt="EUC_2D") + "NODE_COORD_SECTION\n1 0 0\n", [":3:", "DIMENSION"]),
         (HDR.format(n=2, ewt="EUC_2D"), ["no NODE_COORD_SECTION"]),
         (HDR.format(n=2, ewt="EUC_2D") + "NODE_COORD_SECTION\n1 0 0\n2 1 x\nEOF\n", [":7:", "'x' is not a number"]),
@@ -390,7 +407,7 @@ def mutated(draw):
     for _ in range(draw(st.integers(0, 6))):
         op = draw(st.sampled_from(["ins", "del", "rep"]))
         pos = draw(st.integers(0, len(chars)))
-        ch = draw(st.sampled_from(list("0123456789.,;-+eE \t\nxyabnaif#\"\x00\xff") + ["nan", "inf", "1e400", "\r\n"]))
+        ch = draw(st.sampled_from(list('0123456789.,;-+eE \t\nxyabnaif#"\x00\xff') + ["nan", "inf", "1e400", "\r\n"]))
         if op == "ins" or not chars:
             chars.insert(pos, ch)
         elif op == "del":
@@ -477,9 +494,15 @@ def test_endless_fifo_stops_at_the_cap(tmp_path):
 
     fifo = tmp_path / "points.fifo"
     os.mkfifo(fifo)
-    w = subprocess.Popen([sys.executable, "-c", f"f = open({str(fifo)!r}, 'w')\n"
-                          "try:\n    while True: f.write('1,2\\n' * 4096)\nexcept (BrokenPipeError, OSError): pass\n"],
-                         stderr=subprocess.DEVNULL)
+    w = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"f = open({str(fifo)!r}, 'w')\n"
+            "try:\n    while True: f.write('1,2\\n' * 4096)\nexcept (BrokenPipeError, OSError): pass\n",
+        ],
+        stderr=subprocess.DEVNULL,
+    )
     try:
         expect_error(fifo, "more than 5000 points", max_points=5000, fmt="csv")
     finally:
@@ -498,8 +521,11 @@ def test_tsplib_node_lines_have_three_fields(tmp_path):
 
 
 def test_tsplib_dimension_beyond_the_cap(tmp_path):
-    p = write(tmp_path, "big.tsp", "NAME: t\nTYPE: TSP\nDIMENSION: 100000000\nEDGE_WEIGHT_TYPE: EUC_2D\n"
-              "NODE_COORD_SECTION\n1 0 0\nEOF\n")
+    p = write(
+        tmp_path,
+        "big.tsp",
+        "NAME: t\nTYPE: TSP\nDIMENSION: 100000000\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n1 0 0\nEOF\n",
+    )
     expect_error(p, "DIMENSION 100000000 is more than 1000 points", max_points=1000)
 
 

@@ -82,9 +82,13 @@ def test_max_busy():
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.integers(2, 6), st.sampled_from([8.0, 2.5]), st.sampled_from([96.0, 30.0, 10.0]),
-       st.lists(st.floats(-50, 600, allow_nan=False), min_size=6, max_size=6),
-       st.lists(st.booleans(), min_size=6, max_size=6))
+@given(
+    st.integers(2, 6),
+    st.sampled_from([8.0, 2.5]),
+    st.sampled_from([96.0, 30.0, 10.0]),
+    st.lists(st.floats(-50, 600, allow_nan=False), min_size=6, max_size=6),
+    st.lists(st.booleans(), min_size=6, max_size=6),
+)
 def test_predicate_is_the_existence_of_centres(k, delta, s_min, xs, busy):
     xs = np.sort(np.array(xs[:k]))
     busy = np.array(busy[:k])
@@ -123,6 +127,10 @@ def test_plans_keep_their_rule(k, spacing):
         # the same positions judged by the gantry rule: the independent checker tells them apart
         gantry = dict(d, machine=dict(d["machine"], spacing="gantry"))
         xs = p.positions[:, 0::2]
-        need = np.array([[xs[t, b] - xs[t, a] - ((b - a) * 96 - 16) for a in range(k) for b in range(a + 1, k)]
-                         for t in range(p.n_steps)])
+        need = np.array(
+            [
+                [xs[t, b] - xs[t, a] - ((b - a) * 96 - 16) for a in range(k) for b in range(a + 1, k)]
+                for t in range(p.n_steps)
+            ]
+        )
         assert (contract_problems(pts, gantry) == []) == bool((need >= -1e-6).all())

@@ -17,12 +17,19 @@ from hypothesis import strategies as st
 from coverplan.machine import InputError, Machine, quantise
 from coverplan.split.matching import exact_split, tutte_berge_bound
 
-SETTINGS = settings(max_examples=120, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+SETTINGS = settings(
+    max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large]
+)
 
-MACHINES = [Machine(), Machine(delta=4.0, s_min=96.0), Machine(delta=20.0, s_min=96.0),
-            Machine(delta=8.0, s_min=40.0), Machine(delta=8.0, s_min=16.0),  # gap 0
-            Machine(delta=8.0, s_min=10.0), Machine(delta=8.0, s_min=0.0)]  # gap < 0
+MACHINES = [
+    Machine(),
+    Machine(delta=4.0, s_min=96.0),
+    Machine(delta=20.0, s_min=96.0),
+    Machine(delta=8.0, s_min=40.0),
+    Machine(delta=8.0, s_min=16.0),  # gap 0
+    Machine(delta=8.0, s_min=10.0),
+    Machine(delta=8.0, s_min=0.0),
+]  # gap < 0
 
 
 # --- brute force ------------------------------------------------------------
@@ -125,8 +132,12 @@ def test_hypothesis_grid_matches_oracle(pts, m):
     check_exact(pts, m)
 
 
-@given(st.integers(0, 2**32 - 1), st.integers(0, 45), st.sampled_from(MACHINES),
-       st.sampled_from([(100, 20), (130, 60), (300, 40), (450, 100), (20, 100)]))
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(0, 45),
+    st.sampled_from(MACHINES),
+    st.sampled_from([(100, 20), (130, 60), (300, 40), (450, 100), (20, 100)]),
+)
 @SETTINGS
 def test_hypothesis_random_matches_oracle(seed, n, m, box):
     rng = np.random.default_rng(seed)
@@ -357,8 +368,7 @@ def test_blossom_kernels_on_random_graphs(seed, budget, monkeypatch):
     for t in range(120):
         n = int(rng.integers(1, 36))
         G = nx.gnp_random_graph(n, float(rng.random()) * 0.35, seed=int(rng.integers(1 << 30)))
-        mate, typ = _solve_graph(n, list(G.edges()), start_greedy=bool(t % 2),
-                                 single_only=budget > 0)
+        mate, typ = _solve_graph(n, list(G.edges()), start_greedy=bool(t % 2), single_only=budget > 0)
         m = [(a, b) for a, b in enumerate(mate) if b > a]
         assert all(G.has_edge(a, b) for a, b in m)
         assert all(mate[b] == a for a, b in enumerate(mate) if b >= 0)
@@ -374,8 +384,24 @@ def test_blossom_kernels_on_random_graphs(seed, budget, monkeypatch):
 
 def test_blossom_nested_blossoms():
     # a flower: odd cycles sharing stems, and a cycle of triangles
-    edges = [(0, 1), (1, 2), (2, 0), (2, 3), (3, 4), (4, 5), (5, 3), (5, 6), (6, 7), (7, 8),
-             (8, 6), (8, 9), (9, 0), (1, 10), (4, 11), (7, 12)]
+    edges = [
+        (0, 1),
+        (1, 2),
+        (2, 0),
+        (2, 3),
+        (3, 4),
+        (4, 5),
+        (5, 3),
+        (5, 6),
+        (6, 7),
+        (7, 8),
+        (8, 6),
+        (8, 9),
+        (9, 0),
+        (1, 10),
+        (4, 11),
+        (7, 12),
+    ]
     G = nx.Graph(edges)
     mate, _ = _solve_graph(13, edges, start_greedy=False)
     assert (mate >= 0).sum() // 2 == len(nx.max_weight_matching(G, maxcardinality=True))

@@ -95,7 +95,7 @@ def test_steps_csv_matches_plan(tmp_path):
         assert int(row[1]) == passes[t]
         assert row[2] == ["T01", "T02", "T03"][passes[t]]
         for r in range(2):
-            x, y, p = row[3 + 3 * r: 6 + 3 * r]
+            x, y, p = row[3 + 3 * r : 6 + 3 * r]
             assert float(x) == pytest.approx(plan.positions[t, 2 * r], abs=1e-6)
             assert float(y) == pytest.approx(plan.positions[t, 2 * r + 1], abs=1e-6)
             want = plan.steps[t, r]
@@ -109,8 +109,14 @@ def test_steps_csv_tools_from_pointset(tmp_path):
     xy, plan = pairs_board()
     tool = np.zeros(len(xy), dtype=np.int64)
     tool[6] = 1  # step 0 mixes T01 and T05
-    ps = PointSet(xy=xy, tool=tool, tools=[{"index": 0, "name": "T01", "diameter": 0.3, "plated": True},
-                                           {"index": 1, "name": "T05", "diameter": 0.8, "plated": True}])
+    ps = PointSet(
+        xy=xy,
+        tool=tool,
+        tools=[
+            {"index": 0, "name": "T01", "diameter": 0.3, "plated": True},
+            {"index": 1, "name": "T05", "diameter": 0.8, "plated": True},
+        ],
+    )
     out = tmp_path / "s.csv"
     write_steps_csv(out, plan, ps)
     rows = read_csv(out)[1:]
@@ -195,7 +201,9 @@ def check_heads(files, plan, ps):
     assert total == len(ps)
 
 
-@pytest.mark.parametrize("board", ["ulx3s-PTH.drl", "olimex_a64-olinuxino_revG-NPTH.drl", "minnowmax_revA1-NCDRILL.drl"])
+@pytest.mark.parametrize(
+    "board", ["ulx3s-PTH.drl", "olimex_a64-olinuxino_revG-NPTH.drl", "minnowmax_revA1-NCDRILL.drl"]
+)
 @pytest.mark.parametrize("k", [1, 2])
 def test_excellon_heads_hand_plans_real_boards(tmp_path, board, k):
     ps = read_points(BOARDS / board)
@@ -228,9 +236,11 @@ def test_excellon_k1_is_a_reordered_drill_file_readable_by_coverplan(tmp_path):
 
 def test_excellon_tools_plating_and_unknown_diameter(tmp_path):
     xy = np.array([[0.0, 0.0], [1.0, 0.5], [2.0, 1.0], [3.0, 1.5], [4.0, 0.0]])
-    tools = [{"index": 0, "name": "T07", "diameter": 0.8, "plated": True},
-             {"index": 1, "name": "T02", "diameter": 3.2, "plated": False},
-             {"index": 2, "name": "T09", "diameter": 1.1, "plated": True}]
+    tools = [
+        {"index": 0, "name": "T07", "diameter": 0.8, "plated": True},
+        {"index": 1, "name": "T02", "diameter": 3.2, "plated": False},
+        {"index": 2, "name": "T09", "diameter": 1.1, "plated": True},
+    ]
     ps = PointSet(xy=xy, tool=np.array([0, 1, 0, 2, 1]), tools=tools)
     plan = plan_k1(xy, [1, 4, 0, 2, 3])
     (f,) = write_excellon_heads(tmp_path, plan, ps, passes=[0, 0, 1, 1, 2])
@@ -241,7 +251,9 @@ def test_excellon_tools_plating_and_unknown_diameter(tmp_path):
     # duplicate numbers are renumbered 1..n
     assert tool_codes([{"name": "T1"}, {"name": "T01"}]) == [1, 2]
     assert tool_codes(tools) == [7, 2, 9]
-    ps2 = PointSet(xy=xy[:2], tool=np.array([0, 0]), tools=[{"index": 0, "name": "T01", "diameter": None, "plated": None}])
+    ps2 = PointSet(
+        xy=xy[:2], tool=np.array([0, 0]), tools=[{"index": 0, "name": "T01", "diameter": None, "plated": None}]
+    )
     (f2,) = write_excellon_heads(tmp_path / "b", plan_k1(xy[:2]), ps2)
     got, _, _ = gerbonara_holes(f2)
     np.testing.assert_allclose(got, xy[:2], atol=1e-3)
@@ -250,11 +262,15 @@ def test_excellon_tools_plating_and_unknown_diameter(tmp_path):
 
 def test_excellon_empty_head_and_errors(tmp_path):
     xy, plan = pairs_board()
-    ps = PointSet(xy=xy, tool=np.zeros(len(xy), dtype=np.int64),
-                  tools=[{"index": 0, "name": "T01", "diameter": 0.5, "plated": None}])
+    ps = PointSet(
+        xy=xy,
+        tool=np.zeros(len(xy), dtype=np.int64),
+        tools=[{"index": 0, "name": "T01", "diameter": 0.5, "plated": None}],
+    )
     n = len(xy)
-    only0 = Plan(Machine(robots=2), n, np.column_stack([np.arange(n), np.full(n, -1)]),
-                 np.column_stack([xy, xy + [1000.0, 0.0]]))
+    only0 = Plan(
+        Machine(robots=2), n, np.column_stack([np.arange(n), np.full(n, -1)]), np.column_stack([xy, xy + [1000.0, 0.0]])
+    )
     assert_valid_plan(xy, only0)
     files = write_excellon_heads(tmp_path, only0, ps)
     xy1, _, _ = gerbonara_holes(files[1])
@@ -274,10 +290,11 @@ def test_excellon_empty_head_and_errors(tmp_path):
 
 def small_board():
     xy = np.array([[1.0, 2.0], [11.0, 2.0], [6.0, 7.0]])  # extent 10 x 5
-    tools = [{"index": 0, "name": "T01", "diameter": 0.3, "plated": True},
-             {"index": 1, "name": "T02", "diameter": 1.0, "plated": True}]
-    return PointSet(xy=xy, tool=np.array([0, 1, 0]), tools=tools, source="b.drl", fmt="excellon",
-                    meta={"units": "mm"})
+    tools = [
+        {"index": 0, "name": "T01", "diameter": 0.3, "plated": True},
+        {"index": 1, "name": "T02", "diameter": 1.0, "plated": True},
+    ]
+    return PointSet(xy=xy, tool=np.array([0, 1, 0]), tools=tools, source="b.drl", fmt="excellon", meta={"units": "mm"})
 
 
 def test_panel_pitch_counts_and_offsets():
@@ -287,8 +304,8 @@ def test_panel_pitch_counts_and_offsets():
     for j in range(2):
         for i in range(3):
             c = j * 3 + i
-            np.testing.assert_allclose(p.xy[3 * c:3 * c + 3], ps.xy + [20.0 * i, 15.0 * j])
-            assert p.tool[3 * c:3 * c + 3].tolist() == [0, 1, 0]
+            np.testing.assert_allclose(p.xy[3 * c : 3 * c + 3], ps.xy + [20.0 * i, 15.0 * j])
+            assert p.tool[3 * c : 3 * c + 3].tolist() == [0, 1, 0]
     assert p.tools == ps.tools
     assert p.meta["units"] == "mm"
     assert p.meta["panel"]["nx"] == 3 and p.meta["panel"]["ny"] == 2
@@ -315,24 +332,30 @@ def test_panel_single_row_ignores_other_axis_extent():
     assert len(p) == 12
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"pitch": (5.0, 20.0)}, "pitch x = 5 mm is smaller than the board's x extent"),
-    ({"pitch": (20.0, 3.0)}, "pitch y = 3 mm is smaller"),
-    ({"pitch": (-1.0, 20.0)}, "finite and >= 0"),
-    ({"pitch": (float("nan"), 20.0)}, "finite"),
-    ({"gap": -2.0}, "finite and >= 0"),
-    ({"gap": float("inf")}, "finite"),
-    ({"gap": 1.0, "pitch": (20.0, 20.0)}, "not both"),
-    ({"gap": "abc"}, "not a number"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"pitch": (5.0, 20.0)}, "pitch x = 5 mm is smaller than the board's x extent"),
+        ({"pitch": (20.0, 3.0)}, "pitch y = 3 mm is smaller"),
+        ({"pitch": (-1.0, 20.0)}, "finite and >= 0"),
+        ({"pitch": (float("nan"), 20.0)}, "finite"),
+        ({"gap": -2.0}, "finite and >= 0"),
+        ({"gap": float("inf")}, "finite"),
+        ({"gap": 1.0, "pitch": (20.0, 20.0)}, "not both"),
+        ({"gap": "abc"}, "not a number"),
+    ],
+)
 def test_panel_bad_spacing(kw, match):
     with pytest.raises(InputError, match=match):
         panelise(small_board(), 2, 2, **kw)
 
 
 def test_panel_touching_copies_with_coincident_holes_refused():
-    ps = PointSet(xy=np.array([[0.0, 0.0], [10.0, 0.0]]), tool=np.zeros(2, int),
-                  tools=[{"index": 0, "name": "T01", "diameter": 1.0, "plated": None}])
+    ps = PointSet(
+        xy=np.array([[0.0, 0.0], [10.0, 0.0]]),
+        tool=np.zeros(2, int),
+        tools=[{"index": 0, "name": "T01", "diameter": 1.0, "plated": None}],
+    )
     with pytest.raises(InputError, match="on top of each other"):
         panelise(ps, 2, 1, gap=0)
     assert len(panelise(ps, 2, 1, gap=0.1)) == 4

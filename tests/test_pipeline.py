@@ -48,8 +48,11 @@ def point_sets(draw):
 
 
 @SETTINGS
-@given(pts=point_sets(), k=st.sampled_from([1, 2, 3, 4]),
-       geom=st.sampled_from([(8.0, 96.0), (8.0, 10.0), (2.0, 0.0), (5.0, 40.0)]))
+@given(
+    pts=point_sets(),
+    k=st.sampled_from([1, 2, 3, 4]),
+    geom=st.sampled_from([(8.0, 96.0), (8.0, 10.0), (2.0, 0.0), (5.0, 40.0)]),
+)
 def test_every_plan_is_valid(pts, k, geom):
     delta, s_min = geom
     _check(pts, Machine(k, delta, s_min), split="greedy" if k > 2 else "best")
@@ -114,15 +117,26 @@ def test_time_limit_is_honoured_roughly():
     assert_valid_plan(pts, p)
 
 
-@pytest.mark.parametrize("bad", [np.zeros((0, 2)), np.array([[1.0, np.nan]]), np.array([[1.0, 2.0, 3.0]]),
-                                 np.array([[np.inf, 0.0]]), np.array([[2e9, 0.0]]), "abc"])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.zeros((0, 2)),
+        np.array([[1.0, np.nan]]),
+        np.array([[1.0, 2.0, 3.0]]),
+        np.array([[np.inf, 0.0]]),
+        np.array([[2e9, 0.0]]),
+        "abc",
+    ],
+)
 def test_bad_points_raise_input_error(bad):
     with pytest.raises(InputError):
         coverplan.solve(bad, Machine(2))
 
 
-@pytest.mark.parametrize("kw", [dict(robots=0), dict(delta=0.0), dict(delta=-1.0), dict(s_min=-1.0),
-                                dict(robots=2.5), dict(delta=float("nan"))])
+@pytest.mark.parametrize(
+    "kw",
+    [dict(robots=0), dict(delta=0.0), dict(delta=-1.0), dict(s_min=-1.0), dict(robots=2.5), dict(delta=float("nan"))],
+)
 def test_bad_machine_raises_input_error(kw):
     with pytest.raises(InputError):
         Machine(**kw)
@@ -146,8 +160,10 @@ def test_a_broken_plan_is_caught_by_both_checkers():
     rng = np.random.default_rng(6)
     pts = rng.uniform(0, 300, (100, 2))
     d = coverplan.solve(pts, Machine(2)).to_dict()
-    bad = [dict(d, steps=d["steps"][1:], positions=d["positions"][1:]),  # a point lost
-           dict(d, metrics=dict(d["metrics"], travel=d["metrics"]["travel"] + 1.0))]
+    bad = [
+        dict(d, steps=d["steps"][1:], positions=d["positions"][1:]),  # a point lost
+        dict(d, metrics=dict(d["metrics"], travel=d["metrics"]["travel"] + 1.0)),
+    ]
     moved = [row[:] for row in d["positions"]]
     full = next(i for i, s in enumerate(d["steps"]) if min(s) >= 0)
     moved[full][2] = moved[full][0] + 1.0  # heads too close

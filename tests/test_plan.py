@@ -43,22 +43,25 @@ def _case(d, path, value):
     return d
 
 
-@pytest.mark.parametrize("path,value", [
-    (("metrics", "travel"), float("nan")),
-    (("metrics", "travel"), float("inf")),
-    (("metrics", "travel"), "1.0"),
-    (("steps", 0, 0), 5.4),
-    (("steps", 0, 0), "5"),
-    (("steps", 0, 0), 2**70),
-    (("steps", 0, 0), True),
-    (("machine", "robots"), 2.7),
-    (("machine", "robots"), 2.0),
-    (("machine", "robots"), True),
-    (("machine", "spacing"), "sideways"),
-    (("n_points", ), 14.0),
-    (("metrics", "steps"), True),
-    (("positions", 0, 0), float("nan")),
-])
+@pytest.mark.parametrize(
+    "path,value",
+    [
+        (("metrics", "travel"), float("nan")),
+        (("metrics", "travel"), float("inf")),
+        (("metrics", "travel"), "1.0"),
+        (("steps", 0, 0), 5.4),
+        (("steps", 0, 0), "5"),
+        (("steps", 0, 0), 2**70),
+        (("steps", 0, 0), True),
+        (("machine", "robots"), 2.7),
+        (("machine", "robots"), 2.0),
+        (("machine", "robots"), True),
+        (("machine", "spacing"), "sideways"),
+        (("n_points",), 14.0),
+        (("metrics", "steps"), True),
+        (("positions", 0, 0), float("nan")),
+    ],
+)
 def test_exact_cases_are_invalid_for_both(bases, path, value):
     pts, base = bases[1]  # K = 2
     d = _case(base, path, value)
@@ -80,9 +83,16 @@ def test_check_plan_never_raises_on_odd_objects():
         nxt = []
         cur.append(nxt)
         cur = nxt
-    for odd in [None, [], "plan", 5, {"machine": None}, {"machine": {"robots": 10**30}},
-                {"machine": {"robots": 2, "delta": 8, "s_min": 96}, "steps": deep},
-                {"machine": {"robots": 2, "delta": 8, "s_min": 96}, "steps": [[0, 1]], "positions": deep}]:
+    for odd in [
+        None,
+        [],
+        "plan",
+        5,
+        {"machine": None},
+        {"machine": {"robots": 10**30}},
+        {"machine": {"robots": 2, "delta": 8, "s_min": 96}, "steps": deep},
+        {"machine": {"robots": 2, "delta": 8, "s_min": 96}, "steps": [[0, 1]], "positions": deep},
+    ]:
         assert check_plan(pts, odd)
 
 
@@ -110,8 +120,9 @@ def test_read_plan_json_refuses_what_is_not_a_plan(tmp_path):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True, text=True, timeout=300
+    )
 
 
 def test_verify_exit_codes_match_the_contract_checker(tmp_path, bases):
@@ -152,8 +163,9 @@ def test_verify_exit_codes_match_the_contract_checker(tmp_path, bases):
         assert len(r.stdout) + len(r.stderr) < 5000
         if name == "zero":  # the contract checker reads a stream whole: not run on an endless one
             continue
-        c = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(csv), str(f)], capture_output=True,
-                           text=True, timeout=120)
+        c = subprocess.run(
+            [sys.executable, str(VERIFY_SCRIPT), str(csv), str(f)], capture_output=True, text=True, timeout=120
+        )
         if name == "list":  # a JSON document, not an object: "not a plan" (2) here, a broken rule (1) there
             assert c.returncode == 1
             continue
@@ -166,8 +178,14 @@ def test_verify_exit_codes_match_the_contract_checker(tmp_path, bases):
 def test_plan_from_a_fifo_ends(tmp_path):
     fifo = tmp_path / "plan.fifo"
     os.mkfifo(fifo)
-    w = subprocess.Popen([sys.executable, "-c", f"import sys\nf = open({str(fifo)!r}, 'w')\n"
-                          "try:\n    while True: f.write(' ' * 65536)\nexcept BrokenPipeError: pass\n"])
+    w = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"import sys\nf = open({str(fifo)!r}, 'w')\n"
+            "try:\n    while True: f.write(' ' * 65536)\nexcept BrokenPipeError: pass\n",
+        ]
+    )
     try:
         with pytest.raises(InputError, match="more than"):
             read_plan_json(fifo, max_bytes=2**20)
@@ -176,19 +194,22 @@ def test_plan_from_a_fifo_ends(tmp_path):
         w.wait()
 
 
-@pytest.mark.parametrize("kw,match", [
-    ({"points": np.array([[1 + 2j, 3.0], [4.0, 5.0]])}, "complex"),
-    ({"points": [[1j, 2], [3, 4]]}, "complex"),
-    ({"points": [["1", "2"], ["3", "4"]]}, "numbers"),
-    ({"seed": 1.5}, "seed"),
-    ({"seed": 2**64}, "seed"),
-    ({"seed": 2**63}, "seed"),
-    ({"seed": -1}, "seed"),
-    ({"seed": True}, "seed"),
-    ({"passes": np.zeros((2, 2), dtype=int)}, "passes"),
-    ({"passes": np.zeros(4)}, "passes"),
-    ({"passes": np.zeros(3, dtype=int)}, "passes"),
-])
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        ({"points": np.array([[1 + 2j, 3.0], [4.0, 5.0]])}, "complex"),
+        ({"points": [[1j, 2], [3, 4]]}, "complex"),
+        ({"points": [["1", "2"], ["3", "4"]]}, "numbers"),
+        ({"seed": 1.5}, "seed"),
+        ({"seed": 2**64}, "seed"),
+        ({"seed": 2**63}, "seed"),
+        ({"seed": -1}, "seed"),
+        ({"seed": True}, "seed"),
+        ({"passes": np.zeros((2, 2), dtype=int)}, "passes"),
+        ({"passes": np.zeros(4)}, "passes"),
+        ({"passes": np.zeros(3, dtype=int)}, "passes"),
+    ],
+)
 def test_api_door_refuses(kw, match):
     import coverplan
 

@@ -10,8 +10,18 @@ import coverplan
 from coverplan import InputError, Machine, SolveParams
 
 
-@pytest.mark.parametrize("kw", [{"threads": 0}, {"threads": 1.5}, {"objective": "time"}, {"objective": "fast"},
-                                {"tools": "all"}, {"time_limit": float("inf")}, {"seed": -1}])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"threads": 0},
+        {"threads": 1.5},
+        {"objective": "time"},
+        {"objective": "fast"},
+        {"tools": "all"},
+        {"time_limit": float("inf")},
+        {"seed": -1},
+    ],
+)
 def test_parameters_are_checked_at_the_door(kw):
     with pytest.raises(InputError):
         SolveParams(**kw)

@@ -17,9 +17,19 @@ from coverplan.plan import closed_travel
 
 def test_paper_fig5_crossing_is_repaired():
     # head 0 visits 1, 2, 3, 4 upwards; head 1's pairing (1,a) (2,b) (3,c) (4,d) makes it cross
-    pts = np.array([[0, 0], [0, 10], [0, 20], [0, 30],           # 1 2 3 4
-                    [100, 0], [100, 20], [100, 10], [100, 30]],  # a b c d
-                   dtype=float)
+    pts = np.array(
+        [
+            [0, 0],
+            [0, 10],
+            [0, 20],
+            [0, 30],  # 1 2 3 4
+            [100, 0],
+            [100, 20],
+            [100, 10],
+            [100, 30],
+        ],  # a b c d
+        dtype=float,
+    )
     m = Machine(2)
     steps = np.array([[0, 4], [1, 5], [2, 6], [3, 7]])
     pos = np.hstack([pts[steps[:, 0]], pts[steps[:, 1]]])

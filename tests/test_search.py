@@ -71,8 +71,9 @@ def test_time_never_slower_and_model_matches(machine, seed, k, n):
     # the compiled model the search uses is the kinematic model's synchronous makespan
     assert plan_seconds(pts, steps, pos, m, spec, dw, tool) == pytest.approx(makespan(plan, ps, spec), rel=1e-9)
     passes = tool
-    S, P, info = joint_search(pts, steps, pos, m, objective="time", spec=spec, dwell=dw, tool=tool, seed=seed,
-                              passes=passes)
+    S, P, info = joint_search(
+        pts, steps, pos, m, objective="time", spec=spec, dwell=dw, tool=tool, seed=seed, passes=passes
+    )
     after = Plan(m, n, S, P)
     assert info["objective_after"] <= info["objective_before"] + 1e-9
     assert plan_seconds(pts, S, P, m, spec, dw, tool) == pytest.approx(info["objective_after"], rel=1e-9)

@@ -16,8 +16,9 @@ import naive  # noqa: E402
 from coverplan.machine import InputError, Machine  # noqa: E402
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy  # noqa: E402
 
-SETTINGS = settings(max_examples=150, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+SETTINGS = settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large]
+)
 
 
 def as_sets(tuples):
@@ -46,8 +47,7 @@ def point_sets(draw, max_n=40):
     if kind == "uniform":
         p = np.column_stack([rng.uniform(0, w, n), rng.uniform(0, h, n)])
     elif kind == "grid":  # many exact ties and exact-boundary distances (multiples of 8 and 16)
-        p = np.column_stack([rng.integers(0, int(w // 8) + 1, n) * 8.0,
-                             rng.integers(0, int(h // 4) + 1, n) * 4.0])
+        p = np.column_stack([rng.integers(0, int(w // 8) + 1, n) * 8.0, rng.integers(0, int(h // 4) + 1, n) * 4.0])
     elif kind == "column":
         p = np.column_stack([np.full(n, 7.5), rng.uniform(0, h, n)])
     elif kind == "band":  # all in one band
@@ -62,8 +62,9 @@ def point_sets(draw, max_n=40):
     return p * scale + shift, scale
 
 
-machines2 = st.sampled_from([Machine(2, 8.0, 96.0), Machine(2, 8.0, 10.0),
-                             Machine(2, 2.5, 30.0), Machine(2, 8.0, 16.0)])
+machines2 = st.sampled_from(
+    [Machine(2, 8.0, 96.0), Machine(2, 8.0, 10.0), Machine(2, 2.5, 30.0), Machine(2, 8.0, 16.0)]
+)
 
 
 def scaled(m: Machine, scale: float) -> Machine:
@@ -126,7 +127,7 @@ def test_point_greedy_oracle_and_ratio2(ps, m):
     assert 2 * s.pairs >= opt
     # maximal: no two singletons are compatible
     single = [int(r[r >= 0][0]) for r in s.tuples if (r >= 0).sum() == 1]
-    assert not any(G.has_edge(a, b) for i, a in enumerate(single) for b in single[i + 1:])
+    assert not any(G.has_edge(a, b) for i, a in enumerate(single) for b in single[i + 1 :])
     bg = best_greedy(pts, m, offsets=4)
     check(bg, pts, m)
     assert bg.pairs >= max(s.pairs, band_greedy(pts, m).pairs)
@@ -157,15 +158,24 @@ def test_greedy_rejects_bad_input():
 from coverplan.split import split  # noqa: E402
 from coverplan.split.ktuple import ktuple_best, ktuple_greedy  # noqa: E402
 
-machinesK = st.builds(Machine, st.sampled_from([2, 3, 4, 5]), st.sampled_from([8.0, 2.5]),
-                      st.sampled_from([96.0, 30.0, 10.0]), st.sampled_from(["range", "mean"]),
-                      st.sampled_from(["gantry", "gantry", "paper"]))
+machinesK = st.builds(
+    Machine,
+    st.sampled_from([2, 3, 4, 5]),
+    st.sampled_from([8.0, 2.5]),
+    st.sampled_from([96.0, 30.0, 10.0]),
+    st.sampled_from(["range", "mean"]),
+    st.sampled_from(["gantry", "gantry", "paper"]),
+)
 
 
 @SETTINGS
-@given(point_sets(), machinesK, st.sampled_from([0.0, 5.0]),
-       st.sampled_from([("quantile", "s_min"), ("quantile", "gap"), ("width", "none"),
-                        ("chain", "none")]), st.booleans())
+@given(
+    point_sets(),
+    machinesK,
+    st.sampled_from([0.0, 5.0]),
+    st.sampled_from([("quantile", "s_min"), ("quantile", "gap"), ("width", "none"), ("chain", "none")]),
+    st.booleans(),
+)
 def test_ktuple_valid_and_equals_transcription(ps, m, offset, variant, mirror):
     pts, scale = ps
     m = scaled(m, scale)
@@ -255,8 +265,11 @@ def test_huge_and_tiny_coordinates_large_random():
     for scale, shift in ((1.0, 1e8), (1e-4, 0.0), (1.0, -9.9e8)):
         m = Machine(4, 8.0 * scale, 96.0 * scale)
         pts = np.column_stack([rng.uniform(0, 450, 3000), rng.uniform(0, 300, 3000)]) * scale + shift
-        for s in (ktuple_greedy(pts, m), band_greedy(pts, Machine(2, m.delta, m.s_min)),
-                  point_greedy(pts, Machine(2, m.delta, m.s_min))):
+        for s in (
+            ktuple_greedy(pts, m),
+            band_greedy(pts, Machine(2, m.delta, m.s_min)),
+            point_greedy(pts, Machine(2, m.delta, m.s_min)),
+        ):
             check(s, pts, Machine(s.robots, m.delta, m.s_min))
             assert s.full > 0
 

@@ -62,8 +62,7 @@ def test_one_band_is_optimal(k, spacing):
     rng = np.random.default_rng(k)
     for _ in range(25):
         n = int(rng.integers(1, 9))
-        p = np.column_stack([rng.choice([rng.uniform(0, 400), 0.0])
-                             + rng.uniform(0, 400, n), rng.uniform(0, 15.9, n)])
+        p = np.column_stack([rng.choice([rng.uniform(0, 400), 0.0]) + rng.uniform(0, 400, n), rng.uniform(0, 15.9, n)])
         masks = {mask for mask, _ in placed_tuples(p, m)}
         opt = int(min_steps(n, masks)[-1])
         s = band_rr(p, m, sub=1)

@@ -38,9 +38,27 @@ def test_objective_time_is_not_slower_than_travel(tmp_path, data_dir):
     span = {}
     for objective in ("travel", "time"):
         out = tmp_path / f"{objective}.json"
-        r = subprocess.run([sys.executable, "-m", "coverplan.cli", "plan", str(src), "--fit", "450", "-o", str(out),
-                            "--machine", "laser", "--objective", objective, "-q"], capture_output=True, text=True,
-                           timeout=600)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "coverplan.cli",
+                "plan",
+                str(src),
+                "--fit",
+                "450",
+                "-o",
+                str(out),
+                "--machine",
+                "laser",
+                "--objective",
+                objective,
+                "-q",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert r.returncode == 0, r.stderr
         span[objective] = json.loads(out.read_text())["metrics"]["time"]["synchronous"]
     assert span["time"] <= span["travel"]
@@ -53,12 +71,32 @@ def test_objective_time_pairs_similar_dwell(tmp_path):
     pts = np.column_stack([rng.uniform(0, 400, n), rng.uniform(0, 200, n)])
     dwell = np.where(rng.random(n) < 0.5, 0.05, 1.0)
     src = tmp_path / "dwell.csv"
-    src.write_text("x,y,dwell\n" + "".join(f"{float(x)!r},{float(y)!r},{float(d)!r}\n" for (x, y), d in zip(pts, dwell, strict=True)))
+    src.write_text(
+        "x,y,dwell\n"
+        + "".join(f"{float(x)!r},{float(y)!r},{float(d)!r}\n" for (x, y), d in zip(pts, dwell, strict=True))
+    )
     mixed, span = {}, {}
     for objective in ("travel", "time"):
         out = tmp_path / f"{objective}.json"
-        r = subprocess.run([sys.executable, "-m", "coverplan.cli", "plan", str(src), "-o", str(out), "--machine",
-                            "mechanical", "--objective", objective, "-q"], capture_output=True, text=True, timeout=600)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "coverplan.cli",
+                "plan",
+                str(src),
+                "-o",
+                str(out),
+                "--machine",
+                "mechanical",
+                "--objective",
+                objective,
+                "-q",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert r.returncode == 0, r.stderr
         d = json.loads(out.read_text())
         steps = np.asarray(d["steps"])

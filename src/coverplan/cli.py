@@ -47,9 +47,15 @@ def _progress(quiet: bool):
         return
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    prog = Progress(SpinnerColumn(), TextColumn("{task.description:<10}"), BarColumn(),
-                    TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(),
-                    console=_err_console(), transient=False)
+    prog = Progress(
+        SpinnerColumn(),
+        TextColumn("{task.description:<10}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeElapsedColumn(),
+        console=_err_console(),
+        transient=False,
+    )
     tasks: dict[str, int] = {}
 
     def cb(stage: str, fraction: float) -> None:
@@ -64,7 +70,7 @@ def _progress(quiet: bool):
 def _short(msg: str) -> str:
     """One line, at most MAX_MESSAGE characters."""
     msg = " ".join(str(msg).split())
-    return msg if len(msg) <= MAX_MESSAGE else msg[:MAX_MESSAGE - 1] + "…"
+    return msg if len(msg) <= MAX_MESSAGE else msg[: MAX_MESSAGE - 1] + "…"
 
 
 def _fail(msg: str, code: int = EXIT_BAD_INPUT):
@@ -142,12 +148,20 @@ def _positive_seconds(ctx, param, value):
 
 
 def _threads_option(f):
-    f = click.option("--deterministic", is_flag=True,
-                     help="With 4 or more threads: the same plan whatever the thread count (the TSP engine's "
-                          "segments depend on the input only).")(f)
-    return click.option("--threads", type=click.IntRange(min=1), default=1, show_default=True,
-                        help="Threads: 2 or more run independent stages side by side (the same plan as 1 thread "
-                             "when no time limit bites); 4 or more also split the TSP engine's work.")(f)
+    f = click.option(
+        "--deterministic",
+        is_flag=True,
+        help="With 4 or more threads: the same plan whatever the thread count (the TSP engine's "
+        "segments depend on the input only).",
+    )(f)
+    return click.option(
+        "--threads",
+        type=click.IntRange(min=1),
+        default=1,
+        show_default=True,
+        help="Threads: 2 or more run independent stages side by side (the same plan as 1 thread "
+        "when no time limit bites); 4 or more also split the TSP engine's work.",
+    )(f)
 
 
 def _seed(ctx, param, value):
@@ -163,36 +177,71 @@ def main():
 
 
 def _read_options(f):
-    f = click.option("--scale", type=float, default=None, help="Multiply input coordinates by this (e.g. TSPLIB units to mm).")(f)
-    f = click.option("--fit", "fit", type=float, default=None, metavar="WIDTH_MM",
-                     help="Shift to the origin and scale so the larger side spans WIDTH_MM.")(f)
-    f = click.option("--units", type=click.Choice(["mm", "inch"]), default=None,
-                     help="Excellon: units for files that don't say.")(f)
-    f = click.option("--number-format", default=None, metavar="I.D",
-                     help="Excellon: integer and decimal digits, e.g. 2.5, for files that don't say.")(f)
-    f = click.option("--zeros", type=click.Choice(["leading", "trailing"]), default=None,
-                     help="Excellon: which zeros the file suppresses.")(f)
-    f = click.option("--format", "fmt", type=click.Choice(["csv", "tsplib", "excellon"]), default=None,
-                     help="Input format (default: detected from the content).")(f)
+    f = click.option(
+        "--scale", type=float, default=None, help="Multiply input coordinates by this (e.g. TSPLIB units to mm)."
+    )(f)
+    f = click.option(
+        "--fit",
+        "fit",
+        type=float,
+        default=None,
+        metavar="WIDTH_MM",
+        help="Shift to the origin and scale so the larger side spans WIDTH_MM.",
+    )(f)
+    f = click.option(
+        "--units", type=click.Choice(["mm", "inch"]), default=None, help="Excellon: units for files that don't say."
+    )(f)
+    f = click.option(
+        "--number-format",
+        default=None,
+        metavar="I.D",
+        help="Excellon: integer and decimal digits, e.g. 2.5, for files that don't say.",
+    )(f)
+    f = click.option(
+        "--zeros",
+        type=click.Choice(["leading", "trailing"]),
+        default=None,
+        help="Excellon: which zeros the file suppresses.",
+    )(f)
+    f = click.option(
+        "--format",
+        "fmt",
+        type=click.Choice(["csv", "tsplib", "excellon"]),
+        default=None,
+        help="Input format (default: detected from the content).",
+    )(f)
     return f
 
 
 def _machine_options(f):
     f = click.option("--robots", "-k", type=int, default=2, show_default=True, help="Number of heads K (>= 1).")(f)
-    f = click.option("--delta", type=float, default=8.0, show_default=True, help="Half the footprint side Δ, mm (> 0).")(f)
-    f = click.option("--s-min", "s_min", type=float, default=96.0, show_default=True, help="Least head spacing s_min, mm (>= 0).")(f)
-    f = click.option("--y-rule", type=click.Choice(["range", "mean"]), default="range", show_default=True,
-                     help="Tuple y rule: the contract's range <= 2Δ, or the paper's Eq. 6 mean rule (stricter).")(f)
+    f = click.option(
+        "--delta", type=float, default=8.0, show_default=True, help="Half the footprint side Δ, mm (> 0)."
+    )(f)
+    f = click.option(
+        "--s-min", "s_min", type=float, default=96.0, show_default=True, help="Least head spacing s_min, mm (>= 0)."
+    )(f)
+    f = click.option(
+        "--y-rule",
+        type=click.Choice(["range", "mean"]),
+        default="range",
+        show_default=True,
+        help="Tuple y rule: the contract's range <= 2Δ, or the paper's Eq. 6 mean rule (stricter).",
+    )(f)
     f = _spacing_option(f)
     return f
 
 
 def _spacing_option(f, default="gantry"):
-    return click.option("--spacing", type=click.Choice(["gantry", "paper"]), default=default,
-                        show_default=default is not None,
-                        help="x rule: gantry (heads a < b keep (b-a)*s_min - 2Δ, what a gantry can carry) or "
-                             "paper (Eq. 6: every pair keeps s_min - 2Δ; K >= 3 plans a gantry may not execute)."
-                             + ("" if default else " Default: the plan's own."))(f)
+    return click.option(
+        "--spacing",
+        type=click.Choice(["gantry", "paper"]),
+        default=default,
+        show_default=default is not None,
+        help="x rule: gantry (heads a < b keep (b-a)*s_min - 2Δ, what a gantry can carry) or "
+        "paper (Eq. 6: every pair keeps s_min - 2Δ; K >= 3 plans a gantry may not execute)."
+        + ("" if default else " Default: the plan's own."),
+    )(f)
 
 
 def _report_crowding(machine, xy, quiet: bool) -> None:
@@ -202,9 +251,12 @@ def _report_crowding(machine, xy, quiet: bool) -> None:
     width = float(xy[:, 0].max() - xy[:, 0].min())
     fit = machine.max_busy(width)
     if fit < machine.robots:
-        click.echo(f"coverplan: at most {fit} of the {machine.robots} heads can work at once on this "
-                   f"{width:.6g} mm wide input under the {machine.spacing} spacing rule; the others park "
-                   f"outside it", err=True)
+        click.echo(
+            f"coverplan: at most {fit} of the {machine.robots} heads can work at once on this "
+            f"{width:.6g} mm wide input under the {machine.spacing} spacing rule; the others park "
+            f"outside it",
+            err=True,
+        )
 
 
 def _check_target(path: Path | None, force: bool, what: str) -> None:
@@ -233,19 +285,26 @@ def _summary(plan, title: str) -> None:
     if plan.split:
         sp = plan.split
         full_name = "pairs" if plan.machine.robots == 2 else "full tuples"
-        t.add_row("split", f"{sp.get('method')}: {sp.get('pairs', sp.get('full'))} {full_name}, "
-                  f"{sp.get('singletons')} singletons"
-                  + (f", bound {sp['upper_bound']}" if sp.get("upper_bound") is not None else "")
-                  + (" (certified optimal)" if sp.get("certified") else ""))
+        t.add_row(
+            "split",
+            f"{sp.get('method')}: {sp.get('pairs', sp.get('full'))} {full_name}, "
+            f"{sp.get('singletons')} singletons"
+            + (f", bound {sp['upper_bound']}" if sp.get("upper_bound") is not None else "")
+            + (" (certified optimal)" if sp.get("certified") else ""),
+        )
     t.add_row("travel", f"{m['travel']:.3f} mm")
     if m.get("single_robot_travel") is not None:
         t.add_row("single-head travel", f"{m['single_robot_travel']:.3f} mm")
-        t.add_row("travel ratio K/1", f"{m['travel'] / m['single_robot_travel']:.3f}" if m["single_robot_travel"] else "-")
+        t.add_row(
+            "travel ratio K/1", f"{m['travel'] / m['single_robot_travel']:.3f}" if m["single_robot_travel"] else "-"
+        )
         t.add_row(f"gain (Eq. 5, w = {m.get('weight', 0.5):g})", "∞" if m.get("gain") is None else f"{m['gain']:.3f}")
     if m.get("time"):
         tm = m["time"]
-        t.add_row(f"makespan on {tm.get('machine') or 'machine'}",
-                  f"{tm['synchronous']:.2f} s synchronous, {tm['overlapped']:.2f} s overlapped")
+        t.add_row(
+            f"makespan on {tm.get('machine') or 'machine'}",
+            f"{tm['synchronous']:.2f} s synchronous, {tm['overlapped']:.2f} s overlapped",
+        )
         if tm.get("single_head") is not None:
             t.add_row("single-head makespan", f"{tm['single_head']:.2f} s (time gain {tm['gain_overlapped']:.3f})")
     t.add_row("seconds", ", ".join(f"{k} {v:.2f}" for k, v in plan.timings.items()))
@@ -259,7 +318,9 @@ def _report_input(ps, quiet: bool) -> None:
         if meta.get(key):
             click.echo(f"coverplan: {ps.source}: {meta[key]}", err=True)
     if meta.get("slots"):
-        click.echo(f"coverplan: {ps.source}: {meta['slots']} routed slots are not drill hits and are left out", err=True)
+        click.echo(
+            f"coverplan: {ps.source}: {meta['slots']} routed slots are not drill hits and are left out", err=True
+        )
     if not quiet:
         for w in meta.get("warnings") or []:
             click.echo(f"coverplan: {ps.source}: {w}", err=True)
@@ -270,8 +331,13 @@ def _panelise(ps, panel: str, pitch: str | None, gap: str | None):
     from .io.panel import panelise, parse_pair, parse_panel
 
     nx, ny = parse_panel(panel)
-    return panelise(ps, nx, ny, pitch=parse_pair(pitch, name="pitch") if pitch else None,
-                    gap=parse_pair(gap, name="gap", allow_single=True) if gap else None)
+    return panelise(
+        ps,
+        nx,
+        ny,
+        pitch=parse_pair(pitch, name="pitch") if pitch else None,
+        gap=parse_pair(gap, name="gap", allow_single=True) if gap else None,
+    )
 
 
 @contextmanager
@@ -307,48 +373,145 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
 @click.option("-o", "--output", type=click.Path(path_type=Path), required=True, help="Plan JSON to write.")
 @_machine_options
 @_read_options
-@click.option("--split", "split", type=click.Choice(["best", "greedy", "exact"]), default="best", show_default=True,
-              help="Splitting strategy (exact: K = 2 only).")
+@click.option(
+    "--split",
+    "split",
+    type=click.Choice(["best", "greedy", "exact"]),
+    default="best",
+    show_default=True,
+    help="Splitting strategy (exact: K = 2 only).",
+)
 @click.option("--baseline/--no-baseline", default=False, help="Also plan a single head and report the gain (Eq. 5).")
 @click.option("--weight", "-w", type=float, default=0.5, show_default=True, help="w of Eq. 5, in [0, 1].")
 @click.option("--seed", type=int, default=0, show_default=True, callback=_seed)
-@click.option("--time-limit", type=float, default=None, callback=_positive_seconds,
-              help="Seconds for the planning (default: no limit).")
+@click.option(
+    "--time-limit",
+    type=float,
+    default=None,
+    callback=_positive_seconds,
+    help="Seconds for the planning (default: no limit).",
+)
 @click.option("--plot", type=click.Path(path_type=Path), default=None, help="Also draw the plan (.png, .svg, .pdf).")
-@click.option("--html", "html_out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Also write a self-contained page that plays the plan step by step.")
-@click.option("--steps-csv", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Also write one CSV row a step: step, pass, tool, and x, y, point of each head.")
-@click.option("--excellon-out", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Also write one Excellon program per head (head0.drl, ...) into this folder.")
-@click.option("--gcode-out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Also write one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and "
-                   "heads, M100+r P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it.")
-@click.option("--gcode-units", type=click.Choice(["mm", "inch"]), default="mm", show_default=True,
-              help="Units of the G-code program.")
-@click.option("--gcode-axes", default=None, metavar="LETTERS",
-              help="Axis letter of each head, left to right (default XUVWZABC; the table is Y).")
-@click.option("--tools", "tools_mode", type=click.Choice(["passes", "merge"]), default="passes", show_default=True,
-              help="passes: each drill tool its own pass, smallest diameter first; merge: all holes as one set.")
+@click.option(
+    "--html",
+    "html_out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Also write a self-contained page that plays the plan step by step.",
+)
+@click.option(
+    "--steps-csv",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Also write one CSV row a step: step, pass, tool, and x, y, point of each head.",
+)
+@click.option(
+    "--excellon-out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Also write one Excellon program per head (head0.drl, ...) into this folder.",
+)
+@click.option(
+    "--gcode-out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Also write one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and "
+    "heads, M100+r P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it.",
+)
+@click.option(
+    "--gcode-units",
+    type=click.Choice(["mm", "inch"]),
+    default="mm",
+    show_default=True,
+    help="Units of the G-code program.",
+)
+@click.option(
+    "--gcode-axes",
+    default=None,
+    metavar="LETTERS",
+    help="Axis letter of each head, left to right (default XUVWZABC; the table is Y).",
+)
+@click.option(
+    "--tools",
+    "tools_mode",
+    type=click.Choice(["passes", "merge"]),
+    default="passes",
+    show_default=True,
+    help="passes: each drill tool its own pass, smallest diameter first; merge: all holes as one set.",
+)
 @click.option("--panel", default=None, metavar="NXxNY", help="Step and repeat the board into an NX x NY panel.")
 @click.option("--pitch", default=None, metavar="PX,PY", help="Panel: offset between board copies, mm.")
 @click.option("--gap", default=None, metavar="G|GX,GY", help="Panel: gap between the copies' extents, mm.")
-@click.option("--machine", "machine_arg", default=None, metavar="M.toml|laser|mechanical",
-              help="Kinematics (axis speeds, accelerations, dwell): report makespans; needed by --objective time.")
-@click.option("--objective", type=click.Choice(["travel", "gain", "time"]), default="travel", show_default=True,
-              help="What the joint search of partners and order minimises: fewest steps then travel (mm), the "
-                   "gain of Eq. 5 (--weight), or the machine's time (needs --machine); never worse than one head.")
-@click.option("--max-memory", type=float, default=None, metavar="MB",
-              help="Refuse inputs whose estimated peak memory exceeds this (default: the memory available).")
-@click.option("--timings/--no-timings", default=True, show_default=True,
-              help="Record seconds per stage in the plan (without them, the same seed gives a byte-identical file).")
+@click.option(
+    "--machine",
+    "machine_arg",
+    default=None,
+    metavar="M.toml|laser|mechanical",
+    help="Kinematics (axis speeds, accelerations, dwell): report makespans; needed by --objective time.",
+)
+@click.option(
+    "--objective",
+    type=click.Choice(["travel", "gain", "time"]),
+    default="travel",
+    show_default=True,
+    help="What the joint search of partners and order minimises: fewest steps then travel (mm), the "
+    "gain of Eq. 5 (--weight), or the machine's time (needs --machine); never worse than one head.",
+)
+@click.option(
+    "--max-memory",
+    type=float,
+    default=None,
+    metavar="MB",
+    help="Refuse inputs whose estimated peak memory exceeds this (default: the memory available).",
+)
+@click.option(
+    "--timings/--no-timings",
+    default=True,
+    show_default=True,
+    help="Record seconds per stage in the plan (without them, the same seed gives a byte-identical file).",
+)
 @_threads_option
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
-def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, fit, fmt, units, number_format, zeros, split,
-             baseline, weight, seed, time_limit, plot, html_out, steps_csv, excellon_out, gcode_out, gcode_units,
-             gcode_axes, tools_mode, panel, pitch, gap, machine_arg, objective, max_memory, timings, threads,
-             deterministic, force, quiet):
+def plan_cmd(
+    input_path,
+    output,
+    robots,
+    delta,
+    s_min,
+    y_rule,
+    spacing,
+    scale,
+    fit,
+    fmt,
+    units,
+    number_format,
+    zeros,
+    split,
+    baseline,
+    weight,
+    seed,
+    time_limit,
+    plot,
+    html_out,
+    steps_csv,
+    excellon_out,
+    gcode_out,
+    gcode_units,
+    gcode_axes,
+    tools_mode,
+    panel,
+    pitch,
+    gap,
+    machine_arg,
+    objective,
+    max_memory,
+    timings,
+    threads,
+    deterministic,
+    force,
+    quiet,
+):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
     from .io import read_points
     from .io.outputs import output_targets
@@ -360,32 +523,66 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
         raise InputError(f"--max-memory must be > 0 MB, got {max_memory}")
     if objective == "time" and machine_arg is None:
         raise InputError("--objective time needs --machine (a TOML file, or the preset laser or mechanical)")
-    params = SolveParams(split=split, objective=objective, kinematics=machine_arg, tools=tools_mode,
-                         baseline=baseline, weight=weight, seed=seed, time_limit=time_limit,
-                         max_memory_mb=max_memory, threads=threads, deterministic=deterministic)
+    params = SolveParams(
+        split=split,
+        objective=objective,
+        kinematics=machine_arg,
+        tools=tools_mode,
+        baseline=baseline,
+        weight=weight,
+        seed=seed,
+        time_limit=time_limit,
+        max_memory_mb=max_memory,
+        threads=threads,
+        deterministic=deterministic,
+    )
     spec = params.spec()
     if spec is not None:
         machine = spec.machine(robots=robots, base=machine)
     gcode = {"gcode": gcode_out, "gcode_units": gcode_units, "gcode_axes": gcode_axes}
-    output_targets(plan_json=output, plot=plot, html=html_out, steps_csv=steps_csv, excellon_dir=excellon_out,
-                   **gcode, robots=machine.robots, inputs=[input_path], force=force)
+    output_targets(
+        plan_json=output,
+        plot=plot,
+        html=html_out,
+        steps_csv=steps_csv,
+        excellon_dir=excellon_out,
+        **gcode,
+        robots=machine.robots,
+        inputs=[input_path],
+        force=force,
+    )
     if (pitch or gap) and not panel:
         raise InputError("--pitch and --gap need --panel NXxNY")
     t0 = time.perf_counter()
     from .io.points import read_limits
 
     limits = read_limits(max_memory, machine.robots if max_memory is not None else 1)
-    ps = read_points(input_path, fmt=fmt, scale=scale, fit=fit, units=units, number_format=number_format,
-                     zeros=zeros, limits=limits)
+    ps = read_points(
+        input_path, fmt=fmt, scale=scale, fit=fit, units=units, number_format=number_format, zeros=zeros, limits=limits
+    )
     if panel:
         ps = _panelise(ps, panel, pitch, gap)
-    meta = {f"read_{k}" if k in ("scale", "fit", "offset") else k: v for k, v in (ps.meta or {}).items()
-            if isinstance(v, (int, float, str, bool))}
+    meta = {
+        f"read_{k}" if k in ("scale", "fit", "offset") else k: v
+        for k, v in (ps.meta or {}).items()
+        if isinstance(v, (int, float, str, bool))
+    }
     read_as = ps.meta or {}  # what the reader used (detected or given), so that verify reads it the same
-    meta.update({"path": str(input_path), "format": ps.fmt, "scale": scale, "fit": fit,
-                 "units": read_as.get("units", units), "number_format": read_as.get("number_format", number_format),
-                 "zeros": read_as.get("zeros", zeros), "panel": panel, "pitch": pitch, "gap": gap,
-                 "tools": tools_mode})
+    meta.update(
+        {
+            "path": str(input_path),
+            "format": ps.fmt,
+            "scale": scale,
+            "fit": fit,
+            "units": read_as.get("units", units),
+            "number_format": read_as.get("number_format", number_format),
+            "zeros": read_as.get("zeros", zeros),
+            "panel": panel,
+            "pitch": pitch,
+            "gap": gap,
+            "tools": tools_mode,
+        }
+    )
     _report_input(ps, quiet)
     _report_crowding(machine, ps.xy, quiet)
     read_s = time.perf_counter() - t0
@@ -395,21 +592,42 @@ def plan_cmd(input_path, output, robots, delta, s_min, y_rule, spacing, scale, f
             p.extra["interrupted"] = True
     # from here a signal aborts at once: the outputs are committed together or not at all
     p.timings = {"read": read_s, **p.timings} if timings else {}
-    _write_outputs(p, ps, output=output, plot=plot, html_out=html_out, steps_csv=steps_csv,
-                   excellon_out=excellon_out, force=force, quiet=quiet, title=f"coverplan plan {input_path}",
-                   inputs=[input_path], **gcode)
+    _write_outputs(
+        p,
+        ps,
+        output=output,
+        plot=plot,
+        html_out=html_out,
+        steps_csv=steps_csv,
+        excellon_out=excellon_out,
+        force=force,
+        quiet=quiet,
+        title=f"coverplan plan {input_path}",
+        inputs=[input_path],
+        **gcode,
+    )
     if p.extra.get("interrupted"):
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
         sys.exit(EXIT_INTERRUPTED)
 
 
-def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, inputs=(),
-                   **gcode):
+def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, inputs=(), **gcode):
     """Write the plan and every asked-for output, all committed together."""
     from .io.outputs import write_outputs
 
-    written = write_outputs(p, ps, plan_json=output, plot=plot, html=html_out, steps_csv=steps_csv,
-                            excellon_dir=excellon_out, force=force, inputs=inputs, title=title, **gcode)
+    written = write_outputs(
+        p,
+        ps,
+        plan_json=output,
+        plot=plot,
+        html=html_out,
+        steps_csv=steps_csv,
+        excellon_dir=excellon_out,
+        force=force,
+        inputs=inputs,
+        title=title,
+        **gcode,
+    )
     if not quiet:
         _summary(p, title)
         click.echo("wrote " + ", ".join(map(str, written)), err=True)
@@ -419,8 +637,13 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
 @click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
 @click.argument("plan_path", metavar="PLAN.json", type=click.Path(path_type=Path))
 @_read_options
-@click.option("--machine", "machine_arg", default=None, metavar="M.toml|laser|mechanical",
-              help="Also simulate the motion in continuous time on this machine (both policies).")
+@click.option(
+    "--machine",
+    "machine_arg",
+    default=None,
+    metavar="M.toml|laser|mechanical",
+    help="Also simulate the motion in continuous time on this machine (both policies).",
+)
 @functools.partial(_spacing_option, default=None)
 def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg, spacing):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
@@ -444,15 +667,23 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
     if scale is None and fit is None:
         scale, fit = rec("scale", (int, float)), rec("fit", (int, float))
     rec_fmt = rec("format", str)
-    ps = read_points(input_path, fmt=fmt or (rec_fmt if rec_fmt in FORMATS else None), scale=scale, fit=fit,
-                     units=units or rec("units", str), number_format=number_format or rec("number_format", str),
-                     zeros=zeros or rec("zeros", str))
+    ps = read_points(
+        input_path,
+        fmt=fmt or (rec_fmt if rec_fmt in FORMATS else None),
+        scale=scale,
+        fit=fit,
+        units=units or rec("units", str),
+        number_format=number_format or rec("number_format", str),
+        zeros=zeros or rec("zeros", str),
+    )
     if rec("panel", str):  # the plan was made for a stepped panel of this board
         ps = _panelise(ps, inp["panel"], rec("pitch", str), rec("gap", str))
     problems = check_plan(ps.xy, raw)
     m = raw.get("machine")
     if not problems and spacing is not None and m.get("spacing", "gantry") != spacing:
-        problems = [f"--spacing {spacing}: {msg}" for msg in check_plan(ps.xy, dict(raw, machine=dict(m, spacing=spacing)))]
+        problems = [
+            f"--spacing {spacing}: {msg}" for msg in check_plan(ps.xy, dict(raw, machine=dict(m, spacing=spacing)))
+        ]
     if problems:
         for msg in problems[:20]:
             click.echo(f"FAIL: {msg}")
@@ -466,20 +697,31 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
 
         spec = resolve_machine_spec(machine_arg)
         for policy in ("synchronous", "overlapped"):
-            problems += [f"{policy}: {m}" for m in check_motion(
-                p, spec, policy=policy, points=ps.xy, dwell=ps.dwell, tool=ps.tool, tools=ps.tools)]
+            problems += [
+                f"{policy}: {m}"
+                for m in check_motion(
+                    p, spec, policy=policy, points=ps.xy, dwell=ps.dwell, tool=ps.tool, tools=ps.tools
+                )
+            ]
         motion = f" motion=ok({spec.name or machine_arg}, {p.machine.spacing})"
     if problems:
         for msg in problems[:20]:
             click.echo(f"FAIL: {msg}")
         sys.exit(1)
-    click.echo(f"ok robots={p.machine.robots} points={p.n_points} steps={p.n_steps} travel={p.travel:.6f} "
-               f"spacing={p.machine.spacing}{motion}")
+    click.echo(
+        f"ok robots={p.machine.robots} points={p.n_points} steps={p.n_steps} travel={p.travel:.6f} "
+        f"spacing={p.machine.spacing}{motion}"
+    )
 
 
 @main.command("demo")
-@click.option("--out", type=click.Path(path_type=Path), default=Path("coverplan-demo"), show_default=True,
-              help="Folder for points.csv, plan.json and plan.png.")
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    default=Path("coverplan-demo"),
+    show_default=True,
+    help="Folder for points.csv, plan.json and plan.png.",
+)
 @click.option("--robots", "-k", type=int, default=2, show_default=True)
 @_spacing_option
 @click.option("--seed", type=int, default=0, show_default=True, callback=_seed)
@@ -505,9 +747,14 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
         read_s = time.perf_counter() - t0
     _report_crowding(machine, ps.xy, quiet)
     with _graceful_stop() as stop:
-        p = _solve(ps, machine, params, quiet=quiet, stop=stop,
-                   input_meta={"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038", "fit": None,
-                               "scale": None})
+        p = _solve(
+            ps,
+            machine,
+            params,
+            quiet=quiet,
+            stop=stop,
+            input_meta={"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038", "fit": None, "scale": None},
+        )
         if stop():
             p.extra["interrupted"] = True
     p.timings = {"read": read_s, **p.timings}
@@ -527,11 +774,22 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
 @click.option("--delta", default="8", show_default=True, help="Δ values, mm.")
 @_spacing_option
 @click.option("--objective", type=click.Choice(["travel", "time"]), default="travel", show_default=True)
-@click.option("--machine", "machine_spec", default=None, metavar="M.toml|laser|mechanical",
-              help="Kinematics: adds makespans and time gains to the table.")
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
-              help="Folder for results.csv, tasks/ and plots/ (a rerun resumes).")
-@click.option("--scheduler", default=None, metavar="ADDRESS", help="A running dask scheduler (default: a local cluster).")
+@click.option(
+    "--machine",
+    "machine_spec",
+    default=None,
+    metavar="M.toml|laser|mechanical",
+    help="Kinematics: adds makespans and time gains to the table.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    required=True,
+    help="Folder for results.csv, tasks/ and plots/ (a rerun resumes).",
+)
+@click.option(
+    "--scheduler", default=None, metavar="ADDRESS", help="A running dask scheduler (default: a local cluster)."
+)
 @click.option("--workers", type=int, default=None, help="Workers of the local cluster (default: one per core).")
 @click.option("--serial", is_flag=True, default=None, help="Run in this process, without dask.")
 @click.option("--split", type=click.Choice(["best", "greedy", "exact"]), default="best", show_default=True)
@@ -542,8 +800,27 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
 @click.option("--tools", "tools_mode", type=click.Choice(["passes", "merge"]), default="passes", show_default=True)
 @click.option("--retry-failed/--keep-failed", default=True, show_default=True)
 @click.option("--quiet", "-q", is_flag=True)
-def sweep_cmd(inputs, robots, s_min, delta, spacing, objective, machine_spec, out, scheduler, workers, serial, split, seed,
-              time_limit, fit, weight, tools_mode, retry_failed, quiet):
+def sweep_cmd(
+    inputs,
+    robots,
+    s_min,
+    delta,
+    spacing,
+    objective,
+    machine_spec,
+    out,
+    scheduler,
+    workers,
+    serial,
+    split,
+    seed,
+    time_limit,
+    fit,
+    weight,
+    tools_mode,
+    retry_failed,
+    quiet,
+):
     """Plan every (input, K, s_min, Δ) combination, on dask.distributed when it is installed."""
     from .sweep import parse_values, run_sweep
 
@@ -553,12 +830,31 @@ def sweep_cmd(inputs, robots, s_min, delta, spacing, objective, machine_spec, ou
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
     with _sweep_progress(quiet) as cb:
-        res = run_sweep(list(inputs), robots=ks, s_min=ss, delta=ds, out=out, scheduler=scheduler, workers=workers,
-                        split=split, seed=seed, time_limit=time_limit, fit=fit, objective=objective,
-                        machine_spec=machine_spec, serial=serial, progress=cb, weight=weight, tools=tools_mode,
-                        retry_failed=retry_failed, spacing=spacing)
-    click.echo(f"wrote {out / 'results.csv'}: {len(res)} plans ({res.ran} run now, {res.skipped} stored before), "
-               f"{res.failed} failed")
+        res = run_sweep(
+            list(inputs),
+            robots=ks,
+            s_min=ss,
+            delta=ds,
+            out=out,
+            scheduler=scheduler,
+            workers=workers,
+            split=split,
+            seed=seed,
+            time_limit=time_limit,
+            fit=fit,
+            objective=objective,
+            machine_spec=machine_spec,
+            serial=serial,
+            progress=cb,
+            weight=weight,
+            tools=tools_mode,
+            retry_failed=retry_failed,
+            spacing=spacing,
+        )
+    click.echo(
+        f"wrote {out / 'results.csv'}: {len(res)} plans ({res.ran} run now, {res.skipped} stored before), "
+        f"{res.failed} failed"
+    )
     if res.failed:
         sys.exit(1)
 
@@ -568,8 +864,17 @@ def _sweep_progress(quiet: bool):
     """A rich bar over the sweep's tasks; the sweep's messages (fallback, dashboard, failures) on stderr."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    prog = None if quiet else Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                                       TimeElapsedColumn(), console=_err_console())
+    prog = (
+        None
+        if quiet
+        else Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=_err_console(),
+        )
+    )
     state = {"task": None}
 
     def cb(st) -> None:
@@ -605,10 +910,19 @@ def tsp_cmd(instance, output, time_limit, seed, threads, deterministic, force, q
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
     _check_target(output, force, "tour file")
-    r = run_tsp_command(instance, output=output, time_limit=time_limit, seed=seed, quiet=True, threads=threads,
-                        deterministic=deterministic)
-    click.echo(f"{r['name']}: nodes {r['nodes']}  length {r['length']:.6f}  time {r['seconds']:.2f} s"
-               + (f"  tour {output}" if output else ""))
+    r = run_tsp_command(
+        instance,
+        output=output,
+        time_limit=time_limit,
+        seed=seed,
+        quiet=True,
+        threads=threads,
+        deterministic=deterministic,
+    )
+    click.echo(
+        f"{r['name']}: nodes {r['nodes']}  length {r['length']:.6f}  time {r['seconds']:.2f} s"
+        + (f"  tour {output}" if output else "")
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover

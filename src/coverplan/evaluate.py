@@ -17,14 +17,28 @@ import numpy as np
 from .tsp import solve
 
 
-def single_robot_order(points: np.ndarray, *, seed: int = 0, time_limit: float | None = None,
-                       progress=None, stop=None, threads: int = 1, deterministic: bool = False) -> np.ndarray:
+def single_robot_order(
+    points: np.ndarray,
+    *,
+    seed: int = 0,
+    time_limit: float | None = None,
+    progress=None,
+    stop=None,
+    threads: int = 1,
+    deterministic: bool = False,
+) -> np.ndarray:
     """The order of one head's tour over all points (the baseline), by the same TSP engine."""
     if points.shape[0] <= 1:
         return np.arange(points.shape[0], dtype=np.int64)
-    return solve(np.asarray(points, dtype=np.float64), time_limit=time_limit, seed=seed,
-                 progress=progress, should_stop=stop, threads=threads,
-                 deterministic=deterministic).order.astype(np.int64)
+    return solve(
+        np.asarray(points, dtype=np.float64),
+        time_limit=time_limit,
+        seed=seed,
+        progress=progress,
+        should_stop=stop,
+        threads=threads,
+        deterministic=deterministic,
+    ).order.astype(np.int64)
 
 
 def _ratio(a: float, b: float) -> float:

@@ -173,7 +173,7 @@ def _intervals(points: np.ndarray, rows: np.ndarray, machine: Machine) -> tuple[
         ylo, yhi = by.max() - w, by.min() + w
         for r in range(k):
             if row[r] >= 0:
-                lo[i, 2 * r:2 * r + 2] = hi[i, 2 * r:2 * r + 2] = points[row[r]]
+                lo[i, 2 * r : 2 * r + 2] = hi[i, 2 * r : 2 * r + 2] = points[row[r]]
                 continue
             left, right = busy < r, busy > r
             lo[i, 2 * r] = (bx[left] + sep[r - busy[left]]).max() if left.any() else -np.inf
@@ -223,7 +223,7 @@ def sequence_travel(points: np.ndarray, rows: np.ndarray, machine: Machine) -> t
     for i in range(t):
         for r in range(k):
             if rows[i, r] >= 0:
-                const[i, 2 * r:2 * r + 2] = points[rows[i, r]]
+                const[i, 2 * r : 2 * r + 2] = points[rows[i, r]]
             else:
                 var[i, 2 * r], var[i, 2 * r + 1] = nv, nv + 1
                 nv += 2
@@ -399,9 +399,9 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
                 evaluate([int(p)], 0.0)
             return
         # least bound of entering each tuple, for the completion bound
-        min_in = np.array([
-            float(lb[np.ix_(np.concatenate([cand[i] for i in range(t) if i != j]), cand[j])].min())
-            for j in range(t)])
+        min_in = np.array(
+            [float(lb[np.ix_(np.concatenate([cand[i] for i in range(t) if i != j]), cand[j])].min()) for j in range(t)]
+        )
         seq: list[int] = []
         seq_tuple: list[int] = []
         visited = [False] * t
@@ -416,8 +416,7 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
                     evaluate(list(seq), total)
                 return
             last = seq[-1]
-            options = sorted((float(lb[last, p]), j, int(p))
-                             for j in range(t) if not visited[j] for p in cand[j])
+            options = sorted((float(lb[last, p]), j, int(p)) for j in range(t) if not visited[j] for p in cand[j])
             for c, j, p in options:
                 # still to enter: the other unvisited tuples and the start
                 if cost + c + (rest_in - min_in[j]) >= best[0] - _EPS:

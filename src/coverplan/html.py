@@ -124,10 +124,12 @@ def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None,
         ds, de = np.asarray(report.dwell_start), np.asarray(report.dwell_end)
         if ds.shape != (t_n, k) or de.shape != (t_n, k):
             raise InputError(f"the schedule has {ds.shape[0]} steps, the plan {t_n}")
-        d["times"] = {"makespan": float(report.makespan),
-                      "start": np.round(np.asarray(report.start, dtype=float), 4).tolist(),
-                      "ds": np.round(np.where(busy, ds, -1.0), 4).ravel().tolist(),
-                      "de": np.round(np.where(busy, de, -1.0), 4).ravel().tolist()}
+        d["times"] = {
+            "makespan": float(report.makespan),
+            "start": np.round(np.asarray(report.start, dtype=float), 4).tolist(),
+            "ds": np.round(np.where(busy, ds, -1.0), 4).ravel().tolist(),
+            "de": np.round(np.where(busy, de, -1.0), 4).ravel().tolist(),
+        }
     return d
 
 
@@ -144,8 +146,7 @@ def html_text(plan: Plan, points, *, title: str | None = None, passes=None, tool
     return head.replace("__TITLE__", _html.escape(data["title"]), 1) + js + tail
 
 
-def write_html(path, plan: Plan, points, *, title: str | None = None, passes=None, tools=None,
-               report=None) -> None:
+def write_html(path, plan: Plan, points, *, title: str | None = None, passes=None, tools=None, report=None) -> None:
     """Write a self-contained HTML page that shows and plays the plan.
 
     The page needs no network access: script, style and data are all inside

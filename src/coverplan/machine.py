@@ -341,8 +341,7 @@ def place_idle_x(out, busy, desired, sep):  # pragma: no cover - numba
         out[2 * r] = x
 
 
-def positions_short(positions: np.ndarray, sep: np.ndarray, window: float
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def positions_short(positions: np.ndarray, sep: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per row of (T, 2K) positions, how far it falls short of the spacing and the y window.
 
     Returns

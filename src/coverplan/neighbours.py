@@ -28,8 +28,14 @@ def _distinct(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return s[new], inv
 
 
-def knn(data: np.ndarray, m: int, queries: np.ndarray | None = None, ids: np.ndarray | None = None,
-        deadline: float | None = None, chunk: int = 1 << 16) -> np.ndarray | None:
+def knn(
+    data: np.ndarray,
+    m: int,
+    queries: np.ndarray | None = None,
+    ids: np.ndarray | None = None,
+    deadline: float | None = None,
+    chunk: int = 1 << 16,
+) -> np.ndarray | None:
     """(Q, m) int64: for each query, up to ``m`` data points, nearest distinct coordinates first; -1 padded.
 
     Parameters
@@ -64,8 +70,8 @@ def knn(data: np.ndarray, m: int, queries: np.ndarray | None = None, ids: np.nda
     for lo in range(0, uq.shape[0], chunk):
         if deadline is not None and time.perf_counter() >= deadline:
             return None
-        _, got = tree.query(uq[lo:lo + chunk], k=mu, p=np.inf)
-        nb[lo:lo + chunk] = np.asarray(got, dtype=np.int64).reshape(-1, mu)
+        _, got = tree.query(uq[lo : lo + chunk], k=mu, p=np.inf)
+        nb[lo : lo + chunk] = np.asarray(got, dtype=np.int64).reshape(-1, mu)
     nb = nb[uinv]
     rot = (np.arange(nq, dtype=np.int64)[:, None] + np.arange(mu, dtype=np.int64)[None, :]) % cnt[nb]
     out[:, :mu] = members[start[nb] + rot]

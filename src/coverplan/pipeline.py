@@ -56,16 +56,33 @@ def check_memory(n_points: int, robots: int, limit_mb: float | None = None) -> f
     limit = available_memory_mb() if limit_mb is None else float(limit_mb)
     if limit is not None and need > limit:
         what = "--max-memory" if limit_mb is not None else "the memory available now"
-        raise InputError(f"{n_points} points with K = {robots} need about {need:.0f} MB (estimate), more than "
-                         f"{what} ({limit:.0f} MB); raise --max-memory or plan a smaller set")
+        raise InputError(
+            f"{n_points} points with K = {robots} need about {need:.0f} MB (estimate), more than "
+            f"{what} ({limit:.0f} MB); raise --max-memory or plan a smaller set"
+        )
     return need
 
 
-def plan(points, machine: Machine | None = None, *, split: str = "best", seed: int = 0,
-         time_limit: float | None = None, baseline: bool = False, weight: float = 0.5,
-         strategy: str = "auto", polish: bool = True, passes=None, progress=None,
-         input_meta: dict | None = None, check: bool = True, stop=None, axis_weights=None, threads: int = 1,
-         deterministic: bool = False) -> Plan:
+def plan(
+    points,
+    machine: Machine | None = None,
+    *,
+    split: str = "best",
+    seed: int = 0,
+    time_limit: float | None = None,
+    baseline: bool = False,
+    weight: float = 0.5,
+    strategy: str = "auto",
+    polish: bool = True,
+    passes=None,
+    progress=None,
+    input_meta: dict | None = None,
+    check: bool = True,
+    stop=None,
+    axis_weights=None,
+    threads: int = 1,
+    deterministic: bool = False,
+) -> Plan:
     """Plan the processing of ``points`` by the heads of ``machine``.
 
     Parameters
@@ -171,8 +188,11 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         t = time.perf_counter()
         stage("split", i / len(pass_ids))
         # 15 % of what is left, shared by the passes still to split by their sizes
-        splits.append(split_points(pts[idx], machine, method=split, seed=seed,
-                                   time_limit=budget(0.15 * idx.size / left, reserve())))
+        splits.append(
+            split_points(
+                pts[idx], machine, method=split, seed=seed, time_limit=budget(0.15 * idx.size / left, reserve())
+            )
+        )
         left -= idx.size
         timings["split"] += time.perf_counter() - t
     if stop is not None and stop():
@@ -188,8 +208,18 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
                     return None
                 idx = np.flatnonzero(passes == pid)
                 frac, left_b = idx.size / left_b, left_b - idx.size
-                orders.append(idx[single_robot_order(pts[idx], seed=seed, time_limit=budget(frac, reserve()),
-                                                     stop=stop, threads=base_threads, deterministic=deterministic)])
+                orders.append(
+                    idx[
+                        single_robot_order(
+                            pts[idx],
+                            seed=seed,
+                            time_limit=budget(frac, reserve()),
+                            stop=stop,
+                            threads=base_threads,
+                            deterministic=deterministic,
+                        )
+                    ]
+                )
             return orders, time.perf_counter() - t_b
 
         from concurrent.futures import ThreadPoolExecutor
@@ -210,10 +240,20 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         sub_pts, sp = pts[idx], splits[i]
         t = time.perf_counter()
         steps, positions, oinfo = order_tuples(
-            sub_pts, sp.tuples, machine, seed=seed,
+            sub_pts,
+            sp.tuples,
+            machine,
+            seed=seed,
             time_limit=budget((0.7 if baseline and not base_future else 1.0) * frac, keep),
-            strategy=strategy, polish=polish, progress=sub("order"), stop=stop, axis_weights=axis_weights,
-            pace=pace(), threads=tsp_threads, deterministic=deterministic)
+            strategy=strategy,
+            polish=polish,
+            progress=sub("order"),
+            stop=stop,
+            axis_weights=axis_weights,
+            pace=pace(),
+            threads=tsp_threads,
+            deterministic=deterministic,
+        )
         timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
         timings["insert"] += oinfo.get("seconds_insert", 0.0)
         if all_pos:  # chain the passes: start this pass's closed tour at the step nearest the last one
@@ -225,9 +265,19 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
         oinfos.append(oinfo)
         if baseline and not base_future and not (stop is not None and stop()):
             t = time.perf_counter()
-            single_orders.append(idx[single_robot_order(sub_pts, seed=seed, time_limit=budget(frac, keep),
-                                                        progress=sub("baseline"), stop=stop, threads=tsp_threads,
-                                                        deterministic=deterministic)])
+            single_orders.append(
+                idx[
+                    single_robot_order(
+                        sub_pts,
+                        seed=seed,
+                        time_limit=budget(frac, keep),
+                        progress=sub("baseline"),
+                        stop=stop,
+                        threads=tsp_threads,
+                        deterministic=deterministic,
+                    )
+                ]
+            )
             timings["baseline"] += time.perf_counter() - t
     if base_future is not None:
         got = base_future.result()
@@ -240,8 +290,7 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     stage("split", 1.0)
     stage("order", 1.0)
     metrics: dict = {}
-    p = Plan(machine=machine, n_points=n, steps=np.vstack(all_steps), positions=np.vstack(all_pos),
-             metrics=metrics)
+    p = Plan(machine=machine, n_points=n, steps=np.vstack(all_steps), positions=np.vstack(all_pos), metrics=metrics)
     metrics["tour_stages"] = _sum_stages([{k: v for k, v in o.items() if k.startswith("tour_")} for o in oinfos])
     metrics["order_strategy"] = oinfos[0].get("strategy") if len(oinfos) == 1 else [o.get("strategy") for o in oinfos]
     metrics["exchange_moves"] = int(sum(o.get("exchange_moves", 0) for o in oinfos))
@@ -258,16 +307,30 @@ def plan(points, machine: Machine | None = None, *, split: str = "best", seed: i
     p.split = _merge_splits(splits, timings)
     if len(pass_ids) > 1:
         p.extra["step_pass"] = np.concatenate(step_pass)
-        p.extra["passes"] = [{"pass": int(pid), "points": int((passes == pid).sum()), "steps": int(sp.tuples.shape[0]),
-                              "pairs" if machine.robots == 2 else "full": sp.full}
-                             for pid, sp in zip(pass_ids, splits, strict=True)]
+        p.extra["passes"] = [
+            {
+                "pass": int(pid),
+                "points": int((passes == pid).sum()),
+                "steps": int(sp.tuples.shape[0]),
+                "pairs" if machine.robots == 2 else "full": sp.full,
+            }
+            for pid, sp in zip(pass_ids, splits, strict=True)
+        ]
     p.timings = timings
     p.input = dict(input_meta or {})
     p.input.setdefault("points", n)
     if check:  # on the arrays themselves: as to_dict() would write them, without the lists
-        problems = check_plan(pts, {"format": FORMAT, "machine": machine.to_dict(), "n_points": n,
-                                    "steps": p.steps, "positions": p.positions,
-                                    "metrics": {"steps": p.n_steps, "travel": p.travel}})
+        problems = check_plan(
+            pts,
+            {
+                "format": FORMAT,
+                "machine": machine.to_dict(),
+                "n_points": n,
+                "steps": p.steps,
+                "positions": p.positions,
+                "metrics": {"steps": p.n_steps, "travel": p.travel},
+            },
+        )
         if problems:  # a bug, never bad input: fail loudly rather than write it
             raise RuntimeError("the planner produced an invalid plan: " + "; ".join(problems))
     return p
@@ -295,7 +358,7 @@ def _merge_splits(splits, timings: dict) -> dict:
     for d in dicts:
         for k, v in d.items():
             if k.startswith("seconds_"):
-                key = "split_" + k[len("seconds_"):]
+                key = "split_" + k[len("seconds_") :]
                 timings[key] = timings.get(key, 0.0) + float(v)
     if len(dicts) == 1:
         return {k: v for k, v in dicts[0].items() if not k.startswith("seconds")}

@@ -134,14 +134,16 @@ class Plan:
             if not isinstance(m, dict):
                 raise InputError("malformed plan: the machine block is not an object")
             if not _whole(m.get("robots")):
-                raise InputError(f"malformed plan: machine.robots must be a whole number, got {_short(m.get('robots'))}")
+                raise InputError(
+                    f"malformed plan: machine.robots must be a whole number, got {_short(m.get('robots'))}"
+                )
             spacing = m.get("spacing", "gantry")
             if spacing not in SPACINGS:
-                raise InputError(f"malformed plan: machine.spacing is {_short(spacing)}, expected one of "
-                                 f"{', '.join(SPACINGS)}")
+                raise InputError(
+                    f"malformed plan: machine.spacing is {_short(spacing)}, expected one of {', '.join(SPACINGS)}"
+                )
             # delta and s_min read as the contract's checker reads them (float() of the value)
-            machine = Machine(int(m["robots"]), float(m.get("delta", -1)), float(m.get("s_min", -1)),
-                              spacing=spacing)
+            machine = Machine(int(m["robots"]), float(m.get("delta", -1)), float(m.get("s_min", -1)), spacing=spacing)
             if not _whole(d.get("n_points")):
                 raise InputError(f"malformed plan: n_points must be a whole number, got {_short(d.get('n_points'))}")
             if not _rows_of_whole(d.get("steps")):
@@ -150,8 +152,10 @@ class Plan:
             positions = np.asarray(d.get("positions"), dtype=np.float64)
             k = machine.robots
             if steps.ndim != 2 or steps.shape[1] != k or positions.shape != (steps.shape[0], 2 * k):
-                raise InputError(f"malformed plan: steps {steps.shape} and positions {positions.shape} "
-                                 f"are not T x {k} and T x {2 * k}")
+                raise InputError(
+                    f"malformed plan: steps {steps.shape} and positions {positions.shape} "
+                    f"are not T x {k} and T x {2 * k}"
+                )
             known = {"format", "machine", "n_points", "steps", "positions", "metrics", "split", "timings", "input"}
             blocks = {key: d.get(key) or {} for key in ("metrics", "timings", "input")}
             for key, v in blocks.items():
@@ -288,7 +292,8 @@ def _rows_of_whole(raw) -> bool:
     if isinstance(raw, np.ndarray):
         return raw.dtype.kind in "iu"
     return isinstance(raw, list) and all(
-        isinstance(row, (list, np.ndarray)) and all(_whole(v) for v in row) for row in raw)
+        isinstance(row, (list, np.ndarray)) and all(_whole(v) for v in row) for row in raw
+    )
 
 
 def _short(v, n: int = 60) -> str:
@@ -330,8 +335,10 @@ def _check_rules(points: np.ndarray, plan) -> list[str]:
     try:
         k, delta, s_min = int(r), float(m.get("delta", -1)), float(m.get("s_min", -1))
     except (TypeError, ValueError, OverflowError):
-        return [f"bad machine block: delta and s_min must be numbers, got {_short(m.get('delta'))}, "
-                f"{_short(m.get('s_min'))}"]
+        return [
+            f"bad machine block: delta and s_min must be numbers, got {_short(m.get('delta'))}, "
+            f"{_short(m.get('s_min'))}"
+        ]
     if plan.get("format") != FORMAT:
         problems.append(f"format is {_short(plan.get('format'))}, expected {FORMAT!r}")
     if k < 1 or not (np.isfinite(delta) and delta > 0) or not (np.isfinite(s_min) and s_min >= 0):
@@ -360,9 +367,13 @@ def _check_rules(points: np.ndarray, plan) -> list[str]:
         return problems + ["steps hold a point index outside -1..N-1"]
     counts = np.bincount(steps[busy], minlength=n)
     if (counts == 0).any():
-        problems.append(f"{int((counts == 0).sum())} points are never processed, e.g. {np.flatnonzero(counts == 0)[:5].tolist()}")
+        problems.append(
+            f"{int((counts == 0).sum())} points are never processed, e.g. {np.flatnonzero(counts == 0)[:5].tolist()}"
+        )
     if (counts > 1).any():
-        problems.append(f"{int((counts > 1).sum())} points are processed more than once, e.g. {np.flatnonzero(counts > 1)[:5].tolist()}")
+        problems.append(
+            f"{int((counts > 1).sum())} points are processed more than once, e.g. {np.flatnonzero(counts > 1)[:5].tolist()}"
+        )
     empty = ~busy.any(axis=1)
     if empty.any():
         problems.append(f"{int(empty.sum())} steps process no point, e.g. step {int(np.argmax(empty))}")
@@ -372,7 +383,9 @@ def _check_rules(points: np.ndarray, plan) -> list[str]:
         px, py = np.where(busy, points[idx, 0], xs), np.where(busy, points[idx, 1], ys)
         off = np.maximum(np.abs(px - xs), np.abs(py - ys))
         if (off > TOL).any():
-            problems.append(f"{int((off > TOL).sum())} busy heads are not at their point (worst {np.nanmax(off):.3g} mm)")
+            problems.append(
+                f"{int((off > TOL).sum())} busy heads are not at their point (worst {np.nanmax(off):.3g} mm)"
+            )
     spacing = m.get("spacing", "gantry")
     if spacing not in SPACINGS:
         problems.append(f"machine.spacing is {_short(spacing)}, expected one of {', '.join(SPACINGS)} (default gantry)")
@@ -393,11 +406,15 @@ def _check_rules(points: np.ndarray, plan) -> list[str]:
         if worst is not None:
             s, a, b, by, need = worst
             rule = "paper" if spacing == "paper" else "gantry"
-            problems.append(f"{int(short_steps.sum())} steps break the x spacing ({rule} rule), e.g. step {s}, "
-                            f"heads {a},{b} need x_{b} - x_{a} >= {need:g} mm, short by {by:.4g} mm")
+            problems.append(
+                f"{int(short_steps.sum())} steps break the x spacing ({rule} rule), e.g. step {s}, "
+                f"heads {a},{b} need x_{b} - x_{a} >= {need:g} mm, short by {by:.4g} mm"
+            )
         over = ys.max(axis=1) - ys.min(axis=1) - 2.0 * delta
         if (over > TOL).any():
-            problems.append(f"{int((over > TOL).sum())} steps break the y window, e.g. step {int(np.argmax(over > TOL))} by {np.nanmax(over):.4g} mm")
+            problems.append(
+                f"{int((over > TOL).sum())} steps break the y window, e.g. step {int(np.argmax(over > TOL))} by {np.nanmax(over):.4g} mm"
+            )
     met = plan.get("metrics", {})
     if not isinstance(met, dict):
         return problems + [f"metrics must be an object, got {type(met).__name__}"]

@@ -130,8 +130,9 @@ class SolveParams:
         if self.tools not in TOOL_MODES:
             raise InputError(f"tools must be one of {', '.join(TOOL_MODES)}, got {self.tools!r}")
         if self.objective == "time" and self.kinematics is None:
-            raise InputError("the time objective needs kinematics (a machine TOML file, or the preset laser or "
-                             "mechanical)")
+            raise InputError(
+                "the time objective needs kinematics (a machine TOML file, or the preset laser or mechanical)"
+            )
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
             raise InputError(f"seed must be a whole number, got {self.seed!r}")
         if not 0 <= int(self.seed) < 2**63:
@@ -151,8 +152,9 @@ class SolveParams:
                 raise InputError(f"time limit must be a finite number of seconds > 0, got {self.time_limit}")
         if self.max_memory_mb is not None and not float(self.max_memory_mb) > 0:
             raise InputError(f"max memory must be > 0 MB, got {self.max_memory_mb}")
-        if self.threads is not None and (isinstance(self.threads, bool) or not isinstance(self.threads, (int, np.integer))
-                                         or self.threads < 1):
+        if self.threads is not None and (
+            isinstance(self.threads, bool) or not isinstance(self.threads, (int, np.integer)) or self.threads < 1
+        ):
             raise InputError(f"threads must be a whole number >= 1 (or None: every core), got {self.threads!r}")
 
     def thread_count(self) -> int:
@@ -210,8 +212,17 @@ def _as_point_set(points):
     return PointSet(xy=xy, tool=np.zeros(xy.shape[0], dtype=np.int64), tools=[])
 
 
-def solve(points, machine: Machine | None = None, params: SolveParams | None = None, *, passes=None,
-          input_meta: dict | None = None, progress=None, stop=None, **overrides):
+def solve(
+    points,
+    machine: Machine | None = None,
+    params: SolveParams | None = None,
+    *,
+    passes=None,
+    input_meta: dict | None = None,
+    progress=None,
+    stop=None,
+    **overrides,
+):
     """Plan the processing of ``points`` by the heads of ``machine``.
 
     Parameters
@@ -270,12 +281,27 @@ def solve(points, machine: Machine | None = None, params: SolveParams | None = N
         p = _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, stop)
     else:
         share = 1.0 if params.search == "none" else 0.8
-        p = _plan_once(ps, machine, params, passes, input_meta, progress, stop,
-                       None if params.time_limit is None else share * params.time_limit, None,
-                       params.baseline or params.objective == "gain")
+        p = _plan_once(
+            ps,
+            machine,
+            params,
+            passes,
+            input_meta,
+            progress,
+            stop,
+            None if params.time_limit is None else share * params.time_limit,
+            None,
+            params.baseline or params.objective == "gain",
+        )
         if params.search == "joint" and machine.robots > 1 and not p.extra.get("interrupted"):
-            _joint(p, ps, params, passes, _left(None if params.time_limit is None else 0.9 * params.time_limit,
-                                                 t_start), stop)
+            _joint(
+                p,
+                ps,
+                params,
+                passes,
+                _left(None if params.time_limit is None else 0.9 * params.time_limit, t_start),
+                stop,
+            )
         if params.exact and n <= params.exact and params.objective == "travel" and passes is None:
             _exact(p, ps, params, _left(params.time_limit, t_start))
         _guard(p, ps, params, passes, spec, t_start, stop)
@@ -318,8 +344,9 @@ def _set_sequence(p, steps, positions, passes) -> None:
         for rec in p.extra.get("passes", []):
             rec["steps"] = int((sp == rec["pass"]).sum())
     if p.metrics.get("single_robot_travel") is not None:
-        p.metrics["gain"] = gain(p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"],
-                                 p.metrics.get("weight", 0.5))
+        p.metrics["gain"] = gain(
+            p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"], p.metrics.get("weight", 0.5)
+        )
 
 
 def _dwell_tool(ps, spec, n):
@@ -341,14 +368,26 @@ def _joint(p, ps, params, passes, time_limit, stop, spec=None, *, objective=None
     if objective == "time":
         dw, tl = _dwell_tool(ps, spec, p.n_points)
     t0 = time.perf_counter()
-    S, P, info = joint_search(ps.xy, p.steps, p.positions, p.machine, objective=objective, spec=spec, dwell=dw,
-                              tool=tl, passes=_point_passes(p.n_points, passes), weight=float(params.weight),
-                              single_travel=single, time_limit=time_limit, stop=stop, seed=int(params.seed))
+    S, P, info = joint_search(
+        ps.xy,
+        p.steps,
+        p.positions,
+        p.machine,
+        objective=objective,
+        spec=spec,
+        dwell=dw,
+        tool=tl,
+        passes=_point_passes(p.n_points, passes),
+        weight=float(params.weight),
+        single_travel=single,
+        time_limit=time_limit,
+        stop=stop,
+        seed=int(params.seed),
+    )
     if objective != "time" and S.shape[0] > 1:  # idle heads re-placed between both neighbours: never longer
         busy = S >= 0
         seq = np.arange(S.shape[0], dtype=np.int64)
-        _smooth_idle(seq, P, busy, np.ascontiguousarray(p.machine.sep, dtype=np.float64), float(p.machine.window),
-                     2)
+        _smooth_idle(seq, P, busy, np.ascontiguousarray(p.machine.sep, dtype=np.float64), float(p.machine.window), 2)
         sync_tuples(S, busy)
     p.timings["search"] = p.timings.get("search", 0.0) + time.perf_counter() - t0
     rec = {k: info[k] for k in ("moves", "sweeps", "evaluations")}
@@ -420,8 +459,11 @@ def _guard(p, ps, params, passes, spec, t_start, stop, one=None) -> None:
         orders = []
         for pid in np.unique(pas):
             idx = np.flatnonzero(pas == pid)
-            o = idx[single_robot_order(ps.xy[idx], seed=int(params.seed), time_limit=_left(params.time_limit,
-                                                                                          t_start), stop=stop)]
+            o = idx[
+                single_robot_order(
+                    ps.xy[idx], seed=int(params.seed), time_limit=_left(params.time_limit, t_start), stop=stop
+                )
+            ]
             if orders:
                 o = np.roll(o, -int(np.argmin(np.abs(ps.xy[o] - ps.xy[orders[-1][-1]]).max(axis=1))))
             orders.append(o)
@@ -435,22 +477,37 @@ def _guard(p, ps, params, passes, spec, t_start, stop, one=None) -> None:
     single = closed_travel(ps.xy[p.single_order])
     one.metrics["gain"] = gain(p.n_points, one.n_steps, one.travel, single, float(params.weight))
     if p.metrics.get("single_robot_travel") is not None:
-        p.metrics["gain"] = gain(p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"],
-                                 float(params.weight))
+        p.metrics["gain"] = gain(
+            p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"], float(params.weight)
+        )
     if _objective_key(one, params, ps, spec) < _objective_key(p, params, ps, spec):
         _set_sequence(p, one.steps, one.positions, passes)
         p.metrics["chosen"] = "one head"
         p.metrics.pop("joint_search", None)
 
 
-def _plan_once(ps, machine, params, passes, input_meta, progress, stop, time_limit, axis_weights, baseline,
-               threads=None):
+def _plan_once(
+    ps, machine, params, passes, input_meta, progress, stop, time_limit, axis_weights, baseline, threads=None
+):
     from .pipeline import plan
 
-    return plan(ps.xy, machine, split=params.split, seed=int(params.seed), time_limit=time_limit,
-                baseline=baseline, weight=float(params.weight), passes=passes, progress=progress,
-                input_meta=input_meta, check=params.check, stop=stop, axis_weights=axis_weights,
-                threads=params.thread_count() if threads is None else threads, deterministic=params.deterministic)
+    return plan(
+        ps.xy,
+        machine,
+        split=params.split,
+        seed=int(params.seed),
+        time_limit=time_limit,
+        baseline=baseline,
+        weight=float(params.weight),
+        passes=passes,
+        progress=progress,
+        input_meta=input_meta,
+        check=params.check,
+        stop=stop,
+        axis_weights=axis_weights,
+        threads=params.thread_count() if threads is None else threads,
+        deterministic=params.deterministic,
+    )
 
 
 def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, stop):
@@ -471,8 +528,19 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
     threads = params.thread_count()
 
     def candidate(i, time_limit, inner_threads, prog):
-        c = _plan_once(ps, machine, params, passes, input_meta, prog, stop, time_limit, weightings[i], i == 0,
-                       threads=inner_threads)
+        c = _plan_once(
+            ps,
+            machine,
+            params,
+            passes,
+            input_meta,
+            prog,
+            stop,
+            time_limit,
+            weightings[i],
+            i == 0,
+            threads=inner_threads,
+        )
         if not c.extra.get("interrupted"):
             time_local_search(c, ps, spec, stop=stop)
         return (_seconds(c, ps, spec), i, c)
@@ -483,8 +551,9 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
 
         both = None if half is None else 2 * half
         with ThreadPoolExecutor(max_workers=2, thread_name_prefix="coverplan-candidate") as pool:
-            futs = [pool.submit(candidate, i, both, max(1, threads // 2), progress if i == 0 else None)
-                    for i in range(2)]
+            futs = [
+                pool.submit(candidate, i, both, max(1, threads // 2), progress if i == 0 else None) for i in range(2)
+            ]
             cands = [f.result() for f in futs]
     else:
         for i in range(2):
@@ -502,8 +571,9 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
             if key in first.metrics:
                 p.metrics[key] = first.metrics[key]
         if p.metrics.get("single_robot_travel") is not None:
-            p.metrics["gain"] = gain(p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"],
-                                     float(params.weight))
+            p.metrics["gain"] = gain(
+                p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"], float(params.weight)
+            )
         p.timings["baseline"] = first.timings.get("baseline", 0.0)
     one = None
     if p.single_order is not None and machine.robots > 1:
@@ -514,8 +584,9 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
         if one is not None and not (stop is not None and stop()):
             from .plan import Plan
 
-            start = Plan(machine=one.machine, n_points=one.n_points, steps=one.steps.copy(),
-                         positions=one.positions.copy())
+            start = Plan(
+                machine=one.machine, n_points=one.n_points, steps=one.steps.copy(), positions=one.positions.copy()
+            )
             _joint(start, ps, params, passes, _left(end, t_start), stop, spec)
             if _seconds(start, ps, spec) < _seconds(p, ps, spec):
                 _set_sequence(p, start.steps, start.positions, passes)
@@ -565,8 +636,14 @@ def time_local_search(plan, ps, spec, *, stop=None) -> None:
             break
         idx = np.flatnonzero(sp == pid)
         if uneven and plan.machine.robots > 1:  # partners of similar dwell: a step lasts its longest dwell
-            s2, p2, info = partner_exchange(ps.xy, steps[idx], pos[idx], plan.machine,
-                                            axis_scale=(1.0 / spec.x.vmax, 1.0 / spec.y.vmax), dwell=dwell)
+            s2, p2, info = partner_exchange(
+                ps.xy,
+                steps[idx],
+                pos[idx],
+                plan.machine,
+                axis_scale=(1.0 / spec.x.vmax, 1.0 / spec.y.vmax),
+                dwell=dwell,
+            )
             steps[idx], pos[idx] = s2, p2
             moves += info["moves"]
         s2, p2, info = time_two_opt(steps[idx], pos[idx], spec)
@@ -583,8 +660,13 @@ def time_local_search(plan, ps, spec, *, stop=None) -> None:
         return
     plan.metrics["time_search_moves"] = int(moves)
     if plan.metrics.get("single_robot_travel") is not None:
-        plan.metrics["gain"] = gain(plan.n_points, plan.n_steps, plan.metrics["travel"],
-                                    plan.metrics["single_robot_travel"], plan.metrics.get("weight", 0.5))
+        plan.metrics["gain"] = gain(
+            plan.n_points,
+            plan.n_steps,
+            plan.metrics["travel"],
+            plan.metrics["single_robot_travel"],
+            plan.metrics.get("weight", 0.5),
+        )
 
 
 def time_metrics(plan, ps, spec):
@@ -601,13 +683,21 @@ def time_metrics(plan, ps, spec):
 
     over = time_plan(plan, spec, policy="overlapped", points=ps)
     sync = _seconds(plan, ps, spec)
-    d = {"machine": spec.name, "synchronous": sync, "overlapped": over.makespan,
-         "overlap_saving": 1.0 - over.makespan / sync if sync > 0 else 0.0,
-         "utilisation": over.utilisation.tolist()}  # the keys of kinematics.time_summary
+    d = {
+        "machine": spec.name,
+        "synchronous": sync,
+        "overlapped": over.makespan,
+        "overlap_saving": 1.0 - over.makespan / sync if sync > 0 else 0.0,
+        "utilisation": over.utilisation.tolist(),
+    }  # the keys of kinematics.time_summary
     if plan.single_order is not None:
         order = plan.single_order
-        single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=plan.n_points,
-                      steps=order[:, None], positions=ps.xy[order])
+        single = Plan(
+            machine=Machine(1, plan.machine.delta, plan.machine.s_min),
+            n_points=plan.n_points,
+            steps=order[:, None],
+            positions=ps.xy[order],
+        )
         one = _seconds(single, ps, spec)
         d["single_head"] = one
         d["gain_synchronous"] = one / sync if sync > 0 else math.inf

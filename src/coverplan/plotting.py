@@ -17,8 +17,15 @@ from .plan import Plan  # noqa: E402
 HEAD_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
 
 
-def plot_plan(points: np.ndarray, plan: Plan, *, title: str | None = None, tours: bool = True,
-              max_tour_points: int = 60000, report=None) -> Figure:
+def plot_plan(
+    points: np.ndarray,
+    plan: Plan,
+    *,
+    title: str | None = None,
+    tours: bool = True,
+    max_tour_points: int = 60000,
+    report=None,
+) -> Figure:
     """Draw the points coloured by the head that processes them and each head's tour.
 
     Points processed in a step where some head is idle are drawn as crosses
@@ -45,10 +52,18 @@ def plot_plan(points: np.ndarray, plan: Plan, *, title: str | None = None, tours
         idx_part = steps[sel & ~full, r]
         ax.scatter(points[idx_full, 0], points[idx_full, 1], s=4, color=col, label=f"head {r}", zorder=3)
         if idx_part.size:
-            ax.scatter(points[idx_part, 0], points[idx_part, 1], s=22, color=col, marker="x", linewidths=1.0, zorder=4,
-                       label=f"head {r}, partner idle ({idx_part.size})")
+            ax.scatter(
+                points[idx_part, 0],
+                points[idx_part, 1],
+                s=22,
+                color=col,
+                marker="x",
+                linewidths=1.0,
+                zorder=4,
+                label=f"head {r}, partner idle ({idx_part.size})",
+            )
         if tours and plan.n_steps <= max_tour_points and plan.n_steps > 1:
-            xy = plan.positions[:, 2 * r: 2 * r + 2]
+            xy = plan.positions[:, 2 * r : 2 * r + 2]
             xy = np.vstack([xy, xy[:1]])
             ax.plot(xy[:, 0], xy[:, 1], color=col, lw=0.5, alpha=0.55, zorder=2)
     m = plan.metrics

@@ -30,7 +30,9 @@ def test_checker_catches_dwell_outside_footprint():
     bad = km.check_motion(plan, s, report=rep)
     assert len(bad) == 1 and "footprint in x" in bad[0]
     rep2 = km.time_plan(plan, s)
-    assert km.check_motion(plan, s, report=rep2, points=[[0, 0], [300, 30]])[0].startswith("head 0: 1 dwells leave the footprint in y")
+    assert km.check_motion(plan, s, report=rep2, points=[[0, 0], [300, 30]])[0].startswith(
+        "head 0: 1 dwells leave the footprint in y"
+    )
 
 
 def test_checker_exact_finds_dip_between_samples():

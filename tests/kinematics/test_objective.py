@@ -42,4 +42,6 @@ def test_dwell_compatibility_weight():
     d = np.array([0.1, 0.1, 0.3, 0.3])
     for pairs in itertools.permutations(range(4)):
         p = [(pairs[0], pairs[1]), (pairs[2], pairs[3])]
-        assert sum(max(d[i], d[j]) for i, j in p) == pytest.approx(d.sum() - sum(km.dwell_compatibility_weight(d[i], d[j]) for i, j in p))
+        assert sum(max(d[i], d[j]) for i, j in p) == pytest.approx(
+            d.sum() - sum(km.dwell_compatibility_weight(d[i], d[j]) for i, j in p)
+        )

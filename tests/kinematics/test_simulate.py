@@ -33,8 +33,9 @@ def test_tool_change_and_closed_tour():
     r = km.time_plan(p, s, tool=[0, 1])
     assert r.makespan == pytest.approx(0.002 + 2.0 + 0.002)
     rc = km.time_plan(make_plan(1, [[0], [1]], [[0, 0], [300, 0]]), s, closed=True)
-    assert rc.makespan == pytest.approx(km.time_plan(make_plan(1, [[0], [1]], [[0, 0], [300, 0]]), s).makespan
-                                        + km.move_time(300 - 8, V, A))  # centre 0 -> 292 and back
+    assert rc.makespan == pytest.approx(
+        km.time_plan(make_plan(1, [[0], [1]], [[0, 0], [300, 0]]), s).makespan + km.move_time(300 - 8, V, A)
+    )  # centre 0 -> 292 and back
 
 
 @st.composite
@@ -102,8 +103,9 @@ def test_overlapped_is_faster_on_unequal_dwell():
     over = km.time_plan(plan, s, policy="overlapped", dwell=dwell)
     assert over.makespan < sync.makespan - 0.1
     assert km.check_motion(plan, s, report=over) == []
-    summ = km.time_summary(plan, s, dwell=dwell,
-                           single_plan=make_plan(1, [[0], [1], [2], [3]], [[0, 0], [300, 0], [80, 0], [310, 0]]))
+    summ = km.time_summary(
+        plan, s, dwell=dwell, single_plan=make_plan(1, [[0], [1], [2], [3]], [[0, 0], [300, 0], [80, 0], [310, 0]])
+    )
     assert summ["overlapped"] == pytest.approx(over.makespan)
     assert summ["gain_overlapped"] >= summ["gain_synchronous"] > 1.0
 

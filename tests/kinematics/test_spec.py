@@ -53,18 +53,24 @@ def test_load_machine_spec_good(tmp_path):
     assert s.machine(3).delta == 5.0 and s.machine(3).s_min == 96.0
 
 
-@pytest.mark.parametrize("text, message", [
-    ("[x]\nvmax = 1\namax = 1\n", r"missing section \[y\]"),
-    ("[x]\nvmax = 1\n[y]\nvmax = 1\namax = 1\n", "missing key x.amax"),
-    ("[x]\nvmax = 1\namax = 1\nspeed = 3\n[y]\nvmax = 1\namax = 1\n", "unknown key x.speed"),
-    ("[x]\nvmax = -1\namax = 1\n[y]\nvmax = 1\namax = 1\n", r"\[x\] vmax must be a finite number > 0"),
-    ("[x]\nvmax = 'fast'\namax = 1\n[y]\nvmax = 1\namax = 1\n", "vmax must be a number"),
-    ("[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n[process]\nsettle = -0.1\n", "settle must be a finite number >= 0"),
-    ("[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n[machine]\ndelta = 0\n", "delta must be > 0"),
-    ("[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n[z]\nvmax = 1\n", "unknown section or key 'z'"),
-    ("[x\nvmax = 1\n", "invalid TOML"),
-    ("x = 3\n", "unknown section or key 'x'|must be a table"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[x]\nvmax = 1\namax = 1\n", r"missing section \[y\]"),
+        ("[x]\nvmax = 1\n[y]\nvmax = 1\namax = 1\n", "missing key x.amax"),
+        ("[x]\nvmax = 1\namax = 1\nspeed = 3\n[y]\nvmax = 1\namax = 1\n", "unknown key x.speed"),
+        ("[x]\nvmax = -1\namax = 1\n[y]\nvmax = 1\namax = 1\n", r"\[x\] vmax must be a finite number > 0"),
+        ("[x]\nvmax = 'fast'\namax = 1\n[y]\nvmax = 1\namax = 1\n", "vmax must be a number"),
+        (
+            "[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n[process]\nsettle = -0.1\n",
+            "settle must be a finite number >= 0",
+        ),
+        ("[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n[machine]\ndelta = 0\n", "delta must be > 0"),
+        ("[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n[z]\nvmax = 1\n", "unknown section or key 'z'"),
+        ("[x\nvmax = 1\n", "invalid TOML"),
+        ("x = 3\n", "unknown section or key 'x'|must be a table"),
+    ],
+)
 def test_load_machine_spec_errors_are_clear(tmp_path, text, message):
     with pytest.raises(InputError, match=message) as e:
         km.load_machine_spec(_toml(tmp_path, text))

@@ -28,8 +28,7 @@ def test_bad_grid_and_options_raise_before_running(tmp_path, boards):
     with pytest.raises(InputError, match="robots"):
         run_sweep(boards[:1], robots=[0], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
     with pytest.raises(InputError, match="time"):
-        run_sweep(boards[:1], robots=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True,
-                  objective="time")
+        run_sweep(boards[:1], robots=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True, objective="time")
     with pytest.raises(InputError, match="no inputs"):
         run_sweep([], robots=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
     assert not (tmp_path / "o").exists()

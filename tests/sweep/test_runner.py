@@ -84,15 +84,22 @@ def test_failed_tasks_are_retried_when_the_input_is_fixed(tmp_path, boards):
 def test_without_distributed_runs_serially_and_says_so(tmp_path, boards, monkeypatch):
     monkeypatch.setattr(runner, "distributed_available", lambda: False)  # where run_sweep looks it up
     seen = []
-    res = run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", split="greedy",
-                    progress=seen.append, plots=False)
+    res = run_sweep(
+        [boards[2]],
+        robots=[2],
+        s_min=[96.0],
+        delta=[8.0],
+        out=tmp_path / "o",
+        split="greedy",
+        progress=seen.append,
+        plots=False,
+    )
     assert res.mode == "serial" and "not installed" in res.message
     assert any(s.message and "serially" in s.message for s in seen)
     with pytest.raises(InputError, match="cluster"):
         run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", serial=False)
     with pytest.raises(InputError, match="cluster"):
-        run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o",
-                  scheduler="tcp://127.0.0.1:1")
+        run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", scheduler="tcp://127.0.0.1:1")
 
 
 # -- distributed --------------------------------------------------------------
@@ -101,8 +108,9 @@ def test_without_distributed_runs_serially_and_says_so(tmp_path, boards, monkeyp
 @pytest.fixture(scope="module")
 def cluster():
     distributed = pytest.importorskip("distributed")
-    c = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                 dashboard_address=None)
+    c = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    )
     yield c
     c.close()
 
@@ -113,8 +121,9 @@ def test_cluster_gives_the_serial_table(tmp_path, boards, cluster):
     grid = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
     serial = run_sweep(inputs, **grid, out=tmp_path / "serial", split="greedy", serial=True, plots=False)
     seen = []
-    dist = run_sweep(inputs, **grid, out=tmp_path / "dist", split="greedy", scheduler=cluster.scheduler_address,
-                     progress=seen.append)
+    dist = run_sweep(
+        inputs, **grid, out=tmp_path / "dist", split="greedy", scheduler=cluster.scheduler_address, progress=seen.append
+    )
     assert dist.mode == "distributed" and dist.ran == len(serial) == 12
     assert _without_timings(dist) == _without_timings(serial)
     assert read_table(tmp_path / "dist") == [dict(r) for r in dist]
@@ -134,7 +143,6 @@ def test_cluster_gives_the_serial_table(tmp_path, boards, cluster):
 def test_cluster_resumes_a_serial_sweep(tmp_path, boards, cluster):
     out = tmp_path / "out"
     first = run_sweep([boards[2]], **GRID, out=out, split="greedy", serial=True, max_tasks=2, plots=False)
-    rest = run_sweep([boards[2]], **GRID, out=out, split="greedy", scheduler=cluster.scheduler_address,
-                     plots=False)
+    rest = run_sweep([boards[2]], **GRID, out=out, split="greedy", scheduler=cluster.scheduler_address, plots=False)
     assert rest.ran == 2 and rest.skipped == 2
     assert _without_timings(rest[:2]) == _without_timings(first)

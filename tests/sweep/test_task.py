@@ -8,8 +8,18 @@ from coverplan.sweep import run_sweep
 
 
 def test_time_columns_with_a_machine(tmp_path, boards):
-    res = run_sweep([boards[2]], robots=[1, 2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", split="greedy",
-                    serial=True, machine_spec="laser", objective="time", plots=False)
+    res = run_sweep(
+        [boards[2]],
+        robots=[1, 2],
+        s_min=[96.0],
+        delta=[8.0],
+        out=tmp_path / "o",
+        split="greedy",
+        serial=True,
+        machine_spec="laser",
+        objective="time",
+        plots=False,
+    )
     assert res.failed == 0
     one, two = res
     assert one["time_gain"] == pytest.approx(1.0, rel=0.05)  # K = 1 plan vs the baseline tour: same points
@@ -24,8 +34,17 @@ def test_time_objective_gives_the_makespans_of_solve(tmp_path, boards):
     import coverplan
     from coverplan.io import read_points
 
-    res = run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", serial=True,
-                    machine_spec="laser", objective="time", plots=False)
+    res = run_sweep(
+        [boards[2]],
+        robots=[2],
+        s_min=[96.0],
+        delta=[8.0],
+        out=tmp_path / "o",
+        serial=True,
+        machine_spec="laser",
+        objective="time",
+        plots=False,
+    )
     ps = read_points(boards[2])
     p = coverplan.solve(ps, coverplan.Machine(2), coverplan.SolveParams(objective="time", kinematics="laser"))
     assert res[0]["makespan"] == pytest.approx(p.metrics["time"]["synchronous"], rel=1e-12)

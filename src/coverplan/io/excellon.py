@@ -101,8 +101,9 @@ _RESET = re.compile(r"^R,[A-Z]+$")
 _PAREN = re.compile(r"\([^()]*\)")
 _SQUEEZE = re.compile(r"^[XYGTMR][-+\d.\sXYGTMRAIJCFSZ]*$")
 _NUM = re.compile(r"[XY][-+]?(\d+)(?![\d.])")
-_GERBER = re.compile(r"^%(?:FS[LT][AI]|MO(?:IN|MM)|ADD\d|TF\.|LP[DC]|IP(?:POS|NEG))|^G04\b.*\*$|^[XYD].*D0?[123]\*$",
-                     re.MULTILINE)
+_GERBER = re.compile(
+    r"^%(?:FS[LT][AI]|MO(?:IN|MM)|ADD\d|TF\.|LP[DC]|IP(?:POS|NEG))|^G04\b.*\*$|^[XYD].*D0?[123]\*$", re.MULTILINE
+)
 _OUTLINE_PATTERNS = ("edge_cuts", "edge.cuts", ".gko", ".gm1", ".gml", "outline", ".oln", "-edge")
 
 
@@ -169,9 +170,7 @@ def parse_number_format(value, source: str = "number format") -> tuple[int, int]
                 raise ValueError
             a, b = int(a), int(b)
         except (TypeError, ValueError):
-            raise InputError(
-                f"{source} must be (integer_digits, decimal_digits), got {value!r}"
-            ) from None
+            raise InputError(f"{source} must be (integer_digits, decimal_digits), got {value!r}") from None
     if not (0 <= a <= 6 and 0 <= b <= 7 and a + b >= 1):
         raise InputError(f"{source} {a}.{b} is out of range (at most 6 integer and 7 decimal digits)")
     return a, b
@@ -221,7 +220,6 @@ def _side_files(path: Path) -> list[Path]:
                     if name not in best or len(prefix) > best[name][0]:
                         best[name] = (len(prefix), f)
     return [best[n][1] for n in _SIDE_NAMES if n in best]
-
 
 
 def _tracked_settings(base, forced: dict):
@@ -568,14 +566,14 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
     if not flashes:
         slots = pre.n_g85 + n_routs
         if n_routs and not pre.n_g85:
-            raise InputError(f"{path}: an Excellon route file ({n_routs} routed paths with M15/M16, no drill"
-                             " hits): it mills outlines and slots; give the drill file")
+            raise InputError(
+                f"{path}: an Excellon route file ({n_routs} routed paths with M15/M16, no drill"
+                " hits): it mills outlines and slots; give the drill file"
+            )
         extra = f" (only {slots} routed slot(s), which are not drilled)" if slots else ""
         raise InputError(f"{path}: no drill holes in the Excellon file{extra}")
     if any(o.unit is None for o in flashes):
-        raise _NoUnits(
-            f"{path}: the Excellon file does not state its units (no INCH / METRIC / M71 / M72)"
-        )
+        raise _NoUnits(f"{path}: the Excellon file does not state its units (no INCH / METRIC / M71 / M72)")
     n = len(flashes)
     xy = np.empty((n, 2), dtype=np.float64)
     for k, o in enumerate(flashes):
@@ -630,12 +628,19 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
     tool = np.fromiter((index_of[id(o.tool)] for o in flashes), dtype=np.int64, count=n)
     fmt_now = st.number_format
     return _Reading(
-        xy=xy, tool=tool, tools=tools, units=unit_name,
+        xy=xy,
+        tool=tool,
+        tools=tools,
+        units=unit_name,
         number_format=tuple(fmt_now) if fmt_now and None not in fmt_now else None,
-        zeros=st.zeros, fixed=bool(st._file_has_fixed_width_coordinates), sources=sources,
-        n_g85=pre.n_g85, n_routs=n_routs,
+        zeros=st.zeros,
+        fixed=bool(st._file_has_fixed_width_coordinates),
+        sources=sources,
+        n_g85=pre.n_g85,
+        n_routs=n_routs,
         generator=parser.generator_hints[0] if parser.generator_hints else None,
-        msgs=msgs, notes=notes,
+        msgs=msgs,
+        notes=notes,
     )
 
 
@@ -721,24 +726,27 @@ def _problem(r: _Reading, pre: _Pre, outline) -> str | None:
     ev = _zeros_evidence(pre)
     if r.fixed and ev is not None and r.zeros != ev:
         kept = "leading" if ev == "trailing" else "trailing"
-        return (f"the numbers keep their {kept} zeros and drop the {ev} ones, but were read as"
-                f" {r.zeros} zeros suppressed")
+        return (
+            f"the numbers keep their {kept} zeros and drop the {ev} ones, but were read as {r.zeros} zeros suppressed"
+        )
     if n >= MIN_HOLES_OVERLAP:
         f = overlap_fraction(r.xy, r.diameters())
         if f > MAX_OVERLAP:
-            return (f"{100 * f:.0f}% of the holes overlap their nearest neighbour on a {r.size_text()} board"
-                    f" (a correctly read board has far fewer)")
+            return (
+                f"{100 * f:.0f}% of the holes overlap their nearest neighbour on a {r.size_text()} board"
+                f" (a correctly read board has far fewer)"
+            )
     if outline is not None and n >= 2:
         (x0, y0, x1, y1), name = outline
         tol = max(0.5, 0.01 * max(x1 - x0, y1 - y0))
-        out = ((r.xy[:, 0] < x0 - tol) | (r.xy[:, 0] > x1 + tol) | (r.xy[:, 1] < y0 - tol)
-               | (r.xy[:, 1] > y1 + tol))
+        out = (r.xy[:, 0] < x0 - tol) | (r.xy[:, 0] > x1 + tol) | (r.xy[:, 1] < y0 - tol) | (r.xy[:, 1] > y1 + tol)
         if out.mean() > MAX_OUTSIDE:
             return f"{100 * out.mean():.0f}% of the holes lie outside the board outline of {name}"
         ext = r.xy.max(axis=0) - r.xy.min(axis=0)
         if n >= MIN_HOLES_OVERLAP and (ext < 0.2 * np.array([x1 - x0, y1 - y0])).all():
-            return (f"the holes span only {r.size_text()} of the {x1 - x0:.4g} x {y1 - y0:.4g} mm board"
-                    f" outline of {name}")
+            return (
+                f"the holes span only {r.size_text()} of the {x1 - x0:.4g} x {y1 - y0:.4g} mm board outline of {name}"
+            )
     return None
 
 
@@ -763,7 +771,9 @@ def _alternatives(pre: _Pre, cur: dict, given: dict, stated: dict, maxlen: int):
     if ev and (cur["zeros"] or "leading") != ev:
         zero_cost = {ev: 1, ("trailing" if ev == "leading" else "leading"): 2}
     else:
-        zero_cost = {z: (0 if z == (cur["zeros"] or "leading") else (2 if stated.get("zeros") else 1)) for z in zero_opts}
+        zero_cost = {
+            z: (0 if z == (cur["zeros"] or "leading") else (2 if stated.get("zeros") else 1)) for z in zero_opts
+        }
     out = []
     for u in unit_opts:
         ucost = 0 if u == cur["unit"] else (1 if cur["unit"] is None or not stated.get("units") else 2)
@@ -921,20 +931,23 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
     nf = parse_number_format(number_format) if number_format is not None else None
     kind = sniff_kind(path, text)
     if kind == "gerber":
-        raise InputError(f"{path}: a Gerber (RS-274X) file, not an Excellon drill file: give the drill file"
-                         " (.drl, .xln, .txt, ...) of the board")
+        raise InputError(
+            f"{path}: a Gerber (RS-274X) file, not an Excellon drill file: give the drill file"
+            " (.drl, .xln, .txt, ...) of the board"
+        )
     pre = _preprocess(text)
     if kind == "route":
-        raise InputError(f"{path}: an Excellon route file (routs with M15/M16, no drill hits): it mills outlines"
-                         " and slots; give the drill file")
+        raise InputError(
+            f"{path}: an Excellon route file (routs with M15/M16, no drill hits): it mills outlines"
+            " and slots; give the drill file"
+        )
     side = _side_settings(path)
     given = {k: v for k, v in (("unit", u), ("number_format", nf), ("zeros", z)) if v is not None}
     outline = _outline_beside(path)
     maxlen = int(pre.lengths.max()) if pre.lengths.size else 0
     stated_side = {}
     if side.base is not None:
-        stated_side = {"units": side.base.unit is not None, "number_format": True,
-                       "zeros": side.base.zeros is not None}
+        stated_side = {"units": side.base.unit is not None, "number_format": True, "zeros": side.base.zeros is not None}
 
     try:
         r = _read_once(path, pre, side, _forced(given))
@@ -952,18 +965,26 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
                 found.append(hit)
         what = "number format" if isinstance(e, _NoFormat) else "units"
         if not found:
-            raise InputError(f"{e}; give the {what} with " + (
-                "--number-format I.D (e.g. 2.4 or 2.5 for inch, 3.3 for mm), and --units mm|inch and"
-                " --zeros leading|trailing if the file does not say" if what == "number format"
-                else "--units mm|inch") + " (no reading tried is plausible)") from None
+            raise InputError(
+                f"{e}; give the {what} with "
+                + (
+                    "--number-format I.D (e.g. 2.4 or 2.5 for inch, 3.3 for mm), and --units mm|inch and"
+                    " --zeros leading|trailing if the file does not say"
+                    if what == "number format"
+                    else "--units mm|inch"
+                )
+                + " (no reading tried is plausible)"
+            ) from None
         tips = " or ".join(dict.fromkeys(_suggestion(path, f, "") for f in found))
         raise InputError(f"{e}; {tips}") from None
 
     problem = _problem(r, pre, outline)
     doubt = None
     if problem is not None:
-        stated = {k: r.sources[k] == "file" or r.sources[k].startswith("side") or stated_side.get(k, False)
-                  for k in ("units", "number_format", "zeros")}
+        stated = {
+            k: r.sources[k] == "file" or r.sources[k].startswith("side") or stated_side.get(k, False)
+            for k in ("units", "number_format", "zeros")
+        }
         cur = {"unit": r.units, "number_format": r.number_format, "zeros": r.zeros}
         hit = _search(path, pre, side, cur, given, stated, maxlen, outline, r.side)
         head = f"{path}: read as {r.settings_text()}, {problem}: the reading is likely wrong"
@@ -971,8 +992,10 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
             raise InputError(f"{head}; {_suggestion(path, hit, '')}")
         size_problem = "larger than" in problem or "smaller than" in problem or "one point" in problem
         if size_problem or given:
-            raise InputError(f"{head}, and no other units, number format or zero suppression reads it"
-                             " plausibly; check --units / --number-format / --zeros")
+            raise InputError(
+                f"{head}, and no other units, number format or zero suppression reads it"
+                " plausibly; check --units / --number-format / --zeros"
+            )
         doubt = f"{problem} (no other reading is plausible; read as the file says)"
 
     guesses = []
@@ -986,8 +1009,11 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
             guesses.append(f"{r.zeros} zeros suppressed (the file does not say; {why})")
     guessed = None
     if guesses:
-        guessed = (f"read as {r.settings_text()}, {len(r.xy)} holes on a {r.size_text()} board; guessed: "
-                   + "; ".join(guesses) + " -- give --number-format / --zeros if that is wrong")
+        guessed = (
+            f"read as {r.settings_text()}, {len(r.xy)} holes on a {r.size_text()} board; guessed: "
+            + "; ".join(guesses)
+            + " -- give --number-format / --zeros if that is wrong"
+        )
     slots = r.n_g85 + r.n_routs
     meta = {
         "slots": int(slots),
@@ -1007,9 +1033,7 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
         "skipped_statements": int(pre.skipped),
         "warnings": r.notes + _dedup([m for m in r.msgs if "implicit number format" not in m])[:20],
     }
-    return PointSet(
-        xy=r.xy, tool=r.tool, tools=r.tools, dwell=None, source=str(path), fmt="excellon", meta=meta
-    )
+    return PointSet(xy=r.xy, tool=r.tool, tools=r.tools, dwell=None, source=str(path), fmt="excellon", meta=meta)
 
 
 def _dedup(msgs):

@@ -84,8 +84,10 @@ def head_axes(k: int, axes=None, *, units: str = "mm") -> tuple[str, ...]:
     letters = tuple(DEFAULT_HEAD_AXES if axes is None else (list(axes) if isinstance(axes, str) else axes))
     letters = tuple(str(a).strip().upper() for a in letters if str(a).strip() not in ("", ","))
     if k > len(letters):
-        raise InputError(f"{k} heads need {k} axis letters, got {len(letters)} ({''.join(letters)});"
-                         f" LinuxCNC has nine axes, the table takes Y")
+        raise InputError(
+            f"{k} heads need {k} axis letters, got {len(letters)} ({''.join(letters)});"
+            f" LinuxCNC has nine axes, the table takes Y"
+        )
     letters = letters[:k]
     bad = [a for a in letters if a not in _ALL or a == TABLE_AXIS]
     if bad:
@@ -95,8 +97,10 @@ def head_axes(k: int, axes=None, *, units: str = "mm") -> tuple[str, ...]:
     if units == "inch":
         ang = [a for a in letters if a in _ANGULAR]
         if ang:
-            raise InputError(f"heads on the angular axes {', '.join(ang)} need a mm program (LinuxCNC converts"
-                             " no units on A, B, C); write it in mm or give linear axes")
+            raise InputError(
+                f"heads on the angular axes {', '.join(ang)} need a mm program (LinuxCNC converts"
+                " no units on A, B, C); write it in mm or give linear axes"
+            )
     return letters
 
 
@@ -117,8 +121,9 @@ def _tool_numbers(points, plan) -> tuple[np.ndarray | None, list, list]:
     return np.asarray(points.tool, dtype=np.int64), nums, points.tools
 
 
-def gcode_text(plan, points, *, units: str = "mm", axes=None, dwell: float = 0.0, passes=None,
-               title: str | None = None) -> str:
+def gcode_text(
+    plan, points, *, units: str = "mm", axes=None, dwell: float = 0.0, passes=None, title: str | None = None
+) -> str:
     """The program for ``plan`` as text.
 
     Parameters
@@ -170,8 +175,10 @@ def gcode_text(plan, points, *, units: str = "mm", axes=None, dwell: float = 0.0
 
     out = ["%"]
     out.append(f"({(title or 'coverplan program')[:200].replace('(', '[').replace(')', ']')})")
-    out.append(f"(heads {k}: {', '.join(f'head {r} on {a}' for r, a in enumerate(letters))}; table on {TABLE_AXIS};"
-               f" delta {delta:g} mm, s_min {plan.machine.s_min:g} mm)")
+    out.append(
+        f"(heads {k}: {', '.join(f'head {r} on {a}' for r, a in enumerate(letters))}; table on {TABLE_AXIS};"
+        f" delta {delta:g} mm, s_min {plan.machine.s_min:g} mm)"
+    )
     out.append(f"(head r fires with M{MCODE_BASE}+r P<dx> Q<dy>: its point is centre + dx, table + dy)")
     out.append(f"({plan.n_points} points in {len(steps)} steps; units {units})")
     out.append(("G21" if units == "mm" else "G20") + " G90 G17 G94 G40 G49 G54")
@@ -202,8 +209,10 @@ def gcode_text(plan, points, *, units: str = "mm", axes=None, dwell: float = 0.0
             dx = xy[p, 0] - centres[t, r]
             dy = xy[p, 1] - table[t]
             if abs(dx) > delta + 1e-6 or abs(dy) > delta + 1e-6:
-                raise InputError(f"step {t}: head {r}'s point {p} is ({dx:.6g}, {dy:.6g}) mm from its centre,"
-                                 f" outside the footprint delta = {delta:g} mm")
+                raise InputError(
+                    f"step {t}: head {r}'s point {p} is ({dx:.6g}, {dy:.6g}) mm from its centre,"
+                    f" outside the footprint delta = {delta:g} mm"
+                )
             out.append(f"M{MCODE_BASE + r} P{_fmt(dx * scale, dec_off)} Q{_fmt(dy * scale, dec_off)}")
         if dwell > 0:
             out.append(f"G4 P{_fmt(dwell, 4)}")
@@ -219,17 +228,38 @@ def _ini(name: str, k: int, letters, units: str, program_dir: str) -> str:
     lines = [
         "# LinuxCNC configuration for a coverplan multi-head drilling machine (a simulated sample:",
         "# replace the HAL's joint loopback with the drives of the real machine)",
-        "[EMC]", f"MACHINE = coverplan-{k}-heads", "VERSION = 1.1", "DEBUG = 0",
-        "[DISPLAY]", "DISPLAY = axis", f"PROGRAM_PREFIX = {program_dir}", f"OPEN_FILE = {program_dir}/{name}",
-        "POSITION_OFFSET = RELATIVE", "POSITION_FEEDBACK = ACTUAL",
-        "[TASK]", "TASK = milltask", "CYCLE_TIME = 0.010",
-        "[RS274NGC]", "PARAMETER_FILE = linuxcnc.var", "USER_M_PATH = .",
+        "[EMC]",
+        f"MACHINE = coverplan-{k}-heads",
+        "VERSION = 1.1",
+        "DEBUG = 0",
+        "[DISPLAY]",
+        "DISPLAY = axis",
+        f"PROGRAM_PREFIX = {program_dir}",
+        f"OPEN_FILE = {program_dir}/{name}",
+        "POSITION_OFFSET = RELATIVE",
+        "POSITION_FEEDBACK = ACTUAL",
+        "[TASK]",
+        "TASK = milltask",
+        "CYCLE_TIME = 0.010",
+        "[RS274NGC]",
+        "PARAMETER_FILE = linuxcnc.var",
+        "USER_M_PATH = .",
         "RS274NGC_STARTUP_CODE = " + ("G21" if units == "mm" else "G20") + " G90 G17 G94 G40 G49 G54",
-        "[EMCMOT]", "EMCMOT = motmod", "SERVO_PERIOD = 1000000",
-        "[EMCIO]", "TOOL_TABLE = tool.tbl",
-        "[HAL]", "HALUI = halui", "HALFILE = coverplan.hal",
-        "[KINS]", f"JOINTS = {len(order)}", f"KINEMATICS = trivkins coordinates={''.join(order)}",
-        "[TRAJ]", f"COORDINATES = {' '.join(order)}", f"LINEAR_UNITS = {lin}", "ANGULAR_UNITS = degree",
+        "[EMCMOT]",
+        "EMCMOT = motmod",
+        "SERVO_PERIOD = 1000000",
+        "[EMCIO]",
+        "TOOL_TABLE = tool.tbl",
+        "[HAL]",
+        "HALUI = halui",
+        "HALFILE = coverplan.hal",
+        "[KINS]",
+        f"JOINTS = {len(order)}",
+        f"KINEMATICS = trivkins coordinates={''.join(order)}",
+        "[TRAJ]",
+        f"COORDINATES = {' '.join(order)}",
+        f"LINEAR_UNITS = {lin}",
+        "ANGULAR_UNITS = degree",
         "DEFAULT_LINEAR_VELOCITY = " + ("50" if units == "mm" else "2"),
         "MAX_LINEAR_VELOCITY = " + ("500" if units == "mm" else "20"),
     ]
@@ -237,11 +267,23 @@ def _ini(name: str, k: int, letters, units: str, program_dir: str) -> str:
         role = "table" if a == TABLE_AXIS else f"head {list(letters).index(a)}"
         lo, hi = (-2000.0, 2000.0) if units == "mm" else (-80.0, 80.0)
         vel, acc = (500.0, 3000.0) if units == "mm" else (20.0, 120.0)
-        lines += [f"[AXIS_{a}]", f"# {role}", f"MIN_LIMIT = {lo:g}", f"MAX_LIMIT = {hi:g}",
-                  f"MAX_VELOCITY = {vel:g}", f"MAX_ACCELERATION = {acc:g}",
-                  f"[JOINT_{j}]", "TYPE = ANGULAR" if a in _ANGULAR else "TYPE = LINEAR",
-                  f"MIN_LIMIT = {lo:g}", f"MAX_LIMIT = {hi:g}", f"MAX_VELOCITY = {vel:g}",
-                  f"MAX_ACCELERATION = {acc:g}", "HOME_SEQUENCE = 0", "HOME = 0", "HOME_OFFSET = 0"]
+        lines += [
+            f"[AXIS_{a}]",
+            f"# {role}",
+            f"MIN_LIMIT = {lo:g}",
+            f"MAX_LIMIT = {hi:g}",
+            f"MAX_VELOCITY = {vel:g}",
+            f"MAX_ACCELERATION = {acc:g}",
+            f"[JOINT_{j}]",
+            "TYPE = ANGULAR" if a in _ANGULAR else "TYPE = LINEAR",
+            f"MIN_LIMIT = {lo:g}",
+            f"MAX_LIMIT = {hi:g}",
+            f"MAX_VELOCITY = {vel:g}",
+            f"MAX_ACCELERATION = {acc:g}",
+            "HOME_SEQUENCE = 0",
+            "HOME = 0",
+            "HOME_OFFSET = 0",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -263,8 +305,12 @@ def _hal(k: int, letters, n_joints: int) -> str:
         "net tool-change-loop iocontrol.0.tool-change => iocontrol.0.tool-changed",
     ]
     for r in range(k):
-        lines += [f"newsig head{r}-dx float", f"newsig head{r}-dy float", f"newsig head{r}-fire bit",
-                  f"newsig head{r}-fired u32"]
+        lines += [
+            f"newsig head{r}-dx float",
+            f"newsig head{r}-dy float",
+            f"newsig head{r}-fire bit",
+            f"newsig head{r}-fired u32",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -273,8 +319,8 @@ def _mcode_script(r: int, letter: str) -> str:
         "#!/bin/sh\n"
         f"# M{MCODE_BASE + r} P<dx> Q<dy>: head {r} (axis {letter}) drills its point at offset (dx, dy)\n"
         "# from its centre, in program units; LinuxCNC passes P and Q as $1 and $2 and waits for the exit.\n"
-        f"halcmd sets head{r}-dx \"$1\" || exit 1\n"
-        f"halcmd sets head{r}-dy \"$2\" || exit 1\n"
+        f'halcmd sets head{r}-dx "$1" || exit 1\n'
+        f'halcmd sets head{r}-dy "$2" || exit 1\n'
         f"halcmd sets head{r}-fire 1 || exit 1\n"
         "# the head's own HAL logic moves to the offset, plunges, retracts and clears head<r>-fire\n"
         f"n=$(halcmd -s gets head{r}-fired 2>/dev/null || echo 0)\n"
@@ -298,8 +344,9 @@ def _tool_table(points) -> str:
     return "\n".join(lines) + "\n"
 
 
-def linuxcnc_config(plan, points, program_name: str, *, units: str = "mm", axes=None,
-                    program_dir: str = ".") -> dict[str, str]:
+def linuxcnc_config(
+    plan, points, program_name: str, *, units: str = "mm", axes=None, program_dir: str = "."
+) -> dict[str, str]:
     """Files of a sample LinuxCNC configuration for the plan's machine, by name.
 
     ``coverplan.ini``, ``coverplan.hal``, ``tool.tbl`` and the user M-code
@@ -317,8 +364,18 @@ def linuxcnc_config(plan, points, program_name: str, *, units: str = "mm", axes=
     return files
 
 
-def gcode_files(path, plan, points, *, units: str = "mm", axes=None, dwell: float = 0.0, passes=None,
-                title: str | None = None, config: bool = True) -> list[tuple[Path, bytes, int | None]]:
+def gcode_files(
+    path,
+    plan,
+    points,
+    *,
+    units: str = "mm",
+    axes=None,
+    dwell: float = 0.0,
+    passes=None,
+    title: str | None = None,
+    config: bool = True,
+) -> list[tuple[Path, bytes, int | None]]:
     """The program and, with ``config``, the LinuxCNC configuration beside it, as ``(path, data, mode)``.
 
     The configuration goes into the folder ``<path stem>-linuxcnc`` next to
@@ -326,20 +383,31 @@ def gcode_files(path, plan, points, *, units: str = "mm", axes=None, dwell: floa
     """
     p = Path(os.fspath(path))
     out: list[tuple[Path, bytes, int | None]] = [
-        (p, gcode_text(plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title).encode(), None)]
+        (p, gcode_text(plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title).encode(), None)
+    ]
     if config:
         cfg_dir = p.parent / f"{p.stem}-linuxcnc"
         if cfg_dir.exists() and not cfg_dir.is_dir():
             raise InputError(f"{cfg_dir}: exists and is not a folder")
-        files = linuxcnc_config(plan, points, p.name, units=units, axes=axes,
-                                program_dir=str(p.parent.resolve()))
+        files = linuxcnc_config(plan, points, p.name, units=units, axes=axes, program_dir=str(p.parent.resolve()))
         for name, body in files.items():
             out.append((cfg_dir / name, body.encode(), 0o755 if name.startswith("M") else None))
     return out
 
 
-def write_gcode(path, plan, points, *, units: str = "mm", axes=None, dwell: float = 0.0, passes=None,
-                title: str | None = None, config: bool = True, force: bool = True) -> list[Path]:
+def write_gcode(
+    path,
+    plan,
+    points,
+    *,
+    units: str = "mm",
+    axes=None,
+    dwell: float = 0.0,
+    passes=None,
+    title: str | None = None,
+    config: bool = True,
+    force: bool = True,
+) -> list[Path]:
     """Write :func:`gcode_files`: every text is made first, then all files are committed together.
 
     Returns
@@ -349,7 +417,8 @@ def write_gcode(path, plan, points, *, units: str = "mm", axes=None, dwell: floa
     """
     from coverplan.io.files import commit_files
 
-    files = gcode_files(path, plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title,
-                        config=config)
+    files = gcode_files(
+        path, plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title, config=config
+    )
     commit_files(files, force=force)
     return [f for f, _, _ in files]

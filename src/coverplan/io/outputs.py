@@ -218,7 +218,7 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
     used = list(dict.fromkeys(tool_of[pts].tolist()))
     m = plan.machine
     met = plan.metrics
-    head_xy = plan.positions[:, 2 * head:2 * head + 2]
+    head_xy = plan.positions[:, 2 * head : 2 * head + 2]
     own = float(np.abs(np.diff(head_xy[sel], axis=0)).max(axis=1).sum()) if sel.size > 1 else 0.0
     safe_name = re.sub(r"[\r\n]+", " ", str(machine_name))
     lines = [
@@ -226,11 +226,13 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
         f"; coverplan drill program for head {head} of {k} (head 0 is the leftmost)",
         f"; machine {safe_name}: K={k} heads, delta={m.delta:g} mm, s_min={m.s_min:g} mm",
         f"; plan: {plan.n_points} points, {plan.n_steps} steps, travel {float(met['travel']):.3f} mm"
-        + (f", single-head travel {float(met['single_robot_travel']):.3f} mm"
-           if met.get("single_robot_travel") is not None else "")
+        + (
+            f", single-head travel {float(met['single_robot_travel']):.3f} mm"
+            if met.get("single_robot_travel") is not None
+            else ""
+        )
         + (f", gain {float(met['gain']):.4f}" if met.get("gain") is not None else ""),
-        f"; this head: {int(pts.size)} holes in processing order, {len(used)} tools,"
-        f" {own:.3f} mm between its holes",
+        f"; this head: {int(pts.size)} holes in processing order, {len(used)} tools, {own:.3f} mm between its holes",
     ]
     if ps.source:
         lines.append("; input: " + re.sub(r"[\r\n]+", " ", os.path.basename(str(ps.source))))
@@ -263,8 +265,9 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
     return "\n".join(lines) + "\n"
 
 
-def write_excellon_heads(dirpath, plan: Plan, ps: PointSet, *, passes=None,
-                         machine_name: str = "coverplan") -> list[Path]:
+def write_excellon_heads(
+    dirpath, plan: Plan, ps: PointSet, *, passes=None, machine_name: str = "coverplan"
+) -> list[Path]:
     """Write one Excellon drill file per head, ``head0.drl`` ... ``head{K-1}.drl``.
 
     Each file holds the head's holes in processing order with the input's
@@ -306,8 +309,9 @@ def write_excellon_heads(dirpath, plan: Plan, ps: PointSet, *, passes=None,
         d.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise InputError(f"cannot create directory {d}: {e.strerror or e}") from None
-    texts = [excellon_head_text(plan, ps, r, passes=passes, machine_name=machine_name)
-             for r in range(plan.machine.robots)]
+    texts = [
+        excellon_head_text(plan, ps, r, passes=passes, machine_name=machine_name) for r in range(plan.machine.robots)
+    ]
     out = []
     for r, text in enumerate(texts):
         p = d / f"head{r}.drl"
@@ -319,9 +323,22 @@ def write_excellon_heads(dirpath, plan: Plan, ps: PointSet, *, passes=None,
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
 
-def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, excellon_dir=None, points_csv=None,
-                   gcode=None, gcode_axes=None, gcode_units: str = "mm", robots: int = 1, inputs=(), force: bool = False, create_folders: bool = False
-                   ) -> dict[str, object]:
+def output_targets(
+    *,
+    plan_json=None,
+    plot=None,
+    html=None,
+    steps_csv=None,
+    excellon_dir=None,
+    points_csv=None,
+    gcode=None,
+    gcode_axes=None,
+    gcode_units: str = "mm",
+    robots: int = 1,
+    inputs=(),
+    force: bool = False,
+    create_folders: bool = False,
+) -> dict[str, object]:
     """Check every output target before any work is done; return the files each output will write.
 
     Every target must be writable (its folder exists and is a folder, or with
@@ -345,16 +362,22 @@ def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, exce
     from .files import check_target
 
     out: dict[str, object] = {}
-    named = [("plan_json", plan_json, "plan file"), ("plot", plot, "plot file"), ("html", html, "HTML page"),
-             ("steps_csv", steps_csv, "steps CSV"), ("points_csv", points_csv, "points CSV"),
-             ("gcode", gcode, "G-code program")]
+    named = [
+        ("plan_json", plan_json, "plan file"),
+        ("plot", plot, "plot file"),
+        ("html", html, "HTML page"),
+        ("steps_csv", steps_csv, "steps CSV"),
+        ("points_csv", points_csv, "points CSV"),
+        ("gcode", gcode, "G-code program"),
+    ]
     for key, path, what in named:
         if path is None:
             continue
         p = Path(os.fspath(path))
         if key == "plot" and p.suffix.lower() not in PLOT_SUFFIXES:
-            raise InputError(f"{p}: a plot is written as {', '.join(PLOT_SUFFIXES)}; the name ends in "
-                             f"{p.suffix or 'nothing'}")
+            raise InputError(
+                f"{p}: a plot is written as {', '.join(PLOT_SUFFIXES)}; the name ends in {p.suffix or 'nothing'}"
+            )
         check_target(p, what, force=force, folder_may_be_missing=create_folders)
         out[key] = p
     if gcode is not None:
@@ -386,9 +409,24 @@ def output_targets(*, plan_json=None, plot=None, html=None, steps_csv=None, exce
     return out
 
 
-def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, steps_csv=None, excellon_dir=None,
-                  points_csv=None, gcode=None, gcode_units: str = "mm", gcode_axes=None, force: bool = False,
-                  inputs=(), title: str | None = None, machine_name: str = "coverplan") -> list[Path]:
+def write_outputs(
+    plan: Plan,
+    points,
+    *,
+    plan_json=None,
+    plot=None,
+    html=None,
+    steps_csv=None,
+    excellon_dir=None,
+    points_csv=None,
+    gcode=None,
+    gcode_units: str = "mm",
+    gcode_axes=None,
+    force: bool = False,
+    inputs=(),
+    title: str | None = None,
+    machine_name: str = "coverplan",
+) -> list[Path]:
     """Write every asked-for output of ``plan``, all committed together.
 
     Each output is rendered in memory first (the plan JSON, the picture, the
@@ -424,10 +462,21 @@ def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, s
     """
     from .files import commit_files
 
-    targets = output_targets(plan_json=plan_json, plot=plot, html=html, steps_csv=steps_csv,
-                             excellon_dir=excellon_dir, points_csv=points_csv, gcode=gcode,
-                             gcode_axes=gcode_axes, gcode_units=gcode_units, robots=plan.machine.robots,
-                             inputs=inputs, force=force, create_folders=True)
+    targets = output_targets(
+        plan_json=plan_json,
+        plot=plot,
+        html=html,
+        steps_csv=steps_csv,
+        excellon_dir=excellon_dir,
+        points_csv=points_csv,
+        gcode=gcode,
+        gcode_axes=gcode_axes,
+        gcode_units=gcode_units,
+        robots=plan.machine.robots,
+        inputs=inputs,
+        force=force,
+        create_folders=True,
+    )
     step_pass = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else None
     pass_tools = plan.extra.get("pass_tools") if step_pass is not None else None
     report = plan.schedule
@@ -435,8 +484,9 @@ def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, s
     if "gcode" in targets:  # made first: a plan the machine cannot take writes nothing
         from .gcode import gcode_files
 
-        files += gcode_files(targets["gcode"], plan, points, units=gcode_units, axes=gcode_axes, passes=step_pass,
-                             title=title)
+        files += gcode_files(
+            targets["gcode"], plan, points, units=gcode_units, axes=gcode_axes, passes=step_pass, title=title
+        )
     if "points_csv" in targets:
         from .points import points_csv_text
 
@@ -448,23 +498,33 @@ def write_outputs(plan: Plan, points, *, plan_json=None, plot=None, html=None, s
         from ..plotting import figure_bytes, plot_plan
 
         xy = points.xy if isinstance(points, PointSet) else np.asarray(points, dtype=np.float64)
-        files.append((targets["plot"], figure_bytes(plot_plan(xy, plan, report=report, title=title),
-                                                    targets["plot"].suffix.lstrip(".").lower())))
+        files.append(
+            (
+                targets["plot"],
+                figure_bytes(
+                    plot_plan(xy, plan, report=report, title=title), targets["plot"].suffix.lstrip(".").lower()
+                ),
+            )
+        )
     if "html" in targets:
         from ..html import html_text
 
-        files.append((targets["html"], html_text(plan, points, passes=step_pass, tools=pass_tools,
-                                                 report=report).encode()))
+        files.append(
+            (targets["html"], html_text(plan, points, passes=step_pass, tools=pass_tools, report=report).encode())
+        )
     if "steps_csv" in targets:
         times = None if report is None else (report.start, report.end)
-        files.append((targets["steps_csv"], steps_csv_text(plan, points, passes=step_pass, tools=pass_tools,
-                                                           times=times).encode()))
+        files.append(
+            (
+                targets["steps_csv"],
+                steps_csv_text(plan, points, passes=step_pass, tools=pass_tools, times=times).encode(),
+            )
+        )
     if "excellon" in targets:
         if not isinstance(points, PointSet):
             raise InputError("the heads' Excellon programs need the points with their tools (a PointSet)")
         _check_match(plan, points)
         for r, f in enumerate(targets["excellon"]):
-            files.append((f, excellon_head_text(plan, points, r, passes=step_pass,
-                                                machine_name=machine_name).encode()))
+            files.append((f, excellon_head_text(plan, points, r, passes=step_pass, machine_name=machine_name).encode()))
     commit_files(files, force=force)
     return [f[0] for f in files]

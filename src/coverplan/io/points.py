@@ -217,8 +217,9 @@ def _read_bytes(path: Path, limits: ReadLimits | None = None) -> bytes:
             except OSError:
                 size = None
             if size is not None and not zipped and limits.max_bytes is not None and size > limits.max_bytes:
-                raise InputError(f"{path}: {_size(size)} is more than the {_size(limits.max_bytes)} of text "
-                                 f"this run may read{why}")
+                raise InputError(
+                    f"{path}: {_size(size)} is more than the {_size(limits.max_bytes)} of text this run may read{why}"
+                )
             if zipped:
                 if size is not None:
                     fh.seek(0)
@@ -270,8 +271,10 @@ def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> byte
                 break
         total += len(chunk)
         if limits.max_bytes is not None and total > limits.max_bytes:
-            raise InputError(f"{path}: more than the {_size(limits.max_bytes)} of text this run may read "
-                             f"(stopped at line {lineno}){why}")
+            raise InputError(
+                f"{path}: more than the {_size(limits.max_bytes)} of text this run may read "
+                f"(stopped at line {lineno}){why}"
+            )
         nul = chunk.find(b"\x00")
         if nul >= 0:
             line = lineno + carry.count(b"\n") + chunk.count(b"\n", 0, nul)
@@ -279,7 +282,7 @@ def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> byte
         buf = carry + chunk
         last = buf.rfind(b"\n")
         if last >= 0:
-            done, carry = buf[: last + 1], buf[last + 1:]
+            done, carry = buf[: last + 1], buf[last + 1 :]
             if len(done) > max_line:
                 _check_lines(path, done, lineno, max_line)
             count += len(_DATA_LINE.findall(done))
@@ -287,8 +290,9 @@ def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> byte
         else:
             carry = buf
         if len(carry) > max_line:
-            raise InputError(f"{path}:{lineno}: a line longer than {max_line} characters "
-                             f"({_excerpt(carry)!r}), not a points file")
+            raise InputError(
+                f"{path}:{lineno}: a line longer than {max_line} characters ({_excerpt(carry)!r}), not a points file"
+            )
         if cap_points is not None and count > cap_points:
             raise InputError(f"{path}: more than {limits.max_points} points (stopped at line {lineno}){why}")
         chunks.append(chunk)
@@ -303,8 +307,9 @@ def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> byte
 def _check_lines(path, done: bytes, lineno: int, max_line: int) -> None:
     for i, ln in enumerate(done.split(b"\n")):
         if len(ln) > max_line:
-            raise InputError(f"{path}:{lineno + i}: a line longer than {max_line} characters "
-                             f"({_excerpt(ln)!r}), not a points file")
+            raise InputError(
+                f"{path}:{lineno + i}: a line longer than {max_line} characters ({_excerpt(ln)!r}), not a points file"
+            )
 
 
 def _decode(path: Path, data: bytes, *, strict: bool = True) -> str:
@@ -321,9 +326,7 @@ def _decode(path: Path, data: bytes, *, strict: bool = True) -> str:
         if not strict:
             return data.decode("latin-1")
         line = data.count(b"\n", 0, e.start) + 1
-        raise InputError(
-            f"{path}:{line}: undecodable byte 0x{data[e.start]:02x}, not a UTF-8 text file"
-        ) from None
+        raise InputError(f"{path}:{line}: undecodable byte 0x{data[e.start]:02x}, not a UTF-8 text file") from None
 
 
 # ---------------------------------------------------------------------------
@@ -420,19 +423,14 @@ def _csv_scan(path, lines, start, delim, cols, names):
         fields = _split(raw, delim)
         if len(fields) < need:
             if len(fields) == 1 and need == 2:
-                raise InputError(
-                    f"{path}:{i + 1}: only one column, expected x,y (delimiter {_delim_name(delim)})"
-                )
+                raise InputError(f"{path}:{i + 1}: only one column, expected x,y (delimiter {_delim_name(delim)})")
             raise InputError(
-                f"{path}:{i + 1}: {len(fields)} column(s), expected at least {need}"
-                f" (for {', '.join(names)})"
+                f"{path}:{i + 1}: {len(fields)} column(s), expected at least {need} (for {', '.join(names)})"
             )
         for c, nm in zip(cols, names, strict=True):
             v = _check_value(path, i + 1, fields[c])
             if nm in ("x", "y") and abs(v) > MAX_COORD:
-                raise InputError(
-                    f"{path}:{i + 1}: coordinate {_excerpt(fields[c])} is beyond +-{MAX_COORD:g} mm"
-                )
+                raise InputError(f"{path}:{i + 1}: coordinate {_excerpt(fields[c])} is beyond +-{MAX_COORD:g} mm")
     return None
 
 
@@ -469,9 +467,7 @@ def _read_csv(path: Path, text: str) -> PointSet:
     if header:
         hdr = [f.strip().strip("\"'").strip().lower() for f in fields]
         if len(hdr) == 1:
-            raise InputError(
-                f"{path}:{first + 1}: only one column ({_excerpt(fields[0])!r}), expected x,y"
-            )
+            raise InputError(f"{path}:{first + 1}: only one column ({_excerpt(fields[0])!r}), expected x,y")
         xi = next((k for k, h in enumerate(hdr) if _X_NAME.match(h)), None)
         yi = next((k for k, h in enumerate(hdr) if _Y_NAME.match(h)), None)
         if xi is None or yi is None or xi == yi:
@@ -528,14 +524,22 @@ def _read_csv(path: Path, text: str) -> PointSet:
 # TSPLIB
 # ---------------------------------------------------------------------------
 
+
 def _read_tsplib(path: Path, text: str, limits: ReadLimits | None = None) -> PointSet:
     """A TSPLIB instance with 2-D node coordinates as a PointSet (:mod:`coverplan.io.tsplib` parses it)."""
     from coverplan.io.tsplib import parse_tsplib
 
     name, arr, meta = parse_tsplib(path, text, limits=limits, two_d=True)
     n = arr.shape[0]
-    return PointSet(xy=np.ascontiguousarray(arr), tool=np.zeros(n, dtype=np.int64), tools=_default_tools(),
-                    dwell=None, source=str(path), fmt="tsplib", meta=dict(meta, name=name))
+    return PointSet(
+        xy=np.ascontiguousarray(arr),
+        tool=np.zeros(n, dtype=np.int64),
+        tools=_default_tools(),
+        dwell=None,
+        source=str(path),
+        fmt="tsplib",
+        meta=dict(meta, name=name),
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -616,8 +620,12 @@ def read_points(
     if limits is None:
         limits = read_limits() if max_points is None else ReadLimits.for_points(max_points)
     elif max_points is not None:
-        limits = ReadLimits(min(int(max_points), limits.max_points if limits.max_points is not None else
-                                int(max_points)), limits.max_bytes, limits.max_line, limits.why)
+        limits = ReadLimits(
+            min(int(max_points), limits.max_points if limits.max_points is not None else int(max_points)),
+            limits.max_bytes,
+            limits.max_line,
+            limits.why,
+        )
     data = _read_bytes(p, limits)
     if fmt is None:
         if not data.strip():
@@ -642,8 +650,9 @@ def read_points(
     if len(ps) == 0:
         raise InputError(f"{p}: no points")
     if limits.max_points is not None and len(ps) > limits.max_points:
-        raise InputError(f"{p}: {len(ps)} points, more than {limits.max_points}"
-                         + (f"; {limits.why}" if limits.why else ""))
+        raise InputError(
+            f"{p}: {len(ps)} points, more than {limits.max_points}" + (f"; {limits.why}" if limits.why else "")
+        )
     if scale is not None:
         ps.xy = ps.xy * scale
         ps.meta["scale"] = scale

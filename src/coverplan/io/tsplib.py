@@ -35,9 +35,20 @@ __all__ = ["parse_tsplib", "read_tsplib", "run_tsp_command", "write_tour"]
 
 _FIXED_DIM = {"EUC_3D": 3, "MAX_3D": 3, "MAN_3D": 3} | {t: 2 for t in TSPLIB_2D_TYPES}
 _MAXK = re.compile(r"^MAX_(\d+)D$")
-_HEADER_KEYS = {"NAME", "TYPE", "COMMENT", "DIMENSION", "CAPACITY", "EDGE_WEIGHT_TYPE", "EDGE_WEIGHT_FORMAT",
-                "EDGE_DATA_FORMAT", "NODE_COORD_TYPE", "DISPLAY_DATA_TYPE"}
+_HEADER_KEYS = {
+    "NAME",
+    "TYPE",
+    "COMMENT",
+    "DIMENSION",
+    "CAPACITY",
+    "EDGE_WEIGHT_TYPE",
+    "EDGE_WEIGHT_FORMAT",
+    "EDGE_DATA_FORMAT",
+    "NODE_COORD_TYPE",
+    "DISPLAY_DATA_TYPE",
+}
 _NODE_COORD_TYPES = {2: "TWOD_COORDS", 3: "THREED_COORDS"}
+
 
 def _dim_of(ewt: str) -> int | None:
     if ewt in _FIXED_DIM:
@@ -90,12 +101,16 @@ def _dimensions(path, header, two_d: bool) -> tuple[int, int, str]:
     d = 2 if kind in TSPLIB_2D_TYPES else (None if two_d else _dim_of(kind))
     if d is None:
         want = ", ".join(TSPLIB_2D_TYPES) if two_d else "MAX_2D, MAX_3D, MAX_kD, EUC_2D, EUC_3D, CEIL_2D, ATT"
-        raise InputError(f"{path}:{ewt[1]}: wrong TSPLIB header: EDGE_WEIGHT_TYPE {_excerpt(ewt[0])!r} has no "
-                         f"{'2-D ' if two_d else ''}coordinates (expected one of {want})")
+        raise InputError(
+            f"{path}:{ewt[1]}: wrong TSPLIB header: EDGE_WEIGHT_TYPE {_excerpt(ewt[0])!r} has no "
+            f"{'2-D ' if two_d else ''}coordinates (expected one of {want})"
+        )
     nct = header.get("NODE_COORD_TYPE")
     if nct is not None and d in _NODE_COORD_TYPES and nct[0].upper() != _NODE_COORD_TYPES[d]:
-        raise InputError(f"{path}:{nct[1]}: wrong TSPLIB header: NODE_COORD_TYPE {_excerpt(nct[0])!r}, "
-                         f"expected {_NODE_COORD_TYPES[d]}")
+        raise InputError(
+            f"{path}:{nct[1]}: wrong TSPLIB header: NODE_COORD_TYPE {_excerpt(nct[0])!r}, "
+            f"expected {_NODE_COORD_TYPES[d]}"
+        )
     dim = header.get("DIMENSION")
     if dim is None:
         raise InputError(f"{path}: wrong TSPLIB header: no DIMENSION")
@@ -104,8 +119,9 @@ def _dimensions(path, header, two_d: bool) -> tuple[int, int, str]:
         if n < 1:
             raise ValueError
     except ValueError:
-        raise InputError(f"{path}:{dim[1]}: wrong TSPLIB header: DIMENSION {_excerpt(dim[0])!r} is not a "
-                         f"positive integer") from None
+        raise InputError(
+            f"{path}:{dim[1]}: wrong TSPLIB header: DIMENSION {_excerpt(dim[0])!r} is not a positive integer"
+        ) from None
     return n, d, kind
 
 
@@ -157,8 +173,9 @@ def parse_tsplib(path, text: str, *, limits=None, two_d: bool = False) -> tuple[
     max_points = getattr(limits, "max_points", None)
     if max_points is not None and n > max_points:
         why = getattr(limits, "why", "")
-        raise InputError(f"{path}:{dim_line}: DIMENSION {n} is more than {max_points} points"
-                         + (f"; {why}" if why else ""))
+        raise InputError(
+            f"{path}:{dim_line}: DIMENSION {n} is more than {max_points} points" + (f"; {why}" if why else "")
+        )
     start, end = section_at + 1, len(lines)
     for i in range(start, len(lines)):  # node lines end at EOF, the next keyword or the end
         s = lines[i].strip()
@@ -180,22 +197,24 @@ def parse_tsplib(path, text: str, *, limits=None, two_d: bool = False) -> tuple[
         _bad_line(path, lines, start, end, d)
         raise InputError(f"{path}: cannot parse NODE_COORD_SECTION")
     if arr.shape[0] != n:
-        raise InputError(f"{path}:{dim_line}: wrong TSPLIB header: DIMENSION is {n} but NODE_COORD_SECTION has "
-                         f"{arr.shape[0]} nodes")
+        raise InputError(
+            f"{path}:{dim_line}: wrong TSPLIB header: DIMENSION is {n} but NODE_COORD_SECTION has {arr.shape[0]} nodes"
+        )
     ids = arr[:, 0]
     if not two_d and not np.array_equal(ids, np.arange(1, n + 1)):  # ids in any order, each of 1..n once
         line_of = [i + 1 for i in range(start, end) if lines[i].strip()]  # the file line of each node row
         bad = np.flatnonzero((np.floor(ids) != ids) | (ids < 1) | (ids > n))
         if bad.size:
-            raise InputError(f"{path}:{line_of[bad[0]]}: node id {ids[bad[0]]:g} is outside 1..{n} "
-                             f"(ids are whole numbers 1..DIMENSION)")
+            raise InputError(
+                f"{path}:{line_of[bad[0]]}: node id {ids[bad[0]]:g} is outside 1..{n} "
+                f"(ids are whole numbers 1..DIMENSION)"
+            )
         _, first, counts = np.unique(ids, return_index=True, return_counts=True)
         if (counts > 1).any():
             twice = np.flatnonzero(ids == ids[first[np.argmax(counts > 1)]])[1]
             raise InputError(f"{path}:{line_of[twice]}: duplicate node id {ids[twice]:g}")
         arr = arr[np.argsort(ids, kind="stable")]
-    return header.get("NAME", ("", 0))[0], np.ascontiguousarray(arr[:, 1:]), {"edge_weight_type": kind,
-                                                                               "dimension": n}
+    return header.get("NAME", ("", 0))[0], np.ascontiguousarray(arr[:, 1:]), {"edge_weight_type": kind, "dimension": n}
 
 
 def read_tsplib(path, *, limits=None) -> tuple[str, np.ndarray]:
@@ -213,14 +232,20 @@ def write_tour(path, order, name: str, length: float, *, force: bool = True) -> 
     from .files import commit_files
 
     order = np.asarray(order, dtype=np.int64)
-    head = [f"NAME : {name}.tour", f"COMMENT : Length = {length:.6f} (Chebyshev), coverplan.tsp", "TYPE : TOUR",
-            f"DIMENSION : {order.size}", "TOUR_SECTION"]
+    head = [
+        f"NAME : {name}.tour",
+        f"COMMENT : Length = {length:.6f} (Chebyshev), coverplan.tsp",
+        "TYPE : TOUR",
+        f"DIMENSION : {order.size}",
+        "TOUR_SECTION",
+    ]
     body = "\n".join(head) + "\n" + "".join(f"{int(v) + 1}\n" for v in order) + "-1\nEOF\n"
     commit_files([(Path(path), body.encode())], force=force)
 
 
-def run_tsp_command(instance, output=None, time_limit=None, seed=0, quiet=False, threads=1,
-                    deterministic=False) -> dict:
+def run_tsp_command(
+    instance, output=None, time_limit=None, seed=0, quiet=False, threads=1, deterministic=False
+) -> dict:
     """Body of ``coverplan tsp``: read, solve, optionally write, report.
 
     Returns

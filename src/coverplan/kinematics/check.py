@@ -19,8 +19,17 @@ from .simulate import TimeReport, _plan_arrays, time_plan
 from .spec import TOL, MachineSpec
 
 
-def check_motion(plan, spec: MachineSpec, *, policy: str = "synchronous", report: TimeReport | None = None,
-                 points=None, samples: int = 8, geometry: str | None = None, **kwargs) -> list[str]:
+def check_motion(
+    plan,
+    spec: MachineSpec,
+    *,
+    policy: str = "synchronous",
+    report: TimeReport | None = None,
+    points=None,
+    samples: int = 8,
+    geometry: str | None = None,
+    **kwargs,
+) -> list[str]:
     """Prove in continuous time that a plan's motion is safe on ``spec``.
 
     Parameters
@@ -63,7 +72,9 @@ def check_motion(plan, spec: MachineSpec, *, policy: str = "synchronous", report
         gap, when = _min_difference(mo.heads[r + 1], mo.heads[r], t_end, samples)
         if gap < s_min - TOL:
             st = int(np.clip(np.searchsorted(report.start, when, side="right") - 1, 0, len(report.start) - 1))
-            problems.append(f"heads {r},{r + 1}: centres {gap:.6g} mm apart < s_min = {s_min:g} mm at t = {when:.6f} s (around step {st})")
+            problems.append(
+                f"heads {r},{r + 1}: centres {gap:.6g} mm apart < s_min = {s_min:g} mm at t = {when:.6f} s (around step {st})"
+            )
     busy = steps >= 0
     if points is not None:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
@@ -82,7 +93,9 @@ def check_motion(plan, spec: MachineSpec, *, policy: str = "synchronous", report
             bad = off > TOL
             if bad.any():
                 i = int(np.argmax(off))
-                problems.append(f"head {r}: {int(bad.sum())} dwells leave the footprint in {what}, e.g. step {rows[i]} by {off[i]:.6g} mm")
+                problems.append(
+                    f"head {r}: {int(bad.sum())} dwells leave the footprint in {what}, e.g. step {rows[i]} by {off[i]:.6g} mm"
+                )
     return problems
 
 
@@ -126,7 +139,7 @@ def _range_over(tr: Trajectory, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndar
         mn[one] = _cubic_min(c, hi[one] - lo[one])[0]
         mx[one] = -_cubic_min(-c, hi[one] - lo[one])[0]
     for i in np.flatnonzero(~one):
-        cuts = np.concatenate([[lo[i]], tr.t0[ia[i] + 1: ib[i] + 1], [hi[i]]])
+        cuts = np.concatenate([[lo[i]], tr.t0[ia[i] + 1 : ib[i] + 1], [hi[i]]])
         c = tr.taylor(cuts[:-1])
         mn[i] = _cubic_min(c, np.diff(cuts))[0].min()
         mx[i] = (-_cubic_min(-c, np.diff(cuts))[0]).max()

@@ -44,7 +44,9 @@ def _table_offsets(ys: np.ndarray, busy: np.ndarray, delta: float) -> np.ndarray
     bad = lo > hi + TOL
     if bad.any():
         t = int(np.argmax(bad))
-        raise InputError(f"step {t}: the busy heads' y span {big[t] - small[t]:.6g} mm, more than the footprint 2*delta = {2 * delta:g} mm")
+        raise InputError(
+            f"step {t}: the busy heads' y span {big[t] - small[t]:.6g} mm, more than the footprint 2*delta = {2 * delta:g} mm"
+        )
     hi = np.maximum(hi, lo)
     n = len(lo)
     jl, jh = np.empty(n), np.empty(n)
@@ -80,11 +82,13 @@ def _centres(xs: np.ndarray, busy: np.ndarray, delta: float, s_min: float) -> np
             prev = c[t]
             continue
         with np.errstate(invalid="ignore"):
-            need = np.maximum.reduce([
-                (prev[:, None] - prev[None, :] + gaps) / 2.0,
-                lt[:, None] + gaps - prev[None, :],
-                prev[:, None] + gaps - ut[None, :],
-            ])
+            need = np.maximum.reduce(
+                [
+                    (prev[:, None] - prev[None, :] + gaps) / 2.0,
+                    lt[:, None] + gaps - prev[None, :],
+                    prev[:, None] + gaps - ut[None, :],
+                ]
+            )
             lam = max(0.0, float(np.nanmax(np.where(upper, need, -np.inf))))
             infeasible = np.where(upper & ~np.eye(k, dtype=bool), lt[:, None] + gaps - ut[None, :], -np.inf)
         if infeasible.max() > TOL:
@@ -93,7 +97,8 @@ def _centres(xs: np.ndarray, busy: np.ndarray, delta: float, s_min: float) -> np
                 f"step {t}: heads {a} and {b} cannot keep s_min = {s_min:g} mm between all centres "
                 f"(short by {infeasible.max():.6g} mm): with {b - a - 1} head(s) between them their points "
                 f"need x_b - x_a >= {b - a}*s_min - 2*delta = {(b - a) * s_min - 2 * delta:g} mm "
-                f"(the gantry spacing rule; a plan made under spacing='paper' is timed with geometry='paper')")
+                f"(the gantry spacing rule; a plan made under spacing='paper' is timed with geometry='paper')"
+            )
         lo = np.maximum(prev - lam, lt)
         hi = np.minimum(prev + lam, ut)
         left = lo.copy()

@@ -93,15 +93,14 @@ def _profile_phases(d: float, lim: AxisLimits) -> list[tuple[float, float, float
                 ap = math.sqrt(vp * j)
         tj = ap / j
         ta = max(vp / ap - tj, 0.0)
-        spec = [(tj, 0.0, j), (ta, ap, 0.0), (tj, ap, -j), (tc, 0.0, 0.0),
-                (tj, 0.0, -j), (ta, -ap, 0.0), (tj, -ap, j)]
+        spec = [(tj, 0.0, j), (ta, ap, 0.0), (tj, ap, -j), (tc, 0.0, 0.0), (tj, 0.0, -j), (ta, -ap, 0.0), (tj, -ap, j)]
     phases = []
     p = vel = 0.0
     for dt, a0, jj in spec:
         if dt <= 0:
             continue
         phases.append((dt, p, vel, a0, jj))
-        p += vel * dt + a0 * dt * dt / 2 + jj * dt ** 3 / 6
+        p += vel * dt + a0 * dt * dt / 2 + jj * dt**3 / 6
         vel += a0 * dt + jj * dt * dt / 2
     scale = d / p if p > 0 else 1.0  # remove rounding drift: end exactly at d
     return [(dt, p0 * scale, v0 * scale, a0 * scale, jj * scale) for dt, p0, v0, a0, jj in phases]
@@ -133,7 +132,7 @@ class _Track:
             self.c.append((origin + scale * p0, scale * v0, scale * a0 / 2, scale * jj / 6))
             t += dt
         dt, p0, v0, a0, jj = phases[-1]
-        self.p = origin + scale * (p0 + v0 * dt + a0 * dt * dt / 2 + jj * dt ** 3 / 6)
+        self.p = origin + scale * (p0 + v0 * dt + a0 * dt * dt / 2 + jj * dt**3 / 6)
         self.t0.append(t)
         self.c.append((self.p, 0.0, 0.0, 0.0))
         self.t = t
@@ -163,8 +162,9 @@ class Trajectory:
         t = np.asarray(t, dtype=np.float64)
         i, s = self._piece(t)
         c0, c1, c2, c3 = (self.c[i, k] for k in range(4))
-        return np.stack([c0 + s * (c1 + s * (c2 + s * c3)), c1 + s * (2 * c2 + 3 * c3 * s),
-                         c2 + 3 * c3 * s, c3], axis=-1)
+        return np.stack(
+            [c0 + s * (c1 + s * (c2 + s * c3)), c1 + s * (2 * c2 + 3 * c3 * s), c2 + 3 * c3 * s, c3], axis=-1
+        )
 
     def __call__(self, t) -> np.ndarray:
         return self.taylor(t)[..., 0]

@@ -112,9 +112,12 @@ class TimeReport:
 
     def to_dict(self) -> dict:
         """Summary numbers, JSON-ready (no per-step arrays)."""
-        return {"policy": self.policy, "makespan": float(self.makespan),
-                "totals": {k: float(v) for k, v in self.totals.items()},
-                "utilisation": [float(u) for u in (self.utilisation if self.utilisation is not None else [])]}
+        return {
+            "policy": self.policy,
+            "makespan": float(self.makespan),
+            "totals": {k: float(v) for k, v in self.totals.items()},
+            "utilisation": [float(u) for u in (self.utilisation if self.utilisation is not None else [])],
+        }
 
 
 def _plan_arrays(plan, spec: MachineSpec, geometry: str | None = None):
@@ -137,8 +140,18 @@ def _plan_arrays(plan, spec: MachineSpec, geometry: str | None = None):
     return steps, pos, k, delta, s_min, geometry
 
 
-def time_plan(plan, spec: MachineSpec, *, policy: str = "synchronous", dwell=None, points=None,
-              tool=None, tools=None, closed: bool = False, geometry: str | None = None) -> TimeReport:
+def time_plan(
+    plan,
+    spec: MachineSpec,
+    *,
+    policy: str = "synchronous",
+    dwell=None,
+    points=None,
+    tool=None,
+    tools=None,
+    closed: bool = False,
+    geometry: str | None = None,
+) -> TimeReport:
     """Time every step of ``plan`` on the machine ``spec``.
 
     Parameters
@@ -230,8 +243,17 @@ class _Schedule:
     the table has arrived and settled (no dwell starts before).
     """
 
-    def __init__(self, spec: MachineSpec, policy: str, s_min: float, busy: np.ndarray, cx: np.ndarray,
-                 ty: np.ndarray, d_step: np.ndarray, tc: np.ndarray) -> None:
+    def __init__(
+        self,
+        spec: MachineSpec,
+        policy: str,
+        s_min: float,
+        busy: np.ndarray,
+        cx: np.ndarray,
+        ty: np.ndarray,
+        d_step: np.ndarray,
+        tc: np.ndarray,
+    ) -> None:
         n, k = busy.shape
         self.spec, self.policy, self.s_min, self.k = spec, policy, s_min, k
         self.busy, self.cx, self.ty, self.d_step, self.tc = busy, cx, ty, d_step, tc
@@ -341,8 +363,9 @@ class _Schedule:
                 self.ms[t, r] = t0
                 self.arr[t, r] = t0 + dur
                 new_arrived[r] = t0 + dur
-                self.ds[t, r] = max(t0 + dur + self.tc[t, r] + (self.spec.settle if moved[r] else 0.0),
-                                    self.table_ready)
+                self.ds[t, r] = max(
+                    t0 + dur + self.tc[t, r] + (self.spec.settle if moved[r] else 0.0), self.table_ready
+                )
         self.arrived = new_arrived
 
     def _groups(self, t: int, moved: np.ndarray) -> list[list[int]]:
@@ -354,8 +377,9 @@ class _Schedule:
         hi = np.maximum(self.cx[t], self.cx[t - 1])
         groups: list[list[int]] = [[0]]
         for r in range(1, self.k):
-            coupled = (self.policy == "overlapped" and (moved[r] or moved[r - 1])
-                       and lo[r] - hi[r - 1] < self.s_min - 1e-9)
+            coupled = (
+                self.policy == "overlapped" and (moved[r] or moved[r - 1]) and lo[r] - hi[r - 1] < self.s_min - 1e-9
+            )
             if coupled:
                 groups[-1].append(r)
             else:
@@ -378,15 +402,32 @@ class _Schedule:
             makespan = t0 + max(t_x, t_y)
         util = self.d_step.sum(axis=0) / makespan if makespan > 0 else np.zeros(self.k)
         motion = Motion([h.done() for h in self.heads], self.table.done())
-        return TimeReport(self.policy, self.start, self.end, self.ms, self.arr, self.ds, self.de, self.cx, self.ty,
-                          makespan, self._totals(), util, motion)
+        return TimeReport(
+            self.policy,
+            self.start,
+            self.end,
+            self.ms,
+            self.arr,
+            self.ds,
+            self.de,
+            self.cx,
+            self.ty,
+            makespan,
+            self._totals(),
+            util,
+            motion,
+        )
 
     def _totals(self) -> dict:
         """Seconds on the critical path (synchronous) or summed per head, and the travels in mm."""
         tot = self.tot
         if self.policy != "synchronous":
-            tot = {"move": float((self.arr - self.ms).sum()), "settle": 0.0, "tool_change": float(self.tc.sum()),
-                   "dwell": float(self.d_step.sum())}
+            tot = {
+                "move": float((self.arr - self.ms).sum()),
+                "settle": 0.0,
+                "tool_change": float(self.tc.sum()),
+                "dwell": float(self.d_step.sum()),
+            }
             tot["settle"] = float((self.ds - self.arr).sum() - tot["tool_change"])
         tot["table_travel"] = float(np.abs(np.diff(self.ty)).sum())
         tot["head_travel"] = float(np.abs(np.diff(self.cx, axis=0)).sum())
@@ -417,9 +458,13 @@ def time_summary(plan, spec: MachineSpec, *, single_plan=None, **kwargs) -> dict
     """
     sync = time_plan(plan, spec, policy="synchronous", **kwargs)
     over = time_plan(plan, spec, policy="overlapped", **kwargs)
-    out = {"machine": spec.name, "synchronous": sync.makespan, "overlapped": over.makespan,
-           "overlap_saving": 1.0 - over.makespan / sync.makespan if sync.makespan > 0 else 0.0,
-           "utilisation": over.utilisation.tolist()}
+    out = {
+        "machine": spec.name,
+        "synchronous": sync.makespan,
+        "overlapped": over.makespan,
+        "overlap_saving": 1.0 - over.makespan / sync.makespan if sync.makespan > 0 else 0.0,
+        "utilisation": over.utilisation.tolist(),
+    }
     if single_plan is not None:
         one = time_plan(single_plan, spec, policy="synchronous", **kwargs).makespan
         out["single_head"] = one

@@ -102,8 +102,9 @@ class MachineSpec:
         else:
             object.__setattr__(self, "dwell", _nonneg("dwell", self.dwell))
         if self.delta is not None or self.s_min is not None or self.robots is not None:
-            m = Machine(self.robots or 1, 8.0 if self.delta is None else self.delta,
-                        96.0 if self.s_min is None else self.s_min)
+            m = Machine(
+                self.robots or 1, 8.0 if self.delta is None else self.delta, 96.0 if self.s_min is None else self.s_min
+            )
             if self.delta is not None:
                 object.__setattr__(self, "delta", m.delta)
             if self.s_min is not None:
@@ -115,8 +116,12 @@ class MachineSpec:
         """The :class:`Machine` geometry: this spec's values over ``base`` (or the defaults)."""
         base = base or Machine()
         k = robots if robots is not None else (self.robots if self.robots is not None else base.robots)
-        return Machine(k, base.delta if self.delta is None else self.delta,
-                       base.s_min if self.s_min is None else self.s_min, base.y_rule)
+        return Machine(
+            k,
+            base.delta if self.delta is None else self.delta,
+            base.s_min if self.s_min is None else self.s_min,
+            base.y_rule,
+        )
 
     def to_dict(self) -> dict:
         """Plain dict (the TOML layout, flattened one level)."""
@@ -156,7 +161,9 @@ def _spec_from_dict(d: dict, where: str) -> MachineSpec:
     axes = {}
     for ax in ("x", "y"):
         if ax not in d:
-            raise InputError(f"{where}: missing section [{ax}] (the {'heads' if ax == 'x' else 'table'} axis: vmax, amax)")
+            raise InputError(
+                f"{where}: missing section [{ax}] (the {'heads' if ax == 'x' else 'table'} axis: vmax, amax)"
+            )
         for key in ("vmax", "amax"):
             if key not in d[ax]:
                 raise InputError(f"{where}: missing key {ax}.{key} ({'mm/s' if key == 'vmax' else 'mm/s^2'})")
@@ -167,15 +174,24 @@ def _spec_from_dict(d: dict, where: str) -> MachineSpec:
     m, p = d.get("machine", {}), d.get("process", {})
     dwell = p.get("dwell", 0.0)
     if not isinstance(dwell, (dict, int, float)) or isinstance(dwell, bool):
-        raise InputError(f"{where}: process.dwell must be seconds or a table {{T01 = 0.1, default = 0.2}}, got {dwell!r}")
+        raise InputError(
+            f"{where}: process.dwell must be seconds or a table {{T01 = 0.1, default = 0.2}}, got {dwell!r}"
+        )
     for k in ("name", "description"):
         if k in m and not isinstance(m[k], str):
             raise InputError(f"{where}: machine.{k} must be a string")
     try:
         return MachineSpec(
-            x=axes["x"], y=axes["y"], settle=p.get("settle", 0.0), dwell=dwell,
-            tool_change=p.get("tool_change", 0.0), delta=m.get("delta"), s_min=m.get("s_min"),
-            robots=m.get("robots"), name=m.get("name", ""), description=m.get("description", ""),
+            x=axes["x"],
+            y=axes["y"],
+            settle=p.get("settle", 0.0),
+            dwell=dwell,
+            tool_change=p.get("tool_change", 0.0),
+            delta=m.get("delta"),
+            s_min=m.get("s_min"),
+            robots=m.get("robots"),
+            name=m.get("name", ""),
+            description=m.get("description", ""),
         )
     except InputError as e:
         raise InputError(f"{where}: {e}") from None

@@ -40,11 +40,25 @@ FIXED_S_PER_STEP = 2.0e-6
 SETUP_S_PER_STEP = 2.5e-6
 
 
-def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
-                 seed: int = 0, time_limit: float | None = None, strategy: str = "auto",
-                 polish: bool = True, exchange: bool = True, kc: int = 5000, rounds: int = 3,
-                 progress=None, stop=None, axis_weights=None, pace: float = 1.0, threads: int = 1,
-                 deterministic: bool = False) -> tuple[np.ndarray, np.ndarray, dict]:
+def order_tuples(
+    points: np.ndarray,
+    tuples: np.ndarray,
+    machine: Machine,
+    *,
+    seed: int = 0,
+    time_limit: float | None = None,
+    strategy: str = "auto",
+    polish: bool = True,
+    exchange: bool = True,
+    kc: int = 5000,
+    rounds: int = 3,
+    progress=None,
+    stop=None,
+    axis_weights=None,
+    pace: float = 1.0,
+    threads: int = 1,
+    deterministic: bool = False,
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Order the tuples of a split into a closed tour.
 
     Parameters
@@ -125,9 +139,15 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
         return max(0.0, (deadline - time.perf_counter() - keep) * share)
 
     if strategy == "insert" and full.size:
-        tour = solve(metric(pos[full]), time_limit=remaining(0.8 if polish else 1.0, fixed), seed=seed,
-                     threads=threads, deterministic=deterministic,
-                     progress=progress, should_stop=stop)
+        tour = solve(
+            metric(pos[full]),
+            time_limit=remaining(0.8 if polish else 1.0, fixed),
+            seed=seed,
+            threads=threads,
+            deterministic=deterministic,
+            progress=progress,
+            should_stop=stop,
+        )
         seq = full[tour.order]
         info["tour_full"] = closed_travel(pos[seq])
         info["seconds_tsp"] = time.perf_counter() - t0
@@ -141,9 +161,15 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
             seq = cheapest_insertion(pos, busy, seq, partial, sep, window)
         info["seconds_insert"] = time.perf_counter() - t1
     else:
-        tour = solve(metric(pos), time_limit=remaining(0.8 if polish else 1.0, fixed), seed=seed, progress=progress,
-                     threads=threads, deterministic=deterministic,
-                     should_stop=stop)
+        tour = solve(
+            metric(pos),
+            time_limit=remaining(0.8 if polish else 1.0, fixed),
+            seed=seed,
+            progress=progress,
+            threads=threads,
+            deterministic=deterministic,
+            should_stop=stop,
+        )
         seq = tour.order.astype(np.int64)
         info["seconds_tsp"] = time.perf_counter() - t0
     smooth(seq)
@@ -155,9 +181,16 @@ def order_tuples(points: np.ndarray, tuples: np.ndarray, machine: Machine, *,
             tl = remaining(0.5, 0.2 * fixed)  # a smoothing may follow
             if tl is None or tl > max(0.05, slow * SETUP_S_PER_STEP * seq.size):  # the engine's set-up must fit
                 before = closed_travel(metric(pos[seq]))
-                polished = solve(metric(pos), time_limit=tl, seed=seed, start=seq, progress=progress,
-                                 threads=threads, deterministic=deterministic,
-                                 should_stop=stop)
+                polished = solve(
+                    metric(pos),
+                    time_limit=tl,
+                    seed=seed,
+                    start=seq,
+                    progress=progress,
+                    threads=threads,
+                    deterministic=deterministic,
+                    should_stop=stop,
+                )
                 if polished.length < before:
                     seq = polished.order.astype(np.int64)
                     smooth(seq)

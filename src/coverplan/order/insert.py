@@ -128,8 +128,17 @@ def _insert_all(nxt, prv, pos, busy, is_full, order, cands, cslot, sep, window, 
     return total
 
 
-def cheapest_insertion(pos: np.ndarray, busy: np.ndarray, tour: np.ndarray, partial: np.ndarray,
-                       sep: np.ndarray, window: float, *, m: int = 8, walk: int = 6) -> np.ndarray:
+def cheapest_insertion(
+    pos: np.ndarray,
+    busy: np.ndarray,
+    tour: np.ndarray,
+    partial: np.ndarray,
+    sep: np.ndarray,
+    window: float,
+    *,
+    m: int = 8,
+    walk: int = 6,
+) -> np.ndarray:
     """Insert the ``partial`` tuples into ``tour`` (both arrays of tuple ids).
 
     Parameters
@@ -199,10 +208,21 @@ def cheapest_insertion(pos: np.ndarray, busy: np.ndarray, tour: np.ndarray, part
         for j, r in enumerate(heads):
             pattern = np.zeros(k, dtype=bool)
             pattern[r] = True
-            cands[srows, j * m:(j + 1) * m] = near(srows, pattern, xy)
-            cslot[srows, j * m:(j + 1) * m] = r
-    _insert_all(nxt, prv, pos, busy, is_full, partial, cands, cslot,
-                np.ascontiguousarray(sep, dtype=np.float64), float(window), walk)
+            cands[srows, j * m : (j + 1) * m] = near(srows, pattern, xy)
+            cslot[srows, j * m : (j + 1) * m] = r
+    _insert_all(
+        nxt,
+        prv,
+        pos,
+        busy,
+        is_full,
+        partial,
+        cands,
+        cslot,
+        np.ascontiguousarray(sep, dtype=np.float64),
+        float(window),
+        walk,
+    )
     out = np.empty(tour.size + partial.size, dtype=np.int64)
     u = tour[0]
     for i in range(out.size):

@@ -135,9 +135,19 @@ def _exchange(S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, ac
     return moves, gain
 
 
-def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarray, machine: Machine, *,
-                     kc: int = 5000, neighbours: int = 10, max_sweeps: int = 50, axis_scale=None,
-                     dwell=None, deadline: float | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+def partner_exchange(
+    points: np.ndarray,
+    steps: np.ndarray,
+    positions: np.ndarray,
+    machine: Machine,
+    *,
+    kc: int = 5000,
+    neighbours: int = 10,
+    max_sweeps: int = 50,
+    axis_scale=None,
+    dwell=None,
+    deadline: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve a plan's travel by swapping one head's points between its steps.
 
     Parameters
@@ -200,8 +210,23 @@ def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarra
             if deadline is not None and time.perf_counter() >= deadline:
                 out_of_time = True
                 break
-            mv, g = _exchange(S, P, pts, q, where, nbr, full, sep_q, machine.window_q, machine.y_rule == "mean",
-                              int(kc), active, lo, min(n, lo + stretch), dw)
+            mv, g = _exchange(
+                S,
+                P,
+                pts,
+                q,
+                where,
+                nbr,
+                full,
+                sep_q,
+                machine.window_q,
+                machine.y_rule == "mean",
+                int(kc),
+                active,
+                lo,
+                min(n, lo + stretch),
+                dw,
+            )
             moves += mv
             gain += g
         if out_of_time or moves == before:
@@ -211,5 +236,5 @@ def partner_exchange(points: np.ndarray, steps: np.ndarray, positions: np.ndarra
         sel = full[:, None] & (S >= 0)
         for r in range(k):
             rows = np.flatnonzero(sel[:, r])
-            P[rows, 2 * r:2 * r + 2] = real[S[rows, r]]
+            P[rows, 2 * r : 2 * r + 2] = real[S[rows, r]]
     return S, P, {"moves": int(moves), "gain": float(gain)}

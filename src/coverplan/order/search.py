@@ -411,8 +411,33 @@ def _objective(obj, steps, travel, seconds, alpha, w, n_pts, single):
 
 
 @njit(cache=True)
-def _evaluate(S, P, T, C, Y, touched, nt, rem, rep_idx, rep_S, ins_b, ins_S, pts, dwell, tool, sep, window,
-              obj, W, kin, CS, CP, wlo, whi, scan):
+def _evaluate(
+    S,
+    P,
+    T,
+    C,
+    Y,
+    touched,
+    nt,
+    rem,
+    rep_idx,
+    rep_S,
+    ins_b,
+    ins_S,
+    pts,
+    dwell,
+    tool,
+    sep,
+    window,
+    obj,
+    W,
+    kin,
+    CS,
+    CP,
+    wlo,
+    whi,
+    scan,
+):
     """Change of (travel, seconds) of a move over its windows (after - before)."""
     nw = _windows(touched, nt, W, T, wlo, whi)
     d_trav = 0.0
@@ -445,8 +470,7 @@ def _evaluate(S, P, T, C, Y, touched, nt, rem, rep_idx, rep_S, ins_b, ins_S, pts
                 yl = Y[lo - 1] if hl else 0.0
                 cr = C[hi + 1] if hr else dummy_c
                 yr = Y[hi + 1] if hr else 0.0
-                d_sec += sign * _chain_time(CS, CP, m, hl, hr, cl, yl, cr, yr, lt, pts, dwell, tool, kin, False,
-                                            C, Y)
+                d_sec += sign * _chain_time(CS, CP, m, hl, hr, cl, yl, cr, yr, lt, pts, dwell, tool, kin, False, C, Y)
             else:
                 d_trav += sign * _chain_travel(CP, m)
     if obj != 2:
@@ -541,9 +565,40 @@ def _refresh(S, P, T, C, Y, rows, nr, W, pts, dwell, tool, kin, sep, window, CS,
 
 
 @njit(cache=True)
-def _sweep(S, P, C, Y, T, at, slot, pas, pts, q, nbr, active, order, start, max_evals, dwell, tool, sep_q,
-           window_q, mean_rule, sep, window, obj, W, kin, alpha, w, single, cur, allow_split, allow_oropt,
-           scan):
+def _sweep(
+    S,
+    P,
+    C,
+    Y,
+    T,
+    at,
+    slot,
+    pas,
+    pts,
+    q,
+    nbr,
+    active,
+    order,
+    start,
+    max_evals,
+    dwell,
+    tool,
+    sep_q,
+    window_q,
+    mean_rule,
+    sep,
+    window,
+    obj,
+    W,
+    kin,
+    alpha,
+    w,
+    single,
+    cur,
+    allow_split,
+    allow_oropt,
+    scan,
+):
     """One pass over the points (from ``order[start]``), applying every improving move found.
 
     ``cur`` (3,) = (steps, travel, seconds) is updated in place.  Returns
@@ -728,14 +783,38 @@ def _sweep(S, P, C, Y, T, at, slot, pas, pts, q, nbr, active, order, start, max_
                     if obj == 0 and dsteps > 0:
                         continue
                     evals += 1
-                    d_trav, d_sec = _evaluate(S, P, T, C, Y, touched, nt, rem, rep_idx, rep_S, ins_b, ins_S,
-                                              pts, dwell, tool, sep, window, obj, W, kin, CS, CP, wlo, whi,
-                                              scan)
-                    f1 = _objective(obj, cur[0] + dsteps, cur[1] + d_trav, cur[2] + d_sec, alpha, w, n_pts,
-                                    single)
+                    d_trav, d_sec = _evaluate(
+                        S,
+                        P,
+                        T,
+                        C,
+                        Y,
+                        touched,
+                        nt,
+                        rem,
+                        rep_idx,
+                        rep_S,
+                        ins_b,
+                        ins_S,
+                        pts,
+                        dwell,
+                        tool,
+                        sep,
+                        window,
+                        obj,
+                        W,
+                        kin,
+                        CS,
+                        CP,
+                        wlo,
+                        whi,
+                        scan,
+                    )
+                    f1 = _objective(obj, cur[0] + dsteps, cur[1] + d_trav, cur[2] + d_sec, alpha, w, n_pts, single)
                     if f1 < f0 - 1e-9 * max(1.0, abs(f0)):
-                        T = _apply(S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, at, slot,
-                                   big_S, big_P)
+                        T = _apply(
+                            S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, at, slot, big_S, big_P
+                        )
                         cur[0] += dsteps
                         cur[1] += d_trav
                         cur[2] += d_sec
@@ -757,8 +836,29 @@ def _sweep(S, P, C, Y, T, at, slot, pas, pts, q, nbr, active, order, start, max_
                             touched[1] = at[c]
                             touched[2] = min(i, T - 1)
                             touched[3] = min(j, T - 1)
-                            _refresh(S, P, T, C, Y, touched, 4, W, pts, dwell, tool, kin, sep, window, CS, CP,
-                                     wlo, whi, scan, OC, OY)
+                            _refresh(
+                                S,
+                                P,
+                                T,
+                                C,
+                                Y,
+                                touched,
+                                4,
+                                W,
+                                pts,
+                                dwell,
+                                tool,
+                                kin,
+                                sep,
+                                window,
+                                CS,
+                                CP,
+                                wlo,
+                                whi,
+                                scan,
+                                OC,
+                                OY,
+                            )
                         done = True
                         break
     return idx, T, evals, moves
@@ -769,8 +869,21 @@ def _kin_vector(spec, machine: Machine) -> np.ndarray:
         return np.zeros(_KIN)
     delta = machine.delta if spec.delta is None else spec.delta
     s_min = machine.s_min if spec.s_min is None else spec.s_min
-    return np.array([delta, s_min, spec.x.vmax, spec.x.amax, spec.x.jerk or 0.0, spec.y.vmax, spec.y.amax,
-                     spec.y.jerk or 0.0, spec.settle, spec.tool_change], dtype=np.float64)
+    return np.array(
+        [
+            delta,
+            s_min,
+            spec.x.vmax,
+            spec.x.amax,
+            spec.x.jerk or 0.0,
+            spec.y.vmax,
+            spec.y.amax,
+            spec.y.jerk or 0.0,
+            spec.settle,
+            spec.tool_change,
+        ],
+        dtype=np.float64,
+    )
 
 
 def plan_seconds(points, steps, positions, machine: Machine, spec, dwell, tool) -> float:
@@ -779,16 +892,41 @@ def plan_seconds(points, steps, positions, machine: Machine, spec, dwell, tool) 
     P = np.ascontiguousarray(positions, dtype=np.float64)
     C = np.zeros((S.shape[0], S.shape[1]))
     Y = np.zeros(S.shape[0])
-    return float(_retime(S, P, S.shape[0], np.ascontiguousarray(points, dtype=np.float64),
-                         np.ascontiguousarray(dwell, dtype=np.float64), np.ascontiguousarray(tool, dtype=np.int64),
-                         _kin_vector(spec, machine), C, Y))
+    return float(
+        _retime(
+            S,
+            P,
+            S.shape[0],
+            np.ascontiguousarray(points, dtype=np.float64),
+            np.ascontiguousarray(dwell, dtype=np.float64),
+            np.ascontiguousarray(tool, dtype=np.int64),
+            _kin_vector(spec, machine),
+            C,
+            Y,
+        )
+    )
 
 
-def joint_search(points, steps, positions, machine: Machine, *, objective: str = "steps-then-travel",
-                 spec=None, dwell=None, tool=None, passes=None, weight: float = 0.5,
-                 single_travel: float | None = None, neighbours: int = 8, window: int = 3,
-                 max_sweeps: int = 30, time_limit: float | None = None, stop=None, seed: int = 0
-                 ) -> tuple[np.ndarray, np.ndarray, dict]:
+def joint_search(
+    points,
+    steps,
+    positions,
+    machine: Machine,
+    *,
+    objective: str = "steps-then-travel",
+    spec=None,
+    dwell=None,
+    tool=None,
+    passes=None,
+    weight: float = 0.5,
+    single_travel: float | None = None,
+    neighbours: int = 8,
+    window: int = 3,
+    max_sweeps: int = 30,
+    time_limit: float | None = None,
+    stop=None,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve an ordered plan by changing partners and order together.
 
     Parameters
@@ -861,8 +999,9 @@ def joint_search(points, steps, positions, machine: Machine, *, objective: str =
     m = min(neighbours + 1, n)
     coords = pts if obj != 2 else pts / np.array([spec.x.vmax, spec.y.vmax])
     _, nbr = cKDTree(coords).query(coords, k=m, p=np.inf)
-    nbr = np.ascontiguousarray(np.asarray(nbr, dtype=np.int64).reshape(n, m)[:, 1:] if m > 1
-                               else np.zeros((n, 0), np.int64))
+    nbr = np.ascontiguousarray(
+        np.asarray(nbr, dtype=np.int64).reshape(n, m)[:, 1:] if m > 1 else np.zeros((n, 0), np.int64)
+    )
     span = float(np.ptp(pts, axis=0).max()) if n else 0.0
     alpha = 8.0 * (span + 1.0) * max(1, k)  # one step outweighs any travel change of one move
     single = float(single_travel or 0.0)
@@ -884,11 +1023,40 @@ def joint_search(points, steps, positions, machine: Machine, *, objective: str =
         start, moves = 0, 0
         interrupted = False
         while start < n:
-            start, T, ev, mv = _sweep(S, P, C, Y, T, at, slot, pas, pts, q, nbr, active, order, start, chunk, dw,
-                                      tl, np.ascontiguousarray(machine.sep_q), machine.window_q,
-                                      machine.y_rule == "mean", np.ascontiguousarray(machine.sep, dtype=np.float64),
-                                      float(machine.window), obj, W, kin, alpha, float(weight), single, cur,
-                                      allow_split, allow_oropt, scan)
+            start, T, ev, mv = _sweep(
+                S,
+                P,
+                C,
+                Y,
+                T,
+                at,
+                slot,
+                pas,
+                pts,
+                q,
+                nbr,
+                active,
+                order,
+                start,
+                chunk,
+                dw,
+                tl,
+                np.ascontiguousarray(machine.sep_q),
+                machine.window_q,
+                machine.y_rule == "mean",
+                np.ascontiguousarray(machine.sep, dtype=np.float64),
+                float(machine.window),
+                obj,
+                W,
+                kin,
+                alpha,
+                float(weight),
+                single,
+                cur,
+                allow_split,
+                allow_oropt,
+                scan,
+            )
             info["evaluations"] += int(ev)
             moves += int(mv)
             if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
@@ -898,7 +1066,7 @@ def joint_search(points, steps, positions, machine: Machine, *, objective: str =
         if obj == 2:  # confirm the estimate: the whole plan re-timed by the same model
             true = float(_retime(S, P, T, pts, dw, tl, kin, C, Y))
             if true > snap[6][2] + 1e-9:
-                S[:snap[7]], P[:snap[7]], C[:snap[7]], Y[:snap[7]] = snap[0], snap[1], snap[2], snap[3]
+                S[: snap[7]], P[: snap[7]], C[: snap[7]], Y[: snap[7]] = snap[0], snap[1], snap[2], snap[3]
                 at[:], slot[:], cur[:] = snap[4], snap[5], snap[6]
                 T = snap[7]
                 info["undone_sweeps"] = info.get("undone_sweeps", 0) + 1

@@ -120,8 +120,9 @@ def _two_opt_time(P, order, pos_of, nbr, vx, ax, vy, ay, max_moves):
     return moves, saved
 
 
-def time_two_opt(steps: np.ndarray, positions: np.ndarray, spec, *, neighbours: int = 10,
-                 time_limit: float | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+def time_two_opt(
+    steps: np.ndarray, positions: np.ndarray, spec, *, neighbours: int = 10, time_limit: float | None = None
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Reorder the steps of a plan to shorten its synchronous move time.
 
     Returns new steps, positions and ``{"moves", "seconds_saved"}`` (the
@@ -143,8 +144,7 @@ def time_two_opt(steps: np.ndarray, positions: np.ndarray, spec, *, neighbours: 
     moves, saved = 0, 0.0
     budget = 20 * n
     while True:
-        mv, sv = _two_opt_time(P, order, pos_of, nbr, spec.x.vmax, spec.x.amax, spec.y.vmax, spec.y.amax,
-                               budget)
+        mv, sv = _two_opt_time(P, order, pos_of, nbr, spec.x.vmax, spec.x.amax, spec.y.vmax, spec.y.amax, budget)
         moves += mv
         saved += sv
         if mv < budget or (time_limit is not None and time.perf_counter() - t0 > time_limit):

@@ -29,8 +29,7 @@ from coverplan.split._types import Split
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
 from coverplan.split.ktuple import ktuple_best, ktuple_greedy
 
-__all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy",
-           "ktuple_greedy", "ktuple_best"]
+__all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy", "ktuple_greedy", "ktuple_best"]
 
 METHODS = ("greedy", "exact", "best")
 
@@ -64,8 +63,9 @@ def _key(s: Split) -> tuple[int, int]:
     return (int(s.tuples.shape[0]), -s.full)
 
 
-def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, time_limit: float | None, t0: float,
-            deadline: float | None = None) -> Split:
+def _best_k(
+    pts: np.ndarray, machine: Machine, *, seed: int, time_limit: float | None, t0: float, deadline: float | None = None
+) -> Split:
     """K > 2 ``"best"``: greedy variants and band-exact round-robin, merged; the two-head split when it
     can win; and the lower bound of :func:`coverplan.split.bounds.step_lower_bound`."""
     from .bands import band_rr_best
@@ -98,8 +98,7 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, time_limit: float |
     two_steps = None
     if want_two or want_nu:
         left = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
-        two = split(pts, Machine(2, machine.delta, machine.s_min, machine.y_rule), "best", seed=seed,
-                    time_limit=left)
+        two = split(pts, Machine(2, machine.delta, machine.s_min, machine.y_rule), "best", seed=seed, time_limit=left)
         two_steps = int(two.tuples.shape[0])
         if two.upper_bound is not None:
             bound = step_lower_bound(pts, machine, matching=two)
@@ -109,14 +108,21 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, time_limit: float |
             s = Split(emb, "two-head", None, None, {"from": two.method, "ktuple_tuples": steps})
     steps = int(s.tuples.shape[0])
     lb = int(bound["lower_bound"])
-    s.info = dict(s.info, greedy_tuples=greedy_steps, bands_tuples=band_steps, two_head_tuples=two_steps,
-                  lower_bound=lb, steps_over_bound=(steps / lb) if lb else None,
-                  bound={k: v for k, v in bound.items() if k != "lower_bound"})
+    s.info = dict(
+        s.info,
+        greedy_tuples=greedy_steps,
+        bands_tuples=band_steps,
+        two_head_tuples=two_steps,
+        lower_bound=lb,
+        steps_over_bound=(steps / lb) if lb else None,
+        bound={k: v for k, v in bound.items() if k != "lower_bound"},
+    )
     return s
 
 
-def split(points, machine: Machine, method: str = "best", *, seed: int = 0,
-          time_limit: float | None = None, progress=None) -> Split:
+def split(
+    points, machine: Machine, method: str = "best", *, seed: int = 0, time_limit: float | None = None, progress=None
+) -> Split:
     """Split points into tuples of at most K points, one per head.
 
     Parameters

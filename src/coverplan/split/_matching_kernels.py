@@ -376,8 +376,9 @@ def _flip(u, mate, pre):  # pragma: no cover
 
 
 @njit(cache=True)
-def augment_roots(indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp,
-                  queue, touched, budget):  # pragma: no cover
+def augment_roots(
+    indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp, queue, touched, budget
+):  # pragma: no cover
     """One search for an augmenting path from every root still exposed.
 
     A search is a BFS of the alternating tree from one exposed root with

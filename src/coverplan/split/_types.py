@@ -62,9 +62,13 @@ class Split:
         return {k: int((s == k).sum()) for k in range(1, self.robots + 1)}
 
     def to_dict(self) -> dict:
-        d = {"method": self.method, "pairs" if self.robots == 2 else "full": self.full,
-             "singletons": self.singletons, "tuples": int(self.tuples.shape[0]),
-             "by_size": {str(k): v for k, v in self.counts().items()}}
+        d = {
+            "method": self.method,
+            "pairs" if self.robots == 2 else "full": self.full,
+            "singletons": self.singletons,
+            "tuples": int(self.tuples.shape[0]),
+            "by_size": {str(k): v for k, v in self.counts().items()},
+        }
         if self.upper_bound is not None:
             d["upper_bound"] = int(self.upper_bound)
         if self.certified is not None:

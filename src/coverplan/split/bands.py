@@ -100,7 +100,7 @@ def _band_dp(xs, starts, slab_id, sub, sep_q, K):  # pragma: no cover - numba
     for c in range(1, ns + 1):
         a = c - 1
         while a >= 0 and slab_id[c - 1] - slab_id[a] < sub:
-            seg = np.sort(xs[starts[a]:starts[c]])
+            seg = np.sort(xs[starts[a] : starts[c]])
             v = f[a] + _band_opt(seg, sep_q, K)
             if v < f[c]:
                 f[c] = v
@@ -175,8 +175,7 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB, ch
     first = np.concatenate(([0], np.flatnonzero(np.diff(ss)) + 1))
     starts = np.concatenate((first, [n])).astype(np.int64)  # the non-empty slabs only
     sep_q = np.ascontiguousarray(machine.sep_q)
-    total, take = _band_dp(np.ascontiguousarray(x[order]), starts, np.ascontiguousarray(ss[first]),
-                           int(sub), sep_q, K)
+    total, take = _band_dp(np.ascontiguousarray(x[order]), starts, np.ascontiguousarray(ss[first]), int(sub), sep_q, K)
     # the chosen bands, from the top
     cuts = []
     c = starts.size - 1
@@ -188,7 +187,7 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB, ch
     row = 0
     bands = 0
     for a, c in reversed(cuts):
-        ids = order[starts[a]:starts[c]]
+        ids = order[starts[a] : starts[c]]
         if ids.size == 0:
             continue
         o2 = ids[np.lexsort((ids, y[ids], x[ids]))]
@@ -205,8 +204,9 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB, ch
     return Split(out, "bands", info=dict(info, bands=bands))
 
 
-def band_rr_best(points, machine: Machine, *, offsets: int = OFFSETS, sub: int = SUB,
-                 chunk: int = CHUNK) -> Split | None:
+def band_rr_best(
+    points, machine: Machine, *, offsets: int = OFFSETS, sub: int = SUB, chunk: int = CHUNK
+) -> Split | None:
     """The best :func:`band_rr` over ``offsets`` slab offsets in ``[0, 2*delta / sub)``."""
     best = None
     tried = []

@@ -252,8 +252,16 @@ def step_lower_bound(points, machine: Machine, *, matching=None, drift: bool = T
     pts = as_points(points)
     K = machine.robots
     n = pts.shape[0]
-    out = {"lower_bound": 0, "groups": 0, "count": 0, "window": 0, "drift": 0 if drift else None,
-           "pairs": None, "pairs_global": None, "nu_upper": None}
+    out = {
+        "lower_bound": 0,
+        "groups": 0,
+        "count": 0,
+        "window": 0,
+        "drift": 0 if drift else None,
+        "pairs": None,
+        "pairs_global": None,
+        "nu_upper": None,
+    }
     if n == 0:
         return out
     q = quantise(pts)
@@ -271,11 +279,10 @@ def step_lower_bound(points, machine: Machine, *, matching=None, drift: bool = T
         if matching.certified:
             nu_g = np.bincount(grp[pr[:, 0]], minlength=ng) if pr.size else np.zeros(ng, np.int64)
             out["pairs"] = 0
-        out["pairs_global"] = pair_bound(n, int(matching.upper_bound), machine.max_busy(
-            (xq.max() - xq.min()) / SCALE))
+        out["pairs_global"] = pair_bound(n, int(matching.upper_bound), machine.max_busy((xq.max() - xq.min()) / SCALE))
     total = 0
     for g in range(ng):
-        idx = order[starts[g]:starts[g + 1]]
+        idx = order[starts[g] : starts[g + 1]]
         xs = xq[idx]  # sorted
         m = idx.size
         kmax = machine.max_busy(float(xs[-1] - xs[0]) / SCALE) if K > 1 else 1

@@ -159,7 +159,9 @@ def band_greedy(points, machine: Machine, *, offset: float = 0.0) -> Split:
         raise InputError(f"band offset must be >= 0, got {offset}")
     n = pts.shape[0]
     if n == 0:
-        return Split(np.zeros((0, 2), np.int64), "greedy", info={"variant": "band", "offset": float(offset), "bands": 0})
+        return Split(
+            np.zeros((0, 2), np.int64), "greedy", info={"variant": "band", "offset": float(offset), "bands": 0}
+        )
     q = quantise(pts)
     x, y = q[:, 0], q[:, 1]
     band, _ = _band_of(y, machine.window_q, offset)
@@ -169,8 +171,9 @@ def band_greedy(points, machine: Machine, *, offset: float = 0.0) -> Split:
     s_min_q = int(round(machine.s_min * SCALE))
     out = np.empty((n, 2), dtype=np.int64)
     rows = _band_kernel(np.ascontiguousarray(x[order]), order, starts, s_min_q, machine.gap_q, out)
-    return Split(out[:rows].copy(), "greedy",
-                 info={"variant": "band", "offset": float(offset), "bands": int(starts.size - 1)})
+    return Split(
+        out[:rows].copy(), "greedy", info={"variant": "band", "offset": float(offset), "bands": int(starts.size - 1)}
+    )
 
 
 # ---------------------------------------------------------------------------

@@ -82,8 +82,9 @@ def _lower_bound(xs, v, lo, hi):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _ktuple_kernel(xs, ys, order, starts, K, sep_q, corr_q, window_q, mean_rule,
-                   width_zones, chain, out):  # pragma: no cover - numba
+def _ktuple_kernel(
+    xs, ys, order, starts, K, sep_q, corr_q, window_q, mean_rule, width_zones, chain, out
+):  # pragma: no cover - numba
     n_all = xs.size
     nxt = np.arange(n_all + 1)
     z = np.empty(K + 1, dtype=np.int64)
@@ -177,9 +178,15 @@ def _ktuple_kernel(xs, ys, order, starts, K, sep_q, corr_q, window_q, mean_rule,
     return n_rows
 
 
-def ktuple_greedy(points, machine: Machine, *, offset: float = 0.0,
-                  zones: str = "quantile", correction: str = "s_min",
-                  mirror: bool = False) -> Split:
+def ktuple_greedy(
+    points,
+    machine: Machine,
+    *,
+    offset: float = 0.0,
+    zones: str = "quantile",
+    correction: str = "s_min",
+    mirror: bool = False,
+) -> Split:
     """Greedy K-tuple split of the paper's Section VI-A (any K >= 1).
 
     Parameters
@@ -218,8 +225,13 @@ def ktuple_greedy(points, machine: Machine, *, offset: float = 0.0,
     pts = as_points(points)
     K = machine.robots
     n = pts.shape[0]
-    info = {"variant": "ktuple", "offset": float(offset), "zones": zones, "correction": correction,
-            "mirror": bool(mirror)}
+    info = {
+        "variant": "ktuple",
+        "offset": float(offset),
+        "zones": zones,
+        "correction": correction,
+        "mirror": bool(mirror),
+    }
     if n == 0:
         return Split(np.zeros((0, K), np.int64), "greedy", info=dict(info, bands=0))
     if K == 1:
@@ -234,9 +246,20 @@ def ktuple_greedy(points, machine: Machine, *, offset: float = 0.0,
     starts = np.concatenate(([0], np.flatnonzero(np.diff(bs)) + 1, [n])).astype(np.int64)
     corr_q = {"s_min": int(round(machine.s_min * SCALE)), "gap": machine.gap_q, "none": 0}[correction]
     out = np.empty((n, K), dtype=np.int64)
-    rows = _ktuple_kernel(np.ascontiguousarray(x[order]), np.ascontiguousarray(y[order]), order, starts,
-                          K, np.ascontiguousarray(machine.sep_q), corr_q, machine.window_q, machine.y_rule == "mean",
-                          zones == "width", zones == "chain", out)
+    rows = _ktuple_kernel(
+        np.ascontiguousarray(x[order]),
+        np.ascontiguousarray(y[order]),
+        order,
+        starts,
+        K,
+        np.ascontiguousarray(machine.sep_q),
+        corr_q,
+        machine.window_q,
+        machine.y_rule == "mean",
+        zones == "width",
+        zones == "chain",
+        out,
+    )
     t = out[:rows]
     t = t[:, ::-1].copy() if mirror else t.copy()
     return Split(t, "greedy", info=dict(info, bands=int(starts.size - 1)))
@@ -246,13 +269,19 @@ def _key(s: Split) -> tuple[int, int]:
     return (int(s.tuples.shape[0]), -s.full)
 
 
-DEFAULT_VARIANTS = (("quantile", "s_min", False), ("quantile", "gap", False),
-                    ("quantile", "gap", True), ("quantile", "none", False),
-                    ("width", "s_min", False), ("chain", "none", False))
+DEFAULT_VARIANTS = (
+    ("quantile", "s_min", False),
+    ("quantile", "gap", False),
+    ("quantile", "gap", True),
+    ("quantile", "none", False),
+    ("width", "s_min", False),
+    ("chain", "none", False),
+)
 
 
-def ktuple_best(points, machine: Machine, *, offsets: int = 4, variants=DEFAULT_VARIANTS,
-                deadline: float | None = None) -> Split:
+def ktuple_best(
+    points, machine: Machine, *, offsets: int = 4, variants=DEFAULT_VARIANTS, deadline: float | None = None
+) -> Split:
     """The best :func:`ktuple_greedy` over band offsets and zone variants.
 
     Parameters

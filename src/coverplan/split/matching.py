@@ -127,8 +127,7 @@ class _Geometry:
         """Components of G - U on the full graph; see :func:`_k.full_components`."""
         ex_s = np.ascontiguousarray(excluded[self.order])
         lab = np.zeros(0, np.int64) if slab is None else np.ascontiguousarray(slab, np.int64)
-        return _k.full_components(self.Xs, self.lo, self.hi, self.order, ex_s,
-                                  np.int64(self.g), lab)
+        return _k.full_components(self.Xs, self.lo, self.hi, self.order, ex_s, np.int64(self.g), lab)
 
     def bound(self, excluded: np.ndarray) -> int:
         """Tutte-Berge bound (|V| + |U| - odd(G - U)) / 2 for U = ``excluded``."""
@@ -139,13 +138,16 @@ class _Geometry:
     def compatible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return (np.abs(self.X[a] - self.X[b]) >= self.g) & (np.abs(self.Y[a] - self.Y[b]) <= self.W) & (a != b)
 
-    def candidates(self, k: int | None = None, quant: int | None = None,
-                   scan: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def candidates(
+        self, k: int | None = None, quant: int | None = None, scan: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Directed candidate edges of step 2 (module settings unless given)."""
-        return self.candidates_from(np.arange(self.n, dtype=np.int64),
-                                    NEAREST if k is None else k,
-                                    SPREAD if quant is None else quant,
-                                    SCAN if scan is None else scan)
+        return self.candidates_from(
+            np.arange(self.n, dtype=np.int64),
+            NEAREST if k is None else k,
+            SPREAD if quant is None else quant,
+            SCAN if scan is None else scan,
+        )
 
     def candidates_from(self, sources, k: int, quant: int, scan: int):
         """Candidate edges from the points ``sources`` to all points."""
@@ -158,10 +160,22 @@ class _Geometry:
             self._cells = (ucells.astype(np.int64), cs.astype(np.int64), ce.astype(np.int64))
         ucells, cs, ce = self._cells
         m = (self.reach - 1) // 2
-        return _k.candidate_edges(self.X, self.Y, self.cell, cs, ce,
-                                  np.arange(self.n, dtype=np.int64), ucells, sources,
-                                  np.int64(self.g), np.int64(self.W), np.int64(m),
-                                  int(k), int(quant), int(scan))
+        return _k.candidate_edges(
+            self.X,
+            self.Y,
+            self.cell,
+            cs,
+            ce,
+            np.arange(self.n, dtype=np.int64),
+            ucells,
+            sources,
+            np.int64(self.g),
+            np.int64(self.W),
+            np.int64(m),
+            int(k),
+            int(quant),
+            int(scan),
+        )
 
 
 def tutte_berge_bound(points, machine: Machine, U) -> int:
@@ -258,9 +272,21 @@ class _Blossom:
         for s in range(0, roots.size, _CHUNK):
             if deadline is not None and time.perf_counter() > deadline:
                 return total, False
-            total += _k.augment_roots(indptr, indices, mate, dead, roots[s:s + _CHUNK],
-                                      self.typ, self.pre, self.fa, self.vis, self.stamp,
-                                      self.queue, self.touched, SEARCH_BUDGET)
+            total += _k.augment_roots(
+                indptr,
+                indices,
+                mate,
+                dead,
+                roots[s : s + _CHUNK],
+                self.typ,
+                self.pre,
+                self.fa,
+                self.vis,
+                self.stamp,
+                self.queue,
+                self.touched,
+                SEARCH_BUDGET,
+            )
         self.single_augmentations = total
         frozen = np.zeros(n, np.uint8)
         while True:
@@ -269,8 +295,9 @@ class _Blossom:
                 return total, False
             self.reset()
             frozen[:] = 0
-            a = _k.forest_phase(indptr, indices, mate, self.typ, self.pre, self.fa, self.vis,
-                                self.stamp, self.queue, self.root, frozen)
+            a = _k.forest_phase(
+                indptr, indices, mate, self.typ, self.pre, self.fa, self.vis, self.stamp, self.queue, self.root, frozen
+            )
             self.phases += 1
             if a == 0:
                 return total, True
@@ -355,8 +382,7 @@ def _tuples(geo: _Geometry, mate: np.ndarray) -> np.ndarray:
     return out
 
 
-def exact_split(points, machine: Machine, *, initial=None, time_limit: float | None = None,
-                progress=None) -> Split:
+def exact_split(points, machine: Machine, *, initial=None, time_limit: float | None = None, progress=None) -> Split:
     """Maximum number of pairs for two heads, with a proof of optimality.
 
     Parameters
@@ -409,9 +435,20 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
     mate, taken, rejected = _initial_mate(geo, initial)
     info = {"initial_pairs": taken, "initial_rejected": rejected}
     if n < 2:
-        return Split(_tuples(geo, mate), "exact", upper_bound=0, certified=True,
-                     info={**info, "rounds": 0, "candidate_edges": 0, "start_pairs": 0,
-                           "augmentations": 0, "seconds": time.perf_counter() - t0})
+        return Split(
+            _tuples(geo, mate),
+            "exact",
+            upper_bound=0,
+            certified=True,
+            info={
+                **info,
+                "rounds": 0,
+                "candidate_edges": 0,
+                "start_pairs": 0,
+                "augmentations": 0,
+                "seconds": time.perf_counter() - t0,
+            },
+        )
 
     eu, ev = geo.candidates()
     ia = np.flatnonzero(mate > np.arange(n))
@@ -473,18 +510,19 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
         indptr, indices = _k.add_edges(indptr, indices, ju.astype(np.int32), jv.astype(np.int32))
     pairs = int(np.count_nonzero(mate >= 0) // 2)
     certified = best_bound == pairs
-    info.update({
-        "rounds": rounds,
-        "candidate_edges": int(indices.size // 2),
-        "added_edges": added_edges,
-        "start_pairs": start,
-        "augmentations": augmentations,
-        "single_augmentations": bl.single_augmentations,
-        "forest_phases": bl.phases,
-        "seconds": time.perf_counter() - t0,
-        "seconds_build": t_build,
-        "seconds_blossom": t_blossom,
-        "seconds_certificate": t_cert,
-    })
-    return Split(_tuples(geo, mate), "exact", upper_bound=int(best_bound),
-                 certified=bool(certified), info=info)
+    info.update(
+        {
+            "rounds": rounds,
+            "candidate_edges": int(indices.size // 2),
+            "added_edges": added_edges,
+            "start_pairs": start,
+            "augmentations": augmentations,
+            "single_augmentations": bl.single_augmentations,
+            "forest_phases": bl.phases,
+            "seconds": time.perf_counter() - t0,
+            "seconds_build": t_build,
+            "seconds_blossom": t_blossom,
+            "seconds_certificate": t_cert,
+        }
+    )
+    return Split(_tuples(geo, mate), "exact", upper_bound=int(best_bound), certified=bool(certified), info=info)

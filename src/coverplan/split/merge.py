@@ -88,8 +88,15 @@ def _merge_sweep(G, size, alive, ids, nn, q, sep_q, window_q, mean_rule, k):  # 
     return merged
 
 
-def merge_partials(points: np.ndarray, split: Split, machine: Machine, *, neighbours: int = 12,
-                   max_sweeps: int = 4, deadline: float | None = None) -> Split:
+def merge_partials(
+    points: np.ndarray,
+    split: Split,
+    machine: Machine,
+    *,
+    neighbours: int = 12,
+    max_sweeps: int = 4,
+    deadline: float | None = None,
+) -> Split:
     """Merge partial tuples of ``split`` that fit together; returns a new Split (fewer or equal tuples).
 
     ``deadline`` (a ``time.perf_counter()`` value): no new sweep starts after it.
@@ -126,8 +133,7 @@ def merge_partials(points: np.ndarray, split: Split, machine: Machine, *, neighb
         m = min(neighbours + 1, ids.size)
         nn = knn(centre, m)  # duplicate-safe: a k-d tree of equal centres is quadratic
         nn = np.ascontiguousarray(np.asarray(nn, dtype=np.int64).reshape(ids.size, m))
-        done = _merge_sweep(G, size, alive, ids, nn, q, sep_q, int(machine.window_q),
-                            machine.y_rule == "mean", k)
+        done = _merge_sweep(G, size, alive, ids, nn, q, sep_q, int(machine.window_q), machine.y_rule == "mean", k)
         merged += int(done)
         if done == 0:
             break

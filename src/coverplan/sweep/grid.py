@@ -107,14 +107,28 @@ def _labels(inputs: Sequence[Path]) -> list[str]:
 
 
 def _task_id(task: dict) -> str:
-    keys = ("path", "fit", "tools", "robots", "s_min", "delta", "split", "seed", "time_limit", "objective",
-            "weight", "spec_dict", "spacing")
+    keys = (
+        "path",
+        "fit",
+        "tools",
+        "robots",
+        "s_min",
+        "delta",
+        "split",
+        "seed",
+        "time_limit",
+        "objective",
+        "weight",
+        "spec_dict",
+        "spacing",
+    )
     blob = json.dumps({k: task.get(k) for k in keys}, sort_keys=True, default=str)
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
-def _make_tasks(inputs, robots, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools,
-                spacing="gantry"):
+def _make_tasks(
+    inputs, robots, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools, spacing="gantry"
+):
     names = _labels(inputs)
     spec_dict = spec.to_dict() if spec is not None else None
     tasks = []
@@ -122,10 +136,24 @@ def _make_tasks(inputs, robots, s_min, delta, *, split, seed, time_limit, fit, o
         for k in robots:
             for s in s_min:
                 for d in delta:
-                    t = {"path": str(Path(path).expanduser().resolve()), "input": str(path), "name": name,
-                         "fit": fit, "tools": tools, "robots": int(k), "s_min": float(s), "delta": float(d),
-                         "split": split, "seed": int(seed), "time_limit": time_limit, "objective": objective,
-                         "weight": float(weight), "spec": spec, "spec_dict": spec_dict, "spacing": spacing}
+                    t = {
+                        "path": str(Path(path).expanduser().resolve()),
+                        "input": str(path),
+                        "name": name,
+                        "fit": fit,
+                        "tools": tools,
+                        "robots": int(k),
+                        "s_min": float(s),
+                        "delta": float(d),
+                        "split": split,
+                        "seed": int(seed),
+                        "time_limit": time_limit,
+                        "objective": objective,
+                        "weight": float(weight),
+                        "spec": spec,
+                        "spec_dict": spec_dict,
+                        "spacing": spacing,
+                    }
                     t["task"] = _task_id(t)
                     tasks.append(t)
     return tasks, names

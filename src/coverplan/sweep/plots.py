@@ -70,6 +70,7 @@ def _write_plots(out: Path, rows: list[dict], metric: str, names: list[str], ks,
     for name in names:
         mine = [r for r in rows if r["name"] == name]
         save(_gain_figure(mine, metric, f"{name}: {metric}", ks, smins, deltas), plots / f"{name}.png")
-    save(_gain_figure(rows, metric, f"corpus of {len(names)} inputs: {metric}", ks, smins, deltas),
-         plots / "corpus.png")
+    save(
+        _gain_figure(rows, metric, f"corpus of {len(names)} inputs: {metric}", ks, smins, deltas), plots / "corpus.png"
+    )
     return files

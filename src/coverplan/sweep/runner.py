@@ -112,19 +112,35 @@ def _bokeh_available() -> bool:
         return False
 
 
-
 # ---------------------------------------------------------------------------
 # the sweep
 # ---------------------------------------------------------------------------
 
 
-def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_min: Sequence[float],
-              delta: Sequence[float], out: str | os.PathLike, scheduler: str | None = None,
-              workers: int | None = None, split: str = "best", seed: int = 0, time_limit: float | None = None,
-              fit: float | None = None, objective: str = "travel", machine_spec=None, serial: bool | None = None,
-              progress: Callable[[SweepStatus], None] | None = None, weight: float = 0.5,
-              tools: str = "passes", retry_failed: bool = True, max_tasks: int | None = None,
-              plots: bool = True, spacing: str = "gantry") -> SweepResult:
+def run_sweep(
+    inputs: Sequence[str | os.PathLike],
+    *,
+    robots: Sequence[int],
+    s_min: Sequence[float],
+    delta: Sequence[float],
+    out: str | os.PathLike,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    split: str = "best",
+    seed: int = 0,
+    time_limit: float | None = None,
+    fit: float | None = None,
+    objective: str = "travel",
+    machine_spec=None,
+    serial: bool | None = None,
+    progress: Callable[[SweepStatus], None] | None = None,
+    weight: float = 0.5,
+    tools: str = "passes",
+    retry_failed: bool = True,
+    max_tasks: int | None = None,
+    plots: bool = True,
+    spacing: str = "gantry",
+) -> SweepResult:
     """Plan every (input, K, s_min, Δ) combination and write the table and the plots to ``out``.
 
     Parameters
@@ -197,8 +213,18 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
     robots = parse_values(list(robots), kind=int, name="robots")
     s_min = parse_values(list(s_min), name="s-min")
     delta = parse_values(list(delta), name="delta")
-    _check_options(robots, s_min, delta, spacing=spacing, objective=objective, split=split, tools=tools,
-                   time_limit=time_limit, weight=weight, fit=fit)
+    _check_options(
+        robots,
+        s_min,
+        delta,
+        spacing=spacing,
+        objective=objective,
+        split=split,
+        tools=tools,
+        time_limit=time_limit,
+        weight=weight,
+        fit=fit,
+    )
     spec = _grid_spec(machine_spec)
     if objective == "time" and spec is None:
         raise InputError("objective 'time' needs a machine time model (--machine PRESET or M.toml)")
@@ -210,9 +236,21 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
     except OSError as e:
         raise InputError(f"{out}: cannot make the output folder: {e.strerror or e}") from None
 
-    tasks, names = _make_tasks(inputs, robots, s_min, delta, split=split, seed=seed, time_limit=time_limit,
-                               fit=fit, objective=objective, spec=spec, weight=weight, tools=tools,
-                               spacing=spacing)
+    tasks, names = _make_tasks(
+        inputs,
+        robots,
+        s_min,
+        delta,
+        split=split,
+        seed=seed,
+        time_limit=time_limit,
+        fit=fit,
+        objective=objective,
+        spec=spec,
+        weight=weight,
+        tools=tools,
+        spacing=spacing,
+    )
     per_task = _threads_per_task(mode, scheduler, workers)
     for t in tasks:
         t["threads"] = per_task
@@ -231,8 +269,16 @@ def run_sweep(inputs: Sequence[str | os.PathLike], *, robots: Sequence[int], s_m
         metric = "time_gain" if objective == "time" else "gain"
         files += _write_plots(out, rows, metric, names, robots, s_min, delta)
     run.report(0)
-    return SweepResult(rows, mode=mode, message=message, dashboard=run.dashboard, ran=run.ran,
-                       skipped=run.skipped, complete=len(rows) == run.total, files=files)
+    return SweepResult(
+        rows,
+        mode=mode,
+        message=message,
+        dashboard=run.dashboard,
+        ran=run.ran,
+        skipped=run.skipped,
+        complete=len(rows) == run.total,
+        files=files,
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -298,8 +344,16 @@ def _choose_mode(serial: bool | None, scheduler: str | None) -> tuple[str, str |
 class _Run:
     """One call's tasks: those found stored, those to run, the counts and the progress reports."""
 
-    def __init__(self, tasks: list[dict], tasks_dir: Path, *, retry_failed: bool, max_tasks: int | None,
-                 mode: str, progress: Callable[[SweepStatus], None] | None) -> None:
+    def __init__(
+        self,
+        tasks: list[dict],
+        tasks_dir: Path,
+        *,
+        retry_failed: bool,
+        max_tasks: int | None,
+        mode: str,
+        progress: Callable[[SweepStatus], None] | None,
+    ) -> None:
         self.tasks, self.tasks_dir, self.mode, self.progress = tasks, tasks_dir, mode, progress
         self.stored: dict[str, dict] = {}
         todo = []
@@ -311,7 +365,7 @@ class _Run:
                 todo.append(t)
         self.skipped = len(self.stored)
         if max_tasks is not None:
-            todo = todo[:max(0, int(max_tasks))]
+            todo = todo[: max(0, int(max_tasks))]
         self.todo: list[dict] = todo
         self.total = len(tasks)
         self.failed = sum(1 for r in self.stored.values() if r.get("error"))
@@ -326,9 +380,20 @@ class _Run:
         el = time.perf_counter() - self.t0
         left = len(self.todo) - self.ran
         eta = el / self.ran * left if self.ran else None
-        self.progress(SweepStatus(total=self.total, done=len(self.stored), failed=self.failed, running=running,
-                                  skipped=self.skipped, elapsed=el, eta=0.0 if left == 0 else eta, mode=self.mode,
-                                  message=msg, dashboard=self.dashboard))
+        self.progress(
+            SweepStatus(
+                total=self.total,
+                done=len(self.stored),
+                failed=self.failed,
+                running=running,
+                skipped=self.skipped,
+                elapsed=el,
+                eta=0.0 if left == 0 else eta,
+                mode=self.mode,
+                message=msg,
+                dashboard=self.dashboard,
+            )
+        )
 
     def finish(self, row: dict) -> None:
         """Store a finished task's row (atomically, at once) and count it."""
@@ -422,16 +487,22 @@ def _start_client(scheduler, workers):
     n = workers
     if n is None:
         n = _cores()
-    cluster = LocalCluster(n_workers=max(1, int(n)), threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=":0" if _bokeh_available() else None,
-                           silence_logs=logging.ERROR)
+    cluster = LocalCluster(
+        n_workers=max(1, int(n)),
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=":0" if _bokeh_available() else None,
+        silence_logs=logging.ERROR,
+    )
     return Client(cluster), cluster
 
 
 def _lost_task_row(task: dict, e: Exception) -> dict:
     """The row of a task whose worker died: its parameters and the error."""
     row = {c: None for c in COLUMNS}
-    row.update({k: task[k] for k in ("task", "input", "name", "fit", "robots", "s_min", "delta", "split", "seed",
-                                     "objective")})
+    row.update(
+        {k: task[k] for k in ("task", "input", "name", "fit", "robots", "s_min", "delta", "split", "seed", "objective")}
+    )
     row["error"] = f"{type(e).__name__}: {e}"
     return row

@@ -17,21 +17,77 @@ from ..io.points import atomic_write
 
 #: Columns of the results table, in order.
 COLUMNS = (
-    "task", "input", "name", "format", "fit", "robots", "s_min", "delta", "spacing", "split", "seed", "objective",
-    "points", "steps", "full", "singletons", "travel", "single_robot_travel", "gain",
-    "makespan", "makespan_overlapped", "single_makespan", "time_gain", "time_gain_overlapped", "time_geometry",
-    "seconds", "t_read", "t_split", "t_order", "t_insert", "t_baseline", "t_time", "worker", "read_cached",
+    "task",
+    "input",
+    "name",
+    "format",
+    "fit",
+    "robots",
+    "s_min",
+    "delta",
+    "spacing",
+    "split",
+    "seed",
+    "objective",
+    "points",
+    "steps",
+    "full",
+    "singletons",
+    "travel",
+    "single_robot_travel",
+    "gain",
+    "makespan",
+    "makespan_overlapped",
+    "single_makespan",
+    "time_gain",
+    "time_gain_overlapped",
+    "time_geometry",
+    "seconds",
+    "t_read",
+    "t_split",
+    "t_order",
+    "t_insert",
+    "t_baseline",
+    "t_time",
+    "worker",
+    "read_cached",
     "error",
 )
 
 #: Columns that vary from run to run (wall times, where a task ran); leave them out to compare tables.
-TIMING_COLUMNS = ("seconds", "t_read", "t_split", "t_order", "t_insert", "t_baseline", "t_time", "worker",
-                  "read_cached")
+TIMING_COLUMNS = (
+    "seconds",
+    "t_read",
+    "t_split",
+    "t_order",
+    "t_insert",
+    "t_baseline",
+    "t_time",
+    "worker",
+    "read_cached",
+)
 
 _INT_COLUMNS = {"robots", "seed", "points", "steps", "full", "singletons"}
-_FLOAT_COLUMNS = {"fit", "s_min", "delta", "travel", "single_robot_travel", "gain", "makespan",
-                  "makespan_overlapped", "single_makespan", "time_gain", "time_gain_overlapped", "seconds",
-                  "t_read", "t_split", "t_order", "t_insert", "t_baseline", "t_time"}
+_FLOAT_COLUMNS = {
+    "fit",
+    "s_min",
+    "delta",
+    "travel",
+    "single_robot_travel",
+    "gain",
+    "makespan",
+    "makespan_overlapped",
+    "single_makespan",
+    "time_gain",
+    "time_gain_overlapped",
+    "seconds",
+    "t_read",
+    "t_split",
+    "t_order",
+    "t_insert",
+    "t_baseline",
+    "t_time",
+}
 
 _log = logging.getLogger(__package__)  # "coverplan.sweep", as before the package
 
@@ -49,8 +105,9 @@ def _clean(v):
 
 
 def _store(tasks_dir: Path, row: dict) -> None:
-    atomic_write(tasks_dir / f"{row['task']}.json",
-                 json.dumps({c: _clean(row.get(c)) for c in COLUMNS}, indent=1) + "\n")
+    atomic_write(
+        tasks_dir / f"{row['task']}.json", json.dumps({c: _clean(row.get(c)) for c in COLUMNS}, indent=1) + "\n"
+    )
 
 
 def _stored(tasks_dir: Path, tid: str) -> dict | None:

@@ -60,13 +60,22 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
     from .. import kinematics as km
     from ..plan import Plan
 
-    single = Plan(machine=Machine(1, plan.machine.delta, plan.machine.s_min), n_points=xy.shape[0],
-                  steps=order.reshape(-1, 1), positions=xy[order])
+    single = Plan(
+        machine=Machine(1, plan.machine.delta, plan.machine.s_min),
+        n_points=xy.shape[0],
+        steps=order.reshape(-1, 1),
+        positions=xy[order],
+    )
     sync, over = plan.metrics["time"]["synchronous"], plan.metrics["time"]["overlapped"]
     one = km.time_plan(single, spec, policy="synchronous", points=ps).makespan
-    row.update(makespan=sync, makespan_overlapped=over, single_makespan=one, time_geometry=plan.machine.spacing,
-               time_gain=one / sync if sync > 0 else None,
-               time_gain_overlapped=one / over if over > 0 else None)
+    row.update(
+        makespan=sync,
+        makespan_overlapped=over,
+        single_makespan=one,
+        time_geometry=plan.machine.spacing,
+        time_gain=one / sync if sync > 0 else None,
+        time_gain_overlapped=one / over if over > 0 else None,
+    )
 
 
 def _run_task(task: dict) -> dict:
@@ -76,8 +85,24 @@ def _run_task(task: dict) -> dict:
 
     t_start = time.perf_counter()
     row = {c: None for c in COLUMNS}
-    row.update({k: task.get(k) for k in ("task", "input", "name", "fit", "robots", "s_min", "delta", "spacing", "split", "seed",
-                                     "objective")})
+    row.update(
+        {
+            k: task.get(k)
+            for k in (
+                "task",
+                "input",
+                "name",
+                "fit",
+                "robots",
+                "s_min",
+                "delta",
+                "spacing",
+                "split",
+                "seed",
+                "objective",
+            )
+        }
+    )
     row["worker"] = _worker_name()
     try:
         hits = _load.cache_info().hits
@@ -86,18 +111,29 @@ def _run_task(task: dict) -> dict:
         row["t_read"] = 0.0 if row["read_cached"] else read_s
         row.update(format=fmt, points=int(xy.shape[0]))
         machine = Machine(task["robots"], task["delta"], task["s_min"], spacing=task.get("spacing", "gantry"))
-        params = SolveParams(split=task["split"], objective=task["objective"], kinematics=task["spec"],
-                             tools=task["tools"], seed=task["seed"], time_limit=task["time_limit"],
-                             weight=task["weight"], threads=task.get("threads", 1))
+        params = SolveParams(
+            split=task["split"],
+            objective=task["objective"],
+            kinematics=task["spec"],
+            tools=task["tools"],
+            seed=task["seed"],
+            time_limit=task["time_limit"],
+            weight=task["weight"],
+            threads=task.get("threads", 1),
+        )
         p = solve(ps, machine, params, passes=passes)
         hits = _baseline.cache_info().hits
-        order, single, base_s = _baseline(task["path"], task["fit"], task["tools"], task["seed"],
-                                          task["time_limit"])
+        order, single, base_s = _baseline(task["path"], task["fit"], task["tools"], task["seed"], task["time_limit"])
         row["t_baseline"] = 0.0 if _baseline.cache_info().hits > hits else base_s
         sp = p.split or {}
-        row.update(steps=int(p.n_steps), full=sp.get("pairs", sp.get("full")), singletons=sp.get("singletons"),
-                   travel=float(p.travel), single_robot_travel=single,
-                   gain=gain(int(xy.shape[0]), int(p.n_steps), float(p.travel), single, task["weight"]))
+        row.update(
+            steps=int(p.n_steps),
+            full=sp.get("pairs", sp.get("full")),
+            singletons=sp.get("singletons"),
+            travel=float(p.travel),
+            single_robot_travel=single,
+            gain=gain(int(xy.shape[0]), int(p.n_steps), float(p.travel), single, task["weight"]),
+        )
         for k in ("split", "order", "insert"):
             row[f"t_{k}"] = float(p.timings.get(k, 0.0))
         if task["spec"] is not None:

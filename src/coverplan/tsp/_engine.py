@@ -91,15 +91,45 @@ class _Engine:
 
     def ls(self, budget):
         return _ls_run(
-            self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
-            int(budget), False, MAX_DEPTH, self.eps, self.tt, self.gk, self.wk, self.fx,
+            self.c,
+            self.cand,
+            self.tour,
+            self.pos,
+            self.st,
+            self.lg,
+            self.q,
+            self.inq,
+            int(budget),
+            False,
+            MAX_DEPTH,
+            self.eps,
+            self.tt,
+            self.gk,
+            self.wk,
+            self.fx,
         )
 
     def kicks(self, nkicks, window, mode=None):
         _kick_run(
-            self.c, self.cand, self.tour, self.pos, self.st, self.lg, self.q, self.inq,
-            int(nkicks), int(window), KICK_MODE if mode is None else int(mode), MAX_DEPTH, self.eps,
-            self.tt, self.gk, self.wk, self.rng, self.out, self.fx,
+            self.c,
+            self.cand,
+            self.tour,
+            self.pos,
+            self.st,
+            self.lg,
+            self.q,
+            self.inq,
+            int(nkicks),
+            int(window),
+            KICK_MODE if mode is None else int(mode),
+            MAX_DEPTH,
+            self.eps,
+            self.tt,
+            self.gk,
+            self.wk,
+            self.rng,
+            self.out,
+            self.fx,
         )
 
     def order(self):

@@ -135,9 +135,23 @@ def _seam_pass(c, cand, order, sid, ends, eps, poll):
     return eng.tour.copy(), gain > eps
 
 
-def improve(c, cand, order, *, seed, eps, threads, segments, deadline, should_stop=None,
-            report=None, total_kicks=None, stall_stop=None,
-            time_sliced=False, t0=None):
+def improve(
+    c,
+    cand,
+    order,
+    *,
+    seed,
+    eps,
+    threads,
+    segments,
+    deadline,
+    should_stop=None,
+    report=None,
+    total_kicks=None,
+    stall_stop=None,
+    time_sliced=False,
+    t0=None,
+):
     """Improve the tour ``order`` by rounds of parallel segment improvement.
 
     Parameters
@@ -203,9 +217,21 @@ def improve(c, cand, order, *, seed, eps, threads, segments, deadline, should_st
         local = np.empty(n, np.int64)
         local[ro] = rank
         futs = [
-            pool.submit(_segment_job, c, cand, ro[bounds[k]:bounds[k + 1]], sid, k, local, eps,
-                        stream_seed(seed, rnd, k), None if kicks is None else int(kicks[k]),
-                        seconds, deadline, halt)
+            pool.submit(
+                _segment_job,
+                c,
+                cand,
+                ro[bounds[k] : bounds[k + 1]],
+                sid,
+                k,
+                local,
+                eps,
+                stream_seed(seed, rnd, k),
+                None if kicks is None else int(kicks[k]),
+                seconds,
+                deadline,
+                halt,
+            )
             for k in range(S)
         ]
         try:
@@ -219,7 +245,7 @@ def improve(c, cand, order, *, seed, eps, threads, segments, deadline, should_st
             halt.set()
             raise
         for k, (path, _, _) in enumerate(res):
-            ro[bounds[k]:bounds[k + 1]] = path
+            ro[bounds[k] : bounds[k + 1]] = path
         done = sum(r[1] for r in res)
         better = sum(r[2] for r in res) > 0
         order, seam_better = _seam_pass(c, cand, ro, sid, ro[ends], eps, poll)

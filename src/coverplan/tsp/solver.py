@@ -151,8 +151,9 @@ def _validate_threads(threads) -> int:
     return int(threads)
 
 
-def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_stop=None,
-          threads=None, deterministic=False) -> Tour:
+def solve(
+    coords, *, time_limit=None, seed=0, start=None, progress=None, should_stop=None, threads=None, deterministic=False
+) -> Tour:
     """Solve a Chebyshev TSP heuristically.
 
     Parameters
@@ -248,8 +249,16 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
             _, first = np.unique(g, return_index=True)
             sub_start = g[np.sort(first)]
         rem = None if time_limit is None else max(0.0, deadline - time.perf_counter())
-        sub = solve(uniq, time_limit=rem, seed=seed, start=sub_start, progress=progress,
-                    should_stop=should_stop, threads=threads, deterministic=deterministic)
+        sub = solve(
+            uniq,
+            time_limit=rem,
+            seed=seed,
+            start=sub_start,
+            progress=progress,
+            should_stop=should_stop,
+            threads=threads,
+            deterministic=deterministic,
+        )
         rank = np.empty(uniq.shape[0], np.int64)
         rank[sub.order] = np.arange(uniq.shape[0])
         o = np.lexsort((np.arange(n), rank[inv])).astype(np.int64)
@@ -291,11 +300,20 @@ def solve(coords, *, time_limit=None, seed=0, start=None, progress=None, should_
     segs = n_segments(n, threads, deterministic) if (threads > 1 or deterministic) else 1
     if segs > 1 and not eng.busy():
         o = _segments_improve(
-            c, cand, eng.tour, seed=seed, eps=eng.eps, threads=threads, segments=segs,
-            deadline=deadline, should_stop=should_stop, report=report,
+            c,
+            cand,
+            eng.tour,
+            seed=seed,
+            eps=eng.eps,
+            threads=threads,
+            segments=segs,
+            deadline=deadline,
+            should_stop=should_stop,
+            report=report,
             total_kicks=default_kicks(n) if time_limit is None else None,
             stall_stop=None if time_limit is None else max(50_000, 200 * n),
-            time_sliced=time_limit is not None and not deterministic, t0=t0,
+            time_sliced=time_limit is not None and not deterministic,
+            t0=t0,
         )
         k = int(np.argmax(o == 0))
         o = np.ascontiguousarray(np.roll(o, -k), dtype=np.int64)
