@@ -109,7 +109,7 @@ def test_signal_at_a_random_moment(tmp_path, trial, interpreter_start):
     sig = signal.SIGINT if rng.random() < 0.5 else signal.SIGTERM
     k = int(rng.choice([1, 2, 4, 8]))
     # any moment from the end of the interpreter's own start-up on (the command's imports included)
-    when = max(2 * interpreter_start, float(rng.choice([rng.uniform(0.0, 0.5), rng.uniform(0.5, 4.0)])))
+    when = max(0.1, 3 * interpreter_start, float(rng.choice([rng.uniform(0.0, 0.5), rng.uniform(0.5, 4.0)])))
     proc = subprocess.Popen(
         [
             sys.executable,

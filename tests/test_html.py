@@ -225,7 +225,7 @@ def test_chromium_shows_the_time_strip(tmp_path, browser, board):
     from coverplan.kinematics import preset, time_plan
 
     plan = plan_k2(board.xy, np.random.default_rng(2).permutation(len(board)))
-    report = time_plan(plan, preset("laser"), policy="overlapped", geometry="contract")
+    report = time_plan(plan, preset("laser"), policy="overlapped", geometry="paper")
     out = tmp_path / "timed.html"
     write_html(out, plan, board, report=report)
     assert embedded(out.read_text())["times"]["makespan"] == pytest.approx(report.makespan, rel=1e-6)

@@ -78,8 +78,23 @@ def _fail(msg: str, code: int = EXIT_BAD_INPUT):
     sys.exit(code)
 
 
+_COMMITTING = {"now": False, "done": False}
+
+
 def _interrupted(signum=None, frame=None):
-    raise KeyboardInterrupt
+    """Outside the planner's own handling: while outputs are committed, abort them (their temporaries are
+    removed on the way out); once they are in place the run is over and the signal is let be; at any other
+    moment nothing is being written, so end at once (a library that is being imported could otherwise turn
+    the interruption into an error of its own)."""
+    if _COMMITTING["done"]:
+        return
+    if _COMMITTING["now"]:
+        raise KeyboardInterrupt
+    _exit_interrupted()
+
+
+def _committed() -> None:
+    _COMMITTING["done"] = True
 
 
 def _exit_interrupted() -> None:
@@ -615,19 +630,24 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
     """Write the plan and every asked-for output, all committed together."""
     from .io.outputs import write_outputs
 
-    written = write_outputs(
-        p,
-        ps,
-        plan_json=output,
-        plot=plot,
-        html=html_out,
-        steps_csv=steps_csv,
-        excellon_dir=excellon_out,
-        force=force,
-        inputs=inputs,
-        title=title,
-        **gcode,
-    )
+    _COMMITTING["now"] = True
+    try:
+        written = write_outputs(
+            p,
+            ps,
+            plan_json=output,
+            plot=plot,
+            html=html_out,
+            steps_csv=steps_csv,
+            excellon_dir=excellon_out,
+            force=force,
+            inputs=inputs,
+            title=title,
+            on_committed=_committed,
+            **gcode,
+        )
+    finally:
+        _COMMITTING["now"] = False
     if not quiet:
         _summary(p, title)
         click.echo("wrote " + ", ".join(map(str, written)), err=True)
@@ -758,7 +778,11 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
         if stop():
             p.extra["interrupted"] = True
     p.timings = {"read": read_s, **p.timings}
-    write_outputs(p, ps, **targets, force=True)
+    _COMMITTING["now"] = True
+    try:
+        write_outputs(p, ps, **targets, force=True, on_committed=_committed)
+    finally:
+        _COMMITTING["now"] = False
     if p.extra.get("interrupted"):
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
         sys.exit(EXIT_INTERRUPTED)

@@ -70,10 +70,33 @@ def remove_stale_temporaries(folder: Path) -> int:
     return n
 
 
-def commit_files(files, *, force: bool = False) -> None:
+class _signals_held:
+    """Hold SIGINT and SIGTERM back (on the main thread) for the duration; they are delivered after it."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self.held = threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask")
+        if self.held:
+            self.old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        return self
+
+    def __exit__(self, *exc):
+        if self.held:
+            import signal
+
+            signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
+        return False
+
+
+def commit_files(files, *, force: bool = False, on_committed=None) -> None:
     """Write all ``(path, data)`` or ``(path, data, mode)`` entries, or none of them (see the module notes).
 
     ``mode`` (e.g. 0o755 for a script) is applied to the file; None keeps the default.
+    SIGINT and SIGTERM are held back while the files are renamed into place;
+    ``on_committed()`` runs once all are in place, before a held signal is
+    delivered (the caller can then treat it as arriving after the run).
 
     Folders of the targets are created when missing (and removed again on
     failure when this call created them).
@@ -113,9 +136,12 @@ def commit_files(files, *, force: bool = False) -> None:
                     os.chmod(tmp, mode)
             except OSError as e:
                 raise InputError(f"cannot write {path}: {e.strerror or e}") from None
-        for tmp, path in temps:
-            os.replace(tmp, path)
-        done = True
+        with _signals_held():  # the renames are not cut in two by SIGINT / SIGTERM
+            for tmp, path in temps:
+                os.replace(tmp, path)
+            done = True
+            if on_committed is not None:
+                on_committed()
     finally:
         for tmp, _ in temps:
             try:

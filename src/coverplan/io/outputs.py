@@ -426,6 +426,7 @@ def write_outputs(
     inputs=(),
     title: str | None = None,
     machine_name: str = "coverplan",
+    on_committed=None,
 ) -> list[Path]:
     """Write every asked-for output of ``plan``, all committed together.
 
@@ -454,6 +455,8 @@ def write_outputs(
         Replace existing files.
     inputs
         Input paths no output may replace.
+    on_committed
+        Called once every file is in place (see :func:`coverplan.io.files.commit_files`).
 
     Returns
     -------
@@ -526,5 +529,5 @@ def write_outputs(
         _check_match(plan, points)
         for r, f in enumerate(targets["excellon"]):
             files.append((f, excellon_head_text(plan, points, r, passes=step_pass, machine_name=machine_name).encode()))
-    commit_files(files, force=force)
+    commit_files(files, force=force, on_committed=on_committed)
     return [f[0] for f in files]
