@@ -237,7 +237,7 @@ def quantise(points: np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(points, dtype=np.float64) * SCALE).astype(np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def row_feasible_q(row, q, sep_q, window_q, mean_rule):  # pragma: no cover - numba
     """The feasibility predicate of one step, on quantised coordinates.
 
@@ -294,7 +294,7 @@ def row_feasible_q(row, q, sep_q, window_q, mean_rule):  # pragma: no cover - nu
     return ymax - ymin <= window_q
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def x_threshold_q(row, q, sep_q, slot):  # pragma: no cover - numba
     """Least quantised x a point may have at ``slot`` given the busy heads of ``row`` left of it."""
     thr = -(1 << 62)
@@ -307,7 +307,7 @@ def x_threshold_q(row, q, sep_q, slot):  # pragma: no cover - numba
     return thr
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def place_idle_x(out, busy, desired, sep):  # pragma: no cover - numba
     """Idle heads' x near ``desired`` keeping ``sep`` with every head (in place on ``out`` (2K,)).
 

@@ -26,7 +26,7 @@ from numba import njit
 from ..machine import place_idle_x
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cheb(a, b):
     """Chebyshev distance between two rows."""
     d = 0.0
@@ -37,7 +37,7 @@ def _cheb(a, b):
     return d
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ycost(L, w, desired, busy):
     c = 0.0
     for r in range(busy.shape[0]):
@@ -54,7 +54,7 @@ def _ycost(L, w, desired, busy):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _place_idle(out, busy, desired, sep, window):
     """Write feasible idle-head positions into ``out`` (2K,), busy entries kept."""
     k = busy.shape[0]
@@ -93,7 +93,7 @@ def _place_idle(out, busy, desired, sep, window):
     place_idle_x(out, busy, desired, sep)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _nominal_positions(pos, busy, sep, window):
     """Idle heads packed next to their nearest busy head (for tuples with no neighbours yet)."""
     k = busy.shape[1]
@@ -116,7 +116,7 @@ def _nominal_positions(pos, busy, sep, window):
         _place_idle(pos[t], busy[t], desired, sep, window)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _smooth_idle(seq, pos, busy, sep, window, passes):
     """Re-place the idle heads of partial tuples given their neighbours in ``seq``.
 

@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 from .idle import _cheb, _place_idle
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _try_edge(u, v, row, busy_k, pos, sep, window, cand, best_pos):
     """Cost of inserting a tuple (busy heads ``busy_k`` at ``row``) between u and v.
 
@@ -53,7 +53,7 @@ def _try_edge(u, v, row, busy_k, pos, sep, window, cand, best_pos):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _insert_all(nxt, prv, pos, busy, is_full, order, cands, cslot, sep, window, walk):
     """Insert the tuples of ``order`` one by one at their cheapest candidate edge.
 

@@ -29,7 +29,7 @@ from ..neighbours import knn
 from .idle import _cheb
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _local_cost(P, i, j, n):
     """Sum of the distinct edges touching positions i and j of the closed tour."""
     c = 0.0
@@ -50,7 +50,7 @@ def _local_cost(P, i, j, n):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _assign(S, P, pts, r, i, a, j, b):
     """Head r processes point a at step i and point b at step j."""
     S[i, r] = a
@@ -61,7 +61,7 @@ def _assign(S, P, pts, r, i, a, j, b):
     P[j, 2 * r + 1] = pts[b, 1]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _row_dwell(S, i, dwell):
     """A step lasts as long as its longest dwell."""
     m = 0.0
@@ -71,7 +71,7 @@ def _row_dwell(S, i, dwell):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _exchange(S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, active, lo, hi, dwell):
     """One stretch ``lo <= i < hi`` of a sweep of improving head-wise swaps; returns (moves, gain).
 

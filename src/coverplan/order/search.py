@@ -54,7 +54,7 @@ _OBJ = {name: i for i, name in enumerate(OBJECTIVES)}
 _KIN = 10
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _mt(d, v, a, j):
     """Rest-to-rest move time over ``d`` (trapezoid, or S-curve with jerk ``j > 0``)."""
     if d <= 0.0:
@@ -73,7 +73,7 @@ def _mt(d, v, a, j):
     return 4.0 * np.cbrt(d / (2.0 * j))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _centre_step(prev, row, pts, delta, s_min, out, work):
     """Head centres of one step from the previous ones: least largest displacement, then stay put.
 
@@ -122,7 +122,7 @@ def _centre_step(prev, row, pts, delta, s_min, out, work):
         out[r] = max(out[r], out[r - 1] + s_min)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, tool, kin, write, oc, oy):
     """Synchronous seconds of the rows of a chain between fixed outer states.
 
@@ -235,7 +235,7 @@ def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, 
     return cost
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _retime(S, P, T, pts, dwell, tool, kin, C, Y):
     """Synchronous makespan of the plan's first ``T`` rows; centres to ``C``, table offsets to ``Y``."""
     k = S.shape[1]
@@ -243,7 +243,7 @@ def _retime(S, P, T, pts, dwell, tool, kin, C, Y):
     return _chain_time(S, P, T, False, False, C[0], 0.0, C[0], 0.0, lt, pts, dwell, tool, kin, True, C, Y)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _chain_travel(CP, m):
     c = 0.0
     for t in range(m - 1):
@@ -251,7 +251,7 @@ def _chain_travel(CP, m):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _place_row(S_row, P_out, prev, pts, sep, window):
     """Busy heads at their points, idle heads placed from ``prev``."""
     k = S_row.shape[0]
@@ -268,7 +268,7 @@ def _place_row(S_row, P_out, prev, pts, sep, window):
         _place_idle(P_out, busy, prev, sep, window)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _between(CS, CP, t, pts, sep, window):
     """Re-place the idle heads of chain row ``t`` for its two chain neighbours (best of three wishes)."""
     k = CS.shape[1]
@@ -299,7 +299,7 @@ def _between(CS, CP, t, pts, sep, window):
                 CP[t, c] = cand[c]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, CS, CP):
     """Rows ``lo..hi`` of the plan with a move applied, framed by their outer neighbours.
 
@@ -363,7 +363,7 @@ def _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, 
     return m, has_l, has_r
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _last_tools(S, lo, tool, scan):
     k = S.shape[1]
     out = np.full(k, -1, dtype=np.int64)
@@ -378,7 +378,7 @@ def _last_tools(S, lo, tool, scan):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _windows(touched, nt, W, T, wlo, whi):
     """Group touched rows into disjoint windows ``[t - W, t + W]``; returns their number."""
     ts = np.sort(touched[:nt])
@@ -396,7 +396,7 @@ def _windows(touched, nt, W, T, wlo, whi):
     return nw
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _objective(obj, steps, travel, seconds, alpha, w, n_pts, single):
     if obj == 0:
         return steps * alpha + travel
@@ -410,7 +410,7 @@ def _objective(obj, steps, travel, seconds, alpha, w, n_pts, single):
     return seconds
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _evaluate(
     S,
     P,
@@ -478,7 +478,7 @@ def _evaluate(
     return d_trav, d_sec
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _apply(S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, at, slot, CS, CP):
     """Apply a move to the plan arrays (rows shift when a row goes or comes); returns the new T."""
     k = S.shape[1]
@@ -541,7 +541,7 @@ def _apply(S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, a
     return nT
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _refresh(S, P, T, C, Y, rows, nr, W, pts, dwell, tool, kin, sep, window, CS, CP, wlo, whi, scan, OC, OY):
     """Re-time the windows around ``rows`` in place (centres and table offsets of their rows)."""
     none2 = np.full(2, -1, dtype=np.int64)
@@ -564,7 +564,7 @@ def _refresh(S, P, T, C, Y, rows, nr, W, pts, dwell, tool, kin, sep, window, CS,
             Y[lo + t] = OY[t]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _sweep(
     S,
     P,

@@ -27,7 +27,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _axis_time(d, v, a):
     if d <= 0.0:
         return 0.0
@@ -36,7 +36,7 @@ def _axis_time(d, v, a):
     return d / v + v / a
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _move_time(P, i, j, vx, ax, vy, ay):
     dx = 0.0
     dy = 0.0
@@ -50,7 +50,7 @@ def _move_time(P, i, j, vx, ax, vy, ay):
     return max(_axis_time(dx, vx, ax), _axis_time(dy, vy, ay))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _reverse(order, pos_of, i, j):
     """Reverse order[i..j] (positions in a closed tour, i <= j)."""
     while i < j:
@@ -64,7 +64,7 @@ def _reverse(order, pos_of, i, j):
         j -= 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _two_opt_time(P, order, pos_of, nbr, vx, ax, vy, ay, max_moves):
     """2-opt on move times over the node order; returns (moves, seconds saved)."""
     n = order.shape[0]

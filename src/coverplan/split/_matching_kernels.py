@@ -46,7 +46,7 @@ def _take(order, Yc, i, yi, W, p, stop, step, scan, eu, ev, ne):  # pragma: no c
     return ne, -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def candidate_edges(X, Y, cell, cs, ce, order, ucells, sources, g, W, m, k, quant, scan):  # pragma: no cover
     """Directed candidate edges ``(i, j)`` from every point ``i`` of ``sources``.
 
@@ -143,7 +143,7 @@ def candidate_edges(X, Y, cell, cs, ce, order, ucells, sources, g, W, m, k, quan
     return eu[:ne].copy(), ev[:ne].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def build_csr(n, eu, ev):  # pragma: no cover
     """Symmetric CSR of the undirected edges ``{eu[t], ev[t]}``, deduplicated."""
     deg = np.zeros(n + 1, np.int64)
@@ -176,7 +176,7 @@ def build_csr(n, eu, ev):  # pragma: no cover
     return indptr, raw[:out].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def add_edges(indptr, indices, eu, ev):  # pragma: no cover
     """The CSR graph with the undirected edges ``{eu[t], ev[t]}`` added (deduplicated)."""
     n = indptr.size - 1
@@ -221,7 +221,7 @@ def add_edges(indptr, indices, eu, ev):  # pragma: no cover
 # ----------------------------------------------------------------------------
 # greedy start
 # ----------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def greedy_extend(indptr, indices, mate):  # pragma: no cover
     """Extend ``mate`` (in place) to a maximal matching by min-degree greedy.
 
@@ -321,7 +321,7 @@ def _find(fa, x):  # pragma: no cover
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _lca(x, y, mate, pre, fa, vis, stamp):  # pragma: no cover
     """Base of the blossom closed by even-even edge (x, y) of one tree."""
     while x != -1 or y != -1:
@@ -341,7 +341,7 @@ def _lca(x, y, mate, pre, fa, vis, stamp):  # pragma: no cover
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _blossom(x, y, lb, mate, pre, fa, typ, queue, qt):  # pragma: no cover
     """Contract the path from x up to base lb into the blossom of lb.
 
@@ -364,7 +364,7 @@ def _blossom(x, y, lb, mate, pre, fa, typ, queue, qt):  # pragma: no cover
     return qt
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _flip(u, mate, pre):  # pragma: no cover
     """Augment along u (odd, exposed), pre[u], mate[pre[u]], ... to the root."""
     while u != -1:
@@ -375,7 +375,7 @@ def _flip(u, mate, pre):  # pragma: no cover
         u = w
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def augment_roots(
     indptr, indices, mate, dead, roots, typ, pre, fa, vis, stamp, queue, touched, budget
 ):  # pragma: no cover
@@ -455,7 +455,7 @@ def augment_roots(
     return n_aug
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def forest_phase(indptr, indices, mate, typ, pre, fa, vis, stamp, queue, root, frozen):  # pragma: no cover
     """Alternating forest grown from *all* exposed vertices at once.
 
@@ -530,7 +530,7 @@ def forest_phase(indptr, indices, mate, typ, pre, fa, vis, stamp, queue, root, f
 # ----------------------------------------------------------------------------
 # components
 # ----------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def sparse_components(indptr, indices, excluded):  # pragma: no cover
     """Component label (a representative vertex) of every vertex of G_c - U.
 
@@ -570,7 +570,7 @@ def _seg_remove(mx, mn, size, p):  # pragma: no cover
         i >>= 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _seg_find_ge(mx, size, lb, r, t):  # pragma: no cover
     """A leaf in [lb, r) whose value is >= t, or -1."""
     lb += size
@@ -596,7 +596,7 @@ def _seg_find_ge(mx, size, lb, r, t):  # pragma: no cover
     return node - size
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _seg_find_le(mn, size, lb, r, t):  # pragma: no cover
     """A leaf in [lb, r) whose value is <= t, or -1."""
     lb += size
@@ -622,7 +622,7 @@ def _seg_find_le(mn, size, lb, r, t):  # pragma: no cover
     return node - size
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def full_components(Xs, lo, hi, order, excluded_s, g, slab):  # pragma: no cover
     """Components of G - U on the full implicit compatibility graph.
 

@@ -59,7 +59,7 @@ OFFSETS = 4
 CHUNK = 16
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _band_opt(xs, sep_q, K):  # pragma: no cover - numba
     """The optimum number of steps of one band with sorted x ``xs`` (module docstring)."""
     n = xs.size
@@ -85,7 +85,7 @@ def _band_opt(xs, sep_q, K):  # pragma: no cover - numba
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _band_dp(xs, starts, slab_id, sub, sep_q, K):  # pragma: no cover - numba
     """Bands (runs of slabs spanning at most ``sub`` slab heights) minimising the sum of band optima.
 
@@ -109,7 +109,7 @@ def _band_dp(xs, starts, slab_id, sub, sep_q, K):  # pragma: no cover - numba
     return f[ns], take
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _round_robin(xs, ys, idx, q, T, K, chunk, sep_q, window_q, out, row0):  # pragma: no cover - numba
     """Rank r of the band (sorted by x, y, index) to row ``row0 + r % T``, head ``r // T``.
 

@@ -125,7 +125,7 @@ def groups_by_y(yq: np.ndarray, window_q: int) -> np.ndarray:
     return g
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _window_counts(xs, sep_q, kmax):  # pragma: no cover - numba
     """Per j = 1..kmax-1 the most sorted ``xs`` in a half-open window ``[x_i, x_i + sep_q[j])``."""
     n = xs.size
@@ -147,7 +147,7 @@ def _window_counts(xs, sep_q, kmax):  # pragma: no cover - numba
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _drift_sum(xs, starts, x0, step, npos, width, drift):  # pragma: no cover - numba
     """Largest sum over slabs of window counts, windows ``[x0 + k*step, + width)``, |k_s - k_{s+1}| <= drift.
 

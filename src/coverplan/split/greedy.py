@@ -84,7 +84,7 @@ def _band_of(yq: np.ndarray, window_q: int, offset: float) -> tuple[np.ndarray, 
 # ---------------------------------------------------------------------------
 # Algorithm 1
 # ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _band_kernel(xs, order, starts, s_min_q, gap_q, out):  # pragma: no cover - numba
     """Algorithm 1 on points already sorted by (band, x, y, index).
 
@@ -179,7 +179,7 @@ def band_greedy(points, machine: Machine, *, offset: float = 0.0) -> Split:
 # ---------------------------------------------------------------------------
 # Per-point greedy (maximal matching, ratio 2)
 # ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _point_kernel(order_x, start, ypos, ylo, yhi, out):  # pragma: no cover - numba
     """Per-point greedy in x-rank order.
 

@@ -60,7 +60,7 @@ _ZONES = ("quantile", "width", "chain")
 _CORRECTIONS = ("s_min", "gap", "none")
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _find(nxt, i):  # pragma: no cover - numba
     """Smallest available position >= i (union-find with path halving)."""
     while nxt[i] != i:
@@ -69,7 +69,7 @@ def _find(nxt, i):  # pragma: no cover - numba
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _lower_bound(xs, v, lo, hi):  # pragma: no cover - numba
     """First position in [lo, hi) with xs >= v (hi if none)."""
     while lo < hi:
@@ -81,7 +81,7 @@ def _lower_bound(xs, v, lo, hi):  # pragma: no cover - numba
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ktuple_kernel(
     xs, ys, order, starts, K, sep_q, corr_q, window_q, mean_rule, width_zones, chain, out
 ):  # pragma: no cover - numba

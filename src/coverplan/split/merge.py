@@ -28,7 +28,7 @@ from ..neighbours import knn
 from ._types import Split
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _sorted_union(ga, na, gb, nb, q, buf):  # pragma: no cover - numba
     """The points of two groups in ``buf``, sorted by (x, y, index) (insertion sort, <= K items)."""
     m = 0
@@ -46,7 +46,7 @@ def _sorted_union(ga, na, gb, nb, q, buf):  # pragma: no cover - numba
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _merge_sweep(G, size, alive, ids, nn, q, sep_q, window_q, mean_rule, k):  # pragma: no cover - numba
     """One sweep of :func:`merge_partials` over the groups in ``ids`` order; returns the merges made.
 
