@@ -172,10 +172,10 @@ def _threads_option(f):
     return click.option(
         "--threads",
         type=click.IntRange(min=1),
-        default=1,
-        show_default=True,
-        help="Threads: 2 or more run independent stages side by side (the same plan as 1 thread "
-        "when no time limit bites); 4 or more also split the TSP engine's work.",
+        default=None,
+        help="Threads (default: the cores this process may use). 2 or 3 run independent stages side by side "
+        "(the same plan as 1 thread when no time limit bites); 4 or more also split the TSP engine's work "
+        "(the same plan for every count then only with --deterministic).",
     )(f)
 
 

@@ -95,7 +95,8 @@ class SolveParams:
         single-head baseline beside the K-head ordering; the two candidate
         orders of the time objective), each single-threaded, so that without
         a time limit the plan is the one of ``threads=1``; with 4 or more the
-        TSP engine also works on several threads.  Default 1.
+        TSP engine also works on several threads (the same plan for every
+        thread count then only with ``deterministic``).  Default None.
     deterministic
         With 4 or more threads, make the TSP engine's result independent of
         the thread count (see :func:`coverplan.tsp.solve`).
@@ -113,7 +114,7 @@ class SolveParams:
     time_limit: float | None = None
     max_memory_mb: float | None = None
     check: bool = True
-    threads: int | None = 1
+    threads: int | None = None
     deterministic: bool = False
 
     def __post_init__(self) -> None:
