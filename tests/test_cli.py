@@ -245,41 +245,13 @@ def test_machine_time_metrics_objective_and_motion_check(tmp_path, data_dir):
 
 def test_sweep_serial(tmp_path, data_dir):
     out = tmp_path / "sweep"
-    r = run(
-        "sweep",
-        data_dir / "tsplib" / "pcb442.tsp",
-        "--fit",
-        "450",
-        "--robots",
-        "1,2",
-        "--s-min",
-        "80,96",
-        "--out",
-        out,
-        "--split",
-        "greedy",
-        "--serial",
-        "-q",
-    )
+    sweep = ["sweep", data_dir / "tsplib" / "pcb442.tsp", "--fit", "450", "--robots", "1,2", "--s-min", "80,96"]
+    sweep += ["--out", out, "--split", "greedy", "--serial", "-q"]
+    r = run(*sweep)
     assert r.returncode == 0, r.stderr
     rows = (out / "results.csv").read_text().splitlines()
     assert len(rows) == 1 + 4
-    r = run(
-        "sweep",
-        data_dir / "tsplib" / "pcb442.tsp",
-        "--fit",
-        "450",
-        "--robots",
-        "1,2",
-        "--s-min",
-        "80,96",
-        "--out",
-        out,
-        "--split",
-        "greedy",
-        "--serial",
-        "-q",
-    )
+    r = run(*sweep)
     assert "0 run now, 4 stored before" in r.stdout
     assert run("sweep", tmp_path / "missing.csv", "--out", out, "--robots", "x", "-q").returncode == 2
 

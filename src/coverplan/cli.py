@@ -128,6 +128,7 @@ class _Group(click.Group):
     """One line for every error: InputError and usage errors exit 2, anything unexpected exits 1."""
 
     def main(self, args=None, prog_name=None, **kwargs):
+        _COMMITTING.update(now=False, done=False)  # a new run (in-process callers run several)
         _early_signals()
         try:
             return super().main(args=args, prog_name=prog_name, standalone_mode=False, **kwargs)
@@ -272,18 +273,6 @@ def _report_crowding(machine, xy, quiet: bool) -> None:
             f"outside it",
             err=True,
         )
-
-
-def _check_target(path: Path | None, force: bool, what: str) -> None:
-    if path is None:
-        return
-    if path.exists() and not force:
-        raise InputError(f"{path}: the {what} exists already; use --force to overwrite it")
-    if path.exists() and path.is_dir():
-        raise InputError(f"{path}: is a directory, expected a file name for the {what}")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"{path}: the folder {parent} does not exist")
 
 
 def _summary(plan, title: str) -> None:
@@ -929,11 +918,11 @@ def _sweep_progress(quiet: bool):
 @click.option("--quiet", "-q", is_flag=True)
 def tsp_cmd(instance, output, time_limit, seed, threads, deterministic, force, quiet):
     """Solve a TSPLIB instance (MAX_2D, MAX_kD, EUC_2D, ...) in the Chebyshev metric."""
+    from .io.files import check_target
     from .io.tsplib import run_tsp_command
 
-    if time_limit is not None and not time_limit > 0:
-        raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
-    _check_target(output, force, "tour file")
+    if output is not None:
+        check_target(output, "tour file", force=force)
     r = run_tsp_command(
         instance,
         output=output,

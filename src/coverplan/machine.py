@@ -196,12 +196,6 @@ class Machine:
         row = np.where(busy, np.arange(self.robots), -1).astype(np.int64)
         return bool(row_feasible_q(row, q, self.sep_q, self.window_q, self.y_rule == "mean"))
 
-    def positions_ok(self, positions, tol: float = 0.0) -> np.ndarray:
-        """(T,) bool: each row of (T, 2K) head positions keeps the spacing and the y window (``tol`` mm slack)."""
-        pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2 * self.robots)
-        x_short, _, y_over = positions_short(pos, self.sep, self.window)
-        return (x_short <= tol) & (y_over <= tol)
-
 
 def as_points(points) -> np.ndarray:
     """Validate loose input once: (N, 2) finite float64 within ``MAX_COORD`` (C-contiguous).
@@ -295,13 +289,16 @@ def row_feasible_q(row, q, sep_q, window_q, mean_rule):  # pragma: no cover - nu
 
 
 @njit(cache=True, nogil=True)
-def x_threshold_q(row, q, sep_q, slot):  # pragma: no cover - numba
-    """Least quantised x a point may have at ``slot`` given the busy heads of ``row`` left of it."""
+def x_threshold_q(slot_x, slot_busy, sep_q, slot):  # pragma: no cover - numba
+    """Least quantised x a point may have at ``slot`` given the busy slots left of it.
+
+    ``slot_x[a]`` is the quantised x of slot ``a`` where ``slot_busy[a]``:
+    the threshold is ``max_a slot_x[a] + sep_q[slot - a]`` (``-2**62`` with no busy slot).
+    """
     thr = -(1 << 62)
     for a in range(slot):
-        pa = row[a]
-        if pa >= 0:
-            v = q[pa, 0] + sep_q[slot - a]
+        if slot_busy[a]:
+            v = slot_x[a] + sep_q[slot - a]
             if v > thr:
                 thr = v
     return thr

@@ -50,7 +50,7 @@ import time
 import numpy as np
 from numba import njit
 
-from coverplan.machine import SCALE, InputError, Machine, as_points, quantise
+from coverplan.machine import SCALE, InputError, Machine, as_points, quantise, x_threshold_q
 from coverplan.split._types import Split
 from coverplan.split.greedy import _band_of
 
@@ -145,10 +145,7 @@ def _ktuple_kernel(
             ymin = yr
             ymax = yr
             for k in range(k0 + 1, K):
-                thr = -(1 << 62)
-                for a in range(k):
-                    if slot_busy[a] and slot_x[a] + sep_q[k - a] > thr:
-                        thr = slot_x[a] + sep_q[k - a]
+                thr = x_threshold_q(slot_x, slot_busy, sep_q, k)
                 zhi = e if chain else z[k + 1]
                 pos = _lower_bound(xs, thr, z[k], zhi)
                 c = _find(nxt, pos)
