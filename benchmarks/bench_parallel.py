@@ -1,12 +1,14 @@
 """Whole plans on 1 and N threads, side by side: wall time, quality and peak memory.
 
     python benchmarks/bench_parallel.py [--points 200000] [--robots 2] [--threads 1,2] [--repeats 3]
-                                        [--time-limit SEC] [--objective travel|time]
+                                        [--time-limit SEC | --time-limit 1:600,2:360] [--objective travel|time]
 
 Each run is a fresh process (``coverplan.solve`` with ``baseline=True`` on
 random points on a 450 x 300 mm plate, the given seed), the thread counts
 measured alternately, ``--repeats`` times each; the table gives medians of
 wall seconds, the K-head travel, the single-head travel and the peak RSS.
+``--time-limit`` is one limit for every thread count, or ``threads:seconds``
+pairs (``1:600,2:360`` gives one thread 600 s and two threads 360 s).
 Without a time limit the plans of 1 and 2 threads are the same plan (the
 stages run side by side, each single-threaded), so the travel columns agree
 and only the wall time may differ.
@@ -53,12 +55,17 @@ def main() -> None:
     ap.add_argument("--objective", default="travel", choices=["travel", "time"])
     a = ap.parse_args()
     counts = [int(t) for t in a.threads.split(",")]
+    if ":" in a.time_limit:
+        limits = {int(t): sec for t, sec in (pair.split(":") for pair in a.time_limit.split(","))}
+        counts = sorted(limits)
+    else:
+        limits = dict.fromkeys(counts, a.time_limit)
     env = dict(os.environ, PYTHONPATH=str(HERE.parent / "src"))
     runs: dict[int, list[dict]] = {t: [] for t in counts}
     for _ in range(a.repeats):
         for t in counts:
             out = subprocess.run(
-                [sys.executable, "-c", CHILD, str(a.points), str(a.robots), str(t), a.time_limit, a.objective],
+                [sys.executable, "-c", CHILD, str(a.points), str(a.robots), str(t), limits[t], a.objective],
                 capture_output=True,
                 text=True,
                 env=env,
@@ -71,13 +78,13 @@ def main() -> None:
         f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; N = {a.points}, K = {a.robots}, "
         f"limit {a.time_limit}, objective {a.objective}, {a.repeats} repeats (medians)"
     )
-    print("| threads | wall s | travel mm | single-head mm | steps | peak RSS MB |")
-    print("|---:|---:|---:|---:|---:|---:|")
+    print("| threads | limit s | wall s | travel mm | single-head mm | steps | peak RSS MB |")
+    print("|---:|---:|---:|---:|---:|---:|---:|")
     for t in counts:
         r = runs[t]
         med = {key: statistics.median(x[key] for x in r) for key in ("wall", "travel", "single", "steps", "rss_mb")}
         print(
-            f"| {t} | {med['wall']:.1f} | {med['travel']:.1f} | {med['single']:.1f} | {med['steps']:.0f} | "
+            f"| {t} | {limits[t]} | {med['wall']:.1f} | {med['travel']:.1f} | {med['single']:.1f} | {med['steps']:.0f} | "
             f"{med['rss_mb']:.0f} |"
         )
 
