@@ -28,6 +28,7 @@ from coverplan.machine import InputError, Machine, as_points
 from coverplan.split._types import Split
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
 from coverplan.split.ktuple import ktuple_best, ktuple_greedy
+from coverplan.split.translation import dominant_translation, translation_pairs
 
 __all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy", "ktuple_greedy", "ktuple_best"]
 
@@ -36,6 +37,8 @@ METHODS = ("greedy", "exact", "best")
 #: Seconds per point the exact split needs to build its candidate graph (measured at 10^6 points:
 #: 15.5 s, see benchmarks/RESULTS.md, "Time limits"), with some slack.
 EXACT_BUILD_S_PER_POINT = 2.0e-5
+#: The share of a dominant shift's pairs that must survive in the maximum matching grown from them.
+KEEP_SHARE = 0.9
 
 
 def _exact():
@@ -120,6 +123,61 @@ def _best_k(
     return s
 
 
+def _translation_start(pts, machine, g: Split, *, seed: int, deadline: float | None):
+    """The exact stage's start: the pairs of a dominant step-and-repeat shift, a maximum matching of the rest.
+
+    Returns the start tuples (the greedy's own when no shift is dominant) and
+    a record of the shift (or None).
+    """
+    found = dominant_translation(pts, machine, seed=seed)
+    if found is None or (deadline is not None and time.perf_counter() >= deadline):
+        return g.tuples, None
+    shift, partners = found
+    pairs = translation_pairs(pts, shift)
+    rest = np.ones(pts.shape[0], dtype=bool)
+    rest[pairs.ravel()] = False
+    idx = np.flatnonzero(rest)
+    tail = np.zeros((0, 2), np.int64)
+    if idx.size >= 2:
+        g_rest = best_greedy(pts[idx], machine, deadline=deadline)
+        left = None if deadline is None else max(0.0, deadline - time.perf_counter())
+        tail = _call_exact(_exact(), pts[idx], machine, initial=g_rest.tuples, seed=seed, time_limit=left).tuples
+        tail = tail[(tail >= 0).all(axis=1)]
+    start = np.vstack([pairs, idx[tail]])
+    return start, {"shift_mm": shift, "partners": partners, "pairs_start": pairs}
+
+
+def _exact_from_translation(exact_split, pts, machine, g: Split, *, seed, deadline, progress):
+    """The maximum matching grown from a dominant shift's pairs when most of them survive (else None), and
+    the record of the shift (None when no shift is dominant).
+
+    Completing the shift's pairs to a maximum matching re-pairs along
+    augmenting paths; where the rest cannot pair among itself (boards
+    narrower than twice the pair spacing) the paths cut through the parallel
+    pairs and what is left of them no longer makes parallel tours: below
+    :data:`KEEP_SHARE` of them kept, the greedy's start is used instead.
+    """
+    initial, shift = _translation_start(pts, machine, g, seed=seed, deadline=deadline)
+    if shift is None:
+        return None, None
+    left = None if deadline is None else max(0.0, deadline - time.perf_counter())
+    e = _call_exact(exact_split, pts, machine, initial=initial, seed=seed, time_limit=left, progress=progress)
+    start = shift.pop("pairs_start")
+    shift.update(parallel_pairs=int(start.shape[0]), kept=_kept_pairs(e.tuples, start))
+    shift["used"] = shift["kept"] >= KEEP_SHARE * shift["parallel_pairs"]
+    return (e if shift["used"] else None), shift
+
+
+def _kept_pairs(tuples: np.ndarray, pairs: np.ndarray) -> int:
+    """How many of ``pairs`` are tuples of the final split."""
+    if pairs.size == 0:
+        return 0
+    n = int(max(tuples.max(), pairs.max())) + 1
+    key = lambda a, b: a.astype(np.int64) * n + b  # noqa: E731
+    full = tuples[(tuples >= 0).all(axis=1)]
+    return int(np.isin(key(pairs[:, 0], pairs[:, 1]), key(full[:, 0], full[:, 1])).sum())
+
+
 def split(
     points, machine: Machine, method: str = "best", *, seed: int = 0, time_limit: float | None = None, progress=None
 ) -> Split:
@@ -201,7 +259,11 @@ def split(
     if rest is not None and rest < max(EXACT_BUILD_S_PER_POINT * n, 3.0 * greedy_s):
         g.info = dict(g.info, exact="no time left", seconds=time.perf_counter() - t0)
         return g
-    e = _call_exact(exact_split, pts, machine, initial=g.tuples, seed=seed, time_limit=rest, progress=progress)
+    e, shift = _exact_from_translation(exact_split, pts, machine, g, seed=seed, deadline=deadline, progress=progress)
+    if e is None:
+        e = _call_exact(exact_split, pts, machine, initial=g.tuples, seed=seed, time_limit=left(), progress=progress)
+    if shift is not None:
+        e.info = dict(e.info, translation=shift)
     if e.pairs >= g.pairs:
         e.info = dict(e.info, greedy_pairs=g.pairs)
         return e
