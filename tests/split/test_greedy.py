@@ -2,16 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import sys
-
+import naive
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-sys.path.insert(0, os.path.dirname(__file__))
-import naive  # noqa: E402
 
 from coverplan.machine import InputError, Machine  # noqa: E402
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy  # noqa: E402

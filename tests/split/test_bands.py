@@ -2,14 +2,9 @@
 
 from __future__ import annotations
 
-import os
-import sys
-
+import naive
 import numpy as np
 import pytest
-
-sys.path.insert(0, os.path.dirname(__file__))
-import naive  # noqa: E402
 
 from coverplan.exact import min_steps, placed_tuples  # noqa: E402
 from coverplan.machine import Machine  # noqa: E402

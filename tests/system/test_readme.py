@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import re
 
-from conftest import DATA, assert_valid_plan
+from conftest import DATA, ROOT, assert_valid_plan
 
 from coverplan.io import read_points
 from coverplan.plan import read_plan_json
 
 
 def _python_block() -> str:
-    from pathlib import Path
-
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = (ROOT / "README.md").read_text()
     return re.search(r"## Python\n.*?```python\n(.*?)```", text, re.S).group(1)
 
 

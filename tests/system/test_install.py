@@ -18,10 +18,9 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 pytestmark = pytest.mark.slow
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _can_mount_read_only(work: Path) -> bool:

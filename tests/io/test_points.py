@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import DATA as SHARED_DATA
+from conftest import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -237,7 +238,7 @@ def test_vlsi_real():
 
 
 def test_tsplib_packaged_copy():
-    p = Path(__file__).resolve().parents[1] / "src" / "coverplan" / "data" / "pcb3038.tsp"
+    p = ROOT / "src" / "coverplan" / "data" / "pcb3038.tsp"
     if p.exists():
         assert len(read_points(p)) == 3038
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import DATA as SHARED_DATA
+from conftest import ROOT
 from excellon_cases import board
 from scipy.spatial import cKDTree
 
@@ -21,8 +22,7 @@ from coverplan.io.points import PointSet
 from coverplan.machine import InputError, Machine
 from coverplan.plan import Plan
 
-HERE = Path(__file__).resolve().parent
-REPLAY = HERE / "linuxcnc_replay.py"
+REPLAY = ROOT / "tests" / "linuxcnc_replay.py"
 DEBIAN_PYTHON = "/usr/bin/python3"
 DATA = SHARED_DATA / "excellon"
 BOARD = DATA / "boards" / "ulx3s-PTH.drl"
