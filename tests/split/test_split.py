@@ -1,0 +1,71 @@
+"""Tests of the splitting façade (coverplan.split.split): methods and their edge cases, bad input,
+huge and tiny coordinates, the best and exact two-head splits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coverplan.machine import InputError, Machine
+from coverplan.split import split
+from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
+from coverplan.split.ktuple import ktuple_greedy
+
+from .helpers import check
+
+
+def test_split_facade_edge_cases():
+    pts = np.array([[0, 0], [100, 0], [200, 1.0]])
+    s = split(pts, Machine(1, 8.0, 96.0))
+    assert s.method == "single" and s.tuples.shape == (3, 1)
+    for K in (1, 2, 3, 4):
+        for method in ("greedy", "best"):
+            e = split(np.zeros((0, 2)), Machine(K, 8.0, 96.0), method)
+            assert e.tuples.shape == (0, K) and e.tuples.dtype == np.int64
+    s = split(pts, Machine(2, 8.0, 96.0), "greedy")
+    assert s.pairs == 1 and s.info["variant"] == "band"
+    with pytest.raises(InputError, match="K = 2 only"):
+        split(pts, Machine(3, 8.0, 96.0), "exact")
+    with pytest.raises(InputError):
+        split(pts, Machine(2, 8.0, 96.0), "fastest")
+    for bad in ([[np.nan, 0.0]], np.zeros((3, 3)), [[1e300, 0.0]]):
+        with pytest.raises(InputError):
+            split(bad, Machine(2, 8.0, 96.0))
+
+
+def test_split_best_k2_never_below_greedy():
+    rng = np.random.default_rng(3)
+    m = Machine(2, 8.0, 96.0)
+    for _ in range(5):
+        pts = np.column_stack([rng.uniform(0, 200, 300), rng.uniform(0, 60, 300)])
+        s = split(pts, m, "best", time_limit=20)
+        check(s, pts, m)
+        assert s.pairs >= best_greedy(pts, m).pairs >= band_greedy(pts, m).pairs
+
+
+def test_huge_and_tiny_coordinates_large_random():
+    rng = np.random.default_rng(5)
+    for scale, shift in ((1.0, 1e8), (1e-4, 0.0), (1.0, -9.9e8)):
+        m = Machine(4, 8.0 * scale, 96.0 * scale)
+        pts = np.column_stack([rng.uniform(0, 450, 3000), rng.uniform(0, 300, 3000)]) * scale + shift
+        for s in (
+            ktuple_greedy(pts, m),
+            band_greedy(pts, Machine(2, m.delta, m.s_min)),
+            point_greedy(pts, Machine(2, m.delta, m.s_min)),
+        ):
+            check(s, pts, Machine(s.robots, m.delta, m.s_min))
+            assert s.full > 0
+
+
+def test_split_exact_k2_if_available():
+    pytest.importorskip("coverplan.split.matching")
+    rng = np.random.default_rng(11)
+    m = Machine(2, 8.0, 96.0)
+    pts = np.column_stack([rng.uniform(0, 150, 200), rng.uniform(0, 40, 200)])
+    e = split(pts, m, "exact")
+    check(e, pts, m)
+    b = split(pts, m, "best")
+    check(b, pts, m)
+    assert b.pairs >= best_greedy(pts, m).pairs
+    if e.certified:
+        assert b.pairs == e.pairs
