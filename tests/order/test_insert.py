@@ -1,4 +1,4 @@
-"""Partner exchange (paper Section V-B) and cheapest insertion (V-C)."""
+"""Cheapest insertion of the partial tuples (coverplan.order.insert, paper Section V-C)."""
 
 from __future__ import annotations
 
@@ -8,54 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import coverplan
+import coverplan.split
 from coverplan import Machine, Plan
 from coverplan.order.idle import tuple_positions
 from coverplan.order.insert import cheapest_insertion
-from coverplan.order.repair import partner_exchange
-from coverplan.plan import closed_travel
-
-
-def test_paper_fig5_crossing_is_repaired():
-    # head 0 visits 1, 2, 3, 4 upwards; head 1's pairing (1,a) (2,b) (3,c) (4,d) makes it cross
-    pts = np.array(
-        [
-            [0, 0],
-            [0, 10],
-            [0, 20],
-            [0, 30],  # 1 2 3 4
-            [100, 0],
-            [100, 20],
-            [100, 10],
-            [100, 30],
-        ],  # a b c d
-        dtype=float,
-    )
-    m = Machine(2)
-    steps = np.array([[0, 4], [1, 5], [2, 6], [3, 7]])
-    pos = np.hstack([pts[steps[:, 0]], pts[steps[:, 1]]])
-    assert closed_travel(pos) == 80.0
-    s2, p2, info = partner_exchange(pts, steps, pos, m)
-    assert info["moves"] >= 1 and closed_travel(p2) == 60.0
-    assert s2[1].tolist() == [1, 6] and s2[2].tolist() == [2, 5]  # (2, c) and (3, b), as in Fig. 5
-    assert_valid_plan(pts, Plan(m, 8, s2, p2))
-
-
-@settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**31), k=st.sampled_from([2, 3, 4]), n=st.integers(8, 120))
-def test_exchange_never_breaks_a_constraint_nor_lengthens(seed, k, n):
-    rng = np.random.default_rng(seed)
-    pts = np.column_stack([rng.uniform(0, 120 * k, n), rng.uniform(0, 60, n)])
-    m = Machine(k)
-    sp = coverplan.split.split(pts, m, "greedy")
-    order = np.random.default_rng(seed + 1).permutation(sp.tuples.shape[0])  # a poor order: much to repair
-    steps = sp.tuples[order]
-    pos = tuple_positions(pts, steps, m.sep, m.window)
-    before = closed_travel(pos)
-    s2, p2, info = partner_exchange(pts, steps, pos, m)
-    assert closed_travel(p2) <= before + 1e-9
-    assert abs(before - closed_travel(p2) - info["gain"]) <= 1e-6 * max(1.0, before)
-    assert s2.shape == steps.shape and (s2 >= 0).sum() == n
-    assert_valid_plan(pts, Plan(m, n, s2, p2))
 
 
 @settings(max_examples=30, deadline=None)
