@@ -7,14 +7,14 @@ Each set: N uniform in 6..10 points, uniform on a small board (default
 200 x 40 mm, so that pairs exist and the constraints bind), K = 2 for most
 sets and K = 3 for a share of them; Δ = 8 mm, s_min = 96 mm.  The planner is
 ``coverplan.solve(points, Machine(K), split="best", seed=0)``; the reference is
-:func:`coverplan.exact.joint_optimum` (fewest steps, then least closed
+:func:`coverplan.optimum.joint_optimum` (fewest steps, then least closed
 travel).  ``--search`` and ``--exact`` are passed to ``solve`` (the joint
 search after the pipeline, and exact plans up to that many points; ``--exact 0``
 is the heuristic alone).  Reported per group: the steps gap (planner − optimum), and over the
 sets with equal steps the travel gap ``planner / optimum − 1`` in % — mean,
 median, p90, max and the share of sets where the planner is optimal (within
 1e-6 relative).  A further column re-places only the idle heads of the
-planner's own steps optimally (:func:`coverplan.exact.sequence_travel`): what
+planner's own steps optimally (:func:`coverplan.optimum.sequence_travel`): what
 is left is the cost of the planner's pairing, slot choice and order.
 """
 
@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 import coverplan
-from coverplan.exact import joint_optimum, sequence_travel
+from coverplan.optimum import joint_optimum, sequence_travel
 
 
 def run(

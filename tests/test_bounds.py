@@ -8,8 +8,8 @@ from itertools import product
 import numpy as np
 import pytest
 
-from coverplan.exact import min_steps, placed_tuples
 from coverplan.machine import Machine
+from coverplan.optimum import min_steps, placed_tuples
 from coverplan.split import split
 from coverplan.split.bounds import groups_by_y, pair_bound, step_lower_bound
 from coverplan.split.matching import exact_split

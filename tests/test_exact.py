@@ -1,4 +1,4 @@
-"""Tests of :func:`coverplan.exact.joint_optimum`: known answers, validity, the planner never beats it,
+"""Tests of :func:`coverplan.optimum.joint_optimum`: known answers, validity, the planner never beats it,
 and agreement with an independent brute force on very small sets."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from conftest import assert_valid_plan
 from scipy.optimize import linprog
 
 import coverplan
-from coverplan.exact import joint_optimum, sequence_travel
+from coverplan.optimum import joint_optimum, sequence_travel
 from coverplan.split.greedy import band_greedy
 
 M2 = coverplan.Machine(2)  # gap 80 mm, window 16 mm

@@ -9,11 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from coverplan import Machine, Plan, solve
-from coverplan.evaluate import gain as eq5
-from coverplan.evaluate import single_robot_order
-from coverplan.exact import joint_optimum
 from coverplan.io import PointSet
 from coverplan.kinematics import point_dwell, preset, time_plan
+from coverplan.metrics import gain as eq5
+from coverplan.metrics import single_robot_order
+from coverplan.optimum import joint_optimum
 from coverplan.order.idle import tuple_positions
 from coverplan.order.search import joint_search, plan_seconds
 from coverplan.plan import closed_travel

@@ -11,8 +11,8 @@ import pytest
 sys.path.insert(0, os.path.dirname(__file__))
 import naive  # noqa: E402
 
-from coverplan.exact import min_steps, placed_tuples  # noqa: E402
 from coverplan.machine import Machine  # noqa: E402
+from coverplan.optimum import min_steps, placed_tuples  # noqa: E402
 from coverplan.split import ktuple_best, split  # noqa: E402
 from coverplan.split.bands import band_rr, band_rr_best  # noqa: E402
 from coverplan.split.merge import merge_partials  # noqa: E402

@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from .evaluate import gain, single_robot_order
 from .machine import InputError, Machine, as_points
+from .metrics import gain, single_robot_order
 from .order import STRATEGIES, order_tuples
 from .plan import FORMAT, Plan, check_plan, closed_travel
 from .split import split as split_points

@@ -331,7 +331,7 @@ def _point_passes(n: int, passes) -> np.ndarray:
 
 def _set_sequence(p, steps, positions, passes) -> None:
     """New steps and positions for ``p``: travel, steps, step passes and the gain follow."""
-    from .evaluate import gain
+    from .metrics import gain
     from .plan import closed_travel
 
     p.steps = np.ascontiguousarray(steps, dtype=np.int64)
@@ -408,7 +408,7 @@ def _joint(p, ps, params, passes, time_limit, stop, spec=None, *, objective=None
 
 def _exact(p, ps, params, time_limit) -> None:
     """Replace ``p`` by the joint optimum of a tiny set when it is better (fewest steps, then travel)."""
-    from .exact import MAX_POINTS, joint_optimum
+    from .optimum import MAX_POINTS, joint_optimum
 
     if p.n_points > MAX_POINTS:
         return
@@ -448,7 +448,7 @@ def _objective_key(p, params, ps, spec):
 
 def _guard(p, ps, params, passes, spec, t_start, stop, one=None) -> None:
     """Never worse than one head: swap in the one-head plan when it is better on the objective."""
-    from .evaluate import gain, single_robot_order
+    from .metrics import gain, single_robot_order
 
     p.metrics["chosen"] = "K heads"
     if p.machine.robots == 1 or p.extra.get("interrupted"):
@@ -517,7 +517,7 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
     Then (``search="joint"``) the joint search on time from the winner and from
     the single-head plan, and the guarantee: never slower than one head.
     """
-    from .evaluate import gain
+    from .metrics import gain
 
     t_start = time.perf_counter()
     joint = params.search == "joint"
@@ -621,8 +621,8 @@ def time_local_search(plan, ps, spec, *, stop=None) -> None:
 
     Changes ``plan`` in place, and only when its synchronous makespan drops.
     """
-    from .evaluate import gain
     from .kinematics import point_dwell
+    from .metrics import gain
     from .order.repair import partner_exchange
     from .order.timed import time_two_opt
     from .plan import closed_travel

@@ -32,7 +32,7 @@ def _load(path: str, fit: float | None, tools: str):
 @functools.lru_cache(maxsize=32)
 def _baseline(path: str, fit: float | None, tools: str, seed: int, time_limit: float | None):
     """The single-head tour of an input (pass by pass), once per process: (order, travel, seconds)."""
-    from ..evaluate import single_robot_order
+    from ..metrics import single_robot_order
     from ..plan import closed_travel
 
     xy, passes, _, _, _ = _load(path, fit, tools)
@@ -80,7 +80,7 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
 
 def _run_task(task: dict) -> dict:
     """Plan one (input, machine) combination; never raises (errors go to the row's ``error``)."""
-    from ..evaluate import gain
+    from ..metrics import gain
     from ..planner import SolveParams, solve
 
     t_start = time.perf_counter()
