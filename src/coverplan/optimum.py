@@ -52,11 +52,12 @@ import numpy as np
 from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 
-from .machine import Machine, quantise, row_feasible_q
+from .machine import Machine, as_points, quantise, row_feasible_q
 from .plan import Plan, closed_travel
 
-__all__ = ["joint_optimum", "min_steps", "placed_tuples", "sequence_travel"]
+__all__ = ["MAX_POINTS", "joint_optimum", "min_steps", "placed_tuples", "sequence_travel"]
 
+#: most points :func:`joint_optimum` accepts (the step DP holds ``2**N`` entries)
 MAX_POINTS = 16
 _EPS = 1e-9
 
@@ -77,6 +78,12 @@ def placed_tuples(points: np.ndarray, machine: Machine) -> list[tuple[int, tuple
         ``mask`` the bitmask of the points, ``row`` a length-K tuple with the
         point of each head or -1.  Every slot assignment that can be one step
         (idle heads included) is listed.
+
+    Notes
+    -----
+    Tries every ordered choice of ``s <= K`` points on every ``s`` of the K
+    slots, ``sum_s C(N, s) s! C(K, s) <= (N + 1)^K`` placements, each decided
+    by :func:`coverplan.machine.row_feasible_q` in O(K²).
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     n, k = pts.shape[0], machine.robots
@@ -116,6 +123,11 @@ def min_steps(n: int, masks: set[int]) -> np.ndarray:
     numpy.ndarray
         ``f`` of length ``2**n``: ``f[S]`` the least number of sets
         partitioning ``S``.
+
+    Notes
+    -----
+    O(2^n d) time, ``d`` the most sets sharing a lowest point, and O(2^n)
+    memory: each subset tries only the sets holding its lowest point.
     """
     by_low: list[list[int]] = [[] for _ in range(n)]
     for m in masks:
@@ -191,6 +203,107 @@ def _edge_bounds(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.nan_to_num(d, nan=0.0).max(axis=2)
 
 
+def _unknowns(points: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Split the coordinates of a sequence into known (busy heads) and unknown (idle heads).
+
+    Returns ``const`` (T, 2K), the busy heads' coordinates (0 elsewhere),
+    ``var`` (T, 2K), the LP variable of each idle coordinate (-1 for a busy
+    one), and the number of those variables.
+    """
+    t, k = rows.shape
+    const = np.zeros((t, 2 * k))
+    var = -np.ones((t, 2 * k), dtype=np.int64)
+    nv = 0
+    for i in range(t):
+        for r in range(k):
+            if rows[i, r] >= 0:
+                const[i, 2 * r : 2 * r + 2] = points[rows[i, r]]
+            else:
+                var[i, 2 * r], var[i, 2 * r + 1] = nv, nv + 1
+                nv += 2
+    return const, var, nv
+
+
+class _Inequalities:
+    """Rows ``sum_j a_j x_j <= b`` of a sparse system over the unknowns of a sequence.
+
+    ``const`` and ``var`` are those of :func:`_unknowns`: a coordinate is a
+    variable when idle, otherwise a constant that moves to the right side.
+    """
+
+    def __init__(self, const: np.ndarray, var: np.ndarray):
+        self.const, self.var = const, var
+        self.ri: list[int] = []
+        self.ci: list[int] = []
+        self.vals: list[float] = []
+        self.rhs: list[float] = []
+
+    def add(self, terms: list[tuple[int, float]], b: float) -> None:
+        """Append the row ``sum coef * x[column] <= b`` for ``terms`` of (column, coef)."""
+        row = len(self.rhs)
+        for c, v in terms:
+            self.ri.append(row)
+            self.ci.append(c)
+            self.vals.append(v)
+        self.rhs.append(b)
+
+    def add_difference(
+        self, u: tuple[int, int], v: tuple[int, int], coef: float, bound: float, extra: list[tuple[int, float]]
+    ) -> None:
+        """Append ``coef * (value(u) - value(v)) + extra <= bound``; ``u``, ``v`` are (step, coordinate)."""
+        terms, bnd = list(extra), bound
+        if self.var[u] >= 0:
+            terms.append((int(self.var[u]), coef))
+        else:
+            bnd -= coef * self.const[u]
+        if self.var[v] >= 0:
+            terms.append((int(self.var[v]), -coef))
+        else:
+            bnd += coef * self.const[v]
+        self.add(terms, bnd)
+
+    def free(self, step: int, coord: int) -> bool:
+        """Whether the coordinate is an unknown (an idle head's)."""
+        return bool(self.var[step, coord] >= 0)
+
+    def minimise(self, cost: np.ndarray) -> np.ndarray | None:
+        """The free variables minimising ``cost @ x`` under the rows (HiGHS); None when infeasible."""
+        a_ub = coo_matrix((self.vals, (self.ri, self.ci)), shape=(len(self.rhs), cost.size)).tocsr()
+        res = linprog(cost, A_ub=a_ub, b_ub=np.asarray(self.rhs), bounds=[(None, None)] * cost.size, method="highs")
+        return res.x if res.status == 0 else None
+
+
+def _add_edge_rows(system: _Inequalities, n_edges: int, first_t: int) -> None:
+    """``t_e >= ±(u_c - v_c)`` for every coordinate of every edge of the closed tour.
+
+    Edge ``e`` joins step ``e`` to step ``e + 1`` (the last one back to 0);
+    its variable ``t_e`` is column ``first_t + e``.
+    """
+    t, width = system.var.shape
+    for e in range(n_edges):
+        a, b = e, (e + 1) % t
+        te = first_t + e
+        for c in range(width):
+            for s in (1.0, -1.0):  # s*(val_a - val_b) <= t_e
+                system.add_difference((a, c), (b, c), s, 0.0, [(te, -1.0)])
+
+
+def _add_step_rows(system: _Inequalities, step: int, machine: Machine) -> None:
+    """The rows of one step with an idle head: x spacing of every head pair, the y window."""
+    k = machine.robots
+    # x spacing, every pair a < b: x_a - x_b <= -sep[b - a]
+    for r, r2 in itertools.combinations(range(k), 2):
+        c1, c2 = 2 * r, 2 * r2
+        if system.free(step, c1) or system.free(step, c2):
+            system.add_difference((step, c1), (step, c2), 1.0, -float(machine.sep[r2 - r]), [])
+    # y window: y_r - y_s <= w for every ordered pair with a variable
+    for r in range(k):
+        for s in range(k):
+            c1, c2 = 2 * r + 1, 2 * s + 1
+            if r != s and (system.free(step, c1) or system.free(step, c2)):
+                system.add_difference((step, c1), (step, c2), 1.0, machine.window, [])
+
+
 def sequence_travel(points: np.ndarray, rows: np.ndarray, machine: Machine) -> tuple[float, np.ndarray] | None:
     """Least closed travel of a fixed sequence of placed tuples, idle heads free.
 
@@ -214,98 +327,186 @@ def sequence_travel(points: np.ndarray, rows: np.ndarray, machine: Machine) -> t
     (travel, positions) or None
         The least travel and the (T, 2K) positions reaching it; None when
         the LP is infeasible (a sequence of infeasible steps).
+
+    Notes
+    -----
+    The LP has ``2 I + T`` variables (``I`` idle head slots over the
+    sequence) and at most ``4 K T + 3 K (K - 1) / 2 T`` rows; building it is
+    O(T K²) and HiGHS solves it (a simplex vertex, ~1e-9 mm).  Without an
+    idle head no LP is solved: the travel is the closed tour of the points,
+    O(T K).
     """
     rows = np.asarray(rows, dtype=np.int64).reshape(-1, machine.robots)
-    t, k = rows.shape
-    const = np.zeros((t, 2 * k))
-    var = -np.ones((t, 2 * k), dtype=np.int64)
-    nv = 0
-    for i in range(t):
-        for r in range(k):
-            if rows[i, r] >= 0:
-                const[i, 2 * r : 2 * r + 2] = points[rows[i, r]]
-            else:
-                var[i, 2 * r], var[i, 2 * r + 1] = nv, nv + 1
-                nv += 2
+    t = rows.shape[0]
+    const, var, nv = _unknowns(points, rows)
     if nv == 0:
         return closed_travel(const), const
     n_edges = t if t > 1 else 0
-    nvar = nv + n_edges
-    ri, ci, vals, rhs = [], [], [], []
-    row = 0
-
-    def add(terms: list[tuple[int, float]], b: float) -> None:
-        nonlocal row
-        for c, v in terms:
-            ri.append(row)
-            ci.append(c)
-            vals.append(v)
-        rhs.append(b)
-        row += 1
-
-    # edges: u - v - t_e <= 0 and v - u - t_e <= 0, constants moved to the right
-    for e in range(n_edges):
-        a, b = e, (e + 1) % t
-        te = nv + e
-        for c in range(2 * k):
-            for s in (1.0, -1.0):  # s*(val_a - val_b) <= t_e
-                terms, bnd = [(te, -1.0)], 0.0
-                if var[a, c] >= 0:
-                    terms.append((int(var[a, c]), s))
-                else:
-                    bnd -= s * const[a, c]
-                if var[b, c] >= 0:
-                    terms.append((int(var[b, c]), -s))
-                else:
-                    bnd += s * const[b, c]
-                add(terms, bnd)
-    sep, w = machine.sep, machine.window
+    system = _Inequalities(const, var)
+    _add_edge_rows(system, n_edges, nv)
     for i in range(t):
-        # x spacing, every pair a < b: x_a - x_b <= -sep[b - a]
-        for r, r2 in itertools.combinations(range(k), 2):
-            c1, c2 = 2 * r, 2 * r2
-            if var[i, c1] < 0 and var[i, c2] < 0:
-                continue
-            terms, bnd = [], -float(sep[r2 - r])
-            if var[i, c1] >= 0:
-                terms.append((int(var[i, c1]), 1.0))
-            else:
-                bnd -= const[i, c1]
-            if var[i, c2] >= 0:
-                terms.append((int(var[i, c2]), -1.0))
-            else:
-                bnd += const[i, c2]
-            add(terms, bnd)
-        # y window: y_r - y_s <= w for every ordered pair with a variable
-        for r in range(k):
-            for s_ in range(k):
-                c1, c2 = 2 * r + 1, 2 * s_ + 1
-                if r == s_ or (var[i, c1] < 0 and var[i, c2] < 0):
-                    continue
-                terms, bnd = [], w
-                if var[i, c1] >= 0:
-                    terms.append((int(var[i, c1]), 1.0))
-                else:
-                    bnd -= const[i, c1]
-                if var[i, c2] >= 0:
-                    terms.append((int(var[i, c2]), -1.0))
-                else:
-                    bnd += const[i, c2]
-                add(terms, bnd)
-    a_ub = coo_matrix((vals, (ri, ci)), shape=(row, nvar)).tocsr()
-    cost = np.zeros(nvar)
+        _add_step_rows(system, i, machine)
+    cost = np.zeros(nv + n_edges)
     cost[nv:] = 1.0
-    res = linprog(cost, A_ub=a_ub, b_ub=np.asarray(rhs), bounds=[(None, None)] * nvar, method="highs")
-    if res.status != 0:
+    x = system.minimise(cost)
+    if x is None:
         return None
     pos = const.copy()
     mask = var >= 0
-    pos[mask] = res.x[var[mask]]
+    pos[mask] = x[var[mask]]
     return closed_travel(pos), pos
 
 
 class _Timeout(Exception):
     pass
+
+
+def _entry_bounds(lb: np.ndarray, cand: list[np.ndarray]) -> np.ndarray:
+    """Per tuple of a partition, the least edge bound of entering it from another of its tuples.
+
+    ``cand[j]`` holds the placed tuples (rows of ``lb``) of the partition's
+    ``j``-th point set; needs two sets or more.
+    """
+    t = len(cand)
+    return np.array(
+        [float(lb[np.ix_(np.concatenate([cand[i] for i in range(t) if i != j]), cand[j])].min()) for j in range(t)]
+    )
+
+
+def _partition_bound(lb: np.ndarray, cand: list[np.ndarray]) -> float:
+    """Lower bound of every closed tour over a partition: each of its tuples must be entered once."""
+    if len(cand) == 1:
+        return 0.0
+    bound = 0.0
+    for v in _entry_bounds(lb, cand):
+        bound += float(v)
+    return bound
+
+
+class _TravelSearch:
+    """Branch and bound for the least travel over the min-step partitions.
+
+    Holds the placed tuples (``rows``), the edge bounds between them
+    (``lb``), the incumbent (``best_travel``, ``best_rows``, ``best_pos``;
+    ``best_pos`` None while the incumbent's positions are not computed) and
+    the count of LPs solved.
+    """
+
+    def __init__(self, points: np.ndarray, machine: Machine, placed, masks: set[int], deadline: float | None):
+        self.points, self.machine, self.deadline = points, machine, deadline
+        self.rows = np.array([r for _, r in placed], dtype=np.int64).reshape(-1, machine.robots)
+        pmask = np.array([m for m, _ in placed], dtype=np.int64)
+        lo, hi = _intervals(points, self.rows, machine)
+        self.lb = _edge_bounds(lo, hi)
+        self.all_busy = (self.rows >= 0).all(axis=1)  # no idle head: the bound is the cost
+        self.by_mask: dict[int, np.ndarray] = {}
+        for m in masks:
+            self.by_mask[m] = np.flatnonzero(pmask == m)
+        self.best_travel = np.inf
+        self.best_rows: np.ndarray | None = None
+        self.best_pos: np.ndarray | None = None
+        self.lp_calls = 0
+        # the partition being searched: its tuples, entry bounds, the sequence so far
+        self.cand: list[np.ndarray] = []
+        self.min_in = np.zeros(0)
+        self.seq: list[int] = []
+        self.seq_tuple: list[int] = []
+        self.visited: list[bool] = []
+
+    def ordered_partitions(self, partitions) -> list[tuple[float, list[int]]]:
+        """The partitions (lists of masks) with their bounds, in increasing order of the bound."""
+        parts = [(_partition_bound(self.lb, [self.by_mask[m] for m in part]), part) for part in partitions]
+        parts.sort(key=lambda x: x[0])
+        return parts
+
+    def run(self, parts: list[tuple[float, list[int]]]) -> bool:
+        """Search the partitions in order until their bound reaches the incumbent; False on timeout."""
+        try:
+            for pbound, part in parts:
+                if pbound >= self.best_travel - _EPS:
+                    break
+                self.check_time()
+                self.search_partition([self.by_mask[m] for m in part])
+        except _Timeout:
+            return False
+        return True
+
+    def check_time(self) -> None:
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            raise _Timeout
+
+    def evaluate(self, seq: list[int], bound: float) -> None:
+        """Least travel of one sequence of placed tuples; keep it if it beats the incumbent."""
+        seq_rows = self.rows[seq]
+        if all(self.all_busy[s] for s in seq):
+            if bound < self.best_travel - _EPS:
+                self.best_travel, self.best_rows, self.best_pos = bound, seq_rows, None
+            return
+        self.lp_calls += 1
+        self.check_time()
+        res = sequence_travel(self.points, seq_rows, self.machine)
+        if res is not None and res[0] < self.best_travel - _EPS:
+            self.best_travel, self.best_rows, self.best_pos = res[0], seq_rows, res[1]
+
+    def search_partition(self, cand: list[np.ndarray]) -> None:
+        """Branch and bound over the sequences of placed tuples of one partition.
+
+        ``cand[j]`` holds the placed tuples of the ``j``-th point set; the
+        tour starts at set 0.
+        """
+        t = len(cand)
+        if t == 1:
+            for p in cand[0]:
+                self.evaluate([int(p)], 0.0)
+            return
+        self.cand = cand
+        self.min_in = _entry_bounds(self.lb, cand)  # for the completion bound
+        self.seq, self.seq_tuple = [], []
+        self.visited = [False] * t
+        self.visited[0] = True
+        for p in cand[0]:
+            self._push(int(p), 0)
+            self._extend(0.0, float(self.min_in.sum()))
+            self._pop()
+
+    def _push(self, p: int, j: int) -> None:
+        self.seq.append(p)
+        self.seq_tuple.append(j)
+
+    def _pop(self) -> None:
+        self.seq.pop()
+        self.seq_tuple.pop()
+
+    def _close(self, cost: float) -> None:
+        """A complete sequence: evaluate its closed tour unless it is a reversed one or bound out."""
+        if len(self.cand) > 2 and self.seq_tuple[1] > self.seq_tuple[-1]:
+            return  # the reversed tour is visited too
+        total = cost + float(self.lb[self.seq[-1], self.seq[0]])
+        if total < self.best_travel - _EPS:
+            self.evaluate(list(self.seq), total)
+
+    def _extend(self, cost: float, rest_in: float) -> None:
+        """Depth-first over the next tuple, cheapest move first; ``rest_in`` bounds the entries left."""
+        t = len(self.cand)
+        depth = len(self.seq)
+        if depth == t:
+            self._close(cost)
+            return
+        last = self.seq[-1]
+        options = sorted(
+            (float(self.lb[last, p]), j, int(p)) for j in range(t) if not self.visited[j] for p in self.cand[j]
+        )
+        for c, j, p in options:
+            # still to enter: the other unvisited tuples and the start
+            if cost + c + (rest_in - self.min_in[j]) >= self.best_travel - _EPS:
+                continue
+            self.visited[j] = True
+            self._push(p, j)
+            self._extend(cost + c, rest_in - self.min_in[j])
+            self._pop()
+            self.visited[j] = False
+        if depth % 2 == 0:
+            self.check_time()
 
 
 def joint_optimum(points, machine: Machine | None = None, *, time_limit: float | None = 60.0) -> Plan:
@@ -332,12 +533,22 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
     ------
     ValueError
         More than ``MAX_POINTS`` points, or none.
-    """
-    from .machine import as_points
+    TimeoutError
+        The time limit ran out before any plan was found.
 
+    Notes
+    -----
+    Exponential, hence "tiny": the placed tuples number O((N + 1)^K) (see
+    :func:`placed_tuples`), the step DP is O(2^N) in time and memory, and
+    the travel search visits, for each of the P min-step partitions into T
+    sets, up to ``(T - 1)! / 2`` orders times the slot choices of the sets,
+    each leaf costing one LP (:func:`sequence_travel`) unless it has no idle
+    head.  Pruning by the edge bounds keeps N <= 10 at about a second on
+    average (``benchmarks/bench_gap.py``).
+    """
     machine = machine or Machine()
     pts = as_points(points)
-    n, k = pts.shape[0], machine.robots
+    n = pts.shape[0]
     if n == 0 or n > MAX_POINTS:
         raise ValueError(f"joint_optimum is for 1..{MAX_POINTS} points, got {n}")
     t0 = time.perf_counter()
@@ -346,116 +557,22 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
     placed = placed_tuples(pts, machine)
     masks = {m for m, _ in placed}
     f = min_steps(n, masks)
-    full = (1 << n) - 1
-    n_steps = int(f[full])
+    n_steps = int(f[(1 << n) - 1])
+    search = _TravelSearch(pts, machine, placed, masks, deadline)
+    parts = search.ordered_partitions(_partitions(n, masks, f))
+    optimal = search.run(parts)
 
-    rows = np.array([r for _, r in placed], dtype=np.int64).reshape(-1, k)
-    pmask = np.array([m for m, _ in placed], dtype=np.int64)
-    lo, hi = _intervals(pts, rows, machine)
-    lb = _edge_bounds(lo, hi)
-    exact_row = (rows >= 0).all(axis=1)  # no idle head: the bound is the cost
-    by_mask: dict[int, np.ndarray] = {}
-    for m in masks:
-        by_mask[m] = np.flatnonzero(pmask == m)
-
-    # partitions with a cheap bound: every tuple must be entered once
-    parts = []
-    for part in _partitions(n, masks, f):
-        if len(part) == 1:
-            parts.append((0.0, part))
-            continue
-        cand = [by_mask[m] for m in part]
-        bound = 0.0
-        for j, c in enumerate(cand):
-            others = np.concatenate([cand[i] for i in range(len(cand)) if i != j])
-            bound += float(lb[np.ix_(others, c)].min())
-        parts.append((bound, part))
-    parts.sort(key=lambda x: x[0])
-
-    best = [np.inf, None, None]  # travel, rows, positions
-    stats = {"lp_calls": 0, "partitions": len(parts), "optimal": True}
-
-    def check_time() -> None:
-        if deadline is not None and time.perf_counter() > deadline:
-            raise _Timeout
-
-    def evaluate(seq: list[int], bound: float) -> None:
-        seq_rows = rows[seq]
-        if all(exact_row[s] for s in seq):
-            if bound < best[0] - _EPS:
-                best[:] = [bound, seq_rows, None]
-            return
-        stats["lp_calls"] += 1
-        check_time()
-        res = sequence_travel(pts, seq_rows, machine)
-        if res is not None and res[0] < best[0] - _EPS:
-            best[:] = [res[0], seq_rows, res[1]]
-
-    def search_partition(cand: list[np.ndarray]) -> None:
-        """Branch and bound over the sequences of placed tuples of one partition."""
-        t = len(cand)
-        if t == 1:
-            for p in cand[0]:
-                evaluate([int(p)], 0.0)
-            return
-        # least bound of entering each tuple, for the completion bound
-        min_in = np.array(
-            [float(lb[np.ix_(np.concatenate([cand[i] for i in range(t) if i != j]), cand[j])].min()) for j in range(t)]
-        )
-        seq: list[int] = []
-        seq_tuple: list[int] = []
-        visited = [False] * t
-
-        def dfs(cost: float, rest_in: float) -> None:
-            depth = len(seq)
-            if depth == t:
-                if t > 2 and seq_tuple[1] > seq_tuple[-1]:
-                    return  # the reversed tour is visited too
-                total = cost + float(lb[seq[-1], seq[0]])
-                if total < best[0] - _EPS:
-                    evaluate(list(seq), total)
-                return
-            last = seq[-1]
-            options = sorted((float(lb[last, p]), j, int(p)) for j in range(t) if not visited[j] for p in cand[j])
-            for c, j, p in options:
-                # still to enter: the other unvisited tuples and the start
-                if cost + c + (rest_in - min_in[j]) >= best[0] - _EPS:
-                    continue
-                visited[j] = True
-                seq.append(p)
-                seq_tuple.append(j)
-                dfs(cost + c, rest_in - min_in[j])
-                seq.pop()
-                seq_tuple.pop()
-                visited[j] = False
-            if depth % 2 == 0:
-                check_time()
-
-        visited[0] = True
-        for p in cand[0]:
-            seq.append(int(p))
-            seq_tuple.append(0)
-            dfs(0.0, float(min_in.sum()))
-            seq.pop()
-            seq_tuple.pop()
-
-    try:
-        for pbound, part in parts:
-            if pbound >= best[0] - _EPS:
-                break
-            check_time()
-            search_partition([by_mask[m] for m in part])
-    except _Timeout:
-        stats["optimal"] = False
-
-    travel, best_rows, best_pos = best
-    if best_rows is None:
+    if search.best_rows is None:
         raise TimeoutError("joint_optimum found no plan within the time limit")
+    best_pos = search.best_pos
     if best_pos is None:
-        res = sequence_travel(pts, best_rows, machine)
-        best_pos = res[1]
-    stats["seconds"] = time.perf_counter() - t0
-    p = Plan(machine=machine, n_points=n, steps=best_rows, positions=best_pos)
+        best_pos = sequence_travel(pts, search.best_rows, machine)[1]
+    p = Plan(machine=machine, n_points=n, steps=search.best_rows, positions=best_pos)
     assert p.n_steps == n_steps
-    p.extra["exact"] = stats
+    p.extra["exact"] = {
+        "lp_calls": search.lp_calls,
+        "partitions": len(parts),
+        "optimal": optimal,
+        "seconds": time.perf_counter() - t0,
+    }
     return p
