@@ -197,6 +197,17 @@ def tutte_berge_bound(points, machine: Machine, U) -> int:
         odd size of the compatibility graph without U, found on the implicit
         graph in O(N log N).  By the Tutte-Berge formula no split has more
         pairs; for the right U it equals the optimum.
+
+    Raises
+    ------
+    InputError
+        ``machine`` is not a two-head Machine, or U holds indices out of range.
+
+    Notes
+    -----
+    O(N log N) time and O(N) memory: the points are quantised and sorted
+    once, then one BFS over the implicit graph with a segment tree finds
+    each point once (module docstring, step 5); the graph is never built.
     """
     _check_machine(machine)
     p = as_points(points)
@@ -382,6 +393,148 @@ def _tuples(geo: _Geometry, mate: np.ndarray) -> np.ndarray:
     return out
 
 
+def _reporter(progress, t0: float):
+    """``report(stage, **figures)``: passes the stage, the seconds since ``t0`` and the figures to ``progress``."""
+
+    def report(stage, **kw):
+        if progress is not None:
+            progress({"stage": stage, "seconds": time.perf_counter() - t0, **kw})
+
+    return report
+
+
+def _count_pairs(mate: np.ndarray) -> int:
+    return int(np.count_nonzero(mate >= 0) // 2)
+
+
+def _trivial_split(geo: _Geometry, mate: np.ndarray, info: dict, t0: float) -> Split:
+    """The split of fewer than two points: nothing to pair, certified."""
+    info = {
+        **info,
+        "rounds": 0,
+        "candidate_edges": 0,
+        "start_pairs": 0,
+        "augmentations": 0,
+        "seconds": time.perf_counter() - t0,
+    }
+    return Split(_tuples(geo, mate), "exact", upper_bound=0, certified=True, info=info)
+
+
+def _candidate_graph(geo: _Geometry, mate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 2-3: G_c in CSR form (with the warm start's pairs), ``mate`` extended on it by the min-degree greedy."""
+    n = geo.n
+    eu, ev = geo.candidates()
+    ia = np.flatnonzero(mate > np.arange(n))
+    if ia.size:  # the warm start's pairs must be edges of G_c
+        eu = np.concatenate([eu, ia.astype(np.int32)])
+        ev = np.concatenate([ev, mate[ia].astype(np.int32)])
+    indptr, indices = _k.build_csr(n, eu, ev)
+    del eu, ev
+    _k.greedy_extend(indptr, indices, mate)
+    return indptr, indices
+
+
+def _odd_parts_per_component(geo: _Geometry, slab: np.ndarray, comp: np.ndarray, n_comp: int) -> np.ndarray:
+    """For each component of G - A (full graph), how many odd components of G_c - A it holds.
+
+    ``slab`` labels the components of G_c - A by a representative point (-1
+    on A), ``comp`` the components of G - A in y order.
+    """
+    n = geo.n
+    reps = np.flatnonzero(slab == np.arange(n))
+    reps_odd = reps[np.bincount(slab[slab >= 0], minlength=n)[reps] & 1 == 1]
+    return np.bincount(comp[geo.pos[reps_odd]], minlength=n_comp)
+
+
+class _Certifier:
+    """Steps 4-6: maximise on G_c, bound on G, add the edges the gap points at; repeat.
+
+    Works on ``mate`` in place and grows the candidate graph (``indptr``,
+    ``indices``); ``best_bound`` is the smallest Tutte-Berge bound found.
+    """
+
+    def __init__(self, geo: _Geometry, indptr, indices, mate: np.ndarray, deadline: float | None, report):
+        self.geo, self.indptr, self.indices, self.mate = geo, indptr, indices, mate
+        self.deadline, self.report = deadline, report
+        self.blossom = _Blossom(geo.n)
+        self.best_bound = geo.n // 2
+        self.rounds = 0
+        self.augmentations = 0
+        self.added_edges = 0
+        self.seconds_blossom = 0.0
+        self.seconds_certificate = 0.0
+
+    def run(self) -> None:
+        """Rounds until the bound meets the matching, the time runs out or no edge is left to add."""
+        while True:
+            self.rounds += 1
+            finished = self._maximise()
+            pairs = _count_pairs(self.mate)
+            if not finished:
+                # out of time: the cheap bound U = {} (odd components of G) still holds
+                self.best_bound = min(self.best_bound, self.geo.bound(np.zeros(self.geo.n, np.bool_)))
+                self.report("timeout", round=self.rounds, pairs=pairs, upper_bound=self.best_bound)
+                return
+            odd_set, slab, comp, csize, ju, jv = self._certificate()
+            self.report("certificate", round=self.rounds, pairs=pairs, upper_bound=self.best_bound)
+            if self.best_bound <= pairs or not self._refine(odd_set, slab, comp, csize, ju, jv):
+                return
+
+    def _out_of_time(self) -> bool:
+        return self.deadline is not None and time.perf_counter() > self.deadline
+
+    def _maximise(self) -> bool:
+        """Step 4 on the current G_c; False when the deadline hit first."""
+        ta = time.perf_counter()
+        aug, finished = self.blossom.maximise(self.indptr, self.indices, self.mate, self.deadline)
+        self.augmentations += aug
+        self.seconds_blossom += time.perf_counter() - ta
+        return finished
+
+    def _certificate(self):
+        """Step 5: the bound of U = A (Gallai-Edmonds set of G_c) on the full graph.
+
+        Returns A as a mask, the components of G_c - A (``slab``) and of
+        G - A (labels in y order, sizes) and the BFS tree edges of G - A that
+        join different components of G_c - A.
+        """
+        tc = time.perf_counter()
+        odd_set = self.blossom.typ == 2  # Gallai-Edmonds A of the candidate graph
+        slab = _k.sparse_components(self.indptr, self.indices, odd_set)
+        comp, csize, ju, jv = self.geo.components(odd_set, slab)
+        odd = int(np.count_nonzero(csize & 1))
+        bound = (self.geo.n + int(odd_set.sum()) - odd) // 2
+        self.best_bound = min(self.best_bound, bound)
+        self.seconds_certificate += time.perf_counter() - tc
+        return odd_set, slab, comp, csize, ju, jv
+
+    def _refine(self, odd_set, slab, comp, csize, ju, jv) -> bool:
+        """Step 6: add to G_c the joining edges and dense edges of the components that hold several odd ones.
+
+        False (nothing added) when there is no such edge or no time left.
+        """
+        geo = self.geo
+        # full components holding two or more odd components of G_c - A
+        k_odd = _odd_parts_per_component(geo, slab, comp, csize.size)
+        keep = k_odd[comp[geo.pos[ju]]] >= 2
+        ju, jv = ju[keep], jv[keep]
+        if ju.size == 0 or self._out_of_time():
+            return False  # cannot happen for a correct bound; stay honest and stop
+        du, dv = self._dense_edges(odd_set, slab, comp, k_odd)
+        ju = np.concatenate([ju, du])
+        jv = np.concatenate([jv, dv])
+        self.added_edges += int(ju.size)
+        self.indptr, self.indices = _k.add_edges(self.indptr, self.indices, ju.astype(np.int32), jv.astype(np.int32))
+        return True
+
+    def _dense_edges(self, odd_set, slab, comp, k_odd) -> tuple[np.ndarray, np.ndarray]:
+        """Dense candidate edges from the points of the smaller odd components of G_c - A
+        inside those full components (all but the largest of each), and their A neighbours."""
+        strag = _stragglers(slab, comp[self.geo.pos], k_odd)
+        strag = np.union1d(strag, _odd_neighbours(self.indptr, self.indices, strag, odd_set))
+        return self.geo.candidates_from(strag, *_dense(self.rounds, strag.size, self.geo.reach))
+
+
 def exact_split(points, machine: Machine, *, initial=None, time_limit: float | None = None, progress=None) -> Split:
     """Maximum number of pairs for two heads, with a proof of optimality.
 
@@ -416,113 +569,53 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
         upper_bound) and ``info`` with ``rounds``, ``candidate_edges``,
         ``start_pairs``, ``augmentations``, ``seconds`` and more.
 
+    Raises
+    ------
+    InputError
+        ``machine`` is not a two-head Machine, or ``initial`` is not a (T, 2) array
+        of indices in range.
+
     Notes
     -----
     See the module docstring for the algorithm.  Typical cost is
-    O(N log N); the blossom phase is O(N |E_c|) in the worst case.
+    O(N log N): candidate graph O(N log N) with O(N) edges, a few forest
+    phases of O(|E_c| alpha) each, one certificate O(N log N) per round, 1-8
+    rounds in practice.  Worst case O(N |E_c| alpha) a round for the blossom
+    phases (one augmenting path a phase), and the refinement may in the end
+    hold all of G (Theta(N²) edges).  Memory O(N + |E_c|).
     """
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + float(time_limit)
     _check_machine(machine)
-    p = as_points(points)
-    geo = _Geometry(p, machine)
-    n = geo.n
-
-    def report(stage, **kw):
-        if progress is not None:
-            progress({"stage": stage, "seconds": time.perf_counter() - t0, **kw})
-
+    geo = _Geometry(as_points(points), machine)
+    report = _reporter(progress, t0)
     mate, taken, rejected = _initial_mate(geo, initial)
     info = {"initial_pairs": taken, "initial_rejected": rejected}
-    if n < 2:
-        return Split(
-            _tuples(geo, mate),
-            "exact",
-            upper_bound=0,
-            certified=True,
-            info={
-                **info,
-                "rounds": 0,
-                "candidate_edges": 0,
-                "start_pairs": 0,
-                "augmentations": 0,
-                "seconds": time.perf_counter() - t0,
-            },
-        )
+    if geo.n < 2:
+        return _trivial_split(geo, mate, info, t0)
 
-    eu, ev = geo.candidates()
-    ia = np.flatnonzero(mate > np.arange(n))
-    if ia.size:  # the warm start's pairs must be edges of G_c
-        eu = np.concatenate([eu, ia.astype(np.int32)])
-        ev = np.concatenate([ev, mate[ia].astype(np.int32)])
-    indptr, indices = _k.build_csr(n, eu, ev)
-    del eu, ev
-    _k.greedy_extend(indptr, indices, mate)
-    start = int(np.count_nonzero(mate >= 0) // 2)
+    indptr, indices = _candidate_graph(geo, mate)
+    start = _count_pairs(mate)
     report("start", round=0, pairs=start, candidate_edges=int(indices.size // 2))
     t_build = time.perf_counter() - t0
 
-    bl = _Blossom(n)
-    best_bound = n // 2
-    rounds = 0
-    augmentations = 0
-    added_edges = 0
-    t_blossom = t_cert = 0.0
-    while True:
-        rounds += 1
-        ta = time.perf_counter()
-        aug, finished = bl.maximise(indptr, indices, mate, deadline)
-        augmentations += aug
-        t_blossom += time.perf_counter() - ta
-        pairs = int(np.count_nonzero(mate >= 0) // 2)
-        if not finished:
-            # out of time: the cheap bound U = {} (odd components of G) still holds
-            best_bound = min(best_bound, geo.bound(np.zeros(n, np.bool_)))
-            report("timeout", round=rounds, pairs=pairs, upper_bound=best_bound)
-            break
-        tc = time.perf_counter()
-        odd_set = bl.typ == 2  # Gallai-Edmonds A of the candidate graph
-        slab = _k.sparse_components(indptr, indices, odd_set)
-        comp, csize, ju, jv = geo.components(odd_set, slab)
-        odd = int(np.count_nonzero(csize & 1))
-        bound = (n + int(odd_set.sum()) - odd) // 2
-        best_bound = min(best_bound, bound)
-        t_cert += time.perf_counter() - tc
-        report("certificate", round=rounds, pairs=pairs, upper_bound=best_bound)
-        if best_bound <= pairs:
-            break
-        # full components holding two or more odd components of G_c - A
-        reps = np.flatnonzero(slab == np.arange(n))
-        reps_odd = reps[np.bincount(slab[slab >= 0], minlength=n)[reps] & 1 == 1]
-        k_odd = np.bincount(comp[geo.pos[reps_odd]], minlength=csize.size)
-        keep = k_odd[comp[geo.pos[ju]]] >= 2
-        ju, jv = ju[keep], jv[keep]
-        if ju.size == 0 or (deadline is not None and time.perf_counter() > deadline):
-            break  # cannot happen for a correct bound; stay honest and stop
-        # and dense candidate edges from the points of the smaller odd
-        # components of G_c - A inside those (all but the largest of each)
-        strag = _stragglers(slab, comp[geo.pos], k_odd)
-        strag = np.union1d(strag, _odd_neighbours(indptr, indices, strag, odd_set))
-        du, dv = geo.candidates_from(strag, *_dense(rounds, strag.size, geo.reach))
-        ju = np.concatenate([ju, du])
-        jv = np.concatenate([jv, dv])
-        added_edges += int(ju.size)
-        indptr, indices = _k.add_edges(indptr, indices, ju.astype(np.int32), jv.astype(np.int32))
-    pairs = int(np.count_nonzero(mate >= 0) // 2)
-    certified = best_bound == pairs
+    cert = _Certifier(geo, indptr, indices, mate, deadline, report)
+    cert.run()
+    pairs = _count_pairs(mate)
     info.update(
         {
-            "rounds": rounds,
-            "candidate_edges": int(indices.size // 2),
-            "added_edges": added_edges,
+            "rounds": cert.rounds,
+            "candidate_edges": int(cert.indices.size // 2),
+            "added_edges": cert.added_edges,
             "start_pairs": start,
-            "augmentations": augmentations,
-            "single_augmentations": bl.single_augmentations,
-            "forest_phases": bl.phases,
+            "augmentations": cert.augmentations,
+            "single_augmentations": cert.blossom.single_augmentations,
+            "forest_phases": cert.blossom.phases,
             "seconds": time.perf_counter() - t0,
             "seconds_build": t_build,
-            "seconds_blossom": t_blossom,
-            "seconds_certificate": t_cert,
+            "seconds_blossom": cert.seconds_blossom,
+            "seconds_certificate": cert.seconds_certificate,
         }
     )
-    return Split(_tuples(geo, mate), "exact", upper_bound=int(best_bound), certified=bool(certified), info=info)
+    certified = cert.best_bound == pairs
+    return Split(_tuples(geo, mate), "exact", upper_bound=int(cert.best_bound), certified=bool(certified), info=info)
