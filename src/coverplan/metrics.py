@@ -16,6 +16,8 @@ import numpy as np
 
 from .tsp import solve
 
+__all__ = ["gain", "single_robot_order"]
+
 
 def single_robot_order(
     points: np.ndarray,
@@ -27,7 +29,38 @@ def single_robot_order(
     threads: int = 1,
     deterministic: bool = False,
 ) -> np.ndarray:
-    """The order of one head's tour over all points (the baseline), by the same TSP engine."""
+    """The order of one head's tour over all points (the baseline), by the same TSP engine.
+
+    Parameters
+    ----------
+    points
+        (N, 2) coordinates in mm.
+    seed
+        Seed of the TSP engine's kicks.
+    time_limit
+        Seconds for the tour, or None: local search to a local optimum and
+        the engine's default kicks (see :func:`coverplan.tsp.solve`).
+    progress
+        Optional ``progress(stage, fraction)`` of the TSP engine.
+    stop
+        Optional ``stop() -> bool``; when true the best tour so far is used.
+    threads
+        Worker threads of the TSP engine.
+    deterministic
+        Same tour for every thread count (see :func:`coverplan.tsp.solve`).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) int64, a permutation of the points: the closed tour of one head.
+
+    Notes
+    -----
+    The cost of :func:`coverplan.tsp.solve` on N points in 2-D (candidate
+    lists and construction O(N k log N), then local search and kicks until a
+    local optimum, the kick budget or ``time_limit``); N <= 1 is returned
+    at once.
+    """
     if points.shape[0] <= 1:
         return np.arange(points.shape[0], dtype=np.int64)
     return solve(
@@ -48,7 +81,37 @@ def _ratio(a: float, b: float) -> float:
 
 
 def gain(n_points: int, steps: int, travel: float, single_travel: float, weight: float = 0.5) -> float | None:
-    """Eq. 5 of the paper; None when it is infinite."""
+    """Eq. 5 of the paper: the gain of K heads over one; None when it is infinite.
+
+    Parameters
+    ----------
+    n_points
+        N, the steps of one head (``Tp(1)``).
+    steps
+        The plan's number of steps (``Tp(K)``).
+    travel
+        The plan's closed travel (``Tt(K)``).
+    single_travel
+        The single head's closed tour over all points (``Tt(1)``).
+    weight
+        ``w`` in [0, 1], the weight of the processing ratio.
+
+    Returns
+    -------
+    float or None
+        ``w * Tp(1) / Tp(K) + (1 - w) * Tt(1) / Tt(K)``, a ratio of two zeros
+        counting as 1 and a term of weight 0 left out; None when a weighted
+        ratio has only its K-head side 0.
+
+    Raises
+    ------
+    ValueError
+        ``weight`` outside [0, 1].
+
+    Notes
+    -----
+    O(1).
+    """
     if not 0.0 <= weight <= 1.0:
         raise ValueError(f"weight must be in [0, 1], got {weight}")
     g = 0.0
