@@ -6,11 +6,11 @@ import naive
 import numpy as np
 import pytest
 
-from coverplan.exact import min_steps, placed_tuples  # noqa: E402
-from coverplan.machine import Machine  # noqa: E402
-from coverplan.split import ktuple_best, split  # noqa: E402
-from coverplan.split.bands import band_rr, band_rr_best  # noqa: E402
-from coverplan.split.merge import merge_partials  # noqa: E402
+from coverplan.machine import Machine
+from coverplan.optimum import min_steps, placed_tuples
+from coverplan.split import ktuple_best, split
+from coverplan.split.bands import band_rr, band_rr_best
+from coverplan.split.merge import merge_partials
 
 
 def check(s, pts, m):
