@@ -5,13 +5,19 @@ Prints a Markdown table: points, steps, pairs/full tuples, singletons, travel, s
 travel, travel ratio, gain (w = 0.5), seconds per stage, wall time, peak memory.
 
     python benchmarks/bench_plan.py [--cases pla85900,ara238025] [--robots 2,4] [--split best]
-                                    [--time-limit S] [--shared ../shared]
+                                    [--time-limit S] [--search joint|none] [--translation on|off]
+                                    [--shared ../shared]
+
+``--search none`` plans without the joint search; ``--translation off`` without the pairs of a
+dominant step-and-repeat shift (``coverplan.split.translation``): both together are the pipeline
+of the paper with the exact split.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -23,6 +29,7 @@ CASES = {
     "pla85900": ("tsplib/pla85900.tsp", None),
     "ara238025": ("vlsi/ara238025.tsp", None),
     "limesdr-qpcie 6x8 panel": ("excellon/boards/limesdr-qpcie_1v2-RoundHoles.TXT", "6x8"),
+    "limesdr-qpcie 3x4 panel": ("excellon/boards/limesdr-qpcie_1v2-RoundHoles.TXT", "3x4"),
 }
 
 CHILD = r"""
@@ -31,7 +38,10 @@ import numpy as np
 import coverplan
 from coverplan.io import read_points
 from coverplan.io.panel import panelise, parse_panel
-path, panel, k, split, tl = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4], sys.argv[5]
+path, panel, k, split, tl, search, translation = sys.argv[1:3] + [int(sys.argv[3])] + sys.argv[4:8]
+if translation == "off":
+    import coverplan.split
+    coverplan.split.dominant_translation = lambda *a, **kw: None
 tl = None if tl == "none" else float(tl)
 t0 = time.perf_counter()
 if panel != "none":
@@ -44,7 +54,7 @@ read_s = time.perf_counter() - t0
 # compile the numba kernels outside the clock (a warm cache makes this instant)
 coverplan.solve(ps.xy[:200], coverplan.Machine(k), split=split, baseline=True)
 t0 = time.perf_counter()
-p = coverplan.solve(ps.xy, coverplan.Machine(k), split=split, baseline=True, time_limit=tl)
+p = coverplan.solve(ps.xy, coverplan.Machine(k), split=split, baseline=True, time_limit=tl, search=search)
 wall = time.perf_counter() - t0
 m, s = p.metrics, p.split
 print(json.dumps({"points": p.n_points, "steps": p.n_steps, "full": s.get("pairs", s.get("full")),
@@ -60,10 +70,15 @@ def main() -> None:
     ap.add_argument("--robots", default="2,4")
     ap.add_argument("--split", default="best")
     ap.add_argument("--time-limit", default="none")
+    ap.add_argument("--search", default="joint", choices=["joint", "none"])
+    ap.add_argument("--translation", default="on", choices=["on", "off"])
     ap.add_argument("--shared", default=str(HERE.parent.parent / "shared"))
     a = ap.parse_args()
     data = Path(a.shared) / "data"
-    print(f"split={a.split} time_limit={a.time_limit}  ({time.strftime('%Y-%m-%d %H:%M')})\n")
+    print(
+        f"split={a.split} time_limit={a.time_limit} search={a.search} translation={a.translation}"
+        f"  ({time.strftime('%Y-%m-%d %H:%M')}, load {os.getloadavg()[0]:.1f})\n"
+    )
     print(
         "| set | K | points | steps | full | singletons | certified | travel mm | 1-head mm | ratio | gain "
         "| split s | order s | insert s | baseline s | wall s | peak MB |"
@@ -74,7 +89,18 @@ def main() -> None:
         for k in map(int, a.robots.split(",")):
             split = a.split if k == 2 or a.split != "exact" else "best"
             r = subprocess.run(
-                [sys.executable, "-c", CHILD, str(data / rel), panel or "none", str(k), split, a.time_limit],
+                [
+                    sys.executable,
+                    "-c",
+                    CHILD,
+                    str(data / rel),
+                    panel or "none",
+                    str(k),
+                    split,
+                    a.time_limit,
+                    a.search,
+                    a.translation,
+                ],
                 capture_output=True,
                 text=True,
             )
