@@ -1,0 +1,281 @@
+"""The order of a split's tuples: a tour through the full tuples, then the partial ones inserted.
+
+:func:`order_tuples` is the paper's Section V (and VI-B for K heads):
+
+1. a TSP over the full tuples in the 2K-dimensional Chebyshev metric
+   (Eq. 4 / Eq. 7), solved by :func:`coverplan.tsp.solve`;
+2. cheapest insertion of the partial tuples (singletons for K = 2), with
+   their idle heads at the nearest feasible position (:mod:`.insert`);
+3. the idle heads re-placed given both neighbours (:func:`.idle._smooth_idle`)
+   and, with ``polish``, the TSP engine's local search over the whole
+   sequence (every tuple's positions are feasible on their own, so any order
+   of them is a valid plan).
+
+When partial tuples outnumber full ones (narrow boards where most points
+have no partner) inserting them one by one into a short tour is the wrong
+tool: then all tuples go into the TSP at once, idle heads packed beside
+their busy ones, and step 3 places them.  ``strategy`` forces either.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..machine import Machine
+from ..plan import closed_travel
+from ..tsp import solve
+from .idle import _smooth_idle, sync_tuples, tuple_positions
+from .insert import cheapest_insertion
+from .repair import partner_exchange
+
+__all__ = ["order_tuples", "STRATEGIES", "FIXED_S_PER_STEP", "SETUP_S_PER_STEP"]
+
+STRATEGIES = ("auto", "insert", "tsp")
+
+#: CPU seconds per step of what a time limit cannot cut short in this stage (positions, insertion,
+#: smoothing, tour sums), measured at 5 * 10^5 steps; see benchmarks/RESULTS.md, "Time limits".
+FIXED_S_PER_STEP = 2.0e-6
+#: CPU seconds per point (step) to set up a partner exchange (candidate lists) or a polish (the TSP
+#: engine's neighbour lists): started only when that fits in the time left.
+SETUP_S_PER_STEP = 2.5e-6
+
+
+@dataclass
+class _Ordering:
+    """The tuples being ordered, their positions, and the stage's time and TSP settings.
+
+    ``tuples``, ``busy`` and ``pos`` are updated in place (smoothing may move a
+    singleton to another head, partner exchange rewrites tuples and positions).
+    """
+
+    tuples: np.ndarray
+    busy: np.ndarray
+    pos: np.ndarray
+    sep: np.ndarray
+    window: float
+    weights: np.ndarray | None
+    deadline: float | None
+    slow: float
+    tsp: dict
+
+    @property
+    def fixed(self) -> float:
+        """Seconds of the work a time limit cannot cut short (insertion, smoothing, tour sums)."""
+        return self.slow * FIXED_S_PER_STEP * self.tuples.shape[0]
+
+    def metric(self, p: np.ndarray) -> np.ndarray:
+        """Positions in the metric the TSP sees (scaled by the axis weights, if any)."""
+        return p if self.weights is None else p * self.weights
+
+    def smooth(self, seq: np.ndarray) -> None:
+        """Idle heads re-placed between their neighbours; singletons may change head."""
+        _smooth_idle(seq, self.pos, self.busy, self.sep, self.window, 2)
+        sync_tuples(self.tuples, self.busy)
+
+    def remaining(self, share: float, keep: float = 0.0) -> float | None:
+        """``share`` of the seconds left after keeping ``keep`` back; None without a time limit."""
+        if self.deadline is None:
+            return None
+        return max(0.0, (self.deadline - time.perf_counter() - keep) * share)
+
+    def setup_fits(self, seconds: float) -> bool:
+        """Whether ``seconds`` of set-up fit in the time left (always without a time limit)."""
+        return self.deadline is None or self.remaining(1.0) >= seconds
+
+
+def _chosen_strategy(strategy: str, n_full: int, n_partial: int) -> str:
+    """``strategy``, with ``"auto"`` resolved: insertion unless partial tuples outnumber full ones."""
+    if strategy != "auto":
+        return strategy
+    return "insert" if n_full >= max(1, n_partial) else "tsp"
+
+
+def _lone_points_on_one_head(tuples: np.ndarray, busy: np.ndarray) -> None:
+    """Put every singleton on the head most singletons already use (in place).
+
+    The idle heads then ride along at a fixed offset and a step-to-step move
+    is just the busy head's (a singleton may still change head when re-placed
+    later).
+    """
+    lone = np.flatnonzero(busy.sum(axis=1) == 1)
+    if lone.size:
+        slot = int(np.bincount(np.argmax(busy[lone], axis=1), minlength=tuples.shape[1]).argmax())
+        pid = tuples[lone].max(axis=1)
+        tuples[lone] = -1
+        tuples[lone, slot] = pid
+
+
+def _insertion_order(partial: np.ndarray, pos: np.ndarray, busy: np.ndarray) -> np.ndarray:
+    """The partial tuples in spatial order: by y, then x of the first busy head."""
+    first = np.argmax(busy[partial], axis=1)
+    px = pos[partial, 2 * first]
+    py = pos[partial, 2 * first + 1]
+    return partial[np.lexsort((px, py))]
+
+
+def _tour_then_insert(st: _Ordering, full, partial, time_limit, info: dict, t0: float) -> np.ndarray:
+    """A TSP tour through the full tuples, then the partial tuples inserted where cheapest."""
+    tour = solve(st.metric(st.pos[full]), time_limit=time_limit, **st.tsp)
+    seq = full[tour.order]
+    info["tour_full"] = closed_travel(st.pos[seq])
+    info["seconds_tsp"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    if partial.size:
+        seq = cheapest_insertion(st.pos, st.busy, seq, _insertion_order(partial, st.pos, st.busy), st.sep, st.window)
+    info["seconds_insert"] = time.perf_counter() - t1
+    return seq
+
+
+def _tour_all(st: _Ordering, time_limit, info: dict, t0: float) -> np.ndarray:
+    """A TSP tour through all tuples at once."""
+    tour = solve(st.metric(st.pos), time_limit=time_limit, **st.tsp)
+    info["seconds_tsp"] = time.perf_counter() - t0
+    return tour.order.astype(np.int64)
+
+
+def _polish(st: _Ordering, seq: np.ndarray, info: dict) -> np.ndarray:
+    """The TSP engine's local search over the whole sequence, kept when it shortens the tour."""
+    t2 = time.perf_counter()
+    tl = st.remaining(0.5, 0.2 * st.fixed)  # a smoothing may follow
+    if tl is None or tl > max(0.05, st.slow * SETUP_S_PER_STEP * seq.size):  # the engine's set-up must fit
+        before = closed_travel(st.metric(st.pos[seq]))
+        polished = solve(st.metric(st.pos), time_limit=tl, start=seq, **st.tsp)
+        if polished.length < before:
+            seq = polished.order.astype(np.int64)
+            st.smooth(seq)
+    info["seconds_polish"] = info.get("seconds_polish", 0.0) + time.perf_counter() - t2
+    return seq
+
+
+def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int, info: dict) -> int:
+    """One round of partner exchange along ``seq`` (tuples and positions rewritten); returns its moves."""
+    t3 = time.perf_counter()
+    s_new, p_new, ex = partner_exchange(points, st.tuples[seq], st.pos[seq], machine, kc=kc, deadline=st.deadline)
+    st.tuples[seq], st.pos[seq] = s_new, p_new
+    info["exchange_moves"] += ex["moves"]
+    info["seconds_exchange"] = info.get("seconds_exchange", 0.0) + time.perf_counter() - t3
+    return ex["moves"]
+
+
+def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchange, kc, rounds, stop, info):
+    """Alternate the polish and partner exchange for up to ``rounds`` rounds; returns the sequence."""
+    k = st.tuples.shape[1]
+    for _ in range(max(1, rounds)):
+        if polish and seq.size > 3:
+            seq = _polish(st, seq, info)
+        stopped = stop is not None and stop()
+        if stopped or not exchange or k < 2:
+            break
+        if not st.setup_fits(st.slow * SETUP_S_PER_STEP * points.shape[0]):
+            break  # the exchange's candidate lists would not be ready in time
+        if _exchange(st, seq, points, machine, kc, info) == 0:
+            break
+        st.smooth(seq)
+        info.setdefault("tour_exchanged", closed_travel(st.pos[seq]))
+    return seq
+
+
+def _start_near_corner(seq: np.ndarray, pos: np.ndarray, busy: np.ndarray) -> np.ndarray:
+    """The closed tour started at the step nearest the plate's lower-left corner."""
+    first_busy = np.argmax(busy[seq], axis=1)
+    key = pos[seq, 2 * first_busy] + pos[seq, 2 * first_busy + 1]
+    return np.roll(seq, -int(np.argmin(key)))
+
+
+def order_tuples(
+    points: np.ndarray,
+    tuples: np.ndarray,
+    machine: Machine,
+    *,
+    seed: int = 0,
+    time_limit: float | None = None,
+    strategy: str = "auto",
+    polish: bool = True,
+    exchange: bool = True,
+    kc: int = 5000,
+    rounds: int = 3,
+    progress=None,
+    stop=None,
+    axis_weights=None,
+    pace: float = 1.0,
+    threads: int = 1,
+    deterministic: bool = False,
+) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Order the tuples of a split into a closed tour.
+
+    Parameters
+    ----------
+    points
+        (N, 2) float64 mm.
+    tuples
+        (T, K) int64 from a split, -1 for an idle head.
+    machine
+        The machine (its constraints bound idle heads and partner exchange).
+    seed, time_limit
+        Passed to the TSP engine; ``time_limit`` (s) bounds this whole stage.
+    strategy
+        ``"auto"``, ``"insert"`` (TSP over full tuples + cheapest insertion)
+        or ``"tsp"`` (all tuples in one TSP).
+    polish
+        Run the TSP engine's local search over the final sequence.
+    exchange, kc, rounds
+        Partner exchange (:mod:`.repair`) within ``kc`` tour positions,
+        alternated with the polish for up to ``rounds`` rounds.
+    pace
+        How much slower than on an idle core this run goes (wall / CPU
+        seconds so far, >= 1): the stages a limit cannot cut short (insertion,
+        smoothing) are kept out of the TSP's share at this pace.
+    threads, deterministic
+        Passed to the TSP engine (:func:`coverplan.tsp.solve`).
+
+    Returns
+    -------
+    steps (T, K) int64, positions (T, 2K) float64, info dict with the tour
+    length after each stage and the seconds each took.
+    """
+    if strategy not in STRATEGIES:
+        raise ValueError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
+    t0 = time.perf_counter()
+    deadline = None if time_limit is None else t0 + time_limit
+    tuples = np.array(tuples, dtype=np.int64)  # a copy: partner exchange rewrites it
+    t, k = tuples.shape
+    sep, window = np.ascontiguousarray(machine.sep, dtype=np.float64), float(machine.window)
+    info: dict = {}
+    if t == 0:
+        return tuples.copy(), np.zeros((0, 2 * k)), info
+    busy = tuples >= 0
+    full = np.flatnonzero(busy.all(axis=1))
+    partial = np.flatnonzero(~busy.all(axis=1))
+    strategy = _chosen_strategy(strategy, full.size, partial.size)
+    info["strategy"] = strategy
+    if strategy == "tsp" and k > 1:
+        _lone_points_on_one_head(tuples, busy)
+        busy = tuples >= 0
+    st = _Ordering(
+        tuples=tuples,
+        busy=busy,
+        pos=tuple_positions(points, tuples, sep, window),
+        sep=sep,
+        window=window,
+        weights=None if axis_weights is None else np.tile(np.asarray(axis_weights, dtype=np.float64), k),
+        deadline=deadline,
+        slow=max(1.0, float(pace)),
+        tsp=dict(seed=seed, threads=threads, deterministic=deterministic, progress=progress, should_stop=stop),
+    )
+    tsp_time = st.remaining(0.8 if polish else 1.0, st.fixed)
+    if strategy == "insert" and full.size:
+        seq = _tour_then_insert(st, full, partial, tsp_time, info, t0)
+    else:
+        seq = _tour_all(st, tsp_time, info, t0)
+    st.smooth(seq)
+    info["tour_inserted"] = closed_travel(st.pos[seq])
+    info["exchange_moves"] = 0
+    seq = _polish_and_exchange(
+        st, seq, points, machine, polish=polish, exchange=exchange, kc=kc, rounds=rounds, stop=stop, info=info
+    )
+    seq = _start_near_corner(seq, st.pos, st.busy)
+    info["tour_final"] = closed_travel(st.pos[seq])
+    return st.tuples[seq], st.pos[seq], info
