@@ -528,13 +528,49 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
     from gerbonara.graphic_objects import Flash
     from gerbonara.utils import MM, Inch
 
-    base = side.base
-    settings = _tracked_settings(base, forced)
+    settings = _tracked_settings(side.base, forced)
     parser, msgs = _parse(path, pre, settings, side.external_tools)
-    log = settings.__dict__["_log"]
-    notes: list[str] = []
+    sources = _setting_sources(forced, settings.__dict__["_log"], side)
+    st = parser.settings
+    if allegro_default and _allegro_default_applies(sources, parser):
+        r = _read_once(path, pre, side, {**forced, "number_format": (2, 5)}, allegro_default=False)
+        r.sources["number_format"] = "Allegro default 2.5 (no format in the file)"
+        r.notes.append("no number format in the file: read as Allegro's default 2.5")
+        return r
+
+    objs = parser.objects
+    flashes = [o for o in objs if isinstance(o, Flash)]
+    n_routs = _count_routs(objs)
+    if not flashes:
+        raise _no_holes_error(path, pre, n_routs)
+    xy = _hole_coordinates(path, flashes)
+    tools, tool = _tool_table(pre, side, parser, flashes)
+    fmt_now = st.number_format
+    return _Reading(
+        xy=xy,
+        tool=tool,
+        tools=tools,
+        units="mm" if st.unit == MM else ("inch" if st.unit == Inch else None),
+        number_format=tuple(fmt_now) if fmt_now and None not in fmt_now else None,
+        zeros=st.zeros,
+        fixed=bool(st._file_has_fixed_width_coordinates),
+        sources=sources,
+        n_g85=pre.n_g85,
+        n_routs=n_routs,
+        generator=parser.generator_hints[0] if parser.generator_hints else None,
+        msgs=msgs,
+        notes=[],
+    )
+
+
+def _setting_sources(forced: dict, log: dict, side: _Side) -> dict:
+    """Where each of ``units``, ``number_format`` and ``zeros`` came from.
+
+    An override, the file (a value the parser set, not gerbonara's implicit
+    2.4), the side file, gerbonara's implicit 2.4, or a default.
+    """
+    base = side.base
     sources = {}
-    # where each setting came from: an override, the side file, the file, or a guess
     for key, name in (("unit", "units"), ("number_format", "number_format"), ("zeros", "zeros")):
         if key in forced:
             sources[name] = "override"
@@ -546,32 +582,38 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
             sources[name] = "implicit 2.4 (bare INCH, no format in the file)"
         else:
             sources[name] = "default"
+    return sources
+
+
+def _allegro_default_applies(sources: dict, parser) -> bool:
+    """An Allegro file in inch with fixed-width coordinates read with gerbonara's implicit 2.4 format."""
+    from gerbonara.utils import Inch
+
     st = parser.settings
-    if (
-        allegro_default
-        and sources["number_format"].startswith("implicit")
+    return (
+        sources["number_format"].startswith("implicit")
         and "allegro" in parser.generator_hints
         and st.unit == Inch
         and st._file_has_fixed_width_coordinates
-    ):
-        r = _read_once(path, pre, side, {**forced, "number_format": (2, 5)}, allegro_default=False)
-        r.sources["number_format"] = "Allegro default 2.5 (no format in the file)"
-        r.notes.append("no number format in the file: read as Allegro's default 2.5")
-        return r
+    )
 
-    objs = parser.objects
-    flashes = [o for o in objs if isinstance(o, Flash)]
-    n_routs = _count_routs(objs)
-    unit_name = "mm" if st.unit == MM else ("inch" if st.unit == Inch else None)
-    if not flashes:
-        slots = pre.n_g85 + n_routs
-        if n_routs and not pre.n_g85:
-            raise InputError(
-                f"{path}: an Excellon route file ({n_routs} routed paths with M15/M16, no drill"
-                " hits): it mills outlines and slots; give the drill file"
-            )
-        extra = f" (only {slots} routed slot(s), which are not drilled)" if slots else ""
-        raise InputError(f"{path}: no drill holes in the Excellon file{extra}")
+
+def _no_holes_error(path, pre: _Pre, n_routs: int) -> InputError:
+    """The error for a file without drill hits: a route file, or a file of slots or nothing."""
+    slots = pre.n_g85 + n_routs
+    if n_routs and not pre.n_g85:
+        return InputError(
+            f"{path}: an Excellon route file ({n_routs} routed paths with M15/M16, no drill"
+            " hits): it mills outlines and slots; give the drill file"
+        )
+    extra = f" (only {slots} routed slot(s), which are not drilled)" if slots else ""
+    return InputError(f"{path}: no drill holes in the Excellon file{extra}")
+
+
+def _hole_coordinates(path, flashes) -> np.ndarray:
+    """(n, 2) hole coordinates in mm; refused without units, when not finite or beyond the machine's range."""
+    from gerbonara.utils import MM
+
     if any(o.unit is None for o in flashes):
         raise _NoUnits(f"{path}: the Excellon file does not state its units (no INCH / METRIC / M71 / M72)")
     n = len(flashes)
@@ -583,15 +625,23 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
         raise InputError(f"{path}: Excellon coordinates are not finite numbers")
     if (np.abs(xy) > MAX_COORD).any():
         raise InputError(f"{path}: Excellon coordinates beyond +-{MAX_COORD:g} mm")
+    return xy
 
-    # tools
+
+def _tool_table(pre: _Pre, side: _Side, parser, flashes) -> tuple[list, np.ndarray]:
+    """The tools the holes use and each hole's tool index.
+
+    Tools are ordered by their number (a renumbered ``T0`` first, tools
+    without a number last, ties by first use); each has its name, its
+    diameter in mm and whether it is plated (from the file, an Allegro
+    tool comment or a KiCad file function), or None.
+    """
+    from gerbonara.utils import MM
+
     number_of = {}
     for idx, t in list((side.external_tools or {}).items()) + list(parser.tools.items()):
         number_of[id(t)] = idx
-    kicad_plated = None
-    m = _KICAD_FUNCTION.search(pre.text[:5000])
-    if m:
-        kicad_plated = m[1].lower() == "plated"
+    kicad_plated = _kicad_plated(pre)
     keys = []
     seen = {}
     for o in flashes:
@@ -606,6 +656,7 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
         return (0 if num == pre.t0_index else 1, num, first[k])
 
     keys.sort(key=order)
+    unit = parser.settings.unit
     tools = []
     index_of = {}
     for i, k in enumerate(keys):
@@ -613,35 +664,29 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
         num = number_of.get(k)
         dia = getattr(t, "diameter", None)
         if dia is not None:
-            dia = float(MM(dia, t.unit if t.unit is not None else st.unit))
+            dia = float(MM(dia, t.unit if t.unit is not None else unit))
         plated = getattr(t, "plated", None)
         if plated is None and num is not None and num in pre.allegro_plated:
             plated = pre.allegro_plated[num]
         if plated is None and kicad_plated is not None:
             plated = kicad_plated
-        if num is not None and num == pre.t0_index:
-            name = "T00"
-        else:
-            name = f"T{num:02d}" if num is not None else f"T{i + 1:02d}"
-        tools.append({"index": i, "name": name, "diameter": dia, "plated": plated})
+        tools.append({"index": i, "name": _tool_name(num, i, pre.t0_index), "diameter": dia, "plated": plated})
         index_of[k] = i
-    tool = np.fromiter((index_of[id(o.tool)] for o in flashes), dtype=np.int64, count=n)
-    fmt_now = st.number_format
-    return _Reading(
-        xy=xy,
-        tool=tool,
-        tools=tools,
-        units=unit_name,
-        number_format=tuple(fmt_now) if fmt_now and None not in fmt_now else None,
-        zeros=st.zeros,
-        fixed=bool(st._file_has_fixed_width_coordinates),
-        sources=sources,
-        n_g85=pre.n_g85,
-        n_routs=n_routs,
-        generator=parser.generator_hints[0] if parser.generator_hints else None,
-        msgs=msgs,
-        notes=notes,
-    )
+    tool = np.fromiter((index_of[id(o.tool)] for o in flashes), dtype=np.int64, count=len(flashes))
+    return tools, tool
+
+
+def _kicad_plated(pre: _Pre) -> bool | None:
+    """Whether a KiCad file says its holes are plated (``TF.FileFunction``), or None."""
+    m = _KICAD_FUNCTION.search(pre.text[:5000])
+    return m[1].lower() == "plated" if m else None
+
+
+def _tool_name(num: int | None, i: int, t0_index: int | None) -> str:
+    """``Tnn`` of tool number ``num`` (``T00`` for the renumbered ``T0``), or of its place ``i`` without one."""
+    if num is not None and num == t0_index:
+        return "T00"
+    return f"T{num:02d}" if num is not None else f"T{i + 1:02d}"
 
 
 # ---------------------------------------------------------------------------
@@ -945,59 +990,85 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
     given = {k: v for k, v in (("unit", u), ("number_format", nf), ("zeros", z)) if v is not None}
     outline = _outline_beside(path)
     maxlen = int(pre.lengths.max()) if pre.lengths.size else 0
-    stated_side = {}
-    if side.base is not None:
-        stated_side = {"units": side.base.unit is not None, "number_format": True, "zeros": side.base.zeros is not None}
-
     try:
         r = _read_once(path, pre, side, _forced(given))
     except (_NoFormat, _NoUnits) as e:
-        # no format or no units: find the readings that work, and name them
-        file_units = _stated_units(pre, side)
-        cur = {"unit": u or file_units, "number_format": nf, "zeros": z}
-        found = []
-        unit_opts = [cur["unit"]] if cur["unit"] else ["inch", "mm"]
-        for unit in unit_opts:
-            c = dict(cur, unit=unit)
-            g = dict(given) if file_units and not u else dict(given, unit=unit)  # stated units go unsaid
-            hit = _search(path, pre, side, c, g, {"units": True}, maxlen, outline, None)
-            if hit is not None:
-                found.append(hit)
-        what = "number format" if isinstance(e, _NoFormat) else "units"
-        if not found:
-            raise InputError(
-                f"{e}; give the {what} with "
-                + (
-                    "--number-format I.D (e.g. 2.4 or 2.5 for inch, 3.3 for mm), and --units mm|inch and"
-                    " --zeros leading|trailing if the file does not say"
-                    if what == "number format"
-                    else "--units mm|inch"
-                )
-                + " (no reading tried is plausible)"
-            ) from None
-        tips = " or ".join(dict.fromkeys(_suggestion(path, f, "") for f in found))
-        raise InputError(f"{e}; {tips}") from None
+        raise _unread_error(e, path, pre, side, given, maxlen, outline) from None
+    doubt = _doubt(path, r, pre, side, given, maxlen, outline)
+    meta = _meta(r, pre, side, outline, _guessed(r, pre), doubt)
+    return PointSet(xy=r.xy, tool=r.tool, tools=r.tools, dwell=None, source=str(path), fmt="excellon", meta=meta)
 
-    problem = _problem(r, pre, outline)
-    doubt = None
-    if problem is not None:
-        stated = {
-            k: r.sources[k] == "file" or r.sources[k].startswith("side") or stated_side.get(k, False)
-            for k in ("units", "number_format", "zeros")
-        }
-        cur = {"unit": r.units, "number_format": r.number_format, "zeros": r.zeros}
-        hit = _search(path, pre, side, cur, given, stated, maxlen, outline, r.side)
-        head = f"{path}: read as {r.settings_text()}, {problem}: the reading is likely wrong"
+
+def _unread_error(e: InputError, path, pre: _Pre, side: _Side, given: dict, maxlen: int, outline) -> InputError:
+    """The error for a file without a number format or units (``e``), naming the readings that work.
+
+    Each unit the file or an override allows (both when none is stated) is
+    searched for a plausible reading; units the file states go unsaid in the
+    suggestion.
+    """
+    file_units = _stated_units(pre, side)
+    u = given.get("unit")
+    cur = {"unit": u or file_units, "number_format": given.get("number_format"), "zeros": given.get("zeros")}
+    found = []
+    unit_opts = [cur["unit"]] if cur["unit"] else ["inch", "mm"]
+    for unit in unit_opts:
+        c = dict(cur, unit=unit)
+        g = dict(given) if file_units and not u else dict(given, unit=unit)  # stated units go unsaid
+        hit = _search(path, pre, side, c, g, {"units": True}, maxlen, outline, None)
         if hit is not None:
-            raise InputError(f"{head}; {_suggestion(path, hit, '')}")
-        size_problem = "larger than" in problem or "smaller than" in problem or "one point" in problem
-        if size_problem or given:
-            raise InputError(
-                f"{head}, and no other units, number format or zero suppression reads it"
-                " plausibly; check --units / --number-format / --zeros"
+            found.append(hit)
+    what = "number format" if isinstance(e, _NoFormat) else "units"
+    if not found:
+        return InputError(
+            f"{e}; give the {what} with "
+            + (
+                "--number-format I.D (e.g. 2.4 or 2.5 for inch, 3.3 for mm), and --units mm|inch and"
+                " --zeros leading|trailing if the file does not say"
+                if what == "number format"
+                else "--units mm|inch"
             )
-        doubt = f"{problem} (no other reading is plausible; read as the file says)"
+            + " (no reading tried is plausible)"
+        )
+    tips = " or ".join(dict.fromkeys(_suggestion(path, f, "") for f in found))
+    return InputError(f"{e}; {tips}")
 
+
+def _doubt(path, r: _Reading, pre: _Pre, side: _Side, given: dict, maxlen: int, outline) -> str | None:
+    """None when reading ``r`` is plausible, else why it is doubtful when no other reading does better.
+
+    Raises
+    ------
+    InputError
+        Naming the overrides of a plausible re-reading, if one is found; or
+        when no other reading is plausible either and the problem is the
+        board's size or some override was given.
+    """
+    problem = _problem(r, pre, outline)
+    if problem is None:
+        return None
+    stated_side = {}
+    if side.base is not None:
+        stated_side = {"units": side.base.unit is not None, "number_format": True, "zeros": side.base.zeros is not None}
+    stated = {
+        k: r.sources[k] == "file" or r.sources[k].startswith("side") or stated_side.get(k, False)
+        for k in ("units", "number_format", "zeros")
+    }
+    cur = {"unit": r.units, "number_format": r.number_format, "zeros": r.zeros}
+    hit = _search(path, pre, side, cur, given, stated, maxlen, outline, r.side)
+    head = f"{path}: read as {r.settings_text()}, {problem}: the reading is likely wrong"
+    if hit is not None:
+        raise InputError(f"{head}; {_suggestion(path, hit, '')}")
+    size_problem = "larger than" in problem or "smaller than" in problem or "one point" in problem
+    if size_problem or given:
+        raise InputError(
+            f"{head}, and no other units, number format or zero suppression reads it"
+            " plausibly; check --units / --number-format / --zeros"
+        )
+    return f"{problem} (no other reading is plausible; read as the file says)"
+
+
+def _guessed(r: _Reading, pre: _Pre) -> str | None:
+    """One line saying which of the number format and zero suppression were guessed, or None."""
     guesses = []
     if r.fixed:
         if r.sources["number_format"] not in ("override", "file") and not r.sources["number_format"].startswith("side"):
@@ -1007,16 +1078,19 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
             ev = _zeros_evidence(pre)
             why = "the digits agree" if ev == r.zeros else "the digits do not tell"
             guesses.append(f"{r.zeros} zeros suppressed (the file does not say; {why})")
-    guessed = None
-    if guesses:
-        guessed = (
-            f"read as {r.settings_text()}, {len(r.xy)} holes on a {r.size_text()} board; guessed: "
-            + "; ".join(guesses)
-            + " -- give --number-format / --zeros if that is wrong"
-        )
-    slots = r.n_g85 + r.n_routs
-    meta = {
-        "slots": int(slots),
+    if not guesses:
+        return None
+    return (
+        f"read as {r.settings_text()}, {len(r.xy)} holes on a {r.size_text()} board; guessed: "
+        + "; ".join(guesses)
+        + " -- give --number-format / --zeros if that is wrong"
+    )
+
+
+def _meta(r: _Reading, pre: _Pre, side: _Side, outline, guessed: str | None, doubt: str | None) -> dict:
+    """The PointSet's ``meta`` of reading ``r`` (see :func:`read_excellon_text`)."""
+    return {
+        "slots": int(r.n_g85 + r.n_routs),
         "slots_g85": int(r.n_g85),
         "slots_routed": int(r.n_routs),
         "units": r.units,
@@ -1033,7 +1107,6 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
         "skipped_statements": int(pre.skipped),
         "warnings": r.notes + _dedup([m for m in r.msgs if "implicit number format" not in m])[:20],
     }
-    return PointSet(xy=r.xy, tool=r.tool, tools=r.tools, dwell=None, source=str(path), fmt="excellon", meta=meta)
 
 
 def _dedup(msgs):
