@@ -34,6 +34,7 @@ import math
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, wait
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -187,74 +188,17 @@ def improve(
     n = order.shape[0]
     S = int(segments)
     order = np.ascontiguousarray(order, dtype=np.int64).copy()
-    halt = threading.Event()
     t0 = time.perf_counter() if t0 is None else t0
-
-    def poll():
-        if halt.is_set():
-            return True
-        if time.perf_counter() >= deadline or (should_stop is not None and should_stop()):
-            halt.set()
-            return True
-        return False
+    poll = _Poll(deadline, should_stop)
+    seg = _Segmentation.of(n, S)
+    workers = max(1, min(int(threads), S))
 
     def say(stage, frac):
         if report is not None:
             report(stage, frac)
 
-    bounds = (np.arange(S + 1, dtype=np.int64) * n) // S
-    label = np.repeat(np.arange(S, dtype=np.int64), np.diff(bounds))
-    rank = np.arange(n, dtype=np.int64) - bounds[label]
-    ends = np.unique(np.concatenate([bounds[:-1], bounds[1:] - 1]))
-    sizes = np.diff(bounds)
-
-    def run_round(pool, rnd, kicks, seconds):
-        nonlocal order
-        off = stream_seed(seed, rnd, -1) % n
-        ro = np.roll(order, -off)
-        sid = np.empty(n, np.int64)
-        sid[ro] = label
-        local = np.empty(n, np.int64)
-        local[ro] = rank
-        futs = [
-            pool.submit(
-                _segment_job,
-                c,
-                cand,
-                ro[bounds[k] : bounds[k + 1]],
-                sid,
-                k,
-                local,
-                eps,
-                stream_seed(seed, rnd, k),
-                None if kicks is None else int(kicks[k]),
-                seconds,
-                deadline,
-                halt,
-            )
-            for k in range(S)
-        ]
-        try:
-            pending = set(futs)
-            while pending:
-                _, pending = wait(pending, timeout=_POLL)
-                if pending:
-                    poll()
-            res = [f.result() for f in futs]
-        except BaseException:
-            halt.set()
-            raise
-        for k, (path, _, _) in enumerate(res):
-            ro[bounds[k] : bounds[k + 1]] = path
-        done = sum(r[1] for r in res)
-        better = sum(r[2] for r in res) > 0
-        order, seam_better = _seam_pass(c, cand, ro, sid, ro[ends], eps, poll)
-        # the seam pass may read the cycle backwards: positions stay meaningful
-        # (a range of the array is still a path of the tour)
-        return done, better or seam_better
-
     rnd = 0
-    with ThreadPoolExecutor(max_workers=max(1, min(int(threads), S))) as pool:
+    with ThreadPoolExecutor(max_workers=workers) as pool:
         say("kicks", 0.0)
         done_total = 0
         stall = 0
@@ -264,18 +208,10 @@ def improve(
             if stall_stop is not None and stall >= stall_stop:
                 break
             if time_sliced:
-                rem = deadline - time.perf_counter()
-                sl = min(ROUND_SECONDS[1], max(ROUND_SECONDS[0], rem / 20.0))
-                per_thread = math.ceil(S / max(1, min(int(threads), S)))
-                kicks, seconds = None, sl / per_thread
+                kicks, seconds = None, _slice_seconds(deadline, S, workers)
             else:
-                budget = max(S, int(ROUND_KICKS_PER_NODE * n))
-                if total_kicks is not None:
-                    budget = min(budget, total_kicks - done_total)
-                kicks = (budget * sizes) // n
-                kicks[: budget - int(kicks.sum())] += 1
-                seconds = None
-            done, better = run_round(pool, rnd, kicks, seconds)
+                kicks, seconds = _kick_budgets(n, seg.sizes, total_kicks, done_total), None
+            order, done, better = _run_round(pool, c, cand, order, seg, rnd, kicks, seconds, seed, eps, deadline, poll)
             rnd += 1
             done_total += done
             stall = 0 if better else stall + done
@@ -285,3 +221,131 @@ def improve(
                 say("kicks", (time.perf_counter() - t0) / max(1e-9, deadline - t0))
         say("kicks", 1.0)
     return order
+
+
+class _Poll:
+    """``poll() -> bool``: whether to stop (the deadline passed, ``should_stop`` said so, or a halt).
+
+    Once true it stays true: :attr:`halt` is set, which the segment jobs see.
+    """
+
+    def __init__(self, deadline, should_stop):
+        self.deadline = deadline
+        self.should_stop = should_stop
+        self.halt = threading.Event()
+
+    def __call__(self) -> bool:
+        if self.halt.is_set():
+            return True
+        if time.perf_counter() >= self.deadline or (self.should_stop is not None and self.should_stop()):
+            self.halt.set()
+            return True
+        return False
+
+
+@dataclass(frozen=True)
+class _Segmentation:
+    """``S`` contiguous position ranges of an ``n``-node tour array.
+
+    ``bounds`` (S + 1) are the range limits, ``label`` (n) the range of each
+    position, ``rank`` (n) each position's offset in its range, ``ends`` the
+    positions of the ranges' ends and ``sizes`` (S) their lengths.
+    """
+
+    bounds: np.ndarray
+    label: np.ndarray
+    rank: np.ndarray
+    ends: np.ndarray
+    sizes: np.ndarray
+
+    @classmethod
+    def of(cls, n: int, S: int) -> _Segmentation:
+        bounds = (np.arange(S + 1, dtype=np.int64) * n) // S
+        label = np.repeat(np.arange(S, dtype=np.int64), np.diff(bounds))
+        rank = np.arange(n, dtype=np.int64) - bounds[label]
+        ends = np.unique(np.concatenate([bounds[:-1], bounds[1:] - 1]))
+        return cls(bounds, label, rank, ends, np.diff(bounds))
+
+    @property
+    def count(self) -> int:
+        return self.sizes.shape[0]
+
+
+def _slice_seconds(deadline, S, workers) -> float:
+    """Seconds each segment of a time-sliced round kicks: a twentieth of the time left (bounded by
+    :data:`ROUND_SECONDS`), shared by the segments that run one after another on a worker."""
+    rem = deadline - time.perf_counter()
+    sl = min(ROUND_SECONDS[1], max(ROUND_SECONDS[0], rem / 20.0))
+    return sl / math.ceil(S / workers)
+
+
+def _kick_budgets(n, sizes, total_kicks, done_total) -> np.ndarray:
+    """Kicks of each segment in a round: :data:`ROUND_KICKS_PER_NODE` a node (at least one a segment,
+    at most what is left of ``total_kicks``), shared in proportion to the segments' sizes."""
+    S = sizes.shape[0]
+    budget = max(S, int(ROUND_KICKS_PER_NODE * n))
+    if total_kicks is not None:
+        budget = min(budget, total_kicks - done_total)
+    kicks = (budget * sizes) // n
+    kicks[: budget - int(kicks.sum())] += 1
+    return kicks
+
+
+def _run_round(pool, c, cand, order, seg: _Segmentation, rnd, kicks, seconds, seed, eps, deadline, poll: _Poll):
+    """One round: the tour cut at an offset drawn from ``(seed, rnd)``, its segments improved in
+    parallel and written back, then the seam pass.
+
+    Returns
+    -------
+    (tour array, kicks done, whether a segment or the seam pass improved).
+    """
+    n = order.shape[0]
+    off = stream_seed(seed, rnd, -1) % n
+    ro = np.roll(order, -off)
+    sid = np.empty(n, np.int64)
+    sid[ro] = seg.label
+    local = np.empty(n, np.int64)
+    local[ro] = seg.rank
+    b = seg.bounds
+    futs = [
+        pool.submit(
+            _segment_job,
+            c,
+            cand,
+            ro[b[k] : b[k + 1]],
+            sid,
+            k,
+            local,
+            eps,
+            stream_seed(seed, rnd, k),
+            None if kicks is None else int(kicks[k]),
+            seconds,
+            deadline,
+            poll.halt,
+        )
+        for k in range(seg.count)
+    ]
+    res = _results(futs, poll)
+    for k, (path, _, _) in enumerate(res):
+        ro[b[k] : b[k + 1]] = path
+    done = sum(r[1] for r in res)
+    better = sum(r[2] for r in res) > 0
+    order, seam_better = _seam_pass(c, cand, ro, sid, ro[seg.ends], eps, poll)
+    # the seam pass may read the cycle backwards: positions stay meaningful
+    # (a range of the array is still a path of the tour)
+    return order, done, better or seam_better
+
+
+def _results(futs, poll: _Poll) -> list:
+    """The futures' results, in order, polling for a stop while they run (which halts the jobs);
+    on any exception the other jobs are halted too."""
+    try:
+        pending = set(futs)
+        while pending:
+            _, pending = wait(pending, timeout=_POLL)
+            if pending:
+                poll()
+        return [f.result() for f in futs]
+    except BaseException:
+        poll.halt.set()
+        raise

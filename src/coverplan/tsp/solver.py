@@ -206,96 +206,44 @@ def solve(
     t0 = time.perf_counter()
     c = _validate_coords(coords)
     n = c.shape[0]
-    if time_limit is not None:
-        try:
-            time_limit = float(time_limit)
-        except (TypeError, ValueError):
-            raise ValueError(f"time_limit must be a number, got {time_limit!r}") from None
-        if not (0.0 <= time_limit < math.inf):
-            raise ValueError(f"time_limit must be a finite number >= 0 (or None), got {time_limit}")
-    try:
-        seed = int(seed)
-    except (TypeError, ValueError):
-        raise ValueError(f"seed must be an integer, got {seed!r}") from None
+    time_limit = _validate_time_limit(time_limit)
+    seed = _validate_seed(seed)
     order0 = _validate_order(start, n) if start is not None else None
     threads = _validate_threads(threads)
     deterministic = bool(deterministic)
     deadline = math.inf if time_limit is None else t0 + time_limit
+    report = _reporter(progress)
 
-    def report(stage, frac):
-        if progress is not None:
-            progress(stage, float(min(1.0, max(0.0, frac))))
-
-    if n == 0:
-        return Tour(np.zeros(0, np.int64), 0.0)
-    if n <= 3:
-        o = order0 if order0 is not None else np.arange(n, dtype=np.int64)
-        return Tour(o, float(_tour_length(c, o)))
-    if n <= EXACT_MAX_N:
-        o = _held_karp(c)
-        k = int(np.argmax(o == 0))
-        o = np.roll(o, -k)
-        return Tour(o, float(_tour_length(c, o)))
-
-    # duplicate points: solve on the distinct points and expand each group in
-    # place (zero-length edges; optimal for any metric, and it keeps the
-    # candidate lists free of zero-distance clutter)
+    if n <= 3 or n <= EXACT_MAX_N:
+        return _solve_small(c, order0)
     uniq, inv = np.unique(c, axis=0, return_inverse=True)
     inv = inv.reshape(-1)
     if uniq.shape[0] < n:
-        sub_start = None
-        if order0 is not None:
-            g = inv[order0]
-            _, first = np.unique(g, return_index=True)
-            sub_start = g[np.sort(first)]
         rem = None if time_limit is None else max(0.0, deadline - time.perf_counter())
         sub = solve(
             uniq,
             time_limit=rem,
             seed=seed,
-            start=sub_start,
+            start=None if order0 is None else _distinct_start(order0, inv),
             progress=progress,
             should_stop=should_stop,
             threads=threads,
             deterministic=deterministic,
         )
-        rank = np.empty(uniq.shape[0], np.int64)
-        rank[sub.order] = np.arange(uniq.shape[0])
-        o = np.lexsort((np.arange(n), rank[inv])).astype(np.int64)
-        k = int(np.argmax(o == 0))
-        o = np.roll(o, -k)
-        return Tour(o, float(_tour_length(c, o)))
+        return _expand_duplicates(c, inv, sub.order)
 
     report("construct", 0.0)
-    d = c.shape[1]
-    if time_limit is not None:
-        # budgets too short for the candidate lists: space-filling curve only
-        est = _CAND_SECONDS_PER_NODE * n * math.sqrt(max(1.0, d / 2.0))
-        if deadline - time.perf_counter() < 0.5 * est:
-            o = order0 if order0 is not None else hilbert_order(c)
-            report("construct", 1.0)
-            return Tour(o, float(_tour_length(c, o)))
-    cand = candidates(c, k=CAND_K[0] if d <= 2 else CAND_K[1], workers=threads)
+    if time_limit is not None and _no_time_for_candidates(c, deadline):
+        o = order0 if order0 is not None else hilbert_order(c)
+        report("construct", 1.0)
+        return _tour(c, o)
+    cand = candidates(c, k=CAND_K[0] if c.shape[1] <= 2 else CAND_K[1], workers=threads)
     if order0 is None:
-        if deadline - time.perf_counter() < _GREEDY_SECONDS_PER_NODE * n:
-            order0 = hilbert_order(c)
-        else:
-            order0, _, _ = construct(c, cand)
+        order0 = _constructed(c, cand, deadline)
     report("construct", 1.0)
 
     eng = _Engine(c, cand, order0, seed)
-    eng.queue_all()
-    chunk = 2000
-    report("local search", 0.0)
-    while eng.st[3] > 0 or eng.st[8] >= 0:
-        if time.perf_counter() >= deadline or (should_stop is not None and should_stop()):
-            break
-        ts = time.perf_counter()
-        eng.ls(chunk)
-        dt = time.perf_counter() - ts
-        chunk = _adapt(chunk, dt, deadline)
-        report("local search", 1.0 - eng.st[3] / n)
-    report("local search", 1.0)
+    _local_search(eng, deadline, should_stop, report)
 
     segs = n_segments(n, threads, deterministic) if (threads > 1 or deterministic) else 1
     if segs > 1 and not eng.busy():
@@ -315,34 +263,140 @@ def solve(
             time_sliced=time_limit is not None and not deterministic,
             t0=t0,
         )
-        k = int(np.argmax(o == 0))
-        o = np.ascontiguousarray(np.roll(o, -k), dtype=np.int64)
-        return Tour(o, float(_tour_length(c, o)))
+        return _tour(c, np.ascontiguousarray(_from_node_zero(o), dtype=np.int64))
 
-    if eng.st[3] == 0 and eng.st[8] < 0 and n >= 5:
-        total = default_kicks(n) if time_limit is None else None
-        stall_stop = max(50_000, 200 * n)  # kicks without strict improvement
-        done = 0
-        chunk = 200
-        report("kicks", 0.0)
-        while True:
-            now = time.perf_counter()
-            if now >= deadline or (should_stop is not None and should_stop()):
-                break
-            if total is not None and done >= total:
-                break
-            if eng.out[2] >= stall_stop:
-                break
-            k = chunk if total is None else min(chunk, total - done)
-            eng.kicks(k, KICK_WINDOW)
-            done += k
-            dt = time.perf_counter() - now
-            chunk = _adapt(chunk, dt, deadline)
-            if total is not None:
-                report("kicks", done / total)
-            elif time_limit:
-                report("kicks", (time.perf_counter() - t0) / time_limit)
-        report("kicks", 1.0)
+    if not eng.busy() and n >= 5:
+        _chained_kicks(eng, time_limit, deadline, t0, should_stop, report)
+    return _tour(c, eng.order())
 
-    o = eng.order()
+
+def _validate_time_limit(time_limit) -> float | None:
+    if time_limit is None:
+        return None
+    try:
+        time_limit = float(time_limit)
+    except (TypeError, ValueError):
+        raise ValueError(f"time_limit must be a number, got {time_limit!r}") from None
+    if not (0.0 <= time_limit < math.inf):
+        raise ValueError(f"time_limit must be a finite number >= 0 (or None), got {time_limit}")
+    return time_limit
+
+
+def _validate_seed(seed) -> int:
+    try:
+        return int(seed)
+    except (TypeError, ValueError):
+        raise ValueError(f"seed must be an integer, got {seed!r}") from None
+
+
+def _reporter(progress):
+    """``report(stage, fraction)``: ``progress`` with the fraction clipped to [0, 1], or nothing."""
+
+    def report(stage, frac):
+        if progress is not None:
+            progress(stage, float(min(1.0, max(0.0, frac))))
+
+    return report
+
+
+def _tour(c, o) -> Tour:
     return Tour(o, float(_tour_length(c, o)))
+
+
+def _from_node_zero(o: np.ndarray) -> np.ndarray:
+    """The cycle ``o`` rotated to start at node 0."""
+    return np.roll(o, -int(np.argmax(o == 0)))
+
+
+def _solve_small(c, order0) -> Tour:
+    """Tours of at most 3 nodes as given (every tour is optimal), of at most :data:`EXACT_MAX_N` by Held-Karp."""
+    n = c.shape[0]
+    if n == 0:
+        return Tour(np.zeros(0, np.int64), 0.0)
+    if n <= 3:
+        return _tour(c, order0 if order0 is not None else np.arange(n, dtype=np.int64))
+    return _tour(c, _from_node_zero(_held_karp(c)))
+
+
+def _distinct_start(order0, inv) -> np.ndarray:
+    """A start tour over the distinct points: each group where ``order0`` first visits it."""
+    g = inv[order0]
+    _, first = np.unique(g, return_index=True)
+    return g[np.sort(first)]
+
+
+def _expand_duplicates(c, inv, sub_order) -> Tour:
+    """The tour of the distinct points with each group of duplicates visited in place, in id order.
+
+    Zero-length edges: optimal for any metric, and it keeps the candidate
+    lists free of zero-distance clutter.
+    """
+    n_uniq = sub_order.shape[0]
+    rank = np.empty(n_uniq, np.int64)
+    rank[sub_order] = np.arange(n_uniq)
+    o = np.lexsort((np.arange(c.shape[0]), rank[inv])).astype(np.int64)
+    return _tour(c, _from_node_zero(o))
+
+
+def _no_time_for_candidates(c, deadline) -> bool:
+    """Whether the time left is too short to build the candidate lists (space-filling curve only)."""
+    n, d = c.shape
+    est = _CAND_SECONDS_PER_NODE * n * math.sqrt(max(1.0, d / 2.0))
+    return deadline - time.perf_counter() < 0.5 * est
+
+
+def _constructed(c, cand, deadline) -> np.ndarray:
+    """The start tour: greedy edge, or the Hilbert curve when greedy would not fit in the time left."""
+    if deadline - time.perf_counter() < _GREEDY_SECONDS_PER_NODE * c.shape[0]:
+        return hilbert_order(c)
+    order, _, _ = construct(c, cand)
+    return order
+
+
+def _local_search(eng, deadline, should_stop, report) -> None:
+    """Local search from every node to a local optimum, in chunks, until the deadline or a stop."""
+    n = eng.tour.shape[0]
+    eng.queue_all()
+    chunk = 2000
+    report("local search", 0.0)
+    while eng.st[3] > 0 or eng.st[8] >= 0:
+        if time.perf_counter() >= deadline or (should_stop is not None and should_stop()):
+            break
+        ts = time.perf_counter()
+        eng.ls(chunk)
+        dt = time.perf_counter() - ts
+        chunk = _adapt(chunk, dt, deadline)
+        report("local search", 1.0 - eng.st[3] / n)
+    report("local search", 1.0)
+
+
+def _chained_kicks(eng, time_limit, deadline, t0, should_stop, report) -> None:
+    """Serial chained local search: kicks in chunks until the budget, the deadline, a stop or a long stall.
+
+    Without a time limit the budget is :func:`default_kicks`; in any case the
+    run ends after ``max(50_000, 200 n)`` kicks without strict improvement.
+    """
+    n = eng.tour.shape[0]
+    total = default_kicks(n) if time_limit is None else None
+    stall_stop = max(50_000, 200 * n)  # kicks without strict improvement
+    done = 0
+    chunk = 200
+    report("kicks", 0.0)
+    while True:
+        now = time.perf_counter()
+        if now >= deadline or (should_stop is not None and should_stop()):
+            break
+        if total is not None and done >= total:
+            break
+        if eng.out[2] >= stall_stop:
+            break
+        k = chunk if total is None else min(chunk, total - done)
+        eng.kicks(k, KICK_WINDOW)
+        done += k
+        dt = time.perf_counter() - now
+        chunk = _adapt(chunk, dt, deadline)
+        if total is not None:
+            report("kicks", done / total)
+        elif time_limit:
+            report("kicks", (time.perf_counter() - t0) / time_limit)
+    report("kicks", 1.0)
