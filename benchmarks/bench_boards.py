@@ -51,11 +51,11 @@ def main() -> None:
                 p = coverplan.solve(ps.xy, coverplan.Machine(k), baseline=True, time_limit=a.time_limit, passes=passes)
                 dt = time.perf_counter() - t0
                 m = p.metrics
-                ratio = m["travel"] / m["single_robot_travel"] if m["single_robot_travel"] else float("nan")
-                gain = "-" if m["gain"] is None else f"{m['gain']:.3f}"
+                ratio = m.travel / m.single_robot_travel if m.single_robot_travel else float("nan")
+                gain = "-" if m.gain is None else f"{m.gain:.3f}"
                 print(
-                    f"| {path.name} | {layout} | {k} | {p.n_points} | {n_pass} | {p.n_steps} | {m['travel']:.0f} | "
-                    f"{m['single_robot_travel']:.0f} | {ratio:.3f} | {gain} | {dt:.1f} |",
+                    f"| {path.name} | {layout} | {k} | {p.n_points} | {n_pass} | {p.n_steps} | {m.travel:.0f} | "
+                    f"{m.single_robot_travel:.0f} | {ratio:.3f} | {gain} | {dt:.1f} |",
                     flush=True,
                 )
 

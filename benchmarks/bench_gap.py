@@ -56,7 +56,7 @@ def run(
                 "steps": p.n_steps,
                 "travel": p.travel,
                 "travel_lp": lp[0] if lp else p.travel,
-                "optimal": e.extra["exact"]["optimal"],
+                "optimal": e.exact.optimal,
                 "exact_s": te,
             }
         )

@@ -7,7 +7,7 @@ Every drill file of ``../shared/data/excellon/boards`` read by ``coverplan.read_
 tool, planned by ``coverplan.solve(ps, Machine(2), objective="time", kinematics=<preset>, baseline=True,
 time_limit=...)``; the time gain is the synchronous makespan of the single-head plan (the baseline's
 order, K = 1) over the synchronous makespan of the returned plan.  ``chosen`` is what the plan says it
-is (``metrics["chosen"]``, "-" where the planner does not say).  Prints one Markdown row per board and
+is (``metrics.chosen``, "-" where the planner does not say).  Prints one Markdown row per board and
 machine, then per machine the mean gain, the smallest and the number of boards slower than one head.
 """
 
@@ -61,12 +61,12 @@ def main() -> None:
                 ps, coverplan.Machine(2), objective="time", kinematics=mach, baseline=True, time_limit=a.time_limit
             )
             dt = time.perf_counter() - t0
-            tm = p.metrics["time"]
-            g = tm["gain_synchronous"]
+            tm = p.metrics.time
+            g = tm.gain_synchronous
             gains.setdefault(mach, []).append(g)
             print(
-                f"| {path.name} | {mach} | {p.n_points} | {p.n_steps} | {tm['single_head']:.2f} | "
-                f"{tm['synchronous']:.2f} | {g:.3f} | {p.metrics.get('chosen', '-')} | {dt:.1f} |",
+                f"| {path.name} | {mach} | {p.n_points} | {p.n_steps} | {tm.single_head:.2f} | "
+                f"{tm.synchronous:.2f} | {g:.3f} | {p.metrics.chosen or '-'} | {dt:.1f} |",
                 flush=True,
             )
     print()

@@ -109,8 +109,8 @@ def plan_row(name: str, kind: str, pts: np.ndarray, time_limit: float | None) ->
     wall = time.perf_counter() - t
     n = pts.shape[0]
     sizes = (p.steps >= 0).sum(axis=1)
-    ratio = p.travel / p.metrics["single_robot_travel"]
-    g = p.metrics["gain"]
+    ratio = p.travel / p.metrics.single_robot_travel
+    g = p.metrics.gain
     nk = -(-n // 4)
     checks = []
     if kind == "ara":
@@ -128,9 +128,9 @@ def plan_row(name: str, kind: str, pts: np.ndarray, time_limit: float | None) ->
         "n": n,
         "steps": p.n_steps,
         "steps_over_nk": p.n_steps / nk,
-        "bound": p.split.get("lower_bound"),
+        "bound": p.split.details.get("lower_bound"),
         "travel": p.travel,
-        "single": p.metrics["single_robot_travel"],
+        "single": p.metrics.single_robot_travel,
         "ratio": ratio,
         "gain": g,
         "full": int((sizes == 4).sum()),

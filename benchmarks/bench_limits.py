@@ -75,7 +75,7 @@ def main() -> None:
                 rows.append(held)
                 print(
                     f"| {name} | {k} | {lim:g} | {wall:.1f} | {wall / lim:.2f} | {'yes' if held else 'NO'} | "
-                    f"{p.n_steps} | {p.split.get('method')} |",
+                    f"{p.n_steps} | {p.split.method} |",
                     flush=True,
                 )
     print(f"\nheld in {sum(rows)} of {len(rows)} runs; load at the end {os.getloadavg()[0]:.2f}")

@@ -47,9 +47,9 @@ t0 = time.perf_counter()
 p = coverplan.solve(ps.xy, coverplan.Machine(k), split=split, baseline=True, time_limit=tl)
 wall = time.perf_counter() - t0
 m, s = p.metrics, p.split
-print(json.dumps({"points": p.n_points, "steps": p.n_steps, "full": s.get("pairs", s.get("full")),
-  "singletons": s.get("singletons"), "certified": s.get("certified"), "travel": m["travel"],
-  "single": m["single_robot_travel"], "gain": m["gain"], "timings": p.timings, "read": read_s,
+print(json.dumps({"points": p.n_points, "steps": p.n_steps, "full": s.full,
+  "singletons": s.singletons, "certified": s.certified, "travel": m.travel,
+  "single": m.single_robot_travel, "gain": m.gain, "timings": p.timings, "read": read_s,
   "wall": wall, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 

@@ -33,8 +33,8 @@ coverplan.solve(pts[:200], coverplan.Machine(k), split=split, baseline=True)  # 
 t0 = time.perf_counter()
 p = coverplan.solve(pts, coverplan.Machine(k), split=split, baseline=True, time_limit=tl)
 wall = time.perf_counter() - t0
-print(json.dumps({"n": n, "k": k, "steps": p.n_steps, "travel": p.metrics["travel"],
-  "gain": p.metrics.get("gain"), "t": p.timings, "wall": wall,
+print(json.dumps({"n": n, "k": k, "steps": p.n_steps, "travel": p.metrics.travel,
+  "gain": p.metrics.gain, "t": p.timings, "wall": wall,
   "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 

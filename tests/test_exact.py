@@ -25,7 +25,7 @@ def test_two_obvious_pairs():
     assert p.n_steps == 2
     assert p.travel == pytest.approx(100.0, abs=1e-9)
     assert sorted(map(tuple, p.steps.tolist())) == [(0, 1), (2, 3)]
-    assert p.extra["exact"]["optimal"]
+    assert p.exact.optimal
 
 
 def test_beats_the_greedy_split():
@@ -81,7 +81,7 @@ def _random_sets(count: int, seed: int):
 def test_planner_never_beats_the_optimum():
     for pts, m in _random_sets(20, 7):
         e = joint_optimum(pts, m, time_limit=20)
-        assert e.extra["exact"]["optimal"]
+        assert e.exact.optimal
         assert_valid_plan(pts, e)
         p = coverplan.solve(pts, m, split="best", seed=0)
         assert e.n_steps <= p.n_steps

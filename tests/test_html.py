@@ -14,6 +14,7 @@ from conftest import DATA
 from coverplan import InputError, Machine, Plan
 from coverplan.html import html_text, write_html
 from coverplan.io import read_points
+from coverplan.plan import Metrics
 
 pytestmark = pytest.mark.slow
 
@@ -45,7 +46,7 @@ def plan_k2(xy: np.ndarray, order=None, *, metrics=None) -> Plan:
     pos[:, 1] = y
     pos[:, 2] = np.where(even, x + 1000.0, x)
     pos[:, 3] = y
-    return Plan(Machine(robots=2), n, steps, pos, metrics=dict(metrics or {}))
+    return Plan(Machine(robots=2), n, steps, pos, metrics=Metrics(**(metrics or {})))
 
 
 def embedded(page: str) -> dict:

@@ -74,10 +74,10 @@ def test_two_heads_pair_everything_on_a_wide_board():
     pts = np.vstack([left, right])
     p = _check(pts, Machine(2), baseline=True)
     assert p.n_steps == 200  # every point has a partner: N/2 steps
-    assert p.metrics["single_robot_travel"] > 0
-    assert p.metrics["gain"] > 1.5
+    assert p.metrics.single_robot_travel > 0
+    assert p.metrics.gain > 1.5
     # a plan whose pairs sit at a fixed offset travels like one head over one half
-    assert p.travel < 1.2 * p.metrics["single_robot_travel"]
+    assert p.travel < 1.2 * p.metrics.single_robot_travel
 
 
 def test_k4_mean_rule_is_an_option():
@@ -101,8 +101,8 @@ def test_metrics_agree_with_positions():
     rng = np.random.default_rng(4)
     pts = rng.uniform(0, 300, (300, 2))
     p = coverplan.solve(pts, Machine(3), split="greedy")
-    assert p.metrics["travel"] == pytest.approx(closed_travel(p.positions))
-    assert p.metrics["steps"] == p.steps.shape[0]
+    assert p.metrics.travel == pytest.approx(closed_travel(p.positions))
+    assert p.metrics.steps == p.steps.shape[0]
 
 
 def test_time_limit_is_honoured_roughly():
@@ -178,12 +178,12 @@ def test_passes_are_planned_one_after_another():
     pts = np.column_stack([rng.uniform(0, 400, 600), rng.uniform(0, 200, 600)])
     passes = rng.integers(0, 3, 600)
     p = _check(pts, Machine(2), passes=passes, baseline=True)
-    sp = np.asarray(p.extra["step_pass"])
+    sp = p.step_pass
     assert sp.shape[0] == p.n_steps and np.all(np.diff(sp) >= 0)  # pass by pass
     for t, row in enumerate(p.steps):
         assert all(passes[i] == sp[t] for i in row if i >= 0)  # a step never mixes passes
-    assert sum(x["points"] for x in p.extra["passes"]) == 600
-    assert p.split["passes"] == 3
+    assert sum(x.points for x in p.passes) == 600
+    assert p.split.passes == 3
     merged = _check(pts, Machine(2))
     assert merged.n_steps <= p.n_steps  # one set can only pair more
 
@@ -194,8 +194,8 @@ def test_no_pairs_travels_like_one_head():
     pts = np.column_stack([rng.uniform(0, 60, 300), rng.uniform(0, 300, 300)])
     p = _check(pts, Machine(2), baseline=True)
     assert p.n_steps == 300
-    assert p.travel <= 1.02 * p.metrics["single_robot_travel"]
-    assert p.metrics["gain"] >= 0.99
+    assert p.travel <= 1.02 * p.metrics.single_robot_travel
+    assert p.metrics.gain >= 0.99
 
 
 def test_head_tours_follow_the_steps():

@@ -224,3 +224,58 @@ def test_api_door_takes_whole_numpy_seeds():
     pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])
     a = coverplan.solve(pts, seed=np.int64(2**63 - 1))
     assert a.n_steps == 2
+
+
+def _round_trip(p: Plan) -> Plan:
+    """``p`` written as the plan file's text and read back."""
+    q = Plan.from_dict(json.loads(p.to_json_text()))
+    assert q.to_dict() == p.to_dict() and q.to_json_text() == p.to_json_text()
+    return q
+
+
+def test_plan_round_trips_with_passes_baseline_and_time():
+    from conftest import assert_valid_plan
+
+    from coverplan import Machine, SolveParams, solve
+    from coverplan.plan import Metrics, PassRecord, SplitRecord, TimeMetrics
+
+    pts = np.random.default_rng(3).uniform(0, [300, 80], (180, 2))
+    passes = np.repeat([0, 1, 2], 60)
+    p = solve(pts, Machine(2), SolveParams(baseline=True, kinematics="laser", threads=1), passes=passes)
+    q = _round_trip(p)
+    assert_valid_plan(pts, q.to_dict())
+    assert isinstance(q.metrics, Metrics) and isinstance(q.metrics.time, TimeMetrics)
+    assert q.metrics.gain == p.metrics.gain and q.metrics.single_robot_travel == p.metrics.single_robot_travel
+    assert q.metrics.time.synchronous == p.metrics.time.synchronous and q.metrics.chosen == p.metrics.chosen
+    assert isinstance(q.split, SplitRecord) and q.split.passes == 3 and q.split.full == p.split.full
+    assert all(isinstance(r, PassRecord) for r in q.passes) and [r.pass_id for r in q.passes] == [0, 1, 2]
+    assert sum(r.steps for r in q.passes) == q.n_steps and sum(r.points for r in q.passes) == 180
+    assert np.array_equal(q.step_pass, p.step_pass) and not q.interrupted
+
+
+def test_interrupted_plan_round_trips():
+    from coverplan import Machine, SolveParams, solve
+
+    pts = np.random.default_rng(4).uniform(0, [300, 80], (400, 2))
+    ordering = {"started": False}
+
+    def progress(stage, fraction):
+        ordering["started"] |= stage == "order"
+
+    p = solve(
+        pts, Machine(2), SolveParams(baseline=True, threads=1), progress=progress, stop=lambda: ordering["started"]
+    )
+    assert p.interrupted and p.metrics.single_robot_travel is None  # the baseline is skipped once stopped
+    d = p.to_dict()
+    assert d["interrupted"] is True and check_plan(pts, d) == []
+    assert _round_trip(p).interrupted
+
+
+def test_exact_plan_round_trips():
+    from coverplan.exact import joint_optimum
+    from coverplan.plan import ExactStats
+
+    pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0], [50.0, 60.0]])
+    e = joint_optimum(pts)
+    q = _round_trip(e)
+    assert isinstance(q.exact, ExactStats) and q.exact.optimal and q.exact.partitions == e.exact.partitions

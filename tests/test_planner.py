@@ -41,6 +41,6 @@ def test_two_threads_give_the_one_thread_plan(objective):
     two = coverplan.solve(pts, Machine(2), SolveParams(threads=2, **kw))
     assert_valid_plan(pts, two)
     assert np.array_equal(one.steps, two.steps) and np.array_equal(one.positions, two.positions)
-    assert one.metrics["single_robot_travel"] == two.metrics["single_robot_travel"]
+    assert one.metrics.single_robot_travel == two.metrics.single_robot_travel
     if objective == "time":
-        assert one.metrics["time"]["synchronous"] == two.metrics["time"]["synchronous"]
+        assert one.metrics.time.synchronous == two.metrics.time.synchronous

@@ -92,14 +92,14 @@ def test_guarantee_without_pairs():
         kw = {"kinematics": "laser"} if objective == "time" else {}
         p = solve(pts, m, objective=objective, baseline=True, seed=0, **kw)
         assert_valid_plan(pts, p)
-        assert p.metrics["chosen"] in ("K heads", "one head")
+        assert p.metrics.chosen in ("K heads", "one head")
         single = Plan(Machine(1), 40, p.single_order[:, None], pts[p.single_order])
         if objective == "time":
             ps = PointSet(xy=pts, tool=np.zeros(40, np.int64), tools=[])
             one = time_plan(single, preset("laser"), policy="synchronous", points=ps).makespan
-            assert p.metrics["time"]["synchronous"] <= one + 1e-9
+            assert p.metrics.time.synchronous <= one + 1e-9
         elif objective == "gain":
-            assert p.metrics["gain"] >= 1.0 - 1e-9
+            assert p.metrics.gain >= 1.0 - 1e-9
         else:
             assert p.n_steps == 40 and p.travel <= closed_travel(pts[p.single_order]) + 1e-6
 
@@ -125,6 +125,6 @@ def test_exact_on_tiny_sets_equals_joint_optimum(seed):
     m = Machine(k)
     p = solve(pts, m, exact=10, seed=0)
     e = joint_optimum(pts, m, time_limit=60)
-    assert e.extra["exact"]["optimal"]
+    assert e.exact.optimal
     assert p.n_steps == e.n_steps and p.travel == pytest.approx(e.travel, rel=1e-9, abs=1e-9)
     assert_valid_plan(pts, p)

@@ -291,26 +291,24 @@ def _summary(plan, title: str) -> None:
         full_name = "pairs" if plan.machine.robots == 2 else "full tuples"
         t.add_row(
             "split",
-            f"{sp.get('method')}: {sp.get('pairs', sp.get('full'))} {full_name}, "
-            f"{sp.get('singletons')} singletons"
-            + (f", bound {sp['upper_bound']}" if sp.get("upper_bound") is not None else "")
-            + (" (certified optimal)" if sp.get("certified") else ""),
+            f"{sp.method}: {sp.full} {full_name}, {sp.singletons} singletons"
+            + (f", bound {sp.upper_bound}" if sp.upper_bound is not None else "")
+            + (" (certified optimal)" if sp.certified else ""),
         )
-    t.add_row("travel", f"{m['travel']:.3f} mm")
-    if m.get("single_robot_travel") is not None:
-        t.add_row("single-head travel", f"{m['single_robot_travel']:.3f} mm")
+    t.add_row("travel", f"{m.travel:.3f} mm")
+    if m.single_robot_travel is not None:
+        t.add_row("single-head travel", f"{m.single_robot_travel:.3f} mm")
+        t.add_row("travel ratio K/1", f"{m.travel / m.single_robot_travel:.3f}" if m.single_robot_travel else "-")
+        weight = m.weight if m.weight is not None else 0.5
+        t.add_row(f"gain (Eq. 5, w = {weight:g})", "∞" if m.gain is None else f"{m.gain:.3f}")
+    if m.time is not None:
+        tm = m.time
         t.add_row(
-            "travel ratio K/1", f"{m['travel'] / m['single_robot_travel']:.3f}" if m["single_robot_travel"] else "-"
+            f"makespan on {tm.machine or 'machine'}",
+            f"{tm.synchronous:.2f} s synchronous, {tm.overlapped:.2f} s overlapped",
         )
-        t.add_row(f"gain (Eq. 5, w = {m.get('weight', 0.5):g})", "∞" if m.get("gain") is None else f"{m['gain']:.3f}")
-    if m.get("time"):
-        tm = m["time"]
-        t.add_row(
-            f"makespan on {tm.get('machine') or 'machine'}",
-            f"{tm['synchronous']:.2f} s synchronous, {tm['overlapped']:.2f} s overlapped",
-        )
-        if tm.get("single_head") is not None:
-            t.add_row("single-head makespan", f"{tm['single_head']:.2f} s (time gain {tm['gain_overlapped']:.3f})")
+        if tm.single_head is not None:
+            t.add_row("single-head makespan", f"{tm.single_head:.2f} s (time gain {tm.gain_overlapped:.3f})")
     t.add_row("seconds", ", ".join(f"{k} {v:.2f}" for k, v in plan.timings.items()))
     Console().print(t)
 
@@ -517,83 +515,41 @@ def plan_cmd(
     quiet,
 ):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
-    from .io import read_points
-    from .io.outputs import output_targets
-    from .machine import Machine
-    from .planner import SolveParams
-
-    machine = Machine(robots, delta, s_min, y_rule, spacing)
-    if max_memory is not None and not max_memory > 0:
-        raise InputError(f"--max-memory must be > 0 MB, got {max_memory}")
-    if objective == "time" and machine_arg is None:
-        raise InputError("--objective time needs --machine (a TOML file, or the preset laser or mechanical)")
-    params = SolveParams(
+    machine, params = _plan_choices(
+        robots,
+        delta,
+        s_min,
+        y_rule,
+        spacing,
+        max_memory=max_memory,
+        machine_arg=machine_arg,
         split=split,
         objective=objective,
-        kinematics=machine_arg,
-        tools=tools_mode,
+        tools_mode=tools_mode,
         baseline=baseline,
         weight=weight,
         seed=seed,
         time_limit=time_limit,
-        max_memory_mb=max_memory,
         threads=threads,
         deterministic=deterministic,
     )
-    spec = params.spec()
-    if spec is not None:
-        machine = spec.machine(robots=robots, base=machine)
     gcode = {"gcode": gcode_out, "gcode_units": gcode_units, "gcode_axes": gcode_axes}
-    output_targets(
-        plan_json=output,
-        plot=plot,
-        html=html_out,
-        steps_csv=steps_csv,
-        excellon_dir=excellon_out,
-        **gcode,
-        robots=machine.robots,
-        inputs=[input_path],
-        force=force,
-    )
+    outputs = {"plot": plot, "html": html_out, "steps_csv": steps_csv, "excellon_dir": excellon_out, **gcode}
+    _check_plan_targets(output, outputs, machine.robots, input_path, force)
     if (pitch or gap) and not panel:
         raise InputError("--pitch and --gap need --panel NXxNY")
+    read = {"fmt": fmt, "scale": scale, "fit": fit, "units": units, "number_format": number_format, "zeros": zeros}
+    panel_options = {"panel": panel, "pitch": pitch, "gap": gap}
     t0 = time.perf_counter()
-    from .io.points import read_limits
-
-    limits = read_limits(max_memory, machine.robots if max_memory is not None else 1)
-    ps = read_points(
-        input_path, fmt=fmt, scale=scale, fit=fit, units=units, number_format=number_format, zeros=zeros, limits=limits
-    )
-    if panel:
-        ps = _panelise(ps, panel, pitch, gap)
-    meta = {
-        f"read_{k}" if k in ("scale", "fit", "offset") else k: v
-        for k, v in (ps.meta or {}).items()
-        if isinstance(v, (int, float, str, bool))
-    }
-    read_as = ps.meta or {}  # what the reader used (detected or given), so that verify reads it the same
-    meta.update(
-        {
-            "path": str(input_path),
-            "format": ps.fmt,
-            "scale": scale,
-            "fit": fit,
-            "units": read_as.get("units", units),
-            "number_format": read_as.get("number_format", number_format),
-            "zeros": read_as.get("zeros", zeros),
-            "panel": panel,
-            "pitch": pitch,
-            "gap": gap,
-            "tools": tools_mode,
-        }
-    )
+    ps = _read_plan_input(input_path, read, panel_options, max_memory, machine.robots)
+    meta = _input_meta(ps, input_path, read, panel_options, tools_mode)
     _report_input(ps, quiet)
     _report_crowding(machine, ps.xy, quiet)
     read_s = time.perf_counter() - t0
     with _graceful_stop() as stop:
         p = _solve(ps, machine, params, quiet=quiet, input_meta=meta, stop=stop)
         if stop():
-            p.extra["interrupted"] = True
+            p.interrupted = True
     # from here a signal aborts at once: the outputs are committed together or not at all
     p.timings = {"read": read_s, **p.timings} if timings else {}
     _write_outputs(
@@ -610,9 +566,81 @@ def plan_cmd(
         inputs=[input_path],
         **gcode,
     )
-    if p.extra.get("interrupted"):
+    if p.interrupted:
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
         sys.exit(EXIT_INTERRUPTED)
+
+
+def _plan_choices(robots, delta, s_min, y_rule, spacing, *, max_memory, machine_arg, tools_mode, **choices):
+    """The machine (its geometry from the kinematics where they give one) and the :class:`SolveParams` of the options."""
+    from .machine import Machine
+    from .planner import SolveParams
+
+    machine = Machine(robots, delta, s_min, y_rule, spacing)
+    if max_memory is not None and not max_memory > 0:
+        raise InputError(f"--max-memory must be > 0 MB, got {max_memory}")
+    if choices["objective"] == "time" and machine_arg is None:
+        raise InputError("--objective time needs --machine (a TOML file, or the preset laser or mechanical)")
+    params = SolveParams(kinematics=machine_arg, tools=tools_mode, max_memory_mb=max_memory, **choices)
+    spec = params.spec()
+    if spec is not None:
+        machine = spec.machine(robots=robots, base=machine)
+    return machine, params
+
+
+def _check_plan_targets(output, outputs: dict, robots: int, input_path, force: bool) -> None:
+    """Every output of ``coverplan plan`` writable before any work (see :func:`coverplan.io.outputs.output_targets`)."""
+    from .io.outputs import output_targets
+
+    output_targets(
+        plan_json=output,
+        plot=outputs["plot"],
+        html=outputs["html"],
+        steps_csv=outputs["steps_csv"],
+        excellon_dir=outputs["excellon_dir"],
+        gcode=outputs["gcode"],
+        gcode_units=outputs["gcode_units"],
+        gcode_axes=outputs["gcode_axes"],
+        robots=robots,
+        inputs=[input_path],
+        force=force,
+    )
+
+
+def _read_plan_input(input_path, read: dict, panel_options: dict, max_memory, robots: int):
+    """The points to plan: the input read with the read options, stepped into a panel when asked for."""
+    from .io import read_points
+    from .io.points import read_limits
+
+    limits = read_limits(max_memory, robots if max_memory is not None else 1)
+    ps = read_points(input_path, limits=limits, **read)
+    if panel_options["panel"]:
+        ps = _panelise(ps, panel_options["panel"], panel_options["pitch"], panel_options["gap"])
+    return ps
+
+
+def _input_meta(ps, input_path, read: dict, panel_options: dict, tools_mode: str) -> dict:
+    """The plan's ``input`` block: what the reader reported, and the options it was read with (as verify reads them)."""
+    meta = {
+        f"read_{k}" if k in ("scale", "fit", "offset") else k: v
+        for k, v in (ps.meta or {}).items()
+        if isinstance(v, (int, float, str, bool))
+    }
+    read_as = ps.meta or {}  # what the reader used (detected or given), so that verify reads it the same
+    meta.update(
+        {
+            "path": str(input_path),
+            "format": ps.fmt,
+            "scale": read["scale"],
+            "fit": read["fit"],
+            "units": read_as.get("units", read["units"]),
+            "number_format": read_as.get("number_format", read["number_format"]),
+            "zeros": read_as.get("zeros", read["zeros"]),
+            **panel_options,
+            "tools": tools_mode,
+        }
+    )
+    return meta
 
 
 def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, force, quiet, title, inputs=(), **gcode):
@@ -765,14 +793,14 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
             input_meta={"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038", "fit": None, "scale": None},
         )
         if stop():
-            p.extra["interrupted"] = True
+            p.interrupted = True
     p.timings = {"read": read_s, **p.timings}
     _COMMITTING["now"] = True
     try:
         write_outputs(p, ps, **targets, force=True, on_committed=_committed)
     finally:
         _COMMITTING["now"] = False
-    if p.extra.get("interrupted"):
+    if p.interrupted:
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
         sys.exit(EXIT_INTERRUPTED)
     if not quiet:

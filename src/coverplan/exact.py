@@ -38,7 +38,7 @@ optimal over that space:
 Reversed tours are skipped (the metric is symmetric).  Partitions are
 visited in increasing order of a partition-level lower bound and the search
 stops once that bound reaches the incumbent.  With ``time_limit`` the best
-plan found so far is returned and ``plan.extra["exact"]["optimal"]`` is
+plan found so far is returned and ``plan.exact.optimal`` is
 False.  The cost grows quickly with the number of steps and of partial
 tuples (their slot choices), hence "tiny".
 """
@@ -53,7 +53,7 @@ from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 
 from .machine import Machine, quantise, row_feasible_q
-from .plan import Plan, closed_travel
+from .plan import ExactStats, Plan, closed_travel
 
 __all__ = ["joint_optimum", "min_steps", "placed_tuples", "sequence_travel"]
 
@@ -320,12 +320,12 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
     time_limit
         Seconds for the travel search (the step count is always exact), or
         None for no limit.  When it bites, the best plan found is returned
-        and ``plan.extra["exact"]["optimal"]`` is False.
+        and ``plan.exact.optimal`` is False.
 
     Returns
     -------
     Plan
-        A valid plan; ``plan.extra["exact"]`` holds ``optimal`` (bool),
+        A valid plan; ``plan.exact`` (:class:`~coverplan.plan.ExactStats`) holds ``optimal``,
         ``partitions`` (min-step partitions seen), ``lp_calls``, ``seconds``.
 
     Raises
@@ -457,5 +457,5 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
     stats["seconds"] = time.perf_counter() - t0
     p = Plan(machine=machine, n_points=n, steps=best_rows, positions=best_pos)
     assert p.n_steps == n_steps
-    p.extra["exact"] = stats
+    p.exact = ExactStats(**stats)
     return p

@@ -28,7 +28,7 @@ import numpy as np
 
 from coverplan.io.points import PointSet, atomic_write
 from coverplan.machine import InputError
-from coverplan.plan import Plan, _plain
+from coverplan.plan import Plan
 
 __all__ = ["write_html", "html_text", "HEAD_COLOURS"]
 
@@ -104,7 +104,7 @@ def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None,
         "T": t_n,
         "delta": plan.machine.delta,
         "s_min": plan.machine.s_min,
-        "metrics": {key: _plain(v) for key, v in plan.metrics.items()},
+        "metrics": plan.metrics.to_dict(),
         "pts": _round_list(xy),
         "pos": _round_list(plan.positions),
         "steps": steps.ravel().tolist(),

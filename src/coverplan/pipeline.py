@@ -10,13 +10,14 @@ TSP engine is anytime, so the run ends close to the limit.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager, nullcontext
 
 import numpy as np
 
 from .evaluate import gain, single_robot_order
 from .machine import InputError, Machine, as_points
 from .order import STRATEGIES, order_tuples
-from .plan import FORMAT, Plan, check_plan, closed_travel
+from .plan import FORMAT, PassRecord, Plan, SplitRecord, check_plan, closed_travel
 from .split import split as split_points
 
 # Peak memory model, calibrated on benchmarks/bench_scale.py runs (see RESULTS.md): a fixed part
@@ -106,34 +107,81 @@ def plan(
         Optional (N,) int, the pass of each point (e.g. its drill tool): the
         passes are planned one after another in increasing order, each as its
         own split and tour, and chained into one plan.  The single-head
-        baseline runs the same passes.  ``plan.extra["step_pass"]`` then holds
-        the pass of each step.
+        baseline runs the same passes.  ``plan.step_pass`` then holds the
+        pass of each step and ``plan.passes`` one record a pass.
     progress
         Optional ``progress(stage, fraction)`` callback.
     stop
         Optional ``stop() -> bool`` polled during optimisation (the CLI sets
         it on SIGINT/SIGTERM).  Once true, every running stage returns its
         best result so far, the baseline is skipped, and the plan -- still
-        complete and valid -- has ``extra["interrupted"] = True``.  A stop
-        before the split of every pass is done raises KeyboardInterrupt: no
-        valid plan exists yet.
+        complete and valid -- has ``interrupted`` set.  A stop before the
+        split of every pass is done raises KeyboardInterrupt: no valid plan
+        exists yet.
     axis_weights
         ``(wx, wy)`` for ``--objective time``, see :func:`coverplan.order.order_tuples`.
     check
         Re-check the finished plan against the contract (raises on failure).
     threads, deterministic
         Threads for the planning: with 2 or more the single-head baseline
-        runs beside the K-head ordering (each its own TSP, single-threaded
-        with 2 threads, so that the plan is the one of ``threads=1`` when no
-        time limit bites), and with 4 or more each TSP also gets threads of
-        its own (the same plan for every thread count only with
-        ``deterministic``, see :func:`coverplan.tsp.solve`).
+        runs beside the K-head split and ordering (each its own TSP,
+        single-threaded with 2 threads, so that the plan is the one of
+        ``threads=1`` when no time limit bites), and with 4 or more each TSP
+        also gets threads of its own (the same plan for every thread count
+        only with ``deterministic``, see :func:`coverplan.tsp.solve`).
 
     Returns
     -------
     Plan
     """
     machine = machine or Machine()
+    pts, seed, passes = _checked_inputs(points, time_limit, weight, strategy, seed, passes)
+    clock = Clock(time_limit, pts.shape[0])
+    tsp_threads, base_threads = thread_shares(threads, baseline)
+    beside = None
+    if base_threads:
+        beside = SingleHeadBaseline(
+            pts, passes, seed=seed, clock=clock, stop=stop, threads=base_threads, deterministic=deterministic
+        ).start()
+    with nullcontext() if beside is None else beside.cancelled_on_error():
+        p = k_head_plan(
+            pts,
+            machine,
+            passes,
+            clock,
+            split=split,
+            seed=seed,
+            strategy=strategy,
+            polish=polish,
+            progress=progress,
+            stop=stop,
+            axis_weights=axis_weights,
+            threads=tsp_threads,
+            deterministic=deterministic,
+            order_share=0.7 if baseline and beside is None else 1.0,
+            baseline_timing=baseline,
+        )
+    if baseline:
+        if beside is None and not _stopped(stop):
+            beside = SingleHeadBaseline(
+                pts, passes, seed=seed, clock=clock, stop=stop, threads=tsp_threads, deterministic=deterministic
+            )
+        if beside is not None:
+            add_baseline(p, pts, beside, weight, stop, progress)
+    p.interrupted = _stopped(stop)
+    p.input = dict(input_meta or {})
+    p.input.setdefault("points", pts.shape[0])
+    if check:
+        check_finished(pts, p)
+    return p
+
+
+def _stopped(stop) -> bool:
+    return stop is not None and bool(stop())
+
+
+def _checked_inputs(points, time_limit, weight, strategy, seed, passes) -> tuple[np.ndarray, int, np.ndarray]:
+    """The points as (N, 2) float64, the seed and the (N,) int64 pass of each point; InputError for bad ones."""
     pts = as_points(points)
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"time limit must be > 0 s, got {time_limit}")
@@ -146,7 +194,6 @@ def plan(
         raise InputError("there are no points to plan")
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**63:
         raise InputError(f"seed must be a whole number in [0, 2**63), got {str(seed)[:60]}")
-    seed = int(seed)
     if passes is None:
         passes = np.zeros(n, dtype=np.int64)
     passes = np.asarray(passes)
@@ -154,189 +201,51 @@ def plan(
         raise InputError(f"passes must be a 1-D array of one pass per point ({n}), got shape {passes.shape}")
     if passes.dtype.kind not in "iu" or (passes.dtype.kind == "u" and passes.size and passes.max() > 2**62):
         raise InputError(f"passes must be whole numbers, got an array of {passes.dtype}")
-    passes = passes.astype(np.int64)
-    pass_ids = np.unique(passes)
-    start = time.perf_counter()
-    timings: dict[str, float] = {"split": 0.0, "order": 0.0, "insert": 0.0}
-    if baseline:
-        timings["baseline"] = 0.0
+    return pts, int(seed), passes.astype(np.int64)
 
-    cpu0 = time.process_time()
 
-    def pace() -> float:
+class Clock:
+    """The time budget of one run: the seconds left, the pace of this machine, the reserve for the assembly.
+
+    Parameters
+    ----------
+    time_limit
+        Seconds for the run from now, or None (every budget is then None: no limit).
+    n_points
+        N, which sizes the reserve for the plan's assembly and final check.
+    """
+
+    def __init__(self, time_limit: float | None, n_points: int) -> None:
+        self.time_limit = time_limit
+        self.n_points = n_points
+        self.start = time.perf_counter()
+        self.cpu0 = time.process_time()
+
+    def pace(self) -> float:
         """Wall / CPU seconds of this run so far (>= 1): how much slower than on an idle core it goes."""
-        wall, cpu = time.perf_counter() - start, time.process_time() - cpu0
+        wall, cpu = time.perf_counter() - self.start, time.process_time() - self.cpu0
         return 1.0 if wall < 0.05 or cpu <= 0 else min(8.0, max(1.0, wall / cpu))
 
-    def reserve() -> float:
+    def reserve(self) -> float:
         """The assembly and final check after the last stage, at this run's pace."""
-        return 0.0 if time_limit is None else min(0.25 * time_limit, RESERVE_S_PER_POINT * n * pace())
+        if self.time_limit is None:
+            return 0.0
+        return min(0.25 * self.time_limit, RESERVE_S_PER_POINT * self.n_points * self.pace())
 
-    def budget(f: float, keep: float = 0.0) -> float | None:
-        if time_limit is None:
+    def budget(self, fraction: float, keep: float = 0.0) -> float | None:
+        """``fraction`` of the seconds left once ``keep`` is set aside (at least 0.01 s), or None without a limit."""
+        if self.time_limit is None:
             return None
-        return max(0.01, (time_limit - (time.perf_counter() - start) - keep) * f)
-
-    def stage(name: str, fraction: float) -> None:
-        if progress is not None:
-            progress(name, fraction)
-
-    all_steps, all_pos, step_pass, splits, oinfos, single_orders = [], [], [], [], [], []
-    left = n
-    for i, pid in enumerate(pass_ids):  # split every pass first: then a valid plan exists
-        idx = np.flatnonzero(passes == pid)
-        t = time.perf_counter()
-        stage("split", i / len(pass_ids))
-        # 15 % of what is left, shared by the passes still to split by their sizes
-        splits.append(
-            split_points(
-                pts[idx], machine, method=split, seed=seed, time_limit=budget(0.15 * idx.size / left, reserve())
-            )
-        )
-        left -= idx.size
-        timings["split"] += time.perf_counter() - t
-    if stop is not None and stop():
-        raise KeyboardInterrupt("stopped before a plan existed")
-    tsp_threads, base_threads = _thread_shares(threads, baseline)
-    base_future = None
-    if base_threads:  # the single-head baseline on its own thread, beside the K-head ordering
-
-        def run_baseline():
-            orders, t_b, left_b = [], time.perf_counter(), n
-            for pid in pass_ids:
-                if stop is not None and stop():
-                    return None
-                idx = np.flatnonzero(passes == pid)
-                frac, left_b = idx.size / left_b, left_b - idx.size
-                orders.append(
-                    idx[
-                        single_robot_order(
-                            pts[idx],
-                            seed=seed,
-                            time_limit=budget(frac, reserve()),
-                            stop=stop,
-                            threads=base_threads,
-                            deterministic=deterministic,
-                        )
-                    ]
-                )
-            return orders, time.perf_counter() - t_b
-
-        from concurrent.futures import ThreadPoolExecutor
-
-        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-baseline")
-        base_future = pool.submit(run_baseline)
-    left = n
-    for i, pid in enumerate(pass_ids):
-        idx = np.flatnonzero(passes == pid)
-        frac = idx.size / left  # this pass's share of the time that is left
-        left -= idx.size
-        keep = reserve()
-        lo, span = i / len(pass_ids), 1 / len(pass_ids)
-
-        def sub(name, lo=lo, span=span):
-            return None if progress is None else (lambda s, f: progress(name, lo + span * f))
-
-        sub_pts, sp = pts[idx], splits[i]
-        t = time.perf_counter()
-        steps, positions, oinfo = order_tuples(
-            sub_pts,
-            sp.tuples,
-            machine,
-            seed=seed,
-            time_limit=budget((0.7 if baseline and not base_future else 1.0) * frac, keep),
-            strategy=strategy,
-            polish=polish,
-            progress=sub("order"),
-            stop=stop,
-            axis_weights=axis_weights,
-            pace=pace(),
-            threads=tsp_threads,
-            deterministic=deterministic,
-        )
-        timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
-        timings["insert"] += oinfo.get("seconds_insert", 0.0)
-        if all_pos:  # chain the passes: start this pass's closed tour at the step nearest the last one
-            first = int(np.argmin(np.abs(positions - all_pos[-1][-1]).max(axis=1)))
-            steps, positions = np.roll(steps, -first, axis=0), np.roll(positions, -first, axis=0)
-        all_steps.append(np.where(steps >= 0, idx[np.maximum(steps, 0)], -1))
-        all_pos.append(positions)
-        step_pass.append(np.full(steps.shape[0], pid, dtype=np.int64))
-        oinfos.append(oinfo)
-        if baseline and not base_future and not (stop is not None and stop()):
-            t = time.perf_counter()
-            single_orders.append(
-                idx[
-                    single_robot_order(
-                        sub_pts,
-                        seed=seed,
-                        time_limit=budget(frac, keep),
-                        progress=sub("baseline"),
-                        stop=stop,
-                        threads=tsp_threads,
-                        deterministic=deterministic,
-                    )
-                ]
-            )
-            timings["baseline"] += time.perf_counter() - t
-    if base_future is not None:
-        got = base_future.result()
-        pool.shutdown()
-        if got is not None:
-            single_orders, timings["baseline"] = got
-    for j in range(1, len(single_orders)):  # chained like the K-head passes: start nearest the last point
-        o = single_orders[j]
-        single_orders[j] = np.roll(o, -int(np.argmin(np.abs(pts[o] - pts[single_orders[j - 1][-1]]).max(axis=1))))
-    stage("split", 1.0)
-    stage("order", 1.0)
-    metrics: dict = {}
-    p = Plan(machine=machine, n_points=n, steps=np.vstack(all_steps), positions=np.vstack(all_pos), metrics=metrics)
-    metrics["tour_stages"] = _sum_stages([{k: v for k, v in o.items() if k.startswith("tour_")} for o in oinfos])
-    metrics["order_strategy"] = oinfos[0].get("strategy") if len(oinfos) == 1 else [o.get("strategy") for o in oinfos]
-    metrics["exchange_moves"] = int(sum(o.get("exchange_moves", 0) for o in oinfos))
-    interrupted = stop is not None and stop()
-    if interrupted:
-        p.extra["interrupted"] = True
-    if baseline and len(single_orders) == len(pass_ids) and not interrupted:
-        p.single_order = np.concatenate(single_orders)  # not serialised: for a K = 1 plan of the baseline
-        single = closed_travel(pts[p.single_order])
-        metrics["single_robot_travel"] = single
-        metrics["weight"] = weight
-        metrics["gain"] = gain(n, p.n_steps, p.travel, single, weight)
-        stage("baseline", 1.0)
-    p.split = _merge_splits(splits, timings)
-    if len(pass_ids) > 1:
-        p.extra["step_pass"] = np.concatenate(step_pass)
-        p.extra["passes"] = [
-            {
-                "pass": int(pid),
-                "points": int((passes == pid).sum()),
-                "steps": int(sp.tuples.shape[0]),
-                "pairs" if machine.robots == 2 else "full": sp.full,
-            }
-            for pid, sp in zip(pass_ids, splits, strict=True)
-        ]
-    p.timings = timings
-    p.input = dict(input_meta or {})
-    p.input.setdefault("points", n)
-    if check:  # on the arrays themselves: as to_dict() would write them, without the lists
-        problems = check_plan(
-            pts,
-            {
-                "format": FORMAT,
-                "machine": machine.to_dict(),
-                "n_points": n,
-                "steps": p.steps,
-                "positions": p.positions,
-                "metrics": {"steps": p.n_steps, "travel": p.travel},
-            },
-        )
-        if problems:  # a bug, never bad input: fail loudly rather than write it
-            raise RuntimeError("the planner produced an invalid plan: " + "; ".join(problems))
-    return p
+        return max(0.01, (self.time_limit - (time.perf_counter() - self.start) - keep) * fraction)
 
 
-def _thread_shares(threads: int, baseline: bool) -> tuple[int, int]:
+def pass_indices(passes: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The passes in increasing order and, for each, the indices of its points."""
+    pass_ids = np.unique(passes)
+    return pass_ids, [np.flatnonzero(passes == pid) for pid in pass_ids]
+
+
+def thread_shares(threads: int, baseline: bool) -> tuple[int, int]:
     """Threads of the K-head ordering's TSP and of the baseline thread (0: no baseline thread)."""
     threads = max(1, int(threads))
     if not baseline or threads < 2:
@@ -346,13 +255,265 @@ def _thread_shares(threads: int, baseline: bool) -> tuple[int, int]:
     return threads - threads // 2, threads // 2
 
 
+class SingleHeadBaseline:
+    """The single-head baseline: one head's tour over the points of each pass, by the same TSP engine.
+
+    :meth:`start` runs it on a thread of its own, beside the K-head work;
+    without it, :meth:`result` runs it where it is asked for.  Each pass gets
+    its share (by points) of what is left of ``clock``.
+
+    Parameters
+    ----------
+    pts
+        (N, 2) coordinates.
+    passes
+        (N,) int64 pass of each point.
+    seed, stop, threads, deterministic
+        As for :func:`coverplan.evaluate.single_robot_order`.
+    clock
+        The run's :class:`Clock`.
+    """
+
+    def __init__(self, pts, passes, *, seed: int, clock: Clock, stop, threads: int, deterministic: bool) -> None:
+        self.pts, self.passes, self.seed, self.clock = pts, passes, seed, clock
+        self.stop, self.threads, self.deterministic = stop, threads, deterministic
+        self.seconds = 0.0
+        self._future = self._pool = None
+        self._cancelled = False
+
+    def start(self) -> SingleHeadBaseline:
+        """Run on a thread of its own from now; :meth:`result` then waits for it."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-baseline")
+        self._future = self._pool.submit(self._orders, None)
+        return self
+
+    def result(self, progress=None) -> list[np.ndarray] | None:
+        """The order of each pass's points (input indices), or None when stopped before every pass was planned.
+
+        ``progress(fraction)`` is called when the baseline runs here, not on its thread.
+        """
+        if self._future is None:
+            return self._orders(progress)
+        try:
+            return self._future.result()
+        finally:
+            self._pool.shutdown()
+
+    def cancel(self) -> None:
+        """Stop it as soon as its TSP polls, and wait for its thread (when the K-head work failed)."""
+        self._cancelled = True
+        if self._future is not None:
+            self._future.exception()
+            self._pool.shutdown()
+
+    @contextmanager
+    def cancelled_on_error(self):
+        """Within this block, an exception (an interruption included) cancels the baseline before it propagates."""
+        try:
+            yield self
+        except BaseException:
+            self.cancel()
+            raise
+
+    def _should_stop(self) -> bool:
+        return self._cancelled or _stopped(self.stop)
+
+    def _orders(self, progress) -> list[np.ndarray] | None:
+        t0 = time.perf_counter()
+        _, indices = pass_indices(self.passes)
+        orders, left = [], self.pts.shape[0]
+        for i, idx in enumerate(indices):
+            if self._should_stop():
+                return None
+            frac, left = idx.size / left, left - idx.size
+            sub = None if progress is None else (lambda s, f, i=i: progress((i + f) / len(indices)))
+            order = single_robot_order(
+                self.pts[idx],
+                seed=self.seed,
+                time_limit=self.clock.budget(frac, self.clock.reserve()),
+                progress=sub,
+                stop=self._should_stop,
+                threads=self.threads,
+                deterministic=self.deterministic,
+            )
+            orders.append(idx[order])
+            self.seconds = time.perf_counter() - t0
+        return orders
+
+
+def chain_orders(pts: np.ndarray, orders: list[np.ndarray]) -> np.ndarray:
+    """The passes' single-head orders as one, each closed tour started at its point nearest the last one."""
+    orders = list(orders)
+    for j in range(1, len(orders)):
+        o = orders[j]
+        orders[j] = np.roll(o, -int(np.argmin(np.abs(pts[o] - pts[orders[j - 1][-1]]).max(axis=1))))
+    return np.concatenate(orders)
+
+
+def add_baseline(p: Plan, pts: np.ndarray, baseline: SingleHeadBaseline, weight: float, stop, progress=None) -> bool:
+    """Wait for (or run) ``baseline`` and give ``p`` its single-head order, travel and gain; False when stopped."""
+    stage = None if progress is None else (lambda f: progress("baseline", f))
+    orders = baseline.result(stage)
+    p.timings["baseline"] = baseline.seconds
+    if orders is None or _stopped(stop):
+        return False
+    p.single_order = chain_orders(pts, orders)  # not serialised: for a K = 1 plan of the baseline
+    p.metrics.single_robot_travel = closed_travel(pts[p.single_order])
+    p.metrics.weight = weight
+    p.metrics.gain = gain(p.n_points, p.n_steps, p.travel, p.metrics.single_robot_travel, weight)
+    if progress is not None:
+        progress("baseline", 1.0)
+    return True
+
+
+def k_head_plan(
+    pts: np.ndarray,
+    machine: Machine,
+    passes: np.ndarray,
+    clock: Clock,
+    *,
+    split: str,
+    seed: int,
+    strategy: str,
+    polish: bool,
+    progress,
+    stop,
+    axis_weights,
+    threads: int,
+    deterministic: bool,
+    order_share: float = 1.0,
+    baseline_timing: bool = False,
+) -> Plan:
+    """The K-head plan of every pass, split then ordered, chained into one (no baseline, no final check).
+
+    ``order_share`` is the part of each pass's time the ordering takes (the
+    rest is left to a baseline planned after it); ``baseline_timing`` gives
+    the timings a ``baseline`` entry in its place.
+    """
+    timings: dict[str, float] = {"split": 0.0, "order": 0.0, "insert": 0.0}
+    if baseline_timing:
+        timings["baseline"] = 0.0
+    pass_ids, indices = pass_indices(passes)
+    splits = split_passes(pts, machine, indices, clock, method=split, seed=seed, progress=progress, timings=timings)
+    if _stopped(stop):
+        raise KeyboardInterrupt("stopped before a plan existed")
+    ordered = []
+    left = pts.shape[0]
+    for i, (idx, sp) in enumerate(zip(indices, splits, strict=True)):
+        frac = idx.size / left  # this pass's share of the time that is left
+        left -= idx.size
+        budget = clock.budget(order_share * frac, clock.reserve())
+        sub = _pass_progress(progress, i, len(indices))
+        ordered.append(
+            order_pass(
+                pts,
+                idx,
+                sp,
+                machine,
+                seed=seed,
+                time_limit=budget,
+                strategy=strategy,
+                polish=polish,
+                progress=sub,
+                stop=stop,
+                axis_weights=axis_weights,
+                pace=clock.pace(),
+                threads=threads,
+                deterministic=deterministic,
+                timings=timings,
+            )
+        )
+    if progress is not None:
+        progress("split", 1.0)
+        progress("order", 1.0)
+    return assemble(machine, pts.shape[0], pass_ids, indices, splits, ordered, timings)
+
+
+def _pass_progress(progress, i: int, n_passes: int):
+    """``progress`` of the stages of pass ``i``, their fractions mapped into the whole run."""
+    if progress is None:
+        return None
+    return lambda s, f: progress("order", (i + f) / n_passes)
+
+
+def split_passes(pts, machine, indices, clock: Clock, *, method: str, seed: int, progress, timings: dict) -> list:
+    """The split of every pass (all of them before any ordering: then a valid plan exists)."""
+    splits = []
+    left = pts.shape[0]
+    for i, idx in enumerate(indices):
+        t = time.perf_counter()
+        if progress is not None:
+            progress("split", i / len(indices))
+        # 15 % of what is left, shared by the passes still to split by their sizes
+        budget = clock.budget(0.15 * idx.size / left, clock.reserve())
+        splits.append(split_points(pts[idx], machine, method=method, seed=seed, time_limit=budget))
+        left -= idx.size
+        timings["split"] += time.perf_counter() - t
+    return splits
+
+
+def order_pass(pts, idx, sp, machine, *, timings: dict, **options) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Steps (input indices), positions and the ordering's report of one pass; its seconds go to ``timings``."""
+    t = time.perf_counter()
+    steps, positions, oinfo = order_tuples(pts[idx], sp.tuples, machine, **options)
+    timings["order"] += time.perf_counter() - t - oinfo.get("seconds_insert", 0.0)
+    timings["insert"] += oinfo.get("seconds_insert", 0.0)
+    return np.where(steps >= 0, idx[np.maximum(steps, 0)], -1), positions, oinfo
+
+
+def assemble(machine, n, pass_ids, indices, splits, ordered, timings) -> Plan:
+    """One plan of the ordered passes: each closed tour started at its step nearest the last one."""
+    all_steps, all_pos = [], []
+    for steps, positions, _ in ordered:
+        if all_pos:
+            first = int(np.argmin(np.abs(positions - all_pos[-1][-1]).max(axis=1)))
+            steps, positions = np.roll(steps, -first, axis=0), np.roll(positions, -first, axis=0)
+        all_steps.append(steps)
+        all_pos.append(positions)
+    p = Plan(machine=machine, n_points=n, steps=np.vstack(all_steps), positions=np.vstack(all_pos))
+    oinfos = [o for _, _, o in ordered]
+    p.metrics.tour_stages = _sum_stages([{k: v for k, v in o.items() if k.startswith("tour_")} for o in oinfos])
+    p.metrics.order_strategy = oinfos[0].get("strategy") if len(oinfos) == 1 else [o.get("strategy") for o in oinfos]
+    p.metrics.exchange_moves = int(sum(o.get("exchange_moves", 0) for o in oinfos))
+    p.split = _merge_splits(splits, timings)
+    if len(pass_ids) > 1:
+        p.step_pass = np.concatenate(
+            [np.full(s.shape[0], pid, dtype=np.int64) for pid, (s, _, _) in zip(pass_ids, ordered, strict=True)]
+        )
+        p.passes = [
+            PassRecord(pass_id=int(pid), points=int(idx.size), steps=int(sp.tuples.shape[0]), full=sp.full)
+            for pid, idx, sp in zip(pass_ids, indices, splits, strict=True)
+        ]
+    p.timings = timings
+    return p
+
+
+def check_finished(pts: np.ndarray, p: Plan) -> None:
+    """Re-check ``p`` against the contract, on the arrays themselves (as ``to_dict()`` would write them)."""
+    problems = check_plan(
+        pts,
+        {
+            "format": FORMAT,
+            "machine": p.machine.to_dict(),
+            "n_points": p.n_points,
+            "steps": p.steps,
+            "positions": p.positions,
+            "metrics": {"steps": p.n_steps, "travel": p.travel},
+        },
+    )
+    if problems:  # a bug, never bad input: fail loudly rather than write it
+        raise RuntimeError("the planner produced an invalid plan: " + "; ".join(problems))
+
+
 def _sum_stages(stages: list[dict]) -> dict:
     """Per-stage tour lengths, summed over passes (the stages every pass has)."""
     keys = set.intersection(*(set(s) for s in stages)) if stages else set()
     return {k: float(sum(s[k] for s in stages)) for k in sorted(keys)}
 
 
-def _merge_splits(splits, timings: dict) -> dict:
+def _merge_splits(splits, timings: dict) -> SplitRecord:
     """One split record for the plan; seconds go to ``timings`` so plans are the same for one seed."""
     dicts = [sp.to_dict() for sp in splits]
     for d in dicts:
@@ -361,19 +522,20 @@ def _merge_splits(splits, timings: dict) -> dict:
                 key = "split_" + k[len("seconds_") :]
                 timings[key] = timings.get(key, 0.0) + float(v)
     if len(dicts) == 1:
-        return {k: v for k, v in dicts[0].items() if not k.startswith("seconds")}
-    out = {"method": dicts[0]["method"] if len({d["method"] for d in dicts}) == 1 else "mixed"}
-    for key in ("pairs", "full", "singletons", "tuples"):
-        if key in dicts[0]:
-            out[key] = int(sum(d[key] for d in dicts))
-    if all("upper_bound" in d for d in dicts):
-        out["upper_bound"] = int(sum(d["upper_bound"] for d in dicts))
-    if all("certified" in d for d in dicts):
-        out["certified"] = all(d["certified"] for d in dicts)
-    by = {}
-    for d in dicts:
-        for k, v in d.get("by_size", {}).items():
-            by[k] = by.get(k, 0) + v
-    out["by_size"] = by
-    out["passes"] = len(dicts)
-    return out
+        return SplitRecord.from_dict({k: v for k, v in dicts[0].items() if not k.startswith("seconds")})
+    by: dict[str, int] = {}
+    for sp in splits:
+        for k, v in sp.counts().items():
+            by[str(k)] = by.get(str(k), 0) + v
+    return SplitRecord(
+        method=splits[0].method if len({sp.method for sp in splits}) == 1 else "mixed",
+        full=int(sum(sp.full for sp in splits)),
+        singletons=int(sum(sp.singletons for sp in splits)),
+        tuples=int(sum(sp.tuples.shape[0] for sp in splits)),
+        by_size=by,
+        upper_bound=int(sum(sp.upper_bound for sp in splits))
+        if all(sp.upper_bound is not None for sp in splits)
+        else None,
+        certified=all(sp.certified for sp in splits) if all(sp.certified is not None for sp in splits) else None,
+        passes=len(splits),
+    )

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import os
 import stat
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +31,398 @@ def closed_travel(positions: np.ndarray) -> float:
     return float(np.abs(positions - np.roll(positions, -1, axis=0)).max(axis=1).sum())
 
 
+def _known(v, kinds):
+    """``v`` when it is of ``kinds`` (a bool is no number), else None: what a reader does not understand is ignored."""
+    if isinstance(v, (bool, np.bool_)) and bool not in kinds:
+        return None
+    return v if isinstance(v, kinds) else None
+
+
+def _float_or_none(v) -> float | None:
+    """A number read back (None, e.g. a non-finite figure written as null, stays None)."""
+    v = _known(v, (int, float))
+    return None if v is None else float(v)
+
+
+def _int_or_none(v) -> int | None:
+    v = _known(v, (int,))
+    return None if v is None else int(v)
+
+
+def _block(v) -> dict:
+    """A nested object of the plan file, or an empty one when it is absent or not an object."""
+    return v if isinstance(v, dict) else {}
+
+
+@dataclass
+class TimeMetrics:
+    """Makespans of the plan on a machine's kinematics (``metrics.time``).
+
+    Attributes
+    ----------
+    machine
+        The name of the machine description (None when it has none).
+    synchronous
+        Seconds when every step waits for all heads (the search's objective).
+    overlapped
+        Seconds when each head moves on as soon as the gantry allows.
+    overlap_saving
+        ``1 - overlapped / synchronous``.
+    utilisation
+        Per head, the share of the overlapped makespan it spends processing.
+    single_head
+        The single-head baseline's makespan, or None without a baseline.
+    gain_synchronous, gain_overlapped
+        ``single_head`` / the K-head makespan (None without a baseline, or
+        when the K-head makespan is zero).
+    geometry
+        The spacing rule of the timed geometry (``"gantry"`` or ``"paper"``).
+    """
+
+    synchronous: float
+    overlapped: float
+    overlap_saving: float
+    utilisation: list[float]
+    machine: str | None = None
+    single_head: float | None = None
+    gain_synchronous: float | None = None
+    gain_overlapped: float | None = None
+    geometry: str | None = None
+
+    def to_dict(self) -> dict:
+        d = {
+            "machine": self.machine,
+            "synchronous": self.synchronous,
+            "overlapped": self.overlapped,
+            "overlap_saving": self.overlap_saving,
+            "utilisation": list(self.utilisation),
+        }
+        if self.single_head is not None:
+            d.update(
+                single_head=self.single_head,
+                gain_synchronous=self.gain_synchronous,
+                gain_overlapped=self.gain_overlapped,
+            )
+        if self.geometry is not None:
+            d["geometry"] = self.geometry
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TimeMetrics:
+        return cls(
+            synchronous=float(d["synchronous"]),
+            overlapped=float(d["overlapped"]),
+            overlap_saving=float(d.get("overlap_saving", 0.0)),
+            utilisation=[float(u) for u in d.get("utilisation", [])],
+            machine=_known(d.get("machine"), (str,)),
+            single_head=_float_or_none(d.get("single_head")),
+            gain_synchronous=_float_or_none(d.get("gain_synchronous")),
+            gain_overlapped=_float_or_none(d.get("gain_overlapped")),
+            geometry=_known(d.get("geometry"), (str,)),
+        )
+
+
+@dataclass
+class JointSearchRecord:
+    """What the joint local search of partners and order did (``metrics.joint_search``).
+
+    Attributes
+    ----------
+    moves
+        Moves kept (0 when the search found nothing better, or its result was refused).
+    sweeps
+        Passes over all points.
+    evaluations
+        Candidate moves evaluated.
+    """
+
+    moves: int
+    sweeps: int
+    evaluations: int
+
+    def to_dict(self) -> dict:
+        return {"moves": self.moves, "sweeps": self.sweeps, "evaluations": self.evaluations}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> JointSearchRecord:
+        return cls(int(d["moves"]), int(d["sweeps"]), int(d["evaluations"]))
+
+
+@dataclass
+class ExactCheck:
+    """The exact plan of a tiny set against the heuristic one (``metrics.exact``).
+
+    Attributes
+    ----------
+    used
+        The exact plan replaced the heuristic one (it had fewer steps, or as
+        many and less travel).
+    optimal
+        The exact search finished (its plan is optimal) within its time.
+    heuristic_steps, heuristic_travel
+        Steps and travel of the heuristic plan it was compared with.
+    """
+
+    used: bool
+    optimal: bool
+    heuristic_steps: int
+    heuristic_travel: float
+
+    def to_dict(self) -> dict:
+        return {
+            "used": self.used,
+            "optimal": self.optimal,
+            "heuristic": {"steps": self.heuristic_steps, "travel": self.heuristic_travel},
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ExactCheck:
+        h = d["heuristic"]
+        return cls(bool(d["used"]), bool(d["optimal"]), int(h["steps"]), float(h["travel"]))
+
+
+@dataclass
+class Metrics:
+    """The ``metrics`` block of a plan: what the plan costs and how it was found.
+
+    Every field but ``steps`` and ``travel`` is optional: None means the
+    figure does not apply to this plan (and it is not written).
+
+    Attributes
+    ----------
+    steps
+        T, the number of steps (the contract's processing cost).
+    travel
+        The closed tour length in the 2K-dimensional Chebyshev metric (the contract's).
+    tour_stages
+        The one free-form block: tour length after each stage of the ordering
+        that reports one (``tour_<stage>`` keys of
+        :func:`coverplan.order.order_tuples`, summed over passes); the stages
+        depend on the ordering strategy.
+    order_strategy
+        The ordering strategy used (one per pass when there are several).
+    exchange_moves
+        Partner exchanges kept by the ordering's repair.
+    single_robot_travel
+        Closed travel of the single-head baseline (None without a baseline).
+    weight
+        w of Eq. 5 (with a baseline).
+    gain
+        The gain of Eq. 5 (with a baseline; None written as null when infinite).
+    time_search_moves
+        Moves kept by the local search on move times (time objective).
+    time_order
+        Which candidate order won on time: ``"travel"`` or ``"axis-scaled"``.
+    joint_search
+        What the joint local search did, or None when it did not run (or its
+        plan lost to one head).
+    search_start
+        Time objective: where the kept joint search started (``"pipeline"``
+        or ``"one head"``).
+    exact
+        The exact plan of a tiny set against the heuristic one.
+    chosen
+        ``"K heads"`` or ``"one head"``: which plan came back from the
+        guarantee never to be worse than one head.
+    time
+        The makespans on the machine's kinematics.
+    objective
+        The objective planned for (with kinematics).
+    """
+
+    steps: int | None = None
+    travel: float | None = None
+    tour_stages: dict[str, float] | None = None
+    order_strategy: str | list[str] | None = None
+    exchange_moves: int | None = None
+    single_robot_travel: float | None = None
+    weight: float | None = None
+    gain: float | None = None
+    time_search_moves: int | None = None
+    time_order: str | None = None
+    joint_search: JointSearchRecord | None = None
+    search_start: str | None = None
+    exact: ExactCheck | None = None
+    chosen: str | None = None
+    time: TimeMetrics | None = None
+    objective: str | None = None
+
+    def to_dict(self) -> dict:
+        """The JSON-ready block: the fields that apply, in this order (``gain`` with the baseline, even if null)."""
+        d = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v is None and not (f.name == "gain" and self.single_robot_travel is not None):
+                continue
+            d[f.name] = v.to_dict() if hasattr(v, "to_dict") else v
+        return _plain(d)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Metrics:
+        """The block as read; a figure of an unexpected kind is ignored (None), as readers ignore what they do not know."""
+        strategy = d.get("order_strategy")
+        if not (
+            isinstance(strategy, str) or (isinstance(strategy, list) and all(isinstance(s, str) for s in strategy))
+        ):
+            strategy = None
+        stages = _block(d.get("tour_stages")) if "tour_stages" in d else None
+        return cls(
+            steps=_int_or_none(d.get("steps")),
+            travel=_float_or_none(d.get("travel")),
+            tour_stages=None if stages is None else {str(k): float(v) for k, v in stages.items()},
+            order_strategy=strategy,
+            exchange_moves=_int_or_none(d.get("exchange_moves")),
+            single_robot_travel=_float_or_none(d.get("single_robot_travel")),
+            weight=_float_or_none(d.get("weight")),
+            gain=_float_or_none(d.get("gain")),
+            time_search_moves=_int_or_none(d.get("time_search_moves")),
+            time_order=_known(d.get("time_order"), (str,)),
+            joint_search=JointSearchRecord.from_dict(d["joint_search"]) if _block(d.get("joint_search")) else None,
+            search_start=_known(d.get("search_start"), (str,)),
+            exact=ExactCheck.from_dict(d["exact"]) if _block(d.get("exact")) else None,
+            chosen=_known(d.get("chosen"), (str,)),
+            time=TimeMetrics.from_dict(d["time"]) if _block(d.get("time")) else None,
+            objective=_known(d.get("objective"), (str,)),
+        )
+
+
+def _full_key(robots: int) -> str:
+    """The name of the count of full tuples: ``"pairs"`` for K = 2, ``"full"`` otherwise."""
+    return "pairs" if robots == 2 else "full"
+
+
+@dataclass
+class SplitRecord:
+    """What the split found (the plan's ``split`` block).
+
+    Attributes
+    ----------
+    method
+        The split method (``"greedy"``, ``"exact"``, ``"bands"``, ...;
+        ``"mixed"`` when the passes used different ones).
+    full
+        Tuples with every head busy (written ``pairs`` for K = 2, ``full`` otherwise).
+    singletons
+        Tuples of one point.
+    tuples
+        All tuples (= steps before insertion).
+    by_size
+        Tuples by their number of points, ``{"1": ..., "K": ...}``.
+    upper_bound
+        K = 2: an upper bound on the pairs of any split, or None.
+    certified
+        True when ``full == upper_bound`` (the split is optimal), or None.
+    passes
+        The number of passes merged into this record (None: one pass).
+    details
+        The figures of the split method itself (band offset, variant,
+        bands, lower bound, ...; one pass only), as the method reports them.
+    """
+
+    method: str
+    full: int
+    singletons: int
+    tuples: int
+    by_size: dict[str, int] = field(default_factory=dict)
+    upper_bound: int | None = None
+    certified: bool | None = None
+    passes: int | None = None
+    details: dict = field(default_factory=dict)
+
+    _KNOWN = ("method", "pairs", "full", "singletons", "tuples", "by_size", "upper_bound", "certified", "passes")
+
+    def to_dict(self, robots: int) -> dict:
+        d = {
+            "method": self.method,
+            _full_key(robots): self.full,
+            "singletons": self.singletons,
+            "tuples": self.tuples,
+            "by_size": dict(self.by_size),
+        }
+        for key in ("upper_bound", "certified", "passes"):
+            if getattr(self, key) is not None:
+                d[key] = getattr(self, key)
+        d.update(self.details)
+        return _plain(d)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> SplitRecord:
+        return cls(
+            method=str(d["method"]),
+            full=int(d["pairs"] if "pairs" in d else d["full"]),
+            singletons=int(d["singletons"]),
+            tuples=int(d["tuples"]),
+            by_size={str(k): int(v) for k, v in _block(d.get("by_size")).items()},
+            upper_bound=_int_or_none(d.get("upper_bound")),
+            certified=_known(d.get("certified"), (bool,)),
+            passes=_int_or_none(d.get("passes")),
+            details={k: v for k, v in d.items() if k not in cls._KNOWN},
+        )
+
+
+@dataclass
+class PassRecord:
+    """One tool pass of a plan of several (an entry of the plan's ``passes`` list).
+
+    Attributes
+    ----------
+    pass_id
+        The pass (written ``pass``): passes are processed in increasing order.
+    points
+        Its points.
+    steps
+        Its steps in the plan.
+    full
+        The full tuples of its split (written ``pairs`` for K = 2, ``full`` otherwise).
+    """
+
+    pass_id: int
+    points: int
+    steps: int
+    full: int
+
+    def to_dict(self, robots: int) -> dict:
+        return {"pass": self.pass_id, "points": self.points, "steps": self.steps, _full_key(robots): self.full}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> PassRecord:
+        return cls(int(d["pass"]), int(d["points"]), int(d["steps"]), int(d["pairs"] if "pairs" in d else d["full"]))
+
+
+@dataclass
+class ExactStats:
+    """How the exact planner (:func:`coverplan.exact.joint_optimum`) found its plan (the plan's ``exact`` block).
+
+    Attributes
+    ----------
+    lp_calls
+        Linear programs solved.
+    partitions
+        Partitions of the points into tuples enumerated.
+    optimal
+        The search finished: the plan is optimal (False when the time ran out).
+    seconds
+        Time of the search.
+    """
+
+    lp_calls: int
+    partitions: int
+    optimal: bool
+    seconds: float
+
+    def to_dict(self) -> dict:
+        return {
+            "lp_calls": self.lp_calls,
+            "partitions": self.partitions,
+            "optimal": self.optimal,
+            "seconds": self.seconds,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ExactStats:
+        return cls(int(d["lp_calls"]), int(d["partitions"]), bool(d["optimal"]), float(d["seconds"]))
+
+
 @dataclass
 class Plan:
     """A verified-by-construction multi-head plan.
@@ -46,12 +438,26 @@ class Plan:
     positions
         (T, 2K) float64, where every head is at every step.
     metrics
-        ``steps`` and ``travel`` always; ``single_robot_travel`` and ``gain``
-        with a baseline; ``weight`` the w of Eq. 5.
-    split, timings, input
-        What the split found, seconds per stage, and what was read.
-    extra
-        Other plan-file keys (``step_pass``, ``pass_tools``, ``interrupted``).
+        :class:`Metrics`: ``steps`` and ``travel`` always, the rest where it applies.
+    split
+        :class:`SplitRecord`, what the split found (None for plans not made by a split).
+    timings
+        Seconds per stage, ``{stage: seconds}`` in the order the stages were
+        recorded (``read``, ``split``, ``order``, ``insert``, ``baseline``,
+        ``split_<part>``, ``search``, ``exact``, where they ran); written
+        rounded to 0.1 ms, and not at all when empty.
+    input
+        What was read (path, format, read options; written as given).
+    step_pass
+        (T,) int64, the pass of each step, for plans of several passes (else None).
+    passes
+        One :class:`PassRecord` a pass, for plans of several passes (else empty).
+    pass_tools
+        The drill tool name of each pass, when the passes are tools (else None).
+    interrupted
+        The run was stopped: the plan is the best valid one found by then.
+    exact
+        :class:`ExactStats` of a plan made by the exact planner, else None.
     single_order
         The single-head baseline's order of the points, or None (not written
         to the plan file).
@@ -64,23 +470,31 @@ class Plan:
     n_points: int
     steps: np.ndarray
     positions: np.ndarray
-    metrics: dict = field(default_factory=dict)
-    split: dict | None = None
-    timings: dict = field(default_factory=dict)
+    metrics: Metrics = field(default_factory=Metrics)
+    split: SplitRecord | None = None
+    timings: dict[str, float] = field(default_factory=dict)
     input: dict = field(default_factory=dict)
-    extra: dict = field(default_factory=dict)
+    step_pass: np.ndarray | None = None
+    passes: list[PassRecord] = field(default_factory=list)
+    pass_tools: list[str] | None = None
+    interrupted: bool = False
+    exact: ExactStats | None = None
     single_order: np.ndarray | None = field(default=None, repr=False, compare=False)
     schedule: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.steps = np.asarray(self.steps, dtype=np.int64).reshape(-1, self.machine.robots)
         self.positions = np.asarray(self.positions, dtype=np.float64).reshape(-1, 2 * self.machine.robots)
-        self.metrics.setdefault("steps", int(self.steps.shape[0]))
-        self.metrics.setdefault("travel", closed_travel(self.positions))
+        if self.metrics.steps is None:
+            self.metrics.steps = int(self.steps.shape[0])
+        if self.metrics.travel is None:
+            self.metrics.travel = closed_travel(self.positions)
+        if self.step_pass is not None:
+            self.step_pass = np.asarray(self.step_pass, dtype=np.int64)
 
     @property
     def travel(self) -> float:
-        return float(self.metrics["travel"])
+        return float(self.metrics.travel)
 
     @property
     def n_steps(self) -> int:
@@ -91,22 +505,32 @@ class Plan:
         return [self.steps[self.steps[:, r] >= 0, r] for r in range(self.machine.robots)]
 
     def to_dict(self) -> dict:
+        """The plan-file object (``coverplan-plan/1``): the contract's keys, then the optional blocks that apply."""
+        k = self.machine.robots
         d = {
             "format": FORMAT,
             "machine": self.machine.to_dict(),
             "n_points": int(self.n_points),
             "steps": self.steps.tolist(),
             "positions": self.positions.tolist(),
-            "metrics": {k: _plain(v) for k, v in self.metrics.items()},
+            "metrics": self.metrics.to_dict(),
         }
         if self.split is not None:
-            d["split"] = {k: _plain(v) for k, v in self.split.items()}
+            d["split"] = self.split.to_dict(k)
         if self.timings:
-            d["timings"] = {k: round(float(v), 4) for k, v in self.timings.items()}
+            d["timings"] = {key: round(float(v), 4) for key, v in self.timings.items()}
         if self.input:
-            d["input"] = {k: _plain(v) for k, v in self.input.items()}
-        for k, v in self.extra.items():
-            d[k] = _plain(v)
+            d["input"] = {key: _plain(v) for key, v in self.input.items()}
+        if self.interrupted:
+            d["interrupted"] = True
+        if self.step_pass is not None:
+            d["step_pass"] = _plain(self.step_pass)
+        if self.passes:
+            d["passes"] = [rec.to_dict(k) for rec in self.passes]
+        if self.pass_tools is not None:
+            d["pass_tools"] = [str(t) for t in self.pass_tools]
+        if self.exact is not None:
+            d["exact"] = _plain(self.exact.to_dict())
         return d
 
     def to_json_text(self) -> str:
@@ -124,57 +548,31 @@ class Plan:
 
         Only the structure is checked here (types, shapes, whole-number
         indices); :func:`check_plan` checks the rules against the points.
+        Keys the format does not define are ignored.
         """
         try:
-            if not isinstance(d, dict):
-                raise InputError(f"a plan is a JSON object, got {type(d).__name__}")
-            if d.get("format") != FORMAT:
-                raise InputError(f"not a {FORMAT} plan (format is {_short(d.get('format'))})")
-            m = d.get("machine")
-            if not isinstance(m, dict):
-                raise InputError("malformed plan: the machine block is not an object")
-            if not _whole(m.get("robots")):
-                raise InputError(
-                    f"malformed plan: machine.robots must be a whole number, got {_short(m.get('robots'))}"
-                )
-            spacing = m.get("spacing", "gantry")
-            if spacing not in SPACINGS:
-                raise InputError(
-                    f"malformed plan: machine.spacing is {_short(spacing)}, expected one of {', '.join(SPACINGS)}"
-                )
-            # delta and s_min read as the contract's checker reads them (float() of the value)
-            machine = Machine(int(m["robots"]), float(m.get("delta", -1)), float(m.get("s_min", -1)), spacing=spacing)
-            if not _whole(d.get("n_points")):
-                raise InputError(f"malformed plan: n_points must be a whole number, got {_short(d.get('n_points'))}")
-            if not _rows_of_whole(d.get("steps")):
-                raise InputError("malformed plan: steps must be rows of whole numbers (point indices or -1)")
-            steps = np.asarray(d["steps"], dtype=np.int64)
-            positions = np.asarray(d.get("positions"), dtype=np.float64)
-            k = machine.robots
-            if steps.ndim != 2 or steps.shape[1] != k or positions.shape != (steps.shape[0], 2 * k):
-                raise InputError(
-                    f"malformed plan: steps {steps.shape} and positions {positions.shape} "
-                    f"are not T x {k} and T x {2 * k}"
-                )
-            known = {"format", "machine", "n_points", "steps", "positions", "metrics", "split", "timings", "input"}
-            blocks = {key: d.get(key) or {} for key in ("metrics", "timings", "input")}
-            for key, v in blocks.items():
-                if not isinstance(v, dict):
-                    raise InputError(f"malformed plan: {key} must be an object, got {type(v).__name__}")
+            machine, steps, positions = _read_sequence(d)
+            for key in ("metrics", "timings", "input"):
+                if not isinstance(d.get(key) or {}, dict):
+                    raise InputError(f"malformed plan: {key} must be an object, got {type(d[key]).__name__}")
             return cls(
                 machine=machine,
                 n_points=int(d["n_points"]),
                 steps=steps,
                 positions=positions,
-                metrics=dict(blocks["metrics"]),
-                split=d.get("split"),
-                timings=dict(blocks["timings"]),
-                input=dict(blocks["input"]),
-                extra={k: v for k, v in d.items() if k not in known},
+                metrics=Metrics.from_dict(d.get("metrics") or {}),
+                split=SplitRecord.from_dict(d["split"]) if _block(d.get("split")) else None,
+                timings={str(k): float(v) for k, v in (d.get("timings") or {}).items()},
+                input=dict(d.get("input") or {}),
+                step_pass=None if d.get("step_pass") is None else np.asarray(d["step_pass"], dtype=np.int64),
+                passes=[PassRecord.from_dict(rec) for rec in d.get("passes") or []],
+                pass_tools=None if d.get("pass_tools") is None else [str(t) for t in d["pass_tools"]],
+                interrupted=d.get("interrupted") is True,
+                exact=ExactStats.from_dict(d["exact"]) if _block(d.get("exact")) else None,
             )
         except InputError:
             raise
-        except (KeyError, TypeError, ValueError, OverflowError, RecursionError, MemoryError) as e:
+        except (KeyError, TypeError, ValueError, OverflowError, RecursionError, MemoryError, AttributeError) as e:
             raise InputError(f"malformed plan: {type(e).__name__}: {str(e)[:200]}") from None
 
     @classmethod
@@ -184,6 +582,36 @@ class Plan:
     def verify(self, points: np.ndarray) -> list[str]:
         """The problems of this plan against ``points`` (empty list = valid)."""
         return check_plan(points, self.to_dict())
+
+
+def _read_sequence(d) -> tuple[Machine, np.ndarray, np.ndarray]:
+    """The machine, steps and positions of a plan-file dict, their structure checked."""
+    if not isinstance(d, dict):
+        raise InputError(f"a plan is a JSON object, got {type(d).__name__}")
+    if d.get("format") != FORMAT:
+        raise InputError(f"not a {FORMAT} plan (format is {_short(d.get('format'))})")
+    m = d.get("machine")
+    if not isinstance(m, dict):
+        raise InputError("malformed plan: the machine block is not an object")
+    if not _whole(m.get("robots")):
+        raise InputError(f"malformed plan: machine.robots must be a whole number, got {_short(m.get('robots'))}")
+    spacing = m.get("spacing", "gantry")
+    if spacing not in SPACINGS:
+        raise InputError(f"malformed plan: machine.spacing is {_short(spacing)}, expected one of {', '.join(SPACINGS)}")
+    # delta and s_min read as the contract's checker reads them (float() of the value)
+    machine = Machine(int(m["robots"]), float(m.get("delta", -1)), float(m.get("s_min", -1)), spacing=spacing)
+    if not _whole(d.get("n_points")):
+        raise InputError(f"malformed plan: n_points must be a whole number, got {_short(d.get('n_points'))}")
+    if not _rows_of_whole(d.get("steps")):
+        raise InputError("malformed plan: steps must be rows of whole numbers (point indices or -1)")
+    steps = np.asarray(d["steps"], dtype=np.int64)
+    positions = np.asarray(d.get("positions"), dtype=np.float64)
+    k = machine.robots
+    if steps.ndim != 2 or steps.shape[1] != k or positions.shape != (steps.shape[0], 2 * k):
+        raise InputError(
+            f"malformed plan: steps {steps.shape} and positions {positions.shape} are not T x {k} and T x {2 * k}"
+        )
+    return machine, steps, positions
 
 
 def read_plan(path) -> Plan:
@@ -323,48 +751,89 @@ def _check_plan(points: np.ndarray, plan) -> list[str]:
 
 
 def _check_rules(points: np.ndarray, plan) -> list[str]:
+    """Every rule of the contract, in the order a reader meets them; a defect that hides the rest ends the check."""
     if not isinstance(plan, dict):
         return [f"a plan is a JSON object, got {type(plan).__name__}"]
-    problems: list[str] = []
+    machine, problems = _check_machine(plan)
+    if machine is None:
+        return problems
+    k, delta, s_min = machine
+    problems += _check_n_points(plan, points.shape[0])
+    arrays, shape_problems = _check_arrays(plan, k)
+    if arrays is None:
+        return problems + shape_problems
+    steps, pos = arrays
+    if not np.isfinite(pos).all():
+        problems.append("positions hold NaN or infinity")
+    coverage = _check_coverage(steps, points.shape[0])
+    if coverage is None:
+        return problems + ["steps hold a point index outside -1..N-1"]
+    problems += coverage
+    problems += _check_heads_at_points(points, steps, pos)
+    spacing = plan["machine"].get("spacing", "gantry")
+    if spacing not in SPACINGS:
+        problems.append(f"machine.spacing is {_short(spacing)}, expected one of {', '.join(SPACINGS)} (default gantry)")
+    if k > 1:
+        problems += _check_x_spacing(pos[:, 0::2], k, delta, s_min, spacing)
+        problems += _check_y_window(pos[:, 1::2], delta)
+    return problems + _check_metrics(plan, steps.shape[0], pos)
+
+
+def _check_machine(plan: dict) -> tuple[tuple[int, float, float] | None, list[str]]:
+    """``(K, delta, s_min)`` of the machine block (None when it is unusable) and the problems so far (the format's too)."""
     m = plan.get("machine", {})
     if not isinstance(m, dict):
-        return [f"machine must be an object, got {type(m).__name__}"]
+        return None, [f"machine must be an object, got {type(m).__name__}"]
     r = m.get("robots", 0)
     if not _whole(r):
-        return [f"machine.robots must be a whole number, got {_short(r)}"]
+        return None, [f"machine.robots must be a whole number, got {_short(r)}"]
     try:
         k, delta, s_min = int(r), float(m.get("delta", -1)), float(m.get("s_min", -1))
     except (TypeError, ValueError, OverflowError):
-        return [
+        return None, [
             f"bad machine block: delta and s_min must be numbers, got {_short(m.get('delta'))}, "
             f"{_short(m.get('s_min'))}"
         ]
+    problems = []
     if plan.get("format") != FORMAT:
         problems.append(f"format is {_short(plan.get('format'))}, expected {FORMAT!r}")
     if k < 1 or not (np.isfinite(delta) and delta > 0) or not (np.isfinite(s_min) and s_min >= 0):
-        return problems + [f"bad machine block: robots {k} (>= 1), delta {delta:g} (> 0), s_min {s_min:g} (>= 0)"]
-    n = points.shape[0]
+        problems.append(f"bad machine block: robots {k} (>= 1), delta {delta:g} (> 0), s_min {s_min:g} (>= 0)")
+        return None, problems
+    return (k, delta, s_min), problems
+
+
+def _check_n_points(plan: dict, n: int) -> list[str]:
     n_pts = plan.get("n_points")
     if not _whole(n_pts) or n_pts != n:
-        problems.append(f"n_points is {_short(n_pts)}, the input has {n} points")
+        return [f"n_points is {_short(n_pts)}, the input has {n} points"]
+    return []
+
+
+def _check_arrays(plan: dict, k: int) -> tuple[tuple[np.ndarray, np.ndarray] | None, list[str]]:
+    """``(steps, positions)`` as arrays when their structure holds (non-empty T x K and T x 2K), else the problem."""
     raw_steps = plan.get("steps", [])
     if not _rows_of_whole(raw_steps):
-        return problems + ["steps must be rows of whole numbers (point indices or -1)"]
+        return None, ["steps must be rows of whole numbers (point indices or -1)"]
     try:
         steps = np.asarray(raw_steps, dtype=np.int64)
         pos = np.asarray(plan.get("positions", []), dtype=np.float64)
     except (TypeError, ValueError, OverflowError) as e:
-        return problems + [f"steps/positions are not rectangular numeric arrays: {str(e)[:200]}"]
+        return None, [f"steps/positions are not rectangular numeric arrays: {str(e)[:200]}"]
     if steps.ndim != 2 or steps.shape[1] != k or steps.shape[0] == 0:
-        return problems + [f"steps must be a non-empty T x {k} array, got shape {steps.shape}"]
+        return None, [f"steps must be a non-empty T x {k} array, got shape {steps.shape}"]
     t = steps.shape[0]
     if pos.shape != (t, 2 * k):
-        return problems + [f"positions must be {t} x {2 * k}, got shape {pos.shape}"]
-    if not np.isfinite(pos).all():
-        problems.append("positions hold NaN or infinity")
+        return None, [f"positions must be {t} x {2 * k}, got shape {pos.shape}"]
+    return (steps, pos), []
+
+
+def _check_coverage(steps: np.ndarray, n: int) -> list[str] | None:
+    """Every point processed exactly once and no empty step; None when an index is outside -1..N-1."""
     busy = steps >= 0
     if (steps < -1).any() or (steps[busy] >= n).any():
-        return problems + ["steps hold a point index outside -1..N-1"]
+        return None
+    problems = []
     counts = np.bincount(steps[busy], minlength=n)
     if (counts == 0).any():
         problems.append(
@@ -377,47 +846,64 @@ def _check_rules(points: np.ndarray, plan) -> list[str]:
     empty = ~busy.any(axis=1)
     if empty.any():
         problems.append(f"{int(empty.sum())} steps process no point, e.g. step {int(np.argmax(empty))}")
+    return problems
+
+
+def _check_heads_at_points(points: np.ndarray, steps: np.ndarray, pos: np.ndarray) -> list[str]:
+    """Every busy head at the coordinates of its point (to :data:`TOL`)."""
+    if not points.shape[0]:
+        return []
     xs, ys = pos[:, 0::2], pos[:, 1::2]
-    if n:
-        idx = np.where(busy, steps, 0)
-        px, py = np.where(busy, points[idx, 0], xs), np.where(busy, points[idx, 1], ys)
-        off = np.maximum(np.abs(px - xs), np.abs(py - ys))
-        if (off > TOL).any():
-            problems.append(
-                f"{int((off > TOL).sum())} busy heads are not at their point (worst {np.nanmax(off):.3g} mm)"
-            )
-    spacing = m.get("spacing", "gantry")
-    if spacing not in SPACINGS:
-        problems.append(f"machine.spacing is {_short(spacing)}, expected one of {', '.join(SPACINGS)} (default gantry)")
-    if k > 1:
-        short_steps = np.zeros(t, dtype=bool)
-        worst = None
-        for d in range(1, k):  # pairs (a, a + d), the rule as the contract words it
-            need = (s_min if spacing == "paper" else d * s_min) - 2.0 * delta
-            gap = xs[:, d:] - xs[:, :-d] - need
-            bad = gap < -TOL
-            if bad.any():
-                rows = bad.any(axis=1)
-                short_steps |= rows
-                s = int(np.argmax(rows))
-                a = int(np.argmax(bad[s]))
-                if worst is None or -gap[s, a] > worst[3]:
-                    worst = (s, a, a + d, float(-gap[s, a]), need)
-        if worst is not None:
-            s, a, b, by, need = worst
-            rule = "paper" if spacing == "paper" else "gantry"
-            problems.append(
-                f"{int(short_steps.sum())} steps break the x spacing ({rule} rule), e.g. step {s}, "
-                f"heads {a},{b} need x_{b} - x_{a} >= {need:g} mm, short by {by:.4g} mm"
-            )
-        over = ys.max(axis=1) - ys.min(axis=1) - 2.0 * delta
-        if (over > TOL).any():
-            problems.append(
-                f"{int((over > TOL).sum())} steps break the y window, e.g. step {int(np.argmax(over > TOL))} by {np.nanmax(over):.4g} mm"
-            )
+    busy = steps >= 0
+    idx = np.where(busy, steps, 0)
+    px, py = np.where(busy, points[idx, 0], xs), np.where(busy, points[idx, 1], ys)
+    off = np.maximum(np.abs(px - xs), np.abs(py - ys))
+    if (off > TOL).any():
+        return [f"{int((off > TOL).sum())} busy heads are not at their point (worst {np.nanmax(off):.3g} mm)"]
+    return []
+
+
+def _check_x_spacing(xs: np.ndarray, k: int, delta: float, s_min: float, spacing) -> list[str]:
+    """The x rule for every pair of heads (a, a + d), as the contract words it; one problem naming the worst pair."""
+    short_steps = np.zeros(xs.shape[0], dtype=bool)
+    worst = None
+    for d in range(1, k):
+        need = (s_min if spacing == "paper" else d * s_min) - 2.0 * delta
+        gap = xs[:, d:] - xs[:, :-d] - need
+        bad = gap < -TOL
+        if bad.any():
+            rows = bad.any(axis=1)
+            short_steps |= rows
+            s = int(np.argmax(rows))
+            a = int(np.argmax(bad[s]))
+            if worst is None or -gap[s, a] > worst[3]:
+                worst = (s, a, a + d, float(-gap[s, a]), need)
+    if worst is None:
+        return []
+    s, a, b, by, need = worst
+    rule = "paper" if spacing == "paper" else "gantry"
+    return [
+        f"{int(short_steps.sum())} steps break the x spacing ({rule} rule), e.g. step {s}, "
+        f"heads {a},{b} need x_{b} - x_{a} >= {need:g} mm, short by {by:.4g} mm"
+    ]
+
+
+def _check_y_window(ys: np.ndarray, delta: float) -> list[str]:
+    """All heads of a step within one footprint band: ``max y - min y <= 2 delta``."""
+    over = ys.max(axis=1) - ys.min(axis=1) - 2.0 * delta
+    if (over > TOL).any():
+        return [
+            f"{int((over > TOL).sum())} steps break the y window, e.g. step {int(np.argmax(over > TOL))} by {np.nanmax(over):.4g} mm"
+        ]
+    return []
+
+
+def _check_metrics(plan: dict, t: int, pos: np.ndarray) -> list[str]:
+    """``metrics.steps`` and ``metrics.travel`` agree with the steps and positions."""
     met = plan.get("metrics", {})
     if not isinstance(met, dict):
-        return problems + [f"metrics must be an object, got {type(met).__name__}"]
+        return [f"metrics must be an object, got {type(met).__name__}"]
+    problems = []
     if not _whole(met.get("steps")) or met.get("steps") != t:
         problems.append(f"metrics.steps is {_short(met.get('steps'))}, the plan has {t} steps")
     travel = closed_travel(pos)

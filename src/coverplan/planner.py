@@ -27,6 +27,7 @@ kept, so the time objective is never slower than the travel one.  A
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -55,7 +56,7 @@ class SolveParams:
         for travel) or ``"time"`` (the machine's makespan; needs
         ``kinematics``).  Whatever the objective, the plan is never worse on
         it than the single-head plan of the same points (the K-head plan that
-        works like one head, the others parked); ``metrics["chosen"]`` says
+        works like one head, the others parked); ``metrics.chosen`` says
         which came back (``"K heads"`` or ``"one head"``).
     search
         ``"joint"`` (default): after the pipeline, the joint local search of
@@ -68,15 +69,15 @@ class SolveParams:
     kinematics
         A :class:`~coverplan.kinematics.MachineSpec`, a TOML path or a preset
         name (``"laser"``, ``"mechanical"``): adds the makespans to the
-        metrics (``metrics["time"]``); its geometry (Δ, s_min, K) wins over
+        metrics (``metrics.time``); its geometry (Δ, s_min, K) wins over
         the machine's where it gives one.
     tools
         ``"passes"``: each drill tool its own pass, smallest diameter first
         (the heads of one gantry carry the same tool); ``"merge"``: all
         points as one set.
     baseline
-        Also plan one head over all points (``metrics["single_robot_travel"]``,
-        ``metrics["gain"]``, Eq. 5 with ``weight``).
+        Also plan one head over all points (``metrics.single_robot_travel``,
+        ``metrics.gain``, Eq. 5 with ``weight``).
     weight
         w of Eq. 5, in [0, 1].
     seed
@@ -92,8 +93,10 @@ class SolveParams:
     threads
         Threads for the planning (>= 1; None: the cores this process may
         use).  With 2 or more, independent stages run side by side (the
-        single-head baseline beside the K-head ordering; the two candidate
-        orders of the time objective), each single-threaded, so that without
+        single-head baseline beside all of the K-head work -- split,
+        ordering, joint search -- until the guarantee or the gain needs it;
+        the two candidate orders of the time objective), each
+        single-threaded, so that without
         a time limit the plan is the one of ``threads=1``; with 4 or more the
         TSP engine also works on several threads (the same plan for every
         thread count then only with ``deterministic``).  Default None.
@@ -243,8 +246,8 @@ def solve(
         Optional ``progress(stage, fraction)`` callback.
     stop
         Optional ``stop() -> bool``, polled during optimisation; once true the
-        best valid plan so far comes back marked ``extra["interrupted"]``.
-        Before a plan exists, KeyboardInterrupt.
+        best valid plan so far comes back with ``interrupted`` set.  Before a
+        plan exists, KeyboardInterrupt.
     **overrides
         Fields of :class:`SolveParams` to change, e.g. ``baseline=True``.
 
@@ -257,61 +260,124 @@ def solve(
     """
     from .pipeline import check_memory
 
-    params = params or SolveParams()
-    if overrides:
-        names = {f.name for f in fields(SolveParams)}
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise TypeError(f"solve() got unknown parameters {', '.join(unknown)}")
-        params = replace(params, **overrides)
-    machine = machine or Machine()
+    params = _with_overrides(params or SolveParams(), overrides)
     ps = _as_point_set(points)
     spec = params.spec()
+    machine = machine or Machine()
     if spec is not None:
         machine = spec.machine(robots=machine.robots, base=machine)
     n = ps.xy.shape[0]
     if n == 0:
         raise InputError("there are no points to plan")
+    pass_tools = None
     if passes is None:
         passes, pass_tools = tool_passes(ps, params.tools)
-    else:
-        pass_tools = None
     check_memory(n, machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
-    t_start = time.perf_counter()
-    if params.objective == "time":
-        p = _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, stop)
-    else:
-        share = 1.0 if params.search == "none" else 0.8
-        p = _plan_once(
-            ps,
-            machine,
-            params,
-            passes,
-            input_meta,
-            progress,
-            stop,
-            None if params.time_limit is None else share * params.time_limit,
-            None,
-            params.baseline or params.objective == "gain",
-        )
-        if params.search == "joint" and machine.robots > 1 and not p.extra.get("interrupted"):
-            _joint(
-                p,
-                ps,
-                params,
-                passes,
-                _left(None if params.time_limit is None else 0.9 * params.time_limit, t_start),
-                stop,
-            )
-        if params.exact and n <= params.exact and params.objective == "travel" and passes is None:
-            _exact(p, ps, params, _left(params.time_limit, t_start))
-        _guard(p, ps, params, passes, spec, t_start, stop)
+    plan_for = _solve_for_time if params.objective == "time" else _solve_for_steps
+    p = plan_for(ps, machine, params, spec, passes, input_meta, progress, stop)
     if spec is not None:
-        p.metrics["time"], p.schedule = time_metrics(p, ps, spec)
-        p.metrics["objective"] = params.objective
-    if "step_pass" in p.extra and pass_tools is not None:
-        p.extra["pass_tools"] = pass_tools
+        p.metrics.time, p.schedule = time_metrics(p, ps, spec)
+        p.metrics.objective = params.objective
+    if p.step_pass is not None and pass_tools is not None:
+        p.pass_tools = pass_tools
     return p
+
+
+def _with_overrides(params: SolveParams, overrides: dict) -> SolveParams:
+    """``params`` with the fields named in ``overrides`` changed (TypeError for unknown names)."""
+    if not overrides:
+        return params
+    names = {f.name for f in fields(SolveParams)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise TypeError(f"solve() got unknown parameters {', '.join(unknown)}")
+    return replace(params, **overrides)
+
+
+def _solve_for_steps(ps, machine, params, spec, passes, input_meta, progress, stop):
+    """The travel and gain objectives: the pipeline, the joint search, the exact plan of tiny sets, the guarantee.
+
+    With 2 or more threads and a baseline, the single-head baseline runs on
+    its own thread beside all of the K-head work, and is waited for where its
+    result is needed: before the joint search on gain, else before the guarantee.
+    """
+    t_start = time.perf_counter()
+    with_baseline = params.baseline or params.objective == "gain"
+    share = 1.0 if params.search == "none" else 0.8
+    limit = None if params.time_limit is None else share * params.time_limit
+    threads = params.thread_count()
+    tsp_threads, base_threads = _thread_shares(threads, with_baseline)
+    beside = None
+    if base_threads:
+        beside = _single_head_baseline(ps, passes, params, limit, stop, base_threads).start()
+    with nullcontext() if beside is None else beside.cancelled_on_error():
+        p = _k_head_steps_plan(
+            ps, machine, params, passes, input_meta, progress, stop, t_start, limit, beside, tsp_threads
+        )
+    if beside is not None and params.objective != "gain":  # on gain, it was added before the search
+        _add_baseline(p, ps, beside, params, stop)
+    _guard(p, ps, params, passes, spec, t_start, stop)
+    return p
+
+
+def _k_head_steps_plan(ps, machine, params, passes, input_meta, progress, stop, t_start, limit, beside, tsp_threads):
+    """The pipeline's plan (``limit`` seconds), then the joint search and the exact plan of tiny sets.
+
+    The baseline is planned by the pipeline, or by ``beside`` on its own
+    thread (added here before the search on gain, which needs it).
+    """
+    p = _plan_once(
+        ps,
+        machine,
+        params,
+        passes,
+        input_meta,
+        progress,
+        stop,
+        limit,
+        None,
+        (params.baseline or params.objective == "gain") and beside is None,
+        threads=params.thread_count() if beside is None else tsp_threads,
+    )
+    if beside is not None and params.objective == "gain":  # the search on gain needs the single-head travel
+        _add_baseline(p, ps, beside, params, stop)
+    if params.search == "joint" and machine.robots > 1 and not p.interrupted:
+        tl = None if params.time_limit is None else 0.9 * params.time_limit
+        _joint(p, ps, params, passes, _left(tl, t_start), stop)
+    if params.exact and p.n_points <= params.exact and params.objective == "travel" and passes is None:
+        _exact(p, ps, params, _left(params.time_limit, t_start))
+    return p
+
+
+def _thread_shares(threads: int, baseline: bool) -> tuple[int, int]:
+    from .pipeline import thread_shares
+
+    return thread_shares(threads, baseline)
+
+
+def _single_head_baseline(ps, passes, params, time_limit, stop, threads):
+    """The single-head baseline of ``ps`` by passes, with ``time_limit`` seconds from now (not started)."""
+    from .pipeline import Clock, SingleHeadBaseline
+
+    return SingleHeadBaseline(
+        ps.xy,
+        _point_passes(ps.xy.shape[0], passes),
+        seed=int(params.seed),
+        clock=Clock(time_limit, ps.xy.shape[0]),
+        stop=stop,
+        threads=threads,
+        deterministic=params.deterministic,
+    )
+
+
+def _add_baseline(p, ps, beside, params, stop) -> None:
+    """Wait for the baseline running beside and give ``p`` its results (not when ``p`` was interrupted)."""
+    from .pipeline import add_baseline
+
+    if p.interrupted:
+        beside.result()
+    else:
+        add_baseline(p, ps.xy, beside, float(params.weight), stop)
 
 
 def _left(time_limit, t_start):
@@ -331,23 +397,25 @@ def _point_passes(n: int, passes) -> np.ndarray:
 
 def _set_sequence(p, steps, positions, passes) -> None:
     """New steps and positions for ``p``: travel, steps, step passes and the gain follow."""
-    from .evaluate import gain
     from .plan import closed_travel
 
     p.steps = np.ascontiguousarray(steps, dtype=np.int64)
     p.positions = np.ascontiguousarray(positions, dtype=np.float64)
-    p.metrics["steps"] = int(p.steps.shape[0])
-    p.metrics["travel"] = closed_travel(p.positions)
-    if "step_pass" in p.extra:
-        pas = _point_passes(p.n_points, passes)
-        sp = pas[p.steps.max(axis=1)]
-        p.extra["step_pass"] = sp
-        for rec in p.extra.get("passes", []):
-            rec["steps"] = int((sp == rec["pass"]).sum())
-    if p.metrics.get("single_robot_travel") is not None:
-        p.metrics["gain"] = gain(
-            p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"], p.metrics.get("weight", 0.5)
-        )
+    p.metrics.steps = int(p.steps.shape[0])
+    p.metrics.travel = closed_travel(p.positions)
+    if p.step_pass is not None:
+        p.step_pass = _point_passes(p.n_points, passes)[p.steps.max(axis=1)]
+        for rec in p.passes:
+            rec.steps = int((p.step_pass == rec.pass_id).sum())
+    _update_gain(p, p.metrics.weight if p.metrics.weight is not None else 0.5)
+
+
+def _update_gain(p, weight: float) -> None:
+    """The gain of Eq. 5 of ``p`` again, when it has a single-head travel."""
+    from .evaluate import gain
+
+    if p.metrics.single_robot_travel is not None:
+        p.metrics.gain = gain(p.n_points, p.n_steps, p.travel, p.metrics.single_robot_travel, weight)
 
 
 def _dwell_tool(ps, spec, n):
@@ -358,11 +426,11 @@ def _dwell_tool(ps, spec, n):
 
 def _joint(p, ps, params, passes, time_limit, stop, spec=None, *, objective=None) -> dict:
     """The joint local search on ``p`` in place, on the objective; never worse on it."""
-    from .order.idle import _smooth_idle, sync_tuples
     from .order.search import joint_search
+    from .plan import JointSearchRecord
 
     objective = _search_objective(objective or params.objective)
-    single = p.metrics.get("single_robot_travel")
+    single = p.metrics.single_robot_travel
     if objective == "gain" and single is None:
         objective = "steps-then-travel"
     dw = tl = None
@@ -385,30 +453,40 @@ def _joint(p, ps, params, passes, time_limit, stop, spec=None, *, objective=None
         stop=stop,
         seed=int(params.seed),
     )
-    if objective != "time" and S.shape[0] > 1:  # idle heads re-placed between both neighbours: never longer
+    if objective != "time":
+        _smooth_idle_heads(S, P, p.machine)
+    p.timings["search"] = p.timings.get("search", 0.0) + time.perf_counter() - t0
+    if info["moves"] and objective == "time" and not _faster(S, P, p, ps, spec):
+        info["moves"] = 0  # the estimate is confirmed, or nothing
+    if info["moves"]:
+        _set_sequence(p, S, P, passes)
+    p.metrics.joint_search = JointSearchRecord(int(info["moves"]), int(info["sweeps"]), int(info["evaluations"]))
+    return info
+
+
+def _smooth_idle_heads(S, P, machine) -> None:
+    """Idle heads re-placed between both neighbours, in place: never longer."""
+    from .order.idle import _smooth_idle, sync_tuples
+
+    if S.shape[0] > 1:
         busy = S >= 0
         seq = np.arange(S.shape[0], dtype=np.int64)
-        _smooth_idle(seq, P, busy, np.ascontiguousarray(p.machine.sep, dtype=np.float64), float(p.machine.window), 2)
+        _smooth_idle(seq, P, busy, np.ascontiguousarray(machine.sep, dtype=np.float64), float(machine.window), 2)
         sync_tuples(S, busy)
-    p.timings["search"] = p.timings.get("search", 0.0) + time.perf_counter() - t0
-    rec = {k: info[k] for k in ("moves", "sweeps", "evaluations")}
-    if info["moves"]:
-        if objective == "time":
-            from .plan import Plan
 
-            trial = Plan(machine=p.machine, n_points=p.n_points, steps=S, positions=P)
-            if _seconds(trial, ps, spec) >= _seconds(p, ps, spec):  # the estimate is confirmed, or nothing
-                rec["moves"] = 0
-                info["moves"] = 0
-        if info["moves"]:
-            _set_sequence(p, S, P, passes)
-    p.metrics["joint_search"] = rec
-    return info
+
+def _faster(S, P, p, ps, spec) -> bool:
+    """The sequence ``S``, ``P`` has a shorter synchronous makespan than ``p``."""
+    from .plan import Plan
+
+    trial = Plan(machine=p.machine, n_points=p.n_points, steps=S, positions=P)
+    return _seconds(trial, ps, spec) < _seconds(p, ps, spec)
 
 
 def _exact(p, ps, params, time_limit) -> None:
     """Replace ``p`` by the joint optimum of a tiny set when it is better (fewest steps, then travel)."""
     from .exact import MAX_POINTS, joint_optimum
+    from .plan import ExactCheck
 
     if p.n_points > MAX_POINTS:
         return
@@ -416,12 +494,11 @@ def _exact(p, ps, params, time_limit) -> None:
     t0 = time.perf_counter()
     e = joint_optimum(ps.xy, p.machine, time_limit=tl)
     p.timings["exact"] = time.perf_counter() - t0
-    heuristic = {"steps": p.n_steps, "travel": p.travel}
+    check = ExactCheck(used=False, optimal=bool(e.exact.optimal), heuristic_steps=p.n_steps, heuristic_travel=p.travel)
     if (e.n_steps, e.travel) < (p.n_steps, p.travel - 1e-9):
         _set_sequence(p, e.steps, e.positions, None)
-        p.metrics["exact"] = {"used": True, "optimal": bool(e.extra["exact"]["optimal"]), "heuristic": heuristic}
-    else:
-        p.metrics["exact"] = {"used": False, "optimal": bool(e.extra["exact"]["optimal"]), "heuristic": heuristic}
+        check.used = True
+    p.metrics.exact = check
 
 
 def one_head_plan(points, order, machine: Machine):
@@ -441,50 +518,47 @@ def _objective_key(p, params, ps, spec):
     if params.objective == "time":
         return (_seconds(p, ps, spec),)
     if params.objective == "gain":
-        g = p.metrics.get("gain")
+        g = p.metrics.gain
         return (-(g if g is not None else float("inf")),)
     return (p.n_steps, p.travel)
 
 
+def _single_head_order(ps, passes, params, t_start, stop) -> np.ndarray:
+    """One head's order of all points, pass after pass, in the time left of the run."""
+    from .evaluate import single_robot_order
+    from .pipeline import chain_orders, pass_indices
+
+    _, indices = pass_indices(_point_passes(ps.xy.shape[0], passes))
+    orders = []
+    for idx in indices:
+        tl = _left(params.time_limit, t_start)
+        orders.append(idx[single_robot_order(ps.xy[idx], seed=int(params.seed), time_limit=tl, stop=stop)])
+    return chain_orders(ps.xy, orders)
+
+
 def _guard(p, ps, params, passes, spec, t_start, stop, one=None) -> None:
     """Never worse than one head: swap in the one-head plan when it is better on the objective."""
-    from .evaluate import gain, single_robot_order
+    from .evaluate import gain
+    from .plan import closed_travel
 
-    p.metrics["chosen"] = "K heads"
-    if p.machine.robots == 1 or p.extra.get("interrupted"):
+    p.metrics.chosen = "K heads"
+    if p.machine.robots == 1 or p.interrupted:
         return
     if params.objective == "travel" and p.n_steps < p.n_points:
         return  # fewer steps than one head: better whatever the travel
     if p.single_order is None:
-        pas = _point_passes(p.n_points, passes)
-        orders = []
-        for pid in np.unique(pas):
-            idx = np.flatnonzero(pas == pid)
-            o = idx[
-                single_robot_order(
-                    ps.xy[idx], seed=int(params.seed), time_limit=_left(params.time_limit, t_start), stop=stop
-                )
-            ]
-            if orders:
-                o = np.roll(o, -int(np.argmin(np.abs(ps.xy[o] - ps.xy[orders[-1][-1]]).max(axis=1))))
-            orders.append(o)
-        p.single_order = np.concatenate(orders)
+        p.single_order = _single_head_order(ps, passes, params, t_start, stop)
     if one is None:
         one = one_head_plan(ps.xy, p.single_order, p.machine)
-    if "step_pass" in p.extra:
-        one.extra["step_pass"] = _point_passes(p.n_points, passes)[one.steps[:, 0]]
-    from .plan import closed_travel
-
+    if p.step_pass is not None:
+        one.step_pass = _point_passes(p.n_points, passes)[one.steps[:, 0]]
     single = closed_travel(ps.xy[p.single_order])
-    one.metrics["gain"] = gain(p.n_points, one.n_steps, one.travel, single, float(params.weight))
-    if p.metrics.get("single_robot_travel") is not None:
-        p.metrics["gain"] = gain(
-            p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"], float(params.weight)
-        )
+    one.metrics.gain = gain(p.n_points, one.n_steps, one.travel, single, float(params.weight))
+    _update_gain(p, float(params.weight))
     if _objective_key(one, params, ps, spec) < _objective_key(p, params, ps, spec):
         _set_sequence(p, one.steps, one.positions, passes)
-        p.metrics["chosen"] = "one head"
-        p.metrics.pop("joint_search", None)
+        p.metrics.chosen = "one head"
+        p.metrics.joint_search = None
 
 
 def _plan_once(
@@ -517,14 +591,34 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
     Then (``search="joint"``) the joint search on time from the winner and from
     the single-head plan, and the guarantee: never slower than one head.
     """
-    from .evaluate import gain
-
     t_start = time.perf_counter()
     joint = params.search == "joint"
-    share = 0.2 if joint else 0.5
+    cands = _time_candidates(ps, machine, params, spec, passes, input_meta, progress, stop, share=0.2 if joint else 0.5)
+    p = min(cands, key=lambda c: (c[0], c[1]))[2]
+    p.metrics.time_order = "axis-scaled" if p is not cands[0][2] else "travel"
+    if any(c[2].interrupted for c in cands) or (stop is not None and stop()):
+        p.interrupted = True
+    if p is not cands[0][2]:  # the baseline was planned with the first candidate
+        _take_baseline(p, cands[0][2], params)
+    one = None
+    if p.single_order is not None and machine.robots > 1:
+        one = one_head_plan(ps.xy, p.single_order, p.machine)
+    if joint and machine.robots > 1 and not p.interrupted:  # one head: the baseline's own plan
+        # the searches end early enough for the checks, timings and the guarantee after them
+        end = None if params.time_limit is None else 0.85 * params.time_limit
+        _joint_on_time(p, one, ps, params, passes, spec, stop, t_start, end)
+    _guard(p, ps, params, passes, spec, t_start, stop, one=one)
+    return p
+
+
+def _time_candidates(ps, machine, params, spec, passes, input_meta, progress, stop, *, share: float) -> list:
+    """``(seconds, i, plan)`` of the travel order (i = 0, with the baseline) and the axis-scaled one (i = 1).
+
+    Each is planned by the pipeline and improved on true move times; with 2
+    or more threads both run side by side (each on half the threads, with
+    both shares of the time).  Stopped during the first, the second is not planned.
+    """
     half = None if params.time_limit is None else params.time_limit * share
-    # the searches end early enough for the checks, timings and the guarantee after them
-    end = None if params.time_limit is None else 0.85 * params.time_limit
     weightings = (None, (1.0 / spec.x.vmax, 1.0 / spec.y.vmax))
     threads = params.thread_count()
 
@@ -542,12 +636,11 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
             i == 0,
             threads=inner_threads,
         )
-        if not c.extra.get("interrupted"):
+        if not c.interrupted:
             time_local_search(c, ps, spec, stop=stop)
         return (_seconds(c, ps, spec), i, c)
 
-    cands = []
-    if threads >= 2:  # the two candidates side by side, each with half the threads and both shares of the time
+    if threads >= 2:
         from concurrent.futures import ThreadPoolExecutor
 
         both = None if half is None else 2 * half
@@ -555,48 +648,42 @@ def _solve_for_time(ps, machine, params, spec, passes, input_meta, progress, sto
             futs = [
                 pool.submit(candidate, i, both, max(1, threads // 2), progress if i == 0 else None) for i in range(2)
             ]
-            cands = [f.result() for f in futs]
-    else:
-        for i in range(2):
-            if cands and stop is not None and stop():
-                break  # stopped during the first candidate: it is the best plan so far
-            cands.append(candidate(i, half, 1, progress))
-    p = min(cands, key=lambda c: (c[0], c[1]))[2]
-    p.metrics["time_order"] = "axis-scaled" if p is not cands[0][2] else "travel"
-    if any(c[2].extra.get("interrupted") for c in cands) or (stop is not None and stop()):
-        p.extra["interrupted"] = True
-    first = cands[0][2]
-    if p is not first:  # the baseline was planned with the first candidate
-        p.single_order = first.single_order
-        for key in ("single_robot_travel", "weight"):
-            if key in first.metrics:
-                p.metrics[key] = first.metrics[key]
-        if p.metrics.get("single_robot_travel") is not None:
-            p.metrics["gain"] = gain(
-                p.n_points, p.n_steps, p.travel, p.metrics["single_robot_travel"], float(params.weight)
-            )
-        p.timings["baseline"] = first.timings.get("baseline", 0.0)
-    one = None
-    if p.single_order is not None and machine.robots > 1:
-        one = one_head_plan(ps.xy, p.single_order, p.machine)
-    if joint and machine.robots > 1 and not p.extra.get("interrupted"):  # one head: the baseline's own plan
-        left = _left(end, t_start)
-        _joint(p, ps, params, passes, None if left is None else 0.5 * left, stop, spec)
-        if one is not None and not (stop is not None and stop()):
-            from .plan import Plan
+            return [f.result() for f in futs]
+    cands = []
+    for i in range(2):
+        if cands and stop is not None and stop():
+            break  # stopped during the first candidate: it is the best plan so far
+        cands.append(candidate(i, half, 1, progress))
+    return cands
 
-            start = Plan(
-                machine=one.machine, n_points=one.n_points, steps=one.steps.copy(), positions=one.positions.copy()
-            )
-            _joint(start, ps, params, passes, _left(end, t_start), stop, spec)
-            if _seconds(start, ps, spec) < _seconds(p, ps, spec):
-                _set_sequence(p, start.steps, start.positions, passes)
-                p.metrics["joint_search"] = start.metrics.get("joint_search")
-                p.metrics["search_start"] = "one head"
-            else:
-                p.metrics["search_start"] = "pipeline"
-    _guard(p, ps, params, passes, spec, t_start, stop, one=one)
-    return p
+
+def _take_baseline(p, first, params) -> None:
+    """Give ``p`` the baseline planned with the candidate ``first``: its order, travel, weight, gain and seconds."""
+    p.single_order = first.single_order
+    if first.metrics.single_robot_travel is not None:
+        p.metrics.single_robot_travel = first.metrics.single_robot_travel
+    if first.metrics.weight is not None:
+        p.metrics.weight = first.metrics.weight
+    _update_gain(p, float(params.weight))
+    p.timings["baseline"] = first.timings.get("baseline", 0.0)
+
+
+def _joint_on_time(p, one, ps, params, passes, spec, stop, t_start, end) -> None:
+    """The joint search on time from ``p`` and from the one-head plan ``one``; ``p`` becomes the faster result."""
+    from .plan import Plan
+
+    left = _left(end, t_start)
+    _joint(p, ps, params, passes, None if left is None else 0.5 * left, stop, spec)
+    if one is None or (stop is not None and stop()):
+        return
+    start = Plan(machine=one.machine, n_points=one.n_points, steps=one.steps.copy(), positions=one.positions.copy())
+    _joint(start, ps, params, passes, _left(end, t_start), stop, spec)
+    if _seconds(start, ps, spec) < _seconds(p, ps, spec):
+        _set_sequence(p, start.steps, start.positions, passes)
+        p.metrics.joint_search = start.metrics.joint_search
+        p.metrics.search_start = "one head"
+    else:
+        p.metrics.search_start = "pipeline"
 
 
 def _seconds(plan, ps, spec) -> float:
@@ -621,14 +708,13 @@ def time_local_search(plan, ps, spec, *, stop=None) -> None:
 
     Changes ``plan`` in place, and only when its synchronous makespan drops.
     """
-    from .evaluate import gain
     from .kinematics import point_dwell
     from .order.repair import partner_exchange
     from .order.timed import time_two_opt
     from .plan import closed_travel
 
     steps, pos = plan.steps.copy(), plan.positions.copy()
-    sp = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else np.zeros(plan.n_steps, np.int64)
+    sp = plan.step_pass if plan.step_pass is not None else np.zeros(plan.n_steps, np.int64)
     dwell = point_dwell(spec, plan.n_points, dwell=ps.dwell, tool=ps.tool, tools=ps.tools)
     uneven = dwell.size > 0 and float(np.ptp(dwell)) > 0
     moves = 0
@@ -653,44 +739,37 @@ def time_local_search(plan, ps, spec, *, stop=None) -> None:
     if moves == 0:
         return
     before = _seconds(plan, ps, spec)
-    old = (plan.steps, plan.positions, plan.metrics["travel"])
+    old = (plan.steps, plan.positions, plan.metrics.travel)
     plan.steps, plan.positions = steps, pos
-    plan.metrics["travel"] = closed_travel(pos)
+    plan.metrics.travel = closed_travel(pos)
     if _seconds(plan, ps, spec) >= before:
-        plan.steps, plan.positions, plan.metrics["travel"] = old
+        plan.steps, plan.positions, plan.metrics.travel = old
         return
-    plan.metrics["time_search_moves"] = int(moves)
-    if plan.metrics.get("single_robot_travel") is not None:
-        plan.metrics["gain"] = gain(
-            plan.n_points,
-            plan.n_steps,
-            plan.metrics["travel"],
-            plan.metrics["single_robot_travel"],
-            plan.metrics.get("weight", 0.5),
-        )
+    plan.metrics.time_search_moves = int(moves)
+    _update_gain(plan, plan.metrics.weight if plan.metrics.weight is not None else 0.5)
 
 
 def time_metrics(plan, ps, spec):
     """Makespans (synchronous, overlapped), the single-head makespan and the time gain on ``spec``.
 
-    Returns ``(metrics, schedule)``: the dict for ``metrics["time"]`` and the
-    overlapped :class:`~coverplan.kinematics.TimeReport` (for the steps CSV
+    Returns ``(metrics, schedule)``: the :class:`~coverplan.plan.TimeMetrics`
+    for ``metrics.time`` and the overlapped :class:`~coverplan.kinematics.TimeReport` (for the steps CSV
     and the Gantt strip).
     """
     import math
 
     from .kinematics import time_plan
-    from .plan import Plan
+    from .plan import Plan, TimeMetrics
 
     over = time_plan(plan, spec, policy="overlapped", points=ps)
     sync = _seconds(plan, ps, spec)
-    d = {
-        "machine": spec.name,
-        "synchronous": sync,
-        "overlapped": over.makespan,
-        "overlap_saving": 1.0 - over.makespan / sync if sync > 0 else 0.0,
-        "utilisation": over.utilisation.tolist(),
-    }  # the keys of kinematics.time_summary
+    d = TimeMetrics(  # the figures of kinematics.time_summary
+        machine=spec.name,
+        synchronous=sync,
+        overlapped=over.makespan,
+        overlap_saving=1.0 - over.makespan / sync if sync > 0 else 0.0,
+        utilisation=over.utilisation.tolist(),
+    )
     if plan.single_order is not None:
         order = plan.single_order
         single = Plan(
@@ -700,8 +779,8 @@ def time_metrics(plan, ps, spec):
             positions=ps.xy[order],
         )
         one = _seconds(single, ps, spec)
-        d["single_head"] = one
-        d["gain_synchronous"] = one / sync if sync > 0 else math.inf
-        d["gain_overlapped"] = one / over.makespan if over.makespan > 0 else math.inf
-    d["geometry"] = plan.machine.spacing
+        d.single_head = one
+        d.gain_synchronous = one / sync if sync > 0 else math.inf
+        d.gain_overlapped = one / over.makespan if over.makespan > 0 else math.inf
+    d.geometry = plan.machine.spacing
     return d, over

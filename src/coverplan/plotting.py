@@ -68,11 +68,11 @@ def plot_plan(
             ax.plot(xy[:, 0], xy[:, 1], color=col, lw=0.5, alpha=0.55, zorder=2)
     m = plan.metrics
     if title is None:
-        bits = [f"N = {plan.n_points}", f"K = {k}", f"steps = {plan.n_steps}", f"travel = {m['travel']:.1f} mm"]
-        if m.get("single_robot_travel") is not None:
-            bits.append(f"1-head travel = {m['single_robot_travel']:.1f} mm")
-        if m.get("gain") is not None:
-            bits.append(f"gain = {m['gain']:.3f}")
+        bits = [f"N = {plan.n_points}", f"K = {k}", f"steps = {plan.n_steps}", f"travel = {m.travel:.1f} mm"]
+        if m.single_robot_travel is not None:
+            bits.append(f"1-head travel = {m.single_robot_travel:.1f} mm")
+        if m.gain is not None:
+            bits.append(f"gain = {m.gain:.3f}")
         title = ", ".join(bits)
     ax.set_title(title, fontsize=10)
     ax.set_xlabel("x (mm)")

@@ -225,13 +225,13 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
         "M48",
         f"; coverplan drill program for head {head} of {k} (head 0 is the leftmost)",
         f"; machine {safe_name}: K={k} heads, delta={m.delta:g} mm, s_min={m.s_min:g} mm",
-        f"; plan: {plan.n_points} points, {plan.n_steps} steps, travel {float(met['travel']):.3f} mm"
+        f"; plan: {plan.n_points} points, {plan.n_steps} steps, travel {float(met.travel):.3f} mm"
         + (
-            f", single-head travel {float(met['single_robot_travel']):.3f} mm"
-            if met.get("single_robot_travel") is not None
+            f", single-head travel {float(met.single_robot_travel):.3f} mm"
+            if met.single_robot_travel is not None
             else ""
         )
-        + (f", gain {float(met['gain']):.4f}" if met.get("gain") is not None else ""),
+        + (f", gain {float(met.gain):.4f}" if met.gain is not None else ""),
         f"; this head: {int(pts.size)} holes in processing order, {len(used)} tools, {own:.3f} mm between its holes",
     ]
     if ps.source:
@@ -480,8 +480,8 @@ def write_outputs(
         force=force,
         create_folders=True,
     )
-    step_pass = np.asarray(plan.extra["step_pass"]) if "step_pass" in plan.extra else None
-    pass_tools = plan.extra.get("pass_tools") if step_pass is not None else None
+    step_pass = plan.step_pass
+    pass_tools = plan.pass_tools if step_pass is not None else None
     report = plan.schedule
     files: list[tuple] = []
     if "gcode" in targets:  # made first: a plan the machine cannot take writes nothing

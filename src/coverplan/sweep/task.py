@@ -66,7 +66,7 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
         steps=order.reshape(-1, 1),
         positions=xy[order],
     )
-    sync, over = plan.metrics["time"]["synchronous"], plan.metrics["time"]["overlapped"]
+    sync, over = plan.metrics.time.synchronous, plan.metrics.time.overlapped
     one = km.time_plan(single, spec, policy="synchronous", points=ps).makespan
     row.update(
         makespan=sync,
@@ -125,11 +125,10 @@ def _run_task(task: dict) -> dict:
         hits = _baseline.cache_info().hits
         order, single, base_s = _baseline(task["path"], task["fit"], task["tools"], task["seed"], task["time_limit"])
         row["t_baseline"] = 0.0 if _baseline.cache_info().hits > hits else base_s
-        sp = p.split or {}
         row.update(
             steps=int(p.n_steps),
-            full=sp.get("pairs", sp.get("full")),
-            singletons=sp.get("singletons"),
+            full=None if p.split is None else p.split.full,
+            singletons=None if p.split is None else p.split.singletons,
             travel=float(p.travel),
             single_robot_travel=single,
             gain=gain(int(xy.shape[0]), int(p.n_steps), float(p.travel), single, task["weight"]),
