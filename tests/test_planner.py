@@ -32,7 +32,7 @@ def test_unknown_override_is_a_type_error():
         coverplan.solve(np.zeros((2, 2)), Machine(2), speed=3)
 
 
-@pytest.mark.parametrize("objective", ["travel", "time"])
+@pytest.mark.parametrize("objective", ["travel", "gain", "time"])
 def test_two_threads_give_the_one_thread_plan(objective):
     rng = np.random.default_rng(5)
     pts = np.vstack([rng.uniform(0, [400, 60], (2600, 2)), rng.uniform(0, [90, 20], (40, 2))])
@@ -44,3 +44,13 @@ def test_two_threads_give_the_one_thread_plan(objective):
     assert one.metrics.single_robot_travel == two.metrics.single_robot_travel
     if objective == "time":
         assert one.metrics.time.synchronous == two.metrics.time.synchronous
+    assert {**one.to_dict(), "timings": None} == {**two.to_dict(), "timings": None}  # the whole plan file
+
+
+def test_a_failing_k_head_plan_cancels_the_baseline_beside_it():
+    import threading
+
+    pts = np.random.default_rng(1).uniform(0, [400, 60], (20000, 2))
+    with pytest.raises(InputError, match="K = 2 only"):  # raised by the split, after the baseline started
+        coverplan.solve(pts, Machine(3), SolveParams(split="exact", baseline=True, threads=2))
+    assert not [t for t in threading.enumerate() if t.name.startswith("coverplan-baseline")]
