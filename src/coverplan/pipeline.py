@@ -3,8 +3,10 @@
 ``plan(points, machine)`` is the whole of the paper's pipeline.  Every stage
 is deterministic for a given ``seed`` when no time limit bites.  With a
 ``time_limit`` the stages share it: the split gets up to 15 %, the ordering
-the rest, minus 30 % for the single-head baseline when it is asked for; the
-TSP engine is anytime, so the run ends close to the limit.
+the rest, minus 30 % for the single-head baseline when it is asked for and
+planned after the ordering (one thread; with more it runs beside the split
+and the ordering, on the same clock); the TSP engine is anytime, so the run
+ends close to the limit.
 """
 
 from __future__ import annotations
@@ -138,12 +140,12 @@ def plan(
     pts, seed, passes = _checked_inputs(points, time_limit, weight, strategy, seed, passes)
     clock = Clock(time_limit, pts.shape[0])
     tsp_threads, base_threads = thread_shares(threads, baseline)
-    beside = None
+    base = None
     if base_threads:
-        beside = SingleHeadBaseline(
+        base = SingleHeadBaseline(
             pts, passes, seed=seed, clock=clock, stop=stop, threads=base_threads, deterministic=deterministic
         ).start()
-    with nullcontext() if beside is None else beside.cancelled_on_error():
+    with nullcontext() if base is None else base.cancelled_on_error():
         p = k_head_plan(
             pts,
             machine,
@@ -158,16 +160,16 @@ def plan(
             axis_weights=axis_weights,
             threads=tsp_threads,
             deterministic=deterministic,
-            order_share=0.7 if baseline and beside is None else 1.0,
+            order_share=0.7 if baseline and base is None else 1.0,
             baseline_timing=baseline,
         )
     if baseline:
-        if beside is None and not _stopped(stop):
-            beside = SingleHeadBaseline(
+        if base is None and not _stopped(stop):
+            base = SingleHeadBaseline(
                 pts, passes, seed=seed, clock=clock, stop=stop, threads=tsp_threads, deterministic=deterministic
             )
-        if beside is not None:
-            add_baseline(p, pts, beside, weight, stop, progress)
+        if base is not None:
+            add_baseline(p, pts, base, weight, stop, progress)
     p.interrupted = _stopped(stop)
     p.input = dict(input_meta or {})
     p.input.setdefault("points", pts.shape[0])
