@@ -38,7 +38,7 @@ optimal over that space:
 Reversed tours are skipped (the metric is symmetric).  Partitions are
 visited in increasing order of a partition-level lower bound and the search
 stops once that bound reaches the incumbent.  With ``time_limit`` the best
-plan found so far is returned and ``plan.extra["exact"]["optimal"]`` is
+plan found so far is returned and ``plan.exact.optimal`` is
 False.  The cost grows quickly with the number of steps and of partial
 tuples (their slot choices), hence "tiny".
 """
@@ -53,7 +53,7 @@ from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 
 from .machine import Machine, as_points, quantise, row_feasible_q
-from .plan import Plan, closed_travel
+from .plan import ExactStats, Plan, closed_travel
 
 __all__ = ["MAX_POINTS", "joint_optimum", "min_steps", "placed_tuples", "sequence_travel"]
 
@@ -521,12 +521,12 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
     time_limit
         Seconds for the travel search (the step count is always exact), or
         None for no limit.  When it bites, the best plan found is returned
-        and ``plan.extra["exact"]["optimal"]`` is False.
+        and ``plan.exact.optimal`` is False.
 
     Returns
     -------
     Plan
-        A valid plan; ``plan.extra["exact"]`` holds ``optimal`` (bool),
+        A valid plan; ``plan.exact`` (:class:`~coverplan.plan.ExactStats`) holds ``optimal``,
         ``partitions`` (min-step partitions seen), ``lp_calls``, ``seconds``.
 
     Raises
@@ -569,10 +569,7 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
         best_pos = sequence_travel(pts, search.best_rows, machine)[1]
     p = Plan(machine=machine, n_points=n, steps=search.best_rows, positions=best_pos)
     assert p.n_steps == n_steps
-    p.extra["exact"] = {
-        "lp_calls": search.lp_calls,
-        "partitions": len(parts),
-        "optimal": optimal,
-        "seconds": time.perf_counter() - t0,
-    }
+    p.exact = ExactStats(
+        lp_calls=search.lp_calls, partitions=len(parts), optimal=optimal, seconds=time.perf_counter() - t0
+    )
     return p
