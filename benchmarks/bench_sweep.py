@@ -26,8 +26,8 @@ from pathlib import Path
 from coverplan.io import read_points, write_points_csv
 from coverplan.sweep import TIMING_COLUMNS, run_sweep
 
-BOARDS = Path("/work/shared/data/excellon/boards")
-TSPLIB = Path("/work/shared/data/tsplib")
+BOARDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "excellon" / "boards"
+TSPLIB = Path(__file__).resolve().parents[2] / "shared" / "data" / "tsplib"
 DEFAULT_BOARDS = ["ulx3s-PTH.drl", "olimex_a64-olinuxino_revG-PTH.drl", "minnowboard-turbot_F200-ThruHolePlated.ncd"]
 
 

@@ -34,7 +34,7 @@ from coverplan.machine import InputError
 from coverplan.plan import Plan
 from coverplan.tsp import solve
 
-SHARED = Path("/work/shared/data")
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 SETS = {
     "pcb442": (SHARED / "tsplib" / "pcb442.tsp", 450.0),
     "pcb1173": (SHARED / "tsplib" / "pcb1173.tsp", 450.0),

@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-DATA = Path("/work/shared/data/tsp")
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "tsp"
 
 
 def lkh_reference(data=DATA):
