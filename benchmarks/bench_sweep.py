@@ -1,6 +1,6 @@
 """Benchmark of ``coverplan.sweep.run_sweep``: serial vs a 2-worker LocalCluster.
 
-A sweep over real Excellon boards of ``/work/shared/data/excellon/boards``
+A sweep over real Excellon boards of ``../shared/data/excellon/boards``
 (in their own mm, one pass per drill tool) and TSPLIB pcb3038 fitted to
 450 mm, over a grid of K, s_min and Δ.  It runs the sweep twice into fresh
 folders -- serially in this process, then on a ``LocalCluster`` of

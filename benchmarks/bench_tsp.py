@@ -1,6 +1,6 @@
 """Benchmark of coverplan.tsp against the LKH-3 reference costs.
 
-Runs every instance of /work/shared/data/tsp (or those chosen) at the given
+Runs every instance of ../shared/data/tsp (or those chosen) at the given
 time limits, each run in a fresh subprocess (so the peak RSS is that run's),
 and prints a Markdown table: nodes, cost in mm (tour length in µm / 1000, as
 REFERENCE.md counts), LKH-3 cost, gap %, solver wall time, peak RSS.
