@@ -411,35 +411,19 @@ def _objective(obj, steps, travel, seconds, alpha, w, n_pts, single):
 
 
 @njit(cache=True, nogil=True)
-def _evaluate(
-    S,
-    P,
-    T,
-    C,
-    Y,
-    touched,
-    nt,
-    rem,
-    rep_idx,
-    rep_S,
-    ins_b,
-    ins_S,
-    pts,
-    dwell,
-    tool,
-    sep,
-    window,
-    obj,
-    W,
-    kin,
-    CS,
-    CP,
-    wlo,
-    whi,
-    scan,
-):
-    """Change of (travel, seconds) of a move over its windows (after - before)."""
-    nw = _windows(touched, nt, W, T, wlo, whi)
+def _evaluate(plan, T, move, model, scratch):
+    """Change of (travel, seconds) of ``move`` over its windows (after - before).
+
+    ``plan`` = (S, P, C, Y, at, slot), ``move`` = (hdr, touched, rem, rep_idx,
+    rep_S, ins_S) with ``hdr`` = (row inserted before, touched rows, change of
+    steps), ``model`` = (pts, dwell, tool, sep, window, obj, W, kin, scan),
+    ``scratch`` from :func:`_scratch`.
+    """
+    S, P, C, Y = plan[0], plan[1], plan[2], plan[3]
+    hdr, touched, rem, rep_idx, rep_S, ins_S = move
+    pts, dwell, tool, sep, window, obj, W, kin, scan = model
+    CS, CP, wlo, whi = scratch[0], scratch[1], scratch[2], scratch[3]
+    nw = _windows(touched, hdr[1], W, T, wlo, whi)
     d_trav = 0.0
     d_sec = 0.0
     none2 = np.full(2, -1, dtype=np.int64)
@@ -456,7 +440,7 @@ def _evaluate(
             if phase == 0:
                 m, hl, hr = _emit(S, P, T, lo, hi, none2, none2, rep_S, -1, ins_S, pts, sep, window, CS, CP)
             else:
-                m, hl, hr = _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, CS, CP)
+                m, hl, hr = _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, hdr[0], ins_S, pts, sep, window, CS, CP)
                 if lo == 0 and m > 0:
                     for c in range(2 * k):
                         first_after[c] = CP[0, c]
@@ -479,8 +463,11 @@ def _evaluate(
 
 
 @njit(cache=True, nogil=True)
-def _apply(S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, at, slot, CS, CP):
-    """Apply a move to the plan arrays (rows shift when a row goes or comes); returns the new T."""
+def _apply(plan, T, move, pts, sep, window, CS, CP):
+    """Apply ``move`` to the plan arrays (rows shift when a row goes or comes); returns the new T."""
+    S, P, C, Y, at, slot = plan
+    hdr, rem, rep_idx, rep_S, ins_S = move[0], move[2], move[3], move[4], move[5]
+    ins_b = hdr[0]
     k = S.shape[1]
     lo = T
     for z in range(2):
@@ -542,8 +529,11 @@ def _apply(S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, a
 
 
 @njit(cache=True, nogil=True)
-def _refresh(S, P, T, C, Y, rows, nr, W, pts, dwell, tool, kin, sep, window, CS, CP, wlo, whi, scan, OC, OY):
+def _refresh(plan, T, rows, nr, model, scratch):
     """Re-time the windows around ``rows`` in place (centres and table offsets of their rows)."""
+    S, P, C, Y = plan[0], plan[1], plan[2], plan[3]
+    pts, dwell, tool, sep, window, _, W, kin, scan = model
+    CS, CP, wlo, whi, OC, OY = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
     none2 = np.full(2, -1, dtype=np.int64)
     k = S.shape[1]
     dummy = np.zeros((2, k), dtype=np.int64)
@@ -565,62 +555,193 @@ def _refresh(S, P, T, C, Y, rows, nr, W, pts, dwell, tool, kin, sep, window, CS,
 
 
 @njit(cache=True, nogil=True)
-def _sweep(
-    S,
-    P,
-    C,
-    Y,
-    T,
-    at,
-    slot,
-    pas,
-    pts,
-    q,
-    nbr,
-    active,
-    order,
-    start,
-    max_evals,
-    dwell,
-    tool,
-    sep_q,
-    window_q,
-    mean_rule,
-    sep,
-    window,
-    obj,
-    W,
-    kin,
-    alpha,
-    w,
-    single,
-    cur,
-    allow_split,
-    allow_oropt,
-    scan,
-):
+def _scratch(k, W, cap):
+    """Work arrays of the kernels: chain rows and positions, windows, re-timed rows, whole-plan rows."""
+    return (
+        np.empty((8 * W + 16, k), dtype=np.int64),
+        np.empty((8 * W + 16, 2 * k)),
+        np.empty(4, dtype=np.int64),
+        np.empty(4, dtype=np.int64),
+        np.empty((8 * W + 16, k)),
+        np.empty(8 * W + 16),
+        np.empty((cap + 2, k), dtype=np.int64),
+        np.empty((cap + 2, 2 * k)),
+    )
+
+
+@njit(cache=True, nogil=True)
+def _propose(kind, sub, p, c, i, j, r, nb_i, S, T, slot, rules, allow_split, allow_oropt, row, move):
+    """Write move ``kind`` of point ``p`` (step ``i``, head ``r``) towards ``c`` (step ``j``) into ``move``.
+
+    Kinds: 0 relocate into idle slot ``sub`` of step ``j``, 1 swap, 2 / 3 ``p``
+    alone before / after ``j``, 4 / 5 step ``i`` moved before / after ``j``,
+    6 merge of two partial steps, 7 lone point to head ``sub``.  Returns False
+    when the move does not exist here (occupied slot, infeasible step, a
+    no-op or a kind switched off).
+    """
+    hdr, touched, rem, rep_idx, rep_S, ins_S = move
+    q, sep_q, window_q, mean_rule = rules
+    k = S.shape[1]
+    rem[0] = -1
+    rem[1] = -1
+    rep_idx[0] = -1
+    rep_idx[1] = -1
+    hdr[0] = -1
+    hdr[1] = 0
+    hdr[2] = 0
+    if kind == 0:
+        if S[j, sub] >= 0:
+            return False
+        for z in range(k):
+            row[z] = S[j, z]
+        row[sub] = p
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        rep_idx[0] = j
+        for z in range(k):
+            rep_S[0, z] = row[z]
+        touched[0] = j
+        if nb_i == 1:
+            rem[0] = i
+            hdr[2] = -1
+        else:
+            rep_idx[1] = i
+            for z in range(k):
+                rep_S[1, z] = S[i, z]
+            rep_S[1, r] = -1
+        touched[1] = i
+        hdr[1] = 2
+    elif kind == 1:
+        sc = slot[c]
+        for z in range(k):
+            row[z] = S[j, z]
+        row[sc] = p
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        for z in range(k):
+            rep_S[0, z] = row[z]
+        for z in range(k):
+            row[z] = S[i, z]
+        row[r] = c
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        for z in range(k):
+            rep_S[1, z] = row[z]
+        rep_idx[0] = j
+        rep_idx[1] = i
+        touched[0] = j
+        touched[1] = i
+        hdr[1] = 2
+    elif kind == 2 or kind == 3:
+        if not allow_split or nb_i < 2 or T + 1 >= S.shape[0]:
+            return False
+        rep_idx[0] = i
+        for z in range(k):
+            rep_S[0, z] = S[i, z]
+            ins_S[z] = -1
+        rep_S[0, r] = -1
+        ins_S[r] = p
+        ins_b = j if kind == 2 else j + 1
+        if ins_b == i or ins_b == i + 1:
+            return False
+        hdr[0] = ins_b
+        _touch_insert(touched, hdr, i, ins_b, T)
+        hdr[2] = 1
+    elif kind == 4 or kind == 5:
+        if not allow_oropt:
+            return False
+        ins_b = j if kind == 4 else j + 1
+        if ins_b == i or ins_b == i + 1:
+            return False
+        for z in range(k):
+            ins_S[z] = S[i, z]
+        rem[0] = i
+        hdr[0] = ins_b
+        _touch_insert(touched, hdr, i, ins_b, T)
+    elif kind == 6:
+        full_j = True
+        for z in range(k):
+            if S[i, z] >= 0 and S[j, z] >= 0:
+                return False
+            if S[j, z] < 0:
+                full_j = False
+            row[z] = S[j, z] if S[j, z] >= 0 else S[i, z]
+        if full_j or nb_i < 2:  # one point: a relocation did it
+            return False
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        rep_idx[0] = j
+        for z in range(k):
+            rep_S[0, z] = row[z]
+        rem[0] = i
+        touched[0] = j
+        touched[1] = i
+        hdr[1] = 2
+        hdr[2] = -1
+    else:
+        if sub == r:
+            return False
+        rep_idx[0] = i
+        for z in range(k):
+            rep_S[0, z] = -1
+        rep_S[0, sub] = p
+        touched[0] = i
+        hdr[1] = 1
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _touch_insert(touched, hdr, i, ins_b, T):
+    """Touched rows of a move that takes a row from step ``i`` and inserts one before ``ins_b``."""
+    touched[0] = i
+    touched[1] = min(ins_b, T - 1)
+    hdr[1] = 2
+    if ins_b > 0 and ins_b < T:
+        touched[2] = ins_b - 1
+        hdr[1] = 3
+
+
+@njit(cache=True, nogil=True)
+def _wake(S, T, touched, nt, active):
+    """Mark the points of the touched steps and of their neighbours in the sequence for another look."""
+    k = S.shape[1]
+    for z in range(nt):
+        t0 = min(touched[z], T - 1)
+        for dt in range(-1, 2):
+            tt = t0 + dt
+            if 0 <= tt < T:
+                for zz in range(k):
+                    if S[tt, zz] >= 0:
+                        active[S[tt, zz]] = True
+
+
+@njit(cache=True, nogil=True)
+def _sweep(plan, T, cur, search, model, rules, start, max_evals):
     """One pass over the points (from ``order[start]``), applying every improving move found.
 
-    ``cur`` (3,) = (steps, travel, seconds) is updated in place.  Returns
-    ``(next start, T, evaluations, moves)``; next start == len(order) when the
-    sweep is done.
+    ``plan`` = (S, P, C, Y, at, slot) is changed in place, ``cur`` (3,) =
+    (steps, travel, seconds) too; ``search`` = (passes, neighbours, active,
+    order, alpha, w, single, allow_split, allow_oropt); ``model`` as in
+    :func:`_evaluate`; ``rules`` = (quantised points, sep_q, window_q,
+    mean rule).  Returns ``(next start, T, evaluations, moves)``; next start
+    == len(order) when the sweep is done.
     """
+    S, at, slot = plan[0], plan[4], plan[5]
+    pas, nbr, active, order, alpha, w, single, allow_split, allow_oropt = search
+    pts, obj, W = model[0], model[5], model[6]
     n_pts = pts.shape[0]
     k = S.shape[1]
-    cap = S.shape[0]
-    CS = np.empty((8 * W + 16, k), dtype=np.int64)
-    CP = np.empty((8 * W + 16, 2 * k))
-    OC = np.empty((8 * W + 16, k))
-    OY = np.empty(8 * W + 16)
-    big_S = np.empty((cap + 2, k), dtype=np.int64)
-    big_P = np.empty((cap + 2, 2 * k))
-    wlo = np.empty(4, dtype=np.int64)
-    whi = np.empty(4, dtype=np.int64)
+    scratch = _scratch(k, W, S.shape[0])
+    hdr = np.zeros(3, dtype=np.int64)
     touched = np.empty(4, dtype=np.int64)
-    rem = np.full(2, -1, dtype=np.int64)
-    rep_idx = np.full(2, -1, dtype=np.int64)
-    rep_S = np.full((2, k), -1, dtype=np.int64)
-    ins_S = np.full(k, -1, dtype=np.int64)
+    move = (
+        hdr,
+        touched,
+        np.full(2, -1, dtype=np.int64),
+        np.full(2, -1, dtype=np.int64),
+        np.full((2, k), -1, dtype=np.int64),
+        np.full(k, -1, dtype=np.int64),
+    )
     row = np.empty(k, dtype=np.int64)
     evals = 0
     moves = 0
@@ -644,9 +765,7 @@ def _sweep(
             for z in range(k):
                 if S[i, z] >= 0:
                     nb_i += 1
-            # move kinds: 0 relocate, 1 swap, 2 split-before, 3 split-after, 4 or-opt before, 5 or-opt after,
-            # 6 merge rows, 7 lone point across heads (cand == nbr width only)
-            if cand == nbr.shape[1]:
+            if cand == nbr.shape[1]:  # the lone point across heads (kind 7)
                 if nb_i != 1 or k < 2:
                     continue
                 kinds_lo, kinds_hi = 7, 8
@@ -665,170 +784,24 @@ def _sweep(
                     break
                 nsub = k if kind == 0 or kind == 7 else 1
                 for sub in range(nsub):
-                    rem[0] = -1
-                    rem[1] = -1
-                    rep_idx[0] = -1
-                    rep_idx[1] = -1
-                    ins_b = -1
-                    nt = 0
-                    dsteps = 0
-                    if kind == 0:  # p into idle slot `sub` of step j
-                        if S[j, sub] >= 0:
-                            continue
-                        for z in range(k):
-                            row[z] = S[j, z]
-                        row[sub] = p
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        rep_idx[0] = j
-                        for z in range(k):
-                            rep_S[0, z] = row[z]
-                        touched[nt] = j
-                        nt += 1
-                        if nb_i == 1:
-                            rem[0] = i
-                            dsteps = -1
-                        else:
-                            rep_idx[1] = i
-                            for z in range(k):
-                                rep_S[1, z] = S[i, z]
-                            rep_S[1, r] = -1
-                        touched[nt] = i
-                        nt += 1
-                    elif kind == 1:  # p and c exchange places
-                        sc = slot[c]
-                        for z in range(k):
-                            row[z] = S[j, z]
-                        row[sc] = p
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        for z in range(k):
-                            rep_S[0, z] = row[z]
-                        for z in range(k):
-                            row[z] = S[i, z]
-                        row[r] = c
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        for z in range(k):
-                            rep_S[1, z] = row[z]
-                        rep_idx[0] = j
-                        rep_idx[1] = i
-                        touched[0] = j
-                        touched[1] = i
-                        nt = 2
-                    elif kind == 2 or kind == 3:  # p alone, next to j
-                        if not allow_split or nb_i < 2 or T + 1 >= cap:
-                            continue
-                        rep_idx[0] = i
-                        for z in range(k):
-                            rep_S[0, z] = S[i, z]
-                            ins_S[z] = -1
-                        rep_S[0, r] = -1
-                        ins_S[r] = p
-                        ins_b = j if kind == 2 else j + 1
-                        if ins_b == i or ins_b == i + 1:
-                            continue
-                        touched[0] = i
-                        touched[1] = min(ins_b, T - 1)
-                        nt = 2
-                        if ins_b > 0 and ins_b < T:
-                            touched[2] = ins_b - 1
-                            nt = 3
-                        dsteps = 1
-                    elif kind == 4 or kind == 5:  # step i moved next to step j
-                        if not allow_oropt:
-                            continue
-                        ins_b = j if kind == 4 else j + 1
-                        if ins_b == i or ins_b == i + 1:
-                            continue
-                        for z in range(k):
-                            ins_S[z] = S[i, z]
-                        rem[0] = i
-                        touched[0] = i
-                        touched[1] = min(ins_b, T - 1)
-                        nt = 2
-                        if ins_b > 0 and ins_b < T:
-                            touched[2] = ins_b - 1
-                            nt = 3
-                    elif kind == 6:  # two partial steps with disjoint heads into one
-                        ok = True
-                        full_j = True
-                        for z in range(k):
-                            if S[i, z] >= 0 and S[j, z] >= 0:
-                                ok = False
-                            if S[j, z] < 0:
-                                full_j = False
-                            row[z] = S[j, z] if S[j, z] >= 0 else S[i, z]
-                        if not ok or full_j or nb_i < 2:  # one point: a relocation did it
-                            continue
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        rep_idx[0] = j
-                        for z in range(k):
-                            rep_S[0, z] = row[z]
-                        rem[0] = i
-                        touched[0] = j
-                        touched[1] = i
-                        nt = 2
-                        dsteps = -1
-                    else:  # kind 7: lone point to head `sub`
-                        if sub == r:
-                            continue
-                        rep_idx[0] = i
-                        for z in range(k):
-                            rep_S[0, z] = -1
-                        rep_S[0, sub] = p
-                        touched[0] = i
-                        nt = 1
+                    if not _propose(
+                        kind, sub, p, c, i, j, r, nb_i, S, T, slot, rules, allow_split, allow_oropt, row, move
+                    ):
+                        continue
+                    dsteps = hdr[2]
                     if obj == 0 and dsteps > 0:
                         continue
                     evals += 1
-                    d_trav, d_sec = _evaluate(
-                        S,
-                        P,
-                        T,
-                        C,
-                        Y,
-                        touched,
-                        nt,
-                        rem,
-                        rep_idx,
-                        rep_S,
-                        ins_b,
-                        ins_S,
-                        pts,
-                        dwell,
-                        tool,
-                        sep,
-                        window,
-                        obj,
-                        W,
-                        kin,
-                        CS,
-                        CP,
-                        wlo,
-                        whi,
-                        scan,
-                    )
+                    d_trav, d_sec = _evaluate(plan, T, move, model, scratch)
                     f1 = _objective(obj, cur[0] + dsteps, cur[1] + d_trav, cur[2] + d_sec, alpha, w, n_pts, single)
                     if f1 < f0 - 1e-9 * max(1.0, abs(f0)):
-                        T = _apply(
-                            S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, at, slot, big_S, big_P
-                        )
+                        T = _apply(plan, T, move, pts, model[3], model[4], scratch[6], scratch[7])
                         cur[0] += dsteps
                         cur[1] += d_trav
                         cur[2] += d_sec
                         f0 = f1
                         moves += 1
-                        # wake the points of the touched steps and their neighbours in the sequence
-                        for z in range(nt):
-                            t0 = min(touched[z], T - 1)
-                            for dt in range(-1, 2):
-                                tt = t0 + dt
-                                if 0 <= tt < T:
-                                    for zz in range(k):
-                                        if S[tt, zz] >= 0:
-                                            active[S[tt, zz]] = True
+                        _wake(S, T, touched, hdr[1], active)
                         active[p] = True
                         active[c] = True
                         if obj == 2:
@@ -836,29 +809,7 @@ def _sweep(
                             touched[1] = at[c]
                             touched[2] = min(i, T - 1)
                             touched[3] = min(j, T - 1)
-                            _refresh(
-                                S,
-                                P,
-                                T,
-                                C,
-                                Y,
-                                touched,
-                                4,
-                                W,
-                                pts,
-                                dwell,
-                                tool,
-                                kin,
-                                sep,
-                                window,
-                                CS,
-                                CP,
-                                wlo,
-                                whi,
-                                scan,
-                                OC,
-                                OY,
-                            )
+                            _refresh(plan, T, touched, 4, model, scratch)
                         done = True
                         break
     return idx, T, evals, moves
@@ -905,6 +856,147 @@ def plan_seconds(points, steps, positions, machine: Machine, spec, dwell, tool) 
             Y,
         )
     )
+
+
+def _check_objective(objective: str, spec, single_travel) -> int:
+    """The objective's code; raises when it is unknown or lacks what it needs."""
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    obj = _OBJ[objective]
+    if obj == 2 and spec is None:
+        raise ValueError("the time objective needs the machine's kinematics (spec)")
+    if obj == 1 and single_travel is None:
+        raise ValueError("the gain objective needs the single-head travel")
+    return obj
+
+
+def _closed_travel(P: np.ndarray) -> float:
+    """Closed travel of positions (T, 2K) in the 2K-dim Chebyshev metric."""
+    return float(np.abs(np.diff(np.vstack([P, P[:1]]), axis=0)).max(axis=1).sum())
+
+
+def _neighbour_table(coords: np.ndarray, neighbours: int) -> np.ndarray:
+    """(N, neighbours) nearest other points of each point (Chebyshev), fewer when N is small."""
+    n = coords.shape[0]
+    m = min(neighbours + 1, n)
+    _, nbr = cKDTree(coords).query(coords, k=m, p=np.inf)
+    if m <= 1:
+        return np.zeros((n, 0), np.int64)
+    return np.ascontiguousarray(np.asarray(nbr, dtype=np.int64).reshape(n, m)[:, 1:])
+
+
+def _per_point(values, n: int, dtype) -> np.ndarray:
+    return np.zeros(n, dtype=dtype) if values is None else np.ascontiguousarray(values, dtype=dtype)
+
+
+class _Search:
+    """One search: the plan arrays the kernels change in place, and the constants they read.
+
+    ``plan`` = (S, P, C, Y, at, slot) with room for ``cap`` rows, ``T`` rows in
+    use; ``cur`` = (steps, travel, seconds) of the plan; ``search``, ``model``
+    and ``rules`` are the argument bundles of :func:`_sweep`.
+    """
+
+    def __init__(self, pts, S0, P0, machine, obj, kin, passes, dwell, tool, nbr, weight, single, window, seed):
+        n = pts.shape[0]
+        T, k = S0.shape
+        cap = T + n + 2
+        S = np.full((cap, k), -1, dtype=np.int64)
+        P = np.zeros((cap, 2 * k))
+        S[:T], P[:T] = S0, P0
+        at = np.full(n, -1, dtype=np.int64)
+        slot = np.full(n, -1, dtype=np.int64)
+        for r in range(k):
+            sel = np.flatnonzero(S0[:, r] >= 0)
+            at[S0[sel, r]] = sel
+            slot[S0[sel, r]] = r
+        self.plan = (S, P, np.zeros((cap, k)), np.zeros(cap), at, slot)
+        self.T, self.n, self.obj = T, n, obj
+        span = float(np.ptp(pts, axis=0).max()) if n else 0.0
+        self.alpha = 8.0 * (span + 1.0) * max(1, k)  # one step outweighs any travel change of one move
+        self.weight, self.single = float(weight), float(single or 0.0)
+        scan = 512 if kin[9] > 0 else 0  # tool changes: look this far back for a head's last tool
+        W = int(window) if obj == 2 else 0
+        self.model = (pts, dwell, tool, np.ascontiguousarray(machine.sep, dtype=np.float64), float(machine.window))
+        self.model += (obj, W, kin, scan)
+        self.rules = (quantise(pts), np.ascontiguousarray(machine.sep_q), machine.window_q, machine.y_rule == "mean")
+        self.active = np.ones(n, dtype=np.bool_)
+        order = np.random.default_rng(seed).permutation(n).astype(np.int64)
+        self.search = (passes, nbr, self.active, order, self.alpha, self.weight, self.single, obj != 0, True)
+        self.cur = np.array([float(T), _closed_travel(P0), self.retime() if obj == 2 else 0.0])
+
+    def f(self, cur=None) -> float:
+        """The objective of ``cur`` (default: the plan's): steps * alpha + travel, -gain or seconds."""
+        c = self.cur if cur is None else cur
+        return float(_objective(self.obj, c[0], c[1], c[2], self.alpha, self.weight, self.n, self.single))
+
+    def retime(self) -> float:
+        """Makespan of the whole plan by the compiled model; its centres and table offsets refreshed."""
+        S, P, C, Y = self.plan[:4]
+        pts, dwell, tool, kin = self.model[0], self.model[1], self.model[2], self.model[7]
+        return float(_retime(S, P, self.T, pts, dwell, tool, kin, C, Y))
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the plan's steps and positions."""
+        return self.plan[0][: self.T].copy(), self.plan[1][: self.T].copy()
+
+    def snapshot(self) -> tuple:
+        T = self.T
+        return tuple(a[:T].copy() for a in self.plan[:4]) + (
+            self.plan[4].copy(),
+            self.plan[5].copy(),
+            self.cur.copy(),
+            T,
+        )
+
+    def restore(self, snap: tuple) -> None:
+        T = snap[7]
+        for a, b in zip(self.plan[:4], snap[:4], strict=True):
+            a[:T] = b
+        self.plan[4][:], self.plan[5][:], self.cur[:] = snap[4], snap[5], snap[6]
+        self.T = T
+
+    def sweep(self, deadline, stop, info) -> tuple[int, bool]:
+        """One sweep over every point, in chunks so that the bounds are polled; (moves, interrupted)."""
+        start, moves = 0, 0
+        while start < self.n:
+            start, self.T, ev, mv = _sweep(
+                self.plan, self.T, self.cur, self.search, self.model, self.rules, start, _CHUNK
+            )
+            info["evaluations"] += int(ev)
+            moves += int(mv)
+            if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
+                return moves, True
+        return moves, False
+
+
+_CHUNK = 20000  # evaluations between two polls of the time limit and of ``stop``
+
+
+def _descend(st: _Search, max_sweeps: int, deadline, stop, info: dict) -> tuple:
+    """Sweeps until none improves (or a bound bites); returns the best (steps, positions, cur) seen."""
+    best = st.rows() + (st.cur.copy(),)
+    sweeps = 0
+    while sweeps < max_sweeps:
+        snap = st.snapshot()
+        moves, interrupted = st.sweep(deadline, stop, info)
+        sweeps += 1
+        if st.obj == 2:  # confirm the estimate: the whole plan re-timed by the same model
+            true = st.retime()
+            if true > snap[6][2] + 1e-9:
+                st.restore(snap)
+                info["undone_sweeps"] = info.get("undone_sweeps", 0) + 1
+                break
+            st.cur[2] = true
+        else:
+            st.cur[1] = _closed_travel(st.plan[1][: st.T])
+        if st.f() < st.f(best[2]):
+            best = st.rows() + (st.cur.copy(),)
+        info["moves"] += moves
+        if interrupted or moves == 0:
+            break
+    info["sweeps"] += sweeps
+    return best
 
 
 def joint_search(
@@ -962,127 +1054,35 @@ def joint_search(
         ``objective_after`` (the search's own measure: steps * alpha + travel,
         -gain or seconds), ``seconds``.  Never worse than the input on that measure.
     """
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    obj = _check_objective(objective, spec, single_travel)
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + float(time_limit)
-    obj = _OBJ[objective]
     pts = np.ascontiguousarray(points, dtype=np.float64)
     n = pts.shape[0]
     S0 = np.ascontiguousarray(steps, dtype=np.int64)
     P0 = np.ascontiguousarray(positions, dtype=np.float64)
-    T, k = S0.shape
     info = {"moves": 0, "sweeps": 0, "evaluations": 0, "seconds": 0.0}
-    if T < 3 or n < 2:
+    if S0.shape[0] < 3 or n < 2:
         return S0.copy(), P0.copy(), info
-    if obj == 2 and spec is None:
-        raise ValueError("the time objective needs the machine's kinematics (spec)")
-    if obj == 1 and single_travel is None:
-        raise ValueError("the gain objective needs the single-head travel")
-    cap = T + n + 2
-    S = np.full((cap, k), -1, dtype=np.int64)
-    P = np.zeros((cap, 2 * k))
-    S[:T], P[:T] = S0, P0
-    C = np.zeros((cap, k))
-    Y = np.zeros(cap)
-    at = np.full(n, -1, dtype=np.int64)
-    slot = np.full(n, -1, dtype=np.int64)
-    for r in range(k):
-        sel = np.flatnonzero(S0[:, r] >= 0)
-        at[S0[sel, r]] = sel
-        slot[S0[sel, r]] = r
-    pas = np.zeros(n, dtype=np.int64) if passes is None else np.ascontiguousarray(passes, dtype=np.int64)
-    dw = np.zeros(n) if dwell is None else np.ascontiguousarray(dwell, dtype=np.float64)
-    tl = np.zeros(n, dtype=np.int64) if tool is None else np.ascontiguousarray(tool, dtype=np.int64)
-    kin = _kin_vector(spec, machine)
-    q = quantise(pts)
-    m = min(neighbours + 1, n)
     coords = pts if obj != 2 else pts / np.array([spec.x.vmax, spec.y.vmax])
-    _, nbr = cKDTree(coords).query(coords, k=m, p=np.inf)
-    nbr = np.ascontiguousarray(
-        np.asarray(nbr, dtype=np.int64).reshape(n, m)[:, 1:] if m > 1 else np.zeros((n, 0), np.int64)
+    st = _Search(
+        pts,
+        S0,
+        P0,
+        machine,
+        obj,
+        _kin_vector(spec, machine),
+        _per_point(passes, n, np.int64),
+        _per_point(dwell, n, np.float64),
+        _per_point(tool, n, np.int64),
+        _neighbour_table(coords, neighbours),
+        weight,
+        single_travel,
+        window,
+        seed,
     )
-    span = float(np.ptp(pts, axis=0).max()) if n else 0.0
-    alpha = 8.0 * (span + 1.0) * max(1, k)  # one step outweighs any travel change of one move
-    single = float(single_travel or 0.0)
-    travel = float(np.abs(np.diff(np.vstack([P0, P0[:1]]), axis=0)).max(axis=1).sum())
-    seconds = float(_retime(S, P, T, pts, dw, tl, kin, C, Y)) if obj == 2 else 0.0
-    cur = np.array([float(T), travel, seconds])
-    f_start = float(_objective(obj, cur[0], cur[1], cur[2], alpha, weight, n, single))
-    active = np.ones(n, dtype=np.bool_)
-    order = np.random.default_rng(seed).permutation(n).astype(np.int64)
-    W = int(window) if obj == 2 else 0
-    allow_split = obj != 0
-    allow_oropt = True
-    scan = 512 if kin[9] > 0 else 0  # tool changes: look this far back for a head's last tool
-    chunk = 20000
-    sweeps = 0
-    best = (S[:T].copy(), P[:T].copy(), cur.copy())
-    while sweeps < max_sweeps:
-        snap = (S[:T].copy(), P[:T].copy(), C[:T].copy(), Y[:T].copy(), at.copy(), slot.copy(), cur.copy(), T)
-        start, moves = 0, 0
-        interrupted = False
-        while start < n:
-            start, T, ev, mv = _sweep(
-                S,
-                P,
-                C,
-                Y,
-                T,
-                at,
-                slot,
-                pas,
-                pts,
-                q,
-                nbr,
-                active,
-                order,
-                start,
-                chunk,
-                dw,
-                tl,
-                np.ascontiguousarray(machine.sep_q),
-                machine.window_q,
-                machine.y_rule == "mean",
-                np.ascontiguousarray(machine.sep, dtype=np.float64),
-                float(machine.window),
-                obj,
-                W,
-                kin,
-                alpha,
-                float(weight),
-                single,
-                cur,
-                allow_split,
-                allow_oropt,
-                scan,
-            )
-            info["evaluations"] += int(ev)
-            moves += int(mv)
-            if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
-                interrupted = True
-                break
-        sweeps += 1
-        if obj == 2:  # confirm the estimate: the whole plan re-timed by the same model
-            true = float(_retime(S, P, T, pts, dw, tl, kin, C, Y))
-            if true > snap[6][2] + 1e-9:
-                S[: snap[7]], P[: snap[7]], C[: snap[7]], Y[: snap[7]] = snap[0], snap[1], snap[2], snap[3]
-                at[:], slot[:], cur[:] = snap[4], snap[5], snap[6]
-                T = snap[7]
-                info["undone_sweeps"] = info.get("undone_sweeps", 0) + 1
-                break
-            cur[2] = true
-        else:
-            cur[1] = float(np.abs(np.diff(np.vstack([P[:T], P[:1]]), axis=0)).max(axis=1).sum())
-        f_now = _objective(obj, cur[0], cur[1], cur[2], alpha, weight, n, single)
-        f_best = _objective(obj, best[2][0], best[2][1], best[2][2], alpha, weight, n, single)
-        if f_now < f_best:
-            best = (S[:T].copy(), P[:T].copy(), cur.copy())
-        info["moves"] += moves
-        if interrupted or moves == 0:
-            break
-    info["sweeps"] = sweeps
-    info["objective_before"] = f_start
-    info["objective_after"] = float(_objective(obj, best[2][0], best[2][1], best[2][2], alpha, weight, n, single))
+    info["objective_before"] = st.f()
+    S, P, cur = _descend(st, max_sweeps, deadline, stop, info)
+    info["objective_after"] = st.f(cur)
     info["seconds"] = time.perf_counter() - t0
-    return best[0], best[1], info
+    return S, P, info
