@@ -13,7 +13,9 @@ of the same pass:
   matching stays as large);
 * **split** (objectives that can trade steps): ``p`` leaves its step and becomes
   a step of its own next to ``j``;
-* **lone point across heads**: a step of one point moves it to another head;
+* **other heads**: a point of a partial step moves to an idle head of its step
+  (a lone point across heads), or the points of a partial step shift together
+  by one or more heads (K > 2);
 * **merge**: two partial steps with disjoint busy heads become one;
 * **Or-opt**: step ``i`` moves next to step ``j`` (2-opt is left to the tour
   engines, which the callers run afterwards).
@@ -45,7 +47,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from ..machine import Machine, quantise, row_feasible_q
-from .idle import _cheb, _place_idle
+from .idle import _cheb, _place_idle, _smooth_idle
 
 OBJECTIVES = ("steps-then-travel", "gain", "time")
 _OBJ = {name: i for i, name in enumerate(OBJECTIVES)}
@@ -575,7 +577,8 @@ def _propose(kind, sub, p, c, i, j, r, nb_i, S, T, slot, rules, allow_split, all
 
     Kinds: 0 relocate into idle slot ``sub`` of step ``j``, 1 swap, 2 / 3 ``p``
     alone before / after ``j``, 4 / 5 step ``i`` moved before / after ``j``,
-    6 merge of two partial steps, 7 lone point to head ``sub``.  Returns False
+    6 merge of two partial steps, 7 ``p`` to the idle head ``sub`` of its own
+    step, 8 the points of a partial step shifted by ``sub - (K - 1)`` heads.  Returns False
     when the move does not exist here (occupied slot, infeasible step, a
     no-op or a kind switched off).
     """
@@ -678,16 +681,42 @@ def _propose(kind, sub, p, c, i, j, r, nb_i, S, T, slot, rules, allow_split, all
         touched[1] = i
         hdr[1] = 2
         hdr[2] = -1
-    else:
-        if sub == r:
+    elif kind == 7:
+        if S[i, sub] >= 0:
             return False
-        rep_idx[0] = i
         for z in range(k):
-            rep_S[0, z] = -1
-        rep_S[0, sub] = p
-        touched[0] = i
-        hdr[1] = 1
+            row[z] = S[i, z]
+        row[r] = -1
+        row[sub] = p
+        if nb_i > 1 and not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        _replace_row(row, i, move)
+    else:
+        d = sub - (k - 1)
+        if d == 0:
+            return False
+        for z in range(k):
+            row[z] = -1
+        for z in range(k):
+            if S[i, z] >= 0:
+                if z + d < 0 or z + d >= k:
+                    return False
+                row[z + d] = S[i, z]
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        _replace_row(row, i, move)
     return True
+
+
+@njit(cache=True, nogil=True)
+def _replace_row(row, i, move):
+    """The move that replaces step ``i`` by ``row`` (same points, other heads)."""
+    hdr, touched, rep_idx, rep_S = move[0], move[1], move[3], move[4]
+    rep_idx[0] = i
+    for z in range(row.shape[0]):
+        rep_S[0, z] = row[z]
+    touched[0] = i
+    hdr[1] = 1
 
 
 @njit(cache=True, nogil=True)
@@ -765,10 +794,10 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
             for z in range(k):
                 if S[i, z] >= 0:
                     nb_i += 1
-            if cand == nbr.shape[1]:  # the lone point across heads (kind 7)
-                if nb_i != 1 or k < 2:
+            if cand == nbr.shape[1]:  # a partial step on other heads (kinds 7 and 8)
+                if nb_i == k or k < 2:
                     continue
-                kinds_lo, kinds_hi = 7, 8
+                kinds_lo, kinds_hi = 7, 8 if nb_i == 1 else 9
                 j = i
                 c = p
             else:
@@ -782,7 +811,7 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
             for kind in range(kinds_lo, kinds_hi):
                 if done:
                     break
-                nsub = k if kind == 0 or kind == 7 else 1
+                nsub = k if kind == 0 or kind == 7 else (2 * k - 1 if kind == 8 else 1)
                 for sub in range(nsub):
                     if not _propose(
                         kind, sub, p, c, i, j, r, nb_i, S, T, slot, rules, allow_split, allow_oropt, row, move
@@ -813,6 +842,187 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
                         done = True
                         break
     return idx, T, evals, moves
+
+
+@njit(cache=True, nogil=True)
+def _two_opt(S, P, T):
+    """2-opt of the steps of a closed sequence, rows kept as placed; returns the number of reversals.
+
+    A step's positions are feasible whatever its neighbours, and the metric is
+    symmetric, so reversing rows ``i + 1 .. j`` changes two edges only.
+    First improvement, until no reversal shortens the tour.  O(T^2) a pass:
+    for small plans.
+    """
+    moves = 0
+    improved = True
+    while improved:
+        improved = False
+        for i in range(T - 2):
+            for j in range(i + 2, T if i > 0 else T - 1):
+                a, b, c, d = i, i + 1, j, (j + 1) % T
+                gain = _cheb(P[a], P[b]) + _cheb(P[c], P[d]) - _cheb(P[a], P[c]) - _cheb(P[b], P[d])
+                if gain > 1e-9:
+                    _reverse(S, P, b, c)
+                    moves += 1
+                    improved = True
+    return moves
+
+
+@njit(cache=True, nogil=True)
+def _reverse(S, P, lo, hi):
+    """Reverse rows ``lo .. hi`` of the sequence in place."""
+    while lo < hi:
+        for c in range(S.shape[1]):
+            S[lo, c], S[hi, c] = S[hi, c], S[lo, c]
+        for c in range(P.shape[1]):
+            P[lo, c], P[hi, c] = P[hi, c], P[lo, c]
+        lo += 1
+        hi -= 1
+
+
+@njit(cache=True, nogil=True)
+def _kick(S, P, T, kind, a, b, c, h, rules, pts, sep, window):
+    """Perturb the first ``T`` rows in place (a random move the descent would not make); returns the new T.
+
+    ``a <= b <= c`` are rows, ``h`` a head.  Kinds: 0 every lone point of rows
+    ``a .. b`` to head ``h`` (lone points on one head, the idle heads out of
+    the way); 1 rows ``a .. b`` reversed; 2 rows ``a .. b`` and ``b + 1 .. c``
+    exchanged (double bridge); 3 the points of head ``h`` at rows ``a`` and
+    ``c`` exchanged (re-pairing); 4 the step at row ``a`` split into lone
+    steps (the descent pairs them again, perhaps otherwise); 5 the points of
+    row ``a`` shifted by ``h - (K - 1)`` heads (``h - (K - 2)`` from
+    ``h = K - 1`` on: never by 0).  Idle heads of
+    every partial step are placed again from their new neighbours.
+    """
+    q, sep_q, window_q, mean_rule = rules
+    k = S.shape[1]
+    row = np.empty(k, dtype=np.int64)
+    if kind == 0:
+        for t in range(a, b + 1):
+            _lone_to_head(S, t, h, row, q, sep_q, window_q, mean_rule)
+    elif kind == 1:
+        _reverse(S, P, a, b)
+    elif kind == 2 and b < c:
+        _reverse(S, P, a, b)
+        _reverse(S, P, b + 1, c)
+        _reverse(S, P, a, c)
+    elif kind == 3 and a != c:
+        _swap_head(S, a, c, h, row, q, sep_q, window_q, mean_rule)
+    elif kind == 4 and T + k <= S.shape[0]:
+        T = _split_row(S, T, a)
+    elif kind == 5:
+        _shift_row(S, a, h - (k - 1) if h < k - 1 else h - (k - 2), row, q, sep_q, window_q, mean_rule)
+    _place_all(S, P, T, pts, sep, window)
+    return T
+
+
+@njit(cache=True, nogil=True)
+def _lone_to_head(S, t, h, row, q, sep_q, window_q, mean_rule):
+    """Move the point of row ``t`` to head ``h`` if the row has one point and stays feasible."""
+    k = S.shape[1]
+    p = -1
+    nb = 0
+    for r in range(k):
+        if S[t, r] >= 0:
+            p = S[t, r]
+            nb += 1
+    if nb != 1 or S[t, h] == p:
+        return
+    for r in range(k):
+        row[r] = -1
+    row[h] = p
+    if row_feasible_q(row, q, sep_q, window_q, mean_rule):
+        for r in range(k):
+            S[t, r] = row[r]
+
+
+@njit(cache=True, nogil=True)
+def _swap_head(S, a, c, h, row, q, sep_q, window_q, mean_rule):
+    """Exchange the points (or idleness) of head ``h`` between rows ``a`` and ``c`` when both stay steps."""
+    k = S.shape[1]
+    if S[a, h] == S[c, h]:
+        return
+    for src, dst in ((a, c), (c, a)):
+        busy = 0
+        for r in range(k):
+            row[r] = S[dst, r]
+        row[h] = S[src, h]
+        for r in range(k):
+            if row[r] >= 0:
+                busy += 1
+        if busy == 0 or not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return
+    v = S[a, h]
+    S[a, h] = S[c, h]
+    S[c, h] = v
+
+
+@njit(cache=True, nogil=True)
+def _shift_row(S, t, d, row, q, sep_q, window_q, mean_rule):
+    """Shift the points of row ``t`` by ``d`` heads if they stay on the machine and the row feasible."""
+    k = S.shape[1]
+    for r in range(k):
+        row[r] = -1
+    for r in range(k):
+        if S[t, r] >= 0:
+            if r + d < 0 or r + d >= k:
+                return
+            row[r + d] = S[t, r]
+    if row_feasible_q(row, q, sep_q, window_q, mean_rule):
+        for r in range(k):
+            S[t, r] = row[r]
+
+
+@njit(cache=True, nogil=True)
+def _split_row(S, T, a):
+    """Split the step at row ``a`` into lone steps, in place after it; returns the new T."""
+    k = S.shape[1]
+    first = True
+    for r in range(k):
+        p = S[a, r]
+        if p < 0:
+            continue
+        if first:
+            first = False
+            continue
+        for t in range(T, a, -1):  # open a row after a
+            for c in range(k):
+                S[t, c] = S[t - 1, c]
+        for c in range(k):
+            S[a + 1, c] = -1
+        S[a + 1, r] = p
+        S[a, r] = -1
+        T += 1
+    return T
+
+
+@njit(cache=True, nogil=True)
+def _place_all(S, P, T, pts, sep, window):
+    """Positions of the first ``T`` rows: busy heads at their points, idle heads from the row before."""
+    for t in range(T):
+        _place_row(S[t], P[t], P[t - 1] if t > 0 else P[T - 1], pts, sep, window)
+
+
+@njit(cache=True, nogil=True)
+def _smooth(S, P, T, at, slot, sep, window):
+    """Idle heads re-placed between both neighbours (a lone point may change head); ``at``/``slot`` follow."""
+    k = S.shape[1]
+    busy = S[:T] >= 0
+    _smooth_idle(np.arange(T), P, busy, sep, window, 2)
+    for t in range(T):
+        nb = 0
+        p = -1
+        for r in range(k):
+            if S[t, r] >= 0:
+                nb += 1
+                p = S[t, r]
+        if nb == 1:
+            for r in range(k):
+                S[t, r] = p if busy[t, r] else -1
+        for r in range(k):
+            if S[t, r] >= 0:
+                at[S[t, r]] = t
+                slot[S[t, r]] = r
 
 
 def _kin_vector(spec, machine: Machine) -> np.ndarray:
@@ -999,6 +1209,72 @@ def _descend(st: _Search, max_sweeps: int, deadline, stop, info: dict) -> tuple:
     return best
 
 
+_TWO_OPT_ROWS = 500  # plans of at most this many steps also get 2-opt of their steps (O(T^2) a pass)
+_KICK_WORK = 1000  # the iterated search of a plan of N points makes about this / N kicks (none from N > 1000)
+_MAX_KICKS = 200
+
+
+def _bounds_bit(deadline, stop) -> bool:
+    return (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop())
+
+
+def _two_opt_smooth(st: _Search) -> int:
+    """2-opt of the steps, then idle heads re-placed between their new neighbours; the number of reversals."""
+    S, P, at, slot = st.plan[0], st.plan[1], st.plan[4], st.plan[5]
+    moves = int(_two_opt(S, P, st.T))
+    if moves:
+        _smooth(S, P, st.T, at, slot, st.model[3], st.model[4])
+        st.cur[1] = _closed_travel(P[: st.T])
+    return moves
+
+
+def _local_optimum(st: _Search, max_sweeps: int, deadline, stop, info: dict) -> None:
+    """Descent of the point moves and 2-opt of the steps in turn, until neither improves (travel objectives)."""
+    while True:
+        f0 = st.f()
+        st.active[:] = True
+        _descend(st, max_sweeps, deadline, stop, info)
+        info["two_opt"] = info.get("two_opt", 0) + _two_opt_smooth(st)
+        if not st.f() < f0 - 1e-9 * max(1.0, abs(f0)) or _bounds_bit(deadline, stop):
+            return
+
+
+def _kick_once(st: _Search, rng: np.random.Generator) -> None:
+    """One or two random perturbations of the plan (see :func:`_kick`), its travel and step count recomputed."""
+    S, P, at, slot = st.plan[0], st.plan[1], st.plan[4], st.plan[5]
+    pts, sep, window = st.model[0], st.model[3], st.model[4]
+    k = S.shape[1]
+    for _ in range(int(rng.integers(1, 3))):
+        a, b, c = np.sort(rng.integers(0, st.T, 3))
+        kind = int(rng.integers(0, 6 if k > 2 else 5))
+        h = int(rng.integers(0, 2 * k - 2 if kind == 5 else k))
+        st.T = int(_kick(S, P, st.T, kind, int(a), int(b), int(c), h, st.rules, pts, sep, window))
+    _smooth(S, P, st.T, at, slot, sep, window)
+    st.cur[0], st.cur[1] = float(st.T), _closed_travel(P[: st.T])
+
+
+def _iterate(st: _Search, kicks: int, seed: int, max_sweeps: int, deadline, stop, info: dict) -> tuple:
+    """Iterated local search on a travel objective: kick the best plan, descend, keep the result if better.
+
+    Returns the best (steps, positions, cur).
+    """
+    rng = np.random.default_rng(seed)
+    _local_optimum(st, max_sweeps, deadline, stop, info)
+    best = st.snapshot()
+    for _ in range(kicks):
+        if _bounds_bit(deadline, stop):
+            break
+        st.restore(best)
+        _kick_once(st, rng)
+        _local_optimum(st, max_sweeps, deadline, stop, info)
+        info["kicks"] = info.get("kicks", 0) + 1
+        if st.f() < st.f(best[6]) - 1e-9 * max(1.0, abs(st.f(best[6]))):
+            best = st.snapshot()
+            info["kicks_improving"] = info.get("kicks_improving", 0) + 1
+    st.restore(best)
+    return st.rows() + (st.cur.copy(),)
+
+
 def joint_search(
     points,
     steps,
@@ -1083,6 +1359,11 @@ def joint_search(
     )
     info["objective_before"] = st.f()
     S, P, cur = _descend(st, max_sweeps, deadline, stop, info)
+    if obj != 2 and st.T <= _TWO_OPT_ROWS and not _bounds_bit(deadline, stop):
+        kicks = min(_MAX_KICKS, _KICK_WORK // n)
+        S2, P2, cur2 = _iterate(st, kicks, seed, max_sweeps, deadline, stop, info)
+        if st.f(cur2) < st.f(cur):
+            S, P, cur = S2, P2, cur2
     info["objective_after"] = st.f(cur)
     info["seconds"] = time.perf_counter() - t0
     return S, P, info
