@@ -15,7 +15,7 @@ from coverplan.exact import joint_optimum
 from coverplan.io import PointSet
 from coverplan.kinematics import point_dwell, preset, time_plan
 from coverplan.order.idle import tuple_positions
-from coverplan.order.search import joint_search, plan_seconds
+from coverplan.order.search import _two_opt, joint_search, plan_seconds
 from coverplan.plan import closed_travel
 from coverplan.planner import makespan, one_head_plan
 from coverplan.split import split as split_points
@@ -128,3 +128,60 @@ def test_exact_on_tiny_sets_equals_joint_optimum(seed):
     assert e.extra["exact"]["optimal"]
     assert p.n_steps == e.n_steps and p.travel == pytest.approx(e.travel, rel=1e-9, abs=1e-9)
     assert_valid_plan(pts, p)
+
+
+# Tiny sets where split-then-order and a single descent were far from the joint optimum (+128 %, +110 %, +48 %):
+# the lone points belong on one head, the busy one's partner elsewhere, a pair on the right heads (K = 3).
+_TINY = [
+    (
+        2,
+        [
+            [8.2, 0.7],
+            [162.7, 36.5],
+            [121.3, 29.2],
+            [108.7, 37.4],
+            [163.2, 0.1],
+            [171.5, 1.3],
+            [145.9, 7.0],
+            [172.6, 21.7],
+        ],
+    ),
+    (2, [[140.6, 8.3], [193.3, 13.7], [164.8, 18.1], [158.0, 36.8], [180.5, 32.2], [64.6, 36.5]]),
+    (3, [[185.7, 21.4], [140.8, 39.1], [185.4, 37.1], [82.1, 21.4], [13.4, 1.9], [106.9, 9.2]]),
+]
+
+
+@pytest.mark.parametrize("k, points", _TINY)
+def test_heuristic_alone_near_joint_optimum_on_tiny_sets(k, points):
+    pts = np.array(points)
+    m = Machine(k)
+    e = joint_optimum(pts, m, time_limit=60)
+    p = solve(pts, m, split="best", seed=0, exact=0)
+    assert_valid_plan(pts, p)
+    assert p.n_steps == e.n_steps
+    assert p.travel <= 1.02 * e.travel
+    assert p.metrics["joint_search"]["moves"] > 0
+
+
+def test_same_seed_same_plan():
+    pts, m, steps, pos = _random_plan(11, 3, 40)
+    a = joint_search(pts, steps, pos, m, seed=4)
+    b = joint_search(pts, steps, pos, m, seed=4)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert a[2]["kicks"] == b[2]["kicks"] > 0
+
+
+def test_two_opt_of_steps_shortens_and_keeps_rows():
+    pts, m, steps, pos = _random_plan(12, 2, 60)
+    S, P = steps.copy(), pos.copy()
+    moves = _two_opt(S, P, S.shape[0])
+    assert moves > 0 and closed_travel(P) < closed_travel(pos)
+    before = {tuple(r) for r in np.hstack([steps, pos]).tolist()}
+    assert {tuple(r) for r in np.hstack([S, P]).tolist()} == before  # the same placed steps, reordered
+    assert _two_opt(S, P, S.shape[0]) == 0  # 2-optimal: no reversal left
+
+
+def test_large_inputs_get_no_kicks():
+    pts, m, steps, pos = _random_plan(13, 2, 1200)
+    _, _, info = joint_search(pts, steps, pos, m, seed=0, max_sweeps=2)
+    assert info.get("kicks", 0) == 0
