@@ -17,8 +17,18 @@ of the same pass:
   (a lone point across heads), or the points of a partial step shift together
   by one or more heads (K > 2);
 * **merge**: two partial steps with disjoint busy heads become one;
-* **Or-opt**: step ``i`` moves next to step ``j`` (2-opt is left to the tour
-  engines, which the callers run afterwards).
+* **Or-opt**: step ``i`` moves next to step ``j``.
+
+On the travel objectives, plans of at most ``_TWO_OPT_ROWS`` steps then get
+2-opt of their steps (rows kept as placed, so a reversal changes two edges)
+in turn with the point moves, and an iterated local search: about
+``_KICK_WORK / N`` times (none above that many points, so large inputs cost
+what the descent costs) the best plan so far is perturbed by one or two
+random kicks (:func:`_kick`: the lone points of a stretch onto one head, a
+reversal, a double bridge, a head's points exchanged between two steps, a
+step split into lone steps, a partial step shifted across heads), descended
+again, and kept when better.  The kicks are drawn from ``seed``: same seed,
+same plan.  The time objective runs the descent only.
 
 Feasibility is the machine's one predicate,
 :func:`coverplan.machine.row_feasible_q`; idle heads of a changed step are
