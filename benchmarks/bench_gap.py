@@ -44,7 +44,9 @@ def run(
         t = time.perf_counter()
         e = joint_optimum(pts, m, time_limit=exact_time)
         te = time.perf_counter() - t
+        t = time.perf_counter()
         p = coverplan.solve(pts, m, split="best", seed=0, **(options or {}))
+        ts = time.perf_counter() - t
         lp = sequence_travel(pts, p.steps, m)  # the planner's own sequence, idle heads placed optimally
         out.append(
             {
@@ -58,6 +60,7 @@ def run(
                 "travel_lp": lp[0] if lp else p.travel,
                 "optimal": e.extra["exact"]["optimal"],
                 "exact_s": te,
+                "solve_s": ts,
             }
         )
     return out
@@ -84,6 +87,8 @@ def summary(rows: list[dict]) -> dict:
         "not_proven": int(sum(not r["optimal"] for r in rows)),
         "exact_s_mean": float(np.mean([r["exact_s"] for r in rows])),
         "exact_s_max": float(np.max([r["exact_s"] for r in rows])),
+        "solve_s_mean": float(np.mean([r["solve_s"] for r in rows])),
+        "solve_s_max": float(np.max([r["solve_s"] for r in rows])),
     }
 
 
@@ -112,9 +117,9 @@ def main(argv=None) -> None:
     print()
     print(
         "| group | sets | steps = optimum | max steps gap | travel gap % mean | median | p90 | max | "
-        "share travel-optimal | gap % mean / median, planner's steps with idle heads re-placed by LP | optimum not proven | exact s mean / max |"
+        "share travel-optimal | gap % mean / median, planner's steps with idle heads re-placed by LP | optimum not proven | exact s mean / max | planner s mean / max |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     groups = [("all", rows)]
     for k in (2, 3):
         groups.append((f"K = {k}", [r for r in rows if r["k"] == k]))
@@ -129,7 +134,7 @@ def main(argv=None) -> None:
         print(
             f"| {name} | {s['sets']} | {s['steps_equal']} | {s['steps_gap_max']} | {s['mean']:.1f} | {s['median']:.1f} | "
             f"{s['p90']:.1f} | {s['max']:.1f} | {100 * s['share_optimal']:.0f} % | {s['lp_mean']:.1f} / {s['lp_median']:.1f} | {s['not_proven']} | "
-            f"{s['exact_s_mean']:.2f} / {s['exact_s_max']:.1f} |"
+            f"{s['exact_s_mean']:.2f} / {s['exact_s_max']:.1f} | {s['solve_s_mean']:.2f} / {s['solve_s_max']:.2f} |"
         )
 
 
