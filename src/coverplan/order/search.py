@@ -28,7 +28,8 @@ random kicks (:func:`_kick`: the lone points of a stretch onto one head, a
 reversal, a double bridge, a head's points exchanged between two steps, a
 step split into lone steps, a partial step shifted across heads), descended
 again, and kept when better.  The kicks are drawn from ``seed``: same seed,
-same plan.  The time objective runs the descent only.
+same plan.  The time objective, and plans of several passes (whose steps
+go pass by pass), run the descent only.
 
 Feasibility is the machine's one predicate,
 :func:`coverplan.machine.row_feasible_q`; idle heads of a changed step are
@@ -1369,7 +1370,8 @@ def joint_search(
     )
     info["objective_before"] = st.f()
     S, P, cur = _descend(st, max_sweeps, deadline, stop, info)
-    if obj != 2 and st.T <= _TWO_OPT_ROWS and not _bounds_bit(deadline, stop):
+    one_pass = passes is None or bool(np.all(st.search[0] == st.search[0][0]))  # kicks and 2-opt mix passes
+    if obj != 2 and one_pass and st.T <= _TWO_OPT_ROWS and not _bounds_bit(deadline, stop):
         kicks = min(_MAX_KICKS, _KICK_WORK // n)
         S2, P2, cur2 = _iterate(st, kicks, seed, max_sweeps, deadline, stop, info)
         if st.f(cur2) < st.f(cur):
