@@ -13,10 +13,23 @@ of the same pass:
   matching stays as large);
 * **split** (objectives that can trade steps): ``p`` leaves its step and becomes
   a step of its own next to ``j``;
-* **lone point across heads**: a step of one point moves it to another head;
+* **other heads**: a point of a partial step moves to an idle head of its step
+  (a lone point across heads), or the points of a partial step shift together
+  by one or more heads (K > 2);
 * **merge**: two partial steps with disjoint busy heads become one;
-* **Or-opt**: step ``i`` moves next to step ``j`` (2-opt is left to the tour
-  engines, which the callers run afterwards).
+* **Or-opt**: step ``i`` moves next to step ``j``.
+
+On the travel objectives, plans of at most ``_TWO_OPT_ROWS`` steps then get
+2-opt of their steps (rows kept as placed, so a reversal changes two edges)
+in turn with the point moves, and an iterated local search: about
+``_KICK_WORK / N`` times (none above that many points, so large inputs cost
+what the descent costs) the best plan so far is perturbed by one or two
+random kicks (:func:`_kick`: the lone points of a stretch onto one head, a
+reversal, a double bridge, a head's points exchanged between two steps, a
+step split into lone steps, a partial step shifted across heads), descended
+again, and kept when better.  The kicks are drawn from ``seed``: same seed,
+same plan.  The time objective, and plans of several passes (whose steps
+go pass by pass), run the descent only.
 
 Feasibility is the machine's one predicate,
 :func:`coverplan.machine.row_feasible_q`; idle heads of a changed step are
@@ -45,7 +58,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from ..machine import Machine, quantise, row_feasible_q
-from .idle import _cheb, _place_idle
+from .idle import _cheb, _place_idle, _smooth_idle
 
 OBJECTIVES = ("steps-then-travel", "gain", "time")
 _OBJ = {name: i for i, name in enumerate(OBJECTIVES)}
@@ -411,35 +424,19 @@ def _objective(obj, steps, travel, seconds, alpha, w, n_pts, single):
 
 
 @njit(cache=True, nogil=True)
-def _evaluate(
-    S,
-    P,
-    T,
-    C,
-    Y,
-    touched,
-    nt,
-    rem,
-    rep_idx,
-    rep_S,
-    ins_b,
-    ins_S,
-    pts,
-    dwell,
-    tool,
-    sep,
-    window,
-    obj,
-    W,
-    kin,
-    CS,
-    CP,
-    wlo,
-    whi,
-    scan,
-):
-    """Change of (travel, seconds) of a move over its windows (after - before)."""
-    nw = _windows(touched, nt, W, T, wlo, whi)
+def _evaluate(plan, T, move, model, scratch):
+    """Change of (travel, seconds) of ``move`` over its windows (after - before).
+
+    ``plan`` = (S, P, C, Y, at, slot), ``move`` = (hdr, touched, rem, rep_idx,
+    rep_S, ins_S) with ``hdr`` = (row inserted before, touched rows, change of
+    steps), ``model`` = (pts, dwell, tool, sep, window, obj, W, kin, scan),
+    ``scratch`` from :func:`_scratch`.
+    """
+    S, P, C, Y = plan[0], plan[1], plan[2], plan[3]
+    hdr, touched, rem, rep_idx, rep_S, ins_S = move
+    pts, dwell, tool, sep, window, obj, W, kin, scan = model
+    CS, CP, wlo, whi = scratch[0], scratch[1], scratch[2], scratch[3]
+    nw = _windows(touched, hdr[1], W, T, wlo, whi)
     d_trav = 0.0
     d_sec = 0.0
     none2 = np.full(2, -1, dtype=np.int64)
@@ -456,7 +453,7 @@ def _evaluate(
             if phase == 0:
                 m, hl, hr = _emit(S, P, T, lo, hi, none2, none2, rep_S, -1, ins_S, pts, sep, window, CS, CP)
             else:
-                m, hl, hr = _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, CS, CP)
+                m, hl, hr = _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, hdr[0], ins_S, pts, sep, window, CS, CP)
                 if lo == 0 and m > 0:
                     for c in range(2 * k):
                         first_after[c] = CP[0, c]
@@ -479,8 +476,11 @@ def _evaluate(
 
 
 @njit(cache=True, nogil=True)
-def _apply(S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, at, slot, CS, CP):
-    """Apply a move to the plan arrays (rows shift when a row goes or comes); returns the new T."""
+def _apply(plan, T, move, pts, sep, window, CS, CP):
+    """Apply ``move`` to the plan arrays (rows shift when a row goes or comes); returns the new T."""
+    S, P, C, Y, at, slot = plan
+    hdr, rem, rep_idx, rep_S, ins_S = move[0], move[2], move[3], move[4], move[5]
+    ins_b = hdr[0]
     k = S.shape[1]
     lo = T
     for z in range(2):
@@ -542,8 +542,11 @@ def _apply(S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, a
 
 
 @njit(cache=True, nogil=True)
-def _refresh(S, P, T, C, Y, rows, nr, W, pts, dwell, tool, kin, sep, window, CS, CP, wlo, whi, scan, OC, OY):
+def _refresh(plan, T, rows, nr, model, scratch):
     """Re-time the windows around ``rows`` in place (centres and table offsets of their rows)."""
+    S, P, C, Y = plan[0], plan[1], plan[2], plan[3]
+    pts, dwell, tool, sep, window, _, W, kin, scan = model
+    CS, CP, wlo, whi, OC, OY = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
     none2 = np.full(2, -1, dtype=np.int64)
     k = S.shape[1]
     dummy = np.zeros((2, k), dtype=np.int64)
@@ -565,62 +568,220 @@ def _refresh(S, P, T, C, Y, rows, nr, W, pts, dwell, tool, kin, sep, window, CS,
 
 
 @njit(cache=True, nogil=True)
-def _sweep(
-    S,
-    P,
-    C,
-    Y,
-    T,
-    at,
-    slot,
-    pas,
-    pts,
-    q,
-    nbr,
-    active,
-    order,
-    start,
-    max_evals,
-    dwell,
-    tool,
-    sep_q,
-    window_q,
-    mean_rule,
-    sep,
-    window,
-    obj,
-    W,
-    kin,
-    alpha,
-    w,
-    single,
-    cur,
-    allow_split,
-    allow_oropt,
-    scan,
-):
+def _scratch(k, W, cap):
+    """Work arrays of the kernels: chain rows and positions, windows, re-timed rows, whole-plan rows."""
+    return (
+        np.empty((8 * W + 16, k), dtype=np.int64),
+        np.empty((8 * W + 16, 2 * k)),
+        np.empty(4, dtype=np.int64),
+        np.empty(4, dtype=np.int64),
+        np.empty((8 * W + 16, k)),
+        np.empty(8 * W + 16),
+        np.empty((cap + 2, k), dtype=np.int64),
+        np.empty((cap + 2, 2 * k)),
+    )
+
+
+@njit(cache=True, nogil=True)
+def _propose(kind, sub, p, c, i, j, r, nb_i, S, T, slot, rules, allow_split, allow_oropt, row, move):
+    """Write move ``kind`` of point ``p`` (step ``i``, head ``r``) towards ``c`` (step ``j``) into ``move``.
+
+    Kinds: 0 relocate into idle slot ``sub`` of step ``j``, 1 swap, 2 / 3 ``p``
+    alone before / after ``j``, 4 / 5 step ``i`` moved before / after ``j``,
+    6 merge of two partial steps, 7 ``p`` to the idle head ``sub`` of its own
+    step, 8 the points of a partial step shifted by ``sub - (K - 1)`` heads.  Returns False
+    when the move does not exist here (occupied slot, infeasible step, a
+    no-op or a kind switched off).
+    """
+    hdr, touched, rem, rep_idx, rep_S, ins_S = move
+    q, sep_q, window_q, mean_rule = rules
+    k = S.shape[1]
+    rem[0] = -1
+    rem[1] = -1
+    rep_idx[0] = -1
+    rep_idx[1] = -1
+    hdr[0] = -1
+    hdr[1] = 0
+    hdr[2] = 0
+    if kind == 0:
+        if S[j, sub] >= 0:
+            return False
+        for z in range(k):
+            row[z] = S[j, z]
+        row[sub] = p
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        rep_idx[0] = j
+        for z in range(k):
+            rep_S[0, z] = row[z]
+        touched[0] = j
+        if nb_i == 1:
+            rem[0] = i
+            hdr[2] = -1
+        else:
+            rep_idx[1] = i
+            for z in range(k):
+                rep_S[1, z] = S[i, z]
+            rep_S[1, r] = -1
+        touched[1] = i
+        hdr[1] = 2
+    elif kind == 1:
+        sc = slot[c]
+        for z in range(k):
+            row[z] = S[j, z]
+        row[sc] = p
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        for z in range(k):
+            rep_S[0, z] = row[z]
+        for z in range(k):
+            row[z] = S[i, z]
+        row[r] = c
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        for z in range(k):
+            rep_S[1, z] = row[z]
+        rep_idx[0] = j
+        rep_idx[1] = i
+        touched[0] = j
+        touched[1] = i
+        hdr[1] = 2
+    elif kind == 2 or kind == 3:
+        if not allow_split or nb_i < 2 or T + 1 >= S.shape[0]:
+            return False
+        rep_idx[0] = i
+        for z in range(k):
+            rep_S[0, z] = S[i, z]
+            ins_S[z] = -1
+        rep_S[0, r] = -1
+        ins_S[r] = p
+        ins_b = j if kind == 2 else j + 1
+        if ins_b == i or ins_b == i + 1:
+            return False
+        hdr[0] = ins_b
+        _touch_insert(touched, hdr, i, ins_b, T)
+        hdr[2] = 1
+    elif kind == 4 or kind == 5:
+        if not allow_oropt:
+            return False
+        ins_b = j if kind == 4 else j + 1
+        if ins_b == i or ins_b == i + 1:
+            return False
+        for z in range(k):
+            ins_S[z] = S[i, z]
+        rem[0] = i
+        hdr[0] = ins_b
+        _touch_insert(touched, hdr, i, ins_b, T)
+    elif kind == 6:
+        full_j = True
+        for z in range(k):
+            if S[i, z] >= 0 and S[j, z] >= 0:
+                return False
+            if S[j, z] < 0:
+                full_j = False
+            row[z] = S[j, z] if S[j, z] >= 0 else S[i, z]
+        if full_j or nb_i < 2:  # one point: a relocation did it
+            return False
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        rep_idx[0] = j
+        for z in range(k):
+            rep_S[0, z] = row[z]
+        rem[0] = i
+        touched[0] = j
+        touched[1] = i
+        hdr[1] = 2
+        hdr[2] = -1
+    elif kind == 7:
+        if S[i, sub] >= 0:
+            return False
+        for z in range(k):
+            row[z] = S[i, z]
+        row[r] = -1
+        row[sub] = p
+        if nb_i > 1 and not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        _replace_row(row, i, move)
+    else:
+        d = sub - (k - 1)
+        if d == 0:
+            return False
+        for z in range(k):
+            row[z] = -1
+        for z in range(k):
+            if S[i, z] >= 0:
+                if z + d < 0 or z + d >= k:
+                    return False
+                row[z + d] = S[i, z]
+        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return False
+        _replace_row(row, i, move)
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _replace_row(row, i, move):
+    """The move that replaces step ``i`` by ``row`` (same points, other heads)."""
+    hdr, touched, rep_idx, rep_S = move[0], move[1], move[3], move[4]
+    rep_idx[0] = i
+    for z in range(row.shape[0]):
+        rep_S[0, z] = row[z]
+    touched[0] = i
+    hdr[1] = 1
+
+
+@njit(cache=True, nogil=True)
+def _touch_insert(touched, hdr, i, ins_b, T):
+    """Touched rows of a move that takes a row from step ``i`` and inserts one before ``ins_b``."""
+    touched[0] = i
+    touched[1] = min(ins_b, T - 1)
+    hdr[1] = 2
+    if ins_b > 0 and ins_b < T:
+        touched[2] = ins_b - 1
+        hdr[1] = 3
+
+
+@njit(cache=True, nogil=True)
+def _wake(S, T, touched, nt, active):
+    """Mark the points of the touched steps and of their neighbours in the sequence for another look."""
+    k = S.shape[1]
+    for z in range(nt):
+        t0 = min(touched[z], T - 1)
+        for dt in range(-1, 2):
+            tt = t0 + dt
+            if 0 <= tt < T:
+                for zz in range(k):
+                    if S[tt, zz] >= 0:
+                        active[S[tt, zz]] = True
+
+
+@njit(cache=True, nogil=True)
+def _sweep(plan, T, cur, search, model, rules, start, max_evals):
     """One pass over the points (from ``order[start]``), applying every improving move found.
 
-    ``cur`` (3,) = (steps, travel, seconds) is updated in place.  Returns
-    ``(next start, T, evaluations, moves)``; next start == len(order) when the
-    sweep is done.
+    ``plan`` = (S, P, C, Y, at, slot) is changed in place, ``cur`` (3,) =
+    (steps, travel, seconds) too; ``search`` = (passes, neighbours, active,
+    order, alpha, w, single, allow_split, allow_oropt); ``model`` as in
+    :func:`_evaluate`; ``rules`` = (quantised points, sep_q, window_q,
+    mean rule).  Returns ``(next start, T, evaluations, moves)``; next start
+    == len(order) when the sweep is done.
     """
+    S, at, slot = plan[0], plan[4], plan[5]
+    pas, nbr, active, order, alpha, w, single, allow_split, allow_oropt = search
+    pts, obj, W = model[0], model[5], model[6]
     n_pts = pts.shape[0]
     k = S.shape[1]
-    cap = S.shape[0]
-    CS = np.empty((8 * W + 16, k), dtype=np.int64)
-    CP = np.empty((8 * W + 16, 2 * k))
-    OC = np.empty((8 * W + 16, k))
-    OY = np.empty(8 * W + 16)
-    big_S = np.empty((cap + 2, k), dtype=np.int64)
-    big_P = np.empty((cap + 2, 2 * k))
-    wlo = np.empty(4, dtype=np.int64)
-    whi = np.empty(4, dtype=np.int64)
+    scratch = _scratch(k, W, S.shape[0])
+    hdr = np.zeros(3, dtype=np.int64)
     touched = np.empty(4, dtype=np.int64)
-    rem = np.full(2, -1, dtype=np.int64)
-    rep_idx = np.full(2, -1, dtype=np.int64)
-    rep_S = np.full((2, k), -1, dtype=np.int64)
-    ins_S = np.full(k, -1, dtype=np.int64)
+    move = (
+        hdr,
+        touched,
+        np.full(2, -1, dtype=np.int64),
+        np.full(2, -1, dtype=np.int64),
+        np.full((2, k), -1, dtype=np.int64),
+        np.full(k, -1, dtype=np.int64),
+    )
     row = np.empty(k, dtype=np.int64)
     evals = 0
     moves = 0
@@ -644,12 +805,10 @@ def _sweep(
             for z in range(k):
                 if S[i, z] >= 0:
                     nb_i += 1
-            # move kinds: 0 relocate, 1 swap, 2 split-before, 3 split-after, 4 or-opt before, 5 or-opt after,
-            # 6 merge rows, 7 lone point across heads (cand == nbr width only)
-            if cand == nbr.shape[1]:
-                if nb_i != 1 or k < 2:
+            if cand == nbr.shape[1]:  # a partial step on other heads (kinds 7 and 8)
+                if nb_i == k or k < 2:
                     continue
-                kinds_lo, kinds_hi = 7, 8
+                kinds_lo, kinds_hi = 7, 8 if nb_i == 1 else 9
                 j = i
                 c = p
             else:
@@ -663,172 +822,26 @@ def _sweep(
             for kind in range(kinds_lo, kinds_hi):
                 if done:
                     break
-                nsub = k if kind == 0 or kind == 7 else 1
+                nsub = k if kind == 0 or kind == 7 else (2 * k - 1 if kind == 8 else 1)
                 for sub in range(nsub):
-                    rem[0] = -1
-                    rem[1] = -1
-                    rep_idx[0] = -1
-                    rep_idx[1] = -1
-                    ins_b = -1
-                    nt = 0
-                    dsteps = 0
-                    if kind == 0:  # p into idle slot `sub` of step j
-                        if S[j, sub] >= 0:
-                            continue
-                        for z in range(k):
-                            row[z] = S[j, z]
-                        row[sub] = p
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        rep_idx[0] = j
-                        for z in range(k):
-                            rep_S[0, z] = row[z]
-                        touched[nt] = j
-                        nt += 1
-                        if nb_i == 1:
-                            rem[0] = i
-                            dsteps = -1
-                        else:
-                            rep_idx[1] = i
-                            for z in range(k):
-                                rep_S[1, z] = S[i, z]
-                            rep_S[1, r] = -1
-                        touched[nt] = i
-                        nt += 1
-                    elif kind == 1:  # p and c exchange places
-                        sc = slot[c]
-                        for z in range(k):
-                            row[z] = S[j, z]
-                        row[sc] = p
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        for z in range(k):
-                            rep_S[0, z] = row[z]
-                        for z in range(k):
-                            row[z] = S[i, z]
-                        row[r] = c
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        for z in range(k):
-                            rep_S[1, z] = row[z]
-                        rep_idx[0] = j
-                        rep_idx[1] = i
-                        touched[0] = j
-                        touched[1] = i
-                        nt = 2
-                    elif kind == 2 or kind == 3:  # p alone, next to j
-                        if not allow_split or nb_i < 2 or T + 1 >= cap:
-                            continue
-                        rep_idx[0] = i
-                        for z in range(k):
-                            rep_S[0, z] = S[i, z]
-                            ins_S[z] = -1
-                        rep_S[0, r] = -1
-                        ins_S[r] = p
-                        ins_b = j if kind == 2 else j + 1
-                        if ins_b == i or ins_b == i + 1:
-                            continue
-                        touched[0] = i
-                        touched[1] = min(ins_b, T - 1)
-                        nt = 2
-                        if ins_b > 0 and ins_b < T:
-                            touched[2] = ins_b - 1
-                            nt = 3
-                        dsteps = 1
-                    elif kind == 4 or kind == 5:  # step i moved next to step j
-                        if not allow_oropt:
-                            continue
-                        ins_b = j if kind == 4 else j + 1
-                        if ins_b == i or ins_b == i + 1:
-                            continue
-                        for z in range(k):
-                            ins_S[z] = S[i, z]
-                        rem[0] = i
-                        touched[0] = i
-                        touched[1] = min(ins_b, T - 1)
-                        nt = 2
-                        if ins_b > 0 and ins_b < T:
-                            touched[2] = ins_b - 1
-                            nt = 3
-                    elif kind == 6:  # two partial steps with disjoint heads into one
-                        ok = True
-                        full_j = True
-                        for z in range(k):
-                            if S[i, z] >= 0 and S[j, z] >= 0:
-                                ok = False
-                            if S[j, z] < 0:
-                                full_j = False
-                            row[z] = S[j, z] if S[j, z] >= 0 else S[i, z]
-                        if not ok or full_j or nb_i < 2:  # one point: a relocation did it
-                            continue
-                        if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                            continue
-                        rep_idx[0] = j
-                        for z in range(k):
-                            rep_S[0, z] = row[z]
-                        rem[0] = i
-                        touched[0] = j
-                        touched[1] = i
-                        nt = 2
-                        dsteps = -1
-                    else:  # kind 7: lone point to head `sub`
-                        if sub == r:
-                            continue
-                        rep_idx[0] = i
-                        for z in range(k):
-                            rep_S[0, z] = -1
-                        rep_S[0, sub] = p
-                        touched[0] = i
-                        nt = 1
+                    if not _propose(
+                        kind, sub, p, c, i, j, r, nb_i, S, T, slot, rules, allow_split, allow_oropt, row, move
+                    ):
+                        continue
+                    dsteps = hdr[2]
                     if obj == 0 and dsteps > 0:
                         continue
                     evals += 1
-                    d_trav, d_sec = _evaluate(
-                        S,
-                        P,
-                        T,
-                        C,
-                        Y,
-                        touched,
-                        nt,
-                        rem,
-                        rep_idx,
-                        rep_S,
-                        ins_b,
-                        ins_S,
-                        pts,
-                        dwell,
-                        tool,
-                        sep,
-                        window,
-                        obj,
-                        W,
-                        kin,
-                        CS,
-                        CP,
-                        wlo,
-                        whi,
-                        scan,
-                    )
+                    d_trav, d_sec = _evaluate(plan, T, move, model, scratch)
                     f1 = _objective(obj, cur[0] + dsteps, cur[1] + d_trav, cur[2] + d_sec, alpha, w, n_pts, single)
                     if f1 < f0 - 1e-9 * max(1.0, abs(f0)):
-                        T = _apply(
-                            S, P, C, Y, T, rem, rep_idx, rep_S, ins_b, ins_S, pts, sep, window, at, slot, big_S, big_P
-                        )
+                        T = _apply(plan, T, move, pts, model[3], model[4], scratch[6], scratch[7])
                         cur[0] += dsteps
                         cur[1] += d_trav
                         cur[2] += d_sec
                         f0 = f1
                         moves += 1
-                        # wake the points of the touched steps and their neighbours in the sequence
-                        for z in range(nt):
-                            t0 = min(touched[z], T - 1)
-                            for dt in range(-1, 2):
-                                tt = t0 + dt
-                                if 0 <= tt < T:
-                                    for zz in range(k):
-                                        if S[tt, zz] >= 0:
-                                            active[S[tt, zz]] = True
+                        _wake(S, T, touched, hdr[1], active)
                         active[p] = True
                         active[c] = True
                         if obj == 2:
@@ -836,32 +849,191 @@ def _sweep(
                             touched[1] = at[c]
                             touched[2] = min(i, T - 1)
                             touched[3] = min(j, T - 1)
-                            _refresh(
-                                S,
-                                P,
-                                T,
-                                C,
-                                Y,
-                                touched,
-                                4,
-                                W,
-                                pts,
-                                dwell,
-                                tool,
-                                kin,
-                                sep,
-                                window,
-                                CS,
-                                CP,
-                                wlo,
-                                whi,
-                                scan,
-                                OC,
-                                OY,
-                            )
+                            _refresh(plan, T, touched, 4, model, scratch)
                         done = True
                         break
     return idx, T, evals, moves
+
+
+@njit(cache=True, nogil=True)
+def _two_opt(S, P, T):
+    """2-opt of the steps of a closed sequence, rows kept as placed; returns the number of reversals.
+
+    A step's positions are feasible whatever its neighbours, and the metric is
+    symmetric, so reversing rows ``i + 1 .. j`` changes two edges only.
+    First improvement, until no reversal shortens the tour.  O(T^2) a pass:
+    for small plans.
+    """
+    moves = 0
+    improved = True
+    while improved:
+        improved = False
+        for i in range(T - 2):
+            for j in range(i + 2, T if i > 0 else T - 1):
+                a, b, c, d = i, i + 1, j, (j + 1) % T
+                gain = _cheb(P[a], P[b]) + _cheb(P[c], P[d]) - _cheb(P[a], P[c]) - _cheb(P[b], P[d])
+                if gain > 1e-9:
+                    _reverse(S, P, b, c)
+                    moves += 1
+                    improved = True
+    return moves
+
+
+@njit(cache=True, nogil=True)
+def _reverse(S, P, lo, hi):
+    """Reverse rows ``lo .. hi`` of the sequence in place."""
+    while lo < hi:
+        for c in range(S.shape[1]):
+            S[lo, c], S[hi, c] = S[hi, c], S[lo, c]
+        for c in range(P.shape[1]):
+            P[lo, c], P[hi, c] = P[hi, c], P[lo, c]
+        lo += 1
+        hi -= 1
+
+
+@njit(cache=True, nogil=True)
+def _kick(S, P, T, kind, a, b, c, h, rules, pts, sep, window):
+    """Perturb the first ``T`` rows in place (a random move the descent would not make); returns the new T.
+
+    ``a <= b <= c`` are rows, ``h`` a head.  Kinds: 0 every lone point of rows
+    ``a .. b`` to head ``h`` (lone points on one head, the idle heads out of
+    the way); 1 rows ``a .. b`` reversed; 2 rows ``a .. b`` and ``b + 1 .. c``
+    exchanged (double bridge); 3 the points of head ``h`` at rows ``a`` and
+    ``c`` exchanged (re-pairing); 4 the step at row ``a`` split into lone
+    steps (the descent pairs them again, perhaps otherwise); 5 the points of
+    row ``a`` shifted by ``h - (K - 1)`` heads (``h - (K - 2)`` from
+    ``h = K - 1`` on: never by 0).  Idle heads of
+    every partial step are placed again from their new neighbours.
+    """
+    q, sep_q, window_q, mean_rule = rules
+    k = S.shape[1]
+    row = np.empty(k, dtype=np.int64)
+    if kind == 0:
+        for t in range(a, b + 1):
+            _lone_to_head(S, t, h, row, q, sep_q, window_q, mean_rule)
+    elif kind == 1:
+        _reverse(S, P, a, b)
+    elif kind == 2 and b < c:
+        _reverse(S, P, a, b)
+        _reverse(S, P, b + 1, c)
+        _reverse(S, P, a, c)
+    elif kind == 3 and a != c:
+        _swap_head(S, a, c, h, row, q, sep_q, window_q, mean_rule)
+    elif kind == 4 and T + k <= S.shape[0]:
+        T = _split_row(S, T, a)
+    elif kind == 5:
+        _shift_row(S, a, h - (k - 1) if h < k - 1 else h - (k - 2), row, q, sep_q, window_q, mean_rule)
+    _place_all(S, P, T, pts, sep, window)
+    return T
+
+
+@njit(cache=True, nogil=True)
+def _lone_to_head(S, t, h, row, q, sep_q, window_q, mean_rule):
+    """Move the point of row ``t`` to head ``h`` if the row has one point and stays feasible."""
+    k = S.shape[1]
+    p = -1
+    nb = 0
+    for r in range(k):
+        if S[t, r] >= 0:
+            p = S[t, r]
+            nb += 1
+    if nb != 1 or S[t, h] == p:
+        return
+    for r in range(k):
+        row[r] = -1
+    row[h] = p
+    if row_feasible_q(row, q, sep_q, window_q, mean_rule):
+        for r in range(k):
+            S[t, r] = row[r]
+
+
+@njit(cache=True, nogil=True)
+def _swap_head(S, a, c, h, row, q, sep_q, window_q, mean_rule):
+    """Exchange the points (or idleness) of head ``h`` between rows ``a`` and ``c`` when both stay steps."""
+    k = S.shape[1]
+    if S[a, h] == S[c, h]:
+        return
+    for src, dst in ((a, c), (c, a)):
+        busy = 0
+        for r in range(k):
+            row[r] = S[dst, r]
+        row[h] = S[src, h]
+        for r in range(k):
+            if row[r] >= 0:
+                busy += 1
+        if busy == 0 or not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+            return
+    v = S[a, h]
+    S[a, h] = S[c, h]
+    S[c, h] = v
+
+
+@njit(cache=True, nogil=True)
+def _shift_row(S, t, d, row, q, sep_q, window_q, mean_rule):
+    """Shift the points of row ``t`` by ``d`` heads if they stay on the machine and the row feasible."""
+    k = S.shape[1]
+    for r in range(k):
+        row[r] = -1
+    for r in range(k):
+        if S[t, r] >= 0:
+            if r + d < 0 or r + d >= k:
+                return
+            row[r + d] = S[t, r]
+    if row_feasible_q(row, q, sep_q, window_q, mean_rule):
+        for r in range(k):
+            S[t, r] = row[r]
+
+
+@njit(cache=True, nogil=True)
+def _split_row(S, T, a):
+    """Split the step at row ``a`` into lone steps, in place after it; returns the new T."""
+    k = S.shape[1]
+    first = True
+    for r in range(k):
+        p = S[a, r]
+        if p < 0:
+            continue
+        if first:
+            first = False
+            continue
+        for t in range(T, a, -1):  # open a row after a
+            for c in range(k):
+                S[t, c] = S[t - 1, c]
+        for c in range(k):
+            S[a + 1, c] = -1
+        S[a + 1, r] = p
+        S[a, r] = -1
+        T += 1
+    return T
+
+
+@njit(cache=True, nogil=True)
+def _place_all(S, P, T, pts, sep, window):
+    """Positions of the first ``T`` rows: busy heads at their points, idle heads from the row before."""
+    for t in range(T):
+        _place_row(S[t], P[t], P[t - 1] if t > 0 else P[T - 1], pts, sep, window)
+
+
+@njit(cache=True, nogil=True)
+def _smooth(S, P, T, at, slot, sep, window):
+    """Idle heads re-placed between both neighbours (a lone point may change head); ``at``/``slot`` follow."""
+    k = S.shape[1]
+    busy = S[:T] >= 0
+    _smooth_idle(np.arange(T), P, busy, sep, window, 2)
+    for t in range(T):
+        nb = 0
+        p = -1
+        for r in range(k):
+            if S[t, r] >= 0:
+                nb += 1
+                p = S[t, r]
+        if nb == 1:
+            for r in range(k):
+                S[t, r] = p if busy[t, r] else -1
+        for r in range(k):
+            if S[t, r] >= 0:
+                at[S[t, r]] = t
+                slot[S[t, r]] = r
 
 
 def _kin_vector(spec, machine: Machine) -> np.ndarray:
@@ -905,6 +1077,213 @@ def plan_seconds(points, steps, positions, machine: Machine, spec, dwell, tool) 
             Y,
         )
     )
+
+
+def _check_objective(objective: str, spec, single_travel) -> int:
+    """The objective's code; raises when it is unknown or lacks what it needs."""
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    obj = _OBJ[objective]
+    if obj == 2 and spec is None:
+        raise ValueError("the time objective needs the machine's kinematics (spec)")
+    if obj == 1 and single_travel is None:
+        raise ValueError("the gain objective needs the single-head travel")
+    return obj
+
+
+def _closed_travel(P: np.ndarray) -> float:
+    """Closed travel of positions (T, 2K) in the 2K-dim Chebyshev metric."""
+    return float(np.abs(np.diff(np.vstack([P, P[:1]]), axis=0)).max(axis=1).sum())
+
+
+def _neighbour_table(coords: np.ndarray, neighbours: int) -> np.ndarray:
+    """(N, neighbours) nearest other points of each point (Chebyshev), fewer when N is small."""
+    n = coords.shape[0]
+    m = min(neighbours + 1, n)
+    _, nbr = cKDTree(coords).query(coords, k=m, p=np.inf)
+    if m <= 1:
+        return np.zeros((n, 0), np.int64)
+    return np.ascontiguousarray(np.asarray(nbr, dtype=np.int64).reshape(n, m)[:, 1:])
+
+
+def _per_point(values, n: int, dtype) -> np.ndarray:
+    return np.zeros(n, dtype=dtype) if values is None else np.ascontiguousarray(values, dtype=dtype)
+
+
+class _Search:
+    """One search: the plan arrays the kernels change in place, and the constants they read.
+
+    ``plan`` = (S, P, C, Y, at, slot) with room for ``cap`` rows, ``T`` rows in
+    use; ``cur`` = (steps, travel, seconds) of the plan; ``search``, ``model``
+    and ``rules`` are the argument bundles of :func:`_sweep`.
+    """
+
+    def __init__(self, pts, S0, P0, machine, obj, kin, passes, dwell, tool, nbr, weight, single, window, seed):
+        n = pts.shape[0]
+        T, k = S0.shape
+        cap = T + n + 2
+        S = np.full((cap, k), -1, dtype=np.int64)
+        P = np.zeros((cap, 2 * k))
+        S[:T], P[:T] = S0, P0
+        at = np.full(n, -1, dtype=np.int64)
+        slot = np.full(n, -1, dtype=np.int64)
+        for r in range(k):
+            sel = np.flatnonzero(S0[:, r] >= 0)
+            at[S0[sel, r]] = sel
+            slot[S0[sel, r]] = r
+        self.plan = (S, P, np.zeros((cap, k)), np.zeros(cap), at, slot)
+        self.T, self.n, self.obj = T, n, obj
+        span = float(np.ptp(pts, axis=0).max()) if n else 0.0
+        self.alpha = 8.0 * (span + 1.0) * max(1, k)  # one step outweighs any travel change of one move
+        self.weight, self.single = float(weight), float(single or 0.0)
+        scan = 512 if kin[9] > 0 else 0  # tool changes: look this far back for a head's last tool
+        W = int(window) if obj == 2 else 0
+        self.model = (pts, dwell, tool, np.ascontiguousarray(machine.sep, dtype=np.float64), float(machine.window))
+        self.model += (obj, W, kin, scan)
+        self.rules = (quantise(pts), np.ascontiguousarray(machine.sep_q), machine.window_q, machine.y_rule == "mean")
+        self.active = np.ones(n, dtype=np.bool_)
+        order = np.random.default_rng(seed).permutation(n).astype(np.int64)
+        self.search = (passes, nbr, self.active, order, self.alpha, self.weight, self.single, obj != 0, True)
+        self.cur = np.array([float(T), _closed_travel(P0), self.retime() if obj == 2 else 0.0])
+
+    def f(self, cur=None) -> float:
+        """The objective of ``cur`` (default: the plan's): steps * alpha + travel, -gain or seconds."""
+        c = self.cur if cur is None else cur
+        return float(_objective(self.obj, c[0], c[1], c[2], self.alpha, self.weight, self.n, self.single))
+
+    def retime(self) -> float:
+        """Makespan of the whole plan by the compiled model; its centres and table offsets refreshed."""
+        S, P, C, Y = self.plan[:4]
+        pts, dwell, tool, kin = self.model[0], self.model[1], self.model[2], self.model[7]
+        return float(_retime(S, P, self.T, pts, dwell, tool, kin, C, Y))
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the plan's steps and positions."""
+        return self.plan[0][: self.T].copy(), self.plan[1][: self.T].copy()
+
+    def snapshot(self) -> tuple:
+        T = self.T
+        return tuple(a[:T].copy() for a in self.plan[:4]) + (
+            self.plan[4].copy(),
+            self.plan[5].copy(),
+            self.cur.copy(),
+            T,
+        )
+
+    def restore(self, snap: tuple) -> None:
+        T = snap[7]
+        for a, b in zip(self.plan[:4], snap[:4], strict=True):
+            a[:T] = b
+        self.plan[4][:], self.plan[5][:], self.cur[:] = snap[4], snap[5], snap[6]
+        self.T = T
+
+    def sweep(self, deadline, stop, info) -> tuple[int, bool]:
+        """One sweep over every point, in chunks so that the bounds are polled; (moves, interrupted)."""
+        start, moves = 0, 0
+        while start < self.n:
+            start, self.T, ev, mv = _sweep(
+                self.plan, self.T, self.cur, self.search, self.model, self.rules, start, _CHUNK
+            )
+            info["evaluations"] += int(ev)
+            moves += int(mv)
+            if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
+                return moves, True
+        return moves, False
+
+
+_CHUNK = 20000  # evaluations between two polls of the time limit and of ``stop``
+
+
+def _descend(st: _Search, max_sweeps: int, deadline, stop, info: dict) -> tuple:
+    """Sweeps until none improves (or a bound bites); returns the best (steps, positions, cur) seen."""
+    best = st.rows() + (st.cur.copy(),)
+    sweeps = 0
+    while sweeps < max_sweeps:
+        snap = st.snapshot()
+        moves, interrupted = st.sweep(deadline, stop, info)
+        sweeps += 1
+        if st.obj == 2:  # confirm the estimate: the whole plan re-timed by the same model
+            true = st.retime()
+            if true > snap[6][2] + 1e-9:
+                st.restore(snap)
+                info["undone_sweeps"] = info.get("undone_sweeps", 0) + 1
+                break
+            st.cur[2] = true
+        else:
+            st.cur[1] = _closed_travel(st.plan[1][: st.T])
+        if st.f() < st.f(best[2]):
+            best = st.rows() + (st.cur.copy(),)
+        info["moves"] += moves
+        if interrupted or moves == 0:
+            break
+    info["sweeps"] += sweeps
+    return best
+
+
+_TWO_OPT_ROWS = 500  # plans of at most this many steps also get 2-opt of their steps (O(T^2) a pass)
+_KICK_WORK = 1000  # the iterated search of a plan of N points makes about this / N kicks (none from N > 1000)
+_MAX_KICKS = 200
+
+
+def _bounds_bit(deadline, stop) -> bool:
+    return (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop())
+
+
+def _two_opt_smooth(st: _Search) -> int:
+    """2-opt of the steps, then idle heads re-placed between their new neighbours; the number of reversals."""
+    S, P, at, slot = st.plan[0], st.plan[1], st.plan[4], st.plan[5]
+    moves = int(_two_opt(S, P, st.T))
+    if moves:
+        _smooth(S, P, st.T, at, slot, st.model[3], st.model[4])
+        st.cur[1] = _closed_travel(P[: st.T])
+    return moves
+
+
+def _local_optimum(st: _Search, max_sweeps: int, deadline, stop, info: dict) -> None:
+    """Descent of the point moves and 2-opt of the steps in turn, until neither improves (travel objectives)."""
+    while True:
+        f0 = st.f()
+        st.active[:] = True
+        _descend(st, max_sweeps, deadline, stop, info)
+        info["two_opt"] = info.get("two_opt", 0) + _two_opt_smooth(st)
+        if not st.f() < f0 - 1e-9 * max(1.0, abs(f0)) or _bounds_bit(deadline, stop):
+            return
+
+
+def _kick_once(st: _Search, rng: np.random.Generator) -> None:
+    """One or two random perturbations of the plan (see :func:`_kick`), its travel and step count recomputed."""
+    S, P, at, slot = st.plan[0], st.plan[1], st.plan[4], st.plan[5]
+    pts, sep, window = st.model[0], st.model[3], st.model[4]
+    k = S.shape[1]
+    for _ in range(int(rng.integers(1, 3))):
+        a, b, c = np.sort(rng.integers(0, st.T, 3))
+        kind = int(rng.integers(0, 6 if k > 2 else 5))
+        h = int(rng.integers(0, 2 * k - 2 if kind == 5 else k))
+        st.T = int(_kick(S, P, st.T, kind, int(a), int(b), int(c), h, st.rules, pts, sep, window))
+    _smooth(S, P, st.T, at, slot, sep, window)
+    st.cur[0], st.cur[1] = float(st.T), _closed_travel(P[: st.T])
+
+
+def _iterate(st: _Search, kicks: int, seed: int, max_sweeps: int, deadline, stop, info: dict) -> tuple:
+    """Iterated local search on a travel objective: kick the best plan, descend, keep the result if better.
+
+    Returns the best (steps, positions, cur).
+    """
+    rng = np.random.default_rng(seed)
+    _local_optimum(st, max_sweeps, deadline, stop, info)
+    best = st.snapshot()
+    for _ in range(kicks):
+        if _bounds_bit(deadline, stop):
+            break
+        st.restore(best)
+        _kick_once(st, rng)
+        _local_optimum(st, max_sweeps, deadline, stop, info)
+        info["kicks"] = info.get("kicks", 0) + 1
+        if st.f() < st.f(best[6]) - 1e-9 * max(1.0, abs(st.f(best[6]))):
+            best = st.snapshot()
+            info["kicks_improving"] = info.get("kicks_improving", 0) + 1
+    st.restore(best)
+    return st.rows() + (st.cur.copy(),)
 
 
 def joint_search(
@@ -962,127 +1341,41 @@ def joint_search(
         ``objective_after`` (the search's own measure: steps * alpha + travel,
         -gain or seconds), ``seconds``.  Never worse than the input on that measure.
     """
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    obj = _check_objective(objective, spec, single_travel)
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + float(time_limit)
-    obj = _OBJ[objective]
     pts = np.ascontiguousarray(points, dtype=np.float64)
     n = pts.shape[0]
     S0 = np.ascontiguousarray(steps, dtype=np.int64)
     P0 = np.ascontiguousarray(positions, dtype=np.float64)
-    T, k = S0.shape
     info = {"moves": 0, "sweeps": 0, "evaluations": 0, "seconds": 0.0}
-    if T < 3 or n < 2:
+    if S0.shape[0] < 3 or n < 2:
         return S0.copy(), P0.copy(), info
-    if obj == 2 and spec is None:
-        raise ValueError("the time objective needs the machine's kinematics (spec)")
-    if obj == 1 and single_travel is None:
-        raise ValueError("the gain objective needs the single-head travel")
-    cap = T + n + 2
-    S = np.full((cap, k), -1, dtype=np.int64)
-    P = np.zeros((cap, 2 * k))
-    S[:T], P[:T] = S0, P0
-    C = np.zeros((cap, k))
-    Y = np.zeros(cap)
-    at = np.full(n, -1, dtype=np.int64)
-    slot = np.full(n, -1, dtype=np.int64)
-    for r in range(k):
-        sel = np.flatnonzero(S0[:, r] >= 0)
-        at[S0[sel, r]] = sel
-        slot[S0[sel, r]] = r
-    pas = np.zeros(n, dtype=np.int64) if passes is None else np.ascontiguousarray(passes, dtype=np.int64)
-    dw = np.zeros(n) if dwell is None else np.ascontiguousarray(dwell, dtype=np.float64)
-    tl = np.zeros(n, dtype=np.int64) if tool is None else np.ascontiguousarray(tool, dtype=np.int64)
-    kin = _kin_vector(spec, machine)
-    q = quantise(pts)
-    m = min(neighbours + 1, n)
     coords = pts if obj != 2 else pts / np.array([spec.x.vmax, spec.y.vmax])
-    _, nbr = cKDTree(coords).query(coords, k=m, p=np.inf)
-    nbr = np.ascontiguousarray(
-        np.asarray(nbr, dtype=np.int64).reshape(n, m)[:, 1:] if m > 1 else np.zeros((n, 0), np.int64)
+    st = _Search(
+        pts,
+        S0,
+        P0,
+        machine,
+        obj,
+        _kin_vector(spec, machine),
+        _per_point(passes, n, np.int64),
+        _per_point(dwell, n, np.float64),
+        _per_point(tool, n, np.int64),
+        _neighbour_table(coords, neighbours),
+        weight,
+        single_travel,
+        window,
+        seed,
     )
-    span = float(np.ptp(pts, axis=0).max()) if n else 0.0
-    alpha = 8.0 * (span + 1.0) * max(1, k)  # one step outweighs any travel change of one move
-    single = float(single_travel or 0.0)
-    travel = float(np.abs(np.diff(np.vstack([P0, P0[:1]]), axis=0)).max(axis=1).sum())
-    seconds = float(_retime(S, P, T, pts, dw, tl, kin, C, Y)) if obj == 2 else 0.0
-    cur = np.array([float(T), travel, seconds])
-    f_start = float(_objective(obj, cur[0], cur[1], cur[2], alpha, weight, n, single))
-    active = np.ones(n, dtype=np.bool_)
-    order = np.random.default_rng(seed).permutation(n).astype(np.int64)
-    W = int(window) if obj == 2 else 0
-    allow_split = obj != 0
-    allow_oropt = True
-    scan = 512 if kin[9] > 0 else 0  # tool changes: look this far back for a head's last tool
-    chunk = 20000
-    sweeps = 0
-    best = (S[:T].copy(), P[:T].copy(), cur.copy())
-    while sweeps < max_sweeps:
-        snap = (S[:T].copy(), P[:T].copy(), C[:T].copy(), Y[:T].copy(), at.copy(), slot.copy(), cur.copy(), T)
-        start, moves = 0, 0
-        interrupted = False
-        while start < n:
-            start, T, ev, mv = _sweep(
-                S,
-                P,
-                C,
-                Y,
-                T,
-                at,
-                slot,
-                pas,
-                pts,
-                q,
-                nbr,
-                active,
-                order,
-                start,
-                chunk,
-                dw,
-                tl,
-                np.ascontiguousarray(machine.sep_q),
-                machine.window_q,
-                machine.y_rule == "mean",
-                np.ascontiguousarray(machine.sep, dtype=np.float64),
-                float(machine.window),
-                obj,
-                W,
-                kin,
-                alpha,
-                float(weight),
-                single,
-                cur,
-                allow_split,
-                allow_oropt,
-                scan,
-            )
-            info["evaluations"] += int(ev)
-            moves += int(mv)
-            if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
-                interrupted = True
-                break
-        sweeps += 1
-        if obj == 2:  # confirm the estimate: the whole plan re-timed by the same model
-            true = float(_retime(S, P, T, pts, dw, tl, kin, C, Y))
-            if true > snap[6][2] + 1e-9:
-                S[: snap[7]], P[: snap[7]], C[: snap[7]], Y[: snap[7]] = snap[0], snap[1], snap[2], snap[3]
-                at[:], slot[:], cur[:] = snap[4], snap[5], snap[6]
-                T = snap[7]
-                info["undone_sweeps"] = info.get("undone_sweeps", 0) + 1
-                break
-            cur[2] = true
-        else:
-            cur[1] = float(np.abs(np.diff(np.vstack([P[:T], P[:1]]), axis=0)).max(axis=1).sum())
-        f_now = _objective(obj, cur[0], cur[1], cur[2], alpha, weight, n, single)
-        f_best = _objective(obj, best[2][0], best[2][1], best[2][2], alpha, weight, n, single)
-        if f_now < f_best:
-            best = (S[:T].copy(), P[:T].copy(), cur.copy())
-        info["moves"] += moves
-        if interrupted or moves == 0:
-            break
-    info["sweeps"] = sweeps
-    info["objective_before"] = f_start
-    info["objective_after"] = float(_objective(obj, best[2][0], best[2][1], best[2][2], alpha, weight, n, single))
+    info["objective_before"] = st.f()
+    S, P, cur = _descend(st, max_sweeps, deadline, stop, info)
+    one_pass = passes is None or bool(np.all(st.search[0] == st.search[0][0]))  # kicks and 2-opt mix passes
+    if obj != 2 and one_pass and st.T <= _TWO_OPT_ROWS and not _bounds_bit(deadline, stop):
+        kicks = min(_MAX_KICKS, _KICK_WORK // n)
+        S2, P2, cur2 = _iterate(st, kicks, seed, max_sweeps, deadline, stop, info)
+        if st.f(cur2) < st.f(cur):
+            S, P, cur = S2, P2, cur2
+    info["objective_after"] = st.f(cur)
     info["seconds"] = time.perf_counter() - t0
-    return best[0], best[1], info
+    return S, P, info
