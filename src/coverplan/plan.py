@@ -134,18 +134,31 @@ class JointSearchRecord:
         Passes over all points.
     evaluations
         Candidate moves evaluated.
+    kicks, kicks_improving
+        Perturbations of the iterated search on small plans, and how many of
+        them led to a better plan (0 and 0 on large plans: no kicks).
+    two_opt
+        Improving reversals of runs of steps (small plans only).
     """
 
     moves: int
     sweeps: int
     evaluations: int
+    kicks: int = 0
+    kicks_improving: int = 0
+    two_opt: int = 0
 
     def to_dict(self) -> dict:
-        return {"moves": self.moves, "sweeps": self.sweeps, "evaluations": self.evaluations}
+        d = {"moves": self.moves, "sweeps": self.sweeps, "evaluations": self.evaluations}
+        for key in ("kicks", "kicks_improving", "two_opt"):
+            if getattr(self, key):
+                d[key] = getattr(self, key)
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> JointSearchRecord:
-        return cls(int(d["moves"]), int(d["sweeps"]), int(d["evaluations"]))
+        extra = {k: int(d[k]) for k in ("kicks", "kicks_improving", "two_opt") if isinstance(d.get(k), int)}
+        return cls(int(d["moves"]), int(d["sweeps"]), int(d["evaluations"]), **extra)
 
 
 @dataclass

@@ -460,7 +460,14 @@ def _joint(p, ps, params, passes, time_limit, stop, spec=None, *, objective=None
         info["moves"] = 0  # the estimate is confirmed, or nothing
     if info["moves"]:
         _set_sequence(p, S, P, passes)
-    p.metrics.joint_search = JointSearchRecord(int(info["moves"]), int(info["sweeps"]), int(info["evaluations"]))
+    p.metrics.joint_search = JointSearchRecord(
+        int(info["moves"]),
+        int(info["sweeps"]),
+        int(info["evaluations"]),
+        kicks=int(info.get("kicks", 0)),
+        kicks_improving=int(info.get("kicks_improving", 0)),
+        two_opt=int(info.get("two_opt", 0)),
+    )
     return info
 
 

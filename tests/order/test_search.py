@@ -160,7 +160,7 @@ def test_heuristic_alone_near_joint_optimum_on_tiny_sets(k, points):
     assert_valid_plan(pts, p)
     assert p.n_steps == e.n_steps
     assert p.travel <= 1.02 * e.travel
-    assert p.metrics["joint_search"]["moves"] > 0
+    assert p.metrics.joint_search.moves > 0
 
 
 def test_same_seed_same_plan():

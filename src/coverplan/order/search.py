@@ -855,9 +855,14 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
     return idx, T, evals, moves
 
 
+_TWO_OPT_PASSES = 100  # passes of 2-opt at most (each O(T^2))
+
+
 @njit(cache=True, nogil=True)
 def _two_opt(S, P, T):
     """2-opt of the steps of a closed sequence, rows kept as placed; returns the number of reversals.
+
+    At most :data:`_TWO_OPT_PASSES` passes.
 
     A step's positions are feasible whatever its neighbours, and the metric is
     symmetric, so reversing rows ``i + 1 .. j`` changes two edges only.
@@ -866,13 +871,16 @@ def _two_opt(S, P, T):
     """
     moves = 0
     improved = True
-    while improved:
+    passes = 0
+    while improved and passes < _TWO_OPT_PASSES:
         improved = False
+        passes += 1
         for i in range(T - 2):
             for j in range(i + 2, T if i > 0 else T - 1):
                 a, b, c, d = i, i + 1, j, (j + 1) % T
-                gain = _cheb(P[a], P[b]) + _cheb(P[c], P[d]) - _cheb(P[a], P[c]) - _cheb(P[b], P[d])
-                if gain > 1e-9:
+                old = _cheb(P[a], P[b]) + _cheb(P[c], P[d])
+                gain = old - _cheb(P[a], P[c]) - _cheb(P[b], P[d])
+                if gain > 1e-9 * max(1.0, old):  # relative: rounding at large coordinates is no gain
                     _reverse(S, P, b, c)
                     moves += 1
                     improved = True
