@@ -15,45 +15,6 @@ import numpy as np
 
 from ..io.points import atomic_write
 
-#: Columns of the results table, in order.
-COLUMNS = (
-    "task",
-    "input",
-    "name",
-    "format",
-    "fit",
-    "robots",
-    "s_min",
-    "delta",
-    "spacing",
-    "split",
-    "seed",
-    "objective",
-    "points",
-    "steps",
-    "full",
-    "singletons",
-    "travel",
-    "single_robot_travel",
-    "gain",
-    "makespan",
-    "makespan_overlapped",
-    "single_makespan",
-    "time_gain",
-    "time_gain_overlapped",
-    "time_geometry",
-    "seconds",
-    "t_read",
-    "t_split",
-    "t_order",
-    "t_insert",
-    "t_baseline",
-    "t_time",
-    "worker",
-    "read_cached",
-    "error",
-)
-
 #: Columns that vary from run to run (wall times, where a task ran); leave them out to compare tables.
 TIMING_COLUMNS = (
     "seconds",
@@ -65,6 +26,39 @@ TIMING_COLUMNS = (
     "t_time",
     "worker",
     "read_cached",
+)
+
+#: Columns of the results table, in order.
+COLUMNS = (
+    (
+        "task",
+        "input",
+        "name",
+        "format",
+        "fit",
+        "robots",
+        "s_min",
+        "delta",
+        "spacing",
+        "split",
+        "seed",
+        "objective",
+        "points",
+        "steps",
+        "full",
+        "singletons",
+        "travel",
+        "single_robot_travel",
+        "gain",
+        "makespan",
+        "makespan_overlapped",
+        "single_makespan",
+        "time_gain",
+        "time_gain_overlapped",
+        "time_geometry",
+    )
+    + TIMING_COLUMNS
+    + ("error",)
 )
 
 _INT_COLUMNS = {"robots", "seed", "points", "steps", "full", "singletons"}
