@@ -41,7 +41,7 @@ from coverplan.io.panel import panelise, parse_panel
 path, panel, k, split, tl, search, translation = sys.argv[1:3] + [int(sys.argv[3])] + sys.argv[4:8]
 if translation == "off":
     import coverplan.split
-    coverplan.split.dominant_translation = lambda *a, **kw: None
+    coverplan.split.dominant_shift = lambda *a, **kw: None
 tl = None if tl == "none" else float(tl)
 t0 = time.perf_counter()
 if panel != "none":

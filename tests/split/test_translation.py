@@ -70,7 +70,7 @@ def test_the_split_keeps_a_maximum_matching_and_shortens_the_tour(monkeypatch):
     assert with_shift.certified
     plan = coverplan.solve(pts, M2, search="none")
     assert_valid_plan(pts, plan)
-    monkeypatch.setattr(split_module, "dominant_translation", lambda *a, **k: None)
+    monkeypatch.setattr(split_module, "dominant_shift", lambda *a, **k: None)
     without = split(pts, M2)
     assert "translation" not in without.info
     assert without.pairs == with_shift.pairs  # the same number of steps
@@ -86,6 +86,6 @@ def test_a_shift_whose_pairs_do_not_survive_is_not_used(monkeypatch):
     s = split(pts, M2)
     record = s.info["translation"]
     assert not record["used"] and record["kept"] < 0.9 * record["parallel_pairs"]
-    monkeypatch.setattr(split_module, "dominant_translation", lambda *a, **k: None)
+    monkeypatch.setattr(split_module, "dominant_shift", lambda *a, **k: None)
     plain = split(pts, M2)
     np.testing.assert_array_equal(s.tuples, plain.tuples)

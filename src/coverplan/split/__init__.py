@@ -28,7 +28,7 @@ from coverplan.machine import InputError, Machine, as_points
 from coverplan.split._types import Split
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
 from coverplan.split.ktuple import ktuple_best, ktuple_greedy
-from coverplan.split.translation import dominant_translation, translation_pairs
+from coverplan.split.translation import dominant_shift, walk_chains
 
 __all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy", "ktuple_greedy", "ktuple_best"]
 
@@ -129,11 +129,12 @@ def _translation_start(pts, machine, g: Split, *, seed: int, deadline: float | N
     Returns the start tuples (the greedy's own when no shift is dominant) and
     a record of the shift (or None).
     """
-    found = dominant_translation(pts, machine, seed=seed)
+    found = dominant_shift(pts, machine, seed=seed)
     if found is None or (deadline is not None and time.perf_counter() >= deadline):
         return g.tuples, None
-    shift, partners = found
-    pairs = translation_pairs(pts, shift)
+    shift, succ = found
+    partners = int((succ >= 0).sum())
+    pairs = walk_chains(succ)
     rest = np.ones(pts.shape[0], dtype=bool)
     rest[pairs.ravel()] = False
     idx = np.flatnonzero(rest)

@@ -34,7 +34,7 @@ from scipy.spatial import cKDTree
 
 from coverplan.machine import Machine, as_points
 
-__all__ = ["dominant_translation", "translation_pairs"]
+__all__ = ["dominant_shift", "dominant_translation", "successors", "translation_pairs", "walk_chains"]
 
 #: Coordinates closer than this (mm) are the same hole of two copies.
 TOLERANCE_MM = 1e-3
@@ -72,7 +72,7 @@ def _is_multiple(d: np.ndarray, base: float) -> np.ndarray:
     return np.abs(ratio - np.round(ratio)) * base <= 2 * TOLERANCE_MM
 
 
-def dominant_translation(points, machine: Machine, *, seed: int = 0) -> tuple[float, int] | None:
+def dominant_shift(points, machine: Machine, *, seed: int = 0) -> tuple[float, np.ndarray] | None:
     """The shift along x that makes the most admissible exact partners, when it stands out.
 
     Parameters
@@ -88,9 +88,9 @@ def dominant_translation(points, machine: Machine, *, seed: int = 0) -> tuple[fl
     Returns
     -------
     tuple or None
-        ``(d, partners)``: the shift in mm and the number of points ``p`` with
-        a point at ``p + (d, 0)`` (within :data:`TOLERANCE_MM`); None when no
-        shift is dominant (see the module notes).
+        ``(d, successors)``: the shift in mm and, for every point ``p``, the
+        point at ``p + (d, 0)`` (within :data:`TOLERANCE_MM`) or -1; None when
+        no shift is dominant (see the module notes).
     """
     pts = as_points(points)
     n = pts.shape[0]
@@ -105,15 +105,28 @@ def dominant_translation(points, machine: Machine, *, seed: int = 0) -> tuple[fl
     others = counts[~_is_multiple(shifts, d)]
     if others.size and counts[top] < DOMINANCE * others.max():
         return None
-    dist, _ = cKDTree(pts).query(pts + np.array([d, 0.0]), distance_upper_bound=TOLERANCE_MM, p=np.inf)
-    partners = int(np.isfinite(dist).sum())
-    if partners < MIN_SHARE * n:
+    succ = successors(pts, d)
+    if (succ >= 0).sum() < MIN_SHARE * n:
         return None
-    return d, partners
+    return d, succ
+
+
+def successors(pts: np.ndarray, shift: float) -> np.ndarray:
+    """For every point, the point at ``p + (shift, 0)`` within :data:`TOLERANCE_MM`, or -1."""
+    dist, j = cKDTree(pts).query(pts + np.array([shift, 0.0]), distance_upper_bound=TOLERANCE_MM, p=np.inf)
+    succ = np.where(np.isfinite(dist), j, -1).astype(np.int64)
+    succ[succ == np.arange(pts.shape[0])] = -1
+    return succ
+
+
+def dominant_translation(points, machine: Machine, *, seed: int = 0) -> tuple[float, int] | None:
+    """:func:`dominant_shift` as ``(d, partners)``: the number of points with a point one shift along."""
+    found = dominant_shift(points, machine, seed=seed)
+    return None if found is None else (found[0], int((found[1] >= 0).sum()))
 
 
 @njit(cache=True, nogil=True)
-def _walk_chains(succ):  # pragma: no cover - compiled
+def walk_chains(succ):  # pragma: no cover - compiled
     n = succ.shape[0]
     has_pred = np.zeros(n, np.bool_)
     for a in range(n):
@@ -153,8 +166,4 @@ def translation_pairs(points, shift: float) -> np.ndarray:
         (P, 2) int64 point indices, left point first; every point in at most
         one pair.  A chain of odd length leaves its last point out.
     """
-    pts = as_points(points)
-    dist, j = cKDTree(pts).query(pts + np.array([shift, 0.0]), distance_upper_bound=TOLERANCE_MM, p=np.inf)
-    succ = np.where(np.isfinite(dist), j, -1).astype(np.int64)
-    succ[succ == np.arange(pts.shape[0])] = -1
-    return _walk_chains(succ)
+    return walk_chains(successors(as_points(points), shift))
