@@ -33,10 +33,15 @@ def test_unknown_override_is_a_type_error():
 
 
 @pytest.mark.parametrize("objective", ["travel", "gain", "time"])
-def test_two_threads_give_the_one_thread_plan(objective):
+def test_deterministic_two_threads_give_the_one_thread_plan(objective):
     rng = np.random.default_rng(5)
     pts = np.vstack([rng.uniform(0, [400, 60], (2600, 2)), rng.uniform(0, [90, 20], (40, 2))])
-    kw = {"baseline": True, "objective": objective, "kinematics": "laser" if objective == "time" else None}
+    kw = {
+        "baseline": True,
+        "objective": objective,
+        "kinematics": "laser" if objective == "time" else None,
+        "deterministic": True,
+    }
     one = coverplan.solve(pts, Machine(2), SolveParams(threads=1, **kw))
     two = coverplan.solve(pts, Machine(2), SolveParams(threads=2, **kw))
     assert_valid_plan(pts, two)
@@ -45,6 +50,19 @@ def test_two_threads_give_the_one_thread_plan(objective):
     if objective == "time":
         assert one.metrics.time.synchronous == two.metrics.time.synchronous
     assert {**one.to_dict(), "timings": None} == {**two.to_dict(), "timings": None}  # the whole plan file
+
+
+def test_segmented_k_head_tour_is_the_same_for_every_thread_count_when_deterministic():
+    pts = np.random.default_rng(8).uniform(0, [300, 200], (6000, 2))  # >= 2000 tuples: the tour is segmented
+    plans = {
+        t: coverplan.solve(pts, Machine(2), SolveParams(baseline=True, threads=t, deterministic=True)) for t in (1, 2)
+    }
+    assert_valid_plan(pts, plans[2])
+    assert np.array_equal(plans[1].steps, plans[2].steps)
+    assert plans[1].metrics.single_robot_travel == plans[2].metrics.single_robot_travel
+    free = coverplan.solve(pts, Machine(2), SolveParams(baseline=True, threads=2))
+    assert_valid_plan(pts, free)
+    assert free.travel <= 1.02 * plans[1].travel
 
 
 def test_a_failing_k_head_plan_cancels_the_baseline_beside_it():

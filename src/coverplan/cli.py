@@ -167,16 +167,14 @@ def _threads_option(f):
     f = click.option(
         "--deterministic",
         is_flag=True,
-        help="With 4 or more threads: the same plan whatever the thread count (the TSP engine's "
-        "segments depend on the input only).",
+        help="The same plan whatever the thread count (the TSP engine's segments depend on the input only).",
     )(f)
     return click.option(
         "--threads",
         type=click.IntRange(min=1),
         default=None,
-        help="Threads (default: the cores this process may use). 2 or 3 run independent stages side by side "
-        "(the same plan as 1 thread when no time limit bites); 4 or more also split the TSP engine's work "
-        "(the same plan for every count then only with --deterministic).",
+        help="Threads (default: the cores this process may use). 2 or more run independent stages side by side "
+        "and improve segments of the TSP tour at once (the same plan for every count only with --deterministic).",
     )(f)
 
 

@@ -28,6 +28,7 @@ def single_robot_order(
     stop=None,
     threads: int = 1,
     deterministic: bool = False,
+    anytime: bool = True,
 ) -> np.ndarray:
     """The order of one head's tour over all points (the baseline), by the same TSP engine.
 
@@ -48,6 +49,9 @@ def single_robot_order(
         Worker threads of the TSP engine.
     deterministic
         Same tour for every thread count (see :func:`coverplan.tsp.solve`).
+    anytime
+        With a time limit, kick until it (True) or stop at the engine's
+        budget without one (False; see :func:`coverplan.tsp.solve`).
 
     Returns
     -------
@@ -71,6 +75,7 @@ def single_robot_order(
         should_stop=stop,
         threads=threads,
         deterministic=deterministic,
+        anytime=anytime,
     ).order.astype(np.int64)
 
 

@@ -125,12 +125,11 @@ def plan(
     check
         Re-check the finished plan against the contract (raises on failure).
     threads, deterministic
-        Threads for the planning: with 2 or more the single-head baseline
-        runs beside the K-head split and ordering (each its own TSP,
-        single-threaded with 2 threads, so that the plan is the one of
-        ``threads=1`` when no time limit bites), and with 4 or more each TSP
-        also gets threads of its own (the same plan for every thread count
-        only with ``deterministic``, see :func:`coverplan.tsp.solve`).
+        Threads for the planning: the K-head ordering's TSP works on all of
+        them (tour segments improved side by side), and with 2 or more the
+        single-head baseline runs beside the K-head split and ordering (on
+        :func:`thread_shares`).  The plan is the same for every thread count
+        only with ``deterministic`` (see :func:`coverplan.tsp.solve`).
 
     Returns
     -------
@@ -247,22 +246,32 @@ def pass_indices(passes: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
     return pass_ids, [np.flatnonzero(passes == pid) for pid in pass_ids]
 
 
+BASELINE_THREAD_SHARE = 4
+"""Beside the K-head work the baseline's TSP gets one thread in this many (at least one)."""
+
+
 def thread_shares(threads: int, baseline: bool) -> tuple[int, int]:
-    """Threads of the K-head ordering's TSP and of the baseline thread (0: no baseline thread)."""
+    """Threads of the K-head ordering's TSP and of the baseline thread (0: no baseline thread).
+
+    The K-head ordering is the long stage (at 2e5 points its TSP, polish and
+    partner exchange take 3-4 times the single-head tour), so it gets every
+    thread; the baseline runs beside it on a quarter of them (at least one),
+    sharing the cores until it is done.
+    """
     threads = max(1, int(threads))
     if not baseline or threads < 2:
         return threads, 0
-    if threads < 4:
-        return 1, 1
-    return threads - threads // 2, threads // 2
+    return threads, max(1, threads // BASELINE_THREAD_SHARE)
 
 
 class SingleHeadBaseline:
     """The single-head baseline: one head's tour over the points of each pass, by the same TSP engine.
 
-    :meth:`start` runs it on a thread of its own, beside the K-head work;
-    without it, :meth:`result` runs it where it is asked for.  Each pass gets
-    its share (by points) of what is left of ``clock``.
+    :meth:`start` runs it on a thread of its own, beside the K-head work
+    (then its TSP stops at the engine's budget without a limit, which the
+    limit only cuts short); without it, :meth:`result` runs it where it is
+    asked for.  Each pass gets its share (by points) of what is left of
+    ``clock``.
 
     Parameters
     ----------
@@ -271,7 +280,7 @@ class SingleHeadBaseline:
     passes
         (N,) int64 pass of each point.
     seed, stop, threads, deterministic
-        As for :func:`coverplan.evaluate.single_robot_order`.
+        As for :func:`coverplan.metrics.single_robot_order`.
     clock
         The run's :class:`Clock`.
     """
@@ -282,11 +291,13 @@ class SingleHeadBaseline:
         self.seconds = 0.0
         self._future = self._pool = None
         self._cancelled = False
+        self.beside = False
 
     def start(self) -> SingleHeadBaseline:
         """Run on a thread of its own from now; :meth:`result` then waits for it."""
         from concurrent.futures import ThreadPoolExecutor
 
+        self.beside = True
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-baseline")
         self._future = self._pool.submit(self._orders, None)
         return self
@@ -339,6 +350,7 @@ class SingleHeadBaseline:
                 stop=self._should_stop,
                 threads=self.threads,
                 deterministic=self.deterministic,
+                anytime=not self.beside,  # beside the K-head work, extra kicks would take cores from it
             )
             orders.append(idx[order])
             self.seconds = time.perf_counter() - t0

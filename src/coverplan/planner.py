@@ -95,14 +95,14 @@ class SolveParams:
         use).  With 2 or more, independent stages run side by side (the
         single-head baseline beside all of the K-head work -- split,
         ordering, joint search -- until the guarantee or the gain needs it;
-        the two candidate orders of the time objective), each
-        single-threaded, so that without
-        a time limit the plan is the one of ``threads=1``; with 4 or more the
-        TSP engine also works on several threads (the same plan for every
-        thread count then only with ``deterministic``).  Default None.
+        the two candidate orders of the time objective), and the K-head
+        ordering's TSP improves tour segments on several threads at once.
+        Without a time limit the plan is the same for every thread count only
+        with ``deterministic``.  Default None.
     deterministic
-        With 4 or more threads, make the TSP engine's result independent of
-        the thread count (see :func:`coverplan.tsp.solve`).
+        Make the TSP engine's result independent of the thread count (see
+        :func:`coverplan.tsp.solve`), so that without a time limit the plan
+        is the same for 1, 2 or any number of threads.
     """
 
     split: str = "best"

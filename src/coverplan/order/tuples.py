@@ -118,7 +118,7 @@ def _insertion_order(partial: np.ndarray, pos: np.ndarray, busy: np.ndarray) -> 
 
 def _tour_then_insert(st: _Ordering, full, partial, time_limit, info: dict, t0: float) -> np.ndarray:
     """A TSP tour through the full tuples, then the partial tuples inserted where cheapest."""
-    tour = solve(st.metric(st.pos[full]), time_limit=time_limit, **st.tsp)
+    tour = solve(st.metric(st.pos[full]), time_limit=time_limit, anytime=False, **st.tsp)
     seq = full[tour.order]
     info["tour_full"] = closed_travel(st.pos[seq])
     info["seconds_tsp"] = time.perf_counter() - t0
@@ -131,18 +131,22 @@ def _tour_then_insert(st: _Ordering, full, partial, time_limit, info: dict, t0: 
 
 def _tour_all(st: _Ordering, time_limit, info: dict, t0: float) -> np.ndarray:
     """A TSP tour through all tuples at once."""
-    tour = solve(st.metric(st.pos), time_limit=time_limit, **st.tsp)
+    tour = solve(st.metric(st.pos), time_limit=time_limit, anytime=False, **st.tsp)
     info["seconds_tsp"] = time.perf_counter() - t0
     return tour.order.astype(np.int64)
 
 
-def _polish(st: _Ordering, seq: np.ndarray, info: dict) -> np.ndarray:
-    """The TSP engine's local search over the whole sequence, kept when it shortens the tour."""
+def _polish(st: _Ordering, seq: np.ndarray, info: dict, *, share: float = 0.5, anytime: bool = False) -> np.ndarray:
+    """The TSP engine's local search over the whole sequence, kept when it shortens the tour.
+
+    It gets ``share`` of the time left; ``anytime``: it kicks until then, else
+    it stops at the engine's budget without a limit.
+    """
     t2 = time.perf_counter()
-    tl = st.remaining(0.5, 0.2 * st.fixed)  # a smoothing may follow
+    tl = st.remaining(share, 0.2 * st.fixed)  # a smoothing may follow
     if tl is None or tl > max(0.05, st.slow * SETUP_S_PER_STEP * seq.size):  # the engine's set-up must fit
         before = closed_travel(st.metric(st.pos[seq]))
-        polished = solve(st.metric(st.pos), time_limit=tl, start=seq, **st.tsp)
+        polished = solve(st.metric(st.pos), time_limit=tl, start=seq, anytime=anytime, **st.tsp)
         if polished.length < before:
             seq = polished.order.astype(np.int64)
             st.smooth(seq)
@@ -161,9 +165,19 @@ def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int,
 
 
 def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchange, kc, rounds, stop, info):
-    """Alternate the polish and partner exchange for up to ``rounds`` rounds; returns the sequence."""
+    """Alternate the polish and partner exchange for up to ``rounds`` rounds; returns the sequence.
+
+    Each polish stops at the engine's budget without a limit.  With a limit,
+    rounds go on past ``rounds`` while the exchange still moves pairs and
+    the time left holds two more as long as the last one; what is left
+    then goes to one more polish that kicks until the limit (extra kicks
+    pay on the tour's last form: before an exchange they would improve
+    pairs it breaks up).
+    """
     k = st.tuples.shape[1]
-    for _ in range(max(1, rounds)):
+    done = 0
+    while True:
+        t_round = time.perf_counter()
         if polish and seq.size > 3:
             seq = _polish(st, seq, info)
         stopped = stop is not None and stop()
@@ -175,6 +189,12 @@ def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchang
             break
         st.smooth(seq)
         info.setdefault("tour_exchanged", closed_travel(st.pos[seq]))
+        done += 1
+        if done >= max(1, rounds) and (st.deadline is None or not st.setup_fits(2.0 * (time.perf_counter() - t_round))):
+            break
+    info["rounds"] = done
+    if polish and seq.size > 3 and st.deadline is not None and not (stop is not None and stop()):
+        seq = _polish(st, seq, info, share=1.0, anytime=True)
     return seq
 
 
@@ -223,7 +243,8 @@ def order_tuples(
         Run the TSP engine's local search over the final sequence.
     exchange, kc, rounds
         Partner exchange (:mod:`.repair`) within ``kc`` tour positions,
-        alternated with the polish for up to ``rounds`` rounds.
+        alternated with the polish for ``rounds`` rounds (more while a time
+        limit allows).
     pace
         How much slower than on an idle core this run goes (wall / CPU
         seconds so far, >= 1): the stages a limit cannot cut short (insertion,

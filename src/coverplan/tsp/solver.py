@@ -152,7 +152,16 @@ def _validate_threads(threads) -> int:
 
 
 def solve(
-    coords, *, time_limit=None, seed=0, start=None, progress=None, should_stop=None, threads=None, deterministic=False
+    coords,
+    *,
+    time_limit=None,
+    seed=0,
+    start=None,
+    progress=None,
+    should_stop=None,
+    threads=None,
+    deterministic=False,
+    anytime=True,
 ) -> Tour:
     """Solve a Chebyshev TSP heuristically.
 
@@ -186,6 +195,12 @@ def solve(
         (not on ``threads``): without a time limit the tour is then the same
         for every thread count, which only changes the wall time.  Without it
         and without a time limit the tour depends on ``seed`` and ``threads``.
+    anytime : bool
+        With a time limit, kick until it (True: the best tour the limit
+        allows), or stop at the budget of a call without a limit
+        (:func:`default_kicks`), so that the limit only cuts the work short
+        (False: a stage of a pipeline that has better use for the time left).
+        No effect without a time limit.
 
     Notes
     -----
@@ -229,6 +244,7 @@ def solve(
             should_stop=should_stop,
             threads=threads,
             deterministic=deterministic,
+            anytime=anytime,
         )
         return _expand_duplicates(c, inv, sub.order)
 
@@ -245,6 +261,7 @@ def solve(
     eng = _Engine(c, cand, order0, seed)
     _local_search(eng, deadline, should_stop, report)
 
+    budgeted = time_limit is None or not anytime
     segs = n_segments(n, threads, deterministic) if (threads > 1 or deterministic) else 1
     if segs > 1 and not eng.busy():
         o = _segments_improve(
@@ -258,15 +275,15 @@ def solve(
             deadline=deadline,
             should_stop=should_stop,
             report=report,
-            total_kicks=default_kicks(n) if time_limit is None else None,
+            total_kicks=default_kicks(n) if budgeted else None,
             stall_stop=None if time_limit is None else max(50_000, 200 * n),
-            time_sliced=time_limit is not None and not deterministic,
+            time_sliced=not budgeted and not deterministic,
             t0=t0,
         )
         return _tour(c, np.ascontiguousarray(_from_node_zero(o), dtype=np.int64))
 
     if not eng.busy() and n >= 5:
-        _chained_kicks(eng, time_limit, deadline, t0, should_stop, report)
+        _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, budgeted)
     return _tour(c, eng.order())
 
 
@@ -370,14 +387,15 @@ def _local_search(eng, deadline, should_stop, report) -> None:
     report("local search", 1.0)
 
 
-def _chained_kicks(eng, time_limit, deadline, t0, should_stop, report) -> None:
+def _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, budgeted) -> None:
     """Serial chained local search: kicks in chunks until the budget, the deadline, a stop or a long stall.
 
-    Without a time limit the budget is :func:`default_kicks`; in any case the
-    run ends after ``max(50_000, 200 n)`` kicks without strict improvement.
+    When ``budgeted`` (always without a time limit) the budget is
+    :func:`default_kicks`; in any case the run ends after ``max(50_000, 200 n)``
+    kicks without strict improvement.
     """
     n = eng.tour.shape[0]
-    total = default_kicks(n) if time_limit is None else None
+    total = default_kicks(n) if budgeted else None
     stall_stop = max(50_000, 200 * n)  # kicks without strict improvement
     done = 0
     chunk = 200
