@@ -188,6 +188,30 @@ def test_passes_are_planned_one_after_another():
     assert merged.n_steps <= p.n_steps  # one set can only pair more
 
 
+def test_small_passes_side_by_side_give_the_one_thread_plan():
+    rng = np.random.default_rng(9)
+    pts = rng.uniform(0, [400, 200], (3000, 2))
+    passes = np.repeat(np.arange(4), [1500, 700, 500, 300])  # every pass under the segment size
+    one = _check(pts, Machine(2), passes=passes, baseline=True, threads=1)
+    two = _check(pts, Machine(2), passes=passes, baseline=True, threads=2)
+    assert np.array_equal(one.steps, two.steps) and np.array_equal(one.step_pass, two.step_pass)
+    assert one.travel == two.travel and one.metrics.single_robot_travel == two.metrics.single_robot_travel
+    assert two.timings["order"] > 0
+
+
+def test_small_passes_side_by_side_hold_a_time_limit():
+    import time
+
+    rng = np.random.default_rng(11)
+    pts = rng.uniform(0, [400, 200], (6000, 2))
+    passes = np.repeat(np.arange(5), [1900, 1500, 1200, 800, 600])
+    coverplan.solve(pts[:400], Machine(2), passes=passes[:400] % 2, threads=2)  # compiled outside the clock
+    t = time.perf_counter()
+    p = _check(pts, Machine(2), passes=passes, baseline=True, threads=2, time_limit=3.0)
+    assert time.perf_counter() - t < 3.0 + 2.0
+    assert sum(x.points for x in p.passes) == 6000 and not p.interrupted
+
+
 def test_no_pairs_travels_like_one_head():
     # one column of points: no pair is possible, the idle head rides along at a fixed offset
     rng = np.random.default_rng(10)

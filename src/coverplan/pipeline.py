@@ -413,36 +413,82 @@ def k_head_plan(
     splits = split_passes(pts, machine, indices, clock, method=split, seed=seed, progress=progress, timings=timings)
     if _stopped(stop):
         raise KeyboardInterrupt("stopped before a plan existed")
-    ordered = []
-    left = pts.shape[0]
+    options = dict(
+        seed=seed,
+        strategy=strategy,
+        polish=polish,
+        stop=stop,
+        axis_weights=axis_weights,
+        threads=threads,
+        deterministic=deterministic,
+    )
+    small = [i for i, sp in enumerate(splits) if sp.tuples.shape[0] < SIDE_BY_SIDE_STEPS]
+    if threads >= 2 and len(small) >= 2:
+        ordered = _order_side_by_side(
+            pts, machine, indices, splits, small, clock, order_share, progress, timings, options
+        )
+    else:
+        ordered = [None] * len(indices)
+    left = sum(idx.size for i, idx in enumerate(indices) if ordered[i] is None)
     for i, (idx, sp) in enumerate(zip(indices, splits, strict=True)):
+        if ordered[i] is not None:
+            continue
         frac = idx.size / left  # this pass's share of the time that is left
         left -= idx.size
         budget = clock.budget(order_share * frac, clock.reserve())
         sub = _pass_progress(progress, i, len(indices))
-        ordered.append(
-            order_pass(
-                pts,
-                idx,
-                sp,
-                machine,
-                seed=seed,
-                time_limit=budget,
-                strategy=strategy,
-                polish=polish,
-                progress=sub,
-                stop=stop,
-                axis_weights=axis_weights,
-                pace=clock.pace(),
-                threads=threads,
-                deterministic=deterministic,
-                timings=timings,
-            )
+        ordered[i] = order_pass(
+            pts, idx, sp, machine, time_limit=budget, progress=sub, pace=clock.pace(), timings=timings, **options
         )
     if progress is not None:
         progress("split", 1.0)
         progress("order", 1.0)
     return assemble(machine, pts.shape[0], pass_ids, indices, splits, ordered, timings)
+
+
+SIDE_BY_SIDE_STEPS = 2000
+"""Passes of fewer steps than this (too short a tour for the TSP engine's
+segments, :data:`coverplan.tsp._segments.SEG_MIN` times two) are ordered side
+by side, one a thread; longer ones one after another, each on every thread."""
+
+
+def _order_side_by_side(pts, machine, indices, splits, small, clock, order_share, progress, timings, options):
+    """The passes ``small`` ordered on a pool of threads, one TSP thread each; the others' entries None.
+
+    Their order is the one of one thread (their tours are too short for the
+    engine's segments), so the plan does not depend on the thread count.
+    With a time limit they share their part of it by points: each pass gets
+    that part times the workers times its share of the points, all ending
+    by the part's end.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    workers = min(int(options["threads"]), len(small))
+    total = sum(indices[i].size for i in small)
+    part = clock.budget(order_share * total / pts.shape[0], clock.reserve())
+    end = None if part is None else time.perf_counter() + part
+    own = dict(options, threads=1, pace=clock.pace())
+
+    def one(i):
+        idx = indices[i]
+        limit = None
+        if end is not None:
+            limit = max(0.01, min(part * workers * idx.size / total, end - time.perf_counter()))
+        mine = {"order": 0.0, "insert": 0.0}
+        return order_pass(pts, idx, splits[i], machine, time_limit=limit, progress=None, timings=mine, **own), mine
+
+    ordered: list = [None] * len(indices)
+    t, inserts = time.perf_counter(), 0.0
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="coverplan-pass") as pool:
+        futures = {i: pool.submit(one, i) for i in sorted(small, key=lambda i: -indices[i].size)}
+        for done, i in enumerate(small):
+            ordered[i], mine = futures[i].result()
+            inserts += mine["insert"]
+            if progress is not None:
+                progress("order", (done + 1) / len(indices))
+    timings["order"] += max(0.0, time.perf_counter() - t - inserts)
+    timings["insert"] += inserts
+    return ordered
 
 
 def _pass_progress(progress, i: int, n_passes: int):
