@@ -463,8 +463,8 @@ def _cores() -> int:
 def _threads_per_task(mode: str, scheduler: str | None, workers: int | None) -> int:
     """Threads each plan may use: the cores shared by the tasks that run at once, so nothing is oversubscribed.
 
-    At most 3: up to 3 threads a plan is the same plan as on one thread (its stages run side by side), so
-    the table does not depend on how the sweep was run.
+    The plans are made ``deterministic``: the same plan on any number of threads, so the table does not
+    depend on how the sweep was run.
     """
     if mode == "serial":
         n = _cores()
@@ -472,7 +472,7 @@ def _threads_per_task(mode: str, scheduler: str | None, workers: int | None) -> 
         n = 1
     else:
         n = _cores() // max(1, int(workers or _cores()))
-    return max(1, min(3, n))
+    return max(1, n)
 
 
 def _start_client(scheduler, workers):

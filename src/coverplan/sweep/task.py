@@ -120,6 +120,7 @@ def _run_task(task: dict) -> dict:
             time_limit=task["time_limit"],
             weight=task["weight"],
             threads=task.get("threads", 1),
+            deterministic=True,  # the table does not depend on how the sweep shared the cores
         )
         p = solve(ps, machine, params, passes=passes)
         hits = _baseline.cache_info().hits
