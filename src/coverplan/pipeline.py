@@ -21,6 +21,7 @@ from .metrics import gain, single_robot_order
 from .order import STRATEGIES, order_tuples
 from .plan import FORMAT, PassRecord, Plan, SplitRecord, check_plan, closed_travel
 from .split import split as split_points
+from .tsp._segments import SEG_MIN
 
 # Peak memory model, calibrated on benchmarks/bench_scale.py runs (see RESULTS.md): a fixed part
 # (interpreter, numpy, numba and the compiled kernels) and bytes per point, growing with K
@@ -291,15 +292,13 @@ class SingleHeadBaseline:
         self.seconds = 0.0
         self._future = self._pool = None
         self._cancelled = False
-        self.beside = False
 
     def start(self) -> SingleHeadBaseline:
         """Run on a thread of its own from now; :meth:`result` then waits for it."""
         from concurrent.futures import ThreadPoolExecutor
 
-        self.beside = True
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-baseline")
-        self._future = self._pool.submit(self._orders, None)
+        self._future = self._pool.submit(self._orders, None, anytime=False)  # extra kicks would take cores
         return self
 
     def result(self, progress=None) -> list[np.ndarray] | None:
@@ -308,7 +307,7 @@ class SingleHeadBaseline:
         ``progress(fraction)`` is called when the baseline runs here, not on its thread.
         """
         if self._future is None:
-            return self._orders(progress)
+            return self._orders(progress, anytime=True)
         try:
             return self._future.result()
         finally:
@@ -333,7 +332,7 @@ class SingleHeadBaseline:
     def _should_stop(self) -> bool:
         return self._cancelled or _stopped(self.stop)
 
-    def _orders(self, progress) -> list[np.ndarray] | None:
+    def _orders(self, progress, *, anytime: bool) -> list[np.ndarray] | None:
         t0 = time.perf_counter()
         _, indices = pass_indices(self.passes)
         orders, left = [], self.pts.shape[0]
@@ -350,7 +349,7 @@ class SingleHeadBaseline:
                 stop=self._should_stop,
                 threads=self.threads,
                 deterministic=self.deterministic,
-                anytime=not self.beside,  # beside the K-head work, extra kicks would take cores from it
+                anytime=anytime,
             )
             orders.append(idx[order])
             self.seconds = time.perf_counter() - t0
@@ -446,10 +445,10 @@ def k_head_plan(
     return assemble(machine, pts.shape[0], pass_ids, indices, splits, ordered, timings)
 
 
-SIDE_BY_SIDE_STEPS = 2000
+SIDE_BY_SIDE_STEPS = 2 * SEG_MIN
 """Passes of fewer steps than this (too short a tour for the TSP engine's
-segments, :data:`coverplan.tsp._segments.SEG_MIN` times two) are ordered side
-by side, one a thread; longer ones one after another, each on every thread."""
+segments) are ordered side by side, one a thread; longer ones one after
+another, each on every thread."""
 
 
 def _order_side_by_side(pts, machine, indices, splits, small, clock, order_share, progress, timings, options):
