@@ -8,7 +8,8 @@ Each run is a fresh process (``coverplan.solve`` with ``baseline=True`` on
 random points on a 450 x 300 mm plate, the given seed; or with ``--board`` a
 drill file of ``../shared/data``, each tool its own pass), the thread counts
 measured alternately, ``--repeats`` times each; the table gives medians of
-wall seconds, the K-head travel, the single-head travel and the peak RSS.
+wall seconds, the K-head travel, the single-head travel and the peak RSS, and
+a second table the medians of each stage's seconds.
 ``--time-limit`` is one limit for every thread count, or ``threads:seconds``
 pairs (``1:600,2:360`` gives one thread 600 s and two threads 360 s).
 With 2 or more threads the baseline runs beside the K-head work and the
@@ -53,7 +54,8 @@ p = coverplan.solve(pts, coverplan.Machine(k), baseline=True, threads=threads,
                     kinematics="laser" if objective == "time" else None)
 wall = time.perf_counter() - t
 print(json.dumps({"wall": wall, "travel": p.travel, "single": p.metrics.single_robot_travel,
-                  "steps": p.n_steps, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "steps": p.n_steps, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "timings": p.timings}))
 """
 
 
@@ -104,6 +106,13 @@ def main() -> None:
             f"| {t} | {limits[t]} | {med['wall']:.1f} | {med['travel']:.1f} | {med['single']:.1f} | {med['steps']:.0f} | "
             f"{med['rss_mb']:.0f} |"
         )
+    stages = ("split", "order", "search", "baseline")
+    print("\nStage seconds (medians of `Plan.timings`; the baseline runs beside the K-head work on 2+ threads):\n")
+    print("| threads | " + " | ".join(f"{st} s" for st in stages) + " |")
+    print("|---:|" + "---:|" * len(stages))
+    for t in counts:
+        cells = [statistics.median(x["timings"].get(st, 0.0) for x in runs[t]) for st in stages]
+        print(f"| {t} | " + " | ".join(f"{c:.1f}" for c in cells) + " |")
 
 
 if __name__ == "__main__":
