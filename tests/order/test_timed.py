@@ -15,6 +15,14 @@ from coverplan.order.timed import time_two_opt
 from coverplan.pipeline import plan as run_pipeline
 
 
+def _plan_cli(src, out, *options) -> dict:
+    """``coverplan plan SRC -o OUT OPTIONS -q`` in a subprocess (must succeed); the plan file read back."""
+    cmd = [sys.executable, "-m", "coverplan.cli", "plan", str(src), "-o", str(out), *options, "-q"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return json.loads(out.read_text())
+
+
 def _closed_time(pos, spec):
     return float(pair_move_time(pos, np.roll(pos, -1, axis=0), spec).sum())
 
@@ -37,30 +45,10 @@ def test_objective_time_is_not_slower_than_travel(tmp_path, data_dir):
     src = data_dir / "tsplib" / "pcb1173.tsp"
     span = {}
     for objective in ("travel", "time"):
-        out = tmp_path / f"{objective}.json"
-        r = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "coverplan.cli",
-                "plan",
-                str(src),
-                "--fit",
-                "450",
-                "-o",
-                str(out),
-                "--machine",
-                "laser",
-                "--objective",
-                objective,
-                "-q",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=600,
+        d = _plan_cli(
+            src, tmp_path / f"{objective}.json", "--fit", "450", "--machine", "laser", "--objective", objective
         )
-        assert r.returncode == 0, r.stderr
-        span[objective] = json.loads(out.read_text())["metrics"]["time"]["synchronous"]
+        span[objective] = d["metrics"]["time"]["synchronous"]
     assert span["time"] <= span["travel"]
 
 
@@ -77,28 +65,7 @@ def test_objective_time_pairs_similar_dwell(tmp_path):
     )
     mixed, span = {}, {}
     for objective in ("travel", "time"):
-        out = tmp_path / f"{objective}.json"
-        r = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "coverplan.cli",
-                "plan",
-                str(src),
-                "-o",
-                str(out),
-                "--machine",
-                "mechanical",
-                "--objective",
-                objective,
-                "-q",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        assert r.returncode == 0, r.stderr
-        d = json.loads(out.read_text())
+        d = _plan_cli(src, tmp_path / f"{objective}.json", "--machine", "mechanical", "--objective", objective)
         steps = np.asarray(d["steps"])
         full = steps[(steps >= 0).all(axis=1)]
         mixed[objective] = int((dwell[full[:, 0]] != dwell[full[:, 1]]).sum())
