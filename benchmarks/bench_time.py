@@ -29,8 +29,8 @@ import numpy as np
 
 import coverplan
 from coverplan import kinematics as km
+from coverplan.exceptions import InputError
 from coverplan.io import read_points
-from coverplan.machine import InputError
 from coverplan.plan import Plan
 from coverplan.tsp import solve
 

@@ -246,3 +246,34 @@ def ktuple(
                     avail.discard(i)
             out.append(tup)
     return out
+
+
+def positions_short(positions: np.ndarray, sep: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per row of (T, 2K) positions, how far it falls short of the spacing and the y window.
+
+    Returns
+    -------
+    x_short
+        (T,) the largest ``sep[b - a] - (x_b - x_a)`` over pairs ``a < b``
+        (``-inf`` for K = 1); the row keeps the spacing where it is <= 0.
+    pair
+        (T, 2) the heads ``a, b`` of that worst pair (``-1`` for K = 1).
+    y_over
+        (T,) ``max y - min y - window``; the row keeps the window where <= 0.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    t, k = pos.shape[0], pos.shape[1] // 2
+    xs, ys = pos[:, 0::2], pos[:, 1::2]
+    y_over = (ys.max(axis=1) - ys.min(axis=1) - window) if t and k else np.zeros(t)
+    pair = np.full((t, 2), -1, dtype=np.int64)
+    x_short = np.full(t, -np.inf)
+    rows = np.arange(t)
+    for d in range(1, k):
+        short = sep[d] - (xs[:, d:] - xs[:, :-d])  # (T, K - d): pairs (a, a + d)
+        j = np.argmax(short, axis=1)
+        worst = short[rows, j]
+        better = worst > x_short
+        x_short = np.where(better, worst, x_short)
+        pair[better, 0] = j[better]
+        pair[better, 1] = j[better] + d
+    return x_short, pair, y_over

@@ -7,17 +7,13 @@ import pytest
 from conftest import assert_valid_plan, contract_problems
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from naive import positions_short
 from scipy.optimize import linprog
 
 import coverplan
-from coverplan.machine import (
-    InputError,
-    Machine,
-    place_idle_x,
-    positions_short,
-    quantise,
-    row_feasible_q,
-)
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine, place_idle_x, quantise, row_feasible_q
+from coverplan.plan import Plan
 
 
 def centres_exist(xs, busy, delta, s_min) -> bool:
@@ -67,11 +63,12 @@ def test_spacing_is_validated_and_written():
     with pytest.raises(InputError, match="spacing must be one of gantry, paper"):
         Machine(3, spacing="tight")
     assert Machine(3).to_dict()["spacing"] == "gantry"
-    assert Machine.from_dict({"robots": 3, "delta": 8, "s_min": 96}).spacing == "gantry"
+    one = {"format": "coverplan-plan/1", "n_points": 1, "steps": [[0, -1, -1]], "positions": [[0, 0, 200, 0, 400, 0]]}
+    assert Plan.from_dict(dict(one, machine={"robots": 3, "delta": 8, "s_min": 96})).machine.spacing == "gantry"
     with pytest.raises(InputError, match="whole number"):
-        Machine.from_dict({"robots": 2.7, "delta": 8, "s_min": 96})
+        Plan.from_dict(dict(one, machine={"robots": 2.7, "delta": 8, "s_min": 96}))
     with pytest.raises(InputError, match="spacing"):
-        Machine.from_dict({"robots": 2, "delta": 8, "s_min": 96, "spacing": "loose"})
+        Plan.from_dict(dict(one, machine={"robots": 3, "delta": 8, "s_min": 96, "spacing": "loose"}))
 
 
 def test_max_busy():

@@ -12,8 +12,8 @@ cheap until a name is used:
 - :class:`Machine` (geometry and spacing rule), :class:`MachineSpec` and
   :func:`load_machine_spec` / :func:`machine_preset` (kinematics);
 - :class:`PointSet`, :func:`read_points`, :func:`panelise` (input);
-- :class:`SolveParams`, :func:`solve` (the one planning call; the paper's
-  pipeline alone is :func:`coverplan.pipeline.plan`);
+- :class:`SolveParams`, :func:`solve` (the one planning call; its parts are
+  the modules of :mod:`coverplan.solve`);
 - :class:`Plan`, :func:`check_plan`, :func:`read_plan` (the plan file);
 - :func:`write_outputs` (plan, picture, page, steps CSV, head programs,
   committed together);
@@ -35,8 +35,8 @@ _EXPORTS = {
     "PointSet": ("coverplan.io", "PointSet"),
     "read_points": ("coverplan.io", "read_points"),
     "panelise": ("coverplan.io.panel", "panelise"),
-    "SolveParams": ("coverplan.planner", "SolveParams"),
-    "solve": ("coverplan.planner", "solve"),
+    "SolveParams": ("coverplan.solve", "SolveParams"),
+    "solve": ("coverplan.solve", "solve"),
     "Plan": ("coverplan.plan", "Plan"),
     "check_plan": ("coverplan.plan", "check_plan"),
     "read_plan": ("coverplan.plan", "read_plan"),

@@ -53,9 +53,9 @@ import numpy as np
 from numba import njit
 
 from .exceptions import InputError
+from .resources import MAX_COORD
 
 SCALE = 10_000_000  # quanta per mm (1 quantum = 1e-7 mm)
-MAX_COORD = 1.0e9  # mm; |coordinate| above this is refused at the door
 
 Y_RULES = ("range", "mean")
 SPACINGS = ("gantry", "paper")
@@ -164,20 +164,6 @@ class Machine:
     def to_dict(self) -> dict:
         """The plan file's machine block (``y_rule`` is a planning choice, not written)."""
         return {"robots": self.robots, "delta": self.delta, "s_min": self.s_min, "spacing": self.spacing}
-
-    @classmethod
-    def from_dict(cls, m: dict, *, y_rule: str = "range") -> Machine:
-        """The machine of a plan file's machine block (``spacing`` absent: gantry)."""
-        robots = m["robots"]
-        if isinstance(robots, bool) or not isinstance(robots, (int, float)) or int(robots) != robots:
-            raise InputError(f"machine.robots must be a whole number, got {robots!r}")
-        for name in ("delta", "s_min"):
-            if isinstance(m[name], bool) or not isinstance(m[name], (int, float)):
-                raise InputError(f"machine.{name} must be a number, got {m[name]!r}")
-        spacing = m.get("spacing", "gantry")
-        if not isinstance(spacing, str):
-            raise InputError(f"machine.spacing must be one of {', '.join(SPACINGS)}, got {spacing!r}")
-        return cls(int(robots), float(m["delta"]), float(m["s_min"]), y_rule, spacing)
 
     # -- predicates (real coordinates, decided on quantised ones) --------
     def compatible(self, p, q) -> bool:
@@ -336,34 +322,3 @@ def place_idle_x(out, busy, desired, sep):  # pragma: no cover - numba
         if x < lo:
             x = lo
         out[2 * r] = x
-
-
-def positions_short(positions: np.ndarray, sep: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per row of (T, 2K) positions, how far it falls short of the spacing and the y window.
-
-    Returns
-    -------
-    x_short
-        (T,) the largest ``sep[b - a] - (x_b - x_a)`` over pairs ``a < b``
-        (``-inf`` for K = 1); the row keeps the spacing where it is <= 0.
-    pair
-        (T, 2) the heads ``a, b`` of that worst pair (``-1`` for K = 1).
-    y_over
-        (T,) ``max y - min y - window``; the row keeps the window where <= 0.
-    """
-    pos = np.asarray(positions, dtype=np.float64)
-    t, k = pos.shape[0], pos.shape[1] // 2
-    xs, ys = pos[:, 0::2], pos[:, 1::2]
-    y_over = (ys.max(axis=1) - ys.min(axis=1) - window) if t and k else np.zeros(t)
-    pair = np.full((t, 2), -1, dtype=np.int64)
-    x_short = np.full(t, -np.inf)
-    rows = np.arange(t)
-    for d in range(1, k):
-        short = sep[d] - (xs[:, d:] - xs[:, :-d])  # (T, K - d): pairs (a, a + d)
-        j = np.argmax(short, axis=1)
-        worst = short[rows, j]
-        better = worst > x_short
-        x_short = np.where(better, worst, x_short)
-        pair[better, 0] = j[better]
-        pair[better, 1] = j[better] + d
-    return x_short, pair, y_over

@@ -14,9 +14,15 @@ import math
 
 import numpy as np
 
-from .tsp import solve
+__all__ = ["closed_travel", "gain", "single_robot_order"]
 
-__all__ = ["gain", "single_robot_order"]
+
+def closed_travel(positions: np.ndarray) -> float:
+    """Closed tour length over the rows of ``positions`` in the Chebyshev metric."""
+    positions = np.asarray(positions, dtype=np.float64)
+    if positions.shape[0] <= 1:
+        return 0.0
+    return float(np.abs(positions - np.roll(positions, -1, axis=0)).max(axis=1).sum())
 
 
 def single_robot_order(
@@ -65,6 +71,8 @@ def single_robot_order(
     local optimum, the kick budget or ``time_limit``); N <= 1 is returned
     at once.
     """
+    from .tsp import solve
+
     if points.shape[0] <= 1:
         return np.arange(points.shape[0], dtype=np.int64)
     return solve(

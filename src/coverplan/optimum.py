@@ -53,7 +53,8 @@ from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 
 from .machine import Machine, as_points, quantise, row_feasible_q
-from .plan import ExactStats, Plan, closed_travel
+from .metrics import closed_travel
+from .plan import ExactStats, Plan
 
 __all__ = ["MAX_POINTS", "joint_optimum", "min_steps", "placed_tuples", "sequence_travel"]
 

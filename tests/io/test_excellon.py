@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from conftest import DATA as SHARED_DATA
 
+from coverplan.exceptions import InputError
 from coverplan.io import read_points
 from coverplan.io.excellon import parse_number_format
-from coverplan.machine import InputError
 
 DATA = SHARED_DATA / "excellon"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="shared Excellon data not present")

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from excellon_cases import INCH, board, body, number, tool_table
 
+from coverplan.exceptions import InputError
 from coverplan.io import read_points
 from coverplan.io.excellon import overlap_fraction
-from coverplan.machine import InputError
 
 XY, DIA = board()
 NAMES = ["T1", "T2", "T3", "T4"]

@@ -17,10 +17,11 @@ from conftest import ROOT
 from excellon_cases import board
 from scipy.spatial import cKDTree
 
+from coverplan.exceptions import InputError
 from coverplan.io.gcode import MCODE_BASE, TABLE_AXIS, gcode_text, head_axes, write_gcode
-from coverplan.io.points import PointSet
-from coverplan.machine import InputError, Machine
-from coverplan.plan import Plan
+from coverplan.io.pointset import PointSet
+from coverplan.machine import Machine
+from coverplan.plan import Plan, read_plan
 
 REPLAY = ROOT / "tests" / "linuxcnc_replay.py"
 DEBIAN_PYTHON = "/usr/bin/python3"
@@ -227,10 +228,10 @@ def _cli_plan(tmp_path, k, extra=()):
 
 
 def _panel_points():
-    from coverplan.cli import _panelise
     from coverplan.io import read_points
+    from coverplan.io.panel import panel_of
 
-    return _panelise(read_points(BOARD), "2x2", None, "5")
+    return panel_of(read_points(BOARD), "2x2", None, "5")
 
 
 @pytest.mark.slow
@@ -239,7 +240,7 @@ def _panel_points():
 def test_linuxcnc_replays_a_two_head_panel_plan(tmp_path, units):
     r, prog, plan_json = _cli_plan(tmp_path, 2, ["--gcode-units", units])
     assert r.returncode == 0, r.stderr
-    plan = Plan.from_json(plan_json)
+    plan = read_plan(plan_json)
     check_replay(rebuild(replay(prog, units), head_axes(2), units), plan, _panel_points().xy)
 
 
@@ -251,5 +252,5 @@ def test_linuxcnc_replays_a_four_head_panel_plan_from_the_cli(tmp_path):
         assert not prog.exists() and not plan_json.exists()
         pytest.skip("this K = 4 plan breaks x_b - x_a >= (b - a)*s_min - 2*delta; the planner must keep it")
     assert r.returncode == 0, r.stderr
-    plan = Plan.from_json(plan_json)
+    plan = read_plan(plan_json)
     check_replay(rebuild(replay(prog), head_axes(4)), plan, _panel_points().xy)

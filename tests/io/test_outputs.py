@@ -13,7 +13,7 @@ from conftest import DATA, assert_valid_plan
 from coverplan import InputError, Machine, Plan
 from coverplan.io import read_points
 from coverplan.io.outputs import tool_codes, write_excellon_heads, write_steps_csv
-from coverplan.io.points import PointSet
+from coverplan.io.pointset import PointSet
 
 BOARDS = DATA / "excellon" / "boards"
 

@@ -10,7 +10,7 @@ from conftest import DATA
 from coverplan import InputError
 from coverplan.io import read_points
 from coverplan.io.panel import panelise, parse_pair, parse_panel
-from coverplan.io.points import PointSet
+from coverplan.io.pointset import PointSet
 
 BOARDS = DATA / "excellon" / "boards"
 

@@ -12,8 +12,9 @@ from conftest import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from coverplan.exceptions import InputError
 from coverplan.io import PointSet, atomic_write, read_points, write_points_csv
-from coverplan.machine import MAX_COORD, InputError
+from coverplan.machine import MAX_COORD
 
 DATA = SHARED_DATA
 TSPLIB = DATA / "tsplib"
@@ -532,7 +533,7 @@ def test_tsplib_dimension_beyond_the_cap(tmp_path):
 
 def test_read_limits_follow_the_memory_model():
     from coverplan.io import read_limits
-    from coverplan.pipeline import estimate_memory_mb
+    from coverplan.resources import estimate_memory_mb
 
     lim = read_limits(1000, 2)
     assert estimate_memory_mb(lim.max_points, 2) <= 1000 < estimate_memory_mb(lim.max_points + 2, 2)

@@ -8,8 +8,8 @@ import pytest
 from conftest import DATA as SHARED_DATA
 from naive_tsp import cheb_length
 
+from coverplan.exceptions import InputError
 from coverplan.io.tsplib import read_tsplib, run_tsp_command, write_tour
-from coverplan.machine import InputError
 
 DATA = SHARED_DATA / "tsp"
 
@@ -21,7 +21,7 @@ def test_read_real_files(stem, d, tmp_path):
     assert name == stem
     assert c.shape[1] == d and c.shape[0] > 400
     assert np.all(c == np.round(c))
-    res = run_tsp_command(DATA / f"{stem}.tsp", tmp_path / "t.tour", time_limit=0.5, quiet=True)
+    res = run_tsp_command(DATA / f"{stem}.tsp", tmp_path / "t.tour", time_limit=0.5)
     assert res["nodes"] == len(c) and res["name"] == stem
     lines = (tmp_path / "t.tour").read_text().split("\n")
     i = lines.index("TOUR_SECTION")

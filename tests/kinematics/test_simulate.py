@@ -8,8 +8,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from coverplan import kinematics as km
+from coverplan.exceptions import InputError
 from coverplan.io import read_points
-from coverplan.machine import InputError
 
 from .helpers import A, V, crossing_plan, make_plan, spec
 

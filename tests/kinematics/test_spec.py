@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from coverplan import kinematics as km
-from coverplan.machine import InputError
+from coverplan.exceptions import InputError
 
 from .helpers import spec
 

@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 import coverplan
 import coverplan.split
 from coverplan import Machine, Plan
+from coverplan.metrics import closed_travel
 from coverplan.order.idle import tuple_positions
 from coverplan.order.repair import partner_exchange
-from coverplan.plan import closed_travel
 
 
 def test_paper_fig5_crossing_is_repaired():

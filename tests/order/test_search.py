@@ -11,13 +11,15 @@ from hypothesis import strategies as st
 from coverplan import Machine, Plan, solve
 from coverplan.io import PointSet
 from coverplan.kinematics import point_dwell, preset, time_plan
+from coverplan.kinematics.compiled import plan_seconds
+from coverplan.metrics import closed_travel, single_robot_order
 from coverplan.metrics import gain as eq5
-from coverplan.metrics import single_robot_order
 from coverplan.optimum import joint_optimum
+from coverplan.order._search_kernels import _two_opt
 from coverplan.order.idle import tuple_positions
-from coverplan.order.search import _two_opt, joint_search, plan_seconds
-from coverplan.plan import closed_travel
-from coverplan.planner import makespan, one_head_plan
+from coverplan.order.search import joint_search
+from coverplan.solve.sequence import one_head_plan
+from coverplan.solve.timing import makespan
 from coverplan.split import split as split_points
 
 

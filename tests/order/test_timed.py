@@ -9,10 +9,10 @@ import sys
 import numpy as np
 from conftest import assert_valid_plan
 
+import coverplan
 from coverplan import Machine, Plan
 from coverplan.kinematics import pair_move_time, preset
 from coverplan.order.timed import time_two_opt
-from coverplan.pipeline import plan as run_pipeline
 
 
 def _plan_cli(src, out, *options) -> dict:
@@ -31,7 +31,7 @@ def test_two_opt_on_move_times_never_slower_and_keeps_the_plan_valid():
     rng = np.random.default_rng(5)
     pts = np.column_stack([rng.uniform(0, 400, 600), rng.uniform(0, 300, 600)])
     spec = preset("laser")
-    p = run_pipeline(pts, Machine(2), polish=False)
+    p = coverplan.solve(pts, Machine(2), search="none", threads=1)
     order = rng.permutation(p.n_steps)  # a poor order: much to gain
     steps, pos = p.steps[order], p.positions[order]
     s2, p2, info = time_two_opt(steps, pos, spec)

@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from coverplan.machine import InputError, Machine
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
 
 from .helpers import SETTINGS, as_sets, check, point_sets, scaled

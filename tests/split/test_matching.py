@@ -14,7 +14,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from coverplan.machine import InputError, Machine, quantise
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine, quantise
 from coverplan.split.matching import exact_split, tutte_berge_bound
 
 SETTINGS = settings(

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coverplan.machine import InputError, Machine
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine
 from coverplan.split import split
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
 from coverplan.split.ktuple import ktuple_greedy

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from coverplan.machine import InputError
+from coverplan.exceptions import InputError
 from coverplan.sweep import parse_values, run_sweep
 
 

@@ -7,7 +7,7 @@ import json
 import pytest
 from conftest import DATA
 
-from coverplan.machine import InputError
+from coverplan.exceptions import InputError
 from coverplan.sweep import COLUMNS, TIMING_COLUMNS, read_table, run_sweep, runner
 
 PCB442 = DATA / "tsplib" / "pcb442.tsp"

@@ -20,8 +20,8 @@ import tamper
 from conftest import _VERIFIER, VERIFY_SCRIPT, assert_valid_plan
 
 import coverplan
+from coverplan.exceptions import InputError
 from coverplan.io import write_points_csv
-from coverplan.machine import InputError
 
 TRIALS = int(os.environ.get("COVERPLAN_FAULT_TRIALS", "30"))
 

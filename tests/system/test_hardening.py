@@ -149,7 +149,7 @@ def test_max_memory_refuses_before_starting(tmp_path):
 
 
 def test_memory_estimate_grows_with_points_and_heads():
-    from coverplan.pipeline import estimate_memory_mb
+    from coverplan.resources import estimate_memory_mb
 
     assert estimate_memory_mb(10**6, 2) > estimate_memory_mb(10**5, 2) > estimate_memory_mb(10**3, 2)
     assert estimate_memory_mb(10**5, 4) > estimate_memory_mb(10**5, 2)

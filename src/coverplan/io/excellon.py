@@ -59,11 +59,11 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.machine import MAX_COORD, InputError
+from coverplan.exceptions import InputError
+from coverplan.resources import MAX_COORD
 
 __all__ = [
     "read_excellon_text",
-    "read_excellon",
     "parse_number_format",
     "overlap_fraction",
     "sniff_kind",
@@ -882,7 +882,7 @@ def _forced(over: dict) -> dict:
     return f
 
 
-def _search(path, pre, side, cur, given, stated, maxlen, outline, ref_side):
+def _search(path, pre, side, cur, given, stated, maxlen, *, outline, ref_side):
     """The cheapest plausible re-reading: (overrides, reading), or None.
 
     Every candidate is really re-read; within the cheapest level that has a
@@ -968,7 +968,7 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
         has no holes, or its reading is implausible (with the overrides that
         read it plausibly, when some do).
     """
-    from coverplan.io.points import PointSet
+    from coverplan.io.pointset import PointSet
 
     path = Path(path)
     u = _norm_units(units)
@@ -1014,7 +1014,7 @@ def _unread_error(e: InputError, path, pre: _Pre, side: _Side, given: dict, maxl
     for unit in unit_opts:
         c = dict(cur, unit=unit)
         g = dict(given) if file_units and not u else dict(given, unit=unit)  # stated units go unsaid
-        hit = _search(path, pre, side, c, g, {"units": True}, maxlen, outline, None)
+        hit = _search(path, pre, side, c, g, {"units": True}, maxlen, outline=outline, ref_side=None)
         if hit is not None:
             found.append(hit)
     what = "number format" if isinstance(e, _NoFormat) else "units"
@@ -1054,7 +1054,7 @@ def _doubt(path, r: _Reading, pre: _Pre, side: _Side, given: dict, maxlen: int, 
         for k in ("units", "number_format", "zeros")
     }
     cur = {"unit": r.units, "number_format": r.number_format, "zeros": r.zeros}
-    hit = _search(path, pre, side, cur, given, stated, maxlen, outline, r.side)
+    hit = _search(path, pre, side, cur, given, stated, maxlen, outline=outline, ref_side=r.side)
     head = f"{path}: read as {r.settings_text()}, {problem}: the reading is likely wrong"
     if hit is not None:
         raise InputError(f"{head}; {_suggestion(path, hit, '')}")
@@ -1117,22 +1117,3 @@ def _dedup(msgs):
             seen.add(key)
             out.append(m)
     return out
-
-
-def read_excellon(path, *, units=None, number_format=None, zeros=None):
-    """Read an Excellon file from disk (see :func:`read_excellon_text`).
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The drill file.
-    units, number_format, zeros
-        Overrides, as for :func:`read_excellon_text`.
-
-    Returns
-    -------
-    coverplan.io.points.PointSet
-    """
-    from coverplan.io.points import read_points
-
-    return read_points(path, fmt="excellon", units=units, number_format=number_format, zeros=zeros)

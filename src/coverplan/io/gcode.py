@@ -38,8 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.io.points import PointSet
-from coverplan.machine import InputError
+from coverplan.exceptions import InputError
+from coverplan.io.pointset import PointSet
 
 __all__ = [
     "DEFAULT_HEAD_AXES",
@@ -115,7 +115,7 @@ def _tool_numbers(points, plan) -> tuple[np.ndarray | None, list, list]:
     """Tool index per point, T-number and name/diameter per tool (or None without tools)."""
     if not isinstance(points, PointSet) or not points.tools or len(points.tools) <= 1:
         return None, [], []
-    from coverplan.io.outputs import tool_codes
+    from coverplan.io.heads import tool_codes
 
     nums = tool_codes(points.tools)
     return np.asarray(points.tool, dtype=np.int64), nums, points.tools
@@ -333,7 +333,7 @@ def _mcode_script(r: int, letter: str) -> str:
 def _tool_table(points) -> str:
     lines = []
     if isinstance(points, PointSet) and points.tools:
-        from coverplan.io.outputs import tool_codes
+        from coverplan.io.heads import tool_codes
 
         for n, t in zip(tool_codes(points.tools), points.tools, strict=True):
             d = t.get("diameter")

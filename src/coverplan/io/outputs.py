@@ -17,44 +17,24 @@ All files are written atomically with :func:`coverplan.io.atomic_write`.
 
 from __future__ import annotations
 
-import math
 import os
-import re
 from pathlib import Path
 
 import numpy as np
 
-from coverplan.io.points import PointSet, atomic_write
-from coverplan.machine import InputError
+from coverplan.exceptions import InputError
+from coverplan.io.heads import (
+    _check_match,
+    _check_passes,
+    excellon_head_text,
+    tool_codes,
+    write_excellon_heads,
+)
+from coverplan.io.points import atomic_write
+from coverplan.io.pointset import PointSet
 from coverplan.plan import Plan
 
 __all__ = ["write_steps_csv", "write_excellon_heads", "excellon_head_text", "tool_codes"]
-
-_TNUM = re.compile(r"^T(\d{1,3})$", re.IGNORECASE)
-
-
-def _points_xy(points) -> np.ndarray:
-    """Coordinates of a PointSet or an (N, 2) array."""
-    xy = points.xy if isinstance(points, PointSet) else points
-    return np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-
-
-def _check_passes(plan: Plan, passes) -> np.ndarray | None:
-    """Validate the optional pass index per step."""
-    if passes is None:
-        return None
-    a = np.asarray(passes)
-    if a.shape != (plan.n_steps,):
-        raise InputError(f"passes must hold one pass index per step ({plan.n_steps}), got shape {a.shape}")
-    if a.size and (not np.issubdtype(a.dtype, np.integer) or a.min() < 0):
-        raise InputError("passes must be whole numbers >= 0")
-    return a.astype(np.int64)
-
-
-def _check_match(plan: Plan, points) -> None:
-    n = _points_xy(points).shape[0]
-    if n != plan.n_points:
-        raise InputError(f"the plan is for {plan.n_points} points, the input has {n}")
 
 
 def _fmt(v: float) -> str:
@@ -148,176 +128,6 @@ def _csv_cell(s: str) -> str:
     if any(c in s for c in ',"\n'):
         return '"' + s.replace('"', '""') + '"'
     return s
-
-
-def tool_codes(tools: list) -> list[int]:
-    """Excellon tool numbers for a PointSet's tools.
-
-    The input's own numbers (``"T03"`` -> 3) are kept when every tool has one
-    and they are distinct and between 1 and 999; otherwise tools are numbered
-    ``1 .. n`` in their order.
-
-    Parameters
-    ----------
-    tools : list of dict
-        :attr:`PointSet.tools`.
-
-    Returns
-    -------
-    list of int
-        The T-number of each tool.
-    """
-    nums = []
-    for t in tools:
-        m = _TNUM.match(str(t.get("name", "")))
-        nums.append(int(m[1]) if m else None)
-    if all(n is not None and 1 <= n <= 999 for n in nums) and len(set(nums)) == len(nums):
-        return nums
-    return list(range(1, len(tools) + 1))
-
-
-def _num(v: float, decimals: int = 4) -> str:
-    """A number with an explicit decimal point (so no number format is needed)."""
-    s = f"{v:.{decimals}f}"
-    if s.startswith("-") and float(s) == 0.0:
-        s = s[1:]
-    return s
-
-
-def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, machine_name: str = "coverplan") -> str:
-    """The Excellon program of one head.
-
-    Parameters
-    ----------
-    plan : Plan
-        The plan.
-    ps : PointSet
-        The planned points with their tools.
-    head : int
-        Head index, 0 = leftmost.
-    passes : array_like of int, optional
-        ``(T,)`` pass index per step; a comment marks each new pass.
-    machine_name : str
-        Name of the machine for the header comment.
-
-    Returns
-    -------
-    str
-        The file's text (``M48`` header, body, ``M30``).
-    """
-    k = plan.machine.robots
-    if not 0 <= head < k:
-        raise InputError(f"head {head} does not exist (K = {k})")
-    pa = _check_passes(plan, passes)
-    col = plan.steps[:, head]
-    sel = np.flatnonzero(col >= 0)
-    pts = col[sel]
-    xy = _points_xy(ps)
-    tool_of = np.asarray(ps.tool, dtype=np.int64)
-    codes = tool_codes(ps.tools)
-    used = list(dict.fromkeys(tool_of[pts].tolist()))
-    m = plan.machine
-    met = plan.metrics
-    head_xy = plan.positions[:, 2 * head : 2 * head + 2]
-    own = float(np.abs(np.diff(head_xy[sel], axis=0)).max(axis=1).sum()) if sel.size > 1 else 0.0
-    safe_name = re.sub(r"[\r\n]+", " ", str(machine_name))
-    lines = [
-        "M48",
-        f"; coverplan drill program for head {head} of {k} (head 0 is the leftmost)",
-        f"; machine {safe_name}: K={k} heads, delta={m.delta:g} mm, s_min={m.s_min:g} mm",
-        f"; plan: {plan.n_points} points, {plan.n_steps} steps, travel {float(met.travel):.3f} mm"
-        + (
-            f", single-head travel {float(met.single_robot_travel):.3f} mm"
-            if met.single_robot_travel is not None
-            else ""
-        )
-        + (f", gain {float(met.gain):.4f}" if met.gain is not None else ""),
-        f"; this head: {int(pts.size)} holes in processing order, {len(used)} tools, {own:.3f} mm between its holes",
-    ]
-    if ps.source:
-        lines.append("; input: " + re.sub(r"[\r\n]+", " ", os.path.basename(str(ps.source))))
-    lines += ["FMAT,2", "METRIC"]
-    last_plated = None
-    for i in sorted(used, key=lambda j: codes[j]):
-        t = ps.tools[i]
-        plated = t.get("plated")
-        if plated is not None and plated != last_plated:  # gerbonara / Altium: the type holds until changed
-            lines.append(";TYPE=PLATED" if plated else ";TYPE=NON_PLATED")
-            last_plated = plated
-        dia = t.get("diameter")
-        if dia is None or not math.isfinite(float(dia)):
-            lines.append(f"; T{codes[i]:02d} ({t.get('name')}): diameter unknown in the input")
-            dia = 0.0
-        lines.append(f"T{codes[i]:02d}C{_num(float(dia), 4)}")
-    lines += ["%", "G90", "G05"]
-    cur_tool = None
-    cur_pass = None
-    for s, p in zip(sel.tolist(), pts.tolist(), strict=True):
-        if pa is not None and pa[s] != cur_pass:
-            cur_pass = int(pa[s])
-            lines.append(f"; pass {cur_pass}")
-        ti = int(tool_of[p])
-        if ti != cur_tool:
-            lines.append(f"T{codes[ti]:02d}")
-            cur_tool = ti
-        lines.append(f"X{_num(xy[p, 0])}Y{_num(xy[p, 1])}")
-    lines.append("M30")
-    return "\n".join(lines) + "\n"
-
-
-def write_excellon_heads(
-    dirpath, plan: Plan, ps: PointSet, *, passes=None, machine_name: str = "coverplan"
-) -> list[Path]:
-    """Write one Excellon drill file per head, ``head0.drl`` ... ``head{K-1}.drl``.
-
-    Each file holds the head's holes in processing order with the input's
-    tools: an ``M48`` header defining the tools it uses (``TnnC<diameter>``,
-    ``;TYPE=PLATED`` / ``;TYPE=NON_PLATED`` where known), ``METRIC``,
-    coordinates in mm with a decimal point, and a tool change whenever the
-    tool changes.  A comment block names the head, the machine (K, delta,
-    s_min) and the plan (steps, travel).
-
-    Parameters
-    ----------
-    dirpath : str or os.PathLike
-        Directory; created (with parents) if missing.
-    plan : Plan
-        The plan.
-    ps : PointSet
-        The planned points with their tools (same order as planned).
-    passes : array_like of int, optional
-        ``(T,)`` pass index per step; each new pass is marked by a comment.
-    machine_name : str
-        Machine name for the header comment.
-
-    Returns
-    -------
-    list of pathlib.Path
-        The files written, head 0 first.
-
-    Raises
-    ------
-    InputError
-        If the plan does not fit the points, or the directory cannot be
-        created or written.
-    """
-    _check_match(plan, ps)
-    d = Path(os.fspath(dirpath))
-    if d.exists() and not d.is_dir():
-        raise InputError(f"cannot write Excellon files into {d}: it is not a directory")
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise InputError(f"cannot create directory {d}: {e.strerror or e}") from None
-    texts = [
-        excellon_head_text(plan, ps, r, passes=passes, machine_name=machine_name) for r in range(plan.machine.robots)
-    ]
-    out = []
-    for r, text in enumerate(texts):
-        p = d / f"head{r}.drl"
-        atomic_write(p, text)
-        out.append(p)
-    return out
 
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
@@ -498,7 +308,7 @@ def write_outputs(
     if "plan_json" in targets:
         files.append((targets["plan_json"], plan.to_json_text().encode()))
     if "plot" in targets:
-        from ..plotting import figure_bytes, plot_plan
+        from ..pictures.plotting import figure_bytes, plot_plan
 
         xy = points.xy if isinstance(points, PointSet) else np.asarray(points, dtype=np.float64)
         files.append(
@@ -510,7 +320,7 @@ def write_outputs(
             )
         )
     if "html" in targets:
-        from ..html import html_text
+        from ..pictures.html import html_text
 
         files.append(
             (targets["html"], html_text(plan, points, passes=step_pass, tools=pass_tools, report=report).encode())

@@ -23,8 +23,9 @@ import re
 
 import numpy as np
 
-from coverplan.io.points import PointSet
-from coverplan.machine import MAX_COORD, InputError
+from coverplan.exceptions import InputError
+from coverplan.io.pointset import PointSet
+from coverplan.resources import MAX_COORD
 
 __all__ = ["panelise", "parse_panel", "parse_pair"]
 
@@ -147,7 +148,7 @@ def panelise(ps: PointSet, nx: int, ny: int, *, pitch=None, gap=None) -> PointSe
     InputError
         For counts below 1, a negative or non-finite pitch or gap, both
         given, a pitch that makes copies overlap, or a panel whose
-        coordinates would exceed :data:`coverplan.machine.MAX_COORD`.
+        coordinates would exceed :data:`coverplan.resources.MAX_COORD`.
     """
     for name, v in (("nx", nx), ("ny", ny)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
@@ -210,4 +211,16 @@ def panelise(ps: PointSet, nx: int, ny: int, *, pitch=None, gap=None) -> PointSe
         source=ps.source,
         fmt=ps.fmt,
         meta=meta,
+    )
+
+
+def panel_of(ps: PointSet, panel: str, pitch: str | None = None, gap: str | None = None) -> PointSet:
+    """Step and repeat ``ps`` into the panel ``"NXxNY"`` with the texts of ``--pitch PX,PY`` / ``--gap G|GX,GY``."""
+    nx, ny = parse_panel(panel)
+    return panelise(
+        ps,
+        nx,
+        ny,
+        pitch=parse_pair(pitch, name="pitch") if pitch else None,
+        gap=parse_pair(gap, name="gap", allow_single=True) if gap else None,
     )

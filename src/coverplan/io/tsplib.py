@@ -20,7 +20,6 @@ Errors are one :class:`~coverplan.exceptions.InputError` ``"<file>:<line>:
 from __future__ import annotations
 
 import re
-import sys
 import time
 import warnings
 from pathlib import Path
@@ -28,10 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import InputError
-from ..machine import MAX_COORD
-from .points import TSPLIB_2D_TYPES, _check_value, _excerpt
+from ..resources import MAX_COORD
+from .text import _check_value, _excerpt
 
 __all__ = ["parse_tsplib", "read_tsplib", "run_tsp_command", "write_tour"]
+
+#: EDGE_WEIGHT_TYPEs of TSPLIB whose instances carry 2-D node coordinates.
+TSPLIB_2D_TYPES = ("EUC_2D", "CEIL_2D", "ATT", "GEO", "MAX_2D", "MAN_2D")
 
 _FIXED_DIM = {"EUC_3D": 3, "MAX_3D": 3, "MAN_3D": 3} | {t: 2 for t in TSPLIB_2D_TYPES}
 _MAXK = re.compile(r"^MAX_(\d+)D$")
@@ -219,7 +221,7 @@ def parse_tsplib(path, text: str, *, limits=None, two_d: bool = False) -> tuple[
 
 def read_tsplib(path, *, limits=None) -> tuple[str, np.ndarray]:
     """Read a TSPLIB instance for the TSP engine: ``(name, coords (n, d))`` (name: ``NAME`` or the file stem)."""
-    from .points import _decode, _read_bytes, read_limits
+    from .text import _decode, _read_bytes, read_limits
 
     p = Path(path)
     text = _decode(p, _read_bytes(p, read_limits() if limits is None else limits))
@@ -243,9 +245,7 @@ def write_tour(path, order, name: str, length: float, *, force: bool = True) -> 
     commit_files([(Path(path), body.encode())], force=force)
 
 
-def run_tsp_command(
-    instance, output=None, time_limit=None, seed=0, quiet=False, threads=1, deterministic=False
-) -> dict:
+def run_tsp_command(instance, output=None, time_limit=None, seed=0, threads=1, deterministic=False) -> dict:
     """Body of ``coverplan tsp``: read, solve, optionally write, report.
 
     Returns
@@ -264,6 +264,4 @@ def run_tsp_command(
     if output is not None:
         write_tour(output, tour.order, name, tour.length)
     res = {"name": name, "nodes": int(coords.shape[0]), "length": float(tour.length), "seconds": float(seconds)}
-    if not quiet:
-        print(f"{name}: nodes {res['nodes']}  length {res['length']:.6f}  time {seconds:.2f} s", file=sys.stdout)
     return res

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..machine import InputError
+from ..exceptions import InputError
 from .profiles import Trajectory, _cubic_min
 from .simulate import TimeReport, _plan_arrays, time_plan
 from .spec import TOL, MachineSpec

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..machine import InputError
+from ..exceptions import InputError
 from .profiles import move_time
 from .spec import MachineSpec
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..machine import InputError
+from ..exceptions import InputError
 from .spec import TOL
 
 

@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..machine import InputError
+from ..exceptions import InputError
 from .placement import _centres, _table_offsets
 from .profiles import Trajectory, _profile_phases, _Track
 from .spec import MachineSpec, point_dwell

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import tomllib
 
-from ..machine import InputError, Machine
+from ..exceptions import InputError
+from ..machine import Machine
 
 PRESETS = ("laser", "mechanical")
 TOL = 1e-6  # mm, as the contract

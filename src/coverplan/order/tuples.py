@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..machine import Machine
-from ..plan import closed_travel
+from ..metrics import closed_travel
 from ..tsp import solve
 from .idle import _smooth_idle, sync_tuples, tuple_positions
 from .insert import cheapest_insertion

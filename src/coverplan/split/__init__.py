@@ -19,47 +19,29 @@
 
 from __future__ import annotations
 
-import inspect
 import time
 
 import numpy as np
 
-from coverplan.machine import InputError, Machine, as_points
+from coverplan.choices import SPLIT_METHODS
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine, as_points
 from coverplan.split._types import Split
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
 from coverplan.split.ktuple import ktuple_best, ktuple_greedy
+from coverplan.split.matching import exact_split
 from coverplan.split.translation import dominant_shift, walk_chains
 
 __all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy", "ktuple_greedy", "ktuple_best"]
 
-METHODS = ("greedy", "exact", "best")
+#: the split methods: the registry :data:`coverplan.choices.SPLIT_METHODS`
+METHODS = tuple(SPLIT_METHODS)
 
 #: Seconds per point the exact split needs to build its candidate graph (measured at 10^6 points:
 #: 15.5 s, see benchmarks/RESULTS.md, "Time limits"), with some slack.
 EXACT_BUILD_S_PER_POINT = 2.0e-5
 #: The share of a dominant shift's pairs that must survive in the maximum matching grown from them.
 KEEP_SHARE = 0.9
-
-
-def _exact():
-    try:
-        from coverplan.split.matching import exact_split
-    except ImportError as e:  # the module is written separately
-        raise NotImplementedError(
-            f"exact splitting needs coverplan.split.matching.exact_split, which is not available ({e})"
-        ) from None
-    return exact_split
-
-
-def _call_exact(exact_split, pts, machine, **kw):
-    """Call ``exact_split`` with the keyword arguments it accepts."""
-    try:
-        params = inspect.signature(exact_split).parameters
-        if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
-            kw = {k: v for k, v in kw.items() if k in params}
-    except (TypeError, ValueError):
-        pass
-    return exact_split(pts, machine, **kw)
 
 
 def _key(s: Split) -> tuple[int, int]:
@@ -142,13 +124,13 @@ def _translation_start(pts, machine, g: Split, *, seed: int, deadline: float | N
     if idx.size >= 2:
         g_rest = best_greedy(pts[idx], machine, deadline=deadline)
         left = None if deadline is None else max(0.0, deadline - time.perf_counter())
-        tail = _call_exact(_exact(), pts[idx], machine, initial=g_rest.tuples, seed=seed, time_limit=left).tuples
+        tail = exact_split(pts[idx], machine, initial=g_rest.tuples, time_limit=left).tuples
         tail = tail[(tail >= 0).all(axis=1)]
     start = np.vstack([pairs, idx[tail]])
     return start, {"shift_mm": shift, "partners": partners, "pairs_start": pairs}
 
 
-def _exact_from_translation(exact_split, pts, machine, g: Split, *, seed, deadline, progress):
+def _exact_from_translation(pts, machine, g: Split, *, seed, deadline, progress):
     """The maximum matching grown from a dominant shift's pairs when most of them survive (else None), and
     the record of the shift (None when no shift is dominant).
 
@@ -162,7 +144,7 @@ def _exact_from_translation(exact_split, pts, machine, g: Split, *, seed, deadli
     if shift is None:
         return None, None
     left = None if deadline is None else max(0.0, deadline - time.perf_counter())
-    e = _call_exact(exact_split, pts, machine, initial=initial, seed=seed, time_limit=left, progress=progress)
+    e = exact_split(pts, machine, initial=initial, time_limit=left, progress=progress)
     start = shift.pop("pairs_start")
     shift.update(parallel_pairs=int(start.shape[0]), kept=_kept_pairs(e.tuples, start))
     shift["used"] = shift["kept"] >= KEEP_SHARE * shift["parallel_pairs"]
@@ -243,26 +225,20 @@ def split(
         s.info = dict(s.info, seconds=time.perf_counter() - t0)
         return s
     if method == "exact":
-        exact_split = _exact()
-        return _call_exact(exact_split, pts, machine, seed=seed, time_limit=time_limit, progress=progress)
+        return exact_split(pts, machine, time_limit=time_limit, progress=progress)
     # best
     tg = time.perf_counter()
     g = best_greedy(pts, machine, deadline=deadline)
     greedy_s = time.perf_counter() - tg
-    try:
-        exact_split = _exact()
-    except NotImplementedError:
-        g.info = dict(g.info, seconds=time.perf_counter() - t0, exact="unavailable")
-        return g
     rest = left()
     # the exact stage builds its candidate graph before it can look at the clock: start it only when
     # that fits (about EXACT_BUILD_S_PER_POINT per point, or a few times the greedy's duration)
     if rest is not None and rest < max(EXACT_BUILD_S_PER_POINT * n, 3.0 * greedy_s):
         g.info = dict(g.info, exact="no time left", seconds=time.perf_counter() - t0)
         return g
-    e, shift = _exact_from_translation(exact_split, pts, machine, g, seed=seed, deadline=deadline, progress=progress)
+    e, shift = _exact_from_translation(pts, machine, g, seed=seed, deadline=deadline, progress=progress)
     if e is None:
-        e = _call_exact(exact_split, pts, machine, initial=g.tuples, seed=seed, time_limit=left(), progress=progress)
+        e = exact_split(pts, machine, initial=g.tuples, time_limit=left(), progress=progress)
     if shift is not None:
         e.info = dict(e.info, translation=shift)
     if e.pairs >= g.pairs:

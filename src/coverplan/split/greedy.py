@@ -60,7 +60,8 @@ import time
 import numpy as np
 from numba import njit
 
-from coverplan.machine import SCALE, InputError, Machine, as_points, quantise
+from coverplan.exceptions import InputError
+from coverplan.machine import SCALE, Machine, as_points, quantise
 from coverplan.split._types import Split
 
 __all__ = ["band_greedy", "point_greedy", "best_greedy"]

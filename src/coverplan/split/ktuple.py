@@ -50,7 +50,8 @@ import time
 import numpy as np
 from numba import njit
 
-from coverplan.machine import SCALE, InputError, Machine, as_points, quantise, x_threshold_q
+from coverplan.exceptions import InputError
+from coverplan.machine import SCALE, Machine, as_points, quantise, x_threshold_q
 from coverplan.split._types import Split
 from coverplan.split.greedy import _band_of
 

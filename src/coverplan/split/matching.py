@@ -59,8 +59,9 @@ import time
 
 import numpy as np
 
-from coverplan.machine import InputError, Machine, as_points, quantise
-from coverplan.split import _matching_kernels as _k
+import coverplan.split._matching_kernels as _k
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine, as_points, quantise
 from coverplan.split._types import Split
 
 __all__ = ["exact_split", "tutte_berge_bound"]

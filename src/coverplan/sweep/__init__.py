@@ -64,7 +64,8 @@ The parts
     :func:`distributed_available`, the Dask client.
 """
 
-from .grid import OBJECTIVES, TOOL_MODES, parse_values  # noqa: F401 - OBJECTIVES, TOOL_MODES as before
+from ..choices import TOOL_MODES  # noqa: F401 - the registry, as before
+from .grid import OBJECTIVES, parse_values  # noqa: F401 - OBJECTIVES as before
 from .runner import SweepResult, SweepStatus, distributed_available, run_sweep
 from .store import COLUMNS, TIMING_COLUMNS, read_table
 

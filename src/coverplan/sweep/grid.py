@@ -9,10 +9,11 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..machine import InputError
+from ..choices import OBJECTIVES as _ALL
+from ..exceptions import InputError
 
-OBJECTIVES = ("travel", "time")
-TOOL_MODES = ("passes", "merge")
+#: the objectives a sweep offers (the registry's entries marked ``in_sweep``)
+OBJECTIVES = tuple(name for name, o in _ALL.items() if o.in_sweep)
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _RANGE = re.compile(rf"^\s*({_NUMBER})\s*:\s*({_NUMBER})\s*(?::\s*({_NUMBER})\s*)?$")

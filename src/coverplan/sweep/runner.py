@@ -10,8 +10,10 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from ..machine import InputError, Machine
-from .grid import OBJECTIVES, TOOL_MODES, _make_tasks, parse_values
+from ..exceptions import InputError
+from ..machine import Machine
+from ..resources import available_threads
+from .grid import OBJECTIVES, _make_tasks, parse_values
 from .plots import _write_plots
 from .store import COLUMNS, _clean, _store, _stored, _write_table
 from .task import _run_task
@@ -166,8 +168,7 @@ def run_sweep(
         Read every input fitted to this width (mm), like ``--fit``.
     objective
         ``"travel"`` or ``"time"``.  ``"time"`` needs ``machine_spec``; the
-        plots then show ``time_gain``.  (Passed on to the planner when it
-        takes an ``objective``.)
+        plots then show ``time_gain``.
     machine_spec
         A :class:`coverplan.kinematics.MachineSpec`, a preset name or a TOML
         path: adds the makespan columns.  Its geometry (robots, delta, s_min)
@@ -213,21 +214,16 @@ def run_sweep(
     robots = parse_values(list(robots), kind=int, name="robots")
     s_min = parse_values(list(s_min), name="s-min")
     delta = parse_values(list(delta), name="delta")
-    _check_options(
+    params = _check_options(
         robots,
         s_min,
         delta,
         spacing=spacing,
-        objective=objective,
-        split=split,
-        tools=tools,
-        time_limit=time_limit,
-        weight=weight,
         fit=fit,
+        choices=dict(objective=objective, split=split, tools=tools, time_limit=time_limit, weight=weight, seed=seed),
+        machine_spec=machine_spec,
     )
-    spec = _grid_spec(machine_spec)
-    if objective == "time" and spec is None:
-        raise InputError("objective 'time' needs a machine time model (--machine PRESET or M.toml)")
+    spec = params.timing_only()
     mode, message = _choose_mode(serial, scheduler)
     out = Path(out)
     tasks_dir = out / "tasks"
@@ -286,38 +282,23 @@ def run_sweep(
 # ---------------------------------------------------------------------------
 
 
-def _check_options(robots, s_min, delta, *, spacing, objective, split, tools, time_limit, weight, fit) -> None:
-    """Raise :class:`InputError` on a bad grid point or option, before any work."""
-    from ..split import METHODS as SPLITS
+def _check_options(robots, s_min, delta, *, spacing, fit, choices: dict, machine_spec):
+    """The :class:`SolveParams` of the sweep's planning choices (which checks them); InputError on a bad grid
+    point or option, before any work."""
+    from ..solve import SolveParams
 
     for k in robots:
         for s in s_min:
             for d in delta:
                 Machine(k, d, s, spacing=spacing)  # raises InputError on a bad grid point
-    if objective not in OBJECTIVES:
-        raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
-    if split not in SPLITS:
-        raise InputError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
-    if split == "exact" and any(k != 2 for k in robots):
+    if choices["objective"] not in OBJECTIVES:
+        raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {choices['objective']!r}")
+    params = SolveParams(kinematics=machine_spec, **choices)
+    if params.split == "exact" and any(k != 2 for k in robots):
         raise InputError("split 'exact' is for K = 2 only")
-    if tools not in TOOL_MODES:
-        raise InputError(f"tools must be one of {', '.join(TOOL_MODES)}, got {tools!r}")
-    if time_limit is not None and not time_limit > 0:
-        raise InputError(f"time limit must be > 0 s, got {time_limit}")
-    if not 0 <= weight <= 1:
-        raise InputError(f"weight must be in [0, 1], got {weight}")
     if fit is not None and not fit > 0:
         raise InputError(f"fit must be > 0 mm, got {fit}")
-
-
-def _grid_spec(machine_spec):
-    """The machine time model without its geometry (the grid sets K, delta, s_min), or None."""
-    if machine_spec is None:
-        return None
-    from ..kinematics import MachineSpec, resolve_machine_spec
-
-    spec = machine_spec if isinstance(machine_spec, MachineSpec) else resolve_machine_spec(machine_spec)
-    return dataclasses.replace(spec, robots=None, delta=None, s_min=None)
+    return params
 
 
 def _choose_mode(serial: bool | None, scheduler: str | None) -> tuple[str, str | None]:
@@ -456,10 +437,6 @@ def _run_distributed(run: _Run, scheduler: str | None, workers: int | None) -> N
             cluster.close()
 
 
-def _cores() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
 def _threads_per_task(mode: str, scheduler: str | None, workers: int | None) -> int:
     """Threads each plan may use: the cores shared by the tasks that run at once, so nothing is oversubscribed.
 
@@ -467,11 +444,11 @@ def _threads_per_task(mode: str, scheduler: str | None, workers: int | None) -> 
     depend on how the sweep was run.
     """
     if mode == "serial":
-        n = _cores()
+        n = available_threads()
     elif scheduler:  # a remote cluster: its workers' cores are not known here
         n = 1
     else:
-        n = _cores() // max(1, int(workers or _cores()))
+        n = available_threads() // max(1, int(workers or available_threads()))
     return max(1, n)
 
 
@@ -486,7 +463,7 @@ def _start_client(scheduler, workers):
             raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
     n = workers
     if n is None:
-        n = _cores()
+        n = available_threads()
     cluster = LocalCluster(
         n_workers=max(1, int(n)),
         threads_per_worker=1,

@@ -13,7 +13,8 @@ import time
 
 import numpy as np
 
-from ..machine import InputError, Machine
+from ..exceptions import InputError
+from ..machine import Machine
 from .store import COLUMNS
 
 
@@ -21,7 +22,7 @@ from .store import COLUMNS
 def _load(path: str, fit: float | None, tools: str):
     """Read an input once per process: (xy, passes or None, format, PointSet, seconds)."""
     from ..io import read_points
-    from ..planner import tool_passes
+    from ..solve import tool_passes
 
     t0 = time.perf_counter()
     ps = read_points(path, fit=fit)
@@ -32,18 +33,15 @@ def _load(path: str, fit: float | None, tools: str):
 @functools.lru_cache(maxsize=32)
 def _baseline(path: str, fit: float | None, tools: str, seed: int, time_limit: float | None):
     """The single-head tour of an input (pass by pass), once per process: (order, travel, seconds)."""
-    from ..metrics import single_robot_order
-    from ..plan import closed_travel
+    from ..solve.baseline import single_head_tour
+    from ..solve.budget import Budget
 
     xy, passes, _, _, _ = _load(path, fit, tools)
-    t0 = time.perf_counter()
-    groups = [np.arange(xy.shape[0])] if passes is None else [np.flatnonzero(passes == p) for p in np.unique(passes)]
-    parts = []
-    for idx in groups:
-        tl = None if time_limit is None else max(0.01, time_limit * idx.size / xy.shape[0])
-        parts.append(idx[single_robot_order(xy[idx], seed=seed, time_limit=tl)])
-    order = np.concatenate(parts)
-    return order, float(closed_travel(xy[order])), time.perf_counter() - t0
+    n = xy.shape[0]
+    order, travel, seconds = single_head_tour(
+        xy, np.zeros(n, np.int64) if passes is None else passes, seed=seed, budget=Budget(time_limit, n)
+    )
+    return order, float(travel), seconds
 
 
 def _worker_name() -> str:
@@ -57,8 +55,8 @@ def _worker_name() -> str:
 
 def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
     """Makespans of the K-head plan (as :func:`coverplan.solve` timed it) and of the single-head tour."""
-    from .. import kinematics as km
     from ..plan import Plan
+    from ..solve.timing import makespan
 
     single = Plan(
         machine=Machine(1, plan.machine.delta, plan.machine.s_min),
@@ -67,7 +65,7 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
         positions=xy[order],
     )
     sync, over = plan.metrics.time.synchronous, plan.metrics.time.overlapped
-    one = km.time_plan(single, spec, policy="synchronous", points=ps).makespan
+    one = makespan(single, ps, spec)
     row.update(
         makespan=sync,
         makespan_overlapped=over,
@@ -81,7 +79,7 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
 def _run_task(task: dict) -> dict:
     """Plan one (input, machine) combination; never raises (errors go to the row's ``error``)."""
     from ..metrics import gain
-    from ..planner import SolveParams, solve
+    from ..solve import SolveParams, solve
 
     t_start = time.perf_counter()
     row = {c: None for c in COLUMNS}

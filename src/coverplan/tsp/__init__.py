@@ -24,6 +24,7 @@ See :mod:`coverplan.tsp.solver`, :mod:`coverplan.tsp._segments` and
 :mod:`coverplan.tsp._kernels`.
 """
 
-from .solver import Tour, available_threads, solve, tour_length
+from ..resources import available_threads
+from .solver import Tour, solve, tour_length
 
 __all__ = ["Tour", "available_threads", "solve", "tour_length"]

@@ -93,7 +93,7 @@ def _fixed_path(tour, pos, n):
     return tour[(p0 + steps) % n]
 
 
-def _segment_job(c, cand, nodes, sid, k, local, eps, seed, kicks, seconds, deadline, halt_event):
+def _segment_job(c, cand, nodes, sid, k, local, *, eps, seed, kicks, seconds, deadline, halt_event):
     """Improve one segment: returns (improved path in global ids, kicks done,
     strictly improving kicks)."""
     n = nodes.shape[0]
@@ -211,7 +211,20 @@ def improve(
                 kicks, seconds = None, _slice_seconds(deadline, S, workers)
             else:
                 kicks, seconds = _kick_budgets(n, seg.sizes, total_kicks, done_total), None
-            order, done, better = _run_round(pool, c, cand, order, seg, rnd, kicks, seconds, seed, eps, deadline, poll)
+            order, done, better = _run_round(
+                pool,
+                c,
+                cand,
+                order,
+                seg,
+                rnd,
+                kicks=kicks,
+                seconds=seconds,
+                seed=seed,
+                eps=eps,
+                deadline=deadline,
+                poll=poll,
+            )
             rnd += 1
             done_total += done
             stall = 0 if better else stall + done
@@ -291,7 +304,7 @@ def _kick_budgets(n, sizes, total_kicks, done_total) -> np.ndarray:
     return kicks
 
 
-def _run_round(pool, c, cand, order, seg: _Segmentation, rnd, kicks, seconds, seed, eps, deadline, poll: _Poll):
+def _run_round(pool, c, cand, order, seg: _Segmentation, rnd, *, kicks, seconds, seed, eps, deadline, poll: _Poll):
     """One round: the tour cut at an offset drawn from ``(seed, rnd)``, its segments improved in
     parallel and written back, then the seam pass.
 
@@ -316,12 +329,12 @@ def _run_round(pool, c, cand, order, seg: _Segmentation, rnd, kicks, seconds, se
             sid,
             k,
             local,
-            eps,
-            stream_seed(seed, rnd, k),
-            None if kicks is None else int(kicks[k]),
-            seconds,
-            deadline,
-            poll.halt,
+            eps=eps,
+            seed=stream_seed(seed, rnd, k),
+            kicks=None if kicks is None else int(kicks[k]),
+            seconds=seconds,
+            deadline=deadline,
+            halt_event=poll.halt,
         )
         for k in range(seg.count)
     ]

@@ -24,12 +24,12 @@ budgets too short to build the candidate lists the Hilbert tour is returned
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..resources import available_threads
 from ._construct import candidates, construct, hilbert_order
 from ._engine import (  # noqa: F401  (re-exported: the engine's tuning constants)
     BREADTH,
@@ -131,14 +131,6 @@ def tour_length(coords, order) -> float:
 def default_kicks(n: int) -> int:
     """Kick budget used when no time limit is given (deterministic)."""
     return int(min(max(1000, n // 2), 50_000))
-
-
-def available_threads() -> int:
-    """The number of CPUs this process may run on (its affinity mask)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # pragma: no cover - platforms without affinity
-        return max(1, os.cpu_count() or 1)
 
 
 def _validate_threads(threads) -> int:

@@ -13,8 +13,8 @@ import pytest
 import tamper
 from conftest import _VERIFIER, VERIFY_SCRIPT
 
+from coverplan.exceptions import InputError
 from coverplan.io import write_points_csv
-from coverplan.machine import InputError
 from coverplan.plan import Plan, check_plan, read_plan_json
 
 

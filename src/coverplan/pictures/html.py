@@ -26,13 +26,14 @@ from importlib import resources
 
 import numpy as np
 
-from coverplan.io.points import PointSet, atomic_write
-from coverplan.machine import InputError
+from coverplan.exceptions import InputError
+from coverplan.io.points import atomic_write
+from coverplan.io.pointset import PointSet
 from coverplan.plan import Plan
 
 __all__ = ["write_html", "html_text", "HEAD_COLOURS"]
 
-#: Head colours, the same as :data:`coverplan.plotting.HEAD_COLOURS`.
+#: Head colours, the same as :data:`coverplan.pictures.plotting.HEAD_COLOURS`.
 HEAD_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
 
 

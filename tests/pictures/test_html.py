@@ -12,8 +12,8 @@ import pytest
 from conftest import DATA
 
 from coverplan import InputError, Machine, Plan
-from coverplan.html import html_text, write_html
 from coverplan.io import read_points
+from coverplan.pictures.html import html_text, write_html
 from coverplan.plan import Metrics
 
 pytestmark = pytest.mark.slow

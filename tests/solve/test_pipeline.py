@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 import coverplan
 from coverplan import InputError, Machine
-from coverplan.plan import closed_travel
+from coverplan.metrics import closed_travel
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from .plan import Plan  # noqa: E402
+from ..plan import Plan  # noqa: E402
 
 HEAD_COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"]
 
@@ -105,17 +105,3 @@ def figure_bytes(fig: Figure, fmt: str = "png") -> bytes:
     buf = _io.BytesIO()
     fig.savefig(buf, format=fmt)
     return buf.getvalue()
-
-
-def save_figure(fig: Figure, path) -> None:
-    """Save atomically (temp file + rename), format from the suffix (png, svg, pdf)."""
-    import io as _io
-    from pathlib import Path
-
-    from .io import atomic_write
-
-    path = Path(path)
-    fmt = path.suffix.lstrip(".").lower() or "png"
-    buf = _io.BytesIO()
-    fig.savefig(buf, format=fmt)
-    atomic_write(path, buf.getvalue())

@@ -1,0 +1,88 @@
+"""The two flows of :func:`coverplan.solve`: the steps objectives (travel, gain) and the time objective.
+
+Each is a short sequence of stages ``plan = stage(run, plan, ...)`` within
+the run's :class:`~coverplan.solve.budget.Budget`.  A stage added after the
+joint search goes in :func:`steps_flow` (and :func:`time_flow` if it
+applies to time) between the search and the guarantee.
+"""
+
+from __future__ import annotations
+
+from contextlib import nullcontext
+
+from ..plan import Plan
+from .baseline import SingleHeadBaseline, thread_shares, with_baseline
+from .budget import Budget
+from .pipeline import pipeline_plan
+from .run import Run
+from .sequence import one_head_plan
+from .stages import exact_stage, guard_stage, joint_on_time, joint_stage, time_candidates, with_baseline_of
+
+__all__ = ["steps_flow", "time_flow"]
+
+
+def steps_flow(run: Run, budget: Budget) -> Plan:
+    """Travel and gain: the pipeline, the joint search, the exact plan of tiny sets, the guarantee.
+
+    With 2 or more threads and a baseline, the single-head baseline runs on
+    its own thread beside all of the K-head work, and is waited for where its
+    result is needed: before the joint search on gain, else before the guarantee.
+    """
+    params = run.params
+    search = params.search == "joint"
+    first = budget.part("pipeline_before_search" if search else None)
+    _, base_threads = thread_shares(run.threads, params.wants_baseline)
+    beside = None
+    if base_threads:
+        beside = SingleHeadBaseline(
+            run.xy,
+            run.passes,
+            seed=int(params.seed),
+            budget=first,
+            threads=base_threads,
+            deterministic=params.deterministic,
+        ).start()
+    with nullcontext() if beside is None else beside.cancelled_on_error():
+        p = pipeline_plan(
+            run, first, baseline=params.wants_baseline and beside is None, threads=run.threads, progress=run.progress
+        )
+        if beside is not None and run.objective.needs_baseline:  # the search on gain needs the single-head travel
+            p = _add_beside(run, p, beside, budget)
+        if search and run.machine.robots > 1 and not p.interrupted:
+            p = joint_stage(run, p, budget.left("search_end"), budget.stop)
+        if params.exact and p.n_points <= params.exact and params.objective == "travel" and not run.several_passes:
+            p = exact_stage(run, p, budget)
+    if beside is not None and not run.objective.needs_baseline:
+        p = _add_beside(run, p, beside, budget)
+    return guard_stage(run, p, budget)
+
+
+def _add_beside(run: Run, p: Plan, beside: SingleHeadBaseline, budget: Budget) -> Plan:
+    """Wait for the baseline running beside and give ``p`` its results (not when ``p`` was interrupted)."""
+    if p.interrupted:
+        beside.result()
+        return p
+    return with_baseline(p, run.xy, beside, float(run.params.weight), budget)
+
+
+def time_flow(run: Run, budget: Budget) -> Plan:
+    """Two orders, each improved on true move times; the faster wins, so never slower than ``travel``.
+
+    Then (``search="joint"``) the joint search on time from the winner and from
+    the single-head plan, and the guarantee: never slower than one head.
+    """
+    search = run.params.search == "joint"
+    cands = time_candidates(run, budget, "time_candidates_search" if search else "time_candidates_alone")
+    p = min(cands, key=lambda c: (c[0], c[1]))[2]
+    winner_is_first = p is cands[0][2]
+    p.metrics.time_order = "travel" if winner_is_first else "axis-scaled"
+    if any(c[2].interrupted for c in cands) or budget.stopped():
+        p.interrupted = True
+    if not winner_is_first:  # the baseline was planned with the first candidate
+        p = with_baseline_of(p, cands[0][2], float(run.params.weight))
+    one = None
+    if p.single_order is not None and run.machine.robots > 1:
+        one = one_head_plan(run.xy, p.single_order, p.machine)
+    if search and run.machine.robots > 1 and not p.interrupted:  # one head: the baseline's own plan
+        p = joint_on_time(run, p, one, budget)
+    return guard_stage(run, p, budget, one=one)

@@ -1,0 +1,152 @@
+"""The context of one planning run: :class:`Run` (points, passes, machine, params, kinematics, progress, threads).
+
+Built once by :func:`coverplan.solve` from what the caller gave; every stage
+reads it and none changes it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..choices import OBJECTIVES, Objective
+from ..exceptions import InputError
+from ..io.pointset import PointSet
+from ..machine import Machine, as_points
+from .budget import Budget
+from .params import SolveParams
+
+__all__ = ["Run", "as_point_set", "pass_indices", "tool_passes"]
+
+
+def tool_passes(ps, mode: str = "passes") -> tuple[np.ndarray | None, list[str] | None]:
+    """Pass of each point: one pass per drill tool, smallest diameter first (unknown last).
+
+    Returns ``(passes, names)``: ``passes`` (N,) int64 and the tool name of
+    each pass, or ``(None, None)`` when there is one pass (``mode="merge"`` or
+    a single tool).
+    """
+    if mode not in ("passes", "merge"):
+        raise InputError(f"tools must be one of passes, merge, got {mode!r}")
+    tools = getattr(ps, "tools", None) or []
+    if mode == "merge" or len(tools) <= 1:
+        return None, None
+    used = np.unique(ps.tool)
+    if used.size <= 1:
+        return None, None
+    by_index = {int(t["index"]): t for t in tools}
+
+    def key(i):
+        d = by_index.get(int(i), {}).get("diameter")
+        return (d is None, d if d is not None else 0.0, int(i))
+
+    order = sorted(used.tolist(), key=key)
+    rank = {t: r for r, t in enumerate(order)}
+    passes = np.array([rank[int(t)] for t in ps.tool], dtype=np.int64)
+    names = [str(by_index.get(int(t), {}).get("name", f"T{int(t)}")) for t in order]
+    return passes, names
+
+
+def as_point_set(points) -> PointSet:
+    """A :class:`PointSet` as it is, or loose (N, 2) coordinates as one (one tool, no dwell)."""
+    if isinstance(points, PointSet):
+        return points
+    xy = as_points(points)
+    return PointSet(xy=xy, tool=np.zeros(xy.shape[0], dtype=np.int64), tools=[])
+
+
+def pass_indices(passes: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The passes in increasing order and, for each, the indices of its points."""
+    pass_ids = np.unique(passes)
+    return pass_ids, [np.flatnonzero(passes == pid) for pid in pass_ids]
+
+
+def _checked_passes(passes, n: int) -> np.ndarray:
+    passes = np.asarray(passes)
+    if passes.ndim != 1 or passes.shape[0] != n:
+        raise InputError(f"passes must be a 1-D array of one pass per point ({n}), got shape {passes.shape}")
+    if passes.dtype.kind not in "iu" or (passes.dtype.kind == "u" and passes.size and passes.max() > 2**62):
+        raise InputError(f"passes must be whole numbers, got an array of {passes.dtype}")
+    return passes.astype(np.int64)
+
+
+@dataclass(frozen=True)
+class Run:
+    """What every stage of one run reads.
+
+    Attributes
+    ----------
+    ps
+        The points (:class:`PointSet`: tools and dwell).
+    xy
+        Their (N, 2) float64 coordinates, checked.
+    passes
+        (N,) int64 pass of each point (all 0 for one pass).
+    several_passes
+        The passes came from the caller or from several tools (else one pass).
+    pass_tools
+        The tool name of each pass, when the passes are tools.
+    machine
+        The machine (with the kinematics' geometry where they give one).
+    params
+        The :class:`SolveParams`.
+    spec
+        The kinematics (:class:`~coverplan.kinematics.MachineSpec`) or None.
+    input_meta
+        What was read (the plan's ``input`` block).
+    progress
+        Optional ``progress(stage, fraction)``.
+    threads
+        Threads of the run.
+    """
+
+    ps: PointSet
+    xy: np.ndarray
+    passes: np.ndarray
+    several_passes: bool
+    pass_tools: list | None
+    machine: Machine
+    params: SolveParams
+    spec: object
+    input_meta: dict | None
+    progress: object
+    threads: int
+
+    @classmethod
+    def of(cls, points, machine, params: SolveParams, *, passes=None, input_meta=None, progress=None) -> Run:
+        """The run of the caller's arguments (InputError for no points or bad passes)."""
+        ps = as_point_set(points)
+        xy = as_points(ps.xy)
+        n = xy.shape[0]
+        if n == 0:
+            raise InputError("there are no points to plan")
+        pass_tools = None
+        if passes is None:
+            passes, pass_tools = tool_passes(ps, params.tools)
+        several = passes is not None
+        return cls(
+            ps=ps,
+            xy=xy,
+            passes=np.zeros(n, dtype=np.int64) if passes is None else _checked_passes(passes, n),
+            several_passes=several,
+            pass_tools=pass_tools,
+            machine=params.machine_of(machine),
+            params=params,
+            spec=params.spec(),
+            input_meta=input_meta,
+            progress=progress,
+            threads=params.thread_count(),
+        )
+
+    @property
+    def n(self) -> int:
+        return int(self.xy.shape[0])
+
+    @property
+    def objective(self) -> Objective:
+        return OBJECTIVES[self.params.objective]
+
+    def budget(self, stop=None) -> Budget:
+        """The budget of the whole run from now."""
+        return Budget(self.params.time_limit, self.n, stop)

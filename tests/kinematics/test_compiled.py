@@ -1,0 +1,36 @@
+"""The compiled time model is the kinematic one: ``plan_seconds`` equals ``time_plan`` (synchronous)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import coverplan
+from coverplan import Machine
+from coverplan.io.pointset import PointSet
+from coverplan.kinematics import point_dwell, preset, time_plan
+from coverplan.kinematics.compiled import plan_seconds
+from coverplan.plan import Plan
+
+
+def _points(n: int, seed: int) -> PointSet:
+    rng = np.random.default_rng(seed)
+    tools = [{"index": i, "name": f"T{i + 1:02d}", "diameter": 0.3 + 0.2 * i, "plated": None} for i in range(3)]
+    return PointSet(xy=rng.uniform(0, [400, 300], (n, 2)), tool=rng.integers(0, 3, n), tools=tools)
+
+
+@pytest.mark.parametrize("machine", ["laser", "mechanical"])
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_plan_seconds_equals_time_plan(machine, k):
+    spec = preset(machine)
+    assert spec.x.jerk is None and spec.y.jerk is None  # the compiled model's profiles: trapezoidal
+    ps = _points(80, k)
+    p = coverplan.solve(ps, Machine(k), search="none", threads=1, kinematics=spec, tools="merge")
+    rng = np.random.default_rng(7)
+    for order in (np.arange(p.n_steps), rng.permutation(p.n_steps)):  # the planned order and a poor one
+        steps, pos = p.steps[order], p.positions[order]
+        plan = Plan(machine=p.machine, n_points=p.n_points, steps=steps, positions=pos)
+        dwell = point_dwell(spec, p.n_points, dwell=ps.dwell, tool=ps.tool, tools=ps.tools)
+        compiled = plan_seconds(ps.xy, steps, pos, p.machine, spec, dwell, ps.tool)
+        model = time_plan(plan, spec, policy="synchronous", points=ps).makespan
+        assert compiled == pytest.approx(model, rel=1e-9)

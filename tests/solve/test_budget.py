@@ -1,0 +1,43 @@
+"""The time budget: one table of shares, and a Budget that answers None without a limit."""
+
+from __future__ import annotations
+
+import time
+
+from coverplan.solve.budget import SHARES, Budget
+
+
+def test_every_fixed_share_is_in_the_table_with_its_reason():
+    values = {name: s.value for name, s in SHARES.items()}
+    assert values == {
+        "pipeline_before_search": 0.8,
+        "search_end": 0.9,
+        "exact_seconds": 10.0,
+        "time_candidates_search": 0.2,
+        "time_candidates_alone": 0.5,
+        "time_search_end": 0.85,
+        "order_before_baseline": 0.7,
+        "split": 0.15,
+    }
+    assert all(len(s.why) > 20 for s in SHARES.values())
+
+
+def test_without_a_limit_every_budget_is_none():
+    b = Budget(None, 1000)
+    assert b.limit() is None and b.limit("split") is None and b.left("search_end") is None
+    assert b.budget(0.5) is None and b.reserve() == 0.0 and b.part("split").time_limit is None
+    assert b.exact_seconds() == 10.0 and not b.stopped()
+
+
+def test_with_a_limit_the_shares_and_the_time_left():
+    flag = {"stop": False}
+    b = Budget(2.0, 1000, stop=lambda: flag["stop"])
+    assert b.limit("search_end") == 1.8 and b.part("pipeline_before_search").time_limit == 1.6
+    first = b.left()
+    time.sleep(0.02)
+    assert 0.0 < b.left() < first <= 2.0
+    assert 0.05 <= b.exact_seconds() <= 2.0
+    assert b.budget(0.5, keep=10.0) == 0.01  # at least a hundredth of a second
+    assert not b.stopped() and not b.part().stopped()
+    flag["stop"] = True
+    assert b.stopped() and b.part("split").stopped()  # a part shares the stop
