@@ -256,8 +256,6 @@ def run_tsp_command(instance, output=None, time_limit=None, seed=0, threads=1, d
     from ..tsp import solve
 
     name, coords = read_tsplib(instance)
-    if time_limit is not None and not time_limit >= 0:
-        raise InputError(f"--time-limit must be >= 0, got {time_limit}")
     t0 = time.perf_counter()
     tour = solve(coords, time_limit=time_limit, seed=seed, threads=threads, deterministic=deterministic)
     seconds = time.perf_counter() - t0

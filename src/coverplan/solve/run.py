@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..choices import OBJECTIVES, Objective
+from ..choices import OBJECTIVES, TOOL_MODES, Objective
 from ..exceptions import InputError
 from ..io.pointset import PointSet
 from ..machine import Machine, as_points
@@ -27,8 +27,8 @@ def tool_passes(ps, mode: str = "passes") -> tuple[np.ndarray | None, list[str] 
     each pass, or ``(None, None)`` when there is one pass (``mode="merge"`` or
     a single tool).
     """
-    if mode not in ("passes", "merge"):
-        raise InputError(f"tools must be one of passes, merge, got {mode!r}")
+    if mode not in TOOL_MODES:
+        raise InputError(f"tools must be one of {', '.join(TOOL_MODES)}, got {mode!r}")
     tools = getattr(ps, "tools", None) or []
     if mode == "merge" or len(tools) <= 1:
         return None, None
