@@ -9,6 +9,7 @@ applies to time) between the search and the guarantee.
 from __future__ import annotations
 
 from contextlib import nullcontext
+from dataclasses import replace
 
 from ..plan import Plan
 from .baseline import SingleHeadBaseline, thread_shares, with_baseline
@@ -75,9 +76,9 @@ def time_flow(run: Run, budget: Budget) -> Plan:
     cands = time_candidates(run, budget, "time_candidates_search" if search else "time_candidates_alone")
     p = min(cands, key=lambda c: (c[0], c[1]))[2]
     winner_is_first = p is cands[0][2]
-    p.metrics.time_order = "travel" if winner_is_first else "axis-scaled"
-    if any(c[2].interrupted for c in cands) or budget.stopped():
-        p.interrupted = True
+    stopped = p.interrupted or any(c[2].interrupted for c in cands) or budget.stopped()
+    order = "travel" if winner_is_first else "axis-scaled"
+    p = replace(p, metrics=replace(p.metrics, time_order=order), interrupted=stopped)
     if not winner_is_first:  # the baseline was planned with the first candidate
         p = with_baseline_of(p, cands[0][2], float(run.params.weight))
     one = None

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from contextlib import nullcontext
+from dataclasses import replace
 
 import numpy as np
 
@@ -68,9 +69,9 @@ def pipeline_plan(run: Run, budget: Budget, *, baseline: bool, threads: int, axi
             )
         if base is not None:
             p = with_baseline(p, run.xy, base, float(run.params.weight), budget, progress)
-    p.interrupted = budget.stopped()
-    p.input = dict(run.input_meta or {})
-    p.input.setdefault("points", run.n)
+    block = dict(run.input_meta or {})
+    block.setdefault("points", run.n)
+    p = replace(p, interrupted=budget.stopped(), input=block)
     if run.params.check:
         check_finished(run.xy, p)
     return p
