@@ -218,6 +218,19 @@ def _read_options(f):
         help="Excellon: which zeros the file suppresses.",
     )(f)
     f = click.option(
+        "--slot-cusp",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="Excellon: cusp height that spaces the hits of a drilled slot (default 0.01 mm).",
+    )(f)
+    f = click.option(
+        "--skip-routes",
+        is_flag=True,
+        default=None,
+        help="Excellon: leave out routs that cannot be drilled as hits (arcs) instead of refusing the file.",
+    )(f)
+    f = click.option(
         "--format",
         "fmt",
         type=click.Choice(["csv", "tsplib", "excellon"]),
@@ -317,10 +330,8 @@ def _report_input(ps, quiet: bool) -> None:
     for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
         if meta.get(key):
             click.echo(f"coverplan: {ps.source}: {meta[key]}", err=True)
-    if meta.get("slots"):
-        click.echo(
-            f"coverplan: {ps.source}: {meta['slots']} routed slots are not drill hits and are left out", err=True
-        )
+    for line in list(meta.get("slot_notes") or []) + list(meta.get("left_out") or []):
+        click.echo(f"coverplan: {line}", err=True)
     if not quiet:
         for w in meta.get("warnings") or []:
             click.echo(f"coverplan: {ps.source}: {w}", err=True)
@@ -406,6 +417,12 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
     help="Also write one CSV row a step: step, pass, tool, and x, y, point of each head.",
 )
 @click.option(
+    "--points-out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Also write the points as planned (holes, slot hits, after --panel), x,y in the plan's index order.",
+)
+@click.option(
     "--excellon-out",
     type=click.Path(file_okay=False, path_type=Path),
     default=None,
@@ -487,6 +504,8 @@ def plan_cmd(
     units,
     number_format,
     zeros,
+    slot_cusp,
+    skip_routes,
     split,
     baseline,
     weight,
@@ -495,6 +514,7 @@ def plan_cmd(
     plot,
     html_out,
     steps_csv,
+    points_out,
     excellon_out,
     gcode_out,
     gcode_units,
@@ -533,10 +553,12 @@ def plan_cmd(
     )
     gcode = {"gcode": gcode_out, "gcode_units": gcode_units, "gcode_axes": gcode_axes}
     outputs = {"plot": plot, "html": html_out, "steps_csv": steps_csv, "excellon_dir": excellon_out, **gcode}
+    outputs["points_csv"] = points_out
     _check_plan_targets(output, outputs, machine.robots, input_path, force)
     if (pitch or gap) and not panel:
         raise InputError("--pitch and --gap need --panel NXxNY")
     read = {"fmt": fmt, "scale": scale, "fit": fit, "units": units, "number_format": number_format, "zeros": zeros}
+    read.update(slot_cusp=slot_cusp, skip_routes=bool(skip_routes))
     panel_options = {"panel": panel, "pitch": pitch, "gap": gap}
     t0 = time.perf_counter()
     ps = _read_plan_input(input_path, read, panel_options, max_memory, machine.robots)
@@ -561,6 +583,7 @@ def plan_cmd(
         force=force,
         quiet=quiet,
         title=f"coverplan plan {input_path}",
+        points_csv=points_out,
         inputs=[input_path],
         **gcode,
     )
@@ -599,6 +622,7 @@ def _check_plan_targets(output, outputs: dict, robots: int, input_path, force: b
         gcode=outputs["gcode"],
         gcode_units=outputs["gcode_units"],
         gcode_axes=outputs["gcode_axes"],
+        points_csv=outputs.get("points_csv"),
         robots=robots,
         inputs=[input_path],
         force=force,
@@ -638,6 +662,8 @@ def _input_meta(ps, input_path, read: dict, panel_options: dict, tools_mode: str
             "tools": tools_mode,
         }
     )
+    if read_as.get("left_out"):
+        meta["left_out"] = list(read_as["left_out"])
     return meta
 
 
@@ -680,7 +706,9 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
     help="Also simulate the motion in continuous time on this machine (both policies).",
 )
 @functools.partial(_spacing_option, default=None)
-def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg, spacing):
+def verify_cmd(
+    input_path, plan_path, scale, fit, fmt, units, number_format, zeros, slot_cusp, skip_routes, machine_arg, spacing
+):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
 
     Exit 2 when PLAN.json is not a plan at all (unreadable, not JSON, not a
@@ -710,10 +738,16 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
         units=units or rec("units", str),
         number_format=number_format or rec("number_format", str),
         zeros=zeros or rec("zeros", str),
+        slot_cusp=slot_cusp or rec("slot_cusp", (int, float)),
+        skip_routes=bool(skip_routes or inp.get("skip_routes") is True),
     )
     if rec("panel", str):  # the plan was made for a stepped panel of this board
         ps = _panelise(ps, inp["panel"], rec("pitch", str), rec("gap", str))
     problems = check_plan(ps.xy, raw)
+    if not problems:
+        from .order.slots import slot_block_problems
+
+        problems = slot_block_problems(ps.slots, raw.get("slots"))
     m = raw.get("machine")
     if not problems and spacing is not None and m.get("spacing", "gantry") != spacing:
         problems = [

@@ -471,6 +471,9 @@ class Plan:
         The run was stopped: the plan is the best valid one found by then.
     exact
         :class:`ExactStats` of a plan made by the exact planner, else None.
+    slots
+        The drilled slots, each its hits (point indices) in drilling order, or
+        None for inputs without slots (then not written).
     single_order
         The single-head baseline's order of the points, or None (not written
         to the plan file).
@@ -492,6 +495,7 @@ class Plan:
     pass_tools: list[str] | None = None
     interrupted: bool = False
     exact: ExactStats | None = None
+    slots: list | None = None
     single_order: np.ndarray | None = field(default=None, repr=False, compare=False)
     schedule: object = field(default=None, repr=False, compare=False)
 
@@ -544,6 +548,8 @@ class Plan:
             d["pass_tools"] = [str(t) for t in self.pass_tools]
         if self.exact is not None:
             d["exact"] = _plain(self.exact.to_dict())
+        if self.slots is not None:
+            d["slots"] = [[int(i) for i in s] for s in self.slots]
         return d
 
     def to_json_text(self) -> str:
@@ -582,6 +588,7 @@ class Plan:
                 pass_tools=None if d.get("pass_tools") is None else [str(t) for t in d["pass_tools"]],
                 interrupted=d.get("interrupted") is True,
                 exact=ExactStats.from_dict(d["exact"]) if _block(d.get("exact")) else None,
+                slots=None if d.get("slots") is None else [[int(i) for i in s] for s in d["slots"]],
             )
         except InputError:
             raise
@@ -789,7 +796,39 @@ def _check_rules(points: np.ndarray, plan) -> list[str]:
     if k > 1:
         problems += _check_x_spacing(pos[:, 0::2], k, delta, s_min, spacing)
         problems += _check_y_window(pos[:, 1::2], delta)
+    problems += _check_slots(plan.get("slots"), steps, points.shape[0])
     return problems + _check_metrics(plan, steps.shape[0], pos)
+
+
+def _check_slots(slots, steps: np.ndarray, n: int) -> list[str]:
+    """The optional ``slots`` block: each slot's hits drilled by one head in consecutive steps, in order or reversed."""
+    if slots is None:
+        return []
+    if not isinstance(slots, list) or not all(
+        isinstance(s, list) and len(s) >= 2 and all(_whole(v) and 0 <= v < n for v in s) for s in slots
+    ):
+        return ["slots must be a list of lists of at least 2 point indices 0..N-1"]
+    t_of = np.full(n, -1, dtype=np.int64)
+    h_of = np.full(n, -1, dtype=np.int64)
+    tt, hh = np.nonzero(steps >= 0)
+    t_of[steps[tt, hh]] = tt
+    h_of[steps[tt, hh]] = hh
+    seen = np.zeros(n, dtype=bool)
+    bad, shared = [], 0
+    for i, s in enumerate(slots):
+        idx = np.asarray(s, dtype=np.int64)
+        shared += int(seen[idx].any() or len(set(idx.tolist())) < len(s))
+        seen[idx] = True
+        ts, hs = t_of[idx], h_of[idx]
+        d = np.diff(ts)
+        if (ts < 0).any() or (hs != hs[0]).any() or not ((d == 1).all() or (d == -1).all()):
+            bad.append(i)
+    out = []
+    if shared:
+        out.append(f"{shared} slots share a point with another slot or repeat one")
+    if bad:
+        out.append(f"{len(bad)} slots are not drilled by one head in consecutive steps, e.g. slot {bad[0]}")
+    return out
 
 
 def _check_machine(plan: dict) -> tuple[tuple[int, float, float] | None, list[str]]:

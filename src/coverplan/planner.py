@@ -274,7 +274,14 @@ def solve(
         passes, pass_tools = tool_passes(ps, params.tools)
     check_memory(n, machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
     plan_for = _solve_for_time if params.objective == "time" else _solve_for_steps
-    p = plan_for(ps, machine, params, spec, passes, input_meta, progress, stop)
+    if ps.slots:  # the other points planned as always, then each slot's hits as one head's run
+        from .order.slots import plan_with_slots
+
+        p = plan_with_slots(
+            ps, machine, passes, lambda sub, pa: plan_for(sub, machine, params, spec, pa, input_meta, progress, stop)
+        )
+    else:
+        p = plan_for(ps, machine, params, spec, passes, input_meta, progress, stop)
     if spec is not None:
         p.metrics.time, p.schedule = time_metrics(p, ps, spec)
         p.metrics.objective = params.objective

@@ -25,10 +25,17 @@ or refused with one line that names the overrides which read it right:
   a lone ``/`` (block delete) or a ``/`` before a statement, blanks inside a
   statement (``X-001000 Y030000``), ``;`` comments after a statement and
   ``( ... )`` comments anywhere are read or skipped on purpose.
-* **Routed slots**: ``G85`` canned slots (which gerbonara rejects) are removed
-  before parsing and counted; ``G00``/``G01`` routs parsed by gerbonara are
-  counted too.  Both go into ``meta["slots"]`` and are not drilled.  A file of
-  routs only (an Allegro ``.rou`` route file) is refused as such.
+* **Slots**: a ``G85`` drilled slot (``X..Y..G85X..Y..``, which gerbonara
+  rejects) is handed to gerbonara as the rout it stands for (``G00``, ``M15``,
+  ``G01``, ``M16``, ``G05``); rout-mode paths of straight ``G01`` segments
+  (KiCad's oval holes) are read as they are.  Each slot becomes a row of
+  drilled hits along its centre line (:func:`slot_hits`: the pitch leaves a
+  cusp of at most ``slot_cusp`` mm between neighbouring hits, a hit at both
+  ends), appended after the holes; ``PointSet.slots`` lists each slot's hits
+  in drilling order.  A zero-length slot is one hole.  Rout arcs
+  (``G02``/``G03``) are refused naming the file and line, or left out with
+  ``skip_routes`` (``meta["left_out"]``).  A file of routs only (an Allegro
+  ``.rou`` route file) is refused as such.
 * **Gerber files** given as drill files are refused as Gerber files.
 * **Allegro** ``;Tnn Holesize k.`` **comments** whose two tool numbers differ
   (which gerbonara rejects) are removed; their plated flag is kept for tool
@@ -63,6 +70,9 @@ from coverplan.machine import MAX_COORD, InputError
 
 __all__ = [
     "read_excellon_text",
+    "slot_hits",
+    "slot_pitch",
+    "DEFAULT_SLOT_CUSP",
     "read_excellon",
     "parse_number_format",
     "overlap_fraction",
@@ -85,6 +95,10 @@ MIN_DRILL_MM = 0.05
 MAX_DRILL_MM = 10.0
 #: Largest plausible fraction of holes outside an outline file's extent.
 MAX_OUTSIDE = 0.05
+
+#: Default cusp height of drilled slots, mm: the most material a row of hits
+#: leaves standing between two neighbouring hits, on the slot's edge.
+DEFAULT_SLOT_CUSP = 0.01
 
 _G85 = re.compile(r"^[XY][-+]?[\d.]*.*G85.*$")
 _ALLEGRO_TOOLDEF = re.compile(
@@ -270,12 +284,14 @@ class _Pre:
     lengths: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     lead0: float = 0.0
     trail0: float = 0.0
+    slot_cusp: float = DEFAULT_SLOT_CUSP
+    skip_routes: bool = False
 
 
 def _preprocess(text: str) -> _Pre:
     """Prepare the text for gerbonara.
 
-    Removes ``G85`` slot lines and mismatching Allegro tool comments; strips
+    Turns each ``G85`` slot into the rout it stands for; removes mismatching Allegro tool comments; strips
     feed/speed parameters from tool definitions (gerbonara cannot parse them
     without a number format and they do not affect the holes); in files
     without an ``M48`` header (PADS) makes an in-body tool definition also
@@ -344,6 +360,9 @@ def _preprocess(text: str) -> _Pre:
                 digits.extend(_NUM.findall(s))
         if "G85" in s and _G85.match(s):
             n_g85 += 1
+            start, _, end = s.partition("G85")
+            for part in (f"G00{start}", "M15", f"G01{end}", "M16", "G05"):
+                emit(part, no)
             continue
         if s.startswith(";") and "Holesize" in s:
             m = _ALLEGRO_TOOLDEF.match(s)
@@ -405,10 +424,24 @@ def _count_routs(objects) -> int:
     return n
 
 
+class _Objects(list):
+    """gerbonara's object list, also noting the line of the text each object came from (``lines``)."""
+
+    def __init__(self, parser):
+        super().__init__()
+        self.parser = parser
+        self.lines: list[int] = []
+
+    def append(self, obj):
+        super().append(obj)
+        self.lines.append(int(self.parser.lineno or 0))
+
+
 def _parse(path, pre: _Pre, settings, external_tools):
     from gerbonara.excellon import ExcellonParser
 
     parser = ExcellonParser(settings, external_tools=external_tools)
+    parser.objects = _Objects(parser)
     original_warn = parser.warn
 
     def warn(msg):
@@ -501,12 +534,16 @@ class _Reading:
     generator: str | None
     msgs: list
     notes: list
+    routs: _Routs | None = None
+    slot_tool: np.ndarray | None = None
 
     @property
     def side(self) -> float:
         return float((self.xy.max(axis=0) - self.xy.min(axis=0)).max()) if len(self.xy) else 0.0
 
     def size_text(self) -> str:
+        if not len(self.xy):
+            return "0 x 0 mm"
         ext = self.xy.max(axis=0) - self.xy.min(axis=0)
         return f"{ext[0]:.4g} x {ext[1]:.4g} mm"
 
@@ -541,10 +578,12 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
     objs = parser.objects
     flashes = [o for o in objs if isinstance(o, Flash)]
     n_routs = _count_routs(objs)
-    if not flashes:
+    routs = _read_routs(path, pre, parser)
+    if not flashes and not routs.carriers:
         raise _no_holes_error(path, pre, n_routs)
     xy = _hole_coordinates(path, flashes)
-    tools, tool = _tool_table(pre, side, parser, flashes)
+    tools, tool = _tool_table(pre, side, parser, flashes + routs.carriers)
+    tool, slot_tool = tool[: len(flashes)], tool[len(flashes) :]
     fmt_now = st.number_format
     return _Reading(
         xy=xy,
@@ -560,7 +599,156 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
         generator=parser.generator_hints[0] if parser.generator_hints else None,
         msgs=msgs,
         notes=[],
+        routs=routs,
+        slot_tool=slot_tool,
     )
+
+
+# statements that end a rout path: tool up or down, a rapid move, drill mode, a tool change, the end
+_ROUT_BREAK = re.compile(r"^(?:M1[5-7]|G0[05]|T\d|M30|M00)")
+
+
+def slot_pitch(diameter: float, cusp: float) -> float:
+    """Largest distance of two neighbouring hits of a drill of ``diameter`` mm leaving a cusp of ``cusp`` mm.
+
+    Two circles of radius ``r`` whose centres are ``p`` apart leave, on the
+    edge of the slot they cut, a cusp of height ``h`` with
+    ``p = 2 * sqrt(2*r*h - h**2)``; ``h`` is at most ``r`` (then ``p = 2r``).
+    """
+    r = 0.5 * float(diameter)
+    h = min(float(cusp), r)
+    return 2.0 * math.sqrt(max(2.0 * r * h - h * h, 0.0))
+
+
+def slot_hits(vertices, diameter: float, cusp: float = DEFAULT_SLOT_CUSP) -> np.ndarray:
+    """The drilled hits of a slot along the polyline ``vertices`` (mm), in drilling order.
+
+    Each straight segment gets a hit at both ends and equally spaced hits in
+    between, at most :func:`slot_pitch` apart; segments share their common
+    vertex.  A slot of length 0 is one hit.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(m, 2)`` float64 hit centres.
+    """
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 2)
+    p = slot_pitch(diameter, cusp)
+    out = [v[0]]
+    for a, b in zip(v[:-1], v[1:], strict=True):
+        length = float(np.hypot(*(b - a)))
+        if length <= 1e-9:
+            continue
+        n = max(1, math.ceil(length / p - 1e-9))
+        f = np.arange(1, n + 1, dtype=np.float64)[:, None] / n
+        out.extend(a + f * (b - a))
+    return np.asarray(out, dtype=np.float64).reshape(-1, 2)
+
+
+class _Carrier:
+    """Stands for a slot hit in the tool table: the tool it is drilled with."""
+
+    __slots__ = ("tool",)
+
+    def __init__(self, tool):
+        self.tool = tool
+
+
+@dataclass
+class _Routs:
+    """The slots of a file as hits: coordinates in mm, their tools, the slots' hit indices, what was left out."""
+
+    xy: np.ndarray
+    carriers: list
+    slots: list
+    left_out: list
+    notes: list
+
+
+def _tool_label(parser, tool) -> str:
+    for num, t in parser.tools.items():
+        if t is tool:
+            return f"T{num:02d}"
+    return "a tool"
+
+
+def _read_routs(path, pre: _Pre, parser) -> _Routs:
+    """The rout paths gerbonara read (``G85`` slots and ``M15``/``M16`` routs) as rows of drilled hits.
+
+    Consecutive connected segments of one tool, with no tool lift, rapid move
+    or tool change between them, are one path.  A path with an arc is
+    refused (or left out with ``pre.skip_routes``); so is one whose tool has
+    no diameter.
+    """
+    from gerbonara.graphic_objects import Arc, Flash, Line
+    from gerbonara.utils import MM
+
+    objs = parser.objects
+    lines = getattr(objs, "lines", None) or [0] * len(objs)
+    text_lines = pre.text.splitlines()
+    brk = np.zeros(len(text_lines) + 2, dtype=np.int64)
+    for i, ln in enumerate(text_lines, start=1):
+        if _ROUT_BREAK.match(ln):
+            brk[i] = 1
+    cum = np.cumsum(brk)
+    chains: list[list] = []
+    prev, prev_line = None, 0
+    for o, ln in zip(objs, lines, strict=False):
+        if not isinstance(o, (Line, Arc)):
+            prev = None if isinstance(o, Flash) else prev
+            continue
+        joined = (
+            prev is not None
+            and o.aperture is prev.aperture
+            and (o.x1, o.y1) == (prev.x2, prev.y2)
+            and cum[max(ln - 1, 0)] - cum[prev_line] == 0
+        )
+        if joined:
+            chains[-1].append((o, ln))
+        else:
+            chains.append([(o, ln)])
+        prev, prev_line = o, ln
+
+    def where(ln):
+        return f"{path}:{pre.where[ln - 1]}" if 0 < ln <= len(pre.where) else f"{path}"
+
+    xy, carriers, slots, left_out, notes = [], [], [], [], []
+    for chain in chains:
+        first, ln0 = chain[0]
+        tool = first.aperture
+        label = _tool_label(parser, tool)
+        arc = next(((o, ln) for o, ln in chain if isinstance(o, Arc)), None)
+        if arc is not None:
+            what = f"{where(arc[1])}: a rout arc (G02/G03) with {label}"
+            if not pre.skip_routes:
+                raise InputError(f"{what} cannot be drilled as hits; give --skip-routes to leave such routs out")
+            left_out.append(f"{what}: left out")
+            continue
+        if first.unit is None:
+            raise _NoUnits(f"{path}: the Excellon file does not state its units (no INCH / METRIC / M71 / M72)")
+        dia = getattr(tool, "diameter", None)
+        if dia is not None:
+            dia = float(MM(dia, tool.unit if tool.unit is not None else parser.settings.unit))
+        if dia is None or not math.isfinite(dia) or dia <= 0:
+            raise InputError(
+                f"{where(ln0)}: a slot drilled with {label}, which has no diameter: its hits cannot be spaced"
+            )
+        verts = [(MM(first.x1, first.unit), MM(first.y1, first.unit))]
+        verts += [(MM(o.x2, o.unit), MM(o.y2, o.unit)) for o, _ in chain]
+        hits = slot_hits(verts, dia, pre.slot_cusp)
+        if not np.isfinite(hits).all() or (np.abs(hits) > MAX_COORD).any():
+            raise InputError(f"{where(ln0)}: slot coordinates beyond +-{MAX_COORD:g} mm")
+        start = sum(len(h) for h in xy)
+        xy.append(hits)
+        carriers.extend(_Carrier(tool) for _ in range(len(hits)))
+        if len(hits) == 1:
+            notes.append(
+                f"{where(ln0)}: a zero-length slot ({label} at {hits[0, 0]:.4f}, {hits[0, 1]:.4f}) is drilled as one hole"
+            )
+        else:
+            slots.append(list(range(start, start + len(hits))))
+    arr = np.vstack(xy) if xy else np.zeros((0, 2), dtype=np.float64)
+    return _Routs(arr, carriers, slots, left_out, notes)
 
 
 def _setting_sources(forced: dict, log: dict, side: _Side) -> dict:
@@ -935,7 +1123,9 @@ def _options(over: dict) -> str:
     return " ".join(parts)
 
 
-def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros=None):
+def read_excellon_text(
+    path, text: str, *, units=None, number_format=None, zeros=None, slot_cusp=None, skip_routes=False
+):
     """Read the text of an Excellon file into a PointSet in mm.
 
     Parameters
@@ -951,12 +1141,21 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
         Override the number format, ``"2.5"`` or ``(2, 5)``.
     zeros : {None, "leading", "trailing"}
         Override which zeros the file suppresses.
+    slot_cusp : float, optional
+        Cusp height in mm that spaces the hits of slots (default
+        :data:`DEFAULT_SLOT_CUSP`), see :func:`slot_pitch`.
+    skip_routes : bool
+        Leave out routs that cannot be drilled as hits (arcs) instead of
+        refusing the file; ``meta["left_out"]`` says what was left out.
 
     Returns
     -------
     coverplan.io.points.PointSet
-        ``fmt="excellon"``; ``meta`` has ``slots`` (routed slots, not
-        drilled), ``units``, ``number_format``, ``zeros`` (as read),
+        ``fmt="excellon"``: the holes in file order, then the hits of the
+        slots, slot by slot (``slots`` lists each slot's hits in drilling
+        order); ``meta`` has ``slots`` (the number of slots), ``slot_hits``,
+        ``slot_cusp``, ``left_out`` (what was left out, one line each),
+        ``slot_notes`` (zero-length slots drilled as one hole), ``units``, ``number_format``, ``zeros`` (as read),
         ``number_format_source``, ``units_source``, ``zeros_source``,
         ``side_file``, ``outline``, ``generator``, ``guessed`` (one line, or
         None when nothing was guessed), ``doubt`` and ``warnings``.
@@ -981,6 +1180,8 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
             " (.drl, .xln, .txt, ...) of the board"
         )
     pre = _preprocess(text)
+    pre.slot_cusp = _cusp(slot_cusp)
+    pre.skip_routes = bool(skip_routes)
     if kind == "route":
         raise InputError(
             f"{path}: an Excellon route file (routs with M15/M16, no drill hits): it mills outlines"
@@ -996,7 +1197,31 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
         raise _unread_error(e, path, pre, side, given, maxlen, outline) from None
     doubt = _doubt(path, r, pre, side, given, maxlen, outline)
     meta = _meta(r, pre, side, outline, _guessed(r, pre), doubt)
-    return PointSet(xy=r.xy, tool=r.tool, tools=r.tools, dwell=None, source=str(path), fmt="excellon", meta=meta)
+    routs = r.routs
+    n = len(r.xy)
+    return PointSet(
+        xy=np.ascontiguousarray(np.vstack([r.xy, routs.xy])),
+        tool=np.concatenate([r.tool, r.slot_tool]).astype(np.int64),
+        tools=r.tools,
+        dwell=None,
+        source=str(path),
+        fmt="excellon",
+        meta=meta,
+        slots=[[n + i for i in s] for s in routs.slots],
+    )
+
+
+def _cusp(value) -> float:
+    """The slot cusp height in mm (default :data:`DEFAULT_SLOT_CUSP`); InputError unless a number > 0."""
+    if value is None:
+        return DEFAULT_SLOT_CUSP
+    try:
+        h = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"slot cusp must be a number of mm, got {value!r}") from None
+    if not math.isfinite(h) or h <= 0:
+        raise InputError(f"slot cusp must be a finite number of mm > 0, got {value!r}")
+    return h
 
 
 def _unread_error(e: InputError, path, pre: _Pre, side: _Side, given: dict, maxlen: int, outline) -> InputError:
@@ -1089,10 +1314,15 @@ def _guessed(r: _Reading, pre: _Pre) -> str | None:
 
 def _meta(r: _Reading, pre: _Pre, side: _Side, outline, guessed: str | None, doubt: str | None) -> dict:
     """The PointSet's ``meta`` of reading ``r`` (see :func:`read_excellon_text`)."""
+    routs = r.routs
     return {
-        "slots": int(r.n_g85 + r.n_routs),
+        "slots": len(routs.slots),
         "slots_g85": int(r.n_g85),
-        "slots_routed": int(r.n_routs),
+        "slot_hits": int(sum(len(s) for s in routs.slots)),
+        "slot_cusp": float(pre.slot_cusp),
+        "skip_routes": bool(pre.skip_routes),
+        "left_out": list(routs.left_out),
+        "slot_notes": list(routs.notes),
         "units": r.units,
         "number_format": list(r.number_format) if r.number_format else None,
         "zeros": r.zeros if r.fixed else None,

@@ -210,4 +210,5 @@ def panelise(ps: PointSet, nx: int, ny: int, *, pitch=None, gap=None) -> PointSe
         source=ps.source,
         fmt=ps.fmt,
         meta=meta,
+        slots=[[c * n + i for i in s] for c in range(copies) for s in ps.slots],
     )

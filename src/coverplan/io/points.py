@@ -76,6 +76,10 @@ class PointSet:
         Format details, e.g. ``{"slots": 3, "units": "inch"}`` for Excellon,
         ``{"name": ..., "edge_weight_type": ...}`` for TSPLIB, the applied
         ``scale`` / ``fit``.
+    slots : list of list of int
+        Drilled slots: each the indices of its hits (points) in drilling
+        order, at least 2; a point belongs to at most one slot.  Empty for
+        files without slots.
     """
 
     xy: np.ndarray
@@ -85,6 +89,7 @@ class PointSet:
     source: str = ""
     fmt: str = "csv"
     meta: dict = field(default_factory=dict)
+    slots: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return int(self.xy.shape[0])
@@ -568,6 +573,8 @@ def read_points(
     zeros=None,
     max_points=None,
     limits: ReadLimits | None = None,
+    slot_cusp=None,
+    skip_routes: bool = False,
 ) -> PointSet:
     """Read a point set from a CSV, TSPLIB or Excellon file.
 
@@ -596,6 +603,12 @@ def read_points(
         else what the memory available now allows.  A file larger than the
         limits is refused from its size, a stream (gzip, FIFO) as soon as it
         exceeds them; a line longer than ``limits.max_line`` is refused too.
+    slot_cusp : float, optional
+        Excellon only: the cusp height in mm that spaces the hits of a slot
+        (default :data:`coverplan.io.excellon.DEFAULT_SLOT_CUSP`).
+    skip_routes : bool
+        Excellon only: leave out routs that cannot be drilled as hits (arcs)
+        instead of refusing the file; ``meta["left_out"]`` says which.
 
     Returns
     -------
@@ -639,10 +652,18 @@ def read_points(
 
         text = _decode(p, data, strict=False)
         del data
-        ps = read_excellon_text(p, text, units=units, number_format=number_format, zeros=zeros)
+        ps = read_excellon_text(
+            p,
+            text,
+            units=units,
+            number_format=number_format,
+            zeros=zeros,
+            slot_cusp=slot_cusp,
+            skip_routes=skip_routes,
+        )
     else:
-        if units is not None or number_format is not None or zeros is not None:
-            raise InputError(f"{p}: units, number format and zeros apply to Excellon files only")
+        if units is not None or number_format is not None or zeros is not None or slot_cusp is not None:
+            raise InputError(f"{p}: units, number format, zeros and slot cusp apply to Excellon files only")
         text = _decode(p, data)
         del data
         ps = _read_tsplib(p, text, limits) if fmt == "tsplib" else _read_csv(p, text)

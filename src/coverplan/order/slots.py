@@ -1,0 +1,384 @@
+"""Drilled slots in a plan: each slot's hits by one head in consecutive steps.
+
+A slot (an Excellon ``G85`` slot, or a routed oval hole read as hits, see
+:func:`coverplan.io.excellon.slot_hits`) is a row of overlapping hits that one
+head drills one after the other, in the listed order or reversed (the
+contract's ``slots`` block).  This stage runs after the other points are
+planned (split, ordering, joint search, time ordering: all of them move
+points between steps freely, so the slots' hits are kept out of them):
+
+* **pairs**: two slots of one pass that two neighbouring heads can drill side
+  by side, hit ``i`` of one beside hit ``i`` of the other, at every step the
+  machine rule allows, are paired greedily (the longest slots first, each
+  with the partner that saves the most steps, then the nearest in y); a pair
+  takes ``max(len)`` steps instead of ``len_a + len_b``;
+* **insertion**: each run (a pair, or a slot on its own) goes into the closed
+  tour at its cheapest gap among those its pass allows (passes stay in
+  increasing order), forwards or reversed, on the head (or the two
+  neighbouring heads) that is cheapest; the heads that do not drill are placed
+  by the machine's placement routine (:func:`coverplan.order.idle._place_idle`)
+  from where they were at the step before, so every step is feasible.
+
+:func:`plan_with_slots` wraps any planner of the other points: it plans them,
+maps the plan back to the input's indices and inserts the slots, then the
+steps, travel, passes and gain are recomputed.  Without slots it is not used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..machine import Machine, quantise
+from .idle import _cheb, _place_idle, tuple_positions
+
+__all__ = ["plan_with_slots", "insert_slots", "pair_slots", "slot_block_problems"]
+
+
+@njit(cache=True, nogil=True)
+def _run_rows(start, block, busy, reverse, sep, window):
+    """The positions of ``block``'s rows (reversed when ``reverse``), idle heads placed from ``start`` on."""
+    n = block.shape[0]
+    out = np.empty_like(block)
+    prev = start.copy()
+    for i in range(n):
+        j = n - 1 - i if reverse else i
+        out[i] = block[j]
+        _place_idle(out[i], busy[j], prev, sep, window)
+        prev = out[i]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _gap_costs(pos, allowed, block, busy, sep, window):
+    """Added closed-tour travel of inserting ``block`` after each step ``t`` (forwards, reversed); inf where not allowed."""
+    t_n = pos.shape[0]
+    n = block.shape[0]
+    fwd = np.full(t_n, np.inf)
+    rev = np.full(t_n, np.inf)
+    row = np.empty(pos.shape[1])
+    prev = np.empty(pos.shape[1])
+    for t in range(t_n):
+        if not allowed[t]:
+            continue
+        q = t + 1 if t + 1 < t_n else 0
+        base = _cheb(pos[t], pos[q])
+        for d in range(2):
+            prev[:] = pos[t]
+            c = 0.0
+            for i in range(n):
+                j = n - 1 - i if d == 1 else i
+                row[:] = block[j]
+                _place_idle(row, busy[j], prev, sep, window)
+                c += _cheb(prev, row)
+                prev[:] = row
+            c += _cheb(prev, pos[q]) - base
+            if d == 0:
+                fwd[t] = c
+            else:
+                rev[t] = c
+    return fwd, rev
+
+
+def _allowed_gaps(step_pass, q, t_n: int) -> np.ndarray:
+    """Gaps (after step t) where a run of pass ``q`` may go: passes stay in increasing order."""
+    if step_pass is None or t_n == 0:
+        return np.ones(t_n, dtype=np.bool_)
+    sp = np.asarray(step_pass, dtype=np.int64)
+    nxt = np.roll(sp, -1)
+    ok = (sp <= q) & (q <= nxt)
+    ok[-1] = q >= sp[-1] or q <= sp[0]
+    return ok
+
+
+def _lanes_block(xy: np.ndarray, lanes, k: int):
+    """Steps, busy mask and positions (idle entries 0) of slots drilled side by side: lanes of (head, hits)."""
+    n = max(len(h) for _, h in lanes)
+    steps = np.full((n, k), -1, dtype=np.int64)
+    for r, hits in lanes:
+        steps[: len(hits), r] = hits
+    busy = steps >= 0
+    block = np.zeros((n, 2 * k), dtype=np.float64)
+    idx = np.where(busy, steps, 0)
+    block[:, 0::2] = np.where(busy, xy[idx, 0], 0.0)
+    block[:, 1::2] = np.where(busy, xy[idx, 1], 0.0)
+    return steps, busy, block
+
+
+def _side_by_side(xy: np.ndarray, left, right, machine: Machine) -> bool:
+    """Hit i of ``left`` and hit i of ``right`` can be drilled together by neighbouring heads, for every i."""
+    m = min(len(left), len(right))
+    a = quantise(xy[np.asarray(left[:m])])
+    b = quantise(xy[np.asarray(right[:m])])
+    return bool(((b[:, 0] - a[:, 0]) >= machine.gap_q).all() and (np.abs(b[:, 1] - a[:, 1]) <= machine.window_q).all())
+
+
+def pair_slots(xy: np.ndarray, slots: list, slot_pass, machine: Machine) -> list:
+    """Greedy pairs of slots two neighbouring heads can drill side by side.
+
+    Returns
+    -------
+    list
+        Runs in the slots' order: ``[(i,), ...]`` for a slot on its own,
+        ``(i, j, left, right)`` for slots ``i`` and ``j`` drilled together,
+        ``left`` and ``right`` their hits (each in its own order or reversed)
+        on the left and the right head.
+    """
+    s_n = len(slots)
+    if machine.robots < 2 or s_n < 2:
+        return [(i,) for i in range(s_n)]
+    xy = np.asarray(xy, dtype=np.float64)
+    lo = np.array([xy[s].min(axis=0) for s in slots])
+    hi = np.array([xy[s].max(axis=0) for s in slots])
+    mid = 0.5 * (lo + hi)
+    length = np.array([len(s) for s in slots])
+    sp = np.asarray(slot_pass, dtype=np.int64)
+    gap, window = machine.gap, machine.window
+    partner: dict[int, tuple] = {}
+    for i in sorted(range(s_n), key=lambda i: (-length[i], i)):
+        if i in partner:
+            continue
+        # necessary for either side: some hit of one at least gap right of a hit of the other, y ranges close
+        ok = (sp == sp[i]) & (
+            np.abs(mid[:, 1] - mid[i, 1]) <= window + 0.5 * (hi[:, 1] - lo[:, 1] + hi[i, 1] - lo[i, 1])
+        )
+        ok &= (hi[:, 0] - lo[i, 0] >= gap - 1e-9) | (hi[i, 0] - lo[:, 0] >= gap - 1e-9)
+        ok[i] = False
+        best = None
+        for j in np.flatnonzero(ok).tolist():
+            if j in partner:
+                continue
+            for a, b in ((i, j), (j, i)):
+                found = None
+                for ra in (False, True):
+                    for rb in (False, True):
+                        left = slots[a][::-1] if ra else list(slots[a])
+                        right = slots[b][::-1] if rb else list(slots[b])
+                        if _side_by_side(xy, left, right, machine):
+                            found = (left, right)
+                            break
+                    if found:
+                        break
+                if found:
+                    key = (-min(length[i], length[j]), abs(mid[j, 1] - mid[i, 1]), j)
+                    if best is None or key < best[0]:
+                        best = (key, j, a == i, found)
+                    break
+        if best is not None:
+            _, j, i_left, (left, right) = best
+            partner[i] = (j, i_left, left, right)
+            partner[j] = (i,)
+    runs = []
+    for i in range(s_n):
+        got = partner.get(i)
+        if got is None:
+            runs.append((i,))
+        elif len(got) == 4:
+            j, _, left, right = got
+            runs.append((i, j, left, right))
+    return runs
+
+
+def insert_slots(steps, positions, step_pass, xy, slots, slot_pass, machine: Machine, *, pairs: bool = True):
+    """Insert every slot's run of hits into a closed tour of steps.
+
+    Parameters
+    ----------
+    steps, positions
+        ``(T, K)`` and ``(T, 2K)``: the plan of the other points (T may be 0).
+    step_pass
+        ``(T,)`` pass of each step, or None for a plan of one pass.
+    xy
+        ``(N, 2)`` all points.
+    slots
+        Each slot's hits (point indices) in drilling order.
+    slot_pass
+        Pass of each slot (ignored when ``step_pass`` is None).
+    pairs
+        Drill two slots side by side where the machine allows (:func:`pair_slots`).
+
+    Returns
+    -------
+    tuple
+        ``(steps, positions, step_pass)`` with every slot's hits in
+        consecutive steps of one head (``step_pass`` None when given None).
+    """
+    k = machine.robots
+    xy = np.asarray(xy, dtype=np.float64)
+    sep = np.ascontiguousarray(machine.sep, dtype=np.float64)
+    window = float(machine.window)
+    S = np.asarray(steps, dtype=np.int64).reshape(-1, k)
+    P = np.asarray(positions, dtype=np.float64).reshape(-1, 2 * k)
+    has_pass = step_pass is not None
+    SP = np.asarray(step_pass, dtype=np.int64).reshape(-1) if has_pass else None
+    slot_pass = np.zeros(len(slots), dtype=np.int64) if slot_pass is None else np.asarray(slot_pass, dtype=np.int64)
+    runs = pair_slots(xy, slots, slot_pass, machine) if pairs else [(i,) for i in range(len(slots))]
+    for run in runs:
+        q = int(slot_pass[run[0]])
+        if len(run) == 1:
+            cands = [_lanes_block(xy, [(r, list(slots[run[0]]))], k) for r in range(k)]
+        else:
+            left, right = run[2], run[3]
+            cands = [_lanes_block(xy, [(r, left), (r + 1, right)], k) for r in range(k - 1)]
+        t_n = S.shape[0]
+        if t_n == 0:
+            st, _, _ = cands[0]
+            S = st
+            P = tuple_positions(xy, st, sep, window)
+            SP = np.full(st.shape[0], q, dtype=np.int64) if has_pass else None
+            continue
+        allowed = _allowed_gaps(SP, q, t_n)
+        best = None
+        for c, (_, busy, block) in enumerate(cands):
+            fwd, rev = _gap_costs(P, allowed, block, busy, sep, window)
+            for d, costs in ((0, fwd), (1, rev)):
+                t = int(np.argmin(costs))
+                if best is None or costs[t] < best[0] - 1e-12:
+                    best = (float(costs[t]), c, d, t)
+        _, c, d, t = best
+        st, busy, block = cands[c]
+        rows = _run_rows(P[t].copy(), block, busy, d == 1, sep, window)
+        st = st[::-1] if d == 1 else st
+        # the wrap gap of a tour whose last pass is later than the run's: the run opens the tour
+        at = 0 if has_pass and t == t_n - 1 and q < SP[-1] else t + 1
+        S = np.concatenate([S[:at], st, S[at:]])
+        P = np.concatenate([P[:at], rows, P[at:]])
+        if has_pass:
+            SP = np.concatenate([SP[:at], np.full(st.shape[0], q, dtype=np.int64), SP[at:]])
+    return np.ascontiguousarray(S), np.ascontiguousarray(P), SP
+
+
+def _insert_in_order(order: np.ndarray, xy: np.ndarray, slots, slot_pass, point_pass) -> np.ndarray:
+    """A single-head order with each slot's hits inserted as a run at its cheapest place (passes kept in order)."""
+    order = [int(i) for i in order]
+    for s, q in zip(slots, slot_pass, strict=True):
+        s = list(s)
+        if not order:
+            order = s
+            continue
+        a = xy[np.asarray(order)]
+        b = np.roll(a, -1, axis=0)
+        base = np.abs(a - b).max(axis=1)
+        first, last = xy[s[0]], xy[s[-1]]
+        fwd = np.abs(a - first).max(axis=1) + np.abs(b - last).max(axis=1) - base
+        rev = np.abs(a - last).max(axis=1) + np.abs(b - first).max(axis=1) - base
+        pp = point_pass[np.asarray(order)]
+        ok = _allowed_gaps(pp, int(q), len(order))
+        fwd[~ok] = np.inf
+        rev[~ok] = np.inf
+        t_f, t_r = int(np.argmin(fwd)), int(np.argmin(rev))
+        t, run = (t_f, s) if fwd[t_f] <= rev[t_r] else (t_r, s[::-1])
+        at = 0 if (t == len(order) - 1 and int(q) < pp[-1]) else t + 1
+        order[at:at] = run
+    return np.asarray(order, dtype=np.int64)
+
+
+def plan_with_slots(ps, machine: Machine, passes, plan_points):
+    """Plan ``ps`` whose ``slots`` are drilled as runs: the other points by ``plan_points``, then the slots.
+
+    Parameters
+    ----------
+    ps
+        The :class:`~coverplan.io.PointSet`, with ``slots``.
+    machine
+        The machine.
+    passes
+        ``(N,)`` pass of each point, or None.
+    plan_points
+        ``plan_points(sub, sub_passes) -> Plan``: the planner of the points
+        that are in no slot (``sub``, a PointSet; ``sub_passes`` their passes
+        numbered 0.. in the same order, or None).
+
+    Returns
+    -------
+    Plan
+        For all of ``ps``'s points, with ``slots`` set; steps, travel,
+        passes, single-head travel and gain recomputed.
+    """
+    from ..io import PointSet
+    from ..metrics import gain
+    from ..plan import PassRecord, Plan, closed_travel
+
+    n = len(ps)
+    xy = np.asarray(ps.xy, dtype=np.float64)
+    slots = [list(map(int, s)) for s in ps.slots]
+    in_slot = np.zeros(n, dtype=bool)
+    for s in slots:
+        in_slot[s] = True
+    keep = np.flatnonzero(~in_slot)
+    full_pass = None if passes is None else np.asarray(passes, dtype=np.int64).reshape(-1)
+    if keep.size:
+        sub_passes = None
+        if full_pass is not None:
+            _, sub_passes = np.unique(full_pass[keep], return_inverse=True)
+            sub_passes = sub_passes.astype(np.int64) if np.unique(sub_passes).size > 1 else None
+        sub = PointSet(
+            xy=np.ascontiguousarray(xy[keep]),
+            tool=np.asarray(ps.tool, dtype=np.int64)[keep],
+            tools=ps.tools,
+            dwell=None if ps.dwell is None else np.asarray(ps.dwell)[keep],
+            source=ps.source,
+            fmt=ps.fmt,
+            meta=ps.meta,
+        )
+        p = plan_points(sub, sub_passes)
+        steps = np.where(p.steps >= 0, keep[np.maximum(p.steps, 0)], -1)
+        positions = p.positions
+        if p.single_order is not None:
+            p.single_order = keep[p.single_order]
+    else:
+        k = machine.robots
+        p = Plan(machine=machine, n_points=0, steps=np.zeros((0, k), dtype=np.int64), positions=np.zeros((0, 2 * k)))
+        steps, positions = p.steps, p.positions
+    step_pass = None if full_pass is None else full_pass[steps.max(axis=1)]
+    slot_pass = None if full_pass is None else np.array([full_pass[s[0]] for s in slots], dtype=np.int64)
+    S, P, SP = insert_slots(steps, positions, step_pass, xy, slots, slot_pass, machine)
+    p.n_points = n
+    p.steps, p.positions = S, P
+    p.metrics.steps = int(S.shape[0])
+    p.metrics.travel = closed_travel(P)
+    p.slots = slots
+    if full_pass is not None:
+        p.step_pass = SP
+        p.passes = [
+            PassRecord(
+                int(q),
+                int((full_pass == q).sum()),
+                int((SP == q).sum()),
+                int(((S >= 0).all(axis=1) & (SP == q)).sum()),
+            )
+            for q in np.unique(full_pass).tolist()
+        ]
+    if p.single_order is not None:
+        pp = full_pass if full_pass is not None else np.zeros(n, dtype=np.int64)
+        p.single_order = _insert_in_order(p.single_order, xy, slots, pp[[s[0] for s in slots]], pp)
+        p.metrics.single_robot_travel = closed_travel(xy[p.single_order])
+    if p.metrics.single_robot_travel is not None:
+        w = p.metrics.weight if p.metrics.weight is not None else 0.5
+        p.metrics.gain = gain(n, p.n_steps, p.travel, p.metrics.single_robot_travel, w)
+    return p
+
+
+def slot_block_problems(input_slots, plan_slots) -> list[str]:
+    """What is wrong with a plan's ``slots`` block for an input with ``input_slots`` (empty: it is right).
+
+    Every slot of the input must be in the block, as read or reversed, and
+    the block may list no other slot.
+    """
+    want = [tuple(int(i) for i in s) for s in input_slots or []]
+    if not want and plan_slots is None:
+        return []
+    if not isinstance(plan_slots, list):
+        return [f"the input has {len(want)} slots but the plan has no slots block"]
+    try:
+        have = {tuple(int(i) for i in s) for s in plan_slots}
+    except (TypeError, ValueError):
+        return ["slots must be a list of lists of point indices"]
+    missing = [s for s in want if s not in have and s[::-1] not in have]
+    extra = len(plan_slots) - (len(want) - len(missing))
+    out = []
+    if missing:
+        out.append(f"{len(missing)} of the input's {len(want)} slots are not in the plan's slots block")
+    if extra > 0:
+        out.append(f"the plan's slots block lists {extra} slots the input does not have")
+    return out
