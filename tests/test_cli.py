@@ -176,9 +176,9 @@ def test_excellon_panel_tools_and_outputs(tmp_path, data_dir):
         "greedy",
     )
     assert r.returncode == 0, r.stderr
-    assert "routed slots" in r.stderr  # 13 slots per board are reported, not drilled
     d = json.loads(out.read_text())
-    assert d["n_points"] == 4 * 1248
+    assert d["n_points"] == 4 * (1248 + 112)  # each board's holes and the hits of its 13 slots
+    assert len(d["slots"]) == 4 * 13
     sp = d["step_pass"]
     assert len(sp) == len(d["steps"]) and sp == sorted(sp) and len(d["pass_tools"]) == len(set(sp)) > 1
     rows = (tmp_path / "steps.csv").read_text().splitlines()

@@ -306,6 +306,10 @@ def _summary(plan, title: str) -> None:
             + (f", bound {sp.upper_bound}" if sp.upper_bound is not None else "")
             + (" (certified optimal)" if sp.certified else ""),
         )
+    from .order.slots import slot_summary_rows
+
+    for name, text in slot_summary_rows(plan):
+        t.add_row(name, text)
     t.add_row("travel", f"{m.travel:.3f} mm")
     if m.single_robot_travel is not None:
         t.add_row("single-head travel", f"{m.single_robot_travel:.3f} mm")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import DATA as SHARED_DATA
 
-from coverplan.io import read_points
+from coverplan.io import PointSet, read_points
 from coverplan.io.excellon import parse_number_format
 from coverplan.machine import InputError
 
@@ -74,11 +74,13 @@ def test_real_board(name):
     holes, slots = BOARDS[name]
     ps = read_points(DATA / "boards" / name)
     assert ps.fmt == "excellon"
-    assert len(ps) == holes
-    assert ps.meta["slots"] == slots
+    assert ps.meta["slots"] == len(ps.slots) == slots
+    assert len(ps) == holes + ps.meta["slot_hits"]  # the holes, then every slot's hits
+    assert sorted(i for s in ps.slots for i in s) == list(range(holes, len(ps)))
     assert ps.meta["units"] in ("mm", "inch")
     plausible(ps)
-    check_same_as_reference(ps, name)
+    holes_only = PointSet(xy=ps.xy[:holes], tool=ps.tool[:holes], tools=ps.tools)
+    check_same_as_reference(holes_only, name)
     # tools: consistent indices, diameters in mm
     assert [t["index"] for t in ps.tools] == list(range(len(ps.tools)))
     assert ps.tool.min() >= 0 and ps.tool.max() < len(ps.tools)
@@ -187,15 +189,18 @@ def test_pads_with_overrides():
 HEADER = "M48\nINCH,TZ\nT01C.0100\n%\nG90\nT01\n"
 
 
-def test_g85_slots_counted_not_drilled(tmp_path):
+def test_g85_slot_is_drilled_as_hits(tmp_path):
     p = tmp_path / "s.drl"
     p.write_text("M48\nMETRIC,TZ\nT1C0.8\n%\nG90\nT1\nX1.0Y1.0\nX10.0Y5.0G85X11.0Y5.0\nX20.0Y20.0\nM30\n")
     ps = read_points(p)
-    assert len(ps) == 2 and ps.meta["slots"] == 1
-    np.testing.assert_allclose(ps.xy, [[1, 1], [20, 20]])
+    assert ps.meta["slots"] == 1 and ps.slots == [list(range(2, len(ps)))]
+    np.testing.assert_allclose(ps.xy[:2], [[1, 1], [20, 20]])  # the holes first, the slot after
+    hits = ps.xy[2:]
+    np.testing.assert_allclose(hits[[0, -1]], [[10, 5], [11, 5]])  # from its start to its end
+    np.testing.assert_allclose(hits[:, 1], 5.0)
 
 
-def test_routed_slots_counted(tmp_path):
+def test_routed_slots_are_drilled_as_hits(tmp_path):
     p = tmp_path / "r.drl"
     p.write_text(
         "M48\nMETRIC\nT1C0.8\n%\nG90\nG05\nT1\nX1.0Y1.0\nX5.0Y1.0\n"
@@ -203,8 +208,8 @@ def test_routed_slots_counted(tmp_path):
         "G00X20.0Y10.0\nM15\nG01X22.0Y10.0\nM16\nG05\nM30\n"
     )
     ps = read_points(p)
-    assert len(ps) == 2
-    assert ps.meta["slots"] == 2
+    assert ps.meta["slots"] == 2 and len(ps.slots) == 2
+    np.testing.assert_allclose(ps.xy[ps.slots[1]][[0, -1]], [[20, 10], [22, 10]])
 
 
 def test_modal_coordinates(tmp_path):

@@ -286,6 +286,7 @@ class _Pre:
     trail0: float = 0.0
     slot_cusp: float = DEFAULT_SLOT_CUSP
     skip_routes: bool = False
+    left_out: list = field(default_factory=list)
 
 
 def _preprocess(text: str) -> _Pre:
@@ -672,6 +673,42 @@ def _tool_label(parser, tool) -> str:
     return "a tool"
 
 
+_ARC = re.compile(r"^G0[23](?:[XYAIJ]|$)")
+
+
+def _take_out_arcs(path, pre: _Pre) -> None:
+    """Refuse, or with ``pre.skip_routes`` take out, the rout paths (``M15`` .. ``M16``) that hold an arc.
+
+    An arc (``G02``/``G03``) cannot be drilled as a row of hits.  A path left
+    out keeps its ``G00`` (the position) and loses its plunge and cuts;
+    ``pre.left_out`` gets one line naming it.
+    """
+    lines = pre.text.split("\n")
+    drop = np.zeros(len(lines), dtype=bool)
+    tool, start, arc = None, None, None
+    for i, ln in enumerate(lines):
+        if re.match(r"^T\d+$", ln):
+            tool = ln
+        if ln == "M15":
+            start, arc = i, None
+        elif ln in ("M16", "M17", "G05") or ln.startswith("G00"):
+            if start is not None and arc is not None:
+                drop[start:i] = True
+            start, arc = None, None
+        elif start is not None and arc is None and _ARC.match(ln):
+            arc = i
+            what = f"{path}:{pre.where[i]}: a rout arc (G02/G03) with {tool or 'the tool'}"
+            if not pre.skip_routes:
+                raise InputError(f"{what} cannot be drilled as hits; give --skip-routes to leave such routs out")
+            pre.left_out.append(f"{what} (the rout from line {pre.where[start]}): left out")
+    if start is not None and arc is not None:
+        drop[start:] = True
+    if drop.any():
+        keep = np.flatnonzero(~drop)
+        pre.text = "\n".join(lines[i] for i in keep)
+        pre.where = [pre.where[i] for i in keep]
+
+
 def _read_routs(path, pre: _Pre, parser) -> _Routs:
     """The rout paths gerbonara read (``G85`` slots and ``M15``/``M16`` routs) as rows of drilled hits.
 
@@ -712,7 +749,7 @@ def _read_routs(path, pre: _Pre, parser) -> _Routs:
     def where(ln):
         return f"{path}:{pre.where[ln - 1]}" if 0 < ln <= len(pre.where) else f"{path}"
 
-    xy, carriers, slots, left_out, notes = [], [], [], [], []
+    xy, carriers, slots, left_out, notes = [], [], [], list(pre.left_out), []
     for chain in chains:
         first, ln0 = chain[0]
         tool = first.aperture
@@ -1182,6 +1219,7 @@ def read_excellon_text(
     pre = _preprocess(text)
     pre.slot_cusp = _cusp(slot_cusp)
     pre.skip_routes = bool(skip_routes)
+    _take_out_arcs(path, pre)
     if kind == "route":
         raise InputError(
             f"{path}: an Excellon route file (routs with M15/M16, no drill hits): it mills outlines"

@@ -8,7 +8,9 @@ processes ``point{r}`` (empty when the head is idle).
 each head its holes in processing order, with the input's tools (``M48``
 header with ``T``-codes and diameters, ``METRIC``, coordinates with a decimal
 point so no number format is needed, a tool change whenever the tool
-changes).  A comment block names the head, the machine and the plan.  With
+changes).  A comment block names the head, the machine and the plan.  A
+drilled slot is written as its hits, in the plan's drilling order, after a
+``; slot: ...`` comment (so the program drills exactly the planned hits).  With
 K = 1 the single file is the input drill file reordered along the planned
 tour, usable on any single-spindle machine.
 
@@ -252,6 +254,13 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
     lines += ["%", "G90", "G05"]
     cur_tool = None
     cur_pass = None
+    run_start = {}  # this head's slots: first hit in drilling order -> (hits, last hit)
+    t_of = np.full(xy.shape[0], -1, dtype=np.int64)
+    t_of[pts] = sel
+    for sl in plan.slots or []:
+        if t_of[sl[0]] >= 0:
+            a, b = (sl[0], sl[-1]) if t_of[sl[0]] < t_of[sl[-1]] else (sl[-1], sl[0])
+            run_start[int(a)] = (len(sl), int(b))
     for s, p in zip(sel.tolist(), pts.tolist(), strict=True):
         if pa is not None and pa[s] != cur_pass:
             cur_pass = int(pa[s])
@@ -260,6 +269,11 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
         if ti != cur_tool:
             lines.append(f"T{codes[ti]:02d}")
             cur_tool = ti
+        if p in run_start:
+            m_hits, last = run_start[p]
+            lines.append(
+                f"; slot: {m_hits} hits from X{_num(xy[p, 0])}Y{_num(xy[p, 1])} to X{_num(xy[last, 0])}Y{_num(xy[last, 1])}"
+            )
         lines.append(f"X{_num(xy[p, 0])}Y{_num(xy[p, 1])}")
     lines.append("M30")
     return "\n".join(lines) + "\n"

@@ -382,3 +382,28 @@ def slot_block_problems(input_slots, plan_slots) -> list[str]:
     if extra > 0:
         out.append(f"the plan's slots block lists {extra} slots the input does not have")
     return out
+
+
+def slot_summary_rows(plan) -> list[tuple[str, str]]:
+    """Summary rows about the plan's slots and what the reader left out (none for a plan without either)."""
+    rows = []
+    if plan.slots:
+        busy = (plan.steps >= 0).sum(axis=1)
+        t_of = np.full(plan.n_points, -1, dtype=np.int64)
+        tt, hh = np.nonzero(plan.steps >= 0)
+        t_of[plan.steps[tt, hh]] = tt
+        together = sum(int((busy[t_of[np.asarray(s)]] > 1).all()) for s in plan.slots)
+        hits = sum(len(s) for s in plan.slots)
+        cusp = plan.input.get("slot_cusp")
+        rows.append(
+            (
+                "slots",
+                f"{len(plan.slots)} as {hits} hits"
+                + (f" (cusp {cusp:g} mm)" if isinstance(cusp, (int, float)) else "")
+                + f", {together} beside another head's work",
+            )
+        )
+    left = plan.input.get("left_out") or []
+    if left:
+        rows.append(("left out", f"{len(left)} rout{'' if len(left) == 1 else 's'} (--skip-routes), e.g. {left[0]}"))
+    return rows
