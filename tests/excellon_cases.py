@@ -66,3 +66,39 @@ def body(xy_unit: np.ndarray, dia: np.ndarray, names: list[str], fmt, *, sep: st
 
 def tool_table(dia_unit: np.ndarray, names: list[str], decimals: int = 4) -> list[str]:
     return [f"{n}C{d:.{decimals}f}" for n, d in zip(names, np.unique(dia_unit), strict=True)]
+
+
+#: Oval holes of the made-up board (start, end in mm, drill diameter mm), as KiCad routs them.
+OVALS = (
+    ((34.669, -61.344), (34.669, -62.444), 1.0),  # the oval of a KiCad 5 file: 1.1 mm long
+    ((20.0, -40.0), (22.5, -40.0), 0.8),
+    ((60.0, -50.0), (60.0, -50.0), 0.8),  # zero length: one hole
+)
+
+
+def kicad_with_ovals(ovals=OVALS, holes=((10.0, -10.0), (40.0, -20.0), (130.0, -15.0))) -> str:
+    """A KiCad 5 PTH drill file in mm: round holes of tool T1 (0.6 mm), then oval holes in rout mode.
+
+    Each oval gets its own tool as KiCad writes them (``T2``, ``T3``, ...):
+    ``G00`` to its start, ``M15``, ``G01`` to its end, ``M16``, ``G05``.
+    """
+    dias = sorted({d for _, _, d in ovals})
+    lines = [
+        "M48",
+        "; DRILL file {KiCad 5.1.5} date 11.02.2020",
+        "; FORMAT={-:-/ absolute / metric / decimal}",
+        "; #@! TF.FileFunction,Plated,1,4,PTH",
+        "FMAT,2",
+        "METRIC",
+        "T1C0.600",
+    ]
+    lines += [f"T{i + 2}C{d:.3f}" for i, d in enumerate(dias)]
+    lines += ["%", "G90", "G05", "T1"]
+    lines += [f"X{x:.3f}Y{y:.3f}" for x, y in holes]
+    for i, d in enumerate(dias):
+        lines.append(f"T{i + 2}")
+        for (x0, y0), (x1, y1), dd in ovals:
+            if dd == d:
+                lines += [f"G00X{x0:.3f}Y{y0:.3f}", "M15", f"G01X{x1:.3f}Y{y1:.3f}", "M16", "G05"]
+    lines += ["T0", "M30"]
+    return "\n".join(lines) + "\n"

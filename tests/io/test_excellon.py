@@ -316,3 +316,107 @@ def test_fuzz_excellon_pointset_or_inputerror(tmp_path, text):
         assert "\n" not in str(e)
         return
     assert len(ps) >= 1 and np.isfinite(ps.xy).all()
+
+
+# ------------------------------------------------------------ slots
+
+
+def test_slot_pitch_leaves_the_cusp():
+    from coverplan.io.excellon import slot_pitch
+
+    for dia, cusp in ((1.0, 0.01), (0.6, 0.002), (2.4, 0.05)):
+        p = slot_pitch(dia, cusp)
+        r = dia / 2
+        assert r - np.sqrt(r * r - (p / 2) ** 2) == pytest.approx(cusp)  # two circles p apart: cusp on the edge
+    assert slot_pitch(1.0, 5.0) == pytest.approx(1.0)  # a cusp beyond the radius: the hits touch
+
+
+def test_slot_hits_equally_spaced_with_both_ends():
+    from coverplan.io.excellon import slot_hits, slot_pitch
+
+    hits = slot_hits([(0, 0), (3, 4)], 1.0, 0.01)
+    d = np.hypot(*np.diff(hits, axis=0).T)
+    np.testing.assert_allclose(hits[[0, -1]], [[0, 0], [3, 4]])
+    np.testing.assert_allclose(d, d[0])
+    assert d[0] <= slot_pitch(1.0, 0.01) and len(hits) == int(np.ceil(5 / slot_pitch(1.0, 0.01))) + 1
+    corner = slot_hits([(0, 0), (1, 0), (1, 1)], 0.5, 0.01)  # a polyline: segments share their vertex
+    assert (np.all(corner == [1, 0], axis=1)).sum() == 1
+    assert len(slot_hits([(2, 2), (2, 2)], 1.0)) == 1
+
+
+def test_kicad_oval_holes_in_rout_mode(tmp_path):
+    from excellon_cases import OVALS, kicad_with_ovals
+
+    from coverplan.io.excellon import slot_pitch
+
+    p = tmp_path / "kicad-PTH.drl"
+    p.write_text(kicad_with_ovals())
+    ps = read_points(p)
+    assert ps.meta["slots"] == 2 and len(ps.slots) == 2  # the zero-length one is a hole
+    assert len(ps) == 3 + 1 + sum(len(s) for s in ps.slots)
+    assert any("zero-length slot" in n and ":" in n for n in ps.meta["slot_notes"])
+    by_dia = {ps.tools[ps.tool[s[0]]]["diameter"]: s for s in ps.slots}
+    for (x0, y0), (x1, y1), d in OVALS[:2]:
+        s = by_dia[d]
+        hits = ps.xy[s]
+        np.testing.assert_allclose(hits[[0, -1]], [[x0, y0], [x1, y1]], atol=1e-9)
+        assert (ps.tool[s] == ps.tool[s[0]]).all()
+        length = np.hypot(x1 - x0, y1 - y0)
+        assert len(s) == int(np.ceil(length / slot_pitch(d, 0.01) - 1e-9)) + 1
+    finer = read_points(p, slot_cusp=0.001)
+    assert finer.meta["slot_cusp"] == 0.001 and len(finer) > len(ps)
+
+
+def test_g85_slots_of_real_boards_as_hits(data_dir):
+    from coverplan.io.excellon import slot_pitch
+
+    ps = read_points(data_dir / "excellon" / "boards" / "opencellular_power-unit_revA-PTH.drl")
+    assert ps.meta["slots_g85"] == 6 == len(ps.slots)
+    for s in ps.slots:
+        hits = ps.xy[s]
+        d = np.hypot(*np.diff(hits, axis=0).T)
+        dia = ps.tools[ps.tool[s[0]]]["diameter"]
+        assert (d <= slot_pitch(dia, 0.01) + 1e-9).all() and np.ptp(d) < 1e-9
+        assert np.ptp(hits[:, 0]) < 1e-9  # vertical slots: G85 from (x, y0) to (x, y1)
+
+
+ARC_FILE = "M48\nMETRIC\nT1C0.8\nT3C1.0\n%\nG90\nG05\nT1\nX1.0Y1.0\nT3\nG00X10.0Y10.0\nM15\nG03X12.0Y10.0I1.0J0.0\nM16\nG05\n"
+ARC_FILE += "G00X20.0Y10.0\nM15\nG01X21.0Y10.0\nM16\nG05\nM30\n"
+
+
+def test_rout_arcs_refused_naming_the_line_or_left_out(tmp_path):
+    p = tmp_path / "arc.drl"
+    p.write_text(ARC_FILE)
+    with pytest.raises(InputError, match=r"arc\.drl:13: a rout arc \(G02/G03\) with T3 .*--skip-routes"):
+        read_points(p)
+    ps = read_points(p, skip_routes=True)
+    assert ps.meta["skip_routes"] is True
+    assert len(ps.meta["left_out"]) == 1 and "arc.drl:13" in ps.meta["left_out"][0]
+    assert len(ps.slots) == 1  # the straight rout after it is still read
+    np.testing.assert_allclose(ps.xy[ps.slots[0]][[0, -1]], [[20, 10], [21, 10]])
+
+
+def test_slot_tool_without_diameter_is_refused(tmp_path):
+    p = tmp_path / "nodia.drl"
+    p.write_text("M48\nMETRIC\nT1C0.8\nT2C0.0\n%\nG90\nG05\nT1\nX1.0Y1.0\nT2\nX5.0Y5.0G85X6.0Y5.0\nM30\n")
+    with pytest.raises(InputError, match=r"nodia\.drl:11: a slot drilled with T02, which has no diameter"):
+        read_points(p)
+
+
+def test_bad_slot_cusp(tmp_path):
+    p = tmp_path / "s.drl"
+    p.write_text("M48\nMETRIC\nT1C0.8\n%\nG90\nT1\nX1.0Y1.0\nX10.0Y5.0G85X11.0Y5.0\nM30\n")
+    for bad in (0, -1, float("nan"), "x"):
+        with pytest.raises(InputError, match="slot cusp"):
+            read_points(p, slot_cusp=bad)
+    csv = tmp_path / "p.csv"
+    csv.write_text("x,y\n1,2\n")
+    with pytest.raises(InputError, match="Excellon files only"):
+        read_points(csv, slot_cusp=0.01)
+
+
+def test_file_of_slots_only(tmp_path):
+    p = tmp_path / "slots.drl"
+    p.write_text("M48\nMETRIC\nT1C0.8\n%\nG90\nT1\nX10.0Y5.0G85X11.0Y5.0\nX30.0Y5.0G85X30.0Y7.0\nM30\n")
+    ps = read_points(p)
+    assert len(ps.slots) == 2 and len(ps) == sum(len(s) for s in ps.slots)

@@ -1,0 +1,167 @@
+"""Slots in plans: each slot's hits by one head in consecutive steps, pairs side by side, passes kept."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import assert_valid_plan, contract_problems
+
+from coverplan.io import PointSet
+from coverplan.io.excellon import slot_hits
+from coverplan.machine import Machine
+from coverplan.order.slots import insert_slots, pair_slots, slot_block_problems
+from coverplan.planner import solve
+
+
+def board_with_slots(n_holes=60, seed=0, slots=None, tools=True):
+    """Random holes (tool 0, 0.6 mm) and slots (tool 1, 1.0 mm) on a 200 x 60 mm board."""
+    rng = np.random.default_rng(seed)
+    xy = [np.column_stack([rng.uniform(0, 200, n_holes), rng.uniform(0, 60, n_holes)])]
+    tool = [np.zeros(n_holes, dtype=np.int64)]
+    if slots is None:
+        slots = [((10, 10), (10, 12)), ((110, 10.5), (110, 12.5)), ((50, 40), (53, 40)), ((150, 30), (150, 31))]
+    idx, start = [], n_holes
+    for a, b in slots:
+        h = slot_hits([a, b], 1.0, 0.01)
+        xy.append(h)
+        tool.append(np.ones(len(h), dtype=np.int64))
+        idx.append(list(range(start, start + len(h))))
+        start += len(h)
+    ts = [
+        {"index": 0, "name": "T01", "diameter": 0.6, "plated": True},
+        {"index": 1, "name": "T02", "diameter": 1.0, "plated": True},
+    ]
+    t = np.concatenate(tool) if tools else np.zeros(start, dtype=np.int64)
+    return PointSet(xy=np.vstack(xy), tool=t, tools=ts if tools else [], fmt="excellon", slots=idx)
+
+
+def slot_runs(plan):
+    """(head, first step, last step) of each slot."""
+    t_of, h_of = {}, {}
+    for t, row in enumerate(plan.steps):
+        for r, v in enumerate(row):
+            if v >= 0:
+                t_of[int(v)], h_of[int(v)] = t, r
+    out = []
+    for s in plan.slots:
+        ts = [t_of[i] for i in s]
+        assert len({h_of[i] for i in s}) == 1
+        assert np.all(np.diff(ts) == 1) or np.all(np.diff(ts) == -1)
+        out.append((h_of[s[0]], min(ts), max(ts)))
+    return out
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_every_slot_is_one_heads_run(k):
+    ps = board_with_slots()
+    p = solve(ps, Machine(robots=k), time_limit=5, tools="merge")
+    assert_valid_plan(ps.xy, p)
+    assert p.slots == ps.slots and p.n_points == len(ps)
+    assert sorted(int(v) for v in p.steps[p.steps >= 0]) == list(range(len(ps)))
+    slot_runs(p)
+    assert p.metrics.steps == p.n_steps and p.travel == pytest.approx(
+        float(np.abs(np.diff(np.vstack([p.positions, p.positions[:1]]), axis=0)).max(axis=1).sum())
+    )
+
+
+def test_slot_checkers_catch_a_broken_run():
+    ps = board_with_slots()
+    p = solve(ps, time_limit=5, tools="merge")
+    d = p.to_dict()
+    s = d["slots"][0]
+    steps = np.array(d["steps"])
+    pos = np.array(d["positions"])
+    # swap the hits of a slot's first two steps with two other steps: coverage holds, the run does not
+    t0 = int(np.nonzero((steps == s[0]).any(axis=1))[0][0])
+    other = (t0 + len(s) + 3) % len(steps)
+    steps[[t0, other]] = steps[[other, t0]]
+    pos[[t0, other]] = pos[[other, t0]]
+    bad = dict(d, steps=steps.tolist(), positions=pos.tolist())
+    from coverplan.plan import check_plan
+
+    assert any("consecutive" in m for m in contract_problems(ps.xy, bad))
+    assert any("consecutive" in m for m in check_plan(ps.xy, bad))
+
+
+def test_two_slots_far_apart_are_drilled_side_by_side():
+    m = Machine(robots=2)
+    ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12)), ((110, 10.5), (110, 12.5))])
+    runs = pair_slots(ps.xy, ps.slots, [0, 0], m)
+    assert len(runs) == 1 and len(runs[0]) == 4
+    p = solve(ps, m, time_limit=5)
+    assert_valid_plan(ps.xy, p)
+    assert p.n_steps == max(len(s) for s in ps.slots)  # both slots in the steps of the longer one
+    (h0, a0, b0), (h1, a1, b1) = slot_runs(p)
+    assert {h0, h1} == {0, 1} and (a0, b0) == (a1, b1)
+
+
+def test_slots_too_close_are_not_paired():
+    m = Machine(robots=2)
+    ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12)), ((50, 10), (50, 12))])
+    assert all(len(r) == 1 for r in pair_slots(ps.xy, ps.slots, [0, 0], m))
+    p = solve(ps, m, time_limit=5)
+    assert_valid_plan(ps.xy, p)
+    assert p.n_steps == sum(len(s) for s in ps.slots)
+
+
+def test_slots_stay_in_their_tools_pass():
+    ps = board_with_slots()
+    p = solve(ps, time_limit=5)  # tools as passes: the 0.6 mm holes, then the 1.0 mm slots
+    assert_valid_plan(ps.xy, p)
+    assert p.step_pass is not None and list(p.step_pass) == sorted(p.step_pass)
+    for _, a, b in slot_runs(p):
+        assert (p.step_pass[a : b + 1] == 1).all()
+    assert sum(r.steps for r in p.passes) == p.n_steps
+    assert [r.points for r in p.passes] == [60, len(ps) - 60]
+    assert p.pass_tools == ["T01", "T02"]
+
+
+def test_slot_in_a_pass_between_two_others():
+    ps = board_with_slots()
+    tool = ps.tool.copy()
+    tool[:20] = 2  # some holes with a larger drill: passes T01 holes, T02 slots, T03 holes
+    tools = ps.tools + [{"index": 2, "name": "T03", "diameter": 2.0, "plated": True}]
+    ps = PointSet(xy=ps.xy, tool=tool, tools=tools, fmt="excellon", slots=ps.slots)
+    p = solve(ps, time_limit=5)
+    assert_valid_plan(ps.xy, p)
+    assert list(p.step_pass) == sorted(p.step_pass) and set(p.step_pass.tolist()) == {0, 1, 2}
+    for _, a, b in slot_runs(p):
+        assert (p.step_pass[a : b + 1] == 1).all()
+
+
+def test_baseline_and_gain_count_the_slots():
+    ps = board_with_slots()
+    p = solve(ps, time_limit=5, baseline=True, tools="merge")
+    assert_valid_plan(ps.xy, p)
+    order = p.single_order
+    assert sorted(order.tolist()) == list(range(len(ps)))
+    one = ps.xy[order]
+    assert p.metrics.single_robot_travel == pytest.approx(
+        float(np.abs(np.diff(np.vstack([one, one[:1]]), axis=0)).max(axis=1).sum())
+    )
+    assert p.metrics.gain is not None
+
+
+def test_time_objective_with_slots():
+    ps = board_with_slots(n_holes=30)
+    p = solve(ps, time_limit=5, objective="time", kinematics="mechanical", tools="merge")
+    assert_valid_plan(ps.xy, p)
+    slot_runs(p)
+    assert p.metrics.time is not None and p.metrics.time.synchronous > 0
+
+
+def test_insert_into_an_empty_tour_and_block_problems():
+    m = Machine(robots=2)
+    ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12))])
+    s, pos, sp = insert_slots(np.zeros((0, 2), dtype=np.int64), np.zeros((0, 4)), None, ps.xy, ps.slots, None, m)
+    assert sp is None and s.shape == (len(ps.slots[0]), 2)
+    assert slot_block_problems(ps.slots, [ps.slots[0][::-1]]) == []
+    assert slot_block_problems(ps.slots, None) and slot_block_problems(ps.slots, [])
+    assert slot_block_problems([], [[0, 1]])
+    assert slot_block_problems([], None) == []
+
+
+def test_a_plan_without_slots_has_no_slots_block():
+    ps = board_with_slots(n_holes=40, slots=[])
+    p = solve(ps, time_limit=5)
+    assert p.slots is None and "slots" not in p.to_dict()
