@@ -340,3 +340,121 @@ def test_stale_temporaries_of_a_killed_run_are_removed(tmp_path, csv_points):
     stale.write_text("half")
     r = run("plan", csv_points, "-o", tmp_path / "p.json", "-q")
     assert r.returncode == 0 and not stale.exists() and (tmp_path / "p.json").exists()
+
+
+SLOT_BOARDS = [
+    "olimex_teres-a64-main_revB-PTH.drl",
+    "olimex_a64-olinuxino_revG-PTH.drl",
+    "olimex_stm32mp157-olinuxino-lime2_revB1-PTH.drl",
+    "opencellular_power-unit_revA-PTH.drl",
+]
+
+
+def _read_back_heads(folder, k):
+    """Every hit of the heads' Excellon programs as gerbonara reads them, mm, per head in order."""
+    from gerbonara import ExcellonFile
+    from gerbonara.graphic_objects import Flash
+    from gerbonara.utils import MM
+
+    out = []
+    for r in range(k):
+        f = ExcellonFile.open(folder / f"head{r}.drl")
+        assert not [o for o in f.objects if not isinstance(o, Flash)]
+        out.append(np.array([(MM(o.x, o.unit), MM(o.y, o.unit)) for o in f.objects]).reshape(-1, 2))
+    return out
+
+
+@pytest.mark.parametrize("name", SLOT_BOARDS)
+def test_boards_with_slots_drill_every_hole_and_hit(tmp_path, data_dir, name):
+    from scipy.spatial import cKDTree
+
+    from coverplan.io import read_points
+
+    board = data_dir / "excellon" / "boards" / name
+    out, pts, heads = tmp_path / "plan.json", tmp_path / "points.csv", tmp_path / "heads"
+    r = run("plan", board, "-o", out, "--points-out", pts, "--excellon-out", heads, "--time-limit", "5")
+    assert r.returncode == 0, r.stderr
+    assert "left out" not in r.stderr + r.stdout and "slots" in r.stdout
+    d = json.loads(out.read_text())
+    ps = read_points(board)
+    assert d["n_points"] == len(ps) and d["slots"] == ps.slots and len(ps.slots) > 0
+    assert d["input"]["slot_cusp"] == 0.01 and d["input"]["slots"] == len(ps.slots)
+    np.testing.assert_array_equal(np.loadtxt(pts, delimiter=",", skiprows=1), ps.xy)
+    v = contract_verify(pts, out)
+    assert v.returncode == 0, v.stdout
+    r = run("verify", board, out)
+    assert r.returncode == 0 and r.stdout.startswith("ok"), r.stdout + r.stderr
+    # the heads' programs, read back by gerbonara: every hole and every hit once, each slot by one head in a row
+    back = _read_back_heads(heads, 2)
+    tree = cKDTree(ps.xy)
+    seen = np.zeros(len(ps), dtype=int)
+    where = {}
+    for h, xy in enumerate(back):
+        dist, idx = tree.query(xy)
+        assert (dist < 1e-3).all()
+        np.add.at(seen, idx, 1)
+        for pos, i in enumerate(idx.tolist()):
+            where[i] = (h, pos)
+    assert (seen == 1).all()
+    for s in ps.slots:
+        hs = {where[i][0] for i in s}
+        at = [where[i][1] for i in s]
+        assert len(hs) == 1 and (np.all(np.diff(at) == 1) or np.all(np.diff(at) == -1))
+
+
+def test_slot_options_are_recorded_and_verify_reads_as_plan_did(tmp_path):
+    from excellon_cases import kicad_with_ovals
+
+    drl = tmp_path / "board-PTH.drl"
+    drl.write_text(kicad_with_ovals())
+    out, pts = tmp_path / "plan.json", tmp_path / "pts.csv"
+    r = run("plan", drl, "-o", out, "--points-out", pts, "--slot-cusp", "0.002", "--time-limit", "2")
+    assert r.returncode == 0, r.stderr
+    assert "zero-length slot" in r.stderr  # said on stderr, drilled as one hole
+    d = json.loads(out.read_text())
+    assert d["input"]["slot_cusp"] == 0.002 and len(d["slots"]) == 2
+    assert contract_verify(pts, out).returncode == 0
+    r = run("verify", drl, out)  # re-read with the recorded cusp
+    assert r.returncode == 0, r.stdout + r.stderr
+    r = run("verify", drl, out, "--slot-cusp", "0.01")  # other hits: the plan does not fit them
+    assert r.returncode == 1
+    d["slots"] = d["slots"][:1]  # a slot missing from the block
+    (tmp_path / "short.json").write_text(json.dumps(d))
+    r = run("verify", drl, tmp_path / "short.json")
+    assert r.returncode == 1 and "slots block" in r.stdout
+
+
+def test_rout_arcs_refused_or_left_out_with_skip_routes(tmp_path):
+    drl = tmp_path / "arcs.drl"
+    drl.write_text(
+        "M48\nMETRIC\nT1C0.8\nT3C1.0\n%\nG90\nG05\nT1\nX1.0Y1.0\nX150.0Y1.0\nT3\n"
+        "G00X10.0Y10.0\nM15\nG02X12.0Y10.0I1.0J0.0\nM16\nG05\nG00X20.0Y10.0\nM15\nG01X21.0Y10.0\nM16\nG05\nM30\n"
+    )
+    out = tmp_path / "plan.json"
+    r = run("plan", drl, "-o", out, "--points-out", tmp_path / "p.csv")
+    assert r.returncode == 2 and not out.exists() and not (tmp_path / "p.csv").exists()
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("coverplan: error: ") and "arcs.drl:14" in lines[0]
+    r = run("plan", drl, "-o", out, "--skip-routes", "--time-limit", "2")
+    assert r.returncode == 0, r.stderr
+    assert "left out" in r.stdout and "arcs.drl:14" in r.stderr
+    d = json.loads(out.read_text())
+    assert d["input"]["skip_routes"] is True and len(d["input"]["left_out"]) == 1 and len(d["slots"]) == 1
+    r = run("verify", drl, out)  # re-read leaving the arc out, as the plan did
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_points_out_is_checked_before_any_work(tmp_path, csv_points):
+    out = tmp_path / "plan.json"
+    r = run("plan", csv_points, "-o", out, "--points-out", csv_points, "--force")
+    assert r.returncode == 2 and "is the input" in r.stderr and not out.exists()
+    r = run("plan", csv_points, "-o", out, "--points-out", tmp_path / "plan.json")
+    assert r.returncode == 2 and "named for two outputs" in r.stderr and not out.exists()
+    r = run("plan", csv_points, "-o", out, "--points-out", tmp_path / "missing" / "p.csv")
+    assert r.returncode == 2 and "does not exist" in r.stderr and not out.exists()
+    r = run("plan", csv_points, "-o", out, "--points-out", tmp_path / "p.csv", "-q")
+    assert r.returncode == 0, r.stderr
+    np.testing.assert_array_equal(
+        np.loadtxt(tmp_path / "p.csv", delimiter=",", skiprows=1), np.loadtxt(csv_points, delimiter=",", skiprows=1)
+    )
+    assert contract_verify(tmp_path / "p.csv", out).returncode == 0

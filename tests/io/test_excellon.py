@@ -380,7 +380,9 @@ def test_g85_slots_of_real_boards_as_hits(data_dir):
         assert np.ptp(hits[:, 0]) < 1e-9  # vertical slots: G85 from (x, y0) to (x, y1)
 
 
-ARC_FILE = "M48\nMETRIC\nT1C0.8\nT3C1.0\n%\nG90\nG05\nT1\nX1.0Y1.0\nT3\nG00X10.0Y10.0\nM15\nG03X12.0Y10.0I1.0J0.0\nM16\nG05\n"
+ARC_FILE = (
+    "M48\nMETRIC\nT1C0.8\nT3C1.0\n%\nG90\nG05\nT1\nX1.0Y1.0\nT3\nG00X10.0Y10.0\nM15\nG03X12.0Y10.0I1.0J0.0\nM16\nG05\n"
+)
 ARC_FILE += "G00X20.0Y10.0\nM15\nG01X21.0Y10.0\nM16\nG05\nM30\n"
 
 
