@@ -253,3 +253,38 @@ def test_linuxcnc_replays_a_four_head_panel_plan_from_the_cli(tmp_path):
     assert r.returncode == 0, r.stderr
     plan = Plan.from_json(plan_json)
     check_replay(rebuild(replay(prog), head_axes(4)), plan, _panel_points().xy)
+
+
+SLOT_BOARD = DATA / "boards" / "olimex_teres-a64-main_revB-PTH.drl"
+
+
+@pytest.mark.slow
+@needs_linuxcnc
+def test_linuxcnc_replays_a_board_with_slots(tmp_path):
+    """Every hit of every G85 slot fires once, in the slot's order, by one head in consecutive steps."""
+    if not SLOT_BOARD.is_file():
+        pytest.skip("shared Excellon data not present")
+    from coverplan.io import read_points
+
+    prog, plan_json = tmp_path / "slots.ngc", tmp_path / "slots.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "coverplan", "plan", str(SLOT_BOARD), "--gcode-out", str(prog), "-o", str(plan_json)]
+        + ["-q", "--time-limit", "5"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    plan = Plan.from_json(plan_json)
+    ps = read_points(SLOT_BOARD)
+    assert plan.slots == ps.slots and len(ps.slots) == 23
+    steps = rebuild(replay(prog), head_axes(2))
+    check_replay(steps, plan, ps.xy)
+    fired_at = {}
+    for t, st in enumerate(steps):
+        for r_, (x, y, _, _) in st["fired"].items():
+            fired_at[int(plan.steps[t, r_])] = (t, r_, x, y)
+    for s in ps.slots:
+        ts = [fired_at[i][0] for i in s]
+        assert len({fired_at[i][1] for i in s}) == 1
+        assert np.all(np.diff(ts) == 1) or np.all(np.diff(ts) == -1)
+        np.testing.assert_allclose([fired_at[i][2:] for i in s], ps.xy[s], atol=2e-3)
