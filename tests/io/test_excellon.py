@@ -391,8 +391,9 @@ def test_rout_arcs_refused_naming_the_line_or_left_out(tmp_path):
     p.write_text(ARC_FILE)
     with pytest.raises(InputError, match=r"arc\.drl:13: a rout arc \(G02/G03\) with T3 .*--skip-routes"):
         read_points(p)
+    (tmp_path / "s.drl").write_text("M48\nMETRIC\nT1C0.8\n%\nG90\nT1\nX1.0Y1.0\nX2.0Y5.0\nM30\n")
     ps = read_points(p, skip_routes=True)
-    assert ps.meta["skip_routes"] is True
+    assert ps.meta["skip_routes"] is True and "skip_routes" not in read_points(p.with_name("s.drl")).meta
     assert len(ps.meta["left_out"]) == 1 and "arc.drl:13" in ps.meta["left_out"][0]
     assert len(ps.slots) == 1  # the straight rout after it is still read
     np.testing.assert_allclose(ps.xy[ps.slots[0]][[0, -1]], [[20, 10], [21, 10]])

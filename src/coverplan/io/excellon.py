@@ -1353,12 +1353,14 @@ def _guessed(r: _Reading, pre: _Pre) -> str | None:
 def _meta(r: _Reading, pre: _Pre, side: _Side, outline, guessed: str | None, doubt: str | None) -> dict:
     """The PointSet's ``meta`` of reading ``r`` (see :func:`read_excellon_text`)."""
     routs = r.routs
+    # what the slots were read with: only where it matters, so that a file without slots reads as before
+    slot_keys = {"slot_hits": int(sum(len(s) for s in routs.slots)), "slot_cusp": float(pre.slot_cusp)}
     return {
         "slots": len(routs.slots),
         "slots_g85": int(r.n_g85),
-        "slot_hits": int(sum(len(s) for s in routs.slots)),
-        "slot_cusp": float(pre.slot_cusp),
-        "skip_routes": bool(pre.skip_routes),
+        "slots_routed": max(0, int(r.n_routs - r.n_g85)),
+        **(slot_keys if routs.carriers else {}),
+        **({"skip_routes": True} if pre.skip_routes else {}),
         "left_out": list(routs.left_out),
         "slot_notes": list(routs.notes),
         "units": r.units,
