@@ -165,3 +165,18 @@ def test_a_plan_without_slots_has_no_slots_block():
     ps = board_with_slots(n_holes=40, slots=[])
     p = solve(ps, time_limit=5)
     assert p.slots is None and "slots" not in p.to_dict()
+
+
+def test_many_slots_close_together_keep_their_runs():
+    """Runs go into the tour one after the other: a later one never splits an earlier one."""
+    slots = [((x, y), (x, y + 1.5)) for x in (5, 25, 45, 105, 125, 145) for y in (5, 15, 25, 35)]
+    for k, holes in ((2, 30), (2, 0), (1, 10), (3, 30)):
+        ps = board_with_slots(n_holes=holes, slots=slots, seed=k)
+        p = solve(ps, Machine(robots=k), time_limit=3)
+        assert_valid_plan(ps.xy, p)
+        runs = slot_runs(p)
+        if k == 2:
+            paired = sum(
+                1 for i, (h, a, b) in enumerate(runs) for j, other in enumerate(runs) if i != j and other[1:] == (a, b)
+            )
+            assert paired >= 12  # the slots 100 mm apart are drilled side by side

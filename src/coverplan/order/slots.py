@@ -213,7 +213,8 @@ def insert_slots(steps, positions, step_pass, xy, slots, slot_pass, machine: Mac
     SP = np.asarray(step_pass, dtype=np.int64).reshape(-1) if has_pass else None
     slot_pass = np.zeros(len(slots), dtype=np.int64) if slot_pass is None else np.asarray(slot_pass, dtype=np.int64)
     runs = pair_slots(xy, slots, slot_pass, machine) if pairs else [(i,) for i in range(len(slots))]
-    for run in runs:
+    run_of = np.full(S.shape[0], -1, dtype=np.int64)  # the run each step belongs to (-1: none)
+    for n_run, run in enumerate(runs):
         q = int(slot_pass[run[0]])
         if len(run) == 1:
             cands = [_lanes_block(xy, [(r, list(slots[run[0]]))], k) for r in range(k)]
@@ -226,8 +227,12 @@ def insert_slots(steps, positions, step_pass, xy, slots, slot_pass, machine: Mac
             S = st
             P = tuple_positions(xy, st, sep, window)
             SP = np.full(st.shape[0], q, dtype=np.int64) if has_pass else None
+            run_of = np.full(st.shape[0], n_run, dtype=np.int64)
             continue
         allowed = _allowed_gaps(SP, q, t_n)
+        inside = (run_of >= 0) & (run_of == np.roll(run_of, -1))
+        inside[-1] = False  # the tour's wrap gap: appended or prepended, no run is split
+        allowed &= ~inside  # never inside another run
         best = None
         for c, (_, busy, block) in enumerate(cands):
             fwd, rev = _gap_costs(P, allowed, block, busy, sep, window)
@@ -242,6 +247,7 @@ def insert_slots(steps, positions, step_pass, xy, slots, slot_pass, machine: Mac
         # the wrap gap of a tour whose last pass is later than the run's: the run opens the tour
         at = 0 if has_pass and t == t_n - 1 and q < SP[-1] else t + 1
         S = np.concatenate([S[:at], st, S[at:]])
+        run_of = np.concatenate([run_of[:at], np.full(st.shape[0], n_run, dtype=np.int64), run_of[at:]])
         P = np.concatenate([P[:at], rows, P[at:]])
         if has_pass:
             SP = np.concatenate([SP[:at], np.full(st.shape[0], q, dtype=np.int64), SP[at:]])
