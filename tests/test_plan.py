@@ -279,3 +279,20 @@ def test_exact_plan_round_trips():
     e = joint_optimum(pts)
     q = _round_trip(e)
     assert isinstance(q.exact, ExactStats) and q.exact.optimal and q.exact.partitions == e.exact.partitions
+
+
+def test_slots_block_round_trip_and_checks():
+    from coverplan.machine import Machine
+
+    pts = np.array([[0.0, 0.0], [0.2, 0.0], [0.4, 0.0], [100.0, 0.0]])
+    steps = [[0, 3], [1, -1], [2, -1]]
+    pos = [[0.0, 0.0, 100.0, 0.0], [0.2, 0.0, 100.0, 0.0], [0.4, 0.0, 100.0, 0.0]]
+    p = Plan(machine=Machine(2), n_points=4, steps=steps, positions=pos, slots=[[2, 1, 0]])
+    d = p.to_dict()
+    assert d["slots"] == [[2, 1, 0]] and Plan.from_dict(d).slots == [[2, 1, 0]]
+    assert check_plan(pts, d) == [] and _VERIFIER.check(pts, d)[0] == []
+    assert "slots" not in Plan(machine=Machine(2), n_points=4, steps=steps, positions=pos).to_dict()
+    for bad in ([[0, 2, 1]], [[0, 3]], [[0, 1], [1, 2]], [[0]], [[0, 9]], "x"):
+        mine, theirs = check_plan(pts, dict(d, slots=bad)), _VERIFIER.check(pts, dict(d, slots=bad))[0]
+        assert mine and theirs, bad
+        assert mine == theirs, bad

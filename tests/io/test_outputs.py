@@ -280,3 +280,30 @@ def test_excellon_empty_head_and_errors(tmp_path):
         write_excellon_heads(blocker, plan, ps)
     with pytest.raises(InputError, match="points"):
         write_excellon_heads(tmp_path, plan, PointSet(xy=xy[:3], tool=np.zeros(3, int), tools=ps.tools))
+
+
+def test_points_csv_and_head_programs_of_a_plan_with_slots(tmp_path):
+    import subprocess
+    import sys
+
+    from conftest import VERIFY_SCRIPT
+    from excellon_cases import kicad_with_ovals
+
+    from coverplan.io.outputs import write_outputs
+    from coverplan.planner import solve
+
+    drl = tmp_path / "b.drl"
+    drl.write_text(kicad_with_ovals())
+    ps = read_points(drl)
+    plan = solve(ps, time_limit=2)
+    written = write_outputs(
+        plan, ps, plan_json=tmp_path / "p.json", points_csv=tmp_path / "pts.csv", excellon_dir=tmp_path / "heads"
+    )
+    assert tmp_path / "pts.csv" in written
+    np.testing.assert_array_equal(np.loadtxt(tmp_path / "pts.csv", delimiter=",", skiprows=1), ps.xy)
+    v = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(tmp_path / "pts.csv"), str(tmp_path / "p.json")])
+    assert v.returncode == 0
+    text = "".join((tmp_path / "heads" / f"head{r}.drl").read_text() for r in range(2))
+    assert text.count("; slot: ") == len(ps.slots) == 2
+    with pytest.raises(InputError, match="is the input"):
+        write_outputs(plan, ps, points_csv=drl, inputs=[drl], force=True)

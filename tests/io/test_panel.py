@@ -115,3 +115,12 @@ def test_parse_panel_and_pair():
     for bad in ("10", "10,", "a,b", "1,2,3", "-1,2", "nan,1", "inf,2"):
         with pytest.raises(InputError):
             parse_pair(bad, name="pitch")
+
+
+def test_slots_are_stepped_with_their_board():
+    xy = np.array([[0.0, 0.0], [5.0, 5.0], [5.1, 5.0], [5.2, 5.0]])
+    ps = PointSet(xy=xy, tool=np.zeros(4, dtype=np.int64), tools=[], slots=[[1, 2, 3]])
+    pan = panelise(ps, 2, 2, gap=1.0)
+    assert pan.slots == [[1, 2, 3], [5, 6, 7], [9, 10, 11], [13, 14, 15]]
+    for c, s in enumerate(pan.slots):
+        np.testing.assert_allclose(pan.xy[s] - pan.xy[4 * c], xy[1:] - xy[0])
