@@ -75,7 +75,7 @@ def test_real_board(name):
     ps = read_points(DATA / "boards" / name)
     assert ps.fmt == "excellon"
     assert ps.meta["slots"] == len(ps.slots) == slots
-    assert len(ps) == holes + ps.meta["slot_hits"]  # the holes, then every slot's hits
+    assert len(ps) == holes + ps.meta.get("slot_hits", 0)  # the holes, then every slot's hits
     assert sorted(i for s in ps.slots for i in s) == list(range(holes, len(ps)))
     assert ps.meta["units"] in ("mm", "inch")
     plausible(ps)
