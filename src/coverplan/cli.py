@@ -748,7 +748,7 @@ def verify_cmd(
     if rec("panel", str):  # the plan was made for a stepped panel of this board
         ps = _panelise(ps, inp["panel"], rec("pitch", str), rec("gap", str))
     problems = check_plan(ps.xy, raw)
-    if not problems:
+    if not problems and (ps.slots or ps.fmt == "excellon"):  # a points CSV does not know the slots
         from .order.slots import slot_block_problems
 
         problems = slot_block_problems(ps.slots, raw.get("slots"))

@@ -423,3 +423,12 @@ def test_file_of_slots_only(tmp_path):
     p.write_text("M48\nMETRIC\nT1C0.8\n%\nG90\nT1\nX10.0Y5.0G85X11.0Y5.0\nX30.0Y5.0G85X30.0Y7.0\nM30\n")
     ps = read_points(p)
     assert len(ps.slots) == 2 and len(ps) == sum(len(s) for s in ps.slots)
+
+
+def test_kicad_file_of_oval_holes_only(tmp_path):
+    from excellon_cases import kicad_with_ovals
+
+    p = tmp_path / "board-NPTH.drl"
+    p.write_text(kicad_with_ovals(holes=()))
+    ps = read_points(p)  # routs back in drill mode after each: not a route file
+    assert len(ps.slots) == 2 and len(ps) == sum(len(s) for s in ps.slots) + 1

@@ -147,7 +147,8 @@ def sniff_kind(path, text: str) -> str | None:
             drill += 1
     if Path(path).suffix.lower() == ".rou" and drill == 0:
         return "route"
-    if plunge and routs >= 2 and drill == 0:
+    # KiCad's oval holes are routs too, each back in drill mode (G05) after it: drilled as slots
+    if plunge and routs >= 2 and drill == 0 and "G05" not in lines:
         return "route"
     return None
 
