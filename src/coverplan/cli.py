@@ -109,6 +109,8 @@ _read_options = _options(
     (("--units",), dict(type=click.Choice(["mm", "inch"]), default=None, help="Excellon: units for files that don't say.")),
     (("--fit", "fit"), dict(type=float, default=None, metavar="WIDTH_MM", help="Shift to the origin and scale so the larger side spans WIDTH_MM.")),
     (("--scale",), dict(type=float, default=None, help="Multiply input coordinates by this (e.g. TSPLIB units to mm).")),
+    (("--slot-cusp",), dict(type=float, default=None, metavar="MM", help="Excellon: cusp height that spaces the hits of a drilled slot (default 0.01 mm).")),
+    (("--skip-routes",), dict(is_flag=True, default=False, help="Excellon: leave out routs that cannot be drilled as hits (arcs) instead of refusing the file.")),
 )  # fmt: skip
 
 
@@ -138,12 +140,13 @@ _OUTPUT_OPTIONS = (
     (("--plot",), dict(type=click.Path(path_type=Path), default=None, help="Also draw the plan (.png, .svg, .pdf).")),
     (("--html", "html"), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write a self-contained page that plays the plan step by step.")),
     (("--steps-csv",), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write one CSV row a step: step, pass, tool, and x, y, point of each head.")),
+    (("--points-out", "points_csv"), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write the points as planned (holes, slot hits, after --panel), x,y in the plan's index order.")),
     (("--excellon-out", "excellon_dir"), dict(type=click.Path(file_okay=False, path_type=Path), default=None, help="Also write one Excellon program per head (head0.drl, ...) into this folder.")),
     (("--gcode-out", "gcode"), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and heads, M100+r P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it.")),
     (("--gcode-units",), dict(**_choice(["mm", "inch"], "mm"), help="Units of the G-code program.")),
     (("--gcode-axes",), dict(default=None, metavar="LETTERS", help="Axis letter of each head, left to right (default XUVWZABC; the table is Y).")),
 )  # fmt: skip
-_OUTPUTS = ("plot", "html", "steps_csv", "excellon_dir", "gcode", "gcode_units", "gcode_axes")
+_OUTPUTS = ("plot", "html", "steps_csv", "points_csv", "excellon_dir", "gcode", "gcode_units", "gcode_axes")
 
 _PLANNING_OPTIONS = (
     (("--split",), dict(**_choice(choices.SPLIT_METHODS, "best"), help="Splitting strategy (SolveParams.split; exact: K = 2 only).")),

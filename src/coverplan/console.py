@@ -74,15 +74,13 @@ def report_crowding(machine, xy) -> None:
 
 
 def report_input(ps, quiet: bool) -> None:
-    """Say on stderr what the reader skipped or guessed (routed slots, assumed formats)."""
+    """Say on stderr what the reader left out, noted or guessed (routs, zero-length slots, assumed formats)."""
     meta = ps.meta or {}
     for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
         if meta.get(key):
             click.echo(f"coverplan: {ps.source}: {meta[key]}", err=True)
-    if meta.get("slots"):
-        click.echo(
-            f"coverplan: {ps.source}: {meta['slots']} routed slots are not drill hits and are left out", err=True
-        )
+    for line in list(meta.get("slot_notes") or []) + list(meta.get("left_out") or []):
+        click.echo(f"coverplan: {line}", err=True)
     if not quiet:
         for w in meta.get("warnings") or []:
             click.echo(f"coverplan: {ps.source}: {w}", err=True)
@@ -109,6 +107,10 @@ def summary(plan, title: str) -> None:
             + (f", bound {sp.upper_bound}" if sp.upper_bound is not None else "")
             + (" (certified optimal)" if sp.certified else ""),
         )
+    from .order.slots import slot_summary_rows
+
+    for name, text in slot_summary_rows(plan):
+        t.add_row(name, text)
     t.add_row("travel", f"{m.travel:.3f} mm")
     if m.single_robot_travel is not None:
         t.add_row("single-head travel", f"{m.single_robot_travel:.3f} mm")

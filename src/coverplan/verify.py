@@ -20,7 +20,7 @@ from .plan import Plan, check_plan, read_plan_json
 __all__ = ["READ_OPTIONS", "Verdict", "input_block", "read_as_recorded", "read_input", "verify_plan"]
 
 #: The read options of :func:`coverplan.read_points` a plan records (and the CLI offers).
-READ_OPTIONS = ("fmt", "scale", "fit", "units", "number_format", "zeros")
+READ_OPTIONS = ("fmt", "scale", "fit", "units", "number_format", "zeros", "slot_cusp", "skip_routes")
 
 
 def read_input(path, read: dict, panel: dict | None = None, *, limits=None):
@@ -52,6 +52,8 @@ def input_block(ps, path, read: dict, panel: dict, tools: str) -> dict:
             "tools": tools,
         }
     )
+    if read_as.get("left_out"):  # what --skip-routes left out, one line each
+        meta["left_out"] = list(read_as["left_out"])
     return meta
 
 
@@ -74,6 +76,8 @@ def read_as_recorded(path, raw: dict, given: dict):
         "units": given.get("units") or rec("units", str),
         "number_format": given.get("number_format") or rec("number_format", str),
         "zeros": given.get("zeros") or rec("zeros", str),
+        "slot_cusp": given.get("slot_cusp") or rec("slot_cusp", (int, float)),
+        "skip_routes": bool(given.get("skip_routes") or inp.get("skip_routes") is True),
     }
     panel = {"panel": rec("panel", str), "pitch": rec("pitch", str), "gap": rec("gap", str)}
     return read_input(path, read, panel)
@@ -103,6 +107,10 @@ def verify_plan(input_path, plan_path, *, read: dict | None = None, kinematics=N
     raw = read_plan_json(plan_path)  # checked as written, not as re-read into a Plan
     ps = read_as_recorded(input_path, raw, read or {})
     problems = check_plan(ps.xy, raw)
+    if not problems and (ps.slots or ps.fmt == "excellon"):  # a points CSV does not know the slots
+        from .order.slots import slot_block_problems
+
+        problems = slot_block_problems(ps.slots, raw.get("slots"))
     m = raw.get("machine")
     if not problems and spacing is not None and m.get("spacing", "gantry") != spacing:
         problems = [

@@ -33,6 +33,10 @@ class PointSet:
         Format details, e.g. ``{"slots": 3, "units": "inch"}`` for Excellon,
         ``{"name": ..., "edge_weight_type": ...}`` for TSPLIB, the applied
         ``scale`` / ``fit``.
+    slots : list of list of int
+        Drilled slots: each the indices of its hits (points) in drilling
+        order, at least 2; a point belongs to at most one slot.  Empty for
+        files without slots.
     """
 
     xy: np.ndarray
@@ -42,6 +46,7 @@ class PointSet:
     source: str = ""
     fmt: str = "csv"
     meta: dict = field(default_factory=dict)
+    slots: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return int(self.xy.shape[0])

@@ -65,7 +65,39 @@ def _check_rules(points: np.ndarray, plan) -> list[str]:
     if k > 1:
         problems += _check_x_spacing(pos[:, 0::2], k, delta, s_min, spacing)
         problems += _check_y_window(pos[:, 1::2], delta)
+    problems += _check_slots(plan.get("slots"), steps, points.shape[0])
     return problems + _check_metrics(plan, steps.shape[0], pos)
+
+
+def _check_slots(slots, steps: np.ndarray, n: int) -> list[str]:
+    """The optional ``slots`` block: each slot's hits drilled by one head in consecutive steps, in order or reversed."""
+    if slots is None:
+        return []
+    if not isinstance(slots, list) or not all(
+        isinstance(s, list) and len(s) >= 2 and all(_whole(v) and 0 <= v < n for v in s) for s in slots
+    ):
+        return ["slots must be a list of lists of at least 2 point indices 0..N-1"]
+    t_of = np.full(n, -1, dtype=np.int64)
+    h_of = np.full(n, -1, dtype=np.int64)
+    tt, hh = np.nonzero(steps >= 0)
+    t_of[steps[tt, hh]] = tt
+    h_of[steps[tt, hh]] = hh
+    seen = np.zeros(n, dtype=bool)
+    bad, shared = [], 0
+    for i, s in enumerate(slots):
+        idx = np.asarray(s, dtype=np.int64)
+        shared += int(seen[idx].any() or len(set(idx.tolist())) < len(s))
+        seen[idx] = True
+        ts, hs = t_of[idx], h_of[idx]
+        d = np.diff(ts)
+        if (ts < 0).any() or (hs != hs[0]).any() or not ((d == 1).all() or (d == -1).all()):
+            bad.append(i)
+    out = []
+    if shared:
+        out.append(f"{shared} slots share a point with another slot or repeat one")
+    if bad:
+        out.append(f"{len(bad)} slots are not drilled by one head in consecutive steps, e.g. slot {bad[0]}")
+    return out
 
 
 def _check_machine(plan: dict) -> tuple[tuple[int, float, float] | None, list[str]]:

@@ -448,6 +448,9 @@ class Plan:
         The run was stopped: the plan is the best valid one found by then.
     exact
         :class:`ExactStats` of a plan made by the exact planner, else None.
+    slots
+        The drilled slots, each its hits (point indices) in drilling order, or
+        None for inputs without slots (then not written).
     single_order
         The single-head baseline's order of the points, or None (not written
         to the plan file).
@@ -469,6 +472,7 @@ class Plan:
     pass_tools: list[str] | None = None
     interrupted: bool = False
     exact: ExactStats | None = None
+    slots: list | None = None
     single_order: np.ndarray | None = field(default=None, repr=False, compare=False)
     schedule: object = field(default=None, repr=False, compare=False)
 
@@ -521,6 +525,8 @@ class Plan:
             d["pass_tools"] = [str(t) for t in self.pass_tools]
         if self.exact is not None:
             d["exact"] = _plain(self.exact.to_dict())
+        if self.slots is not None:
+            d["slots"] = [[int(i) for i in s] for s in self.slots]
         return d
 
     def to_json_text(self) -> str:
@@ -553,6 +559,7 @@ class Plan:
                 pass_tools=None if d.get("pass_tools") is None else [str(t) for t in d["pass_tools"]],
                 interrupted=d.get("interrupted") is True,
                 exact=ExactStats.from_dict(d["exact"]) if _block(d.get("exact")) else None,
+                slots=None if d.get("slots") is None else [[int(i) for i in s] for s in d["slots"]],
             )
         except InputError:
             raise

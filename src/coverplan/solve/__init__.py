@@ -85,7 +85,13 @@ def solve(
     run = Run.of(points, machine, params, passes=passes, input_meta=input_meta, progress=progress)
     check_memory(run.n, run.machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
     flow = time_flow if run.objective.needs_kinematics else steps_flow
-    p = flow(run, run.budget(stop))
+    if run.ps.slots:  # the other points planned by the flow, then each slot's hits inserted as one head's run
+        from .stages import slot_free_run, slot_stage
+
+        others, keep = slot_free_run(run)
+        p = slot_stage(run, None if others is None else flow(others, others.budget(stop)), keep)
+    else:
+        p = flow(run, run.budget(stop))
     if run.spec is not None:
         timed, schedule = time_metrics(p, run.ps, run.spec)
         p = replace(p, metrics=replace(p.metrics, time=timed, objective=params.objective), schedule=schedule)

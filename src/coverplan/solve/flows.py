@@ -3,7 +3,10 @@
 Each is a short sequence of stages ``plan = stage(run, plan, ...)`` within
 the run's :class:`~coverplan.solve.budget.Budget`.  A stage added after the
 joint search goes in :func:`steps_flow` (and :func:`time_flow` if it
-applies to time) between the search and the guarantee.
+applies to time) between the search and the guarantee.  The drilled slots
+are not planned here: :func:`coverplan.solve` runs the flow on the points in
+no slot and inserts each slot's run after it
+(:func:`~coverplan.solve.stages.slot_stage`).
 """
 
 from __future__ import annotations

@@ -3,7 +3,9 @@
 - :func:`joint_stage`: the joint local search of partners and order on the objective;
 - :func:`exact_stage`: the joint optimum of a tiny set, when it is better;
 - :func:`guard_stage`: never worse than one head on the objective;
-- :func:`time_candidates`: the two candidate orders of the time objective.
+- :func:`time_candidates`: the two candidate orders of the time objective;
+- :func:`slot_stage`: a plan of the points in no slot (made by a whole flow on
+  :func:`slot_free_run`) with each drilled slot's hits inserted as one head's run.
 
 A new stage is a function here with the same shape, called from
 :mod:`coverplan.solve.flows`.
@@ -24,7 +26,15 @@ from .run import Run
 from .sequence import one_head_plan, with_gain, with_sequence
 from .timing import dwell_tool, seconds, time_local_search
 
-__all__ = ["exact_stage", "guard_stage", "joint_stage", "single_head_order", "time_candidates"]
+__all__ = [
+    "exact_stage",
+    "guard_stage",
+    "joint_stage",
+    "single_head_order",
+    "slot_free_run",
+    "slot_stage",
+    "time_candidates",
+]
 
 
 def objective_key(run: Run, plan: Plan) -> tuple:
@@ -218,3 +228,33 @@ def joint_on_time(run: Run, p: Plan, one: Plan | None, budget: Budget) -> Plan:
     else:
         p = replace(p, metrics=replace(p.metrics, search_start="pipeline"))
     return p
+
+
+def _run_passes(run: Run) -> np.ndarray | None:
+    """The run's passes as the slot functions take them: None for one pass."""
+    return run.passes if run.several_passes else None
+
+
+def slot_free_run(run: Run) -> tuple[Run | None, np.ndarray]:
+    """The run of the points of ``run`` in no drilled slot (None when there are none) and their indices.
+
+    Same machine, choices and kinematics; the passes are those points' own,
+    numbered 0.. (one pass when only one is left).
+    """
+    from ..order.slots import split_off_slots
+
+    sub, sub_passes, keep = split_off_slots(run.ps, _run_passes(run))
+    if sub is None:
+        return None, keep
+    xy = np.ascontiguousarray(run.xy[keep])
+    several = sub_passes is not None
+    passes = sub_passes if several else np.zeros(keep.size, dtype=np.int64)
+    return replace(run, ps=replace(sub, xy=xy), xy=xy, passes=passes, several_passes=several), keep
+
+
+def slot_stage(run: Run, others: Plan | None, keep: np.ndarray) -> Plan:
+    """A new plan of all of ``run``'s points: ``others`` (the plan of the points ``keep``, in no slot)
+    with each slot's hits inserted as one head's run (see :mod:`coverplan.order.slots`)."""
+    from ..order.slots import with_slot_runs
+
+    return with_slot_runs(run.ps, run.machine, _run_passes(run), others, keep)
