@@ -275,7 +275,7 @@ def test_linuxcnc_replays_a_board_with_slots(tmp_path):
         text=True,
     )
     assert r.returncode == 0, r.stderr
-    plan = Plan.from_json(plan_json)
+    plan = read_plan(plan_json)
     ps = read_points(SLOT_BOARD)
     assert plan.slots == ps.slots and len(ps.slots) == 23
     steps = rebuild(replay(prog), head_axes(2))
