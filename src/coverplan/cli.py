@@ -25,6 +25,7 @@ from pathlib import Path
 
 import click
 
+from .drill_options import drill_options, tool_map_of
 from .exceptions import InputError
 
 EXIT_BAD_INPUT = 2
@@ -471,6 +472,7 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
     help="Record seconds per stage in the plan (without them, the same seed gives a byte-identical file).",
 )
 @_threads_option
+@drill_options
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(
@@ -511,8 +513,10 @@ def plan_cmd(
     deterministic,
     force,
     quiet,
+    **drill,
 ):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
+    drills = tool_map_of(**drill)  # the shop's bits: checked before any work
     machine, params = _plan_choices(
         robots,
         delta,
@@ -530,8 +534,10 @@ def plan_cmd(
         time_limit=time_limit,
         threads=threads,
         deterministic=deterministic,
+        drills=drills,
+        report=drill["report"] is not None,
     )
-    gcode = {"gcode": gcode_out, "gcode_units": gcode_units, "gcode_axes": gcode_axes}
+    gcode = {"gcode": gcode_out, "gcode_units": gcode_units, "gcode_axes": gcode_axes, "report": drill["report"]}
     outputs = {"plot": plot, "html": html_out, "steps_csv": steps_csv, "excellon_dir": excellon_out, **gcode}
     _check_plan_targets(output, outputs, machine.robots, input_path, force)
     if (pitch or gap) and not panel:
@@ -599,6 +605,7 @@ def _check_plan_targets(output, outputs: dict, robots: int, input_path, force: b
         gcode=outputs["gcode"],
         gcode_units=outputs["gcode_units"],
         gcode_axes=outputs["gcode_axes"],
+        report=outputs.get("report"),
         robots=robots,
         inputs=[input_path],
         force=force,

@@ -477,6 +477,15 @@ class Plan:
     schedule
         The overlapped :class:`~coverplan.kinematics.TimeReport` when the plan
         was timed, or None (not written to the plan file).
+    tools
+        :class:`~coverplan.io.toolmap.ToolMapping`: file tool -> bit -> pass
+        (the ``tools`` block), or None.
+    bit_changes
+        ``[(head, step), ...]``: head r gets a fresh bit before step t (the
+        ``bit_changes`` block), or None.
+    report
+        The :class:`~coverplan.io.report.JobReport` when asked for, or None
+        (not written to the plan file).
     """
 
     machine: Machine
@@ -494,6 +503,9 @@ class Plan:
     exact: ExactStats | None = None
     single_order: np.ndarray | None = field(default=None, repr=False, compare=False)
     schedule: object = field(default=None, repr=False, compare=False)
+    tools: object = None
+    bit_changes: list | None = None
+    report: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.steps = np.asarray(self.steps, dtype=np.int64).reshape(-1, self.machine.robots)
@@ -544,6 +556,10 @@ class Plan:
             d["pass_tools"] = [str(t) for t in self.pass_tools]
         if self.exact is not None:
             d["exact"] = _plain(self.exact.to_dict())
+        if self.tools is not None:
+            d["tools"] = _plain(self.tools.to_dict())
+        if self.bit_changes is not None:
+            d["bit_changes"] = [{"head": int(r), "step": int(t)} for r, t in self.bit_changes]
         return d
 
     def to_json_text(self) -> str:
@@ -582,6 +598,10 @@ class Plan:
                 pass_tools=None if d.get("pass_tools") is None else [str(t) for t in d["pass_tools"]],
                 interrupted=d.get("interrupted") is True,
                 exact=ExactStats.from_dict(d["exact"]) if _block(d.get("exact")) else None,
+                tools=_tools_block(d.get("tools")),
+                bit_changes=None
+                if d.get("bit_changes") is None
+                else [(int(c["head"]), int(c["step"])) for c in d["bit_changes"]],
             )
         except InputError:
             raise
@@ -595,6 +615,15 @@ class Plan:
     def verify(self, points: np.ndarray) -> list[str]:
         """The problems of this plan against ``points`` (empty list = valid)."""
         return check_plan(points, self.to_dict())
+
+
+def _tools_block(v):
+    """The ``tools`` block as a :class:`~coverplan.io.toolmap.ToolMapping` (None when absent)."""
+    if not _block(v) or "map" not in v:
+        return None
+    from .io.toolmap import ToolMapping
+
+    return ToolMapping.from_dict(v)
 
 
 def _read_sequence(d) -> tuple[Machine, np.ndarray, np.ndarray]:

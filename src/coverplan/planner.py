@@ -103,6 +103,13 @@ class SolveParams:
         Make the TSP engine's result independent of the thread count (see
         :func:`coverplan.tsp.solve`), so that without a time limit the plan
         is the same for 1, 2 or any number of threads.
+    drills
+        A :class:`~coverplan.io.toolmap.ToolMap`: the shop's bits (file
+        tools mapped to the nearest stock bit, sizes sharing a bit share a
+        pass) and their hit limits (the plan gets ``tools`` and
+        ``bit_changes``); None: the file's tools (its ``H`` words still limit the hits).
+    report
+        Give the plan its :class:`~coverplan.io.report.JobReport` (``plan.report``).
     """
 
     split: str = "best"
@@ -119,6 +126,8 @@ class SolveParams:
     check: bool = True
     threads: int | None = None
     deterministic: bool = False
+    drills: object = None
+    report: bool = False
 
     def __post_init__(self) -> None:
         from .split import METHODS
@@ -269,17 +278,26 @@ def solve(
     n = ps.xy.shape[0]
     if n == 0:
         raise InputError("there are no points to plan")
+    from .io.toolmap import prepare_bits
+    from .order.bits import finish_bits
+
+    ps, bits = prepare_bits(ps, params.drills)  # the file's tools onto the shop's bits
     pass_tools = None
     if passes is None:
         passes, pass_tools = tool_passes(ps, params.tools)
     check_memory(n, machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
     plan_for = _solve_for_time if params.objective == "time" else _solve_for_steps
     p = plan_for(ps, machine, params, spec, passes, input_meta, progress, stop)
+    finish_bits(p, ps, bits, passes)
     if spec is not None:
         p.metrics.time, p.schedule = time_metrics(p, ps, spec)
         p.metrics.objective = params.objective
     if p.step_pass is not None and pass_tools is not None:
         p.pass_tools = pass_tools
+    if params.report:
+        from .io.report import job_report
+
+        p.report = job_report(p, ps, spec=spec)
     return p
 
 
@@ -699,8 +717,12 @@ def _seconds(plan, ps, spec) -> float:
 
     if spec.x.jerk is not None or spec.y.jerk is not None or plan.machine.spacing != "gantry":
         return makespan(plan, ps, spec)  # S-curves and the paper's geometry: the kinematic model itself
+    from .order.bits import bit_stop_seconds
+
     dw, tl = _dwell_tool(ps, spec, plan.n_points)
-    return plan_seconds(ps.xy, plan.steps, plan.positions, plan.machine, spec, dw, tl)
+    return plan_seconds(ps.xy, plan.steps, plan.positions, plan.machine, spec, dw, tl) + bit_stop_seconds(
+        plan, ps, spec
+    )
 
 
 def makespan(plan, ps, spec) -> float:

@@ -270,6 +270,7 @@ class _Pre:
     lengths: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     lead0: float = 0.0
     trail0: float = 0.0
+    hits: dict = field(default_factory=dict)  # tool number -> the H word of its definition (hits allowed)
 
 
 def _preprocess(text: str) -> _Pre:
@@ -306,6 +307,7 @@ def _preprocess(text: str) -> _Pre:
             break
     t0_index = (max(defined) + 1 if defined else 1) if t0 else None
     digits: list[str] = []
+    hits: dict = {}
 
     def emit(line, no):
         out.append(line)
@@ -352,6 +354,9 @@ def _preprocess(text: str) -> _Pre:
                 continue
         m = _TOOLDEF_FS.match(s)
         if m:
+            h = re.search(r"H(\d+)", m[2])
+            if h and int(h[1]) > 0:
+                hits[int(re.match(r"T(\d+)", m[1])[1])] = int(h[1])
             emit(m[1], no)
             if headerless:
                 emit(re.match(r"T\d+", m[1])[0], no)
@@ -361,7 +366,7 @@ def _preprocess(text: str) -> _Pre:
     lead0 = sum(d[0] == "0" for d in long) / len(long) if long else 0.0
     trail0 = sum(d[-1] == "0" for d in long) / len(long) if long else 0.0
     lengths = np.fromiter((len(d) for d in digits), dtype=np.int64, count=len(digits))
-    return _Pre("\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0)
+    return _Pre("\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0, hits)
 
 
 def _zeros_evidence(pre: _Pre) -> str | None:
@@ -671,6 +676,8 @@ def _tool_table(pre: _Pre, side: _Side, parser, flashes) -> tuple[list, np.ndarr
         if plated is None and kicad_plated is not None:
             plated = kicad_plated
         tools.append({"index": i, "name": _tool_name(num, i, pre.t0_index), "diameter": dia, "plated": plated})
+        if num is not None and num in pre.hits:
+            tools[-1]["max_hits"] = pre.hits[num]
         index_of[k] = i
     tool = np.fromiter((index_of[id(o.tool)] for o in flashes), dtype=np.int64, count=len(flashes))
     return tools, tool

@@ -13,7 +13,10 @@ synchronisation; this program does.  It has one block a step:
 * a dwell ``G4 P<s>`` when one is asked for.
 
 Between passes of different tools the program changes the tool of every
-head with ``T<n> M6`` and a comment naming the tool.  Head centres and the
+head with ``T<n> M6`` and a comment naming the tool.  Where the plan replaces
+worn bits (its ``bit_changes``), the step's block starts with the user M-code
+``M15r`` (``M150`` for head 0, ``M151`` for head 1, ...) of every head that gets a
+fresh bit of the same size there: the machine stops once for all of them.  Head centres and the
 table come from the machine model (:func:`coverplan.kinematics.head_placement`):
 the centres keep ``s_min`` between all heads and each busy centre is within
 ``delta`` of its point.
@@ -45,6 +48,7 @@ __all__ = [
     "DEFAULT_HEAD_AXES",
     "TABLE_AXIS",
     "MCODE_BASE",
+    "BIT_MCODE_BASE",
     "gcode_text",
     "write_gcode",
     "linuxcnc_config",
@@ -57,6 +61,8 @@ DEFAULT_HEAD_AXES = ("X", "U", "V", "W", "Z", "A", "B", "C")
 TABLE_AXIS = "Y"
 #: Head r fires with ``M(MCODE_BASE + r)``.
 MCODE_BASE = 100
+#: Head r gets a fresh bit (same size) with ``M(BIT_MCODE_BASE + r)``.
+BIT_MCODE_BASE = 150
 _ANGULAR = ("A", "B", "C")
 _ALL = "XYZABCUVW"
 INCH = 25.4
@@ -181,6 +187,11 @@ def gcode_text(
     )
     out.append(f"(head r fires with M{MCODE_BASE}+r P<dx> Q<dy>: its point is centre + dx, table + dy)")
     out.append(f"({plan.n_points} points in {len(steps)} steps; units {units})")
+    fresh: dict[int, list[int]] = {}
+    for r, t in getattr(plan, "bit_changes", None) or []:
+        fresh.setdefault(int(t), []).append(int(r))
+    if fresh:
+        out.append(f"(head r gets a fresh bit of its size with M{BIT_MCODE_BASE}+r: {len(fresh)} stops)")
     out.append(("G21" if units == "mm" else "G20") + " G90 G17 G94 G40 G49 G54")
     current_tool = None
     for t in range(len(steps)):
@@ -198,6 +209,10 @@ def gcode_text(
                 out.append(f"(tool change: {desc} in every head)")
                 out.append(f"T{nums[tid]} M6")
                 current_tool = tid
+        if t in fresh:
+            heads = sorted(fresh[t])
+            out.append(f"(fresh bits: head{'s' if len(heads) > 1 else ''} {', '.join(map(str, heads))})")
+            out.extend(f"M{BIT_MCODE_BASE + r}" for r in heads)
         names = ", ".join(f"head {r} point {int(row[r])}" for r in busy)
         pass_txt = f" pass {int(passes[t])}" if passes is not None else ""
         out.append(f"(step {t}{pass_txt}: {names})")
@@ -243,6 +258,8 @@ def _ini(name: str, k: int, letters, units: str, program_dir: str) -> str:
         "CYCLE_TIME = 0.010",
         "[RS274NGC]",
         "PARAMETER_FILE = linuxcnc.var",
+        f"# user M-codes (scripts in this folder): M{MCODE_BASE}+r P<dx> Q<dy> fires head r at that offset;",
+        f"# M{BIT_MCODE_BASE}+r gives head r a fresh bit of its size (written where the plan replaces worn bits)",
         "USER_M_PATH = .",
         "RS274NGC_STARTUP_CODE = " + ("G21" if units == "mm" else "G20") + " G90 G17 G94 G40 G49 G54",
         "[EMCMOT]",
@@ -291,7 +308,9 @@ def _hal(k: int, letters, n_joints: int) -> str:
     lines = [
         "# coverplan sample HAL: simulated joints (position loopback), estop and tool change loopback,",
         "# and per head the signals its user M-code sets: head<r>-dx, head<r>-dy (offset in the footprint)",
-        "# and head<r>-fire (wire them to the head's x/y fine stage and its spindle/plunge drive)",
+        "# and head<r>-fire (wire them to the head's x/y fine stage and its spindle/plunge drive);",
+        "# head<r>-bit-change is raised by M15<r> while the head gets a fresh bit of the same size",
+        "# (wire it to the bit changer; head<r>-bits counts the bits used)",
         "loadrt [KINS]KINEMATICS",
         "loadrt [EMCMOT]EMCMOT servo_period_nsec=[EMCMOT]SERVO_PERIOD num_joints=[KINS]JOINTS",
         "addf motion-command-handler servo-thread",
@@ -310,6 +329,8 @@ def _hal(k: int, letters, n_joints: int) -> str:
             f"newsig head{r}-dy float",
             f"newsig head{r}-fire bit",
             f"newsig head{r}-fired u32",
+            f"newsig head{r}-bit-change bit",
+            f"newsig head{r}-bits u32",
         ]
     return "\n".join(lines) + "\n"
 
@@ -326,6 +347,20 @@ def _mcode_script(r: int, letter: str) -> str:
         f"n=$(halcmd -s gets head{r}-fired 2>/dev/null || echo 0)\n"
         f"halcmd sets head{r}-fired $((n + 1))\n"
         f"halcmd sets head{r}-fire 0\n"
+        "exit 0\n"
+    )
+
+
+def _bit_mcode_script(r: int, letter: str) -> str:
+    return (
+        "#!/bin/sh\n"
+        f"# M{BIT_MCODE_BASE + r}: head {r} (axis {letter}) gets a fresh bit of the size it carries (the last\n"
+        "# one reached its hit limit); LinuxCNC waits for the exit, so the machine stands still meanwhile.\n"
+        f"halcmd sets head{r}-bit-change 1 || exit 1\n"
+        "# the head's bit changer swaps the bit and clears head<r>-bit-change\n"
+        f"n=$(halcmd -s gets head{r}-bits 2>/dev/null || echo 0)\n"
+        f"halcmd sets head{r}-bits $((n + 1))\n"
+        f"halcmd sets head{r}-bit-change 0\n"
         "exit 0\n"
     )
 
@@ -350,7 +385,8 @@ def linuxcnc_config(
     """Files of a sample LinuxCNC configuration for the plan's machine, by name.
 
     ``coverplan.ini``, ``coverplan.hal``, ``tool.tbl`` and the user M-code
-    scripts ``M100`` ... ``M1nn`` (one per head; to be made executable).
+    scripts ``M100`` ... ``M1nn`` (one per head; to be made executable), and,
+    when the plan replaces worn bits, ``M150`` ... (a fresh bit for head r).
     """
     k = plan.machine.robots
     letters = head_axes(k, axes, units=units)
@@ -361,6 +397,8 @@ def linuxcnc_config(
     }
     for r, a in enumerate(letters):
         files[f"M{MCODE_BASE + r}"] = _mcode_script(r, a)
+        if getattr(plan, "bit_changes", None):
+            files[f"M{BIT_MCODE_BASE + r}"] = _bit_mcode_script(r, a)
     return files
 
 

@@ -237,8 +237,10 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
     if ps.source:
         lines.append("; input: " + re.sub(r"[\r\n]+", " ", os.path.basename(str(ps.source))))
     lines += ["FMAT,2", "METRIC"]
+    inst, inst_tool, inst_code = _bit_instances(plan, head, sel, tool_of[pts], codes)
     last_plated = None
-    for i in sorted(used, key=lambda j: codes[j]):
+    for j in sorted(range(len(inst_tool)), key=lambda j: inst_code[j]):
+        i = inst_tool[j]
         t = ps.tools[i]
         plated = t.get("plated")
         if plated is not None and plated != last_plated:  # gerbonara / Altium: the type holds until changed
@@ -246,23 +248,57 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
             last_plated = plated
         dia = t.get("diameter")
         if dia is None or not math.isfinite(float(dia)):
-            lines.append(f"; T{codes[i]:02d} ({t.get('name')}): diameter unknown in the input")
+            lines.append(f"; T{inst_code[j]:02d} ({t.get('name')}): diameter unknown in the input")
             dia = 0.0
-        lines.append(f"T{codes[i]:02d}C{_num(float(dia), 4)}")
+        if inst_code[j] != codes[i]:
+            nth = sum(1 for q in range(j + 1) if inst_tool[q] == i)
+            lim = t.get("max_hits")
+            lines.append(
+                f"; T{inst_code[j]:02d}: bit {nth} of {t.get('name')} ({float(dia):.3f} mm)"
+                + (f", at most {int(lim)} hits" if lim else "")
+            )
+        lines.append(f"T{inst_code[j]:02d}C{_num(float(dia), 4)}")
     lines += ["%", "G90", "G05"]
-    cur_tool = None
+    cur = None
     cur_pass = None
-    for s, p in zip(sel.tolist(), pts.tolist(), strict=True):
+    for h, (s, p) in enumerate(zip(sel.tolist(), pts.tolist(), strict=True)):
         if pa is not None and pa[s] != cur_pass:
             cur_pass = int(pa[s])
             lines.append(f"; pass {cur_pass}")
-        ti = int(tool_of[p])
-        if ti != cur_tool:
-            lines.append(f"T{codes[ti]:02d}")
-            cur_tool = ti
+        if inst[h] != cur:
+            if cur is not None and inst_tool[inst[h]] == inst_tool[cur]:
+                lines.append("; fresh bit: the last one reached its hit limit")
+            lines.append(f"T{inst_code[inst[h]]:02d}")
+            cur = inst[h]
         lines.append(f"X{_num(xy[p, 0])}Y{_num(xy[p, 1])}")
     lines.append("M30")
     return "\n".join(lines) + "\n"
+
+
+def _bit_instances(plan: Plan, head: int, sel: np.ndarray, hole_tool: np.ndarray, codes: list[int]):
+    """The bits a head uses: ``(bit of each hole, tool of each bit, T-number of each bit)``.
+
+    Without bit changes for the head, a bit is a tool with the tool's own
+    number; with them, every fresh bit (a new tool, or a change of
+    ``plan.bit_changes`` before the hole's step) gets the next number 1, 2, ...
+    """
+    changes = sorted(int(t) for r, t in (plan.bit_changes or []) if int(r) == head)
+    if not changes:
+        tools = list(dict.fromkeys(int(t) for t in hole_tool.tolist()))
+        index = {t: j for j, t in enumerate(tools)}
+        return [index[int(t)] for t in hole_tool.tolist()], tools, [codes[t] for t in tools]
+    inst: list[int] = []
+    inst_tool: list[int] = []
+    ci = 0
+    for s, t in zip(sel.tolist(), hole_tool.tolist(), strict=True):
+        fresh = False
+        while ci < len(changes) and changes[ci] <= s:
+            fresh = True
+            ci += 1
+        if not inst_tool or fresh or inst_tool[-1] != int(t):
+            inst_tool.append(int(t))
+        inst.append(len(inst_tool) - 1)
+    return inst, inst_tool, list(range(1, len(inst_tool) + 1))
 
 
 def write_excellon_heads(
@@ -335,6 +371,7 @@ def output_targets(
     gcode_axes=None,
     gcode_units: str = "mm",
     robots: int = 1,
+    report=None,
     inputs=(),
     force: bool = False,
     create_folders: bool = False,
@@ -369,6 +406,7 @@ def output_targets(
         ("steps_csv", steps_csv, "steps CSV"),
         ("points_csv", points_csv, "points CSV"),
         ("gcode", gcode, "G-code program"),
+        ("report", report, "job report"),
     ]
     for key, path, what in named:
         if path is None:
@@ -378,6 +416,13 @@ def output_targets(
             raise InputError(
                 f"{p}: a plot is written as {', '.join(PLOT_SUFFIXES)}; the name ends in {p.suffix or 'nothing'}"
             )
+        if key == "report":
+            from .report import REPORT_SUFFIXES
+
+            if p.suffix.lower() not in REPORT_SUFFIXES:
+                raise InputError(
+                    f"{p}: a job report is written as {', '.join(REPORT_SUFFIXES)}; the name ends in {p.suffix or 'nothing'}"
+                )
         check_target(p, what, force=force, folder_may_be_missing=create_folders)
         out[key] = p
     if gcode is not None:
@@ -422,6 +467,7 @@ def write_outputs(
     gcode=None,
     gcode_units: str = "mm",
     gcode_axes=None,
+    report=None,
     force: bool = False,
     inputs=(),
     title: str | None = None,
@@ -450,7 +496,9 @@ def write_outputs(
         writes the planned points as ``x,y`` (the input the plan refers to);
         ``gcode`` one synchronised LinuxCNC program (:mod:`coverplan.io.gcode`,
         in ``gcode_units`` with the head axes ``gcode_axes``) and its sample
-        configuration beside it.
+        configuration beside it; ``report`` the job report
+        (:mod:`coverplan.io.report`: ``.md``, ``.csv`` or ``.json``; the plan's
+        own ``report`` when it has one, else one made here without seconds).
     force
         Replace existing files.
     inputs
@@ -465,6 +513,10 @@ def write_outputs(
     """
     from .files import commit_files
 
+    if getattr(plan, "tools", None) is not None and isinstance(points, PointSet):
+        from .toolmap import apply_mapping
+
+        points = apply_mapping(points, plan.tools)  # the holes with the bits that drill them
     targets = output_targets(
         plan_json=plan_json,
         plot=plot,
@@ -476,6 +528,7 @@ def write_outputs(
         gcode_axes=gcode_axes,
         gcode_units=gcode_units,
         robots=plan.machine.robots,
+        report=report,
         inputs=inputs,
         force=force,
         create_folders=True,
@@ -529,5 +582,10 @@ def write_outputs(
         _check_match(plan, points)
         for r, f in enumerate(targets["excellon"]):
             files.append((f, excellon_head_text(plan, points, r, passes=step_pass, machine_name=machine_name).encode()))
+    if "report" in targets:
+        from .report import job_report, report_text
+
+        rep = getattr(plan, "report", None) or job_report(plan, points)
+        files.append((targets["report"], report_text(rep, targets["report"].suffix.lower().lstrip(".")).encode()))
     commit_files(files, force=force, on_committed=on_committed)
     return [f[0] for f in files]

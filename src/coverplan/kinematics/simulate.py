@@ -87,13 +87,17 @@ class TimeReport:
         Seconds from the start to the end of the last dwell (plus the return
         move with ``closed``).
     totals
-        ``move``, ``settle``, ``tool_change``, ``dwell`` seconds summed over
+        ``move``, ``settle``, ``tool_change``, ``bit_change``, ``dwell`` seconds summed over
         steps on the critical path (synchronous) or per head (overlapped);
         ``table_travel`` and ``head_travel`` in mm.
     utilisation
         (K,) fraction of the makespan each head spends processing.
     motion
         The trajectories, for :func:`~coverplan.kinematics.check_motion`.
+    parts
+        Synchronous only: (T, 5) seconds of each step spent in ``move``,
+        ``settle``, ``tool_change``, ``bit_change`` and ``dwell`` (the rows
+        sum to the makespan, without the closing move).
     """
 
     policy: str
@@ -109,6 +113,7 @@ class TimeReport:
     totals: dict = field(default_factory=dict)
     utilisation: np.ndarray | None = None
     motion: Motion | None = field(default=None, repr=False)
+    parts: np.ndarray | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         """Summary numbers, JSON-ready (no per-step arrays)."""
@@ -151,6 +156,7 @@ def time_plan(
     tools=None,
     closed: bool = False,
     geometry: str | None = None,
+    bit_changes=None,
 ) -> TimeReport:
     """Time every step of ``plan`` on the machine ``spec``.
 
@@ -174,6 +180,11 @@ def time_plan(
         Tool index per point and the tool list (tool changes, per-tool dwell).
     closed
         Add the return move from the last step to the first.
+    bit_changes
+        ``[(head, step), ...]`` fresh bits (each stop costs
+        ``spec.bit_change_s``, shared by the heads changing at it); default
+        the plan's ``bit_changes``, else those of the tools' hit limits
+        (:func:`coverplan.order.bits.bit_changes`).
     geometry
         Default: the plan machine's spacing rule.  ``"gantry"``: centres
         within ``delta`` of their points and ``s_min`` apart (every plan of
@@ -209,7 +220,15 @@ def time_plan(
     cx = xs.copy() if geometry == "paper" else _centres(xs, busy, delta, s_min)
     d_step = np.where(busy, dw[np.where(busy, steps, 0)], 0.0)
     tc = np.where(_tool_changes(steps, busy, tl), spec.tool_change, 0.0)
+    tc_tool = tc
+    if spec.bit_change_s > 0:
+        from ..order.bits import bit_change_matrix, plan_bit_changes
+
+        bc = plan_bit_changes(plan, tl, tools) if bit_changes is None else bit_changes
+        if bc:
+            tc = np.maximum(tc, np.where(bit_change_matrix(steps.shape, bc), spec.bit_change_s, 0.0))
     schedule = _Schedule(spec, policy, s_min, busy, cx, ty, d_step, tc)
+    schedule.tc_tool = tc_tool
     for t in range(steps.shape[0]):
         if policy == "synchronous":
             schedule.synchronous_step(t)
@@ -265,7 +284,9 @@ class _Schedule:
         self.free = np.zeros(k)
         self.arrived = np.zeros(k)
         self.table_ready = 0.0
-        self.tot = {"move": 0.0, "settle": 0.0, "tool_change": 0.0, "dwell": 0.0}
+        self.tc_tool = tc
+        self.parts = np.zeros((n, 5))
+        self.tot = {"move": 0.0, "settle": 0.0, "tool_change": 0.0, "bit_change": 0.0, "dwell": 0.0}
 
     # -- moves ---------------------------------------------------------------
 
@@ -314,6 +335,7 @@ class _Schedule:
         t0 = float(self.free.max())
         t_x, m, settle = self.barrier_moves(t, t0)
         tchange = float(self.tc[t].max())
+        ttool = float(self.tc_tool[t].max())
         go = t0 + m + tchange + settle
         self.ms[t], self.arr[t] = t0, t0 + t_x
         self.ds[t] = go
@@ -322,7 +344,9 @@ class _Schedule:
         self.arrived[:] = t0 + t_x
         self.tot["move"] += m
         self.tot["settle"] += settle
-        self.tot["tool_change"] += tchange
+        self.tot["tool_change"] += ttool
+        self.tot["bit_change"] += tchange - ttool
+        self.parts[t] = (m, settle, ttool, tchange - ttool, float(self.d_step[t].max()))
         self.tot["dwell"] += float(self.d_step[t].max())
         self._close_step(t)
 
@@ -416,6 +440,7 @@ class _Schedule:
             self._totals(),
             util,
             motion,
+            self.parts if self.policy == "synchronous" else None,
         )
 
     def _totals(self) -> dict:
@@ -425,10 +450,11 @@ class _Schedule:
             tot = {
                 "move": float((self.arr - self.ms).sum()),
                 "settle": 0.0,
-                "tool_change": float(self.tc.sum()),
+                "tool_change": float(self.tc_tool.sum()),
+                "bit_change": float((self.tc - self.tc_tool).sum()),
                 "dwell": float(self.d_step.sum()),
             }
-            tot["settle"] = float((self.ds - self.arr).sum() - tot["tool_change"])
+            tot["settle"] = float((self.ds - self.arr).sum() - tot["tool_change"] - tot["bit_change"])
         tot["table_travel"] = float(np.abs(np.diff(self.ty)).sum())
         tot["head_travel"] = float(np.abs(np.diff(self.cx, axis=0)).sum())
         return tot

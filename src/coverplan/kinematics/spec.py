@@ -74,6 +74,10 @@ class MachineSpec:
         to :func:`~coverplan.kinematics.time_plan` instead and wins over this.
     tool_change
         Seconds for a head to change its tool (>= 0).
+    bit_change_s
+        Seconds of the machine stop in which heads get a fresh bit of the
+        same size (a worn bit replaced, see :mod:`coverplan.order.bits`);
+        heads changing at one step share one stop (>= 0).
     delta, s_min
         Footprint half-side and least centre spacing, mm; None = take them
         from the plan's machine.
@@ -88,6 +92,7 @@ class MachineSpec:
     settle: float = 0.0
     dwell: float | dict = 0.0
     tool_change: float = 0.0
+    bit_change_s: float = 0.0
     delta: float | None = None
     s_min: float | None = None
     robots: int | None = None
@@ -95,7 +100,7 @@ class MachineSpec:
     description: str = ""
 
     def __post_init__(self) -> None:
-        for name in ("settle", "tool_change"):
+        for name in ("settle", "tool_change", "bit_change_s"):
             object.__setattr__(self, name, _nonneg(name, getattr(self, name)))
         if isinstance(self.dwell, dict):
             object.__setattr__(self, "dwell", {str(k): _nonneg(f"dwell.{k}", v) for k, v in self.dwell.items()})
@@ -142,7 +147,7 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
     "machine": ("name", "description", "robots", "delta", "s_min"),
     "x": ("vmax", "amax", "jerk"),
     "y": ("vmax", "amax", "jerk"),
-    "process": ("settle", "dwell", "tool_change"),
+    "process": ("settle", "dwell", "tool_change", "bit_change_s"),
 }
 
 
@@ -187,6 +192,7 @@ def _spec_from_dict(d: dict, where: str) -> MachineSpec:
             settle=p.get("settle", 0.0),
             dwell=dwell,
             tool_change=p.get("tool_change", 0.0),
+            bit_change_s=p.get("bit_change_s", 0.0),
             delta=m.get("delta"),
             s_min=m.get("s_min"),
             robots=m.get("robots"),
@@ -215,6 +221,7 @@ def load_machine_spec(path) -> MachineSpec:
         settle = 0.02        # s after every move
         dwell = 0.15         # s per hole, or a table: dwell = {default = 0.15, T02 = 0.3}
         tool_change = 8.0    # s per tool change of a head
+        bit_change_s = 6.0   # s per stop that gives heads a fresh bit of the same size
 
     Parameters
     ----------
