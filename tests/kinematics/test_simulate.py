@@ -38,6 +38,25 @@ def test_tool_change_and_closed_tour():
     )  # centre 0 -> 292 and back
 
 
+def test_bit_changes_stop_the_machine_once_per_step():
+    s = spec(bit_change_s=3.0)
+    p = make_plan(2, [[0, 1], [2, 3], [4, 5]], [[0, 0, 100, 0]] * 3)
+    base = km.time_plan(p, spec(), tool=[0] * 6).makespan
+    one = km.time_plan(p, s, tool=[0] * 6, bit_changes=[(0, 1), (1, 1)])  # both heads at one step: one stop
+    assert one.makespan == pytest.approx(base + 3.0)
+    assert one.totals["bit_change"] == pytest.approx(3.0) and one.totals["tool_change"] == 0
+    two = km.time_plan(p, s, tool=[0] * 6, bit_changes=[(0, 1), (1, 2)])  # apart: two stops
+    assert two.makespan == pytest.approx(base + 6.0)
+    assert two.parts.sum() == pytest.approx(two.makespan) and two.parts[:, 3].sum() == pytest.approx(6.0)
+    over = km.time_plan(p, s, policy="overlapped", tool=[0] * 6, bit_changes=[(0, 1), (1, 1)])
+    assert base + 3.0 - 1e-9 <= over.makespan <= one.makespan + 1e-9
+    # without a list: the plan's own, else the tools' hit limits
+    tools = [{"index": 0, "name": "T01", "max_hits": 2}]
+    assert km.time_plan(p, s, tool=[0] * 6, tools=tools).makespan == pytest.approx(base + 3.0)
+    p.bit_changes = []
+    assert km.time_plan(p, s, tool=[0] * 6, tools=tools).makespan == pytest.approx(base)
+
+
 @st.composite
 def k2_plans(draw):
     """Valid K = 2 plans built by hand: pairs with dx >= s_min - 2 delta, |dy| <= 2 delta, singletons."""

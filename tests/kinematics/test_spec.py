@@ -15,6 +15,7 @@ def test_presets_load_with_stated_numbers():
     assert (las.x.vmax, las.x.amax, las.y.vmax, las.y.amax) == (1000, 10000, 500, 5000)
     assert (las.settle, las.dwell) == (0.005, 0.002)
     assert (mec.x.vmax, mec.y.vmax, mec.settle, mec.dwell, mec.tool_change) == (500, 300, 0.02, 0.15, 8.0)
+    assert (mec.bit_change_s, las.bit_change_s) == (6.0, 0.0)
     assert km.resolve_machine_spec("laser") == las
     with pytest.raises(InputError, match="unknown machine preset"):
         km.preset("plasma")

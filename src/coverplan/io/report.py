@@ -13,9 +13,9 @@ kinematics, the synchronous seconds split into moves (with settle), dwell,
 tool changes and bit changes.  Totals against one head (with a baseline);
 the notes of the reader (guessed settings) and of the tool map (merged and
 mapped sizes); and the *why*: the steps against the split's proved bound and,
-when the points are narrower than ``s_min - 2Δ`` (few pairs are possible), what a
-2 x 1 panel or a head spacing that fits the board would give (pairs of the
-exact two-head split, computed).
+when the geometry caps the gain (the points narrower than ``s_min - 2Δ``, or a
+proved step-gain cap below :data:`CAPPED`), what a 2 x 1 panel or a head spacing
+that fits the board would give (pairs of the two-head split, computed).
 """
 
 from __future__ import annotations
@@ -33,6 +33,8 @@ from ..exceptions import InputError
 __all__ = ["JobReport", "PassReport", "job_report", "report_text", "REPORT_SUFFIXES"]
 
 REPORT_SUFFIXES = (".md", ".csv", ".json")
+#: A proved step-gain cap below this counts as the board's geometry capping the gain.
+CAPPED = 1.5
 
 
 @dataclass
@@ -267,12 +269,12 @@ def _why(plan, xy: np.ndarray, step_pass: np.ndarray, geometry: bool) -> list[st
     m = plan.machine
     n, t = plan.n_points, plan.n_steps
     sp = plan.split
+    lb = None
     if sp is not None and sp.upper_bound is not None and m.robots == 2:
         lb = n - int(sp.upper_bound)
-        gap = t - lb
         out.append(
             f"{t} steps for {n} holes; no plan has fewer than {lb} (at most {sp.upper_bound} pairs"
-            f" can be formed{', proved optimal' if sp.certified else ''}), {gap} steps above the bound"
+            f" can be formed{', proved optimal' if sp.certified else ''}), {t - lb} steps above the bound"
         )
     elif sp is not None and sp.details.get("lower_bound") is not None:
         lb = int(sp.details["lower_bound"])
@@ -283,15 +285,22 @@ def _why(plan, xy: np.ndarray, step_pass: np.ndarray, geometry: bool) -> list[st
         return out
     width = float(np.ptp(xy[:, 0]))
     reach = m.s_min - 2 * m.delta
-    if width >= reach:
+    cap = n / lb if lb else None
+    if width >= reach and (cap is None or cap >= CAPPED):
         out.append(
             f"the board is {width:.1f} mm wide, wider than s_min - 2*delta = {reach:g} mm: heads can pair across it"
         )
         return out
-    out.append(
-        f"the board is {width:.1f} mm wide, narrower than s_min - 2*delta = {reach:g} mm:"
-        " two heads cannot drill one copy together, so few holes pair"
-    )
+    if width < reach:
+        out.append(
+            f"the board is {width:.1f} mm wide, narrower than s_min - 2*delta = {reach:g} mm:"
+            " two heads cannot drill one copy together, so no holes pair"
+        )
+    else:
+        out.append(
+            f"the geometry caps the gain: the board is {width:.1f} mm wide against s_min - 2*delta = {reach:g} mm,"
+            f" so only holes near its opposite edges pair; no plan gains more than {cap:.3f} in steps"
+        )
     if geometry:
         out.extend(_estimates(xy, step_pass, plan, m, width))
     return out

@@ -1,0 +1,176 @@
+"""The drill options end to end: a panel with bit life, programs read back, the report recomputed, bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import DATA, assert_valid_plan
+
+from coverplan.io import read_points
+from coverplan.io.panel import panelise
+from coverplan.io.toolmap import apply_mapping
+from coverplan.plan import Plan
+
+BOARD = DATA / "excellon" / "boards" / "olimex_a20-olinuxino-micro_revL1-Drill.xnc"
+STOCK = "0.3,0.35,0.4,0.5,0.6,0.7,0.8,0.9,1.0,1.1,1.2,1.3,1.5,1.6,2.0,2.5,3.0,3.2,3.5"
+
+
+def run(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=900
+    )
+
+
+def head_bits(path):
+    """Hits of each bit of a head program read back with gerbonara: a run of hits between tool selections."""
+    from gerbonara import ExcellonFile
+
+    f = ExcellonFile.open(path)
+    runs, last = [], None
+    for o in f.objects:
+        if o.tool is not last:
+            runs.append(0)
+            last = o.tool
+        runs[-1] += 1
+    return runs, f
+
+
+@pytest.fixture(scope="module")
+def panel_job(tmp_path_factory):
+    d = tmp_path_factory.mktemp("panel")
+    r = run(
+        "plan", BOARD, "-o", d / "plan.json", "--panel", "3x2", "--gap", "5",
+        "--drills", STOCK, "--drill-tolerance", "0.15", "--plating-allowance", "0.1", "--plated", "yes",
+        "--max-hits", "500", "--machine", "mechanical", "--objective", "time", "--baseline",
+        "--time-limit", "20", "--excellon-out", d / "heads", "--gcode-out", d / "job.ngc",
+        "--report", d / "report.json", "--quiet", "--no-timings",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    return d
+
+
+def test_panel_bits_never_exceed_500_hits_and_changes_are_shared(panel_job):
+    d = panel_job
+    plan_d = json.loads((d / "plan.json").read_text())
+    ps = panelise(read_points(BOARD), 3, 2, gap=5)
+    assert_valid_plan(ps.xy, plan_d)
+    plan = Plan.from_dict(plan_d)
+    k = plan.machine.robots
+    total = 0
+    for r in range(k):
+        runs, f = head_bits(d / "heads" / f"head{r}.drl")
+        assert max(runs) <= 500
+        total += sum(runs)
+        assert sum(runs) == int((plan.steps[:, r] >= 0).sum())
+    assert total == plan.n_points
+    changes = plan_d["bit_changes"]
+    assert len(changes) >= 8
+    by_step = {}
+    for c in changes:
+        by_step.setdefault(c["step"], []).append(c["head"])
+    shared = sum(len(h) for h in by_step.values() if len(h) == k)
+    assert shared >= 0.9 * len(changes)
+    # the G-code replaces the bits where the plan does
+    text = (d / "job.ngc").read_text()
+    assert sum(text.count(f"\nM{150 + r}\n") for r in range(k)) == len(changes)
+    assert (d / "job-linuxcnc" / "M150").stat().st_mode & 0o111
+
+
+def test_the_time_objective_counts_the_bit_changes(panel_job):
+    from coverplan import kinematics as km
+
+    d = panel_job
+    plan = Plan.from_json(d / "plan.json")
+    ps = apply_mapping(panelise(read_points(BOARD), 3, 2, gap=5), plan.tools)
+    spec = km.preset("mechanical")
+    with_bits = km.time_plan(plan, spec, points=ps)
+    without = km.time_plan(plan, spec, points=ps, bit_changes=[])
+    stops = len({t for _, t in plan.bit_changes})
+    assert with_bits.makespan == pytest.approx(without.makespan + stops * spec.bit_change_s)
+    assert plan.metrics.time.synchronous == pytest.approx(with_bits.makespan, rel=1e-9)
+
+
+def test_every_hole_is_drilled_by_a_bit_within_tolerance(panel_job):
+    plan = Plan.from_json(panel_job / "plan.json")
+    for m in plan.tools.map:
+        assert abs(m["bit_size"] - (m["size"] + (0.1 if m["plated"] else 0.0))) <= 0.15 + 1e-6
+    assert len(plan.tools.bits) < len(read_points(BOARD).tools)  # sizes that share a bit share a pass
+    assert plan.pass_tools == [b["bit"] for b in plan.tools.bits]
+
+
+def test_the_report_agrees_with_the_plan_and_the_programs(panel_job):
+    d = panel_job
+    rep = json.loads((d / "report.json").read_text())
+    plan = Plan.from_json(d / "plan.json")
+    k = plan.machine.robots
+    sp = plan.step_pass
+    pos = plan.positions
+    move = np.abs(np.roll(pos, -1, axis=0) - pos).max(axis=1)
+    assert len(rep["passes"]) == len(np.unique(sp))
+    for row in rep["passes"]:
+        rows = np.flatnonzero(sp == row["pass_id"])
+        assert row["holes"] == int((plan.steps[rows] >= 0).sum())
+        assert row["hits_per_head"] == [int((plan.steps[rows, r] >= 0).sum()) for r in range(k)]
+        assert row["bit_changes"] == sum(1 for _, t in plan.bit_changes if sp[t] == row["pass_id"])
+        assert row["travel"] == pytest.approx(float(move[rows].sum()))
+        bit = next(b for b in plan.tools.bits if b["bit"] == row["bit"])
+        assert row["tools"] == bit["serves"] and row["size"] == bit["size"]
+    tt = rep["totals"]
+    assert tt["travel"] == pytest.approx(plan.metrics.travel)
+    assert sum(p["travel"] for p in rep["passes"]) == pytest.approx(plan.metrics.travel)
+    assert tt["bit_changes"] == len(plan.bit_changes)
+    assert tt["seconds"]["total"] == pytest.approx(plan.metrics.time.synchronous, rel=1e-9)
+    assert tt["seconds"]["single_head"] == pytest.approx(plan.metrics.time.single_head)
+    # hits per bit of each head, as its program has them
+    for r in range(k):
+        runs, _ = head_bits(d / "heads" / f"head{r}.drl")
+        assert rep["hits_per_bit"][r] == runs
+
+
+def test_report_formats_and_the_narrow_board_estimate(tmp_path):
+    board = DATA / "excellon" / "boards" / "olimex_teres-a64-main_revB-NPTH.drl"
+    for suffix in ("md", "csv"):
+        out = tmp_path / f"r.{suffix}"
+        r = run("plan", board, "-o", tmp_path / f"p{suffix}.json", "--baseline", "--report", out, "--quiet")
+        assert r.returncode == 0, r.stderr
+        text = out.read_text()
+        if suffix == "md":
+            assert "the geometry caps the gain" in text and "a 2 x 1 panel" in text
+        else:
+            lines = text.splitlines()
+            assert lines[0].startswith("pass,bit,size_mm") and lines[-1].startswith("total,")
+
+
+@pytest.mark.parametrize(
+    ("args", "files", "match"),
+    [
+        (["--tool-map", "map.csv"], {"map.csv": "size,max_hits\nhuge,100\n"}, "bit size must be a number"),
+        (["--tool-map", "map.csv"], {"map.csv": "size,max_hits\n0.3,0\n"}, "whole number of hits > 0"),
+        (["--drills", "0.3,0.4", "--max-hits", "0"], {}, "--max-hits must be a whole number of hits > 0"),
+        (["--drills", "0.3,0.4", "--max-hits", "-3"], {}, "--max-hits must be a whole number of hits > 0"),
+        (["--drills", "0.3,0.4", "--drill-tolerance", "0.05"], {}, "as near to the 0.3 mm bit as to the 0.4 mm bit"),
+        (["--drills", "0.3,0.5"], {}, "hole size 0.8 mm of tool T02 has no bit within 0.05 mm"),
+        (["--plating-allowance", "0.1"], {}, "need the bits"),
+        (["--drills", "0.35,0.8", "--report", "r.txt"], {}, "a job report is written as .md, .csv, .json"),
+    ],
+)
+def test_bad_drill_input_is_one_line_exit_2_nothing_written(tmp_path, args, files, match):
+    (tmp_path / "b.drl").write_text(
+        "M48\nMETRIC,TZ\nT1C0.350\nT2C0.800\n%\nT1\nX1.0Y1.0\nX120.0Y1.0\nT2\nX3.0Y3.0\nM30\n"
+    )
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    before = set(p.name for p in tmp_path.iterdir())
+    r = (
+        run("plan", "b.drl", "-o", "p.json", "--report", "r.md", *args, cwd=tmp_path)
+        if "--report" not in args
+        else (run("plan", "b.drl", "-o", "p.json", *args, cwd=tmp_path))
+    )
+    assert r.returncode == 2, r.stderr
+    err = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(err) == 1 and err[0].startswith("coverplan: error:") and match in err[0], r.stderr
+    assert set(p.name for p in tmp_path.iterdir()) == before
