@@ -241,3 +241,23 @@ def test_chromium_shows_the_time_strip(tmp_path, browser, board):
         assert problems == []
     finally:
         page.close()
+
+
+def test_the_page_shows_the_job_report_table():
+    import coverplan
+    from coverplan.io import PointSet
+    from coverplan.io.toolmap import ToolMap, parse_drills
+
+    rng = np.random.default_rng(4)
+    xy = rng.uniform(0, 200, (60, 2))
+    tools = [{"index": 0, "name": "T01", "diameter": 0.31, "plated": False}]
+    tools.append({"index": 1, "name": "T02", "diameter": 0.79, "plated": False})
+    ps = PointSet(xy=xy, tool=(np.arange(60) % 2).astype(np.int64), tools=tools)
+    tm = ToolMap(parse_drills("0.3,0.8"), max_hits=10)
+    p = coverplan.solve(ps, coverplan.Machine(2), drills=tm, report=True)
+    assert p.report is not None and p.report.totals["bit_changes"] == len(p.bit_changes) > 0
+    text = html_text(p, ps, job=p.report)
+    data = json.loads(text.split('id="plan-data">', 1)[1].split("</script>", 1)[0])
+    assert data["job"]["columns"][:3] == ["pass", "bit", "size_mm"]
+    assert [r[0] for r in data["job"]["rows"]] == ["0", "1", "total"]
+    assert 'id="job-report"' in text

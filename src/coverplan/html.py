@@ -56,7 +56,9 @@ def _default_title(plan: Plan, points) -> str:
     return f"{name}: {plan.n_points} points, K = {plan.machine.robots}, {plan.n_steps} steps"
 
 
-def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None, tools=None, report=None) -> dict:
+def plan_view_data(
+    plan: Plan, points, *, title: str | None = None, passes=None, tools=None, report=None, job=None
+) -> dict:
     """The data the page embeds.
 
     Parameters
@@ -74,6 +76,9 @@ def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None,
     report : TimeReport, optional
         A schedule from :func:`coverplan.kinematics.time_plan`: the page then
         shows a Gantt strip of each head's processing and the current time.
+    job : JobReport, optional
+        The job report (:func:`coverplan.io.report.job_report`): the page
+        shows its table (one row a pass, then the totals).
 
     Returns
     -------
@@ -130,12 +135,16 @@ def plan_view_data(plan: Plan, points, *, title: str | None = None, passes=None,
             "ds": np.round(np.where(busy, ds, -1.0), 4).ravel().tolist(),
             "de": np.round(np.where(busy, de, -1.0), 4).ravel().tolist(),
         }
+    if job is not None:
+        from coverplan.io.report import report_table
+
+        d["job"] = report_table(job)
     return d
 
 
-def html_text(plan: Plan, points, *, title: str | None = None, passes=None, tools=None, report=None) -> str:
+def html_text(plan: Plan, points, *, title: str | None = None, passes=None, tools=None, report=None, job=None) -> str:
     """The page as a string (see :func:`write_html` for the parameters)."""
-    data = plan_view_data(plan, points, title=title, passes=passes, tools=tools, report=report)
+    data = plan_view_data(plan, points, title=title, passes=passes, tools=tools, report=report, job=job)
     js = json.dumps(data, separators=(",", ":"), allow_nan=False)
     # safe inside <script>: no "</script>", no "<!--"
     js = js.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")

@@ -566,7 +566,12 @@ def write_outputs(
         from ..html import html_text
 
         files.append(
-            (targets["html"], html_text(plan, points, passes=step_pass, tools=pass_tools, report=report).encode())
+            (
+                targets["html"],
+                html_text(
+                    plan, points, passes=step_pass, tools=pass_tools, report=report, job=getattr(plan, "report", None)
+                ).encode(),
+            )
         )
     if "steps_csv" in targets:
         times = None if report is None else (report.start, report.end)

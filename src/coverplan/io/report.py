@@ -30,7 +30,7 @@ import numpy as np
 
 from ..exceptions import InputError
 
-__all__ = ["JobReport", "PassReport", "job_report", "report_text", "REPORT_SUFFIXES"]
+__all__ = ["JobReport", "PassReport", "job_report", "report_text", "report_table", "REPORT_SUFFIXES"]
 
 REPORT_SUFFIXES = (".md", ".csv", ".json")
 #: A proved step-gain cap below this counts as the board's geometry capping the gain.
@@ -406,6 +406,13 @@ def _total_row(report: JobReport, timed: bool) -> list:
         s = tt.get("seconds") or {}
         row += [_f(s.get(k)) for k in ("moves", "dwell", "tool_changes", "bit_changes", "total")]
     return row
+
+
+def report_table(report: JobReport) -> dict:
+    """The report's table as ``{"columns": [...], "rows": [[...], ...]}`` (the passes, then the totals row)."""
+    timed = any(p.seconds for p in report.passes)
+    rows = [_row(p, timed) for p in report.passes] + [_total_row(report, timed)]
+    return {"columns": _columns(report), "rows": [[str(c) for c in r] for r in rows]}
 
 
 def _csv(report: JobReport) -> str:
