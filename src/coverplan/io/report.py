@@ -331,14 +331,13 @@ def _estimates(xy, step_pass, plan, machine, width) -> list[str]:
         point_pass[row[row >= 0]] = step_pass[t]
     n = xy.shape[0]
     out = []
-    gap = 5.0
-    shift = width + gap
+    shift = max(width + 5.0, machine.s_min - 2 * machine.delta)  # a 5 mm gap, at least the heads' reach
     pxy = np.vstack([xy, xy + [shift, 0.0]])
     ppass = np.concatenate([point_pass, point_pass])
     pairs = _pairs(pxy, None, ppass, machine)
     steps2 = 2 * n - pairs
     out.append(
-        f"a 2 x 1 panel (gap {gap:g} mm): {pairs} pairs, {steps2} steps for {2 * n} holes"
+        f"a 2 x 1 panel (pitch {shift:.1f} mm): {pairs} pairs, {steps2} steps for {2 * n} holes"
         f" (step gain {2 * n / steps2:.3f})"
     )
     s_fit = width / 2 + 2 * machine.delta
