@@ -174,3 +174,12 @@ def test_bad_drill_input_is_one_line_exit_2_nothing_written(tmp_path, args, file
     err = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(err) == 1 and err[0].startswith("coverplan: error:") and match in err[0], r.stderr
     assert set(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_the_options_module_starts_without_the_planner():
+    from coverplan import drill_options
+    from coverplan.io import toolmap
+
+    assert drill_options.DEFAULT_TOLERANCE == toolmap.DEFAULT_TOLERANCE
+    code = "import sys, coverplan.drill_options; print('coverplan.io' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"

@@ -14,7 +14,10 @@ from pathlib import Path
 import click
 
 from .exceptions import InputError
-from .io.toolmap import DEFAULT_TOLERANCE, ToolMap, parse_drills, read_tool_map
+
+#: The default ``--drill-tolerance`` (mm), :data:`coverplan.io.toolmap.DEFAULT_TOLERANCE` (not imported here:
+#: the command line starts without numba).
+DEFAULT_TOLERANCE = 0.05
 
 __all__ = ["drill_options", "tool_map_of", "DRILL_KEYS"]
 
@@ -76,8 +79,10 @@ def drill_options(f):
 
 def tool_map_of(
     drills=None, tool_map=None, drill_tolerance=None, plating_allowance=None, plated=None, max_hits=None, **_
-) -> ToolMap | None:
-    """The :class:`ToolMap` of the drill options, or None when none is given (bad values: InputError)."""
+) -> object:
+    """The :class:`~coverplan.io.toolmap.ToolMap` of the drill options, or None when none is given (bad values: InputError)."""
+    from .io.toolmap import ToolMap, parse_drills, read_tool_map
+
     if drills is not None and tool_map is not None:
         raise InputError("give the bits with --drills or with --tool-map, not both")
     stock = drills is not None or tool_map is not None
