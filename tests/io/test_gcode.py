@@ -17,7 +17,7 @@ from conftest import ROOT
 from excellon_cases import board
 from scipy.spatial import cKDTree
 
-from coverplan.io.gcode import MCODE_BASE, TABLE_AXIS, gcode_text, head_axes, write_gcode
+from coverplan.io.gcode import BIT_MCODE_BASE, MCODE_BASE, TABLE_AXIS, gcode_text, head_axes, write_gcode
 from coverplan.io.points import PointSet
 from coverplan.machine import InputError, Machine
 from coverplan.plan import Plan
@@ -141,6 +141,8 @@ def rebuild(out, letters, units="mm"):
             if steps:
                 steps[-1]["centres"] = np.array([pos[a] for a in letters])
                 steps[-1]["table"] = pos[TABLE_AXIS]
+        elif ev[0] == "M" and ev[2] >= BIT_MCODE_BASE:
+            steps[-1].setdefault("fresh", []).append(ev[2] - BIT_MCODE_BASE)
         elif ev[0] == "M":
             head = ev[2] - MCODE_BASE
             st = steps[-1]
@@ -183,6 +185,45 @@ def test_linuxcnc_replays_a_four_head_plan(tmp_path, units):
     out = replay(prog, units)
     assert sum(ev[0] == "tool" for ev in out["events"]) == len(np.unique(passes))
     check_replay(rebuild(out, head_axes(4), units), plan, ps.xy)
+
+
+def bit_plan(limit: int = 3):
+    """Two copies, two heads, every tool good for ``limit`` hits: the plan's bit changes."""
+    from coverplan.order.bits import bit_changes
+
+    plan, ps, passes = copies_plan(2)
+    for t in ps.tools:
+        t["max_hits"] = limit
+    plan.bit_changes = bit_changes(plan.steps, ps.tool, [limit] * len(ps.tools))
+    return plan, ps, passes
+
+
+def test_bit_changes_are_user_m_codes_after_the_step_comment(tmp_path):
+    plan, ps, passes = bit_plan()
+    assert plan.bit_changes
+    text = gcode_text(plan, ps, passes=passes)
+    lines = text.splitlines()
+    for r, t in plan.bit_changes:
+        i = next(j for j, ln in enumerate(lines) if ln.startswith(f"(step {t} "))
+        block = lines[i : next(j for j in range(i + 1, len(lines)) if lines[j].startswith("G0"))]
+        assert f"M{BIT_MCODE_BASE + r}" in block
+    assert sum(ln in ("M150", "M151") for ln in lines) == len(plan.bit_changes)
+    write_gcode(tmp_path / "b.ngc", plan, ps, passes=passes)
+    cfg = tmp_path / "b-linuxcnc"
+    assert (cfg / "M150").read_text().startswith("#!/bin/sh") and os.access(cfg / "M151", os.X_OK)
+    assert "M150+r gives head r a fresh bit" in (cfg / "coverplan.ini").read_text()
+
+
+@pytest.mark.slow
+@needs_linuxcnc
+def test_linuxcnc_replays_the_bit_changes(tmp_path):
+    plan, ps, passes = bit_plan()
+    prog = tmp_path / "bits.ngc"
+    write_gcode(prog, plan, ps, passes=passes)
+    steps = rebuild(replay(prog), head_axes(2))
+    check_replay(steps, plan, ps.xy)
+    got = sorted((r, t) for t, st in enumerate(steps) for r in st.get("fresh", []))
+    assert got == sorted(plan.bit_changes)
 
 
 @pytest.mark.slow

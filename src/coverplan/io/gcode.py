@@ -209,13 +209,13 @@ def gcode_text(
                 out.append(f"(tool change: {desc} in every head)")
                 out.append(f"T{nums[tid]} M6")
                 current_tool = tid
+        names = ", ".join(f"head {r} point {int(row[r])}" for r in busy)
+        pass_txt = f" pass {int(passes[t])}" if passes is not None else ""
+        out.append(f"(step {t}{pass_txt}: {names})")
         if t in fresh:
             heads = sorted(fresh[t])
             out.append(f"(fresh bits: head{'s' if len(heads) > 1 else ''} {', '.join(map(str, heads))})")
             out.extend(f"M{BIT_MCODE_BASE + r}" for r in heads)
-        names = ", ".join(f"head {r} point {int(row[r])}" for r in busy)
-        pass_txt = f" pass {int(passes[t])}" if passes is not None else ""
-        out.append(f"(step {t}{pass_txt}: {names})")
         words = [f"{letters[r]}{_fmt(centres[t, r] * scale, dec)}" for r in range(k)]
         words.insert(1, f"{TABLE_AXIS}{_fmt(table[t] * scale, dec)}")
         out.append("G0 " + " ".join(words))
