@@ -243,7 +243,7 @@ def test_chromium_shows_the_time_strip(tmp_path, browser, board):
         page.close()
 
 
-def test_the_page_shows_the_job_report_table():
+def test_the_page_shows_the_job_report_table(tmp_path, browser):
     import coverplan
     from coverplan.io import PointSet
     from coverplan.io.toolmap import ToolMap, parse_drills
@@ -261,3 +261,12 @@ def test_the_page_shows_the_job_report_table():
     assert data["job"]["columns"][:3] == ["pass", "bit", "size_mm"]
     assert [r[0] for r in data["job"]["rows"]] == ["0", "1", "total"]
     assert 'id="job-report"' in text
+    out = tmp_path / "job.html"
+    out.write_text(text)
+    page, problems = open_page(browser, out)
+    try:
+        assert page.locator("#job-report tr").count() == 4  # header, two passes, totals
+        assert page.inner_text("#job-report").splitlines()[0].startswith("pass")
+        assert problems == []
+    finally:
+        page.close()
