@@ -131,15 +131,19 @@ def test_the_report_agrees_with_the_plan_and_the_programs(panel_job):
         assert rep["hits_per_bit"][r] == runs
 
 
-def test_report_formats_and_the_narrow_board_estimate(tmp_path):
-    board = DATA / "excellon" / "boards" / "olimex_teres-a64-main_revB-NPTH.drl"
+@pytest.mark.parametrize("name", ["olimex_teres-a64-main_revB-NPTH.drl", "olimex_a64-olinuxino_revG-PTH.drl"])
+def test_report_formats_and_the_narrow_board_estimate(tmp_path, name):
+    board = DATA / "excellon" / "boards" / name
     for suffix in ("md", "csv"):
         out = tmp_path / f"r.{suffix}"
-        r = run("plan", board, "-o", tmp_path / f"p{suffix}.json", "--baseline", "--report", out, "--quiet")
+        args = ["-o", tmp_path / f"p{suffix}.json", "--baseline", "--report", out, "--quiet", "--time-limit", "3"]
+        r = run("plan", board, *args)
         assert r.returncode == 0, r.stderr
         text = out.read_text()
         if suffix == "md":
-            assert "the geometry caps the gain" in text and "a 2 x 1 panel" in text
+            assert "the geometry caps the gain" in text
+            panel = next(ln for ln in text.splitlines() if ln.startswith("- a 2 x 1 panel"))
+            assert float(panel.rsplit("step gain ", 1)[1].rstrip(")")) > 1.5  # the copies pair
         else:
             lines = text.splitlines()
             assert lines[0].startswith("pass,bit,size_mm") and lines[-1].startswith("total,")

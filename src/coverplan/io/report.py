@@ -13,8 +13,9 @@ kinematics, the synchronous seconds split into moves (with settle), dwell,
 tool changes and bit changes.  Totals against one head (with a baseline);
 the notes of the reader (guessed settings) and of the tool map (merged and
 mapped sizes); and the *why*: the steps against the split's proved bound and,
-when the geometry caps the gain (the points narrower than ``s_min - 2Δ``, or a
-proved step-gain cap below :data:`CAPPED`), what a 2 x 1 panel or a head spacing
+when the geometry caps the gain (the points narrower than ``s_min - 2Δ``, a
+proved step-gain cap below :data:`CAPPED`, or without a bound a step gain below
+it on a board narrower than ``2 (s_min - 2Δ)``), what a 2 x 1 panel or a head spacing
 that fits the board would give (pairs of the two-head split, computed).
 """
 
@@ -286,7 +287,11 @@ def _why(plan, xy: np.ndarray, step_pass: np.ndarray, geometry: bool) -> list[st
     width = float(np.ptp(xy[:, 0]))
     reach = m.s_min - 2 * m.delta
     cap = n / lb if lb else None
-    if width >= reach and (cap is None or cap >= CAPPED):
+    got = n / t if t else 1.0
+    narrowish = (
+        cap is None and got < CAPPED and width < 2 * reach
+    )  # no bound: the plan's own gain, a board barely wider
+    if width >= reach and (cap is None or cap >= CAPPED) and not narrowish:
         out.append(
             f"the board is {width:.1f} mm wide, wider than s_min - 2*delta = {reach:g} mm: heads can pair across it"
         )
@@ -299,7 +304,8 @@ def _why(plan, xy: np.ndarray, step_pass: np.ndarray, geometry: bool) -> list[st
     else:
         out.append(
             f"the geometry caps the gain: the board is {width:.1f} mm wide against s_min - 2*delta = {reach:g} mm,"
-            f" so only holes near its opposite edges pair; no plan gains more than {cap:.3f} in steps"
+            " so only holes near its opposite edges pair; "
+            + (f"no plan gains more than {cap:.3f} in steps" if cap is not None else f"step gain {got:.3f}")
         )
     if geometry:
         out.extend(_estimates(xy, step_pass, plan, m, width))
