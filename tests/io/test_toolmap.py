@@ -167,3 +167,12 @@ def test_kicad_plating_attribute_is_read(data_dir):
     ps = read_points(data_dir / "excellon" / "boards" / "ulx3s-NPTH.drl")
     out, rec = map_tools(ps, ToolMap(parse_drills("1.0,1.7,3.0"), tolerance=0.05, plating_allowance=0.1))
     assert {m["plated"] for m in rec.map} == {False} and {m["plated_from"] for m in rec.map} == {"file"}
+
+
+def test_a_bit_dwell_becomes_the_points_dwell():
+    ps = points([0.31, 0.79], [3, 2], plated=[False, False])
+    out, rec = map_tools(ps, ToolMap((Bit(0.3, dwell=0.2), Bit(0.8, dwell=0.5))))
+    assert out.dwell.tolist() == [0.2, 0.2, 0.2, 0.5, 0.5]
+    assert [b["dwell"] for b in rec.bits] == [0.2, 0.5]
+    with pytest.raises(InputError, match="dwell for some bits but not for all"):
+        map_tools(ps, ToolMap((Bit(0.3, dwell=0.2), Bit(0.8))))
