@@ -116,4 +116,5 @@ OUTPUTS: dict[str, str] = {
     "excellon_dir": "one Excellon program per head",
     "gcode": "one synchronised G-code program for LinuxCNC",
     "points_csv": "the planned points as CSV",
+    "report": "the job report (.md, .csv, .json): per pass the bit, hits per head, bit changes, travel, seconds",
 }

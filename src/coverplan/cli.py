@@ -26,6 +26,7 @@ import click
 
 from . import choices
 from .console import fail, progress, report_crowding, report_input, short, summary, sweep_progress
+from .drill_options import DRILL_KEYS, drill_options, tool_map_of
 from .exceptions import InputError
 from .signals import EXIT_INTERRUPTED, committing, early_signals, exit_interrupted, graceful_stop, new_run
 
@@ -142,8 +143,9 @@ _OUTPUT_OPTIONS = (
     (("--gcode-out", "gcode"), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and heads, M100+r P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it.")),
     (("--gcode-units",), dict(**_choice(["mm", "inch"], "mm"), help="Units of the G-code program.")),
     (("--gcode-axes",), dict(default=None, metavar="LETTERS", help="Axis letter of each head, left to right (default XUVWZABC; the table is Y).")),
+    (("--report",), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write the job report (.md, .csv or .json): per pass the bit, tools, holes, hits per head, bit changes, travel and seconds; totals against one head; why the gain is what it is (SolveParams.report).")),
 )  # fmt: skip
-_OUTPUTS = ("plot", "html", "steps_csv", "excellon_dir", "gcode", "gcode_units", "gcode_axes")
+_OUTPUTS = ("plot", "html", "steps_csv", "excellon_dir", "gcode", "gcode_units", "gcode_axes", "report")
 
 _PLANNING_OPTIONS = (
     (("--split",), dict(**_choice(choices.SPLIT_METHODS, "best"), help="Splitting strategy (SolveParams.split; exact: K = 2 only).")),
@@ -209,6 +211,7 @@ def _write(p, ps, *, quiet: bool, **targets):
     help="Record seconds per stage in the plan (without them, the same seed gives a byte-identical file).",
 )
 @_threads_options
+@drill_options
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(input_path, output, force, quiet, timings, **o):
@@ -219,7 +222,14 @@ def plan_cmd(input_path, output, force, quiet, timings, **o):
     from .solve import SolveParams
     from .verify import READ_OPTIONS, input_block, read_input
 
-    params = SolveParams(**{k: o[k] for k in _PLANNING}, threads=o["threads"], deterministic=o["deterministic"])
+    drills = tool_map_of(**{k: o[k] for k in DRILL_KEYS})  # the shop's bits: checked before any work
+    params = SolveParams(
+        **{k: o[k] for k in _PLANNING},
+        threads=o["threads"],
+        deterministic=o["deterministic"],
+        drills=drills,
+        report=o["report"] is not None,
+    )
     machine = params.machine_of(Machine(o["robots"], o["delta"], o["s_min"], o["y_rule"], o["spacing"]))
     outputs = {k: o[k] for k in _OUTPUTS}
     output_targets(plan_json=output, **outputs, robots=machine.robots, inputs=[input_path], force=force)

@@ -18,7 +18,7 @@ Where each part lives (a change goes where its part is):
 - :mod:`~coverplan.solve.pipeline`: the paper's pipeline (split, order, insert, assemble, check);
 - :mod:`~coverplan.solve.baseline`: the single-head baseline;
 - :mod:`~coverplan.solve.stages`: the stages after the pipeline (joint search, exact plan, guarantee,
-  the time objective's candidates), each returning a new plan;
+  the time objective's candidates, the bits of the finished plan), each returning a new plan;
 - :mod:`~coverplan.solve.flows`: the stages put together per objective;
 - :mod:`~coverplan.solve.timing`: the makespan (one model), time metrics, the time local search.
 """
@@ -73,24 +73,32 @@ def solve(
     Returns
     -------
     Plan
-        With ``single_order`` (the baseline's order, or None) and
+        With ``single_order`` (the baseline's order, or None),
         ``schedule`` (the overlapped :class:`~coverplan.kinematics.TimeReport`
-        with kinematics, or None).
+        with kinematics, or None), ``tools`` and ``bit_changes`` (with a tool
+        map or hit limits, see ``SolveParams.drills``) and ``report`` (the
+        :class:`~coverplan.io.report.JobReport` of the finished plan with
+        ``SolveParams.report``).
     """
     from ..resources import check_memory
     from .flows import steps_flow, time_flow
+    from .stages import bits_stage
     from .timing import time_metrics
 
     params = (params or SolveParams()).with_overrides(overrides)
     run = Run.of(points, machine, params, passes=passes, input_meta=input_meta, progress=progress)
     check_memory(run.n, run.machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
     flow = time_flow if run.objective.needs_kinematics else steps_flow
-    p = flow(run, run.budget(stop))
+    p = bits_stage(run, flow(run, run.budget(stop)))
     if run.spec is not None:
         timed, schedule = time_metrics(p, run.ps, run.spec)
         p = replace(p, metrics=replace(p.metrics, time=timed, objective=params.objective), schedule=schedule)
     if p.step_pass is not None and run.pass_tools is not None:
         p = replace(p, pass_tools=run.pass_tools)
+    if params.report:
+        from ..io.report import job_report
+
+        p = replace(p, report=job_report(p, run.ps, spec=run.spec))
     return p
 
 

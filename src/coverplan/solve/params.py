@@ -87,6 +87,13 @@ class SolveParams:
         Make the TSP engine's result independent of the thread count (see
         :func:`coverplan.tsp.solve`), so that without a time limit the plan
         is the same for 1, 2 or any number of threads.
+    drills
+        A :class:`~coverplan.io.toolmap.ToolMap`: the shop's bits (file
+        tools mapped to the nearest stock bit, sizes sharing a bit share a
+        pass) and their hit limits (the plan gets ``tools`` and
+        ``bit_changes``); None: the file's tools (its ``H`` words still limit the hits).
+    report
+        Give the plan its :class:`~coverplan.io.report.JobReport` (``plan.report``).
     """
 
     split: str = "best"
@@ -103,6 +110,8 @@ class SolveParams:
     check: bool = True
     threads: int | None = None
     deterministic: bool = False
+    drills: object = None
+    report: bool = False
 
     def __post_init__(self) -> None:
         _one_of("split", self.split, SPLIT_METHODS)
@@ -139,6 +148,13 @@ class SolveParams:
             isinstance(self.threads, bool) or not isinstance(self.threads, (int, np.integer)) or self.threads < 1
         ):
             raise InputError(f"threads must be a whole number >= 1 (or None: every core), got {self.threads!r}")
+        if self.drills is not None:
+            from ..io.toolmap import ToolMap
+
+            if not isinstance(self.drills, ToolMap):
+                raise InputError(f"drills must be a ToolMap, got {type(self.drills).__name__}")
+        if not isinstance(self.report, (bool, np.bool_)):
+            raise InputError(f"report must be True or False, got {self.report!r}")
 
     def with_overrides(self, overrides: dict) -> SolveParams:
         """These parameters with the fields named in ``overrides`` changed (TypeError for unknown names)."""

@@ -13,6 +13,7 @@ import numpy as np
 from ..choices import OBJECTIVES, TOOL_MODES, Objective
 from ..exceptions import InputError
 from ..io.pointset import PointSet
+from ..io.toolmap import prepare_bits
 from ..machine import Machine, as_points
 from .budget import Budget
 from .params import SolveParams
@@ -78,7 +79,9 @@ class Run:
     Attributes
     ----------
     ps
-        The points (:class:`PointSet`: tools and dwell).
+        The points (:class:`PointSet`: tools and dwell); with ``params.drills``
+        (or hit limits in the file) their tools are the bits that drill them
+        (:func:`coverplan.io.toolmap.prepare_bits`).
     xy
         Their (N, 2) float64 coordinates, checked.
     passes
@@ -99,6 +102,9 @@ class Run:
         Optional ``progress(stage, fraction)``.
     threads
         Threads of the run.
+    tool_mapping
+        The :class:`~coverplan.io.toolmap.ToolMapping` of the file's tools
+        onto the bits (passes not yet filled in), or None.
     """
 
     ps: PointSet
@@ -112,6 +118,7 @@ class Run:
     input_meta: dict | None
     progress: object
     threads: int
+    tool_mapping: object = None
 
     @classmethod
     def of(cls, points, machine, params: SolveParams, *, passes=None, input_meta=None, progress=None) -> Run:
@@ -121,6 +128,7 @@ class Run:
         n = xy.shape[0]
         if n == 0:
             raise InputError("there are no points to plan")
+        ps, mapping = prepare_bits(ps, params.drills)  # the file's tools onto the shop's bits
         pass_tools = None
         if passes is None:
             passes, pass_tools = tool_passes(ps, params.tools)
@@ -137,6 +145,7 @@ class Run:
             input_meta=input_meta,
             progress=progress,
             threads=params.thread_count(),
+            tool_mapping=mapping,
         )
 
     @property

@@ -3,7 +3,8 @@
 - :func:`joint_stage`: the joint local search of partners and order on the objective;
 - :func:`exact_stage`: the joint optimum of a tiny set, when it is better;
 - :func:`guard_stage`: never worse than one head on the objective;
-- :func:`time_candidates`: the two candidate orders of the time objective.
+- :func:`time_candidates`: the two candidate orders of the time objective;
+- :func:`bits_stage`: the finished plan's tool map record and bit changes.
 
 A new stage is a function here with the same shape, called from
 :mod:`coverplan.solve.flows`.
@@ -24,7 +25,7 @@ from .run import Run
 from .sequence import one_head_plan, with_gain, with_sequence
 from .timing import dwell_tool, seconds, time_local_search
 
-__all__ = ["exact_stage", "guard_stage", "joint_stage", "single_head_order", "time_candidates"]
+__all__ = ["bits_stage", "exact_stage", "guard_stage", "joint_stage", "single_head_order", "time_candidates"]
 
 
 def objective_key(run: Run, plan: Plan) -> tuple:
@@ -218,3 +219,21 @@ def joint_on_time(run: Run, p: Plan, one: Plan | None, budget: Budget) -> Plan:
     else:
         p = replace(p, metrics=replace(p.metrics, search_start="pipeline"))
     return p
+
+
+def bits_stage(run: Run, p: Plan) -> Plan:
+    """``p`` with its ``tools`` record (file tool -> bit -> pass) and its ``bit_changes``.
+
+    The bit changes follow :func:`coverplan.order.bits.bit_changes` on the
+    finished sequence, under the hit limits of the bits (none: ``[]``).  Without
+    a tool map (no ``drills`` and no hit limit in the file) ``p`` as it is.
+    Runs after the guarantee, on the sequence that is returned: the time
+    objective's choices before it count the same changes, from the limits
+    (:func:`coverplan.kinematics.bit_stop_seconds`).
+    """
+    from ..order.bits import limit_bit_changes
+
+    if run.tool_mapping is None:
+        return p
+    tools = run.tool_mapping.with_passes(run.ps.tool, run.passes)
+    return replace(p, tools=tools, bit_changes=limit_bit_changes(p.steps, run.ps.tool, run.ps.tools))

@@ -27,13 +27,20 @@ def dwell_tool(ps, spec, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def seconds(plan: Plan, ps, spec) -> float:
-    """The synchronous makespan of ``plan`` (seconds), by the compiled model where it is the same as :func:`makespan`."""
+    """The synchronous makespan of ``plan`` (seconds), by the compiled model where it is the same as :func:`makespan`.
+
+    With the stops of the bit changes (the plan's own, else those of the
+    tools' hit limits): the compiled model has none, they are added here.
+    """
+    from ..kinematics import bit_stop_seconds
     from ..kinematics.compiled import plan_seconds
 
     if spec.x.jerk is not None or spec.y.jerk is not None or plan.machine.spacing != "gantry":
         return makespan(plan, ps, spec)  # S-curves and the paper's geometry: the kinematic model itself
     dw, tl = dwell_tool(ps, spec, plan.n_points)
-    return plan_seconds(ps.xy, plan.steps, plan.positions, plan.machine, spec, dw, tl)
+    return plan_seconds(ps.xy, plan.steps, plan.positions, plan.machine, spec, dw, tl) + bit_stop_seconds(
+        plan, ps, spec
+    )
 
 
 def makespan(plan: Plan, ps, spec) -> float:
