@@ -32,6 +32,7 @@ FLOORS = {
     "coverplan.kinematics": 2,
     "coverplan.split": 2,
     "coverplan.io": 2,
+    "coverplan.order.bits": 2,  # bit life: hit counts of a step sequence (numpy only); the kinematics count its stops
     # order, the plan record, the oracle
     "coverplan.order": 3,
     "coverplan.plan": 3,
@@ -40,6 +41,7 @@ FLOORS = {
     "coverplan.pictures": 4,
     "coverplan.io.heads": 4,
     "coverplan.io.gcode": 4,
+    "coverplan.io.report": 4,
     # all outputs together; the planner
     "coverplan.io.outputs": 5,
     "coverplan.solve": 5,
@@ -48,6 +50,7 @@ FLOORS = {
     # the face
     "coverplan.cli": 7,
     "coverplan.console": 7,
+    "coverplan.drill_options": 7,
     "coverplan.signals": 7,
     "coverplan._entry": 7,
     "coverplan.__main__": 7,

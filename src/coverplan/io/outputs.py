@@ -145,6 +145,7 @@ def output_targets(
     gcode_axes=None,
     gcode_units: str = "mm",
     robots: int = 1,
+    report=None,
     inputs=(),
     force: bool = False,
     create_folders: bool = False,
@@ -160,7 +161,8 @@ def output_targets(
     -------
     dict
         ``{"plan_json": Path, "plot": Path, "html": Path, "steps_csv": Path,
-        "points_csv": Path, "excellon": [head0.drl, ...], "gcode": Path}`` for
+        "points_csv": Path, "excellon": [head0.drl, ...], "gcode": Path,
+        "report": Path}`` for
         the outputs asked for (the G-code program's LinuxCNC configuration
         folder is checked with it).
 
@@ -179,6 +181,7 @@ def output_targets(
         ("steps_csv", steps_csv, "steps CSV"),
         ("points_csv", points_csv, "points CSV"),
         ("gcode", gcode, "G-code program"),
+        ("report", report, "job report"),
     ]
     for key, path, what in named:
         if path is None:
@@ -188,6 +191,14 @@ def output_targets(
             raise InputError(
                 f"{p}: a plot is written as {', '.join(PLOT_SUFFIXES)}; the name ends in {p.suffix or 'nothing'}"
             )
+        if key == "report":
+            from .report import REPORT_SUFFIXES
+
+            if p.suffix.lower() not in REPORT_SUFFIXES:
+                raise InputError(
+                    f"{p}: a job report is written as {', '.join(REPORT_SUFFIXES)};"
+                    f" the name ends in {p.suffix or 'nothing'}"
+                )
         check_target(p, what, force=force, folder_may_be_missing=create_folders)
         out[key] = p
     if gcode is not None:
@@ -232,6 +243,7 @@ def write_outputs(
     gcode=None,
     gcode_units: str = "mm",
     gcode_axes=None,
+    report=None,
     force: bool = False,
     inputs=(),
     title: str | None = None,
@@ -260,7 +272,11 @@ def write_outputs(
         writes the planned points as ``x,y`` (the input the plan refers to);
         ``gcode`` one synchronised LinuxCNC program (:mod:`coverplan.io.gcode`,
         in ``gcode_units`` with the head axes ``gcode_axes``) and its sample
-        configuration beside it.
+        configuration beside it; ``report`` the job report
+        (:mod:`coverplan.io.report`: ``.md``, ``.csv`` or ``.json``; the plan's
+        own ``report`` when it has one, else one made here without seconds).
+        With a ``tools`` record in the plan the points' tools become the bits
+        that drill them (:func:`coverplan.io.toolmap.apply_mapping`) in every output.
     force
         Replace existing files.
     inputs
@@ -275,6 +291,10 @@ def write_outputs(
     """
     from .files import commit_files
 
+    if plan.tools is not None and isinstance(points, PointSet):
+        from .toolmap import apply_mapping
+
+        points = apply_mapping(points, plan.tools)  # the holes with the bits that drill them
     targets = output_targets(
         plan_json=plan_json,
         plot=plot,
@@ -286,13 +306,14 @@ def write_outputs(
         gcode_axes=gcode_axes,
         gcode_units=gcode_units,
         robots=plan.machine.robots,
+        report=report,
         inputs=inputs,
         force=force,
         create_folders=True,
     )
     step_pass = plan.step_pass
     pass_tools = plan.pass_tools if step_pass is not None else None
-    report = plan.schedule
+    schedule = plan.schedule
     files: list[tuple] = []
     if "gcode" in targets:  # made first: a plan the machine cannot take writes nothing
         from .gcode import gcode_files
@@ -315,18 +336,17 @@ def write_outputs(
             (
                 targets["plot"],
                 figure_bytes(
-                    plot_plan(xy, plan, report=report, title=title), targets["plot"].suffix.lstrip(".").lower()
+                    plot_plan(xy, plan, report=schedule, title=title), targets["plot"].suffix.lstrip(".").lower()
                 ),
             )
         )
     if "html" in targets:
         from ..pictures.html import html_text
 
-        files.append(
-            (targets["html"], html_text(plan, points, passes=step_pass, tools=pass_tools, report=report).encode())
-        )
+        page = html_text(plan, points, passes=step_pass, tools=pass_tools, report=schedule, job=plan.report)
+        files.append((targets["html"], page.encode()))
     if "steps_csv" in targets:
-        times = None if report is None else (report.start, report.end)
+        times = None if schedule is None else (schedule.start, schedule.end)
         files.append(
             (
                 targets["steps_csv"],
@@ -339,5 +359,10 @@ def write_outputs(
         _check_match(plan, points)
         for r, f in enumerate(targets["excellon"]):
             files.append((f, excellon_head_text(plan, points, r, passes=step_pass, machine_name=machine_name).encode()))
+    if "report" in targets:
+        from .report import job_report, report_text
+
+        job = plan.report if plan.report is not None else job_report(plan, points)
+        files.append((targets["report"], report_text(job, targets["report"].suffix.lower().lstrip(".")).encode()))
     commit_files(files, force=force, on_committed=on_committed)
     return [f[0] for f in files]

@@ -33,7 +33,8 @@ One concern a module; everything is importable from here.
 :mod:`.simulate`
     The execution policies and the schedule: :func:`time_plan` gives a
     :class:`TimeReport` (with the :class:`Motion` of every axis),
-    :func:`time_summary` both policies' makespans and the gains.
+    :func:`time_summary` both policies' makespans and the gains;
+    :func:`bit_stop_seconds` the stops of a plan's bit changes.
 :mod:`.check`
     The continuous-time proof that a schedule is safe (:func:`check_motion`).
 :mod:`.objective`
@@ -53,6 +54,7 @@ from .simulate import (  # noqa: F401
     Motion,
     TimeReport,
     _plan_arrays,
+    bit_stop_seconds,
     time_plan,
     time_summary,
 )
@@ -81,6 +83,7 @@ __all__ = [
     "point_dwell",
     "time_plan",
     "time_summary",
+    "bit_stop_seconds",
     "check_motion",
     "axis_scaled_coords",
     "pair_move_time",

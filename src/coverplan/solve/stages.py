@@ -5,7 +5,8 @@
 - :func:`guard_stage`: never worse than one head on the objective;
 - :func:`time_candidates`: the two candidate orders of the time objective;
 - :func:`slot_stage`: a plan of the points in no slot (made by a whole flow on
-  :func:`slot_free_run`) with each drilled slot's hits inserted as one head's run.
+  :func:`slot_free_run`) with each drilled slot's hits inserted as one head's run;
+- :func:`bits_stage`: the finished plan's tool map record and bit changes.
 
 A new stage is a function here with the same shape, called from
 :mod:`coverplan.solve.flows`.
@@ -27,6 +28,7 @@ from .sequence import one_head_plan, with_gain, with_sequence
 from .timing import dwell_tool, seconds, time_local_search
 
 __all__ = [
+    "bits_stage",
     "exact_stage",
     "guard_stage",
     "joint_stage",
@@ -258,3 +260,21 @@ def slot_stage(run: Run, others: Plan | None, keep: np.ndarray) -> Plan:
     from ..order.slots import with_slot_runs
 
     return with_slot_runs(run.ps, run.machine, _run_passes(run), others, keep)
+
+
+def bits_stage(run: Run, p: Plan) -> Plan:
+    """``p`` with its ``tools`` record (file tool -> bit -> pass) and its ``bit_changes``.
+
+    The bit changes follow :func:`coverplan.order.bits.bit_changes` on the
+    finished sequence, under the hit limits of the bits (none: ``[]``).  Without
+    a tool map (no ``drills`` and no hit limit in the file) ``p`` as it is.
+    Runs after the guarantee, on the sequence that is returned: the time
+    objective's choices before it count the same changes, from the limits
+    (:func:`coverplan.kinematics.bit_stop_seconds`).
+    """
+    from ..order.bits import limit_bit_changes
+
+    if run.tool_mapping is None:
+        return p
+    tools = run.tool_mapping.with_passes(run.ps.tool, run.passes)
+    return replace(p, tools=tools, bit_changes=limit_bit_changes(p.steps, run.ps.tool, run.ps.tools))
