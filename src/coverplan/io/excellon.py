@@ -387,7 +387,7 @@ def _preprocess(text: str) -> _Pre:
     lead0 = sum(d[0] == "0" for d in long) / len(long) if long else 0.0
     trail0 = sum(d[-1] == "0" for d in long) / len(long) if long else 0.0
     lengths = np.fromiter((len(d) for d in digits), dtype=np.int64, count=len(digits))
-    return _Pre("\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0, hits)
+    return _Pre("\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0, hits=hits)
 
 
 def _zeros_evidence(pre: _Pre) -> str | None:
