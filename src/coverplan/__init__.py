@@ -11,7 +11,8 @@ cheap until a name is used:
 
 - :class:`Machine` (geometry and spacing rule), :class:`MachineSpec` and
   :func:`load_machine_spec` / :func:`machine_preset` (kinematics);
-- :class:`PointSet`, :func:`read_points`, :func:`panelise` (input);
+- :class:`PointSet`, :func:`read_points`, :func:`panelise`, :func:`combine`
+  (several files as one) and :class:`Transform` (registration) (input);
 - :class:`SolveParams`, :func:`solve` (the one planning call; the paper's
   pipeline alone is :func:`coverplan.pipeline.plan`);
 - :class:`Plan`, :func:`check_plan`, :func:`read_plan` (the plan file);
@@ -35,6 +36,8 @@ _EXPORTS = {
     "PointSet": ("coverplan.io", "PointSet"),
     "read_points": ("coverplan.io", "read_points"),
     "panelise": ("coverplan.io.panel", "panelise"),
+    "combine": ("coverplan.io.combine", "combine"),
+    "Transform": ("coverplan.io.transform", "Transform"),
     "SolveParams": ("coverplan.planner", "SolveParams"),
     "solve": ("coverplan.planner", "solve"),
     "Plan": ("coverplan.plan", "Plan"),

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import click
 
+from .cli_inputs import job_options, transform_from_options
 from .exceptions import InputError
 
 EXIT_BAD_INPUT = 2
@@ -307,23 +308,29 @@ def _summary(plan, title: str) -> None:
         )
         if tm.single_head is not None:
             t.add_row("single-head makespan", f"{tm.single_head:.2f} s (time gain {tm.gain_overlapped:.3f})")
+    from .io.combine import files_summary
+
+    for name, text in files_summary(plan.input, plan.pass_tools):  # several files, the transform
+        t.add_row(name, text)
     t.add_row("seconds", ", ".join(f"{k} {v:.2f}" for k, v in plan.timings.items()))
     Console().print(t)
 
 
 def _report_input(ps, quiet: bool) -> None:
     """Say on stderr what the reader skipped or guessed (routed slots, assumed formats)."""
-    meta = ps.meta or {}
-    for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
-        if meta.get(key):
-            click.echo(f"coverplan: {ps.source}: {meta[key]}", err=True)
-    if meta.get("slots"):
-        click.echo(
-            f"coverplan: {ps.source}: {meta['slots']} routed slots are not drill hits and are left out", err=True
-        )
-    if not quiet:
-        for w in meta.get("warnings") or []:
-            click.echo(f"coverplan: {ps.source}: {w}", err=True)
+    from .io.combine import file_reports
+
+    for source, meta in file_reports(ps):  # each file read
+        for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
+            if meta.get(key):
+                click.echo(f"coverplan: {source}: {meta[key]}", err=True)
+        if meta.get("slots"):
+            click.echo(
+                f"coverplan: {source}: {meta['slots']} routed slots are not drill hits and are left out", err=True
+            )
+        if not quiet:
+            for w in meta.get("warnings") or []:
+                click.echo(f"coverplan: {source}: {w}", err=True)
 
 
 def _panelise(ps, panel: str, pitch: str | None, gap: str | None):
@@ -369,10 +376,11 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
 
 
 @main.command("plan")
-@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.argument("input_paths", metavar="INPUT...", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("-o", "--output", type=click.Path(path_type=Path), required=True, help="Plan JSON to write.")
 @_machine_options
 @_read_options
+@job_options
 @click.option(
     "--split",
     "split",
@@ -474,7 +482,7 @@ def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(
-    input_path,
+    input_paths,
     output,
     robots,
     delta,
@@ -511,8 +519,10 @@ def plan_cmd(
     deterministic,
     force,
     quiet,
+    **job,
 ):
-    """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
+    """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon; several files: one plan) and write the plan JSON."""
+    input_path = input_paths[0] if len(input_paths) == 1 else list(input_paths)
     machine, params = _plan_choices(
         robots,
         delta,
@@ -533,13 +543,16 @@ def plan_cmd(
     )
     gcode = {"gcode": gcode_out, "gcode_units": gcode_units, "gcode_axes": gcode_axes}
     outputs = {"plot": plot, "html": html_out, "steps_csv": steps_csv, "excellon_dir": excellon_out, **gcode}
-    _check_plan_targets(output, outputs, machine.robots, input_path, force)
+    _check_plan_targets(output, outputs, machine.robots, input_paths, force)
+    transform = transform_from_options(**job)  # a fiducial set that does not fit: refused before any work
     if (pitch or gap) and not panel:
         raise InputError("--pitch and --gap need --panel NXxNY")
     read = {"fmt": fmt, "scale": scale, "fit": fit, "units": units, "number_format": number_format, "zeros": zeros}
     panel_options = {"panel": panel, "pitch": pitch, "gap": gap}
     t0 = time.perf_counter()
-    ps = _read_plan_input(input_path, read, panel_options, max_memory, machine.robots)
+    ps = _read_plan_input(
+        input_path, read, panel_options, max_memory, machine.robots, merge_files=job["merge_files"], transform=transform
+    )
     meta = _input_meta(ps, input_path, read, panel_options, tools_mode)
     _report_input(ps, quiet)
     _report_crowding(machine, ps.xy, quiet)
@@ -560,8 +573,8 @@ def plan_cmd(
         excellon_out=excellon_out,
         force=force,
         quiet=quiet,
-        title=f"coverplan plan {input_path}",
-        inputs=[input_path],
+        title=f"coverplan plan {' '.join(map(str, input_paths))}",
+        inputs=list(input_paths),
         **gcode,
     )
     if p.interrupted:
@@ -586,7 +599,7 @@ def _plan_choices(robots, delta, s_min, y_rule, spacing, *, max_memory, machine_
     return machine, params
 
 
-def _check_plan_targets(output, outputs: dict, robots: int, input_path, force: bool) -> None:
+def _check_plan_targets(output, outputs: dict, robots: int, input_paths, force: bool) -> None:
     """Every output of ``coverplan plan`` writable before any work (see :func:`coverplan.io.outputs.output_targets`)."""
     from .io.outputs import output_targets
 
@@ -600,21 +613,24 @@ def _check_plan_targets(output, outputs: dict, robots: int, input_path, force: b
         gcode_units=outputs["gcode_units"],
         gcode_axes=outputs["gcode_axes"],
         robots=robots,
-        inputs=[input_path],
+        inputs=list(input_paths),
         force=force,
     )
 
 
-def _read_plan_input(input_path, read: dict, panel_options: dict, max_memory, robots: int):
-    """The points to plan: the input read with the read options, stepped into a panel when asked for."""
+def _read_plan_input(
+    input_path, read: dict, panel_options: dict, max_memory, robots: int, *, merge_files=False, transform=None
+):
+    """The points to plan: the input(s) read with the read options, stepped into a panel, then registered."""
     from .io import read_points
     from .io.points import read_limits
+    from .io.transform import apply_transform
 
     limits = read_limits(max_memory, robots if max_memory is not None else 1)
-    ps = read_points(input_path, limits=limits, **read)
+    ps = read_points(input_path, limits=limits, merge_files=merge_files, **read)
     if panel_options["panel"]:
         ps = _panelise(ps, panel_options["panel"], panel_options["pitch"], panel_options["gap"])
-    return ps
+    return apply_transform(ps, transform)
 
 
 def _input_meta(ps, input_path, read: dict, panel_options: dict, tools_mode: str) -> dict:
@@ -627,7 +643,7 @@ def _input_meta(ps, input_path, read: dict, panel_options: dict, tools_mode: str
     read_as = ps.meta or {}  # what the reader used (detected or given), so that verify reads it the same
     meta.update(
         {
-            "path": str(input_path),
+            "path": str(input_path) if not isinstance(input_path, list) else " ".join(map(str, input_path)),
             "format": ps.fmt,
             "scale": read["scale"],
             "fit": read["fit"],
@@ -638,6 +654,9 @@ def _input_meta(ps, input_path, read: dict, panel_options: dict, tools_mode: str
             "tools": tools_mode,
         }
     )
+    from .io.combine import input_record
+
+    meta.update(input_record(ps))  # several files: each with its points; the registration transform
     return meta
 
 
@@ -669,7 +688,7 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
 
 
 @main.command("verify")
-@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.argument("input_paths", metavar="INPUT...", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.argument("plan_path", metavar="PLAN.json", type=click.Path(path_type=Path))
 @_read_options
 @click.option(
@@ -680,15 +699,19 @@ def _write_outputs(p, ps, *, output, plot, html_out, steps_csv, excellon_out, fo
     help="Also simulate the motion in continuous time on this machine (both policies).",
 )
 @functools.partial(_spacing_option, default=None)
-def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg, spacing):
+def verify_cmd(input_paths, plan_path, scale, fit, fmt, units, number_format, zeros, machine_arg, spacing):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
 
     Exit 2 when PLAN.json is not a plan at all (unreadable, not JSON, not a
     JSON object) or INPUT cannot be read as points.  The input is read as the
-    plan says it was read (its recorded --scale / --fit) unless given here.
+    plan says it was read (its recorded --scale / --fit) unless given here;
+    a plan of several files takes them all, in the plan's order, and a
+    recorded registration transform is applied again.
     With --spacing the plan must hold as written and under that rule too.
     """
     from .io import FORMATS, read_points
+    from .io.combine import read_recorded
+    from .io.transform import apply_transform, transform_of
     from .machine import Machine
     from .plan import Plan, check_plan, read_plan_json
 
@@ -702,17 +725,24 @@ def verify_cmd(input_path, plan_path, scale, fit, fmt, units, number_format, zer
     if scale is None and fit is None:
         scale, fit = rec("scale", (int, float)), rec("fit", (int, float))
     rec_fmt = rec("format", str)
-    ps = read_points(
-        input_path,
-        fmt=fmt or (rec_fmt if rec_fmt in FORMATS else None),
-        scale=scale,
-        fit=fit,
-        units=units or rec("units", str),
-        number_format=number_format or rec("number_format", str),
-        zeros=zeros or rec("zeros", str),
-    )
+    read = {"fmt": fmt, "scale": scale, "units": units, "number_format": number_format, "zeros": zeros}
+    if len(input_paths) > 1 or inp.get("files"):  # a plan of several files
+        if fit is not None:
+            raise InputError("--fit scales each file on its own; a plan of several files takes --scale")
+        ps = read_recorded(input_paths, inp, **read)
+    else:
+        ps = read_points(
+            input_paths[0],
+            fmt=fmt or (rec_fmt if rec_fmt in FORMATS else None),
+            scale=scale,
+            fit=fit,
+            units=units or rec("units", str),
+            number_format=number_format or rec("number_format", str),
+            zeros=zeros or rec("zeros", str),
+        )
     if rec("panel", str):  # the plan was made for a stepped panel of this board
         ps = _panelise(ps, inp["panel"], rec("pitch", str), rec("gap", str))
+    ps = apply_transform(ps, transform_of(inp))  # the plan is in machine coordinates
     problems = check_plan(ps.xy, raw)
     m = raw.get("machine")
     if not problems and spacing is not None and m.get("spacing", "gantry") != spacing:

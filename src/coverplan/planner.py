@@ -26,6 +26,7 @@ kept, so the time objective is never slower than the travel one.  A
 
 from __future__ import annotations
 
+import os
 import time
 from contextlib import nullcontext
 from dataclasses import dataclass, fields, replace
@@ -103,6 +104,10 @@ class SolveParams:
         Make the TSP engine's result independent of the thread count (see
         :func:`coverplan.tsp.solve`), so that without a time limit the plan
         is the same for 1, 2 or any number of threads.
+    transform
+        A :class:`~coverplan.io.transform.Transform` (registration): the
+        points are mapped to machine coordinates before planning, and the
+        plan records it (``input.transform``); None: as given.
     """
 
     split: str = "best"
@@ -119,9 +124,14 @@ class SolveParams:
     check: bool = True
     threads: int | None = None
     deterministic: bool = False
+    transform: object = None
 
     def __post_init__(self) -> None:
+        from .io.transform import Transform
         from .split import METHODS
+
+        if self.transform is not None and not isinstance(self.transform, Transform):
+            raise InputError(f"transform must be a coverplan.Transform or None, got {type(self.transform).__name__}")
 
         if self.split not in METHODS:
             raise InputError(f"split must be one of {', '.join(METHODS)}, got {self.split!r}")
@@ -195,23 +205,31 @@ def tool_passes(ps, mode: str = "passes") -> tuple[np.ndarray | None, list[str] 
         return None, None
     by_index = {int(t["index"]): t for t in tools}
 
-    def key(i):
-        d = by_index.get(int(i), {}).get("diameter")
-        return (d is None, d if d is not None else 0.0, int(i))
+    def key(i):  # the file's group first (several files, coverplan.io.combine), then the diameter
+        t = by_index.get(int(i), {})
+        d = t.get("diameter")
+        return (int(t.get("group", 0)), d is None, d if d is not None else 0.0, int(i))
+
+    def name(i):
+        t = by_index.get(int(i), {})
+        n = str(t.get("name", f"T{int(i)}"))
+        return f"{os.path.basename(str(t['file']))}:{n}" if "group" in t and t.get("file") else n
 
     order = sorted(used.tolist(), key=key)
     rank = {t: r for r, t in enumerate(order)}
     passes = np.array([rank[int(t)] for t in ps.tool], dtype=np.int64)
-    names = [str(by_index.get(int(t), {}).get("name", f"T{int(t)}")) for t in order]
+    names = [name(t) for t in order]
     return passes, names
 
 
 def _as_point_set(points):
-    from .io import PointSet
+    from .io import PointSet, combine
     from .machine import as_points
 
     if isinstance(points, PointSet):
         return points
+    if isinstance(points, (list, tuple)) and points and all(isinstance(p, PointSet) for p in points):
+        return combine(points)
     xy = as_points(points)
     return PointSet(xy=xy, tool=np.zeros(xy.shape[0], dtype=np.int64), tools=[])
 
@@ -232,8 +250,9 @@ def solve(
     Parameters
     ----------
     points
-        A :class:`~coverplan.io.PointSet` (tools and dwell used) or (N, 2)
-        coordinates in mm.
+        A :class:`~coverplan.io.PointSet` (tools and dwell used), a list of
+        them (joined by :func:`coverplan.io.combine.combine`: each its own
+        group of tool passes), or (N, 2) coordinates in mm.
     machine
         The machine; default ``Machine()`` (K = 2, Δ = 8, s_min = 96, gantry spacing).
     params
@@ -262,6 +281,14 @@ def solve(
 
     params = _with_overrides(params or SolveParams(), overrides)
     ps = _as_point_set(points)
+    if params.transform is not None:  # registration: plan in machine coordinates
+        from .io.transform import apply_transform
+
+        ps = apply_transform(ps, params.transform)
+    if ps.meta:  # the files and the transform the points came from, into the plan's input block
+        from .io.combine import input_record
+
+        input_meta = {**input_record(ps), **(input_meta or {})}
     spec = params.spec()
     machine = machine or Machine()
     if spec is not None:

@@ -8,6 +8,7 @@ See :mod:`coverplan.io.points` for the readers and writers and
 :mod:`coverplan.io.excellon` for the Excellon specifics.
 """
 
+from coverplan.io.combine import combine
 from coverplan.io.points import (
     FORMATS,
     TSPLIB_2D_TYPES,
@@ -19,11 +20,14 @@ from coverplan.io.points import (
     read_points,
     write_points_csv,
 )
+from coverplan.io.transform import Transform
 
 __all__ = [
     "FORMATS",
     "TSPLIB_2D_TYPES",
     "PointSet",
+    "Transform",
+    "combine",
     "ReadLimits",
     "atomic_write",
     "detect_format",

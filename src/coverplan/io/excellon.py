@@ -1098,6 +1098,7 @@ def _meta(r: _Reading, pre: _Pre, side: _Side, outline, guessed: str | None, dou
         "zeros": r.zeros if r.fixed else None,
         "number_format_source": r.sources["number_format"] if r.fixed else "decimal point",
         "units_source": r.sources["units"],
+        "units_stated": _stated_units(pre, side),
         "zeros_source": r.sources["zeros"] if r.fixed else "decimal point",
         "side_file": side.used,
         "outline": outline[1] if outline else None,

@@ -444,7 +444,10 @@ def write_outputs(
         start/end seconds and the picture a Gantt strip).
     points
         The planned :class:`~coverplan.io.PointSet` (or (N, 2) coordinates
-        where no output needs the tools).
+        where no output needs the tools, or the list of point sets given to
+        ``solve``).  When the plan records a transform (``SolveParams.transform``)
+        and the point set carries none, it is applied here: every output is in
+        the plan's machine coordinates.
     plan_json, plot, html, steps_csv, excellon_dir, points_csv
         Targets (None: not written); see :func:`output_targets`.  ``points_csv``
         writes the planned points as ``x,y`` (the input the plan refers to);
@@ -480,6 +483,9 @@ def write_outputs(
         force=force,
         create_folders=True,
     )
+    from .combine import planned_points
+
+    points = planned_points(plan, points)  # a list of point sets combined; the plan's transform applied
     step_pass = plan.step_pass
     pass_tools = plan.pass_tools if step_pass is not None else None
     report = plan.schedule

@@ -568,13 +568,17 @@ def read_points(
     zeros=None,
     max_points=None,
     limits: ReadLimits | None = None,
+    merge_files: bool = False,
+    transform=None,
 ) -> PointSet:
-    """Read a point set from a CSV, TSPLIB or Excellon file.
+    """Read a point set from a CSV, TSPLIB or Excellon file (or several: one point set).
 
     Parameters
     ----------
-    path : str or os.PathLike
-        The file (gzip-compressed files are accepted too).
+    path : str or os.PathLike, or a list of them
+        The file (gzip-compressed files are accepted too).  A list reads every file, each in its
+        own units, and joins them in the order given (:func:`coverplan.io.combine.read_inputs`:
+        each file its own group of tool passes, or with ``merge_files`` one pass per drill size).
     fmt : {None, "csv", "tsplib", "excellon"}
         Format; None detects it from the content (and the extension).
     scale : float, optional
@@ -596,6 +600,11 @@ def read_points(
         else what the memory available now allows.  A file larger than the
         limits is refused from its size, a stream (gzip, FIFO) as soon as it
         exceeds them; a line longer than ``limits.max_line`` is refused too.
+    merge_files : bool
+        Several files: equal drill sizes of all files are one tool (and pass).
+    transform : coverplan.io.transform.Transform, optional
+        Map the points to machine coordinates (registration) after reading;
+        recorded in ``meta["transform"]``.
 
     Returns
     -------
@@ -608,6 +617,20 @@ def read_points(
         For every kind of bad input, with one line naming the file, the line
         number where relevant, and the problem.
     """
+    if isinstance(path, (list, tuple)):
+        from coverplan.io.combine import read_inputs
+        from coverplan.io.transform import apply_transform
+
+        if max_points is not None:
+            limits = ReadLimits.for_points(max_points) if limits is None else limits
+        read = {"fmt": fmt, "scale": scale, "fit": fit, "number_format": number_format, "zeros": zeros}
+        ps = read_inputs(path, merge_files=merge_files, units=units, limits=limits, **read)
+        return apply_transform(ps, transform)
+    if transform is not None:
+        from coverplan.io.transform import apply_transform
+
+        read = {"fmt": fmt, "scale": scale, "fit": fit, "units": units, "number_format": number_format}
+        return apply_transform(read_points(path, zeros=zeros, max_points=max_points, limits=limits, **read), transform)
     p = Path(os.fspath(path))
     if fmt is not None and fmt not in FORMATS:
         raise InputError(f"unknown input format {_excerpt(repr(fmt))} (expected one of {', '.join(FORMATS)})")
