@@ -249,6 +249,8 @@ def _ini(name: str, k: int, letters, units: str, program_dir: str) -> str:
         "EMCMOT = motmod",
         "SERVO_PERIOD = 1000000",
         "[EMCIO]",
+        "EMCIO = io",  # named: without it LinuxCNC 2.9's task never leaves E-stop (found running it)
+        "CYCLE_TIME = 0.100",
         "TOOL_TABLE = tool.tbl",
         "[HAL]",
         "HALUI = halui",
