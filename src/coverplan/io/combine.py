@@ -170,13 +170,22 @@ def read_inputs(paths, *, merge_files: bool = False, units=None, limits=None, **
     sets, left = [], limits.max_points
     for p in paths:
         lim = limits if left is None else ReadLimits(left, limits.max_bytes, limits.max_line, limits.why)
-        s = read_points(p, units=units, limits=lim, **read)
-        stated = (s.meta or {}).get("units_stated")
-        if units is not None and stated is not None and stated != units:
-            raise InputError(
-                f"{p}: the file states {stated} but --units {units} was given for all files: give --units only"
-                " with files that do not state their units"
-            )
+        s = None
+        if units is not None:  # first as the file says: an override may only fill in units it does not state
+            try:
+                s = read_points(p, limits=lim, **read)
+            except InputError:
+                s = None
+            stated = None if s is None else (s.meta or {}).get("units_stated")
+            if stated is not None and stated != units:
+                raise InputError(
+                    f"{p}: the file states {stated} but --units {units} was given for all files: give --units only"
+                    " with files that do not state their units"
+                )
+            if stated is None:
+                s = None
+        if s is None:
+            s = read_points(p, units=units, limits=lim, **read)
         if left is not None:
             left -= len(s)
         sets.append(s)
