@@ -59,7 +59,7 @@ def _wrap_mcodes(cfg: Path, k: int, log: Path) -> None:
         m.chmod(0o755)
 
 
-def _derive_sim(cfg: Path, result: Path) -> None:
+def _derive_sim(cfg: Path) -> None:
     """The sample INI with the headless driver as its display (everything else as written)."""
     ini = cfg / "coverplan.ini"
     text = ini.read_text()
@@ -133,7 +133,7 @@ def test_a_real_board_runs_on_the_linuxcnc_simulator():
         cfg = work / "board-linuxcnc"
         log, result = work / "fired.log", work / "result.json"
         _wrap_mcodes(cfg, 2, log)
-        _derive_sim(cfg, result)
+        _derive_sim(cfg)
         run = _run_linuxcnc(cfg, program, result, work, timeout=900)
         if not result.exists():  # the display never ran: LinuxCNC itself could not start here
             pytest.skip("LinuxCNC's simulator could not start in this container: " + _why_not_started(work, run.stdout))
