@@ -270,13 +270,17 @@ def read_points(
     zeros=None,
     max_points=None,
     limits: ReadLimits | None = None,
+    merge_files: bool = False,
+    transform=None,
 ) -> PointSet:
-    """Read a point set from a CSV, TSPLIB or Excellon file.
+    """Read a point set from a CSV, TSPLIB or Excellon file (or several: one point set).
 
     Parameters
     ----------
-    path : str or os.PathLike
-        The file (gzip-compressed files are accepted too).
+    path : str or os.PathLike, or a list of them
+        The file (gzip-compressed files are accepted too).  A list reads every file, each in its
+        own units, and joins them in the order given (:func:`coverplan.io.combine.combine`:
+        each file its own group of tool passes, or with ``merge_files`` one pass per drill size).
     fmt : {None, "csv", "tsplib", "excellon"}
         Format; None detects it from the content (and the extension).
     scale : float, optional
@@ -298,6 +302,11 @@ def read_points(
         else what the memory available now allows.  A file larger than the
         limits is refused from its size, a stream (gzip, FIFO) as soon as it
         exceeds them; a line longer than ``limits.max_line`` is refused too.
+    merge_files : bool
+        Several files: equal drill sizes of all files are one tool (and pass).
+    transform : coverplan.io.transform.Transform, optional
+        Map the points to machine coordinates (registration) after reading;
+        recorded in ``meta["transform"]``.
 
     Returns
     -------
@@ -310,6 +319,19 @@ def read_points(
         For every kind of bad input, with one line naming the file, the line
         number where relevant, and the problem.
     """
+    if isinstance(path, (list, tuple)):
+        from coverplan.io.transform import apply_transform
+
+        if max_points is not None:
+            limits = ReadLimits.for_points(max_points) if limits is None else limits
+        read = {"fmt": fmt, "scale": scale, "fit": fit, "number_format": number_format, "zeros": zeros}
+        ps = _read_several(path, merge_files=merge_files, units=units, limits=limits, **read)
+        return apply_transform(ps, transform)
+    if transform is not None:
+        from coverplan.io.transform import apply_transform
+
+        read = {"fmt": fmt, "scale": scale, "fit": fit, "units": units, "number_format": number_format}
+        return apply_transform(read_points(path, zeros=zeros, max_points=max_points, limits=limits, **read), transform)
     p = Path(os.fspath(path))
     if fmt is not None and fmt not in FORMATS:
         raise InputError(f"unknown input format {_excerpt(repr(fmt))} (expected one of {', '.join(FORMATS)})")
@@ -371,6 +393,51 @@ def read_points(
             raise InputError(f"{p}: scaled coordinates exceed +-{MAX_COORD:g} mm")
     ps.xy = np.ascontiguousarray(ps.xy, dtype=np.float64)
     return ps
+
+
+def _read_several(paths, *, merge_files: bool = False, units=None, limits=None, **read) -> PointSet:
+    """Read several files (each as :func:`coverplan.io.read_points` reads it) and :func:`~coverplan.io.combine.combine` them.
+
+    ``units`` (Excellon) is for files that do not state their units: a file that states other units
+    is refused (one line naming it), since one override cannot be right for both.  ``limits`` bound
+    the points of all files together.
+    """
+    from coverplan.io.combine import combine
+
+    paths = [os.fspath(p) for p in paths]
+    if not paths:
+        raise InputError("no input files")
+    if len(paths) == 1:
+        return read_points(paths[0], units=units, limits=limits, **read)
+    if len(set(map(os.path.realpath, paths))) < len(paths):
+        raise InputError("the same input file is given twice")
+    if read.get("fit") is not None:
+        raise InputError("--fit scales each file on its own; with several files give --scale")
+    if limits is None:
+        limits = read_limits()
+    sets, left = [], limits.max_points
+    for p in paths:
+        lim = limits if left is None else ReadLimits(left, limits.max_bytes, limits.max_line, limits.why)
+        s = None
+        if units is not None:  # first as the file says: an override may only fill in units it does not state
+            try:
+                s = read_points(p, limits=lim, **read)
+            except InputError:
+                s = None
+            stated = None if s is None else (s.meta or {}).get("units_stated")
+            if stated is not None and stated != units:
+                raise InputError(
+                    f"{p}: the file states {stated} but --units {units} was given for all files: give --units only"
+                    " with files that do not state their units"
+                )
+            if stated is None:
+                s = None
+        if s is None:
+            s = read_points(p, units=units, limits=lim, **read)
+        if left is not None:
+            left -= len(s)
+        sets.append(s)
+    return combine(sets, merge_files=merge_files)
 
 
 # ---------------------------------------------------------------------------

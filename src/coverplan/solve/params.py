@@ -87,6 +87,10 @@ class SolveParams:
         Make the TSP engine's result independent of the thread count (see
         :func:`coverplan.tsp.solve`), so that without a time limit the plan
         is the same for 1, 2 or any number of threads.
+    transform
+        A :class:`~coverplan.io.transform.Transform` (registration): the
+        points are mapped to machine coordinates before planning, and the
+        plan records it (``input.transform``); None: as given.
     """
 
     split: str = "best"
@@ -103,8 +107,13 @@ class SolveParams:
     check: bool = True
     threads: int | None = None
     deterministic: bool = False
+    transform: object = None
 
     def __post_init__(self) -> None:
+        from ..io.transform import Transform
+
+        if self.transform is not None and not isinstance(self.transform, Transform):
+            raise InputError(f"transform must be a coverplan.Transform or None, got {type(self.transform).__name__}")
         _one_of("split", self.split, SPLIT_METHODS)
         _one_of("objective", self.objective, OBJECTIVES)
         _one_of("search", self.search, SEARCHES)

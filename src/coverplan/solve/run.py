@@ -6,6 +6,7 @@ reads it and none changes it.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,9 @@ __all__ = ["Run", "as_point_set", "pass_indices", "tool_passes"]
 def tool_passes(ps, mode: str = "passes") -> tuple[np.ndarray | None, list[str] | None]:
     """Pass of each point: one pass per drill tool, smallest diameter first (unknown last).
 
+    Tools of several files combined (:func:`coverplan.io.combine.combine`) keep their file's
+    ``group``: the groups come in the files' order, and their passes are named ``FILE:TOOL``.
+
     Returns ``(passes, names)``: ``passes`` (N,) int64 and the tool name of
     each pass, or ``(None, None)`` when there is one pass (``mode="merge"`` or
     a single tool).
@@ -37,21 +41,32 @@ def tool_passes(ps, mode: str = "passes") -> tuple[np.ndarray | None, list[str] 
         return None, None
     by_index = {int(t["index"]): t for t in tools}
 
-    def key(i):
-        d = by_index.get(int(i), {}).get("diameter")
-        return (d is None, d if d is not None else 0.0, int(i))
+    def key(i):  # the file's group first (several files, coverplan.io.combine), then the diameter
+        t = by_index.get(int(i), {})
+        d = t.get("diameter")
+        return (int(t.get("group", 0)), d is None, d if d is not None else 0.0, int(i))
+
+    def name(i):  # a grouped tool is named after its file too: FILE:TOOL
+        t = by_index.get(int(i), {})
+        n = str(t.get("name", f"T{int(i)}"))
+        return f"{os.path.basename(str(t['file']))}:{n}" if "group" in t and t.get("file") else n
 
     order = sorted(used.tolist(), key=key)
     rank = {t: r for r, t in enumerate(order)}
     passes = np.array([rank[int(t)] for t in ps.tool], dtype=np.int64)
-    names = [str(by_index.get(int(t), {}).get("name", f"T{int(t)}")) for t in order]
+    names = [name(t) for t in order]
     return passes, names
 
 
 def as_point_set(points) -> PointSet:
-    """A :class:`PointSet` as it is, or loose (N, 2) coordinates as one (one tool, no dwell)."""
+    """A :class:`PointSet` as it is, a list of them combined (each its own group of tool passes,
+    :func:`coverplan.io.combine.combine`), or loose (N, 2) coordinates as one (one tool, no dwell)."""
     if isinstance(points, PointSet):
         return points
+    if isinstance(points, (list, tuple)) and points and all(isinstance(p, PointSet) for p in points):
+        from ..io.combine import combine
+
+        return combine(points)
     xy = as_points(points)
     return PointSet(xy=xy, tool=np.zeros(xy.shape[0], dtype=np.int64), tools=[])
 
@@ -117,6 +132,15 @@ class Run:
     def of(cls, points, machine, params: SolveParams, *, passes=None, input_meta=None, progress=None) -> Run:
         """The run of the caller's arguments (InputError for no points or bad passes)."""
         ps = as_point_set(points)
+        if params.transform is not None:  # registration: plan in machine coordinates
+            from ..io.transform import apply_transform
+
+            ps = apply_transform(ps, params.transform)
+        from ..io.combine import input_record
+
+        record = input_record(ps)  # the files and the transform the points came from, into the plan's input block
+        if record:
+            input_meta = {**record, **(input_meta or {})}
         xy = as_points(ps.xy)
         n = xy.shape[0]
         if n == 0:
