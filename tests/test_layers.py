@@ -49,6 +49,7 @@ FLOORS = {
     "coverplan.sweep": 6,
     # the face
     "coverplan.cli": 7,
+    "coverplan.cli_inputs": 7,
     "coverplan.console": 7,
     "coverplan.drill_options": 7,
     "coverplan.signals": 7,

@@ -25,6 +25,7 @@ from pathlib import Path
 import click
 
 from . import choices
+from .cli_inputs import job_options, transform_from_options
 from .console import fail, progress, report_crowding, report_input, short, summary, sweep_progress
 from .drill_options import DRILL_KEYS, drill_options, tool_map_of
 from .exceptions import InputError
@@ -196,10 +197,11 @@ def _write(p, ps, *, quiet: bool, **targets):
 
 
 @main.command("plan")
-@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.argument("input_paths", metavar="INPUT...", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("-o", "--output", type=click.Path(path_type=Path), required=True, help="Plan JSON to write.")
 @_machine_options
 @_read_options
+@job_options
 @_options(*_PLANNING_OPTIONS[:5])
 @_options(*_OUTPUT_OPTIONS)
 @_options(*_PLANNING_OPTIONS[5:6])
@@ -217,8 +219,8 @@ def _write(p, ps, *, quiet: bool, **targets):
 @drill_options
 @click.option("--force", is_flag=True, help="Overwrite existing output files.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
-def plan_cmd(input_path, output, force, quiet, timings, **o):
-    """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon) and write the plan JSON."""
+def plan_cmd(input_paths, output, force, quiet, timings, **o):
+    """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon; several files: one plan) and write the plan JSON."""
     from .io.outputs import output_targets
     from .io.text import read_limits
     from .machine import Machine
@@ -235,26 +237,30 @@ def plan_cmd(input_path, output, force, quiet, timings, **o):
     )
     machine = params.machine_of(Machine(o["robots"], o["delta"], o["s_min"], o["y_rule"], o["spacing"]))
     outputs = {k: o[k] for k in _OUTPUTS}
-    output_targets(plan_json=output, **outputs, robots=machine.robots, inputs=[input_path], force=force)
+    inputs = list(input_paths)
+    output_targets(plan_json=output, **outputs, robots=machine.robots, inputs=inputs, force=force)
+    transform = transform_from_options(**o)  # a fiducial set that does not fit: refused before any work
     if (o["pitch"] or o["gap"]) and not o["panel"]:
         raise InputError("--pitch and --gap need --panel NXxNY")
     read = {k: o[k] for k in READ_OPTIONS}
     panel = {k: o[k] for k in ("panel", "pitch", "gap")}
     t0 = time.perf_counter()
     mem = params.max_memory_mb
-    ps = read_input(input_path, read, panel, limits=read_limits(mem, machine.robots if mem is not None else 1))
+    limits = read_limits(mem, machine.robots if mem is not None else 1)
+    input_path = inputs[0] if len(inputs) == 1 else inputs
+    ps = read_input(input_path, read, panel, limits=limits, merge_files=o["merge_files"], transform=transform)
     meta = input_block(ps, input_path, read, panel, params.tools)
     report_input(ps, quiet)
     report_crowding(machine, ps.xy)
     read_s = time.perf_counter() - t0
     p = _solve(ps, machine, params, quiet=quiet, input_meta=meta)
     p.timings = {"read": read_s, **p.timings} if timings else {}
-    title = f"coverplan plan {input_path}"
-    _write(p, ps, quiet=quiet, title=title, plan_json=output, force=force, inputs=[input_path], **outputs)
+    title = f"coverplan plan {' '.join(map(str, inputs))}"
+    _write(p, ps, quiet=quiet, title=title, plan_json=output, force=force, inputs=inputs, **outputs)
 
 
 @main.command("verify")
-@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.argument("input_paths", metavar="INPUT...", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.argument("plan_path", metavar="PLAN.json", type=click.Path(path_type=Path))
 @_read_options
 @click.option(
@@ -265,16 +271,19 @@ def plan_cmd(input_path, output, force, quiet, timings, **o):
     help="Also simulate the motion in continuous time on this machine (both policies).",
 )
 @functools.partial(_spacing_option, default=None)
-def verify_cmd(input_path, plan_path, kinematics, spacing, **read):
+def verify_cmd(input_paths, plan_path, kinematics, spacing, **read):
     """Re-check every rule of the plan contract; exit 0 when the plan holds, 1 when not.
 
     Exit 2 when PLAN.json is not a plan at all (unreadable, not JSON, not a
     JSON object) or INPUT cannot be read as points.  The input is read as the
-    plan says it was read (its recorded --scale / --fit) unless given here.
+    plan says it was read (its recorded --scale / --fit) unless given here;
+    a plan of several files takes them all, in the plan's order, and a
+    recorded registration transform is applied again.
     With --spacing the plan must hold as written and under that rule too.
     """
     from .verify import verify_plan
 
+    input_path = input_paths[0] if len(input_paths) == 1 else list(input_paths)
     v = verify_plan(input_path, plan_path, read=read, kinematics=kinematics, spacing=spacing)
     if v.problems:
         for msg in v.problems[:20]:

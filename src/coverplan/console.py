@@ -74,16 +74,18 @@ def report_crowding(machine, xy) -> None:
 
 
 def report_input(ps, quiet: bool) -> None:
-    """Say on stderr what the reader left out, noted or guessed (routs, zero-length slots, assumed formats)."""
-    meta = ps.meta or {}
-    for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
-        if meta.get(key):
-            click.echo(f"coverplan: {ps.source}: {meta[key]}", err=True)
-    for line in list(meta.get("slot_notes") or []) + list(meta.get("left_out") or []):
-        click.echo(f"coverplan: {line}", err=True)
-    if not quiet:
-        for w in meta.get("warnings") or []:
-            click.echo(f"coverplan: {ps.source}: {w}", err=True)
+    """Say on stderr what the reader left out, noted or guessed (routs, zero-length slots, assumed formats), file by file."""
+    from .io.combine import file_reports
+
+    for source, meta in file_reports(ps):  # each file read
+        for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
+            if meta.get(key):
+                click.echo(f"coverplan: {source}: {meta[key]}", err=True)
+        for line in list(meta.get("slot_notes") or []) + list(meta.get("left_out") or []):
+            click.echo(f"coverplan: {line}", err=True)
+        if not quiet:
+            for w in meta.get("warnings") or []:
+                click.echo(f"coverplan: {source}: {w}", err=True)
 
 
 def summary(plan, title: str) -> None:
@@ -125,6 +127,10 @@ def summary(plan, title: str) -> None:
         )
         if tm.single_head is not None:
             t.add_row("single-head makespan", f"{tm.single_head:.2f} s (time gain {tm.gain_overlapped:.3f})")
+    from .io.combine import files_summary
+
+    for name, text in files_summary(plan.input, plan.pass_tools):  # several files, the transform
+        t.add_row(name, text)
     t.add_row("seconds", ", ".join(f"{k} {v:.2f}" for k, v in plan.timings.items()))
     Console().print(t)
 

@@ -52,7 +52,9 @@ def solve(
     ----------
     points
         A :class:`~coverplan.io.PointSet` (its tools give the tool passes, its
-        dwell the per-point dwell) or (N, 2) coordinates in mm.
+        dwell the per-point dwell), a list of them (joined by
+        :func:`coverplan.io.combine.combine`: each its own group of tool
+        passes), or (N, 2) coordinates in mm.
     machine
         The :class:`~coverplan.machine.Machine`; default ``Machine()`` (K = 2, Δ = 8, s_min = 96, gantry spacing).
     params

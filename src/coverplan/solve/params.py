@@ -94,6 +94,10 @@ class SolveParams:
         ``bit_changes``); None: the file's tools (its ``H`` words still limit the hits).
     report
         Give the plan its :class:`~coverplan.io.report.JobReport` (``plan.report``).
+    transform
+        A :class:`~coverplan.io.transform.Transform` (registration): the
+        points are mapped to machine coordinates before planning, and the
+        plan records it (``input.transform``); None: as given.
     """
 
     split: str = "best"
@@ -112,8 +116,13 @@ class SolveParams:
     deterministic: bool = False
     drills: object = None
     report: bool = False
+    transform: object = None
 
     def __post_init__(self) -> None:
+        from ..io.transform import Transform
+
+        if self.transform is not None and not isinstance(self.transform, Transform):
+            raise InputError(f"transform must be a coverplan.Transform or None, got {type(self.transform).__name__}")
         _one_of("split", self.split, SPLIT_METHODS)
         _one_of("objective", self.objective, OBJECTIVES)
         _one_of("search", self.search, SEARCHES)
