@@ -76,7 +76,6 @@ def test_a_list_of_point_sets_is_one_plan():
     assert all(p >= 2 for p in plan.step_pass[first_b:])  # b's steps after all of a's
 
 
-@pytest.mark.skipif("slots" not in PointSet.__dataclass_fields__, reason="this PointSet has no drilled slots")
 def test_combine_offsets_each_files_slots_and_a_transform_keeps_them():
     from coverplan.io.transform import Transform, apply_transform
 
@@ -164,4 +163,21 @@ def test_merge_files_drills_equal_sizes_of_both_files_together(pth_npth):
     assert raw["input"]["merge_files"] and "merged across the files" in _said(r.stdout)
     assert prog.read_text().count("M6") == len(sizes)
     v = _cli("verify", PTH, NPTH, plan)
+    assert v.returncode == 0, v.stdout + v.stderr
+
+
+def test_slots_of_several_files_are_drilled_and_verified_with_their_cusp(tmp_path):
+    """A board's PTH file with G85 slots and its NPTH file in one call, at a cusp of its own: every slot is one
+    head's run of the combined plan, and verify reads both files again with the cusp the plan records."""
+    pth = BOARDS / "olimex_teres-a64-main_revB-PTH.drl"
+    npth = BOARDS / "olimex_teres-a64-main_revB-NPTH.drl"
+    out, pts = tmp_path / "p.json", tmp_path / "points.csv"
+    r = _cli("plan", pth, npth, "--slot-cusp", "0.02", "-o", out, "--points-out", pts, "--time-limit", "5")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    want = coverplan.read_points([pth, npth], slot_cusp=0.02)
+    assert d["input"]["slot_cusp"] == 0.02 and want.slots and d["slots"] == want.slots
+    assert d["n_points"] == len(want) < len(coverplan.read_points([pth, npth]))  # a deeper cusp: fewer hits
+    assert_valid_plan(want.xy, d)
+    v = _cli("verify", pth, npth, out)
     assert v.returncode == 0, v.stdout + v.stderr

@@ -123,7 +123,7 @@ def combine(point_sets, *, merge_files: bool = False) -> PointSet:
         entry["tools"] = [str(t.get("name", "")) for t in stools]
         entry["report"] = {key: meta.get(key) for key in ("guessed", "doubt", "warnings") if meta.get(key)}
         files.append(entry)
-        slots += [[first + int(i) for i in sl] for sl in (getattr(s, "slots", None) or [])]
+        slots += [[first + int(i) for i in sl] for sl in (s.slots or [])]
         first += n
     dwell = None
     if any(s.dwell is not None for s in sets):
@@ -138,7 +138,10 @@ def combine(point_sets, *, merge_files: bool = False) -> PointSet:
         "units": units.pop() if len(units) == 1 else "mixed",
         "slots": int(sum(int((s.meta or {}).get("slots") or 0) for s in sets)),
     }
-    extra = {"slots": slots} if "slots" in PointSet.__dataclass_fields__ else {}  # drilled slots, where kept
+    for key in ("slot_cusp", "skip_routes"):  # how the files' slots were read: one option for all of them
+        given = {(s.meta or {}).get(key) for s in sets} - {None}
+        if len(given) == 1:
+            meta[key] = given.pop()
     return PointSet(
         xy=np.ascontiguousarray(np.concatenate([np.asarray(s.xy, dtype=np.float64).reshape(-1, 2) for s in sets])),
         tool=np.concatenate(tool_parts),
@@ -147,7 +150,7 @@ def combine(point_sets, *, merge_files: bool = False) -> PointSet:
         source=" + ".join(str(s.source) for s in sets),
         fmt=fmts.pop() if len(fmts) == 1 else "mixed",
         meta=meta,
-        **extra,
+        slots=slots,
     )
 
 

@@ -470,8 +470,6 @@ def apply_mapping(ps, mapping: ToolMapping):
     points again (the writers do so).  Raises :class:`InputError` when a
     point's file tool is not in the record.
     """
-    from .pointset import PointSet
-
     meta = dict(getattr(ps, "meta", None) or {})
     if meta.get("tool_map"):
         return ps
@@ -501,7 +499,7 @@ def apply_mapping(ps, mapping: ToolMapping):
         )
     meta["tool_map"] = True
     dwell = _bit_dwell(ps, new_tool, [r.get("dwell") for r in mapping.bits])
-    return PointSet(xy=ps.xy, tool=new_tool, tools=new_tools, dwell=dwell, source=ps.source, fmt=ps.fmt, meta=meta)
+    return replace(ps, tool=new_tool, tools=new_tools, dwell=dwell, meta=meta)  # the rest (slots, ...) as read
 
 
 def _bit_dwell(ps, new_tool, dwells):
