@@ -185,3 +185,36 @@ def test_large_inputs_get_no_kicks():
     pts, m, steps, pos = _random_plan(13, 2, 1200)
     _, _, info = joint_search(pts, steps, pos, m, seed=0, max_sweeps=2)
     assert info.get("kicks", 0) == 0
+
+
+def _singleton_plan(pts, m):
+    steps = np.full((pts.shape[0], m.robots), -1, dtype=np.int64)
+    steps[:, 0] = np.arange(pts.shape[0])
+    return steps, tuple_positions(pts, steps, m.sep, m.window)
+
+
+def test_copies_of_one_point_hold_the_time_limit():
+    # a k-d tree over equal points cannot split them: the neighbour query was quadratic (20 s here)
+    import time
+
+    pts = np.tile([[10.0, 20.0]], (40000, 1))
+    m = Machine(2)
+    steps, pos = _singleton_plan(pts, m)
+    t = time.perf_counter()
+    S, P, info = joint_search(pts, steps, pos, m, time_limit=1.0)
+    assert time.perf_counter() - t <= 1.1 * 1.0 + 2.0
+    assert S.shape == steps.shape and sorted(S[S >= 0].tolist()) == list(range(40000))
+
+
+def test_neighbours_of_copies_are_other_points():
+    from coverplan.order.search import _neighbour_table
+
+    pts = np.vstack([np.tile([[0.0, 0.0]], (50, 1)), np.tile([[5.0, 0.0]], (50, 1)), [[9.0, 1.0]]])
+    nbr = _neighbour_table(pts, 8)
+    assert nbr.shape == (101, 8)
+    for p in range(101):
+        got = nbr[p][nbr[p] >= 0]
+        assert p not in got and len(set(got.tolist())) == len(got) > 0
+    # each copy sees some copies of its own point and the nearest other points
+    assert {int(c) for c in nbr[0] if c >= 0} & set(range(50, 101))
+    assert {int(c) for c in nbr[0] if c >= 0} & set(range(1, 50))

@@ -1104,14 +1104,70 @@ def _closed_travel(P: np.ndarray) -> float:
     return float(np.abs(np.diff(np.vstack([P, P[:1]]), axis=0)).max(axis=1).sum())
 
 
-def _neighbour_table(coords: np.ndarray, neighbours: int) -> np.ndarray:
-    """(N, neighbours) nearest other points of each point (Chebyshev), fewer when N is small."""
+def _neighbour_table(coords: np.ndarray, neighbours: int, deadline=None, stop=None) -> np.ndarray | None:
+    """(N, neighbours) nearest other points of each point (Chebyshev), -1 padded; None when a bound bites.
+
+    A k-d tree over many copies of one point cannot split them and every
+    query then scans them all (quadratic: minutes at 10^5 copies).  With
+    copies, the tree holds the distinct coordinates: a point's candidates are
+    some copies of its own coordinate (the next ones in input order, half of
+    the slots at most when other coordinates are near) and one copy of each
+    nearest other coordinate (which copy rotates with the point).  The
+    queries run in chunks that poll ``deadline`` and ``stop``.
+    """
+    from ..neighbours import _distinct
+
     n = coords.shape[0]
-    m = min(neighbours + 1, n)
-    _, nbr = cKDTree(coords).query(coords, k=m, p=np.inf)
-    if m <= 1:
-        return np.zeros((n, 0), np.int64)
-    return np.ascontiguousarray(np.asarray(nbr, dtype=np.int64).reshape(n, m)[:, 1:])
+    out = np.full((n, neighbours), -1, dtype=np.int64)
+    if n <= 1 or neighbours <= 0:
+        return out[:, :0] if n <= 1 else out
+    uniq, inv = _distinct(coords)
+    u = uniq.shape[0]
+    if u == n:  # no copies: the tree over the points themselves
+        m = min(neighbours + 1, n)
+        if m <= 1:
+            return out[:, :0]
+        tree = cKDTree(coords)
+        for lo in range(0, n, _QUERY_CHUNK):
+            if _bounds_bit(deadline, stop):
+                return None
+            _, got = tree.query(coords[lo : lo + _QUERY_CHUNK], k=m, p=np.inf)
+            out[lo : lo + _QUERY_CHUNK, : m - 1] = np.asarray(got, dtype=np.int64).reshape(-1, m)[:, 1:]
+        return out[:, : m - 1] if m - 1 < neighbours else out
+    members = np.argsort(inv, kind="stable")  # points grouped by coordinate, input order inside a group
+    cnt = np.bincount(inv, minlength=u)
+    start = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+    rank = np.empty(n, dtype=np.int64)
+    rank[members] = np.arange(n) - start[inv[members]]
+    mu = min(neighbours + 1, u)
+    nb = np.empty((u, mu), dtype=np.int64)
+    tree = cKDTree(uniq)
+    for lo in range(0, u, _QUERY_CHUNK):
+        if _bounds_bit(deadline, stop):
+            return None
+        _, got = tree.query(uniq[lo : lo + _QUERY_CHUNK], k=mu, p=np.inf)
+        nb[lo : lo + _QUERY_CHUNK] = np.asarray(got, dtype=np.int64).reshape(-1, mu)
+    others = mu - 1  # nearest other coordinates of each coordinate (column 0 is the coordinate itself)
+    g = inv
+    ncopy = np.minimum(cnt[g] - 1, max(neighbours - others, neighbours // 2))
+    nother = np.minimum(others, neighbours - ncopy)
+    pts_idx = np.arange(n, dtype=np.int64)
+    for t in range(neighbours):
+        use = ncopy > t
+        if use.any():
+            q = pts_idx[use]
+            out[q, t] = members[start[g[q]] + (rank[q] + 1 + t) % cnt[g[q]]]
+    for t in range(others):
+        use = nother > t
+        if not use.any():
+            continue
+        q = pts_idx[use]
+        h = nb[g[q], 1 + t]
+        out[q, ncopy[q] + t] = members[start[h] + q % cnt[h]]
+    return out
+
+
+_QUERY_CHUNK = 1 << 15  # neighbour queries between two polls of the bounds
 
 
 def _per_point(values, n: int, dtype) -> np.ndarray:
@@ -1360,6 +1416,10 @@ def joint_search(
     if S0.shape[0] < 3 or n < 2:
         return S0.copy(), P0.copy(), info
     coords = pts if obj != 2 else pts / np.array([spec.x.vmax, spec.y.vmax])
+    nbr = _neighbour_table(coords, neighbours, deadline, stop)
+    if nbr is None:  # a bound bit before the search could start: the plan as it came
+        info["seconds"] = time.perf_counter() - t0
+        return S0.copy(), P0.copy(), info
     st = _Search(
         pts,
         S0,
@@ -1370,7 +1430,7 @@ def joint_search(
         _per_point(passes, n, np.int64),
         _per_point(dwell, n, np.float64),
         _per_point(tool, n, np.int64),
-        _neighbour_table(coords, neighbours),
+        nbr,
         weight,
         single_travel,
         window,
