@@ -319,3 +319,35 @@ def test_cli_one_line_exit_2(tmp_path, case):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("coverplan: error:")
     assert not (tmp_path / "o.json").exists()
+
+
+def test_large_drills_in_stated_units_plan_with_a_warning(tmp_path):
+    # the file states inch and a 0.5 in tool: nothing was guessed, so no refusal (and no advice
+    # to read it in mm, which would contradict the file)
+    f = tmp_path / "hit.drl"
+    f.write_text("M48\nINCH,TZ\nT1C0.5\n%\nT1\nX0Y0\nM30\n")
+    ps = read_points(f)
+    assert len(ps) == 1 and ps.meta["units"] == "inch"
+    np.testing.assert_allclose(ps.tools[0]["diameter"], 12.7)
+    assert "12.7 mm" in ps.meta["doubt"]
+    out = tmp_path / "p.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "coverplan", "plan", str(f), "-o", str(out), "-q"], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    assert "error" not in r.stderr and "--units mm" not in r.stderr
+    assert json.loads(out.read_text())["n_points"] == 1
+
+
+def test_refusal_keeps_the_units_the_file_states(tmp_path):
+    # 2.4 guessed for a metric file written 3.3: a refusal may change the guess, never the stated units
+    lines = ["M48", "METRIC", "T1C0.8", "%", "T1"]
+    lines += [f"X{int(x * 1000):06d}Y{int(y * 1000):06d}" for x, y in [(10, 10), (40, 10), (40, 35), (10, 35)] * 3]
+    f = tmp_path / "m.drl"
+    f.write_text("\n".join(lines + ["M30", ""]))
+    try:
+        ps = read_points(f)
+    except InputError as e:
+        assert "--units inch" not in str(e)
+    else:
+        assert ps.meta["units"] == "mm"

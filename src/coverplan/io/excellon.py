@@ -882,12 +882,32 @@ def _forced(over: dict) -> dict:
     return f
 
 
-def _search(path, pre, side, cur, given, stated, maxlen, outline, ref_side):
+def _resting_on(problem: str) -> tuple[str, ...]:
+    """The settings a plausibility problem of :func:`_problem` depends on."""
+    if problem.startswith("the drills are"):
+        return ("units",)  # tool sizes are decimal numbers in the file's units
+    if problem.startswith("the numbers keep"):
+        return ("zeros",)
+    return ("units", "number_format", "zeros")
+
+
+def _changes_kept(over: dict, cur: dict, keep: dict) -> bool:
+    """Whether overrides ``over`` change a setting of ``cur`` that ``keep`` says the file states."""
+    if keep.get("units") and over.get("unit") is not None and over["unit"] != cur["unit"]:
+        return True
+    if keep.get("zeros") and over.get("zeros") is not None and over["zeros"] != cur["zeros"]:
+        return True
+    nf = over.get("number_format")
+    return bool(keep.get("number_format") and nf is not None and tuple(nf) != tuple(cur["number_format"] or ()))
+
+
+def _search(path, pre, side, cur, given, stated, maxlen, outline, ref_side, keep=None):
     """The cheapest plausible re-reading: (overrides, reading), or None.
 
     Every candidate is really re-read; within the cheapest level that has a
     plausible reading, the one whose size is nearest the current reading
-    (``ref_side``), or the smallest when there is none, wins.
+    (``ref_side``), or the smallest when there is none, wins.  With ``keep``
+    (setting -> the file states it) no candidate changes a stated setting.
     """
     cands = _alternatives(pre, cur, given, stated, maxlen)
     seen = set()
@@ -896,6 +916,8 @@ def _search(path, pre, side, cur, given, stated, maxlen, outline, ref_side):
     for cost, over in cands:
         if level is not None and cost > level:
             break
+        if keep and _changes_kept(over, cur, keep):
+            continue
         key = tuple(sorted((k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in over.items()))
         if key in seen:
             continue
@@ -1053,8 +1075,13 @@ def _doubt(path, r: _Reading, pre: _Pre, side: _Side, given: dict, maxlen: int, 
         k: r.sources[k] == "file" or r.sources[k].startswith("side") or stated_side.get(k, False)
         for k in ("units", "number_format", "zeros")
     }
+    if not r.fixed:  # decimal coordinates: no number format or zero suppression to guess
+        stated["number_format"] = stated["zeros"] = True
+    if all(stated[k] for k in _resting_on(problem)):
+        # nothing the problem rests on was guessed or overridden: the file says so, a warning at most
+        return f"{problem} (read as the file states)"
     cur = {"unit": r.units, "number_format": r.number_format, "zeros": r.zeros}
-    hit = _search(path, pre, side, cur, given, stated, maxlen, outline, r.side)
+    hit = _search(path, pre, side, cur, given, stated, maxlen, outline, r.side, keep=stated)
     head = f"{path}: read as {r.settings_text()}, {problem}: the reading is likely wrong"
     if hit is not None:
         raise InputError(f"{head}; {_suggestion(path, hit, '')}")
