@@ -68,6 +68,9 @@ def test_load_machine_spec_good(tmp_path):
         ("[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n[machine]\ndelta = 0\n", "delta must be > 0"),
         ("[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n[z]\nvmax = 1\n", "unknown section or key 'z'"),
         ("[x\nvmax = 1\n", "invalid TOML"),
+        ('[machine]\nrobots = "two"\n[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n', "robots must be a whole"),
+        ("[machine]\nrobots = 0\n[x]\nvmax = 1\namax = 1\n[y]\nvmax = 1\namax = 1\n", "robots must be a whole .* 0"),
+        ("[x]\nvmax = 1e-300\namax = 1e-300\n[y]\nvmax = 1e-300\namax = 1e-300\n", r"\[x\] vmax must be between"),
         ("x = 3\n", "unknown section or key 'x'|must be a table"),
     ],
 )

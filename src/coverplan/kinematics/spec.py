@@ -24,6 +24,10 @@ PRESETS = ("laser", "mechanical")
 TOL = 1e-6  # mm, as the contract
 
 
+#: Accepted range of an axis limit (mm/s, mm/s^2, mm/s^3): outside it a move time over- or underflows.
+AXIS_RANGE = (1e-6, 1e15)
+
+
 @dataclass(frozen=True)
 class AxisLimits:
     """Limits of one axis.
@@ -52,6 +56,8 @@ class AxisLimits:
             v = float(v)
             if not math.isfinite(v) or v <= 0:
                 raise InputError(f"{name} must be a finite number > 0, got {v!r}")
+            if not AXIS_RANGE[0] <= v <= AXIS_RANGE[1]:  # move times stay finite numbers
+                raise InputError(f"{name} must be between {AXIS_RANGE[0]:g} and {AXIS_RANGE[1]:g}, got {v!r}")
             object.__setattr__(self, name, v)
 
 
@@ -101,6 +107,9 @@ class MachineSpec:
             object.__setattr__(self, "dwell", {str(k): _nonneg(f"dwell.{k}", v) for k, v in self.dwell.items()})
         else:
             object.__setattr__(self, "dwell", _nonneg("dwell", self.dwell))
+        r = self.robots
+        if r is not None and (isinstance(r, bool) or not isinstance(r, (int, np.integer)) or r < 1):
+            raise InputError(f"robots must be a whole number >= 1, got {r!r}")
         if self.delta is not None or self.s_min is not None or self.robots is not None:
             m = Machine(
                 self.robots or 1, 8.0 if self.delta is None else self.delta, 96.0 if self.s_min is None else self.s_min
