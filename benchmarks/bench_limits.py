@@ -1,83 +1,134 @@
-"""Is ``time_limit`` held?  Wall time of ``coverplan.solve(...)`` (planning only) on degenerate inputs.
+"""Is ``--time-limit`` held?  ``coverplan plan`` with its default options on degenerate inputs.
 
-Inputs: 10^5 copies of one point, 10^6 random points on 450 x 300 mm, one
-column, one row, one band (all points within one footprint band), and the
-VLSI set ara238025 fitted to 450 mm, 10^5 of its points drawn at random.  Each is
-planned with K in {2, 4, 8} under a time limit; the table gives the wall time,
-``overrun = wall / limit`` and whether the run kept ``wall <= 1.1 * limit + 2 s``.
-Numba's compiled kernels are loaded first by a small plan of each K (loading
-them is start-up, not planning).
+Inputs: 10^5 and 10^6 copies of one point, 10^5 points in clusters within
+1 mm, one column, one row, one band (all points within one footprint band),
+10^6 random points on 450 x 300 mm and the VLSI set ara238025 fitted to 450 mm
+(10^5 of its points drawn at random).  Each is written as an ``x,y`` CSV and
+planned by the command line (``coverplan plan IN.csv -o OUT.json -k K
+--time-limit L --force --quiet``, every other option at its default) with K
+in {2, 4, 8} and each limit.  The table gives the process's wall time, the
+planning seconds (the wall time of the ``coverplan.solve`` call the command
+makes: no start-up, reading or writing), ``overrun = planning / limit`` and
+whether planning kept ``<= 1.1 * limit + 2 s``.
+Numba's compiled kernels are loaded first by a small plan of each K (compiling
+them is the first run's start-up, not planning).
 
-    python benchmarks/bench_limits.py                 # the whole table (about 15 minutes)
-    python benchmarks/bench_limits.py --quick         # 10x fewer points, 2 s limits
+    python benchmarks/bench_limits.py                      # limits 10 s and 60 s (about 50 minutes)
+    python benchmarks/bench_limits.py --limits 10          # one limit
+    python benchmarks/bench_limits.py --quick              # 10x fewer points, 2 s limits
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-
-import coverplan
 
 VLSI = Path(__file__).resolve().parents[2] / "shared" / "data" / "vlsi" / "ara238025.tsp"
 
 
 def inputs(scale: int, rng) -> list[tuple[str, np.ndarray]]:
     n5, n6 = 10**5 // scale, 10**6 // scale
+    centres = np.column_stack([rng.uniform(0, 450, 200), rng.uniform(0, 300, 200)])
     out = [
-        ("10^5 copies of one point" if scale == 1 else f"{n5} copies of one point", np.tile([[10.0, 20.0]], (n5, 1))),
-        (f"{n6} random 450x300", np.column_stack([rng.uniform(0, 450, n6), rng.uniform(0, 300, n6)])),
+        (f"{n5} copies of one point", np.tile([[10.0, 20.0]], (n5, 1))),
+        (f"{n6} copies of one point", np.tile([[10.0, 20.0]], (n6, 1))),
+        (f"{n5} in 200 clusters within 1 mm", centres[rng.integers(0, 200, n5)] + rng.uniform(0, 1, (n5, 2))),
         (f"{n5} in one column", np.column_stack([np.full(n5, 5.0), rng.uniform(0, 300, n5)])),
         (f"{n5} in one row", np.column_stack([rng.uniform(0, 450, n5), np.full(n5, 5.0)])),
         (f"{n5} in one band (y in 0..16)", np.column_stack([rng.uniform(0, 450, n5), rng.uniform(0, 16, n5)])),
+        (f"{n6} random 450x300", np.column_stack([rng.uniform(0, 450, n6), rng.uniform(0, 300, n6)])),
     ]
     if VLSI.exists():
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+        import coverplan
+
         xy = coverplan.read_points(VLSI, fit=450.0).xy  # the whole chip on 450 mm, then 10^5 of its points
         xy = xy[np.sort(rng.choice(xy.shape[0], n5, replace=False))]
         out.append((f"ara238025 on 450 mm, {n5} of its points", xy))
     return out
 
 
+#: runs the command line with ``coverplan.planner.solve`` timed (the planning, without reading and writing)
+_TIMED_CLI = """
+import sys, time
+import coverplan.planner as planner
+solve, where = planner.solve, sys.argv[1]
+def timed(*a, **kw):
+    t = time.perf_counter()
+    try:
+        return solve(*a, **kw)
+    finally:
+        with open(where, "w") as f:
+            f.write(repr(time.perf_counter() - t))
+planner.solve = timed
+sys.argv = ["coverplan"] + sys.argv[2:]
+from coverplan._entry import main
+main()
+"""
+
+
+def _plan(csv: Path, out: Path, k: int, limit: float) -> tuple[float, float, dict]:
+    """The command line's run, timed: (process wall s, planning wall s, the plan file)."""
+    timing = out.parent / "planning-seconds.txt"
+    cmd = [sys.executable, "-c", _TIMED_CLI, str(timing), "plan", str(csv), "-o", str(out), "-k", str(k)]
+    cmd += ["--time-limit", f"{limit:g}", "--force", "--quiet"]
+    t = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    if r.returncode != 0:
+        print(f"{' '.join(cmd[4:])}: exit {r.returncode}: {r.stderr.strip()[-300:]}", flush=True)
+        return wall, float("inf"), {"metrics": {"steps": "-"}}
+    return wall, float(timing.read_text()), json.loads(out.read_text())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--robots", type=int, nargs="*", default=[2, 4, 8])
-    ap.add_argument("--limit", type=float, default=None, help="one limit for every input (default 10 s; 2 s quick)")
-    ap.add_argument("--long", type=float, default=60.0, help="also plan the 10^6 random set under this limit")
+    ap.add_argument("--limits", type=float, nargs="*", default=None, help="default 10 60 (2 with --quick)")
+    ap.add_argument("--only", default=None, help="only the inputs whose name contains this")
     a = ap.parse_args()
     scale = 10 if a.quick else 1
-    limit = a.limit or (2.0 if a.quick else 10.0)
+    limits = a.limits or ([2.0] if a.quick else [10.0, 60.0])
     rng = np.random.default_rng(0)
     print(
         f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}, python {platform.python_version()}, "
         f"numpy {np.__version__}"
     )
-    for k in a.robots:  # load the compiled kernels of every stage
-        for warm in (np.tile([[1.0, 1.0]], (300, 1)), rng.uniform(0, 300, (300, 2))):
-            coverplan.solve(warm, coverplan.Machine(robots=k), time_limit=0.5)
     rows = []
-    print("| input | K | limit s | wall s | overrun | held | steps | split |")
-    print("| --- | ---: | ---: | ---: | ---: | :---: | ---: | --- |")
-    for name, xy in inputs(scale, rng):
-        for k in a.robots:
-            lims = [limit] + ([a.long] if "random" in name and not a.quick and a.long else [])
-            for lim in lims:
-                t = time.perf_counter()
-                p = coverplan.solve(xy, coverplan.Machine(robots=k), time_limit=lim)
-                wall = time.perf_counter() - t
-                held = wall <= 1.1 * lim + 2.0
-                rows.append(held)
-                print(
-                    f"| {name} | {k} | {lim:g} | {wall:.1f} | {wall / lim:.2f} | {'yes' if held else 'NO'} | "
-                    f"{p.n_steps} | {p.split.method} |",
-                    flush=True,
-                )
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        warm = tmp / "warm.csv"
+        np.savetxt(warm, np.vstack([np.tile([[1.0, 1.0]], (300, 1)), rng.uniform(0, 300, (300, 2))]), delimiter=",")
+        for k in a.robots:  # compile / load the kernels of every stage
+            _plan(warm, tmp / "warm.json", k, 1.0)
+        print("| input | K | limit s | wall s | planning s | overrun | held | steps |")
+        print("| --- | ---: | ---: | ---: | ---: | ---: | :---: | ---: |")
+        for name, xy in inputs(scale, rng):
+            if a.only and a.only not in name:
+                continue
+            csv = tmp / "in.csv"
+            np.savetxt(csv, xy, delimiter=",", fmt="%.6f", header="x,y", comments="")
+            for k in a.robots:
+                for lim in limits:
+                    wall, planning, d = _plan(csv, tmp / "out.json", k, lim)
+                    held = planning <= 1.1 * lim + 2.0
+                    rows.append(held)
+                    print(
+                        f"| {name} | {k} | {lim:g} | {wall:.1f} | {planning:.1f} | {planning / lim:.2f} | "
+                        f"{'yes' if held else 'NO'} | {d['metrics']['steps']} |",
+                        flush=True,
+                    )
     print(f"\nheld in {sum(rows)} of {len(rows)} runs; load at the end {os.getloadavg()[0]:.2f}")
 
 

@@ -72,3 +72,32 @@ def test_a_failing_k_head_plan_cancels_the_baseline_beside_it():
     with pytest.raises(InputError, match="K = 2 only"):  # raised by the split, after the baseline started
         coverplan.solve(pts, Machine(3), SolveParams(split="exact", baseline=True, threads=2))
     assert not [t for t in threading.enumerate() if t.name.startswith("coverplan-baseline")]
+
+
+def _shape(name: str, n: int) -> np.ndarray:
+    rng = np.random.default_rng(5)
+    if name == "copies":
+        return np.tile([[10.0, 20.0]], (n, 1))
+    if name == "clusters":  # 50 clusters, each within 1 mm
+        centres = np.column_stack([rng.uniform(0, 450, 50), rng.uniform(0, 300, 50)])
+        return centres[rng.integers(0, 50, n)] + rng.uniform(0, 1, (n, 2))
+    if name == "column":
+        return np.column_stack([np.full(n, 5.0), rng.uniform(0, 300, n)])
+    if name == "row":
+        return np.column_stack([rng.uniform(0, 450, n), np.full(n, 5.0)])
+    return np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 16, n)])  # one band
+
+
+@pytest.mark.parametrize("shape", ["copies", "clusters", "column", "row", "band"])
+@pytest.mark.parametrize("k", [2, 8])
+def test_degenerate_shapes_hold_a_short_limit(shape, k):
+    # the benchmark's shapes (benchmarks/bench_limits.py), small, with the command line's defaults
+    import time
+
+    xy = _shape(shape, 30000)
+    coverplan.solve(xy[:200], Machine(k), time_limit=0.5)  # compiled kernels loaded: start-up, not planning
+    t = time.perf_counter()
+    p = coverplan.solve(xy, Machine(k), SolveParams(time_limit=2.0))
+    wall = time.perf_counter() - t
+    assert wall <= 1.1 * 2.0 + 2.0, f"{shape} K={k}: {wall:.1f} s at 2 s ({p.timings})"
+    assert_valid_plan(xy, p)

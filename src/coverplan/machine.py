@@ -367,3 +367,25 @@ def positions_short(positions: np.ndarray, sep: np.ndarray, window: float) -> tu
         pair[better, 0] = j[better]
         pair[better, 1] = j[better] + d
     return x_short, pair, y_over
+
+
+@njit(cache=True, nogil=True)
+def closed_chebyshev_travel(positions):
+    """Closed tour length over the rows of (T, D) float64 ``positions`` in the Chebyshev metric.
+
+    One pass over the rows (the numpy expression allocates two copies of the
+    array: seconds at 10^6 steps of 8 heads).
+    """
+    t, d = positions.shape
+    total = 0.0
+    if t <= 1:
+        return total
+    for i in range(t):
+        j = i + 1 if i + 1 < t else 0
+        m = 0.0
+        for c in range(d):
+            v = abs(positions[i, c] - positions[j, c])
+            if v > m or v != v:
+                m = v
+        total += m
+    return total

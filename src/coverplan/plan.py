@@ -25,10 +25,12 @@ TOL = 1e-6
 
 def closed_travel(positions: np.ndarray) -> float:
     """Closed tour length over the rows of ``positions`` in the Chebyshev metric."""
+    from .machine import closed_chebyshev_travel
+
     positions = np.asarray(positions, dtype=np.float64)
     if positions.shape[0] <= 1:
         return 0.0
-    return float(np.abs(positions - np.roll(positions, -1, axis=0)).max(axis=1).sum())
+    return float(closed_chebyshev_travel(np.ascontiguousarray(positions.reshape(positions.shape[0], -1))))
 
 
 def _known(v, kinds):

@@ -342,11 +342,22 @@ def _k_head_steps_plan(ps, machine, params, passes, input_meta, progress, stop, 
     if beside is not None and params.objective == "gain":  # the search on gain needs the single-head travel
         _add_baseline(p, ps, beside, params, stop)
     if params.search == "joint" and machine.robots > 1 and not p.interrupted:
-        tl = None if params.time_limit is None else 0.9 * params.time_limit
+        tl = None if params.time_limit is None else 0.9 * params.time_limit - _guard_reserve(p, params)
         _joint(p, ps, params, passes, _left(tl, t_start), stop)
     if params.exact and p.n_points <= params.exact and params.objective == "travel" and passes is None:
         _exact(p, ps, params, _left(params.time_limit, t_start))
     return p
+
+
+#: CPU seconds per point and head of the never-worse guard (the one-head plan's positions and travel).
+GUARD_S_PER_CELL = 0.35e-6
+
+
+def _guard_reserve(p, params) -> float:
+    """Seconds of the time limit kept back for :func:`_guard` after the search (it cannot be cut short)."""
+    if p.machine.robots == 1 or (params.objective == "travel" and p.n_steps < p.n_points):
+        return 0.0  # the guard returns at once
+    return min(0.3 * float(params.time_limit), GUARD_S_PER_CELL * p.n_points * p.machine.robots)
 
 
 def _thread_shares(threads: int, baseline: bool) -> tuple[int, int]:
@@ -453,8 +464,9 @@ def _joint(p, ps, params, passes, time_limit, stop, spec=None, *, objective=None
         stop=stop,
         seed=int(params.seed),
     )
-    if objective != "time":
-        _smooth_idle_heads(S, P, p.machine)
+    if objective != "time" and info["moves"]:  # no move: the ordered plan, smoothed already
+        grace = None if time_limit is None else t0 + 1.05 * time_limit
+        _smooth_idle_heads(S, P, p.machine, grace, stop)
     p.timings["search"] = p.timings.get("search", 0.0) + time.perf_counter() - t0
     if info["moves"] and objective == "time" and not _faster(S, P, p, ps, spec):
         info["moves"] = 0  # the estimate is confirmed, or nothing
@@ -471,14 +483,15 @@ def _joint(p, ps, params, passes, time_limit, stop, spec=None, *, objective=None
     return info
 
 
-def _smooth_idle_heads(S, P, machine) -> None:
-    """Idle heads re-placed between both neighbours, in place: never longer."""
-    from .order.idle import _smooth_idle, sync_tuples
+def _smooth_idle_heads(S, P, machine, deadline=None, stop=None) -> None:
+    """Idle heads re-placed between both neighbours, in place, until ``deadline``: never longer."""
+    from .order.idle import smooth_idle, sync_tuples
 
     if S.shape[0] > 1:
         busy = S >= 0
         seq = np.arange(S.shape[0], dtype=np.int64)
-        _smooth_idle(seq, P, busy, np.ascontiguousarray(machine.sep, dtype=np.float64), float(machine.window), 2)
+        sep = np.ascontiguousarray(machine.sep, dtype=np.float64)
+        smooth_idle(seq, P, busy, sep, float(machine.window), 2, deadline, stop)
         sync_tuples(S, busy)
 
 

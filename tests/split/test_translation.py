@@ -89,3 +89,14 @@ def test_a_shift_whose_pairs_do_not_survive_is_not_used(monkeypatch):
     monkeypatch.setattr(split_module, "dominant_shift", lambda *a, **k: None)
     plain = split(pts, M2)
     np.testing.assert_array_equal(s.tuples, plain.tuples)
+
+
+def test_shift_histogram_of_copies_stays_small():
+    # 10^5 copies on one row: every sample point has all of them in its row (was 4 * 10^8 pairs)
+    import time
+
+    from coverplan.split.translation import dominant_shift
+
+    t = time.perf_counter()
+    assert dominant_shift(np.tile([[10.0, 20.0]], (100000, 1)), coverplan.Machine(2)) is None
+    assert time.perf_counter() - t < 10.0

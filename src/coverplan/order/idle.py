@@ -20,6 +20,8 @@ Positions are real-valued (mm); busy heads stay exactly at their points.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numba import njit
 
@@ -127,6 +129,13 @@ def _smooth_idle(seq, pos, busy, sep, window, passes):
     updated).  Never lengthens the tour: the current placement is one of the
     candidates.
     """
+    for _ in range(passes):
+        _smooth_idle_range(seq, pos, busy, sep, window, 0, seq.shape[0])
+
+
+@njit(cache=True, nogil=True)
+def _smooth_idle_range(seq, pos, busy, sep, window, lo, hi):
+    """One pass of :func:`_smooth_idle` over the sequence positions ``lo .. hi - 1``."""
     n = seq.shape[0]
     k2 = pos.shape[1]
     k = busy.shape[1]
@@ -135,8 +144,8 @@ def _smooth_idle(seq, pos, busy, sep, window, passes):
     cand = np.empty(k2)
     desired = np.empty(k2)
     bk = np.empty(k, dtype=np.bool_)
-    for _ in range(passes):
-        for i in range(n):
+    for _ in range(1):
+        for i in range(lo, min(hi, n)):
             t = seq[i]
             n_busy = 0
             px = 0.0
@@ -179,6 +188,29 @@ def _smooth_idle(seq, pos, busy, sep, window, passes):
                         if n_busy == 1:
                             for r in range(k):
                                 busy[t, r] = r == si
+
+
+def smooth_idle(seq, pos, busy, sep, window, passes: int = 2, deadline=None, stop=None) -> bool:
+    """:func:`_smooth_idle` in stretches that poll ``deadline`` (``perf_counter``) and ``stop()``.
+
+    Stopping part way is safe (each re-placement keeps the tour as long or
+    shorter).  Returns False when a bound cut it short.
+    """
+    seq = np.ascontiguousarray(seq, dtype=np.int64)
+    n = seq.shape[0]
+    if n < 2:
+        return True
+    k = busy.shape[1]
+    chunk = max(1024, _SMOOTH_WORK // (k * k))
+    for _ in range(passes):
+        for lo in range(0, n, chunk):
+            if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
+                return False
+            _smooth_idle_range(seq, pos, busy, sep, window, lo, lo + chunk)
+    return True
+
+
+_SMOOTH_WORK = 1 << 18  # rows x heads^2 between two polls (about 0.2 s of CPU at most)
 
 
 def sync_tuples(tuples: np.ndarray, busy: np.ndarray) -> None:

@@ -27,7 +27,7 @@ import numpy as np
 from ..machine import Machine
 from ..plan import closed_travel
 from ..tsp import solve
-from .idle import _smooth_idle, sync_tuples, tuple_positions
+from .idle import smooth_idle, sync_tuples, tuple_positions
 from .insert import cheapest_insertion
 from .repair import partner_exchange
 
@@ -41,6 +41,16 @@ FIXED_S_PER_STEP = 2.0e-6
 #: CPU seconds per point (step) to set up a partner exchange (candidate lists) or a polish (the TSP
 #: engine's neighbour lists): started only when that fits in the time left.
 SETUP_S_PER_STEP = 2.5e-6
+#: CPU seconds of smoothing per partial step, head and placement tried (a lone point tries every head).
+SMOOTH_S_PER_SLOT = 0.7e-6
+
+
+def smoothing_seconds(busy: np.ndarray) -> float:
+    """CPU seconds the two smoothing passes of the idle heads take on steps with these busy heads."""
+    k = busy.shape[1]
+    nb = busy.sum(axis=1)
+    slots = np.where(nb == 1, k, 1)[nb < k]
+    return 2.0 * SMOOTH_S_PER_SLOT * k * float(slots.sum())
 
 
 @dataclass
@@ -64,7 +74,7 @@ class _Ordering:
     @property
     def fixed(self) -> float:
         """Seconds of the work a time limit cannot cut short (insertion, smoothing, tour sums)."""
-        return self.slow * FIXED_S_PER_STEP * self.tuples.shape[0]
+        return self.slow * (FIXED_S_PER_STEP * self.tuples.shape[0] + smoothing_seconds(self.busy))
 
     def metric(self, p: np.ndarray) -> np.ndarray:
         """Positions in the metric the TSP sees (scaled by the axis weights, if any)."""
@@ -72,7 +82,7 @@ class _Ordering:
 
     def smooth(self, seq: np.ndarray) -> None:
         """Idle heads re-placed between their neighbours; singletons may change head."""
-        _smooth_idle(seq, self.pos, self.busy, self.sep, self.window, 2)
+        smooth_idle(seq, self.pos, self.busy, self.sep, self.window, 2, self.deadline, self.tsp.get("should_stop"))
         sync_tuples(self.tuples, self.busy)
 
     def remaining(self, share: float, keep: float = 0.0) -> float | None:

@@ -78,7 +78,7 @@ def _best_k(
     K = machine.robots
     n = pts.shape[0]
     bound = step_lower_bound(pts, machine)
-    b = band_rr_best(pts, machine)
+    b = band_rr_best(pts, machine, deadline=deadline)
     band_steps = greedy_steps = None
     if b is not None:
         b = merge_partials(pts, b, machine, deadline=deadline)

@@ -45,6 +45,8 @@ Deterministic; O(N log N * SUB) per offset.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from numba import njit
 
@@ -205,14 +207,29 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB, ch
 
 
 def band_rr_best(
-    points, machine: Machine, *, offsets: int = OFFSETS, sub: int = SUB, chunk: int = CHUNK
+    points,
+    machine: Machine,
+    *,
+    offsets: int = OFFSETS,
+    sub: int = SUB,
+    chunk: int = CHUNK,
+    deadline: float | None = None,
 ) -> Split | None:
-    """The best :func:`band_rr` over ``offsets`` slab offsets in ``[0, 2*delta / sub)``."""
+    """The best :func:`band_rr` over ``offsets`` slab offsets in ``[0, 2*delta / sub)``.
+
+    With ``deadline`` (a ``time.perf_counter()`` value) an offset after the
+    first is tried only when the last one's duration still fits before it.
+    """
     best = None
     tried = []
     h = machine.window / max(int(sub), 1)
+    last = 0.0
     for k in range(max(int(offsets), 1)):
+        if k and deadline is not None and time.perf_counter() + last > deadline:
+            break
+        t = time.perf_counter()
         s = band_rr(points, machine, offset=k * h / max(int(offsets), 1), sub=sub, chunk=chunk)
+        last = time.perf_counter() - t
         if s is None:
             return None
         tried.append((s.info["offset"], int(s.tuples.shape[0]), s.full))

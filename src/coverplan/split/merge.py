@@ -131,7 +131,9 @@ def merge_partials(
         gi = np.where(valid, g, 0)
         centre = np.stack([(pts[gi, c] * valid).sum(axis=1) / size[ids] for c in (0, 1)], axis=1)
         m = min(neighbours + 1, ids.size)
-        nn = knn(centre, m)  # duplicate-safe: a k-d tree of equal centres is quadratic
+        nn = knn(centre, m, deadline=deadline)  # duplicate-safe: a k-d tree of equal centres is quadratic
+        if nn is None:
+            break
         nn = np.ascontiguousarray(np.asarray(nn, dtype=np.int64).reshape(ids.size, m))
         done = _merge_sweep(G, size, alive, ids, nn, q, sep_q, int(machine.window_q), machine.y_rule == "mean", k)
         merged += int(done)
@@ -140,12 +142,9 @@ def merge_partials(
     keep = np.flatnonzero(size0 == k)
     out = [tuples[keep]]
     live = np.flatnonzero(alive)
-    extra = np.full((live.size, k), -1, dtype=np.int64)
-    for i, t in enumerate(live):
-        if size[t] > 1:
-            extra[i] = G[t]
-        else:
-            extra[i] = tuples[partial[t]]  # a singleton keeps its head
+    many = size[live] > 1
+    extra = tuples[partial[live]]  # a singleton keeps its head
+    extra[many] = G[live[many]]
     out.append(extra)
     info = dict(split.info, merged_partials=merged)
     return Split(np.vstack(out), split.method, split.upper_bound, split.certified, info)

@@ -40,6 +40,8 @@ __all__ = ["dominant_shift", "dominant_translation", "successors", "translation_
 TOLERANCE_MM = 1e-3
 #: Points drawn to build the histogram of shifts.
 SAMPLE = 4000
+#: Most (sample point, same-row point) pairs the histogram looks at.
+PAIRS = 4_000_000
 #: The dominant shift must map at least this share of the points onto points.
 MIN_SHARE = 0.2
 #: ... and at least this many times as many as any shift that is not a multiple of it.
@@ -58,8 +60,12 @@ def _shift_counts(pts: np.ndarray, gap: float, seed: int) -> tuple[np.ndarray, n
     sizes = hi - lo
     if sizes.sum() == 0:
         return np.zeros(0), np.zeros(0, np.int64)
-    owner = np.repeat(np.arange(sample.size), sizes)
-    pos = np.arange(sizes.sum()) - np.repeat(np.cumsum(sizes) - sizes, sizes) + np.repeat(lo, sizes)
+    # at most PAIRS pairs: a row holding many points (10^5 copies of one point: 4 * 10^8 pairs, minutes
+    # and gigabytes) is read at evenly spaced points of its window, which keeps its histogram's shape
+    m = np.minimum(sizes, max(64, PAIRS // sample.size))
+    owner = np.repeat(np.arange(sample.size), m)
+    j = np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m)
+    pos = np.repeat(lo, m) + (j * np.repeat(sizes, m)) // np.repeat(np.maximum(m, 1), m)
     dx = pts[order[pos], 0] - pts[sample[owner], 0]
     dx = dx[dx >= gap]
     q = np.round(dx / TOLERANCE_MM).astype(np.int64)
