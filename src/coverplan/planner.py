@@ -148,6 +148,8 @@ class SolveParams:
         if not 0.0 <= w <= 1.0:
             raise InputError(f"weight must be in [0, 1], got {self.weight}")
         if self.time_limit is not None:
+            if isinstance(self.time_limit, (bool, str, bytes)):
+                raise InputError(f"time limit must be a number of seconds, got {self.time_limit!r}")
             try:
                 tl = float(self.time_limit)
             except (TypeError, ValueError):

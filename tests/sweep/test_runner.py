@@ -8,7 +8,7 @@ import pytest
 from conftest import DATA
 
 from coverplan.machine import InputError
-from coverplan.sweep import COLUMNS, TIMING_COLUMNS, read_table, run_sweep, runner
+from coverplan.sweep import COLUMNS, TIMING_COLUMNS, parse_values, read_table, run_sweep, runner
 
 PCB442 = DATA / "tsplib" / "pcb442.tsp"
 GRID = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
@@ -146,3 +146,35 @@ def test_cluster_resumes_a_serial_sweep(tmp_path, boards, cluster):
     rest = run_sweep([boards[2]], **GRID, out=out, split="greedy", scheduler=cluster.scheduler_address, plots=False)
     assert rest.ran == 2 and rest.skipped == 2
     assert _without_timings(rest[:2]) == _without_timings(first)
+
+
+def test_a_changed_input_is_planned_again(tmp_path, boards):
+    out = tmp_path / "out"
+    grid = {"robots": [2], "s_min": [96.0], "delta": [8.0]}
+    first = run_sweep([boards[2]], **grid, out=out, split="greedy", serial=True, plots=False)
+    assert first.ran == 1 and first[0]["points"] == 120
+    boards[2].write_text("x,y\n" + "\n".join(f"{i},{i % 7}" for i in range(300)) + "\n")
+    again = run_sweep([boards[2]], **grid, out=out, split="greedy", serial=True, plots=False)
+    assert again.ran == 1 and again.skipped == 0 and again[0]["points"] == 300
+
+
+def test_a_symlinked_duplicate_input_is_refused(tmp_path, boards):
+    link = tmp_path / "same.csv"
+    link.symlink_to(boards[0])
+    with pytest.raises(InputError, match="same file"):
+        run_sweep([boards[0], link], **GRID, out=tmp_path / "out", serial=True, plots=False)
+
+
+def test_a_huge_grid_is_refused_at_once(tmp_path, boards):
+    import time
+
+    t = time.perf_counter()
+    with pytest.raises(InputError, match="10000000 tasks"):
+        grid = {
+            "robots": parse_values("1:100", kind=int),
+            "s_min": parse_values("1:1000"),
+            "delta": parse_values("1:100"),
+        }
+        run_sweep([boards[0]], **grid, out=tmp_path / "out", serial=True)
+    assert time.perf_counter() - t < 5.0
+    assert not (tmp_path / "out").exists()

@@ -13,22 +13,70 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 from pathlib import Path
 
 from ..exceptions import InputError
 
-__all__ = ["check_target", "commit_files", "remove_stale_temporaries"]
+__all__ = ["check_target", "commit_files", "remove_stale_temporaries", "resolved", "temporary_name"]
 
 _TMP = re.compile(r"^\..+\.coverplan-(\d+)\.tmp$")
 
 
+#: Longest file name (bytes) when the file system does not say.
+NAME_MAX = 255
+
+
+def temporary_name(path: Path) -> str:
+    """The name of the temporary :func:`commit_files` writes beside ``path``."""
+    return f".{path.name}.coverplan-{os.getpid()}.tmp"
+
+
+def resolved(path) -> Path:
+    """``path`` with its symlinks resolved; a symlink loop is bad input (one line), not an internal error."""
+    p = Path(os.fspath(path))
+    try:
+        return p.resolve()
+    except (RuntimeError, OSError) as e:
+        why = "a symlink loop" if isinstance(e, RuntimeError) or getattr(e, "errno", None) == 40 else str(e)
+        raise InputError(f"{p}: cannot be followed ({why})") from None
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return NAME_MAX
+
+
 def check_target(path: Path, what: str, *, force: bool = False, folder_may_be_missing: bool = False) -> None:
-    """Refuse, before any work, a target that cannot be written or would replace a file without ``force``."""
+    """Refuse, before any work, a target that cannot be written or would replace a file without ``force``.
+
+    Also refused whatever ``force`` says: a target that is not a regular file
+    (a FIFO, a device, a socket: never replaced by a file), a name whose
+    temporary (:func:`temporary_name`) would not fit the file system's name
+    limit, and a symlink loop.
+    """
     p = Path(os.fspath(path))
     if str(p) in ("", "."):
         raise InputError(f"the {what} needs a file name")
+    parent0 = p.parent if str(p.parent) else Path(".")
+    limit = _name_max(next((a for a in (parent0, *parent0.parents) if a.exists()), Path(".")))
+    need = len(os.fsencode(temporary_name(p)))
+    if need > limit:
+        raise InputError(
+            f"{p}: the name is too long for the {what} ({len(os.fsencode(p.name))} bytes; its temporary"
+            f" needs {need} of at most {limit})"
+        )
+    resolved(p)
     if p.is_dir():
         raise InputError(f"{p}: is a directory, expected a file name for the {what}")
+    try:
+        st = os.stat(p)
+    except OSError:
+        st = None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise InputError(f"{p}: is not a regular file (a FIFO, device or socket); the {what} needs a file name")
     if (p.exists() or p.is_symlink()) and not force:
         raise InputError(f"{p}: the {what} exists already; use --force to overwrite it")
     parent = p.parent if str(p.parent) else Path(".")
@@ -125,7 +173,7 @@ def commit_files(files, *, force: bool = False, on_committed=None) -> None:
             remove_stale_temporaries(parent)
             if not force and (path.exists() or path.is_symlink()):
                 raise InputError(f"{path} already exists; refusing to overwrite it")
-            tmp = parent / f".{path.name}.coverplan-{os.getpid()}.tmp"
+            tmp = parent / temporary_name(path)
             temps.append((tmp, path))
             try:
                 with open(tmp, "wb") as f:

@@ -395,18 +395,28 @@ def output_targets(
         for f in files:
             check_target(f, "head program", force=force, folder_may_be_missing=True)
         out["excellon"] = files
+    distinct_targets(out, inputs)
+    return out
+
+
+def distinct_targets(out: dict, inputs=()) -> None:
+    """Refuse two outputs that are one file, or an output that is an input (after symlinks).
+
+    ``out`` maps an output's name to its path or a list of paths.
+    """
+    from .files import resolved
+
     seen: dict[Path, str] = {}
     for key, val in out.items():
         for f in val if isinstance(val, list) else [val]:
-            r = f.resolve()
+            r = resolved(f)
             if r in seen:
                 raise InputError(f"{f}: named for two outputs ({seen[r]} and {key}); give each its own file")
             seen[r] = key
     for src in inputs:
-        r = Path(os.fspath(src)).resolve()
+        r = resolved(src)
         if r in seen:
             raise InputError(f"{src}: is the input; the {seen[r]} output would replace it")
-    return out
 
 
 def write_outputs(

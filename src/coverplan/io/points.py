@@ -167,6 +167,8 @@ def read_limits(max_memory_mb: float | None = None, robots: int = 1) -> ReadLimi
         what = f"the memory available now ({limit:.0f} MB)"
     else:
         limit = float(max_memory_mb)
+        if limit == math.inf:
+            return ReadLimits(why="--max-memory inf: no limit")
         what = f"--max-memory {limit:g} MB"
     per = MEMORY_PER_POINT_BYTES * (1.0 + robots / 4.0) / 2**20
     n = int(max(0.0, limit - MEMORY_BASE_MB) / per)

@@ -109,6 +109,7 @@ def _labels(inputs: Sequence[Path]) -> list[str]:
 def _task_id(task: dict) -> str:
     keys = (
         "path",
+        "content",
         "fit",
         "tools",
         "robots",
@@ -126,18 +127,51 @@ def _task_id(task: dict) -> str:
     return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
 
+def content_digest(path) -> str | None:
+    """SHA-256 of the file's bytes (None when it cannot be read: its tasks fail as bad input)."""
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+    except (OSError, RuntimeError):
+        return None
+    return h.hexdigest()
+
+
+def _same_files(inputs) -> None:
+    """Refuse two inputs that are one file (a symlink or a second name of the same file)."""
+    from ..io.files import resolved
+
+    seen: dict = {}
+    for p in inputs:
+        try:
+            st = Path(p).stat()
+            key = (st.st_dev, st.st_ino)
+        except OSError:
+            key = resolved(p)
+        if key in seen:
+            raise InputError(f"{p}: is the same file as {seen[key]}; give each board once")
+        seen[key] = p
+
+
 def _make_tasks(
     inputs, robots, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools, spacing="gantry"
 ):
+    from ..io.files import resolved
+
+    _same_files(inputs)
     names = _labels(inputs)
     spec_dict = spec.to_dict() if spec is not None else None
     tasks = []
     for path, name in zip(inputs, names, strict=True):
+        digest = content_digest(path)  # a changed file is planned again
         for k in robots:
             for s in s_min:
                 for d in delta:
                     t = {
-                        "path": str(Path(path).expanduser().resolve()),
+                        "path": str(resolved(Path(path).expanduser())),
+                        "content": digest,
                         "input": str(path),
                         "name": name,
                         "fit": fit,

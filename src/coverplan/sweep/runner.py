@@ -6,6 +6,7 @@ import dataclasses
 import importlib.util
 import logging
 import os
+import re
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -213,6 +214,8 @@ def run_sweep(
     robots = parse_values(list(robots), kind=int, name="robots")
     s_min = parse_values(list(s_min), name="s-min")
     delta = parse_values(list(delta), name="delta")
+    check_grid_size(len(inputs), robots, s_min, delta)
+    check_cluster_options(scheduler, workers)
     _check_options(
         robots,
         s_min,
@@ -308,6 +311,29 @@ def _check_options(robots, s_min, delta, *, spacing, objective, split, tools, ti
         raise InputError(f"weight must be in [0, 1], got {weight}")
     if fit is not None and not fit > 0:
         raise InputError(f"fit must be > 0 mm, got {fit}")
+
+
+#: Most tasks of one sweep (inputs x K x s_min x delta); a larger grid is refused before it is built.
+MAX_TASKS = 100_000
+_ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://)?(?:\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]]+):\d{1,5}/?$")
+
+
+def check_grid_size(n_inputs: int, robots, s_min, delta) -> None:
+    """Refuse at once a grid of more than :data:`MAX_TASKS` tasks (one line with its factors)."""
+    n = n_inputs * len(robots) * len(s_min) * len(delta)
+    if n > MAX_TASKS:
+        raise InputError(
+            f"the grid has {n} tasks ({n_inputs} inputs x {len(robots)} K x {len(s_min)} s_min x"
+            f" {len(delta)} delta), more than {MAX_TASKS}; sweep a smaller grid"
+        )
+
+
+def check_cluster_options(scheduler, workers) -> None:
+    """A scheduler address ``[tcp://]host:port`` and a worker count >= 1, checked before any work."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError(f"workers must be a whole number >= 1, got {workers!r}")
+    if scheduler is not None and not _ADDRESS.match(str(scheduler)):
+        raise InputError(f"scheduler address {scheduler!r} is not HOST:PORT or tcp://HOST:PORT")
 
 
 def _grid_spec(machine_spec):
@@ -482,7 +508,7 @@ def _start_client(scheduler, workers):
     if scheduler:
         try:
             return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as e:
+        except (OSError, TimeoutError, ValueError) as e:
             raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
     n = workers
     if n is None:

@@ -18,8 +18,9 @@ from .store import COLUMNS
 
 
 @functools.lru_cache(maxsize=32)
-def _load(path: str, fit: float | None, tools: str):
-    """Read an input once per process: (xy, passes or None, format, PointSet, seconds)."""
+def _load(path: str, fit: float | None, tools: str, content: str | None = None):
+    """Read an input once per process and content (``content``: its digest, a cache key): (xy, passes or None,
+    format, PointSet, seconds)."""
     from ..io import read_points
     from ..planner import tool_passes
 
@@ -30,12 +31,12 @@ def _load(path: str, fit: float | None, tools: str):
 
 
 @functools.lru_cache(maxsize=32)
-def _baseline(path: str, fit: float | None, tools: str, seed: int, time_limit: float | None):
+def _baseline(path: str, fit: float | None, tools: str, seed: int, time_limit: float | None, content=None):
     """The single-head tour of an input (pass by pass), once per process: (order, travel, seconds)."""
     from ..metrics import single_robot_order
     from ..plan import closed_travel
 
-    xy, passes, _, _, _ = _load(path, fit, tools)
+    xy, passes, _, _, _ = _load(path, fit, tools, content)
     t0 = time.perf_counter()
     groups = [np.arange(xy.shape[0])] if passes is None else [np.flatnonzero(passes == p) for p in np.unique(passes)]
     parts = []
@@ -106,7 +107,7 @@ def _run_task(task: dict) -> dict:
     row["worker"] = _worker_name()
     try:
         hits = _load.cache_info().hits
-        xy, passes, fmt, ps, read_s = _load(task["path"], task["fit"], task["tools"])
+        xy, passes, fmt, ps, read_s = _load(task["path"], task["fit"], task["tools"], task.get("content"))
         row["read_cached"] = _load.cache_info().hits > hits
         row["t_read"] = 0.0 if row["read_cached"] else read_s
         row.update(format=fmt, points=int(xy.shape[0]))
@@ -124,7 +125,9 @@ def _run_task(task: dict) -> dict:
         )
         p = solve(ps, machine, params, passes=passes)
         hits = _baseline.cache_info().hits
-        order, single, base_s = _baseline(task["path"], task["fit"], task["tools"], task["seed"], task["time_limit"])
+        order, single, base_s = _baseline(
+            task["path"], task["fit"], task["tools"], task["seed"], task["time_limit"], task.get("content")
+        )
         row["t_baseline"] = 0.0 if _baseline.cache_info().hits > hits else base_s
         row.update(
             steps=int(p.n_steps),
