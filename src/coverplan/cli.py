@@ -838,6 +838,7 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
 @click.option("--weight", "-w", type=float, default=0.5, show_default=True)
 @click.option("--tools", "tools_mode", type=click.Choice(["passes", "merge"]), default="passes", show_default=True)
 @click.option("--retry-failed/--keep-failed", default=True, show_default=True)
+@click.option("--force", is_flag=True, help="Replace tables and plots in --out that no sweep wrote.")
 @click.option("--quiet", "-q", is_flag=True)
 def sweep_cmd(
     inputs,
@@ -858,6 +859,7 @@ def sweep_cmd(
     weight,
     tools_mode,
     retry_failed,
+    force,
     quiet,
 ):
     """Plan every (input, K, s_min, Δ) combination, on dask.distributed when it is installed."""
@@ -889,6 +891,7 @@ def sweep_cmd(
             tools=tools_mode,
             retry_failed=retry_failed,
             spacing=spacing,
+            force=force,
         )
     click.echo(
         f"wrote {out / 'results.csv'}: {len(res)} plans ({res.ran} run now, {res.skipped} stored before), "
@@ -944,14 +947,12 @@ def _sweep_progress(quiet: bool):
 @click.option("--quiet", "-q", is_flag=True)
 def tsp_cmd(instance, output, time_limit, seed, threads, deterministic, force, quiet):
     """Solve a TSPLIB instance (MAX_2D, MAX_kD, EUC_2D, ...) in the Chebyshev metric."""
-    from .io.files import check_target
     from .io.tsplib import run_tsp_command
 
-    if output is not None:
-        check_target(output, "tour file", force=force)
     r = run_tsp_command(
         instance,
         output=output,
+        force=force,
         time_limit=time_limit,
         seed=seed,
         quiet=True,

@@ -280,3 +280,63 @@ def test_excellon_empty_head_and_errors(tmp_path):
         write_excellon_heads(blocker, plan, ps)
     with pytest.raises(InputError, match="points"):
         write_excellon_heads(tmp_path, plan, PointSet(xy=xy[:3], tool=np.zeros(3, int), tools=ps.tools))
+
+
+# ---------------------------------------------------------------- the one target check
+
+
+def _targets(tmp_path, **kw):
+    from coverplan.io.outputs import output_targets
+
+    return output_targets(robots=2, **kw)
+
+
+def test_linuxcnc_configuration_is_checked_against_inputs(tmp_path):
+    cfg = tmp_path / "g-linuxcnc"
+    cfg.mkdir()
+    ini = cfg / "coverplan.ini"
+    ini.write_text("an input the user keeps here\n")
+    with pytest.raises(InputError, match="is the input"):
+        _targets(tmp_path, gcode=tmp_path / "g.ngc", inputs=[ini], force=True)
+    assert ini.read_text() == "an input the user keeps here\n"
+
+
+@pytest.mark.parametrize("other", ["steps_csv", "html", "plan_json"])
+def test_linuxcnc_configuration_is_distinct_from_other_outputs(tmp_path, other):
+    name = {"steps_csv": "coverplan.ini", "html": "M100", "plan_json": "tool.tbl"}[other]
+    with pytest.raises(InputError, match="two outputs"):
+        _targets(tmp_path, gcode=tmp_path / "g.ngc", **{other: tmp_path / "g-linuxcnc" / name}, create_folders=True)
+
+
+def test_linuxcnc_configuration_files_need_force(tmp_path):
+    (tmp_path / "g-linuxcnc").mkdir()
+    (tmp_path / "g-linuxcnc" / "tool.tbl").write_text("T1 P1\n")
+    with pytest.raises(InputError, match="exists already"):
+        _targets(tmp_path, gcode=tmp_path / "g.ngc")
+    _targets(tmp_path, gcode=tmp_path / "g.ngc", force=True)
+
+
+def test_special_files_are_never_replaced(tmp_path):
+    import os
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="not a regular file"):
+        _targets(tmp_path, plan_json=fifo, force=True)
+    with pytest.raises(InputError, match="not a regular file"):
+        _targets(tmp_path, plan_json="/dev/null", force=True)
+
+
+def test_tsp_tour_never_replaces_the_instance(tmp_path):
+    from coverplan.io.tsplib import run_tsp_command
+
+    inst = tmp_path / "a.tsp"
+    inst.write_text(
+        "NAME : a\nTYPE : TSP\nDIMENSION : 5\nEDGE_WEIGHT_TYPE : MAX_2D\nNODE_COORD_SECTION\n"
+        + "".join(f"{i + 1} {i * 3.0} {i % 2}\n" for i in range(5))
+        + "EOF\n"
+    )
+    before = inst.read_text()
+    with pytest.raises(InputError, match="is the input"):
+        run_tsp_command(inst, output=inst, force=True, quiet=True)
+    assert inst.read_text() == before

@@ -178,3 +178,39 @@ def test_a_huge_grid_is_refused_at_once(tmp_path, boards):
         run_sweep([boards[0]], **grid, out=tmp_path / "out", serial=True)
     assert time.perf_counter() - t < 5.0
     assert not (tmp_path / "out").exists()
+
+
+def test_tables_never_replace_an_input(tmp_path, boards):
+    out = tmp_path / "o"
+    out.mkdir()
+    mine = out / "results.csv"
+    mine.write_text(boards[0].read_text())
+    with pytest.raises(InputError, match="is the input"):
+        run_sweep([mine], **GRID, out=out, serial=True, plots=False, force=True)
+    assert mine.read_text() == boards[0].read_text() and not (out / "tasks").exists()
+
+
+def test_a_users_table_needs_force(tmp_path, boards):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "results.csv").write_text("my own numbers\n")
+    with pytest.raises(InputError, match="exists already"):
+        run_sweep([boards[0]], **GRID, out=out, serial=True, plots=False)
+    assert (out / "results.csv").read_text() == "my own numbers\n" and not (out / "tasks").exists()
+    res = run_sweep([boards[0]], **GRID, out=out, serial=True, plots=False, force=True, split="greedy")
+    assert res.complete
+    again = run_sweep([boards[0]], **GRID, out=out, serial=True, plots=False, split="greedy")  # its own folder now
+    assert again.skipped == len(again)
+
+
+def test_an_unwritable_folder_is_refused_before_any_task(tmp_path, boards, monkeypatch):
+    from coverplan.sweep import store
+
+    def refuse(folder):
+        raise InputError(f"{folder}: cannot write in the output folder: Read-only file system")
+
+    monkeypatch.setattr(runner, "probe_folder", refuse)
+    with pytest.raises(InputError, match="cannot write"):
+        run_sweep([boards[0]], **GRID, out=tmp_path / "o", serial=True, plots=False)
+    assert not list((tmp_path / "o" / "tasks").glob("*.json"))
+    assert store.probe_folder(tmp_path) is None

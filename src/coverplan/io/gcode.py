@@ -344,6 +344,17 @@ def _tool_table(points) -> str:
     return "\n".join(lines) + "\n"
 
 
+def linuxcnc_config_folder(program) -> Path:
+    """The folder of the sample LinuxCNC configuration beside the G-code ``program``."""
+    p = Path(os.fspath(program))
+    return p.parent / f"{p.stem}-linuxcnc"
+
+
+def linuxcnc_config_names(robots: int) -> list[str]:
+    """The names of the files :func:`linuxcnc_config` makes for ``robots`` heads."""
+    return ["coverplan.ini", "coverplan.hal", "tool.tbl"] + [f"M{MCODE_BASE + r}" for r in range(robots)]
+
+
 def linuxcnc_config(
     plan, points, program_name: str, *, units: str = "mm", axes=None, program_dir: str = "."
 ) -> dict[str, str]:

@@ -383,10 +383,17 @@ def output_targets(
     if gcode is not None:
         from .gcode import head_axes
 
+        from .gcode import linuxcnc_config_folder, linuxcnc_config_names
+
         head_axes(robots, gcode_axes, units=gcode_units)  # bad axes are bad input, before any planning
-        cfg = out["gcode"].parent / f"{out['gcode'].stem}-linuxcnc"
+        cfg = linuxcnc_config_folder(out["gcode"])
         if cfg.exists() and not cfg.is_dir():
             raise InputError(f"{cfg}: exists and is not a folder (for the LinuxCNC configuration)")
+        if cfg.is_dir() and not os.access(cfg, os.W_OK | os.X_OK):
+            raise InputError(f"{cfg}: the folder of the LinuxCNC configuration is not writable")
+        out["linuxcnc"] = [cfg / name for name in linuxcnc_config_names(robots)]
+        for f in out["linuxcnc"]:
+            check_target(f, "LinuxCNC configuration file", force=force, folder_may_be_missing=True)
     if excellon_dir is not None:
         d = Path(os.fspath(excellon_dir))
         if d.exists() and not d.is_dir():

@@ -243,8 +243,17 @@ def write_tour(path, order, name: str, length: float, *, force: bool = True) -> 
     commit_files([(Path(path), body.encode())], force=force)
 
 
+def tour_target(output, instance, *, force: bool = False) -> None:
+    """Check the tour file of ``coverplan tsp`` before any work: writable, never the instance itself."""
+    from .files import check_target
+    from .outputs import distinct_targets
+
+    check_target(output, "tour file", force=force)
+    distinct_targets({"tour file": Path(output)}, [instance])
+
+
 def run_tsp_command(
-    instance, output=None, time_limit=None, seed=0, quiet=False, threads=1, deterministic=False
+    instance, output=None, time_limit=None, seed=0, quiet=False, threads=1, deterministic=False, force=True
 ) -> dict:
     """Body of ``coverplan tsp``: read, solve, optionally write, report.
 
@@ -255,6 +264,8 @@ def run_tsp_command(
     """
     from ..tsp import solve
 
+    if output is not None:
+        tour_target(output, instance, force=force)
     name, coords = read_tsplib(instance)
     if time_limit is not None and not time_limit >= 0:
         raise InputError(f"--time-limit must be >= 0, got {time_limit}")

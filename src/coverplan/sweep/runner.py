@@ -12,9 +12,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ..machine import InputError, Machine
-from .grid import OBJECTIVES, TOOL_MODES, _make_tasks, parse_values
+from .grid import OBJECTIVES, TOOL_MODES, _labels, _make_tasks, parse_values
 from .plots import _write_plots
-from .store import COLUMNS, _clean, _store, _stored, _write_table
+from .store import COLUMNS, _clean, _store, _stored, _write_table, probe_folder, sweep_targets
 from .task import _run_task
 
 # ---------------------------------------------------------------------------
@@ -141,6 +141,7 @@ def run_sweep(
     max_tasks: int | None = None,
     plots: bool = True,
     spacing: str = "gantry",
+    force: bool = False,
 ) -> SweepResult:
     """Plan every (input, K, s_min, Δ) combination and write the table and the plots to ``out``.
 
@@ -192,6 +193,10 @@ def run_sweep(
         chunked runs and tests.
     plots
         Also draw the PNG plots (default).
+    force
+        Replace tables and plots in ``out`` that a sweep did not write
+        (without it only a sweep's own folder, one holding ``tasks/``, is
+        written over); an input is never replaced.
 
     Returns
     -------
@@ -234,10 +239,12 @@ def run_sweep(
     mode, message = _choose_mode(serial, scheduler)
     out = Path(out)
     tasks_dir = out / "tasks"
+    sweep_targets(out, inputs, _labels(inputs), plots=plots, force=force)
     try:
         tasks_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise InputError(f"{out}: cannot make the output folder: {e.strerror or e}") from None
+    probe_folder(tasks_dir)
 
     tasks, names = _make_tasks(
         inputs,

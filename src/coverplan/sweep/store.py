@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io.points import atomic_write
+from ..machine import InputError
 
 #: Columns that vary from run to run (wall times, where a task ran); leave them out to compare tables.
 TIMING_COLUMNS = (
@@ -154,6 +155,41 @@ def read_table(path: str | os.PathLike) -> list[dict]:
                     d[k] = v
             rows.append(d)
     return rows
+
+
+def sweep_targets(out: Path, inputs, names, *, plots: bool = True, force: bool = False) -> list[Path]:
+    """Check the files a sweep into ``out`` writes, before any work (see :func:`coverplan.io.files.check_target`).
+
+    The tables (``results.csv``, ``results.parquet``) and plots never replace an
+    input; an existing table or plot is replaced without ``force`` only when
+    ``out`` is a sweep's folder already (it holds ``tasks/``: a resumed sweep
+    rewrites its own tables).  The folder must be writable: a file is made
+    and removed in it.
+    """
+    from ..io.files import check_target
+    from ..io.outputs import distinct_targets
+
+    own = (out / "tasks").is_dir()
+    files = [out / "results.csv", out / "results.parquet"]
+    if plots:
+        files += [out / "plots" / f"{n}.png" for n in [*names, "corpus"]]
+    for f in files:
+        check_target(
+            f, "sweep table" if f.parent == out else "sweep plot", force=force or own, folder_may_be_missing=True
+        )
+    distinct_targets({str(f): f for f in files}, inputs)
+    return files
+
+
+def probe_folder(folder: Path) -> None:
+    """Refuse, before any work, a folder in which no file can be made (read-only, full, not ours)."""
+    probe = folder / f".coverplan-probe-{os.getpid()}.tmp"
+    try:
+        with open(probe, "wb") as f:
+            f.write(b"0")
+        os.unlink(probe)
+    except OSError as e:
+        raise InputError(f"{folder}: cannot write in the output folder: {e.strerror or e}") from None
 
 
 def _write_table(out: Path, rows: list[dict]) -> list[Path]:
