@@ -381,9 +381,7 @@ def output_targets(
         check_target(p, what, force=force, folder_may_be_missing=create_folders)
         out[key] = p
     if gcode is not None:
-        from .gcode import head_axes
-
-        from .gcode import linuxcnc_config_folder, linuxcnc_config_names
+        from .gcode import head_axes, linuxcnc_config_folder, linuxcnc_config_names
 
         head_axes(robots, gcode_axes, units=gcode_units)  # bad axes are bad input, before any planning
         cfg = linuxcnc_config_folder(out["gcode"])
