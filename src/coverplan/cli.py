@@ -314,7 +314,7 @@ def _summary(plan, title: str) -> None:
 def _report_input(ps, quiet: bool) -> None:
     """Say on stderr what the reader skipped or guessed (routed slots, assumed formats)."""
     meta = ps.meta or {}
-    for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
+    for key in ("guessed", "doubt", "implied"):  # said even with --quiet: the holes depend on it
         if meta.get(key):
             click.echo(f"coverplan: {ps.source}: {meta[key]}", err=True)
     if meta.get("slots"):

@@ -351,3 +351,29 @@ def test_refusal_keeps_the_units_the_file_states(tmp_path):
         assert "--units inch" not in str(e)
     else:
         assert ps.meta["units"] == "mm"
+
+
+def test_hits_before_the_first_tool_take_the_only_tool(tmp_path):
+    f = tmp_path / "pre.drl"
+    f.write_text("M48\nMETRIC,TZ\nT1C0.8\n%\nX10.0Y10.0\nX40.0Y10.0\nT1\nX40.0Y35.0\nX10.0Y35.0\nM30\n")
+    ps = read_points(f)
+    assert len(ps) == 4  # were 2: gerbonara drops hits before a tool is selected
+    assert "2 hits before the first tool selection drilled with T1" in ps.meta["implied"]
+    out = tmp_path / "p.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "coverplan", "plan", str(f), "-o", str(out), "-q"], capture_output=True, text=True
+    )
+    assert r.returncode == 0 and "drilled with T1" in r.stderr  # said even with -q
+
+
+def test_hits_before_the_first_of_several_tools_are_refused(tmp_path):
+    f = tmp_path / "pre.drl"
+    f.write_text("M48\nMETRIC,TZ\nT1C0.8\nT2C1.0\n%\nX10.0Y10.0\nX40.0Y10.0\nT1\nX40.0Y35.0\nT2\nX10.0Y35.0\nM30\n")
+    msg = refused(f)
+    assert f"{f}:6:" in msg and "2 hits before the first tool selection" in msg
+
+
+def test_zero_mm_drills_are_refused(tmp_path):
+    f = tmp_path / "zero.drl"
+    f.write_text("M48\nMETRIC,TZ\nT1C0.000\n%\nT1\nX10.0Y10.0\nX40.0Y10.0\nX40.0Y35.0\nX10.0Y35.0\nM30\n")
+    assert "0 mm" in refused(f)

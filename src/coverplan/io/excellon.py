@@ -270,6 +270,7 @@ class _Pre:
     lengths: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     lead0: float = 0.0
     trail0: float = 0.0
+    before_tool: tuple | None = None  # hits before the first tool selection (see _implied_tool)
 
 
 def _preprocess(text: str) -> _Pre:
@@ -361,7 +362,50 @@ def _preprocess(text: str) -> _Pre:
     lead0 = sum(d[0] == "0" for d in long) / len(long) if long else 0.0
     trail0 = sum(d[-1] == "0" for d in long) / len(long) if long else 0.0
     lengths = np.fromiter((len(d) for d in digits), dtype=np.int64, count=len(digits))
-    return _Pre("\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0)
+    before = _implied_tool(out, where, headerless)
+    return _Pre("\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0, before)
+
+
+_HIT = re.compile(r"^[XY][-+]?[\d.]")
+_TOOL_SELECT = re.compile(r"^T(\d+)(?=$|C|[XYM])")
+
+
+def _implied_tool(out: list, where: list, headerless: bool) -> tuple | None:
+    """Hits before the body's first tool selection: ``(first line, count, tools defined, implied tool)``.
+
+    gerbonara drops such hits.  When the header defines exactly one tool, a
+    selection of it is put before them (in ``out`` and ``where``, in place) and
+    the implied tool is returned; with several tools (or none) it is None and
+    the caller refuses the file.  None when every hit follows a selection.
+    """
+    defined: list[int] = []
+    body = headerless
+    first = None
+    count = 0
+    for i, s in enumerate(out):
+        if not body:
+            m = re.match(r"^T(\d+)C[\d.]", s)
+            if m and int(m[1]) not in defined:
+                defined.append(int(m[1]))
+            if s in ("%", "M95"):
+                body = True
+            continue
+        if s.startswith(";"):
+            continue
+        if _TOOL_SELECT.match(s):
+            break
+        if _HIT.match(s):
+            if first is None:
+                first = i
+            count += 1
+    if first is None:
+        return None
+    line = where[first]
+    if len(defined) == 1:
+        out.insert(first, f"T{defined[0]}")
+        where.insert(first, line)
+        return (line, count, defined, defined[0])
+    return (line, count, defined, None)
 
 
 def _zeros_evidence(pre: _Pre) -> str | None:
@@ -763,7 +807,7 @@ def _problem(r: _Reading, pre: _Pre, outline) -> str | None:
             return "all holes are at one point"
         return f"the board is {r.size_text()}, smaller than {MIN_BOARD_MM:g} mm"
     dia = r.diameters()
-    dia = dia[np.isfinite(dia) & (dia > 0)]
+    dia = dia[np.isfinite(dia) & (dia >= 0)]
     if dia.size:
         med = float(np.median(dia))
         if not MIN_DRILL_MM <= med <= MAX_DRILL_MM:
@@ -1008,6 +1052,12 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
             f"{path}: an Excellon route file (routs with M15/M16, no drill hits): it mills outlines"
             " and slots; give the drill file"
         )
+    if pre.before_tool is not None and pre.before_tool[3] is None:
+        line, count, defined, _ = pre.before_tool
+        raise InputError(
+            f"{path}:{line}: {count} hits before the first tool selection (a T code), and the file defines"
+            f" {len(defined) or 'no'} tools: which tool drills them is not said"
+        )
     side = _side_settings(path)
     given = {k: v for k, v in (("unit", u), ("number_format", nf), ("zeros", z)) if v is not None}
     outline = _outline_beside(path)
@@ -1018,6 +1068,11 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
         raise _unread_error(e, path, pre, side, given, maxlen, outline) from None
     doubt = _doubt(path, r, pre, side, given, maxlen, outline)
     meta = _meta(r, pre, side, outline, _guessed(r, pre), doubt)
+    if pre.before_tool is not None:
+        line, count, _, tool = pre.before_tool
+        meta["implied"] = (
+            f"line {line}: {count} hits before the first tool selection drilled with T{tool}, the only tool"
+        )
     return PointSet(xy=r.xy, tool=r.tool, tools=r.tools, dwell=None, source=str(path), fmt="excellon", meta=meta)
 
 
@@ -1077,6 +1132,8 @@ def _doubt(path, r: _Reading, pre: _Pre, side: _Side, given: dict, maxlen: int, 
     }
     if not r.fixed:  # decimal coordinates: no number format or zero suppression to guess
         stated["number_format"] = stated["zeros"] = True
+    if problem.startswith("the drills are 0 mm"):  # no units make a drill of nothing plausible
+        raise InputError(f"{path}: {problem}: a drill of 0 mm drills nothing; give the tools their diameters")
     if all(stated[k] for k in _resting_on(problem)):
         # nothing the problem rests on was guessed or overridden: the file says so, a warning at most
         return f"{problem} (read as the file states)"
