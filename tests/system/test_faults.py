@@ -1,6 +1,6 @@
 """Seeded fault injection: tampered plans, duplicate-heavy inputs under short limits, signals.
 
-Fast by default (a few dozen trials in all); ``COVERPLAN_FAULT_TRIALS=200``
+Fast by default (a few dozen trials in all); ``COVERPLAN_FAULT_TRIALS=500``
 runs the long version.  Every trial is seeded by its number, and a failure
 names it, so it can be re-run alone.
 """
@@ -224,3 +224,114 @@ def test_read_only_filesystem_is_refused_before_any_work(tmp_path, small_tmpfs):
     assert r.returncode == 2 and "not writable" in r.stderr, r.stderr
     assert not (tmp_path / "plan.json").exists() and list(small_tmpfs.iterdir()) == []
     assert time.perf_counter() - t < 60  # refused at the door, not after planning
+
+
+# ---------------------------------------------------------------- the survey's classes, seeded
+
+
+def _survey_case(rng, d):
+    """One seeded case of a class that once lost a file, gave a silent wrong result or an internal error.
+
+    Returns ``(args, expect, keep)``: the command line, ``"plan"`` (exit 0) or
+    ``"error"`` (exit 2, one line), and files that must be unchanged after.
+    """
+    from pathlib import Path
+
+    kind = [
+        "copies",
+        "clusters",
+        "explicit-units",
+        "hits-before-tool",
+        "tour-over-instance",
+        "linuxcnc-over-input",
+        "special-target",
+        "symlink-loop",
+        "long-name",
+        "bad-toml",
+        "max-memory-inf",
+    ][int(rng.integers(11))]
+    pts = d / "pts.csv"
+    n = int(rng.integers(50, 3000))
+    if kind == "copies":
+        write_points_csv(pts, np.tile(rng.uniform(0, 300, 2), (n, 1)))
+        return kind, ["plan", pts, "-o", d / "p.json", "-k", int(rng.integers(1, 9)), "--time-limit", "1"], "plan", []
+    if kind == "clusters":
+        c = rng.uniform(0, 300, (int(rng.integers(1, 20)), 2))
+        write_points_csv(pts, c[rng.integers(0, c.shape[0], n)] + rng.uniform(0, 1, (n, 2)))
+        return kind, ["plan", pts, "-o", d / "p.json", "-k", int(rng.integers(1, 9)), "--time-limit", "1"], "plan", []
+    if kind == "explicit-units":
+        f = d / "hit.drl"
+        size = float(rng.choice([0.45, 0.5, 1.0]))
+        f.write_text(
+            f"M48\nINCH,TZ\nT1C{size}\n%\nT1\nX0Y0\n" + ("X010000Y005000\n" if rng.random() < 0.5 else "") + "M30\n"
+        )
+        return kind, ["plan", f, "-o", d / "p.json", "-q"], "plan", []
+    if kind == "hits-before-tool":
+        f = d / "pre.drl"
+        tools = "T1C0.8\n" if rng.random() < 0.5 else "T1C0.8\nT2C1.0\n"
+        f.write_text(f"M48\nMETRIC,TZ\n{tools}%\nX10.0Y10.0\nX40.0Y10.0\nT1\nX40.0Y35.0\nX10.0Y35.0\nM30\n")
+        return kind, ["plan", f, "-o", d / "p.json", "-q"], "plan" if tools.count("T") == 1 else "error", []
+    if kind == "tour-over-instance":
+        f = d / "a.tsp"
+        f.write_text(
+            "NAME : a\nTYPE : TSP\nDIMENSION : 6\nEDGE_WEIGHT_TYPE : MAX_2D\nNODE_COORD_SECTION\n"
+            + "".join(f"{i + 1} {rng.uniform(0, 99):.3f} {rng.uniform(0, 99):.3f}\n" for i in range(6))
+            + "EOF\n"
+        )
+        return kind, ["tsp", f, "-o", f, "--force"], "error", [f]
+    if kind == "linuxcnc-over-input":
+        cfg = d / "g-linuxcnc"
+        cfg.mkdir()
+        name = str(rng.choice(["coverplan.ini", "tool.tbl", "M100", "coverplan.hal"]))
+        write_points_csv(cfg / name, rng.uniform(0, 200, (40, 2)))
+        extra = ["--force"] if rng.random() < 0.5 else []
+        return kind, ["plan", cfg / name, "-o", d / "p.json", "--gcode-out", d / "g.ngc", *extra], "error", [cfg / name]
+    write_points_csv(pts, rng.uniform(0, 300, (n, 2)))
+    if kind == "special-target":
+        fifo = d / "fifo.json"
+        os.mkfifo(fifo)
+        return kind, ["plan", pts, "-o", fifo, "--force"], "error", []
+    if kind == "symlink-loop":
+        a, b = d / "a.csv", d / "b.csv"
+        a.symlink_to(b)
+        b.symlink_to(a)
+        if rng.random() < 0.5:
+            return kind, ["plan", a, "-o", d / "p.json"], "error", []
+        return kind, ["plan", pts, "-o", d / "p.json", "--steps-csv", b], "error", []
+    if kind == "long-name":
+        return kind, ["plan", pts, "-o", d / ("p" * int(rng.integers(236, 300)))], "error", []
+    if kind == "bad-toml":
+        m = d / "m.toml"
+        bad = str(rng.choice(['robots = "two"', "robots = 0", "robots = -2"]))
+        m.write_text(f"[machine]\n{bad}\n[x]\nvmax = 500\namax = 5000\n[y]\nvmax = 300\namax = 3000\n")
+        if rng.random() < 0.5:
+            m.write_text("[x]\nvmax = 1e-300\namax = 1e-300\n[y]\nvmax = 1e-300\namax = 1e-300\n")
+        return kind, ["plan", pts, "-o", d / "p.json", "--machine", m], "error", []
+    return kind, ["plan", pts, "-o", d / "p.json", "--max-memory", "inf", "--time-limit", "1"], "plan", [Path(pts)]
+
+
+@pytest.mark.parametrize("trial", range(max(11, TRIALS)))
+def test_survey_class_under_a_seed(tmp_path, trial):
+    from click.testing import CliRunner
+
+    from coverplan.cli import main
+
+    rng = np.random.default_rng(3000 + trial)
+    kind, args, expect, keep = _survey_case(rng, tmp_path)
+    before = {p: p.read_bytes() for p in keep}
+    r = CliRunner().invoke(main, [str(a) for a in args])
+    text = r.output or ""
+    where = f"trial {trial} ({kind}): exit {r.exit_code}: {text[-300:]}"
+    assert "internal error" not in text and "Traceback" not in text, where
+    if expect == "plan":
+        assert r.exit_code == 0, where
+        from coverplan.io import read_points
+
+        assert_valid_plan(read_points(args[1]).xy, json.loads((tmp_path / "p.json").read_text()))
+    else:
+        lines = [ln for ln in text.splitlines() if ln.strip()]
+        assert r.exit_code == 2 and lines[-1].startswith("coverplan: error:"), where
+        assert not (tmp_path / "p.json").exists(), where
+    for p, data in before.items():
+        assert p.read_bytes() == data, where  # no input replaced
+    assert not [p for p in tmp_path.rglob(".*.tmp")], where  # no temporaries left
