@@ -36,7 +36,7 @@ DEMO_WIDTH_MM = 450.0
 def _err_console():
     from rich.console import Console
 
-    return Console(stderr=True, highlight=False)
+    return Console(stderr=True, highlight=False, markup=False)  # file names are plain text, brackets and all
 
 
 @contextmanager
@@ -308,7 +308,7 @@ def _summary(plan, title: str) -> None:
         if tm.single_head is not None:
             t.add_row("single-head makespan", f"{tm.single_head:.2f} s (time gain {tm.gain_overlapped:.3f})")
     t.add_row("seconds", ", ".join(f"{k} {v:.2f}" for k, v in plan.timings.items()))
-    Console().print(t)
+    Console(markup=False).print(t)  # "bad[x].csv" stays bad[x].csv
 
 
 def _report_input(ps, quiet: bool) -> None:

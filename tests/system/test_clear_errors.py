@@ -80,3 +80,11 @@ def test_negative_workers_refused(tmp_path, pts):
 def test_solve_params_time_limit_must_be_a_number(value):
     with pytest.raises(InputError, match="time limit"):
         SolveParams(time_limit=value)
+
+
+def test_brackets_in_file_names_are_plain_text(tmp_path, pts):
+    src = tmp_path / "bad[x].csv"
+    src.write_text(pts.read_text())
+    r = cli("plan", src, "-o", tmp_path / "p[1].json", "--time-limit", "1")
+    assert r.exit_code == 0, r.output
+    assert "bad[x].csv" in r.output.replace("\n", "").replace("│", "").replace(" ", "")
