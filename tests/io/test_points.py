@@ -557,3 +557,24 @@ def test_exactly_max_points_is_read(tmp_path):
     p = write(tmp_path, "pts.csv", "X,Y\n" + "1,2\n" * 100)
     assert len(read_points(p, max_points=100)) == 100
     expect_error(p, "more than 99", max_points=99)
+
+
+def test_quoted_numbers_are_numbers(tmp_path):
+    f = tmp_path / "q.csv"
+    f.write_text('x,y\n"1","2"\n"3.5",4\n5,6\n')
+    np.testing.assert_allclose(read_points(f).xy, [[1, 2], [3.5, 4], [5, 6]])
+
+
+def test_cr_only_line_ends_over_64_kb(tmp_path):
+    f = tmp_path / "cr.csv"
+    f.write_bytes(("x,y\r" + "".join(f"{i * 0.37:.3f},{(i * 7) % 300:.3f}\r" for i in range(8000))).encode())
+    assert f.stat().st_size > 65536
+    ps = read_points(f)
+    assert len(ps) == 8000 and ps.xy[1, 0] == pytest.approx(0.37)
+
+
+def test_negative_dwell_names_its_line(tmp_path):
+    f = tmp_path / "d.csv"
+    f.write_text("x,y,dwell\n1,2,0.1\n\n3,4,-5\n200,6,0.1\n")
+    with pytest.raises(InputError, match=r"d\.csv:4: dwell -5 s is negative"):
+        read_points(f)

@@ -266,12 +266,17 @@ def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> byte
     max_line = limits.max_line
     cap_points = None if limits.max_points is None else limits.max_points + 1  # + a header "X,Y"
     chunk = first
+    cr_only = None  # old Mac line ends (CR only): decided by the first chunk that ends a line
     while True:
         if not chunk:
             chunk = src.read(CHUNK)
             if not chunk:
                 break
         total += len(chunk)
+        if cr_only is None and (b"\n" in chunk or b"\r" in chunk):
+            cr_only = b"\n" not in chunk
+        if cr_only:
+            chunk = chunk.replace(b"\r", b"\n")
         if limits.max_bytes is not None and total > limits.max_bytes:
             raise InputError(
                 f"{path}: more than the {_size(limits.max_bytes)} of text this run may read "
@@ -500,6 +505,7 @@ def _read_csv(path: Path, text: str) -> PointSet:
                 ndmin=2,
                 dtype=np.float64,
                 comments="#",
+                quotechar='"',  # "1.5" is the number 1.5
             )
     except (ValueError, IndexError, TypeError):
         arr = None
@@ -510,6 +516,10 @@ def _read_csv(path: Path, text: str) -> PointSet:
         raise InputError(f"{path}: cannot parse as CSV of x,y numbers")
     xy = np.ascontiguousarray(arr[:, :2], dtype=np.float64)
     dwell = np.ascontiguousarray(arr[:, 2], dtype=np.float64) if dwell_col is not None else None
+    if dwell is not None and (dwell < 0).any():
+        i = int(np.argmax(dwell < 0))
+        rows = [k for k, ln in enumerate(lines[start:], start) if ln.strip() and not ln.strip().startswith("#")]
+        raise InputError(f"{path}:{rows[i] + 1}: dwell {float(dwell[i]):g} s is negative; dwell must be >= 0 s")
     meta = {"header": bool(header), "delimiter": delim or "whitespace", "columns": cols[:2]}
     return PointSet(
         xy=xy,
