@@ -24,6 +24,10 @@ from __future__ import annotations
 
 import importlib
 
+from ._numba_cache import ensure_cache_dir
+
+ensure_cache_dir()  # before numba is imported: a writable cache even for a read-only install
+
 __version__ = "0.1.0"
 
 _EXPORTS = {

@@ -362,7 +362,15 @@ def _graceful_stop():
 
 
 def _solve(ps, machine, params, *, quiet, input_meta, stop=None):
+    from ._numba_cache import COMPILE_SECONDS, kernels_cached
     from .planner import solve
+
+    if params.time_limit is not None and not kernels_cached():  # said even with --quiet: the limit cannot hold
+        click.echo(
+            f"coverplan: first run: compiling the planner's kernels takes about {COMPILE_SECONDS} s more;"
+            " the time limit holds from the next run on",
+            err=True,
+        )
 
     with _progress(quiet) as cb:
         return solve(ps, machine, params, input_meta=input_meta, progress=cb, stop=stop)
