@@ -377,3 +377,26 @@ def test_zero_mm_drills_are_refused(tmp_path):
     f = tmp_path / "zero.drl"
     f.write_text("M48\nMETRIC,TZ\nT1C0.000\n%\nT1\nX10.0Y10.0\nX40.0Y10.0\nX40.0Y35.0\nX10.0Y35.0\nM30\n")
     assert "0 mm" in refused(f)
+
+
+@pytest.mark.parametrize(
+    "switch",
+    [
+        "M72\nX1.5Y0.4\nX0.4Y1.4\nM71\nX10.0Y35.0\n",  # inch in the middle, back to mm
+        "M72\nX1.5Y0.4\nX0.4Y1.4\nX0.4Y1.6\n",  # M72 alone
+        "INCH\nX1.5Y0.4\nX0.4Y1.4\nX0.4Y1.6\n",  # INCH in the body
+    ],
+)
+def test_units_switched_mid_file_verify_as_planned(tmp_path, switch):
+    f = tmp_path / "mix.drl"
+    f.write_text("M48\nMETRIC,TZ\nT1C0.8\n%\nT1\nX10.0Y10.0\nX40.0Y10.0\n" + switch + "M30\n")
+    ps = read_points(f)
+    assert ps.meta["units"] is None and "inch" in ps.meta["unit_ranges"]
+    assert ps.xy[2, 0] == pytest.approx(1.5 * 25.4)
+    out = tmp_path / "p.json"
+    run = [sys.executable, "-m", "coverplan"]
+    r = subprocess.run([*run, "plan", str(f), "-o", str(out), "-q"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "unit_ranges" in json.loads(out.read_text())["input"]
+    v = subprocess.run([*run, "verify", str(f), str(out)], capture_output=True, text=True)
+    assert v.returncode == 0, v.stdout + v.stderr

@@ -366,6 +366,44 @@ def _preprocess(text: str) -> _Pre:
     return _Pre("\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0, before)
 
 
+_UNIT_STATEMENT = re.compile(r"^(M71|M72|METRIC|INCH)\b")
+
+
+def _unit_ranges(pre: _Pre) -> list | None:
+    """``[(first hole, end hole, units), ...]`` when the body switches units (M71/M72, METRIC/INCH), else None."""
+    lines = pre.text.split("\n")
+    body = not any(ln in ("M48", "%M48") for ln in lines[:200])
+    header = False  # inside M48 .. % (or M95)
+    unit = None
+    ranges: list = []
+    start = holes = 0
+    switched = False
+    for s in lines:
+        m = _UNIT_STATEMENT.match(s)
+        if m:
+            new = "mm" if m[1] in ("M71", "METRIC") else "inch"
+            if body and new != unit:
+                switched = True
+                if holes > start:
+                    ranges.append((start, holes, unit))
+                start = holes
+            unit = new
+            continue
+        if not body:
+            if s in ("M48", "%M48"):
+                header = True
+            elif header and s in ("%", "M95"):
+                body = True
+            continue
+        if _HIT.match(s):
+            holes += 1
+    if not switched:
+        return None
+    if holes > start:
+        ranges.append((start, holes, unit))
+    return ranges
+
+
 _HIT = re.compile(r"^[XY][-+]?[\d.]")
 _TOOL_SELECT = re.compile(r"^T(\d+)(?=$|C|[XYM])")
 
@@ -380,6 +418,7 @@ def _implied_tool(out: list, where: list, headerless: bool) -> tuple | None:
     """
     defined: list[int] = []
     body = headerless
+    header = False  # inside M48 .. % (or M95)
     first = None
     count = 0
     for i, s in enumerate(out):
@@ -387,7 +426,9 @@ def _implied_tool(out: list, where: list, headerless: bool) -> tuple | None:
             m = re.match(r"^T(\d+)C[\d.]", s)
             if m and int(m[1]) not in defined:
                 defined.append(int(m[1]))
-            if s in ("%", "M95"):
+            if s in ("M48", "%M48"):
+                header = True
+            elif header and s in ("%", "M95"):
                 body = True
             continue
         if s.startswith(";"):
@@ -1068,6 +1109,11 @@ def read_excellon_text(path, text: str, *, units=None, number_format=None, zeros
         raise _unread_error(e, path, pre, side, given, maxlen, outline) from None
     doubt = _doubt(path, r, pre, side, given, maxlen, outline)
     meta = _meta(r, pre, side, outline, _guessed(r, pre), doubt)
+    switches = _unit_ranges(pre)
+    if switches is not None:
+        # the units change in the body: re-read as the file says (no one override holds every hole)
+        meta["units"] = None
+        meta["unit_ranges"] = ", ".join(f"holes {a}-{b - 1} {u or 'unstated'}" for a, b, u in switches)
     if pre.before_tool is not None:
         line, count, _, tool = pre.before_tool
         meta["implied"] = (
