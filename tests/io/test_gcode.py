@@ -253,3 +253,11 @@ def test_linuxcnc_replays_a_four_head_panel_plan_from_the_cli(tmp_path):
     assert r.returncode == 0, r.stderr
     plan = Plan.from_json(plan_json)
     check_replay(rebuild(replay(prog), head_axes(4)), plan, _panel_points().xy)
+
+
+def test_a_newline_in_the_title_stays_in_one_comment():
+    plan, ps, passes = copies_plan(2)
+    text = gcode_text(plan, ps, passes=passes, title="coverplan plan a\nG0 X999\r(b).csv")
+    first = [ln for ln in text.splitlines() if ln.startswith("(")][0]
+    assert "a?G0 X999?[b].csv" in first
+    assert not any(ln.startswith("G0 X999") for ln in text.splitlines())

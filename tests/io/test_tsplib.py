@@ -87,3 +87,18 @@ def test_write_tour_atomic(tmp_path):
     txt = p.read_text()
     assert "TOUR_SECTION\n3\n1\n2\n-1\nEOF\n" in txt and "DIMENSION : 3" in txt
     assert [f.name for f in tmp_path.iterdir()] == ["x.tour"]
+
+
+@pytest.mark.parametrize("ids, message", [((1, 1, 3, 4), "duplicate node id 1"), ((1, 2, 3, 7), "outside 1..4")])
+def test_plan_checks_node_ids_as_tsp_does(tmp_path, ids, message):
+    from coverplan.io import read_points
+
+    f = tmp_path / "d.tsp"
+    rows = [(0, 0), (100, 1), (5, 30), (110, 31)]
+    f.write_text(
+        "NAME : d\nTYPE : TSP\nDIMENSION : 4\nEDGE_WEIGHT_TYPE : EUC_2D\nNODE_COORD_SECTION\n"
+        + "".join(f"{i} {x} {y}\n" for i, (x, y) in zip(ids, rows, strict=True))
+        + "EOF\n"
+    )
+    with pytest.raises(InputError, match=message):
+        read_points(f)

@@ -174,7 +174,7 @@ def gcode_text(
     tool_of, nums, tools = _tool_numbers(points, plan)
 
     out = ["%"]
-    out.append(f"({(title or 'coverplan program')[:200].replace('(', '[').replace(')', ']')})")
+    out.append(f"({_comment_text(title or 'coverplan program')})")
     out.append(
         f"(heads {k}: {', '.join(f'head {r} on {a}' for r, a in enumerate(letters))}; table on {TABLE_AXIS};"
         f" delta {delta:g} mm, s_min {plan.machine.s_min:g} mm)"
@@ -373,6 +373,12 @@ def linuxcnc_config(
     for r, a in enumerate(letters):
         files[f"M{MCODE_BASE + r}"] = _mcode_script(r, a)
     return files
+
+
+def _comment_text(text: str) -> str:
+    """``text`` fit for one G-code comment: one line (control characters as ``?``), no parentheses, 200 chars."""
+    text = "".join("?" if (ord(c) < 32 or ord(c) == 127) else c for c in str(text))
+    return text[:200].replace("(", "[").replace(")", "]")
 
 
 def gcode_files(

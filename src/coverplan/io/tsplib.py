@@ -201,7 +201,7 @@ def parse_tsplib(path, text: str, *, limits=None, two_d: bool = False) -> tuple[
             f"{path}:{dim_line}: wrong TSPLIB header: DIMENSION is {n} but NODE_COORD_SECTION has {arr.shape[0]} nodes"
         )
     ids = arr[:, 0]
-    if not two_d and not np.array_equal(ids, np.arange(1, n + 1)):  # ids in any order, each of 1..n once
+    if not np.array_equal(ids, np.arange(1, n + 1)):  # ids in any order, each of 1..n once (plan and tsp alike)
         line_of = [i + 1 for i in range(start, end) if lines[i].strip()]  # the file line of each node row
         bad = np.flatnonzero((np.floor(ids) != ids) | (ids < 1) | (ids > n))
         if bad.size:
@@ -213,7 +213,8 @@ def parse_tsplib(path, text: str, *, limits=None, two_d: bool = False) -> tuple[
         if (counts > 1).any():
             twice = np.flatnonzero(ids == ids[first[np.argmax(counts > 1)]])[1]
             raise InputError(f"{path}:{line_of[twice]}: duplicate node id {ids[twice]:g}")
-        arr = arr[np.argsort(ids, kind="stable")]
+        if not two_d:  # the tour's node ids; a plan keeps the file's order of points
+            arr = arr[np.argsort(ids, kind="stable")]
     return header.get("NAME", ("", 0))[0], np.ascontiguousarray(arr[:, 1:]), {"edge_weight_type": kind, "dimension": n}
 
 
