@@ -878,6 +878,7 @@ def sweep_cmd(
     ds = parse_values(delta, name="--delta")
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"--time-limit must be > 0 s, got {time_limit}")
+    _COMMITTING["now"] = True  # a signal stops the sweep with KeyboardInterrupt: its table is rebuilt on the way out
     with _sweep_progress(quiet) as cb:
         res = run_sweep(
             list(inputs),
@@ -901,6 +902,7 @@ def sweep_cmd(
             spacing=spacing,
             force=force,
         )
+    _COMMITTING["now"] = False
     click.echo(
         f"wrote {out / 'results.csv'}: {len(res)} plans ({res.ran} run now, {res.skipped} stored before), "
         f"{res.failed} failed"

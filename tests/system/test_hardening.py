@@ -153,3 +153,21 @@ def test_memory_estimate_grows_with_points_and_heads():
 
     assert estimate_memory_mb(10**6, 2) > estimate_memory_mb(10**5, 2) > estimate_memory_mb(10**3, 2)
     assert estimate_memory_mb(10**5, 4) > estimate_memory_mb(10**5, 2)
+
+
+def test_interrupted_sweep_rebuilds_its_table(tmp_path):
+    rng = np.random.default_rng(21)
+    src = tmp_path / "a.csv"
+    write_points_csv(src, np.column_stack([rng.uniform(0, 300, 3000), rng.uniform(0, 200, 3000)]))
+    out = tmp_path / "o"
+    proc = _start(["sweep", src, "--robots", "1:8", "--s-min", "60:120:4", "--out", out, "--serial"])
+    deadline = time.time() + 240
+    while time.time() < deadline and len(list((out / "tasks").glob("*.json"))) < 2:
+        time.sleep(0.2)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=240)
+    assert proc.returncode == 130, err
+    stored = len(list((out / "tasks").glob("*.json")))
+    rows = (out / "results.csv").read_text().strip().splitlines()
+    assert stored >= 2 and len(rows) == 1 + stored  # the header and every stored task
