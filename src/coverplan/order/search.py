@@ -1168,6 +1168,8 @@ def _neighbour_table(coords: np.ndarray, neighbours: int, deadline=None, stop=No
 
 
 _QUERY_CHUNK = 1 << 15  # neighbour queries between two polls of the bounds
+#: Seconds per point of the search's set-up (neighbour table, arrays): it starts only when that fits.
+SETUP_S_PER_POINT = 3e-6
 
 
 def _per_point(values, n: int, dtype) -> np.ndarray:
@@ -1416,6 +1418,9 @@ def joint_search(
     if S0.shape[0] < 3 or n < 2:
         return S0.copy(), P0.copy(), info
     coords = pts if obj != 2 else pts / np.array([spec.x.vmax, spec.y.vmax])
+    if deadline is not None and deadline - time.perf_counter() < SETUP_S_PER_POINT * n:
+        info["seconds"] = time.perf_counter() - t0  # no time for the set-up: the plan as it came
+        return S0.copy(), P0.copy(), info
     nbr = _neighbour_table(coords, neighbours, deadline, stop)
     if nbr is None:  # a bound bit before the search could start: the plan as it came
         info["seconds"] = time.perf_counter() - t0
