@@ -505,7 +505,7 @@ def _read_csv(path: Path, text: str) -> PointSet:
                 ndmin=2,
                 dtype=np.float64,
                 comments="#",
-                quotechar='"',  # "1.5" is the number 1.5
+                **({"quotechar": '"'} if '"' in text else {}),  # "1.5" is the number 1.5 (slower: only then)
             )
     except (ValueError, IndexError, TypeError):
         arr = None
