@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-__all__ = ["RESERVE_S_PER_POINT", "SHARES", "Budget", "Share"]
+__all__ = ["GUARD_S_PER_CELL", "RESERVE_S_PER_POINT", "SHARES", "Budget", "Share"]
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,12 @@ SHARES: dict[str, Share] = {
         0.9,
         "travel and gain: the joint search ends by this part of the limit, leaving time for the exact plan of "
         "tiny sets, the guarantee and the final check",
+    ),
+    "guard_reserve": Share(
+        0.3,
+        "travel and gain: the never-worse guard after the joint search (the one-head plan's positions and "
+        "travel) cannot be cut short; GUARD_S_PER_CELL per point and head of it is kept back from the search, "
+        "at most this part of the limit",
     ),
     "exact_seconds": Share(
         10.0,
@@ -62,6 +68,9 @@ SHARES: dict[str, Share] = {
         "long stage",
     ),
 }
+
+#: CPU seconds per point and head of the never-worse guard (the one-head plan's positions and travel).
+GUARD_S_PER_CELL = 0.35e-6
 
 # CPU seconds per point of the plan's assembly and final check (no limit can cut them short), kept
 # out of the stages' shares; see benchmarks/RESULTS.md, "Time limits".
@@ -111,12 +120,21 @@ class Budget:
         """A budget of its own from now: the part ``name`` of this one's limit (the whole with None), same stop."""
         return Budget(self.limit(name), self.n_points, self.stop)
 
-    def left(self, name: str | None = None) -> float | None:
-        """Seconds left until the part ``name`` of the limit (the whole with None) is spent since the start."""
+    def left(self, name: str | None = None, keep: float = 0.0) -> float | None:
+        """Seconds left until the part ``name`` of the limit (the whole with None), less ``keep``, is spent since
+        the start."""
         end = self.limit(name)
         if end is None:
             return None
-        return max(0.0, end - (time.perf_counter() - self.start))
+        return max(0.0, end - keep - (time.perf_counter() - self.start))
+
+    def guard_reserve(self, n_points: int, robots: int, *, quick: bool = False) -> float:
+        """Seconds kept back from the joint search for the never-worse guard after it (it cannot be cut short):
+        ``GUARD_S_PER_CELL`` per point and head, at most the ``guard_reserve`` share; 0 without a limit, with
+        one head or when the guard returns at once (``quick``)."""
+        if self.time_limit is None or robots == 1 or quick:
+            return 0.0
+        return min(self.share("guard_reserve") * self.time_limit, GUARD_S_PER_CELL * n_points * robots)
 
     def pace(self) -> float:
         """Wall / CPU seconds of this run so far (>= 1): how much slower than on an idle core it goes."""

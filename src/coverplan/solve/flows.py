@@ -53,7 +53,9 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
         if beside is not None and run.objective.needs_baseline:  # the search on gain needs the single-head travel
             p = _add_beside(run, p, beside, budget)
         if search and run.machine.robots > 1 and not p.interrupted:
-            p = joint_stage(run, p, budget.left("search_end"), budget.stop)
+            quick = params.objective == "travel" and p.n_steps < p.n_points  # the guard returns at once
+            keep = budget.guard_reserve(p.n_points, run.machine.robots, quick=quick)
+            p = joint_stage(run, p, budget.left("search_end", keep), budget.stop)
         if params.exact and p.n_points <= params.exact and params.objective == "travel" and not run.several_passes:
             p = exact_stage(run, p, budget)
     if beside is not None and not run.objective.needs_baseline:

@@ -73,8 +73,9 @@ def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = 
         stop=stop,
         seed=int(run.params.seed),
     )
-    if objective != "time":
-        _smooth_idle_heads(S, P, p.machine)
+    if objective != "time" and info["moves"]:  # no move: the ordered plan, smoothed already
+        grace = None if time_limit is None else t0 + 1.05 * time_limit
+        _smooth_idle_heads(S, P, p.machine, grace, stop)
     timings = {**p.timings, "search": p.timings.get("search", 0.0) + time.perf_counter() - t0}
     moves = int(info["moves"])
     if moves and objective == "time" and not _faster(S, P, p, run):
@@ -92,14 +93,16 @@ def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = 
     return out
 
 
-def _smooth_idle_heads(S, P, machine) -> None:
-    """Idle heads re-placed between both neighbours, in place (on the search's own arrays): never longer."""
-    from ..order.idle import _smooth_idle, sync_tuples
+def _smooth_idle_heads(S, P, machine, deadline=None, stop=None) -> None:
+    """Idle heads re-placed between both neighbours, in place (on the search's own arrays), until ``deadline``:
+    never longer."""
+    from ..order.idle import smooth_idle, sync_tuples
 
     if S.shape[0] > 1:
         busy = S >= 0
         seq = np.arange(S.shape[0], dtype=np.int64)
-        _smooth_idle(seq, P, busy, np.ascontiguousarray(machine.sep, dtype=np.float64), float(machine.window), 2)
+        sep = np.ascontiguousarray(machine.sep, dtype=np.float64)
+        smooth_idle(seq, P, busy, sep, float(machine.window), 2, deadline, stop)
         sync_tuples(S, busy)
 
 
