@@ -173,8 +173,15 @@ def main():
 
 def _solve(ps, machine, params, *, quiet, input_meta):
     """Plan ``ps``; a first signal keeps the best valid plan so far (marked ``interrupted``)."""
+    from ._numba_cache import COMPILE_SECONDS, kernels_cached
     from .solve import solve
 
+    if params.time_limit is not None and not kernels_cached():  # said even with --quiet: the limit cannot hold
+        click.echo(
+            f"coverplan: first run: compiling the planner's kernels takes about {COMPILE_SECONDS} s more;"
+            " the time limit holds from the next run on",
+            err=True,
+        )
     with graceful_stop() as stop, progress(quiet) as cb:
         p = solve(ps, machine, params, input_meta=input_meta, progress=cb, stop=stop)
         if stop():
@@ -369,6 +376,7 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
 @click.option("--weight", "-w", type=float, default=0.5, show_default=True)
 @click.option("--tools", **_choice(choices.TOOL_MODES, "passes"))
 @click.option("--retry-failed/--keep-failed", default=True, show_default=True)
+@click.option("--force", is_flag=True, help="Replace tables and plots in --out that no sweep wrote.")
 @click.option("--quiet", "-q", is_flag=True)
 def sweep_cmd(inputs, robots, s_min, delta, out, quiet, **options):
     """Plan every (input, K, s_min, Δ) combination, on dask.distributed when it is installed."""
@@ -377,7 +385,7 @@ def sweep_cmd(inputs, robots, s_min, delta, out, quiet, **options):
     ks = parse_values(robots, kind=int, name="--robots")
     ss = parse_values(s_min, name="--s-min")
     ds = parse_values(delta, name="--delta")
-    with sweep_progress(quiet) as cb:
+    with committing(), sweep_progress(quiet) as cb:  # a signal stops the sweep: its table is rebuilt on the way out
         res = run_sweep(list(inputs), robots=ks, s_min=ss, delta=ds, out=out, progress=cb, **options)
     click.echo(
         f"wrote {out / 'results.csv'}: {len(res)} plans ({res.ran} run now, {res.skipped} stored before), "
@@ -397,13 +405,16 @@ def sweep_cmd(inputs, robots, s_min, delta, out, quiet, **options):
 @click.option("--quiet", "-q", is_flag=True)
 def tsp_cmd(instance, output, time_limit, seed, threads, deterministic, force, quiet):
     """Solve a TSPLIB instance (MAX_2D, MAX_kD, EUC_2D, ...) in the Chebyshev metric."""
-    from .io.files import check_target
     from .io.tsplib import run_tsp_command
 
-    if output is not None:
-        check_target(output, "tour file", force=force)
     r = run_tsp_command(
-        instance, output=output, time_limit=time_limit, seed=seed, threads=threads, deterministic=deterministic
+        instance,
+        output=output,
+        force=force,
+        time_limit=time_limit,
+        seed=seed,
+        threads=threads,
+        deterministic=deterministic,
     )
     click.echo(
         f"{r['name']}: nodes {r['nodes']}  length {r['length']:.6f}  time {r['seconds']:.2f} s"

@@ -16,7 +16,7 @@ MAX_MESSAGE = 400  # characters of an error message shown (the rest is cut: neve
 def err_console():
     from rich.console import Console
 
-    return Console(stderr=True, highlight=False)
+    return Console(stderr=True, highlight=False, markup=False)  # file names are plain text, brackets and all
 
 
 def short(msg: str) -> str:
@@ -78,7 +78,7 @@ def report_input(ps, quiet: bool) -> None:
     from .io.combine import file_reports
 
     for source, meta in file_reports(ps):  # each file read
-        for key in ("guessed", "doubt"):  # said even with --quiet: the holes depend on it
+        for key in ("guessed", "doubt", "implied"):  # said even with --quiet: the holes depend on it
             if meta.get(key):
                 click.echo(f"coverplan: {source}: {meta[key]}", err=True)
         for line in list(meta.get("slot_notes") or []) + list(meta.get("left_out") or []):
@@ -132,7 +132,7 @@ def summary(plan, title: str) -> None:
     for name, text in files_summary(plan.input, plan.pass_tools):  # several files, the transform
         t.add_row(name, text)
     t.add_row("seconds", ", ".join(f"{k} {v:.2f}" for k, v in plan.timings.items()))
-    Console().print(t)
+    Console(markup=False).print(t)  # "bad[x].csv" stays bad[x].csv
 
 
 @contextmanager

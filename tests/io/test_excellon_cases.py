@@ -319,3 +319,84 @@ def test_cli_one_line_exit_2(tmp_path, case):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("coverplan: error:")
     assert not (tmp_path / "o.json").exists()
+
+
+def test_large_drills_in_stated_units_plan_with_a_warning(tmp_path):
+    # the file states inch and a 0.5 in tool: nothing was guessed, so no refusal (and no advice
+    # to read it in mm, which would contradict the file)
+    f = tmp_path / "hit.drl"
+    f.write_text("M48\nINCH,TZ\nT1C0.5\n%\nT1\nX0Y0\nM30\n")
+    ps = read_points(f)
+    assert len(ps) == 1 and ps.meta["units"] == "inch"
+    np.testing.assert_allclose(ps.tools[0]["diameter"], 12.7)
+    assert "12.7 mm" in ps.meta["doubt"]
+    out = tmp_path / "p.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "coverplan", "plan", str(f), "-o", str(out), "-q"], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    assert "error" not in r.stderr and "--units mm" not in r.stderr
+    assert json.loads(out.read_text())["n_points"] == 1
+
+
+def test_refusal_keeps_the_units_the_file_states(tmp_path):
+    # 2.4 guessed for a metric file written 3.3: a refusal may change the guess, never the stated units
+    lines = ["M48", "METRIC", "T1C0.8", "%", "T1"]
+    lines += [f"X{int(x * 1000):06d}Y{int(y * 1000):06d}" for x, y in [(10, 10), (40, 10), (40, 35), (10, 35)] * 3]
+    f = tmp_path / "m.drl"
+    f.write_text("\n".join(lines + ["M30", ""]))
+    try:
+        ps = read_points(f)
+    except InputError as e:
+        assert "--units inch" not in str(e)
+    else:
+        assert ps.meta["units"] == "mm"
+
+
+def test_hits_before_the_first_tool_take_the_only_tool(tmp_path):
+    f = tmp_path / "pre.drl"
+    f.write_text("M48\nMETRIC,TZ\nT1C0.8\n%\nX10.0Y10.0\nX40.0Y10.0\nT1\nX40.0Y35.0\nX10.0Y35.0\nM30\n")
+    ps = read_points(f)
+    assert len(ps) == 4  # were 2: gerbonara drops hits before a tool is selected
+    assert "2 hits before the first tool selection drilled with T1" in ps.meta["implied"]
+    out = tmp_path / "p.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "coverplan", "plan", str(f), "-o", str(out), "-q"], capture_output=True, text=True
+    )
+    assert r.returncode == 0 and "drilled with T1" in r.stderr  # said even with -q
+
+
+def test_hits_before_the_first_of_several_tools_are_refused(tmp_path):
+    f = tmp_path / "pre.drl"
+    f.write_text("M48\nMETRIC,TZ\nT1C0.8\nT2C1.0\n%\nX10.0Y10.0\nX40.0Y10.0\nT1\nX40.0Y35.0\nT2\nX10.0Y35.0\nM30\n")
+    msg = refused(f)
+    assert f"{f}:6:" in msg and "2 hits before the first tool selection" in msg
+
+
+def test_zero_mm_drills_are_refused(tmp_path):
+    f = tmp_path / "zero.drl"
+    f.write_text("M48\nMETRIC,TZ\nT1C0.000\n%\nT1\nX10.0Y10.0\nX40.0Y10.0\nX40.0Y35.0\nX10.0Y35.0\nM30\n")
+    assert "0 mm" in refused(f)
+
+
+@pytest.mark.parametrize(
+    "switch",
+    [
+        "M72\nX1.5Y0.4\nX0.4Y1.4\nM71\nX10.0Y35.0\n",  # inch in the middle, back to mm
+        "M72\nX1.5Y0.4\nX0.4Y1.4\nX0.4Y1.6\n",  # M72 alone
+        "INCH\nX1.5Y0.4\nX0.4Y1.4\nX0.4Y1.6\n",  # INCH in the body
+    ],
+)
+def test_units_switched_mid_file_verify_as_planned(tmp_path, switch):
+    f = tmp_path / "mix.drl"
+    f.write_text("M48\nMETRIC,TZ\nT1C0.8\n%\nT1\nX10.0Y10.0\nX40.0Y10.0\n" + switch + "M30\n")
+    ps = read_points(f)
+    assert ps.meta["units"] is None and "inch" in ps.meta["unit_ranges"]
+    assert ps.xy[2, 0] == pytest.approx(1.5 * 25.4)
+    out = tmp_path / "p.json"
+    run = [sys.executable, "-m", "coverplan"]
+    r = subprocess.run([*run, "plan", str(f), "-o", str(out), "-q"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "unit_ranges" in json.loads(out.read_text())["input"]
+    v = subprocess.run([*run, "verify", str(f), str(out)], capture_output=True, text=True)
+    assert v.returncode == 0, v.stdout + v.stderr

@@ -330,3 +330,11 @@ def test_linuxcnc_replays_a_board_with_slots(tmp_path):
         assert len({fired_at[i][1] for i in s}) == 1
         assert np.all(np.diff(ts) == 1) or np.all(np.diff(ts) == -1)
         np.testing.assert_allclose([fired_at[i][2:] for i in s], ps.xy[s], atol=2e-3)
+
+
+def test_a_newline_in_the_title_stays_in_one_comment():
+    plan, ps, passes = copies_plan(2)
+    text = gcode_text(plan, ps, passes=passes, title="coverplan plan a\nG0 X999\r(b).csv")
+    first = [ln for ln in text.splitlines() if ln.startswith("(")][0]
+    assert "a?G0 X999?[b].csv" in first
+    assert not any(ln.startswith("G0 X999") for ln in text.splitlines())

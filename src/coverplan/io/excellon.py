@@ -289,6 +289,7 @@ class _Pre:
     skip_routes: bool = False
     left_out: list = field(default_factory=list)
     hits: dict = field(default_factory=dict)  # tool number -> the H word of its definition (hits allowed)
+    before_tool: tuple | None = None  # hits before the first tool selection (see _implied_tool)
 
 
 def _preprocess(text: str) -> _Pre:
@@ -387,7 +388,93 @@ def _preprocess(text: str) -> _Pre:
     lead0 = sum(d[0] == "0" for d in long) / len(long) if long else 0.0
     trail0 = sum(d[-1] == "0" for d in long) / len(long) if long else 0.0
     lengths = np.fromiter((len(d) for d in digits), dtype=np.int64, count=len(digits))
-    return _Pre("\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0, hits=hits)
+    before = _implied_tool(out, where, headerless)
+    return _Pre(
+        "\n".join(out), where, n_g85, plated, t0_index, skipped, lengths, lead0, trail0, before_tool=before, hits=hits
+    )
+
+
+_UNIT_STATEMENT = re.compile(r"^(M71|M72|METRIC|INCH)\b")
+
+
+def _unit_ranges(pre: _Pre) -> list | None:
+    """``[(first hole, end hole, units), ...]`` when the body switches units (M71/M72, METRIC/INCH), else None."""
+    lines = pre.text.split("\n")
+    body = not any(ln in ("M48", "%M48") for ln in lines[:200])
+    header = False  # inside M48 .. % (or M95)
+    unit = None
+    ranges: list = []
+    start = holes = 0
+    switched = False
+    for s in lines:
+        m = _UNIT_STATEMENT.match(s)
+        if m:
+            new = "mm" if m[1] in ("M71", "METRIC") else "inch"
+            if body and new != unit:
+                switched = True
+                if holes > start:
+                    ranges.append((start, holes, unit))
+                start = holes
+            unit = new
+            continue
+        if not body:
+            if s in ("M48", "%M48"):
+                header = True
+            elif header and s in ("%", "M95"):
+                body = True
+            continue
+        if _HIT.match(s):
+            holes += 1
+    if not switched:
+        return None
+    if holes > start:
+        ranges.append((start, holes, unit))
+    return ranges
+
+
+_HIT = re.compile(r"^[XY][-+]?[\d.]")
+_TOOL_SELECT = re.compile(r"^T(\d+)(?=$|C|[XYM])")
+
+
+def _implied_tool(out: list, where: list, headerless: bool) -> tuple | None:
+    """Hits before the body's first tool selection: ``(first line, count, tools defined, implied tool)``.
+
+    gerbonara drops such hits.  When the header defines exactly one tool, a
+    selection of it is put before them (in ``out`` and ``where``, in place) and
+    the implied tool is returned; with several tools (or none) it is None and
+    the caller refuses the file.  None when every hit follows a selection.
+    """
+    defined: list[int] = []
+    body = headerless
+    header = False  # inside M48 .. % (or M95)
+    first = None
+    count = 0
+    for i, s in enumerate(out):
+        if not body:
+            m = re.match(r"^T(\d+)C[\d.]", s)
+            if m and int(m[1]) not in defined:
+                defined.append(int(m[1]))
+            if s in ("M48", "%M48"):
+                header = True
+            elif header and s in ("%", "M95"):
+                body = True
+            continue
+        if s.startswith(";"):
+            continue
+        if _TOOL_SELECT.match(s):
+            break
+        if _HIT.match(s):
+            if first is None:
+                first = i
+            count += 1
+    if first is None:
+        return None
+    line = where[first]
+    if len(defined) == 1:
+        out.insert(first, f"T{defined[0]}")
+        where.insert(first, line)
+        return (line, count, defined, defined[0])
+    return (line, count, defined, None)
 
 
 def _zeros_evidence(pre: _Pre) -> str | None:
@@ -996,7 +1083,7 @@ def _problem(r: _Reading, pre: _Pre, outline) -> str | None:
             return "all holes are at one point"
         return f"the board is {r.size_text()}, smaller than {MIN_BOARD_MM:g} mm"
     dia = r.diameters()
-    dia = dia[np.isfinite(dia) & (dia > 0)]
+    dia = dia[np.isfinite(dia) & (dia >= 0)]
     if dia.size:
         med = float(np.median(dia))
         if not MIN_DRILL_MM <= med <= MAX_DRILL_MM:
@@ -1115,12 +1202,32 @@ def _forced(over: dict) -> dict:
     return f
 
 
-def _search(path, pre, side, cur, given, stated, maxlen, *, outline, ref_side):
+def _resting_on(problem: str) -> tuple[str, ...]:
+    """The settings a plausibility problem of :func:`_problem` depends on."""
+    if problem.startswith("the drills are"):
+        return ("units",)  # tool sizes are decimal numbers in the file's units
+    if problem.startswith("the numbers keep"):
+        return ("zeros",)
+    return ("units", "number_format", "zeros")
+
+
+def _changes_kept(over: dict, cur: dict, keep: dict) -> bool:
+    """Whether overrides ``over`` change a setting of ``cur`` that ``keep`` says the file states."""
+    if keep.get("units") and over.get("unit") is not None and over["unit"] != cur["unit"]:
+        return True
+    if keep.get("zeros") and over.get("zeros") is not None and over["zeros"] != cur["zeros"]:
+        return True
+    nf = over.get("number_format")
+    return bool(keep.get("number_format") and nf is not None and tuple(nf) != tuple(cur["number_format"] or ()))
+
+
+def _search(path, pre, side, cur, given, stated, maxlen, *, outline, ref_side, keep=None):
     """The cheapest plausible re-reading: (overrides, reading), or None.
 
     Every candidate is really re-read; within the cheapest level that has a
     plausible reading, the one whose size is nearest the current reading
-    (``ref_side``), or the smallest when there is none, wins.
+    (``ref_side``), or the smallest when there is none, wins.  With ``keep``
+    (setting -> the file states it) no candidate changes a stated setting.
     """
     cands = _alternatives(pre, cur, given, stated, maxlen)
     seen = set()
@@ -1129,6 +1236,8 @@ def _search(path, pre, side, cur, given, stated, maxlen, *, outline, ref_side):
     for cost, over in cands:
         if level is not None and cost > level:
             break
+        if keep and _changes_kept(over, cur, keep):
+            continue
         key = tuple(sorted((k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in over.items()))
         if key in seen:
             continue
@@ -1233,6 +1342,12 @@ def read_excellon_text(
             f"{path}: an Excellon route file (routs with M15/M16, no drill hits): it mills outlines"
             " and slots; give the drill file"
         )
+    if pre.before_tool is not None and pre.before_tool[3] is None:
+        line, count, defined, _ = pre.before_tool
+        raise InputError(
+            f"{path}:{line}: {count} hits before the first tool selection (a T code), and the file defines"
+            f" {len(defined) or 'no'} tools: which tool drills them is not said"
+        )
     side = _side_settings(path)
     given = {k: v for k, v in (("unit", u), ("number_format", nf), ("zeros", z)) if v is not None}
     outline = _outline_beside(path)
@@ -1243,6 +1358,16 @@ def read_excellon_text(
         raise _unread_error(e, path, pre, side, given, maxlen, outline) from None
     doubt = _doubt(path, r, pre, side, given, maxlen, outline)
     meta = _meta(r, pre, side, outline, _guessed(r, pre), doubt)
+    switches = _unit_ranges(pre)
+    if switches is not None:
+        # the units change in the body: re-read as the file says (no one override holds every hole)
+        meta["units"] = None
+        meta["unit_ranges"] = ", ".join(f"holes {a}-{b - 1} {u or 'unstated'}" for a, b, u in switches)
+    if pre.before_tool is not None:
+        line, count, _, tool = pre.before_tool
+        meta["implied"] = (
+            f"line {line}: {count} hits before the first tool selection drilled with T{tool}, the only tool"
+        )
     routs = r.routs
     n = len(r.xy)
     return PointSet(
@@ -1324,8 +1449,15 @@ def _doubt(path, r: _Reading, pre: _Pre, side: _Side, given: dict, maxlen: int, 
         k: r.sources[k] == "file" or r.sources[k].startswith("side") or stated_side.get(k, False)
         for k in ("units", "number_format", "zeros")
     }
+    if not r.fixed:  # decimal coordinates: no number format or zero suppression to guess
+        stated["number_format"] = stated["zeros"] = True
+    if problem.startswith("the drills are 0 mm"):  # no units make a drill of nothing plausible
+        raise InputError(f"{path}: {problem}: a drill of 0 mm drills nothing; give the tools their diameters")
+    if all(stated[k] for k in _resting_on(problem)):
+        # nothing the problem rests on was guessed or overridden: the file says so, a warning at most
+        return f"{problem} (read as the file states)"
     cur = {"unit": r.units, "number_format": r.number_format, "zeros": r.zeros}
-    hit = _search(path, pre, side, cur, given, stated, maxlen, outline=outline, ref_side=r.side)
+    hit = _search(path, pre, side, cur, given, stated, maxlen, outline=outline, ref_side=r.side, keep=stated)
     head = f"{path}: read as {r.settings_text()}, {problem}: the reading is likely wrong"
     if hit is not None:
         raise InputError(f"{head}; {_suggestion(path, hit, '')}")

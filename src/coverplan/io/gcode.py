@@ -180,7 +180,7 @@ def gcode_text(
     tool_of, nums, tools = _tool_numbers(points, plan)
 
     out = ["%"]
-    out.append(f"({(title or 'coverplan program')[:200].replace('(', '[').replace(')', ']')})")
+    out.append(f"({_comment_text(title or 'coverplan program')})")
     out.append(
         f"(heads {k}: {', '.join(f'head {r} on {a}' for r, a in enumerate(letters))}; table on {TABLE_AXIS};"
         f" delta {delta:g} mm, s_min {plan.machine.s_min:g} mm)"
@@ -381,6 +381,17 @@ def _tool_table(points) -> str:
     return "\n".join(lines) + "\n"
 
 
+def linuxcnc_config_folder(program) -> Path:
+    """The folder of the sample LinuxCNC configuration beside the G-code ``program``."""
+    p = Path(os.fspath(program))
+    return p.parent / f"{p.stem}-linuxcnc"
+
+
+def linuxcnc_config_names(robots: int) -> list[str]:
+    """The names of the files :func:`linuxcnc_config` makes for ``robots`` heads."""
+    return ["coverplan.ini", "coverplan.hal", "tool.tbl"] + [f"M{MCODE_BASE + r}" for r in range(robots)]
+
+
 def linuxcnc_config(
     plan, points, program_name: str, *, units: str = "mm", axes=None, program_dir: str = "."
 ) -> dict[str, str]:
@@ -402,6 +413,12 @@ def linuxcnc_config(
         if getattr(plan, "bit_changes", None):
             files[f"M{BIT_MCODE_BASE + r}"] = _bit_mcode_script(r, a)
     return files
+
+
+def _comment_text(text: str) -> str:
+    """``text`` fit for one G-code comment: one line (control characters as ``?``), no parentheses, 200 chars."""
+    text = "".join("?" if (ord(c) < 32 or ord(c) == 127) else c for c in str(text))
+    return text[:200].replace("(", "[").replace(")", "]")
 
 
 def gcode_files(

@@ -171,7 +171,7 @@ def output_targets(
     InputError
         One line naming the target and what is wrong with it.
     """
-    from .files import check_target
+    from .files import check_target, distinct_targets
 
     out: dict[str, object] = {}
     named = [
@@ -202,12 +202,17 @@ def output_targets(
         check_target(p, what, force=force, folder_may_be_missing=create_folders)
         out[key] = p
     if gcode is not None:
-        from .gcode import head_axes
+        from .gcode import head_axes, linuxcnc_config_folder, linuxcnc_config_names
 
         head_axes(robots, gcode_axes, units=gcode_units)  # bad axes are bad input, before any planning
-        cfg = out["gcode"].parent / f"{out['gcode'].stem}-linuxcnc"
+        cfg = linuxcnc_config_folder(out["gcode"])
         if cfg.exists() and not cfg.is_dir():
             raise InputError(f"{cfg}: exists and is not a folder (for the LinuxCNC configuration)")
+        if cfg.is_dir() and not os.access(cfg, os.W_OK | os.X_OK):
+            raise InputError(f"{cfg}: the folder of the LinuxCNC configuration is not writable")
+        out["linuxcnc"] = [cfg / name for name in linuxcnc_config_names(robots)]
+        for f in out["linuxcnc"]:
+            check_target(f, "LinuxCNC configuration file", force=force, folder_may_be_missing=True)
     if excellon_dir is not None:
         d = Path(os.fspath(excellon_dir))
         if d.exists() and not d.is_dir():
@@ -216,17 +221,7 @@ def output_targets(
         for f in files:
             check_target(f, "head program", force=force, folder_may_be_missing=True)
         out["excellon"] = files
-    seen: dict[Path, str] = {}
-    for key, val in out.items():
-        for f in val if isinstance(val, list) else [val]:
-            r = f.resolve()
-            if r in seen:
-                raise InputError(f"{f}: named for two outputs ({seen[r]} and {key}); give each its own file")
-            seen[r] = key
-    for src in inputs:
-        r = Path(os.fspath(src)).resolve()
-        if r in seen:
-            raise InputError(f"{src}: is the input; the {seen[r]} output would replace it")
+    distinct_targets(out, inputs)
     return out
 
 

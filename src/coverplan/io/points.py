@@ -200,6 +200,7 @@ def _read_csv(path: Path, text: str) -> PointSet:
                 ndmin=2,
                 dtype=np.float64,
                 comments="#",
+                **({"quotechar": '"'} if '"' in text else {}),  # "1.5" is the number 1.5 (slower: only then)
             )
     except (ValueError, IndexError, TypeError):
         arr = None
@@ -210,6 +211,10 @@ def _read_csv(path: Path, text: str) -> PointSet:
         raise InputError(f"{path}: cannot parse as CSV of x,y numbers")
     xy = np.ascontiguousarray(arr[:, :2], dtype=np.float64)
     dwell = np.ascontiguousarray(arr[:, 2], dtype=np.float64) if dwell_col is not None else None
+    if dwell is not None and (dwell < 0).any():
+        i = int(np.argmax(dwell < 0))
+        rows = [k for k, ln in enumerate(lines[start:], start) if ln.strip() and not ln.strip().startswith("#")]
+        raise InputError(f"{path}:{rows[i] + 1}: dwell {float(dwell[i]):g} s is negative; dwell must be >= 0 s")
     meta = {"header": bool(header), "delimiter": delim or "whitespace", "columns": cols[:2]}
     return PointSet(
         xy=xy,

@@ -84,6 +84,8 @@ def read_limits(max_memory_mb: float | None = None, robots: int = 1) -> ReadLimi
         what = f"the memory available now ({limit:.0f} MB)"
     else:
         limit = float(max_memory_mb)
+        if limit == math.inf:
+            return ReadLimits(why="--max-memory inf: no limit")
         what = f"--max-memory {limit:g} MB"
     per = MEMORY_PER_POINT_BYTES * (1.0 + robots / 4.0) / 2**20
     n = int(max(0.0, limit - MEMORY_BASE_MB) / per)
@@ -181,12 +183,17 @@ def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> byte
     max_line = limits.max_line
     cap_points = None if limits.max_points is None else limits.max_points + 1  # + a header "X,Y"
     chunk = first
+    cr_only = None  # old Mac line ends (CR only): decided by the first chunk that ends a line
     while True:
         if not chunk:
             chunk = src.read(CHUNK)
             if not chunk:
                 break
         total += len(chunk)
+        if cr_only is None and (b"\n" in chunk or b"\r" in chunk):
+            cr_only = b"\n" not in chunk
+        if cr_only:
+            chunk = chunk.replace(b"\r", b"\n")
         if limits.max_bytes is not None and total > limits.max_bytes:
             raise InputError(
                 f"{path}: more than the {_size(limits.max_bytes)} of text this run may read "

@@ -6,6 +6,7 @@ import dataclasses
 import importlib.util
 import logging
 import os
+import re
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -13,9 +14,9 @@ from pathlib import Path
 from ..exceptions import InputError
 from ..machine import Machine
 from ..resources import available_threads
-from .grid import OBJECTIVES, _make_tasks, parse_values
+from .grid import OBJECTIVES, _labels, _make_tasks, parse_values
 from .plots import _write_plots
-from .store import COLUMNS, _clean, _store, _stored, _write_table
+from .store import COLUMNS, _clean, _store, _stored, _write_table, probe_folder, sweep_targets
 from .task import _run_task
 
 # ---------------------------------------------------------------------------
@@ -142,6 +143,7 @@ def run_sweep(
     max_tasks: int | None = None,
     plots: bool = True,
     spacing: str = "gantry",
+    force: bool = False,
 ) -> SweepResult:
     """Plan every (input, K, s_min, Δ) combination and write the table and the plots to ``out``.
 
@@ -192,6 +194,10 @@ def run_sweep(
         chunked runs and tests.
     plots
         Also draw the PNG plots (default).
+    force
+        Replace tables and plots in ``out`` that a sweep did not write
+        (without it only a sweep's own folder, one holding ``tasks/``, is
+        written over); an input is never replaced.
 
     Returns
     -------
@@ -214,6 +220,8 @@ def run_sweep(
     robots = parse_values(list(robots), kind=int, name="robots")
     s_min = parse_values(list(s_min), name="s-min")
     delta = parse_values(list(delta), name="delta")
+    check_grid_size(len(inputs), robots, s_min, delta)
+    check_cluster_options(scheduler, workers)
     params = _check_options(
         robots,
         s_min,
@@ -227,10 +235,12 @@ def run_sweep(
     mode, message = _choose_mode(serial, scheduler)
     out = Path(out)
     tasks_dir = out / "tasks"
+    sweep_targets(out, inputs, _labels(inputs), plots=plots, force=force)
     try:
         tasks_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise InputError(f"{out}: cannot make the output folder: {e.strerror or e}") from None
+    probe_folder(tasks_dir)
 
     tasks, names = _make_tasks(
         inputs,
@@ -299,6 +309,29 @@ def _check_options(robots, s_min, delta, *, spacing, fit, choices: dict, machine
     if fit is not None and not fit > 0:
         raise InputError(f"fit must be > 0 mm, got {fit}")
     return params
+
+
+#: Most tasks of one sweep (inputs x K x s_min x delta); a larger grid is refused before it is built.
+MAX_TASKS = 100_000
+_ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://)?(?:\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]]+):\d{1,5}/?$")
+
+
+def check_grid_size(n_inputs: int, robots, s_min, delta) -> None:
+    """Refuse at once a grid of more than :data:`MAX_TASKS` tasks (one line with its factors)."""
+    n = n_inputs * len(robots) * len(s_min) * len(delta)
+    if n > MAX_TASKS:
+        raise InputError(
+            f"the grid has {n} tasks ({n_inputs} inputs x {len(robots)} K x {len(s_min)} s_min x"
+            f" {len(delta)} delta), more than {MAX_TASKS}; sweep a smaller grid"
+        )
+
+
+def check_cluster_options(scheduler, workers) -> None:
+    """A scheduler address ``[tcp://]host:port`` and a worker count >= 1, checked before any work."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError(f"workers must be a whole number >= 1, got {workers!r}")
+    if scheduler is not None and not _ADDRESS.match(str(scheduler)):
+        raise InputError(f"scheduler address {scheduler!r} is not HOST:PORT or tcp://HOST:PORT")
 
 
 def _choose_mode(serial: bool | None, scheduler: str | None) -> tuple[str, str | None]:
@@ -459,7 +492,7 @@ def _start_client(scheduler, workers):
     if scheduler:
         try:
             return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as e:
+        except (OSError, TimeoutError, ValueError) as e:
             raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
     n = workers
     if n is None:
