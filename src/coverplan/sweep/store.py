@@ -166,8 +166,7 @@ def sweep_targets(out: Path, inputs, names, *, plots: bool = True, force: bool =
     rewrites its own tables).  The folder must be writable: a file is made
     and removed in it.
     """
-    from ..io.files import check_target
-    from ..io.files import distinct_targets
+    from ..io.files import check_target, distinct_targets
 
     own = (out / "tasks").is_dir()
     files = [out / "results.csv", out / "results.parquet"]
