@@ -23,7 +23,7 @@ def main() -> None:
     """
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _early)
-    from coverplan.cli import main as cli_main
+    from .cli import main as cli_main
 
     code = 0
     try:

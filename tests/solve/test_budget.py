@@ -18,6 +18,7 @@ def test_every_fixed_share_is_in_the_table_with_its_reason():
         "time_search_end": 0.85,
         "order_before_baseline": 0.7,
         "split": 0.15,
+        "guard_reserve": 0.3,
     }
     assert all(len(s.why) > 20 for s in SHARES.values())
 

@@ -8,8 +8,8 @@ See :mod:`coverplan.io.points` for the readers and writers and
 :mod:`coverplan.io.excellon` for the Excellon specifics.
 """
 
-from coverplan.io.combine import combine
-from coverplan.io.points import (
+from .combine import combine
+from .points import (
     FORMATS,
     TSPLIB_2D_TYPES,
     PointSet,
@@ -20,7 +20,7 @@ from coverplan.io.points import (
     read_points,
     write_points_csv,
 )
-from coverplan.io.transform import Transform
+from .transform import Transform
 
 __all__ = [
     "FORMATS",

@@ -28,8 +28,8 @@ import os
 
 import numpy as np
 
-from coverplan.exceptions import InputError
-from coverplan.io.pointset import PointSet
+from ..exceptions import InputError
+from .pointset import PointSet
 
 __all__ = [
     "SAME_DIAMETER_MM",
@@ -188,7 +188,7 @@ def files_summary(inp: dict, pass_tools=None) -> list[tuple[str, str]]:
         rows.append(("files", f"{names}: {how}"))
     rec = inp.get("transform") if isinstance(inp, dict) else None
     if rec is not None:
-        from coverplan.io.transform import Transform
+        from .transform import Transform
 
         rows.append(("transform", Transform.from_dict(rec).describe()))
     return rows
@@ -201,7 +201,7 @@ def planned_points(plan, points):
     its plan with the same ``points`` goes through here, so that the programs are in the plan's (machine)
     coordinates.  A point set that carries a transform already is used as it is.
     """
-    from coverplan.io.transform import apply_transform, transform_of
+    from .transform import apply_transform, transform_of
 
     if isinstance(points, (list, tuple)) and points and all(isinstance(p, PointSet) for p in points):
         points = combine(points, merge_files=bool((getattr(plan, "input", None) or {}).get("merge_files")))

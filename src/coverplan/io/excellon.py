@@ -66,8 +66,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.exceptions import InputError
-from coverplan.resources import MAX_COORD
+from ..exceptions import InputError
+from ..resources import MAX_COORD
 
 __all__ = [
     "read_excellon_text",
@@ -1321,7 +1321,7 @@ def read_excellon_text(
         has no holes, or its reading is implausible (with the overrides that
         read it plausibly, when some do).
     """
-    from coverplan.io.pointset import PointSet
+    from .pointset import PointSet
 
     path = Path(path)
     u = _norm_units(units)

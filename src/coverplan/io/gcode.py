@@ -41,8 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.exceptions import InputError
-from coverplan.io.pointset import PointSet
+from ..exceptions import InputError
+from .pointset import PointSet
 
 __all__ = [
     "DEFAULT_HEAD_AXES",
@@ -121,7 +121,7 @@ def _tool_numbers(points, plan) -> tuple[np.ndarray | None, list, list]:
     """Tool index per point, T-number and name/diameter per tool (or None without tools)."""
     if not isinstance(points, PointSet) or not points.tools or len(points.tools) <= 1:
         return None, [], []
-    from coverplan.io.heads import tool_codes
+    from .heads import tool_codes
 
     nums = tool_codes(points.tools)
     return np.asarray(points.tool, dtype=np.int64), nums, points.tools
@@ -160,7 +160,7 @@ def gcode_text(
         Bad units or axes, a plan whose points do not match, or a step the
         machine cannot take.
     """
-    from coverplan.kinematics import head_placement
+    from ..kinematics import head_placement
 
     if units not in ("mm", "inch"):
         raise InputError(f"units must be 'mm' or 'inch', got {units!r}")
@@ -370,7 +370,7 @@ def _bit_mcode_script(r: int, letter: str) -> str:
 def _tool_table(points) -> str:
     lines = []
     if isinstance(points, PointSet) and points.tools:
-        from coverplan.io.heads import tool_codes
+        from .heads import tool_codes
 
         for n, t in zip(tool_codes(points.tools), points.tools, strict=True):
             d = t.get("diameter")
@@ -472,7 +472,7 @@ def write_gcode(
     list of pathlib.Path
         The files written, the program first.
     """
-    from coverplan.io.files import commit_files
+    from .files import commit_files
 
     files = gcode_files(
         path, plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title, config=config

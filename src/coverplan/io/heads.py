@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.exceptions import InputError
-from coverplan.io.points import atomic_write
-from coverplan.io.pointset import PointSet
-from coverplan.plan import Plan
+from ..exceptions import InputError
+from ..plan import Plan
+from .points import atomic_write
+from .pointset import PointSet
 
 __all__ = ["excellon_head_text", "tool_codes", "write_excellon_heads"]
 

@@ -22,17 +22,17 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.exceptions import InputError
-from coverplan.io.heads import (
+from ..exceptions import InputError
+from ..plan import Plan
+from .heads import (
     _check_match,
     _check_passes,
     excellon_head_text,
     tool_codes,
     write_excellon_heads,
 )
-from coverplan.io.points import atomic_write
-from coverplan.io.pointset import PointSet
-from coverplan.plan import Plan
+from .points import atomic_write
+from .pointset import PointSet
 
 __all__ = ["write_steps_csv", "write_excellon_heads", "excellon_head_text", "tool_codes"]
 

@@ -23,9 +23,9 @@ import re
 
 import numpy as np
 
-from coverplan.exceptions import InputError
-from coverplan.io.pointset import PointSet
-from coverplan.resources import MAX_COORD
+from ..exceptions import InputError
+from ..resources import MAX_COORD
+from .pointset import PointSet
 
 __all__ = ["panelise", "parse_panel", "parse_pair"]
 

@@ -29,12 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.choices import INPUT_FORMATS
-from coverplan.exceptions import InputError
-from coverplan.io.pointset import PointSet, _default_tools
-from coverplan.io.text import ReadLimits, _check_value, _decode, _excerpt, _is_number, _read_bytes, read_limits
-from coverplan.io.tsplib import TSPLIB_2D_TYPES
-from coverplan.resources import MAX_COORD
+from ..choices import INPUT_FORMATS
+from ..exceptions import InputError
+from ..resources import MAX_COORD
+from .pointset import PointSet, _default_tools
+from .text import ReadLimits, _check_value, _decode, _excerpt, _is_number, _read_bytes, read_limits
+from .tsplib import TSPLIB_2D_TYPES
 
 __all__ = [
     "PointSet",
@@ -81,7 +81,7 @@ def detect_format(path: str | os.PathLike, text: str) -> str:
         and Excellon route files, which the Excellon reader refuses as such).
     """
     head = text[:20000]
-    from coverplan.io.excellon import sniff_kind
+    from .excellon import sniff_kind
 
     if sniff_kind(path, text) is not None:  # Gerber or route file: the Excellon reader says which
         return "excellon"
@@ -234,7 +234,7 @@ def _read_csv(path: Path, text: str) -> PointSet:
 
 def _read_tsplib(path: Path, text: str, limits: ReadLimits | None = None) -> PointSet:
     """A TSPLIB instance with 2-D node coordinates as a PointSet (:mod:`coverplan.io.tsplib` parses it)."""
-    from coverplan.io.tsplib import parse_tsplib
+    from .tsplib import parse_tsplib
 
     name, arr, meta = parse_tsplib(path, text, limits=limits, two_d=True)
     n = arr.shape[0]
@@ -333,7 +333,7 @@ def read_points(
         number where relevant, and the problem.
     """
     if isinstance(path, (list, tuple)):
-        from coverplan.io.transform import apply_transform
+        from .transform import apply_transform
 
         if max_points is not None:
             limits = ReadLimits.for_points(max_points) if limits is None else limits
@@ -342,7 +342,7 @@ def read_points(
         ps = _read_several(path, merge_files=merge_files, units=units, limits=limits, **read)
         return apply_transform(ps, transform)
     if transform is not None:
-        from coverplan.io.transform import apply_transform
+        from .transform import apply_transform
 
         read = {"fmt": fmt, "scale": scale, "fit": fit, "units": units, "number_format": number_format}
         read.update(slot_cusp=slot_cusp, skip_routes=skip_routes)
@@ -374,7 +374,7 @@ def read_points(
             _decode(p, data)  # raises on the NUL byte
         fmt = detect_format(p, probe)
     if fmt == "excellon":
-        from coverplan.io.excellon import read_excellon_text
+        from .excellon import read_excellon_text
 
         text = _decode(p, data, strict=False)
         del data
@@ -425,7 +425,7 @@ def _read_several(paths, *, merge_files: bool = False, units=None, limits=None, 
     is refused (one line naming it), since one override cannot be right for both.  ``limits`` bound
     the points of all files together.
     """
-    from coverplan.io.combine import combine
+    from .combine import combine
 
     paths = [os.fspath(p) for p in paths]
     if not paths:

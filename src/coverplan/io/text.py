@@ -16,7 +16,7 @@ import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
-from coverplan.exceptions import InputError
+from ..exceptions import InputError
 
 __all__ = ["MAX_LINE", "ReadLimits", "read_limits"]
 
@@ -74,7 +74,7 @@ def read_limits(max_memory_mb: float | None = None, robots: int = 1) -> ReadLimi
     refused at reading).  The model is
     :func:`coverplan.resources.estimate_memory_mb`.
     """
-    from coverplan.resources import MEMORY_BASE_MB, MEMORY_PER_POINT_BYTES, available_memory_mb
+    from ..resources import MEMORY_BASE_MB, MEMORY_PER_POINT_BYTES, available_memory_mb
 
     robots = max(1, int(robots))
     if max_memory_mb is None:

@@ -36,9 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.exceptions import InputError
-from coverplan.io.pointset import PointSet
-from coverplan.resources import MAX_COORD
+from ..exceptions import InputError
+from ..resources import MAX_COORD
+from .pointset import PointSet
 
 __all__ = [
     "MAX_RESIDUAL_MM",

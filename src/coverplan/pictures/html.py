@@ -26,10 +26,10 @@ from importlib import resources
 
 import numpy as np
 
-from coverplan.exceptions import InputError
-from coverplan.io.points import atomic_write
-from coverplan.io.pointset import PointSet
-from coverplan.plan import Plan
+from ..exceptions import InputError
+from ..io.points import atomic_write
+from ..io.pointset import PointSet
+from ..plan import Plan
 
 __all__ = ["write_html", "html_text", "HEAD_COLOURS"]
 
@@ -137,7 +137,7 @@ def plan_view_data(
             "de": np.round(np.where(busy, de, -1.0), 4).ravel().tolist(),
         }
     if job is not None:
-        from coverplan.io.report import report_table
+        from ..io.report import report_table
 
         d["job"] = report_table(job)
     return d

@@ -23,14 +23,14 @@ import time
 
 import numpy as np
 
-from coverplan.choices import SPLIT_METHODS
-from coverplan.exceptions import InputError
-from coverplan.machine import Machine, as_points
-from coverplan.split._types import Split
-from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
-from coverplan.split.ktuple import ktuple_best, ktuple_greedy
-from coverplan.split.matching import exact_split
-from coverplan.split.translation import dominant_shift, walk_chains
+from ..choices import SPLIT_METHODS
+from ..exceptions import InputError
+from ..machine import Machine, as_points
+from ._types import Split
+from .greedy import band_greedy, best_greedy, point_greedy
+from .ktuple import ktuple_best, ktuple_greedy
+from .matching import exact_split
+from .translation import dominant_shift, walk_chains
 
 __all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy", "ktuple_greedy", "ktuple_best"]
 

@@ -50,8 +50,8 @@ import time
 import numpy as np
 from numba import njit
 
-from coverplan.machine import SCALE, Machine, as_points, quantise, row_feasible_q
-from coverplan.split._types import Split
+from ..machine import SCALE, Machine, as_points, quantise, row_feasible_q
+from ._types import Split
 
 __all__ = ["band_rr", "band_rr_best"]
 

@@ -68,7 +68,7 @@ from fractions import Fraction
 import numpy as np
 from numba import njit
 
-from coverplan.machine import SCALE, Machine, as_points, quantise
+from ..machine import SCALE, Machine, as_points, quantise
 
 __all__ = ["step_lower_bound", "pair_bound", "groups_by_y"]
 

@@ -60,9 +60,9 @@ import time
 import numpy as np
 from numba import njit
 
-from coverplan.exceptions import InputError
-from coverplan.machine import SCALE, Machine, as_points, quantise
-from coverplan.split._types import Split
+from ..exceptions import InputError
+from ..machine import SCALE, Machine, as_points, quantise
+from ._types import Split
 
 __all__ = ["band_greedy", "point_greedy", "best_greedy"]
 

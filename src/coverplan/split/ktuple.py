@@ -50,10 +50,10 @@ import time
 import numpy as np
 from numba import njit
 
-from coverplan.exceptions import InputError
-from coverplan.machine import SCALE, Machine, as_points, quantise, x_threshold_q
-from coverplan.split._types import Split
-from coverplan.split.greedy import _band_of
+from ..exceptions import InputError
+from ..machine import SCALE, Machine, as_points, quantise, x_threshold_q
+from ._types import Split
+from .greedy import _band_of
 
 __all__ = ["ktuple_greedy", "ktuple_best"]
 

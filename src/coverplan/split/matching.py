@@ -59,10 +59,10 @@ import time
 
 import numpy as np
 
-import coverplan.split._matching_kernels as _k
-from coverplan.exceptions import InputError
-from coverplan.machine import Machine, as_points, quantise
-from coverplan.split._types import Split
+from ..exceptions import InputError
+from ..machine import Machine, as_points, quantise
+from . import _matching_kernels as _k
+from ._types import Split
 
 __all__ = ["exact_split", "tutte_berge_bound"]
 

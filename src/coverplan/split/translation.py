@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from coverplan.machine import Machine, as_points
+from ..machine import Machine, as_points
 
 __all__ = ["dominant_shift", "dominant_translation", "successors", "translation_pairs", "walk_chains"]
 
