@@ -187,3 +187,27 @@ def test_the_options_module_starts_without_the_planner():
     assert drill_options.DEFAULT_TOLERANCE == toolmap.DEFAULT_TOLERANCE
     code = "import sys, coverplan.drill_options; print('coverplan.io' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
+
+
+def test_several_files_keep_their_own_tools_and_passes_on_the_bits(tmp_path):
+    """PTH and NPTH of one board share tool names (both have a T01): each hole still gets the bit of its own
+    file's tool, and the bits of each file are passes of that file's group, in the order the files are given."""
+    boards = DATA / "excellon" / "boards"
+    pth, npth = boards / "ulx3s-PTH.drl", boards / "ulx3s-NPTH.drl"
+    out, pts = tmp_path / "p.json", tmp_path / "points.csv"
+    stock = "0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0,1.1,1.2,1.3,1.5,1.7,2.0,2.2,2.5,3.0,3.2"
+    r = run("plan", pth, npth, "--drills", stock, "--drill-tolerance", "0.15", "-o", out, "--points-out", pts, "-q")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    ps = read_points([pth, npth])
+    assert_valid_plan(ps.xy, d)
+    bit_size = {b["bit"]: b["size"] for b in d["tools"]["bits"]}
+    bit_of = {m["tool"]: m["bit"] for m in d["tools"]["map"]}
+    finished = np.array([ps.tools[t]["diameter"] for t in ps.tool])
+    label = [f"{t['file'].rsplit('/', 1)[-1]}:{t['name']}" for t in ps.tools]
+    drilled = np.array([bit_size[bit_of[label[t]]] for t in ps.tool])
+    assert np.all(np.abs(drilled - finished) <= 0.15 + 1e-9)  # the NPTH T01 (1.7 mm) is not the PTH T01 (0.2 mm)
+    names = d["pass_tools"]
+    first_npth = min(i for i, n in enumerate(names) if n.startswith("ulx3s-NPTH"))
+    assert all(n.startswith("ulx3s-PTH") for n in names[:first_npth])
+    assert all(n.startswith("ulx3s-NPTH") for n in names[first_npth:])

@@ -35,6 +35,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -367,6 +368,27 @@ def plated_from_name(source) -> bool | None:
     return None
 
 
+def tool_label(t: dict, i: int) -> str:
+    """The name of file tool ``t`` (index ``i``) in a tool map record.
+
+    A tool of one of several files (:func:`coverplan.io.combine.combine` gives
+    it its ``file``) is ``FILE:TOOL``, as its pass is named: tool names repeat
+    across the files of one job (a PTH and an NPTH file both have a ``T01``).
+    """
+    n = str(t.get("name", f"T{i + 1:02d}"))
+    return f"{os.path.basename(str(t['file']))}:{n}" if t.get("file") else n
+
+
+def _group(t: dict) -> int:
+    """The file group of a tool (0 for a tool of one file, or of equal sizes merged across files)."""
+    return int(t.get("group", 0))
+
+
+def _file_keys(t: dict) -> dict:
+    """The file group and file of a tool, for the bits that serve it (so the passes stay grouped by file)."""
+    return {k: t[k] for k in ("group", "file") if k in t}
+
+
 def map_tools(ps, tool_map: ToolMap):
     """``ps`` with its tools mapped onto the stock, and the :class:`ToolMapping`.
 
@@ -410,7 +432,7 @@ def map_tools(ps, tool_map: ToolMap):
         return _limits_only(ps, tools, rows, hits_of, tool_map, mapping)
     bit_of: dict[int, int] = {}
     for i, t, plated, where in rows:
-        name, dia = str(t.get("name", f"T{i + 1:02d}")), t.get("diameter")
+        name, dia = tool_label(t, i), t.get("diameter")
         if dia is None:
             raise InputError(f"tool {name} has no size in the file; a stock list needs every hole's size")
         allow = 0.0
@@ -441,25 +463,27 @@ def map_tools(ps, tool_map: ToolMap):
                 "holes": int(hits_of[i]),
             }
         )
-    order = sorted(set(bit_of.values()))
-    new_index = {b: j for j, b in enumerate(order)}
-    for b in order:
+    group_of = {i: _group(by_index.get(i, {})) for i in bit_of}
+    order = sorted({(group_of[i], b) for i, b in bit_of.items()})  # each file its own group of bits
+    new_index = {key: j for j, key in enumerate(order)}
+    for g, b in order:
         bit = tool_map.bits[b]
-        serves = [i for i in bit_of if bit_of[i] == b]
+        serves = [i for i in bit_of if bit_of[i] == b and group_of[i] == g]
         hs = [by_index.get(i, {}).get("max_hits") for i in serves]
         limit = bit.max_hits or tool_map.max_hits or min((h for h in hs if h), default=None)
-        name = f"T{new_index[b] + 1:02d}"
+        name = f"T{new_index[(g, b)] + 1:02d}"
         rec = {
             "bit": name,
             "size": bit.size,
             "max_hits": limit,
-            "serves": [str(by_index.get(i, {}).get("name", f"T{i + 1:02d}")) for i in serves],
+            "serves": [tool_label(by_index.get(i, {}), i) for i in serves],
             "holes": int(sum(int(hits_of[i]) for i in serves)),
         }
+        rec.update(_file_keys(by_index.get(serves[0], {})))
         rec.update({k: v for k, v in bit.to_dict().items() if k in ("dwell", "feed", "speed")})
         mapping.bits.append(rec)
     for rec, (i, _, _, _) in zip(mapping.map, rows, strict=True):
-        rec["bit"] = f"T{new_index[bit_of[i]] + 1:02d}"
+        rec["bit"] = f"T{new_index[(group_of[i], bit_of[i])] + 1:02d}"
     return apply_mapping(ps, mapping), mapping
 
 
@@ -479,8 +503,7 @@ def apply_mapping(ps, mapping: ToolMapping):
     tool = np.asarray(ps.tool, dtype=np.int64)
     lut = np.full(max(len(tools), int(tool.max(initial=-1)) + 1), -1, dtype=np.int64)
     for i in range(lut.size):
-        name = str(tools[i].get("name", f"T{i + 1:02d}")) if i < len(tools) else f"T{i + 1:02d}"
-        lut[i] = by_name.get(name, -1)
+        lut[i] = by_name.get(tool_label(tools[i] if i < len(tools) else {}, i), -1)
     new_tool = lut[tool] if tool.size else tool.copy()
     if (new_tool < 0).any():
         bad = int(tool[np.argmax(new_tool < 0)])
@@ -495,6 +518,7 @@ def apply_mapping(ps, mapping: ToolMapping):
                 "diameter": r.get("size"),
                 "plated": plated.pop() if len(plated) == 1 else None,
                 "max_hits": r.get("max_hits"),
+                **{k: r[k] for k in ("group", "file") if k in r},
             }
         )
     meta["tool_map"] = True
@@ -518,7 +542,7 @@ def _bit_dwell(ps, new_tool, dwells):
 def _limits_only(ps, tools, rows, hits_of, tool_map: ToolMap, mapping: ToolMapping):
     """No stock: the file's tools (those with holes), each with its hit limit (``--max-hits``, else its ``H`` word)."""
     for i, t, plated, where in rows:
-        name = str(t.get("name", f"T{i + 1:02d}"))
+        name = tool_label(t, i)
         lim = tool_map.max_hits or t.get("max_hits")
         mapping.map.append(
             {
@@ -532,9 +556,8 @@ def _limits_only(ps, tools, rows, hits_of, tool_map: ToolMap, mapping: ToolMappi
                 "holes": int(hits_of[i]),
             }
         )
-        mapping.bits.append(
-            {"bit": name, "size": t.get("diameter"), "max_hits": lim, "serves": [name], "holes": int(hits_of[i])}
-        )
+        bit = {"bit": name, "size": t.get("diameter"), "max_hits": lim, "serves": [name], "holes": int(hits_of[i])}
+        mapping.bits.append({**bit, **_file_keys(t)})
     return apply_mapping(ps, mapping), mapping
 
 
