@@ -22,8 +22,8 @@ points between steps freely, so the slots' hits are kept out of them):
 :func:`split_off_slots` gives the points in no slot, to be planned as always;
 :func:`with_slot_runs` maps their plan back to the input's indices and
 inserts the slots into a new plan (steps, travel, passes and gain
-recomputed); :func:`plan_with_slots` is both around any planner of the other
-points.  Without slots none of it is used.
+recomputed); :func:`coverplan.solve.flows.with_slots` puts the two around a
+whole flow.  Without slots none of it is used.
 """
 
 from __future__ import annotations
@@ -35,7 +35,6 @@ from ..machine import Machine, quantise
 from .idle import _cheb, _place_idle, tuple_positions
 
 __all__ = [
-    "plan_with_slots",
     "split_off_slots",
     "with_slot_runs",
     "insert_slots",
@@ -391,32 +390,6 @@ def with_slot_runs(ps, machine: Machine, passes, others, keep):
         w = met.weight if met.weight is not None else 0.5
         met.gain = gain(n, int(S.shape[0]), met.travel, met.single_robot_travel, w)
     return replace(p, metrics=met, **changes)
-
-
-def plan_with_slots(ps, machine: Machine, passes, plan_points):
-    """Plan ``ps`` whose ``slots`` are drilled as runs: the other points by ``plan_points``, then the slots.
-
-    Parameters
-    ----------
-    ps
-        The :class:`~coverplan.io.PointSet`, with ``slots``.
-    machine
-        The machine.
-    passes
-        ``(N,)`` pass of each point, or None.
-    plan_points
-        ``plan_points(sub, sub_passes) -> Plan``: the planner of the points
-        that are in no slot (``sub``, a PointSet; ``sub_passes`` their passes
-        numbered 0.. in the same order, or None).
-
-    Returns
-    -------
-    Plan
-        As :func:`with_slot_runs`.
-    """
-    sub, sub_passes, keep = split_off_slots(ps, passes)
-    others = None if sub is None else plan_points(sub, sub_passes)
-    return with_slot_runs(ps, machine, passes, others, keep)
 
 
 def slot_block_problems(input_slots, plan_slots) -> list[str]:

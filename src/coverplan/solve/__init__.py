@@ -83,7 +83,7 @@ def solve(
         ``SolveParams.report``).
     """
     from ..resources import check_memory
-    from .flows import steps_flow, time_flow
+    from .flows import steps_flow, time_flow, with_slots
     from .stages import bits_stage
     from .timing import time_metrics
 
@@ -91,14 +91,7 @@ def solve(
     run = Run.of(points, machine, params, passes=passes, input_meta=input_meta, progress=progress)
     check_memory(run.n, run.machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
     flow = time_flow if run.objective.needs_kinematics else steps_flow
-    if run.ps.slots:  # the other points planned by the flow, then each slot's hits inserted as one head's run
-        from .stages import slot_free_run, slot_stage
-
-        others, keep = slot_free_run(run)
-        p = slot_stage(run, None if others is None else flow(others, others.budget(stop)), keep)
-    else:
-        p = flow(run, run.budget(stop))
-    p = bits_stage(run, p)
+    p = bits_stage(run, with_slots(run, flow, stop))
     if run.spec is not None:
         timed, schedule = time_metrics(p, run.ps, run.spec)
         p = replace(p, metrics=replace(p.metrics, time=timed, objective=params.objective), schedule=schedule)

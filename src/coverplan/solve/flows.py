@@ -4,8 +4,8 @@ Each is a short sequence of stages ``plan = stage(run, plan, ...)`` within
 the run's :class:`~coverplan.solve.budget.Budget`.  A stage added after the
 joint search goes in :func:`steps_flow` (and :func:`time_flow` if it
 applies to time) between the search and the guarantee.  The drilled slots
-are not planned here: :func:`coverplan.solve` runs the flow on the points in
-no slot and inserts each slot's run after it
+are around a whole flow: :func:`with_slots` runs it on the points in no slot
+and inserts each slot's run after it
 (:func:`~coverplan.solve.stages.slot_stage`).
 """
 
@@ -20,9 +20,18 @@ from .budget import Budget
 from .pipeline import pipeline_plan
 from .run import Run
 from .sequence import one_head_plan
-from .stages import exact_stage, guard_stage, joint_on_time, joint_stage, time_candidates, with_baseline_of
+from .stages import (
+    exact_stage,
+    guard_stage,
+    joint_on_time,
+    joint_stage,
+    slot_free_run,
+    slot_stage,
+    time_candidates,
+    with_baseline_of,
+)
 
-__all__ = ["steps_flow", "time_flow"]
+__all__ = ["steps_flow", "time_flow", "with_slots"]
 
 
 def steps_flow(run: Run, budget: Budget) -> Plan:
@@ -92,3 +101,16 @@ def time_flow(run: Run, budget: Budget) -> Plan:
     if search and run.machine.robots > 1 and not p.interrupted:  # one head: the baseline's own plan
         p = joint_on_time(run, p, one, budget)
     return guard_stage(run, p, budget, one=one)
+
+
+def with_slots(run: Run, flow, stop) -> Plan:
+    """The plan of ``flow`` (:func:`steps_flow` or :func:`time_flow`) for ``run``, with its drilled slots.
+
+    Without slots, the flow's plan.  With them, the flow plans the points in
+    no slot and each slot's hits go in as one head's run
+    (:func:`~coverplan.solve.stages.slot_stage`).
+    """
+    if not run.ps.slots:
+        return flow(run, run.budget(stop))
+    others, keep = slot_free_run(run)
+    return slot_stage(run, None if others is None else flow(others, others.budget(stop)), keep)
