@@ -91,7 +91,7 @@ def k_head_plan(
     if baseline_timing:
         timings["baseline"] = 0.0
     pass_ids, indices = pass_indices(run.passes)
-    splits = split_passes(run, indices, budget, progress=progress, timings=timings)
+    splits = split_passes(run, indices, budget, progress=progress, timings=timings, threads=threads)
     if budget.stopped():
         raise KeyboardInterrupt("stopped before a plan existed")
     options = dict(
@@ -180,8 +180,9 @@ def _pass_progress(progress, i: int, n_passes: int):
     return lambda s, f: progress("order", (i + f) / n_passes)
 
 
-def split_passes(run: Run, indices, budget: Budget, *, progress, timings: dict) -> list:
-    """The split of every pass (all of them before any ordering: then a valid plan exists)."""
+def split_passes(run: Run, indices, budget: Budget, *, progress, timings: dict, threads: int = 1) -> list:
+    """The split of every pass (all of them before any ordering: then a valid plan exists), each on
+    ``threads`` threads, polling the budget's stop."""
     pts = run.xy
     splits = []
     left = pts.shape[0]
@@ -191,9 +192,17 @@ def split_passes(run: Run, indices, budget: Budget, *, progress, timings: dict) 
             progress("split", i / len(indices))
         # the split's share of what is left, shared by the passes still to split by their sizes
         limit = budget.budget(budget.share("split") * idx.size / left, budget.reserve())
-        splits.append(
-            split_points(pts[idx], run.machine, method=run.params.split, seed=int(run.params.seed), time_limit=limit)
+        seed = int(run.params.seed)
+        sp = split_points(
+            pts[idx],
+            run.machine,
+            method=run.params.split,
+            seed=seed,
+            time_limit=limit,
+            stop=budget.stop,
+            threads=threads,
         )
+        splits.append(sp)
         left -= idx.size
         timings["split"] += time.perf_counter() - t
     return splits

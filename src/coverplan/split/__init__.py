@@ -26,6 +26,7 @@ import numpy as np
 from ..choices import SPLIT_METHODS
 from ..exceptions import InputError
 from ..machine import Machine, as_points
+from ._pool import Clock
 from ._types import Split
 from .greedy import band_greedy, best_greedy, point_greedy
 from .ktuple import ktuple_best, ktuple_greedy
@@ -48,25 +49,54 @@ def _key(s: Split) -> tuple[int, int]:
     return (int(s.tuples.shape[0]), -s.full)
 
 
-def _best_k(
-    pts: np.ndarray, machine: Machine, *, seed: int, time_limit: float | None, t0: float, deadline: float | None = None
-) -> Split:
+#: Seconds of a phase of the K > 2 split, as a multiple of the first K-tuple greedy variant's (measured at
+#: 10^6 random points, K = 4 and 8, with some slack): the step lower bound, one band offset, one more
+#: K-tuple greedy variant and one merge of partial tuples.
+PHASE_COST = {"bound": 6.0, "bands": 8.0, "ktuple": 1.5, "merge": 6.0}
+
+
+def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threads: int) -> Split:
     """K > 2 ``"best"``: greedy variants and band-exact round-robin, merged; the two-head split when it
-    can win; and the lower bound of :func:`coverplan.split.bounds.step_lower_bound`."""
+    can win; and the lower bound of :func:`coverplan.split.bounds.step_lower_bound`.
+
+    Under a time limit (or a stop) the paper's K-tuple greedy comes first, then each phase only when
+    its expected duration (:data:`PHASE_COST` times that greedy's) still fits: whatever is left out, the
+    split is valid, and ``info["phases_skipped"]`` names what was.
+    """
     from .bands import band_rr_best
     from .bounds import pair_bound, step_lower_bound
     from .merge import merge_partials
 
     K = machine.robots
     n = pts.shape[0]
-    bound = step_lower_bound(pts, machine)
-    b = band_rr_best(pts, machine, deadline=deadline)
+    skipped: list[str] = []
+    base = None
+    unit = 0.0
+    if clock.timed():  # a valid split first, cheap: the paper's variant alone
+        t = time.perf_counter()
+        base = ktuple_greedy(pts, machine)
+        unit = time.perf_counter() - t
+
+    def fits(phase: str) -> bool:
+        if not clock.timed() or clock.fits(PHASE_COST[phase] * unit):
+            return True
+        skipped.append(phase)
+        return False
+
+    bound = step_lower_bound(pts, machine) if fits("bound") else None
+    lb = None if bound is None else bound["lower_bound"]
+    b = band_rr_best(pts, machine, threads=threads, clock=clock) if fits("bands") else None
     band_steps = greedy_steps = None
     if b is not None:
-        b = merge_partials(pts, b, machine, deadline=deadline)
+        if fits("merge"):
+            b = merge_partials(pts, b, machine, deadline=clock.deadline, stop=clock.stop)
         band_steps = int(b.tuples.shape[0])
-    if b is None or band_steps > bound["lower_bound"]:  # else the band split is optimal
-        s = merge_partials(pts, ktuple_best(pts, machine, deadline=deadline), machine, deadline=deadline)
+    if b is None or lb is None or band_steps > lb:  # else the band split is optimal
+        s = base
+        if base is None or fits("ktuple"):
+            s = ktuple_best(pts, machine, threads=threads, clock=clock)
+        if fits("merge"):
+            s = merge_partials(pts, s, machine, deadline=clock.deadline, stop=clock.stop)
         greedy_steps = int(s.tuples.shape[0])
         if b is not None and _key(b) <= _key(s):  # ties: the band split (its steps move the heads alike)
             s = b
@@ -79,40 +109,49 @@ def _best_k(
     # the exact two-head matching pays when it may win (K heads can always work as two, the others
     # parked to the right; a two-head split has at least ceil(N/2) steps) or raise the bound
     want_two = steps > -(-n // 2)
-    want_nu = steps > bound["lower_bound"] and pair_bound(n, nu_lo, kmax) > bound["lower_bound"]
+    want_nu = lb is not None and steps > lb and pair_bound(n, nu_lo, kmax) > lb
     two_steps = None
-    if want_two or want_nu:
-        left = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - t0))
-        two = split(pts, Machine(2, machine.delta, machine.s_min, machine.y_rule), "best", seed=seed, time_limit=left)
+    if (want_two or want_nu) and not clock.over():
+        two = split(
+            pts,
+            Machine(2, machine.delta, machine.s_min, machine.y_rule),
+            "best",
+            seed=seed,
+            time_limit=clock.left(),
+            stop=clock.stop,
+            threads=threads,
+        )
         two_steps = int(two.tuples.shape[0])
-        if two.upper_bound is not None:
+        if two.upper_bound is not None and not clock.over():
             bound = step_lower_bound(pts, machine, matching=two)
+            lb = bound["lower_bound"]
         if two_steps < steps:
             emb = np.full((two_steps, K), -1, dtype=np.int64)
             emb[:, :2] = two.tuples
             s = Split(emb, "two-head", None, None, {"from": two.method, "ktuple_tuples": steps})
     steps = int(s.tuples.shape[0])
-    lb = int(bound["lower_bound"])
     s.info = dict(
         s.info,
         greedy_tuples=greedy_steps,
         bands_tuples=band_steps,
         two_head_tuples=two_steps,
-        lower_bound=lb,
+        lower_bound=None if lb is None else int(lb),
         steps_over_bound=(steps / lb) if lb else None,
-        bound={k: v for k, v in bound.items() if k != "lower_bound"},
+        bound=None if bound is None else {k: v for k, v in bound.items() if k != "lower_bound"},
     )
+    if skipped:
+        s.info["phases_skipped"] = skipped
     return s
 
 
-def _translation_start(pts, machine, g: Split, *, seed: int, deadline: float | None):
+def _translation_start(pts, machine, g: Split, *, seed: int, clock: Clock, threads: int):
     """The exact stage's start: the pairs of a dominant step-and-repeat shift, a maximum matching of the rest.
 
     Returns the start tuples (the greedy's own when no shift is dominant) and
     a record of the shift (or None).
     """
     found = dominant_shift(pts, machine, seed=seed)
-    if found is None or (deadline is not None and time.perf_counter() >= deadline):
+    if found is None or clock.over():
         return g.tuples, None
     shift, succ = found
     partners = int((succ >= 0).sum())
@@ -122,15 +161,16 @@ def _translation_start(pts, machine, g: Split, *, seed: int, deadline: float | N
     idx = np.flatnonzero(rest)
     tail = np.zeros((0, 2), np.int64)
     if idx.size >= 2:
-        g_rest = best_greedy(pts[idx], machine, deadline=deadline)
-        left = None if deadline is None else max(0.0, deadline - time.perf_counter())
-        tail = exact_split(pts[idx], machine, initial=g_rest.tuples, time_limit=left).tuples
+        g_rest = best_greedy(pts[idx], machine, threads=threads, clock=clock)
+        tail = exact_split(
+            pts[idx], machine, initial=g_rest.tuples, time_limit=clock.left(), stop=clock.stop, threads=threads
+        ).tuples
         tail = tail[(tail >= 0).all(axis=1)]
     start = np.vstack([pairs, idx[tail]])
     return start, {"shift_mm": shift, "partners": partners, "pairs_start": pairs}
 
 
-def _exact_from_translation(pts, machine, g: Split, *, seed, deadline, progress):
+def _exact_from_translation(pts, machine, g: Split, *, seed, clock: Clock, progress, threads: int):
     """The maximum matching grown from a dominant shift's pairs when most of them survive (else None), and
     the record of the shift (None when no shift is dominant).
 
@@ -140,15 +180,21 @@ def _exact_from_translation(pts, machine, g: Split, *, seed, deadline, progress)
     pairs and what is left of them no longer makes parallel tours: below
     :data:`KEEP_SHARE` of them kept, the greedy's start is used instead.
     """
-    initial, shift = _translation_start(pts, machine, g, seed=seed, deadline=deadline)
+    initial, shift = _translation_start(pts, machine, g, seed=seed, clock=clock, threads=threads)
     if shift is None:
         return None, None
-    left = None if deadline is None else max(0.0, deadline - time.perf_counter())
-    e = exact_split(pts, machine, initial=initial, time_limit=left, progress=progress)
+    e = _exact(pts, machine, initial, clock, progress, threads)
     start = shift.pop("pairs_start")
     shift.update(parallel_pairs=int(start.shape[0]), kept=_kept_pairs(e.tuples, start))
     shift["used"] = shift["kept"] >= KEEP_SHARE * shift["parallel_pairs"]
     return (e if shift["used"] else None), shift
+
+
+def _exact(pts, machine, initial, clock: Clock, progress, threads: int) -> Split:
+    """:func:`exact_split` from ``initial`` until the clock's deadline or stop."""
+    return exact_split(
+        pts, machine, initial=initial, time_limit=clock.left(), progress=progress, stop=clock.stop, threads=threads
+    )
 
 
 def _kept_pairs(tuples: np.ndarray, pairs: np.ndarray) -> int:
@@ -162,7 +208,15 @@ def _kept_pairs(tuples: np.ndarray, pairs: np.ndarray) -> int:
 
 
 def split(
-    points, machine: Machine, method: str = "best", *, seed: int = 0, time_limit: float | None = None, progress=None
+    points,
+    machine: Machine,
+    method: str = "best",
+    *,
+    seed: int = 0,
+    time_limit: float | None = None,
+    progress=None,
+    stop=None,
+    threads: int = 1,
 ) -> Split:
     """Split points into tuples of at most K points, one per head.
 
@@ -178,9 +232,18 @@ def split(
         Passed to randomised strategies (the greedy ones are deterministic).
     time_limit
         Seconds for the whole split (``"best"``: the exact stage gets what is
-        left after the greedy); None for no limit.
+        left after the greedy; K > 2: the phases that fit, see
+        :func:`_best_k`); None for no limit.
     progress
         Optional callback passed on to the exact stage.
+    stop
+        Optional ``stop() -> bool``, polled between and inside the phases:
+        once it says True the split ends as at its time limit, with a valid
+        split (at least the paper's greedy).
+    threads
+        Independent pieces (greedy variants, band offsets, the candidate
+        edges of the matching) run side by side on this many threads.  The
+        split does not depend on it (with a time limit, which pieces fit may).
 
     Returns
     -------
@@ -201,22 +264,20 @@ def split(
     pts = as_points(points)
     K = machine.robots
     n = pts.shape[0]
+    threads = max(int(threads), 1)
     if K != 2 and method == "exact":
         raise InputError(f"exact splitting is for K = 2 only (machine has K = {K})")
     if n == 0:
         return Split(np.zeros((0, K), np.int64), "single" if K == 1 else method)
     if K == 1:
         return Split(np.arange(n, dtype=np.int64).reshape(n, 1), "single")
-    deadline = None if time_limit is None else t0 + float(time_limit)
-
-    def left() -> float | None:
-        return None if deadline is None else max(0.0, deadline - time.perf_counter())
+    clock = Clock(None if time_limit is None else t0 + float(time_limit), stop)
 
     if K > 2:
         if method == "greedy":
             s = ktuple_greedy(pts, machine)
         else:
-            s = _best_k(pts, machine, seed=seed, time_limit=time_limit, t0=t0, deadline=deadline)
+            s = _best_k(pts, machine, seed=seed, clock=clock, threads=threads)
         s.info = dict(s.info, seconds=time.perf_counter() - t0)
         return s
     # K == 2
@@ -225,20 +286,20 @@ def split(
         s.info = dict(s.info, seconds=time.perf_counter() - t0)
         return s
     if method == "exact":
-        return exact_split(pts, machine, time_limit=time_limit, progress=progress)
+        return exact_split(pts, machine, time_limit=time_limit, progress=progress, stop=stop, threads=threads)
     # best
     tg = time.perf_counter()
-    g = best_greedy(pts, machine, deadline=deadline)
+    g = best_greedy(pts, machine, threads=threads, clock=clock)
     greedy_s = time.perf_counter() - tg
-    rest = left()
+    rest = clock.left()
     # the exact stage builds its candidate graph before it can look at the clock: start it only when
     # that fits (about EXACT_BUILD_S_PER_POINT per point, or a few times the greedy's duration)
-    if rest is not None and rest < max(EXACT_BUILD_S_PER_POINT * n, 3.0 * greedy_s):
+    if rest is not None and rest < max(EXACT_BUILD_S_PER_POINT * n / threads, 3.0 * greedy_s):
         g.info = dict(g.info, exact="no time left", seconds=time.perf_counter() - t0)
         return g
-    e, shift = _exact_from_translation(pts, machine, g, seed=seed, deadline=deadline, progress=progress)
+    e, shift = _exact_from_translation(pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads)
     if e is None:
-        e = exact_split(pts, machine, initial=g.tuples, time_limit=left(), progress=progress)
+        e = _exact(pts, machine, g.tuples, clock, progress, threads)
     if shift is not None:
         e.info = dict(e.info, translation=shift)
     if e.pairs >= g.pairs:

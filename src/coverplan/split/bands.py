@@ -45,13 +45,13 @@ Deterministic; O(N log N * SUB) per offset.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from numba import njit
 
 from ..machine import SCALE, Machine, as_points, quantise, row_feasible_q
+from ._pool import Clock, run_ordered
 from ._types import Split
+from .greedy import band_order, xy_order
 
 __all__ = ["band_rr", "band_rr_best"]
 
@@ -163,47 +163,71 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB, ch
     pts = as_points(points)
     K = machine.robots
     n = pts.shape[0]
-    info = {"variant": "bands", "offset": float(offset), "sub": int(sub), "chunk": int(chunk)}
     if n == 0 or K == 1:
+        info = {"variant": "bands", "offset": float(offset), "sub": int(sub), "chunk": int(chunk)}
         t = np.arange(n, dtype=np.int64).reshape(n, 1) if K == 1 else np.zeros((0, K), np.int64)
         return Split(t, "bands", info=dict(info, bands=0))
-    q = quantise(pts)
-    x, y = q[:, 0], q[:, 1]
-    h = max(int(machine.window_q) // max(int(sub), 1), 1)
-    o = int(round(float(offset) * SCALE)) % h
-    slab = (y - (int(y.min()) - o)) // h
-    order = np.lexsort((x, slab))
-    ss = slab[order]
-    first = np.concatenate(([0], np.flatnonzero(np.diff(ss)) + 1))
-    starts = np.concatenate((first, [n])).astype(np.int64)  # the non-empty slabs only
-    sep_q = np.ascontiguousarray(machine.sep_q)
-    total, take = _band_dp(np.ascontiguousarray(x[order]), starts, np.ascontiguousarray(ss[first]), int(sub), sep_q, K)
-    # the chosen bands, from the top
-    cuts = []
-    c = starts.size - 1
-    while c > 0:
-        a = c - int(take[c])
-        cuts.append((a, c))
-        c = a
-    out = np.full((int(total), K), -1, dtype=np.int64)
-    row = 0
-    bands = 0
-    for a, c in reversed(cuts):
-        ids = order[starts[a] : starts[c]]
-        if ids.size == 0:
-            continue
-        o2 = ids[np.lexsort((ids, y[ids], x[ids]))]
-        xs = np.ascontiguousarray(x[o2])
-        T = int(_band_opt(xs, sep_q, K))
-        _round_robin(xs, np.ascontiguousarray(y[o2]), o2, q, T, K, int(chunk), sep_q, int(machine.window_q), out, row)
-        row += T
-        bands += 1
-    assert row == total
-    if machine.y_rule == "mean":
-        for r in out:
-            if not row_feasible_q(r, q, sep_q, machine.window_q, True):
-                return None
-    return Split(out, "bands", info=dict(info, bands=bands))
+    return _Sorted(pts).band_rr(machine, offset=offset, sub=sub, chunk=chunk)
+
+
+class _Sorted:
+    """Quantised points and their x orders, shared by the offsets of :func:`band_rr_best`."""
+
+    def __init__(self, pts: np.ndarray) -> None:
+        self.q = quantise(pts)
+        x, y = self.q[:, 0], self.q[:, 1]
+        self.by_x = np.argsort(x, kind="stable")  # (x, index)
+        self.by_xy = xy_order(x, y)  # (x, y, index)
+
+    def band_rr(self, machine: Machine, *, offset: float, sub: int, chunk: int) -> Split | None:
+        q = self.q
+        K = machine.robots
+        n = q.shape[0]
+        info = {"variant": "bands", "offset": float(offset), "sub": int(sub), "chunk": int(chunk)}
+        x, y = q[:, 0], q[:, 1]
+        h = max(int(machine.window_q) // max(int(sub), 1), 1)
+        o = int(round(float(offset) * SCALE)) % h
+        slab = (y - (int(y.min()) - o)) // h
+        order = band_order(slab, self.by_x)  # (slab, x, index)
+        ss = slab[order]
+        first = np.concatenate(([0], np.flatnonzero(np.diff(ss)) + 1))
+        starts = np.concatenate((first, [n])).astype(np.int64)  # the non-empty slabs only
+        sep_q = np.ascontiguousarray(machine.sep_q)
+        xs_all = np.ascontiguousarray(x[order])
+        total, take = _band_dp(xs_all, starts, np.ascontiguousarray(ss[first]), int(sub), sep_q, K)
+        # the chosen bands, from the top
+        cuts = []
+        c = starts.size - 1
+        while c > 0:
+            a = c - int(take[c])
+            cuts.append((a, c))
+            c = a
+        cuts.reverse()
+        # every point's band, and the points of each band in (x, y, index) order
+        label = np.empty(n, np.int64)
+        for b, (a, c) in enumerate(cuts):
+            label[order[starts[a] : starts[c]]] = b
+        by_band = band_order(label, self.by_xy)
+        out = np.full((int(total), K), -1, dtype=np.int64)
+        row = 0
+        bands = 0
+        for a, c in cuts:
+            if starts[c] == starts[a]:
+                continue
+            o2 = by_band[starts[a] : starts[c]]  # the bands are consecutive runs of the slabs, in order
+            xs = np.ascontiguousarray(x[o2])
+            T = int(_band_opt(xs, sep_q, K))
+            _round_robin(
+                xs, np.ascontiguousarray(y[o2]), o2, q, T, K, int(chunk), sep_q, int(machine.window_q), out, row
+            )
+            row += T
+            bands += 1
+        assert row == total
+        if machine.y_rule == "mean":
+            for r in out:
+                if not row_feasible_q(r, q, sep_q, machine.window_q, True):
+                    return None
+        return Split(out, "bands", info=dict(info, bands=bands))
 
 
 def band_rr_best(
@@ -214,26 +238,46 @@ def band_rr_best(
     sub: int = SUB,
     chunk: int = CHUNK,
     deadline: float | None = None,
+    stop=None,
+    threads: int = 1,
+    clock: Clock | None = None,
 ) -> Split | None:
     """The best :func:`band_rr` over ``offsets`` slab offsets in ``[0, 2*delta / sub)``.
 
-    With ``deadline`` (a ``time.perf_counter()`` value) an offset after the
-    first is tried only when the last one's duration still fits before it.
+    With ``deadline`` (a ``time.perf_counter()`` value) or ``stop`` (or both
+    in ``clock``) an offset after the first is tried only when the longest
+    one so far still fits before the deadline, none after a stop.  The
+    offsets run side by side on ``threads`` threads (the result does not
+    depend on it when every offset runs).
     """
-    best = None
-    tried = []
+    clock = Clock.of(clock, deadline=deadline, stop=stop)
+    pts = as_points(points)
+    K = machine.robots
     h = machine.window / max(int(sub), 1)
-    last = 0.0
-    for k in range(max(int(offsets), 1)):
-        if k and deadline is not None and time.perf_counter() + last > deadline:
-            break
-        t = time.perf_counter()
-        s = band_rr(points, machine, offset=k * h / max(int(offsets), 1), sub=sub, chunk=chunk)
-        last = time.perf_counter() - t
+    offs = [k * h / max(int(offsets), 1) for k in range(max(int(offsets), 1))]
+    if pts.shape[0] == 0 or K == 1:
+        offs = offs[:1]
+        done = [(band_rr(pts, machine, offset=offs[0], sub=sub, chunk=chunk),)]
+    else:
+        srt = _Sorted(pts)
+        done = run_ordered(  # (split,) of each offset, None for an offset left out
+            lambda o: (srt.band_rr(machine, offset=o, sub=sub, chunk=chunk),),
+            offs,
+            threads,
+            clock if clock.timed() else None,
+        )
+    best = None
+    best_key = None
+    tried = []
+    for d in done:
+        if d is None:
+            continue
+        s = d[0]
         if s is None:
-            return None
-        tried.append((s.info["offset"], int(s.tuples.shape[0]), s.full))
-        if best is None or (s.tuples.shape[0], -s.full) < (best.tuples.shape[0], -best.full):
-            best = s
+            return None  # a step broke the mean rule
+        key = (int(s.tuples.shape[0]), -s.full)
+        tried.append((s.info["offset"], key[0], -key[1]))
+        if best is None or key < best_key:
+            best, best_key = s, key
     best.info = dict(best.info, tried=tried)
     return best

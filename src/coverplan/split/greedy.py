@@ -55,13 +55,12 @@ holds the x rank of each point still available.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from numba import njit
 
 from ..exceptions import InputError
 from ..machine import SCALE, Machine, as_points, quantise
+from ._pool import Clock, run_ordered
 from ._types import Split
 
 __all__ = ["band_greedy", "point_greedy", "best_greedy"]
@@ -80,6 +79,23 @@ def _band_of(yq: np.ndarray, window_q: int, offset: float) -> tuple[np.ndarray, 
     o = int(round(float(offset) * SCALE))
     b0 = int(yq.min()) - o
     return (yq - b0) // w, w
+
+
+def xy_order(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The points in increasing (x, y, index) order."""
+    return np.lexsort((np.arange(x.size), y, x)).astype(np.int64)
+
+
+def band_order(band: np.ndarray, xorder: np.ndarray) -> np.ndarray:
+    """``xorder`` (a sort of the points) stably sorted by ``band``: ``np.lexsort((..., band))`` in one pass.
+
+    The bands are small non-negative integers, so the stable sort is a radix
+    sort when they fit in 16 bits.
+    """
+    b = band[xorder]
+    if b.size and 0 <= int(b.min()) and int(b.max()) < 65536:
+        b = b.astype(np.uint16)
+    return xorder[np.argsort(b, kind="stable")]
 
 
 # ---------------------------------------------------------------------------
@@ -164,9 +180,15 @@ def band_greedy(points, machine: Machine, *, offset: float = 0.0) -> Split:
             np.zeros((0, 2), np.int64), "greedy", info={"variant": "band", "offset": float(offset), "bands": 0}
         )
     q = quantise(pts)
+    return _band_greedy(q, xy_order(q[:, 0], q[:, 1]), machine, offset)
+
+
+def _band_greedy(q: np.ndarray, xorder: np.ndarray, machine: Machine, offset: float) -> Split:
+    """:func:`band_greedy` of quantised points ``q`` given in (x, y, index) order ``xorder``."""
+    n = q.shape[0]
     x, y = q[:, 0], q[:, 1]
     band, _ = _band_of(y, machine.window_q, offset)
-    order = np.lexsort((np.arange(n), y, x, band)).astype(np.int64)
+    order = band_order(band, xorder)
     bs = band[order]
     starts = np.concatenate(([0], np.flatnonzero(np.diff(bs)) + 1, [n])).astype(np.int64)
     s_min_q = int(round(machine.s_min * SCALE))
@@ -298,9 +320,14 @@ def point_greedy(points, machine: Machine) -> Split:
     if n == 0:
         return Split(np.zeros((0, 2), np.int64), "greedy", info={"variant": "point"})
     q = quantise(pts)
+    return _point_greedy(pts, q, xy_order(q[:, 0], q[:, 1]), machine)
+
+
+def _point_greedy(pts: np.ndarray, q: np.ndarray, order_x: np.ndarray, machine: Machine) -> Split:
+    """:func:`point_greedy` of the points ``pts`` (quantised ``q``, in (x, y, index) order ``order_x``)."""
+    n = q.shape[0]
     x, y = q[:, 0], q[:, 1]
     idx = np.arange(n)
-    order_x = np.lexsort((idx, y, x)).astype(np.int64)
     order_y = np.lexsort((idx, x, y)).astype(np.int64)
     ypos = np.empty(n, np.int64)
     ypos[order_y] = idx
@@ -327,7 +354,16 @@ def point_greedy(points, machine: Machine) -> Split:
 # ---------------------------------------------------------------------------
 # Best of several
 # ---------------------------------------------------------------------------
-def best_greedy(points, machine: Machine, *, offsets: int = 8, deadline: float | None = None) -> Split:
+def best_greedy(
+    points,
+    machine: Machine,
+    *,
+    offsets: int = 8,
+    deadline: float | None = None,
+    stop=None,
+    threads: int = 1,
+    clock: Clock | None = None,
+) -> Split:
     """The best of band greedy at ``offsets`` band offsets and point greedy.
 
     Parameters
@@ -339,9 +375,14 @@ def best_greedy(points, machine: Machine, *, offsets: int = 8, deadline: float |
     offsets
         Number of band offsets, evenly spaced in ``[0, 2*delta)``
         (``k * 2*delta / offsets``); offset 0 (the paper) is always included.
-    deadline
-        ``time.perf_counter()`` value: after the paper's variant, a variant is
-        only tried when the last one's duration still fits before it.
+    deadline, stop
+        ``time.perf_counter()`` value and ``stop() -> bool`` (or both in
+        ``clock``): after the paper's variant, a variant is only tried when
+        the longest one so far still fits before the deadline, and none
+        after a stop.
+    threads
+        The variants run side by side on this many threads (the result does
+        not depend on it when every variant runs).
 
     Returns
     -------
@@ -352,29 +393,27 @@ def best_greedy(points, machine: Machine, *, offsets: int = 8, deadline: float |
         pairs).
     """
     _check_k2(machine, "best_greedy")
+    clock = Clock.of(clock, deadline=deadline, stop=stop)
     pts = as_points(points)
     offsets = max(int(offsets), 1)
+    q = quantise(pts)
+    xorder = xy_order(q[:, 0], q[:, 1])
+    # the point greedy last: it is the slowest, and the one left out first when time is short
+    variants = [k * machine.window / offsets for k in range(offsets)] + [None]
+
+    def run(o):
+        if pts.shape[0] == 0:
+            return point_greedy(pts, machine) if o is None else band_greedy(pts, machine, offset=o)
+        return _point_greedy(pts, q, xorder, machine) if o is None else _band_greedy(q, xorder, machine, o)
+
     best: Split | None = None
     tried = []
-    last = 0.0
-
-    def fits() -> bool:
-        return deadline is None or time.perf_counter() + last <= deadline
-
-    for k in range(offsets):
-        if best is not None and not fits():
-            break
-        o = k * machine.window / offsets
-        t = time.perf_counter()
-        s = band_greedy(pts, machine, offset=o)
-        last = time.perf_counter() - t
-        tried.append(("band", o, s.pairs))
-        if best is None or s.pairs > best.pairs:
-            best = s
-    if fits():
-        s = point_greedy(pts, machine)
-        tried.append(("point", None, s.pairs))
-        if s.pairs > best.pairs:
+    for o, s in zip(variants, run_ordered(run, variants, threads, clock if clock.timed() else None), strict=True):
+        if s is None:
+            continue
+        pairs = s.pairs
+        tried.append(("band", o, pairs) if o is not None else ("point", None, pairs))
+        if best is None or pairs > best.pairs:
             best = s
     best.info = dict(best.info, tried=tried)
     return best

@@ -45,15 +45,14 @@ split with the fewest tuples (ties: the most full tuples).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from numba import njit
 
 from ..exceptions import InputError
 from ..machine import SCALE, Machine, as_points, quantise, x_threshold_q
+from ._pool import Clock, run_ordered
 from ._types import Split
-from .greedy import _band_of
+from .greedy import _band_of, band_order, xy_order
 
 __all__ = ["ktuple_greedy", "ktuple_best"]
 
@@ -235,11 +234,27 @@ def ktuple_greedy(
     if K == 1:
         return Split(np.arange(n, dtype=np.int64).reshape(n, 1), "single", info=dict(info, bands=0))
     q = quantise(pts)
-    x, y = q[:, 0], q[:, 1]
-    if mirror:
-        x = -x
+    x = -q[:, 0] if mirror else q[:, 0]
+    return _ktuple(
+        x,
+        q[:, 1],
+        xy_order(x, q[:, 1]),
+        machine,
+        info,
+        offset=offset,
+        zones=zones,
+        correction=correction,
+        mirror=mirror,
+    )
+
+
+def _ktuple(x, y, xorder, machine: Machine, info: dict, *, offset, zones, correction, mirror) -> Split:
+    """:func:`ktuple_greedy` of quantised ``x`` (mirrored when ``mirror``) and ``y``, ``xorder`` their
+    (x, y, index) order."""
+    n = x.size
+    K = machine.robots
     band, _ = _band_of(y, machine.window_q, offset)
-    order = np.lexsort((np.arange(n), y, x, band)).astype(np.int64)
+    order = band_order(band, xorder)
     bs = band[order]
     starts = np.concatenate(([0], np.flatnonzero(np.diff(bs)) + 1, [n])).astype(np.int64)
     corr_q = {"s_min": int(round(machine.s_min * SCALE)), "gap": machine.gap_q, "none": 0}[correction]
@@ -278,7 +293,15 @@ DEFAULT_VARIANTS = (
 
 
 def ktuple_best(
-    points, machine: Machine, *, offsets: int = 4, variants=DEFAULT_VARIANTS, deadline: float | None = None
+    points,
+    machine: Machine,
+    *,
+    offsets: int = 4,
+    variants=DEFAULT_VARIANTS,
+    deadline: float | None = None,
+    stop=None,
+    threads: int = 1,
+    clock: Clock | None = None,
 ) -> Split:
     """The best :func:`ktuple_greedy` over band offsets and zone variants.
 
@@ -292,9 +315,13 @@ def ktuple_best(
         Number of band offsets evenly spaced in ``[0, 2*delta)``.
     variants
         (zones, correction, mirror) triples to try at each offset.
-    deadline
-        ``time.perf_counter()`` value: after the first variant, a variant is
-        only tried when the last one's duration still fits before it.
+    deadline, stop
+        ``time.perf_counter()`` value and ``stop() -> bool`` (or both in
+        ``clock``): after the first variant, a variant is only tried when the
+        longest one so far still fits before the deadline, none after a stop.
+    threads
+        The variants run side by side on this many threads (the result does
+        not depend on it when every variant runs).
 
     Returns
     -------
@@ -303,22 +330,53 @@ def ktuple_best(
         then by the order tried (the paper's setting first).  ``info["tried"]``
         lists (offset, zones, correction, mirror, tuples, full) of every run.
     """
+    clock = Clock.of(clock, deadline=deadline, stop=stop)
     pts = as_points(points)
+    n_off = max(int(offsets), 1)
+    runs = [(k * machine.window / n_off, *v) for k in range(n_off) for v in variants]
+    if machine.robots == 1:
+        runs = runs[:1]
+    for _, zones, corr, _ in runs:
+        if zones not in _ZONES:
+            raise InputError(f"zones must be one of {_ZONES}, got {zones!r}")
+        if corr not in _CORRECTIONS:
+            raise InputError(f"correction must be one of {_CORRECTIONS}, got {corr!r}")
+    if pts.shape[0] == 0 or machine.robots == 1:
+        o, zones, corr, mirror = runs[0]
+        s = ktuple_greedy(pts, machine, offset=o, zones=zones, correction=corr, mirror=mirror)
+        s.info = dict(s.info, tried=[(o, zones, corr, bool(mirror), int(s.tuples.shape[0]), s.full)])
+        return s
+    q = quantise(pts)
+    x, y = q[:, 0], q[:, 1]
+    orders = {False: xy_order(x, y)}
+    if any(r[3] for r in runs):
+        orders[True] = xy_order(-x, y)
+
+    def run(r):
+        o, zones, corr, mirror = r
+        info = {"variant": "ktuple", "offset": float(o), "zones": zones, "correction": corr, "mirror": bool(mirror)}
+        return _ktuple(
+            -x if mirror else x,
+            y,
+            orders[bool(mirror)],
+            machine,
+            info,
+            offset=o,
+            zones=zones,
+            correction=corr,
+            mirror=mirror,
+        )
+
     best: Split | None = None
+    best_key = None
     tried = []
-    last = 0.0
-    for k in range(max(int(offsets), 1)):
-        o = k * machine.window / max(int(offsets), 1)
-        for zones, corr, mirror in variants:
-            if best is not None and deadline is not None and time.perf_counter() + last > deadline:
-                break
-            t = time.perf_counter()
-            s = ktuple_greedy(pts, machine, offset=o, zones=zones, correction=corr, mirror=mirror)
-            last = time.perf_counter() - t
-            tried.append((o, zones, corr, bool(mirror), int(s.tuples.shape[0]), s.full))
-            if best is None or _key(s) < _key(best):
-                best = s
-            if machine.robots == 1:
-                break
+    done = run_ordered(run, runs, threads, clock if clock.timed() else None)
+    for (o, zones, corr, mirror), s in zip(runs, done, strict=True):
+        if s is None:
+            continue
+        key = _key(s)
+        tried.append((o, zones, corr, bool(mirror), key[0], -key[1]))
+        if best is None or key < best_key:
+            best, best_key = s, key
     best.info = dict(best.info, tried=tried)
     return best

@@ -62,6 +62,7 @@ import numpy as np
 from ..exceptions import InputError
 from ..machine import Machine, as_points, quantise
 from . import _matching_kernels as _k
+from ._pool import Clock, chunks, run_ordered
 from ._types import Split
 
 __all__ = ["exact_split", "tutte_berge_bound"]
@@ -80,6 +81,8 @@ SCAN = 16
 SEARCH_BUDGET = 0
 #: exposed roots per numba call between time checks
 _CHUNK = 4096
+#: fewest sources whose candidate edges are found on several threads
+_PAR_MIN = 20_000
 
 
 # ----------------------------------------------------------------------------
@@ -100,7 +103,8 @@ class _Geometry:
     ``i`` and ``inv`` the reverse map.
     """
 
-    def __init__(self, p: np.ndarray, machine: Machine, sub: int = SUB_BANDS):
+    def __init__(self, p: np.ndarray, machine: Machine, sub: int = SUB_BANDS, threads: int = 1):
+        self.threads = max(int(threads), 1)
         q = quantise(p) if len(p) else np.zeros((0, 2), np.int64)
         self.n = n = len(q)
         self.g = max(int(machine.gap_q), 0)
@@ -161,22 +165,30 @@ class _Geometry:
             self._cells = (ucells.astype(np.int64), cs.astype(np.int64), ce.astype(np.int64))
         ucells, cs, ce = self._cells
         m = (self.reach - 1) // 2
-        return _k.candidate_edges(
-            self.X,
-            self.Y,
-            self.cell,
-            cs,
-            ce,
-            np.arange(self.n, dtype=np.int64),
-            ucells,
-            sources,
-            np.int64(self.g),
-            np.int64(self.W),
-            np.int64(m),
-            int(k),
-            int(quant),
-            int(scan),
-        )
+        order = np.arange(self.n, dtype=np.int64)
+
+        def part(r):  # the edges of each source do not depend on the others: chunks side by side
+            return _k.candidate_edges(
+                self.X,
+                self.Y,
+                self.cell,
+                cs,
+                ce,
+                order,
+                ucells,
+                sources[r[0] : r[1]],
+                np.int64(self.g),
+                np.int64(self.W),
+                np.int64(m),
+                int(k),
+                int(quant),
+                int(scan),
+            )
+
+        parts = run_ordered(part, chunks(sources.size, self.threads if sources.size >= _PAR_MIN else 1), self.threads)
+        if len(parts) == 1:
+            return parts[0]
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
 def tutte_berge_bound(points, machine: Machine, U) -> int:
@@ -239,6 +251,11 @@ def _initial_mate(geo: _Geometry, initial) -> tuple[np.ndarray, int, int]:
     pairs = geo.inv[t[(t[:, 0] >= 0) & (t[:, 1] >= 0)]]
     ok = geo.compatible(pairs[:, 0], pairs[:, 1])
     rejected = int((~ok).sum())
+    good = pairs[ok]
+    if good.size == 0 or np.bincount(good.ravel(), minlength=geo.n).max() <= 1:  # no point in two pairs
+        mate[good[:, 0]] = good[:, 1]
+        mate[good[:, 1]] = good[:, 0]
+        return mate, int(good.shape[0]), rejected
     taken = 0
     for a, b in pairs[ok]:
         if mate[a] == -1 and mate[b] == -1:
@@ -265,7 +282,7 @@ class _Blossom:
         self.phases = 0
         self.single_augmentations = 0
 
-    def maximise(self, indptr, indices, mate, deadline) -> tuple[int, bool]:
+    def maximise(self, indptr, indices, mate, clock: Clock | None) -> tuple[int, bool]:
         """Augment ``mate`` to a maximum matching of the CSR graph.
 
         First one cheap single-root search per exposed vertex (abandoned past
@@ -274,6 +291,7 @@ class _Blossom:
         ``typ``.  Returns (augmentations, finished); not finished when the
         deadline hit.
         """
+        clock = clock if clock is not None else Clock()
         n = mate.size
         total = 0
         self.reset()
@@ -282,7 +300,7 @@ class _Blossom:
         if SEARCH_BUDGET <= 0:
             roots = roots[:0]
         for s in range(0, roots.size, _CHUNK):
-            if deadline is not None and time.perf_counter() > deadline:
+            if clock.over():
                 return total, False
             total += _k.augment_roots(
                 indptr,
@@ -302,7 +320,7 @@ class _Blossom:
         self.single_augmentations = total
         frozen = np.zeros(n, np.uint8)
         while True:
-            if deadline is not None and time.perf_counter() > deadline:
+            if clock.over():
                 self.reset()
                 return total, False
             self.reset()
@@ -454,9 +472,9 @@ class _Certifier:
     ``indices``); ``best_bound`` is the smallest Tutte-Berge bound found.
     """
 
-    def __init__(self, geo: _Geometry, indptr, indices, mate: np.ndarray, deadline: float | None, report):
+    def __init__(self, geo: _Geometry, indptr, indices, mate: np.ndarray, clock: Clock, report):
         self.geo, self.indptr, self.indices, self.mate = geo, indptr, indices, mate
-        self.deadline, self.report = deadline, report
+        self.clock, self.report = clock, report
         self.blossom = _Blossom(geo.n)
         self.best_bound = geo.n // 2
         self.rounds = 0
@@ -482,12 +500,12 @@ class _Certifier:
                 return
 
     def _out_of_time(self) -> bool:
-        return self.deadline is not None and time.perf_counter() > self.deadline
+        return self.clock.over()
 
     def _maximise(self) -> bool:
         """Step 4 on the current G_c; False when the deadline hit first."""
         ta = time.perf_counter()
-        aug, finished = self.blossom.maximise(self.indptr, self.indices, self.mate, self.deadline)
+        aug, finished = self.blossom.maximise(self.indptr, self.indices, self.mate, self.clock)
         self.augmentations += aug
         self.seconds_blossom += time.perf_counter() - ta
         return finished
@@ -536,7 +554,16 @@ class _Certifier:
         return self.geo.candidates_from(strag, *_dense(self.rounds, strag.size, self.geo.reach))
 
 
-def exact_split(points, machine: Machine, *, initial=None, time_limit: float | None = None, progress=None) -> Split:
+def exact_split(
+    points,
+    machine: Machine,
+    *,
+    initial=None,
+    time_limit: float | None = None,
+    progress=None,
+    stop=None,
+    threads: int = 1,
+) -> Split:
     """Maximum number of pairs for two heads, with a proof of optimality.
 
     Parameters
@@ -559,6 +586,12 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
     progress
         Optional callable receiving a dict (``stage``, ``round``, ``pairs``,
         ``upper_bound``, ``seconds``) after each stage.
+    stop
+        Optional ``stop() -> bool``, polled where the time limit is: once it
+        says True the matching so far is returned as at a time limit.
+    threads
+        The candidate edges are found on this many threads (the split does
+        not depend on it).
 
     Returns
     -------
@@ -588,7 +621,7 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + float(time_limit)
     _check_machine(machine)
-    geo = _Geometry(as_points(points), machine)
+    geo = _Geometry(as_points(points), machine, threads=threads)
     report = _reporter(progress, t0)
     mate, taken, rejected = _initial_mate(geo, initial)
     info = {"initial_pairs": taken, "initial_rejected": rejected}
@@ -600,7 +633,7 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
     report("start", round=0, pairs=start, candidate_edges=int(indices.size // 2))
     t_build = time.perf_counter() - t0
 
-    cert = _Certifier(geo, indptr, indices, mate, deadline, report)
+    cert = _Certifier(geo, indptr, indices, mate, Clock(deadline, stop), report)
     cert.run()
     pairs = _count_pairs(mate)
     info.update(

@@ -96,10 +96,12 @@ def merge_partials(
     neighbours: int = 12,
     max_sweeps: int = 4,
     deadline: float | None = None,
+    stop=None,
 ) -> Split:
     """Merge partial tuples of ``split`` that fit together; returns a new Split (fewer or equal tuples).
 
-    ``deadline`` (a ``time.perf_counter()`` value): no new sweep starts after it.
+    ``deadline`` (a ``time.perf_counter()`` value): no new sweep starts after it, nor once ``stop()``
+    says True.
     """
     pts = np.asarray(points, dtype=np.float64)
     k = machine.robots
@@ -120,7 +122,7 @@ def merge_partials(
     merged = 0
     sep_q = np.ascontiguousarray(machine.sep_q)
     for _ in range(max_sweeps):
-        if deadline is not None and time.perf_counter() >= deadline:
+        if (deadline is not None and time.perf_counter() >= deadline) or (stop is not None and stop()):
             break
         live = np.flatnonzero(alive)
         ids = live[np.lexsort((partial[live], -size[live]))].astype(np.int64)

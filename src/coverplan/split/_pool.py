@@ -1,0 +1,96 @@
+"""The split's clock and its side-by-side runs (private).
+
+:class:`Clock` is a deadline (a ``time.perf_counter()`` value) and a stop
+callback in one: every phase of the split asks it whether to go on.
+:func:`run_ordered` runs independent pieces of work (the variants of a
+greedy, the band offsets, chunks of a kernel's sources) on a pool of
+threads and returns their results in the pieces' order, so that what is
+made of them does not depend on the thread count.  The pieces' heavy parts
+are numba kernels compiled with ``nogil=True`` (and numpy sorts), which run
+in parallel beside each other.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+
+class Clock:
+    """When the split must end: ``deadline`` (perf_counter seconds, None: never) and ``stop() -> bool``."""
+
+    def __init__(self, deadline: float | None = None, stop=None) -> None:
+        self.deadline = deadline
+        self.stop = stop
+
+    @classmethod
+    def of(cls, clock=None, *, deadline: float | None = None, stop=None) -> Clock:
+        """``clock`` itself when given, else a clock of ``deadline`` and ``stop``."""
+        return clock if clock is not None else cls(deadline, stop)
+
+    def stopped(self) -> bool:
+        return self.stop is not None and bool(self.stop())
+
+    def over(self) -> bool:
+        """The deadline passed or the stop was asked for."""
+        return (self.deadline is not None and time.perf_counter() >= self.deadline) or self.stopped()
+
+    def fits(self, seconds: float) -> bool:
+        """Work of about ``seconds`` ends before the deadline (and no stop was asked for)."""
+        if self.stopped():
+            return False
+        return self.deadline is None or time.perf_counter() + seconds <= self.deadline
+
+    def left(self) -> float | None:
+        """Seconds to the deadline (None: no deadline); 0 once stopped."""
+        if self.stopped():
+            return 0.0
+        return None if self.deadline is None else max(0.0, self.deadline - time.perf_counter())
+
+    def timed(self) -> bool:
+        """A deadline or a stop can end the work early."""
+        return self.deadline is not None or self.stop is not None
+
+
+def run_ordered(fn, items, threads: int = 1, clock: Clock | None = None) -> list:
+    """``[fn(item) for item in items]``, on up to ``threads`` threads, results in the items' order.
+
+    With a ``clock`` the first item always runs; every later one only when
+    the longest piece so far still fits before the deadline (and no stop was
+    asked for); the ones left out give None.  Without a deadline or a stop
+    every item runs, and the result is the same for every thread count.
+    """
+    items = list(items)
+    out: list = [None] * len(items)
+    if not items:
+        return out
+    longest = [0.0]
+    lock = threading.Lock()
+
+    def one(i):
+        if i and clock is not None and not clock.fits(longest[0]):
+            return None
+        t = time.perf_counter()
+        r = fn(items[i])
+        with lock:
+            longest[0] = max(longest[0], time.perf_counter() - t)
+        return r
+
+    workers = max(1, min(int(threads), len(items)))
+    if workers == 1:
+        for i in range(len(items)):
+            out[i] = one(i)
+        return out
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="coverplan-split") as pool:
+        futures = [pool.submit(one, i) for i in range(len(items))]
+        for i, f in enumerate(futures):
+            out[i] = f.result()
+    return out
+
+
+def chunks(n: int, pieces: int) -> list[tuple[int, int]]:
+    """``pieces`` contiguous ranges covering ``range(n)`` (fewer when n is small)."""
+    pieces = max(1, min(int(pieces), n))
+    cuts = [(n * k) // pieces for k in range(pieces + 1)]
+    return [(cuts[k], cuts[k + 1]) for k in range(pieces) if cuts[k + 1] > cuts[k]]
