@@ -437,3 +437,22 @@ def test_refinement_is_exercised(monkeypatch):
         s = check_exact(pts, Machine())
         many += s.info["rounds"] > 1
     assert many >= 20, f"the poor candidate graph should need refinement often, got {many}"
+
+
+def test_csr_on_two_threads_is_the_one_thread_csr():
+    from coverplan.split import _matching_kernels as kern
+    from coverplan.split.matching import _build_csr
+
+    rng = np.random.default_rng(21)
+    n = 3000
+    eu = rng.integers(0, n, 60_000).astype(np.int32)
+    ev = rng.integers(0, n, 60_000).astype(np.int32)
+    keep = eu != ev
+    eu, ev = eu[keep], ev[keep]
+    eu = np.concatenate([eu, eu[:5000]])  # repeated edges, both ways
+    ev = np.concatenate([ev, ev[:5000]])
+    eu, ev = np.concatenate([eu, ev[:3000]]), np.concatenate([ev, eu[:3000]])
+    want = kern.build_csr(n, eu, ev)
+    for threads in (2, 3):
+        got = _build_csr(n, eu, ev, threads)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])

@@ -70,3 +70,52 @@ def test_split_exact_k2_if_available():
     assert b.pairs >= best_greedy(pts, m).pairs
     if e.certified:
         assert b.pairs == e.pairs
+
+
+@pytest.mark.parametrize("K", [2, 4])
+def test_split_same_on_one_and_two_threads(K):
+    rng = np.random.default_rng(11)
+    pts = np.column_stack([rng.uniform(0, 450, 4000), rng.uniform(0, 300, 4000)])
+    m = Machine(K, 8.0, 96.0)
+    one = split(pts, m, "best", seed=3, threads=1)
+    two = split(pts, m, "best", seed=3, threads=2)
+    check(two, pts, m)
+    assert np.array_equal(one.tuples, two.tuples)
+    assert one.upper_bound == two.upper_bound and one.certified == two.certified
+    if K == 2:
+        assert two.certified  # a maximum matching, proved
+
+
+@pytest.mark.parametrize("K", [2, 4, 8])
+def test_split_honours_a_stop_with_a_cheap_valid_split(K):
+    rng = np.random.default_rng(12)
+    pts = np.column_stack([rng.uniform(0, 450, 3000), rng.uniform(0, 300, 3000)])
+    m = Machine(K, 8.0, 96.0)
+    polls = []
+
+    def stop():
+        polls.append(1)
+        return True
+
+    s = split(pts, m, "best", stop=stop, threads=2)
+    check(s, pts, m)
+    assert polls  # the stop was polled
+    if K == 2:  # the paper's band greedy alone, no matching started
+        assert s.method == "greedy" and s.info["exact"] == "no time left"
+        assert [t[0] for t in s.info["tried"]] == ["band"]
+    else:  # the paper's K-tuple greedy alone: every later phase left out
+        assert s.info["variant"] == "ktuple" and s.info["phases_skipped"] == ["bound", "bands", "ktuple", "merge"]
+        assert s.info["lower_bound"] is None
+
+
+def test_split_under_a_tiny_time_limit_falls_back():
+    rng = np.random.default_rng(13)
+    pts = np.column_stack([rng.uniform(0, 450, 5000), rng.uniform(0, 300, 5000)])
+    for K in (2, 4):
+        m = Machine(K, 8.0, 96.0)
+        s = split(pts, m, "best", time_limit=1e-6)
+        check(s, pts, m)
+        if K == 2:
+            assert s.info["exact"] == "no time left"
+        else:
+            assert "bands" in s.info["phases_skipped"]

@@ -50,9 +50,9 @@ def _key(s: Split) -> tuple[int, int]:
 
 
 #: Seconds of a phase of the K > 2 split, as a multiple of the first K-tuple greedy variant's (measured at
-#: 10^6 random points, K = 4 and 8, with some slack): the step lower bound, one band offset, one more
-#: K-tuple greedy variant and one merge of partial tuples.
-PHASE_COST = {"bound": 6.0, "bands": 8.0, "ktuple": 1.5, "merge": 6.0}
+#: 10^6 random points, K = 4 and 8: 1.1-1.6, 1.7-2.4, 0.8-0.9 and 0-3.3, with some slack): the step lower
+#: bound, one band offset, one more K-tuple greedy variant and one merge of partial tuples.
+PHASE_COST = {"bound": 2.5, "bands": 3.5, "ktuple": 1.5, "merge": 4.0}
 
 
 def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threads: int) -> Split:
@@ -111,6 +111,9 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threa
     want_two = steps > -(-n // 2)
     want_nu = lb is not None and steps > lb and pair_bound(n, nu_lo, kmax) > lb
     two_steps = None
+    # under a limit the bound is raised only when the exact matching has the time to start
+    left = clock.left()
+    want_nu = want_nu and (left is None or left >= EXACT_BUILD_S_PER_POINT * n / threads)
     if (want_two or want_nu) and not clock.over():
         two = split(
             pts,

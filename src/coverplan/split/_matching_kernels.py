@@ -177,6 +177,51 @@ def build_csr(n, eu, ev):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
+def csr_count(eu, ev, t0, t1, cnt):  # pragma: no cover
+    """``cnt[v]`` += the edges ``t0 <= t < t1`` that touch ``v`` (the first pass of :func:`build_csr` on a chunk)."""
+    for t in range(t0, t1):
+        cnt[eu[t]] += 1
+        cnt[ev[t]] += 1
+
+
+@njit(cache=True, nogil=True)
+def csr_fill(eu, ev, t0, t1, fill, raw):  # pragma: no cover
+    """The edges ``t0 <= t < t1`` into ``raw`` from the chunk's own positions ``fill`` (as :func:`build_csr`)."""
+    for t in range(t0, t1):
+        a = eu[t]
+        b = ev[t]
+        raw[fill[a]] = b
+        fill[a] += 1
+        raw[fill[b]] = a
+        fill[b] += 1
+
+
+@njit(cache=True, nogil=True)
+def csr_dedup(raw, deg, v0, v1, mark, kept):  # pragma: no cover
+    """Vertices ``v0 <= v < v1``: their neighbours ``raw[deg[v]:deg[v+1]]`` without repeats, first ones kept,
+    moved to the front of that range; ``kept[v]`` their number.  ``mark`` (n) is -1 or below ``v0``."""
+    for v in range(v0, v1):
+        mark[v] = v
+        o = deg[v]
+        for q in range(deg[v], deg[v + 1]):
+            w = raw[q]
+            if mark[w] != v:
+                mark[w] = v
+                raw[o] = w
+                o += 1
+        kept[v] = o - deg[v]
+
+
+@njit(cache=True, nogil=True)
+def csr_compact(raw, deg, indptr, v0, v1, out):  # pragma: no cover
+    """The kept neighbours of ``v0 <= v < v1`` to their places ``out[indptr[v]:indptr[v+1]]``."""
+    for v in range(v0, v1):
+        m = indptr[v + 1] - indptr[v]
+        for k in range(m):
+            out[indptr[v] + k] = raw[deg[v] + k]
+
+
+@njit(cache=True, nogil=True)
 def add_edges(indptr, indices, eu, ev):  # pragma: no cover
     """The CSR graph with the undirected edges ``{eu[t], ev[t]}`` added (deduplicated)."""
     n = indptr.size - 1

@@ -439,6 +439,45 @@ def _trivial_split(geo: _Geometry, mate: np.ndarray, info: dict, t0: float) -> S
     return Split(_tuples(geo, mate), "exact", upper_bound=0, certified=True, info=info)
 
 
+def _build_csr(n: int, eu: np.ndarray, ev: np.ndarray, threads: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_k.build_csr` of the edges, on ``threads`` threads: the same graph, neighbours in the same order.
+
+    The edges are cut into chunks; each counts and then writes its edges at
+    the positions the chunks before it leave free, so every vertex lists its
+    neighbours in the edges' order as in one pass; the repeats are then
+    dropped by ranges of vertices.
+    """
+    if threads <= 1 or eu.size < _PAR_MIN:
+        return _k.build_csr(n, eu, ev)
+    parts = chunks(eu.size, threads)
+    cnts = run_ordered(lambda r: _count(n, eu, ev, r), parts, threads)
+    cnt = np.stack(cnts)  # (chunks, n)
+    deg = np.zeros(n + 1, np.int64)
+    np.cumsum(cnt.sum(axis=0), out=deg[1:])
+    fills = deg[:n] + np.cumsum(cnt, axis=0) - cnt  # each chunk's first position at every vertex
+    del cnts, cnt
+    raw = np.empty(int(deg[n]), np.int32)
+    run_ordered(lambda c: _k.csr_fill(eu, ev, parts[c][0], parts[c][1], fills[c], raw), range(len(parts)), threads)
+    vparts = chunks(n, threads)
+    kept = np.zeros(n, np.int64)
+
+    def dedup(r):
+        _k.csr_dedup(raw, deg, r[0], r[1], np.full(n, -1, np.int64), kept)
+
+    run_ordered(dedup, vparts, threads)
+    indptr = np.zeros(n + 1, np.int64)
+    np.cumsum(kept, out=indptr[1:])
+    out = np.empty(int(indptr[n]), np.int32)
+    run_ordered(lambda r: _k.csr_compact(raw, deg, indptr, r[0], r[1], out), vparts, threads)
+    return indptr, out
+
+
+def _count(n: int, eu, ev, r) -> np.ndarray:
+    cnt = np.zeros(n, np.int64)
+    _k.csr_count(eu, ev, r[0], r[1], cnt)
+    return cnt
+
+
 def _candidate_graph(geo: _Geometry, mate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Steps 2-3: G_c in CSR form (with the warm start's pairs), ``mate`` extended on it by the min-degree greedy."""
     n = geo.n
@@ -447,7 +486,7 @@ def _candidate_graph(geo: _Geometry, mate: np.ndarray) -> tuple[np.ndarray, np.n
     if ia.size:  # the warm start's pairs must be edges of G_c
         eu = np.concatenate([eu, ia.astype(np.int32)])
         ev = np.concatenate([ev, mate[ia].astype(np.int32)])
-    indptr, indices = _k.build_csr(n, eu, ev)
+    indptr, indices = _build_csr(n, eu, ev, geo.threads)
     del eu, ev
     _k.greedy_extend(indptr, indices, mate)
     return indptr, indices
