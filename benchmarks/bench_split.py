@@ -5,6 +5,14 @@ Usage::
     python benchmarks/bench_split.py                # all cases, table to stdout
     python benchmarks/bench_split.py --quick        # small cases only
     python benchmarks/bench_split.py --cases pcb3038,full-200k --nx-cap 60
+    python benchmarks/bench_split.py --threads 1 2 --robots 2 4 8   # the split of 10^6 random points
+
+``--threads``: the whole split (:func:`coverplan.split.split`, method
+``"best"``, CLI defaults delta 8, s_min 96) of ``--points`` uniform random
+points on 450 x 300 mm, for each K of ``--robots`` at each thread count, each
+in a fresh subprocess: wall and CPU seconds (CPU / wall above 1 is the work
+done side by side), steps, and whether the splits of all thread counts are
+the same.
 
 Each case runs in a fresh subprocess so that its peak memory (``ru_maxrss``)
 is its own: the worker loads the points, warms the numba kernels up on a tiny
@@ -247,8 +255,65 @@ HEADER = (
 )
 
 
+def threads_worker(spec: str) -> dict:
+    """One whole split of ``spec`` = ``N,K,THREADS`` random points, timed (kernels warmed up first)."""
+    import hashlib
+
+    sys.path.insert(0, str(ROOT / "src"))
+    from coverplan.machine import Machine
+    from coverplan.split import split
+
+    n, k, threads = (int(v) for v in spec.split(","))
+    rng = np.random.default_rng(0)
+    xy = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
+    m = Machine(k, 8.0, 96.0)
+    split(xy[:30000], m, threads=threads)  # load the compiled kernels, start the threads once
+    t, c = time.perf_counter(), time.process_time()
+    s = split(xy, m, threads=threads)
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    return {
+        "n": n,
+        "k": k,
+        "threads": threads,
+        "wall": wall,
+        "cpu": cpu,
+        "steps": int(s.tuples.shape[0]),
+        "certified": s.certified,
+        "lower_bound": s.info.get("lower_bound"),
+        "digest": hashlib.sha1(np.ascontiguousarray(s.tuples).tobytes()).hexdigest()[:12],
+    }
+
+
+def threads_table(points: int, robots: list[int], threads: list[int]) -> None:
+    print(
+        f"date {time.strftime('%Y-%m-%d %H:%M')} UTC, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}, "
+        f"{points} random points on 450 x 300 mm"
+    )
+    print("| K | threads | split s | CPU s | CPU / wall | x one thread | steps | certified | lower bound | same |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | :---: | ---: | :---: |")
+    for k in robots:
+        first = None
+        for t in threads:
+            r = run_sub("--threads-worker", f"{points},{k},{t}", None)
+            if r is None or "error" in r:
+                print(f"| {k} | {t} | failed: {r} |", flush=True)
+                continue
+            first = first or r
+            print(
+                f"| {k} | {t} | {r['wall']:.1f} | {r['cpu']:.1f} | {r['cpu'] / r['wall']:.2f} | "
+                f"{r['wall'] / first['wall']:.2f} | {r['steps']} | {r['certified']} | {r['lower_bound']} | "
+                f"{'yes' if r['digest'] == first['digest'] else 'NO'} |",
+                flush=True,
+            )
+    print(f"load at the end {os.getloadavg()[0]:.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--threads-worker")
+    ap.add_argument("--threads", type=int, nargs="*", help="the whole split of random points at these thread counts")
+    ap.add_argument("--robots", type=int, nargs="*", default=[2, 4, 8])
+    ap.add_argument("--points", type=int, default=10**6)
     ap.add_argument("--worker")
     ap.add_argument("--nx")
     ap.add_argument("--quick", action="store_true")
@@ -261,6 +326,12 @@ def main() -> None:
         return
     if a.nx:
         print(json.dumps(nx_worker(a.nx)))
+        return
+    if a.threads_worker:
+        print(json.dumps(threads_worker(a.threads_worker)))
+        return
+    if a.threads:
+        threads_table(a.points, a.robots, a.threads)
         return
     cases = a.cases.split(",") if a.cases else (QUICK if a.quick else ALL_CASES)
     lines = [HEADER]

@@ -101,3 +101,15 @@ def test_greedy_rejects_bad_input():
             band_greedy(bad, m)
     with pytest.raises(InputError):
         band_greedy([[0.0, 0.0]], Machine(3, 8.0, 96.0))
+
+
+def test_xy_order_is_the_lexicographic_order():
+    from coverplan.split.greedy import xy_order
+
+    rng = np.random.default_rng(4)
+    for span in (10, 10**9, 2**40):  # ties everywhere; a box of 2^64 cells and more (lexsort)
+        x = rng.integers(-span, span, 5000)
+        y = rng.integers(-span, span, 5000)
+        x[:100] = x[100:200]  # equal x, then equal points
+        y[:50] = y[100:150]
+        assert np.array_equal(xy_order(x, y), np.lexsort((np.arange(5000), y, x)))

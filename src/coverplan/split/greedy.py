@@ -82,8 +82,20 @@ def _band_of(yq: np.ndarray, window_q: int, offset: float) -> tuple[np.ndarray, 
 
 
 def xy_order(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The points in increasing (x, y, index) order."""
-    return np.lexsort((np.arange(x.size), y, x)).astype(np.int64)
+    """The points (integer ``x``, ``y``) in increasing (x, y, index) order.
+
+    When the box of the points has at most 2^64 cells (450 x 300 mm is 1.4e19
+    quanta) one stable sort of the key ``(x - x_min) * (y span + 1) + y - y_min``
+    gives it, about 3x faster than the lexicographic sort of the two.
+    """
+    if x.size == 0:
+        return np.zeros(0, np.int64)
+    x0, y0 = int(x.min()), int(y.min())
+    w, h = int(x.max()) - x0 + 1, int(y.max()) - y0 + 1
+    if w * h > 2**64:
+        return np.lexsort((np.arange(x.size), y, x)).astype(np.int64)
+    key = (x - x0).astype(np.uint64) * np.uint64(h) + (y - y0).astype(np.uint64)
+    return np.argsort(key, kind="stable").astype(np.int64)
 
 
 def band_order(band: np.ndarray, xorder: np.ndarray) -> np.ndarray:
@@ -328,7 +340,7 @@ def _point_greedy(pts: np.ndarray, q: np.ndarray, order_x: np.ndarray, machine: 
     n = q.shape[0]
     x, y = q[:, 0], q[:, 1]
     idx = np.arange(n)
-    order_y = np.lexsort((idx, x, y)).astype(np.int64)
+    order_y = xy_order(y, x)  # (y, x, index)
     ypos = np.empty(n, np.int64)
     ypos[order_y] = idx
     xs = x[order_x]
