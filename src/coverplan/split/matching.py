@@ -125,8 +125,13 @@ class _Geometry:
         self.pos[self.order] = np.arange(n)
         ys = self.Y[self.order]
         self.Xs = np.ascontiguousarray(self.X[self.order])
-        self.lo = np.searchsorted(ys, ys - self.W, side="left").astype(np.int64)
-        self.hi = np.searchsorted(ys, ys + self.W, side="right").astype(np.int64)
+        self.lo, self.hi = run_ordered(  # each point's y window in y order, the two ends side by side
+            lambda side: np.searchsorted(ys, ys - self.W if side == "left" else ys + self.W, side=side).astype(
+                np.int64
+            ),
+            ("left", "right"),
+            self.threads if n >= _PAR_MIN else 1,
+        )
 
     def components(self, excluded: np.ndarray, slab: np.ndarray | None = None):
         """Components of G - U on the full graph; see :func:`_k.full_components`."""
