@@ -15,6 +15,12 @@
   than the best two-head split embedded in heads 0-1.  ``info`` carries a
   lower bound on the steps of any plan (:mod:`coverplan.split.bounds`):
   ``lower_bound``, ``steps_over_bound`` and the parts in ``bound``.
+
+``threads``: the independent pieces (the greedy variants, the band offsets,
+the matching's candidate edges and CSR) run side by side, gathered in a
+fixed order, so the split is the same at every thread count.  ``time_limit``
+and ``stop``: polled between and inside the phases; a phase that does not
+fit is left out and the cheaper split kept (the paper's greedy at least).
 """
 
 from __future__ import annotations
