@@ -72,10 +72,10 @@ def test_split_exact_k2_if_available():
         assert b.pairs == e.pairs
 
 
-@pytest.mark.parametrize("K", [2, 4])
-def test_split_same_on_one_and_two_threads(K):
+@pytest.mark.parametrize(("K", "n"), [(2, 4000), (4, 4000), (2, 25_000)])  # 25 000: the graph beside the greedy
+def test_split_same_on_one_and_two_threads(K, n):
     rng = np.random.default_rng(11)
-    pts = np.column_stack([rng.uniform(0, 450, 4000), rng.uniform(0, 300, 4000)])
+    pts = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
     m = Machine(K, 8.0, 96.0)
     one = split(pts, m, "best", seed=3, threads=1)
     two = split(pts, m, "best", seed=3, threads=2)

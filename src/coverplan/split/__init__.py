@@ -36,7 +36,7 @@ from ._pool import Clock
 from ._types import Split
 from .greedy import band_greedy, best_greedy, point_greedy
 from .ktuple import ktuple_best, ktuple_greedy
-from .matching import exact_split
+from .matching import exact_split, prepare
 from .translation import dominant_shift, walk_chains
 
 __all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy", "ktuple_greedy", "ktuple_best"]
@@ -49,6 +49,8 @@ METHODS = tuple(SPLIT_METHODS)
 EXACT_BUILD_S_PER_POINT = 2.0e-5
 #: The share of a dominant shift's pairs that must survive in the maximum matching grown from them.
 KEEP_SHARE = 0.9
+#: Fewest points whose matching's candidate graph is built beside the greedy (on 2 or more threads).
+BESIDE_MIN_POINTS = 20_000
 
 
 def _key(s: Split) -> tuple[int, int]:
@@ -179,7 +181,7 @@ def _translation_start(pts, machine, g: Split, *, seed: int, clock: Clock, threa
     return start, {"shift_mm": shift, "partners": partners, "pairs_start": pairs}
 
 
-def _exact_from_translation(pts, machine, g: Split, *, seed, clock: Clock, progress, threads: int):
+def _exact_from_translation(pts, machine, g: Split, *, seed, clock: Clock, progress, threads: int, prep=None):
     """The maximum matching grown from a dominant shift's pairs when most of them survive (else None), and
     the record of the shift (None when no shift is dominant).
 
@@ -192,17 +194,24 @@ def _exact_from_translation(pts, machine, g: Split, *, seed, clock: Clock, progr
     initial, shift = _translation_start(pts, machine, g, seed=seed, clock=clock, threads=threads)
     if shift is None:
         return None, None
-    e = _exact(pts, machine, initial, clock, progress, threads)
+    e = _exact(pts, machine, initial, clock, progress, threads, prep)
     start = shift.pop("pairs_start")
     shift.update(parallel_pairs=int(start.shape[0]), kept=_kept_pairs(e.tuples, start))
     shift["used"] = shift["kept"] >= KEEP_SHARE * shift["parallel_pairs"]
     return (e if shift["used"] else None), shift
 
 
-def _exact(pts, machine, initial, clock: Clock, progress, threads: int) -> Split:
-    """:func:`exact_split` from ``initial`` until the clock's deadline or stop."""
+def _exact(pts, machine, initial, clock: Clock, progress, threads: int, prep=None) -> Split:
+    """:func:`exact_split` from ``initial`` until the clock's deadline or stop (``prep``: its first part, built)."""
     return exact_split(
-        pts, machine, initial=initial, time_limit=clock.left(), progress=progress, stop=clock.stop, threads=threads
+        pts,
+        machine,
+        initial=initial,
+        time_limit=clock.left(),
+        progress=progress,
+        stop=clock.stop,
+        threads=threads,
+        prepared=prep,
     )
 
 
@@ -298,7 +307,17 @@ def split(
         return exact_split(pts, machine, time_limit=time_limit, progress=progress, stop=stop, threads=threads)
     # best
     tg = time.perf_counter()
-    g = best_greedy(pts, machine, threads=threads, clock=clock)
+    prep = None
+    if threads >= 2 and not clock.timed() and n >= BESIDE_MIN_POINTS:
+        # without a limit the matching's candidate graph is built beside the greedy its start comes from
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-split") as pool:
+            ahead = pool.submit(prepare, pts, machine, threads=threads)
+            g = best_greedy(pts, machine, threads=threads, clock=clock)
+            prep = ahead.result()
+    else:
+        g = best_greedy(pts, machine, threads=threads, clock=clock)
     greedy_s = time.perf_counter() - tg
     rest = clock.left()
     # the exact stage builds its candidate graph before it can look at the clock: start it only when
@@ -306,9 +325,11 @@ def split(
     if rest is not None and rest < max(EXACT_BUILD_S_PER_POINT * n / threads, 3.0 * greedy_s):
         g.info = dict(g.info, exact="no time left", seconds=time.perf_counter() - t0)
         return g
-    e, shift = _exact_from_translation(pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads)
+    e, shift = _exact_from_translation(
+        pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads, prep=prep
+    )
     if e is None:
-        e = _exact(pts, machine, g.tuples, clock, progress, threads)
+        e = _exact(pts, machine, g.tuples, clock, progress, threads, prep)
     if shift is not None:
         e.info = dict(e.info, translation=shift)
     if e.pairs >= g.pairs:

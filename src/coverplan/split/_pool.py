@@ -53,13 +53,15 @@ class Clock:
         return self.deadline is not None or self.stop is not None
 
 
-def run_ordered(fn, items, threads: int = 1, clock: Clock | None = None) -> list:
+def run_ordered(fn, items, threads: int = 1, clock: Clock | None = None, *, early=()) -> list:
     """``[fn(item) for item in items]``, on up to ``threads`` threads, results in the items' order.
 
     With a ``clock`` the first item always runs; every later one only when
     the longest piece so far still fits before the deadline (and no stop was
     asked for); the ones left out give None.  Without a deadline or a stop
     every item runs, and the result is the same for every thread count.
+    ``early``: items (indices, after the first) started before the others
+    on a pool (the long ones: the threads then end together).
     """
     items = list(items)
     out: list = [None] * len(items)
@@ -83,9 +85,11 @@ def run_ordered(fn, items, threads: int = 1, clock: Clock | None = None) -> list
             out[i] = one(i)
         return out
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="coverplan-split") as pool:
-        futures = [pool.submit(one, i) for i in range(len(items))]
-        for i, f in enumerate(futures):
-            out[i] = f.result()
+        first = [0] + [i for i in early if 0 < i < len(items)]
+        order = first + [i for i in range(len(items)) if i not in first]
+        futures = {i: pool.submit(one, i) for i in order}
+        for i in range(len(items)):
+            out[i] = futures[i].result()
     return out
 
 

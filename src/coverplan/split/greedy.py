@@ -420,7 +420,9 @@ def best_greedy(
 
     best: Split | None = None
     tried = []
-    for o, s in zip(variants, run_ordered(run, variants, threads, clock if clock.timed() else None), strict=True):
+    timed = clock.timed()  # without a limit the point greedy, the longest, starts early
+    done = run_ordered(run, variants, threads, clock if timed else None, early=[] if timed else [len(variants) - 1])
+    for o, s in zip(variants, done, strict=True):
         if s is None:
             continue
         pairs = s.pairs

@@ -65,7 +65,7 @@ from . import _matching_kernels as _k
 from ._pool import Clock, chunks, run_ordered
 from ._types import Split
 
-__all__ = ["exact_split", "tutte_berge_bound"]
+__all__ = ["exact_split", "prepare", "tutte_berge_bound"]
 
 #: candidate graph: y cells per window height, nearest points per cell and
 #: side, points spread over the rest of the run (the far end is always taken),
@@ -483,10 +483,25 @@ def _count(n: int, eu, ev, r) -> np.ndarray:
     return cnt
 
 
-def _candidate_graph(geo: _Geometry, mate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+class Prepared:
+    """What :func:`exact_split` builds before it looks at any start: the geometry and the candidate edges
+    (step 2), so that it can be built beside the greedy the start comes from (:func:`prepare`)."""
+
+    def __init__(self, geo: _Geometry, edges: tuple[np.ndarray, np.ndarray] | None) -> None:
+        self.geo, self.edges = geo, edges
+
+
+def prepare(points, machine: Machine, *, threads: int = 1) -> Prepared:
+    """The geometry and candidate edges of ``points`` (pass the result to :func:`exact_split`)."""
+    _check_machine(machine)
+    geo = _Geometry(as_points(points), machine, threads=threads)
+    return Prepared(geo, geo.candidates() if geo.n >= 2 else None)
+
+
+def _candidate_graph(geo: _Geometry, mate: np.ndarray, edges=None) -> tuple[np.ndarray, np.ndarray]:
     """Steps 2-3: G_c in CSR form (with the warm start's pairs), ``mate`` extended on it by the min-degree greedy."""
     n = geo.n
-    eu, ev = geo.candidates()
+    eu, ev = geo.candidates() if edges is None else edges
     ia = np.flatnonzero(mate > np.arange(n))
     if ia.size:  # the warm start's pairs must be edges of G_c
         eu = np.concatenate([eu, ia.astype(np.int32)])
@@ -607,6 +622,7 @@ def exact_split(
     progress=None,
     stop=None,
     threads: int = 1,
+    prepared: Prepared | None = None,
 ) -> Split:
     """Maximum number of pairs for two heads, with a proof of optimality.
 
@@ -636,6 +652,9 @@ def exact_split(
     threads
         The candidate edges are found on this many threads (the split does
         not depend on it).
+    prepared
+        :func:`prepare` of the same points and machine, made beforehand (the
+        same split, without building its first part again).
 
     Returns
     -------
@@ -665,14 +684,17 @@ def exact_split(
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + float(time_limit)
     _check_machine(machine)
-    geo = _Geometry(as_points(points), machine, threads=threads)
+    if prepared is None:
+        geo, edges = _Geometry(as_points(points), machine, threads=threads), None
+    else:
+        geo, edges = prepared.geo, prepared.edges
     report = _reporter(progress, t0)
     mate, taken, rejected = _initial_mate(geo, initial)
     info = {"initial_pairs": taken, "initial_rejected": rejected}
     if geo.n < 2:
         return _trivial_split(geo, mate, info, t0)
 
-    indptr, indices = _candidate_graph(geo, mate)
+    indptr, indices = _candidate_graph(geo, mate, edges)
     start = _count_pairs(mate)
     report("start", round=0, pairs=start, candidate_edges=int(indices.size // 2))
     t_build = time.perf_counter() - t0
