@@ -281,6 +281,7 @@ def threads_worker(spec: str) -> dict:
         "certified": s.certified,
         "lower_bound": s.info.get("lower_bound"),
         "digest": hashlib.sha1(np.ascontiguousarray(s.tuples).tobytes()).hexdigest()[:12],
+        "peak_mb": _rss_mb(),
     }
 
 
@@ -289,8 +290,10 @@ def threads_table(points: int, robots: list[int], threads: list[int]) -> None:
         f"date {time.strftime('%Y-%m-%d %H:%M')} UTC, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}, "
         f"{points} random points on 450 x 300 mm"
     )
-    print("| K | threads | split s | CPU s | CPU / wall | x one thread | steps | certified | lower bound | same |")
-    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | :---: | ---: | :---: |")
+    print(
+        "| K | threads | split s | CPU s | CPU / wall | x one thread | steps | certified | lower bound | same | peak MB |"
+    )
+    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | :---: | ---: | :---: | ---: |")
     for k in robots:
         first = None
         for t in threads:
@@ -302,7 +305,7 @@ def threads_table(points: int, robots: list[int], threads: list[int]) -> None:
             print(
                 f"| {k} | {t} | {r['wall']:.1f} | {r['cpu']:.1f} | {r['cpu'] / r['wall']:.2f} | "
                 f"{r['wall'] / first['wall']:.2f} | {r['steps']} | {r['certified']} | {r['lower_bound']} | "
-                f"{'yes' if r['digest'] == first['digest'] else 'NO'} |",
+                f"{'yes' if r['digest'] == first['digest'] else 'NO'} | {r['peak_mb']:.0f} |",
                 flush=True,
             )
     print(f"load at the end {os.getloadavg()[0]:.2f}")

@@ -149,21 +149,24 @@ class _Geometry:
         return (np.abs(self.X[a] - self.X[b]) >= self.g) & (np.abs(self.Y[a] - self.Y[b]) <= self.W) & (a != b)
 
     def candidates(
-        self, k: int | None = None, quant: int | None = None, scan: int | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Directed candidate edges of step 2 (module settings unless given)."""
+        self, k: int | None = None, quant: int | None = None, scan: int | None = None, *, parts: bool = False
+    ):
+        """Directed candidate edges of step 2 (module settings unless given); ``parts``: as the list of
+        (eu, ev) of the chunks of sources, in order (their concatenation is the edges)."""
         return self.candidates_from(
             np.arange(self.n, dtype=np.int64),
             NEAREST if k is None else k,
             SPREAD if quant is None else quant,
             SCAN if scan is None else scan,
+            parts=parts,
         )
 
-    def candidates_from(self, sources, k: int, quant: int, scan: int):
-        """Candidate edges from the points ``sources`` to all points."""
+    def candidates_from(self, sources, k: int, quant: int, scan: int, *, parts: bool = False):
+        """Candidate edges from the points ``sources`` to all points (``parts``: see :meth:`candidates`)."""
         sources = np.asarray(sources, dtype=np.int64)
         if self.n < 2 or sources.size == 0:
-            return np.zeros(0, np.int32), np.zeros(0, np.int32)
+            none = np.zeros(0, np.int32), np.zeros(0, np.int32)
+            return [none] if parts else none
         if self._cells is None:
             ucells, cs = np.unique(self.cell, return_index=True)
             ce = np.append(cs[1:], self.n)
@@ -190,10 +193,10 @@ class _Geometry:
                 int(scan),
             )
 
-        parts = run_ordered(part, chunks(sources.size, self.threads if sources.size >= _PAR_MIN else 1), self.threads)
-        if len(parts) == 1:
-            return parts[0]
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        done = run_ordered(part, chunks(sources.size, self.threads if sources.size >= _PAR_MIN else 1), self.threads)
+        if parts or len(done) == 1:
+            return done if parts else done[0]
+        return np.concatenate([p[0] for p in done]), np.concatenate([p[1] for p in done])
 
 
 def tutte_berge_bound(points, machine: Machine, U) -> int:
@@ -495,17 +498,28 @@ def prepare(points, machine: Machine, *, threads: int = 1) -> Prepared:
     """The geometry and candidate edges of ``points`` (pass the result to :func:`exact_split`)."""
     _check_machine(machine)
     geo = _Geometry(as_points(points), machine, threads=threads)
-    return Prepared(geo, geo.candidates() if geo.n >= 2 else None)
+    return Prepared(geo, geo.candidates(parts=True) if geo.n >= 2 else None)
 
 
-def _candidate_graph(geo: _Geometry, mate: np.ndarray, edges=None) -> tuple[np.ndarray, np.ndarray]:
-    """Steps 2-3: G_c in CSR form (with the warm start's pairs), ``mate`` extended on it by the min-degree greedy."""
+def _candidate_graph(
+    geo: _Geometry, mate: np.ndarray, prepared: Prepared | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 2-3: G_c in CSR form (with the warm start's pairs), ``mate`` extended on it by the min-degree greedy.
+
+    The candidate edges of ``prepared`` are used (and dropped from it: a second use finds them again).
+    """
     n = geo.n
-    eu, ev = geo.candidates() if edges is None else edges
+    parts = None
+    if prepared is not None:
+        parts, prepared.edges = prepared.edges, None
+    if parts is None:
+        parts = geo.candidates(parts=True)
     ia = np.flatnonzero(mate > np.arange(n))
     if ia.size:  # the warm start's pairs must be edges of G_c
-        eu = np.concatenate([eu, ia.astype(np.int32)])
-        ev = np.concatenate([ev, mate[ia].astype(np.int32)])
+        parts = [*parts, (ia.astype(np.int32), mate[ia].astype(np.int32))]
+    eu = parts[0][0] if len(parts) == 1 else np.concatenate([p[0] for p in parts])  # one copy at most
+    ev = parts[0][1] if len(parts) == 1 else np.concatenate([p[1] for p in parts])
+    del parts
     indptr, indices = _build_csr(n, eu, ev, geo.threads)
     del eu, ev
     _k.greedy_extend(indptr, indices, mate)
@@ -684,17 +698,14 @@ def exact_split(
     t0 = time.perf_counter()
     deadline = None if time_limit is None else t0 + float(time_limit)
     _check_machine(machine)
-    if prepared is None:
-        geo, edges = _Geometry(as_points(points), machine, threads=threads), None
-    else:
-        geo, edges = prepared.geo, prepared.edges
+    geo = _Geometry(as_points(points), machine, threads=threads) if prepared is None else prepared.geo
     report = _reporter(progress, t0)
     mate, taken, rejected = _initial_mate(geo, initial)
     info = {"initial_pairs": taken, "initial_rejected": rejected}
     if geo.n < 2:
         return _trivial_split(geo, mate, info, t0)
 
-    indptr, indices = _candidate_graph(geo, mate, edges)
+    indptr, indices = _candidate_graph(geo, mate, prepared)
     start = _count_pairs(mate)
     report("start", round=0, pairs=start, candidate_edges=int(indices.size // 2))
     t_build = time.perf_counter() - t0
