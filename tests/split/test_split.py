@@ -86,10 +86,10 @@ def test_split_same_on_one_and_two_threads(K, n):
         assert two.certified  # a maximum matching, proved
 
 
-@pytest.mark.parametrize("K", [2, 4, 8])
-def test_split_honours_a_stop_with_a_cheap_valid_split(K):
+@pytest.mark.parametrize(("K", "n"), [(2, 3000), (4, 3000), (8, 3000), (2, 25_000)])  # 25 000: graph beside
+def test_split_honours_a_stop_with_a_cheap_valid_split(K, n):
     rng = np.random.default_rng(12)
-    pts = np.column_stack([rng.uniform(0, 450, 3000), rng.uniform(0, 300, 3000)])
+    pts = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
     m = Machine(K, 8.0, 96.0)
     polls = []
 

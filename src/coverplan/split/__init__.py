@@ -308,14 +308,17 @@ def split(
     # best
     tg = time.perf_counter()
     prep = None
-    if threads >= 2 and not clock.timed() and n >= BESIDE_MIN_POINTS:
+    if threads >= 2 and clock.deadline is None and n >= BESIDE_MIN_POINTS:
         # without a limit the matching's candidate graph is built beside the greedy its start comes from
         from concurrent.futures import ThreadPoolExecutor
 
-        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-split") as pool:
-            ahead = pool.submit(prepare, pts, machine, threads=threads)
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-split")
+        ahead = pool.submit(prepare, pts, machine, threads=threads)
+        try:
             g = best_greedy(pts, machine, threads=threads, clock=clock)
-            prep = ahead.result()
+            prep = None if clock.stopped() else ahead.result()  # stopped: not waited for
+        finally:
+            pool.shutdown(wait=False)
     else:
         g = best_greedy(pts, machine, threads=threads, clock=clock)
     greedy_s = time.perf_counter() - tg

@@ -420,8 +420,8 @@ def best_greedy(
 
     best: Split | None = None
     tried = []
-    timed = clock.timed()  # without a limit the point greedy, the longest, starts early
-    done = run_ordered(run, variants, threads, clock if timed else None, early=[] if timed else [len(variants) - 1])
+    early = [] if clock.deadline is not None else [len(variants) - 1]  # no limit: the longest starts early
+    done = run_ordered(run, variants, threads, clock if clock.timed() else None, early=early)
     for o, s in zip(variants, done, strict=True):
         if s is None:
             continue
