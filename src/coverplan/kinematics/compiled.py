@@ -206,7 +206,9 @@ def _retime(S, P, T, pts, dwell, tool, kin, C, Y):
     """Synchronous makespan of the plan's first ``T`` rows; centres to ``C``, table offsets to ``Y``."""
     k = S.shape[1]
     lt = np.full(k, -1, dtype=np.int64)
-    return _chain_time(S, P, T, False, False, C[0], 0.0, C[0], 0.0, lt, pts, dwell, tool, kin, True, C, Y)
+    return _chain_time(
+        S, P, T, np.bool_(False), np.bool_(False), C[0], 0.0, C[0], 0.0, lt, pts, dwell, tool, kin, np.bool_(True), C, Y
+    )
 
 
 def _kin_vector(spec, machine: Machine) -> np.ndarray:

@@ -210,7 +210,7 @@ def _evaluate(plan, T, move, model, scratch):
         lo, hi = wlo[q], whi[q]
         for phase in range(2):
             if phase == 0:
-                m, hl, hr = _emit(S, P, T, lo, hi, none2, none2, rep_S, -1, ins_S, pts, sep, window, CS, CP)
+                m, hl, hr = _emit(S, P, T, lo, hi, none2, none2, rep_S, np.int64(-1), ins_S, pts, sep, window, CS, CP)
             else:
                 m, hl, hr = _emit(S, P, T, lo, hi, rem, rep_idx, rep_S, hdr[0], ins_S, pts, sep, window, CS, CP)
                 if lo == 0 and m > 0:
@@ -226,7 +226,9 @@ def _evaluate(plan, T, move, model, scratch):
                 yl = Y[lo - 1] if hl else 0.0
                 cr = C[hi + 1] if hr else dummy_c
                 yr = Y[hi + 1] if hr else 0.0
-                d_sec += sign * _chain_time(CS, CP, m, hl, hr, cl, yl, cr, yr, lt, pts, dwell, tool, kin, False, C, Y)
+                d_sec += sign * _chain_time(
+                    CS, CP, m, hl, hr, cl, yl, cr, yr, lt, pts, dwell, tool, kin, np.bool_(False), C, Y
+                )
             else:
                 d_trav += sign * _chain_travel(CP, m)
     if obj != 2:
@@ -313,13 +315,13 @@ def _refresh(plan, T, rows, nr, model, scratch):
     dummy_c = np.zeros(k)
     for q in range(nw):
         lo, hi = wlo[q], whi[q]
-        m, hl, hr = _emit(S, P, T, lo, hi, none2, none2, dummy, -1, dummy[0], pts, sep, window, CS, CP)
+        m, hl, hr = _emit(S, P, T, lo, hi, none2, none2, dummy, np.int64(-1), dummy[0], pts, sep, window, CS, CP)
         lt = _last_tools(S, lo, tool, scan)
         cl = C[lo - 1] if hl else dummy_c
         yl = Y[lo - 1] if hl else 0.0
         cr = C[hi + 1] if hr else dummy_c
         yr = Y[hi + 1] if hr else 0.0
-        _chain_time(CS, CP, m, hl, hr, cl, yl, cr, yr, lt, pts, dwell, tool, kin, True, OC, OY)
+        _chain_time(CS, CP, m, hl, hr, cl, yl, cr, yr, lt, pts, dwell, tool, kin, np.bool_(True), OC, OY)
         for t in range(hi - lo + 1):
             for c in range(k):
                 C[lo + t, c] = OC[t, c]
@@ -560,7 +562,7 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
                 break
             i = at[p]
             r = slot[p]
-            nb_i = 0
+            nb_i = np.int64(0)
             for z in range(k):
                 if S[i, z] >= 0:
                     nb_i += 1
@@ -608,7 +610,7 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
                             touched[1] = at[c]
                             touched[2] = min(i, T - 1)
                             touched[3] = min(j, T - 1)
-                            _refresh(plan, T, touched, 4, model, scratch)
+                            _refresh(plan, T, touched, np.int64(4), model, scratch)
                         done = True
                         break
     return idx, T, evals, moves

@@ -441,8 +441,8 @@ def augment_roots(
                 else:
                     stamp[0] += 1
                     lb = _lca(x, y, mate, pre, fa, vis, stamp[0])
-                    qt = _blossom(x, y, lb, mate, pre, fa, typ, queue, qt)
-                    qt = _blossom(y, x, lb, mate, pre, fa, typ, queue, qt)
+                    qt = _blossom(np.int64(x), np.int64(y), lb, mate, pre, fa, typ, queue, np.int64(qt))
+                    qt = _blossom(np.int64(y), np.int64(x), lb, mate, pre, fa, typ, queue, np.int64(qt))
         for t in range(nt):
             v = touched[t]
             typ[v] = 0
@@ -522,8 +522,8 @@ def forest_phase(indptr, indices, mate, typ, pre, fa, vis, stamp, queue, root, f
                 continue
             stamp[0] += 1
             lb = _lca(x, y, mate, pre, fa, vis, stamp[0])
-            qt = _blossom(x, y, lb, mate, pre, fa, typ, queue, qt)
-            qt = _blossom(y, x, lb, mate, pre, fa, typ, queue, qt)
+            qt = _blossom(np.int64(x), np.int64(y), lb, mate, pre, fa, typ, queue, np.int64(qt))
+            qt = _blossom(np.int64(y), np.int64(x), lb, mate, pre, fa, typ, queue, np.int64(qt))
     return n_aug
 
 

@@ -340,7 +340,7 @@ def _lk_node(c, cand, tour, pos, st, lg, t1, maxdepth, eps, tt, gk, wk, fx):
     gk[0] = _dist(c, t1, t2)
     ci[0] = 0
     nt[0] = 0
-    k = 0
+    k = np.int64(0)
     best_gain = eps
     best_k = -1
     while True:
@@ -634,7 +634,9 @@ def _kick_run(c, cand, tour, pos, st, lg, q, inq, nkicks, window, mode, maxdepth
         _push(q, inq, st, c1)
         _push(q, inq, st, c2)
         _push(q, inq, st, d1)
-        g = _ls_run(c, cand, tour, pos, st, lg, q, inq, 1 << 40, True, maxdepth, eps, tt, gk, wk, fx)
+        g = _ls_run(
+            c, cand, tour, pos, st, lg, q, inq, np.int64(1 << 40), np.bool_(True), maxdepth, eps, tt, gk, wk, fx
+        )
         _clear_queue(q, inq, st)
         tot = delta - g
         if tot > eps:
