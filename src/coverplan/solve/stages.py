@@ -47,7 +47,9 @@ def objective_key(run: Run, plan: Plan) -> tuple:
 def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = None) -> Plan:
     """The joint local search from ``p`` on the objective, ``time_limit`` seconds; never worse on it."""
     from ..order.search import joint_search
+    from .warmup import wait
 
+    wait(stop)  # a first run's warm-up compiles the search's kernels: load them rather than compile them again
     ps, spec = run.ps, run.spec
     objective = objective or run.objective.search
     single = p.metrics.single_robot_travel
