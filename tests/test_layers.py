@@ -20,6 +20,7 @@ FLOORS = {
     "coverplan.exceptions": 0,
     "coverplan.choices": 0,
     "coverplan.resources": 0,
+    "coverplan._jit": 0,  # how kernels compile and cache
     # the machine's geometry, the TSP engine, raw input handling
     "coverplan.machine": 1,
     "coverplan.neighbours": 1,

@@ -50,8 +50,8 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numba import njit
 
+from ._jit import njit
 from .exceptions import InputError
 from .resources import MAX_COORD
 

@@ -45,7 +45,7 @@ def test_the_warm_up_plan_is_cheap_and_keeps_the_choices_that_pick_kernels():
 
 @pytest.mark.parametrize("robots", [2, 3])
 def test_the_warm_up_plan_runs_for_the_machine(robots):
-    warmup._warm_plan(Machine(robots=robots), warmup._warm_params(SolveParams()))
+    warmup.warm_plan(coverplan.solve, Machine(robots=robots), warmup._warm_params(SolveParams()))
 
 
 def test_started_once_a_process_in_a_child_that_plans_and_ends(fresh):

@@ -10,8 +10,8 @@ planner judges plans on time with it.  The tests hold it equal to
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..machine import Machine
 
 __all__ = ["plan_seconds"]

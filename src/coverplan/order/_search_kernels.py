@@ -8,8 +8,8 @@ model, :mod:`coverplan.kinematics.compiled`.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..kinematics.compiled import _chain_time
 from ..machine import row_feasible_q
 from .idle import _cheb, _place_idle, _smooth_idle

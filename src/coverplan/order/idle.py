@@ -23,8 +23,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..machine import place_idle_x
 
 

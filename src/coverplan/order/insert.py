@@ -25,9 +25,9 @@ tuples.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from scipy.spatial import cKDTree
 
+from .._jit import njit
 from .idle import _cheb, _place_idle
 
 

@@ -29,8 +29,8 @@ whole flow.  Without slots none of it is used.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..machine import Machine, quantise
 from .idle import _cheb, _place_idle, tuple_positions
 

@@ -23,8 +23,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
 from scipy.spatial import cKDTree
+
+from .._jit import njit
 
 
 @njit(cache=True, nogil=True)

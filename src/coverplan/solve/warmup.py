@@ -28,7 +28,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-__all__ = ["POINTS", "WAIT_S", "search_kernels_cached", "start", "wait"]
+__all__ = ["POINTS", "WAIT_S", "search_kernels_cached", "start", "wait", "warm_plan", "wanted"]
 
 POINTS = 30
 """Points of the warm-up's plan: few enough for a Held-Karp tour over its steps, enough for every search move."""
@@ -74,7 +74,7 @@ def start(machine, params, threads: int) -> bool:
             return False
         try:
             proc = subprocess.Popen(
-                [sys.executable, "-m", "coverplan.solve.warmup"],
+                [sys.executable, "-m", "coverplan.solve"],
                 stdin=subprocess.PIPE,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
@@ -121,26 +121,11 @@ def _warm_params(params):
     )
 
 
-def _warm_plan(machine, params) -> None:
-    """Plan :data:`POINTS` random points of a board twice the machine's head spacing across."""
+def warm_plan(solve, machine, params) -> None:
+    """Plan with ``solve`` :data:`POINTS` random points of a board a few head spacings across."""
     import numpy as np
-
-    from . import solve
 
     w = max(4.0 * float(machine.s_min), 10.0 * float(machine.delta)) * max(1, int(machine.robots))
     rng = np.random.default_rng(0)
     xy = rng.uniform((0.0, 0.0), (w, 6.0 * float(machine.delta)), (POINTS, 2))
     solve(xy, machine, params)
-
-
-def _main() -> int:  # pragma: no cover - run as a child process
-    try:
-        machine, params = pickle.loads(sys.stdin.buffer.read())
-        _warm_plan(machine, params)
-    except BaseException:
-        return 1
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(_main())

@@ -12,7 +12,8 @@ loops, no repeated neighbours.  ``mate[v]`` is the partner of ``v`` or -1.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .._jit import njit
 
 I64_MIN = np.iinfo(np.int64).min
 I64_MAX = np.iinfo(np.int64).max

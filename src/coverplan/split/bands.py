@@ -48,8 +48,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..machine import SCALE, Machine, as_points, quantise, row_feasible_q
 from ._types import Split
 

@@ -66,8 +66,8 @@ from __future__ import annotations
 from fractions import Fraction
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..machine import SCALE, Machine, as_points, quantise
 
 __all__ = ["step_lower_bound", "pair_bound", "groups_by_y"]

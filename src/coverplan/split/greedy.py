@@ -58,8 +58,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..exceptions import InputError
 from ..machine import SCALE, Machine, as_points, quantise
 from ._types import Split

@@ -21,8 +21,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..machine import Machine, quantise, row_feasible_q
 from ..neighbours import knn
 from ._types import Split

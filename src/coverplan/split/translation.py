@@ -29,9 +29,9 @@ O(N log N); the chain walk O(N).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from scipy.spatial import cKDTree
 
+from .._jit import njit
 from ..machine import Machine, as_points
 
 __all__ = ["dominant_shift", "dominant_translation", "successors", "translation_pairs", "walk_chains"]

@@ -51,7 +51,8 @@ local search it triggers plus at most ``O(n / 2)`` for its reversals.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .._jit import njit
 
 # ---------------------------------------------------------------- basics
 
