@@ -86,6 +86,24 @@ def check_target(path: Path, what: str, *, force: bool = False, folder_may_be_mi
         raise InputError(f"{p}: the folder {parent} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise InputError(f"{p}: the folder {parent} is not writable")
+    if parent.exists():
+        _probe(parent, p)
+
+
+def _probe(folder: Path, p: Path) -> None:
+    """Create and remove a file in ``folder``: the rights alone say nothing for root or on /proc, /sys."""
+    probe = folder / (temporary_name(p) + ".probe")
+    try:
+        fd = os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
+    except FileExistsError:
+        return  # a name taken: the folder takes files
+    except OSError as e:
+        raise InputError(f"{p}: no file can be written in the folder {folder} ({e.strerror})") from None
+    os.close(fd)
+    try:
+        os.unlink(probe)
+    except OSError:
+        pass
 
 
 def _alive(pid: int) -> bool:
