@@ -46,8 +46,8 @@ Deterministic; O(N log N * SUB) per offset.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..machine import SCALE, Machine, as_points, quantise, row_feasible_q
 from ._pool import Clock, run_ordered
 from ._types import Split

@@ -56,8 +56,8 @@ holds the x rank of each point still available.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..exceptions import InputError
 from ..machine import SCALE, Machine, as_points, quantise
 from ._pool import Clock, run_ordered

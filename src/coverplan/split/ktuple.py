@@ -46,8 +46,8 @@ split with the fewest tuples (ties: the most full tuples).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..exceptions import InputError
 from ..machine import SCALE, Machine, as_points, quantise, x_threshold_q
 from ._pool import Clock, run_ordered
