@@ -1,15 +1,18 @@
-"""Where numba caches coverplan's compiled kernels, and whether they are compiled yet.
+"""Where numba caches coverplan's kernels, and whether they are compiled yet.
 
-Numba caches a kernel beside its source (``__pycache__``) or, when that is
-not writable, under the user's cache folder (``~/.cache/numba``).  A
-read-only install run with an unwritable HOME has neither, and numba stops
-with "cannot cache function ...: no locator available".
-:func:`ensure_cache_dir` then points ``NUMBA_CACHE_DIR`` at a folder that is
-writable (``$XDG_CACHE_HOME`` or ``~/.cache``, else the temporary folder).
+Coverplan's kernels are cached in the user's cache folder, one folder per
+source digest (:mod:`coverplan._jit`); where that folder cannot be written,
+numba caches a kernel beside its source (``__pycache__``) or under
+``~/.cache/numba``.  A read-only install run with an unwritable HOME has none
+of these, and numba stops with "cannot cache function ...: no locator
+available".  :func:`ensure_cache_dir` then points ``NUMBA_CACHE_DIR`` at a
+folder that is writable (``$XDG_CACHE_HOME`` or ``~/.cache``, else the
+temporary folder).
 
 :func:`kernels_cached` tells whether the kernels a plan needs are in the
-cache: on a cold cache the first run compiles them (tens of seconds) before
-and while it plans, and a time limit cannot hold that run.
+cache: on a cold cache the first run compiles them (tens of seconds, partly
+in a second process: :mod:`coverplan.solve.warmup`) before and while it
+plans, and a time limit cannot hold that run.
 """
 
 from __future__ import annotations
