@@ -56,3 +56,16 @@ def test_exchange_never_breaks_a_constraint_nor_lengthens(seed, k, n):
     assert abs(before - closed_travel(p2) - info["gain"]) <= 1e-6 * max(1.0, before)
     assert s2.shape == steps.shape and (s2 >= 0).sum() == n
     assert_valid_plan(pts, Plan(m, n, s2, p2))
+
+
+def test_exchange_rounds_end_when_a_round_gains_little():
+    rng = np.random.default_rng(5)
+    pts = np.column_stack([rng.uniform(0, 400, 3000), rng.uniform(0, 100, 3000)])
+    m = Machine(2)
+    tup = coverplan.split.split(pts, m, "greedy").tuples
+    tup = tup[rng.permutation(tup.shape[0])]
+    pos = tuple_positions(pts, tup, m.sep, m.window)
+    _, _, every = partner_exchange(pts, tup, pos, m, min_round_gain=0.0)
+    _, _, cut = partner_exchange(pts, tup, pos, m, min_round_gain=0.05)
+    assert every["rounds"] > cut["rounds"] >= 1
+    assert 0 < cut["gain"] <= every["gain"]

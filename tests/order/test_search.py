@@ -220,3 +220,49 @@ def test_neighbours_of_copies_are_other_points():
     # each copy sees some copies of its own point and the nearest other points
     assert {int(c) for c in nbr[0] if c >= 0} & set(range(50, 101))
     assert {int(c) for c in nbr[0] if c >= 0} & set(range(1, 50))
+
+
+@pytest.mark.parametrize("objective", ["steps-then-travel", "gain"])
+def test_side_by_side_sweeps_same_plan_at_one_and_two_threads(objective):
+    # the rounds of a large plan (looked at side by side, then moved): here from the first point on
+    pts, m, steps, pos = _random_plan(21, 2, 1500)
+    single = closed_travel(pts[single_robot_order(pts)])
+    runs = [
+        joint_search(pts, steps, pos, m, objective=objective, single_travel=single, seed=3, threads=t, scan_from=0)
+        for t in (1, 2)
+    ]
+    (S1, P1, i1), (S2, P2, i2) = runs
+    assert np.array_equal(S1, S2) and np.array_equal(P1, P2)
+    assert i1["moves"] == i2["moves"] > 0 and i1["kinds"] == i2["kinds"]
+    assert i1["objective_after"] < i1["objective_before"]
+    assert_valid_plan(pts, Plan(m, pts.shape[0], S1, P1))
+    # about as good as one point after the other (within a few per cent on this badly ordered start)
+    f = joint_search(pts, steps, pos, m, objective=objective, single_travel=single, seed=3)[2]["objective_after"]
+    assert i1["objective_after"] <= f + 0.05 * abs(f)
+
+
+def test_side_by_side_sweeps_honour_the_stop():
+    pts, m, steps, pos = _random_plan(22, 2, 3000)
+    calls = []
+
+    def stop():
+        calls.append(1)
+        return len(calls) > 2
+
+    S, P, info = joint_search(pts, steps, pos, m, seed=0, threads=2, scan_from=0, stop=stop)
+    full = joint_search(pts, steps, pos, m, seed=0, threads=2, scan_from=0)[2]
+    assert len(calls) <= 8  # polled, and nothing ran on after it said stop
+    assert info["evaluations"] < full["evaluations"] / 4
+    assert_valid_plan(pts, Plan(m, pts.shape[0], S, P))
+
+
+def test_kinds_that_never_pay_are_dropped():
+    from coverplan.order.search import _KIND_ODDS, _KIND_PROBE, KINDS, _prune_kinds
+
+    on = np.ones(len(KINDS), dtype=np.bool_)
+    tally = np.zeros((2, len(KINDS)), dtype=np.int64)
+    tally[0, :] = _KIND_PROBE
+    tally[1, 1] = _KIND_PROBE // _KIND_ODDS + 1  # swaps pay
+    tally[0, 0] = _KIND_PROBE - 1  # relocations not tried enough to judge
+    _prune_kinds(on, tally)
+    assert on[0] and on[1] and not on[2:].any()

@@ -514,33 +514,97 @@ def _wake(S, T, touched, nt, active):
                         active[S[tt, zz]] = True
 
 
+#: a move that shifts rows copies the plan's tail; 2**this rows copied count as one evaluation (the polls)
+_SHIFT_ROWS_PER_EVAL = 6
+
+
+@njit(cache=True, nogil=True)
+def _move_arrays(k):
+    """The arrays of one proposed move: (hdr, touched, rem, rep_idx, rep_S, ins_S) (see :func:`_evaluate`)."""
+    return (
+        np.zeros(3, dtype=np.int64),
+        np.empty(4, dtype=np.int64),
+        np.full(2, -1, dtype=np.int64),
+        np.full(2, -1, dtype=np.int64),
+        np.full((2, k), -1, dtype=np.int64),
+        np.full(k, -1, dtype=np.int64),
+    )
+
+
+@njit(cache=True, nogil=True)
+def _first_move(p, plan, T, cur, f0, search, model, rules, scratch, move, row):
+    """The first move of point ``p`` that improves the objective ``f0`` of the plan, left in ``move``.
+
+    Returns ``(found, c, evaluations, kind, d_steps, d_travel, d_seconds)``; the plan is not changed.
+    """
+    S, at, slot = plan[0], plan[4], plan[5]
+    pas, nbr, _, _, alpha, w, single, allow_split, allow_oropt, kind_on, tally = search
+    pts, obj = model[0], model[5]
+    n_pts = pts.shape[0]
+    k = S.shape[1]
+    hdr = move[0]
+    evals = 0
+    i = at[p]
+    r = slot[p]
+    nb_i = 0
+    for z in range(k):
+        if S[i, z] >= 0:
+            nb_i += 1
+    for cand in range(nbr.shape[1] + 1):
+        if cand == nbr.shape[1]:  # a partial step on other heads (kinds 7 and 8)
+            if nb_i == k or k < 2:
+                continue
+            kinds_lo, kinds_hi = 7, 8 if nb_i == 1 else 9
+            j = i
+            c = p
+        else:
+            c = nbr[p, cand]
+            if c < 0 or c == p:
+                continue
+            j = at[c]
+            if j == i or pas[c] != pas[p]:
+                continue
+            kinds_lo, kinds_hi = 0, 7
+        for kind in range(kinds_lo, kinds_hi):
+            if not kind_on[kind]:
+                continue
+            nsub = k if kind == 0 or kind == 7 else (2 * k - 1 if kind == 8 else 1)
+            for sub in range(nsub):
+                if not _propose(kind, sub, p, c, i, j, r, nb_i, S, T, slot, rules, allow_split, allow_oropt, row, move):
+                    continue
+                dsteps = hdr[2]
+                if obj == 0 and dsteps > 0:
+                    continue
+                evals += 1
+                tally[0, kind] += 1
+                d_trav, d_sec = _evaluate(plan, T, move, model, scratch)
+                f1 = _objective(obj, cur[0] + dsteps, cur[1] + d_trav, cur[2] + d_sec, alpha, w, n_pts, single)
+                if f1 < f0 - 1e-9 * max(1.0, abs(f0)):
+                    return True, c, evals, kind, dsteps, d_trav, d_sec
+    return False, -1, evals, -1, 0, 0.0, 0.0
+
+
 @njit(cache=True, nogil=True)
 def _sweep(plan, T, cur, search, model, rules, start, max_evals):
     """One pass over the points (from ``order[start]``), applying every improving move found.
 
     ``plan`` = (S, P, C, Y, at, slot) is changed in place, ``cur`` (3,) =
     (steps, travel, seconds) too; ``search`` = (passes, neighbours, active,
-    order, alpha, w, single, allow_split, allow_oropt); ``model`` as in
+    order, alpha, w, single, allow_split, allow_oropt, kind_on, tally):
+    ``kind_on`` (9,) the move kinds tried, ``tally`` (2, 9) counts per kind of
+    the moves evaluated and accepted (added to); ``model`` as in
     :func:`_evaluate`; ``rules`` = (quantised points, sep_q, window_q,
     mean rule).  Returns ``(next start, T, evaluations, moves)``; next start
     == len(order) when the sweep is done.
     """
-    S, at, slot = plan[0], plan[4], plan[5]
-    pas, nbr, active, order, alpha, w, single, allow_split, allow_oropt = search
+    S, at = plan[0], plan[4]
+    active, order, alpha, w, single, tally = search[2], search[3], search[4], search[5], search[6], search[10]
     pts, obj, W = model[0], model[5], model[6]
     n_pts = pts.shape[0]
     k = S.shape[1]
     scratch = _scratch(k, W, S.shape[0])
-    hdr = np.zeros(3, dtype=np.int64)
-    touched = np.empty(4, dtype=np.int64)
-    move = (
-        hdr,
-        touched,
-        np.full(2, -1, dtype=np.int64),
-        np.full(2, -1, dtype=np.int64),
-        np.full((2, k), -1, dtype=np.int64),
-        np.full(k, -1, dtype=np.int64),
-    )
+    move = _move_arrays(k)
+    hdr, touched = move[0], move[1]
     row = np.empty(k, dtype=np.int64)
     evals = 0
     moves = 0
@@ -554,64 +618,64 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
         if not active[p]:
             continue
         active[p] = False
-        done = False
-        for cand in range(nbr.shape[1] + 1):
-            if done:
-                break
-            i = at[p]
-            r = slot[p]
-            nb_i = 0
-            for z in range(k):
-                if S[i, z] >= 0:
-                    nb_i += 1
-            if cand == nbr.shape[1]:  # a partial step on other heads (kinds 7 and 8)
-                if nb_i == k or k < 2:
-                    continue
-                kinds_lo, kinds_hi = 7, 8 if nb_i == 1 else 9
-                j = i
-                c = p
-            else:
-                c = nbr[p, cand]
-                if c < 0 or c == p:
-                    continue
-                j = at[c]
-                if j == i or pas[c] != pas[p]:
-                    continue
-                kinds_lo, kinds_hi = 0, 7
-            for kind in range(kinds_lo, kinds_hi):
-                if done:
-                    break
-                nsub = k if kind == 0 or kind == 7 else (2 * k - 1 if kind == 8 else 1)
-                for sub in range(nsub):
-                    if not _propose(
-                        kind, sub, p, c, i, j, r, nb_i, S, T, slot, rules, allow_split, allow_oropt, row, move
-                    ):
-                        continue
-                    dsteps = hdr[2]
-                    if obj == 0 and dsteps > 0:
-                        continue
-                    evals += 1
-                    d_trav, d_sec = _evaluate(plan, T, move, model, scratch)
-                    f1 = _objective(obj, cur[0] + dsteps, cur[1] + d_trav, cur[2] + d_sec, alpha, w, n_pts, single)
-                    if f1 < f0 - 1e-9 * max(1.0, abs(f0)):
-                        T = _apply(plan, T, move, pts, model[3], model[4], scratch[6], scratch[7])
-                        cur[0] += dsteps
-                        cur[1] += d_trav
-                        cur[2] += d_sec
-                        f0 = f1
-                        moves += 1
-                        _wake(S, T, touched, hdr[1], active)
-                        active[p] = True
-                        active[c] = True
-                        if obj == 2:
-                            touched[0] = at[p]
-                            touched[1] = at[c]
-                            touched[2] = min(i, T - 1)
-                            touched[3] = min(j, T - 1)
-                            _refresh(plan, T, touched, 4, model, scratch)
-                        done = True
-                        break
+        i = at[p]
+        found, c, ev, kind, dsteps, d_trav, d_sec = _first_move(
+            p, plan, T, cur, f0, search, model, rules, scratch, move, row
+        )
+        evals += ev
+        if not found:
+            continue
+        j = at[c]
+        if hdr[0] >= 0 or move[2][0] >= 0:  # rows shift: the tail is copied, counted as work
+            evals += (T - min(i, j)) >> _SHIFT_ROWS_PER_EVAL
+        T = _apply(plan, T, move, pts, model[3], model[4], scratch[6], scratch[7])
+        cur[0] += dsteps
+        cur[1] += d_trav
+        cur[2] += d_sec
+        f0 = _objective(obj, cur[0], cur[1], cur[2], alpha, w, n_pts, single)
+        moves += 1
+        tally[1, kind] += 1
+        _wake(S, T, touched, hdr[1], active)
+        active[p] = True
+        active[c] = True
+        if obj == 2:
+            touched[0] = at[p]
+            touched[1] = at[c]
+            touched[2] = min(i, T - 1)
+            touched[3] = min(j, T - 1)
+            _refresh(plan, T, touched, 4, model, scratch)
     return idx, T, evals, moves
+
+
+@njit(cache=True, nogil=True)
+def _scan(plan, T, cur, search, model, rules, lo, hi, found):
+    """The points ``order[lo:hi]`` looked at on the plan as it is, nothing changed: ``found[idx]`` set where
+    point ``order[idx]`` has an improving move; the others lose their ``active`` flag.
+
+    Read-only on the plan, so that stretches of the order can be scanned on
+    several threads at once (each its own ``tally``); the moves found are made
+    by :func:`_sweep` over those points afterwards.  Returns the evaluations.
+    """
+    S = plan[0]
+    active, order, alpha, w, single = search[2], search[3], search[4], search[5], search[6]
+    pts, obj, W = model[0], model[5], model[6]
+    k = S.shape[1]
+    scratch = _scratch(k, W, 1)
+    move = _move_arrays(k)
+    row = np.empty(k, dtype=np.int64)
+    evals = 0
+    f0 = _objective(obj, cur[0], cur[1], cur[2], alpha, w, pts.shape[0], single)
+    for idx in range(lo, hi):
+        p = order[idx]
+        if not active[p]:
+            continue
+        ok, _, ev, _, _, _, _ = _first_move(p, plan, T, cur, f0, search, model, rules, scratch, move, row)
+        evals += ev
+        if ok:
+            found[idx] = True
+        else:
+            active[p] = False
+    return evals
 
 
 _TWO_OPT_PASSES = 100  # passes of 2-opt at most (each O(T^2))

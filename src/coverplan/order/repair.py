@@ -28,6 +28,10 @@ from ..machine import Machine, quantise, row_feasible_q
 from ..neighbours import knn
 from .idle import _cheb
 
+#: a round of exchanges that shortens the tour by less than this part of it is the last: the rounds after
+#: the first few gain little and each costs as much as the first
+MIN_ROUND_GAIN = 1e-4
+
 
 @njit(cache=True, nogil=True)
 def _local_cost(P, i, j, n):
@@ -147,6 +151,7 @@ def partner_exchange(
     axis_scale=None,
     dwell=None,
     deadline: float | None = None,
+    min_round_gain: float = MIN_ROUND_GAIN,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve a plan's travel by swapping one head's points between its steps.
 
@@ -171,10 +176,13 @@ def partner_exchange(
     deadline
         ``time.perf_counter()`` value to stop at (None: run to the end); the
         sweeps run in stretches of a few milliseconds, checked against it.
+    min_round_gain
+        The sweeps (rounds) end after one that shortened the tour by less
+        than this part of its cost (0: until a round finds no swap).
 
     Returns
     -------
-    New steps, positions, and ``{"moves", "gain"}``.  The number of steps is
+    New steps, positions, and ``{"moves", "gain", "rounds"}``.  The number of steps is
     unchanged; the travel never increases.
     """
     S = np.ascontiguousarray(steps, dtype=np.int64).copy()
@@ -204,8 +212,11 @@ def partner_exchange(
     sep_q = np.ascontiguousarray(machine.sep_q)
     stretch = max(256, 200_000 // max(1, k * nbr.shape[1]))  # positions per call: a few ms each
     out_of_time = False
+    cost = float(np.abs(np.diff(np.vstack([P, P[:1]]), axis=0)).max(axis=1).sum()) + float(_row_dwells(S, dw).sum())
+    rounds = 0
     for _ in range(int(max_sweeps)):
-        before = moves
+        before, gain_before = moves, gain
+        rounds += 1
         for lo in range(0, n, stretch):
             if deadline is not None and time.perf_counter() >= deadline:
                 out_of_time = True
@@ -229,7 +240,7 @@ def partner_exchange(
             )
             moves += mv
             gain += g
-        if out_of_time or moves == before:
+        if out_of_time or moves == before or gain - gain_before < min_round_gain * (cost - gain):
             break
     if axis_scale is not None:
         P = np.ascontiguousarray(positions, dtype=np.float64).copy()  # only full steps swap: all heads at points
@@ -237,4 +248,10 @@ def partner_exchange(
         for r in range(k):
             rows = np.flatnonzero(sel[:, r])
             P[rows, 2 * r : 2 * r + 2] = real[S[rows, r]]
-    return S, P, {"moves": int(moves), "gain": float(gain)}
+    return S, P, {"moves": int(moves), "gain": float(gain), "rounds": rounds}
+
+
+def _row_dwells(S: np.ndarray, dwell: np.ndarray) -> np.ndarray:
+    """Each step's longest dwell (T,)."""
+    d = np.where(S >= 0, dwell[np.maximum(S, 0)], 0.0)
+    return d.max(axis=1) if d.size else np.zeros(S.shape[0])

@@ -58,9 +58,24 @@ from scipy.spatial import cKDTree
 
 from ..kinematics.compiled import _kin_vector, _retime
 from ..machine import Machine, quantise
-from ._search_kernels import _kick, _objective, _smooth, _sweep, _two_opt
+from ._search_kernels import _kick, _objective, _scan, _smooth, _sweep, _two_opt
 
 OBJECTIVES = ("steps-then-travel", "gain", "time")
+#: the move kinds of :func:`._search_kernels._propose`, in its numbering
+KINDS = (
+    "relocate",
+    "swap",
+    "split before",
+    "split after",
+    "or-opt before",
+    "or-opt after",
+    "merge",
+    "other head",
+    "shift heads",
+)
+#: plans of at least this many points are searched in rounds of a look at many points side by side, then
+#: the moves found (:meth:`_Search.scanned_sweep`); smaller ones one point after the other
+SCAN_FROM = 50_000
 _OBJ = {name: i for i, name in enumerate(OBJECTIVES)}
 
 
@@ -162,6 +177,7 @@ class _Search:
     """
 
     def __init__(self, pts, S0, P0, machine, obj, kin, *, passes, dwell, tool, nbr, weight, single, window, seed):
+        self.passes = passes
         n = pts.shape[0]
         T, k = S0.shape
         cap = T + n + 2
@@ -186,7 +202,11 @@ class _Search:
         self.rules = (quantise(pts), np.ascontiguousarray(machine.sep_q), machine.window_q, machine.y_rule == "mean")
         self.active = np.ones(n, dtype=np.bool_)
         order = np.random.default_rng(seed).permutation(n).astype(np.int64)
+        self.order = order
+        self.kind_on = np.ones(len(KINDS), dtype=np.bool_)
+        self.tally = np.zeros((2, len(KINDS)), dtype=np.int64)  # moves evaluated, accepted, per kind
         self.search = (passes, nbr, self.active, order, self.alpha, self.weight, self.single, obj != 0, True)
+        self.search += (self.kind_on, self.tally)
         self.cur = np.array([float(T), _closed_travel(P0), self.retime() if obj == 2 else 0.0])
 
     def f(self, cur=None) -> float:
@@ -222,6 +242,8 @@ class _Search:
 
     def sweep(self, deadline, stop, info) -> tuple[int, bool]:
         """One sweep over every point, in chunks so that the bounds are polled; (moves, interrupted)."""
+        if self.n >= self.scan_from and self.obj != 2:
+            return self.scanned_sweep(deadline, stop, info)
         start, moves = 0, 0
         while start < self.n:
             start, self.T, ev, mv = _sweep(
@@ -229,12 +251,82 @@ class _Search:
             )
             info["evaluations"] += int(ev)
             moves += int(mv)
-            if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
+            _prune_kinds(self.kind_on, self.tally)
+            if _bounds_bit(deadline, stop):
                 return moves, True
+        return moves, False
+
+    scan_from = SCAN_FROM  # set by joint_search
+    threads = 1
+
+    def scanned_sweep(self, deadline, stop, info) -> tuple[int, bool]:
+        """One sweep in rounds of ``_ROUND`` points: each round looked at on the plan as it is, in stretches
+        side by side on ``threads`` threads (:func:`_scan`, read-only), then the points that have an improving
+        move searched again and moved one after the other (:func:`_sweep`).
+
+        What a point is found to have does not depend on the stretches nor on the
+        threads, and the moves are made in the points' order: the same plan at
+        any thread count.  On a large plan moves are rare (one in 10^4 to 10^5
+        evaluations), so nearly all of the work is the side-by-side scanning.
+        """
+        moves = 0
+        pool = None
+        if self.threads > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            pool = ThreadPoolExecutor(self.threads)
+        try:
+            for r0 in range(0, self.n, _ROUND):
+                r1 = min(self.n, r0 + _ROUND)
+                found = np.zeros(self.n, dtype=np.bool_)
+                cur = self.cur.copy()
+                pieces = [(lo, min(r1, lo + _PIECE)) for lo in range(r0, r1, _PIECE)]
+
+                def scan(piece, cur=cur, found=found):
+                    tally = np.zeros_like(self.tally)
+                    if _bounds_bit(deadline, stop):
+                        return 0, tally, True
+                    search = self.search[:10] + (tally,)
+                    ev = _scan(self.plan, self.T, cur, search, self.model, self.rules, piece[0], piece[1], found)
+                    return int(ev), tally, False
+
+                done = list(pool.map(scan, pieces)) if pool is not None else [scan(pc) for pc in pieces]
+                for ev, tally, _ in done:
+                    info["evaluations"] += ev
+                    self.tally += tally
+                if any(d[2] for d in done):
+                    return moves, True
+                again = self.order[np.flatnonzero(found[r0:r1]) + r0]
+                search = self.search[:3] + (again,) + self.search[4:]
+                start = 0
+                while start < again.shape[0]:
+                    start, self.T, ev, mv = _sweep(
+                        self.plan, self.T, self.cur, search, self.model, self.rules, start, _CHUNK
+                    )
+                    info["evaluations"] += int(ev)
+                    moves += int(mv)
+                    if _bounds_bit(deadline, stop):
+                        return moves, True
+                _prune_kinds(self.kind_on, self.tally)
+        finally:
+            if pool is not None:
+                pool.shutdown()
         return moves, False
 
 
 _CHUNK = 20000  # evaluations between two polls of the time limit and of ``stop``
+_ROUND = 1 << 15  # points looked at before the moves found are made
+_PIECE = 1 << 11  # points of one stretch on one thread (a few ms): the bounds are polled between them
+#: a move kind is no longer tried once it was evaluated this often and accepted less than once in
+#: _KIND_ODDS evaluations: on a pipeline's plan of 2*10^5 random points (K = 2) the Or-opt moves took 2/3 of
+#: the evaluations and one was accepted in 2.9*10^6 (swaps: one in 19 000); see benchmarks/RESULTS.md
+_KIND_PROBE = 100_000
+_KIND_ODDS = 100_000
+
+
+def _prune_kinds(kind_on: np.ndarray, tally: np.ndarray) -> None:
+    """Switch off, in place, the kinds that were tried ``_KIND_PROBE`` times and seldom paid (``tally``)."""
+    kind_on &= ~((tally[0] >= _KIND_PROBE) & (tally[1] * _KIND_ODDS < tally[0]))
 
 
 def _descend(st: _Search, max_sweeps: int, deadline, stop, info: dict) -> tuple:
@@ -348,6 +440,8 @@ def joint_search(
     time_limit: float | None = None,
     stop=None,
     seed: int = 0,
+    threads: int = 1,
+    scan_from: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve an ordered plan by changing partners and order together.
 
@@ -376,13 +470,20 @@ def joint_search(
         The best plan so far is returned when one bites.
     seed
         Order in which the points are visited.
+    threads, scan_from
+        From ``scan_from`` points on (None: :data:`SCAN_FROM`), the travel and gain objectives are
+        searched in rounds: many points looked at side by side on ``threads``
+        threads, then the moves found made one after the other.  Which points
+        move does not depend on ``threads``: the same plan at any thread count
+        (unless a bound bites).
 
     Returns
     -------
     steps, positions, info
         ``info``: ``moves``, ``sweeps``, ``evaluations``, ``objective_before`` /
         ``objective_after`` (the search's own measure: steps * alpha + travel,
-        -gain or seconds), ``seconds``.  Never worse than the input on that measure.
+        -gain or seconds), ``seconds``, ``kinds`` (kind name: moves evaluated,
+        accepted).  Never worse than the input on that measure.
     """
     obj = _check_objective(objective, spec, single_travel)
     t0 = time.perf_counter()
@@ -418,6 +519,7 @@ def joint_search(
         window=window,
         seed=seed,
     )
+    st.threads, st.scan_from = max(1, int(threads)), SCAN_FROM if scan_from is None else int(scan_from)
     info["objective_before"] = st.f()
     S, P, cur = _descend(st, max_sweeps, deadline, stop, info)
     one_pass = passes is None or bool(np.all(st.search[0] == st.search[0][0]))  # kicks and 2-opt mix passes
@@ -427,5 +529,6 @@ def joint_search(
         if st.f(cur2) < st.f(cur):
             S, P, cur = S2, P2, cur2
     info["objective_after"] = st.f(cur)
+    info["kinds"] = {name: (int(st.tally[0, z]), int(st.tally[1, z])) for z, name in enumerate(KINDS)}
     info["seconds"] = time.perf_counter() - t0
     return S, P, info

@@ -29,7 +29,7 @@ from ..metrics import closed_travel
 from ..tsp import solve
 from .idle import smooth_idle, sync_tuples, tuple_positions
 from .insert import cheapest_insertion
-from .repair import partner_exchange
+from .repair import MIN_ROUND_GAIN, partner_exchange
 
 __all__ = ["order_tuples", "STRATEGIES", "FIXED_S_PER_STEP", "SETUP_S_PER_STEP"]
 
@@ -165,12 +165,16 @@ def _polish(st: _Ordering, seq: np.ndarray, info: dict, *, share: float = 0.5, a
 
 
 def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int, info: dict) -> int:
-    """One round of partner exchange along ``seq`` (tuples and positions rewritten); returns its moves."""
+    """One round of partner exchange along ``seq`` (tuples and positions rewritten); returns its moves.
+
+    A round that shortens the tour by less than ``MIN_ROUND_GAIN`` of it is the last one (``info["last"]``).
+    """
     t3 = time.perf_counter()
     s_new, p_new, ex = partner_exchange(points, st.tuples[seq], st.pos[seq], machine, kc=kc, deadline=st.deadline)
     st.tuples[seq], st.pos[seq] = s_new, p_new
     info["exchange_moves"] += ex["moves"]
     info["seconds_exchange"] = info.get("seconds_exchange", 0.0) + time.perf_counter() - t3
+    info["exchange_last"] = ex["gain"] < MIN_ROUND_GAIN * closed_travel(st.pos[seq])
     return ex["moves"]
 
 
@@ -200,6 +204,8 @@ def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchang
         st.smooth(seq)
         info.setdefault("tour_exchanged", closed_travel(st.pos[seq]))
         done += 1
+        if info.pop("exchange_last"):
+            break
         if done >= max(1, rounds) and (st.deadline is None or not st.setup_fits(2.0 * (time.perf_counter() - t_round))):
             break
     info["rounds"] = done

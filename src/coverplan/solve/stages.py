@@ -72,6 +72,7 @@ def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = 
         time_limit=time_limit,
         stop=stop,
         seed=int(run.params.seed),
+        threads=run.threads,
     )
     if objective != "time" and info["moves"]:  # no move: the ordered plan, smoothed already
         grace = None if time_limit is None else t0 + 1.05 * time_limit
