@@ -7,6 +7,16 @@ plot to benchmarks/out/scale.png.
 
     python benchmarks/bench_scale.py [--sizes 1000,10000,100000,1000000] [--robots 2,4]
                                      [--time-limit 600] [--split best]
+
+With ``--threads 1,2``: the thread table instead.  For each input (random points on
+450 x 300 mm of each ``--random`` size, and the step-and-repeat ``--panel`` of
+``--board``; K = 2, baseline on, default settings, no time limit) the plan at each
+thread count side by side: wall time, the stage times, the joint search's moves,
+travel against a one-thread plan at ``--reference-limit`` seconds (the 600-s plan;
+``--no-reference`` skips it), peak memory; each run in its own subprocess.
+
+    python benchmarks/bench_scale.py --threads 1,2                     # 2*10^5, 10^6 and the panel
+    python benchmarks/bench_scale.py --threads 1,2 --random 20000 --panel 3x5 --no-reference   # a try
 """
 
 from __future__ import annotations
@@ -39,13 +49,106 @@ print(json.dumps({"n": n, "k": k, "steps": p.n_steps, "travel": p.metrics.travel
 """
 
 
+BOARD = HERE.parents[1] / "shared" / "data" / "excellon" / "boards" / "ulx3s-PTH.drl"
+
+THREADS_CHILD = r"""
+import json, os, resource, sys, time
+import numpy as np
+import coverplan
+from coverplan.io import read_points
+from coverplan.io.panel import panel_of
+what, threads, tl = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+tl = None if tl == "none" else float(tl)
+if what.startswith("random:"):
+    n = int(what.split(":")[1])
+    rng = np.random.default_rng(n)
+    pts = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
+else:
+    board, panel, gap = what.split(":", 1)[1].rsplit(":", 2)
+    pts = panel_of(read_points(board), panel, gap=gap).xy
+coverplan.solve(pts[:300], coverplan.Machine(2), baseline=True, threads=threads)  # load the kernels
+t0 = time.perf_counter()
+p = coverplan.solve(pts, coverplan.Machine(2), baseline=True, threads=threads, time_limit=tl)
+wall = time.perf_counter() - t0
+js = p.metrics.joint_search
+print(json.dumps({"n": int(pts.shape[0]), "threads": threads, "steps": p.n_steps, "travel": p.metrics.travel,
+  "t": p.timings, "wall": wall, "moves": js.moves if js else 0, "load": os.getloadavg()[0],
+  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def _child(what: str, threads: int, limit: str) -> dict | str:
+    """One plan in its own process: its figures, or the last line of its error."""
+    r = subprocess.run([sys.executable, "-c", THREADS_CHILD, what, str(threads), limit], capture_output=True, text=True)
+    if r.returncode != 0:
+        return (r.stderr.strip().splitlines() or ["?"])[-1]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def thread_table(a) -> None:
+    """The plan of each input at each thread count side by side, against the one-thread reference plan."""
+    import os
+    import platform
+    import time
+
+    threads = [int(t) for t in a.threads.split(",")]
+    inputs = [(f"{int(n)} random", f"random:{int(n)}") for n in a.random.split(",") if n]
+    if a.panel:
+        inputs.append((f"{Path(a.board).name} {a.panel} panel", f"panel:{a.board}:{a.panel}:{a.gap}"))
+    print(
+        f"date {time.strftime('%Y-%m-%d %H:%M')} UTC, {platform.machine()}, {os.cpu_count()} cores, "
+        f"load {os.getloadavg()[0]:.2f}; K = 2, baseline, defaults, no limit; reference: one thread at "
+        f"{'none' if a.no_reference else f'{a.reference_limit:g} s'}\n"
+    )
+    print(
+        "| input | N | threads | wall s | split s | order s | search s | baseline s | moves | travel | "
+        "vs reference | peak MB | load |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for name, what in inputs:
+        ref = None if a.no_reference else _child(what, 1, f"{a.reference_limit:g}")
+        rows = [(t, _child(what, t, "none")) for t in threads]
+        if ref is not None:
+            rows.append((f"1 at {a.reference_limit:g} s", ref))
+        base = {t: d for t, d in rows if isinstance(d, dict)}
+        for t, d in rows:
+            if not isinstance(d, dict):
+                print(f"| {name} | | {t} | failed: {d} |", flush=True)
+                continue
+            tt = d["t"]
+            versus = f"{d['travel'] / ref['travel']:.4f}" if isinstance(ref, dict) else "-"
+            print(
+                f"| {name} | {d['n']} | {t} | {d['wall']:.1f} | {tt.get('split', 0):.1f} | "
+                f"{tt.get('order', 0) + tt.get('insert', 0):.1f} | {tt.get('search', 0):.1f} | "
+                f"{tt.get('baseline', 0):.1f} | {d['moves']} | {d['travel']:.1f} | {versus} | {d['peak_mb']:.0f} | "
+                f"{d['load']:.2f} |",
+                flush=True,
+            )
+        if 1 in base and len(threads) > 1:
+            for t in threads[1:]:
+                if t in base:
+                    w = base[t]["wall"] / base[1]["wall"]
+                    srch = base[t]["t"].get("search", 0) / max(1e-9, base[1]["t"].get("search", 0))
+                    print(f"| {name}: {t} threads / 1 | | | {w:.2f}x | | | {srch:.2f}x | | | | | | |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="1000,10000,100000,1000000")
     ap.add_argument("--robots", default="2,4")
     ap.add_argument("--time-limit", default="600")
     ap.add_argument("--split", default="best")
+    ap.add_argument("--threads", default=None, help="e.g. 1,2: the thread table instead (see above)")
+    ap.add_argument("--random", default="200000,1000000", help="thread table: sizes of the random inputs")
+    ap.add_argument("--board", default=str(BOARD), help="thread table: the board of the panel")
+    ap.add_argument("--panel", default="28x54", help="thread table: NXxNY of the board ('' for none)")
+    ap.add_argument("--gap", default="2", help="thread table: mm between the board copies of the panel")
+    ap.add_argument("--reference-limit", type=float, default=600.0)
+    ap.add_argument("--no-reference", action="store_true", help="thread table: no reference plan")
     a = ap.parse_args()
+    if a.threads:
+        thread_table(a)
+        return
     rows = []
     print(f"split={a.split} time_limit={a.time_limit}\n")
     print("| N | K | steps | gain | split s | order s | baseline s | wall s | peak MB |")

@@ -25,12 +25,11 @@ SHARES: dict[str, Share] = {
     "pipeline_before_search": Share(
         0.8,
         "travel and gain: the pipeline (split, order, baseline) takes this part of the limit when the joint "
-        "search follows, which then has the rest up to search_end",
+        "search follows, which then has the rest up to the end less the reserve (see Budget.search_left)",
     ),
-    "search_end": Share(
-        0.9,
-        "travel and gain: the joint search ends by this part of the limit, leaving time for the exact plan of "
-        "tiny sets, the guarantee and the final check",
+    "exact_after_search": Share(
+        0.1,
+        "travel on a tiny set: the joint search leaves this part of the limit to the exact plan after it",
     ),
     "guard_reserve": Share(
         0.3,
@@ -67,16 +66,20 @@ SHARES: dict[str, Share] = {
         "each pass's split takes this part of what is left (by its share of the points): the ordering is the "
         "long stage",
     ),
+    "reserve_cap": Share(
+        0.25,
+        "the reserve for the plan's assembly (RESERVE_S_PER_POINT per point, at the run's pace) is at most this "
+        "part of the limit: a slow pace must leave the stages most of it",
+    ),
 }
 
 #: CPU seconds per point and head of the never-worse guard (the one-head plan's positions and travel).
 GUARD_S_PER_CELL = 0.35e-6
 
-# CPU seconds per point of the plan's assembly and final check (no limit can cut them short), kept
-# out of the stages' shares; see benchmarks/RESULTS.md, "Time limits".
-RESERVE_S_PER_POINT = 1.0e-6
-#: The reserve is at most this part of the limit.
-RESERVE_MAX_SHARE = 0.25
+#: CPU seconds per point of what follows the last stage that polls the budget (the plan's assembly: its
+#: metrics, the idle heads' smoothing, the tool record; the command line's contract check and writing),
+#: kept back from the stages; measured at 10^6 points, K = 2 (benchmarks/RESULTS.md, "Time limits").
+RESERVE_S_PER_POINT = 2.0e-6
 #: The least budget a stage is given (seconds): a stage that gets a limit always gets to start.
 MIN_STAGE_S = 0.01
 
@@ -130,11 +133,11 @@ class Budget:
 
     def guard_reserve(self, n_points: int, robots: int, *, quick: bool = False) -> float:
         """Seconds kept back from the joint search for the never-worse guard after it (it cannot be cut short):
-        ``GUARD_S_PER_CELL`` per point and head, at most the ``guard_reserve`` share; 0 without a limit, with
+        ``GUARD_S_PER_CELL`` per point and head at the run's pace, at most the ``guard_reserve`` share; 0 without a limit, with
         one head or when the guard returns at once (``quick``)."""
         if self.time_limit is None or robots == 1 or quick:
             return 0.0
-        return min(self.share("guard_reserve") * self.time_limit, GUARD_S_PER_CELL * n_points * robots)
+        return min(self.share("guard_reserve") * self.time_limit, GUARD_S_PER_CELL * n_points * robots * self.pace())
 
     def pace(self) -> float:
         """Wall / CPU seconds of this run so far (>= 1): how much slower than on an idle core it goes."""
@@ -145,7 +148,17 @@ class Budget:
         """The assembly and final check after the last stage, at this run's pace."""
         if self.time_limit is None:
             return 0.0
-        return min(RESERVE_MAX_SHARE * self.time_limit, RESERVE_S_PER_POINT * self.n_points * self.pace())
+        cap = self.share("reserve_cap") * self.time_limit
+        return min(cap, RESERVE_S_PER_POINT * self.n_points * self.pace())
+
+    def search_left(self, keep: float = 0.0, *, exact_follows: bool = False) -> float | None:
+        """Seconds for the joint search: up to the end of the limit less ``keep`` (the guard after it) and the
+        reserve; less the ``exact_after_search`` share too when the exact plan of a tiny set follows."""
+        if self.time_limit is None:
+            return None
+        if exact_follows:
+            keep += self.limit("exact_after_search")
+        return self.left(None, keep + self.reserve())
 
     def budget(self, fraction: float, keep: float = 0.0) -> float | None:
         """``fraction`` of the seconds left once ``keep`` is set aside (at least MIN_STAGE_S), or None without a limit."""

@@ -22,6 +22,7 @@ from .run import Run
 from .sequence import one_head_plan
 from .stages import (
     exact_stage,
+    guard_needless,
     guard_stage,
     joint_on_time,
     joint_stage,
@@ -61,11 +62,12 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
         )
         if beside is not None and run.objective.needs_baseline:  # the search on gain needs the single-head travel
             p = _add_beside(run, p, beside, budget)
+        exact = bool(params.exact) and p.n_points <= params.exact and params.objective == "travel"
+        exact = exact and not run.several_passes
         if search and run.machine.robots > 1 and not p.interrupted:
-            quick = params.objective == "travel" and p.n_steps < p.n_points  # the guard returns at once
-            keep = budget.guard_reserve(p.n_points, run.machine.robots, quick=quick)
-            p = joint_stage(run, p, budget.left("search_end", keep), budget.stop)
-        if params.exact and p.n_points <= params.exact and params.objective == "travel" and not run.several_passes:
+            keep = budget.guard_reserve(p.n_points, run.machine.robots, quick=guard_needless(run, p))
+            p = joint_stage(run, p, budget.search_left(keep, exact_follows=exact), budget.stop)
+        if exact:
             p = exact_stage(run, p, budget)
     if beside is not None and not run.objective.needs_baseline:
         p = _add_beside(run, p, beside, budget)

@@ -30,6 +30,7 @@ from .timing import dwell_tool, seconds, time_local_search
 __all__ = [
     "bits_stage",
     "exact_stage",
+    "guard_needless",
     "guard_stage",
     "joint_stage",
     "single_head_order",
@@ -141,6 +142,14 @@ def single_head_order(run: Run, budget: Budget) -> np.ndarray | None:
     return order
 
 
+def guard_needless(run: Run, p: Plan) -> bool:
+    """On travel ``p`` beats or ties any one-head plan (which has a step per point): fewer steps, or as many
+    with no travel (copies of one point)."""
+    if run.params.objective != "travel":
+        return False
+    return p.n_steps < p.n_points or (p.n_steps == p.n_points and p.travel <= 0.0)
+
+
 def guard_stage(run: Run, p: Plan, budget: Budget, one: Plan | None = None) -> Plan:
     """Never worse than one head: the one-head plan when it is better on the objective, else ``p``.
 
@@ -151,8 +160,8 @@ def guard_stage(run: Run, p: Plan, budget: Budget, one: Plan | None = None) -> P
     p = replace(p, metrics=replace(p.metrics, chosen="K heads"))
     if p.machine.robots == 1 or p.interrupted:
         return p
-    if run.params.objective == "travel" and p.n_steps < p.n_points:
-        return p  # fewer steps than one head: better whatever the travel
+    if guard_needless(run, p):
+        return p
     if p.single_order is None:
         p.single_order = single_head_order(run, budget)
         if p.single_order is None:  # stopped before one head was planned: the plan as it is
