@@ -266,3 +266,15 @@ def test_kinds_that_never_pay_are_dropped():
     tally[0, 0] = _KIND_PROBE - 1  # relocations not tried enough to judge
     _prune_kinds(on, tally)
     assert on[0] and on[1] and not on[2:].any()
+
+
+def test_deterministic_solve_searches_side_by_side_to_the_one_thread_plan(monkeypatch):
+    import coverplan.order.search as search
+
+    monkeypatch.setattr(search, "SCAN_FROM", 0)  # the rounds of large plans, here on 2600 points
+    rng = np.random.default_rng(8)
+    pts = rng.uniform(0, [400, 60], (2600, 2))
+    one, two = (solve(pts, Machine(2), baseline=True, threads=t, deterministic=True) for t in (1, 2))
+    assert_valid_plan(pts, two)
+    assert np.array_equal(one.steps, two.steps) and np.array_equal(one.positions, two.positions)
+    assert one.metrics.joint_search.moves == two.metrics.joint_search.moves > 0
