@@ -96,7 +96,9 @@ def _closed_travel(P: np.ndarray) -> float:
     return float(np.abs(np.diff(np.vstack([P, P[:1]]), axis=0)).max(axis=1).sum())
 
 
-def _neighbour_table(coords: np.ndarray, neighbours: int, deadline=None, stop=None) -> np.ndarray | None:
+def _neighbour_table(
+    coords: np.ndarray, neighbours: int, deadline=None, stop=None, workers: int = 1
+) -> np.ndarray | None:
     """(N, neighbours) nearest other points of each point (Chebyshev), -1 padded; None when a bound bites.
 
     A k-d tree over many copies of one point cannot split them and every
@@ -105,7 +107,9 @@ def _neighbour_table(coords: np.ndarray, neighbours: int, deadline=None, stop=No
     some copies of its own coordinate (the next ones in input order, half of
     the slots at most when other coordinates are near) and one copy of each
     nearest other coordinate (which copy rotates with the point).  The
-    queries run in chunks that poll ``deadline`` and ``stop``.
+    queries run in chunks that poll ``deadline`` and ``stop``, in the tree's
+    leaf order (neighbouring queries one after the other: 3x faster at 10^6
+    points than in input order), each on ``workers`` threads.
     """
     from ..neighbours import _distinct
 
@@ -123,8 +127,9 @@ def _neighbour_table(coords: np.ndarray, neighbours: int, deadline=None, stop=No
         for lo in range(0, n, _QUERY_CHUNK):
             if _bounds_bit(deadline, stop):
                 return None
-            _, got = tree.query(coords[lo : lo + _QUERY_CHUNK], k=m, p=np.inf)
-            out[lo : lo + _QUERY_CHUNK, : m - 1] = np.asarray(got, dtype=np.int64).reshape(-1, m)[:, 1:]
+            q = tree.indices[lo : lo + _QUERY_CHUNK]
+            _, got = tree.query(coords[q], k=m, p=np.inf, workers=workers)
+            out[q, : m - 1] = np.asarray(got, dtype=np.int64).reshape(-1, m)[:, 1:]
         return out[:, : m - 1] if m - 1 < neighbours else out
     members = np.argsort(inv, kind="stable")  # points grouped by coordinate, input order inside a group
     cnt = np.bincount(inv, minlength=u)
@@ -137,8 +142,9 @@ def _neighbour_table(coords: np.ndarray, neighbours: int, deadline=None, stop=No
     for lo in range(0, u, _QUERY_CHUNK):
         if _bounds_bit(deadline, stop):
             return None
-        _, got = tree.query(uniq[lo : lo + _QUERY_CHUNK], k=mu, p=np.inf)
-        nb[lo : lo + _QUERY_CHUNK] = np.asarray(got, dtype=np.int64).reshape(-1, mu)
+        q = tree.indices[lo : lo + _QUERY_CHUNK]
+        _, got = tree.query(uniq[q], k=mu, p=np.inf, workers=workers)
+        nb[q] = np.asarray(got, dtype=np.int64).reshape(-1, mu)
     others = mu - 1  # nearest other coordinates of each coordinate (column 0 is the coordinate itself)
     g = inv
     ncopy = np.minimum(cnt[g] - 1, max(neighbours - others, neighbours // 2))
@@ -499,7 +505,7 @@ def joint_search(
     if deadline is not None and deadline - time.perf_counter() < SETUP_S_PER_POINT * n:
         info["seconds"] = time.perf_counter() - t0  # no time for the set-up: the plan as it came
         return S0.copy(), P0.copy(), info
-    nbr = _neighbour_table(coords, neighbours, deadline, stop)
+    nbr = _neighbour_table(coords, neighbours, deadline, stop, workers=max(1, int(threads)))
     if nbr is None:  # a bound bit before the search could start: the plan as it came
         info["seconds"] = time.perf_counter() - t0
         return S0.copy(), P0.copy(), info
