@@ -266,7 +266,7 @@ class _Search:
     threads = 1
 
     def scanned_sweep(self, deadline, stop, info) -> tuple[int, bool]:
-        """One sweep in rounds of ``_ROUND`` points: each round looked at on the plan as it is, in stretches
+        """One sweep in rounds of up to ``_ROUND`` points: each round looked at on the plan as it is, in stretches
         side by side on ``threads`` threads (:func:`_scan`, read-only), then the points that have an improving
         move searched again and moved one after the other (:func:`_sweep`).
 
@@ -282,8 +282,9 @@ class _Search:
 
             pool = ThreadPoolExecutor(self.threads)
         try:
-            for r0 in range(0, self.n, _ROUND):
-                r1 = min(self.n, r0 + _ROUND)
+            r0, size = 0, 2 * _PIECE
+            while r0 < self.n and self.kind_on.any():
+                r1 = min(self.n, r0 + size)
                 found = np.zeros(self.n, dtype=np.bool_)
                 cur = self.cur.copy()
                 pieces = [(lo, min(r1, lo + _PIECE)) for lo in range(r0, r1, _PIECE)]
@@ -314,6 +315,7 @@ class _Search:
                     if _bounds_bit(deadline, stop):
                         return moves, True
                 _prune_kinds(self.kind_on, self.tally)
+                r0, size = r1, min(_ROUND, 2 * size)  # small rounds first: kinds that do not pay are dropped soon
         finally:
             if pool is not None:
                 pool.shutdown()
