@@ -97,8 +97,8 @@ def thread_table(a) -> None:
         inputs.append((f"{Path(a.board).name} {a.panel} panel", f"panel:{a.board}:{a.panel}:{a.gap}"))
     print(
         f"date {time.strftime('%Y-%m-%d %H:%M')} UTC, {platform.machine()}, {os.cpu_count()} cores, "
-        f"load {os.getloadavg()[0]:.2f}; K = 2, baseline, defaults, no limit; reference: one thread at "
-        f"{'none' if a.no_reference else f'{a.reference_limit:g} s'}\n"
+        f"load {os.getloadavg()[0]:.2f}; K = 2, baseline, defaults, no limit; reference: "
+        f"{'none' if a.no_reference else f'one thread at {a.reference_limit:g} s'}\n"
     )
     print(
         "| input | N | threads | wall s | split s | order s | search s | baseline s | moves | travel | "
