@@ -90,12 +90,15 @@ def solve(
     params = (params or SolveParams()).with_overrides(overrides)
     run = Run.of(points, machine, params, passes=passes, input_meta=input_meta, progress=progress)
     check_memory(run.n, run.machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
-    if params.search != "none":
-        from .warmup import start
+    from .warmup import finish, start
 
+    if params.search != "none":
         start(run.machine, params, run.threads)
     flow = time_flow if run.objective.needs_kinematics else steps_flow
-    p = bits_stage(run, with_slots(run, flow, stop))
+    try:
+        p = bits_stage(run, with_slots(run, flow, stop))
+    finally:
+        finish()
     if run.spec is not None:
         timed, schedule = time_metrics(p, run.ps, run.spec)
         p = replace(p, metrics=replace(p.metrics, time=timed, objective=params.objective), schedule=schedule)

@@ -6,7 +6,7 @@ time compiling, one kernel after another, on one core: the split's matching
 and the TSP engine first, then the joint search, the idle-head placement and
 the time model.  :func:`start` runs, beside the planning, a small plan of the
 same machine and choices in a second Python process, with the band greedy
-split and a tour short enough for Held-Karp: it compiles the joint search's
+split and tours short enough for Held-Karp: it compiles the joint search's
 kernels and those after it, with the same types, while this process compiles
 the split and the tour.  Before the joint search :func:`wait` waits for that
 process, and the kernels then load from the cache instead of compiling twice.
@@ -28,10 +28,12 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-__all__ = ["POINTS", "WAIT_S", "search_kernels_cached", "start", "wait", "warm_plan", "wanted"]
+__all__ = ["POINTS", "WAIT_S", "finish", "search_kernels_cached", "start", "wait", "warm_plan", "wanted"]
 
-POINTS = 30
-"""Points of the warm-up's plan: few enough for a Held-Karp tour over its steps, enough for every search move."""
+POINTS = 9
+"""Points of the warm-up's plan: every tour of it (over its steps, the one-head guard's over its points)
+short enough for Held-Karp (:data:`coverplan.tsp.solver.EXACT_MAX_N`), so that it never compiles the TSP
+engine this process compiles; enough for the joint search to compile every move."""
 
 WAIT_S = 120.0
 """The longest :func:`wait` waits for the warm-up (a process that hangs is left behind, never waited for)."""
@@ -90,20 +92,38 @@ def start(machine, params, threads: int) -> bool:
 
 
 def wait(stop=None) -> None:
-    """Wait for a running warm-up to end (at most :data:`WAIT_S`; at once when ``stop()`` turns true)."""
+    """Wait until the warm-up has cached the joint search's kernels or ended.
+
+    At most :data:`WAIT_S`; at once when ``stop()`` turns true.  The
+    warm-up's plan goes on after its search (the guard's one-head tour, the
+    check): those kernels this process compiles itself or finds cached.
+    """
     global _process
     with _lock:
         proc = _process
     if proc is None:
         return
     end = time.monotonic() + WAIT_S
-    while proc.poll() is None and time.monotonic() < end:
+    while proc.poll() is None and time.monotonic() < end and not search_kernels_cached():
         if stop is not None and stop():
             return
         time.sleep(0.05)
     with _lock:
         if _process is proc and proc.poll() is not None:
             _process = None
+
+
+def finish() -> None:
+    """End a warm-up still running (when the plan is done it compiles nothing this process needs)."""
+    global _process
+    with _lock:
+        proc, _process = _process, None
+    if proc is not None and proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
 
 
 def _warm_params(params):
