@@ -58,7 +58,7 @@ def run(
                 "steps": p.n_steps,
                 "travel": p.travel,
                 "travel_lp": lp[0] if lp else p.travel,
-                "optimal": e.exact.optimal,
+                "optimal": e.optimum.optimal,
                 "exact_s": te,
                 "solve_s": ts,
             }
@@ -102,7 +102,7 @@ def main(argv=None) -> None:
     ap.add_argument("--search", default=None, help="joint or none (default: solve's default)")
     ap.add_argument("--exact", type=int, default=None, help="plan exactly up to this many points (solve's exact)")
     args = ap.parse_args(argv)
-    options = {k: v for k, v in (("search", args.search), ("exact", args.exact)) if v is not None}
+    options = {k: v for k, v in (("search", args.search), ("exact", args.optimum)) if v is not None}
     w, h = (float(v) for v in args.board.lower().split("x"))
     coverplan.solve(np.random.default_rng(1).uniform(0, 200, (50, 2)), coverplan.Machine(2))  # warm the kernels
     coverplan.solve(np.random.default_rng(1).uniform(0, 200, (50, 2)), coverplan.Machine(3))

@@ -73,7 +73,7 @@ def main(argv=None) -> int:
 
     t = time.perf_counter()
     serial = run_sweep(
-        inputs, robots=robots, s_min=s_min, delta=delta, out=base / "serial", split=args.split, serial=True
+        inputs, heads=robots, s_min=s_min, delta=delta, out=base / "serial", split=args.split, serial=True
     )
     t_serial = time.perf_counter() - t
 
@@ -86,7 +86,7 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         dist = run_sweep(
             inputs,
-            robots=robots,
+            heads=robots,
             s_min=s_min,
             delta=delta,
             out=base / "cluster",

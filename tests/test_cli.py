@@ -43,7 +43,7 @@ def csv_points(tmp_path):
 def test_plan_then_both_verifiers(tmp_path, csv_points, k):
     out = tmp_path / f"plan{k}.json"
     png = tmp_path / f"plan{k}.png"
-    r = run("plan", csv_points, "-o", out, "--robots", k, "--baseline", "--plot", png, "--quiet")
+    r = run("plan", csv_points, "-o", out, "--heads", k, "--baseline", "--plot", png, "--quiet")
     assert r.returncode == 0, r.stderr
     d = json.loads(out.read_text())
     assert d["machine"]["robots"] == k and d["n_points"] == 400
@@ -119,9 +119,9 @@ def test_unreadable_path_and_bad_options(tmp_path, csv_points):
         ["plan", tmp_path, "-o", out],
         ["plan", csv_points, "-o", out, "--delta", "0"],
         ["plan", csv_points, "-o", out, "--s-min", "-1"],
-        ["plan", csv_points, "-o", out, "--robots", "0"],
+        ["plan", csv_points, "-o", out, "--heads", "0"],
         ["plan", csv_points, "-o", out, "--time-limit", "0"],
-        ["plan", csv_points, "-o", out, "--robots", "3", "--split", "exact"],
+        ["plan", csv_points, "-o", out, "--heads", "3", "--split", "exact"],
         ["plan", csv_points, "-o", tmp_path / "nodir" / "p.json"],
     ):
         r = run(*args, "-q")
@@ -218,7 +218,7 @@ def test_machine_time_metrics_objective_and_motion_check(tmp_path, data_dir):
         "-o",
         out,
         "--baseline",
-        "--machine",
+        "--kinematics",
         "laser",
         "--objective",
         "time",
@@ -237,15 +237,15 @@ def test_machine_time_metrics_objective_and_motion_check(tmp_path, data_dir):
     # overlapped: a step of one head may end before the previous step of the other head does
     assert abs(max(ends) - t["overlapped"]) < 1e-3 * t["overlapped"] + 1e-6
     assert (tmp_path / "gantt.png").stat().st_size > 10_000
-    r = run("verify", src, out, "--machine", "mechanical")
+    r = run("verify", src, out, "--kinematics", "mechanical")
     assert r.returncode == 0 and "motion=ok" in r.stdout, r.stdout + r.stderr
     r = run("plan", src, "--fit", "450", "-o", tmp_path / "q.json", "--objective", "time", "-q")
-    assert r.returncode == 2 and "--machine" in r.stderr
+    assert r.returncode == 2 and "--kinematics" in r.stderr
 
 
 def test_sweep_serial(tmp_path, data_dir):
     out = tmp_path / "sweep"
-    sweep = ["sweep", data_dir / "tsplib" / "pcb442.tsp", "--fit", "450", "--robots", "1,2", "--s-min", "80,96"]
+    sweep = ["sweep", data_dir / "tsplib" / "pcb442.tsp", "--fit", "450", "--heads", "1,2", "--s-min", "80,96"]
     sweep += ["--out", out, "--split", "greedy", "--serial", "-q"]
     r = run(*sweep)
     assert r.returncode == 0, r.stderr
@@ -253,7 +253,7 @@ def test_sweep_serial(tmp_path, data_dir):
     assert len(rows) == 1 + 4
     r = run(*sweep)
     assert "0 run now, 4 stored before" in r.stdout
-    assert run("sweep", tmp_path / "missing.csv", "--out", out, "--robots", "x", "-q").returncode == 2
+    assert run("sweep", tmp_path / "missing.csv", "--out", out, "--heads", "x", "-q").returncode == 2
 
 
 def _names(folder):

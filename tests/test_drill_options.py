@@ -45,7 +45,7 @@ def panel_job(tmp_path_factory):
     r = run(
         "plan", BOARD, "-o", d / "plan.json", "--panel", "3x2", "--gap", "5",
         "--drills", STOCK, "--drill-tolerance", "0.15", "--plating-allowance", "0.1", "--plated", "yes",
-        "--max-hits", "500", "--machine", "mechanical", "--objective", "time", "--baseline",
+        "--max-hits", "500", "--kinematics", "mechanical", "--objective", "time", "--baseline",
         "--time-limit", "20", "--excellon-out", d / "heads", "--gcode-out", d / "job.ngc",
         "--report", d / "report.json", "--quiet", "--no-timings",
     )  # fmt: skip
@@ -59,7 +59,7 @@ def test_panel_bits_never_exceed_500_hits_and_changes_are_shared(panel_job):
     ps = panelise(read_points(BOARD), 3, 2, gap=5)
     assert_valid_plan(ps.xy, plan_d)
     plan = Plan.from_dict(plan_d)
-    k = plan.machine.robots
+    k = plan.machine.heads
     total = 0
     for r in range(k):
         runs, f = head_bits(d / "heads" / f"head{r}.drl")
@@ -106,7 +106,7 @@ def test_the_report_agrees_with_the_plan_and_the_programs(panel_job):
     d = panel_job
     rep = json.loads((d / "report.json").read_text())
     plan = read_plan(d / "plan.json")
-    k = plan.machine.robots
+    k = plan.machine.heads
     sp = plan.step_pass
     pos = plan.positions
     move = np.abs(np.roll(pos, -1, axis=0) - pos).max(axis=1)

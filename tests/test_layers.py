@@ -20,6 +20,7 @@ FLOORS = {
     "coverplan.exceptions": 0,
     "coverplan.choices": 0,
     "coverplan.resources": 0,
+    "coverplan._renamed": 0,  # the old spellings of renamed keywords
     # the machine's geometry, the TSP engine, raw input handling
     "coverplan.machine": 1,
     "coverplan.neighbours": 1,
@@ -60,7 +61,7 @@ FLOORS = {
 
 #: the readers: they import no machine model and no kinematics
 READERS = ("coverplan.io.pointset", "coverplan.io.text", "coverplan.io.points", "coverplan.io.tsplib")
-READERS += ("coverplan.io.excellon", "coverplan.io.panel", "coverplan.io.files")
+READERS += ("coverplan.io.excellon", "coverplan.io.panel", "coverplan.io.files", "coverplan.io.csvfile")
 
 
 def _modules() -> dict[str, Path]:

@@ -54,8 +54,8 @@ def test_separation_tables():
     assert Machine(2, 8, 96).sep_q[1] == Machine(2, 8, 96).gap_q
     for m in (g, p, neg):
         s = m.sep
-        for i in range(1, m.robots):
-            for j in range(1, m.robots - i):
+        for i in range(1, m.heads):
+            for j in range(1, m.heads - i):
                 assert s[i] + s[j] <= s[i + j] + 1e-12  # superadditive: placement never gets stuck
 
 

@@ -25,7 +25,7 @@ def test_two_obvious_pairs():
     assert p.n_steps == 2
     assert p.travel == pytest.approx(100.0, abs=1e-9)
     assert sorted(map(tuple, p.steps.tolist())) == [(0, 1), (2, 3)]
-    assert p.exact.optimal
+    assert p.optimum.optimal
 
 
 def test_beats_the_greedy_split():
@@ -81,7 +81,7 @@ def _random_sets(count: int, seed: int):
 def test_planner_never_beats_the_optimum():
     for pts, m in _random_sets(20, 7):
         e = joint_optimum(pts, m, time_limit=20)
-        assert e.exact.optimal
+        assert e.optimum.optimal
         assert_valid_plan(pts, e)
         p = coverplan.solve(pts, m, split="best", seed=0)
         assert e.n_steps <= p.n_steps
@@ -94,7 +94,7 @@ def test_planner_never_beats_the_optimum():
 
 def _lp_travel(pts: np.ndarray, cells: dict[int, tuple[int, int]], t: int, m: coverplan.Machine) -> float | None:
     """Least closed travel with every coordinate a variable (busy ones fixed by bounds)."""
-    k = m.robots
+    k = m.heads
     nv = t * 2 * k + (t if t > 1 else 0)
     bounds = [(None, None)] * nv
     for i, (s, r) in cells.items():
@@ -135,7 +135,7 @@ def _lp_travel(pts: np.ndarray, cells: dict[int, tuple[int, int]], t: int, m: co
 
 
 def _brute(pts: np.ndarray, m: coverplan.Machine) -> tuple[int, float]:
-    n, k = pts.shape[0], m.robots
+    n, k = pts.shape[0], m.heads
     for t in range(-(-n // k), n + 1):
         cells_all = [(s, r) for s in range(t) for r in range(k)]
         best = np.inf

@@ -2,7 +2,7 @@
 
     >>> import numpy as np, coverplan
     >>> pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])
-    >>> p = coverplan.solve(pts, coverplan.Machine(robots=2, delta=8, s_min=96))
+    >>> p = coverplan.solve(pts, coverplan.Machine(heads=2, delta=8, s_min=96))
     >>> p.n_steps
     2
 

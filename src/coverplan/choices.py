@@ -9,12 +9,14 @@ to what the rest of the code needs to know about it:
   kinematics, whether the sweep offers it);
 - :data:`SPLIT_METHODS`, :data:`TOOL_MODES`, :data:`SEARCHES`: the other
   planning choices of :class:`coverplan.SolveParams` (which validates them);
-- :data:`INPUT_FORMATS`: the readers of :func:`coverplan.read_points`;
-- :data:`OUTPUTS`: the files :func:`coverplan.write_outputs` can write.
+- :data:`INPUT_FORMATS`: the readers of :func:`coverplan.read_points`, each
+  entry naming its reader (imported on first use), and :data:`READ_OPTIONS`;
+- :data:`OUTPUTS`: the files :func:`coverplan.write_outputs` can write, each
+  entry naming its render function (imported on first use).
 
 Adding an objective is one entry here plus its kernel code (the search's
 objective in :mod:`coverplan.order.search`); adding a split method, an
-input format or an output is one entry here plus the function that does it.
+input format or an output is one entry here plus the module that does it.
 """
 
 from __future__ import annotations
@@ -23,7 +25,18 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["INPUT_FORMATS", "OBJECTIVES", "OUTPUTS", "SEARCHES", "SPLIT_METHODS", "TOOL_MODES", "Objective"]
+__all__ = [
+    "INPUT_FORMATS",
+    "OBJECTIVES",
+    "OUTPUTS",
+    "READ_OPTIONS",
+    "SEARCHES",
+    "SPLIT_METHODS",
+    "TOOL_MODES",
+    "InputFormat",
+    "Objective",
+    "Output",
+]
 
 
 @dataclass(frozen=True)
@@ -77,7 +90,7 @@ OBJECTIVES: dict[str, Objective] = {
         search="time",
         key=lambda plan, seconds: (seconds(plan),),
         needs_kinematics=True,
-        help="the machine's makespan (needs --machine)",
+        help="the machine's makespan (needs --kinematics)",
     ),
 }
 
@@ -100,21 +113,150 @@ SEARCHES: dict[str, str] = {
     "none": "the pipeline's plan as it is",
 }
 
-#: Input formats of :func:`coverplan.read_points` (the reader of each is in :mod:`coverplan.io.points`).
-INPUT_FORMATS: dict[str, str] = {
-    "csv": "x,y in mm (optional tool, dwell columns)",
-    "tsplib": "TSPLIB .tsp with 2-D node coordinates",
-    "excellon": "Excellon drill file",
+
+def _load(ref: str):
+    """The object ``"module:name"`` names (``module`` relative to this package), imported on first use."""
+    from importlib import import_module
+
+    module, name = ref.split(":")
+    return getattr(import_module(module, __package__), name)
+
+
+@dataclass(frozen=True)
+class InputFormat:
+    """One input format of :func:`coverplan.read_points`.
+
+    Attributes
+    ----------
+    help
+        One line for ``--help``.
+    title
+        The format's name in messages.
+    reader
+        ``"module:function"`` (imported on first use): ``function(path, text, **options) -> PointSet``
+        reads the decoded text of one file.
+    options
+        The read options it takes besides the common ones (scale, fit, transform), passed by name;
+        ``limits`` is the :class:`~coverplan.io.text.ReadLimits` of the reading.
+    lenient_text
+        Its text is decoded leniently (bytes that are not UTF-8 or Latin-1 do not stop the reading).
+    """
+
+    help: str
+    title: str
+    reader: str
+    options: tuple[str, ...] = ()
+    lenient_text: bool = False
+
+    def read(self, path, text: str, **options):
+        """The :class:`~coverplan.io.PointSet` of ``text``, read by :attr:`reader` with the options it takes."""
+        return _load(self.reader)(path, text, **{k: options.get(k) for k in self.options})
+
+
+#: Input formats of :func:`coverplan.read_points`: a new format is an entry here and its reader's module.
+INPUT_FORMATS: dict[str, InputFormat] = {
+    "csv": InputFormat("x,y in mm (optional tool, dwell columns)", "CSV", ".io.csvfile:read_csv_points"),
+    "tsplib": InputFormat(
+        "TSPLIB .tsp with 2-D node coordinates", "TSPLIB", ".io.tsplib:read_tsplib_points", options=("limits",)
+    ),
+    "excellon": InputFormat(
+        "Excellon drill file",
+        "Excellon",
+        ".io.excellon:read_excellon_text",
+        options=("units", "number_format", "zeros", "slot_cusp", "skip_routes"),
+        lenient_text=True,
+    ),
 }
 
-#: Files :func:`coverplan.write_outputs` writes (the keyword of each; the writer is in :mod:`coverplan.io.outputs`).
-OUTPUTS: dict[str, str] = {
-    "plan_json": "the plan file",
-    "plot": "a picture of the plan (.png, .svg, .pdf)",
-    "html": "a self-contained page that plays the plan step by step",
-    "steps_csv": "one CSV row a step",
-    "excellon_dir": "one Excellon program per head",
-    "gcode": "one synchronised G-code program for LinuxCNC",
-    "points_csv": "the planned points as CSV",
-    "report": "the job report (.md, .csv, .json): per pass the bit, hits per head, bit changes, travel, seconds",
+#: The read options of :func:`coverplan.read_points` that a plan records and the CLI offers, each described once.
+READ_OPTIONS: dict[str, str] = {
+    "fmt": "Input format (default: detected from the content).",
+    "scale": "Multiply input coordinates by this (e.g. TSPLIB units to mm).",
+    "fit": "Shift to the origin and scale so the larger side spans WIDTH_MM.",
+    "units": "Excellon: units for files that don't say.",
+    "number_format": "Excellon: integer and decimal digits, e.g. 2.5, for files that don't say.",
+    "zeros": "Excellon: which zeros the file suppresses.",
+    "slot_cusp": "Excellon: cusp height that spaces the hits of a drilled slot (default 0.01 mm).",
+    "skip_routes": "Excellon: leave out routs that cannot be drilled as hits (arcs) instead of refusing the file.",
+}
+
+
+@dataclass(frozen=True)
+class Output:
+    """One output of :func:`coverplan.write_outputs` (its keyword is the registry's key).
+
+    Attributes
+    ----------
+    help
+        What it writes, for ``--help`` ("Also write ...").
+    what
+        The target's name in messages ("plan file").
+    render
+        ``"module:function"`` (imported on first use): ``function(job, target) -> [(path, bytes), ...]``
+        renders the files of ``target`` in memory (``job``: :class:`coverplan.io.outputs.OutputJob`).
+    suffixes
+        The names it may end in (None: any).
+    files
+        ``"module:function"``: ``function(target, heads, job_options) -> [path, ...]`` the files it
+        writes for ``target`` when they are not ``[target]`` (checked like it), or None.
+    folder
+        The target is a folder (of :attr:`files`), not a file.
+    """
+
+    help: str
+    what: str
+    render: str
+    suffixes: tuple[str, ...] | None = None
+    files: str | None = None
+    folder: bool = False
+
+    def rendered(self, job, target) -> list:
+        return _load(self.render)(job, target)
+
+    def targets(self, target, heads: int, options: dict) -> list:
+        return [target] if self.files is None else _load(self.files)(target, heads, options)
+
+
+#: Files :func:`coverplan.write_outputs` writes, in the order they are made (the G-code program first: a plan
+#: the machine cannot take writes nothing); a new output is an entry here and its module's render function.
+OUTPUTS: dict[str, Output] = {
+    "gcode": Output(
+        "one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and heads, M100+r "
+        "P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it",
+        "G-code program",
+        ".io.gcode:render_gcode",
+        files=".io.gcode:gcode_targets",
+    ),
+    "points_csv": Output(
+        "the points as planned (holes, slot hits, after --panel), x,y in the plan's index order",
+        "points CSV",
+        ".io.points:render_points_csv",
+    ),
+    "plan_json": Output("the plan file", "plan file", ".plan.records:render_plan_json"),
+    "plot": Output(
+        "a picture of the plan (.png, .svg, .pdf)",
+        "plot file",
+        ".pictures.plotting:render_plot",
+        suffixes=(".png", ".svg", ".pdf"),
+    ),
+    "html": Output("a self-contained page that plays the plan step by step", "HTML page", ".pictures.html:render_html"),
+    "steps_csv": Output(
+        "one CSV row a step: step, pass, tool, and x, y, point of each head",
+        "steps CSV",
+        ".io.outputs:render_steps_csv",
+    ),
+    "excellon_dir": Output(
+        "one Excellon program per head (head0.drl, ...) into this folder",
+        "head program",
+        ".io.heads:render_heads",
+        files=".io.heads:head_targets",
+        folder=True,
+    ),
+    "report": Output(
+        "the job report (.md, .csv or .json): per pass the bit, tools, holes, hits per head, bit changes, "
+        "travel and seconds; totals against one head; why the gain is what it is",
+        "job report",
+        ".io.report:render_report",
+        suffixes=(".md", ".csv", ".json"),
+    ),
 }

@@ -30,6 +30,7 @@ from .console import fail, progress, report_crowding, report_input, short, summa
 from .drill_options import DRILL_KEYS, drill_options, tool_map_of
 from .exceptions import InputError
 from .signals import EXIT_INTERRUPTED, committing, early_signals, exit_interrupted, graceful_stop, new_run
+from .solve.params import option_help
 
 DEMO_WIDTH_MM = 450.0
 _KINEMATICS = "M.toml|laser|mechanical"
@@ -78,42 +79,63 @@ def _choice(registry, default=None, **kw):
     return dict(type=click.Choice(list(registry)), default=default, show_default=default is not None, **kw)
 
 
+class _Option(click.Option):
+    """A click option whose former spellings (``renamed``) still work but are not shown in --help."""
+
+    def __init__(self, *args, renamed=(), **kw):
+        super().__init__(*args, **kw)
+        self.renamed = tuple(renamed)
+
+    def get_help_record(self, ctx):
+        shown, self.opts = self.opts, [o for o in self.opts if o not in self.renamed]
+        try:
+            return super().get_help_record(ctx)
+        finally:
+            self.opts = shown
+
+
 def _options(*specs):
     """Apply click options given as ``(args, kwargs)`` pairs, the first shown first in --help."""
 
     def deco(f):
         for args, kw in reversed(specs):
-            f = click.option(*args, **kw)(f)
+            f = click.option(*args, cls=_Option, **kw)(f)
         return f
 
     return deco
 
 
+def _planning(name, *flags, dest=None, renamed=(), **kw):
+    """The option of the :class:`~coverplan.SolveParams` field ``name``, described there (:func:`option_help`)."""
+    return (flags + tuple(renamed) + (dest or name,), dict(help=option_help(name), renamed=renamed, **kw))
+
+
+def _reading(name, *flags, **kw):
+    """The option of the read option ``name`` of :func:`coverplan.read_points` (:data:`choices.READ_OPTIONS`)."""
+    return (flags + (name,), dict(help=choices.READ_OPTIONS[name], **kw))
+
+
+def _output(name, *flags, **kw):
+    """The option of the output ``name`` of :func:`coverplan.write_outputs` (:data:`choices.OUTPUTS`)."""
+    return (flags + (name,), dict(default=None, help=f"Also write {choices.OUTPUTS[name].help}.", **kw))
+
+
+_KINEMATICS_FLAGS = dict(renamed=("--machine",), default=None, metavar=_KINEMATICS)
 _threads_options = _options(
-    (
-        ("--threads",),
-        dict(
-            type=click.IntRange(min=1),
-            default=None,
-            help="Threads (default: the cores this process may use); see SolveParams.threads.",
-        ),
-    ),
-    (
-        ("--deterministic",),
-        dict(is_flag=True, help="The same plan whatever the thread count (SolveParams.deterministic)."),
-    ),
+    _planning("threads", "--threads", type=click.IntRange(min=1), default=None),
+    _planning("deterministic", "--deterministic", is_flag=True),
 )
 
 _read_options = _options(
-    (("--format", "fmt"), _choice(choices.INPUT_FORMATS, help="Input format (default: detected from the content).")),
-    (("--zeros",), dict(type=click.Choice(["leading", "trailing"]), default=None, help="Excellon: which zeros the file suppresses.")),
-    (("--number-format",), dict(default=None, metavar="I.D", help="Excellon: integer and decimal digits, e.g. 2.5, for files that don't say.")),
-    (("--units",), dict(type=click.Choice(["mm", "inch"]), default=None, help="Excellon: units for files that don't say.")),
-    (("--fit", "fit"), dict(type=float, default=None, metavar="WIDTH_MM", help="Shift to the origin and scale so the larger side spans WIDTH_MM.")),
-    (("--scale",), dict(type=float, default=None, help="Multiply input coordinates by this (e.g. TSPLIB units to mm).")),
-    (("--slot-cusp",), dict(type=float, default=None, metavar="MM", help="Excellon: cusp height that spaces the hits of a drilled slot (default 0.01 mm).")),
-    (("--skip-routes",), dict(is_flag=True, default=False, help="Excellon: leave out routs that cannot be drilled as hits (arcs) instead of refusing the file.")),
-)  # fmt: skip
+    _reading("fmt", "--format", **_choice(choices.INPUT_FORMATS)),
+    _reading("zeros", "--zeros", type=click.Choice(["leading", "trailing"]), default=None),
+    _reading("number_format", "--number-format", default=None, metavar="I.D"),
+    _reading("units", "--units", type=click.Choice(["mm", "inch"]), default=None),
+    _reading("fit", "--fit", type=float, default=None, metavar="WIDTH_MM"),
+    _reading("scale", "--scale", type=float, default=None),
+    _reading("slot_cusp", "--slot-cusp", type=float, default=None, metavar="MM"),
+    _reading("skip_routes", "--skip-routes", is_flag=True, default=False),
+)
 
 
 def _spacing_option(f, default="gantry"):
@@ -128,40 +150,44 @@ def _spacing_option(f, default="gantry"):
     )(f)
 
 
+_HEADS_HELP = "Number of heads K (>= 1)."
+
+
 def _machine_options(f):
     f = _spacing_option(f)
     return _options(
-        (("--robots", "-k"), dict(type=int, default=2, show_default=True, help="Number of heads K (>= 1).")),
+        (("--heads", "-k", "--robots", "heads"), dict(type=int, default=2, show_default=True, help=_HEADS_HELP, renamed=("--robots",))),
         (("--delta",), dict(type=float, default=8.0, show_default=True, help="Half the footprint side Δ, mm (> 0).")),
         (("--s-min", "s_min"), dict(type=float, default=96.0, show_default=True, help="Least head spacing s_min, mm (>= 0).")),
         (("--y-rule",), dict(**_choice(["range", "mean"], "range"), help="Tuple y rule: the contract's range <= 2Δ, or the paper's Eq. 6 mean rule (stricter).")),
     )(f)  # fmt: skip
 
 
+_PATH = click.Path(dir_okay=False, path_type=Path)
 _OUTPUT_OPTIONS = (
-    (("--plot",), dict(type=click.Path(path_type=Path), default=None, help="Also draw the plan (.png, .svg, .pdf).")),
-    (("--html", "html"), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write a self-contained page that plays the plan step by step.")),
-    (("--steps-csv",), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write one CSV row a step: step, pass, tool, and x, y, point of each head.")),
-    (("--points-out", "points_csv"), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write the points as planned (holes, slot hits, after --panel), x,y in the plan's index order.")),
-    (("--excellon-out", "excellon_dir"), dict(type=click.Path(file_okay=False, path_type=Path), default=None, help="Also write one Excellon program per head (head0.drl, ...) into this folder.")),
-    (("--gcode-out", "gcode"), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and heads, M100+r P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it.")),
+    _output("plot", "--plot", type=click.Path(path_type=Path)),
+    _output("html", "--html", type=_PATH),
+    _output("steps_csv", "--steps-csv", type=_PATH),
+    _output("points_csv", "--points-out", type=_PATH),
+    _output("excellon_dir", "--excellon-out", type=click.Path(file_okay=False, path_type=Path)),
+    _output("gcode", "--gcode-out", type=_PATH),
     (("--gcode-units",), dict(**_choice(["mm", "inch"], "mm"), help="Units of the G-code program.")),
     (("--gcode-axes",), dict(default=None, metavar="LETTERS", help="Axis letter of each head, left to right (default XUVWZABC; the table is Y).")),
-    (("--report",), dict(type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write the job report (.md, .csv or .json): per pass the bit, tools, holes, hits per head, bit changes, travel and seconds; totals against one head; why the gain is what it is (SolveParams.report).")),
+    _output("report", "--report", type=_PATH),
 )  # fmt: skip
 _OUTPUTS = ("plot", "html", "steps_csv", "points_csv", "excellon_dir", "gcode", "gcode_units", "gcode_axes", "report")
 
 _PLANNING_OPTIONS = (
-    (("--split",), dict(**_choice(choices.SPLIT_METHODS, "best"), help="Splitting strategy (SolveParams.split; exact: K = 2 only).")),
-    (("--baseline/--no-baseline",), dict(default=False, help="Also plan a single head and report the gain (Eq. 5).")),
-    (("--weight", "-w"), dict(type=float, default=0.5, show_default=True, help="w of Eq. 5, in [0, 1].")),
-    (("--seed",), dict(type=int, default=0, show_default=True, help="Same seed, same plan.")),
-    (("--time-limit",), dict(type=float, default=None, help="Seconds for the planning (default: no limit).")),
-    (("--tools", "tools"), dict(**_choice(choices.TOOL_MODES, "passes"), help="passes: each drill tool its own pass, smallest diameter first; merge: all holes as one set.")),
-    (("--machine", "kinematics"), dict(default=None, metavar=_KINEMATICS, help="Kinematics (axis speeds, accelerations, dwell): report makespans; needed by --objective time.")),
-    (("--objective",), dict(**_choice(choices.OBJECTIVES, "travel"), help="What the joint search of partners and order minimises: " + "; ".join(f"{k}: {o.help}" for k, o in choices.OBJECTIVES.items()) + "; never worse than one head.")),
-    (("--max-memory", "max_memory_mb"), dict(type=float, default=None, metavar="MB", help="Refuse inputs whose estimated peak memory exceeds this (default: the memory available).")),
-)  # fmt: skip
+    _planning("split", "--split", **_choice(choices.SPLIT_METHODS, "best")),
+    _planning("baseline", "--baseline/--no-baseline", default=False),
+    _planning("weight", "--weight", "-w", type=float, default=0.5, show_default=True),
+    _planning("seed", "--seed", type=int, default=0, show_default=True),
+    _planning("time_limit", "--time-limit", type=float, default=None),
+    _planning("tools", "--tools", **_choice(choices.TOOL_MODES, "passes")),
+    _planning("kinematics", "--kinematics", **_KINEMATICS_FLAGS),
+    _planning("objective", "--objective", **_choice(choices.OBJECTIVES, "travel")),
+    _planning("max_memory_mb", "--max-memory", type=float, default=None, metavar="MB"),
+)
 _PLANNING = ("split", "baseline", "weight", "seed", "time_limit", "tools", "kinematics", "objective", "max_memory_mb")
 
 
@@ -242,10 +268,10 @@ def plan_cmd(input_paths, output, force, quiet, timings, **o):
         drills=drills,
         report=o["report"] is not None,
     )
-    machine = params.machine_of(Machine(o["robots"], o["delta"], o["s_min"], o["y_rule"], o["spacing"]))
+    machine = params.machine_of(Machine(o["heads"], o["delta"], o["s_min"], o["y_rule"], o["spacing"]))
     outputs = {k: o[k] for k in _OUTPUTS}
     inputs = list(input_paths)
-    output_targets(plan_json=output, **outputs, robots=machine.robots, inputs=inputs, force=force)
+    output_targets(plan_json=output, **outputs, heads=machine.heads, inputs=inputs, force=force)
     transform = transform_from_options(**o)  # a fiducial set that does not fit: refused before any work
     if (o["pitch"] or o["gap"]) and not o["panel"]:
         raise InputError("--pitch and --gap need --panel NXxNY")
@@ -253,7 +279,7 @@ def plan_cmd(input_paths, output, force, quiet, timings, **o):
     panel = {k: o[k] for k in ("panel", "pitch", "gap")}
     t0 = time.perf_counter()
     mem = params.max_memory_mb
-    limits = read_limits(mem, machine.robots if mem is not None else 1)
+    limits = read_limits(mem, machine.heads if mem is not None else 1)
     input_path = inputs[0] if len(inputs) == 1 else inputs
     ps = read_input(input_path, read, panel, limits=limits, merge_files=o["merge_files"], transform=transform)
     meta = input_block(ps, input_path, read, panel, params.tools)
@@ -270,12 +296,13 @@ def plan_cmd(input_paths, output, force, quiet, timings, **o):
 @click.argument("input_paths", metavar="INPUT...", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.argument("plan_path", metavar="PLAN.json", type=click.Path(path_type=Path))
 @_read_options
-@click.option(
-    "--machine",
-    "kinematics",
-    default=None,
-    metavar=_KINEMATICS,
-    help="Also simulate the motion in continuous time on this machine (both policies).",
+@_options(
+    (
+        ("--kinematics", "--machine", "kinematics"),
+        dict(
+            **_KINEMATICS_FLAGS, help="Also simulate the motion in continuous time on these kinematics (both policies)."
+        ),
+    )
 )
 @functools.partial(_spacing_option, default=None)
 def verify_cmd(input_paths, plan_path, kinematics, spacing, **read):
@@ -299,7 +326,7 @@ def verify_cmd(input_paths, plan_path, kinematics, spacing, **read):
     p = v.plan
     motion = "" if v.motion is None else f" motion=ok({v.motion}, {p.machine.spacing})"
     click.echo(
-        f"ok robots={p.machine.robots} points={p.n_points} steps={p.n_steps} travel={p.travel:.6f} "
+        f"ok robots={p.machine.heads} points={p.n_points} steps={p.n_steps} travel={p.travel:.6f} "
         f"spacing={p.machine.spacing}{motion}"
     )
 
@@ -312,12 +339,19 @@ def verify_cmd(input_paths, plan_path, kinematics, spacing, **read):
     show_default=True,
     help="Folder for points.csv, plan.json and plan.png.",
 )
-@click.option("--robots", "-k", type=int, default=2, show_default=True)
+@_options(
+    (
+        ("--heads", "-k", "--robots", "heads"),
+        dict(type=int, default=2, show_default=True, help=_HEADS_HELP, renamed=("--robots",)),
+    )
+)
 @_spacing_option
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--time-limit", type=float, default=None, help="Seconds for the planning.")
+@_options(
+    _planning("seed", "--seed", type=int, default=0, show_default=True),
+    _planning("time_limit", "--time-limit", type=float, default=None),
+)
 @click.option("--quiet", "-q", is_flag=True)
-def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
+def demo_cmd(out, heads, spacing, seed, time_limit, quiet):
     """Plan TSPLIB pcb3038 (a real drilled board, shipped in the package) on a 450 mm panel."""
     from .io import read_points
     from .io.outputs import output_targets
@@ -325,7 +359,7 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
     from .solve import SolveParams
 
     params = SolveParams(seed=seed, time_limit=time_limit, baseline=True)
-    machine = Machine(robots=robots, spacing=spacing)
+    machine = Machine(heads=heads, spacing=spacing)
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
     targets = {"points_csv": out / "points.csv", "plan_json": out / "plan.json", "plot": out / "plan.png"}
@@ -346,17 +380,20 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
 
 @main.command("sweep")
 @click.argument("inputs", metavar="INPUT...", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--robots", "-k", default="1,2,3,4", show_default=True, help="K values: 1,2,4 or 1:4.")
+@_options(
+    (
+        ("--heads", "-k", "--robots", "heads"),
+        dict(default="1,2,3,4", show_default=True, help="K values: 1,2,4 or 1:4.", renamed=("--robots",)),
+    )
+)
 @click.option("--s-min", "s_min", default="96", show_default=True, help="s_min values, mm: 60,96 or 60:120:12.")
 @click.option("--delta", default="8", show_default=True, help="Δ values, mm.")
 @_spacing_option
-@click.option("--objective", **_choice([k for k, o in choices.OBJECTIVES.items() if o.in_sweep], "travel"))
-@click.option(
-    "--machine",
-    "machine_spec",
-    default=None,
-    metavar=_KINEMATICS,
-    help="Kinematics: adds makespans and time gains to the table.",
+@_options(
+    _planning(
+        "objective", "--objective", **_choice([k for k, o in choices.OBJECTIVES.items() if o.in_sweep], "travel")
+    ),
+    _planning("kinematics", "--kinematics", **_KINEMATICS_FLAGS),
 )
 @click.option(
     "--out",
@@ -369,24 +406,26 @@ def demo_cmd(out, robots, spacing, seed, time_limit, quiet):
 )
 @click.option("--workers", type=int, default=None, help="Workers of the local cluster (default: one per core).")
 @click.option("--serial", is_flag=True, default=None, help="Run in this process, without dask.")
-@click.option("--split", **_choice(choices.SPLIT_METHODS, "best"))
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--time-limit", type=float, default=None, help="Seconds per plan.")
-@click.option("--fit", type=float, default=None, metavar="WIDTH_MM", help="Fit every input to this width (TSPLIB).")
-@click.option("--weight", "-w", type=float, default=0.5, show_default=True)
-@click.option("--tools", **_choice(choices.TOOL_MODES, "passes"))
+@_options(
+    _planning("split", "--split", **_choice(choices.SPLIT_METHODS, "best")),
+    _planning("seed", "--seed", type=int, default=0, show_default=True),
+    _planning("time_limit", "--time-limit", type=float, default=None),
+    _reading("fit", "--fit", type=float, default=None, metavar="WIDTH_MM"),
+    _planning("weight", "--weight", "-w", type=float, default=0.5, show_default=True),
+    _planning("tools", "--tools", **_choice(choices.TOOL_MODES, "passes")),
+)
 @click.option("--retry-failed/--keep-failed", default=True, show_default=True)
 @click.option("--force", is_flag=True, help="Replace tables and plots in --out that no sweep wrote.")
 @click.option("--quiet", "-q", is_flag=True)
-def sweep_cmd(inputs, robots, s_min, delta, out, quiet, **options):
+def sweep_cmd(inputs, heads, s_min, delta, out, quiet, **options):
     """Plan every (input, K, s_min, Δ) combination, on dask.distributed when it is installed."""
     from .sweep import parse_values, run_sweep
 
-    ks = parse_values(robots, kind=int, name="--robots")
+    ks = parse_values(heads, kind=int, name="--heads")
     ss = parse_values(s_min, name="--s-min")
     ds = parse_values(delta, name="--delta")
     with committing(), sweep_progress(quiet) as cb:  # a signal stops the sweep: its table is rebuilt on the way out
-        res = run_sweep(list(inputs), robots=ks, s_min=ss, delta=ds, out=out, progress=cb, **options)
+        res = run_sweep(list(inputs), heads=ks, s_min=ss, delta=ds, out=out, progress=cb, **options)
     click.echo(
         f"wrote {out / 'results.csv'}: {len(res)} plans ({res.ran} run now, {res.skipped} stored before), "
         f"{res.failed} failed"

@@ -60,13 +60,13 @@ def progress(quiet: bool):
 
 def report_crowding(machine, xy) -> None:
     """One stderr line when the board is too narrow for every head to work at once."""
-    if machine.robots < 2 or xy.shape[0] == 0:
+    if machine.heads < 2 or xy.shape[0] == 0:
         return
     width = float(xy[:, 0].max() - xy[:, 0].min())
     fit = machine.max_busy(width)
-    if fit < machine.robots:
+    if fit < machine.heads:
         click.echo(
-            f"coverplan: at most {fit} of the {machine.robots} heads can work at once on this "
+            f"coverplan: at most {fit} of the {machine.heads} heads can work at once on this "
             f"{width:.6g} mm wide input under the {machine.spacing} spacing rule; the others park "
             f"outside it",
             err=True,
@@ -98,11 +98,11 @@ def summary(plan, title: str) -> None:
     t.add_column("", style="bold")
     t.add_column("", justify="right")
     t.add_row("points", f"{plan.n_points}")
-    t.add_row("heads K", f"{plan.machine.robots}  (Δ = {plan.machine.delta:g} mm, s_min = {plan.machine.s_min:g} mm)")
+    t.add_row("heads K", f"{plan.machine.heads}  (Δ = {plan.machine.delta:g} mm, s_min = {plan.machine.s_min:g} mm)")
     t.add_row("steps", f"{plan.n_steps}")
     if plan.split:
         sp = plan.split
-        full_name = "pairs" if plan.machine.robots == 2 else "full tuples"
+        full_name = "pairs" if plan.machine.heads == 2 else "full tuples"
         t.add_row(
             "split",
             f"{sp.method}: {sp.full} {full_name}, {sp.singletons} singletons"

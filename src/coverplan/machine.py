@@ -52,6 +52,7 @@ from functools import cached_property
 import numpy as np
 from numba import njit
 
+from ._renamed import renamed_fields
 from .exceptions import InputError
 from .resources import MAX_COORD
 
@@ -61,13 +62,14 @@ Y_RULES = ("range", "mean")
 SPACINGS = ("gantry", "paper")
 
 
+@renamed_fields({"robots": "heads"})
 @dataclass(frozen=True)
 class Machine:
-    """A gantry of ``robots`` heads.
+    """A gantry of ``heads`` heads.
 
     Parameters
     ----------
-    robots
+    heads
         K, the number of heads (>= 1).
     delta
         Half the side of a head's square footprint, mm (> 0).
@@ -84,16 +86,16 @@ class Machine:
         execute such a plan).  The same for K <= 2.
     """
 
-    robots: int = 2
+    heads: int = 2
     delta: float = 8.0
     s_min: float = 96.0
     y_rule: str = "range"
     spacing: str = "gantry"
 
     def __post_init__(self) -> None:
-        if isinstance(self.robots, bool) or int(self.robots) != self.robots or self.robots < 1:
-            raise InputError(f"robots must be a whole number >= 1, got {self.robots!r}")
-        object.__setattr__(self, "robots", int(self.robots))
+        if isinstance(self.heads, bool) or int(self.heads) != self.heads or self.heads < 1:
+            raise InputError(f"heads must be a whole number >= 1, got {self.heads!r}")
+        object.__setattr__(self, "heads", int(self.heads))
         for name in ("delta", "s_min"):
             v = float(getattr(self, name))
             if not np.isfinite(v):
@@ -126,8 +128,8 @@ class Machine:
     @cached_property
     def sep(self) -> np.ndarray:
         """(K,) float64: ``sep[d]`` the least x distance of heads ``d`` apart (``sep[0] = 0``)."""
-        out = np.zeros(self.robots, dtype=np.float64)
-        for d in range(1, self.robots):
+        out = np.zeros(self.heads, dtype=np.float64)
+        for d in range(1, self.heads):
             out[d] = self.separation(d)
         out.flags.writeable = False
         return out
@@ -135,8 +137,8 @@ class Machine:
     @cached_property
     def sep_q(self) -> np.ndarray:
         """(K,) int64: :attr:`sep` quantised (``sep_q[1] == gap_q``)."""
-        out = np.zeros(self.robots, dtype=np.int64)
-        for d in range(1, self.robots):
+        out = np.zeros(self.heads, dtype=np.int64)
+        for d in range(1, self.heads):
             out[d] = int(round(self.separation(d) * SCALE))
         out.flags.writeable = False
         return out
@@ -157,13 +159,13 @@ class Machine:
     def max_busy(self, width: float) -> int:
         """The most heads that can work at once on points spanning ``width`` mm in x (1..K)."""
         n = 1
-        while n < self.robots and self.separation(n) <= width + 1.0 / SCALE:
+        while n < self.heads and self.separation(n) <= width + 1.0 / SCALE:
             n += 1
         return n
 
     def to_dict(self) -> dict:
         """The plan file's machine block (``y_rule`` is a planning choice, not written)."""
-        return {"robots": self.robots, "delta": self.delta, "s_min": self.s_min, "spacing": self.spacing}
+        return {"robots": self.heads, "delta": self.delta, "s_min": self.s_min, "spacing": self.spacing}
 
     # -- predicates (real coordinates, decided on quantised ones) --------
     def compatible(self, p, q) -> bool:
@@ -174,12 +176,12 @@ class Machine:
     def feasible_tuple(self, pts) -> bool:
         """True when the rows of ``pts`` (K rows, NaN for an idle head) can form one step."""
         pts = np.asarray(pts, dtype=float)
-        if pts.shape != (self.robots, 2):
-            raise InputError(f"a step of this machine has {self.robots} rows of x, y, got shape {pts.shape}")
+        if pts.shape != (self.heads, 2):
+            raise InputError(f"a step of this machine has {self.heads} rows of x, y, got shape {pts.shape}")
         busy = ~np.isnan(pts[:, 0])
         q = np.zeros(pts.shape, dtype=np.int64)
         q[busy] = quantise(pts[busy])
-        row = np.where(busy, np.arange(self.robots), -1).astype(np.int64)
+        row = np.where(busy, np.arange(self.heads), -1).astype(np.int64)
         return bool(row_feasible_q(row, q, self.sep_q, self.window_q, self.y_rule == "mean"))
 
 

@@ -38,7 +38,7 @@ optimal over that space:
 Reversed tours are skipped (the metric is symmetric).  Partitions are
 visited in increasing order of a partition-level lower bound and the search
 stops once that bound reaches the incumbent.  With ``time_limit`` the best
-plan found so far is returned and ``plan.exact.optimal`` is
+plan found so far is returned and ``plan.optimum.optimal`` is
 False.  The cost grows quickly with the number of steps and of partial
 tuples (their slot choices), hence "tiny".
 """
@@ -54,7 +54,7 @@ from scipy.sparse import coo_matrix
 
 from .machine import Machine, as_points, quantise, row_feasible_q
 from .metrics import closed_travel
-from .plan import ExactStats, Plan
+from .plan import OptimumStats, Plan
 
 __all__ = ["MAX_POINTS", "joint_optimum", "min_steps", "placed_tuples", "sequence_travel"]
 
@@ -87,7 +87,7 @@ def placed_tuples(points: np.ndarray, machine: Machine) -> list[tuple[int, tuple
     by :func:`coverplan.machine.row_feasible_q` in O(K²).
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    n, k = pts.shape[0], machine.robots
+    n, k = pts.shape[0], machine.heads
     q = quantise(pts)
     mean = machine.y_rule == "mean"
     out: list[tuple[int, tuple[int, ...]]] = []
@@ -291,7 +291,7 @@ def _add_edge_rows(system: _Inequalities, n_edges: int, first_t: int) -> None:
 
 def _add_step_rows(system: _Inequalities, step: int, machine: Machine) -> None:
     """The rows of one step with an idle head: x spacing of every head pair, the y window."""
-    k = machine.robots
+    k = machine.heads
     # x spacing, every pair a < b: x_a - x_b <= -sep[b - a]
     for r, r2 in itertools.combinations(range(k), 2):
         c1, c2 = 2 * r, 2 * r2
@@ -337,7 +337,7 @@ def sequence_travel(points: np.ndarray, rows: np.ndarray, machine: Machine) -> t
     idle head no LP is solved: the travel is the closed tour of the points,
     O(T K).
     """
-    rows = np.asarray(rows, dtype=np.int64).reshape(-1, machine.robots)
+    rows = np.asarray(rows, dtype=np.int64).reshape(-1, machine.heads)
     t = rows.shape[0]
     const, var, nv = _unknowns(points, rows)
     if nv == 0:
@@ -395,7 +395,7 @@ class _TravelSearch:
 
     def __init__(self, points: np.ndarray, machine: Machine, placed, masks: set[int], deadline: float | None):
         self.points, self.machine, self.deadline = points, machine, deadline
-        self.rows = np.array([r for _, r in placed], dtype=np.int64).reshape(-1, machine.robots)
+        self.rows = np.array([r for _, r in placed], dtype=np.int64).reshape(-1, machine.heads)
         pmask = np.array([m for m, _ in placed], dtype=np.int64)
         lo, hi = _intervals(points, self.rows, machine)
         self.lb = _edge_bounds(lo, hi)
@@ -522,12 +522,12 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
     time_limit
         Seconds for the travel search (the step count is always exact), or
         None for no limit.  When it bites, the best plan found is returned
-        and ``plan.exact.optimal`` is False.
+        and ``plan.optimum.optimal`` is False.
 
     Returns
     -------
     Plan
-        A valid plan; ``plan.exact`` (:class:`~coverplan.plan.ExactStats`) holds ``optimal``,
+        A valid plan; ``plan.optimum`` (:class:`~coverplan.plan.OptimumStats`) holds ``optimal``,
         ``partitions`` (min-step partitions seen), ``lp_calls``, ``seconds``.
 
     Raises
@@ -570,7 +570,7 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
         best_pos = sequence_travel(pts, search.best_rows, machine)[1]
     p = Plan(machine=machine, n_points=n, steps=search.best_rows, positions=best_pos)
     assert p.n_steps == n_steps
-    p.exact = ExactStats(
+    p.optimum = OptimumStats(
         lp_calls=search.lp_calls, partitions=len(parts), optimal=optimal, seconds=time.perf_counter() - t0
     )
     return p

@@ -29,9 +29,9 @@ MEMORY_BASE_MB = 200.0
 MEMORY_PER_POINT_BYTES = 1200.0
 
 
-def estimate_memory_mb(n_points: int, robots: int) -> float:
+def estimate_memory_mb(n_points: int, heads: int) -> float:
     """A conservative estimate of the planner's peak memory in MB for ``n_points`` and K heads."""
-    return MEMORY_BASE_MB + n_points * MEMORY_PER_POINT_BYTES * (1.0 + robots / 4.0) / 2**20
+    return MEMORY_BASE_MB + n_points * MEMORY_PER_POINT_BYTES * (1.0 + heads / 4.0) / 2**20
 
 
 def available_memory_mb() -> float | None:
@@ -46,17 +46,17 @@ def available_memory_mb() -> float | None:
     return None
 
 
-def check_memory(n_points: int, robots: int, limit_mb: float | None = None) -> float:
+def check_memory(n_points: int, heads: int, limit_mb: float | None = None) -> float:
     """Refuse, before any work, an input whose estimated peak memory exceeds ``limit_mb``.
 
     ``limit_mb`` None means the memory available on this machine now.  Returns the estimate.
     """
-    need = estimate_memory_mb(n_points, robots)
+    need = estimate_memory_mb(n_points, heads)
     limit = available_memory_mb() if limit_mb is None else float(limit_mb)
     if limit is not None and need > limit:
         what = "--max-memory" if limit_mb is not None else "the memory available now"
         raise InputError(
-            f"{n_points} points with K = {robots} need about {need:.0f} MB (estimate), more than "
+            f"{n_points} points with K = {heads} need about {need:.0f} MB (estimate), more than "
             f"{what} ({limit:.0f} MB); raise --max-memory or plan a smaller set"
         )
     return need

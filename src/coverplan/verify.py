@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
+from . import choices
 from .choices import INPUT_FORMATS
 from .exceptions import InputError
 from .io import read_points
@@ -25,7 +26,7 @@ from .plan import Plan, check_plan, read_plan_json
 __all__ = ["READ_OPTIONS", "Verdict", "input_block", "read_as_recorded", "read_input", "read_recorded", "verify_plan"]
 
 #: The read options of :func:`coverplan.read_points` a plan records (and the CLI offers).
-READ_OPTIONS = ("fmt", "scale", "fit", "units", "number_format", "zeros", "slot_cusp", "skip_routes")
+READ_OPTIONS = tuple(choices.READ_OPTIONS)
 
 #: What a reader says that the plan does not record: the units a file states serve only to refuse a
 #: ``units`` override that contradicts one of several files (the plan keeps ``units`` and ``units_source``).
@@ -199,7 +200,7 @@ def verify_plan(input_path, plan_path, *, read: dict | None = None, kinematics=N
         return Verdict(problems, points=ps)
     p = Plan.from_dict(raw)
     if spacing is not None:
-        p.machine = Machine(p.machine.robots, p.machine.delta, p.machine.s_min, spacing=spacing)
+        p.machine = Machine(p.machine.heads, p.machine.delta, p.machine.s_min, spacing=spacing)
     motion = None
     if kinematics is not None:
         from .kinematics import check_motion, resolve_machine_spec

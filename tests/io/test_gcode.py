@@ -157,7 +157,7 @@ def rebuild(out, letters, units="mm"):
 
 
 def check_replay(steps, plan, xy, tol=2e-3):
-    k, delta, s_min = plan.machine.robots, plan.machine.delta, plan.machine.s_min
+    k, delta, s_min = plan.machine.heads, plan.machine.delta, plan.machine.s_min
     assert len(steps) == plan.n_steps
     tree = cKDTree(xy)
     seen = np.zeros(len(xy), dtype=int)

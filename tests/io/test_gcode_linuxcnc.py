@@ -118,7 +118,7 @@ def test_a_real_board_runs_on_the_linuxcnc_simulator():
     if shutil.which("linuxcnc") and subprocess.run(["pgrep", "-x", "milltask"], capture_output=True).returncode == 0:
         pytest.skip("another LinuxCNC is running on this machine (one controller at a time shares its memory)")
     ps = coverplan.read_points(BOARD)
-    machine = coverplan.Machine(robots=2, delta=8.0, s_min=40.0)
+    machine = coverplan.Machine(heads=2, delta=8.0, s_min=40.0)
     plan = coverplan.solve(ps, machine, split="greedy", search="none", time_limit=20, seed=0)
     assert_valid_plan(ps.xy, plan)
     steps = np.asarray(plan.steps).reshape(-1, 2)

@@ -26,7 +26,7 @@ BOARDS = DATA / "excellon" / "boards"
 def plan_k1(xy: np.ndarray, order=None) -> Plan:
     """K = 1: the points in ``order`` (default input order)."""
     order = np.arange(len(xy)) if order is None else np.asarray(order)
-    return Plan(Machine(robots=1), len(xy), order.reshape(-1, 1), xy[order])
+    return Plan(Machine(heads=1), len(xy), order.reshape(-1, 1), xy[order])
 
 
 def plan_k2_alternating(xy: np.ndarray, order=None) -> Plan:
@@ -43,7 +43,7 @@ def plan_k2_alternating(xy: np.ndarray, order=None) -> Plan:
         else:
             steps[t, 1] = p
             pos[t] = [x - 1000.0, y, x, y]
-    return Plan(Machine(robots=2), n, steps, pos)
+    return Plan(Machine(heads=2), n, steps, pos)
 
 
 def pairs_board():
@@ -56,7 +56,7 @@ def pairs_board():
     steps = [[i, i + 6] for i in range(6)] + [[12, -1], [-1, 13]]
     pos = [[*xy[i], *xy[i + 6]] for i in range(6)]
     pos += [[*xy[12], *(xy[12] + [200.0, 0.0])], [*(xy[13] - [200.0, 0.0]), *xy[13]]]
-    return xy, Plan(Machine(robots=2), len(xy), steps, pos)
+    return xy, Plan(Machine(heads=2), len(xy), steps, pos)
 
 
 def planner_plan(xy: np.ndarray, k: int) -> Plan:
@@ -66,7 +66,7 @@ def planner_plan(xy: np.ndarray, k: int) -> Plan:
 
     if not callable(getattr(tsp, "solve", None)):
         pytest.skip("coverplan.tsp.solve is not available yet: the planner cannot run")
-    return coverplan.solve(xy, Machine(robots=k))
+    return coverplan.solve(xy, Machine(heads=k))
 
 
 # ---------------------------------------------------------------------------
@@ -172,7 +172,7 @@ def gerbonara_holes(path):
 
 def check_heads(files, plan, ps):
     """Every head's file holds its holes, in processing order, with their tools."""
-    assert [f.name for f in files] == [f"head{r}.drl" for r in range(plan.machine.robots)]
+    assert [f.name for f in files] == [f"head{r}.drl" for r in range(plan.machine.heads)]
     total = 0
     for r, f in enumerate(files):
         want = plan.steps[plan.steps[:, r] >= 0, r]
@@ -192,8 +192,8 @@ def check_heads(files, plan, ps):
         seq = ps.tool[want]
         assert changes == (int((np.diff(seq) != 0).sum()) + 1 if len(seq) else 0)
         assert text.startswith("M48\n") and text.rstrip().endswith("M30")
-        assert f"head {r} of {plan.machine.robots}" in text
-        assert f"K={plan.machine.robots}" in text and "delta=" in text and "s_min=" in text
+        assert f"head {r} of {plan.machine.heads}" in text
+        assert f"K={plan.machine.heads}" in text and "delta=" in text and "s_min=" in text
         assert f"{plan.n_steps} steps" in text and "travel" in text
         assert "METRIC" in text
         total += len(want)
@@ -268,7 +268,7 @@ def test_excellon_empty_head_and_errors(tmp_path):
     )
     n = len(xy)
     only0 = Plan(
-        Machine(robots=2), n, np.column_stack([np.arange(n), np.full(n, -1)]), np.column_stack([xy, xy + [1000.0, 0.0]])
+        Machine(heads=2), n, np.column_stack([np.arange(n), np.full(n, -1)]), np.column_stack([xy, xy + [1000.0, 0.0]])
     )
     assert_valid_plan(xy, only0)
     files = write_excellon_heads(tmp_path, only0, ps)
@@ -315,7 +315,7 @@ def test_points_csv_and_head_programs_of_a_plan_with_slots(tmp_path):
 def _targets(tmp_path, **kw):
     from coverplan.io.outputs import output_targets
 
-    return output_targets(robots=2, **kw)
+    return output_targets(heads=2, **kw)
 
 
 def test_linuxcnc_configuration_is_checked_against_inputs(tmp_path):

@@ -168,7 +168,7 @@ def test_machine_geometry_mismatch_is_reported():
     assert km.check_motion(plan, spec()) == []
     assert "cannot keep s_min = 110" in km.check_motion(plan, spec(s_min=110.0))[0]
     with pytest.raises(InputError, match="the machine has 3 heads"):
-        km.time_plan(plan, spec(robots=3))
+        km.time_plan(plan, spec(heads=3))
     with pytest.raises(InputError, match="policy"):
         km.time_plan(plan, spec(), policy="fast")
 

@@ -125,9 +125,9 @@ def test_exact_on_tiny_sets_equals_joint_optimum(seed):
     k = 2 if seed % 3 else 3
     pts = rng.uniform([0, 0], [200, 40], (int(rng.integers(6, 9)), 2))
     m = Machine(k)
-    p = solve(pts, m, exact=10, seed=0)
+    p = solve(pts, m, optimum_up_to=10, seed=0)
     e = joint_optimum(pts, m, time_limit=60)
-    assert e.exact.optimal
+    assert e.optimum.optimal
     assert p.n_steps == e.n_steps and p.travel == pytest.approx(e.travel, rel=1e-9, abs=1e-9)
     assert_valid_plan(pts, p)
 
@@ -158,7 +158,7 @@ def test_heuristic_alone_near_joint_optimum_on_tiny_sets(k, points):
     pts = np.array(points)
     m = Machine(k)
     e = joint_optimum(pts, m, time_limit=60)
-    p = solve(pts, m, split="best", seed=0, exact=0)
+    p = solve(pts, m, split="best", seed=0, optimum_up_to=0)
     assert_valid_plan(pts, p)
     assert p.n_steps == e.n_steps
     assert p.travel <= 1.02 * e.travel
@@ -190,7 +190,7 @@ def test_large_inputs_get_no_kicks():
 
 
 def _singleton_plan(pts, m):
-    steps = np.full((pts.shape[0], m.robots), -1, dtype=np.int64)
+    steps = np.full((pts.shape[0], m.heads), -1, dtype=np.int64)
     steps[:, 0] = np.arange(pts.shape[0])
     return steps, tuple_positions(pts, steps, m.sep, m.window)
 

@@ -54,7 +54,7 @@ def slot_runs(plan):
 @pytest.mark.parametrize("k", [1, 2, 3])
 def test_every_slot_is_one_heads_run(k):
     ps = board_with_slots()
-    p = solve(ps, Machine(robots=k), time_limit=5, tools="merge")
+    p = solve(ps, Machine(heads=k), time_limit=5, tools="merge")
     assert_valid_plan(ps.xy, p)
     assert p.slots == ps.slots and p.n_points == len(ps)
     assert sorted(int(v) for v in p.steps[p.steps >= 0]) == list(range(len(ps)))
@@ -84,7 +84,7 @@ def test_slot_checkers_catch_a_broken_run():
 
 
 def test_two_slots_far_apart_are_drilled_side_by_side():
-    m = Machine(robots=2)
+    m = Machine(heads=2)
     ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12)), ((110, 10.5), (110, 12.5))])
     runs = pair_slots(ps.xy, ps.slots, [0, 0], m)
     assert len(runs) == 1 and len(runs[0]) == 4
@@ -96,7 +96,7 @@ def test_two_slots_far_apart_are_drilled_side_by_side():
 
 
 def test_slots_too_close_are_not_paired():
-    m = Machine(robots=2)
+    m = Machine(heads=2)
     ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12)), ((50, 10), (50, 12))])
     assert all(len(r) == 1 for r in pair_slots(ps.xy, ps.slots, [0, 0], m))
     p = solve(ps, m, time_limit=5)
@@ -151,7 +151,7 @@ def test_time_objective_with_slots():
 
 
 def test_insert_into_an_empty_tour_and_block_problems():
-    m = Machine(robots=2)
+    m = Machine(heads=2)
     ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12))])
     s, pos, sp = insert_slots(np.zeros((0, 2), dtype=np.int64), np.zeros((0, 4)), None, ps.xy, ps.slots, None, m)
     assert sp is None and s.shape == (len(ps.slots[0]), 2)
@@ -172,7 +172,7 @@ def test_many_slots_close_together_keep_their_runs():
     slots = [((x, y), (x, y + 1.5)) for x in (5, 25, 45, 105, 125, 145) for y in (5, 15, 25, 35)]
     for k, holes in ((2, 30), (2, 0), (1, 10), (3, 30)):
         ps = board_with_slots(n_holes=holes, slots=slots, seed=k)
-        p = solve(ps, Machine(robots=k), time_limit=3)
+        p = solve(ps, Machine(heads=k), time_limit=3)
         assert_valid_plan(ps.xy, p)
         runs = slot_runs(p)
         if k == 2:

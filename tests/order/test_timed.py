@@ -46,7 +46,7 @@ def test_objective_time_is_not_slower_than_travel(tmp_path, data_dir):
     span = {}
     for objective in ("travel", "time"):
         d = _plan_cli(
-            src, tmp_path / f"{objective}.json", "--fit", "450", "--machine", "laser", "--objective", objective
+            src, tmp_path / f"{objective}.json", "--fit", "450", "--kinematics", "laser", "--objective", objective
         )
         span[objective] = d["metrics"]["time"]["synchronous"]
     assert span["time"] <= span["travel"]
@@ -65,7 +65,7 @@ def test_objective_time_pairs_similar_dwell(tmp_path):
     )
     mixed, span = {}, {}
     for objective in ("travel", "time"):
-        d = _plan_cli(src, tmp_path / f"{objective}.json", "--machine", "mechanical", "--objective", objective)
+        d = _plan_cli(src, tmp_path / f"{objective}.json", "--kinematics", "mechanical", "--objective", objective)
         steps = np.asarray(d["steps"])
         full = steps[(steps >= 0).all(axis=1)]
         mixed[objective] = int((dwell[full[:, 0]] != dwell[full[:, 1]]).sum())

@@ -56,7 +56,7 @@ def test_tour_starts_nearest_the_lower_left_corner():
 @pytest.mark.parametrize("polish", [True, False])
 def test_every_tuple_is_ordered_once_with_its_points(strategy, polish):
     points, tuples = _pairs_and_singletons(40, 12)
-    machine = Machine(robots=2)
+    machine = Machine(heads=2)
     steps, pos, info = order_mod.order_tuples(points, tuples, machine, seed=1, strategy=strategy, polish=polish)
     assert info["strategy"] == strategy
     assert steps.shape == tuples.shape and pos.shape == (tuples.shape[0], 4)
@@ -73,14 +73,14 @@ def test_every_tuple_is_ordered_once_with_its_points(strategy, polish):
 
 
 def test_no_tuples():
-    machine = Machine(robots=3)
+    machine = Machine(heads=3)
     steps, pos, info = order_mod.order_tuples(np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64), machine)
     assert steps.shape == (0, 3) and pos.shape == (0, 6) and info == {}
 
 
 def test_positions_of_a_pair_are_its_points():
     points, tuples = _pairs_and_singletons(3, 0)
-    machine = Machine(robots=2)
+    machine = Machine(heads=2)
     pos = tuple_positions(points, tuples, np.ascontiguousarray(machine.sep, dtype=np.float64), machine.window)
     steps, out, _ = order_mod.order_tuples(points, tuples, machine, exchange=False)
     for s, p in zip(steps, out, strict=True):

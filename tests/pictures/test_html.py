@@ -46,7 +46,7 @@ def plan_k2(xy: np.ndarray, order=None, *, metrics=None) -> Plan:
     pos[:, 1] = y
     pos[:, 2] = np.where(even, x + 1000.0, x)
     pos[:, 3] = y
-    return Plan(Machine(robots=2), n, steps, pos, metrics=Metrics(**(metrics or {})))
+    return Plan(Machine(heads=2), n, steps, pos, metrics=Metrics(**(metrics or {})))
 
 
 def embedded(page: str) -> dict:

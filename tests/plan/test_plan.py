@@ -273,12 +273,12 @@ def test_interrupted_plan_round_trips():
 
 def test_exact_plan_round_trips():
     from coverplan.optimum import joint_optimum
-    from coverplan.plan import ExactStats
+    from coverplan.plan import OptimumStats
 
     pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0], [50.0, 60.0]])
     e = joint_optimum(pts)
     q = _round_trip(e)
-    assert isinstance(q.exact, ExactStats) and q.exact.optimal and q.exact.partitions == e.exact.partitions
+    assert isinstance(q.optimum, OptimumStats) and q.optimum.optimal and q.optimum.partitions == e.optimum.partitions
 
 
 def test_slots_block_round_trip_and_checks():

@@ -135,7 +135,7 @@ def test_bad_points_raise_input_error(bad):
 
 @pytest.mark.parametrize(
     "kw",
-    [dict(robots=0), dict(delta=0.0), dict(delta=-1.0), dict(s_min=-1.0), dict(robots=2.5), dict(delta=float("nan"))],
+    [dict(heads=0), dict(delta=0.0), dict(delta=-1.0), dict(s_min=-1.0), dict(heads=2.5), dict(delta=float("nan"))],
 )
 def test_bad_machine_raises_input_error(kw):
     with pytest.raises(InputError):

@@ -24,7 +24,7 @@ def as_sets(tuples):
 
 
 def check(split, pts, m: Machine):
-    msg = naive.valid_split(split.tuples, pts, m.robots, m.delta, m.s_min, m.y_rule, spacing=m.spacing)
+    msg = naive.valid_split(split.tuples, pts, m.heads, m.delta, m.s_min, m.y_rule, spacing=m.spacing)
     assert msg is None, msg
 
 
@@ -57,4 +57,4 @@ def point_sets(draw, max_n=40):
 
 
 def scaled(m: Machine, scale: float) -> Machine:
-    return Machine(m.robots, m.delta * scale, m.s_min * scale, m.y_rule, m.spacing)
+    return Machine(m.heads, m.delta * scale, m.s_min * scale, m.y_rule, m.spacing)

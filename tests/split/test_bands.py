@@ -14,7 +14,7 @@ from coverplan.split.merge import merge_partials
 
 
 def check(s, pts, m):
-    msg = naive.valid_split(s.tuples, pts, m.robots, m.delta, m.s_min, m.y_rule, spacing=m.spacing)
+    msg = naive.valid_split(s.tuples, pts, m.heads, m.delta, m.s_min, m.y_rule, spacing=m.spacing)
     assert msg is None, msg
 
 

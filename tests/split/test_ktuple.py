@@ -41,11 +41,11 @@ def test_ktuple_valid_and_equals_transcription(ps, m, offset, variant, mirror):
     s = ktuple_greedy(pts, m, offset=offset, zones=zones, correction=corr, mirror=mirror)
     check(s, pts, m)
     src = pts * [-1.0, 1.0] if mirror else pts
-    want = naive.ktuple(src, m.robots, m.delta, m.s_min, m.y_rule, offset, zones, corr, spacing=m.spacing)
+    want = naive.ktuple(src, m.heads, m.delta, m.s_min, m.y_rule, offset, zones, corr, spacing=m.spacing)
     if mirror:
         want = [w[::-1] for w in want]
     assert sorted(map(tuple, s.tuples.tolist())) == sorted(map(tuple, want))
-    if m.robots == 2 and zones == "quantile" and corr == "s_min" and not mirror:
+    if m.heads == 2 and zones == "quantile" and corr == "s_min" and not mirror:
         # for K = 2 the K-tuple greedy is Algorithm 1
         assert as_sets(s.tuples) == as_sets(band_greedy(pts, m, offset=offset).tuples)
 

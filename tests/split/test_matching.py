@@ -268,7 +268,7 @@ def test_degenerate_inputs():
 
 def test_bad_inputs():
     with pytest.raises(InputError):
-        exact_split(np.zeros((3, 2)), Machine(robots=3))
+        exact_split(np.zeros((3, 2)), Machine(heads=3))
     with pytest.raises(InputError):
         exact_split(np.zeros((3, 3)), Machine())
     with pytest.raises(InputError):

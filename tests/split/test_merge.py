@@ -13,7 +13,7 @@ from coverplan.split.merge import merge_partials
 
 def _feasible(points, tuples, m):
     for row in tuples:
-        pts = np.full((m.robots, 2), np.nan)
+        pts = np.full((m.heads, 2), np.nan)
         pts[row >= 0] = points[row[row >= 0]]
         assert m.feasible_tuple(pts), row
 

@@ -54,7 +54,7 @@ def test_huge_and_tiny_coordinates_large_random():
             band_greedy(pts, Machine(2, m.delta, m.s_min)),
             point_greedy(pts, Machine(2, m.delta, m.s_min)),
         ):
-            check(s, pts, Machine(s.robots, m.delta, m.s_min))
+            check(s, pts, Machine(s.heads, m.delta, m.s_min))
             assert s.full > 0
 
 

@@ -26,9 +26,9 @@ def test_parse_values_refuses_bad_text(text):
 
 def test_bad_grid_and_options_raise_before_running(tmp_path, boards):
     with pytest.raises(InputError, match="robots"):
-        run_sweep(boards[:1], robots=[0], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
+        run_sweep(boards[:1], heads=[0], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
     with pytest.raises(InputError, match="time"):
-        run_sweep(boards[:1], robots=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True, objective="time")
+        run_sweep(boards[:1], heads=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True, objective="time")
     with pytest.raises(InputError, match="no inputs"):
-        run_sweep([], robots=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
+        run_sweep([], heads=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
     assert not (tmp_path / "o").exists()

@@ -23,7 +23,7 @@ def _without_timings(rows):
 
 def test_bad_input_fails_only_its_own_tasks(tmp_path, boards):
     out = tmp_path / "out"
-    res = run_sweep(boards[:2], robots=[1, 2], s_min=[96.0], delta=[8.0], out=out, split="greedy", serial=True)
+    res = run_sweep(boards[:2], heads=[1, 2], s_min=[96.0], delta=[8.0], out=out, split="greedy", serial=True)
     assert len(res) == 2 * 2 and res.complete and res.ran == 4 and res.skipped == 0
     for r in res:
         if r["name"] == "broken":
@@ -86,7 +86,7 @@ def test_without_distributed_runs_serially_and_says_so(tmp_path, boards, monkeyp
     seen = []
     res = run_sweep(
         [boards[2]],
-        robots=[2],
+        heads=[2],
         s_min=[96.0],
         delta=[8.0],
         out=tmp_path / "o",
@@ -97,9 +97,9 @@ def test_without_distributed_runs_serially_and_says_so(tmp_path, boards, monkeyp
     assert res.mode == "serial" and "not installed" in res.message
     assert any(s.message and "serially" in s.message for s in seen)
     with pytest.raises(InputError, match="cluster"):
-        run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", serial=False)
+        run_sweep([boards[2]], heads=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", serial=False)
     with pytest.raises(InputError, match="cluster"):
-        run_sweep([boards[2]], robots=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", scheduler="tcp://127.0.0.1:1")
+        run_sweep([boards[2]], heads=[2], s_min=[96.0], delta=[8.0], out=tmp_path / "o", scheduler="tcp://127.0.0.1:1")
 
 
 # -- distributed --------------------------------------------------------------

@@ -10,13 +10,13 @@ from coverplan.sweep import run_sweep
 def test_time_columns_with_a_machine(tmp_path, boards):
     res = run_sweep(
         [boards[2]],
-        robots=[1, 2],
+        heads=[1, 2],
         s_min=[96.0],
         delta=[8.0],
         out=tmp_path / "o",
         split="greedy",
         serial=True,
-        machine_spec="laser",
+        kinematics="laser",
         objective="time",
         plots=False,
     )
@@ -36,12 +36,12 @@ def test_time_objective_gives_the_makespans_of_solve(tmp_path, boards):
 
     res = run_sweep(
         [boards[2]],
-        robots=[2],
+        heads=[2],
         s_min=[96.0],
         delta=[8.0],
         out=tmp_path / "o",
         serial=True,
-        machine_spec="laser",
+        kinematics="laser",
         objective="time",
         plots=False,
     )

@@ -67,12 +67,12 @@ def test_output_name_whose_temporary_is_too_long(tmp_path, pts):
 
 def test_scheduler_not_an_address(tmp_path, pts):
     one_error(
-        cli("sweep", pts, "--robots", "1,2", "--out", tmp_path / "o", "--scheduler", "not-an-address"), "scheduler"
+        cli("sweep", pts, "--heads", "1,2", "--out", tmp_path / "o", "--scheduler", "not-an-address"), "scheduler"
     )
 
 
 def test_negative_workers_refused(tmp_path, pts):
-    one_error(cli("sweep", pts, "--robots", "1,2", "--out", tmp_path / "o", "--workers", "-3"), "workers")
+    one_error(cli("sweep", pts, "--heads", "1,2", "--out", tmp_path / "o", "--workers", "-3"), "workers")
     assert not (tmp_path / "o").exists()
 
 

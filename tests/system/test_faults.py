@@ -68,7 +68,7 @@ def test_degenerate_input_under_a_short_limit(trial):
     passes = rng.integers(0, 3, xy.shape[0]) if rng.random() < 0.3 else None
     t = time.perf_counter()
     try:
-        p = coverplan.solve(xy, coverplan.Machine(robots=k), time_limit=limit, seed=trial, passes=passes)
+        p = coverplan.solve(xy, coverplan.Machine(heads=k), time_limit=limit, seed=trial, passes=passes)
     except InputError as e:  # one clear error is the other allowed outcome
         assert "\n" not in str(e) and len(str(e)) < 300
         return
@@ -306,7 +306,7 @@ def _survey_case(rng, d):
         m.write_text(f"[machine]\n{bad}\n[x]\nvmax = 500\namax = 5000\n[y]\nvmax = 300\namax = 3000\n")
         if rng.random() < 0.5:
             m.write_text("[x]\nvmax = 1e-300\namax = 1e-300\n[y]\nvmax = 1e-300\namax = 1e-300\n")
-        return kind, ["plan", pts, "-o", d / "p.json", "--machine", m], "error", []
+        return kind, ["plan", pts, "-o", d / "p.json", "--kinematics", m], "error", []
     return kind, ["plan", pts, "-o", d / "p.json", "--max-memory", "inf", "--time-limit", "1"], "plan", [Path(pts)]
 
 

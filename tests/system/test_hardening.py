@@ -160,7 +160,7 @@ def test_interrupted_sweep_rebuilds_its_table(tmp_path):
     src = tmp_path / "a.csv"
     write_points_csv(src, np.column_stack([rng.uniform(0, 300, 3000), rng.uniform(0, 200, 3000)]))
     out = tmp_path / "o"
-    proc = _start(["sweep", src, "--robots", "1:8", "--s-min", "60:120:4", "--out", out, "--serial"])
+    proc = _start(["sweep", src, "--heads", "1:8", "--s-min", "60:120:4", "--out", out, "--serial"])
     deadline = time.time() + 240
     while time.time() < deadline and len(list((out / "tasks").glob("*.json"))) < 2:
         time.sleep(0.2)

@@ -166,7 +166,7 @@ def gcode_text(
         raise InputError(f"units must be 'mm' or 'inch', got {units!r}")
     if not (np.isfinite(dwell) and dwell >= 0):
         raise InputError(f"dwell must be a finite number of seconds >= 0, got {dwell!r}")
-    k = plan.machine.robots
+    k = plan.machine.heads
     letters = head_axes(k, axes, units=units)
     xy = np.asarray(points.xy if isinstance(points, PointSet) else points, dtype=np.float64).reshape(-1, 2)
     if xy.shape[0] != plan.n_points:
@@ -387,9 +387,9 @@ def linuxcnc_config_folder(program) -> Path:
     return p.parent / f"{p.stem}-linuxcnc"
 
 
-def linuxcnc_config_names(robots: int) -> list[str]:
-    """The names of the files :func:`linuxcnc_config` makes for ``robots`` heads."""
-    return ["coverplan.ini", "coverplan.hal", "tool.tbl"] + [f"M{MCODE_BASE + r}" for r in range(robots)]
+def linuxcnc_config_names(heads: int) -> list[str]:
+    """The names of the files :func:`linuxcnc_config` makes for ``heads`` heads."""
+    return ["coverplan.ini", "coverplan.hal", "tool.tbl"] + [f"M{MCODE_BASE + r}" for r in range(heads)]
 
 
 def linuxcnc_config(
@@ -401,7 +401,7 @@ def linuxcnc_config(
     scripts ``M100`` ... ``M1nn`` (one per head; to be made executable), and,
     when the plan replaces worn bits, ``M150`` ... (a fresh bit for head r).
     """
-    k = plan.machine.robots
+    k = plan.machine.heads
     letters = head_axes(k, axes, units=units)
     files = {
         "coverplan.ini": _ini(program_name, k, letters, units, program_dir),
@@ -479,3 +479,28 @@ def write_gcode(
     )
     commit_files(files, force=force)
     return [f for f, _, _ in files]
+
+
+def gcode_targets(program: Path, heads: int, options: dict) -> dict:
+    """The files of the G-code output (:data:`coverplan.choices.OUTPUTS`): the program and, checked
+    here, its LinuxCNC configuration; bad head axes are bad input, before any planning."""
+    from .files import check_target
+
+    head_axes(heads, options["gcode_axes"], units=options["gcode_units"])
+    cfg = linuxcnc_config_folder(program)
+    if cfg.exists() and not cfg.is_dir():
+        raise InputError(f"{cfg}: exists and is not a folder (for the LinuxCNC configuration)")
+    if cfg.is_dir() and not os.access(cfg, os.W_OK | os.X_OK):
+        raise InputError(f"{cfg}: the folder of the LinuxCNC configuration is not writable")
+    config = [cfg / name for name in linuxcnc_config_names(heads)]
+    for f in config:
+        check_target(f, "LinuxCNC configuration file", force=options["force"], folder_may_be_missing=True)
+    return {"gcode": program, "linuxcnc": config}
+
+
+def render_gcode(job, target) -> list[tuple]:
+    """The G-code output: the program and its LinuxCNC configuration, made first (a plan the machine
+    cannot take writes nothing)."""
+    return gcode_files(
+        target, job.plan, job.points, units=job.gcode_units, axes=job.gcode_axes, passes=job.step_pass, title=job.title
+    )

@@ -109,7 +109,7 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
     str
         The file's text (``M48`` header, body, ``M30``).
     """
-    k = plan.machine.robots
+    k = plan.machine.heads
     if not 0 <= head < k:
         raise InputError(f"head {head} does not exist (K = {k})")
     pa = _check_passes(plan, passes)
@@ -262,7 +262,7 @@ def write_excellon_heads(
     except OSError as e:
         raise InputError(f"cannot create directory {d}: {e.strerror or e}") from None
     texts = [
-        excellon_head_text(plan, ps, r, passes=passes, machine_name=machine_name) for r in range(plan.machine.robots)
+        excellon_head_text(plan, ps, r, passes=passes, machine_name=machine_name) for r in range(plan.machine.heads)
     ]
     out = []
     for r, text in enumerate(texts):
@@ -270,3 +270,27 @@ def write_excellon_heads(
         atomic_write(p, text)
         out.append(p)
     return out
+
+
+def head_targets(folder: Path, heads: int, options: dict) -> dict:
+    """The files of the per-head Excellon output (:data:`coverplan.choices.OUTPUTS`), checked: head0.drl, ..."""
+    from .files import check_target
+
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{folder}: exists and is not a folder (for the heads' Excellon programs)")
+    files = [folder / f"head{r}.drl" for r in range(heads)]
+    for f in files:
+        check_target(f, "head program", force=options["force"], folder_may_be_missing=True)
+    return {"excellon": files}
+
+
+def render_heads(job, files) -> list[tuple]:
+    """The per-head Excellon output: one program a head, with the points' tools."""
+    plan, points = job.plan, job.points
+    if not isinstance(points, PointSet):
+        raise InputError("the heads' Excellon programs need the points with their tools (a PointSet)")
+    _check_match(plan, points)
+    return [
+        (f, excellon_head_text(plan, points, r, passes=job.step_pass, machine_name=job.machine_name).encode())
+        for r, f in enumerate(files)
+    ]

@@ -18,10 +18,12 @@ All files are written atomically with :func:`coverplan.io.atomic_write`.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..choices import OUTPUTS
 from ..exceptions import InputError
 from ..plan import Plan
 from .heads import (
@@ -79,7 +81,7 @@ def steps_csv_text(plan: Plan, points, *, passes=None, tools=None, times=None) -
         written.
     """
     _check_match(plan, points)
-    k = plan.machine.robots
+    k = plan.machine.heads
     t_n = plan.n_steps
     pa = _check_passes(plan, passes)
     if tools is not None:
@@ -130,120 +132,118 @@ def _csv_cell(s: str) -> str:
     return s
 
 
-PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+PLOT_SUFFIXES = OUTPUTS["plot"].suffixes
+
+
+@dataclass(frozen=True)
+class OutputJob:
+    """What every output's render function reads: the plan, its points and the write options."""
+
+    plan: Plan
+    points: object
+    title: str | None = None
+    gcode_units: str = "mm"
+    gcode_axes: object = None
+    machine_name: str = "coverplan"
+
+    @property
+    def step_pass(self):
+        return self.plan.step_pass
+
+    @property
+    def pass_tools(self):
+        return self.plan.pass_tools if self.plan.step_pass is not None else None
+
+    @property
+    def xy(self) -> np.ndarray:
+        """The points' coordinates, (N, 2) float64."""
+        pts = self.points
+        return pts.xy if isinstance(pts, PointSet) else np.asarray(pts, dtype=np.float64)
+
+
+def render_steps_csv(job: OutputJob, target) -> list[tuple]:
+    """The steps CSV of :data:`coverplan.choices.OUTPUTS` (with start/end seconds when the plan is timed)."""
+    schedule = job.plan.schedule
+    times = None if schedule is None else (schedule.start, schedule.end)
+    text = steps_csv_text(job.plan, job.points, passes=job.step_pass, tools=job.pass_tools, times=times)
+    return [(target, text.encode())]
 
 
 def output_targets(
     *,
-    plan_json=None,
-    plot=None,
-    html=None,
-    steps_csv=None,
-    excellon_dir=None,
-    points_csv=None,
-    gcode=None,
     gcode_axes=None,
     gcode_units: str = "mm",
-    robots: int = 1,
-    report=None,
+    heads: int = 1,
     inputs=(),
     force: bool = False,
     create_folders: bool = False,
+    **targets,
 ) -> dict[str, object]:
     """Check every output target before any work is done; return the files each output will write.
 
-    Every target must be writable (its folder exists and is a folder, or with
-    ``create_folders`` can be made), distinct
-    from the others and from the ``inputs``, of a known kind (a plot ends in
-    .png, .svg or .pdf), and an existing file is only replaced with ``force``.
+    ``targets`` are the outputs of :data:`coverplan.choices.OUTPUTS` by name (None: not written).  Every
+    target must be writable (its folder exists and is a folder, or with ``create_folders`` can be made),
+    distinct from the others and from the ``inputs``, of a known kind (a plot ends in .png, .svg or .pdf),
+    and an existing file is only replaced with ``force``.
 
     Returns
     -------
     dict
-        ``{"plan_json": Path, "plot": Path, "html": Path, "steps_csv": Path,
-        "points_csv": Path, "excellon": [head0.drl, ...], "gcode": Path,
-        "report": Path}`` for
-        the outputs asked for (the G-code program's LinuxCNC configuration
-        folder is checked with it).
+        The files of each output asked for, by name: ``{"plan_json": Path, ..., "excellon": [head0.drl,
+        ...], "gcode": Path, "linuxcnc": [...]}`` (the G-code program's LinuxCNC configuration is
+        checked with it).
 
     Raises
     ------
     InputError
         One line naming the target and what is wrong with it.
+    TypeError
+        For a name that is no output.
     """
+    return _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targets)[0]
+
+
+def _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targets) -> tuple[dict, dict]:
+    """:func:`output_targets`, and what each output's render function is given (its first part)."""
     from .files import check_target, distinct_targets
 
+    unknown = sorted(set(targets) - set(OUTPUTS))
+    if unknown:
+        raise TypeError(f"unknown outputs {', '.join(unknown)} (expected some of {', '.join(OUTPUTS)})")
+    options = {"gcode_axes": gcode_axes, "gcode_units": gcode_units, "force": force}
     out: dict[str, object] = {}
-    named = [
-        ("plan_json", plan_json, "plan file"),
-        ("plot", plot, "plot file"),
-        ("html", html, "HTML page"),
-        ("steps_csv", steps_csv, "steps CSV"),
-        ("points_csv", points_csv, "points CSV"),
-        ("gcode", gcode, "G-code program"),
-        ("report", report, "job report"),
-    ]
-    for key, path, what in named:
+    given: dict[str, object] = {}
+    for name, entry in OUTPUTS.items():
+        path = targets.get(name)
         if path is None:
             continue
         p = Path(os.fspath(path))
-        if key == "plot" and p.suffix.lower() not in PLOT_SUFFIXES:
+        if entry.suffixes is not None and p.suffix.lower() not in entry.suffixes:
+            noun = entry.what.removesuffix(" file")
             raise InputError(
-                f"{p}: a plot is written as {', '.join(PLOT_SUFFIXES)}; the name ends in {p.suffix or 'nothing'}"
+                f"{p}: a {noun} is written as {', '.join(entry.suffixes)}; the name ends in {p.suffix or 'nothing'}"
             )
-        if key == "report":
-            from .report import REPORT_SUFFIXES
-
-            if p.suffix.lower() not in REPORT_SUFFIXES:
-                raise InputError(
-                    f"{p}: a job report is written as {', '.join(REPORT_SUFFIXES)};"
-                    f" the name ends in {p.suffix or 'nothing'}"
-                )
-        check_target(p, what, force=force, folder_may_be_missing=create_folders)
-        out[key] = p
-    if gcode is not None:
-        from .gcode import head_axes, linuxcnc_config_folder, linuxcnc_config_names
-
-        head_axes(robots, gcode_axes, units=gcode_units)  # bad axes are bad input, before any planning
-        cfg = linuxcnc_config_folder(out["gcode"])
-        if cfg.exists() and not cfg.is_dir():
-            raise InputError(f"{cfg}: exists and is not a folder (for the LinuxCNC configuration)")
-        if cfg.is_dir() and not os.access(cfg, os.W_OK | os.X_OK):
-            raise InputError(f"{cfg}: the folder of the LinuxCNC configuration is not writable")
-        out["linuxcnc"] = [cfg / name for name in linuxcnc_config_names(robots)]
-        for f in out["linuxcnc"]:
-            check_target(f, "LinuxCNC configuration file", force=force, folder_may_be_missing=True)
-    if excellon_dir is not None:
-        d = Path(os.fspath(excellon_dir))
-        if d.exists() and not d.is_dir():
-            raise InputError(f"{d}: exists and is not a folder (for the heads' Excellon programs)")
-        files = [d / f"head{r}.drl" for r in range(robots)]
-        for f in files:
-            check_target(f, "head program", force=force, folder_may_be_missing=True)
-        out["excellon"] = files
+        if not entry.folder:
+            check_target(p, entry.what, force=force, folder_may_be_missing=create_folders)
+        parts = {name: p} if entry.files is None else entry.targets(p, heads, options)
+        out.update(parts)
+        given[name] = next(iter(parts.values()))
     distinct_targets(out, inputs)
-    return out
+    return out, given
 
 
 def write_outputs(
     plan: Plan,
     points,
     *,
-    plan_json=None,
-    plot=None,
-    html=None,
-    steps_csv=None,
-    excellon_dir=None,
-    points_csv=None,
-    gcode=None,
     gcode_units: str = "mm",
     gcode_axes=None,
-    report=None,
     force: bool = False,
     inputs=(),
     title: str | None = None,
     machine_name: str = "coverplan",
     on_committed=None,
+    **targets,
 ) -> list[Path]:
     """Write every asked-for output of ``plan``, all committed together.
 
@@ -265,16 +265,13 @@ def write_outputs(
         ``solve``).  When the plan records a transform (``SolveParams.transform``)
         and the point set carries none, it is applied here: every output is in
         the plan's machine coordinates.
-    plan_json, plot, html, steps_csv, excellon_dir, points_csv
-        Targets (None: not written); see :func:`output_targets`.  ``points_csv``
-        writes the planned points as ``x,y`` (the input the plan refers to);
-        ``gcode`` one synchronised LinuxCNC program (:mod:`coverplan.io.gcode`,
-        in ``gcode_units`` with the head axes ``gcode_axes``) and its sample
-        configuration beside it; ``report`` the job report
-        (:mod:`coverplan.io.report`: ``.md``, ``.csv`` or ``.json``; the plan's
-        own ``report`` when it has one, else one made here without seconds).
-        With a ``tools`` record in the plan the points' tools become the bits
-        that drill them (:func:`coverplan.io.toolmap.apply_mapping`) in every output.
+    **targets
+        The outputs of :data:`coverplan.choices.OUTPUTS` by name (``plan_json``, ``plot``, ``html``,
+        ``steps_csv``, ``excellon_dir``, ``points_csv``, ``gcode``, ``report``; None: not written), each
+        described there; see :func:`output_targets`.  ``gcode`` is written in ``gcode_units`` with the
+        head axes ``gcode_axes``; ``report`` is the plan's own ``report`` when it has one, else one made
+        here without seconds.  With a ``tools`` record in the plan the points' tools become the bits that
+        drill them (:func:`coverplan.io.toolmap.apply_mapping`) in every output.
     force
         Replace existing files.
     inputs
@@ -293,77 +290,13 @@ def write_outputs(
         from .toolmap import apply_mapping
 
         points = apply_mapping(points, plan.tools)  # the holes with the bits that drill them
-    targets = output_targets(
-        plan_json=plan_json,
-        plot=plot,
-        html=html,
-        steps_csv=steps_csv,
-        excellon_dir=excellon_dir,
-        points_csv=points_csv,
-        gcode=gcode,
-        gcode_axes=gcode_axes,
-        gcode_units=gcode_units,
-        robots=plan.machine.robots,
-        report=report,
-        inputs=inputs,
-        force=force,
-        create_folders=True,
-    )
+    given = _checked(gcode_axes, gcode_units, plan.machine.heads, inputs, force, True, targets)[1]
     from .combine import planned_points
 
     points = planned_points(plan, points)  # a list of point sets combined; the plan's transform applied
-    step_pass = plan.step_pass
-    pass_tools = plan.pass_tools if step_pass is not None else None
-    schedule = plan.schedule
+    job = OutputJob(plan, points, title, gcode_units, gcode_axes, machine_name)
     files: list[tuple] = []
-    if "gcode" in targets:  # made first: a plan the machine cannot take writes nothing
-        from .gcode import gcode_files
-
-        files += gcode_files(
-            targets["gcode"], plan, points, units=gcode_units, axes=gcode_axes, passes=step_pass, title=title
-        )
-    if "points_csv" in targets:
-        from .points import points_csv_text
-
-        xy = points.xy if isinstance(points, PointSet) else np.asarray(points, dtype=np.float64)
-        files.append((targets["points_csv"], points_csv_text(xy).encode()))
-    if "plan_json" in targets:
-        files.append((targets["plan_json"], plan.to_json_text().encode()))
-    if "plot" in targets:
-        from ..pictures.plotting import figure_bytes, plot_plan
-
-        xy = points.xy if isinstance(points, PointSet) else np.asarray(points, dtype=np.float64)
-        files.append(
-            (
-                targets["plot"],
-                figure_bytes(
-                    plot_plan(xy, plan, report=schedule, title=title), targets["plot"].suffix.lstrip(".").lower()
-                ),
-            )
-        )
-    if "html" in targets:
-        from ..pictures.html import html_text
-
-        page = html_text(plan, points, passes=step_pass, tools=pass_tools, report=schedule, job=plan.report)
-        files.append((targets["html"], page.encode()))
-    if "steps_csv" in targets:
-        times = None if schedule is None else (schedule.start, schedule.end)
-        files.append(
-            (
-                targets["steps_csv"],
-                steps_csv_text(plan, points, passes=step_pass, tools=pass_tools, times=times).encode(),
-            )
-        )
-    if "excellon" in targets:
-        if not isinstance(points, PointSet):
-            raise InputError("the heads' Excellon programs need the points with their tools (a PointSet)")
-        _check_match(plan, points)
-        for r, f in enumerate(targets["excellon"]):
-            files.append((f, excellon_head_text(plan, points, r, passes=step_pass, machine_name=machine_name).encode()))
-    if "report" in targets:
-        from .report import job_report, report_text
-
-        job = plan.report if plan.report is not None else job_report(plan, points)
-        files.append((targets["report"], report_text(job, targets["report"].suffix.lower().lstrip(".")).encode()))
+    for name, target in given.items():  # in the registry's order: the G-code program first
+        files += OUTPUTS[name].rendered(job, target)
     commit_files(files, force=force, on_committed=on_committed)
     return [f[0] for f in files]

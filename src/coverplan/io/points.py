@@ -1,5 +1,8 @@
-"""Reading point sets (CSV, TSPLIB, Excellon) and writing files atomically.
+"""Reading point sets (CSV, TSPLIB, Excellon: the readers of :data:`coverplan.choices.INPUT_FORMATS`) and writing
+files atomically.
 
+:func:`read_points` reads the bytes (bounded), detects the format, decodes the
+text and hands it to the format's reader, then scales or fits the points.
 Every reader returns a :class:`PointSet` with coordinates in mm.  Every kind of
 bad input -- a missing or unreadable file, binary garbage, an empty file, a
 field that is not a number, NaN or infinity, a single column, a coordinate
@@ -8,10 +11,6 @@ file that cannot be parsed or whose size is implausible -- raises
 :class:`coverplan.machine.InputError` with one line naming the file, the line
 where there is one, and the problem.  No other exception escapes
 :func:`read_points` for bad *content*.
-
-The CSV happy path is parsed by :func:`numpy.loadtxt` (fast for millions of
-rows); only when that fails is the text scanned line by line to find and name
-the offending line.
 
 Writers go through :func:`atomic_write`: the data is written to a temporary
 file in the target directory and moved into place with :func:`os.replace`, so
@@ -32,8 +31,8 @@ import numpy as np
 from ..choices import INPUT_FORMATS
 from ..exceptions import InputError
 from ..resources import MAX_COORD
-from .pointset import PointSet, _default_tools
-from .text import ReadLimits, _check_value, _decode, _excerpt, _is_number, _read_bytes, read_limits
+from .pointset import PointSet
+from .text import ReadLimits, _decode, _excerpt, _read_bytes, read_limits
 from .tsplib import TSPLIB_2D_TYPES
 
 __all__ = [
@@ -49,6 +48,10 @@ __all__ = [
 
 #: the input formats: the registry :data:`coverplan.choices.INPUT_FORMATS`
 FORMATS = tuple(INPUT_FORMATS)
+
+#: The read options that only some formats take (a format's entry names those it takes); given for another
+#: format, they are refused.
+_FORMAT_OPTIONS = ("units", "number_format", "zeros", "slot_cusp")
 
 
 # ---------------------------------------------------------------------------
@@ -99,154 +102,6 @@ def detect_format(path: str | os.PathLike, text: str) -> str:
     if ext == ".tsp" or (ext == ".gz" and Path(path).stem.lower().endswith(".tsp")):
         return "tsplib"
     return "csv"
-
-
-# ---------------------------------------------------------------------------
-# CSV
-# ---------------------------------------------------------------------------
-
-_X_NAME = re.compile(r"^x(?:[_ \-\[(].*)?$")
-_Y_NAME = re.compile(r"^y(?:[_ \-\[(].*)?$")
-
-
-def _split(line: str, delim: str | None) -> list[str]:
-    if delim is None:
-        return line.split()
-    return [f.strip() for f in line.split(delim)]
-
-
-def _csv_scan(path, lines, start, delim, cols, names):
-    """Slow path: find the first bad line and raise an InputError naming it."""
-    need = max(cols) + 1
-    for i in range(start, len(lines)):
-        raw = lines[i].strip()
-        if not raw or raw.startswith("#"):
-            continue
-        fields = _split(raw, delim)
-        if len(fields) < need:
-            if len(fields) == 1 and need == 2:
-                raise InputError(f"{path}:{i + 1}: only one column, expected x,y (delimiter {_delim_name(delim)})")
-            raise InputError(
-                f"{path}:{i + 1}: {len(fields)} column(s), expected at least {need} (for {', '.join(names)})"
-            )
-        for c, nm in zip(cols, names, strict=True):
-            v = _check_value(path, i + 1, fields[c])
-            if nm in ("x", "y") and abs(v) > MAX_COORD:
-                raise InputError(f"{path}:{i + 1}: coordinate {_excerpt(fields[c])} is beyond +-{MAX_COORD:g} mm")
-    return None
-
-
-def _delim_name(delim):
-    return {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}[delim]
-
-
-def _read_csv(path: Path, text: str) -> PointSet:
-    lines = text.splitlines()
-    first = None
-    for i, ln in enumerate(lines):
-        s = ln.strip()
-        if s and not s.startswith("#"):
-            first = i
-            break
-    if first is None:
-        raise InputError(f"{path}: empty file, no points")
-    fl = lines[first].strip()
-    if "," in fl:
-        delim = ","
-    elif ";" in fl:
-        delim = ";"
-    elif "\t" in fl:
-        delim = "\t"
-    else:
-        delim = None
-    fields = _split(fl, delim)
-    # a header has no numeric field among the first two; "1,abc" is bad data
-    header = not any(_is_number(f) for f in fields[:2])
-    cols = [0, 1]
-    names = ["x", "y"]
-    dwell_col = None
-    start = first
-    if header:
-        hdr = [f.strip().strip("\"'").strip().lower() for f in fields]
-        if len(hdr) == 1:
-            raise InputError(f"{path}:{first + 1}: only one column ({_excerpt(fields[0])!r}), expected x,y")
-        xi = next((k for k, h in enumerate(hdr) if _X_NAME.match(h)), None)
-        yi = next((k for k, h in enumerate(hdr) if _Y_NAME.match(h)), None)
-        if xi is None or yi is None or xi == yi:
-            xi, yi = 0, 1
-        cols = [xi, yi]
-        dwell_col = next((k for k, h in enumerate(hdr) if h == "dwell" or h.startswith("dwell")), None)
-        if dwell_col is not None:
-            cols.append(dwell_col)
-            names.append("dwell")
-        start = first + 1
-    elif len(fields) == 1:
-        raise InputError(f"{path}:{first + 1}: only one column, expected x,y")
-
-    body = lines[start:]
-    if not any(ln.strip() and not ln.strip().startswith("#") for ln in body):
-        raise InputError(f"{path}: no points (only a header line)")
-
-    arr = None
-    try:
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            arr = np.loadtxt(
-                body,
-                delimiter=delim,
-                usecols=cols,
-                ndmin=2,
-                dtype=np.float64,
-                comments="#",
-                **({"quotechar": '"'} if '"' in text else {}),  # "1.5" is the number 1.5 (slower: only then)
-            )
-    except (ValueError, IndexError, TypeError):
-        arr = None
-    if arr is not None and arr.shape[0] == 0:
-        raise InputError(f"{path}: no points")
-    if arr is None or not np.isfinite(arr).all() or (np.abs(arr[:, :2]) > MAX_COORD).any():
-        _csv_scan(path, lines, start, delim, cols, names)
-        raise InputError(f"{path}: cannot parse as CSV of x,y numbers")
-    xy = np.ascontiguousarray(arr[:, :2], dtype=np.float64)
-    dwell = np.ascontiguousarray(arr[:, 2], dtype=np.float64) if dwell_col is not None else None
-    if dwell is not None and (dwell < 0).any():
-        i = int(np.argmax(dwell < 0))
-        rows = [k for k, ln in enumerate(lines[start:], start) if ln.strip() and not ln.strip().startswith("#")]
-        raise InputError(f"{path}:{rows[i] + 1}: dwell {float(dwell[i]):g} s is negative; dwell must be >= 0 s")
-    meta = {"header": bool(header), "delimiter": delim or "whitespace", "columns": cols[:2]}
-    return PointSet(
-        xy=xy,
-        tool=np.zeros(len(xy), dtype=np.int64),
-        tools=_default_tools(),
-        dwell=dwell,
-        source=str(path),
-        fmt="csv",
-        meta=meta,
-    )
-
-
-# ---------------------------------------------------------------------------
-# TSPLIB
-# ---------------------------------------------------------------------------
-
-
-def _read_tsplib(path: Path, text: str, limits: ReadLimits | None = None) -> PointSet:
-    """A TSPLIB instance with 2-D node coordinates as a PointSet (:mod:`coverplan.io.tsplib` parses it)."""
-    from .tsplib import parse_tsplib
-
-    name, arr, meta = parse_tsplib(path, text, limits=limits, two_d=True)
-    n = arr.shape[0]
-    return PointSet(
-        xy=np.ascontiguousarray(arr),
-        tool=np.zeros(n, dtype=np.int64),
-        tools=_default_tools(),
-        dwell=None,
-        source=str(path),
-        fmt="tsplib",
-        meta=dict(meta, name=name),
-    )
 
 
 # ---------------------------------------------------------------------------
@@ -304,7 +159,7 @@ def read_points(
     max_points : int, optional
         Refuse more points than this (counted while reading, before parsing).
     limits : ReadLimits, optional
-        All reading limits at once, e.g. ``read_limits(max_memory_mb, robots)``
+        All reading limits at once, e.g. ``read_limits(max_memory_mb, heads)``
         from the planner's memory model.  Default: ``max_points`` when given,
         else what the memory available now allows.  A file larger than the
         limits is refused from its size, a stream (gzip, FIFO) as soon as it
@@ -348,8 +203,8 @@ def read_points(
         read.update(slot_cusp=slot_cusp, skip_routes=skip_routes)
         return apply_transform(read_points(path, zeros=zeros, max_points=max_points, limits=limits, **read), transform)
     p = Path(os.fspath(path))
-    if fmt is not None and fmt not in FORMATS:
-        raise InputError(f"unknown input format {_excerpt(repr(fmt))} (expected one of {', '.join(FORMATS)})")
+    if fmt is not None and fmt not in INPUT_FORMATS:
+        raise InputError(f"unknown input format {_excerpt(repr(fmt))} (expected one of {', '.join(INPUT_FORMATS)})")
     if scale is not None and fit is not None:
         raise InputError("give either a scale factor or a fit width, not both")
     if scale is not None:
@@ -365,6 +220,8 @@ def read_points(
             limits.max_line,
             limits.why,
         )
+    read = {"units": units, "number_format": number_format, "zeros": zeros, "slot_cusp": slot_cusp}
+    read["skip_routes"] = skip_routes
     data = _read_bytes(p, limits)
     if fmt is None:
         if not data.strip():
@@ -373,26 +230,14 @@ def read_points(
         if probe is None:
             _decode(p, data)  # raises on the NUL byte
         fmt = detect_format(p, probe)
-    if fmt == "excellon":
-        from .excellon import read_excellon_text
-
-        text = _decode(p, data, strict=False)
-        del data
-        ps = read_excellon_text(
-            p,
-            text,
-            units=units,
-            number_format=number_format,
-            zeros=zeros,
-            slot_cusp=slot_cusp,
-            skip_routes=skip_routes,
-        )
-    else:
-        if units is not None or number_format is not None or zeros is not None or slot_cusp is not None:
-            raise InputError(f"{p}: units, number format, zeros and slot cusp apply to Excellon files only")
-        text = _decode(p, data)
-        del data
-        ps = _read_tsplib(p, text, limits) if fmt == "tsplib" else _read_csv(p, text)
+    form = INPUT_FORMATS[fmt]
+    given = [k for k in _FORMAT_OPTIONS if read[k] is not None and k not in form.options]
+    if given:
+        takers = " and ".join(f.title for f in INPUT_FORMATS.values() if set(_FORMAT_OPTIONS) <= set(f.options))
+        raise InputError(f"{p}: units, number format, zeros and slot cusp apply to {takers} files only")
+    text = _decode(p, data, strict=not form.lenient_text)
+    del data
+    ps = form.read(p, text, limits=limits, **read)
     del text
     if len(ps) == 0:
         raise InputError(f"{p}: no points")
@@ -566,3 +411,8 @@ def points_csv_text(xy) -> str:
     rows = a.tolist()
     body = "\n".join(f"{x!r},{y!r}" for x, y in rows)
     return "x,y\n" + body + ("\n" if rows else "")
+
+
+def render_points_csv(job, target) -> list[tuple]:
+    """The points CSV output: the planned points as ``x,y`` (the input the plan refers to)."""
+    return [(target, points_csv_text(job.xy).encode())]

@@ -118,7 +118,7 @@ def job_report(plan, points, *, spec=None, geometry: bool = True) -> JobReport:
     if xy.shape[0] != plan.n_points:
         raise InputError(f"the plan is for {plan.n_points} points, the input has {xy.shape[0]}")
     steps = np.asarray(plan.steps, dtype=np.int64)
-    k = plan.machine.robots
+    k = plan.machine.heads
     tools = list(points.tools) if isinstance(points, PointSet) and points.tools else []
     tool = np.asarray(points.tool, dtype=np.int64) if isinstance(points, PointSet) else np.zeros(xy.shape[0], np.int64)
     changes = plan_bit_changes(plan, tool, tools)
@@ -271,7 +271,7 @@ def _why(plan, xy: np.ndarray, step_pass: np.ndarray, geometry: bool) -> list[st
     n, t = plan.n_points, plan.n_steps
     sp = plan.split
     lb = None
-    if sp is not None and sp.upper_bound is not None and m.robots == 2:
+    if sp is not None and sp.upper_bound is not None and m.heads == 2:
         lb = n - int(sp.upper_bound)
         out.append(
             f"{t} steps for {n} holes; no plan has fewer than {lb} (at most {sp.upper_bound} pairs"
@@ -282,7 +282,7 @@ def _why(plan, xy: np.ndarray, step_pass: np.ndarray, geometry: bool) -> list[st
         out.append(f"{t} steps for {n} holes; no plan has fewer than {lb} steps")
     else:
         out.append(f"{t} steps for {n} holes (step gain {n / t:.3f})" if t else "no steps")
-    if m.robots < 2 or n == 0:
+    if m.heads < 2 or n == 0:
         return out
     width = float(np.ptp(xy[:, 0]))
     reach = m.s_min - 2 * m.delta
@@ -465,3 +465,9 @@ def _markdown(report: JobReport) -> str:
     if report.why:
         lines += ["", "## Why the gain is what it is", ""] + [f"- {w}" for w in report.why]
     return "\n".join(lines) + "\n"
+
+
+def render_report(job, target) -> list[tuple]:
+    """The job report output: the plan's own report when it has one, else one made here without seconds."""
+    report = job.plan.report if job.plan.report is not None else job_report(job.plan, job.points)
+    return [(target, report_text(report, target.suffix.lower().lstrip(".")).encode())]

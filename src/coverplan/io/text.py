@@ -66,8 +66,8 @@ class ReadLimits:
         return cls(max_points, nbytes, MAX_LINE, why or f"the limit is {max_points} points")
 
 
-def read_limits(max_memory_mb: float | None = None, robots: int = 1) -> ReadLimits:
-    """Reading limits from the planner's memory model for K = ``robots`` heads.
+def read_limits(max_memory_mb: float | None = None, heads: int = 1) -> ReadLimits:
+    """Reading limits from the planner's memory model for K = ``heads`` heads.
 
     ``max_memory_mb`` None: the memory available now (K = 1 by default, the
     loosest estimate, so that only inputs no plan could be made of are
@@ -76,7 +76,7 @@ def read_limits(max_memory_mb: float | None = None, robots: int = 1) -> ReadLimi
     """
     from ..resources import MEMORY_BASE_MB, MEMORY_PER_POINT_BYTES, available_memory_mb
 
-    robots = max(1, int(robots))
+    heads = max(1, int(heads))
     if max_memory_mb is None:
         limit = available_memory_mb()
         if limit is None:
@@ -87,12 +87,12 @@ def read_limits(max_memory_mb: float | None = None, robots: int = 1) -> ReadLimi
         if limit == math.inf:
             return ReadLimits(why="--max-memory inf: no limit")
         what = f"--max-memory {limit:g} MB"
-    per = MEMORY_PER_POINT_BYTES * (1.0 + robots / 4.0) / 2**20
+    per = MEMORY_PER_POINT_BYTES * (1.0 + heads / 4.0) / 2**20
     n = int(max(0.0, limit - MEMORY_BASE_MB) / per)
     if n == 0:
         why = f"{what} allows no points (the planner alone needs about {MEMORY_BASE_MB:.0f} MB)"
     else:
-        why = f"{what} allows about {n} points with K = {robots}"
+        why = f"{what} allows about {n} points with K = {heads}"
     return ReadLimits.for_points(n, why, memory_bytes=limit * 2**20)
 
 

@@ -274,3 +274,20 @@ def run_tsp_command(instance, output=None, time_limit=None, seed=0, threads=1, d
         write_tour(output, tour.order, name, tour.length)
     res = {"name": name, "nodes": int(coords.shape[0]), "length": float(tour.length), "seconds": float(seconds)}
     return res
+
+
+def read_tsplib_points(path, text: str, limits=None):
+    """A TSPLIB instance with 2-D node coordinates as a PointSet (the reader of :func:`coverplan.read_points`)."""
+    from .pointset import PointSet, _default_tools
+
+    name, arr, meta = parse_tsplib(path, text, limits=limits, two_d=True)
+    n = arr.shape[0]
+    return PointSet(
+        xy=np.ascontiguousarray(arr),
+        tool=np.zeros(n, dtype=np.int64),
+        tools=_default_tools(),
+        dwell=None,
+        source=str(path),
+        fmt="tsplib",
+        meta=dict(meta, name=name),
+    )

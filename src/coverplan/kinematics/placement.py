@@ -138,7 +138,7 @@ def head_placement(plan) -> tuple[np.ndarray, np.ndarray]:
     InputError
         If a step cannot be placed on the machine (see :func:`~coverplan.kinematics.time_plan`).
     """
-    k = plan.machine.robots
+    k = plan.machine.heads
     steps = np.asarray(plan.steps, dtype=np.int64).reshape(-1, k)
     pos = np.asarray(plan.positions, dtype=np.float64).reshape(-1, 2 * k)
     if steps.shape[0] == 0:

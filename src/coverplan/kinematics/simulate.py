@@ -131,15 +131,15 @@ def _plan_arrays(plan, spec: MachineSpec, geometry: str | None = None):
         geometry = getattr(plan.machine, "spacing", "gantry")
     if geometry not in GEOMETRIES:
         raise InputError(f"geometry must be one of {', '.join(GEOMETRIES)}, got {geometry!r}")
-    k = plan.machine.robots
+    k = plan.machine.heads
     delta = plan.machine.delta if spec.delta is None else spec.delta
     s_min = plan.machine.s_min if spec.s_min is None else spec.s_min
     steps = np.asarray(plan.steps, dtype=np.int64).reshape(-1, k)
     pos = np.asarray(plan.positions, dtype=np.float64).reshape(-1, 2 * k)
     if steps.shape[0] == 0:
         raise InputError("the plan has no steps")
-    if spec.robots is not None and spec.robots != k:
-        raise InputError(f"the machine has {spec.robots} heads, the plan {k}")
+    if spec.heads is not None and spec.heads != k:
+        raise InputError(f"the machine has {spec.heads} heads, the plan {k}")
     if geometry == "paper":
         s_min = s_min - 2.0 * delta
     return steps, pos, k, delta, s_min, geometry

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import tomllib
 
+from .._renamed import renamed_fields
 from ..exceptions import InputError
 from ..machine import Machine
 
@@ -62,6 +63,7 @@ class AxisLimits:
             object.__setattr__(self, name, v)
 
 
+@renamed_fields({"robots": "heads"})
 @dataclass(frozen=True)
 class MachineSpec:
     """The kinematics and process times of a machine.
@@ -88,7 +90,7 @@ class MachineSpec:
     delta, s_min
         Footprint half-side and least centre spacing, mm; None = take them
         from the plan's machine.
-    robots
+    heads
         K, or None (take it from the plan / the command line).
     name, description
         Free text.
@@ -102,7 +104,7 @@ class MachineSpec:
     bit_change_s: float = 0.0
     delta: float | None = None
     s_min: float | None = None
-    robots: int | None = None
+    heads: int | None = None
     name: str = ""
     description: str = ""
 
@@ -113,24 +115,24 @@ class MachineSpec:
             object.__setattr__(self, "dwell", {str(k): _nonneg(f"dwell.{k}", v) for k, v in self.dwell.items()})
         else:
             object.__setattr__(self, "dwell", _nonneg("dwell", self.dwell))
-        r = self.robots
+        r = self.heads
         if r is not None and (isinstance(r, bool) or not isinstance(r, (int, np.integer)) or r < 1):
             raise InputError(f"robots must be a whole number >= 1, got {r!r}")
-        if self.delta is not None or self.s_min is not None or self.robots is not None:
+        if self.delta is not None or self.s_min is not None or self.heads is not None:
             m = Machine(
-                self.robots or 1, 8.0 if self.delta is None else self.delta, 96.0 if self.s_min is None else self.s_min
+                self.heads or 1, 8.0 if self.delta is None else self.delta, 96.0 if self.s_min is None else self.s_min
             )
             if self.delta is not None:
                 object.__setattr__(self, "delta", m.delta)
             if self.s_min is not None:
                 object.__setattr__(self, "s_min", m.s_min)
-            if self.robots is not None:
-                object.__setattr__(self, "robots", m.robots)
+            if self.heads is not None:
+                object.__setattr__(self, "heads", m.heads)
 
-    def machine(self, robots: int | None = None, base: Machine | None = None) -> Machine:
+    def machine(self, heads: int | None = None, base: Machine | None = None) -> Machine:
         """The :class:`Machine` geometry: this spec's values over ``base`` (or the defaults)."""
         base = base or Machine()
-        k = robots if robots is not None else (self.robots if self.robots is not None else base.robots)
+        k = heads if heads is not None else (self.heads if self.heads is not None else base.heads)
         return Machine(
             k,
             base.delta if self.delta is None else self.delta,
@@ -205,7 +207,7 @@ def _spec_from_dict(d: dict, where: str) -> MachineSpec:
             bit_change_s=p.get("bit_change_s", 0.0),
             delta=m.get("delta"),
             s_min=m.get("s_min"),
-            robots=m.get("robots"),
+            heads=m.get("robots"),
             name=m.get("name", ""),
             description=m.get("description", ""),
         )
@@ -297,7 +299,7 @@ def preset(name: str) -> MachineSpec:
 
 
 def resolve_machine_spec(arg: str | Path) -> MachineSpec:
-    """What ``--machine`` means: a preset name, else a TOML file path.
+    """What ``--kinematics`` means: a preset name, else a TOML file path.
 
     Parameters
     ----------

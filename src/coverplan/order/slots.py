@@ -134,7 +134,7 @@ def pair_slots(xy: np.ndarray, slots: list, slot_pass, machine: Machine) -> list
         on the left and the right head.
     """
     s_n = len(slots)
-    if machine.robots < 2 or s_n < 2:
+    if machine.heads < 2 or s_n < 2:
         return [(i,) for i in range(s_n)]
     xy = np.asarray(xy, dtype=np.float64)
     lo = np.array([xy[s].min(axis=0) for s in slots])
@@ -212,7 +212,7 @@ def insert_slots(steps, positions, step_pass, xy, slots, slot_pass, machine: Mac
         ``(steps, positions, step_pass)`` with every slot's hits in
         consecutive steps of one head (``step_pass`` None when given None).
     """
-    k = machine.robots
+    k = machine.heads
     xy = np.asarray(xy, dtype=np.float64)
     sep = np.ascontiguousarray(machine.sep, dtype=np.float64)
     window = float(machine.window)
@@ -360,7 +360,7 @@ def with_slot_runs(ps, machine: Machine, passes, others, keep):
         single = None if others.single_order is None else keep[others.single_order]
         p = replace(others, metrics=replace(others.metrics))
     else:
-        k = machine.robots
+        k = machine.heads
         p = Plan(machine=machine, n_points=0, steps=np.zeros((0, k), dtype=np.int64), positions=np.zeros((0, 2 * k)))
         steps, single = p.steps, None
     step_pass = None if full_pass is None else full_pass[steps.max(axis=1)]

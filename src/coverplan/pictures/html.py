@@ -54,7 +54,7 @@ def _default_title(plan: Plan, points) -> str:
     panel = points.meta.get("panel") if isinstance(points, PointSet) else None
     if isinstance(panel, dict) and panel.get("nx") and panel.get("ny"):
         name += f" (panel {panel['nx']}x{panel['ny']})"
-    return f"{name}: {plan.n_points} points, K = {plan.machine.robots}, {plan.n_steps} steps"
+    return f"{name}: {plan.n_points} points, K = {plan.machine.heads}, {plan.n_steps} steps"
 
 
 def plan_view_data(
@@ -92,7 +92,7 @@ def plan_view_data(
     xy = np.asarray(points.xy if isinstance(points, PointSet) else points, dtype=np.float64).reshape(-1, 2)
     if xy.shape[0] != plan.n_points:
         raise InputError(f"the plan is for {plan.n_points} points, the input has {xy.shape[0]}")
-    k, n, t_n = plan.machine.robots, plan.n_points, plan.n_steps
+    k, n, t_n = plan.machine.heads, plan.n_points, plan.n_steps
     steps = plan.steps
     busy = steps >= 0
     head = np.full(n, -1, dtype=np.int64)
@@ -189,3 +189,10 @@ def write_html(path, plan: Plan, points, *, title: str | None = None, passes=Non
         If the plan does not fit the points or the file cannot be written.
     """
     atomic_write(path, html_text(plan, points, title=title, passes=passes, tools=tools, report=report))
+
+
+def render_html(job, target) -> list[tuple]:
+    """The player page output."""
+    p = job.plan
+    page = html_text(p, job.points, passes=job.step_pass, tools=job.pass_tools, report=p.schedule, job=p.report)
+    return [(target, page.encode())]

@@ -35,7 +35,7 @@ def plot_plan(
     below shows when each head processes (its dwells) over the makespan.
     """
     points = np.asarray(points, dtype=float)
-    k = plan.machine.robots
+    k = plan.machine.heads
     fig = Figure(figsize=(10, 9.0 if report is not None else 7.5), dpi=110)
     if report is not None:
         grid = fig.add_gridspec(2, 1, height_ratios=[5, 1])
@@ -86,7 +86,7 @@ def plot_plan(
 
 def _gantt(ax, plan: Plan, report) -> None:
     """Head utilisation over time: one row per head, a bar per dwell."""
-    k = plan.machine.robots
+    k = plan.machine.heads
     ds, de = np.asarray(report.dwell_start), np.asarray(report.dwell_end)
     for r in range(k):
         busy = plan.steps[:, r] >= 0
@@ -105,3 +105,9 @@ def figure_bytes(fig: Figure, fmt: str = "png") -> bytes:
     buf = _io.BytesIO()
     fig.savefig(buf, format=fmt)
     return buf.getvalue()
+
+
+def render_plot(job, target) -> list[tuple]:
+    """The picture output: the plan drawn (a Gantt strip when timed), as the target's suffix says."""
+    fig = plot_plan(job.xy, job.plan, report=job.plan.schedule, title=job.title)
+    return [(target, figure_bytes(fig, target.suffix.lstrip(".").lower()))]

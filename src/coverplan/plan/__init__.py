@@ -19,6 +19,8 @@ from .records import (
     ExactStats,
     JointSearchRecord,
     Metrics,
+    OptimumCheck,
+    OptimumStats,
     PassRecord,
     Plan,
     SplitRecord,
@@ -26,13 +28,15 @@ from .records import (
 )
 
 __all__ = [
+    "ExactCheck",
+    "ExactStats",
     "FORMAT",
     "MAX_PLAN_BYTES",
     "TOL",
-    "ExactCheck",
-    "ExactStats",
     "JointSearchRecord",
     "Metrics",
+    "OptimumCheck",
+    "OptimumStats",
     "PassRecord",
     "Plan",
     "SplitRecord",

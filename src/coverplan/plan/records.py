@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .._renamed import renamed_fields
 from ..exceptions import InputError
 from ..machine import SPACINGS, Machine
 from ..metrics import closed_travel
@@ -20,8 +21,8 @@ from ._values import _block, _float_or_none, _int_or_none, _known, _plain, _rows
 from .check import FORMAT, check_plan
 
 __all__ = [
-    "ExactCheck",
-    "ExactStats",
+    "OptimumCheck",
+    "OptimumStats",
     "JointSearchRecord",
     "Metrics",
     "PassRecord",
@@ -139,16 +140,16 @@ class JointSearchRecord:
 
 
 @dataclass
-class ExactCheck:
-    """The exact plan of a tiny set against the heuristic one (``metrics.exact``).
+class OptimumCheck:
+    """The joint optimum of a tiny set against the heuristic plan (``metrics.optimum``, written as ``exact``).
 
     Attributes
     ----------
     used
-        The exact plan replaced the heuristic one (it had fewer steps, or as
+        The optimum replaced the heuristic plan (it had fewer steps, or as
         many and less travel).
     optimal
-        The exact search finished (its plan is optimal) within its time.
+        The search for the optimum finished (its plan is optimal) within its time.
     heuristic_steps, heuristic_travel
         Steps and travel of the heuristic plan it was compared with.
     """
@@ -166,11 +167,16 @@ class ExactCheck:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> ExactCheck:
+    def from_dict(cls, d: dict) -> OptimumCheck:
         h = d["heuristic"]
         return cls(bool(d["used"]), bool(d["optimal"]), int(h["steps"]), float(h["travel"]))
 
 
+#: Metrics fields written under another key in the plan file (the file's keys are the contract's and stay).
+_METRICS_KEYS = {"optimum": "exact"}
+
+
+@renamed_fields({"exact": "optimum"})
 @dataclass
 class Metrics:
     """The ``metrics`` block of a plan: what the plan costs and how it was found.
@@ -209,8 +215,8 @@ class Metrics:
     search_start
         Time objective: where the kept joint search started (``"pipeline"``
         or ``"one head"``).
-    exact
-        The exact plan of a tiny set against the heuristic one.
+    optimum
+        The joint optimum of a tiny set against the heuristic plan (written as ``exact``).
     chosen
         ``"K heads"`` or ``"one head"``: which plan came back from the
         guarantee never to be worse than one head.
@@ -232,7 +238,7 @@ class Metrics:
     time_order: str | None = None
     joint_search: JointSearchRecord | None = None
     search_start: str | None = None
-    exact: ExactCheck | None = None
+    optimum: OptimumCheck | None = None
     chosen: str | None = None
     time: TimeMetrics | None = None
     objective: str | None = None
@@ -244,7 +250,7 @@ class Metrics:
             v = getattr(self, f.name)
             if v is None and not (f.name == "gain" and self.single_robot_travel is not None):
                 continue
-            d[f.name] = v.to_dict() if hasattr(v, "to_dict") else v
+            d[_METRICS_KEYS.get(f.name, f.name)] = v.to_dict() if hasattr(v, "to_dict") else v
         return _plain(d)
 
     @classmethod
@@ -269,16 +275,16 @@ class Metrics:
             time_order=_known(d.get("time_order"), (str,)),
             joint_search=JointSearchRecord.from_dict(d["joint_search"]) if _block(d.get("joint_search")) else None,
             search_start=_known(d.get("search_start"), (str,)),
-            exact=ExactCheck.from_dict(d["exact"]) if _block(d.get("exact")) else None,
+            optimum=OptimumCheck.from_dict(d["exact"]) if _block(d.get("exact")) else None,
             chosen=_known(d.get("chosen"), (str,)),
             time=TimeMetrics.from_dict(d["time"]) if _block(d.get("time")) else None,
             objective=_known(d.get("objective"), (str,)),
         )
 
 
-def _full_key(robots: int) -> str:
+def _full_key(heads: int) -> str:
     """The name of the count of full tuples: ``"pairs"`` for K = 2, ``"full"`` otherwise."""
-    return "pairs" if robots == 2 else "full"
+    return "pairs" if heads == 2 else "full"
 
 
 @dataclass
@@ -321,10 +327,10 @@ class SplitRecord:
 
     _KNOWN = ("method", "pairs", "full", "singletons", "tuples", "by_size", "upper_bound", "certified", "passes")
 
-    def to_dict(self, robots: int) -> dict:
+    def to_dict(self, heads: int) -> dict:
         d = {
             "method": self.method,
-            _full_key(robots): self.full,
+            _full_key(heads): self.full,
             "singletons": self.singletons,
             "tuples": self.tuples,
             "by_size": dict(self.by_size),
@@ -371,8 +377,8 @@ class PassRecord:
     steps: int
     full: int
 
-    def to_dict(self, robots: int) -> dict:
-        return {"pass": self.pass_id, "points": self.points, "steps": self.steps, _full_key(robots): self.full}
+    def to_dict(self, heads: int) -> dict:
+        return {"pass": self.pass_id, "points": self.points, "steps": self.steps, _full_key(heads): self.full}
 
     @classmethod
     def from_dict(cls, d: dict) -> PassRecord:
@@ -380,8 +386,8 @@ class PassRecord:
 
 
 @dataclass
-class ExactStats:
-    """How the exact planner (:func:`coverplan.optimum.joint_optimum`) found its plan (the plan's ``exact`` block).
+class OptimumStats:
+    """How :func:`coverplan.optimum.joint_optimum` found its plan (``plan.optimum``, the file's ``exact`` block).
 
     Attributes
     ----------
@@ -409,10 +415,15 @@ class ExactStats:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> ExactStats:
+    def from_dict(cls, d: dict) -> OptimumStats:
         return cls(int(d["lp_calls"]), int(d["partitions"]), bool(d["optimal"]), float(d["seconds"]))
 
 
+#: The former names of :class:`OptimumCheck` and :class:`OptimumStats`.
+ExactCheck, ExactStats = OptimumCheck, OptimumStats
+
+
+@renamed_fields({"exact": "optimum"})
 @dataclass
 class Plan:
     """A verified-by-construction multi-head plan.
@@ -446,8 +457,9 @@ class Plan:
         The drill tool name of each pass, when the passes are tools (else None).
     interrupted
         The run was stopped: the plan is the best valid one found by then.
-    exact
-        :class:`ExactStats` of a plan made by the exact planner, else None.
+    optimum
+        :class:`OptimumStats` of a plan made by the joint optimum
+        (:func:`coverplan.optimum.joint_optimum`; written as ``exact``), else None.
     slots
         The drilled slots, each its hits (point indices) in drilling order, or
         None for inputs without slots (then not written).
@@ -480,7 +492,7 @@ class Plan:
     passes: list[PassRecord] = field(default_factory=list)
     pass_tools: list[str] | None = None
     interrupted: bool = False
-    exact: ExactStats | None = None
+    optimum: OptimumStats | None = None
     slots: list | None = None
     single_order: np.ndarray | None = field(default=None, repr=False, compare=False)
     schedule: object = field(default=None, repr=False, compare=False)
@@ -489,8 +501,8 @@ class Plan:
     report: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        self.steps = np.asarray(self.steps, dtype=np.int64).reshape(-1, self.machine.robots)
-        self.positions = np.asarray(self.positions, dtype=np.float64).reshape(-1, 2 * self.machine.robots)
+        self.steps = np.asarray(self.steps, dtype=np.int64).reshape(-1, self.machine.heads)
+        self.positions = np.asarray(self.positions, dtype=np.float64).reshape(-1, 2 * self.machine.heads)
         if self.metrics.steps is None:
             self.metrics.steps = int(self.steps.shape[0])
         if self.metrics.travel is None:
@@ -508,11 +520,11 @@ class Plan:
 
     def head_tours(self) -> list[np.ndarray]:
         """For each head, the indices of its points in processing order."""
-        return [self.steps[self.steps[:, r] >= 0, r] for r in range(self.machine.robots)]
+        return [self.steps[self.steps[:, r] >= 0, r] for r in range(self.machine.heads)]
 
     def to_dict(self) -> dict:
         """The plan-file object (``coverplan-plan/1``): the contract's keys, then the optional blocks that apply."""
-        k = self.machine.robots
+        k = self.machine.heads
         d = {
             "format": FORMAT,
             "machine": self.machine.to_dict(),
@@ -535,8 +547,8 @@ class Plan:
             d["passes"] = [rec.to_dict(k) for rec in self.passes]
         if self.pass_tools is not None:
             d["pass_tools"] = [str(t) for t in self.pass_tools]
-        if self.exact is not None:
-            d["exact"] = _plain(self.exact.to_dict())
+        if self.optimum is not None:
+            d["exact"] = _plain(self.optimum.to_dict())
         if self.slots is not None:
             d["slots"] = [[int(i) for i in s] for s in self.slots]
         if self.tools is not None:
@@ -574,7 +586,7 @@ class Plan:
                 passes=[PassRecord.from_dict(rec) for rec in d.get("passes") or []],
                 pass_tools=None if d.get("pass_tools") is None else [str(t) for t in d["pass_tools"]],
                 interrupted=d.get("interrupted") is True,
-                exact=ExactStats.from_dict(d["exact"]) if _block(d.get("exact")) else None,
+                optimum=OptimumStats.from_dict(d["exact"]) if _block(d.get("exact")) else None,
                 slots=None if d.get("slots") is None else [[int(i) for i in s] for s in d["slots"]],
                 tools=_tools_block(d.get("tools")),
                 bit_changes=None
@@ -622,9 +634,14 @@ def _read_sequence(d) -> tuple[Machine, np.ndarray, np.ndarray]:
         raise InputError("malformed plan: steps must be rows of whole numbers (point indices or -1)")
     steps = np.asarray(d["steps"], dtype=np.int64)
     positions = np.asarray(d.get("positions"), dtype=np.float64)
-    k = machine.robots
+    k = machine.heads
     if steps.ndim != 2 or steps.shape[1] != k or positions.shape != (steps.shape[0], 2 * k):
         raise InputError(
             f"malformed plan: steps {steps.shape} and positions {positions.shape} are not T x {k} and T x {2 * k}"
         )
     return machine, steps, positions
+
+
+def render_plan_json(job, target) -> list[tuple]:
+    """The plan file output (:data:`coverplan.choices.OUTPUTS`)."""
+    return [(target, job.plan.to_json_text().encode())]

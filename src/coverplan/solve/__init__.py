@@ -4,7 +4,7 @@ Everything ``coverplan plan`` can do is one Python call::
 
     >>> import numpy as np, coverplan
     >>> pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])
-    >>> p = coverplan.solve(pts, coverplan.Machine(robots=2), coverplan.SolveParams(seed=0))
+    >>> p = coverplan.solve(pts, coverplan.Machine(heads=2), coverplan.SolveParams(seed=0))
     >>> p.n_steps
     2
 
@@ -30,7 +30,6 @@ import types
 from dataclasses import replace
 
 from .params import SolveParams
-from .run import Run, tool_passes
 
 __all__ = ["Run", "SolveParams", "solve", "tool_passes"]
 
@@ -84,12 +83,13 @@ def solve(
     """
     from ..resources import check_memory
     from .flows import steps_flow, time_flow, with_slots
+    from .run import Run
     from .stages import bits_stage
     from .timing import time_metrics
 
     params = (params or SolveParams()).with_overrides(overrides)
     run = Run.of(points, machine, params, passes=passes, input_meta=input_meta, progress=progress)
-    check_memory(run.n, run.machine.robots, None if params.max_memory_mb is None else float(params.max_memory_mb))
+    check_memory(run.n, run.machine.heads, None if params.max_memory_mb is None else float(params.max_memory_mb))
     flow = time_flow if run.objective.needs_kinematics else steps_flow
     p = bits_stage(run, with_slots(run, flow, stop))
     if run.spec is not None:
@@ -102,6 +102,15 @@ def solve(
 
         p = replace(p, report=job_report(p, run.ps, spec=run.spec))
     return p
+
+
+def __getattr__(name: str):
+    """:class:`Run` and :func:`tool_passes`, imported on first use (the CLI reads :mod:`.params` without numba)."""
+    if name in ("Run", "tool_passes"):
+        from . import run
+
+        return getattr(run, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class _CallableModule(types.ModuleType):

@@ -38,7 +38,7 @@ SHARES: dict[str, Share] = {
         "travel) cannot be cut short; GUARD_S_PER_CELL per point and head of it is kept back from the search, "
         "at most this part of the limit",
     ),
-    "exact_seconds": Share(
+    "optimum_seconds": Share(
         10.0,
         "the exact plan of a tiny set takes at most this many seconds (with or without a limit): past that the "
         "LP search seldom improves on the heuristic",
@@ -128,13 +128,13 @@ class Budget:
             return None
         return max(0.0, end - keep - (time.perf_counter() - self.start))
 
-    def guard_reserve(self, n_points: int, robots: int, *, quick: bool = False) -> float:
+    def guard_reserve(self, n_points: int, heads: int, *, quick: bool = False) -> float:
         """Seconds kept back from the joint search for the never-worse guard after it (it cannot be cut short):
         ``GUARD_S_PER_CELL`` per point and head, at most the ``guard_reserve`` share; 0 without a limit, with
         one head or when the guard returns at once (``quick``)."""
-        if self.time_limit is None or robots == 1 or quick:
+        if self.time_limit is None or heads == 1 or quick:
             return 0.0
-        return min(self.share("guard_reserve") * self.time_limit, GUARD_S_PER_CELL * n_points * robots)
+        return min(self.share("guard_reserve") * self.time_limit, GUARD_S_PER_CELL * n_points * heads)
 
     def pace(self) -> float:
         """Wall / CPU seconds of this run so far (>= 1): how much slower than on an idle core it goes."""
@@ -153,8 +153,8 @@ class Budget:
             return None
         return max(MIN_STAGE_S, (self.time_limit - (time.perf_counter() - self.start) - keep) * fraction)
 
-    def exact_seconds(self) -> float:
-        """Seconds for the exact plan of a tiny set: what is left, within [0.05, exact_seconds]."""
-        cap = self.share("exact_seconds")
+    def optimum_seconds(self) -> float:
+        """Seconds for the exact plan of a tiny set: what is left, within [0.05, optimum_seconds]."""
+        cap = self.share("optimum_seconds")
         left = self.left()
         return cap if left is None else max(0.05, min(cap, left))

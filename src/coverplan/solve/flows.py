@@ -21,10 +21,10 @@ from .pipeline import pipeline_plan
 from .run import Run
 from .sequence import one_head_plan
 from .stages import (
-    exact_stage,
     guard_stage,
     joint_on_time,
     joint_stage,
+    optimum_stage,
     slot_free_run,
     slot_stage,
     time_candidates,
@@ -61,12 +61,17 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
         )
         if beside is not None and run.objective.needs_baseline:  # the search on gain needs the single-head travel
             p = _add_beside(run, p, beside, budget)
-        if search and run.machine.robots > 1 and not p.interrupted:
+        if search and run.machine.heads > 1 and not p.interrupted:
             quick = params.objective == "travel" and p.n_steps < p.n_points  # the guard returns at once
-            keep = budget.guard_reserve(p.n_points, run.machine.robots, quick=quick)
+            keep = budget.guard_reserve(p.n_points, run.machine.heads, quick=quick)
             p = joint_stage(run, p, budget.left("search_end", keep), budget.stop)
-        if params.exact and p.n_points <= params.exact and params.objective == "travel" and not run.several_passes:
-            p = exact_stage(run, p, budget)
+        if (
+            params.optimum_up_to
+            and p.n_points <= params.optimum_up_to
+            and params.objective == "travel"
+            and not run.several_passes
+        ):
+            p = optimum_stage(run, p, budget)
     if beside is not None and not run.objective.needs_baseline:
         p = _add_beside(run, p, beside, budget)
     return guard_stage(run, p, budget)
@@ -96,9 +101,9 @@ def time_flow(run: Run, budget: Budget) -> Plan:
     if not winner_is_first:  # the baseline was planned with the first candidate
         p = with_baseline_of(p, cands[0][2], float(run.params.weight))
     one = None
-    if p.single_order is not None and run.machine.robots > 1:
+    if p.single_order is not None and run.machine.heads > 1:
         one = one_head_plan(run.xy, p.single_order, p.machine)
-    if search and run.machine.robots > 1 and not p.interrupted:  # one head: the baseline's own plan
+    if search and run.machine.heads > 1 and not p.interrupted:  # one head: the baseline's own plan
         p = joint_on_time(run, p, one, budget)
     return guard_stage(run, p, budget, one=one)
 

@@ -2,21 +2,23 @@
 
 The choices come from the registries of :mod:`coverplan.choices`; the CLI's
 options and the sweep's arguments become a ``SolveParams`` and are checked
-here, nowhere else.  A new planning choice is a field here (documented in
-the class docstring, which the CLI's help refers to) and its check in
-``__post_init__``.
+here, nowhere else.  A new planning choice is a field here, described once
+in its metadata (the class docstring and the CLI's --help are made from
+it), and its check in ``__post_init__``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+import textwrap
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from .._renamed import renamed_fields, take_renamed
 from ..choices import OBJECTIVES, SEARCHES, SPLIT_METHODS, TOOL_MODES
 from ..exceptions import InputError
 
-__all__ = ["SolveParams"]
+__all__ = ["SolveParams", "option_help"]
 
 
 def _one_of(name: str, value, registry) -> None:
@@ -24,99 +26,109 @@ def _one_of(name: str, value, registry) -> None:
         raise InputError(f"{name} must be one of {', '.join(registry)}, got {value!r}")
 
 
+def _choices_help(registry) -> str:
+    return "; ".join(f"{name}: {text}" for name, text in registry.items())
+
+
+def _option(default, help: str, doc: str = ""):
+    """A field of :class:`SolveParams` with its description: ``help`` (one line, the CLI's --help) and ``doc``."""
+    return field(default=default, metadata={"help": help, "doc": doc})
+
+
+@renamed_fields({"exact": "optimum_up_to"})
 @dataclass(frozen=True)
 class SolveParams:
     """Every planning choice of :func:`coverplan.solve` (the CLI's options, by the same names).
 
-    Attributes
-    ----------
-    split
-        ``"best"`` (default), ``"greedy"`` or ``"exact"`` (K = 2 only):
-        :data:`coverplan.choices.SPLIT_METHODS`.
-    objective
-        ``"travel"`` (fewest steps, then the least closed travel),
-        ``"gain"`` (the largest gain of Eq. 5 with ``weight``: steps traded
-        for travel) or ``"time"`` (the machine's makespan; needs
-        ``kinematics``): :data:`coverplan.choices.OBJECTIVES`.  Whatever the
-        objective, the plan is never worse on it than the single-head plan of
-        the same points (the K-head plan that works like one head, the others
-        parked); ``metrics.chosen`` says which came back (``"K heads"`` or
-        ``"one head"``).
-    search
-        ``"joint"`` (default): after the pipeline, the joint local search of
-        :mod:`coverplan.order.search` changes partners and order together on
-        the objective; ``"none"``: the pipeline's plan as it is.
-    exact
-        Plan exactly (:func:`coverplan.optimum.joint_optimum`) when there are
-        at most this many points, one pass and ``objective="travel"``; the
-        better of the exact and the heuristic plan is kept (0: never).
-    kinematics
-        A :class:`~coverplan.kinematics.MachineSpec`, a TOML path or a preset
-        name (``"laser"``, ``"mechanical"``): adds the makespans to the
-        metrics (``metrics.time``); its geometry (Δ, s_min, K) wins over
-        the machine's where it gives one.
-    tools
-        ``"passes"``: each drill tool its own pass, smallest diameter first
-        (the heads of one gantry carry the same tool); ``"merge"``: all
-        points as one set.
-    baseline
-        Also plan one head over all points (``metrics.single_robot_travel``,
-        ``metrics.gain``, Eq. 5 with ``weight``).
-    weight
-        w of Eq. 5, in [0, 1].
-    seed
-        Same seed, same plan.
-    time_limit
-        Seconds for the planning, or None to run every stage to its end.
-    max_memory_mb
-        Refuse, before any work, inputs whose estimated peak memory exceeds
-        this; None: the memory available now; 0 or negative is an error;
-        ``float("inf")`` never refuses.
-    check
-        Re-check the finished plan against the contract (raises on failure).
-    threads
-        Threads for the planning (>= 1; None: the cores this process may
-        use).  With 2 or more, independent stages run side by side (the
-        single-head baseline beside all of the K-head work -- split,
-        ordering, joint search -- until the guarantee or the gain needs it;
-        the two candidate orders of the time objective), and the K-head
-        ordering's TSP improves tour segments on several threads at once.
-        Without a time limit the plan is the same for every thread count only
-        with ``deterministic``.  Default None.
-    deterministic
-        Make the TSP engine's result independent of the thread count (see
-        :func:`coverplan.tsp.solve`), so that without a time limit the plan
-        is the same for 1, 2 or any number of threads.
-    drills
-        A :class:`~coverplan.io.toolmap.ToolMap`: the shop's bits (file
-        tools mapped to the nearest stock bit, sizes sharing a bit share a
-        pass) and their hit limits (the plan gets ``tools`` and
-        ``bit_changes``); None: the file's tools (its ``H`` words still limit the hits).
-    report
-        Give the plan its :class:`~coverplan.io.report.JobReport` (``plan.report``).
-    transform
-        A :class:`~coverplan.io.transform.Transform` (registration): the
-        points are mapped to machine coordinates before planning, and the
-        plan records it (``input.transform``); None: as given.
+    Each field is described once, in its ``metadata`` (:func:`option_help`
+    gives the line the CLI shows); the attributes below are made from it.
     """
 
-    split: str = "best"
-    objective: str = "travel"
-    search: str = "joint"
-    exact: int = 0
-    kinematics: object = None
-    tools: str = "passes"
-    baseline: bool = False
-    weight: float = 0.5
-    seed: int = 0
-    time_limit: float | None = None
-    max_memory_mb: float | None = None
-    check: bool = True
-    threads: int | None = None
-    deterministic: bool = False
-    drills: object = None
-    report: bool = False
-    transform: object = None
+    split: str = _option(
+        "best",
+        "Splitting strategy: " + _choices_help(SPLIT_METHODS) + ".",
+        ":data:`coverplan.choices.SPLIT_METHODS`.",
+    )
+    objective: str = _option(
+        "travel",
+        "What the joint search of partners and order minimises: "
+        + _choices_help({k: o.help for k, o in OBJECTIVES.items()})
+        + "; never worse than one head.",
+        ":data:`coverplan.choices.OBJECTIVES`.  The plan is never worse on the objective than the "
+        "single-head plan of the same points (the K-head plan that works like one head, the others parked); "
+        '``metrics.chosen`` says which came back (``"K heads"`` or ``"one head"``).',
+    )
+    search: str = _option(
+        "joint",
+        "What follows the pipeline: " + _choices_help(SEARCHES) + ".",
+        ":mod:`coverplan.order.search` changes partners and order together on the objective.",
+    )
+    optimum_up_to: int = _option(
+        0,
+        "Plan the proven optimum when there are at most this many points (0: never).",
+        "The joint optimum (:func:`coverplan.optimum.joint_optimum`) of one pass with "
+        '``objective="travel"``; the better of it and the heuristic plan is kept (``plan.metrics.optimum``).  '
+        "Formerly ``exact``.",
+    )
+    kinematics: object = _option(
+        None,
+        "Kinematics (axis speeds, accelerations, dwell): report makespans; needed by the time objective.",
+        'A :class:`~coverplan.kinematics.MachineSpec`, a TOML path or a preset name (``"laser"``, '
+        '``"mechanical"``): adds the makespans to the metrics (``metrics.time``); its geometry (Δ, s_min, K) '
+        "wins over the machine's where it gives one.",
+    )
+    tools: str = _option(
+        "passes",
+        _choices_help(TOOL_MODES) + ".",
+        "The heads of one gantry carry the same tool.",
+    )
+    baseline: bool = _option(
+        False,
+        "Also plan a single head and report the gain (Eq. 5).",
+        "``metrics.single_robot_travel``, ``metrics.gain`` (Eq. 5 with ``weight``).",
+    )
+    weight: float = _option(0.5, "w of Eq. 5, in [0, 1].")
+    seed: int = _option(0, "Same seed, same plan.")
+    time_limit: float | None = _option(
+        None, "Seconds for the planning (default: no limit).", "None: every stage runs to its end."
+    )
+    max_memory_mb: float | None = _option(
+        None,
+        "Refuse inputs whose estimated peak memory exceeds this many MB (default: the memory available).",
+        'Checked before any work; 0 or negative is an error; ``float("inf")`` never refuses.',
+    )
+    check: bool = _option(True, "Re-check the finished plan against the contract (raises on failure).")
+    threads: int | None = _option(
+        None,
+        "Threads (>= 1; default: the cores this process may use).",
+        "With 2 or more, independent stages run side by side (the single-head baseline beside all of the "
+        "K-head work -- split, ordering, joint search -- until the guarantee or the gain needs it; the two "
+        "candidate orders of the time objective), and the K-head ordering's TSP improves tour segments on "
+        "several threads at once.  Without a time limit the plan is the same for every thread count only "
+        "with ``deterministic``.",
+    )
+    deterministic: bool = _option(
+        False,
+        "The same plan whatever the thread count.",
+        "The TSP engine's result does not depend on the thread count (see :func:`coverplan.tsp.solve`), so "
+        "that without a time limit the plan is the same for 1, 2 or any number of threads.",
+    )
+    drills: object = _option(
+        None,
+        "The shop's bits (a ToolMap): file tools mapped to stock bits, and their hit limits.",
+        "A :class:`~coverplan.io.toolmap.ToolMap`: sizes sharing a bit share a pass; the plan gets ``tools`` "
+        "and ``bit_changes``; None: the file's tools (its ``H`` words still limit the hits).",
+    )
+    report: bool = _option(
+        False,
+        "Give the plan its job report (what the report output of coverplan.write_outputs writes).",
+        "``plan.report``, a :class:`~coverplan.io.report.JobReport`.",
+    )
+    transform: object = _option(
+        None,
+        "A registration Transform: the points are mapped to machine coordinates before planning.",
+        "A :class:`~coverplan.io.transform.Transform`; the plan records it (``input.transform``); None: as given.",
+    )
 
     def __post_init__(self) -> None:
         from ..io.transform import Transform
@@ -126,12 +138,13 @@ class SolveParams:
         _one_of("split", self.split, SPLIT_METHODS)
         _one_of("objective", self.objective, OBJECTIVES)
         _one_of("search", self.search, SEARCHES)
-        if isinstance(self.exact, bool) or not isinstance(self.exact, (int, np.integer)) or self.exact < 0:
-            raise InputError(f"exact must be a whole number of points >= 0, got {self.exact!r}")
+        k = self.optimum_up_to
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+            raise InputError(f"optimum_up_to must be a whole number of points >= 0, got {k!r}")
         _one_of("tools", self.tools, TOOL_MODES)
         if OBJECTIVES[self.objective].needs_kinematics and self.kinematics is None:
             raise InputError(
-                f"the {self.objective} objective needs kinematics (--machine: a machine TOML file, or the preset "
+                f"the {self.objective} objective needs kinematics (--kinematics: a machine TOML file, or the preset "
                 "laser or mechanical)"
             )
         if isinstance(self.seed, (bool, np.bool_)) or not isinstance(self.seed, (int, np.integer)):
@@ -171,6 +184,7 @@ class SolveParams:
         """These parameters with the fields named in ``overrides`` changed (TypeError for unknown names)."""
         if not overrides:
             return self
+        overrides = take_renamed("solve()", dict(overrides), {"exact": "optimum_up_to"}, stacklevel=5)
         names = {f.name for f in fields(SolveParams)}
         unknown = sorted(set(overrides) - names)
         if unknown:
@@ -199,11 +213,11 @@ class SolveParams:
         return self.kinematics if isinstance(self.kinematics, MachineSpec) else resolve_machine_spec(self.kinematics)
 
     def timing_only(self):
-        """The kinematics without their geometry (robots, Δ, s_min: the machine's own), or None."""
+        """The kinematics without their geometry (heads, Δ, s_min: the machine's own), or None."""
         from dataclasses import replace as _replace
 
         spec = self.spec()
-        return None if spec is None else _replace(spec, robots=None, delta=None, s_min=None)
+        return None if spec is None else _replace(spec, heads=None, delta=None, s_min=None)
 
     def machine_of(self, machine):
         """The machine planned for: ``machine`` (default ``Machine()``) with the kinematics' geometry where they give one."""
@@ -211,4 +225,24 @@ class SolveParams:
 
         machine = machine or Machine()
         spec = self.spec()
-        return machine if spec is None else spec.machine(robots=machine.robots, base=machine)
+        return machine if spec is None else spec.machine(heads=machine.heads, base=machine)
+
+
+def option_help(name: str) -> str:
+    """The one line describing the :class:`SolveParams` field ``name`` (the CLI's --help of its option)."""
+    return _FIELDS[name].metadata["help"]
+
+
+_FIELDS = {f.name: f for f in fields(SolveParams)}
+
+
+def _attributes_doc() -> str:
+    lines = ["", "    Attributes", "    ----------"]
+    for f in fields(SolveParams):
+        text = " ".join(t for t in (f.metadata["help"], f.metadata["doc"]) if t)
+        lines.append(f"    {f.name}")
+        lines += textwrap.wrap(text, 100, initial_indent=" " * 8, subsequent_indent=" " * 8)
+    return "\n".join(lines) + "\n"
+
+
+SolveParams.__doc__ = (SolveParams.__doc__ or "").rstrip() + "\n" + _attributes_doc()

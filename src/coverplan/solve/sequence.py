@@ -51,7 +51,7 @@ def one_head_plan(points, order, machine: Machine) -> Plan:
     """The K-head plan that works like one head: head 0 takes the points in ``order``, the others parked beside it."""
     from ..order.idle import tuple_positions
 
-    k = machine.robots
+    k = machine.heads
     steps = np.full((len(order), k), -1, dtype=np.int64)
     steps[:, 0] = order
     pos = tuple_positions(np.ascontiguousarray(points, dtype=np.float64), steps, machine.sep, machine.window)

@@ -1,7 +1,7 @@
 """The stages after the pipeline, each ``stage(run, plan, ...) -> plan``: a new plan, the given one untouched.
 
 - :func:`joint_stage`: the joint local search of partners and order on the objective;
-- :func:`exact_stage`: the joint optimum of a tiny set, when it is better;
+- :func:`optimum_stage`: the joint optimum of a tiny set, when it is better;
 - :func:`guard_stage`: never worse than one head on the objective;
 - :func:`time_candidates`: the two candidate orders of the time objective;
 - :func:`slot_stage`: a plan of the points in no slot (made by a whole flow on
@@ -20,7 +20,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..metrics import closed_travel, gain
-from ..plan import ExactCheck, JointSearchRecord, Plan
+from ..plan import JointSearchRecord, OptimumCheck, Plan
 from .budget import Budget
 from .pipeline import pipeline_plan
 from .run import Run
@@ -29,7 +29,7 @@ from .timing import dwell_tool, seconds, time_local_search
 
 __all__ = [
     "bits_stage",
-    "exact_stage",
+    "optimum_stage",
     "guard_stage",
     "joint_stage",
     "single_head_order",
@@ -112,23 +112,25 @@ def _faster(S, P, p: Plan, run: Run) -> bool:
     return seconds(trial, run.ps, run.spec) < seconds(p, run.ps, run.spec)
 
 
-def exact_stage(run: Run, p: Plan, budget: Budget) -> Plan:
+def optimum_stage(run: Run, p: Plan, budget: Budget) -> Plan:
     """``p``, or the joint optimum of a tiny set when it is better (fewest steps, then travel)."""
     from ..optimum import MAX_POINTS, joint_optimum
 
     if p.n_points > MAX_POINTS:
         return p
     t0 = time.perf_counter()
-    e = joint_optimum(run.xy, p.machine, time_limit=budget.exact_seconds())
+    e = joint_optimum(run.xy, p.machine, time_limit=budget.optimum_seconds())
     timings = {**p.timings, "exact": time.perf_counter() - t0}
-    check = ExactCheck(used=False, optimal=bool(e.exact.optimal), heuristic_steps=p.n_steps, heuristic_travel=p.travel)
+    check = OptimumCheck(
+        used=False, optimal=bool(e.optimum.optimal), heuristic_steps=p.n_steps, heuristic_travel=p.travel
+    )
     if (e.n_steps, e.travel) < (p.n_steps, p.travel - 1e-9):
         out = with_sequence(p, e.steps, e.positions, run.passes)
         check.used = True
     else:
         out = replace(p, metrics=replace(p.metrics))
     out.timings = timings
-    out.metrics.exact = check
+    out.metrics.optimum = check
     return out
 
 
@@ -148,7 +150,7 @@ def guard_stage(run: Run, p: Plan, budget: Budget, one: Plan | None = None) -> P
     """
     weight = float(run.params.weight)
     p = replace(p, metrics=replace(p.metrics, chosen="K heads"))
-    if p.machine.robots == 1 or p.interrupted:
+    if p.machine.heads == 1 or p.interrupted:
         return p
     if run.params.objective == "travel" and p.n_steps < p.n_points:
         return p  # fewer steps than one head: better whatever the travel

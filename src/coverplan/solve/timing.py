@@ -70,7 +70,7 @@ def time_local_search(run: Run, plan: Plan, stop=None) -> Plan:
         if stop is not None and stop():
             break
         idx = np.flatnonzero(sp == pid)
-        if uneven and plan.machine.robots > 1:  # partners of similar dwell: a step lasts its longest dwell
+        if uneven and plan.machine.heads > 1:  # partners of similar dwell: a step lasts its longest dwell
             s2, p2, info = partner_exchange(
                 ps.xy,
                 steps[idx],

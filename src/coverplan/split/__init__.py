@@ -57,7 +57,7 @@ def _best_k(
     from .bounds import pair_bound, step_lower_bound
     from .merge import merge_partials
 
-    K = machine.robots
+    K = machine.heads
     n = pts.shape[0]
     bound = step_lower_bound(pts, machine)
     b = band_rr_best(pts, machine, deadline=deadline)
@@ -171,7 +171,7 @@ def split(
     points
         (N, 2) coordinates in mm, finite.
     machine
-        The machine (K = ``machine.robots``).
+        The machine (K = ``machine.heads``).
     method
         ``"greedy"``, ``"exact"`` (K = 2 only) or ``"best"``.
     seed
@@ -199,7 +199,7 @@ def split(
     if method not in METHODS:
         raise InputError(f"split method must be one of {METHODS}, got {method!r}")
     pts = as_points(points)
-    K = machine.robots
+    K = machine.heads
     n = pts.shape[0]
     if K != 2 and method == "exact":
         raise InputError(f"exact splitting is for K = 2 only (machine has K = {K})")

@@ -6,7 +6,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._renamed import renamed_fields
 
+
+@renamed_fields({"robots": "heads"})
 @dataclass
 class Split:
     """Points grouped into steps that can be processed together.
@@ -35,7 +38,8 @@ class Split:
     info: dict = field(default_factory=dict)
 
     @property
-    def robots(self) -> int:
+    def heads(self) -> int:
+        """K, the number of heads (the tuples' width)."""
         return int(self.tuples.shape[1])
 
     @property
@@ -45,7 +49,7 @@ class Split:
     @property
     def full(self) -> int:
         """Number of tuples with every head busy."""
-        return int((self.sizes == self.robots).sum())
+        return int((self.sizes == self.heads).sum())
 
     @property
     def pairs(self) -> int:
@@ -59,12 +63,12 @@ class Split:
     def counts(self) -> dict[int, int]:
         """Number of tuples by size, {size: count} for sizes 1..K."""
         s = self.sizes
-        return {k: int((s == k).sum()) for k in range(1, self.robots + 1)}
+        return {k: int((s == k).sum()) for k in range(1, self.heads + 1)}
 
     def to_dict(self) -> dict:
         d = {
             "method": self.method,
-            "pairs" if self.robots == 2 else "full": self.full,
+            "pairs" if self.heads == 2 else "full": self.full,
             "singletons": self.singletons,
             "tuples": int(self.tuples.shape[0]),
             "by_size": {str(k): v for k, v in self.counts().items()},

@@ -161,7 +161,7 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB, ch
     Returns None when ``machine.y_rule == "mean"`` and a step breaks the mean rule.
     """
     pts = as_points(points)
-    K = machine.robots
+    K = machine.heads
     n = pts.shape[0]
     info = {"variant": "bands", "offset": float(offset), "sub": int(sub), "chunk": int(chunk)}
     if n == 0 or K == 1:

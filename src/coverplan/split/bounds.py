@@ -250,7 +250,7 @@ def step_lower_bound(points, machine: Machine, *, matching=None, drift: bool = T
         upper bound) and ``nu_upper``.  See the module docstring for the proofs.
     """
     pts = as_points(points)
-    K = machine.robots
+    K = machine.heads
     n = pts.shape[0]
     out = {
         "lower_bound": 0,

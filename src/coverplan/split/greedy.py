@@ -70,8 +70,8 @@ _BIG = np.iinfo(np.int64).max
 
 
 def _check_k2(machine: Machine, name: str) -> None:
-    if machine.robots != 2:
-        raise InputError(f"{name} is for K = 2 heads, machine has {machine.robots}")
+    if machine.heads != 2:
+        raise InputError(f"{name} is for K = 2 heads, machine has {machine.heads}")
 
 
 def _band_of(yq: np.ndarray, window_q: int, offset: float) -> tuple[np.ndarray, int]:

@@ -221,7 +221,7 @@ def ktuple_greedy(
     if offset < 0:
         raise InputError(f"band offset must be >= 0, got {offset}")
     pts = as_points(points)
-    K = machine.robots
+    K = machine.heads
     n = pts.shape[0]
     info = {
         "variant": "ktuple",
@@ -318,7 +318,7 @@ def ktuple_best(
             tried.append((o, zones, corr, bool(mirror), int(s.tuples.shape[0]), s.full))
             if best is None or _key(s) < _key(best):
                 best = s
-            if machine.robots == 1:
+            if machine.heads == 1:
                 break
     best.info = dict(best.info, tried=tried)
     return best

@@ -88,8 +88,8 @@ _CHUNK = 4096
 def _check_machine(machine: Machine) -> None:
     if not isinstance(machine, Machine):
         raise InputError("machine must be a coverplan.machine.Machine")
-    if machine.robots != 2:
-        raise InputError(f"exact splitting is for 2 heads, machine has {machine.robots}")
+    if machine.heads != 2:
+        raise InputError(f"exact splitting is for 2 heads, machine has {machine.heads}")
 
 
 class _Geometry:
@@ -544,7 +544,7 @@ def exact_split(points, machine: Machine, *, initial=None, time_limit: float | N
     points
         (N, 2) float coordinates in mm.
     machine
-        A :class:`~coverplan.machine.Machine` with ``robots == 2``.
+        A :class:`~coverplan.machine.Machine` with ``heads == 2``.
     initial
         Optional (T, 2) tuples of a split (e.g. a greedy one) to start from;
         its compatible pairs form the starting matching (incompatible or

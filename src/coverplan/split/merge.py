@@ -102,7 +102,7 @@ def merge_partials(
     ``deadline`` (a ``time.perf_counter()`` value): no new sweep starts after it.
     """
     pts = np.asarray(points, dtype=np.float64)
-    k = machine.robots
+    k = machine.heads
     tuples = split.tuples
     size0 = (tuples >= 0).sum(axis=1)
     partial = np.flatnonzero(size0 < k)

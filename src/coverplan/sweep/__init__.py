@@ -1,6 +1,6 @@
 """Machine design sweeps: plan a corpus of boards over a grid of machines.
 
-``run_sweep(inputs, robots=[1, 2, 4], s_min=[60, 96], delta=[4, 8], out=DIR)``
+``run_sweep(inputs, heads=[1, 2, 4], s_min=[60, 96], delta=[4, 8], out=DIR)``
 plans every (input, K, s_min, Δ) combination -- a *task* -- and answers "what
 would this machine gain on our boards?".
 
@@ -41,7 +41,7 @@ that died) is stored with its ``error`` and does not stop the sweep.
 Gain
 ----
 ``gain`` is Eq. 5 of the paper (``weight`` w) against the single-head tour of
-the same points; with a machine time model (``machine_spec``) the rows also
+the same points; with a machine time model (``kinematics``) the rows also
 hold the makespans and ``time_gain`` = single-head makespan / K-head makespan
 (synchronous policy; ``time_gain_overlapped`` for the overlapped one).  The
 plots show ``gain`` for ``objective="travel"`` and ``time_gain`` for

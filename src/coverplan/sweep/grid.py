@@ -157,7 +157,7 @@ def _same_files(inputs) -> None:
 
 
 def _make_tasks(
-    inputs, robots, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools, spacing="gantry"
+    inputs, heads, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools, spacing="gantry"
 ):
     from ..io.files import resolved
 
@@ -167,7 +167,7 @@ def _make_tasks(
     tasks = []
     for path, name in zip(inputs, names, strict=True):
         digest = content_digest(path)  # a changed file is planned again
-        for k in robots:
+        for k in heads:
             for s in s_min:
                 for d in delta:
                     t = {

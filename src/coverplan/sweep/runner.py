@@ -11,6 +11,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from .._renamed import renamed_kwargs
 from ..exceptions import InputError
 from ..machine import Machine
 from ..resources import available_threads
@@ -120,10 +121,11 @@ def _bokeh_available() -> bool:
 # ---------------------------------------------------------------------------
 
 
+@renamed_kwargs("run_sweep()", {"robots": "heads", "machine_spec": "kinematics"})
 def run_sweep(
     inputs: Sequence[str | os.PathLike],
     *,
-    robots: Sequence[int],
+    heads: Sequence[int],
     s_min: Sequence[float],
     delta: Sequence[float],
     out: str | os.PathLike,
@@ -134,7 +136,7 @@ def run_sweep(
     time_limit: float | None = None,
     fit: float | None = None,
     objective: str = "travel",
-    machine_spec=None,
+    kinematics=None,
     serial: bool | None = None,
     progress: Callable[[SweepStatus], None] | None = None,
     weight: float = 0.5,
@@ -151,7 +153,7 @@ def run_sweep(
     ----------
     inputs
         Point files (CSV, TSPLIB, Excellon), read with :func:`coverplan.read_points`.
-    robots, s_min, delta
+    heads, s_min, delta
         The grid: heads K, least spacings (mm), footprint half-sides Δ (mm);
         see :func:`parse_values` for the command-line text.
     out
@@ -169,11 +171,11 @@ def run_sweep(
     fit
         Read every input fitted to this width (mm), like ``--fit``.
     objective
-        ``"travel"`` or ``"time"``.  ``"time"`` needs ``machine_spec``; the
+        ``"travel"`` or ``"time"``.  ``"time"`` needs ``kinematics``; the
         plots then show ``time_gain``.
-    machine_spec
+    kinematics
         A :class:`coverplan.kinematics.MachineSpec`, a preset name or a TOML
-        path: adds the makespan columns.  Its geometry (robots, delta, s_min)
+        path: adds the makespan columns.  Its geometry (heads, delta, s_min)
         is ignored; the grid sets it.
     serial
         True: run in this process.  None (default): distributed when
@@ -217,19 +219,19 @@ def run_sweep(
     inputs = [Path(p) for p in inputs]
     if not inputs:
         raise InputError("no inputs to sweep")
-    robots = parse_values(list(robots), kind=int, name="robots")
+    heads = parse_values(list(heads), kind=int, name="heads")
     s_min = parse_values(list(s_min), name="s-min")
     delta = parse_values(list(delta), name="delta")
-    check_grid_size(len(inputs), robots, s_min, delta)
+    check_grid_size(len(inputs), heads, s_min, delta)
     check_cluster_options(scheduler, workers)
     params = _check_options(
-        robots,
+        heads,
         s_min,
         delta,
         spacing=spacing,
         fit=fit,
         choices=dict(objective=objective, split=split, tools=tools, time_limit=time_limit, weight=weight, seed=seed),
-        machine_spec=machine_spec,
+        kinematics=kinematics,
     )
     spec = params.timing_only()
     mode, message = _choose_mode(serial, scheduler)
@@ -244,7 +246,7 @@ def run_sweep(
 
     tasks, names = _make_tasks(
         inputs,
-        robots,
+        heads,
         s_min,
         delta,
         split=split,
@@ -273,7 +275,7 @@ def run_sweep(
         files = _write_table(out, rows)
     if plots:
         metric = "time_gain" if objective == "time" else "gain"
-        files += _write_plots(out, rows, metric, names, robots, s_min, delta)
+        files += _write_plots(out, rows, metric, names, heads, s_min, delta)
     run.report(0)
     return SweepResult(
         rows,
@@ -292,19 +294,19 @@ def run_sweep(
 # ---------------------------------------------------------------------------
 
 
-def _check_options(robots, s_min, delta, *, spacing, fit, choices: dict, machine_spec):
+def _check_options(heads, s_min, delta, *, spacing, fit, choices: dict, kinematics):
     """The :class:`SolveParams` of the sweep's planning choices (which checks them); InputError on a bad grid
     point or option, before any work."""
     from ..solve import SolveParams
 
-    for k in robots:
+    for k in heads:
         for s in s_min:
             for d in delta:
                 Machine(k, d, s, spacing=spacing)  # raises InputError on a bad grid point
     if choices["objective"] not in OBJECTIVES:
         raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {choices['objective']!r}")
-    params = SolveParams(kinematics=machine_spec, **choices)
-    if params.split == "exact" and any(k != 2 for k in robots):
+    params = SolveParams(kinematics=kinematics, **choices)
+    if params.split == "exact" and any(k != 2 for k in heads):
         raise InputError("split 'exact' is for K = 2 only")
     if fit is not None and not fit > 0:
         raise InputError(f"fit must be > 0 mm, got {fit}")
@@ -316,12 +318,12 @@ MAX_TASKS = 100_000
 _ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://)?(?:\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]]+):\d{1,5}/?$")
 
 
-def check_grid_size(n_inputs: int, robots, s_min, delta) -> None:
+def check_grid_size(n_inputs: int, heads, s_min, delta) -> None:
     """Refuse at once a grid of more than :data:`MAX_TASKS` tasks (one line with its factors)."""
-    n = n_inputs * len(robots) * len(s_min) * len(delta)
+    n = n_inputs * len(heads) * len(s_min) * len(delta)
     if n > MAX_TASKS:
         raise InputError(
-            f"the grid has {n} tasks ({n_inputs} inputs x {len(robots)} K x {len(s_min)} s_min x"
+            f"the grid has {n} tasks ({n_inputs} inputs x {len(heads)} K x {len(s_min)} s_min x"
             f" {len(delta)} delta), more than {MAX_TASKS}; sweep a smaller grid"
         )
 
