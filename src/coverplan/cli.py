@@ -10,8 +10,12 @@ error, option parsing included, is one line ``coverplan: error: ...`` on
 stderr with exit code 2; every output target is checked before any work and
 all outputs of a run are committed together.
 
-A new option is one ``click.option`` here whose value goes to its
-``SolveParams`` field, read option or output (its help refers to the field).
+A new option is one entry here whose value goes to its ``SolveParams``
+field, read option or output, and whose help is taken from where that is
+described (:func:`~coverplan.solve.params.option_help`,
+:data:`~coverplan.choices.READ_OPTIONS`, :data:`~coverplan.choices.OUTPUTS`).
+Renamed flags keep their old spelling as an alias hidden from --help
+(``--robots``: ``--heads``; ``--machine``: ``--kinematics``).
 """
 
 from __future__ import annotations

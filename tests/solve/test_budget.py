@@ -12,7 +12,7 @@ def test_every_fixed_share_is_in_the_table_with_its_reason():
     assert values == {
         "pipeline_before_search": 0.8,
         "search_end": 0.9,
-        "exact_seconds": 10.0,
+        "optimum_seconds": 10.0,
         "time_candidates_search": 0.2,
         "time_candidates_alone": 0.5,
         "time_search_end": 0.85,
@@ -27,7 +27,7 @@ def test_without_a_limit_every_budget_is_none():
     b = Budget(None, 1000)
     assert b.limit() is None and b.limit("split") is None and b.left("search_end") is None
     assert b.budget(0.5) is None and b.reserve() == 0.0 and b.part("split").time_limit is None
-    assert b.exact_seconds() == 10.0 and not b.stopped()
+    assert b.optimum_seconds() == 10.0 and not b.stopped()
 
 
 def test_with_a_limit_the_shares_and_the_time_left():
@@ -37,7 +37,7 @@ def test_with_a_limit_the_shares_and_the_time_left():
     first = b.left()
     time.sleep(0.02)
     assert 0.0 < b.left() < first <= 2.0
-    assert 0.05 <= b.exact_seconds() <= 2.0
+    assert 0.05 <= b.optimum_seconds() <= 2.0
     assert b.budget(0.5, keep=10.0) == 0.01  # at least a hundredth of a second
     assert not b.stopped() and not b.part().stopped()
     flag["stop"] = True

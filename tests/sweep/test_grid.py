@@ -21,11 +21,11 @@ def test_parse_values_ranges_and_lists():
 @pytest.mark.parametrize("text", ["", "1,,2", "a,b", "60:120:0", "120:60:12", "1:2:3:4", "1.5", "nan"])
 def test_parse_values_refuses_bad_text(text):
     with pytest.raises(InputError):
-        parse_values(text, kind=int, name="robots")
+        parse_values(text, kind=int, name="heads")
 
 
 def test_bad_grid_and_options_raise_before_running(tmp_path, boards):
-    with pytest.raises(InputError, match="robots"):
+    with pytest.raises(InputError, match="heads"):
         run_sweep(boards[:1], heads=[0], s_min=[96], delta=[8], out=tmp_path / "o", serial=True)
     with pytest.raises(InputError, match="time"):
         run_sweep(boards[:1], heads=[2], s_min=[96], delta=[8], out=tmp_path / "o", serial=True, objective="time")
