@@ -124,6 +124,13 @@ def _output(name, *flags, **kw):
     return (flags + (name,), dict(default=None, help=f"Also write {choices.OUTPUTS[name].help}.", **kw))
 
 
+def _objective_option(offered):
+    """``--objective`` with the objectives ``offered``, each described by its registry entry."""
+    args, kw = _planning("objective", "--objective", **_choice(offered, "travel"))
+    described = "; ".join(f"{k}: {choices.OBJECTIVES[k].help}" for k in offered)
+    return args, dict(kw, help=f"{kw['help']} {described}.")
+
+
 _KINEMATICS_FLAGS = dict(renamed=("--machine",), default=None, metavar=_KINEMATICS)
 _threads_options = _options(
     _planning("threads", "--threads", type=click.IntRange(min=1), default=None),
@@ -189,7 +196,7 @@ _PLANNING_OPTIONS = (
     _planning("time_limit", "--time-limit", type=float, default=None),
     _planning("tools", "--tools", **_choice(choices.TOOL_MODES, "passes")),
     _planning("kinematics", "--kinematics", **_KINEMATICS_FLAGS),
-    _planning("objective", "--objective", **_choice(choices.OBJECTIVES, "travel")),
+    _objective_option(choices.OBJECTIVES),
     _planning("max_memory_mb", "--max-memory", type=float, default=None, metavar="MB"),
 )
 _PLANNING = ("split", "baseline", "weight", "seed", "time_limit", "tools", "kinematics", "objective", "max_memory_mb")
@@ -394,9 +401,7 @@ def demo_cmd(out, heads, spacing, seed, time_limit, quiet):
 @click.option("--delta", default="8", show_default=True, help="Δ values, mm.")
 @_spacing_option
 @_options(
-    _planning(
-        "objective", "--objective", **_choice([k for k, o in choices.OBJECTIVES.items() if o.in_sweep], "travel")
-    ),
+    _objective_option([k for k, o in choices.OBJECTIVES.items() if o.in_sweep]),
     _planning("kinematics", "--kinematics", **_KINEMATICS_FLAGS),
 )
 @click.option(

@@ -51,9 +51,7 @@ class SolveParams:
     )
     objective: str = _option(
         "travel",
-        "What the joint search of partners and order minimises: "
-        + _choices_help({k: o.help for k, o in OBJECTIVES.items()})
-        + "; never worse than one head.",
+        "What the joint search of partners and order minimises, never worse than one head.",
         ":data:`coverplan.choices.OBJECTIVES`.  The plan is never worse on the objective than the "
         "single-head plan of the same points (the K-head plan that works like one head, the others parked); "
         '``metrics.chosen`` says which came back (``"K heads"`` or ``"one head"``).',
