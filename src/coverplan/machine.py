@@ -65,7 +65,7 @@ SPACINGS = ("gantry", "paper")
 @renamed_fields({"robots": "heads"})
 @dataclass(frozen=True)
 class Machine:
-    """A gantry of ``heads`` heads.
+    """A gantry of K = ``heads`` heads.
 
     Parameters
     ----------
