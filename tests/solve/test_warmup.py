@@ -32,7 +32,7 @@ def test_not_wanted_on_one_thread_when_turned_off_or_when_cached(fresh):
 
 
 def test_the_search_kernels_of_this_process_are_cached():
-    coverplan.solve(np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]]), Machine(robots=2))
+    coverplan.solve(np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]]), Machine(heads=2))
     assert warmup.search_kernels_cached()
 
 
@@ -45,15 +45,15 @@ def test_the_warm_up_plan_is_cheap_and_keeps_the_choices_that_pick_kernels():
 
 @pytest.mark.parametrize("robots", [2, 3])
 def test_the_warm_up_plan_runs_for_the_machine(robots):
-    warmup.warm_plan(coverplan.solve, Machine(robots=robots), warmup._warm_params(SolveParams()))
+    warmup.warm_plan(coverplan.solve, Machine(heads=robots), warmup._warm_params(SolveParams()))
 
 
 def test_started_once_a_process_in_a_child_that_plans_and_ends(fresh):
     fresh.setattr(warmup, "search_kernels_cached", lambda: False)
-    assert warmup.start(Machine(robots=2), SolveParams(), threads=2)
+    assert warmup.start(Machine(heads=2), SolveParams(), threads=2)
     proc = warmup._process
     assert proc is not None
-    assert not warmup.start(Machine(robots=2), SolveParams(), threads=2)  # one a process
+    assert not warmup.start(Machine(heads=2), SolveParams(), threads=2)  # one a process
     warmup.wait()
     assert proc.returncode == 0
     assert warmup._process is None
@@ -72,11 +72,11 @@ def test_wait_returns_at_once_on_stop(fresh):
 def test_a_plan_is_the_same_with_and_without_a_warm_up(fresh):
     xy = np.random.default_rng(3).uniform(0, 300, (120, 2))
     fresh.setattr(warmup, "search_kernels_cached", lambda: False)
-    with_warm = coverplan.solve(xy, Machine(robots=2), SolveParams(threads=2, deterministic=True))
+    with_warm = coverplan.solve(xy, Machine(heads=2), SolveParams(threads=2, deterministic=True))
     assert warmup._started
     fresh.setenv("COVERPLAN_WARMUP", "0")
     fresh.setattr(warmup, "_started", False)
-    without = coverplan.solve(xy, Machine(robots=2), SolveParams(threads=2, deterministic=True))
+    without = coverplan.solve(xy, Machine(heads=2), SolveParams(threads=2, deterministic=True))
     assert np.array_equal(with_warm.steps, without.steps)
     assert with_warm.metrics.travel == without.metrics.travel
     assert_valid_plan(xy, with_warm)

@@ -27,9 +27,9 @@ SHARES: dict[str, Share] = {
         "travel and gain: the pipeline (split, order, baseline) takes this part of the limit when the joint "
         "search follows, which then has the rest up to the end less the reserve (see Budget.search_left)",
     ),
-    "exact_after_search": Share(
+    "optimum_after_search": Share(
         0.1,
-        "travel on a tiny set: the joint search leaves this part of the limit to the exact plan after it",
+        "travel on a tiny set: the joint search leaves this part of the limit to the optimum search after it",
     ),
     "guard_reserve": Share(
         0.3,
@@ -37,7 +37,7 @@ SHARES: dict[str, Share] = {
         "travel) cannot be cut short; GUARD_S_PER_CELL per point and head of it is kept back from the search, "
         "at most this part of the limit",
     ),
-    "exact_seconds": Share(
+    "optimum_seconds": Share(
         10.0,
         "the exact plan of a tiny set takes at most this many seconds (with or without a limit): past that the "
         "LP search seldom improves on the heuristic",
@@ -131,13 +131,13 @@ class Budget:
             return None
         return max(0.0, end - keep - (time.perf_counter() - self.start))
 
-    def guard_reserve(self, n_points: int, robots: int, *, quick: bool = False) -> float:
+    def guard_reserve(self, n_points: int, heads: int, *, quick: bool = False) -> float:
         """Seconds kept back from the joint search for the never-worse guard after it (it cannot be cut short):
         ``GUARD_S_PER_CELL`` per point and head at the run's pace, at most the ``guard_reserve`` share; 0 without a limit, with
         one head or when the guard returns at once (``quick``)."""
-        if self.time_limit is None or robots == 1 or quick:
+        if self.time_limit is None or heads == 1 or quick:
             return 0.0
-        return min(self.share("guard_reserve") * self.time_limit, GUARD_S_PER_CELL * n_points * robots * self.pace())
+        return min(self.share("guard_reserve") * self.time_limit, GUARD_S_PER_CELL * n_points * heads * self.pace())
 
     def pace(self) -> float:
         """Wall / CPU seconds of this run so far (>= 1): how much slower than on an idle core it goes."""
@@ -151,13 +151,13 @@ class Budget:
         cap = self.share("reserve_cap") * self.time_limit
         return min(cap, RESERVE_S_PER_POINT * self.n_points * self.pace())
 
-    def search_left(self, keep: float = 0.0, *, exact_follows: bool = False) -> float | None:
+    def search_left(self, keep: float = 0.0, *, optimum_follows: bool = False) -> float | None:
         """Seconds for the joint search: up to the end of the limit less ``keep`` (the guard after it) and the
-        reserve; less the ``exact_after_search`` share too when the exact plan of a tiny set follows."""
+        reserve; less the ``optimum_after_search`` share too when the optimum search of a tiny set follows."""
         if self.time_limit is None:
             return None
-        if exact_follows:
-            keep += self.limit("exact_after_search")
+        if optimum_follows:
+            keep += self.limit("optimum_after_search")
         return self.left(None, keep + self.reserve())
 
     def budget(self, fraction: float, keep: float = 0.0) -> float | None:
@@ -166,8 +166,8 @@ class Budget:
             return None
         return max(MIN_STAGE_S, (self.time_limit - (time.perf_counter() - self.start) - keep) * fraction)
 
-    def exact_seconds(self) -> float:
-        """Seconds for the exact plan of a tiny set: what is left, within [0.05, exact_seconds]."""
-        cap = self.share("exact_seconds")
+    def optimum_seconds(self) -> float:
+        """Seconds for the exact plan of a tiny set: what is left, within [0.05, optimum_seconds]."""
+        cap = self.share("optimum_seconds")
         left = self.left()
         return cap if left is None else max(0.05, min(cap, left))

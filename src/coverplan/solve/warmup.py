@@ -145,7 +145,7 @@ def warm_plan(solve, machine, params) -> None:
     """Plan with ``solve`` :data:`POINTS` random points of a board a few head spacings across."""
     import numpy as np
 
-    w = max(4.0 * float(machine.s_min), 10.0 * float(machine.delta)) * max(1, int(machine.robots))
+    w = max(4.0 * float(machine.s_min), 10.0 * float(machine.delta)) * max(1, int(machine.heads))
     rng = np.random.default_rng(0)
     xy = rng.uniform((0.0, 0.0), (w, 6.0 * float(machine.delta)), (POINTS, 2))
     solve(xy, machine, params)

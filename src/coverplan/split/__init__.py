@@ -75,7 +75,7 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threa
     from .bounds import pair_bound, step_lower_bound
     from .merge import merge_partials
 
-    K = machine.robots
+    K = machine.heads
     n = pts.shape[0]
     skipped: list[str] = []
     base = None
@@ -243,7 +243,7 @@ def split(
     points
         (N, 2) coordinates in mm, finite.
     machine
-        The machine (K = ``machine.robots``).
+        The machine (K = ``machine.heads``).
     method
         ``"greedy"``, ``"exact"`` (K = 2 only) or ``"best"``.
     seed
@@ -280,7 +280,7 @@ def split(
     if method not in METHODS:
         raise InputError(f"split method must be one of {METHODS}, got {method!r}")
     pts = as_points(points)
-    K = machine.robots
+    K = machine.heads
     n = pts.shape[0]
     threads = max(int(threads), 1)
     if K != 2 and method == "exact":

@@ -161,7 +161,7 @@ def band_rr(points, machine: Machine, *, offset: float = 0.0, sub: int = SUB, ch
     Returns None when ``machine.y_rule == "mean"`` and a step breaks the mean rule.
     """
     pts = as_points(points)
-    K = machine.robots
+    K = machine.heads
     n = pts.shape[0]
     if n == 0 or K == 1:
         info = {"variant": "bands", "offset": float(offset), "sub": int(sub), "chunk": int(chunk)}
@@ -181,7 +181,7 @@ class _Sorted:
 
     def band_rr(self, machine: Machine, *, offset: float, sub: int, chunk: int) -> Split | None:
         q = self.q
-        K = machine.robots
+        K = machine.heads
         n = q.shape[0]
         info = {"variant": "bands", "offset": float(offset), "sub": int(sub), "chunk": int(chunk)}
         x, y = q[:, 0], q[:, 1]
@@ -252,7 +252,7 @@ def band_rr_best(
     """
     clock = Clock.of(clock, deadline=deadline, stop=stop)
     pts = as_points(points)
-    K = machine.robots
+    K = machine.heads
     h = machine.window / max(int(sub), 1)
     offs = [k * h / max(int(offsets), 1) for k in range(max(int(offsets), 1))]
     if pts.shape[0] == 0 or K == 1:

@@ -220,7 +220,7 @@ def ktuple_greedy(
     if offset < 0:
         raise InputError(f"band offset must be >= 0, got {offset}")
     pts = as_points(points)
-    K = machine.robots
+    K = machine.heads
     n = pts.shape[0]
     info = {
         "variant": "ktuple",
@@ -252,7 +252,7 @@ def _ktuple(x, y, xorder, machine: Machine, info: dict, *, offset, zones, correc
     """:func:`ktuple_greedy` of quantised ``x`` (mirrored when ``mirror``) and ``y``, ``xorder`` their
     (x, y, index) order."""
     n = x.size
-    K = machine.robots
+    K = machine.heads
     band, _ = _band_of(y, machine.window_q, offset)
     order = band_order(band, xorder)
     bs = band[order]
@@ -334,14 +334,14 @@ def ktuple_best(
     pts = as_points(points)
     n_off = max(int(offsets), 1)
     runs = [(k * machine.window / n_off, *v) for k in range(n_off) for v in variants]
-    if machine.robots == 1:
+    if machine.heads == 1:
         runs = runs[:1]
     for _, zones, corr, _ in runs:
         if zones not in _ZONES:
             raise InputError(f"zones must be one of {_ZONES}, got {zones!r}")
         if corr not in _CORRECTIONS:
             raise InputError(f"correction must be one of {_CORRECTIONS}, got {corr!r}")
-    if pts.shape[0] == 0 or machine.robots == 1:
+    if pts.shape[0] == 0 or machine.heads == 1:
         o, zones, corr, mirror = runs[0]
         s = ktuple_greedy(pts, machine, offset=o, zones=zones, correction=corr, mirror=mirror)
         s.info = dict(s.info, tried=[(o, zones, corr, bool(mirror), int(s.tuples.shape[0]), s.full)])

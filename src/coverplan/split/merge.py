@@ -104,7 +104,7 @@ def merge_partials(
     says True.
     """
     pts = np.asarray(points, dtype=np.float64)
-    k = machine.robots
+    k = machine.heads
     tuples = split.tuples
     size0 = (tuples >= 0).sum(axis=1)
     partial = np.flatnonzero(size0 < k)
