@@ -21,7 +21,7 @@ import os
 import tempfile
 from pathlib import Path
 
-#: Seconds the first run takes to compile the kernels of a plan (measured: 25-30 s on a 2-vCPU Xeon).
+#: Seconds the first run takes to compile the kernels of a plan (measured: the demo 35 s against 3 s warm, 2-vCPU Xeon).
 COMPILE_SECONDS = 30
 
 

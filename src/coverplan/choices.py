@@ -170,15 +170,19 @@ INPUT_FORMATS: dict[str, InputFormat] = {
 
 #: The read options of :func:`coverplan.read_points` that a plan records and the CLI offers, each described once.
 READ_OPTIONS: dict[str, str] = {
-    "fmt": "Input format (default: detected from the content).",
-    "scale": "Multiply input coordinates by this (e.g. TSPLIB units to mm).",
-    "fit": "Shift to the origin and scale so the larger side spans WIDTH_MM.",
-    "units": "Excellon: units for files that don't say.",
+    "fmt": "Input format: csv, tsplib or excellon (default: detected from the content and the extension).",
+    "scale": "Multiply input coordinates by this (e.g. TSPLIB units to mm); not with fit.",
+    "fit": "Shift the minimum corner to the origin and scale so the larger side of the bounding box spans"
+    " WIDTH_MM; not with scale.",
+    "units": "Excellon: units (mm or inch) for files that don't say.",
     "number_format": "Excellon: integer and decimal digits, e.g. 2.5, for files that don't say.",
-    "zeros": "Excellon: which zeros the file suppresses.",
-    "slot_cusp": "Excellon: cusp height that spaces the hits of a drilled slot (default 0.01 mm).",
-    "skip_routes": "Excellon: leave out routs that cannot be drilled as hits (arcs) instead of refusing the file.",
+    "zeros": "Excellon: which zeros (leading or trailing) the file suppresses, for files that don't say.",
+    "slot_cusp": "Excellon: cusp height in mm that spaces the hits of a drilled slot (default 0.01 mm).",
+    "skip_routes": "Excellon: leave out routs that cannot be drilled as hits (arcs) instead of refusing the file;"
+    " the plan's input.left_out records them.",
 }
+"""The read options of :func:`coverplan.read_points` (and of ``coverplan plan``, ``verify``, ``sweep``):
+each one's only description, the command line's help text too."""
 
 
 @dataclass(frozen=True)

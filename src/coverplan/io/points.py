@@ -143,19 +143,9 @@ def read_points(
         The file (gzip-compressed files are accepted too).  A list reads every file, each in its
         own units, and joins them in the order given (:func:`coverplan.io.combine.combine`:
         each file its own group of tool passes, or with ``merge_files`` one pass per drill size).
-    fmt : {None, "csv", "tsplib", "excellon"}
-        Format; None detects it from the content (and the extension).
-    scale : float, optional
-        Multiply every coordinate by this factor (e.g. TSPLIB units to mm).
-    fit : float, optional
-        Width in mm: shift the minimum corner to (0, 0) and scale so that the
-        larger side of the bounding box spans ``fit`` mm.  Not with ``scale``.
-    units : {None, "mm", "inch"}
-        Excellon only: units for files that do not state them.
-    number_format : tuple of int or str, optional
-        Excellon only: ``(integer_digits, decimal_digits)`` or ``"2.5"``.
-    zeros : {None, "leading", "trailing"}
-        Excellon only: which zeros the file suppresses.
+    fmt, scale, fit, units, number_format, zeros, slot_cusp, skip_routes
+        The read options, each described in :data:`coverplan.choices.READ_OPTIONS`
+        (the command line's help text of the same option).
     max_points : int, optional
         Refuse more points than this (counted while reading, before parsing).
     limits : ReadLimits, optional
@@ -164,12 +154,6 @@ def read_points(
         else what the memory available now allows.  A file larger than the
         limits is refused from its size, a stream (gzip, FIFO) as soon as it
         exceeds them; a line longer than ``limits.max_line`` is refused too.
-    slot_cusp : float, optional
-        Excellon only: the cusp height in mm that spaces the hits of a slot
-        (default :data:`coverplan.io.excellon.DEFAULT_SLOT_CUSP`).
-    skip_routes : bool
-        Excellon only: leave out routs that cannot be drilled as hits (arcs)
-        instead of refusing the file; ``meta["left_out"]`` says which.
     merge_files : bool
         Several files: equal drill sizes of all files are one tool (and pass).
     transform : coverplan.io.transform.Transform, optional
