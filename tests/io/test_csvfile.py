@@ -2,35 +2,13 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from conftest import DATA
+from reading import expect_error, write
 
 from coverplan.exceptions import InputError
 from coverplan.io import PointSet, read_points, write_points_csv
-
-
-def write(tmp_path, name, text):
-    p = tmp_path / name
-    if isinstance(text, bytes):
-        p.write_bytes(text)
-    else:
-        p.write_text(text)
-    return p
-
-
-def expect_error(path, *fragments, **kw):
-    with pytest.raises(InputError) as ei:
-        read_points(path, **kw)
-    msg = str(ei.value)
-    assert "\n" not in msg, msg
-    assert Path(path).name in msg, msg
-    for f in fragments:
-        assert f in msg, msg
-    return msg
-
 
 # ---------------------------------------------------------------- CSV happy
 

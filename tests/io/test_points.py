@@ -11,6 +11,7 @@ from conftest import DATA as SHARED_DATA
 from conftest import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from reading import expect_error, write
 
 from coverplan.exceptions import InputError
 from coverplan.io import atomic_write, read_points, write_points_csv
@@ -20,26 +21,6 @@ DATA = SHARED_DATA
 TSPLIB = DATA / "tsplib"
 VLSI = DATA / "vlsi"
 needs_data = pytest.mark.skipif(not TSPLIB.is_dir(), reason="shared data not present")
-
-
-def write(tmp_path, name, text):
-    p = tmp_path / name
-    if isinstance(text, bytes):
-        p.write_bytes(text)
-    else:
-        p.write_text(text)
-    return p
-
-
-def expect_error(path, *fragments, **kw):
-    with pytest.raises(InputError) as ei:
-        read_points(path, **kw)
-    msg = str(ei.value)
-    assert "\n" not in msg, msg
-    assert Path(path).name in msg, msg
-    for f in fragments:
-        assert f in msg, msg
-    return msg
 
 
 def test_unreadable_paths(tmp_path):
