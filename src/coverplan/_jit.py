@@ -34,7 +34,7 @@ from pathlib import Path
 from numba import njit
 from numba.core import caching
 
-__all__ = ["KEEP", "cache_root", "njit", "source_digest"]
+__all__ = ["KEEP", "cache_root", "cached", "njit", "source_digest"]
 
 KEEP = 6
 """Cache folders (source versions) kept in the user's cache."""
@@ -108,6 +108,21 @@ def _prune(root: Path, keep: Path) -> None:
         return
     for old in folders[KEEP - 1 :]:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def cached(*kernels) -> bool:
+    """Whether every one of ``kernels`` has an entry in numba's cache (an earlier run compiled it).
+
+    A dispatcher that does not cache (numba's cache turned off) counts as cached: nothing to wait for.
+    """
+    for k in kernels:
+        try:
+            index = Path(k._cache._cache_file._index_path)
+        except AttributeError:
+            continue
+        if not index.exists():
+            return False
+    return True
 
 
 class PackageCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):

@@ -74,13 +74,7 @@ def kernels_cached() -> bool:
     still compile on their first use; this catches the first run after an
     install or an upgrade, which compiles nearly all of them.
     """
+    from ._jit import cached
     from .machine import closed_chebyshev_travel, place_idle_x
 
-    for k in (closed_chebyshev_travel, place_idle_x):
-        try:
-            index = Path(k._cache._cache_file._index_path)
-        except AttributeError:
-            return True  # not a caching dispatcher: nothing to say
-        if not index.exists():
-            return False
-    return True
+    return cached(closed_chebyshev_travel, place_idle_x)

@@ -26,7 +26,6 @@ import sys
 import threading
 import time
 from dataclasses import replace
-from pathlib import Path
 
 __all__ = ["POINTS", "WAIT_S", "finish", "search_kernels_cached", "start", "wait", "warm_plan", "wanted"]
 
@@ -45,12 +44,10 @@ _started = False
 
 def search_kernels_cached() -> bool:
     """Whether the joint search's kernels are in numba's cache (an earlier run compiled them)."""
+    from .._jit import cached
     from ..order._search_kernels import _sweep
 
-    try:
-        return Path(_sweep._cache._cache_file._index_path).exists()
-    except AttributeError:  # not a caching dispatcher
-        return True
+    return cached(_sweep)
 
 
 def wanted(threads: int) -> bool:

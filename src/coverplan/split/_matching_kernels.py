@@ -154,14 +154,7 @@ def build_csr(n, eu, ev):  # pragma: no cover
     for v in range(n):
         deg[v + 1] += deg[v]
     raw = np.empty(deg[n], np.int32)
-    fill = deg[:n].copy()
-    for t in range(eu.size):
-        a = eu[t]
-        b = ev[t]
-        raw[fill[a]] = b
-        fill[a] += 1
-        raw[fill[b]] = a
-        fill[b] += 1
+    csr_fill(eu, ev, np.int64(0), np.int64(eu.size), deg[:n].copy(), raw)
     indptr = np.zeros(n + 1, np.int64)
     mark = np.full(n, -1, np.int64)
     out = 0
