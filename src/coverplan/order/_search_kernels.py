@@ -152,8 +152,19 @@ def _last_tools(S, lo, tool, scan):
 
 @njit(cache=True, nogil=True)
 def _windows(touched, nt, W, T, wlo, whi):
-    """Group touched rows into disjoint windows ``[t - W, t + W]``; returns their number."""
-    ts = np.sort(touched[:nt])
+    """Group touched rows into disjoint windows ``[t - W, t + W]``; returns their number.
+
+    The few touched rows are sorted by insertion (numba's ``np.sort`` would
+    compile a quicksort into every kernel that evaluates a move).
+    """
+    ts = touched[:nt].copy()
+    for q in range(1, nt):
+        v = ts[q]
+        u = q - 1
+        while u >= 0 and ts[u] > v:
+            ts[u + 1] = ts[u]
+            u -= 1
+        ts[u + 1] = v
     nw = 0
     for q in range(nt):
         t = ts[q]
