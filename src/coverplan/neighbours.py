@@ -16,8 +16,15 @@ from scipy.spatial import cKDTree
 
 
 def _distinct(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct rows of (N, 2) ``xy`` and, for every row, the index of its distinct row."""
-    order = np.lexsort((xy[:, 1], xy[:, 0]))
+    """The distinct rows of (N, 2) ``xy`` (sorted by x, then y) and, for every row, the index of its distinct row.
+
+    When no two rows share an x, the order by x alone is that order (one sort of one key, half the time of
+    the two-key sort at 10^6 rows).
+    """
+    order = np.argsort(xy[:, 0], kind="stable")
+    xs = xy[order, 0]
+    if xy.shape[0] > 1 and (xs[1:] == xs[:-1]).any():
+        order = np.lexsort((xy[:, 1], xy[:, 0]))
     s = xy[order]
     new = np.ones(xy.shape[0], dtype=bool)
     if xy.shape[0] > 1:

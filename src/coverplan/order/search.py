@@ -210,6 +210,8 @@ class _Search:
         order = np.random.default_rng(seed).permutation(n).astype(np.int64)
         self.order = order
         self.kind_on = np.ones(len(KINDS), dtype=np.bool_)
+        if obj == 0:  # a split adds a step: never better on steps first, never proposed (so never pruned either)
+            self.kind_on[[2, 3]] = False
         if obj == 0 and not (S0 < 0).any():  # every step full and none split off: no idle head to move to, ever
             self.kind_on[[0, 6, 7, 8]] = False
         self.tally = np.zeros((2, len(KINDS)), dtype=np.int64)  # moves evaluated, accepted, per kind
