@@ -454,5 +454,24 @@ def test_csr_on_two_threads_is_the_one_thread_csr():
     eu, ev = np.concatenate([eu, ev[:3000]]), np.concatenate([ev, eu[:3000]])
     want = kern.build_csr(n, eu, ev)
     for threads in (2, 3):
-        got = _build_csr(n, eu, ev, threads)
+        got = _build_csr(n, [(eu, ev)], threads)
         assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    cuts = [0, 7, 20_000, 20_000, 41_000, eu.size]  # the edges in parts (one empty): the CSR of all of them
+    parts = [(eu[a:b], ev[a:b]) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+    for threads in (1, 2, 3):
+        got = _build_csr(n, parts, threads)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    none = np.zeros(0, np.int32)
+    got = _build_csr(n, [(none, none), (none, none)], 2)
+    assert got[0].shape == (n + 1,) and not got[0].any() and got[1].size == 0
+
+
+@pytest.mark.parametrize("n", [40, 41])
+def test_a_matching_of_every_point_needs_no_component_search(n):
+    """floor(N/2) pairs is a bound of every matching: met, the split is certified without the components of
+    the full graph (step 5), and the bound is the optimum."""
+    rng = np.random.default_rng(n)
+    pts = random_set(rng, n, 400.0, 10.0)  # one y window, wide: every point has many partners
+    s = check_exact(pts, Machine())
+    assert s.pairs == s.upper_bound == n // 2
+    assert s.info["seconds_certificate"] == 0.0

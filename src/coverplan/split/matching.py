@@ -41,6 +41,8 @@ Algorithm
    over the y-sorted points with a segment tree holding max and min x of
    the points not yet reached finds every unreached compatible neighbour in
    O(log N) and removes it, so each point is found once: O(N log N).
+   When every point is paired (but one, for an odd N) no certificate is
+   needed: no matching has more than floor(N/2) pairs.
 6. **Refinement**: if the full-graph bound exceeds the matching, some full
    components join several odd components of G_c - A.  The BFS tree edges
    joining different components of G_c - A there, and dense candidate edges
@@ -447,26 +449,37 @@ def _trivial_split(geo: _Geometry, mate: np.ndarray, info: dict, t0: float) -> S
     return Split(_tuples(geo, mate), "exact", upper_bound=0, certified=True, info=info)
 
 
-def _build_csr(n: int, eu: np.ndarray, ev: np.ndarray, threads: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_k.build_csr` of the edges, on ``threads`` threads: the same graph, neighbours in the same order.
+def _build_csr(n: int, parts: list, threads: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_k.build_csr` of the edges ``parts`` (a list of (eu, ev), taken in order), on ``threads``
+    threads: the same graph, neighbours in the same order, without joining the parts into one copy.
 
-    The edges are cut into chunks; each counts and then writes its edges at
-    the positions the chunks before it leave free, so every vertex lists its
-    neighbours in the edges' order as in one pass; the repeats are then
-    dropped by ranges of vertices.
+    The edges are cut into chunks (each part into pieces, one a thread);
+    each counts and then writes its edges at the positions the chunks
+    before it leave free, so every vertex lists its neighbours in the
+    edges' order as in one pass; the repeats are then dropped by ranges of
+    vertices.
     """
-    if threads <= 1 or eu.size < _PAR_MIN:
-        return _k.build_csr(n, eu, ev)
-    parts = chunks(eu.size, threads)
-    cnts = run_ordered(lambda r: _count(n, eu, ev, r), parts, threads)
+    total = sum(int(eu.size) for eu, _ in parts)
+    if len(parts) == 1 and (threads <= 1 or total < _PAR_MIN):
+        return _k.build_csr(n, parts[0][0], parts[0][1])
+    pieces = threads if total >= _PAR_MIN else 1
+    work = [(eu, ev, r) for eu, ev in parts for r in chunks(eu.size, max(1, round(pieces * eu.size / max(total, 1))))]
+    if not work:  # no edge at all
+        return _k.build_csr(n, np.zeros(0, np.int32), np.zeros(0, np.int32))
+    cnts = run_ordered(lambda w: _count(n, *w), work, threads)
     cnt = np.stack(cnts)  # (chunks, n)
     deg = np.zeros(n + 1, np.int64)
     np.cumsum(cnt.sum(axis=0), out=deg[1:])
     fills = deg[:n] + np.cumsum(cnt, axis=0) - cnt  # each chunk's first position at every vertex
     del cnts, cnt
     raw = np.empty(int(deg[n]), np.int32)
-    run_ordered(lambda c: _k.csr_fill(eu, ev, parts[c][0], parts[c][1], fills[c], raw), range(len(parts)), threads)
-    vparts = chunks(n, threads)
+
+    def fill(c):
+        eu, ev, r = work[c]
+        _k.csr_fill(eu, ev, r[0], r[1], fills[c], raw)
+
+    run_ordered(fill, range(len(work)), threads)
+    vparts = chunks(n, threads if total >= _PAR_MIN else 1)
     kept = np.zeros(n, np.int64)
 
     def dedup(r):
@@ -517,11 +530,8 @@ def _candidate_graph(
     ia = np.flatnonzero(mate > np.arange(n))
     if ia.size:  # the warm start's pairs must be edges of G_c
         parts = [*parts, (ia.astype(np.int32), mate[ia].astype(np.int32))]
-    eu = parts[0][0] if len(parts) == 1 else np.concatenate([p[0] for p in parts])  # one copy at most
-    ev = parts[0][1] if len(parts) == 1 else np.concatenate([p[1] for p in parts])
+    indptr, indices = _build_csr(n, parts, geo.threads)
     del parts
-    indptr, indices = _build_csr(n, eu, ev, geo.threads)
-    del eu, ev
     _k.greedy_extend(indptr, indices, mate)
     return indptr, indices
 
@@ -566,6 +576,9 @@ class _Certifier:
                 # out of time: the cheap bound U = {} (odd components of G) still holds
                 self.best_bound = min(self.best_bound, self.geo.bound(np.zeros(self.geo.n, np.bool_)))
                 self.report("timeout", round=self.rounds, pairs=pairs, upper_bound=self.best_bound)
+                return
+            if pairs >= self.best_bound:  # every point paired (but one of an odd count): no bound is smaller
+                self.report("certificate", round=self.rounds, pairs=pairs, upper_bound=self.best_bound)
                 return
             odd_set, slab, comp, csize, ju, jv = self._certificate()
             self.report("certificate", round=self.rounds, pairs=pairs, upper_bound=self.best_bound)
