@@ -268,6 +268,33 @@ def test_kinds_that_never_pay_are_dropped():
     assert on[0] and on[1] and not on[2:].any()
 
 
+def test_side_by_side_sweeps_end_once_every_kind_that_can_move_is_dropped(monkeypatch):
+    """Steps first: the split moves add a step and are never proposed, so they must not keep the rounds going
+    once the kinds that can move are dropped (here every kind is dropped after a few evaluations)."""
+    import coverplan.order.search as search
+
+    monkeypatch.setattr(search, "_KIND_PROBE", 50)
+    monkeypatch.setattr(search, "_KIND_ODDS", 1)  # dropped unless every evaluation moves
+    looked = []
+    scan = search._scan
+
+    def counted(plan, T, cur, srch, model, rules, lo, hi, found):
+        looked.append(hi - lo)
+        return scan(plan, T, cur, srch, model, rules, lo, hi, found)
+
+    monkeypatch.setattr(search, "_scan", counted)
+    rng = np.random.default_rng(23)
+    pts = np.column_stack([rng.uniform(0, 220, 12_000), rng.uniform(0, 60, 12_000)])
+    m = Machine(2)
+    steps = split_points(pts, m).tuples[rng.permutation(6000)]
+    assert (steps >= 0).all()  # every step full: only swaps and Or-opt can move
+    pos = tuple_positions(pts, steps, m.sep, m.window)
+    S, P, info = joint_search(pts, steps, pos, m, seed=0, threads=2, scan_from=0, max_sweeps=1)
+    assert info["kinds"]["split before"] == info["kinds"]["split after"] == (0, 0)
+    assert 0 < sum(looked) < pts.shape[0] // 2  # the first rounds only, not every point
+    assert_valid_plan(pts, Plan(m, pts.shape[0], S, P))
+
+
 def test_deterministic_solve_searches_side_by_side_to_the_one_thread_plan(monkeypatch):
     import coverplan.order.search as search
 

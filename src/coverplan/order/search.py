@@ -219,6 +219,10 @@ class _Search:
         self.search += (self.kind_on, self.tally)
         self.cur = np.array([float(T), _closed_travel(P0), self.retime() if obj == 2 else 0.0])
 
+    def use_neighbours(self, nbr: np.ndarray) -> None:
+        """The candidate points of each point (the neighbour table) the moves look at."""
+        self.search = self.search[:1] + (nbr,) + self.search[2:]
+
     def f(self, cur=None) -> float:
         """The objective of ``cur`` (default: the plan's): steps * alpha + travel, -gain or seconds."""
         c = self.cur if cur is None else cur
@@ -511,27 +515,44 @@ def joint_search(
     if deadline is not None and deadline - time.perf_counter() < SETUP_S_PER_POINT * n:
         info["seconds"] = time.perf_counter() - t0  # no time for the set-up: the plan as it came
         return S0.copy(), P0.copy(), info
-    nbr = _neighbour_table(coords, neighbours, deadline, stop, workers=max(1, int(threads)))
+    threads = max(1, int(threads))
+
+    def table():
+        return _neighbour_table(coords, neighbours, deadline, stop, workers=threads)
+
+    def search_arrays():
+        return _Search(
+            pts,
+            S0,
+            P0,
+            machine,
+            obj,
+            _kin_vector(spec, machine),
+            passes=_per_point(passes, n, np.int64),
+            dwell=_per_point(dwell, n, np.float64),
+            tool=_per_point(tool, n, np.int64),
+            nbr=None,
+            weight=weight,
+            single=single_travel,
+            window=window,
+            seed=seed,
+        )
+
+    if threads > 1 and n >= SCAN_FROM:  # the table's tree and sorts on one thread, the plan's arrays beside
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(1, thread_name_prefix="coverplan-search") as pool:
+            ahead = pool.submit(table)
+            st = search_arrays()
+            nbr = ahead.result()
+    else:
+        nbr = table()
+        st = None if nbr is None else search_arrays()
     if nbr is None:  # a bound bit before the search could start: the plan as it came
         info["seconds"] = time.perf_counter() - t0
         return S0.copy(), P0.copy(), info
-    st = _Search(
-        pts,
-        S0,
-        P0,
-        machine,
-        obj,
-        _kin_vector(spec, machine),
-        passes=_per_point(passes, n, np.int64),
-        dwell=_per_point(dwell, n, np.float64),
-        tool=_per_point(tool, n, np.int64),
-        nbr=nbr,
-        weight=weight,
-        single=single_travel,
-        window=window,
-        seed=seed,
-    )
-    st.threads, st.scan_from = max(1, int(threads)), SCAN_FROM if scan_from is None else int(scan_from)
+    st.use_neighbours(nbr)
+    st.threads, st.scan_from = threads, SCAN_FROM if scan_from is None else int(scan_from)
     info["objective_before"] = st.f()
     S, P, cur = _descend(st, max_sweeps, deadline, stop, info)
     one_pass = passes is None or bool(np.all(st.search[0] == st.search[0][0]))  # kicks and 2-opt mix passes
