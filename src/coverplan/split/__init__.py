@@ -155,13 +155,15 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threa
     return s
 
 
-def _translation_start(pts, machine, g: Split, *, seed: int, clock: Clock, threads: int):
+def _translation_start(pts, machine, g: Split, *, seed: int, clock: Clock, threads: int, found=False):
     """The exact stage's start: the pairs of a dominant step-and-repeat shift, a maximum matching of the rest.
 
     Returns the start tuples (the greedy's own when no shift is dominant) and
-    a record of the shift (or None).
+    a record of the shift (or None).  ``found``: :func:`dominant_shift` of the
+    points, found beforehand (False: not yet).
     """
-    found = dominant_shift(pts, machine, seed=seed)
+    if found is False:
+        found = dominant_shift(pts, machine, seed=seed)
     if found is None or clock.over():
         return g.tuples, None
     shift, succ = found
@@ -181,7 +183,9 @@ def _translation_start(pts, machine, g: Split, *, seed: int, clock: Clock, threa
     return start, {"shift_mm": shift, "partners": partners, "pairs_start": pairs}
 
 
-def _exact_from_translation(pts, machine, g: Split, *, seed, clock: Clock, progress, threads: int, prep=None):
+def _exact_from_translation(
+    pts, machine, g: Split, *, seed, clock: Clock, progress, threads: int, prep=None, found=False
+):
     """The maximum matching grown from a dominant shift's pairs when most of them survive (else None), and
     the record of the shift (None when no shift is dominant).
 
@@ -191,7 +195,7 @@ def _exact_from_translation(pts, machine, g: Split, *, seed, clock: Clock, progr
     pairs and what is left of them no longer makes parallel tours: below
     :data:`KEEP_SHARE` of them kept, the greedy's start is used instead.
     """
-    initial, shift = _translation_start(pts, machine, g, seed=seed, clock=clock, threads=threads)
+    initial, shift = _translation_start(pts, machine, g, seed=seed, clock=clock, threads=threads, found=found)
     if shift is None:
         return None, None
     e = _exact(pts, machine, initial, clock, progress, threads, prep)
@@ -308,15 +312,19 @@ def split(
     # best
     tg = time.perf_counter()
     prep = None
+    found = False
     if threads >= 2 and clock.deadline is None and n >= BESIDE_MIN_POINTS:
-        # without a limit the matching's candidate graph is built beside the greedy its start comes from
+        # without a limit the matching's candidate graph and the step-and-repeat shift are found beside the
+        # greedy the start comes from
         from concurrent.futures import ThreadPoolExecutor
 
-        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-split")
+        pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="coverplan-split")
         ahead = pool.submit(prepare, pts, machine, threads=threads)
+        shift = pool.submit(dominant_shift, pts, machine, seed=seed)
         try:
             g = best_greedy(pts, machine, threads=threads, clock=clock)
-            prep = None if clock.stopped() else ahead.result()  # stopped: not waited for
+            if not clock.stopped():  # stopped: not waited for
+                prep, found = ahead.result(), shift.result()
         finally:
             pool.shutdown(wait=False)
     else:
@@ -329,7 +337,7 @@ def split(
         g.info = dict(g.info, exact="no time left", seconds=time.perf_counter() - t0)
         return g
     e, shift = _exact_from_translation(
-        pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads, prep=prep
+        pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads, prep=prep, found=found
     )
     if e is None:
         e = _exact(pts, machine, g.tuples, clock, progress, threads, prep)
