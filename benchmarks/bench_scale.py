@@ -128,8 +128,13 @@ def thread_table(a) -> None:
             for t in threads[1:]:
                 if t in base:
                     w = base[t]["wall"] / base[1]["wall"]
-                    srch = base[t]["t"].get("search", 0) / max(1e-9, base[1]["t"].get("search", 0))
-                    print(f"| {name}: {t} threads / 1 | | | {w:.2f}x | | | {srch:.2f}x | | | | | | |", flush=True)
+                    spl, srch = (
+                        base[t]["t"].get(s, 0) / max(1e-9, base[1]["t"].get(s, 0)) for s in ("split", "search")
+                    )
+                    print(
+                        f"| {name}: {t} threads / 1 | | | {w:.2f}x | {spl:.2f}x | | {srch:.2f}x | | | | | | |",
+                        flush=True,
+                    )
 
 
 def main() -> None:
