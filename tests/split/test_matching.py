@@ -475,3 +475,7 @@ def test_a_matching_of_every_point_needs_no_component_search(n):
     s = check_exact(pts, Machine())
     assert s.pairs == s.upper_bound == n // 2
     assert s.info["seconds_certificate"] == 0.0
+    again = exact_split(pts, Machine(), initial=s.tuples)  # a start of floor(N/2) pairs: no candidate graph
+    check_split(again, pts, Machine())
+    assert again.certified and again.pairs == again.upper_bound == n // 2 and again.info["candidate_edges"] == 0
+    np.testing.assert_array_equal(again.tuples, s.tuples)

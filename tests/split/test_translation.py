@@ -100,3 +100,23 @@ def test_shift_histogram_of_copies_stays_small():
     t = time.perf_counter()
     assert dominant_shift(np.tile([[10.0, 20.0]], (100000, 1)), coverplan.Machine(2)) is None
     assert time.perf_counter() - t < 10.0
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_panel_paired_whole_by_its_shift_needs_neither_greedy_nor_graph(threads):
+    # an even number of copies: every hole has its partner one pitch away, floor(N/2) pairs, so a maximum
+    # matching as it stands (20 000 holes: on two threads the geometry is built beside the shift)
+    pts = _panel(_board(5000, 6), 4, 110.0)
+    s = split(pts, M2, threads=threads)
+    record = s.info["translation"]
+    assert record["used"] and record["kept"] == record["parallel_pairs"] == pts.shape[0] // 2
+    assert s.certified and s.pairs == s.upper_bound == pts.shape[0] // 2
+    assert s.info["candidate_edges"] == 0 and "greedy_pairs" not in s.info
+    np.testing.assert_allclose(np.abs(np.diff(pts[s.tuples][:, :, 0], axis=1)), 110.0, atol=1e-9)
+    plan = coverplan.solve(pts, M2, search="none", threads=threads)
+    assert_valid_plan(pts, plan)
+    assert plan.n_steps == pts.shape[0] // 2
+    # the same split as the way through the greedy (taken under a limit)
+    slow = split(pts, M2, time_limit=600.0, threads=threads)
+    assert slow.info["greedy_pairs"] <= slow.pairs
+    np.testing.assert_array_equal(s.tuples, slow.tuples)

@@ -310,25 +310,10 @@ def split(
     if method == "exact":
         return exact_split(pts, machine, time_limit=time_limit, progress=progress, stop=stop, threads=threads)
     # best
+    if clock.deadline is None:
+        return _best_two_unlimited(pts, machine, seed=seed, clock=clock, progress=progress, threads=threads)
     tg = time.perf_counter()
-    prep = None
-    found = False
-    if threads >= 2 and clock.deadline is None and n >= BESIDE_MIN_POINTS:
-        # without a limit the matching's candidate graph and the step-and-repeat shift are found beside the
-        # greedy the start comes from
-        from concurrent.futures import ThreadPoolExecutor
-
-        pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="coverplan-split")
-        ahead = pool.submit(prepare, pts, machine, threads=threads)
-        shift = pool.submit(dominant_shift, pts, machine, seed=seed)
-        try:
-            g = best_greedy(pts, machine, threads=threads, clock=clock)
-            if not clock.stopped():  # stopped: not waited for
-                prep, found = ahead.result(), shift.result()
-        finally:
-            pool.shutdown(wait=False)
-    else:
-        g = best_greedy(pts, machine, threads=threads, clock=clock)
+    g = best_greedy(pts, machine, threads=threads, clock=clock)
     greedy_s = time.perf_counter() - tg
     rest = clock.left()
     # the exact stage builds its candidate graph before it can look at the clock: start it only when
@@ -336,6 +321,12 @@ def split(
     if rest is not None and rest < max(EXACT_BUILD_S_PER_POINT * n / threads, 3.0 * greedy_s):
         g.info = dict(g.info, exact="no time left", seconds=time.perf_counter() - t0)
         return g
+    return _exact_or_greedy(pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads)
+
+
+def _exact_or_greedy(pts, machine, g: Split, *, seed, clock: Clock, progress, threads, prep=None, found=False):
+    """The maximum matching from the step-and-repeat pairs or from the greedy ``g``; ``g`` if it has more pairs
+    (the matching cut short by the clock)."""
     e, shift = _exact_from_translation(
         pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads, prep=prep, found=found
     )
@@ -348,3 +339,45 @@ def split(
         return e
     g.info = dict(g.info, exact_pairs=e.pairs)
     return g
+
+
+def _best_two_unlimited(pts, machine, *, seed, clock: Clock, progress, threads: int) -> Split:
+    """K = 2 ``"best"`` without a time limit: the step-and-repeat shift first; when its pairs take every point
+    (but one) they are the split (a maximum matching: floor(N/2) pairs), without the greedy and without a
+    candidate graph.  Else the greedy and the exact matching from it, as under a limit.
+
+    On two or more threads the matching's geometry is built beside the shift, and its candidate graph
+    beside the greedy the start comes from.
+    """
+    n = pts.shape[0]
+    pool = None
+    if threads >= 2 and n >= BESIDE_MIN_POINTS:
+        from concurrent.futures import ThreadPoolExecutor
+
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-split")
+    try:
+        ahead = None if pool is None else pool.submit(prepare, pts, machine, threads=threads, edges=False)
+        found = None if clock.stopped() else dominant_shift(pts, machine, seed=seed)
+        pairs = None if found is None else walk_chains(found[1])
+        if pairs is not None and 2 * pairs.shape[0] >= n - 1:
+            prep = None if ahead is None or clock.stopped() else ahead.result()  # stopped: not waited for
+            e = _exact(pts, machine, pairs, clock, progress, threads, prep)
+            parallel = int(pairs.shape[0])
+            kept = _kept_pairs(e.tuples, pairs)
+            shift = dict(shift_mm=found[0], partners=int((found[1] >= 0).sum()), parallel_pairs=parallel, kept=kept)
+            e.info = dict(e.info, translation=dict(shift, used=kept >= KEEP_SHARE * parallel))
+            return e
+        if ahead is not None:
+            geometry = ahead
+            ahead = pool.submit(lambda: geometry.result().with_edges())
+        g = best_greedy(pts, machine, threads=threads, clock=clock)
+        if clock.stopped():  # as at a limit: the greedy (ahead is not waited for)
+            g.info = dict(g.info, exact="no time left")
+            return g
+        prep = None if ahead is None else ahead.result()
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=False)
+    return _exact_or_greedy(
+        pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads, prep=prep, found=found
+    )

@@ -42,7 +42,8 @@ Algorithm
    the points not yet reached finds every unreached compatible neighbour in
    O(log N) and removes it, so each point is found once: O(N log N).
    When every point is paired (but one, for an odd N) no certificate is
-   needed: no matching has more than floor(N/2) pairs.
+   needed: no matching has more than floor(N/2) pairs (and when the start
+   of step 3 does that already, no candidate graph either).
 6. **Refinement**: if the full-graph bound exceeds the matching, some full
    components join several odd components of G_c - A.  The BFS tree edges
    joining different components of G_c - A there, and dense candidate edges
@@ -436,17 +437,18 @@ def _count_pairs(mate: np.ndarray) -> int:
     return int(np.count_nonzero(mate >= 0) // 2)
 
 
-def _trivial_split(geo: _Geometry, mate: np.ndarray, info: dict, t0: float) -> Split:
-    """The split of fewer than two points: nothing to pair, certified."""
+def _trivial_split(geo: _Geometry, mate: np.ndarray, info: dict, t0: float, pairs: int = 0) -> Split:
+    """The split of fewer than two points (nothing to pair), or of a start ``mate`` of ``pairs`` = floor(N/2)
+    pairs: certified by that bound, without a candidate graph."""
     info = {
         **info,
         "rounds": 0,
         "candidate_edges": 0,
-        "start_pairs": 0,
+        "start_pairs": pairs,
         "augmentations": 0,
         "seconds": time.perf_counter() - t0,
     }
-    return Split(_tuples(geo, mate), "exact", upper_bound=0, certified=True, info=info)
+    return Split(_tuples(geo, mate), "exact", upper_bound=pairs, certified=True, info=info)
 
 
 def _build_csr(n: int, parts: list, threads: int) -> tuple[np.ndarray, np.ndarray]:
@@ -506,12 +508,18 @@ class Prepared:
     def __init__(self, geo: _Geometry, edges: tuple[np.ndarray, np.ndarray] | None) -> None:
         self.geo, self.edges = geo, edges
 
+    def with_edges(self) -> Prepared:
+        """This, with the candidate edges found (when they are not yet)."""
+        if self.edges is None and self.geo.n >= 2:
+            self.edges = self.geo.candidates(parts=True)
+        return self
 
-def prepare(points, machine: Machine, *, threads: int = 1) -> Prepared:
-    """The geometry and candidate edges of ``points`` (pass the result to :func:`exact_split`)."""
+
+def prepare(points, machine: Machine, *, threads: int = 1, edges: bool = True) -> Prepared:
+    """The geometry and (``edges``) the candidate edges of ``points`` (pass the result to :func:`exact_split`)."""
     _check_machine(machine)
-    geo = _Geometry(as_points(points), machine, threads=threads)
-    return Prepared(geo, geo.candidates(parts=True) if geo.n >= 2 else None)
+    prep = Prepared(_Geometry(as_points(points), machine, threads=threads), None)
+    return prep.with_edges() if edges else prep
 
 
 def _candidate_graph(
@@ -717,6 +725,10 @@ def exact_split(
     info = {"initial_pairs": taken, "initial_rejected": rejected}
     if geo.n < 2:
         return _trivial_split(geo, mate, info, t0)
+    if taken >= geo.n // 2:  # the start pairs every point (but one): no matching has more pairs
+        if prepared is not None:
+            prepared.edges = None
+        return _trivial_split(geo, mate, {**info, "forest_phases": 0, "seconds_build": 0.0}, t0, pairs=taken)
 
     indptr, indices = _candidate_graph(geo, mate, prepared)
     start = _count_pairs(mate)
