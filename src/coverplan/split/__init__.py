@@ -6,7 +6,9 @@
 * K = 2: ``"greedy"`` — Algorithm 1 (:func:`coverplan.split.greedy.band_greedy`);
   ``"exact"`` — maximum matching (:mod:`coverplan.split.matching`);
   ``"best"`` (default) — the best greedy variant, then the exact matching
-  started from it within the time limit, never fewer pairs than the greedy.
+  started from it within the time limit, never fewer pairs than the greedy
+  (without a limit, a step-and-repeat panel whose shift pairs every point
+  is split by those pairs alone: a maximum matching as it stands).
 * K > 2: ``"greedy"`` — :func:`coverplan.split.ktuple.ktuple_greedy`;
   ``"best"`` (default) — the fewer steps of :func:`coverplan.split.ktuple.ktuple_best`
   and :func:`coverplan.split.bands.band_rr_best` (band-exact round-robin),
@@ -17,8 +19,10 @@
   ``lower_bound``, ``steps_over_bound`` and the parts in ``bound``.
 
 ``threads``: the independent pieces (the greedy variants, the band offsets,
-the matching's candidate edges and CSR) run side by side, gathered in a
-fixed order, so the split is the same at every thread count.  ``time_limit``
+the matching's candidate edges and CSR; without a limit the matching's
+geometry beside the shift search and its candidate edges beside the greedy)
+run side by side, gathered in a fixed order, so the split is the same at
+every thread count.  ``time_limit``
 and ``stop``: polled between and inside the phases; a phase that does not
 fit is left out and the cheaper split kept (the paper's greedy at least).
 """
