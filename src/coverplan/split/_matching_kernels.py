@@ -207,12 +207,15 @@ def csr_dedup(raw, deg, v0, v1, mark, kept):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def csr_compact(raw, deg, indptr, v0, v1, out):  # pragma: no cover
-    """The kept neighbours of ``v0 <= v < v1`` to their places ``out[indptr[v]:indptr[v+1]]``."""
-    for v in range(v0, v1):
-        m = indptr[v + 1] - indptr[v]
-        for k in range(m):
-            out[indptr[v] + k] = raw[deg[v] + k]
+def csr_pack(raw, deg, indptr):  # pragma: no cover
+    """The kept neighbours of every vertex moved down to ``raw[indptr[v]:indptr[v+1]]``, in place (one pass in
+    vertex order: ``indptr[v] <= deg[v]``, so nothing is overwritten before it is moved)."""
+    for v in range(indptr.size - 1):
+        a = deg[v]
+        b = indptr[v]
+        if a != b:
+            for k in range(indptr[v + 1] - b):
+                raw[b + k] = raw[a + k]
 
 
 @njit(cache=True, nogil=True)

@@ -459,7 +459,9 @@ def _build_csr(n: int, parts: list, threads: int) -> tuple[np.ndarray, np.ndarra
     each counts and then writes its edges at the positions the chunks
     before it leave free, so every vertex lists its neighbours in the
     edges' order as in one pass; the repeats are then dropped by ranges of
-    vertices.
+    vertices, and the rest packed in place (the indices are the front of
+    the array the edges were written to: the repeats' room, about a tenth,
+    is not given back).
     """
     total = sum(int(eu.size) for eu, _ in parts)
     if len(parts) == 1 and (threads <= 1 or total < _PAR_MIN):
@@ -490,9 +492,8 @@ def _build_csr(n: int, parts: list, threads: int) -> tuple[np.ndarray, np.ndarra
     run_ordered(dedup, vparts, threads)
     indptr = np.zeros(n + 1, np.int64)
     np.cumsum(kept, out=indptr[1:])
-    out = np.empty(int(indptr[n]), np.int32)
-    run_ordered(lambda r: _k.csr_compact(raw, deg, indptr, r[0], r[1], out), vparts, threads)
-    return indptr, out
+    _k.csr_pack(raw, deg, indptr)  # in place: a second array as large would be written for the first time
+    return indptr, raw[: indptr[n]]
 
 
 def _count(n: int, eu, ev, r) -> np.ndarray:
