@@ -49,7 +49,8 @@ class Split:
     @property
     def full(self) -> int:
         """Number of tuples with every head busy."""
-        return int((self.sizes == self.heads).sum())
+        t = self.tuples
+        return int(np.count_nonzero(t.min(axis=1) >= 0)) if t.shape[0] and t.shape[1] else 0
 
     @property
     def pairs(self) -> int:

@@ -418,16 +418,21 @@ def best_greedy(
             return point_greedy(pts, machine) if o is None else band_greedy(pts, machine, offset=o)
         return _point_greedy(pts, q, xorder, machine) if o is None else _band_greedy(q, xorder, machine, o)
 
+    def counted(o):  # the pairs counted on the variant's own thread
+        s = run(o)
+        return s, s.pairs
+
     best: Split | None = None
+    best_pairs = -1
     tried = []
     early = [] if clock.deadline is not None else [len(variants) - 1]  # no limit: the longest starts early
-    done = run_ordered(run, variants, threads, clock if clock.timed() else None, early=early)
-    for o, s in zip(variants, done, strict=True):
-        if s is None:
+    done = run_ordered(counted, variants, threads, clock if clock.timed() else None, early=early)
+    for o, got in zip(variants, done, strict=True):
+        if got is None:
             continue
-        pairs = s.pairs
+        s, pairs = got
         tried.append(("band", o, pairs) if o is not None else ("point", None, pairs))
-        if best is None or pairs > best.pairs:
-            best = s
+        if pairs > best_pairs:
+            best, best_pairs = s, pairs
     best.info = dict(best.info, tried=tried)
     return best
