@@ -6,7 +6,9 @@
 * K = 2: ``"greedy"`` — Algorithm 1 (:func:`coverplan.split.greedy.band_greedy`);
   ``"exact"`` — maximum matching (:mod:`coverplan.split.matching`);
   ``"best"`` (default) — the best greedy variant, then the exact matching
-  started from it within the time limit, never fewer pairs than the greedy.
+  started from it within the time limit, never fewer pairs than the greedy
+  (without a limit, a step-and-repeat panel whose shift pairs every point
+  is split by those pairs alone: a maximum matching as it stands).
 * K > 2: ``"greedy"`` — :func:`coverplan.split.ktuple.ktuple_greedy`;
   ``"best"`` (default) — the fewer steps of :func:`coverplan.split.ktuple.ktuple_best`
   and :func:`coverplan.split.bands.band_rr_best` (band-exact round-robin),
@@ -17,8 +19,10 @@
   ``lower_bound``, ``steps_over_bound`` and the parts in ``bound``.
 
 ``threads``: the independent pieces (the greedy variants, the band offsets,
-the matching's candidate edges and CSR) run side by side, gathered in a
-fixed order, so the split is the same at every thread count.  ``time_limit``
+the matching's candidate edges and CSR; without a limit the matching's
+geometry beside the shift search and its candidate edges beside the greedy)
+run side by side, gathered in a fixed order, so the split is the same at
+every thread count.  ``time_limit``
 and ``stop``: polled between and inside the phases; a phase that does not
 fit is left out and the cheaper split kept (the paper's greedy at least).
 """
@@ -155,13 +159,15 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threa
     return s
 
 
-def _translation_start(pts, machine, g: Split, *, seed: int, clock: Clock, threads: int):
+def _translation_start(pts, machine, g: Split, *, seed: int, clock: Clock, threads: int, found=False):
     """The exact stage's start: the pairs of a dominant step-and-repeat shift, a maximum matching of the rest.
 
     Returns the start tuples (the greedy's own when no shift is dominant) and
-    a record of the shift (or None).
+    a record of the shift (or None).  ``found``: :func:`dominant_shift` of the
+    points, found beforehand (False: not yet).
     """
-    found = dominant_shift(pts, machine, seed=seed)
+    if found is False:
+        found = dominant_shift(pts, machine, seed=seed)
     if found is None or clock.over():
         return g.tuples, None
     shift, succ = found
@@ -181,7 +187,9 @@ def _translation_start(pts, machine, g: Split, *, seed: int, clock: Clock, threa
     return start, {"shift_mm": shift, "partners": partners, "pairs_start": pairs}
 
 
-def _exact_from_translation(pts, machine, g: Split, *, seed, clock: Clock, progress, threads: int, prep=None):
+def _exact_from_translation(
+    pts, machine, g: Split, *, seed, clock: Clock, progress, threads: int, prep=None, found=False
+):
     """The maximum matching grown from a dominant shift's pairs when most of them survive (else None), and
     the record of the shift (None when no shift is dominant).
 
@@ -191,7 +199,7 @@ def _exact_from_translation(pts, machine, g: Split, *, seed, clock: Clock, progr
     pairs and what is left of them no longer makes parallel tours: below
     :data:`KEEP_SHARE` of them kept, the greedy's start is used instead.
     """
-    initial, shift = _translation_start(pts, machine, g, seed=seed, clock=clock, threads=threads)
+    initial, shift = _translation_start(pts, machine, g, seed=seed, clock=clock, threads=threads, found=found)
     if shift is None:
         return None, None
     e = _exact(pts, machine, initial, clock, progress, threads, prep)
@@ -306,21 +314,10 @@ def split(
     if method == "exact":
         return exact_split(pts, machine, time_limit=time_limit, progress=progress, stop=stop, threads=threads)
     # best
+    if clock.deadline is None:
+        return _best_two_unlimited(pts, machine, seed=seed, clock=clock, progress=progress, threads=threads)
     tg = time.perf_counter()
-    prep = None
-    if threads >= 2 and clock.deadline is None and n >= BESIDE_MIN_POINTS:
-        # without a limit the matching's candidate graph is built beside the greedy its start comes from
-        from concurrent.futures import ThreadPoolExecutor
-
-        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-split")
-        ahead = pool.submit(prepare, pts, machine, threads=threads)
-        try:
-            g = best_greedy(pts, machine, threads=threads, clock=clock)
-            prep = None if clock.stopped() else ahead.result()  # stopped: not waited for
-        finally:
-            pool.shutdown(wait=False)
-    else:
-        g = best_greedy(pts, machine, threads=threads, clock=clock)
+    g = best_greedy(pts, machine, threads=threads, clock=clock)
     greedy_s = time.perf_counter() - tg
     rest = clock.left()
     # the exact stage builds its candidate graph before it can look at the clock: start it only when
@@ -328,8 +325,14 @@ def split(
     if rest is not None and rest < max(EXACT_BUILD_S_PER_POINT * n / threads, 3.0 * greedy_s):
         g.info = dict(g.info, exact="no time left", seconds=time.perf_counter() - t0)
         return g
+    return _exact_or_greedy(pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads)
+
+
+def _exact_or_greedy(pts, machine, g: Split, *, seed, clock: Clock, progress, threads, prep=None, found=False):
+    """The maximum matching from the step-and-repeat pairs or from the greedy ``g``; ``g`` if it has more pairs
+    (the matching cut short by the clock)."""
     e, shift = _exact_from_translation(
-        pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads, prep=prep
+        pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads, prep=prep, found=found
     )
     if e is None:
         e = _exact(pts, machine, g.tuples, clock, progress, threads, prep)
@@ -340,3 +343,45 @@ def split(
         return e
     g.info = dict(g.info, exact_pairs=e.pairs)
     return g
+
+
+def _best_two_unlimited(pts, machine, *, seed, clock: Clock, progress, threads: int) -> Split:
+    """K = 2 ``"best"`` without a time limit: the step-and-repeat shift first; when its pairs take every point
+    (but one) they are the split (a maximum matching: floor(N/2) pairs), without the greedy and without a
+    candidate graph.  Else the greedy and the exact matching from it, as under a limit.
+
+    On two or more threads the matching's geometry is built beside the shift, and its candidate graph
+    beside the greedy the start comes from.
+    """
+    n = pts.shape[0]
+    pool = None
+    if threads >= 2 and n >= BESIDE_MIN_POINTS:
+        from concurrent.futures import ThreadPoolExecutor
+
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-split")
+    try:
+        ahead = None if pool is None else pool.submit(prepare, pts, machine, threads=threads, edges=False)
+        found = None if clock.stopped() else dominant_shift(pts, machine, seed=seed)
+        pairs = None if found is None else walk_chains(found[1])
+        if pairs is not None and 2 * pairs.shape[0] >= n - 1:
+            prep = None if ahead is None or clock.stopped() else ahead.result()  # stopped: not waited for
+            e = _exact(pts, machine, pairs, clock, progress, threads, prep)
+            parallel = int(pairs.shape[0])
+            kept = _kept_pairs(e.tuples, pairs)
+            shift = dict(shift_mm=found[0], partners=int((found[1] >= 0).sum()), parallel_pairs=parallel, kept=kept)
+            e.info = dict(e.info, translation=dict(shift, used=kept >= KEEP_SHARE * parallel))
+            return e
+        if ahead is not None:
+            geometry = ahead
+            ahead = pool.submit(lambda: geometry.result().with_edges())
+        g = best_greedy(pts, machine, threads=threads, clock=clock)
+        if clock.stopped():  # as at a limit: the greedy (ahead is not waited for)
+            g.info = dict(g.info, exact="no time left")
+            return g
+        prep = None if ahead is None else ahead.result()
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=False)
+    return _exact_or_greedy(
+        pts, machine, g, seed=seed, clock=clock, progress=progress, threads=threads, prep=prep, found=found
+    )
