@@ -69,3 +69,34 @@ def test_exchange_rounds_end_when_a_round_gains_little():
     _, _, cut = partner_exchange(pts, tup, pos, m, min_round_gain=0.05)
     assert every["rounds"] > cut["rounds"] >= 1
     assert 0 < cut["gain"] <= every["gain"]
+
+
+def _step_of(steps: np.ndarray, head: int) -> dict:
+    return {int(p): i for i, p in enumerate(steps[:, head]) if p >= 0}
+
+
+def test_a_window_bounds_the_swaps_and_no_window_reaches_across_the_tour():
+    # a serpentine order over 20 strips: a point's neighbours on the next strip are up to two strips'
+    # length of steps away, beyond a window shorter than that
+    rng = np.random.default_rng(11)
+    pts = np.column_stack([rng.uniform(0, 300, 4000), rng.uniform(0, 300, 4000)])
+    m = Machine(2)
+    tup = coverplan.split.split(pts, m, "greedy").tuples
+    pos = tuple_positions(pts, tup, m.sep, m.window)
+    strip = np.floor(pos[:, 1] / 15.0)
+    x = np.where(strip % 2 == 0, pos[:, 0], -pos[:, 0])
+    order = np.lexsort((x, strip))
+    steps, pos = tup[order], pos[order]
+    before = [_step_of(steps, r) for r in range(2)]
+    windowed = partner_exchange(pts, steps, pos, m, kc=20)
+    anywhere = partner_exchange(pts, steps, pos, m)
+    far = {}
+    for name, (s2, p2, info) in (("windowed", windowed), ("anywhere", anywhere)):
+        assert info["moves"] > 0
+        assert_valid_plan(pts, Plan(m, pts.shape[0], s2, p2))
+        jumps = [abs(i - before[r][p]) for r in range(2) for i, p in enumerate(s2[:, r]) if p >= 0]
+        far[name] = max(min(j, steps.shape[0] - j) for j in jumps)
+    # a point may move several times, but in windows of 20 it does not get a strip (~100 steps) away
+    per_strip = steps.shape[0] / (strip.max() + 1)
+    assert far["windowed"] < per_strip < far["anywhere"]
+    assert anywhere[2]["gain"] > windowed[2]["gain"]

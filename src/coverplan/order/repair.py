@@ -15,6 +15,15 @@ step i - 1 or i + 1, so that the swap can shorten head r's edge there; this
 contains the paper's self-crossing case, in which the swapped point is the
 crossing segment's end.  Don't-look bits over positions; O(T K m) per sweep.
 Only steps in which every head is busy take part (idle heads stay put).
+
+The paper bounds ``|i - j|`` by a window ``k_c`` (5000) because its scan
+tries every j in the window; here the candidate lists bound the work and the
+window only forbids swaps.  A tour through a plane passes every region more
+than once, on strips that lie far apart in tour positions, so on long tours
+the neighbours of a point are often further than 5000 steps away: on random
+points the first exchange with no window ends 3.6 % shorter than with it at
+10^5 steps, 11 % at 5 * 10^5 (benchmarks/RESULTS.md, "Partner exchange
+without a window").  The default is no window; ``kc`` sets one.
 """
 
 from __future__ import annotations
@@ -145,7 +154,7 @@ def partner_exchange(
     positions: np.ndarray,
     machine: Machine,
     *,
-    kc: int = 5000,
+    kc: int | None = None,
     neighbours: int = 10,
     max_sweeps: int = 50,
     axis_scale=None,
@@ -165,7 +174,7 @@ def partner_exchange(
         Constraints the swapped tuples must keep.
     kc
         Largest distance in tour positions between the two tuples (the paper's
-        window; it used 5000).
+        window; it used 5000); None: any two tuples of the tour.
     neighbours
         Candidate points per reference point.
     axis_scale, dwell
@@ -232,7 +241,7 @@ def partner_exchange(
                 sep_q,
                 machine.window_q,
                 machine.y_rule == "mean",
-                int(kc),
+                n if kc is None else int(kc),
                 active,
                 lo,
                 min(n, lo + stretch),

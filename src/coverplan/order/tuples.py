@@ -164,7 +164,7 @@ def _polish(st: _Ordering, seq: np.ndarray, info: dict, *, share: float = 0.5, a
     return seq
 
 
-def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int, info: dict) -> int:
+def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int | None, info: dict) -> int:
     """One round of partner exchange along ``seq`` (tuples and positions rewritten); returns its moves.
 
     A round that shortens the tour by less than ``MIN_ROUND_GAIN`` of it is the last one (``info["last"]``).
@@ -231,7 +231,7 @@ def order_tuples(
     strategy: str = "auto",
     polish: bool = True,
     exchange: bool = True,
-    kc: int = 5000,
+    kc: int | None = None,
     rounds: int = 3,
     progress=None,
     stop=None,
@@ -258,8 +258,8 @@ def order_tuples(
     polish
         Run the TSP engine's local search over the final sequence.
     exchange, kc, rounds
-        Partner exchange (:mod:`.repair`) within ``kc`` tour positions,
-        alternated with the polish for ``rounds`` rounds (more while a time
+        Partner exchange (:mod:`.repair`) within ``kc`` tour positions (None:
+        anywhere in the tour), alternated with the polish for ``rounds`` rounds (more while a time
         limit allows).
     pace
         How much slower than on an idle core this run goes (wall / CPU
