@@ -35,6 +35,7 @@ def knn(
     ids: np.ndarray | None = None,
     deadline: float | None = None,
     chunk: int = 1 << 16,
+    workers: int = 1,
 ) -> np.ndarray | None:
     """(Q, m) int64: for each query, up to ``m`` data points, nearest distinct coordinates first; -1 padded.
 
@@ -51,6 +52,8 @@ def knn(
     deadline
         ``time.perf_counter()`` value: the queries run in chunks of ``chunk``
         distinct points and None is returned when the deadline passes first.
+    workers
+        Threads of each chunk's query (the result does not depend on them).
     """
     data = np.asarray(data, dtype=np.float64).reshape(-1, 2)
     queries = data if queries is None else np.asarray(queries, dtype=np.float64).reshape(-1, 2)
@@ -70,7 +73,7 @@ def knn(
     for lo in range(0, uq.shape[0], chunk):
         if deadline is not None and time.perf_counter() >= deadline:
             return None
-        _, got = tree.query(uq[lo : lo + chunk], k=mu, p=np.inf)
+        _, got = tree.query(uq[lo : lo + chunk], k=mu, p=np.inf, workers=max(1, int(workers)))
         nb[lo : lo + chunk] = np.asarray(got, dtype=np.int64).reshape(-1, mu)
     nb = nb[uinv]
     rot = (np.arange(nq, dtype=np.int64)[:, None] + np.arange(mu, dtype=np.int64)[None, :]) % cnt[nb]

@@ -100,3 +100,25 @@ def test_a_window_bounds_the_swaps_and_no_window_reaches_across_the_tour():
     per_strip = steps.shape[0] / (strip.max() + 1)
     assert far["windowed"] < per_strip < far["anywhere"]
     assert anywhere[2]["gain"] > windowed[2]["gain"]
+
+
+def test_candidate_lists_found_once_serve_every_round():
+    from coverplan.order.repair import exchange_candidates
+
+    rng = np.random.default_rng(8)
+    pts = np.column_stack([rng.uniform(0, 400, 3000), rng.uniform(0, 100, 3000)])
+    m = Machine(2)
+    tup = coverplan.split.split(pts, m, "greedy").tuples
+    tup = tup[rng.permutation(tup.shape[0])]
+    pos = tuple_positions(pts, tup, m.sep, m.window)
+    lists = exchange_candidates(pts, tup, workers=2)
+    assert np.array_equal(lists, exchange_candidates(pts, tup, workers=1))
+    s1, p1, i1 = partner_exchange(pts, tup, pos, m)
+    s2, p2, i2 = partner_exchange(pts, tup, pos, m, candidates=lists)
+    assert np.array_equal(s1, s2) and np.array_equal(p1, p2) and i1 == i2 and i1["moves"] > 0
+    # a second round on the exchanged steps: the same points are in full steps, so the same lists
+    assert np.array_equal(exchange_candidates(pts, s1), lists)
+    s3, p3, _ = partner_exchange(pts, s1[::-1], p1[::-1], m, candidates=lists)
+    s4, p4, _ = partner_exchange(pts, s1[::-1], p1[::-1], m)
+    assert np.array_equal(s3, s4) and np.array_equal(p3, p4)
+    assert_valid_plan(pts, Plan(m, pts.shape[0], s3, p3))

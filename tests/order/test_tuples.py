@@ -86,3 +86,29 @@ def test_positions_of_a_pair_are_its_points():
     for s, p in zip(steps, out, strict=True):
         row = int(np.flatnonzero((tuples == s).all(axis=1))[0])
         assert np.allclose(p, pos[row])
+
+
+@pytest.mark.parametrize(("threads", "deterministic", "more"), [(1, False, False), (2, False, True), (1, True, True)])
+def test_first_tour_on_segments_gets_the_larger_kick_budget(threads, deterministic, more, monkeypatch):
+    from conftest import assert_valid_plan
+
+    from coverplan import Plan
+    from coverplan.tsp import default_kicks
+
+    budgets = []
+    solve = order_mod.solve
+
+    def recorded(coords, **kw):
+        budgets.append((coords.shape[0], kw.get("kicks"), kw.get("start") is None))
+        return solve(coords, **kw)
+
+    monkeypatch.setattr(order_mod, "solve", recorded)
+    points, tuples = _pairs_and_singletons(2500, 40, seed=4)
+    machine = Machine(2)
+    steps, pos, _ = order_mod.order_tuples(
+        points, tuples, machine, threads=threads, deterministic=deterministic, exchange=False
+    )
+    assert_valid_plan(points, Plan(machine, points.shape[0], steps, pos))
+    (n, first, fresh), *polish = budgets
+    assert fresh and n == 2500 and polish and all(k is None for _, k, _ in polish)
+    assert first == (order_mod.FIRST_TOUR_SEGMENT_KICKS * default_kicks(n) if more else None)

@@ -409,3 +409,29 @@ def test_candidates_independent_of_workers(d):
     ref = candidates(c, k=8, workers=1)
     for w in (2, 3):
         assert np.array_equal(candidates(c, k=8, workers=w), ref)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_kick_budget_is_the_one_given(threads, monkeypatch):
+    """``kicks`` replaces default_kicks(n) on both engines: none leaves the local optimum of the
+    local search, more never give a longer tour, and a bad budget is refused."""
+    calls = []
+    kick_run = tsp_solver._Engine.kicks
+
+    def counted(self, nkicks, *a, **k):
+        calls.append(int(nkicks))
+        return kick_run(self, nkicks, *a, **k)
+
+    monkeypatch.setattr(tsp_solver._Engine, "kicks", counted)
+    c = _random(4000, 2, 31)
+    none = solve(c, seed=3, threads=threads, kicks=0)
+    assert _is_perm(none.order, len(c)) and sum(calls) == 0
+    few = solve(c, seed=3, threads=threads, kicks=2000)
+    assert sum(calls) == 2000
+    calls.clear()
+    more = solve(c, seed=3, threads=threads, kicks=8000)
+    assert sum(calls) == 8000
+    assert more.length <= few.length < none.length
+    for bad in (-1, 1.5, True, "10"):
+        with pytest.raises(ValueError, match="kicks"):
+            solve(c, kicks=bad)

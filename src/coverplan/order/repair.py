@@ -161,6 +161,7 @@ def partner_exchange(
     dwell=None,
     deadline: float | None = None,
     min_round_gain: float = MIN_ROUND_GAIN,
+    candidates: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve a plan's travel by swapping one head's points between its steps.
 
@@ -188,6 +189,11 @@ def partner_exchange(
     min_round_gain
         The sweeps (rounds) end after one that shortened the tour by less
         than this part of its cost (0: until a round finds no swap).
+    candidates
+        The candidate lists, :func:`exchange_candidates` of these points and
+        steps (the same ``neighbours`` and ``axis_scale``); None: found here.
+        They depend only on which points are in full steps, which a swap
+        keeps: rounds of exchange on the same steps can share them.
 
     Returns
     -------
@@ -212,8 +218,9 @@ def partner_exchange(
     for r in range(k):
         sel = S[:, r] >= 0
         where[S[sel, r]] = np.flatnonzero(sel)
-    among = np.unique(S[full].reshape(-1))  # only points of full steps can swap
-    nbr = knn(pts[among], min(neighbours + 1, pts.shape[0]), queries=pts, ids=among, deadline=deadline)
+    nbr = candidates
+    if nbr is None:
+        nbr = exchange_candidates(real, S, neighbours=neighbours, axis_scale=axis_scale, deadline=deadline)
     if nbr is None:  # out of time before the candidates were found: nothing changed
         return S, np.ascontiguousarray(positions, dtype=np.float64).copy(), {"moves": 0, "gain": 0.0}
     active = np.ones(n, dtype=np.bool_)
@@ -258,6 +265,27 @@ def partner_exchange(
             rows = np.flatnonzero(sel[:, r])
             P[rows, 2 * r : 2 * r + 2] = real[S[rows, r]]
     return S, P, {"moves": int(moves), "gain": float(gain), "rounds": rounds}
+
+
+def exchange_candidates(
+    points: np.ndarray,
+    steps: np.ndarray,
+    *,
+    neighbours: int = 10,
+    axis_scale=None,
+    deadline: float | None = None,
+    workers: int = 1,
+) -> np.ndarray | None:
+    """The candidate lists of :func:`partner_exchange`: for every point its ``neighbours`` nearest points
+    (Chebyshev, after ``axis_scale``) among those of the full steps of ``steps``; None when ``deadline``
+    passes first.  ``workers``: threads of the k-d tree queries (the lists do not depend on them)."""
+    real = np.ascontiguousarray(points, dtype=np.float64)
+    scale = np.ones(2) if axis_scale is None else np.asarray(axis_scale, dtype=np.float64)
+    pts = real * scale
+    S = np.asarray(steps)
+    among = np.unique(S[(S >= 0).all(axis=1)].reshape(-1))  # only points of full steps can swap
+    m = min(neighbours + 1, pts.shape[0])
+    return knn(pts[among], m, queries=pts, ids=among, deadline=deadline, workers=workers)
 
 
 def _row_dwells(S: np.ndarray, dwell: np.ndarray) -> np.ndarray:

@@ -26,10 +26,11 @@ import numpy as np
 
 from ..machine import Machine
 from ..metrics import closed_travel
-from ..tsp import solve
+from ..resources import available_threads
+from ..tsp import default_kicks, segmented, solve
 from .idle import smooth_idle, sync_tuples, tuple_positions
 from .insert import cheapest_insertion
-from .repair import MIN_ROUND_GAIN, partner_exchange
+from .repair import MIN_ROUND_GAIN, exchange_candidates, partner_exchange
 
 __all__ = ["order_tuples", "STRATEGIES", "FIXED_S_PER_STEP", "SETUP_S_PER_STEP"]
 
@@ -43,6 +44,13 @@ FIXED_S_PER_STEP = 2.0e-6
 SETUP_S_PER_STEP = 2.5e-6
 #: CPU seconds of smoothing per partial step, head and placement tried (a lone point tries every head).
 SMOOTH_S_PER_SLOT = 0.7e-6
+#: The first tour through the tuples, when the TSP engine improves it by segments (two threads or more, or
+#: deterministic), gets this many times the engine's kick budget.  The partner exchange re-pairs the
+#: points along that tour and what it finds follows the tour's quality (at 5 * 10^5 steps a 0.1 % shorter
+#: first tour ends 0.1 % shorter after three rounds); a segment kick reverses at most half a segment, so
+#: on two threads four times the budget takes less wall time than the serial engine's one.  The polish
+#: rounds after an exchange keep the budget: their kicks gain little (a few hundredths of a per cent).
+FIRST_TOUR_SEGMENT_KICKS = 4
 
 
 def smoothing_seconds(busy: np.ndarray) -> float:
@@ -59,6 +67,9 @@ class _Ordering:
 
     ``tuples``, ``busy`` and ``pos`` are updated in place (smoothing may move a
     singleton to another head, partner exchange rewrites tuples and positions).
+    ``exchange_lists`` are the partner exchange's candidate lists, found for
+    the first round and kept for the others (they depend on which points are
+    in full steps only, which neither the exchange nor the smoothing changes).
     """
 
     tuples: np.ndarray
@@ -70,6 +81,7 @@ class _Ordering:
     deadline: float | None
     slow: float
     tsp: dict
+    exchange_lists: np.ndarray | None = None
 
     @property
     def fixed(self) -> float:
@@ -126,9 +138,17 @@ def _insertion_order(partial: np.ndarray, pos: np.ndarray, busy: np.ndarray) -> 
     return partial[np.lexsort((px, py))]
 
 
+def _first_tour_kicks(n: int, tsp: dict) -> int | None:
+    """The kick budget of the first tour through ``n`` tuples (None: the engine's own)."""
+    if segmented(n, tsp["threads"], tsp["deterministic"]):
+        return FIRST_TOUR_SEGMENT_KICKS * default_kicks(n)
+    return None
+
+
 def _tour_then_insert(st: _Ordering, full, partial, time_limit, info: dict, t0: float) -> np.ndarray:
     """A TSP tour through the full tuples, then the partial tuples inserted where cheapest."""
-    tour = solve(st.metric(st.pos[full]), time_limit=time_limit, anytime=False, **st.tsp)
+    kicks = _first_tour_kicks(full.size, st.tsp)
+    tour = solve(st.metric(st.pos[full]), time_limit=time_limit, anytime=False, kicks=kicks, **st.tsp)
     seq = full[tour.order]
     info["tour_full"] = closed_travel(st.pos[seq])
     info["seconds_tsp"] = time.perf_counter() - t0
@@ -141,7 +161,8 @@ def _tour_then_insert(st: _Ordering, full, partial, time_limit, info: dict, t0: 
 
 def _tour_all(st: _Ordering, time_limit, info: dict, t0: float) -> np.ndarray:
     """A TSP tour through all tuples at once."""
-    tour = solve(st.metric(st.pos), time_limit=time_limit, anytime=False, **st.tsp)
+    kicks = _first_tour_kicks(st.pos.shape[0], st.tsp)
+    tour = solve(st.metric(st.pos), time_limit=time_limit, anytime=False, kicks=kicks, **st.tsp)
     info["seconds_tsp"] = time.perf_counter() - t0
     return tour.order.astype(np.int64)
 
@@ -170,7 +191,12 @@ def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int 
     A round that shortens the tour by less than ``MIN_ROUND_GAIN`` of it is the last one (``info["last"]``).
     """
     t3 = time.perf_counter()
-    s_new, p_new, ex = partner_exchange(points, st.tuples[seq], st.pos[seq], machine, kc=kc, deadline=st.deadline)
+    if st.exchange_lists is None:
+        workers = st.tsp["threads"] or available_threads()
+        st.exchange_lists = exchange_candidates(points, st.tuples, deadline=st.deadline, workers=workers)
+    s_new, p_new, ex = partner_exchange(
+        points, st.tuples[seq], st.pos[seq], machine, kc=kc, deadline=st.deadline, candidates=st.exchange_lists
+    )
     st.tuples[seq], st.pos[seq] = s_new, p_new
     info["exchange_moves"] += ex["moves"]
     info["seconds_exchange"] = info.get("seconds_exchange", 0.0) + time.perf_counter() - t3

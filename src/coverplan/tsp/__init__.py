@@ -25,6 +25,6 @@ See :mod:`coverplan.tsp.solver`, :mod:`coverplan.tsp._segments` and
 """
 
 from ..resources import available_threads
-from .solver import Tour, solve, tour_length
+from .solver import Tour, default_kicks, segmented, solve, tour_length
 
-__all__ = ["Tour", "available_threads", "solve", "tour_length"]
+__all__ = ["Tour", "available_threads", "default_kicks", "segmented", "solve", "tour_length"]

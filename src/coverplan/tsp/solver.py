@@ -133,6 +133,20 @@ def default_kicks(n: int) -> int:
     return int(min(max(1000, n // 2), 50_000))
 
 
+def segmented(n: int, threads=None, deterministic: bool = False) -> bool:
+    """Whether a tour of ``n`` distinct nodes is improved by the segment engine (else by serial kicks)."""
+    threads = _validate_threads(threads)
+    return (threads > 1 or bool(deterministic)) and n_segments(n, threads, deterministic) > 1
+
+
+def _validate_kicks(kicks) -> int | None:
+    if kicks is None:
+        return None
+    if isinstance(kicks, bool) or not isinstance(kicks, (int, np.integer)) or kicks < 0:
+        raise ValueError(f"kicks must be an integer >= 0 or None, got {kicks!r}")
+    return int(kicks)
+
+
 def _validate_threads(threads) -> int:
     if threads is None:
         return available_threads()
@@ -154,6 +168,7 @@ def solve(
     threads=None,
     deterministic=False,
     anytime=True,
+    kicks=None,
 ) -> Tour:
     """Solve a Chebyshev TSP heuristically.
 
@@ -193,6 +208,9 @@ def solve(
         (:func:`default_kicks`), so that the limit only cuts the work short
         (False: a stage of a pipeline that has better use for the time left).
         No effect without a time limit.
+    kicks : int, optional
+        The kick budget of a call without a time limit (and of one with
+        ``anytime=False``); ``None``: :func:`default_kicks`.
 
     Notes
     -----
@@ -218,6 +236,7 @@ def solve(
     order0 = _validate_order(start, n) if start is not None else None
     threads = _validate_threads(threads)
     deterministic = bool(deterministic)
+    kicks = _validate_kicks(kicks)
     deadline = math.inf if time_limit is None else t0 + time_limit
     report = _reporter(progress)
 
@@ -236,6 +255,7 @@ def solve(
             threads=threads,
             deterministic=deterministic,
             anytime=anytime,
+            kicks=kicks,
         )
         return _expand_duplicates(c, inv, sub.order)
 
@@ -253,6 +273,7 @@ def solve(
     _local_search(eng, deadline, should_stop, report)
 
     budgeted = time_limit is None or not anytime
+    total = (default_kicks(n) if kicks is None else kicks) if budgeted else None
     segs = n_segments(n, threads, deterministic) if (threads > 1 or deterministic) else 1
     if segs > 1 and not eng.busy():
         o = _segments_improve(
@@ -266,7 +287,7 @@ def solve(
             deadline=deadline,
             should_stop=should_stop,
             report=report,
-            total_kicks=default_kicks(n) if budgeted else None,
+            total_kicks=total,
             stall_stop=None if time_limit is None else max(50_000, 200 * n),
             time_sliced=not budgeted and not deterministic,
             t0=t0,
@@ -274,7 +295,7 @@ def solve(
         return _tour(c, np.ascontiguousarray(_from_node_zero(o), dtype=np.int64))
 
     if not eng.busy() and n >= 5:
-        _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, budgeted)
+        _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, total)
     return _tour(c, eng.order())
 
 
@@ -396,15 +417,14 @@ def _local_search(eng, deadline, should_stop, report) -> None:
     report("local search", 1.0)
 
 
-def _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, budgeted) -> None:
+def _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, total) -> None:
     """Serial chained local search: kicks in chunks until the budget, the deadline, a stop or a long stall.
 
-    When ``budgeted`` (always without a time limit) the budget is
-    :func:`default_kicks`; in any case the run ends after ``max(50_000, 200 n)``
+    ``total`` is the kick budget (always set without a time limit; None:
+    until the deadline); in any case the run ends after ``max(50_000, 200 n)``
     kicks without strict improvement.
     """
     n = eng.tour.shape[0]
-    total = default_kicks(n) if budgeted else None
     stall_stop = max(50_000, 200 * n)  # kicks without strict improvement
     done = 0
     chunk = 200
