@@ -86,3 +86,49 @@ def test_positions_of_a_pair_are_its_points():
     for s, p in zip(steps, out, strict=True):
         row = int(np.flatnonzero((tuples == s).all(axis=1))[0])
         assert np.allclose(p, pos[row])
+
+
+@pytest.mark.parametrize(("threads", "deterministic", "more"), [(1, False, False), (2, False, True), (1, True, True)])
+def test_first_tour_on_segments_gets_the_larger_kick_budget(threads, deterministic, more, monkeypatch):
+    from conftest import assert_valid_plan
+
+    from coverplan import Plan
+    from coverplan.tsp import default_kicks
+
+    budgets = []
+    solve = order_mod.solve
+
+    def recorded(coords, **kw):
+        budgets.append((coords.shape[0], kw.get("kicks"), kw.get("start") is None))
+        return solve(coords, **kw)
+
+    monkeypatch.setattr(order_mod, "solve", recorded)
+    points, tuples = _pairs_and_singletons(2500, 40, seed=4)
+    machine = Machine(2)
+    steps, pos, _ = order_mod.order_tuples(
+        points, tuples, machine, threads=threads, deterministic=deterministic, exchange=False
+    )
+    assert_valid_plan(points, Plan(machine, points.shape[0], steps, pos))
+    (n, first, fresh), *polish = budgets
+    assert fresh and n == 2500 and polish and all(k is None for _, k, _ in polish)
+    assert first == (order_mod.FIRST_TOUR_SEGMENT_KICKS * default_kicks(n) if more else None)
+
+
+def test_rounds_go_on_without_a_limit_while_the_exchange_gains(monkeypatch):
+    from conftest import assert_valid_plan
+
+    import coverplan.split
+    from coverplan import Plan
+
+    rng = np.random.default_rng(12)
+    points = np.column_stack([rng.uniform(0, 300, 3000), rng.uniform(0, 200, 3000)])
+    machine = Machine(2)
+    tuples = coverplan.split.split(points, machine, "greedy").tuples
+    found = {}
+    for more in (1.0, 0.0):  # no round past ``rounds``; every round the exchange still pays for
+        monkeypatch.setattr(order_mod, "MORE_ROUNDS_GAIN", more)
+        steps, pos, info = order_mod.order_tuples(points, tuples, machine, rounds=1, seed=2)
+        assert_valid_plan(points, Plan(machine, points.shape[0], steps, pos))
+        found[more] = info
+    assert found[1.0]["rounds"] == 1 < found[0.0]["rounds"]
+    assert found[0.0]["tour_final"] < found[1.0]["tour_final"]

@@ -15,6 +15,15 @@ step i - 1 or i + 1, so that the swap can shorten head r's edge there; this
 contains the paper's self-crossing case, in which the swapped point is the
 crossing segment's end.  Don't-look bits over positions; O(T K m) per sweep.
 Only steps in which every head is busy take part (idle heads stay put).
+
+The paper bounds ``|i - j|`` by a window ``k_c`` (5000) because its scan
+tries every j in the window; here the candidate lists bound the work and the
+window only forbids swaps.  A tour through a plane passes every region more
+than once, on strips that lie far apart in tour positions, so on long tours
+the neighbours of a point are often further than 5000 steps away: on random
+points the first exchange with no window ends 3.6 % shorter than with it at
+10^5 steps, 11 % at 5 * 10^5 (benchmarks/RESULTS.md, "Partner exchange
+without a window").  The default is no window; ``kc`` sets one.
 """
 
 from __future__ import annotations
@@ -145,13 +154,14 @@ def partner_exchange(
     positions: np.ndarray,
     machine: Machine,
     *,
-    kc: int = 5000,
+    kc: int | None = None,
     neighbours: int = 10,
     max_sweeps: int = 50,
     axis_scale=None,
     dwell=None,
     deadline: float | None = None,
     min_round_gain: float = MIN_ROUND_GAIN,
+    candidates: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve a plan's travel by swapping one head's points between its steps.
 
@@ -165,7 +175,7 @@ def partner_exchange(
         Constraints the swapped tuples must keep.
     kc
         Largest distance in tour positions between the two tuples (the paper's
-        window; it used 5000).
+        window; it used 5000); None: any two tuples of the tour.
     neighbours
         Candidate points per reference point.
     axis_scale, dwell
@@ -179,6 +189,11 @@ def partner_exchange(
     min_round_gain
         The sweeps (rounds) end after one that shortened the tour by less
         than this part of its cost (0: until a round finds no swap).
+    candidates
+        The candidate lists, :func:`exchange_candidates` of these points and
+        steps (the same ``neighbours`` and ``axis_scale``); None: found here.
+        They depend only on which points are in full steps, which a swap
+        keeps: rounds of exchange on the same steps can share them.
 
     Returns
     -------
@@ -203,8 +218,9 @@ def partner_exchange(
     for r in range(k):
         sel = S[:, r] >= 0
         where[S[sel, r]] = np.flatnonzero(sel)
-    among = np.unique(S[full].reshape(-1))  # only points of full steps can swap
-    nbr = knn(pts[among], min(neighbours + 1, pts.shape[0]), queries=pts, ids=among, deadline=deadline)
+    nbr = candidates
+    if nbr is None:
+        nbr = exchange_candidates(real, S, neighbours=neighbours, axis_scale=axis_scale, deadline=deadline)
     if nbr is None:  # out of time before the candidates were found: nothing changed
         return S, np.ascontiguousarray(positions, dtype=np.float64).copy(), {"moves": 0, "gain": 0.0}
     active = np.ones(n, dtype=np.bool_)
@@ -232,7 +248,7 @@ def partner_exchange(
                 sep_q,
                 machine.window_q,
                 machine.y_rule == "mean",
-                int(kc),
+                n if kc is None else int(kc),
                 active,
                 lo,
                 min(n, lo + stretch),
@@ -249,6 +265,27 @@ def partner_exchange(
             rows = np.flatnonzero(sel[:, r])
             P[rows, 2 * r : 2 * r + 2] = real[S[rows, r]]
     return S, P, {"moves": int(moves), "gain": float(gain), "rounds": rounds}
+
+
+def exchange_candidates(
+    points: np.ndarray,
+    steps: np.ndarray,
+    *,
+    neighbours: int = 10,
+    axis_scale=None,
+    deadline: float | None = None,
+    workers: int = 1,
+) -> np.ndarray | None:
+    """The candidate lists of :func:`partner_exchange`: for every point its ``neighbours`` nearest points
+    (Chebyshev, after ``axis_scale``) among those of the full steps of ``steps``; None when ``deadline``
+    passes first.  ``workers``: threads of the k-d tree queries (the lists do not depend on them)."""
+    real = np.ascontiguousarray(points, dtype=np.float64)
+    scale = np.ones(2) if axis_scale is None else np.asarray(axis_scale, dtype=np.float64)
+    pts = real * scale
+    S = np.asarray(steps)
+    among = np.unique(S[(S >= 0).all(axis=1)].reshape(-1))  # only points of full steps can swap
+    m = min(neighbours + 1, pts.shape[0])
+    return knn(pts[among], m, queries=pts, ids=among, deadline=deadline, workers=workers)
 
 
 def _row_dwells(S: np.ndarray, dwell: np.ndarray) -> np.ndarray:

@@ -26,10 +26,11 @@ import numpy as np
 
 from ..machine import Machine
 from ..metrics import closed_travel
-from ..tsp import solve
+from ..resources import available_threads
+from ..tsp import default_kicks, segmented, solve
 from .idle import smooth_idle, sync_tuples, tuple_positions
 from .insert import cheapest_insertion
-from .repair import MIN_ROUND_GAIN, partner_exchange
+from .repair import MIN_ROUND_GAIN, exchange_candidates, partner_exchange
 
 __all__ = ["order_tuples", "STRATEGIES", "FIXED_S_PER_STEP", "SETUP_S_PER_STEP"]
 
@@ -43,6 +44,19 @@ FIXED_S_PER_STEP = 2.0e-6
 SETUP_S_PER_STEP = 2.5e-6
 #: CPU seconds of smoothing per partial step, head and placement tried (a lone point tries every head).
 SMOOTH_S_PER_SLOT = 0.7e-6
+#: The first tour through the tuples, when the TSP engine improves it by segments (two threads or more, or
+#: deterministic), gets this many times the engine's kick budget.  The partner exchange re-pairs the
+#: points along that tour and what it finds follows the tour's quality: on 10^6 random points (5 * 10^5
+#: steps) twice the budget makes the first tour 0.14 % shorter, four times 0.27 %, and the plan after
+#: three rounds 0.16 % shorter.  A segment kick reverses at most half a segment: four times the budget
+#: on two threads took 15-21 s beside 34 s for the serial engine's one on one thread (both under load).
+#: The polishes after an exchange keep the budget: their kicks gain a few hundredths of a per cent.
+FIRST_TOUR_SEGMENT_KICKS = 4
+#: Without a time limit the polish and exchange rounds go on past ``rounds`` while the last exchange shortened
+#: the tour by at least this part of it.  Each exchange gains a quarter to a half of the one before: on
+#: 5 * 10^5 steps the third still gains 0.29 %, the fourth 0.08 %, the fifth 0.04 %; on 10^5 steps
+#: 0.22 %, then 0.05 %.
+MORE_ROUNDS_GAIN = 2e-3
 
 
 def smoothing_seconds(busy: np.ndarray) -> float:
@@ -59,6 +73,9 @@ class _Ordering:
 
     ``tuples``, ``busy`` and ``pos`` are updated in place (smoothing may move a
     singleton to another head, partner exchange rewrites tuples and positions).
+    ``exchange_lists`` are the partner exchange's candidate lists, found for
+    the first round and kept for the others (they depend on which points are
+    in full steps only, which neither the exchange nor the smoothing changes).
     """
 
     tuples: np.ndarray
@@ -70,6 +87,7 @@ class _Ordering:
     deadline: float | None
     slow: float
     tsp: dict
+    exchange_lists: np.ndarray | None = None
 
     @property
     def fixed(self) -> float:
@@ -126,9 +144,17 @@ def _insertion_order(partial: np.ndarray, pos: np.ndarray, busy: np.ndarray) -> 
     return partial[np.lexsort((px, py))]
 
 
+def _first_tour_kicks(n: int, tsp: dict) -> int | None:
+    """The kick budget of the first tour through ``n`` tuples (None: the engine's own)."""
+    if segmented(n, tsp["threads"], tsp["deterministic"]):
+        return FIRST_TOUR_SEGMENT_KICKS * default_kicks(n)
+    return None
+
+
 def _tour_then_insert(st: _Ordering, full, partial, time_limit, info: dict, t0: float) -> np.ndarray:
     """A TSP tour through the full tuples, then the partial tuples inserted where cheapest."""
-    tour = solve(st.metric(st.pos[full]), time_limit=time_limit, anytime=False, **st.tsp)
+    kicks = _first_tour_kicks(full.size, st.tsp)
+    tour = solve(st.metric(st.pos[full]), time_limit=time_limit, anytime=False, kicks=kicks, **st.tsp)
     seq = full[tour.order]
     info["tour_full"] = closed_travel(st.pos[seq])
     info["seconds_tsp"] = time.perf_counter() - t0
@@ -141,7 +167,8 @@ def _tour_then_insert(st: _Ordering, full, partial, time_limit, info: dict, t0: 
 
 def _tour_all(st: _Ordering, time_limit, info: dict, t0: float) -> np.ndarray:
     """A TSP tour through all tuples at once."""
-    tour = solve(st.metric(st.pos), time_limit=time_limit, anytime=False, **st.tsp)
+    kicks = _first_tour_kicks(st.pos.shape[0], st.tsp)
+    tour = solve(st.metric(st.pos), time_limit=time_limit, anytime=False, kicks=kicks, **st.tsp)
     info["seconds_tsp"] = time.perf_counter() - t0
     return tour.order.astype(np.int64)
 
@@ -164,24 +191,33 @@ def _polish(st: _Ordering, seq: np.ndarray, info: dict, *, share: float = 0.5, a
     return seq
 
 
-def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int, info: dict) -> int:
+def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int | None, info: dict) -> int:
     """One round of partner exchange along ``seq`` (tuples and positions rewritten); returns its moves.
 
     A round that shortens the tour by less than ``MIN_ROUND_GAIN`` of it is the last one (``info["last"]``).
     """
     t3 = time.perf_counter()
-    s_new, p_new, ex = partner_exchange(points, st.tuples[seq], st.pos[seq], machine, kc=kc, deadline=st.deadline)
+    if st.exchange_lists is None:
+        workers = st.tsp["threads"] or available_threads()
+        st.exchange_lists = exchange_candidates(points, st.tuples, deadline=st.deadline, workers=workers)
+    s_new, p_new, ex = partner_exchange(
+        points, st.tuples[seq], st.pos[seq], machine, kc=kc, deadline=st.deadline, candidates=st.exchange_lists
+    )
     st.tuples[seq], st.pos[seq] = s_new, p_new
     info["exchange_moves"] += ex["moves"]
     info["seconds_exchange"] = info.get("seconds_exchange", 0.0) + time.perf_counter() - t3
-    info["exchange_last"] = ex["gain"] < MIN_ROUND_GAIN * closed_travel(st.pos[seq])
+    tour = closed_travel(st.pos[seq])
+    info["exchange_last"] = ex["gain"] < MIN_ROUND_GAIN * tour
+    info["exchange_share"] = ex["gain"] / tour if tour > 0 else 0.0
     return ex["moves"]
 
 
 def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchange, kc, rounds, stop, info):
-    """Alternate the polish and partner exchange for up to ``rounds`` rounds; returns the sequence.
+    """Alternate the polish and partner exchange for ``rounds`` rounds or more; returns the sequence.
 
-    Each polish stops at the engine's budget without a limit.  With a limit,
+    Each polish stops at the engine's budget without a limit.  Without a
+    limit, rounds go on past ``rounds`` while the last exchange shortened
+    the tour by :data:`MORE_ROUNDS_GAIN` of it or more.  With a limit,
     rounds go on past ``rounds`` while the exchange still moves pairs and
     the time left holds two more as long as the last one; what is left
     then goes to one more polish that kicks until the limit (extra kicks
@@ -204,10 +240,14 @@ def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchang
         st.smooth(seq)
         info.setdefault("tour_exchanged", closed_travel(st.pos[seq]))
         done += 1
+        share = info.pop("exchange_share")
         if info.pop("exchange_last"):
             break
-        if done >= max(1, rounds) and (st.deadline is None or not st.setup_fits(2.0 * (time.perf_counter() - t_round))):
-            break
+        if done >= max(1, rounds):
+            if st.deadline is None and share < MORE_ROUNDS_GAIN:
+                break
+            if st.deadline is not None and not st.setup_fits(2.0 * (time.perf_counter() - t_round)):
+                break
     info["rounds"] = done
     if polish and seq.size > 3 and st.deadline is not None and not (stop is not None and stop()):
         seq = _polish(st, seq, info, share=1.0, anytime=True)
@@ -231,7 +271,7 @@ def order_tuples(
     strategy: str = "auto",
     polish: bool = True,
     exchange: bool = True,
-    kc: int = 5000,
+    kc: int | None = None,
     rounds: int = 3,
     progress=None,
     stop=None,
@@ -258,8 +298,8 @@ def order_tuples(
     polish
         Run the TSP engine's local search over the final sequence.
     exchange, kc, rounds
-        Partner exchange (:mod:`.repair`) within ``kc`` tour positions,
-        alternated with the polish for ``rounds`` rounds (more while a time
+        Partner exchange (:mod:`.repair`) within ``kc`` tour positions (None:
+        anywhere in the tour), alternated with the polish for ``rounds`` rounds (more while a time
         limit allows).
     pace
         How much slower than on an idle core this run goes (wall / CPU
