@@ -112,23 +112,3 @@ def test_first_tour_on_segments_gets_the_larger_kick_budget(threads, determinist
     (n, first, fresh), *polish = budgets
     assert fresh and n == 2500 and polish and all(k is None for _, k, _ in polish)
     assert first == (order_mod.FIRST_TOUR_SEGMENT_KICKS * default_kicks(n) if more else None)
-
-
-def test_rounds_go_on_without_a_limit_while_the_exchange_gains(monkeypatch):
-    from conftest import assert_valid_plan
-
-    import coverplan.split
-    from coverplan import Plan
-
-    rng = np.random.default_rng(12)
-    points = np.column_stack([rng.uniform(0, 300, 3000), rng.uniform(0, 200, 3000)])
-    machine = Machine(2)
-    tuples = coverplan.split.split(points, machine, "greedy").tuples
-    found = {}
-    for more in (1.0, 0.0):  # no round past ``rounds``; every round the exchange still pays for
-        monkeypatch.setattr(order_mod, "MORE_ROUNDS_GAIN", more)
-        steps, pos, info = order_mod.order_tuples(points, tuples, machine, rounds=1, seed=2)
-        assert_valid_plan(points, Plan(machine, points.shape[0], steps, pos))
-        found[more] = info
-    assert found[1.0]["rounds"] == 1 < found[0.0]["rounds"]
-    assert found[0.0]["tour_final"] < found[1.0]["tour_final"]

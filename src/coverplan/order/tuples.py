@@ -46,17 +46,11 @@ SETUP_S_PER_STEP = 2.5e-6
 SMOOTH_S_PER_SLOT = 0.7e-6
 #: The first tour through the tuples, when the TSP engine improves it by segments (two threads or more, or
 #: deterministic), gets this many times the engine's kick budget.  The partner exchange re-pairs the
-#: points along that tour and what it finds follows the tour's quality: on 10^6 random points (5 * 10^5
-#: steps) twice the budget makes the first tour 0.14 % shorter, four times 0.27 %, and the plan after
-#: three rounds 0.16 % shorter.  A segment kick reverses at most half a segment: four times the budget
-#: on two threads took 15-21 s beside 34 s for the serial engine's one on one thread (both under load).
-#: The polishes after an exchange keep the budget: their kicks gain a few hundredths of a per cent.
+#: points along that tour and what it finds follows the tour's quality (at 5 * 10^5 steps a 0.1 % shorter
+#: first tour ends 0.1 % shorter after three rounds); a segment kick reverses at most half a segment, so
+#: on two threads four times the budget takes less wall time than the serial engine's one.  The polish
+#: rounds after an exchange keep the budget: their kicks gain little (a few hundredths of a per cent).
 FIRST_TOUR_SEGMENT_KICKS = 4
-#: Without a time limit the polish and exchange rounds go on past ``rounds`` while the last exchange shortened
-#: the tour by at least this part of it.  Each exchange gains a quarter to a half of the one before: on
-#: 5 * 10^5 steps the third still gains 0.29 %, the fourth 0.08 %, the fifth 0.04 %; on 10^5 steps
-#: 0.22 %, then 0.05 %.
-MORE_ROUNDS_GAIN = 2e-3
 
 
 def smoothing_seconds(busy: np.ndarray) -> float:
@@ -206,18 +200,14 @@ def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int 
     st.tuples[seq], st.pos[seq] = s_new, p_new
     info["exchange_moves"] += ex["moves"]
     info["seconds_exchange"] = info.get("seconds_exchange", 0.0) + time.perf_counter() - t3
-    tour = closed_travel(st.pos[seq])
-    info["exchange_last"] = ex["gain"] < MIN_ROUND_GAIN * tour
-    info["exchange_share"] = ex["gain"] / tour if tour > 0 else 0.0
+    info["exchange_last"] = ex["gain"] < MIN_ROUND_GAIN * closed_travel(st.pos[seq])
     return ex["moves"]
 
 
 def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchange, kc, rounds, stop, info):
-    """Alternate the polish and partner exchange for ``rounds`` rounds or more; returns the sequence.
+    """Alternate the polish and partner exchange for up to ``rounds`` rounds; returns the sequence.
 
-    Each polish stops at the engine's budget without a limit.  Without a
-    limit, rounds go on past ``rounds`` while the last exchange shortened
-    the tour by :data:`MORE_ROUNDS_GAIN` of it or more.  With a limit,
+    Each polish stops at the engine's budget without a limit.  With a limit,
     rounds go on past ``rounds`` while the exchange still moves pairs and
     the time left holds two more as long as the last one; what is left
     then goes to one more polish that kicks until the limit (extra kicks
@@ -240,14 +230,10 @@ def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchang
         st.smooth(seq)
         info.setdefault("tour_exchanged", closed_travel(st.pos[seq]))
         done += 1
-        share = info.pop("exchange_share")
         if info.pop("exchange_last"):
             break
-        if done >= max(1, rounds):
-            if st.deadline is None and share < MORE_ROUNDS_GAIN:
-                break
-            if st.deadline is not None and not st.setup_fits(2.0 * (time.perf_counter() - t_round)):
-                break
+        if done >= max(1, rounds) and (st.deadline is None or not st.setup_fits(2.0 * (time.perf_counter() - t_round))):
+            break
     info["rounds"] = done
     if polish and seq.size > 3 and st.deadline is not None and not (stop is not None and stop()):
         seq = _polish(st, seq, info, share=1.0, anytime=True)
