@@ -58,13 +58,19 @@ def test_exchange_never_breaks_a_constraint_nor_lengthens(seed, k, n):
     assert_valid_plan(pts, Plan(m, n, s2, p2))
 
 
-def test_exchange_rounds_end_when_a_round_gains_little():
-    rng = np.random.default_rng(5)
+def _shuffled_greedy_pairs(seed: int):
+    """3000 random points on a 400 x 100 mm strip, their greedy pairs in a random order, and the pairs'
+    positions."""
+    rng = np.random.default_rng(seed)
     pts = np.column_stack([rng.uniform(0, 400, 3000), rng.uniform(0, 100, 3000)])
     m = Machine(2)
     tup = coverplan.split.split(pts, m, "greedy").tuples
     tup = tup[rng.permutation(tup.shape[0])]
-    pos = tuple_positions(pts, tup, m.sep, m.window)
+    return pts, m, tup, tuple_positions(pts, tup, m.sep, m.window)
+
+
+def test_exchange_rounds_end_when_a_round_gains_little():
+    pts, m, tup, pos = _shuffled_greedy_pairs(5)
     _, _, every = partner_exchange(pts, tup, pos, m, min_round_gain=0.0)
     _, _, cut = partner_exchange(pts, tup, pos, m, min_round_gain=0.05)
     assert every["rounds"] > cut["rounds"] >= 1
@@ -105,12 +111,7 @@ def test_a_window_bounds_the_swaps_and_no_window_reaches_across_the_tour():
 def test_candidate_lists_found_once_serve_every_round():
     from coverplan.order.repair import exchange_candidates
 
-    rng = np.random.default_rng(8)
-    pts = np.column_stack([rng.uniform(0, 400, 3000), rng.uniform(0, 100, 3000)])
-    m = Machine(2)
-    tup = coverplan.split.split(pts, m, "greedy").tuples
-    tup = tup[rng.permutation(tup.shape[0])]
-    pos = tuple_positions(pts, tup, m.sep, m.window)
+    pts, m, tup, pos = _shuffled_greedy_pairs(8)
     lists = exchange_candidates(pts, tup, workers=2)
     assert np.array_equal(lists, exchange_candidates(pts, tup, workers=1))
     s1, p1, i1 = partner_exchange(pts, tup, pos, m)
