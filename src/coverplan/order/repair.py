@@ -22,8 +22,9 @@ window only forbids swaps.  A tour through a plane passes every region more
 than once, on strips that lie far apart in tour positions, so on long tours
 the neighbours of a point are often further than 5000 steps away: on random
 points the first exchange with no window ends 3.6 % shorter than with it at
-10^5 steps, 11 % at 5 * 10^5 (benchmarks/RESULTS.md, "Partner exchange
-without a window").  The default is no window; ``kc`` sets one.
+10^5 steps, and at 5 * 10^5 it gains 103 000 mm where the window let it gain
+70 000-73 000 (benchmarks/RESULTS.md, "The two-thread ordering at 10^6
+points").  The default is no window; ``kc`` sets one.
 """
 
 from __future__ import annotations
