@@ -80,3 +80,22 @@ def test_a_plan_is_the_same_with_and_without_a_warm_up(fresh):
     assert np.array_equal(with_warm.steps, without.steps)
     assert with_warm.metrics.travel == without.metrics.travel
     assert_valid_plan(xy, with_warm)
+
+
+@pytest.mark.parametrize("spacing", ["gantry", "paper"])
+@pytest.mark.parametrize("robots", [1, 2, 3, 4])
+def test_the_search_plan_made_by_hand_is_a_plan_of_the_machine(robots, spacing):
+    machine = Machine(heads=robots, spacing=spacing)
+    pts, steps, positions = warmup.search_plan(machine, 40)
+    assert steps.shape == (40, robots)
+    assert np.array_equal(np.sort(steps.ravel()), np.arange(pts.shape[0]))  # every point once
+    assert all(machine.feasible_tuple(pts[row]) for row in steps)
+    assert np.array_equal(positions.reshape(40, robots, 2), pts[steps])
+
+
+@pytest.mark.parametrize("objective", ["travel", "gain", "time"])
+def test_the_warm_up_searches_its_plan_on_the_objective(objective):
+    kinematics = "laser" if objective == "time" else None
+    info = warmup.warm_search(Machine(heads=2), SolveParams(objective=objective, kinematics=kinematics))
+    assert info["evaluations"] > 0  # the search's sweep ran: its kernels are compiled
+    assert info["objective_after"] <= info["objective_before"]

@@ -4,12 +4,16 @@ Numba compiles a kernel on its first call and caches it on disk (see
 :mod:`coverplan._numba_cache`).  On an empty cache a plan spends most of its
 time compiling, one kernel after another, on one core: the split's matching
 and the TSP engine first, then the joint search, the idle-head placement and
-the time model.  :func:`start` runs, beside the planning, a small plan of the
-same machine and choices in a second Python process, with the band greedy
-split and tours short enough for Held-Karp: it compiles the joint search's
-kernels and those after it, with the same types, while this process compiles
-the split and the tour.  Before the joint search :func:`wait` waits for that
-process, and the kernels then load from the cache instead of compiling twice.
+the time model.  :func:`start` runs, beside the planning, a second Python
+process for the same machine and choices: first the joint search alone on a
+plan made by hand (:func:`warm_search`: the search's kernels, the longest
+compile, start at once), then a small plan with the band greedy split and
+tours short enough for Held-Karp (the kernels of the ordering, the small
+plans' search and the guard, with the same types), while this process
+compiles the split and the tour.  Before the joint search :func:`wait` waits
+for the search's kernels, which then load from the cache instead of
+compiling twice; the other stages' kernels are compiled by whichever process
+needs them first.
 
 The warm-up starts only when the search's kernels are not cached yet, the
 run may use 2 or more threads and ``COVERPLAN_WARMUP`` is not ``0``; it never
@@ -27,7 +31,18 @@ import threading
 import time
 from dataclasses import replace
 
-__all__ = ["POINTS", "WAIT_S", "finish", "search_kernels_cached", "start", "wait", "warm_plan", "wanted"]
+__all__ = [
+    "POINTS",
+    "WAIT_S",
+    "finish",
+    "search_kernels_cached",
+    "search_plan",
+    "start",
+    "wait",
+    "warm_plan",
+    "warm_search",
+    "wanted",
+]
 
 POINTS = 9
 """Points of the warm-up's plan: every tour of it (over its steps, the one-head guard's over its points)
@@ -138,10 +153,65 @@ def _warm_params(params):
     )
 
 
-def warm_plan(solve, machine, params) -> None:
-    """Plan with ``solve`` :data:`POINTS` random points of a board a few head spacings across."""
+def search_plan(machine, rows: int):
+    """A plan of ``machine`` made by hand, every head busy at every step: ``(points, steps, positions)``.
+
+    Head r works a column ``r * s_min`` mm from head 0's, each point a little
+    off it (less than Δ/2 in x and y), ``rows`` steps 3 mm apart: two heads
+    ``d`` apart are ``d * s_min`` ± Δ/2 apart in x, more than every spacing
+    rule asks, and a step spans less than Δ/2 in y.
+    """
     import numpy as np
 
+    k = max(1, int(machine.heads))
+    rng = np.random.default_rng(1)
+    jitter = rng.uniform(0.0, 0.5 * float(machine.delta), (rows, k, 2))
+    x = np.broadcast_to(float(machine.s_min) * np.arange(k), (rows, k))
+    y = np.broadcast_to(3.0 * np.arange(rows)[:, None], (rows, k))
+    pts = (np.stack([x, y], -1) + jitter).reshape(-1, 2)
+    steps = np.arange(rows * k, dtype=np.int64).reshape(rows, k)
+    return pts, steps, pts[steps].reshape(rows, 2 * k)
+
+
+def warm_search(machine, params) -> dict:
+    """Run the joint search of ``params``' objective once on :func:`search_plan`: its kernels, compiled first.
+
+    That plan needs no split, ordering or idle placement, so the joint search
+    is the first thing this process compiles; the search normalises its
+    arrays itself, so its kernels get the types of any plan's call.  The plan
+    has more steps than the search's 2-opt and kicks take (those serve small
+    plans only, and the small plan after this compiles them), so the kernels
+    every plan's search needs come first.  Returns the search's ``info``.
+    """
+    import numpy as np
+
+    from ..choices import OBJECTIVES
+    from ..order.search import _TWO_OPT_ROWS, joint_search
+
+    pts, steps, positions = search_plan(machine, _TWO_OPT_ROWS + 1)
+    objective = OBJECTIVES[params.objective].search
+    spec = params.spec() if objective == "time" else None
+    n = pts.shape[0]
+    return joint_search(
+        pts,
+        steps,
+        positions,
+        machine,
+        objective=objective,
+        spec=spec,
+        dwell=np.full(n, 0.01) if spec is not None else None,
+        tool=np.zeros(n, dtype=np.int64) if spec is not None else None,
+        single_travel=1e9 if objective == "gain" else None,
+        seed=0,
+    )[2]
+
+
+def warm_plan(solve, machine, params) -> None:
+    """The joint search's kernels first (:func:`warm_search`), then a plan with ``solve`` of :data:`POINTS` random
+    points of a board a few head spacings across (the kernels of the other stages)."""
+    import numpy as np
+
+    warm_search(machine, params)
     w = max(4.0 * float(machine.s_min), 10.0 * float(machine.delta)) * max(1, int(machine.heads))
     rng = np.random.default_rng(0)
     xy = rng.uniform((0.0, 0.0), (w, 6.0 * float(machine.delta)), (POINTS, 2))
