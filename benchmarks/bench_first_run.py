@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import resource
 import subprocess
 import sys
@@ -27,6 +26,9 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from bench_sweep import _cpu  # noqa: E402
+
 REPO = HERE.parent
 BOARD = REPO.parent / "shared" / "data" / "tsplib" / "rl5915.tsp"
 
@@ -41,25 +43,13 @@ def timed(cmd: list[str], env: dict | None = None) -> tuple[float, float, float]
     return wall, resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - before, load
 
 
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=2, help="cold demos, each on an empty cache")
     ap.add_argument("--no-install", action="store_true", help="use this interpreter's coverplan, no fresh venv")
     ap.add_argument("--board", type=Path, default=BOARD, help="the board planned at --time-limit 10")
     args = ap.parse_args(argv)
-    print(
-        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
-    )
+    print(f"# {_cpu()}, {os.cpu_count()} CPUs, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
