@@ -17,6 +17,12 @@ travel against a one-thread plan at ``--reference-limit`` seconds (the 600-s pla
 
     python benchmarks/bench_scale.py --threads 1,2                     # 2*10^5, 10^6 and the panel
     python benchmarks/bench_scale.py --threads 1,2 --random 20000 --panel 3x5 --no-reference   # a try
+
+``--plan-limit S`` gives the thread table's plans a time limit of S seconds (the wall time then shows
+how much of the limit the planning uses), ``--no-baseline`` plans them without the baseline:
+
+    python benchmarks/bench_scale.py --threads 2 --random 1000000 --panel "" --no-reference \
+        --plan-limit 120 --no-baseline
 """
 
 from __future__ import annotations
@@ -57,7 +63,7 @@ import numpy as np
 import coverplan
 from coverplan.io import read_points
 from coverplan.io.panel import panel_of
-what, threads, tl = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+what, threads, tl, baseline = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4] == "1"
 tl = None if tl == "none" else float(tl)
 if what.startswith("random:"):
     n = int(what.split(":")[1])
@@ -66,9 +72,9 @@ if what.startswith("random:"):
 else:
     board, panel, gap = what.split(":", 1)[1].rsplit(":", 2)
     pts = panel_of(read_points(board), panel, gap=gap).xy
-coverplan.solve(pts[:300], coverplan.Machine(2), baseline=True, threads=threads)  # load the kernels
+coverplan.solve(pts[:300], coverplan.Machine(2), baseline=baseline, threads=threads)  # load the kernels
 t0 = time.perf_counter()
-p = coverplan.solve(pts, coverplan.Machine(2), baseline=True, threads=threads, time_limit=tl)
+p = coverplan.solve(pts, coverplan.Machine(2), baseline=baseline, threads=threads, time_limit=tl)
 wall = time.perf_counter() - t0
 js = p.metrics.joint_search
 print(json.dumps({"n": int(pts.shape[0]), "threads": threads, "steps": p.n_steps, "travel": p.metrics.travel,
@@ -77,9 +83,10 @@ print(json.dumps({"n": int(pts.shape[0]), "threads": threads, "steps": p.n_steps
 """
 
 
-def _child(what: str, threads: int, limit: str) -> dict | str:
+def _child(what: str, threads: int, limit: str, baseline: bool = True) -> dict | str:
     """One plan in its own process: its figures, or the last line of its error."""
-    r = subprocess.run([sys.executable, "-c", THREADS_CHILD, what, str(threads), limit], capture_output=True, text=True)
+    args = [sys.executable, "-c", THREADS_CHILD, what, str(threads), limit, "1" if baseline else "0"]
+    r = subprocess.run(args, capture_output=True, text=True)
     if r.returncode != 0:
         return (r.stderr.strip().splitlines() or ["?"])[-1]
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -92,22 +99,25 @@ def thread_table(a) -> None:
     import time
 
     threads = [int(t) for t in a.threads.split(",")]
+    limit = "none" if a.plan_limit is None else f"{a.plan_limit:g}"
+    baseline = not a.no_baseline
     inputs = [(f"{int(n)} random", f"random:{int(n)}") for n in a.random.split(",") if n]
     if a.panel:
         inputs.append((f"{Path(a.board).name} {a.panel} panel", f"panel:{a.board}:{a.panel}:{a.gap}"))
     print(
         f"date {time.strftime('%Y-%m-%d %H:%M')} UTC, {platform.machine()}, {os.cpu_count()} cores, "
-        f"load {os.getloadavg()[0]:.2f}; K = 2, baseline, defaults, no limit; reference: "
+        f"load {os.getloadavg()[0]:.2f}; K = 2, {'baseline' if baseline else 'no baseline'}, defaults, "
+        f"{'no limit' if limit == 'none' else f'time_limit={limit} s'}; reference: "
         f"{'none' if a.no_reference else f'one thread at {a.reference_limit:g} s'}\n"
     )
     print(
-        "| input | N | threads | wall s | split s | order s | search s | baseline s | moves | travel | "
+        "| input | N | threads | wall s | split s | order s | search s | polish s | baseline s | moves | travel | "
         "vs reference | peak MB | load |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, what in inputs:
         ref = None if a.no_reference else _child(what, 1, f"{a.reference_limit:g}")
-        rows = [(t, _child(what, t, "none")) for t in threads]
+        rows = [(t, _child(what, t, limit, baseline)) for t in threads]
         if ref is not None:
             rows.append((f"1 at {a.reference_limit:g} s", ref))
         base = {t: d for t, d in rows if isinstance(d, dict)}
@@ -119,7 +129,7 @@ def thread_table(a) -> None:
             versus = f"{d['travel'] / ref['travel']:.4f}" if isinstance(ref, dict) else "-"
             print(
                 f"| {name} | {d['n']} | {t} | {d['wall']:.1f} | {tt.get('split', 0):.1f} | "
-                f"{tt.get('order', 0) + tt.get('insert', 0):.1f} | {tt.get('search', 0):.1f} | "
+                f"{tt.get('order', 0) + tt.get('insert', 0):.1f} | {tt.get('search', 0):.1f} | {tt.get('polish', 0):.1f} | "
                 f"{tt.get('baseline', 0):.1f} | {d['moves']} | {d['travel']:.1f} | {versus} | {d['peak_mb']:.0f} | "
                 f"{d['load']:.2f} |",
                 flush=True,
@@ -132,7 +142,7 @@ def thread_table(a) -> None:
                         base[t]["t"].get(s, 0) / max(1e-9, base[1]["t"].get(s, 0)) for s in ("split", "search")
                     )
                     print(
-                        f"| {name}: {t} threads / 1 | | | {w:.2f}x | {spl:.2f}x | | {srch:.2f}x | | | | | | |",
+                        f"| {name}: {t} threads / 1 | | | {w:.2f}x | {spl:.2f}x | | {srch:.2f}x | | | | | | | |",
                         flush=True,
                     )
 
@@ -150,6 +160,8 @@ def main() -> None:
     ap.add_argument("--gap", default="2", help="thread table: mm between the board copies of the panel")
     ap.add_argument("--reference-limit", type=float, default=600.0)
     ap.add_argument("--no-reference", action="store_true", help="thread table: no reference plan")
+    ap.add_argument("--plan-limit", type=float, default=None, help="thread table: the plans' time limit (s)")
+    ap.add_argument("--no-baseline", action="store_true", help="thread table: plans without the baseline")
     a = ap.parse_args()
     if a.threads:
         thread_table(a)

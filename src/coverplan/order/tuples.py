@@ -32,7 +32,7 @@ from .idle import smooth_idle, sync_tuples, tuple_positions
 from .insert import cheapest_insertion
 from .repair import MIN_ROUND_GAIN, exchange_candidates, partner_exchange
 
-__all__ = ["order_tuples", "STRATEGIES", "FIXED_S_PER_STEP", "SETUP_S_PER_STEP"]
+__all__ = ["order_tuples", "polish_sequence", "STRATEGIES", "FIXED_S_PER_STEP", "SETUP_S_PER_STEP"]
 
 STRATEGIES = ("auto", "insert", "tsp")
 
@@ -341,4 +341,51 @@ def order_tuples(
     )
     seq = _start_near_corner(seq, st.pos, st.busy)
     info["tour_final"] = closed_travel(st.pos[seq])
+    return st.tuples[seq], st.pos[seq], info
+
+
+def polish_sequence(
+    points: np.ndarray,
+    steps: np.ndarray,
+    positions: np.ndarray,
+    machine: Machine,
+    *,
+    time_limit: float,
+    seed: int = 0,
+    threads: int = 1,
+    deterministic: bool = False,
+    stop=None,
+    pace: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray, dict]:
+    """A finished closed sequence of one pass, its tuples fixed, reordered by the TSP engine until ``time_limit``.
+
+    The engine kicks from ``steps`` (the tour as it is) until the limit, less
+    the smoothing of the idle heads after it; the new order is kept when it
+    is shorter (every step's positions are feasible on their own, so any
+    order of them is a valid plan).  Returns the steps, their positions and
+    ``info`` (``seconds_polish``; ``polished``: whether the order changed).
+    """
+    t0 = time.perf_counter()
+    tuples = np.array(steps, dtype=np.int64)
+    pos = np.array(positions, dtype=np.float64)
+    info: dict = {"polished": False}
+    if tuples.shape[0] <= 3:
+        return tuples, pos, info
+    st = _Ordering(
+        tuples=tuples,
+        busy=tuples >= 0,
+        pos=pos,
+        sep=np.ascontiguousarray(machine.sep, dtype=np.float64),
+        window=float(machine.window),
+        weights=None,
+        deadline=t0 + float(time_limit),
+        slow=max(1.0, float(pace)),
+        tsp=dict(seed=seed, threads=threads, deterministic=deterministic, progress=None, should_stop=stop),
+    )
+    start = np.arange(tuples.shape[0], dtype=np.int64)
+    seq = _polish(st, start, info, share=1.0, anytime=True)
+    if seq is start:
+        return st.tuples, st.pos, info
+    info["polished"] = True
+    seq = _start_near_corner(seq, st.pos, st.busy)
     return st.tuples[seq], st.pos[seq], info

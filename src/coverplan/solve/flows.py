@@ -26,6 +26,7 @@ from .stages import (
     joint_on_time,
     joint_stage,
     optimum_stage,
+    polish_stage,
     slot_free_run,
     slot_stage,
     time_candidates,
@@ -36,7 +37,8 @@ __all__ = ["steps_flow", "time_flow", "with_slots"]
 
 
 def steps_flow(run: Run, budget: Budget) -> Plan:
-    """Travel and gain: the pipeline, the joint search, the exact plan of tiny sets, the guarantee.
+    """Travel and gain: the pipeline, the joint search, the polish of its sequence in the time it left, the exact
+    plan of tiny sets, the guarantee.
 
     With 2 or more threads and a baseline, the single-head baseline runs on
     its own thread beside all of the K-head work, and is waited for where its
@@ -67,6 +69,9 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
         if search and run.machine.heads > 1 and not p.interrupted:
             keep = budget.guard_reserve(p.n_points, run.machine.heads, quick=guard_needless(run, p))
             p = joint_stage(run, p, budget.search_left(keep, optimum_follows=optimum), budget.stop)
+        if search and not optimum and not p.interrupted:  # what the search left of its share
+            keep = budget.guard_reserve(p.n_points, run.machine.heads, quick=guard_needless(run, p))
+            p = polish_stage(run, p, budget.search_left(keep), budget.stop)
         if optimum:
             p = optimum_stage(run, p, budget)
     if beside is not None and not run.objective.needs_baseline:

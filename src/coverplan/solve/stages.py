@@ -1,6 +1,7 @@
 """The stages after the pipeline, each ``stage(run, plan, ...) -> plan``: a new plan, the given one untouched.
 
 - :func:`joint_stage`: the joint local search of partners and order on the objective;
+- :func:`polish_stage`: the searched sequence reordered, its steps fixed, in the time the search left;
 - :func:`optimum_stage`: the joint optimum of a tiny set, when it is better;
 - :func:`guard_stage`: never worse than one head on the objective;
 - :func:`time_candidates`: the two candidate orders of the time objective;
@@ -33,6 +34,7 @@ __all__ = [
     "optimum_stage",
     "guard_stage",
     "joint_stage",
+    "polish_stage",
     "single_head_order",
     "slot_free_run",
     "slot_stage",
@@ -94,6 +96,37 @@ def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = 
         kicks_improving=int(info.get("kicks_improving", 0)),
         two_opt=int(info.get("two_opt", 0)),
     )
+    return out
+
+
+def polish_stage(run: Run, p: Plan, time_limit, stop) -> Plan:
+    """``p`` with its steps reordered by the TSP engine until ``time_limit`` when that shortens it, else ``p``.
+
+    The time a limit gave the joint search and the search did not use (it ends
+    when a sweep finds no move) goes to the order of the steps as they are:
+    the number of steps stays, so every objective of the steps flow (travel,
+    steps then travel, gain) is never worse.  One pass only (the passes' order
+    is fixed); no limit, or too little of it, leaves ``p`` as it is.
+    """
+    from ..order.tuples import polish_sequence
+
+    if time_limit is None or p.interrupted or run.several_passes or p.n_steps <= 3:
+        return p
+    t0 = time.perf_counter()
+    S, P, info = polish_sequence(
+        run.xy,
+        p.steps,
+        p.positions,
+        p.machine,
+        time_limit=time_limit,
+        seed=int(run.params.seed),
+        threads=run.threads,
+        deterministic=run.params.deterministic,
+        stop=stop,
+    )
+    better = info["polished"] and closed_travel(P) < p.travel
+    out = with_sequence(p, S, P, run.passes) if better else replace(p, metrics=replace(p.metrics))
+    out.timings = {**p.timings, "polish": p.timings.get("polish", 0.0) + time.perf_counter() - t0}
     return out
 
 
