@@ -41,8 +41,9 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
     plan of tiny sets, the guarantee.
 
     With 2 or more threads and a baseline, the single-head baseline runs on
-    its own thread beside all of the K-head work, and is waited for where its
-    result is needed: before the joint search on gain, else before the guarantee.
+    its own thread beside the K-head work from the end of the split (which
+    uses every core) on, and is waited for where its result is needed: before
+    the joint search on gain, else before the guarantee.
     """
     params = run.params
     search = params.search == "joint"
@@ -57,10 +58,15 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
             budget=first,
             threads=base_threads,
             deterministic=params.deterministic,
-        ).start()
+        )
     with nullcontext() if beside is None else beside.cancelled_on_error():
         p = pipeline_plan(
-            run, first, baseline=params.wants_baseline and beside is None, threads=run.threads, progress=run.progress
+            run,
+            first,
+            baseline=params.wants_baseline and beside is None,
+            threads=run.threads,
+            progress=run.progress,
+            after_split=None if beside is None else beside.start,
         )
         if beside is not None and run.objective.needs_baseline:  # the search on gain needs the single-head travel
             p = _add_beside(run, p, beside, budget)

@@ -34,13 +34,18 @@ segments) are ordered side by side, one a thread; longer ones one after
 another, each on every thread."""
 
 
-def pipeline_plan(run: Run, budget: Budget, *, baseline: bool, threads: int, axis_weights=None, progress=None) -> Plan:
+def pipeline_plan(
+    run: Run, budget: Budget, *, baseline: bool, threads: int, axis_weights=None, progress=None, after_split=None
+) -> Plan:
     """The pipeline's plan of ``run`` within ``budget``: every pass split, ordered, chained; checked.
 
     ``baseline``: also plan one head over all points (``single_robot_travel``
     and the gain of Eq. 5); with 2 or more threads on its own thread beside
-    the K-head work (see :func:`~coverplan.solve.baseline.thread_shares`).
+    the K-head ordering, started once the split is done (the split uses
+    every core; see :func:`~coverplan.solve.baseline.thread_shares`).
     ``axis_weights``: ``(wx, wy)`` of the time objective's axis-scaled order.
+    ``after_split()``: called once every pass is split (e.g. to start a
+    baseline that runs beside the ordering).
     A stop before the split of every pass is done raises KeyboardInterrupt:
     no valid plan exists yet; after it the plan has ``interrupted`` set.
     """
@@ -48,9 +53,8 @@ def pipeline_plan(run: Run, budget: Budget, *, baseline: bool, threads: int, axi
     tsp_threads, base_threads = thread_shares(threads, baseline)
     base = None
     if base_threads:
-        base = SingleHeadBaseline(
-            run.xy, run.passes, seed=seed, budget=budget, threads=base_threads, deterministic=det
-        ).start()
+        base = SingleHeadBaseline(run.xy, run.passes, seed=seed, budget=budget, threads=base_threads, deterministic=det)
+        after_split = _both(after_split, base.start)
     order_share = budget.share("order_before_baseline") if baseline and base is None else 1.0
     with nullcontext() if base is None else base.cancelled_on_error():
         p = k_head_plan(
@@ -61,6 +65,7 @@ def pipeline_plan(run: Run, budget: Budget, *, baseline: bool, threads: int, axi
             progress=progress,
             order_share=order_share,
             baseline_timing=baseline,
+            after_split=after_split,
         )
     if baseline:
         if base is None and not budget.stopped():
@@ -77,14 +82,35 @@ def pipeline_plan(run: Run, budget: Budget, *, baseline: bool, threads: int, axi
     return p
 
 
+def _both(first, second):
+    """A call of ``first`` (when there is one), then of ``second``."""
+    if first is None:
+        return second
+
+    def both():
+        first()
+        second()
+
+    return both
+
+
 def k_head_plan(
-    run: Run, budget: Budget, *, threads: int, axis_weights, progress, order_share=1.0, baseline_timing=False
+    run: Run,
+    budget: Budget,
+    *,
+    threads: int,
+    axis_weights,
+    progress,
+    order_share=1.0,
+    baseline_timing=False,
+    after_split=None,
 ) -> Plan:
     """The K-head plan of every pass, split then ordered, chained into one (no baseline, no final check).
 
     ``order_share`` is the part of each pass's time the ordering takes (the
     rest is left to a baseline planned after it); ``baseline_timing`` gives
-    the timings a ``baseline`` entry in its place.
+    the timings a ``baseline`` entry in its place; ``after_split()`` is
+    called between the split of every pass and the ordering.
     """
     pts, machine = run.xy, run.machine
     timings: dict[str, float] = {"split": 0.0, "order": 0.0, "insert": 0.0}
@@ -94,6 +120,8 @@ def k_head_plan(
     splits = split_passes(run, indices, budget, progress=progress, timings=timings, threads=threads)
     if budget.stopped():
         raise KeyboardInterrupt("stopped before a plan existed")
+    if after_split is not None:
+        after_split()
     options = dict(
         seed=int(run.params.seed),
         stop=budget.stop,
