@@ -230,3 +230,30 @@ def test_head_tours_follow_the_steps():
     assert len(tours) == 3 and sorted(np.concatenate(tours).tolist()) == list(range(200))
     for r, tour in enumerate(tours):
         assert tour.tolist() == [s[r] for s in p.steps.tolist() if s[r] >= 0]
+
+
+def test_the_baseline_beside_starts_once_the_split_is_done(monkeypatch):
+    # the split uses every core: the single-head baseline's thread starts between the split and the ordering,
+    # and the plan is the one it was (same seed, same plan)
+    from coverplan.solve import baseline, pipeline
+
+    events = []
+    split_passes, order_pass, start = pipeline.split_passes, pipeline.order_pass, baseline.SingleHeadBaseline.start
+
+    def recorded(name, fn):
+        def call(*a, **kw):
+            events.append(name)
+            return fn(*a, **kw)
+
+        return call
+
+    monkeypatch.setattr(pipeline, "split_passes", recorded("split", split_passes))
+    monkeypatch.setattr(pipeline, "order_pass", recorded("order", order_pass))
+    monkeypatch.setattr(baseline.SingleHeadBaseline, "start", recorded("baseline", start))
+    pts = np.random.default_rng(5).uniform(0, 300, (2000, 2))
+    p = _check(pts, Machine(2), baseline=True, threads=2)
+    assert events == ["split", "baseline", "order"]
+    assert p.metrics.single_robot_travel is not None and p.metrics.gain is not None
+    monkeypatch.undo()
+    q = coverplan.solve(pts, Machine(2), baseline=True, threads=2)
+    assert np.array_equal(p.steps, q.steps) and p.metrics.single_robot_travel == q.metrics.single_robot_travel
