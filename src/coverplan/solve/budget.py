@@ -25,7 +25,8 @@ SHARES: dict[str, Share] = {
     "pipeline_before_search": Share(
         0.8,
         "travel and gain: the pipeline (split, order, baseline) takes this part of the limit when the joint "
-        "search follows, which then has the rest up to the end less the reserve (see Budget.search_left)",
+        "search follows, which then has the rest up to the end less the reserve (see Budget.search_left); what "
+        "the search leaves of it (it ends when a sweep finds no move) goes to the polish of its sequence",
     ),
     "optimum_after_search": Share(
         0.1,

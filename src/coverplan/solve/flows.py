@@ -77,7 +77,7 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
             p = joint_stage(run, p, budget.search_left(keep, optimum_follows=optimum), budget.stop)
         if search and not optimum and not p.interrupted:  # what the search left of its share
             keep = budget.guard_reserve(p.n_points, run.machine.heads, quick=guard_needless(run, p))
-            p = polish_stage(run, p, budget.search_left(keep), budget.stop)
+            p = polish_stage(run, p, budget.search_left(keep), budget.stop, budget.pace())
         if optimum:
             p = optimum_stage(run, p, budget)
     if beside is not None and not run.objective.needs_baseline:

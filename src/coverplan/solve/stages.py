@@ -99,7 +99,7 @@ def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = 
     return out
 
 
-def polish_stage(run: Run, p: Plan, time_limit, stop) -> Plan:
+def polish_stage(run: Run, p: Plan, time_limit, stop, pace: float = 1.0) -> Plan:
     """``p`` with its steps reordered by the TSP engine until ``time_limit`` when that shortens it, else ``p``.
 
     The time a limit gave the joint search and the search did not use (it ends
@@ -107,6 +107,8 @@ def polish_stage(run: Run, p: Plan, time_limit, stop) -> Plan:
     the number of steps stays, so every objective of the steps flow (travel,
     steps then travel, gain) is never worse.  One pass only (the passes' order
     is fixed); no limit, or too little of it, leaves ``p`` as it is.
+    ``pace``: the run's wall / CPU seconds (the smoothing after the polish is
+    kept out of its time at this pace).
     """
     from ..order.tuples import polish_sequence
 
@@ -123,6 +125,7 @@ def polish_stage(run: Run, p: Plan, time_limit, stop) -> Plan:
         threads=run.threads,
         deterministic=run.params.deterministic,
         stop=stop,
+        pace=pace,
     )
     better = info["polished"] and closed_travel(P) < p.travel
     out = with_sequence(p, S, P, run.passes) if better else replace(p, metrics=replace(p.metrics))
