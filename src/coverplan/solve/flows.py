@@ -26,6 +26,7 @@ from .stages import (
     joint_on_time,
     joint_stage,
     optimum_stage,
+    polish_stage,
     slot_free_run,
     slot_stage,
     time_candidates,
@@ -36,11 +37,13 @@ __all__ = ["steps_flow", "time_flow", "with_slots"]
 
 
 def steps_flow(run: Run, budget: Budget) -> Plan:
-    """Travel and gain: the pipeline, the joint search, the exact plan of tiny sets, the guarantee.
+    """Travel and gain: the pipeline, the joint search, the polish of its sequence in the time it left, the exact
+    plan of tiny sets, the guarantee.
 
     With 2 or more threads and a baseline, the single-head baseline runs on
-    its own thread beside all of the K-head work, and is waited for where its
-    result is needed: before the joint search on gain, else before the guarantee.
+    its own thread beside the K-head work from the end of the split (which
+    uses every core) on, and is waited for where its result is needed: before
+    the joint search on gain, else before the guarantee.
     """
     params = run.params
     search = params.search == "joint"
@@ -55,10 +58,15 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
             budget=first,
             threads=base_threads,
             deterministic=params.deterministic,
-        ).start()
+        )
     with nullcontext() if beside is None else beside.cancelled_on_error():
         p = pipeline_plan(
-            run, first, baseline=params.wants_baseline and beside is None, threads=run.threads, progress=run.progress
+            run,
+            first,
+            baseline=params.wants_baseline and beside is None,
+            threads=run.threads,
+            progress=run.progress,
+            after_split=None if beside is None else beside.start,
         )
         if beside is not None and run.objective.needs_baseline:  # the search on gain needs the single-head travel
             p = _add_beside(run, p, beside, budget)
@@ -67,6 +75,9 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
         if search and run.machine.heads > 1 and not p.interrupted:
             keep = budget.guard_reserve(p.n_points, run.machine.heads, quick=guard_needless(run, p))
             p = joint_stage(run, p, budget.search_left(keep, optimum_follows=optimum), budget.stop)
+        if search and not optimum and not p.interrupted:  # what the search left of its share
+            keep = budget.guard_reserve(p.n_points, run.machine.heads, quick=guard_needless(run, p))
+            p = polish_stage(run, p, budget.search_left(keep), budget.stop, budget.pace())
         if optimum:
             p = optimum_stage(run, p, budget)
     if beside is not None and not run.objective.needs_baseline:
