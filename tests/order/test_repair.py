@@ -123,3 +123,46 @@ def test_candidate_lists_found_once_serve_every_round():
     s4, p4, _ = partner_exchange(pts, s1[::-1], p1[::-1], m)
     assert np.array_equal(s3, s4) and np.array_equal(p3, p4)
     assert_valid_plan(pts, Plan(m, pts.shape[0], s3, p3))
+
+
+def _shuffled_pairs_on_a_panel(seed: int, n: int = 8000, k: int = 2):
+    """``n`` random points on a 300 x 200 mm panel, their greedy ``k``-tuples in a random order, positions."""
+    rng = np.random.default_rng(seed)
+    pts = np.column_stack([rng.uniform(0, 300, n), rng.uniform(0, 200, n)])
+    m = Machine(k)
+    tup = coverplan.split.split(pts, m, "greedy").tuples
+    tup = tup[rng.permutation(tup.shape[0])]
+    return pts, m, tup, tuple_positions(pts, tup, m.sep, m.window)
+
+
+def test_exchange_in_blocks_is_the_same_on_every_thread_count():
+    pts, m, tup, pos = _shuffled_pairs_on_a_panel(3)
+    assert tup.shape[0] >= 2 * 1000  # enough steps for two blocks
+    before = closed_travel(pos)
+    runs = [partner_exchange(pts, tup, pos, m, threads=t, deterministic=True) for t in (1, 2, 3)]
+    s1, p1, i1 = runs[0]
+    for s, p, i in runs[1:]:
+        assert np.array_equal(s, s1) and np.array_equal(p, p1) and i == i1
+    # two threads without deterministic: two blocks, the same as deterministic
+    s2, p2, i2 = partner_exchange(pts, tup, pos, m, threads=2)
+    assert np.array_equal(s2, s1) and np.array_equal(p2, p1) and i2 == i1
+    assert i1["moves"] > 0 and abs(before - closed_travel(p1) - i1["gain"]) <= 1e-6 * before
+    assert_valid_plan(pts, Plan(m, pts.shape[0], s1, p1))
+    # swaps kept inside a block, then the serial sweeps over the rest: no less than the serial sweeps gain
+    _, _, serial = partner_exchange(pts, tup, pos, m)
+    assert i1["gain"] >= 0.98 * serial["gain"]
+
+
+def test_exchange_in_blocks_keeps_the_constraints_with_dwells_on_three_heads():
+    pts, m, tup, pos = _shuffled_pairs_on_a_panel(6, n=9000, k=3)
+    dwell = np.random.default_rng(6).uniform(0.0, 0.05, pts.shape[0])
+    scale = (1 / 500.0, 1 / 400.0)
+    s2, p2, info = partner_exchange(pts, tup, pos, m, threads=2, dwell=dwell, axis_scale=scale)
+    assert info["moves"] > 0 and s2.shape == tup.shape and (s2 >= 0).sum() == pts.shape[0]
+    assert_valid_plan(pts, Plan(m, pts.shape[0], s2, p2))
+
+    def cost(s, p):
+        legs = np.abs(np.diff(np.vstack([p, p[:1]]), axis=0)).reshape(p.shape[0], -1, 2) * np.array(scale)
+        return legs.max(axis=(1, 2)).sum() + np.where(s >= 0, dwell[np.maximum(s, 0)], 0).max(axis=1).sum()
+
+    assert cost(s2, p2) < cost(tup, pos)

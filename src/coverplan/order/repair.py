@@ -30,6 +30,7 @@ points").  The default is no window; ``kc`` sets one.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -41,6 +42,12 @@ from .idle import _cheb
 #: a round of exchanges that shortens the tour by less than this part of it is the last: the rounds after
 #: the first few gain little and each costs as much as the first
 MIN_ROUND_GAIN = 1e-4
+
+#: Blocks of steps whose sweeps run side by side with ``deterministic`` (on any thread count); without
+#: it, one block a thread.
+EXCHANGE_BLOCKS = 2
+#: Fewest steps a block: shorter plans sweep in one piece.
+MIN_BLOCK_STEPS = 1000
 
 
 @njit(cache=True, nogil=True)
@@ -86,6 +93,78 @@ def _row_dwell(S, i, dwell):
 
 
 @njit(cache=True, nogil=True)
+def _in_block(block, b, x, n):
+    """Whether position ``x`` (and its two neighbours) lie in block ``b``; always without blocks."""
+    if block.shape[0] == 0:
+        return True
+    return block[(x - 1) % n] == b and block[x] == b and block[(x + 1) % n] == b
+
+
+@njit(cache=True, nogil=True)
+def _improve_step(
+    S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, active, i, dwell, row, block, b, deferred
+):
+    """For each head of step ``i``, its first improving swap applied; returns (swaps, gain).
+
+    With blocks (``block`` not empty) only swaps whose steps and their
+    neighbours lie in block ``b`` are tried, and a step that had a candidate
+    outside is marked in ``deferred``.
+    """
+    n, k = S.shape
+    moves = 0
+    gain = 0.0
+    for r in range(k):
+        done = False
+        for side in range(2):
+            ref = S[(i - 1) % n, r] if side == 0 else S[(i + 1) % n, r]
+            if ref < 0:
+                continue
+            for c in range(nbr.shape[1]):
+                cand = nbr[ref, c]
+                if cand < 0:
+                    continue
+                j = where[cand]
+                if j < 0 or j == i:
+                    continue
+                if not _in_block(block, b, j, n):
+                    deferred[i] = True
+                    continue
+                if not full[j] or S[j, r] != cand:
+                    continue
+                dist = abs(j - i)
+                if min(dist, n - dist) > kc:
+                    continue
+                p = S[i, r]
+                for z in range(k):
+                    row[z] = S[i, z]
+                row[r] = cand
+                if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+                    continue
+                for z in range(k):
+                    row[z] = S[j, z]
+                row[r] = p
+                if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
+                    continue
+                before = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
+                _assign(S, P, pts, r, i, cand, j, p)
+                after = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
+                if after < before - 1e-9:
+                    where[cand] = i
+                    where[p] = j
+                    moves += 1
+                    gain += before - after
+                    for d in (-1, 0, 1):
+                        active[(i + d) % n] = True
+                        active[(j + d) % n] = True
+                    done = True
+                    break
+                _assign(S, P, pts, r, i, p, j, cand)  # undo
+            if done:
+                break
+    return moves, gain
+
+
+@njit(cache=True, nogil=True)
 def _exchange(S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, active, lo, hi, dwell):
     """One stretch ``lo <= i < hi`` of a sweep of improving head-wise swaps; returns (moves, gain).
 
@@ -95,57 +174,48 @@ def _exchange(S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, ac
     change of the two steps' longest ``dwell`` (all zero when only travel
     counts).
     """
-    n, k = S.shape
+    k = S.shape[1]
     moves = 0
     gain = 0.0
     row = np.empty(k, dtype=np.int64)
+    none = np.empty(0, dtype=np.int64)
+    unused = np.empty(0, dtype=np.bool_)
     for i in range(lo, hi):
         if not active[i] or not full[i]:
             continue
         active[i] = False
-        for r in range(k):
-            done = False
-            for side in range(2):
-                ref = S[(i - 1) % n, r] if side == 0 else S[(i + 1) % n, r]
-                if ref < 0:
-                    continue
-                for c in range(nbr.shape[1]):
-                    cand = nbr[ref, c]
-                    if cand < 0:
-                        continue
-                    j = where[cand]
-                    if j < 0 or j == i or not full[j] or S[j, r] != cand:
-                        continue
-                    dist = abs(j - i)
-                    if min(dist, n - dist) > kc:
-                        continue
-                    p = S[i, r]
-                    for z in range(k):
-                        row[z] = S[i, z]
-                    row[r] = cand
-                    if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                        continue
-                    for z in range(k):
-                        row[z] = S[j, z]
-                    row[r] = p
-                    if not row_feasible_q(row, q, sep_q, window_q, mean_rule):
-                        continue
-                    before = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
-                    _assign(S, P, pts, r, i, cand, j, p)
-                    after = _local_cost(P, i, j, n) + _row_dwell(S, i, dwell) + _row_dwell(S, j, dwell)
-                    if after < before - 1e-9:
-                        where[cand] = i
-                        where[p] = j
-                        moves += 1
-                        gain += before - after
-                        for d in (-1, 0, 1):
-                            active[(i + d) % n] = True
-                            active[(j + d) % n] = True
-                        done = True
-                        break
-                    _assign(S, P, pts, r, i, p, j, cand)  # undo
-                if done:
-                    break
+        m, g = _improve_step(
+            S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, active, i, dwell, row, none, 0, unused
+        )
+        moves += m
+        gain += g
+    return moves, gain
+
+
+@njit(cache=True, nogil=True)
+def _exchange_block(
+    S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, active, steps, dwell, block, b, deferred
+):
+    """A sweep of :func:`_exchange` over ``steps`` (the positions of block ``b``, ascending), swaps kept inside it.
+
+    Every row it reads or writes lies in the block, so blocks run side by side
+    without locks (``where`` of another block's point may be read mid-update:
+    either value is a position of that block, and the swap is not tried).
+    """
+    k = S.shape[1]
+    moves = 0
+    gain = 0.0
+    row = np.empty(k, dtype=np.int64)
+    for t in range(steps.shape[0]):
+        i = steps[t]
+        if not active[i] or not full[i]:
+            continue
+        active[i] = False
+        m, g = _improve_step(
+            S, P, pts, q, where, nbr, full, sep_q, window_q, mean_rule, kc, active, i, dwell, row, block, b, deferred
+        )
+        moves += m
+        gain += g
     return moves, gain
 
 
@@ -163,6 +233,8 @@ def partner_exchange(
     deadline: float | None = None,
     min_round_gain: float = MIN_ROUND_GAIN,
     candidates: np.ndarray | None = None,
+    threads: int = 1,
+    deterministic: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve a plan's travel by swapping one head's points between its steps.
 
@@ -195,6 +267,16 @@ def partner_exchange(
         steps (the same ``neighbours`` and ``axis_scale``); None: found here.
         They depend only on which points are in full steps, which a swap
         keeps: rounds of exchange on the same steps can share them.
+    threads, deterministic
+        With two threads or more (one block a thread), or ``deterministic``
+        (:data:`EXCHANGE_BLOCKS` blocks, run on as many threads as given), the
+        steps are cut into blocks by their first head's x and the sweeps
+        first run in every block side by side, each swap inside one block
+        (see :class:`_Blocks`); then serial sweeps take the steps left
+        between blocks and those the blocks' last swaps woke.  The blocks
+        depend on the steps only: with ``deterministic`` the result is the
+        same for every thread count.  One thread without it: serial sweeps
+        only.
 
     Returns
     -------
@@ -225,40 +307,29 @@ def partner_exchange(
     if nbr is None:  # out of time before the candidates were found: nothing changed
         return S, np.ascontiguousarray(positions, dtype=np.float64).copy(), {"moves": 0, "gain": 0.0}
     active = np.ones(n, dtype=np.bool_)
-    moves, gain = 0, 0.0
     sep_q = np.ascontiguousarray(machine.sep_q)
     stretch = max(256, 200_000 // max(1, k * nbr.shape[1]))  # positions per call: a few ms each
-    out_of_time = False
+    args = (q, where, nbr, full, sep_q, machine.window_q, machine.y_rule == "mean", n if kc is None else int(kc))
     cost = float(np.abs(np.diff(np.vstack([P, P[:1]]), axis=0)).max(axis=1).sum()) + float(_row_dwells(S, dw).sum())
-    rounds = 0
-    for _ in range(int(max_sweeps)):
-        before, gain_before = moves, gain
-        rounds += 1
-        for lo in range(0, n, stretch):
-            if deadline is not None and time.perf_counter() >= deadline:
-                out_of_time = True
-                break
-            mv, g = _exchange(
-                S,
-                P,
-                pts,
-                q,
-                where,
-                nbr,
-                full,
-                sep_q,
-                machine.window_q,
-                machine.y_rule == "mean",
-                n if kc is None else int(kc),
-                active,
-                lo,
-                min(n, lo + stretch),
-                dw,
-            )
-            moves += mv
-            gain += g
-        if out_of_time or moves == before or gain - gain_before < min_round_gain * (cost - gain):
-            break
+    moves, gain, rounds, out_of_time = 0, 0.0, 0, False
+    blocks = EXCHANGE_BLOCKS if deterministic else max(1, int(threads))
+    if blocks > 1 and n >= blocks * MIN_BLOCK_STEPS:
+        with _Blocks(S, P, pts, args, active, dw, blocks, max(1, int(threads)), stretch) as side_by_side:
+            moves, gain, rounds, out_of_time = _sweeps(side_by_side.sweep, max_sweeps, deadline, min_round_gain, cost)
+        active |= side_by_side.deferred
+    if not out_of_time:
+
+        def serial(deadline):
+            mv, g = 0, 0.0
+            for lo in range(0, n, stretch):
+                if deadline is not None and time.perf_counter() >= deadline:
+                    return mv, g, True
+                m1, g1 = _exchange(S, P, pts, *args, active, lo, min(n, lo + stretch), dw)
+                mv, g = mv + m1, g + g1
+            return mv, g, False
+
+        m2, g2, r2, _ = _sweeps(serial, max_sweeps, deadline, min_round_gain, cost - gain)
+        moves, gain, rounds = moves + m2, gain + g2, rounds + r2
     if axis_scale is not None:
         P = np.ascontiguousarray(positions, dtype=np.float64).copy()  # only full steps swap: all heads at points
         sel = full[:, None] & (S >= 0)
@@ -266,6 +337,84 @@ def partner_exchange(
             rows = np.flatnonzero(sel[:, r])
             P[rows, 2 * r : 2 * r + 2] = real[S[rows, r]]
     return S, P, {"moves": int(moves), "gain": float(gain), "rounds": rounds}
+
+
+def _sweeps(sweep, max_sweeps: int, deadline, min_round_gain: float, cost: float) -> tuple[int, float, int, bool]:
+    """Sweeps (``sweep(deadline) -> (moves, gain, out_of_time)``) until one gains less than ``min_round_gain``
+    of the cost left, finds nothing, runs out of time, or ``max_sweeps`` are done; (moves, gain, sweeps, out
+    of time)."""
+    moves, gain, sweeps = 0, 0.0, 0
+    for _ in range(int(max_sweeps)):
+        mv, g, out_of_time = sweep(deadline)
+        moves, gain, sweeps = moves + mv, gain + g, sweeps + 1
+        if out_of_time:
+            return moves, gain, sweeps, True
+        if mv == 0 or g < min_round_gain * (cost - gain):
+            break
+    return moves, gain, sweeps, False
+
+
+class _Blocks:
+    """Sweeps of :func:`partner_exchange` in blocks of steps, side by side on threads.
+
+    A step belongs to the block of its first head's x (the ``blocks``
+    quantiles of the steps' first heads, so the layout depends on the
+    steps only); a swap is tried in a block when both of its steps and
+    their neighbours lie in it.  The steps with a neighbour in another
+    block, and those whose candidates lie in another block, are left
+    ``deferred`` for the serial sweeps that follow.
+    """
+
+    def __init__(self, S, P, pts, args, active, dwell, blocks: int, threads: int, stretch: int) -> None:
+        self.S, self.P, self.pts, self.args, self.active, self.dwell = S, P, pts, args, active, dwell
+        n = S.shape[0]
+        x = P[:, 0]
+        cuts = np.quantile(x, np.arange(1, blocks) / blocks)
+        self.block = np.searchsorted(cuts, x, side="right").astype(np.int64)
+        inner = (self.block == np.roll(self.block, 1)) & (self.block == np.roll(self.block, -1))
+        self.deferred = ~inner
+        self.steps = [np.flatnonzero(inner & (self.block == b)) for b in range(blocks)]
+        self.stretch = stretch
+        self.pool = (
+            ThreadPoolExecutor(min(threads, blocks), thread_name_prefix="coverplan-exchange") if threads > 1 else None
+        )
+        self.n = n
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+    def _block(self, b: int, deadline) -> tuple[int, float, bool]:
+        steps, mv, g = self.steps[b], 0, 0.0
+        for lo in range(0, steps.shape[0], self.stretch):
+            if deadline is not None and time.perf_counter() >= deadline:
+                return mv, g, True
+            m1, g1 = _exchange_block(
+                self.S,
+                self.P,
+                self.pts,
+                *self.args,
+                self.active,
+                steps[lo : lo + self.stretch],
+                self.dwell,
+                self.block,
+                b,
+                self.deferred,
+            )
+            mv, g = mv + m1, g + g1
+        return mv, g, False
+
+    def sweep(self, deadline) -> tuple[int, float, bool]:
+        """One sweep of every block: (moves, gain, out of time)."""
+        blocks = range(len(self.steps))
+        if self.pool is None:
+            done = [self._block(b, deadline) for b in blocks]
+        else:
+            done = [job.result() for job in [self.pool.submit(self._block, b, deadline) for b in blocks]]
+        return sum(d[0] for d in done), float(sum(d[1] for d in done)), any(d[2] for d in done)
 
 
 def exchange_candidates(
