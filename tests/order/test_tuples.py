@@ -110,5 +110,43 @@ def test_first_tour_on_segments_gets_the_larger_kick_budget(threads, determinist
     )
     assert_valid_plan(points, Plan(machine, points.shape[0], steps, pos))
     (n, first, fresh), *polish = budgets
-    assert fresh and n == 2500 and polish and all(k is None for _, k, _ in polish)
-    assert first == (order_mod.FIRST_TOUR_SEGMENT_KICKS * default_kicks(n) if more else None)
+    assert fresh and n == 2500 and polish and not any(f for _, _, f in polish)
+    if not more:
+        assert first is None and all(k is None for _, k, _ in polish)
+        return
+    # four times the engine's budget (1 250 kicks), but at most one kick per tuple
+    assert default_kicks(n) < first == n * order_mod.FIRST_TOUR_SEGMENT_KICKS_PER_STEP < 4 * default_kicks(n)
+    # the polish over every tuple: a quarter of a kick per tuple, at least 1 000, at most the engine's budget
+    for m, k, _ in polish:
+        assert m == tuples.shape[0] and k == min(default_kicks(m), max(1000, int(m / 4)))
+
+
+@pytest.mark.parametrize(("threads", "deterministic", "rounds"), [(1, False, 3), (2, False, 4), (1, True, 4)])
+def test_rounds_without_a_limit_one_more_on_segments(threads, deterministic, rounds, monkeypatch):
+    from conftest import assert_valid_plan
+
+    from coverplan import Plan
+
+    calls = []
+    exchange = order_mod.partner_exchange
+
+    def recorded(*a, **kw):
+        calls.append((kw["threads"], kw["deterministic"]))
+        return exchange(*a, **kw)
+
+    monkeypatch.setattr(order_mod, "partner_exchange", recorded)
+    monkeypatch.setattr(order_mod, "MIN_ROUND_GAIN", 0.0)  # no round is the last for gaining little
+    rng = np.random.default_rng(2)
+    points = np.column_stack([rng.uniform(0, 300, 5000), rng.uniform(0, 200, 5000)])
+    machine = Machine(2)
+    tuples = coverplan_split(points, machine)
+    steps, pos, info = order_mod.order_tuples(points, tuples, machine, threads=threads, deterministic=deterministic)
+    assert_valid_plan(points, Plan(machine, points.shape[0], steps, pos))
+    assert len(calls) == rounds >= info["rounds"]  # a round whose exchange moves nothing is not counted
+    assert all(c == (threads, deterministic) for c in calls)
+
+
+def coverplan_split(points, machine):
+    import coverplan.split
+
+    return coverplan.split.split(points, machine, "greedy").tuples

@@ -48,9 +48,23 @@ SMOOTH_S_PER_SLOT = 0.7e-6
 #: deterministic), gets this many times the engine's kick budget.  The partner exchange re-pairs the
 #: points along that tour and what it finds follows the tour's quality (at 5 * 10^5 steps a 0.1 % shorter
 #: first tour ends 0.1 % shorter after three rounds); a segment kick reverses at most half a segment, so
-#: on two threads four times the budget takes less wall time than the serial engine's one.  The polish
-#: rounds after an exchange keep the budget: their kicks gain little (a few hundredths of a per cent).
+#: on two threads four times the budget takes less wall time than the serial engine's one.
 FIRST_TOUR_SEGMENT_KICKS = 4
+#: ...but at most this many kicks per tuple.  The engine's budget is capped at 50 000 kicks: a tenth of a
+#: kick per tuple at 5 * 10^5 steps, where four times it pays, but half a kick at 10^5 steps, where four
+#: times it was two kicks per tuple and the longest part of the two-thread ordering (one kick per tuple
+#: there: a fourth less CPU time in the ordering, the plan 0.1 % longer; benchmarks/RESULTS.md, "The
+#: ordering's kicks per tuple and the exchange in blocks on two threads").
+FIRST_TOUR_SEGMENT_KICKS_PER_STEP = 1.0
+#: A polish on segments makes at most this many kicks per tuple (at least 1 000, at most the engine's
+#: budget, which it is from 2 * 10^5 steps on): at 10^5 steps, half a kick per tuple cost a fourth of the
+#: two-thread ordering's CPU time for a plan 0.1 % shorter.
+POLISH_SEGMENT_KICKS_PER_STEP = 0.25
+#: Rounds of polish and partner exchange without a time limit.  When the TSP engine improves the tour
+#: by segments (two threads or more, or deterministic) the polish and the exchange run side by side and
+#: the kicks above are capped: the time a round takes there buys one more, which gains about 0.1 %.
+ROUNDS = 3
+SEGMENT_ROUNDS = 4
 
 
 def smoothing_seconds(busy: np.ndarray) -> float:
@@ -141,7 +155,17 @@ def _insertion_order(partial: np.ndarray, pos: np.ndarray, busy: np.ndarray) -> 
 def _first_tour_kicks(n: int, tsp: dict) -> int | None:
     """The kick budget of the first tour through ``n`` tuples (None: the engine's own)."""
     if segmented(n, tsp["threads"], tsp["deterministic"]):
-        return FIRST_TOUR_SEGMENT_KICKS * default_kicks(n)
+        return min(
+            FIRST_TOUR_SEGMENT_KICKS * default_kicks(n),
+            max(default_kicks(n), int(FIRST_TOUR_SEGMENT_KICKS_PER_STEP * n)),
+        )
+    return None
+
+
+def _polish_kicks(n: int, tsp: dict) -> int | None:
+    """The kick budget of a polish of ``n`` tuples (None: the engine's own)."""
+    if segmented(n, tsp["threads"], tsp["deterministic"]):
+        return min(default_kicks(n), max(1000, int(POLISH_SEGMENT_KICKS_PER_STEP * n)))
     return None
 
 
@@ -177,7 +201,8 @@ def _polish(st: _Ordering, seq: np.ndarray, info: dict, *, share: float = 0.5, a
     tl = st.remaining(share, 0.2 * st.fixed)  # a smoothing may follow
     if tl is None or tl > max(0.05, st.slow * SETUP_S_PER_STEP * seq.size):  # the engine's set-up must fit
         before = closed_travel(st.metric(st.pos[seq]))
-        polished = solve(st.metric(st.pos), time_limit=tl, start=seq, anytime=anytime, **st.tsp)
+        kicks = _polish_kicks(seq.size, st.tsp)
+        polished = solve(st.metric(st.pos), time_limit=tl, start=seq, anytime=anytime, kicks=kicks, **st.tsp)
         if polished.length < before:
             seq = polished.order.astype(np.int64)
             st.smooth(seq)
@@ -191,11 +216,19 @@ def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int 
     A round that shortens the tour by less than ``MIN_ROUND_GAIN`` of it is the last one (``info["last"]``).
     """
     t3 = time.perf_counter()
+    workers = st.tsp["threads"] or available_threads()
     if st.exchange_lists is None:
-        workers = st.tsp["threads"] or available_threads()
         st.exchange_lists = exchange_candidates(points, st.tuples, deadline=st.deadline, workers=workers)
     s_new, p_new, ex = partner_exchange(
-        points, st.tuples[seq], st.pos[seq], machine, kc=kc, deadline=st.deadline, candidates=st.exchange_lists
+        points,
+        st.tuples[seq],
+        st.pos[seq],
+        machine,
+        kc=kc,
+        deadline=st.deadline,
+        candidates=st.exchange_lists,
+        threads=workers,
+        deterministic=st.tsp["deterministic"],
     )
     st.tuples[seq], st.pos[seq] = s_new, p_new
     info["exchange_moves"] += ex["moves"]
@@ -258,7 +291,7 @@ def order_tuples(
     polish: bool = True,
     exchange: bool = True,
     kc: int | None = None,
-    rounds: int = 3,
+    rounds: int | None = None,
     progress=None,
     stop=None,
     axis_weights=None,
@@ -285,7 +318,8 @@ def order_tuples(
         Run the TSP engine's local search over the final sequence.
     exchange, kc, rounds
         Partner exchange (:mod:`.repair`) within ``kc`` tour positions (None:
-        anywhere in the tour), alternated with the polish for ``rounds`` rounds (more while a time
+        anywhere in the tour), alternated with the polish for ``rounds`` rounds (None: :data:`ROUNDS`,
+        or :data:`SEGMENT_ROUNDS` when the TSP engine improves the tour by segments; more while a time
         limit allows).
     pace
         How much slower than on an idle core this run goes (wall / CPU
@@ -328,6 +362,8 @@ def order_tuples(
         slow=max(1.0, float(pace)),
         tsp=dict(seed=seed, threads=threads, deterministic=deterministic, progress=progress, should_stop=stop),
     )
+    if rounds is None:
+        rounds = SEGMENT_ROUNDS if segmented(t, threads, deterministic) else ROUNDS
     tsp_time = st.remaining(0.8 if polish else 1.0, st.fixed)
     if strategy == "insert" and full.size:
         seq = _tour_then_insert(st, full, partial, tsp_time, info, t0)
