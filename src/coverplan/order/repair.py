@@ -314,7 +314,9 @@ def partner_exchange(
     moves, gain, rounds, out_of_time = 0, 0.0, 0, False
     blocks = EXCHANGE_BLOCKS if deterministic else max(1, int(threads))
     if blocks > 1 and n >= blocks * MIN_BLOCK_STEPS:
-        with _Blocks(S, P, pts, args, active, dw, blocks, max(1, int(threads)), stretch) as side_by_side:
+        with _Blocks(
+            S, P, pts, args, active, dw, blocks=blocks, threads=max(1, int(threads)), stretch=stretch
+        ) as side_by_side:
             moves, gain, rounds, out_of_time = _sweeps(side_by_side.sweep, max_sweeps, deadline, min_round_gain, cost)
         active |= side_by_side.deferred
     if not out_of_time:
@@ -365,7 +367,7 @@ class _Blocks:
     ``deferred`` for the serial sweeps that follow.
     """
 
-    def __init__(self, S, P, pts, args, active, dwell, blocks: int, threads: int, stretch: int) -> None:
+    def __init__(self, S, P, pts, args, active, dwell, *, blocks: int, threads: int, stretch: int) -> None:
         self.S, self.P, self.pts, self.args, self.active, self.dwell = S, P, pts, args, active, dwell
         n = S.shape[0]
         x = P[:, 0]
