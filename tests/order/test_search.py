@@ -222,6 +222,18 @@ def test_neighbours_of_copies_are_other_points():
     assert {int(c) for c in nbr[0] if c >= 0} & set(range(1, 50))
 
 
+@pytest.mark.parametrize("copies", [False, True])
+def test_the_neighbour_table_is_the_same_on_one_and_two_workers(copies):
+    from coverplan.order.search import _neighbour_table
+
+    pts = np.random.default_rng(5).uniform(0, 200, (3000, 2))
+    if copies:
+        pts[1500:] = pts[:1500]  # every coordinate twice
+    one, two = _neighbour_table(pts, 8, workers=1), _neighbour_table(pts, 8, workers=2)
+    assert one.shape == (3000, 8) and np.array_equal(one, two)
+    assert (one[np.arange(3000)] != np.arange(3000)[:, None]).all()  # never the point itself
+
+
 @pytest.mark.parametrize("objective", ["steps-then-travel", "gain"])
 def test_side_by_side_sweeps_same_plan_at_one_and_two_threads(objective):
     # the rounds of a large plan (looked at side by side, then moved): here from the first point on

@@ -109,7 +109,9 @@ def _neighbour_table(
     nearest other coordinate (which copy rotates with the point).  The
     queries run in chunks that poll ``deadline`` and ``stop``, in the tree's
     leaf order (neighbouring queries one after the other: 3x faster at 10^6
-    points than in input order), each on ``workers`` threads.
+    points than in input order), each on ``workers`` threads.  On 2 or more
+    workers the tree over the points is built beside the search for copies
+    (both release the GIL), and used when there are none.
     """
     from ..neighbours import _distinct
 
@@ -117,13 +119,22 @@ def _neighbour_table(
     out = np.full((n, neighbours), -1, dtype=np.int64)
     if n <= 1 or neighbours <= 0:
         return out[:, :0] if n <= 1 else out
-    uniq, inv = _distinct(coords)
+    if workers > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(1, thread_name_prefix="coverplan-search") as pool:
+            ahead = pool.submit(cKDTree, coords)
+            uniq, inv = _distinct(coords)
+            point_tree = ahead.result()
+    else:
+        uniq, inv = _distinct(coords)
+        point_tree = None
     u = uniq.shape[0]
     if u == n:  # no copies: the tree over the points themselves
         m = min(neighbours + 1, n)
         if m <= 1:
             return out[:, :0]
-        tree = cKDTree(coords)
+        tree = cKDTree(coords) if point_tree is None else point_tree
         for lo in range(0, n, _QUERY_CHUNK):
             if _bounds_bit(deadline, stop):
                 return None
