@@ -21,8 +21,9 @@ import os
 import tempfile
 from pathlib import Path
 
-#: Seconds the first run takes to compile the kernels of a plan (measured: the demo 35 s against 3 s warm, 2-vCPU Xeon).
-COMPILE_SECONDS = 30
+#: Seconds the first run takes to compile the kernels of a plan (measured: the demo 13 s against 1.4 s warm on a
+#: 2-vCPU AMD EPYC, benchmarks/bench_first_run.py; a slower processor takes up to twice that).
+COMPILE_SECONDS = 15
 
 
 def _writable(folder: Path, access=os.access) -> bool:
