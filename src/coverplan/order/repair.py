@@ -42,6 +42,12 @@ from .idle import _cheb
 #: a round of exchanges that shortens the tour by less than this part of it is the last: the rounds after
 #: the first few gain little and each costs as much as the first
 MIN_ROUND_GAIN = 1e-4
+#: Candidate points per point of the exchange.  The exchange re-pairs far more than the TSP shortens (at 10^6
+#: random points it takes the first tour from 384 576 to 281 000 mm), and more candidates find more swaps:
+#: 16 against 10 ends the two-thread ordering of 10^6 random points 0.32 % shorter for 6 s more (of 61 s) and
+#: that of 2 * 10^5 0.09 % shorter for 1.2-1.7 s more on 1 or 2 threads; 24 gains 0.04 % more for as much
+#: again (benchmarks/RESULTS.md, "More candidates for the partner exchange").
+EXCHANGE_NEIGHBOURS = 16
 
 #: Blocks of steps whose sweeps run side by side with ``deterministic`` (on any thread count); without
 #: it, one block a thread.
@@ -226,7 +232,7 @@ def partner_exchange(
     machine: Machine,
     *,
     kc: int | None = None,
-    neighbours: int = 10,
+    neighbours: int = EXCHANGE_NEIGHBOURS,
     max_sweeps: int = 50,
     axis_scale=None,
     dwell=None,
@@ -423,7 +429,7 @@ def exchange_candidates(
     points: np.ndarray,
     steps: np.ndarray,
     *,
-    neighbours: int = 10,
+    neighbours: int = EXCHANGE_NEIGHBOURS,
     axis_scale=None,
     deadline: float | None = None,
     workers: int = 1,
