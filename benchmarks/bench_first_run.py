@@ -49,6 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-install", action="store_true", help="use this interpreter's coverplan, no fresh venv")
     ap.add_argument("--board", type=Path, default=BOARD, help="the board planned at --time-limit 10")
     args = ap.parse_args(argv)
+    if args.repeats < 1:
+        ap.error("--repeats: at least 1 (the warm demo runs on the last cold run's cache)")
     print(f"# {_cpu()}, {os.cpu_count()} CPUs, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
