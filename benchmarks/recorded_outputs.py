@@ -56,7 +56,7 @@ CASES: dict[str, list[str]] = {
     ],
     "stm32-slots-bits": [
         "plan", f"{B}/olimex_stm32mp157-olinuxino-lime2_revB1-PTH.drl", "-o", "{out}/plan.json", "--no-timings",
-        "--drills", "0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0,1.1,1.2,1.3,1.5,1.7,2.0,2.5,3.0,3.2",
+        "--drills", "0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0,1.1,1.2,1.3,1.5,1.7,2.0,2.5,3.0,3.2,3.4,4.0",
         "--drill-tolerance", "0.15", "--plating-allowance", "0.1", "--max-hits", "120",
         "--kinematics", "mechanical", "--objective", "time", "--report", "{out}/report.md",
         "--excellon-out", "{out}/heads", "--gcode-out", "{out}/prog.ngc", "--points-out", "{out}/points.csv",
@@ -126,9 +126,7 @@ def record(dest: Path, names: list[str]) -> None:
         out = dest / name
         out.mkdir(parents=True, exist_ok=True)
         args = [a.replace("{out}", str(out)) for a in CASES[name]]
-        if args[0] == "sweep":
-            args += ["--threads", "1"]
-        elif args[0] == "plan":
+        if args[0] == "plan":
             args += ["--threads", "2"]
         p = subprocess.run([sys.executable, "-m", "coverplan", *args], capture_output=True, env=env, check=False)
         (out / "_stdout").write_bytes(p.stdout)
