@@ -26,9 +26,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "src"))
 
 import coverplan  # noqa: E402
-from coverplan.io.toolmap import ToolMap, parse_drills  # noqa: E402
+from coverplan.drill.toolmap import ToolMap, parse_drills  # noqa: E402
 from coverplan.plan import check_plan  # noqa: E402
-from coverplan.solve import SolveParams  # noqa: E402
+from coverplan.planner import SolveParams  # noqa: E402
 
 DRILL = (".drl", ".txt", ".xnc", ".ncd", ".cnc", ".xln")
 STOCK = "0.3,0.35,0.4,0.5,0.55,0.6,0.7,0.8,0.9,1.0,1.1,1.2,1.3,1.5,1.7,2.0,2.2,2.5,3.0,3.1,3.2,3.4,3.8,4.0,4.7,5.7"

@@ -20,8 +20,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "src"))
 
 import coverplan  # noqa: E402
-from coverplan.io.panel import panelise  # noqa: E402
-from coverplan.solve import tool_passes  # noqa: E402
+from coverplan.io.read.panel import panelise  # noqa: E402
+from coverplan.planner import tool_passes  # noqa: E402
 
 DRILL = (".drl", ".txt", ".xnc", ".ncd", ".cnc", ".xln")
 

@@ -35,7 +35,7 @@ import numpy as np
 
 import coverplan
 from coverplan.io import read_points
-from coverplan.io.panel import panelise
+from coverplan.io.read.panel import panelise
 from coverplan.machine import Machine
 from coverplan.split import ktuple_best, split
 from coverplan.split.merge import merge_partials

@@ -60,7 +60,7 @@ def inputs(scale: int, rng) -> list[tuple[str, np.ndarray]]:
 #: runs the command line with ``coverplan.solve.solve`` timed (the planning, without reading and writing)
 _TIMED_CLI = """
 import sys, time
-import coverplan.solve as planner
+import coverplan.planner as planner
 solve, where = planner.solve, sys.argv[1]
 def timed(*a, **kw):
     t = time.perf_counter()
@@ -71,7 +71,7 @@ def timed(*a, **kw):
             f.write(repr(time.perf_counter() - t))
 planner.solve = timed
 sys.argv = ["coverplan"] + sys.argv[2:]
-from coverplan._entry import main
+from coverplan.cli.entry import main
 main()
 """
 

@@ -42,7 +42,7 @@ def main() -> None:
                         [
                             sys.executable,
                             "-m",
-                            "coverplan.cli",
+                            "coverplan.cli.app",
                             "plan",
                             str(data / rel),
                             *extra,

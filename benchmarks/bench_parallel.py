@@ -37,7 +37,7 @@ import json, resource, sys, time
 import numpy as np
 import coverplan
 from coverplan.io import read_points
-from coverplan.io.panel import panelise, parse_panel
+from coverplan.io.read.panel import panelise, parse_panel
 n, k, threads, limit, objective = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5]
 board, panel = sys.argv[6], sys.argv[7]
 if board == "none":

@@ -37,7 +37,7 @@ import json, resource, sys, time
 import numpy as np
 import coverplan
 from coverplan.io import read_points
-from coverplan.io.panel import panelise, parse_panel
+from coverplan.io.read.panel import panelise, parse_panel
 path, panel, k, split, tl, search, translation = sys.argv[1:3] + [int(sys.argv[3])] + sys.argv[4:8]
 if translation == "off":
     import coverplan.split

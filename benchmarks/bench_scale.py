@@ -62,7 +62,7 @@ import json, os, resource, sys, time
 import numpy as np
 import coverplan
 from coverplan.io import read_points
-from coverplan.io.panel import panel_of
+from coverplan.io.read.panel import panel_of
 what, threads, tl, baseline = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4] == "1"
 tl = None if tl == "none" else float(tl)
 if what.startswith("random:"):

@@ -43,7 +43,7 @@ import numpy as np
 
 import coverplan
 from coverplan.io import read_points
-from coverplan.io.panel import panelise, parse_panel
+from coverplan.io.read.panel import panelise, parse_panel
 from coverplan.split import split as split_points
 from coverplan.split.greedy import band_greedy
 from coverplan.tsp import solve

@@ -34,7 +34,7 @@ from bench_tsp import DATA, lkh_reference  # noqa: E402
 def _child(path, threads, limit, seed, deterministic):
     import numpy as np
 
-    from coverplan.io.tsplib import read_tsplib
+    from coverplan.io.read.tsplib import read_tsplib
     from coverplan.tsp import solve
 
     name, coords = read_tsplib(path)

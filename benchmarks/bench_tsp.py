@@ -40,7 +40,7 @@ def lkh_reference(data=DATA):
 def _child(path, limit, seed):
     import numpy as np
 
-    from coverplan.io.tsplib import read_tsplib
+    from coverplan.io.read.tsplib import read_tsplib
     from coverplan.tsp import solve
 
     name, coords = read_tsplib(path)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from coverplan import InputError, SolveParams, choices
-from coverplan.cli import main
+from coverplan.cli.app import main
 
 
 def _choices_of(command: str, option: str) -> list:
@@ -42,7 +42,7 @@ def test_the_sweep_offers_the_objectives_marked_for_it():
 
 def test_the_implementations_name_the_registries():
     from coverplan.io import FORMATS
-    from coverplan.io.outputs import write_outputs
+    from coverplan.io.write.outputs import write_outputs
     from coverplan.order.search import OBJECTIVES as SEARCH_OBJECTIVES
     from coverplan.split import METHODS
 
@@ -81,7 +81,7 @@ def test_every_registry_entry_names_a_function_that_exists():
 
 def read_xyz_points(path, text):
     """A test input format: one "x y z" line a point (z dropped)."""
-    from coverplan.io.pointset import PointSet, _default_tools
+    from coverplan.io.read.pointset import PointSet, _default_tools
 
     xy = np.array([[float(v) for v in ln.split()[:2]] for ln in text.splitlines() if ln.strip()])
     return PointSet(xy=xy, tool=np.zeros(len(xy), dtype=np.int64), tools=_default_tools(), source=str(path), fmt="xyz")

@@ -17,7 +17,11 @@ from coverplan.io import write_points_csv
 
 def run(*args, cwd=None):
     return subprocess.run(
-        [sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=600
+        [sys.executable, "-m", "coverplan.cli.app", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
     )
 
 
@@ -297,7 +301,8 @@ def test_a_failing_output_leaves_none_of_the_run(tmp_path, csv_points, monkeypat
     import numpy as np
 
     import coverplan
-    from coverplan.io import files, read_points
+    from coverplan.io import read_points
+    from coverplan.io.write import files
 
     ps = read_points(csv_points)
     p = coverplan.solve(ps, coverplan.Machine(2))

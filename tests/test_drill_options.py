@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from conftest import DATA, assert_valid_plan
 
+from coverplan.drill.toolmap import apply_mapping
 from coverplan.io import read_points
-from coverplan.io.panel import panelise
-from coverplan.io.toolmap import apply_mapping
+from coverplan.io.read.panel import panelise
 from coverplan.plan import Plan, read_plan
 
 BOARD = DATA / "excellon" / "boards" / "olimex_a20-olinuxino-micro_revL1-Drill.xnc"
@@ -21,7 +21,11 @@ STOCK = "0.3,0.35,0.4,0.5,0.6,0.7,0.8,0.9,1.0,1.1,1.2,1.3,1.5,1.6,2.0,2.5,3.0,3.
 
 def run(*args, cwd=None):
     return subprocess.run(
-        [sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=900
+        [sys.executable, "-m", "coverplan.cli.app", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=900,
     )
 
 
@@ -182,10 +186,10 @@ def test_bad_drill_input_is_one_line_exit_2_nothing_written(tmp_path, args, file
 
 def test_the_options_module_starts_without_the_planner():
     from coverplan import drill_options
-    from coverplan.io import toolmap
+    from coverplan.drill import toolmap
 
     assert drill_options.DEFAULT_TOLERANCE == toolmap.DEFAULT_TOLERANCE
-    code = "import sys, coverplan.drill_options; print('coverplan.io' in sys.modules)"
+    code = "import sys, coverplan.cli.drills; print('coverplan.io' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
 
 

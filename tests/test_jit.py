@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from coverplan import _jit
+from coverplan.jit import compile as _jit
 
 
 def _copy_package(tmp_path) -> Path:

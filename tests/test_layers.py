@@ -16,53 +16,62 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 
 #: floor of each part (the longest matching prefix wins); lowest first
 FLOORS = {
-    # ground: errors, registries, resources
+    # ground: errors, registries, resources, the clock, lazy faces, how kernels compile
     "coverplan.exceptions": 0,
     "coverplan.choices": 0,
     "coverplan.resources": 0,
-    "coverplan._jit": 0,  # how kernels compile and cache
-    "coverplan._renamed": 0,  # the old spellings of renamed keywords
-    # the machine's geometry, the TSP engine, raw input handling
+    "coverplan.clock": 0,
+    "coverplan.lazy": 0,
+    "coverplan.jit.compile": 0,
+    # the machine's geometry, the TSP engine, raw input, committing files, the shop's drills
     "coverplan.machine": 1,
     "coverplan.neighbours": 1,
     "coverplan.tsp": 1,
-    "coverplan.io.pointset": 1,
-    "coverplan.io.text": 1,
-    "coverplan.io.files": 1,
+    "coverplan.jit": 1,  # the face and the cache folder (whether the machine's kernels are cached)
+    "coverplan.io": 1,  # the face: names only
+    "coverplan.io.read.pointset": 1,
+    "coverplan.io.read.text": 1,
+    "coverplan.io.write.files": 1,
+    "coverplan.io.write.points": 1,
+    "coverplan.drill": 1,  # bits, tool maps, bit life (numpy only): used by order/ and kinematics/ alike
     # costs, kinematics, split; the readers
     "coverplan.metrics": 2,
     "coverplan.kinematics": 2,
     "coverplan.split": 2,
-    "coverplan.io": 2,
-    "coverplan.order.bits": 2,  # bit life: hit counts of a step sequence (numpy only); the kinematics count its stops
+    "coverplan.io.read": 2,
     # order, the plan record, the oracle
     "coverplan.order": 3,
     "coverplan.plan": 3,
     "coverplan.optimum": 3,
-    # writers of one kind: pictures, head programs
+    # writers of one kind: pictures, head programs, the G-code program, the report
     "coverplan.pictures": 4,
-    "coverplan.io.heads": 4,
-    "coverplan.io.gcode": 4,
-    "coverplan.io.report": 4,
-    # all outputs together; the planner
-    "coverplan.io.outputs": 5,
-    "coverplan.solve": 5,
+    "coverplan.io.write": 4,
+    # all outputs together; the planner; the warm-up process (it plans)
+    "coverplan.io.write.outputs": 5,
+    "coverplan.planner": 5,
+    "coverplan.jit.warmup": 5,
+    "coverplan.jit.__main__": 5,
     "coverplan.verify": 6,
     "coverplan.sweep": 6,
     # the face
     "coverplan.cli": 7,
-    "coverplan.cli_inputs": 7,
-    "coverplan.console": 7,
-    "coverplan.drill_options": 7,
-    "coverplan.signals": 7,
-    "coverplan._entry": 7,
     "coverplan.__main__": 7,
     "coverplan": 7,
 }
 
 #: the readers: they import no machine model and no kinematics
-READERS = ("coverplan.io.pointset", "coverplan.io.text", "coverplan.io.points", "coverplan.io.tsplib")
-READERS += ("coverplan.io.excellon", "coverplan.io.panel", "coverplan.io.files", "coverplan.io.csvfile")
+READERS = (
+    "coverplan.io.read.pointset",
+    "coverplan.io.read.text",
+    "coverplan.io.read.points",
+    "coverplan.io.read.tsplib",
+)
+READERS += (
+    "coverplan.io.read.excellon",
+    "coverplan.io.read.panel",
+    "coverplan.io.write.files",
+    "coverplan.io.read.csvfile",
+)
 
 
 def _modules() -> dict[str, Path]:
@@ -152,7 +161,7 @@ def test_readers_import_no_machine_model(reader):
     assert not bad, bad
 
 
-@pytest.mark.parametrize("face", ["coverplan.cli", "coverplan.sweep"])
+@pytest.mark.parametrize("face", ["coverplan.cli.app", "coverplan.sweep"])
 def test_the_cli_and_the_sweep_import_no_kinematics(face):
     bad = {
         (a, b)

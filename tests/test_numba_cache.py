@@ -6,7 +6,7 @@ import os
 import subprocess
 import sys
 
-from coverplan._numba_cache import choose_cache_dir
+from coverplan.jit.cache import choose_cache_dir
 
 
 def _only(*writable):
@@ -37,7 +37,7 @@ def test_read_only_install_with_unwritable_home_gets_the_temporary_folder(tmp_pa
 
 def test_cold_cache_is_detected_and_said(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
-    code = "from coverplan._numba_cache import kernels_cached; print(kernels_cached())"
+    code = "from coverplan.jit.cache import kernels_cached; print(kernels_cached())"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert r.stdout.strip() == "False", r.stderr
 

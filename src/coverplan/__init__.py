@@ -14,7 +14,7 @@ cheap until a name is used:
 - :class:`PointSet`, :func:`read_points`, :func:`panelise`, :func:`combine`
   (several files as one) and :class:`Transform` (registration) (input);
 - :class:`SolveParams`, :func:`solve` (the one planning call; its parts are
-  the modules of :mod:`coverplan.solve`);
+  the package :mod:`coverplan.planner`);
 - :class:`Plan`, :func:`check_plan`, :func:`read_plan` (the plan file);
 - :func:`write_outputs` (plan, picture, page, steps CSV, head programs,
   committed together);
@@ -23,45 +23,31 @@ cheap until a name is used:
 
 from __future__ import annotations
 
-import importlib
-
-from ._numba_cache import ensure_cache_dir
+from coverplan.jit.cache import ensure_cache_dir
+from coverplan.lazy import faces
 
 ensure_cache_dir()  # before numba is imported: a writable cache even for a read-only install
 
 __version__ = "0.1.0"
 
-_EXPORTS = {
-    "InputError": ("coverplan.exceptions", "InputError"),
-    "Machine": ("coverplan.machine", "Machine"),
-    "MachineSpec": ("coverplan.kinematics", "MachineSpec"),
-    "load_machine_spec": ("coverplan.kinematics", "load_machine_spec"),
-    "machine_preset": ("coverplan.kinematics", "preset"),
-    "PointSet": ("coverplan.io", "PointSet"),
-    "read_points": ("coverplan.io", "read_points"),
-    "panelise": ("coverplan.io.panel", "panelise"),
-    "combine": ("coverplan.io.combine", "combine"),
-    "Transform": ("coverplan.io.transform", "Transform"),
-    "SolveParams": ("coverplan.solve", "SolveParams"),
-    "solve": ("coverplan.solve", "solve"),
-    "Plan": ("coverplan.plan", "Plan"),
-    "check_plan": ("coverplan.plan", "check_plan"),
-    "read_plan": ("coverplan.plan", "read_plan"),
-    "write_outputs": ("coverplan.io.outputs", "write_outputs"),
+_NAMES = {
+    "InputError": "coverplan.exceptions",
+    "Machine": "coverplan.machine",
+    "MachineSpec": "coverplan.kinematics",
+    "load_machine_spec": "coverplan.kinematics",
+    "machine_preset": "coverplan.kinematics:preset",
+    "PointSet": "coverplan.io.read.pointset",
+    "read_points": "coverplan.io.read.points",
+    "panelise": "coverplan.io.read.panel",
+    "combine": "coverplan.io.read.combine",
+    "Transform": "coverplan.io.read.transform",
+    "SolveParams": "coverplan.planner.params",
+    "solve": "coverplan.planner",
+    "Plan": "coverplan.plan",
+    "check_plan": "coverplan.plan",
+    "read_plan": "coverplan.plan",
+    "write_outputs": "coverplan.io.write.outputs",
 }
 
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str):
-    try:
-        module, attr = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module 'coverplan' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), attr)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(list(globals()) + list(_EXPORTS))
+__all__ = sorted(_NAMES)
+__getattr__, __dir__ = faces(__name__, _NAMES)

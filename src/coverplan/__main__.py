@@ -1,5 +1,5 @@
 """``python -m coverplan``: the same command line as the ``coverplan`` script."""
 
-from ._entry import main
+from coverplan.cli.entry import main
 
 main()

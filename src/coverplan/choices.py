@@ -137,7 +137,7 @@ class InputFormat:
         reads the decoded text of one file.
     options
         The read options it takes besides the common ones (scale, fit, transform), passed by name;
-        ``limits`` is the :class:`~coverplan.io.text.ReadLimits` of the reading.
+        ``limits`` is the :class:`~coverplan.io.read.text.ReadLimits` of the reading.
     lenient_text
         Its text is decoded leniently (bytes that are not UTF-8 or Latin-1 do not stop the reading).
     """
@@ -155,14 +155,14 @@ class InputFormat:
 
 #: Input formats of :func:`coverplan.read_points`: a new format is an entry here and its reader's module.
 INPUT_FORMATS: dict[str, InputFormat] = {
-    "csv": InputFormat("x,y in mm (optional tool, dwell columns)", "CSV", ".io.csvfile:read_csv_points"),
+    "csv": InputFormat("x,y in mm (optional tool, dwell columns)", "CSV", ".io.read.csvfile:read_csv_points"),
     "tsplib": InputFormat(
-        "TSPLIB .tsp with 2-D node coordinates", "TSPLIB", ".io.tsplib:read_tsplib_points", options=("limits",)
+        "TSPLIB .tsp with 2-D node coordinates", "TSPLIB", ".io.read.tsplib:read_tsplib_points", options=("limits",)
     ),
     "excellon": InputFormat(
         "Excellon drill file",
         "Excellon",
-        ".io.excellon:read_excellon_text",
+        ".io.read.excellon:read_excellon_text",
         options=("units", "number_format", "zeros", "slot_cusp", "skip_routes"),
         lenient_text=True,
     ),
@@ -197,7 +197,7 @@ class Output:
         The target's name in messages ("plan file").
     render
         ``"module:function"`` (imported on first use): ``function(job, target) -> [(path, bytes), ...]``
-        renders the files of ``target`` in memory (``job``: :class:`coverplan.io.outputs.OutputJob`).
+        renders the files of ``target`` in memory (``job``: :class:`coverplan.io.write.outputs.OutputJob`).
     suffixes
         The names it may end in (None: any).
     files
@@ -228,13 +228,13 @@ OUTPUTS: dict[str, Output] = {
         "one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and heads, M100+r "
         "P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it",
         "G-code program",
-        ".io.gcode:render_gcode",
-        files=".io.gcode:gcode_targets",
+        ".io.write.gcode:render_gcode",
+        files=".io.write.gcode:gcode_targets",
     ),
     "points_csv": Output(
         "the points as planned (holes, slot hits, after --panel), x,y in the plan's index order",
         "points CSV",
-        ".io.points:render_points_csv",
+        ".io.write.points:render_points_csv",
     ),
     "plan_json": Output("the plan file", "plan file", ".plan.records:render_plan_json"),
     "plot": Output(
@@ -247,20 +247,20 @@ OUTPUTS: dict[str, Output] = {
     "steps_csv": Output(
         "one CSV row a step: step, pass, tool, and x, y, point of each head",
         "steps CSV",
-        ".io.outputs:render_steps_csv",
+        ".io.write.outputs:render_steps_csv",
     ),
     "excellon_dir": Output(
         "one Excellon program per head (head0.drl, ...) into this folder",
         "head program",
-        ".io.heads:render_heads",
-        files=".io.heads:head_targets",
+        ".io.write.heads:render_heads",
+        files=".io.write.heads:head_targets",
         folder=True,
     ),
     "report": Output(
         "the job report (.md, .csv or .json): per pass the bit, tools, holes, hits per head, bit changes, "
         "travel and seconds; totals against one head; why the gain is what it is",
         "job report",
-        ".io.report:render_report",
+        ".io.write.report:render_report",
         suffixes=(".md", ".csv", ".json"),
     ),
 }

@@ -51,10 +51,9 @@ from functools import cached_property
 
 import numpy as np
 
-from ._jit import njit
-from ._renamed import renamed_fields
-from .exceptions import InputError
-from .resources import MAX_COORD
+from coverplan.exceptions import InputError
+from coverplan.jit.compile import njit
+from coverplan.resources import MAX_COORD
 
 SCALE = 10_000_000  # quanta per mm (1 quantum = 1e-7 mm)
 
@@ -62,7 +61,6 @@ Y_RULES = ("range", "mean")
 SPACINGS = ("gantry", "paper")
 
 
-@renamed_fields({"robots": "heads"})
 @dataclass(frozen=True)
 class Machine:
     """A gantry of K = ``heads`` heads.

@@ -52,9 +52,9 @@ import numpy as np
 from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 
-from .machine import Machine, as_points, quantise, row_feasible_q
-from .metrics import closed_travel
-from .plan import OptimumStats, Plan
+from coverplan.machine import Machine, as_points, quantise, row_feasible_q
+from coverplan.metrics import closed_travel
+from coverplan.plan import OptimumStats, Plan
 
 __all__ = ["MAX_POINTS", "joint_optimum", "min_steps", "placed_tuples", "sequence_travel"]
 

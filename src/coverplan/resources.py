@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 
-from .exceptions import InputError
+from coverplan.exceptions import InputError
 
 __all__ = [
     "MAX_COORD",

@@ -13,15 +13,15 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-from . import choices
-from .choices import INPUT_FORMATS
-from .exceptions import InputError
-from .io import read_points
-from .io.combine import combine, input_record
-from .io.panel import panel_of
-from .io.transform import apply_transform, transform_of
-from .machine import Machine
-from .plan import Plan, check_plan, read_plan_json
+from coverplan import choices
+from coverplan.choices import INPUT_FORMATS
+from coverplan.exceptions import InputError
+from coverplan.io import read_points
+from coverplan.io.read.combine import combine, input_record
+from coverplan.io.read.panel import panel_of
+from coverplan.io.read.transform import apply_transform, transform_of
+from coverplan.machine import Machine
+from coverplan.plan import Plan, check_plan, read_plan_json
 
 __all__ = ["READ_OPTIONS", "Verdict", "input_block", "read_as_recorded", "read_input", "read_recorded", "verify_plan"]
 
@@ -36,8 +36,8 @@ _NOT_RECORDED = ("units_stated",)
 def read_input(path, read: dict, panel: dict | None = None, *, limits=None, merge_files=False, transform=None):
     """The points of ``path`` read with ``read`` (:data:`READ_OPTIONS`), stepped into ``panel``, then registered.
 
-    ``path`` may be a list of files (one point set, :func:`coverplan.io.combine.combine`; ``merge_files``:
-    one pass per drill size across them); ``transform`` (a :class:`~coverplan.io.transform.Transform`)
+    ``path`` may be a list of files (one point set, :func:`coverplan.io.read.combine.combine`; ``merge_files``:
+    one pass per drill size across them); ``transform`` (a :class:`~coverplan.io.read.transform.Transform`)
     maps the points, the panel included, to machine coordinates.
     """
     ps = read_points(path, limits=limits, merge_files=merge_files, **read)
@@ -188,7 +188,7 @@ def verify_plan(input_path, plan_path, *, read: dict | None = None, kinematics=N
     ps = read_as_recorded(input_path, raw, read or {})
     problems = check_plan(ps.xy, raw)
     if not problems and (ps.slots or ps.fmt == "excellon"):  # a points CSV does not know the slots
-        from .order.slots import slot_block_problems
+        from coverplan.order.slots import slot_block_problems
 
         problems = slot_block_problems(ps.slots, raw.get("slots"))
     m = raw.get("machine")
@@ -203,7 +203,7 @@ def verify_plan(input_path, plan_path, *, read: dict | None = None, kinematics=N
         p.machine = Machine(p.machine.heads, p.machine.delta, p.machine.s_min, spacing=spacing)
     motion = None
     if kinematics is not None:
-        from .kinematics import check_motion, resolve_machine_spec
+        from coverplan.kinematics import check_motion, resolve_machine_spec
 
         spec = resolve_machine_spec(kinematics)
         for policy in ("synchronous", "overlapped"):

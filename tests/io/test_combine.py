@@ -1,4 +1,4 @@
-"""Several files of one job in one call (coverplan.io.combine): the points file by file, each file its
+"""Several files of one job in one call (coverplan.io.read.combine): the points file by file, each file its
 own group of tool passes in the order given or equal drill sizes merged, the plan's record of the files,
 verify reading them all again, and units that conflict."""
 
@@ -15,8 +15,8 @@ from conftest import DATA, assert_valid_plan
 import coverplan
 from coverplan import InputError
 from coverplan.io import combine
-from coverplan.io.pointset import PointSet
-from coverplan.solve import tool_passes
+from coverplan.io.read.pointset import PointSet
+from coverplan.planner import tool_passes
 
 BOARDS = DATA / "excellon" / "boards"
 PTH = BOARDS / "olimex_a64-olinuxino_revG-PTH.drl"
@@ -77,7 +77,7 @@ def test_a_list_of_point_sets_is_one_plan():
 
 
 def test_combine_offsets_each_files_slots_and_a_transform_keeps_them():
-    from coverplan.io.transform import Transform, apply_transform
+    from coverplan.io.read.transform import Transform, apply_transform
 
     a, b = _two()
     a.slots, b.slots = [[0, 2]], [[1, 0]]

@@ -1,4 +1,4 @@
-"""Tests of coverplan.io.csvfile, the CSV reader (through read_points, which hands it the text)."""
+"""Tests of coverplan.io.read.csvfile, the CSV reader (through read_points, which hands it the text)."""
 
 from __future__ import annotations
 

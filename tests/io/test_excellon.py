@@ -10,7 +10,7 @@ from conftest import DATA as SHARED_DATA
 
 from coverplan.exceptions import InputError
 from coverplan.io import PointSet, read_points
-from coverplan.io.excellon import parse_number_format
+from coverplan.io.read.excellon import parse_number_format
 
 DATA = SHARED_DATA / "excellon"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="shared Excellon data not present")
@@ -322,7 +322,7 @@ def test_fuzz_excellon_pointset_or_inputerror(tmp_path, text):
 
 
 def test_slot_pitch_leaves_the_cusp():
-    from coverplan.io.excellon import slot_pitch
+    from coverplan.io.read.excellon import slot_pitch
 
     for dia, cusp in ((1.0, 0.01), (0.6, 0.002), (2.4, 0.05)):
         p = slot_pitch(dia, cusp)
@@ -332,7 +332,7 @@ def test_slot_pitch_leaves_the_cusp():
 
 
 def test_slot_hits_equally_spaced_with_both_ends():
-    from coverplan.io.excellon import slot_hits, slot_pitch
+    from coverplan.io.read.excellon import slot_hits, slot_pitch
 
     hits = slot_hits([(0, 0), (3, 4)], 1.0, 0.01)
     d = np.hypot(*np.diff(hits, axis=0).T)
@@ -347,7 +347,7 @@ def test_slot_hits_equally_spaced_with_both_ends():
 def test_kicad_oval_holes_in_rout_mode(tmp_path):
     from excellon_cases import OVALS, kicad_with_ovals
 
-    from coverplan.io.excellon import slot_pitch
+    from coverplan.io.read.excellon import slot_pitch
 
     p = tmp_path / "kicad-PTH.drl"
     p.write_text(kicad_with_ovals())
@@ -368,7 +368,7 @@ def test_kicad_oval_holes_in_rout_mode(tmp_path):
 
 
 def test_g85_slots_of_real_boards_as_hits(data_dir):
-    from coverplan.io.excellon import slot_pitch
+    from coverplan.io.read.excellon import slot_pitch
 
     ps = read_points(data_dir / "excellon" / "boards" / "opencellular_power-unit_revA-PTH.drl")
     assert ps.meta["slots_g85"] == 6 == len(ps.slots)

@@ -14,7 +14,7 @@ from excellon_cases import INCH, board, body, number, tool_table
 
 from coverplan.exceptions import InputError
 from coverplan.io import read_points
-from coverplan.io.excellon import overlap_fraction
+from coverplan.io.read.excellon import overlap_fraction
 
 XY, DIA = board()
 NAMES = ["T1", "T2", "T3", "T4"]

@@ -1,8 +1,8 @@
-"""Parts of the Excellon reader (coverplan.io.excellon): tool names, plated flags, setting sources."""
+"""Parts of the Excellon reader (coverplan.io.read.excellon): tool names, plated flags, setting sources."""
 
 from __future__ import annotations
 
-from coverplan.io import excellon
+from coverplan.io.read import excellon
 
 
 def test_tool_names():

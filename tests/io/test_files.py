@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from coverplan.exceptions import InputError
-from coverplan.io import files
+from coverplan.io.write import files
 
 
 @pytest.mark.skipif(not Path("/proc/version").is_file(), reason="needs Linux's /proc")

@@ -18,8 +18,8 @@ from excellon_cases import board
 from scipy.spatial import cKDTree
 
 from coverplan.exceptions import InputError
-from coverplan.io.gcode import BIT_MCODE_BASE, MCODE_BASE, TABLE_AXIS, gcode_text, head_axes, write_gcode
-from coverplan.io.pointset import PointSet
+from coverplan.io.read.pointset import PointSet
+from coverplan.io.write.gcode import BIT_MCODE_BASE, MCODE_BASE, TABLE_AXIS, gcode_text, head_axes, write_gcode
 from coverplan.machine import Machine
 from coverplan.plan import Plan, read_plan
 
@@ -190,7 +190,7 @@ def test_linuxcnc_replays_a_four_head_plan(tmp_path, units):
 
 def bit_plan(limit: int = 3):
     """Two copies, two heads, every tool good for ``limit`` hits: the plan's bit changes."""
-    from coverplan.order.bits import bit_changes
+    from coverplan.drill.bits import bit_changes
 
     plan, ps, passes = copies_plan(2)
     for t in ps.tools:
@@ -270,7 +270,7 @@ def _cli_plan(tmp_path, k, extra=()):
 
 def _panel_points():
     from coverplan.io import read_points
-    from coverplan.io.panel import panel_of
+    from coverplan.io.read.panel import panel_of
 
     return panel_of(read_points(BOARD), "2x2", None, "5")
 

@@ -26,7 +26,7 @@ import pytest
 from conftest import DATA, ROOT, assert_valid_plan
 from scipy.spatial import cKDTree
 
-from coverplan.io.gcode import MCODE_BASE, TABLE_AXIS, head_axes, write_gcode
+from coverplan.io.write.gcode import MCODE_BASE, TABLE_AXIS, head_axes, write_gcode
 
 DEBIAN_PYTHON = "/usr/bin/python3"
 DRIVER = ROOT / "tests" / "linuxcnc_sim.py"

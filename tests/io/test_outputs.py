@@ -1,4 +1,4 @@
-"""Outputs of a plan (coverplan.io.outputs): steps CSV, per-head Excellon files (read back with gerbonara)."""
+"""Outputs of a plan (coverplan.io.write.outputs): steps CSV, per-head Excellon files (read back with gerbonara)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from conftest import DATA, assert_valid_plan
 
 from coverplan import InputError, Machine, Plan
 from coverplan.io import read_points
-from coverplan.io.outputs import tool_codes, write_excellon_heads, write_steps_csv
-from coverplan.io.pointset import PointSet
+from coverplan.io.read.pointset import PointSet
+from coverplan.io.write.outputs import tool_codes, write_excellon_heads, write_steps_csv
 
 BOARDS = DATA / "excellon" / "boards"
 
@@ -289,8 +289,8 @@ def test_points_csv_and_head_programs_of_a_plan_with_slots(tmp_path):
     from conftest import VERIFY_SCRIPT
     from excellon_cases import kicad_with_ovals
 
-    from coverplan.io.outputs import write_outputs
-    from coverplan.solve import solve
+    from coverplan.io.write.outputs import write_outputs
+    from coverplan.planner import solve
 
     drl = tmp_path / "b.drl"
     drl.write_text(kicad_with_ovals())
@@ -313,7 +313,7 @@ def test_points_csv_and_head_programs_of_a_plan_with_slots(tmp_path):
 
 
 def _targets(tmp_path, **kw):
-    from coverplan.io.outputs import output_targets
+    from coverplan.io.write.outputs import output_targets
 
     return output_targets(heads=2, **kw)
 
@@ -355,7 +355,7 @@ def test_special_files_are_never_replaced(tmp_path):
 
 
 def test_tsp_tour_never_replaces_the_instance(tmp_path):
-    from coverplan.io.tsplib import run_tsp_command
+    from coverplan.io.read.tsplib import run_tsp_command
 
     inst = tmp_path / "a.tsp"
     inst.write_text(

@@ -1,4 +1,4 @@
-"""Panels (coverplan.io.panel): copies of a board at a pitch or a gap, their holes and tools, and the
+"""Panels (coverplan.io.read.panel): copies of a board at a pitch or a gap, their holes and tools, and the
 parsing of ``--panel`` and ``--pitch`` / ``--gap`` values."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from conftest import DATA
 
 from coverplan import InputError
 from coverplan.io import read_points
-from coverplan.io.panel import panelise, parse_pair, parse_panel
-from coverplan.io.pointset import PointSet
+from coverplan.io.read.panel import panelise, parse_pair, parse_panel
+from coverplan.io.read.pointset import PointSet
 
 BOARDS = DATA / "excellon" / "boards"
 

@@ -1,4 +1,4 @@
-"""Tests of coverplan.io.points: read_points (detection, limits, scale/fit), the TSPLIB reader, atomic writes."""
+"""Tests of coverplan.io.read.points: read_points (detection, limits, scale/fit), the TSPLIB reader, atomic writes."""
 
 from __future__ import annotations
 

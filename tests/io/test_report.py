@@ -11,7 +11,7 @@ import pytest
 
 from coverplan.exceptions import InputError
 from coverplan.io import PointSet
-from coverplan.io.report import job_report, report_table, report_text
+from coverplan.io.write.report import job_report, report_table, report_text
 from coverplan.kinematics import preset
 from coverplan.machine import Machine
 from coverplan.plan import Plan

@@ -5,9 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coverplan.exceptions import InputError
-from coverplan.io import PointSet, read_points
-from coverplan.io.toolmap import (
+from coverplan.drill.toolmap import (
     Bit,
     ToolMap,
     ToolMapping,
@@ -18,6 +16,8 @@ from coverplan.io.toolmap import (
     prepare_bits,
     read_tool_map,
 )
+from coverplan.exceptions import InputError
+from coverplan.io import PointSet, read_points
 
 
 def points(diameters, counts, plated=None, source=""):

@@ -1,4 +1,4 @@
-"""Registration (coverplan.io.transform): composition of scale, mirror, rotation and offset against a
+"""Registration (coverplan.io.read.transform): composition of scale, mirror, rotation and offset against a
 hand computation, fiducial fits that recover a known transform or refuse a set that does not fit, and
 plans made, verified and written in machine coordinates."""
 
@@ -15,9 +15,9 @@ from conftest import DATA, assert_valid_plan
 
 import coverplan
 from coverplan import InputError, Transform
-from coverplan.cli_inputs import FITS as CLI_FITS
-from coverplan.cli_inputs import MAX_RESIDUAL_MM as CLI_MAX_RESIDUAL
-from coverplan.io.transform import FITS, MAX_RESIDUAL_MM, apply_transform, read_fiducials, transform_of
+from coverplan.cli.inputs import FITS as CLI_FITS
+from coverplan.cli.inputs import MAX_RESIDUAL_MM as CLI_MAX_RESIDUAL
+from coverplan.io.read.transform import FITS, MAX_RESIDUAL_MM, apply_transform, read_fiducials, transform_of
 
 BOARD = DATA / "excellon" / "boards" / "ulx3s-NPTH.drl"
 

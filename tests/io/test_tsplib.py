@@ -1,4 +1,4 @@
-"""Tests of coverplan.io.tsplib: TSPLIB files of any dimension read or refused with the line at fault,
+"""Tests of coverplan.io.read.tsplib: TSPLIB files of any dimension read or refused with the line at fault,
 tours written atomically, the ``coverplan tsp`` command on real files."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from conftest import DATA as SHARED_DATA
 from naive_tsp import cheb_length
 
 from coverplan.exceptions import InputError
-from coverplan.io.tsplib import read_tsplib, run_tsp_command, write_tour
+from coverplan.io.read.tsplib import read_tsplib, run_tsp_command, write_tour
 
 DATA = SHARED_DATA / "tsp"
 

@@ -7,7 +7,7 @@ import pytest
 
 import coverplan
 from coverplan import Machine
-from coverplan.io.pointset import PointSet
+from coverplan.io.read.pointset import PointSet
 from coverplan.kinematics import point_dwell, preset, time_plan
 from coverplan.kinematics.compiled import plan_seconds
 from coverplan.plan import Plan

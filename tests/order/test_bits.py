@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coverplan.order.bits import (
+from coverplan.drill.bits import (
     bit_change_matrix,
     bit_change_summary,
     bit_changes,

@@ -18,8 +18,8 @@ from coverplan.optimum import joint_optimum
 from coverplan.order._search_kernels import _two_opt
 from coverplan.order.idle import tuple_positions
 from coverplan.order.search import joint_search
-from coverplan.solve.sequence import one_head_plan
-from coverplan.solve.timing import makespan
+from coverplan.planner.sequence import one_head_plan
+from coverplan.planner.timing import makespan
 from coverplan.split import split as split_points
 
 

@@ -7,10 +7,10 @@ import pytest
 from conftest import assert_valid_plan, contract_problems
 
 from coverplan.io import PointSet
-from coverplan.io.excellon import slot_hits
+from coverplan.io.read.excellon import slot_hits
 from coverplan.machine import Machine
 from coverplan.order.slots import insert_slots, pair_slots, slot_block_problems
-from coverplan.solve import solve
+from coverplan.planner import solve
 
 
 def board_with_slots(n_holes=60, seed=0, slots=None, tools=True):

@@ -17,7 +17,7 @@ from coverplan.order.timed import time_two_opt
 
 def _plan_cli(src, out, *options) -> dict:
     """``coverplan plan SRC -o OUT OPTIONS -q`` in a subprocess (must succeed); the plan file read back."""
-    cmd = [sys.executable, "-m", "coverplan.cli", "plan", str(src), "-o", str(out), *options, "-q"]
+    cmd = [sys.executable, "-m", "coverplan.cli.app", "plan", str(src), "-o", str(out), *options, "-q"]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     return json.loads(out.read_text())

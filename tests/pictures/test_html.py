@@ -245,8 +245,8 @@ def test_chromium_shows_the_time_strip(tmp_path, browser, board):
 
 def test_the_page_shows_the_job_report_table(tmp_path, browser):
     import coverplan
+    from coverplan.drill.toolmap import ToolMap, parse_drills
     from coverplan.io import PointSet
-    from coverplan.io.toolmap import ToolMap, parse_drills
 
     rng = np.random.default_rng(4)
     xy = rng.uniform(0, 200, (60, 2))

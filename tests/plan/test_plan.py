@@ -121,7 +121,7 @@ def test_read_plan_json_refuses_what_is_not_a_plan(tmp_path):
 
 def _cli(*args):
     return subprocess.run(
-        [sys.executable, "-m", "coverplan.cli", *map(str, args)], capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "coverplan.cli.app", *map(str, args)], capture_output=True, text=True, timeout=300
     )
 
 

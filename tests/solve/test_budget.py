@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from coverplan.solve.budget import SHARES, Budget
+from coverplan.planner.budget import SHARES, Budget
 
 
 def test_every_fixed_share_is_in_the_table_with_its_reason():

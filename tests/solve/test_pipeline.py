@@ -235,7 +235,7 @@ def test_head_tours_follow_the_steps():
 def test_the_baseline_beside_starts_once_the_split_is_done(monkeypatch):
     # the split uses every core: the single-head baseline's thread starts between the split and the ordering,
     # and the plan is the one it was (same seed, same plan)
-    from coverplan.solve import baseline, pipeline
+    from coverplan.planner import baseline, pipeline
 
     events = []
     split_passes, order_pass, start = pipeline.split_passes, pipeline.order_pass, baseline.SingleHeadBaseline.start

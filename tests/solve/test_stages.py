@@ -25,10 +25,10 @@ def test_the_polish_reorders_a_poor_sequence_with_its_steps_fixed():
     # a plan whose steps are shuffled is shortened, with the same steps (same tuples, any order is valid)
     import time
 
-    from coverplan.solve import SolveParams
-    from coverplan.solve.run import Run
-    from coverplan.solve.sequence import with_sequence
-    from coverplan.solve.stages import polish_stage
+    from coverplan.planner import SolveParams
+    from coverplan.planner.run import Run
+    from coverplan.planner.sequence import with_sequence
+    from coverplan.planner.stages import polish_stage
 
     rng = np.random.default_rng(3)
     pts = np.column_stack([rng.uniform(0, 450, 4000), rng.uniform(0, 300, 4000)])

@@ -7,8 +7,9 @@ import pytest
 from conftest import assert_valid_plan
 
 import coverplan
+from coverplan.jit import warmup
 from coverplan.machine import Machine
-from coverplan.solve import SolveParams, warmup
+from coverplan.planner import SolveParams
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 from coverplan import SolveParams
-from coverplan.cli import main
+from coverplan.cli.app import main
 from coverplan.io import write_points_csv
 from coverplan.machine import InputError
 

@@ -182,7 +182,10 @@ def small_tmpfs(tmp_path):
 
 def _plan_cli(*args):
     return subprocess.run(
-        [sys.executable, "-m", "coverplan.cli", "plan", *map(str, args)], capture_output=True, text=True, timeout=600
+        [sys.executable, "-m", "coverplan.cli.app", "plan", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
 
 
@@ -314,7 +317,7 @@ def _survey_case(rng, d):
 def test_survey_class_under_a_seed(tmp_path, trial):
     from click.testing import CliRunner
 
-    from coverplan.cli import main
+    from coverplan.cli.app import main
 
     rng = np.random.default_rng(3000 + trial)
     kind, args, expect, keep = _survey_case(rng, tmp_path)

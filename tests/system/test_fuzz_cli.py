@@ -17,7 +17,7 @@ from conftest import DATA, contract_problems
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from coverplan.cli import main
+from coverplan.cli.app import main
 from coverplan.io import read_points
 
 BASES = {

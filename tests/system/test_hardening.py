@@ -18,7 +18,7 @@ from coverplan.io import write_points_csv
 
 def _start(args, **kw):
     return subprocess.Popen(
-        [sys.executable, "-m", "coverplan.cli", *map(str, args)],
+        [sys.executable, "-m", "coverplan.cli.app", *map(str, args)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -111,7 +111,7 @@ def test_same_seed_byte_identical_plans_across_thread_settings(tmp_path):
             [
                 sys.executable,
                 "-m",
-                "coverplan.cli",
+                "coverplan.cli.app",
                 "plan",
                 str(src),
                 "-o",
@@ -139,7 +139,7 @@ def test_max_memory_refuses_before_starting(tmp_path):
     write_points_csv(src, rng.uniform(0, 300, (5000, 2)))
     out = tmp_path / "plan.json"
     r = subprocess.run(
-        [sys.executable, "-m", "coverplan.cli", "plan", str(src), "-o", str(out), "-q", "--max-memory", "50"],
+        [sys.executable, "-m", "coverplan.cli.app", "plan", str(src), "-o", str(out), "-q", "--max-memory", "50"],
         capture_output=True,
         text=True,
         timeout=300,

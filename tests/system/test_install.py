@@ -81,7 +81,7 @@ def test_wheel_runs_read_only_and_concurrently():
         env.pop("NUMBA_CACHE_DIR", None)
         code = (
             "import coverplan, sys; assert coverplan.__file__.startswith(sys.argv[1]), coverplan.__file__; "
-            "from coverplan.cli import main; sys.argv = ['coverplan', 'demo', '--out', sys.argv[2], '-q']; main()"
+            "from coverplan.cli.app import main; sys.argv = ['coverplan', 'demo', '--out', sys.argv[2], '-q']; main()"
         )
         procs = [
             subprocess.Popen(

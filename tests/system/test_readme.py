@@ -25,7 +25,7 @@ def test_python_example_runs(tmp_path, monkeypatch):
     names = {p.name for p in tmp_path.iterdir()}
     assert {"plan.json", "plan.png", "plan.html", "steps.csv", "heads", "plan.ngc", "plan-linuxcnc"} <= names
     assert sorted(p.name for p in (tmp_path / "heads").iterdir()) == [f"head{r}.drl" for r in range(4)]
-    from coverplan.io.panel import panelise
+    from coverplan.io.read.panel import panelise
 
     panel = panelise(read_points(board), 3, 2, gap=(5.0, 5.0))
     assert_valid_plan(panel.xy, read_plan_json(tmp_path / "plan.json"))

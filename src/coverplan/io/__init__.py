@@ -1,37 +1,27 @@
-"""Input and output of point sets: CSV, TSPLIB and Excellon readers, atomic writers.
+"""Input and output: :mod:`coverplan.io.read` (point sets from CSV, TSPLIB, Excellon; panels, several files,
+registration) and :mod:`coverplan.io.write` (the all-or-nothing commit of a run's outputs and their renderers).
 
 >>> from coverplan.io import read_points
 >>> ps = read_points("board.drl")          # doctest: +SKIP
->>> ps.xy.shape, ps.meta.get("slots")      # doctest: +SKIP
+>>> ps.xy.shape, ps.slots                  # doctest: +SKIP
 
-See :mod:`coverplan.io.points` for the readers and writers and
-:mod:`coverplan.io.excellon` for the Excellon specifics.
+The names below are the two floors' faces, imported on first use.
 """
 
-from .combine import combine
-from .points import (
-    FORMATS,
-    TSPLIB_2D_TYPES,
-    PointSet,
-    ReadLimits,
-    atomic_write,
-    detect_format,
-    read_limits,
-    read_points,
-    write_points_csv,
-)
-from .transform import Transform
+from coverplan.lazy import faces
 
-__all__ = [
-    "FORMATS",
-    "TSPLIB_2D_TYPES",
-    "PointSet",
-    "Transform",
-    "combine",
-    "ReadLimits",
-    "atomic_write",
-    "detect_format",
-    "read_limits",
-    "read_points",
-    "write_points_csv",
-]
+_NAMES = {
+    "FORMATS": "coverplan.io.read.points",
+    "TSPLIB_2D_TYPES": "coverplan.io.read.tsplib",
+    "PointSet": "coverplan.io.read.pointset",
+    "ReadLimits": "coverplan.io.read.text",
+    "Transform": "coverplan.io.read.transform",
+    "combine": "coverplan.io.read.combine",
+    "detect_format": "coverplan.io.read.points",
+    "read_limits": "coverplan.io.read.text",
+    "read_points": "coverplan.io.read.points",
+    "atomic_write": "coverplan.io.write.files",
+    "write_points_csv": "coverplan.io.write.points",
+}
+__all__ = sorted(_NAMES)
+__getattr__, __dir__ = faces(__name__, _NAMES)

@@ -44,11 +44,11 @@ One concern a module; everything is importable from here.
 
 # Besides __all__, the helpers that tests and other modules use (_centres, _Track, POLICIES,
 # TOL, ...) stay importable from here, hence the noqa.
-from .check import _min_difference, _range_over, check_motion  # noqa: F401
-from .objective import axis_scaled_coords, dwell_compatibility_weight, pair_move_time
-from .placement import _centres, _table_offsets, head_placement  # noqa: F401
-from .profiles import Trajectory, _cubic_min, _profile_phases, _Track, move_time  # noqa: F401
-from .simulate import (  # noqa: F401
+from coverplan.kinematics.check import _min_difference, _range_over, check_motion  # noqa: F401
+from coverplan.kinematics.objective import axis_scaled_coords, dwell_compatibility_weight, pair_move_time
+from coverplan.kinematics.placement import _centres, _table_offsets, head_placement  # noqa: F401
+from coverplan.kinematics.profiles import Trajectory, _cubic_min, _profile_phases, _Track, move_time  # noqa: F401
+from coverplan.kinematics.simulate import (  # noqa: F401
     GEOMETRIES,
     POLICIES,
     Motion,
@@ -58,7 +58,7 @@ from .simulate import (  # noqa: F401
     time_plan,
     time_summary,
 )
-from .spec import (  # noqa: F401
+from coverplan.kinematics.spec import (  # noqa: F401
     PRESETS,
     TOL,
     AxisLimits,

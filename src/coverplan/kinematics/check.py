@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import InputError
-from .profiles import Trajectory, _cubic_min
-from .simulate import TimeReport, _plan_arrays, time_plan
-from .spec import TOL, MachineSpec
+from coverplan.exceptions import InputError
+from coverplan.kinematics.profiles import Trajectory, _cubic_min
+from coverplan.kinematics.simulate import TimeReport, _plan_arrays, time_plan
+from coverplan.kinematics.spec import TOL, MachineSpec
 
 
 def check_motion(

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
-from ..machine import Machine
+from coverplan.jit.compile import njit
+from coverplan.machine import Machine
 
 __all__ = ["plan_seconds"]
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import InputError
-from .profiles import move_time
-from .spec import MachineSpec
+from coverplan.exceptions import InputError
+from coverplan.kinematics.profiles import move_time
+from coverplan.kinematics.spec import MachineSpec
 
 
 def axis_scaled_coords(positions, spec: MachineSpec) -> np.ndarray:

@@ -32,8 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import InputError
-from .spec import TOL
+from coverplan.exceptions import InputError
+from coverplan.kinematics.spec import TOL
 
 
 def _table_offsets(ys: np.ndarray, busy: np.ndarray, delta: float) -> np.ndarray:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .spec import AxisLimits
+from coverplan.kinematics.spec import AxisLimits
 
 
 def move_time(distance, vmax: float, amax: float, jerk: float | None = None):

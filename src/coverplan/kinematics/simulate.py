@@ -41,10 +41,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import InputError
-from .placement import _centres, _table_offsets
-from .profiles import Trajectory, _profile_phases, _Track
-from .spec import MachineSpec, point_dwell
+from coverplan.exceptions import InputError
+from coverplan.kinematics.placement import _centres, _table_offsets
+from coverplan.kinematics.profiles import Trajectory, _profile_phases, _Track
+from coverplan.kinematics.spec import MachineSpec, point_dwell
 
 POLICIES = ("synchronous", "overlapped", "eager")
 GEOMETRIES = ("gantry", "paper")
@@ -184,7 +184,7 @@ def time_plan(
         ``[(head, step), ...]`` fresh bits (each stop costs
         ``spec.bit_change_s``, shared by the heads changing at it); default
         the plan's ``bit_changes``, else those of the tools' hit limits
-        (:func:`coverplan.order.bits.bit_changes`).
+        (:func:`coverplan.drill.bits.bit_changes`).
     geometry
         Default: the plan machine's spacing rule.  ``"gantry"``: centres
         within ``delta`` of their points and ``s_min`` apart (every plan of
@@ -222,7 +222,7 @@ def time_plan(
     tc = np.where(_tool_changes(steps, busy, tl), spec.tool_change, 0.0)
     tc_tool = tc
     if spec.bit_change_s > 0:
-        from ..order.bits import bit_change_matrix, plan_bit_changes
+        from coverplan.drill.bits import bit_change_matrix, plan_bit_changes
 
         bc = plan_bit_changes(plan, tl, tools) if bit_changes is None else bit_changes
         if bc:
@@ -240,7 +240,7 @@ def bit_stop_seconds(plan, points, spec) -> float:
     """Seconds the bit changes of ``plan`` add to its synchronous makespan on ``spec``.
 
     The changes are the plan's own ``bit_changes``, else those of the hit
-    limits of ``points``' tools (:func:`coverplan.order.bits.plan_bit_changes`).
+    limits of ``points``' tools (:func:`coverplan.drill.bits.plan_bit_changes`).
     Each step with a change stops the machine ``spec.bit_change_s``, less any
     tool change of that step (the heads change bits during it): added to the
     compiled model (:func:`coverplan.kinematics.compiled.plan_seconds`, which
@@ -249,7 +249,7 @@ def bit_stop_seconds(plan, points, spec) -> float:
     bc_s = float(getattr(spec, "bit_change_s", 0.0) or 0.0)
     if bc_s <= 0:
         return 0.0
-    from ..order.bits import plan_bit_changes
+    from coverplan.drill.bits import plan_bit_changes
 
     tool = np.asarray(points.tool, dtype=np.int64)
     changes = plan_bit_changes(plan, tool, getattr(points, "tools", None))

@@ -18,9 +18,8 @@ from pathlib import Path
 import numpy as np
 import tomllib
 
-from .._renamed import renamed_fields
-from ..exceptions import InputError
-from ..machine import Machine
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine
 
 PRESETS = ("laser", "mechanical")
 TOL = 1e-6  # mm, as the contract
@@ -63,7 +62,6 @@ class AxisLimits:
             object.__setattr__(self, name, v)
 
 
-@renamed_fields({"robots": "heads"})
 @dataclass(frozen=True)
 class MachineSpec:
     """The kinematics and process times of a machine.
@@ -85,7 +83,7 @@ class MachineSpec:
         Seconds for a head to change its tool (>= 0).
     bit_change_s
         Seconds of the machine stop in which heads get a fresh bit of the
-        same size (a worn bit replaced, see :mod:`coverplan.order.bits`);
+        same size (a worn bit replaced, see :mod:`coverplan.drill.bits`);
         heads changing at one step share one stop (>= 0).
     delta, s_min
         Footprint half-side and least centre spacing, mm; None = take them

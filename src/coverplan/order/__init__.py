@@ -7,6 +7,6 @@ exchange), :mod:`.search` (joint search of partners and order) and
 :mod:`.timed` (machine-time 2-opt).
 """
 
-from .tuples import FIXED_S_PER_STEP, SETUP_S_PER_STEP, STRATEGIES, order_tuples
+from coverplan.order.tuples import FIXED_S_PER_STEP, SETUP_S_PER_STEP, STRATEGIES, order_tuples
 
 __all__ = ["order_tuples", "STRATEGIES", "FIXED_S_PER_STEP", "SETUP_S_PER_STEP"]

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
-from ..kinematics.compiled import _chain_time
-from ..machine import row_feasible_q
-from .idle import _cheb, _place_idle, _smooth_idle
+from coverplan.jit.compile import njit
+from coverplan.kinematics.compiled import _chain_time
+from coverplan.machine import row_feasible_q
+from coverplan.order.idle import _cheb, _place_idle, _smooth_idle
 
 
 @njit(cache=True, nogil=True)

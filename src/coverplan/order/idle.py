@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from .._jit import njit
-from ..machine import place_idle_x
+from coverplan.jit.compile import njit
+from coverplan.machine import place_idle_x
 
 
 @njit(cache=True, nogil=True)

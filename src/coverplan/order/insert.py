@@ -27,8 +27,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._jit import njit
-from .idle import _cheb, _place_idle
+from coverplan.jit.compile import njit
+from coverplan.order.idle import _cheb, _place_idle
 
 
 @njit(cache=True, nogil=True)

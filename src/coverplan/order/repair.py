@@ -34,10 +34,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .._jit import njit
-from ..machine import Machine, quantise, row_feasible_q
-from ..neighbours import knn
-from .idle import _cheb
+from coverplan.jit.compile import njit
+from coverplan.machine import Machine, quantise, row_feasible_q
+from coverplan.neighbours import knn
+from coverplan.order.idle import _cheb
 
 #: a round of exchanges that shortens the tour by less than this part of it is the last: the rounds after
 #: the first few gain little and each costs as much as the first

@@ -56,9 +56,9 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..kinematics.compiled import _kin_vector, _retime
-from ..machine import Machine, quantise
-from ._search_kernels import _kick, _objective, _scan, _smooth, _sweep, _two_opt
+from coverplan.kinematics.compiled import _kin_vector, _retime
+from coverplan.machine import Machine, quantise
+from coverplan.order._search_kernels import _kick, _objective, _scan, _smooth, _sweep, _two_opt
 
 OBJECTIVES = ("steps-then-travel", "gain", "time")
 #: the move kinds of :func:`._search_kernels._propose`, in its numbering
@@ -113,7 +113,7 @@ def _neighbour_table(
     workers the tree over the points is built beside the search for copies
     (both release the GIL), and used when there are none.
     """
-    from ..neighbours import _distinct
+    from coverplan.neighbours import _distinct
 
     n = coords.shape[0]
     out = np.full((n, neighbours), -1, dtype=np.int64)

@@ -1,7 +1,7 @@
 """Drilled slots in a plan: each slot's hits by one head in consecutive steps.
 
 A slot (an Excellon ``G85`` slot, or a routed oval hole read as hits, see
-:func:`coverplan.io.excellon.slot_hits`) is a row of overlapping hits that one
+:func:`coverplan.io.read.excellon.slot_hits`) is a row of overlapping hits that one
 head drills one after the other, in the listed order or reversed (the
 contract's ``slots`` block).  This stage runs after the other points are
 planned (split, ordering, joint search, time ordering: all of them move
@@ -22,7 +22,7 @@ points between steps freely, so the slots' hits are kept out of them):
 :func:`split_off_slots` gives the points in no slot, to be planned as always;
 :func:`with_slot_runs` maps their plan back to the input's indices and
 inserts the slots into a new plan (steps, travel, passes and gain
-recomputed); :func:`coverplan.solve.flows.with_slots` puts the two around a
+recomputed); :func:`coverplan.planner.flows.with_slots` puts the two around a
 whole flow.  Without slots none of it is used.
 """
 
@@ -30,9 +30,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
-from ..machine import Machine, quantise
-from .idle import _cheb, _place_idle, tuple_positions
+from coverplan.jit.compile import njit
+from coverplan.machine import Machine, quantise
+from coverplan.order.idle import _cheb, _place_idle, tuple_positions
 
 __all__ = [
     "split_off_slots",
@@ -296,7 +296,7 @@ def split_off_slots(ps, passes):
     ``sub_passes`` their passes numbered 0.. in the same order (None for one
     pass).  ``passes``: ``(N,)`` pass of each point of ``ps``, or None.
     """
-    from ..io import PointSet
+    from coverplan.io import PointSet
 
     n = len(ps)
     in_slot = np.zeros(n, dtype=bool)
@@ -347,8 +347,8 @@ def with_slot_runs(ps, machine: Machine, passes, others, keep):
     """
     from dataclasses import replace
 
-    from ..metrics import closed_travel, gain
-    from ..plan import PassRecord, Plan
+    from coverplan.metrics import closed_travel, gain
+    from coverplan.plan import PassRecord, Plan
 
     n = len(ps)
     xy = np.asarray(ps.xy, dtype=np.float64)

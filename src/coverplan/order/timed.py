@@ -25,7 +25,7 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._jit import njit
+from coverplan.jit.compile import njit
 
 
 @njit(cache=True, nogil=True)

@@ -24,13 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..machine import Machine
-from ..metrics import closed_travel
-from ..resources import available_threads
-from ..tsp import default_kicks, segmented, solve
-from .idle import smooth_idle, sync_tuples, tuple_positions
-from .insert import cheapest_insertion
-from .repair import MIN_ROUND_GAIN, exchange_candidates, partner_exchange
+from coverplan.machine import Machine
+from coverplan.metrics import closed_travel
+from coverplan.order.idle import smooth_idle, sync_tuples, tuple_positions
+from coverplan.order.insert import cheapest_insertion
+from coverplan.order.repair import MIN_ROUND_GAIN, exchange_candidates, partner_exchange
+from coverplan.resources import available_threads
+from coverplan.tsp import default_kicks, segmented, solve
 
 __all__ = ["order_tuples", "polish_sequence", "STRATEGIES", "FIXED_S_PER_STEP", "SETUP_S_PER_STEP"]
 

@@ -26,10 +26,10 @@ from importlib import resources
 
 import numpy as np
 
-from ..exceptions import InputError
-from ..io.points import atomic_write
-from ..io.pointset import PointSet
-from ..plan import Plan
+from coverplan.exceptions import InputError
+from coverplan.io.write.files import atomic_write
+from coverplan.io.read.pointset import PointSet
+from coverplan.plan import Plan
 
 __all__ = ["write_html", "html_text", "HEAD_COLOURS"]
 
@@ -78,7 +78,7 @@ def plan_view_data(
         A schedule from :func:`coverplan.kinematics.time_plan`: the page then
         shows a Gantt strip of each head's processing and the current time.
     job : JobReport, optional
-        The job report (:func:`coverplan.io.report.job_report`): the page
+        The job report (:func:`coverplan.io.write.report.job_report`): the page
         shows its table (one row a pass, then the totals).
 
     Returns
@@ -137,7 +137,7 @@ def plan_view_data(
             "de": np.round(np.where(busy, de, -1.0), 4).ravel().tolist(),
         }
     if job is not None:
-        from ..io.report import report_table
+        from coverplan.io.write.report import report_table
 
         d["job"] = report_table(job)
     return d

@@ -12,11 +12,9 @@ plan file, bounded) and :mod:`~coverplan.plan.check` (:func:`check_plan`,
 every rule of the contract on its own).
 """
 
-from .check import FORMAT, TOL, check_plan
-from .file import MAX_PLAN_BYTES, read_plan, read_plan_json
-from .records import (
-    ExactCheck,
-    ExactStats,
+from coverplan.plan.check import FORMAT, TOL, check_plan
+from coverplan.plan.file import MAX_PLAN_BYTES, read_plan, read_plan_json
+from coverplan.plan.records import (
     JointSearchRecord,
     Metrics,
     OptimumCheck,
@@ -28,8 +26,6 @@ from .records import (
 )
 
 __all__ = [
-    "ExactCheck",
-    "ExactStats",
     "FORMAT",
     "MAX_PLAN_BYTES",
     "TOL",

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..machine import SPACINGS
-from ..metrics import closed_travel
-from ._values import _number, _rows_of_whole, _short, _whole
+from coverplan.machine import SPACINGS
+from coverplan.metrics import closed_travel
+from coverplan.plan._values import _number, _rows_of_whole, _short, _whole
 
 __all__ = ["FORMAT", "TOL", "check_plan"]
 

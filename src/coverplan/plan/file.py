@@ -7,9 +7,9 @@ import os
 import stat
 from pathlib import Path
 
-from ..exceptions import InputError
-from ..resources import available_memory_mb
-from .records import Plan
+from coverplan.exceptions import InputError
+from coverplan.plan.records import Plan
+from coverplan.resources import available_memory_mb
 
 __all__ = ["MAX_PLAN_BYTES", "read_plan", "read_plan_json"]
 

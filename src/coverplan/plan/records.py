@@ -13,12 +13,11 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .._renamed import renamed_fields
-from ..exceptions import InputError
-from ..machine import SPACINGS, Machine
-from ..metrics import closed_travel
-from ._values import _block, _float_or_none, _int_or_none, _known, _plain, _rows_of_whole, _short, _whole
-from .check import FORMAT, check_plan
+from coverplan.exceptions import InputError
+from coverplan.machine import SPACINGS, Machine
+from coverplan.metrics import closed_travel
+from coverplan.plan._values import _block, _float_or_none, _int_or_none, _known, _plain, _rows_of_whole, _short, _whole
+from coverplan.plan.check import FORMAT, check_plan
 
 __all__ = [
     "OptimumCheck",
@@ -176,7 +175,6 @@ class OptimumCheck:
 _METRICS_KEYS = {"optimum": "exact"}
 
 
-@renamed_fields({"exact": "optimum"})
 @dataclass
 class Metrics:
     """The ``metrics`` block of a plan: what the plan costs and how it was found.
@@ -420,10 +418,8 @@ class OptimumStats:
 
 
 #: The former names of :class:`OptimumCheck` and :class:`OptimumStats`.
-ExactCheck, ExactStats = OptimumCheck, OptimumStats
 
 
-@renamed_fields({"exact": "optimum"})
 @dataclass
 class Plan:
     """A verified-by-construction multi-head plan.
@@ -470,13 +466,13 @@ class Plan:
         The overlapped :class:`~coverplan.kinematics.TimeReport` when the plan
         was timed, or None (not written to the plan file).
     tools
-        :class:`~coverplan.io.toolmap.ToolMapping`: file tool -> bit -> pass
+        :class:`~coverplan.drill.toolmap.ToolMapping`: file tool -> bit -> pass
         (the ``tools`` block), or None.
     bit_changes
         ``[(head, step), ...]``: head r gets a fresh bit before step t (the
         ``bit_changes`` block), or None.
     report
-        The :class:`~coverplan.io.report.JobReport` when asked for, or None
+        The :class:`~coverplan.io.write.report.JobReport` when asked for, or None
         (not written to the plan file).
     """
 
@@ -604,10 +600,10 @@ class Plan:
 
 
 def _tools_block(v):
-    """The ``tools`` block as a :class:`~coverplan.io.toolmap.ToolMapping` (None when absent)."""
+    """The ``tools`` block as a :class:`~coverplan.drill.toolmap.ToolMapping` (None when absent)."""
     if not _block(v) or "map" not in v:
         return None
-    from ..io.toolmap import ToolMapping
+    from coverplan.drill.toolmap import ToolMapping
 
     return ToolMapping.from_dict(v)
 

@@ -33,15 +33,15 @@ import time
 
 import numpy as np
 
-from ..choices import SPLIT_METHODS
-from ..exceptions import InputError
-from ..machine import Machine, as_points
-from ._pool import Clock
-from ._types import Split
-from .greedy import band_greedy, best_greedy, point_greedy
-from .ktuple import ktuple_best, ktuple_greedy
-from .matching import exact_split, prepare
-from .translation import dominant_shift, walk_chains
+from coverplan.choices import SPLIT_METHODS
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine, as_points
+from coverplan.split._pool import Clock
+from coverplan.split._types import Split
+from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
+from coverplan.split.ktuple import ktuple_best, ktuple_greedy
+from coverplan.split.matching import exact_split, prepare
+from coverplan.split.translation import dominant_shift, walk_chains
 
 __all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy", "ktuple_greedy", "ktuple_best"]
 
@@ -75,9 +75,9 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threa
     its expected duration (:data:`PHASE_COST` times that greedy's) still fits: whatever is left out, the
     split is valid, and ``info["phases_skipped"]`` names what was.
     """
-    from .bands import band_rr_best
-    from .bounds import pair_bound, step_lower_bound
-    from .merge import merge_partials
+    from coverplan.split.bands import band_rr_best
+    from coverplan.split.bounds import pair_bound, step_lower_bound
+    from coverplan.split.merge import merge_partials
 
     K = machine.heads
     n = pts.shape[0]

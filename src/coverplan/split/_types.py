@@ -6,10 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._renamed import renamed_fields
 
 
-@renamed_fields({"robots": "heads"})
 @dataclass
 class Split:
     """Points grouped into steps that can be processed together.

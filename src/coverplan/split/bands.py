@@ -47,11 +47,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
-from ..machine import SCALE, Machine, as_points, quantise, row_feasible_q
-from ._pool import Clock, run_ordered
-from ._types import Split
-from .greedy import band_order, xy_order
+from coverplan.jit.compile import njit
+from coverplan.machine import SCALE, Machine, as_points, quantise, row_feasible_q
+from coverplan.split._pool import Clock, run_ordered
+from coverplan.split._types import Split
+from coverplan.split.greedy import band_order, xy_order
 
 __all__ = ["band_rr", "band_rr_best"]
 

@@ -67,8 +67,8 @@ from fractions import Fraction
 
 import numpy as np
 
-from .._jit import njit
-from ..machine import SCALE, Machine, as_points, quantise
+from coverplan.jit.compile import njit
+from coverplan.machine import SCALE, Machine, as_points, quantise
 
 __all__ = ["step_lower_bound", "pair_bound", "groups_by_y"]
 

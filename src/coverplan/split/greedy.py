@@ -57,11 +57,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
-from ..exceptions import InputError
-from ..machine import SCALE, Machine, as_points, quantise
-from ._pool import Clock, run_ordered
-from ._types import Split
+from coverplan.exceptions import InputError
+from coverplan.jit.compile import njit
+from coverplan.machine import SCALE, Machine, as_points, quantise
+from coverplan.split._pool import Clock, run_ordered
+from coverplan.split._types import Split
 
 __all__ = ["band_greedy", "point_greedy", "best_greedy"]
 

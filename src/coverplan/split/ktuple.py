@@ -47,12 +47,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
-from ..exceptions import InputError
-from ..machine import SCALE, Machine, as_points, quantise, x_threshold_q
-from ._pool import Clock, run_ordered
-from ._types import Split
-from .greedy import _band_of, band_order, xy_order
+from coverplan.exceptions import InputError
+from coverplan.jit.compile import njit
+from coverplan.machine import SCALE, Machine, as_points, quantise, x_threshold_q
+from coverplan.split._pool import Clock, run_ordered
+from coverplan.split._types import Split
+from coverplan.split.greedy import _band_of, band_order, xy_order
 
 __all__ = ["ktuple_greedy", "ktuple_best"]
 

@@ -62,11 +62,11 @@ import time
 
 import numpy as np
 
-from ..exceptions import InputError
-from ..machine import Machine, as_points, quantise
-from . import _matching_kernels as _k
-from ._pool import Clock, chunks, run_ordered
-from ._types import Split
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine, as_points, quantise
+from coverplan.split import _matching_kernels as _k
+from coverplan.split._pool import Clock, chunks, run_ordered
+from coverplan.split._types import Split
 
 __all__ = ["exact_split", "prepare", "tutte_berge_bound"]
 

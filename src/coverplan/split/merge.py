@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
-from .._jit import njit
-from ..machine import Machine, quantise, row_feasible_q
-from ..neighbours import knn
-from ._types import Split
+from coverplan.jit.compile import njit
+from coverplan.machine import Machine, quantise, row_feasible_q
+from coverplan.neighbours import knn
+from coverplan.split._types import Split
 
 
 @njit(cache=True, nogil=True)

@@ -31,8 +31,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._jit import njit
-from ..machine import Machine, as_points
+from coverplan.jit.compile import njit
+from coverplan.machine import Machine, as_points
 
 __all__ = ["dominant_shift", "dominant_translation", "successors", "translation_pairs", "walk_chains"]
 

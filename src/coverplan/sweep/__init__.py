@@ -64,10 +64,10 @@ The parts
     :func:`distributed_available`, the Dask client.
 """
 
-from ..choices import TOOL_MODES  # noqa: F401 - the registry, as before
-from .grid import OBJECTIVES, parse_values  # noqa: F401 - OBJECTIVES as before
-from .runner import SweepResult, SweepStatus, distributed_available, run_sweep
-from .store import COLUMNS, TIMING_COLUMNS, read_table
+from coverplan.choices import TOOL_MODES  # noqa: F401 - the registry, as before
+from coverplan.sweep.grid import OBJECTIVES, parse_values  # noqa: F401 - OBJECTIVES as before
+from coverplan.sweep.runner import SweepResult, SweepStatus, distributed_available, run_sweep
+from coverplan.sweep.store import COLUMNS, TIMING_COLUMNS, read_table
 
 __all__ = [
     "COLUMNS",

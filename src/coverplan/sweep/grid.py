@@ -9,8 +9,8 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..choices import OBJECTIVES as _ALL
-from ..exceptions import InputError
+from coverplan.choices import OBJECTIVES as _ALL
+from coverplan.exceptions import InputError
 
 #: the objectives a sweep offers (the registry's entries marked ``in_sweep``)
 OBJECTIVES = tuple(name for name, o in _ALL.items() if o.in_sweep)
@@ -142,7 +142,7 @@ def content_digest(path) -> str | None:
 
 def _same_files(inputs) -> None:
     """Refuse two inputs that are one file (a symlink or a second name of the same file)."""
-    from ..io.files import resolved
+    from coverplan.io.write.files import resolved
 
     seen: dict = {}
     for p in inputs:
@@ -159,7 +159,7 @@ def _same_files(inputs) -> None:
 def _make_tasks(
     inputs, heads, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools, spacing="gantry"
 ):
-    from ..io.files import resolved
+    from coverplan.io.write.files import resolved
 
     _same_files(inputs)
     names = _labels(inputs)

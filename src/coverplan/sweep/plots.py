@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.points import atomic_write
+from coverplan.io.write.files import atomic_write
 
 
 def _gain_figure(rows: list[dict], metric: str, title: str, ks: list, smins: list, deltas: list):

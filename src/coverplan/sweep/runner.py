@@ -11,14 +11,13 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from .._renamed import renamed_kwargs
-from ..exceptions import InputError
-from ..machine import Machine
-from ..resources import available_threads
-from .grid import OBJECTIVES, _labels, _make_tasks, parse_values
-from .plots import _write_plots
-from .store import COLUMNS, _clean, _store, _stored, _write_table, probe_folder, sweep_targets
-from .task import _run_task
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine
+from coverplan.resources import available_threads
+from coverplan.sweep.grid import OBJECTIVES, _labels, _make_tasks, parse_values
+from coverplan.sweep.plots import _write_plots
+from coverplan.sweep.store import COLUMNS, _clean, _store, _stored, _write_table, probe_folder, sweep_targets
+from coverplan.sweep.task import _run_task
 
 # ---------------------------------------------------------------------------
 # progress and result
@@ -121,7 +120,6 @@ def _bokeh_available() -> bool:
 # ---------------------------------------------------------------------------
 
 
-@renamed_kwargs("run_sweep()", {"robots": "heads", "machine_spec": "kinematics"})
 def run_sweep(
     inputs: Sequence[str | os.PathLike],
     *,
@@ -297,7 +295,7 @@ def run_sweep(
 def _check_options(heads, s_min, delta, *, spacing, fit, choices: dict, kinematics):
     """The :class:`SolveParams` of the sweep's planning choices (which checks them); InputError on a bad grid
     point or option, before any work."""
-    from ..solve import SolveParams
+    from coverplan.planner import SolveParams
 
     for k in heads:
         for s in s_min:

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.points import atomic_write
-from ..machine import InputError
+from coverplan.io.write.files import atomic_write
+from coverplan.machine import InputError
 
 #: Columns that vary from run to run (wall times, where a task ran); leave them out to compare tables.
 TIMING_COLUMNS = (
@@ -158,7 +158,7 @@ def read_table(path: str | os.PathLike) -> list[dict]:
 
 
 def sweep_targets(out: Path, inputs, names, *, plots: bool = True, force: bool = False) -> list[Path]:
-    """Check the files a sweep into ``out`` writes, before any work (see :func:`coverplan.io.files.check_target`).
+    """Check the files a sweep into ``out`` writes, before any work (see :func:`coverplan.io.write.files.check_target`).
 
     The tables (``results.csv``, ``results.parquet``) and plots never replace an
     input; an existing table or plot is replaced without ``force`` only when
@@ -166,7 +166,7 @@ def sweep_targets(out: Path, inputs, names, *, plots: bool = True, force: bool =
     rewrites its own tables).  The folder must be writable: a file is made
     and removed in it.
     """
-    from ..io.files import check_target, distinct_targets
+    from coverplan.io.write.files import check_target, distinct_targets
 
     own = (out / "tasks").is_dir()
     files = [out / "results.csv", out / "results.parquet"]

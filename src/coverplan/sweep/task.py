@@ -13,17 +13,17 @@ import time
 
 import numpy as np
 
-from ..exceptions import InputError
-from ..machine import Machine
-from .store import COLUMNS
+from coverplan.exceptions import InputError
+from coverplan.machine import Machine
+from coverplan.sweep.store import COLUMNS
 
 
 @functools.lru_cache(maxsize=32)
 def _load(path: str, fit: float | None, tools: str, content: str | None = None):
     """Read an input once per process and content (``content``: its digest, a cache key): (xy, passes or None,
     format, PointSet, seconds)."""
-    from ..io import read_points
-    from ..solve import tool_passes
+    from coverplan.io import read_points
+    from coverplan.planner import tool_passes
 
     t0 = time.perf_counter()
     ps = read_points(path, fit=fit)
@@ -34,8 +34,8 @@ def _load(path: str, fit: float | None, tools: str, content: str | None = None):
 @functools.lru_cache(maxsize=32)
 def _baseline(path: str, fit: float | None, tools: str, seed: int, time_limit: float | None, content=None):
     """The single-head tour of an input (pass by pass), once per process: (order, travel, seconds)."""
-    from ..solve.baseline import single_head_tour
-    from ..solve.budget import Budget
+    from coverplan.planner.baseline import single_head_tour
+    from coverplan.planner.budget import Budget
 
     xy, passes, _, _, _ = _load(path, fit, tools, content)
     n = xy.shape[0]
@@ -56,8 +56,8 @@ def _worker_name() -> str:
 
 def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
     """Makespans of the K-head plan (as :func:`coverplan.solve` timed it) and of the single-head tour."""
-    from ..plan import Plan
-    from ..solve.timing import makespan
+    from coverplan.plan import Plan
+    from coverplan.planner.timing import makespan
 
     single = Plan(
         machine=Machine(1, plan.machine.delta, plan.machine.s_min),
@@ -79,8 +79,8 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
 
 def _run_task(task: dict) -> dict:
     """Plan one (input, machine) combination; never raises (errors go to the row's ``error``)."""
-    from ..metrics import gain
-    from ..solve import SolveParams, solve
+    from coverplan.metrics import gain
+    from coverplan.planner import SolveParams, solve
 
     t_start = time.perf_counter()
     row = {c: None for c in COLUMNS}

@@ -19,12 +19,12 @@ segments, each a path with fixed ends kicked on its own thread, with seam
 passes on the whole tour between rounds (``deterministic=True``: the same
 tour for any thread count).
 Construction is O(n k log n); memory is O(n (d + k)).  TSPLIB I/O and the
-``coverplan tsp`` command body are in :mod:`coverplan.io.tsplib` (the engine itself reads no files).
+``coverplan tsp`` command body are in :mod:`coverplan.io.read.tsplib` (the engine itself reads no files).
 See :mod:`coverplan.tsp.solver`, :mod:`coverplan.tsp._segments` and
 :mod:`coverplan.tsp._kernels`.
 """
 
-from ..resources import available_threads
-from .solver import Tour, default_kicks, segmented, solve, tour_length
+from coverplan.resources import available_threads
+from coverplan.tsp.solver import Tour, default_kicks, segmented, solve, tour_length
 
 __all__ = ["Tour", "available_threads", "default_kicks", "segmented", "solve", "tour_length"]

@@ -33,7 +33,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._kernels import _adj_to_tour, _cand_merge, _cand_pick, _greedy_add, _tour_length
+from coverplan.tsp._kernels import _adj_to_tour, _cand_merge, _cand_pick, _greedy_add, _tour_length
 
 
 def _knn(tree, pts, k, workers=1):

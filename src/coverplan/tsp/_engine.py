@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from ._kernels import _kick_run, _ls_run
+from coverplan.tsp._kernels import _kick_run, _ls_run
 
 MAX_DEPTH = 10
 """Depth limit of the Lin-Kernighan move (levels of 2-opt flips)."""

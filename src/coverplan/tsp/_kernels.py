@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
+from coverplan.jit.compile import njit
 
 # ---------------------------------------------------------------- basics
 

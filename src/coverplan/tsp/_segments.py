@@ -38,8 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._engine import KICK_WINDOW, _adapt, _Engine
-from ._kernels import _sub_instance
+from coverplan.tsp._engine import KICK_WINDOW, _adapt, _Engine
+from coverplan.tsp._kernels import _sub_instance
 
 SEG_MIN = 1000
 """Fewest nodes in a segment; fewer than ``2 * SEG_MIN`` nodes: serial engine."""

@@ -29,9 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..resources import available_threads
-from ._construct import candidates, construct, hilbert_order
-from ._engine import (  # noqa: F401  (re-exported: the engine's tuning constants)
+from coverplan.resources import available_threads
+from coverplan.tsp._construct import candidates, construct, hilbert_order
+from coverplan.tsp._engine import (  # noqa: F401  (re-exported: the engine's tuning constants)
     BREADTH,
     CAND_K,
     KICK_MODE,
@@ -41,9 +41,9 @@ from ._engine import (  # noqa: F401  (re-exported: the engine's tuning constant
     _adapt,
     _Engine,
 )
-from ._kernels import _held_karp, _tour_length
-from ._segments import improve as _segments_improve
-from ._segments import n_segments
+from coverplan.tsp._kernels import _held_karp, _tour_length
+from coverplan.tsp._segments import improve as _segments_improve
+from coverplan.tsp._segments import n_segments
 
 EXACT_MAX_N = 9
 """Instances with at most this many nodes are solved exactly (Held-Karp)."""

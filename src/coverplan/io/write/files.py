@@ -1,0 +1,323 @@
+"""Files that are never half-written: target checks and the all-or-nothing commit of several outputs.
+
+:func:`commit_files` writes every file of a run to a temporary beside its
+target (``.NAME.coverplan-PID.tmp``, flushed and synced), and only when all
+are complete renames them into place with :func:`os.replace`.  On any
+failure before the renames the temporaries are removed and existing files
+are intact.  A run killed outright (SIGKILL) may leave temporaries; their
+name carries the process id, and a later commit into the same folder removes
+those whose process is gone (:func:`remove_stale_temporaries`).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import stat
+import tempfile
+from pathlib import Path
+
+from coverplan.exceptions import InputError
+
+__all__ = [
+    "atomic_write",
+    "check_target",
+    "commit_files",
+    "distinct_targets",
+    "remove_stale_temporaries",
+    "resolved",
+    "temporary_name",
+]
+
+_TMP = re.compile(r"^\..+\.coverplan-(\d+)\.tmp$")
+
+
+#: Longest file name (bytes) when the file system does not say.
+NAME_MAX = 255
+
+
+def temporary_name(path: Path) -> str:
+    """The name of the temporary :func:`commit_files` writes beside ``path``."""
+    return f".{path.name}.coverplan-{os.getpid()}.tmp"
+
+
+def resolved(path) -> Path:
+    """``path`` with its symlinks resolved; a symlink loop is bad input (one line), not an internal error."""
+    p = Path(os.fspath(path))
+    try:
+        return p.resolve()
+    except (RuntimeError, OSError) as e:
+        why = "a symlink loop" if isinstance(e, RuntimeError) or getattr(e, "errno", None) == 40 else str(e)
+        raise InputError(f"{p}: cannot be followed ({why})") from None
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return NAME_MAX
+
+
+def check_target(path: Path, what: str, *, force: bool = False, folder_may_be_missing: bool = False) -> None:
+    """Refuse, before any work, a target that cannot be written or would replace a file without ``force``.
+
+    Also refused whatever ``force`` says: a target that is not a regular file
+    (a FIFO, a device, a socket: never replaced by a file), a name whose
+    temporary (:func:`temporary_name`) would not fit the file system's name
+    limit, and a symlink loop.
+    """
+    p = Path(os.fspath(path))
+    if str(p) in ("", "."):
+        raise InputError(f"the {what} needs a file name")
+    parent0 = p.parent if str(p.parent) else Path(".")
+    limit = _name_max(next((a for a in (parent0, *parent0.parents) if a.exists()), Path(".")))
+    need = len(os.fsencode(temporary_name(p)))
+    if need > limit:
+        raise InputError(
+            f"{p}: the name is too long for the {what} ({len(os.fsencode(p.name))} bytes; its temporary"
+            f" needs {need} of at most {limit})"
+        )
+    resolved(p)
+    if p.is_dir():
+        raise InputError(f"{p}: is a directory, expected a file name for the {what}")
+    try:
+        st = os.stat(p)
+    except OSError:
+        st = None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise InputError(f"{p}: is not a regular file (a FIFO, device or socket); the {what} needs a file name")
+    if (p.exists() or p.is_symlink()) and not force:
+        raise InputError(f"{p}: the {what} exists already; use --force to overwrite it")
+    parent = p.parent if str(p.parent) else Path(".")
+    if folder_may_be_missing and not parent.exists():
+        parent = next((a for a in parent.parents if a.exists()), Path("."))
+    if not parent.is_dir():
+        raise InputError(f"{p}: the folder {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{p}: the folder {parent} is not writable")
+    if parent.exists():
+        _probe(parent, p)
+
+
+def _probe(folder: Path, p: Path) -> None:
+    """Create and remove a file in ``folder``: the rights alone say nothing for root or on /proc, /sys."""
+    probe = folder / (temporary_name(p) + ".probe")
+    try:
+        fd = os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
+    except FileExistsError:
+        return  # a name taken: the folder takes files
+    except OSError as e:
+        raise InputError(f"{p}: no file can be written in the folder {folder} ({e.strerror})") from None
+    os.close(fd)
+    try:
+        os.unlink(probe)
+    except OSError:
+        pass
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_temporaries(folder: Path) -> int:
+    """Remove ``.NAME.coverplan-PID.tmp`` files in ``folder`` whose process is gone; returns how many."""
+    n = 0
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return 0
+    for e in entries:
+        m = _TMP.match(e.name)
+        if m and not _alive(int(m.group(1))):
+            try:
+                os.unlink(e.path)
+                n += 1
+            except OSError:
+                pass
+    return n
+
+
+class _signals_held:
+    """Hold SIGINT and SIGTERM back (on the main thread) for the duration; they are delivered after it."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self.held = threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask")
+        if self.held:
+            self.old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        return self
+
+    def __exit__(self, *exc):
+        if self.held:
+            import signal
+
+            signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
+        return False
+
+
+def commit_files(files, *, force: bool = False, on_committed=None) -> None:
+    """Write all ``(path, data)`` or ``(path, data, mode)`` entries, or none of them (see the module notes).
+
+    ``mode`` (e.g. 0o755 for a script) is applied to the file; None keeps the default.
+    SIGINT and SIGTERM are held back while the files are renamed into place;
+    ``on_committed()`` runs once all are in place, before a held signal is
+    delivered (the caller can then treat it as arriving after the run).
+
+    Folders of the targets are created when missing (and removed again on
+    failure when this call created them).
+
+    Raises
+    ------
+    InputError
+        A target exists (without ``force``) or cannot be written; nothing of
+        this call is left behind.
+    """
+    made_dirs: list[Path] = []
+    temps: list[tuple[Path, Path]] = []
+    done = False
+    try:
+        for entry in files:
+            path, data = Path(os.fspath(entry[0])), entry[1]
+            mode = entry[2] if len(entry) > 2 else None
+            parent = path.parent if str(path.parent) else Path(".")
+            if not parent.exists():
+                missing = [parent, *[a for a in parent.parents if not a.exists()]]
+                try:
+                    parent.mkdir(parents=True, exist_ok=True)
+                except OSError as e:
+                    raise InputError(f"cannot create the folder {parent}: {e.strerror or e}") from None
+                made_dirs.extend(reversed(missing))
+            remove_stale_temporaries(parent)
+            if not force and (path.exists() or path.is_symlink()):
+                raise InputError(f"{path} already exists; refusing to overwrite it")
+            tmp = parent / temporary_name(path)
+            temps.append((tmp, path))
+            try:
+                with open(tmp, "wb") as f:
+                    f.write(data)
+                    f.flush()
+                    os.fsync(f.fileno())
+                if mode is not None:
+                    os.chmod(tmp, mode)
+            except OSError as e:
+                raise InputError(f"cannot write {path}: {e.strerror or e}") from None
+        with _signals_held():  # the renames are not cut in two by SIGINT / SIGTERM
+            for tmp, path in temps:
+                os.replace(tmp, path)
+            done = True
+            if on_committed is not None:
+                on_committed()
+    finally:
+        for tmp, _ in temps:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        if not done:
+            for d in reversed(made_dirs):
+                try:
+                    d.rmdir()
+                except OSError:
+                    pass
+
+
+def distinct_targets(out: dict, inputs=()) -> None:
+    """Refuse two outputs that are one file, or an output that is an input (after symlinks).
+
+    ``out`` maps an output's name to its path or a list of paths.
+    """
+    seen: dict[Path, str] = {}
+    for key, val in out.items():
+        for f in val if isinstance(val, list) else [val]:
+            r = resolved(f)
+            if r in seen:
+                raise InputError(f"{f}: named for two outputs ({seen[r]} and {key}); give each its own file")
+            seen[r] = key
+    for src in inputs:
+        r = resolved(src)
+        if r in seen:
+            raise InputError(f"{src}: is the input; the {seen[r]} output would replace it")
+
+
+def atomic_write(path, data, *, force: bool = True) -> None:
+    """Write ``data`` to ``path`` atomically.
+
+    The data goes to a temporary file in the same directory, which is flushed,
+    synced and renamed over ``path`` with :func:`os.replace`.  On any failure
+    the temporary file is removed and an existing ``path`` is left intact.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Target file.
+    data : str or bytes
+        Content (str is written as UTF-8).
+    force : bool
+        Overwrite an existing file (default).  If False and ``path`` exists,
+        raise :class:`InputError`.
+
+    Raises
+    ------
+    InputError
+        If the file exists and ``force`` is False, or the directory is missing
+        or not writable, or ``path`` is a directory.
+    """
+    p = Path(os.fspath(path))
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    elif not isinstance(data, (bytes, bytearray, memoryview)):
+        raise TypeError("data must be str or bytes")
+    if p.is_dir():
+        raise InputError(f"cannot write {p}: it is a directory")
+    if not force and (p.exists() or p.is_symlink()):
+        raise InputError(f"{p} already exists; refusing to overwrite it")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        raise InputError(f"cannot write {p}: directory {parent} does not exist")
+    if not parent.is_dir():
+        raise InputError(f"cannot write {p}: {parent} is not a directory")
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{p.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except BaseException:
+            raise
+        try:
+            mode = os.stat(p).st_mode & 0o7777 if p.exists() else (0o666 & ~_umask())
+            os.chmod(tmp, mode)
+        except OSError:
+            pass
+        os.replace(tmp, p)
+        tmp = None
+    except InputError:
+        raise
+    except PermissionError:
+        raise InputError(f"cannot write {p}: permission denied") from None
+    except OSError as e:
+        raise InputError(f"cannot write {p}: {e.strerror or e}") from None
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+
+
+def _umask() -> int:
+    m = os.umask(0o022)
+    os.umask(m)
+    return m

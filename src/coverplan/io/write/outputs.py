@@ -1,0 +1,302 @@
+"""Machine-side outputs of a plan: a steps CSV and one Excellon program per head.
+
+:func:`write_steps_csv` writes one row per step: the step number, its pass and
+tool, and for each head ``r`` its position ``x{r}, y{r}`` and the point it
+processes ``point{r}`` (empty when the head is idle).
+
+:func:`write_excellon_heads` writes ``head0.drl``, ``head1.drl``, ... -- for
+each head its holes in processing order, with the input's tools (``M48``
+header with ``T``-codes and diameters, ``METRIC``, coordinates with a decimal
+point so no number format is needed, a tool change whenever the tool
+changes).  A comment block names the head, the machine and the plan.  With
+K = 1 the single file is the input drill file reordered along the planned
+tour, usable on any single-spindle machine.
+
+All files are written atomically with :func:`coverplan.io.atomic_write`.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from coverplan.choices import OUTPUTS
+from coverplan.exceptions import InputError
+from coverplan.io.write.files import atomic_write
+from coverplan.io.read.pointset import PointSet
+from coverplan.io.write.heads import (
+    _check_match,
+    _check_passes,
+    excellon_head_text,
+    tool_codes,
+    write_excellon_heads,
+)
+from coverplan.plan import Plan
+
+__all__ = ["write_steps_csv", "write_excellon_heads", "excellon_head_text", "tool_codes"]
+
+
+def _fmt(v: float) -> str:
+    """A coordinate for CSV: up to 6 decimals, no trailing zeros."""
+    s = f"{v:.6f}".rstrip("0").rstrip(".")
+    return "0" if s in ("-0", "") else s
+
+
+def write_steps_csv(path, plan: Plan, points, *, passes=None, tools=None, times=None) -> None:
+    """Write :func:`steps_csv_text` to ``path`` atomically."""
+    atomic_write(path, steps_csv_text(plan, points, passes=passes, tools=tools, times=times))
+
+
+def steps_csv_text(plan: Plan, points, *, passes=None, tools=None, times=None) -> str:
+    """The plan as a CSV with one row per step.
+
+    Columns are ``step,pass,tool`` and then ``x{r},y{r},point{r}`` for every
+    head ``r = 0 .. K-1``.  ``x{r}, y{r}`` is where head ``r`` is at that step
+    (busy or idle), ``point{r}`` the 0-based input index of the point it
+    processes, or empty when it is idle.
+
+    Parameters
+    ----------
+    plan : Plan
+        The plan.
+    points : PointSet or array_like
+        The planned points; with a PointSet and no ``tools`` the tool column
+        holds the tool name(s) of the step's points (joined by ``+`` if they
+        differ).
+    passes : array_like of int, optional
+        ``(T,)`` pass index per step; 0 for every step when omitted.
+    tools : list of str, optional
+        Tool name per pass (``tools[passes[t]]`` is the tool column).
+    times : (start, end), optional
+        Two (T,) arrays of seconds (a :class:`coverplan.kinematics.TimeReport`'s
+        ``start`` and ``end``): adds the columns ``start,end`` after ``tool``.
+
+    Raises
+    ------
+    InputError
+        If ``passes`` or ``tools`` do not fit the plan, or the file cannot be
+        written.
+    """
+    _check_match(plan, points)
+    k = plan.machine.heads
+    t_n = plan.n_steps
+    pa = _check_passes(plan, passes)
+    if tools is not None:
+        tools = [str(t) for t in tools]
+        need = int(pa.max()) + 1 if pa is not None and pa.size else 1
+        if len(tools) < need:
+            raise InputError(f"tools names {len(tools)} passes, the plan has {need}")
+    tool_col: list[str]
+    if tools is not None:
+        tool_col = [tools[int(p)] for p in pa] if pa is not None else [tools[0]] * t_n
+    elif isinstance(points, PointSet) and points.tools:
+        names = [str(t.get("name", f"T{i + 1:02d}")) for i, t in enumerate(points.tools)]
+        tool_of = np.asarray(points.tool, dtype=np.int64)
+        tool_col = []
+        for row in plan.steps:
+            busy = row[row >= 0]
+            ids = list(dict.fromkeys(tool_of[busy].tolist()))
+            tool_col.append("+".join(names[i] for i in ids))
+    else:
+        tool_col = [""] * t_n
+    header = ["step", "pass", "tool"]
+    if times is not None:
+        t_start, t_end = (np.asarray(a, dtype=np.float64).reshape(-1) for a in times)
+        if t_start.shape[0] != t_n or t_end.shape[0] != t_n:
+            raise InputError(f"times have {t_start.shape[0]} and {t_end.shape[0]} rows, the plan has {t_n} steps")
+        header += ["start", "end"]
+    for r in range(k):
+        header += [f"x{r}", f"y{r}", f"point{r}"]
+    lines = [",".join(header)]
+    pos = plan.positions
+    steps = plan.steps
+    for t in range(t_n):
+        cells = [str(t), str(int(pa[t]) if pa is not None else 0), _csv_cell(tool_col[t])]
+        if times is not None:
+            cells += [f"{t_start[t]:.6f}", f"{t_end[t]:.6f}"]
+        prow = pos[t]
+        srow = steps[t]
+        for r in range(k):
+            p = int(srow[r])
+            cells += [_fmt(prow[2 * r]), _fmt(prow[2 * r + 1]), str(p) if p >= 0 else ""]
+        lines.append(",".join(cells))
+    return "\n".join(lines) + "\n"
+
+
+def _csv_cell(s: str) -> str:
+    if any(c in s for c in ',"\n'):
+        return '"' + s.replace('"', '""') + '"'
+    return s
+
+
+PLOT_SUFFIXES = OUTPUTS["plot"].suffixes
+
+
+@dataclass(frozen=True)
+class OutputJob:
+    """What every output's render function reads: the plan, its points and the write options."""
+
+    plan: Plan
+    points: object
+    title: str | None = None
+    gcode_units: str = "mm"
+    gcode_axes: object = None
+    machine_name: str = "coverplan"
+
+    @property
+    def step_pass(self):
+        return self.plan.step_pass
+
+    @property
+    def pass_tools(self):
+        return self.plan.pass_tools if self.plan.step_pass is not None else None
+
+    @property
+    def xy(self) -> np.ndarray:
+        """The points' coordinates, (N, 2) float64."""
+        pts = self.points
+        return pts.xy if isinstance(pts, PointSet) else np.asarray(pts, dtype=np.float64)
+
+
+def render_steps_csv(job: OutputJob, target) -> list[tuple]:
+    """The steps CSV of :data:`coverplan.choices.OUTPUTS` (with start/end seconds when the plan is timed)."""
+    schedule = job.plan.schedule
+    times = None if schedule is None else (schedule.start, schedule.end)
+    text = steps_csv_text(job.plan, job.points, passes=job.step_pass, tools=job.pass_tools, times=times)
+    return [(target, text.encode())]
+
+
+def output_targets(
+    *,
+    gcode_axes=None,
+    gcode_units: str = "mm",
+    heads: int = 1,
+    inputs=(),
+    force: bool = False,
+    create_folders: bool = False,
+    **targets,
+) -> dict[str, object]:
+    """Check every output target before any work is done; return the files each output will write.
+
+    ``targets`` are the outputs of :data:`coverplan.choices.OUTPUTS` by name (None: not written).  Every
+    target must be writable (its folder exists and is a folder, or with ``create_folders`` can be made),
+    distinct from the others and from the ``inputs``, of a known kind (a plot ends in .png, .svg or .pdf),
+    and an existing file is only replaced with ``force``.
+
+    Returns
+    -------
+    dict
+        The files of each output asked for, by name: ``{"plan_json": Path, ..., "excellon": [head0.drl,
+        ...], "gcode": Path, "linuxcnc": [...]}`` (the G-code program's LinuxCNC configuration is
+        checked with it).
+
+    Raises
+    ------
+    InputError
+        One line naming the target and what is wrong with it.
+    TypeError
+        For a name that is no output.
+    """
+    return _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targets)[0]
+
+
+def _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targets) -> tuple[dict, dict]:
+    """:func:`output_targets`, and what each output's render function is given (its first part)."""
+    from coverplan.io.write.files import check_target, distinct_targets
+
+    unknown = sorted(set(targets) - set(OUTPUTS))
+    if unknown:
+        raise TypeError(f"unknown outputs {', '.join(unknown)} (expected some of {', '.join(OUTPUTS)})")
+    options = {"gcode_axes": gcode_axes, "gcode_units": gcode_units, "force": force}
+    out: dict[str, object] = {}
+    given: dict[str, object] = {}
+    for name, entry in OUTPUTS.items():
+        path = targets.get(name)
+        if path is None:
+            continue
+        p = Path(os.fspath(path))
+        if entry.suffixes is not None and p.suffix.lower() not in entry.suffixes:
+            noun = entry.what.removesuffix(" file")
+            raise InputError(
+                f"{p}: a {noun} is written as {', '.join(entry.suffixes)}; the name ends in {p.suffix or 'nothing'}"
+            )
+        if not entry.folder:
+            check_target(p, entry.what, force=force, folder_may_be_missing=create_folders)
+        parts = {name: p} if entry.files is None else entry.targets(p, heads, options)
+        out.update(parts)
+        given[name] = next(iter(parts.values()))
+    distinct_targets(out, inputs)
+    return out, given
+
+
+def write_outputs(
+    plan: Plan,
+    points,
+    *,
+    gcode_units: str = "mm",
+    gcode_axes=None,
+    force: bool = False,
+    inputs=(),
+    title: str | None = None,
+    machine_name: str = "coverplan",
+    on_committed=None,
+    **targets,
+) -> list[Path]:
+    """Write every asked-for output of ``plan``, all committed together.
+
+    Each output is rendered in memory first (the plan JSON, the picture, the
+    player page, the steps CSV, one Excellon program per head), then every
+    file is written to a temporary beside its target, and only when all are
+    complete are they renamed into place.  On any failure before that, none of
+    this call's files remain and existing files are intact.  (A SIGKILL during
+    the renames may leave some new files, each complete.)
+
+    Parameters
+    ----------
+    plan
+        The plan (with ``schedule`` when timed: the steps CSV then gains
+        start/end seconds and the picture a Gantt strip).
+    points
+        The planned :class:`~coverplan.io.PointSet` (or (N, 2) coordinates
+        where no output needs the tools, or the list of point sets given to
+        ``solve``).  When the plan records a transform (``SolveParams.transform``)
+        and the point set carries none, it is applied here: every output is in
+        the plan's machine coordinates.
+    **targets
+        The outputs of :data:`coverplan.choices.OUTPUTS` by name (``plan_json``, ``plot``, ``html``,
+        ``steps_csv``, ``excellon_dir``, ``points_csv``, ``gcode``, ``report``; None: not written), each
+        described there; see :func:`output_targets`.  ``gcode`` is written in ``gcode_units`` with the
+        head axes ``gcode_axes``; ``report`` is the plan's own ``report`` when it has one, else one made
+        here without seconds.  With a ``tools`` record in the plan the points' tools become the bits that
+        drill them (:func:`coverplan.drill.toolmap.apply_mapping`) in every output.
+    force
+        Replace existing files.
+    inputs
+        Input paths no output may replace.
+    on_committed
+        Called once every file is in place (see :func:`coverplan.io.write.files.commit_files`).
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from coverplan.io.write.files import commit_files
+
+    if plan.tools is not None and isinstance(points, PointSet):
+        from coverplan.drill.toolmap import apply_mapping
+
+        points = apply_mapping(points, plan.tools)  # the holes with the bits that drill them
+    given = _checked(gcode_axes, gcode_units, plan.machine.heads, inputs, force, True, targets)[1]
+    from coverplan.io.read.combine import planned_points
+
+    points = planned_points(plan, points)  # a list of point sets combined; the plan's transform applied
+    job = OutputJob(plan, points, title, gcode_units, gcode_axes, machine_name)
+    files: list[tuple] = []
+    for name, target in given.items():  # in the registry's order: the G-code program first
+        files += OUTPUTS[name].rendered(job, target)
+    commit_files(files, force=force, on_committed=on_committed)
+    return [f[0] for f in files]
