@@ -27,8 +27,8 @@ from importlib import resources
 import numpy as np
 
 from coverplan.exceptions import InputError
-from coverplan.io.write.files import atomic_write
 from coverplan.io.read.pointset import PointSet
+from coverplan.io.write.files import atomic_write
 from coverplan.plan import Plan
 
 __all__ = ["write_html", "html_text", "HEAD_COLOURS"]

@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-
 @dataclass
 class Split:
     """Points grouped into steps that can be processed together.

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from coverplan.exceptions import InputError
-from coverplan.io.write.files import atomic_write
 from coverplan.io.read.pointset import PointSet
+from coverplan.io.write.files import atomic_write
 from coverplan.plan import Plan
 
 __all__ = ["excellon_head_text", "tool_codes", "write_excellon_heads"]

@@ -25,8 +25,8 @@ import numpy as np
 
 from coverplan.choices import OUTPUTS
 from coverplan.exceptions import InputError
-from coverplan.io.write.files import atomic_write
 from coverplan.io.read.pointset import PointSet
+from coverplan.io.write.files import atomic_write
 from coverplan.io.write.heads import (
     _check_match,
     _check_passes,
