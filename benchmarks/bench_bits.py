@@ -65,8 +65,8 @@ def main() -> None:
         ps = coverplan.read_points(path)
         params = SolveParams(time_limit=a.time_limit, kinematics="mechanical", seed=0)
         machine = coverplan.Machine(a.robots)
-        before = coverplan.solve(ps, machine, params)
-        after = coverplan.solve(ps, machine, params, drills=tm)
+        before = coverplan.solve(ps, machine, params).plan
+        after = coverplan.solve(ps, machine, params, drills=tm).plan
         off = max(abs(m["bit_size"] - (m["size"] + (a.allowance if m["plated"] else 0.0))) for m in after.tools.map)
         ok = not check_plan(ps.xy, before.to_dict()) and not check_plan(ps.xy, after.to_dict())
         nb = len(np.unique(before.step_pass)) if before.step_pass is not None else 1

@@ -48,7 +48,9 @@ def main() -> None:
             n_pass = 1 if passes is None else len(np.unique(passes))
             for k in map(int, a.robots.split(",")):
                 t0 = time.perf_counter()
-                p = coverplan.solve(ps.xy, coverplan.Machine(k), baseline=True, time_limit=a.time_limit, passes=passes)
+                p = coverplan.solve(
+                    ps.xy, coverplan.Machine(k), baseline=True, time_limit=a.time_limit, passes=passes
+                ).plan
                 dt = time.perf_counter() - t0
                 m = p.metrics
                 ratio = m.travel / m.single_robot_travel if m.single_robot_travel else float("nan")

@@ -45,7 +45,7 @@ def run(
         e = joint_optimum(pts, m, time_limit=exact_time)
         te = time.perf_counter() - t
         t = time.perf_counter()
-        p = coverplan.solve(pts, m, split="best", seed=0, **(options or {}))
+        p = coverplan.solve(pts, m, split="best", seed=0, **(options or {})).plan
         ts = time.perf_counter() - t
         lp = sequence_travel(pts, p.steps, m)  # the planner's own sequence, idle heads placed optimally
         out.append(

@@ -59,7 +59,7 @@ def main() -> None:
             t0 = time.perf_counter()
             p = coverplan.solve(
                 ps, coverplan.Machine(2), objective="time", kinematics=mach, baseline=True, time_limit=a.time_limit
-            )
+            ).plan
             dt = time.perf_counter() - t0
             tm = p.metrics.time
             g = tm.gain_synchronous

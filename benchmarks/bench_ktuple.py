@@ -105,7 +105,7 @@ def split_row(name: str, pts: np.ndarray, k: int, spacing: str) -> dict:
 
 def plan_row(name: str, kind: str, pts: np.ndarray, time_limit: float | None) -> dict:
     t = time.perf_counter()
-    p = coverplan.solve(pts, Machine(4), baseline=True, time_limit=time_limit, seed=0)
+    p = coverplan.solve(pts, Machine(4), baseline=True, time_limit=time_limit, seed=0).plan
     wall = time.perf_counter() - t
     n = pts.shape[0]
     sizes = (p.steps >= 0).sum(axis=1)

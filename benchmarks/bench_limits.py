@@ -57,7 +57,7 @@ def inputs(scale: int, rng) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-#: runs the command line with ``coverplan.solve.solve`` timed (the planning, without reading and writing)
+#: runs the command line with ``coverplan.planner.solve`` timed (the planning, without reading and writing)
 _TIMED_CLI = """
 import sys, time
 import coverplan.planner as planner

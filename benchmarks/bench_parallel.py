@@ -51,7 +51,7 @@ else:  # a PointSet: each drill tool its own pass
 t = time.perf_counter()
 p = coverplan.solve(pts, coverplan.Machine(k), baseline=True, threads=threads,
                     time_limit=None if limit == "none" else float(limit), objective=objective,
-                    kinematics="laser" if objective == "time" else None)
+                    kinematics="laser" if objective == "time" else None).plan
 wall = time.perf_counter() - t
 print(json.dumps({"wall": wall, "travel": p.travel, "single": p.metrics.single_robot_travel,
                   "steps": p.n_steps, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,

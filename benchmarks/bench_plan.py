@@ -54,7 +54,7 @@ read_s = time.perf_counter() - t0
 # compile the numba kernels outside the clock (a warm cache makes this instant)
 coverplan.solve(ps.xy[:200], coverplan.Machine(k), split=split, baseline=True)
 t0 = time.perf_counter()
-p = coverplan.solve(ps.xy, coverplan.Machine(k), split=split, baseline=True, time_limit=tl, search=search)
+p = coverplan.solve(ps.xy, coverplan.Machine(k), split=split, baseline=True, time_limit=tl, search=search).plan
 wall = time.perf_counter() - t0
 m, s = p.metrics, p.split
 print(json.dumps({"points": p.n_points, "steps": p.n_steps, "full": s.full,

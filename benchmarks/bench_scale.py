@@ -47,7 +47,7 @@ rng = np.random.default_rng(n)
 pts = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
 coverplan.solve(pts[:200], coverplan.Machine(k), split=split, baseline=True)  # compile outside the clock
 t0 = time.perf_counter()
-p = coverplan.solve(pts, coverplan.Machine(k), split=split, baseline=True, time_limit=tl)
+p = coverplan.solve(pts, coverplan.Machine(k), split=split, baseline=True, time_limit=tl).plan
 wall = time.perf_counter() - t0
 print(json.dumps({"n": n, "k": k, "steps": p.n_steps, "travel": p.metrics.travel,
   "gain": p.metrics.gain, "t": p.timings, "wall": wall,
@@ -74,7 +74,7 @@ else:
     pts = panel_of(read_points(board), panel, gap=gap).xy
 coverplan.solve(pts[:300], coverplan.Machine(2), baseline=baseline, threads=threads)  # load the kernels
 t0 = time.perf_counter()
-p = coverplan.solve(pts, coverplan.Machine(2), baseline=baseline, threads=threads, time_limit=tl)
+p = coverplan.solve(pts, coverplan.Machine(2), baseline=baseline, threads=threads, time_limit=tl).plan
 wall = time.perf_counter() - t0
 js = p.metrics.joint_search
 print(json.dumps({"n": int(pts.shape[0]), "threads": threads, "steps": p.n_steps, "travel": p.metrics.travel,

@@ -44,7 +44,7 @@ if stage == "split":
 else:
     from coverplan.order.search import joint_search
     d = np.load(plan)
-    small = coverplan.solve(pts[:2000], m, search="none")
+    small = coverplan.solve(pts[:2000], m, search="none").plan
     joint_search(pts[:2000], small.steps, small.positions, m, threads=threads, scan_from=0)
     run = lambda: np.concatenate(joint_search(pts, d["S"], d["P"], m, threads=threads)[:2], axis=1)
 t0, c0 = time.perf_counter(), time.process_time()
@@ -61,7 +61,7 @@ import coverplan
 n, path = int(sys.argv[1]), sys.argv[2]
 rng = np.random.default_rng(n)
 pts = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
-p = coverplan.solve(pts, coverplan.Machine(2), search="none", threads=2)
+p = coverplan.solve(pts, coverplan.Machine(2), search="none", threads=2).plan
 np.savez(path, S=p.steps, P=p.positions)
 """
 

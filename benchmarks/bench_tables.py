@@ -162,7 +162,7 @@ def run_plan(pts: np.ndarray, k: int, time_limit: float | None, spacing: str = "
         time_limit=time_limit,
         baseline=True,
         weight=0.5,
-    )
+    ).plan
     wall = time.perf_counter() - t
     m = p.metrics
     sizes = (p.steps >= 0).sum(axis=1)

@@ -80,7 +80,7 @@ def main(argv=None) -> int:
         plans = {}
         for k in ks:
             t0 = time.perf_counter()
-            plans[k] = coverplan.solve(pts, coverplan.Machine(k), time_limit=args.limit, seed=0)
+            plans[k] = coverplan.solve(pts, coverplan.Machine(k), time_limit=args.limit, seed=0).plan
             print(f"{name} K={k}: {plans[k].n_steps} steps in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
         for mname, spec in specs.items():
             single = km.time_plan(plans[min(ks)], spec).makespan if 1 in ks else None

@@ -67,7 +67,7 @@ def base_plans(seed: int = 0) -> list[tuple[np.ndarray, dict]]:
     ]:
         pts = np.column_stack([rng.uniform(0, 320, n), rng.uniform(0, 40, n)])
         pts[: n // 3] = pts[n // 3 : 2 * (n // 3)]  # some duplicates
-        p = coverplan.solve(pts, coverplan.Machine(heads=k, spacing=spacing), seed=seed)
+        p = coverplan.solve(pts, coverplan.Machine(heads=k, spacing=spacing), seed=seed).plan
         out.append((pts, json.loads(p.to_json_text())))
     return out
 

@@ -104,8 +104,9 @@ def test_a_new_input_format_and_output_are_one_registry_entry_each(tmp_path, mon
     src.write_text("0 0 1\n100 0 2\n5 40 3\n")
     ps = read_points(src, fmt="xyz")
     assert ps.xy.tolist() == [[0.0, 0.0], [100.0, 0.0], [5.0, 40.0]]
-    p = solve(ps, Machine(heads=2), threads=1)
-    (written,) = write_outputs(p, ps, count=tmp_path / "n.txt")
+    result = solve(ps, Machine(heads=2), threads=1)
+    p = result.plan
+    (written,) = write_outputs(result, count=tmp_path / "n.txt")
     assert written.read_text() == f"{p.n_steps}\n"
     with pytest.raises(TypeError, match="unknown outputs"):
-        write_outputs(p, ps, counts=tmp_path / "m.txt")
+        write_outputs(result, counts=tmp_path / "m.txt")

@@ -305,7 +305,7 @@ def test_a_failing_output_leaves_none_of_the_run(tmp_path, csv_points, monkeypat
     from coverplan.io.write import files
 
     ps = read_points(csv_points)
-    p = coverplan.solve(ps, coverplan.Machine(2))
+    result = coverplan.solve(ps, coverplan.Machine(2))
     (tmp_path / "old.json").write_text("old\n")
     real_open = open
     calls = {"n": 0}
@@ -320,21 +320,20 @@ def test_a_failing_output_leaves_none_of_the_run(tmp_path, csv_points, monkeypat
     monkeypatch.setattr(files, "open", failing_open, raising=False)
     with pytest.raises(coverplan.InputError, match="No space left"):
         coverplan.write_outputs(
-            p, ps, plan_json=tmp_path / "old.json", steps_csv=tmp_path / "s.csv", html=tmp_path / "v.html", force=True
+            result, plan_json=tmp_path / "old.json", steps_csv=tmp_path / "s.csv", html=tmp_path / "v.html", force=True
         )
     assert _names(tmp_path) == ["old.json", "pts.csv"]
     assert (tmp_path / "old.json").read_text() == "old\n"
     monkeypatch.undo()
     written = coverplan.write_outputs(
-        p,
-        ps,
+        result,
         plan_json=tmp_path / "old.json",
         steps_csv=tmp_path / "s.csv",
         excellon_dir=tmp_path / "heads",
         force=True,
     )
     assert [w.name for w in written] == ["old.json", "s.csv", "head0.drl", "head1.drl"]
-    assert np.isclose(coverplan.read_plan(tmp_path / "old.json").travel, p.travel)
+    assert np.isclose(coverplan.read_plan(tmp_path / "old.json").travel, result.plan.travel)
 
 
 def test_stale_temporaries_of_a_killed_run_are_removed(tmp_path, csv_points):

@@ -184,13 +184,10 @@ def test_bad_drill_input_is_one_line_exit_2_nothing_written(tmp_path, args, file
     assert set(p.name for p in tmp_path.iterdir()) == before
 
 
-def test_the_options_module_starts_without_the_planner():
-    from coverplan import drill_options
-    from coverplan.drill import toolmap
-
-    assert drill_options.DEFAULT_TOLERANCE == toolmap.DEFAULT_TOLERANCE
-    code = "import sys, coverplan.cli.drills; print('coverplan.io' in sys.modules)"
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
+def test_the_options_module_starts_without_the_readers_and_numba():
+    code = "import sys, coverplan.cli.drills; print('coverplan.io' in sys.modules, 'numba' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip()
+    assert out == "False False"
 
 
 def test_several_files_keep_their_own_tools_and_passes_on_the_bits(tmp_path):

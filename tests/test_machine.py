@@ -116,7 +116,7 @@ def test_plans_keep_their_rule(k, spacing):
     rng = np.random.default_rng(k)
     pts = np.vstack([rng.uniform(0, [600, 40], (150, 2)), rng.uniform(0, [120, 20], (30, 2))])
     m = Machine(k, 8, 96, spacing=spacing)
-    p = coverplan.solve(pts, m, seed=1)
+    p = coverplan.solve(pts, m, seed=1).plan
     assert_valid_plan(pts, p)
     d = p.to_dict()
     assert d["machine"]["spacing"] == spacing

@@ -83,7 +83,7 @@ def test_planner_never_beats_the_optimum():
         e = joint_optimum(pts, m, time_limit=20)
         assert e.optimum.optimal
         assert_valid_plan(pts, e)
-        p = coverplan.solve(pts, m, split="best", seed=0)
+        p = coverplan.solve(pts, m, split="best", seed=0).plan
         assert e.n_steps <= p.n_steps
         if e.n_steps == p.n_steps:
             assert e.travel <= p.travel + 1e-9 * max(1.0, p.travel)

@@ -10,7 +10,8 @@ import pytest
 import coverplan
 from coverplan import Machine
 from coverplan.io import write_points_csv
-from coverplan.verify import input_block, read_input, verify_plan
+from coverplan.io.read.recorded import input_block, read_input
+from coverplan.verify import verify_plan
 
 
 def _planned(tmp_path, fit=None):
@@ -19,7 +20,7 @@ def _planned(tmp_path, fit=None):
     write_points_csv(src, rng.uniform(0, 50, (40, 2)))
     read = {"fmt": None, "scale": None, "fit": fit, "units": None, "number_format": None, "zeros": None}
     ps = read_input(src, read)
-    p = coverplan.solve(ps, Machine(2), search="none", threads=1)
+    p = coverplan.solve(ps, Machine(2), search="none", threads=1).plan
     p.input = input_block(ps, src, read, {"panel": None, "pitch": None, "gap": None}, "passes")
     out = tmp_path / "plan.json"
     out.write_text(p.to_json_text())
@@ -54,7 +55,7 @@ def test_a_plan_of_two_files_and_a_transform_is_verified_on_both_files_mapped(tm
     t = Transform.compose(scale_ppm=100, rotate=90.0, offset="5,-3")
     ps = read_input([a, b], read, transform=t)
     assert len(ps) == 35 and ps.meta["files"][1]["first"] == 20
-    p = coverplan.solve(ps, Machine(2), search="none", threads=1)
+    p = coverplan.solve(ps, Machine(2), search="none", threads=1).plan
     p.input = input_block(ps, [a, b], read, {"panel": None, "pitch": None, "gap": None}, "passes")
     assert p.input["path"] == f"{a} {b}" and [f["points"] for f in p.input["files"]] == [20, 15]
     assert p.input["transform"] == t.to_dict()

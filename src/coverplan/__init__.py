@@ -2,8 +2,8 @@
 
     >>> import numpy as np, coverplan
     >>> pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])
-    >>> p = coverplan.solve(pts, coverplan.Machine(heads=2, delta=8, s_min=96))
-    >>> p.n_steps
+    >>> r = coverplan.solve(pts, coverplan.Machine(heads=2, delta=8, s_min=96))
+    >>> r.plan.n_steps
     2
 
 The public API, imported lazily (PEP 562) so that ``import coverplan`` is
@@ -15,7 +15,7 @@ cheap until a name is used:
   (several files as one) and :class:`Transform` (registration) (input);
 - :class:`SolveParams`, :func:`solve` (the one planning call; its parts are
   the package :mod:`coverplan.planner`);
-- :class:`Plan`, :func:`check_plan`, :func:`read_plan` (the plan file);
+- :class:`Result` (what :func:`solve` returns), :class:`Plan`, :func:`check_plan`, :func:`read_plan` (the plan file);
 - :func:`write_outputs` (plan, picture, page, steps CSV, head programs,
   committed together);
 - :class:`InputError`.
@@ -44,6 +44,7 @@ _NAMES = {
     "SolveParams": "coverplan.planner.params",
     "solve": "coverplan.planner",
     "Plan": "coverplan.plan",
+    "Result": "coverplan.plan",
     "check_plan": "coverplan.plan",
     "read_plan": "coverplan.plan",
     "write_outputs": "coverplan.io.write.outputs",

@@ -101,7 +101,7 @@ SPLIT_METHODS: dict[str, str] = {
     "exact": "the maximum matching with a proof of optimality (K = 2 only)",
 }
 
-#: How drill tools become passes (:func:`coverplan.solve.tool_passes`).
+#: How drill tools become passes (:func:`coverplan.planner.tool_passes`).
 TOOL_MODES: dict[str, str] = {
     "passes": "each drill tool its own pass, smallest diameter first",
     "merge": "all holes as one set",

@@ -68,7 +68,7 @@ def test_merge_files_makes_one_pass_per_drill_size():
 
 def test_a_list_of_point_sets_is_one_plan():
     a, b = _two()
-    plan = coverplan.solve([a, b], coverplan.Machine(2, 2, 3))
+    plan = coverplan.solve([a, b], coverplan.Machine(2, 2, 3)).plan
     c = combine([a, b])
     assert_valid_plan(c.xy, plan)
     assert [f["points"] for f in plan.input["files"]] == [3, 2]

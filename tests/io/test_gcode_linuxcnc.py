@@ -119,7 +119,7 @@ def test_a_real_board_runs_on_the_linuxcnc_simulator():
         pytest.skip("another LinuxCNC is running on this machine (one controller at a time shares its memory)")
     ps = coverplan.read_points(BOARD)
     machine = coverplan.Machine(heads=2, delta=8.0, s_min=40.0)
-    plan = coverplan.solve(ps, machine, split="greedy", search="none", time_limit=20, seed=0)
+    plan = coverplan.solve(ps, machine, split="greedy", search="none", time_limit=20, seed=0).plan
     assert_valid_plan(ps.xy, plan)
     steps = np.asarray(plan.steps).reshape(-1, 2)
     assert ((steps >= 0).sum(axis=1) == 2).sum() > 100, "a program where both heads work together"

@@ -66,7 +66,7 @@ def planner_plan(xy: np.ndarray, k: int) -> Plan:
 
     if not callable(getattr(tsp, "solve", None)):
         pytest.skip("coverplan.tsp.solve is not available yet: the planner cannot run")
-    return coverplan.solve(xy, Machine(heads=k))
+    return coverplan.solve(xy, Machine(heads=k)).plan
 
 
 # ---------------------------------------------------------------------------
@@ -295,9 +295,9 @@ def test_points_csv_and_head_programs_of_a_plan_with_slots(tmp_path):
     drl = tmp_path / "b.drl"
     drl.write_text(kicad_with_ovals())
     ps = read_points(drl)
-    plan = solve(ps, time_limit=2)
+    result = solve(ps, time_limit=2)
     written = write_outputs(
-        plan, ps, plan_json=tmp_path / "p.json", points_csv=tmp_path / "pts.csv", excellon_dir=tmp_path / "heads"
+        result, plan_json=tmp_path / "p.json", points_csv=tmp_path / "pts.csv", excellon_dir=tmp_path / "heads"
     )
     assert tmp_path / "pts.csv" in written
     np.testing.assert_array_equal(np.loadtxt(tmp_path / "pts.csv", delimiter=",", skiprows=1), ps.xy)
@@ -306,7 +306,7 @@ def test_points_csv_and_head_programs_of_a_plan_with_slots(tmp_path):
     text = "".join((tmp_path / "heads" / f"head{r}.drl").read_text() for r in range(2))
     assert text.count("; slot: ") == len(ps.slots) == 2
     with pytest.raises(InputError, match="is the input"):
-        write_outputs(plan, ps, points_csv=drl, inputs=[drl], force=True)
+        write_outputs(result, points_csv=drl, inputs=[drl], force=True)
 
 
 # ---------------------------------------------------------------- the one target check

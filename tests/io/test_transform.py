@@ -123,11 +123,12 @@ def _small_board():
 def test_solve_plans_in_machine_coordinates_and_outputs_follow(tmp_path):
     ps = _small_board()
     t = Transform.compose(rotate=90, offset="200,0")
-    plan = coverplan.solve(ps, coverplan.Machine(2, 8, 40), transform=t)
+    result = coverplan.solve(ps, coverplan.Machine(2, 8, 40), transform=t)
+    plan = result.plan
     machine_xy = t.apply(ps.xy)
     assert_valid_plan(machine_xy, plan)
     assert transform_of(plan.input) == t
-    coverplan.write_outputs(plan, ps, points_csv=tmp_path / "pts.csv", plan_json=tmp_path / "plan.json")
+    coverplan.write_outputs(result, points_csv=tmp_path / "pts.csv", plan_json=tmp_path / "plan.json")
     written = np.loadtxt(tmp_path / "pts.csv", delimiter=",", skiprows=1)
     assert written.tolist() == machine_xy.tolist()  # the outputs are in machine coordinates
     with pytest.raises(InputError, match="already"):

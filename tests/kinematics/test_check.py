@@ -54,7 +54,7 @@ def test_gantry_plans_are_proved_in_continuous_time(k):
 
     rng = np.random.default_rng(k)
     pts = rng.uniform(0, [k * 110.0, 40.0], (60, 2))
-    plan = coverplan.solve(pts, Machine(k, 8.0, 96.0))
+    plan = coverplan.solve(pts, Machine(k, 8.0, 96.0)).plan
     assert plan.verify(pts) == []
     assert (plan.steps >= 0).sum(axis=1).max() >= 3  # steps with three or more heads at work
     for policy in ("synchronous", "overlapped"):

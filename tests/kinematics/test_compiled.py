@@ -25,7 +25,7 @@ def test_plan_seconds_equals_time_plan(machine, k):
     spec = preset(machine)
     assert spec.x.jerk is None and spec.y.jerk is None  # the compiled model's profiles: trapezoidal
     ps = _points(80, k)
-    p = coverplan.solve(ps, Machine(k), search="none", threads=1, kinematics=spec, tools="merge")
+    p = coverplan.solve(ps, Machine(k), search="none", threads=1, kinematics=spec, tools="merge").plan
     rng = np.random.default_rng(7)
     for order in (np.arange(p.n_steps), rng.permutation(p.n_steps)):  # the planned order and a poor one
         steps, pos = p.steps[order], p.positions[order]

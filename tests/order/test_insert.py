@@ -43,7 +43,7 @@ def test_a_lone_point_goes_to_the_head_that_costs_least():
     m = Machine(2)
     left = np.column_stack([np.full(5, 100.0), np.arange(5) * 10.0])
     pts = np.vstack([left, left + [100.0, 0.0], [[0.0, 200.0]]])
-    p = coverplan.solve(pts, m)
+    p = coverplan.solve(pts, m).plan
     assert p.n_steps == 6
     assert p.steps[(p.steps == 10).any(axis=1)][0].tolist() == [10, -1]
     # handed to the insertion on head 1, it is moved to head 0

@@ -92,7 +92,7 @@ def test_guarantee_without_pairs():
     m = Machine(2)
     for objective in ("travel", "gain", "time"):
         kw = {"kinematics": "laser"} if objective == "time" else {}
-        p = solve(pts, m, objective=objective, baseline=True, seed=0, **kw)
+        p = solve(pts, m, objective=objective, baseline=True, seed=0, **kw).plan
         assert_valid_plan(pts, p)
         assert p.metrics.chosen in ("K heads", "one head")
         single = Plan(Machine(1), 40, p.single_order[:, None], pts[p.single_order])
@@ -125,7 +125,7 @@ def test_exact_on_tiny_sets_equals_joint_optimum(seed):
     k = 2 if seed % 3 else 3
     pts = rng.uniform([0, 0], [200, 40], (int(rng.integers(6, 9)), 2))
     m = Machine(k)
-    p = solve(pts, m, optimum_up_to=10, seed=0)
+    p = solve(pts, m, optimum_up_to=10, seed=0).plan
     e = joint_optimum(pts, m, time_limit=60)
     assert e.optimum.optimal
     assert p.n_steps == e.n_steps and p.travel == pytest.approx(e.travel, rel=1e-9, abs=1e-9)
@@ -158,7 +158,7 @@ def test_heuristic_alone_near_joint_optimum_on_tiny_sets(k, points):
     pts = np.array(points)
     m = Machine(k)
     e = joint_optimum(pts, m, time_limit=60)
-    p = solve(pts, m, split="best", seed=0, optimum_up_to=0)
+    p = solve(pts, m, split="best", seed=0, optimum_up_to=0).plan
     assert_valid_plan(pts, p)
     assert p.n_steps == e.n_steps
     assert p.travel <= 1.02 * e.travel
@@ -313,7 +313,7 @@ def test_deterministic_solve_searches_side_by_side_to_the_one_thread_plan(monkey
     monkeypatch.setattr(search, "SCAN_FROM", 0)  # the rounds of large plans, here on 2600 points
     rng = np.random.default_rng(8)
     pts = rng.uniform(0, [400, 60], (2600, 2))
-    one, two = (solve(pts, Machine(2), baseline=True, threads=t, deterministic=True) for t in (1, 2))
+    one, two = (solve(pts, Machine(2), baseline=True, threads=t, deterministic=True).plan for t in (1, 2))
     assert_valid_plan(pts, two)
     assert np.array_equal(one.steps, two.steps) and np.array_equal(one.positions, two.positions)
     assert one.metrics.joint_search.moves == two.metrics.joint_search.moves > 0

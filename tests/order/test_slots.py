@@ -54,7 +54,7 @@ def slot_runs(plan):
 @pytest.mark.parametrize("k", [1, 2, 3])
 def test_every_slot_is_one_heads_run(k):
     ps = board_with_slots()
-    p = solve(ps, Machine(heads=k), time_limit=5, tools="merge")
+    p = solve(ps, Machine(heads=k), time_limit=5, tools="merge").plan
     assert_valid_plan(ps.xy, p)
     assert p.slots == ps.slots and p.n_points == len(ps)
     assert sorted(int(v) for v in p.steps[p.steps >= 0]) == list(range(len(ps)))
@@ -66,7 +66,7 @@ def test_every_slot_is_one_heads_run(k):
 
 def test_slot_checkers_catch_a_broken_run():
     ps = board_with_slots()
-    p = solve(ps, time_limit=5, tools="merge")
+    p = solve(ps, time_limit=5, tools="merge").plan
     d = p.to_dict()
     s = d["slots"][0]
     steps = np.array(d["steps"])
@@ -88,7 +88,7 @@ def test_two_slots_far_apart_are_drilled_side_by_side():
     ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12)), ((110, 10.5), (110, 12.5))])
     runs = pair_slots(ps.xy, ps.slots, [0, 0], m)
     assert len(runs) == 1 and len(runs[0]) == 4
-    p = solve(ps, m, time_limit=5)
+    p = solve(ps, m, time_limit=5).plan
     assert_valid_plan(ps.xy, p)
     assert p.n_steps == max(len(s) for s in ps.slots)  # both slots in the steps of the longer one
     (h0, a0, b0), (h1, a1, b1) = slot_runs(p)
@@ -99,14 +99,14 @@ def test_slots_too_close_are_not_paired():
     m = Machine(heads=2)
     ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12)), ((50, 10), (50, 12))])
     assert all(len(r) == 1 for r in pair_slots(ps.xy, ps.slots, [0, 0], m))
-    p = solve(ps, m, time_limit=5)
+    p = solve(ps, m, time_limit=5).plan
     assert_valid_plan(ps.xy, p)
     assert p.n_steps == sum(len(s) for s in ps.slots)
 
 
 def test_slots_stay_in_their_tools_pass():
     ps = board_with_slots()
-    p = solve(ps, time_limit=5)  # tools as passes: the 0.6 mm holes, then the 1.0 mm slots
+    p = solve(ps, time_limit=5).plan  # tools as passes: the 0.6 mm holes, then the 1.0 mm slots
     assert_valid_plan(ps.xy, p)
     assert p.step_pass is not None and list(p.step_pass) == sorted(p.step_pass)
     for _, a, b in slot_runs(p):
@@ -122,7 +122,7 @@ def test_slot_in_a_pass_between_two_others():
     tool[:20] = 2  # some holes with a larger drill: passes T01 holes, T02 slots, T03 holes
     tools = ps.tools + [{"index": 2, "name": "T03", "diameter": 2.0, "plated": True}]
     ps = PointSet(xy=ps.xy, tool=tool, tools=tools, fmt="excellon", slots=ps.slots)
-    p = solve(ps, time_limit=5)
+    p = solve(ps, time_limit=5).plan
     assert_valid_plan(ps.xy, p)
     assert list(p.step_pass) == sorted(p.step_pass) and set(p.step_pass.tolist()) == {0, 1, 2}
     for _, a, b in slot_runs(p):
@@ -131,7 +131,7 @@ def test_slot_in_a_pass_between_two_others():
 
 def test_baseline_and_gain_count_the_slots():
     ps = board_with_slots()
-    p = solve(ps, time_limit=5, baseline=True, tools="merge")
+    p = solve(ps, time_limit=5, baseline=True, tools="merge").plan
     assert_valid_plan(ps.xy, p)
     order = p.single_order
     assert sorted(order.tolist()) == list(range(len(ps)))
@@ -144,7 +144,7 @@ def test_baseline_and_gain_count_the_slots():
 
 def test_time_objective_with_slots():
     ps = board_with_slots(n_holes=30)
-    p = solve(ps, time_limit=5, objective="time", kinematics="mechanical", tools="merge")
+    p = solve(ps, time_limit=5, objective="time", kinematics="mechanical", tools="merge").plan
     assert_valid_plan(ps.xy, p)
     slot_runs(p)
     assert p.metrics.time is not None and p.metrics.time.synchronous > 0
@@ -163,7 +163,7 @@ def test_insert_into_an_empty_tour_and_block_problems():
 
 def test_a_plan_without_slots_has_no_slots_block():
     ps = board_with_slots(n_holes=40, slots=[])
-    p = solve(ps, time_limit=5)
+    p = solve(ps, time_limit=5).plan
     assert p.slots is None and "slots" not in p.to_dict()
 
 
@@ -172,7 +172,7 @@ def test_many_slots_close_together_keep_their_runs():
     slots = [((x, y), (x, y + 1.5)) for x in (5, 25, 45, 105, 125, 145) for y in (5, 15, 25, 35)]
     for k, holes in ((2, 30), (2, 0), (1, 10), (3, 30)):
         ps = board_with_slots(n_holes=holes, slots=slots, seed=k)
-        p = solve(ps, Machine(heads=k), time_limit=3)
+        p = solve(ps, Machine(heads=k), time_limit=3).plan
         assert_valid_plan(ps.xy, p)
         runs = slot_runs(p)
         if k == 2:

@@ -31,7 +31,7 @@ def test_two_opt_on_move_times_never_slower_and_keeps_the_plan_valid():
     rng = np.random.default_rng(5)
     pts = np.column_stack([rng.uniform(0, 400, 600), rng.uniform(0, 300, 600)])
     spec = preset("laser")
-    p = coverplan.solve(pts, Machine(2), search="none", threads=1)
+    p = coverplan.solve(pts, Machine(2), search="none", threads=1).plan
     order = rng.permutation(p.n_steps)  # a poor order: much to gain
     steps, pos = p.steps[order], p.positions[order]
     s2, p2, info = time_two_opt(steps, pos, spec)

@@ -254,7 +254,7 @@ def test_the_page_shows_the_job_report_table(tmp_path, browser):
     tools.append({"index": 1, "name": "T02", "diameter": 0.79, "plated": False})
     ps = PointSet(xy=xy, tool=(np.arange(60) % 2).astype(np.int64), tools=tools)
     tm = ToolMap(parse_drills("0.3,0.8"), max_hits=10)
-    p = coverplan.solve(ps, coverplan.Machine(2), drills=tm, report=True)
+    p = coverplan.solve(ps, coverplan.Machine(2), drills=tm, report=True).plan
     assert p.report is not None and p.report.totals["bit_changes"] == len(p.bit_changes) > 0
     text = html_text(p, ps, job=p.report)
     data = json.loads(text.split('id="plan-data">', 1)[1].split("</script>", 1)[0])

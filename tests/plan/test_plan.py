@@ -222,7 +222,7 @@ def test_api_door_takes_whole_numpy_seeds():
     import coverplan
 
     pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])
-    a = coverplan.solve(pts, seed=np.int64(2**63 - 1))
+    a = coverplan.solve(pts, seed=np.int64(2**63 - 1)).plan
     assert a.n_steps == 2
 
 
@@ -241,7 +241,7 @@ def test_plan_round_trips_with_passes_baseline_and_time():
 
     pts = np.random.default_rng(3).uniform(0, [300, 80], (180, 2))
     passes = np.repeat([0, 1, 2], 60)
-    p = solve(pts, Machine(2), SolveParams(baseline=True, kinematics="laser", threads=1), passes=passes)
+    p = solve(pts, Machine(2), SolveParams(baseline=True, kinematics="laser", threads=1), passes=passes).plan
     q = _round_trip(p)
     assert_valid_plan(pts, q.to_dict())
     assert isinstance(q.metrics, Metrics) and isinstance(q.metrics.time, TimeMetrics)
@@ -264,7 +264,7 @@ def test_interrupted_plan_round_trips():
 
     p = solve(
         pts, Machine(2), SolveParams(baseline=True, threads=1), progress=progress, stop=lambda: ordering["started"]
-    )
+    ).plan
     assert p.interrupted and p.metrics.single_robot_travel is None  # the baseline is skipped once stopped
     d = p.to_dict()
     assert d["interrupted"] is True and check_plan(pts, d) == []

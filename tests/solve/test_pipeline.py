@@ -16,7 +16,7 @@ SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[Healt
 
 
 def _check(points, machine, **kw):
-    p = coverplan.solve(points, machine, **kw)
+    p = coverplan.solve(points, machine, **kw).plan
     assert_valid_plan(points, p)
     n = len(points)
     assert p.n_points == n
@@ -91,8 +91,8 @@ def test_k4_mean_rule_is_an_option():
 def test_same_seed_same_plan():
     rng = np.random.default_rng(3)
     pts = rng.uniform(0, 300, (500, 2))
-    a = coverplan.solve(pts, Machine(2), seed=7, baseline=True).to_dict()
-    b = coverplan.solve(pts, Machine(2), seed=7, baseline=True).to_dict()
+    a = coverplan.solve(pts, Machine(2), seed=7, baseline=True).plan.to_dict()
+    b = coverplan.solve(pts, Machine(2), seed=7, baseline=True).plan.to_dict()
     a.pop("timings"), b.pop("timings")
     assert a == b
 
@@ -100,7 +100,7 @@ def test_same_seed_same_plan():
 def test_metrics_agree_with_positions():
     rng = np.random.default_rng(4)
     pts = rng.uniform(0, 300, (300, 2))
-    p = coverplan.solve(pts, Machine(3), split="greedy")
+    p = coverplan.solve(pts, Machine(3), split="greedy").plan
     assert p.metrics.travel == pytest.approx(closed_travel(p.positions))
     assert p.metrics.steps == p.steps.shape[0]
 
@@ -112,7 +112,7 @@ def test_time_limit_is_honoured_roughly():
     pts = rng.uniform(0, 450, (20000, 2))
     coverplan.solve(pts[:100], Machine(2), baseline=True)  # compile outside the clock
     t = time.perf_counter()
-    p = coverplan.solve(pts, Machine(2), baseline=True, time_limit=4.0)
+    p = coverplan.solve(pts, Machine(2), baseline=True, time_limit=4.0).plan
     assert time.perf_counter() - t < 4.0 * 1.5 + 1.0
     assert_valid_plan(pts, p)
 
@@ -159,7 +159,7 @@ def test_a_broken_plan_is_caught_by_both_checkers():
 
     rng = np.random.default_rng(6)
     pts = rng.uniform(0, 300, (100, 2))
-    d = coverplan.solve(pts, Machine(2)).to_dict()
+    d = coverplan.solve(pts, Machine(2)).plan.to_dict()
     bad = [
         dict(d, steps=d["steps"][1:], positions=d["positions"][1:]),  # a point lost
         dict(d, metrics=dict(d["metrics"], travel=d["metrics"]["travel"] + 1.0)),
@@ -225,7 +225,7 @@ def test_no_pairs_travels_like_one_head():
 def test_head_tours_follow_the_steps():
     rng = np.random.default_rng(12)
     pts = rng.uniform(0, 300, (200, 2))
-    p = coverplan.solve(pts, Machine(3), split="greedy")
+    p = coverplan.solve(pts, Machine(3), split="greedy").plan
     tours = p.head_tours()
     assert len(tours) == 3 and sorted(np.concatenate(tours).tolist()) == list(range(200))
     for r, tour in enumerate(tours):
@@ -255,5 +255,5 @@ def test_the_baseline_beside_starts_once_the_split_is_done(monkeypatch):
     assert events == ["split", "baseline", "order"]
     assert p.metrics.single_robot_travel is not None and p.metrics.gain is not None
     monkeypatch.undo()
-    q = coverplan.solve(pts, Machine(2), baseline=True, threads=2)
+    q = coverplan.solve(pts, Machine(2), baseline=True, threads=2).plan
     assert np.array_equal(p.steps, q.steps) and p.metrics.single_robot_travel == q.metrics.single_robot_travel

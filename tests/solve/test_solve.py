@@ -42,8 +42,8 @@ def test_deterministic_two_threads_give_the_one_thread_plan(objective):
         "kinematics": "laser" if objective == "time" else None,
         "deterministic": True,
     }
-    one = coverplan.solve(pts, Machine(2), SolveParams(threads=1, **kw))
-    two = coverplan.solve(pts, Machine(2), SolveParams(threads=2, **kw))
+    one = coverplan.solve(pts, Machine(2), SolveParams(threads=1, **kw)).plan
+    two = coverplan.solve(pts, Machine(2), SolveParams(threads=2, **kw)).plan
     assert_valid_plan(pts, two)
     assert np.array_equal(one.steps, two.steps) and np.array_equal(one.positions, two.positions)
     assert one.metrics.single_robot_travel == two.metrics.single_robot_travel
@@ -55,12 +55,13 @@ def test_deterministic_two_threads_give_the_one_thread_plan(objective):
 def test_segmented_k_head_tour_is_the_same_for_every_thread_count_when_deterministic():
     pts = np.random.default_rng(8).uniform(0, [300, 200], (6000, 2))  # >= 2000 tuples: the tour is segmented
     plans = {
-        t: coverplan.solve(pts, Machine(2), SolveParams(baseline=True, threads=t, deterministic=True)) for t in (1, 2)
+        t: coverplan.solve(pts, Machine(2), SolveParams(baseline=True, threads=t, deterministic=True)).plan
+        for t in (1, 2)
     }
     assert_valid_plan(pts, plans[2])
     assert np.array_equal(plans[1].steps, plans[2].steps)
     assert plans[1].metrics.single_robot_travel == plans[2].metrics.single_robot_travel
-    free = coverplan.solve(pts, Machine(2), SolveParams(baseline=True, threads=2))
+    free = coverplan.solve(pts, Machine(2), SolveParams(baseline=True, threads=2)).plan
     assert_valid_plan(pts, free)
     assert free.travel <= 1.02 * plans[1].travel
 
@@ -97,7 +98,7 @@ def test_degenerate_shapes_hold_a_short_limit(shape, k):
     xy = _shape(shape, 30000)
     coverplan.solve(xy[:200], Machine(k), time_limit=0.5)  # compiled kernels loaded: start-up, not planning
     t = time.perf_counter()
-    p = coverplan.solve(xy, Machine(k), SolveParams(time_limit=2.0))
+    p = coverplan.solve(xy, Machine(k), SolveParams(time_limit=2.0)).plan
     wall = time.perf_counter() - t
     assert wall <= 1.1 * 2.0 + 2.0, f"{shape} K={k}: {wall:.1f} s at 2 s ({p.timings})"
     assert_valid_plan(xy, p)

@@ -13,7 +13,7 @@ def test_copies_of_one_point_skip_the_one_head_plan():
     # step per point with no travel ties any one-head plan, so the guard returns at once
     pts = np.tile([[10.0, 20.0]], (3000, 1))
     for k in (4, 8):
-        p = solve(pts, Machine(k), baseline=False, time_limit=5.0)
+        p = solve(pts, Machine(k), baseline=False, time_limit=5.0).plan
         assert_valid_plan(pts, p)
         assert p.n_steps == 3000 and p.travel == 0.0
         assert p.single_order is None  # no single-head tour was planned for the guard
@@ -34,7 +34,7 @@ def test_the_polish_reorders_a_poor_sequence_with_its_steps_fixed():
     pts = np.column_stack([rng.uniform(0, 450, 4000), rng.uniform(0, 300, 4000)])
     for k in (2, 3):
         run = Run.of(pts, Machine(k), SolveParams(baseline=False, search="none"))
-        p = solve(pts, Machine(k), baseline=False, search="none")
+        p = solve(pts, Machine(k), baseline=False, search="none").plan
         shuffled = rng.permutation(p.n_steps)
         poor = with_sequence(p, p.steps[shuffled], p.positions[shuffled], run.passes)
         t = time.perf_counter()

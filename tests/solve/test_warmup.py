@@ -73,11 +73,11 @@ def test_wait_returns_at_once_on_stop(fresh):
 def test_a_plan_is_the_same_with_and_without_a_warm_up(fresh):
     xy = np.random.default_rng(3).uniform(0, 300, (120, 2))
     fresh.setattr(warmup, "search_kernels_cached", lambda: False)
-    with_warm = coverplan.solve(xy, Machine(heads=2), SolveParams(threads=2, deterministic=True))
+    with_warm = coverplan.solve(xy, Machine(heads=2), SolveParams(threads=2, deterministic=True)).plan
     assert warmup._started
     fresh.setenv("COVERPLAN_WARMUP", "0")
     fresh.setattr(warmup, "_started", False)
-    without = coverplan.solve(xy, Machine(heads=2), SolveParams(threads=2, deterministic=True))
+    without = coverplan.solve(xy, Machine(heads=2), SolveParams(threads=2, deterministic=True)).plan
     assert np.array_equal(with_warm.steps, without.steps)
     assert with_warm.metrics.travel == without.metrics.travel
     assert_valid_plan(xy, with_warm)

@@ -44,7 +44,7 @@ def test_best_k4_split_never_worse_and_valid():
         assert b.tuples.shape[0] <= g.tuples.shape[0]
         assert sorted(b.tuples[b.tuples >= 0].tolist()) == list(range(3000))
         _feasible(pts, b.tuples, m)
-    p = coverplan.solve(pts[:800], Machine(4), split="best")
+    p = coverplan.solve(pts[:800], Machine(4), split="best").plan
     assert_valid_plan(pts[:800], p)
 
 

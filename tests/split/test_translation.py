@@ -68,13 +68,13 @@ def test_the_split_keeps_a_maximum_matching_and_shortens_the_tour(monkeypatch):
     assert record["shift_mm"] == pytest.approx(200.0, abs=1e-3) and record["used"]
     assert record["kept"] >= 0.9 * record["parallel_pairs"]
     assert with_shift.certified
-    plan = coverplan.solve(pts, M2, search="none")
+    plan = coverplan.solve(pts, M2, search="none").plan
     assert_valid_plan(pts, plan)
     monkeypatch.setattr(split_module, "dominant_shift", lambda *a, **k: None)
     without = split(pts, M2)
     assert "translation" not in without.info
     assert without.pairs == with_shift.pairs  # the same number of steps
-    plain = coverplan.solve(pts, M2, search="none")
+    plain = coverplan.solve(pts, M2, search="none").plan
     assert plan.n_steps == plain.n_steps
     assert plan.travel < 0.95 * plain.travel
 
@@ -113,7 +113,7 @@ def test_a_panel_paired_whole_by_its_shift_needs_neither_greedy_nor_graph(thread
     assert s.certified and s.pairs == s.upper_bound == pts.shape[0] // 2
     assert s.info["candidate_edges"] == 0 and "greedy_pairs" not in s.info
     np.testing.assert_allclose(np.abs(np.diff(pts[s.tuples][:, :, 0], axis=1)), 110.0, atol=1e-9)
-    plan = coverplan.solve(pts, M2, search="none", threads=threads)
+    plan = coverplan.solve(pts, M2, search="none", threads=threads).plan
     assert_valid_plan(pts, plan)
     assert plan.n_steps == pts.shape[0] // 2
     # the same split as the way through the greedy (taken under a limit)

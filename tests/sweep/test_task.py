@@ -46,7 +46,7 @@ def test_time_objective_gives_the_makespans_of_solve(tmp_path, boards):
         plots=False,
     )
     ps = read_points(boards[2])
-    p = coverplan.solve(ps, coverplan.Machine(2), coverplan.SolveParams(objective="time", kinematics="laser"))
+    p = coverplan.solve(ps, coverplan.Machine(2), coverplan.SolveParams(objective="time", kinematics="laser")).plan
     assert res[0]["makespan"] == pytest.approx(p.metrics.time.synchronous, rel=1e-12)
     assert res[0]["makespan_overlapped"] == pytest.approx(p.metrics.time.overlapped, rel=1e-12)
     assert res[0]["steps"] == p.n_steps

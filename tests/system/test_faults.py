@@ -68,7 +68,7 @@ def test_degenerate_input_under_a_short_limit(trial):
     passes = rng.integers(0, 3, xy.shape[0]) if rng.random() < 0.3 else None
     t = time.perf_counter()
     try:
-        p = coverplan.solve(xy, coverplan.Machine(heads=k), time_limit=limit, seed=trial, passes=passes)
+        p = coverplan.solve(xy, coverplan.Machine(heads=k), time_limit=limit, seed=trial, passes=passes).plan
     except InputError as e:  # one clear error is the other allowed outcome
         assert "\n" not in str(e) and len(str(e)) < 300
         return

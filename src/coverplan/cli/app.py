@@ -203,18 +203,19 @@ def _solve(ps, machine, params, *, quiet, input_meta):
             err=True,
         )
     with graceful_stop() as stop, progress(quiet) as cb:
-        p = solve(ps, machine, params, input_meta=input_meta, progress=cb, stop=stop)
+        result = solve(ps, machine, params, input_meta=input_meta, progress=cb, stop=stop)
         if stop():
-            p.interrupted = True
-    return p  # from here a signal aborts at once: the outputs are committed together or not at all
+            result.plan.interrupted = True
+    return result  # from here a signal aborts at once: the outputs are committed together or not at all
 
 
-def _write(p, ps, *, quiet: bool, **targets):
+def _write(result, *, quiet: bool, **targets):
     """Write the plan and every asked-for output, all committed together; the summary unless quiet."""
     from coverplan.io.write.outputs import write_outputs
 
+    p = result.plan
     with committing() as on_committed:
-        written = write_outputs(p, ps, on_committed=on_committed, **targets)
+        written = write_outputs(result, on_committed=on_committed, **targets)
     if not quiet:
         summary(p, targets["title"])
         click.echo("wrote " + ", ".join(map(str, written)), err=True)
@@ -248,11 +249,11 @@ def _write(p, ps, *, quiet: bool, **targets):
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(input_paths, output, force, quiet, timings, **o):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon; several files: one plan) and write the plan JSON."""
+    from coverplan.io.read.recorded import READ_OPTIONS, input_block, read_input
     from coverplan.io.read.text import read_limits
     from coverplan.io.write.outputs import output_targets
     from coverplan.machine import Machine
     from coverplan.planner import SolveParams
-    from coverplan.verify import READ_OPTIONS, input_block, read_input
 
     drills = tool_map_of(**{k: o[k] for k in DRILL_KEYS})  # the shop's bits: checked before any work
     params = SolveParams(
@@ -280,10 +281,10 @@ def plan_cmd(input_paths, output, force, quiet, timings, **o):
     report_input(ps, quiet)
     report_crowding(machine, ps.xy)
     read_s = time.perf_counter() - t0
-    p = _solve(ps, machine, params, quiet=quiet, input_meta=meta)
-    p.timings = {"read": read_s, **p.timings} if timings else {}
+    result = _solve(ps, machine, params, quiet=quiet, input_meta=meta)
+    result.plan.timings = {"read": read_s, **result.plan.timings} if timings else {}
     title = f"coverplan plan {' '.join(map(str, inputs))}"
-    _write(p, ps, quiet=quiet, title=title, plan_json=output, force=force, inputs=inputs, **outputs)
+    _write(result, quiet=quiet, title=title, plan_json=output, force=force, inputs=inputs, **outputs)
 
 
 @main.command("verify")
@@ -364,11 +365,11 @@ def demo_cmd(out, heads, spacing, seed, time_limit, quiet):
         read_s = time.perf_counter() - t0
     report_crowding(machine, ps.xy)
     meta = {"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038", "fit": None, "scale": None}
-    p = _solve(ps, machine, params, quiet=quiet, input_meta=meta)
-    p.timings = {"read": read_s, **p.timings}
-    _write(p, ps, quiet=True, **targets, force=True)
+    result = _solve(ps, machine, params, quiet=quiet, input_meta=meta)
+    result.plan.timings = {"read": read_s, **result.plan.timings}
+    _write(result, quiet=True, **targets, force=True)
     if not quiet:
-        summary(p, f"coverplan demo: TSPLIB pcb3038 on a {DEMO_WIDTH_MM:g} mm panel")
+        summary(result.plan, f"coverplan demo: TSPLIB pcb3038 on a {DEMO_WIDTH_MM:g} mm panel")
     click.echo(f"wrote {out / 'points.csv'}, {out / 'plan.json'}, {out / 'plan.png'}")
 
 

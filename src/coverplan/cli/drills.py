@@ -3,7 +3,7 @@
 :func:`drill_options` adds ``--drills``, ``--tool-map``, ``--drill-tolerance``,
 ``--plating-allowance``, ``--plated`` and ``--max-hits`` to a click command;
 :func:`tool_map_of` turns their values into the
-:class:`~coverplan.drill.toolmap.ToolMap` of :class:`~coverplan.solve.SolveParams`
+:class:`~coverplan.drill.toolmap.ToolMap` of :class:`~coverplan.SolveParams`
 (``drills``), checking everything before any work.  (The job report,
 ``--report``, is an output of :mod:`coverplan.cli.app`.)
 """
@@ -14,11 +14,9 @@ from pathlib import Path
 
 import click
 
+from coverplan.drill.toolmap import DEFAULT_TOLERANCE
 from coverplan.exceptions import InputError
 
-#: The default ``--drill-tolerance`` (mm), :data:`coverplan.drill.toolmap.DEFAULT_TOLERANCE` (not imported here:
-#: the command line starts without numba).
-DEFAULT_TOLERANCE = 0.05
 
 __all__ = ["drill_options", "tool_map_of", "DRILL_KEYS"]
 

@@ -369,11 +369,13 @@ def plated_from_name(source) -> bool | None:
 
 
 def tool_label(t: dict, i: int) -> str:
-    """The name of file tool ``t`` (index ``i``) in a tool map record.
+    """The name of file tool ``t`` (index ``i``): its pass's name and its name in the tool map record.
 
     A tool of one of several files (:func:`coverplan.io.read.combine.combine` gives
-    it its ``file``) is ``FILE:TOOL``, as its pass is named: tool names repeat
-    across the files of one job (a PTH and an NPTH file both have a ``T01``).
+    it its ``file``) is ``FILE:TOOL``: tool names repeat across the files of one
+    job (a PTH and an NPTH file both have a ``T01``), merged or not.  With
+    ``merge_files`` a size drilled from several files is named after the first
+    (its record lists them all).
     """
     n = str(t.get("name", f"T{i + 1:02d}"))
     return f"{os.path.basename(str(t['file']))}:{n}" if t.get("file") else n

@@ -24,6 +24,7 @@ from coverplan.plan.records import (
     SplitRecord,
     TimeMetrics,
 )
+from coverplan.plan.result import Result
 
 __all__ = [
     "FORMAT",
@@ -35,6 +36,7 @@ __all__ = [
     "OptimumStats",
     "PassRecord",
     "Plan",
+    "Result",
     "SplitRecord",
     "TimeMetrics",
     "check_plan",

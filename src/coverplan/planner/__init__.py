@@ -4,8 +4,8 @@ Everything ``coverplan plan`` can do is one Python call::
 
     >>> import numpy as np, coverplan
     >>> pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0]])
-    >>> p = coverplan.solve(pts, coverplan.Machine(heads=2), coverplan.SolveParams(seed=0))
-    >>> p.n_steps
+    >>> r = coverplan.solve(pts, coverplan.Machine(heads=2), coverplan.SolveParams(seed=0))
+    >>> r.plan.n_steps
     2
 
 Where each part lives (a change goes where its part is):
@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from coverplan.lazy import faces
+from coverplan.plan.result import Result
 from coverplan.planner.params import SolveParams
 
 __all__ = ["Run", "SolveParams", "solve", "tool_passes"]
@@ -43,7 +44,7 @@ def solve(
     progress=None,
     stop=None,
     **overrides,
-):
+) -> Result:
     """Plan the processing of ``points`` by the heads of ``machine``.
 
     Parameters
@@ -72,8 +73,10 @@ def solve(
 
     Returns
     -------
-    Plan
-        With ``single_order`` (the baseline's order, or None),
+    Result
+        ``result.points``: the points as planned (files combined, panel, transform, the bits as tools), made
+        here once for every writer; ``result.plan``: the :class:`~coverplan.plan.records.Plan`, with
+        ``single_order`` (the baseline's order, or None),
         ``schedule`` (the overlapped :class:`~coverplan.kinematics.TimeReport`
         with kinematics, or None), ``tools`` and ``bit_changes`` (with a tool
         map or hit limits, see ``SolveParams.drills``) and ``report`` (the
@@ -107,7 +110,7 @@ def solve(
         from coverplan.io.write.report import job_report
 
         p = replace(p, report=job_report(p, run.ps, spec=run.spec))
-    return p
+    return Result(p, run.ps)
 
 
 #: :class:`Run` and :func:`tool_passes` on first use (the CLI reads :mod:`.params` without numba)

@@ -6,13 +6,12 @@ reads it and none changes it.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from coverplan.choices import OBJECTIVES, TOOL_MODES, Objective
-from coverplan.drill.toolmap import prepare_bits
+from coverplan.drill.toolmap import prepare_bits, tool_label
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet
 from coverplan.machine import Machine, as_points
@@ -47,15 +46,10 @@ def tool_passes(ps, mode: str = "passes") -> tuple[np.ndarray | None, list[str] 
         d = t.get("diameter")
         return (int(t.get("group", 0)), d is None, d if d is not None else 0.0, int(i))
 
-    def name(i):  # a grouped tool is named after its file too: FILE:TOOL
-        t = by_index.get(int(i), {})
-        n = str(t.get("name", f"T{int(i)}"))
-        return f"{os.path.basename(str(t['file']))}:{n}" if "group" in t and t.get("file") else n
-
     order = sorted(used.tolist(), key=key)
     rank = {t: r for r, t in enumerate(order)}
     passes = np.array([rank[int(t)] for t in ps.tool], dtype=np.int64)
-    names = [name(t) for t in order]
+    names = [tool_label(by_index.get(int(t), {}), int(t)) for t in order]
     return passes, names
 
 

@@ -121,7 +121,7 @@ def _run_task(task: dict) -> dict:
             threads=task.get("threads", 1),
             deterministic=True,  # the table does not depend on how the sweep shared the cores
         )
-        p = solve(ps, machine, params, passes=passes)
+        p = solve(ps, machine, params, passes=passes).plan
         hits = _baseline.cache_info().hits
         order, single, base_s = _baseline(
             task["path"], task["fit"], task["tools"], task["seed"], task["time_limit"], task.get("content")

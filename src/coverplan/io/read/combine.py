@@ -15,7 +15,7 @@ Tool passes (``SolveParams.tools = "passes"``):
 
 :func:`coverplan.io.read_points` of a list of paths reads the files (each in its own units, all in mm
 after) and combines them; an Excellon ``units`` override that contradicts the units a file states is
-refused there (with one file the override simply wins).  :func:`coverplan.verify.read_as_recorded`
+refused there (with one file the override simply wins).  :func:`coverplan.io.read.recorded.read_as_recorded`
 reads them again as a plan's ``input`` block records (for ``coverplan verify``).
 
 Drilled slots (a point set's ``slots``: each the indices of its hits) follow their points: the slots

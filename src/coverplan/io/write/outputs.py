@@ -34,7 +34,7 @@ from coverplan.io.write.heads import (
     tool_codes,
     write_excellon_heads,
 )
-from coverplan.plan import Plan
+from coverplan.plan import Plan, Result
 
 __all__ = ["write_steps_csv", "write_excellon_heads", "excellon_head_text", "tool_codes"]
 
@@ -233,8 +233,7 @@ def _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targ
 
 
 def write_outputs(
-    plan: Plan,
-    points,
+    result: Result,
     *,
     gcode_units: str = "mm",
     gcode_axes=None,
@@ -256,22 +255,17 @@ def write_outputs(
 
     Parameters
     ----------
-    plan
-        The plan (with ``schedule`` when timed: the steps CSV then gains
-        start/end seconds and the picture a Gantt strip).
-    points
-        The planned :class:`~coverplan.io.PointSet` (or (N, 2) coordinates
-        where no output needs the tools, or the list of point sets given to
-        ``solve``).  When the plan records a transform (``SolveParams.transform``)
-        and the point set carries none, it is applied here: every output is in
-        the plan's machine coordinates.
+    result
+        What :func:`coverplan.solve` returned: the plan (with ``schedule`` when timed, the steps CSV then
+        gains start/end seconds and the picture a Gantt strip) and its points as planned, which every
+        output takes as they are (machine coordinates, the bits as tools).  A plan read from a file goes
+        with the points it was planned for: ``Result(plan, points)``.
     **targets
         The outputs of :data:`coverplan.choices.OUTPUTS` by name (``plan_json``, ``plot``, ``html``,
         ``steps_csv``, ``excellon_dir``, ``points_csv``, ``gcode``, ``report``; None: not written), each
         described there; see :func:`output_targets`.  ``gcode`` is written in ``gcode_units`` with the
         head axes ``gcode_axes``; ``report`` is the plan's own ``report`` when it has one, else one made
-        here without seconds.  With a ``tools`` record in the plan the points' tools become the bits that
-        drill them (:func:`coverplan.drill.toolmap.apply_mapping`) in every output.
+        here without seconds.
     force
         Replace existing files.
     inputs
@@ -286,15 +280,9 @@ def write_outputs(
     """
     from coverplan.io.write.files import commit_files
 
-    if plan.tools is not None and isinstance(points, PointSet):
-        from coverplan.drill.toolmap import apply_mapping
-
-        points = apply_mapping(points, plan.tools)  # the holes with the bits that drill them
+    plan = result.plan
     given = _checked(gcode_axes, gcode_units, plan.machine.heads, inputs, force, True, targets)[1]
-    from coverplan.io.read.combine import planned_points
-
-    points = planned_points(plan, points)  # a list of point sets combined; the plan's transform applied
-    job = OutputJob(plan, points, title, gcode_units, gcode_axes, machine_name)
+    job = OutputJob(plan, result.points, title, gcode_units, gcode_axes, machine_name)
     files: list[tuple] = []
     for name, target in given.items():  # in the registry's order: the G-code program first
         files += OUTPUTS[name].rendered(job, target)
