@@ -195,3 +195,25 @@ def test_no_bag_of_positional_parameters():
             if n > 8:
                 bags.append(f"{name}.{node.name}: {n}")
     assert not bags, "\n".join(bags)
+
+
+def _registry_refs():
+    """Every ``"module:name"`` string of the registries in :mod:`coverplan.choices` (their modules load on first use)."""
+    from coverplan import choices
+
+    for key, fmt in choices.INPUT_FORMATS.items():
+        yield f"INPUT_FORMATS[{key}].reader", fmt.reader
+    for key, out in choices.OUTPUTS.items():
+        yield f"OUTPUTS[{key}].render", out.render
+        if out.files is not None:
+            yield f"OUTPUTS[{key}].files", out.files
+
+
+@pytest.mark.parametrize("where, ref", list(_registry_refs()))
+def test_every_registry_string_names_a_function_of_a_module_of_the_house(where, ref):
+    import importlib
+
+    module, _, name = ref.partition(":")
+    full = importlib.util.resolve_name(module, "coverplan")
+    assert full in MODULES, f"{where}: {ref} names no module of src/coverplan"
+    assert callable(getattr(importlib.import_module(full), name, None)), f"{where}: {full} has no function {name}"

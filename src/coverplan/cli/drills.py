@@ -17,7 +17,6 @@ import click
 from coverplan.drill.toolmap import DEFAULT_TOLERANCE
 from coverplan.exceptions import InputError
 
-
 __all__ = ["drill_options", "tool_map_of", "DRILL_KEYS"]
 
 DRILL_KEYS = ("drills", "tool_map", "drill_tolerance", "plating_allowance", "plated", "max_hits")
