@@ -12,9 +12,9 @@ sweep) on real data from ``../shared/data`` or on the package's own demo
 board, without a time limit and with ``--no-timings`` where the command takes
 it, so the files it writes depend on the code alone.  A case's folder holds
 every file the command wrote, its stdout and its exit code; stderr is kept
-too, with the seconds the summary prints masked (they are the clock's, not the
-plan's).  ``compare`` prints one line per file that differs and exits 1 when
-any does.
+too.  ``compare`` masks what the clock writes (the seconds of summaries,
+progress bars, the timings a plan or a sweep records) and the recording's own
+folder, prints one line per file that still differs and exits 1 when any does.
 """
 
 from __future__ import annotations
@@ -244,18 +244,52 @@ VERIFY: dict[str, list[str]] = {
     "pcb-tsplib-fit": [f"{DATA}/tsplib/pcb1173.tsp", "--fit", "300", "{out}/plan.json"],
 }
 
-#: what the clock writes: seconds in summaries and progress, and the timings a demo's plan records
+#: what the clock writes: seconds in summaries and progress, and the timings a plan or a sweep records
 _CLOCK = [
     (re.compile(rb"\d+(\.\d+)?\s?(s|ms)\b"), b"<s>"),
-    (re.compile(rb'"(timings|seconds|wall_s|elapsed_s)": \{[^{}]*\}'), rb'"\1": {}'),
-    (re.compile(rb'"(wall_s|elapsed_s|seconds)": [0-9.e+-]+'), rb'"\1": 0'),
+    (re.compile(rb"\b\d+:\d\d:\d\d\b"), b"<h:mm:ss>"),
+    (re.compile(rb'"(timings|seconds|wall_s|elapsed_s)":\s?\{[^{}]*\}'), rb'"\1": {}'),
+    (re.compile(rb'"(wall_s|elapsed_s|seconds|t_\w+)":\s?[0-9.eE+-]+'), rb'"\1": 0'),
 ]
+#: the columns of a sweep's CSV tables that hold seconds
+_CLOCK_COLUMNS = re.compile(r"^(seconds|t_\w+|wall_s|elapsed_s)$")
 
 
 def _mask(data: bytes) -> bytes:
     for pat, rep in _CLOCK:
         data = pat.sub(rep, data)
     return data
+
+
+def _mask_table_rows(data: bytes) -> bytes:
+    """The summary table's ``seconds`` row (and the lines it wraps onto) without its figures."""
+    out, in_seconds = [], False
+    for line in data.split(b"\n"):
+        cells = line.split("│".encode())
+        if len(cells) >= 4:
+            label = cells[1].strip()
+            in_seconds = label == b"seconds" or (in_seconds and not label)
+            if in_seconds:
+                line = "│".encode().join(cells[:2] + [b" <seconds> "] + cells[3:])
+        out.append(line)
+    return b"\n".join(out)
+
+
+def _mask_csv_columns(data: bytes) -> bytes:
+    lines = data.decode("utf-8", "replace").split("\n")
+    head = lines[0].split(",")
+    drop = {i for i, name in enumerate(head) if _CLOCK_COLUMNS.match(name.strip())}
+    if not drop:
+        return data
+    kept = [",".join(c for i, c in enumerate(ln.split(",")) if i not in drop) for ln in lines]
+    return "\n".join(kept).encode()
+
+
+def _normalised(path: Path, top: Path) -> bytes:
+    """A recorded file as compared: the recording's own folder and the clock's readings masked."""
+    data = path.read_bytes().replace(str(top).encode(), b"<recording>")
+    data = _mask_table_rows(_mask(data))
+    return _mask_csv_columns(data) if path.suffix == ".csv" else data
 
 
 def record(dest: Path, names: list[str]) -> None:
@@ -291,11 +325,7 @@ def compare(a: Path, b: Path) -> int:
         if rel not in fa or rel not in fb:
             print(f"only in {'the first' if rel in fa else 'the second'}: {rel}")
             bad += 1
-            continue
-        same = filecmp.cmp(fa[rel], fb[rel], shallow=False)
-        if not same and rel.endswith(".json"):
-            same = _mask(fa[rel].read_bytes()) == _mask(fb[rel].read_bytes())
-        if not same:
+        elif not filecmp.cmp(fa[rel], fb[rel], shallow=False) and _normalised(fa[rel], a) != _normalised(fb[rel], b):
             print(f"differs: {rel}")
             bad += 1
     print(f"{len(set(fa) | set(fb))} files, {bad} differ")
