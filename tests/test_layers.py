@@ -68,6 +68,13 @@ READERS = (
 )
 READERS += (
     "coverplan.io.read.excellon",
+    "coverplan.io.read.excellon.prepare",
+    "coverplan.io.read.excellon.settings",
+    "coverplan.io.read.excellon.tools",
+    "coverplan.io.read.excellon.routs",
+    "coverplan.io.read.excellon.parse",
+    "coverplan.io.read.excellon.plausible",
+    "coverplan.io.read.excellon.reader",
     "coverplan.io.read.panel",
     "coverplan.io.write.files",
     "coverplan.io.read.csvfile",
