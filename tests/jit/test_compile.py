@@ -28,7 +28,8 @@ def test_a_copy_elsewhere_has_the_same_digest(tmp_path):
 def test_the_digest_follows_kernels_and_what_they_import_not_the_face(tmp_path):
     pkg = _copy_package(tmp_path)
     before = _digest(pkg)
-    (pkg / "cli.py").write_text((pkg / "cli.py").read_text() + "\n# the face changed\n")
+    face = pkg / "cli" / "app.py"
+    face.write_text(face.read_text() + "\n# the face changed\n")
     assert _digest(pkg) == before
     # a callee's module (the time model, called by the joint search's kernels) changed
     compiled = pkg / "kinematics" / "compiled.py"

@@ -56,7 +56,7 @@ def ensure_cache_dir() -> Path | None:
         home = Path.home()
     except (RuntimeError, KeyError, OSError):
         home = None
-    chosen = choose_cache_dir(Path(__file__).resolve().parent, home, Path(tempfile.gettempdir()))
+    chosen = choose_cache_dir(Path(__file__).resolve().parents[1], home, Path(tempfile.gettempdir()))
     if chosen is not None:
         os.environ["NUMBA_CACHE_DIR"] = str(chosen)
         import sys

@@ -39,14 +39,19 @@ __all__ = ["KEEP", "cache_root", "cached", "njit", "source_digest"]
 KEEP = 6
 """Cache folders (source versions) kept in the user's cache."""
 
-PACKAGE = Path(__file__).resolve().parent
-_IMPORT = re.compile(r"^\s*from\s+(\.+)([\w.]*)\s+import\s+([\w, ()]+)", re.MULTILINE)
+PACKAGE = Path(__file__).resolve().parents[1]
+_IMPORT = re.compile(r"^\s*from\s+(\.+|coverplan\b\.?)([\w.]*)\s+import\s+([\w, ()]+)", re.MULTILINE)
 
 
-def _module_file(base: Path, dots: str, name: str) -> Path | None:
-    folder = base
-    for _ in range(len(dots) - 1):
-        folder = folder.parent
+def _module_file(base: Path, dots: str, name: str, package: Path) -> Path | None:
+    """The file of the module ``dots + name`` imported from a module in ``base``: relative (``.x``, ``..x``) or
+    absolute (``coverplan.x``, resolved in ``package``)."""
+    if dots.startswith("coverplan"):
+        folder = package
+    else:
+        folder = base
+        for _ in range(len(dots) - 1):
+            folder = folder.parent
     target = folder.joinpath(*name.split(".")) if name else folder
     for candidate in (target.with_suffix(".py"), target / "__init__.py"):
         if candidate.is_file():
@@ -54,15 +59,15 @@ def _module_file(base: Path, dots: str, name: str) -> Path | None:
     return None
 
 
-def _imports(path: Path, text: str) -> set[Path]:
-    """The package's modules ``text`` (the source of ``path``) imports with relative imports."""
+def _imports(path: Path, text: str, package: Path) -> set[Path]:
+    """The package's modules ``text`` (the source of ``path``) imports (``from ... import``)."""
     found = set()
     for dots, name, names in _IMPORT.findall(text):
-        mod = _module_file(path.parent, dots, name)
+        mod = _module_file(path.parent, dots, name, package)
         if mod is not None:
             found.add(mod)
         for sub in re.findall(r"\w+", names):  # ``from . import x``: x may be a module
-            m = _module_file(path.parent, dots, f"{name}.{sub}" if name else sub)
+            m = _module_file(path.parent, dots, f"{name}.{sub}" if name else sub, package)
             if m is not None:
                 found.add(m)
     return found
@@ -79,7 +84,7 @@ def source_digest(package: Path = PACKAGE) -> str:
         if p in seen or p not in texts:
             continue
         seen.add(p)
-        todo.extend(_imports(p, texts[p]) - seen)
+        todo.extend(_imports(p, texts[p], package) - seen)
     h = hashlib.sha256()
     for p in sorted(seen):
         h.update(str(p.relative_to(package)).encode())
