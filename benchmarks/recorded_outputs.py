@@ -262,7 +262,8 @@ def _mask(data: bytes) -> bytes:
 
 
 def _mask_table_rows(data: bytes) -> bytes:
-    """The summary table's ``seconds`` row (and the lines it wraps onto) without its figures."""
+    """The summary table's ``seconds`` row (and the lines it wraps onto) without its figures, and the table's
+    width (which that row sets) out of the comparison."""
     out, in_seconds = [], False
     for line in data.split(b"\n"):
         cells = line.split("│".encode())
@@ -271,7 +272,7 @@ def _mask_table_rows(data: bytes) -> bytes:
             in_seconds = label == b"seconds" or (in_seconds and not label)
             if in_seconds:
                 line = "│".encode().join(cells[:2] + [b" <seconds> "] + cells[3:])
-        out.append(line)
+        out.append(re.sub(rb" +", b" ", re.sub("─+".encode(), "─".encode(), line)))  # the width follows the row
     return b"\n".join(out)
 
 
