@@ -272,7 +272,9 @@ def _mask_table_rows(data: bytes) -> bytes:
             in_seconds = label == b"seconds" or (in_seconds and not label)
             if in_seconds:
                 line = "│".encode().join(cells[:2] + [b" <seconds> "] + cells[3:])
-        out.append(re.sub(rb" +", b" ", re.sub("─+".encode(), "─".encode(), line)))  # the width follows the row
+        out.append(
+            re.sub(rb" +", b" ", re.sub(b"(?:" + "─".encode() + b")+", "─".encode(), line))
+        )  # the width follows the row
     return b"\n".join(out)
 
 
