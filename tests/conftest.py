@@ -44,6 +44,33 @@ def assert_valid_plan(points, plan) -> None:
     assert check_plan(points, d) == []
 
 
+def signals_caught(pid: int, *signums: int) -> bool:
+    """Process ``pid`` has handlers of its own for every one of ``signums`` (Linux: ``SigCgt`` of /proc/PID/status)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = int(next(ln.split()[1] for ln in status.splitlines() if ln.startswith("SigCgt:")), 16)
+    return all(caught >> (s - 1) & 1 for s in signums)
+
+
+def wait_for_signal_handlers(proc, *signums: int, timeout: float = 300.0) -> None:
+    """Wait until the child ``proc`` catches ``signums`` itself (its program code runs), however busy the machine.
+
+    A signal sent before that lands in the interpreter's own start-up, which is not the program's to handle; a
+    test that means the program's start-up sends its signal after this.  Skips where /proc says nothing.
+    """
+    if not Path(f"/proc/{proc.pid}/status").exists():
+        pytest.skip("needs /proc/PID/status to see when the program's signal handlers are in place")
+    import time
+
+    end = time.monotonic() + timeout
+    while not signals_caught(proc.pid, *signums):
+        if proc.poll() is not None or time.monotonic() > end:
+            return
+        time.sleep(0.002)
+
+
 @pytest.fixture
 def data_dir() -> Path:
     if not DATA.is_dir():

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 import tamper
-from conftest import _VERIFIER, VERIFY_SCRIPT, assert_valid_plan
+from conftest import _VERIFIER, VERIFY_SCRIPT, assert_valid_plan, wait_for_signal_handlers
 
 import coverplan
 from coverplan.exceptions import InputError
@@ -84,20 +84,9 @@ def _traceback(stderr: str) -> bool:
     return "Traceback" in stderr or "internal error" in stderr
 
 
-@pytest.fixture(scope="module")
-def interpreter_start() -> float:
-    """Seconds the bare interpreter takes to start here (median of 3): before that no program can catch a signal."""
-    times = []
-    for _ in range(3):
-        t = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "pass"], check=True)
-        times.append(time.perf_counter() - t)
-    return sorted(times)[1]
-
-
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 @pytest.mark.parametrize("trial", range(max(4, TRIALS // 5)))
-def test_signal_at_a_random_moment(tmp_path, trial, interpreter_start):
+def test_signal_at_a_random_moment(tmp_path, trial):
     rng = np.random.default_rng(2000 + trial)
     n = int(rng.integers(500, 6000))
     xy = np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 300, n)])
@@ -108,8 +97,8 @@ def test_signal_at_a_random_moment(tmp_path, trial, interpreter_start):
     out = tmp_path / "plan.json"
     sig = signal.SIGINT if rng.random() < 0.5 else signal.SIGTERM
     k = int(rng.choice([1, 2, 4, 8]))
-    # any moment from the end of the interpreter's own start-up on (the command's imports included)
-    when = max(0.1, 3 * interpreter_start, float(rng.choice([rng.uniform(0.0, 0.5), rng.uniform(0.5, 4.0)])))
+    # any moment from the program's first line on (the command's imports included), however busy the machine
+    when = float(rng.choice([rng.uniform(0.0, 0.5), rng.uniform(0.5, 4.0)]))
     proc = subprocess.Popen(
         [
             sys.executable,
@@ -129,6 +118,7 @@ def test_signal_at_a_random_moment(tmp_path, trial, interpreter_start):
         stderr=subprocess.PIPE,
         text=True,
     )
+    wait_for_signal_handlers(proc, signal.SIGINT, signal.SIGTERM)
     time.sleep(when)
     sent = proc.poll() is None
     if sent:

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import VERIFY_SCRIPT
+from conftest import VERIFY_SCRIPT, wait_for_signal_handlers
 
 from coverplan.io import write_points_csv
 
@@ -38,13 +38,19 @@ def big_csv(tmp_path_factory):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_mid_run_writes_the_best_valid_plan(tmp_path, big_csv, sig):
     out = tmp_path / "plan.json"
-    proc = _start(["plan", big_csv, "-o", out, "--baseline", "--split", "greedy"])
-    time.sleep(6)  # reading and splitting 40k points take well under this; the ordering takes longer
-    assert proc.poll() is None, "the run ended before it could be interrupted"
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=240)
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err
+    # reading and splitting 40k points take a few seconds on an idle core, the ordering far longer; on a busy
+    # machine the signal may still land before a plan exists (then nothing is written, also right): try later
+    for delay in (6, 15, 40):
+        proc = _start(["plan", big_csv, "-o", out, "--baseline", "--split", "greedy"])
+        time.sleep(delay)
+        assert proc.poll() is None, "the run ended before it could be interrupted"
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 130, err
+        assert "Traceback" not in err
+        if out.exists():
+            break
+        assert not list(tmp_path.iterdir()), "interrupted before any plan: nothing may be written"
     assert out.exists(), "interrupted while ordering: the best plan so far must be written"
     if out.exists():
         v = subprocess.run(
@@ -74,8 +80,8 @@ def test_signal_before_any_plan_writes_nothing(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_while_starting_up_is_exit_130_without_a_traceback(tmp_path, delay, sig):
     # the signal may land while Python imports the command, numpy or numba: one line, exit 130, nothing written
-    # (the interpreter's own start-up, the first few tens of milliseconds before any of coverplan runs, is not
-    # the program's to handle)
+    # (the interpreter's own start-up, before any of coverplan runs, is not the program's to handle: the delay
+    # counts from the moment the program catches the signals, however long a busy machine takes to get there)
     rng = np.random.default_rng(14)
     src = tmp_path / "p.csv"
     write_points_csv(src, rng.uniform(0, 300, (3000, 2)))
@@ -86,6 +92,7 @@ def test_signal_while_starting_up_is_exit_130_without_a_traceback(tmp_path, dela
         stderr=subprocess.PIPE,
         text=True,
     )
+    wait_for_signal_handlers(proc, signal.SIGINT, signal.SIGTERM)  # the delay counts from the program's start
     time.sleep(delay)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=240)

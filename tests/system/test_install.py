@@ -77,8 +77,9 @@ def test_wheel_runs_read_only_and_concurrently():
             (mnt / "coverplan" / "probe").write_text("x")
         home = work / "home"
         home.mkdir()
-        env = dict(os.environ, HOME=str(home), PYTHONPATH=str(mnt), PYTHONDONTWRITEBYTECODE="1")
-        env.pop("NUMBA_CACHE_DIR", None)
+        # the install is checked as a user with this home would run it: none of the caller's cache settings
+        env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "XDG_", "PYTHON", "COVERPLAN_"))}
+        env.update(HOME=str(home), PYTHONPATH=str(mnt), PYTHONDONTWRITEBYTECODE="1")
         code = (
             "import coverplan, sys; assert coverplan.__file__.startswith(sys.argv[1]), coverplan.__file__; "
             "from coverplan.cli.app import main; sys.argv = ['coverplan', 'demo', '--out', sys.argv[2], '-q']; main()"

@@ -37,7 +37,7 @@ def test_tiny_optimum(d, exact, monkeypatch):
 def test_valid_and_length(d):
     rng = np.random.default_rng(d)
     c = rng.random((1500, d)) * 1000.0
-    t = solve(c, time_limit=0.5, seed=3)
+    t = solve(c, seed=3)  # no time limit: the deterministic budget of kicks, whatever the machine's load
     assert isinstance(t, Tour)
     assert _is_perm(t.order, len(c))
     assert t.length == pytest.approx(cheb_length(c, t.order), rel=1e-12)
