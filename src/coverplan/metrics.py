@@ -37,6 +37,7 @@ def single_robot_order(
     threads: int = 1,
     deterministic: bool = False,
     anytime: bool = True,
+    clock=None,
 ) -> np.ndarray:
     """The order of one head's tour over all points (the baseline), by the same TSP engine.
 
@@ -60,6 +61,8 @@ def single_robot_order(
     anytime
         With a time limit, kick until it (True) or stop at the engine's
         budget without one (False; see :func:`coverplan.tsp.solve`).
+    clock
+        A :class:`~coverplan.clock.Clock` in place of ``time_limit`` and ``stop``.
 
     Returns
     -------
@@ -86,6 +89,7 @@ def single_robot_order(
         threads=threads,
         deterministic=deterministic,
         anytime=anytime,
+        clock=clock,
     ).order.astype(np.int64)
 
 

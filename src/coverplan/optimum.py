@@ -52,6 +52,7 @@ import numpy as np
 from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 
+from coverplan.clock import Clock
 from coverplan.machine import Machine, as_points, quantise, row_feasible_q
 from coverplan.metrics import closed_travel
 from coverplan.plan import OptimumStats, Plan
@@ -393,8 +394,8 @@ class _TravelSearch:
     the count of LPs solved.
     """
 
-    def __init__(self, points: np.ndarray, machine: Machine, placed, masks: set[int], deadline: float | None):
-        self.points, self.machine, self.deadline = points, machine, deadline
+    def __init__(self, points: np.ndarray, machine: Machine, placed, masks: set[int], clock: Clock):
+        self.points, self.machine, self.clock = points, machine, clock
         self.rows = np.array([r for _, r in placed], dtype=np.int64).reshape(-1, machine.heads)
         pmask = np.array([m for m, _ in placed], dtype=np.int64)
         lo, hi = _intervals(points, self.rows, machine)
@@ -433,7 +434,7 @@ class _TravelSearch:
         return True
 
     def check_time(self) -> None:
-        if self.deadline is not None and time.perf_counter() > self.deadline:
+        if self.clock.over():
             raise _Timeout
 
     def evaluate(self, seq: list[int], bound: float) -> None:
@@ -510,7 +511,9 @@ class _TravelSearch:
             self.check_time()
 
 
-def joint_optimum(points, machine: Machine | None = None, *, time_limit: float | None = 60.0) -> Plan:
+def joint_optimum(
+    points, machine: Machine | None = None, *, time_limit: float | None = 60.0, clock: Clock | None = None
+) -> Plan:
     """The plan with the fewest steps and, among those, the shortest closed travel.
 
     Parameters
@@ -523,6 +526,9 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
         Seconds for the travel search (the step count is always exact), or
         None for no limit.  When it bites, the best plan found is returned
         and ``plan.optimum.optimal`` is False.
+    clock
+        A :class:`~coverplan.clock.Clock` in place of ``time_limit`` (its stop
+        ends the search too).
 
     Returns
     -------
@@ -553,13 +559,13 @@ def joint_optimum(points, machine: Machine | None = None, *, time_limit: float |
     if n == 0 or n > MAX_POINTS:
         raise ValueError(f"joint_optimum is for 1..{MAX_POINTS} points, got {n}")
     t0 = time.perf_counter()
-    deadline = None if time_limit is None else t0 + float(time_limit)
+    clock = Clock.of(time_limit, clock=clock)
 
     placed = placed_tuples(pts, machine)
     masks = {m for m, _ in placed}
     f = min_steps(n, masks)
     n_steps = int(f[(1 << n) - 1])
-    search = _TravelSearch(pts, machine, placed, masks, deadline)
+    search = _TravelSearch(pts, machine, placed, masks, clock)
     parts = search.ordered_partitions(_partitions(n, masks, f))
     optimal = search.run(parts)
 

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import math
-import time
-
 import numpy as np
 import pytest
 
+from coverplan.clock import Clock
 from coverplan.tsp import _segments
 
 
@@ -35,9 +33,8 @@ def test_kick_budgets_share_the_round_by_segment_size(n, S, total, done):
 
 def test_slice_seconds_stay_within_the_round_bounds():
     lo, hi = _segments.ROUND_SECONDS
-    far = time.perf_counter() + 1000.0
-    assert _segments._slice_seconds(far, 4, 2) == pytest.approx(hi / 2)
-    assert _segments._slice_seconds(time.perf_counter(), 3, 3) == pytest.approx(lo)
+    assert _segments._slice_seconds(1000.0, 4, 2) == pytest.approx(hi / 2)
+    assert _segments._slice_seconds(0.0, 3, 3) == pytest.approx(lo)
 
 
 def test_poll_stops_for_good_once_asked():
@@ -47,8 +44,8 @@ def test_poll_stops_for_good_once_asked():
         calls.append(1)
         return len(calls) >= 2
 
-    poll = _segments._Poll(math.inf, should_stop)
+    poll = _segments._Poll(Clock(stop=should_stop))
     assert not poll() and not poll.halt.is_set()
     assert poll() and poll.halt.is_set()
     assert poll() and len(calls) == 2  # halted: should_stop is not asked again
-    assert _segments._Poll(time.perf_counter() - 1.0, None)()
+    assert _segments._Poll(Clock.of(0.0))()

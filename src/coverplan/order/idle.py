@@ -20,10 +20,9 @@ Positions are real-valued (mm); busy heads stay exactly at their points.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
+from coverplan.clock import Clock
 from coverplan.jit.compile import njit
 from coverplan.machine import place_idle_x
 
@@ -190,8 +189,8 @@ def _smooth_idle_range(seq, pos, busy, sep, window, lo, hi):
                                 busy[t, r] = r == si
 
 
-def smooth_idle(seq, pos, busy, sep, window, passes: int = 2, deadline=None, stop=None) -> bool:
-    """:func:`_smooth_idle` in stretches that poll ``deadline`` (``perf_counter``) and ``stop()``.
+def smooth_idle(seq, pos, busy, sep, window, passes: int = 2, clock: Clock | None = None) -> bool:
+    """:func:`_smooth_idle` in stretches that poll ``clock`` (a :class:`~coverplan.clock.Clock`, None: none).
 
     Stopping part way is safe (each re-placement keeps the tour as long or
     shorter).  Returns False when a bound cut it short.
@@ -204,7 +203,7 @@ def smooth_idle(seq, pos, busy, sep, window, passes: int = 2, deadline=None, sto
     chunk = max(1024, _SMOOTH_WORK // (k * k))
     for _ in range(passes):
         for lo in range(0, n, chunk):
-            if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
+            if clock is not None and clock.over():
                 return False
             _smooth_idle_range(seq, pos, busy, sep, window, lo, lo + chunk)
     return True

@@ -56,6 +56,7 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
+from coverplan.clock import Clock
 from coverplan.kinematics.compiled import _kin_vector, _retime
 from coverplan.machine import Machine, quantise
 from coverplan.order._search_kernels import _kick, _objective, _scan, _smooth, _sweep, _two_opt
@@ -97,7 +98,7 @@ def _closed_travel(P: np.ndarray) -> float:
 
 
 def _neighbour_table(
-    coords: np.ndarray, neighbours: int, deadline=None, stop=None, workers: int = 1
+    coords: np.ndarray, neighbours: int, clock: Clock | None = None, workers: int = 1
 ) -> np.ndarray | None:
     """(N, neighbours) nearest other points of each point (Chebyshev), -1 padded; None when a bound bites.
 
@@ -107,7 +108,7 @@ def _neighbour_table(
     some copies of its own coordinate (the next ones in input order, half of
     the slots at most when other coordinates are near) and one copy of each
     nearest other coordinate (which copy rotates with the point).  The
-    queries run in chunks that poll ``deadline`` and ``stop``, in the tree's
+    queries run in chunks that poll ``clock`` (None: none), in the tree's
     leaf order (neighbouring queries one after the other: 3x faster at 10^6
     points than in input order), each on ``workers`` threads.  On 2 or more
     workers the tree over the points is built beside the search for copies
@@ -115,6 +116,7 @@ def _neighbour_table(
     """
     from coverplan.neighbours import _distinct
 
+    clock = Clock.of(clock=clock)
     n = coords.shape[0]
     out = np.full((n, neighbours), -1, dtype=np.int64)
     if n <= 1 or neighbours <= 0:
@@ -136,7 +138,7 @@ def _neighbour_table(
             return out[:, :0]
         tree = cKDTree(coords) if point_tree is None else point_tree
         for lo in range(0, n, _QUERY_CHUNK):
-            if _bounds_bit(deadline, stop):
+            if clock.over():
                 return None
             q = tree.indices[lo : lo + _QUERY_CHUNK]
             _, got = tree.query(coords[q], k=m, p=np.inf, workers=workers)
@@ -151,7 +153,7 @@ def _neighbour_table(
     nb = np.empty((u, mu), dtype=np.int64)
     tree = cKDTree(uniq)
     for lo in range(0, u, _QUERY_CHUNK):
-        if _bounds_bit(deadline, stop):
+        if clock.over():
             return None
         q = tree.indices[lo : lo + _QUERY_CHUNK]
         _, got = tree.query(uniq[q], k=mu, p=np.inf, workers=workers)
@@ -265,10 +267,10 @@ class _Search:
         self.plan[4][:], self.plan[5][:], self.cur[:] = snap[4], snap[5], snap[6]
         self.T = T
 
-    def sweep(self, deadline, stop, info) -> tuple[int, bool]:
+    def sweep(self, clock, info) -> tuple[int, bool]:
         """One sweep over every point, in chunks so that the bounds are polled; (moves, interrupted)."""
         if self.n >= self.scan_from and self.obj != 2:
-            return self.scanned_sweep(deadline, stop, info)
+            return self.scanned_sweep(clock, info)
         start, moves = 0, 0
         while start < self.n:
             start, self.T, ev, mv = _sweep(
@@ -277,14 +279,14 @@ class _Search:
             info["evaluations"] += int(ev)
             moves += int(mv)
             _prune_kinds(self.kind_on, self.tally)
-            if _bounds_bit(deadline, stop):
+            if clock.over():
                 return moves, True
         return moves, False
 
     scan_from = SCAN_FROM  # set by joint_search
     threads = 1
 
-    def scanned_sweep(self, deadline, stop, info) -> tuple[int, bool]:
+    def scanned_sweep(self, clock, info) -> tuple[int, bool]:
         """One sweep in rounds of up to ``_ROUND`` points: each round looked at on the plan as it is, in stretches
         side by side on ``threads`` threads (:func:`_scan`, read-only), then the points that have an improving
         move searched again and moved one after the other (:func:`_sweep`).
@@ -310,7 +312,7 @@ class _Search:
 
                 def scan(piece, cur=cur, found=found):
                     tally = np.zeros_like(self.tally)
-                    if _bounds_bit(deadline, stop):
+                    if clock.over():
                         return 0, tally, True
                     search = self.search[:10] + (tally,)
                     ev = _scan(self.plan, self.T, cur, search, self.model, self.rules, piece[0], piece[1], found)
@@ -331,7 +333,7 @@ class _Search:
                     )
                     info["evaluations"] += int(ev)
                     moves += int(mv)
-                    if _bounds_bit(deadline, stop):
+                    if clock.over():
                         return moves, True
                 _prune_kinds(self.kind_on, self.tally)
                 r0, size = r1, min(_ROUND, 2 * size)  # small rounds first: kinds that do not pay are dropped soon
@@ -356,13 +358,13 @@ def _prune_kinds(kind_on: np.ndarray, tally: np.ndarray) -> None:
     kind_on &= ~((tally[0] >= _KIND_PROBE) & (tally[1] * _KIND_ODDS < tally[0]))
 
 
-def _descend(st: _Search, max_sweeps: int, deadline, stop, info: dict) -> tuple:
+def _descend(st: _Search, max_sweeps: int, clock, info: dict) -> tuple:
     """Sweeps until none improves (or a bound bites); returns the best (steps, positions, cur) seen."""
     best = st.rows() + (st.cur.copy(),)
     sweeps = 0
     while sweeps < max_sweeps:
         snap = st.snapshot()
-        moves, interrupted = st.sweep(deadline, stop, info)
+        moves, interrupted = st.sweep(clock, info)
         sweeps += 1
         if st.obj == 2:  # confirm the estimate: the whole plan re-timed by the same model
             true = st.retime()
@@ -387,10 +389,6 @@ _KICK_WORK = 1000  # the iterated search of a plan of N points makes about this 
 _MAX_KICKS = 200
 
 
-def _bounds_bit(deadline, stop) -> bool:
-    return (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop())
-
-
 def _two_opt_smooth(st: _Search) -> int:
     """2-opt of the steps, then idle heads re-placed between their new neighbours; the number of reversals."""
     S, P, at, slot = st.plan[0], st.plan[1], st.plan[4], st.plan[5]
@@ -401,14 +399,14 @@ def _two_opt_smooth(st: _Search) -> int:
     return moves
 
 
-def _local_optimum(st: _Search, max_sweeps: int, deadline, stop, info: dict) -> None:
+def _local_optimum(st: _Search, max_sweeps: int, clock, info: dict) -> None:
     """Descent of the point moves and 2-opt of the steps in turn, until neither improves (travel objectives)."""
     while True:
         f0 = st.f()
         st.active[:] = True
-        _descend(st, max_sweeps, deadline, stop, info)
+        _descend(st, max_sweeps, clock, info)
         info["two_opt"] = info.get("two_opt", 0) + _two_opt_smooth(st)
-        if not st.f() < f0 - 1e-9 * max(1.0, abs(f0)) or _bounds_bit(deadline, stop):
+        if not st.f() < f0 - 1e-9 * max(1.0, abs(f0)) or clock.over():
             return
 
 
@@ -426,20 +424,20 @@ def _kick_once(st: _Search, rng: np.random.Generator) -> None:
     st.cur[0], st.cur[1] = float(st.T), _closed_travel(P[: st.T])
 
 
-def _iterate(st: _Search, kicks: int, seed: int, max_sweeps: int, deadline, stop, info: dict) -> tuple:
+def _iterate(st: _Search, kicks: int, seed: int, max_sweeps: int, clock, info: dict) -> tuple:
     """Iterated local search on a travel objective: kick the best plan, descend, keep the result if better.
 
     Returns the best (steps, positions, cur).
     """
     rng = np.random.default_rng(seed)
-    _local_optimum(st, max_sweeps, deadline, stop, info)
+    _local_optimum(st, max_sweeps, clock, info)
     best = st.snapshot()
     for _ in range(kicks):
-        if _bounds_bit(deadline, stop):
+        if clock.over():
             break
         st.restore(best)
         _kick_once(st, rng)
-        _local_optimum(st, max_sweeps, deadline, stop, info)
+        _local_optimum(st, max_sweeps, clock, info)
         info["kicks"] = info.get("kicks", 0) + 1
         if st.f() < st.f(best[6]) - 1e-9 * max(1.0, abs(st.f(best[6]))):
             best = st.snapshot()
@@ -469,6 +467,7 @@ def joint_search(
     seed: int = 0,
     threads: int = 1,
     scan_from: int | None = None,
+    clock: Clock | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Improve an ordered plan by changing partners and order together.
 
@@ -503,6 +502,8 @@ def joint_search(
         threads, then the moves found made one after the other.  Which points
         move does not depend on ``threads``: the same plan at any thread count
         (unless a bound bites).
+    clock
+        A :class:`~coverplan.clock.Clock` in place of ``time_limit`` and ``stop``.
 
     Returns
     -------
@@ -514,7 +515,7 @@ def joint_search(
     """
     obj = _check_objective(objective, spec, single_travel)
     t0 = time.perf_counter()
-    deadline = None if time_limit is None else t0 + float(time_limit)
+    clock = Clock.of(time_limit, stop, clock=clock)
     pts = np.ascontiguousarray(points, dtype=np.float64)
     n = pts.shape[0]
     S0 = np.ascontiguousarray(steps, dtype=np.int64)
@@ -523,13 +524,13 @@ def joint_search(
     if S0.shape[0] < 3 or n < 2:
         return S0.copy(), P0.copy(), info
     coords = pts if obj != 2 else pts / np.array([spec.x.vmax, spec.y.vmax])
-    if deadline is not None and deadline - time.perf_counter() < SETUP_S_PER_POINT * n:
+    if clock.deadline is not None and not clock.fits(SETUP_S_PER_POINT * n):
         info["seconds"] = time.perf_counter() - t0  # no time for the set-up: the plan as it came
         return S0.copy(), P0.copy(), info
     threads = max(1, int(threads))
 
     def table():
-        return _neighbour_table(coords, neighbours, deadline, stop, workers=threads)
+        return _neighbour_table(coords, neighbours, clock, workers=threads)
 
     def search_arrays():
         return _Search(
@@ -565,11 +566,11 @@ def joint_search(
     st.use_neighbours(nbr)
     st.threads, st.scan_from = threads, SCAN_FROM if scan_from is None else int(scan_from)
     info["objective_before"] = st.f()
-    S, P, cur = _descend(st, max_sweeps, deadline, stop, info)
+    S, P, cur = _descend(st, max_sweeps, clock, info)
     one_pass = passes is None or bool(np.all(st.search[0] == st.search[0][0]))  # kicks and 2-opt mix passes
-    if obj != 2 and one_pass and st.T <= _TWO_OPT_ROWS and not _bounds_bit(deadline, stop):
+    if obj != 2 and one_pass and st.T <= _TWO_OPT_ROWS and not clock.over():
         kicks = min(_MAX_KICKS, _KICK_WORK // n)
-        S2, P2, cur2 = _iterate(st, kicks, seed, max_sweeps, deadline, stop, info)
+        S2, P2, cur2 = _iterate(st, kicks, seed, max_sweeps, clock, info)
         if st.f(cur2) < st.f(cur):
             S, P, cur = S2, P2, cur2
     info["objective_after"] = st.f(cur)

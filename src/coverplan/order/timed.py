@@ -20,11 +20,10 @@ similar dwell: a step lasts as long as its longest dwell.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from scipy.spatial import cKDTree
 
+from coverplan.clock import Clock
 from coverplan.jit.compile import njit
 
 
@@ -122,14 +121,23 @@ def _two_opt_time(P, order, pos_of, nbr, vx, ax, vy, ay, max_moves):
 
 
 def time_two_opt(
-    steps: np.ndarray, positions: np.ndarray, spec, *, neighbours: int = 10, time_limit: float | None = None
+    steps: np.ndarray,
+    positions: np.ndarray,
+    spec,
+    *,
+    neighbours: int = 10,
+    time_limit: float | None = None,
+    clock: Clock | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Reorder the steps of a plan to shorten its synchronous move time.
 
-    Returns new steps, positions and ``{"moves", "seconds_saved"}`` (the
-    estimated move time saved, trapezoid profiles without settle).
+    Rounds of moves go on until one finds fewer than its budget or the time
+    is up (``time_limit`` seconds, or a :class:`~coverplan.clock.Clock` in its
+    place: its stop ends it too).  Returns new steps, positions and
+    ``{"moves", "seconds_saved"}`` (the estimated move time saved, trapezoid
+    profiles without settle).
     """
-    t0 = time.perf_counter()
+    clock = Clock.of(time_limit, clock=clock)
     P = np.ascontiguousarray(positions, dtype=np.float64)
     n = P.shape[0]
     if n < 5:
@@ -148,6 +156,6 @@ def time_two_opt(
         mv, sv = _two_opt_time(P, order, pos_of, nbr, spec.x.vmax, spec.x.amax, spec.y.vmax, spec.y.amax, budget)
         moves += mv
         saved += sv
-        if mv < budget or (time_limit is not None and time.perf_counter() - t0 > time_limit):
+        if mv < budget or clock.over():
             break
     return steps[order], P[order], {"moves": int(moves), "seconds_saved": float(saved)}

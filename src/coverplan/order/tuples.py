@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coverplan.clock import Clock
 from coverplan.machine import Machine
 from coverplan.metrics import closed_travel
 from coverplan.order.idle import smooth_idle, sync_tuples, tuple_positions
@@ -92,7 +93,7 @@ class _Ordering:
     sep: np.ndarray
     window: float
     weights: np.ndarray | None
-    deadline: float | None
+    clock: Clock
     slow: float
     tsp: dict
     exchange_lists: np.ndarray | None = None
@@ -108,18 +109,17 @@ class _Ordering:
 
     def smooth(self, seq: np.ndarray) -> None:
         """Idle heads re-placed between their neighbours; singletons may change head."""
-        smooth_idle(seq, self.pos, self.busy, self.sep, self.window, 2, self.deadline, self.tsp.get("should_stop"))
+        smooth_idle(seq, self.pos, self.busy, self.sep, self.window, 2, self.clock)
         sync_tuples(self.tuples, self.busy)
 
-    def remaining(self, share: float, keep: float = 0.0) -> float | None:
-        """``share`` of the seconds left after keeping ``keep`` back; None without a time limit."""
-        if self.deadline is None:
-            return None
-        return max(0.0, (self.deadline - time.perf_counter() - keep) * share)
+    @property
+    def limited(self) -> bool:
+        """The stage has a time limit."""
+        return self.clock.deadline is not None
 
     def setup_fits(self, seconds: float) -> bool:
         """Whether ``seconds`` of set-up fit in the time left (always without a time limit)."""
-        return self.deadline is None or self.remaining(1.0) >= seconds
+        return not self.limited or self.clock.end - time.perf_counter() >= seconds
 
 
 def _chosen_strategy(strategy: str, n_full: int, n_partial: int) -> str:
@@ -169,10 +169,10 @@ def _polish_kicks(n: int, tsp: dict) -> int | None:
     return None
 
 
-def _tour_then_insert(st: _Ordering, full, partial, time_limit, info: dict, t0: float) -> np.ndarray:
+def _tour_then_insert(st: _Ordering, full, partial, clock: Clock, info: dict, t0: float) -> np.ndarray:
     """A TSP tour through the full tuples, then the partial tuples inserted where cheapest."""
     kicks = _first_tour_kicks(full.size, st.tsp)
-    tour = solve(st.metric(st.pos[full]), time_limit=time_limit, anytime=False, kicks=kicks, **st.tsp)
+    tour = solve(st.metric(st.pos[full]), anytime=False, kicks=kicks, clock=clock, **st.tsp)
     seq = full[tour.order]
     info["tour_full"] = closed_travel(st.pos[seq])
     info["seconds_tsp"] = time.perf_counter() - t0
@@ -183,10 +183,10 @@ def _tour_then_insert(st: _Ordering, full, partial, time_limit, info: dict, t0: 
     return seq
 
 
-def _tour_all(st: _Ordering, time_limit, info: dict, t0: float) -> np.ndarray:
+def _tour_all(st: _Ordering, clock: Clock, info: dict, t0: float) -> np.ndarray:
     """A TSP tour through all tuples at once."""
     kicks = _first_tour_kicks(st.pos.shape[0], st.tsp)
-    tour = solve(st.metric(st.pos), time_limit=time_limit, anytime=False, kicks=kicks, **st.tsp)
+    tour = solve(st.metric(st.pos), anytime=False, kicks=kicks, clock=clock, **st.tsp)
     info["seconds_tsp"] = time.perf_counter() - t0
     return tour.order.astype(np.int64)
 
@@ -198,11 +198,11 @@ def _polish(st: _Ordering, seq: np.ndarray, info: dict, *, share: float = 0.5, a
     it stops at the engine's budget without a limit.
     """
     t2 = time.perf_counter()
-    tl = st.remaining(share, 0.2 * st.fixed)  # a smoothing may follow
-    if tl is None or tl > max(0.05, st.slow * SETUP_S_PER_STEP * seq.size):  # the engine's set-up must fit
-        before = closed_travel(st.metric(st.pos[seq]))
+    clock = st.clock.share(share, 0.2 * st.fixed)  # a smoothing may follow
+    if not st.limited or clock.end - time.perf_counter() > max(0.05, st.slow * SETUP_S_PER_STEP * seq.size):
+        before = closed_travel(st.metric(st.pos[seq]))  # the engine's set-up fits
         kicks = _polish_kicks(seq.size, st.tsp)
-        polished = solve(st.metric(st.pos), time_limit=tl, start=seq, anytime=anytime, kicks=kicks, **st.tsp)
+        polished = solve(st.metric(st.pos), start=seq, anytime=anytime, kicks=kicks, clock=clock, **st.tsp)
         if polished.length < before:
             seq = polished.order.astype(np.int64)
             st.smooth(seq)
@@ -218,14 +218,14 @@ def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int 
     t3 = time.perf_counter()
     workers = st.tsp["threads"] or available_threads()
     if st.exchange_lists is None:
-        st.exchange_lists = exchange_candidates(points, st.tuples, deadline=st.deadline, workers=workers)
+        st.exchange_lists = exchange_candidates(points, st.tuples, deadline=st.clock.deadline, workers=workers)
     s_new, p_new, ex = partner_exchange(
         points,
         st.tuples[seq],
         st.pos[seq],
         machine,
         kc=kc,
-        deadline=st.deadline,
+        deadline=st.clock.deadline,
         candidates=st.exchange_lists,
         threads=workers,
         deterministic=st.tsp["deterministic"],
@@ -237,7 +237,7 @@ def _exchange(st: _Ordering, seq: np.ndarray, points, machine: Machine, kc: int 
     return ex["moves"]
 
 
-def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchange, kc, rounds, stop, info):
+def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchange, kc, rounds, info):
     """Alternate the polish and partner exchange for up to ``rounds`` rounds; returns the sequence.
 
     Each polish stops at the engine's budget without a limit.  With a limit,
@@ -253,8 +253,7 @@ def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchang
         t_round = time.perf_counter()
         if polish and seq.size > 3:
             seq = _polish(st, seq, info)
-        stopped = stop is not None and stop()
-        if stopped or not exchange or k < 2:
+        if st.clock.stopped() or not exchange or k < 2:
             break
         if not st.setup_fits(st.slow * SETUP_S_PER_STEP * points.shape[0]):
             break  # the exchange's candidate lists would not be ready in time
@@ -265,10 +264,10 @@ def _polish_and_exchange(st: _Ordering, seq, points, machine, *, polish, exchang
         done += 1
         if info.pop("exchange_last"):
             break
-        if done >= max(1, rounds) and (st.deadline is None or not st.setup_fits(2.0 * (time.perf_counter() - t_round))):
+        if done >= max(1, rounds) and (not st.limited or not st.setup_fits(2.0 * (time.perf_counter() - t_round))):
             break
     info["rounds"] = done
-    if polish and seq.size > 3 and st.deadline is not None and not (stop is not None and stop()):
+    if polish and seq.size > 3 and st.limited and not st.clock.stopped():
         seq = _polish(st, seq, info, share=1.0, anytime=True)
     return seq
 
@@ -298,6 +297,7 @@ def order_tuples(
     pace: float = 1.0,
     threads: int = 1,
     deterministic: bool = False,
+    clock: Clock | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Order the tuples of a split into a closed tour.
 
@@ -327,6 +327,8 @@ def order_tuples(
         smoothing) are kept out of the TSP's share at this pace.
     threads, deterministic
         Passed to the TSP engine (:func:`coverplan.tsp.solve`).
+    clock
+        A :class:`~coverplan.clock.Clock` in place of ``time_limit`` and ``stop``.
 
     Returns
     -------
@@ -336,7 +338,7 @@ def order_tuples(
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
     t0 = time.perf_counter()
-    deadline = None if time_limit is None else t0 + time_limit
+    clock = Clock.of(time_limit, stop, clock=clock)
     tuples = np.array(tuples, dtype=np.int64)  # a copy: partner exchange rewrites it
     t, k = tuples.shape
     sep, window = np.ascontiguousarray(machine.sep, dtype=np.float64), float(machine.window)
@@ -358,22 +360,22 @@ def order_tuples(
         sep=sep,
         window=window,
         weights=None if axis_weights is None else np.tile(np.asarray(axis_weights, dtype=np.float64), k),
-        deadline=deadline,
+        clock=clock,
         slow=max(1.0, float(pace)),
-        tsp=dict(seed=seed, threads=threads, deterministic=deterministic, progress=progress, should_stop=stop),
+        tsp=dict(seed=seed, threads=threads, deterministic=deterministic, progress=progress),
     )
     if rounds is None:
         rounds = SEGMENT_ROUNDS if segmented(t, threads, deterministic) else ROUNDS
-    tsp_time = st.remaining(0.8 if polish else 1.0, st.fixed)
+    tsp_clock = clock.share(0.8 if polish else 1.0, st.fixed)
     if strategy == "insert" and full.size:
-        seq = _tour_then_insert(st, full, partial, tsp_time, info, t0)
+        seq = _tour_then_insert(st, full, partial, tsp_clock, info, t0)
     else:
-        seq = _tour_all(st, tsp_time, info, t0)
+        seq = _tour_all(st, tsp_clock, info, t0)
     st.smooth(seq)
     info["tour_inserted"] = closed_travel(st.pos[seq])
     info["exchange_moves"] = 0
     seq = _polish_and_exchange(
-        st, seq, points, machine, polish=polish, exchange=exchange, kc=kc, rounds=rounds, stop=stop, info=info
+        st, seq, points, machine, polish=polish, exchange=exchange, kc=kc, rounds=rounds, info=info
     )
     seq = _start_near_corner(seq, st.pos, st.busy)
     info["tour_final"] = closed_travel(st.pos[seq])
@@ -386,14 +388,16 @@ def polish_sequence(
     positions: np.ndarray,
     machine: Machine,
     *,
-    time_limit: float,
+    time_limit: float | None = None,
     seed: int = 0,
     threads: int = 1,
     deterministic: bool = False,
     stop=None,
     pace: float = 1.0,
+    clock: Clock | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
-    """A finished closed sequence of one pass, its tuples fixed, reordered by the TSP engine until ``time_limit``.
+    """A finished closed sequence of one pass, its tuples fixed, reordered by the TSP engine until ``time_limit``
+    (or the end of ``clock``, a :class:`~coverplan.clock.Clock` in place of ``time_limit`` and ``stop``).
 
     The engine kicks from ``steps`` (the tour as it is) until the limit, less
     the smoothing of the idle heads after it; the new order is kept when it
@@ -401,7 +405,7 @@ def polish_sequence(
     order of them is a valid plan).  Returns the steps, their positions and
     ``info`` (``seconds_polish``; ``polished``: whether the order changed).
     """
-    t0 = time.perf_counter()
+    clock = Clock.of(time_limit, stop, clock=clock)
     tuples = np.array(steps, dtype=np.int64)
     pos = np.array(positions, dtype=np.float64)
     info: dict = {"polished": False}
@@ -414,9 +418,9 @@ def polish_sequence(
         sep=np.ascontiguousarray(machine.sep, dtype=np.float64),
         window=float(machine.window),
         weights=None,
-        deadline=t0 + float(time_limit),
+        clock=clock,
         slow=max(1.0, float(pace)),
-        tsp=dict(seed=seed, threads=threads, deterministic=deterministic, progress=None, should_stop=stop),
+        tsp=dict(seed=seed, threads=threads, deterministic=deterministic, progress=None),
     )
     start = np.arange(tuples.shape[0], dtype=np.int64)
     seq = _polish(st, start, info, share=1.0, anytime=True)

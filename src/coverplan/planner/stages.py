@@ -20,6 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from coverplan.clock import Clock
 from coverplan.metrics import closed_travel, gain
 from coverplan.plan import JointSearchRecord, OptimumCheck, Plan
 from coverplan.planner.budget import Budget
@@ -142,7 +143,7 @@ def _smooth_idle_heads(S, P, machine, deadline=None, stop=None) -> None:
         busy = S >= 0
         seq = np.arange(S.shape[0], dtype=np.int64)
         sep = np.ascontiguousarray(machine.sep, dtype=np.float64)
-        smooth_idle(seq, P, busy, sep, float(machine.window), 2, deadline, stop)
+        smooth_idle(seq, P, busy, sep, float(machine.window), 2, Clock(deadline, stop))
         sync_tuples(S, busy)
 
 

@@ -34,9 +34,9 @@ import time
 import numpy as np
 
 from coverplan.choices import SPLIT_METHODS
+from coverplan.clock import Clock
 from coverplan.exceptions import InputError
 from coverplan.machine import Machine, as_points
-from coverplan.split._pool import Clock
 from coverplan.split._types import Split
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
 from coverplan.split.ktuple import ktuple_best, ktuple_greedy
@@ -101,14 +101,14 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threa
     band_steps = greedy_steps = None
     if b is not None:
         if fits("merge"):
-            b = merge_partials(pts, b, machine, deadline=clock.deadline, stop=clock.stop)
+            b = merge_partials(pts, b, machine, clock=clock)
         band_steps = int(b.tuples.shape[0])
     if b is None or lb is None or band_steps > lb:  # else the band split is optimal
         s = base
         if base is None or fits("ktuple"):
             s = ktuple_best(pts, machine, threads=threads, clock=clock)
         if fits("merge"):
-            s = merge_partials(pts, s, machine, deadline=clock.deadline, stop=clock.stop)
+            s = merge_partials(pts, s, machine, clock=clock)
         greedy_steps = int(s.tuples.shape[0])
         if b is not None and _key(b) <= _key(s):  # ties: the band split (its steps move the heads alike)
             s = b
@@ -132,9 +132,8 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threa
             Machine(2, machine.delta, machine.s_min, machine.y_rule),
             "best",
             seed=seed,
-            time_limit=clock.left(),
-            stop=clock.stop,
             threads=threads,
+            clock=clock,
         )
         two_steps = int(two.tuples.shape[0])
         if two.upper_bound is not None and not clock.over():
@@ -179,9 +178,7 @@ def _translation_start(pts, machine, g: Split, *, seed: int, clock: Clock, threa
     tail = np.zeros((0, 2), np.int64)
     if idx.size >= 2:
         g_rest = best_greedy(pts[idx], machine, threads=threads, clock=clock)
-        tail = exact_split(
-            pts[idx], machine, initial=g_rest.tuples, time_limit=clock.left(), stop=clock.stop, threads=threads
-        ).tuples
+        tail = exact_split(pts[idx], machine, initial=g_rest.tuples, threads=threads, clock=clock).tuples
         tail = tail[(tail >= 0).all(axis=1)]
     start = np.vstack([pairs, idx[tail]])
     return start, {"shift_mm": shift, "partners": partners, "pairs_start": pairs}
@@ -211,16 +208,7 @@ def _exact_from_translation(
 
 def _exact(pts, machine, initial, clock: Clock, progress, threads: int, prep=None) -> Split:
     """:func:`exact_split` from ``initial`` until the clock's deadline or stop (``prep``: its first part, built)."""
-    return exact_split(
-        pts,
-        machine,
-        initial=initial,
-        time_limit=clock.left(),
-        progress=progress,
-        stop=clock.stop,
-        threads=threads,
-        prepared=prep,
-    )
+    return exact_split(pts, machine, initial=initial, progress=progress, threads=threads, prepared=prep, clock=clock)
 
 
 def _kept_pairs(tuples: np.ndarray, pairs: np.ndarray) -> int:
@@ -243,6 +231,7 @@ def split(
     progress=None,
     stop=None,
     threads: int = 1,
+    clock: Clock | None = None,
 ) -> Split:
     """Split points into tuples of at most K points, one per head.
 
@@ -270,6 +259,9 @@ def split(
         Independent pieces (greedy variants, band offsets, the candidate
         edges of the matching) run side by side on this many threads.  The
         split does not depend on it (with a time limit, which pieces fit may).
+    clock
+        A :class:`~coverplan.clock.Clock` in place of ``time_limit`` and
+        ``stop`` (a stage's part of the planning's time).
 
     Returns
     -------
@@ -297,7 +289,7 @@ def split(
         return Split(np.zeros((0, K), np.int64), "single" if K == 1 else method)
     if K == 1:
         return Split(np.arange(n, dtype=np.int64).reshape(n, 1), "single")
-    clock = Clock(None if time_limit is None else t0 + float(time_limit), stop)
+    clock = Clock.of(time_limit, stop, clock=clock)
 
     if K > 2:
         if method == "greedy":
@@ -312,7 +304,7 @@ def split(
         s.info = dict(s.info, seconds=time.perf_counter() - t0)
         return s
     if method == "exact":
-        return exact_split(pts, machine, time_limit=time_limit, progress=progress, stop=stop, threads=threads)
+        return exact_split(pts, machine, progress=progress, threads=threads, clock=clock)
     # best
     if clock.deadline is None:
         return _best_two_unlimited(pts, machine, seed=seed, clock=clock, progress=progress, threads=threads)

@@ -1,8 +1,7 @@
-"""The split's clock and its side-by-side runs (private).
+"""The split's side-by-side runs (private).
 
-:class:`Clock` is a deadline (a ``time.perf_counter()`` value) and a stop
-callback in one: every phase of the split asks it whether to go on.
-:func:`run_ordered` runs independent pieces of work (the variants of a
+Every phase of the split asks its :class:`~coverplan.clock.Clock` whether to
+go on; :func:`run_ordered` runs independent pieces of work (the variants of a
 greedy, the band offsets, chunks of a kernel's sources) on a pool of
 threads and returns their results in the pieces' order, so that what is
 made of them does not depend on the thread count.  The pieces' heavy parts
@@ -16,41 +15,7 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
-
-class Clock:
-    """When the split must end: ``deadline`` (perf_counter seconds, None: never) and ``stop() -> bool``."""
-
-    def __init__(self, deadline: float | None = None, stop=None) -> None:
-        self.deadline = deadline
-        self.stop = stop
-
-    @classmethod
-    def of(cls, clock=None, *, deadline: float | None = None, stop=None) -> Clock:
-        """``clock`` itself when given, else a clock of ``deadline`` and ``stop``."""
-        return clock if clock is not None else cls(deadline, stop)
-
-    def stopped(self) -> bool:
-        return self.stop is not None and bool(self.stop())
-
-    def over(self) -> bool:
-        """The deadline passed or the stop was asked for."""
-        return (self.deadline is not None and time.perf_counter() >= self.deadline) or self.stopped()
-
-    def fits(self, seconds: float) -> bool:
-        """Work of about ``seconds`` ends before the deadline (and no stop was asked for)."""
-        if self.stopped():
-            return False
-        return self.deadline is None or time.perf_counter() + seconds <= self.deadline
-
-    def left(self) -> float | None:
-        """Seconds to the deadline (None: no deadline); 0 once stopped."""
-        if self.stopped():
-            return 0.0
-        return None if self.deadline is None else max(0.0, self.deadline - time.perf_counter())
-
-    def timed(self) -> bool:
-        """A deadline or a stop can end the work early."""
-        return self.deadline is not None or self.stop is not None
+from coverplan.clock import Clock
 
 
 def run_ordered(fn, items, threads: int = 1, clock: Clock | None = None, *, early=()) -> list:

@@ -47,9 +47,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from coverplan.clock import Clock
 from coverplan.jit.compile import njit
 from coverplan.machine import SCALE, Machine, as_points, quantise, row_feasible_q
-from coverplan.split._pool import Clock, run_ordered
+from coverplan.split._pool import run_ordered
 from coverplan.split._types import Split
 from coverplan.split.greedy import band_order, xy_order
 
@@ -237,20 +238,18 @@ def band_rr_best(
     offsets: int = OFFSETS,
     sub: int = SUB,
     chunk: int = CHUNK,
-    deadline: float | None = None,
-    stop=None,
     threads: int = 1,
     clock: Clock | None = None,
 ) -> Split | None:
     """The best :func:`band_rr` over ``offsets`` slab offsets in ``[0, 2*delta / sub)``.
 
-    With ``deadline`` (a ``time.perf_counter()`` value) or ``stop`` (or both
-    in ``clock``) an offset after the first is tried only when the longest
-    one so far still fits before the deadline, none after a stop.  The
+    With a ``clock`` (a deadline, a stop or both) an offset after the first
+    is tried only when the longest one so far still fits before the
+    deadline, none after a stop.  The
     offsets run side by side on ``threads`` threads (the result does not
     depend on it when every offset runs).
     """
-    clock = Clock.of(clock, deadline=deadline, stop=stop)
+    clock = Clock.of(clock=clock)
     pts = as_points(points)
     K = machine.heads
     h = machine.window / max(int(sub), 1)

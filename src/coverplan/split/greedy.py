@@ -57,10 +57,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from coverplan.clock import Clock
 from coverplan.exceptions import InputError
 from coverplan.jit.compile import njit
 from coverplan.machine import SCALE, Machine, as_points, quantise
-from coverplan.split._pool import Clock, run_ordered
+from coverplan.split._pool import run_ordered
 from coverplan.split._types import Split
 
 __all__ = ["band_greedy", "point_greedy", "best_greedy"]
@@ -371,8 +372,6 @@ def best_greedy(
     machine: Machine,
     *,
     offsets: int = 8,
-    deadline: float | None = None,
-    stop=None,
     threads: int = 1,
     clock: Clock | None = None,
 ) -> Split:
@@ -387,14 +386,13 @@ def best_greedy(
     offsets
         Number of band offsets, evenly spaced in ``[0, 2*delta)``
         (``k * 2*delta / offsets``); offset 0 (the paper) is always included.
-    deadline, stop
-        ``time.perf_counter()`` value and ``stop() -> bool`` (or both in
-        ``clock``): after the paper's variant, a variant is only tried when
-        the longest one so far still fits before the deadline, and none
-        after a stop.
     threads
         The variants run side by side on this many threads (the result does
         not depend on it when every variant runs).
+    clock
+        A :class:`~coverplan.clock.Clock` (None: no deadline, no stop): after
+        the paper's variant, a variant is only tried when the longest one so
+        far still fits before the deadline, and none after a stop.
 
     Returns
     -------
@@ -405,7 +403,7 @@ def best_greedy(
         pairs).
     """
     _check_k2(machine, "best_greedy")
-    clock = Clock.of(clock, deadline=deadline, stop=stop)
+    clock = Clock.of(clock=clock)
     pts = as_points(points)
     offsets = max(int(offsets), 1)
     q = quantise(pts)

@@ -47,10 +47,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from coverplan.clock import Clock
 from coverplan.exceptions import InputError
 from coverplan.jit.compile import njit
 from coverplan.machine import SCALE, Machine, as_points, quantise, x_threshold_q
-from coverplan.split._pool import Clock, run_ordered
+from coverplan.split._pool import run_ordered
 from coverplan.split._types import Split
 from coverplan.split.greedy import _band_of, band_order, xy_order
 
@@ -298,8 +299,6 @@ def ktuple_best(
     *,
     offsets: int = 4,
     variants=DEFAULT_VARIANTS,
-    deadline: float | None = None,
-    stop=None,
     threads: int = 1,
     clock: Clock | None = None,
 ) -> Split:
@@ -315,13 +314,13 @@ def ktuple_best(
         Number of band offsets evenly spaced in ``[0, 2*delta)``.
     variants
         (zones, correction, mirror) triples to try at each offset.
-    deadline, stop
-        ``time.perf_counter()`` value and ``stop() -> bool`` (or both in
-        ``clock``): after the first variant, a variant is only tried when the
-        longest one so far still fits before the deadline, none after a stop.
     threads
         The variants run side by side on this many threads (the result does
         not depend on it when every variant runs).
+    clock
+        A :class:`~coverplan.clock.Clock` (None: no deadline, no stop): after
+        the first variant, a variant is only tried when the longest one so
+        far still fits before the deadline, none after a stop.
 
     Returns
     -------
@@ -330,7 +329,7 @@ def ktuple_best(
         then by the order tried (the paper's setting first).  ``info["tried"]``
         lists (offset, zones, correction, mirror, tuples, full) of every run.
     """
-    clock = Clock.of(clock, deadline=deadline, stop=stop)
+    clock = Clock.of(clock=clock)
     pts = as_points(points)
     n_off = max(int(offsets), 1)
     runs = [(k * machine.window / n_off, *v) for k in range(n_off) for v in variants]

@@ -62,10 +62,11 @@ import time
 
 import numpy as np
 
+from coverplan.clock import Clock
 from coverplan.exceptions import InputError
 from coverplan.machine import Machine, as_points, quantise
 from coverplan.split import _matching_kernels as _k
-from coverplan.split._pool import Clock, chunks, run_ordered
+from coverplan.split._pool import chunks, run_ordered
 from coverplan.split._types import Split
 
 __all__ = ["exact_split", "prepare", "tutte_berge_bound"]
@@ -659,6 +660,7 @@ def exact_split(
     stop=None,
     threads: int = 1,
     prepared: Prepared | None = None,
+    clock: Clock | None = None,
 ) -> Split:
     """Maximum number of pairs for two heads, with a proof of optimality.
 
@@ -691,6 +693,8 @@ def exact_split(
     prepared
         :func:`prepare` of the same points and machine, made beforehand (the
         same split, without building its first part again).
+    clock
+        A :class:`~coverplan.clock.Clock` in place of ``time_limit`` and ``stop``.
 
     Returns
     -------
@@ -718,7 +722,7 @@ def exact_split(
     hold all of G (Theta(N²) edges).  Memory O(N + |E_c|).
     """
     t0 = time.perf_counter()
-    deadline = None if time_limit is None else t0 + float(time_limit)
+    clock = Clock.of(time_limit, stop, clock=clock)
     _check_machine(machine)
     geo = _Geometry(as_points(points), machine, threads=threads) if prepared is None else prepared.geo
     report = _reporter(progress, t0)
@@ -736,7 +740,7 @@ def exact_split(
     report("start", round=0, pairs=start, candidate_edges=int(indices.size // 2))
     t_build = time.perf_counter() - t0
 
-    cert = _Certifier(geo, indptr, indices, mate, Clock(deadline, stop), report)
+    cert = _Certifier(geo, indptr, indices, mate, clock, report)
     cert.run()
     pairs = _count_pairs(mate)
     info.update(

@@ -18,10 +18,9 @@ split.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
+from coverplan.clock import Clock
 from coverplan.jit.compile import njit
 from coverplan.machine import Machine, quantise, row_feasible_q
 from coverplan.neighbours import knn
@@ -95,14 +94,13 @@ def merge_partials(
     *,
     neighbours: int = 12,
     max_sweeps: int = 4,
-    deadline: float | None = None,
-    stop=None,
+    clock: Clock | None = None,
 ) -> Split:
     """Merge partial tuples of ``split`` that fit together; returns a new Split (fewer or equal tuples).
 
-    ``deadline`` (a ``time.perf_counter()`` value): no new sweep starts after it, nor once ``stop()``
-    says True.
+    ``clock`` (a :class:`~coverplan.clock.Clock`, None: none): no new sweep starts once it is over.
     """
+    clock = Clock.of(clock=clock)
     pts = np.asarray(points, dtype=np.float64)
     k = machine.heads
     tuples = split.tuples
@@ -122,7 +120,7 @@ def merge_partials(
     merged = 0
     sep_q = np.ascontiguousarray(machine.sep_q)
     for _ in range(max_sweeps):
-        if (deadline is not None and time.perf_counter() >= deadline) or (stop is not None and stop()):
+        if clock.over():
             break
         live = np.flatnonzero(alive)
         ids = live[np.lexsort((partial[live], -size[live]))].astype(np.int64)
@@ -133,7 +131,7 @@ def merge_partials(
         gi = np.where(valid, g, 0)
         centre = np.stack([(pts[gi, c] * valid).sum(axis=1) / size[ids] for c in (0, 1)], axis=1)
         m = min(neighbours + 1, ids.size)
-        nn = knn(centre, m, deadline=deadline)  # duplicate-safe: a k-d tree of equal centres is quadratic
+        nn = knn(centre, m, deadline=clock.deadline)  # duplicate-safe: a k-d tree of equal centres is quadratic
         if nn is None:
             break
         nn = np.ascontiguousarray(np.asarray(nn, dtype=np.int64).reshape(ids.size, m))

@@ -93,15 +93,20 @@ def _fixed_path(tour, pos, n):
     return tour[(p0 + steps) % n]
 
 
-def _segment_job(c, cand, nodes, sid, k, local, *, eps, seed, kicks, seconds, deadline, halt_event):
+def _segment_job(c, cand, nodes, sid, k, local, *, eps, seed, kicks, seconds, clock, halt_event):
     """Improve one segment: returns (improved path in global ids, kicks done,
-    strictly improving kicks)."""
+    strictly improving kicks).
+
+    It ends at ``clock``'s deadline, or ``seconds`` after it starts when
+    sooner; its stop is not asked here (the calling thread polls it and sets
+    ``halt_event``).
+    """
     n = nodes.shape[0]
     sc = np.empty((n, c.shape[1]), np.float64)
     scand = np.empty((n, cand.shape[1]), np.int32)
     _sub_instance(c, cand, nodes, sid, k, local, sc, scand)
     eng = _Engine(sc, scand, np.arange(n, dtype=np.int64), seed, eps=eps, fixed=(n - 1, 0))
-    end = deadline if seconds is None else min(deadline, time.perf_counter() + seconds)
+    end = clock.part(seconds).end
 
     def halted():
         return halt_event.is_set() or time.perf_counter() >= end
@@ -145,13 +150,11 @@ def improve(
     eps,
     threads,
     segments,
-    deadline,
-    should_stop=None,
+    clock,
     report=None,
     total_kicks=None,
     stall_stop=None,
     time_sliced=False,
-    t0=None,
 ):
     """Improve the tour ``order`` by rounds of parallel segment improvement.
 
@@ -167,10 +170,9 @@ def improve(
         Worker threads.
     segments : int
         Segments a round (``>= 2``; ``n / segments >= 3``).
-    deadline : float
-        ``time.perf_counter()`` value at which to stop (``math.inf``: none).
-    should_stop : callable, optional
-        Polled on the calling thread a few dozen times per second.
+    clock : Clock
+        When to stop (:class:`~coverplan.clock.Clock`); its stop is polled on
+        the calling thread a few dozen times per second.
     report : callable, optional
         ``report(stage, fraction)``.
     total_kicks : int, optional
@@ -179,7 +181,7 @@ def improve(
         Stop after this many kicks without a strictly improving round.
     time_sliced : bool
         Rounds are time slices (each segment kicks until its slice ends)
-        instead of kick budgets; needs a finite deadline.
+        instead of kick budgets; needs a clock with a deadline.
 
     Returns
     -------
@@ -188,8 +190,7 @@ def improve(
     n = order.shape[0]
     S = int(segments)
     order = np.ascontiguousarray(order, dtype=np.int64).copy()
-    t0 = time.perf_counter() if t0 is None else t0
-    poll = _Poll(deadline, should_stop)
+    poll = _Poll(clock)
     seg = _Segmentation.of(n, S)
     workers = max(1, min(int(threads), S))
 
@@ -208,7 +209,7 @@ def improve(
             if stall_stop is not None and stall >= stall_stop:
                 break
             if time_sliced:
-                kicks, seconds = None, _slice_seconds(deadline, S, workers)
+                kicks, seconds = None, _slice_seconds(clock.end - time.perf_counter(), S, workers)
             else:
                 kicks, seconds = _kick_budgets(n, seg.sizes, total_kicks, done_total), None
             order, done, better = _run_round(
@@ -222,7 +223,7 @@ def improve(
                 seconds=seconds,
                 seed=seed,
                 eps=eps,
-                deadline=deadline,
+                clock=clock,
                 poll=poll,
             )
             rnd += 1
@@ -230,27 +231,27 @@ def improve(
             stall = 0 if better else stall + done
             if total_kicks is not None:
                 say("kicks", done_total / max(1, total_kicks))
-            elif deadline < math.inf:
-                say("kicks", (time.perf_counter() - t0) / max(1e-9, deadline - t0))
+            elif clock.used() is not None:
+                say("kicks", clock.used())
         say("kicks", 1.0)
     return order
 
 
 class _Poll:
-    """``poll() -> bool``: whether to stop (the deadline passed, ``should_stop`` said so, or a halt).
+    """``poll() -> bool``: whether to stop (the clock is over: its deadline passed or its stop was asked for;
+    or a halt).
 
     Once true it stays true: :attr:`halt` is set, which the segment jobs see.
     """
 
-    def __init__(self, deadline, should_stop):
-        self.deadline = deadline
-        self.should_stop = should_stop
+    def __init__(self, clock):
+        self.clock = clock
         self.halt = threading.Event()
 
     def __call__(self) -> bool:
         if self.halt.is_set():
             return True
-        if time.perf_counter() >= self.deadline or (self.should_stop is not None and self.should_stop()):
+        if self.clock.over():
             self.halt.set()
             return True
         return False
@@ -284,10 +285,9 @@ class _Segmentation:
         return self.sizes.shape[0]
 
 
-def _slice_seconds(deadline, S, workers) -> float:
-    """Seconds each segment of a time-sliced round kicks: a twentieth of the time left (bounded by
-    :data:`ROUND_SECONDS`), shared by the segments that run one after another on a worker."""
-    rem = deadline - time.perf_counter()
+def _slice_seconds(rem, S, workers) -> float:
+    """Seconds each segment of a time-sliced round kicks: a twentieth of the ``rem`` seconds left (bounded
+    by :data:`ROUND_SECONDS`), shared by the segments that run one after another on a worker."""
     sl = min(ROUND_SECONDS[1], max(ROUND_SECONDS[0], rem / 20.0))
     return sl / math.ceil(S / workers)
 
@@ -304,7 +304,7 @@ def _kick_budgets(n, sizes, total_kicks, done_total) -> np.ndarray:
     return kicks
 
 
-def _run_round(pool, c, cand, order, seg: _Segmentation, rnd, *, kicks, seconds, seed, eps, deadline, poll: _Poll):
+def _run_round(pool, c, cand, order, seg: _Segmentation, rnd, *, kicks, seconds, seed, eps, clock, poll: _Poll):
     """One round: the tour cut at an offset drawn from ``(seed, rnd)``, its segments improved in
     parallel and written back, then the seam pass.
 
@@ -333,7 +333,7 @@ def _run_round(pool, c, cand, order, seg: _Segmentation, rnd, *, kicks, seconds,
             seed=stream_seed(seed, rnd, k),
             kicks=None if kicks is None else int(kicks[k]),
             seconds=seconds,
-            deadline=deadline,
+            clock=clock,
             halt_event=poll.halt,
         )
         for k in range(seg.count)

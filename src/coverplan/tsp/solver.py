@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coverplan.clock import Clock
 from coverplan.resources import available_threads
 from coverplan.tsp._construct import candidates, construct, hilbert_order
 from coverplan.tsp._engine import (  # noqa: F401  (re-exported: the engine's tuning constants)
@@ -169,6 +170,7 @@ def solve(
     deterministic=False,
     anytime=True,
     kicks=None,
+    clock=None,
 ) -> Tour:
     """Solve a Chebyshev TSP heuristically.
 
@@ -211,6 +213,9 @@ def solve(
     kicks : int, optional
         The kick budget of a call without a time limit (and of one with
         ``anytime=False``); ``None``: :func:`default_kicks`.
+    clock : Clock, optional
+        A :class:`~coverplan.clock.Clock` in place of ``time_limit`` and
+        ``should_stop`` (its deadline is the limit, its stop is polled).
 
     Notes
     -----
@@ -228,51 +233,48 @@ def solve(
     ValueError
         On malformed ``coords``, ``start`` or ``time_limit``.
     """
-    t0 = time.perf_counter()
     c = _validate_coords(coords)
     n = c.shape[0]
-    time_limit = _validate_time_limit(time_limit)
+    clock = Clock.of(_validate_time_limit(time_limit), should_stop, clock=clock)
     seed = _validate_seed(seed)
     order0 = _validate_order(start, n) if start is not None else None
     threads = _validate_threads(threads)
     deterministic = bool(deterministic)
     kicks = _validate_kicks(kicks)
-    deadline = math.inf if time_limit is None else t0 + time_limit
+    limited = clock.deadline is not None
     report = _reporter(progress)
 
     if n <= 3 or n <= EXACT_MAX_N:
         return _solve_small(c, order0)
     uniq, inv = _distinct_rows(c)
     if uniq.shape[0] < n:
-        rem = None if time_limit is None else max(0.0, deadline - time.perf_counter())
         sub = solve(
             uniq,
-            time_limit=rem,
             seed=seed,
             start=None if order0 is None else _distinct_start(order0, inv),
             progress=progress,
-            should_stop=should_stop,
             threads=threads,
             deterministic=deterministic,
             anytime=anytime,
             kicks=kicks,
+            clock=clock,
         )
         return _expand_duplicates(c, inv, sub.order)
 
     report("construct", 0.0)
-    if time_limit is not None and _no_time_for_candidates(c, deadline):
+    if limited and _no_time_for_candidates(c, clock):
         o = order0 if order0 is not None else hilbert_order(c)
         report("construct", 1.0)
         return _tour(c, o)
     cand = candidates(c, k=CAND_K[0] if c.shape[1] <= 2 else CAND_K[1], workers=threads)
     if order0 is None:
-        order0 = _constructed(c, cand, deadline)
+        order0 = _constructed(c, cand, clock)
     report("construct", 1.0)
 
     eng = _Engine(c, cand, order0, seed)
-    _local_search(eng, deadline, should_stop, report)
+    _local_search(eng, clock, report)
 
-    budgeted = time_limit is None or not anytime
+    budgeted = not limited or not anytime
     total = (default_kicks(n) if kicks is None else kicks) if budgeted else None
     segs = n_segments(n, threads, deterministic) if (threads > 1 or deterministic) else 1
     if segs > 1 and not eng.busy():
@@ -284,18 +286,16 @@ def solve(
             eps=eng.eps,
             threads=threads,
             segments=segs,
-            deadline=deadline,
-            should_stop=should_stop,
+            clock=clock,
             report=report,
             total_kicks=total,
-            stall_stop=None if time_limit is None else max(50_000, 200 * n),
+            stall_stop=max(50_000, 200 * n) if limited else None,
             time_sliced=not budgeted and not deterministic,
-            t0=t0,
         )
         return _tour(c, np.ascontiguousarray(_from_node_zero(o), dtype=np.int64))
 
     if not eng.busy() and n >= 5:
-        _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, total)
+        _chained_kicks(eng, clock, report, total)
     return _tour(c, eng.order())
 
 
@@ -385,40 +385,40 @@ def _expand_duplicates(c, inv, sub_order) -> Tour:
     return _tour(c, _from_node_zero(o))
 
 
-def _no_time_for_candidates(c, deadline) -> bool:
+def _no_time_for_candidates(c, clock: Clock) -> bool:
     """Whether the time left is too short to build the candidate lists (space-filling curve only)."""
     n, d = c.shape
     est = _CAND_SECONDS_PER_NODE * n * math.sqrt(max(1.0, d / 2.0))
-    return deadline - time.perf_counter() < 0.5 * est
+    return clock.end - time.perf_counter() < 0.5 * est
 
 
-def _constructed(c, cand, deadline) -> np.ndarray:
+def _constructed(c, cand, clock: Clock) -> np.ndarray:
     """The start tour: greedy edge, or the Hilbert curve when greedy would not fit in the time left."""
-    if deadline - time.perf_counter() < _GREEDY_SECONDS_PER_NODE * c.shape[0]:
+    if clock.end - time.perf_counter() < _GREEDY_SECONDS_PER_NODE * c.shape[0]:
         return hilbert_order(c)
     order, _, _ = construct(c, cand)
     return order
 
 
-def _local_search(eng, deadline, should_stop, report) -> None:
-    """Local search from every node to a local optimum, in chunks, until the deadline or a stop."""
+def _local_search(eng, clock: Clock, report) -> None:
+    """Local search from every node to a local optimum, in chunks, until the clock is over."""
     n = eng.tour.shape[0]
     eng.queue_all()
     chunk = 2000
     report("local search", 0.0)
     while eng.st[3] > 0 or eng.st[8] >= 0:
-        if time.perf_counter() >= deadline or (should_stop is not None and should_stop()):
+        if clock.over():
             break
         ts = time.perf_counter()
         eng.ls(chunk)
         dt = time.perf_counter() - ts
-        chunk = _adapt(chunk, dt, deadline)
+        chunk = _adapt(chunk, dt, clock.end)
         report("local search", 1.0 - eng.st[3] / n)
     report("local search", 1.0)
 
 
-def _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, total) -> None:
-    """Serial chained local search: kicks in chunks until the budget, the deadline, a stop or a long stall.
+def _chained_kicks(eng, clock: Clock, report, total) -> None:
+    """Serial chained local search: kicks in chunks until the budget, the clock's end or a long stall.
 
     ``total`` is the kick budget (always set without a time limit; None:
     until the deadline); in any case the run ends after ``max(50_000, 200 n)``
@@ -431,7 +431,7 @@ def _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, total) ->
     report("kicks", 0.0)
     while True:
         now = time.perf_counter()
-        if now >= deadline or (should_stop is not None and should_stop()):
+        if clock.over():
             break
         if total is not None and done >= total:
             break
@@ -441,9 +441,9 @@ def _chained_kicks(eng, time_limit, deadline, t0, should_stop, report, total) ->
         eng.kicks(k, KICK_WINDOW)
         done += k
         dt = time.perf_counter() - now
-        chunk = _adapt(chunk, dt, deadline)
+        chunk = _adapt(chunk, dt, clock.end)
         if total is not None:
             report("kicks", done / total)
-        elif time_limit:
-            report("kicks", (time.perf_counter() - t0) / time_limit)
+        elif clock.used() is not None:
+            report("kicks", clock.used())
     report("kicks", 1.0)
