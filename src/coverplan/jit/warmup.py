@@ -31,6 +31,8 @@ import threading
 import time
 from dataclasses import replace
 
+from coverplan.clock import Clock
+
 __all__ = [
     "POINTS",
     "WAIT_S",
@@ -115,8 +117,8 @@ def wait(stop=None) -> None:
         proc = _process
     if proc is None:
         return
-    end = time.monotonic() + WAIT_S
-    while proc.poll() is None and time.monotonic() < end and not search_kernels_cached():
+    clock = Clock.of(WAIT_S)
+    while proc.poll() is None and not clock.over() and not search_kernels_cached():
         if stop is not None and stop():
             return
         time.sleep(0.05)

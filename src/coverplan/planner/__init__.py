@@ -94,8 +94,9 @@ def solve(
     if params.search != "none":
         start(run.machine, params, run.threads)
     flow = time_flow if run.objective.needs_kinematics else steps_flow
+    budget = run.budget(stop)
     try:
-        p = bits_stage(run, with_slots(run, flow, stop))
+        p = bits_stage(run, with_slots(run, flow, budget))
     finally:
         finish()
     if run.spec is not None:

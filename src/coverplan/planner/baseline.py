@@ -120,15 +120,15 @@ class SingleHeadBaseline:
                 return None
             frac, left = idx.size / left, left - idx.size
             sub = None if progress is None else (lambda s, f, i=i: progress((i + f) / len(indices)))
+            clock = self.budget.clock("baseline", weight=frac, keep=self.budget.reserve())
             order = single_robot_order(
                 self.pts[idx],
                 seed=self.seed,
-                time_limit=self.budget.budget(frac, self.budget.reserve()),
                 progress=sub,
-                stop=self._should_stop,
                 threads=self.threads,
                 deterministic=self.deterministic,
                 anytime=anytime,
+                clock=clock.with_stop(self._should_stop),
             )
             orders.append(idx[order])
             self.seconds = time.perf_counter() - t0

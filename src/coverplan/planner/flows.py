@@ -74,10 +74,11 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
         optimum = optimum and not run.several_passes
         if search and run.machine.heads > 1 and not p.interrupted:
             keep = budget.guard_reserve(p.n_points, run.machine.heads, quick=guard_needless(run, p))
-            p = joint_stage(run, p, budget.search_left(keep, optimum_follows=optimum), budget.stop)
+            end = "search_before_optimum" if optimum else "search"
+            p = joint_stage(run, p, budget.clock(end, keep=keep + budget.reserve()))
         if search and not optimum and not p.interrupted:  # what the search left of its share
             keep = budget.guard_reserve(p.n_points, run.machine.heads, quick=guard_needless(run, p))
-            p = polish_stage(run, p, budget.search_left(keep), budget.stop, budget.pace())
+            p = polish_stage(run, p, budget.clock("search", keep=keep + budget.reserve()), budget.pace())
         if optimum:
             p = optimum_stage(run, p, budget)
     if beside is not None and not run.objective.needs_baseline:
@@ -116,14 +117,15 @@ def time_flow(run: Run, budget: Budget) -> Plan:
     return guard_stage(run, p, budget, one=one)
 
 
-def with_slots(run: Run, flow, stop) -> Plan:
-    """The plan of ``flow`` (:func:`steps_flow` or :func:`time_flow`) for ``run``, with its drilled slots.
+def with_slots(run: Run, flow, budget: Budget) -> Plan:
+    """The plan of ``flow`` (:func:`steps_flow` or :func:`time_flow`) for ``run`` within ``budget``, with its
+    drilled slots.
 
     Without slots, the flow's plan.  With them, the flow plans the points in
     no slot and each slot's hits go in as one head's run
     (:func:`~coverplan.planner.stages.slot_stage`).
     """
     if not run.ps.slots:
-        return flow(run, run.budget(stop))
+        return flow(run, budget)
     others, keep = slot_free_run(run)
-    return slot_stage(run, None if others is None else flow(others, others.budget(stop)), keep)
+    return slot_stage(run, None if others is None else flow(others, budget.with_points(others.n)), keep)

@@ -21,7 +21,7 @@ from coverplan.machine import Machine
 from coverplan.order import order_tuples
 from coverplan.plan import FORMAT, PassRecord, Plan, SplitRecord, check_plan
 from coverplan.planner.baseline import SingleHeadBaseline, thread_shares, with_baseline
-from coverplan.planner.budget import Budget
+from coverplan.planner.budget import MIN_STAGE_S, Budget
 from coverplan.planner.run import Run, pass_indices
 from coverplan.split import split as split_points
 from coverplan.tsp._segments import SEG_MIN
@@ -55,7 +55,7 @@ def pipeline_plan(
     if base_threads:
         base = SingleHeadBaseline(run.xy, run.passes, seed=seed, budget=budget, threads=base_threads, deterministic=det)
         after_split = _both(after_split, base.start)
-    order_share = budget.share("order_before_baseline") if baseline and base is None else 1.0
+    order_share = "order_before_baseline" if baseline and base is None else "order"
     with nullcontext() if base is None else base.cancelled_on_error():
         p = k_head_plan(
             run,
@@ -101,14 +101,15 @@ def k_head_plan(
     threads: int,
     axis_weights,
     progress,
-    order_share=1.0,
+    order_share: str = "order",
     baseline_timing=False,
     after_split=None,
 ) -> Plan:
     """The K-head plan of every pass, split then ordered, chained into one (no baseline, no final check).
 
-    ``order_share`` is the part of each pass's time the ordering takes (the
-    rest is left to a baseline planned after it); ``baseline_timing`` gives
+    ``order_share`` names the share of the time left the ordering of the
+    passes takes (``order_before_baseline``: the rest is left to a baseline
+    planned after it); ``baseline_timing`` gives
     the timings a ``baseline`` entry in its place; ``after_split()`` is
     called between the split of every pass and the ordering.
     """
@@ -124,7 +125,6 @@ def k_head_plan(
         after_split()
     options = dict(
         seed=int(run.params.seed),
-        stop=budget.stop,
         axis_weights=axis_weights,
         threads=threads,
         deterministic=run.params.deterministic,
@@ -150,10 +150,10 @@ def k_head_plan(
             continue
         frac = idx.size / left  # this pass's share of the time that is left
         left -= idx.size
-        limit = budget.budget(order_share * frac, budget.reserve())
+        clock = budget.clock(order_share, weight=frac, keep=budget.reserve())
         sub = _pass_progress(progress, i, len(indices))
         ordered[i] = order_pass(
-            pts, idx, sp, machine, time_limit=limit, progress=sub, pace=budget.pace(), timings=timings, **options
+            pts, idx, sp, machine, clock=clock, progress=sub, pace=budget.pace(), timings=timings, **options
         )
     if progress is not None:
         progress("split", 1.0)
@@ -168,24 +168,22 @@ def _order_side_by_side(run, indices, splits, small, budget, *, order_share, pro
     engine's segments), so the plan does not depend on the thread count.
     With a time limit they share their part of it by points: each pass gets
     that part times the workers times its share of the points, all ending
-    by the part's end.
+    by the part's end (each at least :data:`~coverplan.planner.budget.MIN_STAGE_S`).
     """
     from concurrent.futures import ThreadPoolExecutor
 
     pts, machine = run.xy, run.machine
     workers = min(int(options["threads"]), len(small))
     total = sum(indices[i].size for i in small)
-    part = budget.budget(order_share * total / pts.shape[0], budget.reserve())
-    end = None if part is None else time.perf_counter() + part
+    whole = budget.clock(order_share, weight=total / pts.shape[0], keep=budget.reserve())
+    part = whole.left()  # None without a limit
     own = dict(options, threads=1, pace=budget.pace())
 
     def one(i):
         idx = indices[i]
-        limit = None
-        if end is not None:
-            limit = max(0.01, min(part * workers * idx.size / total, end - time.perf_counter()))
+        clock = whole if part is None else whole.part(part * workers * idx.size / total, least=MIN_STAGE_S)
         mine = {"order": 0.0, "insert": 0.0}
-        return order_pass(pts, idx, splits[i], machine, time_limit=limit, progress=None, timings=mine, **own), mine
+        return order_pass(pts, idx, splits[i], machine, clock=clock, progress=None, timings=mine, **own), mine
 
     ordered: list = [None] * len(indices)
     t, inserts = time.perf_counter(), 0.0
@@ -219,17 +217,9 @@ def split_passes(run: Run, indices, budget: Budget, *, progress, timings: dict, 
         if progress is not None:
             progress("split", i / len(indices))
         # the split's share of what is left, shared by the passes still to split by their sizes
-        limit = budget.budget(budget.share("split") * idx.size / left, budget.reserve())
+        clock = budget.clock("split", weight=idx.size / left, keep=budget.reserve())
         seed = int(run.params.seed)
-        sp = split_points(
-            pts[idx],
-            run.machine,
-            method=run.params.split,
-            seed=seed,
-            time_limit=limit,
-            stop=budget.stop,
-            threads=threads,
-        )
+        sp = split_points(pts[idx], run.machine, method=run.params.split, seed=seed, threads=threads, clock=clock)
         splits.append(sp)
         left -= idx.size
         timings["split"] += time.perf_counter() - t

@@ -10,7 +10,9 @@
 - :func:`bits_stage`: the finished plan's tool map record and bit changes.
 
 A new stage is a function here with the same shape, called from
-:mod:`coverplan.planner.flows`.
+:mod:`coverplan.planner.flows`; its time is a :class:`~coverplan.clock.Clock`
+the flow asks the run's :class:`~coverplan.planner.budget.Budget` for by the
+name of its share (:data:`~coverplan.planner.budget.SHARES`).
 """
 
 from __future__ import annotations
@@ -48,12 +50,19 @@ def objective_key(run: Run, plan: Plan) -> tuple:
     return run.objective.key(plan, lambda p: seconds(p, run.ps, run.spec))
 
 
-def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = None) -> Plan:
-    """The joint local search from ``p`` on the objective, ``time_limit`` seconds; never worse on it."""
+def joint_stage(run: Run, p: Plan, clock: Clock, *, objective: str | None = None) -> Plan:
+    """The joint local search from ``p`` on the objective until ``clock`` is over; never worse on it.
+
+    The wait for a first run's warm-up is not counted in the search's time
+    (its limit does not hold on a cold cache anyway): the search gets the
+    time it was given.
+    """
     from coverplan.jit.warmup import wait
     from coverplan.order.search import joint_search
 
-    wait(stop)  # a first run's warm-up compiles the search's kernels: load them rather than compile them again
+    t = time.perf_counter()
+    wait(clock.stop)  # a first run's warm-up compiles the search's kernels: load them rather than compile them again
+    clock = clock.later(time.perf_counter() - t)
     ps, spec = run.ps, run.spec
     objective = objective or run.objective.search
     single = p.metrics.single_robot_travel
@@ -63,6 +72,7 @@ def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = 
     if objective == "time":
         dw, tl = dwell_tool(ps, spec, p.n_points)
     t0 = time.perf_counter()
+    span = clock.left()  # the search's own time, which the smoothing after it may exceed by a share
     S, P, info = joint_search(
         ps.xy,
         p.steps,
@@ -75,14 +85,13 @@ def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = 
         passes=run.passes,
         weight=float(run.params.weight),
         single_travel=single,
-        time_limit=time_limit,
-        stop=stop,
         seed=int(run.params.seed),
         threads=run.threads,
+        clock=clock,
     )
     if objective != "time" and info["moves"]:  # no move: the ordered plan, smoothed already
-        grace = None if time_limit is None else t0 + 1.05 * time_limit
-        _smooth_idle_heads(S, P, p.machine, grace, stop)
+        grace = 0.0 if span is None else Budget.share("search_smoothing") * span
+        _smooth_idle_heads(S, P, p.machine, clock.later(grace))
     timings = {**p.timings, "search": p.timings.get("search", 0.0) + time.perf_counter() - t0}
     moves = int(info["moves"])
     if moves and objective == "time" and not _faster(S, P, p, run):
@@ -100,8 +109,8 @@ def joint_stage(run: Run, p: Plan, time_limit, stop, *, objective: str | None = 
     return out
 
 
-def polish_stage(run: Run, p: Plan, time_limit, stop, pace: float = 1.0) -> Plan:
-    """``p`` with its steps reordered by the TSP engine until ``time_limit`` when that shortens it, else ``p``.
+def polish_stage(run: Run, p: Plan, clock: Clock, pace: float = 1.0) -> Plan:
+    """``p`` with its steps reordered by the TSP engine until ``clock`` is over when that shortens it, else ``p``.
 
     The time a limit gave the joint search and the search did not use (it ends
     when a sweep finds no move) goes to the order of the steps as they are:
@@ -113,7 +122,7 @@ def polish_stage(run: Run, p: Plan, time_limit, stop, pace: float = 1.0) -> Plan
     """
     from coverplan.order.tuples import polish_sequence
 
-    if time_limit is None or p.interrupted or run.several_passes or p.n_steps <= 3:
+    if clock.deadline is None or p.interrupted or run.several_passes or p.n_steps <= 3:
         return p
     t0 = time.perf_counter()
     S, P, info = polish_sequence(
@@ -121,12 +130,11 @@ def polish_stage(run: Run, p: Plan, time_limit, stop, pace: float = 1.0) -> Plan
         p.steps,
         p.positions,
         p.machine,
-        time_limit=time_limit,
         seed=int(run.params.seed),
         threads=run.threads,
         deterministic=run.params.deterministic,
-        stop=stop,
         pace=pace,
+        clock=clock,
     )
     better = info["polished"] and closed_travel(P) < p.travel
     out = with_sequence(p, S, P, run.passes) if better else replace(p, metrics=replace(p.metrics))
@@ -134,16 +142,16 @@ def polish_stage(run: Run, p: Plan, time_limit, stop, pace: float = 1.0) -> Plan
     return out
 
 
-def _smooth_idle_heads(S, P, machine, deadline=None, stop=None) -> None:
-    """Idle heads re-placed between both neighbours, in place (on the search's own arrays), until ``deadline``:
-    never longer."""
+def _smooth_idle_heads(S, P, machine, clock: Clock) -> None:
+    """Idle heads re-placed between both neighbours, in place (on the search's own arrays), until ``clock`` is
+    over: never longer."""
     from coverplan.order.idle import smooth_idle, sync_tuples
 
     if S.shape[0] > 1:
         busy = S >= 0
         seq = np.arange(S.shape[0], dtype=np.int64)
         sep = np.ascontiguousarray(machine.sep, dtype=np.float64)
-        smooth_idle(seq, P, busy, sep, float(machine.window), 2, Clock(deadline, stop))
+        smooth_idle(seq, P, busy, sep, float(machine.window), 2, clock)
         sync_tuples(S, busy)
 
 
@@ -160,7 +168,8 @@ def optimum_stage(run: Run, p: Plan, budget: Budget) -> Plan:
     if p.n_points > MAX_POINTS:
         return p
     t0 = time.perf_counter()
-    e = joint_optimum(run.xy, p.machine, time_limit=budget.optimum_seconds())
+    # no stop: the search must come back with a plan (it ends within its seconds)
+    e = joint_optimum(run.xy, p.machine, clock=budget.clock("optimum_seconds").with_stop(None))
     timings = {**p.timings, "exact": time.perf_counter() - t0}
     check = OptimumCheck(
         used=False, optimal=bool(e.optimum.optimal), heuristic_steps=p.n_steps, heuristic_travel=p.travel
@@ -241,7 +250,7 @@ def time_candidates(run: Run, budget: Budget, share: str) -> list:
     if threads >= 2:
         from concurrent.futures import ThreadPoolExecutor
 
-        both = Budget(None if budget.time_limit is None else 2 * budget.limit(share), run.n, budget.stop)
+        both = budget.part(share, weight=2.0)
         with ThreadPoolExecutor(max_workers=2, thread_name_prefix="coverplan-candidate") as pool:
             futs = [
                 pool.submit(candidate, i, both.part(), max(1, threads // 2), run.progress if i == 0 else None)
@@ -271,12 +280,12 @@ def with_baseline_of(p: Plan, first: Plan, weight: float) -> Plan:
 
 def joint_on_time(run: Run, p: Plan, one: Plan | None, budget: Budget) -> Plan:
     """The joint search on time from ``p`` and from the one-head plan ``one``: the faster result."""
-    left = budget.left("time_search_end")
-    p = joint_stage(run, p, None if left is None else 0.5 * left, budget.stop)
+    first = budget.clock("time_search_end").share(budget.share("time_search_first"))
+    p = joint_stage(run, p, first)
     if one is None or budget.stopped():
         return p
     start = Plan(machine=one.machine, n_points=one.n_points, steps=one.steps.copy(), positions=one.positions.copy())
-    start = joint_stage(run, start, budget.left("time_search_end"), budget.stop)
+    start = joint_stage(run, start, budget.clock("time_search_end"))
     if seconds(start, run.ps, run.spec) < seconds(p, run.ps, run.spec):
         p = with_sequence(p, start.steps, start.positions, run.passes)
         p.metrics.joint_search = start.metrics.joint_search
