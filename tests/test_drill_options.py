@@ -146,8 +146,11 @@ def test_report_formats_and_the_narrow_board_estimate(tmp_path, name):
         text = out.read_text()
         if suffix == "md":
             assert "the geometry caps the gain" in text
-            panel = next(ln for ln in text.splitlines() if ln.startswith("- a 2 x 1 panel"))
-            assert float(panel.rsplit("step gain ", 1)[1].rstrip(")")) > 1.5  # the copies pair
+            panel = [ln for ln in text.splitlines() if ln.startswith("- a 2 x 1 panel")]
+            if panel:  # the what-if splits fit in the limit's share of the report
+                assert float(panel[0].rsplit("step gain ", 1)[1].rstrip(")")) > 1.5  # the copies pair
+            else:  # on a busy machine they may not: left out, and the report says so
+                assert "not computed: their splits did not fit in the time limit" in text
         else:
             lines = text.splitlines()
             assert lines[0].startswith("pass,bit,size_mm") and lines[-1].startswith("total,")

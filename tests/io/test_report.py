@@ -1,4 +1,5 @@
-"""The job report of a hand-made plan: every figure by hand, the three formats, the geometry note."""
+"""The job report of a hand-made plan: every figure by hand, the three formats, the geometry note and its
+what-if estimates within their clock."""
 
 from __future__ import annotations
 
@@ -9,12 +10,14 @@ import json
 import numpy as np
 import pytest
 
+from coverplan.clock import Clock
 from coverplan.exceptions import InputError
 from coverplan.io import PointSet
-from coverplan.io.write.report import job_report, report_table, report_text
+from coverplan.io.write.report import report_table, report_text
 from coverplan.kinematics import preset
 from coverplan.machine import Machine
 from coverplan.plan import Plan
+from coverplan.planner.report import job_report
 
 
 def hand_plan():
@@ -77,7 +80,7 @@ def test_formats():
         report_text(rep, "txt")
 
 
-def test_a_narrow_board_gets_the_panel_estimate():
+def narrow_plan():
     rng = np.random.default_rng(2)
     xy = np.column_stack([rng.uniform(0, 40, 30), rng.uniform(0, 60, 30)])  # 40 mm wide < 96 - 16
     steps = np.arange(30)[:, None] * np.array([1, 0]) + np.array([0, -1])
@@ -86,9 +89,44 @@ def test_a_narrow_board_gets_the_panel_estimate():
 
     m = Machine(2)
     pos = tuple_positions(xy, steps, m.sep, m.window)
-    plan = Plan(machine=m, n_points=30, steps=steps, positions=pos)
-    why = job_report(plan, xy).why
-    assert any("narrower than s_min - 2*delta = 80 mm" in w for w in why)
-    panel = next(w for w in why if w.startswith("a 2 x 1 panel"))
+    return Plan(machine=m, n_points=30, steps=steps, positions=pos), xy
+
+
+def test_a_narrow_board_gets_the_panel_estimate():
+    plan, xy = narrow_plan()
+    rep = job_report(plan, xy)
+    assert any("narrower than s_min - 2*delta = 80 mm" in w for w in rep.why)
+    panel = next(w for w in rep.why if w.startswith("a 2 x 1 panel"))
     pairs = int(panel.split(": ")[1].split(" pairs")[0])
     assert pairs > 20  # the copies pair with each other
+    assert any(w.startswith("heads spaced s_min = ") for w in rep.why)
+    assert not any("not computed" in n for n in rep.notes)
+
+
+@pytest.mark.parametrize("clock", [Clock.of(0.0), Clock(stop=lambda: True)])
+def test_the_estimate_that_does_not_fit_its_clock_is_left_out_with_a_note(clock):
+    plan, xy = narrow_plan()
+    rep = job_report(plan, xy, clock=clock, within="the time limit")
+    assert any("narrower than s_min - 2*delta = 80 mm" in w for w in rep.why)  # the why without the what-if
+    assert not any(w.startswith(("a 2 x 1 panel", "heads spaced")) for w in rep.why)
+    missing = [n for n in rep.notes if "not computed" in n]
+    assert len(missing) == 1 and missing[0].endswith("did not fit in the time limit")
+    assert missing[0] in report_text(rep, "md")
+
+
+def test_a_split_cut_short_by_the_clock_leaves_the_estimate_out(monkeypatch):
+    # a split that returns without proving its pairs the most (the clock ended its matching) is no estimate
+    import coverplan.split as split_module
+
+    real = split_module.split
+
+    def cut_short(*args, **kwargs):
+        s = real(*args, **kwargs)
+        s.certified = False
+        return s
+
+    monkeypatch.setattr(split_module, "split", cut_short)
+    plan, xy = narrow_plan()
+    rep = job_report(plan, xy)
+    assert not any(w.startswith("a 2 x 1 panel") for w in rep.why)
+    assert [n for n in rep.notes if "not computed" in n][0].endswith("did not fit in 10 s")

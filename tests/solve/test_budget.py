@@ -27,6 +27,8 @@ def test_every_fixed_share_is_in_the_table_with_its_reason():
         "order": 1.0,
         "order_before_baseline": 0.7,
         "baseline": 1.0,
+        "planning_before_report": 0.9,
+        "report_seconds": 10.0,
         "reserve_cap": 0.25,
     }
     assert all(len(s.why) > 20 and s.of in KINDS for s in SHARES.values())
@@ -40,6 +42,7 @@ def test_without_a_limit_no_clock_has_a_deadline_but_the_shares_in_seconds():
     assert b.reserve() == 0.0 and b.guard_reserve(1000, 2) == 0.0 and b.part().time_limit is None
     assert b.part("pipeline_before_search").time_limit is None and not b.stopped()
     assert 9.9 < b.clock("optimum_seconds").left() <= 10.0  # capped with or without a limit
+    assert 9.9 < b.clock("report_seconds").left() <= 10.0
 
 
 def test_with_a_limit_the_shares_and_the_time_left():
@@ -61,7 +64,7 @@ def test_with_a_limit_the_shares_and_the_time_left():
     assert b.clock("split", keep=10.0).left() <= MIN_STAGE_S  # a stage given a limit always gets to start
     assert b.clock("split", keep=10.0).deadline > time.perf_counter() - 1e-3
     assert 0.05 <= b.clock("optimum_seconds").left() <= 2.0
-    assert b.clock("optimum_seconds", keep=10.0).left() <= 0.05  # nothing left: a twentieth of a second
+    assert b.clock("report_seconds", keep=10.0).left() == 0.0  # nothing left: the report's what-if does not start
     with pytest.raises(ValueError, match="fraction"):
         b.clock("reserve_cap")
     with pytest.raises(ValueError, match="share of the limit"):

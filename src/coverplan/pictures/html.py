@@ -78,7 +78,7 @@ def plan_view_data(
         A schedule from :func:`coverplan.kinematics.time_plan`: the page then
         shows a Gantt strip of each head's processing and the current time.
     job : JobReport, optional
-        The job report (:func:`coverplan.io.write.report.job_report`): the page
+        The job report (:func:`coverplan.planner.report.job_report`): the page
         shows its table (one row a pass, then the totals).
 
     Returns

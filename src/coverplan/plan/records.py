@@ -18,6 +18,7 @@ from coverplan.machine import SPACINGS, Machine
 from coverplan.metrics import closed_travel
 from coverplan.plan._values import _block, _float_or_none, _int_or_none, _known, _plain, _rows_of_whole, _short, _whole
 from coverplan.plan.check import FORMAT, check_plan
+from coverplan.plan.report import JobReport
 
 __all__ = [
     "OptimumCheck",
@@ -472,7 +473,7 @@ class Plan:
         ``[(head, step), ...]``: head r gets a fresh bit before step t (the
         ``bit_changes`` block), or None.
     report
-        The :class:`~coverplan.io.write.report.JobReport` when asked for, or None
+        The :class:`~coverplan.plan.report.JobReport` when asked for, or None
         (not written to the plan file).
     """
 
@@ -494,7 +495,7 @@ class Plan:
     schedule: object = field(default=None, repr=False, compare=False)
     tools: object = None
     bit_changes: list | None = None
-    report: object = field(default=None, repr=False, compare=False)
+    report: JobReport | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.steps = np.asarray(self.steps, dtype=np.int64).reshape(-1, self.machine.heads)

@@ -20,6 +20,7 @@ Where each part lives (a change goes where its part is):
 - :mod:`~coverplan.planner.stages`: the stages after the pipeline (joint search, exact plan, guarantee,
   the time objective's candidates, the bits of the finished plan), each returning a new plan;
 - :mod:`~coverplan.planner.flows`: the stages put together per objective;
+- :mod:`~coverplan.planner.report`: the job report of the finished plan (its what-if analysis within the budget);
 - :mod:`~coverplan.planner.timing`: the makespan (one model), time metrics, the time local search.
 """
 
@@ -77,8 +78,8 @@ def solve(
         ``schedule`` (the overlapped :class:`~coverplan.kinematics.TimeReport`
         with kinematics, or None), ``tools`` and ``bit_changes`` (with a tool
         map or hit limits, see ``SolveParams.drills``) and ``report`` (the
-        :class:`~coverplan.io.write.report.JobReport` of the finished plan with
-        ``SolveParams.report``).
+        :class:`~coverplan.plan.report.JobReport` of the finished plan with
+        ``SolveParams.report``, made within the time limit).
     """
     from coverplan.planner.flows import steps_flow, time_flow, with_slots
     from coverplan.planner.run import Run
@@ -95,8 +96,9 @@ def solve(
         start(run.machine, params, run.threads)
     flow = time_flow if run.objective.needs_kinematics else steps_flow
     budget = run.budget(stop)
+    report = params.report and run.machine.heads > 1  # one head: a report without a what-if analysis
     try:
-        p = bits_stage(run, with_slots(run, flow, budget))
+        p = bits_stage(run, with_slots(run, flow, budget.part("planning_before_report") if report else budget))
     finally:
         finish()
     if run.spec is not None:
@@ -105,9 +107,9 @@ def solve(
     if p.step_pass is not None and run.pass_tools is not None:
         p = replace(p, pass_tools=run.pass_tools)
     if params.report:
-        from coverplan.io.write.report import job_report
+        from coverplan.planner.report import report_stage
 
-        p = replace(p, report=job_report(p, run.ps, spec=run.spec))
+        p = report_stage(run, p, budget.clock("report_seconds", keep=budget.reserve()))
     return p
 
 

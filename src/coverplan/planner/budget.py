@@ -126,6 +126,18 @@ SHARES: dict[str, Share] = {
         of="left",
         least=MIN_STAGE_S,
     ),
+    "planning_before_report": Share(
+        0.9,
+        "with a job report: the planning (every stage before the report) takes this part of the limit; the "
+        "report's what-if splits of a narrow board (three times its points, split exactly) have the rest",
+    ),
+    "report_seconds": Share(
+        10.0,
+        "the job report's what-if splits (a 2 x 1 panel and another head spacing of a narrow board) take at "
+        "most this many seconds, within a limit what is left of it less the reserve; a split that does not "
+        "finish in that time leaves the estimate out of the report",
+        of="seconds",
+    ),
     "reserve_cap": Share(
         0.25,
         "the reserve for the plan's assembly (RESERVE_S_PER_POINT per point, at the run's pace) is at most this "

@@ -118,7 +118,7 @@ class SolveParams:
     report: bool = _option(
         False,
         "Give the plan its job report (what the report output of coverplan.write_outputs writes).",
-        "``plan.report``, a :class:`~coverplan.io.write.report.JobReport`.",
+        "``plan.report``, a :class:`~coverplan.plan.report.JobReport`.",
     )
     transform: object = _option(
         None,

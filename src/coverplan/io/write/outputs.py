@@ -18,7 +18,7 @@ All files are written atomically with :func:`coverplan.io.atomic_write`.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -294,6 +294,10 @@ def write_outputs(
     from coverplan.io.read.combine import planned_points
 
     points = planned_points(plan, points)  # a list of point sets combined; the plan's transform applied
+    if "report" in given and plan.report is None:  # planned without its report: made here, without seconds
+        from coverplan.planner.report import job_report
+
+        plan = replace(plan, report=job_report(plan, points))
     job = OutputJob(plan, points, title, gcode_units, gcode_axes, machine_name)
     files: list[tuple] = []
     for name, target in given.items():  # in the registry's order: the G-code program first
