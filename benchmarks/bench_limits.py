@@ -13,9 +13,18 @@ whether planning kept ``<= 1.1 * limit + 2 s``.
 Numba's compiled kernels are loaded first by a small plan of each K (compiling
 them is the first run's start-up, not planning).
 
+Then the job report's case: the narrow Olimex A64 board (PTH and NPTH files,
+88.5 mm against s_min - 2*delta = 80 mm), whose report runs the what-if splits
+of a 2 x 1 panel and of another head spacing, planned with ``--report
+--baseline --time-limit L`` (L in ``--report-limits``, default 5 s); its row is
+held when the whole process (start-up, reading, planning, the report, writing)
+ends within ``L + 2 s``, and says whether the what-if estimates were computed
+or left out with the report's note.
+
     python benchmarks/bench_limits.py                      # limits 10 s and 60 s (about 50 minutes)
     python benchmarks/bench_limits.py --limits 10          # one limit
     python benchmarks/bench_limits.py --quick              # 10x fewer points, 2 s limits
+    python benchmarks/bench_limits.py --only report --repeats 5   # the job report's case alone, five times
 """
 
 from __future__ import annotations
@@ -33,6 +42,10 @@ from pathlib import Path
 import numpy as np
 
 VLSI = Path(__file__).resolve().parents[2] / "shared" / "data" / "vlsi" / "ara238025.tsp"
+BOARDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "excellon" / "boards"
+#: a board narrower than 2 (s_min - 2*delta): its job report estimates what a panel or another spacing gives
+NARROW = [BOARDS / "olimex_a64-olinuxino_revG-PTH.drl", BOARDS / "olimex_a64-olinuxino_revG-NPTH.drl"]
+REPORT_CASE = "olimex A64 PTH + NPTH, --report --baseline"
 
 
 def inputs(scale: int, rng) -> list[tuple[str, np.ndarray]]:
@@ -76,11 +89,12 @@ main()
 """
 
 
-def _plan(csv: Path, out: Path, k: int, limit: float) -> tuple[float, float, dict]:
+def _plan(csv, out: Path, k: int, limit: float, extra=()) -> tuple[float, float, dict]:
     """The command line's run, timed: (process wall s, planning wall s, the plan file)."""
     timing = out.parent / "planning-seconds.txt"
-    cmd = [sys.executable, "-c", _TIMED_CLI, str(timing), "plan", str(csv), "-o", str(out), "-k", str(k)]
-    cmd += ["--time-limit", f"{limit:g}", "--force", "--quiet"]
+    inputs = [str(c) for c in csv] if isinstance(csv, list) else [str(csv)]
+    cmd = [sys.executable, "-c", _TIMED_CLI, str(timing), "plan", *inputs, "-o", str(out), "-k", str(k)]
+    cmd += ["--time-limit", f"{limit:g}", "--force", "--quiet", *extra]
     t = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t
@@ -95,7 +109,9 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--robots", type=int, nargs="*", default=[2, 4, 8])
     ap.add_argument("--limits", type=float, nargs="*", default=None, help="default 10 60 (2 with --quick)")
-    ap.add_argument("--only", default=None, help="only the inputs whose name contains this")
+    ap.add_argument("--only", default=None, help="only the inputs whose name contains this ('report': its case)")
+    ap.add_argument("--report-limits", type=float, nargs="*", default=[5.0], help="limits of the job report's case")
+    ap.add_argument("--repeats", type=int, default=1, help="runs of the job report's case at each limit")
     a = ap.parse_args()
     scale = 10 if a.quick else 1
     limits = a.limits or ([2.0] if a.quick else [10.0, 60.0])
@@ -129,7 +145,30 @@ def main() -> None:
                         f"{'yes' if held else 'NO'} | {d['metrics']['steps']} |",
                         flush=True,
                     )
+        if NARROW[0].exists() and (not a.only or a.only in REPORT_CASE or a.only == "report"):
+            rows += _report_case(tmp, a.report_limits, a.repeats)
     print(f"\nheld in {sum(rows)} of {len(rows)} runs; load at the end {os.getloadavg()[0]:.2f}")
+
+
+def _report_case(tmp: Path, limits, repeats: int) -> list[bool]:
+    """The narrow board with its job report: held when the process ends within the limit + 2 s."""
+    out, report = tmp / "board.json", tmp / "report.md"
+    _plan(NARROW, out, 2, 1.0, ["--report", str(report), "--baseline"])  # the report's kernels loaded
+    held_rows = []
+    for lim in limits:
+        for _ in range(max(1, repeats)):
+            load = os.getloadavg()[0]
+            wall, planning, d = _plan(NARROW, out, 2, lim, ["--report", str(report), "--baseline"])
+            text = report.read_text() if report.exists() else ""
+            what_if = "left out" if "not computed" in text else "computed" if "2 x 1 panel" in text else "none"
+            held = wall <= lim + 2.0
+            held_rows.append(held)
+            print(
+                f"| {REPORT_CASE} (what-if {what_if}, load {load:.1f}) | 2 | {lim:g} | {wall:.1f} | {planning:.1f} | "
+                f"{planning / lim:.2f} | {'yes' if held else 'NO'} (wall) | {d['metrics']['steps']} |",
+                flush=True,
+            )
+    return held_rows
 
 
 if __name__ == "__main__":
