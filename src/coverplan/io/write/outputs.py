@@ -264,8 +264,8 @@ def write_outputs(
         The outputs of :data:`coverplan.choices.OUTPUTS` by name (``plan_json``, ``plot``, ``html``,
         ``steps_csv``, ``excellon_dir``, ``points_csv``, ``gcode``, ``report``; None: not written), each
         described there; see :func:`output_targets`.  ``gcode`` is written in ``gcode_units`` with the
-        head axes ``gcode_axes``; ``report`` is the plan's own ``report`` when it has one, else one made
-        here without seconds.
+        head axes ``gcode_axes``; ``report`` renders the plan's own ``report`` (planned with
+        ``SolveParams(report=True)``; InputError without one).
     force
         Replace existing files.
     inputs
@@ -282,6 +282,8 @@ def write_outputs(
 
     plan = result.plan
     given = _checked(gcode_axes, gcode_units, plan.machine.heads, inputs, force, True, targets)[1]
+    if "report" in given and plan.report is None:
+        raise InputError("the job report is made while planning: solve with SolveParams(report=True), as --report does")
     job = OutputJob(plan, result.points, title, gcode_units, gcode_axes, machine_name)
     files: list[tuple] = []
     for name, target in given.items():  # in the registry's order: the G-code program first
