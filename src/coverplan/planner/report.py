@@ -72,8 +72,8 @@ def job_report(
     plan
         A :class:`~coverplan.plan.Plan` (with ``tools`` / ``bit_changes`` where it has them).
     points
-        The planned points: the file's :class:`~coverplan.io.PointSet` (mapped
-        onto the plan's bits here) or coordinates.
+        The points as planned (:attr:`coverplan.plan.Result.points`: the bits as
+        tools) or coordinates.
     spec
         A :class:`~coverplan.kinematics.MachineSpec`: adds the seconds.
     geometry
@@ -87,11 +87,8 @@ def job_report(
         How that note names the clock's time (None: its seconds, ``"10 s"``).
     """
     from coverplan.drill.bits import bit_change_summary, hits_per_bit, plan_bit_changes
-    from coverplan.drill.toolmap import apply_mapping
     from coverplan.io.read.pointset import PointSet
 
-    if isinstance(points, PointSet) and getattr(plan, "tools", None) is not None:
-        points = apply_mapping(points, plan.tools)
     xy = np.asarray(points.xy if isinstance(points, PointSet) else points, dtype=np.float64).reshape(-1, 2)
     if xy.shape[0] != plan.n_points:
         raise InputError(f"the plan is for {plan.n_points} points, the input has {xy.shape[0]}")
