@@ -21,7 +21,6 @@ __all__ = [
     "BASELINE_THREAD_SHARE",
     "SingleHeadBaseline",
     "chain_orders",
-    "single_head_tour",
     "thread_shares",
     "with_baseline",
 ]
@@ -72,6 +71,19 @@ class SingleHeadBaseline:
         self._future = self._pool = None
         self._cancelled = False
 
+    @classmethod
+    def of(cls, run, budget: Budget, threads: int) -> SingleHeadBaseline:
+        """The baseline of ``run`` (its points, passes, seed and determinism) within ``budget`` on ``threads``."""
+        params = run.params
+        return cls(
+            run.xy,
+            run.passes,
+            seed=int(params.seed),
+            budget=budget,
+            threads=threads,
+            deterministic=params.deterministic,
+        )
+
     def start(self) -> SingleHeadBaseline:
         """Run on a thread of its own from now; :meth:`result` then waits for it."""
         from concurrent.futures import ThreadPoolExecutor
@@ -91,6 +103,15 @@ class SingleHeadBaseline:
             return self._future.result()
         finally:
             self._pool.shutdown()
+
+    def tour(self):
+        """The baseline planned here as one tour: ``(order, closed travel, seconds)``; None in place of the order
+        and travel when the budget was stopped before every pass was planned."""
+        orders = self.result()
+        if orders is None:
+            return None, None, self.seconds
+        order = chain_orders(self.pts, orders)
+        return order, closed_travel(self.pts[order]), self.seconds
 
     def cancel(self) -> None:
         """Stop it as soon as its TSP polls, and wait for its thread (when the K-head work failed)."""
@@ -142,19 +163,6 @@ def chain_orders(pts: np.ndarray, orders: list[np.ndarray]) -> np.ndarray:
         o = orders[j]
         orders[j] = np.roll(o, -int(np.argmin(np.abs(pts[o] - pts[orders[j - 1][-1]]).max(axis=1))))
     return np.concatenate(orders)
-
-
-def single_head_tour(pts, passes, *, seed: int, budget: Budget, threads: int = 1, deterministic: bool = False):
-    """The single-head baseline of ``pts`` by passes, planned here: ``(order, closed travel, seconds)``.
-
-    None in place of the order and travel when ``budget`` was stopped before every pass was planned.
-    """
-    base = SingleHeadBaseline(pts, passes, seed=seed, budget=budget, threads=threads, deterministic=deterministic)
-    orders = base.result()
-    if orders is None:
-        return None, None, base.seconds
-    order = chain_orders(pts, orders)
-    return order, closed_travel(pts[order]), base.seconds
 
 
 def with_baseline(p, pts: np.ndarray, baseline: SingleHeadBaseline, weight: float, budget: Budget, progress=None):

@@ -51,14 +51,7 @@ def steps_flow(run: Run, budget: Budget) -> Plan:
     _, base_threads = thread_shares(run.threads, params.wants_baseline)
     beside = None
     if base_threads:
-        beside = SingleHeadBaseline(
-            run.xy,
-            run.passes,
-            seed=int(params.seed),
-            budget=first,
-            threads=base_threads,
-            deterministic=params.deterministic,
-        )
+        beside = SingleHeadBaseline.of(run, first, base_threads)
     with nullcontext() if beside is None else beside.cancelled_on_error():
         p = pipeline_plan(
             run,

@@ -49,11 +49,10 @@ def pipeline_plan(
     A stop before the split of every pass is done raises KeyboardInterrupt:
     no valid plan exists yet; after it the plan has ``interrupted`` set.
     """
-    seed, det = int(run.params.seed), run.params.deterministic
     tsp_threads, base_threads = thread_shares(threads, baseline)
     base = None
     if base_threads:
-        base = SingleHeadBaseline(run.xy, run.passes, seed=seed, budget=budget, threads=base_threads, deterministic=det)
+        base = SingleHeadBaseline.of(run, budget, base_threads)
         after_split = _both(after_split, base.start)
     order_share = "order_before_baseline" if baseline and base is None else "order"
     with nullcontext() if base is None else base.cancelled_on_error():
@@ -69,9 +68,7 @@ def pipeline_plan(
         )
     if baseline:
         if base is None and not budget.stopped():
-            base = SingleHeadBaseline(
-                run.xy, run.passes, seed=seed, budget=budget, threads=tsp_threads, deterministic=det
-            )
+            base = SingleHeadBaseline.of(run, budget, tsp_threads)
         if base is not None:
             p = with_baseline(p, run.xy, base, float(run.params.weight), budget, progress)
     block = dict(run.input_meta or {})

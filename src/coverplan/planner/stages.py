@@ -186,10 +186,9 @@ def optimum_stage(run: Run, p: Plan, budget: Budget) -> Plan:
 
 def single_head_order(run: Run, budget: Budget) -> np.ndarray | None:
     """One head's order of all points, pass after pass, in the time left of the run (None: stopped before)."""
-    from coverplan.planner.baseline import single_head_tour
+    from coverplan.planner.baseline import SingleHeadBaseline
 
-    order, _, _ = single_head_tour(run.xy, run.passes, seed=int(run.params.seed), budget=budget)
-    return order
+    return SingleHeadBaseline.of(run, budget, 1).tour()[0]
 
 
 def guard_needless(run: Run, p: Plan) -> bool:

@@ -34,14 +34,14 @@ def _load(path: str, fit: float | None, tools: str, content: str | None = None):
 @functools.lru_cache(maxsize=32)
 def _baseline(path: str, fit: float | None, tools: str, seed: int, time_limit: float | None, content=None):
     """The single-head tour of an input (pass by pass), once per process: (order, travel, seconds)."""
-    from coverplan.planner.baseline import single_head_tour
+    from coverplan.planner.baseline import SingleHeadBaseline
     from coverplan.planner.budget import Budget
 
     xy, passes, _, _, _ = _load(path, fit, tools, content)
     n = xy.shape[0]
-    order, travel, seconds = single_head_tour(
-        xy, np.zeros(n, np.int64) if passes is None else passes, seed=seed, budget=Budget(time_limit, n)
-    )
+    passes = np.zeros(n, np.int64) if passes is None else passes
+    base = SingleHeadBaseline(xy, passes, seed=seed, budget=Budget(time_limit, n), threads=1, deterministic=False)
+    order, travel, seconds = base.tour()
     return order, float(travel), seconds
 
 
