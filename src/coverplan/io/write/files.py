@@ -14,7 +14,6 @@ from __future__ import annotations
 import os
 import re
 import stat
-import tempfile
 from pathlib import Path
 
 from coverplan.exceptions import InputError
@@ -250,16 +249,16 @@ def distinct_targets(out: dict, inputs=()) -> None:
 
 
 def atomic_write(path, data, *, force: bool = True) -> None:
-    """Write ``data`` to ``path`` atomically.
+    """Write ``data`` to ``path`` atomically: :func:`commit_files` of one file.
 
-    The data goes to a temporary file in the same directory, which is flushed,
-    synced and renamed over ``path`` with :func:`os.replace`.  On any failure
-    the temporary file is removed and an existing ``path`` is left intact.
+    The data goes to a temporary beside ``path``, which is flushed, synced and
+    renamed over it; on any failure the temporary is removed and an existing
+    ``path`` is left intact.  An existing file keeps its permissions.
 
     Parameters
     ----------
     path : str or os.PathLike
-        Target file.
+        Target file; its folder must exist.
     data : str or bytes
         Content (str is written as UTF-8).
     force : bool
@@ -269,8 +268,8 @@ def atomic_write(path, data, *, force: bool = True) -> None:
     Raises
     ------
     InputError
-        If the file exists and ``force`` is False, or the directory is missing
-        or not writable, or ``path`` is a directory.
+        If the file exists and ``force`` is False, or the folder is missing
+        or not writable, or ``path`` is a folder.
     """
     p = Path(os.fspath(path))
     if isinstance(data, str):
@@ -279,45 +278,20 @@ def atomic_write(path, data, *, force: bool = True) -> None:
         raise TypeError("data must be str or bytes")
     if p.is_dir():
         raise InputError(f"cannot write {p}: it is a directory")
-    if not force and (p.exists() or p.is_symlink()):
-        raise InputError(f"{p} already exists; refusing to overwrite it")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.exists():
         raise InputError(f"cannot write {p}: directory {parent} does not exist")
     if not parent.is_dir():
         raise InputError(f"cannot write {p}: {parent} is not a directory")
-    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{p.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-                fh.flush()
-                os.fsync(fh.fileno())
-        except BaseException:
-            raise
-        try:
-            mode = os.stat(p).st_mode & 0o7777 if p.exists() else (0o666 & ~_umask())
-            os.chmod(tmp, mode)
-        except OSError:
-            pass
-        os.replace(tmp, p)
-        tmp = None
-    except InputError:
-        raise
+        mode = os.stat(p).st_mode & 0o7777 if p.exists() else None
+    except OSError:
+        mode = None
+    try:
+        commit_files([(p, bytes(data), mode)], force=force)
     except PermissionError:
         raise InputError(f"cannot write {p}: permission denied") from None
+    except InputError:
+        raise
     except OSError as e:
         raise InputError(f"cannot write {p}: {e.strerror or e}") from None
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-
-
-def _umask() -> int:
-    m = os.umask(0o022)
-    os.umask(m)
-    return m
