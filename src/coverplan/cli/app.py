@@ -437,7 +437,7 @@ def sweep_cmd(inputs, heads, s_min, delta, out, quiet, **options):
 @click.option("--quiet", "-q", is_flag=True)
 def tsp_cmd(instance, output, time_limit, seed, threads, deterministic, force, quiet):
     """Solve a TSPLIB instance (MAX_2D, MAX_kD, EUC_2D, ...) in the Chebyshev metric."""
-    from coverplan.io.read.tsplib import run_tsp_command
+    from coverplan.io.write.tour import run_tsp_command
 
     r = run_tsp_command(
         instance,

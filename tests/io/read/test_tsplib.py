@@ -9,7 +9,8 @@ from conftest import DATA as SHARED_DATA
 from naive_tsp import cheb_length
 
 from coverplan.exceptions import InputError
-from coverplan.io.read.tsplib import read_tsplib, run_tsp_command, write_tour
+from coverplan.io.read.tsplib import read_tsplib
+from coverplan.io.write.tour import run_tsp_command, write_tour
 
 DATA = SHARED_DATA / "tsp"
 

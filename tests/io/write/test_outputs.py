@@ -355,7 +355,7 @@ def test_special_files_are_never_replaced(tmp_path):
 
 
 def test_tsp_tour_never_replaces_the_instance(tmp_path):
-    from coverplan.io.read.tsplib import run_tsp_command
+    from coverplan.io.write.tour import run_tsp_command
 
     inst = tmp_path / "a.tsp"
     inst.write_text(

@@ -10,8 +10,6 @@
   each once (in any order).
 * :func:`read_tsplib` reads a file for the engine (counting as it reads,
   like every reader of :mod:`coverplan.io`).
-* :func:`write_tour` writes a TSPLIB ``TOUR`` file atomically.
-* :func:`run_tsp_command` is the body of ``coverplan tsp INSTANCE.tsp [-o TOUR]``.
 
 Errors are one :class:`~coverplan.exceptions.InputError` ``"<file>:<line>:
 <problem>"`` with at most a short excerpt of the offending text.
@@ -20,7 +18,6 @@ Errors are one :class:`~coverplan.exceptions.InputError` ``"<file>:<line>:
 from __future__ import annotations
 
 import re
-import time
 import warnings
 from pathlib import Path
 
@@ -30,7 +27,7 @@ from coverplan.exceptions import InputError
 from coverplan.io.read.text import _check_value, _excerpt
 from coverplan.resources import MAX_COORD
 
-__all__ = ["parse_tsplib", "read_tsplib", "run_tsp_command", "write_tour"]
+__all__ = ["parse_tsplib", "read_tsplib", "read_tsplib_points"]
 
 #: EDGE_WEIGHT_TYPEs of TSPLIB whose instances carry 2-D node coordinates.
 TSPLIB_2D_TYPES = ("EUC_2D", "CEIL_2D", "ATT", "GEO", "MAX_2D", "MAN_2D")
@@ -228,52 +225,6 @@ def read_tsplib(path, *, limits=None) -> tuple[str, np.ndarray]:
     text = _decode(p, _read_bytes(p, read_limits() if limits is None else limits))
     name, coords, _ = parse_tsplib(p, text, limits=limits)
     return name or p.stem, coords
-
-
-def write_tour(path, order, name: str, length: float, *, force: bool = True) -> None:
-    """Write ``order`` (0-based node ids) as a TSPLIB TOUR file (1-based ids), atomically."""
-    from coverplan.io.write.files import commit_files
-
-    order = np.asarray(order, dtype=np.int64)
-    head = [
-        f"NAME : {name}.tour",
-        f"COMMENT : Length = {length:.6f} (Chebyshev), coverplan.tsp",
-        "TYPE : TOUR",
-        f"DIMENSION : {order.size}",
-        "TOUR_SECTION",
-    ]
-    body = "\n".join(head) + "\n" + "".join(f"{int(v) + 1}\n" for v in order) + "-1\nEOF\n"
-    commit_files([(Path(path), body.encode())], force=force)
-
-
-def tour_target(output, instance, *, force: bool = False) -> None:
-    """Check the tour file of ``coverplan tsp`` before any work: writable, never the instance itself."""
-    from coverplan.io.write.files import check_target, distinct_targets
-
-    check_target(output, "tour file", force=force)
-    distinct_targets({"tour file": Path(output)}, [instance])
-
-
-def run_tsp_command(instance, output=None, time_limit=None, seed=0, threads=1, deterministic=False, force=True) -> dict:
-    """Body of ``coverplan tsp``: read, solve, optionally write, report.
-
-    Returns
-    -------
-    dict
-        ``name``, ``nodes``, ``length``, ``seconds`` (the solver's wall time).
-    """
-    from coverplan.tsp import solve
-
-    if output is not None:
-        tour_target(output, instance, force=force)
-    name, coords = read_tsplib(instance)
-    t0 = time.perf_counter()
-    tour = solve(coords, time_limit=time_limit, seed=seed, threads=threads, deterministic=deterministic)
-    seconds = time.perf_counter() - t0
-    if output is not None:
-        write_tour(output, tour.order, name, tour.length)
-    res = {"name": name, "nodes": int(coords.shape[0]), "length": float(tour.length), "seconds": float(seconds)}
-    return res
 
 
 def read_tsplib_points(path, text: str, limits=None):
