@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from coverplan.drill.toolmap import ToolMapping
 from coverplan.exceptions import InputError
 from coverplan.machine import SPACINGS, Machine
 from coverplan.metrics import closed_travel
@@ -493,7 +494,7 @@ class Plan:
     slots: list | None = None
     single_order: np.ndarray | None = field(default=None, repr=False, compare=False)
     schedule: object = field(default=None, repr=False, compare=False)
-    tools: object = None
+    tools: ToolMapping | None = None
     bit_changes: list | None = None
     report: JobReport | None = field(default=None, repr=False, compare=False)
 
@@ -604,8 +605,6 @@ def _tools_block(v):
     """The ``tools`` block as a :class:`~coverplan.drill.toolmap.ToolMapping` (None when absent)."""
     if not _block(v) or "map" not in v:
         return None
-    from coverplan.drill.toolmap import ToolMapping
-
     return ToolMapping.from_dict(v)
 
 
