@@ -31,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
 B = DATA / "excellon" / "boards"
 
+# fmt: off
 #: name -> (arguments after ``coverplan``; ``{out}`` is the case's folder)
 CASES: dict[str, list[str]] = {
     "demo": ["demo", "--out", "{out}/demo"],
@@ -104,6 +105,7 @@ VERIFY: dict[str, list[str]] = {
     "lime2-k4": [f"{B}/olimex_a20-olinuxino-lime2_revK2-Drill.xnc", "{out}/plan.json", "--kinematics", "laser"],
     "pcb-tsplib-fit": [f"{DATA}/tsplib/pcb1173.tsp", "--fit", "300", "{out}/plan.json"],
 }
+# fmt: on
 
 #: what the clock writes: seconds in summaries and progress, and the timings a demo's plan records
 _CLOCK = [
@@ -137,7 +139,9 @@ def record(dest: Path, names: list[str]) -> None:
         if name in VERIFY:
             v = [a.replace("{out}", str(out)) for a in VERIFY[name]]
             q = subprocess.run([sys.executable, "-m", "coverplan", "verify", *v], capture_output=True, env=env)
-            (out / "_verify").write_bytes(q.stdout + b"--- stderr\n" + _mask(q.stderr) + f"--- rc {q.returncode}\n".encode())
+            (out / "_verify").write_bytes(
+                q.stdout + b"--- stderr\n" + _mask(q.stderr) + f"--- rc {q.returncode}\n".encode()
+            )
         print(f"{name}: exit {p.returncode}", flush=True)
 
 
