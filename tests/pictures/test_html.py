@@ -270,3 +270,71 @@ def test_the_page_shows_the_job_report_table(tmp_path, browser):
         assert problems == []
     finally:
         page.close()
+
+
+# ---------------------------------------------------------------------------
+# a job of several files: its title, and the whole job in view at first paint
+# ---------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def two_file_job():
+    """The ULX3S's PTH and NPTH files planned as one job on the two-head machine."""
+    import coverplan
+
+    boards = DATA / "excellon" / "boards"
+    paths = [boards / "ulx3s-PTH.drl", boards / "ulx3s-NPTH.drl"]
+    if not all(p.exists() for p in paths):
+        pytest.skip(f"{boards} is missing (the tests read ../shared/data beside the checkout)")
+    ps = read_points(paths)
+    return coverplan.solve(ps, Machine(heads=2)), ps  # the paper's machine: s_min 96 mm, wider than the board
+
+
+def test_the_title_of_a_job_of_several_files_names_them_all(two_file_job):
+    plan, ps = two_file_job
+    page = html_text(plan, ps)
+    d = embedded(page)
+    names = "ulx3s-PTH.drl + ulx3s-NPTH.drl"
+    assert d["title"] == f"{names}: {plan.n_points} points, K = 2, {plan.n_steps} steps"
+    assert d["source"] == names
+    assert f"<title>{names}: " in page
+    # one file: its own name, as before
+    one = read_points(DATA / "excellon" / "boards" / "ulx3s-NPTH.drl")
+    assert embedded(html_text(plan_k2(one.xy), one))["title"].startswith("ulx3s-NPTH.drl: ")
+
+
+def drawn_box(png: bytes) -> tuple[int, int, int, int, int, int]:
+    """(left, top, right, bottom) of the pixels that are not white, and the picture's width and height."""
+    from PIL import Image
+
+    a = np.asarray(Image.open(io.BytesIO(png)).convert("L"))
+    ys, xs = np.nonzero(a < 245)
+    return int(xs.min()), int(ys.min()), int(xs.max()), int(ys.max()), a.shape[1], a.shape[0]
+
+
+def test_chromium_opens_a_two_file_job_fitted_to_the_whole_job(tmp_path, browser, two_file_job):
+    plan, ps = two_file_job
+    out = tmp_path / "job.html"
+    write_html(out, plan, ps)
+    # the heads' centres leave the holes' extent (an idle head is parked beside the busy one): the whole
+    # job is the holes and every footprint of every step
+    pos = plan.positions.reshape(-1, 2)
+    assert pos[:, 0].min() < ps.xy[:, 0].min() - 1 or pos[:, 0].max() > ps.xy[:, 0].max() + 1
+    for size in ({"width": 1100, "height": 750}, {"width": 700, "height": 900}):
+        page, problems = open_page(browser, out)
+        try:
+            page.set_viewport_size(size)
+            page.wait_for_timeout(300)
+            assert "ulx3s-PTH.drl + ulx3s-NPTH.drl" in page.title()
+            assert "ulx3s-PTH.drl + ulx3s-NPTH.drl" in page.inner_text("#title")
+            first = page.locator("#view").screenshot()
+            x0, y0, x1, y1, w, h = drawn_box(first)
+            # all of it inside the canvas, none of it cut at an edge, and filling it in one direction
+            assert x0 > 5 and y0 > 5 and x1 < w - 6 and y1 < h - 6, (x0, y0, x1, y1, w, h)
+            assert max((x1 - x0) / w, (y1 - y0) / h) > 0.8, (x0, y0, x1, y1, w, h)
+            page.click("#fit")
+            page.wait_for_timeout(200)
+            assert drawn_box(page.locator("#view").screenshot()) == (x0, y0, x1, y1, w, h)
+            assert problems == []
+        finally:
+            page.close()

@@ -48,9 +48,17 @@ def _round_list(a: np.ndarray, decimals: int = 3) -> list:
     return [int(v) if v.is_integer() and abs(v) < 2**53 else v for v in r.tolist()]
 
 
+def _input_names(points) -> str:
+    """The input's file name, or the names of all its files (``a.drl + b.drl``) for a job of several."""
+    if not isinstance(points, PointSet):
+        return ""
+    files = (points.meta or {}).get("files") or []
+    paths = [f.get("path", "") for f in files if isinstance(f, dict)] or [points.source]
+    return " + ".join(os.path.basename(str(p)) for p in paths if p)
+
+
 def _default_title(plan: Plan, points) -> str:
-    source = points.source if isinstance(points, PointSet) else ""
-    name = os.path.basename(source) if source else "plan"
+    name = _input_names(points) or "plan"
     panel = points.meta.get("panel") if isinstance(points, PointSet) else None
     if isinstance(panel, dict) and panel.get("nx") and panel.get("ny"):
         name += f" (panel {panel['nx']}x{panel['ny']})"
@@ -69,7 +77,8 @@ def plan_view_data(
     points : PointSet or array_like
         The planned points.
     title : str, optional
-        Page title; by default the input name with N, K and T.
+        Page title; by default the input's name (every file's, for a job of several files) with N,
+        K and T.
     passes : array_like of int, optional
         ``(T,)`` pass index per step, shown with the current step.
     tools : list of str, optional
@@ -88,7 +97,6 @@ def plan_view_data(
         single, per_head, colours, title, source`` and optionally ``passes``,
         ``tools``.
     """
-    source = points.source if isinstance(points, PointSet) else ""
     xy = np.asarray(points.xy if isinstance(points, PointSet) else points, dtype=np.float64).reshape(-1, 2)
     if xy.shape[0] != plan.n_points:
         raise InputError(f"the plan is for {plan.n_points} points, the input has {xy.shape[0]}")
@@ -104,7 +112,7 @@ def plan_view_data(
         single[steps[sel & partial, r]] = True
     d = {
         "title": title if title is not None else _default_title(plan, points),
-        "source": os.path.basename(source) if source else "",
+        "source": _input_names(points),
         "k": k,
         "n": n,
         "T": t_n,
