@@ -1,31 +1,38 @@
-"""The README's promises: its Python example runs as written (on a real board) and writes what it says."""
+"""The README is the front page: its two commands first, and a link to every page of the site.
+
+Its examples run with those of the documentation (``test_examples.py``); here: the two commands open
+it (the second is the one ``.ci/run`` runs), and it links to every page of ``mkdocs.yml``'s nav and
+to nothing that is not there.
+"""
 
 from __future__ import annotations
 
 import re
 
-from conftest import DATA, ROOT, assert_valid_plan
+from conftest import ROOT
 
-from coverplan.io import read_points
-from coverplan.plan import read_plan_json
-
-
-def _python_block() -> str:
-    text = (ROOT / "README.md").read_text()
-    return re.search(r"## Python\n.*?```python\n(.*?)```", text, re.S).group(1)
+README = (ROOT / "README.md").read_text()
 
 
-def test_python_example_runs(tmp_path, monkeypatch):
-    board = DATA / "excellon" / "boards" / "ulx3s-NPTH.drl"
-    code = _python_block()
-    assert '"board.drl"' in code and "time_limit=120" in code
-    code = code.replace('"board.drl"', repr(str(board))).replace("time_limit=120", "time_limit=10")
-    monkeypatch.chdir(tmp_path)
-    exec(compile(code, "README.md", "exec"), {})
-    names = {p.name for p in tmp_path.iterdir()}
-    assert {"plan.json", "plan.png", "plan.html", "steps.csv", "heads", "plan.ngc", "plan-linuxcnc"} <= names
-    assert sorted(p.name for p in (tmp_path / "heads").iterdir()) == [f"head{r}.drl" for r in range(4)]
-    from coverplan.io.panel import panelise
+def _nav_pages() -> set[str]:
+    nav = (ROOT / "mkdocs.yml").read_text().split("\nnav:\n", 1)[1]
+    return set(re.findall(r"([\w/.-]+\.md)$", nav, re.M))
 
-    panel = panelise(read_points(board), 3, 2, gap=(5.0, 5.0))
-    assert_valid_plan(panel.xy, read_plan_json(tmp_path / "plan.json"))
+
+def test_the_readme_opens_with_its_two_commands():
+    blocks = re.findall(r"```(\w+)\n(.*?)```", README, re.S)
+    assert blocks[:2] == [
+        ("bash", "python3 -m pip install . && coverplan demo --out coverplan-demo\n"),
+        ("bash", "python3 -m pip install -e '.[test]' && python3 -m pytest -q -n 2\n"),
+    ]
+    assert README.index("```bash") < README.index("\n## ")  # before any section
+    assert blocks[1][1].strip() in (ROOT / ".ci" / "run").read_text().splitlines()
+
+
+def test_the_readme_links_to_every_page_of_the_site():
+    linked = set(re.findall(r"\]\(docs/([\w/.-]+\.md)\)", README))
+    pages = _nav_pages()
+    assert len(pages) > 20
+    assert pages - linked == set(), f"pages the README does not link to: {sorted(pages - linked)}"
+    assert linked - pages == set(), f"links to pages that are not in the site: {sorted(linked - pages)}"
+    assert all((ROOT / "docs" / p).is_file() for p in linked)
