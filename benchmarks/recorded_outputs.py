@@ -31,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
 B = DATA / "excellon" / "boards"
 
+# fmt: off
 #: name -> (arguments after ``coverplan``; ``{out}`` is the case's folder)
 CASES: dict[str, list[str]] = {
     "demo": ["demo", "--out", "{out}/demo"],
@@ -243,6 +244,7 @@ VERIFY: dict[str, list[str]] = {
     "lime2-k4": [f"{B}/olimex_a20-olinuxino-lime2_revK2-Drill.xnc", "{out}/plan.json", "--kinematics", "laser"],
     "pcb-tsplib-fit": [f"{DATA}/tsplib/pcb1173.tsp", "--fit", "300", "{out}/plan.json"],
 }
+# fmt: on
 
 #: what the clock writes: seconds in summaries and progress, and the timings a plan or a sweep records
 _CLOCK = [
