@@ -462,3 +462,10 @@ def test_points_out_is_checked_before_any_work(tmp_path, csv_points):
         np.loadtxt(tmp_path / "p.csv", delimiter=",", skiprows=1), np.loadtxt(csv_points, delimiter=",", skiprows=1)
     )
     assert contract_verify(tmp_path / "p.csv", out).returncode == 0
+
+
+def test_the_command_line_starts_without_numba():
+    # `coverplan --help` and a bad option answer at once: the planner's kernels load only when a plan is made
+    code = "import sys, coverplan.cli.app; print('numba' in sys.modules, 'coverplan.plan' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "False"]

@@ -27,10 +27,13 @@ Where each part lives (a change goes where its part is):
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from coverplan.lazy import faces
-from coverplan.plan.result import Result
 from coverplan.planner.params import SolveParams
+
+if TYPE_CHECKING:  # the command line reads SolveParams without the plan records (and numba)
+    from coverplan.plan.result import Result
 
 __all__ = ["Run", "SolveParams", "solve", "tool_passes"]
 
@@ -84,6 +87,7 @@ def solve(
         :class:`~coverplan.plan.report.JobReport` of the finished plan with
         ``SolveParams.report``, made within the time limit).
     """
+    from coverplan.plan.result import Result
     from coverplan.planner.flows import steps_flow, time_flow, with_slots
     from coverplan.planner.run import Run
     from coverplan.planner.stages import bits_stage
