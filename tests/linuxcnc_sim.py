@@ -66,6 +66,10 @@ def main():
     )
     out["stage"] = "done"
     out["seconds"] = time.time() - t0
+    time.sleep(1.0)  # the fire log's last rows reach halsampler
+    m = e.poll()  # the last error message
+    if m:
+        out["errors"].append(str(m[1]))
     out["task_state"] = int(s.task_state)
 
 

@@ -443,6 +443,31 @@ def sweep_cmd(inputs, heads, s_min, delta, out, quiet, **options):
         sys.exit(1)
 
 
+@main.command("calibrate")
+@click.argument("logs", metavar="LOG...", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--kinematics", required=True, help="The machine the logs were run on: a preset name or a TOML file.")
+@click.option("-o", "--output", type=click.Path(path_type=Path), required=True, help="Fitted machine TOML to write.")
+@click.option("--hold-out", type=float, default=0.3, show_default=True, help="Share of one log's steps to predict.")
+@click.option("--force", is_flag=True, help="Overwrite an existing output file.")
+def calibrate_cmd(logs, kinematics, output, hold_out, force):
+    """Fit the machine's time constants to controller fire logs; write them as a machine TOML.
+
+    Each LOG is a fire log of the sample LinuxCNC configuration's logger (coverplan.io.firelog). With
+    several logs the last is held out, with one its last --hold-out share of steps; the fit's
+    prediction of the held-out part is printed.
+    """
+    from .io.files import commit_files
+    from .io.firelog import read_fire_log
+    from .kinematics import resolve_machine_spec
+    from .kinematics.calibrate import calibrate, spec_toml
+
+    spec = resolve_machine_spec(kinematics)
+    cal = calibrate([read_fire_log(p) for p in logs], spec, hold_out=hold_out)
+    note = f"fitted by coverplan calibrate to {', '.join(map(str, logs))} on {kinematics}\n" + cal.summary()
+    commit_files([(output, spec_toml(cal.spec, note).encode(), None)], force=force)
+    click.echo(cal.summary())
+
+
 @main.command("tsp")
 @click.argument("instance", type=click.Path(path_type=Path))
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None, help="TSPLIB tour file to write.")

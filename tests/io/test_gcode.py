@@ -18,7 +18,19 @@ from excellon_cases import board
 from scipy.spatial import cKDTree
 
 from coverplan.exceptions import InputError
-from coverplan.io.gcode import BIT_MCODE_BASE, MCODE_BASE, TABLE_AXIS, gcode_text, head_axes, write_gcode
+from coverplan.io.gcode import (
+    TABLE_AXIS,
+    all_input,
+    any_input,
+    arm_output,
+    bit_output,
+    dx_output,
+    dy_output,
+    gcode_text,
+    go_output,
+    head_axes,
+    write_gcode,
+)
 from coverplan.io.pointset import PointSet
 from coverplan.machine import Machine
 from coverplan.plan import Plan, read_plan
@@ -72,11 +84,22 @@ def test_one_block_a_step():
     plan, ps, passes = copies_plan(2)
     text = gcode_text(plan, ps, passes=passes)
     lines = text.splitlines()
-    assert sum(ln.startswith("G0 ") for ln in lines) == plan.n_steps
-    fired = [ln for ln in lines if re.match(r"^M1\d\d ", ln)]
-    assert len(fired) == plan.n_points
+    from coverplan.kinematics import head_placement
+
+    centres, table = head_placement(plan)
+    state = np.round(np.c_[centres, table], 4)
+    moving = 1 + int((np.abs(np.diff(state, axis=0)) > 0).any(axis=1).sum())
+    assert sum(ln.startswith("G0 ") for ln in lines) == moving < plan.n_steps  # a step that stays has no G0
+    go = go_output(2)
+    assert sum(ln == f"M64 P{go}" for ln in lines) == sum(ln == f"M65 P{go}" for ln in lines) - 1 == plan.n_steps
+    # every firing waits for all heads' acknowledge, then for every acknowledge to drop, each with an abort
+    assert sum(ln.startswith(f"M66 P{all_input(2)} L3 Q") for ln in lines) == plan.n_steps
+    assert sum(ln.startswith(f"M66 P{any_input(2)} L4 Q") for ln in lines) == plan.n_steps
+    aborts = [ln for ln in lines if ln.startswith("(abort, ")]
+    assert sum("head 1 did not acknowledge its hole at step 3 " in ln for ln in aborts) == 1
     assert sum(ln.endswith(" M6") for ln in lines) == len(np.unique(passes))
     assert lines[-2] == "M2"
+    assert len(set(re.findall(r"^o(\d+) if", text, re.M))) == text.count(" if [#5399"), "every o label once"
 
 
 def test_axes_checked():
@@ -93,11 +116,12 @@ def test_write_gcode_with_config(tmp_path):
     out = write_gcode(tmp_path / "job.ngc", plan, ps, passes=passes)
     cfg = tmp_path / "job-linuxcnc"
     assert out[0] == tmp_path / "job.ngc"
-    for r in range(3):
-        m = cfg / f"M{MCODE_BASE + r}"
-        assert m.is_file() and os.access(m, os.X_OK)
+    assert os.access(cfg / "fire-log.sh", os.X_OK)
+    hal = (cfg / "coverplan.hal").read_text()
+    assert "num_dio=8 num_aio=9" in hal and "net head2-drilled => motion.digital-in-02" in hal
+    assert "HALFILE = heads-sim.hal" in (cfg / "coverplan.ini").read_text()
     ini = (cfg / "coverplan.ini").read_text()
-    assert "USER_M_PATH" in ini and "COORDINATES = X Y U V" in ini and "trivkins coordinates=XYUV" in ini
+    assert "COORDINATES = X Y U V" in ini and "trivkins coordinates=XYUV" in ini
     assert "T1 P1" in (cfg / "tool.tbl").read_text()
 
 
@@ -128,31 +152,46 @@ def replay(program: Path, units: str = "mm"):
     return out
 
 
-def rebuild(out, letters, units="mm"):
-    """From the interpreter's traverses and user M-codes: centres, table and fired points per step."""
+def rebuild(out, letters, units="mm", program: Path | None = None):
+    """Centres, table and fired points per step: the traverses as LinuxCNC's interpreter reports them,
+    the I/O words (which the interpreter runs on the controller, not in its canon) from the program's
+    lines, with their meaning: ``M67``/``M68 E<n> Q<v>`` set analog output n, ``M62``/``M64 P<n>`` set
+    and ``M63``/``M65 P<n>`` clear digital output n; the go output fires every armed head."""
     unit = 1.0 if units == "mm" else 25.4
+    k = len(letters)
+    go = go_output(k)
+    traverses = [ev for ev in out["events"] if ev[0] == "G0"]
     steps = []
     pos = None
-    for ev in out["events"]:
-        if ev[0] == "comment" and re.match(r"^step \d+", ev[2]):
-            steps.append({"centres": None, "table": None, "fired": {}, "comment": ev[2]})
-        elif ev[0] == "G0":
-            v = np.array(ev[2:11], dtype=float)
-            pos = {a: v[i] * (1.0 if a in "ABC" else 25.4) for i, a in enumerate(AXES)}
+    analog: dict[int, float] = {}
+    digital: dict[int, bool] = {}
+    it = iter(traverses)
+    for ln in program.read_text().splitlines():
+        if re.match(r"^\(step \d+", ln):
+            steps.append({"centres": None, "table": None, "fired": {}, "comment": ln[1:-1]})
+            if pos is not None:
+                steps[-1]["centres"], steps[-1]["table"] = pos
+        elif ln.startswith("G0 "):
+            v = np.array(next(it)[2:11], dtype=float)
+            p = {a: v[i] * (1.0 if a in "ABC" else 25.4) for i, a in enumerate(AXES)}
+            pos = (np.array([p[a] for a in letters]), p[TABLE_AXIS])
             if steps:
-                steps[-1]["centres"] = np.array([pos[a] for a in letters])
-                steps[-1]["table"] = pos[TABLE_AXIS]
-        elif ev[0] == "M" and ev[2] >= BIT_MCODE_BASE:
-            steps[-1].setdefault("fresh", []).append(ev[2] - BIT_MCODE_BASE)
-        elif ev[0] == "M":
-            head = ev[2] - MCODE_BASE
-            st = steps[-1]
-            st["fired"][head] = (
-                st["centres"][head] + ev[3] * unit,
-                st["table"] + ev[4] * unit,
-                ev[3] * unit,
-                ev[4] * unit,
-            )
+                steps[-1]["centres"], steps[-1]["table"] = pos
+        elif m := re.match(r"^M6([78]) E(\d+) Q(\S+)$", ln):
+            analog[int(m[2])] = float(m[3])
+        elif m := re.match(r"^M6([2-5]) P(\d+)$", ln):
+            n, on = int(m[2]), m[1] in ("2", "4")
+            digital[n] = on
+            if n == go and on:
+                st = steps[-1]
+                for r in range(k):
+                    if digital.get(arm_output(r)):
+                        assert r not in st["fired"], "a head fires twice in one step"
+                        dx, dy = analog[dx_output(r)] * unit, analog[dy_output(r)] * unit
+                        st["fired"][r] = (st["centres"][r] + dx, st["table"] + dy, dx, dy)
+            elif on and k < n <= 2 * k:
+                steps[-1].setdefault("fresh", []).append(n - k - 1)
+    assert next(it, None) is None, "as many traverses as G0 lines"
     return steps
 
 
@@ -185,7 +224,7 @@ def test_linuxcnc_replays_a_four_head_plan(tmp_path, units):
     write_gcode(prog, plan, ps, passes=passes, units=units)
     out = replay(prog, units)
     assert sum(ev[0] == "tool" for ev in out["events"]) == len(np.unique(passes))
-    check_replay(rebuild(out, head_axes(4), units), plan, ps.xy)
+    check_replay(rebuild(out, head_axes(4), units, prog), plan, ps.xy)
 
 
 def bit_plan(limit: int = 3):
@@ -199,7 +238,7 @@ def bit_plan(limit: int = 3):
     return plan, ps, passes
 
 
-def test_bit_changes_are_user_m_codes_after_the_step_comment(tmp_path):
+def test_bit_changes_are_a_handshake_after_the_step_comment(tmp_path):
     plan, ps, passes = bit_plan()
     assert plan.bit_changes
     text = gcode_text(plan, ps, passes=passes)
@@ -207,12 +246,14 @@ def test_bit_changes_are_user_m_codes_after_the_step_comment(tmp_path):
     for r, t in plan.bit_changes:
         i = next(j for j, ln in enumerate(lines) if ln.startswith(f"(step {t} "))
         block = lines[i : next(j for j in range(i + 1, len(lines)) if lines[j].startswith("G0"))]
-        assert f"M{BIT_MCODE_BASE + r}" in block
-    assert sum(ln in ("M150", "M151") for ln in lines) == len(plan.bit_changes)
+        n = bit_output(r, 2)
+        assert f"M64 P{n}" in block and f"M65 P{n}" in block
+        assert any(ln.startswith(f"M66 P{2 + r} L3 Q") for ln in block)
+        assert f"(abort, head {r} did not get its fresh bit at step {t})" in block
+    assert sum(ln in ("M64 P3", "M64 P4") for ln in lines) == len(plan.bit_changes)
     write_gcode(tmp_path / "b.ngc", plan, ps, passes=passes)
-    cfg = tmp_path / "b-linuxcnc"
-    assert (cfg / "M150").read_text().startswith("#!/bin/sh") and os.access(cfg / "M151", os.X_OK)
-    assert "M150+r gives head r a fresh bit" in (cfg / "coverplan.ini").read_text()
+    hal = (tmp_path / "b-linuxcnc" / "coverplan.hal").read_text()
+    assert "net head1-bit-change motion.digital-out-04" in hal
 
 
 @pytest.mark.slow
@@ -221,7 +262,7 @@ def test_linuxcnc_replays_the_bit_changes(tmp_path):
     plan, ps, passes = bit_plan()
     prog = tmp_path / "bits.ngc"
     write_gcode(prog, plan, ps, passes=passes)
-    steps = rebuild(replay(prog), head_axes(2))
+    steps = rebuild(replay(prog), head_axes(2), program=prog)
     check_replay(steps, plan, ps.xy)
     got = sorted((r, t) for t, st in enumerate(steps) for r in st.get("fresh", []))
     assert got == sorted(plan.bit_changes)
@@ -233,7 +274,7 @@ def test_linuxcnc_replays_six_heads_on_angular_axes_in_mm(tmp_path):
     plan, ps, passes = copies_plan(6)
     prog = tmp_path / "six.ngc"
     write_gcode(prog, plan, ps, passes=passes)
-    check_replay(rebuild(replay(prog), head_axes(6)), plan, ps.xy)
+    check_replay(rebuild(replay(prog), head_axes(6), program=prog), plan, ps.xy)
 
 
 def _cli_plan(tmp_path, k, extra=()):
@@ -282,7 +323,7 @@ def test_linuxcnc_replays_a_two_head_panel_plan(tmp_path, units):
     r, prog, plan_json = _cli_plan(tmp_path, 2, ["--gcode-units", units])
     assert r.returncode == 0, r.stderr
     plan = read_plan(plan_json)
-    check_replay(rebuild(replay(prog, units), head_axes(2), units), plan, _panel_points().xy)
+    check_replay(rebuild(replay(prog, units), head_axes(2), units, prog), plan, _panel_points().xy)
 
 
 @pytest.mark.slow
@@ -294,7 +335,7 @@ def test_linuxcnc_replays_a_four_head_panel_plan_from_the_cli(tmp_path):
         pytest.skip("this K = 4 plan breaks x_b - x_a >= (b - a)*s_min - 2*delta; the planner must keep it")
     assert r.returncode == 0, r.stderr
     plan = read_plan(plan_json)
-    check_replay(rebuild(replay(prog), head_axes(4)), plan, _panel_points().xy)
+    check_replay(rebuild(replay(prog), head_axes(4), program=prog), plan, _panel_points().xy)
 
 
 SLOT_BOARD = DATA / "boards" / "olimex_teres-a64-main_revB-PTH.drl"
@@ -319,7 +360,7 @@ def test_linuxcnc_replays_a_board_with_slots(tmp_path):
     plan = read_plan(plan_json)
     ps = read_points(SLOT_BOARD)
     assert plan.slots == ps.slots and len(ps.slots) == 23
-    steps = rebuild(replay(prog), head_axes(2))
+    steps = rebuild(replay(prog), head_axes(2), program=prog)
     check_replay(steps, plan, ps.xy)
     fired_at = {}
     for t, st in enumerate(steps):

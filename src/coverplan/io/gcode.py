@@ -1,25 +1,42 @@
 """One synchronised machine program for all heads: RS-274/NGC G-code for LinuxCNC.
 
 A plan's per-head Excellon files (:mod:`coverplan.io.outputs`) carry no
-synchronisation; this program does.  It has one block a step:
+synchronisation; this program does.  All heads of a step fire together,
+through LinuxCNC's own I/O words (``motion.digital-out-NN``,
+``motion.analog-out-NN``, ``motion.digital-in-NN``), and the controller waits
+for every head to acknowledge its hole.  One block a step:
 
 * a comment naming the step, its pass and the point of every busy head;
+* for every head ``r``, queued with the move (``M67``/``M62``/``M63``, applied
+  when the move starts): its offset ``(dx, dy)`` from its centre inside its
+  footprint (analog outputs :func:`dx_output`, :func:`dy_output`), the hole's
+  drilling seconds (:func:`drill_output`) and its *arm* bit
+  (:func:`arm_output`: set for a busy head, cleared for an idle one); the
+  point of head r is ``(centre_r + dx, table_y + dy)``;
 * one ``G0`` that moves the table (``Y``) and every head's centre along x
-  together, as one coordinated traverse;
-* for every busy head ``r`` the user M-code ``M1rr P<dx> Q<dy>`` (``M100`` for
-  head 0, ``M101`` for head 1, ...): fire head ``r`` at the offset
-  ``(dx, dy)`` from its centre inside its footprint, ``|dx|, |dy| <= delta``;
-  its point is ``(centre_r + dx, table_y + dy)``;
+  together, as one coordinated traverse (``G61``: exact stop), then the
+  machine's settle time ``G4 P<s>`` when it has one;
+* ``M64 P<go>`` (:func:`go_output`, after the heads' arm bits): every armed
+  head fires in the same servo period (``fire_r = arm_r AND go``); then
+  ``M66 P<all> L3 Q<timeout>`` waits until every armed head's acknowledge input
+  (:func:`ack_input`) is high (:func:`all_input`, their AND in HAL, so that one
+  wait serves all heads); when it times out (``#5399 < 0``) each busy head's
+  own acknowledge is read at once (``M66 P<r> L0``) and the program stops with
+  ``(abort, head r did not acknowledge its hole at step t ...)``;
+  ``M65 P<go>`` clears the firing and ``M66 P<any> L4`` waits for every
+  acknowledge to drop (:func:`any_input`; again an abort naming head and step);
 * a dwell ``G4 P<s>`` when one is asked for.
 
-Between passes of different tools the program changes the tool of every
-head with ``T<n> M6`` and a comment naming the tool.  Where the plan replaces
-worn bits (its ``bit_changes``), the step's block starts with the user M-code
-``M15r`` (``M150`` for head 0, ``M151`` for head 1, ...) of every head that gets a
-fresh bit of the same size there: the machine stops once for all of them.  Head centres and the
-table come from the machine model (:func:`coverplan.kinematics.head_placement`):
-the centres keep ``s_min`` between all heads and each busy centre is within
-``delta`` of its point.
+A step whose heads and table stay where they are has no traverse; its outputs
+are then set at once (``M68``/``M64``/``M65``).  Between passes of different
+tools the program changes the tool of every head with ``T<n> M6`` and a
+comment naming the tool.  Where the plan replaces worn bits (its
+``bit_changes``), the step's block starts with the same handshake on the
+bit-change output of every head that gets a fresh bit of the same size there
+(:func:`bit_output`, :func:`bit_ack_input`): the machine stops once for all of
+them.  Head centres and the table come from the machine model
+(:func:`coverplan.kinematics.head_placement`): the centres keep ``s_min``
+between all heads and each busy centre is within ``delta`` of its point.
 
 Axes: the table is ``Y``; heads 0..4 are on the linear axes ``X, U, V, W, Z``
 (:data:`DEFAULT_HEAD_AXES`), heads 5..7 on ``A, B, C``.  LinuxCNC treats A, B and
@@ -28,14 +45,18 @@ programs only, where their numbers are mm.  Another assignment is given with
 ``axes``.
 
 :func:`linuxcnc_config` writes a sample LinuxCNC configuration for the
-machine beside the program: an INI with the axes, ``USER_M_PATH`` and the tool
-table, a HAL file (simulated joints, one ``fire``/``dx``/``dy`` signal set per
-head) and the executable user M-code scripts ``M100`` ... that drive those
-signals.
+machine beside the program: an INI whose axis and joint limits are the
+machine spec's (the kinematics the plan was timed with), the HAL of the
+machine (``motmod`` with the I/O above, the firing gates, tool changes), the
+HAL of simulated heads (real-time ``timedelay`` components: a head
+acknowledges its hole after its drilling seconds) and the HAL of the fire log
+(:mod:`coverplan.io.firelog`: every firing and acknowledge with the
+controller's clock and the joints' positions).
 """
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -47,25 +68,84 @@ from .pointset import PointSet
 __all__ = [
     "DEFAULT_HEAD_AXES",
     "TABLE_AXIS",
-    "MCODE_BASE",
-    "BIT_MCODE_BASE",
     "gcode_text",
     "write_gcode",
     "linuxcnc_config",
     "head_axes",
+    "arm_output",
+    "go_output",
+    "bit_output",
+    "ack_input",
+    "bit_ack_input",
+    "all_input",
+    "any_input",
+    "dx_output",
+    "dy_output",
+    "drill_output",
+    "FIRE_LOG",
 ]
 
 #: Axis letter of each head, left to right (heads 5..7 on the angular A, B, C: mm programs only).
 DEFAULT_HEAD_AXES = ("X", "U", "V", "W", "Z", "A", "B", "C")
 #: The table's axis.
 TABLE_AXIS = "Y"
-#: Head r fires with ``M(MCODE_BASE + r)``.
-MCODE_BASE = 100
-#: Head r gets a fresh bit (same size) with ``M(BIT_MCODE_BASE + r)``.
-BIT_MCODE_BASE = 150
+#: The fire log the sample configuration's logger writes, in the configuration's folder.
+FIRE_LOG = "fire.log"
 _ANGULAR = ("A", "B", "C")
 _ALL = "XYZABCUVW"
 INCH = 25.4
+#: Seconds a head may take beyond its hole's drilling seconds before the program stops (no spec given).
+ACK_TIMEOUT = 5.0
+
+
+def arm_output(r: int) -> int:
+    """``motion.digital-out`` of head r's arm bit (set while head r has a hole in the step)."""
+    return r
+
+
+def go_output(k: int) -> int:
+    """``motion.digital-out`` that fires every armed head at once (after the K arm bits)."""
+    return k
+
+
+def bit_output(r: int, k: int) -> int:
+    """``motion.digital-out`` that asks head r for a fresh bit of its size."""
+    return k + 1 + r
+
+
+def ack_input(r: int) -> int:
+    """``motion.digital-in`` of head r's acknowledge: high once it has drilled its hole."""
+    return r
+
+
+def bit_ack_input(r: int, k: int) -> int:
+    """``motion.digital-in`` of head r's bit changer: high once the fresh bit is in."""
+    return k + r
+
+
+def all_input(k: int) -> int:
+    """``motion.digital-in`` high while every armed head has acknowledged (HAL: AND of drilled or idle)."""
+    return 2 * k
+
+
+def any_input(k: int) -> int:
+    """``motion.digital-in`` high while any head's acknowledge is high (HAL: OR of drilled)."""
+    return 2 * k + 1
+
+
+def dx_output(r: int) -> int:
+    """``motion.analog-out`` of head r's x offset in its footprint (program units)."""
+    return 3 * r
+
+
+def dy_output(r: int) -> int:
+    """``motion.analog-out`` of head r's y offset in its footprint (program units)."""
+    return 3 * r + 1
+
+
+def drill_output(r: int) -> int:
+    """``motion.analog-out`` of the drilling seconds of head r's hole (the simulated head's delay)."""
+    return 3 * r + 2
 
 
 def head_axes(k: int, axes=None, *, units: str = "mm") -> tuple[str, ...]:
@@ -127,8 +207,56 @@ def _tool_numbers(points, plan) -> tuple[np.ndarray | None, list, list]:
     return np.asarray(points.tool, dtype=np.int64), nums, points.tools
 
 
+def _drill_seconds(points, spec, n: int) -> np.ndarray:
+    """Drilling seconds of every point: the spec's dwell (per tool, or the points' own), else the points' dwell."""
+    dwell = getattr(points, "dwell", None) if isinstance(points, PointSet) else None
+    if spec is None:
+        return np.zeros(n) if dwell is None else np.broadcast_to(np.asarray(dwell, dtype=np.float64), (n,)).copy()
+    from ..kinematics.spec import point_dwell
+
+    tool = getattr(points, "tool", None) if isinstance(points, PointSet) else None
+    tools = getattr(points, "tools", None) if isinstance(points, PointSet) else None
+    return point_dwell(spec, n, dwell=dwell, tool=tool, tools=tools)
+
+
+def _abort(what: str) -> str:
+    return f"(abort, {_comment_text(what)[:190].replace(',', ';')})"
+
+
+def _wait(lines: list, din: int, high: bool, timeout: float, what: str, label: int) -> None:
+    """``M66`` on input ``din`` (high: ``L3``, low: ``L4``) and an abort naming ``what`` when it times out.
+
+    ``label`` numbers the ``o`` block (LinuxCNC wants every label once in a program)."""
+    lines.append(f"M66 P{din} L{3 if high else 4} Q{_fmt(timeout, 3)}")
+    lines.append(f"o{label} if [#5399 LT 0]")
+    lines.append(_abort(what))
+    lines.append(f"o{label} endif")
+
+
+def _wait_heads(lines: list, din: int, high: bool, timeout: float, heads, what, label: int) -> None:
+    """``M66`` on the combined input ``din``; when it times out, each head's own input read at once
+    (``M66 L0``) finds the head that failed and the abort names it (``what(r)``)."""
+    lines.append(f"M66 P{din} L{3 if high else 4} Q{_fmt(timeout, 3)}")
+    lines.append(f"o{label} if [#5399 LT 0]")
+    for i, r in enumerate(heads):
+        lines.append(f"M66 P{ack_input(r)} L0")
+        lines.append(f"o{label + 1 + i} if [#5399 {'LT 1' if high else 'GT 0'}]")
+        lines.append(_abort(what(r)))
+        lines.append(f"o{label + 1 + i} endif")
+    lines.append(_abort(what(None)))
+    lines.append(f"o{label} endif")
+
+
 def gcode_text(
-    plan, points, *, units: str = "mm", axes=None, dwell: float = 0.0, passes=None, title: str | None = None
+    plan,
+    points,
+    *,
+    units: str = "mm",
+    axes=None,
+    dwell: float = 0.0,
+    passes=None,
+    title: str | None = None,
+    spec=None,
 ) -> str:
     """The program for ``plan`` as text.
 
@@ -149,6 +277,12 @@ def gcode_text(
         (T,) pass per step; a tool change comes where the pass's tool changes.
     title : str, optional
         A comment line at the top.
+    spec : coverplan.kinematics.MachineSpec, optional
+        The machine's kinematics: the settle after a move (``G4``), every
+        hole's drilling seconds (the drill output, and the acknowledge
+        timeouts: drilling seconds plus ``controller.ack_timeout``).  Without
+        it no settle, the points' own dwell (else 0) and a timeout of
+        :data:`ACK_TIMEOUT` s.
 
     Returns
     -------
@@ -178,6 +312,12 @@ def gcode_text(
     dec = 4 if units == "mm" else 5
     dec_off = 6 if units == "mm" else 7
     tool_of, nums, tools = _tool_numbers(points, plan)
+    drill_s = _drill_seconds(points, spec, xy.shape[0])
+    settle = float(spec.settle) if spec is not None else 0.0
+    ctl = getattr(spec, "controller", None)
+    timeout = float(ctl.ack_timeout) if ctl is not None else ACK_TIMEOUT
+    bit_s = float(spec.bit_change_s) if spec is not None else 0.0
+    go = go_output(k)
 
     out = ["%"]
     out.append(f"({_comment_text(title or 'coverplan program')})")
@@ -185,15 +325,25 @@ def gcode_text(
         f"(heads {k}: {', '.join(f'head {r} on {a}' for r, a in enumerate(letters))}; table on {TABLE_AXIS};"
         f" delta {delta:g} mm, s_min {plan.machine.s_min:g} mm)"
     )
-    out.append(f"(head r fires with M{MCODE_BASE}+r P<dx> Q<dy>: its point is centre + dx, table + dy)")
+    out.append(
+        f"(head r: offset dx, dy and drilling seconds on analog outputs 3r, 3r+1, 3r+2; arm bit on digital"
+        f" output r; M64 P{go} fires every armed head at once; acknowledge on digital input r)"
+    )
     out.append(f"({plan.n_points} points in {len(steps)} steps; units {units})")
     fresh: dict[int, list[int]] = {}
     for r, t in getattr(plan, "bit_changes", None) or []:
         fresh.setdefault(int(t), []).append(int(r))
     if fresh:
-        out.append(f"(head r gets a fresh bit of its size with M{BIT_MCODE_BASE}+r: {len(fresh)} stops)")
-    out.append(("G21" if units == "mm" else "G20") + " G90 G17 G94 G40 G49 G54")
+        out.append(
+            f"(head r gets a fresh bit of its size on digital output {k + 1}+r, acknowledged on digital input"
+            f" {k}+r: {len(fresh)} stops)"
+        )
+    out.append(("G21" if units == "mm" else "G20") + " G90 G17 G94 G40 G49 G54 G61")
+    out.append(f"M65 P{go}")
     current_tool = None
+    analog: dict[int, str] = {}
+    armed: dict[int, bool] = {}
+    prev_words: list[str] | None = None
     for t in range(len(steps)):
         row = steps[t]
         busy = np.flatnonzero(row >= 0)
@@ -215,11 +365,22 @@ def gcode_text(
         if t in fresh:
             heads = sorted(fresh[t])
             out.append(f"(fresh bits: head{'s' if len(heads) > 1 else ''} {', '.join(map(str, heads))})")
-            out.extend(f"M{BIT_MCODE_BASE + r}" for r in heads)
+            out.extend(f"M64 P{bit_output(r, k)}" for r in heads)
+            for r in heads:
+                what = f"head {r} did not get its fresh bit at step {t}"
+                _wait(out, bit_ack_input(r, k), True, bit_s + timeout, what, len(out))
+            out.extend(f"M65 P{bit_output(r, k)}" for r in heads)
+            for r in heads:
+                what = f"head {r}'s bit changer did not clear at step {t}"
+                _wait(out, bit_ack_input(r, k), False, timeout, what, len(out))
         words = [f"{letters[r]}{_fmt(centres[t, r] * scale, dec)}" for r in range(k)]
         words.insert(1, f"{TABLE_AXIS}{_fmt(table[t] * scale, dec)}")
-        out.append("G0 " + " ".join(words))
-        for r in busy:
+        moves = words != prev_words
+        prev_words = words
+        io: list[str] = []
+        for r in range(k):
+            if row[r] < 0:
+                continue
             p = int(row[r])
             dx = xy[p, 0] - centres[t, r]
             dy = xy[p, 1] - table[t]
@@ -228,21 +389,95 @@ def gcode_text(
                     f"step {t}: head {r}'s point {p} is ({dx:.6g}, {dy:.6g}) mm from its centre,"
                     f" outside the footprint delta = {delta:g} mm"
                 )
-            out.append(f"M{MCODE_BASE + r} P{_fmt(dx * scale, dec_off)} Q{_fmt(dy * scale, dec_off)}")
+            for e, v in (
+                (dx_output(r), _fmt(dx * scale, dec_off)),
+                (dy_output(r), _fmt(dy * scale, dec_off)),
+                (drill_output(r), _fmt(float(drill_s[p]), 4)),
+            ):
+                if analog.get(e) != v:
+                    io.append(f"M{67 if moves else 68} E{e} Q{v}")
+                    analog[e] = v
+        for r in range(k):
+            on = bool(row[r] >= 0)
+            if armed.get(r) != on:
+                io.append(f"M{(62 if on else 63) if moves else (64 if on else 65)} P{arm_output(r)}")
+                armed[r] = on
+        out.extend(io)
+        if moves:
+            out.append("G0 " + " ".join(words))
+            if settle > 0 and t > 0:
+                out.append(f"G4 P{_fmt(settle, 4)}")
+        out.append(f"M64 P{go}")
+        wait = float(max(drill_s[int(row[r])] for r in busy)) + timeout
+
+        def missing(r, t=t, wait=wait):
+            who = f"head {r}" if r is not None else "a head"
+            return f"{who} did not acknowledge its hole at step {t} within {wait:g} s"
+
+        def stuck(r, t=t):
+            who = f"head {r}" if r is not None else "a head"
+            return f"{who} did not drop its acknowledge at step {t}"
+
+        _wait_heads(out, all_input(k), True, wait, busy, missing, len(out))
+        out.append(f"M65 P{go}")
+        _wait_heads(out, any_input(k), False, timeout, busy, stuck, len(out))
         if dwell > 0:
             out.append(f"G4 P{_fmt(dwell, 4)}")
+    out.extend(f"M65 P{arm_output(r)}" for r in range(k) if armed.get(r))
     out.append("M2")
     out.append("%")
     return "\n".join(out) + "\n"
 
 
-def _ini(name: str, k: int, letters, units: str, program_dir: str) -> str:
+def _axis_limits(spec, units: str) -> tuple[tuple[float, float], tuple[float, float], list[str]]:
+    """(vmax, amax) of the heads' axes and of the table in program units, and what LinuxCNC cannot hold."""
+    scale = 1.0 if units == "mm" else 1.0 / INCH
+    if spec is None:
+        v, a = (500.0, 3000.0) if units == "mm" else (20.0, 120.0)
+        return (v, a), (v, a), ["no machine kinematics were given: these limits are placeholders, not the machine's"]
+    notes = []
+    for name, ax in (("x (heads)", spec.x), ("y (table)", spec.y)):
+        if ax.jerk is not None:
+            notes.append(
+                f"the {name} jerk limit {ax.jerk:g} mm/s^3 is not expressed: LinuxCNC's trajectory planner"
+                " moves with trapezoidal profiles (infinite jerk), so its moves are shorter than the spec's"
+            )
+    return (
+        (spec.x.vmax * scale, spec.x.amax * scale),
+        (spec.y.vmax * scale, spec.y.amax * scale),
+        notes,
+    )
+
+
+def _num(v: float) -> str:
+    """An INI number: exact to 9 significant digits, read back equal to the spec's within 1e-9."""
+    return f"{v:.9g}"
+
+
+def _ini(name: str, k: int, letters, units: str, program_dir: str, spec=None) -> str:
+    from ..kinematics.spec import ControllerSpec
+
     coords = [TABLE_AXIS] + list(letters)
     order = [a for a in _ALL if a in coords]
     lin = "mm" if units == "mm" else "inch"
+    (hv, ha), (tv, ta), notes = _axis_limits(spec, units)
+    ctl = getattr(spec, "controller", None) or ControllerSpec()
+    # a coordinated G0's path speed is at most the root sum square of the XYZ axes' speeds: never the cap
+    xyz = [a for a in order if a in "XYZ"]
+    cap = math.sqrt(sum((tv if a == TABLE_AXIS else hv) ** 2 for a in xyz)) * 1.01 if xyz else max(hv, tv)
+    src = "none" if spec is None else (spec.name or "a machine TOML")
     lines = [
         "# LinuxCNC configuration for a coverplan multi-head drilling machine (a simulated sample:",
-        "# replace the HAL's joint loopback with the drives of the real machine)",
+        "# coverplan.hal is the machine (motion, the heads' I/O, tool changes); heads-sim.hal simulates",
+        "# the heads and the joints: a real machine replaces it with the nets to its drives and heads;",
+        f"# logger.hal writes every firing and acknowledge to {FIRE_LOG} (coverplan calibrate reads it))",
+        f"# axis and joint limits: the machine kinematics {src!r} the plan was timed with",
+        "# (x: every head's axis, y: the table), in program units",
+    ]
+    lines += [f"# NOT EXPRESSED: {n}" for n in notes]
+    if spec is not None:
+        lines.append("# the heads are one spec for all (per-head differences cannot be given to the planner)")
+    lines += [
         "[EMC]",
         f"MACHINE = coverplan-{k}-heads",
         "VERSION = 1.1",
@@ -255,23 +490,24 @@ def _ini(name: str, k: int, letters, units: str, program_dir: str) -> str:
         "POSITION_FEEDBACK = ACTUAL",
         "[TASK]",
         "TASK = milltask",
-        "CYCLE_TIME = 0.010",
+        "# the task cycle: every wait of the handshake (M66) is polled at this period",
+        f"CYCLE_TIME = {_num(ctl.task_cycle)}",
         "[RS274NGC]",
         "PARAMETER_FILE = linuxcnc.var",
-        f"# user M-codes (scripts in this folder): M{MCODE_BASE}+r P<dx> Q<dy> fires head r at that offset;",
-        f"# M{BIT_MCODE_BASE}+r gives head r a fresh bit of its size (written where the plan replaces worn bits)",
-        "USER_M_PATH = .",
-        "RS274NGC_STARTUP_CODE = " + ("G21" if units == "mm" else "G20") + " G90 G17 G94 G40 G49 G54",
+        "RS274NGC_STARTUP_CODE = " + ("G21" if units == "mm" else "G20") + " G90 G17 G94 G40 G49 G54 G61",
         "[EMCMOT]",
         "EMCMOT = motmod",
-        "SERVO_PERIOD = 1000000",
+        f"SERVO_PERIOD = {int(round(ctl.servo_period * 1e9))}",
         "[EMCIO]",
         "EMCIO = io",  # named: without it LinuxCNC 2.9's task never leaves E-stop (found running it)
-        "CYCLE_TIME = 0.100",
+        "# the tool changer's handshake (M6) is polled at this period",
+        f"CYCLE_TIME = {_num(ctl.task_cycle)}",
         "TOOL_TABLE = tool.tbl",
         "[HAL]",
         "HALUI = halui",
         "HALFILE = coverplan.hal",
+        "HALFILE = heads-sim.hal",
+        "HALFILE = logger.hal",
         "[KINS]",
         f"JOINTS = {len(order)}",
         f"KINEMATICS = trivkins coordinates={''.join(order)}",
@@ -279,26 +515,27 @@ def _ini(name: str, k: int, letters, units: str, program_dir: str) -> str:
         f"COORDINATES = {' '.join(order)}",
         f"LINEAR_UNITS = {lin}",
         "ANGULAR_UNITS = degree",
-        "DEFAULT_LINEAR_VELOCITY = " + ("50" if units == "mm" else "2"),
-        "MAX_LINEAR_VELOCITY = " + ("500" if units == "mm" else "20"),
+        f"DEFAULT_LINEAR_VELOCITY = {_num(min(hv, tv))}",
+        "# above any coordinated traverse's path speed: the axes' own limits set every move",
+        f"MAX_LINEAR_VELOCITY = {_num(math.ceil(cap))}",
     ]
     for j, a in enumerate(order):
         role = "table" if a == TABLE_AXIS else f"head {list(letters).index(a)}"
         lo, hi = (-2000.0, 2000.0) if units == "mm" else (-80.0, 80.0)
-        vel, acc = (500.0, 3000.0) if units == "mm" else (20.0, 120.0)
+        vel, acc = (tv, ta) if a == TABLE_AXIS else (hv, ha)
         lines += [
             f"[AXIS_{a}]",
             f"# {role}",
             f"MIN_LIMIT = {lo:g}",
             f"MAX_LIMIT = {hi:g}",
-            f"MAX_VELOCITY = {vel:g}",
-            f"MAX_ACCELERATION = {acc:g}",
+            f"MAX_VELOCITY = {_num(vel)}",
+            f"MAX_ACCELERATION = {_num(acc)}",
             f"[JOINT_{j}]",
             "TYPE = ANGULAR" if a in _ANGULAR else "TYPE = LINEAR",
             f"MIN_LIMIT = {lo:g}",
             f"MAX_LIMIT = {hi:g}",
-            f"MAX_VELOCITY = {vel:g}",
-            f"MAX_ACCELERATION = {acc:g}",
+            f"MAX_VELOCITY = {_num(vel)}",
+            f"MAX_ACCELERATION = {_num(acc)}",
             "HOME_SEQUENCE = 0",
             "HOME = 0",
             "HOME_OFFSET = 0",
@@ -306,64 +543,161 @@ def _ini(name: str, k: int, letters, units: str, program_dir: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _log_groups(k: int) -> list[int]:
+    """Inputs of each of the logger's OR gates (``logic`` takes at most 16): 4 signals a head."""
+    n = 4 * k
+    return [min(16, n - i) for i in range(0, n, 16)]
+
+
 def _hal(k: int, letters, n_joints: int) -> str:
+    go = go_output(k)
+    ng = len(_log_groups(k))
     lines = [
-        "# coverplan sample HAL: simulated joints (position loopback), estop and tool change loopback,",
-        "# and per head the signals its user M-code sets: head<r>-dx, head<r>-dy (offset in the footprint)",
-        "# and head<r>-fire (wire them to the head's x/y fine stage and its spindle/plunge drive);",
-        "# head<r>-bit-change is raised by M15<r> while the head gets a fresh bit of the same size",
-        "# (wire it to the bit changer; head<r>-bits counts the bits used)",
+        "# coverplan machine HAL: motion with the heads' I/O, the firing gates, tool changes.",
+        "# Per head r (the nets a real machine wires to its heads):",
+        "#   head<r>-dx, head<r>-dy   motion.analog-out  3r, 3r+1: the hole's offset in the footprint",
+        "#                            (program units; to the head's x/y fine stage)",
+        "#   head<r>-drill-s          motion.analog-out  3r+2: the hole's drilling seconds (the simulated",
+        "#                            head's delay; a real head may ignore it)",
+        f"#   head<r>-fire             arm (motion.digital-out r) AND go (motion.digital-out {go}): to the",
+        "#                            head's plunge drive: all armed heads of a step fire in one servo period",
+        "#   head<r>-drilled          motion.digital-in  r: the head's acknowledge (high once its hole is",
+        "#                            drilled, low again after fire drops); the program waits for it",
+        f"#   head<r>-bit-change       motion.digital-out {k + 1}+r: to the head's bit changer",
+        f"#   head<r>-bit-changed      motion.digital-in  {k}+r: the changer's acknowledge",
+        f"# and, made here from them: all-drilled (motion.digital-in {all_input(k)}: every armed head has",
+        f"# acknowledged) and any-drilled (motion.digital-in {any_input(k)}: some acknowledge is still high),",
+        "# the two inputs the program waits on at every step",
+        "#   tool-change / tool-changed: iocontrol's M6 handshake, to the tool changer of every head",
         "loadrt [KINS]KINEMATICS",
-        "loadrt [EMCMOT]EMCMOT servo_period_nsec=[EMCMOT]SERVO_PERIOD num_joints=[KINS]JOINTS",
+        "loadrt [EMCMOT]EMCMOT servo_period_nsec=[EMCMOT]SERVO_PERIOD num_joints=[KINS]JOINTS"
+        f" num_dio={2 * k + 2} num_aio={3 * k}",
+        f"loadrt and2 names={','.join(f'head{r}-gate' for r in range(k))}",
+        f"loadrt not names={','.join(f'head{r}-idle' for r in range(k))}",
+        # one loadrt a component: the logger's (logger.hal) instances are loaded here too
+        f"loadrt or2 names={','.join([f'head{r}-done' for r in range(k)] + ['log-or'])}",
+        f"loadrt logic names={','.join(['all-drilled', 'any-drilled'] + [f'log-any{g}' for g in range(ng)])}"
+        f" personality={','.join(hex(p) for p in [0x100 + k, 0x200 + k] + [0x200 + n for n in _log_groups(k)])}",
         "addf motion-command-handler servo-thread",
         "addf motion-controller servo-thread",
     ]
-    for j in range(n_joints):
-        lines.append(f"net j{j}-pos joint.{j}.motor-pos-cmd => joint.{j}.motor-pos-fb")
-    lines += [
-        "net estop-loop iocontrol.0.user-enable-out => iocontrol.0.emc-enable-in",
-        "net tool-prep-loop iocontrol.0.tool-prepare => iocontrol.0.tool-prepared",
-        "net tool-change-loop iocontrol.0.tool-change => iocontrol.0.tool-changed",
-    ]
+    for r in range(k):
+        lines += [f"addf head{r}-gate servo-thread", f"addf head{r}-idle servo-thread", f"addf head{r}-done servo-thread"]
+    lines += ["addf all-drilled servo-thread", "addf any-drilled servo-thread"]
+    lines.append(f"net go motion.digital-out-{go:02d}")
     for r in range(k):
         lines += [
-            f"newsig head{r}-dx float",
-            f"newsig head{r}-dy float",
-            f"newsig head{r}-fire bit",
-            f"newsig head{r}-fired u32",
-            f"newsig head{r}-bit-change bit",
-            f"newsig head{r}-bits u32",
+            f"net head{r}-dx motion.analog-out-{dx_output(r):02d}",
+            f"net head{r}-dy motion.analog-out-{dy_output(r):02d}",
+            f"net head{r}-drill-s motion.analog-out-{drill_output(r):02d}",
+            f"net head{r}-arm motion.digital-out-{arm_output(r):02d} => head{r}-gate.in0",
+            f"net go => head{r}-gate.in1",
+            f"net head{r}-fire head{r}-gate.out",
+            f"net head{r}-drilled => motion.digital-in-{ack_input(r):02d} head{r}-done.in1 any-drilled.in-{r:02d}",
+            f"net head{r}-arm => head{r}-idle.in",
+            f"net head{r}-idle head{r}-idle.out => head{r}-done.in0",
+            f"net head{r}-done head{r}-done.out => all-drilled.in-{r:02d}",
+            f"net head{r}-bit-change motion.digital-out-{bit_output(r, k):02d}",
+            f"net head{r}-bit-changed => motion.digital-in-{bit_ack_input(r, k):02d}",
         ]
+    lines += [
+        f"net all-drilled all-drilled.and => motion.digital-in-{all_input(k):02d}",
+        f"net any-drilled any-drilled.or => motion.digital-in-{any_input(k):02d}",
+        "net estop-loop iocontrol.0.user-enable-out => iocontrol.0.emc-enable-in",
+        "net tool-prep-loop iocontrol.0.tool-prepare => iocontrol.0.tool-prepared",
+        "net tool-change iocontrol.0.tool-change",
+        "net tool-changed => iocontrol.0.tool-changed",
+    ]
     return "\n".join(lines) + "\n"
 
 
-def _mcode_script(r: int, letter: str) -> str:
-    return (
-        "#!/bin/sh\n"
-        f"# M{MCODE_BASE + r} P<dx> Q<dy>: head {r} (axis {letter}) drills its point at offset (dx, dy)\n"
-        "# from its centre, in program units; LinuxCNC passes P and Q as $1 and $2 and waits for the exit.\n"
-        f'halcmd sets head{r}-dx "$1" || exit 1\n'
-        f'halcmd sets head{r}-dy "$2" || exit 1\n'
-        f"halcmd sets head{r}-fire 1 || exit 1\n"
-        "# the head's own HAL logic moves to the offset, plunges, retracts and clears head<r>-fire\n"
-        f"n=$(halcmd -s gets head{r}-fired 2>/dev/null || echo 0)\n"
-        f"halcmd sets head{r}-fired $((n + 1))\n"
-        f"halcmd sets head{r}-fire 0\n"
-        "exit 0\n"
-    )
+def _heads_sim_hal(k: int, n_joints: int, spec) -> str:
+    """Simulated joints (position loopback) and heads: the acknowledge follows fire after the drilling seconds."""
+    tool_s = float(spec.tool_change) if spec is not None else 0.0
+    bit_s = float(spec.bit_change_s) if spec is not None else 0.0
+    names = [f"head{r}-sim" for r in range(k)] + [f"head{r}-bit-sim" for r in range(k)] + ["tool-sim"]
+    lines = [
+        "# coverplan simulated machine: a real machine replaces this file with its drives and heads",
+        "# (the nets of coverplan.hal). Joints: position loopback. Head r: a timedelay whose output",
+        "# (head<r>-drilled) follows head<r>-fire after head<r>-drill-s seconds and drops with it; its",
+        f"# bit changer after {bit_s:g} s (the spec's bit_change_s), the tool changer after {tool_s:g} s.",
+    ]
+    lines += [f"net j{j}-pos joint.{j}.motor-pos-cmd => joint.{j}.motor-pos-fb" for j in range(n_joints)]
+    lines.append(f"loadrt timedelay names={','.join(names)}")
+    lines += [f"addf {n} servo-thread" for n in names]
+    for r in range(k):
+        lines += [
+            f"net head{r}-fire => head{r}-sim.in",
+            f"net head{r}-drill-s => head{r}-sim.on-delay",
+            f"setp head{r}-sim.off-delay 0",
+            f"net head{r}-drilled head{r}-sim.out",
+            f"net head{r}-bit-change => head{r}-bit-sim.in",
+            f"setp head{r}-bit-sim.on-delay {_num(bit_s)}",
+            f"setp head{r}-bit-sim.off-delay 0",
+            f"net head{r}-bit-changed head{r}-bit-sim.out",
+        ]
+    lines += [
+        "net tool-change => tool-sim.in",
+        f"setp tool-sim.on-delay {_num(tool_s)}",
+        "setp tool-sim.off-delay 0",
+        "net tool-changed tool-sim.out",
+    ]
+    return "\n".join(lines) + "\n"
 
 
-def _bit_mcode_script(r: int, letter: str) -> str:
+def _logger_hal(k: int, letters, n_joints: int) -> str:
+    """The fire log: a sampler row (controller clock, I/O, joints) at every edge of a fire or acknowledge."""
+    from .firelog import log_columns
+
+    cols = log_columns(k, letters)
+    watched = [f"head{r}-fire" for r in range(k)] + [f"head{r}-drilled" for r in range(k)]
+    watched += [f"head{r}-bit-change" for r in range(k)] + [f"head{r}-bit-changed" for r in range(k)]
+    edges = [f"log-edge{i}" for i in range(len(watched))]
+    groups = [edges[i : i + 16] for i in range(0, len(edges), 16)]  # logic takes at most 16 inputs
+    cfg = "".join("f" if c.kind == "float" else ("s" if c.kind == "s32" else "b") for c in cols)
+    lines = [
+        f"# coverplan fire log: one row to {FIRE_LOG} whenever a head's fire, acknowledge, bit change or",
+        "# bit-changed signal changes, with the controller's clock (servo periods, in seconds) and the",
+        "# joints' positions; the format is documented in coverplan.io.firelog (coverplan calibrate reads it)",
+        "loadrt integ names=log-clock",
+        f"loadrt edge names={','.join(edges)}",
+        "# log-any<g> (logic) and log-or (or2) are loaded by coverplan.hal (one loadrt a component)",
+        f"loadrt sampler depth=16000 cfg={cfg}",
+        "addf log-clock servo-thread",
+    ]
+    lines += [f"addf {e} servo-thread" for e in edges]
+    lines += [f"addf log-any{g} servo-thread" for g in range(len(groups))]
+    if len(groups) > 1:
+        lines += ["addf log-or servo-thread"]
+    lines.append("addf sampler.0 servo-thread")
+    lines.append("setp log-clock.in 1")
+    for i, (sig, e) in enumerate(zip(watched, edges, strict=True)):
+        g, j = divmod(i, 16)
+        lines += [f"setp {e}.both 1", f"net {sig} => {e}.in", f"net log-e{i} {e}.out => log-any{g}.in-{j:02d}"]
+    if len(groups) > 1:
+        lines += [
+            "net log-g0 log-any0.or => log-or.in0",
+            "net log-g1 log-any1.or => log-or.in1",
+            "net log-sample log-or.out => sampler.0.enable",
+        ]
+    else:
+        lines.append("net log-sample log-any0.or => sampler.0.enable")
+    for i, c in enumerate(cols):
+        lines.append(f"net {c.signal} {c.pin or ''} => sampler.0.pin.{i}".replace("  ", " "))
+    lines.append("loadusr sh fire-log.sh")
+    return "\n".join(lines) + "\n"
+
+
+def _logger_script(k: int, letters) -> str:
+    """``fire-log.sh``: the log's header line, then halsampler's rows."""
+    from .firelog import HEADER, log_columns
+
+    header = " ".join(["sample"] + [c.name for c in log_columns(k, letters)])
     return (
         "#!/bin/sh\n"
-        f"# M{BIT_MCODE_BASE + r}: head {r} (axis {letter}) gets a fresh bit of the size it carries (the last\n"
-        "# one reached its hit limit); LinuxCNC waits for the exit, so the machine stands still meanwhile.\n"
-        f"halcmd sets head{r}-bit-change 1 || exit 1\n"
-        "# the head's bit changer swaps the bit and clears head<r>-bit-change\n"
-        f"n=$(halcmd -s gets head{r}-bits 2>/dev/null || echo 0)\n"
-        f"halcmd sets head{r}-bits $((n + 1))\n"
-        f"halcmd sets head{r}-bit-change 0\n"
-        "exit 0\n"
+        "# started by logger.hal: the fire log's header, then every row of the sampler (coverplan.io.firelog)\n"
+        f'echo "{HEADER} {header}" > {FIRE_LOG}\n'
+        f"exec halsampler -t >> {FIRE_LOG}\n"
     )
 
 
@@ -389,30 +723,29 @@ def linuxcnc_config_folder(program) -> Path:
 
 def linuxcnc_config_names(heads: int) -> list[str]:
     """The names of the files :func:`linuxcnc_config` makes for ``heads`` heads."""
-    return ["coverplan.ini", "coverplan.hal", "tool.tbl"] + [f"M{MCODE_BASE + r}" for r in range(heads)]
+    return ["coverplan.ini", "coverplan.hal", "heads-sim.hal", "logger.hal", "fire-log.sh", "tool.tbl"]
 
 
 def linuxcnc_config(
-    plan, points, program_name: str, *, units: str = "mm", axes=None, program_dir: str = "."
+    plan, points, program_name: str, *, units: str = "mm", axes=None, program_dir: str = ".", spec=None
 ) -> dict[str, str]:
     """Files of a sample LinuxCNC configuration for the plan's machine, by name.
 
-    ``coverplan.ini``, ``coverplan.hal``, ``tool.tbl`` and the user M-code
-    scripts ``M100`` ... ``M1nn`` (one per head; to be made executable), and,
-    when the plan replaces worn bits, ``M150`` ... (a fresh bit for head r).
+    ``coverplan.ini`` (axis and joint limits from ``spec``, the machine's
+    kinematics, when given), ``coverplan.hal`` (motion with the heads' I/O),
+    ``heads-sim.hal`` (simulated joints and heads), ``logger.hal`` (the fire
+    log) and ``tool.tbl``.
     """
     k = plan.machine.heads
     letters = head_axes(k, axes, units=units)
-    files = {
-        "coverplan.ini": _ini(program_name, k, letters, units, program_dir),
+    return {
+        "coverplan.ini": _ini(program_name, k, letters, units, program_dir, spec),
         "coverplan.hal": _hal(k, letters, k + 1),
+        "heads-sim.hal": _heads_sim_hal(k, k + 1, spec),
+        "logger.hal": _logger_hal(k, letters, k + 1),
+        "fire-log.sh": _logger_script(k, letters),
         "tool.tbl": _tool_table(points),
     }
-    for r, a in enumerate(letters):
-        files[f"M{MCODE_BASE + r}"] = _mcode_script(r, a)
-        if getattr(plan, "bit_changes", None):
-            files[f"M{BIT_MCODE_BASE + r}"] = _bit_mcode_script(r, a)
-    return files
 
 
 def _comment_text(text: str) -> str:
@@ -432,23 +765,31 @@ def gcode_files(
     passes=None,
     title: str | None = None,
     config: bool = True,
+    spec=None,
 ) -> list[tuple[Path, bytes, int | None]]:
     """The program and, with ``config``, the LinuxCNC configuration beside it, as ``(path, data, mode)``.
 
     The configuration goes into the folder ``<path stem>-linuxcnc`` next to
-    the program (INI, HAL, tool table, executable ``M1nn`` scripts: mode 0o755).
+    the program (INI, the HAL files, tool table); ``spec`` is the machine's kinematics
+    (:func:`gcode_text`, :func:`linuxcnc_config`).
     """
     p = Path(os.fspath(path))
     out: list[tuple[Path, bytes, int | None]] = [
-        (p, gcode_text(plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title).encode(), None)
+        (p, gcode_text(
+                plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title, spec=spec
+            ).encode(),
+            None,
+        )
     ]
     if config:
         cfg_dir = p.parent / f"{p.stem}-linuxcnc"
         if cfg_dir.exists() and not cfg_dir.is_dir():
             raise InputError(f"{cfg_dir}: exists and is not a folder")
-        files = linuxcnc_config(plan, points, p.name, units=units, axes=axes, program_dir=str(p.parent.resolve()))
+        files = linuxcnc_config(
+            plan, points, p.name, units=units, axes=axes, program_dir=str(p.parent.resolve()), spec=spec
+        )
         for name, body in files.items():
-            out.append((cfg_dir / name, body.encode(), 0o755 if name.startswith("M") else None))
+            out.append((cfg_dir / name, body.encode(), 0o755 if name.endswith(".sh") else None))
     return out
 
 
@@ -464,6 +805,7 @@ def write_gcode(
     title: str | None = None,
     config: bool = True,
     force: bool = True,
+    spec=None,
 ) -> list[Path]:
     """Write :func:`gcode_files`: every text is made first, then all files are committed together.
 
@@ -475,7 +817,7 @@ def write_gcode(
     from .files import commit_files
 
     files = gcode_files(
-        path, plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title, config=config
+        path, plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title, config=config, spec=spec
     )
     commit_files(files, force=force)
     return [f for f, _, _ in files]
@@ -500,7 +842,15 @@ def gcode_targets(program: Path, heads: int, options: dict) -> dict:
 
 def render_gcode(job, target) -> list[tuple]:
     """The G-code output: the program and its LinuxCNC configuration, made first (a plan the machine
-    cannot take writes nothing)."""
+    cannot take writes nothing); a timed plan's kinematics give the settle, drilling seconds and limits."""
+    spec = getattr(job.plan.schedule, "spec", None)
     return gcode_files(
-        target, job.plan, job.points, units=job.gcode_units, axes=job.gcode_axes, passes=job.step_pass, title=job.title
+        target,
+        job.plan,
+        job.points,
+        units=job.gcode_units,
+        axes=job.gcode_axes,
+        passes=job.step_pass,
+        title=job.title,
+        spec=spec,
     )

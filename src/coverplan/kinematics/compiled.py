@@ -16,8 +16,10 @@ from ..machine import Machine
 
 __all__ = ["plan_seconds"]
 
-# kinematic parameter vector: delta, s_min, vx, ax, jx, vy, ay, jy, settle, tool_change (jerk <= 0: none)
-_KIN = 10
+# kinematic parameter vector: delta, s_min, vx, ax, jx, vy, ay, jy, settle, tool_change (jerk <= 0: none),
+# then the controller's: step_s, head_s, move_s, coordinated (1.0: one coordinated line),
+# machine-wide tool changes (1.0: one M6 changes every head's tool, when the step's tool differs from the last)
+_KIN = 15
 
 
 @njit(cache=True, nogil=True)
@@ -37,6 +39,26 @@ def _mt(d, v, a, j):
     if vp >= a * a / j:
         return 2.0 * (vp / a + a / j)
     return 4.0 * np.cbrt(d / (2.0 * j))
+
+
+@njit(cache=True, nogil=True)
+def _move(dx, dy, kin):
+    """Seconds of one step's move: the heads' largest ``dx`` and the table's ``dy`` (the model of ``kin``)."""
+    if kin[13] > 0.0:  # one coordinated line: path limits of the tightest axis (trapezoid)
+        v = np.inf
+        a = np.inf
+        if dx > 0.0:
+            v = min(v, kin[2] / dx)
+            a = min(a, kin[3] / dx)
+        if dy > 0.0:
+            v = min(v, kin[5] / dy)
+            a = min(a, kin[6] / dy)
+        if v == np.inf:
+            return 0.0
+        if a < v * v:
+            return 2.0 * np.sqrt(1.0 / a)
+        return 1.0 / v + v / a
+    return max(_mt(dx, kin[2], kin[3], kin[4]), _mt(dy, kin[5], kin[6], kin[7]))
 
 
 @njit(cache=True, nogil=True)
@@ -103,7 +125,21 @@ def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, 
     """
     k = CS.shape[1]
     delta, s_min = kin[0], kin[1]
-    vx, ax, jx, vy, ay, jy, settle, tchange = kin[2], kin[3], kin[4], kin[5], kin[6], kin[7], kin[8], kin[9]
+    settle, tchange = kin[8], kin[9]
+    step_s, head_s, move_s = kin[10], kin[11], kin[12]
+    nbusy_r = 0
+    tool_r = -1
+    if has_r:
+        for r in range(k):
+            if CS[m - 1, r] >= 0:
+                nbusy_r += 1
+                tool_r = tool[CS[m - 1, r]]
+    machine_wide = kin[14] > 0.0
+    mt = -1  # the machine's tool (machine-wide changes): the left neighbour's
+    if has_l:
+        for r in range(k):
+            if CS[0, r] >= 0:
+                mt = tool[CS[0, r]]
     s0 = 1 if has_l else 0
     s1 = m - 1 if has_r else m
     n = s1 - s0
@@ -113,8 +149,10 @@ def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, 
             dx = 0.0
             for r in range(k):
                 dx = max(dx, abs(cr[r] - cl[r]))
-            mv = max(_mt(dx, vx, ax, jx), _mt(abs(yr - yl), vy, ay, jy))
-            cost = mv + (settle if mv > 0 else 0.0)
+            mv = _move(dx, abs(yr - yl), kin)
+            cost = mv + (settle + kin[12] if mv > 0 else 0.0) + kin[10] + kin[11] * nbusy_r
+            if machine_wide and mt >= 0 and tool_r != mt:
+                cost += tchange
         return cost
     ja = np.empty(n)
     jb = np.empty(n)
@@ -170,21 +208,32 @@ def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, 
         row = CS[s0 + t]
         _centre_step(prev, row, pts, delta, s_min, ct, work)
         mv = 0.0
+        ctl = 0.0
         if has_l or t > 0:
             dx = 0.0
             for r in range(k):
                 dx = max(dx, abs(ct[r] - prev[r]))
-            mv = max(_mt(dx, vx, ax, jx), _mt(abs(ys[t] - yp), vy, ay, jy))
+            mv = _move(dx, abs(ys[t] - yp), kin)
+            ctl = step_s + (move_s if mv > 0 else 0.0)
         dw = 0.0
         change = False
         for r in range(k):
             p = row[r]
             if p >= 0:
                 dw = max(dw, dwell[p])
-                if lt[r] >= 0 and tool[p] != lt[r]:
+                if machine_wide:
+                    if mt >= 0 and tool[p] != mt:
+                        change = True
+                elif lt[r] >= 0 and tool[p] != lt[r]:
                     change = True
                 lt[r] = tool[p]
-        cost += mv + (settle if mv > 0 else 0.0) + (tchange if change else 0.0) + dw
+                if has_l or t > 0:
+                    ctl += head_s
+        if machine_wide:
+            for r in range(k):
+                if row[r] >= 0:
+                    mt = tool[row[r]]
+        cost += mv + (settle if mv > 0 else 0.0) + (tchange if change else 0.0) + dw + ctl
         if write:
             for r in range(k):
                 oc[t, r] = ct[r]
@@ -196,8 +245,10 @@ def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, 
         dx = 0.0
         for r in range(k):
             dx = max(dx, abs(cr[r] - prev[r]))
-        mv = max(_mt(dx, vx, ax, jx), _mt(abs(yr - yp), vy, ay, jy))
-        cost += mv + (settle if mv > 0 else 0.0)
+        mv = _move(dx, abs(yr - yp), kin)
+        cost += mv + (settle + move_s if mv > 0 else 0.0) + step_s + head_s * nbusy_r
+        if machine_wide and mt >= 0 and tool_r != mt:
+            cost += tchange
     return cost
 
 
@@ -214,6 +265,7 @@ def _retime(S, P, T, pts, dwell, tool, kin, C, Y):
 def _kin_vector(spec, machine: Machine) -> np.ndarray:
     if spec is None:
         return np.zeros(_KIN)
+    ctl = getattr(spec, "controller", None)
     delta = machine.delta if spec.delta is None else spec.delta
     s_min = machine.s_min if spec.s_min is None else spec.s_min
     return np.array(
@@ -228,6 +280,11 @@ def _kin_vector(spec, machine: Machine) -> np.ndarray:
             spec.y.jerk or 0.0,
             spec.settle,
             spec.tool_change,
+            0.0 if ctl is None else ctl.step_s,
+            0.0 if ctl is None else ctl.head_s,
+            0.0 if ctl is None else ctl.move_s,
+            1.0 if ctl is not None and ctl.coordinated else 0.0,
+            1.0 if ctl is not None else 0.0,
         ],
         dtype=np.float64,
     )

@@ -98,6 +98,8 @@ class TimeReport:
         Synchronous only: (T, 5) seconds of each step spent in ``move``,
         ``settle``, ``tool_change``, ``bit_change`` and ``dwell`` (the rows
         sum to the makespan, without the closing move).
+    spec
+        The machine it was timed on.
     """
 
     policy: str
@@ -114,6 +116,7 @@ class TimeReport:
     utilisation: np.ndarray | None = None
     motion: Motion | None = field(default=None, repr=False)
     parts: np.ndarray | None = field(default=None, repr=False)
+    spec: MachineSpec | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
         """Summary numbers, JSON-ready (no per-step arrays)."""
@@ -219,7 +222,7 @@ def time_plan(
     ty = _table_offsets(ys, busy, delta)
     cx = xs.copy() if geometry == "paper" else _centres(xs, busy, delta, s_min)
     d_step = np.where(busy, dw[np.where(busy, steps, 0)], 0.0)
-    tc = np.where(_tool_changes(steps, busy, tl), spec.tool_change, 0.0)
+    tc = np.where(_tool_changes(steps, busy, tl, machine_wide=spec.controller is not None), spec.tool_change, 0.0)
     tc_tool = tc
     if spec.bit_change_s > 0:
         from ..order.bits import bit_change_matrix, plan_bit_changes
@@ -256,20 +259,59 @@ def bit_stop_seconds(plan, points, spec) -> float:
     if not changes:
         return 0.0
     steps = np.asarray(plan.steps, dtype=np.int64)
-    tc = np.where(_tool_changes(steps, steps >= 0, tool), float(spec.tool_change), 0.0).max(axis=1)
+    wide = getattr(spec, "controller", None) is not None
+    tc = np.where(_tool_changes(steps, steps >= 0, tool, machine_wide=wide), float(spec.tool_change), 0.0).max(axis=1)
     ts = np.unique([int(t) for _, t in changes])
     return float(np.maximum(bc_s - tc[ts], 0.0).sum())
 
 
-def _tool_changes(steps: np.ndarray, busy: np.ndarray, tool: np.ndarray) -> np.ndarray:
-    """(T, K): True where a head's tool differs from the last one it used."""
+def _tool_changes(steps: np.ndarray, busy: np.ndarray, tool: np.ndarray, *, machine_wide: bool = False) -> np.ndarray:
+    """(T, K): True where a head's tool differs from the last one it used.
+
+    ``machine_wide`` (a machine run by a controller, :class:`~coverplan.kinematics.spec.ControllerSpec`):
+    one tool change (``M6``) changes every head's tool, so a step whose tool differs from the
+    previous step's changes for every head, and a head that comes back after a pass without it
+    does not change again.
+    """
     change = np.zeros(steps.shape, dtype=bool)
+    if machine_wide:
+        step_tool = np.where(busy, tool[np.where(busy, steps, 0)], -1).max(axis=1)
+        change[1:, :] = (step_tool[1:] != step_tool[:-1])[:, None]
+        return change
     for r in range(steps.shape[1]):
         rows = np.flatnonzero(busy[:, r])
         if rows.size > 1:
             tt = tool[steps[rows, r]]
             change[rows[1:], r] = tt[1:] != tt[:-1]
     return change
+
+
+def _line_phases(dx: float, dy: float, spec: MachineSpec) -> list:
+    """Phases of a coordinated line over the unit path: the heads' largest move ``dx``, the table's ``dy``.
+
+    LinuxCNC's traverse: the path speed and acceleration are the tightest of the axes'
+    (``min v_i / d_i``, ``min a_i / d_i``), with a trapezoidal profile (no jerk limit).
+    """
+    v, a = math.inf, math.inf
+    for d, lim in ((dx, spec.x), (dy, spec.y)):
+        if d > 0:
+            v, a = min(v, lim.vmax / d), min(a, lim.amax / d)
+    if not math.isfinite(v):
+        return []
+    if a < v * v:
+        ta = math.sqrt(1.0 / a)
+        spec_ph = [(ta, a), (ta, -a)]
+    else:
+        ta = v / a
+        spec_ph = [(ta, a), (1.0 / v - v / a, 0.0), (ta, -a)]
+    phases, p, vel = [], 0.0, 0.0
+    for dt, acc in spec_ph:
+        if dt <= 0:
+            continue
+        phases.append((dt, p, vel, acc, 0.0))
+        p += vel * dt + acc * dt * dt / 2
+        vel += acc * dt
+    return [(dt, p0 / p, v0 / p, a0 / p, 0.0) for dt, p0, v0, a0, _ in phases]
 
 
 def _duration(phases) -> float:
@@ -346,8 +388,31 @@ class _Schedule:
         self.table.move(t0, ph, float(y_from), math.copysign(1.0, dy))
         return _duration(ph)
 
+    def coordinated_move(self, t: int, t0: float) -> float:
+        """Step t's move as one coordinated line (LinuxCNC's traverse): every axis on one profile.
+
+        The path (0 to 1) is a trapezoid whose speed and acceleration are the tightest of the
+        moving axes' (``v_i / d_i``, ``a_i / d_i``); each axis follows it scaled by its distance.
+        """
+        dxs = self.cx[t] - self.cx[t - 1]
+        dy = float(self.ty[t] - self.ty[t - 1])
+        dmax = float(np.abs(dxs).max()) if self.k else 0.0
+        ph = _line_phases(dmax, abs(dy), self.spec)
+        if not ph:
+            return 0.0
+        for r in range(self.k):
+            if dxs[r] != 0:
+                self.heads[r].move(t0, ph, float(self.cx[t - 1, r]), float(dxs[r]))
+        if dy != 0:
+            self.table.move(t0, ph, float(self.ty[t - 1]), dy)
+        return _duration(ph)
+
     def barrier_moves(self, t: int, t0: float) -> tuple[float, float, float]:
         """Start every move of step t at t0 (the synchronous pattern): (x time, move time, settle)."""
+        ctl = self.spec.controller
+        if ctl is not None and ctl.coordinated and t > 0:
+            m = self.coordinated_move(t, t0)
+            return m, m, (self.spec.settle if m > 0 else 0.0)
         t_y = self.move_table(self.ty[t - 1], self.ty[t], t0) if t > 0 else 0.0
         t_x = self.move_heads(list(range(self.k)), self.cx[t - 1], self.cx[t], t0) if t > 0 else 0.0
         m = max(t_x, t_y)
@@ -356,10 +421,20 @@ class _Schedule:
 
     # -- steps ---------------------------------------------------------------
 
+    def controller_seconds(self, t: int, moved: bool) -> float:
+        """What the controller adds before step t fires (:class:`~coverplan.kinematics.spec.ControllerSpec`)."""
+        ctl = self.spec.controller
+        if ctl is None or t == 0:
+            return 0.0
+        return ctl.step_s + ctl.head_s * int(self.busy[t].sum()) + (ctl.move_s if moved else 0.0)
+
     def synchronous_step(self, t: int) -> None:
-        """Step t of ``synchronous``: everything starts when the last head is free."""
+        """Step t of ``synchronous``: everything starts when the last head is free.
+
+        The controller's seconds (:meth:`controller_seconds`) are counted with the settle."""
         t0 = float(self.free.max())
         t_x, m, settle = self.barrier_moves(t, t0)
+        settle += self.controller_seconds(t, m > 0)
         tchange = float(self.tc[t].max())
         ttool = float(self.tc_tool[t].max())
         go = t0 + m + tchange + settle
@@ -467,6 +542,7 @@ class _Schedule:
             util,
             motion,
             self.parts if self.policy == "synchronous" else None,
+            self.spec,
         )
 
     def _totals(self) -> dict:

@@ -63,6 +63,54 @@ class AxisLimits:
             object.__setattr__(self, name, v)
 
 
+@dataclass(frozen=True)
+class ControllerSpec:
+    """What the controller adds to the motion: LinuxCNC running the synchronised program.
+
+    Measured on LinuxCNC's trajectory planner (``benchmarks/bench_linuxcnc.py``); fitted to a
+    machine's own fire log by ``coverplan calibrate``.
+
+    Parameters
+    ----------
+    step_s
+        Seconds every step adds (after the first): the handshake around the firing (the task
+        cycles of the ``M66`` waits, the ``go`` output on and off).
+    head_s
+        Seconds each busy head of a step adds (its acknowledge waits).
+    move_s
+        Seconds each step with a traverse adds (the trajectory planner's start and stop).
+    coordinated
+        Time a move as one coordinated line, as LinuxCNC's planner does: all axes start and end
+        together, the path's speed and acceleration limited by whichever axis is tightest for
+        each (``t = trapezoid(1, min v_i/d_i, min a_i/d_i)``); False: the larger of the table's
+        and the heads' own rest-to-rest times.
+    servo_period, task_cycle
+        The controller's periods (s): written into the sample configuration's INI.
+    ack_timeout
+        Seconds a head may take beyond its hole's drilling seconds before the program stops.
+    """
+
+    step_s: float = 0.0
+    head_s: float = 0.0
+    move_s: float = 0.0
+    coordinated: bool = False
+    servo_period: float = 0.001
+    task_cycle: float = 0.001
+    ack_timeout: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ("step_s", "head_s", "move_s"):
+            object.__setattr__(self, name, _nonneg(f"controller.{name}", getattr(self, name)))
+        for name in ("servo_period", "task_cycle", "ack_timeout"):
+            v = _nonneg(f"controller.{name}", getattr(self, name))
+            if v <= 0:
+                raise InputError(f"controller.{name} must be a number of seconds > 0, got {v!r}")
+            object.__setattr__(self, name, v)
+        if not isinstance(self.coordinated, (bool, np.bool_)):
+            raise InputError(f"controller.coordinated must be true or false, got {self.coordinated!r}")
+        object.__setattr__(self, "coordinated", bool(self.coordinated))
+
+
 @renamed_fields({"robots": "heads"})
 @dataclass(frozen=True)
 class MachineSpec:
@@ -94,6 +142,8 @@ class MachineSpec:
         K, or None (take it from the plan / the command line).
     name, description
         Free text.
+    controller
+        :class:`ControllerSpec`: what the controller adds to every step, or None (nothing).
     """
 
     x: AxisLimits
@@ -107,6 +157,7 @@ class MachineSpec:
     heads: int | None = None
     name: str = ""
     description: str = ""
+    controller: ControllerSpec | None = None
 
     def __post_init__(self) -> None:
         for name in ("settle", "tool_change", "bit_change_s"):
@@ -160,6 +211,7 @@ _SECTIONS: dict[str, tuple[str, ...]] = {
     "x": ("vmax", "amax", "jerk"),
     "y": ("vmax", "amax", "jerk"),
     "process": ("settle", "dwell", "tool_change", "bit_change_s"),
+    "controller": ("step_s", "head_s", "move_s", "coordinated", "servo_period", "task_cycle", "ack_timeout"),
 }
 
 
@@ -197,6 +249,12 @@ def _spec_from_dict(d: dict, where: str) -> MachineSpec:
     for k in ("name", "description"):
         if k in m and not isinstance(m[k], str):
             raise InputError(f"{where}: machine.{k} must be a string")
+    controller = None
+    if "controller" in d:
+        try:
+            controller = ControllerSpec(**d["controller"])
+        except (InputError, TypeError) as e:
+            raise InputError(f"{where}: [controller] {e}") from None
     try:
         return MachineSpec(
             x=axes["x"],
@@ -210,6 +268,7 @@ def _spec_from_dict(d: dict, where: str) -> MachineSpec:
             heads=m.get("robots"),
             name=m.get("name", ""),
             description=m.get("description", ""),
+            controller=controller,
         )
     except InputError as e:
         raise InputError(f"{where}: {e}") from None
@@ -234,6 +293,11 @@ def load_machine_spec(path) -> MachineSpec:
         dwell = 0.15         # s per hole, or a table: dwell = {default = 0.15, T02 = 0.3}
         tool_change = 8.0    # s per tool change of a head
         bit_change_s = 6.0   # s per stop that gives heads a fresh bit of the same size
+        [controller]         # optional: what the controller adds (ControllerSpec)
+        step_s = 0.004       # s per step (the handshake around the firing)
+        head_s = 0.002       # s per busy head of a step
+        move_s = 0.001       # s per step with a traverse
+        coordinated = true   # moves as LinuxCNC's coordinated lines
 
     Parameters
     ----------
