@@ -1,166 +1,217 @@
 """The G-code program run on LinuxCNC itself: the simulator, headless, with the sample configuration.
 
-``--gcode-out`` writes the program and a sample configuration beside it (INI, HAL, tool table, the
-user M-code scripts ``M100``, ``M101``).  Here that configuration is started with Debian's
-``linuxcnc`` (``linuxcnc-uspace``: POSIX threads, no realtime kernel), derived for a run without a
-screen: ``[DISPLAY] DISPLAY`` is ``tests/linuxcnc_sim.py`` (it drives the controller through the
-``linuxcnc`` Python module: E-stop reset, machine on, home, AUTO run to the end), and each user
-M-code script is wrapped so that, after the sample script itself has run (it sets the head's HAL
-signals), it appends ``head P Q`` and the joints' positions to a log.  The log must be the plan's
-holes: every firing once, per head in the plan's order, each at its point.
+``--gcode-out`` writes the program and a sample configuration beside it (INI, the machine's HAL, the
+simulated heads' HAL, the fire logger's HAL, tool table).  Here that configuration is started with
+Debian's ``linuxcnc`` (``linuxcnc-uspace``: POSIX threads, no realtime kernel), derived for a run
+without a screen (``tests/linuxcnc_run.py``): ``[DISPLAY] DISPLAY`` is ``tests/linuxcnc_sim.py``.
+The controller's fire log (:mod:`coverplan.io.firelog`, written by a HAL sampler in the servo
+thread) must be the plan's holes: every hole fired once, by its head, in the plan's order, at its
+point (centre + dx, table + dy within 2 µm), the heads of a step in one servo period.  Quantities
+read from the log are the controller's (servo periods), never the wall clock.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import pwd
-import re
+import configparser
 import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA, ROOT, assert_valid_plan
-from scipy.spatial import cKDTree
+from conftest import DATA, assert_valid_plan
+from linuxcnc_run import another_running, derive_sim, missing, prepare, run_linuxcnc
 
-from coverplan.io.gcode import MCODE_BASE, TABLE_AXIS, head_axes, write_gcode
+from coverplan.io.gcode import TABLE_AXIS, head_axes, write_gcode
 
-DEBIAN_PYTHON = "/usr/bin/python3"
-DRIVER = ROOT / "tests" / "linuxcnc_sim.py"
-BOARD = DATA / "excellon" / "boards" / "ulx3s-PTH.drl"
-AXES = "XYZABCUVW"
-
-
-def _missing() -> str | None:
-    if shutil.which("linuxcnc") is None or shutil.which("halcmd") is None:
-        return "LinuxCNC is not installed (apt-get install linuxcnc-uspace): no linuxcnc / halcmd on PATH"
-    r = subprocess.run([DEBIAN_PYTHON, "-c", "import linuxcnc"], capture_output=True, text=True)
-    if r.returncode != 0:
-        return (
-            f"{DEBIAN_PYTHON} cannot import LinuxCNC's linuxcnc module: " + (r.stderr.strip() or "?").splitlines()[-1]
-        )
-    return None
+BOARDS = DATA / "excellon" / "boards"
+MISSING = missing()
+needs_linuxcnc = pytest.mark.skipif(MISSING is not None, reason=MISSING or "")
 
 
-MISSING = _missing() if os.path.exists(DEBIAN_PYTHON) else f"{DEBIAN_PYTHON} is missing"
+def _plan(file: str, k: int, s_min: float, first: int | None = None):
+    import coverplan
+    from coverplan.io.pointset import PointSet
+
+    if not (BOARDS / file).is_file():
+        pytest.skip("shared Excellon data not present")
+    ps = coverplan.read_points(BOARDS / file)
+    if first is not None:  # the board's first holes: a short run
+        ps = PointSet(xy=ps.xy[:first], tool=ps.tool[:first], tools=ps.tools, fmt=ps.fmt)
+    plan = coverplan.solve(ps, coverplan.Machine(heads=k, delta=8.0, s_min=s_min), split="greedy", search="none", seed=0)
+    assert_valid_plan(ps.xy, plan)
+    return ps, plan
 
 
-def _wrap_mcodes(cfg: Path, k: int, log: Path) -> None:
-    """Each ``M1rr`` becomes: the sample script, then one log line ``r P Q joint0 joint1 ...``."""
-    joints = " ".join(f"$(halcmd -s getp joint.{j}.pos-fb)" for j in range(k + 1))
-    for r in range(k):
-        m = cfg / f"M{MCODE_BASE + r}"
-        sample = cfg / f"sample-M{MCODE_BASE + r}"
-        m.rename(sample)
-        m.write_text(f'#!/bin/sh\n"{sample}" "$@" || exit 1\necho "{r} $1 $2 {joints}" >> "{log}"\n')
-        m.chmod(0o755)
+def _window(ps, plan, *, idle: int, length: int):
+    """A stretch of ``plan`` (its points only) that starts with steps where head ``idle`` has nothing to do."""
+    from coverplan.io.pointset import PointSet
+    from coverplan.plan import Plan
+
+    busy = plan.steps[:, idle] >= 0
+    t0 = next(t for t in range(plan.n_steps - 3) if not busy[t : t + 3].any() and busy[t : t + length].any())
+    steps = plan.steps[t0 : t0 + length]
+    keep = np.unique(steps[steps >= 0])
+    new = np.full(ps.n, -1, dtype=np.int64)
+    new[keep] = np.arange(keep.size)
+    sub = PointSet(xy=ps.xy[keep], tool=ps.tool[keep], tools=ps.tools, fmt=ps.fmt)
+    steps = np.where(steps >= 0, new[np.maximum(steps, 0)], -1)
+    return sub, Plan(machine=plan.machine, n_points=keep.size, steps=steps, positions=plan.positions[t0 : t0 + length])
 
 
-def _derive_sim(cfg: Path) -> None:
-    """The sample INI with the headless driver as its display (everything else as written)."""
-    ini = cfg / "coverplan.ini"
-    text = ini.read_text()
-    assert re.search(r"^DISPLAY = axis$", text, re.M), "the sample INI names its display"
-    ini.write_text(re.sub(r"^DISPLAY = axis$", f"DISPLAY = {DRIVER}", text, flags=re.M))
+def _run(plan, ps, spec, *, break_head: int | None = None, timeout: float = 1800):
+    """Write, derive and run the program; returns (run, the fire log or None)."""
+    from coverplan.io.firelog import read_fire_log
 
-
-def _run_linuxcnc(cfg: Path, program: Path, result: Path, home: Path, timeout: float) -> subprocess.CompletedProcess:
-    env = dict(
-        os.environ,
-        COVERPLAN_SIM_PROGRAM=str(program),
-        COVERPLAN_SIM_RESULT=str(result),
-        COVERPLAN_SIM_TIMEOUT=str(timeout),
-        HOME=str(home),  # linuxcnc_print.txt and linuxcnc_debug.txt go here
-    )
-    env.pop("DISPLAY", None)
-    if os.geteuid() == 0:  # rtapi_app refuses root without a user to drop to
-        env["RTAPI_UID"] = str(pwd.getpwnam("nobody").pw_uid)
-        env["RTAPI_FIFO_PATH"] = str(home / "fifo" / "rtapi_fifo")
-    proc = subprocess.Popen(
-        ["linuxcnc", str(cfg / "coverplan.ini")],
-        cwd=cfg,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-    )
+    if another_running():
+        pytest.skip("another LinuxCNC is running on this machine (one controller at a time shares its memory)")
+    work = Path(tempfile.mkdtemp(prefix="coverplan-linuxcnc-"))
     try:
-        out, _ = proc.communicate(timeout=timeout + 120)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, 15)  # the run this test started, and only it
-        out, _ = proc.communicate(timeout=60)
-        pytest.fail(f"LinuxCNC did not finish within {timeout + 120:g} s:\n{out[-2000:]}")
-    return subprocess.CompletedProcess(proc.args, proc.returncode, out, "")
+        prepare(work)
+        program = work / "board.ngc"
+        write_gcode(program, plan, ps, spec=spec, passes=plan.step_pass, title="a board on LinuxCNC")
+        cfg = work / "board-linuxcnc"
+        derive_sim(cfg)
+        if break_head is not None:  # the head's acknowledge net loses its writer: the head never acknowledges
+            sim = cfg / "heads-sim.hal"
+            line = f"net head{break_head}-drilled head{break_head}-sim.out"
+            text = sim.read_text()
+            assert line in text
+            sim.write_text(text.replace(line + "\n", ""))
+        run = run_linuxcnc(cfg, program, work, timeout=timeout)
+        if run.result is None:  # the display never ran: LinuxCNC itself could not start here
+            pytest.skip("LinuxCNC's simulator could not start in this container: " + run.why_not)
+        log = read_fire_log(run.log) if run.log.exists() and run.log.stat().st_size else None
+        ini = (cfg / "coverplan.ini").read_text()
+        return run, log, ini
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
-def _why_not_started(home: Path, out: str) -> str:
-    """The lines of LinuxCNC's output that say why it could not start."""
-    text = out
-    for name in ("linuxcnc_print.txt", "linuxcnc_debug.txt"):
-        f = home / name
-        if f.exists():
-            text += "\n" + f.read_text(errors="replace")
-    keys = ("fail", "error", "refus", "cannot", "can't", "not ", "denied", "exited")
-    lines = [ln.strip() for ln in text.splitlines() if any(k in ln.lower() for k in keys)]
-    return "; ".join(dict.fromkeys(lines))[:1500] or text.strip()[-1500:]
+def _check_log(log, plan, ps):
+    """Every hole fired once, by its head, in the plan's order, at its point; the heads of a step together."""
+    from coverplan.io.firelog import fire_events, step_events
+    from coverplan.kinematics import head_placement
+
+    k = plan.machine.heads
+    letters = head_axes(k)
+    ev = fire_events(log)
+    axes = ev.joint_axes
+    centres, table = head_placement(plan)
+    for r in range(k):
+        rows = np.flatnonzero(plan.steps[:, r] >= 0)
+        holes = plan.steps[rows, r]
+        assert len(ev.fire[r]) == len(holes), f"head {r} fired {len(ev.fire[r])} times, the plan has {len(holes)}"
+        assert len(ev.ack[r]) == len(holes), f"head {r} acknowledged {len(ev.ack[r])} times"
+        centre = ev.joints[r][:, axes.index(letters[r])]
+        table_y = ev.joints[r][:, axes.index(TABLE_AXIS)]
+        np.testing.assert_allclose(centre, centres[rows, r], atol=1e-3)  # the controller's own positions
+        np.testing.assert_allclose(table_y, table[rows], atol=1e-3)
+        miss = np.hypot(centre + ev.dx[r] - ps.xy[holes, 0], table_y + ev.dy[r] - ps.xy[holes, 1])
+        assert miss.max() < 2e-3, (r, float(miss.max()))
+    st = step_events(log)
+    assert len(st.t) == plan.n_steps
+    assert (st.heads == (plan.steps >= 0)).all(), "every step's heads fired, and only they"
+    period = float(np.min(np.diff(np.unique(log.col("t")))))  # the servo period, on the controller's clock
+    assert st.spread.max() <= period * 1.001, "the heads of a step fire within one servo period"
+    assert (st.done > st.t).all() and (st.t[1:] > st.done[:-1]).all(), "a step fires after the last one is done"
+
+
+CASES = [
+    ("ulx3s-PTH.drl", 2, 40.0),
+    ("olimex_stm32mp157-olinuxino-lime2_revB1-PTH.drl", 3, 40.0),
+]
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(MISSING is not None, reason=MISSING or "")
-def test_a_real_board_runs_on_the_linuxcnc_simulator():
-    import coverplan
-    from coverplan.kinematics import head_placement
+@needs_linuxcnc
+@pytest.mark.parametrize("file, k, s_min", CASES, ids=["ulx3s-K2", "stm32mp157-K3"])
+def test_a_real_board_runs_on_the_linuxcnc_simulator(file, k, s_min):
+    from coverplan.kinematics import preset
 
-    if shutil.which("linuxcnc") and subprocess.run(["pgrep", "-x", "milltask"], capture_output=True).returncode == 0:
-        pytest.skip("another LinuxCNC is running on this machine (one controller at a time shares its memory)")
-    ps = coverplan.read_points(BOARD)
-    machine = coverplan.Machine(heads=2, delta=8.0, s_min=40.0)
-    plan = coverplan.solve(ps, machine, split="greedy", search="none", time_limit=20, seed=0)
+    ps, plan = _plan(file, k, s_min)
+    busy = (plan.steps >= 0).sum(axis=1)
+    assert (busy == k).sum() > 50, "a program where all heads work together"
+    spec = preset("mechanical")
+    run, log, _ = _run(plan, ps, spec)
+    res = run.result
+    assert res["error"] is None, f"{res}\n{run.output[-1500:]}"
+    assert res["stage"] == "done" and not res["errors"], res
+    assert log is not None, "the fire log"
+    _check_log(log, plan, ps)
+
+
+@pytest.mark.slow
+@needs_linuxcnc
+def test_a_head_that_never_acknowledges_stops_the_run_naming_head_and_step():
+    from dataclasses import replace
+
+    from coverplan.kinematics import preset
+    from coverplan.kinematics.spec import ControllerSpec
+
+    ps, plan = _window(*_plan("ulx3s-PTH.drl", 2, 40.0), idle=1, length=40)
     assert_valid_plan(ps.xy, plan)
-    steps = np.asarray(plan.steps).reshape(-1, 2)
-    assert ((steps >= 0).sum(axis=1) == 2).sum() > 100, "a program where both heads work together"
-    work = Path(tempfile.mkdtemp(prefix="coverplan-linuxcnc-"))
-    try:
-        os.chmod(work, 0o755)
-        (work / "fifo").mkdir()
-        os.chmod(work / "fifo", 0o1777)  # rtapi_app runs as the dropped-to user
-        program = work / "board.ngc"
-        write_gcode(program, plan, ps, title="ulx3s-PTH on two heads")
-        cfg = work / "board-linuxcnc"
-        log, result = work / "fired.log", work / "result.json"
-        _wrap_mcodes(cfg, 2, log)
-        _derive_sim(cfg)
-        run = _run_linuxcnc(cfg, program, result, work, timeout=900)
-        if not result.exists():  # the display never ran: LinuxCNC itself could not start here
-            pytest.skip("LinuxCNC's simulator could not start in this container: " + _why_not_started(work, run.stdout))
-        res = json.loads(result.read_text())
-        assert res["error"] is None, f"{res}\n{run.stdout[-1500:]}"
-        assert res["stage"] == "done" and not res["errors"], res
+    t1 = int(np.flatnonzero(plan.steps[:, 1] >= 0)[0])  # head 1's first step
+    assert t1 >= 2
+    spec = replace(preset("mechanical"), controller=ControllerSpec(ack_timeout=0.5))
+    run, log, _ = _run(plan, ps, spec, break_head=1, timeout=600)
+    res = run.result
+    msgs = " | ".join(res["errors"])
+    assert f"head 1 did not acknowledge its hole at step {t1} " in msgs, (res, run.output[-1500:])
+    assert log is not None
+    from coverplan.io.firelog import fire_events
 
-        letters = head_axes(2)
-        coords = [a for a in AXES if a in (TABLE_AXIS, *letters)]  # joint j is the j-th of XYZABCUVW used
-        rows = [ln.split() for ln in log.read_text().splitlines()] if log.exists() else []
-        fired = [(int(r[0]), float(r[1]), float(r[2]), *map(float, r[3:])) for r in rows]
-        expected = [(r, int(steps[t, r])) for t in range(len(steps)) for r in range(2) if steps[t, r] >= 0]
-        assert len(fired) == len(expected) == ps.n, (len(fired), len(expected))
-        centres, table = head_placement(plan)
-        t_of = [t for t in range(len(steps)) for r in range(2) if steps[t, r] >= 0]
-        for (head, dx, dy, *joint), (r, p), t in zip(fired, expected, t_of, strict=True):
-            assert head == r
-            centre = joint[coords.index(letters[r])]
-            table_y = joint[coords.index(TABLE_AXIS)]
-            assert abs(centre - centres[t, r]) < 1e-3 and abs(table_y - table[t]) < 1e-3  # the controller's own
-            assert np.hypot(centre + dx - ps.xy[p, 0], table_y + dy - ps.xy[p, 1]) < 2e-3, (t, r, p)
-        # per head, the holes the controller drilled (the nearest hole of each firing) in the plan's order
-        at = np.array([(j[coords.index(letters[h])] + dx, j[coords.index(TABLE_AXIS)] + dy) for h, dx, dy, *j in fired])
-        dist, hole = cKDTree(ps.xy).query(at)
-        assert dist.max() < 2e-3 and sorted(hole.tolist()) == list(range(ps.n)), "every hole fired once"
-        for r in range(2):
-            drilled = [int(q) for (h, *_), q in zip(fired, hole, strict=True) if h == r]
-            assert drilled == [int(q) for q in steps[:, r] if q >= 0]
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
+    ev = fire_events(log)
+    assert len(ev.fire[1]) == 1 and len(ev.ack[1]) == 0, "head 1 fired once and never acknowledged"
+    assert len(ev.fire[0]) == int((plan.steps[: t1 + 1, 0] >= 0).sum()), "nothing fired after the stop"
+
+
+def test_the_ini_limits_are_the_machine_spec(tmp_path):
+    """The controller's axis and joint limits are the kinematics the plan was timed with."""
+    from dataclasses import replace
+
+    from coverplan.kinematics import AxisLimits, preset
+    from coverplan.kinematics.spec import ControllerSpec
+
+    ps, plan = _plan("ulx3s-PTH.drl", 3, 40.0, first=80)
+    for units, scale in (("mm", 1.0), ("inch", 1 / 25.4)):
+        for spec in (
+            preset("mechanical"),
+            preset("laser"),
+            replace(
+                preset("mechanical"),
+                x=AxisLimits(433.3, 4321.0, 1e5),
+                controller=ControllerSpec(servo_period=0.0005, task_cycle=0.002),
+            ),
+        ):
+            prog = tmp_path / f"b-{units}.ngc"
+            write_gcode(prog, plan, ps, spec=spec, units=units)
+            text = (tmp_path / f"b-{units}-linuxcnc" / "coverplan.ini").read_text()
+            ini = configparser.ConfigParser(strict=False, inline_comment_prefixes=None)
+            ini.read_string(text)
+            coords = ini["TRAJ"]["COORDINATES"].split()
+            letters = head_axes(3)
+            assert sorted(coords) == sorted((TABLE_AXIS, *letters))
+            for j, a in enumerate(coords):
+                lim = spec.y if a == TABLE_AXIS else spec.x
+                for sec in (f"AXIS_{a}", f"JOINT_{j}"):
+                    assert float(ini[sec]["MAX_VELOCITY"]) == pytest.approx(lim.vmax * scale, rel=1e-9)
+                    assert float(ini[sec]["MAX_ACCELERATION"]) == pytest.approx(lim.amax * scale, rel=1e-9)
+            ctl = spec.controller or ControllerSpec()
+            assert int(ini["EMCMOT"]["SERVO_PERIOD"]) == round(ctl.servo_period * 1e9)
+            assert float(ini["TASK"]["CYCLE_TIME"]) == pytest.approx(ctl.task_cycle)
+            # the path speed cap of a coordinated traverse never binds: above the axes' root sum square
+            xyz = [a for a in coords if a in "XYZ"]
+            rss = np.sqrt(sum(((spec.y if a == TABLE_AXIS else spec.x).vmax * scale) ** 2 for a in xyz))
+            assert float(ini["TRAJ"]["MAX_LINEAR_VELOCITY"]) >= rss
+            if spec.x.jerk is not None:
+                assert "# NOT EXPRESSED: the x (heads) jerk limit 100000 mm/s^3" in text
+            else:
+                assert "NOT EXPRESSED" not in text
+
+
+def test_without_kinematics_the_ini_says_its_limits_are_placeholders(tmp_path):
+    ps, plan = _plan("ulx3s-PTH.drl", 2, 40.0, first=40)
+    write_gcode(tmp_path / "b.ngc", plan, ps)
+    text = (tmp_path / "b-linuxcnc" / "coverplan.ini").read_text()
+    assert "NOT EXPRESSED: no machine kinematics were given: these limits are placeholders" in text

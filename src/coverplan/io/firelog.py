@@ -48,18 +48,28 @@ class LogColumn:
     pin: str | None = None
 
 
+#: The handshake signals of head r, in the order of their bits in the ``flags`` columns.
+FLAG_SIGNALS = ("fire", "drilled", "bit", "bitok")
+#: The sampler's most columns: the logger takes at most this many heads.
+MAX_LOG_HEADS = 5
+
+
+def flag_signals(k: int) -> list[tuple[str, str]]:
+    """(log name, HAL signal) of every handshake bit, bit ``4r + j`` of the flags."""
+    hal = {"fire": "fire", "drilled": "drilled", "bit": "bit-change", "bitok": "bit-changed"}
+    return [(f"{n}{r}", f"head{r}-{hal[n]}") for r in range(k) for n in FLAG_SIGNALS]
+
+
 def log_columns(k: int, letters, table_axis: str = "Y") -> list[LogColumn]:
-    """The sampler's columns for K heads on the axes ``letters`` (halsampler's ``sample`` not included)."""
+    """The sampler's columns for K heads on the axes ``letters`` (halsampler's ``sample`` not included).
+
+    ``flags<g>`` packs 16 handshake bits (:func:`flag_signals`: bit ``4r + j`` is head r's
+    fire, drilled, bit, bitok for j = 0..3, from 16 g on), so that a row fits the sampler's 20 columns.
+    """
     cols = [LogColumn("t", "float", "log-clock", "log-clock.out"), LogColumn("tool", "s32", "log-tool", "iocontrol.0.tool-number")]
+    cols += [LogColumn(f"flags{g}", "s32", f"log-flags{g}", f"wsum.{g}.sum") for g in range((4 * k + 15) // 16)]
     for r in range(k):
-        cols += [
-            LogColumn(f"fire{r}", "bit", f"head{r}-fire"),
-            LogColumn(f"drilled{r}", "bit", f"head{r}-drilled"),
-            LogColumn(f"bit{r}", "bit", f"head{r}-bit-change"),
-            LogColumn(f"bitok{r}", "bit", f"head{r}-bit-changed"),
-            LogColumn(f"dx{r}", "float", f"head{r}-dx"),
-            LogColumn(f"dy{r}", "float", f"head{r}-dy"),
-        ]
+        cols += [LogColumn(f"dx{r}", "float", f"head{r}-dx"), LogColumn(f"dy{r}", "float", f"head{r}-dy")]
     coords = [a for a in _AXES if a in (table_axis, *letters)]
     cols += [LogColumn(f"j{a}", "float", f"log-j{j}", f"joint.{j}.pos-fb") for j, a in enumerate(coords)]
     return cols
@@ -127,7 +137,16 @@ def read_fire_log(path) -> FireLog:
     arr = np.asarray(rows, dtype=np.float64)
     if not np.isfinite(arr).all():
         raise InputError(f"{path}: the fire log holds a value that is not finite")
-    return FireLog(names, arr)
+    groups = [n for n in names if n.startswith("flags")]
+    k = len([n for n in names if n.startswith("dx")])
+    if not groups or len(groups) != (4 * k + 15) // 16:
+        raise InputError(f"{path}: line 1: {k} heads need {(4 * k + 15) // 16} flags columns, got {len(groups)}")
+    flags = arr[:, [names.index(g) for g in groups]].astype(np.int64)
+    bits = []
+    for i, (name, _) in enumerate(flag_signals(k)):
+        bits.append((flags[:, i // 16] >> (i % 16)) & 1)
+        names = names + [name]
+    return FireLog(names, np.column_stack([arr, *bits]).astype(np.float64))
 
 
 @dataclass

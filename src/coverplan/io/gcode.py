@@ -450,8 +450,8 @@ def _axis_limits(spec, units: str) -> tuple[tuple[float, float], tuple[float, fl
 
 
 def _num(v: float) -> str:
-    """An INI number: exact to 9 significant digits, read back equal to the spec's within 1e-9."""
-    return f"{v:.9g}"
+    """An INI number: 12 significant digits, read back equal to the spec's within 1e-11."""
+    return f"{v:.12g}"
 
 
 def _ini(name: str, k: int, letters, units: str, program_dir: str, spec=None) -> str:
@@ -545,7 +545,9 @@ def _ini(name: str, k: int, letters, units: str, program_dir: str, spec=None) ->
 
 def _log_groups(k: int) -> list[int]:
     """Inputs of each of the logger's OR gates (``logic`` takes at most 16): 4 signals a head."""
-    n = 4 * k
+    from .firelog import MAX_LOG_HEADS
+
+    n = 4 * k if k <= MAX_LOG_HEADS else 0
     return [min(16, n - i) for i in range(0, n, 16)]
 
 
@@ -647,11 +649,15 @@ def _heads_sim_hal(k: int, n_joints: int, spec) -> str:
 
 def _logger_hal(k: int, letters, n_joints: int) -> str:
     """The fire log: a sampler row (controller clock, I/O, joints) at every edge of a fire or acknowledge."""
-    from .firelog import log_columns
+    from .firelog import MAX_LOG_HEADS, flag_signals, log_columns
 
+    if k > MAX_LOG_HEADS:
+        return (
+            f"# coverplan fire log: the logger takes at most {MAX_LOG_HEADS} heads (the sampler's 20 columns);\n"
+            f"# this machine has {k}: no fire log\n"
+        )
     cols = log_columns(k, letters)
-    watched = [f"head{r}-fire" for r in range(k)] + [f"head{r}-drilled" for r in range(k)]
-    watched += [f"head{r}-bit-change" for r in range(k)] + [f"head{r}-bit-changed" for r in range(k)]
+    watched = [sig for _, sig in flag_signals(k)]
     edges = [f"log-edge{i}" for i in range(len(watched))]
     groups = [edges[i : i + 16] for i in range(0, len(edges), 16)]  # logic takes at most 16 inputs
     cfg = "".join("f" if c.kind == "float" else ("s" if c.kind == "s32" else "b") for c in cols)
@@ -661,9 +667,11 @@ def _logger_hal(k: int, letters, n_joints: int) -> str:
         "# joints' positions; the format is documented in coverplan.io.firelog (coverplan calibrate reads it)",
         "loadrt integ names=log-clock",
         f"loadrt edge names={','.join(edges)}",
+        f"loadrt weighted_sum wsum_sizes={','.join(str(len(g)) for g in groups)}",
         "# log-any<g> (logic) and log-or (or2) are loaded by coverplan.hal (one loadrt a component)",
         f"loadrt sampler depth=16000 cfg={cfg}",
         "addf log-clock servo-thread",
+        "addf process_wsums servo-thread",
     ]
     lines += [f"addf {e} servo-thread" for e in edges]
     lines += [f"addf log-any{g} servo-thread" for g in range(len(groups))]
@@ -673,7 +681,11 @@ def _logger_hal(k: int, letters, n_joints: int) -> str:
     lines.append("setp log-clock.in 1")
     for i, (sig, e) in enumerate(zip(watched, edges, strict=True)):
         g, j = divmod(i, 16)
-        lines += [f"setp {e}.both 1", f"net {sig} => {e}.in", f"net log-e{i} {e}.out => log-any{g}.in-{j:02d}"]
+        lines += [
+            f"setp {e}.both 1",
+            f"net {sig} => {e}.in wsum.{g}.bit.{j}.in",
+            f"net log-e{i} {e}.out => log-any{g}.in-{j:02d}",
+        ]
     if len(groups) > 1:
         lines += [
             "net log-g0 log-any0.or => log-or.in0",

@@ -246,14 +246,16 @@ def _fit(st: LogSteps, spec: MachineSpec) -> tuple[MachineSpec, dict, dict, floa
         res = least_squares(resid, np.zeros(4), method="trf", x_scale=0.1, bounds=(-3.0, 3.0))
         # a limit is determined where moving it changes the residuals: its column of the Jacobian
         J = res.jac
-        scale = np.linalg.norm(J, axis=0)
+        live = np.linalg.norm(J, axis=0) > 1e-9 * max(1.0, float(np.linalg.norm(J)))
         noise = max(float(np.sqrt(np.mean(res.fun**2))), 1e-6)
-        try:
-            cov = np.linalg.inv(J.T @ J) * noise**2
-            se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-        except np.linalg.LinAlgError:
-            se = np.full(4, np.inf)
-        checked = (scale > 1e-9) & (se < 0.01)
+        se = np.full(4, np.inf)
+        if live.any():
+            Jl = J[:, live]
+            try:
+                se[live] = np.sqrt(np.maximum(np.diag(np.linalg.inv(Jl.T @ Jl)), 0.0)) * noise
+            except np.linalg.LinAlgError:
+                pass
+        checked = live & (se < 0.01)  # the log determines it to 1 % (one standard error)
         fitted = np.where(checked, given * np.exp(res.x), given)
     coef, names, r = _solve_linear(st, fitted, ctl.coordinated)
     c = dict(zip(names, (float(v) for v in coef), strict=True))

@@ -130,14 +130,14 @@ def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, 
     nbusy_r = 0
     tool_r = -1
     if has_r:
-        for r in range(k):
+        for r in range(k - 1, -1, -1):  # the step's tool: its first busy head's
             if CS[m - 1, r] >= 0:
                 nbusy_r += 1
                 tool_r = tool[CS[m - 1, r]]
     machine_wide = kin[14] > 0.0
-    mt = -1  # the machine's tool (machine-wide changes): the left neighbour's
+    mt = -1  # the machine's tool (machine-wide changes): the left neighbour's, its first busy head's
     if has_l:
-        for r in range(k):
+        for r in range(k - 1, -1, -1):
             if CS[0, r] >= 0:
                 mt = tool[CS[0, r]]
     s0 = 1 if has_l else 0
@@ -217,22 +217,21 @@ def _chain_time(CS, CP, m, has_l, has_r, cl, yl, cr, yr, last_tool, pts, dwell, 
             ctl = step_s + (move_s if mv > 0 else 0.0)
         dw = 0.0
         change = False
+        first_tool = -1
         for r in range(k):
             p = row[r]
             if p >= 0:
                 dw = max(dw, dwell[p])
-                if machine_wide:
-                    if mt >= 0 and tool[p] != mt:
-                        change = True
-                elif lt[r] >= 0 and tool[p] != lt[r]:
+                if first_tool < 0:
+                    first_tool = tool[p]
+                if not machine_wide and lt[r] >= 0 and tool[p] != lt[r]:
                     change = True
                 lt[r] = tool[p]
                 if has_l or t > 0:
                     ctl += head_s
         if machine_wide:
-            for r in range(k):
-                if row[r] >= 0:
-                    mt = tool[row[r]]
+            change = mt >= 0 and first_tool != mt
+            mt = first_tool
         cost += mv + (settle if mv > 0 else 0.0) + (tchange if change else 0.0) + dw + ctl
         if write:
             for r in range(k):

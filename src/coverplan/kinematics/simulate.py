@@ -275,7 +275,8 @@ def _tool_changes(steps: np.ndarray, busy: np.ndarray, tool: np.ndarray, *, mach
     """
     change = np.zeros(steps.shape, dtype=bool)
     if machine_wide:
-        step_tool = np.where(busy, tool[np.where(busy, steps, 0)], -1).max(axis=1)
+        first = np.argmax(busy, axis=1)  # the step's tool: its first busy head's
+        step_tool = tool[steps[np.arange(len(steps)), first]]
         change[1:, :] = (step_tool[1:] != step_tool[:-1])[:, None]
         return change
     for r in range(steps.shape[1]):
