@@ -41,7 +41,9 @@ def plan_board(name: str, spec):
 
     file, k, s_min = CASES[name]
     ps = coverplan.read_points(BOARDS / file)
-    plan = coverplan.solve(ps, coverplan.Machine(heads=k, delta=8.0, s_min=s_min), split="greedy", search="none", seed=0)
+    plan = coverplan.solve(
+        ps, coverplan.Machine(heads=k, delta=8.0, s_min=s_min), split="greedy", search="none", seed=0
+    )
     return ps, plan
 
 
@@ -88,7 +90,9 @@ def main(argv=None) -> int:
 
     spec = resolve_machine_spec(args.kinematics)
     rows, logs, plans = [], {}, {}
-    print("| board | K | holes | steps | controller s | plan s | plan / controller | miss µm | spread (servo periods) | wall s |")
+    print(
+        "| board | K | holes | steps | controller s | plan s | plan / controller | miss µm | spread (servo periods) | wall s |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in args.cases.split(","):
         ps, plan = plan_board(name, spec)
@@ -132,7 +136,9 @@ def main(argv=None) -> int:
         from coverplan.kinematics.calibrate import calibrate
 
         print()
-        print("| fitted on | predicts | step_s ms | head_s ms | move_s ms | dwell s | held-out plan s | controller s | error |")
+        print(
+            "| fitted on | predicts | step_s ms | head_s ms | move_s ms | dwell s | held-out plan s | controller s | error |"
+        )
         print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
         names = list(logs)
         for a in names:

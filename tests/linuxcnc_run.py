@@ -33,7 +33,9 @@ def missing() -> str | None:
         return "LinuxCNC is not installed (apt-get install linuxcnc-uspace): no linuxcnc / halcmd on PATH"
     r = subprocess.run([DEBIAN_PYTHON, "-c", "import linuxcnc"], capture_output=True, text=True)
     if r.returncode != 0:
-        return f"{DEBIAN_PYTHON} cannot import LinuxCNC's linuxcnc module: " + (r.stderr.strip() or "?").splitlines()[-1]
+        return (
+            f"{DEBIAN_PYTHON} cannot import LinuxCNC's linuxcnc module: " + (r.stderr.strip() or "?").splitlines()[-1]
+        )
     return None
 
 

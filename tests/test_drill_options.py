@@ -75,9 +75,12 @@ def test_panel_bits_never_exceed_500_hits_and_changes_are_shared(panel_job):
     shared = sum(len(h) for h in by_step.values() if len(h) == k)
     assert shared >= 0.9 * len(changes)
     # the G-code replaces the bits where the plan does
+    from coverplan.io.gcode import bit_output
+
     text = (d / "job.ngc").read_text()
-    assert sum(text.count(f"\nM{150 + r}\n") for r in range(k)) == len(changes)
-    assert (d / "job-linuxcnc" / "M150").stat().st_mode & 0o111
+    assert sum(text.count(f"\nM64 P{bit_output(r, k)}\n") for r in range(k)) == len(changes)
+    assert sum(text.count(f"(abort, head {r} did not get its fresh bit at step ") for r in range(k)) == len(changes)
+    assert "head<r>-bit-change" in (d / "job-linuxcnc" / "coverplan.hal").read_text()
 
 
 def test_the_time_objective_counts_the_bit_changes(panel_job):
@@ -211,3 +214,51 @@ def test_several_files_keep_their_own_tools_and_passes_on_the_bits(tmp_path):
     first_npth = min(i for i, n in enumerate(names) if n.startswith("ulx3s-NPTH"))
     assert all(n.startswith("ulx3s-PTH") for n in names[:first_npth])
     assert all(n.startswith("ulx3s-NPTH") for n in names[first_npth:])
+
+
+def test_feed_and_speed_of_the_tool_map_are_in_the_head_programs(tmp_path):
+    """The tool map's plunge feed and spindle speed are the F and S words of each head's tool definitions,
+    as gerbonara's tool-definition parser reads them (it matches them, reads their values and drops them)."""
+    import re
+
+    from gerbonara.excellon import ExcellonParser
+
+    board = DATA / "excellon" / "boards" / "ulx3s-PTH.drl"
+    if not board.is_file():
+        pytest.skip("shared Excellon data not present")
+    (tmp_path / "map.csv").write_text(
+        "size,max_hits,dwell,feed,speed\n0.3,,,400,60000\n0.4,,,500,\n0.8,,,,35000\n"
+        "1.0,,,700,30000\n1.2,,,,\n1.6,,,800,25000\n2.0,,,900,20000\n3.2,,,1000,15000\n"
+    )
+    r = run(
+        "plan", board, "-o", tmp_path / "p.json", "--tool-map", tmp_path / "map.csv", "--drill-tolerance", "0.25",
+        "--excellon-out", tmp_path / "heads", "--quiet", "--time-limit", "5",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    plan = read_plan(tmp_path / "p.json")
+    bits = {b["bit"]: b for b in plan.tools.bits}
+    regex = next(rx for rx, fn in ExcellonParser.exprs.mapping.items() if fn.__name__ == "parse_normal_tooldef")
+    seen = {}
+    orig = ExcellonParser.exprs.mapping[regex]
+
+    def spy(parser, match):  # what gerbonara's own parser reads from the definition, before it drops F and S
+        words = re.findall("[BCFHSTZ][.0-9]+", match[2])
+        seen[int(match[1])] = {w[0]: parser.settings.parse_gerber_value(w[1:]) for w in words}
+        return orig(parser, match)
+
+    ExcellonParser.exprs.mapping[regex] = spy
+    try:
+        for h in range(plan.machine.heads):
+            seen.clear()
+            runs, f = head_bits(tmp_path / "heads" / f"head{h}.drl")
+            assert sum(runs) == int((plan.steps[:, h] >= 0).sum())
+            text = (tmp_path / "heads" / f"head{h}.drl").read_text()
+            for code, params in seen.items():
+                b = bits[f"T{code:02d}"]
+                assert params["C"] == pytest.approx(b["size"])
+                assert params.get("F") == (pytest.approx(b["feed"]) if b.get("feed") is not None else None)
+                want_s = b["speed"] / 1000 if b.get("speed") is not None else None
+                assert params.get("S") == (pytest.approx(want_s) if want_s is not None else None)
+            assert seen and any("F" in p for p in seen.values()) and any("S" in p for p in seen.values()), text[:600]
+    finally:
+        ExcellonParser.exprs.mapping[regex] = orig

@@ -127,12 +127,29 @@ def summary(plan, title: str) -> None:
         )
         if tm.single_head is not None:
             t.add_row("single-head makespan", f"{tm.single_head:.2f} s (time gain {tm.gain_overlapped:.3f})")
+    for name, text in _drill_rows(plan):
+        t.add_row(name, text)
     from .io.combine import files_summary
 
     for name, text in files_summary(plan.input, plan.pass_tools):  # several files, the transform
         t.add_row(name, text)
     t.add_row("seconds", ", ".join(f"{k} {v:.2f}" for k, v in plan.timings.items()))
     Console(markup=False).print(t)  # "bad[x].csv" stays bad[x].csv
+
+
+def _drill_rows(plan) -> list[tuple[str, str]]:
+    """Summary rows of the bit changes and of what a LinuxCNC configuration cannot hold of the kinematics."""
+    rows = []
+    changes = getattr(plan, "bit_changes", None)
+    if changes is not None:
+        stops = {int(t) for _, t in changes}
+        rows.append(("bit changes", f"{len(changes)} fresh bits in {len(stops)} stops of the machine"))
+    spec = getattr(plan.schedule, "spec", None)
+    if spec is not None:
+        jerks = [f"{n} {a.jerk:g} mm/s^3" for n, a in (("x", spec.x), ("y", spec.y)) if a.jerk is not None]
+        if jerks:
+            rows.append(("LinuxCNC", f"jerk limits ({', '.join(jerks)}) not expressed: its moves are trapezoids"))
+    return rows
 
 
 @contextmanager

@@ -38,7 +38,9 @@ def _plan(file: str, k: int, s_min: float, first: int | None = None):
     ps = coverplan.read_points(BOARDS / file)
     if first is not None:  # the board's first holes: a short run
         ps = PointSet(xy=ps.xy[:first], tool=ps.tool[:first], tools=ps.tools, fmt=ps.fmt)
-    plan = coverplan.solve(ps, coverplan.Machine(heads=k, delta=8.0, s_min=s_min), split="greedy", search="none", seed=0)
+    plan = coverplan.solve(
+        ps, coverplan.Machine(heads=k, delta=8.0, s_min=s_min), split="greedy", search="none", seed=0
+    )
     assert_valid_plan(ps.xy, plan)
     return ps, plan
 

@@ -51,7 +51,7 @@ def synthetic_log(path, plan, ps, spec) -> float:
     for t in range(plan.n_steps):
         tool = int(ps.tool[plan.steps[t][busy[t]][0]]) + 1
         state["tool"] = tool
-        for j, a in enumerate(coords):
+        for a in coords:
             state[f"j{a}"] = table[t] if a == "Y" else centres[t, letters.index(a)]
         for r in np.flatnonzero(busy[t]):
             p = plan.steps[t, r]

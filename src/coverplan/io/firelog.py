@@ -66,7 +66,10 @@ def log_columns(k: int, letters, table_axis: str = "Y") -> list[LogColumn]:
     ``flags<g>`` packs 16 handshake bits (:func:`flag_signals`: bit ``4r + j`` is head r's
     fire, drilled, bit, bitok for j = 0..3, from 16 g on), so that a row fits the sampler's 20 columns.
     """
-    cols = [LogColumn("t", "float", "log-clock", "log-clock.out"), LogColumn("tool", "s32", "log-tool", "iocontrol.0.tool-number")]
+    cols = [
+        LogColumn("t", "float", "log-clock", "log-clock.out"),
+        LogColumn("tool", "s32", "log-tool", "iocontrol.0.tool-number"),
+    ]
     cols += [LogColumn(f"flags{g}", "s32", f"log-flags{g}", f"wsum.{g}.sum") for g in range((4 * k + 15) // 16)]
     for r in range(k):
         cols += [LogColumn(f"dx{r}", "float", f"head{r}-dx"), LogColumn(f"dy{r}", "float", f"head{r}-dy")]
@@ -217,7 +220,9 @@ def step_events(log: FireLog, *, window: float | None = None) -> Steps:
     """
     ev = fire_events(log)
     k = log.heads
-    allf = np.concatenate([np.c_[ev.fire[r], np.full(len(ev.fire[r]), r), np.arange(len(ev.fire[r]))] for r in range(k)])
+    allf = np.concatenate(
+        [np.c_[ev.fire[r], np.full(len(ev.fire[r]), r), np.arange(len(ev.fire[r]))] for r in range(k)]
+    )
     if allf.size == 0:
         raise InputError("the fire log has no firings")
     allf = allf[np.argsort(allf[:, 0], kind="stable")]
@@ -242,14 +247,14 @@ def step_events(log: FireLog, *, window: float | None = None) -> Steps:
         times = [tf for tf, _, _ in g]
         t[j], spread[j] = min(times), max(times) - min(times)
         acks = []
-        for tf, r, i in g:
+        for tf, r, _ in g:
             heads[j, r] = True
             later = ev.ack[r][ev.ack[r] >= tf - 1e-9]
             if later.size == 0:
                 raise InputError(f"the fire log has head {r}'s firing at {tf:.6f} s without its acknowledge")
             acks.append(float(later[0]))
         done[j] = max(acks)
-        tf0, r0, i0 = g[0]
+        _, r0, i0 = g[0]
         joints[j] = ev.joints[r0][i0]
         tool[j] = ev.tool[r0][i0]
     bit_times = np.sort(np.concatenate(ev.bit)) if any(len(b) for b in ev.bit) else np.zeros(0)

@@ -584,7 +584,11 @@ def _hal(k: int, letters, n_joints: int) -> str:
         "addf motion-controller servo-thread",
     ]
     for r in range(k):
-        lines += [f"addf head{r}-gate servo-thread", f"addf head{r}-idle servo-thread", f"addf head{r}-done servo-thread"]
+        lines += [
+            f"addf head{r}-gate servo-thread",
+            f"addf head{r}-idle servo-thread",
+            f"addf head{r}-done servo-thread",
+        ]
     lines += ["addf all-drilled servo-thread", "addf any-drilled servo-thread"]
     lines.append(f"net go motion.digital-out-{go:02d}")
     for r in range(k):
@@ -787,7 +791,9 @@ def gcode_files(
     """
     p = Path(os.fspath(path))
     out: list[tuple[Path, bytes, int | None]] = [
-        (p, gcode_text(
+        (
+            p,
+            gcode_text(
                 plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title, spec=spec
             ).encode(),
             None,

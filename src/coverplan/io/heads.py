@@ -161,7 +161,18 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
                 f"; T{inst_code[j]:02d}: bit {nth} of {t.get('name')} ({float(dia):.3f} mm)"
                 + (f", at most {int(lim)} hits" if lim else "")
             )
-        lines.append(f"T{inst_code[j]:02d}C{_num(float(dia), 4)}")
+        feed, speed = t.get("feed"), t.get("speed")
+        words = ""
+        if feed is not None or speed is not None:  # the tool map's: plunge feed and spindle speed
+            lines.append(
+                f"; T{inst_code[j]:02d}:"
+                + (f" feed {float(feed):g} mm/min (F)" if feed is not None else "")
+                + (f" speed {float(speed):g} rpm (S, in thousands)" if speed is not None else "")
+            )
+            words = (f"F{_num(float(feed), 3)}" if feed is not None else "") + (
+                f"S{_num(float(speed) / 1000.0, 3)}" if speed is not None else ""
+            )
+        lines.append(f"T{inst_code[j]:02d}C{_num(float(dia), 4)}{words}")
     lines += ["%", "G90", "G05"]
     cur = None
     cur_pass = None

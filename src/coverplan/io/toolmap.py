@@ -518,7 +518,7 @@ def apply_mapping(ps, mapping: ToolMapping):
                 "diameter": r.get("size"),
                 "plated": plated.pop() if len(plated) == 1 else None,
                 "max_hits": r.get("max_hits"),
-                **{k: r[k] for k in ("group", "file") if k in r},
+                **{k: r[k] for k in ("group", "file", "feed", "speed") if r.get(k) is not None},
             }
         )
     meta["tool_map"] = True

@@ -292,7 +292,8 @@ def _fit(st: LogSteps, spec: MachineSpec) -> tuple[MachineSpec, dict, dict, floa
     if "bit_change_s" in c:
         constants["bit_change_s"] = fitted_spec.bit_change_s
     limits = {
-        f"{a}.{n}": (float(g), float(f), bool(ch)) for (a, n), g, f, ch in zip(_LIMITS, given, fitted, checked, strict=True)
+        f"{a}.{n}": (float(g), float(f), bool(ch))
+        for (a, n), g, f, ch in zip(_LIMITS, given, fitted, checked, strict=True)
     }
     return fitted_spec, constants, limits, float(np.sqrt(np.mean(r**2))) if len(r) else 0.0
 
