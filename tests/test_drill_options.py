@@ -262,3 +262,22 @@ def test_feed_and_speed_of_the_tool_map_are_in_the_head_programs(tmp_path):
             assert seen and any("F" in p for p in seen.values()) and any("S" in p for p in seen.values()), text[:600]
     finally:
         ExcellonParser.exprs.mapping[regex] = orig
+
+
+def test_the_summary_counts_bit_changes_and_says_what_linuxcnc_cannot_hold(tmp_path):
+    board = DATA / "excellon" / "boards" / "ulx3s-PTH.drl"
+    if not board.is_file():
+        pytest.skip("shared Excellon data not present")
+    (tmp_path / "m.toml").write_text(
+        "[x]\nvmax = 500.0\namax = 5000.0\njerk = 100000.0\n[y]\nvmax = 300.0\namax = 3000.0\n"
+        "[process]\ndwell = 0.15\nbit_change_s = 6.0\n"
+    )
+    r = run(
+        "plan", board, "-o", tmp_path / "p.json", "--max-hits", "40", "--kinematics", tmp_path / "m.toml",
+        "--time-limit", "5", "--no-timings",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    plan = read_plan(tmp_path / "p.json")
+    stops = len({int(t) for _, t in plan.bit_changes})
+    assert plan.bit_changes and f"{len(plan.bit_changes)} fresh bits in {stops} stops of the machine" in r.stdout
+    assert "jerk limits (x 100000 mm/s^3) not expressed" in r.stdout

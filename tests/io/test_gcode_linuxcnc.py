@@ -217,3 +217,30 @@ def test_without_kinematics_the_ini_says_its_limits_are_placeholders(tmp_path):
     write_gcode(tmp_path / "b.ngc", plan, ps)
     text = (tmp_path / "b-linuxcnc" / "coverplan.ini").read_text()
     assert "NOT EXPRESSED: no machine kinematics were given: these limits are placeholders" in text
+
+
+def test_coverplan_plan_writes_the_configuration_of_its_kinematics(tmp_path):
+    """`coverplan plan --kinematics … --gcode-out` configures LinuxCNC with the spec it timed the plan on."""
+    import subprocess
+    import sys
+
+    board = BOARDS / "ulx3s-PTH.drl"
+    if not board.is_file():
+        pytest.skip("shared Excellon data not present")
+    (tmp_path / "m.toml").write_text(
+        "[x]\nvmax = 410.0\namax = 3900.0\n[y]\nvmax = 250.0\namax = 2100.0\n"
+        "[process]\nsettle = 0.03\ndwell = 0.2\n[controller]\nstep_s = 0.01\ntask_cycle = 0.002\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-m", "coverplan", "plan", str(board), "-o", str(tmp_path / "p.json"), "--kinematics",
+         str(tmp_path / "m.toml"), "--gcode-out", str(tmp_path / "b.ngc"), "-q", "--time-limit", "5"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    ini = configparser.ConfigParser(strict=False)
+    ini.read_string((tmp_path / "b-linuxcnc" / "coverplan.ini").read_text())
+    assert float(ini["AXIS_X"]["MAX_VELOCITY"]) == 410.0 and float(ini["JOINT_0"]["MAX_ACCELERATION"]) == 3900.0
+    assert float(ini["AXIS_Y"]["MAX_VELOCITY"]) == 250.0 and float(ini["AXIS_Y"]["MAX_ACCELERATION"]) == 2100.0
+    assert float(ini["TASK"]["CYCLE_TIME"]) == 0.002
+    text = (tmp_path / "b.ngc").read_text()
+    assert "\nG4 P0.03\n" in text and "\nM67 E2 Q0.2\n" in text  # the settle, and head 0's drilling seconds

@@ -50,17 +50,19 @@ def test_figures_by_hand():
 def test_seconds_split_sums_to_the_makespan():
     from coverplan.kinematics import time_plan
 
+    from dataclasses import replace
+
     plan, ps = hand_plan()
-    spec = preset("mechanical")
-    rep = job_report(plan, ps, spec=spec)
-    s = rep.totals["seconds"]
-    full = time_plan(plan, spec, points=ps).makespan
-    assert s["total"] == pytest.approx(full)
-    assert s["bit_changes"] == pytest.approx(spec.bit_change_s) and s["tool_changes"] == pytest.approx(
-        16.0
-    )  # head 0 at step 2, head 1 at step 3
-    assert s["dwell"] == pytest.approx(4 * 0.15)
-    assert sum(p.seconds["total"] for p in rep.passes) == pytest.approx(full)
+    # without a controller each head changes its tool when it next works: head 0 at step 2, head 1 at step 3;
+    # run by a controller (the preset's [controller]) one M6 changes every head's tool, at step 2
+    for spec, tool_s in ((replace(preset("mechanical"), controller=None), 16.0), (preset("mechanical"), 8.0)):
+        rep = job_report(plan, ps, spec=spec)
+        s = rep.totals["seconds"]
+        full = time_plan(plan, spec, points=ps).makespan
+        assert s["total"] == pytest.approx(full)
+        assert s["bit_changes"] == pytest.approx(spec.bit_change_s) and s["tool_changes"] == pytest.approx(tool_s)
+        assert s["dwell"] == pytest.approx(4 * 0.15)
+        assert sum(p.seconds["total"] for p in rep.passes) == pytest.approx(full)
 
 
 def test_formats():

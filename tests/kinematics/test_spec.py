@@ -16,6 +16,9 @@ def test_presets_load_with_stated_numbers():
     assert (las.settle, las.dwell) == (0.005, 0.002)
     assert (mec.x.vmax, mec.y.vmax, mec.settle, mec.dwell, mec.tool_change) == (500, 300, 0.02, 0.15, 8.0)
     assert (mec.bit_change_s, las.bit_change_s) == (6.0, 0.0)
+    # the mechanical machine is run by LinuxCNC (its measured controller); the laser preset has none
+    assert las.controller is None and mec.controller.coordinated
+    assert (mec.controller.step_s, mec.controller.head_s, mec.controller.move_s) == (0.025, 0.003, 0.0017)
     assert km.resolve_machine_spec("laser") == las
     with pytest.raises(InputError, match="unknown machine preset"):
         km.preset("plasma")
@@ -92,3 +95,23 @@ def test_dwell_table_without_default_names_the_tool(tmp_path):
         km.point_dwell(s, 2, tool=[0, 1], tools=[{"name": "T01"}, {"name": "T02"}])
     with pytest.raises(InputError, match="dwell of point 1"):
         km.point_dwell(s, 2, dwell=[0.1, -1.0])
+
+
+def test_a_controller_section(tmp_path):
+    s = km.load_machine_spec(_toml(tmp_path, GOOD + "[controller]\nstep_s = 0.02\ncoordinated = true\n"))
+    assert s.controller == km.spec.ControllerSpec(step_s=0.02, coordinated=True)
+    assert km.load_machine_spec(_toml(tmp_path, GOOD)).controller is None
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("step_s = -1", "controller.step_s must be a finite number >= 0"),
+        ("coordinated = 1", "controller.coordinated must be true or false"),
+        ("servo_period = 0", "controller.servo_period must be a number of seconds > 0"),
+        ("cycles = 3", "unknown key controller.cycles"),
+    ],
+)
+def test_a_bad_controller_section_names_the_key(tmp_path, body, message):
+    with pytest.raises(InputError, match=message):
+        km.load_machine_spec(_toml(tmp_path, GOOD + f"[controller]\n{body}\n"))
