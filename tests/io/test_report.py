@@ -48,9 +48,9 @@ def test_figures_by_hand():
 
 
 def test_seconds_split_sums_to_the_makespan():
-    from coverplan.kinematics import time_plan
-
     from dataclasses import replace
+
+    from coverplan.kinematics import time_plan
 
     plan, ps = hand_plan()
     # without a controller each head changes its tool when it next works: head 0 at step 2, head 1 at step 3;
