@@ -330,7 +330,7 @@ def test_linuxcnc_configuration_is_checked_against_inputs(tmp_path):
 
 @pytest.mark.parametrize("other", ["steps_csv", "html", "plan_json"])
 def test_linuxcnc_configuration_is_distinct_from_other_outputs(tmp_path, other):
-    name = {"steps_csv": "coverplan.ini", "html": "M100", "plan_json": "tool.tbl"}[other]
+    name = {"steps_csv": "coverplan.ini", "html": "logger.hal", "plan_json": "tool.tbl"}[other]
     with pytest.raises(InputError, match="two outputs"):
         _targets(tmp_path, gcode=tmp_path / "g.ngc", **{other: tmp_path / "g-linuxcnc" / name}, create_folders=True)
 

@@ -282,7 +282,7 @@ def _survey_case(rng, d):
     if kind == "linuxcnc-over-input":
         cfg = d / "g-linuxcnc"
         cfg.mkdir()
-        name = str(rng.choice(["coverplan.ini", "tool.tbl", "M100", "coverplan.hal"]))
+        name = str(rng.choice(["coverplan.ini", "tool.tbl", "logger.hal", "coverplan.hal"]))
         write_points_csv(cfg / name, rng.uniform(0, 200, (40, 2)))
         extra = ["--force"] if rng.random() < 0.5 else []
         return kind, ["plan", cfg / name, "-o", d / "p.json", "--gcode-out", d / "g.ngc", *extra], "error", [cfg / name]
