@@ -225,8 +225,9 @@ class Output:
 #: the machine cannot take writes nothing); a new output is an entry here and its module's render function.
 OUTPUTS: dict[str, Output] = {
     "gcode": Output(
-        "one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and heads, M100+r "
-        "P<dx> Q<dy> per firing head) and a sample LinuxCNC configuration beside it",
+        "one synchronised G-code program for LinuxCNC (a block a step: one G0 for table and heads, every head "
+        "fired at once through LinuxCNC's I/O, each acknowledge waited for) and a sample LinuxCNC configuration "
+        "beside it",
         "G-code program",
         ".io.gcode:render_gcode",
         files=".io.gcode:gcode_targets",
