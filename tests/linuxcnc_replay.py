@@ -8,7 +8,8 @@ Prints one JSON object: ``result`` and ``error`` (the interpreter's), and
 ``events``, in program order: ``["G0", line, x, y, z, a, b, c, u, v, w]``
 (linear axes in the interpreter's internal inches, angular ones as given),
 ``["M", line, number, p, q]`` for user M-codes M100-M199, ``["dwell", line, s]``,
-``["tool", line, pocket]`` and ``["comment", line, text]``.
+``["tool", line, pocket]`` and ``["comment", line, text]``.  The I/O words (``M62``-``M68``, ``M66``)
+are the controller's, not the canon's: the interpreter checks them, but its canon reports none.
 """
 
 import ctypes

@@ -100,6 +100,7 @@ def test_one_block_a_step():
     assert sum(ln.endswith(" M6") for ln in lines) == len(np.unique(passes))
     assert lines[-2] == "M2"
     assert len(set(re.findall(r"^o(\d+) if", text, re.M))) == text.count(" if [#5399"), "every o label once"
+    assert max(map(len, lines)) < 256, "LinuxCNC reads lines of at most 255 characters ('Command too long')"
 
 
 def test_axes_checked():

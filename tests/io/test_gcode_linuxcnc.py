@@ -83,7 +83,8 @@ def _run(plan, ps, spec, *, break_head: int | None = None, timeout: float = 1800
         run = run_linuxcnc(cfg, program, work, timeout=timeout)
         if run.result is None:  # the display never ran: LinuxCNC itself could not start here
             pytest.skip("LinuxCNC's simulator could not start in this container: " + run.why_not)
-        log = read_fire_log(run.log) if run.log.exists() and run.log.stat().st_size else None
+        rows = run.log.read_text().splitlines()[1:] if run.log.exists() else []
+        log = read_fire_log(run.log) if rows else None  # None: the logger wrote no row (the run says why)
         ini = (cfg / "coverplan.ini").read_text()
         return run, log, ini
     finally:
@@ -133,7 +134,8 @@ def test_a_real_board_runs_on_the_linuxcnc_simulator(file, k, s_min):
 
     ps, plan = _plan(file, k, s_min)
     busy = (plan.steps >= 0).sum(axis=1)
-    assert (busy == k).sum() > 50, "a program where all heads work together"
+    # these boards are 83-91 mm wide: with s_min 40 mm, three heads work together only at their edges
+    assert (busy == k).sum() >= 5 and (busy >= 2).sum() > 100, "a program where the heads work together"
     spec = preset("mechanical")
     run, log, _ = _run(plan, ps, spec)
     res = run.result
@@ -244,3 +246,30 @@ def test_coverplan_plan_writes_the_configuration_of_its_kinematics(tmp_path):
     assert float(ini["TASK"]["CYCLE_TIME"]) == 0.002
     text = (tmp_path / "b.ngc").read_text()
     assert "\nG4 P0.03\n" in text and "\nM67 E2 Q0.2\n" in text  # the settle, and head 0's drilling seconds
+
+
+@pytest.mark.slow
+@needs_linuxcnc
+def test_bit_changes_run_with_the_same_handshake():
+    """Worn bits: the program asks each head's bit changer and waits for it; the controller's log has every
+    change before its step, and the machine stands for the changer's seconds."""
+    from dataclasses import replace
+
+    from coverplan.io.firelog import fire_events, step_events
+    from coverplan.kinematics import preset
+    from coverplan.order.bits import bit_changes
+
+    ps, plan = _window(*_plan("ulx3s-PTH.drl", 2, 40.0), idle=1, length=40)
+    plan.bit_changes = bit_changes(plan.steps, ps.tool, [6] * len(ps.tools))
+    assert len({t for _, t in plan.bit_changes}) >= 3
+    spec = replace(preset("mechanical"), bit_change_s=0.4)
+    run, log, _ = _run(plan, ps, spec, timeout=600)
+    assert run.result["error"] is None and not run.result["errors"], run.result
+    _check_log(log, plan, ps)
+    ev, st = fire_events(log), step_events(log)
+    for r in range(2):
+        assert len(ev.bit[r]) == len(ev.bit_ok[r]) == sum(1 for h, _ in plan.bit_changes if h == r)
+    stops = sorted({t for _, t in plan.bit_changes})
+    assert np.flatnonzero(st.bit_stop).tolist() == stops, "every change just before its step, no other"
+    gaps = st.t[1:] - st.done[:-1]
+    assert (gaps[np.array(stops) - 1] >= 0.4).all(), "the machine stands while the bits change"

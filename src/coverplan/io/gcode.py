@@ -327,8 +327,11 @@ def gcode_text(
     )
     out.append(
         f"(head r: offset dx, dy and drilling seconds on analog outputs 3r, 3r+1, 3r+2; arm bit on digital"
-        f" output r; M64 P{go} fires every armed head at once; acknowledge on digital input r; the program"
-        f" waits on input {all_input(k)} (every armed head drilled) and {any_input(k)} (some acknowledge high))"
+        f" output r; M64 P{go} fires every armed head at once)"
+    )
+    out.append(
+        f"(head r acknowledges on digital input r; the program waits on input {all_input(k)} [every armed head"
+        f" drilled] and {any_input(k)} [some acknowledge high])"
     )
     out.append(f"({plan.n_points} points in {len(steps)} steps; units {units})")
     fresh: dict[int, list[int]] = {}

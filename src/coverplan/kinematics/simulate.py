@@ -468,6 +468,7 @@ class _Schedule:
         """A step that moves the table: all moves start together, each head waits only for its own tool."""
         t0 = float(self.free.max())
         t_x, m, settle = self.barrier_moves(t, t0)
+        settle += self.controller_seconds(t, m > 0)
         self.ms[t], self.arr[t] = t0, t0 + t_x
         self.ds[t] = t0 + m + self.tc[t] + settle
         self.arrived[:] = t0 + t_x
@@ -489,8 +490,9 @@ class _Schedule:
                 self.ms[t, r] = t0
                 self.arr[t, r] = t0 + dur
                 new_arrived[r] = t0 + dur
+                ctl = self.controller_seconds(t, bool(moved.any()))
                 self.ds[t, r] = max(
-                    t0 + dur + self.tc[t, r] + (self.spec.settle if moved[r] else 0.0), self.table_ready
+                    t0 + dur + self.tc[t, r] + (self.spec.settle if moved[r] else 0.0) + ctl, self.table_ready
                 )
         self.arrived = new_arrived
 
