@@ -52,6 +52,7 @@ FLOORS = {
     "coverplan.jit.warmup": 5,
     "coverplan.jit.__main__": 5,
     "coverplan.verify": 6,
+    "coverplan.calibration": 6,
     "coverplan.sweep": 6,
     # the face
     "coverplan.cli": 7,

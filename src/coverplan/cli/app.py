@@ -30,7 +30,14 @@ from coverplan import choices
 from coverplan.cli.console import fail, progress, report_crowding, report_input, short, summary, sweep_progress
 from coverplan.cli.drills import DRILL_KEYS, drill_options, tool_map_of
 from coverplan.cli.inputs import job_options, transform_from_options
-from coverplan.cli.signals import EXIT_INTERRUPTED, committing, early_signals, exit_interrupted, graceful_stop, new_run
+from coverplan.cli.signals import (
+    EXIT_INTERRUPTED,
+    committing,
+    early_signals,
+    exit_interrupted,
+    graceful_stop,
+    new_run,
+)
 from coverplan.exceptions import InputError
 from coverplan.planner.params import option_help
 
@@ -425,6 +432,24 @@ def sweep_cmd(inputs, heads, s_min, delta, out, quiet, **options):
     )
     if res.failed:
         sys.exit(1)
+
+
+@main.command("calibrate")
+@click.argument("logs", metavar="LOG...", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--kinematics", required=True, help="The machine the logs were run on: a preset name or a TOML file.")
+@click.option("-o", "--output", type=click.Path(path_type=Path), required=True, help="Fitted machine TOML to write.")
+@click.option("--hold-out", type=float, default=0.3, show_default=True, help="Share of one log's steps to predict.")
+@click.option("--force", is_flag=True, help="Overwrite an existing output file.")
+def calibrate_cmd(logs, kinematics, output, hold_out, force):
+    """Fit the machine's time constants to controller fire logs; write them as a machine TOML.
+
+    Each LOG is a fire log of the sample LinuxCNC configuration's logger (coverplan.io.read.firelog). With
+    several logs the last is held out, with one its last --hold-out share of steps; the fit's
+    prediction of the held-out part is printed.
+    """
+    from coverplan.calibration import calibrate_logs
+
+    click.echo(calibrate_logs(logs, kinematics, output, hold_out=hold_out, force=force).summary())
 
 
 @main.command("tsp")
