@@ -16,12 +16,13 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 
 #: floor of each part (the longest matching prefix wins); lowest first
 FLOORS = {
-    # ground: errors, registries, resources, the clock, lazy faces, how kernels compile
+    # ground: errors, the door's checks of loose values, registries, resources, the clock, lazy faces, how kernels compile
     "coverplan.exceptions": 0,
     "coverplan.choices": 0,
     "coverplan.resources": 0,
     "coverplan.clock": 0,
     "coverplan.lazy": 0,
+    "coverplan.checks": 0,
     "coverplan.jit.compile": 0,
     # the machine's geometry, the TSP engine, raw input, committing files, the shop's drills
     "coverplan.machine": 1,

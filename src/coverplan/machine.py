@@ -58,6 +58,8 @@ from coverplan.resources import MAX_COORD
 SCALE = 10_000_000  # quanta per mm (1 quantum = 1e-7 mm)
 
 Y_RULES = ("range", "mean")
+#: Most heads one gantry may carry (the spacing table and every (T, K) array grow with K).
+MAX_HEADS = 1024
 SPACINGS = ("gantry", "paper")
 
 
@@ -91,23 +93,14 @@ class Machine:
     spacing: str = "gantry"
 
     def __post_init__(self) -> None:
-        if isinstance(self.heads, bool) or int(self.heads) != self.heads or self.heads < 1:
-            raise InputError(f"heads must be a whole number >= 1, got {self.heads!r}")
-        object.__setattr__(self, "heads", int(self.heads))
-        for name in ("delta", "s_min"):
-            v = float(getattr(self, name))
-            if not np.isfinite(v):
-                raise InputError(f"{name} must be finite, got {v!r}")
-            object.__setattr__(self, name, v)
-        if self.delta <= 0:
-            raise InputError(f"delta must be > 0 mm, got {self.delta}")
-        if self.s_min < 0:
-            raise InputError(f"s_min must be >= 0 mm, got {self.s_min}")
-        if self.delta > MAX_COORD or self.s_min > MAX_COORD:
-            raise InputError(f"delta and s_min must be <= {MAX_COORD:g} mm")
-        if self.y_rule not in Y_RULES:
+        from coverplan.checks import number, whole
+
+        object.__setattr__(self, "heads", whole("heads", self.heads, lo=1, hi=MAX_HEADS, integral_float=True))
+        object.__setattr__(self, "delta", number("delta", self.delta, lo=0.0, lo_open=True, hi=MAX_COORD))
+        object.__setattr__(self, "s_min", number("s_min", self.s_min, lo=0.0, hi=MAX_COORD))
+        if not isinstance(self.y_rule, str) or self.y_rule not in Y_RULES:
             raise InputError(f"y_rule must be one of {Y_RULES}, got {self.y_rule!r}")
-        if self.spacing not in SPACINGS:
+        if not isinstance(self.spacing, str) or self.spacing not in SPACINGS:
             raise InputError(f"spacing must be one of {', '.join(SPACINGS)}, got {self.spacing!r}")
 
     # -- derived limits -------------------------------------------------

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from coverplan.exceptions import InputError
 from coverplan.lazy import faces
 from coverplan.plan.result import Result
 from coverplan.planner.params import SolveParams
@@ -89,6 +90,10 @@ def solve(
     from coverplan.planner.timing import time_metrics
     from coverplan.resources import check_memory
 
+    if params is not None and not isinstance(params, SolveParams):
+        raise InputError(f"params must be a coverplan.SolveParams or None, got {type(params).__name__}")
+    if stop is not None and not callable(stop):
+        raise InputError(f"stop must be a function stop() -> bool or None, got {stop!r}")
     params = (params or SolveParams()).with_overrides(overrides)
     run = Run.of(points, machine, params, passes=passes, input_meta=input_meta, progress=progress)
     check_memory(run.n, run.machine.heads, None if params.max_memory_mb is None else float(params.max_memory_mb))

@@ -9,11 +9,11 @@ it), and its check in ``__post_init__``.
 
 from __future__ import annotations
 
+import os
 import textwrap
 from dataclasses import dataclass, field, fields, replace
 
-import numpy as np
-
+from coverplan.checks import flag, number, whole
 from coverplan.choices import OBJECTIVES, SEARCHES, SPLIT_METHODS, TOOL_MODES
 from coverplan.exceptions import InputError
 
@@ -134,47 +134,38 @@ class SolveParams:
         _one_of("split", self.split, SPLIT_METHODS)
         _one_of("objective", self.objective, OBJECTIVES)
         _one_of("search", self.search, SEARCHES)
-        k = self.optimum_up_to
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
-            raise InputError(f"optimum_up_to must be a whole number of points >= 0, got {k!r}")
+        object.__setattr__(self, "optimum_up_to", whole("optimum_up_to", self.optimum_up_to, lo=0))
         _one_of("tools", self.tools, TOOL_MODES)
+        if self.kinematics is not None and not isinstance(self.kinematics, (str, os.PathLike)):
+            from coverplan.kinematics.spec import MachineSpec
+
+            if not isinstance(self.kinematics, MachineSpec):
+                raise InputError(
+                    "kinematics must be a MachineSpec, a TOML path or a preset name (laser, mechanical), got"
+                    f" {type(self.kinematics).__name__}"
+                )
         if OBJECTIVES[self.objective].needs_kinematics and self.kinematics is None:
             raise InputError(
                 f"the {self.objective} objective needs kinematics (--kinematics: a machine TOML file, or the preset "
                 "laser or mechanical)"
             )
-        if isinstance(self.seed, (bool, np.bool_)) or not isinstance(self.seed, (int, np.integer)):
-            raise InputError(f"seed must be a whole number, got {str(self.seed)[:60]}")
-        if not 0 <= int(self.seed) < 2**63:
-            raise InputError(f"seed must be in [0, 2**63), got {self.seed}")
-        try:
-            w = float(self.weight)
-        except (TypeError, ValueError):
-            raise InputError(f"weight must be a number in [0, 1], got {self.weight!r}") from None
-        if not 0.0 <= w <= 1.0:
-            raise InputError(f"weight must be in [0, 1], got {self.weight}")
+        object.__setattr__(self, "seed", whole("seed", self.seed, lo=0, hi=2**63 - 1))
+        object.__setattr__(self, "weight", number("weight", self.weight, lo=0.0, hi=1.0))
         if self.time_limit is not None:
-            if isinstance(self.time_limit, (bool, str, bytes)):
-                raise InputError(f"time limit must be a number of seconds, got {self.time_limit!r}")
-            try:
-                tl = float(self.time_limit)
-            except (TypeError, ValueError):
-                raise InputError(f"time limit must be a number of seconds, got {self.time_limit!r}") from None
-            if not (tl > 0 and np.isfinite(tl)):
-                raise InputError(f"time limit must be a finite number of seconds > 0, got {self.time_limit}")
-        if self.max_memory_mb is not None and not float(self.max_memory_mb) > 0:
-            raise InputError(f"max memory (--max-memory) must be > 0 MB, got {self.max_memory_mb}")
-        if self.threads is not None and (
-            isinstance(self.threads, bool) or not isinstance(self.threads, (int, np.integer)) or self.threads < 1
-        ):
-            raise InputError(f"threads must be a whole number >= 1 (or None: every core), got {self.threads!r}")
+            tl = number("time limit (seconds)", self.time_limit, lo=0.0, lo_open=True)
+            object.__setattr__(self, "time_limit", tl)
+        if self.max_memory_mb is not None:  # inf: never refuse
+            mm = number("max memory (--max-memory, MB)", self.max_memory_mb, lo=0.0, lo_open=True, finite=False)
+            object.__setattr__(self, "max_memory_mb", mm)
+        if self.threads is not None:
+            object.__setattr__(self, "threads", whole("threads", self.threads, lo=1))
         if self.drills is not None:
             from coverplan.drill.toolmap import ToolMap
 
             if not isinstance(self.drills, ToolMap):
                 raise InputError(f"drills must be a ToolMap, got {type(self.drills).__name__}")
-        if not isinstance(self.report, (bool, np.bool_)):
-            raise InputError(f"report must be True or False, got {self.report!r}")
+        for name in ("baseline", "check", "deterministic", "report"):
+            object.__setattr__(self, name, flag(name, getattr(self, name)))
 
     def with_overrides(self, overrides: dict) -> SolveParams:
         """These parameters with the fields named in ``overrides`` changed (TypeError for unknown names)."""

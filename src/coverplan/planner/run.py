@@ -13,7 +13,7 @@ import numpy as np
 from coverplan.choices import OBJECTIVES, TOOL_MODES, Objective
 from coverplan.drill.toolmap import prepare_bits, tool_label
 from coverplan.exceptions import InputError
-from coverplan.io.read.pointset import PointSet
+from coverplan.io.read.pointset import PointSet, checked_point_set
 from coverplan.machine import Machine, as_points
 from coverplan.planner.budget import Budget
 from coverplan.planner.params import SolveParams
@@ -57,11 +57,11 @@ def as_point_set(points) -> PointSet:
     """A :class:`PointSet` as it is, a list of them combined (each its own group of tool passes,
     :func:`coverplan.io.read.combine.combine`), or loose (N, 2) coordinates as one (one tool, no dwell)."""
     if isinstance(points, PointSet):
-        return points
+        return checked_point_set(points)
     if isinstance(points, (list, tuple)) and points and all(isinstance(p, PointSet) for p in points):
         from coverplan.io.read.combine import combine
 
-        return combine(points)
+        return combine(points)  # checks each
     xy = as_points(points)
     return PointSet(xy=xy, tool=np.zeros(xy.shape[0], dtype=np.int64), tools=[])
 
@@ -132,6 +132,12 @@ class Run:
     @classmethod
     def of(cls, points, machine, params: SolveParams, *, passes=None, input_meta=None, progress=None) -> Run:
         """The run of the caller's arguments (InputError for no points or bad passes)."""
+        if machine is not None and not isinstance(machine, Machine):
+            raise InputError(f"machine must be a coverplan.Machine or None, got {type(machine).__name__}")
+        if input_meta is not None and not isinstance(input_meta, dict):
+            raise InputError(f"input_meta must be a dict or None, got {type(input_meta).__name__}")
+        if progress is not None and not callable(progress):
+            raise InputError(f"progress must be a function progress(stage, fraction) or None, got {progress!r}")
         ps = as_point_set(points)
         if params.transform is not None:  # registration: plan in machine coordinates
             from coverplan.io.read.transform import apply_transform

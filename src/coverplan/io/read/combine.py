@@ -28,8 +28,9 @@ import os
 
 import numpy as np
 
+from coverplan.checks import flag
 from coverplan.exceptions import InputError
-from coverplan.io.read.pointset import PointSet
+from coverplan.io.read.pointset import PointSet, checked_point_set
 
 __all__ = [
     "SAME_DIAMETER_MM",
@@ -77,12 +78,16 @@ def combine(point_sets, *, merge_files: bool = False) -> PointSet:
         ``stop`` (its points are ``first .. stop - 1``), ``tools`` (their names);
         ``meta["merge_files"]``.
     """
+    if isinstance(point_sets, PointSet) or not isinstance(point_sets, (list, tuple)):
+        raise InputError(f"combine takes a list of PointSets, got {type(point_sets).__name__}")
+    merge_files = flag("merge_files", merge_files)
     sets = list(point_sets)
     if not sets:
         raise InputError("no input files")
-    for s in sets:
+    for k, s in enumerate(sets):
         if not isinstance(s, PointSet):
             raise InputError(f"combine takes PointSets, got {type(s).__name__}")
+        sets[k] = s = checked_point_set(s, f"point set {k + 1}")
         if (s.meta or {}).get("transform") is not None:
             raise InputError(f"{s.source}: transformed already; combine the files first, then transform")
         if (s.meta or {}).get("files"):

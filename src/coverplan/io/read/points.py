@@ -14,13 +14,13 @@ where there is one, and the problem.  No other exception escapes
 
 from __future__ import annotations
 
-import math
 import os
 import re
 from pathlib import Path
 
 import numpy as np
 
+from coverplan.checks import flag, number, whole
 from coverplan.choices import INPUT_FORMATS
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet
@@ -101,13 +101,46 @@ def detect_format(path: str | os.PathLike, text: str) -> str:
 
 
 def _finite_positive(name: str, v) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {_excerpt(repr(v))}") from None
-    if not math.isfinite(f) or f <= 0:
-        raise InputError(f"{name} must be a finite number > 0, got {_excerpt(repr(v))}")
-    return f
+    return number(name, v, lo=0.0, lo_open=True)
+
+
+def _check_read_options(path, **o) -> None:
+    """The types of :func:`read_points`' arguments, checked at its door (their values as the readers read them).
+
+    A path (text or ``os.PathLike``) or a list of them; ``fmt``, ``units``, ``zeros`` text; ``number_format``
+    text or a pair of whole numbers; ``scale``, ``fit`` and ``slot_cusp`` numbers (a bool is not one);
+    ``max_points`` a whole number >= 1; ``skip_routes`` and ``merge_files`` True or False; ``limits`` a
+    :class:`ReadLimits`; ``transform`` a :class:`~coverplan.io.read.transform.Transform`.
+    """
+    paths = path if isinstance(path, (list, tuple)) else [path]
+    for p in paths:
+        if not isinstance(p, (str, os.PathLike)):
+            raise InputError(f"an input path must be text or a path, got {type(p).__name__} {_excerpt(repr(p))}")
+    for name in ("fmt", "units", "zeros"):
+        if o[name] is not None and not isinstance(o[name], str):
+            raise InputError(f"{name} must be text or None, got {_excerpt(repr(o[name]))}")
+    nf = o["number_format"]
+    if nf is not None and not isinstance(nf, str):
+        if not isinstance(nf, (list, tuple)) or len(nf) != 2:
+            raise InputError(f"number_format must be text such as '2.4' or a pair of whole numbers, got {nf!r}")
+        for d in nf:
+            whole("number_format digits", d, lo=0)
+    for name in ("scale", "fit"):
+        if o[name] is not None:
+            _finite_positive(name if name == "scale" else "fit width", o[name])
+    if o["slot_cusp"] is not None:
+        number("slot cusp (mm)", o["slot_cusp"])
+    if o["max_points"] is not None:
+        whole("max_points", o["max_points"], lo=1)
+    if o["limits"] is not None and not isinstance(o["limits"], ReadLimits):
+        raise InputError(f"limits must be a ReadLimits or None, got {type(o['limits']).__name__}")
+    flag("skip_routes", o["skip_routes"])
+    flag("merge_files", o["merge_files"])
+    if o["transform"] is not None:
+        from coverplan.io.read.transform import Transform
+
+        if not isinstance(o["transform"], Transform):
+            raise InputError(f"transform must be a coverplan.Transform or None, got {type(o['transform']).__name__}")
 
 
 def read_points(
@@ -162,6 +195,21 @@ def read_points(
         For every kind of bad input, with one line naming the file, the line
         number where relevant, and the problem.
     """
+    _check_read_options(
+        path,
+        fmt=fmt,
+        scale=scale,
+        fit=fit,
+        units=units,
+        number_format=number_format,
+        zeros=zeros,
+        max_points=max_points,
+        limits=limits,
+        slot_cusp=slot_cusp,
+        skip_routes=skip_routes,
+        merge_files=merge_files,
+        transform=transform,
+    )
     if isinstance(path, (list, tuple)):
         from coverplan.io.read.transform import apply_transform
 
