@@ -29,7 +29,8 @@ def drill_options(f):
         type=int,
         default=None,
         metavar="N",
-        help="Hits a bit takes before it is replaced (bits without their own limit; default: the file's H words).",
+        help="Hits a bit takes before it is replaced, at most 1e9 (bits without their own limit; default: the file's"
+        " H words).",
     )(f)
     f = click.option(
         "--plated",
@@ -72,15 +73,15 @@ def tool_map_of(
     drills=None, tool_map=None, drill_tolerance=None, plating_allowance=None, plated=None, max_hits=None
 ) -> object:
     """The :class:`~coverplan.drill.toolmap.ToolMap` of the drill options, or None when none is given (bad values: InputError)."""
-    from coverplan.drill.toolmap import ToolMap, parse_drills, read_tool_map
+    from coverplan.drill.toolmap import ToolMap, check_hits, parse_drills, read_tool_map
 
     if drills is not None and tool_map is not None:
         raise InputError("give the bits with --drills or with --tool-map, not both")
     stock = drills is not None or tool_map is not None
     if not stock and (drill_tolerance is not None or plating_allowance is not None):
         raise InputError("--drill-tolerance and --plating-allowance need the bits (--drills or --tool-map)")
-    if max_hits is not None and max_hits <= 0:
-        raise InputError(f"--max-hits must be a whole number of hits > 0, got {max_hits}")
+    if max_hits is not None:
+        max_hits = check_hits(max_hits, "--max-hits")
     kw: dict = {}
     if drills is not None:
         kw["bits"] = parse_drills(drills)

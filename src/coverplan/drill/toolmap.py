@@ -35,6 +35,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import numbers
 import os
 import re
 from dataclasses import dataclass, field, replace
@@ -42,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coverplan.checks import number
 from coverplan.exceptions import InputError
 
 __all__ = [
@@ -54,10 +56,15 @@ __all__ = [
     "read_tool_map",
     "parse_drills",
     "DEFAULT_TOLERANCE",
+    "MAX_HITS",
+    "check_hits",
 ]
 
 #: Default ``--drill-tolerance`` (mm).
 DEFAULT_TOLERANCE = 0.05
+#: The largest hit limit a bit may have: a billion hits, far beyond any drill bit's life (a bigger
+#: number is a typing error, and the counts stay well inside 64-bit integers).
+MAX_HITS = 10**9
 #: Sizes closer than this are the same (mm): ties and tolerance edges.
 EPS = 1e-6
 _BIT_KEYS = ("size", "max_hits", "dwell", "feed", "speed")
@@ -65,22 +72,31 @@ _PTH_NAME = re.compile(r"(?i)(?:[-_.](?:N?PTH)(?:[-_.]|$)|thruholeplated|thruhol
 
 
 def _number(v, what: str) -> float:
-    if isinstance(v, bool):
-        raise InputError(f"{what} must be a number, got {v!r}")
-    try:
-        x = float(str(v).strip()) if isinstance(v, str) else float(v)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a number, got {v!r}") from None
-    if not math.isfinite(x):
-        raise InputError(f"{what} must be a finite number, got {v!r}")
+    """A finite number; the text of a tool map's cell or of ``--drills`` too (a bool is not a number)."""
+    return number(what, v, text=True)
+
+
+def check_hits(v, what: str = "max hits") -> int:
+    """A hit limit: a whole number of hits in ``1 ..`` :data:`MAX_HITS` (an integral float or its text too)."""
+    if isinstance(v, str):
+        v = _number(v, what)
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        raise InputError(f"{what} must be a whole number of hits > 0, got {v!r}")
+    if isinstance(v, numbers.Integral):
+        x = int(v)
+    else:
+        f = float(v)
+        if not math.isfinite(f) or f != math.floor(f):
+            raise InputError(f"{what} must be a whole number of hits > 0, got {v!r}")
+        x = int(f)
+    if x <= 0:
+        raise InputError(f"{what} must be a whole number of hits > 0, got {v!r}")
+    if x > MAX_HITS:
+        raise InputError(f"{what} must be at most 10^9 hits (no bit lasts longer), got {v!r}")
     return x
 
 
-def _hits(v, what: str) -> int:
-    x = _number(v, what)
-    if x != int(x) or x <= 0:
-        raise InputError(f"{what} must be a whole number of hits > 0, got {v!r}")
-    return int(x)
+_hits = check_hits
 
 
 @dataclass(frozen=True)

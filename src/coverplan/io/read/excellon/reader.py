@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coverplan.drill.toolmap import MAX_HITS
 from coverplan.exceptions import InputError
 from coverplan.io.read.excellon.parse import _read_once, _Reading
 from coverplan.io.read.excellon.plausible import _doubt, _outline_beside, _unread_error, _zeros_evidence
@@ -93,6 +94,11 @@ def read_excellon_text(
             " (.drl, .xln, .txt, ...) of the board"
         )
     pre = _preprocess(text)
+    for num, h in pre.hits.items():  # a tool's H word: its bit's hit limit
+        if h > MAX_HITS:
+            raise InputError(
+                f"{path}: tool T{num:02d} allows {h} hits (its H word), more than 10^9: no bit lasts that long"
+            )
     pre.slot_cusp = _cusp(slot_cusp)
     pre.skip_routes = bool(skip_routes)
     _take_out_arcs(path, pre)
