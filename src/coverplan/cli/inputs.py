@@ -44,7 +44,12 @@ def job_options(f):
             "in the order given).",
         ),
         click.option("--scale-ppm", default=None, metavar="SX[,SY]", help="Registration: scale x (and y), ppm."),
-        click.option("--mirror", type=click.Choice(["x", "y"]), default=None, help="Registration: negate x (or y)."),
+        click.option(
+            "--mirror",
+            type=click.Choice(["x", "y"]),
+            default=None,
+            help="Registration: negate x (or y); with --fiducials the design is mirrored before the fit.",
+        ),
         click.option(
             "--rotate", type=float, default=None, metavar="DEG", help="Registration: rotate CCW about the origin."
         ),
@@ -69,7 +74,8 @@ def job_options(f):
             default=MAX_RESIDUAL_MM,
             show_default=True,
             metavar="MM",
-            help="Refuse a fiducial fit that misses a fiducial by more than this.",
+            help="Refuse a fiducial fit that misses a fiducial by more than this (plus 1e-9 of the largest "
+            "coordinate for rounding).",
         ),
     ]
     for o in reversed(opts):
@@ -91,13 +97,16 @@ def transform_from_options(
     """The registration :class:`~coverplan.io.read.transform.Transform` of the options, or None for none."""
     from coverplan.io.read.transform import MAX_RESIDUAL_MM, Transform
 
-    parts = {"--scale-ppm": scale_ppm, "--mirror": mirror, "--rotate": rotate, "--offset": offset}
+    parts = {"--scale-ppm": scale_ppm, "--rotate": rotate, "--offset": offset}
     given = [k for k, v in parts.items() if v is not None]
-    if fiducials is not None:
+    if fiducials is not None:  # with --mirror: a second side, the design mirrored before the fit
         if given:
-            raise InputError(f"--fiducials fits the whole transform; give it without {', '.join(given)}")
+            raise InputError(
+                f"--fiducials fits the whole transform (with --mirror for a second side); give it without"
+                f" {', '.join(given)}"
+            )
         tol = MAX_RESIDUAL_MM if fiducial_tolerance is None else fiducial_tolerance
-        return Transform.from_fiducials(fiducials, fit=fiducial_fit, max_residual=tol)
-    if not given:
+        return Transform.from_fiducials(fiducials, fit=fiducial_fit, max_residual=tol, mirror=mirror)
+    if not given and mirror is None:
         return None
     return Transform.compose(scale_ppm=scale_ppm, mirror=mirror, rotate=rotate, offset=offset)

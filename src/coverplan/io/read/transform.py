@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coverplan.checks import number
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet
 from coverplan.resources import MAX_COORD
@@ -44,6 +45,7 @@ __all__ = [
     "MAX_RESIDUAL_MM",
     "MAX_SCALE_PPM",
     "FITS",
+    "ROUNDING",
     "Transform",
     "apply_transform",
     "transform_of",
@@ -58,16 +60,31 @@ MAX_RESIDUAL_MM = 0.05
 MAX_SCALE_PPM = 50_000.0
 #: Models a fiducial fit can use (three or more fiducials).
 FITS = ("affine", "similarity")
+#: A fit's residual is compared with the limit plus this times the largest fiducial coordinate (mm): the
+#: rounding of an exact fit (three fiducials fit an affine map exactly, up to about 1e-13 of the
+#: coordinates), so that a limit of 0 takes an exact fit.
+ROUNDING = 1e-9
 
 
-def _finite(name: str, v) -> float:
+def _finite(name: str, v, *, text: bool = False) -> float:
+    """A finite number (a bool is not one; text only where a command line's text is parsed)."""
+    return number(name, v, text=text)
+
+
+def _numbers(name: str, v, shape=None) -> np.ndarray:
+    """``v`` as a float64 array of finite numbers (of ``shape`` when given): no bools, no text, no NaN."""
     try:
-        f = float(v)
+        a = np.asarray(v)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {v!r}") from None
-    if not math.isfinite(f):
-        raise InputError(f"{name} must be a finite number, got {v!r}")
-    return f
+        raise InputError(f"{name} must be numbers") from None
+    if a.dtype.kind not in "iuf":
+        raise InputError(f"{name} must be numbers, got an array of {a.dtype}")
+    a = a.astype(np.float64)
+    if shape is not None and a.shape != shape:
+        raise InputError(f"{name} must have shape {shape}, got {a.shape}")
+    if not np.isfinite(a).all():
+        raise InputError(f"{name} must be finite numbers (no NaN or infinity)")
+    return a
 
 
 @dataclass(frozen=True)
@@ -92,12 +109,10 @@ class Transform:
     source: dict = field(default_factory=lambda: {"from": "matrix"}, compare=False)
 
     def __post_init__(self) -> None:
-        a = np.asarray(self.matrix, dtype=np.float64)
-        t = np.asarray(self.offset, dtype=np.float64)
-        if a.shape != (2, 2) or t.shape != (2,):
-            raise InputError(f"a transform needs a 2x2 matrix and an offset pair, got {a.shape} and {t.shape}")
-        if not (np.isfinite(a).all() and np.isfinite(t).all()):
-            raise InputError("a transform's matrix and offset must be finite numbers")
+        a = _numbers("a transform's matrix", self.matrix, (2, 2))
+        t = _numbers("a transform's offset", self.offset, (2,))
+        if not isinstance(self.source, dict):
+            raise InputError(f"a transform's source must be a dict, got {type(self.source).__name__}")
         if abs(np.linalg.det(a)) < 1e-12:
             raise InputError("a transform's matrix is singular (it collapses the board)")
         object.__setattr__(self, "matrix", tuple(tuple(float(v) for v in row) for row in a))
@@ -126,9 +141,7 @@ class Transform:
                     f"scale {name} of {v:g} ppm is more than {MAX_SCALE_PPM:g} ppm: a registration scale, not a resize"
                 )
         s = np.diag([1.0 + sx * 1e-6, 1.0 + sy * 1e-6])
-        if mirror not in (None, "x", "y"):
-            raise InputError(f"mirror must be x or y, got {mirror!r}")
-        m = np.diag([-1.0, 1.0] if mirror == "x" else [1.0, -1.0] if mirror == "y" else [1.0, 1.0])
+        m = _mirror(mirror)
         deg = 0.0 if rotate is None else _finite("rotate", rotate)
         r = _rotation(deg)
         t = parse_offset(offset) if offset is not None else (0.0, 0.0)
@@ -144,7 +157,13 @@ class Transform:
 
     @classmethod
     def from_fiducials(
-        cls, fiducials, *, fit: str = "affine", max_residual: float = MAX_RESIDUAL_MM, name: str | None = None
+        cls,
+        fiducials,
+        *,
+        fit: str = "affine",
+        max_residual: float = MAX_RESIDUAL_MM,
+        name: str | None = None,
+        mirror: str | None = None,
     ) -> Transform:
         """The transform that maps the design fiducials onto the measured ones.
 
@@ -156,25 +175,35 @@ class Transform:
             ``"affine"`` or ``"similarity"`` for three or more fiducials; two always give the
             similarity through both.
         max_residual
-            Refuse the fit when a fiducial misses its mapped design point by more than this (mm).
+            Refuse the fit when a fiducial misses its mapped design point by more than this (mm) plus
+            the rounding allowance :data:`ROUNDING` times the largest coordinate.
+        mirror
+            ``"x"`` or ``"y"``: a second side -- the design points are mirrored first (``"x"`` negates
+            x), then the similarity or affine map fitted to them.  Two fiducials cannot tell a
+            mirrored board from a rotated one, so a second side registered with two needs it.  With
+            three or more that are not collinear, a fit whose handedness the fiducials contradict
+            (the fitted matrix's determinant below 0: mirrored against what was asked) is refused.
         """
-        if fit not in FITS:
+        if not isinstance(fit, str) or fit not in FITS:
             raise InputError(f"fiducial fit must be one of {', '.join(FITS)}, got {fit!r}")
-        max_residual = _finite("fiducial residual limit", max_residual)
-        if max_residual < 0:
-            raise InputError(f"fiducial residual limit must be >= 0 mm, got {max_residual:g}")
+        max_residual = number("fiducial residual limit (mm)", max_residual, lo=0.0)
+        flip = _mirror(mirror)
+        if name is not None and not isinstance(name, (str, os.PathLike)):
+            raise InputError(f"the fiducials' name must be text, got {type(name).__name__}")
         if isinstance(fiducials, (str, os.PathLike)):
             name = name or str(fiducials)
             f = read_fiducials(fiducials)
         else:
-            f = np.asarray(fiducials, dtype=np.float64)
+            f = _numbers("fiducials", fiducials)
             if f.ndim != 2 or f.shape[1] != 4:
                 raise InputError(f"fiducials must be rows of design_x, design_y, measured_x, measured_y, got {f.shape}")
+            if f.size and np.abs(f).max() > MAX_COORD:
+                raise InputError(f"fiducials must be coordinates within +-{MAX_COORD:g} mm")
         where = name or "fiducials"
         n = f.shape[0]
         if n < 2:
             raise InputError(f"{where}: {n} fiducial(s); a fit needs at least 2")
-        d, m = f[:, :2], f[:, 2:]
+        d, m = f[:, :2] @ flip.T, f[:, 2:]  # a second side: the design mirrored first
         model = "similarity" if n == 2 else fit
         spread = d - d.mean(axis=0)
         if float(np.abs(spread).max()) < 1e-6:
@@ -184,16 +213,28 @@ class Transform:
                 f"{where}: the design fiducials are collinear; an affine fit is undetermined (use --fiducial-fit"
                 " similarity or a fiducial off the line)"
             )
+        if n >= 3 and np.linalg.matrix_rank(spread, tol=1e-6 * float(np.abs(spread).max())) == 2:
+            det = float(np.linalg.det(_fit_affine(d, m)[0]))
+            if det < 0:
+                raise InputError(
+                    f"{where}: --mirror {mirror} was asked but the measured fiducials are not mirrored against the"
+                    f" design (the fit of the mirrored design has determinant {det:.4g} < 0): give them without --mirror"
+                    if mirror
+                    else f"{where}: the measured fiducials are a mirror image of the design (the affine fit's"
+                    f" determinant is {det:.4g} < 0): a second side needs --mirror x or y"
+                )
         a, t = _fit_similarity(d, m) if model == "similarity" else _fit_affine(d, m)
         miss = np.hypot(*((d @ a.T + t) - m).T)
         rmax, rms = float(miss.max()), float(np.sqrt(np.mean(miss**2)))
-        if rmax > max_residual:
+        allowance = ROUNDING * float(np.abs(f).max())
+        if rmax > max_residual + allowance:
             worst = int(np.argmax(miss))
             raise InputError(
                 f"{where}: the {model} fit misses fiducial {worst + 1} by {rmax:.4f} mm (rms {rms:.4f} mm),"
                 f" more than the limit {max_residual:g} mm: the fiducials do not fit (check the measurements,"
                 " or raise --fiducial-tolerance)"
             )
+        a = a @ flip  # machine = fit(mirrored design)
         sv = np.linalg.svd(a, compute_uv=False)
         ppm = float(np.abs(sv - 1.0).max() * 1e6)
         if ppm > MAX_SCALE_PPM:
@@ -210,6 +251,8 @@ class Transform:
             "residual_rms": rms,
             "max_residual": max_residual,
         }
+        if mirror is not None:
+            source["mirror"] = mirror
         return cls(a, t, source)
 
     def apply(self, xy) -> np.ndarray:
@@ -235,8 +278,9 @@ class Transform:
         """One line for the summary."""
         s = self.source or {}
         if s.get("from") == "fiducials":
+            flip = f" (design mirrored {s['mirror']})" if s.get("mirror") else ""
             return (
-                f"{s.get('fit')} fit to {s.get('fiducials')} fiducials of {s.get('file')}: residual"
+                f"{s.get('fit')} fit to {s.get('fiducials')} fiducials of {s.get('file')}{flip}: residual"
                 f" {s.get('residual_max', 0.0):.4f} mm max, {s.get('residual_rms', 0.0):.4f} mm rms"
             )
         if s.get("from") == "options":
@@ -254,6 +298,13 @@ class Transform:
             return ", ".join(parts) or "identity"
         (a, b), (c, d) = self.matrix
         return f"matrix [[{a:.9g}, {b:.9g}], [{c:.9g}, {d:.9g}]], offset {self.offset[0]:g},{self.offset[1]:g} mm"
+
+
+def _mirror(mirror) -> np.ndarray:
+    """The matrix M of ``mirror``: None (identity), ``"x"`` (x negated) or ``"y"`` (y negated)."""
+    if mirror is not None and (not isinstance(mirror, str) or mirror not in ("x", "y")):
+        raise InputError(f"mirror must be x, y or None, got {mirror!r}")
+    return np.diag([-1.0, 1.0] if mirror == "x" else [1.0, -1.0] if mirror == "y" else [1.0, 1.0])
 
 
 def _rotation(deg: float) -> np.ndarray:
@@ -324,26 +375,33 @@ def read_fiducials(path) -> np.ndarray:
 
 def parse_scale_ppm(value) -> tuple[float, float]:
     """``"SX"`` / ``"SX,SY"`` / a number / a pair as ``(sx, sy)`` parts per million."""
-    if isinstance(value, str):
+    text = isinstance(value, str)
+    if text:
         parts = [s.strip() for s in value.split(",")]
-    elif np.ndim(value) == 0:
-        parts = [value]
+    elif isinstance(value, (list, tuple, np.ndarray)):
+        parts = list(np.ravel(np.asarray(value, dtype=object)))
     else:
-        parts = list(value)
+        parts = [value]
     if len(parts) == 1:
         parts = parts * 2
     if len(parts) != 2:
         raise InputError(f"scale must be SX or SX,SY (ppm), got {value!r}")
-    sx, sy = (_finite("scale ppm", v) for v in parts)
+    sx, sy = (_finite("scale ppm", v, text=text) for v in parts)
     return sx, sy
 
 
 def parse_offset(value) -> tuple[float, float]:
     """``"DX,DY"`` / a pair as ``(dx, dy)`` mm."""
-    parts = [s.strip() for s in value.split(",")] if isinstance(value, str) else list(np.ravel(value))
+    text = isinstance(value, str)
+    if text:
+        parts = [s.strip() for s in value.split(",")]
+    elif isinstance(value, (list, tuple, np.ndarray)):
+        parts = list(np.ravel(np.asarray(value, dtype=object)))
+    else:
+        parts = [value]
     if len(parts) != 2:
         raise InputError(f"offset must be DX,DY (mm), got {value!r}")
-    dx, dy = (_finite("offset", v) for v in parts)
+    dx, dy = (_finite("offset", v, text=text) for v in parts)
     return dx, dy
 
 
