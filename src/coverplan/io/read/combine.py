@@ -76,7 +76,8 @@ def combine(point_sets, *, merge_files: bool = False) -> PointSet:
         ``merge_files``) and ``file`` (its path); ``meta["files"]``: per file ``path``,
         ``format``, the reader's units, number format and zeros, ``points``, ``first`` and
         ``stop`` (its points are ``first .. stop - 1``), ``tools`` (their names);
-        ``meta["merge_files"]``.
+        ``meta["merge_files"]``.  A panel of the result (:func:`~coverplan.io.read.panel.panelise`)
+        adds per file ``ranges``, its points in every copy.
     """
     if isinstance(point_sets, PointSet) or not isinstance(point_sets, (list, tuple)):
         raise InputError(f"combine takes a list of PointSets, got {type(point_sets).__name__}")

@@ -9,7 +9,8 @@ copies) or derived from a ``gap`` between the copies' bounding boxes:
 
 Points are numbered copy by copy, row-major (copy ``c = j * nx + i`` holds
 points ``c * N .. c * N + N - 1`` in the board's own order), and keep their
-tools.  ``meta["panel"]`` records the layout.
+tools.  ``meta["panel"]`` records the layout; a board of several files gets,
+per file, the index range of its points in every copy (``ranges``).
 
 :func:`parse_panel` and :func:`parse_pair` turn the command-line spellings
 ``"3x4"`` and ``"10,20"`` into numbers; every bad value raises
@@ -23,11 +24,15 @@ import re
 
 import numpy as np
 
+from coverplan.checks import number, whole
 from coverplan.exceptions import InputError
-from coverplan.io.read.pointset import PointSet
+from coverplan.io.read.pointset import PointSet, checked_point_set
 from coverplan.resources import MAX_COORD
 
 __all__ = ["panelise", "parse_panel", "parse_pair"]
+
+#: Most copies a panel may have.
+MAX_COPIES = 10_000
 
 _PANEL = re.compile(r"^\s*(\d+)\s*[xX\u00d7*]\s*(\d+)\s*$")
 
@@ -56,8 +61,8 @@ def parse_panel(text: str) -> tuple[int, int]:
     nx, ny = int(m[1]), int(m[2])
     if nx < 1 or ny < 1:
         raise InputError(f"panel counts must be >= 1, got {text!r}")
-    if nx * ny > 10_000:
-        raise InputError(f"panel {nx}x{ny} has {nx * ny} copies; at most 10000 are supported")
+    if nx * ny > MAX_COPIES:
+        raise InputError(f"panel {nx}x{ny} has {nx * ny} copies; at most {MAX_COPIES} are supported")
     return nx, ny
 
 
@@ -106,15 +111,14 @@ def _pair(value, name: str) -> tuple[float, float]:
     """A pitch or gap given as a number, a pair or a string, checked."""
     if isinstance(value, str):
         return parse_pair(value, name=name, allow_single=True)
-    if np.ndim(value) == 0:
-        value = (value, value)
-    try:
-        a, b = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number or a pair of numbers (mm), got {value!r}") from None
-    for v in (a, b):
-        if not math.isfinite(v) or v < 0:
-            raise InputError(f"{name} must be finite and >= 0 mm, got {value!r}")
+    parts = list(np.ravel(np.asarray(value, dtype=object))) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    if len(parts) == 1:
+        parts = parts * 2
+    if len(parts) != 2:
+        raise InputError(f"{name} must be a number or a pair of numbers (mm), got {value!r}")
+    a, b = (number(name, v) for v in parts)
+    if a < 0 or b < 0:
+        raise InputError(f"{name} must be finite and >= 0 mm, got {value!r}")
     return a, b
 
 
@@ -142,6 +146,9 @@ def panelise(ps: PointSet, nx: int, ny: int, *, pitch=None, gap=None) -> PointSe
         ``nx * ny * N`` points, copy by copy (row-major from the bottom left),
         with the board's tools; ``meta["panel"]`` holds ``nx``, ``ny``,
         ``pitch``, ``gap`` (or None), ``board_points`` and ``board_extent``.
+        A board of several files (``meta["files"]``, :func:`~coverplan.io.read.combine.combine`)
+        keeps each file's ``points``, ``first`` and ``stop`` (its points on one board, in the first
+        copy) and gets ``ranges``: ``[[first, stop], ...]``, the file's points in each copy, copy by copy.
 
     Raises
     ------
@@ -150,10 +157,10 @@ def panelise(ps: PointSet, nx: int, ny: int, *, pitch=None, gap=None) -> PointSe
         given, a pitch that makes copies overlap, or a panel whose
         coordinates would exceed :data:`coverplan.resources.MAX_COORD`.
     """
-    for name, v in (("nx", nx), ("ny", ny)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise InputError(f"panel {name} must be a whole number >= 1, got {v!r}")
-    nx, ny = int(nx), int(ny)
+    ps = checked_point_set(ps, "the board")
+    nx, ny = (whole(f"panel {name}", v, lo=1) for name, v in (("nx", nx), ("ny", ny)))
+    if nx * ny > MAX_COPIES:
+        raise InputError(f"panel {nx}x{ny} has {nx * ny} copies; at most {MAX_COPIES} are supported")
     if pitch is not None and gap is not None:
         raise InputError("give either a panel pitch or a gap, not both")
     n = len(ps)
@@ -179,12 +186,12 @@ def panelise(ps: PointSet, nx: int, ny: int, *, pitch=None, gap=None) -> PointSe
         px = 0.0 if pitch is None else px
     if ny == 1:
         py = 0.0 if pitch is None else py
+    copies = nx * ny
     ii, jj = np.meshgrid(np.arange(nx), np.arange(ny))  # row-major: j outer, i inner
     offs = np.column_stack([ii.ravel() * px, jj.ravel() * py])  # (C, 2)
     out = (xy[None, :, :] + offs[:, None, :]).reshape(-1, 2)
     if not np.isfinite(out).all() or np.abs(out).max() > MAX_COORD:
         raise InputError(f"panel {nx}x{ny} reaches beyond +-{MAX_COORD:g} mm")
-    copies = nx * ny
     if copies > 1:
         # copies touching (gap 0 / pitch == extent) may put holes on top of each other
         dup_board = n - len(np.unique(np.round(xy, 6), axis=0))
@@ -195,6 +202,11 @@ def panelise(ps: PointSet, nx: int, ny: int, *, pitch=None, gap=None) -> PointSe
                 " neighbouring copies on top of each other: the copies overlap (use a larger pitch or a gap > 0)"
             )
     meta = dict(ps.meta)
+    if meta.get("files"):  # several files: where each file's points are in every copy, not the first only
+        meta["files"] = [
+            dict(f, ranges=[[c * n + int(f["first"]), c * n + int(f["stop"])] for c in range(copies)])
+            for f in meta["files"]
+        ]
     meta["panel"] = {
         "nx": nx,
         "ny": ny,

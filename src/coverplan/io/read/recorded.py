@@ -86,7 +86,9 @@ def read_as_recorded(path, raw: dict, given: dict):
         if given.get("fit") is not None:
             raise InputError("--fit scales each file on its own; a plan of several files takes --scale")
         ps = read_recorded(paths, inp, **{k: given.get(k) for k in READ_OPTIONS if k != "fit"})
-        return _as_planned(ps, panel, inp)
+        ps = _as_planned(ps, panel, inp)
+        _check_file_ranges(ps, inp)
+        return ps
     scale, fit = given.get("scale"), given.get("fit")
     if scale is None and fit is None:
         scale, fit = rec("scale", (int, float)), rec("fit", (int, float))
@@ -102,6 +104,25 @@ def read_as_recorded(path, raw: dict, given: dict):
         "skip_routes": bool(given.get("skip_routes") or inp.get("skip_routes") is True),
     }
     return read_input(paths[0], read, panel, transform=transform_of(inp))
+
+
+def _check_file_ranges(ps, inp: dict) -> None:
+    """The points of each file, read again, are where the plan's ``input.files`` says (every copy of a panel).
+
+    A file that now has other points than when it was planned is refused with one line, before any rule
+    is checked against points that are not the plan's.
+    """
+    recorded = inp.get("files") if isinstance(inp.get("files"), list) else []
+    read = (ps.meta or {}).get("files") or []
+    for k, (r, f) in enumerate(zip(recorded, read, strict=False)):
+        if not isinstance(r, dict):
+            continue
+        for key in ("points", "first", "stop", "ranges"):
+            if key in r and r[key] != f.get(key):
+                raise InputError(
+                    f"{f.get('path')}: the plan records file {k + 1}'s {key} as {str(r[key])[:80]}, the file read"
+                    f" again gives {str(f.get(key))[:80]}: not the input it was planned for"
+                )
 
 
 def _as_planned(ps, panel: dict, inp: dict):
