@@ -1,9 +1,12 @@
 """Bit life: when each head's bit is replaced, changes shared between heads.
 
 A bit is good for a number of hits (its tool's ``"max_hits"``).  Every head
-starts each pass -- each new tool -- on a fresh bit (not listed).  Within a
-pass, :func:`bit_changes` walks the steps and counts each head's hits on its
-current bit; the rule that keeps the heads' changes together:
+starts each tool on a fresh bit (not listed); a head that returns to a tool
+it drilled before (``--tools merge``: the tools of one pass interleave) goes
+on with its bit of that tool where it left off, so a bit is changed only when
+its limit is reached.  :func:`bit_changes` walks the steps and counts each
+head's hits on its bit of each tool; the rule that keeps the heads' changes
+together:
 
 *when some head's next hit, at step t, would exceed its bit's limit, the
 machine stops at step t and every head whose bit has used at least*
@@ -85,29 +88,29 @@ def bit_changes(steps, tool, limits, *, share: float = SHARE) -> list[tuple[int,
         return []
     t_n, k = steps.shape
     nxt = _next_tool(steps, tool)
-    count = np.zeros(k, dtype=np.int64)
+    n_tools = max(int(limits.size), int(tool.max(initial=-1)) + 1)
+    lim_of = np.zeros(n_tools, dtype=np.int64)
+    lim_of[: limits.size] = limits
+    count = np.zeros((k, n_tools), dtype=np.int64)  # hits on head r's bit of each tool: kept while it drills others
     cur = np.full(k, -1, dtype=np.int64)
     out: list[tuple[int, int]] = []
     for t in range(t_n):
         row = steps[t]
         busy = np.flatnonzero(row >= 0)
         for r in busy:
-            tl = int(tool[row[r]])
-            if tl != cur[r]:
-                cur[r], count[r] = tl, 0
-        lim = np.where(cur >= 0, limits[np.clip(cur, 0, None)] if limits.size else 0, 0)
-        must = [int(r) for r in busy if lim[r] > 0 and count[r] + 1 > lim[r]]
+            cur[r] = tool[row[r]]
+        must = [int(r) for r in busy if lim_of[cur[r]] > 0 and count[r, cur[r]] + 1 > lim_of[cur[r]]]
         if must:
             changed = set(must)
             for r in range(k):
-                if r in changed or lim[r] <= 0 or cur[r] < 0 or nxt[t, r] != cur[r]:
+                if r in changed or cur[r] < 0 or lim_of[cur[r]] <= 0 or nxt[t, r] != cur[r]:
                     continue
-                if count[r] >= share * lim[r]:
+                if count[r, cur[r]] >= share * lim_of[cur[r]]:
                     changed.add(r)
             for r in sorted(changed):
                 out.append((r, t))
-                count[r] = 0
-        count[busy] += 1
+                count[r, cur[r]] = 0
+        count[busy, cur[busy]] += 1
     return out
 
 
@@ -120,27 +123,30 @@ def bit_change_matrix(shape, changes) -> np.ndarray:
 
 
 def hits_per_bit(steps, tool, changes) -> list[list[int]]:
-    """Per head, the hits of each bit it used, in order (a new tool or a listed change starts a new bit)."""
+    """Per head, the hits of each bit it used, in the order of their first hit.
+
+    A head's bit of a tool goes on where it left off when the head returns to the tool; a listed change
+    ``(r, t)`` gives head r a fresh bit of the tool of its next hit at or after step t.
+    """
     steps = np.asarray(steps, dtype=np.int64)
     tool = np.asarray(tool, dtype=np.int64)
     k = steps.shape[1] if steps.ndim == 2 else 0
     ch = bit_change_matrix(steps.shape, changes)
     out: list[list[int]] = [[] for _ in range(k)]
     for r in range(k):
-        cur = None
+        bit_of: dict[int, int] = {}  # tool -> index in out[r] of the head's bit of that tool
+        fresh = False
         for t in range(steps.shape[0]):
-            if ch[t, r] and out[r]:
-                out[r].append(0)
+            fresh = fresh or bool(ch[t, r])
             p = steps[t, r]
             if p < 0:
                 continue
             tl = int(tool[p])
-            if tl != cur:
-                cur = tl
-                if not (ch[t, r] and out[r] and out[r][-1] == 0):
-                    out[r].append(0)
-            out[r][-1] += 1
-        out[r] = [h for h in out[r] if h > 0]
+            if fresh or tl not in bit_of:
+                bit_of[tl] = len(out[r])
+                out[r].append(0)
+                fresh = False
+            out[r][bit_of[tl]] += 1
     return out
 
 

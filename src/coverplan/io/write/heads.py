@@ -164,6 +164,7 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
         lines.append(f"T{inst_code[j]:02d}C{_num(float(dia), 4)}")
     lines += ["%", "G90", "G05"]
     cur = None
+    started: set = set()  # the bits this head has drilled with so far
     cur_pass = None
     run_start = {}  # this head's slots: first hit in drilling order -> (hits, last hit)
     t_of = np.full(xy.shape[0], -1, dtype=np.int64)
@@ -177,10 +178,11 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
             cur_pass = int(pa[s])
             lines.append(f"; pass {cur_pass}")
         if inst[h] != cur:
-            if cur is not None and inst_tool[inst[h]] == inst_tool[cur]:
+            if inst[h] not in started and inst_tool[inst[h]] in {inst_tool[j] for j in started}:
                 lines.append("; fresh bit: the last one reached its hit limit")
             lines.append(f"T{inst_code[inst[h]]:02d}")
             cur = inst[h]
+            started.add(cur)
         if p in run_start:
             m_hits, last = run_start[p]
             lines.append(
@@ -195,8 +197,9 @@ def _bit_instances(plan: Plan, head: int, sel: np.ndarray, hole_tool: np.ndarray
     """The bits a head uses: ``(bit of each hole, tool of each bit, T-number of each bit)``.
 
     Without bit changes for the head, a bit is a tool with the tool's own
-    number; with them, every fresh bit (a new tool, or a change of
-    ``plan.bit_changes`` before the hole's step) gets the next number 1, 2, ...
+    number; with them, every fresh bit (a tool's first hole, or a change of
+    ``plan.bit_changes`` before the hole's step) gets the next number 1, 2, ...,
+    and a return to a tool takes up its bit again under the same number.
     """
     changes = sorted(int(t) for r, t in (plan.bit_changes or []) if int(r) == head)
     if not changes:
@@ -205,15 +208,17 @@ def _bit_instances(plan: Plan, head: int, sel: np.ndarray, hole_tool: np.ndarray
         return [index[int(t)] for t in hole_tool.tolist()], tools, [codes[t] for t in tools]
     inst: list[int] = []
     inst_tool: list[int] = []
+    bit_of: dict[int, int] = {}  # tool -> the head's bit of it now
     ci = 0
     for s, t in zip(sel.tolist(), hole_tool.tolist(), strict=True):
         fresh = False
         while ci < len(changes) and changes[ci] <= s:
             fresh = True
             ci += 1
-        if not inst_tool or fresh or inst_tool[-1] != int(t):
+        if fresh or int(t) not in bit_of:
+            bit_of[int(t)] = len(inst_tool)
             inst_tool.append(int(t))
-        inst.append(len(inst_tool) - 1)
+        inst.append(bit_of[int(t)])
     return inst, inst_tool, list(range(1, len(inst_tool) + 1))
 
 
