@@ -214,11 +214,16 @@ def _write(result, *, quiet: bool, **targets):
     from coverplan.io.write.outputs import write_outputs
 
     p = result.plan
+    t0 = time.perf_counter()
     with committing() as on_committed:
         written = write_outputs(result, on_committed=on_committed, **targets)
+    write_s = time.perf_counter() - t0
     if not quiet:
         summary(p, targets["title"])
-        click.echo("wrote " + ", ".join(map(str, written)), err=True)
+        click.echo(
+            "wrote " + ", ".join(map(str, written)) + f" in {write_s:.2f} s (writing is outside --time-limit)",
+            err=True,
+        )
     if p.interrupted:
         click.echo("coverplan: interrupted: wrote the best valid plan found so far", err=True)
         sys.exit(EXIT_INTERRUPTED)

@@ -25,7 +25,8 @@ synchronous x-move time -- exactly: ``lam`` is the largest of the O(K^2)
 lower bounds that the chain imposes between heads ``a <= b``.  Among those,
 every head stays as close to its previous centre as the chain allows (clamp
 into the leftmost/rightmost feasible chains, then one forward push).  This
-is greedy per step, not optimal over the whole sequence.
+is greedy per step, not optimal over the whole sequence; compiled
+(:func:`_centres_kernel`, O(K^2) a step), since it walks every step of a plan.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from coverplan.exceptions import InputError
+from coverplan.jit.compile import njit
 from coverplan.kinematics.spec import TOL
 
 
@@ -67,53 +69,100 @@ def _table_offsets(ys: np.ndarray, busy: np.ndarray, delta: float) -> np.ndarray
 
 
 def _centres(xs: np.ndarray, busy: np.ndarray, delta: float, s_min: float) -> np.ndarray:
-    """Head centres per step: least largest displacement, then stay put (see module notes)."""
+    """Head centres per step: least largest displacement, then stay put (see module notes).
+
+    The steps are walked by the compiled :func:`_centres_kernel`; a step whose busy heads cannot keep
+    ``s_min`` between their centres is refused here with one line.
+    """
+    xs = np.ascontiguousarray(xs, dtype=np.float64)
+    busy = np.ascontiguousarray(busy, dtype=np.bool_)
+    c, t, a, b, short = _centres_kernel(xs, busy, float(delta), float(s_min), float(TOL))
+    if t >= 0:
+        raise InputError(
+            f"step {t}: heads {a} and {b} cannot keep s_min = {s_min:g} mm between all centres "
+            f"(short by {short:.6g} mm): with {b - a - 1} head(s) between them their points "
+            f"need x_b - x_a >= {b - a}*s_min - 2*delta = {(b - a) * s_min - 2 * delta:g} mm "
+            f"(the gantry spacing rule; a plan made under spacing='paper' is timed with geometry='paper')"
+        )
+    return c
+
+
+@njit(cache=True, nogil=True)
+def _centres_kernel(xs, busy, delta, s_min, tol):  # pragma: no cover - numba
+    """The centres of every step, from the previous ones (at step 0 the plan positions).
+
+    Returns ``(c, t, a, b, short)``: the (T, K) centres, and ``t = -1``, or the first step whose heads
+    ``a < b`` cannot keep ``s_min`` (short by ``short`` mm; ``c`` is then filled up to it only).
+    Step by step: ``lam``, the largest displacement, is the largest of the chain's lower bounds between
+    heads ``a <= b``; each head then stays as close to its previous centre as the chain allows.
+    """
     n, k = xs.shape
     c = np.empty((n, k))
-    L = np.where(busy, xs - delta, -np.inf)
-    U = np.where(busy, xs + delta, np.inf)
-    gaps = (np.arange(k)[None, :] - np.arange(k)[:, None]) * s_min  # (a, b): (b - a) s
-    upper = np.triu(np.ones((k, k), dtype=bool))
-    prev = xs[0].astype(np.float64).copy()
+    prev = xs[0].copy()
+    lt = np.empty(k)
+    ut = np.empty(k)
+    left = np.empty(k)
+    right = np.empty(k)
     for t in range(n):
-        lt, ut = L[t], U[t]
+        for r in range(k):
+            if busy[t, r]:
+                lt[r] = xs[t, r] - delta
+                ut[r] = xs[t, r] + delta
+            else:
+                lt[r] = -np.inf
+                ut[r] = np.inf
         if k == 1:
-            c[t, 0] = min(max(prev[0], lt[0]), ut[0])
-            prev = c[t]
+            v = prev[0] if prev[0] >= lt[0] else lt[0]
+            v = v if v <= ut[0] else ut[0]
+            c[t, 0] = v
+            prev[0] = v
             continue
-        with np.errstate(invalid="ignore"):
-            need = np.maximum.reduce(
-                [
-                    (prev[:, None] - prev[None, :] + gaps) / 2.0,
-                    lt[:, None] + gaps - prev[None, :],
-                    prev[:, None] + gaps - ut[None, :],
-                ]
-            )
-            lam = max(0.0, float(np.nanmax(np.where(upper, need, -np.inf))))
-            infeasible = np.where(upper & ~np.eye(k, dtype=bool), lt[:, None] + gaps - ut[None, :], -np.inf)
-        if infeasible.max() > TOL:
-            a, b = np.unravel_index(int(np.argmax(infeasible)), infeasible.shape)
-            raise InputError(
-                f"step {t}: heads {a} and {b} cannot keep s_min = {s_min:g} mm between all centres "
-                f"(short by {infeasible.max():.6g} mm): with {b - a - 1} head(s) between them their points "
-                f"need x_b - x_a >= {b - a}*s_min - 2*delta = {(b - a) * s_min - 2 * delta:g} mm "
-                f"(the gantry spacing rule; a plan made under spacing='paper' is timed with geometry='paper')"
-            )
-        lo = np.maximum(prev - lam, lt)
-        hi = np.minimum(prev + lam, ut)
-        left = lo.copy()
+        lam = 0.0
+        worst = -np.inf
+        wa, wb = -1, -1
+        for a in range(k):
+            for b in range(a, k):
+                g = (b - a) * s_min
+                m = (prev[a] - prev[b] + g) / 2.0
+                v = lt[a] + g - prev[b]
+                if v > m:
+                    m = v
+                v = prev[a] + g - ut[b]
+                if v > m:
+                    m = v
+                if m > lam:
+                    lam = m
+                if b > a:
+                    v = lt[a] + g - ut[b]
+                    if v > worst:
+                        worst, wa, wb = v, a, b
+        if worst > tol:
+            return c, t, wa, wb, worst
+        for r in range(k):
+            lo = prev[r] - lam
+            left[r] = lo if lo >= lt[r] else lt[r]
+            hi = prev[r] + lam
+            right[r] = hi if hi <= ut[r] else ut[r]
         for r in range(1, k):
-            left[r] = max(left[r], left[r - 1] + s_min)
-        right = hi.copy()
+            v = left[r - 1] + s_min
+            if v > left[r]:
+                left[r] = v
         for r in range(k - 2, -1, -1):
-            right[r] = min(right[r], right[r + 1] - s_min)
-        right = np.maximum(right, left)
-        ct = np.minimum(np.maximum(prev, left), right)
+            v = right[r + 1] - s_min
+            if v < right[r]:
+                right[r] = v
+        for r in range(k):
+            if left[r] > right[r]:
+                right[r] = left[r]
+            v = prev[r] if prev[r] >= left[r] else left[r]
+            c[t, r] = v if v <= right[r] else right[r]
         for r in range(1, k):
-            ct[r] = max(ct[r], ct[r - 1] + s_min)
-        c[t] = ct
-        prev = ct
-    return c
+            v = c[t, r - 1] + s_min
+            if v > c[t, r]:
+                c[t, r] = v
+        for r in range(k):
+            prev[r] = c[t, r]
+    return c, -1, -1, -1, 0.0
 
 
 def head_placement(plan) -> tuple[np.ndarray, np.ndarray]:

@@ -25,6 +25,7 @@ Where each part lives (a change goes where its part is):
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 
 from coverplan.exceptions import InputError
@@ -106,9 +107,13 @@ def solve(
         p = bits_stage(run, with_slots(run, flow, stop))
     finally:
         finish()
-    if run.spec is not None:
+    if run.spec is not None:  # the makespans of the finished plan: a stage of its own, after the time limit's
+        t0 = time.perf_counter()
         timed, schedule = time_metrics(p, run.ps, run.spec)
-        p = replace(p, metrics=replace(p.metrics, time=timed, objective=params.objective), schedule=schedule)
+        timings = {**p.timings, "makespans": time.perf_counter() - t0}
+        p = replace(
+            p, metrics=replace(p.metrics, time=timed, objective=params.objective), schedule=schedule, timings=timings
+        )
     if p.step_pass is not None and run.pass_tools is not None:
         p = replace(p, pass_tools=run.pass_tools)
     if params.report:

@@ -18,7 +18,8 @@ All files are written atomically with :func:`coverplan.io.atomic_write`.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -249,7 +250,10 @@ def write_outputs(
     Each output is rendered in memory first (the plan JSON, the picture, the
     player page, the steps CSV, one Excellon program per head), then every
     file is written to a temporary beside its target, and only when all are
-    complete are they renamed into place.  On any failure before that, none of
+    complete are they renamed into place.  The plan JSON is rendered last: a
+    plan with timings records in its ``timings.write`` the seconds the other
+    outputs took to render (its own rendering and the commit come after).
+    Writing is outside ``SolveParams.time_limit``.  On any failure before that, none of
     this call's files remain and existing files are intact.  (A SIGKILL during
     the renames may leave some new files, each complete.)
 
@@ -283,8 +287,17 @@ def write_outputs(
     plan = result.plan
     given = _checked(gcode_axes, gcode_units, plan.machine.heads, inputs, force, True, targets)[1]
     job = OutputJob(plan, result.points, title, gcode_units, gcode_axes, machine_name)
-    files: list[tuple] = []
+    t0 = time.perf_counter()
+    rendered: dict[str, list] = {}
     for name, target in given.items():  # in the registry's order: the G-code program first
-        files += OUTPUTS[name].rendered(job, target)
+        if name != "plan_json":
+            rendered[name] = OUTPUTS[name].rendered(job, target)
+    if "plan_json" in given:  # last: a plan with timings records the writing of the other outputs
+        own = job
+        if plan.timings:
+            timed = replace(plan, timings={**plan.timings, "write": round(time.perf_counter() - t0, 4)})
+            own = replace(job, plan=timed)
+        rendered["plan_json"] = OUTPUTS["plan_json"].rendered(own, given["plan_json"])
+    files: list[tuple] = [f for name in given for f in rendered[name]]
     commit_files(files, force=force, on_committed=on_committed)
     return [f[0] for f in files]
