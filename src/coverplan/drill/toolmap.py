@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.checks import number
+from coverplan.checks import flag, number
 from coverplan.exceptions import InputError
 
 __all__ = [
@@ -168,6 +168,8 @@ class ToolMap:
     max_hits: int | None = None
 
     def __post_init__(self) -> None:
+        if not isinstance(self.bits, (list, tuple)):
+            raise InputError(f"bits must be a list of Bit (or sizes in mm), got {type(self.bits).__name__}")
         bits = tuple(b if isinstance(b, Bit) else Bit(b) for b in self.bits)
         sizes = sorted(b.size for b in bits)
         for a, b in zip(sizes, sizes[1:], strict=False):
@@ -182,8 +184,8 @@ class ToolMap:
         if pa < 0:
             raise InputError(f"plating allowance must be >= 0 mm, got {self.plating_allowance!r}")
         object.__setattr__(self, "plating_allowance", pa)
-        if self.plated is not None and not isinstance(self.plated, bool):
-            raise InputError(f"plated must be True, False or None, got {self.plated!r}")
+        if self.plated is not None:
+            object.__setattr__(self, "plated", flag("plated", self.plated))
         if self.max_hits is not None:
             object.__setattr__(self, "max_hits", _hits(self.max_hits, "max hits"))
 
