@@ -26,9 +26,11 @@ Where each part lives (a change goes where its part is):
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+from coverplan.exceptions import InputError
 from coverplan.lazy import faces
 from coverplan.planner.params import SolveParams
 
@@ -94,6 +96,10 @@ def solve(
     from coverplan.planner.timing import time_metrics
     from coverplan.resources import check_memory
 
+    if params is not None and not isinstance(params, SolveParams):
+        raise InputError(f"params must be a coverplan.SolveParams or None, got {type(params).__name__}")
+    if stop is not None and not callable(stop):
+        raise InputError(f"stop must be a function stop() -> bool or None, got {stop!r}")
     params = (params or SolveParams()).with_overrides(overrides)
     run = Run.of(points, machine, params, passes=passes, input_meta=input_meta, progress=progress)
     check_memory(run.n, run.machine.heads, None if params.max_memory_mb is None else float(params.max_memory_mb))
@@ -108,9 +114,13 @@ def solve(
         p = bits_stage(run, with_slots(run, flow, budget.part("planning_before_report") if report else budget))
     finally:
         finish()
-    if run.spec is not None:
+    if run.spec is not None:  # the makespans of the finished plan: a stage of its own, after the time limit's
+        t0 = time.perf_counter()
         timed, schedule = time_metrics(p, run.ps, run.spec)
-        p = replace(p, metrics=replace(p.metrics, time=timed, objective=params.objective), schedule=schedule)
+        timings = {**p.timings, "makespans": time.perf_counter() - t0}
+        p = replace(
+            p, metrics=replace(p.metrics, time=timed, objective=params.objective), schedule=schedule, timings=timings
+        )
     if p.step_pass is not None and run.pass_tools is not None:
         p = replace(p, pass_tools=run.pass_tools)
     if params.report:
