@@ -63,9 +63,16 @@ def _window(ps, plan, *, idle: int, length: int):
 
 def _run(plan, ps, spec, *, break_head: int | None = None, timeout: float = 1800):
     """Write, derive and run the program; returns (run, the fire log or None)."""
+    import fcntl
+
     from coverplan.io.read.firelog import read_fire_log
 
+    # one controller at a time shares LinuxCNC's memory: the suite's own runs (pytest-xdist workers) wait
+    # for each other on this lock; a LinuxCNC started by anything else makes the test skip
+    lock = open(Path(tempfile.gettempdir()) / "coverplan-linuxcnc.lock", "w")  # noqa: SIM115 (held for the run)
+    fcntl.flock(lock, fcntl.LOCK_EX)
     if another_running():
+        lock.close()
         pytest.skip("another LinuxCNC is running on this machine (one controller at a time shares its memory)")
     work = Path(tempfile.mkdtemp(prefix="coverplan-linuxcnc-"))
     try:
@@ -89,6 +96,7 @@ def _run(plan, ps, spec, *, break_head: int | None = None, timeout: float = 1800
         return run, log, ini
     finally:
         shutil.rmtree(work, ignore_errors=True)
+        lock.close()
 
 
 def _check_log(log, plan, ps):
