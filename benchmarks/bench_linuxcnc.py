@@ -43,7 +43,7 @@ def plan_board(name: str, spec):
     ps = coverplan.read_points(BOARDS / file)
     plan = coverplan.solve(
         ps, coverplan.Machine(heads=k, delta=8.0, s_min=s_min), split="greedy", search="none", seed=0
-    )
+    ).plan
     return ps, plan
 
 

@@ -52,7 +52,7 @@ def plan_panel(board: Path, panel: str, heads: int, time_limit: float, html: Pat
     nx, ny = (int(v) for v in panel.lower().split("x"))
     ps = coverplan.panelise(coverplan.read_points(board), nx, ny, gap=(5.0, 5.0))
     t0 = time.perf_counter()
-    plan = coverplan.solve(ps, coverplan.Machine(heads=heads), time_limit=time_limit, report=True)
+    plan = coverplan.solve(ps, coverplan.Machine(heads=heads), time_limit=time_limit, report=True).plan
     seconds = time.perf_counter() - t0
     coverplan.write_outputs(plan, ps, html=html)
     return {"holes": len(ps), "steps": plan.n_steps, "plan_s": seconds, "mb": html.stat().st_size / 1e6}

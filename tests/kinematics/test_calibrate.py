@@ -100,11 +100,11 @@ def _plan(seed=5, n=None, k=2):
         if not BOARD.is_file():
             pytest.skip("shared Excellon data not present")
         ps = coverplan.read_points(BOARD)
-        plan = coverplan.solve(ps, Machine(k, 8.0, 40.0), split="greedy", search="none", threads=1, seed=seed)
+        plan = coverplan.solve(ps, Machine(k, 8.0, 40.0), split="greedy", search="none", threads=1, seed=seed).plan
     else:
         ps = _points(n, seed)
         ps.xy[: n // 3, 0] *= 0.1
-        plan = coverplan.solve(ps, Machine(k), search="none", threads=1, seed=seed)
+        plan = coverplan.solve(ps, Machine(k), search="none", threads=1, seed=seed).plan
     assert_valid_plan(ps.xy, plan)
     return ps, plan
 

@@ -48,7 +48,7 @@ def test_plan_seconds_equals_time_plan_with_a_controller(k):
     ctl = ControllerSpec(step_s=0.021, head_s=0.004, move_s=0.003, coordinated=True)
     spec = replace(preset("mechanical"), y=AxisLimits(200.0, 5000.0), controller=ctl)
     ps = _points(80, 10 + k)
-    p = coverplan.solve(ps, Machine(k), search="none", threads=1, kinematics=spec, tools="merge")
+    p = coverplan.solve(ps, Machine(k), search="none", threads=1, kinematics=spec, tools="merge").plan
     rng = np.random.default_rng(3)
     for order in (np.arange(p.n_steps), rng.permutation(p.n_steps)):
         steps, pos = p.steps[order], p.positions[order]

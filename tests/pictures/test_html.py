@@ -287,7 +287,7 @@ def two_file_job():
     if not all(p.exists() for p in paths):
         pytest.skip(f"{boards} is missing (the tests read ../shared/data beside the checkout)")
     ps = read_points(paths)
-    return coverplan.solve(ps, Machine(heads=2)), ps  # the paper's machine: s_min 96 mm, wider than the board
+    return coverplan.solve(ps, Machine(heads=2)).plan, ps  # the paper's machine: s_min 96 mm, wider than the board
 
 
 def test_the_title_of_a_job_of_several_files_names_them_all(two_file_job):

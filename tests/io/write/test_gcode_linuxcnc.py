@@ -40,7 +40,7 @@ def _plan(file: str, k: int, s_min: float, first: int | None = None):
         ps = PointSet(xy=ps.xy[:first], tool=ps.tool[:first], tools=ps.tools, fmt=ps.fmt)
     plan = coverplan.solve(
         ps, coverplan.Machine(heads=k, delta=8.0, s_min=s_min), split="greedy", search="none", seed=0
-    )
+    ).plan
     assert_valid_plan(ps.xy, plan)
     return ps, plan
 
