@@ -22,7 +22,7 @@ def test_a_folder_that_refuses_files_is_said(tmp_path, monkeypatch):
     real_open = os.open
 
     def refuse(path, *a, **k):
-        if str(path).endswith(".probe"):
+        if str(path).endswith(files.temporary_name(tmp_path / "plan.json")):
             raise OSError(errno.EROFS, "Read-only file system")
         return real_open(path, *a, **k)
 
@@ -34,3 +34,18 @@ def test_a_folder_that_refuses_files_is_said(tmp_path, monkeypatch):
 def test_the_probe_leaves_nothing_behind(tmp_path):
     files.check_target(tmp_path / "plan.json", "plan")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("length", [200, 230, 240])
+def test_a_name_whose_temporary_fits_needs_no_longer_probe(tmp_path, length):
+    # the probe is the temporary's own name: a target whose temporary fits the limit is never refused for it
+    name = "p" * (length - 5) + ".json"
+    fits = len(os.fsencode(files.temporary_name(tmp_path / name))) <= files._name_max(tmp_path)
+    if fits:
+        files.check_target(tmp_path / name, "plan")
+        files.commit_files([(tmp_path / name, b"{}")])
+        assert (tmp_path / name).read_bytes() == b"{}"
+    else:
+        with pytest.raises(InputError, match="too long"):
+            files.check_target(tmp_path / name, "plan")
+    assert [p.name for p in tmp_path.iterdir()] == ([name] if fits else [])

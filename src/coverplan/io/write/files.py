@@ -100,8 +100,12 @@ def check_target(path: Path, what: str, *, force: bool = False, folder_may_be_mi
 
 
 def _probe(folder: Path, p: Path) -> None:
-    """Create and remove a file in ``folder``: the rights alone say nothing for root or on /proc, /sys."""
-    probe = folder / (temporary_name(p) + ".probe")
+    """Create and remove a file in ``folder``: the rights alone say nothing for root or on /proc, /sys.
+
+    The probe is the temporary's own name (none exists before the commit): it needs no longer a name than
+    the temporary, so a target whose temporary fits the name limit is never refused for its probe.
+    """
+    probe = folder / temporary_name(p)
     try:
         fd = os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
     except FileExistsError:
