@@ -280,19 +280,10 @@ def read_tool_map(path) -> dict:
     ``{"bits": (Bit, ...)}`` plus, from a TOML file, ``tolerance``,
     ``plating_allowance`` and ``max_hits`` where it sets them.
     """
+    from coverplan.io.read.text import read_option_text
+
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such tool map") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a folder, not a tool map") from None
-    except OSError as e:
-        raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
+    text = read_option_text(path, "tool map")  # a regular file, bounded: a FIFO or /dev/zero is one line
     if path.suffix.lower() == ".toml":
         return _toml_map(path, text)
     return {"bits": _csv_bits(path, text)}

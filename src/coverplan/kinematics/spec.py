@@ -248,19 +248,12 @@ def load_machine_spec(path) -> MachineSpec:
         Unreadable file, invalid TOML, a missing or unknown key, a value
         that is not a positive number -- one line naming the file and key.
     """
+    from coverplan.io.read.text import read_option_text
+
     path = Path(path)
+    text = read_option_text(path, "machine file")  # a regular file, bounded: a FIFO or /dev/zero is one line
     try:
-        text = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such machine file") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a directory, not a machine file") from None
-    except OSError as e:
-        raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
-    try:
-        d = tomllib.loads(text.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
+        d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"{path}: invalid TOML: {e}") from None
     return _spec_from_dict(d, str(path))

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from coverplan.exceptions import InputError
 
-__all__ = ["MAX_LINE", "ReadLimits", "read_limits"]
+__all__ = ["MAX_LINE", "OPTION_FILE_MAX_BYTES", "ReadLimits", "read_limits", "read_option_text"]
 
 
 #: Longest line a points file may have (characters); a longer one is refused.
@@ -27,6 +27,8 @@ MAX_LINE = 65536
 BYTES_PER_POINT = 128
 BYTES_SLACK = 16 * 2**20
 CHUNK = 1 << 20
+#: Most bytes of an option file (a machine TOML, a tool map, fiducials): a few kB in practice.
+OPTION_FILE_MAX_BYTES = 4 * 2**20
 
 # lines that may hold a point: CSV / TSPLIB rows start with a number, Excellon hits with X or Y
 _DATA_LINE = re.compile(rb"(?m)^[ \t]*[-+.0-9\"XY]")
@@ -112,7 +114,7 @@ def _size(n: int) -> str:
     return f"{n} bytes"
 
 
-def _read_bytes(path: Path, limits: ReadLimits | None = None) -> bytes:
+def _read_bytes(path: Path, limits: ReadLimits | None = None, *, what: str | None = None) -> bytes:
     """Read a file (gzip too), counting as it reads; every OS error becomes an :class:`InputError`.
 
     Refused before the memory is spent: a regular file larger than
@@ -121,13 +123,33 @@ def _read_bytes(path: Path, limits: ReadLimits | None = None) -> bytes:
     that may hold a point than ``limits.max_points``, a line longer than
     ``limits.max_line``, and binary data (a NUL byte, seen in the first chunk
     that has one).
+
+    ``what`` names an option file (``"tool map"``): it must be a regular file
+    (a FIFO, a device or a socket is refused unread, never waited on), and
+    the messages name it so.
     """
     limits = limits or ReadLimits()
     why = f"; {limits.why}" if limits.why else ""
+    noun = what or "file"
     try:
         if path.is_dir():
-            raise InputError(f"{path}: is a directory, not a file")
-        with open(path, "rb") as fh:
+            raise InputError(f"{path}: is a directory, not a {noun}")
+        if what is None:
+            fh = open(path, "rb")
+        else:  # opened without waiting for a FIFO's writer, then refused when not a regular file
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+            try:
+                mode = os.fstat(fd).st_mode
+            except OSError:
+                os.close(fd)
+                raise
+            if not stat.S_ISREG(mode):
+                os.close(fd)
+                raise InputError(f"{path}: is not a regular file (a FIFO, device or socket); the {what} must be a file")
+            if hasattr(os, "set_blocking"):
+                os.set_blocking(fd, True)
+            fh = os.fdopen(fd, "rb")
+        with fh:
             head = fh.read(2)
             zipped = head == b"\x1f\x8b"
             try:
@@ -143,20 +165,32 @@ def _read_bytes(path: Path, limits: ReadLimits | None = None) -> bytes:
                 if size is not None:
                     fh.seek(0)
                 src = gzip.GzipFile(fileobj=fh if size is not None else _Prefixed(head, fh), mode="rb")
-                return _stream(path, src, b"", limits, why)
-            return _stream(path, fh, head, limits, why)
+                return _stream(path, src, b"", limits, why, noun)
+            return _stream(path, fh, head, limits, why, noun)
     except InputError:
         raise
     except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
+        raise InputError(f"{path}: no such {noun}") from None
     except PermissionError:
-        raise InputError(f"{path}: permission denied (cannot read the file)") from None
+        raise InputError(f"{path}: permission denied (cannot read the {noun})") from None
     except IsADirectoryError:
-        raise InputError(f"{path}: is a directory, not a file") from None
+        raise InputError(f"{path}: is a directory, not a {noun}") from None
     except (EOFError, zlib.error, gzip.BadGzipFile) as e:
         raise InputError(f"{path}: broken gzip file: {_excerpt(e, 120)}") from None
     except OSError as e:
-        raise InputError(f"{path}: cannot read the file: {e.strerror or _excerpt(e, 120)}") from None
+        raise InputError(f"{path}: cannot read the {noun}: {e.strerror or _excerpt(e, 120)}") from None
+
+
+def read_option_text(path, what: str, *, max_bytes: int = OPTION_FILE_MAX_BYTES) -> str:
+    """The UTF-8 text of an option file (``what``: "machine file", "tool map", "fiducials file"), read bounded.
+
+    One reader for every file an option names: a regular file only (a FIFO or a device is refused
+    unread), at most ``max_bytes``, lines of at most :data:`MAX_LINE` characters, no NUL byte, UTF-8
+    (a byte-order mark is dropped).  Every problem is one :class:`InputError` line naming the file.
+    """
+    p = Path(os.fspath(path))
+    limits = ReadLimits(None, max_bytes, MAX_LINE, f"a {what} is at most {_size(max_bytes)}")
+    return _decode(p, _read_bytes(p, limits, what=what))
 
 
 class _Prefixed:
@@ -174,7 +208,7 @@ class _Prefixed:
         return self.fh.read(n)
 
 
-def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> bytes:
+def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str, noun: str = "file") -> bytes:
     chunks: list[bytes] = []
     total = 0
     carry = b""  # the unfinished last line
@@ -208,14 +242,14 @@ def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> byte
         if last >= 0:
             done, carry = buf[: last + 1], buf[last + 1 :]
             if len(done) > max_line:
-                _check_lines(path, done, lineno, max_line)
+                _check_lines(path, done, lineno, max_line, noun)
             count += len(_DATA_LINE.findall(done))
             lineno += done.count(b"\n")
         else:
             carry = buf
         if len(carry) > max_line:
             raise InputError(
-                f"{path}:{lineno}: a line longer than {max_line} characters ({_excerpt(carry)!r}), not a points file"
+                f"{path}:{lineno}: a line longer than {max_line} characters ({_excerpt(carry)!r}), not a {_kind(noun)}"
             )
         if cap_points is not None and count > cap_points:
             raise InputError(f"{path}: more than {limits.max_points} points (stopped at line {lineno}){why}")
@@ -228,11 +262,15 @@ def _stream(path: Path, src, first: bytes, limits: ReadLimits, why: str) -> byte
     return b"".join(chunks)
 
 
-def _check_lines(path, done: bytes, lineno: int, max_line: int) -> None:
+def _kind(noun: str) -> str:
+    return "points file" if noun == "file" else noun
+
+
+def _check_lines(path, done: bytes, lineno: int, max_line: int, noun: str = "file") -> None:
     for i, ln in enumerate(done.split(b"\n")):
         if len(ln) > max_line:
             raise InputError(
-                f"{path}:{lineno + i}: a line longer than {max_line} characters ({_excerpt(ln)!r}), not a points file"
+                f"{path}:{lineno + i}: a line longer than {max_line} characters ({_excerpt(ln)!r}), not a {_kind(noun)}"
             )
 
 

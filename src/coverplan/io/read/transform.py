@@ -285,13 +285,10 @@ def _fit_similarity(d: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 def read_fiducials(path) -> np.ndarray:
     """The (n, 4) fiducials of a CSV ``design_x,design_y,measured_x,measured_y`` (header by those names)."""
+    from coverplan.io.read.text import read_option_text
+
     p = Path(os.fspath(path))
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"{p}: cannot read the fiducials: {getattr(e, 'strerror', None) or e}") from None
+    text = read_option_text(p, "fiducials file")  # a regular file, bounded: a FIFO or /dev/zero is one line
     want = ["design_x", "design_y", "measured_x", "measured_y"]
     rows, cols = [], None
     for i, line in enumerate(text.splitlines(), 1):
