@@ -78,7 +78,7 @@ def report_input(ps, quiet: bool) -> None:
     from coverplan.io.read.combine import file_reports
 
     for source, meta in file_reports(ps):  # each file read
-        for key in ("guessed", "doubt", "implied"):  # said even with --quiet: the holes depend on it
+        for key in ("guessed", "doubt", "implied", "copy"):  # said even with --quiet: the holes depend on it
             if meta.get(key):
                 click.echo(f"coverplan: {source}: {meta[key]}", err=True)
         for line in list(meta.get("slot_notes") or []) + list(meta.get("left_out") or []):

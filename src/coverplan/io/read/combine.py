@@ -121,7 +121,7 @@ def combine(point_sets, *, merge_files: bool = False) -> PointSet:
         entry = {"path": str(s.source), "format": s.fmt, "points": n, "first": first, "stop": first + n}
         entry.update({key: _plain(meta[key]) for key in _FILE_KEYS if meta.get(key) is not None})
         entry["tools"] = [str(t.get("name", "")) for t in stools]
-        entry["report"] = {key: meta.get(key) for key in ("guessed", "doubt", "warnings") if meta.get(key)}
+        entry["report"] = {key: meta.get(key) for key in ("guessed", "doubt", "copy", "warnings") if meta.get(key)}
         files.append(entry)
         slots += [[first + int(i) for i in sl] for sl in (s.slots or [])]
         first += n

@@ -252,8 +252,7 @@ def _read_several(paths, *, merge_files: bool = False, units=None, limits=None, 
         raise InputError("no input files")
     if len(paths) == 1:
         return read_points(paths[0], units=units, limits=limits, **read)
-    if len(set(map(os.path.realpath, paths))) < len(paths):
-        raise InputError("the same input file is given twice")
+    _once_each(paths)
     if read.get("fit") is not None:
         raise InputError("--fit scales each file on its own; with several files give --scale")
     if limits is None:
@@ -279,5 +278,50 @@ def _read_several(paths, *, merge_files: bool = False, units=None, limits=None, 
             s = read_points(p, units=units, limits=lim, **read)
         if left is not None:
             left -= len(s)
+        copy = _copy_of(p, paths[: len(sets)])
+        if copy is not None:  # proceeds: two boards of one design may be meant, but it is worth a word
+            s.meta = dict(s.meta or {}, copy=f"the same bytes as {copy}: each of its holes is planned twice")
         sets.append(s)
     return combine(sets, merge_files=merge_files)
+
+
+def _identity(path: str):
+    """``(device, inode)`` of the file ``path`` names (a hard link or a symlink: the same), else its real path."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return os.path.realpath(path)
+    return (st.st_dev, st.st_ino)
+
+
+def _once_each(paths) -> None:
+    """Refuse one file given twice: the same path, a symlink to it or a hard link of it (the same inode)."""
+    seen: dict = {}
+    for p in paths:
+        key = _identity(p)
+        if key in seen:
+            how = "given twice" if os.path.realpath(p) == os.path.realpath(seen[key]) else "the same file as"
+            what = f"{p}: {how}" + ("" if how == "given twice" else f" {seen[key]} (a link to it)")
+            raise InputError(f"{what}; each of its holes would be planned twice: give each file once")
+        seen[key] = p
+
+
+def _copy_of(path: str, before) -> str | None:
+    """The first of the files ``before`` whose bytes are those of ``path`` (regular files only), else None."""
+    import filecmp
+    import stat
+
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        return None
+    for q in before:
+        try:
+            sq = os.stat(q)
+            if stat.S_ISREG(sq.st_mode) and sq.st_size == st.st_size and filecmp.cmp(q, path, shallow=False):
+                return q
+        except OSError:
+            continue
+    return None
