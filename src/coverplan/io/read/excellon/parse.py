@@ -31,7 +31,7 @@ from coverplan.io.read.excellon.settings import (
     _Side,
     _tracked_settings,
 )
-from coverplan.io.read.excellon.tools import _tool_table
+from coverplan.io.read.excellon.tools import _check_diameters, _tool_table
 from coverplan.resources import MAX_COORD
 
 
@@ -163,6 +163,7 @@ def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_defa
         raise _no_holes_error(path, pre, n_routs)
     xy = _hole_coordinates(path, flashes)
     tools, tool = _tool_table(pre, side, parser, flashes + routs.carriers)
+    _check_diameters(path, tools)
     tool, slot_tool = tool[: len(flashes)], tool[len(flashes) :]
     fmt_now = st.number_format
     return _Reading(

@@ -9,10 +9,12 @@ tool definition.
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
 
+from coverplan.exceptions import InputError
 from coverplan.io.read.excellon.prepare import _Pre
 from coverplan.io.read.excellon.settings import _Side
 
@@ -67,6 +69,21 @@ def _tool_table(pre: _Pre, side: _Side, parser, flashes) -> tuple[list, np.ndarr
         index_of[k] = i
     tool = np.fromiter((index_of[id(o.tool)] for o in flashes), dtype=np.int64, count=len(flashes))
     return tools, tool
+
+
+def _check_diameters(path, tools: list) -> None:
+    """Refuse a tool the holes use whose diameter is 0 mm or less (or not a number): it drills nothing.
+
+    A tool without a diameter is allowed (the file says none); one that says 0 is a broken tool table,
+    whatever the units, and is refused with one line naming the tool and the file.
+    """
+    for t in tools:
+        d = t.get("diameter")
+        if d is not None and not (math.isfinite(d) and d > 0):
+            raise InputError(
+                f"{path}: tool {t['name']} is {d:g} mm across: a drill of 0 mm drills nothing; give the tool its"
+                " diameter"
+            )
 
 
 def _kicad_plated(pre: _Pre) -> bool | None:
