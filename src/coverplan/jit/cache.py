@@ -4,8 +4,8 @@ Coverplan's kernels are cached in the user's cache folder, one folder per
 source digest (:mod:`coverplan.jit.compile`); where that folder cannot be written,
 numba caches a kernel beside its source (``__pycache__``) or under
 ``~/.cache/numba``.  A read-only install run with an unwritable HOME has none
-of these, and numba stops with "cannot cache function ...: no locator
-available".  :func:`ensure_cache_dir` then points ``NUMBA_CACHE_DIR`` at a
+of these (a home that cannot even be looked into counts as unwritable), and
+numba stops with "cannot cache function ...: no locator available".  :func:`ensure_cache_dir` then points ``NUMBA_CACHE_DIR`` at a
 folder that is writable (``$XDG_CACHE_HOME`` or ``~/.cache``, else the
 temporary folder).
 
@@ -27,12 +27,20 @@ COMPILE_SECONDS = 15
 
 
 def _writable(folder: Path, access=os.access) -> bool:
+    """Whether ``folder`` can be made and written: its nearest existing ancestor is a writable folder.
+
+    A folder that cannot even be looked at (a home of another user, mode 700: stat fails with EACCES)
+    is not writable; the question never raises.
+    """
     probe = folder
-    while not probe.exists():
-        if probe.parent == probe:
-            return False
-        probe = probe.parent
-    return probe.is_dir() and access(probe, os.W_OK | os.X_OK)
+    try:
+        while not probe.exists():
+            if probe.parent == probe:
+                return False
+            probe = probe.parent
+        return probe.is_dir() and access(probe, os.W_OK | os.X_OK)
+    except OSError:
+        return False
 
 
 def choose_cache_dir(package: Path, home: Path | None, tmp: Path, access=os.access) -> Path | None:

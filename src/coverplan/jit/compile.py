@@ -120,7 +120,10 @@ def cached(*kernels) -> bool:
             index = Path(k._cache._cache_file._index_path)
         except AttributeError:
             continue
-        if not index.exists():
+        try:
+            if not index.exists():
+                return False
+        except OSError:  # a cache folder that cannot be looked into holds nothing for this run
             return False
     return True
 
