@@ -138,8 +138,9 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
         + (f", gain {float(met.gain):.4f}" if met.gain is not None else ""),
         f"; this head: {int(pts.size)} holes in processing order, {len(used)} tools, {own:.3f} mm between its holes",
     ]
-    if ps.source:
-        lines.append("; input: " + re.sub(r"[\r\n]+", " ", os.path.basename(str(ps.source))))
+    files = [f.get("path") for f in (ps.meta or {}).get("files") or [] if isinstance(f, dict)]
+    for name in files if files else [ps.source] if ps.source else []:  # several files: a line each
+        lines.append("; input: " + re.sub(r"[\r\n]+", " ", os.path.basename(str(name))))
     lines += ["FMAT,2", "METRIC"]
     inst, inst_tool, inst_code = _bit_instances(plan, head, sel, tool_of[pts], codes)
     last_plated = None
