@@ -205,6 +205,11 @@ class Output:
         writes for ``target`` when they are not ``[target]`` (checked like it), or None.
     folder
         The target is a folder (of :attr:`files`), not a file.
+    sets
+        ``((part, pattern), ...)``: the files of ``part`` (a key of what :attr:`files` returns) are one set
+        in a folder of their own, named as ``pattern`` (a regular expression of the whole name) says; a file
+        of that pattern that an earlier set left there and the new set does not replace is removed in the
+        same commit (never a file of another name).
     """
 
     help: str
@@ -213,6 +218,7 @@ class Output:
     suffixes: tuple[str, ...] | None = None
     files: str | None = None
     folder: bool = False
+    sets: tuple[tuple[str, str], ...] = ()
 
     def rendered(self, job, target) -> list:
         return _load(self.render)(job, target)
@@ -230,6 +236,8 @@ OUTPUTS: dict[str, Output] = {
         "G-code program",
         ".io.write.gcode:render_gcode",
         files=".io.write.gcode:gcode_targets",
+        # the configuration's fixed files and the M-code scripts M100+r (fire head r), M150+r (its fresh bit)
+        sets=(("linuxcnc", r"coverplan\.ini|coverplan\.hal|tool\.tbl|M1[0-9][0-9]"),),
     ),
     "points_csv": Output(
         "the points as planned (holes, slot hits, after --panel), x,y in the plan's index order",
@@ -255,6 +263,7 @@ OUTPUTS: dict[str, Output] = {
         ".io.write.heads:render_heads",
         files=".io.write.heads:head_targets",
         folder=True,
+        sets=(("excellon", r"head[0-9]+\.drl"),),
     ),
     "report": Output(
         "the job report (.md, .csv or .json): per pass the bit, tools, holes, hits per head, bit changes, "

@@ -19,6 +19,7 @@ described (:func:`~coverplan.planner.params.option_help`,
 from __future__ import annotations
 
 import functools
+import os
 import sys
 import time
 from importlib import resources
@@ -209,6 +210,13 @@ def _solve(ps, machine, params, *, quiet, input_meta):
     return result  # from here a signal aborts at once: the outputs are committed together or not at all
 
 
+def _files_read(paths, *options) -> list[Path]:
+    """Every file a call reads: its input ``paths`` and the option files among ``options`` (a machine TOML,
+    a tool map, fiducials; None and a preset name that names no file are none), none of which an output may
+    replace."""
+    return [*map(Path, paths), *(Path(v) for v in options if v is not None and os.path.exists(v))]
+
+
 def _write(result, *, quiet: bool, **targets):
     """Write the plan and every asked-for output, all committed together; the summary unless quiet."""
     from coverplan.io.write.outputs import write_outputs
@@ -216,6 +224,12 @@ def _write(result, *, quiet: bool, **targets):
     p = result.plan
     with committing() as on_committed:
         written = write_outputs(result, on_committed=on_committed, **targets)
+    if written.removed:  # said even with --quiet: files are gone
+        click.echo(
+            f"coverplan: removed {len(written.removed)} file{'s' if len(written.removed) != 1 else ''} of an earlier"
+            f" set that this run does not write: {', '.join(map(str, written.removed))}",
+            err=True,
+        )
     if not quiet:
         summary(p, targets["title"])
         click.echo("wrote " + ", ".join(map(str, written)), err=True)
@@ -266,7 +280,8 @@ def plan_cmd(input_paths, output, force, quiet, timings, **o):
     machine = params.machine_of(Machine(o["heads"], o["delta"], o["s_min"], o["y_rule"], o["spacing"]))
     outputs = {k: o[k] for k in _OUTPUTS}
     inputs = list(input_paths)
-    output_targets(plan_json=output, **outputs, heads=machine.heads, inputs=inputs, force=force)
+    read_files = _files_read(inputs, o["kinematics"], o["tool_map"], o["fiducials"])
+    output_targets(plan_json=output, **outputs, heads=machine.heads, inputs=read_files, force=force)
     transform = transform_from_options(**o)  # a fiducial set that does not fit: refused before any work
     if (o["pitch"] or o["gap"]) and not o["panel"]:
         raise InputError("--pitch and --gap need --panel NXxNY")
@@ -284,7 +299,7 @@ def plan_cmd(input_paths, output, force, quiet, timings, **o):
     result = _solve(ps, machine, params, quiet=quiet, input_meta=meta)
     result.plan.timings = {"read": read_s, **result.plan.timings} if timings else {}
     title = f"coverplan plan {' '.join(map(str, inputs))}"
-    _write(result, quiet=quiet, title=title, plan_json=output, force=force, inputs=inputs, **outputs)
+    _write(result, quiet=quiet, title=title, plan_json=output, force=force, inputs=read_files, **outputs)
 
 
 @main.command("verify")
@@ -358,8 +373,9 @@ def demo_cmd(out, heads, spacing, seed, time_limit, quiet):
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
     targets = {"points_csv": out / "points.csv", "plan_json": out / "plan.json", "plot": out / "plan.png"}
-    output_targets(**targets, force=True, create_folders=True)  # the demo replaces its own files
     with resources.as_file(resources.files("coverplan") / "data" / "pcb3038.tsp") as path:
+        inputs = [Path(path)]
+        output_targets(**targets, force=True, create_folders=True, inputs=inputs)  # the demo replaces its own files
         t0 = time.perf_counter()
         ps = read_points(path, fit=DEMO_WIDTH_MM)
         read_s = time.perf_counter() - t0
@@ -367,7 +383,7 @@ def demo_cmd(out, heads, spacing, seed, time_limit, quiet):
     meta = {"path": "points.csv", "format": "csv", "source": "TSPLIB pcb3038", "fit": None, "scale": None}
     result = _solve(ps, machine, params, quiet=quiet, input_meta=meta)
     result.plan.timings = {"read": read_s, **result.plan.timings}
-    _write(result, quiet=True, **targets, force=True)
+    _write(result, quiet=True, **targets, force=True, inputs=inputs)
     if not quiet:
         summary(result.plan, f"coverplan demo: TSPLIB pcb3038 on a {DEMO_WIDTH_MM:g} mm panel")
     click.echo(f"wrote {out / 'points.csv'}, {out / 'plan.json'}, {out / 'plan.png'}")
@@ -419,6 +435,12 @@ def sweep_cmd(inputs, heads, s_min, delta, out, quiet, **options):
     ds = parse_values(delta, name="--delta")
     with committing(), sweep_progress(quiet) as cb:  # a signal stops the sweep: its table is rebuilt on the way out
         res = run_sweep(list(inputs), heads=ks, s_min=ss, delta=ds, out=out, progress=cb, **options)
+    if res.removed:  # said even with --quiet: files are gone
+        click.echo(
+            f"coverplan: removed {len(res.removed)} file{'s' if len(res.removed) != 1 else ''} of an earlier sweep"
+            f" that this one does not write: {', '.join(map(str, res.removed))}",
+            err=True,
+        )
     click.echo(
         f"wrote {out / 'results.csv'}: {len(res)} plans ({res.ran} run now, {res.skipped} stored before), "
         f"{res.failed} failed"

@@ -7,8 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.io.write.files import atomic_write
-
 
 def _gain_figure(rows: list[dict], metric: str, title: str, ks: list, smins: list, deltas: list):
     """Figure: per Δ, gain against K (a line per s_min) and against s_min (a line per K)."""
@@ -56,16 +54,15 @@ def _gain_figure(rows: list[dict], metric: str, title: str, ks: list, smins: lis
     return fig
 
 
-def _write_plots(out: Path, rows: list[dict], metric: str, names: list[str], ks, smins, deltas) -> list[Path]:
+def plot_files(out: Path, rows: list[dict], metric: str, names: list[str], ks, smins, deltas) -> list[tuple]:
+    """The plots as ``(path, bytes)``: ``plots/<name>.png`` an input, and ``plots/corpus.png``."""
     plots = out / "plots"
-    plots.mkdir(exist_ok=True)
     files = []
 
     def save(fig, path: Path) -> None:
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=110)
-        atomic_write(path, buf.getvalue())
-        files.append(path)
+        files.append((path, buf.getvalue()))
 
     for name in names:
         mine = [r for r in rows if r["name"] == name]

@@ -15,8 +15,8 @@ from coverplan.exceptions import InputError
 from coverplan.machine import Machine
 from coverplan.resources import available_threads
 from coverplan.sweep.grid import OBJECTIVES, _labels, _make_tasks, parse_values
-from coverplan.sweep.plots import _write_plots
-from coverplan.sweep.store import COLUMNS, _clean, _store, _stored, _write_table, probe_folder, sweep_targets
+from coverplan.sweep.plots import plot_files
+from coverplan.sweep.store import COLUMNS, _clean, _store, _stored, commit_set, probe_folder, sweep_targets, table_files
 from coverplan.sweep.task import _run_task
 
 # ---------------------------------------------------------------------------
@@ -81,6 +81,9 @@ class SweepResult(list):
         False when the run stopped early (``max_tasks``) and tasks are missing.
     files : list of pathlib.Path
         Table and plot files written.
+    removed : list of pathlib.Path
+        Files of an earlier sweep's set in ``out`` (plots of other inputs, a ``results.parquet`` not
+        written now) that were removed when this sweep's set was committed.
     """
 
     def __init__(self, rows=(), **notes) -> None:
@@ -93,6 +96,7 @@ class SweepResult(list):
         self.failed: int = sum(1 for r in self if r.get("error"))
         self.complete: bool = notes.get("complete", True)
         self.files: list[Path] = list(notes.get("files", []))
+        self.removed: list[Path] = list(notes.get("removed", []))
 
 
 def distributed_available() -> bool:
@@ -235,7 +239,11 @@ def run_sweep(
     mode, message = _choose_mode(serial, scheduler)
     out = Path(out)
     tasks_dir = out / "tasks"
-    sweep_targets(out, inputs, _labels(inputs), plots=plots, force=force)
+    read = [
+        *inputs,
+        *([Path(kinematics)] if isinstance(kinematics, (str, os.PathLike)) and os.path.exists(kinematics) else []),
+    ]
+    _, earlier = sweep_targets(out, read, _labels(inputs), plots=plots, force=force)
     try:
         tasks_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -268,12 +276,20 @@ def run_sweep(
             _run_serially(run)
         else:
             _run_distributed(run, scheduler, workers)
-    finally:
-        rows = run.rows()
-        files = _write_table(out, rows)
+    except BaseException:  # stopped: the table of what is stored is written on the way out, the plots are not
+        commit_set(table_files(out, run.rows()), [])
+        raise
+    rows = run.rows()
+    made = table_files(out, rows)
     if plots:
         metric = "time_gain" if objective == "time" else "gain"
-        files += _write_plots(out, rows, metric, names, heads, s_min, delta)
+        try:
+            made += plot_files(out, rows, metric, names, heads, s_min, delta)
+        except BaseException:
+            commit_set(made, [])  # the table still: it is the record
+            raise
+    removed = commit_set(made, earlier)  # the tables and plots together, and an earlier set's leftovers out
+    files = [f[0] for f in made]
     run.report(0)
     return SweepResult(
         rows,
@@ -284,6 +300,7 @@ def run_sweep(
         skipped=run.skipped,
         complete=len(rows) == run.total,
         files=files,
+        removed=removed,
     )
 
 

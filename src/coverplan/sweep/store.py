@@ -157,16 +157,26 @@ def read_table(path: str | os.PathLike) -> list[dict]:
     return rows
 
 
-def sweep_targets(out: Path, inputs, names, *, plots: bool = True, force: bool = False) -> list[Path]:
+#: What a sweep writes into ``out``: its tables, and in ``plots/`` a picture an input (and the corpus's).
+TABLE_NAMES = r"results\.csv|results\.parquet"
+PLOT_NAMES = r".+\.png"
+
+
+def sweep_targets(out: Path, inputs, names, *, plots: bool = True, force: bool = False) -> tuple[list[Path], list]:
     """Check the files a sweep into ``out`` writes, before any work (see :func:`coverplan.io.write.files.check_target`).
 
-    The tables (``results.csv``, ``results.parquet``) and plots never replace an
-    input; an existing table or plot is replaced without ``force`` only when
-    ``out`` is a sweep's folder already (it holds ``tasks/``: a resumed sweep
-    rewrites its own tables).  The folder must be writable: a file is made
-    and removed in it.
+    The tables (``results.csv``, ``results.parquet``) and plots never replace
+    an input (``inputs``: every file the sweep reads); an existing table or
+    plot is replaced without ``force`` only when ``out`` is a sweep's folder
+    already (it holds ``tasks/``: a resumed sweep rewrites its own tables).
+    The folder must be writable: a file is made and removed in it.
+
+    Returns the files it may write and the files of an earlier sweep's set in
+    ``out`` (its plots, ``results.parquet``) that this sweep may not replace:
+    those it does not write are removed when its set is committed (with
+    ``force`` or in a sweep's own folder; never an input).
     """
-    from coverplan.io.write.files import check_target, distinct_targets
+    from coverplan.io.write.files import check_target, distinct_targets, earlier_set
 
     own = (out / "tasks").is_dir()
     files = [out / "results.csv", out / "results.parquet"]
@@ -176,8 +186,15 @@ def sweep_targets(out: Path, inputs, names, *, plots: bool = True, force: bool =
         check_target(
             f, "sweep table" if f.parent == out else "sweep plot", force=force or own, folder_may_be_missing=True
         )
-    distinct_targets({str(f): f for f in files}, inputs)
-    return files
+    earlier = earlier_set(out, TABLE_NAMES, keep=files[:1])
+    if plots:
+        earlier += earlier_set(out / "plots", PLOT_NAMES, keep=files)
+    if earlier and not (force or own):
+        raise InputError(
+            f"{earlier[0]}: of an earlier sweep's set in {out}, which this sweep would remove; use --force"
+        )
+    distinct_targets({str(f): f for f in files}, inputs, removed={"sweep": earlier})
+    return files, earlier
 
 
 def probe_folder(folder: Path) -> None:
@@ -191,9 +208,9 @@ def probe_folder(folder: Path) -> None:
         raise InputError(f"{folder}: cannot write in the output folder: {e.strerror or e}") from None
 
 
-def _write_table(out: Path, rows: list[dict]) -> list[Path]:
-    files = [out / "results.csv"]
-    atomic_write(files[0], _csv_text(rows))
+def table_files(out: Path, rows: list[dict]) -> list[tuple[Path, bytes]]:
+    """The results table as ``(path, bytes)``: ``results.csv``, and ``results.parquet`` when pyarrow is installed."""
+    files = [(out / "results.csv", _csv_text(rows).encode("utf-8"))]
     if importlib.util.find_spec("pyarrow") is not None:
         try:
             import pyarrow as pa
@@ -202,8 +219,16 @@ def _write_table(out: Path, rows: list[dict]) -> list[Path]:
             table = pa.Table.from_pylist([{c: _clean(r.get(c)) for c in COLUMNS} for r in rows])
             buf = pa.BufferOutputStream()
             pq.write_table(table, buf)
-            atomic_write(out / "results.parquet", buf.getvalue().to_pybytes())
-            files.append(out / "results.parquet")
+            files.append((out / "results.parquet", buf.getvalue().to_pybytes()))
         except Exception as e:  # noqa: BLE001 - Parquet is a bonus, CSV is the record
             _log.warning("results.parquet not written: %s", e)
     return files
+
+
+def commit_set(files: list[tuple[Path, bytes]], earlier) -> list[Path]:
+    """Commit a sweep's files together (:func:`coverplan.io.write.files.commit_files`), removing the files of
+    ``earlier`` (checked by :func:`sweep_targets`) that it does not write; returns those removed."""
+    from coverplan.io.write.files import commit_files
+
+    made = {f[0] for f in files}
+    return commit_files(files, force=True, remove=[f for f in earlier if f not in made])

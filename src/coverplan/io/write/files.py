@@ -24,6 +24,7 @@ __all__ = [
     "check_target",
     "commit_files",
     "distinct_targets",
+    "earlier_set",
     "remove_stale_temporaries",
     "resolved",
     "temporary_name",
@@ -169,7 +170,7 @@ class _signals_held:
         return False
 
 
-def commit_files(files, *, force: bool = False, on_committed=None) -> None:
+def commit_files(files, *, force: bool = False, on_committed=None, remove=()) -> list[Path]:
     """Write all ``(path, data)`` or ``(path, data, mode)`` entries, or none of them (see the module notes).
 
     ``mode`` (e.g. 0o755 for a script) is applied to the file; None keeps the default.
@@ -177,17 +178,29 @@ def commit_files(files, *, force: bool = False, on_committed=None) -> None:
     ``on_committed()`` runs once all are in place, before a held signal is
     delivered (the caller can then treat it as arriving after the run).
 
+    ``remove`` names files of an earlier set that the new one does not replace
+    (:func:`earlier_set`): they go in the same commit.  Each is first renamed
+    aside (to a temporary name beside it), then the new files are renamed into
+    place, then the set-aside files are deleted; a failure before the new files
+    are in place puts every set-aside file back, so the old set stays whole.
+
     Folders of the targets are created when missing (and removed again on
     failure when this call created them).
+
+    Returns
+    -------
+    list of Path
+        The files of ``remove`` that were removed (those still there).
 
     Raises
     ------
     InputError
-        A target exists (without ``force``) or cannot be written; nothing of
-        this call is left behind.
+        A target exists (without ``force``) or cannot be written, or a file of
+        ``remove`` cannot be removed; nothing of this call is left behind.
     """
     made_dirs: list[Path] = []
     temps: list[tuple[Path, Path]] = []
+    aside: list[tuple[Path, Path]] = []
     done = False
     try:
         for entry in files:
@@ -216,6 +229,16 @@ def commit_files(files, *, force: bool = False, on_committed=None) -> None:
             except OSError as e:
                 raise InputError(f"cannot write {path}: {e.strerror or e}") from None
         with _signals_held():  # the renames are not cut in two by SIGINT / SIGTERM
+            for old in remove:
+                old = Path(os.fspath(old))
+                if not (old.exists() or old.is_symlink()):
+                    continue
+                parked = old.parent / temporary_name(old)
+                try:
+                    os.replace(old, parked)
+                except OSError as e:
+                    raise InputError(f"cannot remove {old} (a file of an earlier set): {e.strerror or e}") from None
+                aside.append((parked, old))
             for tmp, path in temps:
                 os.replace(tmp, path)
             done = True
@@ -227,30 +250,95 @@ def commit_files(files, *, force: bool = False, on_committed=None) -> None:
                 os.unlink(tmp)
             except OSError:
                 pass
+        for parked, old in aside:
+            try:
+                if done:
+                    os.unlink(parked)
+                else:
+                    os.replace(parked, old)
+            except OSError:
+                pass  # a set-aside file left over carries this process's id: a later commit removes it
         if not done:
             for d in reversed(made_dirs):
                 try:
                     d.rmdir()
                 except OSError:
                     pass
+    return [old for _, old in aside]
 
 
-def distinct_targets(out: dict, inputs=()) -> None:
-    """Refuse two outputs that are one file, or an output that is an input (after symlinks).
+def earlier_set(folder, pattern, keep=()) -> list[Path]:
+    """Files in ``folder`` whose names match ``pattern`` (a regular expression, the whole name) but not ``keep``.
 
-    ``out`` maps an output's name to its path or a list of paths.
+    What an earlier run of an output that writes a set of files into a folder of its own (one program a
+    head, the LinuxCNC configuration, a sweep's plots) left there that the new set does not replace:
+    only regular files and symlinks of coverplan's own naming pattern, never a folder or anything else.
     """
-    seen: dict[Path, str] = {}
+    folder = Path(os.fspath(folder))
+    rx = re.compile(pattern)
+    kept = {Path(os.fspath(k)).name for k in keep if Path(os.fspath(k)).parent == folder}
+    try:
+        entries = sorted(os.scandir(folder), key=lambda e: e.name)
+    except OSError:
+        return []
+    out = []
+    for e in entries:
+        if e.name in kept or not rx.fullmatch(e.name) or _TMP.match(e.name):
+            continue
+        try:
+            st = os.lstat(e.path)
+        except OSError:
+            continue
+        if stat.S_ISREG(st.st_mode) or stat.S_ISLNK(st.st_mode):
+            out.append(folder / e.name)
+    return out
+
+
+def _identity(path) -> tuple[Path, tuple[int, int] | None]:
+    """``path`` resolved, and the (device, inode) of the file it names when it exists (a hard link: the same)."""
+    r = resolved(path)
+    try:
+        st = os.stat(r)
+    except OSError:
+        return r, None
+    return r, (st.st_dev, st.st_ino)
+
+
+def distinct_targets(out: dict, inputs=(), *, removed=()) -> None:
+    """Refuse two outputs that are one file, or an output that is an input.
+
+    One file: the same path after symlinks, or the same inode (a hard link).
+    ``out`` maps an output's name to its path or a list of paths; ``inputs``
+    are every file the call reads; ``removed`` maps an output's name to the
+    files of an earlier set it would remove (:func:`earlier_set`), which
+    may not be inputs either.
+    """
+    seen: dict[object, str] = {}
     for key, val in out.items():
         for f in val if isinstance(val, list) else [val]:
-            r = resolved(f)
-            if r in seen:
-                raise InputError(f"{f}: named for two outputs ({seen[r]} and {key}); give each its own file")
+            r, ino = _identity(f)
+            for k in (r, ino):
+                if k is not None and k in seen:
+                    raise InputError(f"{f}: named for two outputs ({seen[k]} and {key}); give each its own file")
             seen[r] = key
+            if ino is not None:
+                seen[ino] = key
+    gone: dict[object, str] = {}
+    for key, val in dict(removed).items():
+        for f in val:
+            r, ino = _identity(f)
+            gone[r] = key
+            if ino is not None:
+                gone[ino] = key
     for src in inputs:
-        r = resolved(src)
-        if r in seen:
-            raise InputError(f"{src}: is the input; the {seen[r]} output would replace it")
+        r, ino = _identity(src)
+        for k in (r, ino):
+            if k is not None and k in seen:
+                raise InputError(f"{src}: is the input; the {seen[k]} output would replace it")
+            if k is not None and k in gone:
+                raise InputError(
+                    f"{src}: is the input; writing the {gone[k]} output would remove it (a file of an earlier set)"
+                )
 
 
 def atomic_write(path, data, *, force: bool = True) -> None:

@@ -186,6 +186,11 @@ def output_targets(
     distinct from the others and from the ``inputs``, of a known kind (a plot ends in .png, .svg or .pdf),
     and an existing file is only replaced with ``force``.
 
+    ``inputs`` are every file the call reads (drill files, machine TOML, tool map, fiducials): no output
+    may be one of them, by path after symlinks or by inode (a hard link), and no file of an earlier set
+    that an output would remove (:attr:`coverplan.choices.Output.sets`) either; such files are only
+    removed with ``force``.
+
     Returns
     -------
     dict
@@ -203,9 +208,10 @@ def output_targets(
     return _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targets)[0]
 
 
-def _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targets) -> tuple[dict, dict]:
-    """:func:`output_targets`, and what each output's render function is given (its first part)."""
-    from coverplan.io.write.files import check_target, distinct_targets
+def _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targets) -> tuple[dict, dict, list]:
+    """:func:`output_targets`, what each output's render function is given (its first part) and the files of
+    earlier sets the commit removes."""
+    from coverplan.io.write.files import check_target, distinct_targets, earlier_set, resolved
 
     unknown = sorted(set(targets) - set(OUTPUTS))
     if unknown:
@@ -213,6 +219,7 @@ def _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targ
     options = {"gcode_axes": gcode_axes, "gcode_units": gcode_units, "force": force}
     out: dict[str, object] = {}
     given: dict[str, object] = {}
+    sets: dict[str, list[Path]] = {}
     for name, entry in OUTPUTS.items():
         path = targets.get(name)
         if path is None:
@@ -228,8 +235,21 @@ def _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targ
         parts = {name: p} if entry.files is None else entry.targets(p, heads, options)
         out.update(parts)
         given[name] = next(iter(parts.values()))
-    distinct_targets(out, inputs)
-    return out, given
+        for part, pattern in entry.sets:
+            files = parts.get(part) or []
+            for folder in dict.fromkeys(Path(f).parent for f in files):
+                sets.setdefault(entry.what, []).extend(earlier_set(folder, pattern, keep=files))
+    written = {resolved(f) for v in out.values() for f in (v if isinstance(v, list) else [v])}
+    removed = {what: [f for f in fs if resolved(f) not in written] for what, fs in sets.items()}
+    removed = {what: fs for what, fs in removed.items() if fs}
+    for what, fs in removed.items():
+        if not force:
+            raise InputError(
+                f"{fs[0]}: of an earlier {what} set that this run ({heads} head{'s' if heads != 1 else ''})"
+                " does not write, and would remove: use --force to replace the whole set"
+            )
+    distinct_targets(out, inputs, removed=removed)
+    return out, given, [f for fs in removed.values() for f in fs]
 
 
 def write_outputs(
@@ -243,7 +263,7 @@ def write_outputs(
     machine_name: str = "coverplan",
     on_committed=None,
     **targets,
-) -> list[Path]:
+) -> Written:
     """Write every asked-for output of ``plan``, all committed together.
 
     Each output is rendered in memory first (the plan JSON, the picture, the
@@ -251,7 +271,10 @@ def write_outputs(
     file is written to a temporary beside its target, and only when all are
     complete are they renamed into place.  On any failure before that, none of
     this call's files remain and existing files are intact.  (A SIGKILL during
-    the renames may leave some new files, each complete.)
+    the renames may leave some new files, each complete.)  A folder of a set of
+    files (the head programs, the LinuxCNC configuration) holds the new set
+    only: files of an earlier set that it does not replace are removed in the
+    same commit (with ``force``; see :func:`output_targets`).
 
     Parameters
     ----------
@@ -269,22 +292,32 @@ def write_outputs(
     force
         Replace existing files.
     inputs
-        Input paths no output may replace.
+        Every file the call read (drill files, machine TOML, tool map, fiducials): no output may replace
+        or remove one.
     on_committed
         Called once every file is in place (see :func:`coverplan.io.write.files.commit_files`).
 
     Returns
     -------
-    list of Path
-        The files written.
+    Written
+        The files written (a list of Path); its ``removed`` lists the files of earlier sets removed.
     """
     from coverplan.io.write.files import commit_files
 
     plan = result.plan
-    given = _checked(gcode_axes, gcode_units, plan.machine.heads, inputs, force, True, targets)[1]
+    _, given, earlier = _checked(gcode_axes, gcode_units, plan.machine.heads, inputs, force, True, targets)
     job = OutputJob(plan, result.points, title, gcode_units, gcode_axes, machine_name)
     files: list[tuple] = []
     for name, target in given.items():  # in the registry's order: the G-code program first
         files += OUTPUTS[name].rendered(job, target)
-    commit_files(files, force=force, on_committed=on_committed)
-    return [f[0] for f in files]
+    made = {Path(os.fspath(f[0])) for f in files}  # a renderer may write more than was checked (M150+r)
+    removed = commit_files(files, force=force, on_committed=on_committed, remove=[f for f in earlier if f not in made])
+    return Written([f[0] for f in files], removed)
+
+
+class Written(list):
+    """The files :func:`write_outputs` wrote (a list of Path), with ``removed``: those of earlier sets it removed."""
+
+    def __init__(self, files=(), removed=()) -> None:
+        super().__init__(files)
+        self.removed: list[Path] = list(removed)
