@@ -252,7 +252,7 @@ def _read_several(paths, *, merge_files: bool = False, units=None, limits=None, 
         raise InputError("no input files")
     if len(paths) == 1:
         return read_points(paths[0], units=units, limits=limits, **read)
-    _once_each(paths)
+    distinct_files(paths)
     if read.get("fit") is not None:
         raise InputError("--fit scales each file on its own; with several files give --scale")
     if limits is None:
@@ -294,14 +294,15 @@ def _identity(path: str):
     return (st.st_dev, st.st_ino)
 
 
-def _once_each(paths) -> None:
-    """Refuse one file given twice: the same path, a symlink to it or a hard link of it (the same inode)."""
+def distinct_files(paths) -> None:
+    """Refuse one file given twice among ``paths``: the same path, a symlink to it or a hard link of it (the
+    same inode), with one line naming both (a plan of several files, and its ``verify``)."""
     seen: dict = {}
     for p in paths:
         key = _identity(p)
         if key in seen:
-            how = "given twice" if os.path.realpath(p) == os.path.realpath(seen[key]) else "the same file as"
-            what = f"{p}: {how}" + ("" if how == "given twice" else f" {seen[key]} (a link to it)")
+            q = seen[key]
+            what = f"{p}: given twice" if os.path.abspath(p) == os.path.abspath(q) else f"{p}: the same file as {q}"
             raise InputError(f"{what}; each of its holes would be planned twice: give each file once")
         seen[key] = p
 

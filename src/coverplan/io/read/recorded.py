@@ -15,7 +15,7 @@ from coverplan.choices import INPUT_FORMATS
 from coverplan.exceptions import InputError
 from coverplan.io.read.combine import combine, input_record
 from coverplan.io.read.panel import panel_of
-from coverplan.io.read.points import read_points
+from coverplan.io.read.points import distinct_files, read_points
 from coverplan.io.read.transform import apply_transform, transform_of
 
 __all__ = ["READ_OPTIONS", "input_block", "read_as_recorded", "read_input", "read_recorded"]
@@ -126,6 +126,7 @@ def read_recorded(
     """The files of a plan made of several, read again as its ``input.files`` record says (options given win)."""
     files = inp.get("files") if isinstance(inp.get("files"), list) else []
     paths = [os.fspath(p) for p in paths]
+    distinct_files(paths)
     if files and len(files) != len(paths):
         raise InputError(f"the plan was made of {len(files)} files, {len(paths)} given")
 
