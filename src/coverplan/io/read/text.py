@@ -136,7 +136,9 @@ def _read_bytes(path: Path, limits: ReadLimits | None = None, *, what: str | Non
             raise InputError(f"{path}: is a directory, not a {noun}")
         if what is None:
             fh = open(path, "rb")
-        else:  # opened without waiting for a FIFO's writer, then refused when not a regular file
+        else:  # refused unopened when not a regular file; opened without waiting for a FIFO's writer, checked again
+            if not stat.S_ISREG(os.stat(path).st_mode):
+                raise InputError(f"{path}: is not a regular file (a FIFO, device or socket); the {what} must be a file")
             fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
             try:
                 mode = os.fstat(fd).st_mode
