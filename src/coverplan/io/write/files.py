@@ -78,6 +78,12 @@ def check_target(path: Path, what: str, *, force: bool = False, folder_may_be_mi
             f"{p}: the name is too long for the {what} ({len(os.fsencode(p.name))} bytes; its temporary"
             f" needs {need} of at most {limit})"
         )
+    for missing in (a for a in (parent0, *parent0.parents) if not a.exists()):  # folders the commit makes
+        if len(os.fsencode(missing.name)) > limit:
+            raise InputError(
+                f"{missing}: the folder name is too long for the {what} ({len(os.fsencode(missing.name))} bytes"
+                f" of at most {limit})"
+            )
     resolved(p)
     if p.is_dir():
         raise InputError(f"{p}: is a directory, expected a file name for the {what}")
@@ -240,7 +246,10 @@ def commit_files(files, *, force: bool = False, on_committed=None, remove=()) ->
                     raise InputError(f"cannot remove {old} (a file of an earlier set): {e.strerror or e}") from None
                 aside.append((parked, old))
             for tmp, path in temps:
-                os.replace(tmp, path)
+                try:
+                    os.replace(tmp, path)
+                except OSError as e:
+                    raise InputError(f"cannot write {path}: {e.strerror or e}") from None
             done = True
             if on_committed is not None:
                 on_committed()
