@@ -71,14 +71,14 @@ def check_target(path: Path, what: str, *, force: bool = False, folder_may_be_mi
     if str(p) in ("", "."):
         raise InputError(f"the {what} needs a file name")
     parent0 = p.parent if str(p.parent) else Path(".")
-    limit = _name_max(next((a for a in (parent0, *parent0.parents) if a.exists()), Path(".")))
+    limit = _name_max(next((a for a in (parent0, *parent0.parents) if os.path.exists(a)), Path(".")))
     need = len(os.fsencode(temporary_name(p)))
     if need > limit:
         raise InputError(
             f"{p}: the name is too long for the {what} ({len(os.fsencode(p.name))} bytes; its temporary"
             f" needs {need} of at most {limit})"
         )
-    for missing in (a for a in (parent0, *parent0.parents) if not a.exists()):  # folders the commit makes
+    for missing in (a for a in (parent0, *parent0.parents) if not os.path.exists(a)):  # folders the commit makes
         if len(os.fsencode(missing.name)) > limit:
             raise InputError(
                 f"{missing}: the folder name is too long for the {what} ({len(os.fsencode(missing.name))} bytes"

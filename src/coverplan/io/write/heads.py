@@ -275,9 +275,13 @@ def write_excellon_heads(
 
 def head_targets(folder: Path, heads: int, options: dict) -> dict:
     """The files of the per-head Excellon output (:data:`coverplan.choices.OUTPUTS`), checked: head0.drl, ..."""
-    from coverplan.io.write.files import check_target
+    from coverplan.io.write.files import NAME_MAX, check_target
 
-    if folder.exists() and not folder.is_dir():
+    if len(os.fsencode(folder.name)) > NAME_MAX:  # before the file system is asked about it
+        raise InputError(
+            f"{folder}: the folder name is too long ({len(os.fsencode(folder.name))} bytes of at most {NAME_MAX})"
+        )
+    if os.path.exists(folder) and not folder.is_dir():
         raise InputError(f"{folder}: exists and is not a folder (for the heads' Excellon programs)")
     files = [folder / f"head{r}.drl" for r in range(heads)]
     for f in files:
