@@ -11,7 +11,7 @@ from coverplan.exceptions import InputError
 from coverplan.sweep import COLUMNS, TIMING_COLUMNS, parse_values, read_table, run_sweep, runner
 
 PCB442 = DATA / "tsplib" / "pcb442.tsp"
-GRID = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
+GRID = {"heads": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
 
 
 def _without_timings(rows):
@@ -73,7 +73,7 @@ def test_resume_runs_only_missing_tasks(tmp_path, boards):
 
 def test_failed_tasks_are_retried_when_the_input_is_fixed(tmp_path, boards):
     out = tmp_path / "out"
-    grid = {"robots": [2], "s_min": [96.0], "delta": [8.0]}
+    grid = {"heads": [2], "s_min": [96.0], "delta": [8.0]}
     res = run_sweep([boards[1]], **grid, out=out, split="greedy", serial=True, plots=False)
     assert res.failed == 1
     boards[1].write_text("x,y\n0,0\n100,1\n5,30\n110,31\n")
@@ -118,7 +118,7 @@ def cluster():
 @pytest.mark.slow
 def test_cluster_gives_the_serial_table(tmp_path, boards, cluster):
     inputs = [boards[0], boards[1], PCB442] if PCB442.exists() else boards
-    grid = {"robots": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
+    grid = {"heads": [1, 2], "s_min": [60.0, 96.0], "delta": [8.0]}
     serial = run_sweep(inputs, **grid, out=tmp_path / "serial", split="greedy", serial=True, plots=False)
     seen = []
     dist = run_sweep(
@@ -150,7 +150,7 @@ def test_cluster_resumes_a_serial_sweep(tmp_path, boards, cluster):
 
 def test_a_changed_input_is_planned_again(tmp_path, boards):
     out = tmp_path / "out"
-    grid = {"robots": [2], "s_min": [96.0], "delta": [8.0]}
+    grid = {"heads": [2], "s_min": [96.0], "delta": [8.0]}
     first = run_sweep([boards[2]], **grid, out=out, split="greedy", serial=True, plots=False)
     assert first.ran == 1 and first[0]["points"] == 120
     boards[2].write_text("x,y\n" + "\n".join(f"{i},{i % 7}" for i in range(300)) + "\n")
@@ -171,7 +171,7 @@ def test_a_huge_grid_is_refused_at_once(tmp_path, boards):
     t = time.perf_counter()
     with pytest.raises(InputError, match="10000000 tasks"):
         grid = {
-            "robots": parse_values("1:100", kind=int),
+            "heads": parse_values("1:100", kind=int),
             "s_min": parse_values("1:1000"),
             "delta": parse_values("1:100"),
         }
