@@ -138,8 +138,9 @@ def excellon_head_text(plan: Plan, ps: PointSet, head: int, *, passes=None, mach
         + (f", gain {float(met.gain):.4f}" if met.gain is not None else ""),
         f"; this head: {int(pts.size)} holes in processing order, {len(used)} tools, {own:.3f} mm between its holes",
     ]
-    if ps.source:
-        lines.append("; input: " + re.sub(r"[\r\n]+", " ", os.path.basename(str(ps.source))))
+    files = [f.get("path") for f in (ps.meta or {}).get("files") or [] if isinstance(f, dict)]
+    for name in files if files else [ps.source] if ps.source else []:  # several files: a line each
+        lines.append("; input: " + re.sub(r"[\r\n]+", " ", os.path.basename(str(name))))
     lines += ["FMAT,2", "METRIC"]
     inst, inst_tool, inst_code = _bit_instances(plan, head, sel, tool_of[pts], codes)
     last_plated = None
@@ -290,9 +291,13 @@ def write_excellon_heads(
 
 def head_targets(folder: Path, heads: int, options: dict) -> dict:
     """The files of the per-head Excellon output (:data:`coverplan.choices.OUTPUTS`), checked: head0.drl, ..."""
-    from coverplan.io.write.files import check_target
+    from coverplan.io.write.files import NAME_MAX, check_target
 
-    if folder.exists() and not folder.is_dir():
+    if len(os.fsencode(folder.name)) > NAME_MAX:  # before the file system is asked about it
+        raise InputError(
+            f"{folder}: the folder name is too long ({len(os.fsencode(folder.name))} bytes of at most {NAME_MAX})"
+        )
+    if os.path.exists(folder) and not folder.is_dir():
         raise InputError(f"{folder}: exists and is not a folder (for the heads' Excellon programs)")
     files = [folder / f"head{r}.drl" for r in range(heads)]
     for f in files:
