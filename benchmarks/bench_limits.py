@@ -13,9 +13,18 @@ whether planning kept ``<= 1.1 * limit + 2 s``.
 Numba's compiled kernels are loaded first by a small plan of each K (compiling
 them is the first run's start-up, not planning).
 
+``--calls`` times, in this process, the library calls with a time limit that
+the unit tests make (``tests/``: there the limit runs on the process's CPU
+seconds, which the machine's load does not move); here on the wall clock,
+each against the bound its test holds on CPU seconds: the whole plan
+(20 000 random points, K = 2 and its baseline), passes ordered side by side,
+the degenerate shapes at K = 2 and 8, the polish stage, the joint search
+over copies of one point and the TSP engine on one and two threads.
+
     python benchmarks/bench_limits.py                      # limits 10 s and 60 s (about 50 minutes)
     python benchmarks/bench_limits.py --limits 10          # one limit
     python benchmarks/bench_limits.py --quick              # 10x fewer points, 2 s limits
+    python benchmarks/bench_limits.py --calls              # the unit tests' limited calls (a few minutes)
 """
 
 from __future__ import annotations
@@ -90,13 +99,151 @@ def _plan(csv: Path, out: Path, k: int, limit: float) -> tuple[float, float, dic
     return wall, float(timing.read_text()), json.loads(out.read_text())
 
 
+def _shape(name: str, n: int, rng) -> np.ndarray:
+    """The degenerate shapes of ``tests/planner/test_solve.py``."""
+    if name == "copies":
+        return np.tile([[10.0, 20.0]], (n, 1))
+    if name == "clusters":  # 50 clusters, each within 1 mm
+        centres = np.column_stack([rng.uniform(0, 450, 50), rng.uniform(0, 300, 50)])
+        return centres[rng.integers(0, 50, n)] + rng.uniform(0, 1, (n, 2))
+    if name == "column":
+        return np.column_stack([np.full(n, 5.0), rng.uniform(0, 300, n)])
+    if name == "row":
+        return np.column_stack([rng.uniform(0, 450, n), np.full(n, 5.0)])
+    return np.column_stack([rng.uniform(0, 450, n), rng.uniform(0, 16, n)])  # one band
+
+
+def library_calls() -> list[tuple[str, float, float, object, object]]:
+    """``(name, limit, bound, warm, call)`` of the unit tests' limited calls; ``warm()`` loads the kernels."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+    import coverplan
+    from coverplan import Machine, SolveParams
+    from coverplan.order.idle import tuple_positions
+    from coverplan.order.search import joint_search
+    from coverplan.planner.run import Run
+    from coverplan.planner.sequence import with_sequence
+    from coverplan.planner.stages import polish_stage
+    from coverplan.tsp import solve as tsp_solve
+
+    rng = np.random.default_rng(5)
+    cases = []
+    pts = rng.uniform(0, 450, (20000, 2))
+    cases.append(
+        (
+            "solve: 20000 random, K=2, baseline",
+            4.0,
+            4.0 * 1.5 + 1.0,
+            lambda: coverplan.solve(pts[:100], Machine(2), baseline=True),
+            lambda: coverplan.solve(pts, Machine(2), baseline=True, time_limit=4.0),
+        )
+    )
+    side = np.random.default_rng(11).uniform(0, [400, 200], (6000, 2))
+    passes = np.repeat(np.arange(5), [1900, 1500, 1200, 800, 600])
+    cases.append(
+        (
+            "solve: 6000 in 5 passes side by side, 2 threads, baseline",
+            1.0,
+            1.0 + 2.0,
+            lambda: coverplan.solve(side[:400], Machine(2), passes=passes[:400] % 2, threads=2),
+            lambda: coverplan.solve(side, Machine(2), passes=passes, baseline=True, threads=2, time_limit=1.0),
+        )
+    )
+    for shape in ("copies", "clusters", "column", "row", "band"):
+        for k in (2, 8):
+            xy = _shape(shape, 30000, np.random.default_rng(5))
+            cases.append(
+                (
+                    f"solve: 30000 {shape}, K={k}",
+                    2.0,
+                    1.1 * 2.0 + 2.0,
+                    lambda xy=xy, k=k: coverplan.solve(xy[:200], Machine(k), time_limit=0.5),
+                    lambda xy=xy, k=k: coverplan.solve(xy, Machine(k), SolveParams(time_limit=2.0)),
+                )
+            )
+    board = np.column_stack([rng.uniform(0, 450, 4000), rng.uniform(0, 300, 4000)])
+    for k in (2, 3):
+        run = Run.of(board, Machine(k), SolveParams(baseline=False, search="none"))
+        p = coverplan.solve(board, Machine(k), baseline=False, search="none").plan
+        shuffled = rng.permutation(p.n_steps)
+        poor = with_sequence(p, p.steps[shuffled], p.positions[shuffled], run.passes)
+        cases.append(
+            (
+                f"polish_stage: 4000 points shuffled, K={k}",
+                1.0,
+                1.0 + 1.0,
+                lambda run=run, poor=poor: polish_stage(run, poor, 0.2, None),
+                lambda run=run, poor=poor: polish_stage(run, poor, 1.0, None),
+            )
+        )
+    copies, m2 = np.tile([[10.0, 20.0]], (40000, 1)), Machine(2)
+    steps = np.full((copies.shape[0], 2), -1, dtype=np.int64)
+    steps[:, 0] = np.arange(copies.shape[0])
+    pos = tuple_positions(copies, steps, m2.sep, m2.window)
+    cases.append(
+        (
+            "joint_search: 40000 copies of one point, K=2",
+            1.0,
+            1.1 * 1.0 + 2.0,
+            lambda: joint_search(copies[:400], steps[:400], pos[:400], m2, time_limit=0.2),
+            lambda: joint_search(copies, steps, pos, m2, time_limit=1.0),
+        )
+    )
+    nodes = np.random.default_rng(9).random((20000, 2))
+    cases.append(
+        (
+            "tsp.solve: 20000 nodes",
+            0.5,
+            3.0,
+            lambda: tsp_solve(nodes[:2000], time_limit=0.2),
+            lambda: tsp_solve(nodes, time_limit=0.5),
+        )
+    )
+    more = np.random.default_rng(19).random((30000, 2))
+    for tl in (0.0, 0.3, 1.5):
+        cases.append(
+            (
+                "tsp.solve: 30000 nodes, 2 threads",
+                tl,
+                tl + 1.0,
+                lambda: tsp_solve(more[:3000], time_limit=0.2, threads=2),
+                lambda tl=tl: tsp_solve(more, time_limit=tl, threads=2),
+            )
+        )
+    return cases
+
+
+def main_calls() -> None:
+    """The table of :func:`library_calls`, each timed on the wall clock and on the process's CPU seconds."""
+    print(
+        f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}, python {platform.python_version()}"
+    )
+    print("| call | limit s | wall s | CPU s | bound s | held (wall) |")
+    print("| --- | ---: | ---: | ---: | ---: | :---: |")
+    held = []
+    for name, limit, bound, warm, call in library_calls():
+        warm()
+        t, c = time.perf_counter(), time.process_time()
+        call()
+        wall, cpu = time.perf_counter() - t, time.process_time() - c
+        held.append(wall <= bound)
+        print(
+            f"| {name} | {limit:g} | {wall:.2f} | {cpu:.2f} | {bound:g} | {'yes' if held[-1] else 'NO'} |", flush=True
+        )
+    print(f"\nheld in {sum(held)} of {len(held)} calls; load at the end {os.getloadavg()[0]:.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--calls", action="store_true", help="only the unit tests' limited library calls")
     ap.add_argument("--robots", type=int, nargs="*", default=[2, 4, 8])
     ap.add_argument("--limits", type=float, nargs="*", default=None, help="default 10 60 (2 with --quick)")
     ap.add_argument("--only", default=None, help="only the inputs whose name contains this")
     a = ap.parse_args()
+    if a.calls:
+        main_calls()
+        return
     scale = 10 if a.quick else 1
     limits = a.limits or ([2.0] if a.quick else [10.0, 60.0])
     rng = np.random.default_rng(0)
