@@ -92,14 +92,19 @@ def test_a_shift_whose_pairs_do_not_survive_is_not_used(monkeypatch):
 
 
 def test_shift_histogram_of_copies_stays_small():
-    # 10^5 copies on one row: every sample point has all of them in its row (was 4 * 10^8 pairs)
-    import time
-
+    # 10^5 copies on one row: every sample point has all of them in its row (4000 x 10^5 = 4 * 10^8 pairs if
+    # each were read); the histogram reads at most PAIRS of them, evenly spaced along each row
+    from coverplan.split import translation
     from coverplan.split.translation import dominant_shift
 
-    t = time.perf_counter()
-    assert dominant_shift(np.tile([[10.0, 20.0]], (100000, 1)), coverplan.Machine(2)) is None
-    assert time.perf_counter() - t < 10.0
+    copies = np.tile([[10.0, 20.0]], (100000, 1))
+    assert dominant_shift(copies, coverplan.Machine(2)) is None
+    _, counts = translation._shift_counts(copies, -1.0, 0)  # every shift kept (>= -1 mm): the pairs read
+    assert 0 < counts.sum() <= translation.PAIRS  # a hundredth of the 4000 x 10^5 pairs in the sample's rows
+    # a row of distinct points is read the same way, and its shifts are still found
+    row = np.column_stack([np.arange(100000) * 0.01, np.full(100000, 20.0)])
+    shifts, counts = translation._shift_counts(row, 0.0, 0)
+    assert 0 < counts.sum() <= translation.PAIRS and shifts.max() > 900.0
 
 
 @pytest.mark.parametrize("threads", [1, 2])
