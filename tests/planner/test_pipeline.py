@@ -105,16 +105,17 @@ def test_metrics_agree_with_positions():
     assert p.metrics.steps == p.steps.shape[0]
 
 
-def test_time_limit_is_honoured_roughly():
-    import time
-
+def test_time_limit_is_honoured_roughly(cpu_clock):
+    # on the planner's clock (here the process's CPU seconds: the machine's load does not move it) the stages
+    # share the limit and end by it; without the limit this plan takes about three times as long (11 s CPU)
     rng = np.random.default_rng(5)
     pts = rng.uniform(0, 450, (20000, 2))
     coverplan.solve(pts[:100], Machine(2), baseline=True)  # compile outside the clock
-    t = time.perf_counter()
+    t = cpu_clock()
     p = coverplan.solve(pts, Machine(2), baseline=True, time_limit=4.0).plan
-    assert time.perf_counter() - t < 4.0 * 1.5 + 1.0
+    assert cpu_clock() - t < 4.0 * 1.5 + 1.0
     assert_valid_plan(pts, p)
+    assert not p.interrupted and p.metrics.single_robot_travel > 0  # a whole plan, its baseline too
 
 
 @pytest.mark.parametrize(
@@ -199,16 +200,17 @@ def test_small_passes_side_by_side_give_the_one_thread_plan():
     assert two.timings["order"] > 0
 
 
-def test_small_passes_side_by_side_hold_a_time_limit():
-    import time
-
+def test_small_passes_side_by_side_hold_a_time_limit(cpu_clock):
+    # the passes ordered side by side share the limit's part by their points and all end by its end, on the
+    # planner's clock (the process's CPU seconds of both threads here: not the machine's load); without the
+    # limit this plan takes about 5 s of CPU
     rng = np.random.default_rng(11)
     pts = rng.uniform(0, [400, 200], (6000, 2))
     passes = np.repeat(np.arange(5), [1900, 1500, 1200, 800, 600])
     coverplan.solve(pts[:400], Machine(2), passes=passes[:400] % 2, threads=2)  # compiled outside the clock
-    t = time.perf_counter()
-    p = _check(pts, Machine(2), passes=passes, baseline=True, threads=2, time_limit=3.0)
-    assert time.perf_counter() - t < 3.0 + 2.0
+    t = cpu_clock()
+    p = _check(pts, Machine(2), passes=passes, baseline=True, threads=2, time_limit=1.0)
+    assert cpu_clock() - t < 1.0 + 2.0
     assert sum(x.points for x in p.passes) == 6000 and not p.interrupted
 
 

@@ -91,14 +91,15 @@ def _shape(name: str, n: int) -> np.ndarray:
 
 @pytest.mark.parametrize("shape", ["copies", "clusters", "column", "row", "band"])
 @pytest.mark.parametrize("k", [2, 8])
-def test_degenerate_shapes_hold_a_short_limit(shape, k):
-    # the benchmark's shapes (benchmarks/bench_limits.py), small, with the command line's defaults
-    import time
-
+def test_degenerate_shapes_hold_a_short_limit(shape, k, cpu_clock):
+    # the benchmark's shapes (benchmarks/bench_limits.py, which times them on the wall clock), small, with the
+    # command line's defaults; here on the planner's clock, the process's CPU seconds, which the load of the
+    # machine does not move
     xy = _shape(shape, 30000)
     coverplan.solve(xy[:200], Machine(k), time_limit=0.5)  # compiled kernels loaded: start-up, not planning
-    t = time.perf_counter()
+    t = cpu_clock()
     p = coverplan.solve(xy, Machine(k), SolveParams(time_limit=2.0)).plan
-    wall = time.perf_counter() - t
-    assert wall <= 1.1 * 2.0 + 2.0, f"{shape} K={k}: {wall:.1f} s at 2 s ({p.timings})"
+    spent = cpu_clock() - t
+    assert spent <= 1.1 * 2.0 + 2.0, f"{shape} K={k}: {spent:.1f} CPU s at 2 s ({p.timings})"
     assert_valid_plan(xy, p)
+    assert not p.interrupted and p.n_points == xy.shape[0]

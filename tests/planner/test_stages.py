@@ -20,11 +20,11 @@ def test_copies_of_one_point_skip_the_one_head_plan():
         assert p.metrics.chosen == "K heads"
 
 
-def test_the_polish_reorders_a_poor_sequence_with_its_steps_fixed():
+def test_the_polish_reorders_a_poor_sequence_with_its_steps_fixed(cpu_clock):
     # the time a limit kept for the joint search and the search did not use goes to the order of the steps:
-    # a plan whose steps are shuffled is shortened, with the same steps (same tuples, any order is valid)
-    import time
-
+    # a plan whose steps are shuffled is shortened, with the same steps (same tuples, any order is valid).
+    # The polish kicks until its limit, on the planner's clock: here the process's CPU seconds, so the second
+    # it gets is a second of its own work however busy the machine is
     from coverplan.planner import SolveParams
     from coverplan.planner.run import Run
     from coverplan.planner.sequence import with_sequence
@@ -37,9 +37,9 @@ def test_the_polish_reorders_a_poor_sequence_with_its_steps_fixed():
         p = solve(pts, Machine(k), baseline=False, search="none").plan
         shuffled = rng.permutation(p.n_steps)
         poor = with_sequence(p, p.steps[shuffled], p.positions[shuffled], run.passes)
-        t = time.perf_counter()
+        t = cpu_clock()
         out = polish_stage(run, poor, 1.0, None)
-        assert time.perf_counter() - t < 1.0 + 1.0
+        assert cpu_clock() - t < 1.0 + 1.0
         assert_valid_plan(pts, out)
         assert out.n_steps == poor.n_steps and out.travel < 0.5 * poor.travel
         assert sorted(map(tuple, np.sort(out.steps, axis=1))) == sorted(map(tuple, np.sort(poor.steps, axis=1)))

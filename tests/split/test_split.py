@@ -34,7 +34,9 @@ def test_split_facade_edge_cases():
             split(bad, Machine(2, 8.0, 96.0))
 
 
-def test_split_best_k2_never_below_greedy():
+def test_split_best_k2_never_below_greedy(cpu_clock):
+    # the limited way (the greedy first, then the matching in the time left), with 20 s on the process's CPU
+    # clock: far more than the matching needs, however busy the machine
     rng = np.random.default_rng(3)
     m = Machine(2, 8.0, 96.0)
     for _ in range(5):
