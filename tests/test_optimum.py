@@ -1,5 +1,9 @@
 """Tests of :func:`coverplan.optimum.joint_optimum`: known answers, validity, the planner never beats it,
-and agreement with an independent brute force on very small sets."""
+and agreement with an independent brute force on very small sets.
+
+Every optimum here is searched without a time limit (``time_limit=None``): the default limit could bite on a
+busy machine and leave a plan that is not proven optimal.
+"""
 
 from __future__ import annotations
 
@@ -20,7 +24,7 @@ M3 = coverplan.Machine(3)
 
 def test_two_obvious_pairs():
     pts = np.array([[0, 0], [100, 0], [0, 50], [100, 50]], float)
-    p = joint_optimum(pts, M2)
+    p = joint_optimum(pts, M2, time_limit=None)
     assert_valid_plan(pts, p)
     assert p.n_steps == 2
     assert p.travel == pytest.approx(100.0, abs=1e-9)
@@ -33,7 +37,7 @@ def test_beats_the_greedy_split():
     pts = np.array([[0, 0], [81, 0], [90, 0], [165, 0]], float)
     g = band_greedy(pts, M2)
     assert g.tuples.shape[0] == 3
-    p = joint_optimum(pts, M2)
+    p = joint_optimum(pts, M2, time_limit=None)
     assert_valid_plan(pts, p)
     assert p.n_steps == 2
     assert sorted(map(tuple, p.steps.tolist())) == [(0, 2), (1, 3)]
@@ -43,7 +47,7 @@ def test_beats_the_greedy_split():
 def test_idle_head_placed_optimally():
     # pair (0,0)-(100,0), singleton (0,30): the idle right head waits at (100, 14)
     pts = np.array([[0, 0], [100, 0], [0, 30]], float)
-    p = joint_optimum(pts, M2)
+    p = joint_optimum(pts, M2, time_limit=None)
     assert_valid_plan(pts, p)
     assert p.n_steps == 2
     assert p.travel == pytest.approx(60.0, abs=1e-9)
@@ -54,11 +58,11 @@ def test_idle_head_placed_optimally():
 def test_one_point_and_one_step():
     pts = np.array([[5.0, 5.0]])
     for m in (M2, M3):
-        p = joint_optimum(pts, m)
+        p = joint_optimum(pts, m, time_limit=None)
         assert_valid_plan(pts, p)
         assert p.n_steps == 1 and p.travel == 0.0
     pts = np.array([[0, 0], [90, 3], [180, -3]], float)
-    p = joint_optimum(pts, M3)
+    p = joint_optimum(pts, M3, time_limit=None)
     assert_valid_plan(pts, p)
     assert p.n_steps == 1 and p.travel == 0.0
 
@@ -80,7 +84,7 @@ def _random_sets(count: int, seed: int):
 
 def test_planner_never_beats_the_optimum():
     for pts, m in _random_sets(20, 7):
-        e = joint_optimum(pts, m, time_limit=20)
+        e = joint_optimum(pts, m, time_limit=None)
         assert e.optimum.optimal
         assert_valid_plan(pts, e)
         p = coverplan.solve(pts, m, split="best", seed=0).plan
@@ -171,7 +175,7 @@ def test_brute_force_agrees(seed):
     n = 4 if seed == 5 else 5
     pts = rng.uniform([0, 0], [200, 30], (n, 2))
     steps, travel = _brute(pts, m)
-    p = joint_optimum(pts, m)
+    p = joint_optimum(pts, m, time_limit=None)
     assert_valid_plan(pts, p)
     assert p.n_steps == steps
     assert p.travel == pytest.approx(travel, rel=1e-7, abs=1e-7)

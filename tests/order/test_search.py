@@ -120,14 +120,19 @@ def test_one_head_plan_times_like_one_head():
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_exact_on_tiny_sets_equals_joint_optimum(seed):
+def test_exact_on_tiny_sets_equals_joint_optimum(seed, monkeypatch):
+    # both optima searched to the end: the planner's exact stage has a cap of its own even without a time
+    # limit (Share "optimum_seconds"), out of reach here, so a busy machine cannot leave it unproven
+    from coverplan.planner.budget import SHARES, Share
+
+    monkeypatch.setitem(SHARES, "optimum_seconds", Share(3600.0, "the test's: the optimum searched to the end"))
     rng = np.random.default_rng(100 + seed)
     k = 2 if seed % 3 else 3
     pts = rng.uniform([0, 0], [200, 40], (int(rng.integers(6, 9)), 2))
     m = Machine(k)
     p = solve(pts, m, optimum_up_to=10, seed=0).plan
-    e = joint_optimum(pts, m, time_limit=60)
-    assert e.optimum.optimal
+    e = joint_optimum(pts, m, time_limit=None)
+    assert e.optimum.optimal and p.metrics.optimum.optimal
     assert p.n_steps == e.n_steps and p.travel == pytest.approx(e.travel, rel=1e-9, abs=1e-9)
     assert_valid_plan(pts, p)
 
@@ -157,7 +162,8 @@ _TINY = [
 def test_heuristic_alone_near_joint_optimum_on_tiny_sets(k, points):
     pts = np.array(points)
     m = Machine(k)
-    e = joint_optimum(pts, m, time_limit=60)
+    e = joint_optimum(pts, m, time_limit=None)
+    assert e.optimum.optimal
     p = solve(pts, m, split="best", seed=0, optimum_up_to=0).plan
     assert_valid_plan(pts, p)
     assert p.n_steps == e.n_steps
@@ -195,16 +201,16 @@ def _singleton_plan(pts, m):
     return steps, tuple_positions(pts, steps, m.sep, m.window)
 
 
-def test_copies_of_one_point_hold_the_time_limit():
-    # a k-d tree over equal points cannot split them: the neighbour query was quadratic (20 s here)
-    import time
-
+def test_copies_of_one_point_hold_the_time_limit(cpu_clock):
+    # a k-d tree over equal points cannot split them: a quadratic neighbour query (20 s here, in one call that
+    # no deadline cuts short) would overrun the limit on any clock; this one is the process's CPU seconds,
+    # which the machine's load does not move
     pts = np.tile([[10.0, 20.0]], (40000, 1))
     m = Machine(2)
     steps, pos = _singleton_plan(pts, m)
-    t = time.perf_counter()
+    t = cpu_clock()
     S, P, info = joint_search(pts, steps, pos, m, time_limit=1.0)
-    assert time.perf_counter() - t <= 1.1 * 1.0 + 2.0
+    assert cpu_clock() - t <= 1.1 * 1.0 + 2.0
     assert S.shape == steps.shape and sorted(S[S >= 0].tolist()) == list(range(40000))
 
 

@@ -276,7 +276,7 @@ def test_exact_plan_round_trips():
     from coverplan.plan import OptimumStats
 
     pts = np.array([[0.0, 0.0], [100.0, 1.0], [5.0, 30.0], [110.0, 31.0], [50.0, 60.0]])
-    e = joint_optimum(pts)
+    e = joint_optimum(pts, time_limit=None)  # proven optimal however busy the machine
     q = _round_trip(e)
     assert isinstance(q.optimum, OptimumStats) and q.optimum.optimal and q.optimum.partitions == e.optimum.partitions
 
