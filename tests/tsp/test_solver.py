@@ -3,8 +3,6 @@ degenerate inputs, time limit, threads."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from naive_tsp import brute_force_tsp, cheb_length
@@ -110,7 +108,7 @@ def test_start_is_improved():
     rng = np.random.default_rng(4)
     c = rng.random((400, 2))
     start = rng.permutation(400)
-    t = solve(c, start=start, time_limit=0.3)
+    t = solve(c, start=start)  # the deterministic budget: the tour found does not depend on the machine's speed
     assert _is_perm(t.order, 400)
     assert t.length < cheb_length(c, start)
     with pytest.raises(ValueError, match="permutation"):
@@ -130,13 +128,14 @@ def test_bad_input():
         solve([["a", "b"]])
 
 
-def test_time_limit_and_progress():
+def test_time_limit_and_progress(cpu_clock):
+    # the limit on the engine's clock, here the process's CPU seconds (the machine's load does not move it)
     c = np.random.default_rng(9).random((20000, 2))
     solve(c[:2000], time_limit=0.2)  # compile / warm caches
     calls = []
-    t0 = time.perf_counter()
+    t0 = cpu_clock()
     t = solve(c, time_limit=0.5, progress=lambda s, f: calls.append((s, f)))
-    dt = time.perf_counter() - t0
+    dt = cpu_clock() - t0
     assert dt < 3.0
     assert _is_perm(t.order, len(c))
     assert calls and calls[0][0] == "construct"
@@ -269,8 +268,9 @@ def test_threads_give_a_permutation(threads, n, d):
 
 
 @pytest.mark.parametrize("threads", [2, 3])
-def test_many_small_segments(threads, monkeypatch):
-    """Segments of a few dozen nodes (many more than threads), with time slices."""
+def test_many_small_segments(threads, monkeypatch, cpu_clock):
+    """Segments of a few dozen nodes (many more than threads), with time slices (a limit: on the process's CPU
+    seconds here, so the tour it allows does not depend on the machine's load)."""
     from coverplan.tsp import _segments
 
     monkeypatch.setattr(_segments, "SEG_MIN", 40)
@@ -310,33 +310,34 @@ def test_threads_same_seed_same_tour():
     assert np.array_equal(a.order, b.order)
 
 
-def test_threads_time_limit_honoured():
+def test_threads_time_limit_honoured(cpu_clock):
+    # on the engine's clock, here the process's CPU seconds of both threads (the machine's load does not move it)
     c = np.random.default_rng(19).random((30000, 2))
     solve(c[:3000], time_limit=0.2, threads=2)  # compile / warm caches
     for tl in (0.0, 0.3, 1.5):
-        t0 = time.perf_counter()
+        t0 = cpu_clock()
         t = solve(c, time_limit=tl, threads=2)
-        dt = time.perf_counter() - t0
+        dt = cpu_clock() - t0
         assert _is_perm(t.order, len(c))
         assert dt < tl + 1.0, (tl, dt)
 
 
 def test_threads_should_stop_honoured():
+    # polled again and again while the workers kick (a 60 s limit is far off), and obeyed at the first yes:
+    # the stop is not asked again, the best tour so far comes back. How often it is polled per second is
+    # benchmarks/bench_speed.py's
     c = np.random.default_rng(23).random((30000, 4))
     solve(c[:3000], time_limit=0.2, threads=2)
-    stamps = []
+    stages, asked = [], []
 
     def stop():
-        stamps.append(time.perf_counter())
-        return stamps[-1] - stamps[0] > 1.0
+        asked.append(stages[-1] if stages else None)
+        return stages.count("kicks") >= 1 and asked.count("kicks") >= 10  # the tenth poll while kicking
 
-    t0 = time.perf_counter()
-    t = solve(c, time_limit=60, threads=2, should_stop=stop)
-    dt = time.perf_counter() - t0
+    t = solve(c, time_limit=60, threads=2, should_stop=stop, progress=lambda s, f: stages.append(s))
     assert _is_perm(t.order, len(c))
-    assert dt < 10.0
-    # polled several times per second while the workers run
-    assert len(stamps) >= 10
+    assert asked.count("kicks") == 10, asked[-15:]
+    assert t.length < tour_length(c, np.arange(len(c)))
 
 
 def test_threads_no_quality_loss_at_equal_kick_budget():
