@@ -68,18 +68,35 @@ def test_csv_roundtrip_repr_exact(tmp_path):
     np.testing.assert_array_equal(read_points(p).xy, xy)
 
 
-def test_csv_large_is_fast(tmp_path):
+def test_csv_large_is_parsed_in_one_call(tmp_path, monkeypatch):
+    # a good file's rows go to numpy.loadtxt at once; the scan line by line, which only names a bad line, never
+    # runs. No work per row beyond that: 2 * 10^5 rows take 0.2 s of CPU (counted for this process alone,
+    # whatever else the machine runs); benchmarks/bench_speed.py times the reading on the wall clock
     import time
+
+    from coverplan.io.read import csvfile
 
     rng = np.random.default_rng(2)
     xy = rng.uniform(0, 500, size=(200_000, 2))
     p = tmp_path / "big.csv"
     write_points_csv(p, xy)
-    t = time.perf_counter()
+    calls, loadtxt = [], np.loadtxt
+
+    def counted(rows, *args, **kwargs):
+        calls.append(len(rows))
+        return loadtxt(rows, *args, **kwargs)
+
+    def scan(*args):
+        raise AssertionError("a good file was scanned line by line")
+
+    monkeypatch.setattr(csvfile.np, "loadtxt", counted)
+    monkeypatch.setattr(csvfile, "_csv_scan", scan)
+    t = time.process_time()
     ps = read_points(p)
-    dt = time.perf_counter() - t
+    cpu = time.process_time() - t
     np.testing.assert_array_equal(ps.xy, xy)
-    assert dt < 2.0, dt
+    assert calls == [200_000]  # the rows after the header, in one call
+    assert cpu < 2.0, cpu
 
 
 # ---------------------------------------------------------------- CSV errors

@@ -354,15 +354,44 @@ def test_long_line_is_refused_with_a_short_excerpt(tmp_path):
     assert len(expect_error(p, ":2:")) < 300
 
 
-def test_sparse_file_is_refused_from_its_size(tmp_path):
-    import time
+def test_sparse_file_is_refused_from_its_size(tmp_path, monkeypatch):
+    # 3 GB of holes: refused from the size the file system gives, unread (its first two bytes tell gzip apart)
+    import builtins
 
     p = tmp_path / "sparse.csv"
     with open(p, "wb") as f:
         f.truncate(3 * 2**30)
-    t = time.perf_counter()
+    real_open, read = builtins.open, []
+
+    class Counted:
+        def __init__(self, fh):
+            self.fh = fh
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return self.fh.__exit__(*exc)
+
+        def __getattr__(self, name):
+            method = getattr(self.fh, name)
+            if name not in ("read", "read1", "readline", "readlines", "readinto", "readinto1"):
+                return method
+
+            def counted(*args):
+                got = method(*args)
+                read.append(len(got) if isinstance(got, (bytes, str, list)) else int(got or 0))
+                return got
+
+            return counted
+
+    def counting_open(file, *args, **kwargs):
+        fh = real_open(file, *args, **kwargs)
+        return Counted(fh) if isinstance(file, (str, os.PathLike)) and Path(file) == p else fh
+
+    monkeypatch.setattr(builtins, "open", counting_open)
     expect_error(p, "GB is more than", max_points=10**6)
-    assert time.perf_counter() - t < 5
+    assert 0 < len(read) and sum(read) <= 2, read
 
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs a FIFO")
