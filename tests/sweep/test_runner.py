@@ -165,18 +165,19 @@ def test_a_symlinked_duplicate_input_is_refused(tmp_path, boards):
         run_sweep([boards[0], link], **GRID, out=tmp_path / "out", serial=True, plots=False)
 
 
-def test_a_huge_grid_is_refused_at_once(tmp_path, boards):
-    import time
+def test_a_huge_grid_is_refused_at_once(tmp_path, boards, monkeypatch):
+    # refused from the sizes of its factors: the 10^7 tasks are never built, the folder never made
+    def never(*a, **k):
+        raise AssertionError("the tasks of a grid too large were built")
 
-    t = time.perf_counter()
+    monkeypatch.setattr(runner, "_make_tasks", never)
+    grid = {
+        "heads": parse_values("1:100", kind=int),
+        "s_min": parse_values("1:1000"),
+        "delta": parse_values("1:100"),
+    }
     with pytest.raises(InputError, match="10000000 tasks"):
-        grid = {
-            "heads": parse_values("1:100", kind=int),
-            "s_min": parse_values("1:1000"),
-            "delta": parse_values("1:100"),
-        }
         run_sweep([boards[0]], **grid, out=tmp_path / "out", serial=True)
-    assert time.perf_counter() - t < 5.0
     assert not (tmp_path / "out").exists()
 
 

@@ -60,21 +60,24 @@ def _degenerate(rng) -> tuple[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("trial", range(max(3, TRIALS // 3)))
-def test_degenerate_input_under_a_short_limit(trial):
+def test_degenerate_input_under_a_short_limit(trial, cpu_clock):
+    # the limit on the planner's clock, here the process's CPU seconds (the machine's load does not move it):
+    # a stage that cannot be cut short on such an input (a quadratic query on copies) overruns it on any clock
     rng = np.random.default_rng(1000 + trial)
     kind, xy = _degenerate(rng)
     k = int(rng.integers(1, 9))
     limit = float(rng.choice([0.05, 0.2, 0.5, 1.0]))
     passes = rng.integers(0, 3, xy.shape[0]) if rng.random() < 0.3 else None
-    t = time.perf_counter()
+    t = cpu_clock()
     try:
         p = coverplan.solve(xy, coverplan.Machine(heads=k), time_limit=limit, seed=trial, passes=passes).plan
     except InputError as e:  # one clear error is the other allowed outcome
         assert "\n" not in str(e) and len(str(e)) < 300
         return
-    wall = time.perf_counter() - t
-    assert wall <= 10 * limit + 5, f"trial {trial}: {kind} N={xy.shape[0]} K={k}: {wall:.1f} s at {limit} s"
+    spent = cpu_clock() - t
+    assert spent <= 10 * limit + 5, f"trial {trial}: {kind} N={xy.shape[0]} K={k}: {spent:.1f} CPU s at {limit} s"
     assert_valid_plan(xy, p)
+    assert not p.interrupted and p.n_points == xy.shape[0]
 
 
 # ---------------------------------------------------------------- signals at random moments
@@ -124,11 +127,11 @@ def test_signal_at_a_random_moment(tmp_path, trial):
     if sent:
         proc.send_signal(sig)
     try:
-        _, stderr = proc.communicate(timeout=120)
+        _, stderr = proc.communicate(timeout=600)  # a hang, not a slow machine: the run has a 4 s limit
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.communicate()
-        pytest.fail(f"trial {trial}: {sig.name} at {when:.2f} s: still running after 120 s")
+        pytest.fail(f"trial {trial}: {sig.name} at {when:.2f} s: still running after 600 s")
     what = f"trial {trial}: {sig.name} at {when:.2f} s, N={n}, K={k}: exit {proc.returncode}, stderr {stderr[-400:]!r}"
     assert not _traceback(stderr), what
     stray = [f.name for f in tmp_path.iterdir() if f.name not in ("pts.csv", "plan.json")]
@@ -179,6 +182,28 @@ def _plan_cli(*args):
     )
 
 
+#: ``coverplan plan ARGS`` with the reading of the input and the planning replaced by one line on stderr, exit 1
+_NO_WORK = """
+import sys
+import coverplan.io.read.recorded as recorded
+import coverplan.planner as planner
+
+def work(*args, **kwargs):
+    sys.exit("coverplan: the work began")
+
+recorded.read_input = planner.solve = work
+from coverplan.cli.app import main
+main(["plan", *sys.argv[1:]], prog_name="coverplan")
+"""
+
+
+def _plan_cli_without_work(*args):
+    """``coverplan plan ARGS`` that exits 1 with "the work began" once it reads the input or plans."""
+    return subprocess.run(
+        [sys.executable, "-c", _NO_WORK, *map(str, args)], capture_output=True, text=True, timeout=600
+    )
+
+
 def test_full_filesystem_leaves_no_output_and_keeps_old_files(tmp_path, small_tmpfs):
     rng = np.random.default_rng(21)
     src = tmp_path / "p.csv"
@@ -212,11 +237,12 @@ def test_read_only_filesystem_is_refused_before_any_work(tmp_path, small_tmpfs):
     r = subprocess.run(["mount", "-o", "remount,ro", str(small_tmpfs)], capture_output=True, text=True)
     if r.returncode != 0:
         pytest.skip(f"cannot remount read-only: {r.stderr.strip()[:200]}")
-    t = time.perf_counter()
     r = _plan_cli(src, "-o", tmp_path / "plan.json", "--plot", small_tmpfs / "p.png", "-q")
     assert r.returncode == 2 and "not writable" in r.stderr, r.stderr
     assert not (tmp_path / "plan.json").exists() and list(small_tmpfs.iterdir()) == []
-    assert time.perf_counter() - t < 60  # refused at the door, not after planning
+    # refused at the door: the same command with its reading and planning made to fail never gets there
+    r = _plan_cli_without_work(src, "-o", tmp_path / "plan.json", "--plot", small_tmpfs / "p.png", "-q")
+    assert r.returncode == 2 and "not writable" in r.stderr and "the work began" not in r.stderr, r.stderr
 
 
 # ---------------------------------------------------------------- the survey's classes, seeded
