@@ -26,6 +26,54 @@ def _start(args, **kw):
     )
 
 
+#: ``coverplan ARGS`` whose planner makes the file MARK when it first reports the progress of STAGE
+_ANNOUNCING = """
+import os, sys
+import coverplan.planner as planner
+
+solve, mark, stage = planner.solve, sys.argv[1], sys.argv[2]
+
+
+def announcing(*args, progress=None, **kwargs):
+    def report(name, fraction):
+        if name == stage and not os.path.exists(mark):
+            open(mark, "w").close()
+        if progress is not None:
+            progress(name, fraction)
+
+    return solve(*args, progress=report, **kwargs)
+
+
+planner.solve = announcing
+from coverplan.cli.app import main
+main(sys.argv[3:], prog_name="coverplan")
+"""
+
+
+def _start_announcing(mark, stage, args):
+    """The command ``args`` started; ``mark`` appears once its planner reports the progress of ``stage``."""
+    return subprocess.Popen(
+        [sys.executable, "-c", _ANNOUNCING, str(mark), stage, *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for(proc, ready, what: str, hang: float = 600.0) -> None:
+    """Wait until ``ready()`` while ``proc`` runs, however busy the machine (``hang`` s: it hangs)."""
+    end = time.monotonic() + hang
+    while not ready():
+        if proc.poll() is not None:
+            _, err = proc.communicate()
+            pytest.fail(f"the run ended (exit {proc.returncode}) before {what}: {err[-400:]!r}")
+        if time.monotonic() > end:
+            proc.kill()
+            proc.communicate()
+            pytest.fail(f"still not {what} after {hang:.0f} s")
+        time.sleep(0.05)
+
+
 @pytest.fixture(scope="module")
 def big_csv(tmp_path_factory):
     rng = np.random.default_rng(11)
@@ -37,43 +85,54 @@ def big_csv(tmp_path_factory):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_mid_run_writes_the_best_valid_plan(tmp_path, big_csv, sig):
-    out = tmp_path / "plan.json"
-    # reading and splitting 40k points take a few seconds on an idle core, the ordering far longer; on a busy
-    # machine the signal may still land before a plan exists (then nothing is written, also right): try later
-    for delay in (6, 15, 40):
-        proc = _start(["plan", big_csv, "-o", out, "--baseline", "--split", "greedy"])
-        time.sleep(delay)
-        assert proc.poll() is None, "the run ended before it could be interrupted"
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=600)
-        assert proc.returncode == 130, err
-        assert "Traceback" not in err
-        if out.exists():
-            break
-        assert not list(tmp_path.iterdir()), "interrupted before any plan: nothing may be written"
+    # the signal lands once the planner reports the ordering (every pass is split: a valid plan exists), which
+    # takes 40k points far longer than the moment the signal needs to arrive, however busy the machine
+    work = tmp_path / "work"
+    work.mkdir()
+    out, ordering = work / "plan.json", tmp_path / "ordering"
+    proc = _start_announcing(ordering, "order", ["plan", big_csv, "-o", out, "--baseline", "--split", "greedy"])
+    _wait_for(proc, ordering.exists, "ordering")
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
     assert out.exists(), "interrupted while ordering: the best plan so far must be written"
-    if out.exists():
-        v = subprocess.run(
-            [sys.executable, str(VERIFY_SCRIPT), str(big_csv), str(out)], capture_output=True, text=True, timeout=120
-        )
-        assert v.returncode == 0, v.stdout
-        assert json.loads(out.read_text())["interrupted"] is True
-    assert not [p for p in tmp_path.iterdir() if p.name != "plan.json"]  # no temp files left
+    v = subprocess.run(
+        [sys.executable, str(VERIFY_SCRIPT), str(big_csv), str(out)], capture_output=True, text=True, timeout=600
+    )
+    assert v.returncode == 0, v.stdout
+    assert json.loads(out.read_text())["interrupted"] is True
+    assert [p.name for p in work.iterdir()] == ["plan.json"]  # no temp files left
 
 
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs a FIFO")
 def test_signal_before_any_plan_writes_nothing(tmp_path):
-    # a huge CSV keeps the reader busy: interrupted there, nothing may be written
-    rng = np.random.default_rng(12)
-    path = tmp_path / "huge.csv"
-    write_points_csv(path, rng.uniform(0, 450, (1_500_000, 2)))
+    # the input is a FIFO held open: the reader waits for the rest of it, so the signal lands while reading,
+    # before any plan exists, however busy the machine; nothing may be written
+    fifo = tmp_path / "points.fifo"
+    os.mkfifo(fifo)
     out = tmp_path / "plan.json"
-    proc = _start(["plan", path, "-o", out, "-q"])
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=240)
-    assert proc.returncode == 130
+    proc = _start(["plan", fifo, "-o", out, "-q"])
+    writer = []
+
+    def reading() -> bool:  # the FIFO opens for writing once the command has opened it for reading
+        try:
+            writer.append(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        except OSError:  # ENXIO: no reader yet
+            return False
+        return True
+
+    _wait_for(proc, reading, "reading its input")
+    try:
+        os.write(writer[0], b"x,y\n" + b"1.5,2.5\n" * 1000)  # some of it, never the end
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=600)
+    finally:
+        os.close(writer[0])
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
     assert not out.exists()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["points.fifo"]
 
 
 @pytest.mark.parametrize("delay", [0.15, 0.4, 0.8, 1.5])
@@ -168,10 +227,7 @@ def test_interrupted_sweep_rebuilds_its_table(tmp_path):
     write_points_csv(src, np.column_stack([rng.uniform(0, 300, 3000), rng.uniform(0, 200, 3000)]))
     out = tmp_path / "o"
     proc = _start(["sweep", src, "--heads", "1:8", "--s-min", "60:120:4", "--out", out, "--serial"])
-    deadline = time.time() + 240
-    while time.time() < deadline and len(list((out / "tasks").glob("*.json"))) < 2:
-        time.sleep(0.2)
-    assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    _wait_for(proc, lambda: len(list((out / "tasks").glob("*.json"))) >= 2, "two tasks stored")
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=240)
     assert proc.returncode == 130, err
