@@ -403,14 +403,16 @@ def test_a_folder_written_again_holds_one_set(tmp_path, trial, monkeypatch):
     r = cli("plan", pts, "-o", tmp_path / "p.json", "-k", k1, *outs, "-q")
     assert r.exit_code == 0, f"{where}: {_text(r)}"
     others = _plant_others(heads, rng) + _plant_others(cfg, rng) if "--gcode-out" in outs else _plant_others(heads, rng)
+    if "--gcode-out" in outs:  # an older configuration's per-head M-code scripts: a set this program no longer writes
+        for r in range(k1):
+            (cfg / f"M{100 + r}").write_text("#!/bin/sh\n")
     others_before = {p: (p.read_bytes() if p.is_file() else None) for p in others}
     old = _snapshot(tmp_path)
     fault = str(rng.choice(["none", "none", "no-force", "rename", "remove"]))
     if fault == "no-force":  # only the earlier set's leftovers exist: still files, still --force
-        for f in [heads / f"head{r}.drl" for r in range(k1)] + [cfg / f"M{100 + r}" for r in range(k1)]:
-            if f.exists() and int(re.sub(r"\D", "", f.name)) % 100 < k2:
-                f.unlink()
-        for f in ["coverplan.ini", "coverplan.hal", "tool.tbl"]:
+        for f in [heads / f"head{r}.drl" for r in range(k2)]:
+            f.unlink(missing_ok=True)
+        for f in ["coverplan.ini", "coverplan.hal", "heads-sim.hal", "logger.hal", "fire-log.sh", "tool.tbl"]:
             (cfg / f).unlink(missing_ok=True)
         (tmp_path / "p.json").unlink()
         (tmp_path / "g.ngc").unlink(missing_ok=True)
@@ -450,8 +452,8 @@ def test_a_folder_written_again_holds_one_set(tmp_path, trial, monkeypatch):
         assert _set_names(heads, r"head[0-9]+\.drl") == sorted(f"head{r}.drl" for r in range(k2)), where
         expect += [heads / f"head{r}.drl" for r in range(k2, k1)]
     if "--gcode-out" in outs:
-        assert _set_names(cfg, r"M1[0-9][0-9]") == sorted(f"M{100 + r}" for r in range(k2)), where
-        expect += [cfg / f"M{100 + r}" for r in range(k2, k1)]
+        assert _set_names(cfg, r"M1[0-9][0-9]") == [], where
+        expect += [cfg / f"M{100 + r}" for r in range(k1)]
     assert len(said) == 1 and all(str(f) in said[0] for f in expect), f"{where}: {said}"
     assert_valid_plan(read_points(pts).xy, json.loads((tmp_path / "p.json").read_text()))
 
