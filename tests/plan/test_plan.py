@@ -296,3 +296,29 @@ def test_slots_block_round_trip_and_checks():
         mine, theirs = check_plan(pts, dict(d, slots=bad)), _VERIFIER.check(pts, dict(d, slots=bad))[0]
         assert mine and theirs, bad
         assert mine == theirs, bad
+
+
+def test_with_sequence_rebuilds_from_the_new_steps_with_the_weight_given():
+    """The one rebuild of a plan: travel, steps, step passes, the passes' step counts and the gain of Eq. 5
+    (with the caller's weight, whatever the metrics recorded) follow the new sequence; the plan given is kept."""
+    from coverplan.machine import Machine
+    from coverplan.metrics import closed_travel, gain
+    from coverplan.plan import PassRecord
+    from coverplan.plan.sequence import with_sequence
+
+    pts = np.array([[0.0, 0.0], [100.0, 0.0], [5.0, 3.0], [20.0, 0.0]])
+    passes = np.array([0, 0, 1, 1])
+    steps = np.array([[0, 1], [2, -1], [3, -1]])
+    pos = np.array([[0.0, 0.0, 100.0, 0.0], [5.0, 3.0, 100.0, 3.0], [20.0, 0.0, 116.0, 0.0]])
+    p = Plan(machine=Machine(2), n_points=4, steps=steps, positions=pos, step_pass=np.array([0, 1, 1]))
+    p.passes = [PassRecord(0, 2, 1, 1), PassRecord(1, 2, 2, 0)]
+    p.metrics.single_robot_travel, p.metrics.weight = 250.0, 0.5
+    new_steps, new_pos = np.array([[0, 1], [3, -1], [2, -1]]), pos[[0, 2, 1]]
+    q = with_sequence(p, new_steps, new_pos, passes, 0.8)
+    assert q.n_steps == 3 and q.travel == pytest.approx(closed_travel(new_pos))
+    assert q.step_pass.tolist() == [0, 1, 1] and [r.steps for r in q.passes] == [1, 2]
+    assert q.metrics.gain == pytest.approx(gain(4, 3, q.travel, 250.0, 0.8))
+    assert check_plan(pts, q.to_dict()) == []
+    assert p.steps.tolist() == steps.tolist() and p.metrics.gain is None  # the plan given is not changed
+    one = with_sequence(p, np.array([[0, 1], [2, 3]]), pos[:2], passes, 0.8, n_points=4)
+    assert one.n_steps == 2 and [r.steps for r in one.passes] == [1, 1]

@@ -24,9 +24,9 @@ def test_the_polish_reorders_a_poor_sequence_with_its_steps_fixed():
     # the time a limit kept for the joint search and the search did not use goes to the order of the steps:
     # a plan whose steps are shuffled is shortened, with the same steps (same tuples, any order is valid)
     from coverplan.clock import Clock
+    from coverplan.plan.sequence import with_sequence
     from coverplan.planner import SolveParams
     from coverplan.planner.run import Run
-    from coverplan.planner.sequence import with_sequence
     from coverplan.planner.stages import polish_stage
 
     rng = np.random.default_rng(3)
@@ -35,7 +35,7 @@ def test_the_polish_reorders_a_poor_sequence_with_its_steps_fixed():
         run = Run.of(pts, Machine(k), SolveParams(baseline=False, search="none"))
         p = solve(pts, Machine(k), baseline=False, search="none").plan
         shuffled = rng.permutation(p.n_steps)
-        poor = with_sequence(p, p.steps[shuffled], p.positions[shuffled], run.passes)
+        poor = with_sequence(p, p.steps[shuffled], p.positions[shuffled], run.passes, run.params.weight)
         out = polish_stage(run, poor, Clock.of(1.0))
         assert_valid_plan(pts, out)
         assert out.n_steps == poor.n_steps and out.travel < 0.5 * poor.travel

@@ -25,10 +25,11 @@ import numpy as np
 from coverplan.clock import Clock
 from coverplan.metrics import closed_travel, gain
 from coverplan.plan import JointSearchRecord, OptimumCheck, Plan
+from coverplan.plan.sequence import with_sequence
 from coverplan.planner.budget import Budget
 from coverplan.planner.pipeline import pipeline_plan
 from coverplan.planner.run import Run
-from coverplan.planner.sequence import one_head_plan, with_gain, with_sequence
+from coverplan.planner.sequence import one_head_plan, with_gain
 from coverplan.planner.timing import dwell_tool, seconds, time_local_search
 
 __all__ = [
@@ -96,7 +97,7 @@ def joint_stage(run: Run, p: Plan, clock: Clock, *, objective: str | None = None
     moves = int(info["moves"])
     if moves and objective == "time" and not _faster(S, P, p, run):
         moves = 0  # the estimate is confirmed, or nothing
-    out = with_sequence(p, S, P, run.passes) if moves else replace(p, metrics=replace(p.metrics))
+    out = with_sequence(p, S, P, run.passes, run.params.weight) if moves else replace(p, metrics=replace(p.metrics))
     out.timings = timings
     out.metrics.joint_search = JointSearchRecord(
         moves,
@@ -137,7 +138,7 @@ def polish_stage(run: Run, p: Plan, clock: Clock, pace: float = 1.0) -> Plan:
         clock=clock,
     )
     better = info["polished"] and closed_travel(P) < p.travel
-    out = with_sequence(p, S, P, run.passes) if better else replace(p, metrics=replace(p.metrics))
+    out = with_sequence(p, S, P, run.passes, run.params.weight) if better else replace(p, metrics=replace(p.metrics))
     out.timings = {**p.timings, "polish": p.timings.get("polish", 0.0) + time.perf_counter() - t0}
     return out
 
@@ -175,7 +176,7 @@ def optimum_stage(run: Run, p: Plan, budget: Budget) -> Plan:
         used=False, optimal=bool(e.optimum.optimal), heuristic_steps=p.n_steps, heuristic_travel=p.travel
     )
     if (e.n_steps, e.travel) < (p.n_steps, p.travel - 1e-9):
-        out = with_sequence(p, e.steps, e.positions, run.passes)
+        out = with_sequence(p, e.steps, e.positions, run.passes, run.params.weight)
         check.used = True
     else:
         out = replace(p, metrics=replace(p.metrics))
@@ -224,7 +225,7 @@ def guard_stage(run: Run, p: Plan, budget: Budget, one: Plan | None = None) -> P
     one.metrics.gain = gain(p.n_points, one.n_steps, one.travel, single, weight)
     p = with_gain(p, weight)
     if objective_key(run, one) < objective_key(run, p):
-        p = with_sequence(p, one.steps, one.positions, run.passes)
+        p = with_sequence(p, one.steps, one.positions, run.passes, weight)
         p.metrics.chosen = "one head"
         p.metrics.joint_search = None
     return p
@@ -286,7 +287,7 @@ def joint_on_time(run: Run, p: Plan, one: Plan | None, budget: Budget) -> Plan:
     start = Plan(machine=one.machine, n_points=one.n_points, steps=one.steps.copy(), positions=one.positions.copy())
     start = joint_stage(run, start, budget.clock("time_search_end"))
     if seconds(start, run.ps, run.spec) < seconds(p, run.ps, run.spec):
-        p = with_sequence(p, start.steps, start.positions, run.passes)
+        p = with_sequence(p, start.steps, start.positions, run.passes, run.params.weight)
         p.metrics.joint_search = start.metrics.joint_search
         p.metrics.search_start = "one head"
     else:

@@ -58,7 +58,7 @@ def time_local_search(run: Run, plan: Plan, stop=None) -> Plan:
     from coverplan.kinematics import point_dwell
     from coverplan.order.repair import partner_exchange
     from coverplan.order.timed import time_two_opt
-    from coverplan.planner.sequence import with_sequence
+    from coverplan.plan.sequence import with_sequence
 
     ps, spec = run.ps, run.spec
     steps, pos = plan.steps.copy(), plan.positions.copy()
@@ -86,7 +86,7 @@ def time_local_search(run: Run, plan: Plan, stop=None) -> Plan:
         moves += info["moves"]
     if moves == 0:
         return plan
-    trial = with_sequence(plan, steps, pos, run.passes)
+    trial = with_sequence(plan, steps, pos, run.passes, run.params.weight)
     if seconds(trial, ps, spec) >= seconds(plan, ps, spec):
         return plan
     trial.metrics.time_search_moves = int(moves)
