@@ -40,11 +40,8 @@ def verify_plan(input_path, plan_path, *, read: dict | None = None, kinematics=N
     """
     raw = read_plan_json(plan_path)  # checked as written, not as re-read into a Plan
     ps = read_as_recorded(input_path, raw, read or {})
-    problems = check_plan(ps.xy, raw)
-    if not problems and (ps.slots or ps.fmt == "excellon"):  # a points CSV does not know the slots
-        from coverplan.order.slots import slot_block_problems
-
-        problems = slot_block_problems(ps.slots, raw.get("slots"))
+    known = ps.slots or ps.fmt == "excellon"  # a points CSV does not know the slots
+    problems = check_plan(ps.xy, raw, slots=ps.slots if known else None)
     m = raw.get("machine")
     if not problems and spacing is not None and m.get("spacing", "gantry") != spacing:
         problems = [

@@ -9,7 +9,8 @@ from conftest import assert_valid_plan, contract_problems
 from coverplan.io import PointSet
 from coverplan.io.read.excellon import slot_hits
 from coverplan.machine import Machine
-from coverplan.order.slots import insert_slots, pair_slots, slot_block_problems
+from coverplan.order.slots import insert_slots, pair_slots
+from coverplan.plan.check import slot_block_problems
 from coverplan.planner import solve
 
 
@@ -180,3 +181,46 @@ def test_many_slots_close_together_keep_their_runs():
                 1 for i, (h, a, b) in enumerate(runs) for j, other in enumerate(runs) if i != j and other[1:] == (a, b)
             )
             assert paired >= 12  # the slots 100 mm apart are drilled side by side
+
+
+# ---------------------------------------------------------------- the door and the check of the returned plan
+
+
+@pytest.mark.parametrize(
+    "slots, says",
+    [
+        ([[0, 1, 2], [2, 3]], "slots 0 and 1 share point 2"),
+        ([[0, 1], [3]], "slot 1 has 1 hit"),
+        ([[0, 1], [3, 99]], "slot 1 lists point 99, outside 0..5"),
+        ([[0, 1, 0]], "slot 0 lists point 0 more than once"),
+        ([[0, 1], [2.0, 3.0]], "slot 1 must be a list of point indices"),
+        ("0,1", "slots must be a list"),
+    ],
+)
+def test_bad_slots_are_refused_at_the_door_in_one_line(slots, says):
+    from coverplan.exceptions import InputError
+
+    ps = PointSet(xy=np.column_stack([np.arange(6.0), np.zeros(6)]), tool=np.zeros(6, dtype=np.int64), tools=[])
+    ps.slots = slots
+    with pytest.raises(InputError, match=says) as e:
+        solve(ps, Machine(heads=2), time_limit=1)
+    assert "\n" not in str(e.value)
+
+
+def test_the_plan_that_solve_returns_is_checked_after_the_slots(monkeypatch):
+    """A slot stage that broke a run would not get its plan out of solve: the contract check comes last."""
+    import coverplan.order.slots as S
+
+    real = S.with_slot_runs
+
+    def broken(*a, **kw):
+        p = real(*a, **kw)
+        p.steps = p.steps[::-1].copy()  # same points, travel and steps, but the steps of no slot in order
+        p.steps[[0, -1]] = p.steps[[-1, 0]]
+        p.positions = p.positions[::-1].copy()
+        p.positions[[0, -1]] = p.positions[[-1, 0]]
+        return p
+
+    monkeypatch.setattr(S, "with_slot_runs", broken)
+    with pytest.raises(RuntimeError, match="invalid plan"):
+        solve(board_with_slots(n_holes=20), time_limit=2, tools="merge")

@@ -154,6 +154,71 @@ def _contract_ok(pts, out, what):
     assert r.returncode == 0, (what, r.stdout)
 
 
+# ---------------------------------------------------------------- slots given through the API
+
+
+def _slot_input(rng) -> tuple[str, coverplan.PointSet]:
+    """A seeded point set with slots (rows of hits) and holes; ``kind`` a fault of its slots list, or ``"valid"``."""
+    from coverplan.io.read.excellon import slot_hits
+
+    n_holes = int(rng.integers(0, 80))
+    xy = [np.column_stack([rng.uniform(0, 250, n_holes), rng.uniform(0, 80, n_holes)])]
+    slots, start = [], n_holes
+    for _ in range(int(rng.integers(1, 12))):
+        a = rng.uniform(0, 250, 2)
+        b = a + rng.uniform(-3, 3, 2)
+        h = slot_hits([a, b], float(rng.choice([0.8, 1.0, 2.0])), 0.01)
+        if len(h) < 2:
+            continue
+        xy.append(h)
+        slots.append(list(range(start, start + len(h))))
+        start += len(h)
+    n = start
+    kinds = ["valid", "shared", "one-hit", "outside", "negative", "repeated", "empty", "float"]
+    kind = str(rng.choice(kinds, p=[0.3, 0.15, 0.15, 0.1, 0.1, 0.1, 0.05, 0.05]))
+    if not slots:
+        kind = "valid"
+    i = int(rng.integers(len(slots))) if slots else 0
+    if kind == "shared" and len(slots) >= 2:  # two slots share a point: a plan would drill it twice
+        j = (i + 1) % len(slots)
+        slots[j] = slots[j] + [slots[i][int(rng.integers(len(slots[i])))]]
+    elif kind == "shared":
+        kind = "repeated"
+    if kind == "one-hit":
+        slots.append([int(rng.integers(n))] if rng.random() < 0.5 else [slots[i][0]])
+    elif kind == "outside":
+        slots[i] = slots[i] + [n + int(rng.integers(0, 5))]
+    elif kind == "negative":
+        slots[i] = [-1 - int(rng.integers(0, 3))] + slots[i]
+    elif kind == "repeated":
+        slots[i] = slots[i] + [slots[i][0]]
+    elif kind == "empty":
+        slots.append([])
+    elif kind == "float":
+        slots[i] = [float(v) for v in slots[i]]
+    tool = np.zeros(n, dtype=np.int64)
+    return kind, coverplan.PointSet(xy=np.vstack(xy), tool=tool, tools=[], fmt="excellon", slots=slots)
+
+
+@pytest.mark.parametrize("trial", range(max(12, TRIALS)))
+def test_slot_inputs_through_the_api_plan_validly_or_refuse_in_one_line(trial):
+    """Slots sharing a point, of one hit, with an index outside the points, ...: one clear error, never a plan
+    that drills a point twice, never an error from inside the planner (an IndexError)."""
+    rng = np.random.default_rng(4000 + trial)
+    kind, ps = _slot_input(rng)
+    k = int(rng.integers(1, 4))
+    try:
+        p = coverplan.solve(ps, coverplan.Machine(heads=k), time_limit=float(rng.choice([0.5, 2.0])), seed=trial)
+    except (InputError, TypeError, ValueError) as e:
+        assert kind != "valid", f"trial {trial}: a valid input refused: {e}"
+        assert type(e) is not IndexError and "\n" not in str(e) and len(str(e)) < 300, f"trial {trial}: {e!r}"
+        return
+    assert kind == "valid", f"trial {trial}: slots that are {kind} were planned"
+    assert_valid_plan(ps.xy, p)
+    assert p.n_points == len(ps) and p.slots == [list(s) for s in ps.slots]
+    assert sorted(int(v) for v in p.steps[p.steps >= 0]) == list(range(len(ps)))  # every point once
+
+
 # ---------------------------------------------------------------- full and read-only filesystems
 
 

@@ -39,7 +39,6 @@ __all__ = [
     "with_slot_runs",
     "insert_slots",
     "pair_slots",
-    "slot_block_problems",
     "slot_summary_rows",
 ]
 
@@ -390,31 +389,6 @@ def with_slot_runs(ps, machine: Machine, passes, others, keep):
         w = met.weight if met.weight is not None else 0.5
         met.gain = gain(n, int(S.shape[0]), met.travel, met.single_robot_travel, w)
     return replace(p, metrics=met, **changes)
-
-
-def slot_block_problems(input_slots, plan_slots) -> list[str]:
-    """What is wrong with a plan's ``slots`` block for an input with ``input_slots`` (empty: it is right).
-
-    Every slot of the input must be in the block, as read or reversed, and
-    the block may list no other slot.
-    """
-    want = [tuple(int(i) for i in s) for s in input_slots or []]
-    if not want and plan_slots is None:
-        return []
-    if not isinstance(plan_slots, list):
-        return [f"the input has {len(want)} slots but the plan has no slots block"]
-    try:
-        have = {tuple(int(i) for i in s) for s in plan_slots}
-    except (TypeError, ValueError):
-        return ["slots must be a list of lists of point indices"]
-    missing = [s for s in want if s not in have and s[::-1] not in have]
-    extra = len(plan_slots) - (len(want) - len(missing))
-    out = []
-    if missing:
-        out.append(f"{len(missing)} of the input's {len(want)} slots are not in the plan's slots block")
-    if extra > 0:
-        out.append(f"the plan's slots block lists {extra} slots the input does not have")
-    return out
 
 
 def slot_summary_rows(plan) -> list[tuple[str, str]]:

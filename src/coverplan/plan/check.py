@@ -13,14 +13,19 @@ from coverplan.machine import SPACINGS
 from coverplan.metrics import closed_travel
 from coverplan.plan._values import _number, _rows_of_whole, _short, _whole
 
-__all__ = ["FORMAT", "TOL", "check_plan"]
+__all__ = ["FORMAT", "TOL", "check_plan", "slot_block_problems", "slot_problems"]
 
 FORMAT = "coverplan-plan/1"
 TOL = 1e-6
 
 
-def check_plan(points: np.ndarray, plan: dict) -> list[str]:
+def check_plan(points: np.ndarray, plan: dict, *, slots=None) -> list[str]:
     """Check a plan (as a dict) against every rule of the contract.
+
+    ``slots``: the input's drilled slots (each its hits in drilling order),
+    when the input knows them: the plan's ``slots`` block must then list every
+    one of them, as read or reversed, and no other (None: points without that
+    knowledge, such as a CSV of the planned points).
 
     Returns the list of problems found; empty when the plan is valid.  Never
     raises for a malformed plan: every defect (wrong types, NaN, huge or
@@ -29,7 +34,10 @@ def check_plan(points: np.ndarray, plan: dict) -> list[str]:
     is the independent one, and the two give the same verdict on every plan.
     """
     try:
-        return _check_plan(np.asarray(points, dtype=np.float64).reshape(-1, 2), plan)
+        problems = _check_plan(np.asarray(points, dtype=np.float64).reshape(-1, 2), plan)
+        if slots is not None and isinstance(plan, dict):
+            problems += slot_block_problems(slots, plan.get("slots"))
+        return problems
     except (TypeError, ValueError, OverflowError, RecursionError, MemoryError, IndexError, KeyError) as e:
         return [f"malformed plan: {type(e).__name__}: {str(e)[:200]}"]
 
@@ -73,31 +81,151 @@ def _check_slots(slots, steps: np.ndarray, n: int) -> list[str]:
     """The optional ``slots`` block: each slot's hits drilled by one head in consecutive steps, in order or reversed."""
     if slots is None:
         return []
-    if not isinstance(slots, list) or not all(
-        isinstance(s, list) and len(s) >= 2 and all(_whole(v) and 0 <= v < n for v in s) for s in slots
-    ):
+    if not isinstance(slots, list) or not all(isinstance(s, list) for s in slots):
         return ["slots must be a list of lists of at least 2 point indices 0..N-1"]
-    t_of = np.full(n, -1, dtype=np.int64)
-    h_of = np.full(n, -1, dtype=np.int64)
-    tt, hh = np.nonzero(steps >= 0)
-    t_of[steps[tt, hh]] = tt
-    h_of[steps[tt, hh]] = hh
-    seen = np.zeros(n, dtype=bool)
-    bad, shared = [], 0
-    for i, s in enumerate(slots):
-        idx = np.asarray(s, dtype=np.int64)
-        shared += int(seen[idx].any() or len(set(idx.tolist())) < len(s))
-        seen[idx] = True
-        ts, hs = t_of[idx], h_of[idx]
-        d = np.diff(ts)
-        if (ts < 0).any() or (hs != hs[0]).any() or not ((d == 1).all() or (d == -1).all()):
-            bad.append(i)
+    listed = slot_problems(slots, n, every=True)
+    if any(not p.startswith(_SHARED) for p in listed):
+        return ["slots must be a list of lists of at least 2 point indices 0..N-1"]
     out = []
-    if shared:
-        out.append(f"{shared} slots share a point with another slot or repeat one")
-    if bad:
-        out.append(f"{len(bad)} slots are not drilled by one head in consecutive steps, e.g. slot {bad[0]}")
+    if listed:
+        out.append(f"{len(listed)} slots share a point with another slot or repeat one")
+    if slots:
+        flat, sid, starts = _flat(slots)
+        t_of = np.full(n, -1, dtype=np.int64)
+        h_of = np.full(n, -1, dtype=np.int64)
+        tt, hh = np.nonzero(steps >= 0)
+        t_of[steps[tt, hh]] = tt
+        h_of[steps[tt, hh]] = hh
+        ts, hs = t_of[flat], h_of[flat]
+        m = len(slots)
+        bad = np.bincount(sid[ts < 0], minlength=m) > 0
+        bad |= np.bincount(sid[hs != hs[starts][sid]], minlength=m) > 0
+        d, within = np.diff(ts), sid[1:] == sid[:-1]
+        not_forwards = np.bincount(sid[1:][within & (d != 1)], minlength=m) > 0
+        not_backwards = np.bincount(sid[1:][within & (d != -1)], minlength=m) > 0
+        bad |= not_forwards & not_backwards
+        if bad.any():
+            out.append(
+                f"{int(bad.sum())} slots are not drilled by one head in consecutive steps, e.g. slot {int(np.argmax(bad))}"
+            )
     return out
+
+
+_SHARED = "shared: "
+
+
+def slot_problems(slots, n: int, *, every: bool = False) -> list[str]:
+    """What is wrong with ``slots`` as the drilled slots of ``n`` points (empty: nothing).
+
+    The contract's rules of a slots list: each slot lists at least 2 point
+    indices, whole numbers in ``0..n-1``, none twice, and no point belongs to
+    two slots.  One line, naming the slot and the point, for the problem of the
+    first slot that has one; with ``every``, one line for each slot that shares
+    or repeats a point instead (each prefixed ``"shared: "``), when no slot has
+    a problem of another kind.  O(H log H) for H hits in all.
+    """
+    if not isinstance(slots, (list, tuple)):
+        return [f"slots must be a list of lists of point indices, got {type(slots).__name__}"]
+    first = {}  # the first slot with a problem of each kind, and its line
+    arrays = []
+    for i, s in enumerate(slots):
+        idx = _indices(s)
+        if idx is None:
+            first.setdefault(i, f"slot {i} must be a list of point indices (whole numbers), got {_short(s)}")
+            break
+        arrays.append(idx)
+        if idx.size < 2 and not first:
+            first[i] = (
+                f"slot {i} has {idx.size} hit{'' if idx.size == 1 else 's'}: a slot has at least 2 "
+                "(give a single hit as a hole)"
+            )
+    if not arrays:
+        return list(first.values())[:1]
+    flat, sid, _ = _flat(arrays)
+    outside = (flat < 0) | (flat >= n)
+    if outside.any():
+        at = int(np.argmax(outside))
+        first.setdefault(int(sid[at]), f"slot {int(sid[at])} lists point {int(flat[at])}, outside 0..{int(n) - 1}")
+    if first:
+        return [first[min(first)]]
+    order = np.argsort(flat, kind="stable")
+    again = np.zeros(flat.size, dtype=bool)  # a hit whose point an earlier hit (this slot's or another's) has
+    again[order[1:]] = flat[order[1:]] == flat[order[:-1]]
+    if not again.any():
+        return []
+    earlier = np.empty(flat.size, dtype=np.int64)  # the first hit of each hit's point
+    head = np.ones(flat.size, dtype=bool)
+    head[1:] = flat[order[1:]] != flat[order[:-1]]
+    earlier[order] = order[np.flatnonzero(head)[np.cumsum(head) - 1]]
+
+    def line(at: int) -> str:
+        i, j, p = int(sid[at]), int(sid[earlier[at]]), int(flat[at])
+        return f"slot {i} lists point {p} more than once" if i == j else f"slots {j} and {i} share point {p}"
+
+    if not every:
+        return [line(int(np.argmax(again)))]
+    slots_again = np.unique(sid[again])
+    first_of = {int(i): int(at) for at, i in reversed(list(zip(np.flatnonzero(again), sid[again], strict=True)))}
+    return [_SHARED + line(first_of[int(i)]) for i in slots_again]
+
+
+def _flat(slots) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All hits of ``slots`` in one array, the slot of each, and where each slot starts."""
+    lengths = np.array([len(s) for s in slots], dtype=np.int64)
+    flat = np.concatenate([np.asarray(s, dtype=np.int64).reshape(-1) for s in slots]) if len(slots) else lengths
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+    return flat, np.repeat(np.arange(len(slots), dtype=np.int64), lengths), starts
+
+
+def _indices(s) -> np.ndarray | None:
+    """The slot ``s`` as int64 indices, or None when it is not a list of whole numbers (never bools or floats)."""
+    if isinstance(s, np.ndarray):
+        return s.astype(np.int64) if s.ndim == 1 and s.dtype.kind in "iu" and s.dtype != np.uint64 else None
+    if not isinstance(s, (list, tuple)):
+        return None
+    if not s:
+        return np.zeros(0, dtype=np.int64)
+    try:
+        a = np.asarray(s)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    if a.ndim != 1 or a.dtype.kind not in "iu" or a.dtype == np.uint64:
+        return None
+    if bool in set(map(type, s)) or np.bool_ in set(map(type, s)):  # numpy reads [True, 2] as integers
+        return None
+    return a.astype(np.int64, copy=False)
+
+
+def slot_block_problems(input_slots, plan_slots) -> list[str]:
+    """What is wrong with a plan's ``slots`` block for an input with ``input_slots`` (empty: it is right).
+
+    Every slot of the input must be in the block, as read or reversed, and
+    the block may list no other slot.
+    """
+    want = [_oriented(s) for s in input_slots or []]
+    if not want and plan_slots is None:
+        return []
+    if not isinstance(plan_slots, list):
+        return [f"the input has {len(want)} slots but the plan has no slots block"]
+    have = {_oriented(s) for s in plan_slots}
+    if None in have:
+        return ["slots must be a list of lists of point indices"]
+    missing = sum(1 for s in want if s not in have)
+    extra = len(plan_slots) - (len(want) - missing)
+    out = []
+    if missing:
+        out.append(f"{missing} of the input's {len(want)} slots are not in the plan's slots block")
+    if extra > 0:
+        out.append(f"the plan's slots block lists {extra} slots the input does not have")
+    return out
+
+
+def _oriented(s) -> tuple | None:
+    """A slot as a tuple of its hits, read from the lower end (a slot and its reverse are one), or None."""
+    a = _indices(s)
+    if a is None:
+        return None
+    return tuple((a[::-1] if a.size and a[-1] < a[0] else a).tolist())
 
 
 def _check_machine(plan: dict) -> tuple[tuple[int, float, float] | None, list[str]]:

@@ -6,7 +6,9 @@ joint search goes in :func:`steps_flow` (and :func:`time_flow` if it
 applies to time) between the search and the guarantee.  The drilled slots
 are around a whole flow: :func:`with_slots` runs it on the points in no slot
 and inserts each slot's run after it
-(:func:`~coverplan.planner.stages.slot_stage`).
+(:func:`~coverplan.planner.stages.slot_stage`); it is the outermost flow,
+and ends with the contract check of the plan that is returned
+(:func:`~coverplan.planner.stages.contract_stage`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from coverplan.planner.pipeline import pipeline_plan
 from coverplan.planner.run import Run
 from coverplan.planner.sequence import one_head_plan
 from coverplan.planner.stages import (
+    contract_stage,
     guard_needless,
     guard_stage,
     joint_on_time,
@@ -112,13 +115,15 @@ def time_flow(run: Run, budget: Budget) -> Plan:
 
 def with_slots(run: Run, flow, budget: Budget) -> Plan:
     """The plan of ``flow`` (:func:`steps_flow` or :func:`time_flow`) for ``run`` within ``budget``, with its
-    drilled slots.
+    drilled slots, checked against the contract (:func:`~coverplan.planner.stages.contract_stage`): no plan leaves
+    unchecked.
 
     Without slots, the flow's plan.  With them, the flow plans the points in
     no slot and each slot's hits go in as one head's run
     (:func:`~coverplan.planner.stages.slot_stage`).
     """
     if not run.ps.slots:
-        return flow(run, budget)
+        return contract_stage(run, flow(run, budget))
     others, keep = slot_free_run(run)
-    return slot_stage(run, None if others is None else flow(others, budget.with_points(others.n)), keep)
+    p = slot_stage(run, None if others is None else flow(others, budget.with_points(others.n)), keep)
+    return contract_stage(run, p)

@@ -1,7 +1,7 @@
 """The paper's pipeline: split -> order -> insert -> assemble, pass after pass, under one budget.
 
 :func:`pipeline_plan` is the whole of it (with the single-head baseline
-when asked for, and the final contract check).  Every stage is deterministic
+when asked for; the contract check is the flows' last stage).  Every stage is deterministic
 for a given seed when no time limit bites.  With a limit the stages share
 it: the split gets its ``split`` share of what is left, the ordering the
 rest (minus the baseline's part when it is planned after the ordering on
@@ -19,14 +19,14 @@ import numpy as np
 
 from coverplan.machine import Machine
 from coverplan.order import order_tuples
-from coverplan.plan import FORMAT, PassRecord, Plan, SplitRecord, check_plan
+from coverplan.plan import PassRecord, Plan, SplitRecord
 from coverplan.planner.baseline import SingleHeadBaseline, thread_shares, with_baseline
 from coverplan.planner.budget import MIN_STAGE_S, Budget
 from coverplan.planner.run import Run, pass_indices
 from coverplan.split import split as split_points
 from coverplan.tsp._segments import SEG_MIN
 
-__all__ = ["SIDE_BY_SIDE_STEPS", "check_finished", "k_head_plan", "pipeline_plan"]
+__all__ = ["SIDE_BY_SIDE_STEPS", "k_head_plan", "pipeline_plan"]
 
 SIDE_BY_SIDE_STEPS = 2 * SEG_MIN
 """Passes of fewer steps than this (too short a tour for the TSP engine's
@@ -37,7 +37,7 @@ another, each on every thread."""
 def pipeline_plan(
     run: Run, budget: Budget, *, baseline: bool, threads: int, axis_weights=None, progress=None, after_split=None
 ) -> Plan:
-    """The pipeline's plan of ``run`` within ``budget``: every pass split, ordered, chained; checked.
+    """The pipeline's plan of ``run`` within ``budget``: every pass split, ordered, chained.
 
     ``baseline``: also plan one head over all points (``single_robot_travel``
     and the gain of Eq. 5); with 2 or more threads on its own thread beside
@@ -73,10 +73,7 @@ def pipeline_plan(
             p = with_baseline(p, run.xy, base, float(run.params.weight), budget, progress)
     block = dict(run.input_meta or {})
     block.setdefault("points", run.n)
-    p = replace(p, interrupted=budget.stopped(), input=block)
-    if run.params.check:
-        check_finished(run.xy, p)
-    return p
+    return replace(p, interrupted=budget.stopped(), input=block)
 
 
 def _both(first, second):
@@ -257,23 +254,6 @@ def assemble(machine: Machine, n: int, pass_ids, indices, splits, ordered, timin
         ]
     p.timings = timings
     return p
-
-
-def check_finished(pts: np.ndarray, p: Plan) -> None:
-    """Re-check ``p`` against the contract, on the arrays themselves (as ``to_dict()`` would write them)."""
-    problems = check_plan(
-        pts,
-        {
-            "format": FORMAT,
-            "machine": p.machine.to_dict(),
-            "n_points": p.n_points,
-            "steps": p.steps,
-            "positions": p.positions,
-            "metrics": {"steps": p.n_steps, "travel": p.travel},
-        },
-    )
-    if problems:  # a bug, never bad input: fail loudly rather than write it
-        raise RuntimeError("the planner produced an invalid plan: " + "; ".join(problems))
 
 
 def _sum_stages(stages: list[dict]) -> dict:

@@ -131,7 +131,8 @@ class Run:
 
     @classmethod
     def of(cls, points, machine, params: SolveParams, *, passes=None, input_meta=None, progress=None) -> Run:
-        """The run of the caller's arguments (InputError for no points or bad passes)."""
+        """The run of the caller's arguments (InputError for no points, bad passes or bad slots: a slot of fewer
+        than 2 hits, an index outside the points, a point twice or in two slots)."""
         if machine is not None and not isinstance(machine, Machine):
             raise InputError(f"machine must be a coverplan.Machine or None, got {type(machine).__name__}")
         if input_meta is not None and not isinstance(input_meta, dict):
@@ -152,6 +153,12 @@ class Run:
         n = xy.shape[0]
         if n == 0:
             raise InputError("there are no points to plan")
+        if ps.slots is not None and not (isinstance(ps.slots, (list, tuple)) and not ps.slots):  # at the door
+            from coverplan.plan.check import slot_problems
+
+            problems = slot_problems(ps.slots, n)
+            if problems:
+                raise InputError(f"the points' slots: {problems[0]}")
         ps, mapping = prepare_bits(ps, params.drills)  # the file's tools onto the shop's bits
         pass_tools = None
         if passes is None:

@@ -7,6 +7,8 @@
 - :func:`time_candidates`: the two candidate orders of the time objective;
 - :func:`slot_stage`: a plan of the points in no slot (made by a whole flow on
   :func:`slot_free_run`) with each drilled slot's hits inserted as one head's run;
+- :func:`contract_stage`: the plan that is returned, checked against every rule
+  of the contract (the slots' included, against the input's slots);
 - :func:`bits_stage`: the finished plan's tool map record and bit changes.
 
 A new stage is a function here with the same shape, called from
@@ -24,7 +26,7 @@ import numpy as np
 
 from coverplan.clock import Clock
 from coverplan.metrics import closed_travel, gain
-from coverplan.plan import JointSearchRecord, OptimumCheck, Plan
+from coverplan.plan import FORMAT, JointSearchRecord, OptimumCheck, Plan, check_plan
 from coverplan.plan.sequence import with_sequence
 from coverplan.planner.budget import Budget
 from coverplan.planner.pipeline import pipeline_plan
@@ -34,6 +36,7 @@ from coverplan.planner.timing import dwell_tool, seconds, time_local_search
 
 __all__ = [
     "bits_stage",
+    "contract_stage",
     "guard_needless",
     "optimum_stage",
     "guard_stage",
@@ -323,6 +326,28 @@ def slot_stage(run: Run, others: Plan | None, keep: np.ndarray) -> Plan:
     from coverplan.order.slots import with_slot_runs
 
     return with_slot_runs(run.ps, run.machine, _run_passes(run), others, keep)
+
+
+def contract_stage(run: Run, p: Plan) -> Plan:
+    """``p`` as it is, once checked against every rule of the contract, on its arrays (as ``to_dict()`` would
+    write them), its ``slots`` block against the input's slots; RuntimeError when it breaks one (a bug, never
+    bad input: the plan is not returned, nor written).  Nothing when ``params.check`` is off."""
+    if not run.params.check:
+        return p
+    d = {
+        "format": FORMAT,
+        "machine": p.machine.to_dict(),
+        "n_points": p.n_points,
+        "steps": p.steps,
+        "positions": p.positions,
+        "metrics": {"steps": p.n_steps, "travel": p.travel},
+    }
+    if p.slots is not None:
+        d["slots"] = p.slots
+    problems = check_plan(run.xy, d, slots=run.ps.slots or None)
+    if problems:
+        raise RuntimeError("the planner produced an invalid plan: " + "; ".join(problems))
+    return p
 
 
 def bits_stage(run: Run, p: Plan) -> Plan:
