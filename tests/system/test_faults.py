@@ -208,7 +208,7 @@ def test_slot_inputs_through_the_api_plan_validly_or_refuse_in_one_line(trial):
     kind, ps = _slot_input(rng)
     k = int(rng.integers(1, 4))
     try:
-        p = coverplan.solve(ps, coverplan.Machine(heads=k), time_limit=float(rng.choice([0.5, 2.0])), seed=trial)
+        p = coverplan.solve(ps, coverplan.Machine(heads=k), time_limit=float(rng.choice([0.5, 2.0])), seed=trial).plan
     except (InputError, TypeError, ValueError) as e:
         assert kind != "valid", f"trial {trial}: a valid input refused: {e}"
         assert type(e) is not IndexError and "\n" not in str(e) and len(str(e)) < 300, f"trial {trial}: {e!r}"
