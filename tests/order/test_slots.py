@@ -191,9 +191,9 @@ def test_many_slots_close_together_keep_their_runs():
     [
         ([[0, 1, 2], [2, 3]], "slots 0 and 1 share point 2"),
         ([[0, 1], [3]], "slot 1 has 1 hit"),
-        ([[0, 1], [3, 99]], "slot 1 lists point 99, outside 0..5"),
+        ([[0, 1], [3, 99]], "a slot must list point indices in 0..5"),
         ([[0, 1, 0]], "slot 0 lists point 0 more than once"),
-        ([[0, 1], [2.0, 3.0]], "slot 1 must be a list of point indices"),
+        ([[0, 1], [2.0, 3.0]], "a slot must list point indices in 0..5"),
         ("0,1", "slots must be a list"),
     ],
 )
