@@ -51,6 +51,7 @@ from functools import cached_property
 
 import numpy as np
 
+from coverplan.checks import number, whole
 from coverplan.exceptions import InputError
 from coverplan.jit.compile import njit
 from coverplan.resources import MAX_COORD
@@ -93,7 +94,6 @@ class Machine:
     spacing: str = "gantry"
 
     def __post_init__(self) -> None:
-        from coverplan.checks import number, whole
 
         object.__setattr__(self, "heads", whole("heads", self.heads, lo=1, hi=MAX_HEADS, integral_float=True))
         object.__setattr__(self, "delta", number("delta", self.delta, lo=0.0, lo_open=True, hi=MAX_COORD))

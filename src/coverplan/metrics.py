@@ -14,13 +14,14 @@ import math
 
 import numpy as np
 
+from coverplan.machine import closed_chebyshev_travel
+from coverplan.tsp import solve
+
 __all__ = ["closed_travel", "gain", "single_robot_order"]
 
 
 def closed_travel(positions: np.ndarray) -> float:
     """Closed tour length over the rows of ``positions`` in the Chebyshev metric."""
-    from coverplan.machine import closed_chebyshev_travel
-
     positions = np.asarray(positions, dtype=np.float64)
     if positions.shape[0] <= 1:
         return 0.0
@@ -76,8 +77,6 @@ def single_robot_order(
     local optimum, the kick budget or ``time_limit``); N <= 1 is returned
     at once.
     """
-    from coverplan.tsp import solve
-
     if points.shape[0] <= 1:
         return np.arange(points.shape[0], dtype=np.int64)
     return solve(

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from coverplan.io.read.recorded import read_as_recorded
+from coverplan.kinematics import check_motion, resolve_machine_spec
 from coverplan.machine import Machine
 from coverplan.plan import Plan, check_plan, read_plan_json
 
@@ -54,8 +55,6 @@ def verify_plan(input_path, plan_path, *, read: dict | None = None, kinematics=N
         p.machine = Machine(p.machine.heads, p.machine.delta, p.machine.s_min, spacing=spacing)
     motion = None
     if kinematics is not None:
-        from coverplan.kinematics import check_motion, resolve_machine_spec
-
         spec = resolve_machine_spec(kinematics)
         for policy in ("synchronous", "overlapped"):
             problems += [

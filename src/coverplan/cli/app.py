@@ -201,6 +201,7 @@ def main():
 
 def _solve(ps, machine, params, *, quiet, input_meta):
     """Plan ``ps``; a first signal keeps the best valid plan so far (marked ``interrupted``)."""
+    # lazy: the command line starts without numba and the planner
     from coverplan.jit.cache import COMPILE_SECONDS, kernels_cached
     from coverplan.planner import solve
 
@@ -226,6 +227,7 @@ def _files_read(paths, *options) -> list[Path]:
 
 def _write(result, *, quiet: bool, **targets):
     """Write the plan and every asked-for output, all committed together; the summary unless quiet."""
+    # lazy: the command line starts without numba and the planner
     from coverplan.io.write.outputs import write_outputs
 
     p = result.plan
@@ -275,6 +277,7 @@ def _write(result, *, quiet: bool, **targets):
 @click.option("--quiet", "-q", is_flag=True, help="No progress display and no summary.")
 def plan_cmd(input_paths, output, force, quiet, timings, **o):
     """Plan INPUT (CSV x,y mm, TSPLIB .tsp, or Excellon; several files: one plan) and write the plan JSON."""
+    # lazy: the command line starts without numba and the planner
     from coverplan.io.read.recorded import READ_OPTIONS, input_block, read_input
     from coverplan.io.read.text import read_limits
     from coverplan.io.write.outputs import output_targets
@@ -337,6 +340,7 @@ def verify_cmd(input_paths, plan_path, kinematics, spacing, **read):
     recorded registration transform is applied again.
     With --spacing the plan must hold as written and under that rule too.
     """
+    # lazy: the command line starts without numba and the planner
     from coverplan.verify import verify_plan
 
     input_path = input_paths[0] if len(input_paths) == 1 else list(input_paths)
@@ -375,6 +379,7 @@ def verify_cmd(input_paths, plan_path, kinematics, spacing, **read):
 @click.option("--quiet", "-q", is_flag=True)
 def demo_cmd(out, heads, spacing, seed, time_limit, quiet):
     """Plan TSPLIB pcb3038 (a real drilled board, shipped in the package) on a 450 mm panel."""
+    # lazy: the command line starts without numba and the planner
     from coverplan.io import read_points
     from coverplan.io.write.outputs import output_targets
     from coverplan.machine import Machine
@@ -440,6 +445,7 @@ def demo_cmd(out, heads, spacing, seed, time_limit, quiet):
 @click.option("--quiet", "-q", is_flag=True)
 def sweep_cmd(inputs, heads, s_min, delta, out, quiet, **options):
     """Plan every (input, K, s_min, Δ) combination, on dask.distributed when it is installed."""
+    # lazy: the command line starts without numba and the planner
     from coverplan.sweep import parse_values, run_sweep
 
     ks = parse_values(heads, kind=int, name="--heads")
@@ -474,6 +480,7 @@ def calibrate_cmd(logs, kinematics, output, hold_out, force):
     several logs the last is held out, with one its last --hold-out share of steps; the fit's
     prediction of the held-out part is printed.
     """
+    # lazy: the command line starts without numba and the planner
     from coverplan.calibration import calibrate_logs
 
     click.echo(calibrate_logs(logs, kinematics, output, hold_out=hold_out, force=force).summary())
@@ -489,6 +496,7 @@ def calibrate_cmd(logs, kinematics, output, hold_out, force):
 @click.option("--quiet", "-q", is_flag=True)
 def tsp_cmd(instance, output, time_limit, seed, threads, deterministic, force, quiet):
     """Solve a TSPLIB instance (MAX_2D, MAX_kD, EUC_2D, ...) in the Chebyshev metric."""
+    # lazy: the command line starts without numba and the planner
     from coverplan.io.write.tour import run_tsp_command
 
     r = run_tsp_command(

@@ -14,6 +14,7 @@ MAX_MESSAGE = 400  # characters of an error message shown (the rest is cut: neve
 
 
 def err_console():
+    # lazy: rich loads only for a display
     from rich.console import Console
 
     return Console(stderr=True, highlight=False, markup=False)  # file names are plain text, brackets and all
@@ -36,6 +37,7 @@ def progress(quiet: bool):
     if quiet:
         yield None
         return
+    # lazy: rich loads only for a display
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     prog = Progress(
@@ -75,6 +77,7 @@ def report_crowding(machine, xy) -> None:
 
 def report_input(ps, quiet: bool) -> None:
     """Say on stderr what the reader left out, noted or guessed (routs, zero-length slots, assumed formats), file by file."""
+    # lazy: the command line starts without numba and the planner
     from coverplan.io.read.combine import file_reports
 
     for source, meta in file_reports(ps):  # each file read
@@ -90,6 +93,7 @@ def report_input(ps, quiet: bool) -> None:
 
 def summary(plan, title: str) -> None:
     """The plan's figures as a table on stdout."""
+    # lazy: rich loads only for a display
     from rich.console import Console
     from rich.table import Table
 
@@ -109,6 +113,7 @@ def summary(plan, title: str) -> None:
             + (f", bound {sp.upper_bound}" if sp.upper_bound is not None else "")
             + (" (certified optimal)" if sp.certified else ""),
         )
+    # lazy: the command line starts without numba and the planner
     from coverplan.order.slots import slot_summary_rows
 
     for name, text in slot_summary_rows(plan):
@@ -129,6 +134,7 @@ def summary(plan, title: str) -> None:
             t.add_row("single-head makespan", f"{tm.single_head:.2f} s (time gain {tm.gain_overlapped:.3f})")
     for name, text in _drill_rows(plan):
         t.add_row(name, text)
+    # lazy: the command line starts without numba and the planner
     from coverplan.io.read.combine import files_summary
 
     for name, text in files_summary(plan.input, plan.pass_tools):  # several files, the transform
@@ -155,6 +161,7 @@ def _drill_rows(plan) -> list[tuple[str, str]]:
 @contextmanager
 def sweep_progress(quiet: bool):
     """A rich bar over the sweep's tasks; the sweep's messages (fallback, dashboard, failures) on stderr."""
+    # lazy: rich loads only for a display
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     prog = (

@@ -73,6 +73,7 @@ def tool_map_of(
     drills=None, tool_map=None, drill_tolerance=None, plating_allowance=None, plated=None, max_hits=None
 ) -> object:
     """The :class:`~coverplan.drill.toolmap.ToolMap` of the drill options, or None when none is given (bad values: InputError)."""
+    # lazy: the command line starts without numba and the planner
     from coverplan.drill.toolmap import ToolMap, check_hits, parse_drills, read_tool_map
 
     if drills is not None and tool_map is not None:

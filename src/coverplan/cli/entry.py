@@ -23,6 +23,7 @@ def main() -> None:
     """
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _early)
+    # lazy: the command line starts without numba and the planner
     from coverplan.cli.app import main as cli_main
 
     code = 0

@@ -95,6 +95,7 @@ def transform_from_options(
     **_,
 ):
     """The registration :class:`~coverplan.io.read.transform.Transform` of the options, or None for none."""
+    # lazy: the command line starts without numba and the planner
     from coverplan.io.read.transform import MAX_RESIDUAL_MM, Transform
 
     parts = {"--scale-ppm": scale_ppm, "--rotate": rotate, "--offset": offset}

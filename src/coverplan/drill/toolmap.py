@@ -298,6 +298,7 @@ def read_tool_map(path) -> dict:
     ``{"bits": (Bit, ...)}`` plus, from a TOML file, ``tolerance``,
     ``plating_allowance`` and ``max_hits`` where it sets them.
     """
+    # lazy: the command line starts without numba and the planner
     from coverplan.io.read.text import read_option_text
 
     path = Path(path)
@@ -347,6 +348,7 @@ def _distinct(path, bits) -> tuple[Bit, ...]:
 
 
 def _toml_map(path, text: str) -> dict:
+    # lazy: loaded when a TOML file is read
     import tomllib
 
     try:

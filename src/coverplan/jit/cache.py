@@ -70,6 +70,7 @@ def ensure_cache_dir() -> Path | None:
         import sys
 
         if "numba" in sys.modules:  # already imported: its config was read
+            # lazy: numba reads its configuration when first imported
             from numba.core import config
 
             config.CACHE_DIR = str(chosen)
@@ -83,6 +84,7 @@ def kernels_cached() -> bool:
     still compile on their first use; this catches the first run after an
     install or an upgrade, which compiles nearly all of them.
     """
+    # lazy: the command line starts without numba and the planner
     from coverplan.jit.compile import cached
     from coverplan.machine import closed_chebyshev_travel, place_idle_x
 

@@ -31,7 +31,13 @@ import threading
 import time
 from dataclasses import replace
 
+import numpy as np
+
+from coverplan.choices import OBJECTIVES
 from coverplan.clock import Clock
+from coverplan.jit.compile import cached
+from coverplan.order._search_kernels import _sweep
+from coverplan.order.search import _TWO_OPT_ROWS, joint_search
 
 __all__ = [
     "POINTS",
@@ -61,9 +67,6 @@ _started = False
 
 def search_kernels_cached() -> bool:
     """Whether the joint search's kernels are in numba's cache (an earlier run compiled them)."""
-    from coverplan.jit.compile import cached
-    from coverplan.order._search_kernels import _sweep
-
     return cached(_sweep)
 
 
@@ -163,8 +166,6 @@ def search_plan(machine, rows: int):
     ``d`` apart are ``d * s_min`` ± Δ/2 apart in x, more than every spacing
     rule asks, and a step spans less than Δ/2 in y.
     """
-    import numpy as np
-
     k = max(1, int(machine.heads))
     rng = np.random.default_rng(1)
     jitter = rng.uniform(0.0, 0.5 * float(machine.delta), (rows, k, 2))
@@ -185,11 +186,6 @@ def warm_search(machine, params) -> dict:
     plans only, and the small plan after this compiles them), so the kernels
     every plan's search needs come first.  Returns the search's ``info``.
     """
-    import numpy as np
-
-    from coverplan.choices import OBJECTIVES
-    from coverplan.order.search import _TWO_OPT_ROWS, joint_search
-
     pts, steps, positions = search_plan(machine, _TWO_OPT_ROWS + 1)
     objective = OBJECTIVES[params.objective].search
     spec = params.spec() if objective == "time" else None
@@ -211,8 +207,6 @@ def warm_search(machine, params) -> dict:
 def warm_plan(solve, machine, params) -> None:
     """The joint search's kernels first (:func:`warm_search`), then a plan with ``solve`` of :data:`POINTS` random
     points of a board a few head spacings across (the kernels of the other stages)."""
-    import numpy as np
-
     warm_search(machine, params)
     w = max(4.0 * float(machine.s_min), 10.0 * float(machine.delta)) * max(1, int(machine.heads))
     rng = np.random.default_rng(0)

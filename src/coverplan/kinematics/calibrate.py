@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from coverplan.exceptions import InputError
+from coverplan.io.read.firelog import step_events
 from coverplan.kinematics.spec import AxisLimits, ControllerSpec, MachineSpec
 
 __all__ = ["Calibration", "calibrate", "predict", "log_steps", "spec_toml"]
@@ -73,8 +74,6 @@ class LogSteps:
 
 def log_steps(logs, table_axis: str = "Y") -> LogSteps:
     """The steps of the fire logs ``logs`` (:class:`~coverplan.io.read.firelog.FireLog`), joined in order."""
-    from coverplan.io.read.firelog import step_events
-
     parts = []
     for log in logs:
         st = step_events(log)
@@ -231,6 +230,7 @@ def predict(st: LogSteps, spec: MachineSpec) -> np.ndarray:
 
 
 def _fit(st: LogSteps, spec: MachineSpec) -> tuple[MachineSpec, dict, dict, float]:
+    # lazy: scipy loads only where its trees or solvers are needed
     from scipy.optimize import least_squares
 
     ctl = spec.controller or ControllerSpec(coordinated=True)

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from coverplan.drill.bits import bit_change_matrix, plan_bit_changes
 from coverplan.exceptions import InputError
 from coverplan.kinematics.placement import _centres, _table_offsets
 from coverplan.kinematics.profiles import Trajectory, _profile_phases, _Track
@@ -225,8 +226,6 @@ def time_plan(
     tc = np.where(_tool_changes(steps, busy, tl, machine_wide=spec.controller is not None), spec.tool_change, 0.0)
     tc_tool = tc
     if spec.bit_change_s > 0:
-        from coverplan.drill.bits import bit_change_matrix, plan_bit_changes
-
         bc = plan_bit_changes(plan, tl, tools) if bit_changes is None else bit_changes
         if bc:
             tc = np.maximum(tc, np.where(bit_change_matrix(steps.shape, bc), spec.bit_change_s, 0.0))
@@ -252,7 +251,6 @@ def bit_stop_seconds(plan, points, spec) -> float:
     bc_s = float(getattr(spec, "bit_change_s", 0.0) or 0.0)
     if bc_s <= 0:
         return 0.0
-    from coverplan.drill.bits import plan_bit_changes
 
     tool = np.asarray(points.tool, dtype=np.int64)
     changes = plan_bit_changes(plan, tool, getattr(points, "tools", None))

@@ -19,6 +19,7 @@ import numpy as np
 import tomllib
 
 from coverplan.exceptions import InputError
+from coverplan.io.read.text import read_option_text
 from coverplan.machine import Machine
 
 PRESETS = ("laser", "mechanical")
@@ -312,8 +313,6 @@ def load_machine_spec(path) -> MachineSpec:
         Unreadable file, invalid TOML, a missing or unknown key, a value
         that is not a positive number -- one line naming the file and key.
     """
-    from coverplan.io.read.text import read_option_text
-
     path = Path(path)
     text = read_option_text(path, "machine file")  # a regular file, bounded: a FIFO or /dev/zero is one line
     try:

@@ -52,6 +52,7 @@ result with :func:`coverplan.kinematics.time_plan`.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -59,6 +60,7 @@ from scipy.spatial import cKDTree
 from coverplan.clock import Clock
 from coverplan.kinematics.compiled import _kin_vector, _retime
 from coverplan.machine import Machine, quantise
+from coverplan.neighbours import _distinct
 from coverplan.order._search_kernels import _kick, _objective, _scan, _smooth, _sweep, _two_opt
 
 OBJECTIVES = ("steps-then-travel", "gain", "time")
@@ -114,16 +116,12 @@ def _neighbour_table(
     workers the tree over the points is built beside the search for copies
     (both release the GIL), and used when there are none.
     """
-    from coverplan.neighbours import _distinct
-
     clock = Clock.of(clock=clock)
     n = coords.shape[0]
     out = np.full((n, neighbours), -1, dtype=np.int64)
     if n <= 1 or neighbours <= 0:
         return out[:, :0] if n <= 1 else out
     if workers > 1:
-        from concurrent.futures import ThreadPoolExecutor
-
         with ThreadPoolExecutor(1, thread_name_prefix="coverplan-search") as pool:
             ahead = pool.submit(cKDTree, coords)
             uniq, inv = _distinct(coords)
@@ -299,8 +297,6 @@ class _Search:
         moves = 0
         pool = None
         if self.threads > 1:
-            from concurrent.futures import ThreadPoolExecutor
-
             pool = ThreadPoolExecutor(self.threads)
         try:
             r0, size = 0, 2 * _PIECE
@@ -551,8 +547,6 @@ def joint_search(
         )
 
     if threads > 1 and n >= SCAN_FROM:  # the table's tree and sorts on one thread, the plan's arrays beside
-        from concurrent.futures import ThreadPoolExecutor
-
         with ThreadPoolExecutor(1, thread_name_prefix="coverplan-search") as pool:
             ahead = pool.submit(table)
             st = search_arrays()

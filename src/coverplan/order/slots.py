@@ -28,11 +28,16 @@ whole flow.  Without slots none of it is used.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from coverplan.io import PointSet
 from coverplan.jit.compile import njit
 from coverplan.machine import Machine, quantise
+from coverplan.metrics import closed_travel, gain
 from coverplan.order.idle import _cheb, _place_idle, tuple_positions
+from coverplan.plan import PassRecord, Plan
 
 __all__ = [
     "split_off_slots",
@@ -295,8 +300,6 @@ def split_off_slots(ps, passes):
     ``sub_passes`` their passes numbered 0.. in the same order (None for one
     pass).  ``passes``: ``(N,)`` pass of each point of ``ps``, or None.
     """
-    from coverplan.io import PointSet
-
     n = len(ps)
     in_slot = np.zeros(n, dtype=bool)
     for s in ps.slots:
@@ -344,11 +347,6 @@ def with_slot_runs(ps, machine: Machine, passes, others, keep):
         For all of ``ps``'s points, with ``slots`` set; steps, travel,
         passes, single-head travel and gain recomputed.
     """
-    from dataclasses import replace
-
-    from coverplan.metrics import closed_travel, gain
-    from coverplan.plan import PassRecord, Plan
-
     n = len(ps)
     xy = np.asarray(ps.xy, dtype=np.float64)
     slots = [list(map(int, s)) for s in ps.slots]

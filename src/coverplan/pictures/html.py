@@ -29,6 +29,7 @@ import numpy as np
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet
 from coverplan.io.write.files import atomic_write
+from coverplan.io.write.report import report_table
 from coverplan.plan import Plan
 
 __all__ = ["write_html", "html_text", "HEAD_COLOURS"]
@@ -145,8 +146,6 @@ def plan_view_data(
             "de": np.round(np.where(busy, de, -1.0), 4).ravel().tolist(),
         }
     if job is not None:
-        from coverplan.io.write.report import report_table
-
         d["job"] = report_table(job)
     return d
 

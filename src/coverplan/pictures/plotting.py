@@ -9,6 +9,8 @@ from __future__ import annotations
 import matplotlib
 
 matplotlib.use("Agg")
+import io as _io
+
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
@@ -100,8 +102,6 @@ def _gantt(ax, plan: Plan, report) -> None:
 
 def figure_bytes(fig: Figure, fmt: str = "png") -> bytes:
     """The figure rendered as ``fmt`` (png, svg, pdf), in memory."""
-    import io as _io
-
     buf = _io.BytesIO()
     fig.savefig(buf, format=fmt)
     return buf.getvalue()

@@ -89,6 +89,7 @@ def solve(
         :class:`~coverplan.plan.report.JobReport` of the finished plan with
         ``SolveParams.report``, made within the time limit).
     """
+    # lazy: the command line starts without numba and the planner
     from coverplan.plan.result import Result
     from coverplan.planner.flows import steps_flow, time_flow, with_slots
     from coverplan.planner.run import Run
@@ -103,6 +104,7 @@ def solve(
     params = (params or SolveParams()).with_overrides(overrides)
     run = Run.of(points, machine, params, passes=passes, input_meta=input_meta, progress=progress)
     check_memory(run.n, run.machine.heads, None if params.max_memory_mb is None else float(params.max_memory_mb))
+    # lazy: the command line starts without numba and the planner
     from coverplan.jit.warmup import finish, start
 
     if params.search != "none":
@@ -124,6 +126,7 @@ def solve(
     if p.step_pass is not None and run.pass_tools is not None:
         p = replace(p, pass_tools=run.pass_tools)
     if params.report:
+        # lazy: the command line starts without numba and the planner
         from coverplan.planner.report import report_stage
 
         p = report_stage(run, p, budget.clock("report_seconds", keep=budget.reserve()))

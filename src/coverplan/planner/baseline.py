@@ -8,6 +8,7 @@ a thread of its own beside the K-head work, or where it is asked for) and
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import replace
 
@@ -86,8 +87,6 @@ class SingleHeadBaseline:
 
     def start(self) -> SingleHeadBaseline:
         """Run on a thread of its own from now; :meth:`result` then waits for it."""
-        from concurrent.futures import ThreadPoolExecutor
-
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-baseline")
         self._future = self._pool.submit(self._orders, None, anytime=False)  # extra kicks would take cores
         return self

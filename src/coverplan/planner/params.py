@@ -127,6 +127,7 @@ class SolveParams:
     )
 
     def __post_init__(self) -> None:
+        # lazy: the command line starts without numba and the planner
         from coverplan.io.read.transform import Transform
 
         if self.transform is not None and not isinstance(self.transform, Transform):
@@ -137,6 +138,7 @@ class SolveParams:
         object.__setattr__(self, "optimum_up_to", whole("optimum_up_to", self.optimum_up_to, lo=0))
         _one_of("tools", self.tools, TOOL_MODES)
         if self.kinematics is not None and not isinstance(self.kinematics, (str, os.PathLike)):
+            # lazy: the command line starts without numba and the planner
             from coverplan.kinematics.spec import MachineSpec
 
             if not isinstance(self.kinematics, MachineSpec):
@@ -160,6 +162,7 @@ class SolveParams:
         if self.threads is not None:
             object.__setattr__(self, "threads", whole("threads", self.threads, lo=1))
         if self.drills is not None:
+            # lazy: the command line starts without numba and the planner
             from coverplan.drill.toolmap import ToolMap
 
             if not isinstance(self.drills, ToolMap):
@@ -186,6 +189,7 @@ class SolveParams:
         """The threads to use: :attr:`threads`, or the cores this process may use."""
         if self.threads is not None:
             return int(self.threads)
+        # lazy: the command line starts without numba and the planner
         from coverplan.resources import available_threads
 
         return available_threads()
@@ -194,6 +198,7 @@ class SolveParams:
         """The kinematics as a :class:`~coverplan.kinematics.MachineSpec`, or None."""
         if self.kinematics is None:
             return None
+        # lazy: the command line starts without numba and the planner
         from coverplan.kinematics import MachineSpec, resolve_machine_spec
 
         return self.kinematics if isinstance(self.kinematics, MachineSpec) else resolve_machine_spec(self.kinematics)
@@ -207,6 +212,7 @@ class SolveParams:
 
     def machine_of(self, machine):
         """The machine planned for: ``machine`` (default ``Machine()``) with the kinematics' geometry where they give one."""
+        # lazy: the command line starts without numba and the planner
         from coverplan.machine import Machine
 
         machine = machine or Machine()

@@ -12,6 +12,7 @@ same budget); the TSP engine is anytime, so the run ends close to the limit.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
 from dataclasses import replace
 
@@ -164,8 +165,6 @@ def _order_side_by_side(run, indices, splits, small, budget, *, order_share, pro
     that part times the workers times its share of the points, all ending
     by the part's end (each at least :data:`~coverplan.planner.budget.MIN_STAGE_S`).
     """
-    from concurrent.futures import ThreadPoolExecutor
-
     pts, machine = run.xy, run.machine
     workers = min(int(options["threads"]), len(small))
     total = sum(indices[i].size for i in small)

@@ -30,11 +30,16 @@ from dataclasses import replace
 import numpy as np
 
 from coverplan.clock import Clock
+from coverplan.drill.bits import bit_change_summary, hits_per_bit, plan_bit_changes
 from coverplan.exceptions import InputError
+from coverplan.io.read.pointset import PointSet
+from coverplan.kinematics import time_plan
+from coverplan.machine import Machine
 from coverplan.plan import Plan
 from coverplan.plan.report import JobReport, PassReport
 from coverplan.planner.budget import Budget
 from coverplan.planner.run import Run
+from coverplan.split import EXACT_BUILD_S_PER_POINT, split
 
 __all__ = ["CAPPED", "job_report", "report_stage"]
 
@@ -86,9 +91,6 @@ def job_report(
     within
         How that note names the clock's time (None: its seconds, ``"10 s"``).
     """
-    from coverplan.drill.bits import bit_change_summary, hits_per_bit, plan_bit_changes
-    from coverplan.io.read.pointset import PointSet
-
     xy = np.asarray(points.xy if isinstance(points, PointSet) else points, dtype=np.float64).reshape(-1, 2)
     if xy.shape[0] != plan.n_points:
         raise InputError(f"the plan is for {plan.n_points} points, the input has {xy.shape[0]}")
@@ -187,8 +189,6 @@ def _seconds(plan, points, spec, changes):
     """(T, 5) synchronous seconds per step, or None without kinematics."""
     if spec is None:
         return None
-    from coverplan.io.read.pointset import PointSet
-    from coverplan.kinematics import time_plan
 
     rep = time_plan(
         plan, spec, policy="synchronous", points=points if isinstance(points, PointSet) else None, bit_changes=changes
@@ -301,9 +301,6 @@ def _why(plan, xy: np.ndarray, step_pass: np.ndarray, clock: Clock | None) -> tu
 def _pairs(xy, point_pass, machine, clock: Clock) -> int | None:
     """Pairs of the exact two-head split, pass by pass; None when a split did not prove its pairs the most
     (it was cut short by ``clock``)."""
-    from coverplan.machine import Machine
-    from coverplan.split import split
-
     two = Machine(2, machine.delta, machine.s_min, machine.y_rule, machine.spacing)
     total = 0
     for pid in np.unique(point_pass):
@@ -320,9 +317,6 @@ def _estimates(xy, step_pass, plan, machine, width, clock: Clock) -> list[str] |
     """The pairs (and steps) a 2 x 1 panel, or a spacing that fits the board, would give (exact two-head split);
     None when the splits do not fit in ``clock``: not started when building their candidate graphs (three
     times the board's points) would not, or cut short."""
-    from coverplan.machine import Machine
-    from coverplan.split import EXACT_BUILD_S_PER_POINT
-
     point_pass = np.zeros(xy.shape[0], np.int64)
     steps = np.asarray(plan.steps)
     for t in range(steps.shape[0]):

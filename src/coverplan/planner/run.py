@@ -13,8 +13,11 @@ import numpy as np
 from coverplan.choices import OBJECTIVES, TOOL_MODES, Objective
 from coverplan.drill.toolmap import prepare_bits, tool_label
 from coverplan.exceptions import InputError
+from coverplan.io.read.combine import combine, input_record
 from coverplan.io.read.pointset import PointSet, checked_point_set
+from coverplan.io.read.transform import apply_transform
 from coverplan.machine import Machine, as_points
+from coverplan.plan.check import slot_problems
 from coverplan.planner.budget import Budget
 from coverplan.planner.params import SolveParams
 
@@ -59,8 +62,6 @@ def as_point_set(points) -> PointSet:
     if isinstance(points, PointSet):
         return checked_point_set(points)
     if isinstance(points, (list, tuple)) and points and all(isinstance(p, PointSet) for p in points):
-        from coverplan.io.read.combine import combine
-
         return combine(points)  # checks each
     xy = as_points(points)
     return PointSet(xy=xy, tool=np.zeros(xy.shape[0], dtype=np.int64), tools=[])
@@ -141,10 +142,7 @@ class Run:
             raise InputError(f"progress must be a function progress(stage, fraction) or None, got {progress!r}")
         ps = as_point_set(points)
         if params.transform is not None:  # registration: plan in machine coordinates
-            from coverplan.io.read.transform import apply_transform
-
             ps = apply_transform(ps, params.transform)
-        from coverplan.io.read.combine import input_record
 
         record = input_record(ps)  # the files and the transform the points came from, into the plan's input block
         if record:
@@ -154,8 +152,6 @@ class Run:
         if n == 0:
             raise InputError("there are no points to plan")
         if ps.slots is not None and not (isinstance(ps.slots, (list, tuple)) and not ps.slots):  # at the door
-            from coverplan.plan.check import slot_problems
-
             problems = slot_problems(ps.slots, n)
             if problems:
                 raise InputError(f"the points' slots: {problems[0]}")

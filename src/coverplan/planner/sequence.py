@@ -13,6 +13,7 @@ import numpy as np
 
 from coverplan.machine import Machine
 from coverplan.metrics import gain
+from coverplan.order.idle import tuple_positions
 from coverplan.plan import Plan
 
 __all__ = ["one_head_plan", "with_gain"]
@@ -28,8 +29,6 @@ def with_gain(p: Plan, weight: float) -> Plan:
 
 def one_head_plan(points, order, machine: Machine) -> Plan:
     """The K-head plan that works like one head: head 0 takes the points in ``order``, the others parked beside it."""
-    from coverplan.order.idle import tuple_positions
-
     k = machine.heads
     steps = np.full((len(order), k), -1, dtype=np.int64)
     steps[:, 0] = order

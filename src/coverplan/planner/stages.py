@@ -20,14 +20,23 @@ name of its share (:data:`~coverplan.planner.budget.SHARES`).
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
 import numpy as np
 
 from coverplan.clock import Clock
+from coverplan.drill.bits import limit_bit_changes
+from coverplan.jit.warmup import wait
 from coverplan.metrics import closed_travel, gain
+from coverplan.optimum import MAX_POINTS, joint_optimum
+from coverplan.order.idle import smooth_idle, sync_tuples
+from coverplan.order.search import joint_search
+from coverplan.order.slots import split_off_slots, with_slot_runs
+from coverplan.order.tuples import polish_sequence
 from coverplan.plan import FORMAT, JointSearchRecord, OptimumCheck, Plan, check_plan
 from coverplan.plan.sequence import with_sequence
+from coverplan.planner.baseline import SingleHeadBaseline
 from coverplan.planner.budget import Budget
 from coverplan.planner.pipeline import pipeline_plan
 from coverplan.planner.run import Run
@@ -61,9 +70,6 @@ def joint_stage(run: Run, p: Plan, clock: Clock, *, objective: str | None = None
     (its limit does not hold on a cold cache anyway): the search gets the
     time it was given.
     """
-    from coverplan.jit.warmup import wait
-    from coverplan.order.search import joint_search
-
     t = time.perf_counter()
     wait(clock.stop)  # a first run's warm-up compiles the search's kernels: load them rather than compile them again
     clock = clock.later(time.perf_counter() - t)
@@ -124,8 +130,6 @@ def polish_stage(run: Run, p: Plan, clock: Clock, pace: float = 1.0) -> Plan:
     ``pace``: the run's wall / CPU seconds (the smoothing after the polish is
     kept out of its time at this pace).
     """
-    from coverplan.order.tuples import polish_sequence
-
     if clock.deadline is None or p.interrupted or run.several_passes or p.n_steps <= 3:
         return p
     t0 = time.perf_counter()
@@ -149,8 +153,6 @@ def polish_stage(run: Run, p: Plan, clock: Clock, pace: float = 1.0) -> Plan:
 def _smooth_idle_heads(S, P, machine, clock: Clock) -> None:
     """Idle heads re-placed between both neighbours, in place (on the search's own arrays), until ``clock`` is
     over: never longer."""
-    from coverplan.order.idle import smooth_idle, sync_tuples
-
     if S.shape[0] > 1:
         busy = S >= 0
         seq = np.arange(S.shape[0], dtype=np.int64)
@@ -167,8 +169,6 @@ def _faster(S, P, p: Plan, run: Run) -> bool:
 
 def optimum_stage(run: Run, p: Plan, budget: Budget) -> Plan:
     """``p``, or the joint optimum of a tiny set when it is better (fewest steps, then travel)."""
-    from coverplan.optimum import MAX_POINTS, joint_optimum
-
     if p.n_points > MAX_POINTS:
         return p
     t0 = time.perf_counter()
@@ -190,8 +190,6 @@ def optimum_stage(run: Run, p: Plan, budget: Budget) -> Plan:
 
 def single_head_order(run: Run, budget: Budget) -> np.ndarray | None:
     """One head's order of all points, pass after pass, in the time left of the run (None: stopped before)."""
-    from coverplan.planner.baseline import SingleHeadBaseline
-
     return SingleHeadBaseline.of(run, budget, 1).tour()[0]
 
 
@@ -251,8 +249,6 @@ def time_candidates(run: Run, budget: Budget, share: str) -> list:
         return (seconds(c, run.ps, spec), i, c)
 
     if threads >= 2:
-        from concurrent.futures import ThreadPoolExecutor
-
         both = budget.part(share, weight=2.0)
         with ThreadPoolExecutor(max_workers=2, thread_name_prefix="coverplan-candidate") as pool:
             futs = [
@@ -309,8 +305,6 @@ def slot_free_run(run: Run) -> tuple[Run | None, np.ndarray]:
     Same machine, choices and kinematics; the passes are those points' own,
     numbered 0.. (one pass when only one is left).
     """
-    from coverplan.order.slots import split_off_slots
-
     sub, sub_passes, keep = split_off_slots(run.ps, _run_passes(run))
     if sub is None:
         return None, keep
@@ -323,8 +317,6 @@ def slot_free_run(run: Run) -> tuple[Run | None, np.ndarray]:
 def slot_stage(run: Run, others: Plan | None, keep: np.ndarray) -> Plan:
     """A new plan of all of ``run``'s points: ``others`` (the plan of the points ``keep``, in no slot)
     with each slot's hits inserted as one head's run (see :mod:`coverplan.order.slots`)."""
-    from coverplan.order.slots import with_slot_runs
-
     return with_slot_runs(run.ps, run.machine, _run_passes(run), others, keep)
 
 
@@ -360,8 +352,6 @@ def bits_stage(run: Run, p: Plan) -> Plan:
     objective's choices before it count the same changes, from the limits
     (:func:`coverplan.kinematics.bit_stop_seconds`).
     """
-    from coverplan.drill.bits import limit_bit_changes
-
     if run.tool_mapping is None:
         return p
     tools = run.tool_mapping.with_passes(run.ps.tool, run.passes)

@@ -12,8 +12,13 @@ import math
 
 import numpy as np
 
+from coverplan.kinematics import bit_stop_seconds, point_dwell, time_plan
+from coverplan.kinematics.compiled import plan_seconds
 from coverplan.machine import Machine
+from coverplan.order.repair import partner_exchange
+from coverplan.order.timed import time_two_opt
 from coverplan.plan import Plan, TimeMetrics
+from coverplan.plan.sequence import with_sequence
 from coverplan.planner.run import Run
 
 __all__ = ["makespan", "seconds", "time_local_search", "time_metrics"]
@@ -21,8 +26,6 @@ __all__ = ["makespan", "seconds", "time_local_search", "time_metrics"]
 
 def dwell_tool(ps, spec, n: int) -> tuple[np.ndarray, np.ndarray]:
     """The dwell of each point on ``spec`` and its tool."""
-    from coverplan.kinematics import point_dwell
-
     return point_dwell(spec, n, dwell=ps.dwell, tool=ps.tool, tools=ps.tools), np.asarray(ps.tool, dtype=np.int64)
 
 
@@ -32,9 +35,6 @@ def seconds(plan: Plan, ps, spec) -> float:
     With the stops of the bit changes (the plan's own, else those of the
     tools' hit limits): the compiled model has none, they are added here.
     """
-    from coverplan.kinematics import bit_stop_seconds
-    from coverplan.kinematics.compiled import plan_seconds
-
     if spec.x.jerk is not None or spec.y.jerk is not None or plan.machine.spacing != "gantry":
         return makespan(plan, ps, spec)  # S-curves and the paper's geometry: the kinematic model itself
     dw, tl = dwell_tool(ps, spec, plan.n_points)
@@ -45,8 +45,6 @@ def seconds(plan: Plan, ps, spec) -> float:
 
 def makespan(plan: Plan, ps, spec) -> float:
     """The synchronous makespan of ``plan`` on ``spec`` (seconds), by the kinematic model."""
-    from coverplan.kinematics import time_plan
-
     return time_plan(plan, spec, policy="synchronous", points=ps).makespan
 
 
@@ -55,11 +53,6 @@ def time_local_search(run: Run, plan: Plan, stop=None) -> Plan:
 
     Returns a new plan when its synchronous makespan drops, else ``plan``.
     """
-    from coverplan.kinematics import point_dwell
-    from coverplan.order.repair import partner_exchange
-    from coverplan.order.timed import time_two_opt
-    from coverplan.plan.sequence import with_sequence
-
     ps, spec = run.ps, run.spec
     steps, pos = plan.steps.copy(), plan.positions.copy()
     sp = plan.step_pass if plan.step_pass is not None else np.zeros(plan.n_steps, np.int64)
@@ -100,8 +93,6 @@ def time_metrics(plan: Plan, ps, spec):
     for ``metrics.time`` and the overlapped :class:`~coverplan.kinematics.TimeReport` (for the steps CSV
     and the Gantt strip).
     """
-    from coverplan.kinematics import time_plan
-
     over = time_plan(plan, spec, policy="overlapped", points=ps)
     sync = seconds(plan, ps, spec)
     d = TimeMetrics(  # the figures of kinematics.time_summary

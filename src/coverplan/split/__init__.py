@@ -30,6 +30,7 @@ fit is left out and the cheaper split kept (the paper's greedy at least).
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -38,9 +39,12 @@ from coverplan.clock import Clock
 from coverplan.exceptions import InputError
 from coverplan.machine import Machine, as_points
 from coverplan.split._types import Split
+from coverplan.split.bands import band_rr_best
+from coverplan.split.bounds import pair_bound, step_lower_bound
 from coverplan.split.greedy import band_greedy, best_greedy, point_greedy
 from coverplan.split.ktuple import ktuple_best, ktuple_greedy
 from coverplan.split.matching import exact_split, prepare
+from coverplan.split.merge import merge_partials
 from coverplan.split.translation import dominant_shift, walk_chains
 
 __all__ = ["split", "Split", "band_greedy", "point_greedy", "best_greedy", "ktuple_greedy", "ktuple_best"]
@@ -75,10 +79,6 @@ def _best_k(pts: np.ndarray, machine: Machine, *, seed: int, clock: Clock, threa
     its expected duration (:data:`PHASE_COST` times that greedy's) still fits: whatever is left out, the
     split is valid, and ``info["phases_skipped"]`` names what was.
     """
-    from coverplan.split.bands import band_rr_best
-    from coverplan.split.bounds import pair_bound, step_lower_bound
-    from coverplan.split.merge import merge_partials
-
     K = machine.heads
     n = pts.shape[0]
     skipped: list[str] = []
@@ -348,8 +348,6 @@ def _best_two_unlimited(pts, machine, *, seed, clock: Clock, progress, threads: 
     n = pts.shape[0]
     pool = None
     if threads >= 2 and n >= BESIDE_MIN_POINTS:
-        from concurrent.futures import ThreadPoolExecutor
-
         pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="coverplan-split")
     try:
         ahead = None if pool is None else pool.submit(prepare, pts, machine, threads=threads, edges=False)

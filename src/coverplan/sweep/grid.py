@@ -11,6 +11,7 @@ from pathlib import Path
 
 from coverplan.choices import OBJECTIVES as _ALL
 from coverplan.exceptions import InputError
+from coverplan.io.write.files import resolved
 
 #: the objectives a sweep offers (the registry's entries marked ``in_sweep``)
 OBJECTIVES = tuple(name for name, o in _ALL.items() if o.in_sweep)
@@ -142,8 +143,6 @@ def content_digest(path) -> str | None:
 
 def _same_files(inputs) -> None:
     """Refuse two inputs that are one file (a symlink or a second name of the same file)."""
-    from coverplan.io.write.files import resolved
-
     seen: dict = {}
     for p in inputs:
         try:
@@ -159,7 +158,6 @@ def _same_files(inputs) -> None:
 def _make_tasks(
     inputs, heads, s_min, delta, *, split, seed, time_limit, fit, objective, spec, weight, tools, spacing="gantry"
 ):
-    from coverplan.io.write.files import resolved
 
     _same_files(inputs)
     names = _labels(inputs)

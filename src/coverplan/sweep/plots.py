@@ -10,6 +10,7 @@ import numpy as np
 
 def _gain_figure(rows: list[dict], metric: str, title: str, ks: list, smins: list, deltas: list):
     """Figure: per Δ, gain against K (a line per s_min) and against s_min (a line per K)."""
+    # lazy: matplotlib loads only for pictures
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from coverplan.exceptions import InputError
 from coverplan.machine import Machine
+from coverplan.planner import SolveParams
 from coverplan.resources import available_threads
 from coverplan.sweep.grid import OBJECTIVES, _labels, _make_tasks, parse_values
 from coverplan.sweep.plots import plot_files
@@ -312,8 +313,6 @@ def run_sweep(
 def _check_options(heads, s_min, delta, *, spacing, fit, choices: dict, kinematics):
     """The :class:`SolveParams` of the sweep's planning choices (which checks them); InputError on a bad grid
     point or option, before any work."""
-    from coverplan.planner import SolveParams
-
     for k in heads:
         for s in s_min:
             for d in delta:
@@ -458,6 +457,7 @@ def _run_serially(run: _Run) -> None:
 
 def _run_distributed(run: _Run, scheduler: str | None, workers: int | None) -> None:
     """Run the tasks as futures on a Dask cluster, storing each row as it arrives."""
+    # lazy: an optional extra (coverplan[cluster])
     from distributed import as_completed
 
     client, cluster = _start_client(scheduler, workers)
@@ -504,6 +504,7 @@ def _threads_per_task(mode: str, scheduler: str | None, workers: int | None) -> 
 
 def _start_client(scheduler, workers):
     """A dask Client: to ``scheduler``, or to a new LocalCluster of ``workers`` single-threaded processes."""
+    # lazy: an optional extra (coverplan[cluster])
     from distributed import Client, LocalCluster
 
     if scheduler:

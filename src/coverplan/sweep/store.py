@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coverplan.io.write.files import atomic_write
+from coverplan.io.write.files import atomic_write, check_target, commit_files, distinct_targets, earlier_set
 from coverplan.machine import InputError
 
 #: Columns that vary from run to run (wall times, where a task ran); leave them out to compare tables.
@@ -176,8 +176,6 @@ def sweep_targets(out: Path, inputs, names, *, plots: bool = True, force: bool =
     those it does not write are removed when its set is committed (with
     ``force`` or in a sweep's own folder; never an input).
     """
-    from coverplan.io.write.files import check_target, distinct_targets, earlier_set
-
     own = (out / "tasks").is_dir()
     files = [out / "results.csv", out / "results.parquet"]
     if plots:
@@ -228,7 +226,5 @@ def table_files(out: Path, rows: list[dict]) -> list[tuple[Path, bytes]]:
 def commit_set(files: list[tuple[Path, bytes]], earlier) -> list[Path]:
     """Commit a sweep's files together (:func:`coverplan.io.write.files.commit_files`), removing the files of
     ``earlier`` (checked by :func:`sweep_targets`) that it does not write; returns those removed."""
-    from coverplan.io.write.files import commit_files
-
     made = {f[0] for f in files}
     return commit_files(files, force=True, remove=[f for f in earlier if f not in made])

@@ -14,7 +14,14 @@ import time
 import numpy as np
 
 from coverplan.exceptions import InputError
+from coverplan.io import read_points
 from coverplan.machine import Machine
+from coverplan.metrics import gain
+from coverplan.plan import Plan
+from coverplan.planner import SolveParams, solve, tool_passes
+from coverplan.planner.baseline import SingleHeadBaseline
+from coverplan.planner.budget import Budget
+from coverplan.planner.timing import makespan
 from coverplan.sweep.store import COLUMNS
 
 
@@ -22,9 +29,6 @@ from coverplan.sweep.store import COLUMNS
 def _load(path: str, fit: float | None, tools: str, content: str | None = None):
     """Read an input once per process and content (``content``: its digest, a cache key): (xy, passes or None,
     format, PointSet, seconds)."""
-    from coverplan.io import read_points
-    from coverplan.planner import tool_passes
-
     t0 = time.perf_counter()
     ps = read_points(path, fit=fit)
     passes, _ = tool_passes(ps, tools)
@@ -34,9 +38,6 @@ def _load(path: str, fit: float | None, tools: str, content: str | None = None):
 @functools.lru_cache(maxsize=32)
 def _baseline(path: str, fit: float | None, tools: str, seed: int, time_limit: float | None, content=None):
     """The single-head tour of an input (pass by pass), once per process: (order, travel, seconds)."""
-    from coverplan.planner.baseline import SingleHeadBaseline
-    from coverplan.planner.budget import Budget
-
     xy, passes, _, _, _ = _load(path, fit, tools, content)
     n = xy.shape[0]
     passes = np.zeros(n, np.int64) if passes is None else passes
@@ -56,9 +57,6 @@ def _worker_name() -> str:
 
 def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
     """Makespans of the K-head plan (as :func:`coverplan.solve` timed it) and of the single-head tour."""
-    from coverplan.plan import Plan
-    from coverplan.planner.timing import makespan
-
     single = Plan(
         machine=Machine(1, plan.machine.delta, plan.machine.s_min),
         n_points=xy.shape[0],
@@ -79,9 +77,6 @@ def _time_columns(plan, xy, ps, order, spec, row: dict) -> None:
 
 def _run_task(task: dict) -> dict:
     """Plan one (input, machine) combination; never raises (errors go to the row's ``error``)."""
-    from coverplan.metrics import gain
-    from coverplan.planner import SolveParams, solve
-
     t_start = time.perf_counter()
     row = {c: None for c in COLUMNS}
     row.update(

@@ -31,6 +31,7 @@ import numpy as np
 from coverplan.checks import flag
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet, checked_point_set
+from coverplan.io.read.transform import Transform, apply_transform, transform_of
 
 __all__ = [
     "SAME_DIAMETER_MM",
@@ -194,8 +195,6 @@ def files_summary(inp: dict, pass_tools=None) -> list[tuple[str, str]]:
         rows.append(("files", f"{names}: {how}"))
     rec = inp.get("transform") if isinstance(inp, dict) else None
     if rec is not None:
-        from coverplan.io.read.transform import Transform
-
         rows.append(("transform", Transform.from_dict(rec).describe()))
     return rows
 
@@ -207,8 +206,6 @@ def planned_points(plan, points):
     its plan with the same ``points`` goes through here, so that the programs are in the plan's (machine)
     coordinates.  A point set that carries a transform already is used as it is.
     """
-    from coverplan.io.read.transform import apply_transform, transform_of
-
     if isinstance(points, (list, tuple)) and points and all(isinstance(p, PointSet) for p in points):
         points = combine(points, merge_files=bool((getattr(plan, "input", None) or {}).get("merge_files")))
     t = transform_of(getattr(plan, "input", None) or {})

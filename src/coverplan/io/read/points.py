@@ -14,8 +14,10 @@ where there is one, and the problem.  No other exception escapes
 
 from __future__ import annotations
 
+import filecmp
 import os
 import re
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -23,8 +25,11 @@ import numpy as np
 from coverplan.checks import flag, number, whole
 from coverplan.choices import INPUT_FORMATS
 from coverplan.exceptions import InputError
+from coverplan.io.read.combine import combine
+from coverplan.io.read.excellon import sniff_kind
 from coverplan.io.read.pointset import PointSet
 from coverplan.io.read.text import ReadLimits, _decode, _excerpt, _read_bytes, read_limits
+from coverplan.io.read.transform import Transform, apply_transform
 from coverplan.io.read.tsplib import TSPLIB_2D_TYPES
 from coverplan.resources import MAX_COORD
 
@@ -75,7 +80,6 @@ def detect_format(path: str | os.PathLike, text: str) -> str:
         and Excellon route files, which the Excellon reader refuses as such).
     """
     head = text[:20000]
-    from coverplan.io.read.excellon import sniff_kind
 
     if sniff_kind(path, text) is not None:  # Gerber or route file: the Excellon reader says which
         return "excellon"
@@ -137,8 +141,6 @@ def _check_read_options(path, **o) -> None:
     flag("skip_routes", o["skip_routes"])
     flag("merge_files", o["merge_files"])
     if o["transform"] is not None:
-        from coverplan.io.read.transform import Transform
-
         if not isinstance(o["transform"], Transform):
             raise InputError(f"transform must be a coverplan.Transform or None, got {type(o['transform']).__name__}")
 
@@ -211,8 +213,6 @@ def read_points(
         transform=transform,
     )
     if isinstance(path, (list, tuple)):
-        from coverplan.io.read.transform import apply_transform
-
         if max_points is not None:
             limits = ReadLimits.for_points(max_points) if limits is None else limits
         read = {"fmt": fmt, "scale": scale, "fit": fit, "number_format": number_format, "zeros": zeros}
@@ -220,8 +220,6 @@ def read_points(
         ps = _read_several(path, merge_files=merge_files, units=units, limits=limits, **read)
         return apply_transform(ps, transform)
     if transform is not None:
-        from coverplan.io.read.transform import apply_transform
-
         read = {"fmt": fmt, "scale": scale, "fit": fit, "units": units, "number_format": number_format}
         read.update(slot_cusp=slot_cusp, skip_routes=skip_routes)
         return apply_transform(read_points(path, zeros=zeros, max_points=max_points, limits=limits, **read), transform)
@@ -293,8 +291,6 @@ def _read_several(paths, *, merge_files: bool = False, units=None, limits=None, 
     is refused (one line naming it), since one override cannot be right for both.  ``limits`` bound
     the points of all files together.
     """
-    from coverplan.io.read.combine import combine
-
     paths = [os.fspath(p) for p in paths]
     if not paths:
         raise InputError("no input files")
@@ -357,9 +353,6 @@ def distinct_files(paths) -> None:
 
 def _copy_of(path: str, before) -> str | None:
     """The first of the files ``before`` whose bytes are those of ``path`` (regular files only), else None."""
-    import filecmp
-    import stat
-
     try:
         st = os.stat(path)
     except OSError:

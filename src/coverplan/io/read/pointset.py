@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -112,6 +112,5 @@ def checked_point_set(ps, what: str = "points") -> PointSet:
         raise InputError(f"{what}: meta must be a dict")
     if xy is ps.xy and tool is ps.tool and dwell is ps.dwell:
         return ps
-    from dataclasses import replace
 
     return replace(ps, xy=xy, tool=tool, dwell=dwell)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from coverplan.exceptions import InputError
+from coverplan.resources import MEMORY_BASE_MB, MEMORY_PER_POINT_BYTES, available_memory_mb
 
 __all__ = ["MAX_LINE", "OPTION_FILE_MAX_BYTES", "ReadLimits", "read_limits", "read_option_text"]
 
@@ -76,8 +77,6 @@ def read_limits(max_memory_mb: float | None = None, heads: int = 1) -> ReadLimit
     refused at reading).  The model is
     :func:`coverplan.resources.estimate_memory_mb`.
     """
-    from coverplan.resources import MEMORY_BASE_MB, MEMORY_PER_POINT_BYTES, available_memory_mb
-
     heads = max(1, int(heads))
     if max_memory_mb is None:
         limit = available_memory_mb()

@@ -39,6 +39,7 @@ import numpy as np
 from coverplan.checks import number
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet
+from coverplan.io.read.text import read_option_text
 from coverplan.resources import MAX_COORD
 
 __all__ = [
@@ -336,8 +337,6 @@ def _fit_similarity(d: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 def read_fiducials(path) -> np.ndarray:
     """The (n, 4) fiducials of a CSV ``design_x,design_y,measured_x,measured_y`` (header by those names)."""
-    from coverplan.io.read.text import read_option_text
-
     p = Path(os.fspath(path))
     text = read_option_text(p, "fiducials file")  # a regular file, bounded: a FIFO or /dev/zero is one line
     want = ["design_x", "design_y", "measured_x", "measured_y"]

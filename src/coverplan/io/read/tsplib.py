@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from coverplan.exceptions import InputError
-from coverplan.io.read.text import _check_value, _excerpt
+from coverplan.io.read.pointset import PointSet, _default_tools
+from coverplan.io.read.text import _check_value, _decode, _excerpt, _read_bytes, read_limits
 from coverplan.resources import MAX_COORD
 
 __all__ = ["parse_tsplib", "read_tsplib", "read_tsplib_points"]
@@ -219,8 +220,6 @@ def parse_tsplib(path, text: str, *, limits=None, two_d: bool = False) -> tuple[
 
 def read_tsplib(path, *, limits=None) -> tuple[str, np.ndarray]:
     """Read a TSPLIB instance for the TSP engine: ``(name, coords (n, d))`` (name: ``NAME`` or the file stem)."""
-    from coverplan.io.read.text import _decode, _read_bytes, read_limits
-
     p = Path(path)
     text = _decode(p, _read_bytes(p, read_limits() if limits is None else limits))
     name, coords, _ = parse_tsplib(p, text, limits=limits)
@@ -229,8 +228,6 @@ def read_tsplib(path, *, limits=None) -> tuple[str, np.ndarray]:
 
 def read_tsplib_points(path, text: str, limits=None):
     """A TSPLIB instance with 2-D node coordinates as a PointSet (the reader of :func:`coverplan.read_points`)."""
-    from coverplan.io.read.pointset import PointSet, _default_tools
-
     name, arr, meta = parse_tsplib(path, text, limits=limits, two_d=True)
     n = arr.shape[0]
     return PointSet(

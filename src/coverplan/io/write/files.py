@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import stat
+import threading
 from pathlib import Path
 
 from coverplan.exceptions import InputError
@@ -159,8 +161,6 @@ class _signals_held:
     """Hold SIGINT and SIGTERM back (on the main thread) for the duration; they are delivered after it."""
 
     def __enter__(self):
-        import signal
-        import threading
 
         self.held = threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask")
         if self.held:
@@ -169,8 +169,6 @@ class _signals_held:
 
     def __exit__(self, *exc):
         if self.held:
-            import signal
-
             signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
         return False
 

@@ -63,6 +63,8 @@ import numpy as np
 
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet
+from coverplan.io.write.files import check_target, commit_files
+from coverplan.io.write.heads import tool_codes
 from coverplan.io.write.linuxcnc import (
     ACK_TIMEOUT,
     DEFAULT_HEAD_AXES,
@@ -84,6 +86,8 @@ from coverplan.io.write.linuxcnc import (
     linuxcnc_config_folder,
     linuxcnc_config_names,
 )
+from coverplan.kinematics import head_placement
+from coverplan.kinematics.spec import point_dwell
 
 __all__ = [
     "DEFAULT_HEAD_AXES",
@@ -117,7 +121,6 @@ def _tool_numbers(points, plan) -> tuple[np.ndarray | None, list, list]:
     """Tool index per point, T-number and name/diameter per tool (or None without tools)."""
     if not isinstance(points, PointSet) or not points.tools or len(points.tools) <= 1:
         return None, [], []
-    from coverplan.io.write.heads import tool_codes
 
     nums = tool_codes(points.tools)
     return np.asarray(points.tool, dtype=np.int64), nums, points.tools
@@ -128,7 +131,6 @@ def _drill_seconds(points, spec, n: int) -> np.ndarray:
     dwell = getattr(points, "dwell", None) if isinstance(points, PointSet) else None
     if spec is None:
         return np.zeros(n) if dwell is None else np.broadcast_to(np.asarray(dwell, dtype=np.float64), (n,)).copy()
-    from coverplan.kinematics.spec import point_dwell
 
     tool = getattr(points, "tool", None) if isinstance(points, PointSet) else None
     tools = getattr(points, "tools", None) if isinstance(points, PointSet) else None
@@ -210,8 +212,6 @@ def gcode_text(
         Bad units or axes, a plan whose points do not match, or a step the
         machine cannot take.
     """
-    from coverplan.kinematics import head_placement
-
     if units not in ("mm", "inch"):
         raise InputError(f"units must be 'mm' or 'inch', got {units!r}")
     if not (np.isfinite(dwell) and dwell >= 0):
@@ -417,8 +417,6 @@ def write_gcode(
     list of pathlib.Path
         The files written, the program first.
     """
-    from coverplan.io.write.files import commit_files
-
     files = gcode_files(
         path, plan, points, units=units, axes=axes, dwell=dwell, passes=passes, title=title, config=config, spec=spec
     )
@@ -429,8 +427,6 @@ def write_gcode(
 def gcode_targets(program: Path, heads: int, options: dict) -> dict:
     """The files of the G-code output (:data:`coverplan.choices.OUTPUTS`): the program and, checked
     here, its LinuxCNC configuration; bad head axes are bad input, before any planning."""
-    from coverplan.io.write.files import check_target
-
     head_axes(heads, options["gcode_axes"], units=options["gcode_units"])
     cfg = linuxcnc_config_folder(program)
     if cfg.exists() and not cfg.is_dir():

@@ -22,7 +22,7 @@ import numpy as np
 
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet
-from coverplan.io.write.files import atomic_write
+from coverplan.io.write.files import NAME_MAX, atomic_write, check_target
 from coverplan.plan import Plan
 
 __all__ = ["excellon_head_text", "tool_codes", "write_excellon_heads"]
@@ -291,8 +291,6 @@ def write_excellon_heads(
 
 def head_targets(folder: Path, heads: int, options: dict) -> dict:
     """The files of the per-head Excellon output (:data:`coverplan.choices.OUTPUTS`), checked: head0.drl, ..."""
-    from coverplan.io.write.files import NAME_MAX, check_target
-
     if len(os.fsencode(folder.name)) > NAME_MAX:  # before the file system is asked about it
         raise InputError(
             f"{folder}: the folder name is too long ({len(os.fsencode(folder.name))} bytes of at most {NAME_MAX})"

@@ -18,7 +18,10 @@ import os
 from pathlib import Path
 
 from coverplan.exceptions import InputError
+from coverplan.io.read.firelog import HEADER, MAX_LOG_HEADS, flag_signals, log_columns
 from coverplan.io.read.pointset import PointSet
+from coverplan.io.write.heads import tool_codes
+from coverplan.kinematics.spec import ControllerSpec
 
 __all__ = [
     "ACK_TIMEOUT",
@@ -173,7 +176,6 @@ def _num(v: float) -> str:
 
 
 def _ini(name: str, k: int, letters, units: str, program_dir: str, spec=None) -> str:
-    from coverplan.kinematics.spec import ControllerSpec
 
     coords = [TABLE_AXIS] + list(letters)
     order = [a for a in _ALL if a in coords]
@@ -263,8 +265,6 @@ def _ini(name: str, k: int, letters, units: str, program_dir: str, spec=None) ->
 
 def _log_groups(k: int) -> list[int]:
     """Inputs of each of the logger's OR gates (``logic`` takes at most 16): 4 signals a head."""
-    from coverplan.io.read.firelog import MAX_LOG_HEADS
-
     n = 4 * k if k <= MAX_LOG_HEADS else 0
     return [min(16, n - i) for i in range(0, n, 16)]
 
@@ -371,8 +371,6 @@ def _heads_sim_hal(k: int, n_joints: int, spec) -> str:
 
 def _logger_hal(k: int, letters, n_joints: int) -> str:
     """The fire log: a sampler row (controller clock, I/O, joints) at every edge of a fire or acknowledge."""
-    from coverplan.io.read.firelog import MAX_LOG_HEADS, flag_signals, log_columns
-
     if k > MAX_LOG_HEADS:
         return (
             f"# coverplan fire log: the logger takes at most {MAX_LOG_HEADS} heads (the sampler's 20 columns);\n"
@@ -424,8 +422,6 @@ def _logger_hal(k: int, letters, n_joints: int) -> str:
 
 def _logger_script(k: int, letters) -> str:
     """``fire-log.sh``: the log's header line, then halsampler's rows."""
-    from coverplan.io.read.firelog import HEADER, log_columns
-
     header = " ".join(["sample"] + [c.name for c in log_columns(k, letters)])
     return (
         "#!/bin/sh\n"
@@ -438,8 +434,6 @@ def _logger_script(k: int, letters) -> str:
 def _tool_table(points) -> str:
     lines = []
     if isinstance(points, PointSet) and points.tools:
-        from coverplan.io.write.heads import tool_codes
-
         for n, t in zip(tool_codes(points.tools), points.tools, strict=True):
             d = t.get("diameter")
             dd = f" D{d:.4f}" if d is not None else ""

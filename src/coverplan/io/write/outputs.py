@@ -27,7 +27,7 @@ import numpy as np
 from coverplan.choices import OUTPUTS
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet
-from coverplan.io.write.files import atomic_write
+from coverplan.io.write.files import atomic_write, check_target, commit_files, distinct_targets, earlier_set, resolved
 from coverplan.io.write.heads import (
     _check_match,
     _check_passes,
@@ -212,8 +212,6 @@ def output_targets(
 def _checked(gcode_axes, gcode_units, heads, inputs, force, create_folders, targets) -> tuple[dict, dict, list]:
     """:func:`output_targets`, what each output's render function is given (its first part) and the files of
     earlier sets the commit removes."""
-    from coverplan.io.write.files import check_target, distinct_targets, earlier_set, resolved
-
     unknown = sorted(set(targets) - set(OUTPUTS))
     if unknown:
         raise TypeError(f"unknown outputs {', '.join(unknown)} (expected some of {', '.join(OUTPUTS)})")
@@ -306,8 +304,6 @@ def write_outputs(
     Written
         The files written (a list of Path); its ``removed`` lists the files of earlier sets removed.
     """
-    from coverplan.io.write.files import commit_files
-
     plan = result.plan
     _, given, earlier = _checked(gcode_axes, gcode_units, plan.machine.heads, inputs, force, True, targets)
     if "report" in given and plan.report is None:

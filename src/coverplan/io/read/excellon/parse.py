@@ -49,6 +49,7 @@ class _Objects(list):
 
 
 def _parse(path, pre: _Pre, settings, external_tools):
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.excellon import ExcellonParser
 
     parser = ExcellonParser(settings, external_tools=external_tools)
@@ -142,6 +143,7 @@ class _Reading:
 
 def _read_once(path: Path, pre: _Pre, side: _Side, forced: dict, *, allegro_default=True) -> _Reading:
     """Parse once with ``forced`` settings (gerbonara names) and build the holes in mm."""
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.graphic_objects import Flash
     from gerbonara.utils import MM, Inch
 
@@ -199,6 +201,7 @@ def _no_holes_error(path, pre: _Pre, n_routs: int) -> InputError:
 
 def _hole_coordinates(path, flashes) -> np.ndarray:
     """(n, 2) hole coordinates in mm; refused without units, when not finite or beyond the machine's range."""
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.utils import MM
 
     if any(o.unit is None for o in flashes):

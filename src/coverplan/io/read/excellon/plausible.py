@@ -69,6 +69,7 @@ def overlap_fraction(xy, diameters) -> float:
     board of real drill files stays well below one half; read 10x too small,
     nearly every hole overlaps its neighbour.
     """
+    # lazy: scipy loads only where its trees or solvers are needed
     from scipy.spatial import cKDTree
 
     xy = np.asarray(xy, dtype=np.float64)

@@ -33,6 +33,7 @@ from coverplan.io.read.excellon.settings import (
     _stated_units,
     parse_number_format,
 )
+from coverplan.io.read.pointset import PointSet
 
 __all__ = ["read_excellon_text"]
 
@@ -81,8 +82,6 @@ def read_excellon_text(
         has no holes, or its reading is implausible (with the overrides that
         read it plausibly, when some do).
     """
-    from coverplan.io.read.pointset import PointSet
-
     path = Path(path)
     u = _norm_units(units)
     z = _norm_zeros(zeros)

@@ -28,6 +28,7 @@ __all__ = ["slot_hits", "slot_pitch"]
 
 def _count_routs(objects) -> int:
     """Number of routed slots: chains of connected Line/Arc objects."""
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.graphic_objects import Flash
 
     n = 0
@@ -155,6 +156,7 @@ def _read_routs(path, pre: _Pre, parser) -> _Routs:
     refused (or left out with ``pre.skip_routes``); so is one whose tool has
     no diameter.
     """
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.graphic_objects import Arc, Flash, Line
     from gerbonara.utils import MM
 

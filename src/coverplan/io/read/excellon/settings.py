@@ -122,6 +122,7 @@ def _tracked_settings(base, forced: dict):
     ``_implicit`` is set by the parser's warning about gerbonara's implicit
     2.4 format, so an assignment made right after it is known as a guess.
     """
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.cam import FileSettings
 
     class _Tracked(FileSettings):
@@ -165,6 +166,7 @@ class _Side:
 
 
 def _side_settings(path: Path) -> _Side:
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.excellon import parse_allegro_logfile, parse_allegro_ncparam
 
     side = _Side()
@@ -212,6 +214,7 @@ def _setting_sources(forced: dict, log: dict, side: _Side) -> dict:
 
 def _allegro_default_applies(sources: dict, parser) -> bool:
     """An Allegro file in inch with fixed-width coordinates read with gerbonara's implicit 2.4 format."""
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.utils import Inch
 
     st = parser.settings
@@ -224,6 +227,7 @@ def _allegro_default_applies(sources: dict, parser) -> bool:
 
 
 def _unit_obj(name):
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.utils import MM, Inch
 
     return MM if name == "mm" else Inch
@@ -231,6 +235,7 @@ def _unit_obj(name):
 
 def _stated_units(pre: _Pre, side: _Side) -> str | None:
     """The units the file (or its side file) states, read from the text."""
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.utils import MM, Inch
 
     if side.base is not None and side.base.unit in (MM, Inch):

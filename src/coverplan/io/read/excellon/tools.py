@@ -29,6 +29,7 @@ def _tool_table(pre: _Pre, side: _Side, parser, flashes) -> tuple[list, np.ndarr
     diameter in mm and whether it is plated (from the file, an Allegro
     tool comment or a KiCad file function), or None.
     """
+    # lazy: gerbonara loads only for Excellon files
     from gerbonara.utils import MM
 
     number_of = {}
