@@ -210,6 +210,7 @@ def test_bad_slots_are_refused_at_the_door_in_one_line(slots, says):
 def test_the_plan_that_solve_returns_is_checked_after_the_slots(monkeypatch):
     """A slot stage that broke a run would not get its plan out of solve: the contract check comes last."""
     import coverplan.order.slots as S
+    import coverplan.planner.stages as stages
 
     real = S.with_slot_runs
 
@@ -221,6 +222,6 @@ def test_the_plan_that_solve_returns_is_checked_after_the_slots(monkeypatch):
         p.positions[[0, -1]] = p.positions[[-1, 0]]
         return p
 
-    monkeypatch.setattr(S, "with_slot_runs", broken)
+    monkeypatch.setattr(stages, "with_slot_runs", broken)
     with pytest.raises(RuntimeError, match="invalid plan"):
         solve(board_with_slots(n_holes=20), time_limit=2, tools="merge")

@@ -35,9 +35,10 @@ import numpy as np
 from coverplan.io import PointSet
 from coverplan.jit.compile import njit
 from coverplan.machine import Machine, quantise
-from coverplan.metrics import closed_travel, gain
+from coverplan.metrics import closed_travel
 from coverplan.order.idle import _cheb, _place_idle, tuple_positions
 from coverplan.plan import PassRecord, Plan
+from coverplan.plan.sequence import with_sequence
 
 __all__ = [
     "split_off_slots",
@@ -323,7 +324,7 @@ def split_off_slots(ps, passes):
     return sub, sub_passes, keep
 
 
-def with_slot_runs(ps, machine: Machine, passes, others, keep):
+def with_slot_runs(ps, machine: Machine, passes, others, keep, *, weight: float):
     """A new plan of all of ``ps``: the plan ``others`` of the points ``keep`` with each slot's run inserted.
 
     Parameters
@@ -340,6 +341,8 @@ def with_slot_runs(ps, machine: Machine, passes, others, keep):
         there are none; it is not changed.
     keep
         The indices in ``ps`` of the points ``others`` plans.
+    weight
+        ``w`` of Eq. 5, the run's parameter.
 
     Returns
     -------
@@ -363,8 +366,8 @@ def with_slot_runs(ps, machine: Machine, passes, others, keep):
     step_pass = None if full_pass is None else full_pass[steps.max(axis=1)]
     slot_pass = None if full_pass is None else np.array([full_pass[s[0]] for s in slots], dtype=np.int64)
     S, P, SP = insert_slots(steps, p.positions, step_pass, xy, slots, slot_pass, machine)
-    met = replace(p.metrics, steps=int(S.shape[0]), travel=closed_travel(P))
-    changes = {"n_points": n, "steps": S, "positions": P, "slots": slots}
+    met = replace(p.metrics)
+    changes = {"n_points": n, "slots": slots}
     if isinstance(p.input, dict) and p.input.get("points") == len(keep):
         changes["input"] = dict(p.input, points=n)
     if full_pass is not None:
@@ -383,10 +386,7 @@ def with_slot_runs(ps, machine: Machine, passes, others, keep):
         single = _insert_in_order(single, xy, slots, pp[[s[0] for s in slots]], pp)
         met.single_robot_travel = closed_travel(xy[single])
     changes["single_order"] = single
-    if met.single_robot_travel is not None:
-        w = met.weight if met.weight is not None else 0.5
-        met.gain = gain(n, int(S.shape[0]), met.travel, met.single_robot_travel, w)
-    return replace(p, metrics=met, **changes)
+    return with_sequence(p, S, P, full_pass, weight, metrics=met, **changes)
 
 
 def slot_summary_rows(plan) -> list[tuple[str, str]]:

@@ -317,7 +317,7 @@ def slot_free_run(run: Run) -> tuple[Run | None, np.ndarray]:
 def slot_stage(run: Run, others: Plan | None, keep: np.ndarray) -> Plan:
     """A new plan of all of ``run``'s points: ``others`` (the plan of the points ``keep``, in no slot)
     with each slot's hits inserted as one head's run (see :mod:`coverplan.order.slots`)."""
-    return with_slot_runs(run.ps, run.machine, _run_passes(run), others, keep)
+    return with_slot_runs(run.ps, run.machine, _run_passes(run), others, keep, weight=run.params.weight)
 
 
 def contract_stage(run: Run, p: Plan) -> Plan:
