@@ -118,16 +118,16 @@ def test_the_estimate_that_does_not_fit_its_clock_is_left_out_with_a_note(clock)
 
 def test_a_split_cut_short_by_the_clock_leaves_the_estimate_out(monkeypatch):
     # a split that returns without proving its pairs the most (the clock ended its matching) is no estimate
-    import coverplan.split as split_module
+    import coverplan.planner.report as report_module
 
-    real = split_module.split
+    real = report_module.split
 
     def cut_short(*args, **kwargs):
         s = real(*args, **kwargs)
         s.certified = False
         return s
 
-    monkeypatch.setattr(split_module, "split", cut_short)
+    monkeypatch.setattr(report_module, "split", cut_short)  # where the report stage calls it
     plan, xy = narrow_plan()
     rep = job_report(plan, xy)
     assert not any(w.startswith("a 2 x 1 panel") for w in rep.why)
