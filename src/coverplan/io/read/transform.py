@@ -369,15 +369,18 @@ def read_fiducials(path) -> np.ndarray:
     return np.array(rows, dtype=np.float64)
 
 
+def _parts(value) -> tuple[list, bool]:
+    """The comma-separated fields of ``value`` (text), or its items (a pair), and whether it was text."""
+    if isinstance(value, str):
+        return [s.strip() for s in value.split(",")], True
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return list(np.ravel(np.asarray(value, dtype=object))), False
+    return [value], False
+
+
 def parse_scale_ppm(value) -> tuple[float, float]:
     """``"SX"`` / ``"SX,SY"`` / a number / a pair as ``(sx, sy)`` parts per million."""
-    text = isinstance(value, str)
-    if text:
-        parts = [s.strip() for s in value.split(",")]
-    elif isinstance(value, (list, tuple, np.ndarray)):
-        parts = list(np.ravel(np.asarray(value, dtype=object)))
-    else:
-        parts = [value]
+    parts, text = _parts(value)
     if len(parts) == 1:
         parts = parts * 2
     if len(parts) != 2:
@@ -388,13 +391,7 @@ def parse_scale_ppm(value) -> tuple[float, float]:
 
 def parse_offset(value) -> tuple[float, float]:
     """``"DX,DY"`` / a pair as ``(dx, dy)`` mm."""
-    text = isinstance(value, str)
-    if text:
-        parts = [s.strip() for s in value.split(",")]
-    elif isinstance(value, (list, tuple, np.ndarray)):
-        parts = list(np.ravel(np.asarray(value, dtype=object)))
-    else:
-        parts = [value]
+    parts, text = _parts(value)
     if len(parts) != 2:
         raise InputError(f"offset must be DX,DY (mm), got {value!r}")
     dx, dy = (_finite("offset", v, text=text) for v in parts)
