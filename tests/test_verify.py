@@ -64,7 +64,8 @@ def test_a_plan_of_two_files_and_a_transform_is_verified_on_both_files_mapped(tm
     v = verify_plan([a, b], plan)  # both files read again and mapped by the recorded transform
     assert v.problems == [] and v.plan.n_points == 35
     assert np.array_equal(v.points.xy, ps.xy)
-    assert verify_plan([b, a], plan).problems  # the files in another order are other points
+    with pytest.raises(InputError, match="not the input it was planned for"):  # the files in another order
+        verify_plan([b, a], plan)
     d = json.loads(plan.read_text())
     del d["input"]["transform"]
     plan.write_text(json.dumps(d))

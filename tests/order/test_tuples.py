@@ -100,7 +100,7 @@ def test_first_tour_on_segments_gets_the_larger_kick_budget(threads, determinist
 
     def recorded(coords, **kw):
         budgets.append((coords.shape[0], kw.get("kicks"), kw.get("start") is None))
-        return solve(coords, **kw).plan
+        return solve(coords, **kw)
 
     monkeypatch.setattr(order_mod, "solve", recorded)
     points, tuples = _pairs_and_singletons(2500, 40, seed=4)

@@ -27,6 +27,11 @@ def _cli(*args):
     return subprocess.run([sys.executable, "-m", "coverplan", *map(str, args)], capture_output=True, text=True)
 
 
+def _tool_changes(program) -> int:
+    """The program's tool changes: its ``T<n> M6`` lines (the handshake's M62-M68 words are not M6)."""
+    return sum(line.endswith(" M6") for line in program.read_text().splitlines())
+
+
 def _said(text: str) -> str:
     """The summary table's text with its borders and line wrapping taken out."""
     return " ".join(text.replace("│", " ").split())
@@ -146,7 +151,7 @@ def test_pth_and_npth_of_one_board_are_one_plan_and_one_program(pth_npth):
     file_of = np.where(np.arange(len(xy)) < len(pth), 0, 1)
     step_file = [max(file_of[p] for p in row if p >= 0) for row in steps]
     assert step_file == sorted(step_file) and min(file_of[p] for p in steps[-1] if p >= 0) == 1
-    assert prog.read_text().count("M6") == len(pth.tools) + len(npth.tools)  # one program, every tool
+    assert _tool_changes(prog) == len(pth.tools) + len(npth.tools)  # one program, every tool
     v = _cli("verify", PTH, NPTH, plan)
     assert v.returncode == 0 and v.stdout.startswith("ok"), v.stdout + v.stderr
     v = _cli("verify", PTH, plan)
@@ -161,7 +166,7 @@ def test_merge_files_drills_equal_sizes_of_both_files_together(pth_npth):
     sizes = {round(t["diameter"], 3) for t in pth.tools} | {round(t["diameter"], 3) for t in npth.tools}
     assert len(raw["pass_tools"]) == len(sizes) < len(pth.tools) + len(npth.tools)
     assert raw["input"]["merge_files"] and "merged across the files" in _said(r.stdout)
-    assert prog.read_text().count("M6") == len(sizes)
+    assert _tool_changes(prog) == len(sizes)
     v = _cli("verify", PTH, NPTH, plan)
     assert v.returncode == 0, v.stdout + v.stderr
 

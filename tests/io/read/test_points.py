@@ -243,7 +243,7 @@ def test_atomic_write_failure_keeps_old_file(tmp_path, monkeypatch):
         raise PermissionError(13, "Permission denied")
 
     monkeypatch.setattr(os, "replace", boom)
-    with pytest.raises(InputError, match="permission denied"):
+    with pytest.raises(InputError, match="(?i)permission denied"):
         atomic_write(p, "new content")
     assert p.read_text() == "old content"
     assert _leftovers(tmp_path) == []
