@@ -31,7 +31,7 @@ import numpy as np
 from coverplan.checks import flag
 from coverplan.exceptions import InputError
 from coverplan.io.read.pointset import PointSet, checked_point_set
-from coverplan.io.read.transform import Transform, apply_transform, transform_of
+from coverplan.io.read.transform import Transform
 
 __all__ = [
     "SAME_DIAMETER_MM",
@@ -39,7 +39,6 @@ __all__ = [
     "file_reports",
     "input_record",
     "files_summary",
-    "planned_points",
 ]
 
 #: Drill diameters closer than this (mm) are one size for ``merge_files``.
@@ -197,18 +196,3 @@ def files_summary(inp: dict, pass_tools=None) -> list[tuple[str, str]]:
     if rec is not None:
         rows.append(("transform", Transform.from_dict(rec).describe()))
     return rows
-
-
-def planned_points(plan, points):
-    """The points a plan was made for: ``points`` combined when a list, transformed as the plan records.
-
-    ``solve`` combines a list of point sets and applies ``SolveParams.transform``; writing the outputs of
-    its plan with the same ``points`` goes through here, so that the programs are in the plan's (machine)
-    coordinates.  A point set that carries a transform already is used as it is.
-    """
-    if isinstance(points, (list, tuple)) and points and all(isinstance(p, PointSet) for p in points):
-        points = combine(points, merge_files=bool((getattr(plan, "input", None) or {}).get("merge_files")))
-    t = transform_of(getattr(plan, "input", None) or {})
-    if t is not None and isinstance(points, PointSet) and (points.meta or {}).get("transform") is None:
-        points = apply_transform(points, t)
-    return points
