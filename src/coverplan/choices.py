@@ -58,6 +58,13 @@ class Objective:
         ``coverplan sweep`` offers it.
     help
         One line for ``--help``.
+    step_worth
+        ``step_worth(n_points, steps, travel, single_travel, weight)``: the
+        travel (mm) one step fewer is worth on it, at a plan of ``steps`` steps
+        and ``travel`` mm (``single_travel`` the single head's, or None); the
+        stages that trade steps for travel read it (the drilled slots' idle
+        heads taking lone points).  Default 0: a step fewer counts only
+        without more travel.
     """
 
     search: str
@@ -66,6 +73,7 @@ class Objective:
     needs_kinematics: bool = False
     in_sweep: bool = True
     help: str = ""
+    step_worth: Callable = lambda n_points, steps, travel, single_travel, weight: 0.0
 
 
 def _gain_key(plan, seconds) -> tuple:
@@ -73,11 +81,23 @@ def _gain_key(plan, seconds) -> tuple:
     return (-(g if g is not None else math.inf),)
 
 
+def _gain_step_worth(n_points, steps, travel, single_travel, weight) -> float:
+    """Eq. 5 at the margin: one step fewer raises ``w N / T^2``, one mm more lowers ``(1 - w) Tt(1) / Tt(K)^2``."""
+    if weight >= 1.0 or single_travel is None or not travel or not single_travel:
+        return math.inf
+    if weight <= 0.0:
+        return 0.0
+    per_step = weight * n_points / max(steps, 1) ** 2
+    per_mm = (1.0 - weight) * single_travel / travel**2
+    return per_step / per_mm
+
+
 OBJECTIVES: dict[str, Objective] = {
     "travel": Objective(
         search="steps-then-travel",
         key=lambda plan, seconds: (plan.n_steps, plan.travel),
         help="fewest steps, then the least closed travel (mm)",
+        step_worth=lambda n_points, steps, travel, single_travel, weight: math.inf,
     ),
     "gain": Objective(
         search="gain",
@@ -85,6 +105,7 @@ OBJECTIVES: dict[str, Objective] = {
         needs_baseline=True,
         in_sweep=False,
         help="the largest gain of Eq. 5 with --weight (steps traded for travel)",
+        step_worth=_gain_step_worth,
     ),
     "time": Objective(
         search="time",

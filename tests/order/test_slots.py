@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from conftest import assert_valid_plan, contract_problems
 
+from coverplan.clock import Clock
 from coverplan.io import PointSet
 from coverplan.io.read.excellon import slot_hits
 from coverplan.machine import Machine
@@ -183,6 +184,162 @@ def test_many_slots_close_together_keep_their_runs():
             assert paired >= 12  # the slots 100 mm apart are drilled side by side
 
 
+# ---------------------------------------------------------------- near-linear: neighbours instead of every gap
+
+
+def _random_slots(n, seed, holes=0, width=250.0, height=80.0):
+    """``n`` short random slots (1 mm drill, 1-4 mm, across or along) and ``holes`` holes, one tool."""
+    rng = np.random.default_rng(seed)
+    xy = [np.column_stack([rng.uniform(0, width, holes), rng.uniform(0, height, holes)])]
+    slots, start = [], holes
+    for i in range(n):
+        a = rng.uniform(0, [width, height])
+        b = a + (rng.uniform(1, 4), 0.0) if i % 2 else a + (0.0, rng.uniform(1, 4))
+        h = slot_hits([a, b], 1.0, 0.01)
+        xy.append(h)
+        slots.append(list(range(start, start + len(h))))
+        start += len(h)
+    return PointSet(xy=np.vstack(xy), tool=np.zeros(start, dtype=np.int64), tools=[], fmt="excellon", slots=slots)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_pairs_are_feasible_and_no_two_lone_slots_could_pair(seed):
+    """Every pair is a step of the machine at each hit (its own predicate, as the oracle); among the slots left
+    alone no two could be drilled side by side (on small sets the neighbours tried are all the slots)."""
+    m = Machine(heads=2, s_min=60)
+    ps = _random_slots(24, seed)
+    runs = pair_slots(ps.xy, ps.slots, None, m)
+    lone = [r[0] for r in runs if len(r) == 1]
+    for r in runs:
+        if len(r) == 4:
+            left, right = r[2], r[3]
+            for a, b in zip(left, right, strict=False):
+                assert m.feasible_tuple(ps.xy[[a, b]])
+    for i in lone:
+        for j in lone:
+            if i == j:
+                continue
+            for left in (ps.slots[i], ps.slots[i][::-1]):
+                for right in (ps.slots[j], ps.slots[j][::-1]):
+                    n = min(len(left), len(right))
+                    assert not all(m.feasible_tuple(ps.xy[[left[t], right[t]]]) for t in range(n)), (i, j)
+
+
+@pytest.mark.parametrize("k, holes", [(1, 200), (2, 300), (2, 0), (3, 200)])
+def test_the_gap_of_the_neighbours_is_the_cheapest_of_all_gaps(k, holes):
+    """Run after run, the gap found beside the nearest elements costs what the cheapest of every gap of the tour
+    costs (an exhaustive search with the same prices), within 5 % in all."""
+    from coverplan.order import _slot_kernels as kern
+    from coverplan.order import slots as S
+
+    m = Machine(heads=k)
+    ps = _random_slots(60, k + holes, holes=holes)
+    keep = np.arange(holes)
+    if holes:
+        sub = PointSet(xy=ps.xy[keep], tool=np.zeros(holes, dtype=np.int64), tools=[])
+        base = solve(sub, m, time_limit=2, search="none").plan
+        steps, pos = base.steps, np.ascontiguousarray(base.positions)
+    else:
+        steps, pos = np.zeros((0, k), dtype=np.int64), np.zeros((0, 2 * k))
+    runs = S._Runs(ps.slots, None)
+    runs.paired(*S._pairs(ps.xy, runs, m, None)) if k >= 2 else runs.alone()
+    tour = S._Tour(ps.xy, runs, steps, pos, np.zeros(steps.shape[0], dtype=np.int64), m)
+    js = tour.open_pass(0)
+    rows = (np.empty(2 * k), np.empty(2 * k), np.empty(k, dtype=np.bool_), np.empty(2 * k))
+    nxt, ends = tour.tour[0], tour.tour[2]
+    found_total = best_total = 0.0
+    for i, j in enumerate(js.tolist()):
+        if ends[0] >= 0:
+            found, a, _, _ = kern._cheapest(
+                j, False, tour.run, tour.els, tour.tour, tour.grid, rows, np.empty(16, np.int64), np.empty(16)
+            )
+            best, e = np.inf, ends[0]
+            while True:
+                for c in range(k - runs.table[j, 0] + 1):
+                    for d in range(2):
+                        best = min(best, kern._gap_cost(e, nxt[e], j, c, d, rows, tour.run, tour.els))
+                e = nxt[e]
+                if e == ends[0]:
+                    break
+            assert found >= best - 1e-9
+            if a >= 0:
+                found_total += found
+                best_total += best
+        tour.insert(js, i, i + 1, False)
+    assert found_total <= best_total + 0.05 * abs(best_total) + 1e-6
+
+
+@pytest.mark.parametrize("clock", ["deadline passed", "stopped"])
+def test_with_the_time_up_every_slot_still_gets_its_run(clock):
+    """The quick rule: no pairs, no idle heads moved, yet every slot in consecutive steps of one head."""
+    m = Machine(heads=2)
+    ps = _random_slots(40, 7, holes=100)
+    base = solve(PointSet(xy=ps.xy[:100], tool=np.zeros(100, dtype=np.int64), tools=[]), m, time_limit=1).plan
+    c = Clock(deadline=0.0) if clock == "deadline passed" else Clock(stop=lambda: True)
+    s, pos, _ = insert_slots(base.steps, base.positions, None, ps.xy, ps.slots, None, m, clock=c)
+    d = {
+        "format": "coverplan-plan/1",
+        "machine": m.to_dict(),
+        "n_points": len(ps),
+        "steps": s.tolist(),
+        "positions": pos.tolist(),
+        "metrics": {"steps": len(s), "travel": float(np.abs(pos - np.roll(pos, -1, axis=0)).max(axis=1).sum())},
+        "slots": ps.slots,
+    }
+    assert_valid_plan(ps.xy, d)
+    assert len(s) == base.n_steps + sum(len(x) for x in ps.slots)  # the quick rule pairs none
+
+
+def test_a_lone_slots_idle_head_works_the_lone_holes_beside_it():
+    """A slot on the left and holes 96 mm to its right, each in a step of its own: the other head drills them
+    in the slot's steps, the slot's hits still consecutive on its head and in order."""
+    m = Machine(heads=2)
+    hits = slot_hits([(10.0, 10.0), (10.0, 12.0)], 1.0, 0.01)  # 12 hits along y
+    holes = np.column_stack([np.full(5, 106.0), 10.0 + 0.4 * np.arange(5)])
+    far = 5 + len(hits)  # and a hole on the left, far away: it pairs with none
+    xy = np.vstack([holes, hits, [[10.0, 60.0]]])
+    slot = list(range(5, far))
+    steps = np.array([[-1, 0], [-1, 1], [-1, 2], [-1, 3], [-1, 4], [far, -1]], dtype=np.int64)
+    pos = np.zeros((len(steps), 4))
+    for t, r in enumerate(steps):  # the busy head at its point, the other 96 mm beside it
+        busy = int(np.argmax(r >= 0))
+        pos[t, 2 * busy : 2 * busy + 2] = xy[r[busy]]
+        pos[t, 2 * (1 - busy)] = xy[r[busy], 0] + (96.0 if busy == 0 else -96.0)
+        pos[t, 2 * (1 - busy) + 1] = xy[r[busy], 1]
+    s0, p0, _ = insert_slots(steps, pos, None, xy, [slot], None, m, fill=False)
+    s1, p1, _ = insert_slots(steps, pos, None, xy, [slot], None, m)
+    assert len(s1) == len(s0) - 5  # each hole joined a step of the slot
+    d = {
+        "format": "coverplan-plan/1",
+        "machine": m.to_dict(),
+        "n_points": len(xy),
+        "steps": s1.tolist(),
+        "positions": p1.tolist(),
+        "metrics": {"steps": len(s1), "travel": float(np.abs(p1 - np.roll(p1, -1, axis=0)).max(axis=1).sum())},
+        "slots": [slot],
+    }
+    assert_valid_plan(xy, d)
+    rows = [t for t, r in enumerate(s1) if r[0] in slot]
+    assert [int(s1[t, 0]) for t in rows] in (slot, slot[::-1]) and np.all(np.diff(rows) == 1)
+    assert sorted(int(s1[t, 1]) for t in rows if s1[t, 1] >= 0) == [0, 1, 2, 3, 4]
+
+
+def test_idle_heads_take_no_point_that_adds_travel_when_a_step_is_worth_nothing():
+    m = Machine(heads=3, s_min=40)
+    ps = _random_slots(30, 11, holes=150)
+    sub = PointSet(xy=ps.xy[:150], tool=np.zeros(150, dtype=np.int64), tools=[])
+    base = solve(sub, m, time_limit=1, search="none").plan
+
+    def travel(p):
+        return float(np.abs(p - np.roll(p, -1, axis=0)).max(axis=1).sum())
+
+    s0, p0, _ = insert_slots(base.steps, base.positions, None, ps.xy, ps.slots, None, m, fill=False)
+    s1, p1, _ = insert_slots(base.steps, base.positions, None, ps.xy, ps.slots, None, m, worth=0.0)
+    s2, p2, _ = insert_slots(base.steps, base.positions, None, ps.xy, ps.slots, None, m)
+    assert len(s1) <= len(s0) and travel(p1) <= travel(p0) + 1e-6
+    assert len(s2) <= len(s1)
+
+
 # ---------------------------------------------------------------- the door and the check of the returned plan
 
 
@@ -225,3 +382,14 @@ def test_the_plan_that_solve_returns_is_checked_after_the_slots(monkeypatch):
     monkeypatch.setattr(stages, "with_slot_runs", broken)
     with pytest.raises(RuntimeError, match="invalid plan"):
         solve(board_with_slots(n_holes=20), time_limit=2, tools="merge")
+
+
+def test_the_single_head_order_drills_each_slot_in_a_row():
+    ps = board_with_slots()
+    p = solve(ps, time_limit=5, baseline=True).plan
+    where = np.empty(len(ps), dtype=np.int64)
+    where[p.single_order] = np.arange(len(ps))
+    for s in ps.slots:
+        d = np.diff(where[s])
+        assert np.all(d == 1) or np.all(d == -1)
+    assert list(p.passes[0].__dict__) and [int(v) for v in ps.tool[p.single_order]] == sorted(ps.tool.tolist())

@@ -29,6 +29,7 @@ def test_every_fixed_share_is_in_the_table_with_its_reason():
         "baseline": 1.0,
         "planning_before_report": 0.9,
         "report_seconds": 10.0,
+        "slots": 0.3,
         "reserve_cap": 0.25,
     }
     assert all(len(s.why) > 20 and s.of in KINDS for s in SHARES.values())

@@ -135,6 +135,68 @@ def test_signal_before_any_plan_writes_nothing(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["points.fifo"]
 
 
+#: the command line, with a mark (a file) made as the slot stage starts
+_MARK_SLOT_STAGE = """
+import sys
+import coverplan.planner.flows as flows
+real, mark = flows.slot_stage, sys.argv[1]
+def marked(*a, **kw):
+    open(mark, "w").close()
+    return real(*a, **kw)
+flows.slot_stage = marked
+sys.argv = ["coverplan"] + sys.argv[2:]
+from coverplan.cli.entry import main
+main()
+"""
+
+
+@pytest.fixture(scope="module")
+def slot_board(tmp_path_factory):
+    """An Excellon file of 3000 G85 slots (1 mm, 2-4 mm long) and 2000 holes: about 10^5 hits at a 0.002 mm cusp."""
+    rng = np.random.default_rng(15)
+    lines = ["M48", "METRIC,TZ", "T1C1.000", "%", "G90", "G05", "T1"]
+    lines += [f"X{x:.3f}Y{y:.3f}" for x, y in rng.uniform(2, [448, 298], (2000, 2))]
+    for (x, y), n, along in zip(
+        rng.uniform(5, [440, 290], (3000, 2)), rng.uniform(2, 4, 3000), rng.random(3000) < 0.5, strict=True
+    ):
+        lines.append(f"X{x:.3f}Y{y:.3f}G85X{x + n * along:.3f}Y{y + n * (not along):.3f}")
+    path = tmp_path_factory.mktemp("slots") / "slots.drl"
+    path.write_text("\n".join(lines + ["M30"]) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("signals", [1, 2])
+def test_a_signal_in_the_slot_stage(tmp_path, slot_board, signals):
+    """One signal while the slots go in: every slot goes in by the quick rule, the plan is written, marked, exit
+    130; a second one aborts: exit 130, no plan, no internal error (a signal inside a compiled kernel's call)."""
+    mark, out, pts = tmp_path / "mark", tmp_path / "plan.json", tmp_path / "points.csv"
+    args = ["plan", slot_board, "-o", out, "--points-out", pts, "--slot-cusp", "0.002", "-q"]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _MARK_SLOT_STAGE, str(mark), *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    waited = time.perf_counter()
+    while not mark.exists() and proc.poll() is None and time.perf_counter() - waited < 600:
+        time.sleep(0.005)
+    assert mark.exists(), proc.communicate()[1][-500:]
+    proc.send_signal(signal.SIGINT)
+    if signals == 2:
+        time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "internal error" not in err, err
+    if signals == 1:
+        assert json.loads(out.read_text())["interrupted"] is True
+        v = subprocess.run([sys.executable, str(VERIFY_SCRIPT), str(pts), str(out)], capture_output=True, text=True)
+        assert v.returncode == 0, v.stdout
+    else:
+        assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name not in ("mark", "plan.json", "points.csv")]
+
+
 @pytest.mark.parametrize("delay", [0.15, 0.4, 0.8, 1.5])
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_while_starting_up_is_exit_130_without_a_traceback(tmp_path, delay, sig):

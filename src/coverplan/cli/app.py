@@ -72,8 +72,22 @@ class _Group(click.Group):
             click.echo("coverplan: error: out of memory (see --max-memory)", err=True)
             sys.exit(1)
         except Exception as e:  # noqa: BLE001 - never a traceback for the user
+            if _caused_by_interrupt(e):  # a signal's KeyboardInterrupt raised inside a compiled kernel's call
+                exit_interrupted()
             click.echo(f"coverplan: internal error: {type(e).__name__}: {short(e)}", err=True)
             sys.exit(1)
+
+
+def _caused_by_interrupt(e: BaseException) -> bool:
+    """``e`` was raised because of a KeyboardInterrupt (its cause or context, e.g. numba's SystemError "returned a
+    result with an exception set" when a signal handler raised during a kernel's call)."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
 
 
 def _positive_seconds(ctx, param, value):

@@ -138,6 +138,13 @@ SHARES: dict[str, Share] = {
         "finish in that time leaves the estimate out of the report",
         of="seconds",
     ),
+    "slots": Share(
+        0.3,
+        "with drilled slots: the slot stage after the flow (pairs, insertion, idle heads taking lone points) has "
+        "this part of the limit times the slots' share of the points (at least a tenth of it), the flow of the "
+        "other points the rest; what is still to do when it is spent goes in by the quick rule",
+        of="fraction",
+    ),
     "reserve_cap": Share(
         0.25,
         "the reserve for the plan's assembly (RESERVE_S_PER_POINT per point, at the run's pace) is at most this "

@@ -119,11 +119,16 @@ def with_slots(run: Run, flow, budget: Budget) -> Plan:
     unchecked.
 
     Without slots, the flow's plan.  With them, the flow plans the points in
-    no slot and each slot's hits go in as one head's run
-    (:func:`~coverplan.planner.stages.slot_stage`).
+    no slot within the limit less the ``slots`` share (times the slots' part
+    of the points), and each slot's hits go in as one head's run
+    (:func:`~coverplan.planner.stages.slot_stage`) until the limit less the
+    reserve for the plan's assembly and check.
     """
     if not run.ps.slots:
         return contract_stage(run, flow(run, budget))
     others, keep = slot_free_run(run)
-    p = slot_stage(run, None if others is None else flow(others, budget.with_points(others.n)), keep)
-    return contract_stage(run, p)
+    # the slot stage's share, by the slots' part of the points; it ends where the reserve for the whole plan's
+    # assembly begins, the flow of the other points before it
+    part = budget.share("slots") * max(0.1, (run.n - keep.size) / run.n)
+    p = None if others is None else flow(others, budget.part(weight=1.0 - part).with_points(others.n))
+    return contract_stage(run, slot_stage(run, p, keep, budget.clock(keep=budget.reserve())))

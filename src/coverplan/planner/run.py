@@ -51,7 +51,8 @@ def tool_passes(ps, mode: str = "passes") -> tuple[np.ndarray | None, list[str] 
 
     order = sorted(used.tolist(), key=key)
     rank = {t: r for r, t in enumerate(order)}
-    passes = np.array([rank[int(t)] for t in ps.tool], dtype=np.int64)
+    of_used = np.array([rank[int(t)] for t in used.tolist()], dtype=np.int64)  # ``used`` is sorted
+    passes = of_used[np.searchsorted(used, ps.tool)]
     names = [tool_label(by_index.get(int(t), {}), int(t)) for t in order]
     return passes, names
 

@@ -19,6 +19,7 @@ name of its share (:data:`~coverplan.planner.budget.SHARES`).
 
 from __future__ import annotations
 
+import math
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
@@ -314,10 +315,40 @@ def slot_free_run(run: Run) -> tuple[Run | None, np.ndarray]:
     return replace(run, ps=replace(sub, xy=xy), xy=xy, passes=passes, several_passes=several), keep
 
 
-def slot_stage(run: Run, others: Plan | None, keep: np.ndarray) -> Plan:
+def slot_stage(run: Run, others: Plan | None, keep: np.ndarray, clock) -> Plan:
     """A new plan of all of ``run``'s points: ``others`` (the plan of the points ``keep``, in no slot)
-    with each slot's hits inserted as one head's run (see :mod:`coverplan.order.slots`)."""
-    return with_slot_runs(run.ps, run.machine, _run_passes(run), others, keep, weight=run.params.weight)
+    with each slot's hits inserted as one head's run (see :mod:`coverplan.order.slots`).
+
+    ``clock`` (:class:`~coverplan.clock.Clock`): the stage's deadline and
+    the stop; past it, or once stopped, what is left goes in by the quick rule
+    (the plan is complete either way; a stop marks it ``interrupted``).  Idle
+    heads in a run's steps take lone points when the travel that adds is at
+    most what a step is worth on the run's objective.  Its seconds are the
+    plan's ``slots`` timing.
+    """
+    t0 = time.perf_counter()
+    worth = math.inf
+    if others is not None:
+        m = others.metrics
+        worth = run.objective.step_worth(
+            run.n, others.n_steps, others.travel, m.single_robot_travel, float(run.params.weight)
+        )
+    p = with_slot_runs(
+        run.ps,
+        run.machine,
+        _run_passes(run),
+        others,
+        keep,
+        float(run.params.weight),
+        clock=clock,
+        worth=worth,
+        baseline=run.params.wants_baseline,
+        progress=None if run.progress is None else (lambda f: run.progress("slots", f)),
+    )
+    p.timings = {**p.timings, "slots": time.perf_counter() - t0}
+    if clock.stopped():
+        p.interrupted = True
+    return p
 
 
 def contract_stage(run: Run, p: Plan) -> Plan:
