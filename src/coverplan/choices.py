@@ -184,7 +184,7 @@ INPUT_FORMATS: dict[str, InputFormat] = {
         "Excellon drill file",
         "Excellon",
         ".io.read.excellon:read_excellon_text",
-        options=("units", "number_format", "zeros", "slot_cusp", "skip_routes"),
+        options=("units", "number_format", "zeros", "slot_cusp", "skip_routes", "limits"),
         lenient_text=True,
     ),
 }
@@ -198,7 +198,8 @@ READ_OPTIONS: dict[str, str] = {
     "units": "Excellon: units (mm or inch) for files that don't say.",
     "number_format": "Excellon: integer and decimal digits, e.g. 2.5, for files that don't say.",
     "zeros": "Excellon: which zeros (leading or trailing) the file suppresses, for files that don't say.",
-    "slot_cusp": "Excellon: cusp height in mm that spaces the hits of a drilled slot (default 0.01 mm).",
+    "slot_cusp": "Excellon: cusp height in mm that spaces the hits of a drilled slot (default 0.01 mm, at least"
+    " 1e-6 mm; a slot of more than 100000 hits is refused).",
     "skip_routes": "Excellon: leave out routs that cannot be drilled as hits (arcs) instead of refusing the file;"
     " the plan's input.left_out records them.",
 }

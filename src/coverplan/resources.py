@@ -12,6 +12,8 @@ from coverplan.exceptions import InputError
 
 __all__ = [
     "MAX_COORD",
+    "MAX_SLOT_HITS",
+    "MIN_SLOT_CUSP",
     "MEMORY_BASE_MB",
     "MEMORY_PER_POINT_BYTES",
     "available_memory_mb",
@@ -21,6 +23,12 @@ __all__ = [
 ]
 
 MAX_COORD = 1.0e9  # mm; |coordinate| above this is refused at the door
+
+#: The finest cusp height (mm) of a drilled slot's hits: below it the hits are closer than a drill is placed
+#: (a 0.05 mm drill at 1e-6 mm steps 0.45 µm, a 1 mm drill 2 µm), and the count of hits grows past any use.
+MIN_SLOT_CUSP = 1e-6
+#: The most hits of one slot (a 1 mm drill at the floor cusp: a 200 mm slot; at the default 0.01 mm: 20 m).
+MAX_SLOT_HITS = 100_000
 
 # Peak memory model, calibrated on benchmarks/bench_scale.py runs (see RESULTS.md): a fixed part
 # (interpreter, numpy, numba and the compiled kernels) and bytes per point, growing with K

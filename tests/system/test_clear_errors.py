@@ -7,6 +7,8 @@ output written; a few cases must instead plan (exit 0).
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -88,3 +90,44 @@ def test_brackets_in_file_names_are_plain_text(tmp_path, pts):
     r = cli("plan", src, "-o", tmp_path / "p[1].json", "--time-limit", "1")
     assert r.exit_code == 0, r.output
     assert "bad[x].csv" in r.output.replace("\n", "").replace("│", "").replace(" ", "")
+
+
+@pytest.fixture
+def slotted(tmp_path):
+    path = tmp_path / "s.drl"
+    path.write_text(
+        "M48\nMETRIC\nT1C1.0\n%\nG90\nG05\nT1\nX1.0Y1.0\nX10.0Y5.0G85X16.0Y5.0\nX30.0Y5.0G85X30.0Y11.0\n"
+        "X50.0Y5.0G85X50.0Y8.0\nM30\n"
+    )
+    return path
+
+
+@pytest.mark.parametrize("cusp", ["1e-300", "5e-324", "1e-12", "9e-7"])
+def test_a_slot_cusp_below_the_floor_is_refused(tmp_path, slotted, cusp):
+    # below 1e-6 mm the hits were millions (or a division by zero): one line, nothing written
+    r = cli("plan", slotted, "-o", tmp_path / "p.json", "--slot-cusp", cusp)
+    one_error(r, "slot cusp must be at least 1e-06 mm")
+    assert not (tmp_path / "p.json").exists()
+
+
+def test_a_slot_of_too_many_hits_is_refused(tmp_path):
+    path = tmp_path / "long.drl"
+    path.write_text("M48\nMETRIC\nT1C1.0\n%\nG90\nG05\nT1\nX1.0Y1.0\nX10.0Y5.0G85X310.0Y5.0\nM30\n")
+    one_error(cli("plan", path, "-o", tmp_path / "p.json", "--slot-cusp", "1e-6"), "long.drl:9", "more than 100000")
+
+
+def test_the_slots_hits_are_bounded_by_max_memory(tmp_path, slotted):
+    one_error(
+        cli("plan", slotted, "-o", tmp_path / "p.json", "--slot-cusp", "1e-6", "--max-memory", "210"),
+        "hits would be more than",
+        "--slot-cusp",
+    )
+
+
+def test_verify_a_plan_that_records_a_cusp_below_the_floor(tmp_path, slotted):
+    out = tmp_path / "p.json"
+    assert cli("plan", slotted, "-o", out, "-q", "--time-limit", "2").exit_code == 0
+    d = json.loads(out.read_text())
+    d["input"]["slot_cusp"] = 1e-12
+    out.write_text(json.dumps(d))
+    one_error(cli("verify", slotted, out), "slot cusp must be at least")

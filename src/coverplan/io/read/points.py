@@ -31,7 +31,7 @@ from coverplan.io.read.pointset import PointSet
 from coverplan.io.read.text import ReadLimits, _decode, _excerpt, _read_bytes, read_limits
 from coverplan.io.read.transform import Transform, apply_transform
 from coverplan.io.read.tsplib import TSPLIB_2D_TYPES
-from coverplan.resources import MAX_COORD
+from coverplan.resources import MAX_COORD, MIN_SLOT_CUSP
 
 __all__ = [
     "PointSet",
@@ -133,7 +133,9 @@ def _check_read_options(path, **o) -> None:
         if o[name] is not None:
             _finite_positive(name if name == "scale" else "fit width", o[name])
     if o["slot_cusp"] is not None:
-        number("slot cusp (mm)", o["slot_cusp"])
+        # a finer cusp spaces a slot's hits closer than a drill is placed, in numbers of hits no plan can use
+        if number("slot cusp (mm)", o["slot_cusp"]) < MIN_SLOT_CUSP:
+            raise InputError(f"slot cusp must be at least {MIN_SLOT_CUSP:g} mm, got {_excerpt(repr(o['slot_cusp']))}")
     if o["max_points"] is not None:
         whole("max_points", o["max_points"], lo=1)
     if o["limits"] is not None and not isinstance(o["limits"], ReadLimits):

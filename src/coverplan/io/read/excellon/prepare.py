@@ -91,6 +91,8 @@ class _Pre:
     lead0: float = 0.0
     trail0: float = 0.0
     slot_cusp: float = DEFAULT_SLOT_CUSP
+    max_points: int | None = None  # the reading's limit (ReadLimits), which bounds the slots' hits
+    max_points_why: str = ""
     skip_routes: bool = False
     left_out: list = field(default_factory=list)
     hits: dict = field(default_factory=dict)  # tool number -> the H word of its definition (hits allowed)

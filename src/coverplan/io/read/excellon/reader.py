@@ -39,7 +39,7 @@ __all__ = ["read_excellon_text"]
 
 
 def read_excellon_text(
-    path, text: str, *, units=None, number_format=None, zeros=None, slot_cusp=None, skip_routes=False
+    path, text: str, *, units=None, number_format=None, zeros=None, slot_cusp=None, skip_routes=False, limits=None
 ):
     """Read the text of an Excellon file into a PointSet in mm.
 
@@ -62,6 +62,10 @@ def read_excellon_text(
     skip_routes : bool
         Leave out routs that cannot be drilled as hits (arcs) instead of
         refusing the file; ``meta["left_out"]`` says what was left out.
+    limits : coverplan.io.read.text.ReadLimits, optional
+        The reading's limits: the slots' hits are refused (before they are
+        made) past its ``max_points``, and past
+        :data:`~coverplan.resources.MAX_SLOT_HITS` a slot.
 
     Returns
     -------
@@ -99,6 +103,8 @@ def read_excellon_text(
                 f"{path}: tool T{num:02d} allows {h} hits (its H word), more than 10^9: no bit lasts that long"
             )
     pre.slot_cusp = _cusp(slot_cusp)
+    if limits is not None and limits.max_points is not None:
+        pre.max_points, pre.max_points_why = int(limits.max_points), limits.why or "the reading's limit"
     pre.skip_routes = bool(skip_routes)
     _take_out_arcs(path, pre)
     if kind == "route":

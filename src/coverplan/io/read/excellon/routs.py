@@ -21,7 +21,7 @@ import numpy as np
 from coverplan.exceptions import InputError
 from coverplan.io.read.excellon.prepare import DEFAULT_SLOT_CUSP, _Pre
 from coverplan.io.read.excellon.settings import _NoUnits
-from coverplan.resources import MAX_COORD
+from coverplan.resources import MAX_COORD, MAX_SLOT_HITS, MIN_SLOT_CUSP
 
 __all__ = ["slot_hits", "slot_pitch"]
 
@@ -60,12 +60,14 @@ def slot_pitch(diameter: float, cusp: float) -> float:
     return 2.0 * math.sqrt(max(2.0 * r * h - h * h, 0.0))
 
 
-def slot_hits(vertices, diameter: float, cusp: float = DEFAULT_SLOT_CUSP) -> np.ndarray:
+def slot_hits(vertices, diameter: float, cusp: float = DEFAULT_SLOT_CUSP, max_hits: int = MAX_SLOT_HITS) -> np.ndarray:
     """The drilled hits of a slot along the polyline ``vertices`` (mm), in drilling order.
 
     Each straight segment gets a hit at both ends and equally spaced hits in
     between, at most :func:`slot_pitch` apart; segments share their common
-    vertex.  A slot of length 0 is one hit.
+    vertex.  A slot of length 0 is one hit.  ValueError (before any hit is
+    made) for a slot of more than ``max_hits`` hits, or hits that cannot be
+    spaced.
 
     Returns
     -------
@@ -74,6 +76,15 @@ def slot_hits(vertices, diameter: float, cusp: float = DEFAULT_SLOT_CUSP) -> np.
     """
     v = np.asarray(vertices, dtype=np.float64).reshape(-1, 2)
     p = slot_pitch(diameter, cusp)
+    lengths = np.hypot(*(v[1:] - v[:-1]).T) if len(v) > 1 else np.zeros(0)
+    if not (p > 0 and math.isfinite(p)):
+        raise ValueError(f"a {diameter:g} mm drill at a cusp of {cusp:g} mm cannot space hits")
+    count = 1 + sum(max(1, math.ceil(x / p - 1e-9)) for x in lengths.tolist() if x > 1e-9)
+    if count > max_hits:
+        raise ValueError(
+            f"a slot of {float(lengths.sum()):.4g} mm drilled with {diameter:g} mm at a cusp of {cusp:g} mm is "
+            f"{count} hits, more than {max_hits}: give a larger --slot-cusp"
+        )
     out = [v[0]]
     for a, b in zip(v[:-1], v[1:], strict=True):
         length = float(np.hypot(*(b - a)))
@@ -190,6 +201,7 @@ def _read_routs(path, pre: _Pre, parser) -> _Routs:
         return f"{path}:{pre.where[ln - 1]}" if 0 < ln <= len(pre.where) else f"{path}"
 
     xy, carriers, slots, left_out, notes = [], [], [], list(pre.left_out), []
+    start = 0  # the hits so far
     for chain in chains:
         first, ln0 = chain[0]
         tool = first.aperture
@@ -212,10 +224,19 @@ def _read_routs(path, pre: _Pre, parser) -> _Routs:
             )
         verts = [(MM(first.x1, first.unit), MM(first.y1, first.unit))]
         verts += [(MM(o.x2, o.unit), MM(o.y2, o.unit)) for o, _ in chain]
-        hits = slot_hits(verts, dia, pre.slot_cusp)
+        room = MAX_SLOT_HITS if pre.max_points is None else min(MAX_SLOT_HITS, pre.max_points - start)
+        try:
+            hits = slot_hits(verts, dia, pre.slot_cusp, max_hits=max(room, 1))
+        except ValueError as e:
+            if room < MAX_SLOT_HITS and "more than" in str(e):
+                raise InputError(
+                    f"{where(ln0)}: the slots' hits would be more than {pre.max_points} points"
+                    f" ({pre.max_points_why}): give a larger --slot-cusp"
+                ) from None
+            raise InputError(f"{where(ln0)}: {e}") from None
         if not np.isfinite(hits).all() or (np.abs(hits) > MAX_COORD).any():
             raise InputError(f"{where(ln0)}: slot coordinates beyond +-{MAX_COORD:g} mm")
-        start = sum(len(h) for h in xy)
+        start += len(hits)
         xy.append(hits)
         carriers.extend(_Carrier(tool) for _ in range(len(hits)))
         if len(hits) == 1:
@@ -223,19 +244,20 @@ def _read_routs(path, pre: _Pre, parser) -> _Routs:
                 f"{where(ln0)}: a zero-length slot ({label} at {hits[0, 0]:.4f}, {hits[0, 1]:.4f}) is drilled as one hole"
             )
         else:
-            slots.append(list(range(start, start + len(hits))))
+            slots.append(list(range(start - len(hits), start)))
     arr = np.vstack(xy) if xy else np.zeros((0, 2), dtype=np.float64)
     return _Routs(arr, carriers, slots, left_out, notes)
 
 
 def _cusp(value) -> float:
-    """The slot cusp height in mm (default :data:`DEFAULT_SLOT_CUSP`); InputError unless a number > 0."""
+    """The slot cusp height in mm (default :data:`DEFAULT_SLOT_CUSP`); InputError unless a number of at least
+    :data:`~coverplan.resources.MIN_SLOT_CUSP`."""
     if value is None:
         return DEFAULT_SLOT_CUSP
     try:
         h = float(value)
     except (TypeError, ValueError):
         raise InputError(f"slot cusp must be a number of mm, got {value!r}") from None
-    if not math.isfinite(h) or h <= 0:
-        raise InputError(f"slot cusp must be a finite number of mm > 0, got {value!r}")
+    if not math.isfinite(h) or h < MIN_SLOT_CUSP:
+        raise InputError(f"slot cusp must be a finite number of mm >= {MIN_SLOT_CUSP:g}, got {value!r}")
     return h
