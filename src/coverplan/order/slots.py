@@ -14,9 +14,11 @@ freely, so the slots' hits are kept out of them), in three parts:
   :func:`coverplan.machine.row_feasible_q`), are paired greedily: the
   longest slots first, each with the partner of the longest common length,
   then the nearest in y.  The partners tried are the slots nearest to where
-  a neighbouring head stands (``s_min`` to either side; a KD-tree of the
-  slots' midpoints, Chebyshev, x counted at a quarter), 16 to each side.  A
-  pair takes ``max(len)`` steps instead of ``len_a + len_b``.
+  a neighbouring head stands (``s_min`` to either side) and nearest in
+  length: a KD-tree of the slots' midpoints and lengths (Chebyshev; x counted
+  at a tenth, a hit of length as 8 mm), 16 to each side, then 32 for the
+  slots left alone.  A pair takes ``max(len)`` steps instead of
+  ``len_a + len_b``.
 * **insertion** (:func:`insert_slots`): each run (a pair, or a slot on its
   own) goes into the closed tour at the cheapest gap beside the elements of
   its pass nearest to its ends (a grid of the tour's poses per head, the
@@ -75,12 +77,14 @@ __all__ = [
 PAIR_CANDIDATES = 16
 #: x counts at this part of y when the partners nearest to a neighbouring head are looked for.
 PAIR_X_WEIGHT = 0.1
+#: A hit of length counts as this many mm of y then (the longest common length is what a pair saves).
+PAIR_LENGTH_WEIGHT = 8.0
 #: Slots paired, runs inserted and run rows filled between two looks at the clock.
 CHUNK_SLOTS = 512
 CHUNK_RUNS = 512
 CHUNK_ROWS = 8192
 #: Base steps tried for a pair run at each of its ends (nearest on both its heads).
-PAIR_NEAR_STEPS = 8
+PAIR_NEAR_STEPS = 16
 
 
 class _Runs:
@@ -149,7 +153,7 @@ def _pairs(xy: np.ndarray, runs: _Runs, machine: Machine, clock: Clock | None):
     mid_y = np.ascontiguousarray(mid[:, 1])
     for k in (PAIR_CANDIDATES, 2 * PAIR_CANDIDATES):
         active = np.flatnonzero(mate < 0)
-        cand_ptr, cand = _pair_candidates(mid, runs.slot_pass, active, k, float(machine.s_min), s_n)
+        cand_ptr, cand = _pair_candidates(mid, runs.length, runs.slot_pass, active, k, float(machine.s_min), s_n)
         order = active[np.lexsort((active, -runs.length[active]))].astype(np.int64)
         for a in range(0, order.size, CHUNK_SLOTS):
             if _clock_over(clock):
@@ -161,9 +165,10 @@ def _pairs(xy: np.ndarray, runs: _Runs, machine: Machine, clock: Clock | None):
     return mate, rec
 
 
-def _pair_candidates(mid: np.ndarray, slot_pass: np.ndarray, active: np.ndarray, k: int, off: float, s_n: int):
+def _pair_candidates(mid, length, slot_pass, active: np.ndarray, k: int, off: float, s_n: int):
     """Candidate partners (CSR over all ``s_n`` slots) of the ``active`` slots: the ``k`` active slots of their pass
-    nearest to ``off`` mm to either side (a KD-tree of the midpoints, Chebyshev, x at :data:`PAIR_X_WEIGHT`)."""
+    nearest to ``off`` mm to either side and of the nearest length (a KD-tree of the midpoints and the lengths,
+    Chebyshev, x at :data:`PAIR_X_WEIGHT`, a hit at :data:`PAIR_LENGTH_WEIGHT` mm)."""
 
     per = np.zeros(s_n, dtype=np.int64)
     blocks = []
@@ -171,11 +176,12 @@ def _pair_candidates(mid: np.ndarray, slot_pass: np.ndarray, active: np.ndarray,
         idx = active[slot_pass[active] == qp]
         if idx.size < 2:
             continue
-        tree = cKDTree(np.column_stack([PAIR_X_WEIGHT * mid[idx, 0], mid[idx, 1]]))
+        lam = PAIR_LENGTH_WEIGHT * length[idx]
+        tree = cKDTree(np.column_stack([PAIR_X_WEIGHT * mid[idx, 0], mid[idx, 1], lam]))
         kk = min(k, idx.size)
         near = []
         for side in (1.0, -1.0):
-            targets = np.column_stack([PAIR_X_WEIGHT * (mid[idx, 0] + side * off), mid[idx, 1]])
+            targets = np.column_stack([PAIR_X_WEIGHT * (mid[idx, 0] + side * off), mid[idx, 1], lam])
             _, nb = tree.query(targets, k=kk, p=np.inf)
             near.append(idx[np.asarray(nb).reshape(idx.size, kk)])
         blocks.append((idx, np.hstack(near)))
