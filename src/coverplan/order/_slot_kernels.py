@@ -332,6 +332,22 @@ def _gap_cost(a, b, j, c, d, rows, run, els):
 
 
 @njit(cache=True, nogil=True)
+def _add_gaps(gaps, n, el, prv):
+    """The gaps before and after element ``el`` (each by the element it follows) into ``gaps[:n]``, once each."""
+    for side in range(2):
+        a = prv[el] if side == 0 else el
+        seen = False
+        for i in range(n):
+            if gaps[i] == a:
+                seen = True
+                break
+        if not seen:
+            gaps[n] = a
+            n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
 def _cheapest(j, quick, run, els, tour, grid, rows, found, dist):
     """``(cost, a, c, d)``: the cheapest gap after element ``a`` for run ``j`` at head ``c``, direction ``d``, among
     the gaps beside the elements nearest to its ends (``a = -1``: the grids hold none near).
@@ -344,19 +360,14 @@ def _cheapest(j, quick, run, els, tour, grid, rows, found, dist):
     n_rows = runs[j, 7]
     heads = 1 if quick else sep.shape[0] - runs[j, 0] + 1
     want = 1 if quick else 8
+    gaps = np.empty(2 * (near_pairs.shape[2] + 4 * MAX_NEAR), dtype=np.int64)
     best, ba, bc, bd = np.inf, -1, 0, 0
     for c in range(heads):
+        n = 0
         if runs[j, 0] == 2 and not quick:  # a pair: the base steps nearest on both its heads too
             for f in range(near_pairs.shape[2]):
-                el = near_pairs[j, c, f]
-                if el < 0:
-                    continue
-                for side in range(2):
-                    a = prv[el] if side == 0 else el
-                    for d in range(2):
-                        cost = _gap_cost(a, nxt[a], j, c, d, rows, run, els)
-                        if cost < best - 1e-12:
-                            best, ba, bc, bd = cost, a, c, d
+                if near_pairs[j, c, f] >= 0:
+                    n = _add_gaps(gaps, n, near_pairs[j, c, f], prv)
         for probe in range(1 if quick else 2 * runs[j, 0]):
             # each lane's hit (on its head) in the run's first row (end 0) and last row (end 1), where it has one
             lane, end = probe // 2, probe % 2
@@ -366,13 +377,13 @@ def _cheapest(j, quick, run, els, tour, grid, rows, found, dist):
             h = c + lane
             cnt = _near(xy[p, 0], xy[p, 1], want, first[h], nexts[h], ex[h], ey[h], geo[h], gx, gy, found, dist)
             for f in range(cnt):
-                el = codes[found[f]] >> 1
-                for side in range(2):
-                    a = prv[el] if side == 0 else el
-                    for d in range(2):
-                        cost = _gap_cost(a, nxt[a], j, c, d, rows, run, els)
-                        if cost < best - 1e-12:
-                            best, ba, bc, bd = cost, a, c, d
+                n = _add_gaps(gaps, n, codes[found[f]] >> 1, prv)
+        for g in range(n):
+            a = gaps[g]
+            for d in range(2):
+                cost = _gap_cost(a, nxt[a], j, c, d, rows, run, els)
+                if cost < best - 1e-12:
+                    best, ba, bc, bd = cost, a, c, d
     return best, ba, bc, bd
 
 

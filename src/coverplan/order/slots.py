@@ -84,7 +84,7 @@ CHUNK_SLOTS = 512
 CHUNK_RUNS = 512
 CHUNK_ROWS = 8192
 #: Base steps tried for a pair run at each of its ends (nearest on both its heads).
-PAIR_NEAR_STEPS = 16
+PAIR_NEAR_STEPS = 8
 
 
 class _Runs:
