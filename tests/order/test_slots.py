@@ -247,13 +247,12 @@ def test_the_gap_of_the_neighbours_is_the_cheapest_of_all_gaps(k, holes):
     tour = S._Tour(ps.xy, runs, steps, pos, np.zeros(steps.shape[0], dtype=np.int64), m)
     js = tour.open_pass(0)
     rows = (np.empty(2 * k), np.empty(2 * k), np.empty(k, dtype=np.bool_), np.empty(2 * k))
+    scratch = (np.empty(kern.MAX_NEAR, np.int64), np.empty(kern.MAX_NEAR), np.empty(256, np.int64))
     nxt, ends = tour.tour[0], tour.tour[2]
     found_total = best_total = 0.0
     for i, j in enumerate(js.tolist()):
         if ends[0] >= 0:
-            found, a, _, _ = kern._cheapest(
-                j, False, tour.run, tour.els, tour.tour, tour.grid, rows, np.empty(16, np.int64), np.empty(16)
-            )
+            found, a, _, _ = kern._cheapest(j, False, tour.run, tour.els, tour.tour, tour.grid, rows, *scratch)
             best, e = np.inf, ends[0]
             while True:
                 for c in range(k - runs.table[j, 0] + 1):

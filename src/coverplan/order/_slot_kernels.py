@@ -43,6 +43,8 @@ from coverplan.order.idle import _cheb, _place_idle
 
 #: Rings of grid cells searched around a query point at most (the grid holds about one entry a cell).
 MAX_RINGS = 8
+#: Rings searched by the quick rule (past them: after the pass's last run).
+QUICK_RINGS = 2
 #: Entries of the grid kept as a query's nearest at most.
 MAX_NEAR = 16
 
@@ -264,19 +266,19 @@ def _points_grid(xs, ys, geo, gx, gy):
 
 
 @njit(cache=True, nogil=True)
-def _near(px, py, want, first, nexts, ex, ey, geo, gx, gy, found, dist):
+def _near(px, py, want, first, nexts, ex, ey, geo, gx, gy, found, dist, rings=MAX_RINGS):
     """Up to ``want`` entries of one grid nearest to ``(px, py)`` (Chebyshev): their count.
 
     ``found[:count]`` holds the entries, ``dist[:count]`` their distances,
     nearest first.  Rings of cells are searched outwards until the nearest
-    ``want`` are certain or :data:`MAX_RINGS` rings are done.
+    ``want`` are certain or ``rings`` rings (:data:`MAX_RINGS`) are done.
     """
     cs = geo[2]
     cell = _cell(px, py, geo, gx, gy)
     cx = cell // gy
     cy = cell - cx * gy
     count = 0
-    for ring in range(MAX_RINGS + 1):
+    for ring in range(rings + 1):
         if count >= want and dist[count - 1] <= (ring - 1) * cs:
             break
         if ring > gx and ring > gy:
@@ -348,11 +350,12 @@ def _add_gaps(gaps, n, el, prv):
 
 
 @njit(cache=True, nogil=True)
-def _cheapest(j, quick, run, els, tour, grid, rows, found, dist):
+def _cheapest(j, quick, run, els, tour, grid, rows, found, dist, gaps):
     """``(cost, a, c, d)``: the cheapest gap after element ``a`` for run ``j`` at head ``c``, direction ``d``, among
     the gaps beside the elements nearest to its ends (``a = -1``: the grids hold none near).
 
-    ``quick``: the one nearest element of the run's first hit, on the first head that can drill it.
+    ``quick``: the one nearest element of the run's first hit, on the first head that can drill it, within
+    :data:`QUICK_RINGS` rings of cells.  ``gaps``: scratch, at least ``2 * (near_pairs.shape[2] + 4 * MAX_NEAR)``.
     """
     xy, hits, runs, sep, window = run
     nxt, prv = tour[0], tour[1]
@@ -360,7 +363,7 @@ def _cheapest(j, quick, run, els, tour, grid, rows, found, dist):
     n_rows = runs[j, 7]
     heads = 1 if quick else sep.shape[0] - runs[j, 0] + 1
     want = 1 if quick else 8
-    gaps = np.empty(2 * (near_pairs.shape[2] + 4 * MAX_NEAR), dtype=np.int64)
+    rings = QUICK_RINGS if quick else MAX_RINGS
     best, ba, bc, bd = np.inf, -1, 0, 0
     for c in range(heads):
         n = 0
@@ -375,7 +378,7 @@ def _cheapest(j, quick, run, els, tour, grid, rows, found, dist):
             if p < 0:
                 continue
             h = c + lane
-            cnt = _near(xy[p, 0], xy[p, 1], want, first[h], nexts[h], ex[h], ey[h], geo[h], gx, gy, found, dist)
+            cnt = _near(xy[p, 0], xy[p, 1], want, first[h], nexts[h], ex[h], ey[h], geo[h], gx, gy, found, dist, rings)
             for f in range(cnt):
                 n = _add_gaps(gaps, n, codes[found[f]] >> 1, prv)
         for g in range(n):
@@ -470,13 +473,14 @@ def _insert_runs(order, lo, hi, quick, run, els, tour, grid):
     rows = (np.empty(k2), np.empty(k2), np.empty(run[3].shape[0], dtype=np.bool_), np.empty(k2))
     found = np.empty(MAX_NEAR, dtype=np.int64)
     dist = np.empty(MAX_NEAR)
+    gaps = np.empty(2 * (grid[9].shape[2] + 4 * MAX_NEAR), dtype=np.int64)
     ends, anchor = tour[2], tour[4]
     for oi in range(lo, hi):
         j = order[oi]
         if ends[0] < 0:
             _place(j, -1, 0, 0, run, els, tour, grid, rows)
             continue
-        _, a, c, d = _cheapest(j, quick, run, els, tour, grid, rows, found, dist)
+        _, a, c, d = _cheapest(j, quick, run, els, tour, grid, rows, found, dist, gaps)
         if a < 0:  # no element of the pass near: after the anchor
             a = anchor[0]
             c, d = _at_gap(j, a, run, els, tour, rows)

@@ -80,8 +80,8 @@ PAIR_X_WEIGHT = 0.1
 #: A hit of length counts as this many mm of y then (the longest common length is what a pair saves).
 PAIR_LENGTH_WEIGHT = 8.0
 #: Slots paired, runs inserted and run rows filled between two looks at the clock.
-CHUNK_SLOTS = 512
-CHUNK_RUNS = 512
+CHUNK_SLOTS = 256
+CHUNK_RUNS = 128
 CHUNK_ROWS = 8192
 #: Base steps tried for a pair run at each of its ends (nearest on both its heads).
 PAIR_NEAR_STEPS = 8
@@ -116,18 +116,18 @@ class _Runs:
         return t
 
     def paired(self, mate: np.ndarray, rec: np.ndarray) -> None:
-        """Runs of the pairs (``rec``: the slot that records a pair, :func:`_k._pair_greedy`) and the lone slots."""
-        rows = []
-        for i in range(self.length.size):
-            if mate[i] < 0:
-                rows.append(self._single(np.array([i]))[0])
-            elif rec[i, 0] >= 0:
-                a, b = int(rec[i, 0]), int(rec[i, 1])
-                la, lb = self.length[a], self.length[b]
-                rows.append(
-                    [2, self.start[a], la, rec[i, 2], self.start[b], lb, rec[i, 3], max(la, lb), self.slot_pass[i]]
-                )
-        self.table = np.asarray(rows, dtype=np.int64).reshape(-1, 9)
+        """Runs of the pairs (``rec``: the slot that records a pair, :func:`_k._pair_greedy`) and the lone slots,
+        in the slots' order."""
+        alone = mate < 0
+        rows = np.flatnonzero(alone | (rec[:, 0] >= 0))
+        t = self._single(rows)
+        two = ~alone[rows]
+        a, b = rec[rows[two], 0], rec[rows[two], 1]
+        t[two, 0] = 2
+        t[two, 1], t[two, 2], t[two, 3] = self.start[a], self.length[a], rec[rows[two], 2]
+        t[two, 4], t[two, 5], t[two, 6] = self.start[b], self.length[b], rec[rows[two], 3]
+        t[two, 7] = np.maximum(self.length[a], self.length[b])
+        self.table = t
 
 
 def _clock_over(clock: Clock | None) -> bool:
@@ -152,6 +152,8 @@ def _pairs(xy: np.ndarray, runs: _Runs, machine: Machine, clock: Clock | None):
     sep2 = np.ascontiguousarray(machine.sep_q[:2], dtype=np.int64)
     mid_y = np.ascontiguousarray(mid[:, 1])
     for k in (PAIR_CANDIDATES, 2 * PAIR_CANDIDATES):
+        if _clock_over(clock):
+            break
         active = np.flatnonzero(mate < 0)
         cand_ptr, cand = _pair_candidates(mid, runs.length, runs.slot_pass, active, k, float(machine.s_min), s_n)
         order = active[np.lexsort((active, -runs.length[active]))].astype(np.int64)

@@ -185,13 +185,14 @@ def _indices(s) -> np.ndarray | None:
         return None
     if not s:
         return np.zeros(0, dtype=np.int64)
+    types = set(map(type, s))
+    if bool in types or np.bool_ in types:  # numpy reads [True, 2] as integers
+        return None
     try:
         a = np.asarray(s)
     except (TypeError, ValueError, OverflowError):
         return None
     if a.ndim != 1 or a.dtype.kind not in "iu" or a.dtype == np.uint64:
-        return None
-    if bool in set(map(type, s)) or np.bool_ in set(map(type, s)):  # numpy reads [True, 2] as integers
         return None
     return a.astype(np.int64, copy=False)
 
@@ -202,6 +203,9 @@ def slot_block_problems(input_slots, plan_slots) -> list[str]:
     Every slot of the input must be in the block, as read or reversed, and
     the block may list no other slot.
     """
+    lists = isinstance(plan_slots, list) and isinstance(input_slots, list)
+    if lists and all(type(x) is list for x in input_slots) and plan_slots == input_slots:
+        return []  # the block as the input reads them (a planner's own plan): nothing to match
     want = [_oriented(s) for s in input_slots or []]
     if not want and plan_slots is None:
         return []
