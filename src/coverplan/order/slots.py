@@ -143,7 +143,7 @@ def _pairs(xy: np.ndarray, runs: _Runs, machine: Machine, clock: Clock | None):
     s_n = runs.length.size
     mate = np.full(s_n, -1, dtype=np.int64)
     rec = np.full((s_n, 4), -1, dtype=np.int64)
-    if machine.heads < 2 or s_n < 2:
+    if machine.heads < 2 or s_n < 2 or _clock_over(clock):
         return mate, rec
     lo = np.minimum.reduceat(xy[runs.hits], runs.start, axis=0)
     hi = np.maximum.reduceat(xy[runs.hits], runs.start, axis=0)
@@ -360,7 +360,7 @@ def _fill(xy, steps, pos, spass, run_of, machine: Machine, clock: Clock | None, 
     """Sparse steps moved into the idle heads of the runs' rows (see the module's notes): the new arrays."""
     k = machine.heads
     m = steps.shape[0]
-    if k < 2 or m < 2 or worth < 0:
+    if k < 2 or m < 2 or worth < 0 or _clock_over(clock):
         return steps, pos, spass, run_of
     busy_n = (steps >= 0).sum(axis=1)
     sparse = (busy_n < k) & (run_of < 0)
