@@ -338,6 +338,10 @@ def test_idle_heads_take_no_point_that_adds_travel_when_a_step_is_worth_nothing(
     s2, p2, _ = insert_slots(base.steps, base.positions, None, ps.xy, ps.slots, None, m)
     assert len(s1) <= len(s0) and travel(p1) <= travel(p0) + 1e-6
     assert len(s2) <= len(s1)
+    for s, p in ((s0, p0), (s1, p1), (s2, p2)):
+        d = {"format": "coverplan-plan/1", "machine": m.to_dict(), "n_points": len(ps), "steps": s.tolist()}
+        d.update(positions=p.tolist(), metrics={"steps": len(s), "travel": travel(p)}, slots=ps.slots)
+        assert_valid_plan(ps.xy, d)
 
 
 # ---------------------------------------------------------------- the door and the check of the returned plan
@@ -387,6 +391,7 @@ def test_the_plan_that_solve_returns_is_checked_after_the_slots(monkeypatch):
 def test_the_single_head_order_drills_each_slot_in_a_row():
     ps = board_with_slots()
     p = solve(ps, time_limit=5, baseline=True).plan
+    assert_valid_plan(ps.xy, p)
     where = np.empty(len(ps), dtype=np.int64)
     where[p.single_order] = np.arange(len(ps))
     for s in ps.slots:

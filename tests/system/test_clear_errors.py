@@ -12,10 +12,11 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import assert_valid_plan
 
 from coverplan import SolveParams
 from coverplan.cli.app import main
-from coverplan.io import write_points_csv
+from coverplan.io import read_points, write_points_csv
 from coverplan.machine import InputError
 
 
@@ -128,6 +129,7 @@ def test_verify_a_plan_that_records_a_cusp_below_the_floor(tmp_path, slotted):
     out = tmp_path / "p.json"
     assert cli("plan", slotted, "-o", out, "-q", "--time-limit", "2").exit_code == 0
     d = json.loads(out.read_text())
+    assert_valid_plan(read_points(slotted).xy, d)
     d["input"]["slot_cusp"] = 1e-12
     out.write_text(json.dumps(d))
     one_error(cli("verify", slotted, out), "slot cusp must be at least")
