@@ -10,7 +10,7 @@ from coverplan.clock import Clock
 from coverplan.io import PointSet
 from coverplan.io.read.excellon import slot_hits
 from coverplan.machine import Machine
-from coverplan.order.slots import insert_slots, pair_slots
+from coverplan.order.slots import ENTRY_KERNELS, compile_kernels, insert_slots, pair_slots, toy_insert
 from coverplan.plan.check import slot_block_problems
 from coverplan.planner import solve
 
@@ -90,7 +90,7 @@ def test_two_slots_far_apart_are_drilled_side_by_side():
     ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12)), ((110, 10.5), (110, 12.5))])
     runs = pair_slots(ps.xy, ps.slots, [0, 0], m)
     assert len(runs) == 1 and len(runs[0]) == 4
-    p = solve(ps, m, time_limit=5).plan
+    p = solve(ps, m).plan  # no limit: the pairing does not depend on how busy the machine is
     assert_valid_plan(ps.xy, p)
     assert p.n_steps == max(len(s) for s in ps.slots)  # both slots in the steps of the longer one
     (h0, a0, b0), (h1, a1, b1) = slot_runs(p)
@@ -101,7 +101,7 @@ def test_slots_too_close_are_not_paired():
     m = Machine(heads=2)
     ps = board_with_slots(n_holes=0, slots=[((10, 10), (10, 12)), ((50, 10), (50, 12))])
     assert all(len(r) == 1 for r in pair_slots(ps.xy, ps.slots, [0, 0], m))
-    p = solve(ps, m, time_limit=5).plan
+    p = solve(ps, m).plan
     assert_valid_plan(ps.xy, p)
     assert p.n_steps == sum(len(s) for s in ps.slots)
 
@@ -174,7 +174,7 @@ def test_many_slots_close_together_keep_their_runs():
     slots = [((x, y), (x, y + 1.5)) for x in (5, 25, 45, 105, 125, 145) for y in (5, 15, 25, 35)]
     for k, holes in ((2, 30), (2, 0), (1, 10), (3, 30)):
         ps = board_with_slots(n_holes=holes, slots=slots, seed=k)
-        p = solve(ps, Machine(heads=k), time_limit=3).plan
+        p = solve(ps, Machine(heads=k)).plan  # no limit: the pairs do not depend on how busy the machine is
         assert_valid_plan(ps.xy, p)
         runs = slot_runs(p)
         if k == 2:
@@ -398,3 +398,17 @@ def test_the_single_head_order_drills_each_slot_in_a_row():
         d = np.diff(where[s])
         assert np.all(d == 1) or np.all(d == -1)
     assert list(p.passes[0].__dict__) and [int(v) for v in ps.tool[p.single_order]] == sorted(ps.tool.tolist())
+
+
+def test_the_stage_compiles_its_kernels_before_its_clock_runs():
+    """After the toy set, planning real slots compiles nothing more (no new signature of any kernel)."""
+    m = Machine(heads=2)
+    compile_kernels(m)
+    toy_insert(m)  # loaded from the cache when compile_kernels found them there
+    before = {kernel: len(kernel.signatures) for kernel in ENTRY_KERNELS}
+    assert all(before.values()), "a kernel the stage calls was not compiled by the toy set"
+    ps = _random_slots(40, 3, holes=120)
+    sub = PointSet(xy=ps.xy[:120], tool=np.zeros(120, dtype=np.int64), tools=[])
+    base = solve(sub, m, search="none").plan
+    insert_slots(base.steps, base.positions, None, ps.xy, ps.slots, None, m)
+    assert {kernel: len(kernel.signatures) for kernel in ENTRY_KERNELS} == before

@@ -59,13 +59,16 @@ from scipy.spatial import cKDTree
 
 from coverplan.clock import Clock
 from coverplan.io import PointSet
+from coverplan.jit.compile import cached
 from coverplan.machine import Machine, quantise
 from coverplan.metrics import closed_travel
 from coverplan.order import _slot_kernels as _k
+from coverplan.order.idle import tuple_positions
 from coverplan.plan import PassRecord, Plan
 from coverplan.plan.sequence import with_sequence
 
 __all__ = [
+    "compile_kernels",
     "insert_slots",
     "pair_slots",
     "slot_summary_rows",
@@ -400,6 +403,46 @@ def _fill(xy, steps, pos, spass, run_of, machine: Machine, clock: Clock | None, 
     if not removed:
         return steps, pos, spass, run_of
     return steps[alive], pos[alive], spass[alive], run_of[alive]
+
+
+#: The kernels :func:`insert_slots` calls (each compiles the ones it calls with it).
+ENTRY_KERNELS = (_k._assemble, _k._fill, _k._grid_base, _k._insert_runs, _k._pair_greedy, _k._points_grid)
+
+
+def compile_kernels(machine: Machine) -> bool:
+    """Compile the slot stage's kernels on a toy set when numba's cache does not hold them; True if it did.
+
+    On an empty cache the kernels compile on their first call, which the stage's
+    clock would count (seconds on one core): its callers run this first and leave
+    its time out of the stage's, as the joint search leaves out its warm-up
+    (the time limit does not hold on a cold cache anyway).  The toy has a pair of
+    slots side by side, a lone one and sparse steps for the idle heads, so that
+    every kernel and branch type the stage uses is compiled.
+    """
+    if cached(*ENTRY_KERNELS):
+        return False
+    toy_insert(machine)
+    return True
+
+
+def toy_insert(machine: Machine) -> None:
+    """:func:`insert_slots` on the toy set of :func:`compile_kernels` (its kernels loaded or compiled)."""
+    k = max(2, machine.heads)
+    m = machine if machine.heads >= 2 else Machine(heads=2, delta=machine.delta, s_min=machine.s_min)
+    gap = max(m.s_min, 1.0)
+    holes = np.array([[i * gap, 0.0] for i in range(4)] + [[i * gap, 40.0] for i in range(4)], dtype=np.float64)
+    lines = []
+    for x0, y0, n in ((0.0, 10.0, 5), (gap, 10.0, 5), (0.5 * gap, 25.0, 3)):  # a pair, then a lone slot
+        lines.append(np.column_stack([np.full(n, x0), y0 + 0.2 * np.arange(n)]))
+    xy = np.vstack([holes, *lines])
+    slots, at = [], len(holes)
+    for seg in lines:
+        slots.append(list(range(at, at + len(seg))))
+        at += len(seg)
+    steps = np.full((len(holes), k), -1, dtype=np.int64)
+    steps[:, 0] = np.arange(len(holes))
+    pos = tuple_positions(xy[: len(holes)], steps, m.sep, m.window)
+    insert_slots(steps, pos, None, xy, slots, None, m)
 
 
 def insert_slots(

@@ -33,7 +33,7 @@ from coverplan.metrics import closed_travel, gain
 from coverplan.optimum import MAX_POINTS, joint_optimum
 from coverplan.order.idle import smooth_idle, sync_tuples
 from coverplan.order.search import joint_search
-from coverplan.order.slots import split_off_slots, with_slot_runs
+from coverplan.order.slots import compile_kernels, split_off_slots, with_slot_runs
 from coverplan.order.tuples import polish_sequence
 from coverplan.plan import FORMAT, JointSearchRecord, OptimumCheck, Plan, check_plan
 from coverplan.plan.sequence import with_sequence
@@ -324,9 +324,13 @@ def slot_stage(run: Run, others: Plan | None, keep: np.ndarray, clock) -> Plan:
     (the plan is complete either way; a stop marks it ``interrupted``).  Idle
     heads in a run's steps take lone points when the travel that adds is at
     most what a step is worth on the run's objective.  Its seconds are the
-    plan's ``slots`` timing.
+    plan's ``slots`` timing.  On an empty numba cache the stage's kernels are
+    compiled first (:func:`coverplan.order.slots.compile_kernels`), outside its
+    clock.
     """
     t0 = time.perf_counter()
+    compile_kernels(run.machine)
+    clock = clock.later(time.perf_counter() - t0)
     worth = math.inf
     if others is not None:
         m = others.metrics
