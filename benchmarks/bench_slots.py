@@ -52,6 +52,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_limits import _TIMED_CLI  # noqa: E402  (the command line with its planning timed)
+
 ROOT = Path(__file__).resolve().parents[1]
 VERIFY = ROOT.parent / "shared" / "contract" / "verify_plan.py"
 
@@ -82,25 +85,6 @@ def board(slots: int, holes: int, length: tuple[float, float], seed: int = 0, *,
         out += [f"X{a:.3f}Y{b:.3f}G85X{c:.3f}Y{d:.3f}" for a, b, c, d in zip(sx[m], sy[m], ex[m], ey[m], strict=True)]
     out.append("M30")
     return "\n".join(out) + "\n"
-
-
-#: runs the command line with ``coverplan.planner.solve`` timed (the planning, without reading and writing)
-_TIMED_CLI = """
-import sys, time
-import coverplan.planner as planner
-solve, where = planner.solve, sys.argv[1]
-def timed(*a, **kw):
-    t = time.perf_counter()
-    try:
-        return solve(*a, **kw)
-    finally:
-        with open(where, "w") as f:
-            f.write(repr(time.perf_counter() - t))
-planner.solve = timed
-sys.argv = ["coverplan"] + sys.argv[2:]
-from coverplan.cli.entry import main
-main()
-"""
 
 
 def _plan(drl: Path, out: Path, limit: float, cusp: float | None) -> tuple[float, float, dict, str]:
