@@ -296,9 +296,9 @@ def test_side_by_side_sweeps_end_once_every_kind_that_can_move_is_dropped(monkey
     looked = []
     scan = search._scan
 
-    def counted(plan, T, cur, srch, model, rules, lo, hi, found):
+    def counted(plan, T, cur, srch, model, rules, bits, lo, hi, found):
         looked.append(hi - lo)
-        return scan(plan, T, cur, srch, model, rules, lo, hi, found)
+        return scan(plan, T, cur, srch, model, rules, bits, lo, hi, found)
 
     monkeypatch.setattr(search, "_scan", counted)
     rng = np.random.default_rng(23)

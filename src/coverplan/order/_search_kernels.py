@@ -2,7 +2,9 @@
 
 Moves proposed, evaluated and applied on the plan's arrays; 2-opt, kicks and
 idle-head smoothing.  Time is judged with the kernels of the compiled time
-model, :mod:`coverplan.kinematics.compiled`.
+model, :mod:`coverplan.kinematics.compiled`, and the bit stops with those of
+:mod:`coverplan.order._stop_kernels` (``bits``: their bundle, off but for the
+time objective with hit limits).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import numpy as np
 from coverplan.jit.compile import njit
 from coverplan.kinematics.compiled import _chain_time
 from coverplan.machine import row_feasible_q
+from coverplan.order._stop_kernels import _stop_delta, _stop_scratch, _stop_span, _stop_update
 from coverplan.order.idle import _cheb, _place_idle, _smooth_idle
 
 
@@ -545,10 +548,11 @@ def _move_arrays(k):
 
 
 @njit(cache=True, nogil=True)
-def _first_move(p, plan, T, cur, f0, search, model, rules, scratch, move, row):
+def _first_move(p, plan, T, cur, f0, search, model, rules, scratch, move, row, bits, bscr):
     """The first move of point ``p`` that improves the objective ``f0`` of the plan, left in ``move``.
 
     Returns ``(found, c, evaluations, kind, d_steps, d_travel, d_seconds)``; the plan is not changed.
+    ``d_seconds`` holds the change of the bit stops (exact) when ``bits`` is on.
     """
     S, at, slot = plan[0], plan[4], plan[5]
     pas, nbr, _, _, alpha, w, single, allow_split, allow_oropt, kind_on, tally = search
@@ -591,6 +595,8 @@ def _first_move(p, plan, T, cur, f0, search, model, rules, scratch, move, row):
                 evals += 1
                 tally[0, kind] += 1
                 d_trav, d_sec = _evaluate(plan, T, move, model, scratch)
+                if bits[0]:
+                    d_sec += _stop_delta(plan, T, move, model[2], bits, bscr)
                 f1 = _objective(obj, cur[0] + dsteps, cur[1] + d_trav, cur[2] + d_sec, alpha, w, n_pts, single)
                 if f1 < f0 - 1e-9 * max(1.0, abs(f0)):
                     return True, c, evals, kind, dsteps, d_trav, d_sec
@@ -598,7 +604,7 @@ def _first_move(p, plan, T, cur, f0, search, model, rules, scratch, move, row):
 
 
 @njit(cache=True, nogil=True)
-def _sweep(plan, T, cur, search, model, rules, start, max_evals):
+def _sweep(plan, T, cur, search, model, rules, bits, start, max_evals):
     """One pass over the points (from ``order[start]``), applying every improving move found.
 
     ``plan`` = (S, P, C, Y, at, slot) is changed in place, ``cur`` (3,) =
@@ -607,7 +613,8 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
     ``kind_on`` (9,) the move kinds tried, ``tally`` (2, 9) counts per kind of
     the moves evaluated and accepted (added to); ``model`` as in
     :func:`_evaluate`; ``rules`` = (quantised points, sep_q, window_q,
-    mean rule).  Returns ``(next start, T, evaluations, moves)``; next start
+    mean rule); ``bits`` the bit stops' bundle (its tables follow every
+    move made).  Returns ``(next start, T, evaluations, moves)``; next start
     == len(order) when the sweep is done.
     """
     S, at = plan[0], plan[4]
@@ -616,6 +623,7 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
     n_pts = pts.shape[0]
     k = S.shape[1]
     scratch = _scratch(k, W, S.shape[0])
+    bscr = _stop_scratch(k, bits[6].shape[2], S.shape[0] if bits[0] else 1)
     move = _move_arrays(k)
     hdr, touched = move[0], move[1]
     row = np.empty(k, dtype=np.int64)
@@ -633,7 +641,7 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
         active[p] = False
         i = at[p]
         found, c, ev, kind, dsteps, d_trav, d_sec = _first_move(
-            p, plan, T, cur, f0, search, model, rules, scratch, move, row
+            p, plan, T, cur, f0, search, model, rules, scratch, move, row, bits, bscr
         )
         evals += ev
         if not found:
@@ -641,7 +649,11 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
         j = at[c]
         if hdr[0] >= 0 or move[2][0] >= 0:  # rows shift: the tail is copied, counted as work
             evals += (T - min(i, j)) >> _SHIFT_ROWS_PER_EVAL
+        ba, bb, bz, bsh = _stop_span(plan, T, move, model[2], bits, bscr) if bits[0] else (0, 0, 0, 0)
+        T_old = T
         T = _apply(plan, T, move, pts, model[3], model[4], scratch[6], scratch[7])
+        if bits[0]:
+            _stop_update(plan, T, ba, bb, bz, bsh, T_old, model[2], bits, bscr)
         cur[0] += dsteps
         cur[1] += d_trav
         cur[2] += d_sec
@@ -661,7 +673,7 @@ def _sweep(plan, T, cur, search, model, rules, start, max_evals):
 
 
 @njit(cache=True, nogil=True)
-def _scan(plan, T, cur, search, model, rules, lo, hi, found):
+def _scan(plan, T, cur, search, model, rules, bits, lo, hi, found):
     """The points ``order[lo:hi]`` looked at on the plan as it is, nothing changed: ``found[idx]`` set where
     point ``order[idx]`` has an improving move; the others lose their ``active`` flag.
 
@@ -674,6 +686,7 @@ def _scan(plan, T, cur, search, model, rules, lo, hi, found):
     pts, obj, W = model[0], model[5], model[6]
     k = S.shape[1]
     scratch = _scratch(k, W, 1)
+    bscr = _stop_scratch(k, bits[6].shape[2], S.shape[0] if bits[0] else 1)
     move = _move_arrays(k)
     row = np.empty(k, dtype=np.int64)
     evals = 0
@@ -682,7 +695,7 @@ def _scan(plan, T, cur, search, model, rules, lo, hi, found):
         p = order[idx]
         if not active[p]:
             continue
-        ok, _, ev, _, _, _, _ = _first_move(p, plan, T, cur, f0, search, model, rules, scratch, move, row)
+        ok, _, ev, _, _, _, _ = _first_move(p, plan, T, cur, f0, search, model, rules, scratch, move, row, bits, bscr)
         evals += ev
         if ok:
             found[idx] = True

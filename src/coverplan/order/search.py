@@ -38,14 +38,23 @@ placed by :func:`coverplan.order.idle._place_idle` from the step before it.
 Objectives (``objective``): ``"steps-then-travel"`` (fewest steps, then the
 least closed travel in the 2K-dim Chebyshev metric), ``"gain"`` (Eq. 5 with its
 ``w``, needs the single-head travel) and ``"time"`` (the synchronous makespan
-of the kinematic model).  A move is judged by the change of the objective over
-the touched stretch of the sequence.  For steps and travel that change is exact
+of the kinematic model, with the stops of the bit changes when the tools have
+hit limits: :func:`coverplan.kinematics.simulate.bit_stop_seconds`).  A move
+is judged by the change of the objective over the touched stretch of the
+sequence.  For steps and travel that change is exact
 (the edges around the touched steps).  For time, a stretch of ``window`` steps
 on either side of each touched step is re-timed between the fixed states (head
 centres, table offset) of its outer neighbours -- the machine places the
 table over the whole sequence and the centres greedily, so this is an
 estimate; after every sweep the whole plan is re-timed (same model, compiled)
-and a sweep that made the plan slower is undone.  The caller confirms the
+and a sweep that made the plan slower is undone.  The bit stops are not
+estimated: every move is priced with the exact change of the stop seconds of
+the sequence it makes (the rule of :func:`coverplan.drill.bits.bit_changes`
+walked from the first step the move can change until the walk agrees with the
+plan's again, :mod:`._stop_kernels`), the walk's tables follow every
+accepted move, and the whole plan's stops are counted again with every full
+re-timing, so the search's seconds are the compiled model's makespan plus the
+stops, :func:`coverplan.planner.timing.seconds`.  The caller confirms the
 result with :func:`coverplan.kinematics.time_plan`.
 """
 
@@ -58,10 +67,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from coverplan.clock import Clock
+from coverplan.drill.bits import SHARE
 from coverplan.kinematics.compiled import _kin_vector, _retime
 from coverplan.machine import Machine, quantise
 from coverplan.neighbours import _distinct
 from coverplan.order._search_kernels import _kick, _objective, _scan, _smooth, _sweep, _two_opt
+from coverplan.order._stop_kernels import _stop_build, _stop_scratch
 
 OBJECTIVES = ("steps-then-travel", "gain", "time")
 #: the move kinds of :func:`._search_kernels._propose`, in its numbering
@@ -185,6 +196,66 @@ def _per_point(values, n: int, dtype) -> np.ndarray:
     return np.zeros(n, dtype=dtype) if values is None else np.ascontiguousarray(values, dtype=dtype)
 
 
+def _bit_groups(S0: np.ndarray, tool: np.ndarray, passes: np.ndarray, n_tools: int) -> np.ndarray:
+    """(n_tools,) group of each tool for the stop walk: its pass, when every tool is drilled in one pass, every
+    step in one pass and the passes follow one another in the sequence (their bits are then fresh at their first
+    step, as the moves keep them so); else one group of all."""
+    grp = np.zeros(n_tools, dtype=np.int64)
+    busy = S0 >= 0
+    step_pass = passes[S0.max(axis=1)]
+    if (np.where(busy, passes[np.where(busy, S0, 0)], step_pass[:, None]) != step_pass[:, None]).any():
+        return grp
+    if np.count_nonzero(np.diff(step_pass)) + 1 != np.unique(step_pass).size:
+        return grp
+    pts = S0[busy]
+    pairs = np.unique(np.column_stack([tool[pts], passes[pts]]), axis=0)
+    if np.unique(pairs[:, 0]).size != pairs.shape[0]:
+        return grp
+    grp[pairs[:, 0]] = pairs[:, 1]
+    return grp
+
+
+def _bit_rules(S0, tool, passes, limits, spec, cap: int, on: bool) -> tuple:
+    """The bit stops' bundle of :mod:`._stop_kernels` (its tables unfilled): off without hit limits or stop
+    seconds; the same types either way (one compiled search)."""
+    k = S0.shape[1]
+    lim = np.zeros(max(int(tool.max(initial=-1)) + 1, 1 if limits is None else len(limits), 1), dtype=np.int64)
+    if limits is not None:
+        lim[: len(limits)] = np.maximum(np.asarray(limits, dtype=np.int64), 0)
+    bc_s = float(getattr(spec, "bit_change_s", 0.0) or 0.0) if spec is not None else 0.0
+    on = on and bc_s > 0 and tool.size > 0 and bool((lim[tool] > 0).any())
+    loc = np.full(lim.size, -1, dtype=np.int64)
+    grp = np.zeros(lim.size, dtype=np.int64)
+    u = 1
+    if on:
+        grp = _bit_groups(S0, tool, passes, lim.size)
+        for g in np.unique(grp):
+            mine = np.flatnonzero((grp == g) & (lim > 0))
+            loc[mine] = np.arange(mine.size)
+            u = max(u, mine.size)
+    rows = cap if on else 1
+    consts = np.array(
+        [
+            SHARE,
+            bc_s,
+            float(getattr(spec, "tool_change", 0.0) or 0.0) if spec is not None else 0.0,
+            1.0 if spec is not None and getattr(spec, "controller", None) is not None else 0.0,
+        ]
+    )
+    return (
+        bool(on),
+        lim,
+        loc,
+        grp,
+        consts,
+        np.full((rows, k), -1, dtype=np.int64),
+        np.zeros((rows, k, u), dtype=np.int64),
+        np.zeros(rows, dtype=np.bool_),
+        np.zeros(rows),
+        np.full((rows, k), -1, dtype=np.int64),
+    )
+
+
 class _Search:
     """One search: the plan arrays the kernels change in place, and the constants they read.
 
@@ -193,7 +264,9 @@ class _Search:
     and ``rules`` are the argument bundles of :func:`_sweep`.
     """
 
-    def __init__(self, pts, S0, P0, machine, obj, kin, *, passes, dwell, tool, nbr, weight, single, window, seed):
+    def __init__(
+        self, pts, S0, P0, machine, obj, kin, *, passes, dwell, tool, nbr, weight, single, window, seed, limits, spec
+    ):
         self.passes = passes
         n = pts.shape[0]
         T, k = S0.shape
@@ -217,6 +290,7 @@ class _Search:
         self.model = (pts, dwell, tool, np.ascontiguousarray(machine.sep, dtype=np.float64), float(machine.window))
         self.model += (obj, W, kin, scan)
         self.rules = (quantise(pts), np.ascontiguousarray(machine.sep_q), machine.window_q, machine.y_rule == "mean")
+        self.bits = _bit_rules(S0, tool, passes, limits, spec, cap, obj == 2)
         self.active = np.ones(n, dtype=np.bool_)
         order = np.random.default_rng(seed).permutation(n).astype(np.int64)
         self.order = order
@@ -240,10 +314,19 @@ class _Search:
         return float(_objective(self.obj, c[0], c[1], c[2], self.alpha, self.weight, self.n, self.single))
 
     def retime(self) -> float:
-        """Makespan of the whole plan by the compiled model; its centres and table offsets refreshed."""
+        """Makespan of the whole plan by the compiled model, with its bit stops; its centres and table offsets
+        refreshed, and the stop walk's tables."""
         S, P, C, Y = self.plan[:4]
         pts, dwell, tool, kin = self.model[0], self.model[1], self.model[2], self.model[7]
-        return float(_retime(S, P, self.T, pts, dwell, tool, kin, C, Y))
+        return float(_retime(S, P, self.T, pts, dwell, tool, kin, C, Y)) + self.stop_seconds()
+
+    def stop_seconds(self) -> float:
+        """The bit stops of the whole plan, counted again (its stop walk's tables rebuilt); 0 when they are off."""
+        if not self.bits[0]:
+            return 0.0
+        k, u = self.bits[6].shape[1:]
+        scr = _stop_scratch(k, u, 1)
+        return float(_stop_build(self.plan[0], self.T, self.model[2], self.bits, scr[2], scr[3]))
 
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
         """Copies of the plan's steps and positions."""
@@ -264,6 +347,7 @@ class _Search:
             a[:T] = b
         self.plan[4][:], self.plan[5][:], self.cur[:] = snap[4], snap[5], snap[6]
         self.T = T
+        self.stop_seconds()  # the stop walk's tables of the plan restored
 
     def sweep(self, clock, info) -> tuple[int, bool]:
         """One sweep over every point, in chunks so that the bounds are polled; (moves, interrupted)."""
@@ -272,7 +356,7 @@ class _Search:
         start, moves = 0, 0
         while start < self.n:
             start, self.T, ev, mv = _sweep(
-                self.plan, self.T, self.cur, self.search, self.model, self.rules, start, _CHUNK
+                self.plan, self.T, self.cur, self.search, self.model, self.rules, self.bits, start, _CHUNK
             )
             info["evaluations"] += int(ev)
             moves += int(mv)
@@ -311,7 +395,9 @@ class _Search:
                     if clock.over():
                         return 0, tally, True
                     search = self.search[:10] + (tally,)
-                    ev = _scan(self.plan, self.T, cur, search, self.model, self.rules, piece[0], piece[1], found)
+                    ev = _scan(
+                        self.plan, self.T, cur, search, self.model, self.rules, self.bits, piece[0], piece[1], found
+                    )
                     return int(ev), tally, False
 
                 done = list(pool.map(scan, pieces)) if pool is not None else [scan(pc) for pc in pieces]
@@ -325,7 +411,7 @@ class _Search:
                 start = 0
                 while start < again.shape[0]:
                     start, self.T, ev, mv = _sweep(
-                        self.plan, self.T, self.cur, search, self.model, self.rules, start, _CHUNK
+                        self.plan, self.T, self.cur, search, self.model, self.rules, self.bits, start, _CHUNK
                     )
                     info["evaluations"] += int(ev)
                     moves += int(mv)
@@ -452,6 +538,7 @@ def joint_search(
     spec=None,
     dwell=None,
     tool=None,
+    limits=None,
     passes=None,
     weight: float = 0.5,
     single_travel: float | None = None,
@@ -481,6 +568,12 @@ def joint_search(
     spec, dwell, tool
         For ``"time"``: the :class:`~coverplan.kinematics.MachineSpec`, the
         seconds per point (N,) and each point's tool (N,) (tool changes).
+    limits
+        For ``"time"``: the hit limit of each tool index (0: none), as
+        :func:`coverplan.drill.bits.tool_limits` gives them, or None.  With
+        limits and ``spec.bit_change_s`` the seconds include the bit stops of
+        :func:`coverplan.drill.bits.bit_changes` (its default share), every
+        move priced with the stops it adds or removes.
     passes
         (N,) pass of each point; points only move between steps of one pass.
     weight, single_travel
@@ -506,8 +599,9 @@ def joint_search(
     steps, positions, info
         ``info``: ``moves``, ``sweeps``, ``evaluations``, ``objective_before`` /
         ``objective_after`` (the search's own measure: steps * alpha + travel,
-        -gain or seconds), ``seconds``, ``kinds`` (kind name: moves evaluated,
-        accepted).  Never worse than the input on that measure.
+        -gain or seconds, the bit stops included), ``seconds``, ``kinds`` (kind
+        name: moves evaluated, accepted); with bit stops ``stop_seconds`` and
+        ``stops`` of the plan returned.  Never worse than the input on that measure.
     """
     obj = _check_objective(objective, spec, single_travel)
     t0 = time.perf_counter()
@@ -544,6 +638,8 @@ def joint_search(
             single=single_travel,
             window=window,
             seed=seed,
+            limits=limits,
+            spec=spec,
         )
 
     if threads > 1 and n >= SCAN_FROM:  # the table's tree and sorts on one thread, the plan's arrays beside
@@ -568,6 +664,11 @@ def joint_search(
         if st.f(cur2) < st.f(cur):
             S, P, cur = S2, P2, cur2
     info["objective_after"] = st.f(cur)
+    if st.bits[0]:  # the stops of the plan returned
+        k, u = st.bits[6].shape[1:]
+        scr = _stop_scratch(k, u, 1)
+        info["stop_seconds"] = float(_stop_build(S, S.shape[0], st.model[2], st.bits, scr[2], scr[3]))
+        info["stops"] = int(st.bits[7][: S.shape[0]].sum())
     info["kinds"] = {name: (int(st.tally[0, z]), int(st.tally[1, z])) for z, name in enumerate(KINDS)}
     info["seconds"] = time.perf_counter() - t0
     return S, P, info
