@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import assert_valid_plan
@@ -10,7 +12,7 @@ from hypothesis import strategies as st
 
 from coverplan import Machine, Plan, solve
 from coverplan.io import PointSet
-from coverplan.kinematics import point_dwell, preset, time_plan
+from coverplan.kinematics import bit_stop_seconds, point_dwell, preset, time_plan
 from coverplan.kinematics.compiled import plan_seconds
 from coverplan.metrics import closed_travel, single_robot_order
 from coverplan.metrics import gain as eq5
@@ -19,7 +21,7 @@ from coverplan.order._search_kernels import _two_opt
 from coverplan.order.idle import tuple_positions
 from coverplan.order.search import joint_search
 from coverplan.planner.sequence import one_head_plan
-from coverplan.planner.timing import makespan
+from coverplan.planner.timing import makespan, seconds
 from coverplan.split import split as split_points
 
 
@@ -83,6 +85,67 @@ def test_time_never_slower_and_model_matches(machine, seed, k, n):
     for t in range(S.shape[0]):  # points of one step stay in one pass
         busy = S[t][S[t] >= 0]
         assert len(set(passes[busy].tolist())) == 1
+
+
+def _limits_case(n, limit, bit_change_s):
+    """A poor K = 2 plan of ``n`` random points, one tool of ``limit`` hits, a machine that stops ``bit_change_s``."""
+    pts, m, steps, pos = _random_plan(5, 2, n)
+    spec = replace(preset("mechanical"), bit_change_s=bit_change_s)
+    tool = np.zeros(n, dtype=np.int64)
+    ps = PointSet(xy=pts, tool=tool, tools=[{"index": 0, "name": "T01", "max_hits": limit}])
+    return pts, m, steps, pos, spec, ps
+
+
+def test_time_with_hit_limits_counts_the_stops_it_plans_around():
+    pts, m, steps, pos, spec, ps = _limits_case(300, 40, 30.0)
+    n = pts.shape[0]
+    dw, tool, limits = point_dwell(spec, n), ps.tool, np.array([40])
+    start = Plan(m, n, steps, pos)
+    assert bit_stop_seconds(start, ps, spec) >= 3 * 30.0  # the stops matter
+    S, P, info = joint_search(pts, steps, pos, m, objective="time", spec=spec, dwell=dw, tool=tool, limits=limits)
+    after = Plan(m, n, S, P)
+    assert_valid_plan(pts, after)
+    assert info["moves"] > 0
+    # the search's own seconds are the planner's: the compiled makespan and the stops, before and after
+    assert info["objective_before"] == pytest.approx(seconds(start, ps, spec), rel=1e-9)
+    assert info["objective_after"] == pytest.approx(seconds(after, ps, spec), rel=1e-9)
+    assert info["objective_after"] == pytest.approx(time_plan(after, spec, points=ps).makespan, rel=1e-9)
+    assert info["objective_after"] <= info["objective_before"] + 1e-9
+    stops = bit_stop_seconds(after, ps, spec)
+    assert info["stop_seconds"] == pytest.approx(stops, abs=1e-9) and stops > 0
+    assert info["stops"] * spec.bit_change_s >= stops
+    assert info["objective_after"] - stops == pytest.approx(plan_seconds(pts, S, P, m, spec, dw, tool), rel=1e-9)
+    again = joint_search(pts, steps, pos, m, objective="time", spec=spec, dwell=dw, tool=tool, limits=limits)
+    assert np.array_equal(S, again[0]) and np.array_equal(P, again[1])  # same seed, same plan
+
+
+@pytest.mark.parametrize("controller", [True, False])
+def test_a_stop_saved_is_worth_a_move_of_the_heads(controller):
+    # 21 holes on a strip too narrow for pairs, all on head 0, bits of 20 hits: head 0 must stop once (6 s);
+    # one hole on head 1 costs a gantry move there and back, less than the stop.  Without the stops the search
+    # keeps every hole on head 0 (the stop is still there); with them it moves one and stops no more
+    n = 21
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(0, 40, n), 5.0 * np.arange(n)])
+    m = Machine(2)
+    steps = np.column_stack([np.arange(n), np.full(n, -1)]).astype(np.int64)
+    pos = tuple_positions(pts, steps, m.sep, m.window)
+    spec = preset("mechanical") if controller else replace(preset("mechanical"), controller=None)
+    ps = PointSet(xy=pts, tool=np.zeros(n, np.int64), tools=[{"index": 0, "name": "T01", "max_hits": 20}])
+    dw = point_dwell(spec, n)
+    plans = {}
+    for limits in (None, np.array([20])):
+        S, P, info = joint_search(
+            pts, steps, pos, m, objective="time", spec=spec, dwell=dw, tool=ps.tool, limits=limits
+        )
+        plans[limits is None] = Plan(m, n, S, P)
+        assert_valid_plan(pts, plans[limits is None])
+        if limits is not None:
+            assert info["objective_after"] == pytest.approx(seconds(plans[False], ps, spec), rel=1e-9)
+    blind, priced = plans[True], plans[False]
+    assert bit_stop_seconds(blind, ps, spec) == spec.bit_change_s and (blind.steps[:, 1] < 0).all()
+    assert bit_stop_seconds(priced, ps, spec) == 0.0 and (priced.steps[:, 1] >= 0).any()
+    assert seconds(priced, ps, spec) < seconds(blind, ps, spec) - 0.5 * spec.bit_change_s
 
 
 def test_guarantee_without_pairs():
