@@ -44,3 +44,33 @@ def test_the_polish_reorders_a_poor_sequence_with_its_steps_fixed():
         # without a limit the plan as it is: the polish only spends what a limit left
         same = polish_stage(run, poor, Clock())
         assert same is poor
+
+
+def test_the_joint_search_on_time_prices_the_bit_stops():
+    # 21 holes on a strip too narrow for pairs, all on head 0, bits of 20 hits: the stage gives the search the
+    # tools' limits, and it moves one hole to head 1 (a gantry move) rather than stop 6 s for a fresh bit
+    from coverplan.clock import Clock
+    from coverplan.io import PointSet
+    from coverplan.kinematics import bit_stop_seconds, preset
+    from coverplan.order.idle import tuple_positions
+    from coverplan.plan import Plan
+    from coverplan.planner import SolveParams
+    from coverplan.planner.run import Run
+    from coverplan.planner.stages import joint_stage
+    from coverplan.planner.timing import seconds
+
+    n = 21
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(0, 40, n), 5.0 * np.arange(n)])
+    ps = PointSet(xy=pts, tool=np.zeros(n, np.int64), tools=[{"index": 0, "name": "T01", "max_hits": 20}])
+    m = Machine(2)
+    spec = preset("mechanical")
+    run = Run.of(ps, m, SolveParams(objective="time", kinematics=spec, baseline=False))
+    steps = np.column_stack([np.arange(n), np.full(n, -1)]).astype(np.int64)
+    start = Plan(m, n, steps, tuple_positions(pts, steps, m.sep, m.window))
+    assert bit_stop_seconds(start, run.ps, spec) == spec.bit_change_s
+    out = joint_stage(run, start, Clock())
+    assert_valid_plan(pts, out)
+    assert out.metrics.joint_search.moves > 0
+    assert bit_stop_seconds(out, run.ps, spec) == 0.0
+    assert seconds(out, run.ps, spec) < seconds(start, run.ps, spec) - 0.5 * spec.bit_change_s

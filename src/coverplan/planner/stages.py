@@ -26,7 +26,7 @@ from dataclasses import replace
 import numpy as np
 
 from coverplan.clock import Clock
-from coverplan.drill.bits import limit_bit_changes
+from coverplan.drill.bits import limit_bit_changes, tool_limits
 from coverplan.jit.warmup import wait
 from coverplan.metrics import closed_travel, gain
 from coverplan.optimum import MAX_POINTS, joint_optimum
@@ -78,9 +78,10 @@ def joint_stage(run: Run, p: Plan, clock: Clock, *, objective: str | None = None
     single = p.metrics.single_robot_travel
     if objective == "gain" and single is None:
         objective = "steps-then-travel"
-    dw = tl = None
+    dw = tl = limits = None
     if objective == "time":
         dw, tl = dwell_tool(ps, spec, p.n_points)
+        limits = _hit_limits(ps, tl) if p.bit_changes is None else None
     t0 = time.perf_counter()
     span = clock.left()  # the search's own time, which the smoothing after it may exceed by a share
     S, P, info = joint_search(
@@ -92,6 +93,7 @@ def joint_stage(run: Run, p: Plan, clock: Clock, *, objective: str | None = None
         spec=spec,
         dwell=dw,
         tool=tl,
+        limits=limits,
         passes=run.passes,
         weight=float(run.params.weight),
         single_travel=single,
@@ -159,6 +161,14 @@ def _smooth_idle_heads(S, P, machine, clock: Clock) -> None:
         sep = np.ascontiguousarray(machine.sep, dtype=np.float64)
         smooth_idle(seq, P, busy, sep, float(machine.window), 2, clock)
         sync_tuples(S, busy)
+
+
+def _hit_limits(ps, tool: np.ndarray) -> np.ndarray | None:
+    """The hit limit of each tool index of ``ps`` (the limits :func:`~coverplan.planner.timing.seconds` counts the
+    stops of), or None without any."""
+    if not ps.tools or not any(t.get("max_hits") for t in ps.tools):
+        return None
+    return tool_limits(ps.tools, max(len(ps.tools), int(np.max(tool, initial=-1)) + 1))
 
 
 def _faster(S, P, p: Plan, run: Run) -> bool:
