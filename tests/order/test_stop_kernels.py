@@ -22,10 +22,10 @@ from coverplan.order.search import _neighbour_table, _Search
 from coverplan.split import split as split_points
 
 
-def _case(kind: str, seed: int, k: int = 2, n: int = 160):
-    """Points, a poor plan, each point's tool and pass, the tools' records: ``kind`` "passes" (one tool a pass,
-    the passes one after the other), "merge" (one pass, tools mixed within steps) or "spread" (a tool in two
-    passes: one group of all tools)."""
+def _case(kind: str, seed: int, k: int = 2, n: int = 160, hits=(3, 12)):
+    """Points, a poor plan, each point's tool and pass, the tools' records (limits in ``hits``): ``kind``
+    "passes" (one tool a pass, the passes one after the other), "merge" (one pass, tools mixed within steps) or
+    "spread" (a tool in two passes: one group of all tools)."""
     rng = np.random.default_rng(seed)
     pts = np.column_stack([rng.uniform(0, 110 * k, n), rng.uniform(0, 60, n)])
     m = Machine(k)
@@ -44,7 +44,7 @@ def _case(kind: str, seed: int, k: int = 2, n: int = 160):
         for t, row in enumerate(steps):
             passes[row[row >= 0]] = 2 * t // t_n
         tool = rng.integers(0, 2, n).astype(np.int64)
-    tools = [{"index": i, "name": f"T{i + 1:02d}", "max_hits": int(h)} for i, h in enumerate(rng.integers(3, 12, 3))]
+    tools = [{"index": i, "name": f"T{i + 1:02d}", "max_hits": int(h)} for i, h in enumerate(rng.integers(*hits, 3))]
     return pts, m, steps, tuple_positions(pts, steps, m.sep, m.window), tool, passes, tools
 
 
@@ -59,11 +59,19 @@ def _tables(bits, T):
 
 
 @pytest.mark.parametrize(
-    "kind,k,controller",
-    [("passes", 2, True), ("passes", 3, False), ("merge", 2, True), ("merge", 3, False), ("spread", 2, False)],
+    "kind,k,controller,n,hits",
+    [
+        ("passes", 2, True, 160, (3, 12)),
+        ("passes", 3, False, 160, (3, 12)),
+        ("merge", 2, True, 160, (3, 12)),
+        ("merge", 3, False, 160, (3, 12)),
+        ("spread", 2, False, 160, (3, 12)),
+        ("passes", 2, False, 600, (25, 60)),  # long stretches between the stops: crossed from event to event
+        ("merge", 2, False, 600, (25, 60)),
+    ],
 )
-def test_every_move_is_priced_with_the_stops_it_makes(kind, k, controller):
-    pts, m, steps, pos, tool, passes, tools = _case(kind, 7 + k, k)
+def test_every_move_is_priced_with_the_stops_it_makes(kind, k, controller, n, hits):
+    pts, m, steps, pos, tool, passes, tools = _case(kind, 7 + k, k, n, hits)
     n = pts.shape[0]
     spec = replace(preset("mechanical"), bit_change_s=30.0, tool_change=8.0)
     if not controller:

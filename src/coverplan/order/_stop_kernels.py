@@ -20,7 +20,11 @@ take to agree.  A hit moved along one head's run leaves the counts after it
 as they were (the walk ends at once); a hit moved between heads shifts both
 heads' counts for the rest of their tool's run, every later stop may move by
 a step, and the walk goes on to the end of the group (its pass; the whole
-plan when all tools are one group).  No estimate, no cut-off.  An accepted
+plan when all tools are one group).  Where the two walks differ in their
+counts only, that rest is crossed from event to event (:func:`_next_event`:
+a stop of the plan, a group's first row, or a higher count reaching its
+limit, found by binary search in the tables' counts), the rows between them
+stepped over.  No estimate, no cut-off.  An accepted
 move updates the tables by the same walk (:func:`_stop_update`; when rows
 were removed or added the tables after them move first, as the plan's rows
 do), and the whole plan is walked again (:func:`_stop_build`) with every full
@@ -32,15 +36,16 @@ group's bits are fresh when the walk enters it, and the tables hold the
 counts of the row's group only.
 
 The rule's bundle ``bits`` = (on, lim, loc, grp, consts, wcur, wcnt, wmust,
-wstop, wnxt): ``lim`` (n_tools,) hit limit of each tool (0: none), ``loc``
-(n_tools,) a limited tool's index among its group's limited tools (-1: no
-limit), ``grp`` (n_tools,) its group, ``consts`` = (share, bit_change_s,
-tool_change, machine-wide tool changes 1.0); the tables, per row t:
+wstop, wnxt, wgrp, glim): ``lim`` (n_tools,) hit limit of each tool (0:
+none), ``loc`` (n_tools,) a limited tool's index among its group's limited
+tools (-1: no limit), ``grp`` (n_tools,) its group (0 .. G-1), ``consts`` =
+(share, bit_change_s, tool_change, machine-wide tool changes 1.0), ``glim``
+(G, U) the limit of each group's limited tools; the tables, per row t:
 ``wcur`` (cap, K) each head's tool after row t (-1: none yet), ``wcnt``
 (cap, K, U) the hits on each head's bit of each limited tool of the row's
 group after it, ``wmust`` (cap,) the machine stops at row t, ``wstop``
 (cap,) the seconds it adds there, ``wnxt`` (cap, K) the tool of head r's
-next busy row at or after t (-1: none).
+next busy row at or after t (-1: none), ``wgrp`` (cap,) the row's group.
 """
 
 from __future__ import annotations
@@ -170,7 +175,7 @@ def _next_tools(S, hi, lo, T, tool, bits):
 def _walk(S, T, z, tool, bits, cur, cnt, keep):
     """The tables of rows ``z`` on, from row ``z - 1``'s exit state; past row ``keep`` the walk ends where its state
     agrees with the tables' (left as they are from there).  Returns the change of the stop seconds."""
-    wcur, wcnt, wmust, wstop, wnxt = bits[5], bits[6], bits[7], bits[8], bits[9]
+    wcur, wcnt, wmust, wstop, wnxt, wgrp = bits[5], bits[6], bits[7], bits[8], bits[9], bits[10]
     pst = _entry(S, z, tool, bits, cur, cnt)
     d = 0.0
     for t in range(z, T):
@@ -182,6 +187,7 @@ def _walk(S, T, z, tool, bits, cur, cnt, keep):
         wstop[t] = secs
         wcur[t] = cur
         wcnt[t] = cnt
+        wgrp[t] = bits[3][pst] if pst >= 0 else -1
     return d
 
 
@@ -305,12 +311,79 @@ def _stop_delta(plan, T, move, tool, bits, scr):
         d += secs
     for t in range(a, b + 1):
         d -= wstop[t]
-    for t in range(b + 1, T):  # rows as they are, until the state agrees with the plan's
+    t = b + 1
+    while t < T:  # rows as they are, until the state agrees with the plan's
         if _agrees(cur, cnt, pst, S, t - 1, tool, bits):
             break
-        _, secs, pst = _bit_row(S[t], wnxt[t], tool, bits, cur, cnt, pst)
-        d += secs - wstop[t]
+        e = t
+        if _counts_differ_only(cur, pst, S, t - 1, tool, bits):
+            e = _next_event(t, T, cnt, bits)
+            if e >= T:  # no stop from here on, as in the plan
+                break
+            if e > t:
+                _jump(cur, cnt, t, e, bits)
+                pst = _step_tool(S[e - 1], tool)
+        _, secs, pst = _bit_row(S[e], wnxt[e], tool, bits, cur, cnt, pst)
+        d += secs - wstop[e]
+        t = e + 1
     return d
+
+
+@njit(cache=True, nogil=True)
+def _counts_differ_only(cur, pst, S, t, tool, bits):
+    """Whether the state (``cur``, step tool ``pst``) after row ``t`` has the tables' tools and group there, the
+    step's tool too with machine-wide tool changes: then only the hit counts can differ."""
+    wcur, wgrp = bits[5], bits[10]
+    for r in range(cur.shape[0]):
+        if cur[r] != wcur[t, r]:
+            return False
+    if pst < 0 or bits[3][pst] != wgrp[t]:
+        return False
+    return bits[4][3] <= 0.0 or pst == _step_tool(S[t], tool)
+
+
+@njit(cache=True, nogil=True)
+def _next_event(t, T, cnt, bits):
+    """The first row from ``t`` at which a walk whose counts ``cnt`` differ from the tables' after row ``t - 1`` (and
+    nothing else) can stop otherwise: the plan stops there, a group begins, or a head whose count is higher would
+    exceed its bit's limit (``T``: none).
+
+    Up to that row neither walk stops, so the counts of both grow alike: the difference stays, and the plan's
+    counts (no change resets them) only grow, so a binary search finds where a higher count first exceeds.
+    """
+    wcnt, wmust, wgrp, glim = bits[6], bits[7], bits[10], bits[11]
+    g = wgrp[t - 1]
+    e = t
+    while e < T and not wmust[e] and wgrp[e] == g:
+        e += 1
+    for r in range(cnt.shape[0]):
+        for u in range(cnt.shape[1]):
+            up = cnt[r, u] - wcnt[t - 1, r, u]
+            if up <= 0 or e <= t:
+                continue
+            over = glim[g, u] - up  # the new walk exceeds where the plan's count, after the row, passes this
+            if wcnt[e - 1, r, u] <= over:
+                continue
+            lo, hi = t, e - 1  # the first row whose count passes ``over``
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if wcnt[mid, r, u] > over:
+                    hi = mid
+                else:
+                    lo = mid + 1
+            e = lo
+    return e
+
+
+@njit(cache=True, nogil=True)
+def _jump(cur, cnt, t, e, bits):
+    """The state before row ``e`` of a walk that differs from the tables' after row ``t - 1`` in its counts only,
+    and neither stops nor enters a group in between: the tables' state there with the same difference."""
+    wcur, wcnt = bits[5], bits[6]
+    for r in range(cnt.shape[0]):
+        cur[r] = wcur[e - 1, r]
+        for u in range(cnt.shape[1]):
+            cnt[r, u] += wcnt[e - 1, r, u] - wcnt[t - 1, r, u]
 
 
 @njit(cache=True, nogil=True)
@@ -329,7 +402,7 @@ def _shift_tail(bits, b, T_old, shift):
     """The table rows after ``b`` moved by ``shift`` rows (a move that removed or added rows)."""
     if shift == 0:
         return
-    wcur, wcnt, wmust, wstop, wnxt = bits[5], bits[6], bits[7], bits[8], bits[9]
+    wcur, wcnt, wmust, wstop, wnxt, wgrp = bits[5], bits[6], bits[7], bits[8], bits[9], bits[10]
     if shift > 0:
         rows = range(T_old - 1, b, -1)
     else:
@@ -340,6 +413,7 @@ def _shift_tail(bits, b, T_old, shift):
         wmust[t + shift] = wmust[t]
         wstop[t + shift] = wstop[t]
         wnxt[t + shift] = wnxt[t]
+        wgrp[t + shift] = wgrp[t]
 
 
 @njit(cache=True, nogil=True)

@@ -197,9 +197,9 @@ def _per_point(values, n: int, dtype) -> np.ndarray:
 
 
 def _bit_groups(S0: np.ndarray, tool: np.ndarray, passes: np.ndarray, n_tools: int) -> np.ndarray:
-    """(n_tools,) group of each tool for the stop walk: its pass, when every tool is drilled in one pass, every
-    step in one pass and the passes follow one another in the sequence (their bits are then fresh at their first
-    step, as the moves keep them so); else one group of all."""
+    """(n_tools,) group of each tool for the stop walk (0, 1, ...): its pass, when every tool is drilled in one
+    pass, every step in one pass and the passes follow one another in the sequence (their bits are then fresh at
+    their first step, as the moves keep them so); else one group of all."""
     grp = np.zeros(n_tools, dtype=np.int64)
     busy = S0 >= 0
     step_pass = passes[S0.max(axis=1)]
@@ -211,7 +211,7 @@ def _bit_groups(S0: np.ndarray, tool: np.ndarray, passes: np.ndarray, n_tools: i
     pairs = np.unique(np.column_stack([tool[pts], passes[pts]]), axis=0)
     if np.unique(pairs[:, 0]).size != pairs.shape[0]:
         return grp
-    grp[pairs[:, 0]] = pairs[:, 1]
+    grp[pairs[:, 0]] = np.unique(pairs[:, 1], return_inverse=True)[1].reshape(-1)
     return grp
 
 
@@ -229,10 +229,13 @@ def _bit_rules(S0, tool, passes, limits, spec, cap: int, on: bool) -> tuple:
     u = 1
     if on:
         grp = _bit_groups(S0, tool, passes, lim.size)
+        u = max(1, max(int(((grp == g) & (lim > 0)).sum()) for g in np.unique(grp)))
+    glim = np.zeros((int(grp.max()) + 1, u), dtype=np.int64)
+    if on:
         for g in np.unique(grp):
             mine = np.flatnonzero((grp == g) & (lim > 0))
             loc[mine] = np.arange(mine.size)
-            u = max(u, mine.size)
+            glim[g, : mine.size] = lim[mine]
     rows = cap if on else 1
     consts = np.array(
         [
@@ -253,6 +256,8 @@ def _bit_rules(S0, tool, passes, limits, spec, cap: int, on: bool) -> tuple:
         np.zeros(rows, dtype=np.bool_),
         np.zeros(rows),
         np.full((rows, k), -1, dtype=np.int64),
+        np.full(rows, -1, dtype=np.int64),
+        glim,
     )
 
 
