@@ -176,7 +176,7 @@ def boards() -> None:
             for on in (False, True):
                 slots._fill = fill if on else (lambda xy, steps, pos, spass, run_of, *a: (steps, pos, spass, run_of))
                 try:
-                    p = coverplan.solve(ps, coverplan.Machine(heads=k, s_min=s_min), seed=0)
+                    p = coverplan.solve(ps, coverplan.Machine(heads=k, s_min=s_min), seed=0).plan
                 finally:
                     slots._fill = fill
                 assert coverplan.check_plan(ps.xy, p.to_dict()) == []
