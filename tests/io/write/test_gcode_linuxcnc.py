@@ -6,15 +6,24 @@ Debian's ``linuxcnc`` (``linuxcnc-uspace``: POSIX threads, no realtime kernel), 
 without a screen (``tests/linuxcnc_run.py``): ``[DISPLAY] DISPLAY`` is ``tests/linuxcnc_sim.py``.
 The controller's fire log (:mod:`coverplan.io.read.firelog`, written by a HAL sampler in the servo
 thread) must be the plan's holes: every hole fired once, by its head, in the plan's order, at its
-point (centre + dx, table + dy within 2 µm), the heads of a step in one servo period.  Quantities
-read from the log are the controller's (servo periods), never the wall clock.
+point (centre + dx, table + dy within 2 µm), the heads of a step in one servo period, every acknowledge its
+hole's drilling seconds after the firing.  Quantities read from the log are the controller's (servo periods),
+never the wall clock.
+
+The machine here is the ``mechanical`` preset with short process times (:data:`SHORT`, a machine TOML read as
+``--kinematics FILE`` reads it): its axis limits and its controller, but 10 ms a hole, so that a real board
+takes the controller about a minute, not the preset's 3 to 5 (those full runs, with the plan's makespan against
+the controller's seconds, are ``benchmarks/bench_linuxcnc.py``).
 """
 
 from __future__ import annotations
 
 import configparser
+import re
 import shutil
 import tempfile
+from dataclasses import replace
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +32,31 @@ from conftest import DATA, assert_valid_plan
 from linuxcnc_run import another_running, derive_sim, missing, prepare, run_linuxcnc
 
 from coverplan.io.write.gcode import TABLE_AXIS, head_axes, write_gcode
+from coverplan.kinematics.spec import point_dwell
 
 BOARDS = DATA / "excellon" / "boards"
 MISSING = missing()
 needs_linuxcnc = pytest.mark.skipif(MISSING is not None, reason=MISSING or "")
+
+#: The process times that the runs on the simulator change in the ``mechanical`` preset (s): a hole, the settle
+#: after a move, a tool change (the preset's 0.150, 0.020 and 8.0).
+SHORT = {"dwell": 0.010, "settle": 0.005, "tool_change": 0.5}
+
+
+def _short_mechanical(folder: Path):
+    """The ``mechanical`` preset with the :data:`SHORT` process times: its TOML with those three numbers
+    changed, written to ``folder`` and read back as ``--kinematics FILE`` reads it."""
+    from coverplan.kinematics import preset, resolve_machine_spec
+
+    text = (resources.files("coverplan") / "data" / "machines" / "mechanical.toml").read_text(encoding="utf-8")
+    for key, value in SHORT.items():
+        text, n = re.subn(rf"^{key} = [0-9.]+", f"{key} = {value!r}", text, flags=re.M)
+        assert n == 1, f"the preset's TOML has one {key}"
+    path = folder / "mechanical-short.toml"
+    path.write_text(text, encoding="utf-8")
+    spec = resolve_machine_spec(path)
+    assert spec == replace(preset("mechanical"), **SHORT), "the preset, but for the process times"
+    return spec
 
 
 def _plan(file: str, k: int, s_min: float, first: int | None = None):
@@ -99,8 +129,9 @@ def _run(plan, ps, spec, *, break_head: int | None = None, timeout: float = 1800
         lock.close()
 
 
-def _check_log(log, plan, ps):
-    """Every hole fired once, by its head, in the plan's order, at its point; the heads of a step together."""
+def _check_log(log, plan, ps, spec):
+    """Every hole fired once, by its head, in the plan's order, at its point; the heads of a step together;
+    every acknowledge the hole's drilling seconds (``spec``'s) after its firing."""
     from coverplan.io.read.firelog import fire_events, step_events
     from coverplan.kinematics import head_placement
 
@@ -109,11 +140,19 @@ def _check_log(log, plan, ps):
     ev = fire_events(log)
     axes = ev.joint_axes
     centres, table = head_placement(plan)
+    period = float(np.min(np.diff(np.unique(log.col("t")))))  # the servo period, on the controller's clock
+    drill_s = point_dwell(spec, ps.n, tool=ps.tool, tools=ps.tools)
     for r in range(k):
         rows = np.flatnonzero(plan.steps[:, r] >= 0)
         holes = plan.steps[rows, r]
         assert len(ev.fire[r]) == len(holes), f"head {r} fired {len(ev.fire[r])} times, the plan has {len(holes)}"
         assert len(ev.ack[r]) == len(holes), f"head {r} acknowledged {len(ev.ack[r])} times"
+        # the simulated head counts its drilling seconds from the servo period it sees the firing in
+        lag = ev.ack[r] - ev.fire[r]
+        assert (lag <= drill_s[holes] + 1e-6).all() and (lag >= drill_s[holes] - 1.001 * period).all(), (
+            f"head {r} acknowledges its holes {lag.min():.4f}..{lag.max():.4f} s after firing them, the holes' "
+            f"drilling seconds are {drill_s[holes].min():g}..{drill_s[holes].max():g}"
+        )
         centre = ev.joints[r][:, axes.index(letters[r])]
         table_y = ev.joints[r][:, axes.index(TABLE_AXIS)]
         np.testing.assert_allclose(centre, centres[rows, r], atol=1e-3)  # the controller's own positions
@@ -123,7 +162,6 @@ def _check_log(log, plan, ps):
     st = step_events(log)
     assert len(st.t) == plan.n_steps
     assert (st.heads == (plan.steps >= 0)).all(), "every step's heads fired, and only they"
-    period = float(np.min(np.diff(np.unique(log.col("t")))))  # the servo period, on the controller's clock
     assert st.spread.max() <= period * 1.001, "the heads of a step fire within one servo period"
     assert (st.done > st.t).all() and (st.t[1:] > st.done[:-1]).all(), "a step fires after the last one is done"
 
@@ -137,35 +175,32 @@ CASES = [
 @pytest.mark.slow
 @needs_linuxcnc
 @pytest.mark.parametrize("file, k, s_min", CASES, ids=["ulx3s-K2", "stm32mp157-K3"])
-def test_a_real_board_runs_on_the_linuxcnc_simulator(file, k, s_min):
-    from coverplan.kinematics import preset
-
+def test_a_real_board_runs_on_the_linuxcnc_simulator(file, k, s_min, tmp_path):
     ps, plan = _plan(file, k, s_min)
     busy = (plan.steps >= 0).sum(axis=1)
     # these boards are 83-91 mm wide: with s_min 40 mm, three heads work together only at their edges
     assert (busy == k).sum() >= 5 and (busy >= 2).sum() > 100, "a program where the heads work together"
-    spec = preset("mechanical")
-    run, log, _ = _run(plan, ps, spec)
+    assert len(set(ps.tool[plan.steps[plan.steps >= 0]].tolist())) > 5, "a program with tool changes"
+    spec = _short_mechanical(tmp_path)
+    run, log, ini = _run(plan, ps, spec)
+    _check_ini(ini, spec, k)
     res = run.result
     assert res["error"] is None, f"{res}\n{run.output[-1500:]}"
     assert res["stage"] == "done" and not res["errors"], res
     assert log is not None, "the fire log"
-    _check_log(log, plan, ps)
+    _check_log(log, plan, ps, spec)
 
 
 @pytest.mark.slow
 @needs_linuxcnc
-def test_a_head_that_never_acknowledges_stops_the_run_naming_head_and_step():
-    from dataclasses import replace
-
-    from coverplan.kinematics import preset
+def test_a_head_that_never_acknowledges_stops_the_run_naming_head_and_step(tmp_path):
     from coverplan.kinematics.spec import ControllerSpec
 
     ps, plan = _window(*_plan("ulx3s-PTH.drl", 2, 40.0), idle=1, length=40)
     assert_valid_plan(ps.xy, plan)
     t1 = int(np.flatnonzero(plan.steps[:, 1] >= 0)[0])  # head 1's first step
     assert t1 >= 2
-    spec = replace(preset("mechanical"), controller=ControllerSpec(ack_timeout=0.5))
+    spec = replace(_short_mechanical(tmp_path), controller=ControllerSpec(ack_timeout=0.5))
     run, log, _ = _run(plan, ps, spec, break_head=1, timeout=600)
     res = run.result
     msgs = " | ".join(res["errors"])
@@ -178,10 +213,30 @@ def test_a_head_that_never_acknowledges_stops_the_run_naming_head_and_step():
     assert len(ev.fire[0]) == int((plan.steps[: t1 + 1, 0] >= 0).sum()), "nothing fired after the stop"
 
 
+def _check_ini(text: str, spec, k: int, scale: float = 1.0) -> None:
+    """The INI's axis and joint limits, periods and path speed cap are ``spec``'s (``scale``: program units a mm)."""
+    from coverplan.kinematics.spec import ControllerSpec
+
+    ini = configparser.ConfigParser(strict=False, inline_comment_prefixes=None)
+    ini.read_string(text)
+    coords = ini["TRAJ"]["COORDINATES"].split()
+    assert sorted(coords) == sorted((TABLE_AXIS, *head_axes(k)))
+    for j, a in enumerate(coords):
+        lim = spec.y if a == TABLE_AXIS else spec.x
+        for sec in (f"AXIS_{a}", f"JOINT_{j}"):
+            assert float(ini[sec]["MAX_VELOCITY"]) == pytest.approx(lim.vmax * scale, rel=1e-9)
+            assert float(ini[sec]["MAX_ACCELERATION"]) == pytest.approx(lim.amax * scale, rel=1e-9)
+    ctl = spec.controller or ControllerSpec()
+    assert int(ini["EMCMOT"]["SERVO_PERIOD"]) == round(ctl.servo_period * 1e9)
+    assert float(ini["TASK"]["CYCLE_TIME"]) == pytest.approx(ctl.task_cycle)
+    # the path speed cap of a coordinated traverse never binds: above the axes' root sum square
+    xyz = [a for a in coords if a in "XYZ"]
+    rss = np.sqrt(sum(((spec.y if a == TABLE_AXIS else spec.x).vmax * scale) ** 2 for a in xyz))
+    assert float(ini["TRAJ"]["MAX_LINEAR_VELOCITY"]) >= rss
+
+
 def test_the_ini_limits_are_the_machine_spec(tmp_path):
     """The controller's axis and joint limits are the kinematics the plan was timed with."""
-    from dataclasses import replace
-
     from coverplan.kinematics import AxisLimits, preset
     from coverplan.kinematics.spec import ControllerSpec
 
@@ -199,23 +254,7 @@ def test_the_ini_limits_are_the_machine_spec(tmp_path):
             prog = tmp_path / f"b-{units}.ngc"
             write_gcode(prog, plan, ps, spec=spec, units=units)
             text = (tmp_path / f"b-{units}-linuxcnc" / "coverplan.ini").read_text()
-            ini = configparser.ConfigParser(strict=False, inline_comment_prefixes=None)
-            ini.read_string(text)
-            coords = ini["TRAJ"]["COORDINATES"].split()
-            letters = head_axes(3)
-            assert sorted(coords) == sorted((TABLE_AXIS, *letters))
-            for j, a in enumerate(coords):
-                lim = spec.y if a == TABLE_AXIS else spec.x
-                for sec in (f"AXIS_{a}", f"JOINT_{j}"):
-                    assert float(ini[sec]["MAX_VELOCITY"]) == pytest.approx(lim.vmax * scale, rel=1e-9)
-                    assert float(ini[sec]["MAX_ACCELERATION"]) == pytest.approx(lim.amax * scale, rel=1e-9)
-            ctl = spec.controller or ControllerSpec()
-            assert int(ini["EMCMOT"]["SERVO_PERIOD"]) == round(ctl.servo_period * 1e9)
-            assert float(ini["TASK"]["CYCLE_TIME"]) == pytest.approx(ctl.task_cycle)
-            # the path speed cap of a coordinated traverse never binds: above the axes' root sum square
-            xyz = [a for a in coords if a in "XYZ"]
-            rss = np.sqrt(sum(((spec.y if a == TABLE_AXIS else spec.x).vmax * scale) ** 2 for a in xyz))
-            assert float(ini["TRAJ"]["MAX_LINEAR_VELOCITY"]) >= rss
+            _check_ini(text, spec, 3, scale)
             if spec.x.jerk is not None:
                 assert "# NOT EXPRESSED: the x (heads) jerk limit 100000 mm/s^3" in text
             else:
@@ -258,22 +297,19 @@ def test_coverplan_plan_writes_the_configuration_of_its_kinematics(tmp_path):
 
 @pytest.mark.slow
 @needs_linuxcnc
-def test_bit_changes_run_with_the_same_handshake():
+def test_bit_changes_run_with_the_same_handshake(tmp_path):
     """Worn bits: the program asks each head's bit changer and waits for it; the controller's log has every
     change before its step, and the machine stands for the changer's seconds."""
-    from dataclasses import replace
-
     from coverplan.drill.bits import bit_changes
     from coverplan.io.read.firelog import fire_events, step_events
-    from coverplan.kinematics import preset
 
     ps, plan = _window(*_plan("ulx3s-PTH.drl", 2, 40.0), idle=1, length=40)
     plan.bit_changes = bit_changes(plan.steps, ps.tool, [6] * len(ps.tools))
     assert len({t for _, t in plan.bit_changes}) >= 3
-    spec = replace(preset("mechanical"), bit_change_s=0.4)
+    spec = replace(_short_mechanical(tmp_path), bit_change_s=0.4)
     run, log, _ = _run(plan, ps, spec, timeout=600)
     assert run.result["error"] is None and not run.result["errors"], run.result
-    _check_log(log, plan, ps)
+    _check_log(log, plan, ps, spec)
     ev, st = fire_events(log), step_events(log)
     for r in range(2):
         assert len(ev.bit[r]) == len(ev.bit_ok[r]) == sum(1 for h, _ in plan.bit_changes if h == r)
