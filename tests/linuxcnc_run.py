@@ -40,8 +40,18 @@ def missing() -> str | None:
 
 
 def another_running() -> bool:
-    """True when another LinuxCNC runs here (one controller at a time shares its memory)."""
-    return subprocess.run(["pgrep", "-x", "milltask"], capture_output=True).returncode == 0
+    """True when another LinuxCNC runs here (one controller at a time shares its memory): a ``milltask`` that
+    is not a zombie.  The task of a run that has ended is reparented to PID 1 and stays a zombie until that
+    reaps it, which may be seconds later: it holds nothing and is not another LinuxCNC."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+        except OSError:  # the process ended while we looked
+            continue
+        name, _, rest = text.partition("(")[2].rpartition(")")
+        if name == "milltask" and rest.split()[:1] != ["Z"]:
+            return True
+    return False
 
 
 @dataclass
