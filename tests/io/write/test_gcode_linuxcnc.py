@@ -11,8 +11,8 @@ hole's drilling seconds after the firing.  Quantities read from the log are the 
 never the wall clock.
 
 The machine here is the ``mechanical`` preset with short process times (:data:`SHORT`, a machine TOML read as
-``--kinematics FILE`` reads it): its axis limits and its controller, but 10 ms a hole, so that a real board
-takes the controller about a minute, not the preset's 3 to 5 (those full runs, with the plan's makespan against
+``--kinematics FILE`` reads it): its axis limits and its controller, but 4 ms a hole, so that a real board
+takes the controller under a minute, not the preset's 3 to 5 (those full runs, with the plan's makespan against
 the controller's seconds, are ``benchmarks/bench_linuxcnc.py``).
 """
 
@@ -40,7 +40,7 @@ needs_linuxcnc = pytest.mark.skipif(MISSING is not None, reason=MISSING or "")
 
 #: The process times that the runs on the simulator change in the ``mechanical`` preset (s): a hole, the settle
 #: after a move, a tool change (the preset's 0.150, 0.020 and 8.0).
-SHORT = {"dwell": 0.010, "settle": 0.005, "tool_change": 0.5}
+SHORT = {"dwell": 0.004, "settle": 0.001, "tool_change": 0.1}
 
 
 def _short_mechanical(folder: Path):
