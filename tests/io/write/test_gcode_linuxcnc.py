@@ -11,9 +11,9 @@ hole's drilling seconds after the firing.  Quantities read from the log are the 
 never the wall clock.
 
 The machine here is the ``mechanical`` preset with short process times (:data:`SHORT`, a machine TOML read as
-``--kinematics FILE`` reads it): its axis limits and its controller, but 4 ms a hole, so that a real board
-takes the controller under a minute, not the preset's 3 to 5 (those full runs, with the plan's makespan against
-the controller's seconds, are ``benchmarks/bench_linuxcnc.py``).
+``--kinematics FILE`` reads it): its axis limits, settle and controller, but 4 ms a hole and 0.1 s a tool change,
+so that a real board takes the controller under a minute, not the preset's 3 to 5 (those full runs, with the
+plan's makespan against the controller's seconds, are ``benchmarks/bench_linuxcnc.py``).
 """
 
 from __future__ import annotations
@@ -38,14 +38,16 @@ BOARDS = DATA / "excellon" / "boards"
 MISSING = missing()
 needs_linuxcnc = pytest.mark.skipif(MISSING is not None, reason=MISSING or "")
 
-#: The process times that the runs on the simulator change in the ``mechanical`` preset (s): a hole, the settle
-#: after a move, a tool change (the preset's 0.150, 0.020 and 8.0).
-SHORT = {"dwell": 0.004, "settle": 0.001, "tool_change": 0.1}
+#: The process times that the runs on the simulator change in the ``mechanical`` preset (s): a hole and a tool
+#: change (the preset's 0.150 and 8.0).  The settle after a move stays the preset's 20 ms: the simulated machine's
+#: servo thread is not realtime here, and with a settle of one servo period (1 ms) a firing was logged, in two runs
+#: of six, with a head 2 µm short of its centre (about the last servo period's travel of its move).
+SHORT = {"dwell": 0.004, "tool_change": 0.1}
 
 
 def _short_mechanical(folder: Path):
-    """The ``mechanical`` preset with the :data:`SHORT` process times: its TOML with those three numbers
-    changed, written to ``folder`` and read back as ``--kinematics FILE`` reads it."""
+    """The ``mechanical`` preset with the :data:`SHORT` process times: its TOML with those numbers changed,
+    written to ``folder`` and read back as ``--kinematics FILE`` reads it."""
     from coverplan.kinematics import preset, resolve_machine_spec
 
     text = (resources.files("coverplan") / "data" / "machines" / "mechanical.toml").read_text(encoding="utf-8")
