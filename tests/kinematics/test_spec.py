@@ -18,7 +18,7 @@ def test_presets_load_with_stated_numbers():
     assert (mec.bit_change_s, las.bit_change_s) == (6.0, 0.0)
     # the mechanical machine is run by LinuxCNC (its measured controller); the laser preset has none
     assert las.controller is None and mec.controller.coordinated
-    assert (mec.controller.step_s, mec.controller.head_s, mec.controller.move_s) == (0.025, 0.003, 0.0017)
+    assert (mec.controller.step_s, mec.controller.head_s, mec.controller.move_s) == (0.0144, 0.0020, 0.0028)
     assert km.resolve_machine_spec("laser") == las
     with pytest.raises(InputError, match="unknown machine preset"):
         km.preset("plasma")
