@@ -254,7 +254,20 @@ def _why(plan, xy: np.ndarray, step_pass: np.ndarray, clock: Clock | None) -> tu
     n, t = plan.n_points, plan.n_steps
     sp = plan.split
     lb = None
-    if sp is not None and sp.upper_bound is not None and m.heads == 2:
+    hits = sum(len(sl) for sl in plan.slots or [])
+    if hits:  # the split's bound covers the holes in no slot; slots' hits pair too (in pairs of slots, beside holes)
+        pairs = None
+        if m.heads == 2 and n >= 2:
+            pairs = _pairs(xy, _point_pass(plan, step_pass, n), m, clock if clock is not None else Clock())
+        if pairs is not None:  # the slot rule only takes plans away: the matching over all the points bounds them
+            lb = n - pairs
+            out.append(
+                f"{t} steps for {n} holes ({hits} of them slots' hits); no plan has fewer than {lb} (at most {pairs}"
+                f" pairs can be formed over all the points, proved optimal), {t - lb} steps above the bound"
+            )
+        else:
+            out.append(f"{t} steps for {n} holes ({hits} of them slots' hits; step gain {n / t:.3f})")
+    elif sp is not None and sp.upper_bound is not None and m.heads == 2:
         lb = n - int(sp.upper_bound)
         out.append(
             f"{t} steps for {n} holes; no plan has fewer than {lb} (at most {sp.upper_bound} pairs"
@@ -298,6 +311,15 @@ def _why(plan, xy: np.ndarray, step_pass: np.ndarray, clock: Clock | None) -> tu
     return out + estimates, None
 
 
+def _point_pass(plan, step_pass, n: int) -> np.ndarray:
+    """``(n,)`` the pass of each point, from the steps that drill it."""
+    point_pass = np.zeros(n, np.int64)
+    steps = np.asarray(plan.steps)
+    busy = steps >= 0
+    point_pass[steps[busy]] = np.broadcast_to(np.asarray(step_pass)[:, None], steps.shape)[busy]
+    return point_pass
+
+
 def _pairs(xy, point_pass, machine, clock: Clock) -> int | None:
     """Pairs of the exact two-head split, pass by pass; None when a split did not prove its pairs the most
     (it was cut short by ``clock``)."""
@@ -317,11 +339,7 @@ def _estimates(xy, step_pass, plan, machine, width, clock: Clock) -> list[str] |
     """The pairs (and steps) a 2 x 1 panel, or a spacing that fits the board, would give (exact two-head split);
     None when the splits do not fit in ``clock``: not started when building their candidate graphs (three
     times the board's points) would not, or cut short."""
-    point_pass = np.zeros(xy.shape[0], np.int64)
-    steps = np.asarray(plan.steps)
-    for t in range(steps.shape[0]):
-        row = steps[t]
-        point_pass[row[row >= 0]] = step_pass[t]
+    point_pass = _point_pass(plan, step_pass, xy.shape[0])
     n = xy.shape[0]
     out = []
     if not clock.fits(EXACT_BUILD_S_PER_POINT * 3 * n):
