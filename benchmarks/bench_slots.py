@@ -25,6 +25,9 @@ starts and gives the seconds from the signal to the return of
 rule) and to the end of the process (the plan written, exit 130); then two
 signals 0.05 s apart (exit 130, nothing written, no internal error).
 
+``--panel`` plans three real PTH files with slots (A64, Teres-A64,
+STM32MP157) as one job in a 3 x 3 panel (``--panel 3x3``), in the same table.
+
 ``--boards`` plans the real boards with slots (``../shared/data/excellon/
 boards``, default options, no limit; K = 2 and K = 3 at ``s_min`` 40 mm)
 with and without the idle heads of a slot's run taking sparse steps (the
@@ -35,6 +38,7 @@ travel of each and what the first gains.
     python benchmarks/bench_slots.py --only g85-5k --limits 5
     python benchmarks/bench_slots.py --signal --only g85-20k
     python benchmarks/bench_slots.py --boards
+    python benchmarks/bench_slots.py --panel --limits 1 5 10
     python benchmarks/bench_slots.py --write DIR            # only write the inputs into DIR
 """
 
@@ -57,6 +61,16 @@ from bench_limits import _TIMED_CLI  # noqa: E402  (the command line with its pl
 
 ROOT = Path(__file__).resolve().parents[1]
 VERIFY = ROOT.parent / "shared" / "contract" / "verify_plan.py"
+
+#: ``--panel``: three real PTH files with slots, planned as one job in a 3 x 3 panel
+PANEL_FILES = [
+    ROOT.parent / "shared" / "data" / "excellon" / "boards" / name
+    for name in (
+        "olimex_a64-olinuxino_revG-PTH.drl",
+        "olimex_teres-a64-main_revB-PTH.drl",
+        "olimex_stm32mp157-olinuxino-lime2_revB1-PTH.drl",
+    )
+]
 
 #: name -> (slots, holes, slot length range mm or a fixed length, cusp or None for the default)
 CASES: dict[str, tuple[int, int, tuple[float, float], float | None]] = {
@@ -87,11 +101,14 @@ def board(slots: int, holes: int, length: tuple[float, float], seed: int = 0, *,
     return "\n".join(out) + "\n"
 
 
-def _plan(drl: Path, out: Path, limit: float, cusp: float | None) -> tuple[float, float, dict, str]:
-    """The command line's run, timed: (process wall s, planning wall s, the plan file, the verdict)."""
+def _plan(drl, out: Path, limit: float, cusp: float | None, extra=()) -> tuple[float, float, dict, str]:
+    """The command line's run on ``drl`` (a file or a list of them) with the options ``extra``, timed: (process
+    wall s, planning wall s, the plan file, the verdict)."""
     timing, points = out.parent / "planning-seconds.txt", out.parent / "points.csv"
-    cmd = [sys.executable, "-c", _TIMED_CLI, str(timing), "plan", str(drl), "-o", str(out), "--points-out", str(points)]
+    files = [str(f) for f in (drl if isinstance(drl, list) else [drl])]
+    cmd = [sys.executable, "-c", _TIMED_CLI, str(timing), "plan", *files, "-o", str(out), "--points-out", str(points)]
     cmd += ["--time-limit", f"{limit:g}", "--force", "--quiet"] + ([] if cusp is None else ["--slot-cusp", f"{cusp:g}"])
+    cmd += list(extra)
     t = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t
@@ -196,6 +213,7 @@ def main() -> None:
     ap.add_argument("--write", type=Path, default=None, help="write the inputs into this folder and stop")
     ap.add_argument("--signal", action="store_true", help="signals as the slot stage starts (see above)")
     ap.add_argument("--boards", action="store_true", help="the real boards with slots (see above)")
+    ap.add_argument("--panel", action="store_true", help="three real files with slots in a 3 x 3 panel (see above)")
     a = ap.parse_args()
     cases = {k: v for k, v in CASES.items() if not a.only or a.only in k}
     if a.boards:
@@ -216,6 +234,8 @@ def main() -> None:
         warm = tmp / "warm.drl"
         warm.write_text(board(40, 200, (1.0, 4.0), seed=1))
         _plan(warm, tmp / "warm.json", 1.0, None)  # compile / load the kernels
+        if a.panel:
+            cases = {"3 boards, 3 x 3 panel": PANEL_FILES}
         if a.signal:
             print("| input | signals | solve returned s | process ended s | exit | plan | internal error |")
             print("| --- | ---: | ---: | ---: | ---: | --- | --- |")
@@ -227,16 +247,21 @@ def main() -> None:
             return
         print("| input | slots | hits | points | limit s | planning s | wall s | held | steps | travel mm | verify |")
         print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | :---: | ---: | ---: | :---: |")
-        for name, (s, n_holes, length, cusp) in cases.items():
-            drl = tmp / f"{name}.drl"
-            drl.write_text(board(s, n_holes, length, long_only=name.startswith("long")))
+        for name, case in cases.items():
+            if a.panel:
+                drl, s, cusp, extra = case, "-", None, ["--panel", "3x3"]
+            else:
+                s, n_holes, length, cusp = case
+                drl, extra = tmp / f"{name}.drl", []
+                drl.write_text(board(s, n_holes, length, long_only=name.startswith("long")))
             for lim in a.limits:
-                wall, planning, d, verdict = _plan(drl, tmp / "out.json", lim, cusp)
+                wall, planning, d, verdict = _plan(drl, tmp / "out.json", lim, cusp, extra)
                 held = planning <= 1.1 * lim + 2.0
                 held_all.append(held)
                 inp = d.get("input", {})
                 print(
-                    f"| {name} | {inp.get('slots', s)} | {inp.get('slot_hits', '-')} | {d.get('n_points', '-')} | "
+                    f"| {name} | {len(d.get('slots') or []) or inp.get('slots', s)} | "
+                    f"{sum(map(len, d.get('slots') or [])) or inp.get('slot_hits', '-')} | {d.get('n_points', '-')} | "
                     f"{lim:g} | {planning:.1f} | {wall:.1f} | {'yes' if held else 'NO'} | "
                     f"{d['metrics']['steps']} | {d['metrics']['travel']:.0f} | {verdict} |",
                     flush=True,
