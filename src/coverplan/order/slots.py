@@ -427,7 +427,6 @@ def compile_kernels(machine: Machine) -> bool:
 
 def toy_insert(machine: Machine) -> None:
     """:func:`insert_slots` on the toy set of :func:`compile_kernels` (its kernels loaded or compiled)."""
-    k = max(2, machine.heads)
     m = machine if machine.heads >= 2 else Machine(heads=2, delta=machine.delta, s_min=machine.s_min)
     gap = max(m.s_min, 1.0)
     holes = np.array([[i * gap, 0.0] for i in range(4)] + [[i * gap, 40.0] for i in range(4)], dtype=np.float64)
@@ -439,7 +438,7 @@ def toy_insert(machine: Machine) -> None:
     for seg in lines:
         slots.append(list(range(at, at + len(seg))))
         at += len(seg)
-    steps = np.full((len(holes), k), -1, dtype=np.int64)
+    steps = np.full((len(holes), m.heads), -1, dtype=np.int64)
     steps[:, 0] = np.arange(len(holes))
     pos = tuple_positions(xy[: len(holes)], steps, m.sep, m.window)
     insert_slots(steps, pos, None, xy, slots, None, m)
